@@ -1,0 +1,1 @@
+dieselmpc_add_child_dirs()

@@ -1,0 +1,28 @@
+#!/usr/bin/env bash
+# Install the Debian packages dieselmpc needs (only those missing), then configure and build.
+# Usage: scripts/setup.sh [build-dir]   (default: build)
+set -euo pipefail
+here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+build_dir="${1:-$here/build}"
+
+packages=(
+  g++ cmake ninja-build pkg-config make
+  libeigen3-dev libsundials-dev libnlopt-dev libnlopt-cxx-dev
+  libxml2-dev libxml2-utils libzip-dev zip unzip
+  libgtest-dev libgmock-dev libbenchmark-dev
+  binutils
+)
+missing=()
+for p in "${packages[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if ((${#missing[@]})); then
+  echo "setup: installing missing Debian packages: ${missing[*]}"
+  sudo_cmd=()
+  [ "$(id -u)" -eq 0 ] || sudo_cmd=(sudo)
+  "${sudo_cmd[@]}" apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive "${sudo_cmd[@]}" apt-get install -y -qq --no-install-recommends "${missing[@]}"
+fi
+
+cmake -S "$here" -B "$build_dir" -G Ninja -DCMAKE_BUILD_TYPE=Release
+cmake --build "$build_dir" --parallel "$(nproc)"
