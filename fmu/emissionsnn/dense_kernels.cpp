@@ -1,0 +1,167 @@
+#include "emissionsnn/dense_kernels.hpp"
+
+#include <immintrin.h>
+
+#include <stdexcept>
+#include <string>
+
+namespace dieselmpc::nn {
+
+std::string_view to_string(KernelIsa isa) {
+  switch (isa) {
+    case KernelIsa::Auto: return "auto";
+    case KernelIsa::Generic: return "generic";
+    case KernelIsa::Avx2Fma: return "avx2+fma";
+  }
+  return "?";
+}
+
+bool cpu_has_avx2_fma() {
+  // __builtin_cpu_supports also checks that the OS saves the YMM state (XGETBV), as AVX needs.
+  __builtin_cpu_init();
+  return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+}
+
+KernelIsa resolve_isa(KernelIsa requested) {
+  if (requested == KernelIsa::Auto) return cpu_has_avx2_fma() ? KernelIsa::Avx2Fma : KernelIsa::Generic;
+  if (requested == KernelIsa::Avx2Fma && !cpu_has_avx2_fma())
+    throw std::runtime_error("EmissionsNN: the AVX2+FMA kernel was requested but this CPU lacks AVX2 or FMA");
+  return requested;
+}
+
+DenseKernel dense_kernel(KernelIsa resolved) {
+  return resolved == KernelIsa::Avx2Fma ? &dense_avx2_fma : &dense_generic;
+}
+
+// Four rows at a time so each load of x serves four dot products; eight partial sums per row so the
+// compiler can keep them in two SSE registers (the baseline ISA) without reassociating anything.
+void dense_generic(const float* w, const float* b, const float* x, float* y, std::size_t rows,
+                   std::size_t cols, bool relu) {
+  std::size_t r = 0;
+  for (; r + 4 <= rows; r += 4) {
+    const float* w0 = w + r * cols;
+    const float* w1 = w0 + cols;
+    const float* w2 = w1 + cols;
+    const float* w3 = w2 + cols;
+    float a0[4] = {0, 0, 0, 0}, a1[4] = {0, 0, 0, 0}, a2[4] = {0, 0, 0, 0}, a3[4] = {0, 0, 0, 0};
+    std::size_t c = 0;
+    for (; c + 4 <= cols; c += 4) {
+      for (int k = 0; k < 4; ++k) {
+        const float xv = x[c + k];
+        a0[k] += w0[c + k] * xv;
+        a1[k] += w1[c + k] * xv;
+        a2[k] += w2[c + k] * xv;
+        a3[k] += w3[c + k] * xv;
+      }
+    }
+    float s0 = (a0[0] + a0[2]) + (a0[1] + a0[3]);
+    float s1 = (a1[0] + a1[2]) + (a1[1] + a1[3]);
+    float s2 = (a2[0] + a2[2]) + (a2[1] + a2[3]);
+    float s3 = (a3[0] + a3[2]) + (a3[1] + a3[3]);
+    for (; c < cols; ++c) {
+      s0 += w0[c] * x[c];
+      s1 += w1[c] * x[c];
+      s2 += w2[c] * x[c];
+      s3 += w3[c] * x[c];
+    }
+    float out[4] = {s0 + b[r], s1 + b[r + 1], s2 + b[r + 2], s3 + b[r + 3]};
+    for (int k = 0; k < 4; ++k) y[r + k] = (relu && !(out[k] > 0.0f)) ? 0.0f : out[k];
+  }
+  for (; r < rows; ++r) {
+    const float* wr = w + r * cols;
+    float a[4] = {0, 0, 0, 0};
+    std::size_t c = 0;
+    for (; c + 4 <= cols; c += 4)
+      for (int k = 0; k < 4; ++k) a[k] += wr[c + k] * x[c + k];
+    float s = (a[0] + a[2]) + (a[1] + a[3]);
+    for (; c < cols; ++c) s += wr[c] * x[c];
+    s += b[r];
+    y[r] = (relu && !(s > 0.0f)) ? 0.0f : s;
+  }
+}
+
+namespace {
+
+__attribute__((target("avx2,fma"))) inline float hsum256(__m256 v) {
+  __m128 lo = _mm256_castps256_ps128(v);
+  __m128 hi = _mm256_extractf128_ps(v, 1);
+  lo = _mm_add_ps(lo, hi);
+  __m128 sh = _mm_movehdup_ps(lo);
+  __m128 s = _mm_add_ps(lo, sh);
+  sh = _mm_movehl_ps(sh, s);
+  s = _mm_add_ss(s, sh);
+  return _mm_cvtss_f32(s);
+}
+
+// Four horizontal sums at once, result lanes {sum(v0), sum(v1), sum(v2), sum(v3)}.
+__attribute__((target("avx2,fma"))) inline __m128 hsum4x256(__m256 v0, __m256 v1, __m256 v2, __m256 v3) {
+  __m256 s01 = _mm256_hadd_ps(v0, v1);  // v0[0+1], v0[2+3], v1[0+1], v1[2+3] | same for upper half
+  __m256 s23 = _mm256_hadd_ps(v2, v3);
+  __m256 s = _mm256_hadd_ps(s01, s23);  // v0 v1 v2 v3 (lower half) | v0 v1 v2 v3 (upper half)
+  return _mm_add_ps(_mm256_castps256_ps128(s), _mm256_extractf128_ps(s, 1));
+}
+
+}  // namespace
+
+// Four rows x two 8-lane accumulators = eight independent FMA chains, enough to cover FMA latency.
+__attribute__((target("avx2,fma"))) void dense_avx2_fma(const float* w, const float* b, const float* x, float* y,
+                                                         std::size_t rows, std::size_t cols, bool relu) {
+  const __m128 zero = _mm_setzero_ps();
+  std::size_t r = 0;
+  for (; r + 4 <= rows; r += 4) {
+    const float* w0 = w + r * cols;
+    const float* w1 = w0 + cols;
+    const float* w2 = w1 + cols;
+    const float* w3 = w2 + cols;
+    __m256 a0 = _mm256_setzero_ps(), a1 = _mm256_setzero_ps(), a2 = _mm256_setzero_ps(),
+           a3 = _mm256_setzero_ps();
+    __m256 c0 = _mm256_setzero_ps(), c1 = _mm256_setzero_ps(), c2 = _mm256_setzero_ps(),
+           c3 = _mm256_setzero_ps();
+    std::size_t c = 0;
+    for (; c + 16 <= cols; c += 16) {
+      const __m256 xa = _mm256_loadu_ps(x + c);
+      const __m256 xb = _mm256_loadu_ps(x + c + 8);
+      a0 = _mm256_fmadd_ps(_mm256_loadu_ps(w0 + c), xa, a0);
+      a1 = _mm256_fmadd_ps(_mm256_loadu_ps(w1 + c), xa, a1);
+      a2 = _mm256_fmadd_ps(_mm256_loadu_ps(w2 + c), xa, a2);
+      a3 = _mm256_fmadd_ps(_mm256_loadu_ps(w3 + c), xa, a3);
+      c0 = _mm256_fmadd_ps(_mm256_loadu_ps(w0 + c + 8), xb, c0);
+      c1 = _mm256_fmadd_ps(_mm256_loadu_ps(w1 + c + 8), xb, c1);
+      c2 = _mm256_fmadd_ps(_mm256_loadu_ps(w2 + c + 8), xb, c2);
+      c3 = _mm256_fmadd_ps(_mm256_loadu_ps(w3 + c + 8), xb, c3);
+    }
+    for (; c + 8 <= cols; c += 8) {
+      const __m256 xa = _mm256_loadu_ps(x + c);
+      a0 = _mm256_fmadd_ps(_mm256_loadu_ps(w0 + c), xa, a0);
+      a1 = _mm256_fmadd_ps(_mm256_loadu_ps(w1 + c), xa, a1);
+      a2 = _mm256_fmadd_ps(_mm256_loadu_ps(w2 + c), xa, a2);
+      a3 = _mm256_fmadd_ps(_mm256_loadu_ps(w3 + c), xa, a3);
+    }
+    __m128 s = hsum4x256(_mm256_add_ps(a0, c0), _mm256_add_ps(a1, c1), _mm256_add_ps(a2, c2),
+                         _mm256_add_ps(a3, c3));
+    alignas(16) float tail[4] = {0, 0, 0, 0};
+    for (; c < cols; ++c) {
+      const float xv = x[c];
+      tail[0] = __builtin_fmaf(w0[c], xv, tail[0]);
+      tail[1] = __builtin_fmaf(w1[c], xv, tail[1]);
+      tail[2] = __builtin_fmaf(w2[c], xv, tail[2]);
+      tail[3] = __builtin_fmaf(w3[c], xv, tail[3]);
+    }
+    s = _mm_add_ps(s, _mm_load_ps(tail));
+    s = _mm_add_ps(s, _mm_loadu_ps(b + r));
+    if (relu) s = _mm_max_ps(s, zero);  // max(s, 0): NaN-free inputs are checked by the caller
+    _mm_storeu_ps(y + r, s);
+  }
+  for (; r < rows; ++r) {
+    const float* wr = w + r * cols;
+    __m256 a = _mm256_setzero_ps();
+    std::size_t c = 0;
+    for (; c + 8 <= cols; c += 8) a = _mm256_fmadd_ps(_mm256_loadu_ps(wr + c), _mm256_loadu_ps(x + c), a);
+    float s = hsum256(a);
+    for (; c < cols; ++c) s = __builtin_fmaf(wr[c], x[c], s);
+    s += b[r];
+    y[r] = (relu && !(s > 0.0f)) ? 0.0f : s;
+  }
+}
+
+}  // namespace dieselmpc::nn

@@ -1,0 +1,71 @@
+#include "emissionsnn/mlp_inference.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+namespace dieselmpc::nn {
+
+MlpInference::MlpInference(NetworkWeights weights, KernelIsa isa)
+    : isa_(resolve_isa(isa)), kernel_(dense_kernel(isa_)) {
+  weights.validate("EmissionsNN weights");
+  for (const auto& L : weights.layers) widest_ = std::max({widest_, L.in, L.out});
+  weights_ = std::make_shared<const NetworkWeights>(std::move(weights));
+  buf_a_.assign(widest_, 0.0f);
+  buf_b_.assign(widest_, 0.0f);
+}
+
+MlpInference MlpInference::from_file(const std::filesystem::path& file, KernelIsa isa) {
+  return MlpInference(read_weights(file), isa);
+}
+
+std::optional<std::size_t> MlpInference::input_index(std::string_view name) const {
+  for (std::size_t i = 0; i < weights_->inputs.size(); ++i)
+    if (weights_->inputs[i].name == name) return i;
+  return std::nullopt;
+}
+
+std::optional<std::size_t> MlpInference::output_index(std::string_view name) const {
+  for (std::size_t i = 0; i < weights_->outputs.size(); ++i)
+    if (weights_->outputs[i].name == name) return i;
+  return std::nullopt;
+}
+
+// Input in buf_a_; returns the buffer holding the result (the layers ping-pong between the two).
+const float* MlpInference::run_layers() {
+  float* cur = buf_a_.data();
+  float* nxt = buf_b_.data();
+  for (const auto& L : weights_->layers) {
+    kernel_(L.weight.data(), L.bias.data(), cur, nxt, L.out, L.in, L.activation == Activation::Relu);
+    std::swap(cur, nxt);
+  }
+  return cur;
+}
+
+void MlpInference::forward_normalized(std::span<const float> z, std::span<float> out) {
+  if (z.size() != input_count() || out.size() != output_count())
+    throw InferenceError("EmissionsNN: forward_normalized got " + std::to_string(z.size()) + " inputs and " +
+                         std::to_string(out.size()) + " outputs, the network has " +
+                         std::to_string(input_count()) + " and " + std::to_string(output_count()));
+  std::copy(z.begin(), z.end(), buf_a_.begin());
+  const float* last = run_layers();
+  std::copy(last, last + output_count(), out.begin());
+}
+
+void MlpInference::predict(std::span<const double> x, std::span<double> y) {
+  const auto& in = weights_->inputs;
+  const auto& outs = weights_->outputs;
+  if (x.size() != in.size() || y.size() != outs.size())
+    throw InferenceError("EmissionsNN: predict got " + std::to_string(x.size()) + " inputs and " +
+                         std::to_string(y.size()) + " outputs, the network has " + std::to_string(in.size()) +
+                         " and " + std::to_string(outs.size()));
+  for (std::size_t i = 0; i < in.size(); ++i) {
+    if (!std::isfinite(x[i]))
+      throw InferenceError("EmissionsNN: input '" + in[i].name + "' is " + (std::isnan(x[i]) ? "NaN" : "infinite"));
+    buf_a_[i] = static_cast<float>((x[i] - in[i].mean) / in[i].std);
+  }
+  const float* last = run_layers();
+  for (std::size_t o = 0; o < outs.size(); ++o) y[o] = static_cast<double>(last[o]) * outs[o].std + outs[o].mean;
+}
+
+}  // namespace dieselmpc::nn

@@ -1,0 +1,59 @@
+// Float32 inference of an EmissionsNN weights file: z-score the physical inputs, run the dense
+// layers with the run-time dispatched kernel, de-normalise the outputs.
+//
+// Thread safety and FMU use: the (immutable) weights are shared between copies; each object owns its
+// own scratch buffers, so give every FMU instance / thread its own MlpInference. No global or static
+// mutable state; predict() does not allocate.
+#pragma once
+
+#include <cstddef>
+#include <filesystem>
+#include <memory>
+#include <optional>
+#include <span>
+#include <stdexcept>
+#include <string_view>
+#include <vector>
+
+#include "emissionsnn/dense_kernels.hpp"
+#include "emissionsnn/weights_file.hpp"
+
+namespace dieselmpc::nn {
+
+class InferenceError : public std::runtime_error {
+public:
+  using std::runtime_error::runtime_error;
+};
+
+class MlpInference {
+public:
+  // Validates the weights (WeightsError) and resolves the kernel ISA (see resolve_isa()).
+  explicit MlpInference(NetworkWeights weights, KernelIsa isa = KernelIsa::Auto);
+  static MlpInference from_file(const std::filesystem::path& file, KernelIsa isa = KernelIsa::Auto);
+
+  std::size_t input_count() const { return weights_->inputs.size(); }
+  std::size_t output_count() const { return weights_->outputs.size(); }
+  const std::vector<Signal>& inputs() const { return weights_->inputs; }
+  const std::vector<Signal>& outputs() const { return weights_->outputs; }
+  std::optional<std::size_t> input_index(std::string_view name) const;
+  std::optional<std::size_t> output_index(std::string_view name) const;
+  const NetworkWeights& weights() const { return *weights_; }
+  KernelIsa isa() const { return isa_; }
+
+  // Physical units in the order of inputs() / outputs(). Throws InferenceError on a size mismatch
+  // or a non-finite input (naming the input); outputs are untouched then.
+  void predict(std::span<const double> x, std::span<double> y);
+  // The network alone, in normalised space (what the trainer's forward pass computes).
+  void forward_normalized(std::span<const float> z, std::span<float> out);
+
+private:
+  const float* run_layers();
+
+  std::shared_ptr<const NetworkWeights> weights_;
+  KernelIsa isa_;
+  DenseKernel kernel_;
+  std::size_t widest_ = 0;
+  std::vector<float> buf_a_, buf_b_;  // ping-pong activations, widest layer each
+};
+
+}  // namespace dieselmpc::nn
