@@ -1,0 +1,13 @@
+# DieselAirpath: the Wahlstrom-Eriksson MVEM plant as a plain C++ library (dmpc_airpath_model), and the
+# FMU unit on top of it (added once the FMI export layer in fmu/common exists).
+add_library(dmpc_airpath_model STATIC
+  src/parameters.cpp
+  src/model.cpp
+  src/steady_state.cpp
+  src/simulator.cpp
+)
+target_include_directories(dmpc_airpath_model PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(dmpc_airpath_model PUBLIC Eigen3::Eigen PRIVATE dieselmpc_sundials)
+set_target_properties(dmpc_airpath_model PROPERTIES POSITION_INDEPENDENT_CODE ON)
+target_compile_definitions(dmpc_airpath_model PUBLIC
+  DIESELMPC_AIRPATH_RESOURCE_DIR="${PROJECT_SOURCE_DIR}/resources/dieselairpath")

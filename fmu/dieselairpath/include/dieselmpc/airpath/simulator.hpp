@@ -1,0 +1,88 @@
+#pragma once
+// Time integration of the airpath model with SUNDIALS CVODE (BDF, Newton, dense direct solver, difference
+// Jacobian), actuator transport delays as time-shifted look-ups of the command history, and a complete,
+// pointer-free snapshot of the simulation state (ODE states + command history + time).
+//
+// Commands are piecewise constant: step(t_end, u) applies u from the current time to t_end. Every place where
+// an input the model sees jumps (the new command at the step start, a delayed actuator command arriving
+// tau_degr / tau_dvgt after it was given) starts a new CVODE segment with CVodeReInit. Every segment starts
+// from nothing but the snapshot content, which is why restore() reproduces a trajectory bit for bit.
+#include <memory>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "dieselmpc/airpath/model.hpp"
+
+namespace dieselmpc::airpath {
+
+struct SimulatorOptions {
+  double rtol = 1e-8;                // CVODE relative tolerance
+  // Absolute tolerances per state (p_im, p_em [Pa], X_Oim, X_Oem [1], omega_t [rad/s], actuators [%]).
+  State atol{1.0, 1.0, 1e-8, 1e-8, 1e-3, 1e-6, 1e-6, 1e-6};
+  bool actuator_dynamics = true;     // false: actuators follow the commands at once, without delay
+  TemperatureModel temperature = TemperatureModel::kFixedPoint;
+  long max_steps_per_segment = 20000;  // CVODE mxstep: a bound that turns a stall into an error, not a hang
+};
+
+// A command given at time t_s (effective for the delayed actuators at t_s + delay).
+struct CommandSample {
+  double t_s;
+  Inputs u;
+};
+
+// Complete simulation state. Plain values only; copyable, comparable, serialisable.
+struct Snapshot {
+  double t_s = 0;
+  State x{};
+  std::vector<CommandSample> history;  // ascending t_s; history.back() is the command in force now
+  bool operator==(const Snapshot&) const = default;
+};
+
+// Cumulative CVODE counters over all segments.
+struct SolverStatistics {
+  long steps = 0, rhs_evals = 0, rhs_evals_jacobian = 0, jacobian_evals = 0, linear_setups = 0;
+  long error_test_failures = 0, nonlinear_conv_failures = 0, reinits = 0;
+};
+
+class Simulator {
+ public:
+  Simulator(const Parameters& p, const SimulatorOptions& opt = {});
+  ~Simulator();
+  Simulator(const Simulator&) = delete;
+  Simulator& operator=(const Simulator&) = delete;
+  Simulator(Simulator&&) noexcept;
+  Simulator& operator=(Simulator&&) noexcept;
+
+  // Start at time t0 in state x0 (all 8 states) with command u0 in force since forever.
+  void initialize(double t0_s, const State& x0, const Inputs& u0);
+  // Start at the steady state of u0 (solve_steady_state); returns the steady-state residual achieved.
+  double initialize_at_steady_state(double t0_s, const Inputs& u0);
+
+  // Integrate from time() to t_end_s with command u. Throws InvalidInputError for non-finite inputs or
+  // t_end_s < time(), SolverError when CVODE fails (with CVODE's flag name and message and the time).
+  // After an exception the simulator keeps the last consistent state (the start of the failing segment).
+  void step(double t_end_s, const Inputs& u);
+
+  double time() const;
+  const State& state() const;
+  const Inputs& command() const;          // the command in force
+  Inputs delayed_command() const;         // what the actuators see now (after transport delays)
+  Signals signals() const;                // all derived signals at time() (throws if undefined there)
+
+  Snapshot snapshot() const;
+  void restore(const Snapshot& s);
+  // Flat serialisation of a snapshot, for FMU state serialisation.
+  static std::vector<double> serialize(const Snapshot& s);
+  static Snapshot deserialize(std::span<const double> data);  // throws InvalidInputError if malformed
+
+  const SolverStatistics& statistics() const;
+  const Parameters& parameters() const;
+  const SimulatorOptions& options() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace dieselmpc::airpath

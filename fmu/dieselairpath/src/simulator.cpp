@@ -1,0 +1,376 @@
+#include "dieselmpc/airpath/simulator.hpp"
+
+#include <cvode/cvode.h>
+#include <nvector/nvector_serial.h>
+#include <sunlinsol/sunlinsol_dense.h>
+#include <sunmatrix/sunmatrix_dense.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <sstream>
+
+#include "dieselmpc/airpath/errors.hpp"
+#include "dieselmpc/airpath/steady_state.hpp"
+
+namespace dieselmpc::airpath {
+namespace {
+
+constexpr double kSerialMagic = 0x41495250;  // "AIRP"
+constexpr double kSerialVersion = 1;
+
+std::string flag_name(int flag) {
+  char* name = CVodeGetReturnFlagName(flag);  // malloc'ed by SUNDIALS
+  std::string s = name ? name : "CV_UNKNOWN";
+  std::free(name);
+  return s;
+}
+
+bool finite_inputs(const Inputs& u) {
+  return std::isfinite(u.N_e_rpm) && std::isfinite(u.w_inj_mg) && std::isfinite(u.u_egr_pct) &&
+         std::isfinite(u.u_vgt_pct);
+}
+
+std::string describe(const Inputs& u) {
+  std::ostringstream os;
+  os.precision(10);
+  os << "N_e=" << u.N_e_rpm << " rpm, w_inj=" << u.w_inj_mg << " mg, u_egr=" << u.u_egr_pct
+     << " %, u_vgt=" << u.u_vgt_pct << " %";
+  return os.str();
+}
+
+bool same(const Inputs& a, const Inputs& b) {
+  return a.N_e_rpm == b.N_e_rpm && a.w_inj_mg == b.w_inj_mg && a.u_egr_pct == b.u_egr_pct &&
+         a.u_vgt_pct == b.u_vgt_pct;
+}
+
+}  // namespace
+
+struct Simulator::Impl {
+  Parameters p;
+  SimulatorOptions opt;
+  ModelOptions mopt;
+  SUNContext ctx = nullptr;
+  N_Vector y = nullptr, abstol = nullptr;
+  SUNMatrix A = nullptr;
+  SUNLinearSolver LS = nullptr;
+  void* cvode = nullptr;
+  bool cvode_started = false;
+
+  bool initialized = false;
+  double t = 0;
+  State x{};
+  std::vector<CommandSample> history;
+  Inputs seg_u{};  // inputs the right-hand side sees in the current segment
+  std::string cvode_message, rhs_message;
+  SolverStatistics stats;
+
+  Impl(const Parameters& params, const SimulatorOptions& o) : p(params), opt(o) {
+    mopt.actuator_dynamics = opt.actuator_dynamics;
+    mopt.temperature = opt.temperature;
+    if (!(opt.rtol > 0) || !std::isfinite(opt.rtol))
+      throw InvalidInputError("airpath simulator: rtol must be positive and finite");
+    for (double a : opt.atol)
+      if (!(a > 0) || !std::isfinite(a)) throw InvalidInputError("airpath simulator: atol entries must be positive");
+    auto check = [](bool ok, const char* what) {
+      if (!ok) throw AirpathError(std::string("airpath simulator: SUNDIALS set-up failed in ") + what);
+    };
+    check(SUNContext_Create(nullptr, &ctx) == 0, "SUNContext_Create");
+    y = N_VNew_Serial(kNumStates, ctx);
+    abstol = N_VNew_Serial(kNumStates, ctx);
+    check(y && abstol, "N_VNew_Serial");
+    for (int i = 0; i < kNumStates; ++i) {
+      NV_Ith_S(y, i) = 1.0;
+      NV_Ith_S(abstol, i) = opt.atol[i];
+    }
+    A = SUNDenseMatrix(kNumStates, kNumStates, ctx);
+    check(A, "SUNDenseMatrix");
+    LS = SUNLinSol_Dense(y, A, ctx);
+    check(LS, "SUNLinSol_Dense");
+    cvode = CVodeCreate(CV_BDF, ctx);
+    check(cvode, "CVodeCreate");
+  }
+  ~Impl() {
+    if (cvode) CVodeFree(&cvode);
+    if (LS) SUNLinSolFree(LS);
+    if (A) SUNMatDestroy(A);
+    if (abstol) N_VDestroy(abstol);
+    if (y) N_VDestroy(y);
+    if (ctx) SUNContext_Free(&ctx);
+  }
+
+  static int rhs_fn(realtype, N_Vector yv, N_Vector ydot, void* user) {
+    auto* self = static_cast<Impl*>(user);
+    try {
+      State xs, dx;
+      for (int i = 0; i < kNumStates; ++i) xs[i] = NV_Ith_S(yv, i);
+      if (!evaluate(self->p, self->mopt, xs, self->seg_u, &dx, nullptr)) {
+        std::ostringstream os;
+        os.precision(10);
+        os << "model undefined at p_im=" << xs[kPim] << " Pa, p_em=" << xs[kPem] << " Pa, X_Oim=" << xs[kXOim]
+           << ", X_Oem=" << xs[kXOem] << ", omega_t=" << xs[kOmegaT] << " rad/s";
+        self->rhs_message = os.str();
+        return 1;  // recoverable: CVODE retries with a smaller step
+      }
+      for (int i = 0; i < kNumStates; ++i) NV_Ith_S(ydot, i) = dx[i];
+      return 0;
+    } catch (const std::exception& e) {
+      self->rhs_message = e.what();
+      return -1;
+    } catch (...) {
+      self->rhs_message = "unknown exception in the right-hand side";
+      return -1;
+    }
+  }
+
+  static void err_fn(int error_code, const char* module, const char* function, char* msg, void* user) {
+    if (error_code >= 0) return;  // warnings are not failures
+    auto* self = static_cast<Impl*>(user);
+    self->cvode_message = std::string(module ? module : "CVODE") + "/" + (function ? function : "?") + ": " +
+                          (msg ? msg : "");
+  }
+
+  const Inputs& command_at(double time) const {
+    // The first entry is in force since forever; later ones from their own time on.
+    auto it = std::upper_bound(history.begin() + 1, history.end(), time,
+                               [](double tt, const CommandSample& c) { return tt < c.t_s; });
+    return std::prev(it)->u;
+  }
+
+  Inputs model_inputs_at(double time) const {
+    Inputs u = history.back().u;
+    if (opt.actuator_dynamics) {
+      u.u_egr_pct = command_at(time - p.tau_degr).u_egr_pct;
+      u.u_vgt_pct = command_at(time - p.tau_dvgt).u_vgt_pct;
+    }
+    return u;
+  }
+
+  void sync_frozen_actuators() {
+    if (opt.actuator_dynamics) return;
+    const Inputs u = saturate(p, history.back().u);
+    x[kUegr1] = x[kUegr2] = u.u_egr_pct;
+    x[kUvgt] = u.u_vgt_pct;
+  }
+
+  void collect(const SolverStatistics& before) {
+    long v = 0;
+    if (CVodeGetNumSteps(cvode, &v) == CV_SUCCESS) stats.steps = before.steps + v;
+    if (CVodeGetNumRhsEvals(cvode, &v) == CV_SUCCESS) stats.rhs_evals = before.rhs_evals + v;
+    if (CVodeGetNumLinRhsEvals(cvode, &v) == CV_SUCCESS) stats.rhs_evals_jacobian = before.rhs_evals_jacobian + v;
+    if (CVodeGetNumJacEvals(cvode, &v) == CV_SUCCESS) stats.jacobian_evals = before.jacobian_evals + v;
+    if (CVodeGetNumLinSolvSetups(cvode, &v) == CV_SUCCESS) stats.linear_setups = before.linear_setups + v;
+    if (CVodeGetNumErrTestFails(cvode, &v) == CV_SUCCESS) stats.error_test_failures = before.error_test_failures + v;
+    if (CVodeGetNumNonlinSolvConvFails(cvode, &v) == CV_SUCCESS)
+      stats.nonlinear_conv_failures = before.nonlinear_conv_failures + v;
+  }
+
+  [[noreturn]] void fail(int flag, const char* where, double a, double b) {
+    std::ostringstream os;
+    os.precision(10);
+    const std::string name = flag_name(flag);
+    os << "airpath CVODE " << where << " failed with " << name << " (flag " << flag << ") in the segment t = " << a
+       << " .. " << b << " s";
+    if (!cvode_message.empty()) os << ": " << cvode_message;
+    if (!rhs_message.empty()) os << " [last right-hand-side failure: " << rhs_message << "]";
+    os << " (inputs " << describe(history.back().u) << ")";
+    double t_fail = a;
+    if (cvode) CVodeGetCurrentTime(cvode, &t_fail);
+    throw SolverError(os.str(), flag, name, t_fail);
+  }
+
+  void integrate_segment(double a, double b) {
+    seg_u = model_inputs_at(0.5 * (a + b));
+    sync_frozen_actuators();
+    for (int i = 0; i < kNumStates; ++i) NV_Ith_S(y, i) = x[i];
+    cvode_message.clear();
+    rhs_message.clear();
+    int flag;
+    if (!cvode_started) {
+      flag = CVodeInit(cvode, rhs_fn, a, y);
+      if (flag != CV_SUCCESS) fail(flag, "CVodeInit", a, b);
+      cvode_started = true;
+      if ((flag = CVodeSetUserData(cvode, this)) != CV_SUCCESS) fail(flag, "CVodeSetUserData", a, b);
+      if ((flag = CVodeSetErrHandlerFn(cvode, err_fn, this)) != CV_SUCCESS) fail(flag, "CVodeSetErrHandlerFn", a, b);
+      if ((flag = CVodeSVtolerances(cvode, opt.rtol, abstol)) != CV_SUCCESS) fail(flag, "CVodeSVtolerances", a, b);
+      if ((flag = CVodeSetLinearSolver(cvode, LS, A)) != CV_SUCCESS) fail(flag, "CVodeSetLinearSolver", a, b);
+      if ((flag = CVodeSetMaxNumSteps(cvode, opt.max_steps_per_segment)) != CV_SUCCESS)
+        fail(flag, "CVodeSetMaxNumSteps", a, b);
+    } else {
+      flag = CVodeReInit(cvode, a, y);
+      if (flag != CV_SUCCESS) fail(flag, "CVodeReInit", a, b);
+    }
+    ++stats.reinits;
+    if ((flag = CVodeSetStopTime(cvode, b)) != CV_SUCCESS) fail(flag, "CVodeSetStopTime", a, b);
+    const SolverStatistics before = stats;
+    realtype tret = a;
+    while (true) {
+      flag = CVode(cvode, b, y, &tret, CV_NORMAL);
+      collect(before);
+      if (flag < 0) fail(flag, "CVode", a, b);
+      if (flag == CV_TSTOP_RETURN || tret >= b) break;
+    }
+    for (int i = 0; i < kNumStates; ++i) x[i] = NV_Ith_S(y, i);
+    for (double v : x)
+      if (!std::isfinite(v)) fail(CV_ILL_INPUT, "CVode (non-finite state)", a, b);
+    t = b;
+  }
+
+  void prune() {
+    const double horizon = t - std::max(p.tau_degr, p.tau_dvgt);
+    while (history.size() >= 2 && history[1].t_s <= horizon) history.erase(history.begin());
+  }
+};
+
+Simulator::Simulator(const Parameters& p, const SimulatorOptions& opt) : impl_(std::make_unique<Impl>(p, opt)) {}
+Simulator::~Simulator() = default;
+Simulator::Simulator(Simulator&&) noexcept = default;
+Simulator& Simulator::operator=(Simulator&&) noexcept = default;
+
+void Simulator::initialize(double t0_s, const State& x0, const Inputs& u0) {
+  if (!std::isfinite(t0_s)) throw InvalidInputError("airpath simulator: non-finite start time");
+  if (!finite_inputs(u0)) throw InvalidInputError("airpath simulator: non-finite initial input (" + describe(u0) + ")");
+  for (int i = 0; i < kNumStates; ++i)
+    if (!std::isfinite(x0[i]))
+      throw InvalidInputError("airpath simulator: non-finite initial state component " + std::to_string(i));
+  Impl& m = *impl_;
+  m.t = t0_s;
+  m.x = x0;
+  m.history.assign(1, CommandSample{t0_s, u0});
+  m.sync_frozen_actuators();
+  m.initialized = true;
+}
+
+double Simulator::initialize_at_steady_state(double t0_s, const Inputs& u0) {
+  SteadyStateOptions so;
+  so.temperature = impl_->opt.temperature;
+  const SteadyStateResult ss = solve_steady_state(impl_->p, u0, so);
+  initialize(t0_s, ss.x, u0);
+  return ss.residual_max;
+}
+
+void Simulator::step(double t_end_s, const Inputs& u) {
+  Impl& m = *impl_;
+  if (!m.initialized) throw InvalidInputError("airpath simulator: step() before initialize()");
+  if (!finite_inputs(u)) {
+    std::ostringstream os;
+    os.precision(10);
+    os << "airpath simulator: non-finite input at t = " << m.t << " s (" << describe(u) << ")";
+    throw InvalidInputError(os.str());
+  }
+  if (!std::isfinite(t_end_s) || t_end_s < m.t) {
+    std::ostringstream os;
+    os.precision(17);
+    os << "airpath simulator: step end " << t_end_s << " s is not after the current time " << m.t << " s";
+    throw InvalidInputError(os.str());
+  }
+  if (!same(u, m.history.back().u)) {
+    if (m.history.back().t_s == m.t && m.history.size() > 1)
+      m.history.back().u = u;  // a command replaced before any time passed
+    else
+      m.history.push_back(CommandSample{m.t, u});
+  }
+  if (t_end_s == m.t) return;
+
+  // Segment boundaries: delayed actuator commands arriving inside (t, t_end).
+  std::vector<double> cuts;
+  if (m.opt.actuator_dynamics) {
+    for (std::size_t i = 1; i < m.history.size(); ++i) {
+      const CommandSample& c = m.history[i];
+      const Inputs& prev = m.history[i - 1].u;
+      if (c.u.u_egr_pct != prev.u_egr_pct) cuts.push_back(c.t_s + m.p.tau_degr);
+      if (c.u.u_vgt_pct != prev.u_vgt_pct) cuts.push_back(c.t_s + m.p.tau_dvgt);
+    }
+  }
+  const double eps = 1e-12 * std::max(1.0, std::abs(t_end_s));
+  std::sort(cuts.begin(), cuts.end());
+  double a = m.t;
+  for (double c : cuts) {
+    if (c <= a + eps || c >= t_end_s - eps) continue;
+    m.integrate_segment(a, c);
+    a = c;
+  }
+  m.integrate_segment(a, t_end_s);
+  m.prune();
+}
+
+double Simulator::time() const { return impl_->t; }
+const State& Simulator::state() const { return impl_->x; }
+const Inputs& Simulator::command() const { return impl_->history.back().u; }
+Inputs Simulator::delayed_command() const { return impl_->model_inputs_at(impl_->t); }
+
+Signals Simulator::signals() const {
+  const Impl& m = *impl_;
+  if (!m.initialized) throw InvalidInputError("airpath simulator: signals() before initialize()");
+  Signals s;
+  if (!evaluate(m.p, m.mopt, m.x, m.model_inputs_at(m.t), nullptr, &s)) {
+    std::ostringstream os;
+    os.precision(10);
+    os << "airpath simulator: the model is undefined at t = " << m.t << " s (p_im=" << m.x[kPim]
+       << " Pa, p_em=" << m.x[kPem] << " Pa, omega_t=" << m.x[kOmegaT] << " rad/s)";
+    throw AirpathError(os.str());
+  }
+  return s;
+}
+
+Snapshot Simulator::snapshot() const {
+  if (!impl_->initialized) throw InvalidInputError("airpath simulator: snapshot() before initialize()");
+  return Snapshot{impl_->t, impl_->x, impl_->history};
+}
+
+void Simulator::restore(const Snapshot& s) {
+  if (s.history.empty()) throw InvalidInputError("airpath simulator: restore() from a snapshot without commands");
+  Impl& m = *impl_;
+  m.t = s.t_s;
+  m.x = s.x;
+  m.history = s.history;
+  m.initialized = true;
+}
+
+std::vector<double> Simulator::serialize(const Snapshot& s) {
+  std::vector<double> d;
+  d.reserve(3 + kNumStates + 1 + 5 * s.history.size());
+  d.push_back(kSerialMagic);
+  d.push_back(kSerialVersion);
+  d.push_back(s.t_s);
+  d.insert(d.end(), s.x.begin(), s.x.end());
+  d.push_back(static_cast<double>(s.history.size()));
+  for (const CommandSample& c : s.history) {
+    d.push_back(c.t_s);
+    d.push_back(c.u.N_e_rpm);
+    d.push_back(c.u.w_inj_mg);
+    d.push_back(c.u.u_egr_pct);
+    d.push_back(c.u.u_vgt_pct);
+  }
+  return d;
+}
+
+Snapshot Simulator::deserialize(std::span<const double> d) {
+  auto bad = [](const std::string& why) -> InvalidInputError {
+    return InvalidInputError("airpath simulator: malformed serialized state: " + why);
+  };
+  constexpr std::size_t kHead = 3 + kNumStates + 1;
+  if (d.size() < kHead) throw bad("too short (" + std::to_string(d.size()) + " values)");
+  if (d[0] != kSerialMagic) throw bad("wrong magic number");
+  if (d[1] != kSerialVersion) throw bad("unsupported version");
+  for (double v : d)
+    if (!std::isfinite(v)) throw bad("non-finite value");
+  Snapshot s;
+  s.t_s = d[2];
+  std::copy(d.begin() + 3, d.begin() + 3 + kNumStates, s.x.begin());
+  const double n = d[3 + kNumStates];
+  if (!(n >= 1) || n != std::floor(n) || d.size() != kHead + 5 * static_cast<std::size_t>(n))
+    throw bad("inconsistent command-history length");
+  for (std::size_t i = 0; i < static_cast<std::size_t>(n); ++i) {
+    const double* c = d.data() + kHead + 5 * i;
+    s.history.push_back(CommandSample{c[0], Inputs{c[1], c[2], c[3], c[4]}});
+    if (i > 0 && !(s.history[i].t_s > s.history[i - 1].t_s)) throw bad("command history not ascending in time");
+  }
+  return s;
+}
+
+const SolverStatistics& Simulator::statistics() const { return impl_->stats; }
+const Parameters& Simulator::parameters() const { return impl_->p; }
+const SimulatorOptions& Simulator::options() const { return impl_->opt; }
+
+}  // namespace dieselmpc::airpath
