@@ -1,0 +1,545 @@
+#include "qp/qp_solver.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdarg>
+#include <cstdio>
+#include <limits>
+
+namespace dieselmpc::hierarchicalmpc {
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+double inf_norm(const Eigen::VectorXd& v) { return v.size() ? v.lpNorm<Eigen::Infinity>() : 0.0; }
+
+// Largest step t ≤ current such that v + t·dv stays ≥ 0 on the present sides.
+double limit_step(double t, const Eigen::VectorXd& mask, const Eigen::VectorXd& v, const Eigen::VectorXd& dv) {
+  for (Eigen::Index i = 0; i < v.size(); ++i)
+    if (mask[i] > 0 && dv[i] < 0) t = std::min(t, -v[i] / dv[i]);
+  return t;
+}
+
+bool all_finite(const Eigen::MatrixXd& m, Eigen::Index& r, Eigen::Index& c) {
+  for (c = 0; c < m.cols(); ++c)
+    for (r = 0; r < m.rows(); ++r)
+      if (!std::isfinite(m(r, c))) return false;
+  return true;
+}
+
+}  // namespace
+
+const char* to_string(QpStatus status) {
+  switch (status) {
+    case QpStatus::Optimal: return "optimal";
+    case QpStatus::IterationLimit: return "iteration limit";
+    case QpStatus::PrimalInfeasible: return "primal infeasible";
+    case QpStatus::DualInfeasible: return "dual infeasible (unbounded)";
+    case QpStatus::NumericalFailure: return "numerical failure";
+    case QpStatus::InvalidInput: return "invalid input";
+  }
+  return "unknown";
+}
+
+void QpSolver::resize(int n, int meq, int m) {
+  if (n == n_ && meq == meq_ && m == m_) return;
+  n_ = n;
+  meq_ = meq;
+  m_ = m;
+  for (Eigen::VectorXd* v : {&mu_mask_, &ml_mask_, &su_, &zu_, &sl_, &zl_, &Ax_, &ru_, &rl_, &dsu_, &dzu_,
+                             &dsl_, &dzl_, &dsu_a_, &dzu_a_, &dsl_a_, &dzl_a_, &Adx_, &wA_, &qA_, &ubf_, &lbf_})
+    v->setZero(m);
+  for (Eigen::VectorXd* v : {&mxu_mask_, &mxl_mask_, &x_, &sxu_, &zxu_, &sxl_, &zxl_, &rd_, &rxu_, &rxl_, &dx_,
+                             &dsxu_, &dzxu_, &dsxl_, &dzxl_, &dsxu_a_, &dzxu_a_, &dsxl_a_, &dzxl_a_, &wX_, &qX_,
+                             &rhs_x_, &tmp_n_, &Hx_, &xubf_, &xlbf_})
+    v->setZero(n);
+  for (Eigen::VectorXd* v : {&y_, &req_, &dy_, &tmp_meq_}) v->setZero(meq);
+  M_.setZero(n, n);
+  WA_.setZero(m, n);
+  MinvAeqT_.setZero(n, meq);
+  S_.setZero(meq, meq);
+  llt_M_ = Eigen::LLT<Eigen::MatrixXd>(n);
+  llt_S_ = Eigen::LLT<Eigen::MatrixXd>(meq);
+  have_solution_ = false;
+}
+
+void QpSolver::set_message(const char* fmt, ...) {
+  va_list args;
+  va_start(args, fmt);
+  std::vsnprintf(result_.message.data(), result_.message.size(), fmt, args);
+  va_end(args);
+}
+
+void QpSolver::set_warm_start(const Eigen::VectorXd& x, const Eigen::VectorXd& y, const Eigen::VectorXd& lambda,
+                              const Eigen::VectorXd& mu) {
+  if (x.size() != n_ || y.size() != meq_ || lambda.size() != m_ || mu.size() != n_) {
+    have_solution_ = false;  // a mismatched guess is ignored: the next solve starts cold
+    return;
+  }
+  x_ = x;
+  y_ = y;
+  zu_ = lambda.cwiseMax(0.0);
+  zl_ = (-lambda).cwiseMax(0.0);
+  zxu_ = mu.cwiseMax(0.0);
+  zxl_ = (-mu).cwiseMax(0.0);
+  have_solution_ = true;
+}
+
+void QpSolver::set_warm_start_primal(const Eigen::VectorXd& x) {
+  if (x.size() != n_) {
+    have_solution_ = false;
+    return;
+  }
+  x_ = x;
+  have_solution_ = true;
+}
+
+bool QpSolver::validate(const QpProblem& p) {
+  const Eigen::Index n = p.f.size(), meq = p.beq.size(), m = p.lb.size();
+  if (p.H.rows() != n || p.H.cols() != n || p.Aeq.rows() != meq || (meq > 0 && p.Aeq.cols() != n) ||
+      p.A.rows() != m || (m > 0 && p.A.cols() != n) || p.ub.size() != m || p.xlb.size() != n ||
+      p.xub.size() != n) {
+    set_message("inconsistent sizes: H %ldx%ld, f %ld, Aeq %ldx%ld, beq %ld, A %ldx%ld, lb %ld, ub %ld, xlb %ld, xub %ld",
+                long(p.H.rows()), long(p.H.cols()), long(n), long(p.Aeq.rows()), long(p.Aeq.cols()), long(meq),
+                long(p.A.rows()), long(p.A.cols()), long(m), long(p.ub.size()), long(p.xlb.size()),
+                long(p.xub.size()));
+    result_.status = QpStatus::InvalidInput;
+    return false;
+  }
+  Eigen::Index r = 0, c = 0;
+  if (!all_finite(p.H, r, c)) { set_message("H(%ld,%ld) = %g is not finite", long(r), long(c), p.H(r, c)); result_.status = QpStatus::InvalidInput; return false; }
+  if (!all_finite(p.A, r, c)) { set_message("A(%ld,%ld) = %g is not finite", long(r), long(c), p.A(r, c)); result_.status = QpStatus::InvalidInput; return false; }
+  if (!all_finite(p.Aeq, r, c)) { set_message("Aeq(%ld,%ld) = %g is not finite", long(r), long(c), p.Aeq(r, c)); result_.status = QpStatus::InvalidInput; return false; }
+  for (Eigen::Index i = 0; i < n; ++i)
+    if (!std::isfinite(p.f[i])) { set_message("f(%ld) = %g is not finite", long(i), p.f[i]); result_.status = QpStatus::InvalidInput; return false; }
+  for (Eigen::Index i = 0; i < meq; ++i)
+    if (!std::isfinite(p.beq[i])) { set_message("beq(%ld) = %g is not finite", long(i), p.beq[i]); result_.status = QpStatus::InvalidInput; return false; }
+  double hmax = 0;
+  for (Eigen::Index j = 0; j < n; ++j)
+    for (Eigen::Index i = 0; i < n; ++i) hmax = std::max(hmax, std::abs(p.H(i, j)));
+  for (Eigen::Index j = 0; j < n; ++j)
+    for (Eigen::Index i = j + 1; i < n; ++i)
+      if (std::abs(p.H(i, j) - p.H(j, i)) > 1e-12 * std::max(1.0, hmax)) {
+        set_message("H is not symmetric: H(%ld,%ld) = %g, H(%ld,%ld) = %g", long(i), long(j), p.H(i, j), long(j),
+                    long(i), p.H(j, i));
+        result_.status = QpStatus::InvalidInput;
+        return false;
+      }
+  auto check_pair = [&](const Eigen::VectorXd& lo, const Eigen::VectorXd& hi, const char* name) {
+    for (Eigen::Index i = 0; i < lo.size(); ++i) {
+      if (std::isnan(lo[i]) || std::isnan(hi[i]) || lo[i] == kInf || hi[i] == -kInf) {
+        set_message("%s bounds at %ld are invalid: [%g, %g]", name, long(i), lo[i], hi[i]);
+        result_.status = QpStatus::InvalidInput;
+        return false;
+      }
+      if (lo[i] > hi[i]) {
+        set_message("%s bounds at %ld are crossed: lower %g > upper %g", name, long(i), lo[i], hi[i]);
+        result_.status = QpStatus::PrimalInfeasible;
+        return false;
+      }
+    }
+    return true;
+  };
+  if (!check_pair(p.lb, p.ub, "constraint (lb <= A x <= ub)")) return false;
+  if (!check_pair(p.xlb, p.xub, "variable (xlb <= x <= xub)")) return false;
+  return true;
+}
+
+void QpSolver::residuals(const QpProblem& p) {
+  Ax_.noalias() = p.A * x_;
+  Hx_.noalias() = p.H * x_;
+  rd_ = Hx_ + p.f;
+  if (meq_ > 0) rd_.noalias() += p.Aeq.transpose() * y_;
+  qA_ = zu_ - zl_;
+  rd_.noalias() += p.A.transpose() * qA_;
+  rd_ += zxu_ - zxl_;
+  if (meq_ > 0) {
+    req_.noalias() = p.Aeq * x_;
+    req_ -= p.beq;
+  }
+  for (int i = 0; i < m_; ++i) {
+    ru_[i] = mu_mask_[i] * (Ax_[i] + su_[i] - ubf_[i]);
+    rl_[i] = ml_mask_[i] * (-Ax_[i] + sl_[i] + lbf_[i]);
+  }
+  for (int i = 0; i < n_; ++i) {
+    rxu_[i] = mxu_mask_[i] * (x_[i] + sxu_[i] - xubf_[i]);
+    rxl_[i] = mxl_mask_[i] * (-x_[i] + sxl_[i] + xlbf_[i]);
+  }
+}
+
+bool QpSolver::factor(const QpProblem& p, double reg) {
+  for (int i = 0; i < m_; ++i) wA_[i] = mu_mask_[i] * zu_[i] / su_[i] + ml_mask_[i] * zl_[i] / sl_[i];
+  for (int i = 0; i < n_; ++i) wX_[i] = mxu_mask_[i] * zxu_[i] / sxu_[i] + mxl_mask_[i] * zxl_[i] / sxl_[i];
+  M_ = p.H;
+  if (m_ > 0) {
+    WA_.noalias() = wA_.asDiagonal() * p.A;
+    M_.noalias() += p.A.transpose() * WA_;
+  }
+  M_.diagonal() += wX_;
+  M_.diagonal().array() += reg;
+  llt_M_.compute(M_);
+  if (llt_M_.info() != Eigen::Success) return false;
+  if (meq_ > 0) {
+    MinvAeqT_ = p.Aeq.transpose();
+    llt_M_.solveInPlace(MinvAeqT_);
+    S_.noalias() = p.Aeq * MinvAeqT_;
+    S_.diagonal().array() += reg;
+    llt_S_.compute(S_);
+    if (llt_S_.info() != Eigen::Success) return false;
+  }
+  return true;
+}
+
+// One Newton solve of the perturbed KKT system. Complementarity target per side:
+// affine: s∘z; corrector: s∘z + Δs_aff∘Δz_aff − σμ.
+void QpSolver::solve_newton(const QpProblem& p, bool corrector, double sigma_mu) {
+  auto rc = [&](double s, double z, double dsa, double dza) {
+    return corrector ? s * z + dsa * dza - sigma_mu : s * z;
+  };
+  for (int i = 0; i < m_; ++i) {
+    const double qu = mu_mask_[i] * (-rc(su_[i], zu_[i], dsu_a_[i], dzu_a_[i]) + zu_[i] * ru_[i]) / su_[i];
+    const double ql = ml_mask_[i] * (-rc(sl_[i], zl_[i], dsl_a_[i], dzl_a_[i]) + zl_[i] * rl_[i]) / sl_[i];
+    qA_[i] = qu - ql;
+  }
+  for (int i = 0; i < n_; ++i) {
+    const double qu = mxu_mask_[i] * (-rc(sxu_[i], zxu_[i], dsxu_a_[i], dzxu_a_[i]) + zxu_[i] * rxu_[i]) / sxu_[i];
+    const double ql = mxl_mask_[i] * (-rc(sxl_[i], zxl_[i], dsxl_a_[i], dzxl_a_[i]) + zxl_[i] * rxl_[i]) / sxl_[i];
+    qX_[i] = qu - ql;
+  }
+  rhs_x_ = -rd_ - qX_;
+  if (m_ > 0) rhs_x_.noalias() -= p.A.transpose() * qA_;
+  if (meq_ > 0) {
+    tmp_n_ = rhs_x_;
+    llt_M_.solveInPlace(tmp_n_);
+    tmp_meq_.noalias() = p.Aeq * tmp_n_;
+    tmp_meq_ += req_;
+    dy_ = tmp_meq_;
+    llt_S_.solveInPlace(dy_);
+    dx_ = tmp_n_;
+    dx_.noalias() -= MinvAeqT_ * dy_;
+  } else {
+    dx_ = rhs_x_;
+    llt_M_.solveInPlace(dx_);
+  }
+  Adx_.noalias() = p.A * dx_;
+  for (int i = 0; i < m_; ++i) {
+    dsu_[i] = mu_mask_[i] * (-ru_[i] - Adx_[i]);
+    dzu_[i] = mu_mask_[i] * (-rc(su_[i], zu_[i], dsu_a_[i], dzu_a_[i]) - zu_[i] * dsu_[i]) / su_[i];
+    dsl_[i] = ml_mask_[i] * (-rl_[i] + Adx_[i]);
+    dzl_[i] = ml_mask_[i] * (-rc(sl_[i], zl_[i], dsl_a_[i], dzl_a_[i]) - zl_[i] * dsl_[i]) / sl_[i];
+  }
+  for (int i = 0; i < n_; ++i) {
+    dsxu_[i] = mxu_mask_[i] * (-rxu_[i] - dx_[i]);
+    dzxu_[i] = mxu_mask_[i] * (-rc(sxu_[i], zxu_[i], dsxu_a_[i], dzxu_a_[i]) - zxu_[i] * dsxu_[i]) / sxu_[i];
+    dsxl_[i] = mxl_mask_[i] * (-rxl_[i] + dx_[i]);
+    dzxl_[i] = mxl_mask_[i] * (-rc(sxl_[i], zxl_[i], dsxl_a_[i], dzxl_a_[i]) - zxl_[i] * dsxl_[i]) / sxl_[i];
+  }
+}
+
+double QpSolver::max_step() const {
+  double t = kInf;
+  t = limit_step(t, mu_mask_, su_, dsu_);
+  t = limit_step(t, mu_mask_, zu_, dzu_);
+  t = limit_step(t, ml_mask_, sl_, dsl_);
+  t = limit_step(t, ml_mask_, zl_, dzl_);
+  t = limit_step(t, mxu_mask_, sxu_, dsxu_);
+  t = limit_step(t, mxu_mask_, zxu_, dzxu_);
+  t = limit_step(t, mxl_mask_, sxl_, dsxl_);
+  t = limit_step(t, mxl_mask_, zxl_, dzxl_);
+  return t;
+}
+
+void QpSolver::cold_start(const QpProblem& p, const QpSettings& s) {
+  // x0 minimises ½xᵀHx + fᵀx + ½‖Gx − h‖² subject to Aeq x = beq (two-sided rows centre x0 in their band).
+  for (int i = 0; i < m_; ++i) {
+    su_[i] = sl_[i] = 1.0;
+    zu_[i] = mu_mask_[i];
+    zl_[i] = ml_mask_[i];
+  }
+  for (int i = 0; i < n_; ++i) {
+    sxu_[i] = sxl_[i] = 1.0;
+    zxu_[i] = mxu_mask_[i];
+    zxl_[i] = mxl_mask_[i];
+  }
+  const bool ok = factor(p, s.regularization * std::max(1.0, norm_H_));
+  if (ok) {
+    for (int i = 0; i < m_; ++i) qA_[i] = mu_mask_[i] * ubf_[i] - ml_mask_[i] * lbf_[i];
+    rhs_x_ = -p.f + mxu_mask_.cwiseProduct(xubf_) - mxl_mask_.cwiseProduct(xlbf_);
+    if (m_ > 0) rhs_x_.noalias() += p.A.transpose() * qA_;
+    tmp_n_ = rhs_x_;
+    llt_M_.solveInPlace(tmp_n_);
+    if (meq_ > 0) {
+      tmp_meq_.noalias() = p.Aeq * tmp_n_;
+      tmp_meq_ -= p.beq;
+      y_ = tmp_meq_;
+      llt_S_.solveInPlace(y_);
+      x_ = tmp_n_;
+      x_.noalias() -= MinvAeqT_ * y_;
+    } else {
+      x_ = tmp_n_;
+    }
+    if (!x_.allFinite()) x_.setZero();
+  } else {
+    x_.setZero();
+    y_.setZero();
+  }
+  if (!y_.allFinite()) y_.setZero();
+  cold_ok_ = ok;
+  Ax_.noalias() = p.A * x_;
+  for (int i = 0; i < m_; ++i) {
+    su_[i] = mu_mask_[i] > 0 ? std::max(ubf_[i] - Ax_[i], 1.0) : 1.0;
+    sl_[i] = ml_mask_[i] > 0 ? std::max(Ax_[i] - lbf_[i], 1.0) : 1.0;
+  }
+  for (int i = 0; i < n_; ++i) {
+    sxu_[i] = mxu_mask_[i] > 0 ? std::max(xubf_[i] - x_[i], 1.0) : 1.0;
+    sxl_[i] = mxl_mask_[i] > 0 ? std::max(x_[i] - xlbf_[i], 1.0) : 1.0;
+  }
+}
+
+void QpSolver::warm_point(const QpProblem& p) {
+  // Start at the given primal point with slacks and multipliers pushed off the boundary, so that the
+  // first iterates are well centred: θ balances re-centring cost against distance to the solution.
+  constexpr double theta = 1e-2;
+  Ax_.noalias() = p.A * x_;
+  for (int i = 0; i < m_; ++i) {
+    su_[i] = mu_mask_[i] > 0 ? std::max(ubf_[i] - Ax_[i], theta) : 1.0;
+    sl_[i] = ml_mask_[i] > 0 ? std::max(Ax_[i] - lbf_[i], theta) : 1.0;
+    zu_[i] = mu_mask_[i] > 0 ? std::max(zu_[i], theta) : 0.0;
+    zl_[i] = ml_mask_[i] > 0 ? std::max(zl_[i], theta) : 0.0;
+  }
+  for (int i = 0; i < n_; ++i) {
+    sxu_[i] = mxu_mask_[i] > 0 ? std::max(xubf_[i] - x_[i], theta) : 1.0;
+    sxl_[i] = mxl_mask_[i] > 0 ? std::max(x_[i] - xlbf_[i], theta) : 1.0;
+    zxu_[i] = mxu_mask_[i] > 0 ? std::max(zxu_[i], theta) : 0.0;
+    zxl_[i] = mxl_mask_[i] > 0 ? std::max(zxl_[i], theta) : 0.0;
+  }
+}
+
+bool QpSolver::primal_infeasible(const QpProblem& p, const QpSettings& s, double relax) {
+  // Farkas: y, z ≥ 0 with Aeqᵀy + Gᵀz = 0 and beqᵀy + hᵀz < 0 prove {Aeq x = beq, Gx ≤ h} empty.
+  double nu = inf_norm(y_);
+  nu = std::max({nu, inf_norm(zu_), inf_norm(zl_), inf_norm(zxu_), inf_norm(zxl_)});
+  if (!(nu > 0)) return false;
+  // Aeqᵀy + Gᵀz = rd − Hx − f.
+  double stat = 0;
+  for (int i = 0; i < n_; ++i) stat = std::max(stat, std::abs(rd_[i] - Hx_[i] - p.f[i]));
+  if (stat / nu > relax * s.tol_infeasibility * std::max(1.0, norm_A_)) return false;
+  double gap = p.beq.dot(y_);
+  for (int i = 0; i < m_; ++i) gap += mu_mask_[i] * ubf_[i] * zu_[i] - ml_mask_[i] * lbf_[i] * zl_[i];
+  for (int i = 0; i < n_; ++i) gap += mxu_mask_[i] * xubf_[i] * zxu_[i] - mxl_mask_[i] * xlbf_[i] * zxl_[i];
+  if (gap / nu < -s.tol_certificate_gap) {
+    set_message("Farkas certificate: |Aeq'y + G'z| = %.2e, b'y + h'z = %.3e (normalised)", stat / nu, gap / nu);
+    return true;
+  }
+  return false;
+}
+
+bool QpSolver::dual_infeasible(const QpProblem& p, const QpSettings& s) {
+  // A ray d = x/‖x‖ with Hd ≈ 0, Aeq d ≈ 0, Gd ≤ ≈0 and fᵀd < 0 proves the objective unbounded below.
+  const double nu = inf_norm(x_);
+  if (!(nu > 0)) return false;
+  const double tol = s.tol_infeasibility;
+  const double fd = p.f.dot(x_) / nu;
+  if (fd > -s.tol_certificate_gap * std::max(1.0, norm_f_)) return false;
+  if (inf_norm(Hx_) / nu > tol * std::max(1.0, norm_H_)) return false;
+  if (meq_ > 0 && inf_norm(req_ + p.beq) / nu > tol * std::max(1.0, norm_A_)) return false;
+  const double gtol = tol * std::max(1.0, norm_A_);
+  for (int i = 0; i < m_; ++i) {
+    if (mu_mask_[i] > 0 && Ax_[i] / nu > gtol) return false;
+    if (ml_mask_[i] > 0 && -Ax_[i] / nu > gtol) return false;
+  }
+  for (int i = 0; i < n_; ++i) {
+    if (mxu_mask_[i] > 0 && x_[i] / nu > tol) return false;
+    if (mxl_mask_[i] > 0 && -x_[i] / nu > tol) return false;
+  }
+  set_message("unbounded ray: f'd = %.3e with |Hd| = %.2e (d = x/|x|, |x| = %.2e)", fd, inf_norm(Hx_) / nu, nu);
+  return true;
+}
+
+void QpSolver::finish(const QpProblem& p, QpStatus status) {
+  result_.status = status;
+  result_.objective = 0.5 * x_.dot(Hx_) + p.f.dot(x_);
+  KktResidual& k = result_.kkt;
+  k.stationarity = inf_norm(rd_);
+  double pf = meq_ > 0 ? inf_norm(req_) : 0.0;
+  double df = 0, cp = 0;
+  for (int i = 0; i < m_; ++i) {
+    if (mu_mask_[i] > 0) {
+      pf = std::max(pf, Ax_[i] - ubf_[i]);
+      df = std::max(df, -zu_[i]);
+      cp = std::max(cp, std::abs(zu_[i] * (ubf_[i] - Ax_[i])));
+    }
+    if (ml_mask_[i] > 0) {
+      pf = std::max(pf, lbf_[i] - Ax_[i]);
+      df = std::max(df, -zl_[i]);
+      cp = std::max(cp, std::abs(zl_[i] * (Ax_[i] - lbf_[i])));
+    }
+  }
+  for (int i = 0; i < n_; ++i) {
+    if (mxu_mask_[i] > 0) {
+      pf = std::max(pf, x_[i] - xubf_[i]);
+      df = std::max(df, -zxu_[i]);
+      cp = std::max(cp, std::abs(zxu_[i] * (xubf_[i] - x_[i])));
+    }
+    if (mxl_mask_[i] > 0) {
+      pf = std::max(pf, xlbf_[i] - x_[i]);
+      df = std::max(df, -zxl_[i]);
+      cp = std::max(cp, std::abs(zxl_[i] * (x_[i] - xlbf_[i])));
+    }
+  }
+  k.primal_feasibility = std::max(pf, 0.0);
+  k.dual_feasibility = df;
+  k.complementarity = cp;
+  have_solution_ = x_.allFinite() && y_.allFinite();
+  if (status == QpStatus::Optimal) result_.message[0] = '\0';
+}
+
+const QpResult& QpSolver::solve(const QpProblem& p, const QpSettings& s, bool warm_start) {
+  result_ = QpResult{};
+  if (!validate(p)) return result_;
+  const int n = static_cast<int>(p.f.size()), meq = static_cast<int>(p.beq.size()),
+            m = static_cast<int>(p.lb.size());
+  const bool sizes_kept = (n == n_ && meq == meq_ && m == m_);
+  resize(n, meq, m);
+
+  num_ineq_ = 0;
+  norm_h_ = 0;
+  for (int i = 0; i < m_; ++i) {
+    mu_mask_[i] = std::isfinite(p.ub[i]) ? 1.0 : 0.0;
+    ml_mask_[i] = std::isfinite(p.lb[i]) ? 1.0 : 0.0;
+    ubf_[i] = mu_mask_[i] > 0 ? p.ub[i] : 0.0;
+    lbf_[i] = ml_mask_[i] > 0 ? p.lb[i] : 0.0;
+    num_ineq_ += int(mu_mask_[i] + ml_mask_[i]);
+    norm_h_ = std::max({norm_h_, std::abs(ubf_[i]), std::abs(lbf_[i])});
+  }
+  for (int i = 0; i < n_; ++i) {
+    mxu_mask_[i] = std::isfinite(p.xub[i]) ? 1.0 : 0.0;
+    mxl_mask_[i] = std::isfinite(p.xlb[i]) ? 1.0 : 0.0;
+    xubf_[i] = mxu_mask_[i] > 0 ? p.xub[i] : 0.0;
+    xlbf_[i] = mxl_mask_[i] > 0 ? p.xlb[i] : 0.0;
+    num_ineq_ += int(mxu_mask_[i] + mxl_mask_[i]);
+    norm_h_ = std::max({norm_h_, std::abs(xubf_[i]), std::abs(xlbf_[i])});
+  }
+  norm_h_ = std::max(norm_h_, inf_norm(p.beq));
+  norm_A_ = std::max(m_ > 0 ? p.A.lpNorm<Eigen::Infinity>() : 0.0, meq_ > 0 ? p.Aeq.lpNorm<Eigen::Infinity>() : 0.0);
+  norm_H_ = n_ > 0 ? p.H.lpNorm<Eigen::Infinity>() : 0.0;
+  norm_f_ = inf_norm(p.f);
+
+  result_.warm_started = warm_start && sizes_kept && have_solution_;
+  if (result_.warm_started)
+    warm_point(p);
+  else
+    cold_start(p, s);
+  if (!result_.warm_started && !cold_ok_) {
+    residuals(p);
+    set_message("H + G'G is not positive definite: H is not positive semidefinite (non-convex problem)%s",
+                meq_ > 0 ? " or the equality rows are linearly dependent" : "");
+    finish(p, QpStatus::NumericalFailure);
+    return result_;
+  }
+
+  double reg = s.regularization * std::max(1.0, norm_H_);
+  int tiny_steps = 0;
+  for (int it = 0;; ++it) {
+    residuals(p);
+    result_.iterations = it;
+    if (!x_.allFinite() || !rd_.allFinite()) {
+      set_message("non-finite iterate at iteration %d", it);
+      finish(p, QpStatus::NumericalFailure);
+      return result_;
+    }
+    double gap = su_.dot(zu_) + sl_.dot(zl_) + sxu_.dot(zxu_) + sxl_.dot(zxl_);
+    const double pobj = 0.5 * x_.dot(Hx_) + p.f.dot(x_);
+    double pres = std::max({inf_norm(req_), inf_norm(ru_), inf_norm(rl_), inf_norm(rxu_), inf_norm(rxl_)});
+    const double pscale = std::max({1.0, norm_h_, inf_norm(Ax_), inf_norm(x_)});
+    double gtz = 0;  // ‖Aeqᵀy + Aᵀλ + μ‖ = ‖rd − Hx − f‖
+    for (int i = 0; i < n_; ++i) gtz = std::max(gtz, std::abs(rd_[i] - Hx_[i] - p.f[i]));
+    const double dscale = std::max({1.0, norm_f_, inf_norm(Hx_), gtz});
+    const double dres = inf_norm(rd_);
+    if (pres <= s.tol_feasibility * pscale && dres <= s.tol_stationarity * dscale &&
+        gap <= s.tol_complementarity * std::max(1.0, std::abs(pobj))) {
+      finish(p, QpStatus::Optimal);
+      return result_;
+    }
+    if (primal_infeasible(p, s, 1.0)) {
+      finish(p, QpStatus::PrimalInfeasible);
+      return result_;
+    }
+    if (dual_infeasible(p, s)) {
+      finish(p, QpStatus::DualInfeasible);
+      return result_;
+    }
+    if (it >= s.max_iterations) {
+      set_message("%d iterations: primal residual %.2e, dual residual %.2e, gap %.2e", it, pres / pscale,
+                  dres / dscale, gap);
+      finish(p, QpStatus::IterationLimit);
+      return result_;
+    }
+    bool ok = factor(p, reg);
+    if (!ok) {
+      // Large barrier weights can make M lose definiteness to round-off: regularise relative to its diagonal.
+      const double dmax = M_.diagonal().cwiseAbs().maxCoeff();
+      for (double rel = 1e-14; rel <= 1e-8 && !ok; rel *= 100) ok = factor(p, std::max(reg, rel * dmax));
+    }
+    if (!ok) {
+      if (primal_infeasible(p, s, 1e3)) {
+        finish(p, QpStatus::PrimalInfeasible);
+        return result_;
+      }
+      set_message("Newton matrix not positive definite at iteration %d (regularisation %.1e): H not PSD or "
+                  "equality rows dependent", it, reg);
+      finish(p, QpStatus::NumericalFailure);
+      return result_;
+    }
+    // Predictor.
+    solve_newton(p, false, 0.0);
+    const double t_aff = std::min(1.0, max_step());
+    const double mu = num_ineq_ > 0 ? gap / num_ineq_ : 0.0;
+    double sigma = 0.0;
+    if (num_ineq_ > 0) {
+      double gap_aff = 0;
+      for (int i = 0; i < m_; ++i)
+        gap_aff += mu_mask_[i] * (su_[i] + t_aff * dsu_[i]) * (zu_[i] + t_aff * dzu_[i]) +
+                   ml_mask_[i] * (sl_[i] + t_aff * dsl_[i]) * (zl_[i] + t_aff * dzl_[i]);
+      for (int i = 0; i < n_; ++i)
+        gap_aff += mxu_mask_[i] * (sxu_[i] + t_aff * dsxu_[i]) * (zxu_[i] + t_aff * dzxu_[i]) +
+                   mxl_mask_[i] * (sxl_[i] + t_aff * dsxl_[i]) * (zxl_[i] + t_aff * dzxl_[i]);
+      const double ratio = std::clamp(gap_aff / std::max(gap, 1e-300), 0.0, 1.0);
+      sigma = ratio * ratio * ratio;
+      // Corrector (Mehrotra): second-order term and centring.
+      dsu_a_ = dsu_; dzu_a_ = dzu_; dsl_a_ = dsl_; dzl_a_ = dzl_;
+      dsxu_a_ = dsxu_; dzxu_a_ = dzxu_; dsxl_a_ = dsxl_; dzxl_a_ = dzxl_;
+      solve_newton(p, true, sigma * mu);
+      dsu_a_.setZero(); dzu_a_.setZero(); dsl_a_.setZero(); dzl_a_.setZero();
+      dsxu_a_.setZero(); dzxu_a_.setZero(); dsxl_a_.setZero(); dzxl_a_.setZero();
+    }
+    const double t = std::min(1.0, s.step_fraction * max_step());
+    if (!std::isfinite(t) || !dx_.allFinite()) {
+      set_message("non-finite Newton direction at iteration %d", it);
+      finish(p, QpStatus::NumericalFailure);
+      return result_;
+    }
+    tiny_steps = t < 1e-8 ? tiny_steps + 1 : 0;
+    if (tiny_steps >= 5) {
+      set_message("step length collapsed (%.1e) at iteration %d: primal residual %.2e, dual residual %.2e", t, it,
+                  pres / pscale, dres / dscale);
+      finish(p, QpStatus::NumericalFailure);
+      return result_;
+    }
+    x_ += t * dx_;
+    if (meq_ > 0) y_ += t * dy_;
+    su_ += t * dsu_; zu_ += t * dzu_; sl_ += t * dsl_; zl_ += t * dzl_;
+    sxu_ += t * dsxu_; zxu_ += t * dzxu_; sxl_ += t * dsxl_; zxl_ += t * dzxl_;
+    // Keep absent sides exactly neutral.
+    for (int i = 0; i < m_; ++i) {
+      if (mu_mask_[i] == 0) { su_[i] = 1; zu_[i] = 0; }
+      if (ml_mask_[i] == 0) { sl_[i] = 1; zl_[i] = 0; }
+    }
+    for (int i = 0; i < n_; ++i) {
+      if (mxu_mask_[i] == 0) { sxu_[i] = 1; zxu_[i] = 0; }
+      if (mxl_mask_[i] == 0) { sxl_[i] = 1; zxl_[i] = 0; }
+    }
+  }
+}
+
+}  // namespace dieselmpc::hierarchicalmpc

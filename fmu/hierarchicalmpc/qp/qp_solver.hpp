@@ -1,0 +1,122 @@
+#pragma once
+// Dense primal-dual interior-point solver (Mehrotra predictor-corrector) for QpProblem.
+//
+// All working storage lives in the solver object: once it has been sized for (n, meq, m), a solve
+// performs no heap allocation (an Eigen GEMM on these sizes uses its stack buffer). One solver object
+// per thread; there is no shared or static mutable state. See docs/hierarchicalmpc.md for the design.
+#include <array>
+#include <Eigen/Cholesky>
+#include <Eigen/Dense>
+
+#include "qp/qp_problem.hpp"
+
+namespace dieselmpc::hierarchicalmpc {
+
+enum class QpStatus {
+  Optimal,           // KKT conditions met to the tolerances
+  IterationLimit,    // max_iterations reached; x is the last iterate (KKT residual reported)
+  PrimalInfeasible,  // a Farkas certificate (y, z) was found, or a bound pair is crossed
+  DualInfeasible,    // a ray d with Hd = 0, Aeq d = 0, G d ≤ 0, fᵀd < 0 was found: unbounded below
+  NumericalFailure,  // factorisation failed, step collapsed or a non-finite number appeared
+  InvalidInput,      // sizes inconsistent, NaN/inf in the data, H not symmetric
+};
+const char* to_string(QpStatus status);
+
+struct QpSettings {
+  int max_iterations = 60;
+  double tol_feasibility = 1e-8;    // relative primal residual
+  double tol_stationarity = 1e-8;   // relative dual residual
+  double tol_complementarity = 1e-8;  // sᵀz relative to max(1, |objective|)
+  double tol_infeasibility = 1e-9;  // certificate residual (normalised)
+  double tol_certificate_gap = 1e-6;  // required strict sign of the certificate's objective
+  double regularization = 1e-10;    // primal/dual regularisation of the Newton matrix (relative)
+  double step_fraction = 0.99;      // fraction of the step to the boundary
+};
+
+// KKT residuals evaluated at the returned x and multipliers (infinity norms):
+// stationarity ‖Hx + f + Aeqᵀy + Aᵀλ + μ‖, primal feasibility (largest violation of any constraint),
+// dual feasibility (largest wrong-signed multiplier), complementarity (largest |multiplier × slack|).
+struct KktResidual {
+  double stationarity = 0;
+  double primal_feasibility = 0;
+  double dual_feasibility = 0;
+  double complementarity = 0;
+};
+
+struct QpResult {
+  QpStatus status = QpStatus::NumericalFailure;
+  int iterations = 0;
+  double objective = 0;
+  KktResidual kkt;
+  bool warm_started = false;
+  std::array<char, 192> message{};  // why, for any status other than Optimal (no allocation)
+  bool ok() const { return status == QpStatus::Optimal; }
+};
+
+class QpSolver {
+ public:
+  QpSolver() = default;
+  QpSolver(int n, int meq, int m) { resize(n, meq, m); }
+
+  // Allocates the workspace for problems of this size. solve() calls it when sizes change.
+  void resize(int n, int meq, int m);
+
+  // Solves the problem. With warm_start, the iteration starts from the solver's current
+  // x, y, λ, μ (the previous solution, or those given to set_warm_start) instead of a cold point.
+  const QpResult& solve(const QpProblem& problem, const QpSettings& settings = {},
+                        bool warm_start = false);
+
+  // Starting point for the next warm-started solve. lambda: multipliers of lb ≤ Ax ≤ ub (positive when
+  // the upper side is active, negative for the lower side); mu likewise for the bounds on x. Sizes must
+  // match the workspace (call resize first).
+  void set_warm_start(const Eigen::VectorXd& x, const Eigen::VectorXd& y,
+                      const Eigen::VectorXd& lambda, const Eigen::VectorXd& mu);
+  void set_warm_start_primal(const Eigen::VectorXd& x);  // multipliers kept from the last solve
+
+  const QpResult& result() const { return result_; }
+  const Eigen::VectorXd& x() const { return x_; }
+  const Eigen::VectorXd& y() const { return y_; }
+  Eigen::VectorXd lambda() const { return zu_ - zl_; }  // allocates; for diagnostics and tests
+  Eigen::VectorXd mu() const { return zxu_ - zxl_; }
+
+  int num_variables() const { return n_; }
+  int num_equalities() const { return meq_; }
+  int num_inequalities() const { return m_; }
+
+ private:
+  bool validate(const QpProblem& p);
+  void cold_start(const QpProblem& p, const QpSettings& s);
+  void warm_point(const QpProblem& p);
+  void residuals(const QpProblem& p);
+  bool factor(const QpProblem& p, double reg);
+  void solve_newton(const QpProblem& p, bool corrector, double sigma_mu);
+  double max_step() const;
+  bool primal_infeasible(const QpProblem& p, const QpSettings& s, double relax);
+  bool dual_infeasible(const QpProblem& p, const QpSettings& s);
+  void finish(const QpProblem& p, QpStatus status);
+  void set_message(const char* fmt, ...);
+
+  int n_ = -1, meq_ = -1, m_ = -1;
+  // Masks of finite constraint sides (1.0 = present, 0.0 = absent).
+  Eigen::VectorXd mu_mask_, ml_mask_, mxu_mask_, mxl_mask_;
+  int num_ineq_ = 0;  // number of finite sides
+  // Primal, equality multipliers, slacks and multipliers per side.
+  Eigen::VectorXd x_, y_;
+  Eigen::VectorXd su_, zu_, sl_, zl_, sxu_, zxu_, sxl_, zxl_;
+  // Residuals.
+  Eigen::VectorXd Ax_, rd_, req_, ru_, rl_, rxu_, rxl_;
+  // Newton directions (affine and combined) and their pieces.
+  Eigen::VectorXd dx_, dy_, dsu_, dzu_, dsl_, dzl_, dsxu_, dzxu_, dsxl_, dzxl_;
+  Eigen::VectorXd dsu_a_, dzu_a_, dsl_a_, dzl_a_, dsxu_a_, dzxu_a_, dsxl_a_, dzxl_a_;
+  Eigen::VectorXd Adx_, wA_, wX_, qA_, qX_, rhs_x_, tmp_n_, tmp_meq_, Hx_;
+  Eigen::VectorXd ubf_, lbf_, xubf_, xlbf_;  // bounds with absent sides set to 0
+  Eigen::MatrixXd M_, WA_, MinvAeqT_, S_;
+  Eigen::LLT<Eigen::MatrixXd> llt_M_, llt_S_;
+  double reg_used_ = 0;
+  double norm_A_ = 1, norm_h_ = 1, norm_f_ = 1, norm_H_ = 1;
+  bool have_solution_ = false;
+  bool cold_ok_ = true;
+  QpResult result_;
+};
+
+}  // namespace dieselmpc::hierarchicalmpc

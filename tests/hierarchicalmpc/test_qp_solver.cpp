@@ -1,0 +1,306 @@
+// QP solver against the KKT conditions, a brute-force active-set enumeration and NLopt SLSQP.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <limits>
+#include <random>
+
+#include "alloc_counter.hpp"
+#include "qp/qp_solver.hpp"
+#include "qp_reference.hpp"
+
+namespace dieselmpc::hierarchicalmpc {
+namespace {
+
+using test::check_kkt;
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+QpSettings tight() {
+  QpSettings s;
+  s.tol_feasibility = s.tol_stationarity = s.tol_complementarity = 1e-11;
+  return s;
+}
+
+void expect_kkt(const QpProblem& p, const QpSolver& s, double tol) {
+  const auto k = check_kkt(p, s.x(), s.y(), s.lambda(), s.mu());
+  const double scale = std::max(1.0, s.x().lpNorm<Eigen::Infinity>());
+  EXPECT_LT(k.stationarity, tol * std::max(1.0, p.f.lpNorm<Eigen::Infinity>()));
+  EXPECT_LT(k.primal, tol * scale);
+  EXPECT_LT(k.dual_sign, tol);
+  EXPECT_LT(k.complementarity, tol * std::max(1.0, std::abs(s.result().objective)));
+  // The solver's own report agrees with the independent check.
+  EXPECT_NEAR(s.result().kkt.stationarity, k.stationarity, 1e-9 * std::max(1.0, p.f.lpNorm<Eigen::Infinity>()));
+  EXPECT_NEAR(s.result().kkt.primal_feasibility, k.primal, 1e-9 * scale);
+}
+
+TEST(QpSolver, UnconstrainedMatchesClosedForm) {
+  std::mt19937 rng(1);
+  QpProblem p(6, 0, 0);
+  p.H = test::random_spd(6, 100.0, rng);
+  p.f.setLinSpaced(6, -2.0, 3.0);
+  QpSolver s;
+  ASSERT_EQ(s.solve(p).status, QpStatus::Optimal) << s.result().message.data();
+  const Eigen::VectorXd xs = p.H.llt().solve(-p.f);
+  EXPECT_LT((s.x() - xs).norm(), 1e-8 * xs.norm());
+  EXPECT_LE(s.result().iterations, 2);
+}
+
+TEST(QpSolver, EqualityConstrainedMatchesKktSolve) {
+  std::mt19937 rng(2);
+  QpProblem p = test::random_feasible_qp(7, 0, 3, 10.0, rng, false);
+  QpSolver s;
+  ASSERT_EQ(s.solve(p, tight()).status, QpStatus::Optimal) << s.result().message.data();
+  Eigen::MatrixXd K = Eigen::MatrixXd::Zero(10, 10);
+  K.topLeftCorner(7, 7) = p.H;
+  K.topRightCorner(7, 3) = p.Aeq.transpose();
+  K.bottomLeftCorner(3, 7) = p.Aeq;
+  Eigen::VectorXd r(10);
+  r << -p.f, p.beq;
+  const Eigen::VectorXd sol = K.fullPivLu().solve(r);
+  EXPECT_LT((s.x() - sol.head(7)).norm(), 1e-8);
+  EXPECT_LT((s.y() - sol.tail(3)).norm(), 1e-7);
+}
+
+TEST(QpSolver, SmallRandomProblemsMatchBruteForceEnumeration) {
+  std::mt19937 rng(3);
+  int compared = 0;
+  for (int trial = 0; trial < 60; ++trial) {
+    const int n = 2 + trial % 3, m = 1 + trial % 4, meq = trial % 5 == 0 ? 1 : 0;
+    QpProblem p = test::random_feasible_qp(n, m, meq, 30.0, rng);
+    QpSolver s;
+    ASSERT_EQ(s.solve(p, tight()).status, QpStatus::Optimal) << "trial " << trial << ": " << s.result().message.data();
+    expect_kkt(p, s, 1e-8);
+    const auto ref = test::brute_force_qp(p);
+    ASSERT_TRUE(ref.has_value()) << "trial " << trial;
+    EXPECT_LT((s.x() - *ref).lpNorm<Eigen::Infinity>(), 1e-6) << "trial " << trial;
+    ++compared;
+  }
+  EXPECT_EQ(compared, 60);
+}
+
+TEST(QpSolver, SmallRandomProblemsMatchNloptSlsqp) {
+  std::mt19937 rng(4);
+  for (int trial = 0; trial < 30; ++trial) {
+    QpProblem p = test::random_feasible_qp(5, 6, 0, 10.0, rng);
+    QpSolver s;
+    ASSERT_EQ(s.solve(p).status, QpStatus::Optimal) << s.result().message.data();
+    const auto ref = test::nlopt_qp(p, Eigen::VectorXd::Zero(5));
+    ASSERT_TRUE(ref.has_value());
+    // SLSQP may stop slightly early; the IPM's point must be at least as good and close.
+    EXPECT_LE(p.objective(s.x()), p.objective(*ref) + 1e-7) << "trial " << trial;
+    EXPECT_LT((s.x() - *ref).lpNorm<Eigen::Infinity>(), 1e-4) << "trial " << trial;
+  }
+}
+
+TEST(QpSolver, MpcSizedProblemsMeetKkt) {
+  std::mt19937 rng(5);
+  for (int trial = 0; trial < 20; ++trial) {
+    QpProblem p = test::random_feasible_qp(40, 40, trial % 2 ? 4 : 0, 1e3, rng);
+    QpSolver s;
+    ASSERT_EQ(s.solve(p).status, QpStatus::Optimal) << s.result().message.data();
+    EXPECT_LT(s.result().iterations, 30);
+    expect_kkt(p, s, 1e-6);
+  }
+}
+
+TEST(QpSolver, IllConditionedProblemsMeetKkt) {
+  std::mt19937 rng(6);
+  for (double cond : {1e6, 1e8, 1e10}) {
+    for (int trial = 0; trial < 5; ++trial) {
+      QpProblem p = test::random_feasible_qp(20, 15, 0, cond, rng);
+      QpSolver s;
+      ASSERT_EQ(s.solve(p).status, QpStatus::Optimal) << "cond " << cond << ": " << s.result().message.data();
+      expect_kkt(p, s, 1e-6);
+      const auto ref = test::nlopt_qp(p, s.x());  // polished from our point: must not find a better one
+      if (ref) {
+        EXPECT_GE(p.objective(*ref), p.objective(s.x()) - 1e-6 * std::max(1.0, std::abs(p.objective(s.x()))));
+      }
+    }
+  }
+}
+
+TEST(QpSolver, DegenerateProblems) {
+  // Duplicated rows, a row with lb == ub, and a weakly active constraint (zero multiplier at the optimum).
+  QpProblem p(3, 0, 4);
+  p.H = Eigen::Matrix3d::Identity();
+  p.f << -1, -1, 0;  // unconstrained optimum (1, 1, 0)
+  p.A.row(0) << 1, 1, 0;  p.ub[0] = 2;  // weakly active: the unconstrained optimum lies on it
+  p.A.row(1) << 1, 1, 0;  p.ub[1] = 2;  // duplicate
+  p.A.row(2) << 0, 0, 1;  p.lb[2] = 0.5; p.ub[2] = 0.5;  // equality written as two-sided row
+  p.A.row(3) << 1, 0, 0;  p.lb[3] = -kInf; p.ub[3] = kInf;  // row with no bounds
+  QpSolver s;
+  ASSERT_EQ(s.solve(p).status, QpStatus::Optimal) << s.result().message.data();
+  expect_kkt(p, s, 1e-6);
+  // A weakly active constraint makes s and z both vanish like √gap: tight tolerances for the point itself.
+  ASSERT_EQ(s.solve(p, tight()).status, QpStatus::Optimal) << s.result().message.data();
+  // (gap 1e-11 → x within ~√1e-11 along the weakly active direction).
+  EXPECT_NEAR(s.x()[0], 1.0, 1e-5);
+  EXPECT_NEAR(s.x()[1], 1.0, 1e-5);
+  EXPECT_NEAR(s.x()[2], 0.5, 1e-7);
+  expect_kkt(p, s, 1e-6);
+  const auto ref = test::brute_force_qp(p);
+  ASSERT_TRUE(ref);
+  EXPECT_LT((s.x() - *ref).norm(), 1e-5);
+}
+
+TEST(QpSolver, LinearProgramWithZeroHessian) {
+  // min -x0 - 2 x1  s.t. x0 + x1 ≤ 4, x0 + 3 x1 ≤ 6, x ≥ 0  → vertex (3, 1), objective -5.
+  QpProblem p(2, 0, 2);
+  p.f << -1, -2;
+  p.A << 1, 1, 1, 3;
+  p.ub << 4, 6;
+  p.xlb.setZero();
+  QpSolver s;
+  ASSERT_EQ(s.solve(p).status, QpStatus::Optimal) << s.result().message.data();
+  EXPECT_NEAR(s.x()[0], 3.0, 1e-6);
+  EXPECT_NEAR(s.x()[1], 1.0, 1e-6);
+  EXPECT_NEAR(s.result().objective, -5.0, 1e-6);
+  // Dual by hand: λ = (0.5, 0.5).
+  EXPECT_NEAR(s.lambda()[0], 0.5, 1e-6);
+  EXPECT_NEAR(s.lambda()[1], 0.5, 1e-6);
+}
+
+TEST(QpSolver, DetectsPrimalInfeasibility) {
+  QpProblem p(2, 0, 2);
+  p.H = Eigen::Matrix2d::Identity();
+  p.A << 1, 1, 1, 1;
+  p.lb << 2, -kInf;
+  p.ub << kInf, 1;  // x0 + x1 ≥ 2 and x0 + x1 ≤ 1
+  QpSolver s;
+  EXPECT_EQ(s.solve(p).status, QpStatus::PrimalInfeasible) << s.result().message.data();
+  EXPECT_LT(s.result().iterations, 60);
+
+  // Equality against bounds.
+  QpProblem q(3, 1, 0);
+  q.H = Eigen::Matrix3d::Identity();
+  q.Aeq << 1, 1, 1;
+  q.beq << 5;
+  q.xlb.setConstant(0);
+  q.xub.setConstant(1);
+  EXPECT_EQ(s.solve(q).status, QpStatus::PrimalInfeasible) << s.result().message.data();
+
+  // Random infeasible: a feasible problem plus a row contradicting a combination of two others.
+  std::mt19937 rng(7);
+  for (int trial = 0; trial < 10; ++trial) {
+    QpProblem r = test::random_feasible_qp(10, 8, 0, 10.0, rng, false);
+    r.A.row(0).setRandom();
+    r.A.row(1) = -r.A.row(0);
+    r.lb[0] = 1.0; r.ub[0] = kInf;
+    r.lb[1] = 0.0; r.ub[1] = kInf;  // a x ≥ 1 and −a x ≥ 0
+    EXPECT_EQ(s.solve(r).status, QpStatus::PrimalInfeasible) << "trial " << trial << ": " << s.result().message.data();
+  }
+}
+
+TEST(QpSolver, CrossedBoundsAreReportedWithTheirIndex) {
+  QpProblem p(2, 0, 1);
+  p.H = Eigen::Matrix2d::Identity();
+  p.xlb << 0, 3;
+  p.xub << 1, 2;
+  QpSolver s;
+  EXPECT_EQ(s.solve(p).status, QpStatus::PrimalInfeasible);
+  EXPECT_NE(std::strstr(s.result().message.data(), "at 1"), nullptr) << s.result().message.data();
+}
+
+TEST(QpSolver, DetectsDualInfeasibility) {
+  QpProblem p(2, 0, 0);  // LP: min −x0 with x ≥ 0
+  p.f << -1, 0;
+  p.xlb.setZero();
+  QpSolver s;
+  EXPECT_EQ(s.solve(p).status, QpStatus::DualInfeasible) << s.result().message.data();
+
+  QpProblem q(3, 0, 1);  // QP with a flat direction along which the cost decreases
+  q.H.diagonal() << 1, 1, 0;
+  q.f << 0, 0, -1;
+  q.A << 1, 0, -1;
+  q.ub << 1;  // x0 − x2 ≤ 1 does not stop x2 → +∞
+  EXPECT_EQ(s.solve(q).status, QpStatus::DualInfeasible) << s.result().message.data();
+}
+
+TEST(QpSolver, InvalidInputNamesTheEntry) {
+  QpProblem p(3, 0, 2);
+  p.H = Eigen::Matrix3d::Identity();
+  p.A.setOnes();
+  p.ub.setOnes();
+  QpSolver s;
+  p.f[1] = std::nan("");
+  EXPECT_EQ(s.solve(p).status, QpStatus::InvalidInput);
+  EXPECT_NE(std::strstr(s.result().message.data(), "f(1)"), nullptr) << s.result().message.data();
+  p.f[1] = 0;
+  p.A(1, 2) = kInf;
+  EXPECT_EQ(s.solve(p).status, QpStatus::InvalidInput);
+  EXPECT_NE(std::strstr(s.result().message.data(), "A(1,2)"), nullptr) << s.result().message.data();
+  p.A(1, 2) = 1;
+  p.H(0, 1) = 0.5;  // not symmetric
+  EXPECT_EQ(s.solve(p).status, QpStatus::InvalidInput);
+  p.H(0, 1) = 0;
+  p.lb[0] = kInf;
+  EXPECT_EQ(s.solve(p).status, QpStatus::InvalidInput);
+  p.lb[0] = -kInf;
+  p.f.resize(2);
+  EXPECT_EQ(s.solve(p).status, QpStatus::InvalidInput);
+}
+
+TEST(QpSolver, NonConvexHessianIsANumericalFailureNotACrash) {
+  QpProblem p(2, 0, 0);
+  p.H << 1, 0, 0, -1;
+  QpSolver s;
+  const auto& r = s.solve(p);
+  EXPECT_TRUE(r.status == QpStatus::NumericalFailure || r.status == QpStatus::DualInfeasible) << to_string(r.status);
+  EXPECT_NE(r.message[0], '\0');
+}
+
+TEST(QpSolver, IterationCapIsHonoured) {
+  std::mt19937 rng(8);
+  QpProblem p = test::random_feasible_qp(30, 30, 0, 1e4, rng);
+  QpSettings set;
+  set.max_iterations = 2;
+  QpSolver s;
+  const auto& r = s.solve(p, set);
+  EXPECT_EQ(r.status, QpStatus::IterationLimit);
+  EXPECT_EQ(r.iterations, 2);
+  EXPECT_TRUE(s.x().allFinite());
+}
+
+TEST(QpSolver, WarmStartFromANearbySolutionReducesIterations) {
+  std::mt19937 rng(9);
+  std::normal_distribution<double> g(0.0, 1.0);
+  int cold_total = 0, warm_total = 0;
+  for (int trial = 0; trial < 10; ++trial) {
+    QpProblem p = test::random_feasible_qp(40, 40, 0, 100.0, rng);
+    QpSolver warm;
+    ASSERT_EQ(warm.solve(p).status, QpStatus::Optimal);
+    // The next MPC sample: a slightly different linear term and bounds.
+    for (int i = 0; i < 40; ++i) p.f[i] += 0.02 * g(rng);
+    QpSolver cold;
+    ASSERT_EQ(cold.solve(p).status, QpStatus::Optimal);
+    ASSERT_EQ(warm.solve(p, {}, true).status, QpStatus::Optimal) << warm.result().message.data();
+    EXPECT_TRUE(warm.result().warm_started);
+    EXPECT_LT((warm.x() - cold.x()).norm(), 1e-4 * std::max(1.0, cold.x().norm()));
+    expect_kkt(p, warm, 1e-6);
+    cold_total += cold.result().iterations;
+    warm_total += warm.result().iterations;
+  }
+  EXPECT_LT(warm_total, cold_total) << "warm " << warm_total << " vs cold " << cold_total;
+  RecordProperty("iterations_cold", cold_total);
+  RecordProperty("iterations_warm", warm_total);
+  std::printf("warm start: %d iterations over 10 problems, cold: %d\n", warm_total, cold_total);
+}
+
+TEST(QpSolver, NoHeapAllocationOnceSized) {
+  std::mt19937 rng(10);
+  QpProblem p = test::random_feasible_qp(40, 40, 3, 100.0, rng);
+  QpSolver s;
+  ASSERT_EQ(s.solve(p).status, QpStatus::Optimal);
+  const std::size_t before = test::allocation_count();
+  const auto& r = s.solve(p, {}, true);
+  const auto& r2 = s.solve(p, {}, false);
+  const std::size_t after = test::allocation_count();
+  EXPECT_EQ(r.status, QpStatus::Optimal);
+  EXPECT_EQ(r2.status, QpStatus::Optimal);
+  EXPECT_EQ(after - before, 0u);
+}
+
+}  // namespace
+}  // namespace dieselmpc::hierarchicalmpc
