@@ -1,0 +1,95 @@
+#pragma once
+// LPV models over a rectangular grid of the scheduling variable ρ = (N_e [rpm], w_inj [mg/stroke]):
+// per grid point the normalised emissions model (paper eq. LPV model) and the airpath model (eq. airpath
+// LPV model), evaluated by bilinear interpolation clamped at the grid edges.
+#include <Eigen/Dense>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace dieselmpc::hierarchicalmpc {
+
+// x̃_{k+1} = Ã x̃_k + B̃ ũ_k with x̃ = (x − x_ss)/σ_x, ũ = (u − u_ss)/σ_u (elementwise);
+// x = (NOx [ppm], soot [%]), u = (p_im [kPa], chi_egr [%], w_inj [mg/stroke]).
+struct EmissionsLpvModel {
+  Eigen::Matrix2d A = Eigen::Matrix2d::Zero();
+  Eigen::Matrix<double, 2, 3> B = Eigen::Matrix<double, 2, 3>::Zero();
+  Eigen::Vector2d x_ss = Eigen::Vector2d::Zero();
+  Eigen::Vector2d sigma_x = Eigen::Vector2d::Ones();
+  Eigen::Vector3d u_ss = Eigen::Vector3d::Zero();
+  Eigen::Vector3d sigma_u = Eigen::Vector3d::Ones();
+};
+
+// z_{k+1} − z_ss = A (z_k − z_ss) + B (v_k − v_ss) + B_f (w_inj,k − w_ss), with
+// z = (p_im [kPa], chi_egr [%]), v = (u_egr [%], u_vgt [% open, 100 = fully open]) and w_ss = ρ₂
+// (the fuel coordinate of the grid point, clamped to the grid like every other entry).
+struct AirpathLpvModel {
+  Eigen::Matrix2d A = Eigen::Matrix2d::Zero();
+  Eigen::Matrix2d B = Eigen::Matrix2d::Zero();
+  Eigen::Vector2d B_f = Eigen::Vector2d::Zero();
+  Eigen::Vector2d z_ss = Eigen::Vector2d::Zero();
+  Eigen::Vector2d v_ss = Eigen::Vector2d::Zero();
+  double w_inj_ss_mg = 0;
+};
+
+// What the identification reports about its fit at one point (written to and read from the file).
+struct LpvFitReport {
+  Eigen::Vector2d emissions_rms = Eigen::Vector2d::Zero();  // one-step RMS error, normalised units
+  Eigen::Vector2d airpath_rms = Eigen::Vector2d::Zero();    // one-step RMS error, kPa and %
+  double emissions_spectral_radius = 0;                     // of Ã (computed, checked on reading)
+  double airpath_spectral_radius = 0;                       // of A
+};
+
+struct LpvPoint {
+  EmissionsLpvModel emissions;
+  AirpathLpvModel airpath;  // w_inj_ss_mg is set from the grid
+  LpvFitReport fit;
+};
+
+class LpvError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+double spectral_radius(const Eigen::Matrix2d& A);
+
+class LpvTable {
+ public:
+  LpvTable() = default;
+  // Grid values strictly increasing, at least 1 each; points sized n_speed × n_fuel, all zero models.
+  LpvTable(std::vector<double> N_e_rpm, std::vector<double> w_inj_mg);
+
+  const std::vector<double>& speeds_rpm() const { return N_e_rpm_; }
+  const std::vector<double>& fuels_mg() const { return w_inj_mg_; }
+  int num_speeds() const { return static_cast<int>(N_e_rpm_.size()); }
+  int num_fuels() const { return static_cast<int>(w_inj_mg_.size()); }
+
+  LpvPoint& point(int i_speed, int j_fuel);
+  const LpvPoint& point(int i_speed, int j_fuel) const;
+
+  // Bilinear interpolation of every entry, ρ clamped to the grid. Exact at grid points.
+  EmissionsLpvModel emissions_at(double N_e_rpm, double w_inj_mg) const;
+  AirpathLpvModel airpath_at(double N_e_rpm, double w_inj_mg) const;
+
+  // Recomputes the spectral radii of every point into its fit report.
+  void update_spectral_radii();
+  // Throws LpvError naming the point and entry if a model is non-finite or a σ is not positive.
+  void validate() const;
+
+  // Header information carried by the file.
+  std::string command;               // the command line that produced the table
+  double sample_time_emissions_s = 0.1;
+  double sample_time_airpath_s = 0.05;
+
+ private:
+  struct Weights {
+    int i0, i1, j0, j1;
+    double wi, wj;  // weight of i1, j1
+  };
+  Weights weights(double N_e_rpm, double w_inj_mg) const;
+
+  std::vector<double> N_e_rpm_, w_inj_mg_;
+  std::vector<LpvPoint> points_;  // index i_speed * num_fuels + j_fuel
+};
+
+}  // namespace dieselmpc::hierarchicalmpc

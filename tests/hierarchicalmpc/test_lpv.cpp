@@ -1,0 +1,190 @@
+// LPV table: interpolation (exact at grid points, bilinear, continuous, clamped) and the file format.
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <functional>
+#include <fstream>
+#include <regex>
+#include <sstream>
+#include <string>
+
+#include "lpv/lpv_file.hpp"
+#include "lpv/lpv_table.hpp"
+#include "synthetic_lpv.hpp"
+
+namespace dieselmpc::hierarchicalmpc {
+namespace {
+
+TEST(LpvTable, SpectralRadiusOfKnownMatrices) {
+  Eigen::Matrix2d A;
+  A << 0, -0.5, 0.5, 0;  // rotation-like, eigenvalues ±0.5i
+  EXPECT_NEAR(spectral_radius(A), 0.5, 1e-15);
+  A << 0.9, 1.0, 0, -0.95;
+  EXPECT_NEAR(spectral_radius(A), 0.95, 1e-15);
+}
+
+TEST(LpvTable, ExactAtGridPoints) {
+  const LpvTable t = test::synthetic_table();
+  for (int i = 0; i < t.num_speeds(); ++i)
+    for (int j = 0; j < t.num_fuels(); ++j) {
+      const auto e = t.emissions_at(t.speeds_rpm()[i], t.fuels_mg()[j]);
+      const auto a = t.airpath_at(t.speeds_rpm()[i], t.fuels_mg()[j]);
+      const LpvPoint& p = t.point(i, j);
+      EXPECT_EQ(e.A, p.emissions.A);
+      EXPECT_EQ(e.B, p.emissions.B);
+      EXPECT_EQ(e.sigma_u, p.emissions.sigma_u);
+      EXPECT_EQ(e.x_ss, p.emissions.x_ss);
+      EXPECT_EQ(a.A, p.airpath.A);
+      EXPECT_EQ(a.B, p.airpath.B);
+      EXPECT_EQ(a.B_f, p.airpath.B_f);
+      EXPECT_EQ(a.v_ss, p.airpath.v_ss);
+      EXPECT_EQ(a.w_inj_ss_mg, t.fuels_mg()[j]);
+    }
+}
+
+TEST(LpvTable, BilinearInsideACell) {
+  const LpvTable t = test::synthetic_table();
+  // At (N0 + 0.25 ΔN, w0 + 0.6 Δw) the value is the bilinear blend of the four corners.
+  const int i = 3, j = 6;
+  const double N = t.speeds_rpm()[i] + 0.25 * (t.speeds_rpm()[i + 1] - t.speeds_rpm()[i]);
+  const double w = t.fuels_mg()[j] + 0.6 * (t.fuels_mg()[j + 1] - t.fuels_mg()[j]);
+  const auto e = t.emissions_at(N, w);
+  const Eigen::Matrix<double, 2, 3> expect =
+      0.75 * 0.4 * t.point(i, j).emissions.B + 0.75 * 0.6 * t.point(i, j + 1).emissions.B +
+      0.25 * 0.4 * t.point(i + 1, j).emissions.B + 0.25 * 0.6 * t.point(i + 1, j + 1).emissions.B;
+  EXPECT_LT((e.B - expect).cwiseAbs().maxCoeff(), 1e-14);
+}
+
+TEST(LpvTable, ContinuousAcrossCellEdgesAndClampedOutside) {
+  const LpvTable t = test::synthetic_table();
+  const double eps = 1e-7;
+  for (int i = 1; i + 1 < t.num_speeds(); ++i)
+    for (double w : {15.0, 47.3, 101.0}) {
+      const double N = t.speeds_rpm()[i];
+      const auto lo = t.airpath_at(N - eps, w), hi = t.airpath_at(N + eps, w);
+      EXPECT_LT((lo.A - hi.A).cwiseAbs().maxCoeff(), 1e-8);
+      EXPECT_LT((lo.z_ss - hi.z_ss).cwiseAbs().maxCoeff(), 1e-6);
+    }
+  for (int j = 1; j + 1 < t.num_fuels(); ++j) {
+    const double w = t.fuels_mg()[j];
+    const auto lo = t.emissions_at(1333.0, w - eps), hi = t.emissions_at(1333.0, w + eps);
+    EXPECT_LT((lo.B - hi.B).cwiseAbs().maxCoeff(), 1e-8);
+    EXPECT_LT((lo.x_ss - hi.x_ss).cwiseAbs().maxCoeff(), 1e-5);
+  }
+  // Outside the grid: the edge value.
+  const auto edge = t.emissions_at(2400.0, 130.0), beyond = t.emissions_at(5000.0, 400.0);
+  EXPECT_EQ(edge.A, beyond.A);
+  EXPECT_EQ(edge.u_ss, beyond.u_ss);
+  EXPECT_EQ(t.airpath_at(0.0, -5.0).w_inj_ss_mg, 10.0);
+  const auto nan_rho = t.airpath_at(std::nan(""), 50.0);  // NaN clamps to the first point, never NaN out
+  EXPECT_TRUE(nan_rho.A.allFinite());
+}
+
+TEST(LpvTable, RejectsBadGrids) {
+  EXPECT_THROW(LpvTable({800, 800}, {10}), LpvError);
+  EXPECT_THROW(LpvTable({}, {10}), LpvError);
+  LpvTable t = test::synthetic_table();
+  t.point(2, 3).emissions.sigma_u[1] = 0.0;
+  try {
+    t.validate();
+    FAIL() << "no error";
+  } catch (const LpvError& e) {
+    EXPECT_NE(std::string(e.what()).find("(2, 3)"), std::string::npos) << e.what();
+  }
+}
+
+TEST(LpvFile, RoundTripIsExact) {
+  const LpvTable t = test::synthetic_table();
+  std::stringstream ss;
+  write_lpv_table(ss, t);
+  const LpvTable r = read_lpv_table(ss, "memory");
+  EXPECT_EQ(r.command, t.command);
+  EXPECT_EQ(r.sample_time_emissions_s, 0.1);
+  EXPECT_EQ(r.sample_time_airpath_s, 0.05);
+  ASSERT_EQ(r.speeds_rpm(), t.speeds_rpm());
+  ASSERT_EQ(r.fuels_mg(), t.fuels_mg());
+  for (int i = 0; i < t.num_speeds(); ++i)
+    for (int j = 0; j < t.num_fuels(); ++j) {
+      const LpvPoint &a = t.point(i, j), &b = r.point(i, j);
+      EXPECT_EQ(a.emissions.A, b.emissions.A);
+      EXPECT_EQ(a.emissions.B, b.emissions.B);
+      EXPECT_EQ(a.emissions.x_ss, b.emissions.x_ss);
+      EXPECT_EQ(a.emissions.sigma_x, b.emissions.sigma_x);
+      EXPECT_EQ(a.emissions.u_ss, b.emissions.u_ss);
+      EXPECT_EQ(a.emissions.sigma_u, b.emissions.sigma_u);
+      EXPECT_EQ(a.airpath.A, b.airpath.A);
+      EXPECT_EQ(a.airpath.B, b.airpath.B);
+      EXPECT_EQ(a.airpath.B_f, b.airpath.B_f);
+      EXPECT_EQ(a.airpath.z_ss, b.airpath.z_ss);
+      EXPECT_EQ(a.airpath.v_ss, b.airpath.v_ss);
+      EXPECT_EQ(a.fit.emissions_rms, b.fit.emissions_rms);
+      EXPECT_EQ(a.fit.airpath_rms, b.fit.airpath_rms);
+      EXPECT_EQ(a.fit.emissions_spectral_radius, b.fit.emissions_spectral_radius);
+    }
+  // Through a real file as well.
+  const std::string path = ::testing::TempDir() + "hmpc_lpv_roundtrip.txt";
+  write_lpv_table_file(path, t);
+  const LpvTable f = read_lpv_table_file(path);
+  EXPECT_EQ(f.point(8, 10).airpath.B, t.point(8, 10).airpath.B);
+  std::remove(path.c_str());
+}
+
+// Applies `edit` to the text of a valid file and expects an LpvError whose message matches `pattern`.
+void expect_error(const std::function<std::string(std::string)>& edit, const std::string& pattern) {
+  std::stringstream ss;
+  write_lpv_table(ss, test::synthetic_table());
+  std::istringstream in(edit(ss.str()));
+  try {
+    read_lpv_table(in, "table.lpv");
+    ADD_FAILURE() << "no error for pattern " << pattern;
+  } catch (const LpvError& e) {
+    EXPECT_TRUE(std::regex_search(e.what(), std::regex(pattern))) << "message: " << e.what() << "\npattern: " << pattern;
+  }
+}
+
+std::string replace_first(std::string s, const std::string& from, const std::string& to) {
+  const auto k = s.find(from);
+  if (k == std::string::npos) ADD_FAILURE() << "test edit: '" << from << "' not in file";
+  else s.replace(k, from.size(), to);
+  return s;
+}
+
+TEST(LpvFile, MalformedFilesGiveFileAndLine) {
+  expect_error([](std::string) { return std::string(); }, "^table.lpv:0: empty file");
+  expect_error([](std::string s) { return replace_first(s, "dieselmpc-lpv 1", "something else"); }, "^table.lpv:1: not an LPV table");
+  expect_error([](std::string s) { return replace_first(s, "dieselmpc-lpv 1", "dieselmpc-lpv 7"); }, "^table.lpv:1: unsupported format version 7");
+  expect_error([](std::string s) { return replace_first(s, "sample_time_airpath_s 0.05", "sample_time_airpath_s -1"); }, "^table.lpv:[0-9]+: sample_time_airpath_s must be positive");
+  expect_error([](std::string s) { return replace_first(s, "sample_time_airpath_s 0.05\n", ""); }, "lacks sample_time_airpath_s");
+  expect_error([](std::string s) { return replace_first(s, "grid N_e_rpm 9 800 1000", "grid N_e_rpm 9 1000 1000"); }, "^table.lpv:[0-9]+: grid N_e_rpm is not strictly increasing");
+  expect_error([](std::string s) { return replace_first(s, "grid w_inj_mg 11", "grid w_inj_mg 12"); }, "declares 12 values but lists 11");
+  expect_error([](std::string s) { return replace_first(s, "grid w_inj_mg", "grid fuel"); }, "unknown grid axis 'fuel'");
+  expect_error([](std::string s) { return replace_first(s, "point 0 1 N_e_rpm 800 w_inj_mg 22", "point 0 1 N_e_rpm 800 w_inj_mg 23"); }, "coordinates do not match the grid");
+  expect_error([](std::string s) { return replace_first(s, "point 0 1 N_e_rpm", "point 0 0 N_e_rpm"); }, "point \\(0, 0\\) given twice");
+  expect_error([](std::string s) { return replace_first(s, "point 0 1 N_e_rpm", "point 0 11 N_e_rpm"); }, "outside the 9 x 11 grid");
+  expect_error([](std::string s) { return replace_first(s, "  emissions.A 0.55 0.03", "  emissions.A 0.55 x0.03"); }, "^table.lpv:[0-9]+: expected a number for emissions.A value 2, got 'x0.03'");
+  expect_error([](std::string s) { return replace_first(s, "  emissions.A 0.55 0.03", "  emissions.A 0.55 nan"); }, "emissions.A value 2 is not finite");
+  expect_error([](std::string s) { return replace_first(s, "  emissions.A 0.55 0.03", "  emissions.A 0.55"); }, "emissions.A needs 4 values, got 3");
+  expect_error([](std::string s) { return replace_first(s, "  emissions.A 0.55 0.03", "  emissions.A 0.56 0.03"); }, "spectral radius .* does not match");
+  expect_error([](std::string s) { return replace_first(s, "  airpath.B_f", "  airpath.Bf"); }, "unknown point entry 'airpath.Bf'");
+  expect_error([](std::string s) { return replace_first(s, "  emissions.sigma_x 150", "  emissions.sigma_x -150"); }, "sigma_x and sigma_u must be positive");
+  expect_error([](std::string s) { return s.substr(0, s.rfind("end\n")); }, "missing 'end'");
+  expect_error([](std::string s) { return s.substr(0, s.rfind("point 8 10")); }, "point \\(8, 10\\) missing \\(98 of 99");
+  expect_error([](std::string s) {
+    const auto a = s.find("  airpath.v_ss");
+    return s.erase(a, s.find('\n', a) - a + 1);
+  }, "point \\(0, 0\\) from line [0-9]+ lacks airpath.v_ss");
+  // Line numbers count comments and blank lines.
+  expect_error([](std::string s) { return replace_first(s, "command", "\n# a comment\n\nbogus 1\ncommand"); }, "^table.lpv:8: unknown header key 'bogus'");
+}
+
+TEST(LpvFile, MissingFileIsAClearError) {
+  try {
+    read_lpv_table_file("/nonexistent/dir/table.lpv");
+    FAIL();
+  } catch (const LpvError& e) {
+    EXPECT_NE(std::string(e.what()).find("/nonexistent/dir/table.lpv"), std::string::npos);
+  }
+}
+
+}  // namespace
+}  // namespace dieselmpc::hierarchicalmpc
