@@ -23,6 +23,7 @@ set(DIESELMPC_SHARED_DIR "${CMAKE_CURRENT_SOURCE_DIR}/../shared" CACHE PATH "The
 list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
 include(DieselmpcDependencies)
 include(DieselmpcSubdirs)
+include(DieselmpcFmu)          # dieselmpc_add_fmu(): unit -> <build>/fmus/<Name>.fmu
 
 if(DIESELMPC_BUILD_TESTS)
   enable_testing()

@@ -1,1 +1,20 @@
+# modelDescription.xml from a unit's declaration, and the FMI 2.0 semantic checker.
+#  dieselmpc_md          : ModelDescription representation, writer, unit table, from_unit(),
+#                          check_semantics()   (no third-party dependency)
+#  dieselmpc_md_xml      : parse_model_description_*() and validate_against_schema() (libxml2)
+#  dieselmpc_mdgen_main  : the generator's main(); dieselmpc_add_fmu() links it with the unit
+add_library(dieselmpc_md STATIC
+  src/units.cpp
+  src/writer.cpp
+  src/from_unit.cpp
+  src/check.cpp)
+target_include_directories(dieselmpc_md PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(dieselmpc_md PUBLIC dieselmpc_fmu_core)
+
+add_library(dieselmpc_md_xml STATIC src/xml_io.cpp)
+target_link_libraries(dieselmpc_md_xml PUBLIC dieselmpc_md PRIVATE PkgConfig::LIBXML2)
+
+add_library(dieselmpc_mdgen_main STATIC src/mdgen_main.cpp)
+target_link_libraries(dieselmpc_mdgen_main PUBLIC dieselmpc_md)
+
 dieselmpc_add_child_dirs()

@@ -174,6 +174,7 @@ fmi2Status Instance::exit_initialization_mode() {
   if (!allowed(fn, {FmuState::initialization_mode}, st)) return st;
   unit_->exit_initialization_mode();
   initial_outputs_dirty_ = false;
+  feedthrough_dirty_ = false;
   for (const auto& bv : decl_.variables()) {
     if (bv.info.type == VarType::real && bv.info.causality == Causality::output &&
         !std::isfinite(*std::get<double*>(bv.ref)))
@@ -215,6 +216,7 @@ fmi2Status Instance::reset() {
   last_successful_time_s_ = 0.0;
   terminate_requested_ = false;
   initial_outputs_dirty_ = true;
+  feedthrough_dirty_ = false;
   state_ = FmuState::instantiated;
   logger_.event(fn);
   return fmi2OK;
@@ -241,6 +243,9 @@ void Instance::before_get() {
   if (state_ == FmuState::initialization_mode && initial_outputs_dirty_) {
     unit_->compute_initial_outputs();
     initial_outputs_dirty_ = false;
+  } else if (state_ == FmuState::step_complete && feedthrough_dirty_) {
+    unit_->update_feedthrough_outputs();
+    feedthrough_dirty_ = false;
   }
 }
 
@@ -337,6 +342,7 @@ fmi2Status Instance::set_values(const char* fn, VarType t, const fmi2ValueRefere
     }
   }
   if (state_ == FmuState::initialization_mode) initial_outputs_dirty_ = true;
+  if (state_ == FmuState::step_complete) feedthrough_dirty_ = true;
   if (tunable_changed) unit_->tunable_parameters_changed();
   return result;
 }
@@ -409,6 +415,7 @@ std::vector<std::uint8_t> Instance::save() const {
   w.write_f64(last_successful_time_s_);
   w.write_bool(terminate_requested_);
   w.write_bool(initial_outputs_dirty_);
+  w.write_bool(feedthrough_dirty_);
   w.write_bool(experiment_.tolerance_defined);
   w.write_f64(experiment_.tolerance);
   w.write_f64(experiment_.start_time_s);
@@ -480,9 +487,10 @@ void Instance::validate(const std::vector<std::uint8_t>& bytes) const {
     throw StateFormatError("serialized FMU state has invalid machine state " + std::to_string(s));
   r.read_f64();
   r.read_f64();
-  r.read_bool();
-  r.read_bool();
-  r.read_bool();
+  r.read_bool();  // terminate requested
+  r.read_bool();  // initial outputs dirty
+  r.read_bool();  // feedthrough dirty
+  r.read_bool();  // tolerance defined
   r.read_f64();
   r.read_f64();
   r.read_bool();
@@ -521,6 +529,7 @@ void Instance::restore(const std::vector<std::uint8_t>& bytes) {
   last_successful_time_s_ = r.read_f64();
   terminate_requested_ = r.read_bool();
   initial_outputs_dirty_ = r.read_bool();
+  feedthrough_dirty_ = r.read_bool();
   experiment_.tolerance_defined = r.read_bool();
   experiment_.tolerance = r.read_f64();
   experiment_.start_time_s = r.read_f64();
@@ -711,6 +720,7 @@ fmi2Status Instance::do_step(fmi2Real t, fmi2Real h, fmi2Boolean) {
       }
       time_s_ = t + h;
       last_successful_time_s_ = time_s_;
+      feedthrough_dirty_ = false;
       if (r.status == StepStatus::warning) {
         logger_.warning(std::string(fn) + " t=" + num(t) + ": " + r.message);
         return fmi2Warning;

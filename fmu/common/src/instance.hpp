@@ -110,6 +110,7 @@ class Instance {
   double last_successful_time_s_ = 0.0;
   bool terminate_requested_ = false;
   bool initial_outputs_dirty_ = true;
+  bool feedthrough_dirty_ = false;  // inputs/tunables set since the outputs were computed
 
   std::set<SavedState*> saved_states_;  // owned; freed with the instance
 };

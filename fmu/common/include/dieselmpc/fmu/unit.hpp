@@ -67,7 +67,8 @@ struct UnitContext {
 //   construct(ctx) -> declare(d) -> [importer sets start values] ->
 //   enter_initialization_mode(exp) -> [importer sets exact params/inputs;
 //   compute_initial_outputs() before it reads values] -> exit_initialization_mode() ->
-//   { [inputs set] do_step(t, h) [outputs read] }* -> terminate()
+//   { [inputs set] [update_feedthrough_outputs() before a read] do_step(t, h) [outputs read] }*
+//   -> terminate()
 // fmi2Reset destroys the unit and constructs a fresh one (nothing can survive a reset).
 // Any hook may throw (std::exception): the adapter answers fmi2Error with the message.
 class Unit {
@@ -89,7 +90,12 @@ class Unit {
   virtual void exit_initialization_mode() { compute_initial_outputs(); }
   // Advance from t_s to t_s + h_s with the inputs currently in the members; update outputs.
   virtual StepResult do_step(double t_s, double h_s) = 0;
-  // A tunable parameter was set between steps.
+  // Between steps, before the importer reads values after it set inputs or tunable
+  // parameters: recompute the outputs that depend on them directly (declared depends_on),
+  // from the current state; never advance the state. Default: outputs keep the values of
+  // the last step (right for units without direct feedthrough).
+  virtual void update_feedthrough_outputs() {}
+  // A tunable parameter was set between steps (called once per fmi2Set* call).
   virtual void tunable_parameters_changed() {}
   virtual void terminate() {}
 

@@ -1,0 +1,416 @@
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+#include <cstdlib>
+#include <map>
+#include <regex>
+#include <set>
+#include <sstream>
+
+#include "dieselmpc/fmu/variable.hpp"
+#include "dieselmpc/md/model_description.hpp"
+
+namespace dieselmpc::md {
+
+namespace {
+
+using fmu::Causality;
+using fmu::Initial;
+using fmu::Variability;
+
+struct Sink {
+  std::vector<Finding>& out;
+  void error(std::string where, std::string msg) {
+    out.push_back({Finding::Severity::error, std::move(where), std::move(msg)});
+  }
+  void warning(std::string where, std::string msg) {
+    out.push_back({Finding::Severity::warning, std::move(where), std::move(msg)});
+  }
+};
+
+bool parse_causality(const std::string& s, Causality& c) {
+  static const std::pair<const char*, Causality> t[] = {
+      {"parameter", Causality::parameter}, {"calculatedParameter", Causality::calculated_parameter},
+      {"input", Causality::input},         {"output", Causality::output},
+      {"local", Causality::local},         {"independent", Causality::independent}};
+  for (const auto& [n, v] : t)
+    if (s == n) { c = v; return true; }
+  return false;
+}
+bool parse_variability(const std::string& s, Variability& v) {
+  static const std::pair<const char*, Variability> t[] = {
+      {"constant", Variability::constant}, {"fixed", Variability::fixed},
+      {"tunable", Variability::tunable},   {"discrete", Variability::discrete},
+      {"continuous", Variability::continuous}};
+  for (const auto& [n, x] : t)
+    if (s == n) { v = x; return true; }
+  return false;
+}
+bool parse_initial(const std::string& s, Initial& i) {
+  if (s.empty()) { i = Initial::none; return true; }
+  if (s == "exact") { i = Initial::exact; return true; }
+  if (s == "approx") { i = Initial::approx; return true; }
+  if (s == "calculated") { i = Initial::calculated; return true; }
+  return false;
+}
+
+bool parse_double(const std::string& s, double& out) {
+  if (s.empty()) return false;
+  char* end = nullptr;
+  out = std::strtod(s.c_str(), &end);
+  while (end && *end && std::isspace(static_cast<unsigned char>(*end))) ++end;
+  return end && *end == '\0';
+}
+
+bool is_c_identifier(const std::string& s) {
+  if (s.empty() || !(std::isalpha(static_cast<unsigned char>(s[0])) || s[0] == '_')) return false;
+  return std::all_of(s.begin(), s.end(),
+                     [](char c) { return std::isalnum(static_cast<unsigned char>(c)) || c == '_'; });
+}
+
+// FMI 2.0 structured naming (section 2.2.9), without the quoted-identifier alternative's
+// escapes: name := identifier ["[" unsignedInteger {"," unsignedInteger} "]"] {"." ...}
+// or der(name[,unsignedInteger]).
+bool is_structured_name(const std::string& n) {
+  const std::string ident = R"(([A-Za-z_][A-Za-z0-9_]*|'[^'\\]*'))";
+  const std::string array = R"((\[[0-9]+(,[0-9]+)*\])?)";
+  const std::string part = ident + array;
+  const std::regex name(part + "(\\." + part + ")*");
+  const std::regex der(R"(der\((.+?)(,[0-9]+)?\))");
+  std::smatch m;
+  if (std::regex_match(n, m, der)) return std::regex_match(m[1].str(), name);
+  return std::regex_match(n, name);
+}
+
+bool is_xs_datetime(const std::string& s) {
+  static const std::regex re(
+      R"(-?[0-9]{4,}-(0[1-9]|1[0-2])-(0[1-9]|[12][0-9]|3[01])T([01][0-9]|2[0-3]):[0-5][0-9]:[0-5][0-9](\.[0-9]+)?(Z|[+-]([01][0-9]|2[0-3]):[0-5][0-9])?)");
+  return std::regex_match(s, re);
+}
+
+std::string var_where(const ScalarVariable& v, std::size_t index) {
+  std::string w = "ScalarVariable '" + v.name + "' (index " + std::to_string(index);
+  if (v.line > 0) w += ", line " + std::to_string(v.line);
+  return w + ")";
+}
+
+}  // namespace
+
+std::vector<Finding> check_semantics(const ModelDescription& md) {
+  std::vector<Finding> findings;
+  Sink sink{findings};
+
+  if (md.fmi_version != "2.0")
+    sink.error("fmiModelDescription", "fmiVersion is '" + md.fmi_version + "', expected '2.0'");
+  if (md.model_name.empty()) sink.error("fmiModelDescription", "modelName is empty");
+  if (md.guid.empty()) sink.error("fmiModelDescription", "guid is empty");
+  if (!md.generation_date_and_time.empty() && !is_xs_datetime(md.generation_date_and_time))
+    sink.error("fmiModelDescription", "generationDateAndTime '" + md.generation_date_and_time +
+                                          "' is not an xs:dateTime (e.g. 2024-01-31T12:00:00Z)");
+  const bool structured = md.variable_naming_convention == "structured";
+  if (!md.variable_naming_convention.empty() && !structured &&
+      md.variable_naming_convention != "flat")
+    sink.error("fmiModelDescription", "variableNamingConvention must be flat or structured");
+
+  if (!md.co_simulation && !md.has_model_exchange)
+    sink.error("fmiModelDescription", "neither <CoSimulation> nor <ModelExchange> is present");
+  if (md.co_simulation) {
+    const auto& cs = *md.co_simulation;
+    if (!is_c_identifier(cs.model_identifier))
+      sink.error("CoSimulation", "modelIdentifier '" + cs.model_identifier +
+                                     "' is not a C identifier (it is the library's file name)");
+    if (cs.can_serialize_fmu_state && !cs.can_get_and_set_fmu_state)
+      sink.error("CoSimulation", "canSerializeFMUstate=true requires canGetAndSetFMUstate=true");
+    if (cs.max_output_derivative_order < 0)
+      sink.error("CoSimulation", "maxOutputDerivativeOrder is negative");
+    if (cs.needs_execution_tool)
+      sink.warning("CoSimulation", "needsExecutionTool=true: most importers cannot provide a tool");
+    if (cs.can_be_instantiated_only_once_per_process)
+      sink.warning("CoSimulation", "canBeInstantiatedOnlyOncePerProcess=true: masters that "
+                                   "instantiate several copies will refuse this FMU");
+  }
+
+  // Units and types.
+  std::map<std::string, const UnitDefinition*> units;
+  for (const auto& u : md.unit_definitions) {
+    if (!units.emplace(u.name, &u).second)
+      sink.error("UnitDefinitions", "unit '" + u.name + "' is defined twice");
+    if (!u.base_unit)
+      sink.warning("UnitDefinitions", "unit '" + u.name + "' has no BaseUnit (importers cannot "
+                                      "convert it)");
+    std::set<std::string> dnames;
+    for (const auto& d : u.display_units) {
+      if (!dnames.insert(d.name).second)
+        sink.error("UnitDefinitions", "unit '" + u.name + "': displayUnit '" + d.name + "' twice");
+      if (d.factor == 0.0)
+        sink.error("UnitDefinitions", "unit '" + u.name + "': displayUnit '" + d.name +
+                                          "' has factor 0");
+    }
+  }
+  auto check_unit = [&](const std::string& where, const std::string& unit,
+                        const std::string& display) {
+    if (unit.empty()) {
+      if (!display.empty()) sink.error(where, "displayUnit '" + display + "' without a unit");
+      return;
+    }
+    const auto it = units.find(unit);
+    if (it == units.end()) {
+      sink.error(where, "unit '" + unit + "' is not defined in UnitDefinitions");
+      return;
+    }
+    if (!display.empty() && display != unit) {
+      const auto& dus = it->second->display_units;
+      if (std::none_of(dus.begin(), dus.end(), [&](const DisplayUnit& d) { return d.name == display; }))
+        sink.error(where, "displayUnit '" + display + "' is not a DisplayUnit of unit '" + unit + "'");
+    }
+  };
+  std::map<std::string, const SimpleType*> types;
+  for (const auto& t : md.type_definitions) {
+    const std::string where = "TypeDefinitions/SimpleType '" + t.name + "'";
+    if (!types.emplace(t.name, &t).second) sink.error(where, "defined twice");
+    if (t.type == "Real") check_unit(where, t.unit, t.display_unit);
+    if (t.min && t.max && *t.min > *t.max) sink.error(where, "min > max");
+  }
+
+  // Log categories.
+  std::set<std::string> cats;
+  for (const auto& [n, d] : md.log_categories)
+    if (!cats.insert(n).second) sink.error("LogCategories", "category '" + n + "' listed twice");
+
+  if (md.default_experiment) {
+    const auto& de = *md.default_experiment;
+    if (de.start_time && de.stop_time && *de.stop_time < *de.start_time)
+      sink.error("DefaultExperiment", "stopTime < startTime");
+    if (de.tolerance && !(*de.tolerance > 0)) sink.error("DefaultExperiment", "tolerance <= 0");
+    if (de.step_size && !(*de.step_size > 0)) sink.error("DefaultExperiment", "stepSize <= 0");
+  }
+
+  // Variables.
+  std::set<std::string> names;
+  std::map<std::pair<std::string, unsigned>, std::size_t> vr_by_type;
+  std::vector<Causality> caus(md.variables.size(), Causality::local);
+  std::vector<Variability> vari(md.variables.size(), Variability::continuous);
+  std::vector<Initial> init(md.variables.size(), Initial::none);
+  std::set<unsigned> state_indices;  // targets of derivative=
+  for (std::size_t i = 0; i < md.variables.size(); ++i) {
+    const auto& v = md.variables[i];
+    const std::size_t index = i + 1;
+    const std::string where = var_where(v, index);
+    if (v.name.empty()) sink.error(where, "empty name");
+    if (!names.insert(v.name).second) sink.error(where, "name is not unique");
+    if (structured && !is_structured_name(v.name))
+      sink.error(where, "name does not follow the structured naming convention");
+    const std::string base_type = v.type == "Enumeration" ? "Integer" : v.type;
+    const auto [it, fresh] = vr_by_type.emplace(std::make_pair(base_type, v.value_reference), index);
+    if (!fresh) {
+      // Aliases share a value reference; FMI 2.0 allows at most one of them to be settable.
+      const auto& other = md.variables[it->second - 1];
+      if (other.causality == "input" || v.causality == "input" || other.causality == "parameter" ||
+          v.causality == "parameter")
+        sink.error(where, "value reference " + std::to_string(v.value_reference) +
+                              " is also used by '" + other.name +
+                              "' and one of them is an input or parameter");
+    }
+
+    Causality c = Causality::local;
+    Variability var = v.type == "Real" ? Variability::continuous : Variability::discrete;
+    if (!v.causality.empty() && !parse_causality(v.causality, c)) {
+      sink.error(where, "unknown causality '" + v.causality + "'");
+      continue;
+    }
+    if (v.variability.empty()) {
+      var = Variability::continuous;  // the XML default, whatever the type
+    } else if (!parse_variability(v.variability, var)) {
+      sink.error(where, "unknown variability '" + v.variability + "'");
+      continue;
+    }
+    Initial in = Initial::none;
+    if (!parse_initial(v.initial, in)) {
+      sink.error(where, "unknown initial '" + v.initial + "'");
+      continue;
+    }
+    const bool initial_given = in != Initial::none;
+    if (!initial_given) in = fmu::default_initial(c, var);
+    caus[i] = c;
+    vari[i] = var;
+    init[i] = in;
+
+    if (v.type != "Real" && var == Variability::continuous)
+      sink.error(where, "only Real variables may be continuous (this is " + v.type +
+                            (v.variability.empty() ? ", and variability defaults to continuous"
+                                                   : "") + ")");
+    if (!fmu::is_legal_combination(c, var, in))
+      sink.error(where, "causality=" + std::string(fmu::to_string(c)) + " variability=" +
+                            fmu::to_string(var) + " initial=" +
+                            (in == Initial::none ? std::string("(none)") : fmu::to_string(in)) +
+                            (initial_given ? "" : " (default)") +
+                            " is not a legal FMI 2.0 combination");
+    if (c == Causality::independent && v.type != "Real")
+      sink.error(where, "the independent variable must be Real");
+
+    // Start values.
+    const bool needs_start = c == Causality::input || in == Initial::exact || in == Initial::approx;
+    const bool forbids_start = in == Initial::calculated || c == Causality::independent;
+    if (needs_start && !v.start)
+      sink.error(where, std::string("a start value is required (") +
+                            (c == Causality::input ? "causality=input" : "initial=" +
+                             std::string(fmu::to_string(in))) + ")");
+    if (forbids_start && v.start)
+      sink.error(where, std::string("a start value is not allowed (") +
+                            (c == Causality::independent ? "causality=independent"
+                                                         : "initial=calculated") + ")");
+
+    // Type-specific attributes.
+    if (v.type == "Real" || v.type == "Integer" || v.type == "Enumeration") {
+      if (v.min && v.max && *v.min > *v.max) sink.error(where, "min > max");
+      if (v.start) {
+        double s = 0;
+        if (!parse_double(*v.start, s)) {
+          sink.error(where, "start '" + *v.start + "' is not a number");
+        } else {
+          if (v.type == "Real" && !std::isfinite(s))
+            sink.warning(where, "start value is not finite");
+          if (v.type != "Real" && s != std::floor(s))
+            sink.error(where, "start '" + *v.start + "' is not an integer");
+          if ((v.min && s < *v.min) || (v.max && s > *v.max))
+            sink.error(where, "start " + *v.start + " is outside [min, max]");
+        }
+      }
+    } else if (v.type == "Boolean") {
+      if (v.start && *v.start != "true" && *v.start != "false" && *v.start != "1" && *v.start != "0")
+        sink.error(where, "Boolean start '" + *v.start + "' is not true/false/1/0");
+    } else if (v.type != "String") {
+      sink.error(where, "unknown type element '" + v.type + "'");
+    }
+
+    std::string unit = v.unit, display = v.display_unit;
+    if (!v.declared_type.empty()) {
+      const auto t = types.find(v.declared_type);
+      if (t == types.end()) {
+        sink.error(where, "declaredType '" + v.declared_type + "' is not in TypeDefinitions");
+      } else {
+        if (t->second->type != v.type)
+          sink.error(where, "declaredType '" + v.declared_type + "' is a " + t->second->type +
+                                " type, the variable is " + v.type);
+        if (unit.empty()) unit = t->second->unit;
+        if (display.empty() && unit == t->second->unit) display = t->second->display_unit;
+      }
+    }
+    if (v.type == "Real") check_unit(where, unit, display);
+
+    if (v.derivative) {
+      if (v.type != "Real") sink.error(where, "derivative= on a non-Real variable");
+      if (*v.derivative < 1 || *v.derivative > md.variables.size())
+        sink.error(where, "derivative=" + std::to_string(*v.derivative) + " is not a variable index");
+      else
+        state_indices.insert(*v.derivative);
+    }
+  }
+
+  // ModelStructure.
+  const std::size_t n = md.variables.size();
+  auto check_list = [&](const char* element, const std::vector<Unknown>& list,
+                        const std::vector<unsigned>& expected, bool deps_for_outputs) {
+    const std::string where_base = std::string("ModelStructure/") + element;
+    std::vector<unsigned> got;
+    for (const auto& u : list) {
+      std::string where = where_base + " Unknown index=" + std::to_string(u.index);
+      if (u.line > 0) where += " (line " + std::to_string(u.line) + ")";
+      got.push_back(u.index);
+      if (u.index < 1 || u.index > n) {
+        sink.error(where, "index is not a ScalarVariable index (1.." + std::to_string(n) + ")");
+        continue;
+      }
+      if (u.dependencies_kind && !u.dependencies)
+        sink.error(where, "dependenciesKind without dependencies");
+      if (u.dependencies && u.dependencies_kind &&
+          u.dependencies->size() != u.dependencies_kind->size())
+        sink.error(where, "dependencies has " + std::to_string(u.dependencies->size()) +
+                              " entries but dependenciesKind has " +
+                              std::to_string(u.dependencies_kind->size()));
+      if (u.dependencies) {
+        std::set<unsigned> seen;
+        for (auto d : *u.dependencies) {
+          if (d < 1 || d > n) {
+            sink.error(where, "dependency " + std::to_string(d) + " is not a variable index");
+            continue;
+          }
+          if (!seen.insert(d).second)
+            sink.error(where, "dependency " + std::to_string(d) + " listed twice");
+          const auto dc = caus[d - 1];
+          const bool is_state = state_indices.count(d) > 0;
+          if (deps_for_outputs) {
+            if (!(dc == Causality::input || dc == Causality::independent || is_state))
+              sink.error(where, "depends on '" + md.variables[d - 1].name +
+                                    "', which is neither an input, a state nor the independent variable");
+          } else {
+            const bool known = dc == Causality::input || dc == Causality::independent || is_state ||
+                               ((init[d - 1] == Initial::exact || init[d - 1] == Initial::approx) &&
+                                vari[d - 1] != Variability::constant);
+            if (!known)
+              sink.error(where, "depends on '" + md.variables[d - 1].name +
+                                    "', which is not known at initialization (input, state, or "
+                                    "exact/approx variable)");
+          }
+        }
+        if (!std::is_sorted(u.dependencies->begin(), u.dependencies->end()))
+          sink.warning(where, "dependencies are not in ascending order");
+      }
+      if (u.dependencies_kind) {
+        static const std::set<std::string> kinds = {"dependent", "constant", "fixed", "tunable",
+                                                    "discrete"};
+        for (const auto& k : *u.dependencies_kind)
+          if (!kinds.count(k)) sink.error(where, "unknown dependenciesKind '" + k + "'");
+          else if (!deps_for_outputs && k != "dependent" && std::string(element) == "InitialUnknowns")
+            sink.error(where, "InitialUnknowns allow only dependenciesKind=\"dependent\"");
+      }
+    }
+    for (std::size_t k = 1; k < got.size(); ++k) {
+      if (got[k] == got[k - 1]) sink.error(where_base, "index " + std::to_string(got[k]) + " listed twice");
+      else if (got[k] < got[k - 1])
+        sink.error(where_base, "not in ascending index order (" + std::to_string(got[k - 1]) +
+                                   " before " + std::to_string(got[k]) + ")");
+    }
+    std::set<unsigned> gs(got.begin(), got.end()), es(expected.begin(), expected.end());
+    for (auto e : es)
+      if (!gs.count(e))
+        sink.error(where_base, "missing Unknown for '" + md.variables[e - 1].name + "' (index " +
+                                   std::to_string(e) + ")");
+    for (auto g : gs)
+      if (g >= 1 && g <= n && !es.count(g))
+        sink.error(where_base, "'" + md.variables[g - 1].name + "' (index " + std::to_string(g) +
+                                   ") must not be listed here");
+  };
+
+  std::vector<unsigned> expected_outputs, expected_initial, expected_derivatives;
+  for (std::size_t i = 0; i < n; ++i) {
+    const unsigned index = static_cast<unsigned>(i + 1);
+    const auto& v = md.variables[i];
+    if (caus[i] == Causality::output) expected_outputs.push_back(index);
+    if (v.derivative) expected_derivatives.push_back(index);
+    const bool calc_or_approx = init[i] == Initial::approx || init[i] == Initial::calculated;
+    if ((caus[i] == Causality::output && calc_or_approx) ||
+        caus[i] == Causality::calculated_parameter ||
+        ((v.derivative || state_indices.count(index)) && calc_or_approx))
+      expected_initial.push_back(index);
+  }
+  check_list("Outputs", md.outputs, expected_outputs, true);
+  check_list("Derivatives", md.derivatives, expected_derivatives, true);
+  check_list("InitialUnknowns", md.initial_unknowns, expected_initial, false);
+  return findings;
+}
+
+bool has_errors(const std::vector<Finding>& findings) {
+  return std::any_of(findings.begin(), findings.end(),
+                     [](const Finding& f) { return f.severity == Finding::Severity::error; });
+}
+
+std::string format_findings(const std::vector<Finding>& findings) {
+  std::ostringstream os;
+  for (const auto& f : findings)
+    os << (f.severity == Finding::Severity::error ? "error: " : "warning: ") << f.where << ": "
+       << f.message << '\n';
+  return os.str();
+}
+
+}  // namespace dieselmpc::md
