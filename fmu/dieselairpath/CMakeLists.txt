@@ -5,6 +5,8 @@ add_library(dmpc_airpath_model STATIC
   src/model.cpp
   src/steady_state.cpp
   src/simulator.cpp
+  src/fuel_maps.cpp
+  src/input_policy.cpp
 )
 target_include_directories(dmpc_airpath_model PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(dmpc_airpath_model PUBLIC Eigen3::Eigen PRIVATE dieselmpc_sundials)

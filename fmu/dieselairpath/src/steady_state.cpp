@@ -11,7 +11,8 @@
 namespace dieselmpc::airpath {
 namespace {
 
-constexpr int kN = 5;  // p_im, p_em, X_Oim, X_Oem, omega_t
+constexpr int kN = 5;
+constexpr double kDtFloor = 0.02;  // [s]  // p_im, p_em, X_Oim, X_Oem, omega_t
 using Vec = Eigen::Matrix<double, kN, 1>;
 using Mat = Eigen::Matrix<double, kN, kN>;
 
@@ -85,9 +86,11 @@ SteadyStateResult solve_steady_state(const Parameters& p, const Inputs& u_raw, c
   Vec f, f_trial, f_pert;
   Signals sig;
   if (!pb.rhs(z, f, &sig)) throw SteadyStateError("airpath steady state: the model is undefined at the initial guess (" + describe(u) + ")");
-  double dt = 0.02;  // [s] pseudo time step; grows as the residual falls
+  // [s] pseudo time step; grows as the residual falls. A warm start is trusted to be close: nearly Newton.
+  double dt = opt.initial_guess ? 100.0 : 0.02;
   double res_max = 0;
   int it = 0;
+  Vec prev_step = Vec::Zero();
   for (;; ++it) {
     const auto r = balance_residuals(p, sig);
     res_max = 0;
@@ -123,10 +126,27 @@ SteadyStateResult solve_steady_state(const Parameters& p, const Inputs& u_raw, c
       const Vec delta = A.partialPivLu().solve(f);
       const Vec z_trial = pb.project(z + delta);
       Signals sig_trial;
-      if (delta.allFinite() && pb.rhs(z_trial, f_trial, &sig_trial) && f_trial.norm() < 1.5 * fn + 1e-300) {
+      const bool ok_trial = delta.allFinite() && pb.rhs(z_trial, f_trial, &sig_trial);
+      if (ok_trial && f_trial.norm() < 1.5 * fn + 1e-300) {
         const double fn_new = f_trial.norm();
-        // Switched evolution relaxation: the time step grows as the residual shrinks.
-        dt = std::min(dt * std::clamp(fn / std::max(fn_new, 1e-300), 0.5, 10.0), 1e12);
+        // Switched evolution relaxation: the time step grows as the residual shrinks. A mild rise of the
+        // residual is normal on the way (the slow turbo mode, or lingering near the ghost of a saddle-node
+        // where the engine itself takes tens of seconds): keep marching with growing steps. A strong rise
+        // means Newton steps across a kink of the model (c_m switch at omega_tlin, compressor and EGR
+        // clamps) that would settle into a 2-cycle: damp hard, down to a floor that keeps it an
+        // implicit-Euler march along the physical transient.
+        const double ratio = fn / std::max(fn_new, 1e-300);
+        const Vec step = z_trial - z;
+        const bool reversal = step.dot(prev_step) < -0.3 * step.norm() * prev_step.norm();
+        prev_step = step;
+        if (reversal)  // zig-zag across a kink: damp
+          dt = std::max(0.3 * dt, std::min(dt, kDtFloor));
+        else if (ratio >= 1.0)
+          dt = std::min(dt * std::clamp(ratio, 2.0, 10.0), 1e12);
+        else if (ratio >= 0.9)
+          dt = std::min(dt * 1.5, 1e12);
+        else
+          dt = std::max(0.25 * dt, std::min(dt, kDtFloor));
         z = z_trial;
         f = f_trial;
         sig = sig_trial;

@@ -28,6 +28,7 @@ struct Inputs {
   double w_inj_mg = 110;    // fuel per cylinder and cycle
   double u_egr_pct = 0;     // 0 = closed
   double u_vgt_pct = 100;   // 100 = fully open
+  bool operator==(const Inputs&) const = default;
 };
 
 // How the cylinder-out temperature is found.

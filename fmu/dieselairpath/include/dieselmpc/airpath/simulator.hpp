@@ -29,6 +29,7 @@ struct SimulatorOptions {
 struct CommandSample {
   double t_s;
   Inputs u;
+  bool operator==(const CommandSample&) const = default;
 };
 
 // Complete simulation state. Plain values only; copyable, comparable, serialisable.

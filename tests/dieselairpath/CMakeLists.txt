@@ -1,0 +1,14 @@
+# GoogleTest suite of the DieselAirpath plant; ctest names start with "airpath."
+if(NOT TARGET dmpc_airpath_model)
+  return()
+endif()
+add_executable(dmpc_airpath_tests
+  test_parameters.cpp
+  test_model_checkpoints.cpp
+  test_steady_state.cpp
+  test_simulator.cpp
+  test_fuel_maps.cpp
+  test_input_policy.cpp
+)
+target_link_libraries(dmpc_airpath_tests PRIVATE dmpc_airpath_model GTest::gtest_main)
+gtest_discover_tests(dmpc_airpath_tests TEST_PREFIX "airpath." DISCOVERY_TIMEOUT 60)

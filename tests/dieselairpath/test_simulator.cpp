@@ -1,0 +1,276 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+
+#include "common.hpp"
+#include "dieselmpc/airpath/errors.hpp"
+#include "dieselmpc/airpath/simulator.hpp"
+#include "dieselmpc/airpath/steady_state.hpp"
+
+namespace dieselmpc::airpath {
+namespace {
+
+struct StepResponse {
+  double W_c_start, W_c_min, t_min, W_c_end, p_em_0, p_em_at_0p1;
+};
+
+// n_e = 1500, u_d = 110, u_egr = 80, u_vgt stepped at t = 0 (airpath-mvem.md section 6, dynamic checkpoints).
+StepResponse vgt_step(double from, double to, bool actuator_dynamics) {
+  SimulatorOptions o;
+  o.actuator_dynamics = actuator_dynamics;
+  Simulator sim(test::params(), o);
+  sim.initialize_at_steady_state(0, Inputs{1500, 110, 80, from});
+  StepResponse r{sim.signals().W_c, 1e9, 0, 0, sim.state()[kPem], 0};
+  const Inputs u{1500, 110, 80, to};
+  for (int k = 1; k <= 600; ++k) {  // 1 ms steps through the dip
+    sim.step(k * 1e-3, u);
+    const Signals s = sim.signals();
+    if (s.W_c < r.W_c_min) {
+      r.W_c_min = s.W_c;
+      r.t_min = sim.time();
+    }
+    if (k == 100) r.p_em_at_0p1 = s.p_em_Pa;
+  }
+  for (int k = 1; k <= 1540; ++k) sim.step(0.6 + k * 1e-2, u);  // settle: 16 s in all (turbo lag ~1-2 s)
+  r.W_c_end = sim.signals().W_c;
+  return r;
+}
+
+TEST(AirpathDynamics, NonMinimumPhaseWcForVgt75To65) {
+  const StepResponse r = vgt_step(75, 65, false);
+  EXPECT_NEAR(r.W_c_start, 0.2445, 5e-5);
+  EXPECT_NEAR(r.W_c_min, 0.2396, 5e-5);
+  EXPECT_NEAR(r.t_min, 0.13, 0.01);
+  EXPECT_NEAR(r.W_c_end, 0.2486, 5e-5);
+  EXPECT_GT(r.W_c_end, r.W_c_start);  // DC gain of W_c / u_vgt < 0
+  EXPECT_NEAR(r.p_em_0, 153648, 1);
+  EXPECT_NEAR(r.p_em_at_0p1, 156950, 10);
+  // Settles to the steady state of the new inputs.
+  EXPECT_NEAR(r.W_c_end, solve_steady_state(test::params(), Inputs{1500, 110, 80, 65}).signals.W_c, 1e-6);
+}
+
+TEST(AirpathDynamics, SignReversalForVgt30To25) {
+  const StepResponse r = vgt_step(30, 25, false);
+  EXPECT_NEAR(r.W_c_start, 0.2345, 5e-5);
+  EXPECT_NEAR(r.W_c_min, 0.2175, 5e-5);
+  EXPECT_NEAR(r.t_min, 0.23, 0.01);
+  EXPECT_NEAR(r.W_c_end, 0.2203, 5e-5);
+  EXPECT_LT(r.W_c_end, r.W_c_start);  // DC gain > 0: the sign is reversed against 75 -> 65
+}
+
+TEST(AirpathDynamics, WithActuatorDynamicsTheExtremaComeLater) {
+  const StepResponse a = vgt_step(75, 65, true);
+  EXPECT_NEAR(a.W_c_min, 0.2396, 5e-5);
+  EXPECT_NEAR(a.t_min, 0.21, 0.01);
+  const StepResponse b = vgt_step(30, 25, true);
+  EXPECT_NEAR(b.W_c_min, 0.2176, 5e-5);
+  EXPECT_NEAR(b.t_min, 0.31, 0.01);
+}
+
+// Hand calculation (agreement to 1e-3 %, i.e. 3e-5 of the step: CVODE restarts at every communication
+// point, and each restart adds an error of the order of the tolerances): a step of the command by d at t = 0 reaches the actuators at the transport delay tau_d;
+// then u_egr_eff = u0 + d (1 - K e^(-s/tau1) + (K-1) e^(-s/tau2)) and u_vgt_eff = u0 + d (1 - e^(-s/tau_vgt)),
+// s = t - tau_d.
+TEST(AirpathDynamics, ActuatorDelaysAndResponsesMatchTheAnalyticSolution) {
+  const Parameters& p = test::params();
+  Simulator sim(p);
+  sim.initialize_at_steady_state(0, Inputs{1200, 100, 20, 60});
+  const Inputs u{1200, 100, 50, 40};
+  double max_egr = 0;
+  for (int k = 1; k <= 400; ++k) {
+    const double t = k * 5e-4;
+    sim.step(t, u);
+    const Signals s = sim.signals();
+    const double se = t - p.tau_degr, sv = t - p.tau_dvgt;
+    const double egr = se <= 0 ? 20 : 20 + 30 * (1 - p.K_egr * std::exp(-se / p.tau_egr1) + (p.K_egr - 1) * std::exp(-se / p.tau_egr2));
+    const double vgt = sv <= 0 ? 60 : 60 - 20 * (1 - std::exp(-sv / p.tau_vgt));
+    ASSERT_NEAR(s.u_egr_eff_pct, egr, 1e-3) << "t = " << t;
+    ASSERT_NEAR(s.u_vgt_eff_pct, vgt, 1e-3) << "t = " << t;
+    max_egr = std::max(max_egr, s.u_egr_eff_pct);
+  }
+  EXPECT_GT(max_egr, 50.5);  // the EGR actuator overshoots
+}
+
+// A drive-cycle-like scenario whose commands change only on the 10 ms grid, run with 10 ms and with 1 ms
+// communication steps: the two integrate the same ODE, so they differ only by integration error, which
+// shrinks with the tolerances.
+struct Discrepancy {
+  double rel_p = 0, rel_w = 0, abs_x = 0;
+};
+Discrepancy step_size_discrepancy(const SimulatorOptions& o) {
+  auto command = [](double t) {
+    const int k = static_cast<int>(std::floor(t / 0.01 + 1e-9));
+    const double tk = 0.01 * k;
+    return Inputs{1200 + 300 * std::sin(tk), tk < 1 ? 60.0 : (tk < 2 ? 200.0 : 90.0), tk < 1.5 ? 20.0 : 60.0,
+                  tk < 0.5 ? 70.0 : 45.0};
+  };
+  Simulator coarse(test::params(), o), fine(test::params(), o);
+  coarse.initialize_at_steady_state(0, command(0));
+  fine.initialize_at_steady_state(0, command(0));
+  Discrepancy d;
+  for (int k = 0; k < 300; ++k) {
+    const double t0 = 0.01 * k;
+    coarse.step(t0 + 0.01, command(t0));
+    for (int j = 1; j <= 10; ++j) fine.step(t0 + 0.001 * j, command(t0));
+    const State& a = coarse.state();
+    const State& b = fine.state();
+    d.rel_p = std::max({d.rel_p, std::abs(a[kPim] / b[kPim] - 1), std::abs(a[kPem] / b[kPem] - 1)});
+    d.rel_w = std::max(d.rel_w, std::abs(a[kOmegaT] / b[kOmegaT] - 1));
+    d.abs_x = std::max({d.abs_x, std::abs(a[kXOim] - b[kXOim]), std::abs(a[kXOem] - b[kXOem])});
+  }
+  return d;
+}
+
+TEST(AirpathDynamics, CommunicationStep10msAnd1msAgree) {
+  const Discrepancy d = step_size_discrepancy(SimulatorOptions{});
+  // Stated tolerance (docs/dieselairpath.md) at the default tolerances (rtol 1e-8, atol 1 Pa on pressures,
+  // which dominates): 1e-4 relative on pressures and turbo speed, 5e-5 absolute on O2 mass fractions.
+  EXPECT_LT(d.rel_p, 1e-4);
+  EXPECT_LT(d.rel_w, 1e-4);
+  EXPECT_LT(d.abs_x, 5e-5);
+  RecordProperty("max_rel_pressure", std::to_string(d.rel_p));
+  RecordProperty("max_rel_omega", std::to_string(d.rel_w));
+  RecordProperty("max_abs_XO", std::to_string(d.abs_x));
+  // A hundred times tighter tolerances: the difference is integration error and shrinks.
+  SimulatorOptions tight;
+  tight.rtol = 1e-10;
+  for (double& a : tight.atol) a *= 1e-2;
+  const Discrepancy t = step_size_discrepancy(tight);
+  EXPECT_LT(t.rel_p, 0.1 * d.rel_p);
+  EXPECT_LT(t.rel_w, 0.1 * d.rel_w);
+  EXPECT_LT(t.abs_x, 0.1 * d.abs_x);
+}
+
+std::vector<State> run(Simulator& sim, double t0, int n) {
+  std::vector<State> traj;
+  for (int k = 1; k <= n; ++k) {
+    const double t = t0 + 0.01 * k;
+    sim.step(t, Inputs{1400, k % 50 < 25 ? 180.0 : 70.0, 10.0 + (k % 7) * 5, 40.0 + (k % 11) * 3});
+    traj.push_back(sim.state());
+  }
+  return traj;
+}
+
+TEST(AirpathDynamics, SaveRestoreReproducesTheTrajectoryBitForBit) {
+  Simulator sim(test::params());
+  sim.initialize_at_steady_state(0, Inputs{1400, 100, 30, 50});
+  run(sim, 0, 50);  // build up a command history with pending delayed commands
+  const Snapshot snap = sim.snapshot();
+  const std::vector<State> a = run(sim, sim.time(), 100);
+  sim.restore(snap);
+  const std::vector<State> b = run(sim, sim.time(), 100);
+  // Through the flat serialisation, into a fresh instance.
+  Simulator other(test::params());
+  other.restore(Simulator::deserialize(Simulator::serialize(snap)));
+  const std::vector<State> c = run(other, other.time(), 100);
+  ASSERT_EQ(a.size(), b.size());
+  for (std::size_t k = 0; k < a.size(); ++k)
+    for (int i = 0; i < kNumStates; ++i) {
+      ASSERT_EQ(a[k][i], b[k][i]) << "step " << k << " state " << i;
+      ASSERT_EQ(a[k][i], c[k][i]) << "step " << k << " state " << i;
+    }
+  EXPECT_EQ(Simulator::deserialize(Simulator::serialize(snap)), snap);
+}
+
+TEST(AirpathDynamics, MalformedSerializedStateIsRejected) {
+  Simulator sim(test::params());
+  sim.initialize_at_steady_state(0, Inputs{1400, 100, 30, 50});
+  std::vector<double> d = Simulator::serialize(sim.snapshot());
+  EXPECT_THROW(Simulator::deserialize(std::span<const double>(d.data(), d.size() - 1)), InvalidInputError);
+  auto bad = d;
+  bad[0] = 1;
+  EXPECT_THROW(Simulator::deserialize(bad), InvalidInputError);
+  bad = d;
+  bad[4] = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_THROW(Simulator::deserialize(bad), InvalidInputError);
+}
+
+TEST(AirpathDynamics, SteadyStateStaysPut) {
+  Simulator sim(test::params());
+  sim.initialize_at_steady_state(0, Inputs{1000, 80, 0, 60});
+  const State x0 = sim.state();
+  for (int k = 1; k <= 100; ++k) sim.step(0.05 * k, Inputs{1000, 80, 0, 60});
+  for (int i = 0; i < 5; ++i) EXPECT_NEAR(sim.state()[i] / x0[i], 1.0, 1e-7) << "state " << i;
+}
+
+// The WHTC speed range: at every speed from 500 to 2000 rpm, fuel steps 1 <-> 250 mg and actuator sweeps
+// over their full ranges, then speed ramps across the range at high fuel. No solver failure.
+TEST(AirpathDynamics, WholeWhtcRangeRunsWithoutSolverFailure) {
+  const Parameters& p = test::params();
+  for (double n = 500; n <= 2000; n += 100) {
+    Simulator sim(p);
+    sim.initialize_at_steady_state(0, Inputs{n, 1, 0, 100});
+    double t = 0;
+    auto hold = [&](double seconds, auto cmd) {
+      const int steps = static_cast<int>(seconds / 0.01 + 0.5);
+      for (int k = 0; k < steps; ++k) {
+        sim.step(t + 0.01, cmd(k * 0.01));
+        t += 0.01;
+        for (double v : sim.state()) ASSERT_TRUE(std::isfinite(v)) << n << " rpm, t = " << t;
+      }
+    };
+    ASSERT_NO_THROW(hold(0.6, [&](double) { return Inputs{n, 250, 0, 100}; })) << n << " rpm, tip-in";
+    ASSERT_NO_THROW(hold(0.8, [&](double s) { return Inputs{n, 250, 125 * s, 100 - 100 * s}; })) << n << " rpm, sweep";
+    ASSERT_NO_THROW(hold(0.5, [&](double) { return Inputs{n, 1, 100, 20}; })) << n << " rpm, tip-out";
+    ASSERT_NO_THROW(hold(0.5, [&](double) { return Inputs{n, 250, 100, 20}; })) << n << " rpm, tip-in closed";
+    ASSERT_NO_THROW(hold(0.5, [&](double s) { return Inputs{n, s < 0.25 ? 1.0 : 250.0, 0, 60}; })) << n << " rpm";
+    const Signals s = sim.signals();
+    EXPECT_GT(s.p_im_Pa, 0.5 * p.p_amb);
+    EXPECT_LT(s.p_em_Pa, 20 * p.p_amb);
+  }
+  Simulator sim(p);
+  sim.initialize_at_steady_state(0, Inputs{500, 250, 30, 50});
+  for (int k = 1; k <= 600; ++k) {
+    const double t = 0.01 * k;
+    const double n = t < 3 ? 500 + 500 * t : 2000 - 500 * (t - 3);
+    ASSERT_NO_THROW(sim.step(t, Inputs{n, 250, 30, 50})) << "speed ramp, t = " << t;
+  }
+}
+
+TEST(AirpathDynamics, BadInputsAndOrderAreClearErrors) {
+  Simulator sim(test::params());
+  EXPECT_THROW(sim.step(1, Inputs{}), InvalidInputError);  // before initialize
+  sim.initialize_at_steady_state(0, Inputs{1500, 110, 80, 75});
+  EXPECT_THROW(sim.step(0.01, Inputs{1500, std::numeric_limits<double>::quiet_NaN(), 80, 75}), InvalidInputError);
+  EXPECT_THROW(sim.step(0.01, Inputs{1500, 110, std::numeric_limits<double>::infinity(), 75}), InvalidInputError);
+  sim.step(0.02, Inputs{1500, 110, 80, 75});
+  EXPECT_THROW(sim.step(0.01, Inputs{1500, 110, 80, 75}), InvalidInputError);
+  EXPECT_DOUBLE_EQ(sim.time(), 0.02);
+}
+
+TEST(AirpathDynamics, CvodeFailureCarriesFlagNameMessageAndTime) {
+  SimulatorOptions o;
+  o.max_steps_per_segment = 3;
+  Simulator sim(test::params(), o);
+  sim.initialize_at_steady_state(0, Inputs{1500, 110, 80, 75});
+  const State before = sim.state();
+  try {
+    sim.step(5, Inputs{1500, 250, 0, 20});
+    FAIL() << "no exception";
+  } catch (const SolverError& e) {
+    EXPECT_EQ(e.flag_name(), "CV_TOO_MUCH_WORK");
+    const std::string m = e.what();
+    EXPECT_NE(m.find("CV_TOO_MUCH_WORK"), std::string::npos) << m;
+    EXPECT_NE(m.find("mxstep"), std::string::npos) << m;  // CVODE's own message
+    EXPECT_NE(m.find("t = 0"), std::string::npos) << m;
+  }
+  EXPECT_EQ(sim.state(), before);  // the last consistent state is kept
+  EXPECT_DOUBLE_EQ(sim.time(), 0);
+}
+
+TEST(AirpathDynamics, UndefinedStateIsASolverErrorNotACrash) {
+  Simulator sim(test::params());
+  State x = solve_steady_state(test::params(), Inputs{1500, 110, 80, 75}).x;
+  x[kPim] = -1000;  // outside the model's domain
+  sim.initialize(0, x, Inputs{1500, 110, 80, 75});
+  try {
+    sim.step(0.01, Inputs{1500, 110, 80, 75});
+    FAIL() << "no exception";
+  } catch (const SolverError& e) {
+    EXPECT_NE(std::string(e.what()).find("model undefined"), std::string::npos) << e.what();
+  }
+}
+
+}  // namespace
+}  // namespace dieselmpc::airpath
