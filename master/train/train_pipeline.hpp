@@ -1,0 +1,64 @@
+// The `train` step end to end: two CSV datasets (steady state, transient) -> Table 1 -> input
+// selection -> Mahalanobis outlier removal -> split + sevenfold duplication -> z-score -> SGD ->
+// weights file + report. Every default is the paper's (Sec. 2.1); every one can be overridden.
+#pragma once
+
+#include <cstddef>
+#include <filesystem>
+#include <iosfwd>
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "emissionsnn/weights_file.hpp"
+#include "train/data_prep.hpp"
+#include "train/mlp_trainer.hpp"
+#include "train/train_report.hpp"
+
+namespace dieselmpc::train {
+
+struct TrainConfig {
+  std::filesystem::path steady_csv;
+  std::filesystem::path transient_csv;
+  std::filesystem::path out_dir = "train-out";
+  std::filesystem::path weights;  // default: out_dir / "emissions_nn.weights"
+
+  // Model-side names (what the weights file and the FMU call them). The paper's Table 1 candidates,
+  // named as in DESIGN.md; q_pilot is the pre-injection quantity.
+  std::vector<std::string> candidates = {"p_rail", "soi_main", "q_main", "q_pilot", "M_e", "N_e",
+                                         "p_im",   "p_em",     "maf",    "u_egr",   "u_vgt"};
+  std::vector<std::string> outputs = {"NOx", "soot"};
+  // model name -> CSV column, for data whose columns are named differently.
+  std::vector<std::pair<std::string, std::string>> column_map;
+  std::vector<std::string> forced_inputs;  // non-empty: use these, skip the selection rule
+
+  double xcov_threshold = 0.05;
+  std::optional<double> epsilon;           // Mahalanobis threshold; unset: sqrt(chi2 quantile); 0: off
+  double outlier_quantile = 0.999;
+  std::size_t ss_repeat = 7;
+  double f_train = 0.70, f_val = 0.15;     // test = the rest
+  std::vector<std::size_t> hidden = {1024, 512, 32};
+  Activation output_activation = Activation::Linear;
+  TrainOptions opts;
+  std::string command_line;                // recorded as provenance
+  bool verbose = true;                     // per-epoch progress on the log stream
+};
+
+struct TrainResult {
+  XcovTable xcov;
+  Selection selection;
+  std::vector<std::string> inputs;  // the selected inputs, in weights order
+  double epsilon = 0.0;
+  std::size_t ts_rows = 0, ts_removed = 0, ss_rows = 0;
+  SplitSizes ts_split, ss_split;
+  std::size_t train_rows = 0;       // after duplication
+  std::vector<EpochStats> history;
+  std::vector<MetricsRow> metrics;  // test split, physical units, from the written weights file
+  std::filesystem::path weights, report_md, metrics_csv, history_csv, predictions_csv, xcov_csv, plot_svg;
+};
+
+// Throws std::runtime_error (or csv::CsvError / nn::WeightsError) naming the file, column or row.
+TrainResult run_training(const TrainConfig& cfg, std::ostream& log);
+
+}  // namespace dieselmpc::train

@@ -1,0 +1,111 @@
+// The two dense kernels against hand-computed values, a double-precision reference, and each other.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdint>
+#include <vector>
+
+#include "emissionsnn/dense_kernels.hpp"
+
+namespace nn = dieselmpc::nn;
+
+namespace {
+
+struct Case {
+  std::size_t rows, cols;
+  std::vector<float> w, b, x;
+};
+
+// Deterministic pseudo-random values in [-1, 1) (a 32-bit LCG; the values only need to be varied).
+Case make_case(std::size_t rows, std::size_t cols, std::uint32_t seed) {
+  Case c{rows, cols, std::vector<float>(rows * cols), std::vector<float>(rows), std::vector<float>(cols)};
+  std::uint32_t s = seed * 2654435761u + 1;
+  auto next = [&]() {
+    s = s * 1664525u + 1013904223u;
+    return static_cast<float>(s >> 8) * (2.0f / 16777216.0f) - 1.0f;
+  };
+  for (auto& v : c.w) v = next();
+  for (auto& v : c.b) v = next();
+  for (auto& v : c.x) v = next();
+  return c;
+}
+
+// Double-precision reference and the magnitude sum_c |w x| + |b| that bounds float rounding error.
+void reference(const Case& c, bool relu, std::vector<double>& y, std::vector<double>& scale) {
+  y.assign(c.rows, 0.0);
+  scale.assign(c.rows, 0.0);
+  for (std::size_t r = 0; r < c.rows; ++r) {
+    double s = c.b[r], m = std::abs(c.b[r]);
+    for (std::size_t k = 0; k < c.cols; ++k) {
+      s += double(c.w[r * c.cols + k]) * c.x[k];
+      m += std::abs(double(c.w[r * c.cols + k]) * c.x[k]);
+    }
+    y[r] = relu ? std::max(s, 0.0) : s;
+    scale[r] = m;
+  }
+}
+
+void check_against_reference(nn::DenseKernel k, const char* name) {
+  for (std::size_t rows : {1u, 2u, 3u, 4u, 5u, 7u, 9u, 32u, 33u})
+    for (std::size_t cols : {1u, 2u, 7u, 8u, 9u, 15u, 16u, 17u, 31u, 40u}) {
+      for (bool relu : {false, true}) {
+        const Case c = make_case(rows, cols, static_cast<std::uint32_t>(rows * 100 + cols));
+        std::vector<float> y(rows, 12345.0f);
+        k(c.w.data(), c.b.data(), c.x.data(), y.data(), rows, cols, relu);
+        std::vector<double> ref, scale;
+        reference(c, relu, ref, scale);
+        for (std::size_t r = 0; r < rows; ++r)
+          ASSERT_NEAR(y[r], ref[r], 4e-7 * (cols + 1) * scale[r] + 1e-30)
+              << name << " rows " << rows << " cols " << cols << " relu " << relu << " r " << r;
+      }
+    }
+}
+
+}  // namespace
+
+TEST(DenseKernels, GenericHandComputed) {
+  // W = [1 2 3; -4 5 -6], b = [0.5, -1], x = [1, -1, 2]:
+  // row 0: 1 - 2 + 6 + 0.5 = 5.5; row 1: -4 - 5 - 12 - 1 = -22 (ReLU -> 0).
+  const float w[] = {1, 2, 3, -4, 5, -6}, b[] = {0.5f, -1.0f}, x[] = {1, -1, 2};
+  float y[2];
+  nn::dense_generic(w, b, x, y, 2, 3, false);
+  EXPECT_EQ(y[0], 5.5f);
+  EXPECT_EQ(y[1], -22.0f);
+  nn::dense_generic(w, b, x, y, 2, 3, true);
+  EXPECT_EQ(y[0], 5.5f);
+  EXPECT_EQ(y[1], 0.0f);
+}
+
+TEST(DenseKernels, GenericMatchesDoubleReference) { check_against_reference(&nn::dense_generic, "generic"); }
+
+TEST(DenseKernels, Avx2MatchesDoubleReference) {
+  if (!nn::cpu_has_avx2_fma()) GTEST_SKIP() << "CPU without AVX2/FMA";
+  check_against_reference(&nn::dense_avx2_fma, "avx2");
+}
+
+TEST(DenseKernels, GenericAndAvx2AgreeOnThePaperLayers) {
+  if (!nn::cpu_has_avx2_fma()) GTEST_SKIP() << "CPU without AVX2/FMA";
+  const std::size_t shapes[][2] = {{1024, 10}, {512, 1024}, {32, 512}, {2, 32}};
+  for (const auto& s : shapes) {
+    const Case c = make_case(s[0], s[1], static_cast<std::uint32_t>(s[0] + s[1]));
+    std::vector<float> yg(s[0]), ya(s[0]);
+    nn::dense_generic(c.w.data(), c.b.data(), c.x.data(), yg.data(), s[0], s[1], true);
+    nn::dense_avx2_fma(c.w.data(), c.b.data(), c.x.data(), ya.data(), s[0], s[1], true);
+    std::vector<double> ref, scale;
+    reference(c, true, ref, scale);
+    for (std::size_t r = 0; r < s[0]; ++r)
+      ASSERT_NEAR(yg[r], ya[r], 2 * 4e-7 * (s[1] + 1) * scale[r]) << s[0] << "x" << s[1] << " row " << r;
+  }
+}
+
+TEST(DenseKernels, Dispatch) {
+  EXPECT_EQ(nn::resolve_isa(nn::KernelIsa::Generic), nn::KernelIsa::Generic);
+  EXPECT_EQ(nn::dense_kernel(nn::KernelIsa::Generic), &nn::dense_generic);
+  if (nn::cpu_has_avx2_fma()) {
+    EXPECT_EQ(nn::resolve_isa(nn::KernelIsa::Auto), nn::KernelIsa::Avx2Fma);
+    EXPECT_EQ(nn::dense_kernel(nn::KernelIsa::Avx2Fma), &nn::dense_avx2_fma);
+  } else {
+    EXPECT_EQ(nn::resolve_isa(nn::KernelIsa::Auto), nn::KernelIsa::Generic);
+    EXPECT_THROW(nn::resolve_isa(nn::KernelIsa::Avx2Fma), std::runtime_error);
+  }
+}

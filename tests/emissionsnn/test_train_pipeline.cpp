@@ -1,0 +1,224 @@
+// The train step end to end on small hand-made CSV datasets, and the CLI entry function.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <unistd.h>
+#include <vector>
+
+#include "emissionsnn/mlp_inference.hpp"
+#include "train/train_main.hpp"
+#include "train/train_pipeline.hpp"
+
+namespace tr = dieselmpc::train;
+namespace nn = dieselmpc::nn;
+namespace fs = std::filesystem;
+
+namespace {
+
+struct TempDir {
+  fs::path path;
+  TempDir() {
+    path = fs::temp_directory_path() / ("emissionsnn_train_" + std::to_string(::getpid()) + "_" +
+                                        std::to_string(reinterpret_cast<std::uintptr_t>(this) & 0xffff));
+    fs::create_directories(path);
+  }
+  ~TempDir() {
+    std::error_code ec;
+    fs::remove_all(path, ec);
+  }
+};
+
+// Inputs uniform on [-1, 1] around an operating point, so every Mahalanobis distance of a regular
+// point is at most sqrt(3 d) = 3 (for d = 3 kept inputs); a planted transient outlier sits far off.
+// Column names are those of a "foreign" test cell; the mapping renames two of them.
+void write_dataset(const fs::path& file, int n, bool steady, std::uint64_t seed, bool plant_outlier,
+                   bool nan_row = false) {
+  tr::Rng rng(seed, tr::RngStream::Synthetic);
+  std::ofstream f(file);
+  f << "# hand-made test data\n";
+  f << "time,Rail_MPa,soi_main,q_pilot,N_e,NOx_ppm,soot\n";
+  f << "s,MPa,deg,mm3/stroke,rpm,ppm,%\n";
+  for (int i = 0; i < n; ++i) {
+    const double a = 2 * rng.uniform01() - 1, b = 2 * rng.uniform01() - 1, c = 2 * rng.uniform01() - 1;
+    double p_rail = 120 + 30 * a, soi = 5 + 3 * b, N_e = 1500 + 500 * c;
+    if (plant_outlier && i == n / 2) p_rail = 120 + 30 * 40;  // 40 half-ranges away
+    const double pilot = steady ? 1.0 : 1.0 + 0.2 * (2 * rng.uniform01() - 1);  // constant in steady state
+    const double nox = 600 + 250 * a + 120 * b * c + 60 * std::sin(2 * c) + (steady ? 0 : 5 * rng.normal());
+    const double soot = 3 + 1.5 * c * c - 0.8 * a + (steady ? 0 : 0.05 * rng.normal());
+    f << 0.1 * i << ',' << p_rail << ',' << soi << ',' << pilot << ',' << N_e << ',';
+    if (nan_row && i == 3) f << "nan";
+    else f << nox;
+    f << ',' << soot << '\n';
+  }
+}
+
+tr::TrainConfig small_config(const TempDir& d) {
+  tr::TrainConfig cfg;
+  cfg.steady_csv = d.path / "steady.csv";
+  cfg.transient_csv = d.path / "transient.csv";
+  cfg.out_dir = d.path / "out";
+  cfg.candidates = {"p_rail", "soi_main", "q_pilot", "N_e"};
+  cfg.outputs = {"NOx", "soot"};
+  cfg.column_map = {{"p_rail", "Rail_MPa"}, {"NOx", "NOx_ppm"}};
+  cfg.epsilon = 4.0;
+  cfg.hidden = {32, 16};
+  cfg.opts.epochs = 30;
+  cfg.opts.lr = 0.01f;
+  cfg.opts.lr_step = 15;
+  cfg.verbose = false;
+  return cfg;
+}
+
+std::string read(const fs::path& p) {
+  std::ifstream f(p);
+  std::stringstream s;
+  s << f.rdbuf();
+  return s.str();
+}
+
+}  // namespace
+
+TEST(TrainPipeline, HandMadeDatasetsEndToEnd) {
+  TempDir d;
+  write_dataset(d.path / "steady.csv", 40, true, 1, false);
+  write_dataset(d.path / "transient.csv", 201, false, 2, true);
+  tr::TrainConfig cfg = small_config(d);
+  std::ostringstream log;
+  const tr::TrainResult r = tr::run_training(cfg, log);
+
+  // Table 1 and the selection rule: the constant steady-state pilot quantity is dropped.
+  EXPECT_EQ(r.inputs, (std::vector<std::string>{"p_rail", "soi_main", "N_e"}));
+  EXPECT_EQ(r.selection.dropped, std::vector<std::string>{"q_pilot"});
+  EXPECT_EQ(r.xcov.value[1][2][0], 0.0);  // steady state, q_pilot vs NOx
+  EXPECT_GT(r.xcov.value[1][0][0], 0.5);  // steady state, p_rail vs NOx (NOx = 600 + 250 a + ...)
+  // Mahalanobis: exactly the planted outlier goes.
+  EXPECT_EQ(r.ts_removed, 1u);
+  // Split on unique points per dataset, then the steady-state training points x7.
+  EXPECT_EQ(r.ts_split.train, 140u);
+  EXPECT_EQ(r.ts_split.val, 30u);
+  EXPECT_EQ(r.ts_split.test, 30u);
+  EXPECT_EQ(r.ss_split.train, 28u);
+  EXPECT_EQ(r.ss_split.val, 6u);
+  EXPECT_EQ(r.ss_split.test, 6u);
+  EXPECT_EQ(r.train_rows, 140u + 7u * 28u);
+  ASSERT_EQ(r.history.size(), 30u);
+  EXPECT_LT(r.history.back().val_loss, r.history.front().val_loss);
+
+  // The weights file: names in model terms, units from the CSV, z-score statistics, provenance.
+  const nn::NetworkWeights w = nn::read_weights(r.weights);
+  EXPECT_EQ(w.layer_sizes(), (std::vector<std::size_t>{3, 32, 16, 2}));
+  EXPECT_EQ(w.layers.back().activation, nn::Activation::Linear);
+  EXPECT_EQ(w.inputs[0].name, "p_rail");
+  EXPECT_EQ(w.inputs[0].unit, "MPa");
+  EXPECT_EQ(w.outputs[0].name, "NOx");
+  EXPECT_EQ(w.outputs[1].unit, "%");
+  EXPECT_NEAR(w.inputs[2].mean, 1500, 120);   // N_e ~ U(1000, 2000)
+  EXPECT_NEAR(w.inputs[2].std, 500 / std::sqrt(3.0), 60);
+  EXPECT_EQ(w.provenance_value("seed"), "1");
+  EXPECT_NE(w.provenance_value("dataset_transient").find("transient.csv rows 201"), std::string::npos);
+
+  // Test-split metrics from the written file: 3 subsets x 2 outputs, counts, and a useful fit.
+  ASSERT_EQ(r.metrics.size(), 6u);
+  EXPECT_EQ(r.metrics[0].subset, "transient");
+  EXPECT_EQ(r.metrics[0].m.n, 30u);
+  EXPECT_EQ(r.metrics[2].subset, "steady state");
+  EXPECT_EQ(r.metrics[2].m.n, 6u);
+  EXPECT_EQ(r.metrics[4].m.n, 36u);
+  EXPECT_GT(r.metrics[4].m.r2, 0.5) << "NOx R2 on the test split";
+  for (const auto& m : r.metrics) EXPECT_TRUE(std::isfinite(m.m.mae) && std::isfinite(m.m.rmse));
+  // The report: every file present, the prediction CSV has one row per test point.
+  for (const auto& p : {r.report_md, r.metrics_csv, r.history_csv, r.predictions_csv, r.xcov_csv, r.plot_svg})
+    EXPECT_TRUE(fs::is_regular_file(p)) << p;
+  const std::string md = read(r.report_md);
+  EXPECT_NE(md.find("Table 1"), std::string::npos);
+  EXPECT_NE(md.find("q_pilot"), std::string::npos);
+  const std::string pred = read(r.predictions_csv);
+  EXPECT_EQ(std::count(pred.begin(), pred.end(), '\n'), 1 + 36);
+  EXPECT_EQ(read(r.plot_svg).rfind("<svg", 0), 0u);
+
+  // Same seed -> the same weights file, byte for byte (no timestamps inside).
+  cfg.out_dir = d.path / "out2";
+  tr::run_training(cfg, log);
+  EXPECT_EQ(read(r.weights), read(cfg.out_dir / "emissions_nn.weights"));
+}
+
+TEST(TrainPipeline, DataErrorsNameFileColumnAndRow) {
+  TempDir d;
+  write_dataset(d.path / "steady.csv", 40, true, 1, false);
+  write_dataset(d.path / "transient.csv", 50, false, 2, false, /*nan_row=*/true);
+  tr::TrainConfig cfg = small_config(d);
+  std::ostringstream log;
+  try {
+    tr::run_training(cfg, log);
+    FAIL();
+  } catch (const std::runtime_error& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("transient.csv"), std::string::npos) << m;
+    EXPECT_NE(m.find("column 'NOx_ppm', data row 4: value is NaN"), std::string::npos) << m;
+  }
+  cfg.column_map.clear();  // "Rail_MPa" is not called p_rail
+  try {
+    tr::run_training(cfg, log);
+    FAIL();
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("no column 'p_rail'"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("--map p_rail=COLUMN"), std::string::npos) << e.what();
+  }
+}
+
+TEST(TrainMain, HelpUsageAndFailures) {
+  {
+    char a0[] = "train", a1[] = "--help";
+    char* argv[] = {a0, a1};
+    testing::internal::CaptureStdout();
+    EXPECT_EQ(tr::train_main(2, argv), 0);
+    EXPECT_NE(testing::internal::GetCapturedStdout().find("usage: dieselmpc train"), std::string::npos);
+  }
+  {
+    char a0[] = "train", a1[] = "--bogus";
+    char* argv[] = {a0, a1};
+    testing::internal::CaptureStderr();
+    EXPECT_EQ(tr::train_main(2, argv), 2);
+    EXPECT_NE(testing::internal::GetCapturedStderr().find("unknown option '--bogus'"), std::string::npos);
+  }
+  {
+    char a0[] = "train", a1[] = "--steady-state", a2[] = "/nonexistent/s.csv", a3[] = "--transient", a4[] = "/nonexistent/t.csv";
+    char* argv[] = {a0, a1, a2, a3, a4};
+    testing::internal::CaptureStderr();
+    EXPECT_EQ(tr::train_main(5, argv), 1);
+    EXPECT_NE(testing::internal::GetCapturedStderr().find("/nonexistent/s.csv"), std::string::npos);
+  }
+  {
+    char a0[] = "train", a1[] = "--epochs", a2[] = "ten";
+    char* argv[] = {a0, a1, a2};
+    testing::internal::CaptureStderr();
+    EXPECT_EQ(tr::train_main(3, argv), 2);
+    EXPECT_NE(testing::internal::GetCapturedStderr().find("'ten' is not a valid number"), std::string::npos);
+  }
+}
+
+TEST(TrainMain, RunsTheProcedureFromTheCommandLine) {
+  TempDir d;
+  write_dataset(d.path / "steady.csv", 40, true, 1, false);
+  write_dataset(d.path / "transient.csv", 101, false, 2, false);
+  const std::string s = (d.path / "steady.csv").string(), t = (d.path / "transient.csv").string(),
+                    o = (d.path / "cli").string();
+  std::vector<std::string> args = {"train", "--steady-state", s, "--transient", t, "--out", o,
+                                   "--candidates", "p_rail,soi_main,q_pilot,N_e", "--map", "p_rail=Rail_MPa,NOx=NOx_ppm",
+                                   "--hidden=16,8", "--epochs", "3", "--lr", "1e-3", "--seed", "5", "--quiet"};
+  std::vector<char*> argv;
+  for (auto& a : args) argv.push_back(a.data());
+  testing::internal::CaptureStdout();
+  EXPECT_EQ(tr::train_main(static_cast<int>(argv.size()), argv.data()), 0);
+  const std::string out = testing::internal::GetCapturedStdout();
+  EXPECT_NE(out.find("dropped by |r| < 0.05: q_pilot"), std::string::npos) << out;
+  const nn::NetworkWeights w = nn::read_weights(fs::path(o) / "emissions_nn.weights");
+  EXPECT_EQ(w.layer_sizes(), (std::vector<std::size_t>{3, 16, 8, 2}));
+  EXPECT_EQ(w.provenance_value("seed"), "5");
+  EXPECT_NE(w.provenance_value("command").find("--hidden=16,8"), std::string::npos);
+}
