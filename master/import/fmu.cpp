@@ -339,6 +339,24 @@ void Instance::free_state(fmi2FMUstate& s) {
   s = nullptr;
 }
 
+std::vector<char> Instance::serialize_state(fmi2FMUstate s) {
+  if (!fmu_->caps().can_serialize_fmu_state)
+    throw FmuError("component '" + name_ + "': the FMU does not declare canSerializeFMUstate", fmi2Error);
+  std::size_t size = 0;
+  check(fmu_->api().serializedFMUstateSize(c_, s, &size), "fmi2SerializedFMUstateSize");
+  std::vector<char> bytes(size);
+  check(fmu_->api().serializeFMUstate(c_, s, bytes.data(), size), "fmi2SerializeFMUstate");
+  return bytes;
+}
+
+fmi2FMUstate Instance::deserialize_state(const std::vector<char>& bytes) {
+  if (!fmu_->caps().can_serialize_fmu_state)
+    throw FmuError("component '" + name_ + "': the FMU does not declare canSerializeFMUstate", fmi2Error);
+  fmi2FMUstate s = nullptr;
+  check(fmu_->api().deSerializeFMUstate(c_, bytes.data(), bytes.size(), &s), "fmi2DeSerializeFMUstate");
+  return s;
+}
+
 std::optional<double> Instance::last_successful_time() {
   double t = 0;
   if (fatal_) return std::nullopt;

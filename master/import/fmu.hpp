@@ -118,6 +118,9 @@ public:
   fmi2FMUstate save_state(fmi2FMUstate reuse = nullptr);
   void restore_state(fmi2FMUstate s);
   void free_state(fmi2FMUstate& s);
+  // Serialization (only when canSerializeFMUstate).
+  std::vector<char> serialize_state(fmi2FMUstate s);
+  fmi2FMUstate deserialize_state(const std::vector<char>& bytes);
 
   std::optional<double> last_successful_time();  // fmi2GetRealStatus(fmi2LastSuccessfulTime)
   // The last messages the FMU logged (at most 64), oldest first, as "[status] category: text".

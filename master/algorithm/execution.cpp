@@ -1,0 +1,392 @@
+#include "algorithm/execution.hpp"
+
+#include <cmath>
+#include <map>
+#include <sstream>
+
+namespace dieselmpc::master {
+
+struct Execution::Transfer {
+  const ScalarVariable* to = nullptr;
+  std::size_t source = 0;  // signal index
+  double factor = 1.0, offset = 0.0;
+  const Connection* connection = nullptr;
+};
+
+struct Execution::Feed {
+  std::size_t component = 0;
+  const ScalarVariable* to = nullptr;
+  std::function<double(double)> f;
+  std::string name;
+};
+
+namespace {
+std::string num(double x) {
+  std::ostringstream os;
+  os.precision(12);
+  os << x;
+  return os.str();
+}
+}  // namespace
+
+Execution::Execution(const System& system, ExecutionOptions options) : sys_(system), opt_(std::move(options)) {
+  const auto& comps = sys_.components();
+  for (const auto& p : sys_.inputs()) signals_.push_back({p.name, p.unit, Signal::Kind::SystemInput, true});
+  port_feeds_.resize(sys_.inputs().size());
+  std::map<std::pair<std::size_t, const ScalarVariable*>, std::size_t> output_signal;
+  comp_real_signals_.resize(comps.size());
+  comp_other_signals_.resize(comps.size());
+  comp_real_vrs_.resize(comps.size());
+  for (std::size_t c = 0; c < comps.size(); ++c) {
+    const auto& md = comps[c].fmu->model_description();
+    for (const auto& v : md.variables) {
+      if (v.causality != "output" || v.type == VarType::String) continue;
+      output_signal[{c, &v}] = signals_.size();
+      signals_.push_back({comps[c].name + "." + v.name, md.effective_unit(v), Signal::Kind::Variable, false, c, &v});
+    }
+  }
+  transfers_.resize(comps.size());
+  for (const auto& k : sys_.connections()) {
+    std::size_t src = k.from_component == kSystemSide ? k.from_input : output_signal.at({k.from_component, k.from});
+    signals_[src].connected = true;
+    if (k.to_component != kSystemSide) transfers_[k.to_component].push_back({k.to, src, k.factor, k.offset, &k});
+  }
+  const std::size_t first_out = signals_.size();
+  for (const auto& p : sys_.outputs()) signals_.push_back({p.name, p.unit, Signal::Kind::SystemOutput, true});
+  for (const auto& k : sys_.connections())
+    if (k.to_component == kSystemSide)  // system input -> system output is refused when loading
+      port_outputs_.push_back({first_out + k.to_output, output_signal.at({k.from_component, k.from}), k.factor, k.offset});
+  for (std::size_t i = 0; i < signals_.size(); ++i) {
+    const auto& s = signals_[i];
+    if (s.kind != Signal::Kind::Variable) continue;
+    (s.variable->type == VarType::Real ? comp_real_signals_ : comp_other_signals_)[s.component].push_back(i);
+    if (s.variable->type == VarType::Real) comp_real_vrs_[s.component].push_back(s.variable->value_reference);
+  }
+  values_.assign(signals_.size(), 0.0);
+}
+
+Execution::~Execution() {
+  for (std::size_t i = 0; i < states_.size() && i < inst_.size(); ++i)
+    if (states_[i] && inst_[i]) inst_[i]->free_state(states_[i]);
+}
+
+void Execution::set_parameter(const std::string& dotted, const std::string& value) {
+  if (initialized_) throw SimulationError("set_parameter('" + dotted + "') after initialize()");
+  extra_params_.push_back(sys_.make_parameter(dotted, value, "set_parameter"));
+}
+
+void Execution::set_input(const std::string& name, std::function<double(double)> f) {
+  if (initialized_) throw SimulationError("set_input('" + name + "') after initialize()");
+  for (std::size_t i = 0; i < sys_.inputs().size(); ++i)
+    if (sys_.inputs()[i].name == name) {
+      port_feeds_[i] = std::move(f);
+      return;
+    }
+  if (name.find('.') == std::string::npos) {
+    std::string known;
+    for (const auto& p : sys_.inputs()) known += (known.empty() ? "" : ", ") + p.name;
+    throw SimulationError("'" + name + "' is not an input connector of system " + sys_.spec().file.string() +
+                          " (inputs: " + (known.empty() ? "none" : known) + "; or use component.variable)");
+  }
+  auto [c, v] = sys_.resolve(name);
+  if (v->causality != "input") throw SimulationError("'" + name + "' has causality=\"" + v->causality + "\", not input");
+  for (const auto& t : transfers_[c])
+    if (t.to == v) throw SimulationError("'" + name + "' is already fed by " + t.connection->text);
+  for (auto& d : direct_feeds_)
+    if (d.component == c && d.to == v) {
+      d.f = std::move(f);
+      return;
+    }
+  direct_feeds_.push_back({c, v, std::move(f), name});
+}
+
+void Execution::set_input(const std::string& name, TimeSeries series) {
+  auto s = std::make_shared<TimeSeries>(std::move(series));
+  set_input(name, std::function<double(double)>([s](double t) { return s->at(t); }));
+}
+
+void Execution::set_input(const std::string& name, double constant) {
+  set_input(name, std::function<double(double)>([constant](double) { return constant; }));
+}
+
+std::vector<std::string> Execution::set_inputs(const std::vector<std::pair<std::string, TimeSeries>>& series) {
+  std::vector<std::string> unmatched;
+  for (const auto& [name, ts] : series) {
+    bool is_port = false;
+    for (const auto& p : sys_.inputs()) is_port = is_port || p.name == name;
+    if (!is_port && name.find('.') == std::string::npos) {
+      unmatched.push_back(name);
+      continue;
+    }
+    set_input(name, ts);
+  }
+  return unmatched;
+}
+
+void Execution::add_observer(std::shared_ptr<Observer> observer) { observers_.push_back(std::move(observer)); }
+
+std::size_t Execution::add_signal(const std::string& name) {
+  if (auto i = find_signal(name)) return *i;
+  if (initialized_) throw SimulationError("add_signal('" + name + "') after initialize()");
+  auto [c, v] = sys_.resolve(name);
+  if (v->type == VarType::String) throw SimulationError("'" + name + "' is a String; only numbers can be recorded");
+  std::size_t i = signals_.size();
+  signals_.push_back({name, sys_.components()[c].fmu->model_description().effective_unit(*v), Signal::Kind::Variable,
+                      false, c, v});
+  if (v->type == VarType::Real) {
+    comp_real_signals_[c].push_back(i);
+    comp_real_vrs_[c].push_back(v->value_reference);
+  } else {
+    comp_other_signals_[c].push_back(i);
+  }
+  values_.push_back(0.0);
+  return i;
+}
+
+std::optional<std::size_t> Execution::find_signal(const std::string& name) const {
+  for (std::size_t i = 0; i < signals_.size(); ++i)
+    if (signals_[i].name == name) return i;
+  return std::nullopt;
+}
+
+Instance& Execution::instance(const std::string& component) {
+  auto c = sys_.find_component(component);
+  if (!c || *c >= inst_.size()) throw SimulationError("no instance of component '" + component + "' (initialized?)");
+  return *inst_[*c];
+}
+
+double Execution::wall_seconds() const {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start_).count();
+}
+
+void Execution::resolve_experiment() {
+  const auto& spec = sys_.spec();
+  start_ = opt_.start.value_or(spec.start_time.value_or(0.0));
+  if (!opt_.stop && !spec.stop_time)
+    throw SimulationError(spec.file.string() + ": no stop time (give one on the command line, or a DefaultExperiment stopTime)");
+  stop_ = opt_.stop.value_or(spec.stop_time.value_or(0.0));
+  if (!opt_.step && !spec.step_size)
+    throw SimulationError(spec.file.string() + ": no communication step (give --step, or the DefaultExperiment annotation "
+                          "org.dieselmpc.experiment stepSize)");
+  h_ = opt_.step.value_or(spec.step_size.value_or(0.0));
+  if (!std::isfinite(start_) || !std::isfinite(stop_) || !(stop_ > start_))
+    throw SimulationError("stop time " + num(stop_) + " must be after start time " + num(start_));
+  if (!(h_ > 0.0) || !std::isfinite(h_)) throw SimulationError("communication step " + num(h_) + " must be positive");
+  double n = (stop_ - start_) / h_;
+  double rn = std::round(n);
+  if (std::fabs(n - rn) <= 1e-9 * std::max(1.0, n)) {
+    n_steps_total_ = static_cast<std::uint64_t>(rn);
+  } else {
+    n_steps_total_ = static_cast<std::uint64_t>(std::ceil(n));
+    for (const auto& c : sys_.components())
+      if (!c.fmu->caps().can_handle_variable_communication_step_size)
+        throw SimulationError("the interval " + num(start_) + ".." + num(stop_) + " is not a multiple of the step " +
+                              num(h_) + " and component '" + c.name +
+                              "' cannot vary its step (canHandleVariableCommunicationStepSize=false)");
+  }
+  if (n_steps_total_ == 0) n_steps_total_ = 1;
+  for (const auto& c : sys_.components())
+    can_vary_step_ = can_vary_step_ && c.fmu->caps().can_handle_variable_communication_step_size;
+  if (opt_.retry_smaller_step) {
+    for (const auto& c : sys_.components()) {
+      if (!c.fmu->caps().can_get_and_set_fmu_state)
+        throw SimulationError("retry with a smaller step needs FMU state, but component '" + c.name +
+                              "' does not declare canGetAndSetFMUstate");
+      if (!c.fmu->caps().can_handle_variable_communication_step_size)
+        throw SimulationError("retry with a smaller step needs variable steps, but component '" + c.name +
+                              "' declares canHandleVariableCommunicationStepSize=false");
+    }
+  }
+}
+
+void Execution::refresh_ports(double t) {
+  for (std::size_t i = 0; i < port_feeds_.size(); ++i)
+    if (port_feeds_[i]) values_[i] = port_feeds_[i](t);
+  for (const auto& o : port_outputs_) values_[o.signal] = o.factor * values_[o.source] + o.offset;
+}
+
+void Execution::set_inputs_of(std::size_t c, double t, const std::vector<double>& source) {
+  Instance& in = *inst_[c];
+  for (const auto& tr : transfers_[c]) {
+    double x = tr.factor * source[tr.source] + tr.offset;
+    if (std::isnan(x))
+      throw SimulationError("t = " + num(t) + ": NaN on connection " + tr.connection->text + " (source " +
+                            signals_[tr.source].name + ")");
+    in.set_from_double(*tr.to, x);
+  }
+  for (const auto& d : direct_feeds_)
+    if (d.component == c) {
+      double x = d.f(t);
+      if (std::isnan(x)) throw SimulationError("t = " + num(t) + ": exogenous input '" + d.name + "' is NaN");
+      in.set_from_double(*d.to, x);
+    }
+}
+
+void Execution::refresh(std::size_t c) {
+  auto& idx = comp_real_signals_[c];
+  if (!idx.empty()) {
+    scratch_.resize(idx.size());
+    inst_[c]->get_real(comp_real_vrs_[c].data(), idx.size(), scratch_.data());
+    for (std::size_t k = 0; k < idx.size(); ++k) values_[idx[k]] = scratch_[k];
+  }
+  for (std::size_t i : comp_other_signals_[c]) values_[i] = inst_[c]->get_as_double(*signals_[i].variable);
+}
+
+void Execution::initialize() {
+  if (initialized_) throw SimulationError("initialize() called twice");
+  resolve_experiment();
+  wall_start_ = std::chrono::steady_clock::now();
+  const auto& comps = sys_.components();
+  for (std::size_t i = 0; i < sys_.inputs().size(); ++i) {
+    bool used = false;
+    for (const auto& k : sys_.connections()) used = used || (k.from_component == kSystemSide && k.from_input == i);
+    if (used && !port_feeds_[i])
+      throw SimulationError("system input '" + sys_.inputs()[i].name + "' has no value: give it a column in the input "
+                            "CSV (--input) or set it in code (Execution::set_input)");
+  }
+  for (const auto& c : comps) inst_.push_back(std::make_unique<Instance>(c.fmu, c.name, opt_.fmu_debug_logging, opt_.log_sink));
+  auto apply = [&](const Parameter& p) {
+    try {
+      inst_[p.component]->set_from_text(p.variable->name, p.value);
+    } catch (const std::exception& e) {
+      throw SimulationError(p.origin + ": setting " + comps[p.component].name + "." + p.variable->name + " = " + p.value +
+                            " failed: " + e.what());
+    }
+  };
+  for (const auto& p : sys_.parameters()) apply(p);
+  for (const auto& p : extra_params_) apply(p);
+  for (auto& in : inst_) in->setup_experiment(start_, stop_, opt_.tolerance);
+  for (auto& in : inst_) in->enter_initialization_mode();
+  // Propagate inputs through the system until nothing changes: without algebraic loops this
+  // settles in at most (number of components + 1) passes.
+  refresh_ports(start_);
+  for (std::size_t c = 0; c < comps.size(); ++c) refresh(c);
+  for (std::size_t pass = 0; pass <= comps.size() + 1; ++pass) {
+    std::vector<double> before = values_;
+    for (std::size_t c : sys_.gauss_seidel_order()) {
+      set_inputs_of(c, start_, values_);
+      refresh(c);
+    }
+    refresh_ports(start_);
+    if (values_ == before) break;
+  }
+  for (auto& in : inst_) in->exit_initialization_mode();
+  for (std::size_t c = 0; c < comps.size(); ++c) refresh(c);
+  refresh_ports(start_);
+  time_ = start_;
+  states_.assign(inst_.size(), nullptr);
+  initialized_ = true;
+  for (auto& o : observers_) o->started(*this);
+}
+
+fmi2Status Execution::advance(double t, double h, std::size_t& failed) {
+  const auto& order = sys_.gauss_seidel_order();
+  refresh_ports(t);
+  if (opt_.algorithm == Algorithm::GaussSeidel) {
+    for (std::size_t c : order) {
+      set_inputs_of(c, t, values_);
+      fmi2Status s = inst_[c]->do_step(t, h);
+      if (s != fmi2OK && s != fmi2Warning) { failed = c; return s; }
+      refresh(c);
+    }
+  } else {
+    saved_values_ = values_;
+    for (std::size_t c : order) set_inputs_of(c, t, saved_values_);
+    for (std::size_t c : order) {
+      fmi2Status s = inst_[c]->do_step(t, h);
+      if (s != fmi2OK && s != fmi2Warning) { failed = c; return s; }
+    }
+    for (std::size_t c : order) refresh(c);
+  }
+  return fmi2OK;
+}
+
+void Execution::save_all() {
+  for (std::size_t i = 0; i < inst_.size(); ++i) states_[i] = inst_[i]->save_state(states_[i]);
+  saved_state_values_ = values_;
+}
+
+void Execution::restore_all() {
+  for (std::size_t i = 0; i < inst_.size(); ++i) inst_[i]->restore_state(states_[i]);
+  values_ = saved_state_values_;
+}
+
+void Execution::fail_step(std::size_t c, double t, double h, fmi2Status s) {
+  Instance& in = *inst_[c];
+  auto log = in.recent_log();
+  std::string msg = "component '" + in.name() + "' (" + in.fmu().file().filename().string() + "): fmi2DoStep at t = " +
+                    num(t) + " with step " + num(h) + " returned " + to_string(s);
+  if (opt_.retry_smaller_step) msg += " (after " + std::to_string(retries_) + " retries with smaller steps)";
+  if (s != fmi2Fatal)
+    if (auto lt = in.last_successful_time()) msg += "; last successful time " + num(*lt);
+  msg += log.empty() ? "; the FMU logged nothing" : "; FMU log:";
+  for (const auto& l : log) msg += "\n  " + l;
+  for (auto& o : observers_) o->failed(*this, msg);
+  throw StepError(msg, in.name(), t, h, s, log);
+}
+
+void Execution::step_with_retry(double t, double h, int depth) {
+  if (opt_.retry_smaller_step) save_all();
+  std::size_t failed = 0;
+  fmi2Status s = advance(t, h, failed);
+  if (s == fmi2OK) return;
+  if (!opt_.retry_smaller_step || depth >= opt_.max_halvings || s == fmi2Fatal || s == fmi2Pending)
+    fail_step(failed, t, h, s);
+  restore_all();
+  ++retries_;
+  step_with_retry(t, h / 2, depth + 1);
+  step_with_retry(t + h / 2, h / 2, depth + 1);
+}
+
+bool Execution::step() {
+  if (!initialized_) throw SimulationError("step() before initialize()");
+  if (finished_ || steps_ >= n_steps_total_) return false;
+  const double t = start_ + static_cast<double>(steps_) * h_;
+  double h = h_;
+  if (steps_ + 1 == n_steps_total_) {
+    double last = stop_ - t;
+    if (std::fabs(last - h_) > 1e-9 * h_) h = last;  // shortened final step (checked in resolve_experiment)
+  }
+  step_with_retry(t, h, 0);
+  ++steps_;
+  time_ = steps_ == n_steps_total_ ? stop_ : start_ + static_cast<double>(steps_) * h_;
+  refresh_ports(time_);
+  for (auto& o : observers_) o->stepped(*this);
+  return steps_ < n_steps_total_;
+}
+
+RunSummary Execution::finish() {
+  RunSummary r;
+  r.steps = steps_;
+  r.retries = retries_;
+  r.start_time = start_;
+  r.stop_time = stop_;
+  r.step_size = h_;
+  r.end_time = time_;
+  if (!finished_) {
+    finished_ = true;
+    for (std::size_t i = 0; i < states_.size(); ++i)
+      if (states_[i]) inst_[i]->free_state(states_[i]);
+    for (auto& in : inst_) in->terminate();
+  }
+  r.wall_seconds = wall_seconds();
+  r.real_time_factor = r.wall_seconds > 0 ? (time_ - start_) / r.wall_seconds : 0.0;
+  for (auto& o : observers_) o->finished(*this, r);
+  return r;
+}
+
+RunSummary Execution::run() {
+  try {
+    initialize();
+    while (step()) {
+    }
+  } catch (const StepError&) {
+    throw;  // observers already told
+  } catch (const std::exception& e) {
+    for (auto& o : observers_) o->failed(*this, e.what());
+    throw;
+  }
+  return finish();
+}
+
+}  // namespace dieselmpc::master

@@ -1,0 +1,31 @@
+// What an Execution tells the observers (recorders, KPIs, progress) while it runs.
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+namespace dieselmpc::master {
+
+class Execution;
+
+struct RunSummary {
+  std::uint64_t steps = 0;    // communication steps completed
+  std::uint64_t retries = 0;  // steps redone with a smaller step after a Discard/Error
+  double start_time = 0, stop_time = 0, step_size = 0;
+  double end_time = 0;        // where the run ended (stop_time unless it failed)
+  double wall_seconds = 0;
+  double real_time_factor = 0;  // simulated seconds per wall-clock second
+  bool failed = false;
+  std::string failure;
+};
+
+class Observer {
+public:
+  virtual ~Observer() = default;
+  virtual void started(const Execution&) {}  // after initialization: values at the start time
+  virtual void stepped(const Execution&) {}  // after every communication step
+  virtual void finished(const Execution&, const RunSummary&) {}
+  virtual void failed(const Execution&, const std::string& /*message*/) {}
+};
+
+}  // namespace dieselmpc::master

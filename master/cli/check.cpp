@@ -1,0 +1,73 @@
+// dieselmpc check: schema, FMI 2.0 rules, exported symbols, short run; non-zero exit on any problem.
+#include <cstdio>
+
+#include "cli/check_fmu.hpp"
+#include "cli/subcommands.hpp"
+
+#ifndef DIESELMPC_DEFAULT_FMI2_SCHEMA_DIR
+#define DIESELMPC_DEFAULT_FMI2_SCHEMA_DIR ""
+#endif
+
+namespace dieselmpc::cli {
+
+namespace {
+const char* kUsage = R"(usage: dieselmpc check MODEL.fmu [MODEL2.fmu ...] [options]
+
+Checks what a strict importer checks, and names each problem (file:line where it applies):
+  1. the archive (unsafe entries: absolute or '..' paths, symlinks, duplicates, oversize),
+  2. modelDescription.xml against the FMI 2.0 XML schema (when the schema folder exists),
+  3. the FMI 2.0 rules: causality/variability/initial combinations, start values, unique names,
+     units defined, ModelStructure Outputs/Derivatives/InitialUnknowns complete and ordered,
+  4. binaries/linux64/<modelIdentifier>.so: the 34 Co-Simulation functions, other exports,
+     fmi2GetVersion/fmi2GetTypesPlatform,
+  5. a short run in a child process: wrong GUID refused, instantiate, initialize, steps (outputs
+     finite), FMU state save/restore and serialization when declared, reset, terminate.
+Exit status: 0 when there is no error (warnings allowed), 1 otherwise.
+
+  --schema-dir DIR   FMI 2.0 schema folder (default: )" DIESELMPC_DEFAULT_FMI2_SCHEMA_DIR R"()
+  --no-run           skip the short run
+  --stop T, --step H the short run's interval end and step (default: DefaultExperiment, 10 steps)
+  --timeout S        kill the short run after S seconds (default 60)
+  --quiet            print only problems
+)";
+}  // namespace
+
+int check_main(int argc, char** argv) {
+  Args a(argc, argv, "check");
+  CheckOptions o;
+  o.schema_dir = DIESELMPC_DEFAULT_FMI2_SCHEMA_DIR;
+  std::vector<std::string> files;
+  bool quiet = false;
+  while (!a.done()) {
+    std::string s;
+    double d;
+    unsigned long long n;
+    if (a.flag("--help") || a.flag("-h")) {
+      std::fputs(kUsage, stdout);
+      return 0;
+    }
+    if (a.option("--schema-dir", s)) o.schema_dir = s;
+    else if (a.flag("--no-run")) o.run = false;
+    else if (a.option("--stop", d)) o.stop = d;
+    else if (a.option("--step", d)) o.step = d;
+    else if (a.option("--timeout", n)) o.timeout_seconds = static_cast<int>(n);
+    else if (a.flag("--quiet") || a.flag("-q")) quiet = true;
+    else files.push_back(a.positional());
+  }
+  if (files.empty()) throw UsageError("missing the FMU to check");
+  int failed = 0;
+  for (const auto& f : files) {
+    CheckReport r = check_fmu(f, o);
+    if (!quiet)
+      for (const auto& n : r.notes) std::printf("  ok   %s\n", n.c_str());
+    for (const auto& w : r.warnings) std::printf("  warn %s\n", w.c_str());
+    for (const auto& e : r.errors) std::printf("  FAIL %s\n", e.c_str());
+    std::printf("%s: %s (%zu error%s, %zu warning%s)\n", f.c_str(), r.ok() ? "passed" : "FAILED", r.errors.size(),
+                r.errors.size() == 1 ? "" : "s", r.warnings.size(), r.warnings.size() == 1 ? "" : "s");
+    failed += !r.ok();
+  }
+  std::fflush(stdout);
+  return failed ? 1 : 0;
+}
+
+}  // namespace dieselmpc::cli

@@ -1,0 +1,28 @@
+// `dieselmpc check`: what a strict importer checks on an FMI 2.0 Co-Simulation FMU.
+#pragma once
+
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace dieselmpc::cli {
+
+struct CheckOptions {
+  std::filesystem::path schema_dir;  // FMI 2.0 XSD folder; empty or absent = schema check skipped
+  bool run = true;                   // the short run of the calling sequence
+  std::optional<double> stop, step;  // of the short run (default: DefaultExperiment, 10 steps)
+  int timeout_seconds = 60;          // the short run is killed (and reported) beyond this
+};
+
+struct CheckReport {
+  std::vector<std::string> errors, warnings, notes;  // each names the file and what is wrong
+  bool ok() const { return errors.empty(); }
+};
+
+CheckReport check_fmu(const std::filesystem::path& fmu, const CheckOptions& options);
+
+// Defined, exported (GLOBAL/WEAK) function and object symbols of an ELF shared library.
+std::vector<std::string> exported_symbols(const std::filesystem::path& so);
+
+}  // namespace dieselmpc::cli

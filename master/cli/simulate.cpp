@@ -1,0 +1,160 @@
+// dieselmpc simulate: run a system (.ssd) or a single FMU; results to CSV.
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+#include <sstream>
+
+#include "algorithm/execution.hpp"
+#include "cli/subcommands.hpp"
+#include "observers/csv_recorder.hpp"
+#include "observers/progress.hpp"
+#include "system/system.hpp"
+
+namespace fs = std::filesystem;
+using namespace dieselmpc::master;
+
+namespace dieselmpc::cli {
+
+namespace {
+
+const char* kUsage = R"(usage: dieselmpc simulate SYSTEM.ssd|MODEL.fmu [options]
+
+Runs the system with a fixed communication step and writes the results to CSV (names row, units
+row, one row per communication point; flushed as it goes, so a failed run keeps its rows).
+
+  --start T, --stop T     simulated interval [s]   (default: the .ssd/.fmu DefaultExperiment)
+  --step H                communication step [s]    (default: the .ssd annotation / .fmu stepSize)
+  --algorithm A           gauss-seidel (default) or jacobi
+  --input FILE.csv        exogenous inputs: a time column and one column per system input
+                          (or component.variable); repeatable
+  --interpolation M       linear (default) or hold (zero-order hold) for --input
+  --time-column NAME      the time column of --input (default: the first column)
+  --param C.V=VALUE       set a parameter/start value before initialization; repeatable
+  --output FILE.csv       results file (default: <system name>_results.csv)
+  --record A,B,...        record these signals (default: every connected output, system inputs and outputs)
+  --every N               record one communication point in N (default 1)
+  --retry                 on fmi2Discard/fmi2Error redo the step in halves (needs FMU state)
+  --max-halvings N        depth of --retry (default 6)
+  --tolerance TOL         passed to fmi2SetupExperiment
+  --fmu-log               enable the FMUs' debug logging and print every message
+  --quiet                 no summary line, no progress
+)";
+
+std::vector<std::string> split_list(const std::string& s) {
+  std::vector<std::string> out;
+  std::stringstream ss(s);
+  std::string item;
+  while (std::getline(ss, item, ','))
+    if (!item.empty()) out.push_back(item);
+  return out;
+}
+
+}  // namespace
+
+int simulate_main(int argc, char** argv) {
+  Args a(argc, argv, "simulate");
+  std::string target, algorithm = "gauss-seidel", interpolation = "linear", time_column, output, record;
+  std::vector<std::string> inputs, params;
+  ExecutionOptions opt;
+  unsigned long long every = 1, halvings = 6;
+  bool quiet = false;
+  while (!a.done()) {
+    std::string s;
+    double d;
+    if (a.flag("--help") || a.flag("-h")) {
+      std::fputs(kUsage, stdout);
+      return 0;
+    }
+    if (a.option("--start", d)) opt.start = d;
+    else if (a.option("--stop", d)) opt.stop = d;
+    else if (a.option("--step", d)) opt.step = d;
+    else if (a.option("--tolerance", d)) opt.tolerance = d;
+    else if (a.option("--algorithm", algorithm)) {}
+    else if (a.option("--input", s)) inputs.push_back(s);
+    else if (a.option("--interpolation", interpolation)) {}
+    else if (a.option("--time-column", time_column)) {}
+    else if (a.option("--param", s)) params.push_back(s);
+    else if (a.option("--output", output)) {}
+    else if (a.option("-o", output)) {}
+    else if (a.option("--record", record)) {}
+    else if (a.option("--every", every)) {}
+    else if (a.flag("--retry")) opt.retry_smaller_step = true;
+    else if (a.option("--max-halvings", halvings)) opt.max_halvings = static_cast<int>(halvings);
+    else if (a.flag("--fmu-log")) opt.fmu_debug_logging = true;
+    else if (a.flag("--quiet") || a.flag("-q")) quiet = true;
+    else if (target.empty()) target = a.positional();
+    else a.unknown();
+  }
+  if (target.empty()) throw UsageError("missing the system (.ssd) or FMU to simulate");
+  if (algorithm == "gauss-seidel" || algorithm == "gs") opt.algorithm = Algorithm::GaussSeidel;
+  else if (algorithm == "jacobi") opt.algorithm = Algorithm::Jacobi;
+  else throw UsageError("--algorithm " + algorithm + ": expected gauss-seidel or jacobi");
+  Interpolation mode;
+  if (interpolation == "linear") mode = Interpolation::Linear;
+  else if (interpolation == "hold" || interpolation == "zoh") mode = Interpolation::ZeroOrderHold;
+  else throw UsageError("--interpolation " + interpolation + ": expected linear or hold");
+  if (every == 0) throw UsageError("--every must be at least 1");
+
+  // The FMU log: errors and warnings always reach the terminal; everything with --fmu-log.
+  const bool all_log = opt.fmu_debug_logging;
+  opt.log_sink = [all_log](const std::string& inst, fmi2Status st, const std::string& cat, const std::string& msg) {
+    if (all_log || st >= fmi2Warning)
+      std::fprintf(stderr, "[%s] %s%s%s: %s\n", inst.c_str(), to_string(st), cat.empty() ? "" : " ", cat.c_str(), msg.c_str());
+  };
+
+  const fs::path path(target);
+  std::unique_ptr<System> sys;
+  std::string single;  // component name when simulating one FMU
+  if (path.extension() == ".fmu") {
+    SystemSpec spec;
+    spec.file = path;
+    spec.name = path.stem().string();
+    auto fmu = Fmu::load(path);  // read once for the default experiment; the system loads its own
+    const auto& md = fmu->model_description();
+    single = md.co_simulation->model_identifier;
+    SspComponent c;
+    c.name = single;
+    c.source = path;
+    c.source_text = path.string();
+    spec.components.push_back(c);
+    if (md.default_experiment) {
+      spec.start_time = md.default_experiment->start_time;
+      spec.stop_time = md.default_experiment->stop_time;
+      spec.step_size = md.default_experiment->step_size;
+    }
+    sys = std::make_unique<System>(build_system(spec, params));
+  } else {
+    sys = std::make_unique<System>(load_ssd(path, params));
+  }
+  for (const auto& w : sys->warnings()) std::fprintf(stderr, "warning: %s\n", w.c_str());
+
+  Execution exe(*sys, opt);
+  for (const auto& file : inputs) {
+    auto series = load_input_csv(file, mode, time_column);
+    if (!single.empty())
+      for (auto& [name, ts] : series)
+        if (name.find('.') == std::string::npos) name = single + "." + name;
+    auto unmatched = exe.set_inputs(series);
+    for (const auto& u : unmatched)
+      std::fprintf(stderr, "warning: %s: column '%s' matches no system input (ignored)\n", file.c_str(), u.c_str());
+  }
+  if (output.empty()) output = sys->spec().name + "_results.csv";
+  auto columns = split_list(record);
+  if (!single.empty())
+    for (auto& c : columns)
+      if (c.find('.') == std::string::npos) c = single + "." + c;
+  auto recorder = record_csv(exe, output, columns, every);
+  if (!quiet) exe.add_observer(std::make_shared<ProgressObserver>(stderr));
+  RunSummary summary;
+  try {
+    summary = exe.run();
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "dieselmpc simulate: error: %s\n", e.what());
+    std::fprintf(stderr, "dieselmpc simulate: %zu rows kept in %s\n", recorder->rows(), output.c_str());
+    return 1;
+  }
+  if (!quiet) std::fprintf(stderr, "%s; %zu rows in %s\n", format_summary(summary).c_str(), recorder->rows(), output.c_str());
+  return 0;
+}
+
+}  // namespace dieselmpc::cli

@@ -1,0 +1,8 @@
+# Observers: CSV recorder, progress, run summary. dmpc_master is the whole in-process library.
+add_library(dmpc_observers STATIC csv_recorder.cpp progress.cpp)
+target_include_directories(dmpc_observers PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
+target_link_libraries(dmpc_observers PUBLIC dmpc_algorithm dmpc_csv)
+
+# The master library for other pipeline steps: import + system + algorithm + observers.
+add_library(dmpc_master INTERFACE)
+target_link_libraries(dmpc_master INTERFACE dmpc_observers dmpc_algorithm dmpc_system dmpc_import dmpc_csv)

@@ -1,0 +1,329 @@
+#include "system/ssp.hpp"
+
+#include <libxml/parser.h>
+#include <libxml/tree.h>
+
+#include <charconv>
+#include <cstring>
+#include <fstream>
+#include <memory>
+#include <set>
+#include <sstream>
+
+namespace fs = std::filesystem;
+
+namespace dieselmpc::master {
+
+namespace {
+
+void quiet(void*, xmlErrorPtr) {}
+
+struct Doc {
+  std::unique_ptr<xmlDoc, decltype(&xmlFreeDoc)> doc{nullptr, xmlFreeDoc};
+  std::string file;
+};
+
+Doc read_xml(const fs::path& file) {
+  Doc d;
+  d.file = file.string();
+  std::ifstream in(file, std::ios::binary);
+  if (!in) throw SystemError(d.file + ": cannot open");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  std::string text = ss.str();
+  xmlSetStructuredErrorFunc(nullptr, quiet);
+  std::unique_ptr<xmlParserCtxt, decltype(&xmlFreeParserCtxt)> ctxt(xmlNewParserCtxt(), xmlFreeParserCtxt);
+  if (!ctxt) throw SystemError(d.file + ": out of memory");
+  d.doc.reset(xmlCtxtReadMemory(ctxt.get(), text.data(), static_cast<int>(text.size()), d.file.c_str(), nullptr,
+                                XML_PARSE_NONET));
+  if (!d.doc || !ctxt->wellFormed) {
+    const xmlError* e = xmlCtxtGetLastError(ctxt.get());
+    std::string msg = e && e->message ? e->message : "unknown XML error";
+    while (!msg.empty() && (msg.back() == '\n' || msg.back() == ' ')) msg.pop_back();
+    throw SystemError(d.file + ":" + std::to_string(e ? e->line : 0) + ": malformed XML: " + msg);
+  }
+  if (d.doc->intSubset || d.doc->extSubset)
+    throw SystemError(d.file + ": a DOCTYPE declaration is not allowed (entities are never resolved)");
+  return d;
+}
+
+class R {
+public:
+  explicit R(std::string file) : file_(std::move(file)) {}
+  [[noreturn]] void fail(const xmlNode* n, const std::string& msg) const {
+    throw SystemError(file_ + ":" + std::to_string(n ? xmlGetLineNo(n) : 0) + ": " +
+                      (n ? "<" + std::string(reinterpret_cast<const char*>(n->name)) + ">: " : "") + msg);
+  }
+  std::string where(const xmlNode* n) const { return file_ + ":" + std::to_string(xmlGetLineNo(n)); }
+  static std::optional<std::string> attr(const xmlNode* n, const char* name) {
+    for (xmlAttr* a = n->properties; a; a = a->next) {
+      if (std::strcmp(reinterpret_cast<const char*>(a->name), name) != 0) continue;
+      xmlChar* v = xmlNodeListGetString(n->doc, a->children, 1);
+      std::string s = v ? reinterpret_cast<const char*>(v) : "";
+      xmlFree(v);
+      return s;
+    }
+    return std::nullopt;
+  }
+  std::string required(const xmlNode* n, const char* name) const {
+    auto v = attr(n, name);
+    if (!v) fail(n, std::string("missing required attribute '") + name + "'");
+    return *v;
+  }
+  std::optional<double> real(const xmlNode* n, const char* name) const {
+    auto v = attr(n, name);
+    if (!v) return std::nullopt;
+    std::string s = *v;
+    std::size_t b = s.find_first_not_of(" \t"), e = s.find_last_not_of(" \t");
+    if (b == std::string::npos) fail(n, std::string("attribute ") + name + " is empty");
+    s = s.substr(b, e - b + 1);
+    if (!s.empty() && s[0] == '+') s.erase(0, 1);
+    double d = 0;
+    auto [p, ec] = std::from_chars(s.data(), s.data() + s.size(), d);
+    if (ec != std::errc() || p != s.data() + s.size())
+      fail(n, std::string("attribute ") + name + "=\"" + *v + "\" is not a number");
+    return d;
+  }
+  const std::string& file() const { return file_; }
+
+private:
+  std::string file_;
+};
+
+bool is(const xmlNode* n, const char* name) {
+  return n && n->type == XML_ELEMENT_NODE && std::strcmp(reinterpret_cast<const char*>(n->name), name) == 0;
+}
+std::string local(const xmlNode* n) { return reinterpret_cast<const char*>(n->name); }
+template <class F>
+void each(const xmlNode* p, F f) {
+  for (xmlNode* c = p->children; c; c = c->next)
+    if (c->type == XML_ELEMENT_NODE) f(c);
+}
+
+std::optional<VarType> type_of(const xmlNode* n) {
+  if (is(n, "Real")) return VarType::Real;
+  if (is(n, "Integer")) return VarType::Integer;
+  if (is(n, "Boolean")) return VarType::Boolean;
+  if (is(n, "String")) return VarType::String;
+  if (is(n, "Enumeration")) return VarType::Enumeration;
+  return std::nullopt;
+}
+
+std::vector<SspConnector> read_connectors(const R& r, const xmlNode* list) {
+  std::vector<SspConnector> out;
+  std::set<std::string> names;
+  static const std::set<std::string> kinds{"input", "output", "parameter", "calculatedParameter", "inout"};
+  each(list, [&](xmlNode* c) {
+    if (!is(c, "Connector")) r.fail(c, "unexpected element in Connectors");
+    SspConnector k;
+    k.line = xmlGetLineNo(c);
+    k.name = r.required(c, "name");
+    k.kind = r.required(c, "kind");
+    if (!kinds.count(k.kind)) r.fail(c, "connector '" + k.name + "': kind=\"" + k.kind + "\" is not an SSP kind");
+    if (!names.insert(k.name).second) r.fail(c, "connector '" + k.name + "' is declared twice");
+    each(c, [&](xmlNode* t) {
+      if (auto ty = type_of(t)) {
+        k.type = ty;
+        k.unit = R::attr(t, "unit").value_or("");
+      } else if (is(t, "Binary")) {
+        r.fail(t, "connector '" + k.name + "': Binary connectors are not supported");
+      }
+    });
+    out.push_back(std::move(k));
+  });
+  return out;
+}
+
+void read_units(const R& r, const xmlNode* units, std::map<std::string, Unit>& out) {
+  each(units, [&](xmlNode* u) {
+    if (!is(u, "Unit")) return;
+    Unit unit;
+    unit.name = r.required(u, "name");
+    unit.line = xmlGetLineNo(u);
+    each(u, [&](xmlNode* b) {
+      if (!is(b, "BaseUnit")) return;
+      BaseUnit bu;
+      auto i = [&](const char* a) { return static_cast<int>(r.real(b, a).value_or(0)); };
+      bu.kg = i("kg"); bu.m = i("m"); bu.s = i("s"); bu.A = i("A"); bu.K = i("K");
+      bu.mol = i("mol"); bu.cd = i("cd"); bu.rad = i("rad");
+      bu.factor = r.real(b, "factor").value_or(1.0);
+      bu.offset = r.real(b, "offset").value_or(0.0);
+      unit.base_unit = bu;
+    });
+    out[unit.name] = unit;
+  });
+}
+
+std::vector<ParameterValue> read_parameter_set(const R& r, const xmlNode* set, const std::string& prefix) {
+  if (!is(set, "ParameterSet")) r.fail(set, "expected <ssv:ParameterSet>");
+  std::vector<ParameterValue> out;
+  auto version = R::attr(set, "version");
+  if (!version || version->rfind("1.", 0) != 0) r.fail(set, "version must be 1.x");
+  each(set, [&](xmlNode* ps) {
+    if (!is(ps, "Parameters")) return;
+    each(ps, [&](xmlNode* p) {
+      if (!is(p, "Parameter")) r.fail(p, "unexpected element in Parameters");
+      ParameterValue v;
+      v.name = prefix + r.required(p, "name");
+      v.origin = r.where(p);
+      bool typed = false;
+      each(p, [&](xmlNode* t) {
+        if (auto ty = type_of(t)) {
+          typed = true;
+          v.type = *ty;
+          v.value = r.required(t, "value");
+          v.unit = R::attr(t, "unit").value_or("");
+          if (*ty == VarType::Real) r.real(t, "value");  // reject non-numbers here, with the line
+        } else if (is(t, "Binary")) {
+          r.fail(t, "parameter '" + v.name + "': Binary values are not supported");
+        }
+      });
+      if (!typed) r.fail(p, "parameter '" + v.name + "' has no value element (Real, Integer, Boolean, String)");
+      out.push_back(std::move(v));
+    });
+  });
+  return out;
+}
+
+std::vector<ParameterValue> read_bindings(const R& r, const xmlNode* list, const fs::path& base_dir,
+                                          const std::string& what) {
+  std::vector<ParameterValue> out;
+  each(list, [&](xmlNode* b) {
+    if (!is(b, "ParameterBinding")) r.fail(b, "unexpected element in ParameterBindings");
+    auto type = R::attr(b, "type").value_or("application/x-ssp-parameter-set");
+    if (type != "application/x-ssp-parameter-set")
+      r.fail(b, "type=\"" + type + "\": only application/x-ssp-parameter-set is supported");
+    if (R::attr(b, "sourceBase").value_or("SSD") != "SSD")
+      r.fail(b, "sourceBase=\"component\" is not supported (give the .ssv path relative to the .ssd)");
+    std::string prefix = R::attr(b, "prefix").value_or("");
+    each(b, [&](xmlNode* c) {
+      if (is(c, "ParameterMapping")) r.fail(c, "ParameterMapping is not supported (name the FMU variables in the .ssv)");
+    });
+    std::vector<ParameterValue> got;
+    if (auto src = R::attr(b, "source")) {
+      std::string s = *src;
+      if (s.rfind("file:", 0) == 0) s = s.substr(s.rfind("file://", 0) == 0 ? 7 : 5);
+      fs::path p = fs::path(s).is_absolute() ? fs::path(s) : base_dir / s;
+      if (!fs::exists(p)) r.fail(b, what + ": parameter file '" + *src + "' not found (looked for " + p.string() + ")");
+      got = parse_ssv(p, prefix);
+    } else {
+      bool inline_found = false;
+      each(b, [&](xmlNode* c) {
+        if (!is(c, "ParameterValues")) return;
+        each(c, [&](xmlNode* set) {
+          inline_found = true;
+          got = read_parameter_set(r, set, prefix);
+        });
+      });
+      if (!inline_found) r.fail(b, "neither a source attribute nor inline ParameterValues");
+    }
+    out.insert(out.end(), got.begin(), got.end());
+  });
+  return out;
+}
+
+}  // namespace
+
+std::vector<ParameterValue> parse_ssv(const fs::path& file, const std::string& prefix) {
+  Doc d = read_xml(file);
+  R r(d.file);
+  return read_parameter_set(r, xmlDocGetRootElement(d.doc.get()), prefix);
+}
+
+SystemSpec parse_ssd(const fs::path& file) {
+  Doc d = read_xml(file);
+  R r(d.file);
+  const fs::path dir = fs::absolute(file).parent_path();
+  xmlNode* root = xmlDocGetRootElement(d.doc.get());
+  if (!is(root, "SystemStructureDescription")) r.fail(root, "the root element must be <ssd:SystemStructureDescription>");
+  SystemSpec s;
+  s.file = file;
+  auto version = r.required(root, "version");
+  if (version.rfind("1.", 0) != 0) r.fail(root, "version=\"" + version + "\": only SSP 1.x is supported");
+  s.name = r.required(root, "name");
+  const xmlNode* sys = nullptr;
+  each(root, [&](xmlNode* e) {
+    if (is(e, "System")) sys = e;
+    else if (is(e, "Units")) read_units(r, e, s.units);
+    else if (is(e, "DefaultExperiment")) {
+      s.start_time = r.real(e, "startTime");
+      s.stop_time = r.real(e, "stopTime");
+      each(e, [&](xmlNode* an) {
+        if (!is(an, "Annotations")) return;
+        each(an, [&](xmlNode* a) {
+          if (!is(a, "Annotation") || R::attr(a, "type").value_or("") != "org.dieselmpc.experiment") return;
+          each(a, [&](xmlNode* x) {
+            if (is(x, "Experiment")) s.step_size = r.real(x, "stepSize");
+          });
+        });
+      });
+    }
+  });
+  if (!sys) r.fail(root, "missing <ssd:System>");
+  s.system_name = r.required(sys, "name");
+  std::set<std::string> element_names;
+  each(sys, [&](xmlNode* e) {
+    if (is(e, "Connectors")) {
+      s.connectors = read_connectors(r, e);
+    } else if (is(e, "ParameterBindings")) {
+      s.parameters = read_bindings(r, e, dir, "system '" + s.system_name + "'");
+    } else if (is(e, "Elements")) {
+      each(e, [&](xmlNode* c) {
+        if (is(c, "System")) r.fail(c, "nested systems are not supported (flatten the system into one level)");
+        if (is(c, "SignalDictionaryReference")) r.fail(c, "signal dictionaries are not supported");
+        if (!is(c, "Component")) r.fail(c, "unexpected element in Elements");
+        SspComponent comp;
+        comp.line = xmlGetLineNo(c);
+        comp.name = r.required(c, "name");
+        if (comp.name.empty() || comp.name.find('.') != std::string::npos)
+          r.fail(c, "component name '" + comp.name + "' must be non-empty and contain no '.'");
+        if (!element_names.insert(comp.name).second) r.fail(c, "component '" + comp.name + "' is declared twice");
+        auto type = R::attr(c, "type").value_or("application/x-fmu-sharedlibrary");
+        if (type != "application/x-fmu-sharedlibrary")
+          r.fail(c, "component '" + comp.name + "': type=\"" + type + "\" is not supported (only FMUs)");
+        auto impl = R::attr(c, "implementation").value_or("any");
+        if (impl != "any" && impl != "CoSimulation")
+          r.fail(c, "component '" + comp.name + "': implementation=\"" + impl + "\" (only CoSimulation is supported)");
+        comp.source_text = r.required(c, "source");
+        std::string src = comp.source_text;
+        if (src.rfind("file:", 0) == 0) src = src.substr(src.rfind("file://", 0) == 0 ? 7 : 5);
+        if (src.find("://") != std::string::npos)
+          r.fail(c, "component '" + comp.name + "': source \"" + comp.source_text + "\" is not a local file");
+        comp.source = fs::path(src).is_absolute() ? fs::path(src) : dir / src;
+        each(c, [&](xmlNode* k) {
+          if (is(k, "Connectors")) comp.connectors = read_connectors(r, k);
+          else if (is(k, "ParameterBindings"))
+            comp.parameters = read_bindings(r, k, dir, "component '" + comp.name + "'");
+        });
+        s.components.push_back(std::move(comp));
+      });
+    } else if (is(e, "Connections")) {
+      each(e, [&](xmlNode* c) {
+        if (!is(c, "Connection")) r.fail(c, "unexpected element in Connections");
+        SspConnection k;
+        k.line = xmlGetLineNo(c);
+        k.start_element = R::attr(c, "startElement").value_or("");
+        k.start_connector = r.required(c, "startConnector");
+        k.end_element = R::attr(c, "endElement").value_or("");
+        k.end_connector = r.required(c, "endConnector");
+        auto sup = R::attr(c, "suppressUnitConversion").value_or("false");
+        k.suppress_unit_conversion = sup == "true" || sup == "1";
+        each(c, [&](xmlNode* t) {
+          if (is(t, "LinearTransformation")) {
+            k.factor = r.real(t, "factor").value_or(1.0);
+            k.offset = r.real(t, "offset").value_or(0.0);
+          } else if (is(t, "BooleanMappingTransformation") || is(t, "IntegerMappingTransformation") ||
+                     is(t, "EnumerationMappingTransformation")) {
+            r.fail(t, local(t) + " is not supported (only LinearTransformation)");
+          }
+        });
+        s.connections.push_back(std::move(k));
+      });
+    } else if (is(e, "SignalDictionaries")) {
+      r.fail(e, "signal dictionaries are not supported");
+    }
+  });
+  return s;
+}
+
+}  // namespace dieselmpc::master
