@@ -13,3 +13,14 @@ target_link_libraries(dmpc_airpath_model PUBLIC Eigen3::Eigen PRIVATE dieselmpc_
 set_target_properties(dmpc_airpath_model PROPERTIES POSITION_INDEPENDENT_CODE ON)
 target_compile_definitions(dmpc_airpath_model PUBLIC
   DIESELMPC_AIRPATH_RESOURCE_DIR="${PROJECT_SOURCE_DIR}/resources/dieselairpath")
+
+# The FMU (FMI 2.0 Co-Simulation): <build>/fmus/DieselAirpath.fmu, SUNDIALS linked statically.
+if(COMMAND dieselmpc_add_fmu AND TARGET dieselmpc_fmu_core)
+  dieselmpc_add_fmu(
+    NAME DieselAirpath
+    MODEL_IDENTIFIER DieselAirpath
+    SOURCES unit/airpath_unit.cpp
+    LINK_LIBRARIES dmpc_airpath_model dieselmpc_sundials
+    RESOURCES ${PROJECT_SOURCE_DIR}/resources/dieselairpath/engine_parameters.txt
+              ${PROJECT_SOURCE_DIR}/resources/dieselairpath/fuel_system_maps.csv)
+endif()

@@ -1,0 +1,277 @@
+// The DieselAirpath FMU: a thin FMI 2.0 Co-Simulation unit over the airpath library. Interface units of
+// ../shared/DESIGN.md outside (kPa, %, g/s, rpm, MPa, mm3/stroke), SI inside.
+#include <cmath>
+#include <filesystem>
+#include <memory>
+#include <numbers>
+#include <optional>
+#include <sstream>
+#include <string>
+
+#include "dieselmpc/airpath/errors.hpp"
+#include "dieselmpc/airpath/fuel_maps.hpp"
+#include "dieselmpc/airpath/input_policy.hpp"
+#include "dieselmpc/airpath/simulator.hpp"
+#include "dieselmpc/airpath/steady_state.hpp"
+#include "dieselmpc/fmu/export_unit.hpp"
+
+namespace dieselmpc::airpath {
+
+using namespace dieselmpc::fmu;
+
+class DieselAirpathUnit final : public Unit {
+ public:
+  explicit DieselAirpathUnit(const UnitContext& ctx) : ctx_(ctx) {}
+
+  ModelInfo model_info() const override {
+    ModelInfo m;
+    m.model_name = "DieselAirpath";
+    m.model_identifier = "DieselAirpath";
+    m.description =
+        "Heavy-duty diesel airpath with EGR and VGT (Wahlstrom-Eriksson mean-value model, 8 states, SUNDIALS CVODE BDF) "
+        "plus the ECU base maps of the fuel system";
+    m.author = "dieselmpc";
+    m.version = "1.0";
+    m.default_experiment.start_time_s = 0.0;
+    m.default_experiment.stop_time_s = 1800.0;
+    m.default_experiment.step_size_s = 0.01;
+    return m;
+  }
+
+  void declare(Declaration& d) override {
+    // Parameters.
+    d.string("parameter_file", parameter_file_).parameter()
+        .description("engine parameter set: file name in resources/ or an absolute path");
+    d.string("fuel_map_file", fuel_map_file_).parameter()
+        .description("ECU fuel-system base maps: file name in resources/ or an absolute path");
+    d.real("rtol", rtol_).parameter().unit("1").range(1e-12, 1e-2)
+        .description("CVODE relative tolerance (a tighter fmi2SetupExperiment tolerance wins)");
+    d.boolean("actuator_dynamics", actuator_dynamics_).parameter()
+        .description("EGR (2nd order, overshoot) and VGT (1st order) actuator dynamics with transport delays; false: "
+                     "actuators follow the commands at once");
+    d.boolean("init_from_inputs", init_from_inputs_).parameter()
+        .description("true: start at the steady state of the inputs at the end of initialization; false: at the "
+                     "steady state of N_e_start, w_inj_start, u_egr_start, u_vgt_start");
+    d.real("N_e_start", N_e_start_).parameter().unit("rpm").range(500, 2000).description("initial operating point: speed");
+    d.real("w_inj_start", w_inj_start_).parameter().unit("mg/stroke").range(1, 250).description("initial operating point: fuel");
+    d.real("u_egr_start", u_egr_start_).parameter().unit("%").range(0, 100).description("initial operating point: EGR valve");
+    d.real("u_vgt_start", u_vgt_start_).parameter().unit("%").range(20, 100).description("initial operating point: VGT");
+    // Inputs.
+    d.real("N_e", N_e_).input().unit("rpm").nominal(1000)
+        .description("engine speed (clamped to 500..2000 rpm with a warning)");
+    d.real("w_inj", w_inj_).input().unit("mg/stroke").nominal(100)
+        .description("injected fuel per cylinder and cycle (clamped to 1..250 mg with a warning)");
+    d.real("u_egr", u_egr_).input().unit("%").description("EGR valve position, 0 = closed (clamped to 0..100 %)");
+    d.real("u_vgt", u_vgt_).input().unit("%").description("VGT position, 100 = fully open (clamped to 20..100 %)");
+    // Outputs. States only: no direct feedthrough. Through W_f and W_ei (fuel, speed) the cylinder-out
+    // temperature, lambda, torque and the maps feed through at once; W_egr also on u_egr (no actuator dynamics).
+    const std::vector<std::string> speed_fuel{"N_e", "w_inj"};
+    const std::vector<std::string> speed_fuel_egr{"N_e", "w_inj", "u_egr"};
+    d.real("p_im", p_im_kPa_).output().unit("kPa").depends_on_nothing().description("intake manifold pressure");
+    d.real("p_em", p_em_kPa_).output().unit("kPa").depends_on_nothing().description("exhaust manifold pressure");
+    d.real("chi_egr", chi_egr_pct_).output().unit("%").depends_on(speed_fuel_egr)
+        .description("EGR rate W_egr/(W_egr+W_c)");
+    d.real("maf", maf_gs_).output().unit("g/s").depends_on_nothing().description("fresh air mass flow (compressor)");
+    d.real("W_egr", W_egr_gs_).output().unit("g/s").depends_on(speed_fuel_egr).description("EGR mass flow");
+    d.real("lambda_O", lambda_O_).output().unit("1").depends_on(speed_fuel).description("oxygen-based air/fuel equivalence ratio");
+    d.real("x_O_im", x_O_im_).output().unit("1").depends_on_nothing().description("O2 mass fraction in the intake manifold");
+    d.real("T_em", T_em_K_).output().unit("K").depends_on(speed_fuel).description("exhaust manifold temperature");
+    d.real("n_t", n_t_rpm_).output().unit("rpm").depends_on_nothing().description("turbocharger speed");
+    d.real("M_e", M_e_Nm_).output().unit("N.m").depends_on(speed_fuel).description("brake torque");
+    d.real("p_rail", p_rail_MPa_).output().unit("MPa").depends_on(speed_fuel).description("rail pressure (ECU base map)");
+    d.real("soi_main", soi_main_deg_).output().unit("deg").depends_on(speed_fuel)
+        .description("main injection timing, degrees before TDC (ECU base map)");
+    d.real("q_main", q_main_mm3_).output().unit("mm3/stroke").depends_on(speed_fuel).description("main injection quantity");
+    d.real("q_pilot", q_pilot_mm3_).output().unit("mm3/stroke").depends_on(speed_fuel).description("pilot injection quantity");
+    d.real("T_1", T_1_K_).output().unit("K").depends_on(speed_fuel).description("charge temperature at intake valve closing");
+    d.real("x_r", x_r_).output().unit("1").depends_on(speed_fuel).description("residual gas fraction");
+    d.real("X_Oe", X_Oe_).output().unit("1").depends_on(speed_fuel).description("O2 mass fraction of the cylinder-out gas");
+    d.real("X_Oem", X_Oem_).output().unit("1").depends_on_nothing().description("O2 mass fraction in the exhaust manifold");
+    d.real("W_eo", W_eo_gs_).output().unit("g/s").depends_on(speed_fuel).description("cylinder-out mass flow");
+    d.real("W_f", W_f_gs_).output().unit("g/s").depends_on(speed_fuel).description("fuel mass flow");
+    d.real("T_e", T_e_K_).output().unit("K").depends_on(speed_fuel).description("cylinder-out temperature");
+    d.real("N_e_used", N_e_used_).output().unit("rpm").depends_on({"N_e"}).description("engine speed after clamping");
+    d.real("w_inj_used", w_inj_used_).output().unit("mg/stroke").depends_on({"w_inj"}).description("fuel after clamping");
+    d.real("u_egr_eff", u_egr_eff_).output().unit("%").depends_on({"u_egr"}).description("effective EGR valve position");
+    d.real("u_vgt_eff", u_vgt_eff_).output().unit("%").depends_on({"u_vgt"}).description("effective VGT position");
+  }
+
+  void enter_initialization_mode(const Experiment& exp) override {
+    experiment_ = exp;
+    load_resources();
+  }
+
+  void compute_initial_outputs() override {
+    load_resources();
+    const Inputs u0 = init_from_inputs_ ? clamp_inputs(0) : clamp_start_point();
+    start_simulator(u0);
+    publish(sim_->signals());
+  }
+
+  void exit_initialization_mode() override { compute_initial_outputs(); }
+
+  StepResult do_step(double t_s, double h_s) override {
+    if (!sim_) return StepResult::error("DieselAirpath: doStep before initialization");
+    Inputs u;
+    try {
+      u = clamp_inputs(t_s);
+    } catch (const InvalidInputError& e) {
+      return StepResult::error(std::string("DieselAirpath: ") + e.what());
+    }
+    try {
+      sim_->step(t_s + h_s, u);
+    } catch (const SolverError& e) {
+      publish_safely();
+      StepResult r = StepResult::discard(std::string("DieselAirpath: ") + e.what());
+      r.last_successful_time_s = sim_->time();
+      return r;
+    }
+    publish(sim_->signals());
+    return StepResult::ok();
+  }
+
+  void update_feedthrough_outputs() override {
+    if (!sim_) return;
+    const Inputs u = clamp_inputs(sim_->time());
+    Inputs seen = sim_->delayed_command();
+    seen.N_e_rpm = u.N_e_rpm;
+    seen.w_inj_mg = u.w_inj_mg;
+    if (!actuator_dynamics_) {
+      seen.u_egr_pct = u.u_egr_pct;
+      seen.u_vgt_pct = u.u_vgt_pct;
+    }
+    Signals s;
+    if (!evaluate(sim_->parameters(), model_options(), sim_->state(), seen, nullptr, &s))
+      throw AirpathError("DieselAirpath: the model is undefined at the current state");
+    publish(s);
+  }
+
+  void save_state(StateWriter& w) const override {
+    w.write_bool(sim_ != nullptr);
+    if (!sim_) return;
+    const std::vector<double> snap = Simulator::serialize(sim_->snapshot());
+    w.write_f64_array(snap);
+    for (int e : policy_->excursions()) w.write_i64(e);
+  }
+
+  void load_state(StateReader& r) override {
+    if (!r.read_bool()) {
+      sim_.reset();
+      return;
+    }
+    const std::vector<double> snap = r.read_f64_array();
+    std::array<int, 4> exc{};
+    for (int& e : exc) e = static_cast<int>(r.read_i64());
+    load_resources();
+    if (!sim_) sim_ = std::make_unique<Simulator>(*params_, simulator_options());
+    sim_->restore(Simulator::deserialize(snap));
+    policy_->set_excursions(exc);
+  }
+
+ private:
+  std::filesystem::path resolve(const std::string& name) const {
+    const std::filesystem::path p(name);
+    return p.is_absolute() ? p : ctx_.resource_dir / p;
+  }
+
+  void load_resources() {
+    if (params_) return;
+    params_ = load_parameters(resolve(parameter_file_).string());
+    maps_ = FuelSystemMaps::load(resolve(fuel_map_file_).string(), params_->rho_fuel);
+    policy_.emplace(*params_);
+  }
+
+  ModelOptions model_options() const { return ModelOptions{actuator_dynamics_, TemperatureModel::kFixedPoint}; }
+
+  SimulatorOptions simulator_options() const {
+    SimulatorOptions o;
+    o.rtol = rtol_;
+    if (experiment_.tolerance_defined && experiment_.tolerance > 0 && experiment_.tolerance < o.rtol)
+      o.rtol = experiment_.tolerance;
+    o.actuator_dynamics = actuator_dynamics_;
+    return o;
+  }
+
+  Inputs clamp_inputs(double t_s) {
+    InputPolicy::Result r = policy_->apply(Inputs{N_e_, w_inj_, u_egr_, u_vgt_}, t_s);
+    for (const std::string& w : r.warnings) ctx_.logger->warning("DieselAirpath: " + w);
+    return r.clamped;
+  }
+
+  Inputs clamp_start_point() const {
+    InputPolicy start_policy(*params_);
+    return start_policy.apply(Inputs{N_e_start_, w_inj_start_, u_egr_start_, u_vgt_start_}, 0).clamped;
+  }
+
+  void start_simulator(const Inputs& u0) {
+    sim_ = std::make_unique<Simulator>(*params_, simulator_options());
+    const double res = sim_->initialize_at_steady_state(experiment_.start_time_s, u0);
+    std::ostringstream os;
+    os << "DieselAirpath: initialized at the steady state of N_e=" << u0.N_e_rpm << " rpm, w_inj=" << u0.w_inj_mg
+       << " mg, u_egr=" << u0.u_egr_pct << " %, u_vgt=" << u0.u_vgt_pct << " % (balance residual " << res << ")";
+    ctx_.logger->event(os.str());
+  }
+
+  void publish_safely() {
+    try {
+      publish(sim_->signals());
+    } catch (const std::exception&) {
+      // Outputs keep their last values; the discard message says why.
+    }
+  }
+
+  void publish(const Signals& s) {
+    p_im_kPa_ = s.p_im_Pa * 1e-3;
+    p_em_kPa_ = s.p_em_Pa * 1e-3;
+    chi_egr_pct_ = 100.0 * s.W_egr / (s.W_egr + s.W_c);
+    maf_gs_ = s.W_c * 1e3;
+    W_egr_gs_ = s.W_egr * 1e3;
+    lambda_O_ = s.lambda_O;
+    x_O_im_ = s.X_Oim;
+    T_em_K_ = s.T_em_K;
+    n_t_rpm_ = s.n_t_rpm;
+    M_e_Nm_ = s.M_e_Nm;
+    T_1_K_ = s.T_1_K;
+    x_r_ = s.x_r;
+    X_Oe_ = s.X_Oe;
+    X_Oem_ = s.X_Oem;
+    W_eo_gs_ = s.W_eo * 1e3;
+    W_f_gs_ = s.W_f * 1e3;
+    T_e_K_ = s.T_e_K;
+    N_e_used_ = s.N_e_rpm;
+    w_inj_used_ = s.w_inj_mg;
+    u_egr_eff_ = s.u_egr_eff_pct;
+    u_vgt_eff_ = s.u_vgt_eff_pct;
+    const FuelSystemCommand c = maps_->evaluate(s.N_e_rpm, s.w_inj_mg);
+    p_rail_MPa_ = c.p_rail_MPa;
+    soi_main_deg_ = c.soi_main_degBTDC;
+    q_main_mm3_ = c.q_main_mm3;
+    q_pilot_mm3_ = c.q_pilot_mm3;
+  }
+
+  UnitContext ctx_;
+  Experiment experiment_;
+  std::optional<Parameters> params_;
+  std::optional<FuelSystemMaps> maps_;
+  std::optional<InputPolicy> policy_;
+  std::unique_ptr<Simulator> sim_;
+
+  // parameters
+  std::string parameter_file_ = "engine_parameters.txt";
+  std::string fuel_map_file_ = "fuel_system_maps.csv";
+  double rtol_ = 1e-8;
+  bool actuator_dynamics_ = true;
+  bool init_from_inputs_ = true;
+  double N_e_start_ = 1500, w_inj_start_ = 110, u_egr_start_ = 0, u_vgt_start_ = 75;
+  // inputs
+  double N_e_ = 1500, w_inj_ = 110, u_egr_ = 0, u_vgt_ = 75;
+  // outputs
+  double p_im_kPa_ = 0, p_em_kPa_ = 0, chi_egr_pct_ = 0, maf_gs_ = 0, W_egr_gs_ = 0, lambda_O_ = 0, x_O_im_ = 0;
+  double T_em_K_ = 0, n_t_rpm_ = 0, M_e_Nm_ = 0, p_rail_MPa_ = 0, soi_main_deg_ = 0, q_main_mm3_ = 0, q_pilot_mm3_ = 0;
+  double T_1_K_ = 0, x_r_ = 0, X_Oe_ = 0, X_Oem_ = 0, W_eo_gs_ = 0, W_f_gs_ = 0, T_e_K_ = 0;
+  double N_e_used_ = 0, w_inj_used_ = 0, u_egr_eff_ = 0, u_vgt_eff_ = 0;
+};
+
+}  // namespace dieselmpc::airpath
+
+DIESELMPC_FMU_UNIT(dieselmpc::airpath::DieselAirpathUnit)
