@@ -5,6 +5,7 @@ add_library(dieselmpc_hierarchicalmpc STATIC
   qp/qp_solver.cpp
   lpv/lpv_table.cpp
   lpv/lpv_file.cpp
+  empc/empc.cpp
 )
 target_include_directories(dieselmpc_hierarchicalmpc PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(dieselmpc_hierarchicalmpc PUBLIC Eigen3::Eigen)

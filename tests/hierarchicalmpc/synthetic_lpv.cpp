@@ -48,3 +48,24 @@ LpvTable synthetic_table() {
 }
 
 }  // namespace dieselmpc::hierarchicalmpc::test
+
+namespace dieselmpc::hierarchicalmpc::test {
+
+void EmissionsPlant::step(double N_e, const Eigen::Vector3d& u) {
+  const EmissionsLpvModel m = table->emissions_at(N_e, u[2]);
+  const Eigen::Vector2d xt = (x - m.x_ss).cwiseQuotient(m.sigma_x);
+  const Eigen::Vector3d ut = (u - m.u_ss).cwiseQuotient(m.sigma_u);
+  const Eigen::Vector2d xn = m.A * xt + gain * (m.B * ut);
+  x = m.x_ss + m.sigma_x.cwiseProduct(xn) + offset;
+}
+
+void EmissionsPlant::settle(double N_e, const Eigen::Vector3d& u, int steps) {
+  for (int k = 0; k < steps; ++k) step(N_e, u);
+}
+
+void AirpathPlant::step(double N_e, double w_inj, const Eigen::Vector2d& v) {
+  const AirpathLpvModel m = table->airpath_at(N_e, w_inj);
+  z = m.z_ss + m.A * (z - m.z_ss) + m.B * gain * (v - m.v_ss) + m.B_f * (w_inj - m.w_inj_ss_mg) + offset;
+}
+
+}  // namespace dieselmpc::hierarchicalmpc::test

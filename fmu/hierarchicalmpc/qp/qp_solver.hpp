@@ -78,6 +78,11 @@ class QpSolver {
   const Eigen::VectorXd& y() const { return y_; }
   Eigen::VectorXd lambda() const { return zu_ - zl_; }  // allocates; for diagnostics and tests
   Eigen::VectorXd mu() const { return zxu_ - zxl_; }
+  // λ and μ into caller-sized vectors (no allocation when sizes match).
+  void multipliers(Eigen::VectorXd& lambda, Eigen::VectorXd& mu) const {
+    lambda = zu_ - zl_;
+    mu = zxu_ - zxl_;
+  }
 
   int num_variables() const { return n_; }
   int num_equalities() const { return meq_; }

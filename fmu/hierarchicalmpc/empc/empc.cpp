@@ -1,0 +1,264 @@
+#include "empc/empc.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <string>
+
+namespace dieselmpc::hierarchicalmpc {
+namespace {
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+void require(bool ok, const std::string& what) {
+  if (!ok) throw ParameterError("EMPC parameter " + what);
+}
+}  // namespace
+
+void EmpcParameters::validate() const {
+  require(horizon >= 1 && horizon <= 200, "horizon must be in 1..200, got " + std::to_string(horizon));
+  require(std::isfinite(sample_time_s) && sample_time_s > 0, "sample_time_s must be positive");
+  require(std::isfinite(alpha) && alpha >= 0, "alpha must be finite and >= 0");
+  require(std::isfinite(beta) && beta >= 0, "beta must be finite and >= 0");
+  require(std::isfinite(gamma) && gamma >= 0, "gamma must be finite and >= 0");
+  require(std::isfinite(eta) && eta >= 0, "eta must be finite and >= 0");
+  require(std::isfinite(zeta) && zeta > 0, "zeta must be finite and > 0 (it prices the soot slack)");
+  require(R.allFinite() && (R.array() > 0).all(), "R must be positive (it makes the QP strictly convex in the rates)");
+  require(std::isfinite(soot_max_pct) || !soot_limit_enabled, "soot_max_pct must be finite when the soot limit is on");
+  require(std::isfinite(fuel_min_fraction) && std::isfinite(fuel_max_fraction) && fuel_min_fraction > 0 &&
+              fuel_min_fraction <= fuel_max_fraction,
+          "fuel_min_fraction/fuel_max_fraction must satisfy 0 < min <= max");
+  require(p_im_band_kPa > 0 && chi_egr_band_pct > 0, "p_im_band_kPa and chi_egr_band_pct must be positive");
+  require(p_im_min_kPa < p_im_max_kPa && chi_egr_min_pct < chi_egr_max_pct, "target limits must satisfy min < max");
+}
+
+Empc::Empc(EmpcParameters parameters) : p_(std::move(parameters)) {
+  p_.validate();
+  const int N = p_.horizon;
+  qp_.resize(4 * N, 0, 4 * N);
+  solver_.resize(4 * N, 0, 4 * N);
+  warm_z_.setZero(4 * N);
+  warm_lambda_.setZero(4 * N);
+  warm_mu_.setZero(4 * N);
+  Qsum_.resize(N + 1);
+  QB_.resize(N);
+  X_pred_.setZero(N, 2);
+  U_plan_.setZero(N, 3);
+  eps_plan_.setZero(N);
+}
+
+void Empc::reset() {
+  initialised_ = false;
+  have_warm_ = false;
+}
+
+void Empc::condense(const EmissionsLpvModel& m, const EmpcInput& in) {
+  const int N = p_.horizon;
+  const Eigen::Vector3d& su = m.sigma_u;
+  const Eigen::Vector2d& sx = m.sigma_x;
+  const Eigen::Vector2d xk(in.NOx_ppm, in.soot_pct);
+  dx0_ = (xk - x_prev_).cwiseQuotient(sx);  // Δx_0 = x̃_k − x̃_{k−1} (x_ss cancels at fixed ρ)
+  Qsum_[0].setIdentity();
+  for (int q = 1; q <= N; ++q) Qsum_[q] = Eigen::Matrix2d::Identity() + m.A * Qsum_[q - 1];
+  for (int q = 0; q < N; ++q) QB_[q] = sx.asDiagonal() * (Qsum_[q] * m.B);
+
+  qp_.H.setZero();
+  qp_.f.setZero();
+  qp_.A.setZero();
+  // Quadratic tracking of p_im and chi_egr over j = 0..N−1: u_j = u_{k−1} + σ_u Σ_{i≤j} Δũ_i.
+  const double e_p = in.p_im_trg_kPa - u_prev_[0], e_c = in.chi_egr_trg_pct - u_prev_[1];
+  for (int i = 0; i < N; ++i) {
+    for (int l = 0; l < N; ++l) {
+      const double cnt = N - std::max(i, l);
+      qp_.H(3 * i, 3 * l) += 2 * p_.alpha * su[0] * su[0] * cnt;
+      qp_.H(3 * i + 1, 3 * l + 1) += 2 * p_.beta * su[1] * su[1] * cnt;
+    }
+    qp_.f[3 * i] += -2 * p_.alpha * su[0] * e_p * (N - i);
+    qp_.f[3 * i + 1] += -2 * p_.beta * su[1] * e_c * (N - i);
+    // γ (w_trg − w_j): linear, the argument is ≥ 0 by the fuel constraint.
+    qp_.f[3 * i + 2] += -p_.gamma * su[2] * (N - i);
+    for (int c = 0; c < 3; ++c) qp_.H(3 * i + c, 3 * i + c) += 2 * p_.R[c];
+  }
+  // η NOx_j over j = 1..N: linear in Δũ; NOx_j = NOx_free_j + Σ_{i<j} [D_x Q_{j−1−i} B̃]_NOx Δũ_i.
+  {
+    Eigen::RowVector3d acc = Eigen::RowVector3d::Zero();
+    for (int i = N - 1; i >= 0; --i) {
+      acc += QB_[N - 1 - i].row(0);  // Σ_{q=0}^{N−1−i} QB_q
+      qp_.f.segment<3>(3 * i) += p_.eta * acc.transpose();
+    }
+  }
+  for (int j = 1; j <= N; ++j) qp_.f[3 * N + j - 1] = p_.zeta;
+
+  // Rows: [0,N) soot_j ≤ soot_max + ε_j, [N,2N) fuel band, [2N,3N) p_im band, [3N,4N) chi_egr band.
+  for (int j = 1; j <= N; ++j) {
+    const int r = j - 1;
+    for (int i = 0; i < j; ++i) qp_.A.block<1, 3>(r, 3 * i) = QB_[j - 1 - i].row(1);
+    qp_.A(r, 3 * N + r) = -1.0;
+    const double soot_free = xk[1] + sx[1] * ((Qsum_[j] - Eigen::Matrix2d::Identity()) * dx0_)[1];
+    qp_.lb[r] = -kInf;
+    qp_.ub[r] = p_.soot_limit_enabled ? p_.soot_max_pct - soot_free : kInf;
+  }
+  auto band = [](double target, double width, double lo_lim, double hi_lim, double& lo, double& hi) {
+    lo = std::max(lo_lim, target - width);
+    hi = std::min(hi_lim, target + width);
+    if (lo > hi) lo = hi = std::clamp(target, lo_lim, hi_lim);  // target outside the reachable range
+  };
+  double p_lo, p_hi, c_lo, c_hi;
+  band(in.p_im_trg_kPa, p_.p_im_band_kPa, p_.p_im_min_kPa, p_.p_im_max_kPa, p_lo, p_hi);
+  band(in.chi_egr_trg_pct, p_.chi_egr_band_pct, p_.chi_egr_min_pct, p_.chi_egr_max_pct, c_lo, c_hi);
+  for (int j = 0; j < N; ++j) {
+    for (int i = 0; i <= j; ++i) {
+      qp_.A(N + j, 3 * i + 2) = su[2];
+      qp_.A(2 * N + j, 3 * i) = su[0];
+      qp_.A(3 * N + j, 3 * i + 1) = su[1];
+    }
+    qp_.lb[N + j] = p_.fuel_min_fraction * in.w_inj_trg_mg - u_prev_[2];
+    qp_.ub[N + j] = p_.fuel_max_fraction * in.w_inj_trg_mg - u_prev_[2];
+    qp_.lb[2 * N + j] = p_lo - u_prev_[0];
+    qp_.ub[2 * N + j] = p_hi - u_prev_[0];
+    qp_.lb[3 * N + j] = c_lo - u_prev_[1];
+    qp_.ub[3 * N + j] = c_hi - u_prev_[1];
+  }
+  for (int j = 0; j < N; ++j) {
+    qp_.xlb[3 * N + j] = 0.0;  // ε ≥ 0
+    qp_.xub[3 * N + j] = kInf;
+  }
+}
+
+const QpProblem& Empc::build(const LpvTable& table, const EmpcInput& in) {
+  const Eigen::Vector2d x_save = x_prev_;
+  const Eigen::Vector3d u_save = u_prev_;
+  if (!initialised_) {
+    x_prev_ << in.NOx_ppm, in.soot_pct;
+    u_prev_ << in.p_im_trg_kPa, in.chi_egr_trg_pct, in.w_inj_trg_mg;
+  }
+  condense(table.emissions_at(in.N_e_rpm, in.w_inj_trg_mg), in);
+  x_prev_ = x_save;
+  u_prev_ = u_save;
+  return qp_;
+}
+
+void Empc::prepare_warm_start() {
+  // Shift the last plan by one sample: Δũ_i ← Δũ_{i+1} (last 0), ε and the row multipliers likewise.
+  const int N = p_.horizon;
+  for (int i = 0; i + 1 < N; ++i) {
+    warm_z_.segment<3>(3 * i) = warm_z_.segment<3>(3 * i + 3);
+    warm_z_[3 * N + i] = warm_z_[3 * N + i + 1];
+    warm_mu_.segment<3>(3 * i) = warm_mu_.segment<3>(3 * i + 3);
+    warm_mu_[3 * N + i] = warm_mu_[3 * N + i + 1];
+    for (int g = 0; g < 4; ++g) warm_lambda_[g * N + i] = warm_lambda_[g * N + i + 1];
+  }
+  warm_z_.segment<3>(3 * (N - 1)).setZero();
+  warm_mu_.segment<3>(3 * (N - 1)).setZero();
+}
+
+void Empc::extract(const EmissionsLpvModel& m, const EmpcInput& in) {
+  const int N = p_.horizon;
+  const Eigen::VectorXd& z = solver_.x();
+  const Eigen::Vector2d xk(in.NOx_ppm, in.soot_pct);
+  Eigen::Vector3d u = u_prev_;
+  for (int j = 0; j < N; ++j) {
+    u += m.sigma_u.cwiseProduct(z.segment<3>(3 * j));
+    U_plan_.row(j) = u.transpose();
+  }
+  for (int j = 1; j <= N; ++j) {
+    Eigen::Vector2d x = xk + m.sigma_x.cwiseProduct((Qsum_[j] - Eigen::Matrix2d::Identity()) * dx0_);
+    for (int i = 0; i < j; ++i) x += QB_[j - 1 - i] * z.segment<3>(3 * i);
+    X_pred_.row(j - 1) = x.transpose();
+  }
+  eps_plan_ = z.tail(N);
+}
+
+EmpcOutput Empc::step(const LpvTable& table, const EmpcInput& in) {
+  EmpcOutput out;
+  const auto t0 = std::chrono::steady_clock::now();
+  auto fallback = [&](const char* why, QpStatus st) {
+    // Safe input: the calibrated look-up targets and the demanded fuel (the paper's baseline), or the
+    // last applied values where even those are not finite.
+    const bool finite_targets = std::isfinite(in.p_im_trg_kPa) && std::isfinite(in.chi_egr_trg_pct) &&
+                                std::isfinite(in.w_inj_trg_mg);
+    out.p_im_adj_kPa = finite_targets ? in.p_im_trg_kPa : u_prev_[0];
+    out.chi_egr_adj_pct = finite_targets ? in.chi_egr_trg_pct : u_prev_[1];
+    out.w_inj_adj_mg = finite_targets ? in.w_inj_trg_mg : u_prev_[2];
+    out.status = st;
+    out.fallback = true;
+    out.message = why;
+    if (finite_targets) {
+      u_prev_ << out.p_im_adj_kPa, out.chi_egr_adj_pct, out.w_inj_adj_mg;
+      if (std::isfinite(in.NOx_ppm) && std::isfinite(in.soot_pct)) {
+        x_prev_ << in.NOx_ppm, in.soot_pct;
+        initialised_ = true;
+      }
+    }
+    have_warm_ = false;
+    out.solve_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return out;
+  };
+  if (!std::isfinite(in.N_e_rpm)) return fallback("EMPC input N_e_rpm is not finite", QpStatus::InvalidInput);
+  if (!std::isfinite(in.w_inj_trg_mg) || in.w_inj_trg_mg < 0)
+    return fallback("EMPC input w_inj_trg_mg is not finite or negative", QpStatus::InvalidInput);
+  if (!std::isfinite(in.p_im_trg_kPa)) return fallback("EMPC input p_im_trg_kPa is not finite", QpStatus::InvalidInput);
+  if (!std::isfinite(in.chi_egr_trg_pct)) return fallback("EMPC input chi_egr_trg_pct is not finite", QpStatus::InvalidInput);
+  if (!std::isfinite(in.NOx_ppm)) return fallback("EMPC measurement NOx_ppm is not finite", QpStatus::InvalidInput);
+  if (!std::isfinite(in.soot_pct)) return fallback("EMPC measurement soot_pct is not finite", QpStatus::InvalidInput);
+  if (!initialised_) {
+    x_prev_ << in.NOx_ppm, in.soot_pct;
+    u_prev_ << in.p_im_trg_kPa, in.chi_egr_trg_pct, in.w_inj_trg_mg;
+    initialised_ = true;
+    have_warm_ = false;
+  }
+  const EmissionsLpvModel m = table.emissions_at(in.N_e_rpm, in.w_inj_trg_mg);
+  condense(m, in);
+  const bool warm = p_.warm_start && have_warm_;
+  if (warm) {
+    prepare_warm_start();
+    solver_.set_warm_start(warm_z_, empty_, warm_lambda_, warm_mu_);
+  }
+  const QpResult& r = solver_.solve(qp_, p_.qp, warm);
+  out.iterations = r.iterations;
+  out.status = r.status;
+  if (!r.ok()) {
+    const int it = r.iterations;
+    EmpcOutput o = fallback(r.message[0] ? r.message.data() : to_string(r.status), r.status);
+    o.iterations = it;
+    return o;
+  }
+  extract(m, in);
+  warm_z_ = solver_.x();
+  solver_.multipliers(warm_lambda_, warm_mu_);
+  have_warm_ = true;
+  out.p_im_adj_kPa = U_plan_(0, 0);
+  out.chi_egr_adj_pct = U_plan_(0, 1);
+  out.w_inj_adj_mg = U_plan_(0, 2);
+  out.soot_slack_pct = eps_plan_.maxCoeff();
+  u_prev_ = U_plan_.row(0).transpose();
+  x_prev_ << in.NOx_ppm, in.soot_pct;
+  out.solve_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return out;
+}
+
+int Empc::state_size() const { return 7 + 12 * p_.horizon; }
+
+void Empc::save_state(double* o) const {
+  const int n = 4 * p_.horizon;
+  *o++ = initialised_ ? 1.0 : 0.0;
+  *o++ = x_prev_[0]; *o++ = x_prev_[1];
+  *o++ = u_prev_[0]; *o++ = u_prev_[1]; *o++ = u_prev_[2];
+  *o++ = have_warm_ ? 1.0 : 0.0;
+  for (int i = 0; i < n; ++i) *o++ = warm_z_[i];
+  for (int i = 0; i < n; ++i) *o++ = warm_lambda_[i];
+  for (int i = 0; i < n; ++i) *o++ = warm_mu_[i];
+}
+
+void Empc::restore_state(const double* s) {
+  const int n = 4 * p_.horizon;
+  initialised_ = *s++ != 0.0;
+  x_prev_[0] = *s++; x_prev_[1] = *s++;
+  u_prev_[0] = *s++; u_prev_[1] = *s++; u_prev_[2] = *s++;
+  have_warm_ = *s++ != 0.0;
+  for (int i = 0; i < n; ++i) warm_z_[i] = *s++;
+  for (int i = 0; i < n; ++i) warm_lambda_[i] = *s++;
+  for (int i = 0; i < n; ++i) warm_mu_[i] = *s++;
+}
+
+}  // namespace dieselmpc::hierarchicalmpc

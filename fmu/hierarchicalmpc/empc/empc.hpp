@@ -1,0 +1,116 @@
+#pragma once
+// The economic MPC of the paper (problem "modified emission MPC", Sec. 3.1): rate-based LPV emissions
+// prediction with the extended state (Δx, x̃_{j−1}, ũ_{j−1}), matrices at ρ_k held over the horizon,
+// condensed into a dense QP in z = (Δũ_0 … Δũ_{N−1}, ε_1 … ε_N). Formulation: docs/hierarchicalmpc.md.
+#include <Eigen/Dense>
+#include <stdexcept>
+#include <vector>
+
+#include "lpv/lpv_table.hpp"
+#include "qp/qp_solver.hpp"
+
+namespace dieselmpc::hierarchicalmpc {
+
+class ParameterError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+struct EmpcParameters {
+  int horizon = 10;            // N
+  double sample_time_s = 0.1;  // must equal the emissions LPV sample time
+  // Stage cost, physical units (see the doc for the scaling rationale):
+  double alpha = 2e-3;  // [1/kPa²]   α (p_im_trg − p_im_adj)²
+  double beta = 2e-2;   // [1/%²]     β (chi_egr_trg − chi_egr_adj)²
+  double gamma = 0.2;   // [1/mg]     γ (w_inj_trg − w_inj_adj), ≥ 0 by the fuel constraint
+  double eta = 1e-3;    // [1/ppm]    η NOx
+  double zeta = 10.0;   // [1/%]      ζ ε (soot slack)
+  Eigen::Vector3d R = Eigen::Vector3d(0.5, 0.5, 0.5);  // on the normalised rates Δũ (dimensionless)
+  bool soot_limit_enabled = false;
+  double soot_max_pct = 5.0;
+  double fuel_min_fraction = 0.9;  // 0.9 w_trg ≤ w_adj ≤ 1.0 w_trg
+  double fuel_max_fraction = 1.0;
+  // Where the paper is silent: the adjusted targets stay within a band around the look-up targets and
+  // within what the airpath can reach, so the inner loop is never asked for the impossible.
+  double p_im_band_kPa = 40.0;
+  double chi_egr_band_pct = 15.0;
+  double p_im_min_kPa = 80.0, p_im_max_kPa = 400.0;
+  double chi_egr_min_pct = 0.0, chi_egr_max_pct = 60.0;
+  bool warm_start = true;
+  QpSettings qp;
+
+  void validate() const;  // throws ParameterError naming the parameter
+};
+
+struct EmpcInput {
+  double N_e_rpm = 0;          // ρ₁
+  double w_inj_trg_mg = 0;     // ρ₂ and the fuel demand
+  double p_im_trg_kPa = 0;     // look-up target
+  double chi_egr_trg_pct = 0;  // look-up target
+  double NOx_ppm = 0;          // measured x_k
+  double soot_pct = 0;
+};
+
+struct EmpcOutput {
+  double p_im_adj_kPa = 0;
+  double chi_egr_adj_pct = 0;
+  double w_inj_adj_mg = 0;
+  QpStatus status = QpStatus::Optimal;
+  int iterations = 0;
+  double solve_time_s = 0;
+  double soot_slack_pct = 0;  // max_j ε_j of the solution
+  bool fallback = false;      // the look-up targets were applied because the QP failed or input was invalid
+  const char* message = "";   // why, when fallback (points into the EMPC object or a literal)
+};
+
+class Empc {
+ public:
+  explicit Empc(EmpcParameters parameters);
+
+  // One EMPC sample at ρ_k from the given table. Never throws for bad measurements: falls back.
+  EmpcOutput step(const LpvTable& table, const EmpcInput& in);
+  // Builds the QP for this input without solving it or changing the memory (tests, benchmarks).
+  const QpProblem& build(const LpvTable& table, const EmpcInput& in);
+
+  void reset();  // forget the rate memory (next step initialises from the look-up targets)
+  const EmpcParameters& parameters() const { return p_; }
+  const QpProblem& problem() const { return qp_; }
+  const QpSolver& solver() const { return solver_; }
+
+  // Predictions of the last successful solve, physical units: rows j = 1..N of (NOx, soot) and rows
+  // j = 0..N−1 of (p_im, chi_egr, w_inj); slack ε_j for j = 1..N.
+  const Eigen::MatrixXd& predicted_states() const { return X_pred_; }
+  const Eigen::MatrixXd& planned_inputs() const { return U_plan_; }
+  const Eigen::VectorXd& planned_slack() const { return eps_plan_; }
+
+  // Memory of the rate-based formulation, flat (for FMU state save/restore).
+  int state_size() const;
+  void save_state(double* out) const;
+  void restore_state(const double* in);
+
+  int num_variables() const { return 4 * p_.horizon; }
+
+ private:
+  void condense(const EmissionsLpvModel& m, const EmpcInput& in);
+  void prepare_warm_start();
+  void extract(const EmissionsLpvModel& m, const EmpcInput& in);
+
+  EmpcParameters p_;
+  QpProblem qp_;
+  QpSolver solver_;
+  // Memory: x_{k−1} (NOx, soot measured), u_{k−1} (applied adjusted targets), initialised flag,
+  // warm-start point (z, λ, μ) of the last solve.
+  bool initialised_ = false;
+  Eigen::Vector2d x_prev_ = Eigen::Vector2d::Zero();
+  Eigen::Vector3d u_prev_ = Eigen::Vector3d::Zero();
+  bool have_warm_ = false;
+  Eigen::VectorXd warm_z_, warm_lambda_, warm_mu_;
+  // Workspace of the condensation.
+  std::vector<Eigen::Matrix2d> Qsum_;            // Q_m = Σ_{q=0}^{m} Ãᵠ, m = 0..N
+  std::vector<Eigen::Matrix<double, 2, 3>> QB_;  // D_x Q_m B̃, m = 0..N−1
+  Eigen::MatrixXd X_pred_, U_plan_;
+  Eigen::VectorXd eps_plan_, empty_;
+  Eigen::Vector2d dx0_ = Eigen::Vector2d::Zero();
+};
+
+}  // namespace dieselmpc::hierarchicalmpc

@@ -1,0 +1,361 @@
+// EMPC: closed form without active constraints, predictions against the paper's extended-state model,
+// offset removal by the rate-based form, soft soot limit, closed-loop constraint satisfaction.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <functional>
+#include <limits>
+#include <string>
+
+#include "empc/empc.hpp"
+#include "qp_reference.hpp"
+#include "synthetic_lpv.hpp"
+
+namespace dieselmpc::hierarchicalmpc {
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+// The paper's extended state x_ext = (Δx, x̃_{j−1}, ũ_{j−1}) propagated with its block matrices, and the
+// stage cost summed over the horizon: written from the paper, independent of the condensing code.
+struct PaperSimulation {
+  Eigen::MatrixXd X;  // N × 2 physical states x_1..x_N
+  Eigen::MatrixXd U;  // N × 3 physical inputs u_0..u_{N−1}
+  double cost = 0;
+};
+PaperSimulation simulate_paper(const EmissionsLpvModel& m, const EmpcParameters& p, const EmpcInput& in,
+                               const Eigen::Vector2d& x_prev, const Eigen::Vector3d& u_prev,
+                               const Eigen::VectorXd& z) {
+  const int N = p.horizon;
+  Eigen::Matrix<double, 7, 7> Aext = Eigen::Matrix<double, 7, 7>::Zero();
+  Aext.block<2, 2>(0, 0) = m.A;
+  Aext.block<2, 2>(2, 0).setIdentity();
+  Aext.block<2, 2>(2, 2).setIdentity();
+  Aext.block<3, 3>(4, 4).setIdentity();
+  Eigen::Matrix<double, 7, 3> Bext = Eigen::Matrix<double, 7, 3>::Zero();
+  Bext.block<2, 3>(0, 0) = m.B;
+  Bext.block<3, 3>(4, 0).setIdentity();
+  const Eigen::Vector2d xk(in.NOx_ppm, in.soot_pct);
+  Eigen::Matrix<double, 7, 1> ext;
+  ext.segment<2>(0) = (xk - m.x_ss).cwiseQuotient(m.sigma_x) - (x_prev - m.x_ss).cwiseQuotient(m.sigma_x);
+  ext.segment<2>(2) = (x_prev - m.x_ss).cwiseQuotient(m.sigma_x);
+  ext.segment<3>(4) = (u_prev - m.u_ss).cwiseQuotient(m.sigma_u);
+  // Advance once with Δu = 0 semantics: the state at j = 0 is (Δx_0, x̃_{−1}, ũ_{−1}).
+  PaperSimulation s;
+  s.X.resize(N, 2);
+  s.U.resize(N, 3);
+  for (int j = 0; j < N; ++j) {
+    const Eigen::Vector3d du = z.segment<3>(3 * j);
+    ext = Aext * ext + Bext * du;  // now (Δx_{j+1}, x̃_j, ũ_j)
+    const Eigen::Vector2d xt_next = ext.segment<2>(2) + ext.segment<2>(0);
+    const Eigen::Vector3d u = m.u_ss + m.sigma_u.cwiseProduct(ext.segment<3>(4));
+    const Eigen::Vector2d x = m.x_ss + m.sigma_x.cwiseProduct(xt_next);
+    s.X.row(j) = x.transpose();
+    s.U.row(j) = u.transpose();
+    const double eps = z[3 * N + j];
+    s.cost += p.alpha * std::pow(in.p_im_trg_kPa - u[0], 2) + p.beta * std::pow(in.chi_egr_trg_pct - u[1], 2) +
+              p.gamma * (in.w_inj_trg_mg - u[2]) + p.eta * x[0] + p.zeta * eps + du.dot(p.R.asDiagonal() * du);
+  }
+  return s;
+}
+
+EmpcParameters unconstrained_parameters() {
+  EmpcParameters p;
+  p.fuel_min_fraction = 1e-6;
+  p.fuel_max_fraction = 1e6;
+  p.p_im_band_kPa = p.chi_egr_band_pct = 1e6;
+  p.p_im_min_kPa = p.chi_egr_min_pct = -1e6;
+  p.p_im_max_kPa = p.chi_egr_max_pct = 1e6;
+  p.soot_limit_enabled = false;
+  return p;
+}
+
+EmpcInput operating_point() {
+  EmpcInput in;
+  in.N_e_rpm = 1500;
+  in.w_inj_trg_mg = 60;
+  in.p_im_trg_kPa = test::synthetic_p_im_kPa(1500, 60);
+  in.chi_egr_trg_pct = test::synthetic_chi_egr_pct(1500, 60);
+  in.NOx_ppm = 950;
+  in.soot_pct = 3.0;
+  return in;
+}
+
+TEST(Empc, UnconstrainedSolutionMatchesClosedFormOfThePaperModel) {
+  const LpvTable t = test::synthetic_table();
+  EmpcParameters p = unconstrained_parameters();
+  p.gamma = 0.05;
+  Empc empc(p);
+  EmpcInput in = operating_point();
+  ASSERT_FALSE(empc.step(t, in).fallback);  // first sample: initialises the memory
+  const Eigen::Vector2d x_prev(in.NOx_ppm, in.soot_pct);
+  const EmpcOutput first = empc.step(t, in);  // second sample from a known memory
+  const Eigen::Vector3d u_prev(first.p_im_adj_kPa, first.chi_egr_adj_pct, first.w_inj_adj_mg);
+  in.NOx_ppm = 1010;  // the emissions moved since the last sample
+  in.soot_pct = 2.7;
+  const Eigen::Vector2d x_prev2 = Eigen::Vector2d(950, 3.0);
+  (void)x_prev;
+  const EmpcOutput out = empc.step(t, in);
+  ASSERT_EQ(out.status, QpStatus::Optimal) << out.message;
+  const EmissionsLpvModel m = t.emissions_at(in.N_e_rpm, in.w_inj_trg_mg);
+
+  // Quadratic cost J(Δu) of the paper model, identified exactly from evaluations: J = c + gᵀz + ½ zᵀHz.
+  const int N = p.horizon, nu = 3 * N;
+  auto J = [&](const Eigen::VectorXd& du) {
+    Eigen::VectorXd z = Eigen::VectorXd::Zero(4 * N);
+    z.head(nu) = du;
+    return simulate_paper(m, p, in, x_prev2, u_prev, z).cost;
+  };
+  const Eigen::VectorXd zero = Eigen::VectorXd::Zero(nu);
+  const double J0 = J(zero);
+  Eigen::VectorXd g(nu), Jp(nu), Jm(nu);
+  for (int i = 0; i < nu; ++i) {
+    Eigen::VectorXd e = zero;
+    e[i] = 1.0;
+    Jp[i] = J(e);
+    Jm[i] = J(-e);
+    g[i] = 0.5 * (Jp[i] - Jm[i]);
+  }
+  Eigen::MatrixXd H(nu, nu);
+  for (int i = 0; i < nu; ++i)
+    for (int k = 0; k < nu; ++k) {
+      Eigen::VectorXd e = zero;
+      e[i] += 1.0;
+      e[k] += 1.0;
+      H(i, k) = i == k ? Jp[i] + Jm[i] - 2 * J0 : J(e) - Jp[i] - Jp[k] + J0;
+    }
+  const Eigen::VectorXd du_star = H.ldlt().solve(-g);
+  const Eigen::VectorXd du = empc.solver().x().head(nu);
+  EXPECT_LT((du - du_star).lpNorm<Eigen::Infinity>(), 1e-6 * std::max(1.0, du_star.lpNorm<Eigen::Infinity>()))
+      << "EMPC " << du.head(6).transpose() << "\nclosed form " << du_star.head(6).transpose();
+  EXPECT_LT(empc.planned_slack().maxCoeff(), 1e-6);
+  // The EMPC's predictions are the paper model's trajectories under its plan.
+  Eigen::VectorXd z = empc.solver().x();
+  const PaperSimulation s = simulate_paper(m, p, in, x_prev2, u_prev, z);
+  EXPECT_LT((s.X - empc.predicted_states()).cwiseAbs().maxCoeff(), 1e-8);
+  EXPECT_LT((s.U - empc.planned_inputs()).cwiseAbs().maxCoeff(), 1e-9);
+  EXPECT_NEAR(out.p_im_adj_kPa, s.U(0, 0), 1e-9);
+  EXPECT_NEAR(out.w_inj_adj_mg, s.U(0, 2), 1e-9);
+  // And the QP's objective is that cost (up to its constant).
+  EXPECT_NEAR(empc.solver().result().objective + J0, s.cost, 1e-6 * std::abs(s.cost));
+}
+
+TEST(Empc, QpMeetsKktIndependently) {
+  const LpvTable t = test::synthetic_table();
+  EmpcParameters p;
+  p.soot_limit_enabled = true;
+  p.soot_max_pct = 2.5;
+  Empc empc(p);
+  const EmpcInput in = operating_point();
+  ASSERT_FALSE(empc.step(t, in).fallback);
+  const auto k = test::check_kkt(empc.problem(), empc.solver().x(), empc.solver().y(), empc.solver().lambda(),
+                                 empc.solver().mu());
+  EXPECT_LT(k.stationarity, 1e-6);
+  EXPECT_LT(k.primal, 1e-6);
+  EXPECT_LT(k.dual_sign, 1e-9);
+  EXPECT_LT(k.complementarity, 1e-6);
+  EXPECT_EQ(empc.num_variables(), 40);
+}
+
+TEST(Empc, RateBasedPredictionRemovesAConstantModelOffset) {
+  // The true plant is the LPV model plus a constant additive error c in x̃ each step. The rate-based
+  // prediction (Δx) is exact for it; the positional prediction of the same model is not.
+  const LpvTable t = test::synthetic_table();
+  EmpcParameters p;
+  Empc empc(p);
+  EmpcInput in = operating_point();
+  const EmissionsLpvModel m = t.emissions_at(in.N_e_rpm, in.w_inj_trg_mg);
+  const Eigen::Vector2d c(0.4, -0.3);  // normalised offset: 60+ ppm NOx, 0.3 % soot per step
+  auto plant = [&](const Eigen::Vector2d& x, const Eigen::Vector3d& u) {
+    const Eigen::Vector2d xt = (x - m.x_ss).cwiseQuotient(m.sigma_x);
+    const Eigen::Vector3d ut = (u - m.u_ss).cwiseQuotient(m.sigma_u);
+    return Eigen::Vector2d(m.x_ss + m.sigma_x.cwiseProduct(m.A * xt + m.B * ut + c));
+  };
+  // Drive the plant with the EMPC for a few samples so that its memory holds real x_{k−1}, u_{k−1}.
+  Eigen::Vector2d x(900, 2.0);
+  Eigen::Vector3d u(in.p_im_trg_kPa, in.chi_egr_trg_pct, in.w_inj_trg_mg);
+  for (int k = 0; k < 30; ++k) x = plant(x, u);
+  for (int k = 0; k < 5; ++k) {
+    in.NOx_ppm = x[0];
+    in.soot_pct = x[1];
+    const EmpcOutput o = empc.step(t, in);
+    ASSERT_EQ(o.status, QpStatus::Optimal) << o.message;
+    u << o.p_im_adj_kPa, o.chi_egr_adj_pct, o.w_inj_adj_mg;
+    x = plant(x, u);
+  }
+  in.NOx_ppm = x[0];
+  in.soot_pct = x[1];
+  ASSERT_EQ(empc.step(t, in).status, QpStatus::Optimal);
+  // Simulate the true plant under the plan.
+  Eigen::Vector2d xs = x, xpos = x;
+  double err_rate = 0, err_pos = 0;
+  for (int j = 0; j < p.horizon; ++j) {
+    const Eigen::Vector3d uj = empc.planned_inputs().row(j).transpose();
+    xs = plant(xs, uj);
+    // Positional prediction with the nominal model (no c): what a non-rate-based MPC would predict.
+    const Eigen::Vector2d xt = (xpos - m.x_ss).cwiseQuotient(m.sigma_x);
+    const Eigen::Vector3d ut = (uj - m.u_ss).cwiseQuotient(m.sigma_u);
+    xpos = m.x_ss + m.sigma_x.cwiseProduct(m.A * xt + m.B * ut);
+    const Eigen::Vector2d pred = empc.predicted_states().row(j).transpose();
+    err_rate = std::max(err_rate, ((pred - xs).cwiseQuotient(m.sigma_x)).cwiseAbs().maxCoeff());
+    err_pos = std::max(err_pos, ((xpos - xs).cwiseQuotient(m.sigma_x)).cwiseAbs().maxCoeff());
+  }
+  EXPECT_LT(err_rate, 1e-9);
+  EXPECT_GT(err_pos, 0.1);  // the positional model misses the offset by a visible amount
+}
+
+TEST(Empc, SootLimitHoldsInThePredictionUpToTheSlack) {
+  const LpvTable t = test::synthetic_table();
+  EmpcInput in = operating_point();
+  in.soot_pct = 4.0;  // above the limit now: the slack must absorb what cannot be removed at once
+  EmpcParameters p;
+  p.eta = 5e-3;  // NOx penalty pushes towards more EGR, hence more soot
+  Empc free_empc(p);
+  p.soot_limit_enabled = true;
+  p.soot_max_pct = 3.0;
+  p.zeta = 50.0;
+  Empc limited(p);
+  ASSERT_EQ(free_empc.step(t, in).status, QpStatus::Optimal);
+  const EmpcOutput o = limited.step(t, in);
+  ASSERT_EQ(o.status, QpStatus::Optimal) << o.message;
+  const auto& X = limited.predicted_states();
+  const auto& eps = limited.planned_slack();
+  for (int j = 0; j < p.horizon; ++j) {
+    EXPECT_LE(X(j, 1), p.soot_max_pct + eps[j] + 1e-6) << "j = " << j + 1;
+    EXPECT_GE(eps[j], -1e-9);
+    // The slack is the smallest that works: never more than the excess.
+    EXPECT_LE(eps[j], std::max(0.0, X(j, 1) - p.soot_max_pct) + 1e-5);
+  }
+  EXPECT_NEAR(o.soot_slack_pct, eps.maxCoeff(), 1e-12);
+  // The limit changes the plan: predicted soot at the end of the horizon lower than without it.
+  EXPECT_LT(X(p.horizon - 1, 1), free_empc.predicted_states()(p.horizon - 1, 1) - 1e-3);
+  // Without the limit the prediction exceeds it.
+  EXPECT_GT(free_empc.predicted_states().col(1).maxCoeff(), p.soot_max_pct);
+}
+
+TEST(Empc, HigherNoxPenaltyLowersPredictedNox) {
+  const LpvTable t = test::synthetic_table();
+  const EmpcInput in = operating_point();
+  double previous = kInf;
+  for (double eta : {0.0, 1e-3, 5e-3, 2e-2}) {
+    EmpcParameters p;
+    p.eta = eta;
+    Empc e(p);
+    ASSERT_EQ(e.step(t, in).status, QpStatus::Optimal);
+    const double nox = e.predicted_states().col(0).sum();
+    EXPECT_LT(nox, previous) << "eta " << eta;
+    previous = nox;
+  }
+}
+
+TEST(Empc, ConstraintsMetInClosedLoopOnAnLpvPlant) {
+  const LpvTable t = test::synthetic_table();
+  EmpcParameters p;
+  p.soot_limit_enabled = true;
+  p.soot_max_pct = 3.0;
+  p.eta = 5e-3;
+  Empc empc(p);
+  test::EmissionsPlant plant{&t, 1.15, Eigen::Vector2d(5.0, 0.01)};  // gain and offset mismatch
+  plant.x << 800, 2.0;
+  int fallbacks = 0, soot_active = 0, fuel_cut = 0;
+  double max_excess = 0;
+  for (int k = 0; k < 200; ++k) {
+    const double time = 0.1 * k;
+    EmpcInput in;
+    in.N_e_rpm = 1200 + 400 * std::sin(0.3 * time);
+    in.w_inj_trg_mg = k < 50 ? 40 : k < 120 ? 95 : 55;  // tip-in, tip-out
+    in.p_im_trg_kPa = test::synthetic_p_im_kPa(in.N_e_rpm, in.w_inj_trg_mg);
+    in.chi_egr_trg_pct = test::synthetic_chi_egr_pct(in.N_e_rpm, in.w_inj_trg_mg);
+    in.NOx_ppm = plant.x[0];
+    in.soot_pct = plant.x[1];
+    const EmpcOutput o = empc.step(t, in);
+    fallbacks += o.fallback;
+    EXPECT_GE(o.w_inj_adj_mg, 0.9 * in.w_inj_trg_mg - 1e-6) << "k " << k;
+    EXPECT_LE(o.w_inj_adj_mg, in.w_inj_trg_mg + 1e-6) << "k " << k;
+    EXPECT_LE(std::abs(o.p_im_adj_kPa - in.p_im_trg_kPa), p.p_im_band_kPa + 1e-6);
+    EXPECT_LE(std::abs(o.chi_egr_adj_pct - in.chi_egr_trg_pct), p.chi_egr_band_pct + 1e-6);
+    EXPECT_GE(o.chi_egr_adj_pct, p.chi_egr_min_pct - 1e-6);
+    // Predicted soot within limit + slack at every sample.
+    bool active = false;
+    for (int j = 0; j < p.horizon; ++j) {
+      const double margin = empc.predicted_states()(j, 1) - p.soot_max_pct - empc.planned_slack()[j];
+      max_excess = std::max(max_excess, margin);
+      active = active || margin > -1e-4;
+    }
+    soot_active += active;
+    fuel_cut += o.w_inj_adj_mg < in.w_inj_trg_mg - 0.1;
+    plant.step(in.N_e_rpm, Eigen::Vector3d(o.p_im_adj_kPa, o.chi_egr_adj_pct, o.w_inj_adj_mg));
+  }
+  EXPECT_EQ(fallbacks, 0);
+  EXPECT_LT(max_excess, 1e-6);
+  // The run exercises the constraints it checks.
+  EXPECT_GT(soot_active, 5);
+  EXPECT_GT(fuel_cut, 5);
+  std::printf("closed loop: soot limit active in %d of 200 samples, fuel reduced in %d\n", soot_active, fuel_cut);
+}
+
+TEST(Empc, InvalidMeasurementFallsBackToTheLookUpTargets) {
+  const LpvTable t = test::synthetic_table();
+  Empc empc(EmpcParameters{});
+  EmpcInput in = operating_point();
+  ASSERT_FALSE(empc.step(t, in).fallback);
+  in.NOx_ppm = std::nan("");
+  const EmpcOutput o = empc.step(t, in);
+  EXPECT_TRUE(o.fallback);
+  EXPECT_EQ(o.status, QpStatus::InvalidInput);
+  EXPECT_NE(std::string(o.message).find("NOx_ppm"), std::string::npos) << o.message;
+  EXPECT_EQ(o.p_im_adj_kPa, in.p_im_trg_kPa);
+  EXPECT_EQ(o.w_inj_adj_mg, in.w_inj_trg_mg);
+  // Recovers on the next valid sample.
+  in.NOx_ppm = 900;
+  EXPECT_FALSE(empc.step(t, in).fallback);
+}
+
+TEST(Empc, ParameterErrorsNameTheParameter) {
+  EmpcParameters p;
+  p.R[1] = 0;
+  try {
+    Empc e(p);
+    FAIL();
+  } catch (const ParameterError& e) {
+    EXPECT_NE(std::string(e.what()).find("R must be positive"), std::string::npos);
+  }
+  p = EmpcParameters{};
+  p.horizon = 0;
+  EXPECT_THROW(Empc{p}, ParameterError);
+  p = EmpcParameters{};
+  p.zeta = 0;
+  EXPECT_THROW(Empc{p}, ParameterError);
+}
+
+TEST(Empc, SaveRestoreReproducesTheContinuationExactly) {
+  const LpvTable t = test::synthetic_table();
+  EmpcParameters p;
+  p.soot_limit_enabled = true;
+  p.soot_max_pct = 3.0;
+  Empc empc(p);
+  EmpcInput in = operating_point();
+  for (int k = 0; k < 5; ++k) {
+    in.NOx_ppm += 20;
+    empc.step(t, in);
+  }
+  std::vector<double> state(empc.state_size());
+  empc.save_state(state.data());
+  std::vector<double> first;
+  EmpcInput a = in;
+  for (int k = 0; k < 5; ++k) {
+    a.soot_pct += 0.1;
+    first.push_back(empc.step(t, a).chi_egr_adj_pct);
+  }
+  Empc other(p);  // a fresh instance restored from the saved state continues identically
+  other.restore_state(state.data());
+  a = in;
+  for (int k = 0; k < 5; ++k) {
+    a.soot_pct += 0.1;
+    EXPECT_EQ(other.step(t, a).chi_egr_adj_pct, first[k]) << k;
+  }
+}
+
+}  // namespace
+}  // namespace dieselmpc::hierarchicalmpc
