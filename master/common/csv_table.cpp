@@ -245,8 +245,9 @@ void Writer::write_row(std::span<const double> values) {
   char buf[40];
   for (std::size_t i = 0; i < values.size(); ++i) {
     if (i) buffer_ += ',';
-    auto [ptr, ec] = std::to_chars(buf, buf + sizeof buf, values[i]);
-    buffer_.append(buf, ptr);
+    char* end = digits_ > 0 ? std::to_chars(buf, buf + sizeof buf, values[i], std::chars_format::general, digits_).ptr
+                            : std::to_chars(buf, buf + sizeof buf, values[i]).ptr;
+    buffer_.append(buf, end);
   }
   buffer_ += '\n';
   out_.write(buffer_.data(), static_cast<std::streamsize>(buffer_.size()));

@@ -84,6 +84,9 @@ public:
          std::vector<std::string> units = {}, const std::vector<std::string>& comments = {});
   void write_row(std::span<const double> values);
   void flush();
+  // 0 (default): shortest text that reads back exactly; n: n significant digits (results for
+  // people and spreadsheets, e.g. 15 so that 0.1 * 3 prints as 0.3).
+  void set_significant_digits(int digits) { digits_ = digits; }
   std::size_t rows_written() const { return rows_; }
   const std::filesystem::path& path() const { return path_; }
 
@@ -92,6 +95,7 @@ private:
   std::ofstream out_;
   std::size_t cols_;
   std::size_t rows_ = 0;
+  int digits_ = 0;
   std::string buffer_;
 };
 

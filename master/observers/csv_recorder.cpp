@@ -27,6 +27,7 @@ void CsvRecorder::started(const Execution& exe) {
     units.push_back(sig[i].unit);
   }
   writer_.emplace(file_, names_, units);
+  writer_->set_significant_digits(digits_);
   row_.resize(names_.size());
   write(exe);
 }

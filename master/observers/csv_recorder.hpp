@@ -19,6 +19,8 @@ public:
   // input and system output (all outputs when nothing is connected). every: keep one row in n.
   // Prefer record_csv(), which also registers non-output variables with the execution.
   explicit CsvRecorder(std::filesystem::path file, std::vector<std::string> columns = {}, std::uint64_t every = 1);
+  // Significant digits written (default 15: readable, far below any model's accuracy; 0 = exact).
+  void set_significant_digits(int digits) { digits_ = digits; }
   void started(const Execution& exe) override;
   void stepped(const Execution& exe) override;
   void finished(const Execution& exe, const RunSummary&) override;
@@ -32,6 +34,7 @@ private:
   std::vector<std::string> requested_, names_;
   std::vector<std::size_t> index_;
   std::uint64_t every_;
+  int digits_ = 15;
   std::optional<csv::Writer> writer_;
   std::vector<double> row_;
   double last_time_ = 0;
