@@ -33,20 +33,23 @@ DenseKernel dense_kernel(KernelIsa resolved) {
   return resolved == KernelIsa::Avx2Fma ? &dense_avx2_fma : &dense_generic;
 }
 
-// Four rows at a time so each load of x serves four dot products; eight partial sums per row so the
-// compiler can keep them in two SSE registers (the baseline ISA) without reassociating anything.
+// Four rows at a time so each load of x serves four dot products; eight partial sums per row (two
+// SSE registers at the baseline ISA, so eight independent add chains hide the add latency). The
+// compiler vectorises the fixed-size inner loops without reassociating anything.
 void dense_generic(const float* w, const float* b, const float* x, float* y, std::size_t rows,
                    std::size_t cols, bool relu) {
+  constexpr int kLanes = 8;
+  auto reduce = [](const float* a) { return ((a[0] + a[4]) + (a[2] + a[6])) + ((a[1] + a[5]) + (a[3] + a[7])); };
   std::size_t r = 0;
   for (; r + 4 <= rows; r += 4) {
     const float* w0 = w + r * cols;
     const float* w1 = w0 + cols;
     const float* w2 = w1 + cols;
     const float* w3 = w2 + cols;
-    float a0[4] = {0, 0, 0, 0}, a1[4] = {0, 0, 0, 0}, a2[4] = {0, 0, 0, 0}, a3[4] = {0, 0, 0, 0};
+    float a0[kLanes] = {}, a1[kLanes] = {}, a2[kLanes] = {}, a3[kLanes] = {};
     std::size_t c = 0;
-    for (; c + 4 <= cols; c += 4) {
-      for (int k = 0; k < 4; ++k) {
+    for (; c + kLanes <= cols; c += kLanes) {
+      for (int k = 0; k < kLanes; ++k) {
         const float xv = x[c + k];
         a0[k] += w0[c + k] * xv;
         a1[k] += w1[c + k] * xv;
@@ -54,26 +57,23 @@ void dense_generic(const float* w, const float* b, const float* x, float* y, std
         a3[k] += w3[c + k] * xv;
       }
     }
-    float s0 = (a0[0] + a0[2]) + (a0[1] + a0[3]);
-    float s1 = (a1[0] + a1[2]) + (a1[1] + a1[3]);
-    float s2 = (a2[0] + a2[2]) + (a2[1] + a2[3]);
-    float s3 = (a3[0] + a3[2]) + (a3[1] + a3[3]);
+    float s0 = reduce(a0), s1 = reduce(a1), s2 = reduce(a2), s3 = reduce(a3);
     for (; c < cols; ++c) {
       s0 += w0[c] * x[c];
       s1 += w1[c] * x[c];
       s2 += w2[c] * x[c];
       s3 += w3[c] * x[c];
     }
-    float out[4] = {s0 + b[r], s1 + b[r + 1], s2 + b[r + 2], s3 + b[r + 3]};
+    const float out[4] = {s0 + b[r], s1 + b[r + 1], s2 + b[r + 2], s3 + b[r + 3]};
     for (int k = 0; k < 4; ++k) y[r + k] = (relu && !(out[k] > 0.0f)) ? 0.0f : out[k];
   }
   for (; r < rows; ++r) {
     const float* wr = w + r * cols;
-    float a[4] = {0, 0, 0, 0};
+    float a[kLanes] = {};
     std::size_t c = 0;
-    for (; c + 4 <= cols; c += 4)
-      for (int k = 0; k < 4; ++k) a[k] += wr[c + k] * x[c + k];
-    float s = (a[0] + a[2]) + (a[1] + a[3]);
+    for (; c + kLanes <= cols; c += kLanes)
+      for (int k = 0; k < kLanes; ++k) a[k] += wr[c + k] * x[c + k];
+    float s = reduce(a);
     for (; c < cols; ++c) s += wr[c] * x[c];
     s += b[r];
     y[r] = (relu && !(s > 0.0f)) ? 0.0f : s;

@@ -1,0 +1,14 @@
+# EmissionsNN benchmarks: single-sample inference (generic vs AVX2 kernel, the FMU's code path) and
+# training seconds per epoch at the paper's dataset size. run_bench.sh adds PyTorch side by side.
+add_executable(bench_emissionsnn bench_emissionsnn.cpp)
+target_link_libraries(bench_emissionsnn PRIVATE dmpc_train benchmark::benchmark)
+
+# The same training benchmark with the trainer compiled for baseline x86-64 (no -march=native), to
+# measure what DIESELMPC_NATIVE_TRAINER buys. It compiles the trainer sources itself, so no object
+# built with other flags is linked in (one set of Eigen instantiations per binary).
+add_executable(bench_emissionsnn_train_portable bench_emissionsnn.cpp
+  ${CMAKE_SOURCE_DIR}/master/train/rng.cpp
+  ${CMAKE_SOURCE_DIR}/master/train/mlp_trainer.cpp)
+target_compile_definitions(bench_emissionsnn_train_portable PRIVATE DIESELMPC_BENCH_TRAIN_ONLY=1)
+target_include_directories(bench_emissionsnn_train_portable PRIVATE ${CMAKE_SOURCE_DIR}/master)
+target_link_libraries(bench_emissionsnn_train_portable PRIVATE dmpc_nn Eigen3::Eigen benchmark::benchmark)
