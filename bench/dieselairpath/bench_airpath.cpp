@@ -1,0 +1,123 @@
+// DieselAirpath benchmarks. Run: dmpc_airpath_bench [--benchmark_filter=Whtc]
+//  - BM_WhtcOpenLoop: 1800 s WHTC-like open-loop run at 10 ms communication steps. Speed: normalized WHTC
+//    speed mapped linearly onto 600..1900 rpm (until the calibrated full-load curve exists); fuel: the torque
+//    column scaled onto 1..250 mg (motoring records: 1 mg); records interpolated linearly; EGR 30 %, VGT 60 %.
+//    Counters: real-time factor, CVODE steps, RHS evaluations (incl. those of the difference Jacobian),
+//    Jacobian evaluations, error-test failures, re-initialisations.
+//  - BM_SteadyState: one steady-state solve from the generic guess (what calibrate calls).
+//  - BM_Evaluate: one model evaluation (right-hand side with the temperature fixed point).
+#include <benchmark/benchmark.h>
+
+#include <algorithm>
+#include <chrono>
+#include <fstream>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "dieselmpc/airpath/simulator.hpp"
+#include "dieselmpc/airpath/steady_state.hpp"
+
+using namespace dieselmpc::airpath;
+
+namespace {
+
+const Parameters& params() {
+  static const Parameters p = load_parameters(DIESELMPC_AIRPATH_RESOURCE_DIR "/engine_parameters.txt");
+  return p;
+}
+
+struct Record {
+  double t_s, speed_pct, torque_pct;
+  bool motoring;
+};
+
+std::vector<Record> load_whtc() {
+  const std::string path = std::string(DIESELMPC_SHARED_DIR) + "/cycles/whtc.csv";
+  std::ifstream f(path);
+  if (!f) throw std::runtime_error("cannot open " + path);
+  std::vector<Record> r{{0, 0, 0, false}};  // the cycle starts at idle at t = 0
+  std::string line;
+  std::getline(f, line);  // header
+  int line_no = 1;
+  while (std::getline(f, line)) {
+    ++line_no;
+    std::stringstream ss(line);
+    std::string c[4];
+    for (auto& x : c) std::getline(ss, x, ',');
+    try {
+      r.push_back({std::stod(c[0]), std::stod(c[1]), c[2].empty() ? 0.0 : std::stod(c[2]), c[3] == "1"});
+    } catch (const std::exception&) {
+      throw std::runtime_error(path + ":" + std::to_string(line_no) + ": malformed record");
+    }
+  }
+  return r;
+}
+
+Inputs whtc_inputs(const std::vector<Record>& rec, double t) {
+  const std::size_t i = std::min(static_cast<std::size_t>(t), rec.size() - 2);
+  const double w = std::clamp(t - rec[i].t_s, 0.0, 1.0);
+  auto speed = [](const Record& r) { return 600.0 + (1900.0 - 600.0) * r.speed_pct / 100.0; };
+  auto fuel = [](const Record& r) { return r.motoring ? 1.0 : 1.0 + 249.0 * std::clamp(r.torque_pct, 0.0, 100.0) / 100.0; };
+  return Inputs{(1 - w) * speed(rec[i]) + w * speed(rec[i + 1]), (1 - w) * fuel(rec[i]) + w * fuel(rec[i + 1]), 30.0, 60.0};
+}
+
+void BM_WhtcOpenLoop(benchmark::State& state) {
+  const std::vector<Record> rec = load_whtc();
+  const double h = 0.01;
+  const int n = static_cast<int>(1800.0 / h + 0.5);
+  for (auto _ : state) {
+    SimulatorOptions o;
+    o.rtol = state.range(0) == 0 ? 1e-8 : 1e-6;
+    Simulator sim(params(), o);
+    sim.initialize_at_steady_state(0, whtc_inputs(rec, 0));
+    double p_im_max = 0, lambda_min = 1e9;
+    const auto t0 = std::chrono::steady_clock::now();
+    for (int k = 0; k < n; ++k) {
+      sim.step((k + 1) * h, whtc_inputs(rec, k * h));
+      p_im_max = std::max(p_im_max, sim.state()[kPim]);
+    }
+    const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    lambda_min = sim.signals().lambda_O;
+    const SolverStatistics& s = sim.statistics();
+    state.counters["wall_s"] = wall;
+    state.counters["real_time_factor"] = 1800.0 / wall;
+    state.counters["cvode_steps"] = static_cast<double>(s.steps);
+    state.counters["rhs_evals"] = static_cast<double>(s.rhs_evals);
+    state.counters["rhs_evals_jac"] = static_cast<double>(s.rhs_evals_jacobian);
+    state.counters["jac_evals"] = static_cast<double>(s.jacobian_evals);
+    state.counters["err_test_fails"] = static_cast<double>(s.error_test_failures);
+    state.counters["reinits"] = static_cast<double>(s.reinits);
+    state.counters["p_im_max_kPa"] = p_im_max * 1e-3;
+    benchmark::DoNotOptimize(lambda_min);
+  }
+}
+BENCHMARK(BM_WhtcOpenLoop)->Arg(0)->Arg(1)->ArgName("rtol_1e-8_or_1e-6")->Iterations(1)->Unit(benchmark::kSecond);
+
+void BM_SteadyState(benchmark::State& state) {
+  const Inputs pts[] = {{1500, 110, 80, 75}, {800, 200, 40, 30}, {2000, 20, 0, 100}, {650, 110, 0, 55}, {1200, 240, 100, 20}};
+  std::size_t i = 0;
+  long iterations = 0;
+  for (auto _ : state) {
+    const SteadyStateResult r = solve_steady_state(params(), pts[i++ % 5]);
+    iterations += r.iterations;
+    benchmark::DoNotOptimize(r.x);
+  }
+  state.counters["newton_iterations"] = benchmark::Counter(static_cast<double>(iterations), benchmark::Counter::kAvgIterations);
+}
+BENCHMARK(BM_SteadyState)->Unit(benchmark::kMicrosecond);
+
+void BM_Evaluate(benchmark::State& state) {
+  const SteadyStateResult ss = solve_steady_state(params(), Inputs{1500, 110, 80, 75});
+  State dx;
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(evaluate(params(), ModelOptions{}, ss.x, Inputs{1500, 110, 80, 75}, &dx, nullptr));
+    benchmark::ClobberMemory();
+  }
+}
+BENCHMARK(BM_Evaluate)->Unit(benchmark::kNanosecond);
+
+}  // namespace
+
+BENCHMARK_MAIN();
