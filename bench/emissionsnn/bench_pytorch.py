@@ -1,4 +1,4 @@
-#!/usr/bin/env python3
+#!/usr/bin/python3
 """PyTorch side of the EmissionsNN benchmark: the same network, data sizes and loop as
 bench_emissionsnn.cpp (10-1024-512-32-2 ReLU, linear output, SGD momentum 0.9, batch 40, 14000
 training rows, validation forward on 3000 rows after the epoch).

@@ -12,9 +12,15 @@ echo "load: $(cut -d' ' -f1-3 /proc/loadavg); cpu: $(grep -m1 'model name' /proc
 "$build/bench/emissionsnn/bench_emissionsnn" --benchmark_format=json >"$tmp/cpp.json" 2>/dev/null
 "$build/bench/emissionsnn/bench_emissionsnn_train_portable" --benchmark_format=json >"$tmp/portable.json" 2>/dev/null
 torch_ok=0
-if python3 -c "import torch" 2>/dev/null; then
-  python3 "$here/bench_pytorch.py" --threads 1 >"$tmp/torch1.json" && torch_ok=1
-  python3 "$here/bench_pytorch.py" --threads "$(nproc)" >"$tmp/torchN.json" || true
+py=""
+for cand in python3 /usr/bin/python3; do  # Debian's python3-torch lives in the system interpreter
+  if "$cand" -c "import torch" 2>/dev/null; then py="$cand"; break; fi
+done
+if [ -n "$py" ]; then
+  "$py" "$here/bench_pytorch.py" --threads 1 >"$tmp/torch1.json" && torch_ok=1
+  "$py" "$here/bench_pytorch.py" --threads "$(nproc)" >"$tmp/torchN.json" || true
+  blas="$("$py" -c 'import torch, re, os; p=os.path.dirname(torch.__file__)+"/lib/libtorch_cpu.so"; print(p)' 2>/dev/null)"
+  [ -f "$blas" ] && echo "PyTorch libtorch_cpu BLAS: $(ldd "$blas" | grep -Eo 'lib(open)?blas[^ ]*|libmkl[^ ]*' | sort -u | tr '\n' ' ') -> $(readlink -f "$(ldd "$blas" | awk '/libblas/{print $3}')" 2>/dev/null)"
 fi
 python3 - "$tmp" "$torch_ok" <<'PY'
 import json, sys, os

@@ -13,3 +13,16 @@ add_executable(test_emissionsnn_train
   test_train_pipeline.cpp)
 target_link_libraries(test_emissionsnn_train PRIVATE dmpc_train GTest::gtest_main)
 gtest_discover_tests(test_emissionsnn_train TEST_PREFIX "emissionsnn.train." DISCOVERY_TIMEOUT 60)
+
+# Optional cross-check against PyTorch itself (same initial weights, batches and hyper-parameters
+# replayed with torch.optim.SGD + StepLR + nn.MSELoss). Skipped (exit 77) when torch is not
+# importable: the project never needs PyTorch to build or test.
+add_executable(emissionsnn_crosscheck_dump crosscheck_dump.cpp)
+target_link_libraries(emissionsnn_crosscheck_dump PRIVATE dmpc_train)
+find_program(DIESELMPC_SYSTEM_PYTHON3 NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
+if(DIESELMPC_SYSTEM_PYTHON3)
+  add_test(NAME emissionsnn.train.PyTorchCrossCheck
+           COMMAND ${DIESELMPC_SYSTEM_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/crosscheck_pytorch.py
+                   $<TARGET_FILE:emissionsnn_crosscheck_dump> ${CMAKE_CURRENT_BINARY_DIR}/crosscheck)
+  set_tests_properties(emissionsnn.train.PyTorchCrossCheck PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120)
+endif()
