@@ -6,6 +6,7 @@ add_library(dieselmpc_hierarchicalmpc STATIC
   lpv/lpv_table.cpp
   lpv/lpv_file.cpp
   empc/empc.cpp
+  airpath/airpath_mpc.cpp
 )
 target_include_directories(dieselmpc_hierarchicalmpc PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(dieselmpc_hierarchicalmpc PUBLIC Eigen3::Eigen)

@@ -6,6 +6,7 @@ add_executable(hierarchicalmpc_tests
   synthetic_lpv.cpp
   test_lpv.cpp
   test_empc.cpp
+  test_airpath_mpc.cpp
 )
 target_link_libraries(hierarchicalmpc_tests PRIVATE dieselmpc_hierarchicalmpc PkgConfig::NLOPT GTest::gtest_main)
 gtest_discover_tests(hierarchicalmpc_tests TEST_PREFIX "hierarchicalmpc." DISCOVERY_TIMEOUT 60)
