@@ -62,7 +62,7 @@ Instance::Instance(std::string instance_name, std::string resource_uri,
     : name_(std::move(instance_name)),
       resource_uri_(std::move(resource_uri)),
       logger_(cb.logger, cb.componentEnvironment, name_) {
-  logger_.set_all(logging_on);
+  if (logging_on) logger_.set_all(true);
   if (!resource_uri_.empty()) ctx_.resource_dir = resource_dir_from_uri(resource_uri_);
   ctx_.logger = &logger_;
   ctx_.instance_name = name_;
@@ -330,15 +330,16 @@ fmi2Status Instance::set_values(const char* fn, VarType t, const fmi2ValueRefere
     if (state_ == FmuState::step_complete && bv->info.causality == Causality::parameter)
       tunable_changed = true;
   }
+  // fmi2Integer and fmi2Boolean are both int: dispatch on the variable type, not on T.
   for (size_t i = 0; i < n; ++i) {
-    if constexpr (std::is_same_v<T, fmi2Real>) {
+    if constexpr (std::is_same_v<T, fmi2String>) {
+      *std::get<std::string*>(targets[i]->ref) = v[i];
+    } else if constexpr (std::is_same_v<T, fmi2Real>) {
       *std::get<double*>(targets[i]->ref) = v[i];
-    } else if constexpr (std::is_same_v<T, fmi2Integer>) {
-      *std::get<std::int32_t*>(targets[i]->ref) = v[i];
-    } else if constexpr (std::is_same_v<T, fmi2Boolean>) {
+    } else if (t == VarType::boolean) {
       *std::get<bool*>(targets[i]->ref) = v[i] != fmi2False;
     } else {
-      *std::get<std::string*>(targets[i]->ref) = v[i];
+      *std::get<std::int32_t*>(targets[i]->ref) = static_cast<std::int32_t>(v[i]);
     }
   }
   if (state_ == FmuState::initialization_mode) initial_outputs_dirty_ = true;

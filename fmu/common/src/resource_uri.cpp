@@ -52,15 +52,19 @@ std::filesystem::path resource_dir_from_uri(std::string_view uri) {
     std::string_view rest = uri.substr(5);
     if (rest.substr(0, 2) == "//") {
       rest.remove_prefix(2);
-      // Authority: empty (file:///abs) or localhost; anything else is a remote host.
-      const auto slash = rest.find('/');
-      const std::string_view host = rest.substr(0, slash);
-      if (!host.empty() && !(host.size() == 9 && starts_with_ci(host, "localhost")))
-        throw ResourceUriError("fmuResourceLocation '" + whole + "': remote host '" +
-                               std::string(host) + "' is not supported (local files only)");
-      if (slash == std::string_view::npos)
-        throw ResourceUriError("fmuResourceLocation '" + whole + "': no path");
-      path = rest.substr(slash);
+      if (starts_with_ci(rest, "%2f")) {
+        path = rest;  // host-less with the whole absolute path percent-encoded
+      } else {
+        // Authority: empty (file:///abs) or localhost; anything else is a remote host.
+        const auto slash = rest.find('/');
+        const std::string_view host = rest.substr(0, slash);
+        if (!host.empty() && !(host.size() == 9 && starts_with_ci(host, "localhost")))
+          throw ResourceUriError("fmuResourceLocation '" + whole + "': remote host '" +
+                                 std::string(host) + "' is not supported (local files only)");
+        if (slash == std::string_view::npos)
+          throw ResourceUriError("fmuResourceLocation '" + whole + "': no path");
+        path = rest.substr(slash);
+      }
     } else {
       path = rest;  // file:/abs
     }

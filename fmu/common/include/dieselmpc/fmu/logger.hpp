@@ -18,8 +18,8 @@ inline constexpr std::array<const char*, 7> kLogCategoryNames = {
     "logStatusFatal", "logStatusPending", "logAll"};
 inline constexpr std::array<const char*, 7> kLogCategoryDescriptions = {
     "Events and lifecycle calls (instantiate, initialization, terminate, reset, state save/restore)",
-    "Messages that come with status fmi2Warning",
-    "Messages that come with status fmi2Discard",
+    "Messages that come with status fmi2Warning (on by default)",
+    "Messages that come with status fmi2Discard (on by default)",
     "Messages that come with status fmi2Error (always forwarded)",
     "Messages that come with status fmi2Fatal (always forwarded)",
     "Messages that come with status fmi2Pending (never used: no asynchronous steps)",
@@ -38,7 +38,9 @@ class Logger {
   void fatal(std::string_view msg) const { log(LogCategory::status_fatal, msg); }
   void debug(std::string_view msg) const { log(LogCategory::all, msg); }
   // Error and fatal messages are always forwarded (the importer must learn why a call
-  // failed); the others only when their category (or logAll) is enabled.
+  // failed). Warning and discard messages are on by default (they explain a non-OK status)
+  // and can be switched off with fmi2SetDebugLogging; events and debug messages are off
+  // unless loggingOn was true at fmi2Instantiate or fmi2SetDebugLogging enables them.
   void log(LogCategory category, std::string_view msg) const;
 
   bool enabled(LogCategory c) const;
@@ -50,7 +52,7 @@ class Logger {
   fmi2CallbackLogger callback_ = nullptr;
   fmi2ComponentEnvironment env_ = nullptr;
   std::string instance_name_;
-  std::array<bool, 7> enabled_{};
+  std::array<bool, 7> enabled_{false, true, true, true, true, true, false};
 };
 
 // Category by its FMI name ("logEvents"...), false when unknown.
