@@ -18,3 +18,15 @@ if(TARGET dmpc_airpath_model)
 else()
   message(WARNING "tests/emissionsphysics: dmpc_airpath_model not found, plant checkpoint tests not built")
 endif()
+
+# The FMU through its C API (needs the FMI layer and the plant library for operating points).
+if(TARGET EmissionsPhysics_fmu AND TARGET dmpc_airpath_model AND TARGET dieselmpc_md_xml)
+  add_executable(dmpc_emissions_physics_fmu_tests test_fmu.cpp)
+  target_link_libraries(dmpc_emissions_physics_fmu_tests PRIVATE
+    dmpc_emissions_physics dmpc_airpath_model dieselmpc_md_xml fmi2_api GTest::gtest_main
+    Threads::Threads ${CMAKE_DL_LIBS})
+  target_compile_definitions(dmpc_emissions_physics_fmu_tests PRIVATE
+    EMISSIONS_PHYSICS_FMU_DIR="${CMAKE_BINARY_DIR}/fmus/EmissionsPhysics")
+  add_dependencies(dmpc_emissions_physics_fmu_tests EmissionsPhysics_fmu)
+  gtest_discover_tests(dmpc_emissions_physics_fmu_tests DISCOVERY_TIMEOUT 60)
+endif()
