@@ -7,6 +7,7 @@ add_library(dieselmpc_hierarchicalmpc STATIC
   lpv/lpv_file.cpp
   empc/empc.cpp
   airpath/airpath_mpc.cpp
+  controller/hierarchical_controller.cpp
 )
 target_include_directories(dieselmpc_hierarchicalmpc PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(dieselmpc_hierarchicalmpc PUBLIC Eigen3::Eigen)

@@ -7,6 +7,7 @@ add_executable(hierarchicalmpc_tests
   test_lpv.cpp
   test_empc.cpp
   test_airpath_mpc.cpp
+  test_controller.cpp
 )
 target_link_libraries(hierarchicalmpc_tests PRIVATE dieselmpc_hierarchicalmpc PkgConfig::NLOPT GTest::gtest_main)
 gtest_discover_tests(hierarchicalmpc_tests TEST_PREFIX "hierarchicalmpc." DISCOVERY_TIMEOUT 60)

@@ -1,0 +1,186 @@
+// The controller object: multi-rate scheduling, baseline mode, the whole hierarchy in closed loop on
+// synthetic LPV plants, fallbacks and state save/restore.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <string>
+
+#include "controller/hierarchical_controller.hpp"
+#include "synthetic_lpv.hpp"
+
+namespace dieselmpc::hierarchicalmpc {
+namespace {
+
+Targets lookup(double N_e, double w) {
+  return Targets{w, test::synthetic_p_im_kPa(N_e, w), test::synthetic_chi_egr_pct(N_e, w)};
+}
+
+TEST(Controller, MultiRateSchedulingForDivisorAndMultipleCommunicationSteps) {
+  const LpvTable t = test::synthetic_table();
+  for (double h : {0.01, 0.025, 0.05}) {
+    HierarchicalController c(t, ControllerParameters{});
+    int empc_runs = 0, air_runs = 0;
+    const int calls = static_cast<int>(std::lround(2.0 / h));
+    for (int k = 0; k < calls; ++k) {
+      const auto& o = c.step(k * h, Measurements{1500, 170, 25, 900, 2.0}, lookup(1500, 60));
+      empc_runs += o.diagnostics.empc_sampled;
+      air_runs += o.diagnostics.airpath_sampled;
+      EXPECT_FALSE(o.diagnostics.sample_overrun);
+    }
+    EXPECT_EQ(empc_runs, 20) << "h = " << h;  // 2 s at 0.1 s
+    EXPECT_EQ(air_runs, 40) << "h = " << h;   // 2 s at 0.05 s
+  }
+  // A communication step longer than the airpath sample: one airpath update per call, flagged.
+  HierarchicalController c(t, ControllerParameters{});
+  int overruns = 0, empc_runs = 0;
+  for (int k = 0; k < 20; ++k) {
+    const auto& o = c.step(k * 0.1, Measurements{1500, 170, 25, 900, 2.0}, lookup(1500, 60));
+    overruns += o.diagnostics.sample_overrun;
+    empc_runs += o.diagnostics.empc_sampled;
+  }
+  EXPECT_EQ(empc_runs, 20);
+  EXPECT_EQ(overruns, 19);
+}
+
+TEST(Controller, BaselinePassesTheLookUpTargetsAndTheFuelDemandThrough) {
+  const LpvTable t = test::synthetic_table();
+  ControllerParameters p;
+  p.empc_enabled = false;
+  HierarchicalController c(t, p);
+  for (int k = 0; k < 10; ++k) {
+    const Targets trg = lookup(1500, 40 + 3 * k);
+    const auto& o = c.step(0.05 * k, Measurements{1500, 160, 26, 900, 2.0}, trg);
+    EXPECT_EQ(o.commands.p_im_adj_kPa, trg.p_im_trg_kPa);
+    EXPECT_EQ(o.commands.chi_egr_adj_pct, trg.chi_egr_trg_pct);
+    EXPECT_EQ(o.commands.w_inj_adj_mg, trg.w_inj_trg_mg);
+    EXPECT_FALSE(o.diagnostics.empc_sampled);
+  }
+}
+
+TEST(Controller, FuelNeverExceedsTheDemandBetweenEmpcSamples) {
+  const LpvTable t = test::synthetic_table();
+  HierarchicalController c(t, ControllerParameters{});
+  c.step(0.0, Measurements{1500, 170, 25, 900, 2.0}, lookup(1500, 80));
+  const auto& o = c.step(0.05, Measurements{1500, 170, 25, 900, 2.0}, lookup(1500, 30));  // tip-out mid-sample
+  EXPECT_FALSE(o.diagnostics.empc_sampled);
+  EXPECT_LE(o.commands.w_inj_adj_mg, 30.0);
+  EXPECT_GE(o.commands.w_inj_adj_mg, 27.0 - 1e-12);
+}
+
+struct CycleResult {
+  double nox_sum = 0, soot_max = 0, soot_excess = 0, track_err = 0;
+  double empc_fallbacks = 0, airpath_fallbacks = 0;
+};
+
+// The hierarchy on synthetic plants: airpath plant (Ts 0.05) with mismatch, emissions plant (Ts 0.1)
+// driven by the actual p_im and chi_egr; tip-in/tip-out and a speed ramp as in the paper's case study.
+CycleResult run_cycle(const LpvTable& t, const ControllerParameters& p) {
+  HierarchicalController c(t, p);
+  Eigen::Matrix2d gain;
+  gain << 0.85, 0.05, -0.05, 1.15;
+  test::AirpathPlant air{&t, gain, Eigen::Vector2d(0.2, -0.05)};
+  test::EmissionsPlant emis{&t, 1.1, Eigen::Vector2d(2.0, 0.0)};
+  air.z = t.airpath_at(1200, 40).z_ss;
+  emis.x = t.emissions_at(1200, 40).x_ss;
+  c.set_initial_actuators(t.airpath_at(1200, 40).v_ss[0], t.airpath_at(1200, 40).v_ss[1]);
+  CycleResult r;
+  const double h = 0.05;
+  for (int k = 0; k < 400; ++k) {  // 20 s
+    const double time = k * h;
+    const double N_e = time < 10 ? 1200 : 1200 + 80 * (time - 10);  // ramp after 10 s
+    const double w = time < 2 ? 40 : time < 6 ? 90 : 45;            // tip-in at 2 s, tip-out at 6 s
+    const auto& o = c.step(time, Measurements{N_e, air.z[0], air.z[1], emis.x[0], emis.x[1]}, lookup(N_e, w));
+    r.empc_fallbacks = o.diagnostics.empc_fallback_count;
+    r.airpath_fallbacks = o.diagnostics.airpath_fallback_count;
+    air.step(N_e, o.commands.w_inj_adj_mg, Eigen::Vector2d(o.commands.u_egr_pct, o.commands.u_vgt_pct));
+    if (k % 2 == 1) {
+      emis.step(N_e, Eigen::Vector3d(air.z[0], air.z[1], o.commands.w_inj_adj_mg));
+      r.nox_sum += emis.x[0];
+      r.soot_max = std::max(r.soot_max, emis.x[1]);
+      if (p.empc.soot_limit_enabled) r.soot_excess += std::max(0.0, emis.x[1] - p.empc.soot_max_pct);
+    }
+    if (time > 18.0) r.track_err = std::max(r.track_err, std::abs(air.z[0] - o.commands.p_im_adj_kPa));
+  }
+  return r;
+}
+
+TEST(Controller, HierarchyInClosedLoopReducesNoxAndRespectsTheSootLimit) {
+  const LpvTable t = test::synthetic_table();
+  ControllerParameters base;
+  base.empc_enabled = false;
+  const CycleResult b = run_cycle(t, base);
+  ControllerParameters high_nox;  // EMPC-B-like: high NOx penalty, no soot limit
+  high_nox.empc.eta = 1e-2;
+  const CycleResult e = run_cycle(t, high_nox);
+  EXPECT_EQ(e.empc_fallbacks, 0);
+  EXPECT_EQ(e.airpath_fallbacks, 0);
+  EXPECT_LT(e.nox_sum, 0.97 * b.nox_sum);  // the EMPC lowers cumulative NOx against the baseline
+  EXPECT_LT(e.track_err, 1.0);             // and the airpath MPC tracks the adjusted p_im
+  ControllerParameters limited = high_nox;  // EMPC-D-like: with a soot limit just under the peak
+  limited.empc.soot_limit_enabled = true;
+  limited.empc.soot_max_pct = 0.9 * e.soot_max;
+  limited.empc.zeta = 100.0;
+  const CycleResult d = run_cycle(t, limited);
+  EXPECT_EQ(d.empc_fallbacks, 0);
+  EXPECT_LT(d.soot_max, e.soot_max);
+  std::printf("cumulative NOx: baseline %.0f, high eta %.0f, with soot limit %.0f; peak soot %.2f -> %.2f %%\n",
+              b.nox_sum, e.nox_sum, d.nox_sum, e.soot_max, d.soot_max);
+}
+
+TEST(Controller, FallbackIsReportedAndCommandsStayFinite) {
+  const LpvTable t = test::synthetic_table();
+  HierarchicalController c(t, ControllerParameters{});
+  c.step(0.0, Measurements{1500, 170, 25, 900, 2.0}, lookup(1500, 60));
+  c.step(0.05, Measurements{1500, 170, 25, 900, 2.0}, lookup(1500, 60));
+  const auto& o = c.step(0.1, Measurements{1500, 170, 25, std::nan(""), 2.0}, lookup(1500, 60));
+  EXPECT_TRUE(o.diagnostics.empc_fallback);
+  EXPECT_EQ(o.diagnostics.empc_status, static_cast<int>(QpStatus::InvalidInput));
+  EXPECT_NE(std::string(o.diagnostics.message).find("NOx_ppm"), std::string::npos) << o.diagnostics.message;
+  EXPECT_EQ(o.commands.p_im_adj_kPa, lookup(1500, 60).p_im_trg_kPa);
+  EXPECT_TRUE(std::isfinite(o.commands.u_egr_pct) && std::isfinite(o.commands.u_vgt_pct));
+  EXPECT_EQ(o.diagnostics.empc_fallback_count, 1);
+}
+
+TEST(Controller, SaveRestoreContinuesBitIdentically) {
+  const LpvTable t = test::synthetic_table();
+  ControllerParameters p;
+  p.empc.soot_limit_enabled = true;
+  p.empc.soot_max_pct = 3.0;
+  HierarchicalController c(t, p);
+  auto meas = [](int k) { return Measurements{1500.0 + k, 170.0 + 0.1 * k, 25.0, 900.0 + 5 * k, 2.0 + 0.02 * k}; };
+  for (int k = 0; k < 13; ++k) c.step(0.01 * k, meas(k), lookup(1500, 60));
+  const std::vector<double> s = c.save_state();
+  std::vector<double> a, b;
+  for (int k = 13; k < 40; ++k) {
+    const auto& o = c.step(0.01 * k, meas(k), lookup(1500, 60));
+    a.insert(a.end(), {o.commands.u_egr_pct, o.commands.u_vgt_pct, o.commands.w_inj_adj_mg, o.commands.p_im_adj_kPa});
+  }
+  HierarchicalController d(t, p);
+  d.restore_state(s);
+  for (int k = 13; k < 40; ++k) {
+    const auto& o = d.step(0.01 * k, meas(k), lookup(1500, 60));
+    b.insert(b.end(), {o.commands.u_egr_pct, o.commands.u_vgt_pct, o.commands.w_inj_adj_mg, o.commands.p_im_adj_kPa});
+  }
+  EXPECT_EQ(a, b);
+  // A state of an instance with another horizon is refused with a clear error.
+  ControllerParameters q = p;
+  q.empc.horizon = 12;
+  HierarchicalController e(t, q);
+  EXPECT_THROW(e.restore_state(s), ParameterError);
+}
+
+TEST(Controller, SampleTimesMustMatchTheTable) {
+  const LpvTable t = test::synthetic_table();
+  ControllerParameters p;
+  p.airpath.sample_time_s = 0.02;
+  try {
+    HierarchicalController c(t, p);
+    FAIL();
+  } catch (const ParameterError& e) {
+    EXPECT_NE(std::string(e.what()).find("airpath MPC sample_time_s"), std::string::npos) << e.what();
+  }
+}
+
+}  // namespace
+}  // namespace dieselmpc::hierarchicalmpc
