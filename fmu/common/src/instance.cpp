@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <cstring>
 #include <sstream>
+#include <stdexcept>
 
 #include "dieselmpc/fmu/export_unit.hpp"
 #include "dieselmpc/fmu/guid.hpp"
@@ -74,13 +75,19 @@ Instance::~Instance() {
 }
 
 void Instance::build_unit() {
-  decl_ = Declaration{};
-  unit_.reset();
-  unit_ = create_unit(ctx_);
-  info_ = unit_->model_info();
-  unit_->declare(decl_);
-  decl_.finalize();
-  guid_ = interface_guid(info_, decl_);
+  // Build completely before replacing anything: if the unit throws, the old one stays intact
+  // (the bindings in decl_ point into unit_, so both are replaced together).
+  auto unit = create_unit(ctx_);
+  if (!unit) throw std::runtime_error("the unit factory returned no unit");
+  ModelInfo info = unit->model_info();
+  Declaration decl;
+  unit->declare(decl);
+  decl.finalize();
+  std::string guid = interface_guid(info, decl);
+  decl_ = std::move(decl);
+  info_ = std::move(info);
+  unit_ = std::move(unit);
+  guid_ = std::move(guid);
 }
 
 fmi2Status Instance::fail(const char* fn, const std::string& msg) {
