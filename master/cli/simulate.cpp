@@ -150,7 +150,8 @@ int simulate_main(int argc, char** argv) {
     summary = exe.run();
   } catch (const std::exception& e) {
     std::fprintf(stderr, "dieselmpc simulate: error: %s\n", e.what());
-    std::fprintf(stderr, "dieselmpc simulate: %zu rows kept in %s\n", recorder->rows(), output.c_str());
+    if (recorder->rows() > 0)
+      std::fprintf(stderr, "dieselmpc simulate: %zu rows kept in %s\n", recorder->rows(), output.c_str());
     return 1;
   }
   if (!quiet) std::fprintf(stderr, "%s; %zu rows in %s\n", format_summary(summary).c_str(), recorder->rows(), output.c_str());

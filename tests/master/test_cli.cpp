@@ -1,0 +1,157 @@
+#include <gtest/gtest.h>
+#include <sys/stat.h>
+
+#include "common/csv_table.hpp"
+#include "fmu_builder.hpp"
+
+using namespace dmpc_test;
+
+namespace {
+
+std::string cli() { return DMPC_CLI; }
+
+struct Result {
+  int status;
+  std::string out;
+};
+Result sh(const std::string& args) {
+  Result r;
+  r.status = run(cli() + " " + args, r.out);
+  return r;
+}
+
+std::vector<Entry> gain_entries() { return read_zip(fixture("Gain.fmu")); }
+
+void expect_check_fails(const fs::path& fmu, const std::string& needle) {
+  auto r = sh("check " + fmu.string());
+  EXPECT_EQ(r.status, 1) << r.out;
+  EXPECT_NE(r.out.find(needle), std::string::npos) << "expected '" << needle << "' in:\n" << r.out;
+  EXPECT_NE(r.out.find("FAILED"), std::string::npos) << r.out;
+}
+
+}  // namespace
+
+TEST(MasterCli, HelpListsTheSubcommands) {
+  auto r = sh("--help");
+  EXPECT_EQ(r.status, 0);
+  EXPECT_NE(r.out.find("simulate"), std::string::npos);
+  EXPECT_NE(r.out.find("check"), std::string::npos);
+  EXPECT_EQ(sh("frobnicate").status, 2);
+  EXPECT_EQ(sh("simulate --bogus x.ssd").status, 2);
+  EXPECT_EQ(sh("simulate --help").status, 0);
+}
+
+TEST(MasterCli, SimulateTwoFmuSystemWithCsvInput) {
+  Scratch s;
+  auto r = sh("simulate " + fixture("gain_integrator.ssd").string() + " --input " + fixture("ramp.csv").string() +
+              " --output " + (s / "res.csv").string());
+  ASSERT_EQ(r.status, 0) << r.out;
+  EXPECT_NE(r.out.find("10 steps"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("real-time factor"), std::string::npos) << r.out;
+  auto t = dieselmpc::csv::read_csv(s / "res.csv");
+  EXPECT_EQ(t.names, (std::vector<std::string>{"time", "v", "gain.y", "integrator.x", "x"}));
+  EXPECT_EQ(t.units, (std::vector<std::string>{"s", "m/s", "m/s", "m", "m"}));
+  ASSERT_EQ(t.rows(), 11u);
+  EXPECT_EQ(t.column("time")[3], 0.3);  // written to 15 digits: what a spreadsheet shows
+  EXPECT_NEAR(t.column("x").back(), 0.9, 1e-12);
+  // Options: Jacobi, zero-order hold, a parameter, another step, chosen columns.
+  r = sh("simulate " + fixture("gain_integrator.ssd").string() + " --input " + fixture("ramp.csv").string() +
+         " --algorithm jacobi --param gain.k=4 --step 0.05 --record x,gain.k -q -o " + (s / "j.csv").string());
+  ASSERT_EQ(r.status, 0) << r.out;
+  t = dieselmpc::csv::read_csv(s / "j.csv");
+  EXPECT_EQ(t.names, (std::vector<std::string>{"time", "x", "gain.k"}));
+  const double h = 0.05, n = 20;
+  EXPECT_NEAR(t.column("x").back(), 2 * h * h * (n - 1) * (n - 2), 1e-12);
+}
+
+TEST(MasterCli, SimulateSingleFmuAndFailures) {
+  Scratch s;
+  write_file(s / "u.csv", "time,u\n0,1\n1,1\n");
+  auto r = sh("simulate " + fixture("Integrator.fmu").string() + " --input " + (s / "u.csv").string() + " -q -o " +
+              (s / "i.csv").string());
+  ASSERT_EQ(r.status, 0) << r.out;
+  auto t = dieselmpc::csv::read_csv(s / "i.csv");
+  EXPECT_NEAR(t.column("Integrator.x").back(), 1.0, 1e-12);
+  // The failing FMU: exit 1, the message names component, time, status and log; rows kept.
+  r = sh("simulate " + fixture("Failer.fmu").string() + " --param Failer.fail_time=0.55 --stop 1 --step 0.1 -q -o " + (s / "f.csv").string());
+  EXPECT_EQ(r.status, 1) << r.out;
+  EXPECT_NE(r.out.find("component 'Failer'"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("t = 0.5"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("deliberate failure"), std::string::npos) << r.out;
+  EXPECT_EQ(dieselmpc::csv::read_csv(s / "f.csv").rows(), 6u);
+  // Bad input file: named with line and column.
+  write_file(s / "bad.csv", "time,v\n0,1\n0.5,x\n");
+  r = sh("simulate " + fixture("gain_integrator.ssd").string() + " --input " + (s / "bad.csv").string() + " -q -o " +
+         (s / "b.csv").string());
+  EXPECT_EQ(r.status, 1);
+  EXPECT_NE(r.out.find("bad.csv:3:2"), std::string::npos) << r.out;
+}
+
+TEST(MasterCli, CheckPassesTheFixtures) {
+  for (const char* f : {"Gain.fmu", "Integrator.fmu", "Failer.fmu"}) {
+    auto r = sh("check " + fixture(f).string());
+    EXPECT_EQ(r.status, 0) << r.out;
+    EXPECT_NE(r.out.find("passed (0 errors"), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("short run"), std::string::npos) << r.out;
+  }
+}
+
+TEST(MasterCli, CheckFailsEachBrokenFmu) {
+  Scratch s;
+  auto e = gain_entries();
+  {
+    auto x = e;
+    x.push_back({"../../evil.txt", "x"});
+    write_raw_zip(s / "slip.fmu", x);
+    expect_check_fails(s / "slip.fmu", "zip slip");
+  }
+  {
+    auto x = e;
+    x.push_back({"resources/link", "/etc/passwd", S_IFLNK | 0777});
+    write_zip(s / "link.fmu", x);
+    expect_check_fails(s / "link.fmu", "symbolic link");
+  }
+  {
+    auto x = e;
+    x.push_back({"binaries/linux64/Gain.so", "duplicate"});
+    write_raw_zip(s / "dup.fmu", x);
+    expect_check_fails(s / "dup.fmu", "duplicate name");
+  }
+  edited_fmu("Gain.fmu", s / "guid.fmu", [](std::string x) { return replace(x, "gain00000001", "gain00000002"); });
+  expect_check_fails(s / "guid.fmu", "GUID mismatch");
+  {
+    auto x = e;
+    for (auto& y : x)
+      if (y.name == "binaries/linux64/Gain.so") y.data = read_file(nocancel_library());
+    write_zip(s / "nocancel.fmu", x);
+    expect_check_fails(s / "nocancel.fmu", "fmi2CancelStep");
+  }
+  edited_fmu("Gain.fmu", s / "malformed.fmu", [](std::string x) { return replace(x, "</ModelStructure>", "</ModelStructur>"); });
+  expect_check_fails(s / "malformed.fmu", "malformed XML");
+  edited_fmu("Gain.fmu", s / "xxe.fmu", [](std::string x) {
+    return replace(x, "<fmiModelDescription", "<!DOCTYPE x [<!ENTITY e SYSTEM \"file:///etc/hostname\">]>\n<fmiModelDescription");
+  });
+  expect_check_fails(s / "xxe.fmu", "DOCTYPE");
+  edited_fmu("Gain.fmu", s / "rules.fmu", [](std::string x) {
+    return replace(x, "causality=\"parameter\" variability=\"fixed\"", "causality=\"parameter\" variability=\"continuous\"");
+  });
+  expect_check_fails(s / "rules.fmu", "[causality-variability]");
+  edited_fmu("Gain.fmu", s / "unit.fmu", [](std::string x) { return replace(x, "<Real unit=\"1\" start=\"2\"/>", "<Real unit=\"bogus\" start=\"2\"/>"); });
+  expect_check_fails(s / "unit.fmu", "unit 'bogus' is not defined");
+}
+
+TEST(MasterCli, CheckUsesTheSchemaWhenPresent) {
+  Scratch s;
+  edited_fmu("Gain.fmu", s / "schema.fmu", [](std::string x) {
+    return replace(x, "numberOfEventIndicators=\"0\"", "numberOfEventIndicators=\"0\" madeUpAttribute=\"1\"");
+  });
+  fs::path dir = shared_dir() / "fmi2-schema";
+  if (!fs::exists(dir / "fmi2ModelDescription.xsd")) GTEST_SKIP() << "FMI 2.0 schema not found in " << dir;
+  auto r = sh("check --no-run --schema-dir " + dir.string() + " " + (s / "schema.fmu").string());
+  EXPECT_EQ(r.status, 1) << r.out;
+  EXPECT_NE(r.out.find("madeUpAttribute"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("[schema]"), std::string::npos) << r.out;
+  r = sh("check --no-run --schema-dir " + (s / "nowhere").string() + " " + (s / "schema.fmu").string());
+  EXPECT_EQ(r.status, 0) << r.out;
+  EXPECT_NE(r.out.find("schema: skipped"), std::string::npos) << r.out;
+}

@@ -1,0 +1,260 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <thread>
+
+#include "algorithm/execution.hpp"
+#include "common/csv_table.hpp"
+#include "fmu_builder.hpp"
+#include "observers/csv_recorder.hpp"
+#include "ssd_text.hpp"
+#include "system/system.hpp"
+
+using namespace dieselmpc::master;
+using namespace dmpc_test;
+
+namespace {
+
+struct SystemDir : Scratch {
+  SystemDir() {
+    for (const char* f : {"Gain.fmu", "Integrator.fmu", "Failer.fmu"}) fs::copy_file(fixture(f), path() / f);
+  }
+  fs::path ssd(const std::string& text, const std::string& name = "s.ssd") const {
+    write_file(path() / name, text);
+    return path() / name;
+  }
+};
+
+const std::string kChain = ssd_component("gain", "Gain.fmu") + ssd_component("integrator", "Integrator.fmu");
+// Wiring a signal in s or m into the gain's m/s input needs an explicit mapping (a 1/s constant):
+// without it the master refuses the dimension mismatch.
+const std::string kPerSecond = "<ssc:LinearTransformation factor=\"1\"/>";
+
+// v(t) = t through the CSV-free API: the ramp as a two-point linear series.
+TimeSeries ramp() { return TimeSeries({0.0, 10.0}, {0.0, 10.0}, Interpolation::Linear, "ramp"); }
+
+double final_x(const System& sys, Algorithm a, double h, double stop) {
+  ExecutionOptions o;
+  o.algorithm = a;
+  o.step = h;
+  o.stop = stop;
+  Execution exe(sys, o);
+  exe.set_input("v", ramp());
+  exe.run();
+  return exe.value(*exe.find_signal("integrator.x"));
+}
+
+}  // namespace
+
+// v = t -> gain (k = 2) -> integrator, N steps of h. By hand:
+//   Gauss–Seidel: the integrator sees this step's gain output, 2 t_k:  x_N = h^2 N (N - 1)
+//   Jacobi: it sees the previous one, 2 t_{k-1} (0 at k = 0):          x_N = h^2 (N - 1)(N - 2)
+TEST(MasterExecution, GaussSeidelAndJacobiMatchTheHandCalculation) {
+  System sys = load_ssd(fixture("gain_integrator.ssd"));
+  for (int n : {10, 37}) {
+    const double h = 0.1;
+    EXPECT_NEAR(final_x(sys, Algorithm::GaussSeidel, h, n * h), h * h * n * (n - 1), 1e-12) << n;
+    EXPECT_NEAR(final_x(sys, Algorithm::Jacobi, h, n * h), h * h * (n - 1) * (n - 2), 1e-12) << n;
+  }
+  // Both converge to the analytic x(t) = t^2 as h -> 0 (first order).
+  double e1 = std::fabs(final_x(sys, Algorithm::GaussSeidel, 0.01, 1.0) - 1.0);
+  double e2 = std::fabs(final_x(sys, Algorithm::GaussSeidel, 0.005, 1.0) - 1.0);
+  EXPECT_NEAR(e1 / e2, 2.0, 0.01);
+}
+
+TEST(MasterExecution, LinearTransformationIsApplied) {
+  SystemDir d;
+  auto p = d.ssd(ssd_system(ssd_input("v"), kChain,
+                            ssd_connection("v", "gain.u") +
+                                ssd_connection("gain.y", "integrator.u", "<ssc:LinearTransformation factor=\"0.5\" offset=\"1\"/>")));
+  System sys = load_ssd(p);
+  // GS: u_k = 0.5 * 2 t_k + 1 = t_k + 1, so x_N = h^2 N (N - 1) / 2 + N h.
+  const int n = 10;
+  const double h = 0.1;
+  EXPECT_NEAR(final_x(sys, Algorithm::GaussSeidel, h, n * h), h * h * n * (n - 1) / 2 + n * h, 1e-12);
+}
+
+TEST(MasterExecution, ParametersAndStartFromTheSystem) {
+  System sys = load_ssd(fixture("gain_integrator.ssd"), {"gain.k=4", "integrator.x0=1.5"});
+  ExecutionOptions o;  // start, stop and step from the .ssd (0, 1, 0.1)
+  Execution exe(sys, o);
+  exe.set_input("v", ramp());
+  auto s = exe.run();
+  EXPECT_EQ(s.steps, 10u);
+  EXPECT_EQ(exe.time(), 1.0);
+  EXPECT_NEAR(exe.value(*exe.find_signal("x")), 1.5 + 2 * 0.01 * 90, 1e-12);  // k = 4: twice the k = 2 answer
+  EXPECT_GT(s.real_time_factor, 0.0);
+}
+
+TEST(MasterExecution, ShortenedLastStepAndZeroOrderHold) {
+  System sys = load_ssd(fixture("gain_integrator.ssd"));
+  ExecutionOptions o;
+  o.step = 0.3;
+  o.stop = 1.0;  // 0.3, 0.6, 0.9, then 0.1
+  Execution exe(sys, o);
+  exe.set_input("v", TimeSeries({0.0, 0.5}, {1.0, 3.0}, Interpolation::ZeroOrderHold, "steps"));
+  exe.run();
+  EXPECT_EQ(exe.steps_done(), 4u);
+  // u held per step from v(t_k): 1, 1, 3, 3 times k = 2, over steps 0.3, 0.3, 0.3, 0.1.
+  EXPECT_NEAR(exe.value(*exe.find_signal("x")), 2 * (0.3 + 0.3 + 3 * 0.3 + 3 * 0.1), 1e-12);
+}
+
+TEST(MasterExecution, InputsFromCsvAndErrors) {
+  System sys = load_ssd(fixture("gain_integrator.ssd"));
+  {
+    Execution exe(sys, {});
+    auto series = load_input_csv(fixture("ramp.csv"), Interpolation::Linear);
+    EXPECT_TRUE(exe.set_inputs(series).empty());
+    exe.run();
+    EXPECT_NEAR(exe.value(*exe.find_signal("x")), 0.9, 1e-12);
+  }
+  {
+    Execution exe(sys, {});
+    EXPECT_THROW(exe.run(), SimulationError);  // v has no value
+  }
+  {
+    Execution exe(sys, {});
+    exe.set_input("v", std::function<double(double)>([](double t) { return t > 0.45 ? std::nan("") : t; }));
+    try {
+      exe.run();
+      FAIL();
+    } catch (const SimulationError& e) {
+      EXPECT_NE(std::string(e.what()).find("NaN"), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("v -> gain.u"), std::string::npos) << e.what();
+    }
+  }
+  {
+    Execution exe(sys, {});
+    EXPECT_THROW(exe.set_input("nope", 1.0), SimulationError);
+    EXPECT_THROW(exe.set_input("gain.u", 1.0), SimulationError);  // already fed by a connection
+  }
+  EXPECT_THROW(TimeSeries({0, 1, 0.5}, {0, 0, 0}, Interpolation::Linear), std::invalid_argument);
+}
+
+TEST(MasterExecution, FailingFmuKeepsEveryRowUpToTheFailure) {
+  SystemDir d;
+  auto p = d.ssd(ssd_system("", ssd_component("failer", "Failer.fmu") + kChain,
+                            ssd_connection("failer.y", "gain.u", kPerSecond) + ssd_connection("gain.y", "integrator.u")));
+  System sys = load_ssd(p, {"failer.fail_time=0.35"});
+  Execution exe(sys, {});
+  auto rec = record_csv(exe, d / "out.csv", {"failer.y", "integrator.x"});
+  try {
+    exe.run();
+    FAIL() << "the run should fail";
+  } catch (const StepError& e) {
+    std::string m = e.what();
+    EXPECT_EQ(e.component(), "failer");
+    EXPECT_NEAR(e.time(), 0.3, 1e-12);
+    EXPECT_EQ(e.status(), fmi2Error);
+    EXPECT_NE(m.find("component 'failer'"), std::string::npos) << m;
+    EXPECT_NE(m.find("t = 0.3"), std::string::npos) << m;
+    EXPECT_NE(m.find("fmi2Error"), std::string::npos) << m;
+    EXPECT_NE(m.find("deliberate failure"), std::string::npos) << m;  // the FMU's log
+  }
+  auto t = dieselmpc::csv::read_csv(d / "out.csv");
+  ASSERT_EQ(t.rows(), 4u);  // t = 0, 0.1, 0.2, 0.3
+  EXPECT_NEAR(t.column("time").back(), 0.3, 1e-12);
+  EXPECT_EQ(t.unit("failer.y"), "s");
+  // GS: the gain sees failer.y = t_{k+1}; x(0.3) = h * 2 (0.1 + 0.2 + 0.3).
+  EXPECT_NEAR(t.column("integrator.x").back(), 0.1 * 2 * 0.6, 1e-12);
+}
+
+TEST(MasterExecution, RetryWithSmallerStepUsesFmuState) {
+  SystemDir d;
+  auto p = d.ssd(ssd_system("", ssd_component("failer", "Failer.fmu") + kChain,
+                            ssd_connection("failer.y", "gain.u", kPerSecond) + ssd_connection("gain.y", "integrator.u")));
+  System sys = load_ssd(p, {"failer.max_step=0.05"});  // discards every 0.1 step
+  {
+    ExecutionOptions o;
+    Execution exe(sys, o);
+    EXPECT_THROW(exe.run(), StepError);
+  }
+  ExecutionOptions o;
+  o.retry_smaller_step = true;
+  Execution exe(sys, o);
+  auto s = exe.run();
+  EXPECT_EQ(s.steps, 10u);
+  EXPECT_EQ(s.retries, 10u);  // each step redone once as two halves
+  // Restoring state must leave no trace of the discarded attempts: x = sum over the 20 half steps
+  // of 0.05 * 2 * failer.y(t_{j+1}) = 0.1 * 0.05 * (1 + ... + 20).
+  EXPECT_NEAR(exe.value(*exe.find_signal("integrator.x")), 0.1 * 0.05 * 210, 1e-12);
+  // A hard error at 0.35 is retried down to max_halvings, then reported near 0.35.
+  System sys2 = load_ssd(p, {"failer.fail_time=0.35"});
+  o.max_halvings = 3;
+  Execution exe2(sys2, o);
+  try {
+    exe2.run();
+    FAIL();
+  } catch (const StepError& e) {
+    // 0.3 -> 0.35 succeeds as a half step; from 0.35 every sub-step fails, down to 0.1 / 2^3.
+    EXPECT_NEAR(e.time(), 0.35, 1e-12);
+    EXPECT_NEAR(e.step(), 0.0125, 1e-12);
+    EXPECT_EQ(exe2.steps_done(), 3u);
+  }
+}
+
+TEST(MasterExecution, RetryNeedsDeclaredFmuState) {
+  SystemDir d;
+  edited_fmu("Failer.fmu", d / "FailerNoState.fmu", [](std::string x) {
+    return replace(x, "canGetAndSetFMUstate=\"true\"", "canGetAndSetFMUstate=\"false\"");
+  });
+  auto p = d.ssd(ssd_system("", ssd_component("failer", "FailerNoState.fmu"), ""));
+  System sys = load_ssd(p);
+  ExecutionOptions o;
+  o.retry_smaller_step = true;
+  Execution exe(sys, o);
+  try {
+    exe.run();
+    FAIL();
+  } catch (const SimulationError& e) {
+    EXPECT_NE(std::string(e.what()).find("canGetAndSetFMUstate"), std::string::npos) << e.what();
+  }
+}
+
+TEST(MasterExecution, FeedbackLoopThroughAnIntegratorIsExponential) {
+  SystemDir d;
+  // x' = k x with k = -1 (gain fed by the integrator): GS gives x_N = x0 (1 + k h)^N exactly.
+  auto p = d.ssd(ssd_system("", kChain, ssd_connection("gain.y", "integrator.u") + ssd_connection("integrator.x", "gain.u", kPerSecond)));
+  System sys = load_ssd(p, {"gain.k=-1", "integrator.x0=1"});
+  ExecutionOptions o;
+  o.step = 0.01;
+  o.stop = 1.0;
+  Execution exe(sys, o);
+  exe.run();
+  EXPECT_NEAR(exe.value(*exe.find_signal("integrator.x")), std::pow(0.99, 100), 1e-12);
+}
+
+TEST(MasterExecution, ParallelExecutionsOfOneSystem) {
+  System sys = load_ssd(fixture("gain_integrator.ssd"));
+  std::vector<double> result(4);
+  std::vector<std::thread> threads;
+  for (int i = 0; i < 4; ++i)
+    threads.emplace_back([&, i] {
+      Execution exe(sys, {});
+      exe.set_parameter("gain.k", std::to_string(i + 1));
+      exe.set_input("v", ramp());
+      exe.run();
+      result[i] = exe.value(*exe.find_signal("x"));
+    });
+  for (auto& t : threads) t.join();
+  for (int i = 0; i < 4; ++i) EXPECT_NEAR(result[i], (i + 1) * 0.5 * 0.9, 1e-12) << i;
+}
+
+TEST(MasterExecution, StepByStepApiAndRecordedColumns) {
+  System sys = load_ssd(fixture("gain_integrator.ssd"));
+  Execution exe(sys, {});
+  exe.set_input("v", ramp());
+  Scratch s;
+  auto rec = record_csv(exe, s / "r.csv", {"integrator.x", "gain.k", "gain.u"}, 5);
+  exe.initialize();
+  EXPECT_EQ(exe.time(), 0.0);
+  int n = 0;
+  while (exe.step()) ++n;
+  EXPECT_EQ(n, 9);
+  exe.finish();
+  auto t = dieselmpc::csv::read_csv(s / "r.csv");
+  EXPECT_EQ(t.names, (std::vector<std::string>{"time", "integrator.x", "gain.k", "gain.u"}));
+  ASSERT_EQ(t.rows(), 3u);  // t = 0, 0.5, 1.0
+  EXPECT_EQ(t.column("time")[1], 0.5);
+  EXPECT_EQ(t.column("gain.k")[2], 2.0);
+}

@@ -1,0 +1,343 @@
+#include <gtest/gtest.h>
+#include <sys/stat.h>
+
+#include <cmath>
+#include <functional>
+
+#include "fmu_builder.hpp"
+#include "import/archive.hpp"
+#include "import/fmu.hpp"
+#include "import/model_description.hpp"
+#include "import/semantic_rules.hpp"
+#include "import/xml_schema.hpp"
+
+using namespace dieselmpc::master;
+using namespace dmpc_test;
+
+namespace {
+
+std::string error_of(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const std::exception& e) {
+    return e.what();
+  }
+  return "";
+}
+
+std::vector<Entry> gain_entries() { return read_zip(fixture("Gain.fmu")); }
+
+std::vector<std::string> rules_failed(const std::string& xml) {
+  auto md = parse_model_description_text(xml, "md.xml");
+  std::vector<std::string> rules;
+  for (const auto& p : check_semantics(md))
+    if (p.severity == Problem::Severity::Error) rules.push_back(p.rule + ": " + p.message);
+  return rules;
+}
+
+bool has_rule(const std::vector<std::string>& rules, const std::string& rule) {
+  for (const auto& r : rules)
+    if (r.rfind(rule + ":", 0) == 0) return true;
+  return false;
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------- archive
+
+TEST(MasterArchive, ExtractsTheFixture) {
+  Scratch s;
+  extract_archive(fixture("Gain.fmu"), s.path());
+  EXPECT_TRUE(fs::exists(s / "modelDescription.xml"));
+  EXPECT_TRUE(fs::exists(s / "binaries/linux64/Gain.so"));
+}
+
+TEST(MasterArchive, EntryNameRules) {
+  EXPECT_EQ(unsafe_entry_reason("binaries/linux64/a.so"), "");
+  EXPECT_NE(unsafe_entry_reason("../evil.so"), "");
+  EXPECT_NE(unsafe_entry_reason("resources/../../evil"), "");
+  EXPECT_NE(unsafe_entry_reason("/etc/passwd"), "");
+  EXPECT_NE(unsafe_entry_reason("C:/x"), "");
+  EXPECT_NE(unsafe_entry_reason("a\\..\\b"), "");
+  EXPECT_NE(unsafe_entry_reason("a//b"), "");
+  EXPECT_NE(unsafe_entry_reason(""), "");
+}
+
+TEST(MasterArchive, RejectsZipSlip) {
+  Scratch s;
+  auto e = gain_entries();
+  e.push_back({"resources/../../escaped.txt", "pwned"});
+  write_raw_zip(s / "slip.fmu", e);  // libzip would normalise nothing, but be explicit
+  fs::create_directories(s / "out");
+  auto msg = error_of([&] { extract_archive(s / "slip.fmu", s / "out"); });
+  EXPECT_NE(msg.find("zip slip"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("resources/../../escaped.txt"), std::string::npos) << msg;
+  EXPECT_FALSE(fs::exists(s.path().parent_path() / "escaped.txt"));
+  e.back().name = "/tmp/absolute.txt";
+  write_raw_zip(s / "abs.fmu", e);
+  msg = error_of([&] { extract_archive(s / "abs.fmu", s / "out2"); });
+  EXPECT_NE(msg.find("absolute path"), std::string::npos) << msg;
+}
+
+TEST(MasterArchive, RejectsSymlinkEntry) {
+  Scratch s;
+  auto e = gain_entries();
+  e.push_back({"resources/link", "/etc/passwd", S_IFLNK | 0777});
+  write_zip(s / "link.fmu", e);
+  fs::create_directories(s / "out");
+  auto msg = error_of([&] { extract_archive(s / "link.fmu", s / "out"); });
+  EXPECT_NE(msg.find("symbolic link"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("resources/link"), std::string::npos) << msg;
+  EXPECT_FALSE(fs::is_symlink(s / "out/resources/link"));
+}
+
+TEST(MasterArchive, RejectsDuplicateNames) {
+  Scratch s;
+  auto e = gain_entries();
+  e.push_back({"modelDescription.xml", "<evil/>"});
+  write_raw_zip(s / "dup.fmu", e);
+  fs::create_directories(s / "out");
+  auto msg = error_of([&] { extract_archive(s / "dup.fmu", s / "out"); });
+  EXPECT_NE(msg.find("duplicate"), std::string::npos) << msg;
+}
+
+TEST(MasterArchive, RejectsOversizedEntries) {
+  Scratch s;
+  auto e = gain_entries();
+  e.push_back({"resources/big.bin", std::string(200000, 'x')});  // compresses to almost nothing
+  write_zip(s / "big.fmu", e);
+  ExtractLimits lim;
+  lim.max_entry_bytes = 100000;
+  fs::create_directories(s / "out");
+  auto msg = error_of([&] { extract_archive(s / "big.fmu", s / "out", lim); });
+  EXPECT_NE(msg.find("resources/big.bin"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("limit"), std::string::npos) << msg;
+  ExtractLimits total;
+  total.max_total_bytes = 150000;
+  fs::create_directories(s / "out2");
+  msg = error_of([&] { extract_archive(s / "big.fmu", s / "out2", total); });
+  EXPECT_NE(msg.find("total limit"), std::string::npos) << msg;
+  ExtractLimits count;
+  count.max_entries = 2;
+  fs::create_directories(s / "out3");
+  EXPECT_NE(error_of([&] { extract_archive(s / "big.fmu", s / "out3", count); }).find("entries"), std::string::npos);
+}
+
+TEST(MasterArchive, RejectsNonZip) {
+  Scratch s;
+  write_file(s / "x.fmu", "this is not a zip file");
+  auto msg = error_of([&] { extract_archive(s / "x.fmu", s.path()); });
+  EXPECT_NE(msg.find("x.fmu"), std::string::npos) << msg;
+}
+
+// ---------------------------------------------------------------- model description
+
+TEST(MasterModelDescription, ParsesTheFixture) {
+  auto md = parse_model_description(fixture_dir() / "gain/stage/modelDescription.xml");
+  EXPECT_EQ(md.guid, "{6f1c9a52-0d4b-4f7e-9a3e-gain00000001}");
+  ASSERT_TRUE(md.co_simulation);
+  EXPECT_EQ(md.co_simulation->model_identifier, "Gain");
+  EXPECT_TRUE(md.co_simulation->can_get_and_set_fmu_state);
+  ASSERT_EQ(md.variables.size(), 3u);
+  EXPECT_EQ(md.find("k")->start.value(), "2");
+  EXPECT_EQ(md.find("y")->causality, "output");
+  ASSERT_EQ(md.outputs.size(), 1u);
+  EXPECT_EQ((*md.outputs[0].dependencies)[0], 1u);
+  EXPECT_EQ(md.default_experiment->step_size.value(), 0.1);
+  EXPECT_TRUE(check_semantics(md).empty());
+}
+
+TEST(MasterModelDescription, MalformedXmlNamesTheLine) {
+  std::string xml = read_file(fixture_dir() / "gain/stage/modelDescription.xml");
+  xml = replace(xml, "</ModelVariables>", "</ModelVariable>");
+  auto msg = error_of([&] { parse_model_description_text(xml, "broken.xml"); });
+  EXPECT_NE(msg.find("broken.xml:"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("malformed XML"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("ModelVariable"), std::string::npos) << msg;
+}
+
+TEST(MasterModelDescription, ExternalEntityIsNeverResolved) {
+  Scratch s;
+  write_file(s / "secret.txt", "TOP-SECRET-CONTENT");
+  std::string xml = read_file(fixture_dir() / "gain/stage/modelDescription.xml");
+  xml = replace(xml, "<fmiModelDescription",
+                "<!DOCTYPE fmiModelDescription [<!ENTITY xxe SYSTEM \"file://" + (s / "secret.txt").string() +
+                    "\">]>\n<fmiModelDescription");
+  xml = replace(xml, "description=\"Static gain y = k*u\"", "description=\"&xxe;\"");
+  std::string msg;
+  try {
+    auto md = parse_model_description_text(xml, "xxe.xml");
+    msg = "parsed, description = " + md.description;
+  } catch (const ImportError& e) {
+    msg = e.what();
+  }
+  EXPECT_EQ(msg.find("TOP-SECRET-CONTENT"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("xxe.xml:"), std::string::npos) << msg;  // refused (libxml2 or our DOCTYPE rule), never parsed
+  // Declared but unused, or used only as a parameter entity: the DOCTYPE itself is refused.
+  std::string unused = replace(xml, "description=\"&xxe;\"", "description=\"x\"");
+  auto m2 = [&] {
+    try {
+      parse_model_description_text(unused, "xxe2.xml");
+    } catch (const ImportError& e) {
+      return std::string(e.what());
+    }
+    return std::string("accepted");
+  }();
+  EXPECT_NE(m2.find("DOCTYPE"), std::string::npos) << m2;
+}
+
+TEST(MasterModelDescription, RequiredStructure) {
+  std::string xml = read_file(fixture_dir() / "gain/stage/modelDescription.xml");
+  EXPECT_NE(error_of([&] { parse_model_description_text(replace(xml, "fmiVersion=\"2.0\"", "fmiVersion=\"3.0\""), "a"); })
+                .find("only FMI 2.0"),
+            std::string::npos);
+  EXPECT_NE(error_of([&] { parse_model_description_text(replace(xml, "valueReference=\"1\"", "valueReference=\"x\""), "a"); })
+                .find("valueReference"),
+            std::string::npos);
+  EXPECT_NE(error_of([&] { parse_model_description_text(replace(xml, "<fmiModelDescription", "<fmiModelDescriptio"), "a"); }),
+            "");
+}
+
+class MasterSemanticRules : public ::testing::Test {
+protected:
+  std::string xml = read_file(fixture_dir() / "gain/stage/modelDescription.xml");
+};
+
+TEST_F(MasterSemanticRules, CausalityVariability) {
+  auto r = rules_failed(replace(xml, "causality=\"parameter\" variability=\"fixed\"", "causality=\"parameter\" variability=\"continuous\""));
+  EXPECT_TRUE(has_rule(r, "causality-variability")) << testing::PrintToString(r);
+  r = rules_failed(replace(xml, "causality=\"input\" variability=\"continuous\"", "causality=\"input\" variability=\"fixed\""));
+  EXPECT_TRUE(has_rule(r, "causality-variability")) << testing::PrintToString(r);
+}
+
+TEST_F(MasterSemanticRules, InitialCombinations) {
+  auto r = rules_failed(replace(xml, "causality=\"input\" variability=\"continuous\"", "causality=\"input\" variability=\"continuous\" initial=\"exact\""));
+  EXPECT_TRUE(has_rule(r, "initial")) << testing::PrintToString(r);
+  r = rules_failed(replace(xml, "variability=\"fixed\" initial=\"exact\"", "variability=\"fixed\" initial=\"calculated\""));
+  EXPECT_TRUE(has_rule(r, "initial")) << testing::PrintToString(r);
+}
+
+TEST_F(MasterSemanticRules, StartValues) {
+  auto r = rules_failed(replace(xml, "<Real unit=\"1\" start=\"2\"/>", "<Real unit=\"1\"/>"));
+  EXPECT_TRUE(has_rule(r, "start-required")) << testing::PrintToString(r);
+  r = rules_failed(replace(xml, "initial=\"calculated\"><Real unit=\"m/s\"/>", "initial=\"calculated\"><Real unit=\"m/s\" start=\"1\"/>"));
+  EXPECT_TRUE(has_rule(r, "start-forbidden")) << testing::PrintToString(r);
+  r = rules_failed(replace(xml, "start=\"2\"", "start=\"two\""));
+  EXPECT_TRUE(has_rule(r, "start-type")) << testing::PrintToString(r);
+}
+
+TEST_F(MasterSemanticRules, NamesUnitsTypes) {
+  auto r = rules_failed(replace(xml, "name=\"k\"", "name=\"u\""));
+  EXPECT_TRUE(has_rule(r, "name-unique")) << testing::PrintToString(r);
+  r = rules_failed(replace(xml, "<Real unit=\"1\" start=\"2\"/>", "<Real unit=\"furlong\" start=\"2\"/>"));
+  EXPECT_TRUE(has_rule(r, "unit-defined")) << testing::PrintToString(r);
+  r = rules_failed(replace(xml, "<Real unit=\"1\" start=\"2\"/>", "<Integer start=\"2\"/>"));
+  EXPECT_TRUE(r.empty()) << testing::PrintToString(r);  // fixed Integer parameter is fine
+  r = rules_failed(replace(xml, "<Real unit=\"m/s\" start=\"0\"/>", "<Integer start=\"0\"/>"));
+  EXPECT_TRUE(has_rule(r, "continuous-real")) << testing::PrintToString(r);
+}
+
+TEST_F(MasterSemanticRules, ModelStructure) {
+  auto r = rules_failed(replace(xml, "<Outputs><Unknown index=\"3\" dependencies=\"1\" dependenciesKind=\"dependent\"/></Outputs>", ""));
+  EXPECT_TRUE(has_rule(r, "model-structure")) << testing::PrintToString(r);
+  r = rules_failed(replace(xml, "<InitialUnknowns><Unknown index=\"3\" dependencies=\"1 2\"/></InitialUnknowns>", "<InitialUnknowns/>"));
+  EXPECT_TRUE(has_rule(r, "model-structure")) << testing::PrintToString(r);
+  r = rules_failed(replace(xml, "dependencies=\"1\" dependenciesKind=\"dependent\"", "dependencies=\"1\" dependenciesKind=\"dependent fixed\""));
+  EXPECT_TRUE(has_rule(r, "dependencies")) << testing::PrintToString(r);
+  r = rules_failed(replace(xml, "dependencies=\"1\" dependenciesKind", "dependencies=\"2\" dependenciesKind"));
+  EXPECT_TRUE(has_rule(r, "dependencies")) << testing::PrintToString(r);  // k is a parameter, not an input
+  r = rules_failed(replace(xml, "<Unknown index=\"3\" dependencies=\"1\"", "<Unknown index=\"9\" dependencies=\"1\""));
+  EXPECT_TRUE(has_rule(r, "model-structure")) << testing::PrintToString(r);
+}
+
+TEST(MasterSchema, FixturesValidAgainstTheOfficialSchema) {
+  fs::path xsd = shared_dir() / "fmi2-schema/fmi2ModelDescription.xsd";
+  if (!fs::exists(xsd)) GTEST_SKIP() << "FMI 2.0 schema not found at " << xsd;
+  for (const char* f : {"gain", "integrator", "failer"})
+    EXPECT_TRUE(validate_xml(fixture_dir() / f / "stage/modelDescription.xml", xsd).empty()) << f;
+  Scratch s;
+  write_file(s / "bad.xml", replace(read_file(fixture_dir() / "gain/stage/modelDescription.xml"), "causality=\"input\"", "causality=\"sideways\""));
+  auto errs = validate_xml(s / "bad.xml", xsd);
+  ASSERT_FALSE(errs.empty());
+  EXPECT_NE(errs[0].find("sideways"), std::string::npos) << errs[0];
+}
+
+// ---------------------------------------------------------------- binding and instances
+
+TEST(MasterFmu, LoadsInstantiatesAndSetsByName) {
+  auto fmu = Fmu::load(fixture("Gain.fmu"));
+  Instance in(fmu, "g1");
+  in.set_real("k", 3.0);
+  in.setup_experiment(0.0, 1.0);
+  in.enter_initialization_mode();
+  in.set_real("u", 1.5);
+  in.exit_initialization_mode();
+  EXPECT_DOUBLE_EQ(in.get_real("y"), 4.5);
+  EXPECT_EQ(in.do_step(0.0, 0.1), fmi2OK);
+  EXPECT_THROW(in.get_real("nope"), ImportError);
+  EXPECT_THROW(in.get_integer("y"), FmuError);  // y is Real
+  EXPECT_THROW(in.set_from_text("u", "abc"), FmuError);
+  EXPECT_THROW(in.set_real("u", std::nan("")), FmuError);  // the FMU refuses NaN, the error says so
+  // Two instances of one FMU are independent.
+  Instance in2(fmu, "g2");
+  in2.setup_experiment(0.0);
+  in2.enter_initialization_mode();
+  in2.exit_initialization_mode();
+  EXPECT_DOUBLE_EQ(in2.get_real("k"), 2.0);
+  EXPECT_DOUBLE_EQ(in.get_real("k"), 3.0);
+}
+
+TEST(MasterFmu, StateSaveRestore) {
+  auto fmu = Fmu::load(fixture("Integrator.fmu"));
+  Instance in(fmu, "i");
+  in.setup_experiment(0.0);
+  in.enter_initialization_mode();
+  in.exit_initialization_mode();
+  in.set_real("u", 1.0);
+  ASSERT_EQ(in.do_step(0.0, 0.5), fmi2OK);
+  fmi2FMUstate s = in.save_state();
+  ASSERT_EQ(in.do_step(0.5, 0.5), fmi2OK);
+  EXPECT_DOUBLE_EQ(in.get_real("x"), 1.0);
+  in.restore_state(s);
+  EXPECT_DOUBLE_EQ(in.get_real("x"), 0.5);
+  auto bytes = in.serialize_state(s);
+  fmi2FMUstate s2 = in.deserialize_state(bytes);
+  in.restore_state(s2);
+  EXPECT_DOUBLE_EQ(in.get_real("x"), 0.5);
+  in.free_state(s);
+  in.free_state(s2);
+}
+
+TEST(MasterFmu, WrongGuidIsRefusedWithTheFmuLog) {
+  Scratch s;
+  edited_fmu("Gain.fmu", s / "g.fmu", [](std::string x) {
+    return replace(x, "{6f1c9a52-0d4b-4f7e-9a3e-gain00000001}", "{00000000-0000-0000-0000-000000000000}");
+  });
+  auto fmu = Fmu::load(s / "g.fmu");
+  auto msg = error_of([&] { Instance in(fmu, "g"); });
+  EXPECT_NE(msg.find("fmi2Instantiate"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("GUID mismatch"), std::string::npos) << msg;  // the FMU's own log line
+}
+
+TEST(MasterFmu, MissingFunctionIsNamed) {
+  Scratch s;
+  auto e = gain_entries();
+  for (auto& x : e)
+    if (x.name == "binaries/linux64/Gain.so") x.data = read_file(nocancel_library());
+  write_zip(s / "nocancel.fmu", e);
+  auto msg = error_of([&] { Fmu::load(s / "nocancel.fmu"); });
+  EXPECT_NE(msg.find("missing mandatory FMI 2.0 Co-Simulation function: fmi2CancelStep"), std::string::npos) << msg;
+}
+
+TEST(MasterFmu, ImportErrorsNameTheProblem) {
+  Scratch s;
+  auto e = gain_entries();
+  std::erase_if(e, [](const Entry& x) { return x.name == "binaries/linux64/Gain.so"; });
+  write_zip(s / "nobin.fmu", e);
+  EXPECT_NE(error_of([&] { Fmu::load(s / "nobin.fmu"); }).find("binaries/linux64/Gain.so not found"), std::string::npos);
+  edited_fmu("Gain.fmu", s / "me.fmu", [](std::string x) {
+    return replace(x, "<CoSimulation modelIdentifier=\"Gain\"", "<ModelExchange modelIdentifier=\"Gain\"");
+  });
+  EXPECT_NE(error_of([&] { Fmu::load(s / "me.fmu"); }).find("no <CoSimulation>"), std::string::npos);
+  EXPECT_NE(error_of([&] { Fmu::load(s / "absent.fmu"); }).find("not found"), std::string::npos);
+}
