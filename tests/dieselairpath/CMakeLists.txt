@@ -11,4 +11,11 @@ add_executable(dmpc_airpath_tests
   test_input_policy.cpp
 )
 target_link_libraries(dmpc_airpath_tests PRIVATE dmpc_airpath_model GTest::gtest_main)
+# The FMU through its C API, when the FMI export layer builds it.
+if(TARGET fmu_DieselAirpath)
+  target_sources(dmpc_airpath_tests PRIVATE test_fmu.cpp)
+  target_link_libraries(dmpc_airpath_tests PRIVATE fmi2_api Threads::Threads ${CMAKE_DL_LIBS})
+  target_compile_definitions(dmpc_airpath_tests PRIVATE DIESELMPC_AIRPATH_FMU_DIR="${CMAKE_BINARY_DIR}/fmus/DieselAirpath")
+  add_dependencies(dmpc_airpath_tests DieselAirpath_fmu)
+endif()
 gtest_discover_tests(dmpc_airpath_tests TEST_PREFIX "airpath." DISCOVERY_TIMEOUT 60)

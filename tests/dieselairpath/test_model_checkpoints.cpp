@@ -108,5 +108,22 @@ TEST_P(SteadyStateTable, StatesWithin0p1PercentDerivedWithin0p5Percent) {
 
 INSTANTIATE_TEST_SUITE_P(Section6, SteadyStateTable, ::testing::ValuesIn(kRows));
 
+// The checkpoint table of ../shared/models/emissions-physics.md section B lists the plant's lambda_O and
+// x_egr at its operating points (computed by the independent W&E implementation); published digits,
+// tolerance half a unit of the last one.
+TEST(AirpathCheckpoints, LambdaAndEgrRateOfTheEmissionsTable) {
+  struct P {
+    double n, u_d, egr, vgt, lambda, lambda_tol, x_egr, x_egr_tol;
+  };
+  const P pts[] = {{1500, 110, 0, 75, 2.235, 5e-4, 0, 1e-12},     {1500, 110, 80, 75, 2.091, 5e-4, 0.054, 5e-4},
+                   {1500, 110, 80, 30, 2.27, 5e-3, 0.259, 5e-4},  {1800, 200, 50, 70, 1.94, 5e-3, 0.082, 5e-4},
+                   {1200, 240, 0, 100, 1.28, 5e-3, 0, 1e-12},     {1000, 230, 0, 100, 1.09, 5e-3, 0, 1e-12}};
+  for (const P& q : pts) {
+    const Signals s = solve_steady_state(test::params(), Inputs{q.n, q.u_d, q.egr, q.vgt}).signals;
+    EXPECT_NEAR(s.lambda_O, q.lambda, q.lambda_tol) << q.n << " rpm, " << q.u_d << " mg";
+    EXPECT_NEAR(s.x_egr, q.x_egr, q.x_egr_tol) << q.n << " rpm, " << q.u_d << " mg";
+  }
+}
+
 }  // namespace
 }  // namespace dieselmpc::airpath

@@ -68,6 +68,28 @@ TEST(AirpathDynamics, WithActuatorDynamicsTheExtremaComeLater) {
   EXPECT_NEAR(b.t_min, 0.31, 0.01);
 }
 
+// emissions-physics.md section B: tip-in at 1200 rpm, u_egr 30, u_vgt 50, u_d 100 -> 200 at t = 0, airpath
+// open loop: lambda_O drops from 2.14 to 1.07 at once (min 1.05 at about 0.3 s) while the turbo spools up.
+TEST(AirpathDynamics, TipInLambdaCollapse) {
+  Simulator sim(test::params());
+  sim.initialize_at_steady_state(0, Inputs{1200, 100, 30, 50});
+  EXPECT_NEAR(sim.signals().lambda_O, 2.14, 5e-3);
+  double l_min = 1e9, t_min = 0, l_first = 0;
+  for (int k = 1; k <= 1000; ++k) {
+    sim.step(k * 1e-3, Inputs{1200, 200, 30, 50});
+    const double l = sim.signals().lambda_O;
+    if (k == 1) l_first = l;
+    if (l < l_min) {
+      l_min = l;
+      t_min = sim.time();
+    }
+  }
+  EXPECT_NEAR(l_first, 1.07, 5e-3);
+  EXPECT_NEAR(l_min, 1.05, 1e-2);  // "about": we find 1.0449 at 0.25 s
+  EXPECT_NEAR(t_min, 0.3, 0.06);
+  EXPECT_GT(sim.signals().lambda_O, 1.15);  // recovering as boost builds
+}
+
 // Hand calculation (agreement to 1e-3 %, i.e. 3e-5 of the step: CVODE restarts at every communication
 // point, and each restart adds an error of the order of the tolerances): a step of the command by d at t = 0 reaches the actuators at the transport delay tau_d;
 // then u_egr_eff = u0 + d (1 - K e^(-s/tau1) + (K-1) e^(-s/tau2)) and u_vgt_eff = u0 + d (1 - e^(-s/tau_vgt)),

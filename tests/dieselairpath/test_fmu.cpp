@@ -1,0 +1,256 @@
+// The built DieselAirpath FMU through its FMI 2.0 C API (dlopen of binaries/linux64/DieselAirpath.so), the way
+// an importer uses it: initialization at the steady state, interface units, input policy, FMU state, threads.
+#include <dlfcn.h>
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdarg>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <map>
+#include <mutex>
+#include <regex>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "common.hpp"
+#include "dieselmpc/airpath/simulator.hpp"
+#include "fmi2/fmi2Functions.h"
+
+namespace dieselmpc::airpath {
+namespace {
+
+const std::string kFmuDir = DIESELMPC_AIRPATH_FMU_DIR;
+
+struct Library {
+  void* handle = nullptr;
+#define DMPC_FN(name) name##TYPE* name = nullptr;
+  DMPC_FN(fmi2Instantiate) DMPC_FN(fmi2FreeInstance) DMPC_FN(fmi2SetupExperiment)
+  DMPC_FN(fmi2EnterInitializationMode) DMPC_FN(fmi2ExitInitializationMode) DMPC_FN(fmi2Terminate)
+  DMPC_FN(fmi2GetReal) DMPC_FN(fmi2SetReal) DMPC_FN(fmi2SetBoolean) DMPC_FN(fmi2DoStep)
+  DMPC_FN(fmi2GetFMUstate) DMPC_FN(fmi2SetFMUstate) DMPC_FN(fmi2FreeFMUstate)
+  DMPC_FN(fmi2SerializedFMUstateSize) DMPC_FN(fmi2SerializeFMUstate) DMPC_FN(fmi2DeSerializeFMUstate)
+#undef DMPC_FN
+  std::string guid;
+  std::map<std::string, fmi2ValueReference> vr;
+
+  Library() {
+    handle = dlopen((kFmuDir + "/binaries/linux64/DieselAirpath.so").c_str(), RTLD_NOW | RTLD_LOCAL);
+    if (!handle) throw std::runtime_error(std::string("dlopen: ") + dlerror());
+#define DMPC_LOAD(name) name = reinterpret_cast<name##TYPE*>(dlsym(handle, #name));
+    DMPC_LOAD(fmi2Instantiate) DMPC_LOAD(fmi2FreeInstance) DMPC_LOAD(fmi2SetupExperiment)
+    DMPC_LOAD(fmi2EnterInitializationMode) DMPC_LOAD(fmi2ExitInitializationMode) DMPC_LOAD(fmi2Terminate)
+    DMPC_LOAD(fmi2GetReal) DMPC_LOAD(fmi2SetReal) DMPC_LOAD(fmi2SetBoolean) DMPC_LOAD(fmi2DoStep)
+    DMPC_LOAD(fmi2GetFMUstate) DMPC_LOAD(fmi2SetFMUstate) DMPC_LOAD(fmi2FreeFMUstate)
+    DMPC_LOAD(fmi2SerializedFMUstateSize) DMPC_LOAD(fmi2SerializeFMUstate) DMPC_LOAD(fmi2DeSerializeFMUstate)
+#undef DMPC_LOAD
+    std::ifstream f(kFmuDir + "/modelDescription.xml");
+    std::stringstream ss;
+    ss << f.rdbuf();
+    const std::string md = ss.str();
+    std::smatch m;
+    if (!std::regex_search(md, m, std::regex("guid=\"([^\"]+)\""))) throw std::runtime_error("no guid");
+    guid = m[1];
+    const std::regex var("<ScalarVariable name=\"([^\"]+)\" valueReference=\"([0-9]+)\"");
+    for (auto it = std::sregex_iterator(md.begin(), md.end(), var); it != std::sregex_iterator(); ++it)
+      vr[(*it)[1]] = static_cast<fmi2ValueReference>(std::stoul((*it)[2]));
+  }
+  ~Library() {
+    if (handle) dlclose(handle);
+  }
+};
+
+Library& lib() {
+  static Library l;
+  return l;
+}
+
+struct Log {
+  std::mutex mu;
+  std::vector<std::string> lines;
+  int count(const std::string& needle) {
+    std::lock_guard<std::mutex> g(mu);
+    int n = 0;
+    for (const auto& l : lines) n += l.find(needle) != std::string::npos;
+    return n;
+  }
+};
+
+void logger(fmi2ComponentEnvironment env, fmi2String, fmi2Status, fmi2String category, fmi2String message, ...) {
+  char buf[4096];
+  va_list ap;
+  va_start(ap, message);
+  std::vsnprintf(buf, sizeof buf, message, ap);
+  va_end(ap);
+  auto* log = static_cast<Log*>(env);
+  std::lock_guard<std::mutex> g(log->mu);
+  log->lines.push_back(std::string(category) + ": " + buf);
+}
+
+class Instance {
+ public:
+  explicit Instance(Log& log, const char* name = "airpath")
+      : callbacks_{logger, std::calloc, std::free, nullptr, &log} {
+    const std::string uri = "file://" + kFmuDir + "/resources";
+    c_ = lib().fmi2Instantiate(name, fmi2CoSimulation, lib().guid.c_str(), uri.c_str(), &callbacks_, fmi2False, fmi2True);
+    if (!c_) throw std::runtime_error("fmi2Instantiate failed");
+  }
+  ~Instance() { lib().fmi2FreeInstance(c_); }
+  fmi2Component get() const { return c_; }
+  fmi2Status set(const std::string& name, double v) {
+    const fmi2ValueReference r = lib().vr.at(name);
+    return lib().fmi2SetReal(c_, &r, 1, &v);
+  }
+  double value(const std::string& name) {
+    const fmi2ValueReference r = lib().vr.at(name);
+    double v = NAN;
+    EXPECT_EQ(lib().fmi2GetReal(c_, &r, 1, &v), fmi2OK) << name;
+    return v;
+  }
+  void initialize(const Inputs& u) {
+    ASSERT_EQ(lib().fmi2SetupExperiment(c_, fmi2False, 0, 0, fmi2False, 0), fmi2OK);
+    ASSERT_EQ(lib().fmi2EnterInitializationMode(c_), fmi2OK);
+    set_inputs(u);
+    ASSERT_EQ(lib().fmi2ExitInitializationMode(c_), fmi2OK);
+  }
+  void set_inputs(const Inputs& u) {
+    ASSERT_EQ(set("N_e", u.N_e_rpm), fmi2OK);
+    ASSERT_EQ(set("w_inj", u.w_inj_mg), fmi2OK);
+    ASSERT_EQ(set("u_egr", u.u_egr_pct), fmi2OK);
+    ASSERT_EQ(set("u_vgt", u.u_vgt_pct), fmi2OK);
+  }
+  fmi2Status step(double t, double h) { return lib().fmi2DoStep(c_, t, h, fmi2True); }
+
+ private:
+  fmi2CallbackFunctions callbacks_;
+  fmi2Component c_ = nullptr;
+};
+
+TEST(AirpathFmu, StartsAtTheSteadyStateInInterfaceUnits) {
+  Log log;
+  Instance fmu(log);
+  fmu.initialize(Inputs{1500, 110, 80, 75});
+  // Checkpoint row 1 of airpath-mvem.md section 6, in the units of DESIGN.md.
+  EXPECT_NEAR(fmu.value("p_im"), 149.592, 0.15);
+  EXPECT_NEAR(fmu.value("p_em"), 153.648, 0.15);
+  EXPECT_NEAR(fmu.value("maf"), 244.47, 1.2);
+  EXPECT_NEAR(fmu.value("chi_egr"), 5.379, 0.03);
+  EXPECT_NEAR(fmu.value("lambda_O"), 2.0906, 0.01);
+  EXPECT_NEAR(fmu.value("M_e"), 793.31, 4);
+  EXPECT_NEAR(fmu.value("T_em"), 729.93, 3.6);
+  EXPECT_NEAR(fmu.value("n_t"), 6260.05 * 30 / M_PI, 6);
+  EXPECT_NEAR(fmu.value("x_O_im"), 0.225074, 2.3e-4);
+  EXPECT_GT(fmu.value("p_rail"), 60);
+  EXPECT_NEAR(fmu.value("q_main") + fmu.value("q_pilot"), 110 / 0.832, 1e-9);
+  const double p0 = fmu.value("p_im");
+  double t = 0;
+  for (int k = 0; k < 100; ++k, t += 0.01) ASSERT_EQ(fmu.step(t, 0.01), fmi2OK);
+  EXPECT_NEAR(fmu.value("p_im"), p0, 1e-6 * p0);  // no warm-up: it is at rest
+}
+
+TEST(AirpathFmu, SameTrajectoryAsTheLibrary) {
+  Log log;
+  Instance fmu(log);
+  fmu.initialize(Inputs{1500, 110, 80, 75});
+  Simulator sim(test::params());
+  sim.initialize_at_steady_state(0, Inputs{1500, 110, 80, 75});
+  fmu.set_inputs(Inputs{1500, 110, 80, 65});
+  double t = 0;
+  for (int k = 0; k < 50; ++k, t += 0.01) {
+    ASSERT_EQ(fmu.step(t, 0.01), fmi2OK);
+    sim.step(t + 0.01, Inputs{1500, 110, 80, 65});
+    ASSERT_EQ(fmu.value("p_em"), sim.state()[kPem] * 1e-3) << "t = " << t;
+    ASSERT_EQ(fmu.value("maf"), sim.signals().W_c * 1e3) << "t = " << t;
+  }
+}
+
+TEST(AirpathFmu, OutOfRangeInputsAreClampedWithOneWarningPerExcursion) {
+  Log log;
+  Instance fmu(log);
+  fmu.initialize(Inputs{1500, 110, 30, 60});
+  fmu.set_inputs(Inputs{2500, 300, 30, 10});
+  double t = 0;
+  for (int k = 0; k < 20; ++k, t += 0.01) ASSERT_EQ(fmu.step(t, 0.01), fmi2OK);
+  EXPECT_EQ(log.count("N_e = 2500 rpm"), 1);
+  EXPECT_EQ(log.count("w_inj = 300"), 1);
+  EXPECT_EQ(log.count("u_vgt = 10"), 1);
+  EXPECT_DOUBLE_EQ(fmu.value("N_e_used"), 2000);
+  EXPECT_DOUBLE_EQ(fmu.value("w_inj_used"), 250);
+  fmu.set_inputs(Inputs{1500, 110, 30, 60});
+  ASSERT_EQ(fmu.step(t, 0.01), fmi2OK);
+  t += 0.01;
+  fmu.set_inputs(Inputs{2500, 110, 30, 60});
+  ASSERT_EQ(fmu.step(t, 0.01), fmi2OK);
+  EXPECT_EQ(log.count("N_e = 2500 rpm"), 2);  // a new excursion warns again
+  EXPECT_NE(fmu.set("w_inj", NAN), fmi2OK);  // NaN never reaches the model
+}
+
+TEST(AirpathFmu, FmuStateAndSerializationReproduceTheTrajectory) {
+  Log log;
+  Instance fmu(log);
+  fmu.initialize(Inputs{1400, 100, 30, 50});
+  auto drive = [](Instance& f, double t0, std::vector<double>* out) {
+    double t = t0;
+    for (int k = 0; k < 60; ++k, t += 0.01) {
+      f.set_inputs(Inputs{1400, k % 20 < 10 ? 180.0 : 70.0, 10.0 + (k % 7) * 5, 40.0 + (k % 11) * 3});
+      ASSERT_EQ(f.step(t, 0.01), fmi2OK);
+      out->push_back(f.value("p_im"));
+      out->push_back(f.value("x_O_im"));
+      out->push_back(f.value("n_t"));
+    }
+  };
+  std::vector<double> warmup, a, b, c;
+  drive(fmu, 0, &warmup);
+  fmi2FMUstate s = nullptr;
+  ASSERT_EQ(lib().fmi2GetFMUstate(fmu.get(), &s), fmi2OK);
+  size_t n = 0;
+  ASSERT_EQ(lib().fmi2SerializedFMUstateSize(fmu.get(), s, &n), fmi2OK);
+  std::vector<fmi2Byte> bytes(n);
+  ASSERT_EQ(lib().fmi2SerializeFMUstate(fmu.get(), s, bytes.data(), n), fmi2OK);
+  drive(fmu, 0.6, &a);
+  ASSERT_EQ(lib().fmi2SetFMUstate(fmu.get(), s), fmi2OK);
+  drive(fmu, 0.6, &b);
+  lib().fmi2FreeFMUstate(fmu.get(), &s);
+  Instance other(log, "other");
+  other.initialize(Inputs{1000, 50, 0, 90});
+  fmi2FMUstate s2 = nullptr;
+  ASSERT_EQ(lib().fmi2DeSerializeFMUstate(other.get(), bytes.data(), n, &s2), fmi2OK);
+  ASSERT_EQ(lib().fmi2SetFMUstate(other.get(), s2), fmi2OK);
+  lib().fmi2FreeFMUstate(other.get(), &s2);
+  drive(other, 0.6, &c);
+  ASSERT_EQ(a.size(), b.size());
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    ASSERT_EQ(a[i], b[i]) << i;
+    ASSERT_EQ(a[i], c[i]) << i;
+  }
+}
+
+TEST(AirpathFmu, ParallelInstancesEqualSerialRuns) {
+  auto run = [](double fuel, std::vector<double>* out) {
+    Log log;
+    Instance fmu(log);
+    fmu.initialize(Inputs{1200, fuel, 20, 50});
+    fmu.set_inputs(Inputs{1600, fuel + 60, 40, 35});
+    double t = 0;
+    for (int k = 0; k < 100; ++k, t += 0.01) {
+      if (fmu.step(t, 0.01) != fmi2OK) return;
+      out->push_back(fmu.value("p_im"));
+    }
+  };
+  std::vector<double> serial[2], parallel[2];
+  run(60, &serial[0]);
+  run(120, &serial[1]);
+  std::thread t0(run, 60.0, &parallel[0]), t1(run, 120.0, &parallel[1]);
+  t0.join();
+  t1.join();
+  for (int i = 0; i < 2; ++i) {
+    ASSERT_EQ(serial[i].size(), 100u);
+    EXPECT_EQ(serial[i], parallel[i]);
+  }
+}
+
+}  // namespace
+}  // namespace dieselmpc::airpath
