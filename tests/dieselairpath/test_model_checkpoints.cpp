@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <string>
 
 #include "common.hpp"
 #include "dieselmpc/airpath/steady_state.hpp"
@@ -106,7 +107,14 @@ TEST_P(SteadyStateTable, StatesWithin0p1PercentDerivedWithin0p5Percent) {
   EXPECT_TRUE(near_rel(s.T_em_K, r.T_em, 5e-3, 0)) << s.T_em_K;
 }
 
-INSTANTIATE_TEST_SUITE_P(Section6, SteadyStateTable, ::testing::ValuesIn(kRows));
+INSTANTIATE_TEST_SUITE_P(Section6, SteadyStateTable, ::testing::ValuesIn(kRows),
+                         [](const ::testing::TestParamInfo<Row>& info) {
+                           const Row& r = info.param;
+                           return "N" + std::to_string(static_cast<int>(r.n_e)) + "_fuel" +
+                                  std::to_string(static_cast<int>(r.u_d)) + "_egr" +
+                                  std::to_string(static_cast<int>(r.u_egr)) + "_vgt" +
+                                  std::to_string(static_cast<int>(r.u_vgt)) + "_row" + std::to_string(info.index + 1);
+                         });
 
 // The checkpoint table of ../shared/models/emissions-physics.md section B lists the plant's lambda_O and
 // x_egr at its operating points (computed by the independent W&E implementation); published digits,

@@ -206,6 +206,11 @@ TEST(AirpathDynamics, MalformedSerializedStateIsRejected) {
   bad = d;
   bad[4] = std::numeric_limits<double>::quiet_NaN();
   EXPECT_THROW(Simulator::deserialize(bad), InvalidInputError);
+  // A command given at the start time, right after initialisation, shares the start time with the initial one.
+  sim.step(0, Inputs{1400, 150, 30, 50});
+  const Snapshot s = sim.snapshot();
+  ASSERT_EQ(s.history.size(), 2u);
+  EXPECT_EQ(Simulator::deserialize(Simulator::serialize(s)), s);
 }
 
 TEST(AirpathDynamics, SteadyStateStaysPut) {

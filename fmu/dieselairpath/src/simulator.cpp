@@ -364,7 +364,9 @@ Snapshot Simulator::deserialize(std::span<const double> d) {
   for (std::size_t i = 0; i < static_cast<std::size_t>(n); ++i) {
     const double* c = d.data() + kHead + 5 * i;
     s.history.push_back(CommandSample{c[0], Inputs{c[1], c[2], c[3], c[4]}});
-    if (i > 0 && !(s.history[i].t_s > s.history[i - 1].t_s)) throw bad("command history not ascending in time");
+    // The first entry is in force since forever, so the second may share its time; later ones ascend strictly.
+    if (i == 1 && !(s.history[1].t_s >= s.history[0].t_s)) throw bad("command history not ascending in time");
+    if (i > 1 && !(s.history[i].t_s > s.history[i - 1].t_s)) throw bad("command history not ascending in time");
   }
   return s;
 }
