@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <string>
 #include <vector>
 
@@ -55,8 +56,9 @@ TEST_P(EmissionsPhysicsCheckpointTable, MatchesPrintedValues) {
 
 INSTANTIATE_TEST_SUITE_P(Table, EmissionsPhysicsCheckpointTable, ::testing::ValuesIn(kTable), [](const auto& info) {
   const Row& r = info.param;
-  return "n" + std::to_string(int(r.n_e)) + "_fuel" + std::to_string(int(r.u_delta)) + "_egr" +
-         std::to_string(int(r.u_egr)) + "_vgt" + std::to_string(int(r.u_vgt));
+  char name[64];
+  std::snprintf(name, sizeof name, "n%d_fuel%d_egr%d_vgt%d", int(r.n_e), int(r.u_delta), int(r.u_egr), int(r.u_vgt));
+  return std::string(name);
 });
 
 TEST(EmissionsPhysicsCheckpoints, ReferencePointCalibration) {

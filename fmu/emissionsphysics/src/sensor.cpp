@@ -46,7 +46,7 @@ void AnalyserDynamics::initialize(double t0_s, double value) {
   hist_u_.assign(1, value);
 }
 
-double AnalyserDynamics::source_at(double r_s, std::size_t) const {
+double AnalyserDynamics::source_at(double r_s) const {
   // The cylinder-out signal at source time r_s (before the first sample: steady at the first value).
   const auto it = std::upper_bound(hist_t_.begin(), hist_t_.end(), r_s);
   if (it == hist_t_.begin()) return hist_u_.front();
@@ -99,14 +99,14 @@ double AnalyserDynamics::update(double t_s, double value) {
     double ra = r0;
     while (ra < r1) {
       const double rb = (it != hist_t_.end() && *it < r1) ? *it : r1;
-      const double ua = source_at(ra, 0);
-      const double ub = spec_.hold == InputHold::zero_order ? ua : source_at(rb, 0);
+      const double ua = source_at(ra);
+      const double ub = spec_.hold == InputHold::zero_order ? ua : source_at(rb);
       lag_over(rb - ra, ua, ub);
       ra = rb;
       if (it != hist_t_.end() && *it <= ra) ++it;
     }
   } else {
-    y_ = source_at(r1, 0);
+    y_ = source_at(r1);
   }
   t_ = t_s;
   prune();

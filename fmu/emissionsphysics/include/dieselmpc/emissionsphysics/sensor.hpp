@@ -63,7 +63,7 @@ class AnalyserDynamics {
   void set_state(const State& s);  // throws UsageError if it is inconsistent
 
  private:
-  double source_at(double r_s, std::size_t segment_start) const;
+  double source_at(double r_s) const;
   void lag_over(double h_s, double u_a, double u_b);
   void prune();
 
