@@ -170,10 +170,13 @@ void QpSolver::residuals(const QpProblem& p) {
 bool QpSolver::factor(const QpProblem& p, double reg) {
   for (int i = 0; i < m_; ++i) wA_[i] = mu_mask_[i] * zu_[i] / su_[i] + ml_mask_[i] * zl_[i] / sl_[i];
   for (int i = 0; i < n_; ++i) wX_[i] = mxu_mask_[i] * zxu_[i] / sxu_[i] + mxl_mask_[i] * zxl_[i] / sxl_[i];
-  M_ = p.H;
+  // M = H + Aᵀ W A + W_x, only its lower triangle (what the Cholesky reads): a symmetric rank-m update
+  // with √W·A costs half of a general product.
+  M_.triangularView<Eigen::Lower>() = p.H;
   if (m_ > 0) {
+    for (int i = 0; i < m_; ++i) wA_[i] = std::sqrt(wA_[i]);
     WA_.noalias() = wA_.asDiagonal() * p.A;
-    M_.noalias() += p.A.transpose() * WA_;
+    M_.selfadjointView<Eigen::Lower>().rankUpdate(WA_.transpose());
   }
   M_.diagonal() += wX_;
   M_.diagonal().array() += reg;
