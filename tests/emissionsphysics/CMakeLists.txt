@@ -22,6 +22,12 @@ endif()
 # The FMU through its C API (needs the FMI layer and the plant library for operating points).
 if(TARGET EmissionsPhysics_fmu AND TARGET dmpc_airpath_model AND TARGET dieselmpc_md_xml)
   add_executable(dmpc_emissions_physics_fmu_tests test_fmu.cpp)
+  if(TARGET DieselAirpath_fmu)
+    target_sources(dmpc_emissions_physics_fmu_tests PRIVATE test_coupled_fmus.cpp)
+    target_compile_definitions(dmpc_emissions_physics_fmu_tests PRIVATE
+      DIESEL_AIRPATH_FMU_DIR="${CMAKE_BINARY_DIR}/fmus/DieselAirpath")
+    add_dependencies(dmpc_emissions_physics_fmu_tests DieselAirpath_fmu)
+  endif()
   target_link_libraries(dmpc_emissions_physics_fmu_tests PRIVATE
     dmpc_emissions_physics dmpc_airpath_model dieselmpc_md_xml fmi2_api GTest::gtest_main
     Threads::Threads ${CMAKE_DL_LIBS})

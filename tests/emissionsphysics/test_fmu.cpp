@@ -1,125 +1,37 @@
 // The EmissionsPhysics FMU through its FMI 2.0 C API (dlopen, as an importer would): its declared
 // interface, outputs equal to the library's at the interface-unit conversions, direct feedthrough,
 // errors for bad inputs, independent instances in parallel threads.
-#include <dlfcn.h>
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <cstdarg>
-#include <cstdio>
 #include <limits>
 #include <map>
-#include <mutex>
 #include <string>
 #include <thread>
 #include <vector>
 
 #include "dieselmpc/airpath/steady_state.hpp"
 #include "dieselmpc/emissionsphysics/model.hpp"
-#include "dieselmpc/md/model_description.hpp"
-#include "dieselmpc/md/xml_io.hpp"
-#include "fmi2/fmi2FunctionTypes.h"
+#include "fmu_harness.hpp"
 #include "plant_signals.hpp"
 
 namespace ep = dieselmpc::emissionsphysics;
 namespace ap = dieselmpc::airpath;
 
 namespace {
-const std::string kDir = EMISSIONS_PHYSICS_FMU_DIR;
+using ep::testing::FmuInstance;
+using ep::testing::FmuLibrary;
 
-struct Log {
-  std::mutex m;
-  std::string text;
-};
-
-void logger(fmi2ComponentEnvironment env, fmi2String, fmi2Status, fmi2String category, fmi2String msg, ...) {
-  char buf[4096];
-  va_list ap;
-  va_start(ap, msg);
-  std::vsnprintf(buf, sizeof buf, msg, ap);
-  va_end(ap);
-  auto* log = static_cast<Log*>(env);
-  std::lock_guard<std::mutex> lock(log->m);
-  log->text += std::string("[") + (category ? category : "") + "] " + buf + "\n";
+FmuLibrary& lib() {
+  static FmuLibrary l(EMISSIONS_PHYSICS_FMU_DIR, "EmissionsPhysics");
+  return l;
 }
+const dieselmpc::md::ModelDescription& md() { return lib().md(); }
+const dieselmpc::md::ScalarVariable& var(const std::string& name) { return lib().var(name); }
 
-struct Api {
-  void* h = nullptr;
-  fmi2InstantiateTYPE* instantiate;
-  fmi2FreeInstanceTYPE* free_instance;
-  fmi2SetupExperimentTYPE* setup;
-  fmi2EnterInitializationModeTYPE* enter_init;
-  fmi2ExitInitializationModeTYPE* exit_init;
-  fmi2SetRealTYPE* set_real;
-  fmi2GetRealTYPE* get_real;
-  fmi2DoStepTYPE* do_step;
-  fmi2TerminateTYPE* terminate;
-  Api() {
-    const std::string so = kDir + "/binaries/linux64/EmissionsPhysics.so";
-    h = dlopen(so.c_str(), RTLD_NOW | RTLD_LOCAL);
-    if (!h) throw std::runtime_error("dlopen " + so + ": " + dlerror());
-    instantiate = sym<fmi2InstantiateTYPE>("fmi2Instantiate");
-    free_instance = sym<fmi2FreeInstanceTYPE>("fmi2FreeInstance");
-    setup = sym<fmi2SetupExperimentTYPE>("fmi2SetupExperiment");
-    enter_init = sym<fmi2EnterInitializationModeTYPE>("fmi2EnterInitializationMode");
-    exit_init = sym<fmi2ExitInitializationModeTYPE>("fmi2ExitInitializationMode");
-    set_real = sym<fmi2SetRealTYPE>("fmi2SetReal");
-    get_real = sym<fmi2GetRealTYPE>("fmi2GetReal");
-    do_step = sym<fmi2DoStepTYPE>("fmi2DoStep");
-    terminate = sym<fmi2TerminateTYPE>("fmi2Terminate");
-  }
-  template <class T>
-  T* sym(const char* name) {
-    void* p = dlsym(h, name);
-    if (!p) throw std::runtime_error(std::string("missing symbol ") + name);
-    return reinterpret_cast<T*>(p);
-  }
-};
-
-Api& api() {
-  static Api a;
-  return a;
-}
-
-const dieselmpc::md::ModelDescription& md() {
-  static const auto m = dieselmpc::md::parse_model_description_file(kDir + "/modelDescription.xml");
-  return m;
-}
-
-const dieselmpc::md::ScalarVariable& var(const std::string& name) {
-  for (const auto& v : md().variables)
-    if (v.name == name) return v;
-  throw std::runtime_error("EmissionsPhysics has no variable " + name);
-}
-
-class Instance {
+class Instance : public FmuInstance {
  public:
-  explicit Instance(const std::string& name = "cell") {
-    cb_ = new fmi2CallbackFunctions{logger, nullptr, nullptr, nullptr, &log_};
-    c_ = api().instantiate(name.c_str(), fmi2CoSimulation, md().guid.c_str(), ("file://" + kDir + "/").c_str(), cb_,
-                           fmi2False, fmi2False);
-    if (!c_) throw std::runtime_error("fmi2Instantiate failed: " + log_.text);
-  }
-  ~Instance() {
-    api().free_instance(c_);
-    delete cb_;
-  }
-  void initialize() {
-    ASSERT_EQ(api().setup(c_, fmi2False, 0, 0, fmi2False, 0), fmi2OK);
-    ASSERT_EQ(api().enter_init(c_), fmi2OK) << log_.text;
-    ASSERT_EQ(api().exit_init(c_), fmi2OK) << log_.text;
-  }
-  fmi2Status set(const std::string& n, double v) {
-    const fmi2ValueReference vr = var(n).value_reference;
-    return api().set_real(c_, &vr, 1, &v);
-  }
-  double get(const std::string& n) {
-    const fmi2ValueReference vr = var(n).value_reference;
-    double v = std::numeric_limits<double>::quiet_NaN();
-    EXPECT_EQ(api().get_real(c_, &vr, 1, &v), fmi2OK) << n << ": " << log_.text;
-    return v;
-  }
-  fmi2Status step(double t, double h) { return api().do_step(c_, t, h, fmi2True); }
+  explicit Instance(const std::string& name = "cell") : FmuInstance(lib(), name) {}
   void set_from_plant(const ap::Signals& s, double soi_main_deg_btdc, double p_rail_MPa) {
     for (const auto& [n, v] : std::map<std::string, double>{{"p_im", 1e-3 * s.p_im_Pa}, {"T_1", s.T_1_K},
                                                             {"x_r", s.x_r}, {"x_O_im", s.X_Oim},
@@ -129,11 +41,6 @@ class Instance {
                                                             {"p_rail", p_rail_MPa}})
       ASSERT_EQ(set(n, v), fmi2OK) << n;
   }
-  Log log_;
-
- private:
-  fmi2CallbackFunctions* cb_;
-  fmi2Component c_;
 };
 }  // namespace
 
