@@ -30,7 +30,7 @@ struct Library {
 #define DMPC_FN(name) name##TYPE* name = nullptr;
   DMPC_FN(fmi2Instantiate) DMPC_FN(fmi2FreeInstance) DMPC_FN(fmi2SetupExperiment)
   DMPC_FN(fmi2EnterInitializationMode) DMPC_FN(fmi2ExitInitializationMode) DMPC_FN(fmi2Terminate)
-  DMPC_FN(fmi2GetReal) DMPC_FN(fmi2SetReal) DMPC_FN(fmi2SetBoolean) DMPC_FN(fmi2DoStep)
+  DMPC_FN(fmi2GetReal) DMPC_FN(fmi2SetReal) DMPC_FN(fmi2SetBoolean) DMPC_FN(fmi2SetString) DMPC_FN(fmi2DoStep)
   DMPC_FN(fmi2GetFMUstate) DMPC_FN(fmi2SetFMUstate) DMPC_FN(fmi2FreeFMUstate)
   DMPC_FN(fmi2SerializedFMUstateSize) DMPC_FN(fmi2SerializeFMUstate) DMPC_FN(fmi2DeSerializeFMUstate)
 #undef DMPC_FN
@@ -43,7 +43,7 @@ struct Library {
 #define DMPC_LOAD(name) name = reinterpret_cast<name##TYPE*>(dlsym(handle, #name));
     DMPC_LOAD(fmi2Instantiate) DMPC_LOAD(fmi2FreeInstance) DMPC_LOAD(fmi2SetupExperiment)
     DMPC_LOAD(fmi2EnterInitializationMode) DMPC_LOAD(fmi2ExitInitializationMode) DMPC_LOAD(fmi2Terminate)
-    DMPC_LOAD(fmi2GetReal) DMPC_LOAD(fmi2SetReal) DMPC_LOAD(fmi2SetBoolean) DMPC_LOAD(fmi2DoStep)
+    DMPC_LOAD(fmi2GetReal) DMPC_LOAD(fmi2SetReal) DMPC_LOAD(fmi2SetBoolean) DMPC_LOAD(fmi2SetString) DMPC_LOAD(fmi2DoStep)
     DMPC_LOAD(fmi2GetFMUstate) DMPC_LOAD(fmi2SetFMUstate) DMPC_LOAD(fmi2FreeFMUstate)
     DMPC_LOAD(fmi2SerializedFMUstateSize) DMPC_LOAD(fmi2SerializeFMUstate) DMPC_LOAD(fmi2DeSerializeFMUstate)
 #undef DMPC_LOAD
@@ -103,6 +103,16 @@ class Instance {
   fmi2Status set(const std::string& name, double v) {
     const fmi2ValueReference r = lib().vr.at(name);
     return lib().fmi2SetReal(c_, &r, 1, &v);
+  }
+  fmi2Status set_string(const std::string& name, const std::string& v) {
+    const fmi2ValueReference r = lib().vr.at(name);
+    const fmi2String sv = v.c_str();
+    return lib().fmi2SetString(c_, &r, 1, &sv);
+  }
+  fmi2Status set_bool(const std::string& name, bool v) {
+    const fmi2ValueReference r = lib().vr.at(name);
+    const fmi2Boolean b = v ? fmi2True : fmi2False;
+    return lib().fmi2SetBoolean(c_, &r, 1, &b);
   }
   double value(const std::string& name) {
     const fmi2ValueReference r = lib().vr.at(name);
@@ -226,6 +236,43 @@ TEST(AirpathFmu, FmuStateAndSerializationReproduceTheTrajectory) {
     ASSERT_EQ(a[i], b[i]) << i;
     ASSERT_EQ(a[i], c[i]) << i;
   }
+}
+
+TEST(AirpathFmu, StartPointParametersAndActuatorBypass) {
+  Log log;
+  Instance fmu(log);
+  ASSERT_EQ(fmu.set_bool("init_from_inputs", false), fmi2OK);
+  ASSERT_EQ(fmu.set_bool("actuator_dynamics", false), fmi2OK);
+  ASSERT_EQ(fmu.set("N_e_start", 1500), fmi2OK);
+  ASSERT_EQ(fmu.set("w_inj_start", 110), fmi2OK);
+  ASSERT_EQ(fmu.set("u_egr_start", 80), fmi2OK);
+  ASSERT_EQ(fmu.set("u_vgt_start", 30), fmi2OK);
+  fmu.initialize(Inputs{1500, 110, 80, 25});  // inputs differ from the start point: a VGT step at t = 0
+  EXPECT_NEAR(fmu.value("p_im"), 184.986, 0.185);  // checkpoint row 3
+  EXPECT_NEAR(fmu.value("maf"), 234.54, 1.2);
+  double w_min = 1e9, t = 0;
+  for (int k = 0; k < 60; ++k, t += 0.005) {
+    ASSERT_EQ(fmu.step(t, 0.005), fmi2OK);
+    w_min = std::min(w_min, fmu.value("maf"));
+  }
+  EXPECT_NEAR(w_min, 217.5, 0.1);  // the 30 -> 25 undershoot of section 6, without actuator dynamics
+}
+
+TEST(AirpathFmu, MissingOrMalformedResourceIsAClearError) {
+  Log log;
+  Instance fmu(log);
+  ASSERT_EQ(fmu.set_string("parameter_file", "/nonexistent/engine.txt"), fmi2OK);
+  ASSERT_EQ(lib().fmi2SetupExperiment(fmu.get(), fmi2False, 0, 0, fmi2False, 0), fmi2OK);
+  EXPECT_EQ(lib().fmi2EnterInitializationMode(fmu.get()), fmi2Error);
+  EXPECT_GE(log.count("/nonexistent/engine.txt"), 1);
+  // A malformed map file names file and line.
+  const std::string bad = ::testing::TempDir() + "/airpath_bad_maps.csv";
+  std::ofstream(bad) << "N_e_rpm,w_inj_mg,p_rail_MPa,soi_main_degBTDC,q_pilot_mm3\n1000,10,abc,2,1\n";
+  Instance other(log, "other");
+  ASSERT_EQ(other.set_string("fuel_map_file", bad), fmi2OK);
+  ASSERT_EQ(lib().fmi2SetupExperiment(other.get(), fmi2False, 0, 0, fmi2False, 0), fmi2OK);
+  EXPECT_EQ(lib().fmi2EnterInitializationMode(other.get()), fmi2Error);
+  EXPECT_GE(log.count(bad + ":2: column 3"), 1);
 }
 
 TEST(AirpathFmu, ParallelInstancesEqualSerialRuns) {

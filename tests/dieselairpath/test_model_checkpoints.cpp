@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <ostream>
 #include <string>
 
 #include "common.hpp"
@@ -89,6 +90,10 @@ const Row kRows[] = {
     {800, 50, 60, 40, 107056, 110881, 0.22037, 0.15242, 2658.30, 0.08923, 0.1396, 3.3895, 371.36, 512.5},
     {1500, 110, 15.3658, 70.8311, 155696, 161799, 0.22845, 0.12111, 6564.06, 0.26125, 0.0268, 2.2047, 791.24, 720.3},
 };
+
+void PrintTo(const Row& r, std::ostream* os) {
+  *os << "(" << r.n_e << " rpm, " << r.u_d << " mg, EGR " << r.u_egr << " %, VGT " << r.u_vgt << " %)";
+}
 
 class SteadyStateTable : public ::testing::TestWithParam<Row> {};
 
