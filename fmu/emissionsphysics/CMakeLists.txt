@@ -4,6 +4,7 @@
 add_library(dmpc_emissions_physics STATIC
   src/errors.cpp
   src/model.cpp
+  src/noise.cpp
   src/sensor.cpp
 )
 target_include_directories(dmpc_emissions_physics PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

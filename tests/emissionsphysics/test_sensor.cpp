@@ -176,6 +176,15 @@ TEST(EmissionsPhysicsSensor, GaussianSourceMoments) {
   EXPECT_NEAR(beyond3 / double(n), 0.0027, 0.0006);
 }
 
+TEST(EmissionsPhysicsSensor, GaussianSourceIsSplitmix64BoxMuller) {
+  // splitmix64 from state 0 outputs 0xe220a8397b1dcdaf, 0x6e789e6aa1b965f4 (the published reference
+  // sequence); Box-Muller of their top 53 bits is -0.45275774021745807. A dataset generated with a seed is
+  // reproducible only while this holds.
+  ep::GaussianNoise g(0);
+  EXPECT_NEAR(g.next(), -0.45275774021745807, 1e-15);
+  EXPECT_EQ(g.state(), 2 * 0x9E3779B97F4A7C15ULL);
+}
+
 TEST(EmissionsPhysicsSensor, OpacimeterLagsConcentrationNotOpacity) {
   // The chamber gas lags; the opacity is Beer-Lambert of the lagged concentration.
   ep::TestCellSensorsConfig cfg;

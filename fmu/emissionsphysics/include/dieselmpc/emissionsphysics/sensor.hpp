@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "dieselmpc/emissionsphysics/model.hpp"
+#include "dieselmpc/emissionsphysics/noise.hpp"
 
 namespace dieselmpc::emissionsphysics {
 
@@ -72,20 +73,6 @@ class AnalyserDynamics {
   bool initialized_ = false;
   double t_ = 0, y_ = 0;
   std::vector<double> hist_t_, hist_u_;
-};
-
-// Seeded standard-normal source with a one-word state (splitmix64 + Box-Muller); portable: the same seed
-// gives the same numbers on every platform and standard library.
-class GaussianNoise {
- public:
-  explicit GaussianNoise(std::uint64_t seed) : s_(seed) {}
-  double next();  // N(0, 1)
-  std::uint64_t state() const { return s_; }
-  void set_state(std::uint64_t s) { s_ = s; }
-
- private:
-  double next_uniform_open();  // (0, 1)
-  std::uint64_t s_;
 };
 
 struct TestCellSensorsConfig {
