@@ -344,13 +344,14 @@ std::vector<Finding> check_semantics(const ModelDescription& md) {
               sink.error(where, "depends on '" + md.variables[d - 1].name +
                                     "', which is neither an input, a state nor the independent variable");
           } else {
-            const bool known = dc == Causality::input || dc == Causality::independent || is_state ||
-                               ((init[d - 1] == Initial::exact || init[d - 1] == Initial::approx) &&
-                                vari[d - 1] != Variability::constant);
+            // fmi2ModelDescription.xsd: in Initialization Mode the Knowns are the inputs, the
+            // variables with initial="exact" and the independent variable.
+            const bool known = dc == Causality::input || dc == Causality::independent ||
+                               init[d - 1] == Initial::exact;
             if (!known)
               sink.error(where, "depends on '" + md.variables[d - 1].name +
-                                    "', which is not known at initialization (input, state, or "
-                                    "exact/approx variable)");
+                                    "', which is not a Known of Initialization Mode (input, "
+                                    "initial=\"exact\" variable or the independent variable)");
           }
         }
         if (!std::is_sorted(u.dependencies->begin(), u.dependencies->end()))
@@ -361,8 +362,9 @@ std::vector<Finding> check_semantics(const ModelDescription& md) {
                                                     "discrete"};
         for (const auto& k : *u.dependencies_kind)
           if (!kinds.count(k)) sink.error(where, "unknown dependenciesKind '" + k + "'");
-          else if (!deps_for_outputs && k != "dependent" && std::string(element) == "InitialUnknowns")
-            sink.error(where, "InitialUnknowns allow only dependenciesKind=\"dependent\"");
+          else if (!deps_for_outputs && k != "dependent" && k != "constant")
+            sink.error(where, "InitialUnknowns allow only dependenciesKind \"dependent\" or "
+                              "\"constant\", not \"" + k + "\"");
       }
     }
     for (std::size_t k = 1; k < got.size(); ++k) {

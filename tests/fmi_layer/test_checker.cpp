@@ -149,7 +149,12 @@ TEST(SemanticChecker, ModelStructureInitialUnknowns) {
   EXPECT_TRUE(finds(d, "listed twice"));
   d = valid();
   d.initial_unknowns[0].dependencies_kind = std::vector<std::string>{"fixed", "dependent"};
-  EXPECT_TRUE(finds(d, "only dependenciesKind=\"dependent\""));
+  EXPECT_TRUE(finds(d, "only dependenciesKind \"dependent\" or \"constant\", not \"fixed\""));
+  d = valid();
+  d.variables[0].initial = "";  // still exact by default: a Known
+  EXPECT_FALSE(finds(d, "not a Known"));
+  d.initial_unknowns[0].dependencies = std::vector<unsigned>{1, 5};  // k is calculated
+  EXPECT_TRUE(finds(d, "depends on 'k', which is not a Known of Initialization Mode"));
 }
 
 TEST(SemanticChecker, HeaderAndCapabilities) {
