@@ -36,6 +36,21 @@ void require_in_range(std::string_view component, std::string_view name, double 
   throw InvalidInputError(msg);
 }
 
+void require_finite(std::string_view component, std::string_view name, double value, std::string_view where) {
+  if (std::isfinite(value)) return;
+  std::string msg(component);
+  msg += ": input '";
+  msg += name;
+  msg += "' = ";
+  msg += format_number(value);
+  msg += " is not finite";
+  if (!where.empty()) {
+    msg += " at ";
+    msg += where;
+  }
+  throw InvalidInputError(msg);
+}
+
 void require_positive_parameter(std::string_view component, std::string_view name, double value,
                                 bool allow_zero) {
   if (std::isfinite(value) && (value > 0 || (allow_zero && value == 0))) return;

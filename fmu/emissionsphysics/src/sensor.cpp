@@ -35,9 +35,9 @@ AnalyserDynamics::AnalyserDynamics(std::string name, AnalyserSpec spec) : name_(
 }
 
 void AnalyserDynamics::initialize(double t0_s, double value) {
-  detail::require_in_range("TestCell sensor '" + name_ + "'", "t", t0_s, -1e300, 1e300, "s", "initialize");
-  detail::require_in_range("TestCell sensor '" + name_ + "'", "value", value, -1e300, 1e300, "",
-                           "initialize, t = " + detail::format_number(t0_s) + " s");
+  detail::require_finite("TestCell sensor '" + name_ + "'", "t", t0_s, "initialize");
+  detail::require_finite("TestCell sensor '" + name_ + "'", "value", value,
+                         "initialize, t = " + detail::format_number(t0_s) + " s");
   initialized_ = true;
   t_ = t0_s;
   y_ = value;
@@ -81,11 +81,11 @@ void AnalyserDynamics::prune() {
 double AnalyserDynamics::update(double t_s, double value) {
   const std::string component = "TestCell sensor '" + name_ + "'";
   if (!initialized_) throw UsageError(component + ": update() before initialize()");
-  detail::require_in_range(component, "t", t_s, -1e300, 1e300, "s", "update");
+  detail::require_finite(component, "t", t_s, "update");
   if (t_s < t_)
     throw UsageError(component + ": time goes backwards (t = " + detail::format_number(t_s) +
                      " s after t = " + detail::format_number(t_) + " s)");
-  detail::require_in_range(component, "value", value, -1e300, 1e300, "", "t = " + detail::format_number(t_s) + " s");
+  detail::require_finite(component, "value", value, "t = " + detail::format_number(t_s) + " s");
   if (t_s == t_) return y_;
 
   hist_t_.push_back(t_s);

@@ -18,6 +18,9 @@ class EmissionsPhysicsUnit final : public fmu::Unit {
   void compute_initial_outputs() override;
   fmu::StepResult do_step(double t_s, double h_s) override;
   void update_feedthrough_outputs() override;
+  // The only hidden value is the time (named in error messages); outputs are declared variables.
+  void save_state(fmu::StateWriter& w) const override { w.write_f64(time_s_); }
+  void load_state(fmu::StateReader& r) override { time_s_ = r.read_f64(); }
 
   // The model's inputs from the current interface inputs (unit conversions applied).
   Inputs model_inputs() const;

@@ -34,6 +34,8 @@ namespace detail {
 // Throws InvalidInputError unless lo <= value <= hi and value is finite.
 void require_in_range(std::string_view component, std::string_view name, double value, double lo, double hi,
                       std::string_view unit, std::string_view where);
+// Throws InvalidInputError unless value is finite.
+void require_finite(std::string_view component, std::string_view name, double value, std::string_view where);
 // Throws InvalidParameterError unless value is finite and > 0 (or >= 0 with allow_zero).
 void require_positive_parameter(std::string_view component, std::string_view name, double value,
                                 bool allow_zero = false);
