@@ -11,9 +11,10 @@ namespace dieselmpc::csv {
 namespace {
 
 std::string position(const std::string& file, std::size_t line, std::size_t column) {
+  // Appended piecewise: `s += ":" + std::to_string(n)` trips a false -Wrestrict in GCC 12.
   std::string s = file;
-  if (line > 0) s += ":" + std::to_string(line);
-  if (column > 0) s += ":" + std::to_string(column);
+  if (line > 0) s.append(1, ':').append(std::to_string(line));
+  if (column > 0) s.append(1, ':').append(std::to_string(column));
   return s;
 }
 
@@ -237,11 +238,17 @@ Writer::Writer(const std::filesystem::path& file, std::vector<std::string> names
   if (!out_) throw CsvError(file.string(), 0, 0, "write failed");
 }
 
+Writer::~Writer() {
+  try {
+    flush();
+  } catch (...) {  // a destructor must not throw; write errors surface from write_row/flush
+  }
+}
+
 void Writer::write_row(std::span<const double> values) {
   if (values.size() != cols_)
     throw CsvError(path_.string(), 0, 0, "row of " + std::to_string(values.size()) + " values for " +
                                              std::to_string(cols_) + " columns");
-  buffer_.clear();
   char buf[40];
   for (std::size_t i = 0; i < values.size(); ++i) {
     if (i) buffer_ += ',';
@@ -250,13 +257,23 @@ void Writer::write_row(std::span<const double> values) {
     buffer_.append(buf, end);
   }
   buffer_ += '\n';
-  out_.write(buffer_.data(), static_cast<std::streamsize>(buffer_.size()));
-  out_.flush();
-  if (!out_) throw CsvError(path_.string(), rows_ + 1, 0, "write failed (disk full?)");
   ++rows_;
+  if (flush_interval_s_ <= 0.0 || buffer_.size() > (1u << 20)) {
+    flush();
+  } else {
+    auto now = std::chrono::steady_clock::now();
+    if (std::chrono::duration<double>(now - last_flush_).count() >= flush_interval_s_) flush();
+  }
 }
 
-void Writer::flush() { out_.flush(); }
+void Writer::flush() {
+  last_flush_ = std::chrono::steady_clock::now();
+  if (buffer_.empty()) return;
+  out_.write(buffer_.data(), static_cast<std::streamsize>(buffer_.size()));
+  out_.flush();
+  buffer_.clear();
+  if (!out_) throw CsvError(path_.string(), rows_, 0, "write failed (disk full?)");
+}
 
 void write_csv(const std::filesystem::path& file, const Table& table, const std::vector<std::string>& comments) {
   bool any_unit = false;

@@ -15,6 +15,7 @@
 // gap must be written as nan). Every error names file:line:column.
 #pragma once
 
+#include <chrono>
 #include <cstddef>
 #include <filesystem>
 #include <fstream>
@@ -76,17 +77,23 @@ std::optional<double> parse_number(std::string_view text);
 // Shortest text that reads back to exactly the same double.
 std::string format_number(double value);
 
-// Streams rows to a file; each row is flushed so that a run that fails keeps everything before.
+// Streams rows to a file, flushed as it goes so that a run that fails keeps everything before:
+// by default every row reaches the file at once; set_flush_interval(s) batches rows and flushes
+// at least every s seconds (and on flush() / destruction), which is ~30x cheaper per row.
 class Writer {
 public:
   // comments: lines written first, each prefixed with "# ". units may be empty (no unit row).
   Writer(const std::filesystem::path& file, std::vector<std::string> names,
          std::vector<std::string> units = {}, const std::vector<std::string>& comments = {});
+  ~Writer();
+  Writer(const Writer&) = delete;
+  Writer& operator=(const Writer&) = delete;
   void write_row(std::span<const double> values);
   void flush();
   // 0 (default): shortest text that reads back exactly; n: n significant digits (results for
   // people and spreadsheets, e.g. 15 so that 0.1 * 3 prints as 0.3).
   void set_significant_digits(int digits) { digits_ = digits; }
+  void set_flush_interval(double seconds) { flush_interval_s_ = seconds; }
   std::size_t rows_written() const { return rows_; }
   const std::filesystem::path& path() const { return path_; }
 
@@ -96,6 +103,8 @@ private:
   std::size_t cols_;
   std::size_t rows_ = 0;
   int digits_ = 0;
+  double flush_interval_s_ = 0.0;
+  std::chrono::steady_clock::time_point last_flush_ = std::chrono::steady_clock::now();
   std::string buffer_;
 };
 

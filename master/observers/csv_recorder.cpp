@@ -28,6 +28,7 @@ void CsvRecorder::started(const Execution& exe) {
   }
   writer_.emplace(file_, names_, units);
   writer_->set_significant_digits(digits_);
+  writer_->set_flush_interval(flush_s_);
   row_.resize(names_.size());
   write(exe);
 }

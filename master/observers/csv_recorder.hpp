@@ -21,6 +21,9 @@ public:
   explicit CsvRecorder(std::filesystem::path file, std::vector<std::string> columns = {}, std::uint64_t every = 1);
   // Significant digits written (default 15: readable, far below any model's accuracy; 0 = exact).
   void set_significant_digits(int digits) { digits_ = digits; }
+  // Rows reach the file at least this often (default 0.2 s) and always when the run finishes or
+  // fails; 0 = every row at once (only a crash of the process itself can lose the last interval).
+  void set_flush_interval(double seconds) { flush_s_ = seconds; }
   void started(const Execution& exe) override;
   void stepped(const Execution& exe) override;
   void finished(const Execution& exe, const RunSummary&) override;
@@ -35,6 +38,7 @@ private:
   std::vector<std::size_t> index_;
   std::uint64_t every_;
   int digits_ = 15;
+  double flush_s_ = 0.2;
   std::optional<csv::Writer> writer_;
   std::vector<double> row_;
   double last_time_ = 0;

@@ -99,3 +99,19 @@ TEST(MasterCsv, WriterFlushesEachRow) {
   double bad[1] = {1};
   EXPECT_THROW(w.write_row(bad), CsvError);
 }
+
+TEST(MasterCsv, WriterBatchesWithAFlushInterval) {
+  fs::path p = temp_file("b.csv", "");
+  {
+    Writer w(p, {"a"});
+    w.set_flush_interval(3600.0);
+    double row[1] = {1};
+    w.write_row(row);
+    w.write_row(row);
+    EXPECT_EQ(read_csv(p).rows(), 0u);  // batched: only the header is on disk
+    w.flush();
+    EXPECT_EQ(read_csv(p).rows(), 2u);
+    w.write_row(row);
+  }  // the destructor flushes the rest
+  EXPECT_EQ(read_csv(p).rows(), 3u);
+}

@@ -1,0 +1,15 @@
+# Master overhead benchmarks (in-process, Google Benchmark) and the whole-command timing script.
+if(NOT TARGET dmpc_fixture_fmus)
+  message(STATUS "bench/master: fixture FMUs not built (DIESELMPC_BUILD_TESTS=OFF); master benchmarks skipped")
+  return()
+endif()
+add_executable(bench_master bench_master.cpp)
+target_link_libraries(bench_master PRIVATE dmpc_master benchmark::benchmark)
+target_compile_definitions(bench_master PRIVATE DMPC_FIXTURE_FMU_DIR="${DMPC_FIXTURE_FMU_DIR}")
+add_dependencies(bench_master dmpc_fixture_fmus)
+
+# Whole command: `cmake --build <dir> --target bench_master_cli` times dieselmpc simulate, 10^6 steps.
+add_custom_target(bench_master_cli
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/time_simulate.sh $<TARGET_FILE:dieselmpc> ${DMPC_FIXTURE_FMU_DIR}
+  DEPENDS dieselmpc dmpc_fixture_fmus
+  USES_TERMINAL VERBATIM)
