@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <limits>
+#include <random>
 
 #include "common.hpp"
 #include "dieselmpc/airpath/errors.hpp"
@@ -252,6 +253,31 @@ TEST(AirpathDynamics, WholeWhtcRangeRunsWithoutSolverFailure) {
     const double t = 0.01 * k;
     const double n = t < 3 ? 500 + 500 * t : 2000 - 500 * (t - 3);
     ASSERT_NO_THROW(sim.step(t, Inputs{n, 250, 30, 50})) << "speed ramp, t = " << t;
+  }
+}
+
+// Torture: a new random command over the whole input range at every step, with random step lengths of
+// 1-21 ms, actuator dynamics on and off. No solver failure, physical states throughout.
+TEST(AirpathDynamics, RandomCommandsAndVariableStepLengths) {
+  const Parameters& p = test::params();
+  std::mt19937 rng(20261213);
+  std::uniform_real_distribution<double> U(0, 1);
+  for (bool dyn : {false, true}) {
+    SimulatorOptions o;
+    o.actuator_dynamics = dyn;
+    Simulator sim(p, o);
+    sim.initialize_at_steady_state(0, Inputs{1000, 50, 20, 60});
+    double t = 0;
+    for (int k = 0; k < 1500; ++k) {
+      const Inputs u{500 + 1500 * U(rng), 1 + 249 * U(rng), 100 * U(rng), 20 + 80 * U(rng)};
+      const double h = 0.001 + 0.02 * U(rng);
+      ASSERT_NO_THROW(sim.step(t + h, u)) << "t = " << t << (dyn ? " (actuator dynamics)" : "");
+      t += h;
+      ASSERT_GT(sim.state()[kPim], 0.5 * p.p_amb);
+      ASSERT_LT(sim.state()[kPem], 20 * p.p_amb);
+      ASSERT_GT(sim.state()[kOmegaT], 0);
+    }
+    EXPECT_DOUBLE_EQ(sim.time(), t);
   }
 }
 
