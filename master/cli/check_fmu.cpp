@@ -266,7 +266,7 @@ CheckReport check_fmu(const fs::path& file, const CheckOptions& o) {
   try {
     fmu = Fmu::load_extracted(dir.path(), name);
   } catch (const std::exception& e) {
-    r.errors.push_back(e.what());
+    if (n_err == 0) r.errors.push_back(e.what());  // otherwise the rule violations are already listed
     return r;
   }
   if (std::string(fmu->api().getVersion()) != "2.0")

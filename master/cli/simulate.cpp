@@ -37,6 +37,8 @@ row, one row per communication point; flushed as it goes, so a failed run keeps 
   --max-halvings N        depth of --retry (default 6)
   --tolerance TOL         passed to fmi2SetupExperiment
   --fmu-log               enable the FMUs' debug logging and print every message
+  --strict                refuse FMUs that break any FMI 2.0 rule (default: warn, refuse only
+                          ambiguous variables)
   --quiet                 no summary line, no progress
 )";
 
@@ -56,6 +58,7 @@ int simulate_main(int argc, char** argv) {
   std::string target, algorithm = "gauss-seidel", interpolation = "linear", time_column, output, record;
   std::vector<std::string> inputs, params;
   ExecutionOptions opt;
+  LoadOptions load;
   unsigned long long every = 1, halvings = 6;
   bool quiet = false;
   while (!a.done()) {
@@ -82,6 +85,7 @@ int simulate_main(int argc, char** argv) {
     else if (a.option("--max-halvings", halvings)) opt.max_halvings = static_cast<int>(halvings);
     else if (a.flag("--fmu-log")) opt.fmu_debug_logging = true;
     else if (a.flag("--quiet") || a.flag("-q")) quiet = true;
+    else if (a.flag("--strict")) load.strict = true;
     else if (target.empty()) target = a.positional();
     else a.unknown();
   }
@@ -109,7 +113,7 @@ int simulate_main(int argc, char** argv) {
     SystemSpec spec;
     spec.file = path;
     spec.name = path.stem().string();
-    auto fmu = Fmu::load(path);  // read once for the default experiment; the system loads its own
+    auto fmu = Fmu::load(path, load);  // read once for the default experiment; the system loads its own
     const auto& md = fmu->model_description();
     single = md.co_simulation->model_identifier;
     SspComponent c;
@@ -122,9 +126,9 @@ int simulate_main(int argc, char** argv) {
       spec.stop_time = md.default_experiment->stop_time;
       spec.step_size = md.default_experiment->step_size;
     }
-    sys = std::make_unique<System>(build_system(spec, params));
+    sys = std::make_unique<System>(build_system(spec, params, load));
   } else {
-    sys = std::make_unique<System>(load_ssd(path, params));
+    sys = std::make_unique<System>(load_ssd(path, params, load));
   }
   for (const auto& w : sys->warnings()) std::fprintf(stderr, "warning: %s\n", w.c_str());
 

@@ -1,5 +1,7 @@
 #include "import/fmu.hpp"
 
+#include "import/semantic_rules.hpp"
+
 #include <cctype>
 #include <cmath>
 #include <cstdarg>
@@ -71,23 +73,39 @@ std::shared_ptr<Fmu> Fmu::load(const fs::path& fmu_file, const LoadOptions& opti
   if (options.keep_cache) f->cache_->keep();
   f->root_ = f->cache_->path();
   extract_archive(fmu_file, f->root_, options.limits);
-  f->bind_library();
+  f->bind_library(options);
   return f;
 }
 
-std::shared_ptr<Fmu> Fmu::load_extracted(const fs::path& root, std::string label) {
+std::shared_ptr<Fmu> Fmu::load_extracted(const fs::path& root, std::string label, const LoadOptions& options) {
   std::shared_ptr<Fmu> f(new Fmu());
   f->file_ = label.empty() ? root : fs::path(label);
   f->root_ = root;
-  f->bind_library();
+  f->bind_library(options);
   return f;
 }
 
-void Fmu::bind_library() {
+void Fmu::bind_library(const LoadOptions& options) {
   fs::path mdp = root_ / "modelDescription.xml";
   if (!fs::exists(mdp)) throw ImportError(file_.string() + ": no modelDescription.xml at the root of the archive");
-  md_ = parse_model_description(mdp);
+  try {
+    md_ = parse_model_description(mdp);
+  } catch (const ImportError& e) {
+    std::string m = e.what();
+    if (m.rfind(mdp.string(), 0) == 0) m = file_.string() + "!/modelDescription.xml" + m.substr(mdp.string().size());
+    throw ImportError(m);
+  }
   md_.source = file_.string() + "!/modelDescription.xml";
+  {
+    std::string fatal;
+    for (const auto& p : check_semantics(md_)) {
+      const bool ambiguous = p.rule == "name-unique" || p.rule == "causality" || p.rule == "variability";
+      std::string text = format_problem(md_.source, p);
+      if (p.severity == Problem::Severity::Error && (options.strict || ambiguous)) fatal += "\n  " + text;
+      else warnings_.push_back(text);
+    }
+    if (!fatal.empty()) throw ImportError(file_.string() + ": the model description breaks FMI 2.0 rules:" + fatal);
+  }
   if (!md_.co_simulation)
     throw ImportError(md_.source + ": no <CoSimulation> element: not a Co-Simulation FMU (Model Exchange only?)");
   const auto& id = md_.co_simulation->model_identifier;
@@ -128,12 +146,19 @@ const ScalarVariable& Fmu::variable(const std::string& name) const {
 
 Instance::Instance(std::shared_ptr<const Fmu> fmu, std::string instance_name, bool logging_on, LogSink sink)
     : fmu_(std::move(fmu)), name_(std::move(instance_name)), sink_(std::move(sink)) {
+  if (fmu_->caps().can_be_instantiated_only_once_per_process && fmu_->live_instances_.fetch_add(1) > 0) {
+    fmu_->live_instances_.fetch_sub(1);
+    throw FmuError(fmu_->file().string() + ": canBeInstantiatedOnlyOncePerProcess=\"true\" and an instance is alive "
+                   "(load the FMU again for a second, separate copy)", fmi2Error);
+  }
+  counted_ = fmu_->caps().can_be_instantiated_only_once_per_process;
   callbacks_.reset(new fmi2CallbackFunctions{log_trampoline, std::calloc, std::free, nullptr, this});
   const auto& md = fmu_->model_description();
   std::string uri = fmu_->resource_uri();
   c_ = fmu_->api().instantiate(name_.c_str(), fmi2CoSimulation, md.guid.c_str(), uri.c_str(), callbacks_.get(),
                                fmi2False, logging_on ? fmi2True : fmi2False);
   if (!c_) {
+    if (counted_) fmu_->live_instances_.fetch_sub(1);
     std::string log;
     for (const auto& l : recent_log()) log += "\n  " + l;
     throw FmuError(fmu_->file().string() + ": fmi2Instantiate of '" + name_ + "' returned NULL (GUID \"" + md.guid +
@@ -144,6 +169,7 @@ Instance::Instance(std::shared_ptr<const Fmu> fmu, std::string instance_name, bo
 }
 
 Instance::~Instance() {
+  if (counted_ && c_) fmu_->live_instances_.fetch_sub(1);
   if (!c_ || fatal_) return;  // after fmi2Fatal no call is allowed, not even FreeInstance
   if (initialized_ && !terminated_) fmu_->api().terminate(c_);
   fmu_->api().freeInstance(c_);

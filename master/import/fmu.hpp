@@ -3,6 +3,7 @@
 // the calling sequence, FMU state, the log it wrote).
 #pragma once
 
+#include <atomic>
 #include <deque>
 #include <filesystem>
 #include <functional>
@@ -22,6 +23,10 @@ struct LoadOptions {
   ExtractLimits limits;
   std::filesystem::path cache_parent;  // where the per-FMU cache folder goes ($TMPDIR by default)
   bool keep_cache = false;             // leave the extracted files behind (debugging)
+  // FMI 2.0 rule violations (semantic_rules.hpp) refuse the FMU when strict; otherwise only those
+  // that make variables ambiguous (duplicate names, unknown causality/variability) do, and the
+  // rest are kept as warnings() — vendor FMUs often break minor rules and still run.
+  bool strict = false;
 };
 
 class Fmu {
@@ -31,7 +36,9 @@ public:
   // binds all 34 functions. Throws ImportError naming the file and what is wrong.
   static std::shared_ptr<Fmu> load(const std::filesystem::path& fmu_file, const LoadOptions& options = {});
   // Same, from an already extracted folder (no copy, nothing removed afterwards).
-  static std::shared_ptr<Fmu> load_extracted(const std::filesystem::path& root, std::string label = {});
+  static std::shared_ptr<Fmu> load_extracted(const std::filesystem::path& root, std::string label = {},
+                                             const LoadOptions& options = {});
+  const std::vector<std::string>& warnings() const { return warnings_; }
 
   const std::filesystem::path& file() const { return file_; }
   const std::filesystem::path& root() const { return root_; }
@@ -44,8 +51,11 @@ public:
 
 private:
   Fmu() = default;
-  void bind_library();
+  friend class Instance;
+  void bind_library(const LoadOptions& options);
   std::filesystem::path file_, root_;
+  std::vector<std::string> warnings_;
+  mutable std::atomic<int> live_instances_{0};  // for canBeInstantiatedOnlyOncePerProcess
   std::unique_ptr<TempDir> cache_;
   ModelDescription md_;
   std::unique_ptr<SharedLibrary> lib_;
@@ -141,7 +151,7 @@ private:
   LogSink sink_;
   mutable std::mutex log_mutex_;  // FMUs may log from their own threads
   std::deque<std::string> log_;
-  bool initialized_ = false, terminated_ = false, fatal_ = false;
+  bool initialized_ = false, terminated_ = false, fatal_ = false, counted_ = false;
 };
 
 }  // namespace dieselmpc::master

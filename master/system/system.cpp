@@ -118,6 +118,7 @@ System build_system(SystemSpec spec, const std::vector<std::string>& params, con
                           "' not found (looked for " + c.source.string() + ")");
       try {
         it = loaded.emplace(key, Fmu::load(c.source, fmu_options)).first;
+        for (const auto& w : it->second->warnings()) sys.warnings_.push_back(w);
       } catch (const ImportError& e) {
         throw SystemError(at(c.line) + "<Component>: component '" + c.name + "': " + e.what());
       }

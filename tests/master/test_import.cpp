@@ -341,3 +341,31 @@ TEST(MasterFmu, ImportErrorsNameTheProblem) {
   EXPECT_NE(error_of([&] { Fmu::load(s / "me.fmu"); }).find("no <CoSimulation>"), std::string::npos);
   EXPECT_NE(error_of([&] { Fmu::load(s / "absent.fmu"); }).find("not found"), std::string::npos);
 }
+
+TEST(MasterFmu, RuleViolationsWarnOrRefuse) {
+  Scratch s;
+  edited_fmu("Gain.fmu", s / "minor.fmu", [](std::string x) { return replace(x, "<Real unit=\"1\" start=\"2\"/>", "<Real unit=\"bogus\" start=\"2\"/>"); });
+  auto fmu = Fmu::load(s / "minor.fmu");  // lenient: loads, keeps the problem as a warning
+  ASSERT_EQ(fmu->warnings().size(), 1u);
+  EXPECT_NE(fmu->warnings()[0].find("unit 'bogus'"), std::string::npos) << fmu->warnings()[0];
+  LoadOptions strict;
+  strict.strict = true;
+  EXPECT_NE(error_of([&] { Fmu::load(s / "minor.fmu", strict); }).find("[unit-defined]"), std::string::npos);
+  edited_fmu("Gain.fmu", s / "dup.fmu", [](std::string x) { return replace(x, "name=\"k\"", "name=\"u\""); });
+  EXPECT_NE(error_of([&] { Fmu::load(s / "dup.fmu"); }).find("[name-unique]"), std::string::npos);
+}
+
+TEST(MasterFmu, OncePerProcessIsHonoured) {
+  Scratch s;
+  edited_fmu("Gain.fmu", s / "once.fmu", [](std::string x) {
+    return replace(x, "canBeInstantiatedOnlyOncePerProcess=\"false\"", "canBeInstantiatedOnlyOncePerProcess=\"true\"");
+  });
+  auto fmu = Fmu::load(s / "once.fmu");
+  {
+    Instance a(fmu, "a");
+    auto msg = error_of([&] { Instance b(fmu, "b"); });
+    EXPECT_NE(msg.find("canBeInstantiatedOnlyOncePerProcess"), std::string::npos) << msg;
+  }
+  Instance c(fmu, "c");  // the first one is gone: allowed again
+  SUCCEED();
+}
