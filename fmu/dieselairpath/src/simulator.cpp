@@ -72,8 +72,10 @@ struct Simulator::Impl {
       throw InvalidInputError("airpath simulator: rtol must be positive and finite");
     for (double a : opt.atol)
       if (!(a > 0) || !std::isfinite(a)) throw InvalidInputError("airpath simulator: atol entries must be positive");
-    auto check = [](bool ok, const char* what) {
-      if (!ok) throw AirpathError(std::string("airpath simulator: SUNDIALS set-up failed in ") + what);
+    auto check = [this](bool ok, const char* what) {
+      if (ok) return;
+      release();  // the destructor does not run for a half-constructed object
+      throw AirpathError(std::string("airpath simulator: SUNDIALS set-up failed in ") + what);
     };
     check(SUNContext_Create(nullptr, &ctx) == 0, "SUNContext_Create");
     y = N_VNew_Serial(kNumStates, ctx);
@@ -90,12 +92,17 @@ struct Simulator::Impl {
     cvode = CVodeCreate(CV_BDF, ctx);
     check(cvode, "CVodeCreate");
   }
-  ~Impl() {
+  ~Impl() { release(); }
+  void release() {
     if (cvode) CVodeFree(&cvode);
     if (LS) SUNLinSolFree(LS);
+    LS = nullptr;
     if (A) SUNMatDestroy(A);
+    A = nullptr;
     if (abstol) N_VDestroy(abstol);
+    abstol = nullptr;
     if (y) N_VDestroy(y);
+    y = nullptr;
     if (ctx) SUNContext_Free(&ctx);
   }
 
