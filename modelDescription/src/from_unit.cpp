@@ -26,7 +26,10 @@ std::string start_text(const fmu::VariableInfo& v) {
 
 std::string unit_list_hint() {
   std::string s;
-  for (auto n : known_unit_names()) s += (s.empty() ? "" : " ") + std::string(n);
+  for (auto n : known_unit_names()) {
+    if (!s.empty()) s += ' ';
+    s += n;
+  }
   return s;
 }
 

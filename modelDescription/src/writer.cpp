@@ -42,7 +42,10 @@ void attr(std::ostringstream& os, const char* name, const std::optional<double>&
 
 std::string index_list(const std::vector<unsigned>& v) {
   std::string s;
-  for (auto i : v) s += (s.empty() ? "" : " ") + std::to_string(i);
+  for (auto i : v) {
+    if (!s.empty()) s += ' ';
+    s += std::to_string(i);
+  }
   return s;
 }
 
@@ -54,7 +57,10 @@ void unknowns(std::ostringstream& os, const char* element, const std::vector<Unk
     if (u.dependencies) os << " dependencies=\"" << index_list(*u.dependencies) << '"';
     if (u.dependencies_kind) {
       std::string k;
-      for (const auto& s : *u.dependencies_kind) k += (k.empty() ? "" : " ") + s;
+      for (const auto& s : *u.dependencies_kind) {
+        if (!k.empty()) k += ' ';
+        k += s;
+      }
       os << " dependenciesKind=\"" << k << '"';
     }
     os << "/>\n";
