@@ -3,10 +3,12 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <algorithm>
 #include <cstdio>
 #include <string>
 
 #include "controller/hierarchical_controller.hpp"
+#include "lpv/lpv_file.hpp"
 #include "synthetic_lpv.hpp"
 
 namespace dieselmpc::hierarchicalmpc {
@@ -168,6 +170,40 @@ TEST(Controller, SaveRestoreContinuesBitIdentically) {
   q.empc.horizon = 12;
   HierarchicalController e(t, q);
   EXPECT_THROW(e.restore_state(s), ParameterError);
+}
+
+TEST(Controller, WarmAndColdStartedQpsGiveTheSameClosedLoop) {
+  // Warm starting changes where the IPM begins, not where it ends: the commands agree to the tolerance.
+  const LpvTable t = test::synthetic_table();
+  ControllerParameters warm, cold;
+  warm.empc.soot_limit_enabled = cold.empc.soot_limit_enabled = true;
+  warm.empc.soot_max_pct = cold.empc.soot_max_pct = 3.0;
+  cold.empc.warm_start = cold.airpath.warm_start = false;
+  HierarchicalController a(t, warm), b(t, cold);
+  double max_diff = 0;
+  for (int k = 0; k < 60; ++k) {
+    const Measurements m{1500.0 + 10 * k, 170.0 + 0.2 * k, 25.0 - 0.05 * k, 900.0 + 4 * k, 2.5 + 0.02 * k};
+    const Targets trg = lookup(1500.0 + 10 * k, k < 30 ? 50 : 80);
+    const Commands ca = a.step(0.05 * k, m, trg).commands;
+    const Commands cb = b.step(0.05 * k, m, trg).commands;
+    max_diff = std::max({max_diff, std::abs(ca.u_egr_pct - cb.u_egr_pct), std::abs(ca.u_vgt_pct - cb.u_vgt_pct),
+                         std::abs(ca.p_im_adj_kPa - cb.p_im_adj_kPa), std::abs(ca.w_inj_adj_mg - cb.w_inj_adj_mg)});
+  }
+  EXPECT_LT(max_diff, 1e-4);
+}
+
+TEST(Controller, RunsFromATableReadBackFromItsFile) {
+  const LpvTable t = test::synthetic_table();
+  const std::string path = ::testing::TempDir() + "hmpc_controller_table.lpv";
+  write_lpv_table_file(path, t);
+  HierarchicalController from_file(read_lpv_table_file(path), ControllerParameters{});
+  HierarchicalController direct(t, ControllerParameters{});
+  std::remove(path.c_str());
+  for (int k = 0; k < 10; ++k) {
+    const Measurements m{1400, 165, 26, 950, 2.2};
+    EXPECT_EQ(from_file.step(0.05 * k, m, lookup(1400, 55)).commands.u_vgt_pct,
+              direct.step(0.05 * k, m, lookup(1400, 55)).commands.u_vgt_pct);
+  }
 }
 
 TEST(Controller, SampleTimesMustMatchTheTable) {

@@ -56,6 +56,7 @@ void QpSolver::resize(int n, int meq, int m) {
   for (Eigen::VectorXd* v : {&y_, &req_, &dy_, &tmp_meq_}) v->setZero(meq);
   M_.setZero(n, n);
   WA_.setZero(m, n);
+  rows_.assign(static_cast<std::size_t>(m), 0);
   MinvAeqT_.setZero(n, meq);
   S_.setZero(meq, meq);
   llt_M_ = Eigen::LLT<Eigen::MatrixXd>(n);
@@ -173,10 +174,13 @@ bool QpSolver::factor(const QpProblem& p, double reg) {
   // M = H + Aᵀ W A + W_x, only its lower triangle (what the Cholesky reads): a symmetric rank-m update
   // with √W·A costs half of a general product.
   M_.triangularView<Eigen::Lower>() = p.H;
-  if (m_ > 0) {
-    for (int i = 0; i < m_; ++i) wA_[i] = std::sqrt(wA_[i]);
-    WA_.noalias() = wA_.asDiagonal() * p.A;
-    M_.selfadjointView<Eigen::Lower>().rankUpdate(WA_.transpose());
+  if (num_rows_ > 0) {
+    // Only rows with a finite side contribute (a disabled soft limit costs nothing).
+    for (int k = 0; k < num_rows_; ++k) {
+      const int i = rows_[k];
+      WA_.row(k) = std::sqrt(wA_[i]) * p.A.row(i);
+    }
+    M_.selfadjointView<Eigen::Lower>().rankUpdate(WA_.topRows(num_rows_).transpose());
   }
   M_.diagonal() += wX_;
   M_.diagonal().array() += reg;
@@ -406,8 +410,10 @@ const QpResult& QpSolver::solve(const QpProblem& p, const QpSettings& s, bool wa
   resize(n, meq, m);
 
   num_ineq_ = 0;
+  num_rows_ = 0;
   norm_h_ = 0;
   for (int i = 0; i < m_; ++i) {
+    if (std::isfinite(p.ub[i]) || std::isfinite(p.lb[i])) rows_[num_rows_++] = i;
     mu_mask_[i] = std::isfinite(p.ub[i]) ? 1.0 : 0.0;
     ml_mask_[i] = std::isfinite(p.lb[i]) ? 1.0 : 0.0;
     ubf_[i] = mu_mask_[i] > 0 ? p.ub[i] : 0.0;

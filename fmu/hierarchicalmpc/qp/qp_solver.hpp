@@ -5,6 +5,7 @@
 // performs no heap allocation (an Eigen GEMM on these sizes uses its stack buffer). One solver object
 // per thread; there is no shared or static mutable state. See docs/hierarchicalmpc.md for the design.
 #include <array>
+#include <vector>
 #include <Eigen/Cholesky>
 #include <Eigen/Dense>
 
@@ -105,6 +106,8 @@ class QpSolver {
   // Masks of finite constraint sides (1.0 = present, 0.0 = absent).
   Eigen::VectorXd mu_mask_, ml_mask_, mxu_mask_, mxl_mask_;
   int num_ineq_ = 0;  // number of finite sides
+  int num_rows_ = 0;  // rows of A with at least one finite side, listed in rows_
+  std::vector<int> rows_;
   // Primal, equality multipliers, slacks and multipliers per side.
   Eigen::VectorXd x_, y_;
   Eigen::VectorXd su_, zu_, sl_, zl_, sxu_, zxu_, sxl_, zxl_;
