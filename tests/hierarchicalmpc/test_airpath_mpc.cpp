@@ -137,6 +137,25 @@ TEST(AirpathMpc, BadMeasurementHoldsTheFeedbackAndSaysSo) {
   (void)a;
 }
 
+TEST(AirpathMpc, SolverFailureHoldsASafeCommandWithinTheLimits) {
+  const LpvTable t = test::synthetic_table();
+  AirpathMpcParameters p;
+  AirpathMpc good(p);
+  p.qp.max_iterations = 1;
+  AirpathMpc failing(p);
+  const auto v_ss = t.airpath_at(1500, 60).v_ss;
+  failing.set_initial_actuators(v_ss[0], v_ss[1]);
+  const AirpathOutput o = failing.step(t, AirpathInput{1500, 60, 200, 15, 170, 25});
+  EXPECT_TRUE(o.ff_fallback);
+  EXPECT_TRUE(o.fb_fallback);
+  EXPECT_EQ(o.ff_status, QpStatus::IterationLimit);
+  EXPECT_NE(std::string(o.message).find("held"), std::string::npos) << o.message;
+  // Held at the initial position, which lies inside the limits.
+  EXPECT_NEAR(o.u_egr_pct, v_ss[0], 1e-12);
+  EXPECT_NEAR(o.u_vgt_pct, v_ss[1], 1e-12);
+  (void)good;
+}
+
 TEST(AirpathMpc, SaveRestoreReproducesTheContinuationExactly) {
   const LpvTable t = test::synthetic_table();
   AirpathMpcParameters p;

@@ -312,6 +312,22 @@ TEST(Empc, InvalidMeasurementFallsBackToTheLookUpTargets) {
   EXPECT_FALSE(empc.step(t, in).fallback);
 }
 
+TEST(Empc, SolverFailureFallsBackAndSaysSo) {
+  const LpvTable t = test::synthetic_table();
+  EmpcParameters p;
+  p.qp.max_iterations = 1;  // the QP cannot converge: status IterationLimit
+  Empc empc(p);
+  const EmpcInput in = operating_point();
+  const EmpcOutput o = empc.step(t, in);
+  EXPECT_TRUE(o.fallback);
+  EXPECT_EQ(o.status, QpStatus::IterationLimit);
+  EXPECT_EQ(o.iterations, 1);
+  EXPECT_NE(std::string(o.message).find("iterations"), std::string::npos) << o.message;
+  EXPECT_EQ(o.p_im_adj_kPa, in.p_im_trg_kPa);
+  EXPECT_EQ(o.chi_egr_adj_pct, in.chi_egr_trg_pct);
+  EXPECT_EQ(o.w_inj_adj_mg, in.w_inj_trg_mg);
+}
+
 TEST(Empc, ParameterErrorsNameTheParameter) {
   EmpcParameters p;
   p.R[1] = 0;

@@ -193,6 +193,41 @@ TEST(QpSolver, DetectsPrimalInfeasibility) {
   }
 }
 
+// The multipliers returned with PrimalInfeasible form a Farkas certificate, checked from the data alone:
+// y, z ≥ 0 (split per side) with Aeqᵀy + Gᵀz ≈ 0 and beqᵀy + hᵀz < 0.
+void expect_farkas(const QpProblem& p, const QpSolver& s) {
+  const Eigen::VectorXd lam = s.lambda(), mu = s.mu();
+  double scale = std::max({s.y().lpNorm<Eigen::Infinity>(), lam.lpNorm<Eigen::Infinity>(), mu.lpNorm<Eigen::Infinity>()});
+  ASSERT_GT(scale, 0);
+  Eigen::VectorXd g = p.A.transpose() * lam + mu;
+  double b = 0;
+  if (p.beq.size()) {
+    g += p.Aeq.transpose() * s.y();
+    b += p.beq.dot(s.y());
+  }
+  for (int i = 0; i < p.num_inequalities(); ++i) b += lam[i] > 0 ? lam[i] * p.ub[i] : lam[i] < 0 ? lam[i] * p.lb[i] : 0.0;
+  for (int i = 0; i < p.num_variables(); ++i) b += mu[i] > 0 ? mu[i] * p.xub[i] : mu[i] < 0 ? mu[i] * p.xlb[i] : 0.0;
+  EXPECT_LT(g.lpNorm<Eigen::Infinity>() / scale, 1e-6);
+  EXPECT_LT(b / scale, -1e-3);
+}
+
+TEST(QpSolver, InfeasibilityCertificatesVerifyIndependently) {
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  for (int trial = 0; trial < 20; ++trial) {
+    // Random rows plus a row band that contradicts a positive combination of two other rows.
+    QpProblem r = test::random_feasible_qp(8, 6, trial % 3 == 0 ? 2 : 0, 10.0, rng, true);
+    const double a = 0.5 + u(rng), b = 0.5 + u(rng);
+    r.A.row(5) = a * r.A.row(0) + b * r.A.row(1);
+    r.lb[0] = -kInf; r.ub[0] = 0.0;
+    r.lb[1] = -kInf; r.ub[1] = 0.0;
+    r.lb[5] = 1.0; r.ub[5] = kInf;  // a·(≤ 0) + b·(≤ 0) ≥ 1 is impossible
+    QpSolver s;
+    ASSERT_EQ(s.solve(r).status, QpStatus::PrimalInfeasible) << "trial " << trial << ": " << s.result().message.data();
+    expect_farkas(r, s);
+  }
+}
+
 TEST(QpSolver, CrossedBoundsAreReportedWithTheirIndex) {
   QpProblem p(2, 0, 1);
   p.H = Eigen::Matrix2d::Identity();
