@@ -14,13 +14,13 @@ namespace tr = dieselmpc::train;
 
 namespace {
 
-nn::NetworkWeights paper_network() {
+[[maybe_unused]] nn::NetworkWeights paper_network() {
   tr::Mlp net = tr::Mlp::zeros({10, 1024, 512, 32, 2}, nn::Activation::Relu, nn::Activation::Linear);
   tr::Rng rng(1);
   tr::init_like_pytorch(net, rng);
   nn::NetworkWeights w;
   net.to_weights(w);
-  for (int i = 0; i < 10; ++i) w.inputs.push_back({"x" + std::to_string(i), "1", 0.0, 1.0});
+  for (int i = 0; i < 10; ++i) w.inputs.push_back({std::string("x").append(std::to_string(i)), "1", 0.0, 1.0});
   w.outputs = {{"NOx", "ppm", 0.0, 1.0}, {"soot", "%", 0.0, 1.0}};
   return w;
 }

@@ -302,7 +302,12 @@ TrainResult run_training(const TrainConfig& cfg, std::ostream& log) {
     s += "\n";
     for (std::size_t i = 0; i < meas[0].size(); ++i) {
       s += i < n_test_ts ? "transient" : "steady_state";
-      for (std::size_t o = 0; o < no; ++o) s += "," + csv::format_number(meas[o][i]) + "," + csv::format_number(pred[o][i]);
+      for (std::size_t o = 0; o < no; ++o) {
+        s += ',';
+        s += csv::format_number(meas[o][i]);
+        s += ',';
+        s += csv::format_number(pred[o][i]);
+      }
       s += "\n";
     }
     write_text(res.predictions_csv, s);

@@ -16,8 +16,8 @@ namespace nn = dieselmpc::nn;
 static void save(const tr::Mlp& net, const std::filesystem::path& p) {
   nn::NetworkWeights w;
   net.to_weights(w);
-  for (Eigen::Index i = 0; i < net.W[0].cols(); ++i) w.inputs.push_back({"x" + std::to_string(i), "1", 0.0, 1.0});
-  for (Eigen::Index o = 0; o < net.W.back().rows(); ++o) w.outputs.push_back({"y" + std::to_string(o), "1", 0.0, 1.0});
+  for (Eigen::Index i = 0; i < net.W[0].cols(); ++i) w.inputs.push_back({std::string("x").append(std::to_string(i)), "1", 0.0, 1.0});
+  for (Eigen::Index o = 0; o < net.W.back().rows(); ++o) w.outputs.push_back({std::string("y").append(std::to_string(o)), "1", 0.0, 1.0});
   nn::write_weights(p, w);
 }
 

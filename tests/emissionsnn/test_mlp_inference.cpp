@@ -51,8 +51,14 @@ nn::NetworkWeights random_net(std::vector<std::size_t> sizes, unsigned seed) {
     for (auto& v : L.weight) v = next();
     for (auto& v : L.bias) v = next();
   }
-  for (std::size_t i = 0; i < sizes.front(); ++i) w.inputs.push_back({"x" + std::to_string(i), "1", 1.0 * i, 2.0});
-  for (std::size_t o = 0; o < sizes.back(); ++o) w.outputs.push_back({"y" + std::to_string(o), "1", 10.0, 3.0});
+  // Names built by appending: GCC 12 warns falsely (-Wrestrict, PR 105329) on "x" + std::string.
+  auto name = [](char c, std::size_t i) {
+    std::string s(1, c);
+    s += std::to_string(i);
+    return s;
+  };
+  for (std::size_t i = 0; i < sizes.front(); ++i) w.inputs.push_back({name('x', i), "1", 1.0 * i, 2.0});
+  for (std::size_t o = 0; o < sizes.back(); ++o) w.outputs.push_back({name('y', o), "1", 10.0, 3.0});
   return w;
 }
 

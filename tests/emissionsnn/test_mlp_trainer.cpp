@@ -261,7 +261,7 @@ TEST(Inference, EqualsTheTrainersForwardPass) {
   tr::init_like_pytorch(net, init);
   nn::NetworkWeights w;
   net.to_weights(w);
-  for (int i = 0; i < 10; ++i) w.inputs.push_back({"x" + std::to_string(i), "1", 0.0, 1.0});
+  for (int i = 0; i < 10; ++i) w.inputs.push_back({std::string("x").append(std::to_string(i)), "1", 0.0, 1.0});
   w.outputs = {{"NOx", "ppm", 0.0, 1.0}, {"soot", "%", 0.0, 1.0}};
   // Through the file format too, as the FMU will load it.
   const nn::NetworkWeights loaded = nn::parse_weights(nn::serialize_weights(w), "mem");
