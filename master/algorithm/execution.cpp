@@ -50,6 +50,7 @@ Execution::Execution(const System& system, ExecutionOptions options) : sys_(syst
     std::size_t src = k.from_component == kSystemSide ? k.from_input : output_signal.at({k.from_component, k.from});
     signals_[src].connected = true;
     if (k.to_component != kSystemSide) transfers_[k.to_component].push_back({k.to, src, k.factor, k.offset, &k});
+    any_delayed_ = any_delayed_ || k.delayed;
   }
   const std::size_t first_out = signals_.size();
   for (const auto& p : sys_.outputs()) signals_.push_back({p.name, p.unit, Signal::Kind::SystemOutput, true});
@@ -205,10 +206,11 @@ void Execution::refresh_ports(double t) {
   for (const auto& o : port_outputs_) values_[o.signal] = o.factor * values_[o.source] + o.offset;
 }
 
-void Execution::set_inputs_of(std::size_t c, double t, const std::vector<double>& source) {
+void Execution::set_inputs_of(std::size_t c, double t, const std::vector<double>& source,
+                              const std::vector<double>& delayed_source) {
   Instance& in = *inst_[c];
   for (const auto& tr : transfers_[c]) {
-    double x = tr.factor * source[tr.source] + tr.offset;
+    double x = tr.factor * (tr.connection->delayed ? delayed_source : source)[tr.source] + tr.offset;
     if (std::isnan(x))
       throw SimulationError("t = " + num(t) + ": NaN on connection " + tr.connection->text + " (source " +
                             signals_[tr.source].name + ")");
@@ -264,7 +266,7 @@ void Execution::initialize() {
   for (std::size_t pass = 0; pass <= comps.size() + 1; ++pass) {
     std::vector<double> before = values_;
     for (std::size_t c : sys_.gauss_seidel_order()) {
-      set_inputs_of(c, start_, values_);
+      set_inputs_of(c, start_, values_, values_);
       refresh(c);
     }
     refresh_ports(start_);
@@ -283,15 +285,16 @@ fmi2Status Execution::advance(double t, double h, std::size_t& failed) {
   const auto& order = sys_.gauss_seidel_order();
   refresh_ports(t);
   if (opt_.algorithm == Algorithm::GaussSeidel) {
+    if (any_delayed_) saved_values_ = values_;  // the values at t_k, for delayed connections
     for (std::size_t c : order) {
-      set_inputs_of(c, t, values_);
+      set_inputs_of(c, t, values_, saved_values_);
       fmi2Status s = inst_[c]->do_step(t, h);
       if (s != fmi2OK && s != fmi2Warning) { failed = c; return s; }
       refresh(c);
     }
   } else {
     saved_values_ = values_;
-    for (std::size_t c : order) set_inputs_of(c, t, saved_values_);
+    for (std::size_t c : order) set_inputs_of(c, t, saved_values_, saved_values_);
     for (std::size_t c : order) {
       fmi2Status s = inst_[c]->do_step(t, h);
       if (s != fmi2OK && s != fmi2Warning) { failed = c; return s; }

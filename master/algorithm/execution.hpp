@@ -118,7 +118,8 @@ private:
   struct Transfer;
   struct Feed;
   void resolve_experiment();
-  void set_inputs_of(std::size_t comp, double t, const std::vector<double>& source);
+  void set_inputs_of(std::size_t comp, double t, const std::vector<double>& source,
+                     const std::vector<double>& delayed_source);
   void refresh(std::size_t comp);
   void refresh_ports(double t);
   fmi2Status advance(double t, double h, std::size_t& failed_comp);
@@ -145,7 +146,7 @@ private:
   std::vector<fmi2FMUstate> states_;
   double start_ = 0, stop_ = 0, h_ = 0, time_ = 0;
   std::uint64_t n_steps_total_ = 0, steps_ = 0, retries_ = 0;
-  bool initialized_ = false, finished_ = false, can_vary_step_ = true;
+  bool initialized_ = false, finished_ = false, can_vary_step_ = true, any_delayed_ = false;
   std::chrono::steady_clock::time_point wall_start_;
 };
 

@@ -1,5 +1,6 @@
 // dieselmpc check: schema, FMI 2.0 rules, exported symbols, short run; non-zero exit on any problem.
 #include <cstdio>
+#include <filesystem>
 
 #include "cli/check_fmu.hpp"
 #include "cli/subcommands.hpp"
@@ -35,7 +36,7 @@ Exit status: 0 when there is no error (warnings allowed), 1 otherwise.
 int check_main(int argc, char** argv) {
   Args a(argc, argv, "check");
   CheckOptions o;
-  o.schema_dir = DIESELMPC_DEFAULT_FMI2_SCHEMA_DIR;
+  o.schema_dir = std::filesystem::path(DIESELMPC_DEFAULT_FMI2_SCHEMA_DIR).lexically_normal();
   std::vector<std::string> files;
   bool quiet = false;
   while (!a.done()) {

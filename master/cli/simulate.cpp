@@ -37,6 +37,8 @@ row, one row per communication point; flushed as it goes, so a failed run keeps 
   --max-halvings N        depth of --retry (default 6)
   --tolerance TOL         passed to fmi2SetupExperiment
   --fmu-log               enable the FMUs' debug logging and print every message
+  --break-loops           break algebraic loops with a one-step delay on the connection that
+                          closes each (named in a warning) instead of refusing the system
   --strict                refuse FMUs that break any FMI 2.0 rule (default: warn, refuse only
                           ambiguous variables)
   --quiet                 no summary line, no progress
@@ -60,7 +62,7 @@ int simulate_main(int argc, char** argv) {
   ExecutionOptions opt;
   LoadOptions load;
   unsigned long long every = 1, halvings = 6;
-  bool quiet = false;
+  bool quiet = false, break_loops = false;
   while (!a.done()) {
     std::string s;
     double d;
@@ -86,6 +88,7 @@ int simulate_main(int argc, char** argv) {
     else if (a.flag("--fmu-log")) opt.fmu_debug_logging = true;
     else if (a.flag("--quiet") || a.flag("-q")) quiet = true;
     else if (a.flag("--strict")) load.strict = true;
+    else if (a.flag("--break-loops")) break_loops = true;
     else if (target.empty()) target = a.positional();
     else a.unknown();
   }
@@ -126,9 +129,9 @@ int simulate_main(int argc, char** argv) {
       spec.stop_time = md.default_experiment->stop_time;
       spec.step_size = md.default_experiment->step_size;
     }
-    sys = std::make_unique<System>(build_system(spec, params, load));
+    sys = std::make_unique<System>(build_system(spec, params, load, break_loops));
   } else {
-    sys = std::make_unique<System>(load_ssd(path, params, load));
+    sys = std::make_unique<System>(load_ssd(path, params, load, break_loops));
   }
   for (const auto& w : sys->warnings()) std::fprintf(stderr, "warning: %s\n", w.c_str());
 

@@ -99,7 +99,8 @@ std::vector<const ScalarVariable*> feedthrough_inputs(const ModelDescription& md
 
 }  // namespace
 
-System build_system(SystemSpec spec, const std::vector<std::string>& params, const LoadOptions& fmu_options) {
+System build_system(SystemSpec spec, const std::vector<std::string>& params, const LoadOptions& fmu_options,
+                    bool break_algebraic_loops) {
   System sys;
   sys.spec_ = std::move(spec);
   const SystemSpec& s = sys.spec_;
@@ -234,47 +235,71 @@ System build_system(SystemSpec spec, const std::vector<std::string>& params, con
     if (!input_fed_at.count(o.name)) sys.warnings_.push_back(file + ": system output '" + o.name + "' is not connected");
 
   // Algebraic loops: a cycle through connections and direct feedthrough (declared dependencies).
-  {
-    std::map<std::pair<std::size_t, const ScalarVariable*>, std::vector<std::pair<std::size_t, const ScalarVariable*>>> next;
-    std::map<std::pair<std::size_t, const ScalarVariable*>, const Connection*> via;
-    for (const auto& c : sys.connections_) {
-      if (c.from_component == kSystemSide || c.to_component == kSystemSide) continue;
-      next[{c.from_component, c.from}].push_back({c.to_component, c.to});
-      via[{c.to_component, c.to}] = &c;
+  // Nodes are numbered in connection order so that the loop reported (or broken) is deterministic.
+  for (;;) {
+    using Node = std::pair<std::size_t, const ScalarVariable*>;
+    std::vector<Node> nodes;
+    std::map<Node, int> id;
+    std::vector<std::vector<int>> next;
+    std::vector<Connection*> via;  // the connection feeding an input node
+    auto node = [&](const Node& n) {
+      auto [it, fresh] = id.emplace(n, static_cast<int>(nodes.size()));
+      if (fresh) {
+        nodes.push_back(n);
+        next.emplace_back();
+        via.push_back(nullptr);
+      }
+      return it->second;
+    };
+    for (auto& c : sys.connections_) {
+      if (c.from_component == kSystemSide || c.to_component == kSystemSide || c.delayed) continue;
+      int a = node({c.from_component, c.from}), b = node({c.to_component, c.to});
+      next[a].push_back(b);
+      via[b] = &c;
       const auto& md = sys.components_[c.to_component].fmu->model_description();
       for (const auto& v : md.variables) {
         if (v.causality != "output") continue;
         auto ins = feedthrough_inputs(md, v);
-        if (std::find(ins.begin(), ins.end(), c.to) != ins.end()) next[{c.to_component, c.to}].push_back({c.to_component, &v});
+        if (std::find(ins.begin(), ins.end(), c.to) != ins.end()) {
+          int o = node({c.to_component, &v});
+          next[b].push_back(o);
+        }
       }
     }
-    using Node = std::pair<std::size_t, const ScalarVariable*>;
-    std::map<Node, int> color;
-    std::vector<Node> path;
-    std::function<void(const Node&)> dfs = [&](const Node& n) {
+    std::vector<int> color(nodes.size(), 0), path, cycle;
+    std::function<bool(int)> dfs = [&](int n) {
       color[n] = 1;
       path.push_back(n);
-      for (const auto& m : next[n]) {
+      for (int m : next[n]) {
         if (color[m] == 1) {
-          auto it = std::find(path.begin(), path.end(), m);
-          std::string cyc, lines;
-          for (auto p = it; p != path.end(); ++p) {
-            cyc += sys.components_[p->first].name + "." + p->second->name + " -> ";
-            if (auto v = via.find(*p); v != via.end()) lines += (lines.empty() ? "" : "; ") + v->second->text;
-          }
-          cyc += sys.components_[m.first].name + "." + m.second->name;
-          throw SystemError(file + ": algebraic loop (direct feedthrough all the way round): " + cyc +
-                            "; connections: " + lines +
-                            ". Break it with a component that has no direct feedthrough, or declare the dependencies in "
-                            "the FMU's ModelStructure");
+          cycle.assign(std::find(path.begin(), path.end(), m), path.end());
+          return true;
         }
-        if (color[m] == 0) dfs(m);
+        if (color[m] == 0 && dfs(m)) return true;
       }
       path.pop_back();
       color[n] = 2;
+      return false;
     };
-    for (const auto& [n, _] : next)
+    for (int n = 0; n < static_cast<int>(nodes.size()) && cycle.empty(); ++n)
       if (color[n] == 0) dfs(n);
+    if (cycle.empty()) break;
+    std::string cyc, lines;
+    Connection* last = nullptr;
+    for (int n : cycle) {
+      cyc += sys.components_[nodes[n].first].name + "." + nodes[n].second->name + " -> ";
+      if (via[n]) {
+        lines += (lines.empty() ? "" : "; ") + via[n]->text;
+        last = via[n];
+      }
+    }
+    cyc += sys.components_[nodes[cycle.front()].first].name + "." + nodes[cycle.front()].second->name;
+    if (!break_algebraic_loops || !last)
+      throw SystemError(file + ": algebraic loop (direct feedthrough all the way round): " + cyc + "; connections: " + lines +
+                        ". Break it with a component that has no direct feedthrough, declare the dependencies in the "
+                        "FMU's ModelStructure, or allow a one-step delay (--break-loops)");
+    last->delayed = true;
+    sys.warnings_.push_back(file + ": algebraic loop " + cyc + " broken by a one-step delay on " + last->text);
   }
 
   // Gauss–Seidel order: upstream first (Kahn); on a cycle, step first the earliest-declared
@@ -283,13 +308,14 @@ System build_system(SystemSpec spec, const std::vector<std::string>& params, con
     const std::size_t n = sys.components_.size();
     std::vector<std::set<std::size_t>> preds(n);
     for (const auto& c : sys.connections_)
-      if (c.from_component != kSystemSide && c.to_component != kSystemSide && c.from_component != c.to_component)
+      if (c.from_component != kSystemSide && c.to_component != kSystemSide && c.from_component != c.to_component &&
+          !c.delayed)
         preds[c.to_component].insert(c.from_component);
     std::vector<bool> done(n, false);
     auto has_feedthrough_from_remaining = [&](std::size_t i) {
       const auto& md = sys.components_[i].fmu->model_description();
       for (const auto& c : sys.connections_) {
-        if (c.to_component != i || c.from_component == kSystemSide || done[c.from_component]) continue;
+        if (c.to_component != i || c.from_component == kSystemSide || done[c.from_component] || c.delayed) continue;
         for (const auto& v : md.variables)
           if (v.causality == "output") {
             auto ins = feedthrough_inputs(md, v);
@@ -338,8 +364,9 @@ System build_system(SystemSpec spec, const std::vector<std::string>& params, con
   return sys;
 }
 
-System load_ssd(const fs::path& ssd, const std::vector<std::string>& params, const LoadOptions& fmu_options) {
-  return build_system(parse_ssd(ssd), params, fmu_options);
+System load_ssd(const fs::path& ssd, const std::vector<std::string>& params, const LoadOptions& fmu_options,
+                bool break_algebraic_loops) {
+  return build_system(parse_ssd(ssd), params, fmu_options, break_algebraic_loops);
 }
 
 }  // namespace dieselmpc::master

@@ -42,6 +42,9 @@ struct Connection {
   std::size_t to_output = 0;
   double factor = 1.0, offset = 0.0;  // end = factor * start + offset (LinearTransformation or unit conversion)
   std::string text;                   // "gain.y -> integrator.u (system.ssd:31)"
+  // Breaks an algebraic loop: the input receives the source's value of the previous communication
+  // point (Gauss–Seidel), so the loop is solved with a one-step delay instead of iterations.
+  bool delayed = false;
 };
 
 struct SystemPort {
@@ -68,7 +71,7 @@ public:
   Parameter make_parameter(const std::string& dotted, const std::string& value, const std::string& origin) const;
 
 private:
-  friend System build_system(SystemSpec, const std::vector<std::string>&, const LoadOptions&);
+  friend System build_system(SystemSpec, const std::vector<std::string>&, const LoadOptions&, bool);
   SystemSpec spec_;
   std::vector<Component> components_;
   std::vector<Connection> connections_;
@@ -80,11 +83,14 @@ private:
 
 // Loads an .ssd: parses it, loads every component's FMU (relative to the .ssd), applies
 // ParameterBindings then `params` ("comp.var=value", later ones win). Throws SystemError or
-// ImportError naming file, line and element.
+// ImportError naming file, line and element. An algebraic loop is an error, unless
+// break_algebraic_loops: then, per loop, the connection that closes it (in .ssd order) is delayed
+// by one communication step and a warning names it.
 System load_ssd(const std::filesystem::path& ssd, const std::vector<std::string>& params = {},
-                const LoadOptions& fmu_options = {});
+                const LoadOptions& fmu_options = {}, bool break_algebraic_loops = false);
 // The same from a SystemSpec built in code (components' sources must be set).
-System build_system(SystemSpec spec, const std::vector<std::string>& params = {}, const LoadOptions& fmu_options = {});
+System build_system(SystemSpec spec, const std::vector<std::string>& params = {}, const LoadOptions& fmu_options = {},
+                    bool break_algebraic_loops = false);
 
 // Conversion factor/offset from unit `from` to unit `to` (value_to = f * value_from + o) when both
 // are defined with BaseUnits of the same dimension; nullopt otherwise.

@@ -20,3 +20,15 @@ target_link_libraries(test_master_cli PRIVATE dmpc_csv dmpc_master_testkit GTest
 target_compile_definitions(test_master_cli PRIVATE DMPC_CLI="$<TARGET_FILE:dieselmpc>")
 add_dependencies(test_master_cli dieselmpc)
 gtest_discover_tests(test_master_cli TEST_PREFIX "master.")
+
+# `dieselmpc check` must pass every FMU this project builds (registered by dieselmpc_add_fmu in
+# fmu/* and in test folders configured before this one).
+get_property(_project_fmus GLOBAL PROPERTY DIESELMPC_FMUS)
+foreach(entry IN LISTS _project_fmus)
+  string(REPLACE "|" ";" fields "${entry}")
+  list(GET fields 0 fmu_name)
+  list(GET fields 2 fmu_archive)
+  add_test(NAME master.check.${fmu_name}
+           COMMAND dieselmpc check --timeout 300 --schema-dir ${DIESELMPC_SHARED_DIR}/fmi2-schema ${fmu_archive})
+  set_tests_properties(master.check.${fmu_name} PROPERTIES REQUIRED_FILES ${fmu_archive} TIMEOUT 600)
+endforeach()

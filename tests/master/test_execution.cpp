@@ -258,3 +258,36 @@ TEST(MasterExecution, StepByStepApiAndRecordedColumns) {
   EXPECT_EQ(t.column("time")[1], 0.5);
   EXPECT_EQ(t.column("gain.k")[2], 2.0);
 }
+
+TEST(MasterExecution, AlgebraicLoopBrokenByAOneStepDelay) {
+  SystemDir d;
+  // A vendor-style FMU that declares its output depends on its input (here falsely: x has no
+  // feedthrough). The feedback loop then looks algebraic and is refused unless a delay is allowed.
+  edited_fmu("Integrator.fmu", d / "IntegratorFt.fmu", [](std::string x) {
+    return replace(x, "<Outputs><Unknown index=\"3\" dependencies=\"\"/></Outputs>", "<Outputs><Unknown index=\"3\"/></Outputs>");
+  });
+  auto p = d.ssd(ssd_system("", ssd_component("gain", "Gain.fmu") + ssd_component("integrator", "IntegratorFt.fmu"),
+                            ssd_connection("gain.y", "integrator.u") + ssd_connection("integrator.x", "gain.u", kPerSecond)));
+  EXPECT_THROW(load_ssd(p, {"gain.k=-1", "integrator.x0=1"}), SystemError);
+  System sys = load_ssd(p, {"gain.k=-1", "integrator.x0=1"}, {}, true);
+  ASSERT_EQ(sys.warnings().size(), 1u);
+  EXPECT_NE(sys.warnings()[0].find("one-step delay on integrator.x -> gain.u"), std::string::npos) << sys.warnings()[0];
+  EXPECT_TRUE(sys.connections()[1].delayed);
+  EXPECT_EQ(sys.gauss_seidel_order(), (std::vector<std::size_t>{0, 1}));
+  // The gain sees x(t_k) (delayed), the integrator the gain's new output: x_N = (1 - h)^N.
+  ExecutionOptions o;
+  o.step = 0.01;
+  o.stop = 1.0;
+  Execution exe(sys, o);
+  exe.run();
+  EXPECT_NEAR(exe.value(*exe.find_signal("integrator.x")), std::pow(0.99, 100), 1e-12);
+}
+
+TEST(MasterExecution, DocumentedApiStyle) {
+  System sys = load_ssd(fixture("gain_integrator.ssd"));
+  Execution exe(sys, {.algorithm = Algorithm::Jacobi, .stop = 0.5, .step = 0.1});
+  exe.set_input("v", [](double t) { return t; });
+  auto s = exe.run();
+  EXPECT_EQ(s.steps, 5u);
+  EXPECT_NEAR(exe.value(*exe.find_signal("x")), 0.01 * 4 * 3, 1e-12);  // Jacobi, N = 5
+}
