@@ -12,3 +12,6 @@ add_executable(bench_emissionsnn_train_portable bench_emissionsnn.cpp
 target_compile_definitions(bench_emissionsnn_train_portable PRIVATE DIESELMPC_BENCH_TRAIN_ONLY=1)
 target_include_directories(bench_emissionsnn_train_portable PRIVATE ${CMAKE_SOURCE_DIR}/master)
 target_link_libraries(bench_emissionsnn_train_portable PRIVATE dmpc_nn Eigen3::Eigen benchmark::benchmark)
+
+add_executable(bench_emissionsnn_train_cli train_cli.cpp)
+target_link_libraries(bench_emissionsnn_train_cli PRIVATE dmpc_train)
