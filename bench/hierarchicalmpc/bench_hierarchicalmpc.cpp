@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "controller/hierarchical_controller.hpp"
+#include "qp_reference.hpp"
 #include "synthetic_lpv.hpp"
 
 namespace hm = dieselmpc::hierarchicalmpc;
@@ -160,6 +161,30 @@ void BM_EmpcQp(benchmark::State& state) {
   state.counters["variables"] = qp.num_variables();
 }
 BENCHMARK(BM_EmpcQp)->Arg(5)->Arg(10)->Arg(20)->Arg(40)->Unit(benchmark::kMicrosecond);
+
+// The same QP with NLopt's SLSQP from z = 0 (the second solver of the tests), for comparison.
+// objective_gap: SLSQP's objective minus the IPM's (≥ 0 up to SLSQP's tolerance).
+void BM_EmpcQpNloptSlsqp(benchmark::State& state) {
+  const hm::LpvTable table = hm::test::synthetic_table();
+  hm::EmpcParameters p;
+  p.horizon = static_cast<int>(state.range(0));
+  p.soot_limit_enabled = true;
+  p.soot_max_pct = 3.0;
+  p.eta = 5e-3;
+  hm::Empc empc(p);
+  hm::EmpcInput in{1500, 60, hm::test::synthetic_p_im_kPa(1500, 60), hm::test::synthetic_chi_egr_pct(1500, 60), 950, 3.2};
+  const hm::QpProblem qp = empc.build(table, in);
+  hm::QpSolver ipm;
+  ipm.solve(qp);
+  double gap = 0;
+  for (auto _ : state) {
+    const auto x = hm::test::nlopt_qp(qp, Eigen::VectorXd::Zero(qp.num_variables()));
+    gap = x ? qp.objective(*x) - ipm.result().objective : std::nan("");
+  }
+  state.counters["objective_gap"] = gap;
+  state.counters["variables"] = qp.num_variables();
+}
+BENCHMARK(BM_EmpcQpNloptSlsqp)->Arg(5)->Arg(10)->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 

@@ -156,6 +156,12 @@ TEST(Empc, QpMeetsKktIndependently) {
   EXPECT_LT(k.dual_sign, 1e-9);
   EXPECT_LT(k.complementarity, 1e-6);
   EXPECT_EQ(empc.num_variables(), 40);
+  // A second solver on the same QP: SLSQP cannot find a lower objective, and lands on the same plan.
+  const auto ref = test::nlopt_qp(empc.problem(), Eigen::VectorXd::Zero(40));
+  ASSERT_TRUE(ref.has_value());
+  const double obj = empc.solver().result().objective;
+  EXPECT_GE(empc.problem().objective(*ref), obj - 1e-6 * std::max(1.0, std::abs(obj)));
+  EXPECT_LT((*ref - empc.solver().x()).lpNorm<Eigen::Infinity>(), 1e-3);
 }
 
 TEST(Empc, RateBasedPredictionRemovesAConstantModelOffset) {
