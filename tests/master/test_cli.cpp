@@ -1,6 +1,9 @@
 #include <gtest/gtest.h>
 #include <sys/stat.h>
 
+#include <algorithm>
+#include <cmath>
+
 #include "common/csv_table.hpp"
 #include "fmu_builder.hpp"
 
@@ -154,4 +157,29 @@ TEST(MasterCli, CheckUsesTheSchemaWhenPresent) {
   r = sh("check --no-run --schema-dir " + (s / "nowhere").string() + " " + (s / "schema.fmu").string());
   EXPECT_EQ(r.status, 0) << r.out;
   EXPECT_NE(r.out.find("schema: skipped"), std::string::npos) << r.out;
+}
+
+TEST(MasterCli, SimulatesTheProjectsPlantAndEmissionsFmus) {
+  const fs::path fmus = fixture_dir() / "../../fmus";
+  if (!fs::exists(fmus / "DieselAirpath.fmu") || !fs::exists(fmus / "EmissionsPhysics.fmu"))
+    GTEST_SKIP() << "DieselAirpath.fmu / EmissionsPhysics.fmu not built in " << fmus;
+  Scratch s;
+  auto r = sh("simulate " + fixture("plant_emissions.ssd").string() + " --input " + fixture("tip_in.csv").string() +
+              " -q -o " + (s / "pe.csv").string());
+  ASSERT_EQ(r.status, 0) << r.out;
+  auto t = dieselmpc::csv::read_csv(s / "pe.csv");
+  ASSERT_EQ(t.rows(), 401u);
+  EXPECT_EQ(t.unit("NOx"), "ppm");
+  const auto& nox = t.column("NOx");
+  const auto& soot = t.column("soot");
+  // Starts at the steady state of the initial inputs: flat for the first second.
+  for (std::size_t i = 1; i <= 99; ++i) EXPECT_NEAR(nox[i], nox[0], 1e-6 * nox[0]) << i;
+  // The fuel tip-in (60 -> 120 mg/stroke over 1..1.5 s) raises NOx and gives a soot peak while the
+  // turbo lags, above the soot at the end (the airpath has caught up).
+  double soot_peak = 0;
+  for (std::size_t i = 100; i < 250; ++i) soot_peak = std::max(soot_peak, soot[i]);
+  EXPECT_GT(nox.back(), 1.2 * nox[0]);
+  EXPECT_GT(soot_peak, 1.5 * soot.back());
+  EXPECT_GT(soot.back(), soot[0]);
+  for (double x : nox) EXPECT_TRUE(std::isfinite(x) && x > 0);
 }
