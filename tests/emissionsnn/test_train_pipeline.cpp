@@ -37,12 +37,12 @@ struct TempDir {
 // point is at most sqrt(3 d) = 3 (for d = 3 kept inputs); a planted transient outlier sits far off.
 // Column names are those of a "foreign" test cell; the mapping renames two of them.
 void write_dataset(const fs::path& file, int n, bool steady, std::uint64_t seed, bool plant_outlier,
-                   bool nan_row = false) {
+                   bool nan_row = false, const char* rail_unit = "MPa") {
   tr::Rng rng(seed, tr::RngStream::Synthetic);
   std::ofstream f(file);
   f << "# hand-made test data\n";
   f << "time,Rail_MPa,soi_main,q_pilot,N_e,NOx_ppm,soot\n";
-  f << "s,MPa,deg,mm3/stroke,rpm,ppm,%\n";
+  f << "s," << rail_unit << ",deg,mm3/stroke,rpm,ppm,%\n";
   for (int i = 0; i < n; ++i) {
     const double a = 2 * rng.uniform01() - 1, b = 2 * rng.uniform01() - 1, c = 2 * rng.uniform01() - 1;
     double p_rail = 120 + 30 * a, soi = 5 + 3 * b, N_e = 1500 + 500 * c;
@@ -169,6 +169,33 @@ TEST(TrainPipeline, DataErrorsNameFileColumnAndRow) {
     EXPECT_NE(std::string(e.what()).find("no column 'p_rail'"), std::string::npos) << e.what();
     EXPECT_NE(std::string(e.what()).find("--map p_rail=COLUMN"), std::string::npos) << e.what();
   }
+}
+
+TEST(TrainPipeline, UnitsThatDifferBetweenDatasetsAreAnError) {
+  TempDir d;
+  write_dataset(d.path / "steady.csv", 40, true, 1, false);
+  write_dataset(d.path / "transient.csv", 50, false, 2, false, false, "bar");
+  std::ostringstream log;
+  try {
+    tr::run_training(small_config(d), log);
+    FAIL();
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("'p_rail' is in [MPa]"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("but in [bar]"), std::string::npos) << e.what();
+  }
+}
+
+TEST(TrainPipeline, ZeroEpochsStillWritesAnUntrainedModelAndReport) {
+  TempDir d;
+  write_dataset(d.path / "steady.csv", 40, true, 1, false);
+  write_dataset(d.path / "transient.csv", 60, false, 2, false);
+  tr::TrainConfig cfg = small_config(d);
+  cfg.opts.epochs = 0;
+  std::ostringstream log;
+  const tr::TrainResult r = tr::run_training(cfg, log);
+  EXPECT_TRUE(r.history.empty());
+  EXPECT_NO_THROW(nn::MlpInference::from_file(r.weights));
+  EXPECT_TRUE(fs::is_regular_file(r.report_md));
 }
 
 TEST(TrainMain, HelpUsageAndFailures) {
