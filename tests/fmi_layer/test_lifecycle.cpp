@@ -70,6 +70,24 @@ TEST(FmiLifecycle, BooleanInputHoldsTheState) {
   EXPECT_NEAR(inst.real("y"), lag_exact(y1, 2.5, 1.0, 1.0), 1e-14);
 }
 
+TEST(FmiLifecycle, IntegerParameter) {
+  auto& lib = fixture_lib();
+  LogSink sink;
+  Instance inst(lib, sink);
+  ASSERT_TRUE(inst);
+  ASSERT_EQ(inst.set_int("step_increment", 3), fmi2OK);
+  inst.initialize();
+  ASSERT_EQ(inst.step(0.0, 0.1), fmi2OK);
+  EXPECT_EQ(inst.integer("steps"), 3);
+  ASSERT_EQ(inst.set_int("step_increment", 10), fmi2OK);  // tunable, at the max
+  ASSERT_EQ(inst.step(0.1, 0.1), fmi2OK);
+  EXPECT_EQ(inst.integer("steps"), 13);
+  EXPECT_EQ(inst.integer("step_increment"), 10);
+  EXPECT_EQ(inst.set_int("step_increment", 11), fmi2Error);
+  EXPECT_TRUE(sink.contains("value 11 of 'step_increment'")) << sink.all();
+  EXPECT_TRUE(sink.contains("outside [1, 10]")) << sink.all();
+}
+
 TEST(FmiLifecycle, DirectFeedthroughIsRecomputedAfterSettingAnInput) {
   auto& lib = fixture_lib();
   LogSink sink;

@@ -94,7 +94,7 @@ TEST(ModelDescriptions, GuidMatchesTheBinary) {
 TEST(ModelDescriptions, FixtureStructure) {
   const auto& d = fixture_md();
   // Hand-derived from the fixture's declaration (tests/fmi_layer/fixture/first_order_lag.cpp).
-  ASSERT_EQ(d.variables.size(), 12u);
+  ASSERT_EQ(d.variables.size(), 13u);
   auto index_of = [&](const std::string& n) {
     for (std::size_t i = 0; i < d.variables.size(); ++i)
       if (d.variables[i].name == n) return static_cast<unsigned>(i + 1);

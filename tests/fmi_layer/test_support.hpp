@@ -73,6 +73,10 @@ class Instance {
     const fmi2Boolean b = v ? fmi2True : fmi2False;
     return lib_.fmi2SetBoolean(c_, &r, 1, &b);
   }
+  fmi2Status set_int(const std::string& n, int v) {
+    const fmi2ValueReference r = vr(n);
+    return lib_.fmi2SetInteger(c_, &r, 1, &v);
+  }
   fmi2Status set_string(const std::string& n, const char* v) {
     const fmi2ValueReference r = vr(n);
     return lib_.fmi2SetString(c_, &r, 1, &v);
