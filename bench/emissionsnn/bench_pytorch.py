@@ -29,7 +29,7 @@ def data(n, gen):
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--threads", type=int, default=1)
-    ap.add_argument("--epochs", type=int, default=3)
+    ap.add_argument("--epochs", type=int, default=1)
     ap.add_argument("--calls", type=int, default=3000)
     a = ap.parse_args()
     torch.set_num_threads(a.threads)
@@ -43,11 +43,13 @@ def main():
     lat = []
     with torch.inference_mode():
         s = torch.zeros(1, 10)
+        c0 = time.process_time()
         for i in range(a.calls):
             s[0, :] = torch.sin(torch.arange(10.0) + 0.01 * i)
             t0 = time.perf_counter()
             out = net(s)
             lat.append(time.perf_counter() - t0)
+        inference_cpu = (time.process_time() - c0) / a.calls  # includes the input update
         _ = out[0, 0].item()
     lat.sort()
 
@@ -80,15 +82,17 @@ def main():
             return loss_fn(net(xv), yv).item()
 
     def timed(fn):
-        ts = []
+        ts, cs = [], []
         for _ in range(a.epochs):
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             fn()
             ts.append(time.perf_counter() - t0)
-        return statistics.median(ts)
+            cs.append(time.process_time() - c0)
+        return statistics.median(ts), statistics.median(cs)
 
     cfg = torch.__config__.show()
-    blas = [l.strip() for l in cfg.splitlines() if "BLAS" in l or "LAPACK" in l or "MKL" in l or "oneDNN" in l]
+    blas = [tok.rstrip(",") for tok in cfg.split() if tok.startswith(("BLAS_INFO=", "LAPACK_INFO=", "USE_MKLDNN="))]
+    em, el = timed(epoch_manual), timed(epoch_loader)
     print(json.dumps({
         "torch": torch.__version__,
         "threads": torch.get_num_threads(),
@@ -96,8 +100,9 @@ def main():
         "cpu_capability": torch.backends.cpu.get_cpu_capability() if hasattr(torch.backends, "cpu") else "",
         "inference_median_us": 1e6 * lat[len(lat) // 2],
         "inference_p10_us": 1e6 * lat[len(lat) // 10],
-        "epoch_manual_s": timed(epoch_manual),
-        "epoch_dataloader_s": timed(epoch_loader),
+        "inference_cpu_us": 1e6 * inference_cpu,
+        "epoch_manual_s": em[0], "epoch_manual_cpu_s": em[1],
+        "epoch_dataloader_s": el[0], "epoch_dataloader_cpu_s": el[1],
     }))
 
 

@@ -51,12 +51,14 @@ if torch_ok:
         t = json.load(open(path))
         print(f"\nPyTorch {t['torch']}, {t['threads']} thread(s), CPU capability {t['cpu_capability']}; "
               + "; ".join(t["blas"]))
-        print("| measurement | PyTorch | dieselmpc | PyTorch / dieselmpc |\n|---|---:|---:|---:|")
-        ci = c["BM_Inference/avx2_fma"][0] * 1e6
-        print(f"| inference, 1 sample (median) | {t['inference_median_us']:.1f} us | {ci:.1f} us | {t['inference_median_us']/ci:.2f} |")
-        ce = c["BM_TrainEpoch"][0]
-        print(f"| training epoch, manual loop | {t['epoch_manual_s']:.3f} s | {ce:.3f} s | {t['epoch_manual_s']/ce:.2f} |")
-        print(f"| training epoch, DataLoader | {t['epoch_dataloader_s']:.3f} s | {ce:.3f} s | {t['epoch_dataloader_s']/ce:.2f} |")
+        print("| measurement | PyTorch wall / CPU | dieselmpc wall / CPU | ratio PyTorch/dieselmpc (wall / CPU) |\n|---|---:|---:|---:|")
+        ci, cic = (v * 1e6 for v in c["BM_Inference/avx2_fma"])
+        print(f"| inference, 1 sample | {t['inference_median_us']:.1f} / {t['inference_cpu_us']:.1f} us | {ci:.1f} / {cic:.1f} us | "
+              f"{t['inference_median_us']/ci:.2f} / {t['inference_cpu_us']/cic:.2f} |")
+        ce, cec = c["BM_TrainEpoch"]
+        for key, label in (("epoch_manual", "training epoch, manual loop"), ("epoch_dataloader", "training epoch, DataLoader")):
+            print(f"| {label} | {t[key+'_s']:.2f} / {t[key+'_cpu_s']:.2f} s | {ce:.3f} / {cec:.3f} s | "
+                  f"{t[key+'_s']/ce:.1f} / {t[key+'_cpu_s']/cec:.1f} |")
 else:
     print("\n(PyTorch not importable: install Debian python3-torch for the side-by-side figures)")
 PY
