@@ -2,6 +2,7 @@
 #include <unistd.h>
 
 #include <cstdio>
+#include <cstring>
 #include <fstream>
 
 #include "test_support.hpp"
@@ -137,6 +138,36 @@ TEST_F(FmuState, CorruptedStatesAreRejected) {
     EXPECT_EQ(sb, nullptr);
     EXPECT_TRUE(sink.contains(c.expect_in_log)) << c.what << ":\n" << sink.all();
   }
+  lib.fmi2FreeFMUstate(a->get(), &s);
+}
+
+// Header layout from docs/fmu-layer.md: magic[8] version[4] header_size[4] total[8] fnv1a64[8].
+std::uint64_t fnv1a64(const char* p, std::size_t n) {
+  std::uint64_t h = 14695981039346656037ULL;
+  for (std::size_t i = 0; i < n; ++i) {
+    h ^= static_cast<unsigned char>(p[i]);
+    h *= 1099511628211ULL;
+  }
+  return h;
+}
+
+TEST_F(FmuState, StateOfAnotherInterfaceRejectedEvenWithValidChecksum) {
+  fmi2FMUstate s = nullptr;
+  ASSERT_EQ(lib.fmi2GetFMUstate(a->get(), &s), fmi2OK);
+  auto bytes = serialize(lib, a->get(), s);
+  ASSERT_GT(bytes.size(), 32u + 9u + 38u);
+  std::uint64_t sum = 0;
+  std::memcpy(&sum, bytes.data() + 24, 8);
+  ASSERT_EQ(sum, fnv1a64(bytes.data() + 32, bytes.size() - 32)) << "checksum as documented";
+  // The payload starts with the GUID string item: tag, u64 length, "{...}".
+  const std::string guid(bytes.data() + 32 + 9, 38);
+  ASSERT_EQ(guid, fixture_guid());
+  bytes[32 + 9 + 1] = bytes[32 + 9 + 1] == 'a' ? 'b' : 'a';
+  sum = fnv1a64(bytes.data() + 32, bytes.size() - 32);
+  std::memcpy(bytes.data() + 24, &sum, 8);
+  fmi2FMUstate sb = nullptr;
+  EXPECT_EQ(lib.fmi2DeSerializeFMUstate(a->get(), bytes.data(), bytes.size(), &sb), fmi2Error);
+  EXPECT_TRUE(sink.contains("belongs to GUID")) << sink.all();
   lib.fmi2FreeFMUstate(a->get(), &s);
 }
 
