@@ -80,6 +80,20 @@ TEST(LpvTable, ContinuousAcrossCellEdgesAndClampedOutside) {
   EXPECT_TRUE(nan_rho.A.allFinite());
 }
 
+TEST(LpvTable, FlagsUnstablePointsInTheTableAndTheFileSummary) {
+  LpvTable t = test::synthetic_table();
+  EXPECT_TRUE(t.unstable_points().empty());
+  t.point(4, 7).airpath.A << 1.02, 0.0, 0.0, 0.5;
+  const auto bad = t.unstable_points();
+  ASSERT_EQ(bad.size(), 1u);
+  EXPECT_EQ(bad[0], std::make_pair(4, 7));
+  std::stringstream ss;
+  write_lpv_table(ss, t);
+  EXPECT_NE(ss.str().find("#   4 7 1600 94 | "), std::string::npos);
+  EXPECT_NE(ss.str().find("UNSTABLE"), std::string::npos);
+  EXPECT_EQ(read_lpv_table(ss, "t").point(4, 7).fit.airpath_spectral_radius, 1.02);
+}
+
 TEST(LpvTable, RejectsBadGrids) {
   EXPECT_THROW(LpvTable({800, 800}, {10}), LpvError);
   EXPECT_THROW(LpvTable({}, {10}), LpvError);

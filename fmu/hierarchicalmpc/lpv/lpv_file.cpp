@@ -117,6 +117,19 @@ void write_lpv_table(std::ostream& out, const LpvTable& table_in) {
   out << "\ngrid w_inj_mg " << table.num_fuels();
   for (double v : table.fuels_mg()) out << ' ' << fmt(v);
   out << '\n';
+  // A readable summary of the fits (comments: the point blocks below are what is read).
+  out << "# fit summary: i j N_e_rpm w_inj_mg | emissions: spectral radius, RMS NOx, RMS soot (normalised) |"
+         " airpath: spectral radius, RMS p_im kPa, RMS chi_egr %\n";
+  for (int i = 0; i < table.num_speeds(); ++i)
+    for (int j = 0; j < table.num_fuels(); ++j) {
+      const LpvFitReport& f = table.point(i, j).fit;
+      char line[256];
+      std::snprintf(line, sizeof line, "#   %d %d %g %g | %.4f %.4g %.4g | %.4f %.4g %.4g%s\n", i, j,
+                    table.speeds_rpm()[i], table.fuels_mg()[j], f.emissions_spectral_radius, f.emissions_rms[0],
+                    f.emissions_rms[1], f.airpath_spectral_radius, f.airpath_rms[0], f.airpath_rms[1],
+                    f.emissions_spectral_radius >= 1.0 || f.airpath_spectral_radius >= 1.0 ? "  UNSTABLE" : "");
+      out << line;
+    }
   for (int i = 0; i < table.num_speeds(); ++i)
     for (int j = 0; j < table.num_fuels(); ++j) {
       const LpvPoint& p = table.point(i, j);

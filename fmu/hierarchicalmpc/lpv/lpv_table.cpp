@@ -107,6 +107,16 @@ AirpathLpvModel LpvTable::airpath_at(double N_e_rpm, double w_inj_mg) const {
   return m;
 }
 
+std::vector<std::pair<int, int>> LpvTable::unstable_points(double threshold) const {
+  std::vector<std::pair<int, int>> out;
+  for (int i = 0; i < num_speeds(); ++i)
+    for (int j = 0; j < num_fuels(); ++j) {
+      const LpvPoint& p = point(i, j);
+      if (spectral_radius(p.emissions.A) >= threshold || spectral_radius(p.airpath.A) >= threshold) out.emplace_back(i, j);
+    }
+  return out;
+}
+
 void LpvTable::update_spectral_radii() {
   for (auto& p : points_) {
     p.fit.emissions_spectral_radius = spectral_radius(p.emissions.A);

@@ -5,6 +5,7 @@
 #include <Eigen/Dense>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace dieselmpc::hierarchicalmpc {
@@ -70,6 +71,9 @@ class LpvTable {
   // Bilinear interpolation of every entry, ρ clamped to the grid. Exact at grid points.
   EmissionsLpvModel emissions_at(double N_e_rpm, double w_inj_mg) const;
   AirpathLpvModel airpath_at(double N_e_rpm, double w_inj_mg) const;
+
+  // Grid points (i_speed, j_fuel) whose emissions or airpath model has a spectral radius ≥ threshold.
+  std::vector<std::pair<int, int>> unstable_points(double threshold = 1.0) const;
 
   // Recomputes the spectral radii of every point into its fit report.
   void update_spectral_radii();
