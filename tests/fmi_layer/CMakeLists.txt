@@ -49,7 +49,8 @@ add_executable(fmi_layer_tests
   test_binaries.cpp
   test_model_description.cpp
   test_checker.cpp
-  test_declaration.cpp)
+  test_declaration.cpp
+  test_random_calls.cpp)
 target_include_directories(fmi_layer_tests PRIVATE
   ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/generated)
 target_link_libraries(fmi_layer_tests PRIVATE
