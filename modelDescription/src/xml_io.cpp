@@ -263,6 +263,10 @@ void collect_error_nc(void* user, xmlError* err) { collect_error(user, err); }
 }  // namespace
 
 ModelDescription parse_model_description_file(const std::filesystem::path& file) {
+  // Checked here so that libxml2's I/O layer does not print its own warning to stderr.
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(file, ec))
+    throw ParseError(file.string() + ": no such file");
   xmlParserCtxtPtr pctx = xmlNewParserCtxt();
   if (pctx == nullptr) throw ParseError(file.string() + ": cannot create an XML parser");
   DocPtr doc(xmlCtxtReadFile(pctx, file.c_str(), nullptr, XML_PARSE_NONET | XML_PARSE_NOERROR | XML_PARSE_NOWARNING));
