@@ -1,0 +1,7 @@
+# Cycle tables (WHTC, FTP), their denormalization per GTR 4 / 40 CFR 86+1065, the step/ramp case, and
+# the scenarios (exogenous input series) that drive a system. docs/cycles.md.
+add_library(dmpc_cycles STATIC cycle_table.cpp characteristic_speeds.cpp denormalize.cpp scenario.cpp)
+target_include_directories(dmpc_cycles PUBLIC ${CMAKE_SOURCE_DIR}/master)
+target_link_libraries(dmpc_cycles PUBLIC dmpc_csv dmpc_algorithm)
+target_compile_features(dmpc_cycles PUBLIC cxx_std_20)
+target_compile_definitions(dmpc_cycles PRIVATE DIESELMPC_CYCLES_DIR="${CMAKE_SOURCE_DIR}/cycles")
