@@ -15,6 +15,7 @@ namespace dieselmpc::nn {
 namespace {
 
 constexpr std::size_t kMaxHeaderBytes = 1u << 20;            // a header is a few kB; stop on garbage
+constexpr std::size_t kMaxLayerSize = 1u << 20;              // keeps in * out far from overflow
 constexpr std::uintmax_t kMaxFileBytes = std::uintmax_t{1} << 32;  // 1 G parameters: surely not ours
 
 std::string fmt(const char* format, double v) {
@@ -276,7 +277,11 @@ NetworkWeights parse_weights(std::string_view bytes, const std::string& source) 
       if (layers_line) fail("'layers' given twice (first on line " + std::to_string(layers_line) + ")");
       layers_line = line_no;
       if (t.size() < 3) fail("'layers' needs at least an input and an output size");
-      for (std::size_t k = 1; k < t.size(); ++k) sizes.push_back(parse_count(t[k], fail, "layer size"));
+      for (std::size_t k = 1; k < t.size(); ++k) {
+        sizes.push_back(parse_count(t[k], fail, "layer size"));
+        if (sizes.back() > kMaxLayerSize)
+          fail("layer size " + std::to_string(sizes.back()) + " exceeds the limit of " + std::to_string(kMaxLayerSize));
+      }
     } else if (key == "activations") {
       if (acts_line) fail("'activations' given twice (first on line " + std::to_string(acts_line) + ")");
       acts_line = line_no;
@@ -332,6 +337,9 @@ NetworkWeights parse_weights(std::string_view bytes, const std::string& source) 
     L.activation = acts[l];
     w.layers.push_back(std::move(L));
   }
+  if (w.parameter_count() > (kMaxFileBytes / 4))
+    throw WeightsError(source + ": line " + std::to_string(layers_line) + ": " + std::to_string(w.parameter_count()) +
+                       " parameters is beyond any EmissionsNN (limit " + std::to_string(kMaxFileBytes / 4) + ")");
   const std::size_t expected = w.parameter_count() * 4;
   if (payload_bytes != expected)
     throw WeightsError(source + ": line " + std::to_string(payload_line) + ": payload size " +

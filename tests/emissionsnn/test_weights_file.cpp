@@ -196,6 +196,14 @@ TEST(WeightsFile, BadHeaderLines) {
   EXPECT_NE(with("provenance seed", "bogus seed").find("unknown header key 'bogus'"), std::string::npos);
   EXPECT_NE(with("input N_e", "input p_im").find("'p_im' appears twice"), std::string::npos);
   EXPECT_NE(with("float32le", "float64le").find("expected 'payload float32le"), std::string::npos);
+  EXPECT_NE(with("layers 3 4 2", "layers 3 99999999999 2").find("exceeds the limit"), std::string::npos);
+  {
+    std::string b = good;
+    b.replace(b.find("layers 3 4 2"), 12, "layers 3 1000000 1000000 2");
+    b.replace(b.find("activations relu linear"), 23, "activations relu relu linear");
+    EXPECT_NE(expect_error(b).find("parameters is beyond any EmissionsNN"), std::string::npos);
+  }
+  EXPECT_NE(with("layers 3 4 2", "layers 3 -4 2").find("not a positive integer"), std::string::npos);
 }
 
 TEST(WeightsFile, GarbageAndEmpty) {
