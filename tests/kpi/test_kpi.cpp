@@ -1,0 +1,194 @@
+// KPIs on series small enough to work out by hand; each expected number is derived in the comment above it.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+#include <vector>
+
+#include "common/csv_table.hpp"
+#include "kpi/kpi.hpp"
+
+using namespace dieselmpc::kpi;
+using V = std::vector<double>;
+
+namespace {
+const V tN = {0, 1, 2, 3, 4}, NOx = {0, 100, 100, 50, 0};
+const V tS = {0, 2, 4, 6}, soot = {1, 3, 3, 1};
+}  // namespace
+
+TEST(Kpi, TrapezoidalIntegralAndWindowClipping) {
+  // 0..1: 50, 1..2: 100, 2..3: 75, 3..4: 25 -> 250 ppm.s
+  EXPECT_DOUBLE_EQ(integral({tN, NOx}), 250.0);
+  // Skipping 0..0.5 (the triangle 0.5 * 50 / 2 = 12.5): 237.5
+  EXPECT_DOUBLE_EQ(integral({tN, NOx}, {0.5, 10}), 237.5);
+  // 2.5..3.5: values 75 at 2.5, 50 at 3, 25 at 3.5 -> 0.5 (75+50)/2 + 0.5 (50+25)/2 = 50
+  EXPECT_DOUBLE_EQ(integral({tN, NOx}, {2.5, 3.5}), 50.0);
+  EXPECT_DOUBLE_EQ(covered_duration({tN, NOx}, {2.5, 99}), 1.5);
+}
+
+TEST(Kpi, PeakIsThatOfThePiecewiseLinearSignalInTheWindow) {
+  Peak p = peak({tN, NOx});
+  EXPECT_DOUBLE_EQ(p.value, 100.0);
+  EXPECT_DOUBLE_EQ(p.t_s, 1.0);  // first time reached
+  p = peak({tN, NOx}, {2.5, 4});
+  EXPECT_DOUBLE_EQ(p.value, 75.0);  // at the clipped edge, interpolated
+  EXPECT_DOUBLE_EQ(p.t_s, 2.5);
+}
+
+TEST(Kpi, TimeWeightedAverageAndViolationTime) {
+  // integral 0..6 = 4 + 6 + 4 = 14 -> 14 / 6
+  EXPECT_DOUBLE_EQ(time_average({tS, soot}), 14.0 / 6.0);
+  // above 2: from 1 s (crossing on the way up), 2..4, until 5 s -> 4 s
+  EXPECT_DOUBLE_EQ(time_above({tS, soot}, 2.0), 4.0);
+  // at the peak value itself nothing is strictly above
+  EXPECT_DOUBLE_EQ(time_above({tS, soot}, 3.0), 0.0);
+  // above 2 within [1.5, 4.5]: 1.5..4.5 all above -> 3 s
+  EXPECT_DOUBLE_EQ(time_above({tS, soot}, 2.0, {1.5, 4.5}), 3.0);
+  // average over [3, 6]: 3 on 3..4 (3), then 3 -> 1 over 4..6 (4) -> 7 / 3
+  EXPECT_DOUBLE_EQ(time_average({tS, soot}, {3, 6}), 7.0 / 3.0);
+}
+
+TEST(Kpi, EmissionsSummarySkipsTheWarmup) {
+  // A warm-up spike at 0..10 s that must not count, then the hand series shifted by 10 s.
+  V t = {0, 5, 10, 11, 12, 13, 14}, nox = {5000, 5000, 0, 100, 100, 50, 0};
+  V s = {90, 90, 1, 3, 3, 1, 1};
+  EmissionsOptions o;
+  o.window = Window::after_warmup(10);
+  o.soot_max_pct = 2.0;
+  EmissionsKpi k = emissions_kpi(t, nox, s, o);
+  EXPECT_DOUBLE_EQ(k.cumulative_NOx_ppm_s, 250.0);
+  EXPECT_DOUBLE_EQ(k.peak_NOx_ppm, 100.0);
+  EXPECT_DOUBLE_EQ(k.t_peak_NOx_s, 11.0);
+  // soot 1,3,3,1,1 at 10..14: integral 2 + 3 + 2 + 1 = 8 over 4 s
+  EXPECT_DOUBLE_EQ(k.average_soot_pct, 2.0);
+  EXPECT_DOUBLE_EQ(k.peak_soot_pct, 3.0);
+  // above 2: 10.5 .. 12.5
+  EXPECT_DOUBLE_EQ(k.soot_violation_s, 2.0);
+  EXPECT_DOUBLE_EQ(k.duration_s, 4.0);
+  // Without the window the warm-up counts: 5 * 5000 + 5 * 5000 / 2 + 250
+  EXPECT_DOUBLE_EQ(emissions_kpi(t, nox, s).cumulative_NOx_ppm_s, 25000.0 + 12500.0 + 250.0);
+}
+
+TEST(Kpi, PercentChangeAgainstBaseline) {
+  EXPECT_DOUBLE_EQ(percent_change(90, 100), -10.0);
+  EXPECT_DOUBLE_EQ(percent_change(110, 100), 10.0);
+  EXPECT_DOUBLE_EQ(percent_change(-90, -100), 10.0);
+  EXPECT_THROW(percent_change(1, 0), std::invalid_argument);
+  EmissionsKpi base, run;
+  base.cumulative_NOx_ppm_s = 1000;
+  base.peak_NOx_ppm = 200;
+  base.average_soot_pct = 2;
+  base.peak_soot_pct = 8;
+  run.cumulative_NOx_ppm_s = 933.05;
+  run.peak_NOx_ppm = 181.87;
+  run.average_soot_pct = 2.28142;
+  run.peak_soot_pct = 9.19568;
+  EmissionsChange c = change_against(run, base);
+  EXPECT_NEAR(c.cumulative_NOx_pct, -6.695, 1e-9);
+  EXPECT_NEAR(c.peak_NOx_pct, -9.065, 1e-9);
+  EXPECT_NEAR(c.average_soot_pct, 14.071, 1e-9);
+  EXPECT_NEAR(c.peak_soot_pct, 14.946, 1e-9);
+}
+
+TEST(Kpi, JumpsAreInstantaneous) {
+  V t = {0, 1, 1, 2}, v = {0, 0, 10, 10};
+  EXPECT_DOUBLE_EQ(integral({t, v}), 10.0);
+  EXPECT_DOUBLE_EQ(time_above({t, v}, 5.0), 1.0);
+  EXPECT_DOUBLE_EQ(peak({t, v}).t_s, 1.0);
+}
+
+namespace {
+// Target 1 until 9 s, 2 from 10 s (1 s samples); actual = target + 0.1 except the lag at 10 and 11 s.
+struct StepTrack {
+  V t, target, actual;
+  StepTrack() {
+    for (int i = 0; i <= 20; ++i) {
+      t.push_back(i);
+      target.push_back(i < 10 ? 1.0 : 2.0);
+      actual.push_back(target.back() + 0.1);
+    }
+    actual[10] = 1.1;  // e = -0.9
+    actual[11] = 1.6;  // e = -0.4
+  }
+};
+}  // namespace
+
+TEST(Kpi, SteadyStateMask) {
+  StepTrack s;
+  auto m = steady_state_mask(s.t, s.target, 0.0, 3.0);
+  // steady where the last 3 s held one value: 3..9 and 13..20 (10, 11, 12 look back across the move)
+  for (int i = 0; i <= 20; ++i) EXPECT_EQ(m[i], (i >= 3 && i <= 9) || i >= 13) << i;
+  // A ramp of 0.01 per second moves 0.03 in 3 s: steady for a band of 0.05, not for 0.02.
+  V t, ramp;
+  for (int i = 0; i <= 10; ++i) {
+    t.push_back(0.5 * i);
+    ramp.push_back(0.005 * i);
+  }
+  auto wide = steady_state_mask(t, ramp, 0.05, 3.0), narrow = steady_state_mask(t, ramp, 0.02, 3.0);
+  for (int i = 0; i <= 10; ++i) {
+    EXPECT_EQ(wide[i], i >= 6) << i;
+    EXPECT_FALSE(narrow[i]) << i;
+  }
+  // Lookback start between samples: at t = 4.6 with samples 0, 2, 4, 4.6 and a target that is 0 at 0 s and
+  // 1 from 2 s on, the window [1.6, 4.6] starts at 0.8 (interpolated) -> range 0.2.
+  V t2 = {0, 2, 4, 4.6}, y2 = {0, 1, 1, 1};
+  EXPECT_TRUE(steady_state_mask(t2, y2, 0.2 + 1e-12, 3.0)[3]);
+  EXPECT_FALSE(steady_state_mask(t2, y2, 0.19, 3.0)[3]);
+}
+
+TEST(Kpi, TrackingErrorRmsAndSteadyState) {
+  StepTrack s;
+  TrackingOptions o;
+  o.steady_band = 0.0;
+  o.steady_min_s = 3.0;
+  TrackingKpi k = tracking_kpi(s.t, s.target, s.actual, o);
+  // e^2 = 0.01 everywhere but 0.81 at 10 s and 0.16 at 11 s: trapezoid = 0.2 + (0.40 + 0.475 + 0.075) = 1.15
+  EXPECT_NEAR(k.rms, std::sqrt(1.15 / 20.0), 1e-12);
+  EXPECT_NEAR(k.max_abs, 0.9, 1e-12);
+  // steady segments 3..9 and 13..20: 13 s, where e = 0.1
+  EXPECT_NEAR(k.steady_time_s, 13.0, 1e-12);
+  EXPECT_NEAR(k.steady_rms, 0.1, 1e-12);
+  EXPECT_NEAR(k.steady_mean, 0.1, 1e-12);
+  EXPECT_DOUBLE_EQ(k.duration_s, 20.0);
+  // After a 5 s warm-up: 5..9 and 13..20
+  o.window = Window::after_warmup(5);
+  k = tracking_kpi(s.t, s.target, s.actual, o);
+  EXPECT_NEAR(k.steady_time_s, 11.0, 1e-12);
+  EXPECT_DOUBLE_EQ(k.duration_s, 15.0);
+  // An offset in the second plateau shows in the steady-state mean: -0.1 on 13..20 -> (0.4 - 0.7) / 11
+  for (int i = 13; i <= 20; ++i) s.actual[i] = 1.9;
+  k = tracking_kpi(s.t, s.target, s.actual, o);
+  EXPECT_NEAR(k.steady_mean, (0.1 * 4 - 0.1 * 7) / 11.0, 1e-12);
+  EXPECT_NEAR(k.steady_rms, 0.1, 1e-12);
+}
+
+TEST(Kpi, BadSeriesAreRefusedWithTheSignalAndSample) {
+  auto msg = [](auto f) {
+    try {
+      f();
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  V t = {0, 1, 2}, bad = {0, std::nan(""), 1}, back = {0, 2, 1};
+  EXPECT_NE(msg([&] { emissions_kpi(t, bad, t); }).find("NOx: sample 1 (t = 1 s) is not finite"), std::string::npos);
+  EXPECT_NE(msg([&] { integral({back, t, "x"}); }).find("x: time goes back at sample 2"), std::string::npos);
+  EXPECT_NE(msg([&] { integral({t, V{1, 2}, "y"}); }).find("y: 3 times but 2 values"), std::string::npos);
+  EXPECT_NE(msg([&] { integral({t, t, "z"}, {5, 9}); }).find("z: no samples span the window"), std::string::npos);
+  EXPECT_NE(msg([&] { integral({t, t}, {3, 1}); }).find("window"), std::string::npos);
+}
+
+TEST(Kpi, FromAResultsTable) {
+  auto table = dieselmpc::csv::parse_csv("time,em.NOx,em.soot,p_im_trg,p_im\ns,ppm,%,kPa,kPa\n0,0,1,100,100\n1,100,3,100,101\n"
+                                         "2,100,3,100,101\n3,50,1,100,101\n4,0,1,100,101\n",
+                                         "results.csv");
+  EmissionsKpi k = emissions_kpi(table, "time", "em.NOx", "em.soot");
+  EXPECT_DOUBLE_EQ(k.cumulative_NOx_ppm_s, 250.0);
+  // soot 1,3,3,1,1: 2 + 3 + 2 + 1 = 8 over 4 s
+  EXPECT_DOUBLE_EQ(k.average_soot_pct, 2.0);
+  TrackingKpi tr = tracking_kpi(table, "time", "p_im_trg", "p_im", {{1, 4}, 0.0, 1.0});
+  EXPECT_DOUBLE_EQ(tr.rms, 1.0);
+  EXPECT_DOUBLE_EQ(tr.steady_time_s, 3.0);
+  EXPECT_THROW(emissions_kpi(table, "time", "NOx", "em.soot"), std::runtime_error);
+}
