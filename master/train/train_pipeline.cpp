@@ -106,6 +106,9 @@ TrainResult run_training(const TrainConfig& cfg, std::ostream& log) {
       if (!seen.insert(n).second) throw std::runtime_error("train: candidate '" + n + "' given twice");
     for (const auto& n : cfg.outputs)
       if (!seen.insert(n).second) throw std::runtime_error("train: '" + n + "' is both an input and an output, or twice");
+    for (const auto& [model, column] : cfg.column_map)
+      if (!seen.count(model))
+        throw std::runtime_error("train: --map names '" + model + "', which is neither a candidate nor an output");
     for (const auto& n : cfg.forced_inputs)
       if (std::find(cfg.candidates.begin(), cfg.candidates.end(), n) == cfg.candidates.end())
         throw std::runtime_error("train: --inputs names '" + n + "', which is not among the candidates");

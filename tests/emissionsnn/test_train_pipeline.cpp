@@ -161,6 +161,13 @@ TEST(TrainPipeline, DataErrorsNameFileColumnAndRow) {
     EXPECT_NE(m.find("transient.csv"), std::string::npos) << m;
     EXPECT_NE(m.find("column 'NOx_ppm', data row 4: value is NaN"), std::string::npos) << m;
   }
+  cfg.column_map.push_back({"p_rial", "Rail_MPa"});  // a typo in the mapping is not silently ignored
+  try {
+    tr::run_training(cfg, log);
+    FAIL();
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("--map names 'p_rial'"), std::string::npos) << e.what();
+  }
   cfg.column_map.clear();  // "Rail_MPa" is not called p_rail
   try {
     tr::run_training(cfg, log);
