@@ -5,3 +5,14 @@ target_include_directories(dmpc_cycles PUBLIC ${CMAKE_SOURCE_DIR}/master)
 target_link_libraries(dmpc_cycles PUBLIC dmpc_csv dmpc_algorithm)
 target_compile_features(dmpc_cycles PUBLIC cxx_std_20)
 target_compile_definitions(dmpc_cycles PRIVATE DIESELMPC_CYCLES_DIR="${CMAKE_SOURCE_DIR}/cycles")
+
+# With the calibration's table library: the `cycle` subcommand's entry (cli::cycle_main) and the adapter
+# from_calibration.hpp. master/calibrate is added before this folder (name order).
+if(TARGET dmpc_calibration)
+  add_library(dmpc_cycles_cli STATIC cycle_main.cpp)
+  target_link_libraries(dmpc_cycles_cli PUBLIC dmpc_cycles dmpc_calibration dmpc_cli)
+  target_compile_definitions(dmpc_cycles_cli PRIVATE DMPC_CALIBRATION_DIR="${CMAKE_SOURCE_DIR}/resources/calibration")
+  if(TARGET dieselmpc)
+    target_link_libraries(dieselmpc PRIVATE dmpc_cycles_cli)
+  endif()
+endif()

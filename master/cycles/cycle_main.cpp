@@ -1,0 +1,100 @@
+// dieselmpc cycle: write a cycle's or the step/ramp case's exogenous-input CSV for `simulate --input`,
+// denormalized against the calibration's full-load curve, and print the characteristic speeds used.
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+
+#include "calibrate/tables.hpp"
+#include "cli/subcommands.hpp"
+#include "cycles/cycle_table.hpp"
+#include "cycles/denormalize.hpp"
+#include "cycles/from_calibration.hpp"
+#include "cycles/scenario.hpp"
+
+#ifndef DMPC_CALIBRATION_DIR
+#define DMPC_CALIBRATION_DIR "resources/calibration"
+#endif
+
+namespace fs = std::filesystem;
+
+namespace dieselmpc::cli {
+
+namespace {
+
+const char* kUsage = R"(usage: dieselmpc cycle whtc|ftp|step-ramp [options]
+
+Writes the exogenous inputs of a cycle (WHTC per UN GTR No. 4, US heavy-duty FTP per 40 CFR 86.1333 /
+1065.610) or of the paper's step/ramp case as CSV for `dieselmpc simulate --input`: time [s], N_e [rpm],
+w_inj_trg [mg/stroke], M_e_ref [N.m] on the simulation's step, after a warm-up that holds the first
+operating point. Prints the characteristic speeds used and how many records were clamped to the
+plant's speed range. docs/cycles.md.
+
+  --calibration DIR   folder with full_load_curve.csv and torque_fuel_map.csv (default: resources/calibration)
+  --idle RPM          warm idle speed, the WHTC's n_idle and the FTP's f_nidle (default 600)
+  --step H            simulation step [s] (default 0.05)
+  --warmup T          warm-up [s] (default: 100 for the cycles, 30 for step-ramp, as the paper)
+  --motoring M        WHTC motoring torque: curve (closed-throttle curve, default) or forty (-40 % of full load)
+  --file FILE         the cycle or step/ramp table (default: cycles/whtc.csv, ftp_hd.csv, step_ramp.csv)
+  --output FILE       the CSV to write (default: <whtc|ftp|step_ramp>_inputs.csv)
+  --quiet             print nothing but errors
+)";
+
+}  // namespace
+
+int cycle_main(int argc, char** argv) {
+  Args a(argc, argv, "cycle");
+  std::string which, calib = DMPC_CALIBRATION_DIR, file, output, motoring = "curve";
+  double idle = cycles::kDefaultIdle_rpm, step = cycles::kDefaultStep, warmup = -1;
+  bool quiet = false;
+  while (!a.done()) {
+    if (a.flag("--help") || a.flag("-h")) {
+      std::fputs(kUsage, stdout);
+      return 0;
+    }
+    if (a.option("--calibration", calib) || a.option("--idle", idle) || a.option("--step", step) ||
+        a.option("--warmup", warmup) || a.option("--motoring", motoring) || a.option("--file", file) ||
+        a.option("--output", output))
+      continue;
+    if (a.flag("--quiet")) {
+      quiet = true;
+      continue;
+    }
+    if (!which.empty()) a.unknown();
+    which = a.positional();
+  }
+  if (which != "whtc" && which != "ftp" && which != "step-ramp")
+    throw UsageError(which.empty() ? "name the scenario: whtc, ftp or step-ramp" : "unknown scenario '" + which + "'");
+  if (motoring != "curve" && motoring != "forty") throw UsageError("--motoring must be curve or forty");
+  if (!(step > 0)) throw UsageError("--step must be positive");
+
+  const fs::path dir = cycles::default_cycles_dir();
+  auto map = std::make_shared<const calibrate::TorqueFuelMap>(calibrate::TorqueFuelMap::load(fs::path(calib) / calibrate::kTorqueFuelFile));
+  const cycles::FuelMap fuel = cycles::fuel_map(map);
+  cycles::Scenario s;
+  std::vector<std::string> comments;
+  if (which == "step-ramp") {
+    auto sr = cycles::load_step_ramp(file.empty() ? dir / "step_ramp.csv" : fs::path(file));
+    s = cycles::step_ramp_scenario(sr, fuel, {step, warmup >= 0 ? warmup : cycles::kStepRampWarmup_s});
+  } else {
+    auto curve =
+        std::make_shared<const calibrate::FullLoadCurve>(calibrate::FullLoadCurve::load(fs::path(calib) / calibrate::kFullLoadFile));
+    const cycles::EngineCurves engine = cycles::engine_curves(curve, idle);
+    cycles::CycleTable table = which == "whtc" ? cycles::load_whtc(file.empty() ? dir / "whtc.csv" : fs::path(file))
+                                               : cycles::load_ftp(file.empty() ? dir / "ftp_hd.csv" : fs::path(file));
+    cycles::DenormalizeOptions opt;
+    opt.whtc_motoring = motoring == "forty" ? cycles::WhtcMotoring::FortyPercentFullLoad : cycles::WhtcMotoring::MotoringCurve;
+    cycles::ReferenceCycle ref = cycles::denormalize(table, engine, opt);
+    s = cycles::cycle_scenario(ref, engine, fuel, {step, warmup >= 0 ? warmup : cycles::kCycleWarmup_s});
+  }
+  comments.push_back("made by: dieselmpc cycle " + which + " --calibration " + calib + " --idle " + std::to_string(idle) +
+                     " --step " + std::to_string(step));
+  if (output.empty()) output = (which == "step-ramp" ? std::string("step_ramp") : which) + "_inputs.csv";
+  cycles::write_scenario_csv(output, s, comments);
+  if (!quiet) {
+    for (const auto& line : s.notes) std::printf("%s\n", line.c_str());
+    std::printf("wrote %s: %zu rows, %g s (warm-up %g s) at %g s\n", output.c_str(), s.size(), s.end_s(), s.warmup_s, s.step_s);
+  }
+  return 0;
+}
+
+}  // namespace dieselmpc::cli
