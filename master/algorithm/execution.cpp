@@ -1,5 +1,6 @@
 #include "algorithm/execution.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <map>
 #include <sstream>
@@ -166,14 +167,21 @@ void Execution::resolve_experiment() {
   if (!opt_.stop && !spec.stop_time)
     throw SimulationError(spec.file.string() + ": no stop time (give one on the command line, or a DefaultExperiment stopTime)");
   stop_ = opt_.stop.value_or(spec.stop_time.value_or(0.0));
-  if (!opt_.step && !spec.step_size)
-    throw SimulationError(spec.file.string() + ": no communication step (give --step, or the DefaultExperiment annotation "
-                          "org.dieselmpc.experiment stepSize)");
-  h_ = opt_.step.value_or(spec.step_size.value_or(0.0));
+  // SSP has no step size: the dieselmpc annotation, else the smallest stepSize the FMUs propose.
+  std::optional<double> fmu_step;
+  for (const auto& c : sys_.components()) {
+    const auto& de = c.fmu->model_description().default_experiment;
+    if (de && de->step_size && *de->step_size > 0) fmu_step = std::min(fmu_step.value_or(*de->step_size), *de->step_size);
+  }
+  if (!opt_.step && !spec.step_size && !fmu_step)
+    throw SimulationError(spec.file.string() + ": no communication step (give --step, the DefaultExperiment annotation "
+                          "org.dieselmpc.experiment stepSize, or FMUs with a DefaultExperiment stepSize)");
+  h_ = opt_.step.value_or(spec.step_size.value_or(fmu_step.value_or(0.0)));
   if (!std::isfinite(start_) || !std::isfinite(stop_) || !(stop_ > start_))
     throw SimulationError("stop time " + num(stop_) + " must be after start time " + num(start_));
   if (!(h_ > 0.0) || !std::isfinite(h_)) throw SimulationError("communication step " + num(h_) + " must be positive");
   double n = (stop_ - start_) / h_;
+  if (n > 1e15) throw SimulationError("the interval " + num(start_) + ".." + num(stop_) + " needs more than 1e15 steps of " + num(h_));
   double rn = std::round(n);
   if (std::fabs(n - rn) <= 1e-9 * std::max(1.0, n)) {
     n_steps_total_ = static_cast<std::uint64_t>(rn);
@@ -236,6 +244,14 @@ void Execution::refresh(std::size_t c) {
 
 void Execution::initialize() {
   if (initialized_) throw SimulationError("initialize() called twice");
+  try {
+    initialize_();
+  } catch (const FmuError& e) {
+    throw SimulationError(std::string("initialization: ") + e.what());
+  }
+}
+
+void Execution::initialize_() {
   resolve_experiment();
   wall_start_ = std::chrono::steady_clock::now();
   const auto& comps = sys_.components();
@@ -350,7 +366,13 @@ bool Execution::step() {
     double last = stop_ - t;
     if (std::fabs(last - h_) > 1e-9 * h_) h = last;  // shortened final step (checked in resolve_experiment)
   }
-  step_with_retry(t, h, 0);
+  try {
+    step_with_retry(t, h, 0);
+  } catch (const StepError&) {
+    throw;
+  } catch (const FmuError& e) {  // a get/set failing inside the step: say when
+    throw SimulationError("t = " + num(t) + ": " + e.what());
+  }
   ++steps_;
   time_ = steps_ == n_steps_total_ ? stop_ : start_ + static_cast<double>(steps_) * h_;
   refresh_ports(time_);

@@ -30,7 +30,8 @@ enum class Algorithm { GaussSeidel, Jacobi };
 
 struct ExecutionOptions {
   Algorithm algorithm = Algorithm::GaussSeidel;
-  // Unset: from the .ssd DefaultExperiment (step: its dieselmpc annotation), else an error.
+  // Unset: from the .ssd DefaultExperiment (step: its dieselmpc annotation, else the smallest
+  // DefaultExperiment stepSize of the FMUs), else an error.
   std::optional<double> start, stop, step;
   std::optional<double> tolerance;  // passed to fmi2SetupExperiment when set
   // On fmi2Discard/fmi2Error from doStep, restore every FMU's state and redo the step as two
@@ -118,6 +119,7 @@ private:
   struct Transfer;
   struct Feed;
   void resolve_experiment();
+  void initialize_();
   void set_inputs_of(std::size_t comp, double t, const std::vector<double>& source,
                      const std::vector<double>& delayed_source);
   void refresh(std::size_t comp);

@@ -342,6 +342,8 @@ ModelDescription parse_doc(xmlDoc* doc, const std::string& source) {
 }
 
 ModelDescription parse_bytes(const std::string& xml, const std::string& source) {
+  static const bool initialized = (xmlInitParser(), true);  // once, before any concurrent use
+  (void)initialized;
   // Thread-local in libxml2: keeps messages off stderr; the context's last error gives the text.
   xmlSetStructuredErrorFunc(nullptr, quiet_error);
   std::unique_ptr<xmlParserCtxt, CtxtFree> ctxt(xmlNewParserCtxt());

@@ -22,6 +22,8 @@ void quiet(void*, xmlErrorPtr) {}
 }  // namespace
 
 std::vector<std::string> validate_xml(const std::filesystem::path& xml, const std::filesystem::path& xsd) {
+  static const bool initialized = (xmlInitParser(), true);  // once, before any concurrent use
+  (void)initialized;
   xmlSetStructuredErrorFunc(nullptr, quiet);
   if (!std::filesystem::exists(xsd)) throw ImportError(xsd.string() + ": schema not found");
   std::vector<std::string> schema_errors;

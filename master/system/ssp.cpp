@@ -31,6 +31,8 @@ Doc read_xml(const fs::path& file) {
   std::stringstream ss;
   ss << in.rdbuf();
   std::string text = ss.str();
+  static const bool initialized = (xmlInitParser(), true);  // once, before any concurrent use
+  (void)initialized;
   xmlSetStructuredErrorFunc(nullptr, quiet);
   std::unique_ptr<xmlParserCtxt, decltype(&xmlFreeParserCtxt)> ctxt(xmlNewParserCtxt(), xmlFreeParserCtxt);
   if (!ctxt) throw SystemError(d.file + ": out of memory");
