@@ -15,7 +15,7 @@ struct Row {
 constexpr double kPi = 3.14159265358979323846;
 
 // value_SI = factor * value + offset. Stroke, cylinder and cycle counts are dimensionless.
-constexpr std::array<Row, 41> kUnits = {{
+constexpr std::array<Row, 42> kUnits = {{
     //  name           kg  m   s  A  K mol cd rad  factor                 offset
     {"1",              0,  0,  0, 0, 0, 0, 0, 0,  1.0,                   0.0},
     {"%",              0,  0,  0, 0, 0, 0, 0, 0,  0.01,                  0.0},
@@ -39,6 +39,7 @@ constexpr std::array<Row, 41> kUnits = {{
     {"g/s",            1,  0, -1, 0, 0, 0, 0, 0,  1e-3,                  0.0},
     {"kg/h",           1,  0, -1, 0, 0, 0, 0, 0,  1.0 / 3600.0,          0.0},
     {"kg/m3",          1, -3,  0, 0, 0, 0, 0, 0,  1.0,                   0.0},
+    {"mg/m3",          1, -3,  0, 0, 0, 0, 0, 0,  1e-6,                  0.0},
     {"Pa",             1, -1, -2, 0, 0, 0, 0, 0,  1.0,                   0.0},
     {"kPa",            1, -1, -2, 0, 0, 0, 0, 0,  1e3,                   0.0},
     {"bar",            1, -1, -2, 0, 0, 0, 0, 0,  1e5,                   0.0},

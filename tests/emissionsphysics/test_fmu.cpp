@@ -60,6 +60,7 @@ TEST(EmissionsPhysicsFmu, DeclaresThePlantFacingInterface) {
     EXPECT_EQ(v.unit, e.unit) << e.name;
   }
   EXPECT_EQ(var("soot_mg_m3").causality, "output");
+  EXPECT_EQ(var("soot_mg_m3").unit, "mg/m3");
   ASSERT_TRUE(md().co_simulation.has_value());
   EXPECT_EQ(md().co_simulation->model_identifier, "EmissionsPhysics");
   const auto findings = dieselmpc::md::check_semantics(md());

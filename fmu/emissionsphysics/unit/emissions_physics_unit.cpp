@@ -84,8 +84,7 @@ void EmissionsPhysicsUnit::declare(fmu::Declaration& d) {
       .description("engine-out NOx at the cylinder (no sensor dynamics)");
   d.real("soot", soot_pct_).output().unit("%").depends_on(all)
       .description("engine-out smoke opacity at the cylinder (no sensor dynamics)");
-  // No mg/m3 entry in the unit table (modelDescription/src/units.cpp) yet: unit in the name.
-  d.real("soot_mg_m3", soot_mg_m3_).output().depends_on(all)
+  d.real("soot_mg_m3", soot_mg_m3_).output().unit("mg/m3").depends_on(all)
       .description("engine-out soot mass concentration [mg/m^3]");
   d.real("X_Ocyl", X_Ocyl_).output().unit("1").depends_on(o2).description("in-cylinder O2 mass fraction");
   d.real("T_tdc", T_tdc_K_).output().unit("K").depends_on({"T_1"}).description("motored temperature at TDC");
