@@ -1,11 +1,12 @@
 // Characteristic speeds of an engine from its full-load curve, as the two regulations define them.
 //
-// WHTC (UN GTR No. 4, 7.4.6): with P(n) = M_max(n) * n * 2pi/60 and P_max its maximum,
+// WHTC (UN GTR No. 4, denormalization of the reference cycle): with P(n) = M_max(n) * n * 2pi/60 and
+// P_max its maximum,
 //   n_lo   lowest speed where P = 55 % P_max;   n_hi  highest speed where P = 70 % P_max;
 //   n_95h  highest speed where P = 95 % P_max;
 //   n_pref speed where the integral of M_max from n_idle reaches 51 % of the integral n_idle..n_95h.
-// FTP (40 CFR 1065.610(a)): normalize speed by the speed at P_max and power by P_max, take the
-//   maximum of n_norm^2 + P_norm^2; f_ntest is the mean of the lowest and highest speeds where the
+// FTP (40 CFR 1065.610, maximum test speed): normalize speed by the speed at P_max and power by P_max,
+//   take the maximum of n_norm^2 + P_norm^2; f_ntest is the mean of the lowest and highest speeds where the
 //   sum reaches 98 % of that maximum.
 //
 // The curve is sampled every `grid_rpm`; each crossing is bracketed on the grid and then bisected on
