@@ -1,0 +1,87 @@
+// The two test programs of the virtual test cell (docs/dyno.md):
+//  - the steady-state design: speed-load sites spread over the map inside the full-load curve (Halton
+//    sequence, bases 2 and 3), and at each site the baseline EGR/VGT plus the eight moves of a 3 x 3
+//    face-centred pattern around it;
+//  - the transient program: a seeded random sequence of tip-ins, tip-outs, speed ramps and actuator moves
+//    inside the envelope, as piecewise-linear command traces.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "dyno/envelope.hpp"
+
+namespace dieselmpc::dyno {
+
+// What the dyno commands: dyno speed, ECU fuel demand, EGR and VGT positions.
+struct Command {
+  double N_e_rpm = 0, w_inj_mg = 0, u_egr_pct = 0, u_vgt_pct = 0;
+};
+
+// ---------------------------------------------------------------------------------------- steady state
+struct SteadyDesignOptions {
+  std::size_t points = 306;
+  std::size_t moves_per_site = 9;   // baseline + 8 moves (fewer: the first n of the move order)
+  double egr_step_pct = 15;         // EGR move size (percentage points of valve position)
+  double vgt_step_pct = 12;         // VGT move size
+  double load_min = 0.05, load_max = 1.0;  // site loads as a fraction of the fuelled range at the speed
+};
+
+struct SteadyPoint {
+  std::size_t index = 0;   // 1-based point number, in the order the cell runs them
+  std::size_t site = 0;    // 1-based speed-load site
+  std::size_t move = 0;    // 0 = baseline; 1..8 in the order of move_name()
+  double load_fraction = 0;
+  double u_egr_base_pct = 0, u_vgt_base_pct = 0;
+  Command cmd;
+  // "point 17 (site 2, EGR+ : N_e 1200 rpm, w_inj 150 mg, u_egr 45 %, u_vgt 60 %)"
+  std::string label() const;
+};
+const char* move_name(std::size_t move);  // "baseline", "EGR+", "EGR-", "VGT+", ..., "EGR-VGT-"
+
+// Sites sorted by speed then load (the order a cell runs them: few large speed changes); the last site gets
+// the remainder when points is not a multiple of moves_per_site. Throws std::invalid_argument on nonsense.
+std::vector<SteadyPoint> steady_state_design(const Envelope& env, const SteadyDesignOptions& opt);
+
+// ------------------------------------------------------------------------------------------- transient
+struct TransientOptions {
+  double duration_s = 1200;
+  std::uint64_t seed = 1;
+  double initial_hold_s = 5;
+};
+
+struct TransientEvent {
+  double t_s;          // start
+  std::string what;    // "tip-in to 85 % load in 0.4 s", ...
+};
+
+// The commands as functions of time: knots of (speed, load fraction, EGR offset, VGT offset) joined by
+// straight lines; fuel = envelope fuel at that speed and load (overrun below load 0), EGR/VGT = baseline at
+// (speed, fuel) plus the offsets, clamped to the travel.
+class TransientProgram {
+public:
+  TransientProgram(const Envelope& env, const TransientOptions& opt);
+  Command command(double t_s) const;
+  const std::vector<TransientEvent>& events() const { return events_; }
+  // The event running at t (for error messages).
+  const TransientEvent& event_at(double t_s) const;
+  double duration_s() const { return opt_.duration_s; }
+  const TransientOptions& options() const { return opt_; }
+
+private:
+  struct Knot {
+    double t, N, r, d_egr, d_vgt;
+  };
+  void add(double t, double N, double r, double de, double dv);
+  Envelope env_;
+  TransientOptions opt_;
+  std::vector<Knot> knots_;
+  std::vector<TransientEvent> events_;
+};
+
+// Seed mixing for independent, reproducible streams (splitmix64 finaliser of seed ^ tagged stream id).
+std::uint64_t derive_seed(std::uint64_t seed, std::uint64_t stream, std::uint64_t index = 0);
+
+}  // namespace dieselmpc::dyno

@@ -1,0 +1,77 @@
+#include "dyno/envelope.hpp"
+
+#include <algorithm>
+#include <array>
+#include <memory>
+#include <stdexcept>
+
+#ifdef DIESELMPC_DYNO_HAVE_CALIBRATION
+#include "calibrate/tables.hpp"
+#endif
+
+namespace dieselmpc::dyno {
+
+double Envelope::fuel_at(double N_e_rpm, double r) const {
+  r = std::clamp(r, 0.0, 1.0);
+  const double hi = fuel_max_mg(N_e_rpm);
+  return w_inj_min_mg + r * (hi - w_inj_min_mg);
+}
+double Envelope::clamp_egr(double u) const { return std::clamp(u, u_egr_min_pct, u_egr_max_pct); }
+double Envelope::clamp_vgt(double u) const { return std::clamp(u, u_vgt_min_pct, u_vgt_max_pct); }
+
+namespace {
+double interp(const std::array<double, 8>& x, const std::array<double, 8>& y, double v) {
+  if (v <= x.front()) return y.front();
+  if (v >= x.back()) return y.back();
+  std::size_t i = 1;
+  while (x[i] < v) ++i;
+  const double f = (v - x[i - 1]) / (x[i] - x[i - 1]);
+  return y[i - 1] + f * (y[i] - y[i - 1]);
+}
+}  // namespace
+
+Envelope provisional_envelope() {
+  Envelope e;
+  e.source = "provisional envelope of docs/dyno.md (no calibration tables)";
+  static constexpr std::array<double, 8> speed{600, 800, 1000, 1200, 1400, 1600, 1800, 2000};
+  static constexpr std::array<double, 8> fuel{150, 200, 240, 250, 240, 220, 200, 180};
+  e.fuel_max_mg = [](double n) { return interp(speed, fuel, n); };
+  const double n0 = e.N_e_min_rpm, n1 = e.N_e_max_rpm, w0 = e.w_inj_min_mg;
+  auto load = [=](double n, double w) {
+    return std::clamp((w - w0) / (interp(speed, fuel, n) - w0), 0.0, 1.0);
+  };
+  e.u_egr_base_pct = [=](double n, double w) { return 50.0 - 35.0 * load(n, w); };
+  e.u_vgt_base_pct = [=](double n, double w) {
+    const double s = std::clamp((n - n0) / (n1 - n0), 0.0, 1.0);
+    return 45.0 + 20.0 * s - 8.0 * load(n, w);
+  };
+  return e;
+}
+
+#ifdef DIESELMPC_DYNO_HAVE_CALIBRATION
+bool have_calibration_library() { return true; }
+
+Envelope calibration_envelope(const std::filesystem::path& dir) {
+  auto full = std::make_shared<const calibrate::FullLoadCurve>(calibrate::FullLoadCurve::load(dir / calibrate::kFullLoadFile));
+  auto base = std::make_shared<const calibrate::BaselineCalibration>(
+      calibrate::BaselineCalibration::load(dir / calibrate::kBaselineFile));
+  Envelope e;
+  e.source = "calibration tables " + (dir / calibrate::kFullLoadFile).string() + ", " +
+             (dir / calibrate::kBaselineFile).string() + " (" + full->header().command + ")";
+  e.N_e_min_rpm = std::max(600.0, std::max(full->N_e_min_rpm(), base->N_e_axis_rpm().front()));
+  e.N_e_max_rpm = std::min(2000.0, std::min(full->N_e_max_rpm(), base->N_e_axis_rpm().back()));
+  e.fuel_max_mg = [full](double n) { return full->fuel_max_mg(n); };
+  e.u_egr_base_pct = [base](double n, double w) { return base->u_egr_pct(n, w); };
+  e.u_vgt_base_pct = [base](double n, double w) { return base->u_vgt_pct(n, w); };
+  return e;
+}
+#else
+bool have_calibration_library() { return false; }
+
+Envelope calibration_envelope(const std::filesystem::path& dir) {
+  throw std::runtime_error("dyno: this build has no calibration library (dmpc_calibration); cannot read " +
+                           dir.string() + " (use --provisional-baseline)");
+}
+#endif
+
+}  // namespace dieselmpc::dyno

@@ -1,0 +1,41 @@
+// The engine's operating envelope and baseline actuator calibration as the dyno needs them: where the
+// steady-state sites and the transient program may go (speed range, full-load fuel per speed) and the
+// baseline EGR/VGT positions around which the actuators are moved. Two sources:
+//   - the tables of `dieselmpc calibrate` (resources/calibration/, library dmpc_calibration), the default;
+//   - a provisional envelope written down in docs/dyno.md, for a build without those tables.
+#pragma once
+
+#include <filesystem>
+#include <functional>
+#include <string>
+
+namespace dieselmpc::dyno {
+
+struct Envelope {
+  std::string source;          // one line for the file headers: where the numbers come from
+  double N_e_min_rpm = 600;    // speed range used by both datasets
+  double N_e_max_rpm = 2000;
+  double w_inj_min_mg = 5;     // lowest fuelled load of the steady-state map (the transient may go to overrun)
+  double w_inj_overrun_mg = 1; // fuel in tip-outs to overrun (the plant's minimum)
+  double u_egr_min_pct = 0, u_egr_max_pct = 80;   // EGR valve travel used (the flow is flat above ~80 %)
+  double u_vgt_min_pct = 20, u_vgt_max_pct = 100; // VGT travel (100 = open)
+  std::function<double(double)> fuel_max_mg;                    // full-load fuel at a speed
+  std::function<double(double, double)> u_egr_base_pct, u_vgt_base_pct;  // baseline at (N_e, w_inj)
+
+  // w_inj at load fraction r in [0, 1] of the fuelled range at N_e.
+  double fuel_at(double N_e_rpm, double load_fraction) const;
+  double clamp_egr(double u) const;
+  double clamp_vgt(double u) const;
+};
+
+// Documented in docs/dyno.md ("Provisional envelope"): a full-load fuel curve read off the plant's steady
+// states (lambda_O about 1.3-1.6, p_em below ~400 kPa) and baseline positions shaped like a Euro VI
+// calibration (EGR closing with load, VGT opening with speed).
+Envelope provisional_envelope();
+
+// From calibration tables in `dir` (full_load_curve.csv, baseline_calibration.csv). Throws
+// std::runtime_error naming the file when they cannot be read, or when this build has no dmpc_calibration.
+Envelope calibration_envelope(const std::filesystem::path& dir);
+bool have_calibration_library();
+
+}  // namespace dieselmpc::dyno
