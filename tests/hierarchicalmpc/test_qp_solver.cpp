@@ -145,6 +145,37 @@ TEST(QpSolver, DegenerateProblems) {
   EXPECT_LT((s.x() - *ref).norm(), 1e-5);
 }
 
+TEST(QpSolver, EdgeCases) {
+  QpSolver s;
+  QpProblem empty(0, 0, 0);
+  EXPECT_EQ(s.solve(empty).status, QpStatus::Optimal);
+  // One variable, bounds only: min (x − 3)² on [−1, 2] → x = 2 with bound multiplier 2.
+  QpProblem one(1, 0, 0);
+  one.H(0, 0) = 2;
+  one.f[0] = -6;
+  one.xlb[0] = -1;
+  one.xub[0] = 2;
+  ASSERT_EQ(s.solve(one).status, QpStatus::Optimal) << s.result().message.data();
+  EXPECT_NEAR(s.x()[0], 2.0, 1e-7);
+  EXPECT_NEAR(s.mu()[0], 2.0, 1e-6);
+  // A fixed variable (xlb = xub) next to a free one.
+  QpProblem fixed(2, 0, 0);
+  fixed.H.setIdentity();
+  fixed.f << 1, 1;
+  fixed.xlb[0] = fixed.xub[0] = 0.25;
+  ASSERT_EQ(s.solve(fixed).status, QpStatus::Optimal) << s.result().message.data();
+  EXPECT_NEAR(s.x()[0], 0.25, 1e-7);
+  EXPECT_NEAR(s.x()[1], -1.0, 1e-7);
+  // Sizes change between solves: the workspace follows.
+  QpProblem big(5, 1, 2);
+  big.H.setIdentity();
+  big.Aeq.setOnes();
+  big.beq << 1;
+  ASSERT_EQ(s.solve(big, {}, true).status, QpStatus::Optimal);
+  EXPECT_FALSE(s.result().warm_started);
+  EXPECT_NEAR(s.x().sum(), 1.0, 1e-9);
+}
+
 TEST(QpSolver, LinearProgramWithZeroHessian) {
   // min -x0 - 2 x1  s.t. x0 + x1 ≤ 4, x0 + 3 x1 ≤ 6, x ≥ 0  → vertex (3, 1), objective -5.
   QpProblem p(2, 0, 2);
