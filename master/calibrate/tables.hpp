@@ -54,8 +54,17 @@ struct FullLoadPoint {
   double u_egr_pct, u_vgt_pct;  // actuator positions at that point
   double lambda_O, p_em_kPa, n_t_rpm, p_im_kPa, chi_egr_pct;  // resulting values (for the record)
   double M_motoring_Nm;    // closed-throttle (zero-fuel) brake torque, negative
-  std::string limited_by;  // active limits, e.g. "smoke", "fuel", "p_em+n_t"; "" when none is active
+  unsigned active_limits;  // bit mask of the limits active at the optimum (kLimit* below); 0 = none
 };
+
+// Bits of FullLoadPoint::active_limits (the file stores the number).
+inline constexpr unsigned kLimitSmoke = 1;  // lambda_O at lambda_min
+inline constexpr unsigned kLimitPem = 2;    // p_em at p_em_max
+inline constexpr unsigned kLimitTurbo = 4;  // n_t at n_t_max
+inline constexpr unsigned kLimitFuel = 8;   // fuel at its maximum
+inline constexpr unsigned kLimitStruggled = 16;  // optimiser result from fewer successful starts than asked
+// "smoke+p_em", ... ("none" for 0).
+std::string limits_to_string(unsigned active_limits);
 
 class FullLoadCurve {
 public:
