@@ -100,8 +100,12 @@ std::string scatter_svg(const std::vector<ScatterPanel>& panels, const std::stri
       }
       o << "</g>\n";
       const double ly = y0 + 16 + 16 * si;
-      o << "<circle cx=\"" << num(x0 + 12) << "\" cy=\"" << num(ly - 4) << "\" r=\"4\" fill=\"" << esc(s.color)
-        << "\"/><text x=\"" << num(x0 + 22) << "\" y=\"" << num(ly) << "\">" << esc(s.label) << "</text>\n";
+      if (s.cross)
+        o << "<path d=\"M" << num(x0 + 8) << ' ' << num(ly - 8) << "l8 8m-8 0l8-8\" stroke=\"" << esc(s.color)
+          << "\" fill=\"none\"/>";
+      else
+        o << "<circle cx=\"" << num(x0 + 12) << "\" cy=\"" << num(ly - 4) << "\" r=\"4\" fill=\"" << esc(s.color) << "\"/>";
+      o << "<text x=\"" << num(x0 + 22) << "\" y=\"" << num(ly) << "\">" << esc(s.label) << "</text>\n";
     }
     o << "</g>\n";
   }
