@@ -7,6 +7,7 @@
 #include "algorithm/execution.hpp"
 #include "cli/subcommands.hpp"
 #include "observers/csv_recorder.hpp"
+#include "observers/kpi.hpp"
 #include "observers/progress.hpp"
 #include "system/system.hpp"
 
@@ -33,6 +34,8 @@ row, one row per communication point; flushed as it goes, so a failed run keeps 
   --output FILE.csv       results file (default: <system name>_results.csv)
   --record A,B,...        record these signals (default: every connected output, system inputs and outputs)
   --every N               record one communication point in N (default 1)
+  --kpi A,B,...           print integral, mean, min, max (with times) and final value of these
+                          signals at the end (to stdout)
   --retry                 on fmi2Discard/fmi2Error redo the step in halves (needs FMU state)
   --max-halvings N        depth of --retry (default 6)
   --tolerance TOL         passed to fmi2SetupExperiment
@@ -57,6 +60,7 @@ std::vector<std::string> split_list(const std::string& s) {
 
 int simulate_main(int argc, char** argv) {
   Args a(argc, argv, "simulate");
+  std::string kpi_list;
   std::string target, algorithm = "gauss-seidel", interpolation = "linear", time_column, output, record;
   std::vector<std::string> inputs, params;
   ExecutionOptions opt;
@@ -82,6 +86,7 @@ int simulate_main(int argc, char** argv) {
     else if (a.option("--output", output)) {}
     else if (a.option("-o", output)) {}
     else if (a.option("--record", record)) {}
+    else if (a.option("--kpi", kpi_list)) {}
     else if (a.option("--every", every)) {}
     else if (a.flag("--retry")) opt.retry_smaller_step = true;
     else if (a.option("--max-halvings", halvings)) opt.max_halvings = static_cast<int>(halvings);
@@ -151,6 +156,12 @@ int simulate_main(int argc, char** argv) {
     for (auto& c : columns)
       if (c.find('.') == std::string::npos) c = single + "." + c;
   auto recorder = record_csv(exe, output, columns, every);
+  auto kpi_names = split_list(kpi_list);
+  if (!single.empty())
+    for (auto& c : kpi_names)
+      if (c.find('.') == std::string::npos) c = single + "." + c;
+  std::shared_ptr<KpiObserver> kpis;
+  if (!kpi_names.empty()) kpis = add_kpis(exe, kpi_names);
   if (!quiet) exe.add_observer(std::make_shared<ProgressObserver>(stderr));
   RunSummary summary;
   try {
@@ -162,6 +173,7 @@ int simulate_main(int argc, char** argv) {
     return 1;
   }
   if (!quiet) std::fprintf(stderr, "%s; %zu rows in %s\n", format_summary(summary).c_str(), recorder->rows(), output.c_str());
+  if (kpis) std::fputs(format_kpis(kpis->kpis()).c_str(), stdout);
   return 0;
 }
 

@@ -57,6 +57,10 @@ TEST(MasterCli, SimulateTwoFmuSystemWithCsvInput) {
   ASSERT_EQ(t.rows(), 11u);
   EXPECT_EQ(t.column("time")[3], 0.3);  // written to 15 digits: what a spreadsheet shows
   EXPECT_NEAR(t.column("x").back(), 0.9, 1e-12);
+  r = sh("simulate " + fixture("gain_integrator.ssd").string() + " --input " + fixture("ramp.csv").string() +
+         " --kpi v,x -q -o " + (s / "k.csv").string());
+  ASSERT_EQ(r.status, 0) << r.out;
+  EXPECT_NE(r.out.find("v [m/s]: integral 0.5 m/s.s, mean 0.5, min 0 at 0 s, max 1 at 1 s, final 1"), std::string::npos) << r.out;
   // Options: Jacobi, zero-order hold, a parameter, another step, chosen columns.
   r = sh("simulate " + fixture("gain_integrator.ssd").string() + " --input " + fixture("ramp.csv").string() +
          " --algorithm jacobi --param gain.k=4 --step 0.05 --record x,gain.k -q -o " + (s / "j.csv").string());

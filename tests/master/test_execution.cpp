@@ -7,6 +7,7 @@
 #include "common/csv_table.hpp"
 #include "fmu_builder.hpp"
 #include "observers/csv_recorder.hpp"
+#include "observers/kpi.hpp"
 #include "ssd_text.hpp"
 #include "system/system.hpp"
 
@@ -290,4 +291,24 @@ TEST(MasterExecution, DocumentedApiStyle) {
   auto s = exe.run();
   EXPECT_EQ(s.steps, 5u);
   EXPECT_NEAR(exe.value(*exe.find_signal("x")), 0.01 * 4 * 3, 1e-12);  // Jacobi, N = 5
+}
+
+TEST(MasterObservers, KpisMatchHandCalculations) {
+  System sys = load_ssd(fixture("gain_integrator.ssd"));
+  Execution exe(sys, {});
+  exe.set_input("v", ramp());
+  auto k = add_kpis(exe, {"v", "integrator.x", "gain.k"});
+  exe.run();
+  // v = t sampled at 0, 0.1, ..., 1: the trapezoid is exact for a line: integral 1/2, mean 1/2.
+  EXPECT_NEAR(k->kpi("v").integral, 0.5, 1e-12);
+  EXPECT_NEAR(k->kpi("v").mean, 0.5, 1e-12);
+  EXPECT_EQ(k->kpi("v").max, 1.0);
+  EXPECT_EQ(k->kpi("v").t_max, 1.0);
+  EXPECT_EQ(k->kpi("v").min, 0.0);
+  EXPECT_EQ(k->kpi("v").samples, 11u);
+  // x_j = 0.01 j (j - 1): trapezoid sum = 0.1 * (sum_{j=1..9} x_j + x_10 / 2) = 0.1 * (2.4 + 0.45).
+  EXPECT_NEAR(k->kpi("integrator.x").integral, 0.1 * (0.01 * 240 + 0.45), 1e-12);
+  EXPECT_NEAR(k->kpi("integrator.x").final, 0.9, 1e-12);
+  EXPECT_EQ(k->kpi("gain.k").mean, 2.0);
+  EXPECT_NE(format_kpis(k->kpis()).find("v [m/s]: integral 0.5"), std::string::npos) << format_kpis(k->kpis());
 }
