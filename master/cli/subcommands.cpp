@@ -12,6 +12,7 @@ const std::vector<Subcommand>& subcommands() {
   static const std::vector<Subcommand> table{
       {"simulate", "run a system (.ssd) or a single FMU with fixed communication steps; results to CSV", simulate_main},
       {"check", "check an FMI 2.0 Co-Simulation FMU as a strict importer would; non-zero exit on any problem", check_main},
+      {"calibrate", "full-load curve, torque<->fuel map and baseline EGR/VGT calibration from the plant (NLopt)", calibrate_main},
       {"dyno", "virtual test cell: steady-state and transient datasets (plant + emissions FMUs, sensors)", dyno_main},
   };
   return table;

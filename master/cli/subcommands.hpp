@@ -18,6 +18,7 @@ const std::vector<Subcommand>& subcommands();
 
 int simulate_main(int argc, char** argv);
 int check_main(int argc, char** argv);
+int calibrate_main(int argc, char** argv);  // master/calibrate
 int dyno_main(int argc, char** argv);       // master/dyno
 
 // Small helpers shared by subcommands: "--name value" / "--name=value" parsing with clear errors.
