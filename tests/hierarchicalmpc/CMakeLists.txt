@@ -9,5 +9,5 @@ add_executable(hierarchicalmpc_tests
   test_airpath_mpc.cpp
   test_controller.cpp
 )
-target_link_libraries(hierarchicalmpc_tests PRIVATE dieselmpc_hierarchicalmpc PkgConfig::NLOPT GTest::gtest_main)
+target_link_libraries(hierarchicalmpc_tests PRIVATE dieselmpc_hierarchicalmpc PkgConfig::NLOPT GTest::gtest_main Threads::Threads)
 gtest_discover_tests(hierarchicalmpc_tests TEST_PREFIX "hierarchicalmpc." DISCOVERY_TIMEOUT 60)

@@ -6,6 +6,8 @@
 #include <algorithm>
 #include <cstdio>
 #include <string>
+#include <thread>
+#include <vector>
 
 #include "controller/hierarchical_controller.hpp"
 #include "lpv/lpv_file.hpp"
@@ -204,6 +206,32 @@ TEST(Controller, RunsFromATableReadBackFromItsFile) {
     EXPECT_EQ(from_file.step(0.05 * k, m, lookup(1400, 55)).commands.u_vgt_pct,
               direct.step(0.05 * k, m, lookup(1400, 55)).commands.u_vgt_pct);
   }
+}
+
+TEST(Controller, InstancesInParallelThreadsDoNotInteract) {
+  // No shared mutable state: two instances stepping concurrently give what each gives alone.
+  const LpvTable t = test::synthetic_table();
+  ControllerParameters p;
+  p.empc.soot_limit_enabled = true;
+  p.empc.soot_max_pct = 3.0;
+  auto run = [&](double w, std::vector<double>& out) {
+    HierarchicalController c(t, p);
+    for (int k = 0; k < 200; ++k) {
+      const auto& o = c.step(0.05 * k, Measurements{1500.0 + k, 170.0, 25.0, 900.0 + 3 * k, 2.5}, lookup(1500.0 + k, w));
+      out.push_back(o.commands.u_vgt_pct);
+      out.push_back(o.commands.chi_egr_adj_pct);
+    }
+  };
+  std::vector<double> seq_a, seq_b, par_a, par_b;
+  run(50, seq_a);
+  run(90, seq_b);
+  std::thread ta([&] { run(50, par_a); });
+  std::thread tb([&] { run(90, par_b); });
+  ta.join();
+  tb.join();
+  EXPECT_EQ(par_a, seq_a);
+  EXPECT_EQ(par_b, seq_b);
+  EXPECT_NE(seq_a, seq_b);
 }
 
 TEST(Controller, SampleTimesMustMatchTheTable) {
