@@ -216,20 +216,41 @@ void Execution::refresh_ports(double t) {
 
 void Execution::set_inputs_of(std::size_t c, double t, const std::vector<double>& source,
                               const std::vector<double>& delayed_source) {
+  // All Real inputs of a component in one fmi2SetReal (order fixed in prepare_inputs()).
   Instance& in = *inst_[c];
+  double* buf = real_in_buf_[c].data();
+  std::size_t k = 0;
   for (const auto& tr : transfers_[c]) {
     double x = tr.factor * (tr.connection->delayed ? delayed_source : source)[tr.source] + tr.offset;
     if (std::isnan(x))
       throw SimulationError("t = " + num(t) + ": NaN on connection " + tr.connection->text + " (source " +
                             signals_[tr.source].name + ")");
-    in.set_from_double(*tr.to, x);
+    if (tr.to->type == VarType::Real) buf[k++] = x;
+    else in.set_from_double(*tr.to, x);
   }
-  for (const auto& d : direct_feeds_)
-    if (d.component == c) {
-      double x = d.f(t);
-      if (std::isnan(x)) throw SimulationError("t = " + num(t) + ": exogenous input '" + d.name + "' is NaN");
-      in.set_from_double(*d.to, x);
-    }
+  for (std::size_t f : feeds_of_[c]) {
+    const auto& d = direct_feeds_[f];
+    double x = d.f(t);
+    if (std::isnan(x)) throw SimulationError("t = " + num(t) + ": exogenous input '" + d.name + "' is NaN");
+    if (d.to->type == VarType::Real) buf[k++] = x;
+    else in.set_from_double(*d.to, x);
+  }
+  if (k > 0) in.set_real(real_in_vrs_[c].data(), k, buf);
+}
+
+void Execution::prepare_inputs() {
+  const std::size_t n = sys_.components().size();
+  feeds_of_.assign(n, {});
+  real_in_vrs_.assign(n, {});
+  real_in_buf_.assign(n, {});
+  for (std::size_t f = 0; f < direct_feeds_.size(); ++f) feeds_of_[direct_feeds_[f].component].push_back(f);
+  for (std::size_t c = 0; c < n; ++c) {
+    for (const auto& tr : transfers_[c])
+      if (tr.to->type == VarType::Real) real_in_vrs_[c].push_back(tr.to->value_reference);
+    for (std::size_t f : feeds_of_[c])
+      if (direct_feeds_[f].to->type == VarType::Real) real_in_vrs_[c].push_back(direct_feeds_[f].to->value_reference);
+    real_in_buf_[c].resize(real_in_vrs_[c].size());
+  }
 }
 
 void Execution::refresh(std::size_t c) {
@@ -253,6 +274,7 @@ void Execution::initialize() {
 
 void Execution::initialize_() {
   resolve_experiment();
+  prepare_inputs();
   wall_start_ = std::chrono::steady_clock::now();
   const auto& comps = sys_.components();
   for (std::size_t i = 0; i < sys_.inputs().size(); ++i) {

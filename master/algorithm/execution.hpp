@@ -120,6 +120,7 @@ private:
   struct Feed;
   void resolve_experiment();
   void initialize_();
+  void prepare_inputs();
   void set_inputs_of(std::size_t comp, double t, const std::vector<double>& source,
                      const std::vector<double>& delayed_source);
   void refresh(std::size_t comp);
@@ -143,7 +144,9 @@ private:
   std::vector<PortOutput> port_outputs_;
   std::vector<Feed> direct_feeds_;                 // exogenous values into unconnected component inputs
   std::vector<std::vector<std::size_t>> comp_real_signals_, comp_other_signals_;
-  std::vector<std::vector<fmi2ValueReference>> comp_real_vrs_;
+  std::vector<std::vector<fmi2ValueReference>> comp_real_vrs_, real_in_vrs_;
+  std::vector<std::vector<double>> real_in_buf_;
+  std::vector<std::vector<std::size_t>> feeds_of_;  // direct feeds per component
   std::vector<double> scratch_;
   std::vector<fmi2FMUstate> states_;
   double start_ = 0, stop_ = 0, h_ = 0, time_ = 0;

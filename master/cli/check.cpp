@@ -29,6 +29,7 @@ Exit status: 0 when there is no error (warnings allowed), 1 otherwise.
   --no-run           skip the short run
   --stop T, --step H the short run's interval end and step (default: DefaultExperiment, 10 steps)
   --timeout S        kill the short run after S seconds (default 60)
+  --max-entry-bytes N  refuse archive entries inflating beyond N bytes (default 1 GiB; total 4 GiB)
   --quiet            print only problems
 )";
 }  // namespace
@@ -52,6 +53,7 @@ int check_main(int argc, char** argv) {
     else if (a.option("--stop", d)) o.stop = d;
     else if (a.option("--step", d)) o.step = d;
     else if (a.option("--timeout", n)) o.timeout_seconds = static_cast<int>(n);
+    else if (a.option("--max-entry-bytes", n)) o.limits.max_entry_bytes = n;
     else if (a.flag("--quiet") || a.flag("-q")) quiet = true;
     else files.push_back(a.positional());
   }

@@ -181,7 +181,7 @@ CheckReport check_fmu(const fs::path& file, const CheckOptions& o) {
   const std::string name = file.string();
   TempDir dir("dieselmpc-check-");
   try {
-    extract_archive(file, dir.path());
+    extract_archive(file, dir.path(), o.limits);
   } catch (const std::exception& e) {
     r.errors.push_back(e.what());
     return r;

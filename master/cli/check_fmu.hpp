@@ -6,6 +6,8 @@
 #include <string>
 #include <vector>
 
+#include "import/archive.hpp"
+
 namespace dieselmpc::cli {
 
 struct CheckOptions {
@@ -13,6 +15,7 @@ struct CheckOptions {
   bool run = true;                   // the short run of the calling sequence
   std::optional<double> stop, step;  // of the short run (default: DefaultExperiment, 10 steps)
   int timeout_seconds = 60;          // the short run is killed (and reported) beyond this
+  master::ExtractLimits limits;      // archive limits (entry size, total size, entry count)
 };
 
 struct CheckReport {

@@ -124,6 +124,16 @@ TEST(MasterCli, CheckFailsEachBrokenFmu) {
     write_raw_zip(s / "dup.fmu", x);
     expect_check_fails(s / "dup.fmu", "duplicate name");
   }
+  {
+    auto x = e;
+    x.push_back({"resources/big.bin", std::string(300000, 'z')});
+    write_zip(s / "big.fmu", x);
+    auto r = sh("check --max-entry-bytes 100000 " + (s / "big.fmu").string());
+    EXPECT_EQ(r.status, 1) << r.out;
+    EXPECT_NE(r.out.find("resources/big.bin"), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("limit of 100000 bytes"), std::string::npos) << r.out;
+    EXPECT_EQ(sh("check --no-run " + (s / "big.fmu").string()).status, 0);  // fine under the default limit
+  }
   edited_fmu("Gain.fmu", s / "guid.fmu", [](std::string x) { return replace(x, "gain00000001", "gain00000002"); });
   expect_check_fails(s / "guid.fmu", "GUID mismatch");
   {
