@@ -354,6 +354,34 @@ TEST(QpSolver, WarmStartFromANearbySolutionReducesIterations) {
   std::printf("warm start: %d iterations over 10 problems, cold: %d\n", warm_total, cold_total);
 }
 
+TEST(QpSolver, SparseAndDenseNewtonAssemblyAgree) {
+  std::mt19937 rng(12);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  QpSettings dense, sparse;
+  dense.sparse_row_density = 0.0;   // never sparse
+  sparse.sparse_row_density = 1.1;  // always sparse
+  for (int trial = 0; trial < 10; ++trial) {
+    QpProblem p = test::random_feasible_qp(30, 40, trial % 2 ? 3 : 0, 100.0, rng);
+    for (int i = 0; i < 40; ++i)  // sparsify while keeping the problem feasible: widen the band of each row
+      for (int j = 0; j < 30; ++j)
+        if (u(rng) < 0.75) p.A(i, j) = 0.0;
+    for (int i = 0; i < 40; ++i) {
+      if (std::isfinite(p.ub[i])) p.ub[i] += 10.0;
+      if (std::isfinite(p.lb[i])) p.lb[i] -= 10.0;
+    }
+    QpSolver a, b;
+    ASSERT_EQ(a.solve(p, dense).status, QpStatus::Optimal) << a.result().message.data();
+    ASSERT_EQ(b.solve(p, sparse).status, QpStatus::Optimal) << b.result().message.data();
+    EXPECT_EQ(a.result().iterations, b.result().iterations);
+    EXPECT_LT((a.x() - b.x()).lpNorm<Eigen::Infinity>(), 1e-9 * std::max(1.0, a.x().lpNorm<Eigen::Infinity>()));
+    expect_kkt(p, b, 1e-6);
+    // And the sparse path allocates nothing either.
+    const std::size_t before = test::allocation_count();
+    b.solve(p, sparse, true);
+    EXPECT_EQ(test::allocation_count() - before, 0u);
+  }
+}
+
 TEST(QpSolver, NoHeapAllocationOnceSized) {
   std::mt19937 rng(10);
   QpProblem p = test::random_feasible_qp(40, 40, 3, 100.0, rng);

@@ -57,6 +57,9 @@ void QpSolver::resize(int n, int meq, int m) {
   M_.setZero(n, n);
   WA_.setZero(m, n);
   rows_.assign(static_cast<std::size_t>(m), 0);
+  nz_start_.assign(static_cast<std::size_t>(m) + 1, 0);
+  nz_col_.assign(static_cast<std::size_t>(m) * n, 0);
+  nz_val_.assign(static_cast<std::size_t>(m) * n, 0.0);
   MinvAeqT_.setZero(n, meq);
   S_.setZero(meq, meq);
   llt_M_ = Eigen::LLT<Eigen::MatrixXd>(n);
@@ -174,7 +177,19 @@ bool QpSolver::factor(const QpProblem& p, double reg) {
   // M = H + Aᵀ W A + W_x, only its lower triangle (what the Cholesky reads): a symmetric rank-m update
   // with √W·A costs half of a general product.
   M_.triangularView<Eigen::Lower>() = p.H;
-  if (num_rows_ > 0) {
+  if (num_rows_ > 0 && sparse_rows_) {
+    // Σ_r w_r a_r a_rᵀ over each row's non-zeros (ascending columns), lower triangle only.
+    for (int k = 0; k < num_rows_; ++k) {
+      const double w = wA_[rows_[k]];
+      if (w == 0.0) continue;
+      const int b = nz_start_[k], e = nz_start_[k + 1];
+      for (int q = b; q < e; ++q) {
+        const double wq = w * nz_val_[q];
+        const int cq = nz_col_[q];
+        for (int r = b; r <= q; ++r) M_(cq, nz_col_[r]) += wq * nz_val_[r];
+      }
+    }
+  } else if (num_rows_ > 0) {
     // Only rows with a finite side contribute (a disabled soft limit costs nothing).
     for (int k = 0; k < num_rows_; ++k) {
       const int i = rows_[k];
@@ -430,6 +445,22 @@ const QpResult& QpSolver::solve(const QpProblem& p, const QpSettings& s, bool wa
     norm_h_ = std::max({norm_h_, std::abs(xubf_[i]), std::abs(xlbf_[i])});
   }
   norm_h_ = std::max(norm_h_, inf_norm(p.beq));
+  // Sparsity pattern of the rows that take part (the storage is sized once, in resize()).
+  {
+    int nnz = 0;
+    nz_start_[0] = 0;
+    for (int k = 0; k < num_rows_; ++k) {
+      const int i = rows_[k];
+      for (int j = 0; j < n_; ++j)
+        if (p.A(i, j) != 0.0) {
+          nz_col_[nnz] = j;
+          nz_val_[nnz] = p.A(i, j);
+          ++nnz;
+        }
+      nz_start_[k + 1] = nnz;
+    }
+    sparse_rows_ = num_rows_ > 0 && nnz < s.sparse_row_density * double(num_rows_) * double(n_);
+  }
   norm_A_ = std::max(m_ > 0 ? p.A.lpNorm<Eigen::Infinity>() : 0.0, meq_ > 0 ? p.Aeq.lpNorm<Eigen::Infinity>() : 0.0);
   norm_H_ = n_ > 0 ? p.H.lpNorm<Eigen::Infinity>() : 0.0;
   norm_f_ = inf_norm(p.f);

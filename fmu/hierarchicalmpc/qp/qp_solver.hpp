@@ -32,6 +32,9 @@ struct QpSettings {
   double tol_certificate_gap = 1e-6;  // required strict sign of the certificate's objective
   double regularization = 1e-10;    // primal/dual regularisation of the Newton matrix (relative)
   double step_fraction = 0.99;      // fraction of the step to the boundary
+  // Aᵀ W A is accumulated row by row over the non-zeros when A's density is below this (MPC rows are
+  // prefix sums and block-triangular: about a quarter dense), else by a dense rank-m update.
+  double sparse_row_density = 0.35;
 };
 
 // KKT residuals evaluated at the returned x and multipliers (infinity norms):
@@ -108,6 +111,10 @@ class QpSolver {
   int num_ineq_ = 0;  // number of finite sides
   int num_rows_ = 0;  // rows of A with at least one finite side, listed in rows_
   std::vector<int> rows_;
+  bool sparse_rows_ = false;     // accumulate Aᵀ W A over non-zeros (see QpSettings::sparse_row_density)
+  std::vector<int> nz_start_;    // CSR-like pattern of A over rows_: nz_col_[nz_start_[k] .. nz_start_[k+1])
+  std::vector<int> nz_col_;
+  std::vector<double> nz_val_;
   // Primal, equality multipliers, slacks and multipliers per side.
   Eigen::VectorXd x_, y_;
   Eigen::VectorXd su_, zu_, sl_, zl_, sxu_, zxu_, sxl_, zxl_;
