@@ -12,6 +12,8 @@ enum class Interpolation { Linear, ZeroOrderHold };
 
 // A scalar signal sampled at non-decreasing times. Outside [first, last] it holds the end values.
 // A repeated time is a jump: from that time on the later sample applies (both interpolations).
+// at() remembers the last interval (O(1) when time moves forward), so one object must not be
+// read from two threads at once; Execution::set_input keeps its own copy.
 class TimeSeries {
 public:
   TimeSeries() = default;

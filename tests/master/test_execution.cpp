@@ -8,6 +8,7 @@
 #include "fmu_builder.hpp"
 #include "observers/csv_recorder.hpp"
 #include "observers/kpi.hpp"
+#include "observers/progress.hpp"
 #include "ssd_text.hpp"
 #include "system/system.hpp"
 
@@ -311,4 +312,25 @@ TEST(MasterObservers, KpisMatchHandCalculations) {
   EXPECT_NEAR(k->kpi("integrator.x").final, 0.9, 1e-12);
   EXPECT_EQ(k->kpi("gain.k").mean, 2.0);
   EXPECT_NE(format_kpis(k->kpis()).find("v [m/s]: integral 0.5"), std::string::npos) << format_kpis(k->kpis());
+}
+
+TEST(MasterObservers, ProgressOnlyOnATerminalAndSummary) {
+  System sys = load_ssd(fixture("gain_integrator.ssd"));
+  Scratch s;
+  std::FILE* f = std::fopen((s / "progress.txt").c_str(), "w+");
+  ASSERT_NE(f, nullptr);
+  EXPECT_FALSE(ProgressObserver(f).active());  // a file is not a terminal: quiet
+  Execution exe(sys, {});
+  exe.set_input("v", ramp());
+  auto p = std::make_shared<ProgressObserver>(f, true);
+  exe.add_observer(p);
+  auto summary = exe.run();
+  std::fclose(f);
+  std::string text = read_file(s / "progress.txt");
+  EXPECT_NE(text.find("100.0%"), std::string::npos) << text;
+  EXPECT_NE(text.find("t = 1 / 1 s"), std::string::npos) << text;
+  EXPECT_EQ(text.back(), '\n');
+  std::string line = format_summary(summary);
+  EXPECT_NE(line.find("10 steps, 1 s simulated"), std::string::npos) << line;
+  EXPECT_NE(line.find("real-time factor"), std::string::npos) << line;
 }
