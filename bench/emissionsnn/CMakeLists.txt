@@ -7,10 +7,10 @@ target_link_libraries(bench_emissionsnn PRIVATE dmpc_train benchmark::benchmark)
 # measure what DIESELMPC_NATIVE_TRAINER buys. It compiles the trainer sources itself, so no object
 # built with other flags is linked in (one set of Eigen instantiations per binary).
 add_executable(bench_emissionsnn_train_portable bench_emissionsnn.cpp
-  ${CMAKE_SOURCE_DIR}/master/train/rng.cpp
-  ${CMAKE_SOURCE_DIR}/master/train/mlp_trainer.cpp)
+  ${CMAKE_CURRENT_SOURCE_DIR}/../../master/train/rng.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/../../master/train/mlp_trainer.cpp)
 target_compile_definitions(bench_emissionsnn_train_portable PRIVATE DIESELMPC_BENCH_TRAIN_ONLY=1)
-target_include_directories(bench_emissionsnn_train_portable PRIVATE ${CMAKE_SOURCE_DIR}/master)
+target_include_directories(bench_emissionsnn_train_portable PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../../master)
 target_link_libraries(bench_emissionsnn_train_portable PRIVATE dmpc_nn Eigen3::Eigen benchmark::benchmark)
 
 add_executable(bench_emissionsnn_train_cli train_cli.cpp)

@@ -7,5 +7,5 @@ add_library(dmpc_nn STATIC
   weights_file.cpp
   dense_kernels.cpp
   mlp_inference.cpp)
-target_include_directories(dmpc_nn PUBLIC ${CMAKE_SOURCE_DIR}/fmu)
+target_include_directories(dmpc_nn PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
 target_compile_features(dmpc_nn PUBLIC cxx_std_20)

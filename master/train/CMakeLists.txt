@@ -16,7 +16,7 @@ add_library(dmpc_train STATIC
   svg_plot.cpp
   train_pipeline.cpp
   train_main.cpp)
-target_include_directories(dmpc_train PUBLIC ${CMAKE_SOURCE_DIR}/master)
+target_include_directories(dmpc_train PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
 target_link_libraries(dmpc_train PUBLIC dmpc_nn dmpc_csv Eigen3::Eigen)
 target_compile_features(dmpc_train PUBLIC cxx_std_20)
 if(DIESELMPC_NATIVE_TRAINER)
