@@ -26,3 +26,8 @@ if(DIESELMPC_SYSTEM_PYTHON3)
                    $<TARGET_FILE:emissionsnn_crosscheck_dump> ${CMAKE_CURRENT_BINARY_DIR}/crosscheck)
   set_tests_properties(emissionsnn.train.PyTorchCrossCheck PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120)
 endif()
+
+# The inference library goes into FMU binaries: no AVX outside the run-time dispatched kernel.
+add_test(NAME emissionsnn.PortableObjectCode
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_portable_isa.sh $<TARGET_FILE:dmpc_nn> dense_avx2_fma)
+set_tests_properties(emissionsnn.PortableObjectCode PROPERTIES SKIP_RETURN_CODE 77)
