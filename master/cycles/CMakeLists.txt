@@ -10,7 +10,8 @@ target_compile_definitions(dmpc_cycles PRIVATE DIESELMPC_CYCLES_DIR="${CMAKE_SOU
 # from_calibration.hpp. master/calibrate is added before this folder (name order).
 if(TARGET dmpc_calibration)
   add_library(dmpc_cycles_cli STATIC cycle_main.cpp)
-  target_link_libraries(dmpc_cycles_cli PUBLIC dmpc_cycles dmpc_calibration dmpc_cli)
+  target_link_libraries(dmpc_cycles_cli PUBLIC dmpc_cycles dmpc_calibration)
+  target_include_directories(dmpc_cycles_cli PRIVATE ${CMAKE_SOURCE_DIR}/master)  # cli/subcommands.hpp: UsageError only
   target_compile_definitions(dmpc_cycles_cli PRIVATE DMPC_CALIBRATION_DIR="${CMAKE_SOURCE_DIR}/resources/calibration")
   if(TARGET dieselmpc)
     target_link_libraries(dieselmpc PRIVATE dmpc_cycles_cli)

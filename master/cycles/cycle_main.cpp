@@ -1,6 +1,10 @@
 // dieselmpc cycle: write a cycle's or the step/ramp case's exogenous-input CSV for `simulate --input`,
 // denormalized against the calibration's full-load curve, and print the characteristic speeds used.
+#include <cmath>
 #include <cstdio>
+#include <cstdlib>
+#include <string>
+#include <vector>
 #include <filesystem>
 #include <memory>
 
@@ -39,10 +43,57 @@ plant's speed range. docs/cycles.md.
   --quiet             print nothing but errors
 )";
 
+// The CLI's Args lives with the subcommand table (master/cli), which references every subcommand; this entry
+// parses its few options itself so that it links without them (and into tests).
+class Options {
+public:
+  Options(int argc, char** argv) : args_(argv + 1, argv + argc) {}
+  bool done() const { return i_ >= args_.size(); }
+  bool flag(const char* name) {
+    if (done() || args_[i_] != name) return false;
+    ++i_;
+    return true;
+  }
+  bool option(const char* name, std::string& value) {
+    if (done()) return false;
+    const std::string& a = args_[i_];
+    const std::string n = name;
+    if (a == n) {
+      if (i_ + 1 >= args_.size()) throw UsageError(n + " needs a value");
+      value = args_[i_ + 1];
+      i_ += 2;
+      return true;
+    }
+    if (a.size() > n.size() && a.compare(0, n.size(), n) == 0 && a[n.size()] == '=') {
+      value = a.substr(n.size() + 1);
+      ++i_;
+      return true;
+    }
+    return false;
+  }
+  bool option(const char* name, double& value) {
+    std::string s;
+    if (!option(name, s)) return false;
+    char* end = nullptr;
+    value = std::strtod(s.c_str(), &end);
+    if (s.empty() || *end != '\0' || !std::isfinite(value)) throw UsageError(std::string(name) + " " + s + ": not a finite number");
+    return true;
+  }
+  std::string positional() {
+    if (args_[i_].size() > 1 && args_[i_][0] == '-') throw UsageError("unknown option '" + args_[i_] + "'");
+    return args_[i_++];
+  }
+  [[noreturn]] void unknown() const { throw UsageError("unexpected argument '" + args_[i_] + "'"); }
+
+private:
+  std::vector<std::string> args_;
+  std::size_t i_ = 0;
+};
+
 }  // namespace
 
 int cycle_main(int argc, char** argv) {
-  Args a(argc, argv, "cycle");
+  Options a(argc, argv);
   std::string which, calib = DMPC_CALIBRATION_DIR, file, output, motoring = "curve";
   double idle = cycles::kDefaultIdle_rpm, step = cycles::kDefaultStep, warmup = -1;
   bool quiet = false;
