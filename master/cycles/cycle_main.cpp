@@ -137,8 +137,10 @@ int cycle_main(int argc, char** argv) {
     cycles::ReferenceCycle ref = cycles::denormalize(table, engine, opt);
     s = cycles::cycle_scenario(ref, engine, fuel, {step, warmup >= 0 ? warmup : cycles::kCycleWarmup_s});
   }
-  comments.push_back("made by: dieselmpc cycle " + which + " --calibration " + calib + " --idle " + std::to_string(idle) +
-                     " --step " + std::to_string(step));
+  char made[1024];
+  std::snprintf(made, sizeof made, "made by: dieselmpc cycle %s --calibration %s --idle %g --step %g --warmup %g%s",
+                which.c_str(), calib.c_str(), idle, step, s.warmup_s, motoring == "forty" ? " --motoring forty" : "");
+  comments.push_back(made);
   if (output.empty()) output = (which == "step-ramp" ? std::string("step_ramp") : which) + "_inputs.csv";
   cycles::write_scenario_csv(output, s, comments);
   if (!quiet) {

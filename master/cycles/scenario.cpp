@@ -22,7 +22,11 @@ std::vector<double> make_grid(double end, double h) {
   std::vector<double> t;
   const auto k_end = static_cast<std::size_t>(std::floor(end / h + 1e-9));
   t.reserve(k_end + 2);
-  for (std::size_t k = 0; k <= k_end; ++k) t.push_back(double(k) * h);
+  // A step of 1/rate s (0.05, 0.01, ...): k / rate is the double nearest the decimal time, so the CSV
+  // reads 0.15, not 0.15000000000000002 (k * 0.05).
+  const double rate = std::round(1.0 / h);
+  const bool decimal = std::abs(1.0 / h - rate) < 1e-9 * rate;
+  for (std::size_t k = 0; k <= k_end; ++k) t.push_back(decimal ? double(k) / rate : double(k) * h);
   if (end - t.back() > 1e-9 * h) t.push_back(end);
   else t.back() = end;
   return t;
@@ -99,8 +103,9 @@ Scenario cycle_scenario(const ReferenceCycle& c, const EngineCurves& engine, con
     }
   }
   s.notes = c.describe();
-  s.notes.push_back("warm-up 0.." + fmt(bt.front()) + " s holds the first record; record t of the schedule at " +
-                    fmt(o.warmup_s) + " + t s; 1 Hz speed and torque interpolated linearly to a " + fmt(o.step_s) +
+  s.notes.push_back("record t of the schedule at " + fmt(o.warmup_s) + " + t s; the first record is held from 0 to " +
+                    fmt(bt.front()) + " s (the warm-up and the schedule's t = 0 before its first record)");
+  s.notes.push_back("1 Hz speed and torque interpolated linearly to a " + fmt(o.step_s) +
                     " s step, fuel from the torque->fuel map at each step");
   return s;
 }

@@ -134,6 +134,8 @@ TEST(Scenario, StepRampFileOfTheProject) {
   EXPECT_EQ(s.warmup_s, 30.0);
   EXPECT_EQ(s.step_s, 0.05);
   EXPECT_NEAR(s.end_s(), 30.0 + sr.duration_s(), 1e-12);
+  EXPECT_EQ(s.t_s[3], 0.15);  // k / 20, the double nearest 0.15 (k * 0.05 is 0.15000000000000002)
+  EXPECT_EQ(s.t_s[1999], 99.95);
   // The documented case: 1400 rpm / 80 mg, tip-in to 112 mg at 10 s, back at 25 s, ramp to 1700 rpm 40..50 s.
   auto at = [&](double t) { return index_at(s, t); };
   EXPECT_DOUBLE_EQ(s.w_inj_trg_mg[at(0.0)], 80.0);
