@@ -108,6 +108,12 @@ std::string join(const std::vector<double>& v) {
 
 std::string num(double v) { return csv::format_number(v); }
 
+// Files of the source tree are named relative to it in the table headers (the same on every machine).
+std::string source_relative(const std::string& path) {
+  const std::string root = std::string(DMPC_RESOURCES_DIR) + "/";
+  return path.rfind(root, 0) == 0 ? "resources/" + path.substr(root.size()) : path;
+}
+
 }  // namespace
 
 int calibrate_main(int argc, char** argv) {
@@ -198,8 +204,8 @@ int calibrate_main(int argc, char** argv) {
     TableHeader common;
     common.command = command;
     common.version = DIESELMPC_VERSION;
-    common.entries = {{"plant parameters", param_file},
-                      {"fuel-system maps", fuel_file},
+    common.entries = {{"plant parameters", source_relative(param_file)},
+                      {"fuel-system maps", source_relative(fuel_file)},
                       {"lambda_min (full load)", num(fls.lambda_min)},
                       {"p_em_max_kPa", num(fls.p_em_max_kPa)},
                       {"n_t_max_rpm", num(fls.n_t_max_rpm)},
