@@ -75,6 +75,24 @@ TEST(FromCalibration, CharacteristicSpeedsOfAPiecewiseLinearCurve) {
   EXPECT_NEAR(w.n_pref_rpm, 600.0 + 0.51 * area / 2000.0, 1e-3);
 }
 
+// A second implementation: the calibration's own level search on its curve (FullLoadCurve::lowest/
+// highest_speed_at_power_rpm, P_max) against ours, on the hand curve and on the shipped calibration.
+void expect_same_speeds(const calibrate::FullLoadCurve& c) {
+  const cycles::WhtcSpeeds w = cycles::whtc_speeds(cycles::engine_curves(std::make_shared<const calibrate::FullLoadCurve>(c)));
+  EXPECT_NEAR(w.P_max_kW, c.P_max_kW(), 1e-6 * c.P_max_kW());
+  EXPECT_NEAR(w.n_Pmax_rpm, c.N_e_Pmax_rpm(), 0.5);
+  EXPECT_NEAR(w.n_lo_rpm, c.lowest_speed_at_power_rpm(0.55), 0.01);
+  EXPECT_NEAR(w.n_hi_rpm, c.highest_speed_at_power_rpm(0.70), 0.01);
+  EXPECT_NEAR(w.n_95h_rpm, c.highest_speed_at_power_rpm(0.95), 0.01);
+}
+
+TEST(FromCalibration, SpeedsAgreeWithTheCalibrationsLevelSearch) {
+  expect_same_speeds(*hand_curve());
+  const fs::path shipped = fs::path(DMPC_CALIBRATION_DIR) / calibrate::kFullLoadFile;
+  if (!fs::exists(shipped)) GTEST_SKIP() << "no " << shipped;
+  expect_same_speeds(calibrate::FullLoadCurve::load(shipped));
+}
+
 TEST(FromCalibration, CycleCommandWritesTheInputs) {
   const fs::path dir = fs::temp_directory_path() / ("dmpc_cycles_cal_" + std::to_string(::getpid()));
   fs::create_directories(dir);
