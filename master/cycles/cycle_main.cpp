@@ -83,7 +83,6 @@ public:
     if (args_[i_].size() > 1 && args_[i_][0] == '-') throw UsageError("unknown option '" + args_[i_] + "'");
     return args_[i_++];
   }
-  [[noreturn]] void unknown() const { throw UsageError("unexpected argument '" + args_[i_] + "'"); }
 
 private:
   std::vector<std::string> args_;
@@ -110,8 +109,9 @@ int cycle_main(int argc, char** argv) {
       quiet = true;
       continue;
     }
-    if (!which.empty()) a.unknown();
-    which = a.positional();
+    std::string arg = a.positional();  // refuses unknown options
+    if (!which.empty()) throw UsageError("unexpected argument '" + arg + "'");
+    which = arg;
   }
   if (which != "whtc" && which != "ftp" && which != "step-ramp")
     throw UsageError(which.empty() ? "name the scenario: whtc, ftp or step-ramp" : "unknown scenario '" + which + "'");

@@ -8,6 +8,7 @@
 
 #include "algorithm/exogenous.hpp"
 #include "calibrate/tables.hpp"
+#include "cli/subcommands.hpp"
 #include "cycles/characteristic_speeds.hpp"
 #include "cycles/from_calibration.hpp"
 #include "cycles/scenario.hpp"
@@ -131,4 +132,29 @@ TEST(FromCalibration, CycleCommandWritesTheInputs) {
   EXPECT_DOUBLE_EQ(sr[1].second.at(45.0), 112.0);
   EXPECT_NEAR(sr[2].second.at(45.0), 10.0 * 112.0 - 240.0, 1e-9);
   fs::remove_all(dir);
+}
+
+TEST(FromCalibration, CycleCommandRefusesBadArguments) {
+  auto run = [](std::vector<std::string> args) {
+    std::vector<char*> argv;
+    for (auto& s : args) argv.push_back(s.data());
+    try {
+      cli::cycle_main(int(argv.size()), argv.data());
+    } catch (const cli::UsageError& e) {
+      return std::string(e.what());
+    } catch (const std::exception& e) {
+      return std::string("error: ") + e.what();
+    }
+    return std::string("ok");
+  };
+  EXPECT_EQ(run({"cycle"}), "name the scenario: whtc, ftp or step-ramp");
+  EXPECT_EQ(run({"cycle", "nedc"}), "unknown scenario 'nedc'");
+  EXPECT_EQ(run({"cycle", "whtc", "--motoring", "half"}), "--motoring must be curve or forty");
+  EXPECT_EQ(run({"cycle", "whtc", "--step", "0"}), "--step must be positive");
+  EXPECT_EQ(run({"cycle", "whtc", "--step", "x"}), "--step x: not a finite number");
+  EXPECT_EQ(run({"cycle", "whtc", "--bogus"}), "unknown option '--bogus'");
+  EXPECT_EQ(run({"cycle", "whtc", "ftp"}), "unexpected argument 'ftp'");
+  // A missing calibration folder is a file error naming the file.
+  const std::string r = run({"cycle", "whtc", "--calibration", "/nonexistent/cal", "--quiet"});
+  EXPECT_NE(r.find("/nonexistent/cal/torque_fuel_map.csv"), std::string::npos) << r;
 }
