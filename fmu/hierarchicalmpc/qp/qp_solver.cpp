@@ -174,8 +174,7 @@ void QpSolver::residuals(const QpProblem& p) {
 bool QpSolver::factor(const QpProblem& p, double reg) {
   for (int i = 0; i < m_; ++i) wA_[i] = mu_mask_[i] * zu_[i] / su_[i] + ml_mask_[i] * zl_[i] / sl_[i];
   for (int i = 0; i < n_; ++i) wX_[i] = mxu_mask_[i] * zxu_[i] / sxu_[i] + mxl_mask_[i] * zxl_[i] / sxl_[i];
-  // M = H + Aᵀ W A + W_x, only its lower triangle (what the Cholesky reads): a symmetric rank-m update
-  // with √W·A costs half of a general product.
+  // M = H + Aᵀ W A + W_x, only its lower triangle (what the Cholesky reads).
   M_.triangularView<Eigen::Lower>() = p.H;
   if (num_rows_ > 0 && sparse_rows_) {
     // Σ_r w_r a_r a_rᵀ over each row's non-zeros (ascending columns), lower triangle only.
@@ -190,7 +189,8 @@ bool QpSolver::factor(const QpProblem& p, double reg) {
       }
     }
   } else if (num_rows_ > 0) {
-    // Only rows with a finite side contribute (a disabled soft limit costs nothing).
+    // Dense rows: a symmetric rank update with √W·A (half the work of a general product). Only rows with
+    // a finite side take part, so a disabled soft limit costs nothing.
     for (int k = 0; k < num_rows_; ++k) {
       const int i = rows_[k];
       WA_.row(k) = std::sqrt(wA_[i]) * p.A.row(i);
