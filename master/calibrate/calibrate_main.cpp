@@ -272,6 +272,9 @@ int calibrate_main(int argc, char** argv) {
     for (const auto& q : blr.points) (q.full_load ? (chi_full += q.chi_egr_trg_pct, ++n_full) : (chi_part += q.chi_egr_trg_pct, ++n_part));
     std::printf("full-load curve: %zu speeds, M_peak %.1f N.m at %.0f rpm, P_max %.1f kW at %.0f rpm\n",
                 curve.points().size(), curve.M_peak_Nm(), curve.N_e_Mmax_rpm(), curve.P_max_kW(), curve.N_e_Pmax_rpm());
+    std::printf("  speeds at 55 / 70 / 95 %% of P_max: lowest %.0f, highest %.0f / %.0f rpm (WHTC n_lo, n_hi, n_95h)\n",
+                curve.lowest_speed_at_power_rpm(0.55), curve.highest_speed_at_power_rpm(0.70),
+                curve.highest_speed_at_power_rpm(0.95));
     std::printf("baseline: %zu x %zu points, %d at full load, %d infeasible; mean chi_egr %.2f %% part load, %.2f %% full load\n",
                 bls.speeds_rpm.size(), bls.fuels_mg.size(), n_full, blr.infeasible, n_part ? chi_part / n_part : 0.0,
                 n_full ? chi_full / n_full : 0.0);

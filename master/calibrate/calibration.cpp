@@ -212,6 +212,7 @@ FullLoadResult compute_full_load(const Engine& e, const FullLoadSettings& s, con
       unscale(z.data(), w, egr, vgt);
       // Polish: at the optimiser's actuator positions, the largest fuel that meets every limit exactly
       // (COBYLA ends within its tolerance of the constraint, possibly just outside).
+      if (egr < 1e-6) egr = 0.0;  // round-off on the inactive bound: a closed valve
       const double wf = max_feasible_fuel(cache, lim, egr, vgt, w_lo, w_hi);
       if (wf < w_lo) continue;
       const PointResult* r = cache.get(wf, egr, vgt);
@@ -407,17 +408,21 @@ BaselineResult compute_baseline(const Engine& e, const BaselineSettings& s, cons
       const double v = max_violation(pb, z);
       f = pb.objective(z.data());
       // feasible beats infeasible; among feasible the lower objective; among infeasible the smaller violation
-      const bool better = (v <= 1e-6 && (best_v > 1e-6 || f < best_f)) || (v > 1e-6 && best_v > 1e-6 && v < best_v);
+      constexpr double tol = kFeasibilityTolerance;
+      const bool better = (v <= tol && (best_v > tol || f < best_f)) || (v > tol && best_v > tol && v < best_v);
       if (better) best_f = f, best_v = v, best = {egr, vgt};
     }
     if (usable == 0)
       throw CalibrationError("baseline optimisation failed at N_e = " + fmt("%g rpm, w_inj = %g mg", n, w) + ": " +
                              std::to_string(cache.failures()) + " steady states failed (last: " + cache.last_error() +
                              ")");
-    feasible[k] = best_v <= 1e-6;
+    feasible[k] = best_v <= kFeasibilityTolerance;
+    warn[k].clear();
     if (!feasible[k])
       warn[k] = "baseline at N_e = " + fmt("%g rpm, w_inj = %g mg: no start met every constraint, ", n, w) +
                 fmt("least violation %.3g kept (u_egr %.1f %%, u_vgt %.1f %%)", best_v, best.first, best.second);
+    // COBYLA leaves round-off below its step tolerance on an inactive bound; a closed valve is 0.
+    if (best.first < 1e-6) best.first = 0.0;
     const PointResult r = evaluate_point(e, n, w, best.first, best.second);
     out.points[k] = to_baseline_point(r, best.first, best.second, 0);
   };

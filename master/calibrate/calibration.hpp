@@ -24,6 +24,11 @@ struct FullLoadSettings {
   int max_evaluations = 800;          // per start
 };
 
+// Relative constraint violation the baseline optimisation accepts (COBYLA meets active constraints to about
+// this accuracy): lambda_O, soot, p_em and n_t hold to 0.01 % of their bounds. The full-load points meet their
+// limits exactly (the fuel is backed off by bisection).
+inline constexpr double kFeasibilityTolerance = 1e-4;
+
 struct BaselineSettings {
   std::vector<double> speeds_rpm;     // grid N_e axis
   std::vector<double> fuels_mg;       // grid w_inj axis

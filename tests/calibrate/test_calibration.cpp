@@ -156,12 +156,12 @@ TEST(CalibrationBaseline, ConstraintsTargetsAndEgrShape) {
     // the targets are the plant's steady state at the calibrated positions
     EXPECT_NEAR(x.p_im_Pa * 1e-3, q.p_im_trg_kPa, 1e-6 * q.p_im_trg_kPa);
     EXPECT_NEAR(chi_pct(x), q.chi_egr_trg_pct, 1e-6);
-    EXPECT_LE(x.p_em_Pa * 1e-3, sh.p_em_max + 1e-6);
-    EXPECT_LE(x.n_t_rpm, sh.n_t_max + 1e-3);
+    EXPECT_LE(x.p_em_Pa * 1e-3, sh.p_em_max * (1 + kFeasibilityTolerance));
+    EXPECT_LE(x.n_t_rpm, sh.n_t_max * (1 + kFeasibilityTolerance));
     if (!q.full_load) {
       const double lam_bound = sh.lambda_min + s.lambda_margin_full_load +
                                (s.lambda_margin_part_load - s.lambda_margin_full_load) * (1 - w / sh.curve.fuel_max_mg(n));
-      EXPECT_GE(x.lambda_O, lam_bound - 1e-6);
+      EXPECT_GE(x.lambda_O, lam_bound * (1 - kFeasibilityTolerance));
       EXPECT_LE(q.u_egr_pct, s.u_egr_max_pct + 1e-9);
     }
   }
@@ -222,7 +222,7 @@ TEST(CalibrationTorqueMap, InverseAgainstThePlant) {
   // full-load torque demand gives the full-load fuel; the map there is close to the curve
   for (const auto& p : sh.curve.points()) {
     EXPECT_NEAR(sh.map.fuel_for_torque_mg(p.N_e_rpm, p.M_max_Nm * 1.01), p.w_inj_mg, 1e-9);
-    EXPECT_NEAR(sh.map.torque_Nm(p.N_e_rpm, p.w_inj_mg), p.M_max_Nm, 0.03 * p.M_max_Nm) << p.N_e_rpm;
+    EXPECT_NEAR(sh.map.torque_Nm(p.N_e_rpm, p.w_inj_mg), p.M_max_Nm, 0.005 * p.M_max_Nm) << p.N_e_rpm;
     EXPECT_NEAR(sh.map.torque_Nm(p.N_e_rpm, 0), p.M_motoring_Nm, 1e-9);
   }
 }
