@@ -108,7 +108,7 @@ void extract_archive(const fs::path& archive, const fs::path& destination, const
       throw ImportError(ent + "rejected, encrypted");
     if ((st.valid & ZIP_STAT_SIZE) && st.size > limits.max_entry_bytes)
       throw ImportError(ent + "rejected, " + std::to_string(st.size) + " bytes uncompressed, more than the limit of " +
-                        std::to_string(limits.max_entry_bytes));
+                        std::to_string(limits.max_entry_bytes) + " bytes");
     fs::path out = destination / fs::path(name);
     if (name.back() == '/') {
       fs::create_directories(out);

@@ -202,6 +202,13 @@ std::vector<Problem> check_semantics(const ModelDescription& md) {
           if (outputs_deps && !(dv.causality == "input" || dv.causality == "independent" || states.count(d)))
             err(u.line, "dependencies", who + ": depends on '" + dv.name +
                                             "', which is not an input, a continuous state or the independent variable");
+          // InitialUnknowns depend on the knowns of Initialization Mode: inputs, the independent
+          // variable, and variables with initial="exact" (FMI 2.0, fmi2VariableDependency / 2.2.8).
+          if (!outputs_deps && !(dv.causality == "input" || dv.causality == "independent" ||
+                                 md.effective_initial(dv) == "exact"))
+            err(u.line, "dependencies", who + ": depends on '" + dv.name +
+                                            "', which is not known in Initialization Mode (an input, the independent "
+                                            "variable or initial=\"exact\")");
         }
       } else if (!u.dependencies_kind.empty()) {
         err(u.line, "dependencies", who + ": dependenciesKind without dependencies");

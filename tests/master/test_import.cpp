@@ -369,3 +369,10 @@ TEST(MasterFmu, OncePerProcessIsHonoured) {
   Instance c(fmu, "c");  // the first one is gone: allowed again
   SUCCEED();
 }
+
+TEST_F(MasterSemanticRules, InitialUnknownsDependOnKnownsOnly) {
+  // y (index 3, calculated) is not known in Initialization Mode: an InitialUnknown cannot depend on it.
+  auto r = rules_failed(replace(xml, "<InitialUnknowns><Unknown index=\"3\" dependencies=\"1 2\"/>",
+                                "<InitialUnknowns><Unknown index=\"3\" dependencies=\"1 3\"/>"));
+  EXPECT_TRUE(has_rule(r, "dependencies")) << testing::PrintToString(r);
+}
