@@ -180,7 +180,8 @@ Command TransientProgram::command(double t) const {
   Command c;
   c.N_e_rpm = N;
   // Load below 0 means overrun: fuel falls from the lowest fuelled load to the plant's minimum.
-  c.w_inj_mg = r >= 0 ? env_.fuel_at(N, r) : env_.w_inj_min_mg + (-r) * (env_.w_inj_overrun_mg - env_.w_inj_min_mg);
+  const double w_lo = env_.fuel_min_mg(N);
+  c.w_inj_mg = r >= 0 ? env_.fuel_at(N, r) : w_lo + (-r) * (env_.w_inj_overrun_mg - w_lo);
   c.u_egr_pct = env_.clamp_egr(env_.u_egr_base_pct(N, c.w_inj_mg) + lerp(a.d_egr, b.d_egr));
   c.u_vgt_pct = env_.clamp_vgt(env_.u_vgt_base_pct(N, c.w_inj_mg) + lerp(a.d_vgt, b.d_vgt));
   return c;

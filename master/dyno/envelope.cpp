@@ -13,8 +13,8 @@ namespace dieselmpc::dyno {
 
 double Envelope::fuel_at(double N_e_rpm, double r) const {
   r = std::clamp(r, 0.0, 1.0);
-  const double hi = fuel_max_mg(N_e_rpm);
-  return w_inj_min_mg + r * (hi - w_inj_min_mg);
+  const double lo = fuel_min_mg(N_e_rpm), hi = fuel_max_mg(N_e_rpm);
+  return lo + r * (hi - lo);
 }
 double Envelope::clamp_egr(double u) const { return std::clamp(u, u_egr_min_pct, u_egr_max_pct); }
 double Envelope::clamp_vgt(double u) const { return std::clamp(u, u_vgt_min_pct, u_vgt_max_pct); }
@@ -36,9 +36,11 @@ Envelope provisional_envelope() {
   static constexpr std::array<double, 8> speed{600, 800, 1000, 1200, 1400, 1600, 1800, 2000};
   static constexpr std::array<double, 8> fuel{150, 200, 240, 250, 240, 220, 200, 180};
   e.fuel_max_mg = [](double n) { return interp(speed, fuel, n); };
-  const double n0 = e.N_e_min_rpm, n1 = e.N_e_max_rpm, w0 = e.w_inj_min_mg;
+  const double n0 = e.N_e_min_rpm, n1 = e.N_e_max_rpm;
+  auto fuel_min = [=](double n) { return 12.0 + 38.0 * std::clamp((n - n0) / (n1 - n0), 0.0, 1.0); };
+  e.fuel_min_mg = fuel_min;
   auto load = [=](double n, double w) {
-    return std::clamp((w - w0) / (interp(speed, fuel, n) - w0), 0.0, 1.0);
+    return std::clamp((w - fuel_min(n)) / (interp(speed, fuel, n) - fuel_min(n)), 0.0, 1.0);
   };
   e.u_egr_base_pct = [=](double n, double w) { return 50.0 - 35.0 * load(n, w); };
   e.u_vgt_base_pct = [=](double n, double w) {
@@ -57,10 +59,15 @@ Envelope calibration_envelope(const std::filesystem::path& dir) {
       calibrate::BaselineCalibration::load(dir / calibrate::kBaselineFile));
   Envelope e;
   e.source = "calibration tables " + (dir / calibrate::kFullLoadFile).string() + ", " +
-             (dir / calibrate::kBaselineFile).string() + " (" + full->header().command + ")";
+             (dir / calibrate::kTorqueFuelFile).string() + ", " + (dir / calibrate::kBaselineFile).string() + " (" +
+             full->header().command + ")";
   e.N_e_min_rpm = std::max(600.0, std::max(full->N_e_min_rpm(), base->N_e_axis_rpm().front()));
   e.N_e_max_rpm = std::min(2000.0, std::min(full->N_e_max_rpm(), base->N_e_axis_rpm().back()));
   e.fuel_max_mg = [full](double n) { return full->fuel_max_mg(n); };
+  // Lowest fuelled load: the fuel of a small positive brake torque (5 % of the full-load torque) on the
+  // calibrated torque map, so no steady-state site is motored.
+  auto tq = std::make_shared<const calibrate::TorqueFuelMap>(calibrate::TorqueFuelMap::load(dir / calibrate::kTorqueFuelFile));
+  e.fuel_min_mg = [full, tq](double n) { return tq->fuel_for_torque_mg(n, 0.05 * full->M_max_Nm(n)); };
   e.u_egr_base_pct = [base](double n, double w) { return base->u_egr_pct(n, w); };
   e.u_vgt_base_pct = [base](double n, double w) { return base->u_vgt_pct(n, w); };
   return e;

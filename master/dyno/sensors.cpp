@@ -1,5 +1,6 @@
 #include "dyno/sensors.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 
@@ -28,7 +29,7 @@ Channel ch(std::string column, std::string unit, std::string source, std::string
 std::vector<Channel> default_channels() {
   // ECU quantities come over the calibration interface (XCP, 10 ms raster): one raster late, the set-points
   // as the ECU holds them (no noise), rail pressure from the rail sensor. Cell instruments: see docs/dyno.md.
-  return {
+  std::vector<Channel> v{
       ch("p_rail", "MPa", "plant.p_rail", "ECU rail-pressure sensor via XCP", 0.01, 0.02, 0.3, 0.002),
       ch("soi_main", "deg", "plant.soi_main", "ECU main injection timing via XCP (deg BTDC)", 0.01, 0, 0, 0, 0.01),
       ch("q_main", "mm3/stroke", "plant.q_main", "ECU main injection quantity via XCP", 0.01, 0, 0, 0, 0.01),
@@ -43,6 +44,13 @@ std::vector<Channel> default_channels() {
       ch("w_inj", "mg/stroke", "plant.w_inj_used", "ECU fuel demand via XCP", 0.01, 0, 0, 0, 0.01),
       ch("chi_egr", "%", "plant.chi_egr", "EGR rate from intake/exhaust CO2 (analyser bench)", 0.25, 0.4, 0.15, 0.01),
   };
+  for (auto& c : v) {
+    c.range_min = 0;  // no channel here reads below zero except the torque (motoring)
+    if (c.unit == "%") c.range_max = 100;
+  }
+  for (auto& c : v)
+    if (c.column == "M_e") c.range_min = -1e300;
+  return v;
 }
 
 MeasurementChain::MeasurementChain(const SensorSettings& s, std::uint64_t seed)
@@ -85,6 +93,7 @@ Reading MeasurementChain::sample() {
     if (s_.noise && (sp.noise_abs > 0 || sp.noise_rel > 0))
       m += (sp.noise_abs + sp.noise_rel * std::fabs(y)) * noise_[i].next();
     if (chan_[i].resolution > 0) m = std::round(m / chan_[i].resolution) * chan_[i].resolution;
+    m = std::clamp(m, chan_[i].range_min, chan_[i].range_max);
     r.clean[i] = y;
     r.measured[i] = m;
   }

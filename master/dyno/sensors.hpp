@@ -23,6 +23,7 @@ struct Channel {
   std::string instrument;   // for the header: "dyno torque flange", ...
   ep::AnalyserSpec spec;    // delay, lag, noise
   double resolution = 0;    // quantisation step of the exported value (0: none)
+  double range_min = -1e300, range_max = 1e300;  // instrument range: readings are clamped to it
 };
 
 // The 11 candidate inputs of the paper's Table 1 (same order) and the extra channels (fuel demand, EGR rate).
