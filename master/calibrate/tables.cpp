@@ -318,6 +318,11 @@ FullLoadCurve FullLoadCurve::load(const std::filesystem::path& file) {
 
 void FullLoadCurve::save(const std::filesystem::path& file) const {
   TableHeader h = header_;
+  // derived figures are recomputed, so a loaded curve saved again does not repeat them
+  std::erase_if(h.entries, [](const auto& e) {
+    return e.first == "N_e_Pmax_rpm" || e.first == "P_max_kW" || e.first == "N_e_Mmax_rpm" || e.first == "M_peak_Nm" ||
+           e.first == "active_limits bits";
+  });
   h.entries.emplace_back("N_e_Pmax_rpm", csv::format_number(n_pmax_));
   h.entries.emplace_back("P_max_kW", csv::format_number(p_max_));
   h.entries.emplace_back("N_e_Mmax_rpm", csv::format_number(n_mmax_));

@@ -252,6 +252,34 @@ TEST(CalibrationCommand, ReducedGridReproducesShippedFullLoadEntries) {
   fs::remove_all(out);
 }
 
+TEST(CalibrationCommand, DefaultRunReproducesTheShippedFiles) {
+  // The shipped tables are what the default command writes (the header's command line aside).
+  const fs::path out = temp_dir("full");
+  ASSERT_EQ(run_cli({"--quiet", "--out", out.string()}), 0);
+  const auto a = FullLoadCurve::load(out / kFullLoadFile);
+  const auto& b = shipped().curve;
+  ASSERT_EQ(a.points().size(), b.points().size());
+  for (std::size_t i = 0; i < a.points().size(); ++i) {
+    EXPECT_NEAR(a.points()[i].M_max_Nm, b.points()[i].M_max_Nm, 1e-6 * b.points()[i].M_max_Nm);
+    EXPECT_NEAR(a.points()[i].M_motoring_Nm, b.points()[i].M_motoring_Nm, 1e-6 * std::abs(b.points()[i].M_motoring_Nm));
+    EXPECT_EQ(a.points()[i].active_limits, b.points()[i].active_limits);
+  }
+  const auto m = TorqueFuelMap::load(out / kTorqueFuelFile);
+  ASSERT_EQ(m.grid().values().size(), shipped().map.grid().values().size());
+  for (std::size_t k = 0; k < m.grid().values().size(); ++k)
+    EXPECT_NEAR(m.grid().values()[k], shipped().map.grid().values()[k], 1e-6 * (1 + std::abs(m.grid().values()[k])));
+  const auto bl = BaselineCalibration::load(out / kBaselineFile);
+  ASSERT_EQ(bl.points().size(), shipped().baseline.points().size());
+  for (std::size_t k = 0; k < bl.points().size(); ++k) {
+    const auto &p = bl.points()[k], &q = shipped().baseline.points()[k];
+    EXPECT_NEAR(p.u_egr_pct, q.u_egr_pct, 1e-6);
+    EXPECT_NEAR(p.u_vgt_pct, q.u_vgt_pct, 1e-6);
+    EXPECT_NEAR(p.p_im_trg_kPa, q.p_im_trg_kPa, 1e-6 * q.p_im_trg_kPa);
+    EXPECT_NEAR(p.chi_egr_trg_pct, q.chi_egr_trg_pct, 1e-6);
+  }
+  fs::remove_all(out);
+}
+
 TEST(CalibrationCommand, UsageAndInputErrors) {
   testing::internal::CaptureStdout();
   EXPECT_EQ(run_cli({"--help"}), 0);

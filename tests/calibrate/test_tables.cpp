@@ -116,6 +116,11 @@ TEST(CalibrationTables, FullLoadFileRoundTripAndErrors) {
   EXPECT_EQ(r.header().title, "test curve");
   EXPECT_EQ(r.header().get("lambda_min"), "1.3");
   EXPECT_NEAR(r.P_max_kW(), c.P_max_kW(), 1e-6);
+  // saving a loaded curve again keeps one copy of each header line
+  const fs::path f2 = temp_file("fl2.csv");
+  r.save(f2);
+  const FullLoadCurve r2 = FullLoadCurve::load(f2);
+  EXPECT_EQ(r2.header().entries.size(), r.header().entries.size());
 
   // malformed copies: the error names file and line
   std::ifstream in(f);
