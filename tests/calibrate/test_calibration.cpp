@@ -311,3 +311,19 @@ TEST(CalibrationPoint, ErrorNamesTheOperatingPoint) {
     EXPECT_NE(std::string(e.what()).find("N_e = 1200 rpm"), std::string::npos) << e.what();
   }
 }
+
+TEST(CalibrationFullLoad, InfeasibleLimitsGiveAnErrorNamingTheSpeed) {
+  FullLoadSettings s;
+  s.speeds_rpm = {1000, 1200};
+  s.lambda_min = 500;  // no fuel >= 10 mg reaches it
+  s.start_vgt_pct = {50};
+  s.max_evaluations = 100;
+  RunSettings one;
+  one.threads = 1;
+  try {
+    compute_full_load(engine(), s, one);
+    FAIL() << "no error";
+  } catch (const CalibrationError& e) {
+    EXPECT_NE(std::string(e.what()).find("N_e = 1000 rpm"), std::string::npos) << e.what();
+  }
+}
