@@ -1,0 +1,149 @@
+#include "emissions_nn_unit.hpp"
+
+#include <cstdio>
+#include <filesystem>
+#include <string>
+
+#include "dieselmpc/fmu/export_unit.hpp"
+
+namespace dieselmpc::nn {
+
+namespace {
+const char* const kUnitName = "EmissionsNN";
+}
+
+// Names and units are those of the DieselAirpath FMU's outputs (and its u_egr/u_vgt inputs), so that a
+// system file connects plant -> network by name with no unit conversion.
+const std::vector<EmissionsNnUnit::Port>& EmissionsNnUnit::input_ports() {
+  static const std::vector<Port> ports{
+      {"p_rail", "MPa"}, {"soi_main", "deg"}, {"q_main", "mm3/stroke"}, {"M_e", "N.m"}, {"N_e", "rpm"},
+      {"p_im", "kPa"},   {"p_em", "kPa"},     {"maf", "g/s"},           {"u_egr", "%"}, {"u_vgt", "%"}};
+  return ports;
+}
+
+const std::vector<EmissionsNnUnit::Port>& EmissionsNnUnit::output_ports() {
+  static const std::vector<Port> ports{{"NOx", "ppm"}, {"soot", "%"}};
+  return ports;
+}
+
+EmissionsNnUnit::EmissionsNnUnit(const fmu::UnitContext& ctx) : ctx_(ctx) {}
+
+fmu::ModelInfo EmissionsNnUnit::model_info() const {
+  fmu::ModelInfo m;
+  m.model_name = kUnitName;
+  m.model_identifier = kUnitName;
+  m.description =
+      "Engine-out NOx and soot from a multi-layer perceptron (10-1024-512-32-2, ReLU, float32) trained with the "
+      "paper's procedure (dieselmpc train); stateless, direct feedthrough";
+  m.author = "dieselmpc";
+  m.version = "1.0";
+  m.default_experiment.start_time_s = 0.0;
+  m.default_experiment.step_size_s = 0.01;
+  // Stateless network: the declared variables (inputs, outputs, parameters) are the whole state.
+  m.can_get_and_set_fmu_state = true;
+  m.can_handle_variable_communication_step_size = true;
+  return m;
+}
+
+void EmissionsNnUnit::declare(fmu::Declaration& d) {
+  d.string("weights", weights_).parameter()
+      .description("weights file (dieselmpc-nn-weights v1): file name in resources/ or an absolute path");
+  static const char* const descriptions[10] = {
+      "common-rail pressure (ECU base map)",
+      "start of main injection, degrees BEFORE TDC (positive = advanced)",
+      "main injection quantity",
+      "brake torque",
+      "engine speed",
+      "intake manifold pressure",
+      "exhaust manifold pressure",
+      "fresh air mass flow (compressor)",
+      "EGR valve position, 0 = closed",
+      "VGT position, 100 = fully open"};
+  const auto& in = input_ports();
+  for (std::size_t k = 0; k < in.size(); ++k)
+    d.real(in[k].name, in_[k]).input().unit(in[k].unit).description(descriptions[k]);
+  d.real("NOx", out_[0]).output().unit("ppm").description("engine-out NOx (as the CLD analyser of the training data)");
+  d.real("soot", out_[1]).output().unit("%").description("engine-out smoke opacity (as the opacimeter of the training data)");
+}
+
+void EmissionsNnUnit::load_weights() {
+  const std::filesystem::path p(weights_);
+  if (weights_.empty()) throw WeightsError("EmissionsNN: parameter 'weights' is empty (name a weights file)");
+  const std::filesystem::path file = p.is_absolute() ? p : ctx_.resource_dir / p;
+  weights_path_ = file.string();
+  const std::string what = "EmissionsNN: weights file " + weights_path_ + ": ";
+  // WeightsError from the reader already names the file (and the header line where it applies).
+  MlpInference net = MlpInference::from_file(file);
+
+  const auto& in = input_ports();
+  const auto& out = output_ports();
+  if (net.input_count() != in.size() || net.output_count() != out.size())
+    throw WeightsError(what + "the network has " + std::to_string(net.input_count()) + " inputs and " +
+                       std::to_string(net.output_count()) + " outputs; this FMU declares " +
+                       std::to_string(in.size()) + " inputs and " + std::to_string(out.size()) + " outputs");
+  auto check = [&](const Port& port, std::optional<std::size_t> idx, const std::vector<Signal>& sig,
+                   const char* kind) -> std::size_t {
+    if (!idx) {
+      std::string names;
+      for (const auto& s : sig) names += (names.empty() ? "" : ", ") + s.name;
+      throw WeightsError(what + "no " + kind + " named '" + port.name + "' (the file's " + kind + "s: " + names + ")");
+    }
+    if (sig[*idx].unit != port.unit)
+      throw WeightsError(what + kind + " '" + port.name + "' is in " + sig[*idx].unit + ", the FMU's variable in " +
+                         port.unit);
+    return *idx;
+  };
+  for (std::size_t k = 0; k < in.size(); ++k) in_map_[k] = check(in[k], net.input_index(in[k].name), net.inputs(), "input");
+  for (std::size_t k = 0; k < out.size(); ++k)
+    out_map_[k] = check(out[k], net.output_index(out[k].name), net.outputs(), "output");
+  x_.assign(in.size(), 0.0);
+  y_.assign(out.size(), 0.0);
+  net_.emplace(std::move(net));
+  loaded_weights_ = weights_;
+  if (ctx_.logger) {
+    ctx_.logger->event("loaded " + weights_path_ + " (" + std::to_string(net_->weights().parameter_count()) +
+                       " parameters, kernel " + std::string(to_string(net_->isa())) + ")");
+  }
+}
+
+void EmissionsNnUnit::enter_initialization_mode(const fmu::Experiment& exp) {
+  time_s_ = exp.start_time_s;
+  load_weights();
+}
+
+void EmissionsNnUnit::load_state(fmu::StateReader&) {
+  // The restored `weights` may name another file than the one this instance loaded (or none yet).
+  if (!net_ || loaded_weights_ != weights_) load_weights();
+}
+
+void EmissionsNnUnit::evaluate(const char* where) {
+  if (!net_) throw InferenceError("EmissionsNN: no weights loaded (" + std::string(where) + ")");
+  for (std::size_t k = 0; k < 10; ++k) x_[in_map_[k]] = in_[k];
+  try {
+    net_->predict(x_, y_);
+  } catch (const InferenceError& e) {
+    char ctx[96];
+    std::snprintf(ctx, sizeof ctx, " at t = %.9g s (%s)", time_s_, where);
+    throw InferenceError(e.what() + std::string(ctx));
+  }
+  for (std::size_t k = 0; k < 2; ++k) out_[k] = y_[out_map_[k]];
+}
+
+void EmissionsNnUnit::compute_initial_outputs() { evaluate("initialization"); }
+
+void EmissionsNnUnit::update_feedthrough_outputs() { evaluate("inputs set between steps"); }
+
+fmu::StepResult EmissionsNnUnit::do_step(double t_s, double h_s) {
+  // Quasi-static: the outputs at t + h are the network at the inputs held over the step.
+  time_s_ = t_s + h_s;
+  try {
+    evaluate("end of doStep");
+  } catch (const InferenceError& e) {
+    return fmu::StepResult::error(e.what());
+  }
+  return fmu::StepResult::ok();
+}
+
+}  // namespace dieselmpc::nn
+
+DIESELMPC_FMU_UNIT(dieselmpc::nn::EmissionsNnUnit)

@@ -1,0 +1,60 @@
+#pragma once
+// The EmissionsNN FMU: the paper's NOx/soot network (Sec. 2.1) as a quasi-static Co-Simulation unit.
+// Inputs carry the DieselAirpath unit's names and interface units, so a system connects them by name.
+// The network is stateless: the outputs are a function of the current inputs only. The weights file
+// (parameter `weights`) is loaded in fmi2EnterInitializationMode and checked against the declaration.
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "dieselmpc/fmu/unit.hpp"
+#include "emissionsnn/mlp_inference.hpp"
+
+namespace dieselmpc::nn {
+
+class EmissionsNnUnit final : public fmu::Unit {
+ public:
+  explicit EmissionsNnUnit(const fmu::UnitContext& ctx);
+
+  fmu::ModelInfo model_info() const override;
+  void declare(fmu::Declaration& d) override;
+  void enter_initialization_mode(const fmu::Experiment& exp) override;
+  void compute_initial_outputs() override;
+  void update_feedthrough_outputs() override;
+  fmu::StepResult do_step(double t_s, double h_s) override;
+  // No hidden state (the declared variables are everything). A fresh instance restored from a
+  // state loads the weights named by the restored `weights` parameter.
+  void save_state(fmu::StateWriter&) const override {}
+  void load_state(fmu::StateReader&) override;
+
+  // The declared inputs and outputs, in declaration order (name, interface unit).
+  struct Port {
+    const char* name;
+    const char* unit;
+  };
+  static const std::vector<Port>& input_ports();
+  static const std::vector<Port>& output_ports();
+
+ private:
+  void load_weights();
+  void evaluate(const char* where);
+
+  fmu::UnitContext ctx_;
+  std::string weights_ = "emissions_nn.weights";
+  std::string weights_path_;    // resolved, for messages
+  std::string loaded_weights_;  // the parameter value net_ was loaded from
+  double time_s_ = 0;
+
+  // Inputs, in input_ports() order. Start values: an approximate mid-map operating point of the plant
+  // (1500 rpm, 110 mg/stroke, EGR closed, VGT 75 %); only used until the importer sets the inputs.
+  double in_[10] = {154.0, 6.0, 130.4, 1000.0, 1500.0, 155.8, 180.0, 268.6, 0.0, 75.0};
+  double out_[2] = {0.0, 0.0};  // NOx [ppm], soot [%]
+
+  std::optional<MlpInference> net_;
+  std::size_t in_map_[10] = {};   // declared input k -> network input in_map_[k]
+  std::size_t out_map_[2] = {};   // declared output k -> network output out_map_[k]
+  std::vector<double> x_, y_;     // network order, sized at load (predict allocates nothing)
+};
+
+}  // namespace dieselmpc::nn
