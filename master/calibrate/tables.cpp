@@ -202,6 +202,12 @@ FullLoadCurve::FullLoadCurve(std::vector<FullLoadPoint> points, TableHeader head
     if (i > 0 && !(p.N_e_rpm > pts_[i - 1].N_e_rpm)) throw TableError(at + "speeds not strictly increasing");
     if (!(p.M_max_Nm > p.M_motoring_Nm)) throw TableError(at + "full-load torque not above the motoring torque");
   }
+  for (const auto& p : pts_) {
+    n_.push_back(p.N_e_rpm);
+    m_.push_back(p.M_max_Nm);
+    mot_.push_back(p.M_motoring_Nm);
+    w_.push_back(p.w_inj_mg);
+  }
   // Maximum power on the interpolated curve: P is quadratic in N on each linear torque segment.
   p_max_ = -1e300;
   for (std::size_t i = 0; i + 1 < pts_.size(); ++i) {
@@ -225,26 +231,14 @@ double FullLoadCurve::N_e_min_rpm() const { return pts_.front().N_e_rpm; }
 double FullLoadCurve::N_e_max_rpm() const { return pts_.back().N_e_rpm; }
 
 namespace {
-template <class F>
-double curve_lerp(const std::vector<FullLoadPoint>& pts, double n, F field) {
+void check_speed(double n) {
   if (!std::isfinite(n)) throw TableError("full-load curve: engine speed not finite");
-  std::vector<double> x, y;
-  x.reserve(pts.size());
-  y.reserve(pts.size());
-  for (const auto& p : pts) x.push_back(p.N_e_rpm), y.push_back(field(p));
-  return lerp1(x, y, n);
 }
 }  // namespace
 
-double FullLoadCurve::M_max_Nm(double n) const {
-  return curve_lerp(pts_, n, [](const FullLoadPoint& p) { return p.M_max_Nm; });
-}
-double FullLoadCurve::motoring_torque_Nm(double n) const {
-  return curve_lerp(pts_, n, [](const FullLoadPoint& p) { return p.M_motoring_Nm; });
-}
-double FullLoadCurve::fuel_max_mg(double n) const {
-  return curve_lerp(pts_, n, [](const FullLoadPoint& p) { return p.w_inj_mg; });
-}
+double FullLoadCurve::M_max_Nm(double n) const { check_speed(n); return lerp1(n_, m_, n); }
+double FullLoadCurve::motoring_torque_Nm(double n) const { check_speed(n); return lerp1(n_, mot_, n); }
+double FullLoadCurve::fuel_max_mg(double n) const { check_speed(n); return lerp1(n_, w_, n); }
 double FullLoadCurve::power_kW(double n) const {
   const double nc = std::clamp(n, N_e_min_rpm(), N_e_max_rpm());
   return M_max_Nm(nc) * nc * kRadPerRpm * 1e-3;

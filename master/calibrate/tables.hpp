@@ -95,6 +95,7 @@ public:
 
 private:
   std::vector<FullLoadPoint> pts_;
+  std::vector<double> n_, m_, mot_, w_;  // columns of pts_, for allocation-free look-ups
   TableHeader header_;
   double n_pmax_ = 0, p_max_ = 0, n_mmax_ = 0, m_peak_ = 0;
 };
