@@ -8,7 +8,22 @@ add_library(dieselmpc_hierarchicalmpc STATIC
   empc/empc.cpp
   airpath/airpath_mpc.cpp
   controller/hierarchical_controller.cpp
+  controller/communication_step.cpp
 )
 target_include_directories(dieselmpc_hierarchicalmpc PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(dieselmpc_hierarchicalmpc PUBLIC Eigen3::Eigen)
 target_compile_features(dieselmpc_hierarchicalmpc PUBLIC cxx_std_20)
+
+# The FMU: <build>/fmus/HierarchicalMPC.fmu. The look-up targets are read with dmpc_calibration (static, PIC,
+# std only through dmpc_csv; no NLopt, no libxml2). Resources: the baseline calibration and every file in
+# resources/lpv/ (the identified LPV table, lpv_tables.txt, once `dieselmpc identify` has written it; the
+# glob is re-checked at build time, so dropping the file in is enough).
+if(COMMAND dieselmpc_add_fmu AND TARGET dieselmpc_fmu_core)
+  dieselmpc_add_fmu(
+    NAME HierarchicalMPC
+    MODEL_IDENTIFIER HierarchicalMPC
+    SOURCES unit/hierarchical_mpc_unit.cpp
+    LINK_LIBRARIES dieselmpc_hierarchicalmpc dmpc_calibration
+    RESOURCES ${PROJECT_SOURCE_DIR}/resources/calibration/baseline_calibration.csv
+    RESOURCE_DIRS ${PROJECT_SOURCE_DIR}/resources/lpv)
+endif()
