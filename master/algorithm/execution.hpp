@@ -2,7 +2,8 @@
 // Jacobi. Typical use, also in-process from other pipeline steps:
 //
 //   System sys = load_ssd("engine.ssd", {"plant.N_e0=1500"});
-//   Execution exe(sys, {.algorithm = Algorithm::GaussSeidel, .stop = 600, .step = 0.01});
+//   ExecutionOptions o;  o.stop = 600;  o.step = 0.01;
+//   Execution exe(sys, o);
 //   exe.set_input("N_e", TimeSeries(t, n, Interpolation::Linear));
 //   exe.add_observer(std::make_shared<CsvRecorder>("out.csv"));
 //   RunSummary s = exe.run();

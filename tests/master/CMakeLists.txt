@@ -8,6 +8,8 @@ target_link_libraries(dmpc_master_testkit PUBLIC PkgConfig::LIBZIP)
 target_compile_definitions(dmpc_master_testkit PRIVATE
   DMPC_FIXTURE_FMU_DIR="${DMPC_FIXTURE_FMU_DIR}"
   DMPC_NOCANCEL_SO="$<TARGET_FILE:dmpc_fixture_gain_nocancel>"
+  DMPC_CRASH_SO="$<TARGET_FILE:dmpc_fixture_gain_crash>"
+  DMPC_HANG_SO="$<TARGET_FILE:dmpc_fixture_gain_hang>"
   DMPC_SHARED_DIR="${DIESELMPC_SHARED_DIR}")
 add_dependencies(dmpc_master_testkit dmpc_fixture_fmus)
 

@@ -20,6 +20,8 @@ fs::path fixture(const std::string& n) {
   return p;
 }
 fs::path nocancel_library() { return DMPC_NOCANCEL_SO; }
+fs::path crash_library() { return DMPC_CRASH_SO; }
+fs::path hang_library() { return DMPC_HANG_SO; }
 fs::path shared_dir() { return DMPC_SHARED_DIR; }
 
 Scratch::Scratch() {

@@ -12,6 +12,8 @@ namespace fs = std::filesystem;
 fs::path fixture_dir();                 // where tests/fixtures put Gain.fmu, Integrator.fmu, ...
 fs::path fixture(const std::string& n);  // fixture_dir() / n, which must exist
 fs::path nocancel_library();            // Gain.so without fmi2CancelStep
+fs::path crash_library();               // Gain.so whose fmi2DoStep raises SIGSEGV
+fs::path hang_library();                // Gain.so whose fmi2DoStep never returns
 fs::path shared_dir();                  // DIESELMPC_SHARED_DIR (may not exist)
 
 // A fresh folder, removed at the end of the test.

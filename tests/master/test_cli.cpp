@@ -197,3 +197,19 @@ TEST(MasterCli, SimulatesTheProjectsPlantAndEmissionsFmus) {
   EXPECT_GT(soot.back(), soot[0]);
   for (double x : nox) EXPECT_TRUE(std::isfinite(x) && x > 0);
 }
+
+TEST(MasterCli, CheckSurvivesACrashingOrHangingFmu) {
+  Scratch s;
+  for (const auto& [name, so] : {std::pair{"crash", crash_library()}, std::pair{"hang", hang_library()}}) {
+    auto e = gain_entries();
+    for (auto& x : e)
+      if (x.name == "binaries/linux64/Gain.so") x.data = read_file(so);
+    write_zip(s / (std::string(name) + ".fmu"), e);
+  }
+  auto r = sh("check " + (s / "crash.fmu").string());
+  EXPECT_EQ(r.status, 1) << r.out;
+  EXPECT_NE(r.out.find("crashed during the short run (signal 11"), std::string::npos) << r.out;
+  r = sh("check --timeout 1 " + (s / "hang.fmu").string());
+  EXPECT_EQ(r.status, 1) << r.out;
+  EXPECT_NE(r.out.find("did not finish within 1 s"), std::string::npos) << r.out;
+}

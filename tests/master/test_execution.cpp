@@ -287,7 +287,11 @@ TEST(MasterExecution, AlgebraicLoopBrokenByAOneStepDelay) {
 
 TEST(MasterExecution, DocumentedApiStyle) {
   System sys = load_ssd(fixture("gain_integrator.ssd"));
-  Execution exe(sys, {.algorithm = Algorithm::Jacobi, .stop = 0.5, .step = 0.1});
+  ExecutionOptions o;
+  o.algorithm = Algorithm::Jacobi;
+  o.stop = 0.5;
+  o.step = 0.1;
+  Execution exe(sys, o);
   exe.set_input("v", [](double t) { return t; });
   auto s = exe.run();
   EXPECT_EQ(s.steps, 5u);
