@@ -1,0 +1,48 @@
+#include "identify/identify_main.hpp"
+
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <iostream>
+#include <sstream>
+
+#ifdef DMPC_IDENTIFY_HAVE_CALIBRATION
+#include "calibrate/tables.hpp"
+#endif
+
+namespace dieselmpc::identify {
+
+namespace fs = std::filesystem;
+
+std::string default_plant_fmu() { return std::string(DMPC_IDENTIFY_FMU_DIR) + "/DieselAirpath.fmu"; }
+std::string default_emissions_fmu() { return std::string(DMPC_IDENTIFY_FMU_DIR) + "/EmissionsPhysics.fmu"; }
+std::string default_calibration_dir() { return std::string(DMPC_IDENTIFY_RESOURCES_DIR) + "/calibration"; }
+std::string default_table_path() { return std::string(DMPC_IDENTIFY_RESOURCES_DIR) + "/lpv/lpv_tables.txt"; }
+
+Baseline load_baseline(const std::string& dir, const std::vector<double>& speeds, const std::vector<double>& fuels,
+                       bool force_provisional) {
+  Baseline b;
+  const fs::path file = fs::path(dir) / "baseline_calibration.csv";
+  bool loaded = false;
+#ifdef DMPC_IDENTIFY_HAVE_CALIBRATION
+  if (!force_provisional && fs::exists(file)) {
+    auto cal = std::make_shared<calibrate::BaselineCalibration>(calibrate::BaselineCalibration::load(file));
+    b.N_e_rpm = cal->N_e_axis_rpm();
+    b.w_inj_mg = cal->w_inj_axis_mg();
+    b.positions = [cal](double n, double w) { return std::pair{cal->u_egr_pct(n, w), cal->u_vgt_pct(n, w)}; };
+    b.source = file.string();
+    loaded = true;
+  }
+#endif
+  if (!loaded) {
+    if (!force_provisional && fs::exists(file))
+      throw std::runtime_error(file.string() + ": found, but this build has no calibration library (dmpc_calibration)");
+    b = provisional_baseline();
+  }
+  if (!speeds.empty()) b.N_e_rpm = speeds;
+  if (!fuels.empty()) b.w_inj_mg = fuels;
+  return b;
+}
+
+}  // namespace dieselmpc::identify
+

@@ -1,0 +1,87 @@
+// One-step-ahead least squares for the two LPV model structures of the paper (Sec. 2.2, 2.3).
+//
+// With measured states the one-step prediction error  e_k = y_{k+1} − Θ φ_k  is linear in the parameters Θ,
+// so minimising Σ‖e_k‖² (the criterion the paper's n4sid setting optimises) is a linear least-squares
+// problem. It is solved by an SVD of the column-scaled regressor: the condition number comes out of the same
+// factorisation, and a rank-deficient regressor (an input that did not move) gives the minimum-norm solution
+// with that direction set to zero instead of garbage — and is flagged.
+#pragma once
+
+#include <Eigen/Dense>
+#include <string>
+#include <vector>
+
+#include "lpv/lpv_table.hpp"
+
+namespace dieselmpc::identify {
+
+struct LsOptions {
+  // Singular values below rank_tolerance · σ_max of the scaled regressor count as zero.
+  double rank_tolerance = 1e-10;
+  // A fit whose scaled-regressor condition number exceeds this is flagged ill-conditioned.
+  double max_condition = 1e3;
+};
+
+struct LsResult {
+  Eigen::MatrixXd theta;       // ny × np:  y_{k+1} ≈ θ φ_k
+  Eigen::VectorXd rms;         // one-step RMS residual per output, in the units of Y
+  double condition = 0;        // σ_max/σ_min of the column-scaled regressor (∞ when rank deficient)
+  int rank = 0;
+  bool ill_conditioned = false;
+};
+
+// Rows of `phi` (N × np) are the regressors φ_k, rows of `y` (N × ny) the targets. Columns of φ are scaled
+// to unit RMS before the SVD (the condition number then measures the excitation, not the units). Throws
+// std::invalid_argument on size mismatch, fewer rows than parameters, or non-finite data.
+LsResult one_step_least_squares(const Eigen::MatrixXd& phi, const Eigen::MatrixXd& y, const LsOptions& o = {});
+
+// ------------------------------------------------------------------------------------------------ emissions
+// Sampled at the EMPC sample time: x.row(k) = (NOx, soot) at t_k, k = 0..N; u.row(k) = (p_im, chi_egr, w_inj)
+// at t_k, k = 0..N−1 (held over [t_k, t_{k+1})). x_ss, u_ss are the steady state at the baseline.
+struct EmissionsRecord {
+  Eigen::MatrixXd x;  // (N+1) × 2
+  Eigen::MatrixXd u;  // N × 3 (rows beyond N are ignored)
+  Eigen::Vector2d x_ss;
+  Eigen::Vector3d u_ss;
+};
+
+struct EmissionsFit {
+  hierarchicalmpc::EmissionsLpvModel model;
+  Eigen::Vector2d rms = Eigen::Vector2d::Zero();  // normalised units
+  double condition = 0;
+  int rank = 0;
+  double spectral_radius = 0;
+  bool ill_conditioned = false;
+  bool unstable = false;
+  std::vector<std::string> notes;  // e.g. "chi_egr not excited (sigma 0)"
+};
+
+// σ_x, σ_u: the standard deviations of the recorded signals (paper eq. normalization); a signal that did
+// not move gets a tiny σ (so the table stays valid), a note, and — through the regressor — the flag.
+EmissionsFit fit_emissions(const EmissionsRecord& r, const LsOptions& o = {});
+
+// ------------------------------------------------------------------------------------------------- airpath
+// Sampled at the airpath MPC sample time: z.row(k) = (p_im, chi_egr), k = 0..N; v.row(k) = (u_egr, u_vgt % open),
+// w(k) = w_inj, k = 0..N−1. Physical units (kPa, %, mg).
+struct AirpathRecord {
+  Eigen::MatrixXd z;  // (N+1) × 2
+  Eigen::MatrixXd v;  // N × 2
+  Eigen::VectorXd w;  // N
+  Eigen::Vector2d z_ss, v_ss;
+  double w_ss = 0;
+};
+
+struct AirpathFit {
+  hierarchicalmpc::AirpathLpvModel model;
+  Eigen::Vector2d rms = Eigen::Vector2d::Zero();  // kPa, %
+  double condition = 0;
+  int rank = 0;
+  double spectral_radius = 0;
+  bool ill_conditioned = false;
+  bool unstable = false;
+  std::vector<std::string> notes;
+};
+
+AirpathFit fit_airpath(const AirpathRecord& r, const LsOptions& o = {});
+
+}  // namespace dieselmpc::identify

@@ -1,0 +1,63 @@
+// The identification system: any plant FMU + any emissions FMU, connected through the master, with the
+// variables the identification needs found through a name mapping (defaults = the project's names), so a
+// vendor plant (a GT-Power export, ...) can be re-identified without renaming anything.
+//
+// Roles and their defaults (interface units of DESIGN.md; a variable declaring another unit of the same
+// dimension is converted by the master on connections, the roles read below must be in these units):
+//   plant inputs   N_e [rpm], w_inj [mg/stroke], u_egr [%, 0 = closed], u_vgt [%, 100 = fully open]
+//   plant outputs  p_im [kPa], chi_egr [%]
+//   emissions out  NOx [ppm], soot [%]
+// Every input of the emissions FMU is fed, in this order of precedence, by: an explicit `--connect in=src`
+// (src = a plant output name, or one of the four plant-input roles to share the command), the plant output of
+// the same name, or — when its name is a plant-input role — the command the plant receives.
+#pragma once
+
+#include <filesystem>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "system/system.hpp"
+
+namespace dieselmpc::identify {
+
+struct SystemConfig {
+  std::filesystem::path plant_fmu;
+  std::filesystem::path emissions_fmu;
+  std::map<std::string, std::string> names;     // role -> variable name (unset roles: the role name)
+  std::map<std::string, std::string> connect;   // emissions input -> source (plant output or plant-input role)
+  std::vector<std::string> params;              // "plant.var=value", "emissions.var=value"
+};
+
+inline constexpr const char* kPlant = "plant";
+inline constexpr const char* kEmissions = "emissions";
+// The roles, in the order used everywhere.
+inline const std::vector<std::string>& plant_input_roles() {
+  static const std::vector<std::string> r{"N_e", "w_inj", "u_egr", "u_vgt"};
+  return r;
+}
+inline const std::vector<std::string>& plant_output_roles() {
+  static const std::vector<std::string> r{"p_im", "chi_egr"};
+  return r;
+}
+inline const std::vector<std::string>& emissions_output_roles() {
+  static const std::vector<std::string> r{"NOx", "soot"};
+  return r;
+}
+
+// "role=name" entries into SystemConfig::names; throws std::invalid_argument for an unknown role.
+void add_name_mapping(SystemConfig& cfg, const std::string& entry);
+// "emissions_input=source" into SystemConfig::connect.
+void add_connection(SystemConfig& cfg, const std::string& entry);
+
+std::string mapped(const SystemConfig& cfg, const std::string& role);
+
+// Builds the system (system inputs = the four plant-input roles, named by role) and checks that every
+// mapped variable exists with the right causality. Errors name the FMU, the role and the variable.
+master::System build_identification_system(const SystemConfig& cfg);
+
+// "plant.p_im" style signal names for the roles.
+std::string plant_signal(const SystemConfig& cfg, const std::string& role);
+std::string emissions_signal(const SystemConfig& cfg, const std::string& role);
+
+}  // namespace dieselmpc::identify

@@ -1,0 +1,158 @@
+#include "identify/point_run.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <memory>
+#include <stdexcept>
+
+#include "algorithm/execution.hpp"
+#include "identify/excitation.hpp"
+
+namespace dieselmpc::identify {
+
+namespace {
+long ratio(double a, double b, const char* what) {
+  const double r = a / b;
+  const long n = std::lround(r);
+  if (n < 1 || std::abs(r - static_cast<double>(n)) > 1e-9 * r)
+    throw std::invalid_argument(std::string(what) + " must be an integer multiple (got ratio " + std::to_string(r) + ")");
+  return n;
+}
+}  // namespace
+
+void validate(const ExcitationConfig& ex) {
+  if (!(ex.ts_airpath_s > 0) || !(ex.settle_s >= 1.0) || !(ex.record_s > 0))
+    throw std::invalid_argument("excitation: sample time > 0, settle >= 1 s and record > 0 required");
+  ratio(ex.ts_emissions_s, ex.ts_airpath_s, "the EMPC sample time / airpath sample time");
+  ratio(ex.clock_s, ex.ts_emissions_s, "the excitation clock / EMPC sample time");
+  ratio(ex.settle_s, ex.ts_airpath_s, "the settling time / airpath sample time");
+  ratio(ex.record_s, ex.ts_emissions_s, "the record length / EMPC sample time");
+}
+
+std::string describe(const OperatingPoint& op) {
+  char b[160];
+  std::snprintf(b, sizeof b, "point (%d, %d) N_e %g rpm, w_inj %g mg (EGR %.3g %%, VGT %.3g %% open)", op.i, op.j,
+                op.N_e_rpm, op.w_inj_mg, op.u_egr_pct, op.u_vgt_pct);
+  return b;
+}
+
+ExcitationSignals excitation_for(const OperatingPoint& op, const ExcitationConfig& ex, std::size_t n) {
+  const int clock = static_cast<int>(ratio(ex.clock_s, ex.ts_airpath_s, "the excitation clock / airpath sample time"));
+  ExcitationSignals s;
+  s.u_egr = random_binary_sequence({op.u_egr_pct, ex.amp_egr_pct, ex.egr_min, ex.egr_max, clock}, n,
+                                   point_seed(ex.seed, op.i, op.j, 0));
+  s.u_vgt = random_binary_sequence({op.u_vgt_pct, ex.amp_vgt_pct, ex.vgt_min, ex.vgt_max, clock}, n,
+                                   point_seed(ex.seed, op.i, op.j, 1));
+  const double af = std::max(ex.amp_fuel_frac * op.w_inj_mg, ex.amp_fuel_min_mg);
+  s.w_inj = random_binary_sequence({op.w_inj_mg, af, ex.fuel_min, ex.fuel_max, clock}, n,
+                                   point_seed(ex.seed, op.i, op.j, 2));
+  return s;
+}
+
+PointRecord run_point(const master::System& sys, const SystemConfig& cfg, const OperatingPoint& op,
+                      const ExcitationConfig& ex) {
+  const auto wall0 = std::chrono::steady_clock::now();
+  try {
+    validate(ex);
+    const double h = ex.ts_airpath_s;
+    const long n_settle = ratio(ex.settle_s, h, "settle");
+    const long r = ratio(ex.ts_emissions_s, h, "EMPC sample time");
+    const long n_air = std::lround(ex.record_s / h);  // samples with an input; z has n_air + 1
+    const long n_em = n_air / r;
+    // Inputs stay inside the plant's ranges, so the plant never clamps what the record says it got.
+    if (op.u_egr_pct < ex.egr_min || op.u_egr_pct > ex.egr_max || op.u_vgt_pct < ex.vgt_min ||
+        op.u_vgt_pct > ex.vgt_max || op.w_inj_mg < ex.fuel_min || op.w_inj_mg > ex.fuel_max)
+      throw std::invalid_argument("baseline outside the admissible input ranges");
+    auto sig = std::make_shared<ExcitationSignals>(excitation_for(op, ex, static_cast<std::size_t>(n_air)));
+
+    master::ExecutionOptions o;
+    o.start = 0.0;
+    o.step = h;
+    o.stop = static_cast<double>(n_settle + n_air) * h;
+    master::Execution exe(sys, o);
+    const double t_rec = static_cast<double>(n_settle) * h;
+    // Sample index of a communication time; the master evaluates inputs only at t_k = k h.
+    auto pick = [sig, t_rec, h, n_air](const std::vector<double>& v, double base) {
+      return [&v, sig, base, t_rec, h, n_air](double t) {
+        const long k = std::lround((t - t_rec) / h);
+        if (k < 0) return base;
+        return v[static_cast<std::size_t>(std::min(k, n_air - 1))];
+      };
+    };
+    exe.set_input("N_e", op.N_e_rpm);
+    exe.set_input("u_egr", std::function<double(double)>(pick(sig->u_egr, op.u_egr_pct)));
+    exe.set_input("u_vgt", std::function<double(double)>(pick(sig->u_vgt, op.u_vgt_pct)));
+    exe.set_input("w_inj", std::function<double(double)>(pick(sig->w_inj, op.w_inj_mg)));
+    const std::size_t ip = exe.add_signal(plant_signal(cfg, "p_im"));
+    const std::size_t ic = exe.add_signal(plant_signal(cfg, "chi_egr"));
+    const std::size_t in = exe.add_signal(emissions_signal(cfg, "NOx"));
+    const std::size_t is = exe.add_signal(emissions_signal(cfg, "soot"));
+
+    PointRecord rec;
+    auto& ap = rec.airpath;
+    auto& em = rec.emissions;
+    ap.z.resize(n_air + 1, 2);
+    ap.v.resize(n_air, 2);
+    ap.w.resize(n_air);
+    em.x.resize(n_em + 1, 2);
+    em.u.resize(n_em, 3);
+    const long n_check = std::lround(1.0 / h);
+    double p_check = 0, c_check = 0;
+
+    exe.initialize();
+    long k_total = 0;
+    auto sample = [&]() {
+      const double p = exe.value(ip), c = exe.value(ic), nox = exe.value(in), soot = exe.value(is);
+      if (!std::isfinite(p) || !std::isfinite(c) || !std::isfinite(nox) || !std::isfinite(soot))
+        throw std::runtime_error("non-finite output at t = " + std::to_string(exe.time()) + " s");
+      if (k_total == n_settle - n_check) {
+        p_check = p;
+        c_check = c;
+      }
+      const long k = k_total - n_settle;
+      if (k < 0) return;
+      if (k == 0) {
+        const double dp = std::abs(p - p_check), dc = std::abs(c - c_check);
+        if (dp > ex.settle_tol_p_rel * std::abs(p) || dc > ex.settle_tol_chi_pct) {
+          char b[256];
+          std::snprintf(b, sizeof b,
+                        "the plant did not settle at the baseline: over the last 1 s of the %g s settling p_im moved "
+                        "%.4g kPa and chi_egr %.4g %% (lengthen --settle)",
+                        ex.settle_s, dp, dc);
+          throw std::runtime_error(b);
+        }
+        ap.z_ss << p, c;
+        ap.v_ss << op.u_egr_pct, op.u_vgt_pct;
+        ap.w_ss = op.w_inj_mg;
+        em.x_ss << nox, soot;
+        em.u_ss << p, c, op.w_inj_mg;
+      }
+      ap.z.row(k) << p, c;
+      if (k < n_air) {
+        ap.v.row(k) << sig->u_egr[k], sig->u_vgt[k];
+        ap.w(k) = sig->w_inj[k];
+      }
+      if (k % r == 0 && k / r <= n_em) {
+        const long m = k / r;
+        em.x.row(m) << nox, soot;
+        if (m < n_em) em.u.row(m) << p, c, sig->w_inj[k];
+      }
+    };
+    sample();
+    // step() performs a step and tells whether another one remains.
+    for (bool more = true; more;) {
+      more = exe.step();
+      ++k_total;
+      sample();
+    }
+    exe.finish();
+    if (k_total != n_settle + n_air) throw std::runtime_error("the run ended early at step " + std::to_string(k_total));
+    rec.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+    return rec;
+  } catch (const std::exception& e) {
+    throw std::runtime_error(describe(op) + ": " + e.what());
+  }
+}
+
+}  // namespace dieselmpc::identify

@@ -1,0 +1,60 @@
+// One operating point of the identification: the plant + emissions system at the baseline actuator positions,
+// settled, then excited by independent random binary sequences on EGR, VGT and fuel, recorded at the
+// airpath sample time (every communication step) and at the EMPC sample time (every r-th step).
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+#include "identify/least_squares.hpp"
+#include "identify/plant_mapping.hpp"
+#include "system/system.hpp"
+
+namespace dieselmpc::identify {
+
+struct ExcitationConfig {
+  double ts_airpath_s = 0.05;    // airpath MPC sample time = communication step
+  double ts_emissions_s = 0.1;   // EMPC sample time, an integer multiple of ts_airpath_s
+  double settle_s = 10.0;        // baseline held before recording
+  double record_s = 60.0;        // length of the excited record
+  double clock_s = 0.1;          // RBS clock (a multiple of ts_emissions_s, so fuel is constant over an EMPC sample)
+  double amp_egr_pct = 3.0;      // ± around the baseline EGR position [% points]
+  double amp_vgt_pct = 3.0;      // ± around the baseline VGT position [% points, % open]
+  double amp_fuel_frac = 0.03;   // ± fraction of the point's fuel ...
+  double amp_fuel_min_mg = 0.5;  // ... but at least this [mg/stroke]
+  // Admissible ranges (the levels are shifted inside, never clipped): the plant's input ranges.
+  double egr_min = 0, egr_max = 100, vgt_min = 20, vgt_max = 100, fuel_min = 1, fuel_max = 250;
+  // Settling check over the last second before recording: |Δp_im| ≤ tol_p·p_im and |Δchi| ≤ tol_chi.
+  double settle_tol_p_rel = 2e-3, settle_tol_chi_pct = 0.05;
+  std::uint64_t seed = 20240611;
+};
+
+struct OperatingPoint {
+  int i = 0, j = 0;         // grid indices (speed, fuel)
+  double N_e_rpm = 0, w_inj_mg = 0;
+  double u_egr_pct = 0, u_vgt_pct = 0;  // baseline positions
+};
+
+struct PointRecord {
+  EmissionsRecord emissions;
+  AirpathRecord airpath;
+  double wall_s = 0;
+};
+
+// Throws std::runtime_error naming the point ("point (i, j) N_e .. rpm, w_inj .. mg: ...") on any failure:
+// FMU errors, a plant that does not settle, non-finite outputs.
+PointRecord run_point(const master::System& sys, const SystemConfig& cfg, const OperatingPoint& op,
+                      const ExcitationConfig& ex);
+
+std::string describe(const OperatingPoint& op);
+
+// The excitation of EGR, VGT and fuel at this point (n samples at the airpath sample time), as run_point
+// applies it: exposed so the tests can check levels and independence.
+struct ExcitationSignals {
+  std::vector<double> u_egr, u_vgt, w_inj;
+};
+ExcitationSignals excitation_for(const OperatingPoint& op, const ExcitationConfig& ex, std::size_t n);
+
+void validate(const ExcitationConfig& ex);
+
+}  // namespace dieselmpc::identify

@@ -1,0 +1,174 @@
+// Reduced identifications end to end through the project's FMUs (DieselAirpath + EmissionsPhysics): a 2 × 2
+// grid with short records, a failing point among good ones, the mapping errors, and the shipped table
+// reproduced point by point.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "identify/grid_identify.hpp"
+#include "identify/identify_main.hpp"
+#include "lpv/lpv_file.hpp"
+
+using namespace dieselmpc::identify;
+namespace hm = dieselmpc::hierarchicalmpc;
+
+namespace {
+SystemConfig project_fmus() {
+  SystemConfig s;
+  s.plant_fmu = std::string(IDENTIFY_TEST_FMU_DIR) + "/DieselAirpath.fmu";
+  s.emissions_fmu = std::string(IDENTIFY_TEST_FMU_DIR) + "/EmissionsPhysics.fmu";
+  return s;
+}
+
+GridConfig reduced() {
+  GridConfig c;
+  c.system = project_fmus();
+  c.baseline = load_baseline(std::string(IDENTIFY_TEST_RESOURCES_DIR) + "/calibration", {1000, 1500}, {60, 120}, false);
+  c.excitation.settle_s = 2.0;
+  c.excitation.record_s = 12.0;
+  c.threads = 2;
+  c.command = "test_identify reduced";
+  return c;
+}
+}  // namespace
+
+TEST(IdentifyFmu, ReducedGridEndToEnd) {
+  const GridConfig cfg = reduced();
+  const GridResult r = identify_grid(cfg);
+  ASSERT_EQ(r.points.size(), 4u);
+  ASSERT_EQ(r.failed(), 0) << r.warnings().front();
+  for (const auto& p : r.points) {
+    SCOPED_TRACE(describe(p.op));
+    // Stable local models, and the one-step residual well below the signals' spread (normalised units: σ = 1).
+    EXPECT_LT(p.emissions.spectral_radius, 1.0);
+    EXPECT_LT(p.airpath.spectral_radius, 1.0);
+    EXPECT_LT(p.emissions.rms.maxCoeff(), 0.5);
+    EXPECT_FALSE(p.emissions.ill_conditioned);
+    EXPECT_FALSE(p.airpath.ill_conditioned);
+    const auto& B = p.airpath.model.B;
+    // Physics the fit must find: opening the EGR valve raises the EGR rate; opening the VGT lowers boost.
+    const auto& A = p.airpath.model.A;
+    const Eigen::Matrix2d G = (Eigen::Matrix2d::Identity() - A).inverse() * B;  // steady-state gains
+    EXPECT_GT(G(1, 0), 0.0) << "d chi_egr / d u_egr";
+    EXPECT_LT(G(0, 1), 0.0) << "d p_im / d u_vgt";
+    // Fuel raises boost at steady state (more exhaust energy).
+    const Eigen::Vector2d Gf = (Eigen::Matrix2d::Identity() - A).inverse() * p.airpath.model.B_f;
+    EXPECT_GT(Gf(0), 0.0) << "d p_im / d w_inj";
+    EXPECT_EQ(p.airpath.model.w_inj_ss_mg, p.op.w_inj_mg);
+    EXPECT_EQ(p.emissions.model.u_ss(2), p.op.w_inj_mg);
+  }
+  // Written with the LPV library and read back by the controller's reader (radii checked on reading).
+  const std::string text = table_file_text(cfg, r);
+  std::istringstream in(text);
+  const hm::LpvTable t = hm::read_lpv_table(in, "reduced");
+  EXPECT_EQ(t.num_speeds(), 2);
+  EXPECT_EQ(t.command, "test_identify reduced");
+  EXPECT_DOUBLE_EQ(t.sample_time_emissions_s, 0.1);
+  EXPECT_DOUBLE_EQ(t.sample_time_airpath_s, 0.05);
+  const auto m = t.emissions_at(1500, 120);
+  EXPECT_EQ(m.A, r.points[3].emissions.model.A);
+  EXPECT_NE(text.find("# 1 1 1500 120"), std::string::npos);
+}
+
+TEST(IdentifyFmu, ModelPredictsAnIndependentRecord) {
+  // Identify at one point, then predict a record excited with another seed one step ahead: the error stays
+  // near the identification residual (the fit generalises, it does not memorise its record).
+  GridConfig cfg = reduced();
+  cfg.only = {{1, 1}};
+  const GridResult r = identify_grid(cfg);
+  ASSERT_EQ(r.failed(), 0);
+  const auto& fit = r.points[0];
+  ExcitationConfig ex = cfg.excitation;
+  ex.seed = 99;
+  const auto sys = build_identification_system(cfg.system);
+  const PointRecord rec = run_point(sys, cfg.system, fit.op, ex);
+  const auto& m = fit.airpath.model;
+  double se = 0;
+  const auto N = rec.airpath.v.rows();
+  for (Eigen::Index k = 0; k < N; ++k) {
+    const Eigen::Vector2d z = rec.airpath.z.row(k).transpose(), zn = rec.airpath.z.row(k + 1).transpose();
+    const Eigen::Vector2d pred = m.z_ss + m.A * (z - m.z_ss) + m.B * (rec.airpath.v.row(k).transpose() - m.v_ss) +
+                                 m.B_f * (rec.airpath.w(k) - m.w_inj_ss_mg);
+    se += (pred - zn)(0) * (pred - zn)(0);
+  }
+  const double rms_p = std::sqrt(se / static_cast<double>(N));
+  EXPECT_LT(rms_p, 3.0 * fit.airpath.rms(0) + 1e-3);
+}
+
+TEST(IdentifyFmu, FailingPointIsNamedAndOthersKept) {
+  GridConfig cfg = reduced();
+  auto inner = cfg.baseline.positions;
+  cfg.baseline.positions = [inner](double n, double w) {
+    auto p = inner(n, w);
+    if (n == 1500 && w == 60) p.first = 150;  // an EGR position the plant cannot take
+    return p;
+  };
+  cfg.excitation.record_s = 4.0;
+  const GridResult r = identify_grid(cfg);
+  ASSERT_EQ(r.failed(), 1);
+  for (const auto& p : r.points) {
+    if (p.op.i == 1 && p.op.j == 0) {
+      EXPECT_FALSE(p.ok);
+      EXPECT_NE(p.error.find("point (1, 0) N_e 1500 rpm, w_inj 60 mg"), std::string::npos) << p.error;
+      ASSERT_TRUE(p.filled_from.has_value());
+    } else {
+      EXPECT_TRUE(p.ok) << p.error;
+    }
+  }
+  EXPECT_NE(table_file_text(cfg, r).find("FAILED(filled_from_"), std::string::npos);
+}
+
+TEST(IdentifyFmu, MappingErrorsNameRoleAndVariable) {
+  SystemConfig s = project_fmus();
+  add_name_mapping(s, "p_im=p_intake");
+  try {
+    build_identification_system(s);
+    FAIL() << "no error";
+  } catch (const std::exception& e) {
+    EXPECT_NE(std::string(e.what()).find("no variable 'p_intake' for the role 'p_im'"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(add_name_mapping(s, "boost=p_im"), std::invalid_argument);
+  SystemConfig t = project_fmus();
+  add_connection(t, "T_1=no_such_output");
+  EXPECT_THROW(build_identification_system(t), std::exception);
+  // A mapping onto the names the FMU really has (identity) works.
+  SystemConfig u = project_fmus();
+  add_name_mapping(u, "chi_egr=chi_egr");
+  add_connection(u, "N_e=N_e_used");
+  EXPECT_NO_THROW(build_identification_system(u));
+}
+
+TEST(IdentifyFmu, ShippedTableIsReproducedAtSamplePoints) {
+  const std::string path = std::string(IDENTIFY_TEST_RESOURCES_DIR) + "/lpv/lpv_tables.txt";
+  if (!std::filesystem::exists(path)) GTEST_SKIP() << path << " not shipped yet";
+  const hm::LpvTable shipped = hm::read_lpv_table_file(path);
+  std::ifstream f(path);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  const std::string text = ss.str();
+  // The shipped table says which emissions FMU and baseline made it; this test re-runs the default command's
+  // settings, so it applies when the file was made by them.
+  if (text.find("EmissionsPhysics.fmu") == std::string::npos)
+    GTEST_SKIP() << "shipped table was made with another emissions FMU";
+  GridConfig cfg;
+  cfg.system = project_fmus();
+  cfg.baseline = load_baseline(std::string(IDENTIFY_TEST_RESOURCES_DIR) + "/calibration", {}, {},
+                               text.find("# baseline: provisional") != std::string::npos);
+  ASSERT_EQ(cfg.baseline.N_e_rpm, shipped.speeds_rpm()) << "the calibration grid changed: regenerate the table";
+  ASSERT_EQ(cfg.baseline.w_inj_mg, shipped.fuels_mg());
+  cfg.only = {{4, 5}, {8, 10}};
+  const GridResult r = identify_grid(cfg);
+  ASSERT_EQ(r.failed(), 0);
+  for (const auto& p : r.points) {
+    SCOPED_TRACE(describe(p.op));
+    const auto& s = shipped.point(p.op.i, p.op.j);
+    EXPECT_LT((s.emissions.A - p.emissions.model.A).cwiseAbs().maxCoeff(), 1e-9);
+    EXPECT_LT((s.emissions.B - p.emissions.model.B).cwiseAbs().maxCoeff(), 1e-9);
+    EXPECT_LT((s.airpath.A - p.airpath.model.A).cwiseAbs().maxCoeff(), 1e-9);
+    EXPECT_LT((s.airpath.B - p.airpath.model.B).cwiseAbs().maxCoeff(), 1e-9);
+    EXPECT_LT((s.airpath.B_f - p.airpath.model.B_f).cwiseAbs().maxCoeff(), 1e-9);
+    EXPECT_LT((s.emissions.x_ss - p.emissions.model.x_ss).cwiseAbs().maxCoeff(), 1e-6);
+  }
+}
