@@ -14,6 +14,7 @@ const std::vector<Subcommand>& subcommands() {
       {"check", "check an FMI 2.0 Co-Simulation FMU as a strict importer would; non-zero exit on any problem", check_main},
       {"calibrate", "full-load curve, torque<->fuel map and baseline EGR/VGT calibration from the plant (NLopt)", calibrate_main},
       {"dyno", "virtual test cell: steady-state and transient datasets (plant + emissions FMUs, sensors)", dyno_main},
+      {"identify", "LPV emissions and airpath models at the calibration grid from plant + emissions FMU co-simulation", identify_main},
   };
   return table;
 }
