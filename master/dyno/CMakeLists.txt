@@ -14,6 +14,4 @@ if(TARGET dmpc_calibration)
   target_compile_definitions(dmpc_dyno PRIVATE DIESELMPC_DYNO_HAVE_CALIBRATION)
 endif()
 
-if(TARGET dieselmpc)
-  target_link_libraries(dieselmpc PRIVATE dmpc_dyno)
-endif()
+dieselmpc_add_cli_library(dmpc_dyno)

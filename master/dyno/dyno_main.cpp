@@ -145,7 +145,7 @@ int dyno_main(int argc, char** argv) {
                "command: " + command,
                "version: dieselmpc " DIESELMPC_VERSION,
                "seed: " + std::to_string(seed),
-               "system: " + fs::absolute(system_file).lexically_normal().string() + ": " + cell.describe(),
+               "system: " + fs::proximate(system_file).lexically_normal().string() + ": " + cell.describe(),
                "envelope: " + env.source};
     for (const auto& p : params) h.lines.push_back("parameter: " + p);
     return h;
@@ -182,7 +182,8 @@ int dyno_main(int argc, char** argv) {
       if (tty || s.find("FAILED") != std::string::npos) std::cerr << s << "\n";
     };
     const SteadyOutcome res = run_steady_state(cell, design, sensors, ss, seed, progress);
-    h.lines.push_back("wall time: " + fmt("%.1f", res.wall_s) + " s; failed points: " + std::to_string(res.failures.size()));
+    // No wall time in the file: the same command and build give the same bytes (a test re-runs parts of it).
+    h.lines.push_back("failed points: " + std::to_string(res.failures.size()));
     write_steady_state(out / "steady_state.csv", res, sensors, h, false);
     if (truth) write_steady_state(out / "steady_state_truth.csv", res, sensors, h, true);
     const fs::path failures = out / "steady_state_failures.txt";

@@ -58,9 +58,11 @@ Envelope calibration_envelope(const std::filesystem::path& dir) {
   auto base = std::make_shared<const calibrate::BaselineCalibration>(
       calibrate::BaselineCalibration::load(dir / calibrate::kBaselineFile));
   Envelope e;
-  e.source = "calibration tables " + (dir / calibrate::kFullLoadFile).string() + ", " +
-             (dir / calibrate::kTorqueFuelFile).string() + ", " + (dir / calibrate::kBaselineFile).string() + " (" +
-             full->header().command + ")";
+  // Paths as seen from the working directory, so a file made in the repository names repository paths.
+  const std::filesystem::path shown = std::filesystem::proximate(dir).lexically_normal();
+  e.source = "calibration tables " + (shown / calibrate::kFullLoadFile).string() + ", " +
+             (shown / calibrate::kTorqueFuelFile).string() + ", " + (shown / calibrate::kBaselineFile).string() +
+             " (made by: " + full->header().command + ", version " + full->header().version + ")";
   e.N_e_min_rpm = std::max(600.0, std::max(full->N_e_min_rpm(), base->N_e_axis_rpm().front()));
   e.N_e_max_rpm = std::min(2000.0, std::min(full->N_e_max_rpm(), base->N_e_axis_rpm().back()));
   e.fuel_max_mg = [full](double n) { return full->fuel_max_mg(n); };

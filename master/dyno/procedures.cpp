@@ -266,7 +266,8 @@ void run_transient(const TestCell& cell, const TransientProgram& program, const 
                    const TransientSettings& s, std::uint64_t seed, const std::function<void(const TransientSample&)>& sink) {
   const double h = cell.config().step_s;
   const auto every = std::max<std::uint64_t>(1, static_cast<std::uint64_t>(std::llround(1.0 / (s.sample_hz * h))));
-  const auto n_steps = static_cast<std::uint64_t>(std::llround(program.duration_s() / h));
+  const double stop = s.stop_s > 0 ? std::min(s.stop_s, program.duration_s()) : program.duration_s();
+  const auto n_steps = static_cast<std::uint64_t>(std::llround(stop / h));
   const auto sources = chain_sources(sensors);
   const std::size_t nc = sensors.channels.size();
   double t = 0;

@@ -66,6 +66,7 @@ SteadyOutcome run_steady_state(const TestCell& cell, const std::vector<SteadyPoi
 
 struct TransientSettings {
   double sample_hz = 10;
+  double stop_s = 0;  // > 0: stop there (the first part of the program, same numbers); 0: the whole program
 };
 
 // One sample row of the transient set.
