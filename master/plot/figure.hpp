@@ -1,0 +1,83 @@
+// A figure description for time plots like the paper's Figs 3-10: one or more panels stacked over a
+// shared time axis, each with several line series (distinct colours, a legend), nice ticks, an
+// optional horizontal reference line (e.g. the soot limit) and a title. The same description renders
+// to PNG (own rasteriser with antialiased lines, built-in bitmap font) and to SVG.
+//
+// Data rules: a non-finite value (NaN, inf) in t or y ends the line there and it restarts at the
+// next finite point, so gaps show as gaps. A series with no finite point, mismatched t/y lengths, a
+// panel without series or a figure without panels throw PlotError naming figure, panel and series.
+#pragma once
+
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "plot/png.hpp"
+
+namespace dieselmpc::plot {
+
+enum class Dash { Solid, Dashed, Dotted };
+
+struct Series {
+  std::string label;             // legend entry; empty = not in the legend
+  std::vector<double> t, y;
+  std::optional<Rgb> color;      // default: the palette colour of the series' position in its panel
+  Dash dash = Dash::Solid;
+  double width_px = 2.0;
+};
+
+struct RefLine {
+  double y = 0;
+  std::string label;             // legend entry, e.g. "soot limit"
+  Rgb color{200, 0, 0};
+  Dash dash = Dash::Dashed;
+};
+
+struct Panel {
+  std::string title;             // e.g. "(a) NOx"; drawn inside the top-left corner of the panel
+  std::string y_label;           // e.g. "NOx [ppm]"
+  std::vector<Series> series;
+  std::vector<RefLine> ref_lines;
+  std::optional<std::pair<double, double>> y_range;  // default: the data (and ref lines), nice-rounded
+};
+
+struct Figure {
+  std::string title;
+  std::string x_label = "time [s]";
+  std::vector<Panel> panels;
+  std::optional<std::pair<double, double>> x_range;  // default: the finite t range of all series
+  int width_px = 1000;
+  int panel_height_px = 260;
+};
+
+// Distinct colours for series 0, 1, 2, ... (cycled).
+Rgb palette(std::size_t index);
+
+// Where everything goes, shared by the PNG and the SVG writers (pixel coordinates, y down).
+struct PanelLayout {
+  double left, top, width, height;   // the plot area
+  double y_lo, y_hi;
+  std::vector<double> y_ticks;
+  double y_step;
+};
+struct Layout {
+  int width, height;
+  double x_lo, x_hi, x_step;
+  std::vector<double> x_ticks;
+  std::vector<PanelLayout> panels;
+  double px(double t) const { return panels.front().left + (t - x_lo) / (x_hi - x_lo) * panels.front().width; }
+  double py(std::size_t panel, double y) const {
+    const auto& p = panels[panel];
+    return p.top + p.height - (y - p.y_lo) / (p.y_hi - p.y_lo) * p.height;
+  }
+};
+// Checks the figure (see the data rules above) and computes its layout.
+Layout layout(const Figure& figure);
+
+Image render(const Figure& figure);
+std::string to_svg(const Figure& figure);
+void save_png(const Figure& figure, const std::filesystem::path& file);
+void save_svg(const Figure& figure, const std::filesystem::path& file);
+
+}  // namespace dieselmpc::plot
