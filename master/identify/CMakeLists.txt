@@ -18,6 +18,12 @@ target_compile_definitions(dmpc_identify PRIVATE
 if(TARGET dmpc_calibration)
   target_link_libraries(dmpc_identify PUBLIC dmpc_calibration)
   target_compile_definitions(dmpc_identify PUBLIC DMPC_IDENTIFY_HAVE_CALIBRATION=1)
+  # The WHTC validation needs the calibration (curves, look-up tables) and the cycle driver.
+  if(TARGET dmpc_cycles)
+    target_sources(dmpc_identify PRIVATE validation.cpp)
+    target_link_libraries(dmpc_identify PUBLIC dmpc_cycles)
+    target_compile_definitions(dmpc_identify PUBLIC DMPC_IDENTIFY_HAVE_VALIDATION=1)
+  endif()
 endif()
 # The subcommand entry, only for the `dieselmpc` executable (dmpc_cli's table names every subcommand).
 add_library(dmpc_identify_cli STATIC identify_cli.cpp)

@@ -3,10 +3,15 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <sstream>
 
 #include "cli/subcommands.hpp"
 #include "identify/identify_main.hpp"
+#include "lpv/lpv_file.hpp"
+#ifdef DMPC_IDENTIFY_HAVE_VALIDATION
+#include "identify/validation.hpp"
+#endif
 
 namespace fs = std::filesystem;
 
@@ -45,6 +50,12 @@ run:
   --threads N             worker threads [2]
   --out FILE              table file [resources/lpv/lpv_tables.txt]
   --quiet                 no per-point progress
+validation (paper Fig. 8; needs the calibration's three tables and the cycle driver):
+  --validate              after identifying, validate on the first 600 s of the WHTC
+  --validate-only         only validate the table given by --out
+  --plot FILE             SVG of the traces [<out folder>/whtc_validation.svg]
+  --trace FILE            CSV of the traces [<out folder>/whtc_validation.csv]
+  --warmup S              held first record before the 600 s [20]
 Exit status: 0 all points identified (flags are reported, not errors), 1 any point failed or an error,
 2 command-line mistake.
 )";
@@ -73,7 +84,9 @@ int identify_main(int argc, char** argv) {
   cfg.system.emissions_fmu = default_emissions_fmu();
   std::string cal_dir = default_calibration_dir(), out = default_table_path(), s;
   std::vector<double> speeds, fuels;
-  bool provisional = false, quiet = false;
+  bool provisional = false, quiet = false, do_validate = false, validate_only = false;
+  std::string plot, trace;
+  double warmup = 20;
   unsigned long long n = 0;
   std::string cmd = "dieselmpc identify";
   for (int k = 1; k < argc; ++k) cmd += std::string(" ") + argv[k];
@@ -120,30 +133,67 @@ int identify_main(int argc, char** argv) {
         cfg.threads = static_cast<int>(n);
       } else if (a.option("--out", out)) {
       } else if (a.flag("--quiet")) quiet = true;
+      else if (a.flag("--validate")) do_validate = true;
+      else if (a.flag("--validate-only")) validate_only = do_validate = true;
+      else if (a.option("--plot", plot)) {
+      } else if (a.option("--trace", trace)) {
+      } else if (a.option("--warmup", warmup)) {
+      }
       else a.unknown();
     }
     validate(ex);
   } catch (const std::invalid_argument& e) {
     throw UsageError(e.what());
   }
-  cfg.baseline = load_baseline(cal_dir, speeds, fuels, provisional);
-  if (!quiet) cfg.progress = [](const std::string& line) { std::fprintf(stderr, "%s\n", line.c_str()); };
-  std::fprintf(stderr, "identify: %zu x %zu grid, baseline %s, %d thread(s)\n", cfg.baseline.N_e_rpm.size(),
-               cfg.baseline.w_inj_mg.size(), cfg.baseline.source.c_str(), cfg.threads);
-  const GridResult r = identify_grid(cfg);
-  fs::create_directories(fs::absolute(out).parent_path());
-  write_table_file(out, cfg, r);
-  for (const auto& w : r.warnings()) std::fprintf(stderr, "%s\n", w.c_str());
-  double emax = 0, amax = 0;
-  for (const auto& p : r.points)
-    if (p.ok) {
-      emax = std::max(emax, p.emissions.spectral_radius);
-      amax = std::max(amax, p.airpath.spectral_radius);
+  int status = 0;
+  if (!validate_only) {
+    cfg.baseline = load_baseline(cal_dir, speeds, fuels, provisional);
+    if (!quiet) cfg.progress = [](const std::string& line) { std::fprintf(stderr, "%s\n", line.c_str()); };
+    std::fprintf(stderr, "identify: %zu x %zu grid, baseline %s, %d thread(s)\n", cfg.baseline.N_e_rpm.size(),
+                 cfg.baseline.w_inj_mg.size(), cfg.baseline.source.c_str(), cfg.threads);
+    const GridResult r = identify_grid(cfg);
+    fs::create_directories(fs::absolute(out).parent_path());
+    write_table_file(out, cfg, r);
+    for (const auto& w : r.warnings()) std::fprintf(stderr, "%s\n", w.c_str());
+    double emax = 0, amax = 0;
+    for (const auto& p : r.points)
+      if (p.ok) {
+        emax = std::max(emax, p.emissions.spectral_radius);
+        amax = std::max(amax, p.airpath.spectral_radius);
+      }
+    std::printf("%zu points in %.2f s wall (%d threads), %d failed; max spectral radius emissions %.4f, airpath %.4f; "
+                "table %s\n",
+                r.points.size(), r.wall_s, r.threads, r.failed(), emax, amax, out.c_str());
+    status = r.failed() ? 1 : 0;
+  }
+  if (do_validate) {
+#ifdef DMPC_IDENTIFY_HAVE_VALIDATION
+    const hierarchicalmpc::LpvTable table = hierarchicalmpc::read_lpv_table_file(out);
+    ValidationConfig vc;
+    vc.system = cfg.system;
+    vc.calibration_dir = cal_dir;
+    vc.warmup_s = warmup;
+    const ValidationResult v = validate_on_whtc(table, vc);
+    const fs::path folder = fs::absolute(out).parent_path();
+    if (plot.empty()) plot = (folder / "whtc_validation.svg").string();
+    if (trace.empty()) trace = (folder / "whtc_validation.csv").string();
+    {
+      std::ofstream f(plot);
+      if (!f) throw std::runtime_error(plot + ": cannot open for writing");
+      f << validation_svg(v);
     }
-  std::printf("%zu points in %.2f s wall (%d threads), %d failed; max spectral radius emissions %.4f, airpath %.4f; "
-              "table %s\n",
-              r.points.size(), r.wall_s, r.threads, r.failed(), emax, amax, out.c_str());
-  return r.failed() ? 1 : 0;
+    write_validation_csv(trace, v);
+    std::printf("validation (%s):\n  LPV emissions, u = look-up targets: mean |error| NOx %.1f ppm, soot %.3f %%\n"
+                "  LPV emissions, u = co-simulation p_im, chi_egr: NOx %.1f ppm, soot %.3f %%\n"
+                "  (co-simulation means: NOx %.1f ppm, soot %.3f %%)\n"
+                "  airpath LPV: p_im %.2f kPa, chi_egr %.2f %%\n  plot %s, traces %s\n",
+                v.description.c_str(), v.mae_nox_trg, v.mae_soot_trg, v.mae_nox_act, v.mae_soot_act, v.mean_nox,
+                v.mean_soot, v.mae_p_im, v.mae_chi, plot.c_str(), trace.c_str());
+#else
+    throw std::runtime_error("this build has no validation (needs dmpc_calibration and dmpc_cycles)");
+#endif
+  }
+  return status;
 }
 
 }  // namespace dieselmpc::cli

@@ -1,6 +1,7 @@
 #include "identify/least_squares.hpp"
 
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <stdexcept>
 
@@ -66,8 +67,9 @@ EmissionsFit fit_emissions(const EmissionsRecord& rec, const LsOptions& o) {
     double s = stddev(v);
     const double floor = 1e-9 * std::max(1.0, std::abs(ss));
     if (!(s > floor)) {
-      f.notes.push_back(std::string(name) + " did not move (sigma " + std::to_string(s) + "); sigma set to " +
-                        std::to_string(floor));
+      char b[160];
+      std::snprintf(b, sizeof b, "%s did not move (sigma %.3g); sigma set to %.3g", name, s, floor);
+      f.notes.push_back(b);
       s = floor;
     }
     return s;

@@ -1,0 +1,59 @@
+// Validation of the identified LPV models against the co-simulation (paper Fig. 8): the first 600 s of the
+// WHTC (denormalised by the cycle driver against the calibration's full-load curve and torque->fuel map),
+// driving plant + emissions FMU and the LPV models with the same speed, fuel and look-up-table signals.
+//
+// What drives what (our reading of the paper, Sec. 2.2):
+//  * co-simulation: N_e and w_inj from the cycle; EGR and VGT at the baseline calibration's positions for the
+//    current (N_e, w_inj) — the open-loop look-up-table feedforward that reaches p_im_trg, chi_egr_trg at steady
+//    state (the airpath MPC FMU is not in this loop: the identification must not depend on the controller it
+//    feeds).
+//  * LPV emissions model, free run from the co-simulation's initial state, scheduled on ρ_k = (N_e, w_inj):
+//      "targets": u = (p_im_trg, chi_egr_trg, w_inj) from the look-up tables — the paper's wording ("both models
+//                 respond to the same ... target intake manifold pressure, and target EGR rate");
+//      "actual":  u = the co-simulation's p_im, chi_egr and w_inj — isolates the emissions model's own error.
+//  * LPV airpath model, free run: v = the same EGR/VGT positions, w_inj, ρ as above; compared on p_im, chi_egr.
+// Stepping a scheduled model: x_{k+1} = x_ss(ρ_k) + σ_x(ρ_k)∘[Ã(ρ_k) x̃_k + B̃(ρ_k) ũ_k], with x̃_k, ũ_k
+// normalised at ρ_k — the LPV form of the paper with the model frozen over one sample.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "identify/plant_mapping.hpp"
+#include "lpv/lpv_table.hpp"
+
+namespace dieselmpc::identify {
+
+struct ValidationConfig {
+  SystemConfig system;
+  std::string calibration_dir;  // full_load_curve.csv, torque_fuel_map.csv, baseline_calibration.csv
+  std::string cycle_file;       // the normalised WHTC (default: the project's cycles/whtc.csv)
+  double duration_s = 600;      // compared span, after the warm-up
+  double warmup_s = 20;         // the first record held before (the plant starts at its steady state)
+};
+
+struct ValidationTrace {
+  std::vector<double> t_s, N_e, w_inj, u_egr, u_vgt, p_im_trg, chi_trg;
+  std::vector<double> nox, soot, p_im, chi;                       // co-simulation (EMPC samples for NOx, soot)
+  std::vector<double> nox_lpv_trg, soot_lpv_trg;                  // LPV emissions, u = targets
+  std::vector<double> nox_lpv_act, soot_lpv_act;                  // LPV emissions, u = co-simulation values
+  std::vector<double> t_air_s, p_im_air, chi_air, p_im_lpv, chi_lpv;  // airpath samples
+};
+
+struct ValidationResult {
+  ValidationTrace trace;
+  double mae_nox_trg = 0, mae_soot_trg = 0;  // [ppm], [%]
+  double mae_nox_act = 0, mae_soot_act = 0;
+  double mae_p_im = 0, mae_chi = 0;          // airpath model [kPa], [%]
+  double mean_nox = 0, mean_soot = 0;        // co-simulation means, for scale
+  std::string description;                   // scenario facts (cycle, clamping, baseline source)
+};
+
+ValidationResult validate_on_whtc(const hierarchicalmpc::LpvTable& table, const ValidationConfig& cfg);
+
+// SVG time traces (NOx, soot, p_im, chi_egr; co-simulation against the LPV models).
+std::string validation_svg(const ValidationResult& r);
+// CSV of the traces at the EMPC sample time.
+void write_validation_csv(const std::string& path, const ValidationResult& r);
+
+}  // namespace dieselmpc::identify
