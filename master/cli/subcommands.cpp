@@ -15,6 +15,7 @@ const std::vector<Subcommand>& subcommands() {
       {"calibrate", "full-load curve, torque<->fuel map and baseline EGR/VGT calibration from the plant (NLopt)", calibrate_main},
       {"dyno", "virtual test cell: steady-state and transient datasets (plant + emissions FMUs, sensors)", dyno_main},
       {"identify", "LPV emissions and airpath models at the calibration grid from plant + emissions FMU co-simulation", identify_main},
+      {"train", "the paper's NN training procedure on test-cell CSVs: weights file + error report", train_main},
   };
   return table;
 }
