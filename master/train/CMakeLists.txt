@@ -15,7 +15,8 @@ add_library(dmpc_train STATIC
   train_report.cpp
   svg_plot.cpp
   train_pipeline.cpp
-  train_main.cpp)
+  train_main.cpp
+  cli_entry.cpp)
 target_include_directories(dmpc_train PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
 target_link_libraries(dmpc_train PUBLIC dmpc_nn dmpc_csv Eigen3::Eigen)
 target_compile_features(dmpc_train PUBLIC cxx_std_20)
@@ -23,4 +24,9 @@ if(DIESELMPC_NATIVE_TRAINER)
   # GCC 12 reports false -Wmaybe-uninitialized positives inside its own avx512fintrin.h when Eigen
   # is built for AVX-512; they are not in our code.
   target_compile_options(dmpc_train PUBLIC -march=native -Wno-maybe-uninitialized)
+endif()
+
+# `dieselmpc train` (the table line is in master/cli/subcommands.cpp).
+if(COMMAND dieselmpc_add_cli_library)
+  dieselmpc_add_cli_library(dmpc_train)
 endif()

@@ -95,7 +95,7 @@ std::vector<std::size_t> iota(std::size_t n) {
 
 }  // namespace
 
-TrainResult run_training(const TrainConfig& cfg, std::ostream& log) {
+PreparedData prepare_data(const TrainConfig& cfg, std::ostream& log) {
   if (cfg.steady_csv.empty() || cfg.transient_csv.empty())
     throw std::runtime_error("train: both a steady-state and a transient CSV are needed");
   if (cfg.outputs.empty()) throw std::runtime_error("train: no outputs given");
@@ -113,7 +113,8 @@ TrainResult run_training(const TrainConfig& cfg, std::ostream& log) {
       if (std::find(cfg.candidates.begin(), cfg.candidates.end(), n) == cfg.candidates.end())
         throw std::runtime_error("train: --inputs names '" + n + "', which is not among the candidates");
   }
-  TrainResult res;
+  PreparedData prepared;
+  TrainResult& res = prepared.res;
   const csv::Table ss = csv::read_csv(cfg.steady_csv);
   const csv::Table ts = csv::read_csv(cfg.transient_csv);
   std::vector<std::string> all = cfg.candidates;
@@ -194,14 +195,31 @@ TrainResult run_training(const TrainConfig& cfg, std::ostream& log) {
     for (std::size_t k = 0; k < rep; ++k) m.middleRows(a.rows() + b.rows() * static_cast<Eigen::Index>(k), b.rows()) = b;
     return Eigen::MatrixXd(m.transpose());  // dims x samples
   };
-  const Eigen::MatrixXd Xtr = stack(tsi.train, ssi.train, cfg.ss_repeat, in_idx);
-  const Eigen::MatrixXd Ytr = stack(tsi.train, ssi.train, cfg.ss_repeat, out_idx);
-  const Eigen::MatrixXd Xva = stack(tsi.val, ssi.val, 1, in_idx), Yva = stack(tsi.val, ssi.val, 1, out_idx);
-  const Eigen::MatrixXd Xte = stack(tsi.test, ssi.test, 1, in_idx), Yte = stack(tsi.test, ssi.test, 1, out_idx);
-  res.train_rows = static_cast<std::size_t>(Xtr.cols());
+  prepared.Xtr = stack(tsi.train, ssi.train, cfg.ss_repeat, in_idx);
+  prepared.Ytr = stack(tsi.train, ssi.train, cfg.ss_repeat, out_idx);
+  prepared.Xva = stack(tsi.val, ssi.val, 1, in_idx);
+  prepared.Yva = stack(tsi.val, ssi.val, 1, out_idx);
+  prepared.Xte = stack(tsi.test, ssi.test, 1, in_idx);
+  prepared.Yte = stack(tsi.test, ssi.test, 1, out_idx);
+  prepared.n_test_transient = tsi.test.size();
+  prepared.in_idx = in_idx;
+  for (std::size_t k = 0; k < all.size(); ++k) prepared.unit.push_back(unit_of(k));
+  res.train_rows = static_cast<std::size_t>(prepared.Xtr.cols());
   log << "train: split transient " << res.ts_split.train << "/" << res.ts_split.val << "/" << res.ts_split.test
       << ", steady state " << res.ss_split.train << "/" << res.ss_split.val << "/" << res.ss_split.test << " (x"
       << cfg.ss_repeat << " in training: " << res.train_rows << " training rows)\n";
+
+  return prepared;
+}
+
+TrainResult run_training(const TrainConfig& cfg, std::ostream& log) {
+  PreparedData prepared = prepare_data(cfg, log);
+  TrainResult res = std::move(prepared.res);
+  const std::vector<std::size_t>& in_idx = prepared.in_idx;
+  auto unit_of = [&](std::size_t k) { return prepared.unit[k]; };
+  const std::size_t nc = cfg.candidates.size(), no = cfg.outputs.size(), d = in_idx.size();
+  const Eigen::MatrixXd &Xtr = prepared.Xtr, &Ytr = prepared.Ytr, &Xva = prepared.Xva, &Yva = prepared.Yva;
+  const Eigen::MatrixXd &Xte = prepared.Xte, &Yte = prepared.Yte;
 
   const ZScore zin = fit_zscore(Xtr, res.inputs, "input");
   const ZScore zout = fit_zscore(Ytr, cfg.outputs, "output");
@@ -263,7 +281,7 @@ TrainResult run_training(const TrainConfig& cfg, std::ostream& log) {
 
   // Test-split metrics from the file just written, through the inference library the FMU uses.
   nn::MlpInference inf = nn::MlpInference::from_file(res.weights);
-  const std::size_t n_test_ts = tsi.test.size();
+  const std::size_t n_test_ts = prepared.n_test_transient;
   std::vector<std::vector<double>> meas(no), pred(no);
   std::vector<double> x(d), y(no);
   for (Eigen::Index i = 0; i < Xte.cols(); ++i) {

@@ -58,6 +58,17 @@ struct TrainResult {
   std::filesystem::path weights, report_md, metrics_csv, history_csv, predictions_csv, xcov_csv, plot_svg;
 };
 
+// The data side of run_training (read, Table 1, selection, outlier removal, split, duplication), without
+// training: what a check of a shipped weights file needs to evaluate it on the same test split.
+struct PreparedData {
+  TrainResult res;                     // filled up to train_rows (no history, no metrics, no files)
+  std::vector<std::string> unit;       // unit of each candidate, then each output
+  std::vector<std::size_t> in_idx;     // selected inputs as indices into the candidates
+  Eigen::MatrixXd Xtr, Ytr, Xva, Yva, Xte, Yte;  // dims x samples, physical units; test: transient first
+  std::size_t n_test_transient = 0;    // the first n_test_transient test columns are transient
+};
+PreparedData prepare_data(const TrainConfig& cfg, std::ostream& log);
+
 // Throws std::runtime_error (or csv::CsvError / nn::WeightsError) naming the file, column or row.
 TrainResult run_training(const TrainConfig& cfg, std::ostream& log);
 
