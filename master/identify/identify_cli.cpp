@@ -54,7 +54,7 @@ validation (paper Fig. 8; needs the calibration's three tables and the cycle dri
   --validate              after identifying, validate on the first 600 s of the WHTC
   --validate-only         only validate the table given by --out
   --plot FILE             SVG of the traces [<out folder>/whtc_validation.svg]
-  --trace FILE            CSV of the traces [<out folder>/whtc_validation.csv]
+  --trace FILE            also write the traces as CSV (EMPC sample time)
   --warmup S              held first record before the 600 s [20]
 Exit status: 0 all points identified (flags are reported, not errors), 1 any point failed or an error,
 2 command-line mistake.
@@ -176,19 +176,19 @@ int identify_main(int argc, char** argv) {
     const ValidationResult v = validate_on_whtc(table, vc);
     const fs::path folder = fs::absolute(out).parent_path();
     if (plot.empty()) plot = (folder / "whtc_validation.svg").string();
-    if (trace.empty()) trace = (folder / "whtc_validation.csv").string();
+
     {
       std::ofstream f(plot);
       if (!f) throw std::runtime_error(plot + ": cannot open for writing");
       f << validation_svg(v);
     }
-    write_validation_csv(trace, v);
+    if (!trace.empty()) write_validation_csv(trace, v);
     std::printf("validation (%s):\n  LPV emissions, u = look-up targets: mean |error| NOx %.1f ppm, soot %.3f %%\n"
                 "  LPV emissions, u = co-simulation p_im, chi_egr: NOx %.1f ppm, soot %.3f %%\n"
                 "  (co-simulation means: NOx %.1f ppm, soot %.3f %%)\n"
-                "  airpath LPV: p_im %.2f kPa, chi_egr %.2f %%\n  plot %s, traces %s\n",
+                "  airpath LPV: p_im %.2f kPa, chi_egr %.2f %%\n  plot %s%s%s\n",
                 v.description.c_str(), v.mae_nox_trg, v.mae_soot_trg, v.mae_nox_act, v.mae_soot_act, v.mean_nox,
-                v.mean_soot, v.mae_p_im, v.mae_chi, plot.c_str(), trace.c_str());
+                v.mean_soot, v.mae_p_im, v.mae_chi, plot.c_str(), trace.empty() ? "" : ", traces ", trace.c_str());
 #else
     throw std::runtime_error("this build has no validation (needs dmpc_calibration and dmpc_cycles)");
 #endif

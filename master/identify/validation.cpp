@@ -191,9 +191,20 @@ void panel(std::ostringstream& os, double x0, double y0, double w, double hgt, c
   double lx = x0 + w - 260;
   for (const auto& l : lines) {
     os << "<polyline fill='none' stroke-width='1' stroke='" << l.color << "' points='";
-    for (std::size_t k = 0; k < t.size(); ++k) {
-      std::snprintf(b, sizeof b, "%.1f,%.1f ", x0 + w * t[k] / tmax, y0 + hgt * (hi - (*l.y)[k]) / (hi - lo));
-      os << b;
+    // At most ~1 pixel column per bucket: the bucket's minimum and maximum, in time order, so short spikes
+    // (tip-in smoke) stay visible while the file stays small.
+    const std::size_t n = t.size(), bucket = std::max<std::size_t>(1, n / 1000);
+    for (std::size_t k0 = 0; k0 < n; k0 += bucket) {
+      const std::size_t k1 = std::min(n, k0 + bucket);
+      std::size_t kmin = k0, kmax = k0;
+      for (std::size_t k = k0; k < k1; ++k) {
+        if ((*l.y)[k] < (*l.y)[kmin]) kmin = k;
+        if ((*l.y)[k] > (*l.y)[kmax]) kmax = k;
+      }
+      for (std::size_t k : {std::min(kmin, kmax), std::max(kmin, kmax)}) {
+        std::snprintf(b, sizeof b, "%.1f,%.1f ", x0 + w * t[k] / tmax, y0 + hgt * (hi - (*l.y)[k]) / (hi - lo));
+        os << b;
+      }
     }
     os << "'/>\n";
     std::snprintf(b, sizeof b, "<text x='%g' y='%g' font-size='11' fill='%s'>%s</text>\n", lx, y0 - 4, l.color, l.label);
