@@ -8,7 +8,7 @@ build_dir="${1:-$here/build}"
 packages=(
   g++ cmake ninja-build pkg-config make
   libeigen3-dev libsundials-dev libnlopt-dev libnlopt-cxx-dev
-  libxml2-dev libxml2-utils libzip-dev zip unzip
+  libxml2-dev libxml2-utils libzip-dev zlib1g-dev zip unzip
   libgtest-dev libgmock-dev libbenchmark-dev
   binutils
 )

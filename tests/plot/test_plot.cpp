@@ -6,6 +6,8 @@
 #include <fstream>
 #include <limits>
 #include <string>
+#include <tuple>
+#include <unistd.h>
 
 #include "plot/figure.hpp"
 #include "plot/font.hpp"
@@ -224,6 +226,27 @@ TEST(Render, ReferenceLineAndLegendColour) {
   for (int yy = 0; yy < img.height; ++yy)
     red += is_reddish(img.at(static_cast<int>(L.panels[0].left + L.panels[0].width + 20), yy));
   EXPECT_GT(red, 0);
+}
+
+TEST(Render, DashedLineHasGapsSolidHasNone) {
+  Figure f = one_line_figure();
+  f.panels[0].ref_lines.push_back({8.0, "", Rgb{220, 0, 0}, Dash::Dashed});
+  const Layout L = layout(f);
+  const auto& pl = L.panels[0];
+  auto count_red = [&](const Image& img) {
+    const int y = static_cast<int>(std::floor(L.py(0, 8.0)));
+    int red = 0, n = 0;
+    for (int x = static_cast<int>(pl.left) + 2; x < static_cast<int>(pl.left + pl.width) - 2; ++x, ++n)
+      red += is_reddish(img.at(x, y)) || is_reddish(img.at(x, y - 1));
+    return std::pair{red, n};
+  };
+  auto [red, n] = count_red(render(f));
+  // 8 px on, 6 px off: a bit more than half of the row
+  EXPECT_GT(red, n * 0.45);
+  EXPECT_LT(red, n * 0.75);
+  f.panels[0].ref_lines[0].dash = Dash::Solid;
+  std::tie(red, n) = count_red(render(f));
+  EXPECT_EQ(red, n);
 }
 
 TEST(Render, StackedPanelsShareTheTimeAxis) {
