@@ -7,6 +7,7 @@
 #include "plot/figure.hpp"
 #include "plot/font.hpp"
 #include "plot/layout_constants.hpp"
+#include "plot/polyline.hpp"
 #include "plot/ticks.hpp"
 
 namespace dieselmpc::plot {
@@ -148,14 +149,7 @@ Image render(const Figure& f) {
     }
     for (std::size_t k = 0; k < P.series.size(); ++k) {
       const Series& s = P.series[k];
-      std::vector<std::vector<std::pair<double, double>>> runs(1);
-      for (std::size_t i = 0; i < s.t.size(); ++i) {
-        if (!std::isfinite(s.t[i]) || !std::isfinite(s.y[i])) {
-          if (!runs.back().empty()) runs.emplace_back();
-          continue;
-        }
-        runs.back().emplace_back(L.px(s.t[i]), L.py(p, s.y[i]));
-      }
+      const auto runs = detail::pixel_runs(L, p, s);
       pt.polyline(runs, s.color.value_or(palette(k)), s.width_px, s.dash, clip);
     }
     // frame on top of the data

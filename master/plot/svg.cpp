@@ -6,6 +6,7 @@
 #include "plot/figure.hpp"
 #include "plot/font.hpp"
 #include "plot/layout_constants.hpp"
+#include "plot/polyline.hpp"
 #include "plot/ticks.hpp"
 
 namespace dieselmpc::plot {
@@ -90,20 +91,11 @@ std::string to_svg(const Figure& f) {
                                 "\" stroke-width=\"" + n(s.width_px) + "\"" + dash_attr(s.dash) +
                                 " stroke-linejoin=\"round\" stroke-linecap=\"round\" clip-path=\"url(#clip" +
                                 std::to_string(p) + ")\"/>\n";
-      std::string pts;
-      auto flush = [&] {
-        if (!pts.empty()) o << "<polyline points=\"" << pts << style;
-        pts.clear();
-      };
-      for (std::size_t i = 0; i < s.t.size(); ++i) {
-        if (!std::isfinite(s.t[i]) || !std::isfinite(s.y[i])) {
-          flush();
-          continue;
-        }
-        if (!pts.empty()) pts += ' ';
-        pts += n(L.px(s.t[i])) + ',' + n(L.py(p, s.y[i]));
+      for (const auto& run : detail::pixel_runs(L, p, s)) {
+        o << "<polyline points=\"";
+        for (std::size_t i = 0; i < run.size(); ++i) o << (i ? " " : "") << n(run[i].first) << ',' << n(run[i].second);
+        o << style;
       }
-      flush();
     }
     o << "<rect x=\"" << n(pl.left) << "\" y=\"" << n(pl.top) << "\" width=\"" << n(pl.width) << "\" height=\""
       << n(pl.height) << "\" fill=\"none\" stroke=\"black\"/>\n";

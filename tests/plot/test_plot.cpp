@@ -12,6 +12,7 @@
 #include "plot/figure.hpp"
 #include "plot/font.hpp"
 #include "plot/png.hpp"
+#include "plot/polyline.hpp"
 #include "plot/ticks.hpp"
 
 using namespace dieselmpc::plot;
@@ -247,6 +248,32 @@ TEST(Render, DashedLineHasGapsSolidHasNone) {
   f.panels[0].ref_lines[0].dash = Dash::Solid;
   std::tie(red, n) = count_red(render(f));
   EXPECT_EQ(red, n);
+}
+
+TEST(Render, LongSeriesAreReducedPerPixelColumnKeepingSpikes) {
+  Figure f = one_line_figure();
+  auto& s = f.panels[0].series[0];
+  s.t.clear(), s.y.clear();
+  for (int i = 0; i <= 20000; ++i) s.t.push_back(i * 0.0005), s.y.push_back(2.0);
+  s.y[7001] = 9.0;  // one-sample spike at t = 3.5005
+  const Layout L = layout(f);
+  const auto runs = detail::pixel_runs(L, 0, s);
+  ASSERT_EQ(runs.size(), 1u);
+  EXPECT_LE(runs[0].size(), 4 * static_cast<std::size_t>(L.panels[0].width + 2));
+  EXPECT_DOUBLE_EQ(runs[0].front().first, L.px(0));
+  EXPECT_DOUBLE_EQ(runs[0].back().first, L.px(10));
+  double top = 1e9;
+  for (const auto& [x, y] : runs[0]) top = std::min(top, y);
+  EXPECT_DOUBLE_EQ(top, L.py(0, 9.0));
+  const Image img = render(f);
+  const int x = static_cast<int>(std::floor(L.px(3.5005)));
+  const int y = static_cast<int>(std::lround(L.py(0, 8.5)));
+  EXPECT_TRUE(is_dark(img.at(x, y)) || is_dark(img.at(x + 1, y)) || is_dark(img.at(x - 1, y)));
+  // Time going backwards (not a time series): points are kept as given.
+  Series back;
+  back.t = {0, 2, 1, 3};
+  back.y = {1, 2, 3, 4};
+  EXPECT_EQ(detail::pixel_runs(L, 0, back)[0].size(), 4u);
 }
 
 TEST(Render, StackedPanelsShareTheTimeAxis) {
