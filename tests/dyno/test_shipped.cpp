@@ -4,7 +4,9 @@
 // their printed digits.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <map>
 #include <filesystem>
 
 #include "common/csv_table.hpp"
@@ -67,4 +69,33 @@ TEST(DynoShipped, FirstTwentySecondsOfTheTransientSetReproduce) {
     ++row;
   });
   EXPECT_EQ(row, 201u);
+}
+
+// The point of the moves: at (nearly) every site the shipped set shows the actuator sensitivities the
+// EMPC exploits. EGR rate rises and NOx falls along the three EGR levels; p_im falls as the VGT opens.
+// (A site where p_im > p_em, at full load, cannot drive EGR at all; allow two such sites.)
+TEST(DynoShipped, EverySiteHoldsTheActuatorSensitivities) {
+  if (!std::filesystem::exists(kShipped / "steady_state.csv")) GTEST_SKIP() << "no shipped dataset";
+  const csv::Table t = csv::read_csv(kShipped / "steady_state.csv");
+  std::map<int, std::map<int, std::size_t>> sites;  // site -> move -> row
+  for (std::size_t r = 0; r < t.rows(); ++r)
+    sites[static_cast<int>(t.column("site")[r])][static_cast<int>(t.column("move")[r])] = r;
+  ASSERT_EQ(sites.size(), 34u);
+  int egr_ok = 0, vgt_ok = 0;
+  auto sorted_by = [&](std::vector<std::size_t> rows, const char* key) {
+    std::sort(rows.begin(), rows.end(), [&](std::size_t a, std::size_t b) { return t.column(key)[a] < t.column(key)[b]; });
+    return rows;
+  };
+  for (auto& [site, m] : sites) {
+    ASSERT_EQ(m.size(), 9u) << "site " << site;
+    const auto e = sorted_by({m[0], m[1], m[2]}, "u_egr");
+    const auto v = sorted_by({m[0], m[3], m[4]}, "u_vgt");
+    const auto& chi = t.column("chi_egr");
+    const auto& nox = t.column("NOx");
+    const auto& pim = t.column("p_im");
+    egr_ok += chi[e[0]] < chi[e[1]] && chi[e[1]] < chi[e[2]] && nox[e[0]] > nox[e[1]] && nox[e[1]] > nox[e[2]];
+    vgt_ok += pim[v[0]] > pim[v[1]] && pim[v[1]] > pim[v[2]];
+  }
+  EXPECT_GE(egr_ok, 32);
+  EXPECT_GE(vgt_ok, 32);
 }
