@@ -18,6 +18,10 @@
 namespace dieselmpc::plot {
 
 enum class Dash { Solid, Dashed, Dotted };
+enum class Marker { None, Dot, Cross };
+// Stacked: panels above each other over one shared x (time) axis. SideBySide: square panels in a row,
+// each with its own x axis (e.g. predicted-vs-measured scatter panels).
+enum class Arrangement { Stacked, SideBySide };
 
 struct Series {
   std::string label;             // legend entry; empty = not in the legend
@@ -25,6 +29,9 @@ struct Series {
   std::optional<Rgb> color;      // default: the palette colour of the series' position in its panel
   Dash dash = Dash::Solid;
   double width_px = 2.0;
+  bool line = true;              // false: markers only (scatter)
+  Marker marker = Marker::None;
+  double marker_px = 5.0;        // marker size (diameter / cross width)
 };
 
 struct RefLine {
@@ -40,14 +47,20 @@ struct Panel {
   std::vector<Series> series;
   std::vector<RefLine> ref_lines;
   std::optional<std::pair<double, double>> y_range;  // default: the data (and ref lines), nice-rounded
+  // SideBySide only: this panel's x label (default Figure::x_label) and x range (default its data).
+  std::string x_label;
+  std::optional<std::pair<double, double>> x_range;
+  bool equal_axes = false;       // SideBySide: x and y share one range (predicted vs measured)
+  bool identity_line = false;    // draw y = x (grey), e.g. the perfect-prediction line
 };
 
 struct Figure {
   std::string title;
   std::string x_label = "time [s]";
   std::vector<Panel> panels;
-  std::optional<std::pair<double, double>> x_range;  // default: the finite t range of all series
-  int width_px = 1000;
+  std::optional<std::pair<double, double>> x_range;  // Stacked: default the finite t range of all series
+  Arrangement arrangement = Arrangement::Stacked;
+  int width_px = 1000;           // Stacked; SideBySide derives the width from the square panels
   int panel_height_px = 260;
 };
 
@@ -57,16 +70,20 @@ Rgb palette(std::size_t index);
 // Where everything goes, shared by the PNG and the SVG writers (pixel coordinates, y down).
 struct PanelLayout {
   double left, top, width, height;   // the plot area
+  double x_lo, x_hi, x_step;
+  std::vector<double> x_ticks;
+  bool x_labels;                     // tick labels and x label under this panel
   double y_lo, y_hi;
   std::vector<double> y_ticks;
   double y_step;
 };
 struct Layout {
   int width, height;
-  double x_lo, x_hi, x_step;
-  std::vector<double> x_ticks;
   std::vector<PanelLayout> panels;
-  double px(double t) const { return panels.front().left + (t - x_lo) / (x_hi - x_lo) * panels.front().width; }
+  double px(std::size_t panel, double t) const {
+    const auto& p = panels[panel];
+    return p.left + (t - p.x_lo) / (p.x_hi - p.x_lo) * p.width;
+  }
   double py(std::size_t panel, double y) const {
     const auto& p = panels[panel];
     return p.top + p.height - (y - p.y_lo) / (p.y_hi - p.y_lo) * p.height;

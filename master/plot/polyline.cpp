@@ -36,7 +36,7 @@ std::vector<Run> pixel_runs(const Layout& L, std::size_t panel, const Series& s)
       if (!runs.back().empty()) runs.emplace_back();
       continue;
     }
-    runs.back().emplace_back(L.px(s.t[i]), L.py(panel, s.y[i]));
+    runs.back().emplace_back(L.px(panel, s.t[i]), L.py(panel, s.y[i]));
   }
   if (runs.back().empty()) runs.pop_back();
   for (Run& r : runs) r = reduce(r);

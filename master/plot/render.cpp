@@ -104,7 +104,29 @@ private:
   int bx0_ = 0, by0_ = 0, bx1_ = 0, by1_ = 0;
 };
 
-constexpr Rgb kBlack{0, 0, 0}, kGrid{225, 225, 225}, kText{20, 20, 20};
+constexpr Rgb kBlack{0, 0, 0}, kGrid{225, 225, 225}, kText{20, 20, 20}, kIdentity{150, 150, 150};
+
+// Marker shapes as pixel polylines centred on each finite point (a dot is a zero-length capsule).
+void add_marker(std::vector<detail::Run>& runs, double x, double y, Marker m, double size) {
+  const double h = size / 2;
+  if (m == Marker::Dot) {
+    runs.push_back({{x, y}});
+  } else {
+    runs.push_back({{x - h, y - h}, {x + h, y + h}});
+    runs.push_back({{x - h, y + h}, {x + h, y - h}});
+  }
+}
+
+std::vector<detail::Run> marker_runs(const Layout& L, std::size_t p, const Series& s) {
+  std::vector<detail::Run> runs;
+  for (std::size_t i = 0; i < s.t.size(); ++i)
+    if (std::isfinite(s.t[i]) && std::isfinite(s.y[i]))
+      add_marker(runs, L.px(p, s.t[i]), L.py(p, s.y[i]), s.marker, s.marker_px);
+  return runs;
+}
+
+// A dot's disc has the marker's diameter; a cross is drawn with thin strokes.
+double marker_stroke(const Series& s) { return s.marker == Marker::Dot ? s.marker_px : 1.5; }
 
 }  // namespace
 
@@ -121,12 +143,12 @@ Image render(const Figure& f) {
     const Panel& P = f.panels[p];
     const int left = static_cast<int>(pl.left), top = static_cast<int>(pl.top);
     const int right = static_cast<int>(pl.left + pl.width), bottom = static_cast<int>(pl.top + pl.height);
-    for (double t : L.x_ticks) {
-      const int x = static_cast<int>(std::lround(L.px(t)));
+    for (double t : pl.x_ticks) {
+      const int x = static_cast<int>(std::lround(L.px(p, t)));
       pt.vline(x, top, bottom, kGrid);
       pt.vline(x, bottom, bottom + 5, kBlack);
-      if (p + 1 == L.panels.size()) {
-        const std::string s = tick_label(t, L.x_step);
+      if (pl.x_labels) {
+        const std::string s = tick_label(t, pl.x_step);
         pt.text(x - font::text_width(s, kTextScale) / 2.0, bottom + 9, s, kTextScale, kText);
       }
     }
@@ -139,18 +161,28 @@ Image render(const Figure& f) {
     }
     // y label, vertical, centred on the panel
     if (!P.y_label.empty())
-      pt.text(8, pl.top + pl.height / 2 + font::text_width(P.y_label, kTextScale) / 2.0, P.y_label, kTextScale, kText,
-              true);
+      pt.text(pl.left - kMarginLeft + 8, pl.top + pl.height / 2 + font::text_width(P.y_label, kTextScale) / 2.0,
+              P.y_label, kTextScale, kText, true);
+    const std::string& x_label = P.x_label.empty() ? f.x_label : P.x_label;
+    if (pl.x_labels && !x_label.empty())
+      pt.text(pl.left + pl.width / 2 - font::text_width(x_label, kTextScale) / 2.0, pl.top + pl.height + 36, x_label,
+              kTextScale, kText);
 
     const Rect clip{left + 1, top + 1, right, bottom};
+    if (P.identity_line) {
+      const double lo = std::max(pl.x_lo, pl.y_lo), hi = std::min(pl.x_hi, pl.y_hi);
+      if (hi > lo) pt.polyline({{{L.px(p, lo), L.py(p, lo)}, {L.px(p, hi), L.py(p, hi)}}}, kIdentity, 1.5, Dash::Solid, clip);
+    }
     for (const RefLine& r : P.ref_lines) {
       const double y = L.py(p, r.y);
       pt.polyline({{{pl.left, y}, {pl.left + pl.width, y}}}, r.color, 2.0, r.dash, clip);
     }
     for (std::size_t k = 0; k < P.series.size(); ++k) {
       const Series& s = P.series[k];
-      const auto runs = detail::pixel_runs(L, p, s);
-      pt.polyline(runs, s.color.value_or(palette(k)), s.width_px, s.dash, clip);
+      const Rgb c = s.color.value_or(palette(k));
+      if (s.line) pt.polyline(detail::pixel_runs(L, p, s), c, s.width_px, s.dash, clip);
+      if (s.marker != Marker::None)
+        pt.polyline(marker_runs(L, p, s), c, marker_stroke(s), Dash::Solid, clip);
     }
     // frame on top of the data
     pt.hline(left, right, top, kBlack);
@@ -163,21 +195,23 @@ Image render(const Figure& f) {
     double ly = pl.top + 4;
     const double lx = pl.left + pl.width + kLegendPad;
     const Rect all{0, 0, img.width, img.height};
-    auto entry = [&](const std::string& label, Rgb c, Dash d, double w) {
+    auto entry = [&](const std::string& label, Rgb c, Dash d, double w, const Series* s) {
       if (label.empty()) return;
       const double yc = ly + kLegendRowH / 2;
-      pt.polyline({{{lx, yc}, {lx + kLegendSample, yc}}}, c, w, d, all);
+      if (!s || s->line) pt.polyline({{{lx, yc}, {lx + kLegendSample, yc}}}, c, w, d, all);
+      if (s && s->marker != Marker::None) {
+        std::vector<detail::Run> runs;
+        add_marker(runs, lx + kLegendSample / 2, yc, s->marker, s->marker_px);
+        pt.polyline(runs, c, marker_stroke(*s), Dash::Solid, all);
+      }
       pt.text(lx + kLegendSample + kLegendPad, yc - th / 2.0, label, kTextScale, kText);
       ly += kLegendRowH;
     };
     for (std::size_t k = 0; k < P.series.size(); ++k)
-      entry(P.series[k].label, P.series[k].color.value_or(palette(k)), P.series[k].dash, P.series[k].width_px);
-    for (const RefLine& r : P.ref_lines) entry(r.label, r.color, r.dash, 2.0);
+      entry(P.series[k].label, P.series[k].color.value_or(palette(k)), P.series[k].dash, P.series[k].width_px,
+            &P.series[k]);
+    for (const RefLine& r : P.ref_lines) entry(r.label, r.color, r.dash, 2.0, nullptr);
   }
-  const PanelLayout& last = L.panels.back();
-  if (!f.x_label.empty())
-    pt.text(last.left + last.width / 2 - font::text_width(f.x_label, kTextScale) / 2.0, last.top + last.height + 36,
-            f.x_label, kTextScale, kText);
   return img;
 }
 

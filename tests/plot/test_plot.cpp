@@ -197,7 +197,7 @@ TEST(Render, NanPointsLeaveAGap) {
   const Image img = render(f);
   const int y = static_cast<int>(std::floor(L.py(0, 5.0)));
   auto dark_at = [&](double t) {
-    const int x = static_cast<int>(std::lround(L.px(t)));
+    const int x = static_cast<int>(std::lround(L.px(0, t)));
     return is_dark(img.at(x, y)) || is_dark(img.at(x, y - 1));
   };
   EXPECT_TRUE(dark_at(1.5));
@@ -260,13 +260,13 @@ TEST(Render, LongSeriesAreReducedPerPixelColumnKeepingSpikes) {
   const auto runs = detail::pixel_runs(L, 0, s);
   ASSERT_EQ(runs.size(), 1u);
   EXPECT_LE(runs[0].size(), 4 * static_cast<std::size_t>(L.panels[0].width + 2));
-  EXPECT_DOUBLE_EQ(runs[0].front().first, L.px(0));
-  EXPECT_DOUBLE_EQ(runs[0].back().first, L.px(10));
+  EXPECT_DOUBLE_EQ(runs[0].front().first, L.px(0, 0));
+  EXPECT_DOUBLE_EQ(runs[0].back().first, L.px(0, 10));
   double top = 1e9;
   for (const auto& [x, y] : runs[0]) top = std::min(top, y);
   EXPECT_DOUBLE_EQ(top, L.py(0, 9.0));
   const Image img = render(f);
-  const int x = static_cast<int>(std::floor(L.px(3.5005)));
+  const int x = static_cast<int>(std::floor(L.px(0, 3.5005)));
   const int y = static_cast<int>(std::lround(L.py(0, 8.5)));
   EXPECT_TRUE(is_dark(img.at(x, y)) || is_dark(img.at(x + 1, y)) || is_dark(img.at(x - 1, y)));
   // Time going backwards (not a time series): points are kept as given.
@@ -285,12 +285,70 @@ TEST(Render, StackedPanelsShareTheTimeAxis) {
   f.panels.push_back(p2);
   const Layout L = layout(f);
   ASSERT_EQ(L.panels.size(), 2u);
-  EXPECT_DOUBLE_EQ(L.x_lo, 0);
-  EXPECT_DOUBLE_EQ(L.x_hi, 1900);
+  EXPECT_DOUBLE_EQ(L.panels[0].x_lo, 0);
+  EXPECT_DOUBLE_EQ(L.panels[0].x_hi, 1900);
+  EXPECT_DOUBLE_EQ(L.panels[1].x_lo, 0);
+  EXPECT_DOUBLE_EQ(L.panels[1].x_hi, 1900);
+  EXPECT_FALSE(L.panels[0].x_labels);
+  EXPECT_TRUE(L.panels[1].x_labels);
   EXPECT_DOUBLE_EQ(L.panels[0].left, L.panels[1].left);
   EXPECT_DOUBLE_EQ(L.panels[0].width, L.panels[1].width);
   EXPECT_GT(L.panels[1].top, L.panels[0].top + L.panels[0].height);
   EXPECT_EQ(L.height, render(f).height);
+}
+
+TEST(Render, SideBySideScatterWithEqualAxesAndIdentityLine) {
+  Figure f;
+  f.title = "predicted vs measured";
+  f.arrangement = Arrangement::SideBySide;
+  f.panel_height_px = 300;
+  for (int k = 0; k < 2; ++k) {
+    Panel p;
+    p.title = k == 0 ? "NOx" : "soot";
+    p.x_label = "measured";
+    p.y_label = "predicted";
+    p.equal_axes = true;
+    p.identity_line = true;
+    Series s;
+    s.label = "test";
+    s.line = false;
+    s.marker = k == 0 ? Marker::Dot : Marker::Cross;
+    s.color = Rgb{220, 0, 0};
+    s.marker_px = 7;
+    s.t = {10, 20, 90};  // measured
+    s.y = {15, 60, 80};  // predicted
+    p.series.push_back(s);
+    f.panels.push_back(p);
+  }
+  const Layout L = layout(f);
+  ASSERT_EQ(L.panels.size(), 2u);
+  EXPECT_DOUBLE_EQ(L.panels[0].top, L.panels[1].top);
+  EXPECT_GT(L.panels[1].left, L.panels[0].left + L.panels[0].width);
+  EXPECT_DOUBLE_EQ(L.panels[0].width, 300);
+  EXPECT_TRUE(L.panels[0].x_labels && L.panels[1].x_labels);
+  // equal axes: one range for x and y, covering 10..90 with headroom, on nice ticks
+  EXPECT_DOUBLE_EQ(L.panels[0].x_lo, L.panels[0].y_lo);
+  EXPECT_DOUBLE_EQ(L.panels[0].x_hi, L.panels[0].y_hi);
+  EXPECT_DOUBLE_EQ(L.panels[0].x_lo, 0);
+  EXPECT_DOUBLE_EQ(L.panels[0].x_hi, 100);
+  EXPECT_GE(L.width, static_cast<int>(L.panels[1].left + L.panels[1].width));
+  const Image img = render(f);
+  EXPECT_EQ(img.width, L.width);
+  auto at = [&](std::size_t p, double x, double y) {
+    return img.at(static_cast<int>(std::floor(L.px(p, x))), static_cast<int>(std::floor(L.py(p, y))));
+  };
+  EXPECT_TRUE(is_reddish(at(0, 20, 60)));   // dot centre
+  EXPECT_TRUE(is_reddish(at(1, 20, 60)));   // cross centre
+  EXPECT_FALSE(is_reddish(at(0, 20, 40)));  // no line between markers
+  const Rgb diag = at(0, 50, 50);           // identity line, grey
+  EXPECT_LT(diag.r, 200);
+  EXPECT_NEAR(diag.r, diag.b, 10);
+  const std::string svg = to_svg(f);
+  EXPECT_EQ(svg.find("<polyline"), std::string::npos);
+  EXPECT_NE(svg.find("<circle"), std::string::npos);
+  EXPECT_NE(svg.find("<path d=\"M"), std::string::npos);
+  f.panels[0].series[0].marker = Marker::None;
+  EXPECT_THROW(layout(f), PlotError);  // neither line nor marker
 }
 
 TEST(Render, ClearErrors) {
