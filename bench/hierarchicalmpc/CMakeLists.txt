@@ -7,3 +7,19 @@ add_executable(hierarchicalmpc_bench
 target_include_directories(hierarchicalmpc_bench PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../../tests/hierarchicalmpc)
 target_compile_definitions(hierarchicalmpc_bench PRIVATE DIESELMPC_SHARED_DIR="${DIESELMPC_SHARED_DIR}")
 target_link_libraries(hierarchicalmpc_bench PRIVATE dieselmpc_hierarchicalmpc PkgConfig::NLOPT benchmark::benchmark)
+
+# Per-step cost of the FMU (doStep through the C API) in closed loop with the DieselAirpath FMU.
+if(TARGET HierarchicalMPC_fmu AND TARGET DieselAirpath_fmu AND TARGET dmpc_master)
+  add_executable(hierarchicalmpc_fmu_bench
+    bench_fmu.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/../../tests/hierarchicalmpc/plant_lpv.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/../../tests/hierarchicalmpc/synthetic_lpv.cpp)
+  target_include_directories(hierarchicalmpc_fmu_bench PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../../tests/hierarchicalmpc)
+  target_compile_definitions(hierarchicalmpc_fmu_bench PRIVATE
+    HIERARCHICALMPC_FMU_DIR="${CMAKE_BINARY_DIR}/fmus/HierarchicalMPC"
+    DIESEL_AIRPATH_FMU_DIR="${CMAKE_BINARY_DIR}/fmus/DieselAirpath"
+    DIESELMPC_RESOURCES_DIR="${PROJECT_SOURCE_DIR}/resources")
+  target_link_libraries(hierarchicalmpc_fmu_bench PRIVATE dieselmpc_hierarchicalmpc dmpc_master dmpc_calibration
+                        dmpc_airpath_model benchmark::benchmark)
+  add_dependencies(hierarchicalmpc_fmu_bench HierarchicalMPC_fmu DieselAirpath_fmu)
+endif()
