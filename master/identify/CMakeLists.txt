@@ -18,10 +18,11 @@ target_compile_definitions(dmpc_identify PRIVATE
 if(TARGET dmpc_calibration)
   target_link_libraries(dmpc_identify PUBLIC dmpc_calibration)
   target_compile_definitions(dmpc_identify PUBLIC DMPC_IDENTIFY_HAVE_CALIBRATION=1)
-  # The WHTC validation needs the calibration (curves, look-up tables) and the cycle driver.
-  if(TARGET dmpc_cycles)
+  # The WHTC validation needs the calibration (curves, look-up tables), the cycle driver and the plot library.
+  # master/plot sorts after this folder: test for its folder, the target is resolved at generation.
+  if(TARGET dmpc_cycles AND EXISTS ${CMAKE_SOURCE_DIR}/master/plot/CMakeLists.txt)
     target_sources(dmpc_identify PRIVATE validation.cpp)
-    target_link_libraries(dmpc_identify PUBLIC dmpc_cycles)
+    target_link_libraries(dmpc_identify PUBLIC dmpc_cycles dmpc_plot)
     target_compile_definitions(dmpc_identify PUBLIC DMPC_IDENTIFY_HAVE_VALIDATION=1)
   endif()
 endif()

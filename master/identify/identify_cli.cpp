@@ -41,7 +41,7 @@ excitation and fit:
   --ts-airpath S          airpath MPC sample time = communication step [0.05]
   --settle S              baseline held before recording [10]
   --record S              excited record length [60]
-  --clock S               random-binary clock [0.1]
+  --clock S               random-binary clock [0.5]
   --amp-egr PCT --amp-vgt PCT   amplitudes [3, 3] (% points)
   --amp-fuel FRAC --amp-fuel-min MG   fuel amplitude max(FRAC x w_inj, MG) [0.03, 0.5]
   --seed N                base seed [20240611]
@@ -53,7 +53,7 @@ run:
 validation (paper Fig. 8; needs the calibration's three tables and the cycle driver):
   --validate              after identifying, validate on the first 600 s of the WHTC
   --validate-only         only validate the table given by --out
-  --plot FILE             SVG of the traces [<out folder>/whtc_validation.svg]
+  --plot FILE             PNG (or .svg) of the traces [<out folder>/whtc_validation.png]
   --trace FILE            also write the traces as CSV (EMPC sample time)
   --warmup S              held first record before the 600 s [20]
 Exit status: 0 all points identified (flags are reported, not errors), 1 any point failed or an error,
@@ -175,13 +175,11 @@ int identify_main(int argc, char** argv) {
     vc.warmup_s = warmup;
     const ValidationResult v = validate_on_whtc(table, vc);
     const fs::path folder = fs::absolute(out).parent_path();
-    if (plot.empty()) plot = (folder / "whtc_validation.svg").string();
+    if (plot.empty()) plot = (folder / "whtc_validation.png").string();
 
-    {
-      std::ofstream f(plot);
-      if (!f) throw std::runtime_error(plot + ": cannot open for writing");
-      f << validation_svg(v);
-    }
+    const plot::Figure fig = validation_figure(v);
+    if (fs::path(plot).extension() == ".svg") plot::save_svg(fig, plot);
+    else plot::save_png(fig, plot);
     if (!trace.empty()) write_validation_csv(trace, v);
     std::printf("validation (%s):\n  LPV emissions, u = look-up targets: mean |error| NOx %.1f ppm, soot %.3f %%\n"
                 "  LPV emissions, u = co-simulation p_im, chi_egr: NOx %.1f ppm, soot %.3f %%\n"

@@ -17,7 +17,7 @@ struct ExcitationConfig {
   double ts_emissions_s = 0.1;   // EMPC sample time, an integer multiple of ts_airpath_s
   double settle_s = 10.0;        // baseline held before recording
   double record_s = 60.0;        // length of the excited record
-  double clock_s = 0.1;          // RBS clock (a multiple of ts_emissions_s, so fuel is constant over an EMPC sample)
+  double clock_s = 0.5;          // RBS clock (a multiple of ts_emissions_s, so fuel is constant over an EMPC sample)
   double amp_egr_pct = 3.0;      // ± around the baseline EGR position [% points]
   double amp_vgt_pct = 3.0;      // ± around the baseline VGT position [% points, % open]
   double amp_fuel_frac = 0.03;   // ± fraction of the point's fuel ...

@@ -14,6 +14,7 @@
 #include "cycles/denormalize.hpp"
 #include "cycles/from_calibration.hpp"
 #include "cycles/scenario.hpp"
+#include "plot/figure.hpp"
 
 namespace dieselmpc::identify {
 
@@ -160,84 +161,41 @@ ValidationResult validate_on_whtc(const hierarchicalmpc::LpvTable& table, const 
   return res;
 }
 
-namespace {
-struct Line {
-  const std::vector<double>* y;
-  const char* color;
-  const char* label;
-};
-void panel(std::ostringstream& os, double x0, double y0, double w, double hgt, const std::vector<double>& t,
-           const std::vector<Line>& lines, const char* title) {
-  double lo = 1e300, hi = -1e300;
-  for (const auto& l : lines)
-    for (double v : *l.y) {
-      lo = std::min(lo, v);
-      hi = std::max(hi, v);
-    }
-  if (!(hi > lo)) hi = lo + 1;
-  const double pad = 0.05 * (hi - lo);
-  lo -= pad;
-  hi += pad;
-  const double tmax = t.empty() ? 1 : t.back();
-  char b[256];
-  std::snprintf(b, sizeof b, "<rect x='%g' y='%g' width='%g' height='%g' fill='none' stroke='#888'/>\n", x0, y0, w, hgt);
-  os << b;
-  std::snprintf(b, sizeof b, "<text x='%g' y='%g' font-size='13'>%s</text>\n", x0 + 4, y0 - 4, title);
-  os << b;
-  std::snprintf(b, sizeof b, "<text x='%g' y='%g' font-size='10' text-anchor='end'>%.4g</text>\n", x0 - 3, y0 + 10, hi);
-  os << b;
-  std::snprintf(b, sizeof b, "<text x='%g' y='%g' font-size='10' text-anchor='end'>%.4g</text>\n", x0 - 3, y0 + hgt, lo);
-  os << b;
-  double lx = x0 + w - 260;
-  for (const auto& l : lines) {
-    os << "<polyline fill='none' stroke-width='1' stroke='" << l.color << "' points='";
-    // At most ~1 pixel column per bucket: the bucket's minimum and maximum, in time order, so short spikes
-    // (tip-in smoke) stay visible while the file stays small.
-    const std::size_t n = t.size(), bucket = std::max<std::size_t>(1, n / 1000);
-    for (std::size_t k0 = 0; k0 < n; k0 += bucket) {
-      const std::size_t k1 = std::min(n, k0 + bucket);
-      std::size_t kmin = k0, kmax = k0;
-      for (std::size_t k = k0; k < k1; ++k) {
-        if ((*l.y)[k] < (*l.y)[kmin]) kmin = k;
-        if ((*l.y)[k] > (*l.y)[kmax]) kmax = k;
-      }
-      for (std::size_t k : {std::min(kmin, kmax), std::max(kmin, kmax)}) {
-        std::snprintf(b, sizeof b, "%.1f,%.1f ", x0 + w * t[k] / tmax, y0 + hgt * (hi - (*l.y)[k]) / (hi - lo));
-        os << b;
-      }
-    }
-    os << "'/>\n";
-    std::snprintf(b, sizeof b, "<text x='%g' y='%g' font-size='11' fill='%s'>%s</text>\n", lx, y0 - 4, l.color, l.label);
-    os << b;
-    lx += 90;
-  }
-}
-}  // namespace
-
-std::string validation_svg(const ValidationResult& r) {
+plot::Figure validation_figure(const ValidationResult& r) {
   const auto& t = r.trace;
-  std::ostringstream os;
-  const double W = 1100, ph = 150, gap = 40, x0 = 60;
-  os << "<svg xmlns='http://www.w3.org/2000/svg' width='" << W + 80 << "' height='" << 4 * (ph + gap) + 60
-     << "' font-family='sans-serif'>\n<rect width='100%' height='100%' fill='white'/>\n";
   char title[256];
   std::snprintf(title, sizeof title,
-                "LPV models vs co-simulation, WHTC first 600 s: MAE NOx %.1f ppm (targets) / %.1f (actual), soot %.3f / %.3f %%, "
-                "p_im %.2f kPa, chi_egr %.2f %%",
+                "WHTC 0-600 s, mean abs. error: NOx %.0f/%.0f ppm, soot %.1f/%.1f %% (targets/actual), p_im %.1f kPa, "
+                "chi_egr %.1f %%",
                 r.mae_nox_trg, r.mae_nox_act, r.mae_soot_trg, r.mae_soot_act, r.mae_p_im, r.mae_chi);
-  os << "<text x='10' y='20' font-size='13'>" << title << "</text>\n";
-  panel(os, x0, 50, W - x0, ph, t.t_s,
-        {{&t.nox, "#000000", "co-simulation"}, {&t.nox_lpv_trg, "#d62728", "LPV (targets)"}, {&t.nox_lpv_act, "#1f77b4", "LPV (actual)"}},
-        "NOx [ppm]");
-  panel(os, x0, 50 + (ph + gap), W - x0, ph, t.t_s,
-        {{&t.soot, "#000000", "co-simulation"}, {&t.soot_lpv_trg, "#d62728", "LPV (targets)"}, {&t.soot_lpv_act, "#1f77b4", "LPV (actual)"}},
-        "soot [%]");
-  panel(os, x0, 50 + 2 * (ph + gap), W - x0, ph, t.t_air_s,
-        {{&t.p_im_air, "#000000", "co-simulation"}, {&t.p_im_lpv, "#2ca02c", "airpath LPV"}}, "p_im [kPa]");
-  panel(os, x0, 50 + 3 * (ph + gap), W - x0, ph, t.t_air_s,
-        {{&t.chi_air, "#000000", "co-simulation"}, {&t.chi_lpv, "#2ca02c", "airpath LPV"}}, "chi_egr [%] (time axis: s after warm-up)");
-  os << "</svg>\n";
-  return os.str();
+  plot::Figure f;
+  f.title = title;
+  f.x_label = "time after warm-up [s]";
+  f.width_px = 1400;
+  f.panel_height_px = 230;
+  auto series = [](std::string label, const std::vector<double>& x, const std::vector<double>& y, double w) {
+    plot::Series s;
+    s.label = std::move(label);
+    s.t = x;
+    s.y = y;
+    s.width_px = w;
+    return s;
+  };
+  f.panels.push_back({"(a) NOx", "NOx [ppm]",
+                      {series("co-simulation", t.t_s, t.nox, 1.5), series("LPV, u = look-up targets", t.t_s, t.nox_lpv_trg, 1.0),
+                       series("LPV, u = co-sim. p_im, chi_egr", t.t_s, t.nox_lpv_act, 1.0)},
+                      {}, std::nullopt});
+  f.panels.push_back({"(b) soot", "soot [%]",
+                      {series("co-simulation", t.t_s, t.soot, 1.5), series("LPV, u = look-up targets", t.t_s, t.soot_lpv_trg, 1.0),
+                       series("LPV, u = co-sim. p_im, chi_egr", t.t_s, t.soot_lpv_act, 1.0)},
+                      {}, std::nullopt});
+  f.panels.push_back({"(c) intake pressure", "p_im [kPa]",
+                      {series("co-simulation", t.t_air_s, t.p_im_air, 1.5), series("airpath LPV", t.t_air_s, t.p_im_lpv, 1.0)},
+                      {}, std::nullopt});
+  f.panels.push_back({"(d) EGR rate", "chi_egr [%]",
+                      {series("co-simulation", t.t_air_s, t.chi_air, 1.5), series("airpath LPV", t.t_air_s, t.chi_lpv, 1.0)},
+                      {}, std::nullopt});
+  return f;
 }
 
 void write_validation_csv(const std::string& path, const ValidationResult& r) {

@@ -21,6 +21,7 @@
 
 #include "identify/plant_mapping.hpp"
 #include "lpv/lpv_table.hpp"
+#include "plot/figure.hpp"
 
 namespace dieselmpc::identify {
 
@@ -51,8 +52,9 @@ struct ValidationResult {
 
 ValidationResult validate_on_whtc(const hierarchicalmpc::LpvTable& table, const ValidationConfig& cfg);
 
-// SVG time traces (NOx, soot, p_im, chi_egr; co-simulation against the LPV models).
-std::string validation_svg(const ValidationResult& r);
+// The paper's Fig. 8 as a figure of the project's plot library (master/plot): NOx, soot, p_im, chi_egr,
+// co-simulation against the LPV models; save with plot::save_png / save_svg.
+plot::Figure validation_figure(const ValidationResult& r);
 // CSV of the traces at the EMPC sample time.
 void write_validation_csv(const std::string& path, const ValidationResult& r);
 
