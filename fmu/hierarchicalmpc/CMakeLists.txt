@@ -15,15 +15,15 @@ target_link_libraries(dieselmpc_hierarchicalmpc PUBLIC Eigen3::Eigen)
 target_compile_features(dieselmpc_hierarchicalmpc PUBLIC cxx_std_20)
 
 # The FMU: <build>/fmus/HierarchicalMPC.fmu. The look-up targets are read with dmpc_calibration (static, PIC,
-# std only through dmpc_csv; no NLopt, no libxml2). Resources: the baseline calibration and every file in
-# resources/lpv/ (the identified LPV table, lpv_tables.txt, once `dieselmpc identify` has written it; the
-# glob is re-checked at build time, so dropping the file in is enough).
+# std only through dmpc_csv; no NLopt, no libxml2). Resources: the baseline calibration and the identified
+# LPV table(s) resources/lpv/lpv*.txt written by `dieselmpc identify` (not its validation figures); the glob
+# is re-checked at build time, so dropping a table in is enough.
 if(COMMAND dieselmpc_add_fmu AND TARGET dieselmpc_fmu_core)
+  file(GLOB hmpc_lpv_tables CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/resources/lpv/lpv*.txt)
   dieselmpc_add_fmu(
     NAME HierarchicalMPC
     MODEL_IDENTIFIER HierarchicalMPC
     SOURCES unit/hierarchical_mpc_unit.cpp
     LINK_LIBRARIES dieselmpc_hierarchicalmpc dmpc_calibration
-    RESOURCES ${PROJECT_SOURCE_DIR}/resources/calibration/baseline_calibration.csv
-    RESOURCE_DIRS ${PROJECT_SOURCE_DIR}/resources/lpv)
+    RESOURCES ${PROJECT_SOURCE_DIR}/resources/calibration/baseline_calibration.csv ${hmpc_lpv_tables})
 endif()

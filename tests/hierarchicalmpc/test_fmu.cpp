@@ -407,9 +407,10 @@ TEST(HierarchicalMpcFmu, ClosedLoopWithTheAirpathPlantThroughTheMaster) {
 </ssd:SystemStructureDescription>
 )";
   const ms::System sys = ms::load_ssd(ssd);  // an algebraic loop would be an error here
-  for (bool empc : {false, true}) {
+  // lpv: "" = the table packed in the FMU (resources/lpv/lpv_tables.txt, identified by `dieselmpc identify`).
+  auto run = [&](bool empc, const std::string& lpv) {
     ms::Execution exe(sys, {.stop = 6.0, .step = 0.01});
-    exe.set_parameter("mpc.lpv_file", scratch().lpv.string());
+    if (!lpv.empty()) exe.set_parameter("mpc.lpv_file", lpv);
     exe.set_parameter("mpc.empc_enabled", empc ? "true" : "false");
     exe.set_parameter("plant.init_from_inputs", "true");
     exe.set_parameter("plant.actuator_dynamics", "false");
@@ -435,7 +436,7 @@ TEST(HierarchicalMpcFmu, ClosedLoopWithTheAirpathPlantThroughTheMaster) {
       EXPECT_LE(exe.value(ue), 100);
       EXPECT_GE(exe.value(uv), 20);
       EXPECT_LE(exe.value(uv), 100);
-      if (exe.time() > 5.0) {  // after the transients (tip-in at 1 s, speed ramp 3..4 s)
+      if (exe.time() > exe.stop_time() - 1.0) {  // after the transients (tip-in at 1 s, speed ramp 3..4 s)
         worst_p = std::max(worst_p, std::abs(exe.value(p) - exe.value(p_adj)));
         worst_chi = std::max(worst_chi, std::abs(exe.value(chi) - exe.value(chi_adj)));
       }
@@ -443,12 +444,18 @@ TEST(HierarchicalMpcFmu, ClosedLoopWithTheAirpathPlantThroughTheMaster) {
     exe.finish();
     EXPECT_EQ(exe.value(fb), 0) << "empc " << empc;
     EXPECT_EQ(exe.value(fe), 0) << "empc " << empc;
-    // Bounded, not offset-free: the airpath models of this stand-in table are steady-state finite differences
-    // with assumed time constants (see plant_lpv.hpp), and with them the loop settles with an offset (printed by the test;
-    // measured: baseline 10.5 kPa / 4.4 %, EMPC-B 48 kPa / 6.2 %, the EMPC asking for p_im 20 kPa below the look-up
-    // target). Offset-free tracking on these tables is the open item of docs/hierarchicalmpc.md, section 7.
-    std::cout << (empc ? "EMPC-B" : "baseline") << ": largest tracking error over 5..6 s: p_im " << worst_p
-              << " kPa, chi_egr " << worst_chi << " %\n";
+    std::cout << (lpv.empty() ? "identified table, " : "stand-in table, ") << (empc ? "EMPC-B" : "baseline")
+              << ": largest tracking error over the last second: p_im " << worst_p << " kPa, chi_egr " << worst_chi
+              << " % (final u_egr " << exe.value(ue) << " %, u_vgt " << exe.value(uv) << " %, p_im " << exe.value(p)
+              << " / " << exe.value(p_adj) << " kPa, chi_egr " << exe.value(chi) << " / " << exe.value(chi_adj) << " %)\n";
+    return std::pair{worst_p, worst_chi};
+  };
+  // Bounded, not offset-free: the airpath models of the stand-in table are steady-state finite differences with
+  // assumed time constants (plant_lpv.hpp), and with them the loop settles with an offset (measured: baseline
+  // 10.5 kPa / 4.4 %, EMPC-B 48 kPa / 6.2 %, the EMPC asking for p_im 20 kPa below the look-up target); see
+  // docs/hierarchicalmpc.md, section 9.8.
+  for (bool empc : {false, true}) {
+    const auto [worst_p, worst_chi] = run(empc, scratch().lpv.string());
     if (!empc) {
       EXPECT_LT(worst_p, 15.0);
       EXPECT_LT(worst_chi, 6.0);
@@ -456,5 +463,11 @@ TEST(HierarchicalMpcFmu, ClosedLoopWithTheAirpathPlantThroughTheMaster) {
       EXPECT_LT(worst_p, 60.0);
       EXPECT_LT(worst_chi, 10.0);
     }
+  }
+  // The identified table packed in the FMU (default lpv_file), when `dieselmpc identify` has shipped one: the
+  // same checks inside run() (QPs optimal, no fallback, limits, fuel); the tracking error is printed, not
+  // bounded yet (measured at 19..20 s of a 20 s run: baseline 23 kPa / 2.5 %, EMPC-B 33 kPa / 5.3 %; section 9.8).
+  if (fs::exists(kFmuDir / "resources" / "lpv_tables.txt")) {
+    for (bool empc : {false, true}) run(empc, "");
   }
 }
