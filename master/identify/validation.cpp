@@ -165,8 +165,7 @@ plot::Figure validation_figure(const ValidationResult& r) {
   const auto& t = r.trace;
   char title[256];
   std::snprintf(title, sizeof title,
-                "WHTC 0-600 s, mean abs. error: NOx %.0f/%.0f ppm, soot %.1f/%.1f %% (targets/actual), p_im %.1f kPa, "
-                "chi_egr %.1f %%",
+                "WHTC 0-600 s, MAE NOx %.0f/%.0f ppm, soot %.1f/%.1f %% (trg/act), p_im %.1f kPa, chi %.1f %%",
                 r.mae_nox_trg, r.mae_nox_act, r.mae_soot_trg, r.mae_soot_act, r.mae_p_im, r.mae_chi);
   plot::Figure f;
   f.title = title;

@@ -3,6 +3,7 @@
 // reproduced point by point.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -172,3 +173,45 @@ TEST(IdentifyFmu, ShippedTableIsReproducedAtSamplePoints) {
     EXPECT_LT((s.emissions.x_ss - p.emissions.model.x_ss).cwiseAbs().maxCoeff(), 1e-6);
   }
 }
+
+#ifdef DMPC_IDENTIFY_HAVE_VALIDATION
+#include "identify/validation.hpp"
+
+TEST(IdentifyFmu, WhtcValidationConvergesToTheLpvFixedPointDuringWarmup) {
+  // The shipped table against the co-simulation over the first 30 s of the WHTC after a 20 s warm-up that
+  // holds the first record (idle, between grid points). Over the warm-up the inputs are constant, so each
+  // free-running LPV model must sit at its own fixed point at that ρ, computed here by hand from the
+  // interpolated matrices: z* = z_ss + (I − A)⁻¹ [B (v − v_ss) + B_f (w − w_ss)] and, for the emissions
+  // model fed the co-simulation's values, x* = x_ss + σ_x ∘ (I − Ã)⁻¹ B̃ ũ. (Off the grid these differ from
+  // the plant's steady state: that is the interpolation error of the LPV model, part of what the
+  // validation measures.)
+  const std::string path = std::string(IDENTIFY_TEST_RESOURCES_DIR) + "/lpv/lpv_tables.txt";
+  if (!std::filesystem::exists(path)) GTEST_SKIP() << path << " not shipped yet";
+  const hm::LpvTable table = hm::read_lpv_table_file(path);
+  ValidationConfig vc;
+  vc.system = project_fmus();
+  vc.calibration_dir = std::string(IDENTIFY_TEST_RESOURCES_DIR) + "/calibration";
+  vc.duration_s = 30;
+  vc.warmup_s = 20;
+  const ValidationResult v = validate_on_whtc(table, vc);
+  const auto& t = v.trace;
+  ASSERT_EQ(t.t_s.size(), 301u);
+  ASSERT_EQ(t.t_air_s.size(), 601u);
+  const double N = t.N_e.front(), w = t.w_inj.front();
+  const auto a = table.airpath_at(N, w);
+  const Eigen::Vector2d vv(t.u_egr.front(), t.u_vgt.front());
+  const Eigen::Vector2d zs =
+      a.z_ss + (Eigen::Matrix2d::Identity() - a.A).inverse() * (a.B * (vv - a.v_ss) + a.B_f * (w - a.w_inj_ss_mg));
+  EXPECT_NEAR(t.p_im_lpv.front(), zs(0), 1e-4 * zs(0));
+  EXPECT_NEAR(t.chi_lpv.front(), zs(1), 1e-4 * std::max(1.0, std::abs(zs(1))));
+  const auto m = table.emissions_at(N, w);
+  const Eigen::Vector3d ut = (Eigen::Vector3d(t.p_im.front(), t.chi.front(), w) - m.u_ss).cwiseQuotient(m.sigma_u);
+  const Eigen::Vector2d xs = m.x_ss + m.sigma_x.cwiseProduct((Eigen::Matrix2d::Identity() - m.A).inverse() * m.B * ut);
+  EXPECT_NEAR(t.nox_lpv_act.front(), xs(0), 1e-4 * std::max(1.0, std::abs(xs(0))));
+  EXPECT_NEAR(t.soot_lpv_act.front(), xs(1), 1e-4 * std::max(1.0, std::abs(xs(1))));
+  for (double e : {v.mae_nox_trg, v.mae_nox_act, v.mae_soot_trg, v.mae_soot_act, v.mae_p_im, v.mae_chi})
+    EXPECT_TRUE(std::isfinite(e));
+  EXPECT_GT(v.mean_nox, 0.0);
+  EXPECT_EQ(validation_figure(v).panels.size(), 4u);
+}
+#endif
