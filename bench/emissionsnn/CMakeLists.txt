@@ -15,3 +15,14 @@ target_link_libraries(bench_emissionsnn_train_portable PRIVATE dmpc_nn Eigen3::E
 
 add_executable(bench_emissionsnn_train_cli train_cli.cpp)
 target_link_libraries(bench_emissionsnn_train_cli PRIVATE dmpc_train)
+
+# Inference through the EmissionsNN FMU's C API (set inputs, doStep, get outputs) vs the library call.
+if(TARGET EmissionsNN_fmu AND TARGET dieselmpc_md_xml)
+  add_executable(bench_emissionsnn_fmu bench_fmu.cpp)
+  target_include_directories(bench_emissionsnn_fmu PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../../tests/fmi_layer)
+  target_link_libraries(bench_emissionsnn_fmu PRIVATE dmpc_nn dieselmpc_md_xml fmi2_api benchmark::benchmark ${CMAKE_DL_LIBS})
+  target_compile_definitions(bench_emissionsnn_fmu PRIVATE
+    EMISSIONSNN_FMU_DIR="${CMAKE_BINARY_DIR}/fmus/EmissionsNN"
+    DIESELMPC_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}/../..")
+  add_dependencies(bench_emissionsnn_fmu EmissionsNN_fmu)
+endif()

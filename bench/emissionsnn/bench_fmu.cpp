@@ -1,0 +1,104 @@
+// Single-sample inference latency through the EmissionsNN FMU (fmi2SetReal of the 10 inputs, fmi2DoStep,
+// fmi2GetReal of the 2 outputs), next to the library call the FMU makes (MlpInference::predict) on the
+// same weights file, so the difference is the FMI layer's cost per communication step.
+// Usage: bench_emissionsnn_fmu [weights file]   (default: the shipped resources/emissionsnn weights)
+#include <benchmark/benchmark.h>
+
+#include <array>
+#include <cmath>
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "dieselmpc/md/xml_io.hpp"
+#include "emissionsnn/mlp_inference.hpp"
+#include "fmu_loader.hpp"
+
+namespace nn = dieselmpc::nn;
+
+namespace {
+
+std::string g_weights = std::string(DIESELMPC_SOURCE_DIR) + "/resources/emissionsnn/emissions_nn.weights";
+const char* const kInputs[10] = {"p_rail", "soi_main", "q_main", "M_e", "N_e", "p_im", "p_em", "maf", "u_egr", "u_vgt"};
+
+// A new operating point per call (as in a co-simulation), inside the map.
+void operating_point(double t, std::array<double, 10>& x) {
+  const std::array<double, 10> mid = {150, 6, 120, 1000, 1300, 180, 200, 250, 30, 60};
+  const std::array<double, 10> amp = {40, 4, 60, 600, 400, 60, 80, 120, 20, 20};
+  for (int i = 0; i < 10; ++i) x[i] = mid[i] + amp[i] * std::sin(t + i);
+}
+
+void BM_Library(benchmark::State& state, nn::KernelIsa isa) {
+  if (isa == nn::KernelIsa::Avx2Fma && !nn::cpu_has_avx2_fma()) {
+    state.SkipWithError("CPU without AVX2/FMA");
+    return;
+  }
+  nn::MlpInference m = nn::MlpInference::from_file(g_weights, isa);
+  std::array<std::size_t, 10> idx;
+  for (int i = 0; i < 10; ++i) idx[i] = *m.input_index(kInputs[i]);
+  std::array<double, 10> p;
+  std::vector<double> x(10), y(2);
+  double t = 0;
+  for (auto _ : state) {
+    operating_point(t, p);
+    t += 0.01;
+    for (int i = 0; i < 10; ++i) x[idx[i]] = p[i];
+    m.predict(x, y);
+    benchmark::DoNotOptimize(y.data());
+  }
+}
+BENCHMARK_CAPTURE(BM_Library, auto, nn::KernelIsa::Auto)->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_Library, generic, nn::KernelIsa::Generic)->Unit(benchmark::kMicrosecond);
+
+void BM_Fmu(benchmark::State& state) {
+  const std::string dir = EMISSIONSNN_FMU_DIR;
+  fmi_layer_test::Fmi2Library lib(dir + "/binaries/linux64/EmissionsNN.so");
+  const auto md = dieselmpc::md::parse_model_description_file(dir + "/modelDescription.xml");
+  auto vr_of = [&](const std::string& n) {
+    for (const auto& v : md.variables)
+      if (v.name == n) return static_cast<fmi2ValueReference>(v.value_reference);
+    throw std::runtime_error("no variable " + n);
+  };
+  fmi_layer_test::LogSink log;
+  fmi2CallbackFunctions cb{fmi_layer_test::log_callback, nullptr, nullptr, nullptr, &log};
+  const std::string uri = "file://" + dir + "/resources";
+  fmi2Component c = lib.fmi2Instantiate("bench", fmi2CoSimulation, md.guid.c_str(), uri.c_str(), &cb, fmi2False, fmi2False);
+  const fmi2ValueReference wvr = vr_of("weights");
+  const char* wp = g_weights.c_str();
+  if (!c || lib.fmi2SetString(c, &wvr, 1, &wp) != fmi2OK || lib.fmi2SetupExperiment(c, fmi2False, 0, 0, fmi2False, 0) != fmi2OK ||
+      lib.fmi2EnterInitializationMode(c) != fmi2OK || lib.fmi2ExitInitializationMode(c) != fmi2OK) {
+    state.SkipWithError(("FMU initialisation failed: " + log.all()).c_str());
+    if (c) lib.fmi2FreeInstance(c);
+    return;
+  }
+  std::array<fmi2ValueReference, 10> in_vr;
+  for (int i = 0; i < 10; ++i) in_vr[i] = vr_of(kInputs[i]);
+  const std::array<fmi2ValueReference, 2> out_vr = {vr_of("NOx"), vr_of("soot")};
+  std::array<double, 10> p;
+  std::array<double, 2> y;
+  double t = 0;
+  for (auto _ : state) {
+    operating_point(t, p);
+    lib.fmi2SetReal(c, in_vr.data(), 10, p.data());
+    if (lib.fmi2DoStep(c, t, 0.01, fmi2True) != fmi2OK) {
+      state.SkipWithError(("doStep failed: " + log.all()).c_str());
+      break;
+    }
+    t += 0.01;
+    lib.fmi2GetReal(c, out_vr.data(), 2, y.data());
+    benchmark::DoNotOptimize(y.data());
+  }
+  lib.fmi2FreeInstance(c);
+}
+BENCHMARK(BM_Fmu)->Unit(benchmark::kMicrosecond);
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  benchmark::Initialize(&argc, argv);
+  if (argc > 1) g_weights = std::filesystem::absolute(argv[1]).string();
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}
