@@ -10,8 +10,10 @@ add_executable(test_emissionsnn_train
   test_rng.cpp
   test_mlp_trainer.cpp
   test_data_prep.cpp
-  test_train_pipeline.cpp)
+  test_train_pipeline.cpp
+  test_shipped_model.cpp)
 target_link_libraries(test_emissionsnn_train PRIVATE dmpc_train GTest::gtest_main)
+target_compile_definitions(test_emissionsnn_train PRIVATE DIESELMPC_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}/../..")
 gtest_discover_tests(test_emissionsnn_train TEST_PREFIX "emissionsnn.train." DISCOVERY_TIMEOUT 60)
 
 # Optional cross-check against PyTorch itself (same initial weights, batches and hyper-parameters
@@ -31,3 +33,25 @@ endif()
 add_test(NAME emissionsnn.PortableObjectCode
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_portable_isa.sh $<TARGET_FILE:dmpc_nn> dense_avx2_fma)
 set_tests_properties(emissionsnn.PortableObjectCode PROPERTIES SKIP_RETURN_CODE 77)
+
+# The EmissionsNN FMU through its C API (dlopen). Links dmpc_train for the trainer's forward pass (the
+# test binary is native; the FMU .so under test is not).
+if(TARGET EmissionsNN_fmu AND TARGET dieselmpc_md_xml)
+  add_executable(test_emissionsnn_fmu test_fmu.cpp)
+  target_include_directories(test_emissionsnn_fmu PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../fmi_layer)
+  target_link_libraries(test_emissionsnn_fmu PRIVATE dmpc_train dieselmpc_md_xml fmi2_api GTest::gtest_main
+                        Threads::Threads ${CMAKE_DL_LIBS})
+  target_compile_definitions(test_emissionsnn_fmu PRIVATE
+    EMISSIONSNN_FMU_DIR="${CMAKE_BINARY_DIR}/fmus/EmissionsNN"
+    EMISSIONSNN_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/tmp")
+  add_dependencies(test_emissionsnn_fmu EmissionsNN_fmu)
+  if(TARGET DieselAirpath_fmu)
+    target_compile_definitions(test_emissionsnn_fmu PRIVATE DIESEL_AIRPATH_FMU_DIR="${CMAKE_BINARY_DIR}/fmus/DieselAirpath")
+    add_dependencies(test_emissionsnn_fmu DieselAirpath_fmu)
+  endif()
+  gtest_discover_tests(test_emissionsnn_fmu TEST_PREFIX "emissionsnn." DISCOVERY_TIMEOUT 60)
+  # The finished FMU binary: AVX only inside the dispatched kernel.
+  add_test(NAME emissionsnn.FmuPortableObjectCode
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_portable_isa.sh $<TARGET_FILE:fmu_EmissionsNN> dense_avx2_fma)
+  set_tests_properties(emissionsnn.FmuPortableObjectCode PROPERTIES SKIP_RETURN_CODE 77)
+endif()

@@ -476,3 +476,18 @@ TEST(EmissionsNnFmu, InstancesInParallelThreadsDoNotInteract) {
     EXPECT_EQ(got[i], expected[i]) << "thread " << i;
   }
 }
+
+TEST(EmissionsNnFmu, PackedShippedWeightsLoadFromTheFmusOwnResources) {
+  const fs::path res = fs::path(EMISSIONSNN_FMU_DIR) / "resources";
+  if (!fs::exists(res / "emissions_nn.weights")) GTEST_SKIP() << "no shipped weights packed (resources/emissionsnn/)";
+  nn::MlpInference inf = nn::MlpInference::from_file(res / "emissions_nn.weights");
+  Instance f(res);
+  ASSERT_EQ(f.initialize(), fmi2OK) << f.log.all();
+  double t = 0;
+  for (const auto& p : operating_points(5, 23)) {
+    ASSERT_EQ(f.set_inputs(p), fmi2OK);
+    ASSERT_EQ(f.step(t, 0.1), fmi2OK) << f.log.all();
+    t += 0.1;
+    EXPECT_EQ(f.outputs(), library_predict(inf, p));
+  }
+}

@@ -1,0 +1,179 @@
+// The shipped network (resources/emissionsnn/emissions_nn.weights, from `dieselmpc train` on the shipped
+// dyno datasets) evaluated on the test split of the committed data: the split is re-derived by the
+// trainer's own data preparation (prepare_data) from the seed and inputs recorded in the file, then the
+// test points go through the inference library the FMU uses. Errors are compared with the noise the
+// virtual test cell injected (docs/dyno.md, instruments): sd = abs + rel * |reading| per 10 Hz sample, and
+// sd / sqrt(300) in the steady-state means (300 samples averaged). No training here.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <cstdio>
+#include <numbers>
+#include <span>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "emissionsnn/mlp_inference.hpp"
+#include "emissionsnn/weights_file.hpp"
+#include "train/mlp_trainer.hpp"
+#include "train/train_pipeline.hpp"
+#include "train/train_report.hpp"
+
+namespace fs = std::filesystem;
+namespace nn = dieselmpc::nn;
+namespace tr = dieselmpc::train;
+
+namespace {
+
+const fs::path kRoot = DIESELMPC_SOURCE_DIR;
+const fs::path kWeights = kRoot / "resources/emissionsnn/emissions_nn.weights";
+const fs::path kSteady = kRoot / "resources/dyno/steady_state.csv";
+const fs::path kTransient = kRoot / "resources/dyno/transient.csv";
+
+// Injected measurement noise (docs/dyno.md): NOx heated CLD 3 ppm + 1 %, opacimeter 0.1 % + 1 %.
+struct Noise {
+  double abs, rel;
+};
+constexpr Noise kNoxNoise{3.0, 0.01}, kSootNoise{0.1, 0.01};
+constexpr double kSteadyAveraged = 300.0;
+
+// Thresholds, as multiples of the noise floor of the mean absolute error: E|e| = sqrt(2/pi) * mean(sd)
+// over the test points, sd = abs + rel * |measured| of one raw 10 Hz analyser sample (about 7.5 ppm NOx
+// and 0.12-0.16 % soot on this test split). A perfect model scores 1x on the transient set.
+//
+// These are regression guards, stated after seeing the model, not a quality claim: the shipped network
+// (paper defaults) scores 7-8x on the transient set and 7-10x on the steady state (docs/emissionsnn.md).
+// Why it cannot reach 1x on the transient set: the network is static, while the analysers delay and lag
+// NOx by 0.20 + 0.35 s and soot by 0.15 + 0.10 s against inputs measured almost instantly, and the
+// inputs carry noise too. In the steady-state means the noise is averaged away (sd / sqrt(300), ~0.45
+// ppm), so what is left there is the network's fit error; it is compared with the raw-sample floor.
+// An untrained network (TheCheckRejectsAnUntrainedNetwork) is far beyond these bounds.
+constexpr double kTransientMaxFactor = 10.0;
+constexpr double kSteadyMaxFactorOfRawNoise = 12.0;
+constexpr double kMinR2 = 0.75;
+
+struct Split {
+  std::vector<std::vector<double>> meas, pred;  // per output
+  std::size_t n_ts = 0;
+};
+
+std::vector<std::string> input_names(const nn::NetworkWeights& w) {
+  std::vector<std::string> v;
+  for (const auto& s : w.inputs) v.push_back(s.name);
+  return v;
+}
+
+tr::PreparedData prepare(const nn::NetworkWeights& w) {
+  tr::TrainConfig cfg;
+  cfg.steady_csv = kSteady;
+  cfg.transient_csv = kTransient;
+  cfg.forced_inputs = input_names(w);
+  cfg.opts.seed = std::stoull(w.provenance_value("seed"));
+  cfg.verbose = false;
+  std::ostringstream log;
+  return tr::prepare_data(cfg, log);
+}
+
+Split evaluate(nn::MlpInference& inf, const tr::PreparedData& d) {
+  Split s;
+  s.meas.resize(2);
+  s.pred.resize(2);
+  s.n_ts = d.n_test_transient;
+  std::vector<double> x(inf.input_count()), y(2);
+  for (Eigen::Index i = 0; i < d.Xte.cols(); ++i) {
+    for (std::size_t k = 0; k < x.size(); ++k) x[k] = d.Xte(static_cast<Eigen::Index>(k), i);
+    inf.predict(x, y);
+    for (std::size_t o = 0; o < 2; ++o) {
+      s.meas[o].push_back(d.Yte(static_cast<Eigen::Index>(o), i));
+      s.pred[o].push_back(y[o]);
+    }
+  }
+  return s;
+}
+
+double noise_mae_floor(std::span<const double> meas, Noise n, double averaged) {
+  double sum = 0;
+  for (double v : meas) sum += (n.abs + n.rel * std::abs(v)) / std::sqrt(averaged);
+  return std::sqrt(2.0 / std::numbers::pi) * sum / static_cast<double>(meas.size());
+}
+
+struct Verdict {
+  double mae[2][2], floor[2][2], r2[2][2];  // [subset: 0 transient, 1 steady][output]
+};
+
+Verdict judge(const Split& s) {
+  Verdict v{};
+  const Noise noise[2] = {kNoxNoise, kSootNoise};
+  for (int sub = 0; sub < 2; ++sub)
+    for (int o = 0; o < 2; ++o) {
+      const std::size_t a = sub == 0 ? 0 : s.n_ts, b = sub == 0 ? s.n_ts : s.meas[o].size();
+      const auto m = std::span(s.meas[o]).subspan(a, b - a), p = std::span(s.pred[o]).subspan(a, b - a);
+      const tr::ErrorMetrics e = tr::error_metrics(m, p);
+      v.mae[sub][o] = e.mae;
+      v.r2[sub][o] = e.r2;
+      // Steady state is judged against the raw single-sample noise (see the thresholds above).
+      v.floor[sub][o] = noise_mae_floor(m, noise[o], 1.0);
+    }
+  return v;
+}
+
+bool passes(const Verdict& v) {
+  for (int o = 0; o < 2; ++o) {
+    if (!(v.mae[0][o] < kTransientMaxFactor * v.floor[0][o])) return false;
+    if (!(v.mae[1][o] < kSteadyMaxFactorOfRawNoise * v.floor[1][o])) return false;
+    if (!(v.r2[0][o] > kMinR2) || !(v.r2[1][o] > kMinR2)) return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+TEST(ShippedModel, TestSplitErrorsAreWithinTheStatedMultiplesOfTheInjectedNoise) {
+  ASSERT_TRUE(fs::exists(kWeights)) << kWeights << " is not shipped";
+  const nn::NetworkWeights w = nn::read_weights(kWeights);
+  const tr::PreparedData d = prepare(w);
+  // The re-derived preparation is the one the file records (same data, seed, removal and split).
+  EXPECT_NE(w.provenance_value("outliers").find("removed " + std::to_string(d.res.ts_removed)), std::string::npos)
+      << w.provenance_value("outliers");
+  EXPECT_NE(w.provenance_value("split").find(std::to_string(d.res.ts_split.train) + "/" +
+                                             std::to_string(d.res.ts_split.val) + "/" + std::to_string(d.res.ts_split.test)),
+            std::string::npos)
+      << w.provenance_value("split");
+  nn::MlpInference inf(w);
+  const Verdict v = judge(evaluate(inf, d));
+  const char* names[2] = {"NOx", "soot"};
+  for (int o = 0; o < 2; ++o) {
+    EXPECT_LT(v.mae[0][o], kTransientMaxFactor * v.floor[0][o]) << names[o] << " transient, noise floor " << v.floor[0][o];
+    EXPECT_LT(v.mae[1][o], kSteadyMaxFactorOfRawNoise * v.floor[1][o]) << names[o] << " steady state, raw noise floor " << v.floor[1][o];
+    EXPECT_GT(v.r2[0][o], kMinR2) << names[o] << " transient";
+    EXPECT_GT(v.r2[1][o], kMinR2) << names[o] << " steady state";
+    RecordProperty(std::string(names[o]) + "_mae_transient", std::to_string(v.mae[0][o]));
+    RecordProperty(std::string(names[o]) + "_mae_steady", std::to_string(v.mae[1][o]));
+  }
+  // And the same figures as the shipped report's metrics.csv (written by train from the same split).
+  std::ifstream in(kRoot / "resources/emissionsnn/metrics.csv");
+  ASSERT_TRUE(in) << "metrics.csv is not shipped";
+  std::string line, all;
+  while (std::getline(in, line)) all += line + "\n";
+  for (int sub = 0; sub < 2; ++sub)
+    for (int o = 0; o < 2; ++o) {
+      char mae[32];
+      std::snprintf(mae, sizeof mae, "%.6g", v.mae[sub][o]);
+      EXPECT_NE(all.find(mae), std::string::npos) << "MAE " << mae << " not in metrics.csv:\n" << all;
+    }
+}
+
+TEST(ShippedModel, TheCheckRejectsAnUntrainedNetwork) {
+  // Negative control: the same statistics with freshly initialised (untrained) parameters fail it.
+  nn::NetworkWeights w = nn::read_weights(kWeights);
+  tr::Mlp net = tr::Mlp::from_weights(w);
+  tr::Rng rng(7, tr::RngStream::Init);
+  tr::init_like_pytorch(net, rng);
+  net.to_weights(w);
+  const tr::PreparedData d = prepare(w);
+  nn::MlpInference inf(w);
+  EXPECT_FALSE(passes(judge(evaluate(inf, d))));
+}
