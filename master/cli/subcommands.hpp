@@ -22,6 +22,7 @@ int calibrate_main(int argc, char** argv);  // master/calibrate
 int dyno_main(int argc, char** argv);       // master/dyno
 int identify_main(int argc, char** argv);   // master/identify
 int train_main(int argc, char** argv);      // master/train
+int cycle_main(int argc, char** argv);      // master/cycles
 
 // Small helpers shared by subcommands: "--name value" / "--name=value" parsing with clear errors.
 class Args {
