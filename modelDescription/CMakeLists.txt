@@ -1,9 +1,12 @@
-# modelDescription.xml from a unit's declaration, and the FMI 2.0 semantic checker.
+# The project's one modelDescription.xml layer: written from a unit's declaration at build time,
+# read from any FMU by the master's importer and `dieselmpc check`.
 #  dieselmpc_md          : ModelDescription representation, writer, unit table, from_unit(),
-#                          check_semantics()   (no third-party dependency)
-#  dieselmpc_md_xml      : parse_model_description_*() and validate_against_schema() (libxml2)
+#                          check_semantics()   (no third-party dependency: the generator links it)
+#  dieselmpc_md_xml      : parse_model_description_*() and validate_against_schema() (libxml2,
+#                          hardened for third-party files)
 #  dieselmpc_mdgen_main  : the generator's main(); dieselmpc_add_fmu() links it with the unit
 add_library(dieselmpc_md STATIC
+  src/model_description.cpp
   src/units.cpp
   src/writer.cpp
   src/from_unit.cpp

@@ -14,8 +14,8 @@
 #include <sstream>
 
 #include "import/fmu.hpp"
-#include "import/semantic_rules.hpp"
-#include "import/xml_schema.hpp"
+#include "dieselmpc/md/model_description.hpp"
+#include "dieselmpc/md/xml_io.hpp"
 
 namespace fs = std::filesystem;
 using namespace dieselmpc::master;
@@ -197,7 +197,7 @@ CheckReport check_fmu(const fs::path& file, const CheckOptions& o) {
   const fs::path xsd = o.schema_dir / "fmi2ModelDescription.xsd";
   if (!o.schema_dir.empty() && fs::exists(xsd)) {
     try {
-      auto errs = validate_xml(mdp, xsd);
+      auto errs = dieselmpc::md::validate_against_schema(mdp, xsd);
       for (auto& e : errs) {
         auto pos = e.find("modelDescription.xml");
         r.errors.push_back(mdname + (pos == std::string::npos ? ": " + e : e.substr(pos + 20)) + " [schema]");
@@ -220,11 +220,11 @@ CheckReport check_fmu(const fs::path& file, const CheckOptions& o) {
     r.errors.push_back(m);
     return r;
   }
-  auto problems = check_semantics(md);
+  auto problems = dieselmpc::md::check_semantics(md);
   std::size_t n_err = 0;
   for (const auto& p : problems) {
-    (p.severity == Problem::Severity::Error ? r.errors : r.warnings).push_back(format_problem(mdname, p));
-    n_err += p.severity == Problem::Severity::Error;
+    (p.severity == dieselmpc::md::Finding::Severity::error ? r.errors : r.warnings).push_back(dieselmpc::md::format_finding(mdname, p));
+    n_err += p.severity == dieselmpc::md::Finding::Severity::error;
   }
   if (n_err == 0) r.notes.push_back("FMI 2.0 rules: " + std::to_string(md.variables.size()) + " variables checked");
   if (!md.co_simulation) return r;

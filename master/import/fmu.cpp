@@ -1,6 +1,6 @@
 #include "import/fmu.hpp"
 
-#include "import/semantic_rules.hpp"
+#include "dieselmpc/md/model_description.hpp"
 
 #include <cctype>
 #include <cmath>
@@ -98,10 +98,12 @@ void Fmu::bind_library(const LoadOptions& options) {
   md_.source = file_.string() + "!/modelDescription.xml";
   {
     std::string fatal;
-    for (const auto& p : check_semantics(md_)) {
-      const bool ambiguous = p.rule == "name-unique" || p.rule == "causality" || p.rule == "variability";
-      std::string text = format_problem(md_.source, p);
-      if (p.severity == Problem::Severity::Error && (options.strict || ambiguous)) fatal += "\n  " + text;
+    for (const auto& p : dieselmpc::md::check_semantics(md_)) {
+      // Refused even when lenient: what makes variables ambiguous, and a missing identity.
+      const bool ambiguous = p.rule == "name-unique" || p.rule == "causality" || p.rule == "variability" ||
+                             p.rule == "guid" || p.rule == "model-name";
+      std::string text = dieselmpc::md::format_finding(md_.source, p);
+      if (p.severity == dieselmpc::md::Finding::Severity::error && (options.strict || ambiguous)) fatal += "\n  " + text;
       else warnings_.push_back(text);
     }
     if (!fatal.empty()) throw ImportError(file_.string() + ": the model description breaks FMI 2.0 rules:" + fatal);

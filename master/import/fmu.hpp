@@ -23,8 +23,9 @@ struct LoadOptions {
   ExtractLimits limits;
   std::filesystem::path cache_parent;  // where the per-FMU cache folder goes ($TMPDIR by default)
   bool keep_cache = false;             // leave the extracted files behind (debugging)
-  // FMI 2.0 rule violations (semantic_rules.hpp) refuse the FMU when strict; otherwise only those
-  // that make variables ambiguous (duplicate names, unknown causality/variability) do, and the
+  // FMI 2.0 rule violations (md::check_semantics) refuse the FMU when strict; otherwise only those
+  // that make variables ambiguous (duplicate names, unknown causality/variability) or the FMU
+  // anonymous (no modelName, no guid) do, and the
   // rest are kept as warnings() — vendor FMUs often break minor rules and still run.
   bool strict = false;
 };

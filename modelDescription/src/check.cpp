@@ -18,15 +18,32 @@ using fmu::Causality;
 using fmu::Initial;
 using fmu::Variability;
 
+// Every finding carries a short rule id (what `dieselmpc check` prints in brackets and what the
+// importer's leniency decides on) and the XML line of the element it is about, when known.
 struct Sink {
   std::vector<Finding>& out;
-  void error(std::string where, std::string msg) {
-    out.push_back({Finding::Severity::error, std::move(where), std::move(msg)});
+  void error(const char* rule, int line, std::string where, std::string msg) {
+    out.push_back({Finding::Severity::error, std::move(where), std::move(msg), rule, line});
   }
-  void warning(std::string where, std::string msg) {
-    out.push_back({Finding::Severity::warning, std::move(where), std::move(msg)});
+  void warning(const char* rule, int line, std::string where, std::string msg) {
+    out.push_back({Finding::Severity::warning, std::move(where), std::move(msg), rule, line});
   }
 };
+
+// FMI 2.0 section 2.2.7: the causality/variability pairs that are legal whatever `initial` is.
+bool legal_pair(Causality c, Variability v) {
+  switch (v) {
+    case Variability::constant: return c == Causality::output || c == Causality::local;
+    case Variability::fixed:
+    case Variability::tunable:
+      return c == Causality::parameter || c == Causality::calculated_parameter || c == Causality::local;
+    case Variability::discrete: return c == Causality::input || c == Causality::output || c == Causality::local;
+    case Variability::continuous:
+      return c == Causality::input || c == Causality::output || c == Causality::local ||
+             c == Causality::independent;
+  }
+  return false;
+}
 
 bool parse_causality(const std::string& s, Causality& c) {
   static const std::pair<const char*, Causality> t[] = {
@@ -99,34 +116,39 @@ std::string var_where(const ScalarVariable& v, std::size_t index) {
 std::vector<Finding> check_semantics(const ModelDescription& md) {
   std::vector<Finding> findings;
   Sink sink{findings};
+  const char* const kRoot = "fmiModelDescription";
 
   if (md.fmi_version != "2.0")
-    sink.error("fmiModelDescription", "fmiVersion is '" + md.fmi_version + "', expected '2.0'");
-  if (md.model_name.empty()) sink.error("fmiModelDescription", "modelName is empty");
-  if (md.guid.empty()) sink.error("fmiModelDescription", "guid is empty");
+    sink.error("fmi-version", 0, kRoot, "fmiVersion is '" + md.fmi_version + "', expected '2.0'");
+  if (md.model_name.empty()) sink.error("model-name", 0, kRoot, "modelName is empty");
+  if (md.guid.empty()) sink.error("guid", 0, kRoot, "guid is empty");
   if (!md.generation_date_and_time.empty() && !is_xs_datetime(md.generation_date_and_time))
-    sink.error("fmiModelDescription", "generationDateAndTime '" + md.generation_date_and_time +
+    sink.error("date-time", 0, kRoot, "generationDateAndTime '" + md.generation_date_and_time +
                                           "' is not an xs:dateTime (e.g. 2024-01-31T12:00:00Z)");
   const bool structured = md.variable_naming_convention == "structured";
-  if (!md.variable_naming_convention.empty() && !structured &&
-      md.variable_naming_convention != "flat")
-    sink.error("fmiModelDescription", "variableNamingConvention must be flat or structured");
+  if (!md.variable_naming_convention.empty() && !structured && md.variable_naming_convention != "flat")
+    sink.error("naming-convention", 0, kRoot,
+               "variableNamingConvention must be flat or structured, not '" + md.variable_naming_convention + "'");
+  if (md.number_of_event_indicators < 0)
+    sink.error("event-indicators", 0, kRoot, "numberOfEventIndicators is negative");
 
-  if (!md.co_simulation && !md.has_model_exchange)
-    sink.error("fmiModelDescription", "neither <CoSimulation> nor <ModelExchange> is present");
+  if (!md.co_simulation)
+    sink.error("co-simulation", 0, kRoot,
+               md.has_model_exchange ? "no <CoSimulation> element (Model Exchange only)"
+                                     : "no <CoSimulation> element (neither <CoSimulation> nor <ModelExchange> is present)");
   if (md.co_simulation) {
     const auto& cs = *md.co_simulation;
     if (!is_c_identifier(cs.model_identifier))
-      sink.error("CoSimulation", "modelIdentifier '" + cs.model_identifier +
+      sink.error("model-identifier", cs.line, "CoSimulation", "modelIdentifier '" + cs.model_identifier +
                                      "' is not a C identifier (it is the library's file name)");
     if (cs.can_serialize_fmu_state && !cs.can_get_and_set_fmu_state)
-      sink.error("CoSimulation", "canSerializeFMUstate=true requires canGetAndSetFMUstate=true");
+      sink.error("capabilities", cs.line, "CoSimulation", "canSerializeFMUstate=true requires canGetAndSetFMUstate=true");
     if (cs.max_output_derivative_order < 0)
-      sink.error("CoSimulation", "maxOutputDerivativeOrder is negative");
+      sink.error("capabilities", cs.line, "CoSimulation", "maxOutputDerivativeOrder is negative");
     if (cs.needs_execution_tool)
-      sink.warning("CoSimulation", "needsExecutionTool=true: most importers cannot provide a tool");
+      sink.warning("capabilities", cs.line, "CoSimulation", "needsExecutionTool=true: most importers cannot provide a tool");
     if (cs.can_be_instantiated_only_once_per_process)
-      sink.warning("CoSimulation", "canBeInstantiatedOnlyOncePerProcess=true: masters that "
+      sink.warning("capabilities", cs.line, "CoSimulation", "canBeInstantiatedOnlyOncePerProcess=true: masters that "
                                    "instantiate several copies will refuse this FMU");
   }
 
@@ -134,99 +156,101 @@ std::vector<Finding> check_semantics(const ModelDescription& md) {
   std::map<std::string, const UnitDefinition*> units;
   for (const auto& u : md.unit_definitions) {
     if (!units.emplace(u.name, &u).second)
-      sink.error("UnitDefinitions", "unit '" + u.name + "' is defined twice");
+      sink.error("unit-unique", u.line, "UnitDefinitions", "unit '" + u.name + "' is defined twice");
     if (!u.base_unit)
-      sink.warning("UnitDefinitions", "unit '" + u.name + "' has no BaseUnit (importers cannot "
+      sink.warning("unit-base", u.line, "UnitDefinitions", "unit '" + u.name + "' has no BaseUnit (importers cannot "
                                       "convert it)");
     std::set<std::string> dnames;
     for (const auto& d : u.display_units) {
       if (!dnames.insert(d.name).second)
-        sink.error("UnitDefinitions", "unit '" + u.name + "': displayUnit '" + d.name + "' twice");
+        sink.error("display-unit", u.line, "UnitDefinitions", "unit '" + u.name + "': displayUnit '" + d.name + "' twice");
       if (d.factor == 0.0)
-        sink.error("UnitDefinitions", "unit '" + u.name + "': displayUnit '" + d.name +
+        sink.error("display-unit", u.line, "UnitDefinitions", "unit '" + u.name + "': displayUnit '" + d.name +
                                           "' has factor 0");
     }
   }
-  auto check_unit = [&](const std::string& where, const std::string& unit,
-                        const std::string& display) {
+  auto check_unit = [&](int line, const std::string& where, const std::string& unit, const std::string& display) {
     if (unit.empty()) {
-      if (!display.empty()) sink.error(where, "displayUnit '" + display + "' without a unit");
+      if (!display.empty()) sink.error("display-unit", line, where, "displayUnit '" + display + "' without a unit");
       return;
     }
     const auto it = units.find(unit);
     if (it == units.end()) {
-      sink.error(where, "unit '" + unit + "' is not defined in UnitDefinitions");
+      sink.error("unit-defined", line, where, "unit '" + unit + "' is not defined in UnitDefinitions");
       return;
     }
     if (!display.empty() && display != unit) {
       const auto& dus = it->second->display_units;
       if (std::none_of(dus.begin(), dus.end(), [&](const DisplayUnit& d) { return d.name == display; }))
-        sink.error(where, "displayUnit '" + display + "' is not a DisplayUnit of unit '" + unit + "'");
+        sink.error("display-unit", line, where, "displayUnit '" + display + "' is not a DisplayUnit of unit '" + unit + "'");
     }
   };
   std::map<std::string, const SimpleType*> types;
   for (const auto& t : md.type_definitions) {
     const std::string where = "TypeDefinitions/SimpleType '" + t.name + "'";
-    if (!types.emplace(t.name, &t).second) sink.error(where, "defined twice");
-    if (t.type == "Real") check_unit(where, t.unit, t.display_unit);
-    if (t.min && t.max && *t.min > *t.max) sink.error(where, "min > max");
+    if (!types.emplace(t.name, &t).second) sink.error("type-unique", t.line, where, "defined twice");
+    if (t.type == VarType::Real) check_unit(t.line, where, t.unit, t.display_unit);
+    if (t.min && t.max && *t.min > *t.max) sink.error("min-max", t.line, where, "min > max");
   }
 
   // Log categories.
   std::set<std::string> cats;
   for (const auto& [n, d] : md.log_categories)
-    if (!cats.insert(n).second) sink.error("LogCategories", "category '" + n + "' listed twice");
+    if (!cats.insert(n).second) sink.error("log-categories", 0, "LogCategories", "category '" + n + "' listed twice");
 
   if (md.default_experiment) {
     const auto& de = *md.default_experiment;
     if (de.start_time && de.stop_time && *de.stop_time < *de.start_time)
-      sink.error("DefaultExperiment", "stopTime < startTime");
-    if (de.tolerance && !(*de.tolerance > 0)) sink.error("DefaultExperiment", "tolerance <= 0");
-    if (de.step_size && !(*de.step_size > 0)) sink.error("DefaultExperiment", "stepSize <= 0");
+      sink.error("default-experiment", 0, "DefaultExperiment", "stopTime < startTime");
+    if (de.tolerance && !(*de.tolerance > 0)) sink.error("default-experiment", 0, "DefaultExperiment", "tolerance <= 0");
+    if (de.step_size && !(*de.step_size > 0)) sink.error("default-experiment", 0, "DefaultExperiment", "stepSize <= 0");
   }
 
   // Variables.
+  const std::size_t n = md.variables.size();
   std::set<std::string> names;
-  std::map<std::pair<std::string, unsigned>, std::size_t> vr_by_type;
-  std::vector<Causality> caus(md.variables.size(), Causality::local);
-  std::vector<Variability> vari(md.variables.size(), Variability::continuous);
-  std::vector<Initial> init(md.variables.size(), Initial::none);
+  std::map<std::pair<VarType, unsigned>, std::size_t> vr_by_type;
+  std::vector<Causality> caus(n, Causality::local);
+  std::vector<Variability> vari(n, Variability::continuous);
+  std::vector<Initial> init(n, Initial::none);
   std::set<unsigned> state_indices;  // targets of derivative=
-  for (std::size_t i = 0; i < md.variables.size(); ++i) {
+  int independents = 0;
+  for (std::size_t i = 0; i < n; ++i) {
     const auto& v = md.variables[i];
     const std::size_t index = i + 1;
+    const int line = v.line;
     const std::string where = var_where(v, index);
-    if (v.name.empty()) sink.error(where, "empty name");
-    if (!names.insert(v.name).second) sink.error(where, "name is not unique");
+    const std::string type = to_string(v.type);
+    if (v.name.empty()) sink.error("name", line, where, "empty name");
+    if (!names.insert(v.name).second) sink.error("name-unique", line, where, "name is not unique");
     if (structured && !is_structured_name(v.name))
-      sink.error(where, "name does not follow the structured naming convention");
-    const std::string base_type = v.type == "Enumeration" ? "Integer" : v.type;
+      sink.error("naming-convention", line, where, "name does not follow the structured naming convention");
+    const VarType base_type = v.type == VarType::Enumeration ? VarType::Integer : v.type;
     const auto [it, fresh] = vr_by_type.emplace(std::make_pair(base_type, v.value_reference), index);
     if (!fresh) {
       // Aliases share a value reference; FMI 2.0 allows at most one of them to be settable.
       const auto& other = md.variables[it->second - 1];
       if (other.causality == "input" || v.causality == "input" || other.causality == "parameter" ||
           v.causality == "parameter")
-        sink.error(where, "value reference " + std::to_string(v.value_reference) +
+        sink.error("value-reference", line, where, "value reference " + std::to_string(v.value_reference) +
                               " is also used by '" + other.name +
                               "' and one of them is an input or parameter");
     }
 
+    // An empty causality/variability (hand-built descriptions) is the attribute's default.
     Causality c = Causality::local;
-    Variability var = v.type == "Real" ? Variability::continuous : Variability::discrete;
+    Variability var = Variability::continuous;
     if (!v.causality.empty() && !parse_causality(v.causality, c)) {
-      sink.error(where, "unknown causality '" + v.causality + "'");
+      sink.error("causality", line, where, "unknown causality '" + v.causality + "'");
       continue;
     }
-    if (v.variability.empty()) {
-      var = Variability::continuous;  // the XML default, whatever the type
-    } else if (!parse_variability(v.variability, var)) {
-      sink.error(where, "unknown variability '" + v.variability + "'");
+    if (!v.variability.empty() && !parse_variability(v.variability, var)) {
+      sink.error("variability", line, where, "unknown variability '" + v.variability + "'");
       continue;
     }
     Initial in = Initial::none;
     if (!parse_initial(v.initial, in)) {
-      sink.error(where, "unknown initial '" + v.initial + "'");
+      sink.error("initial", line, where, "unknown initial '" + v.initial + "'");
       continue;
     }
     const bool initial_given = in != Initial::none;
@@ -235,113 +259,116 @@ std::vector<Finding> check_semantics(const ModelDescription& md) {
     vari[i] = var;
     init[i] = in;
 
-    if (v.type != "Real" && var == Variability::continuous)
-      sink.error(where, "only Real variables may be continuous (this is " + v.type +
-                            (v.variability.empty() ? ", and variability defaults to continuous"
-                                                   : "") + ")");
+    if (v.type != VarType::Real && var == Variability::continuous)
+      sink.error("continuous-real", line, where, "only Real variables may be continuous (this is " + type +
+                            (v.variability.empty() ? ", and variability defaults to continuous" : "") + ")");
     if (!fmu::is_legal_combination(c, var, in))
-      sink.error(where, "causality=" + std::string(fmu::to_string(c)) + " variability=" +
-                            fmu::to_string(var) + " initial=" +
-                            (in == Initial::none ? std::string("(none)") : fmu::to_string(in)) +
-                            (initial_given ? "" : " (default)") +
-                            " is not a legal FMI 2.0 combination");
-    if (c == Causality::independent && v.type != "Real")
-      sink.error(where, "the independent variable must be Real");
+      sink.error(legal_pair(c, var) ? "initial" : "causality-variability", line, where,
+                 "causality=" + std::string(fmu::to_string(c)) + " variability=" + fmu::to_string(var) +
+                     " initial=" + (in == Initial::none ? std::string("(none)") : fmu::to_string(in)) +
+                     (initial_given ? "" : " (default)") + " is not a legal FMI 2.0 combination");
+    if (c == Causality::independent) {
+      ++independents;
+      if (v.type != VarType::Real) sink.error("independent", line, where, "the independent variable must be Real");
+    }
 
     // Start values.
     const bool needs_start = c == Causality::input || in == Initial::exact || in == Initial::approx;
     const bool forbids_start = in == Initial::calculated || c == Causality::independent;
     if (needs_start && !v.start)
-      sink.error(where, std::string("a start value is required (") +
+      sink.error("start-required", line, where, std::string("a start value is required (") +
                             (c == Causality::input ? "causality=input" : "initial=" +
                              std::string(fmu::to_string(in))) + ")");
     if (forbids_start && v.start)
-      sink.error(where, std::string("a start value is not allowed (") +
+      sink.error("start-forbidden", line, where, std::string("a start value is not allowed (") +
                             (c == Causality::independent ? "causality=independent"
                                                          : "initial=calculated") + ")");
 
     // Type-specific attributes.
-    if (v.type == "Real" || v.type == "Integer" || v.type == "Enumeration") {
-      if (v.min && v.max && *v.min > *v.max) sink.error(where, "min > max");
+    if (v.type == VarType::Real || v.type == VarType::Integer || v.type == VarType::Enumeration) {
+      if (v.min && v.max && *v.min > *v.max) sink.error("min-max", line, where, "min > max");
       if (v.start) {
         double s = 0;
         if (!parse_double(*v.start, s)) {
-          sink.error(where, "start '" + *v.start + "' is not a number");
+          sink.error("start-type", line, where, "start '" + *v.start + "' is not a number");
         } else {
-          if (v.type == "Real" && !std::isfinite(s))
-            sink.warning(where, "start value is not finite");
-          if (v.type != "Real" && s != std::floor(s))
-            sink.error(where, "start '" + *v.start + "' is not an integer");
+          if (v.type == VarType::Real && !std::isfinite(s))
+            sink.warning("start-type", line, where, "start value is not finite");
+          if (v.type != VarType::Real && s != std::floor(s))
+            sink.error("start-type", line, where, "start '" + *v.start + "' is not an integer");
           if ((v.min && s < *v.min) || (v.max && s > *v.max))
-            sink.error(where, "start " + *v.start + " is outside [min, max]");
+            sink.error("start-range", line, where, "start " + *v.start + " is outside [min, max]");
         }
       }
-    } else if (v.type == "Boolean") {
+    } else if (v.type == VarType::Boolean) {
       if (v.start && *v.start != "true" && *v.start != "false" && *v.start != "1" && *v.start != "0")
-        sink.error(where, "Boolean start '" + *v.start + "' is not true/false/1/0");
-    } else if (v.type != "String") {
-      sink.error(where, "unknown type element '" + v.type + "'");
+        sink.error("start-type", line, where, "Boolean start '" + *v.start + "' is not true/false/1/0");
     }
+    if (v.type == VarType::Enumeration && v.declared_type.empty())
+      sink.error("declared-type", line, where, "an Enumeration needs declaredType");
 
     std::string unit = v.unit, display = v.display_unit;
     if (!v.declared_type.empty()) {
       const auto t = types.find(v.declared_type);
       if (t == types.end()) {
-        sink.error(where, "declaredType '" + v.declared_type + "' is not in TypeDefinitions");
+        sink.error("declared-type", line, where, "declaredType '" + v.declared_type + "' is not in TypeDefinitions");
       } else {
         if (t->second->type != v.type)
-          sink.error(where, "declaredType '" + v.declared_type + "' is a " + t->second->type +
-                                " type, the variable is " + v.type);
+          sink.error("declared-type", line, where, "declaredType '" + v.declared_type + "' is a " +
+                                                       to_string(t->second->type) + " type, the variable is " + type);
         if (unit.empty()) unit = t->second->unit;
         if (display.empty() && unit == t->second->unit) display = t->second->display_unit;
       }
     }
-    if (v.type == "Real") check_unit(where, unit, display);
+    if (v.type == VarType::Real) check_unit(line, where, unit, display);
 
     if (v.derivative) {
-      if (v.type != "Real") sink.error(where, "derivative= on a non-Real variable");
-      if (*v.derivative < 1 || *v.derivative > md.variables.size())
-        sink.error(where, "derivative=" + std::to_string(*v.derivative) + " is not a variable index");
+      if (v.type != VarType::Real) sink.error("derivative", line, where, "derivative= on a non-Real variable");
+      if (*v.derivative < 1 || *v.derivative > n)
+        sink.error("derivative", line, where, "derivative=" + std::to_string(*v.derivative) + " is not a variable index");
+      else if (md.variables[*v.derivative - 1].type != VarType::Real)
+        sink.error("derivative", line, where, "derivative=" + std::to_string(*v.derivative) +
+                                                  " refers to a non-Real variable");
       else
         state_indices.insert(*v.derivative);
     }
   }
+  if (independents > 1)
+    sink.error("independent", 0, "ModelVariables", "more than one variable has causality=\"independent\"");
 
   // ModelStructure.
-  const std::size_t n = md.variables.size();
+  if (!md.has_model_structure) sink.error("model-structure", 0, kRoot, "missing <ModelStructure>");
   auto check_list = [&](const char* element, const std::vector<Unknown>& list,
-                        const std::vector<unsigned>& expected, bool deps_for_outputs) {
+                        const std::vector<std::size_t>& expected, bool deps_for_outputs) {
     const std::string where_base = std::string("ModelStructure/") + element;
-    std::vector<unsigned> got;
+    std::vector<std::size_t> got;
     for (const auto& u : list) {
       std::string where = where_base + " Unknown index=" + std::to_string(u.index);
       if (u.line > 0) where += " (line " + std::to_string(u.line) + ")";
       got.push_back(u.index);
       if (u.index < 1 || u.index > n) {
-        sink.error(where, "index is not a ScalarVariable index (1.." + std::to_string(n) + ")");
+        sink.error("model-structure", u.line, where, "index is not a ScalarVariable index (1.." + std::to_string(n) + ")");
         continue;
       }
-      if (u.dependencies_kind && !u.dependencies)
-        sink.error(where, "dependenciesKind without dependencies");
-      if (u.dependencies && u.dependencies_kind &&
-          u.dependencies->size() != u.dependencies_kind->size())
-        sink.error(where, "dependencies has " + std::to_string(u.dependencies->size()) +
-                              " entries but dependenciesKind has " +
-                              std::to_string(u.dependencies_kind->size()));
+      if (!u.dependencies_kind.empty() && !u.dependencies)
+        sink.error("dependencies", u.line, where, "dependenciesKind without dependencies");
+      if (u.dependencies && !u.dependencies_kind.empty() && u.dependencies->size() != u.dependencies_kind.size())
+        sink.error("dependencies", u.line, where, "dependencies has " + std::to_string(u.dependencies->size()) +
+                              " entries but dependenciesKind has " + std::to_string(u.dependencies_kind.size()));
       if (u.dependencies) {
         std::set<unsigned> seen;
         for (auto d : *u.dependencies) {
           if (d < 1 || d > n) {
-            sink.error(where, "dependency " + std::to_string(d) + " is not a variable index");
+            sink.error("dependencies", u.line, where, "dependency " + std::to_string(d) + " is not a variable index");
             continue;
           }
           if (!seen.insert(d).second)
-            sink.error(where, "dependency " + std::to_string(d) + " listed twice");
+            sink.error("dependencies", u.line, where, "dependency " + std::to_string(d) + " listed twice");
           const auto dc = caus[d - 1];
           const bool is_state = state_indices.count(d) > 0;
           if (deps_for_outputs) {
             if (!(dc == Causality::input || dc == Causality::independent || is_state))
-              sink.error(where, "depends on '" + md.variables[d - 1].name +
+              sink.error("dependencies", u.line, where, "depends on '" + md.variables[d - 1].name +
                                     "', which is neither an input, a state nor the independent variable");
           } else {
             // fmi2ModelDescription.xsd: in Initialization Mode the Knowns are the inputs, the
@@ -349,51 +376,52 @@ std::vector<Finding> check_semantics(const ModelDescription& md) {
             const bool known = dc == Causality::input || dc == Causality::independent ||
                                init[d - 1] == Initial::exact;
             if (!known)
-              sink.error(where, "depends on '" + md.variables[d - 1].name +
+              sink.error("dependencies", u.line, where, "depends on '" + md.variables[d - 1].name +
                                     "', which is not a Known of Initialization Mode (input, "
                                     "initial=\"exact\" variable or the independent variable)");
           }
         }
         if (!std::is_sorted(u.dependencies->begin(), u.dependencies->end()))
-          sink.warning(where, "dependencies are not in ascending order");
+          sink.warning("dependencies", u.line, where, "dependencies are not in ascending order");
       }
-      if (u.dependencies_kind) {
-        static const std::set<std::string> kinds = {"dependent", "constant", "fixed", "tunable",
-                                                    "discrete"};
-        for (const auto& k : *u.dependencies_kind)
-          if (!kinds.count(k)) sink.error(where, "unknown dependenciesKind '" + k + "'");
-          else if (!deps_for_outputs && k != "dependent" && k != "constant")
-            sink.error(where, "InitialUnknowns allow only dependenciesKind \"dependent\" or "
-                              "\"constant\", not \"" + k + "\"");
-      }
+      static const std::set<std::string> kinds = {"dependent", "constant", "fixed", "tunable", "discrete"};
+      for (const auto& k : u.dependencies_kind)
+        if (!kinds.count(k)) sink.error("dependencies", u.line, where, "unknown dependenciesKind '" + k + "'");
+        else if (!deps_for_outputs && k != "dependent" && k != "constant")
+          sink.error("dependencies", u.line, where, "InitialUnknowns allow only dependenciesKind \"dependent\" or "
+                            "\"constant\", not \"" + k + "\"");
     }
     for (std::size_t k = 1; k < got.size(); ++k) {
-      if (got[k] == got[k - 1]) sink.error(where_base, "index " + std::to_string(got[k]) + " listed twice");
+      if (got[k] == got[k - 1])
+        sink.error("model-structure", list[k].line, where_base, "index " + std::to_string(got[k]) + " listed twice");
       else if (got[k] < got[k - 1])
-        sink.error(where_base, "not in ascending index order (" + std::to_string(got[k - 1]) +
-                                   " before " + std::to_string(got[k]) + ")");
+        sink.error("model-structure", list[k].line, where_base, "not in ascending index order (" +
+                                   std::to_string(got[k - 1]) + " before " + std::to_string(got[k]) + ")");
     }
-    std::set<unsigned> gs(got.begin(), got.end()), es(expected.begin(), expected.end());
+    std::set<std::size_t> gs(got.begin(), got.end()), es(expected.begin(), expected.end());
     for (auto e : es)
       if (!gs.count(e))
-        sink.error(where_base, "missing Unknown for '" + md.variables[e - 1].name + "' (index " +
+        sink.error("model-structure", 0, where_base, "missing Unknown for '" + md.variables[e - 1].name + "' (index " +
                                    std::to_string(e) + ")");
     for (auto g : gs)
       if (g >= 1 && g <= n && !es.count(g))
-        sink.error(where_base, "'" + md.variables[g - 1].name + "' (index " + std::to_string(g) +
+        sink.error("model-structure", 0, where_base, "'" + md.variables[g - 1].name + "' (index " + std::to_string(g) +
                                    ") must not be listed here");
   };
 
-  std::vector<unsigned> expected_outputs, expected_initial, expected_derivatives;
+  std::set<std::size_t> listed_derivatives;
+  for (const auto& u : md.derivatives) listed_derivatives.insert(u.index);
+  std::vector<std::size_t> expected_outputs, expected_initial, expected_derivatives;
   for (std::size_t i = 0; i < n; ++i) {
-    const unsigned index = static_cast<unsigned>(i + 1);
+    const std::size_t index = i + 1;
     const auto& v = md.variables[i];
     if (caus[i] == Causality::output) expected_outputs.push_back(index);
     if (v.derivative) expected_derivatives.push_back(index);
     const bool calc_or_approx = init[i] == Initial::approx || init[i] == Initial::calculated;
-    if ((caus[i] == Causality::output && calc_or_approx) ||
-        caus[i] == Causality::calculated_parameter ||
-        ((v.derivative || state_indices.count(index)) && calc_or_approx))
+    const bool state_or_derivative =
+        v.derivative || state_indices.count(static_cast<unsigned>(index)) || listed_derivatives.count(index);
+    if ((caus[i] == Causality::output && calc_or_approx) || caus[i] == Causality::calculated_parameter ||
+        (state_or_derivative && calc_or_approx))
       expected_initial.push_back(index);
   }
   check_list("Outputs", md.outputs, expected_outputs, true);
@@ -413,6 +441,12 @@ std::string format_findings(const std::vector<Finding>& findings) {
     os << (f.severity == Finding::Severity::error ? "error: " : "warning: ") << f.where << ": "
        << f.message << '\n';
   return os.str();
+}
+
+std::string format_finding(const std::string& file, const Finding& f) {
+  return file + (f.line > 0 ? ":" + std::to_string(f.line) : "") + ": " +
+         (f.severity == Finding::Severity::error ? "error" : "warning") + " [" + f.rule + "]: " + f.where + ": " +
+         f.message;
 }
 
 }  // namespace dieselmpc::md

@@ -24,6 +24,16 @@ std::string start_text(const fmu::VariableInfo& v) {
   return {};
 }
 
+VarType var_type(fmu::VarType t) {
+  switch (t) {
+    case fmu::VarType::real: return VarType::Real;
+    case fmu::VarType::integer: return VarType::Integer;
+    case fmu::VarType::boolean: return VarType::Boolean;
+    case fmu::VarType::string: return VarType::String;
+  }
+  return VarType::Real;
+}
+
 std::string unit_list_hint() {
   std::string s;
   for (auto n : known_unit_names()) {
@@ -110,7 +120,7 @@ ModelDescription from_unit(const fmu::ModelInfo& info, const fmu::Declaration& d
     use_unit(units, t.unit, t.display_unit, "TypeDefinition '" + t.name + "'");
     SimpleType st;
     st.name = t.name;
-    st.type = "Real";
+    st.type = VarType::Real;
     st.quantity = t.quantity;
     st.unit = t.unit;
     st.display_unit = t.display_unit;
@@ -138,7 +148,7 @@ ModelDescription from_unit(const fmu::ModelInfo& info, const fmu::Declaration& d
     sv.causality = fmu::to_string(v.causality);
     sv.variability = fmu::to_string(v.variability);
     sv.initial = fmu::to_string(v.initial);
-    sv.type = fmu::to_string(v.type);
+    sv.type = var_type(v.type);
     sv.declared_type = v.declared_type;
     sv.unit = v.unit;
     sv.display_unit = v.display_unit;
@@ -154,6 +164,8 @@ ModelDescription from_unit(const fmu::ModelInfo& info, const fmu::Declaration& d
       if (effective_display.empty()) effective_display = types.at(v.declared_type)->display_unit;
     }
     use_unit(units, effective_unit, effective_display, "variable '" + v.name + "'");
+    sv.index = md.variables.size() + 1;
+    md.by_name.emplace(sv.name, md.variables.size());
     md.variables.push_back(std::move(sv));
   }
   for (auto& [name, def] : units) md.unit_definitions.push_back(def);

@@ -55,9 +55,9 @@ void unknowns(std::ostringstream& os, const char* element, const std::vector<Unk
   for (const auto& u : list) {
     os << "      <Unknown index=\"" << u.index << '"';
     if (u.dependencies) os << " dependencies=\"" << index_list(*u.dependencies) << '"';
-    if (u.dependencies_kind) {
+    if (!u.dependencies_kind.empty()) {
       std::string k;
-      for (const auto& s : *u.dependencies_kind) {
+      for (const auto& s : u.dependencies_kind) {
         if (!k.empty()) k += ' ';
         k += s;
       }
@@ -140,7 +140,7 @@ std::string write_xml(const ModelDescription& md) {
     for (const auto& t : md.type_definitions) {
       os << "    <SimpleType name=\"" << esc(t.name) << '"';
       attr(os, "description", t.description);
-      os << ">\n      <" << t.type;
+      os << ">\n      <" << to_string(t.type);
       attr(os, "quantity", t.quantity);
       attr(os, "unit", t.unit);
       attr(os, "displayUnit", t.display_unit);
@@ -183,7 +183,7 @@ std::string write_xml(const ModelDescription& md) {
     attr(os, "causality", v.causality);
     attr(os, "variability", v.variability);
     attr(os, "initial", v.initial);
-    os << ">\n      <" << v.type;
+    os << ">\n      <" << to_string(v.type);
     attr(os, "declaredType", v.declared_type);
     attr(os, "quantity", v.quantity);
     attr(os, "unit", v.unit);

@@ -4,9 +4,9 @@
 #include <libxml/tree.h>
 #include <libxml/xmlschemas.h>
 
-#include <cerrno>
-#include <cstdlib>
+#include <charconv>
 #include <cstring>
+#include <fstream>
 #include <memory>
 #include <sstream>
 
@@ -14,317 +14,391 @@ namespace dieselmpc::md {
 
 namespace {
 
-struct DocDeleter {
+struct DocFree {
   void operator()(xmlDoc* d) const { xmlFreeDoc(d); }
 };
-using DocPtr = std::unique_ptr<xmlDoc, DocDeleter>;
+struct CtxtFree {
+  void operator()(xmlParserCtxt* c) const { xmlFreeParserCtxt(c); }
+};
 
-class Ctx {
+void quiet_error(void*, xmlErrorPtr) {}
+
+// Once, before any concurrent use; and (thread-local in libxml2) keeps messages off stderr.
+void prepare_libxml2() {
+  static const bool initialized = (xmlInitParser(), true);
+  (void)initialized;
+  xmlSetStructuredErrorFunc(nullptr, quiet_error);
+}
+
+std::string trimmed(std::string s) {
+  while (!s.empty() && (s.back() == '\n' || s.back() == ' ')) s.pop_back();
+  return s;
+}
+
+class Reader {
  public:
-  explicit Ctx(std::string file) : file_(std::move(file)) {}
+  explicit Reader(std::string source) : src_(std::move(source)) {}
+
+  // "<file>:<line>: <what> (in <Element>)"
   [[noreturn]] void fail(const xmlNode* n, const std::string& msg) const {
-    throw ParseError(file_ + ":" + std::to_string(n ? xmlGetLineNo(n) : 0) + ": " + msg);
+    throw ParseError(src_ + ":" + std::to_string(n ? xmlGetLineNo(n) : 0) + ": " + msg +
+                     (n ? " (in <" + std::string(reinterpret_cast<const char*>(n->name)) + ">)" : ""));
   }
-  const std::string& file() const { return file_; }
+
+  static std::optional<std::string> attr(const xmlNode* n, const char* name) {
+    for (xmlAttr* a = n->properties; a; a = a->next) {
+      if (std::strcmp(reinterpret_cast<const char*>(a->name), name) != 0) continue;
+      xmlChar* v = xmlNodeListGetString(n->doc, a->children, 1);
+      std::string s = v ? reinterpret_cast<const char*>(v) : "";
+      xmlFree(v);
+      return s;
+    }
+    return std::nullopt;
+  }
+  static std::string text(const xmlNode* n, const char* name) { return attr(n, name).value_or(""); }
+  std::string required(const xmlNode* n, const char* name) const {
+    auto v = attr(n, name);
+    if (!v) fail(n, std::string("missing required attribute '") + name + "'");
+    return *v;
+  }
+  std::optional<double> real(const xmlNode* n, const char* name) const {
+    auto v = attr(n, name);
+    if (!v) return std::nullopt;
+    double d = 0;
+    const char* b = v->data();
+    const char* e = b + v->size();
+    while (b < e && *b == ' ') ++b;
+    if (b < e && *b == '+') ++b;
+    auto [p, ec] = std::from_chars(b, e, d);
+    while (p < e && *p == ' ') ++p;
+    if (ec != std::errc() || p != e) fail(n, std::string("attribute ") + name + "=\"" + *v + "\" is not a number");
+    return d;
+  }
+  std::optional<long long> integer(const xmlNode* n, const char* name) const {
+    auto v = attr(n, name);
+    if (!v) return std::nullopt;
+    long long d = 0;
+    const char* b = v->data();
+    const char* e = b + v->size();
+    if (b < e && *b == '+') ++b;
+    auto [p, ec] = std::from_chars(b, e, d);
+    if (ec != std::errc() || p != e) fail(n, std::string("attribute ") + name + "=\"" + *v + "\" is not an integer");
+    return d;
+  }
+  std::optional<bool> boolean(const xmlNode* n, const char* name) const {
+    auto v = attr(n, name);
+    if (!v) return std::nullopt;
+    if (*v == "true" || *v == "1") return true;
+    if (*v == "false" || *v == "0") return false;
+    fail(n, std::string("attribute ") + name + "=\"" + *v + "\" is not a boolean");
+  }
+  std::vector<unsigned> index_list(const xmlNode* n, const std::string& text) const {
+    std::vector<unsigned> out;
+    std::istringstream is(text);
+    std::string tok;
+    while (is >> tok) {
+      unsigned v = 0;
+      auto [p, ec] = std::from_chars(tok.data(), tok.data() + tok.size(), v);
+      if (ec != std::errc() || p != tok.data() + tok.size() || v == 0)
+        fail(n, "'" + tok + "' in dependencies is not a positive index");
+      out.push_back(v);
+    }
+    return out;
+  }
 
  private:
-  std::string file_;
+  std::string src_;
 };
 
 bool is(const xmlNode* n, const char* name) {
   return n->type == XML_ELEMENT_NODE && std::strcmp(reinterpret_cast<const char*>(n->name), name) == 0;
 }
 
-std::optional<std::string> attr(const xmlNode* n, const char* name) {
-  xmlChar* v = xmlGetProp(n, reinterpret_cast<const xmlChar*>(name));
-  if (v == nullptr) return std::nullopt;
-  std::string s(reinterpret_cast<const char*>(v));
-  xmlFree(v);
-  return s;
+template <class F>
+void each_element(const xmlNode* parent, F f) {
+  for (xmlNode* c = parent->children; c; c = c->next)
+    if (c->type == XML_ELEMENT_NODE) f(c);
 }
 
-std::string attr_or(const xmlNode* n, const char* name, const std::string& def = "") {
-  auto v = attr(n, name);
-  return v ? *v : def;
+std::optional<VarType> type_of(const xmlNode* k) {
+  if (is(k, "Real")) return VarType::Real;
+  if (is(k, "Integer")) return VarType::Integer;
+  if (is(k, "Boolean")) return VarType::Boolean;
+  if (is(k, "String")) return VarType::String;
+  if (is(k, "Enumeration")) return VarType::Enumeration;
+  return std::nullopt;
 }
 
-std::optional<double> attr_real(const Ctx& c, const xmlNode* n, const char* name) {
-  auto v = attr(n, name);
-  if (!v) return std::nullopt;
-  char* end = nullptr;
-  errno = 0;
-  const double d = std::strtod(v->c_str(), &end);
-  if (end == v->c_str() || *end != '\0')
-    c.fail(n, std::string("attribute ") + name + "=\"" + *v + "\" is not a number");
-  return d;
-}
-
-long attr_int(const Ctx& c, const xmlNode* n, const char* name, long def) {
-  auto v = attr(n, name);
-  if (!v) return def;
-  char* end = nullptr;
-  const long d = std::strtol(v->c_str(), &end, 10);
-  if (end == v->c_str() || *end != '\0')
-    c.fail(n, std::string("attribute ") + name + "=\"" + *v + "\" is not an integer");
-  return d;
-}
-
-bool attr_bool(const Ctx& c, const xmlNode* n, const char* name, bool def) {
-  auto v = attr(n, name);
-  if (!v) return def;
-  if (*v == "true" || *v == "1") return true;
-  if (*v == "false" || *v == "0") return false;
-  c.fail(n, std::string("attribute ") + name + "=\"" + *v + "\" is not a boolean");
-}
-
-std::vector<unsigned> index_list(const Ctx& c, const xmlNode* n, const std::string& text) {
-  std::vector<unsigned> out;
-  std::istringstream is(text);
-  std::string tok;
-  while (is >> tok) {
-    char* end = nullptr;
-    const unsigned long v = std::strtoul(tok.c_str(), &end, 10);
-    if (*end != '\0' || tok[0] == '-') c.fail(n, "dependencies entry '" + tok + "' is not an index");
-    out.push_back(static_cast<unsigned>(v));
-  }
-  return out;
-}
-
-std::vector<std::string> word_list(const std::string& text) {
-  std::vector<std::string> out;
-  std::istringstream is(text);
-  std::string tok;
-  while (is >> tok) out.push_back(tok);
-  return out;
-}
-
-std::vector<Unknown> unknowns(const Ctx& c, const xmlNode* parent) {
+std::vector<Unknown> read_unknowns(const Reader& r, const xmlNode* list) {
   std::vector<Unknown> out;
-  for (const xmlNode* u = parent->children; u; u = u->next) {
-    if (!is(u, "Unknown")) continue;
-    Unknown x;
-    x.line = static_cast<int>(xmlGetLineNo(u));
-    const long idx = attr_int(c, u, "index", -1);
-    if (idx < 1) c.fail(u, "Unknown without a valid index");
-    x.index = static_cast<unsigned>(idx);
-    if (auto d = attr(u, "dependencies")) x.dependencies = index_list(c, u, *d);
-    if (auto k = attr(u, "dependenciesKind")) x.dependencies_kind = word_list(*k);
-    out.push_back(std::move(x));
-  }
+  each_element(list, [&](xmlNode* u) {
+    if (!is(u, "Unknown")) r.fail(u, "unexpected element (only <Unknown> belongs here)");
+    Unknown k;
+    k.line = xmlGetLineNo(u);
+    auto idx = r.integer(u, "index");
+    if (!idx) r.fail(u, "missing required attribute 'index'");
+    if (*idx < 1) r.fail(u, "index=\"" + std::to_string(*idx) + "\" must be 1 or more");
+    k.index = static_cast<std::size_t>(*idx);
+    if (auto d = Reader::attr(u, "dependencies")) k.dependencies = r.index_list(u, *d);
+    if (auto d = Reader::attr(u, "dependenciesKind")) {
+      std::istringstream is(*d);
+      std::string tok;
+      while (is >> tok) k.dependencies_kind.push_back(tok);
+    }
+    out.push_back(std::move(k));
+  });
   return out;
 }
 
-ModelDescription from_doc(const Ctx& c, xmlDoc* doc) {
-  const xmlNode* root = xmlDocGetRootElement(doc);
-  if (root == nullptr || !is(root, "fmiModelDescription"))
-    c.fail(root, "the root element is not <fmiModelDescription>");
+// Parsing refuses only what makes the document unreadable or ambiguous to an importer (no DTD,
+// FMI 2.0 only, required identifiers, readable values, known type elements). All FMI rules
+// beyond that are left to check_semantics(), so `dieselmpc check` can report all of them at once
+// and the importer can choose between warning and refusing.
+ModelDescription parse_doc(xmlDoc* doc, const std::string& source) {
+  Reader r(source);
+  if (doc->intSubset || doc->extSubset) {
+    // FMI model descriptions have no DTD; refusing it closes the door on entity tricks (XXE,
+    // entity expansion bombs) whatever libxml2's defaults are.
+    r.fail(nullptr, "a DOCTYPE declaration is not allowed in modelDescription.xml (external/internal entities are "
+                    "never resolved)");
+  }
+  xmlNode* root = xmlDocGetRootElement(doc);
+  if (!root || !is(root, "fmiModelDescription")) r.fail(root, "the root element must be <fmiModelDescription>");
   ModelDescription md;
-  md.fmi_version = attr_or(root, "fmiVersion");
-  md.model_name = attr_or(root, "modelName");
-  md.guid = attr_or(root, "guid");
-  md.description = attr_or(root, "description");
-  md.author = attr_or(root, "author");
-  md.version = attr_or(root, "version");
-  md.generation_tool = attr_or(root, "generationTool");
-  md.generation_date_and_time = attr_or(root, "generationDateAndTime");
-  md.variable_naming_convention = attr_or(root, "variableNamingConvention");
+  md.source = source;
+  md.has_model_structure = false;
+  md.fmi_version = r.required(root, "fmiVersion");
+  if (md.fmi_version != "2.0") r.fail(root, "fmiVersion=\"" + md.fmi_version + "\": only FMI 2.0 is supported");
+  md.model_name = Reader::text(root, "modelName");  // required by the schema; the checker says so
+  md.guid = Reader::text(root, "guid");
+  md.description = Reader::text(root, "description");
+  md.author = Reader::text(root, "author");
+  md.version = Reader::text(root, "version");
+  md.generation_tool = Reader::text(root, "generationTool");
+  md.generation_date_and_time = Reader::text(root, "generationDateAndTime");
+  md.variable_naming_convention = Reader::text(root, "variableNamingConvention");
+  md.number_of_event_indicators = static_cast<int>(r.integer(root, "numberOfEventIndicators").value_or(0));
 
-  for (const xmlNode* n = root->children; n; n = n->next) {
-    if (n->type != XML_ELEMENT_NODE) continue;
-    if (is(n, "ModelExchange")) {
+  bool have_variables = false;
+  each_element(root, [&](xmlNode* e) {
+    if (is(e, "ModelExchange")) {
       md.has_model_exchange = true;
-    } else if (is(n, "CoSimulation")) {
-      CoSimulation cs;
-      cs.model_identifier = attr_or(n, "modelIdentifier");
-      cs.needs_execution_tool = attr_bool(c, n, "needsExecutionTool", false);
-      cs.can_handle_variable_communication_step_size =
-          attr_bool(c, n, "canHandleVariableCommunicationStepSize", false);
-      cs.can_interpolate_inputs = attr_bool(c, n, "canInterpolateInputs", false);
-      cs.max_output_derivative_order =
-          static_cast<int>(attr_int(c, n, "maxOutputDerivativeOrder", 0));
-      cs.can_run_asynchronuously = attr_bool(c, n, "canRunAsynchronuously", false);
-      cs.can_be_instantiated_only_once_per_process =
-          attr_bool(c, n, "canBeInstantiatedOnlyOncePerProcess", false);
-      cs.can_not_use_memory_management_functions =
-          attr_bool(c, n, "canNotUseMemoryManagementFunctions", false);
-      cs.can_get_and_set_fmu_state = attr_bool(c, n, "canGetAndSetFMUstate", false);
-      cs.can_serialize_fmu_state = attr_bool(c, n, "canSerializeFMUstate", false);
-      cs.provides_directional_derivative = attr_bool(c, n, "providesDirectionalDerivative", false);
-      md.co_simulation = cs;
-    } else if (is(n, "UnitDefinitions")) {
-      for (const xmlNode* u = n->children; u; u = u->next) {
-        if (!is(u, "Unit")) continue;
-        UnitDefinition def;
-        def.name = attr_or(u, "name");
-        for (const xmlNode* b = u->children; b; b = b->next) {
+    } else if (is(e, "CoSimulation")) {
+      CoSimulation c;
+      c.line = xmlGetLineNo(e);
+      c.model_identifier = r.required(e, "modelIdentifier");
+      c.needs_execution_tool = r.boolean(e, "needsExecutionTool").value_or(false);
+      c.can_handle_variable_communication_step_size =
+          r.boolean(e, "canHandleVariableCommunicationStepSize").value_or(false);
+      c.can_interpolate_inputs = r.boolean(e, "canInterpolateInputs").value_or(false);
+      c.max_output_derivative_order = static_cast<int>(r.integer(e, "maxOutputDerivativeOrder").value_or(0));
+      c.can_run_asynchronuously = r.boolean(e, "canRunAsynchronuously").value_or(false);
+      c.can_be_instantiated_only_once_per_process =
+          r.boolean(e, "canBeInstantiatedOnlyOncePerProcess").value_or(false);
+      c.can_not_use_memory_management_functions =
+          r.boolean(e, "canNotUseMemoryManagementFunctions").value_or(false);
+      c.can_get_and_set_fmu_state = r.boolean(e, "canGetAndSetFMUstate").value_or(false);
+      c.can_serialize_fmu_state = r.boolean(e, "canSerializeFMUstate").value_or(false);
+      c.provides_directional_derivative = r.boolean(e, "providesDirectionalDerivative").value_or(false);
+      md.co_simulation = c;
+    } else if (is(e, "UnitDefinitions")) {
+      each_element(e, [&](xmlNode* u) {
+        if (!is(u, "Unit")) r.fail(u, "unexpected element (only <Unit> belongs here)");
+        UnitDefinition unit;
+        unit.line = xmlGetLineNo(u);
+        unit.name = r.required(u, "name");
+        each_element(u, [&](xmlNode* b) {
           if (is(b, "BaseUnit")) {
             BaseUnit bu;
-            bu.kg = static_cast<int>(attr_int(c, b, "kg", 0));
-            bu.m = static_cast<int>(attr_int(c, b, "m", 0));
-            bu.s = static_cast<int>(attr_int(c, b, "s", 0));
-            bu.A = static_cast<int>(attr_int(c, b, "A", 0));
-            bu.K = static_cast<int>(attr_int(c, b, "K", 0));
-            bu.mol = static_cast<int>(attr_int(c, b, "mol", 0));
-            bu.cd = static_cast<int>(attr_int(c, b, "cd", 0));
-            bu.rad = static_cast<int>(attr_int(c, b, "rad", 0));
-            bu.factor = attr_real(c, b, "factor").value_or(1.0);
-            bu.offset = attr_real(c, b, "offset").value_or(0.0);
-            def.base_unit = bu;
+            bu.kg = static_cast<int>(r.integer(b, "kg").value_or(0));
+            bu.m = static_cast<int>(r.integer(b, "m").value_or(0));
+            bu.s = static_cast<int>(r.integer(b, "s").value_or(0));
+            bu.A = static_cast<int>(r.integer(b, "A").value_or(0));
+            bu.K = static_cast<int>(r.integer(b, "K").value_or(0));
+            bu.mol = static_cast<int>(r.integer(b, "mol").value_or(0));
+            bu.cd = static_cast<int>(r.integer(b, "cd").value_or(0));
+            bu.rad = static_cast<int>(r.integer(b, "rad").value_or(0));
+            bu.factor = r.real(b, "factor").value_or(1.0);
+            bu.offset = r.real(b, "offset").value_or(0.0);
+            unit.base_unit = bu;
           } else if (is(b, "DisplayUnit")) {
-            DisplayUnit du;
-            du.name = attr_or(b, "name");
-            du.factor = attr_real(c, b, "factor").value_or(1.0);
-            du.offset = attr_real(c, b, "offset").value_or(0.0);
-            def.display_units.push_back(du);
+            DisplayUnit d;
+            d.name = r.required(b, "name");
+            d.factor = r.real(b, "factor").value_or(1.0);
+            d.offset = r.real(b, "offset").value_or(0.0);
+            unit.display_units.push_back(d);
+          }
+        });
+        md.unit_definitions.push_back(std::move(unit));
+      });
+    } else if (is(e, "TypeDefinitions")) {
+      each_element(e, [&](xmlNode* t) {
+        if (!is(t, "SimpleType")) r.fail(t, "unexpected element (only <SimpleType> belongs here)");
+        SimpleType st;
+        st.line = xmlGetLineNo(t);
+        st.name = r.required(t, "name");
+        st.description = Reader::text(t, "description");
+        bool typed = false;
+        each_element(t, [&](xmlNode* k) {
+          if (is(k, "Annotations")) return;
+          typed = true;
+          auto ty = type_of(k);
+          if (!ty) r.fail(k, "unknown type element");
+          st.type = *ty;
+          st.quantity = Reader::text(k, "quantity");
+          st.unit = Reader::text(k, "unit");
+          st.display_unit = Reader::text(k, "displayUnit");
+          if (st.type == VarType::Real || st.type == VarType::Integer || st.type == VarType::Enumeration) {
+            st.min = r.real(k, "min");
+            st.max = r.real(k, "max");
+          }
+          if (st.type == VarType::Real) st.nominal = r.real(k, "nominal");
+        });
+        if (!typed) r.fail(t, "SimpleType without a type element");
+        md.type_definitions.push_back(std::move(st));
+      });
+    } else if (is(e, "LogCategories")) {
+      each_element(e, [&](xmlNode* c) {
+        md.log_categories.emplace_back(r.required(c, "name"), Reader::text(c, "description"));
+      });
+    } else if (is(e, "DefaultExperiment")) {
+      DefaultExperiment d;
+      d.start_time = r.real(e, "startTime");
+      d.stop_time = r.real(e, "stopTime");
+      d.tolerance = r.real(e, "tolerance");
+      d.step_size = r.real(e, "stepSize");
+      md.default_experiment = d;
+    } else if (is(e, "ModelVariables")) {
+      have_variables = true;
+      each_element(e, [&](xmlNode* sv) {
+        if (!is(sv, "ScalarVariable")) r.fail(sv, "unexpected element (only <ScalarVariable> belongs here)");
+        ScalarVariable v;
+        v.line = xmlGetLineNo(sv);
+        v.index = md.variables.size() + 1;
+        v.name = r.required(sv, "name");
+        auto vr = r.integer(sv, "valueReference");
+        if (!vr) r.fail(sv, "variable '" + v.name + "': missing required attribute 'valueReference'");
+        if (*vr < 0 || *vr > 0xFFFFFFFFll) r.fail(sv, "variable '" + v.name + "': valueReference out of range");
+        v.value_reference = static_cast<unsigned>(*vr);
+        v.description = Reader::text(sv, "description");
+        v.causality = Reader::attr(sv, "causality").value_or("local");
+        v.variability = Reader::attr(sv, "variability").value_or("continuous");
+        v.initial = Reader::text(sv, "initial");
+        xmlNode* te = nullptr;
+        each_element(sv, [&](xmlNode* k) {
+          if (is(k, "Annotations")) return;
+          if (te) r.fail(k, "variable '" + v.name + "' has more than one type element");
+          te = k;
+        });
+        if (!te) r.fail(sv, "variable '" + v.name + "' has no type element (Real, Integer, ...)");
+        auto ty = type_of(te);
+        if (!ty) r.fail(te, "variable '" + v.name + "': unknown type element");
+        v.type = *ty;
+        v.declared_type = Reader::text(te, "declaredType");
+        v.quantity = Reader::text(te, "quantity");
+        v.unit = Reader::text(te, "unit");
+        v.display_unit = Reader::text(te, "displayUnit");
+        v.start = Reader::attr(te, "start");
+        if (v.type == VarType::Real || v.type == VarType::Integer || v.type == VarType::Enumeration) {
+          v.min = r.real(te, "min");
+          v.max = r.real(te, "max");
+        }
+        if (v.type == VarType::Real) {
+          v.nominal = r.real(te, "nominal");
+          if (auto d = r.integer(te, "derivative")) {
+            if (*d < 1 || *d > 0xFFFFFFFFll) r.fail(te, "variable '" + v.name + "': derivative must be a 1-based index");
+            v.derivative = static_cast<unsigned>(*d);
           }
         }
-        md.unit_definitions.push_back(std::move(def));
-      }
-    } else if (is(n, "TypeDefinitions")) {
-      for (const xmlNode* t = n->children; t; t = t->next) {
-        if (!is(t, "SimpleType")) continue;
-        SimpleType st;
-        st.name = attr_or(t, "name");
-        st.description = attr_or(t, "description");
-        for (const xmlNode* e = t->children; e; e = e->next) {
-          if (e->type != XML_ELEMENT_NODE) continue;
-          st.type = reinterpret_cast<const char*>(e->name);
-          st.quantity = attr_or(e, "quantity");
-          st.unit = attr_or(e, "unit");
-          st.display_unit = attr_or(e, "displayUnit");
-          st.min = attr_real(c, e, "min");
-          st.max = attr_real(c, e, "max");
-          st.nominal = attr_real(c, e, "nominal");
-        }
-        md.type_definitions.push_back(std::move(st));
-      }
-    } else if (is(n, "LogCategories")) {
-      for (const xmlNode* k = n->children; k; k = k->next)
-        if (is(k, "Category")) md.log_categories.emplace_back(attr_or(k, "name"), attr_or(k, "description"));
-    } else if (is(n, "DefaultExperiment")) {
-      DefaultExperiment de;
-      de.start_time = attr_real(c, n, "startTime");
-      de.stop_time = attr_real(c, n, "stopTime");
-      de.tolerance = attr_real(c, n, "tolerance");
-      de.step_size = attr_real(c, n, "stepSize");
-      md.default_experiment = de;
-    } else if (is(n, "ModelVariables")) {
-      for (const xmlNode* s = n->children; s; s = s->next) {
-        if (!is(s, "ScalarVariable")) continue;
-        ScalarVariable v;
-        v.line = static_cast<int>(xmlGetLineNo(s));
-        v.name = attr_or(s, "name");
-        const long vr = attr_int(c, s, "valueReference", -1);
-        if (vr < 0 || vr > 0xffffffffL) c.fail(s, "ScalarVariable '" + v.name + "' has no valid valueReference");
-        v.value_reference = static_cast<unsigned>(vr);
-        v.description = attr_or(s, "description");
-        v.causality = attr_or(s, "causality");
-        v.variability = attr_or(s, "variability");
-        v.initial = attr_or(s, "initial");
-        for (const xmlNode* e = s->children; e; e = e->next) {
-          if (e->type != XML_ELEMENT_NODE || is(e, "Annotations")) continue;
-          v.type = reinterpret_cast<const char*>(e->name);
-          v.declared_type = attr_or(e, "declaredType");
-          v.quantity = attr_or(e, "quantity");
-          v.unit = attr_or(e, "unit");
-          v.display_unit = attr_or(e, "displayUnit");
-          v.min = attr_real(c, e, "min");
-          v.max = attr_real(c, e, "max");
-          v.nominal = attr_real(c, e, "nominal");
-          v.start = attr(e, "start");
-          const long d = attr_int(c, e, "derivative", 0);
-          if (d > 0) v.derivative = static_cast<unsigned>(d);
-          break;
-        }
-        if (v.type.empty()) c.fail(s, "ScalarVariable '" + v.name + "' has no type element");
+        md.by_name.emplace(v.name, md.variables.size());  // keeps the first of duplicates
         md.variables.push_back(std::move(v));
-      }
-    } else if (is(n, "ModelStructure")) {
-      for (const xmlNode* e = n->children; e; e = e->next) {
-        if (is(e, "Outputs")) md.outputs = unknowns(c, e);
-        else if (is(e, "Derivatives")) md.derivatives = unknowns(c, e);
-        else if (is(e, "InitialUnknowns")) md.initial_unknowns = unknowns(c, e);
-      }
+      });
+    } else if (is(e, "ModelStructure")) {
+      md.has_model_structure = true;
+      each_element(e, [&](xmlNode* l) {
+        if (is(l, "Outputs")) md.outputs = read_unknowns(r, l);
+        else if (is(l, "Derivatives")) md.derivatives = read_unknowns(r, l);
+        else if (is(l, "InitialUnknowns")) md.initial_unknowns = read_unknowns(r, l);
+        else r.fail(l, "unexpected element in ModelStructure");
+      });
     }
-  }
+  });
+  if (!have_variables) r.fail(root, "missing <ModelVariables>");
   return md;
 }
 
-// Collects libxml2's structured errors for one context (no global handlers touched).
-void collect_error(void* user, const xmlError* err) {
-  auto* out = static_cast<std::vector<std::string>*>(user);
-  std::string msg = err->message ? err->message : "unknown error";
-  while (!msg.empty() && (msg.back() == '\n' || msg.back() == ' ')) msg.pop_back();
-  out->push_back(std::string(err->file ? err->file : "") + ":" + std::to_string(err->line) + ": " + msg);
+// XML_PARSE_NONET: no network. Not XML_PARSE_NOENT / DTDLOAD / DTDATTR: entities are not
+// substituted and no external subset is fetched.
+constexpr int kParseOptions = XML_PARSE_NONET | XML_PARSE_NOCDATA | XML_PARSE_NOERROR | XML_PARSE_NOWARNING;
+
+using DocPtr = std::unique_ptr<xmlDoc, DocFree>;
+
+DocPtr read_document(const std::string& xml, const std::string& source) {
+  prepare_libxml2();
+  std::unique_ptr<xmlParserCtxt, CtxtFree> ctxt(xmlNewParserCtxt());
+  if (!ctxt) throw ParseError(source + ": out of memory creating the XML parser");
+  DocPtr doc(xmlCtxtReadMemory(ctxt.get(), xml.data(), static_cast<int>(xml.size()), source.c_str(), nullptr,
+                               kParseOptions));
+  if (!doc || !ctxt->wellFormed) {
+    const xmlError* err = xmlCtxtGetLastError(ctxt.get());
+    throw ParseError(source + ":" + std::to_string(err ? err->line : 0) + ": malformed XML: " +
+                     trimmed(err && err->message ? err->message : "unknown XML error"));
+  }
+  return doc;
 }
 
-void collect_error_nc(void* user, xmlError* err) { collect_error(user, err); }
+std::string read_bytes(const std::filesystem::path& file) {
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(file, ec)) throw ParseError(file.string() + ": no such file");
+  std::ifstream in(file, std::ios::binary);
+  if (!in) throw ParseError(file.string() + ": cannot open");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+void collect(void* user, xmlErrorPtr e) {
+  auto* out = static_cast<std::vector<std::string>*>(user);
+  out->push_back(std::string(e && e->file ? e->file : "?") + ":" + std::to_string(e ? e->line : 0) + ": " +
+                 trimmed(e && e->message ? e->message : "schema error"));
+}
 
 }  // namespace
 
-ModelDescription parse_model_description_file(const std::filesystem::path& file) {
-  // Checked here so that libxml2's I/O layer does not print its own warning to stderr.
-  std::error_code ec;
-  if (!std::filesystem::is_regular_file(file, ec))
-    throw ParseError(file.string() + ": no such file");
-  xmlParserCtxtPtr pctx = xmlNewParserCtxt();
-  if (pctx == nullptr) throw ParseError(file.string() + ": cannot create an XML parser");
-  DocPtr doc(xmlCtxtReadFile(pctx, file.c_str(), nullptr, XML_PARSE_NONET | XML_PARSE_NOERROR | XML_PARSE_NOWARNING));
-  std::string reason;
-  if (!doc) {
-    const xmlError* e = xmlCtxtGetLastError(pctx);
-    reason = file.string() + ":" + std::to_string(e ? e->line : 0) + ": " +
-             (e && e->message ? std::string(e->message) : std::string("cannot read or parse the file"));
-    while (!reason.empty() && reason.back() == '\n') reason.pop_back();
-  }
-  xmlFreeParserCtxt(pctx);
-  if (!doc) throw ParseError(reason);
-  return from_doc(Ctx(file.string()), doc.get());
+ModelDescription parse_model_description_string(const std::string& xml, const std::string& name_for_errors) {
+  if (xml.size() > (1u << 30)) throw ParseError(name_for_errors + ": larger than 1 GiB");
+  auto doc = read_document(xml, name_for_errors);
+  return parse_doc(doc.get(), name_for_errors);
 }
 
-ModelDescription parse_model_description_string(const std::string& xml,
-                                                const std::string& name_for_errors) {
-  xmlParserCtxtPtr pctx = xmlNewParserCtxt();
-  if (pctx == nullptr) throw ParseError(name_for_errors + ": cannot create an XML parser");
-  DocPtr doc(xmlCtxtReadMemory(pctx, xml.data(), static_cast<int>(xml.size()), name_for_errors.c_str(),
-                               nullptr, XML_PARSE_NONET | XML_PARSE_NOERROR | XML_PARSE_NOWARNING));
-  std::string reason;
-  if (!doc) {
-    const xmlError* e = xmlCtxtGetLastError(pctx);
-    reason = name_for_errors + ":" + std::to_string(e ? e->line : 0) + ": " +
-             (e && e->message ? std::string(e->message) : std::string("cannot parse"));
-    while (!reason.empty() && reason.back() == '\n') reason.pop_back();
-  }
-  xmlFreeParserCtxt(pctx);
-  if (!doc) throw ParseError(reason);
-  return from_doc(Ctx(name_for_errors), doc.get());
+ModelDescription parse_model_description_file(const std::filesystem::path& file) {
+  return parse_model_description_string(read_bytes(file), file.string());
 }
 
 std::vector<std::string> validate_against_schema(const std::filesystem::path& xml_file,
                                                  const std::filesystem::path& xsd_file) {
+  prepare_libxml2();
+  if (!std::filesystem::exists(xsd_file)) throw ParseError(xsd_file.string() + ": schema not found");
   std::vector<std::string> schema_errors;
-  xmlSchemaParserCtxtPtr pc = xmlSchemaNewParserCtxt(xsd_file.c_str());
-  if (pc == nullptr) throw ParseError(xsd_file.string() + ": cannot open the schema");
-  xmlSchemaSetParserStructuredErrors(pc, collect_error_nc, &schema_errors);
-  xmlSchemaPtr schema = xmlSchemaParse(pc);
-  xmlSchemaFreeParserCtxt(pc);
-  if (schema == nullptr) {
-    std::string all;
-    for (const auto& e : schema_errors) all += "\n  " + e;
-    throw ParseError(xsd_file.string() + ": cannot load the schema" + all);
-  }
+  std::unique_ptr<xmlSchemaParserCtxt, decltype(&xmlSchemaFreeParserCtxt)> pctxt(
+      xmlSchemaNewParserCtxt(xsd_file.c_str()), xmlSchemaFreeParserCtxt);
+  if (!pctxt) throw ParseError(xsd_file.string() + ": cannot read the schema");
+  xmlSchemaSetParserStructuredErrors(pctxt.get(), collect, &schema_errors);
+  std::unique_ptr<xmlSchema, decltype(&xmlSchemaFree)> schema(xmlSchemaParse(pctxt.get()), xmlSchemaFree);
+  if (!schema)
+    throw ParseError(xsd_file.string() + ": invalid schema" +
+                     (schema_errors.empty() ? "" : ": " + schema_errors.front()));
+  // The document is read with the same hardened options as the parser (no network, no DTD
+  // loading), never by the schema validator's own file reader.
+  auto doc = read_document(read_bytes(xml_file), xml_file.string());
   std::vector<std::string> errors;
-  xmlSchemaValidCtxtPtr vc = xmlSchemaNewValidCtxt(schema);
-  if (vc == nullptr) {
-    xmlSchemaFree(schema);
-    throw ParseError("cannot create a schema validation context");
-  }
-  xmlSchemaSetValidStructuredErrors(vc, collect_error_nc, &errors);
-  const int rc = xmlSchemaValidateFile(vc, xml_file.c_str(), 0);
-  xmlSchemaFreeValidCtxt(vc);
-  xmlSchemaFree(schema);
+  std::unique_ptr<xmlSchemaValidCtxt, decltype(&xmlSchemaFreeValidCtxt)> vctxt(xmlSchemaNewValidCtxt(schema.get()),
+                                                                                 xmlSchemaFreeValidCtxt);
+  if (!vctxt) throw ParseError("cannot create a schema validation context");
+  xmlSchemaSetValidStructuredErrors(vctxt.get(), collect, &errors);
+  const int rc = xmlSchemaValidateDoc(vctxt.get(), doc.get());
   if (rc != 0 && errors.empty())
-    errors.push_back(xml_file.string() + ": validation failed (libxml2 code " + std::to_string(rc) + ")");
+    errors.push_back(xml_file.string() + ": not valid against " + xsd_file.filename().string());
   return errors;
 }
 

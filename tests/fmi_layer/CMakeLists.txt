@@ -34,6 +34,7 @@ inline constexpr const char* kFixtureArchive = \"${CMAKE_BINARY_DIR}/fmus/Fixtur
 inline constexpr const char* kSharedDir = \"${DIESELMPC_SHARED_DIR}\";
 inline constexpr const char* kStateHelper = \"$<TARGET_FILE:fmi_layer_state_helper>\";
 inline constexpr const char* kTempDir = \"${CMAKE_CURRENT_BINARY_DIR}/tmp\";
+inline constexpr const char* kVendorFixtureDir = \"${PROJECT_SOURCE_DIR}/tests/fixtures\";
 }
 ")
 
@@ -49,6 +50,7 @@ add_executable(fmi_layer_tests
   test_binaries.cpp
   test_model_description.cpp
   test_checker.cpp
+  test_vendor_descriptions.cpp
   test_declaration.cpp
   test_random_calls.cpp)
 target_include_directories(fmi_layer_tests PRIVATE

@@ -127,7 +127,7 @@ TEST(SemanticChecker, ModelStructureOutputs) {
   std::swap(d.outputs[0], d.outputs[1]);
   EXPECT_TRUE(finds(d, "not in ascending index order"));
   d = valid();
-  d.outputs.push_back({1, std::nullopt, std::nullopt, 0});
+  d.outputs.push_back({1, std::nullopt, {}, 0});
   EXPECT_TRUE(finds(d, "'p_amb' (index 1) must not be listed here"));
   d = valid();
   d.outputs[0].dependencies_kind = std::vector<std::string>{"dependent", "dependent"};

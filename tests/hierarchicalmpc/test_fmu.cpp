@@ -18,7 +18,7 @@
 #include "algorithm/execution.hpp"
 #include "common/csv_table.hpp"
 #include "import/fmu.hpp"
-#include "import/xml_schema.hpp"
+#include "dieselmpc/md/xml_io.hpp"
 #include "lpv/lpv_file.hpp"
 #include "plant_lpv.hpp"
 #include "system/ssp.hpp"
@@ -128,7 +128,7 @@ TEST(HierarchicalMpcFmu, CommandsHaveNoDirectFeedthroughSoThePlantLoopIsNoAlgebr
       if (o.index == idx) {
         EXPECT_TRUE(o.dependencies.has_value()) << name;
         std::vector<std::string> names;
-        for (auto d : o.dependencies.value_or(std::vector<std::size_t>{})) names.push_back(md.variables[d - 1].name);
+        for (auto d : o.dependencies.value_or(std::vector<unsigned>{})) names.push_back(md.variables[d - 1].name);
         return names;
       }
     ADD_FAILURE() << name << " not in ModelStructure/Outputs";
@@ -141,7 +141,7 @@ TEST(HierarchicalMpcFmu, CommandsHaveNoDirectFeedthroughSoThePlantLoopIsNoAlgebr
     EXPECT_EQ(deps_of(n), (std::vector<std::string>{"N_e", "w_inj_trg"})) << n;
   // Nothing depends on a measurement.
   for (const auto& o : md.outputs)
-    for (auto d : o.dependencies.value_or(std::vector<std::size_t>{}))
+    for (auto d : o.dependencies.value_or(std::vector<unsigned>{}))
       for (const char* meas : {"p_im", "chi_egr", "NOx", "soot"}) EXPECT_NE(md.variables[d - 1].name, meas);
 }
 
@@ -149,7 +149,7 @@ TEST(HierarchicalMpcFmu, TuningFilesValidateAgainstTheSspSchemaAndSetTheirValues
   const fs::path xsd = fs::path(DIESELMPC_SHARED_DIR) / "ssp-schema" / "SystemStructureParameterValues.xsd";
   if (!fs::exists(xsd)) GTEST_SKIP() << "SSP schema not found: " << xsd;
   for (const char* f : {"baseline.ssv", "empc_a.ssv", "empc_b.ssv", "empc_c.ssv", "empc_d.ssv"}) {
-    const auto errors = ms::validate_xml(kTunings / f, xsd);
+    const auto errors = dieselmpc::md::validate_against_schema(kTunings / f, xsd);
     EXPECT_TRUE(errors.empty()) << f << ": " << ::testing::PrintToString(errors);
   }
   // Read back through the master's .ssv reader: A/B differ in eta only, C/D add the soot limit.

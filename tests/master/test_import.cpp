@@ -8,8 +8,6 @@
 #include "import/archive.hpp"
 #include "import/fmu.hpp"
 #include "import/model_description.hpp"
-#include "import/semantic_rules.hpp"
-#include "import/xml_schema.hpp"
 
 using namespace dieselmpc::master;
 using namespace dmpc_test;
@@ -26,20 +24,6 @@ std::string error_of(const std::function<void()>& f) {
 }
 
 std::vector<Entry> gain_entries() { return read_zip(fixture("Gain.fmu")); }
-
-std::vector<std::string> rules_failed(const std::string& xml) {
-  auto md = parse_model_description_text(xml, "md.xml");
-  std::vector<std::string> rules;
-  for (const auto& p : check_semantics(md))
-    if (p.severity == Problem::Severity::Error) rules.push_back(p.rule + ": " + p.message);
-  return rules;
-}
-
-bool has_rule(const std::vector<std::string>& rules, const std::string& rule) {
-  for (const auto& r : rules)
-    if (r.rfind(rule + ":", 0) == 0) return true;
-  return false;
-}
 
 }  // namespace
 
@@ -130,136 +114,20 @@ TEST(MasterArchive, RejectsNonZip) {
   EXPECT_NE(msg.find("x.fmu"), std::string::npos) << msg;
 }
 
-// ---------------------------------------------------------------- model description
+// The model description's parser, FMI rules and schema validation are modelDescription/'s and are
+// tested with it (tests/fmi_layer/test_vendor_descriptions.cpp, on these same fixtures).
 
-TEST(MasterModelDescription, ParsesTheFixture) {
-  auto md = parse_model_description(fixture_dir() / "gain/stage/modelDescription.xml");
-  EXPECT_EQ(md.guid, "{6f1c9a52-0d4b-4f7e-9a3e-gain00000001}");
-  ASSERT_TRUE(md.co_simulation);
-  EXPECT_EQ(md.co_simulation->model_identifier, "Gain");
-  EXPECT_TRUE(md.co_simulation->can_get_and_set_fmu_state);
-  ASSERT_EQ(md.variables.size(), 3u);
-  EXPECT_EQ(md.find("k")->start.value(), "2");
-  EXPECT_EQ(md.find("y")->causality, "output");
-  ASSERT_EQ(md.outputs.size(), 1u);
-  EXPECT_EQ((*md.outputs[0].dependencies)[0], 1u);
-  EXPECT_EQ(md.default_experiment->step_size.value(), 0.1);
-  EXPECT_TRUE(check_semantics(md).empty());
-}
-
-TEST(MasterModelDescription, MalformedXmlNamesTheLine) {
+TEST(MasterModelDescription, ParseErrorsAreImportErrors) {
   std::string xml = read_file(fixture_dir() / "gain/stage/modelDescription.xml");
-  xml = replace(xml, "</ModelVariables>", "</ModelVariable>");
-  auto msg = error_of([&] { parse_model_description_text(xml, "broken.xml"); });
-  EXPECT_NE(msg.find("broken.xml:"), std::string::npos) << msg;
-  EXPECT_NE(msg.find("malformed XML"), std::string::npos) << msg;
-  EXPECT_NE(msg.find("ModelVariable"), std::string::npos) << msg;
-}
-
-TEST(MasterModelDescription, ExternalEntityIsNeverResolved) {
-  Scratch s;
-  write_file(s / "secret.txt", "TOP-SECRET-CONTENT");
-  std::string xml = read_file(fixture_dir() / "gain/stage/modelDescription.xml");
-  xml = replace(xml, "<fmiModelDescription",
-                "<!DOCTYPE fmiModelDescription [<!ENTITY xxe SYSTEM \"file://" + (s / "secret.txt").string() +
-                    "\">]>\n<fmiModelDescription");
-  xml = replace(xml, "description=\"Static gain y = k*u\"", "description=\"&xxe;\"");
   std::string msg;
   try {
-    auto md = parse_model_description_text(xml, "xxe.xml");
-    msg = "parsed, description = " + md.description;
+    parse_model_description_text(replace(xml, "</ModelVariables>", "</ModelVariable>"), "broken.xml");
   } catch (const ImportError& e) {
     msg = e.what();
   }
-  EXPECT_EQ(msg.find("TOP-SECRET-CONTENT"), std::string::npos) << msg;
-  EXPECT_NE(msg.find("xxe.xml:"), std::string::npos) << msg;  // refused (libxml2 or our DOCTYPE rule), never parsed
-  // Declared but unused, or used only as a parameter entity: the DOCTYPE itself is refused.
-  std::string unused = replace(xml, "description=\"&xxe;\"", "description=\"x\"");
-  auto m2 = [&] {
-    try {
-      parse_model_description_text(unused, "xxe2.xml");
-    } catch (const ImportError& e) {
-      return std::string(e.what());
-    }
-    return std::string("accepted");
-  }();
-  EXPECT_NE(m2.find("DOCTYPE"), std::string::npos) << m2;
-}
-
-TEST(MasterModelDescription, RequiredStructure) {
-  std::string xml = read_file(fixture_dir() / "gain/stage/modelDescription.xml");
-  EXPECT_NE(error_of([&] { parse_model_description_text(replace(xml, "fmiVersion=\"2.0\"", "fmiVersion=\"3.0\""), "a"); })
-                .find("only FMI 2.0"),
-            std::string::npos);
-  EXPECT_NE(error_of([&] { parse_model_description_text(replace(xml, "valueReference=\"1\"", "valueReference=\"x\""), "a"); })
-                .find("valueReference"),
-            std::string::npos);
-  EXPECT_NE(error_of([&] { parse_model_description_text(replace(xml, "<fmiModelDescription", "<fmiModelDescriptio"), "a"); }),
-            "");
-}
-
-class MasterSemanticRules : public ::testing::Test {
-protected:
-  std::string xml = read_file(fixture_dir() / "gain/stage/modelDescription.xml");
-};
-
-TEST_F(MasterSemanticRules, CausalityVariability) {
-  auto r = rules_failed(replace(xml, "causality=\"parameter\" variability=\"fixed\"", "causality=\"parameter\" variability=\"continuous\""));
-  EXPECT_TRUE(has_rule(r, "causality-variability")) << testing::PrintToString(r);
-  r = rules_failed(replace(xml, "causality=\"input\" variability=\"continuous\"", "causality=\"input\" variability=\"fixed\""));
-  EXPECT_TRUE(has_rule(r, "causality-variability")) << testing::PrintToString(r);
-}
-
-TEST_F(MasterSemanticRules, InitialCombinations) {
-  auto r = rules_failed(replace(xml, "causality=\"input\" variability=\"continuous\"", "causality=\"input\" variability=\"continuous\" initial=\"exact\""));
-  EXPECT_TRUE(has_rule(r, "initial")) << testing::PrintToString(r);
-  r = rules_failed(replace(xml, "variability=\"fixed\" initial=\"exact\"", "variability=\"fixed\" initial=\"calculated\""));
-  EXPECT_TRUE(has_rule(r, "initial")) << testing::PrintToString(r);
-}
-
-TEST_F(MasterSemanticRules, StartValues) {
-  auto r = rules_failed(replace(xml, "<Real unit=\"1\" start=\"2\"/>", "<Real unit=\"1\"/>"));
-  EXPECT_TRUE(has_rule(r, "start-required")) << testing::PrintToString(r);
-  r = rules_failed(replace(xml, "initial=\"calculated\"><Real unit=\"m/s\"/>", "initial=\"calculated\"><Real unit=\"m/s\" start=\"1\"/>"));
-  EXPECT_TRUE(has_rule(r, "start-forbidden")) << testing::PrintToString(r);
-  r = rules_failed(replace(xml, "start=\"2\"", "start=\"two\""));
-  EXPECT_TRUE(has_rule(r, "start-type")) << testing::PrintToString(r);
-}
-
-TEST_F(MasterSemanticRules, NamesUnitsTypes) {
-  auto r = rules_failed(replace(xml, "name=\"k\"", "name=\"u\""));
-  EXPECT_TRUE(has_rule(r, "name-unique")) << testing::PrintToString(r);
-  r = rules_failed(replace(xml, "<Real unit=\"1\" start=\"2\"/>", "<Real unit=\"furlong\" start=\"2\"/>"));
-  EXPECT_TRUE(has_rule(r, "unit-defined")) << testing::PrintToString(r);
-  r = rules_failed(replace(xml, "<Real unit=\"1\" start=\"2\"/>", "<Integer start=\"2\"/>"));
-  EXPECT_TRUE(r.empty()) << testing::PrintToString(r);  // fixed Integer parameter is fine
-  r = rules_failed(replace(xml, "<Real unit=\"m/s\" start=\"0\"/>", "<Integer start=\"0\"/>"));
-  EXPECT_TRUE(has_rule(r, "continuous-real")) << testing::PrintToString(r);
-}
-
-TEST_F(MasterSemanticRules, ModelStructure) {
-  auto r = rules_failed(replace(xml, "<Outputs><Unknown index=\"3\" dependencies=\"1\" dependenciesKind=\"dependent\"/></Outputs>", ""));
-  EXPECT_TRUE(has_rule(r, "model-structure")) << testing::PrintToString(r);
-  r = rules_failed(replace(xml, "<InitialUnknowns><Unknown index=\"3\" dependencies=\"1 2\"/></InitialUnknowns>", "<InitialUnknowns/>"));
-  EXPECT_TRUE(has_rule(r, "model-structure")) << testing::PrintToString(r);
-  r = rules_failed(replace(xml, "dependencies=\"1\" dependenciesKind=\"dependent\"", "dependencies=\"1\" dependenciesKind=\"dependent fixed\""));
-  EXPECT_TRUE(has_rule(r, "dependencies")) << testing::PrintToString(r);
-  r = rules_failed(replace(xml, "dependencies=\"1\" dependenciesKind", "dependencies=\"2\" dependenciesKind"));
-  EXPECT_TRUE(has_rule(r, "dependencies")) << testing::PrintToString(r);  // k is a parameter, not an input
-  r = rules_failed(replace(xml, "<Unknown index=\"3\" dependencies=\"1\"", "<Unknown index=\"9\" dependencies=\"1\""));
-  EXPECT_TRUE(has_rule(r, "model-structure")) << testing::PrintToString(r);
-}
-
-TEST(MasterSchema, FixturesValidAgainstTheOfficialSchema) {
-  fs::path xsd = shared_dir() / "fmi2-schema/fmi2ModelDescription.xsd";
-  if (!fs::exists(xsd)) GTEST_SKIP() << "FMI 2.0 schema not found at " << xsd;
-  for (const char* f : {"gain", "integrator", "failer"})
-    EXPECT_TRUE(validate_xml(fixture_dir() / f / "stage/modelDescription.xml", xsd).empty()) << f;
-  Scratch s;
-  write_file(s / "bad.xml", replace(read_file(fixture_dir() / "gain/stage/modelDescription.xml"), "causality=\"input\"", "causality=\"sideways\""));
-  auto errs = validate_xml(s / "bad.xml", xsd);
-  ASSERT_FALSE(errs.empty());
-  EXPECT_NE(errs[0].find("sideways"), std::string::npos) << errs[0];
+  EXPECT_NE(msg.find("broken.xml:"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("malformed XML"), std::string::npos) << msg;
+  EXPECT_EQ(parse_model_description(fixture_dir() / "gain/stage/modelDescription.xml").find("k")->start.value(), "2");
 }
 
 // ---------------------------------------------------------------- binding and instances
@@ -368,11 +236,4 @@ TEST(MasterFmu, OncePerProcessIsHonoured) {
   }
   Instance c(fmu, "c");  // the first one is gone: allowed again
   SUCCEED();
-}
-
-TEST_F(MasterSemanticRules, InitialUnknownsDependOnKnownsOnly) {
-  // y (index 3, calculated) is not known in Initialization Mode: an InitialUnknown cannot depend on it.
-  auto r = rules_failed(replace(xml, "<InitialUnknowns><Unknown index=\"3\" dependencies=\"1 2\"/>",
-                                "<InitialUnknowns><Unknown index=\"3\" dependencies=\"1 3\"/>"));
-  EXPECT_TRUE(has_rule(r, "dependencies")) << testing::PrintToString(r);
 }

@@ -3,7 +3,7 @@
 #include <functional>
 
 #include "fmu_builder.hpp"
-#include "import/xml_schema.hpp"
+#include "dieselmpc/md/xml_io.hpp"
 #include "ssd_text.hpp"
 #include "system/system.hpp"
 
@@ -54,14 +54,14 @@ TEST(MasterSsp, FixtureSystemParsesAndValidates) {
 TEST(MasterSsp, TestFilesValidateAgainstTheSspSchema) {
   fs::path dir = shared_dir() / "ssp-schema";
   if (!fs::exists(dir / "SystemStructureDescription.xsd")) GTEST_SKIP() << "SSP 1.0 schema not found in " << dir;
-  EXPECT_TRUE(validate_xml(fixture("gain_integrator.ssd"), dir / "SystemStructureDescription.xsd").empty());
-  EXPECT_TRUE(validate_xml(fixture("gain.ssv"), dir / "SystemStructureParameterValues.xsd").empty());
+  EXPECT_TRUE(dieselmpc::md::validate_against_schema(fixture("gain_integrator.ssd"), dir / "SystemStructureDescription.xsd").empty());
+  EXPECT_TRUE(dieselmpc::md::validate_against_schema(fixture("gain.ssv"), dir / "SystemStructureParameterValues.xsd").empty());
   // The generated test systems too.
   SystemDir d;
   auto p = d.ssd(ssd_system(ssd_input("v"), kChain,
                             ssd_connection("v", "gain.u") +
                                 ssd_connection("gain.y", "integrator.u", "<ssc:LinearTransformation factor=\"0.5\" offset=\"1\"/>")));
-  auto errs = validate_xml(p, dir / "SystemStructureDescription.xsd");
+  auto errs = dieselmpc::md::validate_against_schema(p, dir / "SystemStructureDescription.xsd");
   EXPECT_TRUE(errs.empty()) << testing::PrintToString(errs);
 }
 
