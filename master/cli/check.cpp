@@ -30,6 +30,8 @@ Exit status: 0 when there is no error (warnings allowed), 1 otherwise.
   --stop T, --step H the short run's interval end and step (default: DefaultExperiment, 10 steps)
   --timeout S        kill the short run after S seconds (default 60)
   --max-entry-bytes N  refuse archive entries inflating beyond N bytes (default 1 GiB; total 4 GiB)
+  --replay-ignore A,B  outputs that measure the host (wall-clock solve times): not compared when a run
+                     is replayed from a restored FMU state
   --quiet            print only problems
 )";
 }  // namespace
@@ -44,6 +46,7 @@ int check_main(int argc, char** argv) {
     std::string s;
     double d;
     unsigned long long n;
+    std::string list;
     if (a.flag("--help") || a.flag("-h")) {
       std::fputs(kUsage, stdout);
       return 0;
@@ -54,6 +57,13 @@ int check_main(int argc, char** argv) {
     else if (a.option("--step", d)) o.step = d;
     else if (a.option("--timeout", n)) o.timeout_seconds = static_cast<int>(n);
     else if (a.option("--max-entry-bytes", n)) o.limits.max_entry_bytes = n;
+    else if (a.option("--replay-ignore", list)) {
+      for (std::size_t b = 0; b <= list.size();) {
+        const std::size_t e = std::min(list.find(',', b), list.size());
+        if (e > b) o.replay_ignore.push_back(list.substr(b, e - b));
+        b = e + 1;
+      }
+    }
     else if (a.flag("--quiet") || a.flag("-q")) quiet = true;
     else files.push_back(a.positional());
   }

@@ -6,6 +6,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstring>
@@ -100,6 +101,12 @@ void short_run(const std::shared_ptr<Fmu>& fmu, const CheckOptions& o, int fd) {
   std::vector<const ScalarVariable*> outs;
   for (const auto& v : md.variables)
     if (v.causality == "output" && v.type != VarType::String) outs.push_back(&v);
+  for (const auto& name : o.replay_ignore)
+    if (std::none_of(outs.begin(), outs.end(), [&](const ScalarVariable* v) { return v->name == name; }))
+      say('E', "--replay-ignore: '" + name + "' is not a Real, Integer or Boolean output");
+  std::vector<bool> compared(outs.size(), true);
+  for (std::size_t i = 0; i < outs.size(); ++i)
+    compared[i] = std::find(o.replay_ignore.begin(), o.replay_ignore.end(), outs[i]->name) == o.replay_ignore.end();
   auto read = [&](Instance& in, const char* when, double t) {
     std::vector<double> vals;
     for (const auto* v : outs) {
@@ -144,8 +151,13 @@ void short_run(const std::shared_ptr<Fmu>& fmu, const CheckOptions& o, int fd) {
           return;
         }
         tt += hk;
-        if (read(in, "after a step", tt) != first[k]) {
-          say('E', how + ": the run differs from the first one at t = " + std::to_string(tt));
+        const std::vector<double> now = read(in, "after a step", tt);
+        std::string which;
+        for (std::size_t i = 0; i < outs.size(); ++i)
+          if (compared[i] && now[i] != first[k][i])
+            which += " " + outs[i]->name + " (" + std::to_string(first[k][i]) + " -> " + std::to_string(now[i]) + ")";
+        if (!which.empty()) {
+          say('E', how + ": the run differs from the first one at t = " + std::to_string(tt) + " in" + which);
           return;
         }
       }

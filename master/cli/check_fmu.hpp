@@ -16,6 +16,9 @@ struct CheckOptions {
   std::optional<double> stop, step;  // of the short run (default: DefaultExperiment, 10 steps)
   int timeout_seconds = 60;          // the short run is killed (and reported) beyond this
   master::ExtractLimits limits;      // archive limits (entry size, total size, entry count)
+  // Outputs that measure the host (e.g. a solver's wall-clock time) cannot repeat after an FMU state
+  // restore; the replay comparison skips them. Named explicitly: nothing is skipped by guessing.
+  std::vector<std::string> replay_ignore;
 };
 
 struct CheckReport {
