@@ -23,6 +23,8 @@
 #include "train/mlp_trainer.hpp"
 #include "train/rng.hpp"
 
+#include <unistd.h>
+
 namespace fs = std::filesystem;
 namespace nn = dieselmpc::nn;
 namespace tr = dieselmpc::train;
@@ -34,9 +36,10 @@ const std::vector<std::pair<std::string, std::string>> kInputs = {
     {"p_rail", "MPa"}, {"soi_main", "deg"}, {"q_main", "mm3/stroke"}, {"M_e", "N.m"}, {"N_e", "rpm"},
     {"p_im", "kPa"},   {"p_em", "kPa"},     {"maf", "g/s"},           {"u_egr", "%"}, {"u_vgt", "%"}};
 
+// One folder per test process: ctest runs the discovered tests as parallel processes.
 fs::path temp_dir() {
   static const fs::path d = [] {
-    fs::path p = fs::path(EMISSIONSNN_TEST_TMP) / "fmu";
+    fs::path p = fs::path(EMISSIONSNN_TEST_TMP) / ("fmu_" + std::to_string(::getpid()));
     fs::remove_all(p);
     fs::create_directories(p);
     return p;
