@@ -14,8 +14,8 @@ add_library(dieselmpc_md STATIC
 target_include_directories(dieselmpc_md PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(dieselmpc_md PUBLIC dieselmpc_fmu_core)
 
-add_library(dieselmpc_md_xml STATIC src/xml_io.cpp)
-target_link_libraries(dieselmpc_md_xml PUBLIC dieselmpc_md PRIVATE PkgConfig::LIBXML2)
+add_library(dieselmpc_md_xml STATIC src/xml_io.cpp src/xml_dom.cpp)
+target_link_libraries(dieselmpc_md_xml PUBLIC dieselmpc_md PkgConfig::LIBXML2)  # xml_dom.hpp exposes libxml2 types
 
 add_library(dieselmpc_mdgen_main STATIC src/mdgen_main.cpp)
 target_link_libraries(dieselmpc_mdgen_main PUBLIC dieselmpc_md)

@@ -1,5 +1,7 @@
 #include "system/ssp.hpp"
 
+#include "dieselmpc/md/xml_dom.hpp"
+
 #include <libxml/parser.h>
 #include <libxml/tree.h>
 
@@ -16,33 +18,23 @@ namespace dieselmpc::master {
 
 namespace {
 
-void quiet(void*, xmlErrorPtr) {}
+using md::xml::each_element;
+using md::xml::is;
+using md::xml::type_of;
 
 struct Doc {
-  std::unique_ptr<xmlDoc, decltype(&xmlFreeDoc)> doc{nullptr, xmlFreeDoc};
+  md::xml::DocPtr doc;
   std::string file;
 };
 
+// The project's hardened libxml2 reading (md/xml_dom.hpp), with this file's error type.
 Doc read_xml(const fs::path& file) {
   Doc d;
   d.file = file.string();
-  std::ifstream in(file, std::ios::binary);
-  if (!in) throw SystemError(d.file + ": cannot open");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  std::string text = ss.str();
-  static const bool initialized = (xmlInitParser(), true);  // once, before any concurrent use
-  (void)initialized;
-  xmlSetStructuredErrorFunc(nullptr, quiet);
-  std::unique_ptr<xmlParserCtxt, decltype(&xmlFreeParserCtxt)> ctxt(xmlNewParserCtxt(), xmlFreeParserCtxt);
-  if (!ctxt) throw SystemError(d.file + ": out of memory");
-  d.doc.reset(xmlCtxtReadMemory(ctxt.get(), text.data(), static_cast<int>(text.size()), d.file.c_str(), nullptr,
-                                XML_PARSE_NONET));
-  if (!d.doc || !ctxt->wellFormed) {
-    const xmlError* e = xmlCtxtGetLastError(ctxt.get());
-    std::string msg = e && e->message ? e->message : "unknown XML error";
-    while (!msg.empty() && (msg.back() == '\n' || msg.back() == ' ')) msg.pop_back();
-    throw SystemError(d.file + ":" + std::to_string(e ? e->line : 0) + ": malformed XML: " + msg);
+  try {
+    d.doc = md::xml::read_document(md::xml::read_file_bytes(file), d.file);
+  } catch (const md::xml::XmlError& e) {
+    throw SystemError(e.what());
   }
   if (d.doc->intSubset || d.doc->extSubset)
     throw SystemError(d.file + ": a DOCTYPE declaration is not allowed (entities are never resolved)");
@@ -92,30 +84,13 @@ private:
   std::string file_;
 };
 
-bool is(const xmlNode* n, const char* name) {
-  return n && n->type == XML_ELEMENT_NODE && std::strcmp(reinterpret_cast<const char*>(n->name), name) == 0;
-}
 std::string local(const xmlNode* n) { return reinterpret_cast<const char*>(n->name); }
-template <class F>
-void each(const xmlNode* p, F f) {
-  for (xmlNode* c = p->children; c; c = c->next)
-    if (c->type == XML_ELEMENT_NODE) f(c);
-}
-
-std::optional<VarType> type_of(const xmlNode* n) {
-  if (is(n, "Real")) return VarType::Real;
-  if (is(n, "Integer")) return VarType::Integer;
-  if (is(n, "Boolean")) return VarType::Boolean;
-  if (is(n, "String")) return VarType::String;
-  if (is(n, "Enumeration")) return VarType::Enumeration;
-  return std::nullopt;
-}
 
 std::vector<SspConnector> read_connectors(const R& r, const xmlNode* list) {
   std::vector<SspConnector> out;
   std::set<std::string> names;
   static const std::set<std::string> kinds{"input", "output", "parameter", "calculatedParameter", "inout"};
-  each(list, [&](xmlNode* c) {
+  each_element(list, [&](xmlNode* c) {
     if (!is(c, "Connector")) r.fail(c, "unexpected element in Connectors");
     SspConnector k;
     k.line = xmlGetLineNo(c);
@@ -123,7 +98,7 @@ std::vector<SspConnector> read_connectors(const R& r, const xmlNode* list) {
     k.kind = r.required(c, "kind");
     if (!kinds.count(k.kind)) r.fail(c, "connector '" + k.name + "': kind=\"" + k.kind + "\" is not an SSP kind");
     if (!names.insert(k.name).second) r.fail(c, "connector '" + k.name + "' is declared twice");
-    each(c, [&](xmlNode* t) {
+    each_element(c, [&](xmlNode* t) {
       if (auto ty = type_of(t)) {
         k.type = ty;
         k.unit = R::attr(t, "unit").value_or("");
@@ -137,12 +112,12 @@ std::vector<SspConnector> read_connectors(const R& r, const xmlNode* list) {
 }
 
 void read_units(const R& r, const xmlNode* units, std::map<std::string, Unit>& out) {
-  each(units, [&](xmlNode* u) {
+  each_element(units, [&](xmlNode* u) {
     if (!is(u, "Unit")) return;
     Unit unit;
     unit.name = r.required(u, "name");
     unit.line = xmlGetLineNo(u);
-    each(u, [&](xmlNode* b) {
+    each_element(u, [&](xmlNode* b) {
       if (!is(b, "BaseUnit")) return;
       BaseUnit bu;
       auto i = [&](const char* a) { return static_cast<int>(r.real(b, a).value_or(0)); };
@@ -161,15 +136,15 @@ std::vector<ParameterValue> read_parameter_set(const R& r, const xmlNode* set, c
   std::vector<ParameterValue> out;
   auto version = R::attr(set, "version");
   if (!version || version->rfind("1.", 0) != 0) r.fail(set, "version must be 1.x");
-  each(set, [&](xmlNode* ps) {
+  each_element(set, [&](xmlNode* ps) {
     if (!is(ps, "Parameters")) return;
-    each(ps, [&](xmlNode* p) {
+    each_element(ps, [&](xmlNode* p) {
       if (!is(p, "Parameter")) r.fail(p, "unexpected element in Parameters");
       ParameterValue v;
       v.name = prefix + r.required(p, "name");
       v.origin = r.where(p);
       bool typed = false;
-      each(p, [&](xmlNode* t) {
+      each_element(p, [&](xmlNode* t) {
         if (auto ty = type_of(t)) {
           typed = true;
           v.type = *ty;
@@ -190,7 +165,7 @@ std::vector<ParameterValue> read_parameter_set(const R& r, const xmlNode* set, c
 std::vector<ParameterValue> read_bindings(const R& r, const xmlNode* list, const fs::path& base_dir,
                                           const std::string& what) {
   std::vector<ParameterValue> out;
-  each(list, [&](xmlNode* b) {
+  each_element(list, [&](xmlNode* b) {
     if (!is(b, "ParameterBinding")) r.fail(b, "unexpected element in ParameterBindings");
     auto type = R::attr(b, "type").value_or("application/x-ssp-parameter-set");
     if (type != "application/x-ssp-parameter-set")
@@ -198,7 +173,7 @@ std::vector<ParameterValue> read_bindings(const R& r, const xmlNode* list, const
     if (R::attr(b, "sourceBase").value_or("SSD") != "SSD")
       r.fail(b, "sourceBase=\"component\" is not supported (give the .ssv path relative to the .ssd)");
     std::string prefix = R::attr(b, "prefix").value_or("");
-    each(b, [&](xmlNode* c) {
+    each_element(b, [&](xmlNode* c) {
       if (is(c, "ParameterMapping")) r.fail(c, "ParameterMapping is not supported (name the FMU variables in the .ssv)");
     });
     std::vector<ParameterValue> got;
@@ -210,9 +185,9 @@ std::vector<ParameterValue> read_bindings(const R& r, const xmlNode* list, const
       got = parse_ssv(p, prefix);
     } else {
       bool inline_found = false;
-      each(b, [&](xmlNode* c) {
+      each_element(b, [&](xmlNode* c) {
         if (!is(c, "ParameterValues")) return;
-        each(c, [&](xmlNode* set) {
+        each_element(c, [&](xmlNode* set) {
           inline_found = true;
           got = read_parameter_set(r, set, prefix);
         });
@@ -244,17 +219,17 @@ SystemSpec parse_ssd(const fs::path& file) {
   if (version.rfind("1.", 0) != 0) r.fail(root, "version=\"" + version + "\": only SSP 1.x is supported");
   s.name = r.required(root, "name");
   const xmlNode* sys = nullptr;
-  each(root, [&](xmlNode* e) {
+  each_element(root, [&](xmlNode* e) {
     if (is(e, "System")) sys = e;
     else if (is(e, "Units")) read_units(r, e, s.units);
     else if (is(e, "DefaultExperiment")) {
       s.start_time = r.real(e, "startTime");
       s.stop_time = r.real(e, "stopTime");
-      each(e, [&](xmlNode* an) {
+      each_element(e, [&](xmlNode* an) {
         if (!is(an, "Annotations")) return;
-        each(an, [&](xmlNode* a) {
+        each_element(an, [&](xmlNode* a) {
           if (!is(a, "Annotation") || R::attr(a, "type").value_or("") != "org.dieselmpc.experiment") return;
-          each(a, [&](xmlNode* x) {
+          each_element(a, [&](xmlNode* x) {
             if (is(x, "Experiment")) s.step_size = r.real(x, "stepSize");
           });
         });
@@ -264,13 +239,13 @@ SystemSpec parse_ssd(const fs::path& file) {
   if (!sys) r.fail(root, "missing <ssd:System>");
   s.system_name = r.required(sys, "name");
   std::set<std::string> element_names;
-  each(sys, [&](xmlNode* e) {
+  each_element(sys, [&](xmlNode* e) {
     if (is(e, "Connectors")) {
       s.connectors = read_connectors(r, e);
     } else if (is(e, "ParameterBindings")) {
       s.parameters = read_bindings(r, e, dir, "system '" + s.system_name + "'");
     } else if (is(e, "Elements")) {
-      each(e, [&](xmlNode* c) {
+      each_element(e, [&](xmlNode* c) {
         if (is(c, "System")) r.fail(c, "nested systems are not supported (flatten the system into one level)");
         if (is(c, "SignalDictionaryReference")) r.fail(c, "signal dictionaries are not supported");
         if (!is(c, "Component")) r.fail(c, "unexpected element in Elements");
@@ -292,7 +267,7 @@ SystemSpec parse_ssd(const fs::path& file) {
         if (src.find("://") != std::string::npos)
           r.fail(c, "component '" + comp.name + "': source \"" + comp.source_text + "\" is not a local file");
         comp.source = fs::path(src).is_absolute() ? fs::path(src) : dir / src;
-        each(c, [&](xmlNode* k) {
+        each_element(c, [&](xmlNode* k) {
           if (is(k, "Connectors")) comp.connectors = read_connectors(r, k);
           else if (is(k, "ParameterBindings"))
             comp.parameters = read_bindings(r, k, dir, "component '" + comp.name + "'");
@@ -300,7 +275,7 @@ SystemSpec parse_ssd(const fs::path& file) {
         s.components.push_back(std::move(comp));
       });
     } else if (is(e, "Connections")) {
-      each(e, [&](xmlNode* c) {
+      each_element(e, [&](xmlNode* c) {
         if (!is(c, "Connection")) r.fail(c, "unexpected element in Connections");
         SspConnection k;
         k.line = xmlGetLineNo(c);
@@ -310,7 +285,7 @@ SystemSpec parse_ssd(const fs::path& file) {
         k.end_connector = r.required(c, "endConnector");
         auto sup = R::attr(c, "suppressUnitConversion").value_or("false");
         k.suppress_unit_conversion = sup == "true" || sup == "1";
-        each(c, [&](xmlNode* t) {
+        each_element(c, [&](xmlNode* t) {
           if (is(t, "LinearTransformation")) {
             k.factor = r.real(t, "factor").value_or(1.0);
             k.offset = r.real(t, "offset").value_or(0.0);

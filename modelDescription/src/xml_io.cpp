@@ -1,5 +1,7 @@
 #include "dieselmpc/md/xml_io.hpp"
 
+#include "dieselmpc/md/xml_dom.hpp"
+
 #include <libxml/parser.h>
 #include <libxml/tree.h>
 #include <libxml/xmlschemas.h>
@@ -14,21 +16,10 @@ namespace dieselmpc::md {
 
 namespace {
 
-struct DocFree {
-  void operator()(xmlDoc* d) const { xmlFreeDoc(d); }
-};
-struct CtxtFree {
-  void operator()(xmlParserCtxt* c) const { xmlFreeParserCtxt(c); }
-};
-
-void quiet_error(void*, xmlErrorPtr) {}
-
-// Once, before any concurrent use; and (thread-local in libxml2) keeps messages off stderr.
-void prepare_libxml2() {
-  static const bool initialized = (xmlInitParser(), true);
-  (void)initialized;
-  xmlSetStructuredErrorFunc(nullptr, quiet_error);
-}
+using xml::DocPtr;
+using xml::each_element;
+using xml::is;
+using xml::type_of;
 
 std::string trimmed(std::string s) {
   while (!s.empty() && (s.back() == '\n' || s.back() == ' ')) s.pop_back();
@@ -110,24 +101,6 @@ class Reader {
   std::string src_;
 };
 
-bool is(const xmlNode* n, const char* name) {
-  return n->type == XML_ELEMENT_NODE && std::strcmp(reinterpret_cast<const char*>(n->name), name) == 0;
-}
-
-template <class F>
-void each_element(const xmlNode* parent, F f) {
-  for (xmlNode* c = parent->children; c; c = c->next)
-    if (c->type == XML_ELEMENT_NODE) f(c);
-}
-
-std::optional<VarType> type_of(const xmlNode* k) {
-  if (is(k, "Real")) return VarType::Real;
-  if (is(k, "Integer")) return VarType::Integer;
-  if (is(k, "Boolean")) return VarType::Boolean;
-  if (is(k, "String")) return VarType::String;
-  if (is(k, "Enumeration")) return VarType::Enumeration;
-  return std::nullopt;
-}
 
 std::vector<Unknown> read_unknowns(const Reader& r, const xmlNode* list) {
   std::vector<Unknown> out;
@@ -327,34 +300,21 @@ ModelDescription parse_doc(xmlDoc* doc, const std::string& source) {
   return md;
 }
 
-// XML_PARSE_NONET: no network. Not XML_PARSE_NOENT / DTDLOAD / DTDATTR: entities are not
-// substituted and no external subset is fetched.
-constexpr int kParseOptions = XML_PARSE_NONET | XML_PARSE_NOCDATA | XML_PARSE_NOERROR | XML_PARSE_NOWARNING;
-
-using DocPtr = std::unique_ptr<xmlDoc, DocFree>;
-
+// The shared hardened reader, with this file's error type.
 DocPtr read_document(const std::string& xml, const std::string& source) {
-  prepare_libxml2();
-  std::unique_ptr<xmlParserCtxt, CtxtFree> ctxt(xmlNewParserCtxt());
-  if (!ctxt) throw ParseError(source + ": out of memory creating the XML parser");
-  DocPtr doc(xmlCtxtReadMemory(ctxt.get(), xml.data(), static_cast<int>(xml.size()), source.c_str(), nullptr,
-                               kParseOptions));
-  if (!doc || !ctxt->wellFormed) {
-    const xmlError* err = xmlCtxtGetLastError(ctxt.get());
-    throw ParseError(source + ":" + std::to_string(err ? err->line : 0) + ": malformed XML: " +
-                     trimmed(err && err->message ? err->message : "unknown XML error"));
+  try {
+    return xml::read_document(xml, source);
+  } catch (const xml::XmlError& e) {
+    throw ParseError(e.what());
   }
-  return doc;
 }
 
 std::string read_bytes(const std::filesystem::path& file) {
-  std::error_code ec;
-  if (!std::filesystem::is_regular_file(file, ec)) throw ParseError(file.string() + ": no such file");
-  std::ifstream in(file, std::ios::binary);
-  if (!in) throw ParseError(file.string() + ": cannot open");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
+  try {
+    return xml::read_file_bytes(file);
+  } catch (const xml::XmlError& e) {
+    throw ParseError(e.what());
+  }
 }
 
 void collect(void* user, xmlErrorPtr e) {
@@ -377,7 +337,7 @@ ModelDescription parse_model_description_file(const std::filesystem::path& file)
 
 std::vector<std::string> validate_against_schema(const std::filesystem::path& xml_file,
                                                  const std::filesystem::path& xsd_file) {
-  prepare_libxml2();
+  xml::prepare_libxml2();
   if (!std::filesystem::exists(xsd_file)) throw ParseError(xsd_file.string() + ": schema not found");
   std::vector<std::string> schema_errors;
   std::unique_ptr<xmlSchemaParserCtxt, decltype(&xmlSchemaFreeParserCtxt)> pctxt(

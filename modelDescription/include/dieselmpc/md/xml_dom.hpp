@@ -1,0 +1,56 @@
+// Hardened libxml2 reading, shared by every XML file the project parses (model descriptions, SSP
+// .ssd/.ssv files): no network, entities never substituted, no external subset fetched, messages kept
+// off stderr. Callers refuse a DOCTYPE themselves (doc->intSubset/extSubset) with their own wording.
+#pragma once
+
+#include <libxml/tree.h>
+
+#include <filesystem>
+#include <memory>
+#include <optional>
+#include <stdexcept>
+#include <string>
+
+#include "dieselmpc/md/model_description.hpp"
+
+namespace dieselmpc::md::xml {
+
+// "source:line: message" (line 0 when not tied to a line).
+class XmlError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+struct DocFree {
+  void operator()(xmlDoc* d) const { xmlFreeDoc(d); }
+};
+using DocPtr = std::unique_ptr<xmlDoc, DocFree>;
+
+// Initialises libxml2 once and keeps its messages off stderr on this thread; read_document() calls it.
+void prepare_libxml2();
+// The whole file as bytes; XmlError "file: no such file" / "file: cannot open".
+std::string read_file_bytes(const std::filesystem::path& file);
+// Parses with the hardened options; XmlError "source:line: malformed XML: ..." otherwise.
+DocPtr read_document(const std::string& xml, const std::string& source);
+
+inline bool is(const xmlNode* n, const char* name) {
+  return n && n->type == XML_ELEMENT_NODE && std::string_view(reinterpret_cast<const char*>(n->name)) == name;
+}
+
+template <class F>
+void each_element(const xmlNode* parent, F f) {
+  for (xmlNode* c = parent->children; c; c = c->next)
+    if (c->type == XML_ELEMENT_NODE) f(c);
+}
+
+// The FMI/SSP type element (<Real>, <Integer>, ...) a node is, if any.
+inline std::optional<VarType> type_of(const xmlNode* n) {
+  if (is(n, "Real")) return VarType::Real;
+  if (is(n, "Integer")) return VarType::Integer;
+  if (is(n, "Boolean")) return VarType::Boolean;
+  if (is(n, "String")) return VarType::String;
+  if (is(n, "Enumeration")) return VarType::Enumeration;
+  return std::nullopt;
+}
+
+}  // namespace dieselmpc::md::xml
