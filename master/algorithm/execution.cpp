@@ -285,6 +285,7 @@ void Execution::initialize_() {
                             "CSV (--input) or set it in code (Execution::set_input)");
   }
   for (const auto& c : comps) inst_.push_back(std::make_unique<Instance>(c.fmu, c.name, opt_.fmu_debug_logging, opt_.log_sink));
+  if (opt_.time_components) do_step_s_.assign(comps.size(), 0.0);
   auto apply = [&](const Parameter& p) {
     try {
       inst_[p.component]->set_from_text(p.variable->name, p.value);
@@ -319,6 +320,14 @@ void Execution::initialize_() {
   for (auto& o : observers_) o->started(*this);
 }
 
+fmi2Status Execution::timed_do_step(std::size_t c, double t, double h) {
+  if (!opt_.time_components) return inst_[c]->do_step(t, h);
+  const auto t0 = std::chrono::steady_clock::now();
+  const fmi2Status s = inst_[c]->do_step(t, h);
+  do_step_s_[c] += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return s;
+}
+
 fmi2Status Execution::advance(double t, double h, std::size_t& failed) {
   const auto& order = sys_.gauss_seidel_order();
   refresh_ports(t);
@@ -326,7 +335,7 @@ fmi2Status Execution::advance(double t, double h, std::size_t& failed) {
     if (any_delayed_) saved_values_ = values_;  // the values at t_k, for delayed connections
     for (std::size_t c : order) {
       set_inputs_of(c, t, values_, saved_values_);
-      fmi2Status s = inst_[c]->do_step(t, h);
+      fmi2Status s = timed_do_step(c, t, h);
       if (s != fmi2OK && s != fmi2Warning) { failed = c; return s; }
       refresh(c);
     }
@@ -334,7 +343,7 @@ fmi2Status Execution::advance(double t, double h, std::size_t& failed) {
     saved_values_ = values_;
     for (std::size_t c : order) set_inputs_of(c, t, saved_values_, saved_values_);
     for (std::size_t c : order) {
-      fmi2Status s = inst_[c]->do_step(t, h);
+      fmi2Status s = timed_do_step(c, t, h);
       if (s != fmi2OK && s != fmi2Warning) { failed = c; return s; }
     }
     for (std::size_t c : order) refresh(c);
@@ -417,6 +426,7 @@ RunSummary Execution::finish() {
     for (auto& in : inst_) in->terminate();
   }
   r.wall_seconds = wall_seconds();
+  r.do_step_seconds = do_step_s_;
   r.real_time_factor = r.wall_seconds > 0 ? (time_ - start_) / r.wall_seconds : 0.0;
   for (auto& o : observers_) o->finished(*this, r);
   return r;

@@ -40,6 +40,9 @@ struct ExecutionOptions {
   bool retry_smaller_step = false;
   int max_halvings = 6;
   bool fmu_debug_logging = false;
+  // Accumulate each component's fmi2DoStep wall time (RunSummary::do_step_seconds): where a run's time
+  // goes. Off by default: two clock reads per FMU-step.
+  bool time_components = false;
   Instance::LogSink log_sink;  // every message the FMUs log; default: kept only for error reports
 };
 
@@ -127,6 +130,7 @@ private:
   void refresh(std::size_t comp);
   void refresh_ports(double t);
   fmi2Status advance(double t, double h, std::size_t& failed_comp);
+  fmi2Status timed_do_step(std::size_t comp, double t, double h);
   void step_with_retry(double t, double h, int depth);
   void save_all();
   void restore_all();
@@ -151,6 +155,7 @@ private:
   std::vector<double> scratch_;
   std::vector<fmi2FMUstate> states_;
   double start_ = 0, stop_ = 0, h_ = 0, time_ = 0;
+  std::vector<double> do_step_s_;  // per component, when options.time_components
   std::uint64_t n_steps_total_ = 0, steps_ = 0, retries_ = 0;
   bool initialized_ = false, finished_ = false, can_vary_step_ = true, any_delayed_ = false;
   std::chrono::steady_clock::time_point wall_start_;

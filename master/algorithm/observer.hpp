@@ -3,6 +3,7 @@
 
 #include <cstdint>
 #include <string>
+#include <vector>
 
 namespace dieselmpc::master {
 
@@ -15,6 +16,9 @@ struct RunSummary {
   double end_time = 0;        // where the run ended (stop_time unless it failed)
   double wall_seconds = 0;
   double real_time_factor = 0;  // simulated seconds per wall-clock second
+  // Per component (System order), the wall time spent in fmi2DoStep; empty unless
+  // ExecutionOptions::time_components.
+  std::vector<double> do_step_seconds;
   bool failed = false;
   std::string failure;
 };
