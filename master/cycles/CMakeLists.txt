@@ -9,7 +9,7 @@ target_compile_definitions(dmpc_cycles PRIVATE DIESELMPC_CYCLES_DIR="${CMAKE_SOU
 # With the calibration's table library: the `cycle` subcommand's entry (cli::cycle_main) and the adapter
 # from_calibration.hpp. master/calibrate is added before this folder (name order).
 if(TARGET dmpc_calibration)
-  add_library(dmpc_cycles_cli STATIC cycle_main.cpp)
+  add_library(dmpc_cycles_cli STATIC cycle_main.cpp shipped_scenario.cpp)
   target_link_libraries(dmpc_cycles_cli PUBLIC dmpc_cycles dmpc_calibration)
   target_include_directories(dmpc_cycles_cli PRIVATE ${CMAKE_SOURCE_DIR}/master)  # cli/subcommands.hpp: UsageError only
   target_compile_definitions(dmpc_cycles_cli PRIVATE DMPC_CALIBRATION_DIR="${CMAKE_SOURCE_DIR}/resources/calibration")

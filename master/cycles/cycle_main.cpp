@@ -5,21 +5,14 @@
 #include <cstdlib>
 #include <string>
 #include <vector>
-#include <filesystem>
-#include <memory>
 
-#include "calibrate/tables.hpp"
 #include "cli/subcommands.hpp"
-#include "cycles/cycle_table.hpp"
-#include "cycles/denormalize.hpp"
 #include "cycles/from_calibration.hpp"
-#include "cycles/scenario.hpp"
+#include "cycles/shipped_scenario.hpp"
 
 #ifndef DMPC_CALIBRATION_DIR
 #define DMPC_CALIBRATION_DIR "resources/calibration"
 #endif
-
-namespace fs = std::filesystem;
 
 namespace dieselmpc::cli {
 
@@ -118,25 +111,15 @@ int cycle_main(int argc, char** argv) {
   if (motoring != "curve" && motoring != "forty") throw UsageError("--motoring must be curve or forty");
   if (!(step > 0)) throw UsageError("--step must be positive");
 
-  const fs::path dir = cycles::default_cycles_dir();
-  auto map = std::make_shared<const calibrate::TorqueFuelMap>(calibrate::TorqueFuelMap::load(fs::path(calib) / calibrate::kTorqueFuelFile));
-  const cycles::FuelMap fuel = cycles::fuel_map(map);
-  cycles::Scenario s;
+  cycles::ShippedScenarioOptions so;
+  so.calibration_dir = calib;
+  so.idle_rpm = idle;
+  so.step_s = step;
+  so.warmup_s = warmup;
+  so.whtc_motoring = motoring == "forty" ? cycles::WhtcMotoring::FortyPercentFullLoad : cycles::WhtcMotoring::MotoringCurve;
+  so.file = file;
+  const cycles::Scenario s = cycles::make_shipped_scenario(cycles::parse_shipped_scenario(which), so);
   std::vector<std::string> comments;
-  if (which == "step-ramp") {
-    auto sr = cycles::load_step_ramp(file.empty() ? dir / "step_ramp.csv" : fs::path(file));
-    s = cycles::step_ramp_scenario(sr, fuel, {step, warmup >= 0 ? warmup : cycles::kStepRampWarmup_s});
-  } else {
-    auto curve =
-        std::make_shared<const calibrate::FullLoadCurve>(calibrate::FullLoadCurve::load(fs::path(calib) / calibrate::kFullLoadFile));
-    const cycles::EngineCurves engine = cycles::engine_curves(curve, idle);
-    cycles::CycleTable table = which == "whtc" ? cycles::load_whtc(file.empty() ? dir / "whtc.csv" : fs::path(file))
-                                               : cycles::load_ftp(file.empty() ? dir / "ftp_hd.csv" : fs::path(file));
-    cycles::DenormalizeOptions opt;
-    opt.whtc_motoring = motoring == "forty" ? cycles::WhtcMotoring::FortyPercentFullLoad : cycles::WhtcMotoring::MotoringCurve;
-    cycles::ReferenceCycle ref = cycles::denormalize(table, engine, opt);
-    s = cycles::cycle_scenario(ref, engine, fuel, {step, warmup >= 0 ? warmup : cycles::kCycleWarmup_s});
-  }
   char made[1024];
   std::snprintf(made, sizeof made, "made by: dieselmpc cycle %s --calibration %s --idle %g --step %g --warmup %g%s",
                 which.c_str(), calib.c_str(), idle, step, s.warmup_s, motoring == "forty" ? " --motoring forty" : "");
