@@ -1,10 +1,12 @@
 // dieselmpc simulate: run a system (.ssd) or a single FMU; results to CSV.
 #include <cstdio>
 #include <filesystem>
+#include <limits>
 #include <memory>
 #include <sstream>
 
 #include "algorithm/execution.hpp"
+#include "cli/fmu_dir.hpp"
 #include "cli/subcommands.hpp"
 #include "observers/csv_recorder.hpp"
 #include "observers/kpi.hpp"
@@ -30,12 +32,15 @@ row, one row per communication point; flushed as it goes, so a failed run keeps 
                           (or component.variable); repeatable
   --interpolation M       linear (default) or hold (zero-order hold) for --input
   --time-column NAME      the time column of --input (default: the first column)
+  --fmu-dir DIR           look the .ssd's FMU sources up in DIR first (e.g. build/fmus), then next
+                          to the .ssd
   --param C.V=VALUE       set a parameter/start value before initialization; repeatable
   --output FILE.csv       results file (default: <system name>_results.csv)
   --record A,B,...        record these signals (default: every connected output, system inputs and outputs)
   --every N               record one communication point in N (default 1)
   --kpi A,B,...           print integral, mean, min, max (with times) and final value of these
                           signals at the end (to stdout)
+  --kpi-from T            KPIs from time T on (e.g. after a warm-up; default: the whole run)
   --retry                 on fmi2Discard/fmi2Error redo the step in halves (needs FMU state)
   --max-halvings N        depth of --retry (default 6)
   --tolerance TOL         passed to fmi2SetupExperiment
@@ -61,6 +66,8 @@ std::vector<std::string> split_list(const std::string& s) {
 int simulate_main(int argc, char** argv) {
   Args a(argc, argv, "simulate");
   std::string kpi_list;
+  std::string fmu_dir;
+  double kpi_from = -std::numeric_limits<double>::infinity();
   std::string target, algorithm = "gauss-seidel", interpolation = "linear", time_column, output, record;
   std::vector<std::string> inputs, params;
   ExecutionOptions opt;
@@ -83,10 +90,12 @@ int simulate_main(int argc, char** argv) {
     else if (a.option("--interpolation", interpolation)) {}
     else if (a.option("--time-column", time_column)) {}
     else if (a.option("--param", s)) params.push_back(s);
+    else if (a.option("--fmu-dir", fmu_dir)) {}
     else if (a.option("--output", output)) {}
     else if (a.option("-o", output)) {}
     else if (a.option("--record", record)) {}
     else if (a.option("--kpi", kpi_list)) {}
+    else if (a.option("--kpi-from", d)) kpi_from = d;
     else if (a.option("--every", every)) {}
     else if (a.flag("--retry")) opt.retry_smaller_step = true;
     else if (a.option("--max-halvings", halvings)) opt.max_halvings = static_cast<int>(halvings);
@@ -117,6 +126,8 @@ int simulate_main(int argc, char** argv) {
   const fs::path path(target);
   std::unique_ptr<System> sys;
   std::string single;  // component name when simulating one FMU
+  if (path.extension() == ".fmu" && !fmu_dir.empty())
+    throw UsageError("--fmu-dir applies to a system file (.ssd), not to a single FMU");
   if (path.extension() == ".fmu") {
     SystemSpec spec;
     spec.file = path;
@@ -136,7 +147,9 @@ int simulate_main(int argc, char** argv) {
     }
     sys = std::make_unique<System>(build_system(spec, params, load, break_loops));
   } else {
-    sys = std::make_unique<System>(load_ssd(path, params, load, break_loops));
+    SystemSpec spec = parse_ssd(path);
+    if (!fmu_dir.empty()) resolve_fmu_sources(spec, fmu_dir);
+    sys = std::make_unique<System>(build_system(std::move(spec), params, load, break_loops));
   }
   for (const auto& w : sys->warnings()) std::fprintf(stderr, "warning: %s\n", w.c_str());
 
@@ -161,7 +174,7 @@ int simulate_main(int argc, char** argv) {
     for (auto& c : kpi_names)
       if (c.find('.') == std::string::npos) c = single + "." + c;
   std::shared_ptr<KpiObserver> kpis;
-  if (!kpi_names.empty()) kpis = add_kpis(exe, kpi_names);
+  if (!kpi_names.empty()) kpis = add_kpis(exe, kpi_names, kpi_from);
   if (!quiet) exe.add_observer(std::make_shared<ProgressObserver>(stderr));
   RunSummary summary;
   try {

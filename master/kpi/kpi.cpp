@@ -104,6 +104,18 @@ Peak peak(const Signal& s, Window w) {
   return p;
 }
 
+Peak trough(const Signal& s, Window w) {
+  check(s);
+  check_window(w);
+  require_covered(s, w);
+  Peak p{std::numeric_limits<double>::infinity(), 0};
+  for_each_segment(s, w, [&](std::size_t, double lo, double hi, double v0, double v1) {
+    if (v0 < p.value) p = {v0, lo};
+    if (v1 < p.value) p = {v1, hi};
+  });
+  return p;
+}
+
 double time_above(const Signal& s, double thr, Window w) {
   check(s);
   check_window(w);

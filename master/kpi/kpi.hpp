@@ -46,6 +46,7 @@ struct Peak {
   double t_s;  // first time the peak is reached
 };
 Peak peak(const Signal& s, Window w = {});
+Peak trough(const Signal& s, Window w = {});  // the minimum, likewise
 double time_above(const Signal& s, double threshold, Window w = {});
 // Length of the window actually covered by the samples.
 double covered_duration(const Signal& s, Window w = {});

@@ -1,49 +1,76 @@
 #include "observers/kpi.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <sstream>
 
+#include "kpi/kpi.hpp"
+
 namespace dieselmpc::master {
 
-KpiObserver::KpiObserver(std::vector<std::string> signals) : names_(std::move(signals)) {}
+KpiObserver::KpiObserver(std::vector<std::string> signals, double from_s) : names_(std::move(signals)), from_s_(from_s) {}
 
 void KpiObserver::started(const Execution& exe) {
   index_.clear();
+  units_.clear();
   kpis_.clear();
+  t_.clear();
   for (const auto& n : names_) {
     auto i = exe.find_signal(n);
     if (!i) throw SimulationError("KPI signal '" + n + "' is not a signal of the execution (register it with add_kpis)");
     index_.push_back(*i);
-    Kpi k;
-    k.signal = n;
-    k.unit = exe.signals()[*i].unit;
-    k.min = std::numeric_limits<double>::infinity();
-    k.max = -std::numeric_limits<double>::infinity();
-    kpis_.push_back(k);
+    units_.push_back(exe.signals()[*i].unit);
   }
-  last_.assign(index_.size(), 0.0);
-  t0_ = last_t_ = exe.time();
+  v_.assign(index_.size(), {});
   sample(exe);
 }
 
 void KpiObserver::stepped(const Execution& exe) { sample(exe); }
+void KpiObserver::finished(const Execution&, const RunSummary&) { evaluate(); }
+void KpiObserver::failed(const Execution&, const std::string&) { evaluate(); }
 
 void KpiObserver::sample(const Execution& exe) {
-  const double t = exe.time();
+  t_.push_back(exe.time());
+  for (std::size_t k = 0; k < index_.size(); ++k) v_[k].push_back(exe.value(index_[k]));
+}
+
+void KpiObserver::evaluate() {
+  kpis_.clear();
+  const double nan = std::numeric_limits<double>::quiet_NaN();
   for (std::size_t k = 0; k < index_.size(); ++k) {
-    Kpi& p = kpis_[k];
-    const double x = exe.value(index_[k]);
-    if (!std::isfinite(x)) p.finite = false;
-    if (p.samples > 0) p.integral += 0.5 * (x + last_[k]) * (t - last_t_);
-    if (x < p.min) { p.min = x; p.t_min = t; }
-    if (x > p.max) { p.max = x; p.t_max = t; }
-    p.final = x;
-    ++p.samples;
-    p.mean = t > t0_ ? p.integral / (t - t0_) : x;
-    last_[k] = x;
+    Kpi p;
+    p.signal = names_[k];
+    p.unit = units_[k];
+    const auto& v = v_[k];
+    if (v.empty()) {
+      kpis_.push_back(p);
+      continue;
+    }
+    p.final = v.back();
+    const kpi::Window w{from_s_, std::numeric_limits<double>::infinity()};
+    for (std::size_t i = 0; i < v.size(); ++i)
+      if (t_[i] >= from_s_) {
+        ++p.samples;
+        if (!std::isfinite(v[i])) p.finite = false;
+      }
+    if (!p.finite) {
+      p.integral = p.mean = p.min = p.max = p.t_min = p.t_max = nan;
+    } else if (t_.back() <= std::max(from_s_, t_.front())) {  // a single point: nothing to integrate
+      p.min = p.max = p.mean = v.back();
+      p.t_min = p.t_max = t_.back();
+    } else {
+      const kpi::Signal s{t_, v, p.signal};
+      p.integral = kpi::integral(s, w);
+      p.mean = kpi::time_average(s, w);
+      const kpi::Peak hi = kpi::peak(s, w), lo = kpi::trough(s, w);
+      p.max = hi.value;
+      p.t_max = hi.t_s;
+      p.min = lo.value;
+      p.t_min = lo.t_s;
+    }
+    kpis_.push_back(p);
   }
-  last_t_ = t;
 }
 
 const Kpi& KpiObserver::kpi(const std::string& signal) const {
@@ -52,10 +79,10 @@ const Kpi& KpiObserver::kpi(const std::string& signal) const {
   throw SimulationError("no KPI for signal '" + signal + "'");
 }
 
-std::shared_ptr<KpiObserver> add_kpis(Execution& exe, const std::vector<std::string>& signals) {
+std::shared_ptr<KpiObserver> add_kpis(Execution& exe, const std::vector<std::string>& signals, double from_s) {
   for (const auto& s : signals)
     if (!exe.find_signal(s)) exe.add_signal(s);
-  auto k = std::make_shared<KpiObserver>(signals);
+  auto k = std::make_shared<KpiObserver>(signals, from_s);
   exe.add_observer(k);
   return k;
 }

@@ -1,8 +1,10 @@
-// KPI accumulators over a run: per signal, the time integral (trapezoidal over the communication
-// points), mean (integral / duration), minimum and maximum with their times, and the final value.
-// E.g. cumulative NOx = integral of a NOx mass flow; peak soot = max.
+// KPIs of a run (`simulate --kpi`): per signal the time integral, mean (integral / duration), minimum
+// and maximum with their times, and the final value — computed with master/kpi (the study's one KPI
+// library: trapezoidal rule, piecewise-linear peaks, a window that can skip a warm-up) on the samples
+// collected at every communication point. E.g. cumulative NOx = integral of NOx; peak soot = max.
 #pragma once
 
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -13,29 +15,37 @@ namespace dieselmpc::master {
 struct Kpi {
   std::string signal, unit;
   double integral = 0, mean = 0, min = 0, max = 0, t_min = 0, t_max = 0, final = 0;
-  std::size_t samples = 0;
-  bool finite = true;  // false when a sample was NaN/inf (then integral/mean are NaN)
+  std::size_t samples = 0;  // samples inside the window
+  bool finite = true;       // false when a sample was NaN/inf (then integral, mean, min, max are NaN)
 };
 
 class KpiObserver : public Observer {
 public:
   // signals: names as in Execution::signals(); use add_kpis() to also register non-outputs.
-  explicit KpiObserver(std::vector<std::string> signals);
+  // from_s: the KPIs cover [from_s, end of run] (e.g. after a warm-up); default the whole run.
+  explicit KpiObserver(std::vector<std::string> signals, double from_s = -std::numeric_limits<double>::infinity());
   void started(const Execution& exe) override;
   void stepped(const Execution& exe) override;
+  void finished(const Execution& exe, const RunSummary&) override;
+  void failed(const Execution& exe, const std::string&) override;
+  // Valid after the run finished or failed (up to the failure).
   const std::vector<Kpi>& kpis() const { return kpis_; }
   const Kpi& kpi(const std::string& signal) const;
 
 private:
   void sample(const Execution& exe);
+  void evaluate();
   std::vector<std::string> names_;
+  double from_s_;
   std::vector<std::size_t> index_;
+  std::vector<std::string> units_;
+  std::vector<double> t_;
+  std::vector<std::vector<double>> v_;  // per signal
   std::vector<Kpi> kpis_;
-  std::vector<double> last_;
-  double t0_ = 0, last_t_ = 0;
 };
 
-std::shared_ptr<KpiObserver> add_kpis(Execution& exe, const std::vector<std::string>& signals);
+std::shared_ptr<KpiObserver> add_kpis(Execution& exe, const std::vector<std::string>& signals,
+                                      double from_s = -std::numeric_limits<double>::infinity());
 // One line per KPI: "NOx [ppm]: integral 1.2e3 ppm.s, mean 300, min 250 at 0 s, max 700 at 1.4 s, final 650"
 std::string format_kpis(const std::vector<Kpi>& kpis);
 
