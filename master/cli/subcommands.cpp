@@ -16,6 +16,7 @@ const std::vector<Subcommand>& subcommands() {
       {"dyno", "virtual test cell: steady-state and transient datasets (plant + emissions FMUs, sensors)", dyno_main},
       {"identify", "LPV emissions and airpath models at the calibration grid from plant + emissions FMU co-simulation", identify_main},
       {"train", "the paper's NN training procedure on test-cell CSVs: weights file + error report", train_main},
+      {"paper", "the paper's study: step/ramp, WHTC, FTP x baseline, EMPC-A..D; Tables 2-5, figures, KPIs, run summary", paper_main},
       {"cycle", "cycle/step-ramp exogenous inputs (WHTC GTR 4, FTP 40 CFR 1065) from the calibration; prints n_lo..f_ntest", cycle_main},
   };
   return table;

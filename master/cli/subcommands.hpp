@@ -23,6 +23,7 @@ int dyno_main(int argc, char** argv);       // master/dyno
 int identify_main(int argc, char** argv);   // master/identify
 int train_main(int argc, char** argv);      // master/train
 int cycle_main(int argc, char** argv);      // master/cycles
+int paper_main(int argc, char** argv);      // master/paper
 
 // Small helpers shared by subcommands: "--name value" / "--name=value" parsing with clear errors.
 class Args {

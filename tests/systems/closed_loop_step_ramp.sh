@@ -8,7 +8,7 @@ rm -rf "$work" && mkdir -p "$work"
 for f in DieselAirpath EmissionsNN EmissionsPhysics HierarchicalMPC; do ln -s "$fmus/$f.fmu" "$work/$f.fmu"; done
 cp "$src"/resources/hierarchicalmpc/*.ssv "$work/"
 for t in baseline empc_b; do
-  sed "s/source=\"baseline.ssv\"/source=\"$t.ssv\"/" "$src/resources/systems/closed_loop.ssd" > "$work/closed_loop_$t.ssd"
+  sed "s|source=\"../hierarchicalmpc/baseline.ssv\"|source=\"$t.ssv\"|" "$src/resources/systems/closed_loop.ssd" > "$work/closed_loop_$t.ssd"
 done
 (cd "$src" && "$dieselmpc" cycle step-ramp --quiet --output "$work/inputs.csv")
 integral() {  # tuning variable -> cumulative value printed by --kpi

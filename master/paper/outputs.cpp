@@ -1,0 +1,275 @@
+#include "paper/outputs.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <limits>
+#include <optional>
+#include <sstream>
+
+#include "common/csv_table.hpp"
+#include "plot/png.hpp"
+#include "study/figures.hpp"
+#include "study/tables.hpp"
+
+namespace fs = std::filesystem;
+
+namespace dieselmpc::paper {
+
+namespace {
+
+using study::Scenario;
+using study::Tuning;
+
+std::string fmt(const char* f, double v) {
+  char b[64];
+  std::snprintf(b, sizeof b, f, v);
+  return b;
+}
+
+std::string run_name(const RunOutcome& r) {
+  return std::string(study::name(r.scenario)) + " " + std::string(study::name(r.tuning));
+}
+
+const RunOutcome* find(const StudyRun& st, Scenario s, Tuning t) {
+  for (const auto& r : st.runs)
+    if (r.scenario == s && r.tuning == t) return &r;
+  return nullptr;
+}
+
+void write_text(const fs::path& file, const std::string& text) {
+  std::ofstream f(file, std::ios::binary);
+  f << text;
+  if (!f) throw PaperError(file.string() + ": cannot write");
+}
+
+std::string read_text(const fs::path& file) {
+  std::ifstream f(file, std::ios::binary);
+  std::ostringstream os;
+  os << f.rdbuf();
+  return os.str();
+}
+
+// The comparison figures, as the paper draws them (its Sec. 4): which runs against the baseline.
+struct ComparisonFigure {
+  const char* file;
+  Scenario scenario;
+  std::vector<Tuning> tunings;
+  bool soot_limit;
+  const char* title;
+  const char* paper;  // the paper figure it corresponds to
+};
+
+const std::vector<ComparisonFigure>& comparison_figures() {
+  static const std::vector<ComparisonFigure> f{
+      {"step_ramp_emissions_no_soot_limit", Scenario::StepRamp, {Tuning::A, Tuning::B}, false,
+       "step/ramp: NOx and soot, w/o EMPC vs EMPC-A, EMPC-B (no soot limit)",
+       "NOx and soot with different NOx penalties, fuel tip-in/tip-out then speed ramp (fig:case 1 NOx compare)"},
+      {"step_ramp_emissions_soot_limit", Scenario::StepRamp, {Tuning::C, Tuning::D}, true,
+       "step/ramp: NOx and soot, w/o EMPC vs EMPC-C, EMPC-D (soot limit)",
+       "the same with the soot limit (fig:case 1 Soot compare)"},
+      {"ftp_emissions", Scenario::Ftp, {Tuning::B, Tuning::C}, true, "FTP: NOx and soot, w/o EMPC vs EMPC-B, EMPC-C",
+       "NOx and soot over the FTP (fig:FTP compare)"},
+      {"whtc_emissions", Scenario::Whtc, {Tuning::B, Tuning::C}, true, "WHTC: NOx and soot, w/o EMPC vs EMPC-B, EMPC-C",
+       "NOx and soot over the WHTC (fig:WHTC compare)"},
+  };
+  return f;
+}
+
+struct FigureEntry {
+  fs::path file;
+  std::string what;
+};
+
+std::vector<FigureEntry> write_figures(const StudyPlan& plan, const StudyRun& st, std::vector<std::string>& problems) {
+  std::vector<FigureEntry> out;
+  const LoopNames& n = plan.options.names;
+  const fs::path dir = plan.options.out_dir / "figures";
+  fs::create_directories(dir);
+  for (const auto& spec : comparison_figures()) {
+    if (!std::count(plan.options.scenarios.begin(), plan.options.scenarios.end(), spec.scenario)) continue;
+    std::vector<const RunOutcome*> runs;
+    for (Tuning t : std::vector<Tuning>{Tuning::Baseline, spec.tunings[0], spec.tunings[1]}) {
+      const RunOutcome* r = find(st, spec.scenario, t);
+      if (r && r->ok && r->series) runs.push_back(r);
+    }
+    if (runs.empty() || (runs.size() == 1 && runs[0]->tuning == Tuning::Baseline)) continue;  // nothing to compare
+    std::optional<double> limit;
+    if (spec.soot_limit)
+      for (const auto* r : runs)
+        if (r->tuning != Tuning::Baseline && std::isfinite(r->soot_max_pct)) limit = r->soot_max_pct;
+    std::vector<study::LabelledResults> labelled;
+    for (const auto* r : runs) labelled.push_back({std::string(study::name(r->tuning)), &*r->series});
+    const kpi::Window w = kpi::Window::after_warmup(runs[0]->warmup_s);
+    auto draw = [&](const std::string& model, const std::string& component, const std::string& suffix) {
+      const fs::path file = dir / (std::string(spec.file) + suffix + ".png");
+      try {
+        plot::save_png(study::emissions_figure(std::string(spec.title) + " - " + model, labelled,
+                                               {"time", component + ".NOx", component + ".soot"}, limit, w),
+                       file);
+        out.push_back({file, std::string("like the paper's ") + spec.paper + "; " + model});
+      } catch (const std::exception& e) {
+        problems.push_back(file.string() + ": " + e.what());
+      }
+    };
+    draw("NN (the loop's model)", n.emissions, "");
+    if (plan.has_physics) draw("physics model (second opinion)", n.physics, "_physics");
+  }
+  for (const auto& r : st.runs)
+    if (r.ok && plan.options.figures)
+      out.push_back({airpath_figure_file(plan.options, r.scenario, r.tuning),
+                     "p_im, chi_egr, fuel of " + run_name(r) + ": look-up target, EMPC-adjusted target, actual" +
+                         (r.scenario == Scenario::StepRamp && r.tuning == Tuning::B ? " (like the paper's fig:case 1 input wo soot lim)"
+                          : r.scenario == Scenario::StepRamp && r.tuning == Tuning::D ? " (like the paper's fig:case 1 input wi soot lim)"
+                                                                                     : "")});
+  return out;
+}
+
+// Per-run status, timing and where the time went.
+std::string summary_markdown(const StudyPlan& plan, const StudyRun& st) {
+  std::ostringstream os;
+  const auto& comps = plan.system->components();
+  os << "| scenario | MPC | status | simulated [s] | wall [s] | real-time factor | steps |";
+  for (const auto& c : comps) os << " " << c.name << " doStep [s] |";
+  os << " master + recording [s] |\n| --- | --- | --- |" << std::string(" ---: |") + " ---: | ---: | ---: |";
+  for (std::size_t i = 0; i < comps.size(); ++i) os << " ---: |";
+  os << " ---: |\n";
+  double sum_wall = 0;
+  for (const auto& r : st.runs) {
+    sum_wall += r.summary.wall_seconds;
+    os << "| " << study::name(r.scenario) << " | " << study::name(r.tuning) << " | " << (r.ok ? "ok" : "**failed**") << " | "
+       << fmt("%.1f", r.summary.end_time - r.summary.start_time) << " | " << fmt("%.2f", r.summary.wall_seconds) << " | "
+       << (r.ok ? fmt("%.0f", r.summary.real_time_factor) : "-") << " | " << r.summary.steps << " |";
+    double in_fmus = 0;
+    for (std::size_t i = 0; i < comps.size(); ++i) {
+      if (i < r.components.size()) {
+        os << " " << fmt("%.2f", r.components[i].do_step_s) << " |";
+        in_fmus += r.components[i].do_step_s;
+      } else {
+        os << " - |";
+      }
+    }
+    os << " " << (r.components.empty() ? "-" : fmt("%.2f", r.summary.wall_seconds - in_fmus)) << " |\n";
+  }
+  os << "\nWhole study: " << fmt("%.1f", st.wall_s) << " s wall, " << st.runs.size() << " runs, " << st.jobs
+     << " at a time (sum of the runs' wall times " << fmt("%.1f", sum_wall) << " s).\n";
+  bool any_failed = false;
+  for (const auto& r : st.runs)
+    if (!r.ok) {
+      if (!any_failed) os << "\n**Failed runs** (their rows up to the failure are kept in runs/):\n\n";
+      any_failed = true;
+      os << "- " << run_name(r) << " (" << r.rows << " rows in " << r.csv.filename().string() << "): " << r.error << "\n";
+    }
+  return os.str();
+}
+
+void write_summary_csv(const fs::path& file, const StudyPlan& plan, const StudyRun& st) {
+  std::vector<std::string> names{"scenario", "tuning", "ok", "simulated", "wall", "real_time_factor", "steps", "rows"},
+      units{"code", "code", "1/0", "s", "s", "1", "1", "1"};
+  for (const auto& c : plan.system->components()) {
+    names.push_back("do_step_" + c.name);
+    units.push_back("s");
+  }
+  names.push_back("master_and_recording");
+  units.push_back("s");
+  auto comments = study::csv_legend();
+  comments.insert(comments.begin(), "dieselmpc paper: per-run status and wall time; do_step_<component> = wall time inside "
+                                    "fmi2DoStep, master_and_recording = the rest (data exchange, CSV, observers)");
+  csv::Writer w(file, names, units, comments);
+  w.set_flush_interval(0);
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  for (const auto& r : st.runs) {
+    std::vector<double> row{double(study::code(r.scenario)), double(study::code(r.tuning)), r.ok ? 1.0 : 0.0,
+                            r.summary.end_time - r.summary.start_time, r.summary.wall_seconds,
+                            r.ok ? r.summary.real_time_factor : nan, double(r.summary.steps), double(r.rows)};
+    double in_fmus = 0;
+    for (std::size_t i = 0; i < plan.system->components().size(); ++i) {
+      const double v = i < r.components.size() ? r.components[i].do_step_s : nan;
+      row.push_back(v);
+      if (std::isfinite(v)) in_fmus += v;
+    }
+    row.push_back(r.components.empty() ? nan : r.summary.wall_seconds - in_fmus);
+    w.write_row(row);
+  }
+}
+
+}  // namespace
+
+std::vector<fs::path> write_inputs(const StudyPlan& plan) {
+  std::vector<fs::path> files;
+  const fs::path dir = plan.options.out_dir / "inputs";
+  fs::create_directories(dir);
+  for (const auto& s : plan.scenarios) {
+    const fs::path f = dir / (std::string(file_key(s.scenario)) + "_inputs.csv");
+    cycles::write_scenario_csv(f, s.inputs, {"made by: dieselmpc paper (the study's exogenous inputs for this scenario)"});
+    files.push_back(f);
+  }
+  return files;
+}
+
+Outputs write_outputs(const StudyPlan& plan, const StudyRun& st) {
+  Outputs out;
+  const fs::path& dir = plan.options.out_dir;
+  fs::create_directories(dir);
+
+  // Tables: runs with KPIs whose scenario has its baseline (the % changes need it).
+  std::vector<study::RunResult> results;
+  for (const auto& r : st.runs) {
+    if (!r.result) continue;
+    const RunOutcome* base = find(st, r.scenario, Tuning::Baseline);
+    if (!base || !base->result) {
+      out.problems.push_back(run_name(r) + ": not in Tables 2-5: its scenario has no finished baseline (w/o EMPC) run");
+      continue;
+    }
+    results.push_back(*r.result);
+  }
+  if (results.empty()) {
+    out.problems.push_back("no run finished with KPIs: no tables");
+  } else {
+    try {
+      for (auto& f : study::write_tables(dir, results)) out.files.push_back(f);
+      out.tables_markdown = read_text(dir / "tables.md");
+    } catch (const std::exception& e) {
+      out.problems.push_back("tables: " + std::string(e.what()));
+    }
+  }
+
+  std::vector<FigureEntry> figures;
+  if (plan.options.figures) figures = write_figures(plan, st, out.problems);
+  for (const auto& f : figures) out.files.push_back(f.file);
+
+  out.summary_markdown = "**Run summary**\n\n" + summary_markdown(plan, st);
+  write_text(dir / "summary.md", "# dieselmpc paper\n\n" + out.summary_markdown);
+  write_summary_csv(dir / "summary.csv", plan, st);
+  out.files.push_back(dir / "summary.md");
+  out.files.push_back(dir / "summary.csv");
+
+  // One page with everything.
+  std::ostringstream rep;
+  const StudyOptions& o = plan.options;
+  rep << "# dieselmpc paper: the study of the paper's Sec. 4\n\n"
+      << "- system: `" << o.system_file.string() << "`" << (o.fmu_dir ? ", FMUs from `" + o.fmu_dir->string() + "`" : "")
+      << "\n- tunings: `" << o.tuning_dir.string() << "` (bound to component `" << o.names.controller << "`)\n"
+      << "- communication step " << plan.step_s << " s; KPIs after the warm-up (30 s step/ramp, 100 s cycles)"
+      << (o.duration_s ? "; shortened study: " + fmt("%g", *o.duration_s) + " s after each warm-up" : "") << "\n"
+      << "- tracking error: actual - EMPC-adjusted target; steady state = target within " << o.steady_band_p_im_kPa
+      << " kPa (p_im) / " << o.steady_band_chi_egr_pct << " % (chi_egr) for " << o.steady_min_s << " s\n\n"
+      << "## Runs\n\n" << out.summary_markdown << "\n";
+  if (!out.tables_markdown.empty()) rep << "## Tables\n\n" << out.tables_markdown << "\n";
+  if (!figures.empty()) {
+    rep << "## Figures\n\n| file | what |\n| --- | --- |\n";
+    for (const auto& f : figures)
+      rep << "| [" << fs::relative(f.file, dir).string() << "](" << fs::relative(f.file, dir).string() << ") | " << f.what << " |\n";
+    rep << "\n";
+  }
+  if (!out.problems.empty()) {
+    rep << "## Not produced\n\n";
+    for (const auto& p : out.problems) rep << "- " << p << "\n";
+  }
+  write_text(dir / "report.md", rep.str());
+  out.files.push_back(dir / "report.md");
+  return out;
+}
+
+}  // namespace dieselmpc::paper

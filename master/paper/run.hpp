@@ -1,0 +1,55 @@
+// One run of the study: a scenario under one tuning, in-process on the plan's shared System (each run
+// has its own FMU instances, so runs go in parallel threads). The time series goes to a CSV as it is
+// computed; a run that fails keeps its rows and says where and why it failed.
+#pragma once
+
+#include <filesystem>
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "algorithm/observer.hpp"
+#include "common/csv_table.hpp"
+#include "paper/plan.hpp"
+#include "study/tables.hpp"
+
+namespace dieselmpc::paper {
+
+struct ComponentTime {
+  std::string component;
+  double do_step_s = 0;  // wall time inside fmi2DoStep over the run
+};
+
+struct RunOutcome {
+  study::Scenario scenario;
+  study::Tuning tuning;
+  std::filesystem::path csv;   // the time series (kept also when the run failed)
+  std::size_t rows = 0;
+  bool ok = false;
+  std::string error;           // what failed, where (component, time) — empty when ok
+  master::RunSummary summary;  // steps, simulated and wall time, real-time factor
+  std::vector<ComponentTime> components;
+  double warmup_s = 0;
+  double soot_max_pct = 0;     // the controller's soot limit in this run (violation time)
+  std::optional<study::RunResult> result;  // the KPIs, when the run finished and they could be computed
+  std::optional<csv::Table> series;        // the columns the comparison figures need, when ok
+};
+
+// Progress: called from the run's thread with one line of text (no newline).
+using ProgressSink = std::function<void(const std::string&)>;
+
+// Runs, records, computes the KPIs, and (plan.options.figures) draws the run's airpath figure. Never
+// throws for a failure of the run itself: it is reported in the outcome.
+RunOutcome run_one(const StudyPlan& plan, study::Scenario scenario, study::Tuning tuning, const ProgressSink& progress);
+
+// The KPIs of a recorded run (window after the warm-up); throws (naming file and column) when a column
+// is missing or a series is unusable.
+study::RunResult run_kpis(const StudyPlan& plan, study::Scenario scenario, study::Tuning tuning, const csv::Table& series,
+                          double warmup_s, double soot_max_pct);
+
+// Where a run's files go under the output folder.
+std::filesystem::path series_file(const StudyOptions& o, study::Scenario s, study::Tuning t);     // runs/<s>_<t>.csv
+std::filesystem::path airpath_figure_file(const StudyOptions& o, study::Scenario s, study::Tuning t);  // figures/airpath_<s>_<t>.png
+
+}  // namespace dieselmpc::paper

@@ -1,0 +1,22 @@
+// Runs every (scenario, tuning) of a plan, `jobs` at a time in threads, with a progress line when a run
+// starts, at each quarter and when it ends. One run failing does not stop the others.
+#pragma once
+
+#include <cstdio>
+#include <vector>
+
+#include "paper/plan.hpp"
+#include "paper/run.hpp"
+
+namespace dieselmpc::paper {
+
+struct StudyRun {
+  std::vector<RunOutcome> runs;  // in the plan's order: scenario, then tuning
+  double wall_s = 0;             // the whole study, wall clock
+  unsigned jobs = 1;
+};
+
+// Progress lines go to `progress` (nullptr: silent).
+StudyRun run_study(const StudyPlan& plan, std::FILE* progress);
+
+}  // namespace dieselmpc::paper
