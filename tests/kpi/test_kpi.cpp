@@ -35,6 +35,17 @@ TEST(Kpi, PeakIsThatOfThePiecewiseLinearSignalInTheWindow) {
   EXPECT_DOUBLE_EQ(p.t_s, 2.5);
 }
 
+TEST(Kpi, TroughIsTheMinimumInTheWindow) {
+  // NOx 0, 100, 100, 50, 0 at t = 0..4: minimum 0 first at t = 0; in [1.5, 3.5] it is 25 at the clipped
+  // right edge (50 + (0 - 50) * 0.5).
+  Peak p = trough({tN, NOx});
+  EXPECT_DOUBLE_EQ(p.value, 0.0);
+  EXPECT_DOUBLE_EQ(p.t_s, 0.0);
+  p = trough({tN, NOx}, {1.5, 3.5});
+  EXPECT_DOUBLE_EQ(p.value, 25.0);
+  EXPECT_DOUBLE_EQ(p.t_s, 3.5);
+}
+
 TEST(Kpi, TimeWeightedAverageAndViolationTime) {
   // integral 0..6 = 4 + 6 + 4 = 14 -> 14 / 6
   EXPECT_DOUBLE_EQ(time_average({tS, soot}), 14.0 / 6.0);

@@ -213,3 +213,28 @@ TEST(MasterCli, CheckSurvivesACrashingOrHangingFmu) {
   EXPECT_EQ(r.status, 1) << r.out;
   EXPECT_NE(r.out.find("did not finish within 1 s"), std::string::npos) << r.out;
 }
+
+// --fmu-dir: a system file whose FMUs are elsewhere (the shipped .ssd next to no FMU, run on a build's).
+TEST(MasterCli, SimulateFmuDirResolvesSourcesThereFirst) {
+  Scratch s;
+  fs::copy_file(fixture("gain_integrator.ssd"), s / "sys.ssd");
+  fs::copy_file(fixture("gain.ssv"), s / "gain.ssv");
+  const std::string base = "simulate " + (s / "sys.ssd").string() + " --input " + fixture("ramp.csv").string() + " -q -o " +
+                           (s / "r.csv").string();
+  auto r = sh(base);  // no FMU next to the .ssd
+  EXPECT_EQ(r.status, 1) << r.out;
+  EXPECT_NE(r.out.find("FMU 'Gain.fmu' not found"), std::string::npos) << r.out;
+  r = sh(base + " --fmu-dir " + fixture_dir().string());
+  ASSERT_EQ(r.status, 0) << r.out;
+  EXPECT_NEAR(dieselmpc::csv::read_csv(s / "r.csv").column("x").back(), 0.9, 1e-12);
+  // A source missing from --fmu-dir is still found next to the .ssd.
+  fs::create_directories(s / "fmus");
+  fs::copy_file(fixture("Gain.fmu"), s / "fmus/Gain.fmu");
+  fs::copy_file(fixture("Integrator.fmu"), s / "Integrator.fmu");
+  r = sh(base + " --fmu-dir " + (s / "fmus").string());
+  EXPECT_EQ(r.status, 0) << r.out;
+  r = sh(base + " --fmu-dir " + (s / "nowhere").string());
+  EXPECT_EQ(r.status, 1) << r.out;
+  EXPECT_NE(r.out.find("nowhere: not a folder"), std::string::npos) << r.out;
+  EXPECT_EQ(sh("simulate " + fixture("Gain.fmu").string() + " --fmu-dir " + fixture_dir().string()).status, 2);
+}

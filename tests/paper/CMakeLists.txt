@@ -1,0 +1,15 @@
+# The paper study: a shortened study end to end (every output file, tables parsed back cell by cell,
+# KPIs against a second implementation on the written time series) and bad inputs (unknown tuning,
+# missing .ssv / FMU, a failing run next to a good one). docs/study.md.
+if(NOT TARGET dmpc_paper)
+  return()
+endif()
+add_executable(test_paper paper_testkit.cpp test_plan.cpp test_study_e2e.cpp test_failures.cpp)
+target_link_libraries(test_paper PRIVATE dmpc_paper GTest::gtest_main)
+target_compile_definitions(test_paper PRIVATE
+  DMPC_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+  DMPC_FMU_DIR="${CMAKE_BINARY_DIR}/fmus"
+  DMPC_FIXTURE_FMU_DIR="${DMPC_FIXTURE_FMU_DIR}"
+  DMPC_CLI="$<TARGET_FILE:dieselmpc>")
+add_dependencies(test_paper dieselmpc DieselAirpath_fmu EmissionsNN_fmu EmissionsPhysics_fmu HierarchicalMPC_fmu dmpc_fixture_fmus)
+gtest_discover_tests(test_paper TEST_PREFIX "paper." PROPERTIES TIMEOUT 300)

@@ -1,0 +1,83 @@
+#include "paper_testkit.hpp"
+
+#include <sys/wait.h>
+
+#include <array>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
+#include <stdexcept>
+
+namespace paper_test {
+
+Scratch::Scratch() {
+  std::string tmpl = (fs::temp_directory_path() / "dmpc-paper-test-XXXXXX").string();
+  if (!mkdtemp(tmpl.data())) throw std::runtime_error("mkdtemp failed");
+  dir_ = tmpl;
+}
+
+Scratch::~Scratch() {
+  std::error_code ec;
+  fs::remove_all(dir_, ec);
+}
+
+dieselmpc::paper::StudyOptions shipped_options(const fs::path& out) {
+  dieselmpc::paper::StudyOptions o;
+  const fs::path src = DMPC_SOURCE_DIR;
+  o.out_dir = out;
+  o.system_file = src / "resources/systems/closed_loop.ssd";
+  o.fmu_dir = fs::path(DMPC_FMU_DIR);
+  o.tuning_dir = src / "resources/hierarchicalmpc";
+  o.calibration_dir = src / "resources/calibration";
+  return o;
+}
+
+int run_cli(const std::string& args, std::string& output) {
+  const std::string cmd = std::string(DMPC_CLI) + " " + args + " 2>&1";
+  FILE* p = popen(cmd.c_str(), "r");
+  if (!p) throw std::runtime_error("popen failed: " + cmd);
+  std::array<char, 4096> buf;
+  output.clear();
+  while (std::size_t n = fread(buf.data(), 1, buf.size(), p)) output.append(buf.data(), n);
+  const int st = pclose(p);
+  return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+}
+
+std::string read_text(const fs::path& file) {
+  std::ifstream f(file, std::ios::binary);
+  std::ostringstream os;
+  os << f.rdbuf();
+  return os.str();
+}
+
+std::vector<MdTable> markdown_tables(const std::string& text) {
+  std::vector<MdTable> out;
+  std::istringstream is(text);
+  std::string line;
+  bool in_table = false;
+  while (std::getline(is, line)) {
+    if (line.size() < 2 || line[0] != '|') {
+      in_table = false;
+      continue;
+    }
+    std::vector<std::string> cells;
+    std::size_t i = 1;
+    while (i < line.size()) {
+      const std::size_t j = line.find('|', i);
+      if (j == std::string::npos) break;
+      std::string c = line.substr(i, j - i);
+      c.erase(0, c.find_first_not_of(' '));
+      c.erase(c.find_last_not_of(' ') + 1);
+      cells.push_back(c);
+      i = j + 1;
+    }
+    if (!in_table) out.emplace_back();
+    in_table = true;
+    const bool separator = !cells.empty() && cells[0].find("---") != std::string::npos;
+    if (!separator) out.back().push_back(cells);
+  }
+  return out;
+}
+
+}  // namespace paper_test
