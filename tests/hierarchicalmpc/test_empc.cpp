@@ -68,6 +68,7 @@ EmpcParameters unconstrained_parameters() {
   p.p_im_min_kPa = p.chi_egr_min_pct = -1e6;
   p.p_im_max_kPa = p.chi_egr_max_pct = 1e6;
   p.soot_limit_enabled = false;
+  p.reachability_enabled = false;
   return p;
 }
 
@@ -144,6 +145,7 @@ TEST(Empc, UnconstrainedSolutionMatchesClosedFormOfThePaperModel) {
 TEST(Empc, QpMeetsKktIndependently) {
   const LpvTable t = test::synthetic_table();
   EmpcParameters p;
+  p.reachability_enabled = false;  // NLopt SLSQP returns no solution with the 20 reach rows on (measured)
   p.soot_limit_enabled = true;
   p.soot_max_pct = 2.5;
   Empc empc(p);
@@ -376,6 +378,60 @@ TEST(Empc, SaveRestoreReproducesTheContinuationExactly) {
   for (int k = 0; k < 5; ++k) {
     a.soot_pct += 0.1;
     EXPECT_EQ(other.step(t, a).chi_egr_adj_pct, first[k]) << k;
+  }
+}
+
+TEST(Empc, AdjustedTargetsStayReachableByTheAirpathModelWithTheMeasuredBias) {
+  // A strong NOx price pushes the targets as far as the band allows; the reach rows keep them where the
+  // airpath model settles with actuators inside [actuator_min, actuator_max] once the measured bias is
+  // added. Negative control: without the rows the same EMPC asks for positions outside.
+  const LpvTable t = test::synthetic_table();
+  EmpcInput in = operating_point();
+  const AirpathLpvModel air = t.airpath_at(in.N_e_rpm, in.w_inj_trg_mg);
+  const Eigen::Matrix2d I = Eigen::Matrix2d::Identity();
+  const Eigen::Matrix2d G = (I - air.A).inverse() * air.B;
+  const Eigen::Vector2d Gf = (I - air.A).inverse() * air.B_f;
+  auto settled_positions = [&](const EmpcOutput& o, const Eigen::Vector2d& bias) {
+    const Eigen::Vector2d z(o.p_im_adj_kPa, o.chi_egr_adj_pct);
+    return Eigen::Vector2d(air.v_ss + bias + G.inverse() * (z - air.z_ss - Gf * (o.w_inj_adj_mg - air.w_inj_ss_mg)));
+  };
+  auto settle = [&](const EmpcParameters& p) {
+    Empc empc(p);
+    EmpcOutput o;
+    for (int k = 0; k < 30; ++k) o = empc.step(t, in);
+    EXPECT_FALSE(o.fallback) << o.message;
+    return std::pair{o, empc.solver().x()};
+  };
+  EmpcParameters free;
+  free.eta = 5e-2;
+  free.reachability_enabled = false;
+  EmpcOutput look_up;
+  look_up.p_im_adj_kPa = in.p_im_trg_kPa, look_up.chi_egr_adj_pct = in.chi_egr_trg_pct, look_up.w_inj_adj_mg = in.w_inj_trg_mg;
+  const Eigen::Vector2d v_trg = settled_positions(look_up, Eigen::Vector2d::Zero());
+  const Eigen::Vector2d v_free = settled_positions(settle(free).first, Eigen::Vector2d::Zero());
+  ASSERT_GT((v_free - v_trg).lpNorm<Eigen::Infinity>(), 1.0) << "the NOx price must move the targets";
+  // A range a quarter of the free move wide around the look-up's positions: the free solution is outside.
+  EmpcParameters p = free;
+  p.reachability_enabled = true;
+  const Eigen::Vector2d half = 0.25 * (v_free - v_trg).cwiseAbs() + Eigen::Vector2d::Constant(0.1);
+  p.actuator_min = v_trg - half;
+  p.actuator_max = v_trg + half;
+  ASSERT_FALSE((v_free.array() >= p.actuator_min.array()).all() && (v_free.array() <= p.actuator_max.array()).all());
+  for (const Eigen::Vector2d bias : {Eigen::Vector2d(0, 0), Eigen::Vector2d(0.1 * (v_free - v_trg))}) {
+    in.actuator_bias_pct = bias;
+    Empc empc(p);
+    EmpcOutput o;
+    for (int k = 0; k < 30; ++k) o = empc.step(t, in);
+    ASSERT_FALSE(o.fallback) << o.message;
+    const Eigen::Vector2d v = settled_positions(o, bias);
+    EXPECT_TRUE((v.array() >= p.actuator_min.array() - 1e-6).all() && (v.array() <= p.actuator_max.array() + 1e-6).all())
+        << "bias " << bias.transpose() << ": positions " << v.transpose();
+    EXPECT_TRUE((v.array() <= p.actuator_min.array() + 1e-3).any() || (v.array() >= p.actuator_max.array() - 1e-3).any())
+        << "a reach row must bind: " << v.transpose();
+    const auto k = test::check_kkt(empc.problem(), empc.solver().x(), empc.solver().y(), empc.solver().lambda(),
+                                   empc.solver().mu());
+    EXPECT_LT(k.primal, 1e-6);
+    EXPECT_LT(k.stationarity, 1e-6);
   }
 }
 

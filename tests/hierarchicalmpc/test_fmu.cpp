@@ -227,20 +227,22 @@ TEST(HierarchicalMpcFmu, BaselineGivesTheLookUpTargetsAndPassesTheFuelThrough) {
 TEST(HierarchicalMpcFmu, EmpcLowersItsNoxPricedCostAndHigherEtaLowersNox) {
   const hm::LpvTable& table = scratch().table;
   const double N = 1300, w = 100;
+  Mpc look_up(false);
+  look_up.set_inputs(N, w, 150, 10, 500, 1);
+  look_up.init();
+  const double p_trg = look_up.r("p_im_trg"), chi_trg = look_up.r("chi_egr_trg");
+  // The airpath measured at the look-up targets: the reach bias (plant positions vs the model's) is then
+  // about zero, as on a plant that sits at the calibrated operating point.
   auto run = [&](double eta) {
     Mpc m(true);
     m.in.set_real("eta", eta);
-    m.set_inputs(N, w, 150, 10, 500, 1);
+    m.set_inputs(N, w, p_trg, chi_trg, 500, 1);
     m.init();
     double t = 0;
     for (int k = 0; k < 300; ++k, t += 0.01) EXPECT_EQ(m.in.do_step(t, 0.01), fmi2OK) << m.log();
     EXPECT_EQ(m.in.get_integer("empc_fallback_count"), 0) << m.log();
     return Eigen::Vector4d(m.r("p_im_adj"), m.r("chi_egr_adj"), m.r("w_inj_adj"), m.r("p_im_trg"));
   };
-  Mpc look_up(false);
-  look_up.set_inputs(N, w, 150, 10, 500, 1);
-  look_up.init();
-  const double p_trg = look_up.r("p_im_trg"), chi_trg = look_up.r("chi_egr_trg");
   // The steady-state stage cost of the paper's EMPC (the R term vanishes at steady state), from the
   // parameters' documented defaults and the table's own model.
   auto cost = [&](double eta, const Eigen::Vector3d& u) {

@@ -23,11 +23,16 @@ void AirpathMpcParameters::validate() const {
   require(S_ff.allFinite() && (S_ff.array() >= 0).all(), "S_ff must be >= 0");
   require(Q_fb.allFinite() && (Q_fb.array() >= 0).all(), "Q_fb must be >= 0");
   require(R_fb.allFinite() && (R_fb.array() > 0).all(), "R_fb must be > 0");
+  require(R_fb_output.allFinite() && (R_fb_output.array() >= 0).all(), "R_fb_output must be >= 0");
+  require(std::isfinite(terminal_weight_ff) && terminal_weight_ff >= 0, "terminal_weight_ff must be finite and >= 0");
+  require(std::isfinite(terminal_weight_fb) && terminal_weight_fb >= 0, "terminal_weight_fb must be finite and >= 0");
   const ActuatorLimits& l = limits;
   require(l.egr_min_pct < l.egr_max_pct && l.vgt_min_pct < l.vgt_max_pct, "limits: min must be below max");
   require(l.egr_rate_pct_per_s > 0 && l.vgt_rate_pct_per_s > 0, "limits: rate limits must be positive");
   require(ff_margin_pct >= 0 && 2 * ff_margin_pct < std::min(l.egr_max_pct - l.egr_min_pct, l.vgt_max_pct - l.vgt_min_pct),
           "ff_margin_pct must be >= 0 and leave a non-empty range");
+  require(std::isfinite(reach_bias_time_constant_s) && reach_bias_time_constant_s > 0,
+          "reach_bias_time_constant_s must be positive");
 }
 
 AirpathMpc::AirpathMpc(AirpathMpcParameters parameters) : p_(std::move(parameters)) {
@@ -60,6 +65,16 @@ void AirpathMpc::shift_blocks(Eigen::VectorXd& v, bool keep_last) {
   const Eigen::Index n = v.size();
   for (Eigen::Index i = 0; i + 2 < n; ++i) v[i] = v[i + 2];
   if (!keep_last && n >= 2) v.tail<2>().setZero();
+}
+
+bool AirpathMpc::settled_gains(const AirpathLpvModel& m) {
+  // Beyond ρ(A) = 0.999 (a time constant of 50 s at 50 ms) the settled output is not a useful target.
+  if (!(spectral_radius(m.A) < 0.999)) return false;
+  const Eigen::Matrix2d inv = (Eigen::Matrix2d::Identity() - m.A).inverse();
+  G_dc_ = inv * m.B;
+  G_f_dc_ = inv * m.B_f;
+  tail_ = m.A * inv;
+  return G_dc_.allFinite() && G_f_dc_.allFinite() && tail_.allFinite();
 }
 
 bool AirpathMpc::run_ff(const AirpathLpvModel& m, const AirpathInput& in) {
@@ -117,6 +132,15 @@ bool AirpathMpc::run_ff(const AirpathLpvModel& m, const AirpathInput& in) {
         ff_qp_.ub[k] = dv;
       }
     }
+  // Terminal cost: the model settled with the last planned input, e_∞ = G_dc v_{N−1} + c_∞.
+  Eigen::Vector2d c_inf = Eigen::Vector2d::Zero();
+  if (have_dc_) {
+    c_inf = m.z_ss - G_dc_ * m.v_ss + G_f_dc_ * (in.w_inj_mg - m.w_inj_ss_mg) - zref;
+    const Eigen::Matrix2d P = (p_.terminal_weight_ff * p_.Q_ff).asDiagonal();
+    const int last = 2 * (N - 1);
+    ff_qp_.H.block<2, 2>(last, last) += 2.0 * G_dc_.transpose() * P * G_dc_;
+    ff_qp_.f.segment<2>(last) += 2.0 * G_dc_.transpose() * P * c_inf;
+  }
   const bool warm = p_.warm_start && ff_warm_;
   if (warm) {
     shift_blocks(ff_z_, true);
@@ -133,25 +157,42 @@ bool AirpathMpc::run_ff(const AirpathLpvModel& m, const AirpathInput& in) {
   ff_solver_.multipliers(ff_lambda_, ff_mu_);
   ff_warm_ = true;
   for (int j = 0; j < N; ++j) ff_plan_.row(j) = ff_z_.segment<2>(2 * j).transpose();
+  ff_shortfall_ = have_dc_ ? Eigen::Vector2d(G_dc_ * ff_z_.tail<2>() + c_inf) : Eigen::Vector2d::Zero();
   return true;
 }
 
-bool AirpathMpc::run_fb(const AirpathLpvModel& m, const Eigen::Vector2d& dz, const Eigen::Vector2d& ddz0) {
+bool AirpathMpc::run_fb(const AirpathLpvModel& m, const Eigen::Vector2d& dz, const Eigen::Vector2d& ddz0,
+                        const Eigen::Vector2d& shortfall) {
   const int N = p_.horizon;
   const double Ts = p_.sample_time_s;
   const Eigen::Vector2d dv_prev = v_prev_ - v_ff_prev_;  // feedback part of the last command
   Qsum_[0].setIdentity();
   for (int q = 1; q <= N; ++q) Qsum_[q] = Eigen::Matrix2d::Identity() + m.A * Qsum_[q - 1];
-  // δz_j = δz_k + (Q_j − I) Δδz_0 + Σ_{i<j} Q_{j−1−i} B Δδv_i (rate-based: no steady state needed).
+  // δz_j = δz_k + (Q_j − I) Δδz_0 + Σ_{i<j} Q_{j−1−i} B Δδv_i (rate-based: no steady state needed). The
+  // cost is on δz_j + r (r = the shortfall): plant deviation from the FF model plus the FF's own shortfall r, i.e. the plant's
+  // predicted error from the target, which is what must vanish at steady state.
   Gamma_.setZero();
   for (int j = 1; j <= N; ++j) {
-    c_.segment<2>(2 * (j - 1)) = dz + (Qsum_[j] - Eigen::Matrix2d::Identity()) * ddz0;
+    c_.segment<2>(2 * (j - 1)) = dz + (Qsum_[j] - Eigen::Matrix2d::Identity()) * ddz0 + shortfall;
     for (int i = 0; i < j; ++i) Gamma_.block<2, 2>(2 * (j - 1), 2 * i) = Qsum_[j - 1 - i] * m.B;
   }
   for (int j = 0; j < N; ++j) Qbar_.segment<2>(2 * j) = p_.Q_fb;
   tmp_.noalias() = Qbar_.asDiagonal() * Gamma_;
   fb_qp_.H.noalias() = 2.0 * Gamma_.transpose() * tmp_;
   fb_qp_.f.noalias() = 2.0 * tmp_.transpose() * c_;
+  if (have_dc_) {
+    // Terminal cost on the settled deviation, δz_∞ + r = δz_k + A(I−A)⁻¹Δδz_0 + r + G_dc Σ_i Δδv_i: at rest
+    // it makes the integral action move along the model's steady-state gain.
+    const Eigen::Matrix2d P = (p_.terminal_weight_fb * p_.Q_fb).asDiagonal();
+    const Eigen::Matrix2d Ht = 2.0 * G_dc_.transpose() * P * G_dc_;
+    const Eigen::Matrix2d Hr = 2.0 * G_dc_.transpose() * p_.R_fb_output.asDiagonal() * G_dc_;
+    for (int i = 0; i < N; ++i) fb_qp_.H.block<2, 2>(2 * i, 2 * i) += Hr;
+    const Eigen::Vector2d ft = 2.0 * G_dc_.transpose() * P * (dz + tail_ * ddz0 + shortfall);
+    for (int i = 0; i < N; ++i) {
+      for (int l = 0; l < N; ++l) fb_qp_.H.block<2, 2>(2 * i, 2 * l) += Ht;
+      fb_qp_.f.segment<2>(2 * i) += ft;
+    }
+  }
   fb_qp_.A.setZero();
   const Eigen::Vector2d vmin = p_.limits.min(), vmax = p_.limits.max();
   for (int j = 0; j < N; ++j)
@@ -208,6 +249,8 @@ AirpathOutput AirpathMpc::step(const LpvTable& table, const AirpathInput& in) {
     return finish();
   }
   const AirpathLpvModel m = table.airpath_at(in.N_e_rpm, in.w_inj_mg);
+  have_dc_ = settled_gains(m);
+  ff_shortfall_.setZero();
   const Eigen::Vector2d z_meas(in.p_im_kPa, in.chi_egr_pct);
   const bool measured = finite2(z_meas);
   if (!initialised_) {
@@ -216,6 +259,7 @@ AirpathOutput AirpathMpc::step(const LpvTable& table, const AirpathInput& in) {
     v_prev_ = v0.cwiseMax(vmin).cwiseMin(vmax);
     v_ff_prev_ = v0.cwiseMax(lo).cwiseMin(hi);
     dz_prev_ = measured ? Eigen::Vector2d(z_meas - z_hat_) : Eigen::Vector2d::Zero();
+    reach_bias_.setZero();
     ff_warm_ = fb_warm_ = false;
     initialised_ = true;
   }
@@ -241,7 +285,7 @@ AirpathOutput AirpathMpc::step(const LpvTable& table, const AirpathInput& in) {
     out.message = "airpath measurement p_im or chi_egr not finite: feedback held";
   } else {
     dz = z_meas - z_hat_;
-    if (run_fb(m, dz, dz - dz_prev_)) {
+    if (run_fb(m, dz, dz - dz_prev_, ff_shortfall_)) {
       dv += fb_z_.head<2>();
     } else {
       out.fb_fallback = true;
@@ -256,6 +300,16 @@ AirpathOutput AirpathMpc::step(const LpvTable& table, const AirpathInput& in) {
   v = v.cwiseMax(v_prev_ - step_max).cwiseMin(v_prev_ + step_max);
   out.v_ff = v_ff0;
   out.v_fb = v - v_ff0;
+  out.ff_shortfall = ff_shortfall_;
+  if (have_dc_ && measured) {
+    const Eigen::Vector2d v_settled =
+        m.v_ss + G_dc_.inverse() * (z_meas - m.z_ss - G_f_dc_ * (in.w_inj_mg - m.w_inj_ss_mg));
+    const double a = std::min(1.0, p_.sample_time_s / p_.reach_bias_time_constant_s);
+    if (finite2(v_settled)) reach_bias_ += a * (v - v_settled - reach_bias_);
+  }
+  out.reach_bias = reach_bias_;
+  // 10⁻³ %: the interior-point solution stops that close to an active bound.
+  out.at_limit = (v.array() <= vmin.array() + 1e-3).any() || (v.array() >= vmax.array() - 1e-3).any();
   // Memory for the next sample; the FF model advances with the FF command only.
   dz_prev_ = dz;
   v_prev_ = v;
@@ -268,7 +322,7 @@ AirpathOutput AirpathMpc::step(const LpvTable& table, const AirpathInput& in) {
   return finish();
 }
 
-int AirpathMpc::state_size() const { return 14 + 12 * p_.horizon; }
+int AirpathMpc::state_size() const { return 16 + 12 * p_.horizon; }
 
 void AirpathMpc::save_state(double* o) const {
   *o++ = initialised_; *o++ = have_initial_v_; *o++ = ff_warm_; *o++ = fb_warm_;
@@ -279,6 +333,8 @@ void AirpathMpc::save_state(double* o) const {
   // dz_prev_ last.
   *o++ = dz_prev_[0];
   *o++ = dz_prev_[1];
+  *o++ = reach_bias_[0];
+  *o++ = reach_bias_[1];
 }
 
 void AirpathMpc::restore_state(const double* s) {
@@ -289,6 +345,8 @@ void AirpathMpc::restore_state(const double* s) {
     for (Eigen::Index i = 0; i < v->size(); ++i) (*v)[i] = *s++;
   dz_prev_[0] = *s++;
   dz_prev_[1] = *s++;
+  reach_bias_[0] = *s++;
+  reach_bias_[1] = *s++;
 }
 
 }  // namespace dieselmpc::hierarchicalmpc

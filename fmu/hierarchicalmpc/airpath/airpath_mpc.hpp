@@ -30,10 +30,28 @@ struct AirpathMpcParameters {
   Eigen::Vector2d Q_ff = Eigen::Vector2d(0.04, 1.0);  // 5 kPa ≙ 1 % EGR rate
   Eigen::Vector2d R_ff = Eigen::Vector2d(2e-3, 2e-3);
   Eigen::Vector2d S_ff = Eigen::Vector2d(1e-4, 1e-4);
-  Eigen::Vector2d Q_fb = Eigen::Vector2d(0.04, 1.0);
-  Eigen::Vector2d R_fb = Eigen::Vector2d(5e-3, 5e-3);
+  // FB: 1 % EGR rate ≙ 2.2 kPa, five times less weight on chi_egr than the FF: the chi_egr response to
+  // the VGT (0.1–0.2 s) is as fast as the actuators' delays and lags, which the model does not have.
+  Eigen::Vector2d Q_fb = Eigen::Vector2d(0.04, 0.2);
+  Eigen::Vector2d R_fb = Eigen::Vector2d(1e-3, 1e-3);
+  // FB move penalty on the settled output change a move causes, G_dc·Δδv [1/kPa², 1/%²]. The airpath is
+  // ill-conditioned (EGR valve weak, VGT moving p_im and chi_egr together): a penalty on the moves alone
+  // lets the integral action crawl along the weak direction; one on their effect makes it equally fast
+  // in every output direction.
+  // 50·Q_fb: the integral action removes an offset with a time constant of about 1 s.
+  Eigen::Vector2d R_fb_output = Eigen::Vector2d(2.0, 10.0);
+  // Terminal cost on the model's settled output (the horizon's tail held forever), as this many stage
+  // weights Q: the 0.5 s horizon is shorter than the p_im time constant (1–5 s on the identified engine),
+  // so without it the FB integrates along the short-horizon response, not the steady-state gain.
+  double terminal_weight_ff = 10.0;
+  double terminal_weight_fb = 10.0;
   ActuatorLimits limits;
-  double ff_margin_pct = 2.0;  // the FF plan keeps this far inside the limits: authority left to the FB
+  // The FF plan keeps this far inside the limits (authority left to the FB); the EMPC's targets must be
+  // reachable within the same range.
+  double ff_margin_pct = 2.0;
+  // Low-pass time constant of the measured reach bias (below): long against the airpath transients, so
+  // the bias is the steady-state model error, not the lag of the plant behind its commands.
+  double reach_bias_time_constant_s = 1.0;
   bool feedback_enabled = true;
   bool warm_start = true;
   QpSettings qp;
@@ -54,6 +72,13 @@ struct AirpathOutput {
   double u_egr_pct = 0, u_vgt_pct = 0;
   Eigen::Vector2d v_ff = Eigen::Vector2d::Zero();  // feedforward part
   Eigen::Vector2d v_fb = Eigen::Vector2d::Zero();  // feedback part (v = v_ff + v_fb)
+  // Where the FF model settles with the FF plan's last input, minus the target: non-zero when the target
+  // is outside what the FF may command in its model; the FB then removes it on the plant.
+  Eigen::Vector2d ff_shortfall = Eigen::Vector2d::Zero();
+  bool at_limit = false;  // an applied actuator position sits at its limit: the target may be unreachable
+  // Reach bias: applied positions minus the positions at which the model settles at the measured output,
+  // low-passed. The EMPC adds it to its model-based reach rows, so its targets stay reachable on the plant.
+  Eigen::Vector2d reach_bias = Eigen::Vector2d::Zero();
   QpStatus ff_status = QpStatus::Optimal, fb_status = QpStatus::Optimal;
   int ff_iterations = 0, fb_iterations = 0;
   double solve_time_s = 0;
@@ -84,7 +109,10 @@ class AirpathMpc {
 
  private:
   bool run_ff(const AirpathLpvModel& m, const AirpathInput& in);
-  bool run_fb(const AirpathLpvModel& m, const Eigen::Vector2d& dz, const Eigen::Vector2d& dz0);
+  bool run_fb(const AirpathLpvModel& m, const Eigen::Vector2d& dz, const Eigen::Vector2d& dz0,
+              const Eigen::Vector2d& shortfall);
+  // DC gain (I − A)⁻¹B and fuel gain of the model; false when A is too close to an integrator for one.
+  bool settled_gains(const AirpathLpvModel& m);
   // Shifts a vector of N two-element blocks one block earlier; the last block is kept or zeroed.
   static void shift_blocks(Eigen::VectorXd& v, bool keep_last);
 
@@ -105,6 +133,11 @@ class AirpathMpc {
   Eigen::MatrixXd Gamma_, ff_plan_, tmp_;
   Eigen::VectorXd c_, r_, Qbar_, Rbar_, vref_, empty_;
   std::vector<Eigen::Matrix2d> Apow_, Qsum_;
+  Eigen::Matrix2d G_dc_ = Eigen::Matrix2d::Zero(), tail_ = Eigen::Matrix2d::Zero();  // (I−A)⁻¹B, A(I−A)⁻¹
+  Eigen::Vector2d G_f_dc_ = Eigen::Vector2d::Zero();                                // (I−A)⁻¹B_f
+  Eigen::Vector2d ff_shortfall_ = Eigen::Vector2d::Zero();
+  Eigen::Vector2d reach_bias_ = Eigen::Vector2d::Zero();
+  bool have_dc_ = false;
 };
 
 }  // namespace dieselmpc::hierarchicalmpc

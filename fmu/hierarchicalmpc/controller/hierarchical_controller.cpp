@@ -5,9 +5,9 @@
 
 namespace dieselmpc::hierarchicalmpc {
 namespace {
-constexpr double kStateVersion = 1.0;
+constexpr double kStateVersion = 2.0;
 constexpr int kHeader = 2;        // version, size
-constexpr int kControllerState = 26;
+constexpr int kControllerState = 31;
 
 void check_sample_time(double parameter, double table, const char* what) {
   if (std::abs(parameter - table) > 1e-9 * std::max(1.0, table))
@@ -15,10 +15,17 @@ void check_sample_time(double parameter, double table, const char* what) {
                          " s) differs from the sample time the LPV table was identified at (" + std::to_string(table) +
                          " s)");
 }
+
+// The EMPC's reachable range is the FF's: the airpath limits less the margin kept for the FB.
+ControllerParameters with_airpath_reach(ControllerParameters p) {
+  p.empc.actuator_min = p.airpath.limits.min().array() + p.airpath.ff_margin_pct;
+  p.empc.actuator_max = p.airpath.limits.max().array() - p.airpath.ff_margin_pct;
+  return p;
+}
 }  // namespace
 
 HierarchicalController::HierarchicalController(LpvTable table, ControllerParameters parameters)
-    : table_(std::move(table)), p_(std::move(parameters)), empc_(p_.empc), airpath_(p_.airpath) {
+    : table_(std::move(table)), p_(with_airpath_reach(std::move(parameters))), empc_(p_.empc), airpath_(p_.airpath) {
   table_.validate();
   check_sample_time(p_.empc.sample_time_s, table_.sample_time_emissions_s, "EMPC sample_time_s");
   check_sample_time(p_.airpath.sample_time_s, table_.sample_time_airpath_s, "airpath MPC sample_time_s");
@@ -34,6 +41,7 @@ void HierarchicalController::reset() {
   out_ = ControllerOutput{};
   started_ = false;
   k_empc_ = k_air_ = 0;
+  reach_bias_.setZero();
 }
 
 const ControllerOutput& HierarchicalController::step(double t, const Measurements& meas, const Targets& trg) {
@@ -67,6 +75,7 @@ const ControllerOutput& HierarchicalController::step(double t, const Measurement
     in.chi_egr_trg_pct = trg.chi_egr_trg_pct;
     in.NOx_ppm = meas.NOx_ppm;
     in.soot_pct = meas.soot_pct;
+    in.actuator_bias_pct = reach_bias_;
     const EmpcOutput e = empc_.step(table_, in);
     c.p_im_adj_kPa = e.p_im_adj_kPa;
     c.chi_egr_adj_pct = e.chi_egr_adj_pct;
@@ -104,6 +113,10 @@ const ControllerOutput& HierarchicalController::step(double t, const Measurement
     d.airpath_iterations = a.ff_iterations + a.fb_iterations;
     d.airpath_solve_time_s = a.solve_time_s;
     d.airpath_fallback = a.ff_fallback || a.fb_fallback;
+    d.u_egr_ff_pct = a.v_ff[0];
+    d.u_vgt_ff_pct = a.v_ff[1];
+    d.airpath_limited = a.at_limit;
+    reach_bias_ = a.reach_bias;
     d.airpath_sampled = true;
     if (d.airpath_fallback) {
       d.airpath_fallback_count += 1;
@@ -131,7 +144,8 @@ std::vector<double> HierarchicalController::save_state() const {
                    double(d.empc_iterations), d.empc_solve_time_s, d.soot_slack_pct, double(d.empc_fallback),
                    double(d.airpath_ff_status), double(d.airpath_fb_status), double(d.airpath_iterations),
                    d.airpath_solve_time_s, double(d.airpath_fallback), d.empc_fallback_count,
-                   d.airpath_fallback_count, double(d.empc_sampled), double(d.airpath_sampled)})
+                   d.airpath_fallback_count, double(d.empc_sampled), double(d.airpath_sampled),
+                   d.u_egr_ff_pct, d.u_vgt_ff_pct, double(d.airpath_limited), reach_bias_[0], reach_bias_[1]})
     s.push_back(v);
   s.resize(size);
   empc_.save_state(s.data() + kHeader + kControllerState);
@@ -157,6 +171,8 @@ void HierarchicalController::restore_state(const std::vector<double>& s) {
   d.airpath_iterations = int(v[19]); d.airpath_solve_time_s = v[20]; d.airpath_fallback = v[21] != 0;
   d.empc_fallback_count = v[22]; d.airpath_fallback_count = v[23]; d.empc_sampled = v[24] != 0;
   d.airpath_sampled = v[25] != 0;
+  d.u_egr_ff_pct = v[26]; d.u_vgt_ff_pct = v[27]; d.airpath_limited = v[28] != 0;
+  reach_bias_ << v[29], v[30];
   d.sample_overrun = false;
   message_.clear();
   d.message = message_.c_str();

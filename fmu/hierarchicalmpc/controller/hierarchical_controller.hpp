@@ -49,6 +49,9 @@ struct Diagnostics {
   int airpath_iterations = 0;  // FF + FB
   double airpath_solve_time_s = 0;
   bool airpath_fallback = false;
+  double u_egr_ff_pct = 0, u_vgt_ff_pct = 0;  // feedforward part of the command (the rest is feedback)
+  // An actuator sits at a position limit: the adjusted targets may be out of the plant's reach.
+  bool airpath_limited = false;
   double empc_fallback_count = 0, airpath_fallback_count = 0;  // totals since reset
   bool empc_sampled = false, airpath_sampled = false;          // this call ran the loop
   bool sample_overrun = false;  // the call spanned more than one airpath sample (communication step > Ts)
@@ -94,6 +97,7 @@ class HierarchicalController {
   double t0_ = 0, last_time_ = 0;
   double k_empc_ = 0, k_air_ = 0;  // index of the next sample of each loop (t = t0 + k·Ts)
   std::string message_;
+  Eigen::Vector2d reach_bias_ = Eigen::Vector2d::Zero();  // the airpath's, for the next EMPC sample
 };
 
 }  // namespace dieselmpc::hierarchicalmpc

@@ -9,6 +9,7 @@
 namespace dieselmpc::hierarchicalmpc {
 namespace {
 constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr int kRowGroups = 6;  // soot, fuel, p_im band, chi_egr band, EGR reach, VGT reach (N rows each)
 
 void require(bool ok, const std::string& what) {
   if (!ok) throw ParameterError("EMPC parameter " + what);
@@ -30,15 +31,17 @@ void EmpcParameters::validate() const {
           "fuel_min_fraction/fuel_max_fraction must satisfy 0 < min <= max");
   require(p_im_band_kPa > 0 && chi_egr_band_pct > 0, "p_im_band_kPa and chi_egr_band_pct must be positive");
   require(p_im_min_kPa < p_im_max_kPa && chi_egr_min_pct < chi_egr_max_pct, "target limits must satisfy min < max");
+  require(actuator_min.allFinite() && actuator_max.allFinite() && (actuator_min.array() < actuator_max.array()).all(),
+          "actuator_min/actuator_max must be finite with min < max");
 }
 
 Empc::Empc(EmpcParameters parameters) : p_(std::move(parameters)) {
   p_.validate();
   const int N = p_.horizon;
-  qp_.resize(4 * N, 0, 4 * N);
-  solver_.resize(4 * N, 0, 4 * N);
+  qp_.resize(4 * N, 0, kRowGroups * N);
+  solver_.resize(4 * N, 0, kRowGroups * N);
   warm_z_.setZero(4 * N);
-  warm_lambda_.setZero(4 * N);
+  warm_lambda_.setZero(kRowGroups * N);
   warm_mu_.setZero(4 * N);
   Qsum_.resize(N + 1);
   QB_.resize(N);
@@ -52,7 +55,7 @@ void Empc::reset() {
   have_warm_ = false;
 }
 
-void Empc::condense(const EmissionsLpvModel& m, const EmpcInput& in) {
+void Empc::condense(const EmissionsLpvModel& m, const AirpathLpvModel& air, const EmpcInput& in) {
   const int N = p_.horizon;
   const Eigen::Vector3d& su = m.sigma_u;
   const Eigen::Vector2d& sx = m.sigma_x;
@@ -119,6 +122,40 @@ void Empc::condense(const EmissionsLpvModel& m, const EmpcInput& in) {
     qp_.lb[3 * N + j] = c_lo - u_prev_[1];
     qp_.ub[3 * N + j] = c_hi - u_prev_[1];
   }
+  // Reach rows [4N,6N): v_j = v_ss + M(z_j − z_ss − G_f(w_j − w_ss)) with M = G_dc⁻¹, the positions at
+  // which the airpath model settles at the adjusted (p_im, chi_egr) and fuel.
+  const Eigen::Matrix2d I = Eigen::Matrix2d::Identity();
+  Eigen::Matrix2d M = Eigen::Matrix2d::Zero();
+  Eigen::Vector2d MGf = Eigen::Vector2d::Zero();
+  bool reach = p_.reachability_enabled && spectral_radius(air.A) < 0.999;
+  if (reach) {
+    const Eigen::Matrix2d G = (I - air.A).inverse() * air.B;
+    // A singular gain (an actuator without effect) leaves nothing to constrain.
+    reach = std::abs(G.determinant()) > 1e-9 * std::max(1.0, G.squaredNorm());
+    if (reach) {
+      M = G.inverse();
+      MGf = M * ((I - air.A).inverse() * air.B_f);
+    }
+  }
+  const Eigen::Vector2d bias = in.actuator_bias_pct.allFinite() ? in.actuator_bias_pct : Eigen::Vector2d::Zero();
+  auto positions = [&](double p, double chi, double w) {
+    return Eigen::Vector2d(air.v_ss + bias + M * Eigen::Vector2d(p - air.z_ss[0], chi - air.z_ss[1]) -
+                           MGf * (w - air.w_inj_ss_mg));
+  };
+  const Eigen::Vector2d v_prev = positions(u_prev_[0], u_prev_[1], u_prev_[2]);
+  const Eigen::Vector2d v_trg = positions(in.p_im_trg_kPa, in.chi_egr_trg_pct, in.w_inj_trg_mg);
+  const Eigen::Vector2d v_lo = p_.actuator_min.cwiseMin(v_trg), v_hi = p_.actuator_max.cwiseMax(v_trg);
+  for (int a = 0; a < 2; ++a)
+    for (int j = 0; j < N; ++j) {
+      const int r = (4 + a) * N + j;
+      for (int i = 0; i <= j; ++i) {
+        qp_.A(r, 3 * i) = M(a, 0) * su[0];
+        qp_.A(r, 3 * i + 1) = M(a, 1) * su[1];
+        qp_.A(r, 3 * i + 2) = -MGf[a] * su[2];
+      }
+      qp_.lb[r] = reach ? v_lo[a] - v_prev[a] : -kInf;
+      qp_.ub[r] = reach ? v_hi[a] - v_prev[a] : kInf;
+    }
   for (int j = 0; j < N; ++j) {
     qp_.xlb[3 * N + j] = 0.0;  // ε ≥ 0
     qp_.xub[3 * N + j] = kInf;
@@ -132,7 +169,7 @@ const QpProblem& Empc::build(const LpvTable& table, const EmpcInput& in) {
     x_prev_ << in.NOx_ppm, in.soot_pct;
     u_prev_ << in.p_im_trg_kPa, in.chi_egr_trg_pct, in.w_inj_trg_mg;
   }
-  condense(table.emissions_at(in.N_e_rpm, in.w_inj_trg_mg), in);
+  condense(table.emissions_at(in.N_e_rpm, in.w_inj_trg_mg), table.airpath_at(in.N_e_rpm, in.w_inj_trg_mg), in);
   x_prev_ = x_save;
   u_prev_ = u_save;
   return qp_;
@@ -146,7 +183,7 @@ void Empc::prepare_warm_start() {
     warm_z_[3 * N + i] = warm_z_[3 * N + i + 1];
     warm_mu_.segment<3>(3 * i) = warm_mu_.segment<3>(3 * i + 3);
     warm_mu_[3 * N + i] = warm_mu_[3 * N + i + 1];
-    for (int g = 0; g < 4; ++g) warm_lambda_[g * N + i] = warm_lambda_[g * N + i + 1];
+    for (int g = 0; g < kRowGroups; ++g) warm_lambda_[g * N + i] = warm_lambda_[g * N + i + 1];
   }
   warm_z_.segment<3>(3 * (N - 1)).setZero();
   warm_mu_.segment<3>(3 * (N - 1)).setZero();
@@ -208,7 +245,7 @@ EmpcOutput Empc::step(const LpvTable& table, const EmpcInput& in) {
     have_warm_ = false;
   }
   const EmissionsLpvModel m = table.emissions_at(in.N_e_rpm, in.w_inj_trg_mg);
-  condense(m, in);
+  condense(m, table.airpath_at(in.N_e_rpm, in.w_inj_trg_mg), in);
   const bool warm = p_.warm_start && have_warm_;
   if (warm) {
     prepare_warm_start();
@@ -237,7 +274,7 @@ EmpcOutput Empc::step(const LpvTable& table, const EmpcInput& in) {
   return out;
 }
 
-int Empc::state_size() const { return 7 + 12 * p_.horizon; }
+int Empc::state_size() const { return 7 + (8 + kRowGroups) * p_.horizon; }
 
 void Empc::save_state(double* o) const {
   const int n = 4 * p_.horizon;
@@ -246,7 +283,7 @@ void Empc::save_state(double* o) const {
   *o++ = u_prev_[0]; *o++ = u_prev_[1]; *o++ = u_prev_[2];
   *o++ = have_warm_ ? 1.0 : 0.0;
   for (int i = 0; i < n; ++i) *o++ = warm_z_[i];
-  for (int i = 0; i < n; ++i) *o++ = warm_lambda_[i];
+  for (Eigen::Index i = 0; i < warm_lambda_.size(); ++i) *o++ = warm_lambda_[i];
   for (int i = 0; i < n; ++i) *o++ = warm_mu_[i];
 }
 
@@ -257,7 +294,7 @@ void Empc::restore_state(const double* s) {
   u_prev_[0] = *s++; u_prev_[1] = *s++; u_prev_[2] = *s++;
   have_warm_ = *s++ != 0.0;
   for (int i = 0; i < n; ++i) warm_z_[i] = *s++;
-  for (int i = 0; i < n; ++i) warm_lambda_[i] = *s++;
+  for (Eigen::Index i = 0; i < warm_lambda_.size(); ++i) warm_lambda_[i] = *s++;
   for (int i = 0; i < n; ++i) warm_mu_[i] = *s++;
 }
 

@@ -36,6 +36,12 @@ struct EmpcParameters {
   double chi_egr_band_pct = 15.0;
   double p_im_min_kPa = 80.0, p_im_max_kPa = 400.0;
   double chi_egr_min_pct = 0.0, chi_egr_max_pct = 60.0;
+  // Steady-state reachability: an adjusted (p_im, chi_egr) must be the settled output of the airpath LPV
+  // model for actuator positions within [actuator_min, actuator_max] (EGR %, VGT % open) at the adjusted
+  // fuel. The controller sets these from the airpath MPC's limits less its feedforward margin. If the
+  // look-up target itself needs positions outside, the range is widened to include them (always feasible).
+  bool reachability_enabled = true;
+  Eigen::Vector2d actuator_min = Eigen::Vector2d(2.0, 22.0), actuator_max = Eigen::Vector2d(98.0, 98.0);
   bool warm_start = true;
   QpSettings qp;
 
@@ -49,6 +55,9 @@ struct EmpcInput {
   double chi_egr_trg_pct = 0;  // look-up target
   double NOx_ppm = 0;          // measured x_k
   double soot_pct = 0;
+  // Plant positions minus the model's, measured by the airpath MPC (AirpathOutput::reach_bias); added
+  // to the model-based reach rows.
+  Eigen::Vector2d actuator_bias_pct = Eigen::Vector2d::Zero();
 };
 
 struct EmpcOutput {
@@ -91,7 +100,7 @@ class Empc {
   int num_variables() const { return 4 * p_.horizon; }
 
  private:
-  void condense(const EmissionsLpvModel& m, const EmpcInput& in);
+  void condense(const EmissionsLpvModel& m, const AirpathLpvModel& air, const EmpcInput& in);
   void prepare_warm_start();
   void extract(const EmissionsLpvModel& m, const EmpcInput& in);
 

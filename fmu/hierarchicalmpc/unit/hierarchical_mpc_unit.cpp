@@ -136,6 +136,12 @@ class HierarchicalMpcUnit final : public Unit {
         .description("the last airpath sample held a part of the command (QP failure or invalid input)");
     d.integer("airpath_fallback_count", airpath_fallback_count_).output().depends_on_nothing()
         .description("airpath fallbacks since the start");
+    d.real("u_egr_ff", u_egr_ff_).output().unit("%").depends_on_nothing()
+        .description("feedforward part of the EGR command (u_egr - u_egr_ff is the feedback's)");
+    d.real("u_vgt_ff", u_vgt_ff_).output().unit("%").depends_on_nothing()
+        .description("feedforward part of the VGT command, % open");
+    d.boolean("airpath_limited", airpath_limited_).output().depends_on_nothing()
+        .description("an actuator command sits at its position limit: the adjusted targets may be out of reach");
   }
 
   void enter_initialization_mode(const Experiment&) override { build(); }
@@ -153,7 +159,10 @@ class HierarchicalMpcUnit final : public Unit {
     p_im_trg_ = p_im_adj_ = trg.p_im_trg_kPa;
     chi_egr_trg_ = chi_egr_adj_ = trg.chi_egr_trg_pct;
     held_w_inj_adj_ = w_inj_adj_;
-    publish_diagnostics(Diagnostics{});
+    Diagnostics initial;
+    initial.u_egr_ff_pct = u_egr_;
+    initial.u_vgt_ff_pct = u_vgt_;
+    publish_diagnostics(initial);
   }
 
   StepResult do_step(double t_s, double h_s) override {
@@ -315,6 +324,9 @@ class HierarchicalMpcUnit final : public Unit {
     airpath_solve_time_ = d.airpath_solve_time_s;
     airpath_fallback_ = d.airpath_fallback;
     airpath_fallback_count_ = static_cast<std::int32_t>(d.airpath_fallback_count);
+    u_egr_ff_ = d.u_egr_ff_pct;
+    u_vgt_ff_ = d.u_vgt_ff_pct;
+    airpath_limited_ = d.airpath_limited;
   }
 
   UnitContext ctx_;
@@ -343,6 +355,8 @@ class HierarchicalMpcUnit final : public Unit {
   std::int32_t airpath_ff_status_ = 0, airpath_fb_status_ = 0, airpath_iterations_ = 0, airpath_fallback_count_ = 0;
   double airpath_solve_time_ = 0;
   bool airpath_fallback_ = false;
+  double u_egr_ff_ = 0, u_vgt_ff_ = 0;
+  bool airpath_limited_ = false;
 };
 
 }  // namespace dieselmpc::hierarchicalmpc

@@ -1,0 +1,72 @@
+// Diagnostic, not a benchmark: the airpath LPV model's DC gains against the DieselAirpath plant's true
+// steady-state gains at the baseline calibration's actuator positions, and the eigenvalues of
+// G_plant·G_model⁻¹. A rate-based integrator converges along each eigenvector at a speed proportional to
+// its eigenvalue: an eigenvalue near 0 means a slow (or stalled) offset removal, a negative one drift to a
+// limit. Usage: hierarchicalmpc_gain_check [lpv_table_file] [N_e_rpm w_inj_mg ...]
+#include <Eigen/Eigenvalues>
+#include <cstdio>
+#include <cstdlib>
+#include <exception>
+#include <vector>
+
+#include "calibrate/tables.hpp"
+#include "dieselmpc/airpath/parameters.hpp"
+#include "dieselmpc/airpath/steady_state.hpp"
+#include "lpv/lpv_file.hpp"
+
+namespace {
+namespace ap = dieselmpc::airpath;
+namespace hm = dieselmpc::hierarchicalmpc;
+
+Eigen::Vector2d steady_z(const ap::Parameters& P, double N, double w, double egr, double vgt) {
+  const ap::Signals s = ap::solve_steady_state(P, ap::Inputs{N, w, egr, vgt}).signals;
+  return {1e-3 * s.p_im_Pa, 100.0 * s.W_egr / (s.W_egr + s.W_c)};
+}
+}  // namespace
+
+int main(int argc, char** argv) try {
+  const char* lpv = argc > 1 ? argv[1] : DIESELMPC_RESOURCES_DIR "/lpv/lpv_tables.txt";
+  std::vector<std::pair<double, double>> points;
+  for (int a = 2; a + 1 < argc; a += 2) points.emplace_back(std::atof(argv[a]), std::atof(argv[a + 1]));
+  if (points.empty()) points = {{1400, 80}, {1400, 112}, {1700, 80}, {900, 50}, {1100, 150}, {1700, 170}, {2000, 200}};
+  const hm::LpvTable table = hm::read_lpv_table_file(lpv);
+  const ap::Parameters P = ap::load_parameters(DIESELMPC_RESOURCES_DIR "/dieselairpath/engine_parameters.txt");
+  const auto cal = dieselmpc::calibrate::BaselineCalibration::load(DIESELMPC_RESOURCES_DIR "/calibration/baseline_calibration.csv");
+  std::printf("table %s\n", lpv);
+  std::printf("N_e w_inj | u_egr u_vgt | plant G [dp/degr dp/dvgt; dchi/degr dchi/dvgt] | model G | eig(Gp Gm^-1)\n");
+  for (const auto& [N, w] : points) {
+    const double egr = cal.u_egr_pct(N, w), vgt = cal.u_vgt_pct(N, w), d = 1.0;
+    Eigen::Matrix2d Gp;
+    Gp.col(0) = (steady_z(P, N, w, egr + d, vgt) - steady_z(P, N, w, egr - d, vgt)) / (2 * d);
+    Gp.col(1) = (steady_z(P, N, w, egr, vgt + d) - steady_z(P, N, w, egr, vgt - d)) / (2 * d);
+    const hm::AirpathLpvModel m = table.airpath_at(N, w);
+    const Eigen::Matrix2d Gm = (Eigen::Matrix2d::Identity() - m.A).inverse() * m.B;
+    const Eigen::Vector2cd ev = (Gp * Gm.inverse()).eigenvalues();
+    // The FB MPC's integrator at rest (Δδz_0 = 0): its unconstrained first move is Δδv_0 = −K·δz; with the
+    // plant settling between moves, the offset contracts per sample by eig(I − G_p K).
+    const int Nh = 10;
+    const Eigen::Vector2d Q(0.04, 1.0), R(5e-3, 5e-3);
+    Eigen::MatrixXd Gam = Eigen::MatrixXd::Zero(2 * Nh, 2 * Nh), C(2 * Nh, 2);
+    Eigen::Matrix2d S = Eigen::Matrix2d::Identity();  // Q_m = Σ_{q≤m} A^q
+    std::vector<Eigen::Matrix2d> Qs{S};
+    for (int q = 1; q <= Nh; ++q) Qs.push_back(Eigen::Matrix2d::Identity() + m.A * Qs.back());
+    for (int j = 1; j <= Nh; ++j) {
+      C.block<2, 2>(2 * (j - 1), 0).setIdentity();
+      for (int i = 0; i < j; ++i) Gam.block<2, 2>(2 * (j - 1), 2 * i) = Qs[j - 1 - i] * m.B;
+    }
+    Eigen::VectorXd qbar(2 * Nh), rbar(2 * Nh);
+    for (int j = 0; j < Nh; ++j) qbar.segment<2>(2 * j) = Q, rbar.segment<2>(2 * j) = R;
+    const Eigen::MatrixXd Hh = Gam.transpose() * qbar.asDiagonal() * Gam + Eigen::MatrixXd(rbar.asDiagonal());
+    const Eigen::Matrix2d K = Hh.ldlt().solve(Gam.transpose() * qbar.asDiagonal() * C).topRows<2>();
+    const Eigen::Vector2cd ek = (Eigen::Matrix2d::Identity() - Gp * K).eigenvalues();
+    std::printf("%5.0f %4.0f | FB at rest: K = [%7.2f %7.2f; %7.2f %7.2f], offset contraction per sample eig(I - Gp K) = %.3f%+.3fi, %.3f%+.3fi\n",
+                N, w, K(0, 0), K(0, 1), K(1, 0), K(1, 1), ek[0].real(), ek[0].imag(), ek[1].real(), ek[1].imag());
+    std::printf("%5.0f %4.0f | %5.1f %5.1f | [%7.3f %7.3f; %7.3f %7.3f] | [%7.3f %7.3f; %7.3f %7.3f] | %.3f%+.3fi, %.3f%+.3fi\n",
+                N, w, egr, vgt, Gp(0, 0), Gp(0, 1), Gp(1, 0), Gp(1, 1), Gm(0, 0), Gm(0, 1), Gm(1, 0), Gm(1, 1),
+                ev[0].real(), ev[0].imag(), ev[1].real(), ev[1].imag());
+  }
+  return 0;
+} catch (const std::exception& e) {
+  std::fprintf(stderr, "hierarchicalmpc_gain_check: %s\n", e.what());
+  return 1;
+}

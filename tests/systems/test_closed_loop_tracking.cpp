@@ -1,0 +1,52 @@
+// Offset-free tracking of the shipped closed loop against the real plant FMU with its default actuator
+// dynamics (EGR 2nd order with overshoot, VGT lag, transport delays): a fuel step at the paper's step/ramp
+// operating point for the baseline and an EMPC tuning, and a few more grid points. Tolerances: the plant's
+// p_im and chi_egr within 1 kPa / 0.3 % of the adjusted targets after settling (the targets themselves
+// span 100-300 kPa and 5-30 %), and the actuators at rest (no limit cycle).
+#include <gtest/gtest.h>
+
+#include <iostream>
+
+#include "closed_loop_harness.hpp"
+
+namespace st = dieselmpc::systems_test;
+
+namespace {
+constexpr double kPimTolKPa = 1.0, kChiTolPct = 0.3;
+constexpr double kTravelTolPct = 2.0;  // Σ|Δu| over the 4 s window, per actuator
+
+st::TrackingRun fuel_step(const std::string& tuning, double N, double w0, double w1) {
+  st::TrackingRun r;
+  r.tuning = tuning;
+  r.stop_s = 20;
+  r.N_e_rpm = [N](double) { return N; };
+  r.w_inj_trg_mg = [w0, w1](double t) { return t < 2 ? w0 : w1; };  // target step at 2 s
+  return r;
+}
+
+void expect_offset_free(const st::TrackingFigures& f, const std::string& what) {
+  std::cout << what << ": " << f.summary() << "\n";
+  EXPECT_EQ(f.qp_not_optimal_samples, 0) << what;
+  EXPECT_EQ(f.fallbacks, 0) << what;
+  EXPECT_LT(f.p_im_max_err_kPa, kPimTolKPa) << what << ": " << f.summary();
+  EXPECT_LT(f.chi_egr_max_err_pct, kChiTolPct) << what << ": " << f.summary();
+  EXPECT_LT(f.u_egr_travel_pct, kTravelTolPct) << what << ": " << f.summary();
+  EXPECT_LT(f.u_vgt_travel_pct, kTravelTolPct) << what << ": " << f.summary();
+  EXPECT_EQ(f.airpath_limited_s, 0) << what << ": reachable targets must not drive an actuator to a limit";
+}
+}  // namespace
+
+TEST(ClosedLoopTracking, BaselineFuelStepAtTheStepRampPointIsOffsetFree) {
+  expect_offset_free(st::run_tracking(fuel_step("baseline", 1400, 80, 112)), "baseline 1400 rpm 80->112 mg");
+}
+
+TEST(ClosedLoopTracking, EmpcBFuelStepAtTheStepRampPointIsOffsetFree) {
+  expect_offset_free(st::run_tracking(fuel_step("empc_b", 1400, 80, 112)), "EMPC-B 1400 rpm 80->112 mg");
+}
+
+TEST(ClosedLoopTracking, BaselineIsOffsetFreeAcrossTheGrid) {
+  for (const auto& [N, w0, w1] : {std::tuple{1000.0, 50.0, 70.0}, {1700.0, 150.0, 170.0}, {1850.0, 100.0, 130.0}})
+    expect_offset_free(st::run_tracking(fuel_step("baseline", N, w0, w1)),
+                       "baseline " + std::to_string(int(N)) + " rpm " + std::to_string(int(w0)) + "->" +
+                           std::to_string(int(w1)) + " mg");
+}
