@@ -1,0 +1,69 @@
+// Where the study's time goes, from a `dieselmpc paper` output folder: summary.csv (wall time, doStep time
+// per component, measured by the master) and each run's time series, whose controller diagnostics
+// (mpc.empc_solve_time, mpc.airpath_solve_time: wall-clock time of the last QP solve) give the QP share of
+// the controller's doStep. A solve is counted where its solve time changes from one row to the next (a
+// fresh wall-clock measurement practically never repeats exactly); held values between samples are not.
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <string>
+
+#include "common/csv_table.hpp"
+
+namespace fs = std::filesystem;
+using namespace dieselmpc;
+
+namespace {
+
+const char* kScenario[] = {"step_ramp", "ftp", "whtc"};
+const char* kTuning[] = {"baseline", "empc_a", "empc_b", "empc_c", "empc_d"};
+
+double solve_time_s(const csv::Table& t, const std::string& col) {
+  if (!t.find(col)) return NAN;
+  const auto& v = t.column(col);
+  double sum = 0;
+  for (std::size_t i = 1; i < v.size(); ++i)
+    if (v[i] != v[i - 1]) sum += v[i];
+  return sum;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc != 2) {
+    std::fprintf(stderr, "usage: bench_paper_split OUT_DIR (a dieselmpc paper output folder)\n");
+    return 2;
+  }
+  const fs::path dir = argv[1];
+  try {
+    const csv::Table s = csv::read_csv(dir / "summary.csv");
+    std::printf("| run | simulated [s] | wall [s] | real-time factor | plant | NN | physics | controller | of which QPs | master + recording |\n");
+    std::printf("| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |\n");
+    double tot_wall = 0, tot[6] = {0, 0, 0, 0, 0, 0};
+    for (std::size_t r = 0; r < s.rows(); ++r) {
+      const int sc = static_cast<int>(s.column("scenario")[r]), tu = static_cast<int>(s.column("tuning")[r]);
+      const std::string name = std::string(kScenario[sc]) + "_" + kTuning[tu];
+      const double wall = s.column("wall")[r];
+      if (s.column("ok")[r] != 1.0) {
+        std::printf("| %s | failed | %.2f | - | | | | | | |\n", name.c_str(), wall);
+        continue;
+      }
+      const csv::Table series = csv::read_csv(dir / "runs" / (name + ".csv"));
+      const double qp = solve_time_s(series, "mpc.empc_solve_time") + solve_time_s(series, "mpc.airpath_solve_time");
+      const double part[6] = {s.column("do_step_plant")[r], s.column("do_step_nn")[r], s.column("do_step_physics")[r],
+                              s.column("do_step_mpc")[r],  qp,                       s.column("master_and_recording")[r]};
+      std::printf("| %s | %.0f | %.2f | %.0f |", name.c_str(), s.column("simulated")[r], wall, s.column("real_time_factor")[r]);
+      for (double p : part) std::printf(" %.2f s (%.0f %%) |", p, 100 * p / wall);
+      std::printf("\n");
+      tot_wall += wall;
+      for (int k = 0; k < 6; ++k) tot[k] += std::isfinite(part[k]) ? part[k] : 0;
+    }
+    std::printf("| all runs | | %.1f | |", tot_wall);
+    for (double p : tot) std::printf(" %.1f s (%.0f %%) |", p, 100 * p / tot_wall);
+    std::printf("\n");
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "bench_paper_split: %s\n", e.what());
+    return 1;
+  }
+  return 0;
+}
