@@ -18,6 +18,8 @@ struct LoopResult {
   double max_limit_violation = 0, max_rate_violation = 0;
   int failures = 0;
   int at_limit = 0, at_rate = 0;  // samples where a position or a rate limit binds
+  int limit_not_flagged = 0;        // ... and AirpathOutput::at_limit does not say so
+  bool final_at_limit_flag = false;
 };
 
 // Steps the targets at k = 0 and k = 120 on a plant with B·gain and an additive disturbance.
@@ -39,7 +41,10 @@ LoopResult closed_loop(const LpvTable& t, AirpathMpcParameters p, const Eigen::M
     const auto& L = p.limits;
     r.max_limit_violation = std::max({r.max_limit_violation, L.egr_min_pct - v[0], v[0] - L.egr_max_pct,
                                       L.vgt_min_pct - v[1], v[1] - L.vgt_max_pct});
-    r.at_limit += (v - L.min()).cwiseAbs().minCoeff() < 1e-6 || (v - L.max()).cwiseAbs().minCoeff() < 1e-6;
+    const bool binds = (v - L.min()).cwiseAbs().minCoeff() < 1e-6 || (v - L.max()).cwiseAbs().minCoeff() < 1e-6;
+    r.at_limit += binds;
+    r.limit_not_flagged += binds && !o.at_limit;
+    r.final_at_limit_flag = o.at_limit;
     if (k > 0) {
       const Eigen::Vector2d rate = (v - v_prev).cwiseAbs().cwiseQuotient(L.rate() * p.sample_time_s);
       r.max_rate_violation = std::max(r.max_rate_violation, rate.maxCoeff() - 1.0);
@@ -63,6 +68,7 @@ TEST(AirpathMpc, FeedbackGivesOffsetFreeTrackingUnderModelMismatch) {
   EXPECT_EQ(with_fb.failures, 0);
   EXPECT_LT(std::abs(with_fb.final_error[0]), 0.05) << with_fb.final_error.transpose();
   EXPECT_LT(std::abs(with_fb.final_error[1]), 0.01) << with_fb.final_error.transpose();
+  EXPECT_FALSE(with_fb.final_at_limit_flag);  // reachable targets: no actuator at a limit
   // Without feedback the same mismatch leaves a steady-state error: the test above can fail.
   p.feedback_enabled = false;
   const LoopResult ff_only = closed_loop(t, p, gain, offset, step1, step2);
@@ -91,6 +97,8 @@ TEST(AirpathMpc, ActuatorLimitsAndRatesHoldInClosedLoop) {
   EXPECT_LT(r.max_limit_violation, 1e-7);
   EXPECT_LT(r.max_rate_violation, 1e-6);
   EXPECT_GT(r.at_limit, 50);  // the run exercises both kinds of limit
+  EXPECT_EQ(r.limit_not_flagged, 0);  // the diagnostic says when the targets are out of reach
+  EXPECT_TRUE(r.final_at_limit_flag);
   EXPECT_GT(r.at_rate, 2);
 }
 

@@ -415,7 +415,6 @@ TEST(HierarchicalMpcFmu, ClosedLoopWithTheAirpathPlantThroughTheMaster) {
     if (!lpv.empty()) exe.set_parameter("mpc.lpv_file", lpv);
     exe.set_parameter("mpc.empc_enabled", empc ? "true" : "false");
     exe.set_parameter("plant.init_from_inputs", "true");
-    exe.set_parameter("plant.actuator_dynamics", "false");
     exe.set_input("N_e", [](double t) { return t < 3 ? 1700.0 : 1700.0 + 50.0 * std::min(1.0, t - 3); });
     exe.set_input("w_inj_trg", [](double t) { return t < 1 ? 170.0 : 180.0; });  // tip-in at 1 s
     exe.set_input("mpc.NOx", 500.0);
@@ -452,24 +451,19 @@ TEST(HierarchicalMpcFmu, ClosedLoopWithTheAirpathPlantThroughTheMaster) {
               << " / " << exe.value(p_adj) << " kPa, chi_egr " << exe.value(chi) << " / " << exe.value(chi_adj) << " %)\n";
     return std::pair{worst_p, worst_chi};
   };
-  // Bounded, not offset-free: the airpath models of the stand-in table are steady-state finite differences with
-  // assumed time constants (plant_lpv.hpp), and with them the loop settles with an offset (measured: baseline
-  // 10.5 kPa / 4.4 %, EMPC-B 48 kPa / 6.2 %, the EMPC asking for p_im 20 kPa below the look-up target); see
-  // docs/hierarchicalmpc.md, section 9.8.
-  for (bool empc : {false, true}) {
-    const auto [worst_p, worst_chi] = run(empc, scratch().lpv.string());
-    if (!empc) {
-      EXPECT_LT(worst_p, 15.0);
-      EXPECT_LT(worst_chi, 6.0);
-    } else {
-      EXPECT_LT(worst_p, 60.0);
-      EXPECT_LT(worst_chi, 10.0);
-    }
-  }
-  // The identified table packed in the FMU (default lpv_file), when `dieselmpc identify` has shipped one: the
-  // same checks inside run() (QPs optimal, no fallback, limits, fuel); the tracking error is printed, not
-  // bounded yet (measured at 19..20 s of a 20 s run: baseline 23 kPa / 2.5 %, EMPC-B 33 kPa / 5.3 %; section 9.8).
+  // The plant with its default actuator dynamics (EGR overshoot, VGT lag, transport delays). Two seconds after
+  // the speed ramp the loop has settled on either table (the stand-in table's airpath models are steady-state
+  // finite differences with assumed time constants, plant_lpv.hpp); EMPC-B still moves its targets, with the
+  // EGR valve near its limit. Measured: stand-in 0.16 kPa / 0.02 % (baseline), 1.3 kPa / 0.20 % (EMPC-B);
+  // identified 0.25 kPa / 0.05 %, 0.53 kPa / 0.24 %. The long runs of tests/systems bound the settled offset.
+  auto check = [&](bool empc, const std::string& lpv) {
+    const auto [worst_p, worst_chi] = run(empc, lpv);
+    EXPECT_LT(worst_p, empc ? 3.0 : 1.0) << (empc ? "EMPC-B" : "baseline");
+    EXPECT_LT(worst_chi, empc ? 0.5 : 0.3) << (empc ? "EMPC-B" : "baseline");
+  };
+  for (bool empc : {false, true}) check(empc, scratch().lpv.string());
+  // The identified table packed in the FMU (default lpv_file), when `dieselmpc identify` has shipped one.
   if (fs::exists(kFmuDir / "resources" / "lpv_tables.txt")) {
-    for (bool empc : {false, true}) run(empc, "");
+    for (bool empc : {false, true}) check(empc, "");
   }
 }
