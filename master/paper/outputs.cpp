@@ -64,14 +64,14 @@ struct ComparisonFigure {
 const std::vector<ComparisonFigure>& comparison_figures() {
   static const std::vector<ComparisonFigure> f{
       {"step_ramp_emissions_no_soot_limit", Scenario::StepRamp, {Tuning::A, Tuning::B}, false,
-       "step/ramp: NOx and soot, w/o EMPC vs EMPC-A, EMPC-B (no soot limit)",
+       "step/ramp, no soot limit: NOx, soot",
        "NOx and soot with different NOx penalties, fuel tip-in/tip-out then speed ramp (fig:case 1 NOx compare)"},
       {"step_ramp_emissions_soot_limit", Scenario::StepRamp, {Tuning::C, Tuning::D}, true,
-       "step/ramp: NOx and soot, w/o EMPC vs EMPC-C, EMPC-D (soot limit)",
+       "step/ramp, soot limit: NOx, soot",
        "the same with the soot limit (fig:case 1 Soot compare)"},
-      {"ftp_emissions", Scenario::Ftp, {Tuning::B, Tuning::C}, true, "FTP: NOx and soot, w/o EMPC vs EMPC-B, EMPC-C",
+      {"ftp_emissions", Scenario::Ftp, {Tuning::B, Tuning::C}, true, "FTP: NOx, soot",
        "NOx and soot over the FTP (fig:FTP compare)"},
-      {"whtc_emissions", Scenario::Whtc, {Tuning::B, Tuning::C}, true, "WHTC: NOx and soot, w/o EMPC vs EMPC-B, EMPC-C",
+      {"whtc_emissions", Scenario::Whtc, {Tuning::B, Tuning::C}, true, "WHTC: NOx, soot",
        "NOx and soot over the WHTC (fig:WHTC compare)"},
   };
   return f;
@@ -105,16 +105,17 @@ std::vector<FigureEntry> write_figures(const StudyPlan& plan, const StudyRun& st
     auto draw = [&](const std::string& model, const std::string& component, const std::string& suffix) {
       const fs::path file = dir / (std::string(spec.file) + suffix + ".png");
       try {
-        plot::save_png(study::emissions_figure(std::string(spec.title) + " - " + model, labelled,
+        plot::save_png(study::emissions_figure(std::string(spec.title) + " (" + model + ")", labelled,
                                                {"time", component + ".NOx", component + ".soot"}, limit, w),
                        file);
-        out.push_back({file, std::string("like the paper's ") + spec.paper + "; " + model});
+        out.push_back({file, std::string("like the paper's ") + spec.paper + "; by the " +
+                                 (model == "NN" ? "NN (the loop's model)" : "physics model (second opinion)")});
       } catch (const std::exception& e) {
         problems.push_back(file.string() + ": " + e.what());
       }
     };
-    draw("NN (the loop's model)", n.emissions, "");
-    if (plan.has_physics) draw("physics model (second opinion)", n.physics, "_physics");
+    draw("NN", n.emissions, "");
+    if (plan.has_physics) draw("physics model", n.physics, "_physics");
   }
   for (const auto& r : st.runs)
     if (r.ok && plan.options.figures)

@@ -156,8 +156,8 @@ RunOutcome run_one(const StudyPlan& plan, study::Scenario s, study::Tuning t, co
       a.w_inj_trg = "w_inj_trg";
       a.w_inj_adj = col(n.controller, "w_inj_adj");
       if (series.find(col(n.plant, "w_inj_used"))) a.w_inj = col(n.plant, "w_inj_used");
-      const std::string title = std::string(study::name(s)) + ", " + std::string(study::name(t)) +
-                                ": p_im, chi_egr and fuel (look-up target, EMPC-adjusted target, actual)";
+      // Titles fit the figure (about 55 characters at the title's font size).
+      const std::string title = std::string(study::name(s)) + ", " + std::string(study::name(t)) + ": airpath and fuel";
       fs::create_directories(airpath_figure_file(o, s, t).parent_path());
       plot::save_png(study::airpath_figure(title, series, a, kpi::Window::after_warmup(r.warmup_s)),
                      airpath_figure_file(o, s, t));
