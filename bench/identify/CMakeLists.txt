@@ -5,7 +5,9 @@ if(TARGET dmpc_identify AND TARGET benchmark::benchmark)
   target_compile_definitions(bench_identify PRIVATE
     IDENTIFY_BENCH_FMU_DIR="${CMAKE_BINARY_DIR}/fmus"
     IDENTIFY_BENCH_RESOURCES_DIR="${CMAKE_SOURCE_DIR}/resources")
-  if(TARGET DieselAirpath_fmu AND TARGET EmissionsPhysics_fmu)
-    add_dependencies(bench_identify DieselAirpath_fmu EmissionsPhysics_fmu)
-  endif()
+  foreach(fmu DieselAirpath_fmu EmissionsNN_fmu)
+    if(TARGET ${fmu})
+      add_dependencies(bench_identify ${fmu})
+    endif()
+  endforeach()
 endif()

@@ -12,7 +12,7 @@ using namespace dieselmpc::identify;
 static void BM_IdentifyGrid(benchmark::State& state) {
   GridConfig cfg;
   cfg.system.plant_fmu = std::string(IDENTIFY_BENCH_FMU_DIR) + "/DieselAirpath.fmu";
-  cfg.system.emissions_fmu = std::string(IDENTIFY_BENCH_FMU_DIR) + "/EmissionsPhysics.fmu";
+  cfg.system.emissions_fmu = std::string(IDENTIFY_BENCH_FMU_DIR) + "/EmissionsNN.fmu";  // the default, as the paper
   cfg.baseline = load_baseline(std::string(IDENTIFY_BENCH_RESOURCES_DIR) + "/calibration", {}, {}, false);
   cfg.threads = static_cast<int>(state.range(0));
   cfg.command = "bench_identify";

@@ -15,7 +15,10 @@ namespace dieselmpc::identify {
 namespace fs = std::filesystem;
 
 std::string default_plant_fmu() { return std::string(DMPC_IDENTIFY_FMU_DIR) + "/DieselAirpath.fmu"; }
-std::string default_emissions_fmu() { return std::string(DMPC_IDENTIFY_FMU_DIR) + "/EmissionsPhysics.fmu"; }
+// The paper identifies from the plant and its emissions NN (Sec. 2.2).
+std::string default_emissions_fmu() { return std::string(DMPC_IDENTIFY_FMU_DIR) + "/EmissionsNN.fmu"; }
+std::string default_controller_fmu() { return std::string(DMPC_IDENTIFY_FMU_DIR) + "/HierarchicalMPC.fmu"; }
+std::string default_controller_tuning() { return std::string(DMPC_IDENTIFY_RESOURCES_DIR) + "/hierarchicalmpc/baseline.ssv"; }
 std::string default_calibration_dir() { return std::string(DMPC_IDENTIFY_RESOURCES_DIR) + "/calibration"; }
 std::string default_table_path() { return std::string(DMPC_IDENTIFY_RESOURCES_DIR) + "/lpv/lpv_tables.txt"; }
 

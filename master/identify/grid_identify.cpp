@@ -48,6 +48,12 @@ std::vector<std::string> GridResult::warnings() const {
                     p.emissions.spectral_radius, p.airpath.spectral_radius);
       w.push_back(b);
     }
+    if (p.emissions.stabilized || p.airpath.stabilized) {
+      std::snprintf(b, sizeof b, "STABILIZED %s: unconstrained spectral radius emissions %.4f, airpath %.4f, bounded to %.4f, %.4f",
+                    describe(p.op).c_str(), p.emissions.spectral_radius_unconstrained,
+                    p.airpath.spectral_radius_unconstrained, p.emissions.spectral_radius, p.airpath.spectral_radius);
+      w.push_back(b);
+    }
     if (p.emissions.ill_conditioned || p.airpath.ill_conditioned) {
       std::snprintf(b, sizeof b, "ILL-CONDITIONED %s: regressor condition emissions %.4g (rank %d), airpath %.4g (rank %d)",
                     describe(p.op).c_str(), p.emissions.condition, p.emissions.rank, p.airpath.condition,
@@ -183,17 +189,22 @@ std::string table_file_text(const GridConfig& cfg, const GridResult& r) {
   hm::write_lpv_table(os, r.table);
   const auto& ex = cfg.excitation;
   char b[512];
+  std::snprintf(b, sizeof b, "from six settled holds of %g s at baseline +- amplitude, kept by the fit", ex.hold_s);
+  const std::string gains = ex.hold_s > 0 ? b : "fitted (no holds)";
   os << "# ---- identification report (dieselmpc identify, docs/identify.md) ----\n";
   os << "# plant FMU: " << cfg.system.plant_fmu.string() << "\n# emissions FMU: " << cfg.system.emissions_fmu.string()
      << "\n# baseline: " << cfg.baseline.source << "\n";
   std::snprintf(b, sizeof b,
                 "# excitation: random binary, clock %g s, EGR +-%g %%, VGT +-%g %% (open), fuel +-max(%g x w_inj, %g mg); "
-                "settle %g s, record %g s, seed %llu\n",
+                "settle %g s, record %g s, seed %llu; airpath steady-state gains %s\n",
                 ex.clock_s, ex.amp_egr_pct, ex.amp_vgt_pct, ex.amp_fuel_frac, ex.amp_fuel_min_mg, ex.settle_s,
-                ex.record_s, static_cast<unsigned long long>(ex.seed));
+                ex.record_s, static_cast<unsigned long long>(ex.seed),
+                gains.c_str());
   os << b;
-  std::snprintf(b, sizeof b, "# flags: ill-conditioned when the scaled regressor condition number > %g\n",
-                cfg.ls.max_condition);
+  std::snprintf(b, sizeof b,
+                "# flags: ill-conditioned when the scaled regressor condition number > %g; STABILIZED_* when the LS optimum "
+                "had a spectral radius above the bound %g (value in brackets) and the bounded optimum is used\n",
+                cfg.ls.max_condition, cfg.ls.max_spectral_radius);
   os << b;
   os << "# i j N_e_rpm w_inj_mg u_egr_pct u_vgt_pct cond_emissions cond_airpath rank_em rank_ap flags\n";
   for (const auto& p : r.points) {
@@ -205,6 +216,15 @@ std::string table_file_text(const GridConfig& cfg, const GridResult& r) {
     } else {
       if (p.emissions.unstable) flags += "UNSTABLE_EMISSIONS ";
       if (p.airpath.unstable) flags += "UNSTABLE_AIRPATH ";
+      char r[64];
+      if (p.emissions.stabilized) {
+        std::snprintf(r, sizeof r, "STABILIZED_EMISSIONS(%.4f) ", p.emissions.spectral_radius_unconstrained);
+        flags += r;
+      }
+      if (p.airpath.stabilized) {
+        std::snprintf(r, sizeof r, "STABILIZED_AIRPATH(%.4f) ", p.airpath.spectral_radius_unconstrained);
+        flags += r;
+      }
       if (p.emissions.ill_conditioned) flags += "ILL-CONDITIONED_EMISSIONS ";
       if (p.airpath.ill_conditioned) flags += "ILL-CONDITIONED_AIRPATH ";
       if (flags.empty()) flags = "ok";

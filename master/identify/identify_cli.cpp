@@ -4,6 +4,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <sstream>
 
 #include "cli/subcommands.hpp"
@@ -26,7 +27,7 @@ table file the controller reads (docs/identify.md).
 
 systems:
   --plant FMU             plant FMU [<build>/fmus/DieselAirpath.fmu]
-  --emissions FMU         emissions FMU [<build>/fmus/EmissionsPhysics.fmu]; EmissionsNN.fmu once trained
+  --emissions FMU         emissions FMU [<build>/fmus/EmissionsNN.fmu] (the paper's; EmissionsPhysics.fmu also fits)
   --map ROLE=NAME         variable of a role (N_e w_inj u_egr u_vgt p_im chi_egr NOx soot), repeatable
   --connect IN=SRC        feed emissions input IN from plant output SRC (or N_e|w_inj|u_egr|u_vgt), repeatable
   --param COMP.VAR=VALUE  parameter of plant.* or emissions.*, repeatable
@@ -41,11 +42,15 @@ excitation and fit:
   --ts-airpath S          airpath MPC sample time = communication step [0.05]
   --settle S              baseline held before recording [10]
   --record S              excited record length [60]
+  --hold S                after it, six settled holds at baseline +- amplitude (EGR, VGT, fuel) that give the
+                          airpath's steady-state gains, which its fit keeps [20]; 0: plain one-step LS
   --clock S               random-binary clock [0.5]
   --amp-egr PCT --amp-vgt PCT   amplitudes [3, 3] (% points)
   --amp-fuel FRAC --amp-fuel-min MG   fuel amplitude max(FRAC x w_inj, MG) [0.03, 0.5]
   --seed N                base seed [20240611]
   --max-condition X       flag fits whose scaled regressor condition number exceeds X [1000]
+  --max-radius R          bound the spectral radius of the fitted A, A~ to R (constrained LS) [0.995]
+  --no-radius-bound       plain LS (points with a radius >= 1 are then flagged UNSTABLE_*)
 run:
   --threads N             worker threads [2]
   --out FILE              table file [resources/lpv/lpv_tables.txt]
@@ -53,6 +58,9 @@ run:
 validation (paper Fig. 8; needs the calibration's three tables and the cycle driver):
   --validate              after identifying, validate on the first 600 s of the WHTC
   --validate-only         only validate the table given by --out
+  --open-loop             validate with EGR/VGT at the look-up positions instead of the closed loop
+  --controller FMU        closed loop: the controller [<build>/fmus/HierarchicalMPC.fmu], given the validated table
+  --tuning SSV            its tuning [resources/hierarchicalmpc/baseline.ssv] (baseline: empc_enabled = false)
   --plot FILE             PNG (or .svg) of the traces [<out folder>/whtc_validation.png]
   --trace FILE            also write the traces as CSV (EMPC sample time)
   --warmup S              held first record before the 600 s [20]
@@ -85,7 +93,8 @@ int identify_main(int argc, char** argv) {
   std::string cal_dir = default_calibration_dir(), out = default_table_path(), s;
   std::vector<double> speeds, fuels;
   bool provisional = false, quiet = false, do_validate = false, validate_only = false;
-  std::string plot, trace;
+  std::string plot, trace, controller = default_controller_fmu(), tuning = default_controller_tuning();
+  bool open_loop = false;
   double warmup = 20;
   unsigned long long n = 0;
   std::string cmd = "dieselmpc identify";
@@ -121,12 +130,17 @@ int identify_main(int argc, char** argv) {
       } else if (a.option("--ts-airpath", ex.ts_airpath_s)) {
       } else if (a.option("--settle", ex.settle_s)) {
       } else if (a.option("--record", ex.record_s)) {
+      } else if (a.option("--hold", ex.hold_s)) {
       } else if (a.option("--clock", ex.clock_s)) {
       } else if (a.option("--amp-egr", ex.amp_egr_pct)) {
       } else if (a.option("--amp-vgt", ex.amp_vgt_pct)) {
       } else if (a.option("--amp-fuel", ex.amp_fuel_frac)) {
       } else if (a.option("--amp-fuel-min", ex.amp_fuel_min_mg)) {
       } else if (a.option("--max-condition", cfg.ls.max_condition)) {
+      } else if (a.option("--max-radius", cfg.ls.max_spectral_radius)) {
+        if (!(cfg.ls.max_spectral_radius > 0)) throw UsageError("--max-radius must be > 0");
+      } else if (a.flag("--no-radius-bound")) {
+        cfg.ls.max_spectral_radius = std::numeric_limits<double>::infinity();
       } else if (a.option("--seed", n)) ex.seed = n;
       else if (a.option("--threads", n)) {
         if (n < 1 || n > 256) throw UsageError("--threads must be 1..256");
@@ -135,7 +149,10 @@ int identify_main(int argc, char** argv) {
       } else if (a.flag("--quiet")) quiet = true;
       else if (a.flag("--validate")) do_validate = true;
       else if (a.flag("--validate-only")) validate_only = do_validate = true;
-      else if (a.option("--plot", plot)) {
+      else if (a.flag("--open-loop")) open_loop = true;
+      else if (a.option("--controller", controller)) {
+      } else if (a.option("--tuning", tuning)) {
+      } else if (a.option("--plot", plot)) {
       } else if (a.option("--trace", trace)) {
       } else if (a.option("--warmup", warmup)) {
       }
@@ -173,6 +190,11 @@ int identify_main(int argc, char** argv) {
     vc.system = cfg.system;
     vc.calibration_dir = cal_dir;
     vc.warmup_s = warmup;
+    vc.table_file = out;
+    if (!open_loop) {
+      vc.controller.fmu = controller;
+      vc.controller.ssv = tuning;
+    }
     const ValidationResult v = validate_on_whtc(table, vc);
     const fs::path folder = fs::absolute(out).parent_path();
     if (plot.empty()) plot = (folder / "whtc_validation.png").string();

@@ -17,6 +17,8 @@ Baseline load_baseline(const std::string& calibration_dir, const std::vector<dou
 // Defaults of the command: the FMUs of the build tree.
 std::string default_plant_fmu();
 std::string default_emissions_fmu();
+std::string default_controller_fmu();     // the validation's closed loop
+std::string default_controller_tuning();  // its baseline tuning (empc_enabled = false)
 std::string default_calibration_dir();
 std::string default_table_path();
 

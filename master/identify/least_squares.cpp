@@ -1,5 +1,7 @@
 #include "identify/least_squares.hpp"
 
+#include "identify/stable_least_squares.hpp"
+
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -15,6 +17,22 @@ double stddev(const Eigen::VectorXd& v) {
 
 void check_finite(const Eigen::MatrixXd& m, const char* what) {
   if (!m.allFinite()) throw std::invalid_argument(std::string("identification data '") + what + "' is not finite");
+}
+
+// The LS solution under the spectral-radius bound of the options, with its one-step RMS residuals.
+Eigen::MatrixXd bounded(const Eigen::MatrixXd& phi, const Eigen::MatrixXd& y, const LsResult& ls, const LsOptions& o,
+                        bool& stabilized, double& radius_unconstrained, Eigen::Vector2d& rms) {
+  Eigen::MatrixXd theta = ls.theta;
+  radius_unconstrained = hierarchicalmpc::spectral_radius(Eigen::Matrix2d(ls.theta.leftCols<2>()));
+  stabilized = false;
+  if (std::isfinite(o.max_spectral_radius)) {
+    const StableLsResult s = bound_spectral_radius(phi, y, ls.theta, o.max_spectral_radius, o.rank_tolerance);
+    theta = s.theta;
+    stabilized = s.constrained;
+  }
+  const Eigen::MatrixXd e = y - phi * theta.transpose();
+  rms = (e.colwise().squaredNorm() / static_cast<double>(e.rows())).cwiseSqrt().transpose();
+  return theta;
 }
 }  // namespace
 
@@ -87,10 +105,11 @@ EmissionsFit fit_emissions(const EmissionsRecord& rec, const LsOptions& o) {
     phi(k, 1) = xt(k, 1);
     for (int i = 0; i < 3; ++i) phi(k, 2 + i) = (rec.u(k, i) - m.u_ss(i)) / m.sigma_u(i);
   }
-  const LsResult ls = one_step_least_squares(phi, xt.bottomRows(N), o);
-  m.A = ls.theta.leftCols<2>();
-  m.B = ls.theta.rightCols<3>();
-  f.rms = ls.rms;
+  const Eigen::MatrixXd y = xt.bottomRows(N);
+  const LsResult ls = one_step_least_squares(phi, y, o);
+  const Eigen::MatrixXd theta = bounded(phi, y, ls, o, f.stabilized, f.spectral_radius_unconstrained, f.rms);
+  m.A = theta.leftCols<2>();
+  m.B = theta.rightCols<3>();
   f.condition = ls.condition;
   f.rank = ls.rank;
   f.ill_conditioned = ls.ill_conditioned;
@@ -120,18 +139,37 @@ AirpathFit fit_airpath(const AirpathRecord& rec, const LsOptions& o) {
   static const char* names[] = {"p_im", "chi_egr", "u_egr", "u_vgt", "w_inj"};
   for (int c = 0; c < 5; ++c)
     if (phi.col(c).cwiseAbs().maxCoeff() == 0.0) f.notes.push_back(std::string(names[c]) + " did not move");
-  const LsResult ls = one_step_least_squares(phi, y, o);
   auto& m = f.model;
-  m.A = ls.theta.leftCols<2>();
-  m.B = ls.theta.middleCols<2>(2);
-  m.B_f = ls.theta.col(4);
+  Eigen::MatrixXd theta(2, 5);
+  if (rec.G_ss) {
+    if (!rec.G_ss->allFinite()) throw std::invalid_argument("airpath record: steady-state gains are not finite");
+    const Eigen::Matrix<double, 2, 3>& G = *rec.G_ss;
+    const Eigen::MatrixXd Gu = phi.rightCols<3>() * G.transpose();  // static response to the inputs
+    const Eigen::MatrixXd xi = phi.leftCols<2>() - Gu, eta = y - Gu;
+    const LsResult ls = one_step_least_squares(xi, eta, o);
+    Eigen::Vector2d rms_xi;
+    const Eigen::MatrixXd a = bounded(xi, eta, ls, o, f.stabilized, f.spectral_radius_unconstrained, rms_xi);
+    const Eigen::Matrix2d A = a;
+    theta << A, (Eigen::Matrix2d::Identity() - A) * G;
+    f.condition = ls.condition;
+    f.rank = ls.rank;
+    f.ill_conditioned = ls.ill_conditioned;
+    f.gains_from_steady_state = true;
+    const Eigen::MatrixXd e = y - phi * theta.transpose();
+    f.rms = (e.colwise().squaredNorm() / static_cast<double>(e.rows())).cwiseSqrt().transpose();
+  } else {
+    const LsResult ls = one_step_least_squares(phi, y, o);
+    theta = bounded(phi, y, ls, o, f.stabilized, f.spectral_radius_unconstrained, f.rms);
+    f.condition = ls.condition;
+    f.rank = ls.rank;
+    f.ill_conditioned = ls.ill_conditioned;
+  }
+  m.A = theta.leftCols<2>();
+  m.B = theta.middleCols<2>(2);
+  m.B_f = theta.col(4);
   m.z_ss = rec.z_ss;
   m.v_ss = rec.v_ss;
   m.w_inj_ss_mg = rec.w_ss;
-  f.rms = ls.rms;
-  f.condition = ls.condition;
-  f.rank = ls.rank;
-  f.ill_conditioned = ls.ill_conditioned;
   f.spectral_radius = hierarchicalmpc::spectral_radius(m.A);
   f.unstable = !(f.spectral_radius < 1.0);
   return f;

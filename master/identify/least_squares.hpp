@@ -8,6 +8,7 @@
 #pragma once
 
 #include <Eigen/Dense>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -20,6 +21,9 @@ struct LsOptions {
   double rank_tolerance = 1e-10;
   // A fit whose scaled-regressor condition number exceeds this is flagged ill-conditioned.
   double max_condition = 1e3;
+  // The fits bound the spectral radius of their state matrix to this (stable_least_squares.hpp); the MPCs need
+  // ρ < 1 with a margin. +∞ turns the bound off (plain LS).
+  double max_spectral_radius = 0.995;
 };
 
 struct LsResult {
@@ -52,7 +56,9 @@ struct EmissionsFit {
   int rank = 0;
   double spectral_radius = 0;
   bool ill_conditioned = false;
-  bool unstable = false;
+  bool unstable = false;                   // ρ ≥ 1 after the bound (cannot happen while the bound is < 1)
+  bool stabilized = false;                 // the bound was active: the unconstrained fit had ρ > bound
+  double spectral_radius_unconstrained = 0;
   std::vector<std::string> notes;  // e.g. "chi_egr not excited (sigma 0)"
 };
 
@@ -69,16 +75,24 @@ struct AirpathRecord {
   Eigen::VectorXd w;  // N
   Eigen::Vector2d z_ss, v_ss;
   double w_ss = 0;
+  // Steady-state gains d(p_im, chi_egr)/d(u_egr, u_vgt, w_inj) measured by settled holds (point_run). When set,
+  // the fit keeps them exactly: B = (I − A) G_v, B_f = (I − A) G_w, and only A is fitted, from
+  //     z_{k+1} − G u_k = A (z_k − G u_k)   (deviations from the steady state),
+  // so the MPC's feedforward, which inverts (I − A)⁻¹ B, gets the plant's own steady state.
+  std::optional<Eigen::Matrix<double, 2, 3>> G_ss;
 };
 
 struct AirpathFit {
   hierarchicalmpc::AirpathLpvModel model;
+  bool gains_from_steady_state = false;  // the record's G_ss was used
   Eigen::Vector2d rms = Eigen::Vector2d::Zero();  // kPa, %
   double condition = 0;
   int rank = 0;
   double spectral_radius = 0;
   bool ill_conditioned = false;
   bool unstable = false;
+  bool stabilized = false;
+  double spectral_radius_unconstrained = 0;
   std::vector<std::string> notes;
 };
 

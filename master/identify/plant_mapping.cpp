@@ -4,6 +4,7 @@
 #include <stdexcept>
 
 #include "import/fmu.hpp"
+#include "system/ssp.hpp"
 
 namespace dieselmpc::identify {
 
@@ -60,10 +61,13 @@ std::string emissions_signal(const SystemConfig& cfg, const std::string& role) {
   return std::string(kEmissions) + "." + mapped(cfg, role);
 }
 
-master::System build_identification_system(const SystemConfig& cfg) {
+namespace {
+master::System build(const SystemConfig& cfg, const ControllerConfig* ctrl) {
   for (const auto* p : {&cfg.plant_fmu, &cfg.emissions_fmu})
     if (!std::filesystem::exists(*p))
       throw master::SystemError("FMU '" + p->string() + "' does not exist (build the FMUs or pass --plant/--emissions)");
+  if (ctrl && !std::filesystem::exists(ctrl->fmu))
+    throw master::SystemError("controller FMU '" + ctrl->fmu.string() + "' does not exist (build HierarchicalMPC_fmu)");
   // Loaded here only to resolve the mapping; build_system loads them again for the run.
   const auto plant = master::Fmu::load(cfg.plant_fmu);
   const auto emis = master::Fmu::load(cfg.emissions_fmu);
@@ -75,11 +79,27 @@ master::System build_identification_system(const SystemConfig& cfg) {
   for (const auto& r : emissions_output_roles()) need(emd, el, mapped(cfg, r), "output", r);
 
   master::SystemSpec spec;
-  spec.name = spec.system_name = "identify";
-  spec.file = "identify (built in code)";
-  for (const auto& r : plant_input_roles()) {
+  spec.name = spec.system_name = ctrl ? "identify_closed_loop" : "identify";
+  spec.file = ctrl ? "identify closed loop (built in code)" : "identify (built in code)";
+  // Where each plant command comes from: a system input named by its role, or in closed loop the controller.
+  std::map<std::string, std::pair<std::string, std::string>> command;
+  for (const auto& r : plant_input_roles()) command[r] = {"", r};
+  if (ctrl) {
+    command["w_inj"] = {kController, "w_inj_adj"};
+    command["u_egr"] = {kController, "u_egr"};
+    command["u_vgt"] = {kController, "u_vgt"};
+  }
+  for (const auto& [role, src] : command)
+    if (src.first.empty()) {
+      master::SspConnector c;
+      c.name = src.second;
+      c.kind = "input";
+      c.type = master::VarType::Real;
+      spec.connectors.push_back(c);
+    }
+  if (ctrl) {
     master::SspConnector c;
-    c.name = r;
+    c.name = "w_inj_trg";
     c.kind = "input";
     c.type = master::VarType::Real;
     spec.connectors.push_back(c);
@@ -92,6 +112,14 @@ master::System build_identification_system(const SystemConfig& cfg) {
   e.source = cfg.emissions_fmu;
   e.source_text = cfg.emissions_fmu.string();
   spec.components = {p, e};
+  if (ctrl) {
+    master::SspComponent c;
+    c.name = kController;
+    c.source = ctrl->fmu;
+    c.source_text = ctrl->fmu.string();
+    if (!ctrl->ssv.empty()) c.parameters = master::parse_ssv(ctrl->ssv);
+    spec.components.push_back(c);
+  }
   auto connect = [&](const std::string& se, const std::string& sc, const std::string& ee, const std::string& ec) {
     master::SspConnection c;
     c.start_element = se;
@@ -100,7 +128,7 @@ master::System build_identification_system(const SystemConfig& cfg) {
     c.end_connector = ec;
     spec.connections.push_back(c);
   };
-  for (const auto& r : plant_input_roles()) connect("", r, kPlant, mapped(cfg, r));
+  for (const auto& r : plant_input_roles()) connect(command[r].first, command[r].second, kPlant, mapped(cfg, r));
   for (const auto& [in, src] : cfg.connect)
     if (!emd.find(in)) throw master::SystemError(el + ": --connect names '" + in + "', which is not a variable");
   for (const auto& v : emd.variables) {
@@ -110,7 +138,7 @@ master::System build_identification_system(const SystemConfig& cfg) {
     else src = v.name;
     if (is_role(plant_input_roles(), src) && !(cfg.connect.count(v.name) == 0 && pmd.find(src) &&
                                                pmd.find(src)->causality == "output")) {
-      connect("", src, kEmissions, v.name);  // shares the command the plant gets
+      connect(command[src].first, command[src].second, kEmissions, v.name);  // shares the command the plant gets
       continue;
     }
     const master::ScalarVariable* pv = pmd.find(src);
@@ -119,7 +147,25 @@ master::System build_identification_system(const SystemConfig& cfg) {
                                 "' (feed it with --connect " + v.name + "=<plant output or N_e|w_inj|u_egr|u_vgt>)");
     connect(kPlant, src, kEmissions, v.name);
   }
-  return master::build_system(std::move(spec), cfg.params);
+  std::vector<std::string> params = cfg.params;
+  if (ctrl) {
+    // The controller's interface is the project's own (DESIGN.md), so its names are not mapped.
+    connect("", "N_e", kController, "N_e");
+    connect("", "w_inj_trg", kController, "w_inj_trg");
+    connect(kPlant, mapped(cfg, "p_im"), kController, "p_im");
+    connect(kPlant, mapped(cfg, "chi_egr"), kController, "chi_egr");
+    connect(kEmissions, mapped(cfg, "NOx"), kController, "NOx");
+    connect(kEmissions, mapped(cfg, "soot"), kController, "soot");
+    params.insert(params.end(), ctrl->params.begin(), ctrl->params.end());
+  }
+  return master::build_system(std::move(spec), params);
+}
+}  // namespace
+
+master::System build_identification_system(const SystemConfig& cfg) { return build(cfg, nullptr); }
+
+master::System build_closed_loop_system(const SystemConfig& cfg, const ControllerConfig& controller) {
+  return build(cfg, &controller);
 }
 
 }  // namespace dieselmpc::identify

@@ -56,6 +56,18 @@ std::string mapped(const SystemConfig& cfg, const std::string& role);
 // mapped variable exists with the right causality. Errors name the FMU, the role and the variable.
 master::System build_identification_system(const SystemConfig& cfg);
 
+// The closed loop of the paper's validation (Fig. 8): the same plant + emissions FMU under the project's
+// HierarchicalMPC FMU (component `controller`), which gets N_e and the fuel demand w_inj_trg (the system
+// inputs), the measured p_im, chi_egr, NOx, soot, and commands u_egr, u_vgt and w_inj_adj to the plant.
+// Emissions inputs that share a plant command get the controller's command.
+struct ControllerConfig {
+  std::filesystem::path fmu;         // HierarchicalMPC.fmu
+  std::filesystem::path ssv;         // its tuning (resources/hierarchicalmpc/baseline.ssv); empty: FMU defaults
+  std::vector<std::string> params;   // "controller.var=value", after the .ssv
+};
+inline constexpr const char* kController = "controller";
+master::System build_closed_loop_system(const SystemConfig& cfg, const ControllerConfig& controller);
+
 // "plant.p_im" style signal names for the roles.
 std::string plant_signal(const SystemConfig& cfg, const std::string& role);
 std::string emissions_signal(const SystemConfig& cfg, const std::string& role);

@@ -28,6 +28,9 @@ void validate(const ExcitationConfig& ex) {
   ratio(ex.clock_s, ex.ts_emissions_s, "the excitation clock / EMPC sample time");
   ratio(ex.settle_s, ex.ts_airpath_s, "the settling time / airpath sample time");
   ratio(ex.record_s, ex.ts_emissions_s, "the record length / EMPC sample time");
+  if (!(ex.hold_s >= 0)) throw std::invalid_argument("excitation: the hold time must be >= 0");
+  if (ex.hold_s > 0 && ex.hold_s < 2) throw std::invalid_argument("excitation: holds need >= 2 s (the settling check spans 1 s)");
+  if (ex.hold_s > 0) ratio(ex.hold_s, ex.ts_airpath_s, "the hold time / airpath sample time");
 }
 
 std::string describe(const OperatingPoint& op) {
@@ -50,6 +53,14 @@ ExcitationSignals excitation_for(const OperatingPoint& op, const ExcitationConfi
   return s;
 }
 
+std::array<double, 6> hold_levels(const OperatingPoint& op, const ExcitationConfig& ex) {
+  const double af = std::max(ex.amp_fuel_frac * op.w_inj_mg, ex.amp_fuel_min_mg);
+  const auto [e_lo, e_hi] = rbs_levels({op.u_egr_pct, ex.amp_egr_pct, ex.egr_min, ex.egr_max, 1});
+  const auto [v_lo, v_hi] = rbs_levels({op.u_vgt_pct, ex.amp_vgt_pct, ex.vgt_min, ex.vgt_max, 1});
+  const auto [w_lo, w_hi] = rbs_levels({op.w_inj_mg, af, ex.fuel_min, ex.fuel_max, 1});
+  return {e_hi, e_lo, v_hi, v_lo, w_hi, w_lo};
+}
+
 PointRecord run_point(const master::System& sys, const SystemConfig& cfg, const OperatingPoint& op,
                       const ExcitationConfig& ex) {
   const auto wall0 = std::chrono::steady_clock::now();
@@ -65,19 +76,29 @@ PointRecord run_point(const master::System& sys, const SystemConfig& cfg, const 
         op.u_vgt_pct > ex.vgt_max || op.w_inj_mg < ex.fuel_min || op.w_inj_mg > ex.fuel_max)
       throw std::invalid_argument("baseline outside the admissible input ranges");
     auto sig = std::make_shared<ExcitationSignals>(excitation_for(op, ex, static_cast<std::size_t>(n_air)));
+    // The six holds follow the record: the baseline with one input at a level, the others at the baseline.
+    const long n_hold = ex.hold_s > 0 ? ratio(ex.hold_s, h, "hold") : 0;
+    const std::array<double, 6> lv = hold_levels(op, ex);
+    for (int seg = 0; seg < (n_hold > 0 ? 6 : 0); ++seg)
+      for (long q = 0; q < n_hold; ++q) {
+        sig->u_egr.push_back(seg / 2 == 0 ? lv[seg] : op.u_egr_pct);
+        sig->u_vgt.push_back(seg / 2 == 1 ? lv[seg] : op.u_vgt_pct);
+        sig->w_inj.push_back(seg / 2 == 2 ? lv[seg] : op.w_inj_mg);
+      }
+    const long n_total = n_air + 6 * n_hold;
 
     master::ExecutionOptions o;
     o.start = 0.0;
     o.step = h;
-    o.stop = static_cast<double>(n_settle + n_air) * h;
+    o.stop = static_cast<double>(n_settle + n_total) * h;
     master::Execution exe(sys, o);
     const double t_rec = static_cast<double>(n_settle) * h;
     // Sample index of a communication time; the master evaluates inputs only at t_k = k h.
-    auto pick = [sig, t_rec, h, n_air](const std::vector<double>& v, double base) {
-      return [&v, sig, base, t_rec, h, n_air](double t) {
+    auto pick = [sig, t_rec, h, n_total](const std::vector<double>& v, double base) {
+      return [&v, sig, base, t_rec, h, n_total](double t) {
         const long k = std::lround((t - t_rec) / h);
         if (k < 0) return base;
-        return v[static_cast<std::size_t>(std::min(k, n_air - 1))];
+        return v[static_cast<std::size_t>(std::min(k, n_total - 1))];
       };
     };
     exe.set_input("N_e", op.N_e_rpm);
@@ -99,6 +120,7 @@ PointRecord run_point(const master::System& sys, const SystemConfig& cfg, const 
     em.u.resize(n_em, 3);
     const long n_check = std::lround(1.0 / h);
     double p_check = 0, c_check = 0;
+    std::array<Eigen::Vector2d, 6> z_hold, z_hold_check;
 
     exe.initialize();
     long k_total = 0;
@@ -112,6 +134,12 @@ PointRecord run_point(const master::System& sys, const SystemConfig& cfg, const 
       }
       const long k = k_total - n_settle;
       if (k < 0) return;
+      if (k > n_air) {  // in the holds: the value at the end of each, and 1 s before it for the settling check
+        const long q = k - n_air, seg = (q - 1) / n_hold, in_seg = (q - 1) % n_hold + 1;
+        if (in_seg == n_hold - n_check) z_hold_check[seg] << p, c;
+        if (in_seg == n_hold) z_hold[seg] << p, c;
+        return;
+      }
       if (k == 0) {
         const double dp = std::abs(p - p_check), dc = std::abs(c - c_check);
         if (dp > ex.settle_tol_p_rel * std::abs(p) || dc > ex.settle_tol_chi_pct) {
@@ -147,7 +175,26 @@ PointRecord run_point(const master::System& sys, const SystemConfig& cfg, const 
       sample();
     }
     exe.finish();
-    if (k_total != n_settle + n_air) throw std::runtime_error("the run ended early at step " + std::to_string(k_total));
+    if (k_total != n_settle + n_total) throw std::runtime_error("the run ended early at step " + std::to_string(k_total));
+    if (n_hold > 0) {
+      static const char* in_name[] = {"EGR", "VGT", "fuel"};
+      Eigen::Matrix<double, 2, 3> G;
+      for (int c = 0; c < 3; ++c) {
+        for (int seg = 2 * c; seg < 2 * c + 2; ++seg) {
+          const Eigen::Vector2d d = (z_hold[seg] - z_hold_check[seg]).cwiseAbs();
+          if (d(0) > ex.settle_tol_p_rel * std::abs(z_hold[seg](0)) || d(1) > ex.settle_tol_chi_pct) {
+            char b[256];
+            std::snprintf(b, sizeof b,
+                          "the plant did not settle in the %s hold at %g: over its last 1 s p_im moved %.4g kPa and "
+                          "chi_egr %.4g %% (lengthen --hold)",
+                          in_name[c], lv[seg], d(0), d(1));
+            throw std::runtime_error(b);
+          }
+        }
+        G.col(c) = (z_hold[2 * c] - z_hold[2 * c + 1]) / (lv[2 * c] - lv[2 * c + 1]);
+      }
+      ap.G_ss = G;
+    }
     rec.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
     return rec;
   } catch (const std::exception& e) {

@@ -3,6 +3,7 @@
 // airpath sample time (every communication step) and at the EMPC sample time (every r-th step).
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <string>
 
@@ -22,6 +23,10 @@ struct ExcitationConfig {
   double amp_vgt_pct = 3.0;      // ± around the baseline VGT position [% points, % open]
   double amp_fuel_frac = 0.03;   // ± fraction of the point's fuel ...
   double amp_fuel_min_mg = 0.5;  // ... but at least this [mg/stroke]
+  // After the record: six settled holds at the baseline ± the excitation amplitude, one input at a time (EGR,
+  // VGT, fuel), which measure the airpath's steady-state gains by central differences (the airpath fit keeps
+  // them, least_squares.hpp). 0 = no holds: plain one-step LS for the airpath too.
+  double hold_s = 20.0;  // the turbo at 500-900 rpm needs ~15 s to settle to the check's tolerance
   // Admissible ranges (the levels are shifted inside, never clipped): the plant's input ranges.
   double egr_min = 0, egr_max = 100, vgt_min = 20, vgt_max = 100, fuel_min = 1, fuel_max = 250;
   // Settling check over the last second before recording: |Δp_im| ≤ tol_p·p_im and |Δchi| ≤ tol_chi.
@@ -53,6 +58,9 @@ std::string describe(const OperatingPoint& op);
 struct ExcitationSignals {
   std::vector<double> u_egr, u_vgt, w_inj;
 };
+// The hold levels: for input c (0 EGR, 1 VGT, 2 fuel), levels[2c] and levels[2c+1] are the high and low
+// level (the excitation's two levels, shifted into range as the excitation's are).
+std::array<double, 6> hold_levels(const OperatingPoint& op, const ExcitationConfig& ex);
 ExcitationSignals excitation_for(const OperatingPoint& op, const ExcitationConfig& ex, std::size_t n);
 
 void validate(const ExcitationConfig& ex);

@@ -47,8 +47,14 @@ ValidationResult validate_on_whtc(const hierarchicalmpc::LpvTable& table, const 
     egr->push_back(cal->u_egr_pct((*speed)[k], (*fuel)[k]));
     vgt->push_back(cal->u_vgt_pct((*speed)[k], (*fuel)[k]));
   }
+  const bool closed = !cfg.controller.fmu.empty();
 
-  const master::System sys = build_identification_system(cfg.system);
+  ControllerConfig ctrl = cfg.controller;
+  if (closed) {
+    if (cfg.table_file.empty()) throw std::invalid_argument("validation: closed loop needs the table file for the controller");
+    ctrl.params.insert(ctrl.params.begin(), std::string(kController) + ".lpv_file=" + fs::absolute(cfg.table_file).string());
+  }
+  const master::System sys = closed ? build_closed_loop_system(cfg.system, ctrl) : build_identification_system(cfg.system);
   master::ExecutionOptions o;
   o.start = 0.0;
   o.step = h;
@@ -61,13 +67,22 @@ ValidationResult validate_on_whtc(const hierarchicalmpc::LpvTable& table, const 
     });
   };
   exe.set_input("N_e", at(speed));
-  exe.set_input("w_inj", at(fuel));
-  exe.set_input("u_egr", at(egr));
-  exe.set_input("u_vgt", at(vgt));
+  if (closed) {
+    exe.set_input("w_inj_trg", at(fuel));
+  } else {
+    exe.set_input("w_inj", at(fuel));
+    exe.set_input("u_egr", at(egr));
+    exe.set_input("u_vgt", at(vgt));
+  }
   const std::size_t ip = exe.add_signal(plant_signal(cfg.system, "p_im"));
   const std::size_t ic = exe.add_signal(plant_signal(cfg.system, "chi_egr"));
   const std::size_t in = exe.add_signal(emissions_signal(cfg.system, "NOx"));
   const std::size_t is = exe.add_signal(emissions_signal(cfg.system, "soot"));
+  // The commands the plant received: after the step to t_{k+1} its inputs hold what it got over [t_k, t_{k+1}),
+  // whatever order the master stepped the controller and the plant in.
+  const std::size_t ie = exe.add_signal(plant_signal(cfg.system, "u_egr"));
+  const std::size_t iv = exe.add_signal(plant_signal(cfg.system, "u_vgt"));
+  const std::size_t iw = exe.add_signal(plant_signal(cfg.system, "w_inj"));
   std::vector<double> P, C, NX, S;
   exe.initialize();
   auto rec = [&]() {
@@ -77,9 +92,15 @@ ValidationResult validate_on_whtc(const hierarchicalmpc::LpvTable& table, const 
     S.push_back(exe.value(is));
   };
   rec();
-  for (bool more = true; more;) {
+  long k_step = 0;
+  for (bool more = true; more; ++k_step) {
     more = exe.step();
     rec();
+    if (closed) {
+      (*egr)[k_step] = exe.value(ie);
+      (*vgt)[k_step] = exe.value(iv);
+      (*fuel)[k_step] = exe.value(iw);
+    }
   }
   exe.finish();
 
@@ -155,9 +176,14 @@ ValidationResult validate_on_whtc(const hierarchicalmpc::LpvTable& table, const 
   res.mean_nox = mn / ne;
   res.mean_soot = ms / ne;
   std::ostringstream d;
-  d << "WHTC " << cycle_file.string() << ", first " << cfg.duration_s << " s after a " << cfg.warmup_s
+  d << (closed ? "closed loop (" + cfg.controller.fmu.filename().string() + ", " +
+                     (cfg.controller.ssv.empty() ? std::string("FMU defaults") : cfg.controller.ssv.filename().string()) +
+                     ")"
+                : std::string("open loop (look-up positions)"))
+    << ", WHTC " << cycle_file.string() << ", first " << cfg.duration_s << " s after a " << cfg.warmup_s
     << " s warm-up; calibration " << cfg.calibration_dir << "; " << ref.clamped_count() << " speed records clamped";
   res.description = d.str();
+  res.closed_loop = closed;
   return res;
 }
 
@@ -165,8 +191,9 @@ plot::Figure validation_figure(const ValidationResult& r) {
   const auto& t = r.trace;
   char title[256];
   std::snprintf(title, sizeof title,
-                "WHTC 0-600 s, MAE NOx %.0f/%.0f ppm, soot %.1f/%.1f %% (trg/act), p_im %.1f kPa, chi %.1f %%",
-                r.mae_nox_trg, r.mae_nox_act, r.mae_soot_trg, r.mae_soot_act, r.mae_p_im, r.mae_chi);
+                "WHTC 0-600 s, %s: MAE NOx %.0f/%.0f ppm, soot %.2f/%.2f %% (trg/act), p_im %.1f kPa, chi %.1f %%",
+                r.closed_loop ? "closed loop (baseline MPC)" : "open loop (look-up positions)", r.mae_nox_trg,
+                r.mae_nox_act, r.mae_soot_trg, r.mae_soot_act, r.mae_p_im, r.mae_chi);
   plot::Figure f;
   f.title = title;
   f.x_label = "time after warm-up [s]";

@@ -3,10 +3,12 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 #include <random>
 
 #include "identify/excitation.hpp"
 #include "identify/least_squares.hpp"
+#include "identify/stable_least_squares.hpp"
 
 using namespace dieselmpc::identify;
 
@@ -123,12 +125,165 @@ TEST(IdentifyFit, RecoversKnownAirpathExactlyIncludingFuelColumn) {
   EXPECT_FALSE(f.ill_conditioned);
 }
 
-TEST(IdentifyFit, UnstableFitIsFlagged) {
+namespace {
+// A synthetic airpath record; `slow` adds a second, slow mode to p_im (a turbo the first-order model lacks).
+AirpathRecord simulate_airpath(const Eigen::Matrix2d& A, const Eigen::Matrix2d& B, const Eigen::Vector2d& Bf, int N,
+                               double slow, Eigen::Matrix<double, 2, 3>* dc_gain) {
+  AirpathRecord r;
+  r.z_ss << 150, 18;
+  r.v_ss << 40, 55;
+  r.w_ss = 80;
+  r.z.resize(N + 1, 2);
+  r.v.resize(N, 2);
+  r.w.resize(N);
+  auto e = random_binary_sequence({40, 3, 0, 100, 4}, N, 1);
+  auto g = random_binary_sequence({55, 3, 20, 100, 4}, N, 2);
+  auto w = random_binary_sequence({80, 2.4, 1, 250, 4}, N, 3);
+  const double a_s = 0.97;  // slow mode: s_{k+1} = a_s s_k + slow (−u_vgt), adds to p_im
+  Eigen::Vector2d dz(1.0, -0.5);
+  double sm = 0;
+  for (int k = 0; k <= N; ++k) {
+    r.z.row(k) = (r.z_ss + dz + Eigen::Vector2d(sm, 0)).transpose();
+    if (k == N) break;
+    r.v.row(k) << e[k], g[k];
+    r.w(k) = w[k];
+    dz = A * dz + B * (r.v.row(k).transpose() - r.v_ss) + Bf * (w[k] - r.w_ss);
+    sm = a_s * sm - slow * (g[k] - r.v_ss(1));
+  }
+  Eigen::Matrix<double, 2, 3> BB;
+  BB << B, Bf;
+  *dc_gain = (Eigen::Matrix2d::Identity() - A).inverse() * BB;
+  (*dc_gain)(0, 1) += -slow / (1 - a_s);
+  return r;
+}
+}  // namespace
+
+TEST(IdentifyFit, RecoversKnownAirpathExactlyWithMeasuredSteadyStateGains) {
+  Eigen::Matrix2d A, B;
+  A << 0.7, 0.02, -0.1, 0.5;
+  B << 0.2, -1.5, 0.4, 0.05;
+  const Eigen::Vector2d Bf(0.3, -0.02);
+  Eigen::Matrix<double, 2, 3> G;
+  AirpathRecord r = simulate_airpath(A, B, Bf, 300, 0.0, &G);
+  r.G_ss = G;
+  const AirpathFit f = fit_airpath(r);
+  EXPECT_TRUE(f.gains_from_steady_state);
+  EXPECT_LT((f.model.A - A).cwiseAbs().maxCoeff(), 1e-11);
+  EXPECT_LT((f.model.B - B).cwiseAbs().maxCoeff(), 1e-11);
+  EXPECT_LT((f.model.B_f - Bf).cwiseAbs().maxCoeff(), 1e-11);
+  EXPECT_LT(f.rms.maxCoeff(), 1e-10);
+}
+
+TEST(IdentifyFit, MeasuredSteadyStateGainsAreKeptWhenTheStructureIsTooSimple) {
+  // A slow second mode in p_im that the first-order structure cannot hold: plain one-step LS fits the fast
+  // response and misses the DC gain of p_im to the VGT; with the measured gains the model's DC gain is the
+  // plant's exactly, also under the spectral-radius bound.
+  Eigen::Matrix2d A, B;
+  A << 0.7, 0.02, -0.1, 0.5;
+  B << 0.2, -1.5, 0.4, 0.05;
+  const Eigen::Vector2d Bf(0.3, -0.02);
+  Eigen::Matrix<double, 2, 3> G;
+  AirpathRecord r = simulate_airpath(A, B, Bf, 2000, 0.1, &G);
+  auto dc = [](const AirpathFit& f) {
+    Eigen::Matrix<double, 2, 3> BB;
+    BB << f.model.B, f.model.B_f;
+    return Eigen::Matrix<double, 2, 3>((Eigen::Matrix2d::Identity() - f.model.A).inverse() * BB);
+  };
+  const AirpathFit plain = fit_airpath(r);
+  EXPECT_GT(std::abs(dc(plain)(0, 1) - G(0, 1)), 0.1 * std::abs(G(0, 1))) << "plain LS " << dc(plain) << "\ntrue " << G;
+  r.G_ss = G;
+  LsOptions o;
+  o.max_spectral_radius = 0.6;  // active here: the bound must not move the DC gain
+  const AirpathFit kept = fit_airpath(r, o);
+  EXPECT_TRUE(kept.stabilized);
+  EXPECT_LE(kept.spectral_radius, 0.6 * (1 + 1e-9));
+  EXPECT_LT((dc(kept) - G).cwiseAbs().maxCoeff(), 1e-10 * G.cwiseAbs().maxCoeff());
+}
+
+TEST(IdentifyFit, UnstableFitIsFlaggedWithoutTheBound) {
   Truth t = lpv_truth()[0];
   t.A << 1.02, 0.0, 0.0, 0.5;  // an integrating-and-a-bit NOx: ρ = 1.02
-  const EmissionsFit f = fit_emissions(simulate_emissions(t.A, t.B, 200, 0.0, 3));
+  LsOptions o;
+  o.max_spectral_radius = std::numeric_limits<double>::infinity();
+  const EmissionsFit f = fit_emissions(simulate_emissions(t.A, t.B, 200, 0.0, 3), o);
   EXPECT_TRUE(f.unstable);
+  EXPECT_FALSE(f.stabilized);
   EXPECT_NEAR(f.spectral_radius, 1.02, 1e-8);
+}
+
+TEST(IdentifyFit, BoundedFitOfAnUnstableSystemHasTheBoundedRadius) {
+  Truth t = lpv_truth()[0];
+  t.A << 1.02, 0.0, 0.0, 0.5;
+  LsOptions o;
+  o.max_spectral_radius = 0.98;
+  const EmissionsFit f = fit_emissions(simulate_emissions(t.A, t.B, 200, 0.0, 3), o);
+  EXPECT_TRUE(f.stabilized);
+  EXPECT_FALSE(f.unstable);
+  EXPECT_NEAR(f.spectral_radius_unconstrained, 1.02, 1e-8);
+  EXPECT_LE(f.spectral_radius, 0.98 * (1 + 1e-9));
+  EXPECT_GT(f.spectral_radius, 0.98 * (1 - 1e-6));  // the optimum is on the boundary, not inside
+  // A stable truth below the bound is left exactly as plain LS has it.
+  const EmissionsFit g = fit_emissions(simulate_emissions(lpv_truth()[0].A, t.B, 200, 0.0, 3), o);
+  EXPECT_FALSE(g.stabilized);
+  EXPECT_LT(g.rms.maxCoeff(), 1e-10);
+}
+
+namespace {
+// Sum of squared one-step residuals for a given A, with B fitted by plain LS (Householder QR: a second
+// implementation of the concentration the bounded fit uses).
+double residual_with_refit_B(const Eigen::MatrixXd& phi, const Eigen::MatrixXd& y, const Eigen::Matrix2d& A) {
+  const Eigen::MatrixXd U = phi.rightCols(phi.cols() - 2);
+  const Eigen::MatrixXd R = y - phi.leftCols(2) * A.transpose();
+  const Eigen::MatrixXd B = U.colPivHouseholderQr().solve(R);
+  return (R - U * B).squaredNorm();
+}
+}  // namespace
+
+TEST(IdentifyFit, BoundedFitIsNoWorseThanAnyFeasibleSampledModel) {
+  // Random regressions whose LS optimum has ρ > r: a real eigenvalue beyond +r, one beyond −r, a complex pair
+  // outside the circle. The bounded solution must have ρ ≤ r and a residual no larger than that of any of
+  // 20000 feasible matrices sampled around the LS optimum (each with its own LS-optimal B), nor than the
+  // scaled LS optimum.
+  std::mt19937_64 g(17);
+  std::normal_distribution<double> nd(0.0, 1.0);
+  const double r = 0.95;
+  std::vector<Eigen::Matrix2d> truths(3);
+  truths[0] << 1.05, 0.1, 0.0, 0.4;
+  truths[1] << -1.04, 0.0, 0.2, 0.3;
+  truths[2] << 0.7, -0.8, 0.75, 0.7;  // eigenvalues 0.7 ± 0.775i, |λ| = 1.04
+  for (const auto& At : truths) {
+    const int N = 150;
+    Eigen::MatrixXd phi(N, 4), y(N, 2);
+    Eigen::Vector2d x(0.3, -0.2);
+    for (int k = 0; k < N; ++k) {
+      const Eigen::Vector2d u(nd(g), nd(g));
+      phi.row(k) << x.transpose(), u.transpose();
+      Eigen::Vector2d xn = At * x + Eigen::Vector2d(0.5 * u(0) - 0.2 * u(1), 0.3 * u(1)) + 0.3 * Eigen::Vector2d(nd(g), nd(g));
+      y.row(k) = xn.transpose();
+      x = xn.cwiseMax(-20).cwiseMin(20);  // keep the unstable recursion bounded
+    }
+    const LsResult ls = one_step_least_squares(phi, y);
+    const Eigen::Matrix2d A_ls = ls.theta.leftCols<2>();
+    ASSERT_GT(dieselmpc::hierarchicalmpc::spectral_radius(A_ls), r);
+    const StableLsResult s = bound_spectral_radius(phi, y, ls.theta, r, 1e-10);
+    EXPECT_TRUE(s.constrained);
+    EXPECT_LE(s.radius, r * (1 + 1e-9));
+    const double J = (y - phi * s.theta.transpose()).squaredNorm();
+    EXPECT_NEAR(J, residual_with_refit_B(phi, y, s.theta.leftCols<2>()), 1e-9 * J);  // B is the refit optimum
+    const double rho_ls = dieselmpc::hierarchicalmpc::spectral_radius(A_ls);
+    EXPECT_LE(J, residual_with_refit_B(phi, y, A_ls * (r / rho_ls)) * (1 + 1e-12));
+    std::uniform_real_distribution<double> ud(-1.0, 1.0);
+    double best_sample = std::numeric_limits<double>::infinity();
+    for (int n = 0; n < 20000; ++n) {
+      Eigen::Matrix2d A;
+      const double span = n % 2 ? 0.3 : 0.05;  // a wide and a close cloud
+      A << A_ls(0, 0) + span * ud(g), A_ls(0, 1) + span * ud(g), A_ls(1, 0) + span * ud(g), A_ls(1, 1) + span * ud(g);
+      if (dieselmpc::hierarchicalmpc::spectral_radius(A) > r) continue;
+      best_sample = std::min(best_sample, residual_with_refit_B(phi, y, A));
+    }
+    ASSERT_TRUE(std::isfinite(best_sample));
+    EXPECT_LE(J, best_sample * (1 + 1e-12)) << "A_ls\n" << A_ls << "\nbounded\n" << s.theta.leftCols<2>();
+  }
 }
 
 TEST(IdentifyFit, InputThatDidNotMoveIsFlaggedIllConditioned) {

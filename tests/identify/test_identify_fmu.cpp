@@ -16,11 +16,23 @@ using namespace dieselmpc::identify;
 namespace hm = dieselmpc::hierarchicalmpc;
 
 namespace {
+// How close the baseline controller holds the targets at the end of the validation's warm-up.
+constexpr double kClosedLoopTrackingTol_kPa = 2.0, kClosedLoopTrackingTol_pct = 1.0;
+
 SystemConfig project_fmus() {
   SystemConfig s;
   s.plant_fmu = std::string(IDENTIFY_TEST_FMU_DIR) + "/DieselAirpath.fmu";
   s.emissions_fmu = std::string(IDENTIFY_TEST_FMU_DIR) + "/EmissionsPhysics.fmu";
   return s;
+}
+
+// The file name of the emissions FMU in a table's report block ("# emissions FMU: /path/EmissionsNN.fmu").
+std::string shipped_emissions_fmu(const std::string& text) {
+  const std::string key = "# emissions FMU: ";
+  const auto a = text.find(key);
+  if (a == std::string::npos) return "EmissionsNN.fmu";
+  const auto b = text.find('\n', a);
+  return std::filesystem::path(text.substr(a + key.size(), b - a - key.size())).filename().string();
 }
 
 GridConfig reduced() {
@@ -149,12 +161,11 @@ TEST(IdentifyFmu, ShippedTableIsReproducedAtSamplePoints) {
   std::stringstream ss;
   ss << f.rdbuf();
   const std::string text = ss.str();
-  // The shipped table says which emissions FMU and baseline made it; this test re-runs the default command's
-  // settings, so it applies when the file was made by them.
-  if (text.find("EmissionsPhysics.fmu") == std::string::npos)
-    GTEST_SKIP() << "shipped table was made with another emissions FMU";
+  // The shipped table names the emissions FMU and the baseline that made it; this test re-runs the default
+  // command's settings with that FMU of this build.
   GridConfig cfg;
   cfg.system = project_fmus();
+  cfg.system.emissions_fmu = std::string(IDENTIFY_TEST_FMU_DIR) + "/" + shipped_emissions_fmu(text);
   cfg.baseline = load_baseline(std::string(IDENTIFY_TEST_RESOURCES_DIR) + "/calibration", {}, {},
                                text.find("# baseline: provisional") != std::string::npos);
   ASSERT_EQ(cfg.baseline.N_e_rpm, shipped.speeds_rpm()) << "the calibration grid changed: regenerate the table";
@@ -213,5 +224,42 @@ TEST(IdentifyFmu, WhtcValidationConvergesToTheLpvFixedPointDuringWarmup) {
     EXPECT_TRUE(std::isfinite(e));
   EXPECT_GT(v.mean_nox, 0.0);
   EXPECT_EQ(validation_figure(v).panels.size(), 4u);
+}
+TEST(IdentifyFmu, ClosedLoopValidationTracksTheTargetsWithTheBaselineController) {
+  // The paper's Fig. 8 setting: the co-simulation under the HierarchicalMPC FMU in its baseline tuning
+  // (empc_enabled = false), on the shipped table. Over the 20 s warm-up at the WHTC's first record the
+  // controller must bring p_im and chi_egr to the look-up targets, which the look-up positions alone reach
+  // only where the calibration was solved (at grid points; the first record lies between them). The LPV
+  // airpath model is driven by the commands the plant received, which are the controller's, not the
+  // look-up positions.
+  const std::string path = std::string(IDENTIFY_TEST_RESOURCES_DIR) + "/lpv/lpv_tables.txt";
+  if (!std::filesystem::exists(path)) GTEST_SKIP() << path << " not shipped yet";
+  const hm::LpvTable table = hm::read_lpv_table_file(path);
+  ValidationConfig vc;
+  vc.system = project_fmus();
+  vc.calibration_dir = std::string(IDENTIFY_TEST_RESOURCES_DIR) + "/calibration";
+  vc.duration_s = 10;
+  vc.warmup_s = 20;
+  vc.table_file = path;
+  vc.controller.fmu = std::string(IDENTIFY_TEST_FMU_DIR) + "/HierarchicalMPC.fmu";
+  vc.controller.ssv = std::string(IDENTIFY_TEST_RESOURCES_DIR) + "/hierarchicalmpc/baseline.ssv";
+  const ValidationResult v = validate_on_whtc(table, vc);
+  EXPECT_TRUE(v.closed_loop);
+  EXPECT_NE(v.description.find("closed loop (HierarchicalMPC.fmu, baseline.ssv)"), std::string::npos) << v.description;
+  const auto& t = v.trace;
+  ASSERT_EQ(t.t_s.size(), 101u);
+  EXPECT_NEAR(t.p_im.front(), t.p_im_trg.front(), kClosedLoopTrackingTol_kPa);
+  EXPECT_NEAR(t.chi.front(), t.chi_trg.front(), kClosedLoopTrackingTol_pct);
+  // The recorded commands are the controller's, not the look-up positions the open loop would apply.
+  ValidationConfig ol = vc;
+  ol.controller = {};
+  const ValidationResult o = validate_on_whtc(table, ol);
+  EXPECT_FALSE(o.closed_loop);
+  double diff = 0;
+  for (std::size_t k = 0; k < t.u_egr.size(); ++k)
+    diff = std::max({diff, std::abs(t.u_egr[k] - o.trace.u_egr[k]), std::abs(t.u_vgt[k] - o.trace.u_vgt[k])});
+  EXPECT_GT(diff, 0.1);
+  for (double e : {v.mae_nox_trg, v.mae_nox_act, v.mae_soot_trg, v.mae_soot_act, v.mae_p_im, v.mae_chi})
+    EXPECT_TRUE(std::isfinite(e));
 }
 #endif
