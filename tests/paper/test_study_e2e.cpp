@@ -176,6 +176,24 @@ TEST(PaperStudy, ShortenedStudyEndToEnd) {
     EXPECT_GE(runs.column("p_im_max_abs")[r], runs.column("p_im_rms")[r]);
     EXPECT_LE(runs.column("chi_egr_steady_time")[r], 60.0);
   }
+  // Tracking RMS of EMPC-B's step/ramp run by hand: e = plant.p_im - mpc.p_im_adj, sqrt of the
+  // trapezoidal mean of e^2 over the 60 s window.
+  {
+    const auto& time = b.column("time");
+    const auto& act = b.column("plant.p_im");
+    const auto& trg = b.column("mpc.p_im_adj");
+    double sum = 0;
+    for (std::size_t i = 0; i + 1 < time.size(); ++i) {
+      if (time[i] < 30 - 1e-9) continue;
+      const double e0 = act[i] - trg[i], e1 = act[i + 1] - trg[i + 1];
+      sum += 0.5 * (e0 * e0 + e1 * e1) * (time[i + 1] - time[i]);  // docs/cycles.md: trapezoidal mean of e^2
+    }
+    const double rms = std::sqrt(sum / 60.0);
+    double got = NAN;
+    for (std::size_t r = 0; r < runs.rows(); ++r)
+      if (runs.column("scenario")[r] == 0 && runs.column("tuning")[r] == 2) got = runs.column("p_im_rms")[r];
+    EXPECT_NEAR(got, rms, 1e-9 * rms);
+  }
   EXPECT_EQ(csv::read_csv(d / "physics.csv").rows(), 6u);
 
   // Summary: every run ok, timing split per component.
