@@ -12,11 +12,36 @@
 #include "calibrate/tables.hpp"
 #include "dieselmpc/airpath/parameters.hpp"
 #include "dieselmpc/airpath/steady_state.hpp"
+#include "airpath/airpath_mpc.hpp"
 #include "lpv/lpv_file.hpp"
 
 namespace {
 namespace ap = dieselmpc::airpath;
 namespace hm = dieselmpc::hierarchicalmpc;
+
+// First move of the FB MPC's unconstrained QP for a constant deviation δz (no free response), as −K·δz:
+// the least-squares stack of section 4 (stage Q, terminal P = tw·Q on the settled deviation, R on the moves,
+// R_z on their settled effect G·Δδv).
+Eigen::Matrix2d fb_gain_at_rest(const hm::AirpathLpvModel& m, const Eigen::Matrix2d& G, int N, const Eigen::Vector2d& Q,
+                                const Eigen::Vector2d& R, double tw, const Eigen::Vector2d& Rz) {
+  Eigen::MatrixXd H = Eigen::MatrixXd::Zero(2 * N, 2 * N), F = Eigen::MatrixXd::Zero(2 * N, 2);
+  std::vector<Eigen::Matrix2d> Qs{Eigen::Matrix2d::Identity()};
+  for (int q = 1; q <= N; ++q) Qs.push_back(Eigen::Matrix2d::Identity() + m.A * Qs.back());
+  const Eigen::Matrix2d Qd = Q.asDiagonal(), P = (tw * Q).asDiagonal();
+  for (int j = 1; j <= N; ++j) {
+    Eigen::MatrixXd Gam = Eigen::MatrixXd::Zero(2, 2 * N);
+    for (int i = 0; i < j; ++i) Gam.block<2, 2>(0, 2 * i) = Qs[j - 1 - i] * m.B;
+    H += Gam.transpose() * Qd * Gam;
+    F += Gam.transpose() * Qd;
+  }
+  Eigen::MatrixXd T(2, 2 * N);
+  for (int i = 0; i < N; ++i) T.block<2, 2>(0, 2 * i) = G;
+  H += T.transpose() * P * T;
+  F += T.transpose() * P;
+  for (int i = 0; i < N; ++i)
+    H.block<2, 2>(2 * i, 2 * i) += Eigen::Matrix2d(R.asDiagonal()) + G.transpose() * Rz.asDiagonal() * G;
+  return H.ldlt().solve(F).topRows<2>();
+}
 
 Eigen::Vector2d steady_z(const ap::Parameters& P, double N, double w, double egr, double vgt) {
   const ap::Signals s = ap::solve_steady_state(P, ap::Inputs{N, w, egr, vgt}).signals;
@@ -42,25 +67,18 @@ int main(int argc, char** argv) try {
     const hm::AirpathLpvModel m = table.airpath_at(N, w);
     const Eigen::Matrix2d Gm = (Eigen::Matrix2d::Identity() - m.A).inverse() * m.B;
     const Eigen::Vector2cd ev = (Gp * Gm.inverse()).eigenvalues();
-    // The FB MPC's integrator at rest (Δδz_0 = 0): its unconstrained first move is Δδv_0 = −K·δz; with the
-    // plant settling between moves, the offset contracts per sample by eig(I − G_p K).
-    const int Nh = 10;
-    const Eigen::Vector2d Q(0.04, 1.0), R(5e-3, 5e-3);
-    Eigen::MatrixXd Gam = Eigen::MatrixXd::Zero(2 * Nh, 2 * Nh), C(2 * Nh, 2);
-    Eigen::Matrix2d S = Eigen::Matrix2d::Identity();  // Q_m = Σ_{q≤m} A^q
-    std::vector<Eigen::Matrix2d> Qs{S};
-    for (int q = 1; q <= Nh; ++q) Qs.push_back(Eigen::Matrix2d::Identity() + m.A * Qs.back());
-    for (int j = 1; j <= Nh; ++j) {
-      C.block<2, 2>(2 * (j - 1), 0).setIdentity();
-      for (int i = 0; i < j; ++i) Gam.block<2, 2>(2 * (j - 1), 2 * i) = Qs[j - 1 - i] * m.B;
-    }
-    Eigen::VectorXd qbar(2 * Nh), rbar(2 * Nh);
-    for (int j = 0; j < Nh; ++j) qbar.segment<2>(2 * j) = Q, rbar.segment<2>(2 * j) = R;
-    const Eigen::MatrixXd Hh = Gam.transpose() * qbar.asDiagonal() * Gam + Eigen::MatrixXd(rbar.asDiagonal());
-    const Eigen::Matrix2d K = Hh.ldlt().solve(Gam.transpose() * qbar.asDiagonal() * C).topRows<2>();
-    const Eigen::Vector2cd ek = (Eigen::Matrix2d::Identity() - Gp * K).eigenvalues();
-    std::printf("%5.0f %4.0f | FB at rest: K = [%7.2f %7.2f; %7.2f %7.2f], offset contraction per sample eig(I - Gp K) = %.3f%+.3fi, %.3f%+.3fi\n",
-                N, w, K(0, 0), K(0, 1), K(1, 0), K(1, 1), ek[0].real(), ek[0].imag(), ek[1].real(), ek[1].imag());
+    // The FB MPC's integral action at rest (Δδz_0 = 0): its unconstrained first move is Δδv_0 = −K·δz; were
+    // the plant to settle between moves, an offset would contract per sample by eig(I − G_p K). Old: the
+    // first design (no terminal cost, Q = (0.04, 1), R = 5·10⁻³); new: the shipped defaults.
+    const hm::AirpathMpcParameters dflt;
+    const Eigen::Matrix2d K_old = fb_gain_at_rest(m, Gm, 10, {0.04, 1.0}, {5e-3, 5e-3}, 0.0, {0, 0});
+    const Eigen::Matrix2d K_new = fb_gain_at_rest(m, Gm, dflt.horizon, dflt.Q_fb, dflt.R_fb, dflt.terminal_weight_fb, dflt.R_fb_output);
+    const Eigen::Vector2cd e_old = (Eigen::Matrix2d::Identity() - Gp * K_old).eigenvalues();
+    const Eigen::Vector2cd e_new = (Eigen::Matrix2d::Identity() - Gp * K_new).eigenvalues();
+    std::printf("%5.0f %4.0f | FB at rest, offset contraction per sample eig(I - Gp K): old %.3f%+.3fi, %.3f%+.3fi; "
+                "new %.3f%+.3fi, %.3f%+.3fi\n",
+                N, w, e_old[0].real(), e_old[0].imag(), e_old[1].real(), e_old[1].imag(), e_new[0].real(),
+                e_new[0].imag(), e_new[1].real(), e_new[1].imag());
     std::printf("%5.0f %4.0f | %5.1f %5.1f | [%7.3f %7.3f; %7.3f %7.3f] | [%7.3f %7.3f; %7.3f %7.3f] | %.3f%+.3fi, %.3f%+.3fi\n",
                 N, w, egr, vgt, Gp(0, 0), Gp(0, 1), Gp(1, 0), Gp(1, 1), Gm(0, 0), Gm(0, 1), Gm(1, 0), Gm(1, 1),
                 ev[0].real(), ev[0].imag(), ev[1].real(), ev[1].imag());
