@@ -133,9 +133,9 @@ std::string summary_markdown(const StudyPlan& plan, const StudyRun& st) {
   const auto& comps = plan.system->components();
   os << "| scenario | MPC | status | simulated [s] | wall [s] | real-time factor | steps |";
   for (const auto& c : comps) os << " " << c.name << " doStep [s] |";
-  os << " master + recording [s] |\n| --- | --- | --- |" << std::string(" ---: |") + " ---: | ---: | ---: |";
+  os << " master + recording [s] | evaluation [s] |\n| --- | --- | --- |" << std::string(" ---: |") + " ---: | ---: | ---: |";
   for (std::size_t i = 0; i < comps.size(); ++i) os << " ---: |";
-  os << " ---: |\n";
+  os << " ---: | ---: |\n";
   double sum_wall = 0;
   for (const auto& r : st.runs) {
     sum_wall += r.summary.wall_seconds;
@@ -151,10 +151,12 @@ std::string summary_markdown(const StudyPlan& plan, const StudyRun& st) {
         os << " - |";
       }
     }
-    os << " " << (r.components.empty() ? "-" : fmt("%.2f", r.summary.wall_seconds - in_fmus)) << " |\n";
+    os << " " << (r.components.empty() ? "-" : fmt("%.2f", r.summary.wall_seconds - in_fmus)) << " | "
+       << fmt("%.2f", r.evaluation_s) << " |\n";
   }
   os << "\nWhole study: " << fmt("%.1f", st.wall_s) << " s wall, " << st.runs.size() << " runs, " << st.jobs
-     << " at a time (sum of the runs' wall times " << fmt("%.1f", sum_wall) << " s).\n";
+     << " at a time (sum of the runs' wall times " << fmt("%.1f", sum_wall)
+     << " s). Evaluation = reading the time series back, KPIs and the airpath figure, after the run.\n";
   bool any_failed = false;
   for (const auto& r : st.runs)
     if (!r.ok) {
@@ -172,11 +174,12 @@ void write_summary_csv(const fs::path& file, const StudyPlan& plan, const StudyR
     names.push_back("do_step_" + c.name);
     units.push_back("s");
   }
-  names.push_back("master_and_recording");
-  units.push_back("s");
+  names.insert(names.end(), {"master_and_recording", "evaluation"});
+  units.insert(units.end(), {"s", "s"});
   auto comments = study::csv_legend();
   comments.insert(comments.begin(), "dieselmpc paper: per-run status and wall time; do_step_<component> = wall time inside "
-                                    "fmi2DoStep, master_and_recording = the rest (data exchange, CSV, observers)");
+                                    "fmi2DoStep, master_and_recording = the rest (data exchange, CSV, observers); evaluation = "
+                                    "after the run (CSV read back, KPIs, airpath figure)");
   csv::Writer w(file, names, units, comments);
   w.set_flush_interval(0);
   const double nan = std::numeric_limits<double>::quiet_NaN();
@@ -191,6 +194,7 @@ void write_summary_csv(const fs::path& file, const StudyPlan& plan, const StudyR
       if (std::isfinite(v)) in_fmus += v;
     }
     row.push_back(r.components.empty() ? nan : r.summary.wall_seconds - in_fmus);
+    row.push_back(r.evaluation_s);
     w.write_row(row);
   }
 }

@@ -142,6 +142,7 @@ RunOutcome run_one(const StudyPlan& plan, study::Scenario s, study::Tuning t, co
   if (!r.ok) return r;
 
   // KPIs and figures from the file just written: the numbers in the tables are those of the shipped CSV.
+  const auto e0 = std::chrono::steady_clock::now();
   try {
     csv::Table series = csv::read_csv(r.csv);
     r.result = run_kpis(plan, s, t, series, r.warmup_s, r.soot_max_pct);
@@ -176,6 +177,7 @@ RunOutcome run_one(const StudyPlan& plan, study::Scenario s, study::Tuning t, co
     r.ok = false;
     r.error = std::string("after the run, evaluating ") + r.csv.string() + ": " + e.what();
   }
+  r.evaluation_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - e0).count();
   return r;
 }
 

@@ -30,6 +30,7 @@ struct RunOutcome {
   std::string error;           // what failed, where (component, time) — empty when ok
   master::RunSummary summary;  // steps, simulated and wall time, real-time factor
   std::vector<ComponentTime> components;
+  double evaluation_s = 0;     // after the run: reading the CSV back, KPIs, the airpath figure
   double warmup_s = 0;
   double soot_max_pct = 0;     // the controller's soot limit in this run (violation time)
   std::optional<study::RunResult> result;  // the KPIs, when the run finished and they could be computed
