@@ -1,5 +1,7 @@
 #include "paper/outputs.hpp"
 
+#include "paper/figures.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -9,8 +11,6 @@
 #include <sstream>
 
 #include "common/csv_table.hpp"
-#include "plot/png.hpp"
-#include "study/figures.hpp"
 #include "study/tables.hpp"
 
 namespace fs = std::filesystem;
@@ -28,16 +28,6 @@ std::string fmt(const char* f, double v) {
   return b;
 }
 
-std::string run_name(const RunOutcome& r) {
-  return std::string(study::name(r.scenario)) + " " + std::string(study::name(r.tuning));
-}
-
-const RunOutcome* find(const StudyRun& st, Scenario s, Tuning t) {
-  for (const auto& r : st.runs)
-    if (r.scenario == s && r.tuning == t) return &r;
-  return nullptr;
-}
-
 void write_text(const fs::path& file, const std::string& text) {
   std::ofstream f(file, std::ios::binary);
   f << text;
@@ -49,82 +39,6 @@ std::string read_text(const fs::path& file) {
   std::ostringstream os;
   os << f.rdbuf();
   return os.str();
-}
-
-// The comparison figures, as the paper draws them (its Sec. 4): which runs against the baseline.
-struct ComparisonFigure {
-  const char* file;
-  Scenario scenario;
-  std::vector<Tuning> tunings;
-  bool soot_limit;
-  const char* title;
-  const char* paper;  // the paper figure it corresponds to
-};
-
-const std::vector<ComparisonFigure>& comparison_figures() {
-  static const std::vector<ComparisonFigure> f{
-      {"step_ramp_emissions_no_soot_limit", Scenario::StepRamp, {Tuning::A, Tuning::B}, false,
-       "step/ramp, no soot limit: NOx, soot",
-       "NOx and soot with different NOx penalties, fuel tip-in/tip-out then speed ramp (fig:case 1 NOx compare)"},
-      {"step_ramp_emissions_soot_limit", Scenario::StepRamp, {Tuning::C, Tuning::D}, true,
-       "step/ramp, soot limit: NOx, soot",
-       "the same with the soot limit (fig:case 1 Soot compare)"},
-      {"ftp_emissions", Scenario::Ftp, {Tuning::B, Tuning::C}, true, "FTP: NOx, soot",
-       "NOx and soot over the FTP (fig:FTP compare)"},
-      {"whtc_emissions", Scenario::Whtc, {Tuning::B, Tuning::C}, true, "WHTC: NOx, soot",
-       "NOx and soot over the WHTC (fig:WHTC compare)"},
-  };
-  return f;
-}
-
-struct FigureEntry {
-  fs::path file;
-  std::string what;
-};
-
-std::vector<FigureEntry> write_figures(const StudyPlan& plan, const StudyRun& st, std::vector<std::string>& problems) {
-  std::vector<FigureEntry> out;
-  const LoopNames& n = plan.options.names;
-  const fs::path dir = plan.options.out_dir / "figures";
-  fs::create_directories(dir);
-  for (const auto& spec : comparison_figures()) {
-    if (!std::count(plan.options.scenarios.begin(), plan.options.scenarios.end(), spec.scenario)) continue;
-    std::vector<const RunOutcome*> runs;
-    for (Tuning t : std::vector<Tuning>{Tuning::Baseline, spec.tunings[0], spec.tunings[1]}) {
-      const RunOutcome* r = find(st, spec.scenario, t);
-      if (r && r->ok && r->series) runs.push_back(r);
-    }
-    if (runs.empty() || (runs.size() == 1 && runs[0]->tuning == Tuning::Baseline)) continue;  // nothing to compare
-    std::optional<double> limit;
-    if (spec.soot_limit)
-      for (const auto* r : runs)
-        if (r->tuning != Tuning::Baseline && std::isfinite(r->soot_max_pct)) limit = r->soot_max_pct;
-    std::vector<study::LabelledResults> labelled;
-    for (const auto* r : runs) labelled.push_back({std::string(study::name(r->tuning)), &*r->series});
-    const kpi::Window w = kpi::Window::after_warmup(runs[0]->warmup_s);
-    auto draw = [&](const std::string& model, const std::string& component, const std::string& suffix) {
-      const fs::path file = dir / (std::string(spec.file) + suffix + ".png");
-      try {
-        plot::save_png(study::emissions_figure(std::string(spec.title) + " (" + model + ")", labelled,
-                                               {"time", component + ".NOx", component + ".soot"}, limit, w),
-                       file);
-        out.push_back({file, std::string("like the paper's ") + spec.paper + "; by the " +
-                                 (model == "NN" ? "NN (the loop's model)" : "physics model (second opinion)")});
-      } catch (const std::exception& e) {
-        problems.push_back(file.string() + ": " + e.what());
-      }
-    };
-    draw("NN", n.emissions, "");
-    if (plan.has_physics) draw("physics model", n.physics, "_physics");
-  }
-  for (const auto& r : st.runs)
-    if (r.ok && plan.options.figures)
-      out.push_back({airpath_figure_file(plan.options, r.scenario, r.tuning),
-                     "p_im, chi_egr, fuel of " + run_name(r) + ": look-up target, EMPC-adjusted target, actual" +
-                         (r.scenario == Scenario::StepRamp && r.tuning == Tuning::B ? " (like the paper's fig:case 1 input wo soot lim)"
-                          : r.scenario == Scenario::StepRamp && r.tuning == Tuning::D ? " (like the paper's fig:case 1 input wi soot lim)"
-                                                                                     : "")});
-  return out;
 }
 
 // Per-run status, timing and where the time went.
@@ -162,7 +76,7 @@ std::string summary_markdown(const StudyPlan& plan, const StudyRun& st) {
     if (!r.ok) {
       if (!any_failed) os << "\n**Failed runs** (their rows up to the failure are kept in runs/):\n\n";
       any_failed = true;
-      os << "- " << run_name(r) << " (" << r.rows << " rows in " << r.csv.filename().string() << "): " << r.error << "\n";
+      os << "- " << display_name(r) << " (" << r.rows << " rows in " << r.csv.filename().string() << "): " << r.error << "\n";
     }
   return os.str();
 }
@@ -222,9 +136,9 @@ Outputs write_outputs(const StudyPlan& plan, const StudyRun& st) {
   std::vector<study::RunResult> results;
   for (const auto& r : st.runs) {
     if (!r.result) continue;
-    const RunOutcome* base = find(st, r.scenario, Tuning::Baseline);
+    const RunOutcome* base = st.find(r.scenario, Tuning::Baseline);
     if (!base || !base->result) {
-      out.problems.push_back(run_name(r) + ": not in Tables 2-5: its scenario has no finished baseline (w/o EMPC) run");
+      out.problems.push_back(display_name(r) + ": not in Tables 2-5: its scenario has no finished baseline (w/o EMPC) run");
       continue;
     }
     results.push_back(*r.result);

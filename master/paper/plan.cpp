@@ -1,6 +1,7 @@
 #include "paper/plan.hpp"
 
 #include <algorithm>
+#include <cctype>
 #include <set>
 
 #include "algorithm/execution.hpp"

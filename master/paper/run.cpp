@@ -3,7 +3,9 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <memory>
+#include <optional>
 
 #include "algorithm/execution.hpp"
 #include "observers/csv_recorder.hpp"
@@ -56,6 +58,10 @@ private:
 std::string col(const std::string& component, const char* var) { return component + "." + var; }
 
 }  // namespace
+
+std::string display_name(const RunOutcome& r) {
+  return std::string(study::name(r.scenario)) + " " + std::string(study::name(r.tuning));
+}
 
 fs::path series_file(const StudyOptions& o, study::Scenario s, study::Tuning t) {
   return o.out_dir / "runs" / (std::string(file_key(s)) + "_" + std::string(file_key(t)) + ".csv");

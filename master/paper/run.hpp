@@ -37,6 +37,9 @@ struct RunOutcome {
   std::optional<csv::Table> series;        // the columns the comparison figures need, when ok
 };
 
+// "WHTC EMPC-B": the run as the tables name it.
+std::string display_name(const RunOutcome& r);
+
 // Progress: called from the run's thread with one line of text (no newline).
 using ProgressSink = std::function<void(const std::string&)>;
 

@@ -8,6 +8,12 @@
 
 namespace dieselmpc::paper {
 
+const RunOutcome* StudyRun::find(study::Scenario s, study::Tuning t) const {
+  for (const auto& r : runs)
+    if (r.scenario == s && r.tuning == t) return &r;
+  return nullptr;
+}
+
 StudyRun run_study(const StudyPlan& plan, std::FILE* progress) {
   const auto t0 = std::chrono::steady_clock::now();
   struct Job {

@@ -14,6 +14,7 @@ struct StudyRun {
   std::vector<RunOutcome> runs;  // in the plan's order: scenario, then tuning
   double wall_s = 0;             // the whole study, wall clock
   unsigned jobs = 1;
+  const RunOutcome* find(study::Scenario s, study::Tuning t) const;  // nullptr: not in the study
 };
 
 // Progress lines go to `progress` (nullptr: silent).
