@@ -44,6 +44,10 @@ TEST(ClosedLoopTracking, EmpcBFuelStepAtTheStepRampPointIsOffsetFree) {
   expect_offset_free(st::run_tracking(fuel_step("empc_b", 1400, 80, 112)), "EMPC-B 1400 rpm 80->112 mg");
 }
 
+TEST(ClosedLoopTracking, EmpcDWithTheSootLimitIsOffsetFreeAtTheStepRampPoint) {
+  expect_offset_free(st::run_tracking(fuel_step("empc_d", 1400, 80, 112)), "EMPC-D 1400 rpm 80->112 mg");
+}
+
 TEST(ClosedLoopTracking, BaselineIsOffsetFreeAcrossTheGrid) {
   for (const auto& [N, w0, w1] : {std::tuple{1000.0, 50.0, 70.0}, {1700.0, 150.0, 170.0}, {1850.0, 100.0, 130.0}})
     expect_offset_free(st::run_tracking(fuel_step("baseline", N, w0, w1)),
