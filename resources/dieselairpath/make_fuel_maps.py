@@ -8,10 +8,7 @@ See docs/dieselairpath.md, "ECU base maps of the fuel system". Usage: python3 ma
 speeds_rpm = [500, 600, 800, 1000, 1200, 1400, 1600, 1800, 2000]
 fuels_mg = [1, 10, 25, 50, 75, 100, 125, 150, 175, 200, 225, 250]
 RHO_FUEL = 832.0  # kg/m3, must equal rho_fuel in engine_parameters.txt
-
-
-def clamp(v, lo, hi):
-    return min(max(v, lo), hi)
+PILOT_MM3 = 1.0   # steady-state pilot quantity, mm3/stroke
 
 
 def maps(n_rpm, w_mg):
@@ -22,12 +19,11 @@ def maps(n_rpm, w_mg):
     # Main SOI: advanced with speed (constant ignition delay in ms = more crank angle), a little more at
     # part load, back toward TDC at full load for NOx.
     soi = 2.0 + 5.0 * n + 2.5 * l * (1.0 - l)
-    # Pilot: 2.5 mm3 at low speed (1.7 at rated speed), ramped in over the first 25 mg, faded out between
-    # 40 % and 80 % load; never more than 30 % of the total quantity.
-    q_total = w_mg / RHO_FUEL * 1e3  # mg -> mm3
-    ramp_in = clamp((w_mg - 1.0) / 24.0, 0.0, 1.0)
-    fade_out = clamp(1.0 - (l - 0.4) / 0.4, 0.0, 1.0)
-    q_pilot = min((2.5 - 0.8 * n) * ramp_in * fade_out, 0.3 * q_total)
+    # Pilot: one constant steady-state quantity, 1.0 mm3 (a heavy-duty pilot for combustion noise), at every
+    # speed and load, as on the paper's engine (its steady-state pilot does not vary). It fits below the
+    # total even at the plant's 1 mg minimum (1.2 mm3). The pilot varies only in transients, through the
+    # ECU's tip-in correction on the turbo-speed gradient (FuelSystemMaps::evaluate, docs/dieselairpath.md).
+    q_pilot = PILOT_MM3
     return p_rail, soi, q_pilot
 
 

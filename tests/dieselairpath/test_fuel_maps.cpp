@@ -41,14 +41,25 @@ TEST(AirpathFuelMaps, PlausibleForAHeavyDutyCommonRailEngine) {
     }
   EXPECT_NEAR(maps().evaluate(500, 1).p_rail_MPa, 60, 1e-9);
   EXPECT_NEAR(maps().evaluate(2000, 250).p_rail_MPa, 250, 1e-9);
-  const FuelSystemCommand part = maps().evaluate(1200, 60);
-  EXPECT_GE(part.q_pilot_mm3, 1);
-  EXPECT_LE(part.q_pilot_mm3, 3);
-  EXPECT_DOUBLE_EQ(maps().evaluate(1500, 250).q_pilot_mm3, 0);  // pilot faded out at full load
+  // One steady-state pilot everywhere (as on the paper's engine), even at the plant's 1 mg minimum.
+  for (double n : {500.0, 1200.0, 2000.0})
+    for (double w : {1.0, 60.0, 250.0}) EXPECT_DOUBLE_EQ(maps().evaluate(n, w).q_pilot_mm3, 1.0) << n << " rpm " << w << " mg";
   // Reference point of the emissions model (1500 rpm, 110 mg: 1500 bar, SOI 6 deg BTDC) is close by.
   const FuelSystemCommand ref = maps().evaluate(1500, 110);
   EXPECT_NEAR(ref.p_rail_MPa, 150, 10);
   EXPECT_NEAR(ref.soi_main_degBTDC, 6, 1);
+}
+
+TEST(AirpathFuelMaps, TipInPilotCorrectionOnTheTurboSpeedGradient) {
+  const double base = maps().evaluate(1200, 60).q_pilot_mm3;
+  const double k = FuelSystemMaps::kPilotGain_mm3_per_rpm_s;
+  EXPECT_DOUBLE_EQ(maps().evaluate(1200, 60, 10000).q_pilot_mm3, base + 10000 * k);
+  EXPECT_DOUBLE_EQ(maps().evaluate(1200, 60, -30000).q_pilot_mm3, base) << "no correction while the turbo slows";
+  EXPECT_DOUBLE_EQ(maps().evaluate(1200, 60, 1e9).q_pilot_mm3, base + FuelSystemMaps::kPilotBoostMax_mm3);
+  const FuelSystemCommand low = maps().evaluate(1200, 1, 1e9);  // never above the commanded total
+  EXPECT_DOUBLE_EQ(low.q_pilot_mm3, 1e3 * 1 / maps().rho_fuel_kg_m3());
+  EXPECT_DOUBLE_EQ(low.q_main_mm3, 0);
+  EXPECT_THROW(maps().evaluate(1200, 60, std::nan("")), InvalidInputError);
 }
 
 TEST(AirpathFuelMaps, BilinearInsideClampedOutside) {

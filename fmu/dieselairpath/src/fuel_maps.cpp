@@ -117,9 +117,9 @@ FuelSystemMaps FuelSystemMaps::load(const std::string& path, double rho) {
   return parse(buf.str(), path, rho);
 }
 
-FuelSystemCommand FuelSystemMaps::evaluate(double N_e_rpm, double w_inj_mg) const {
-  if (!std::isfinite(N_e_rpm) || !std::isfinite(w_inj_mg))
-    throw InvalidInputError("fuel-system maps: non-finite input (N_e_rpm or w_inj_mg)");
+FuelSystemCommand FuelSystemMaps::evaluate(double N_e_rpm, double w_inj_mg, double dn_t_dt_rpm_s) const {
+  if (!std::isfinite(N_e_rpm) || !std::isfinite(w_inj_mg) || !std::isfinite(dn_t_dt_rpm_s))
+    throw InvalidInputError("fuel-system maps: non-finite input (N_e_rpm, w_inj_mg or dn_t_dt_rpm_s)");
   std::size_t i = 0, k = 0;
   double wi = 0, wk = 0;
   locate(speeds_, N_e_rpm, i, wi);
@@ -133,7 +133,8 @@ FuelSystemCommand FuelSystemMaps::evaluate(double N_e_rpm, double w_inj_mg) cons
   c.p_rail_MPa = interp(p_rail_);
   c.soi_main_degBTDC = interp(soi_);
   const double q_total = 1e3 * std::max(w_inj_mg, 0.0) / rho_;
-  c.q_pilot_mm3 = std::min(interp(q_pilot_), q_total);
+  const double tip_in_mm3 = std::min(kPilotGain_mm3_per_rpm_s * std::max(dn_t_dt_rpm_s, 0.0), kPilotBoostMax_mm3);
+  c.q_pilot_mm3 = std::min(interp(q_pilot_) + tip_in_mm3, q_total);
   c.q_main_mm3 = q_total - c.q_pilot_mm3;
   return c;
 }

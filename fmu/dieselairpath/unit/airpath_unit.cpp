@@ -242,7 +242,9 @@ class DieselAirpathUnit final : public Unit {
     w_inj_used_ = s.w_inj_mg;
     u_egr_eff_ = s.u_egr_eff_pct;
     u_vgt_eff_ = s.u_vgt_eff_pct;
-    const FuelSystemCommand c = maps_->evaluate(s.N_e_rpm, s.w_inj_mg);
+    // The ECU's turbo-speed gradient (the model's exact d(omega_t)/dt; zero in steady state).
+    const double dn_t_dt_rpm_s = (s.P_t_W - s.P_c_W) / (params_->J_t * s.omega_t_radps) * 60.0 / (2.0 * std::numbers::pi);
+    const FuelSystemCommand c = maps_->evaluate(s.N_e_rpm, s.w_inj_mg, dn_t_dt_rpm_s);
     p_rail_MPa_ = c.p_rail_MPa;
     soi_main_deg_ = c.soi_main_degBTDC;
     q_main_mm3_ = c.q_main_mm3;

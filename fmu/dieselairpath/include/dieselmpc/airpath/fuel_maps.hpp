@@ -23,7 +23,14 @@ class FuelSystemMaps {
   static FuelSystemMaps parse(const std::string& text, const std::string& source, double rho_fuel_kg_m3);
 
   // Inputs outside the table are clamped to its edges. Non-finite inputs throw InvalidInputError.
-  FuelSystemCommand evaluate(double N_e_rpm, double w_inj_mg) const;
+  // dn_t_dt_rpm_s, the turbo-speed gradient, drives the ECU's tip-in pilot correction: while the turbo
+  // spools up the charge lags the fuel (longer ignition delay), so the pilot is raised to keep the main
+  // combustion's pressure rise (noise) down. Zero in steady state, so there the pilot is the map's.
+  FuelSystemCommand evaluate(double N_e_rpm, double w_inj_mg, double dn_t_dt_rpm_s = 0) const;
+
+  // The correction: +kPilotGain_mm3_per_rpm_s per rpm/s of turbo acceleration, at most kPilotBoostMax_mm3.
+  static constexpr double kPilotGain_mm3_per_rpm_s = 1.0 / 20000.0;
+  static constexpr double kPilotBoostMax_mm3 = 1.5;
 
   const std::vector<double>& speeds_rpm() const { return speeds_; }
   const std::vector<double>& fuels_mg() const { return fuels_; }
