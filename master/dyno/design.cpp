@@ -76,18 +76,35 @@ std::vector<SteadyPoint> steady_state_design(const Envelope& env, const SteadyDe
   if (opt.points == 0) throw std::invalid_argument("steady-state design: --points must be at least 1");
   if (opt.moves_per_site == 0 || opt.moves_per_site > 9)
     throw std::invalid_argument("steady-state design: moves per site must be 1..9");
-  if (!(opt.load_min >= 0 && opt.load_max <= 1 && opt.load_min < opt.load_max))
-    throw std::invalid_argument("steady-state design: need 0 <= load_min < load_max <= 1");
+  if (!(opt.motoring_share >= 0 && opt.low_load_share >= 0 && opt.full_load_share >= 0 &&
+        opt.motoring_share + opt.low_load_share + opt.full_load_share < 1))
+    throw std::invalid_argument("steady-state design: need motoring, low-load and full-load shares >= 0 with a sum below 1");
   const std::size_t m = opt.moves_per_site;
   const std::size_t sites = (opt.points + m - 1) / m;
   struct Site {
     double N, r;
   };
+  // Halton value h in [0, 1) -> load fraction r: a motoring plateau, the overrun band, the fuelled range,
+  // a full-load plateau.
+  const double h_m = opt.motoring_share, h_0 = opt.motoring_share + opt.low_load_share;
+  const double h_1 = 1.0 - opt.full_load_share;
+  auto load_of = [&](double h) {
+    if (h < h_m) return -1.0;
+    if (h < h_0) return -1.0 + (h - h_m) / (h_0 - h_m);
+    return std::min(1.0, (h - h_0) / (h_1 - h_0));
+  };
   std::vector<Site> s(sites);
-  for (std::size_t i = 0; i < sites; ++i) {
+  const std::size_t first_halton = opt.idle_site ? 1 : 0;
+  if (opt.idle_site) {
+    const double N = env.N_e_min_rpm, w_idle = env.fuel_idle_mg(N), lo = env.fuel_min_mg(N);
+    // r of the zero-torque fuel in the overrun band (fuel_at is linear there).
+    s[0] = {N, std::clamp(-(lo - w_idle) / (lo - env.w_inj_overrun_mg), -1.0, 0.0)};
+  }
+  for (std::size_t i = first_halton; i < sites; ++i) {
     // Halton points from index 1 (index 0 is the corner (0, 0)).
-    s[i].N = env.N_e_min_rpm + radical_inverse(i + 1, 2) * (env.N_e_max_rpm - env.N_e_min_rpm);
-    s[i].r = opt.load_min + radical_inverse(i + 1, 3) * (opt.load_max - opt.load_min);
+    const std::size_t k = i + 1 - first_halton;
+    s[i].N = env.N_e_min_rpm + radical_inverse(k, 2) * (env.N_e_max_rpm - env.N_e_min_rpm);
+    s[i].r = load_of(radical_inverse(k, 3));
   }
   std::stable_sort(s.begin(), s.end(), [](const Site& a, const Site& b) { return a.N != b.N ? a.N < b.N : a.r < b.r; });
   std::vector<SteadyPoint> pts;
@@ -130,13 +147,17 @@ TransientProgram::TransientProgram(const Envelope& env, const TransientOptions& 
     const double pick = u.next();
     std::string what;
     double ramp = 0;
-    if (pick < 0.28) {  // tip-in (from overrun or part load); more likely the further from full load
-      const double to = std::min(1.0, std::max(r, 0.0) + u.in(0.25, 0.8));
+    // Load steps are fractions of the room left (up to full load, down to zero load), with a quarter of the
+    // tip-ins to full load and a third of the tip-outs to overrun: the program's time spreads over the load
+    // range like the steady-state sites' (a fixed step would pile the time up at full load).
+    if (pick < 0.28) {  // tip-in (from overrun or part load)
+      const double r0 = std::max(r, 0.0);
+      const double to = u.next() < 0.25 ? 1.0 : r0 + u.in(0.25, 0.8) * (1.0 - r0);
       ramp = u.in(0.1, 1.0);
       what = "tip-in to " + fmt("%.0f", 100 * to) + " % load in " + fmt("%.2f", ramp) + " s";
       r = to;
     } else if (pick < 0.52) {  // tip-out, a third of them to overrun (no fuel)
-      const double to = u.next() < 0.33 ? -1.0 : std::max(0.0, r - u.in(0.25, 0.8));
+      const double to = u.next() < 0.33 ? -1.0 : std::max(r, 0.0) * (1.0 - u.in(0.25, 0.8));
       ramp = u.in(0.1, 1.0);
       what = (to < 0 ? std::string("tip-out to overrun") : "tip-out to " + fmt("%.0f", 100 * to) + " % load") +
              " in " + fmt("%.2f", ramp) + " s";
@@ -155,8 +176,8 @@ TransientProgram::TransientProgram(const Envelope& env, const TransientOptions& 
         const double q = u.next();
         return q < 0.25 ? 0.0 : (q < 0.4 ? cur : u.in(-span, span));
       };
-      de = move(de, 25);
-      dv = move(dv, 20);
+      de = move(de, opt.egr_offset_max_pct);
+      dv = move(dv, opt.vgt_offset_max_pct);
       ramp = u.in(0.05, 0.5);
       what = "actuator move to EGR " + fmt("%+.1f", de) + " / VGT " + fmt("%+.1f", dv) + " %-points from the baseline";
     }
@@ -179,9 +200,7 @@ Command TransientProgram::command(double t) const {
   const double N = lerp(a.N, b.N), r = lerp(a.r, b.r);
   Command c;
   c.N_e_rpm = N;
-  // Load below 0 means overrun: fuel falls from the lowest fuelled load to the plant's minimum.
-  const double w_lo = env_.fuel_min_mg(N);
-  c.w_inj_mg = r >= 0 ? env_.fuel_at(N, r) : w_lo + (-r) * (env_.w_inj_overrun_mg - w_lo);
+  c.w_inj_mg = env_.fuel_at(N, r);  // load below 0 is overrun, down to motoring at -1
   c.u_egr_pct = env_.clamp_egr(env_.u_egr_base_pct(N, c.w_inj_mg) + lerp(a.d_egr, b.d_egr));
   c.u_vgt_pct = env_.clamp_vgt(env_.u_vgt_base_pct(N, c.w_inj_mg) + lerp(a.d_vgt, b.d_vgt));
   return c;

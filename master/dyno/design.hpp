@@ -1,7 +1,7 @@
 // The two test programs of the virtual test cell (docs/dyno.md):
-//  - the steady-state design: speed-load sites spread over the map inside the full-load curve (Halton
-//    sequence, bases 2 and 3), and at each site the baseline EGR/VGT plus the eight moves of a 3 x 3
-//    face-centred pattern around it;
+//  - the steady-state design: an idle site plus speed-load sites spread over the map from motoring to the
+//    full-load curve (Halton sequence, bases 2 and 3), and at each site the baseline EGR/VGT plus the eight
+//    moves of a 3 x 3 face-centred pattern around it;
 //  - the transient program: a seeded random sequence of tip-ins, tip-outs, speed ramps and actuator moves
 //    inside the envelope, as piecewise-linear command traces.
 #pragma once
@@ -26,14 +26,22 @@ struct SteadyDesignOptions {
   std::size_t moves_per_site = 9;   // baseline + 8 moves (fewer: the first n of the move order)
   double egr_step_pct = 15;         // EGR move size (percentage points of valve position)
   double vgt_step_pct = 12;         // VGT move size
-  double load_min = 0.05, load_max = 1.0;  // site loads as a fraction of the fuelled range at the speed
+  // The load axis of the Halton sites (load fraction r, Envelope::fuel_at): the first motoring_share of the
+  // sequence's range sits at motoring (r = -1), the next low_load_share spans the overrun band up to the
+  // lowest fuelled load (r in [-1, 0): very low load), the rest the fuelled range up to full load (r in
+  // [0, 1]), and the last full_load_share at full load (r = 1). The cycles spend much of their time at the
+  // two ends (WHTC, FTP: motoring, idle, full-load accelerations), so the network must have seen them.
+  double motoring_share = 0.05;
+  double low_load_share = 0.12;
+  double full_load_share = 0.08;
+  bool idle_site = true;  // site 1 is idle: lowest speed, zero brake torque (Envelope::fuel_idle_mg)
 };
 
 struct SteadyPoint {
   std::size_t index = 0;   // 1-based point number, in the order the cell runs them
   std::size_t site = 0;    // 1-based speed-load site
   std::size_t move = 0;    // 0 = baseline; 1..8 in the order of move_name()
-  double load_fraction = 0;
+  double load_fraction = 0;  // r of Envelope::fuel_at (-1 motoring, 0 lowest fuelled load, 1 full load)
   double u_egr_base_pct = 0, u_vgt_base_pct = 0;
   Command cmd;
   // "point 17 (site 2, EGR+ : N_e 1200 rpm, w_inj 150 mg, u_egr 45 %, u_vgt 60 %)"
@@ -50,6 +58,10 @@ struct TransientOptions {
   double duration_s = 1200;
   std::uint64_t seed = 1;
   double initial_hold_s = 5;
+  // Actuator offsets from the baseline reach the steady-state moves (SteadyDesignOptions), not beyond: a
+  // static model trained on both sets should see transients inside the steady-state cloud.
+  double egr_offset_max_pct = 15;
+  double vgt_offset_max_pct = 12;
 };
 
 struct TransientEvent {

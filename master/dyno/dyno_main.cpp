@@ -28,9 +28,10 @@ const char* kUsage = R"(usage: dieselmpc dyno [options]
 
 The virtual test cell: the plant and emissions FMUs run through the master with the cell's instruments
 (transport delays, lags, seeded noise), giving the two datasets of the paper's Sec. 2.1 (docs/dyno.md):
-  steady_state.csv  speed-load sites inside the full-load curve, at each the baseline EGR/VGT and eight
-                    moves around it; each point ramped to, held until stable, averaged
-  transient.csv     a seeded random program of tip-ins, tip-outs, speed ramps and actuator moves, 10 Hz
+  steady_state.csv  idle, motoring and speed-load sites up to the full-load curve, at each the baseline
+                    EGR/VGT and eight moves around it; each point ramped to, held until stable, averaged
+  transient.csv     a seeded random program of tip-ins, tip-outs, speed ramps and actuator moves, 10 Hz,
+                    the analysers time-aligned to the engine signals
 
 options:
   --out DIR              output folder [resources/dyno]
@@ -49,6 +50,7 @@ options:
   --settle-max S         a point not stable by then fails [120]
   --average S            averaging window [30]
   --no-noise             instruments without noise (delays and lags kept)
+  --no-align             transient readings as read, not time-aligned by the instruments' t50
   --truth                also write *_truth.csv: steady state without noise, transient before the instruments
   --quiet                no progress lines
 )";
@@ -76,7 +78,7 @@ int dyno_main(int argc, char** argv) {
   double duration = 1200;
   std::string only, text;
   std::vector<std::string> params;
-  bool provisional = false, truth = false, quiet = false, noise = true;
+  bool provisional = false, truth = false, quiet = false, noise = true, align = true;
   SteadyStateSettings ss;
   while (!a.done()) {
     if (a.flag("--help") || a.flag("-h")) {
@@ -100,6 +102,7 @@ int dyno_main(int argc, char** argv) {
     else if (a.option("--settle-max", ss.settle_max_s)) {}
     else if (a.option("--average", ss.average_s)) {}
     else if (a.flag("--no-noise")) noise = false;
+    else if (a.flag("--no-align")) align = false;
     else if (a.flag("--truth")) truth = true;
     else if (a.flag("--quiet")) quiet = true;
     else a.unknown();
@@ -161,10 +164,13 @@ int dyno_main(int argc, char** argv) {
     dopt.points = points;
     const auto design = steady_state_design(env, dopt);
     FileHeader h = header("steady-state dataset, " + std::to_string(design.size()) + " points");
-    h.lines.push_back("design: " + std::to_string(design.back().site) +
-                      " speed-load sites (Halton bases 2/3 over N_e " + fmt("%.0f", env.N_e_min_rpm) + "-" +
-                      fmt("%.0f", env.N_e_max_rpm) + " rpm x load " + fmt("%.2f", dopt.load_min) + "-" +
-                      fmt("%.2f", dopt.load_max) + " of the fuelled range), at each the baseline EGR/VGT and the moves "
+    h.lines.push_back("design: " + std::to_string(design.back().site) + " speed-load sites (" +
+                      (dopt.idle_site ? "idle at " + fmt("%.0f", env.N_e_min_rpm) + " rpm and zero torque, then " : std::string()) +
+                      "Halton bases 2/3 over N_e " + fmt("%.0f", env.N_e_min_rpm) + "-" + fmt("%.0f", env.N_e_max_rpm) +
+                      " rpm x load: " + fmt("%.0f", 100 * dopt.motoring_share) + " % of the axis at motoring (" +
+                      fmt("%g", env.w_inj_overrun_mg) + " mg), " + fmt("%.0f", 100 * dopt.low_load_share) +
+                      " % over the overrun band up to 5 % of full-load torque, the rest up to full load), at each the "
+                      "baseline EGR/VGT and the moves "
                       "EGR+-" + fmt("%.0f", dopt.egr_step_pct) + " x VGT+-" + fmt("%.0f", dopt.vgt_step_pct) +
                       " %-points (3x3; a move past the travel goes 2 steps the other way)");
     h.lines.push_back("procedure: ramp " + fmt("%g", ss.ramp_s) + " s, hold >= " + fmt("%g", ss.settle_min_s) +
@@ -209,21 +215,27 @@ int dyno_main(int argc, char** argv) {
     FileHeader h = header("transient dataset, " + fmt("%g", duration) + " s at 10 Hz");
     h.lines.push_back("program: seeded random sequence (seed above) of " + std::to_string(program.events().size()) +
                       " events: tip-ins (+25..80 % load in 0.1-1 s), tip-outs (-25..80 % or to overrun), speed ramps "
-                      "(50-300 rpm/s), actuator moves (EGR +-25, VGT +-20 %-points around the baseline); holds 2-12 s");
-    h.lines.push_back("procedure: commands at every " + fmt("%g", cc.step_s) + " s communication step, channels sampled at 10 Hz");
+                      "(50-300 rpm/s), actuator moves (EGR +-" + fmt("%g", topt.egr_offset_max_pct) + ", VGT +-" +
+                      fmt("%g", topt.vgt_offset_max_pct) + " %-points around the baseline); holds 2-12 s");
+    TransientSettings tset;
+    tset.time_align = align;
+    h.lines.push_back("procedure: commands at every " + fmt("%g", cc.step_s) + " s communication step, channels sampled at " +
+                      fmt("%g", tset.sample_hz) + " Hz");
     for (const auto& l : describe_sensors(sensors)) h.lines.push_back(l);
+    h.lines.push_back(align ? describe_alignment(sensors, tset.sample_hz) : "alignment: none (--no-align): readings as read");
     const auto t0 = std::chrono::steady_clock::now();
     TransientWriter w(out / "transient.csv", sensors, h, false);
     std::unique_ptr<TransientWriter> wt;
     if (truth) {
       FileHeader ht = h;
       ht.lines[0] += " (truth: the signals before the instruments)";
+      ht.lines.back() = "alignment: none needed (no instruments, no delays)";
       wt = std::make_unique<TransientWriter>(out / "transient_truth.csv", sensors, ht, true);
     }
     say("dyno: transient, " + fmt("%g", duration) + " s, " + std::to_string(program.events().size()) + " events");
     double next_report = 0;
     try {
-      run_transient(cell, program, sensors, TransientSettings{}, seed, [&](const TransientSample& x) {
+      run_transient(cell, program, sensors, tset, seed, [&](const TransientSample& x) {
         w.write(x);
         if (wt) wt->write(x);
         if (!quiet && tty && x.t_s >= next_report) {

@@ -12,9 +12,10 @@
 namespace dieselmpc::dyno {
 
 double Envelope::fuel_at(double N_e_rpm, double r) const {
-  r = std::clamp(r, 0.0, 1.0);
-  const double lo = fuel_min_mg(N_e_rpm), hi = fuel_max_mg(N_e_rpm);
-  return lo + r * (hi - lo);
+  r = std::clamp(r, -1.0, 1.0);
+  const double lo = fuel_min_mg(N_e_rpm);
+  if (r < 0) return lo + (-r) * (w_inj_overrun_mg - lo);
+  return lo + r * (fuel_max_mg(N_e_rpm) - lo);
 }
 double Envelope::clamp_egr(double u) const { return std::clamp(u, u_egr_min_pct, u_egr_max_pct); }
 double Envelope::clamp_vgt(double u) const { return std::clamp(u, u_vgt_min_pct, u_vgt_max_pct); }
@@ -39,6 +40,8 @@ Envelope provisional_envelope() {
   const double n0 = e.N_e_min_rpm, n1 = e.N_e_max_rpm;
   auto fuel_min = [=](double n) { return 12.0 + 38.0 * std::clamp((n - n0) / (n1 - n0), 0.0, 1.0); };
   e.fuel_min_mg = fuel_min;
+  // Zero torque lies about 5 % of the fuelled range below fuel_min (5 % of the full-load torque).
+  e.fuel_idle_mg = [=](double n) { return fuel_min(n) - 0.05 / 0.95 * (interp(speed, fuel, n) - fuel_min(n)); };
   auto load = [=](double n, double w) {
     return std::clamp((w - fuel_min(n)) / (interp(speed, fuel, n) - fuel_min(n)), 0.0, 1.0);
   };
@@ -70,6 +73,7 @@ Envelope calibration_envelope(const std::filesystem::path& dir) {
   // calibrated torque map, so no steady-state site is motored.
   auto tq = std::make_shared<const calibrate::TorqueFuelMap>(calibrate::TorqueFuelMap::load(dir / calibrate::kTorqueFuelFile));
   e.fuel_min_mg = [full, tq](double n) { return tq->fuel_for_torque_mg(n, 0.05 * full->M_max_Nm(n)); };
+  e.fuel_idle_mg = [tq](double n) { return tq->fuel_for_torque_mg(n, 0.0); };
   e.u_egr_base_pct = [base](double n, double w) { return base->u_egr_pct(n, w); };
   e.u_vgt_base_pct = [base](double n, double w) { return base->u_vgt_pct(n, w); };
   return e;

@@ -18,11 +18,13 @@ struct Envelope {
   double w_inj_overrun_mg = 1; // fuel in tip-outs to overrun (the plant's minimum)
   double u_egr_min_pct = 0, u_egr_max_pct = 80;   // EGR valve travel used (the flow is flat above ~80 %)
   double u_vgt_min_pct = 20, u_vgt_max_pct = 100; // VGT travel (100 = open)
-  std::function<double(double)> fuel_min_mg;  // lowest fuelled load at a speed (the transient may go to overrun)
-  std::function<double(double)> fuel_max_mg;  // full-load fuel at a speed
+  std::function<double(double)> fuel_min_mg;  // lowest fuelled load at a speed (load fraction 0)
+  std::function<double(double)> fuel_max_mg;  // full-load fuel at a speed (load fraction 1)
+  std::function<double(double)> fuel_idle_mg; // fuel of zero brake torque at a speed (idle / no load)
   std::function<double(double, double)> u_egr_base_pct, u_vgt_base_pct;  // baseline at (N_e, w_inj)
 
-  // w_inj at load fraction r in [0, 1] of the fuelled range [fuel_min, fuel_max] at N_e.
+  // w_inj at load fraction r in [-1, 1] (clamped): r in [0, 1] spans the fuelled range [fuel_min, fuel_max]
+  // at N_e; r in [-1, 0) is the overrun band below it, down to w_inj_overrun_mg (motoring) at r = -1.
   double fuel_at(double N_e_rpm, double load_fraction) const;
   double clamp_egr(double u) const;
   double clamp_vgt(double u) const;

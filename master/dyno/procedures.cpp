@@ -1,9 +1,11 @@
 #include "dyno/procedures.hpp"
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <deque>
 #include <exception>
 #include <mutex>
 #include <stdexcept>
@@ -270,9 +272,31 @@ void run_transient(const TestCell& cell, const TransientProgram& program, const 
   const auto n_steps = static_cast<std::uint64_t>(std::llround(stop / h));
   const auto sources = chain_sources(sensors);
   const std::size_t nc = sensors.channels.size();
+  std::vector<std::size_t> shift = alignment_shifts(sensors, s.sample_hz);
+  if (!s.time_align) std::fill(shift.begin(), shift.end(), 0);
+  const std::size_t look_ahead = shift.empty() ? 0 : *std::max_element(shift.begin(), shift.end());
+  const std::uint64_t n_run = n_steps + look_ahead * every;
+  // The last look_ahead + 1 samples as taken; the oldest is emitted with each reading taken from k_c later.
+  std::deque<TransientSample> taken;
+  std::uint64_t emitted = 0;
+  const std::uint64_t n_out = n_steps / every + 1;
+  auto take = [&](TransientSample x) {
+    taken.push_back(std::move(x));
+    if (taken.size() <= look_ahead) return;
+    if (emitted < n_out) {
+      TransientSample y = taken.front();
+      for (std::size_t c = 0; c < shift.size(); ++c) {
+        y.reading.measured[c] = taken[shift[c]].reading.measured[c];
+        y.reading.clean[c] = taken[shift[c]].reading.clean[c];
+      }
+      sink(y);
+      ++emitted;
+    }
+    taken.pop_front();
+  };
   double t = 0;
   try {
-    CellRun run(cell, program.command(0.0), static_cast<double>(n_steps) * h, sources);
+    CellRun run(cell, program.command(0.0), static_cast<double>(n_run) * h, sources);
     MeasurementChain chain(sensors, derive_seed(seed, kTransientStream));
     auto feed = [&](bool init) {
       const auto& v = run.values();
@@ -281,14 +305,14 @@ void run_transient(const TestCell& cell, const TransientProgram& program, const 
       else chain.update(t, c, v[nc], v[nc + 1]);
     };
     feed(true);
-    sink({0.0, run.command(), chain.sample(), run.values()});
-    for (std::uint64_t n = 1; n <= n_steps; ++n) {
+    take({0.0, run.command(), chain.sample(), run.values()});
+    for (std::uint64_t n = 1; n <= n_run; ++n) {
       run.command() = program.command(static_cast<double>(n - 1) * h);
       t = static_cast<double>(n - 1) * h;
       run.step();
       t = static_cast<double>(n) * h;
       feed(false);
-      if (n % every == 0) sink({t, run.command(), chain.sample(), run.values()});
+      if (n % every == 0) take({t, run.command(), chain.sample(), run.values()});
     }
     run.finish();
   } catch (const std::exception& e) {

@@ -67,6 +67,9 @@ SteadyOutcome run_steady_state(const TestCell& cell, const std::vector<SteadyPoi
 struct TransientSettings {
   double sample_hz = 10;
   double stop_s = 0;  // > 0: stop there (the first part of the program, same numbers); 0: the whole program
+  // Readings time-aligned by alignment_shifts (the cell runs on past the end by the largest shift, holding
+  // the program's last command, so every exported sample has its aligned readings). false: as read.
+  bool time_align = true;
 };
 
 // One sample row of the transient set.
@@ -77,7 +80,8 @@ struct TransientSample {
   std::vector<double> raw;  // the sources at t before the instruments (chain_sources order)
 };
 
-// Runs the program; each sample goes to `sink` as it is taken (so a file keeps what was computed).
+// Runs the program; each sample goes to `sink` as soon as its (aligned) readings exist, so a file keeps what
+// was computed up to a few samples before a failure.
 // Throws std::runtime_error naming the time and the running event when the co-simulation fails.
 void run_transient(const TestCell& cell, const TransientProgram& program, const SensorSettings& sensors,
                    const TransientSettings& s, std::uint64_t seed, const std::function<void(const TransientSample&)>& sink);

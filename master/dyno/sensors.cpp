@@ -107,6 +107,39 @@ Reading MeasurementChain::sample() {
   return r;
 }
 
+namespace {
+std::size_t shift_samples(const ep::AnalyserSpec& sp, double hz) {
+  const double t50_s = sp.transport_delay_s + std::log(2.0) * sp.time_constant_s;
+  return static_cast<std::size_t>(std::llround(t50_s * hz));
+}
+}  // namespace
+
+std::vector<std::size_t> alignment_shifts(const SensorSettings& s, double hz) {
+  std::vector<std::size_t> k;
+  for (const auto& c : s.channels) k.push_back(shift_samples(c.spec, hz));
+  k.push_back(shift_samples(s.analysers.nox, hz));
+  k.push_back(shift_samples(s.analysers.smoke, hz));  // opacity
+  k.push_back(shift_samples(s.analysers.smoke, hz));  // soot mass, from the opacity
+  return k;
+}
+
+std::string describe_alignment(const SensorSettings& s, double hz) {
+  const auto k = alignment_shifts(s, hz);
+  std::string out = "alignment: readings shifted earlier by their instrument's t50 (delay + ln2 x lag), rounded to the "
+                    "sample period:";
+  const std::size_t nc = s.channels.size();
+  char b[96];
+  bool any = false;
+  for (std::size_t i = 0; i < k.size(); ++i) {
+    if (k[i] == 0 || i == nc + 2) continue;
+    const std::string name = i < nc ? s.channels[i].column : (i == nc ? "NOx" : "soot and soot_mg_m3");
+    std::snprintf(b, sizeof b, "%s %s %g s", any ? "," : "", name.c_str(), static_cast<double>(k[i]) / hz);
+    out += b;
+    any = true;
+  }
+  return out + (any ? "; the others by 0 (t50 below half a sample)" : " none (every t50 below half a sample)");
+}
+
 std::vector<std::string> describe_sensors(const SensorSettings& s) {
   std::vector<std::string> out;
   char b[512];

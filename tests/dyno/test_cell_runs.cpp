@@ -54,19 +54,21 @@ double xcorr_lag(const std::vector<double>& x, const std::vector<double>& y, dou
     dx.push_back(x[i] - x[i - 1]);
     dy.push_back(y[i] - y[i - 1]);
   }
-  std::vector<double> r(max_lag + 1, 0.0);
-  for (int k = 0; k <= max_lag; ++k)
-    for (std::size_t i = 0; i + k < dx.size(); ++i) r[k] += dx[i] * dy[i + k];
+  // Lags -max_lag..max_lag (negative: y leads x, as a time-aligned reading of a lagged instrument may).
+  const int n = static_cast<int>(dx.size());
+  std::vector<double> r(2 * max_lag + 1, 0.0);
+  for (int k = -max_lag; k <= max_lag; ++k)
+    for (int i = std::max(0, -k); i < n && i + k < n; ++i) r[k + max_lag] += dx[i] * dy[i + k];
   int best = 0;
-  for (int k = 1; k <= max_lag; ++k)
-    if (r[k] > r[best]) best = k;
+  for (int j = 1; j < static_cast<int>(r.size()); ++j)
+    if (r[j] > r[best]) best = j;
   double frac = 0;
-  if (best > 0 && best < max_lag) {
+  if (best > 0 && best + 1 < static_cast<int>(r.size())) {
     const double a = r[best - 1], b = r[best], c = r[best + 1];
     const double den = a - 2 * b + c;
     if (den < 0) frac = 0.5 * (a - c) / den;
   }
-  return (best + frac) * dt;
+  return (best - max_lag + frac) * dt;
 }
 }  // namespace
 
@@ -185,10 +187,12 @@ TEST(DynoTransient, InstrumentDelaysShowAsCrossCorrelationLags) {
   SensorSettings sensors;
   sensors.noise = false;
   const std::size_t nc = sensors.channels.size();
-  auto lags = [&](const SensorSettings& ss) {
+  auto lags = [&](const SensorSettings& ss, bool align) {
     std::vector<double> nox_raw, nox, opa_raw, opa, m_raw, m;
     const std::size_t im = col(ss, "M_e");
-    run_transient(cell(), prog, ss, TransientSettings{}, 1, [&](const TransientSample& x) {
+    TransientSettings ts;
+    ts.time_align = align;
+    run_transient(cell(), prog, ss, ts, 1, [&](const TransientSample& x) {
       nox_raw.push_back(x.raw[nc]);
       nox.push_back(x.reading.clean[nc]);
       opa_raw.push_back(x.raw[nc + 2]);
@@ -199,7 +203,7 @@ TEST(DynoTransient, InstrumentDelaysShowAsCrossCorrelationLags) {
     return std::vector<double>{xcorr_lag(nox_raw, nox, 0.1, 15), xcorr_lag(opa_raw, opa, 0.1, 15),
                                xcorr_lag(m_raw, m, 0.1, 15)};
   };
-  const auto l = lags(sensors);
+  const auto l = lags(sensors, false);
   // NOx: 0.20 s delay + 0.35 s lag; opacimeter: 0.15 s + 0.10 s; torque flange: 0.02 s lag.
   EXPECT_GE(l[0], 0.17);
   EXPECT_LE(l[0], 0.55);
@@ -209,9 +213,21 @@ TEST(DynoTransient, InstrumentDelaysShowAsCrossCorrelationLags) {
   // Without the NOx sample line's transport delay the lag drops by about that delay.
   SensorSettings no_delay = sensors;
   no_delay.analysers.nox.transport_delay_s = 0;
-  const auto l0 = lags(no_delay);
+  const auto l0 = lags(no_delay, false);
   EXPECT_NEAR(l[0] - l0[0], 0.20, 0.06);
   EXPECT_NEAR(l0[1], l[1], 1e-12);
+  // Time alignment (the default) moves each analyser's readings earlier by its t50 rounded to the sample:
+  // NOx 0.20 + ln2 x 0.35 = 0.44 -> 0.4 s, opacimeter 0.15 + ln2 x 0.10 = 0.22 -> 0.2 s; the torque stays.
+  const auto shifts = alignment_shifts(sensors, 10);
+  EXPECT_EQ(shifts[nc], 4u);
+  EXPECT_EQ(shifts[nc + 1], 2u);
+  EXPECT_EQ(shifts[col(sensors, "M_e")], 0u);
+  const auto la = lags(sensors, true);
+  EXPECT_NEAR(l[0] - la[0], 0.4, 0.05);
+  EXPECT_NEAR(l[1] - la[1], 0.2, 0.05);
+  EXPECT_NEAR(la[2], l[2], 1e-12);
+  EXPECT_LE(std::fabs(la[0]), 0.15) << "aligned NOx follows the engine within a sample or so";
+  EXPECT_LE(std::fabs(la[1]), 0.1);
 }
 
 TEST(DynoFailures, AFailingPointIsNamedAndTheOthersAreKept) {

@@ -1,6 +1,6 @@
 // The two test programs, without running the cell: the steady-state design moves both actuators around
-// the baseline at sites inside the envelope; the transient program stays inside the envelope, holds every
-// kind of event and is a function of its seed.
+// the baseline at sites from motoring and idle to full load; the transient program stays inside the
+// envelope, spreads its time over the load range, holds every kind of event and is a function of its seed.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -30,7 +30,8 @@ TEST(DynoDesign, PaperCountIs34SitesOfNineDistinctActuatorSettingsAroundTheBasel
       EXPECT_EQ(p.cmd.N_e_rpm, site[0].cmd.N_e_rpm);
       EXPECT_EQ(p.cmd.w_inj_mg, site[0].cmd.w_inj_mg);
       EXPECT_LE(p.cmd.w_inj_mg, env.fuel_max_mg(p.cmd.N_e_rpm) + 1e-9) << p.label();
-      EXPECT_GE(p.cmd.w_inj_mg, env.fuel_min_mg(p.cmd.N_e_rpm) - 1e-9);
+      EXPECT_GE(p.cmd.w_inj_mg, env.w_inj_overrun_mg - 1e-9);
+      EXPECT_DOUBLE_EQ(p.cmd.w_inj_mg, env.fuel_at(p.cmd.N_e_rpm, p.load_fraction));
       EXPECT_GE(p.cmd.u_egr_pct, env.u_egr_min_pct);
       EXPECT_LE(p.cmd.u_egr_pct, env.u_egr_max_pct);
       EXPECT_GE(p.cmd.u_vgt_pct, env.u_vgt_min_pct);
@@ -63,10 +64,22 @@ TEST(DynoDesign, PaperCountIs34SitesOfNineDistinctActuatorSettingsAroundTheBasel
   // Spread over the speed range and the load range (Halton: no two sites close in both).
   EXPECT_LT(n_lo, 700);
   EXPECT_GT(n_hi, 1900);
-  std::set<double> loads;
-  for (const auto& p : pts) loads.insert(p.load_fraction);
-  EXPECT_LT(*loads.begin(), 0.1);
-  EXPECT_GT(*loads.rbegin(), 0.95);
+  // The regions the test cycles visit: idle (site 1: lowest speed, zero torque), motoring (the plant's
+  // minimum fuel), very low load (between motoring and 5 % torque), up to full load.
+  EXPECT_DOUBLE_EQ(pts[0].cmd.N_e_rpm, env.N_e_min_rpm);
+  EXPECT_NEAR(pts[0].cmd.w_inj_mg, env.fuel_idle_mg(env.N_e_min_rpm), 1e-9);
+  std::size_t motoring = 0, low = 0, fuelled = 0, full = 0;
+  for (const auto& p : pts) {
+    if (p.move != 0) continue;
+    motoring += p.cmd.w_inj_mg == env.w_inj_overrun_mg;
+    low += p.load_fraction > -1 && p.load_fraction < 0;
+    fuelled += p.load_fraction >= 0;
+    full += p.load_fraction == 1.0;
+  }
+  EXPECT_EQ(motoring, 2u);
+  EXPECT_EQ(low, 5u) << "idle and four very-low-load sites";
+  EXPECT_EQ(fuelled, 27u);
+  EXPECT_EQ(full, 2u);
 }
 
 TEST(DynoDesign, RemainderSiteAndBadOptions) {
@@ -81,8 +94,11 @@ TEST(DynoDesign, RemainderSiteAndBadOptions) {
   o.points = 0;
   EXPECT_THROW(steady_state_design(provisional_envelope(), o), std::invalid_argument);
   o.points = 5;
-  o.load_min = 0.9;
-  o.load_max = 0.2;
+  o.motoring_share = 0.5;
+  o.low_load_share = 0.3;
+  o.full_load_share = 0.2;  // nothing left for the fuelled range
+  EXPECT_THROW(steady_state_design(provisional_envelope(), o), std::invalid_argument);
+  o.full_load_share = -0.1;
   EXPECT_THROW(steady_state_design(provisional_envelope(), o), std::invalid_argument);
 }
 
@@ -105,6 +121,7 @@ TEST(DynoDesign, TransientProgramStaysInTheEnvelopeAndHoldsEveryKindOfEvent) {
   EXPECT_GT(ramp, 10);
   EXPECT_GT(act, 10);
   double w_max_rate = 0, n_max_rate = 0, n_lo = 1e9, n_hi = 0;
+  double t_full_s = 0, t_overrun_s = 0, max_egr_offset = 0, max_vgt_offset = 0;
   Command prev = prog.command(0);
   for (double t = 0.01; t <= 1200; t += 0.01) {
     const Command c = prog.command(t);
@@ -120,10 +137,23 @@ TEST(DynoDesign, TransientProgramStaysInTheEnvelopeAndHoldsEveryKindOfEvent) {
     w_max_rate = std::max(w_max_rate, std::fabs(c.w_inj_mg - prev.w_inj_mg) / 0.01);
     n_lo = std::min(n_lo, c.N_e_rpm);
     n_hi = std::max(n_hi, c.N_e_rpm);
+    t_full_s += c.w_inj_mg >= env.fuel_max_mg(c.N_e_rpm) - 1e-9 ? 0.01 : 0;
+    t_overrun_s += c.w_inj_mg < env.fuel_min_mg(c.N_e_rpm) ? 0.01 : 0;
+    // Offsets where the baseline is not clamped at a travel end (clamping only shortens them).
+    const double eb = env.u_egr_base_pct(c.N_e_rpm, c.w_inj_mg), vb = env.u_vgt_base_pct(c.N_e_rpm, c.w_inj_mg);
+    if (c.u_egr_pct > env.u_egr_min_pct && c.u_egr_pct < env.u_egr_max_pct) max_egr_offset = std::max(max_egr_offset, std::fabs(c.u_egr_pct - eb));
+    if (c.u_vgt_pct > env.u_vgt_min_pct && c.u_vgt_pct < env.u_vgt_max_pct) max_vgt_offset = std::max(max_vgt_offset, std::fabs(c.u_vgt_pct - vb));
     prev = c;
     if (HasFailure()) break;
   }
   EXPECT_LE(n_max_rate, 300 * 1.01) << "dyno ramps are at most 300 rpm/s";
+  // The time spreads over the load range (no pile-up at full load) and the actuators stay within the
+  // steady-state moves around the baseline (inside the steady-state cloud).
+  EXPECT_LT(t_full_s, 0.3 * 1200) << "time at full load";
+  EXPECT_GT(t_full_s, 0.02 * 1200);
+  EXPECT_GT(t_overrun_s, 0.02 * 1200);
+  EXPECT_LE(max_egr_offset, o.egr_offset_max_pct + 1e-9);
+  EXPECT_LE(max_vgt_offset, o.vgt_offset_max_pct + 1e-9);
   EXPECT_GT(w_max_rate, 100) << "tip-ins are fast (fuel rising by more than 100 mg/s somewhere)";
   EXPECT_LT(n_lo, env.N_e_min_rpm + 200);
   EXPECT_GT(n_hi, env.N_e_max_rpm - 200);

@@ -73,7 +73,8 @@ TEST(DynoShipped, FirstTwentySecondsOfTheTransientSetReproduce) {
 
 // The point of the moves: at (nearly) every site the shipped set shows the actuator sensitivities the
 // EMPC exploits. EGR rate rises and NOx falls along the three EGR levels; p_im falls as the VGT opens.
-// (A site where p_im > p_em, at full load, cannot drive EGR at all; allow two such sites.)
+// Exceptions in the shipped set: the two full-load sites at 1081 and 1344 rpm, where p_im > p_em drives no EGR,
+// and a motoring site, where NOx (10 ppm from the plant's 1 mg minimum fuel) is at the analyser's noise.
 TEST(DynoShipped, EverySiteHoldsTheActuatorSensitivities) {
   if (!std::filesystem::exists(kShipped / "steady_state.csv")) GTEST_SKIP() << "no shipped dataset";
   const csv::Table t = csv::read_csv(kShipped / "steady_state.csv");
@@ -96,6 +97,6 @@ TEST(DynoShipped, EverySiteHoldsTheActuatorSensitivities) {
     egr_ok += chi[e[0]] < chi[e[1]] && chi[e[1]] < chi[e[2]] && nox[e[0]] > nox[e[1]] && nox[e[1]] > nox[e[2]];
     vgt_ok += pim[v[0]] > pim[v[1]] && pim[v[1]] > pim[v[2]];
   }
-  EXPECT_GE(egr_ok, 32);
-  EXPECT_GE(vgt_ok, 32);
+  EXPECT_GE(egr_ok, 31);
+  EXPECT_EQ(vgt_ok, 34);
 }
