@@ -41,19 +41,20 @@ constexpr Noise kNoxNoise{3.0, 0.01}, kSootNoise{0.1, 0.01};
 constexpr double kSteadyAveraged = 300.0;
 
 // Thresholds, as multiples of the noise floor of the mean absolute error: E|e| = sqrt(2/pi) * mean(sd)
-// over the test points, sd = abs + rel * |measured| of one raw 10 Hz analyser sample (about 7.5 ppm NOx
-// and 0.12-0.16 % soot on this test split). A perfect model scores 1x on the transient set.
+// over the test points, sd = abs + rel * |measured| of one raw 10 Hz analyser sample (about 5.3-7.1 ppm NOx
+// and 0.13 % soot on this test split). A perfect model scores 1x on the transient set.
 //
 // These are regression guards, stated after seeing the model, not a quality claim: the shipped network
-// (paper defaults) scores 7-8x on the transient set and 7-10x on the steady state (docs/emissionsnn.md).
-// Why it cannot reach 1x on the transient set: the network is static, while the analysers delay and lag
-// NOx by 0.20 + 0.35 s and soot by 0.15 + 0.10 s against inputs measured almost instantly, and the
+// (paper defaults, time-aligned transient set) scores 5.7x (NOx) and 3.9x (soot) on the transient set and
+// 5.7x / 8.3x on the steady state (docs/emissionsnn.md); the bounds leave about 20 % room. Why it does not
+// reach 1x on the transient set: the network is static, while the analysers, even time-aligned by their t50,
+// still smooth NOx over 0.35 s and soot over 0.10 s against inputs measured almost instantly, and the
 // inputs carry noise too. In the steady-state means the noise is averaged away (sd / sqrt(300), ~0.45
 // ppm), so what is left there is the network's fit error; it is compared with the raw-sample floor.
 // An untrained network (TheCheckRejectsAnUntrainedNetwork) is far beyond these bounds.
-constexpr double kTransientMaxFactor = 10.0;
-constexpr double kSteadyMaxFactorOfRawNoise = 12.0;
-constexpr double kMinR2 = 0.75;
+constexpr double kTransientMaxFactor = 7.0;
+constexpr double kSteadyMaxFactorOfRawNoise = 10.0;
+constexpr double kMinR2 = 0.9;
 
 struct Split {
   std::vector<std::vector<double>> meas, pred;  // per output
@@ -135,6 +136,19 @@ TEST(ShippedModel, TestSplitErrorsAreWithinTheStatedMultiplesOfTheInjectedNoise)
   ASSERT_TRUE(fs::exists(kWeights)) << kWeights << " is not shipped";
   const nn::NetworkWeights w = nn::read_weights(kWeights);
   const tr::PreparedData d = prepare(w);
+  // The stated selection rule alone, without --inputs, picks the network's inputs on the shipped data: the
+  // paper's ten (q_pilot, constant in the steady-state set, drops out).
+  EXPECT_EQ(w.provenance_value("command").find("--inputs"), std::string::npos) << w.provenance_value("command");
+  EXPECT_EQ(input_names(w), (std::vector<std::string>{"p_rail", "soi_main", "q_main", "M_e", "N_e", "p_im", "p_em",
+                                                      "maf", "u_egr", "u_vgt"}));
+  {
+    tr::TrainConfig cfg;
+    cfg.steady_csv = kSteady;
+    cfg.transient_csv = kTransient;
+    cfg.verbose = false;
+    std::ostringstream log;
+    EXPECT_EQ(tr::prepare_data(cfg, log).res.inputs, input_names(w));
+  }
   // The re-derived preparation is the one the file records (same data, seed, removal and split).
   EXPECT_NE(w.provenance_value("outliers").find("removed " + std::to_string(d.res.ts_removed)), std::string::npos)
       << w.provenance_value("outliers");
