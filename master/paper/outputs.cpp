@@ -182,6 +182,15 @@ Outputs write_outputs(const StudyPlan& plan, const StudyRun& st) {
       rep << "| [" << fs::relative(f.file, dir).string() << "](" << fs::relative(f.file, dir).string() << ") | " << f.what << " |\n";
     rep << "\n";
   }
+  bool any_log = false;
+  for (const auto& r : st.runs) {
+    if (r.fmu_log.empty()) continue;
+    if (!any_log) rep << "## FMU warnings\n\n";
+    any_log = true;
+    rep << "- " << display_name(r) << ":\n";
+    for (const auto& line : r.fmu_log) rep << "  - " << line << "\n";
+  }
+  if (any_log) rep << "\n";
   if (!out.problems.empty()) {
     rep << "## Not produced\n\n";
     for (const auto& p : out.problems) rep << "- " << p << "\n";

@@ -1,5 +1,6 @@
 #include "paper/run.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -103,7 +104,7 @@ RunOutcome run_one(const StudyPlan& plan, study::Scenario s, study::Tuning t, co
   r.warmup_s = in.inputs.warmup_s;
   const auto t0 = std::chrono::steady_clock::now();
 
-  // FMU warnings and errors of this run (its own instances: called from this thread only).
+  // FMU warnings and errors of this run (its own instances: called from this thread only), each once.
   std::vector<std::string> log;
   master::ExecutionOptions eo;
   eo.start = 0;
@@ -111,7 +112,9 @@ RunOutcome run_one(const StudyPlan& plan, study::Scenario s, study::Tuning t, co
   eo.step = plan.step_s;
   eo.time_components = true;
   eo.log_sink = [&log](const std::string& inst, fmi2Status st, const std::string&, const std::string& msg) {
-    if (st >= fmi2Warning && log.size() < 20) log.push_back("[" + inst + "] " + master::to_string(st) + ": " + msg);
+    if (st < fmi2Warning || log.size() >= 20) return;
+    std::string line = "[" + inst + "] " + master::to_string(st) + ": " + msg;
+    if (std::find(log.begin(), log.end(), line) == log.end()) log.push_back(std::move(line));
   };
   std::unique_ptr<master::Execution> exe;
   std::shared_ptr<master::CsvRecorder> rec;
@@ -131,8 +134,7 @@ RunOutcome run_one(const StudyPlan& plan, study::Scenario s, study::Tuning t, co
     r.summary = exe->run();
     r.ok = true;
   } catch (const std::exception& e) {
-    r.error = e.what();
-    for (const auto& line : log) r.error += "\n    " + line;
+    r.error = e.what();  // the master's message names component, time and status, with the FMU's log
     r.summary.failed = true;
     r.summary.failure = e.what();
     r.summary.start_time = 0;
@@ -141,6 +143,8 @@ RunOutcome run_one(const StudyPlan& plan, study::Scenario s, study::Tuning t, co
     r.summary.steps = exe ? exe->steps_done() : 0;
     r.summary.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   }
+  exe.reset();  // frees the instances (they may still log)
+  r.fmu_log = std::move(log);
   r.rows = rec ? rec->rows() : 0;
   if (watch) r.soot_max_pct = watch->soot_max_pct;
   for (std::size_t i = 0; i < r.summary.do_step_seconds.size(); ++i)

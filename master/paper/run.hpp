@@ -28,6 +28,7 @@ struct RunOutcome {
   std::size_t rows = 0;
   bool ok = false;
   std::string error;           // what failed, where (component, time) — empty when ok
+  std::vector<std::string> fmu_log;  // the FMUs' warnings and errors, each message once (at most 20)
   master::RunSummary summary;  // steps, simulated and wall time, real-time factor
   std::vector<ComponentTime> components;
   double evaluation_s = 0;     // after the run: reading the CSV back, KPIs, the airpath figure
