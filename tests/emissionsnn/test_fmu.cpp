@@ -4,6 +4,7 @@
 // state, several instances in parallel threads.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <filesystem>
@@ -150,8 +151,12 @@ class Instance {
     for (std::size_t k = 0; k < 10; ++k) vr[k] = fmu().var(kInputs[k].first).value_reference;
     return fmu().lib.fmi2SetReal(c_, vr.data(), 10, x.data());
   }
-  std::array<double, 2> outputs() {
-    const std::array<fmi2ValueReference, 2> vr = {fmu().var("NOx").value_reference, fmu().var("soot").value_reference};
+  // The network's outputs (before the physical range limits): what the library's predict returns.
+  std::array<double, 2> outputs() { return read2("NOx_net", "soot_net"); }
+  // The published outputs, limited to the physical ranges.
+  std::array<double, 2> physical_outputs() { return read2("NOx", "soot"); }
+  std::array<double, 2> read2(const char* a, const char* b) {
+    const std::array<fmi2ValueReference, 2> vr = {fmu().var(a).value_reference, fmu().var(b).value_reference};
     std::array<double, 2> y = {std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::quiet_NaN()};
     EXPECT_EQ(fmu().lib.fmi2GetReal(c_, vr.data(), 2, y.data()), fmi2OK) << log.all();
     return y;
@@ -215,13 +220,15 @@ TEST(EmissionsNnFmu, DeclaresThePlantNamedInterface) {
     n_out += v.causality == "output";
   }
   EXPECT_EQ(n_in, 10u);
-  EXPECT_EQ(n_out, 2u);
+  EXPECT_EQ(n_out, 4u);  // NOx, soot and the network's values before the range limits
   for (const auto& [name, unit] : kInputs) {
     EXPECT_EQ(fmu().var(name).causality, "input") << name;
     EXPECT_EQ(fmu().var(name).unit, unit) << name;
   }
   EXPECT_EQ(fmu().var("NOx").unit, "ppm");
   EXPECT_EQ(fmu().var("soot").unit, "%");
+  EXPECT_EQ(fmu().var("NOx_net").unit, "ppm");
+  EXPECT_EQ(fmu().var("soot_net").unit, "%");
   EXPECT_EQ(fmu().var("weights").causality, "parameter");
   const auto findings = dieselmpc::md::check_semantics(fmu().md);
   EXPECT_FALSE(dieselmpc::md::has_errors(findings)) << dieselmpc::md::format_findings(findings);
@@ -292,6 +299,41 @@ TEST(EmissionsNnFmu, OutputEqualsTheTrainersForwardPassAndTheLibrary) {
   const auto p = operating_points(2, 9);
   EXPECT_GT(std::abs(trainer_forward(w, p[0])[0] - trainer_forward(w, p[1])[0]), 1e-3);
   RecordProperty("max_abs_diff_over_std", std::to_string(max_rel));
+}
+
+// NOx >= 0 and 0 <= soot <= 100 % at the outputs; the network's own values at NOx_net / soot_net. Networks
+// whose output statistics put every prediction below, inside and above the ranges.
+TEST(EmissionsNnFmu, OutputsAreLimitedToThePhysicalRanges) {
+  auto shifted = [](const char* name, double nox_mean, double soot_mean) {
+    nn::NetworkWeights w = make_weights(11);
+    w.outputs = {{"NOx", "ppm", nox_mean, 1.0}, {"soot", "%", soot_mean, 1.0}};  // |z| << 1000 for these nets
+    return write_test_weights(name, w);
+  };
+  struct Case {
+    fs::path file;
+    double nox_lo, nox_hi, soot_lo, soot_hi;  // the expected network range
+  };
+  const Case cases[] = {{shifted("low.weights", -5000, -1000), -1e9, 0, -1e9, 0},
+                        {shifted("mid.weights", 600, 50), 0, 1e9, 0, 100},
+                        {shifted("high.weights", 600, 1100), 0, 1e9, 100, 1e9}};
+  for (const auto& c : cases) {
+    Instance f;
+    ASSERT_EQ(f.set_weights(c.file.string()), fmi2OK);
+    ASSERT_EQ(f.initialize(), fmi2OK) << f.log.all();
+    double t = 0;
+    for (const auto& p : operating_points(5, 7)) {
+      ASSERT_EQ(f.set_inputs(p), fmi2OK);
+      ASSERT_EQ(f.step(t, 0.01), fmi2OK) << f.log.all();
+      t += 0.01;
+      const auto net = f.outputs(), y = f.physical_outputs();
+      ASSERT_GT(net[0], c.nox_lo) << c.file;
+      ASSERT_LT(net[0], c.nox_hi) << c.file;
+      ASSERT_GT(net[1], c.soot_lo) << c.file;
+      ASSERT_LT(net[1], c.soot_hi) << c.file;
+      EXPECT_EQ(y[0], std::max(net[0], 0.0));
+      EXPECT_EQ(y[1], std::clamp(net[1], 0.0, 100.0));
+    }
+  }
 }
 
 TEST(EmissionsNnFmu, AbsolutePathOverridesTheResourceFile) {

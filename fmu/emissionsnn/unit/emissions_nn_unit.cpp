@@ -1,5 +1,6 @@
 #include "emissions_nn_unit.hpp"
 
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <string>
@@ -62,8 +63,14 @@ void EmissionsNnUnit::declare(fmu::Declaration& d) {
   const auto& in = input_ports();
   for (std::size_t k = 0; k < in.size(); ++k)
     d.real(in[k].name, in_[k]).input().unit(in[k].unit).description(descriptions[k]);
-  d.real("NOx", out_[0]).output().unit("ppm").description("engine-out NOx (as the CLD analyser of the training data)");
-  d.real("soot", out_[1]).output().unit("%").description("engine-out smoke opacity (as the opacimeter of the training data)");
+  d.real("NOx", out_[0]).output().unit("ppm")
+      .description("engine-out NOx (as the CLD analyser of the training data), floored at 0");
+  d.real("soot", out_[1]).output().unit("%")
+      .description("engine-out smoke opacity (as the opacimeter of the training data), limited to 0-100 %");
+  d.real("NOx_net", net_out_[0]).output().unit("ppm")
+      .description("the network's NOx before the physical floor (negative off its training data)");
+  d.real("soot_net", net_out_[1]).output().unit("%")
+      .description("the network's opacity before the physical limits");
 }
 
 void EmissionsNnUnit::load_weights() {
@@ -126,7 +133,12 @@ void EmissionsNnUnit::evaluate(const char* where) {
     std::snprintf(ctx, sizeof ctx, " at t = %.9g s (%s)", time_s_, where);
     throw InferenceError(e.what() + std::string(ctx));
   }
-  for (std::size_t k = 0; k < 2; ++k) out_[k] = y_[out_map_[k]];
+  for (std::size_t k = 0; k < 2; ++k) net_out_[k] = y_[out_map_[k]];
+  // A concentration cannot be negative, nor an opacity above 100 %: a linear output layer extrapolates past
+  // both off the training data (e.g. large boost deficits in closed loop), and a controller or KPI fed a
+  // negative NOx would be rewarded for it. The raw values stay visible as NOx_net / soot_net.
+  out_[0] = std::max(net_out_[0], 0.0);
+  out_[1] = std::clamp(net_out_[1], 0.0, 100.0);
 }
 
 void EmissionsNnUnit::compute_initial_outputs() { evaluate("initialization"); }

@@ -49,7 +49,8 @@ class EmissionsNnUnit final : public fmu::Unit {
   // Inputs, in input_ports() order. Start values: an approximate mid-map operating point of the plant
   // (1500 rpm, 110 mg/stroke, EGR closed, VGT 75 %); only used until the importer sets the inputs.
   double in_[10] = {154.0, 6.0, 130.4, 1000.0, 1500.0, 155.8, 180.0, 268.6, 0.0, 75.0};
-  double out_[2] = {0.0, 0.0};  // NOx [ppm], soot [%]
+  double out_[2] = {0.0, 0.0};      // NOx [ppm], soot [%], within their physical ranges
+  double net_out_[2] = {0.0, 0.0};  // the same before the range limits
 
   std::optional<MlpInference> net_;
   std::size_t in_map_[10] = {};   // declared input k -> network input in_map_[k]
