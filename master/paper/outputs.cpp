@@ -133,18 +133,27 @@ Outputs write_outputs(const StudyPlan& plan, const StudyRun& st) {
   fs::create_directories(dir);
 
   // Tables: runs with KPIs whose scenario has its baseline (the % changes need it).
-  std::vector<study::RunResult> results;
+  std::vector<study::RunResult> results, without_baseline;
   for (const auto& r : st.runs) {
     if (!r.result) continue;
     const RunOutcome* base = st.find(r.scenario, Tuning::Baseline);
     if (!base || !base->result) {
-      out.problems.push_back(display_name(r) + ": not in Tables 2-5: its scenario has no finished baseline (w/o EMPC) run");
+      // Not asked for: a note; asked for and failed: a problem.
+      (base ? out.problems : out.notes)
+          .push_back(display_name(r) + ": not in Tables 2-5: its scenario has no finished baseline (w/o EMPC) run");
+      without_baseline.push_back(*r.result);
       continue;
     }
     results.push_back(*r.result);
   }
-  if (results.empty()) {
+  if (results.empty() && without_baseline.empty()) {
     out.problems.push_back("no run finished with KPIs: no tables");
+  } else if (results.empty()) {
+    // No % changes without a baseline, but the runs' own KPIs are still worth having.
+    csv::write_csv(dir / "runs.csv", study::runs_csv(without_baseline), study::csv_legend());
+    out.tables_markdown = study::runs_markdown(without_baseline);
+    write_text(dir / "tables.md", "# Study tables\n\n(no baseline run: no Tables 2-5)\n\n" + out.tables_markdown);
+    out.files.insert(out.files.end(), {dir / "runs.csv", dir / "tables.md"});
   } else {
     try {
       for (auto& f : study::write_tables(dir, results)) out.files.push_back(f);
@@ -191,8 +200,9 @@ Outputs write_outputs(const StudyPlan& plan, const StudyRun& st) {
     for (const auto& line : r.fmu_log) rep << "  - " << line << "\n";
   }
   if (any_log) rep << "\n";
-  if (!out.problems.empty()) {
+  if (!out.problems.empty() || !out.notes.empty()) {
     rep << "## Not produced\n\n";
+    for (const auto& p : out.notes) rep << "- " << p << "\n";
     for (const auto& p : out.problems) rep << "- " << p << "\n";
   }
   write_text(dir / "report.md", rep.str());

@@ -25,6 +25,7 @@ std::vector<std::filesystem::path> write_inputs(const StudyPlan& plan);
 struct Outputs {
   std::vector<std::filesystem::path> files;  // everything written (beside the inputs and time series)
   std::vector<std::string> problems;         // results that could not be produced, and why
+  std::vector<std::string> notes;            // not produced because not asked for (e.g. no baseline run)
   std::string tables_markdown;               // Tables 2-5 and the per-run tables, to print
   std::string summary_markdown;              // the run summary, to print
 };

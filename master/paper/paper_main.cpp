@@ -108,6 +108,7 @@ int paper_main(int argc, char** argv) {
   std::fputs("\n", stdout);
   std::fputs(out.summary_markdown.c_str(), stdout);
   std::fflush(stdout);  // before the closing lines on stderr, so a terminal shows them in order
+  for (const auto& p : out.notes) std::fprintf(stderr, "dieselmpc paper: note: %s\n", p.c_str());
   for (const auto& p : out.problems) std::fprintf(stderr, "dieselmpc paper: %s\n", p.c_str());
   std::size_t failed = 0;
   for (const auto& r : st.runs) failed += r.ok ? 0 : 1;

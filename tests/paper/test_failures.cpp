@@ -94,6 +94,13 @@ TEST(PaperFailures, CommandLineShortStudy) {
   EXPECT_NE(out.find("real-time factor"), std::string::npos) << out;
   EXPECT_TRUE(fs::exists(s / "o/table2.csv"));
   EXPECT_FALSE(fs::exists(s / "o/figures/airpath_step_ramp_baseline.png"));
+  // Without the baseline there are no % changes: the per-run KPIs are written, Tables 2-5 are not, and
+  // that is a note (asked for), not a failure.
+  EXPECT_EQ(run_cli("paper --quiet --scenarios step_ramp --tunings empc_b --duration 2 --no-figures --out " + (s / "n").string(), out), 0)
+      << out;
+  EXPECT_NE(out.find("note: step/ramp EMPC-B: not in Tables 2-5"), std::string::npos) << out;
+  EXPECT_EQ(csv::read_csv(s / "n/runs.csv").rows(), 1u);
+  EXPECT_FALSE(fs::exists(s / "n/table2.csv"));
 }
 
 // simulate's KPI observer computes with master/kpi; --kpi-from skips a warm-up.
