@@ -257,7 +257,7 @@ TEST(HierarchicalMpcFmu, EmpcLowersItsNoxPricedCostAndHigherEtaLowersNox) {
     EXPECT_EQ(r(3), p_trg);
     EXPECT_LT(cost(eta, u), cost(eta, u_base) - 1e-3) << "eta " << eta;
     const double nox = predicted_nox(table, N, w, u);
-    EXPECT_LT(nox, nox_prev) << "eta " << eta;  // more NOx penalty, less NOx
+    EXPECT_LT(nox, nox_prev) << "eta " << eta << ": u " << u.transpose();  // more NOx penalty, less NOx
     nox_prev = nox;
     EXPECT_GE(u(2), 0.9 * w - 1e-9);
     EXPECT_LE(u(2), w + 1e-9);

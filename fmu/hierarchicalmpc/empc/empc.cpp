@@ -122,8 +122,11 @@ void Empc::condense(const EmissionsLpvModel& m, const AirpathLpvModel& air, cons
     qp_.lb[3 * N + j] = c_lo - u_prev_[1];
     qp_.ub[3 * N + j] = c_hi - u_prev_[1];
   }
-  // Reach rows [4N,6N): v_j = v_ss + M(z_j − z_ss − G_f(w_j − w_ss)) with M = G_dc⁻¹, the positions at
-  // which the airpath model settles at the adjusted (p_im, chi_egr) and fuel.
+  // Reach rows [4N, 6N): v_j = v_ss + b + M(z_j − z_ss − G_f(w_j − w_ss)), M = G_dc⁻¹: the positions at
+  // which the airpath model settles at the adjusted z_j = (p_im, chi_egr) and fuel w_j, plus the measured
+  // bias b. On every j: with a row on the plan's end only, the economic plan kept postponing its return
+  // into reach and stayed out (EGR at 100 %, 0.9 kPa off); the price is that targets on the way are held
+  // to steady-state reach too, which bends tip-in transients (docs, section 3).
   const Eigen::Matrix2d I = Eigen::Matrix2d::Identity();
   Eigen::Matrix2d M = Eigen::Matrix2d::Zero();
   Eigen::Vector2d MGf = Eigen::Vector2d::Zero();
