@@ -38,8 +38,9 @@ struct EmpcParameters {
   double chi_egr_min_pct = 0.0, chi_egr_max_pct = 60.0;
   // Steady-state reachability: every planned adjusted (p_im, chi_egr) must be the settled output of the
   // airpath LPV model for actuator positions within [actuator_min, actuator_max] (EGR %, VGT % open) at the
-  // adjusted fuel, after adding the measured bias (EmpcInput::actuator_bias_pct). The controller sets these from the airpath MPC's limits less its feedforward margin. If the
-  // look-up target itself needs positions outside, the range is widened to include them (always feasible).
+  // adjusted fuel, after adding the measured bias (EmpcInput::actuator_bias_pct). The controller sets the
+  // range from the airpath MPC's limits less its feedforward margin. If the look-up target itself needs
+  // positions outside, the range is widened to include them (always feasible).
   bool reachability_enabled = true;
   Eigen::Vector2d actuator_min = Eigen::Vector2d(2.0, 22.0), actuator_max = Eigen::Vector2d(98.0, 98.0);
   bool warm_start = true;
