@@ -3,13 +3,13 @@
 add_executable(bench_emissionsnn bench_emissionsnn.cpp)
 target_link_libraries(bench_emissionsnn PRIVATE dmpc_train benchmark::benchmark)
 
-# The same training benchmark with the trainer compiled for baseline x86-64 (no -march=native), to
-# measure what DIESELMPC_NATIVE_TRAINER buys. It compiles the trainer sources itself, so no object
-# built with other flags is linked in (one set of Eigen instantiations per binary).
+# The same training benchmark with only the baseline x86-64 GEMM (no AVX2 file), to measure what the
+# run-time dispatched AVX2+FMA kernel buys.
 add_executable(bench_emissionsnn_train_portable bench_emissionsnn.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/../../master/train/rng.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/../../master/train/gemm.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/../../master/train/mlp_trainer.cpp)
-target_compile_definitions(bench_emissionsnn_train_portable PRIVATE DIESELMPC_BENCH_TRAIN_ONLY=1)
+target_compile_definitions(bench_emissionsnn_train_portable PRIVATE DIESELMPC_BENCH_TRAIN_ONLY=1 DIESELMPC_GEMM_GENERIC_ONLY=1)
 target_include_directories(bench_emissionsnn_train_portable PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../../master)
 target_link_libraries(bench_emissionsnn_train_portable PRIVATE dmpc_nn Eigen3::Eigen benchmark::benchmark)
 

@@ -1,5 +1,7 @@
 #include "train/mlp_trainer.hpp"
 
+#include "train/gemm.hpp"
+
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -83,7 +85,8 @@ const MatrixXf& forward(const Mlp& net, const MatrixXf& X, Workspace& ws) {
   for (std::size_t l = 0; l < L; ++l) {
     const MatrixXf& in = (l == 0) ? X : ws.H[l - 1];
     ws.A[l].resize(net.W[l].rows(), in.cols());
-    ws.A[l].noalias() = net.W[l] * in;
+    gemm(false, false, net.W[l].rows(), in.cols(), in.rows(), net.W[l].data(), net.W[l].rows(), in.data(), in.rows(),
+         ws.A[l].data(), ws.A[l].rows());
     ws.A[l].colwise() += net.b[l];
     if (net.act[l] == Activation::Relu)
       ws.H[l] = ws.A[l].cwiseMax(0.0f);
@@ -113,11 +116,14 @@ void backward(const Mlp& net, const MatrixXf& X, const MatrixXf& dY, Workspace& 
     ws.dA[L - 1] = dY;
   for (std::size_t l = L; l-- > 0;) {
     const MatrixXf& in = (l == 0) ? X : ws.H[l - 1];
-    g.W[l].noalias() = ws.dA[l] * in.transpose();
+    g.W[l].resize(ws.dA[l].rows(), in.rows());
+    gemm(false, true, ws.dA[l].rows(), in.rows(), in.cols(), ws.dA[l].data(), ws.dA[l].rows(), in.data(), in.rows(),
+         g.W[l].data(), g.W[l].rows());
     g.b[l] = ws.dA[l].rowwise().sum();
     if (l == 0) break;
-    MatrixXf dH;
-    dH.noalias() = net.W[l].transpose() * ws.dA[l];
+    MatrixXf dH(net.W[l].cols(), ws.dA[l].cols());
+    gemm(true, false, net.W[l].cols(), ws.dA[l].cols(), net.W[l].rows(), net.W[l].data(), net.W[l].rows(),
+         ws.dA[l].data(), ws.dA[l].rows(), dH.data(), dH.rows());
     if (net.act[l - 1] == Activation::Relu)
       ws.dA[l - 1] = (ws.A[l - 1].array() > 0.0f).select(dH.array(), 0.0f).matrix();
     else

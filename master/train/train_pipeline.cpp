@@ -13,7 +13,7 @@
 #include "common/csv_table.hpp"
 #include "emissionsnn/crc32.hpp"
 #include "emissionsnn/mlp_inference.hpp"
-#include "train/svg_plot.hpp"
+#include "plot/figure.hpp"
 
 namespace dieselmpc::train {
 namespace {
@@ -365,21 +365,35 @@ TrainResult run_training(const TrainConfig& cfg, std::ostream& log) {
     write_text(res.xcov_csv, s);
   }
   {
-    std::vector<ScatterPanel> panels;
+    // Predicted vs measured, one square panel per output: transient as dots, steady state as crosses, y = x.
+    plot::Figure fig;
+    fig.title = "EmissionsNN: predicted vs measured (" + arch + ")";
+    fig.arrangement = plot::Arrangement::SideBySide;
     for (std::size_t o = 0; o < no; ++o) {
-      ScatterPanel p;
-      p.title = cfg.outputs[o] + " — test split";
-      p.axis_label = cfg.outputs[o] + " [" + unit_of(nc + o) + "]";
-      ScatterSeries t{"transient", "#1f77b4", false, {}, {}}, st{"steady state", "#d62728", true, {}, {}};
+      plot::Panel p;
+      p.title = cfg.outputs[o] + " - test split";
+      p.x_label = "measured " + cfg.outputs[o] + " [" + unit_of(nc + o) + "]";
+      p.y_label = "predicted " + cfg.outputs[o] + " [" + unit_of(nc + o) + "]";
+      p.equal_axes = true;
+      p.identity_line = true;
+      plot::Series ts, ss;
+      ts.label = "transient";
+      ss.label = "steady state";
+      for (auto* s : {&ts, &ss}) s->line = false;
+      ts.marker = plot::Marker::Dot;
+      ts.marker_px = 3;
+      ss.marker = plot::Marker::Cross;
+      ss.marker_px = 7;
       for (std::size_t i = 0; i < meas[o].size(); ++i) {
-        auto& s = i < n_test_ts ? t : st;
-        s.x.push_back(meas[o][i]);
+        auto& s = i < n_test_ts ? ts : ss;
+        s.t.push_back(meas[o][i]);
         s.y.push_back(pred[o][i]);
       }
-      p.series = {t, st};
-      panels.push_back(std::move(p));
+      for (auto* s : {&ts, &ss})
+        if (!s->t.empty()) p.series.push_back(std::move(*s));
+      if (!p.series.empty()) fig.panels.push_back(std::move(p));
     }
-    write_text(res.plot_svg, scatter_svg(panels, "EmissionsNN: predicted vs measured (" + arch + ")"));
+    if (!fig.panels.empty()) plot::save_svg(fig, res.plot_svg);
   }
   {
     std::ostringstream md;

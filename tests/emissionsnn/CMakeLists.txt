@@ -9,6 +9,7 @@ gtest_discover_tests(test_emissionsnn TEST_PREFIX "emissionsnn." DISCOVERY_TIMEO
 add_executable(test_emissionsnn_train
   test_rng.cpp
   test_mlp_trainer.cpp
+  test_gemm.cpp
   test_data_prep.cpp
   test_train_pipeline.cpp
   test_shipped_model.cpp)
@@ -33,9 +34,12 @@ endif()
 add_test(NAME emissionsnn.PortableObjectCode
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_portable_isa.sh $<TARGET_FILE:dmpc_nn> dense_avx2_fma)
 set_tests_properties(emissionsnn.PortableObjectCode PROPERTIES SKIP_RETURN_CODE 77)
+# The trainer (and so the CLI that links it): AVX only in the dispatched GEMM builds (their renamed Eigen).
+add_test(NAME emissionsnn.TrainerPortableObjectCode
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_portable_isa.sh $<TARGET_FILE:dmpc_train> "dieselmpc_eigen_avx2|8avx2_fma|dieselmpc_eigen_avx512|6avx512")
+set_tests_properties(emissionsnn.TrainerPortableObjectCode PROPERTIES SKIP_RETURN_CODE 77)
 
-# The EmissionsNN FMU through its C API (dlopen). Links dmpc_train for the trainer's forward pass (the
-# test binary is native; the FMU .so under test is not).
+# The EmissionsNN FMU through its C API (dlopen). Links dmpc_train for the trainer's forward pass.
 if(TARGET EmissionsNN_fmu AND TARGET dieselmpc_md_xml)
   add_executable(test_emissionsnn_fmu test_fmu.cpp)
   target_include_directories(test_emissionsnn_fmu PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../fmi_layer)
