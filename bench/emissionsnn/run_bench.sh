@@ -35,8 +35,8 @@ def bm(path):
 c, p = bm(f"{tmp}/cpp.json"), bm(f"{tmp}/portable.json")
 rows = [("inference, 1 sample, generic kernel", c["BM_Inference/generic"], "us"),
         ("inference, 1 sample, AVX2+FMA kernel", c["BM_Inference/avx2_fma"], "us"),
-        ("training epoch (14000 rows, batch 40), -march=native", c["BM_TrainEpoch"], "s"),
-        ("training epoch, portable x86-64 build", p["BM_TrainEpoch"], "s"),
+        ("training epoch (14000 rows, batch 40), dispatched GEMM (best kernel of this CPU)", c["BM_TrainEpoch"], "s"),
+        ("training epoch, baseline x86-64 GEMM only", p["BM_TrainEpoch"], "s"),
         ("load + check weights file (2.2 MB)", c["BM_LoadWeights"], "ms")]
 f = {"us": 1e6, "s": 1.0, "ms": 1e3}
 print("| measurement | wall | CPU |\n|---|---:|---:|")

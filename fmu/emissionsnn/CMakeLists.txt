@@ -12,7 +12,7 @@ target_compile_features(dmpc_nn PUBLIC cxx_std_20)
 # Linked into a shared object (the FMU).
 set_target_properties(dmpc_nn PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
-# The EmissionsNN FMU: a thin unit over dmpc_nn (never dmpc_train: -march=native is PUBLIC there). It packs
+# The EmissionsNN FMU: a thin unit over dmpc_nn (no Eigen, no trainer). It packs
 # the shipped weights from resources/emissionsnn/ when they exist; without them the FMU still builds and
 # fmi2EnterInitializationMode fails naming the missing file (unless `weights` names an absolute path).
 if(COMMAND dieselmpc_add_fmu AND TARGET dieselmpc_fmu_core)

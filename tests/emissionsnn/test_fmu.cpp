@@ -284,7 +284,7 @@ TEST(EmissionsNnFmu, OutputEqualsTheTrainersForwardPassAndTheLibrary) {
     const auto y = f.outputs();
     // Same code and kernel as the library: bit for bit.
     EXPECT_EQ(y, library_predict(inf, p));
-    // The trainer (Eigen, -march=native GEMM) sums in another order: float32 rounding only, measured in
+    // The trainer (Eigen, run-time dispatched GEMM) sums in another order: float32 rounding only, measured in
     // units of the output's training std (the network's own scale).
     const auto ref = trainer_forward(w, p);
     const auto gen = library_predict(generic, p);
