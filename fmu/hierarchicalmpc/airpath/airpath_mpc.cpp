@@ -169,8 +169,8 @@ bool AirpathMpc::run_fb(const AirpathLpvModel& m, const Eigen::Vector2d& dz, con
   Qsum_[0].setIdentity();
   for (int q = 1; q <= N; ++q) Qsum_[q] = Eigen::Matrix2d::Identity() + m.A * Qsum_[q - 1];
   // δz_j = δz_k + (Q_j − I) Δδz_0 + Σ_{i<j} Q_{j−1−i} B Δδv_i (rate-based: no steady state needed). The
-  // cost is on δz_j + r (r = the shortfall): plant deviation from the FF model plus the FF's own shortfall r, i.e. the plant's
-  // predicted error from the target, which is what must vanish at steady state.
+  // cost is on δz_j + r, r = the FF's shortfall: the plant's deviation from the FF model plus the model's
+  // own distance from the target, i.e. the plant's predicted error, which must vanish at steady state.
   Gamma_.setZero();
   for (int j = 1; j <= N; ++j) {
     c_.segment<2>(2 * (j - 1)) = dz + (Qsum_[j] - Eigen::Matrix2d::Identity()) * ddz0 + shortfall;
@@ -301,7 +301,8 @@ AirpathOutput AirpathMpc::step(const LpvTable& table, const AirpathInput& in) {
   out.v_ff = v_ff0;
   out.v_fb = v - v_ff0;
   out.ff_shortfall = ff_shortfall_;
-  if (have_dc_ && measured) {
+  // A near-singular G_dc (an actuator without effect) would turn measurement noise into a huge bias.
+  if (have_dc_ && measured && std::abs(G_dc_.determinant()) > 1e-9 * std::max(1.0, G_dc_.squaredNorm())) {
     const Eigen::Vector2d v_settled =
         m.v_ss + G_dc_.inverse() * (z_meas - m.z_ss - G_f_dc_ * (in.w_inj_mg - m.w_inj_ss_mg));
     const double a = std::min(1.0, p_.sample_time_s / p_.reach_bias_time_constant_s);
