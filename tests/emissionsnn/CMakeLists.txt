@@ -38,6 +38,13 @@ set_tests_properties(emissionsnn.PortableObjectCode PROPERTIES SKIP_RETURN_CODE 
 add_test(NAME emissionsnn.TrainerPortableObjectCode
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_portable_isa.sh $<TARGET_FILE:dmpc_train> "dieselmpc_eigen_avx2|8avx2_fma|dieselmpc_eigen_avx512|6avx512")
 set_tests_properties(emissionsnn.TrainerPortableObjectCode PROPERTIES SKIP_RETURN_CODE 77)
+# The whole CLI: AVX only in the dispatched trainer GEMMs and the inference library's dispatched kernel.
+if(TARGET dieselmpc)
+  add_test(NAME emissionsnn.CliPortableObjectCode
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_portable_isa.sh $<TARGET_FILE:dieselmpc>
+                   "dieselmpc_eigen_avx2|8avx2_fma|dieselmpc_eigen_avx512|6avx512|dense_avx2_fma")
+  set_tests_properties(emissionsnn.CliPortableObjectCode PROPERTIES SKIP_RETURN_CODE 77)
+endif()
 
 # The EmissionsNN FMU through its C API (dlopen). Links dmpc_train for the trainer's forward pass.
 if(TARGET EmissionsNN_fmu AND TARGET dieselmpc_md_xml)
