@@ -49,7 +49,7 @@ std::vector<std::string> GridResult::warnings() const {
       w.push_back(b);
     }
     if (p.emissions.stabilized || p.airpath.stabilized) {
-      std::snprintf(b, sizeof b, "STABILIZED %s: unconstrained spectral radius emissions %.4f, airpath %.4f, bounded to %.4f, %.4f",
+      std::snprintf(b, sizeof b, "STABILIZED %s: unconstrained spectral radius emissions %.4f, airpath %.4f, now %.4f, %.4f",
                     describe(p.op).c_str(), p.emissions.spectral_radius_unconstrained,
                     p.airpath.spectral_radius_unconstrained, p.emissions.spectral_radius, p.airpath.spectral_radius);
       w.push_back(b);
@@ -70,8 +70,13 @@ PointResult fit_point(const OperatingPoint& op, const PointRecord& rec, const Ls
   PointResult r;
   r.op = op;
   try {
-    r.emissions = fit_emissions(rec.emissions, ls);
     r.airpath = fit_airpath(rec.airpath, ls);
+    LsOptions le = ls;
+    if (ls.emissions_no_slower_than_airpath) {
+      const double samples_per_em = static_cast<double>(rec.airpath.z.rows() - 1) / static_cast<double>(rec.emissions.x.rows() - 1);
+      le.max_spectral_radius = std::min(ls.max_spectral_radius, std::pow(r.airpath.spectral_radius, samples_per_em));
+    }
+    r.emissions = fit_emissions(rec.emissions, le);
     r.ok = true;
   } catch (const std::exception& e) {
     r.error = describe(op) + ": fit: " + e.what();
@@ -203,8 +208,9 @@ std::string table_file_text(const GridConfig& cfg, const GridResult& r) {
   os << b;
   std::snprintf(b, sizeof b,
                 "# flags: ill-conditioned when the scaled regressor condition number > %g; STABILIZED_* when the LS optimum "
-                "had a spectral radius above the bound %g (value in brackets) and the bounded optimum is used\n",
-                cfg.ls.max_condition, cfg.ls.max_spectral_radius);
+                "had a spectral radius above the bound %g%s (value in brackets) and the bounded optimum is used\n",
+                cfg.ls.max_condition, cfg.ls.max_spectral_radius,
+                cfg.ls.emissions_no_slower_than_airpath ? " (emissions: also the airpath's radius^(Ts_em/Ts_air))" : "");
   os << b;
   os << "# i j N_e_rpm w_inj_mg u_egr_pct u_vgt_pct cond_emissions cond_airpath rank_em rank_ap flags\n";
   for (const auto& p : r.points) {

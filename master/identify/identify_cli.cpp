@@ -51,6 +51,7 @@ excitation and fit:
   --max-condition X       flag fits whose scaled regressor condition number exceeds X [1000]
   --max-radius R          bound the spectral radius of the fitted A, A~ to R (constrained LS) [0.995]
   --no-radius-bound       plain LS (points with a radius >= 1 are then flagged UNSTABLE_*)
+  --emissions-radius-free do not bound the emissions' radius by the airpath's (a dynamic emissions FMU)
 run:
   --threads N             worker threads [2]
   --out FILE              table file [resources/lpv/lpv_tables.txt]
@@ -139,6 +140,8 @@ int identify_main(int argc, char** argv) {
       } else if (a.option("--max-condition", cfg.ls.max_condition)) {
       } else if (a.option("--max-radius", cfg.ls.max_spectral_radius)) {
         if (!(cfg.ls.max_spectral_radius > 0)) throw UsageError("--max-radius must be > 0");
+      } else if (a.flag("--emissions-radius-free")) {
+        cfg.ls.emissions_no_slower_than_airpath = false;
       } else if (a.flag("--no-radius-bound")) {
         cfg.ls.max_spectral_radius = std::numeric_limits<double>::infinity();
       } else if (a.option("--seed", n)) ex.seed = n;

@@ -24,6 +24,12 @@ struct LsOptions {
   // The fits bound the spectral radius of their state matrix to this (stable_least_squares.hpp); the MPCs need
   // ρ < 1 with a margin. +∞ turns the bound off (plain LS).
   double max_spectral_radius = 0.995;
+  // The emissions FMUs here are static maps of the plant's signals (the NN, the physics model), so the emissions
+  // can be no slower than the airpath that feeds them: fit_point bounds ρ(Ã) also by ρ(A_airpath)^(Ts_em/Ts_air),
+  // the airpath's slowest pole seen at the EMPC sample. Without it the one-step fit uses NOx_k as a proxy for the
+  // actuator positions the NN sees directly but the model does not have (the random-binary levels hold over
+  // several samples), which gives ρ(Ã) of 1.1-1.5 at 60 of the 99 points.
+  bool emissions_no_slower_than_airpath = true;
 };
 
 struct LsResult {
