@@ -71,7 +71,11 @@ TEST(PaperStudy, ShortenedStudyEndToEnd) {
       in_fmus += c.do_step_s;
     }
     EXPECT_LT(in_fmus, r.summary.wall_seconds);
-    EXPECT_EQ(r.soot_max_pct, 5.0);  // the tunings' soot_max, as the controller was initialized
+    // The soot limit of the violation time: the tuning's soot_max, as the controller was initialized.
+    const auto& values = plan.tuning(r.tuning).values;
+    const auto sm = std::find_if(values.begin(), values.end(), [](const auto& v) { return v.name == "soot_max"; });
+    ASSERT_NE(sm, values.end());
+    EXPECT_EQ(r.soot_max_pct, std::stod(sm->value));
   }
   EXPECT_TRUE(out.problems.empty()) << out.problems.front();
 
