@@ -47,8 +47,8 @@ TEST(PaperFailures, AFailingRunIsReportedAndTheOthersKept) {
   ASSERT_EQ(b.tuning, study::Tuning::B);
   EXPECT_TRUE(base.ok) << base.error;
   EXPECT_FALSE(b.ok);
-  EXPECT_NE(b.error.find("mpc"), std::string::npos) << b.error;
-  EXPECT_NE(b.error.find("EMPC sample_time_s (0.125000 s) differs"), std::string::npos) << b.error;
+  EXPECT_NE(b.error.find("component 'mpc'"), std::string::npos) << b.error;
+  EXPECT_NE(b.error.find("0.125"), std::string::npos) << b.error;  // the FMU's own words on the bad value
   EXPECT_NE(b.error.find("fmi2EnterInitializationMode"), std::string::npos) << b.error;
   EXPECT_FALSE(b.result.has_value());
   EXPECT_EQ(b.rows, 0u);  // refused at initialization: nothing computed (mid-run failures: below)
@@ -60,7 +60,7 @@ TEST(PaperFailures, AFailingRunIsReportedAndTheOthersKept) {
   EXPECT_EQ(sum.column("ok")[1], 0.0);
   const std::string summary = read_text(o.out_dir / "summary.md");
   EXPECT_NE(summary.find("**Failed runs**"), std::string::npos);
-  EXPECT_NE(summary.find("sample_time_s (0.125000 s)"), std::string::npos);
+  EXPECT_NE(summary.find("0.125"), std::string::npos);
   // The baseline's own results are written.
   const csv::Table runs = csv::read_csv(o.out_dir / "runs.csv");
   ASSERT_EQ(runs.rows(), 1u);
