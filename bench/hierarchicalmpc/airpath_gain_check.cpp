@@ -2,7 +2,8 @@
 // steady-state gains at the baseline calibration's actuator positions, and the eigenvalues of
 // G_plant·G_model⁻¹. A rate-based integrator converges along each eigenvector at a speed proportional to
 // its eigenvalue: an eigenvalue near 0 means a slow (or stalled) offset removal, a negative one drift to a
-// limit. Usage: hierarchicalmpc_gain_check [lpv_table_file] [N_e_rpm w_inj_mg ...]
+// limit. Also the emissions model's DC gains, flagged where their EGR-rate signs are not an engine's.
+// Usage: hierarchicalmpc_gain_check [lpv_table_file] [N_e_rpm w_inj_mg ...]
 #include <Eigen/Eigenvalues>
 #include <cstdio>
 #include <cstdlib>
@@ -79,6 +80,15 @@ int main(int argc, char** argv) try {
                 "new %.3f%+.3fi, %.3f%+.3fi\n",
                 N, w, e_old[0].real(), e_old[0].imag(), e_old[1].real(), e_old[1].imag(), e_new[0].real(),
                 e_new[0].imag(), e_new[1].real(), e_new[1].imag());
+    // The emissions model's DC gains in physical units: the EMPC trades along these. An engine's NOx falls
+    // and its soot rises with the EGR rate; a table saying otherwise makes the EMPC raise NOx.
+    const hm::EmissionsLpvModel e = table.emissions_at(N, w);
+    const Eigen::Matrix<double, 2, 3> Ge = e.sigma_x.asDiagonal() * ((Eigen::Matrix2d::Identity() - e.A).inverse() * e.B) *
+                                           e.sigma_u.cwiseInverse().asDiagonal();
+    std::printf("%5.0f %4.0f | emissions DC: dNOx/dp %.2f, dNOx/dchi %.2f, dNOx/dw %.2f ppm per kPa, %%, mg; "
+                "dsoot/dp %.4f, dsoot/dchi %.4f, dsoot/dw %.4f %%%s\n",
+                N, w, Ge(0, 0), Ge(0, 1), Ge(0, 2), Ge(1, 0), Ge(1, 1), Ge(1, 2),
+                Ge(0, 1) > 0 || Ge(1, 1) < 0 ? "  <- EGR-rate signs not those of an engine" : "");
     std::printf("%5.0f %4.0f | %5.1f %5.1f | [%7.3f %7.3f; %7.3f %7.3f] | [%7.3f %7.3f; %7.3f %7.3f] | %.3f%+.3fi, %.3f%+.3fi\n",
                 N, w, egr, vgt, Gp(0, 0), Gp(0, 1), Gp(1, 0), Gp(1, 1), Gm(0, 0), Gm(0, 1), Gm(1, 0), Gm(1, 1),
                 ev[0].real(), ev[0].imag(), ev[1].real(), ev[1].imag());
