@@ -191,8 +191,8 @@ plot::Figure validation_figure(const ValidationResult& r) {
   const auto& t = r.trace;
   char title[256];
   std::snprintf(title, sizeof title,
-                "WHTC 0-600 s, %s: MAE NOx %.0f/%.0f ppm, soot %.2f/%.2f %% (trg/act), p_im %.1f kPa, chi %.1f %%",
-                r.closed_loop ? "closed loop (baseline MPC)" : "open loop (look-up positions)", r.mae_nox_trg,
+                "WHTC 0-600 s, %s: NOx %.0f/%.0f ppm, soot %.1f/%.1f %% (trg/act), p_im %.1f kPa, chi %.1f %%",
+                r.closed_loop ? "closed loop" : "open loop", r.mae_nox_trg,
                 r.mae_nox_act, r.mae_soot_trg, r.mae_soot_act, r.mae_p_im, r.mae_chi);
   plot::Figure f;
   f.title = title;
