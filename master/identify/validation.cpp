@@ -189,11 +189,12 @@ ValidationResult validate_on_whtc(const hierarchicalmpc::LpvTable& table, const 
 
 plot::Figure validation_figure(const ValidationResult& r) {
   const auto& t = r.trace;
-  char title[256];
-  std::snprintf(title, sizeof title,
-                "WHTC 0-600 s, %s: NOx %.0f/%.0f ppm, soot %.1f/%.1f %% (trg/act), p_im %.1f kPa, chi %.1f %%",
-                r.closed_loop ? "closed loop" : "open loop", r.mae_nox_trg,
-                r.mae_nox_act, r.mae_soot_trg, r.mae_soot_act, r.mae_p_im, r.mae_chi);
+  char title[128], pa[128], pb[128], pc[96], pd[96];
+  std::snprintf(title, sizeof title, "WHTC 0-600 s, %s", r.closed_loop ? "closed loop (baseline MPC)" : "open loop");
+  std::snprintf(pa, sizeof pa, "(a) NOx, MAE %.0f ppm (targets), %.0f ppm (actual)", r.mae_nox_trg, r.mae_nox_act);
+  std::snprintf(pb, sizeof pb, "(b) soot, MAE %.2f %% (targets), %.2f %% (actual)", r.mae_soot_trg, r.mae_soot_act);
+  std::snprintf(pc, sizeof pc, "(c) intake pressure, MAE %.2f kPa", r.mae_p_im);
+  std::snprintf(pd, sizeof pd, "(d) EGR rate, MAE %.2f %%", r.mae_chi);
   plot::Figure f;
   f.title = title;
   f.x_label = "time after warm-up [s]";
@@ -207,20 +208,23 @@ plot::Figure validation_figure(const ValidationResult& r) {
     s.width_px = w;
     return s;
   };
-  f.panels.push_back({"(a) NOx", "NOx [ppm]",
-                      {series("co-simulation", t.t_s, t.nox, 1.5), series("LPV, u = look-up targets", t.t_s, t.nox_lpv_trg, 1.0),
-                       series("LPV, u = co-sim. p_im, chi_egr", t.t_s, t.nox_lpv_act, 1.0)},
-                      {}, std::nullopt});
-  f.panels.push_back({"(b) soot", "soot [%]",
-                      {series("co-simulation", t.t_s, t.soot, 1.5), series("LPV, u = look-up targets", t.t_s, t.soot_lpv_trg, 1.0),
-                       series("LPV, u = co-sim. p_im, chi_egr", t.t_s, t.soot_lpv_act, 1.0)},
-                      {}, std::nullopt});
-  f.panels.push_back({"(c) intake pressure", "p_im [kPa]",
-                      {series("co-simulation", t.t_air_s, t.p_im_air, 1.5), series("airpath LPV", t.t_air_s, t.p_im_lpv, 1.0)},
-                      {}, std::nullopt});
-  f.panels.push_back({"(d) EGR rate", "chi_egr [%]",
-                      {series("co-simulation", t.t_air_s, t.chi_air, 1.5), series("airpath LPV", t.t_air_s, t.chi_lpv, 1.0)},
-                      {}, std::nullopt});
+  auto panel = [](std::string title, std::string y_label, std::vector<plot::Series> series) {
+    plot::Panel p;
+    p.title = std::move(title);
+    p.y_label = std::move(y_label);
+    p.series = std::move(series);
+    return p;
+  };
+  f.panels.push_back(panel(pa, "NOx [ppm]",
+                           {series("co-simulation", t.t_s, t.nox, 1.5), series("LPV, u = look-up targets", t.t_s, t.nox_lpv_trg, 1.0),
+                            series("LPV, u = co-sim. p_im, chi_egr", t.t_s, t.nox_lpv_act, 1.0)}));
+  f.panels.push_back(panel(pb, "soot [%]",
+                           {series("co-simulation", t.t_s, t.soot, 1.5), series("LPV, u = look-up targets", t.t_s, t.soot_lpv_trg, 1.0),
+                            series("LPV, u = co-sim. p_im, chi_egr", t.t_s, t.soot_lpv_act, 1.0)}));
+  f.panels.push_back(panel(pc, "p_im [kPa]",
+                           {series("co-simulation", t.t_air_s, t.p_im_air, 1.5), series("airpath LPV", t.t_air_s, t.p_im_lpv, 1.0)}));
+  f.panels.push_back(panel(pd, "chi_egr [%]",
+                           {series("co-simulation", t.t_air_s, t.chi_air, 1.5), series("airpath LPV", t.t_air_s, t.chi_lpv, 1.0)}));
   return f;
 }
 
