@@ -15,10 +15,10 @@ namespace {
 constexpr double kPimTolKPa = 1.0, kChiTolPct = 0.3;
 constexpr double kTravelTolPct = 2.0;  // Σ|Δu| over the 4 s window, per actuator
 
-st::TrackingRun fuel_step(const std::string& tuning, double N, double w0, double w1) {
+st::TrackingRun fuel_step(const std::string& tuning, double N, double w0, double w1, double stop_s = 20) {
   st::TrackingRun r;
   r.tuning = tuning;
-  r.stop_s = 20;
+  r.stop_s = stop_s;
   r.N_e_rpm = [N](double) { return N; };
   r.w_inj_trg_mg = [w0, w1](double t) { return t < 2 ? w0 : w1; };  // target step at 2 s
   return r;
@@ -49,8 +49,11 @@ TEST(ClosedLoopTracking, EmpcDWithTheSootLimitIsOffsetFreeAtTheStepRampPoint) {
 }
 
 TEST(ClosedLoopTracking, BaselineIsOffsetFreeAcrossTheGrid) {
-  for (const auto& [N, w0, w1] : {std::tuple{1000.0, 50.0, 70.0}, {1700.0, 150.0, 170.0}, {1850.0, 100.0, 130.0}})
-    expect_offset_free(st::run_tracking(fuel_step("baseline", N, w0, w1)),
+  // At 1000 rpm the turbo is slow and the airpath gain nearly singular: settled after about 20 s (measured on
+  // the e4f0064 table), so the window there is 26-30 s.
+  for (const auto& [N, w0, w1, stop] :
+       {std::tuple{1000.0, 50.0, 70.0, 30.0}, {1700.0, 150.0, 170.0, 20.0}, {1850.0, 100.0, 130.0, 20.0}})
+    expect_offset_free(st::run_tracking(fuel_step("baseline", N, w0, w1, stop)),
                        "baseline " + std::to_string(int(N)) + " rpm " + std::to_string(int(w0)) + "->" +
                            std::to_string(int(w1)) + " mg");
 }
