@@ -106,8 +106,35 @@ EmissionsFit fit_emissions(const EmissionsRecord& rec, const LsOptions& o) {
     for (int i = 0; i < 3; ++i) phi(k, 2 + i) = (rec.u(k, i) - m.u_ss(i)) / m.sigma_u(i);
   }
   const Eigen::MatrixXd y = xt.bottomRows(N);
-  const LsResult ls = one_step_least_squares(phi, y, o);
-  const Eigen::MatrixXd theta = bounded(phi, y, ls, o, f.stabilized, f.spectral_radius_unconstrained, f.rms);
+  LsResult ls;
+  Eigen::MatrixXd theta;
+  if (rec.hold_dX && rec.hold_dU) {
+    // Steady-state gains in normalised units from the holds, G̃ dŨ = dX̃, by a truncated pseudo-inverse: where the
+    // airpath moves p_im and chi_egr together (low speed), their split is not determined and gets no gain.
+    const Eigen::Matrix3d dU = m.sigma_u.cwiseInverse().asDiagonal() * (*rec.hold_dU);
+    const Eigen::Matrix<double, 2, 3> dX = m.sigma_x.cwiseInverse().asDiagonal() * (*rec.hold_dX);
+    Eigen::JacobiSVD<Eigen::Matrix3d> svd(dU, Eigen::ComputeFullU | Eigen::ComputeFullV);
+    Eigen::Vector3d sinv = Eigen::Vector3d::Zero();
+    for (int k = 0; k < 3; ++k)
+      if (svd.singularValues()(k) > o.hold_gain_rel_tolerance * svd.singularValues()(0)) {
+        sinv(k) = 1.0 / svd.singularValues()(k);
+        ++f.gain_rank;
+      }
+    const Eigen::Matrix<double, 2, 3> G = dX * svd.matrixV() * sinv.asDiagonal() * svd.matrixU().transpose();
+    const Eigen::MatrixXd Gu = phi.rightCols<3>() * G.transpose();
+    const Eigen::MatrixXd xi = phi.leftCols<2>() - Gu, eta = y - Gu;
+    ls = one_step_least_squares(xi, eta, o);
+    Eigen::Vector2d rms_xi;
+    const Eigen::Matrix2d A = bounded(xi, eta, ls, o, f.stabilized, f.spectral_radius_unconstrained, rms_xi);
+    theta.resize(2, 5);
+    theta << A, (Eigen::Matrix2d::Identity() - A) * G;
+    const Eigen::MatrixXd e = y - phi * theta.transpose();
+    f.rms = (e.colwise().squaredNorm() / static_cast<double>(e.rows())).cwiseSqrt().transpose();
+    f.gains_from_steady_state = true;
+  } else {
+    ls = one_step_least_squares(phi, y, o);
+    theta = bounded(phi, y, ls, o, f.stabilized, f.spectral_radius_unconstrained, f.rms);
+  }
   m.A = theta.leftCols<2>();
   m.B = theta.rightCols<3>();
   f.condition = ls.condition;

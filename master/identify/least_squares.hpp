@@ -28,7 +28,10 @@ struct LsOptions {
   // can be no slower than the airpath that feeds them: fit_point bounds ρ(Ã) also by ρ(A_airpath)^(Ts_em/Ts_air),
   // the airpath's slowest pole seen at the EMPC sample. Without it the one-step fit uses NOx_k as a proxy for the
   // actuator positions the NN sees directly but the model does not have (the random-binary levels hold over
-  // several samples), which gives ρ(Ã) of 1.1-1.5 at 60 of the 99 points.
+  // several samples), which gives ρ(Ã) of 1.1-1.6 at 78 of the 99 points.
+  // Directions of the holds' normalised input moves below this fraction of the largest are not used for the
+  // emissions' steady-state gains (they get the minimum-norm gain 0 there).
+  double hold_gain_rel_tolerance = 0.1;
   bool emissions_no_slower_than_airpath = true;
 };
 
@@ -53,10 +56,16 @@ struct EmissionsRecord {
   Eigen::MatrixXd u;  // N × 3 (rows beyond N are ignored)
   Eigen::Vector2d x_ss;
   Eigen::Vector3d u_ss;
+  // The settled holds' differences (columns: the EGR, VGT and fuel pair): dX = (dNOx, dsoot), dU = (dp_im, dchi_egr,
+  // dw_inj). When set, the fit keeps the steady-state gains they determine (see fit_emissions).
+  std::optional<Eigen::Matrix<double, 2, 3>> hold_dX;
+  std::optional<Eigen::Matrix3d> hold_dU;
 };
 
 struct EmissionsFit {
   hierarchicalmpc::EmissionsLpvModel model;
+  bool gains_from_steady_state = false;
+  int gain_rank = 0;  // directions of (p_im, chi_egr, w_inj) the holds determined
   Eigen::Vector2d rms = Eigen::Vector2d::Zero();  // normalised units
   double condition = 0;
   int rank = 0;

@@ -120,7 +120,7 @@ PointRecord run_point(const master::System& sys, const SystemConfig& cfg, const 
     em.u.resize(n_em, 3);
     const long n_check = std::lround(1.0 / h);
     double p_check = 0, c_check = 0;
-    std::array<Eigen::Vector2d, 6> z_hold, z_hold_check;
+    std::array<Eigen::Vector2d, 6> z_hold, z_hold_check, x_hold;
 
     exe.initialize();
     long k_total = 0;
@@ -137,7 +137,10 @@ PointRecord run_point(const master::System& sys, const SystemConfig& cfg, const 
       if (k > n_air) {  // in the holds: the value at the end of each, and 1 s before it for the settling check
         const long q = k - n_air, seg = (q - 1) / n_hold, in_seg = (q - 1) % n_hold + 1;
         if (in_seg == n_hold - n_check) z_hold_check[seg] << p, c;
-        if (in_seg == n_hold) z_hold[seg] << p, c;
+        if (in_seg == n_hold) {
+          z_hold[seg] << p, c;
+          x_hold[seg] << nox, soot;
+        }
         return;
       }
       if (k == 0) {
@@ -178,7 +181,8 @@ PointRecord run_point(const master::System& sys, const SystemConfig& cfg, const 
     if (k_total != n_settle + n_total) throw std::runtime_error("the run ended early at step " + std::to_string(k_total));
     if (n_hold > 0) {
       static const char* in_name[] = {"EGR", "VGT", "fuel"};
-      Eigen::Matrix<double, 2, 3> G;
+      Eigen::Matrix<double, 2, 3> G, dX;
+      Eigen::Matrix3d dU;
       for (int c = 0; c < 3; ++c) {
         for (int seg = 2 * c; seg < 2 * c + 2; ++seg) {
           const Eigen::Vector2d d = (z_hold[seg] - z_hold_check[seg]).cwiseAbs();
@@ -192,8 +196,12 @@ PointRecord run_point(const master::System& sys, const SystemConfig& cfg, const 
           }
         }
         G.col(c) = (z_hold[2 * c] - z_hold[2 * c + 1]) / (lv[2 * c] - lv[2 * c + 1]);
+        dX.col(c) = x_hold[2 * c] - x_hold[2 * c + 1];
+        dU.col(c) << z_hold[2 * c] - z_hold[2 * c + 1], c == 2 ? lv[4] - lv[5] : 0.0;
       }
       ap.G_ss = G;
+      em.hold_dX = dX;
+      em.hold_dU = dU;
     }
     rec.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
     return rec;

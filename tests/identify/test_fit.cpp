@@ -77,6 +77,40 @@ TEST(IdentifyFit, RecoversKnownLpvEmissionsExactlyWithoutNoise) {
   }
 }
 
+TEST(IdentifyFit, EmissionsKeepTheSteadyStateGainsOfTheHolds) {
+  // Holds that move (p_im, chi_egr, w_inj) independently determine the gains fully: the known system is
+  // recovered exactly. Holds whose p_im and chi_egr moves are nearly parallel leave that split undetermined, and
+  // it gets no gain rather than the huge one an exact inverse would give.
+  for (const auto& t : lpv_truth()) {
+    EmissionsRecord r = simulate_emissions(t.A, t.B, 400, 0.0, 7);
+    const Eigen::Matrix<double, 2, 3> G = (Eigen::Matrix2d::Identity() - t.A).inverse() * t.B;  // physical units
+    Eigen::Matrix3d dU;
+    dU << 6.0, -8.0, 4.0, 3.0, 2.5, -0.5, 0.0, 0.0, 5.0;  // columns: the EGR, VGT and fuel hold pairs
+    r.hold_dU = dU;
+    r.hold_dX = G * dU;
+    const EmissionsFit f = fit_emissions(r);
+    EXPECT_TRUE(f.gains_from_steady_state);
+    EXPECT_EQ(f.gain_rank, 3);
+    Eigen::Matrix2d A;
+    Eigen::Matrix<double, 2, 3> B;
+    physical(f, A, B);
+    EXPECT_LT((A - t.A).cwiseAbs().maxCoeff(), 1e-10);
+    EXPECT_LT((B - t.B).cwiseAbs().maxCoeff(), 1e-9 * t.B.cwiseAbs().maxCoeff());
+
+    dU.col(1) = 1.001 * dU.col(0);  // VGT moved p_im and chi_egr exactly as the EGR did (to 0.1 %)
+    dU(2, 1) = 0.0;
+    r.hold_dU = dU;
+    r.hold_dX = G * dU;
+    const EmissionsFit g = fit_emissions(r);
+    EXPECT_EQ(g.gain_rank, 2);
+    const auto& m = g.model;
+    const Eigen::Matrix<double, 2, 3> Gm = m.sigma_x.asDiagonal() * (Eigen::Matrix2d::Identity() - m.A).inverse() * m.B *
+                                           m.sigma_u.cwiseInverse().asDiagonal();
+    EXPECT_LT((Gm * dU.col(0) - G * dU.col(0)).norm(), 1e-3 * (G * dU.col(0)).norm());  // the determined move kept
+    EXPECT_LT(Gm.cwiseAbs().maxCoeff(), 2.0 * G.cwiseAbs().maxCoeff());                  // nothing invented
+  }
+}
+
 TEST(IdentifyFit, NoisyDataWithinStatedTolerance) {
   // Measurement noise 1 % of the signal's σ on the states makes the one-step LS biased (errors in variables);
   // with 4000 samples the physical A is recovered to 0.03 absolute and B to 5 % of its largest entry.

@@ -57,7 +57,8 @@ TEST(IdentifyFmu, ReducedGridEndToEnd) {
     // Stable local models, and the one-step residual well below the signals' spread (normalised units: σ = 1).
     EXPECT_LT(p.emissions.spectral_radius, 1.0);
     EXPECT_LT(p.airpath.spectral_radius, 1.0);
-    EXPECT_LT(p.emissions.rms.maxCoeff(), 0.5);
+    // (0.6: the steady-state gains kept from the holds cost some one-step fit against the plain LS optimum.)
+    EXPECT_LT(p.emissions.rms.maxCoeff(), 0.6);
     EXPECT_FALSE(p.emissions.ill_conditioned);
     EXPECT_FALSE(p.airpath.ill_conditioned);
     const auto& B = p.airpath.model.B;
