@@ -33,6 +33,8 @@ void EmpcParameters::validate() const {
   require(p_im_min_kPa < p_im_max_kPa && chi_egr_min_pct < chi_egr_max_pct, "target limits must satisfy min < max");
   require(actuator_min.allFinite() && actuator_max.allFinite() && (actuator_min.array() < actuator_max.array()).all(),
           "actuator_min/actuator_max must be finite with min < max");
+  require(!model_window_pct.array().isNaN().any() && (model_window_pct.array() > 0).all(),
+          "model_window_pct must be positive (+inf for no window)");
 }
 
 Empc::Empc(EmpcParameters parameters) : p_(std::move(parameters)) {
@@ -147,7 +149,9 @@ void Empc::condense(const EmissionsLpvModel& m, const AirpathLpvModel& air, cons
   };
   const Eigen::Vector2d v_prev = positions(u_prev_[0], u_prev_[1], u_prev_[2]);
   const Eigen::Vector2d v_trg = positions(in.p_im_trg_kPa, in.chi_egr_trg_pct, in.w_inj_trg_mg);
-  const Eigen::Vector2d v_lo = p_.actuator_min.cwiseMin(v_trg), v_hi = p_.actuator_max.cwiseMax(v_trg);
+  // Positions within the limits and within the model's window around v_ss, widened to the look-up target's.
+  const Eigen::Vector2d v_lo = p_.actuator_min.cwiseMax(air.v_ss - p_.model_window_pct).cwiseMin(v_trg);
+  const Eigen::Vector2d v_hi = p_.actuator_max.cwiseMin(air.v_ss + p_.model_window_pct).cwiseMax(v_trg);
   for (int a = 0; a < 2; ++a)
     for (int j = 0; j < N; ++j) {
       const int r = (4 + a) * N + j;

@@ -3,6 +3,7 @@
 // prediction with the extended state (Δx, x̃_{j−1}, ũ_{j−1}), matrices at ρ_k held over the horizon,
 // condensed into a dense QP in z = (Δũ_0 … Δũ_{N−1}, ε_1 … ε_N). Formulation: docs/hierarchicalmpc.md.
 #include <Eigen/Dense>
+#include <limits>
 #include <stdexcept>
 #include <vector>
 
@@ -43,6 +44,12 @@ struct EmpcParameters {
   // positions outside, the range is widened to include them (always feasible).
   bool reachability_enabled = true;
   Eigen::Vector2d actuator_min = Eigen::Vector2d(2.0, 22.0), actuator_max = Eigen::Vector2d(98.0, 98.0);
+  // ... and within ±model_window_pct of the table's steady-state positions v_ss (the calibration the model
+  // was linearised at; (EGR, VGT) in %-points, +inf = no window). The airpath model is one linearisation per
+  // (N_e, w_inj); the plant's EGR valve is not linear: at 1400 rpm its dp_im/du_egr is 0 above ~80 % open and
+  // 2-6x the model's below 50 % (hierarchicalmpc_gain_check), which the airpath FB cannot absorb (limit
+  // cycle). The VGT's gain stays within 10 % of the model's, so it gets no window by default.
+  Eigen::Vector2d model_window_pct = Eigen::Vector2d(10.0, std::numeric_limits<double>::infinity());
   bool warm_start = true;
   QpSettings qp;
 
