@@ -435,5 +435,46 @@ TEST(Empc, AdjustedTargetsStayReachableByTheAirpathModelWithTheMeasuredBias) {
   }
 }
 
+TEST(Empc, AdjustedTargetsStayWithinTheModelWindowAroundTheLinearisationPoint) {
+  // The airpath model is one linearisation at v_ss; the reach rows also keep the settled positions within
+  // v_ss ± model_window_pct (widened to the look-up target's positions). Negative control: with no window
+  // (and the default limits) the same NOx price moves the positions further from v_ss than the window.
+  const LpvTable t = test::synthetic_table();
+  const EmpcInput in = operating_point();
+  const AirpathLpvModel air = t.airpath_at(in.N_e_rpm, in.w_inj_trg_mg);
+  const Eigen::Matrix2d I = Eigen::Matrix2d::Identity();
+  const Eigen::Matrix2d G = (I - air.A).inverse() * air.B;
+  const Eigen::Vector2d Gf = (I - air.A).inverse() * air.B_f;
+  auto settled_positions = [&](double p, double chi, double w) {
+    return Eigen::Vector2d(air.v_ss + G.inverse() * (Eigen::Vector2d(p, chi) - air.z_ss - Gf * (w - air.w_inj_ss_mg)));
+  };
+  auto settle = [&](const EmpcParameters& p) {
+    Empc empc(p);
+    EmpcOutput o;
+    for (int k = 0; k < 30; ++k) o = empc.step(t, in);
+    EXPECT_FALSE(o.fallback) << o.message;
+    return settled_positions(o.p_im_adj_kPa, o.chi_egr_adj_pct, o.w_inj_adj_mg);
+  };
+  EmpcParameters free;
+  free.eta = 5e-2;
+  free.actuator_min = Eigen::Vector2d::Constant(-1e3);
+  free.actuator_max = Eigen::Vector2d::Constant(1e3);
+  free.model_window_pct = Eigen::Vector2d::Constant(std::numeric_limits<double>::infinity());
+  const Eigen::Vector2d v_trg = settled_positions(in.p_im_trg_kPa, in.chi_egr_trg_pct, in.w_inj_trg_mg);
+  const Eigen::Vector2d v_free = settle(free);
+  const Eigen::Vector2d move_free = (v_free - air.v_ss).cwiseAbs();
+  ASSERT_GT(move_free.maxCoeff(), 1.0) << "the NOx price must move the positions: " << v_free.transpose();
+  EmpcParameters p = free;
+  p.model_window_pct = 0.5 * move_free + Eigen::Vector2d::Constant(0.1);
+  const Eigen::Vector2d lo = (air.v_ss - p.model_window_pct).cwiseMin(v_trg);
+  const Eigen::Vector2d hi = (air.v_ss + p.model_window_pct).cwiseMax(v_trg);
+  ASSERT_FALSE((v_free.array() >= lo.array()).all() && (v_free.array() <= hi.array()).all());
+  const Eigen::Vector2d v = settle(p);
+  EXPECT_TRUE((v.array() >= lo.array() - 1e-6).all() && (v.array() <= hi.array() + 1e-6).all())
+      << "positions " << v.transpose() << ", window [" << lo.transpose() << "] .. [" << hi.transpose() << "]";
+  EXPECT_TRUE((v.array() <= lo.array() + 1e-3).any() || (v.array() >= hi.array() - 1e-3).any())
+      << "a window row must bind: " << v.transpose();
+}
+
 }  // namespace
 }  // namespace dieselmpc::hierarchicalmpc
