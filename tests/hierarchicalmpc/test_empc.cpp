@@ -476,5 +476,54 @@ TEST(Empc, AdjustedTargetsStayWithinTheModelWindowAroundTheLinearisationPoint) {
       << "a window row must bind: " << v.transpose();
 }
 
+
+TEST(Empc, WithABiasTheFfModelsOwnPositionsStayWithinTheFfWindow) {
+  // The bias window alone holds v_ss + b + G_dc⁻¹Δz; a bias of the size of the window then lets the targets
+  // need FF-model positions (without b) far from v_ss, where the FF saturated on the step/ramp tip-out and
+  // the FB limit-cycled on the plant (docs, section 9.8). The reach rows also keep v_ss + G_dc⁻¹Δz within
+  // v_ss ± ff_window_pct (widened to the look-up target's). Negative control: without the FF window the same
+  // NOx price and bias put the FF model's positions outside it.
+  const LpvTable t = test::synthetic_table();
+  EmpcInput in = operating_point();
+  const AirpathLpvModel air = t.airpath_at(in.N_e_rpm, in.w_inj_trg_mg);
+  const Eigen::Matrix2d I = Eigen::Matrix2d::Identity();
+  const Eigen::Matrix2d G = (I - air.A).inverse() * air.B;
+  const Eigen::Vector2d Gf = (I - air.A).inverse() * air.B_f;
+  auto model_positions = [&](double p, double chi, double w) {
+    return Eigen::Vector2d(air.v_ss + G.inverse() * (Eigen::Vector2d(p, chi) - air.z_ss - Gf * (w - air.w_inj_ss_mg)));
+  };
+  auto settle = [&](const EmpcParameters& p) {
+    Empc empc(p);
+    EmpcOutput o;
+    for (int k = 0; k < 30; ++k) o = empc.step(t, in);
+    EXPECT_FALSE(o.fallback) << o.message;
+    return model_positions(o.p_im_adj_kPa, o.chi_egr_adj_pct, o.w_inj_adj_mg);
+  };
+  EmpcParameters free;
+  free.eta = 5e-2;
+  free.actuator_min = Eigen::Vector2d::Constant(-1e3);
+  free.actuator_max = Eigen::Vector2d::Constant(1e3);
+  free.model_window_pct = Eigen::Vector2d::Constant(std::numeric_limits<double>::infinity());
+  free.ff_window_pct = free.model_window_pct;
+  const Eigen::Vector2d move_free = (settle(free) - air.v_ss).cwiseAbs();
+  ASSERT_GT(move_free.maxCoeff(), 1.0) << "the NOx price must move the positions";
+  // Bias window 0.6·move around v_ss, bias 0.5·move in the direction of the free move: the bias window alone
+  // leaves the FF model's positions up to 1.1·move from v_ss; the FF window is 0.3·move.
+  EmpcParameters p = free;
+  p.model_window_pct = 0.6 * move_free + Eigen::Vector2d::Constant(0.1);
+  const Eigen::Vector2d dir = (settle(free) - air.v_ss).cwiseSign();
+  in.actuator_bias_pct = -0.5 * move_free.cwiseProduct(dir);
+  const Eigen::Vector2d v_trg = model_positions(in.p_im_trg_kPa, in.chi_egr_trg_pct, in.w_inj_trg_mg);
+  EmpcParameters no_ff = p;
+  const Eigen::Vector2d window = 0.3 * move_free + Eigen::Vector2d::Constant(0.1);
+  const Eigen::Vector2d lo = (air.v_ss - window).cwiseMin(v_trg), hi = (air.v_ss + window).cwiseMax(v_trg);
+  const Eigen::Vector2d v_no_ff = settle(no_ff);
+  ASSERT_FALSE((v_no_ff.array() >= lo.array() - 1e-3).all() && (v_no_ff.array() <= hi.array() + 1e-3).all())
+      << "negative control: " << v_no_ff.transpose();
+  p.ff_window_pct = window;
+  const Eigen::Vector2d v = settle(p);
+  EXPECT_TRUE((v.array() >= lo.array() - 1e-6).all() && (v.array() <= hi.array() + 1e-6).all())
+      << "FF positions " << v.transpose() << ", window [" << lo.transpose() << "] .. [" << hi.transpose() << "]";
+}
 }  // namespace
 }  // namespace dieselmpc::hierarchicalmpc

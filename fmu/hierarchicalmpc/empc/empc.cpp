@@ -35,6 +35,8 @@ void EmpcParameters::validate() const {
           "actuator_min/actuator_max must be finite with min < max");
   require(!model_window_pct.array().isNaN().any() && (model_window_pct.array() > 0).all(),
           "model_window_pct must be positive (+inf for no window)");
+  require(!ff_window_pct.array().isNaN().any() && (ff_window_pct.array() > 0).all(),
+          "ff_window_pct must be positive (+inf for no window)");
 }
 
 Empc::Empc(EmpcParameters parameters) : p_(std::move(parameters)) {
@@ -150,8 +152,18 @@ void Empc::condense(const EmissionsLpvModel& m, const AirpathLpvModel& air, cons
   const Eigen::Vector2d v_prev = positions(u_prev_[0], u_prev_[1], u_prev_[2]);
   const Eigen::Vector2d v_trg = positions(in.p_im_trg_kPa, in.chi_egr_trg_pct, in.w_inj_trg_mg);
   // Positions within the limits and within the model's window around v_ss, widened to the look-up target's.
-  const Eigen::Vector2d v_lo = p_.actuator_min.cwiseMax(air.v_ss - p_.model_window_pct).cwiseMin(v_trg);
-  const Eigen::Vector2d v_hi = p_.actuator_max.cwiseMin(air.v_ss + p_.model_window_pct).cwiseMax(v_trg);
+  // The window holds for the positions with the bias (the plant's, ±model_window_pct) and without it (the
+  // FF model's own, ±ff_window_pct): with the first alone, EMPC-B's p_im target after the step/ramp tip-out
+  // (12 kPa above the look-up's) needed u_egr < 0 in the FF model; the FF sat at its 2 % edge, the bias
+  // (measured through the model's 8x too weak dp_im/du_egr) no longer held the plant's valve in the window,
+  // the valve went to 25-65 % where the plant's EGR gain is 2.5-6x the model's, and the loop limit-cycled
+  // (800 % EGR travel in 10 s for B, C and D; docs, section 9.8).
+  const Eigen::Vector2d v_lo = p_.actuator_min.cwiseMax(air.v_ss - p_.model_window_pct)
+                                   .cwiseMax(air.v_ss + bias - p_.ff_window_pct)
+                                   .cwiseMin(v_trg);
+  const Eigen::Vector2d v_hi = p_.actuator_max.cwiseMin(air.v_ss + p_.model_window_pct)
+                                   .cwiseMin(air.v_ss + bias + p_.ff_window_pct)
+                                   .cwiseMax(v_trg);
   for (int a = 0; a < 2; ++a)
     for (int j = 0; j < N; ++j) {
       const int r = (4 + a) * N + j;

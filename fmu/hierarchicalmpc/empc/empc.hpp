@@ -50,6 +50,11 @@ struct EmpcParameters {
   // 2-6x the model's below 50 % (hierarchicalmpc_gain_check), which the airpath FB cannot absorb (limit
   // cycle). The VGT's gain stays within 10 % of the model's, so it gets no window by default.
   Eigen::Vector2d model_window_pct = Eigen::Vector2d(10.0, std::numeric_limits<double>::infinity());
+  // ... and the same positions without the bias (where the FF places its command in the model) within
+  // ±ff_window_pct of v_ss. With the bias window alone, a target the FF model reaches only far outside its
+  // range saturated the FF and the FB limit-cycled on the step/ramp tip-out (EMPC-B, C, D). 20 %-points: the
+  // EMPC-D fuel-step test passes for 15-25 and fails for 10 (the window pins its EGR position) and 30.
+  Eigen::Vector2d ff_window_pct = Eigen::Vector2d(20.0, std::numeric_limits<double>::infinity());
   bool warm_start = true;
   QpSettings qp;
 
