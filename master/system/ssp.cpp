@@ -18,6 +18,7 @@ namespace dieselmpc::master {
 
 namespace {
 
+using md::xml::attribute;
 using md::xml::each_element;
 using md::xml::is;
 using md::xml::type_of;
@@ -49,23 +50,13 @@ public:
                       (n ? "<" + std::string(reinterpret_cast<const char*>(n->name)) + ">: " : "") + msg);
   }
   std::string where(const xmlNode* n) const { return file_ + ":" + std::to_string(xmlGetLineNo(n)); }
-  static std::optional<std::string> attr(const xmlNode* n, const char* name) {
-    for (xmlAttr* a = n->properties; a; a = a->next) {
-      if (std::strcmp(reinterpret_cast<const char*>(a->name), name) != 0) continue;
-      xmlChar* v = xmlNodeListGetString(n->doc, a->children, 1);
-      std::string s = v ? reinterpret_cast<const char*>(v) : "";
-      xmlFree(v);
-      return s;
-    }
-    return std::nullopt;
-  }
   std::string required(const xmlNode* n, const char* name) const {
-    auto v = attr(n, name);
+    auto v = attribute(n, name);
     if (!v) fail(n, std::string("missing required attribute '") + name + "'");
     return *v;
   }
   std::optional<double> real(const xmlNode* n, const char* name) const {
-    auto v = attr(n, name);
+    auto v = attribute(n, name);
     if (!v) return std::nullopt;
     std::string s = *v;
     std::size_t b = s.find_first_not_of(" \t"), e = s.find_last_not_of(" \t");
@@ -101,7 +92,7 @@ std::vector<SspConnector> read_connectors(const R& r, const xmlNode* list) {
     each_element(c, [&](xmlNode* t) {
       if (auto ty = type_of(t)) {
         k.type = ty;
-        k.unit = R::attr(t, "unit").value_or("");
+        k.unit = attribute(t, "unit").value_or("");
       } else if (is(t, "Binary")) {
         r.fail(t, "connector '" + k.name + "': Binary connectors are not supported");
       }
@@ -134,7 +125,7 @@ void read_units(const R& r, const xmlNode* units, std::map<std::string, Unit>& o
 std::vector<ParameterValue> read_parameter_set(const R& r, const xmlNode* set, const std::string& prefix) {
   if (!is(set, "ParameterSet")) r.fail(set, "expected <ssv:ParameterSet>");
   std::vector<ParameterValue> out;
-  auto version = R::attr(set, "version");
+  auto version = attribute(set, "version");
   if (!version || version->rfind("1.", 0) != 0) r.fail(set, "version must be 1.x");
   each_element(set, [&](xmlNode* ps) {
     if (!is(ps, "Parameters")) return;
@@ -149,7 +140,7 @@ std::vector<ParameterValue> read_parameter_set(const R& r, const xmlNode* set, c
           typed = true;
           v.type = *ty;
           v.value = r.required(t, "value");
-          v.unit = R::attr(t, "unit").value_or("");
+          v.unit = attribute(t, "unit").value_or("");
           if (*ty == VarType::Real) r.real(t, "value");  // reject non-numbers here, with the line
         } else if (is(t, "Binary")) {
           r.fail(t, "parameter '" + v.name + "': Binary values are not supported");
@@ -167,17 +158,17 @@ std::vector<ParameterValue> read_bindings(const R& r, const xmlNode* list, const
   std::vector<ParameterValue> out;
   each_element(list, [&](xmlNode* b) {
     if (!is(b, "ParameterBinding")) r.fail(b, "unexpected element in ParameterBindings");
-    auto type = R::attr(b, "type").value_or("application/x-ssp-parameter-set");
+    auto type = attribute(b, "type").value_or("application/x-ssp-parameter-set");
     if (type != "application/x-ssp-parameter-set")
       r.fail(b, "type=\"" + type + "\": only application/x-ssp-parameter-set is supported");
-    if (R::attr(b, "sourceBase").value_or("SSD") != "SSD")
+    if (attribute(b, "sourceBase").value_or("SSD") != "SSD")
       r.fail(b, "sourceBase=\"component\" is not supported (give the .ssv path relative to the .ssd)");
-    std::string prefix = R::attr(b, "prefix").value_or("");
+    std::string prefix = attribute(b, "prefix").value_or("");
     each_element(b, [&](xmlNode* c) {
       if (is(c, "ParameterMapping")) r.fail(c, "ParameterMapping is not supported (name the FMU variables in the .ssv)");
     });
     std::vector<ParameterValue> got;
-    if (auto src = R::attr(b, "source")) {
+    if (auto src = attribute(b, "source")) {
       std::string s = *src;
       if (s.rfind("file:", 0) == 0) s = s.substr(s.rfind("file://", 0) == 0 ? 7 : 5);
       fs::path p = fs::path(s).is_absolute() ? fs::path(s) : base_dir / s;
@@ -228,7 +219,7 @@ SystemSpec parse_ssd(const fs::path& file) {
       each_element(e, [&](xmlNode* an) {
         if (!is(an, "Annotations")) return;
         each_element(an, [&](xmlNode* a) {
-          if (!is(a, "Annotation") || R::attr(a, "type").value_or("") != "org.dieselmpc.experiment") return;
+          if (!is(a, "Annotation") || attribute(a, "type").value_or("") != "org.dieselmpc.experiment") return;
           each_element(a, [&](xmlNode* x) {
             if (is(x, "Experiment")) s.step_size = r.real(x, "stepSize");
           });
@@ -255,10 +246,10 @@ SystemSpec parse_ssd(const fs::path& file) {
         if (comp.name.empty() || comp.name.find('.') != std::string::npos)
           r.fail(c, "component name '" + comp.name + "' must be non-empty and contain no '.'");
         if (!element_names.insert(comp.name).second) r.fail(c, "component '" + comp.name + "' is declared twice");
-        auto type = R::attr(c, "type").value_or("application/x-fmu-sharedlibrary");
+        auto type = attribute(c, "type").value_or("application/x-fmu-sharedlibrary");
         if (type != "application/x-fmu-sharedlibrary")
           r.fail(c, "component '" + comp.name + "': type=\"" + type + "\" is not supported (only FMUs)");
-        auto impl = R::attr(c, "implementation").value_or("any");
+        auto impl = attribute(c, "implementation").value_or("any");
         if (impl != "any" && impl != "CoSimulation")
           r.fail(c, "component '" + comp.name + "': implementation=\"" + impl + "\" (only CoSimulation is supported)");
         comp.source_text = r.required(c, "source");
@@ -279,11 +270,11 @@ SystemSpec parse_ssd(const fs::path& file) {
         if (!is(c, "Connection")) r.fail(c, "unexpected element in Connections");
         SspConnection k;
         k.line = xmlGetLineNo(c);
-        k.start_element = R::attr(c, "startElement").value_or("");
+        k.start_element = attribute(c, "startElement").value_or("");
         k.start_connector = r.required(c, "startConnector");
-        k.end_element = R::attr(c, "endElement").value_or("");
+        k.end_element = attribute(c, "endElement").value_or("");
         k.end_connector = r.required(c, "endConnector");
-        auto sup = R::attr(c, "suppressUnitConversion").value_or("false");
+        auto sup = attribute(c, "suppressUnitConversion").value_or("false");
         k.suppress_unit_conversion = sup == "true" || sup == "1";
         each_element(c, [&](xmlNode* t) {
           if (is(t, "LinearTransformation")) {

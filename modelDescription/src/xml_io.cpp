@@ -16,6 +16,7 @@ namespace dieselmpc::md {
 
 namespace {
 
+using xml::attribute;
 using xml::DocPtr;
 using xml::each_element;
 using xml::is;
@@ -36,24 +37,14 @@ class Reader {
                      (n ? " (in <" + std::string(reinterpret_cast<const char*>(n->name)) + ">)" : ""));
   }
 
-  static std::optional<std::string> attr(const xmlNode* n, const char* name) {
-    for (xmlAttr* a = n->properties; a; a = a->next) {
-      if (std::strcmp(reinterpret_cast<const char*>(a->name), name) != 0) continue;
-      xmlChar* v = xmlNodeListGetString(n->doc, a->children, 1);
-      std::string s = v ? reinterpret_cast<const char*>(v) : "";
-      xmlFree(v);
-      return s;
-    }
-    return std::nullopt;
-  }
-  static std::string text(const xmlNode* n, const char* name) { return attr(n, name).value_or(""); }
+  static std::string text(const xmlNode* n, const char* name) { return attribute(n, name).value_or(""); }
   std::string required(const xmlNode* n, const char* name) const {
-    auto v = attr(n, name);
+    auto v = attribute(n, name);
     if (!v) fail(n, std::string("missing required attribute '") + name + "'");
     return *v;
   }
   std::optional<double> real(const xmlNode* n, const char* name) const {
-    auto v = attr(n, name);
+    auto v = attribute(n, name);
     if (!v) return std::nullopt;
     double d = 0;
     const char* b = v->data();
@@ -66,7 +57,7 @@ class Reader {
     return d;
   }
   std::optional<long long> integer(const xmlNode* n, const char* name) const {
-    auto v = attr(n, name);
+    auto v = attribute(n, name);
     if (!v) return std::nullopt;
     long long d = 0;
     const char* b = v->data();
@@ -77,7 +68,7 @@ class Reader {
     return d;
   }
   std::optional<bool> boolean(const xmlNode* n, const char* name) const {
-    auto v = attr(n, name);
+    auto v = attribute(n, name);
     if (!v) return std::nullopt;
     if (*v == "true" || *v == "1") return true;
     if (*v == "false" || *v == "0") return false;
@@ -112,8 +103,8 @@ std::vector<Unknown> read_unknowns(const Reader& r, const xmlNode* list) {
     if (!idx) r.fail(u, "missing required attribute 'index'");
     if (*idx < 1) r.fail(u, "index=\"" + std::to_string(*idx) + "\" must be 1 or more");
     k.index = static_cast<std::size_t>(*idx);
-    if (auto d = Reader::attr(u, "dependencies")) k.dependencies = r.index_list(u, *d);
-    if (auto d = Reader::attr(u, "dependenciesKind")) {
+    if (auto d = attribute(u, "dependencies")) k.dependencies = r.index_list(u, *d);
+    if (auto d = attribute(u, "dependenciesKind")) {
       std::istringstream is(*d);
       std::string tok;
       while (is >> tok) k.dependencies_kind.push_back(tok);
@@ -254,8 +245,8 @@ ModelDescription parse_doc(xmlDoc* doc, const std::string& source) {
         if (*vr < 0 || *vr > 0xFFFFFFFFll) r.fail(sv, "variable '" + v.name + "': valueReference out of range");
         v.value_reference = static_cast<unsigned>(*vr);
         v.description = Reader::text(sv, "description");
-        v.causality = Reader::attr(sv, "causality").value_or("local");
-        v.variability = Reader::attr(sv, "variability").value_or("continuous");
+        v.causality = attribute(sv, "causality").value_or("local");
+        v.variability = attribute(sv, "variability").value_or("continuous");
         v.initial = Reader::text(sv, "initial");
         xmlNode* te = nullptr;
         each_element(sv, [&](xmlNode* k) {
@@ -271,7 +262,7 @@ ModelDescription parse_doc(xmlDoc* doc, const std::string& source) {
         v.quantity = Reader::text(te, "quantity");
         v.unit = Reader::text(te, "unit");
         v.display_unit = Reader::text(te, "displayUnit");
-        v.start = Reader::attr(te, "start");
+        v.start = attribute(te, "start");
         if (v.type == VarType::Real || v.type == VarType::Integer || v.type == VarType::Enumeration) {
           v.min = r.real(te, "min");
           v.max = r.real(te, "max");

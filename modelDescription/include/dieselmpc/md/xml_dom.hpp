@@ -10,6 +10,7 @@
 #include <optional>
 #include <stdexcept>
 #include <string>
+#include <string_view>
 
 #include "dieselmpc/md/model_description.hpp"
 
@@ -41,6 +42,18 @@ template <class F>
 void each_element(const xmlNode* parent, F f) {
   for (xmlNode* c = parent->children; c; c = c->next)
     if (c->type == XML_ELEMENT_NODE) f(c);
+}
+
+// The value of an attribute, or nullopt when the element has none (entity-free documents: the text as written).
+inline std::optional<std::string> attribute(const xmlNode* n, const char* name) {
+  for (xmlAttr* a = n->properties; a; a = a->next) {
+    if (std::string_view(reinterpret_cast<const char*>(a->name)) != name) continue;
+    xmlChar* v = xmlNodeListGetString(n->doc, a->children, 1);
+    std::string s = v ? reinterpret_cast<const char*>(v) : "";
+    xmlFree(v);
+    return s;
+  }
+  return std::nullopt;
 }
 
 // The FMI/SSP type element (<Real>, <Integer>, ...) a node is, if any.
