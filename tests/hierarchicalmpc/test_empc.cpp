@@ -417,7 +417,7 @@ TEST(Empc, AdjustedTargetsStayReachableByTheAirpathModelWithTheMeasuredBias) {
   p.actuator_min = v_trg - half;
   p.actuator_max = v_trg + half;
   ASSERT_FALSE((v_free.array() >= p.actuator_min.array()).all() && (v_free.array() <= p.actuator_max.array()).all());
-  for (const Eigen::Vector2d bias : {Eigen::Vector2d(0, 0), Eigen::Vector2d(0.1 * (v_free - v_trg))}) {
+  for (const Eigen::Vector2d& bias : {Eigen::Vector2d(0, 0), Eigen::Vector2d(0.1 * (v_free - v_trg))}) {
     in.actuator_bias_pct = bias;
     Empc empc(p);
     EmpcOutput o;
