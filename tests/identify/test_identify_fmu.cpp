@@ -35,6 +35,8 @@ std::string shipped_emissions_fmu(const std::string& text) {
   return std::filesystem::path(text.substr(a + key.size(), b - a - key.size())).filename().string();
 }
 
+std::string shipped_table_path() { return std::string(IDENTIFY_TEST_RESOURCES_DIR) + "/lpv/lpv_tables.txt"; }
+
 GridConfig reduced() {
   GridConfig c;
   c.system = project_fmus();
@@ -155,7 +157,7 @@ TEST(IdentifyFmu, MappingErrorsNameRoleAndVariable) {
 }
 
 TEST(IdentifyFmu, ShippedTableIsReproducedAtSamplePoints) {
-  const std::string path = std::string(IDENTIFY_TEST_RESOURCES_DIR) + "/lpv/lpv_tables.txt";
+  const std::string path = shipped_table_path();
   if (!std::filesystem::exists(path)) GTEST_SKIP() << path << " not shipped yet";
   const hm::LpvTable shipped = hm::read_lpv_table_file(path);
   std::ifstream f(path);
@@ -189,6 +191,16 @@ TEST(IdentifyFmu, ShippedTableIsReproducedAtSamplePoints) {
 #ifdef DMPC_IDENTIFY_HAVE_VALIDATION
 #include "identify/validation.hpp"
 
+namespace {
+// The WHTC validation on this build's FMUs and the shipped calibration; tests set duration, warm-up, controller.
+ValidationConfig whtc_validation_config() {
+  ValidationConfig vc;
+  vc.system = project_fmus();
+  vc.calibration_dir = std::string(IDENTIFY_TEST_RESOURCES_DIR) + "/calibration";
+  return vc;
+}
+}  // namespace
+
 TEST(IdentifyFmu, WhtcValidationConvergesToTheLpvFixedPointDuringWarmup) {
   // The shipped table against the co-simulation over the first 30 s of the WHTC after a 20 s warm-up that
   // holds the first record (idle, between grid points). Over the warm-up the inputs are constant, so each
@@ -197,12 +209,10 @@ TEST(IdentifyFmu, WhtcValidationConvergesToTheLpvFixedPointDuringWarmup) {
   // model fed the co-simulation's values, x* = x_ss + σ_x ∘ (I − Ã)⁻¹ B̃ ũ. (Off the grid these differ from
   // the plant's steady state: that is the interpolation error of the LPV model, part of what the
   // validation measures.)
-  const std::string path = std::string(IDENTIFY_TEST_RESOURCES_DIR) + "/lpv/lpv_tables.txt";
+  const std::string path = shipped_table_path();
   if (!std::filesystem::exists(path)) GTEST_SKIP() << path << " not shipped yet";
   const hm::LpvTable table = hm::read_lpv_table_file(path);
-  ValidationConfig vc;
-  vc.system = project_fmus();
-  vc.calibration_dir = std::string(IDENTIFY_TEST_RESOURCES_DIR) + "/calibration";
+  ValidationConfig vc = whtc_validation_config();
   vc.duration_s = 30;
   vc.warmup_s = 20;
   const ValidationResult v = validate_on_whtc(table, vc);
@@ -233,12 +243,10 @@ TEST(IdentifyFmu, ClosedLoopValidationTracksTheTargetsWithTheBaselineController)
   // only where the calibration was solved (at grid points; the first record lies between them). The LPV
   // airpath model is driven by the commands the plant received, which are the controller's, not the
   // look-up positions.
-  const std::string path = std::string(IDENTIFY_TEST_RESOURCES_DIR) + "/lpv/lpv_tables.txt";
+  const std::string path = shipped_table_path();
   if (!std::filesystem::exists(path)) GTEST_SKIP() << path << " not shipped yet";
   const hm::LpvTable table = hm::read_lpv_table_file(path);
-  ValidationConfig vc;
-  vc.system = project_fmus();
-  vc.calibration_dir = std::string(IDENTIFY_TEST_RESOURCES_DIR) + "/calibration";
+  ValidationConfig vc = whtc_validation_config();
   vc.duration_s = 10;
   vc.warmup_s = 20;
   vc.table_file = path;
