@@ -435,6 +435,24 @@ TEST(Empc, AdjustedTargetsStayReachableByTheAirpathModelWithTheMeasuredBias) {
   }
 }
 
+// The airpath model's steady-state positions for the targets (p, chi, w):
+// v_ss + G⁻¹(z − z_ss − G_f(w − w_ss)), G = (I − A)⁻¹B, G_f = (I − A)⁻¹B_f.
+Eigen::Vector2d model_positions(const AirpathLpvModel& air, double p_kPa, double chi_pct, double w_mg) {
+  const Eigen::Matrix2d I = Eigen::Matrix2d::Identity();
+  const Eigen::Matrix2d G = (I - air.A).inverse() * air.B;
+  const Eigen::Vector2d Gf = (I - air.A).inverse() * air.B_f;
+  return air.v_ss + G.inverse() * (Eigen::Vector2d(p_kPa, chi_pct) - air.z_ss - Gf * (w_mg - air.w_inj_ss_mg));
+}
+
+// The EMPC's adjusted targets after 30 samples at a fixed input, as the airpath model's positions.
+Eigen::Vector2d settled_model_positions(const EmpcParameters& p, const LpvTable& t, const EmpcInput& in) {
+  Empc empc(p);
+  EmpcOutput o;
+  for (int k = 0; k < 30; ++k) o = empc.step(t, in);
+  EXPECT_FALSE(o.fallback) << o.message;
+  return model_positions(t.airpath_at(in.N_e_rpm, in.w_inj_trg_mg), o.p_im_adj_kPa, o.chi_egr_adj_pct, o.w_inj_adj_mg);
+}
+
 TEST(Empc, AdjustedTargetsStayWithinTheModelWindowAroundTheLinearisationPoint) {
   // The airpath model is one linearisation at v_ss; the reach rows also keep the settled positions within
   // v_ss ± model_window_pct (widened to the look-up target's positions). Negative control: with no window
@@ -442,19 +460,8 @@ TEST(Empc, AdjustedTargetsStayWithinTheModelWindowAroundTheLinearisationPoint) {
   const LpvTable t = test::synthetic_table();
   const EmpcInput in = operating_point();
   const AirpathLpvModel air = t.airpath_at(in.N_e_rpm, in.w_inj_trg_mg);
-  const Eigen::Matrix2d I = Eigen::Matrix2d::Identity();
-  const Eigen::Matrix2d G = (I - air.A).inverse() * air.B;
-  const Eigen::Vector2d Gf = (I - air.A).inverse() * air.B_f;
-  auto settled_positions = [&](double p, double chi, double w) {
-    return Eigen::Vector2d(air.v_ss + G.inverse() * (Eigen::Vector2d(p, chi) - air.z_ss - Gf * (w - air.w_inj_ss_mg)));
-  };
-  auto settle = [&](const EmpcParameters& p) {
-    Empc empc(p);
-    EmpcOutput o;
-    for (int k = 0; k < 30; ++k) o = empc.step(t, in);
-    EXPECT_FALSE(o.fallback) << o.message;
-    return settled_positions(o.p_im_adj_kPa, o.chi_egr_adj_pct, o.w_inj_adj_mg);
-  };
+  auto settled_positions = [&](double p, double chi, double w) { return model_positions(air, p, chi, w); };
+  auto settle = [&](const EmpcParameters& p) { return settled_model_positions(p, t, in); };
   EmpcParameters free;
   free.eta = 5e-2;
   free.actuator_min = Eigen::Vector2d::Constant(-1e3);
@@ -486,19 +493,8 @@ TEST(Empc, WithABiasTheFfModelsOwnPositionsStayWithinTheFfWindow) {
   const LpvTable t = test::synthetic_table();
   EmpcInput in = operating_point();
   const AirpathLpvModel air = t.airpath_at(in.N_e_rpm, in.w_inj_trg_mg);
-  const Eigen::Matrix2d I = Eigen::Matrix2d::Identity();
-  const Eigen::Matrix2d G = (I - air.A).inverse() * air.B;
-  const Eigen::Vector2d Gf = (I - air.A).inverse() * air.B_f;
-  auto model_positions = [&](double p, double chi, double w) {
-    return Eigen::Vector2d(air.v_ss + G.inverse() * (Eigen::Vector2d(p, chi) - air.z_ss - Gf * (w - air.w_inj_ss_mg)));
-  };
-  auto settle = [&](const EmpcParameters& p) {
-    Empc empc(p);
-    EmpcOutput o;
-    for (int k = 0; k < 30; ++k) o = empc.step(t, in);
-    EXPECT_FALSE(o.fallback) << o.message;
-    return model_positions(o.p_im_adj_kPa, o.chi_egr_adj_pct, o.w_inj_adj_mg);
-  };
+  auto model_positions_here = [&](double p, double chi, double w) { return model_positions(air, p, chi, w); };
+  auto settle = [&](const EmpcParameters& p) { return settled_model_positions(p, t, in); };
   EmpcParameters free;
   free.eta = 5e-2;
   free.actuator_min = Eigen::Vector2d::Constant(-1e3);
@@ -513,7 +509,7 @@ TEST(Empc, WithABiasTheFfModelsOwnPositionsStayWithinTheFfWindow) {
   p.model_window_pct = 0.6 * move_free + Eigen::Vector2d::Constant(0.1);
   const Eigen::Vector2d dir = (settle(free) - air.v_ss).cwiseSign();
   in.actuator_bias_pct = -0.5 * move_free.cwiseProduct(dir);
-  const Eigen::Vector2d v_trg = model_positions(in.p_im_trg_kPa, in.chi_egr_trg_pct, in.w_inj_trg_mg);
+  const Eigen::Vector2d v_trg = model_positions_here(in.p_im_trg_kPa, in.chi_egr_trg_pct, in.w_inj_trg_mg);
   EmpcParameters no_ff = p;
   const Eigen::Vector2d window = 0.3 * move_free + Eigen::Vector2d::Constant(0.1);
   const Eigen::Vector2d lo = (air.v_ss - window).cwiseMin(v_trg), hi = (air.v_ss + window).cwiseMax(v_trg);
