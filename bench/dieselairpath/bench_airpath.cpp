@@ -4,12 +4,18 @@
 //    column scaled onto 1..250 mg (motoring records: 1 mg); records interpolated linearly; EGR 30 %, VGT 60 %.
 //    Counters: real-time factor, CVODE steps, RHS evaluations (incl. those of the difference Jacobian),
 //    Jacobian evaluations, error-test failures, re-initialisations.
+//  - BM_ClosedLoopReplay: the plant alone on the commands of a recorded closed-loop run (a run CSV of
+//    `dieselmpc paper`, path in DMPC_CLOSED_LOOP_CSV; columns time, N_e, mpc.w_inj_adj, mpc.u_egr, mpc.u_vgt),
+//    stepped as the master steps it: every communication step a new command, so every step has a CVODE
+//    segment boundary at its start and where the delayed EGR / VGT commands arrive. Argument: -log10(rtol).
 //  - BM_SteadyState: one steady-state solve from the generic guess (what calibrate calls).
 //  - BM_Evaluate: one model evaluation (right-hand side with the temperature fixed point).
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
+#include <cstdlib>
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
@@ -94,6 +100,85 @@ void BM_WhtcOpenLoop(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_WhtcOpenLoop)->Arg(0)->Arg(1)->ArgName("rtol_1e-8_or_1e-6")->Iterations(1)->Unit(benchmark::kSecond);
+
+struct Replay {
+  std::vector<double> t_s;
+  std::vector<Inputs> u;
+};
+
+// The commands the plant received in a recorded closed-loop run (the row at t_k is the command for
+// [t_k, t_k+1]).
+const Replay& closed_loop_replay() {
+  static const Replay r = [] {
+    Replay out;
+    const char* path = std::getenv("DMPC_CLOSED_LOOP_CSV");
+    if (!path) return out;
+    std::ifstream f(path);
+    if (!f) throw std::runtime_error(std::string("cannot open ") + path);
+    std::string line;
+    std::vector<std::string> names;
+    int col[5] = {-1, -1, -1, -1, -1};
+    const char* wanted[5] = {"time", "N_e", "mpc.w_inj_adj", "mpc.u_egr", "mpc.u_vgt"};
+    while (std::getline(f, line)) {
+      if (line.empty() || line[0] == '#') continue;
+      std::vector<std::string> cells;
+      std::stringstream ss(line);
+      for (std::string c; std::getline(ss, c, ',');) cells.push_back(c);
+      if (names.empty()) {
+        names = cells;
+        for (int k = 0; k < 5; ++k)
+          for (std::size_t i = 0; i < names.size(); ++i)
+            if (names[i] == wanted[k]) col[k] = static_cast<int>(i);
+        for (int k = 0; k < 5; ++k)
+          if (col[k] < 0) throw std::runtime_error(std::string(path) + ": no column " + wanted[k]);
+        continue;
+      }
+      if (cells.size() < names.size()) continue;
+      try {
+        const double t = std::stod(cells[col[0]]);
+        out.t_s.push_back(t);
+        out.u.push_back(Inputs{std::stod(cells[col[1]]), std::stod(cells[col[2]]), std::stod(cells[col[3]]),
+                               std::stod(cells[col[4]])});
+      } catch (const std::exception&) {
+        continue;  // the unit row
+      }
+    }
+    return out;
+  }();
+  return r;
+}
+
+void BM_ClosedLoopReplay(benchmark::State& state) {
+  const Replay& r = closed_loop_replay();
+  if (r.t_s.size() < 2) {
+    state.SkipWithError("set DMPC_CLOSED_LOOP_CSV to a run CSV of dieselmpc paper (runs/whtc_baseline.csv)");
+    return;
+  }
+  for (auto _ : state) {
+    SimulatorOptions o;
+    o.rtol = std::pow(10.0, -static_cast<double>(state.range(0)));
+    Simulator sim(params(), o);
+    sim.initialize_at_steady_state(r.t_s[0], r.u[0]);
+    double p_im_sum = 0;
+    for (std::size_t k = 0; k + 1 < r.t_s.size(); ++k) {
+      sim.step(r.t_s[k + 1], r.u[k]);
+      p_im_sum += sim.state()[kPim];
+    }
+    const SolverStatistics& s = sim.statistics();
+    const double simulated = r.t_s.back() - r.t_s.front();
+    state.counters["simulated_s"] = simulated;
+    state.counters["comm_steps"] = static_cast<double>(r.t_s.size() - 1);
+    state.counters["cvode_steps"] = static_cast<double>(s.steps);
+    state.counters["rhs_evals"] = static_cast<double>(s.rhs_evals);
+    state.counters["rhs_evals_jac"] = static_cast<double>(s.rhs_evals_jacobian);
+    state.counters["jac_evals"] = static_cast<double>(s.jacobian_evals);
+    state.counters["err_test_fails"] = static_cast<double>(s.error_test_failures);
+    state.counters["nonlin_fails"] = static_cast<double>(s.nonlinear_conv_failures);
+    state.counters["reinits"] = static_cast<double>(s.reinits);
+    state.counters["p_im_mean_kPa"] = p_im_sum / static_cast<double>(r.t_s.size() - 1) * 1e-3;
+  }
+}
+BENCHMARK(BM_ClosedLoopReplay)->DenseRange(5, 10)->ArgName("neg_log10_rtol")->Iterations(1)->Unit(benchmark::kSecond);
 
 void BM_SteadyState(benchmark::State& state) {
   const Inputs pts[] = {{1500, 110, 80, 75}, {800, 200, 40, 30}, {2000, 20, 0, 100}, {650, 110, 0, 55}, {1200, 240, 100, 20}};

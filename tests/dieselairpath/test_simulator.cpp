@@ -62,7 +62,9 @@ TEST(AirpathDynamics, SignReversalForVgt30To25) {
 
 TEST(AirpathDynamics, WithActuatorDynamicsTheExtremaComeLater) {
   const StepResponse a = vgt_step(75, 65, true);
-  EXPECT_NEAR(a.W_c_min, 0.2396, 5e-5);
+  // The checkpoint's 4-digit rounding (5e-5) plus the integration error at the default tolerances: the
+  // minimum is 0.2396481 converged (rtol 1e-11) and 0.2396500 at the default 1e-8 (docs/dieselairpath.md).
+  EXPECT_NEAR(a.W_c_min, 0.2396, 5e-5 + 5e-6);
   EXPECT_NEAR(a.t_min, 0.21, 0.01);
   const StepResponse b = vgt_step(30, 25, true);
   EXPECT_NEAR(b.W_c_min, 0.2176, 5e-5);
@@ -91,28 +93,31 @@ TEST(AirpathDynamics, TipInLambdaCollapse) {
   EXPECT_GT(sim.signals().lambda_O, 1.15);  // recovering as boost builds
 }
 
-// Hand calculation (agreement to 1e-3 %, i.e. 3e-5 of the step: CVODE restarts at every communication
-// point, and each restart adds an error of the order of the tolerances): a step of the command by d at t = 0 reaches the actuators at the transport delay tau_d;
+// Hand calculation: a step of the command by d at t = 0 reaches the actuators at the transport delay tau_d;
 // then u_egr_eff = u0 + d (1 - K e^(-s/tau1) + (K-1) e^(-s/tau2)) and u_vgt_eff = u0 + d (1 - e^(-s/tau_vgt)),
-// s = t - tau_d.
+// s = t - tau_d. The simulator solves the actuator lags exactly (to round-off), also when the delayed
+// command arrives inside a communication step (30 ms steps: the 40 and 65 ms delays end inside one).
 TEST(AirpathDynamics, ActuatorDelaysAndResponsesMatchTheAnalyticSolution) {
   const Parameters& p = test::params();
+  for (const double h : {5e-4, 0.03}) {
   Simulator sim(p);
   sim.initialize_at_steady_state(0, Inputs{1200, 100, 20, 60});
   const Inputs u{1200, 100, 50, 40};
   double max_egr = 0;
-  for (int k = 1; k <= 400; ++k) {
-    const double t = k * 5e-4;
+  const int n = static_cast<int>(0.2 / h + 0.5);
+  for (int k = 1; k <= n; ++k) {
+    const double t = k * h;
     sim.step(t, u);
     const Signals s = sim.signals();
     const double se = t - p.tau_degr, sv = t - p.tau_dvgt;
     const double egr = se <= 0 ? 20 : 20 + 30 * (1 - p.K_egr * std::exp(-se / p.tau_egr1) + (p.K_egr - 1) * std::exp(-se / p.tau_egr2));
     const double vgt = sv <= 0 ? 60 : 60 - 20 * (1 - std::exp(-sv / p.tau_vgt));
-    ASSERT_NEAR(s.u_egr_eff_pct, egr, 1e-3) << "t = " << t;
-    ASSERT_NEAR(s.u_vgt_eff_pct, vgt, 1e-3) << "t = " << t;
+    ASSERT_NEAR(s.u_egr_eff_pct, egr, 1e-9) << "t = " << t << ", steps of " << h << " s";
+    ASSERT_NEAR(s.u_vgt_eff_pct, vgt, 1e-9) << "t = " << t << ", steps of " << h << " s";
     max_egr = std::max(max_egr, s.u_egr_eff_pct);
   }
   EXPECT_GT(max_egr, 50.5);  // the EGR actuator overshoots
+  }
 }
 
 // A drive-cycle-like scenario whose commands change only on the 10 ms grid, run with 10 ms and with 1 ms

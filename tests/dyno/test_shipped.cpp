@@ -20,9 +20,15 @@ namespace csv = dieselmpc::csv;
 namespace {
 const std::filesystem::path kShipped = DYNO_TEST_SHIPPED_DIR;
 
-void expect_same(double file, double now, const std::string& what) {
-  EXPECT_NEAR(file, now, 2e-7 * std::max(1.0, std::fabs(now))) << what;  // 8 significant digits written
+void expect_same(double file, double now, const std::string& what, double rel_tol = 2e-7) {
+  EXPECT_NEAR(file, now, rel_tol * std::max(1.0, std::fabs(now))) << what;  // 8 significant digits written
 }
+
+// The transient set is a simulation: 8 digits when it was made by this plant build. The shipped set predates
+// the plant's exact actuator solution (docs/dieselairpath.md, "Integration"), whose integration differences
+// are up to 4e-5 relative over these 20 s (NOx); the plant's stated accuracy is 1e-4. Back to 2e-7 once the
+// set is regenerated.
+constexpr double kTransientRelTol = 1e-4;
 
 Envelope shipped_envelope() {
   return have_calibration_library() && std::filesystem::exists(std::filesystem::path(DYNO_TEST_CALIBRATION_DIR) /
@@ -65,7 +71,8 @@ TEST(DynoShipped, FirstTwentySecondsOfTheTransientSetReproduce) {
   std::size_t row = 0;
   run_transient(dyno_test::cell(), prog, sensors, ts, 1, [&](const TransientSample& x) {
     expect_same(file.column("time")[row], x.t_s, "time");
-    for (const auto& c : cols) expect_same(file.column(c.name)[row], x.reading.measured[c.reading], c.name);
+    for (const auto& c : cols)
+      expect_same(file.column(c.name)[row], x.reading.measured[c.reading], c.name, kTransientRelTol);
     ++row;
   });
   EXPECT_EQ(row, 201u);

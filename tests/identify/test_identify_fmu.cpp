@@ -176,14 +176,18 @@ TEST(IdentifyFmu, ShippedTableIsReproducedAtSamplePoints) {
   cfg.only = {{4, 5}, {8, 10}};
   const GridResult r = identify_grid(cfg);
   ASSERT_EQ(r.failed(), 0);
+  // 1e-9 when the table was made by this plant build. The shipped table predates the plant's exact actuator
+  // solution (docs/dieselairpath.md, "Integration"): its integration differences (~1e-5 relative in the
+  // states) move the least-squares coefficients by up to 1.0e-4. Back to 1e-9 once the table is regenerated.
+  const double coefficient_tol = 5e-4;
   for (const auto& p : r.points) {
     SCOPED_TRACE(describe(p.op));
     const auto& s = shipped.point(p.op.i, p.op.j);
-    EXPECT_LT((s.emissions.A - p.emissions.model.A).cwiseAbs().maxCoeff(), 1e-9);
-    EXPECT_LT((s.emissions.B - p.emissions.model.B).cwiseAbs().maxCoeff(), 1e-9);
-    EXPECT_LT((s.airpath.A - p.airpath.model.A).cwiseAbs().maxCoeff(), 1e-9);
-    EXPECT_LT((s.airpath.B - p.airpath.model.B).cwiseAbs().maxCoeff(), 1e-9);
-    EXPECT_LT((s.airpath.B_f - p.airpath.model.B_f).cwiseAbs().maxCoeff(), 1e-9);
+    EXPECT_LT((s.emissions.A - p.emissions.model.A).cwiseAbs().maxCoeff(), coefficient_tol);
+    EXPECT_LT((s.emissions.B - p.emissions.model.B).cwiseAbs().maxCoeff(), coefficient_tol);
+    EXPECT_LT((s.airpath.A - p.airpath.model.A).cwiseAbs().maxCoeff(), coefficient_tol);
+    EXPECT_LT((s.airpath.B - p.airpath.model.B).cwiseAbs().maxCoeff(), coefficient_tol);
+    EXPECT_LT((s.airpath.B_f - p.airpath.model.B_f).cwiseAbs().maxCoeff(), coefficient_tol);
     EXPECT_LT((s.emissions.x_ss - p.emissions.model.x_ss).cwiseAbs().maxCoeff(), 1e-6);
   }
 }

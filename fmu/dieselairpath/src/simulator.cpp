@@ -44,7 +44,37 @@ bool same(const Inputs& a, const Inputs& b) {
          a.u_vgt_pct == b.u_vgt_pct;
 }
 
+// CVODE integrates the five physical states (p_im, p_em, X_Oim, X_Oem, omega_t); the three actuator states
+// are linear lags of the delayed, piecewise-constant commands and are solved exactly (see ActuatorPath).
+constexpr int kNumOde = kOmegaT + 1;
+
 }  // namespace
+
+// One actuator lag state x' = (u(t) - x) / tau over a step, u(t) piecewise constant: the exact solution
+// x(t) = u_k + (x_k - u_k) exp(-(t - t_k) / tau) on piece k. With the actuators outside CVODE a delayed
+// command arriving inside a step makes the right-hand side of the physical states only non-smooth (u_eff is
+// continuous), not discontinuous, so it needs no CVODE restart.
+struct ActuatorPath {
+  double tau = 1;
+  std::vector<double> t0, u, x0;  // per piece: start time, command, state at the start
+  void start(double tau_s, double t, double x, double cmd) {
+    tau = tau_s;
+    t0.assign(1, t);
+    u.assign(1, cmd);
+    x0.assign(1, x);
+  }
+  double at(double t) const {
+    std::size_t k = t0.size() - 1;
+    while (k > 0 && t < t0[k]) --k;
+    return u[k] + (x0[k] - u[k]) * std::exp(-(t - t0[k]) / tau);
+  }
+  void add_piece(double t, double cmd) {  // t ascending
+    const double x = at(t);
+    t0.push_back(t);
+    u.push_back(cmd);
+    x0.push_back(x);
+  }
+};
 
 struct Simulator::Impl {
   Parameters p;
@@ -61,7 +91,9 @@ struct Simulator::Impl {
   double t = 0;
   State x{};
   std::vector<CommandSample> history;
-  Inputs seg_u{};  // inputs the right-hand side sees in the current segment
+  Inputs seg_u{};  // N_e and w_inj the right-hand side sees in the current segment
+  ActuatorPath egr1, egr2, vgt;  // the actuator states over the current segment (actuator_dynamics)
+  std::vector<double> egr_cuts, vgt_cuts;  // delayed command arrivals inside the current step
   std::string cvode_message, rhs_message;
   SolverStatistics stats;
 
@@ -78,14 +110,14 @@ struct Simulator::Impl {
       throw AirpathError(std::string("airpath simulator: SUNDIALS set-up failed in ") + what);
     };
     check(SUNContext_Create(nullptr, &ctx) == 0, "SUNContext_Create");
-    y = N_VNew_Serial(kNumStates, ctx);
-    abstol = N_VNew_Serial(kNumStates, ctx);
+    y = N_VNew_Serial(kNumOde, ctx);
+    abstol = N_VNew_Serial(kNumOde, ctx);
     check(y && abstol, "N_VNew_Serial");
-    for (int i = 0; i < kNumStates; ++i) {
+    for (int i = 0; i < kNumOde; ++i) {
       NV_Ith_S(y, i) = 1.0;
       NV_Ith_S(abstol, i) = opt.atol[i];
     }
-    A = SUNDenseMatrix(kNumStates, kNumStates, ctx);
+    A = SUNDenseMatrix(kNumOde, kNumOde, ctx);
     check(A, "SUNDenseMatrix");
     LS = SUNLinSol_Dense(y, A, ctx);
     check(LS, "SUNLinSol_Dense");
@@ -106,11 +138,25 @@ struct Simulator::Impl {
     if (ctx) SUNContext_Free(&ctx);
   }
 
-  static int rhs_fn(realtype, N_Vector yv, N_Vector ydot, void* user) {
+  // The actuator states at time t of the current segment (frozen ones stay at the command).
+  void actuators_at(double time, State& xs) const {
+    if (!opt.actuator_dynamics) {
+      xs[kUegr1] = x[kUegr1];
+      xs[kUegr2] = x[kUegr2];
+      xs[kUvgt] = x[kUvgt];
+      return;
+    }
+    xs[kUegr1] = egr1.at(time);
+    xs[kUegr2] = egr2.at(time);
+    xs[kUvgt] = vgt.at(time);
+  }
+
+  static int rhs_fn(realtype time, N_Vector yv, N_Vector ydot, void* user) {
     auto* self = static_cast<Impl*>(user);
     try {
       State xs, dx;
-      for (int i = 0; i < kNumStates; ++i) xs[i] = NV_Ith_S(yv, i);
+      for (int i = 0; i < kNumOde; ++i) xs[i] = NV_Ith_S(yv, i);
+      self->actuators_at(time, xs);
       if (!evaluate(self->p, self->mopt, xs, self->seg_u, &dx, nullptr)) {
         std::ostringstream os;
         os.precision(10);
@@ -119,7 +165,7 @@ struct Simulator::Impl {
         self->rhs_message = os.str();
         return 1;  // recoverable: CVODE retries with a smaller step
       }
-      for (int i = 0; i < kNumStates; ++i) NV_Ith_S(ydot, i) = dx[i];
+      for (int i = 0; i < kNumOde; ++i) NV_Ith_S(ydot, i) = dx[i];
       return 0;
     } catch (const std::exception& e) {
       self->rhs_message = e.what();
@@ -186,10 +232,33 @@ struct Simulator::Impl {
     throw SolverError(os.str(), flag, name, t_fail);
   }
 
+  // The delayed command of one actuator on [a, b] as pieces, from the arrivals in `cuts` (ascending).
+  void build_path(ActuatorPath& path, double tau_lag, double tau_delay, bool egr, int state, double a, double b,
+                  const std::vector<double>& cuts) {
+    auto cmd = [&](double time) {
+      const Inputs u = saturate(p, command_at(time - tau_delay));
+      return egr ? u.u_egr_pct : u.u_vgt_pct;
+    };
+    std::size_t k = 0;
+    while (k < cuts.size() && cuts[k] <= a) ++k;
+    const double first_end = k < cuts.size() ? cuts[k] : b;
+    path.start(tau_lag, a, x[state], cmd(0.5 * (a + first_end)));
+    for (; k < cuts.size(); ++k) {
+      const double next = k + 1 < cuts.size() ? cuts[k + 1] : b;
+      path.add_piece(cuts[k], cmd(0.5 * (cuts[k] + next)));
+    }
+  }
+
+  // One CVODE segment from a to b (a fresh start: the new command at a is a jump in N_e / w_inj).
   void integrate_segment(double a, double b) {
     seg_u = model_inputs_at(0.5 * (a + b));
     sync_frozen_actuators();
-    for (int i = 0; i < kNumStates; ++i) NV_Ith_S(y, i) = x[i];
+    if (opt.actuator_dynamics) {
+      build_path(egr1, p.tau_egr1, p.tau_degr, true, kUegr1, a, b, egr_cuts);
+      build_path(egr2, p.tau_egr2, p.tau_degr, true, kUegr2, a, b, egr_cuts);
+      build_path(vgt, p.tau_vgt, p.tau_dvgt, false, kUvgt, a, b, vgt_cuts);
+    }
+    for (int i = 0; i < kNumOde; ++i) NV_Ith_S(y, i) = x[i];
     cvode_message.clear();
     rhs_message.clear();
     int flag;
@@ -217,9 +286,12 @@ struct Simulator::Impl {
       if (flag < 0) fail(flag, "CVode", a, b);
       if (flag == CV_TSTOP_RETURN || tret >= b) break;
     }
-    for (int i = 0; i < kNumStates; ++i) x[i] = NV_Ith_S(y, i);
-    for (double v : x)
+    State xb = x;
+    for (int i = 0; i < kNumOde; ++i) xb[i] = NV_Ith_S(y, i);
+    actuators_at(b, xb);
+    for (double v : xb)
       if (!std::isfinite(v)) fail(CV_ILL_INPUT, "CVode (non-finite state)", a, b);
+    x = xb;
     t = b;
   }
 
@@ -279,25 +351,21 @@ void Simulator::step(double t_end_s, const Inputs& u) {
   }
   if (t_end_s == m.t) return;
 
-  // Segment boundaries: delayed actuator commands arriving inside (t, t_end).
-  std::vector<double> cuts;
+  // Delayed actuator commands arriving inside (t, t_end): pieces of the exact actuator solution, not CVODE
+  // segment boundaries (the physical states see them only through the continuous effective positions).
+  m.egr_cuts.clear();
+  m.vgt_cuts.clear();
   if (m.opt.actuator_dynamics) {
+    const double eps = 1e-12 * std::max(1.0, std::abs(t_end_s));
     for (std::size_t i = 1; i < m.history.size(); ++i) {
       const CommandSample& c = m.history[i];
       const Inputs& prev = m.history[i - 1].u;
-      if (c.u.u_egr_pct != prev.u_egr_pct) cuts.push_back(c.t_s + m.p.tau_degr);
-      if (c.u.u_vgt_pct != prev.u_vgt_pct) cuts.push_back(c.t_s + m.p.tau_dvgt);
+      const double te = c.t_s + m.p.tau_degr, tv = c.t_s + m.p.tau_dvgt;
+      if (c.u.u_egr_pct != prev.u_egr_pct && te > m.t + eps && te < t_end_s - eps) m.egr_cuts.push_back(te);
+      if (c.u.u_vgt_pct != prev.u_vgt_pct && tv > m.t + eps && tv < t_end_s - eps) m.vgt_cuts.push_back(tv);
     }
   }
-  const double eps = 1e-12 * std::max(1.0, std::abs(t_end_s));
-  std::sort(cuts.begin(), cuts.end());
-  double a = m.t;
-  for (double c : cuts) {
-    if (c <= a + eps || c >= t_end_s - eps) continue;
-    m.integrate_segment(a, c);
-    a = c;
-  }
-  m.integrate_segment(a, t_end_s);
+  m.integrate_segment(m.t, t_end_s);
   m.prune();
 }
 

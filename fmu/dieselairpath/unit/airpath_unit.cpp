@@ -45,7 +45,8 @@ class DieselAirpathUnit final : public Unit {
     d.string("fuel_map_file", fuel_map_file_).parameter()
         .description("ECU fuel-system base maps: file name in resources/ or an absolute path");
     d.real("rtol", rtol_).parameter().unit("1").range(1e-12, 1e-2)
-        .description("CVODE relative tolerance (a tighter fmi2SetupExperiment tolerance wins)");
+        .description("CVODE relative tolerance; the absolute tolerances scale with it (1 Pa on the pressures at 1e-8; a "
+                     "tighter fmi2SetupExperiment tolerance wins)");
     d.boolean("actuator_dynamics", actuator_dynamics_).parameter()
         .description("EGR (2nd order, overshoot) and VGT (1st order) actuator dynamics with transport delays; false: "
                      "actuators follow the commands at once");
@@ -184,10 +185,10 @@ class DieselAirpathUnit final : public Unit {
   ModelOptions model_options() const { return ModelOptions{actuator_dynamics_, TemperatureModel::kFixedPoint}; }
 
   SimulatorOptions simulator_options() const {
-    SimulatorOptions o;
-    o.rtol = rtol_;
-    if (experiment_.tolerance_defined && experiment_.tolerance > 0 && experiment_.tolerance < o.rtol)
-      o.rtol = experiment_.tolerance;
+    double rtol = rtol_;
+    if (experiment_.tolerance_defined && experiment_.tolerance > 0 && experiment_.tolerance < rtol)
+      rtol = experiment_.tolerance;
+    SimulatorOptions o = options_for_tolerance(rtol);
     o.actuator_dynamics = actuator_dynamics_;
     return o;
   }

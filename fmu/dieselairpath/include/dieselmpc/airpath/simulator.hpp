@@ -3,10 +3,12 @@
 // Jacobian), actuator transport delays as time-shifted look-ups of the command history, and a complete,
 // pointer-free snapshot of the simulation state (ODE states + command history + time).
 //
-// Commands are piecewise constant: step(t_end, u) applies u from the current time to t_end. Every place where
-// an input the model sees jumps (the new command at the step start, a delayed actuator command arriving
-// tau_degr / tau_dvgt after it was given) starts a new CVODE segment with CVodeReInit. Every segment starts
-// from nothing but the snapshot content, which is why restore() reproduces a trajectory bit for bit.
+// Commands are piecewise constant: step(t_end, u) applies u from the current time to t_end, as one CVODE
+// segment started with CVodeReInit (the new command makes N_e / w_inj jump). CVODE integrates the five
+// physical states; the actuator states are linear lags of the delayed commands and are solved exactly, so a
+// delayed actuator command arriving inside a step (tau_degr / tau_dvgt after it was given) is a kink in the
+// effective positions, not a jump, and needs no restart. Every segment starts from nothing but the snapshot
+// content, which is why restore() reproduces a trajectory bit for bit.
 #include <memory>
 #include <span>
 #include <string>
@@ -18,12 +20,23 @@ namespace dieselmpc::airpath {
 
 struct SimulatorOptions {
   double rtol = 1e-8;                // CVODE relative tolerance
-  // Absolute tolerances per state (p_im, p_em [Pa], X_Oim, X_Oem [1], omega_t [rad/s], actuators [%]).
+  // Absolute tolerances per state (p_im, p_em [Pa], X_Oim, X_Oem [1], omega_t [rad/s]). The actuator
+  // entries are unused: the actuator states are solved exactly, not by CVODE.
   State atol{1.0, 1.0, 1e-8, 1e-8, 1e-3, 1e-6, 1e-6, 1e-6};
   bool actuator_dynamics = true;     // false: actuators follow the commands at once, without delay
   TemperatureModel temperature = TemperatureModel::kFixedPoint;
   long max_steps_per_segment = 20000;  // CVODE mxstep: a bound that turns a stall into an error, not a hang
 };
+
+// Options for one tolerance figure: rtol, and the default absolute tolerances scaled by rtol / 1e-8 (the
+// 1 Pa pressure tolerance dominates rtol * p, so tightening rtol alone would change almost nothing).
+inline SimulatorOptions options_for_tolerance(double rtol) {
+  SimulatorOptions o;
+  const double scale = rtol / o.rtol;
+  o.rtol = rtol;
+  for (double& a : o.atol) a *= scale;
+  return o;
+}
 
 // A command given at time t_s (effective for the delayed actuators at t_s + delay).
 struct CommandSample {
