@@ -11,6 +11,7 @@ packages=(
   libxml2-dev libxml2-utils libzip-dev zlib1g-dev zip unzip
   libgtest-dev libgmock-dev libbenchmark-dev
   binutils
+  munge slurmctld slurmd slurm-client
 )
 missing=()
 for p in "${packages[@]}"; do
