@@ -17,6 +17,7 @@ const std::vector<Subcommand>& subcommands() {
       {"identify", "LPV emissions and airpath models at the calibration grid from plant + emissions FMU co-simulation", identify_main},
       {"train", "the paper's NN training procedure on test-cell CSVs: weights file + error report", train_main},
       {"paper", "the paper's study: step/ramp, WHTC, FTP x baseline, EMPC-A..D; Tables 2-5, figures, KPIs, run summary", paper_main},
+      {"sweep", "tuning sweeps (grid, list, Latin hypercube) in threads or as a SLURM job array, resumable; collect: CSV + Pareto front", sweep_main},
       {"cycle", "cycle/step-ramp exogenous inputs (WHTC GTR 4, FTP 40 CFR 1065) from the calibration; prints n_lo..f_ntest", cycle_main},
   };
   return table;

@@ -24,6 +24,7 @@ int identify_main(int argc, char** argv);   // master/identify
 int train_main(int argc, char** argv);      // master/train
 int cycle_main(int argc, char** argv);      // master/cycles
 int paper_main(int argc, char** argv);      // master/paper
+int sweep_main(int argc, char** argv);      // master/sweep
 
 // Small helpers shared by subcommands: "--name value" / "--name=value" parsing with clear errors.
 class Args {

@@ -94,13 +94,23 @@ study::RunResult run_kpis(const StudyPlan& plan, study::Scenario s, study::Tunin
 
 RunOutcome run_one(const StudyPlan& plan, study::Scenario s, study::Tuning t, const ProgressSink& progress) {
   const StudyOptions& o = plan.options;
+  RunSetup setup;
+  setup.label = label(s, t);
+  for (const auto& v : plan.tuning(t).values) setup.parameters.emplace_back(o.names.controller + "." + v.name, v.value);
+  setup.csv = series_file(o, s, t);
+  if (o.figures) setup.airpath_figure = airpath_figure_file(o, s, t);
+  return run_one(plan, s, t, setup, progress);
+}
+
+RunOutcome run_one(const StudyPlan& plan, study::Scenario s, study::Tuning t, const RunSetup& setup,
+                   const ProgressSink& progress) {
+  const StudyOptions& o = plan.options;
   const LoopNames& n = o.names;
   const ScenarioInputs& in = plan.scenario(s);
-  const TuningFile& tf = plan.tuning(t);
   RunOutcome r;
   r.scenario = s;
   r.tuning = t;
-  r.csv = series_file(o, s, t);
+  r.csv = setup.csv;
   r.warmup_s = in.inputs.warmup_s;
   const auto t0 = std::chrono::steady_clock::now();
 
@@ -122,14 +132,14 @@ RunOutcome run_one(const StudyPlan& plan, study::Scenario s, study::Tuning t, co
   try {
     fs::create_directories(r.csv.parent_path());
     exe = std::make_unique<master::Execution>(*plan.system, eo);
-    for (const auto& v : tf.values) exe->set_parameter(n.controller + "." + v.name, v.value);
+    for (const auto& [name, value] : setup.parameters) exe->set_parameter(name, value);
     exe->set_inputs(in.inputs.as_inputs());  // N_e and w_inj_trg (checked by the plan); M_e_ref feeds nothing
     std::optional<std::size_t> soot_max;
     if (plan.system->components()[*plan.system->find_component(n.controller)].fmu->model_description().find("soot_max"))
       soot_max = exe->add_signal(col(n.controller, "soot_max"));
     rec = master::record_csv(*exe, r.csv, plan.recorded, o.record_every);
     rec->set_significant_digits(10);  // far below the models' accuracy; a full WHTC run is ~20 MB, not ~30
-    watch = std::make_shared<RunProgress>(label(s, t), progress, soot_max);
+    watch = std::make_shared<RunProgress>(setup.label, progress, soot_max);
     exe->add_observer(watch);
     r.summary = exe->run();
     r.ok = true;
@@ -156,7 +166,7 @@ RunOutcome run_one(const StudyPlan& plan, study::Scenario s, study::Tuning t, co
   try {
     csv::Table series = csv::read_csv(r.csv);
     r.result = run_kpis(plan, s, t, series, r.warmup_s, r.soot_max_pct);
-    if (o.figures) {
+    if (!setup.airpath_figure.empty()) {
       study::AirpathColumns a;
       a.p_im_trg = col(n.controller, "p_im_trg");
       a.p_im_adj = col(n.controller, "p_im_adj");
@@ -169,9 +179,9 @@ RunOutcome run_one(const StudyPlan& plan, study::Scenario s, study::Tuning t, co
       if (series.find(col(n.plant, "w_inj_used"))) a.w_inj = col(n.plant, "w_inj_used");
       // Titles fit the figure (about 55 characters at the title's font size).
       const std::string title = std::string(study::name(s)) + ", " + std::string(study::name(t)) + ": airpath and fuel";
-      fs::create_directories(airpath_figure_file(o, s, t).parent_path());
+      fs::create_directories(setup.airpath_figure.parent_path());
       plot::save_png(study::airpath_figure(title, series, a, kpi::Window::after_warmup(r.warmup_s)),
-                     airpath_figure_file(o, s, t));
+                     setup.airpath_figure);
     }
     // Keep only what the comparison figures need (a WHTC run holds ~40 columns x 38 000 rows).
     csv::Table kept;

@@ -7,6 +7,7 @@
 #include <functional>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "algorithm/observer.hpp"
@@ -47,6 +48,19 @@ using ProgressSink = std::function<void(const std::string&)>;
 // Runs, records, computes the KPIs, and (plan.options.figures) draws the run's airpath figure. Never
 // throws for a failure of the run itself: it is reported in the outcome.
 RunOutcome run_one(const StudyPlan& plan, study::Scenario scenario, study::Tuning tuning, const ProgressSink& progress);
+
+// The same run with its parameters given explicitly (the sweep, master/sweep): `parameters` are
+// dotted names ("mpc.alpha", "plant.x") with their values as text, set in order after the system's
+// bindings; the time series goes to `csv`; `tuning` only labels the result. No airpath figure when
+// `airpath_figure` is empty.
+struct RunSetup {
+  std::string label;  // progress lines
+  std::vector<std::pair<std::string, std::string>> parameters;
+  std::filesystem::path csv;
+  std::filesystem::path airpath_figure;
+};
+RunOutcome run_one(const StudyPlan& plan, study::Scenario scenario, study::Tuning tuning, const RunSetup& setup,
+                   const ProgressSink& progress);
 
 // The KPIs of a recorded run (window after the warm-up); throws (naming file and column) when a column
 // is missing or a series is unusable.
