@@ -36,6 +36,12 @@ std::string field(const std::string& s) {
   return o + "\"";
 }
 
+// A parameter in the Markdown table: a number short, a file by its name.
+std::string value_cell(const std::string& v) {
+  if (const auto x = csv::parse_number(v)) return short_num(*x);
+  return fs::path(v).filename().string();
+}
+
 double kpi_of(const RunResultFile& r, const std::string& name) {
   for (const auto& k : r.kpis)
     if (k.name == name) return k.value;
@@ -128,7 +134,7 @@ Collected collect(const fs::path& dir, bool figures) {
                                                                                        : "invalid";
       o << st.id << "," << (r ? r->scenario : "") << "," << (r ? r->tuning : "") << ","
         << (r && r->seed ? std::to_string(*r->seed) : "") << "," << (r ? std::to_string(r->point) : "");
-      for (const auto& p : spec.parameters) o << "," << (r ? set_value(*r, p.name) : "nan");
+      for (const auto& p : spec.parameters) o << "," << (r ? field(set_value(*r, p.name)) : "nan");
       o << "," << state;
       for (const auto& k : outputs) o << "," << (st.state == RunState::Done ? num(kpi_of(*r, k)) : "nan");
       o << "\n";
@@ -222,7 +228,7 @@ Collected collect(const fs::path& dir, bool figures) {
     md << " ---: | ---: |" << (constraint_known ? " ---: |" : "") << " --- |\n";
     auto row = [&](const Group& g) {
       md << "| " << (g.tuning == "sweep" ? "point " + std::to_string(g.point) : display(g.tuning)) << " |";
-      for (const auto& p : spec.parameters) md << " " << short_num(std::stod(set_value(*g.runs.front(), p.name))) << " |";
+      for (const auto& p : spec.parameters) md << " " << value_cell(set_value(*g.runs.front(), p.name)) << " |";
       md << " " << short_num(g.x) << " | " << short_num(g.y) << " |";
       if (constraint_known) md << " " << short_num(g.c) << (g.feasible ? "" : " (over)") << " |";
       md << " " << (g.on_front ? "yes" : g.tuning == "sweep" ? "no" : "dominated by " + std::to_string(g.dominated_by) + " sweep tunings")
@@ -234,7 +240,7 @@ Collected collect(const fs::path& dir, bool figures) {
     for (auto i : members) {
       const Group& g = groups[i];
       pc << g.scenario << "," << g.tuning << "," << g.point << "," << g.runs.size();
-      for (const auto& p : spec.parameters) pc << "," << set_value(*g.runs.front(), p.name);
+      for (const auto& p : spec.parameters) pc << "," << field(set_value(*g.runs.front(), p.name));
       pc << "," << num(g.x) << "," << num(g.y) << "," << num(g.c) << "," << (g.feasible ? 1 : 0) << "," << (g.on_front ? 1 : 0)
          << "," << g.dominated_by << "\n";
     }

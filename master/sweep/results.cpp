@@ -105,7 +105,7 @@ void write_or_check_manifest(const Sweep& sw, const fs::path& dir) {
   o << "\n";
   for (const auto& r : sw.runs) {
     o << r.id << "\t" << r.scenario << "\t" << r.tuning << "\t" << (r.seed ? std::to_string(*r.seed) : "") << "\t" << r.point;
-    for (std::size_t j = 0; j < sw.spec.parameters.size(); ++j) o << "\t" << (r.values.empty() ? "" : value_text(r.values[j].second));
+    for (std::size_t j = 0; j < sw.spec.parameters.size(); ++j) o << "\t" << (r.values.empty() ? "" : escape(r.values[j].second));
     o << "\n";
   }
   write_atomically(mf, o.str());

@@ -1,5 +1,6 @@
 #include "sweep/slurm.hpp"
 
+#include <algorithm>
 #include <cerrno>
 #include <cstring>
 #include <fstream>
@@ -138,7 +139,6 @@ Submission submit_slurm(const Sweep& sw, const fs::path& dir_in, const std::vect
   if (!o.time_limit.empty()) argv.push_back("--time=" + o.time_limit);
   if (!o.partition.empty()) argv.push_back("--partition=" + o.partition);
   for (const auto& a : o.sbatch_args) argv.push_back(a);
-  if (o.wait) argv.push_back("--wait");
   argv.push_back(script.string());
   argv.push_back(batch.string());
   if (progress) {
@@ -156,8 +156,22 @@ Submission submit_slurm(const Sweep& sw, const fs::path& dir_in, const std::vect
   if (id.empty() || id.find_first_not_of("0123456789") != std::string::npos)
     throw SweepError("sbatch failed (exit status " + std::to_string(r.status) + ")" + (r.out.empty() ? "" : ": " + trim(r.out)));
   s.job_id = id;
-  s.sbatch_status = r.status;
   std::ofstream(last) << id << "\n";
+  if (!o.wait) return s;
+  // Waiting is asking squeue until the array has left the queue: 0.5 s at first, then up to every 10 s.
+  // (sbatch --wait polls at growing intervals of up to 32 s, which would add that much to every sweep.)
+  double poll_s = 0.5;
+  int failures = 0;
+  while (true) {
+    const CommandResult q = run_command({"squeue", "-h", "-j", id, "-o", "%i"});
+    // squeue fails for a job slurmctld no longer knows (ended long ago) and when slurmctld is down; after
+    // three failures in a row the wait ends and the result files say what is done.
+    if (q.status == 0 && trim(q.out).empty()) break;
+    failures = q.status == 0 ? 0 : failures + 1;
+    if (failures >= 3) break;
+    usleep(static_cast<useconds_t>(poll_s * 1e6));
+    poll_s = std::min(10.0, poll_s * 1.5);
+  }
   return s;
 }
 

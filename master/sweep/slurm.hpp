@@ -21,14 +21,13 @@ struct SlurmOptions {
   std::string time_limit;           // --time, e.g. 00:20:00; empty: the partition's default
   std::string partition;            // --partition; empty: the default partition
   std::vector<std::string> sbatch_args;  // more sbatch options, passed as given
-  bool wait = true;                 // sbatch --wait: return when every task has ended
+  bool wait = true;                 // return when every task has ended (asks squeue)
 };
 
 struct Submission {
   std::string job_id;
   std::size_t tasks = 0;
   std::filesystem::path batch;   // the run ids of this submission, one per line
-  int sbatch_status = 0;         // with wait: non-zero when a task failed or was cancelled
 };
 
 // Writes DIR/slurm/batch-<n>.ids and DIR/slurm/task.sh and submits them. Refuses (SweepError) while an

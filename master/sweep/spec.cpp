@@ -146,6 +146,12 @@ Spec parse_spec(const std::string& text, const fs::path& file) {
         }
         sp.levels.back() = n == 1 ? lo : hi;  // the end points exactly as written
         sp.levels.front() = lo;
+      } else if (kind == "files") {
+        if (w.size() < 2) p.fail(line, sp.name + ": 'files' needs at least one file");
+        for (std::size_t i = 1; i < w.size(); ++i) {
+          sp.levels.push_back(static_cast<double>(i - 1));
+          sp.texts.push_back(path_of(w[i]).string());
+        }
       } else if (kind == "range") {
         if (w.size() != 3 && !(w.size() == 4 && w[3] == "log")) p.fail(line, sp.name + ": 'range LO HI [log]' expected");
         sp.lo = num(1);
@@ -154,7 +160,7 @@ Spec parse_spec(const std::string& text, const fs::path& file) {
         if (!(sp.hi > sp.lo)) p.fail(line, sp.name + ": range needs LO < HI");
         if (sp.log_scale && !(sp.lo > 0)) p.fail(line, sp.name + ": a log range needs positive bounds");
       } else {
-        p.fail(line, sp.name + ": unknown sampling '" + kind + "' (list, linspace, logspace, range)");
+        p.fail(line, sp.name + ": unknown sampling '" + kind + "' (list, linspace, logspace, files, range)");
       }
       s.parameters.push_back(std::move(sp));
       continue;
@@ -321,7 +327,7 @@ std::vector<RunPoint> expand(const Spec& s) {
     std::string content = r.scenario + "\n" + r.tuning + "\n" + (r.seed ? std::to_string(*r.seed) : "-") + "\n";
     auto sorted = r.values;
     std::sort(sorted.begin(), sorted.end());
-    for (const auto& [n, v] : sorted) content += n + "=" + value_text(v) + "\n";
+    for (const auto& [n, v] : sorted) content += n + "=" + v + "\n";
     std::string id = r.scenario + "-" + r.tuning;
     if (r.seed) id += "-s" + std::to_string(*r.seed);
     if (!r.values.empty()) id += "-" + hex64(fnv1a64(content)).substr(0, 12);
@@ -336,7 +342,10 @@ std::vector<RunPoint> expand(const Spec& s) {
         r.seed = seed;
         r.tuning = "sweep";
         r.point = k;
-        for (std::size_t j = 0; j < pts[k].size(); ++j) r.values.emplace_back(s.parameters[j].name, pts[k][j]);
+        for (std::size_t j = 0; j < pts[k].size(); ++j) {
+          const auto& sp = s.parameters[j];
+          r.values.emplace_back(sp.name, sp.texts.empty() ? value_text(pts[k][j]) : sp.texts[static_cast<std::size_t>(pts[k][j])]);
+        }
         r.id = make_id(r);
         runs.push_back(std::move(r));
       }

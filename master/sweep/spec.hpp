@@ -15,6 +15,7 @@
 //   param mpc.alpha = range 0.0005 0.004   <- lhs: range LO HI [log]
 //   param mpc.zeta = range 1 30 log
 //   param mpc.soot_max = list 3 5 7        <- grid / list: list V1 V2 ... | linspace LO HI N | logspace LO HI N
+//   param plant.parameter_file = files nominal.txt hot.txt   <- grid / list: file-valued (plant variation)
 //   seeds = 1, 2                           <- optional repeat seeds, each a run ...
 //   seed_parameter = physics.noise_seed    <- ... with this integer parameter set to the seed
 //   references = baseline, empc_a, empc_b, empc_c, empc_d   <- optional
@@ -46,7 +47,8 @@ enum class Design { Grid, List, LatinHypercube };
 
 struct SweptParameter {
   std::string name;                 // dotted: component.variable
-  std::vector<double> levels;       // grid / list
+  std::vector<double> levels;       // grid / list (for `files`: the indices 0, 1, ... into texts)
+  std::vector<std::string> texts;   // `files`: the values as set (absolute paths)
   double lo = 0, hi = 0;            // lhs range
   bool log_scale = false;           // lhs: sample log(value) uniformly
   std::string origin;               // "spec.sweep:12"
@@ -89,7 +91,7 @@ struct RunPoint {
   std::optional<std::int64_t> seed;
   std::string tuning;                // "sweep" or a reference's file key
   std::size_t point = 0;             // design point index (references: 0)
-  std::vector<std::pair<std::string, double>> values;  // swept parameter values (empty for references)
+  std::vector<std::pair<std::string, std::string>> values;  // swept parameter values as set (empty for references)
 };
 
 // The design points (one value per swept parameter, in spec order), before scenarios and seeds.

@@ -76,7 +76,7 @@ std::vector<std::pair<std::string, std::string>> Sweep::parameters(const RunPoin
   std::vector<std::pair<std::string, std::string>> out;
   if (r.tuning == "sweep") {
     out = base_;
-    for (const auto& [n, v] : r.values) out.emplace_back(n, value_text(v));
+    for (const auto& [n, v] : r.values) out.emplace_back(n, v);
   } else {
     out = references_.at(r.tuning);
   }
@@ -103,12 +103,16 @@ Sweep prepare(Spec spec, PrepareOptions options) {
   s.base_ = controller_values(s.plan, spec.tuning);
   for (const auto& ref : spec.references) s.references_[ref] = controller_values(s.plan, spec.reference_dir / (ref + ".ssv"));
   for (const auto& p : spec.parameters) {
-    const std::vector<double> probe = p.levels.empty() ? std::vector<double>{p.lo, p.hi} : p.levels;
-    for (double v : probe) {
+    std::vector<std::string> probe = p.texts;
+    if (probe.empty())
+      for (double v : p.levels.empty() ? std::vector<double>{p.lo, p.hi} : p.levels) probe.push_back(value_text(v));
+    for (const auto& v : p.texts)
+      if (!fs::is_regular_file(v)) throw SweepError(p.origin + ": parameter '" + p.name + "': no file " + v);
+    for (const auto& v : probe) {
       try {
-        (void)sys.make_parameter(p.name, value_text(v), p.origin);
+        (void)sys.make_parameter(p.name, v, p.origin);
       } catch (const std::exception& e) {
-        throw SweepError(p.origin + ": parameter '" + p.name + "' = " + value_text(v) + ": " + e.what());
+        throw SweepError(p.origin + ": parameter '" + p.name + "' = " + v + ": " + e.what());
       }
     }
   }
@@ -140,6 +144,8 @@ Sweep prepare(Spec spec, PrepareOptions options) {
   h = fnv1a64_file(spec.tuning, h);
   for (const auto& ref : spec.references) h = fnv1a64_file(spec.reference_dir / (ref + ".ssv"), h);
   h = fnv1a64_file(spec.system, h);
+  for (const auto& p : spec.parameters)
+    for (const auto& f : p.texts) h = fnv1a64_file(f, h);  // a file-valued parameter: what the file says
   for (const auto& c : sys.spec().components)
     for (const auto& p : c.parameters) h = fnv1a64(c.name + "." + p.name + "=" + p.value + "\n", h);
   for (const auto& in : s.plan.scenarios) {

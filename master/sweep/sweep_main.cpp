@@ -208,7 +208,7 @@ int sweep_main(int argc, char** argv) {
                    sub.job_id.c_str(), sub.tasks, dir.string().c_str());
       return 0;
     }
-    std::fprintf(stderr, "dieselmpc sweep: job %s ended (sbatch exit status %d)\n", sub.job_id.c_str(), sub.sbatch_status);
+    std::fprintf(stderr, "dieselmpc sweep: job %s ended\n", sub.job_id.c_str());
   }
   std::vector<std::string> left_why;
   const auto left = sweep::pending_runs(sw, dir, &left_why);

@@ -153,3 +153,16 @@ TEST(SweepSpec, TheShippedSpecParses) {
   EXPECT_TRUE(fs::is_regular_file(s.system)) << s.system;
   EXPECT_TRUE(fs::is_regular_file(s.tuning)) << s.tuning;
 }
+
+TEST(SweepSpec, FileValuedParametersAreSetAsAbsolutePaths) {
+  const Spec s = parse(base() + "param plant.parameter_file = files plants/nominal.txt /abs/hot.txt\nparam mpc.eta = list 1 2\n");
+  ASSERT_EQ(s.parameters[0].texts, (std::vector<std::string>{"/specs/plants/nominal.txt", "/abs/hot.txt"}));
+  const auto runs = expand(s);
+  ASSERT_EQ(runs.size(), 4u);
+  EXPECT_EQ(runs[0].values[0].second, "/specs/plants/nominal.txt");
+  EXPECT_EQ(runs[0].values[1].second, "1");
+  EXPECT_EQ(runs[3].values[0].second, "/abs/hot.txt");
+  EXPECT_NE(error_of("dieselmpc-sweep 1\n" + base() + "design = lhs\nsamples = 2\ndesign_seed = 1\nparam plant.parameter_file = files a b\n")
+                .find("design lhs samples ranges"),
+            std::string::npos);
+}

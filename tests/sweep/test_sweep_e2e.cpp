@@ -165,6 +165,33 @@ TEST(SweepThreads, AFailingRunIsReportedAndDoesNotBlockTheOthers) {
   EXPECT_EQ(listed, 1u) << out;
 }
 
+TEST(SweepThreads, PlantVariationThroughAFileValuedParameter) {
+  Scratch s;
+  // The shipped engine parameters as they are, and with a 20 K hotter ambient and intake.
+  const fs::path nominal = s.dir / "nominal.txt", hot = s.dir / "hot.txt";
+  const std::string text = read(fs::path(kRes) / "dieselairpath/engine_parameters.txt");
+  std::ofstream(nominal, std::ios::binary) << text;
+  std::string warm = text;
+  for (const std::string key : {"T_amb       298.4636", "T_im        300.6186"}) {
+    const auto i = warm.find(key);
+    ASSERT_NE(i, std::string::npos) << key;
+    warm.replace(i, key.size(), key.substr(0, 12) + (key[2] == 'a' ? "318.4636" : "320.6186"));
+  }
+  std::ofstream(hot, std::ios::binary) << warm;
+  const fs::path spec = s.dir / "plants.sweep", dir = s.dir / "out";
+  write_spec(spec, "param plant.parameter_file = files nominal.txt hot.txt\n", "references = empc_c\n");
+  std::string out;
+  ASSERT_EQ(cli("sweep " + spec.string() + " --out " + dir.string() + " --jobs 2 --quiet --fmu-dir " + DMPC_FMU_DIR, out), 0) << out;
+  ASSERT_EQ(cli("sweep collect " + dir.string() + " --no-figures", out), 0) << out;
+  // Rows: nominal, hot, the reference EMPC-C (the base tuning on the packed parameter file).
+  const auto rows = lines(read(dir / "sweep.csv"));
+  ASSERT_EQ(rows.size(), 5u);
+  auto kpis = [](const std::string& row) { return row.substr(row.find(",ok,")); };
+  EXPECT_NE(rows[2].find(nominal.string()), std::string::npos) << rows[2];
+  EXPECT_EQ(kpis(rows[2]), kpis(rows[4]));  // the same engine, whether from the packed file or a copy
+  EXPECT_NE(kpis(rows[3]), kpis(rows[2]));  // a hotter engine is another engine
+}
+
 TEST(SweepThreads, SpecErrorsAreReportedBeforeAnythingRuns) {
   Scratch s;
   const fs::path spec = s.dir / "bad.sweep";
