@@ -231,8 +231,11 @@ Collected collect(const fs::path& dir, bool figures) {
       for (const auto& p : spec.parameters) md << " " << value_cell(set_value(*g.runs.front(), p.name)) << " |";
       md << " " << short_num(g.x) << " | " << short_num(g.y) << " |";
       if (constraint_known) md << " " << short_num(g.c) << (g.feasible ? "" : " (over)") << " |";
-      md << " " << (g.on_front ? "yes" : g.tuning == "sweep" ? "no" : "dominated by " + std::to_string(g.dominated_by) + " sweep tunings")
-         << " |\n";
+      std::string front = g.on_front ? "yes" : "no";
+      if (g.tuning != "sweep")
+        front = g.dominated_by == 0 ? "not dominated"
+                                    : "dominated by " + std::to_string(g.dominated_by) + " sweep tuning" + (g.dominated_by > 1 ? "s" : "");
+      md << " " << front << " |\n";
     };
     for (auto k : front) row(groups[sweep_members[k]]);
     for (auto i : members)
