@@ -127,9 +127,9 @@ PartitionName=local Nodes=$host Default=YES MaxTime=INFINITE State=UP OverSubscr
 EOF
     export SLURM_CONF="$dir/slurm.conf"
     slurmctld -f "$SLURM_CONF" -i ||
-      { show_log "$dir/log/slurmctld.log"; "$0" stop "$dir"; die "slurmctld did not start"; }
+      { show_log "$dir/log/slurmctld.log"; bash "${BASH_SOURCE[0]}" stop "$dir"; die "slurmctld did not start"; }
     slurmd -f "$SLURM_CONF" -N "$host" ||
-      { show_log "$dir/log/slurmd.log"; "$0" stop "$dir"; die "slurmd did not start"; }
+      { show_log "$dir/log/slurmd.log"; bash "${BASH_SOURCE[0]}" stop "$dir"; die "slurmd did not start"; }
 
     # Up when the node reports idle (slurmd registered with slurmctld).
     state=""
@@ -143,7 +143,7 @@ EOF
       pid_alive "$dir/slurmd.pid" || echo "slurm-local: slurmd exited" >&2
       show_log "$dir/log/slurmd.log"
       show_log "$dir/log/slurmctld.log"
-      "$0" stop "$dir"
+      bash "${BASH_SOURCE[0]}" stop "$dir"
       die "the node did not become idle within 30 s (last state: '${state:-none}')"
     fi
     echo "slurm-local: cluster up in $dir (node $host, $cpus CPUs, slurmctld port $ctld_port); export SLURM_CONF=$SLURM_CONF"

@@ -2,7 +2,7 @@
 # The sweep's SLURM engine on a real single-node cluster (Debian's slurmctld, slurmd, munge, started by
 # scripts/slurm-local.sh in a folder of this test's own, stopped on every exit path):
 #  1. a small sweep as a job array gives the same merged results as the threads engine, bit for bit;
-#  2. one array task killed (scancel) mid-run, after the first of its three runs: the runs it finished
+#  2. one array task killed (scancel) mid-run, after the first of its five runs: the runs it finished
 #     stay, the resubmission runs only the missing ones, and the sweep ends complete with every run once
 #     and the same results as the threads engine.
 # Where slurmd or slurmctld cannot run on this machine the test FAILS (it does not skip) and says why.
@@ -30,8 +30,8 @@ bash "$src/scripts/slurm-local.sh" start "$cluster" 2 ||
   fail "the single-node SLURM cluster did not start on this machine (the daemons' own log lines are above); the SLURM engine cannot be tested here"
 export SLURM_CONF="$cluster/slurm.conf"
 
-# Full step/ramp case (30 s warm-up + 70 s): a run takes about half a second, long enough to kill a task
-# between its runs.
+# Full step/ramp case (30 s warm-up + 70 s): a run takes 0.3-3 s (idle to loaded), so task 0's five runs
+# leave time to cancel it after its first.
 spec="$work/small.sweep"
 cat > "$spec" <<EOF
 dieselmpc-sweep 1
@@ -61,9 +61,9 @@ echo "threads and slurm: $runs runs, merged results identical"
 
 step "kill one task mid-run, then resubmit"
 k="$work/killed"
-"$bin" sweep "$spec" --out "$k" --engine slurm --runs-per-task 3 --no-wait "${common[@]}" || fail "submission failed"
+"$bin" sweep "$spec" --out "$k" --engine slurm --runs-per-task 5 --no-wait "${common[@]}" || fail "submission failed"
 job="$(cat "$k/slurm/last_job")"
-mapfile -t share0 < <(head -n 3 "$k/slurm/batch-1.ids")
+mapfile -t share0 < <(head -n 5 "$k/slurm/batch-1.ids")
 done0() { local n=0 id; for id in "${share0[@]}"; do [ -f "$k/results/$id.result" ] && n=$((n + 1)); done; echo "$n"; }
 for _ in $(seq 1 1200); do
   [ "$(done0)" -ge 1 ] && break
@@ -77,12 +77,12 @@ for _ in $(seq 1 600); do
 done
 [ -z "$(squeue -h -j "$job" 2>/dev/null)" ] || fail "job $job did not end within 120 s"
 kept="$(done0)"
-echo "task 0 cancelled with $kept of its 3 runs done"
-[ "$kept" -lt 3 ] || fail "task 0 finished all its runs before it was cancelled: not killed mid-run (rerun the test)"
+echo "task 0 cancelled with $kept of its 5 runs done"
+[ "$kept" -lt 5 ] || fail "task 0 finished all its runs before it was cancelled: not killed mid-run (rerun the test)"
 before="$(ls "$k/results" | wc -l)"
 declare -A stamp
 for f in "$k"/results/*.result; do stamp["$f"]="$(stat -c %Y.%N "$f")"; done
-"$bin" sweep "$spec" --out "$k" --engine slurm --runs-per-task 3 "${common[@]}" || fail "the resubmission did not complete the sweep"
+"$bin" sweep "$spec" --out "$k" --engine slurm --runs-per-task 5 "${common[@]}" || fail "the resubmission did not complete the sweep"
 [ "$(wc -l < "$k/slurm/batch-2.ids")" -eq $((runs - before)) ] ||
   fail "the resubmission ran $(wc -l < "$k/slurm/batch-2.ids") runs, expected the $((runs - before)) missing ones"
 for f in "${!stamp[@]}"; do

@@ -10,6 +10,7 @@
 #include "sweep/collect.hpp"
 #include "sweep/hash.hpp"
 #include "sweep/results.hpp"
+#include "sweep/slurm.hpp"
 
 using namespace dieselmpc;
 using namespace dieselmpc::sweep;
@@ -219,4 +220,15 @@ TEST(SweepCollect, AMissingRunIsListedAndAChangedSpecRefused) {
   EXPECT_NE(c.report_markdown.find("- run1: no result yet"), std::string::npos) << c.report_markdown;
   std::ofstream(w.s.dir / "spec.sweep", std::ios::app) << "# edited\n";
   EXPECT_THROW((void)collect(w.s.dir, false), SweepError);
+}
+
+TEST(SweepSlurm, ATaskGetsItsShareOfTheBatch) {
+  Scratch s;
+  const fs::path batch = s.dir / "batch-1.ids";
+  write(batch, "a\nb\nc\nd\ne\n");
+  EXPECT_EQ(task_share(batch, 0, 2), (std::vector<std::string>{"a", "b"}));
+  EXPECT_EQ(task_share(batch, 2, 2), (std::vector<std::string>{"e"}));
+  EXPECT_THROW((void)task_share(batch, 1, 5), SweepError);  // past the end: a task with no runs is a mistake
+  EXPECT_THROW((void)task_share(batch, 0, 0), SweepError);
+  EXPECT_THROW((void)task_share(s.dir / "none.ids", 0, 1), SweepError);
 }
