@@ -119,9 +119,14 @@ Submission submit_slurm(const Sweep& sw, const fs::path& dir_in, const std::vect
   const fs::path script = sd / "task.sh";
   {
     std::ofstream out(script);
+    // The task's FMU unpack folders go into a folder of its own, removed when the task ends, also when
+    // it is cancelled (SLURM sends TERM to the shell and to dieselmpc): a killed task leaves nothing behind.
     out << "#!/bin/sh\n"
         << "# One array task of a dieselmpc sweep: its share of the batch's runs (docs/sweep.md).\n"
-        << "exec " << shell_quote(fs::absolute(sw.options.binary).string()) << " sweep task " << shell_quote(dir.string())
+        << "tmp=$(mktemp -d \"${TMPDIR:-/tmp}/dmpc-sweep-task.XXXXXX\") || exit 1\n"
+        << "trap 'rm -rf \"$tmp\"' EXIT\n"
+        << "trap 'exit 143' TERM INT\n"
+        << "TMPDIR=\"$tmp\" " << shell_quote(fs::absolute(sw.options.binary).string()) << " sweep task " << shell_quote(dir.string())
         << " --batch \"$1\" --index \"$SLURM_ARRAY_TASK_ID\" --runs-per-task " << o.runs_per_task << " --jobs "
         << o.cpus_per_task << "\n";
     if (!out) throw SweepError("writing " + script.string() + " failed");

@@ -20,6 +20,10 @@ fail() { echo "FAIL: $*" >&2; exit 1; }
 step() { echo "== $* ($(date +%T))"; }
 
 export PATH="$PATH:/usr/sbin"
+# Every temporary folder of dieselmpc and of the tasks (FMU unpack folders) goes here: it must end empty,
+# also after a task was cancelled.
+export TMPDIR="$work/tmp"
+mkdir -p "$TMPDIR"
 for exe in munged slurmctld slurmd sbatch squeue scancel sinfo; do
   command -v "$exe" >/dev/null ||
     fail "$exe is not installed: this test needs a real SLURM (scripts/setup.sh installs munge slurmctld slurmd slurm-client)"
@@ -93,4 +97,5 @@ done
 [ "$(body "$k/sweep.csv" | tail -n +2 | cut -d, -f1 | sort -u | wc -l)" -eq "$runs" ] || fail "a run is missing or duplicated"
 cmp <(body "$work/threads/sweep.csv") <(body "$k/sweep.csv") || fail "results after kill + resubmission differ from threads"
 echo "killed + resubmitted: $runs runs, each once, identical to threads"
+[ -z "$(ls -A "$TMPDIR")" ] || fail "temporary folders left behind: $(ls -A "$TMPDIR" | tr '\n' ' ')"
 step "ok"
