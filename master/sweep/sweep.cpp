@@ -49,6 +49,8 @@ std::vector<std::pair<std::string, std::string>> controller_values(const paper::
 
 study::Scenario scenario_of(const std::string& key) { return paper::parse_scenarios(key).front(); }
 
+// A KPI group added to study::RunResult (e.g. the drive KPIs with torque_deficit_rms_Nm) gets its line
+// here and in kpi_names' probe; then every sweep has it and collect's constraint applies.
 std::vector<kpi::NamedValue> named_kpis(const study::RunResult& r) {
   std::vector<kpi::NamedValue> out;
   kpi::append_named(r.emissions, "", out);

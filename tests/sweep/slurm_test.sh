@@ -20,6 +20,8 @@ fail() { echo "FAIL: $*" >&2; exit 1; }
 step() { echo "== $* ($(date +%T))"; }
 
 export PATH="$PATH:/usr/sbin"
+# Run inside an outer SLURM job (a CI runner on a cluster), its SLURM_* variables would steer sbatch.
+for v in $(compgen -v SLURM_); do unset "$v"; done
 # Every temporary folder of dieselmpc and of the tasks (FMU unpack folders) goes here: it must end empty,
 # also after a task was cancelled.
 export TMPDIR="$work/tmp"
