@@ -19,3 +19,6 @@ gtest_discover_tests(test_sweep TEST_PREFIX "sweep." PROPERTIES TIMEOUT 300)
 add_test(NAME sweep.slurm_job_array
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/slurm_test.sh $<TARGET_FILE:dieselmpc> ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/fmus)
 set_tests_properties(sweep.slurm_job_array PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE)
+add_test(NAME sweep.slurm_local_failure
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/slurm_local_failure_test.sh ${CMAKE_SOURCE_DIR})
+set_tests_properties(sweep.slurm_local_failure PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE)
