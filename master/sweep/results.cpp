@@ -138,7 +138,11 @@ ManifestHeader read_manifest(const fs::path& dir) {
       else if (f[0] == "#binary_hash") m.binary_hash = v;
       else if (f[0] == "#fmu_dir") m.fmu_dir = v;
       else if (f[0] == "#calibration_dir") m.calibration_dir = v;
-      else if (f[0] == "#runs") runs = std::stoul(v);
+      else if (f[0] == "#runs") {
+        const auto n_runs = csv::parse_number(v);
+        if (!n_runs || *n_runs < 0) throw SweepError(where + ": #runs '" + v + "' is not a count");
+        runs = static_cast<std::size_t>(*n_runs);
+      }
       continue;
     }
     if (!header) {

@@ -95,7 +95,7 @@ Spec parse_spec(const std::string& text, const fs::path& file) {
   auto path_of = [&](const std::string& v) { return (base / v).lexically_normal(); };
 
   std::set<std::string> seen;
-  std::size_t samples_line = 0, design_line = 0, constraint_line = 0;
+  std::size_t samples_line = 0, design_line = 0;
   bool version_seen = false, design_seed_given = false;
   std::istringstream in(text);
   std::string raw;
@@ -220,7 +220,6 @@ Spec parse_spec(const std::string& text, const fs::path& file) {
       s.pareto_x = xy[0];
       s.pareto_y = xy[1];
     } else if (key == "constraint") {
-      constraint_line = line;
       const auto le = value.find("<=");
       if (le == std::string::npos) p.fail(line, "constraint: 'KPI <= VALUE' expected");
       Constraint c{trim(value.substr(0, le)), p.number(line, key, trim(value.substr(le + 2))), p.where(line)};
@@ -235,7 +234,6 @@ Spec parse_spec(const std::string& text, const fs::path& file) {
                        "seed_parameter, references, reference_dir, outputs, pareto, constraint, keep_series)");
     }
   }
-  (void)constraint_line;
   const std::size_t end = line;
   if (!version_seen) p.fail(end, "empty spec: the first line must be 'dieselmpc-sweep " + std::to_string(kSpecVersion) + "'");
   if (s.system.empty()) p.fail(end, "no 'system = FILE.ssd'");
