@@ -1,8 +1,10 @@
 // Where the study's time goes, from a `dieselmpc paper` output folder: summary.csv (wall time, doStep time
-// per component, measured by the master) and each run's time series, whose controller diagnostics
-// (mpc.empc_solve_time, mpc.airpath_solve_time: wall-clock time of the last QP solve) give the QP share of
-// the controller's doStep. A solve is counted where its solve time changes from one row to the next (a
-// fresh wall-clock measurement practically never repeats exactly); held values between samples are not.
+// per component, measured by the master) and each run's time series. Series written before issue 13 hold the
+// controller's wall-clock QP times (mpc.empc_solve_time, mpc.airpath_solve_time), which give the QP share of
+// the controller's doStep (a solve is counted where the time changes from one row to the next). The FMU no
+// longer has these outputs (a replay from a restored FMU state cannot repeat them): it logs each instance's
+// QP totals at fmi2Terminate (logEvents), and bench/hierarchicalmpc measures the QPs themselves; without the
+// columns the QP share is printed as "-".
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -53,7 +55,9 @@ int main(int argc, char** argv) {
       const double part[6] = {s.column("do_step_plant")[r], s.column("do_step_nn")[r], s.column("do_step_physics")[r],
                               s.column("do_step_mpc")[r],  qp,                       s.column("master_and_recording")[r]};
       std::printf("| %s | %.0f | %.2f | %.0f |", name.c_str(), s.column("simulated")[r], wall, s.column("real_time_factor")[r]);
-      for (double p : part) std::printf(" %.2f s (%.0f %%) |", p, 100 * p / wall);
+      for (double p : part)
+        if (std::isfinite(p)) std::printf(" %.2f s (%.0f %%) |", p, 100 * p / wall);
+        else std::printf(" - |");
       std::printf("\n");
       tot_wall += wall;
       for (int k = 0; k < 6; ++k) tot[k] += std::isfinite(part[k]) ? part[k] : 0;

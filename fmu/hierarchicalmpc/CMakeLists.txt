@@ -8,7 +8,6 @@ add_library(dieselmpc_hierarchicalmpc STATIC
   empc/empc.cpp
   airpath/airpath_mpc.cpp
   controller/hierarchical_controller.cpp
-  controller/communication_step.cpp
 )
 target_include_directories(dieselmpc_hierarchicalmpc PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(dieselmpc_hierarchicalmpc PUBLIC Eigen3::Eigen)

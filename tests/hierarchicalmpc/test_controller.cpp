@@ -20,31 +20,52 @@ Targets lookup(double N_e, double w) {
   return Targets{w, test::synthetic_p_im_kPa(N_e, w), test::synthetic_chi_egr_pct(N_e, w)};
 }
 
-TEST(Controller, MultiRateSchedulingForDivisorAndMultipleCommunicationSteps) {
+TEST(Controller, EveryCommunicationStepKeepsBothDesignRates) {
+  // Steps that divide the sample times, multiples, and neither (0.02, 0.03, 0.16 s: what third-party
+  // tools pick): 4.8 s always holds 48 EMPC and 96 airpath samples, each run exactly once.
   const LpvTable t = test::synthetic_table();
-  for (double h : {0.01, 0.025, 0.05}) {
+  for (double h : {0.01, 0.02, 0.025, 0.03, 0.05, 0.1, 0.16, 0.6}) {
     HierarchicalController c(t, ControllerParameters{});
-    int empc_runs = 0, air_runs = 0;
-    const int calls = static_cast<int>(std::lround(2.0 / h));
+    int empc_runs = 0, air_runs = 0, max_air_per_step = 0;
+    const int calls = static_cast<int>(std::lround(4.8 / h));
     for (int k = 0; k < calls; ++k) {
-      const auto& o = c.step(k * h, Measurements{1500, 170, 25, 900, 2.0}, lookup(1500, 60));
-      empc_runs += o.diagnostics.empc_sampled;
-      air_runs += o.diagnostics.airpath_sampled;
-      EXPECT_FALSE(o.diagnostics.sample_overrun);
+      const auto& o = c.step(k * h, h, Measurements{1500, 170, 25, 900, 2.0}, lookup(1500, 60));
+      empc_runs += o.diagnostics.empc_samples;
+      air_runs += o.diagnostics.airpath_samples;
+      max_air_per_step = std::max(max_air_per_step, o.diagnostics.airpath_samples);
+      EXPECT_EQ(o.diagnostics.airpath_sampled, o.diagnostics.airpath_samples > 0);
     }
-    EXPECT_EQ(empc_runs, 20) << "h = " << h;  // 2 s at 0.1 s
-    EXPECT_EQ(air_runs, 40) << "h = " << h;   // 2 s at 0.05 s
+    EXPECT_EQ(empc_runs, 48) << "h = " << h;
+    EXPECT_EQ(air_runs, 96) << "h = " << h;
+    EXPECT_EQ(max_air_per_step, static_cast<int>(std::ceil(h / 0.05 - 1e-9))) << "h = " << h;
   }
-  // A communication step longer than the airpath sample: one airpath update per call, flagged.
-  HierarchicalController c(t, ControllerParameters{});
-  int overruns = 0, empc_runs = 0;
-  for (int k = 0; k < 20; ++k) {
-    const auto& o = c.step(k * 0.1, Measurements{1500, 170, 25, 900, 2.0}, lookup(1500, 60));
-    overruns += o.diagnostics.sample_overrun;
-    empc_runs += o.diagnostics.empc_sampled;
+}
+
+TEST(Controller, WithHeldInputsTheCommandsDoNotDependOnTheCommunicationStep) {
+  // The samples run at t0 + k·Ts whatever the step: with the inputs constant, every step size gives
+  // bit-identical outputs at the communication points the step sizes share (multiples of 0.8 s).
+  const LpvTable t = test::synthetic_table();
+  ControllerParameters p;
+  p.empc.soot_limit_enabled = true;
+  p.empc.soot_max_pct = 1.5;
+  std::vector<std::vector<double>> runs;
+  for (double h : {0.05, 0.01, 0.02, 0.025, 0.1, 0.16}) {
+    HierarchicalController c(t, p);
+    c.set_initial_actuators(40, 60);
+    std::vector<double> at_shared_points;
+    const int calls = static_cast<int>(std::lround(4.0 / h)), per_point = static_cast<int>(std::lround(0.8 / h));
+    for (int k = 0; k < calls; ++k) {
+      const auto& o = c.step(k * h, h, Measurements{1500, 150, 20, 900, 2.0}, lookup(1500, 70));
+      if ((k + 1) % per_point == 0)
+        at_shared_points.insert(at_shared_points.end(), {o.commands.u_egr_pct, o.commands.u_vgt_pct,
+                                                         o.commands.w_inj_adj_mg, o.commands.p_im_adj_kPa,
+                                                         o.commands.chi_egr_adj_pct});
+    }
+    ASSERT_EQ(at_shared_points.size(), 25u) << "h = " << h;
+    runs.push_back(at_shared_points);
   }
-  EXPECT_EQ(empc_runs, 20);
-  EXPECT_EQ(overruns, 19);
+  for (std::size_t i = 1; i < runs.size(); ++i) EXPECT_EQ(runs[i], runs[0]) << "run " << i;
+  EXPECT_NE(runs[0][0], runs[0][20]);  // the commands moved: the comparison is not between constants
 }
 
 TEST(Controller, BaselinePassesTheLookUpTargetsAndTheFuelDemandThrough) {
@@ -54,7 +75,7 @@ TEST(Controller, BaselinePassesTheLookUpTargetsAndTheFuelDemandThrough) {
   HierarchicalController c(t, p);
   for (int k = 0; k < 10; ++k) {
     const Targets trg = lookup(1500, 40 + 3 * k);
-    const auto& o = c.step(0.05 * k, Measurements{1500, 160, 26, 900, 2.0}, trg);
+    const auto& o = c.step(0.05 * k, 0.05, Measurements{1500, 160, 26, 900, 2.0}, trg);
     EXPECT_EQ(o.commands.p_im_adj_kPa, trg.p_im_trg_kPa);
     EXPECT_EQ(o.commands.chi_egr_adj_pct, trg.chi_egr_trg_pct);
     EXPECT_EQ(o.commands.w_inj_adj_mg, trg.w_inj_trg_mg);
@@ -65,8 +86,8 @@ TEST(Controller, BaselinePassesTheLookUpTargetsAndTheFuelDemandThrough) {
 TEST(Controller, FuelNeverExceedsTheDemandBetweenEmpcSamples) {
   const LpvTable t = test::synthetic_table();
   HierarchicalController c(t, ControllerParameters{});
-  c.step(0.0, Measurements{1500, 170, 25, 900, 2.0}, lookup(1500, 80));
-  const auto& o = c.step(0.05, Measurements{1500, 170, 25, 900, 2.0}, lookup(1500, 30));  // tip-out mid-sample
+  c.step(0.0, 0.05, Measurements{1500, 170, 25, 900, 2.0}, lookup(1500, 80));
+  const auto& o = c.step(0.05, 0.05, Measurements{1500, 170, 25, 900, 2.0}, lookup(1500, 30));  // tip-out mid-sample
   EXPECT_FALSE(o.diagnostics.empc_sampled);
   EXPECT_LE(o.commands.w_inj_adj_mg, 30.0);
   EXPECT_GE(o.commands.w_inj_adj_mg, 27.0 - 1e-12);
@@ -94,7 +115,7 @@ CycleResult run_cycle(const LpvTable& t, const ControllerParameters& p) {
     const double time = k * h;
     const double N_e = time < 10 ? 1200 : 1200 + 80 * (time - 10);  // ramp after 10 s
     const double w = time < 2 ? 40 : time < 6 ? 90 : 45;            // tip-in at 2 s, tip-out at 6 s
-    const auto& o = c.step(time, Measurements{N_e, air.z[0], air.z[1], emis.x[0], emis.x[1]}, lookup(N_e, w));
+    const auto& o = c.step(time, h, Measurements{N_e, air.z[0], air.z[1], emis.x[0], emis.x[1]}, lookup(N_e, w));
     r.empc_fallbacks = o.diagnostics.empc_fallback_count;
     r.airpath_fallbacks = o.diagnostics.airpath_fallback_count;
     air.step(N_e, o.commands.w_inj_adj_mg, Eigen::Vector2d(o.commands.u_egr_pct, o.commands.u_vgt_pct));
@@ -135,9 +156,9 @@ TEST(Controller, HierarchyInClosedLoopReducesNoxAndRespectsTheSootLimit) {
 TEST(Controller, FallbackIsReportedAndCommandsStayFinite) {
   const LpvTable t = test::synthetic_table();
   HierarchicalController c(t, ControllerParameters{});
-  c.step(0.0, Measurements{1500, 170, 25, 900, 2.0}, lookup(1500, 60));
-  c.step(0.05, Measurements{1500, 170, 25, 900, 2.0}, lookup(1500, 60));
-  const auto& o = c.step(0.1, Measurements{1500, 170, 25, std::nan(""), 2.0}, lookup(1500, 60));
+  c.step(0.0, 0.05, Measurements{1500, 170, 25, 900, 2.0}, lookup(1500, 60));
+  c.step(0.05, 0.05, Measurements{1500, 170, 25, 900, 2.0}, lookup(1500, 60));
+  const auto& o = c.step(0.1, 0.05, Measurements{1500, 170, 25, std::nan(""), 2.0}, lookup(1500, 60));
   EXPECT_TRUE(o.diagnostics.empc_fallback);
   EXPECT_EQ(o.diagnostics.empc_status, static_cast<int>(QpStatus::InvalidInput));
   EXPECT_NE(std::string(o.diagnostics.message).find("NOx_ppm"), std::string::npos) << o.diagnostics.message;
@@ -153,17 +174,17 @@ TEST(Controller, SaveRestoreContinuesBitIdentically) {
   p.empc.soot_max_pct = 3.0;
   HierarchicalController c(t, p);
   auto meas = [](int k) { return Measurements{1500.0 + k, 170.0 + 0.1 * k, 25.0, 900.0 + 5 * k, 2.0 + 0.02 * k}; };
-  for (int k = 0; k < 13; ++k) c.step(0.01 * k, meas(k), lookup(1500, 60));
+  for (int k = 0; k < 13; ++k) c.step(0.01 * k, 0.01, meas(k), lookup(1500, 60));
   const std::vector<double> s = c.save_state();
   std::vector<double> a, b;
   for (int k = 13; k < 40; ++k) {
-    const auto& o = c.step(0.01 * k, meas(k), lookup(1500, 60));
+    const auto& o = c.step(0.01 * k, 0.01, meas(k), lookup(1500, 60));
     a.insert(a.end(), {o.commands.u_egr_pct, o.commands.u_vgt_pct, o.commands.w_inj_adj_mg, o.commands.p_im_adj_kPa});
   }
   HierarchicalController d(t, p);
   d.restore_state(s);
   for (int k = 13; k < 40; ++k) {
-    const auto& o = d.step(0.01 * k, meas(k), lookup(1500, 60));
+    const auto& o = d.step(0.01 * k, 0.01, meas(k), lookup(1500, 60));
     b.insert(b.end(), {o.commands.u_egr_pct, o.commands.u_vgt_pct, o.commands.w_inj_adj_mg, o.commands.p_im_adj_kPa});
   }
   EXPECT_EQ(a, b);
@@ -188,8 +209,8 @@ TEST(Controller, WarmAndColdStartedQpsGiveTheSameClosedLoop) {
   for (int k = 0; k < 60; ++k) {
     const Measurements m{1500.0 + 10 * k, 170.0 + 0.2 * k, 25.0 - 0.05 * k, 900.0 + 4 * k, 2.5 + 0.02 * k};
     const Targets trg = lookup(1500.0 + 10 * k, k < 30 ? 50 : 80);
-    const Commands ca = a.step(0.05 * k, m, trg).commands;
-    const Commands cb = b.step(0.05 * k, m, trg).commands;
+    const Commands ca = a.step(0.05 * k, 0.05, m, trg).commands;
+    const Commands cb = b.step(0.05 * k, 0.05, m, trg).commands;
     max_diff = std::max({max_diff, std::abs(ca.u_egr_pct - cb.u_egr_pct), std::abs(ca.u_vgt_pct - cb.u_vgt_pct),
                          std::abs(ca.p_im_adj_kPa - cb.p_im_adj_kPa), std::abs(ca.w_inj_adj_mg - cb.w_inj_adj_mg)});
   }
@@ -205,8 +226,8 @@ TEST(Controller, RunsFromATableReadBackFromItsFile) {
   std::remove(path.c_str());
   for (int k = 0; k < 10; ++k) {
     const Measurements m{1400, 165, 26, 950, 2.2};
-    EXPECT_EQ(from_file.step(0.05 * k, m, lookup(1400, 55)).commands.u_vgt_pct,
-              direct.step(0.05 * k, m, lookup(1400, 55)).commands.u_vgt_pct);
+    EXPECT_EQ(from_file.step(0.05 * k, 0.05, m, lookup(1400, 55)).commands.u_vgt_pct,
+              direct.step(0.05 * k, 0.05, m, lookup(1400, 55)).commands.u_vgt_pct);
   }
 }
 
@@ -219,7 +240,7 @@ TEST(Controller, InstancesInParallelThreadsDoNotInteract) {
   auto run = [&](double w, std::vector<double>& out) {
     HierarchicalController c(t, p);
     for (int k = 0; k < 200; ++k) {
-      const auto& o = c.step(0.05 * k, Measurements{1500.0 + k, 170.0, 25.0, 900.0 + 3 * k, 2.5}, lookup(1500.0 + k, w));
+      const auto& o = c.step(0.05 * k, 0.05, Measurements{1500.0 + k, 170.0, 25.0, 900.0 + 3 * k, 2.5}, lookup(1500.0 + k, w));
       out.push_back(o.commands.u_vgt_pct);
       out.push_back(o.commands.chi_egr_adj_pct);
     }

@@ -106,9 +106,9 @@ TEST(HierarchicalMpcFmu, DeclaresTheDesignInterface) {
   for (const char* n : {"N_e", "w_inj_trg", "p_im", "chi_egr", "NOx", "soot"})
     EXPECT_EQ(var(n).causality, "input") << n;
   for (const char* n : {"u_egr", "u_vgt", "w_inj_adj", "p_im_trg", "chi_egr_trg", "p_im_adj", "chi_egr_adj",
-                        "empc_status", "empc_iterations", "empc_solve_time", "soot_slack", "empc_fallback",
+                        "empc_status", "empc_iterations", "soot_slack", "empc_fallback",
                         "empc_fallback_count", "airpath_ff_status", "airpath_fb_status", "airpath_iterations",
-                        "airpath_solve_time", "airpath_fallback", "airpath_fallback_count"})
+                        "airpath_fallback", "airpath_fallback_count"})
     EXPECT_EQ(var(n).causality, "output") << n;
   for (const char* n : {"empc_enabled", "alpha", "beta", "gamma", "eta", "zeta", "R_p_im", "R_chi_egr", "R_w_inj",
                         "soot_max", "soot_limit_enabled", "N_empc", "Ts_empc", "N_airpath", "Ts_airpath", "lpv_file",
@@ -183,7 +183,6 @@ TEST(HierarchicalMpcFmu, LifecycleStepTerminateResetAndInitializeAgain) {
   EXPECT_EQ(m.in.get_integer("empc_status"), 0);
   EXPECT_EQ(m.in.get_integer("airpath_ff_status"), 0);
   EXPECT_GT(m.in.get_integer("empc_iterations"), 0);
-  EXPECT_GE(m.r("empc_solve_time"), 0.0);
   m.in.terminate();
   m.in.reset();
   m.in.set_string("lpv_file", scratch().lpv.string());
@@ -264,21 +263,51 @@ TEST(HierarchicalMpcFmu, EmpcLowersItsNoxPricedCostAndHigherEtaLowersNox) {
   }
 }
 
-TEST(HierarchicalMpcFmu, CommunicationStepMustDivideOrBeAMultipleOfTheSampleTimes) {
-  for (double h : {0.005, 0.01, 0.025, 0.05, 0.1, 0.2}) {
+TEST(HierarchicalMpcFmu, AnyCommunicationStepRunsAndGivesTheSameSamples) {
+  // The steps third-party tools pick (0.02, 0.16 s) and others that neither divide nor are multiples of
+  // the sample times are legal: the loops run at their own instants inside the steps. With constant
+  // inputs the commands at the points all step sizes share (multiples of 2.4 s) are bit-identical.
+  std::vector<std::vector<double>> runs;
+  for (double h : {0.05, 0.005, 0.01, 0.02, 0.03, 0.08, 0.16, 0.24}) {
     Mpc m;
     m.set_inputs(1300, 100, 150, 10, 500, 1);
     m.init();
-    double t = 0;
-    for (int k = 0; k < 4; ++k, t += h) EXPECT_LE(m.in.do_step(t, h), fmi2Warning) << h << "\n" << m.log();
+    std::vector<double> shared;
+    const int calls = static_cast<int>(std::lround(7.2 / h)), per_point = static_cast<int>(std::lround(2.4 / h));
+    for (int k = 0; k < calls; ++k) {
+      ASSERT_LE(m.in.do_step(k * h, h), fmi2Warning) << h << "\n" << m.log();
+      if ((k + 1) % per_point == 0)
+        for (const char* o : {"u_egr", "u_vgt", "w_inj_adj", "p_im_adj", "chi_egr_adj"}) shared.push_back(m.r(o));
+    }
+    ASSERT_EQ(shared.size(), 15u) << h;
+    runs.push_back(shared);
+    if (h > 0.05) {
+      EXPECT_NE(m.log().find("longer than Ts_airpath"), std::string::npos) << h << "\n" << m.log();
+    }
   }
-  for (double h : {0.03, 0.075, 0.15}) {
-    Mpc m;
-    m.set_inputs(1300, 100, 150, 10, 500, 1);
-    m.init();
-    EXPECT_EQ(m.in.do_step(0, h), fmi2Error) << h;
-    EXPECT_NE(m.log().find("neither a divisor nor a multiple"), std::string::npos) << m.log();
-  }
+  for (std::size_t i = 1; i < runs.size(); ++i) EXPECT_EQ(runs[i], runs[0]) << "run " << i;
+  // The commands moved between 2.4 and 7.2 s: not a comparison of constants.
+  EXPECT_NE(std::vector<double>(runs[0].begin(), runs[0].begin() + 5), std::vector<double>(runs[0].begin() + 10, runs[0].end()));
+}
+
+TEST(HierarchicalMpcFmu, QpSolveTimesAreNoOutputsButLoggedAtTerminate) {
+  for (const char* n : {"empc_solve_time", "airpath_solve_time"}) EXPECT_EQ(mpc_fmu()->model_description().find(n), nullptr) << n;
+  std::vector<std::string> events;
+  ms::Instance in(mpc_fmu(), "timed", true,
+                  [&](const std::string&, fmi2Status, const std::string& category, const std::string& msg) {
+                    if (category == "logEvents") events.push_back(msg);
+                  });
+  in.set_string("lpv_file", scratch().lpv.string());
+  in.setup_experiment(0);
+  in.enter_initialization_mode();
+  in.exit_initialization_mode();
+  for (int k = 0; k < 10; ++k) ASSERT_EQ(in.do_step(0.05 * k, 0.05), fmi2OK);
+  in.terminate();
+  const auto it = std::find_if(events.begin(), events.end(),
+                               [](const std::string& e) { return e.find("QP solve times") != std::string::npos; });
+  ASSERT_NE(it, events.end());
+  EXPECT_NE(it->find("EMPC 5 samples"), std::string::npos) << *it;
+  EXPECT_NE(it->find("airpath FF + FB 10 samples"), std::string::npos) << *it;
 }
 
 TEST(HierarchicalMpcFmu, FmuStateRoundTripInProcessAndSerialized) {

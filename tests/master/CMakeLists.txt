@@ -25,9 +25,8 @@ gtest_discover_tests(test_master_cli TEST_PREFIX "master.")
 
 # `dieselmpc check` must pass every FMU this project builds (registered by dieselmpc_add_fmu in
 # fmu/* and in test folders configured before this one).
-# Outputs that measure the host (wall-clock solve times) cannot repeat when a run is replayed from a
-# restored FMU state: named per FMU, everything else is compared exactly.
-set(_replay_ignore_HierarchicalMPC --replay-ignore empc_solve_time,airpath_solve_time)
+# With no options: every output is compared exactly when a run is replayed from a restored FMU state
+# (no FMU of ours has outputs that measure the host).
 get_property(_project_fmus GLOBAL PROPERTY DIESELMPC_FMUS)
 foreach(entry IN LISTS _project_fmus)
   string(REPLACE "|" ";" fields "${entry}")
@@ -35,6 +34,6 @@ foreach(entry IN LISTS _project_fmus)
   list(GET fields 2 fmu_archive)
   add_test(NAME master.check.${fmu_name}
            COMMAND dieselmpc check --timeout 300 --schema-dir ${DIESELMPC_SHARED_DIR}/fmi2-schema
-                   ${_replay_ignore_${fmu_name}} ${fmu_archive})
+                   ${fmu_archive})
   set_tests_properties(master.check.${fmu_name} PROPERTIES REQUIRED_FILES ${fmu_archive} TIMEOUT 600)
 endforeach()

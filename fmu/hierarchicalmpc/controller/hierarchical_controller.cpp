@@ -42,12 +42,15 @@ void HierarchicalController::reset() {
   started_ = false;
   k_empc_ = k_air_ = 0;
   reach_bias_.setZero();
+  empc_times_ = airpath_times_ = SolveTimeStatistics{};
 }
 
-const ControllerOutput& HierarchicalController::step(double t, const Measurements& meas, const Targets& trg) {
+const ControllerOutput& HierarchicalController::step(double t, double h, const Measurements& meas,
+                                                     const Targets& trg) {
   Diagnostics& d = out_.diagnostics;
   Commands& c = out_.commands;
-  d.empc_sampled = d.airpath_sampled = d.sample_overrun = false;
+  d.empc_sampled = d.airpath_sampled = false;
+  d.empc_samples = d.airpath_samples = 0;
   if (!started_) {
     started_ = true;
     t0_ = t;
@@ -61,74 +64,105 @@ const ControllerOutput& HierarchicalController::step(double t, const Measurement
   const double tol = 1e-6 * Ts_a;  // absorbs round-off of communication times like 0.01·k
   c.p_im_trg_kPa = trg.p_im_trg_kPa;
   c.chi_egr_trg_pct = trg.chi_egr_trg_pct;
+  // Between EMPC samples the demand may fall: never inject more than demanded nor below the band.
+  auto clamp_fuel_to_demand = [&] {
+    if (std::isfinite(trg.w_inj_trg_mg))
+      c.w_inj_adj_mg = std::clamp(c.w_inj_adj_mg, p_.empc.fuel_min_fraction * trg.w_inj_trg_mg,
+                                  p_.empc.fuel_max_fraction * trg.w_inj_trg_mg);
+  };
 
   if (!p_.empc_enabled) {
     // Baseline: look-up targets and the demanded fuel, continuously.
     c.p_im_adj_kPa = trg.p_im_trg_kPa;
     c.chi_egr_adj_pct = trg.chi_egr_trg_pct;
     c.w_inj_adj_mg = trg.w_inj_trg_mg;
-  } else if (t >= t0_ + k_empc_ * Ts_e - tol) {
-    EmpcInput in;
-    in.N_e_rpm = meas.N_e_rpm;
-    in.w_inj_trg_mg = trg.w_inj_trg_mg;
-    in.p_im_trg_kPa = trg.p_im_trg_kPa;
-    in.chi_egr_trg_pct = trg.chi_egr_trg_pct;
-    in.NOx_ppm = meas.NOx_ppm;
-    in.soot_pct = meas.soot_pct;
-    in.actuator_bias_pct = reach_bias_;
-    const EmpcOutput e = empc_.step(table_, in);
-    c.p_im_adj_kPa = e.p_im_adj_kPa;
-    c.chi_egr_adj_pct = e.chi_egr_adj_pct;
-    c.w_inj_adj_mg = e.w_inj_adj_mg;
-    d.empc_status = static_cast<int>(e.status);
-    d.empc_iterations = e.iterations;
-    d.empc_solve_time_s = e.solve_time_s;
-    d.soot_slack_pct = e.soot_slack_pct;
-    d.empc_fallback = e.fallback;
-    d.empc_sampled = true;
-    if (e.fallback) {
-      d.empc_fallback_count += 1;
-      message_ = std::string("EMPC at t = ") + std::to_string(t) + " s: " + e.message + " (look-up targets applied)";
-    }
-    while (t0_ + k_empc_ * Ts_e <= t + tol) k_empc_ += 1;
-  } else if (std::isfinite(trg.w_inj_trg_mg)) {
-    // Between EMPC samples the demand may fall: never inject more than demanded nor below the band.
-    c.w_inj_adj_mg = std::clamp(c.w_inj_adj_mg, p_.empc.fuel_min_fraction * trg.w_inj_trg_mg,
-                                p_.empc.fuel_max_fraction * trg.w_inj_trg_mg);
   }
-
-  if (t >= t0_ + k_air_ * Ts_a - tol) {
-    AirpathInput in;
-    in.N_e_rpm = meas.N_e_rpm;
-    in.w_inj_mg = c.w_inj_adj_mg;
-    in.p_im_ref_kPa = c.p_im_adj_kPa;
-    in.chi_egr_ref_pct = c.chi_egr_adj_pct;
-    in.p_im_kPa = meas.p_im_kPa;
-    in.chi_egr_pct = meas.chi_egr_pct;
-    const AirpathOutput a = airpath_.step(table_, in);
-    c.u_egr_pct = a.u_egr_pct;
-    c.u_vgt_pct = a.u_vgt_pct;
-    d.airpath_ff_status = static_cast<int>(a.ff_status);
-    d.airpath_fb_status = static_cast<int>(a.fb_status);
-    d.airpath_iterations = a.ff_iterations + a.fb_iterations;
-    d.airpath_solve_time_s = a.solve_time_s;
-    d.airpath_fallback = a.ff_fallback || a.fb_fallback;
-    d.u_egr_ff_pct = a.v_ff[0];
-    d.u_vgt_ff_pct = a.v_ff[1];
-    d.airpath_limited = a.at_limit;
-    reach_bias_ = a.reach_bias;
-    d.airpath_sampled = true;
-    if (d.airpath_fallback) {
-      d.airpath_fallback_count += 1;
-      message_ = std::string("airpath MPC at t = ") + std::to_string(t) + " s: " + a.message;
+  // Every sample instant t0 + k·Ts of either loop in [t, t + h), in time order; where both loops sample at
+  // one instant the EMPC runs first, so its targets reach the airpath MPC at once. The inputs are those of
+  // the communication point t (held over the step), the outputs the last sample's (held until the next).
+  const double t_end = t + h - tol;
+  bool empc_in_step = false;
+  for (;;) {
+    const double next_empc = p_.empc_enabled ? t0_ + k_empc_ * Ts_e : HUGE_VAL;
+    const double next_air = t0_ + k_air_ * Ts_a;
+    const double instant = std::min(next_empc, next_air);
+    if (!(instant < t_end)) break;
+    if (next_empc <= instant + tol) {
+      run_empc(instant, meas, trg);
+      k_empc_ += 1;
+      empc_in_step = true;
+    } else if (p_.empc_enabled) {
+      clamp_fuel_to_demand();
     }
-    const double k_before = k_air_;
-    while (t0_ + k_air_ * Ts_a <= t + tol) k_air_ += 1;
-    d.sample_overrun = k_air_ - k_before > 1.5;
+    if (next_air <= instant + tol) {
+      run_airpath(instant, meas);
+      k_air_ += 1;
+    }
   }
+  if (p_.empc_enabled && !empc_in_step) clamp_fuel_to_demand();
   last_time_ = t;
   d.message = message_.c_str();
   return out_;
+}
+
+void HierarchicalController::run_empc(double instant, const Measurements& meas, const Targets& trg) {
+  Diagnostics& d = out_.diagnostics;
+  Commands& c = out_.commands;
+  EmpcInput in;
+  in.N_e_rpm = meas.N_e_rpm;
+  in.w_inj_trg_mg = trg.w_inj_trg_mg;
+  in.p_im_trg_kPa = trg.p_im_trg_kPa;
+  in.chi_egr_trg_pct = trg.chi_egr_trg_pct;
+  in.NOx_ppm = meas.NOx_ppm;
+  in.soot_pct = meas.soot_pct;
+  in.actuator_bias_pct = reach_bias_;
+  const EmpcOutput e = empc_.step(table_, in);
+  c.p_im_adj_kPa = e.p_im_adj_kPa;
+  c.chi_egr_adj_pct = e.chi_egr_adj_pct;
+  c.w_inj_adj_mg = e.w_inj_adj_mg;
+  d.empc_status = static_cast<int>(e.status);
+  d.empc_iterations = e.iterations;
+  d.empc_solve_time_s = e.solve_time_s;
+  empc_times_.add(e.solve_time_s);
+  d.soot_slack_pct = e.soot_slack_pct;
+  d.empc_fallback = e.fallback;
+  d.empc_sampled = true;
+  d.empc_samples += 1;
+  if (e.fallback) {
+    d.empc_fallback_count += 1;
+    message_ = std::string("EMPC at t = ") + std::to_string(instant) + " s: " + e.message + " (look-up targets applied)";
+  }
+}
+
+void HierarchicalController::run_airpath(double instant, const Measurements& meas) {
+  Diagnostics& d = out_.diagnostics;
+  Commands& c = out_.commands;
+  AirpathInput in;
+  in.N_e_rpm = meas.N_e_rpm;
+  in.w_inj_mg = c.w_inj_adj_mg;
+  in.p_im_ref_kPa = c.p_im_adj_kPa;
+  in.chi_egr_ref_pct = c.chi_egr_adj_pct;
+  in.p_im_kPa = meas.p_im_kPa;
+  in.chi_egr_pct = meas.chi_egr_pct;
+  const AirpathOutput a = airpath_.step(table_, in);
+  c.u_egr_pct = a.u_egr_pct;
+  c.u_vgt_pct = a.u_vgt_pct;
+  d.airpath_ff_status = static_cast<int>(a.ff_status);
+  d.airpath_fb_status = static_cast<int>(a.fb_status);
+  d.airpath_iterations = a.ff_iterations + a.fb_iterations;
+  d.airpath_solve_time_s = a.solve_time_s;
+  airpath_times_.add(a.solve_time_s);
+  d.airpath_fallback = a.ff_fallback || a.fb_fallback;
+  d.u_egr_ff_pct = a.v_ff[0];
+  d.u_vgt_ff_pct = a.v_ff[1];
+  d.airpath_limited = a.at_limit;
+  reach_bias_ = a.reach_bias;
+  d.airpath_sampled = true;
+  d.airpath_samples += 1;
+  if (d.airpath_fallback) {
+    d.airpath_fallback_count += 1;
+    message_ = std::string("airpath MPC at t = ") + std::to_string(instant) + " s: " + a.message;
+  }
 }
 
 std::vector<double> HierarchicalController::save_state() const {
@@ -173,7 +207,7 @@ void HierarchicalController::restore_state(const std::vector<double>& s) {
   d.airpath_sampled = v[25] != 0;
   d.u_egr_ff_pct = v[26]; d.u_vgt_ff_pct = v[27]; d.airpath_limited = v[28] != 0;
   reach_bias_ << v[29], v[30];
-  d.sample_overrun = false;
+  d.empc_samples = d.airpath_samples = 0;
   message_.clear();
   d.message = message_.c_str();
   empc_.restore_state(s.data() + kHeader + kControllerState);

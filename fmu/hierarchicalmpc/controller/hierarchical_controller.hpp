@@ -54,8 +54,21 @@ struct Diagnostics {
   bool airpath_limited = false;
   double empc_fallback_count = 0, airpath_fallback_count = 0;  // totals since reset
   bool empc_sampled = false, airpath_sampled = false;          // this call ran the loop
-  bool sample_overrun = false;  // the call spanned more than one airpath sample (communication step > Ts)
+  int empc_samples = 0, airpath_samples = 0;  // how many sample instants of each loop this call's step held
   const char* message = "";     // the latest fallback reason (valid until the next step)
+};
+
+// Wall-clock solve times of one loop's QPs over the samples since reset. They measure the host, not the
+// controller, so they are neither part of the saved state nor FMU outputs (a replay from a restored state
+// could not repeat them); the FMU logs them at fmi2Terminate, benchmarks read them here.
+struct SolveTimeStatistics {
+  long samples = 0;
+  double total_s = 0, max_s = 0;
+  void add(double s) {
+    samples += 1;
+    total_s += s;
+    if (s > max_s) max_s = s;
+  }
 };
 
 struct ControllerOutput {
@@ -68,10 +81,12 @@ class HierarchicalController {
   // Copies the table; throws ParameterError when parameters and table sample times disagree.
   HierarchicalController(LpvTable table, ControllerParameters parameters);
 
-  // Called at every communication point t (non-decreasing). Runs the EMPC when t reaches its next sample
-  // instant, then the airpath MPC likewise; outputs are held in between (zero-order hold). Any
-  // communication step works; one that divides both sample times reproduces the design rates exactly.
-  const ControllerOutput& step(double time_s, const Measurements& meas, const Targets& targets);
+  // Advances over the communication step [t, t + h) (t continuing the previous step's end): runs every
+  // sample instant t0 + k·Ts of each loop that falls in it, in time order (EMPC first where both sample),
+  // with the measurements and targets of time t held over the step; the outputs are the last sample's and
+  // hold until the next (zero-order hold). Any h > 0 keeps both design rates: several samples per step
+  // when h > Ts, none in most steps when h < Ts. docs/hierarchicalmpc.md section 5, "Timing".
+  const ControllerOutput& step(double time_s, double step_s, const Measurements& meas, const Targets& targets);
   const ControllerOutput& output() const { return out_; }
 
   void reset();
@@ -86,8 +101,13 @@ class HierarchicalController {
   const LpvTable& table() const { return table_; }
   const Empc& empc() const { return empc_; }
   const AirpathMpc& airpath() const { return airpath_; }
+  const SolveTimeStatistics& empc_solve_times() const { return empc_times_; }
+  const SolveTimeStatistics& airpath_solve_times() const { return airpath_times_; }  // FF + FB per sample
 
  private:
+  void run_empc(double instant_s, const Measurements& meas, const Targets& trg);
+  void run_airpath(double instant_s, const Measurements& meas);
+
   LpvTable table_;
   ControllerParameters p_;
   Empc empc_;
@@ -98,6 +118,7 @@ class HierarchicalController {
   double k_empc_ = 0, k_air_ = 0;  // index of the next sample of each loop (t = t0 + k·Ts)
   std::string message_;
   Eigen::Vector2d reach_bias_ = Eigen::Vector2d::Zero();  // the airpath's, for the next EMPC sample
+  SolveTimeStatistics empc_times_, airpath_times_;
 };
 
 }  // namespace dieselmpc::hierarchicalmpc

@@ -14,7 +14,6 @@
 #include "controller/hierarchical_controller.hpp"
 #include "dieselmpc/fmu/export_unit.hpp"
 #include "lpv/lpv_file.hpp"
-#include "controller/communication_step.hpp"
 
 namespace dieselmpc::hierarchicalmpc {
 
@@ -54,7 +53,7 @@ class HierarchicalMpcUnit final : public Unit {
     m.default_experiment.start_time_s = 0.0;
     m.default_experiment.step_size_s = 0.01;
     m.can_get_and_set_fmu_state = true;
-    m.can_handle_variable_communication_step_size = true;  // each step is checked against the sample times
+    m.can_handle_variable_communication_step_size = true;  // any step: the loops sample at their own instants
     return m;
   }
 
@@ -116,8 +115,6 @@ class HierarchicalMpcUnit final : public Unit {
         .description("EMPC QP status: 0 optimal, 1 iteration limit, 2 primal infeasible, 3 dual infeasible, 4 "
                      "numerical failure, 5 invalid input");
     d.integer("empc_iterations", empc_iterations_).output().depends_on_nothing().description("EMPC QP iterations");
-    d.real("empc_solve_time", empc_solve_time_).output().unit("s").depends_on_nothing()
-        .description("EMPC QP solve time (wall clock)");
     d.real("soot_slack", soot_slack_).output().unit("%").depends_on_nothing()
         .description("largest soot-limit slack of the EMPC solution");
     d.boolean("empc_fallback", empc_fallback_).output().depends_on_nothing()
@@ -130,8 +127,6 @@ class HierarchicalMpcUnit final : public Unit {
         .description("airpath feedback QP status (codes as empc_status)");
     d.integer("airpath_iterations", airpath_iterations_).output().depends_on_nothing()
         .description("airpath QP iterations (feedforward + feedback)");
-    d.real("airpath_solve_time", airpath_solve_time_).output().unit("s").depends_on_nothing()
-        .description("airpath QP solve time (wall clock, feedforward + feedback)");
     d.boolean("airpath_fallback", airpath_fallback_).output().depends_on_nothing()
         .description("the last airpath sample held a part of the command (QP failure or invalid input)");
     d.integer("airpath_fallback_count", airpath_fallback_count_).output().depends_on_nothing()
@@ -167,18 +162,12 @@ class HierarchicalMpcUnit final : public Unit {
 
   StepResult do_step(double t_s, double h_s) override {
     if (!controller_) return StepResult::error("HierarchicalMPC: doStep before initialization");
-    const StepCheck check = check_communication_step(h_s, Ts_airpath_, Ts_empc_);
-    if (!check.ok) {
-      std::ostringstream os;
-      os << "HierarchicalMPC: doStep at t = " << t_s << " s: " << check.message;
-      return StepResult::error(os.str());
-    }
-    if (check.coarser_than_airpath && !warned_coarse_) {
+    if (!(h_s <= Ts_airpath_ * (1 + 1e-6)) && !warned_coarse_) {
       warned_coarse_ = true;
       std::ostringstream os;
       os << "HierarchicalMPC: communication step " << h_s << " s is longer than Ts_airpath = " << Ts_airpath_
-         << " s: each loop runs once per communication step on models discretised at its own sample time; use a "
-            "step <= Ts_airpath for the design rates";
+         << " s: both loops still sample at their own rates, but on the measurements of the step's start, held "
+            "over the step; use a step <= Ts_airpath for measurements at every sample";
       ctx_.logger->warning(os.str());
     }
     Measurements m;
@@ -189,7 +178,7 @@ class HierarchicalMpcUnit final : public Unit {
     m.soot_pct = soot_;
     const std::size_t empc_fallbacks = static_cast<std::size_t>(controller_->output().diagnostics.empc_fallback_count);
     const std::size_t air_fallbacks = static_cast<std::size_t>(controller_->output().diagnostics.airpath_fallback_count);
-    const ControllerOutput& out = controller_->step(t_s, m, targets());
+    const ControllerOutput& out = controller_->step(t_s, h_s, m, targets());
     const Commands& c = out.commands;
     u_egr_ = c.u_egr_pct;
     u_vgt_ = c.u_vgt_pct;
@@ -221,6 +210,22 @@ class HierarchicalMpcUnit final : public Unit {
       w_inj_adj_ = std::clamp(held_w_inj_adj_, e.fuel_min_fraction * trg.w_inj_trg_mg,
                               e.fuel_max_fraction * trg.w_inj_trg_mg);
     }
+  }
+
+  // The QP solve times measure the host, so they are not outputs (a replay could not repeat them): each
+  // instance reports its own at the end, as an event (enable logEvents to see it).
+  void terminate() override {
+    if (!controller_) return;
+    auto line = [](const char* what, const SolveTimeStatistics& s) {
+      std::ostringstream os;
+      os.precision(3);
+      os << what << " " << s.samples << " samples, total " << s.total_s << " s, mean "
+         << (s.samples ? 1e6 * s.total_s / double(s.samples) : 0.0) << " us, max " << 1e6 * s.max_s << " us";
+      return os.str();
+    };
+    ctx_.logger->event("HierarchicalMPC: QP solve times (wall clock) of this instance: " +
+                       line("EMPC", controller_->empc_solve_times()) + "; " +
+                       line("airpath FF + FB", controller_->airpath_solve_times()));
   }
 
   void save_state(StateWriter& w) const override {
@@ -314,14 +319,12 @@ class HierarchicalMpcUnit final : public Unit {
   void publish_diagnostics(const Diagnostics& d) {
     empc_status_ = d.empc_status;
     empc_iterations_ = d.empc_iterations;
-    empc_solve_time_ = d.empc_solve_time_s;
     soot_slack_ = d.soot_slack_pct;
     empc_fallback_ = d.empc_fallback;
     empc_fallback_count_ = static_cast<std::int32_t>(d.empc_fallback_count);
     airpath_ff_status_ = d.airpath_ff_status;
     airpath_fb_status_ = d.airpath_fb_status;
     airpath_iterations_ = d.airpath_iterations;
-    airpath_solve_time_ = d.airpath_solve_time_s;
     airpath_fallback_ = d.airpath_fallback;
     airpath_fallback_count_ = static_cast<std::int32_t>(d.airpath_fallback_count);
     u_egr_ff_ = d.u_egr_ff_pct;
@@ -350,10 +353,9 @@ class HierarchicalMpcUnit final : public Unit {
   // outputs
   double u_egr_ = 0, u_vgt_ = 0, w_inj_adj_ = 0, p_im_trg_ = 0, chi_egr_trg_ = 0, p_im_adj_ = 0, chi_egr_adj_ = 0;
   std::int32_t empc_status_ = 0, empc_iterations_ = 0, empc_fallback_count_ = 0;
-  double empc_solve_time_ = 0, soot_slack_ = 0;
+  double soot_slack_ = 0;
   bool empc_fallback_ = false;
   std::int32_t airpath_ff_status_ = 0, airpath_fb_status_ = 0, airpath_iterations_ = 0, airpath_fallback_count_ = 0;
-  double airpath_solve_time_ = 0;
   bool airpath_fallback_ = false;
   double u_egr_ff_ = 0, u_vgt_ff_ = 0;
   bool airpath_limited_ = false;
