@@ -6,7 +6,8 @@
 #     SOURCES          unit.cpp ...           # the unit class (with DIESELMPC_FMU_UNIT(...))
 #     [LINK_LIBRARIES  dieselmpc_airpath dieselmpc_sundials ...]   # static libraries only
 #     [RESOURCES       file ...]              # copied flat into resources/
-#     [RESOURCE_DIRS   dir ...])              # copied recursively into resources/
+#     [RESOURCE_DIRS   dir ...]               # copied recursively into resources/
+#     [OUTPUT_DIR      dir])                  # default <build>/fmus (the products); test fixtures elsewhere
 #
 # Targets: fmu_<ID> (the shared library), fmu_<ID>_mdgen (the generator), <NAME>_fmu (the
 # archive, built by ALL). Every FMU is recorded in the global property DIESELMPC_FMUS as
@@ -21,7 +22,7 @@ file(WRITE "${DIESELMPC_FMI2_VERSION_SCRIPT}"
   "{\n  global:\n    fmi2*;\n  local:\n    *;\n};\n")
 
 function(dieselmpc_add_fmu)
-  cmake_parse_arguments(PARSE_ARGV 0 FMU "" "NAME;MODEL_IDENTIFIER"
+  cmake_parse_arguments(PARSE_ARGV 0 FMU "" "NAME;MODEL_IDENTIFIER;OUTPUT_DIR"
                         "SOURCES;LINK_LIBRARIES;RESOURCES;RESOURCE_DIRS")
   if(FMU_UNPARSED_ARGUMENTS)
     message(FATAL_ERROR "dieselmpc_add_fmu: unknown arguments: ${FMU_UNPARSED_ARGUMENTS}")
@@ -45,8 +46,11 @@ function(dieselmpc_add_fmu)
   endforeach()
 
   set(id ${FMU_MODEL_IDENTIFIER})
-  set(stage "${CMAKE_BINARY_DIR}/fmus/${FMU_NAME}")
-  set(archive "${CMAKE_BINARY_DIR}/fmus/${FMU_NAME}.fmu")
+  if(NOT FMU_OUTPUT_DIR)
+    set(FMU_OUTPUT_DIR "${CMAKE_BINARY_DIR}/fmus")  # the products; test fixtures pass their own folder
+  endif()
+  set(stage "${FMU_OUTPUT_DIR}/${FMU_NAME}")
+  set(archive "${FMU_OUTPUT_DIR}/${FMU_NAME}.fmu")
 
   # The unit's code, compiled once, linked into the FMU library and into the generator.
   add_library(fmu_${id}_unit OBJECT ${FMU_SOURCES})

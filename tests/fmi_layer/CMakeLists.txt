@@ -1,10 +1,11 @@
 # Tests of the FMI 2.0 export layer (fmu/common, modelDescription, cmake/DieselmpcFmu.cmake),
 # through the C API of built FMUs loaded with dlopen. Test names start with "fmi_layer.".
 
-# The fixture FMU: used only here.
+# The fixture FMU: used only here, so built here and not beside the products in <build>/fmus/.
 dieselmpc_add_fmu(
   NAME FixtureLag
   MODEL_IDENTIFIER FixtureLag
+  OUTPUT_DIR ${CMAKE_CURRENT_BINARY_DIR}/fmus
   SOURCES fixture/first_order_lag.cpp
   RESOURCES fixture/fixture_lag.txt)
 
@@ -29,8 +30,8 @@ namespace fmi_layer_test {
 struct ProjectFmu { const char* name; const char* model_identifier; const char* archive; const char* unpacked_dir; };
 inline constexpr ProjectFmu kProjectFmus[] = {
 ${fmu_entries}};
-inline constexpr const char* kFixtureDir = \"${CMAKE_BINARY_DIR}/fmus/FixtureLag\";
-inline constexpr const char* kFixtureArchive = \"${CMAKE_BINARY_DIR}/fmus/FixtureLag.fmu\";
+inline constexpr const char* kFixtureDir = \"${CMAKE_CURRENT_BINARY_DIR}/fmus/FixtureLag\";
+inline constexpr const char* kFixtureArchive = \"${CMAKE_CURRENT_BINARY_DIR}/fmus/FixtureLag.fmu\";
 inline constexpr const char* kSharedDir = \"${DIESELMPC_SHARED_DIR}\";
 inline constexpr const char* kStateHelper = \"$<TARGET_FILE:fmi_layer_state_helper>\";
 inline constexpr const char* kTempDir = \"${CMAKE_CURRENT_BINARY_DIR}/tmp\";
