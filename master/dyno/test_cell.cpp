@@ -56,6 +56,15 @@ CellRun::CellRun(const TestCell& cell, const Command& initial, double stop_s, co
   n_total_ = static_cast<std::uint64_t>(std::ceil(stop_s / h - 1e-9));
   o.stop = static_cast<double>(n_total_) * h;
   o.step = h;
+  // An emissions model whose input (from the plant) left its declared range gets it clamped by the FMU
+  // (fmi2Warning): a reading there would be the model at its range's edge, not a measurement, so the run
+  // fails. The plant's own inputs are the cell's commands; clamping them is the plant's documented policy.
+  auto clamped = clamped_;
+  o.log_sink = [clamped](const std::string& instance, fmi2Status st, const std::string&, const std::string& msg) {
+    if (st == fmi2Warning && instance != "plant" && clamped->empty() &&
+        msg.find("is outside its declared range") != std::string::npos)
+      *clamped = "component '" + instance + "': " + msg;
+  };
   exe_ = std::make_unique<master::Execution>(cell.system(), o);
   auto c = cmd_;
   exe_->set_input("N_e", std::function<double(double)>([c](double) { return c->N_e_rpm; }));
@@ -72,6 +81,9 @@ void CellRun::step() {
     throw master::SimulationError("dyno: the cell run reached its stop time " + std::to_string(exe_->stop_time()) +
                                   " s (internal limit)");
   exe_->step();
+  if (!clamped_->empty())
+    throw master::SimulationError("dyno: at t = " + std::to_string(exe_->time()) + " s: " + *clamped_ +
+                                  " (the emissions model left its valid range)");
 }
 
 const std::vector<double>& CellRun::values() {

@@ -53,6 +53,7 @@ private:
   std::vector<std::size_t> idx_;
   std::vector<double> values_;
   std::uint64_t n_total_ = 0;
-};
+  std::shared_ptr<std::string> clamped_ = std::make_shared<std::string>();  // the first clamped emissions input
+}; 
 
 }  // namespace dieselmpc::dyno

@@ -15,7 +15,7 @@ struct Row {
 constexpr double kPi = 3.14159265358979323846;
 
 // value_SI = factor * value + offset. Stroke, cylinder and cycle counts are dimensionless.
-constexpr std::array<Row, 42> kUnits = {{
+constexpr std::array<Row, 47> kUnits = {{
     //  name           kg  m   s  A  K mol cd rad  factor                 offset
     {"1",              0,  0,  0, 0, 0, 0, 0, 0,  1.0,                   0.0},
     {"%",              0,  0,  0, 0, 0, 0, 0, 0,  0.01,                  0.0},
@@ -60,6 +60,12 @@ constexpr std::array<Row, 42> kUnits = {{
     {"kg.m2",          1,  2,  0, 0, 0, 0, 0, 0,  1.0,                   0.0},
     // specific fuel consumption: g/kWh = 1e-3 kg / 3.6e6 J
     {"g/kWh",          0, -2,  2, 0, 0, 0, 0, 0,  1e-3 / 3.6e6,          0.0},
+    // cost weights (the EMPC's): the reciprocal of what they price
+    {"1/kPa2",        -2,  2,  4, 0, 0, 0, 0, 0,  1e-6,                  0.0},
+    {"1/%2",           0,  0,  0, 0, 0, 0, 0, 0,  1e4,                   0.0},
+    {"1/%",            0,  0,  0, 0, 0, 0, 0, 0,  1e2,                   0.0},
+    {"1/ppm",          0,  0,  0, 0, 0, 0, 0, 0,  1e6,                   0.0},
+    {"1/mg",          -1,  0,  0, 0, 0, 0, 0, 0,  1e6,                   0.0},
 }};
 
 }  // namespace

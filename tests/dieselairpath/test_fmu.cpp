@@ -181,20 +181,27 @@ TEST(AirpathFmu, OutOfRangeInputsAreClampedWithOneWarningPerExcursion) {
   Log log;
   Instance fmu(log);
   fmu.initialize(Inputs{1500, 110, 30, 60});
-  fmu.set_inputs(Inputs{2500, 300, 30, 10});
+  // The declared ranges are the model's: the adapter clamps at fmi2SetReal, warning once per excursion in
+  // the declared unit, and the model sees the clamped value.
   double t = 0;
-  for (int k = 0; k < 20; ++k, t += 0.01) ASSERT_EQ(fmu.step(t, 0.01), fmi2OK);
-  EXPECT_EQ(log.count("N_e = 2500 rpm"), 1);
-  EXPECT_EQ(log.count("w_inj = 300"), 1);
-  EXPECT_EQ(log.count("u_vgt = 10"), 1);
+  for (int k = 0; k < 20; ++k, t += 0.01) {
+    const fmi2Status expected = k == 0 ? fmi2Warning : fmi2OK;  // the excursion starts at k = 0
+    EXPECT_EQ(fmu.set("N_e", 2500), expected);
+    EXPECT_EQ(fmu.set("w_inj", 300), expected);
+    EXPECT_EQ(fmu.set("u_vgt", 10), expected);
+    ASSERT_EQ(fmu.step(t, 0.01), fmi2OK);
+  }
+  EXPECT_EQ(log.count("'N_e' = 2500 rpm is outside its declared range [500, 2000] rpm: clamped to 2000 rpm"), 1);
+  EXPECT_EQ(log.count("'w_inj' = 300 mg/stroke"), 1);
+  EXPECT_EQ(log.count("'u_vgt' = 10 %"), 1);
   EXPECT_DOUBLE_EQ(fmu.value("N_e_used"), 2000);
   EXPECT_DOUBLE_EQ(fmu.value("w_inj_used"), 250);
   fmu.set_inputs(Inputs{1500, 110, 30, 60});
   ASSERT_EQ(fmu.step(t, 0.01), fmi2OK);
   t += 0.01;
-  fmu.set_inputs(Inputs{2500, 110, 30, 60});
+  EXPECT_EQ(fmu.set("N_e", 2500), fmi2Warning);
   ASSERT_EQ(fmu.step(t, 0.01), fmi2OK);
-  EXPECT_EQ(log.count("N_e = 2500 rpm"), 2);  // a new excursion warns again
+  EXPECT_EQ(log.count("'N_e' = 2500 rpm"), 2);  // a new excursion warns again
   EXPECT_NE(fmu.set("w_inj", NAN), fmi2OK);  // NaN never reaches the model
 }
 

@@ -113,23 +113,37 @@ TEST(EmissionsPhysicsFmu, BadInputIsAnErrorNamingIt) {
     EXPECT_EQ(fmu.set("lambda_O", std::numeric_limits<double>::quiet_NaN()), fmi2Error);
     EXPECT_NE(fmu.log_.text.find("'lambda_O'"), std::string::npos) << fmu.log_.text;
   }
-  {  // Out of the model's range: fmi2DoStep fails with the model's message (variable, value, time).
+  {  // Outside the declared range (the model's): clamped into it by the adapter, one warning per excursion.
     Instance fmu;
     fmu.initialize();
     ASSERT_EQ(fmu.step(0, 0.1), fmi2OK);
-    EXPECT_LE(fmu.set("lambda_O", -1.0), fmi2Warning);  // below the declared min: the adapter warns
-    EXPECT_EQ(fmu.step(0.1, 0.1), fmi2Error);
-    EXPECT_NE(fmu.log_.text.find("'lambda_O' = -1"), std::string::npos) << fmu.log_.text;
-    EXPECT_NE(fmu.log_.text.find("t = 0.2 s"), std::string::npos) << fmu.log_.text;
+    ASSERT_EQ(fmu.set("lambda_O", -1.0), fmi2Warning);
+    EXPECT_NE(fmu.log_.text.find("input 'lambda_O' = -1 is outside its declared range ["), std::string::npos)
+        << fmu.log_.text;
+    ASSERT_EQ(fmu.step(0.1, 0.1), fmi2OK) << fmu.log_.text;
+    const double nox_clamped = fmu.get("NOx");
+    EXPECT_EQ(fmu.set("lambda_O", -2.0), fmi2OK);  // the same excursion: warned already
+    ASSERT_EQ(fmu.step(0.2, 0.1), fmi2OK);
+    EXPECT_EQ(fmu.get("NOx"), nox_clamped);
+    Instance at_min;  // the clamped run is the run at the bound
+    at_min.initialize();
+    ASSERT_EQ(at_min.set("lambda_O", dieselmpc::emissionsphysics::InputRanges::lambda_O_min), fmi2OK);
+    ASSERT_EQ(at_min.step(0, 0.1), fmi2OK) << at_min.log_.text;
+    EXPECT_EQ(at_min.get("NOx"), nox_clamped);
   }
 }
 
-TEST(EmissionsPhysicsFmu, OutOfRangeSoiIsAnError) {
+TEST(EmissionsPhysicsFmu, OutOfRangeInputIsClampedWithAWarningInTheDeclaredUnit) {
   Instance fmu;
   fmu.initialize();
-  fmu.set("soi_main", 45.0);  // 45 deg BTDC: outside the model's [-20, 30] deg BTDC
-  EXPECT_NE(fmu.step(0, 0.1), fmi2OK);
-  EXPECT_NE(fmu.log_.text.find("theta_soi"), std::string::npos) << fmu.log_.text;
+  EXPECT_EQ(fmu.set("soi_main", 45.0), fmi2Warning);  // 45 deg BTDC: outside the model's [-20, 30] deg BTDC
+  EXPECT_EQ(fmu.step(0, 0.1), fmi2OK) << fmu.log_.text;
+  EXPECT_NE(fmu.log_.text.find("input 'soi_main' = 45 deg is outside its declared range"), std::string::npos)
+      << fmu.log_.text;
+  EXPECT_EQ(fmu.set("p_im", 0.0), fmi2Warning);  // a tool starting every connector at 0
+  EXPECT_NE(fmu.log_.text.find("input 'p_im' = 0 kPa is outside its declared range [10, "), std::string::npos)
+      << fmu.log_.text;
+  EXPECT_EQ(fmu.step(0.1, 0.1), fmi2OK) << fmu.log_.text;
 }
 
 TEST(EmissionsPhysicsFmu, IndependentInstancesInParallelThreads) {

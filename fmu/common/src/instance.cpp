@@ -53,6 +53,14 @@ std::string describe(const VariableInfo& v) {
          to_string(v.causality) + ", variability=" + to_string(v.variability) + ")";
 }
 
+// An input's value as the unit sees it: clamped into its declared [min, max].
+double clamp_input(const VariableInfo& info, double x) {
+  if (info.causality != Causality::input) return x;
+  if (info.min && x < *info.min) return *info.min;
+  if (info.max && x > *info.max) return *info.max;
+  return x;
+}
+
 // Relative tolerance for comparing the importer's times with the FMU's own.
 double time_tolerance(double t) { return 1e-9 * std::max(1.0, std::fabs(t)); }
 
@@ -224,6 +232,7 @@ fmi2Status Instance::reset() {
   terminate_requested_ = false;
   initial_outputs_dirty_ = true;
   feedthrough_dirty_ = false;
+  input_excursion_.clear();
   state_ = FmuState::instantiated;
   logger_.event(fn);
   return fmi2OK;
@@ -337,16 +346,42 @@ fmi2Status Instance::set_values(const char* fn, VarType t, const fmi2ValueRefere
     if (state_ == FmuState::step_complete && bv->info.causality == Causality::parameter)
       tunable_changed = true;
   }
+  // Inputs outside their declared [min, max] are clamped into it, the same way for every unit: the unit
+  // sees only values it declared it handles, and the importer gets one warning per excursion, in the
+  // variable's declared unit.
+  if constexpr (!std::is_same_v<T, fmi2String>) {
+    if (t != VarType::boolean) {
+      if (input_excursion_.size() != decl_.variables().size()) input_excursion_.assign(decl_.variables().size(), 0);
+      for (size_t i = 0; i < n; ++i) {
+        const VariableInfo& info = targets[i]->info;
+        if (info.causality != Causality::input) continue;
+        const double x = static_cast<double>(v[i]);
+        const signed char side = info.min && x < *info.min ? -1 : info.max && x > *info.max ? 1 : 0;
+        signed char& excursion = input_excursion_[static_cast<std::size_t>(targets[i] - decl_.variables().data())];
+        if (side != 0 && side != excursion) {
+          const std::string unit = info.unit.empty() || info.unit == "1" ? "" : " " + info.unit;
+          logger_.warning(std::string(fn) + ": input '" + info.name + "' = " + num(x) + unit +
+                          " is outside its declared range [" + (info.min ? num(*info.min) : std::string("-inf")) +
+                          ", " + (info.max ? num(*info.max) : std::string("inf")) + "]" + unit + ": clamped to " +
+                          num(side < 0 ? *info.min : *info.max) + unit +
+                          " (one warning per excursion)");
+          result = fmi2Warning;
+        }
+        excursion = side;
+      }
+    }
+  }
   // fmi2Integer and fmi2Boolean are both int: dispatch on the variable type, not on T.
   for (size_t i = 0; i < n; ++i) {
     if constexpr (std::is_same_v<T, fmi2String>) {
       *std::get<std::string*>(targets[i]->ref) = v[i];
     } else if constexpr (std::is_same_v<T, fmi2Real>) {
-      *std::get<double*>(targets[i]->ref) = v[i];
+      *std::get<double*>(targets[i]->ref) = clamp_input(targets[i]->info, v[i]);
     } else if (t == VarType::boolean) {
       *std::get<bool*>(targets[i]->ref) = v[i] != fmi2False;
     } else {
-      *std::get<std::int32_t*>(targets[i]->ref) = static_cast<std::int32_t>(v[i]);
+      *std::get<std::int32_t*>(targets[i]->ref) =
+          static_cast<std::int32_t>(clamp_input(targets[i]->info, static_cast<double>(v[i])));
     }
   }
   if (state_ == FmuState::initialization_mode) initial_outputs_dirty_ = true;
@@ -356,10 +391,11 @@ fmi2Status Instance::set_values(const char* fn, VarType t, const fmi2ValueRefere
 }
 
 namespace {
-// Parameters outside [min, max] are refused; inputs are accepted with a warning (a master's
-// interpolation may overshoot slightly, and the unit limits what it must).
+// Parameters outside [min, max] are refused; inputs are clamped into it by set_values (a master's
+// interpolation may overshoot slightly, a tool may start a connector at 0).
 template <typename T>
 fmi2Status check_range(const VariableInfo& info, T x, std::string& problem) {
+  if (info.causality == Causality::input) return fmi2OK;
   const double d = static_cast<double>(x);
   const bool below = info.min && d < *info.min;
   const bool above = info.max && d > *info.max;
@@ -370,10 +406,6 @@ fmi2Status check_range(const VariableInfo& info, T x, std::string& problem) {
      << (info.min ? num(*info.min) : std::string("-inf")) << ", "
      << (info.max ? num(*info.max) : std::string("inf")) << "]";
   problem = os.str();
-  if (info.causality == Causality::input) {
-    problem += " (accepted)";
-    return fmi2Warning;
-  }
   return fmi2Error;
 }
 }  // namespace

@@ -111,6 +111,9 @@ class Instance {
   bool terminate_requested_ = false;
   bool initial_outputs_dirty_ = true;
   bool feedthrough_dirty_ = false;  // inputs/tunables set since the outputs were computed
+  // Per variable index: -1 / +1 while an input sits below / above its declared range (clamped into
+  // it), 0 inside; one warning per excursion. Not part of the FMU state (a restored excursion warns again).
+  std::vector<signed char> input_excursion_;
 
   std::set<SavedState*> saved_states_;  // owned; freed with the instance
 };

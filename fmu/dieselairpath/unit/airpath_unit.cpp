@@ -20,6 +20,10 @@ namespace dieselmpc::airpath {
 using namespace dieselmpc::fmu;
 
 class DieselAirpathUnit final : public Unit {
+  // Declared input ranges (N_e rpm, w_inj mg/stroke, u_egr %, u_vgt %) = the shipped parameter set's.
+  static constexpr double kInputMin[4] = {500, 1, 0, 20};
+  static constexpr double kInputMax[4] = {2000, 250, 100, 100};
+
  public:
   explicit DieselAirpathUnit(const UnitContext& ctx) : ctx_(ctx) {}
 
@@ -33,7 +37,8 @@ class DieselAirpathUnit final : public Unit {
     m.author = "dieselmpc";
     m.version = "1.0";
     m.default_experiment.start_time_s = 0.0;
-    m.default_experiment.stop_time_s = 1800.0;
+    // Alone, at its start inputs: 20 s on the operating point (2000 steps), not a whole cycle.
+    m.default_experiment.stop_time_s = 20.0;
     m.default_experiment.step_size_s = 0.01;
     return m;
   }
@@ -57,12 +62,16 @@ class DieselAirpathUnit final : public Unit {
     d.real("u_egr_start", u_egr_start_).parameter().unit("%").range(0, 100).description("initial operating point: EGR valve");
     d.real("u_vgt_start", u_vgt_start_).parameter().unit("%").range(20, 100).description("initial operating point: VGT");
     // Inputs.
-    d.real("N_e", N_e_).input().unit("rpm").nominal(1000)
+    // The declared ranges are the model's input ranges of the packed engine_parameters.txt (checked at
+    // initialization); values outside are clamped into them, with one warning per excursion.
+    d.real("N_e", N_e_).input().unit("rpm").nominal(1000).range(kInputMin[0], kInputMax[0])
         .description("engine speed (clamped to 500..2000 rpm with a warning)");
-    d.real("w_inj", w_inj_).input().unit("mg/stroke").nominal(100)
+    d.real("w_inj", w_inj_).input().unit("mg/stroke").nominal(100).range(kInputMin[1], kInputMax[1])
         .description("injected fuel per cylinder and cycle (clamped to 1..250 mg with a warning)");
-    d.real("u_egr", u_egr_).input().unit("%").description("EGR valve position, 0 = closed (clamped to 0..100 %)");
-    d.real("u_vgt", u_vgt_).input().unit("%").description("VGT position, 100 = fully open (clamped to 20..100 %)");
+    d.real("u_egr", u_egr_).input().unit("%").range(kInputMin[2], kInputMax[2])
+        .description("EGR valve position, 0 = closed (clamped to 0..100 %)");
+    d.real("u_vgt", u_vgt_).input().unit("%").range(kInputMin[3], kInputMax[3])
+        .description("VGT position, 100 = fully open (clamped to 20..100 %)");
     // Outputs. States only: no direct feedthrough. Through W_f and W_ei (fuel, speed) the cylinder-out
     // temperature, lambda, torque and the maps feed through at once; W_egr also on u_egr (no actuator dynamics).
     const std::vector<std::string> speed_fuel{"N_e", "w_inj"};
@@ -177,6 +186,18 @@ class DieselAirpathUnit final : public Unit {
   void load_resources() {
     if (params_) return;
     params_ = load_parameters(resolve(parameter_file_).string());
+    const Parameters& q = *params_;
+    const double lo[4] = {q.N_e_min_rpm, q.w_inj_min_mg, q.u_egr_min_pct, q.u_vgt_min_pct};
+    const double hi[4] = {q.N_e_max_rpm, q.w_inj_max_mg, q.u_egr_max_pct, q.u_vgt_max_pct};
+    static const char* const names[4] = {"N_e", "w_inj", "u_egr", "u_vgt"};
+    for (int i = 0; i < 4; ++i)
+      if (lo[i] != kInputMin[i] || hi[i] != kInputMax[i]) {
+        std::ostringstream os;
+        os << "DieselAirpath: " << parameter_file_ << ": input range of " << names[i] << " [" << lo[i] << ", "
+           << hi[i] << "] differs from the declared [" << kInputMin[i] << ", " << kInputMax[i]
+           << "]: values outside the declared range are clamped at fmi2SetReal, then the model clamps to its own";
+        ctx_.logger->warning(os.str());
+      }
     maps_ = FuelSystemMaps::load(resolve(fuel_map_file_).string(), params_->rho_fuel);
     policy_.emplace(*params_);
   }

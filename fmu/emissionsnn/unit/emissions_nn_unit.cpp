@@ -39,6 +39,7 @@ fmu::ModelInfo EmissionsNnUnit::model_info() const {
   m.author = "dieselmpc";
   m.version = "1.0";
   m.default_experiment.start_time_s = 0.0;
+  m.default_experiment.stop_time_s = 10.0;  // a static map: any interval; 1000 steps at its inputs
   m.default_experiment.step_size_s = 0.01;
   // Stateless network: the declared variables (inputs, outputs, parameters) are the whole state.
   m.can_get_and_set_fmu_state = true;
@@ -60,16 +61,29 @@ void EmissionsNnUnit::declare(fmu::Declaration& d) {
       "fresh air mass flow (compressor)",
       "EGR valve position, 0 = closed",
       "VGT position, 100 = fully open"};
+  // Declared ranges (clamped into by the adapter, one warning per excursion): where the inputs can
+  // physically be on this engine, wide of the training data (whose range is the weights file's): speed,
+  // fuel and VGT as the plant clamps them, pressures and rail as EmissionsPhysics, u_egr with room for the
+  // EGR actuator model's overshoot (the plant's u_egr_eff reaches -8 ... 108 % on the cycles).
+  static const double range[10][2] = {{0, 350},   {-20, 30},   {0, 500},   {-1000, 3000}, {500, 2000},
+                                      {10, 2000}, {10, 2000},  {0, 2000},  {-20, 120},    {0, 100}};
   const auto& in = input_ports();
-  for (std::size_t k = 0; k < in.size(); ++k)
-    d.real(in[k].name, in_[k]).input().unit(in[k].unit).description(descriptions[k]);
-  d.real("NOx", out_[0]).output().unit("ppm")
+  std::vector<std::string> all_inputs;
+  for (std::size_t k = 0; k < in.size(); ++k) {
+    d.real(in[k].name, in_[k]).input().unit(in[k].unit).range(range[k][0], range[k][1]).description(descriptions[k]);
+    all_inputs.push_back(in[k].name);
+  }
+  // A dense network: every output depends on every input, at every communication point and at
+  // initialization (where the weights file decides too).
+  std::vector<std::string> initial = all_inputs;
+  initial.push_back("weights");
+  d.real("NOx", out_[0]).output().unit("ppm").depends_on(all_inputs).initial_depends_on(initial)
       .description("engine-out NOx (as the CLD analyser of the training data), floored at 0");
-  d.real("soot", out_[1]).output().unit("%")
+  d.real("soot", out_[1]).output().unit("%").depends_on(all_inputs).initial_depends_on(initial)
       .description("engine-out smoke opacity (as the opacimeter of the training data), limited to 0-100 %");
-  d.real("NOx_net", net_out_[0]).output().unit("ppm")
+  d.real("NOx_net", net_out_[0]).output().unit("ppm").depends_on(all_inputs).initial_depends_on(initial)
       .description("the network's NOx before the physical floor (negative off its training data)");
-  d.real("soot_net", net_out_[1]).output().unit("%")
+  d.real("soot_net", net_out_[1]).output().unit("%").depends_on(all_inputs).initial_depends_on(initial)
       .description("the network's opacity before the physical limits");
 }
 

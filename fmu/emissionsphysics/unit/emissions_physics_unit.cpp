@@ -22,6 +22,7 @@ fmu::ModelInfo EmissionsPhysicsUnit::model_info() const {
   m.author = "dieselmpc";
   m.version = "1.0";
   m.default_experiment.start_time_s = 0.0;
+  m.default_experiment.stop_time_s = 10.0;  // quasi-static: any interval; 1000 steps at its inputs
   m.default_experiment.step_size_s = 0.01;
   m.can_get_and_set_fmu_state = true;  // stateless: the declared variables are everything
   m.can_handle_variable_communication_step_size = true;
@@ -106,6 +107,10 @@ void EmissionsPhysicsUnit::declare(fmu::Declaration& d) {
   d.real("tau_ox", tau_ox_ms_).output().unit("ms").depends_on({"N_e", "soi_main"}).description("soot oxidation time");
   d.real("excess_O2", excess_O2_).output().unit("1").depends_on({"x_r", "x_O_im", "X_Oe", "lambda_O"})
       .description("excess O2 of the soot oxidation, (1 - 1/lambda_O) X_Ocyl / X_Oc");
+  // Quasi-static: at initialization each output is the same function of the same inputs.
+  for (auto& bv : d.variables())
+    if (bv.info.causality == fmu::Causality::output && bv.info.depends_on)
+      bv.info.initial_depends_on = bv.info.depends_on;
 }
 
 void EmissionsPhysicsUnit::enter_initialization_mode(const fmu::Experiment& exp) {

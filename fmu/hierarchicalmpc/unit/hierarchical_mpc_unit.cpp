@@ -51,7 +51,8 @@ class HierarchicalMpcUnit final : public Unit {
     m.author = "dieselmpc";
     m.version = "1.0";
     m.default_experiment.start_time_s = 0.0;
-    m.default_experiment.step_size_s = 0.01;
+    m.default_experiment.stop_time_s = 10.0;  // 100 EMPC samples at its start inputs
+    m.default_experiment.step_size_s = 0.05;  // = Ts_airpath (any step works: docs/hierarchicalmpc.md 9.3)
     m.can_get_and_set_fmu_state = true;
     m.can_handle_variable_communication_step_size = true;  // any step: the loops sample at their own instants
     return m;
@@ -62,16 +63,16 @@ class HierarchicalMpcUnit final : public Unit {
     d.boolean("empc_enabled", empc_enabled_).parameter()
         .description("true: the EMPC adjusts the targets; false: the paper's baseline (look-up targets, fuel as "
                      "demanded)");
-    d.real("alpha", alpha_).parameter().min(0).description("EMPC weight on (p_im_trg - p_im_adj)^2 [1/kPa^2]");
-    d.real("beta", beta_).parameter().min(0).description("EMPC weight on (chi_egr_trg - chi_egr_adj)^2 [1/%^2]");
-    d.real("gamma", gamma_).parameter().min(0).description("EMPC weight on the fuel cut w_inj_trg - w_inj_adj [1/mg]");
-    d.real("eta", eta_).parameter().min(0).description("EMPC weight on predicted NOx [1/ppm]");
-    d.real("zeta", zeta_).parameter().min(0).description("EMPC weight on the soot-limit slack [1/%]");
-    d.real("R_p_im", R_p_im_).parameter().min(0)
+    d.real("alpha", alpha_).parameter().unit("1/kPa2").min(0).description("EMPC weight on (p_im_trg - p_im_adj)^2 [1/kPa^2]");
+    d.real("beta", beta_).parameter().unit("1/%2").min(0).description("EMPC weight on (chi_egr_trg - chi_egr_adj)^2 [1/%^2]");
+    d.real("gamma", gamma_).parameter().unit("1/mg").min(0).description("EMPC weight on the fuel cut w_inj_trg - w_inj_adj [1/mg]");
+    d.real("eta", eta_).parameter().unit("1/ppm").min(0).description("EMPC weight on predicted NOx [1/ppm]");
+    d.real("zeta", zeta_).parameter().unit("1/%").min(0).description("EMPC weight on the soot-limit slack [1/%]");
+    d.real("R_p_im", R_p_im_).parameter().unit("1").min(0)
         .description("EMPC weight on the normalised rate of p_im_adj (dimensionless)");
-    d.real("R_chi_egr", R_chi_egr_).parameter().min(0)
+    d.real("R_chi_egr", R_chi_egr_).parameter().unit("1").min(0)
         .description("EMPC weight on the normalised rate of chi_egr_adj (dimensionless)");
-    d.real("R_w_inj", R_w_inj_).parameter().min(0)
+    d.real("R_w_inj", R_w_inj_).parameter().unit("1").min(0)
         .description("EMPC weight on the normalised rate of w_inj_adj (dimensionless)");
     d.boolean("soot_limit_enabled", soot_limit_enabled_).parameter()
         .description("soft soot constraint soot <= soot_max + slack over the EMPC horizon");
@@ -88,54 +89,61 @@ class HierarchicalMpcUnit final : public Unit {
         .description("baseline calibration with p_im_trg, chi_egr_trg over (N_e, w_inj): file name in resources/ or "
                      "an absolute path");
     // Inputs.
-    d.real("N_e", N_e_).input().unit("rpm").nominal(1000).description("engine speed");
-    d.real("w_inj_trg", w_inj_trg_).input().unit("mg/stroke").nominal(100)
+    // Declared ranges, clamped into by the adapter with one warning per excursion: speed and fuel = the LPV
+    // grid's and the plant's (fuel from 0: motoring), measurements their physical ranges.
+    d.real("N_e", N_e_).input().unit("rpm").nominal(1000).range(500, 2000).description("engine speed");
+    d.real("w_inj_trg", w_inj_trg_).input().unit("mg/stroke").nominal(100).range(0, 250)
         .description("fuel demand per cylinder and cycle");
-    d.real("p_im", p_im_).input().unit("kPa").nominal(100).description("measured intake manifold pressure");
-    d.real("chi_egr", chi_egr_).input().unit("%").description("measured EGR rate");
-    d.real("NOx", NOx_).input().unit("ppm").nominal(100).description("measured engine-out NOx");
-    d.real("soot", soot_).input().unit("%").description("measured smoke opacity");
+    d.real("p_im", p_im_).input().unit("kPa").nominal(100).range(10, 2000)
+        .description("measured intake manifold pressure");
+    d.real("chi_egr", chi_egr_).input().unit("%").range(0, 100).description("measured EGR rate");
+    d.real("NOx", NOx_).input().unit("ppm").nominal(100).range(0, 10000)
+        .description("measured engine-out NOx");
+    d.real("soot", soot_).input().unit("%").range(0, 100).description("measured smoke opacity");
     // Outputs. The loops sample their inputs at the start of a communication step and publish at its end
     // (strictly proper): commands and diagnostics depend on no input. The look-up targets are a static map
     // of (N_e, w_inj_trg), the baseline hands them and the fuel demand straight through, and between EMPC
     // samples w_inj_adj is clamped into the band of the current demand: those feed through.
     const std::vector<std::string> schedule{"N_e", "w_inj_trg"};
-    d.real("u_egr", u_egr_).output().unit("%").depends_on_nothing().description("EGR valve command, 0 = closed");
-    d.real("u_vgt", u_vgt_).output().unit("%").depends_on_nothing()
+    // At initialization the commands are the baseline calibration's positions and the targets its look-up at
+    // (N_e, w_inj_trg), the fuel the demand; the diagnostics start at their constants.
+    const std::vector<std::string> initial_schedule{"N_e", "w_inj_trg", "targets_file"};
+    d.real("u_egr", u_egr_).output().initial_depends_on(initial_schedule).unit("%").depends_on_nothing().description("EGR valve command, 0 = closed");
+    d.real("u_vgt", u_vgt_).output().initial_depends_on(initial_schedule).unit("%").depends_on_nothing()
         .description("VGT command, % open (100 = fully open)");
-    d.real("w_inj_adj", w_inj_adj_).output().unit("mg/stroke").depends_on({"w_inj_trg"})
+    d.real("w_inj_adj", w_inj_adj_).output().initial_depends_on({"w_inj_trg"}).unit("mg/stroke").depends_on({"w_inj_trg"})
         .description("fuel command (EMPC-adjusted, within [0.9, 1] w_inj_trg)");
-    d.real("p_im_trg", p_im_trg_).output().unit("kPa").depends_on(schedule).description("look-up p_im target");
-    d.real("chi_egr_trg", chi_egr_trg_).output().unit("%").depends_on(schedule).description("look-up EGR-rate target");
-    d.real("p_im_adj", p_im_adj_).output().unit("kPa").depends_on(schedule)
+    d.real("p_im_trg", p_im_trg_).output().initial_depends_on(initial_schedule).unit("kPa").depends_on(schedule).description("look-up p_im target");
+    d.real("chi_egr_trg", chi_egr_trg_).output().initial_depends_on(initial_schedule).unit("%").depends_on(schedule).description("look-up EGR-rate target");
+    d.real("p_im_adj", p_im_adj_).output().initial_depends_on(initial_schedule).unit("kPa").depends_on(schedule)
         .description("EMPC-adjusted p_im target tracked by the airpath MPC");
-    d.real("chi_egr_adj", chi_egr_adj_).output().unit("%").depends_on(schedule)
+    d.real("chi_egr_adj", chi_egr_adj_).output().initial_depends_on(initial_schedule).unit("%").depends_on(schedule)
         .description("EMPC-adjusted EGR-rate target tracked by the airpath MPC");
-    d.integer("empc_status", empc_status_).output().depends_on_nothing()
+    d.integer("empc_status", empc_status_).output().initial_depends_on({}).depends_on_nothing()
         .description("EMPC QP status: 0 optimal, 1 iteration limit, 2 primal infeasible, 3 dual infeasible, 4 "
                      "numerical failure, 5 invalid input");
-    d.integer("empc_iterations", empc_iterations_).output().depends_on_nothing().description("EMPC QP iterations");
-    d.real("soot_slack", soot_slack_).output().unit("%").depends_on_nothing()
+    d.integer("empc_iterations", empc_iterations_).output().initial_depends_on({}).depends_on_nothing().description("EMPC QP iterations");
+    d.real("soot_slack", soot_slack_).output().initial_depends_on({}).unit("%").depends_on_nothing()
         .description("largest soot-limit slack of the EMPC solution");
-    d.boolean("empc_fallback", empc_fallback_).output().depends_on_nothing()
+    d.boolean("empc_fallback", empc_fallback_).output().initial_depends_on({}).depends_on_nothing()
         .description("the last EMPC sample applied the look-up targets (QP failure or invalid input)");
-    d.integer("empc_fallback_count", empc_fallback_count_).output().depends_on_nothing()
+    d.integer("empc_fallback_count", empc_fallback_count_).output().initial_depends_on({}).depends_on_nothing()
         .description("EMPC fallbacks since the start");
-    d.integer("airpath_ff_status", airpath_ff_status_).output().depends_on_nothing()
+    d.integer("airpath_ff_status", airpath_ff_status_).output().initial_depends_on({}).depends_on_nothing()
         .description("airpath feedforward QP status (codes as empc_status)");
-    d.integer("airpath_fb_status", airpath_fb_status_).output().depends_on_nothing()
+    d.integer("airpath_fb_status", airpath_fb_status_).output().initial_depends_on({}).depends_on_nothing()
         .description("airpath feedback QP status (codes as empc_status)");
-    d.integer("airpath_iterations", airpath_iterations_).output().depends_on_nothing()
+    d.integer("airpath_iterations", airpath_iterations_).output().initial_depends_on({}).depends_on_nothing()
         .description("airpath QP iterations (feedforward + feedback)");
-    d.boolean("airpath_fallback", airpath_fallback_).output().depends_on_nothing()
+    d.boolean("airpath_fallback", airpath_fallback_).output().initial_depends_on({}).depends_on_nothing()
         .description("the last airpath sample held a part of the command (QP failure or invalid input)");
-    d.integer("airpath_fallback_count", airpath_fallback_count_).output().depends_on_nothing()
+    d.integer("airpath_fallback_count", airpath_fallback_count_).output().initial_depends_on({}).depends_on_nothing()
         .description("airpath fallbacks since the start");
-    d.real("u_egr_ff", u_egr_ff_).output().unit("%").depends_on_nothing()
+    d.real("u_egr_ff", u_egr_ff_).output().initial_depends_on(initial_schedule).unit("%").depends_on_nothing()
         .description("feedforward part of the EGR command (u_egr - u_egr_ff is the feedback's)");
-    d.real("u_vgt_ff", u_vgt_ff_).output().unit("%").depends_on_nothing()
+    d.real("u_vgt_ff", u_vgt_ff_).output().initial_depends_on(initial_schedule).unit("%").depends_on_nothing()
         .description("feedforward part of the VGT command, % open");
-    d.boolean("airpath_limited", airpath_limited_).output().depends_on_nothing()
+    d.boolean("airpath_limited", airpath_limited_).output().initial_depends_on({}).depends_on_nothing()
         .description("an actuator command sits at its position limit: the adjusted targets may be out of reach");
   }
 
