@@ -173,10 +173,13 @@ void Execution::resolve_experiment() {
     const auto& de = c.fmu->model_description().default_experiment;
     if (de && de->step_size && *de->step_size > 0) fmu_step = std::min(fmu_step.value_or(*de->step_size), *de->step_size);
   }
+  // None of them: 500 steps over the run (FMPy's default output interval), said by step_note().
+  const double fallback_step = (stop_ - start_) / kDefaultStepsPerRun;
+  h_ = opt_.step.value_or(spec.step_size.value_or(fmu_step.value_or(fallback_step)));
   if (!opt_.step && !spec.step_size && !fmu_step)
-    throw SimulationError(spec.file.string() + ": no communication step (give --step, the DefaultExperiment annotation "
-                          "org.dieselmpc.experiment stepSize, or FMUs with a DefaultExperiment stepSize)");
-  h_ = opt_.step.value_or(spec.step_size.value_or(fmu_step.value_or(0.0)));
+    step_note_ = spec.file.filename().string() + ": no communication step given (no --step, no DefaultExperiment "
+                 "annotation org.dieselmpc.experiment stepSize, no FMU DefaultExperiment stepSize): using (stop - "
+                 "start) / " + std::to_string(kDefaultStepsPerRun) + " = " + num(h_) + " s";
   if (!std::isfinite(start_) || !std::isfinite(stop_) || !(stop_ > start_))
     throw SimulationError("stop time " + num(stop_) + " must be after start time " + num(start_));
   if (!(h_ > 0.0) || !std::isfinite(h_)) throw SimulationError("communication step " + num(h_) + " must be positive");
@@ -380,6 +383,13 @@ void Execution::step_with_retry(double t, double h, int depth) {
   std::size_t failed = 0;
   fmi2Status s = advance(t, h, failed);
   if (s == fmi2OK) return;
+  if (s == fmi2Discard && inst_[failed]->terminate_requested()) {  // the FMU ends the simulation: a normal end
+    const double end = inst_[failed]->last_successful_time().value_or(t);
+    terminated_by_ = "component '" + inst_[failed]->name() + "' ended the simulation at t = " + num(end) +
+                     " (fmi2Discard with fmi2Terminated, FMI 2.0 section 4.2.3)";
+    terminated_at_ = end;
+    return;
+  }
   if (!opt_.retry_smaller_step || depth >= opt_.max_halvings || s == fmi2Fatal || s == fmi2Pending)
     fail_step(failed, t, h, s);
   restore_all();
@@ -404,6 +414,11 @@ bool Execution::step() {
   } catch (const FmuError& e) {  // a get/set failing inside the step: say when
     throw SimulationError("t = " + num(t) + ": " + e.what());
   }
+  if (!terminated_by_.empty()) {  // ended by an FMU: the values of the last complete communication point stay
+    time_ = terminated_at_;
+    n_steps_total_ = steps_;
+    return false;
+  }
   ++steps_;
   time_ = steps_ == n_steps_total_ ? stop_ : start_ + static_cast<double>(steps_) * h_;
   refresh_ports(time_);
@@ -419,6 +434,7 @@ RunSummary Execution::finish() {
   r.stop_time = stop_;
   r.step_size = h_;
   r.end_time = time_;
+  r.terminated_by = terminated_by_;
   if (!finished_) {
     finished_ = true;
     for (std::size_t i = 0; i < states_.size(); ++i)

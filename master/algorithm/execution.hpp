@@ -110,6 +110,9 @@ public:
   double start_time() const { return start_; }
   double stop_time() const { return stop_; }
   double step_size() const { return h_; }
+  // When no option, system annotation or FMU DefaultExperiment gave a step: what was chosen ("" otherwise).
+  static constexpr int kDefaultStepsPerRun = 500;
+  const std::string& step_note() const { return step_note_; }
   std::uint64_t steps_done() const { return steps_; }
   const std::vector<Signal>& signals() const { return signals_; }
   std::optional<std::size_t> find_signal(const std::string& name) const;
@@ -157,6 +160,9 @@ private:
   double start_ = 0, stop_ = 0, h_ = 0, time_ = 0;
   std::vector<double> do_step_s_;  // per component, when options.time_components
   std::uint64_t n_steps_total_ = 0, steps_ = 0, retries_ = 0;
+  std::string terminated_by_;
+  std::string step_note_;  // how the step was chosen when nothing gave one  // set when a component ended the simulation (RunSummary::terminated_by)
+  double terminated_at_ = 0;
   bool initialized_ = false, finished_ = false, can_vary_step_ = true, any_delayed_ = false;
   std::chrono::steady_clock::time_point wall_start_;
 };

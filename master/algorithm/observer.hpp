@@ -21,6 +21,9 @@ struct RunSummary {
   std::vector<double> do_step_seconds;
   bool failed = false;
   std::string failure;
+  // A component asked to end the simulation (fmi2Discard with fmi2GetBooleanStatus(fmi2Terminated)
+  // true, FMI 2.0 section 4.2.3): a normal end at end_time, not a failure; the message says who and when.
+  std::string terminated_by;
 };
 
 class Observer {

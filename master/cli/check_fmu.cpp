@@ -130,6 +130,12 @@ void short_run(const std::shared_ptr<Fmu>& fmu, const CheckOptions& o, int fd) {
     for (int k = 0; k < steps; ++k) {
       double hk = std::min(h, stop - t);
       fmi2Status st = in.do_step(t, hk);
+      if (st == fmi2Discard && in.terminate_requested()) {  // FMI 2.0 section 4.2.3: the FMU ends the run
+        say('N', "the FMU ended the simulation at t = " + std::to_string(in.last_successful_time().value_or(t)) +
+                     " (fmi2Discard with fmi2Terminated): a normal end after " + std::to_string(k) + " steps");
+        steps = k;
+        break;
+      }
       if (st != fmi2OK && st != fmi2Warning) {
         std::string log;
         for (const auto& l : in.recent_log()) log += "\n  " + l;
@@ -219,7 +225,9 @@ CheckReport check_fmu(const fs::path& file, const CheckOptions& o) {
       r.errors.push_back(std::string(e.what()) + " [schema]");
     }
   } else {
-    r.notes.push_back("schema: skipped (" + (o.schema_dir.empty() ? std::string("no schema folder given") : xsd.string() + " not found") + ")");
+    r.warnings.push_back("schema: NOT validated against the official FMI 2.0 schema (" +
+                         (o.schema_dir.empty() ? (o.schema_searched.empty() ? std::string("no schema folder given") : o.schema_searched)
+                                               : xsd.string() + " not found") + ")");
   }
   // Parse + semantics.
   ModelDescription md;

@@ -11,7 +11,8 @@
 namespace dieselmpc::cli {
 
 struct CheckOptions {
-  std::filesystem::path schema_dir;  // FMI 2.0 XSD folder; empty or absent = schema check skipped
+  std::filesystem::path schema_dir;  // FMI 2.0 XSD folder; empty or absent = schema check skipped (a warning)
+  std::string schema_searched;       // when none was found: where check_main looked
   bool run = true;                   // the short run of the calling sequence
   std::optional<double> stop, step;  // of the short run (default: DefaultExperiment, 10 steps)
   int timeout_seconds = 60;          // the short run is killed (and reported) beyond this

@@ -185,6 +185,8 @@ int simulate_main(int argc, char** argv) {
       std::fprintf(stderr, "dieselmpc simulate: %zu rows kept in %s\n", recorder->rows(), output.c_str());
     return 1;
   }
+  if (!exe.step_note().empty()) std::fprintf(stderr, "note: %s\n", exe.step_note().c_str());
+  if (!summary.terminated_by.empty()) std::fprintf(stderr, "note: %s\n", summary.terminated_by.c_str());
   if (!quiet) std::fprintf(stderr, "%s; %zu rows in %s\n", format_summary(summary).c_str(), recorder->rows(), output.c_str());
   if (kpis) std::fputs(format_kpis(kpis->kpis()).c_str(), stdout);
   return 0;

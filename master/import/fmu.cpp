@@ -392,4 +392,10 @@ std::optional<double> Instance::last_successful_time() {
   return t;
 }
 
+bool Instance::terminate_requested() {
+  fmi2Boolean b = fmi2False;
+  if (!fmu_->api().getBooleanStatus || fmu_->api().getBooleanStatus(c_, fmi2Terminated, &b) != fmi2OK) return false;
+  return b != fmi2False;
+}
+
 }  // namespace dieselmpc::master

@@ -134,6 +134,7 @@ public:
   fmi2FMUstate deserialize_state(const std::vector<char>& bytes);
 
   std::optional<double> last_successful_time();  // fmi2GetRealStatus(fmi2LastSuccessfulTime)
+  bool terminate_requested();  // fmi2GetBooleanStatus(fmi2Terminated) (false when it is not answered)
   // The last messages the FMU logged (at most 64), oldest first, as "[status] category: text".
   std::vector<std::string> recent_log() const;
   bool fatal() const { return fatal_; }

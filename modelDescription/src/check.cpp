@@ -367,7 +367,14 @@ std::vector<Finding> check_semantics(const ModelDescription& md) {
           const auto dc = caus[d - 1];
           const bool is_state = state_indices.count(d) > 0;
           if (deps_for_outputs) {
-            if (!(dc == Causality::input || dc == Causality::independent || is_state))
+            // FMI 2.0.4 section 2.2.8 lists the Knowns (inputs, states, independent variable) but does not
+            // forbid naming a parameter (the Reference FMUs do; importers accept it): a warning.
+            const bool parameter = dc == Causality::parameter || dc == Causality::calculated_parameter;
+            if (parameter)
+              sink.warning("dependencies", u.line, where, "depends on parameter '" + md.variables[d - 1].name +
+                                      "', which is not a Known at communication points (FMI 2.0 lists inputs, "
+                                      "states and the independent variable)");
+            else if (!(dc == Causality::input || dc == Causality::independent || is_state))
               sink.error("dependencies", u.line, where, "depends on '" + md.variables[d - 1].name +
                                     "', which is neither an input, a state nor the independent variable");
           } else {

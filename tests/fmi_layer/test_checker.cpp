@@ -133,8 +133,13 @@ TEST(SemanticChecker, ModelStructureOutputs) {
   d.outputs[0].dependencies_kind = std::vector<std::string>{"dependent", "dependent"};
   EXPECT_TRUE(finds(d, "dependencies has 1 entries but dependenciesKind has 2"));
   d = valid();
-  d.outputs[0].dependencies = std::vector<unsigned>{1};  // a parameter is no output dependency
+  d.outputs[0].dependencies = std::vector<unsigned>{1};  // a parameter is no Known, but FMI 2.0 does not forbid it
+  EXPECT_TRUE(finds(d, "depends on parameter 'p_amb'"));
+  EXPECT_FALSE(md::has_errors(md::check_semantics(d))) << md::format_findings(md::check_semantics(d));
+  d = valid();
+  d.outputs[0].dependencies = std::vector<unsigned>{4};  // another output is neither Known nor parameter
   EXPECT_TRUE(finds(d, "neither an input"));
+  EXPECT_TRUE(md::has_errors(md::check_semantics(d)));
   d = valid();
   d.outputs[0].index = 42;
   EXPECT_TRUE(finds(d, "not a ScalarVariable index"));

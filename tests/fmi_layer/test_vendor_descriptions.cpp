@@ -184,8 +184,9 @@ TEST_F(SemanticRules, ModelStructure) {
   EXPECT_TRUE(has_rule(r, "model-structure")) << testing::PrintToString(r);
   r = rules_failed(replace(xml, "dependencies=\"1\" dependenciesKind=\"dependent\"", "dependencies=\"1\" dependenciesKind=\"dependent fixed\""));
   EXPECT_TRUE(has_rule(r, "dependencies")) << testing::PrintToString(r);
+  // k is a parameter, not an input: FMI 2.0 does not forbid it (the Reference FMUs do it), a warning only.
   r = rules_failed(replace(xml, "dependencies=\"1\" dependenciesKind", "dependencies=\"2\" dependenciesKind"));
-  EXPECT_TRUE(has_rule(r, "dependencies")) << testing::PrintToString(r);  // k is a parameter, not an input
+  EXPECT_FALSE(has_rule(r, "dependencies")) << testing::PrintToString(r);
   r = rules_failed(replace(xml, "<Unknown index=\"3\" dependencies=\"1\"", "<Unknown index=\"9\" dependencies=\"1\""));
   EXPECT_TRUE(has_rule(r, "model-structure")) << testing::PrintToString(r);
 }

@@ -25,15 +25,19 @@ gtest_discover_tests(test_master_cli TEST_PREFIX "master.")
 
 # `dieselmpc check` must pass every FMU this project builds (registered by dieselmpc_add_fmu in
 # fmu/* and in test folders configured before this one).
-# With no options: every output is compared exactly when a run is replayed from a restored FMU state
-# (no FMU of ours has outputs that measure the host).
+# As a user runs it: no schema option (the build's copy of the official schema is found beside the binary)
+# and every output compared exactly when a run is replayed from a restored FMU state (no FMU of ours has
+# outputs that measure the host). --timeout only for this shared machine's load.
 get_property(_project_fmus GLOBAL PROPERTY DIESELMPC_FMUS)
 foreach(entry IN LISTS _project_fmus)
   string(REPLACE "|" ";" fields "${entry}")
   list(GET fields 0 fmu_name)
   list(GET fields 2 fmu_archive)
   add_test(NAME master.check.${fmu_name}
-           COMMAND dieselmpc check --timeout 300 --schema-dir ${DIESELMPC_SHARED_DIR}/fmi2-schema
-                   ${fmu_archive})
+           COMMAND dieselmpc check --timeout 300 ${fmu_archive})
   set_tests_properties(master.check.${fmu_name} PROPERTIES REQUIRED_FILES ${fmu_archive} TIMEOUT 600)
+  if(EXISTS "${DIESELMPC_SHARED_DIR}/fmi2-schema")  # then the schema must have been used, not skipped
+    set_tests_properties(master.check.${fmu_name} PROPERTIES
+                         PASS_REGULAR_EXPRESSION "passed \\(0 errors" FAIL_REGULAR_EXPRESSION "NOT validated|FAILED")
+  endif()
 endforeach()

@@ -86,6 +86,18 @@ TEST(MasterCli, SimulateSingleFmuAndFailures) {
   EXPECT_NE(r.out.find("t = 0.5"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("deliberate failure"), std::string::npos) << r.out;
   EXPECT_EQ(dieselmpc::csv::read_csv(s / "f.csv").rows(), 6u);
+  // An FMU that ends the simulation itself (fmi2Discard with fmi2Terminated, as the Reference FMUs' Stair):
+  // a normal end at its last successful time, with a note.
+  r = sh("simulate " + fixture("Failer.fmu").string() + " --param Failer.end_time=0.55 --stop 1 --step 0.1 -o " +
+         (s / "e.csv").string());
+  EXPECT_EQ(r.status, 0) << r.out;
+  EXPECT_NE(r.out.find("component 'Failer' ended the simulation at t = 0.5"), std::string::npos) << r.out;
+  EXPECT_EQ(dieselmpc::csv::read_csv(s / "e.csv").rows(), 6u);
+  // No step anywhere (no --step, no DefaultExperiment stepSize): 500 steps over the run, said.
+  r = sh("simulate " + fixture("Failer.fmu").string() + " --stop 2 -o " + (s / "d.csv").string());
+  EXPECT_EQ(r.status, 0) << r.out;
+  EXPECT_NE(r.out.find("using (stop - start) / 500 = 0.004 s"), std::string::npos) << r.out;
+  EXPECT_EQ(dieselmpc::csv::read_csv(s / "d.csv").rows(), 501u);
   // Bad input file: named with line and column.
   write_file(s / "bad.csv", "time,v\n0,1\n0.5,x\n");
   r = sh("simulate " + fixture("gain_integrator.ssd").string() + " --input " + (s / "bad.csv").string() + " -q -o " +
@@ -170,7 +182,32 @@ TEST(MasterCli, CheckUsesTheSchemaWhenPresent) {
   EXPECT_NE(r.out.find("[schema]"), std::string::npos) << r.out;
   r = sh("check --no-run --schema-dir " + (s / "nowhere").string() + " " + (s / "schema.fmu").string());
   EXPECT_EQ(r.status, 0) << r.out;
-  EXPECT_NE(r.out.find("schema: skipped"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("warn schema: NOT validated"), std::string::npos) << r.out;
+  // No option: the build's copy (<build>/schemas/fmi2-schema, above the binary) is found.
+  r = sh("check --no-run " + (s / "schema.fmu").string());
+  EXPECT_EQ(r.status, 1) << r.out;
+  EXPECT_NE(r.out.find("madeUpAttribute"), std::string::npos) << r.out;
+  // A binary away from any build, run away from ../shared: says where it looked, and how to give one.
+  const fs::path lone = s / "bin" / "dieselmpc";
+  fs::create_directories(lone.parent_path());
+  fs::copy_file(cli(), lone);
+  std::string out;
+  EXPECT_EQ(run("cd " + s.path().string() + " && env -u DIESELMPC_FMI2_SCHEMA_DIR " + lone.string() + " check --no-run " +
+                    (s / "schema.fmu").string(),
+                out),
+            0)
+      << out;
+  EXPECT_NE(out.find("schema: NOT validated against the official FMI 2.0 schema (no FMI 2.0 schema found (looked in"),
+            std::string::npos)
+      << out;
+  EXPECT_NE(out.find("DIESELMPC_FMI2_SCHEMA_DIR"), std::string::npos) << out;
+  // The environment variable names a folder.
+  EXPECT_EQ(run("cd " + s.path().string() + " && DIESELMPC_FMI2_SCHEMA_DIR=" + dir.string() + " " + lone.string() +
+                    " check --no-run " + (s / "schema.fmu").string(),
+                out),
+            1)
+      << out;
+  EXPECT_NE(out.find("[schema]"), std::string::npos) << out;
 }
 
 TEST(MasterCli, SimulatesTheProjectsPlantAndEmissionsFmus) {
