@@ -199,6 +199,20 @@ std::vector<ParameterValue> parse_ssv(const fs::path& file, const std::string& p
 }
 
 SystemSpec parse_ssd(const fs::path& file) {
+  if (file.extension() == ".ssp") {
+    // An SSP archive (SSP 1.0 section 8): the system is SystemStructure.ssd at its root; sources and
+    // bindings resolve inside it. The extracted folder lives as long as the spec (and the System).
+    auto unpacked = std::make_shared<TempDir>("dieselmpc-ssp-");
+    extract_archive(file, unpacked->path());
+    const fs::path root = unpacked->path() / "SystemStructure.ssd";
+    if (!fs::is_regular_file(root))
+      throw SystemError(file.string() + ": no SystemStructure.ssd at the archive's root (SSP 1.0: the .ssp's "
+                        "system structure is SystemStructure.ssd)");
+    SystemSpec s = parse_ssd(root);
+    s.archive = file;
+    s.unpacked = std::move(unpacked);
+    return s;
+  }
   Doc d = read_xml(file);
   R r(d.file);
   const fs::path dir = fs::absolute(file).parent_path();

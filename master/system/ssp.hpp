@@ -6,6 +6,7 @@
 
 #include <filesystem>
 #include <map>
+#include <memory>
 #include <optional>
 #include <stdexcept>
 #include <string>
@@ -57,6 +58,8 @@ struct SspConnection {
 
 struct SystemSpec {
   std::filesystem::path file;
+  std::filesystem::path archive;            // the .ssp it came from ("" for an .ssd)
+  std::shared_ptr<const TempDir> unpacked;  // the .ssp's extracted folder, kept while the spec lives
   std::string name, system_name;
   std::vector<SspConnector> connectors;  // system-level
   std::vector<SspComponent> components;
@@ -69,7 +72,8 @@ struct SystemSpec {
   std::vector<std::string> warnings;  // things ignored (e.g. geometry is fine; unknown annotations)
 };
 
-// Parses an .ssd file. Throws SystemError "file:line: <Element>: message".
+// Parses an .ssd file, or an .ssp archive (its SystemStructure.ssd). Throws SystemError "file:line:
+// <Element>: message" (an unsafe or broken archive: ImportError naming the entry).
 SystemSpec parse_ssd(const std::filesystem::path& file);
 // Parses an .ssv file; names are prefixed with `prefix` (the binding's prefix attribute).
 std::vector<ParameterValue> parse_ssv(const std::filesystem::path& file, const std::string& prefix = "");

@@ -11,11 +11,16 @@ add_test(NAME systems.closed_loop_step_ramp
          COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/closed_loop_step_ramp.sh"
                  "$<TARGET_FILE:dieselmpc>" "${CMAKE_BINARY_DIR}/fmus" "${CMAKE_SOURCE_DIR}"
                  "${CMAKE_CURRENT_BINARY_DIR}/closed_loop_run")
+add_test(NAME systems.closed_loop_ssp
+         COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/closed_loop_ssp.sh"
+                 "$<TARGET_FILE:dieselmpc>" "${CMAKE_BINARY_DIR}/fmus" "${CMAKE_SOURCE_DIR}" "${CMAKE_BINARY_DIR}/closed_loop.ssp"
+                 "${CMAKE_CURRENT_BINARY_DIR}/closed_loop_ssp" "${DIESELMPC_SHARED_DIR}/ssp-schema")
+set_tests_properties(systems.closed_loop_ssp PROPERTIES REQUIRED_FILES "${CMAKE_BINARY_DIR}/closed_loop.ssp")
 
 # Offset-free tracking of the shipped closed loop against the real plant FMU (actuator dynamics on).
 if(TARGET dmpc_master AND TARGET HierarchicalMPC_fmu AND TARGET DieselAirpath_fmu AND TARGET EmissionsNN_fmu
    AND TARGET EmissionsPhysics_fmu)
-  add_executable(systems_closed_loop_tests test_closed_loop_tracking.cpp closed_loop_harness.cpp)
+  add_executable(systems_closed_loop_tests test_closed_loop_tracking.cpp test_strict_importer.cpp closed_loop_harness.cpp)
   target_link_libraries(systems_closed_loop_tests PRIVATE dmpc_master GTest::gtest_main)
   target_compile_definitions(systems_closed_loop_tests PRIVATE DIESELMPC_FMU_DIR="${CMAKE_BINARY_DIR}/fmus"
                              DIESELMPC_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
