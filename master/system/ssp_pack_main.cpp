@@ -189,7 +189,17 @@ int main(int argc, char** argv) {
         os << "/>\n";
       }
     }
-    os << "    </ssd:Connections>\n  </ssd:System>\n  <ssd:Units>\n";
+    os << "    </ssd:Connections>\n";
+    if (spec.step_size) {
+      // SSP allows tool annotations. OMSimulator takes the system kind (co-simulation, fixed step) from
+      // its own, as its exported .ssd files write it; written from those files, not tested with the tool.
+      os << "    <ssd:Annotations>\n      <ssc:Annotation type=\"org.openmodelica\">\n"
+         << "        <oms:Annotations xmlns:oms=\"https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd\">\n"
+         << "          <oms:SimulationInformation>\n            <oms:FixedStepMaster description=\"oms-ma\" stepSize=\""
+         << num(*spec.step_size) << "\"/>\n          </oms:SimulationInformation>\n        </oms:Annotations>\n"
+         << "      </ssc:Annotation>\n    </ssd:Annotations>\n";
+    }
+    os << "  </ssd:System>\n  <ssd:Units>\n";
     for (const auto& [name, u] : units)
       if (u.base_unit) os << "    <ssc:Unit name=\"" << xml_escape(name) << "\">" << base_unit(*u.base_unit) << "</ssc:Unit>\n";
     os << "  </ssd:Units>\n  <ssd:DefaultExperiment";
