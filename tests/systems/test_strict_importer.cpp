@@ -129,8 +129,7 @@ TEST(StrictImporter, DeclaredDependenciesGiveTheShippedClosedLoopNoAlgebraicLoop
     const auto& md = fmu->model_description();
     for (const auto& u : md.outputs) EXPECT_TRUE(u.dependencies.has_value()) << comp << " output " << u.index;
     for (const auto& u : md.initial_unknowns)
-      if (comp != "plant")  // the plant's initial state depends on all its inputs (init_from_inputs): omitted
-        EXPECT_TRUE(u.dependencies.has_value()) << comp << " initial unknown " << md.variables[u.index - 1].name;
+      EXPECT_TRUE(u.dependencies.has_value()) << comp << " initial unknown " << md.variables[u.index - 1].name;
   }
 }
 

@@ -103,6 +103,14 @@ class DieselAirpathUnit final : public Unit {
     d.real("w_inj_used", w_inj_used_).output().unit("mg/stroke").depends_on({"w_inj"}).description("fuel after clamping");
     d.real("u_egr_eff", u_egr_eff_).output().unit("%").depends_on({"u_egr"}).description("effective EGR valve position");
     d.real("u_vgt_eff", u_vgt_eff_).output().unit("%").depends_on({"u_vgt"}).description("effective VGT position");
+    // At initialization every output is the steady state of the inputs (init_from_inputs) or of the start
+    // point, with the engine and map files: declared, so an importer need not assume every known.
+    const std::vector<std::string> initial{"N_e",         "w_inj",         "u_egr",           "u_vgt",
+                                           "N_e_start",   "w_inj_start",   "u_egr_start",     "u_vgt_start",
+                                           "init_from_inputs", "actuator_dynamics", "parameter_file",
+                                           "fuel_map_file"};
+    for (auto& bv : d.variables())
+      if (bv.info.causality == Causality::output) bv.info.initial_depends_on = initial;
   }
 
   void enter_initialization_mode(const Experiment& exp) override {
