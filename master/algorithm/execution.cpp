@@ -5,6 +5,8 @@
 #include <map>
 #include <sstream>
 
+#include "common/cpu_time.hpp"
+
 namespace dieselmpc::master {
 
 struct Execution::Transfer {
@@ -276,6 +278,7 @@ void Execution::initialize_() {
   resolve_experiment();
   prepare_inputs();
   wall_start_ = std::chrono::steady_clock::now();
+  cpu_start_ = thread_cpu_seconds();
   const auto& comps = sys_.components();
   for (std::size_t i = 0; i < sys_.inputs().size(); ++i) {
     bool used = false;
@@ -285,7 +288,10 @@ void Execution::initialize_() {
                             "CSV (--input) or set it in code (Execution::set_input)");
   }
   for (const auto& c : comps) inst_.push_back(std::make_unique<Instance>(c.fmu, c.name, opt_.fmu_debug_logging, opt_.log_sink));
-  if (opt_.time_components) do_step_s_.assign(comps.size(), 0.0);
+  if (opt_.time_components) {
+    do_step_s_.assign(comps.size(), 0.0);
+    do_step_cpu_s_.assign(comps.size(), 0.0);
+  }
   auto apply = [&](const Parameter& p) {
     try {
       inst_[p.component]->set_from_text(p.variable->name, p.value);
@@ -323,7 +329,9 @@ void Execution::initialize_() {
 fmi2Status Execution::timed_do_step(std::size_t c, double t, double h) {
   if (!opt_.time_components) return inst_[c]->do_step(t, h);
   const auto t0 = std::chrono::steady_clock::now();
+  const double cpu0 = thread_cpu_seconds();
   const fmi2Status s = inst_[c]->do_step(t, h);
+  do_step_cpu_s_[c] += thread_cpu_seconds() - cpu0;
   do_step_s_[c] += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return s;
 }
@@ -426,7 +434,9 @@ RunSummary Execution::finish() {
     for (auto& in : inst_) in->terminate();
   }
   r.wall_seconds = wall_seconds();
+  r.cpu_seconds = thread_cpu_seconds() - cpu_start_;
   r.do_step_seconds = do_step_s_;
+  r.do_step_cpu_seconds = do_step_cpu_s_;
   r.real_time_factor = r.wall_seconds > 0 ? (time_ - start_) / r.wall_seconds : 0.0;
   for (auto& o : observers_) o->finished(*this, r);
   return r;

@@ -40,9 +40,13 @@ struct ExecutionOptions {
   bool retry_smaller_step = false;
   int max_halvings = 6;
   bool fmu_debug_logging = false;
-  // Accumulate each component's fmi2DoStep wall time (RunSummary::do_step_seconds): where a run's time
-  // goes. Off by default: two clock reads per FMU-step.
+  // Accumulate each component's fmi2DoStep wall time (RunSummary::do_step_seconds) and thread CPU time
+  // (do_step_cpu_seconds): where a run's time goes. Off by default: two clock reads per FMU-step.
   bool time_components = false;
+  // The thread CPU clock is a system call: about 1.5 us per read on this machine (KVM), against 30 ns for
+  // the wall clock, so timing costs about 12 us per communication step of the four-unit closed loop.
+  // (Reading it on every n-th step only was tried: the read perturbs the step it brackets (cold caches
+  // after the kernel entry), and the scaled sums came out 1.5x the thread's total.)
   Instance::LogSink log_sink;  // every message the FMUs log; default: kept only for error reports
 };
 
@@ -156,9 +160,11 @@ private:
   std::vector<fmi2FMUstate> states_;
   double start_ = 0, stop_ = 0, h_ = 0, time_ = 0;
   std::vector<double> do_step_s_;  // per component, when options.time_components
+  std::vector<double> do_step_cpu_s_;  // per component, thread CPU time, when options.time_components
   std::uint64_t n_steps_total_ = 0, steps_ = 0, retries_ = 0;
   bool initialized_ = false, finished_ = false, can_vary_step_ = true, any_delayed_ = false;
   std::chrono::steady_clock::time_point wall_start_;
+  double cpu_start_ = 0;  // thread_cpu_seconds() at initialization
 };
 
 }  // namespace dieselmpc::master

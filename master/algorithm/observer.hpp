@@ -15,10 +15,13 @@ struct RunSummary {
   double start_time = 0, stop_time = 0, step_size = 0;
   double end_time = 0;        // where the run ended (stop_time unless it failed)
   double wall_seconds = 0;
+  // CPU time of the thread that ran the execution (CLOCK_THREAD_CPUTIME_ID), from initialization to the
+  // end: unlike wall time it does not count other processes' time on a shared machine.
+  double cpu_seconds = 0;
   double real_time_factor = 0;  // simulated seconds per wall-clock second
-  // Per component (System order), the wall time spent in fmi2DoStep; empty unless
+  // Per component (System order), the wall time and the thread CPU time spent in fmi2DoStep; empty unless
   // ExecutionOptions::time_components.
-  std::vector<double> do_step_seconds;
+  std::vector<double> do_step_seconds, do_step_cpu_seconds;
   bool failed = false;
   std::string failure;
 };

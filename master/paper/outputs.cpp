@@ -45,32 +45,40 @@ std::string read_text(const fs::path& file) {
 std::string summary_markdown(const StudyPlan& plan, const StudyRun& st) {
   std::ostringstream os;
   const auto& comps = plan.system->components();
-  os << "| scenario | MPC | status | simulated [s] | wall [s] | real-time factor | steps |";
-  for (const auto& c : comps) os << " " << c.name << " doStep [s] |";
-  os << " master + recording [s] | evaluation [s] |\n| --- | --- | --- |" << std::string(" ---: |") + " ---: | ---: | ---: |";
+  os << "| scenario | MPC | status | simulated [s] | wall [s] | CPU [s] | real-time factor | steps |";
+  for (const auto& c : comps) os << " " << c.name << " doStep wall / CPU [s] |";
+  os << " master + recording wall / CPU [s] | evaluation [s] |\n| --- | --- | --- |" << std::string(" ---: |") + " ---: | ---: | ---: | ---: |";
   for (std::size_t i = 0; i < comps.size(); ++i) os << " ---: |";
   os << " ---: | ---: |\n";
-  double sum_wall = 0;
+  double sum_wall = 0, sum_cpu = 0;
   for (const auto& r : st.runs) {
     sum_wall += r.summary.wall_seconds;
+    sum_cpu += r.summary.cpu_seconds;
     os << "| " << study::name(r.scenario) << " | " << study::name(r.tuning) << " | " << (r.ok ? "ok" : "**failed**") << " | "
        << fmt("%.1f", r.summary.end_time - r.summary.start_time) << " | " << fmt("%.2f", r.summary.wall_seconds) << " | "
-       << (r.ok ? fmt("%.0f", r.summary.real_time_factor) : "-") << " | " << r.summary.steps << " |";
-    double in_fmus = 0;
+       << fmt("%.2f", r.summary.cpu_seconds) << " | " << (r.ok ? fmt("%.0f", r.summary.real_time_factor) : "-") << " | "
+       << r.summary.steps << " |";
+    double in_fmus = 0, in_fmus_cpu = 0;
     for (std::size_t i = 0; i < comps.size(); ++i) {
       if (i < r.components.size()) {
-        os << " " << fmt("%.2f", r.components[i].do_step_s) << " |";
+        os << " " << fmt("%.2f", r.components[i].do_step_s) << " / " << fmt("%.2f", r.components[i].do_step_cpu_s) << " |";
         in_fmus += r.components[i].do_step_s;
+        in_fmus_cpu += r.components[i].do_step_cpu_s;
       } else {
         os << " - |";
       }
     }
-    os << " " << (r.components.empty() ? "-" : fmt("%.2f", r.summary.wall_seconds - in_fmus)) << " | "
-       << fmt("%.2f", r.evaluation_s) << " |\n";
+    os << " "
+       << (r.components.empty() ? "-"
+                                : fmt("%.2f", r.summary.wall_seconds - in_fmus) + " / " +
+                                      fmt("%.2f", r.summary.cpu_seconds - in_fmus_cpu))
+       << " | " << fmt("%.2f", r.evaluation_s) << " |\n";
   }
-  os << "\nWhole study: " << fmt("%.1f", st.wall_s) << " s wall, " << st.runs.size() << " runs, " << st.jobs
-     << " at a time (sum of the runs' wall times " << fmt("%.1f", sum_wall)
-     << " s). Evaluation = reading the time series back, KPIs and the airpath figure, after the run.\n";
+  os << "\nWhole study: " << fmt("%.1f", st.wall_s) << " s wall, " << fmt("%.1f", st.cpu_s) << " s CPU, " << st.runs.size()
+     << " runs, " << st.jobs << " at a time (sum of the runs' wall times " << fmt("%.1f", sum_wall) << " s, of their thread CPU times "
+     << fmt("%.1f", sum_cpu) << " s); load average " << fmt("%.2f", st.load_start) << " before, " << fmt("%.2f", st.load_end)
+     << " after. CPU = the run thread's CPU clock; wall counts other processes' time on a "
+        "shared machine. Evaluation = reading the time series back, KPIs and the airpath figure, after the run.\n";
   bool any_failed = false;
   for (const auto& r : st.runs)
     if (!r.ok) {
@@ -88,12 +96,20 @@ void write_summary_csv(const fs::path& file, const StudyPlan& plan, const StudyR
     names.push_back("do_step_" + c.name);
     units.push_back("s");
   }
-  names.insert(names.end(), {"master_and_recording", "evaluation"});
-  units.insert(units.end(), {"s", "s"});
+  names.insert(names.end(), {"master_and_recording", "evaluation", "cpu"});
+  units.insert(units.end(), {"s", "s", "s"});
+  for (const auto& c : plan.system->components()) {
+    names.push_back("do_step_cpu_" + c.name);
+    units.push_back("s");
+  }
+  names.insert(names.end(), {"master_and_recording_cpu", "load_average"});
+  units.insert(units.end(), {"s", "1"});
   auto comments = study::csv_legend();
   comments.insert(comments.begin(), "dieselmpc paper: per-run status and wall time; do_step_<component> = wall time inside "
                                     "fmi2DoStep, master_and_recording = the rest (data exchange, CSV, observers); evaluation = "
-                                    "after the run (CSV read back, KPIs, airpath figure)");
+                                    "after the run (CSV read back, KPIs, airpath figure); cpu = the run thread's CPU time, "
+                                    "do_step_cpu_<component> its part inside fmi2DoStep, "
+                                    "master_and_recording_cpu the rest; load_average = 1-minute load average at the end of the study");
   csv::Writer w(file, names, units, comments);
   w.set_flush_interval(0);
   const double nan = std::numeric_limits<double>::quiet_NaN();
@@ -109,6 +125,15 @@ void write_summary_csv(const fs::path& file, const StudyPlan& plan, const StudyR
     }
     row.push_back(r.components.empty() ? nan : r.summary.wall_seconds - in_fmus);
     row.push_back(r.evaluation_s);
+    row.push_back(r.summary.cpu_seconds);
+    double in_fmus_cpu = 0;
+    for (std::size_t i = 0; i < plan.system->components().size(); ++i) {
+      const double v = i < r.components.size() ? r.components[i].do_step_cpu_s : nan;
+      row.push_back(v);
+      if (std::isfinite(v)) in_fmus_cpu += v;
+    }
+    row.push_back(r.components.empty() ? nan : r.summary.cpu_seconds - in_fmus_cpu);
+    row.push_back(st.load_end);
     w.write_row(row);
   }
 }

@@ -148,7 +148,8 @@ RunOutcome run_one(const StudyPlan& plan, study::Scenario s, study::Tuning t, co
   r.rows = rec ? rec->rows() : 0;
   if (watch) r.soot_max_pct = watch->soot_max_pct;
   for (std::size_t i = 0; i < r.summary.do_step_seconds.size(); ++i)
-    r.components.push_back({plan.system->components()[i].name, r.summary.do_step_seconds[i]});
+    r.components.push_back({plan.system->components()[i].name, r.summary.do_step_seconds[i],
+                            i < r.summary.do_step_cpu_seconds.size() ? r.summary.do_step_cpu_seconds[i] : 0.0});
   if (!r.ok) return r;
 
   // KPIs and figures from the file just written: the numbers in the tables are those of the shipped CSV.

@@ -19,6 +19,7 @@ namespace dieselmpc::paper {
 struct ComponentTime {
   std::string component;
   double do_step_s = 0;  // wall time inside fmi2DoStep over the run
+  double do_step_cpu_s = 0;  // thread CPU time inside fmi2DoStep (estimated from sampled steps)
 };
 
 struct RunOutcome {

@@ -6,6 +6,8 @@
 #include <mutex>
 #include <thread>
 
+#include "common/cpu_time.hpp"
+
 namespace dieselmpc::paper {
 
 const RunOutcome* StudyRun::find(study::Scenario s, study::Tuning t) const {
@@ -16,6 +18,7 @@ const RunOutcome* StudyRun::find(study::Scenario s, study::Tuning t) const {
 
 StudyRun run_study(const StudyPlan& plan, std::FILE* progress) {
   const auto t0 = std::chrono::steady_clock::now();
+  const double cpu0 = process_cpu_seconds(), load0 = load_average_1min();
   struct Job {
     study::Scenario s;
     study::Tuning t;
@@ -74,6 +77,9 @@ StudyRun run_study(const StudyPlan& plan, std::FILE* progress) {
   worker();
   for (auto& th : threads) th.join();
   out.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  out.cpu_s = process_cpu_seconds() - cpu0;
+  out.load_start = load0;
+  out.load_end = load_average_1min();
   return out;
 }
 

@@ -13,6 +13,8 @@ namespace dieselmpc::paper {
 struct StudyRun {
   std::vector<RunOutcome> runs;  // in the plan's order: scenario, then tuning
   double wall_s = 0;             // the whole study, wall clock
+  double cpu_s = 0;              // the whole study, CPU time of the process (all threads)
+  double load_start = -1, load_end = -1;  // 1-minute load average before and after (-1: not available)
   unsigned jobs = 1;
   const RunOutcome* find(study::Scenario s, study::Tuning t) const;  // nullptr: not in the study
 };

@@ -1,9 +1,12 @@
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <cmath>
+#include <memory>
 #include <thread>
 
 #include "algorithm/execution.hpp"
+#include "common/cpu_time.hpp"
 #include "common/csv_table.hpp"
 #include "fmu_builder.hpp"
 #include "observers/csv_recorder.hpp"
@@ -337,4 +340,46 @@ TEST(MasterObservers, ProgressOnlyOnATerminalAndSummary) {
   std::string line = format_summary(summary);
   EXPECT_NE(line.find("10 steps, 1 s simulated"), std::string::npos) << line;
   EXPECT_NE(line.find("real-time factor"), std::string::npos) << line;
+}
+
+// CPU-time accounting: an observer that sleeps 2 ms per step adds wall time but (almost) no CPU time to the
+// run thread; one that spins until the process CPU clock (a second clock, this test being single-threaded)
+// has advanced 2 ms adds that much CPU time. The per-component doStep CPU time is part of the run's.
+TEST(MasterExecution, RunCpuTimeIsTheThreadsNotTheWallClock) {
+  struct Busy : Observer {
+    bool spin;
+    explicit Busy(bool s) : spin(s) {}
+    void stepped(const Execution&) override {
+      if (!spin) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(2));
+        return;
+      }
+      const double until = dieselmpc::process_cpu_seconds() + 2e-3;
+      volatile double x = 0;
+      while (dieselmpc::process_cpu_seconds() < until) x = x + 1;
+    }
+  };
+  System sys = load_ssd(fixture("gain_integrator.ssd"));
+  for (const bool spin : {false, true}) {
+    ExecutionOptions o;
+    o.step = 0.01;
+    o.stop = 0.5;  // 50 steps, 2 ms each in the observer: >= 0.1 s wall (and CPU when spinning)
+    o.time_components = true;
+    Execution exe(sys, o);
+    exe.set_input("v", ramp());
+    exe.add_observer(std::make_shared<Busy>(spin));
+    const RunSummary r = exe.run();
+    EXPECT_GE(r.wall_seconds, 0.1);
+    if (spin)
+      EXPECT_GE(r.cpu_seconds, 0.1) << "a spinning thread uses CPU";
+    else
+      EXPECT_LT(r.cpu_seconds, 0.05) << "a sleeping thread uses no CPU";
+    ASSERT_EQ(r.do_step_cpu_seconds.size(), 2u);
+    double in_fmus = 0;
+    for (std::size_t c = 0; c < 2; ++c) {
+      EXPECT_GE(r.do_step_cpu_seconds[c], 0.0);
+      in_fmus += r.do_step_cpu_seconds[c];
+    }
+    EXPECT_LE(in_fmus, r.cpu_seconds);
+  }
 }

@@ -210,6 +210,12 @@ TEST(PaperStudy, ShortenedStudyEndToEnd) {
     EXPECT_GT(sum.column("do_step_nn")[r], 0.0);
     EXPECT_GT(sum.column("do_step_mpc")[r], 0.0);
     EXPECT_GE(sum.column("master_and_recording")[r], 0.0);
+    // CPU time of the run's thread: positive, never more than its wall time; the doSteps' part of it.
+    EXPECT_GT(sum.column("cpu")[r], 0.0);
+    EXPECT_LE(sum.column("cpu")[r], sum.column("wall")[r] + 1e-3);
+    EXPECT_GT(sum.column("do_step_cpu_plant")[r], 0.0);
+    EXPECT_LE(sum.column("do_step_cpu_plant")[r] + sum.column("do_step_cpu_nn")[r] + sum.column("do_step_cpu_mpc")[r],
+              sum.column("cpu")[r]);
   }
   // The report links every figure.
   const std::string report = read_text(d / "report.md");
