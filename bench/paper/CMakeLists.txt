@@ -13,3 +13,12 @@ add_custom_target(bench_paper
   USES_TERMINAL)
 add_dependencies(bench_paper dieselmpc bench_paper_split DieselAirpath_fmu EmissionsNN_fmu EmissionsPhysics_fmu
                  HierarchicalMPC_fmu)
+# The reference measurement of one closed loop (docs/study.md, "CPU time of one WHTC run"): `cmake --build
+# <dir> --target bench_whtc_loop` runs one WHTC closed loop (baseline tuning) pinned to one core and prints
+# the load average, the process CPU time and the per-component wall and thread-CPU split.
+add_custom_target(bench_whtc_loop
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/time_whtc_loop.sh $<TARGET_FILE:dieselmpc> $<TARGET_FILE:bench_paper_split>
+          ${CMAKE_BINARY_DIR}/fmus ${CMAKE_CURRENT_BINARY_DIR}/whtc_loop_out
+  USES_TERMINAL)
+add_dependencies(bench_whtc_loop dieselmpc bench_paper_split DieselAirpath_fmu EmissionsNN_fmu EmissionsPhysics_fmu
+                 HierarchicalMPC_fmu)

@@ -61,6 +61,31 @@ int main(int argc, char** argv) {
     std::printf("| all runs | | %.1f | |", tot_wall);
     for (double p : tot) std::printf(" %.1f s (%.0f %%) |", p, 100 * p / tot_wall);
     std::printf("\n");
+    // The same split in thread CPU time (what the run itself used; wall time above counts other processes'
+    // time on a shared machine), when the summary has it.
+    if (s.find("cpu")) {
+      std::printf("\nCPU time (run thread, CLOCK_THREAD_CPUTIME_ID); load average at the end of the study: %.2f\n\n",
+                  s.rows() ? s.column("load_average")[0] : NAN);
+      std::printf("| run | wall [s] | CPU [s] | plant | NN | physics | controller | master + recording |\n");
+      std::printf("| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |\n");
+      double tot_cpu = 0, ctot[5] = {0, 0, 0, 0, 0};
+      for (std::size_t r = 0; r < s.rows(); ++r) {
+        if (s.column("ok")[r] != 1.0) continue;
+        const int sc = static_cast<int>(s.column("scenario")[r]), tu = static_cast<int>(s.column("tuning")[r]);
+        const double cpu = s.column("cpu")[r];
+        const double part[5] = {s.column("do_step_cpu_plant")[r], s.column("do_step_cpu_nn")[r],
+                                s.column("do_step_cpu_physics")[r], s.column("do_step_cpu_mpc")[r],
+                                s.column("master_and_recording_cpu")[r]};
+        std::printf("| %s_%s | %.2f | %.2f |", kScenario[sc], kTuning[tu], s.column("wall")[r], cpu);
+        for (double p : part) std::printf(" %.2f s (%.0f %%) |", p, 100 * p / cpu);
+        std::printf("\n");
+        tot_cpu += cpu;
+        for (int k = 0; k < 5; ++k) ctot[k] += part[k];
+      }
+      std::printf("| all runs | | %.1f |", tot_cpu);
+      for (double p : ctot) std::printf(" %.1f s (%.0f %%) |", p, 100 * p / tot_cpu);
+      std::printf("\n");
+    }
   } catch (const std::exception& e) {
     std::fprintf(stderr, "bench_paper_split: %s\n", e.what());
     return 1;
