@@ -94,6 +94,25 @@ TEST(QpSolver, SmallRandomProblemsMatchNloptSlsqp) {
   }
 }
 
+// One solver object re-sized between problems of different shapes (with and without equalities) solves
+// each as a fresh object does: resize() leaves no state of the previous size behind. Under UBSan this also
+// covers issue 18 item 5 (resize move-assigned a never-initialised Eigen LLT).
+TEST(QpSolver, ResizedSolverMatchesAFreshOne) {
+  std::mt19937 rng(11);
+  QpSolver reused;
+  const int shapes[][3] = {{10, 12, 2}, {40, 40, 0}, {6, 3, 1}, {40, 60, 4}, {10, 12, 2}};
+  for (const auto& sh : shapes) {
+    const QpProblem p = test::random_feasible_qp(sh[0], sh[1], sh[2], 1e2, rng);
+    QpSolver fresh;
+    ASSERT_EQ(fresh.solve(p).status, QpStatus::Optimal) << fresh.result().message.data();
+    ASSERT_EQ(reused.solve(p).status, QpStatus::Optimal) << reused.result().message.data();
+    EXPECT_EQ(reused.num_variables(), sh[0]);
+    EXPECT_EQ(reused.result().iterations, fresh.result().iterations);
+    EXPECT_LT((reused.x() - fresh.x()).lpNorm<Eigen::Infinity>(), 1e-12 * std::max(1.0, fresh.x().lpNorm<Eigen::Infinity>()));
+    expect_kkt(p, reused, 1e-6);
+  }
+}
+
 TEST(QpSolver, MpcSizedProblemsMeetKkt) {
   std::mt19937 rng(5);
   for (int trial = 0; trial < 20; ++trial) {

@@ -62,8 +62,10 @@ void QpSolver::resize(int n, int meq, int m) {
   nz_val_.assign(static_cast<std::size_t>(m) * n, 0.0);
   MinvAeqT_.setZero(n, meq);
   S_.setZero(meq, meq);
-  llt_M_ = Eigen::LLT<Eigen::MatrixXd>(n);
-  llt_S_ = Eigen::LLT<Eigen::MatrixXd>(meq);
+  // Size the factorisations' storage by factorising identities: LLT(n) leaves its info member
+  // uninitialised, and move-assigning it read that indeterminate value (UBSan, issue 18 item 5).
+  llt_M_.compute(Eigen::MatrixXd::Identity(n, n));
+  llt_S_.compute(Eigen::MatrixXd::Identity(meq, meq));
   have_solution_ = false;
 }
 
