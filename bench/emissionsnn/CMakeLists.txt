@@ -26,3 +26,7 @@ if(TARGET EmissionsNN_fmu AND TARGET dieselmpc_md_xml)
     DIESELMPC_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}/../..")
   add_dependencies(bench_emissionsnn_fmu EmissionsNN_fmu)
 endif()
+
+# bfloat16 weight storage against the float32 reference on the shipped datasets (docs/emissionsnn.md).
+add_executable(bench_emissionsnn_bf16_accuracy bf16_accuracy.cpp)
+target_link_libraries(bench_emissionsnn_bf16_accuracy PRIVATE dmpc_nn dmpc_csv)

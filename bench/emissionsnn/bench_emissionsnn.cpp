@@ -55,12 +55,12 @@ void BM_TrainEpoch(benchmark::State& state) {
 BENCHMARK(BM_TrainEpoch)->Unit(benchmark::kMillisecond)->Iterations(3);
 
 #ifndef DIESELMPC_BENCH_TRAIN_ONLY
-void BM_Inference(benchmark::State& state, nn::KernelIsa isa) {
+void BM_Inference(benchmark::State& state, nn::KernelIsa isa, nn::WeightStorage storage) {
   if (isa == nn::KernelIsa::Avx2Fma && !nn::cpu_has_avx2_fma()) {
     state.SkipWithError("CPU without AVX2/FMA");
     return;
   }
-  nn::MlpInference m(paper_network(), isa);
+  nn::MlpInference m(paper_network(), isa, storage);
   std::vector<double> x(10), y(2);
   double t = 0;
   for (auto _ : state) {
@@ -70,8 +70,10 @@ void BM_Inference(benchmark::State& state, nn::KernelIsa isa) {
     benchmark::DoNotOptimize(y.data());
   }
 }
-BENCHMARK_CAPTURE(BM_Inference, generic, nn::KernelIsa::Generic)->Unit(benchmark::kMicrosecond);
-BENCHMARK_CAPTURE(BM_Inference, avx2_fma, nn::KernelIsa::Avx2Fma)->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_Inference, generic, nn::KernelIsa::Generic, nn::WeightStorage::Float32)->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_Inference, avx2_fma, nn::KernelIsa::Avx2Fma, nn::WeightStorage::Float32)->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_Inference, generic_bf16, nn::KernelIsa::Generic, nn::WeightStorage::BFloat16)->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_Inference, avx2_fma_bf16, nn::KernelIsa::Avx2Fma, nn::WeightStorage::BFloat16)->Unit(benchmark::kMicrosecond);
 
 void BM_LoadWeights(benchmark::State& state) {
   const std::string bytes = nn::serialize_weights(paper_network());

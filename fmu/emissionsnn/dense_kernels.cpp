@@ -2,6 +2,7 @@
 
 #include <immintrin.h>
 
+#include <cstring>
 #include <stdexcept>
 #include <string>
 
@@ -159,6 +160,106 @@ __attribute__((target("avx2,fma"))) void dense_avx2_fma(const float* w, const fl
     for (; c + 8 <= cols; c += 8) a = _mm256_fmadd_ps(_mm256_loadu_ps(wr + c), _mm256_loadu_ps(x + c), a);
     float s = hsum256(a);
     for (; c < cols; ++c) s = __builtin_fmaf(wr[c], x[c], s);
+    s += b[r];
+    y[r] = (relu && !(s > 0.0f)) ? 0.0f : s;
+  }
+}
+
+std::uint16_t to_bfloat16(float v) {
+  std::uint32_t u;
+  std::memcpy(&u, &v, sizeof u);
+  if ((u & 0x7fffffffu) > 0x7f800000u) return static_cast<std::uint16_t>((u >> 16) | 0x40u);  // NaN stays NaN
+  u += 0x7fffu + ((u >> 16) & 1u);  // round to nearest, ties to even
+  return static_cast<std::uint16_t>(u >> 16);
+}
+
+float from_bfloat16(std::uint16_t v) {
+  const std::uint32_t u = static_cast<std::uint32_t>(v) << 16;
+  float f;
+  std::memcpy(&f, &u, sizeof f);
+  return f;
+}
+
+DenseBf16Kernel dense_bf16_kernel(KernelIsa resolved) {
+  return resolved == KernelIsa::Avx2Fma ? &dense_avx2_fma_bf16 : &dense_bf16_generic;
+}
+
+void dense_bf16_generic(const std::uint16_t* w, const float* b, const float* x, float* y, std::size_t rows,
+                        std::size_t cols, bool relu) {
+  for (std::size_t r = 0; r < rows; ++r) {
+    const std::uint16_t* wr = w + r * cols;
+    float a[8] = {};
+    std::size_t c = 0;
+    for (; c + 8 <= cols; c += 8)
+      for (int k = 0; k < 8; ++k) a[k] += from_bfloat16(wr[c + k]) * x[c + k];
+    float s = ((a[0] + a[4]) + (a[2] + a[6])) + ((a[1] + a[5]) + (a[3] + a[7]));
+    for (; c < cols; ++c) s += from_bfloat16(wr[c]) * x[c];
+    s += b[r];
+    y[r] = (relu && !(s > 0.0f)) ? 0.0f : s;
+  }
+}
+
+namespace {
+// Eight bfloat16 weights widened to float32 (a shift into the upper half).
+__attribute__((target("avx2,fma"))) inline __m256 load_bf16x8(const std::uint16_t* p) {
+  const __m256i w = _mm256_cvtepu16_epi32(_mm_loadu_si128(reinterpret_cast<const __m128i*>(p)));
+  return _mm256_castsi256_ps(_mm256_slli_epi32(w, 16));
+}
+}  // namespace
+
+// As dense_avx2_fma: four rows x two 8-lane accumulators.
+__attribute__((target("avx2,fma"))) void dense_avx2_fma_bf16(const std::uint16_t* w, const float* b, const float* x,
+                                                              float* y, std::size_t rows, std::size_t cols, bool relu) {
+  const __m128 zero = _mm_setzero_ps();
+  std::size_t r = 0;
+  for (; r + 4 <= rows; r += 4) {
+    const std::uint16_t* w0 = w + r * cols;
+    const std::uint16_t* w1 = w0 + cols;
+    const std::uint16_t* w2 = w1 + cols;
+    const std::uint16_t* w3 = w2 + cols;
+    __m256 a0 = _mm256_setzero_ps(), a1 = _mm256_setzero_ps(), a2 = _mm256_setzero_ps(), a3 = _mm256_setzero_ps();
+    __m256 c0 = _mm256_setzero_ps(), c1 = _mm256_setzero_ps(), c2 = _mm256_setzero_ps(), c3 = _mm256_setzero_ps();
+    std::size_t c = 0;
+    for (; c + 16 <= cols; c += 16) {
+      const __m256 xa = _mm256_loadu_ps(x + c);
+      const __m256 xb = _mm256_loadu_ps(x + c + 8);
+      a0 = _mm256_fmadd_ps(load_bf16x8(w0 + c), xa, a0);
+      a1 = _mm256_fmadd_ps(load_bf16x8(w1 + c), xa, a1);
+      a2 = _mm256_fmadd_ps(load_bf16x8(w2 + c), xa, a2);
+      a3 = _mm256_fmadd_ps(load_bf16x8(w3 + c), xa, a3);
+      c0 = _mm256_fmadd_ps(load_bf16x8(w0 + c + 8), xb, c0);
+      c1 = _mm256_fmadd_ps(load_bf16x8(w1 + c + 8), xb, c1);
+      c2 = _mm256_fmadd_ps(load_bf16x8(w2 + c + 8), xb, c2);
+      c3 = _mm256_fmadd_ps(load_bf16x8(w3 + c + 8), xb, c3);
+    }
+    for (; c + 8 <= cols; c += 8) {
+      const __m256 xa = _mm256_loadu_ps(x + c);
+      a0 = _mm256_fmadd_ps(load_bf16x8(w0 + c), xa, a0);
+      a1 = _mm256_fmadd_ps(load_bf16x8(w1 + c), xa, a1);
+      a2 = _mm256_fmadd_ps(load_bf16x8(w2 + c), xa, a2);
+      a3 = _mm256_fmadd_ps(load_bf16x8(w3 + c), xa, a3);
+    }
+    __m128 s = hsum4x256(_mm256_add_ps(a0, c0), _mm256_add_ps(a1, c1), _mm256_add_ps(a2, c2), _mm256_add_ps(a3, c3));
+    alignas(16) float tail[4] = {0, 0, 0, 0};
+    for (; c < cols; ++c) {
+      const float xv = x[c];
+      tail[0] = __builtin_fmaf(from_bfloat16(w0[c]), xv, tail[0]);
+      tail[1] = __builtin_fmaf(from_bfloat16(w1[c]), xv, tail[1]);
+      tail[2] = __builtin_fmaf(from_bfloat16(w2[c]), xv, tail[2]);
+      tail[3] = __builtin_fmaf(from_bfloat16(w3[c]), xv, tail[3]);
+    }
+    s = _mm_add_ps(s, _mm_load_ps(tail));
+    s = _mm_add_ps(s, _mm_loadu_ps(b + r));
+    if (relu) s = _mm_max_ps(s, zero);
+    _mm_storeu_ps(y + r, s);
+  }
+  for (; r < rows; ++r) {
+    const std::uint16_t* wr = w + r * cols;
+    __m256 a = _mm256_setzero_ps();
+    std::size_t c = 0;
+    for (; c + 8 <= cols; c += 8) a = _mm256_fmadd_ps(load_bf16x8(wr + c), _mm256_loadu_ps(x + c), a);
+    float s = hsum256(a);
+    for (; c < cols; ++c) s = __builtin_fmaf(from_bfloat16(wr[c]), x[c], s);
     s += b[r];
     y[r] = (relu && !(s > 0.0f)) ? 0.0f : s;
   }

@@ -6,6 +6,7 @@
 #pragma once
 
 #include <cstddef>
+#include <cstdint>
 #include <string_view>
 
 namespace dieselmpc::nn {
@@ -29,5 +30,18 @@ void dense_avx2_fma(const float* w, const float* b, const float* x, float* y, st
 
 // The kernel for a resolved (non-Auto) ISA.
 DenseKernel dense_kernel(KernelIsa resolved);
+
+// Reduced-precision storage: weights as bfloat16 (the upper half of a float32, rounded to nearest even),
+// widened to float32 in the kernel and computed in float32. Half the bytes of the float32 weights (the
+// 10-1024-512-32-2 network: 1.1 MB instead of 2.2 MB).
+std::uint16_t to_bfloat16(float v);
+float from_bfloat16(std::uint16_t v);
+using DenseBf16Kernel = void (*)(const std::uint16_t* w, const float* b, const float* x, float* y, std::size_t rows,
+                                 std::size_t cols, bool relu);
+void dense_bf16_generic(const std::uint16_t* w, const float* b, const float* x, float* y, std::size_t rows,
+                        std::size_t cols, bool relu);
+void dense_avx2_fma_bf16(const std::uint16_t* w, const float* b, const float* x, float* y, std::size_t rows,
+                         std::size_t cols, bool relu);
+DenseBf16Kernel dense_bf16_kernel(KernelIsa resolved);
 
 }  // namespace dieselmpc::nn

@@ -6,10 +6,18 @@
 
 namespace dieselmpc::nn {
 
-MlpInference::MlpInference(NetworkWeights weights, KernelIsa isa)
-    : isa_(resolve_isa(isa)), kernel_(dense_kernel(isa_)) {
+MlpInference::MlpInference(NetworkWeights weights, KernelIsa isa, WeightStorage storage)
+    : isa_(resolve_isa(isa)), kernel_(dense_kernel(isa_)), bf16_kernel_(dense_bf16_kernel(isa_)) {
   weights.validate("EmissionsNN weights");
   for (const auto& L : weights.layers) widest_ = std::max({widest_, L.in, L.out});
+  if (storage == WeightStorage::BFloat16) {
+    auto bf = std::make_shared<std::vector<std::vector<std::uint16_t>>>();
+    for (const auto& L : weights.layers) {
+      bf->emplace_back(L.weight.size());
+      std::transform(L.weight.begin(), L.weight.end(), bf->back().begin(), to_bfloat16);
+    }
+    bf16_weights_ = std::move(bf);
+  }
   weights_ = std::make_shared<const NetworkWeights>(std::move(weights));
   buf_a_.assign(widest_, 0.0f);
   buf_b_.assign(widest_, 0.0f);
@@ -35,8 +43,12 @@ std::optional<std::size_t> MlpInference::output_index(std::string_view name) con
 const float* MlpInference::run_layers() {
   float* cur = buf_a_.data();
   float* nxt = buf_b_.data();
-  for (const auto& L : weights_->layers) {
-    kernel_(L.weight.data(), L.bias.data(), cur, nxt, L.out, L.in, L.activation == Activation::Relu);
+  for (std::size_t l = 0; l < weights_->layers.size(); ++l) {
+    const auto& L = weights_->layers[l];
+    if (bf16_weights_)
+      bf16_kernel_((*bf16_weights_)[l].data(), L.bias.data(), cur, nxt, L.out, L.in, L.activation == Activation::Relu);
+    else
+      kernel_(L.weight.data(), L.bias.data(), cur, nxt, L.out, L.in, L.activation == Activation::Relu);
     std::swap(cur, nxt);
   }
   return cur;

@@ -25,10 +25,15 @@ public:
   using std::runtime_error::runtime_error;
 };
 
+// How the layer weights are held for inference; always computed in float32. Float32 is the reference.
+enum class WeightStorage { Float32, BFloat16 };
+
 class MlpInference {
 public:
-  // Validates the weights (WeightsError) and resolves the kernel ISA (see resolve_isa()).
-  explicit MlpInference(NetworkWeights weights, KernelIsa isa = KernelIsa::Auto);
+  // Validates the weights (WeightsError) and resolves the kernel ISA (see resolve_isa()). With
+  // WeightStorage::BFloat16 the weights are rounded to bfloat16 once here (biases stay float32).
+  explicit MlpInference(NetworkWeights weights, KernelIsa isa = KernelIsa::Auto,
+                        WeightStorage storage = WeightStorage::Float32);
   static MlpInference from_file(const std::filesystem::path& file, KernelIsa isa = KernelIsa::Auto);
 
   std::size_t input_count() const { return weights_->inputs.size(); }
@@ -50,8 +55,10 @@ private:
   const float* run_layers();
 
   std::shared_ptr<const NetworkWeights> weights_;
+  std::shared_ptr<const std::vector<std::vector<std::uint16_t>>> bf16_weights_;  // per layer, when BFloat16
   KernelIsa isa_;
   DenseKernel kernel_;
+  DenseBf16Kernel bf16_kernel_;
   std::size_t widest_ = 0;
   std::vector<float> buf_a_, buf_b_;  // ping-pong activations, widest layer each
 };

@@ -109,3 +109,34 @@ TEST(DenseKernels, Dispatch) {
     EXPECT_THROW(nn::resolve_isa(nn::KernelIsa::Avx2Fma), std::runtime_error);
   }
 }
+
+// bfloat16 storage: the rounding against hand values (ties to even, NaN kept), and both bf16 kernels
+// against a double-precision product with the widened weights, on odd sizes (tails) and a paper layer.
+TEST(DenseKernels, Bfloat16RoundingAndKernels) {
+  EXPECT_EQ(nn::to_bfloat16(1.0f), 0x3f80);
+  EXPECT_EQ(nn::from_bfloat16(0x3f80), 1.0f);
+  EXPECT_EQ(nn::to_bfloat16(1.0f + 1.0f / 256), 0x3f80);  // exactly half an ulp above 1: ties to even (down)
+  EXPECT_EQ(nn::to_bfloat16(1.0f + 3.0f / 256), 0x3f82);  // half an ulp above 1 + 2^-7: to even (up)
+  EXPECT_EQ(nn::to_bfloat16(-2.5f), 0xc020);
+  EXPECT_TRUE(std::isnan(nn::from_bfloat16(nn::to_bfloat16(std::nanf("")))));
+  for (const auto& [rows, cols] : std::vector<std::pair<std::size_t, std::size_t>>{{7, 13}, {33, 31}, {512, 1024}}) {
+    std::vector<std::uint16_t> w(rows * cols);
+    std::vector<float> b(rows), x(cols), y(rows);
+    for (std::size_t i = 0; i < w.size(); ++i) w[i] = nn::to_bfloat16(std::sin(0.37f * static_cast<float>(i)) * 0.1f);
+    for (std::size_t r = 0; r < rows; ++r) b[r] = 0.01f * static_cast<float>(r % 5) - 0.02f;
+    for (std::size_t c = 0; c < cols; ++c) x[c] = std::cos(0.11f * static_cast<float>(c));
+    std::vector<nn::DenseBf16Kernel> kernels{&nn::dense_bf16_generic};
+    if (nn::cpu_has_avx2_fma()) kernels.push_back(&nn::dense_avx2_fma_bf16);
+    for (auto kernel : kernels) {
+      kernel(w.data(), b.data(), x.data(), y.data(), rows, cols, true);
+      for (std::size_t r = 0; r < rows; ++r) {
+        double ref = b[r], mag = std::abs(b[r]);
+        for (std::size_t c = 0; c < cols; ++c) {
+          ref += static_cast<double>(nn::from_bfloat16(w[r * cols + c])) * x[c];
+          mag += std::abs(static_cast<double>(nn::from_bfloat16(w[r * cols + c])) * x[c]);
+        }
+        ASSERT_NEAR(y[r], std::max(ref, 0.0), 1e-6 * mag + 1e-7) << rows << "x" << cols << " row " << r;
+      }
+    }
+  }
+}
