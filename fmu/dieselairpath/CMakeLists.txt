@@ -7,6 +7,7 @@ add_library(dmpc_airpath_model STATIC
   src/simulator.cpp
   src/fuel_maps.cpp
   src/input_policy.cpp
+  src/smoke_limiter.cpp
 )
 target_include_directories(dmpc_airpath_model PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(dmpc_airpath_model PUBLIC Eigen3::Eigen PRIVATE dieselmpc_sundials)
@@ -22,5 +23,6 @@ if(COMMAND dieselmpc_add_fmu AND TARGET dieselmpc_fmu_core)
     SOURCES unit/airpath_unit.cpp
     LINK_LIBRARIES dmpc_airpath_model dieselmpc_sundials
     RESOURCES ${PROJECT_SOURCE_DIR}/resources/dieselairpath/engine_parameters.txt
-              ${PROJECT_SOURCE_DIR}/resources/dieselairpath/fuel_system_maps.csv)
+              ${PROJECT_SOURCE_DIR}/resources/dieselairpath/fuel_system_maps.csv
+              ${PROJECT_SOURCE_DIR}/resources/dieselairpath/smoke_limiter.csv)
 endif()

@@ -9,6 +9,7 @@ add_executable(dmpc_airpath_tests
   test_simulator.cpp
   test_fuel_maps.cpp
   test_input_policy.cpp
+  test_smoke_limiter.cpp
 )
 target_link_libraries(dmpc_airpath_tests PRIVATE dmpc_airpath_model GTest::gtest_main)
 # The FMU through its C API, when the FMI export layer builds it.

@@ -3,6 +3,7 @@
 #include <dlfcn.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdarg>
 #include <cstdio>
@@ -30,7 +31,7 @@ struct Library {
 #define DMPC_FN(name) name##TYPE* name = nullptr;
   DMPC_FN(fmi2Instantiate) DMPC_FN(fmi2FreeInstance) DMPC_FN(fmi2SetupExperiment)
   DMPC_FN(fmi2EnterInitializationMode) DMPC_FN(fmi2ExitInitializationMode) DMPC_FN(fmi2Terminate)
-  DMPC_FN(fmi2GetReal) DMPC_FN(fmi2SetReal) DMPC_FN(fmi2SetBoolean) DMPC_FN(fmi2SetString) DMPC_FN(fmi2DoStep)
+  DMPC_FN(fmi2GetReal) DMPC_FN(fmi2GetBoolean) DMPC_FN(fmi2SetReal) DMPC_FN(fmi2SetBoolean) DMPC_FN(fmi2SetString) DMPC_FN(fmi2DoStep)
   DMPC_FN(fmi2GetFMUstate) DMPC_FN(fmi2SetFMUstate) DMPC_FN(fmi2FreeFMUstate)
   DMPC_FN(fmi2SerializedFMUstateSize) DMPC_FN(fmi2SerializeFMUstate) DMPC_FN(fmi2DeSerializeFMUstate)
 #undef DMPC_FN
@@ -43,7 +44,7 @@ struct Library {
 #define DMPC_LOAD(name) name = reinterpret_cast<name##TYPE*>(dlsym(handle, #name));
     DMPC_LOAD(fmi2Instantiate) DMPC_LOAD(fmi2FreeInstance) DMPC_LOAD(fmi2SetupExperiment)
     DMPC_LOAD(fmi2EnterInitializationMode) DMPC_LOAD(fmi2ExitInitializationMode) DMPC_LOAD(fmi2Terminate)
-    DMPC_LOAD(fmi2GetReal) DMPC_LOAD(fmi2SetReal) DMPC_LOAD(fmi2SetBoolean) DMPC_LOAD(fmi2SetString) DMPC_LOAD(fmi2DoStep)
+    DMPC_LOAD(fmi2GetReal) DMPC_LOAD(fmi2GetBoolean) DMPC_LOAD(fmi2SetReal) DMPC_LOAD(fmi2SetBoolean) DMPC_LOAD(fmi2SetString) DMPC_LOAD(fmi2DoStep)
     DMPC_LOAD(fmi2GetFMUstate) DMPC_LOAD(fmi2SetFMUstate) DMPC_LOAD(fmi2FreeFMUstate)
     DMPC_LOAD(fmi2SerializedFMUstateSize) DMPC_LOAD(fmi2SerializeFMUstate) DMPC_LOAD(fmi2DeSerializeFMUstate)
 #undef DMPC_LOAD
@@ -177,6 +178,42 @@ TEST(AirpathFmu, SameTrajectoryAsTheLibrary) {
   }
 }
 
+// The tip-in of emissions-physics.md (1200 rpm, EGR 30 %, VGT 50 %, 100 -> 200 mg, airpath open loop): without
+// the smoke limiter lambda_O collapses to ~1.05; with it the ECU holds the fuel back until the boost follows.
+double tip_in_min_lambda(bool limiter, double* first_injected, double* active_s) {
+  Log log;
+  Instance fmu(log);
+  EXPECT_EQ(fmu.set_bool("smoke_limiter", limiter), fmi2OK);
+  fmu.initialize(Inputs{1200, 100, 30, 50});
+  fmu.set_inputs(Inputs{1200, 200, 30, 50});
+  double t = 0, lambda_min = 1e9;
+  *active_s = 0;
+  for (int k = 0; k < 400; ++k, t += 0.01) {
+    EXPECT_EQ(fmu.step(t, 0.01), fmi2OK);
+    if (k == 0) *first_injected = fmu.value("w_inj_used");
+    EXPECT_DOUBLE_EQ(fmu.value("w_inj_requested"), 200);
+    EXPECT_LE(fmu.value("w_inj_used"), fmu.value("w_inj_requested"));
+    lambda_min = std::min(lambda_min, fmu.value("lambda_O"));
+    const fmi2ValueReference r = lib().vr.at("smoke_limiter_active");
+    fmi2Boolean b = fmi2False;
+    EXPECT_EQ(lib().fmi2GetBoolean(fmu.get(), &r, 1, &b), fmi2OK);
+    *active_s += b ? 0.01 : 0.0;
+  }
+  return lambda_min;
+}
+
+TEST(AirpathFmu, SmokeLimiterHoldsLambdaOnATipIn) {
+  double first = 0, active_s = 0;
+  const double off = tip_in_min_lambda(false, &first, &active_s);
+  EXPECT_NEAR(off, 1.05, 0.02);  // emissions-physics.md: min 1.05 at ~0.3 s
+  EXPECT_DOUBLE_EQ(first, 200);
+  EXPECT_EQ(active_s, 0);
+  const double on = tip_in_min_lambda(true, &first, &active_s);
+  EXPECT_GE(on, 1.2 - 1e-3);  // lambda_min(1200 rpm) = 1.20; the ECU's estimate errs low in a tip-in
+  EXPECT_LT(first, 200);
+  EXPECT_GT(active_s, 0.1);
+}
+
 TEST(AirpathFmu, OutOfRangeInputsAreClampedWithOneWarningPerExcursion) {
   Log log;
   Instance fmu(log);
@@ -188,7 +225,8 @@ TEST(AirpathFmu, OutOfRangeInputsAreClampedWithOneWarningPerExcursion) {
   EXPECT_EQ(log.count("w_inj = 300"), 1);
   EXPECT_EQ(log.count("u_vgt = 10"), 1);
   EXPECT_DOUBLE_EQ(fmu.value("N_e_used"), 2000);
-  EXPECT_DOUBLE_EQ(fmu.value("w_inj_used"), 250);
+  EXPECT_DOUBLE_EQ(fmu.value("w_inj_requested"), 250);  // the request after clamping (the smoke limiter may inject less)
+  EXPECT_LE(fmu.value("w_inj_used"), 250);
   fmu.set_inputs(Inputs{1500, 110, 30, 60});
   ASSERT_EQ(fmu.step(t, 0.01), fmi2OK);
   t += 0.01;

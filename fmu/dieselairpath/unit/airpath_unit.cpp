@@ -12,6 +12,7 @@
 #include "dieselmpc/airpath/fuel_maps.hpp"
 #include "dieselmpc/airpath/input_policy.hpp"
 #include "dieselmpc/airpath/simulator.hpp"
+#include "dieselmpc/airpath/smoke_limiter.hpp"
 #include "dieselmpc/airpath/steady_state.hpp"
 #include "dieselmpc/fmu/export_unit.hpp"
 
@@ -29,7 +30,7 @@ class DieselAirpathUnit final : public Unit {
     m.model_identifier = "DieselAirpath";
     m.description =
         "Heavy-duty diesel airpath with EGR and VGT (Wahlstrom-Eriksson mean-value model, 8 states, SUNDIALS CVODE BDF) "
-        "plus the ECU base maps of the fuel system";
+        "plus the ECU base maps of the fuel system and the ECU smoke limiter";
     m.author = "dieselmpc";
     m.version = "1.0";
     m.default_experiment.start_time_s = 0.0;
@@ -44,6 +45,11 @@ class DieselAirpathUnit final : public Unit {
         .description("engine parameter set: file name in resources/ or an absolute path");
     d.string("fuel_map_file", fuel_map_file_).parameter()
         .description("ECU fuel-system base maps: file name in resources/ or an absolute path");
+    d.string("smoke_limiter_file", smoke_limiter_file_).parameter()
+        .description("ECU smoke-limiter map lambda_min(N_e): file name in resources/ or an absolute path");
+    d.boolean("smoke_limiter", smoke_limiter_).parameter()
+        .description("ECU smoke limiter on: the injected fuel is limited so that the ECU's in-cylinder lambda "
+                     "estimate (from maf, p_im, N_e) stays at or above lambda_min(N_e); false: injected = requested");
     d.real("rtol", rtol_).parameter().unit("1").range(1e-12, 1e-2)
         .description("CVODE relative tolerance (a tighter fmi2SetupExperiment tolerance wins)");
     d.boolean("actuator_dynamics", actuator_dynamics_).parameter()
@@ -60,7 +66,8 @@ class DieselAirpathUnit final : public Unit {
     d.real("N_e", N_e_).input().unit("rpm").nominal(1000)
         .description("engine speed (clamped to 500..2000 rpm with a warning)");
     d.real("w_inj", w_inj_).input().unit("mg/stroke").nominal(100)
-        .description("injected fuel per cylinder and cycle (clamped to 1..250 mg with a warning)");
+        .description("requested fuel per cylinder and cycle (clamped to 1..250 mg with a warning; the ECU's smoke "
+                     "limiter may inject less: w_inj_used)");
     d.real("u_egr", u_egr_).input().unit("%").description("EGR valve position, 0 = closed (clamped to 0..100 %)");
     d.real("u_vgt", u_vgt_).input().unit("%").description("VGT position, 100 = fully open (clamped to 20..100 %)");
     // Outputs. States only: no direct feedthrough. Through W_f and W_ei (fuel, speed) the cylinder-out
@@ -91,7 +98,14 @@ class DieselAirpathUnit final : public Unit {
     d.real("W_f", W_f_gs_).output().unit("g/s").depends_on(speed_fuel).description("fuel mass flow");
     d.real("T_e", T_e_K_).output().unit("K").depends_on(speed_fuel).description("cylinder-out temperature");
     d.real("N_e_used", N_e_used_).output().unit("rpm").depends_on({"N_e"}).description("engine speed after clamping");
-    d.real("w_inj_used", w_inj_used_).output().unit("mg/stroke").depends_on({"w_inj"}).description("fuel after clamping");
+    d.real("w_inj_used", w_inj_used_).output().unit("mg/stroke").depends_on(speed_fuel)
+        .description("injected fuel: the request after clamping and the ECU smoke limiter");
+    d.real("w_inj_requested", w_inj_requested_).output().unit("mg/stroke").depends_on({"w_inj"})
+        .description("requested fuel after clamping to the plant's range (before the smoke limiter)");
+    d.real("w_inj_smoke_max", w_inj_smoke_max_).output().unit("mg/stroke").depends_on({"N_e"})
+        .description("the smoke limiter's largest fuel at the current air (lambda estimate = lambda_min(N_e))");
+    d.boolean("smoke_limiter_active", smoke_limiter_active_).output().depends_on(speed_fuel)
+        .description("true while the smoke limiter cuts the requested fuel");
     d.real("u_egr_eff", u_egr_eff_).output().unit("%").depends_on({"u_egr"}).description("effective EGR valve position");
     d.real("u_vgt_eff", u_vgt_eff_).output().unit("%").depends_on({"u_vgt"}).description("effective VGT position");
   }
@@ -105,6 +119,7 @@ class DieselAirpathUnit final : public Unit {
     load_resources();
     const Inputs u0 = init_from_inputs_ ? clamp_inputs(0) : clamp_start_point();
     start_simulator(u0);
+    ecu_command(u0);  // the limiter's outputs at the start
     publish(sim_->signals());
   }
 
@@ -114,7 +129,7 @@ class DieselAirpathUnit final : public Unit {
     if (!sim_) return StepResult::error("DieselAirpath: doStep before initialization");
     Inputs u;
     try {
-      u = clamp_inputs(t_s);
+      u = ecu_command(clamp_inputs(t_s), h_s);
     } catch (const InvalidInputError& e) {
       return StepResult::error(std::string("DieselAirpath: ") + e.what());
     }
@@ -132,7 +147,7 @@ class DieselAirpathUnit final : public Unit {
 
   void update_feedthrough_outputs() override {
     if (!sim_) return;
-    const Inputs u = clamp_inputs(sim_->time());
+    const Inputs u = ecu_command(clamp_inputs(sim_->time()));
     Inputs seen = sim_->delayed_command();
     seen.N_e_rpm = u.N_e_rpm;
     seen.w_inj_mg = u.w_inj_mg;
@@ -152,6 +167,9 @@ class DieselAirpathUnit final : public Unit {
     const std::vector<double> snap = Simulator::serialize(sim_->snapshot());
     w.write_f64_array(snap);
     for (int e : policy_->excursions()) w.write_i64(e);
+    w.write_f64(ecu_x_oim_);
+    w.write_f64(ecu_p_im_prev_Pa_);
+    w.write_f64(ecu_h_prev_s_);
   }
 
   void load_state(StateReader& r) override {
@@ -166,6 +184,9 @@ class DieselAirpathUnit final : public Unit {
     if (!sim_) sim_ = std::make_unique<Simulator>(*params_, simulator_options());
     sim_->restore(Simulator::deserialize(snap));
     policy_->set_excursions(exc);
+    ecu_x_oim_ = r.read_f64();
+    ecu_p_im_prev_Pa_ = r.read_f64();
+    ecu_h_prev_s_ = r.read_f64();
   }
 
  private:
@@ -178,6 +199,7 @@ class DieselAirpathUnit final : public Unit {
     if (params_) return;
     params_ = load_parameters(resolve(parameter_file_).string());
     maps_ = FuelSystemMaps::load(resolve(fuel_map_file_).string(), params_->rho_fuel);
+    smoke_map_ = SmokeLimiterMap::load(resolve(smoke_limiter_file_).string());
     policy_.emplace(*params_);
   }
 
@@ -203,13 +225,48 @@ class DieselAirpathUnit final : public Unit {
     return start_policy.apply(Inputs{N_e_start_, w_inj_start_, u_egr_start_, u_vgt_start_}, 0).clamped;
   }
 
-  void start_simulator(const Inputs& u0) {
+  // The start is the steady state with the smoke limiter acting (the injected fuel a fixed point of the limiter).
+  void start_simulator(const Inputs& requested) {
     sim_ = std::make_unique<Simulator>(*params_, simulator_options());
+    Inputs u0 = requested;
+    if (smoke_limiter_) u0 = solve_smoke_limited_steady_state(*params_, *smoke_map_, requested).injected;
+    ecu_x_oim_ = -1;  // set from the steady state by the first ecu_command
     const double res = sim_->initialize_at_steady_state(experiment_.start_time_s, u0);
     std::ostringstream os;
     os << "DieselAirpath: initialized at the steady state of N_e=" << u0.N_e_rpm << " rpm, w_inj=" << u0.w_inj_mg
-       << " mg, u_egr=" << u0.u_egr_pct << " %, u_vgt=" << u0.u_vgt_pct << " % (balance residual " << res << ")";
+       << " mg";
+    if (u0.w_inj_mg != requested.w_inj_mg) os << " (smoke-limited from " << requested.w_inj_mg << " mg)";
+    os << ", u_egr=" << u0.u_egr_pct << " %, u_vgt=" << u0.u_vgt_pct << " % (balance residual " << res << ")";
     ctx_.logger->event(os.str());
+  }
+
+  // The ECU: the smoke limiter on the clamped request, from what it measures at the current state (maf and
+  // p_im are states; the speed is the current one) and its intake-oxygen observer. Remembers the result for
+  // the outputs. With step_s > 0 (doStep) the observer then advances over the step with the injected fuel.
+  Inputs ecu_command(const Inputs& requested, double step_s = 0) {
+    Inputs u = requested;
+    w_inj_requested_ = requested.w_inj_mg;
+    smoke_limiter_active_ = false;
+    w_inj_smoke_max_ = params_->w_inj_max_mg;
+    if (!smoke_limiter_ || !sim_) return u;
+    const Signals now = sim_->signals();
+    if (!(ecu_x_oim_ >= 0)) {  // the ECU starts from the engine at rest (its observer's equilibrium)
+      ecu_x_oim_ = now.X_Oim;
+      ecu_p_im_prev_Pa_ = now.p_im_Pa;
+      ecu_h_prev_s_ = 0;
+    }
+    const double dp_dt = ecu_h_prev_s_ > 0 ? (now.p_im_Pa - ecu_p_im_prev_Pa_) / ecu_h_prev_s_ : 0.0;
+    const EcuMeasurement m{now.W_c, now.p_im_Pa, requested.N_e_rpm, dp_dt};
+    const SmokeLimiterResult r = apply_smoke_limiter(*params_, *smoke_map_, m, requested.w_inj_mg, ecu_x_oim_);
+    u.w_inj_mg = r.injected_mg;
+    smoke_limiter_active_ = r.active;
+    w_inj_smoke_max_ = std::min(r.limit_mg, params_->w_inj_max_mg);
+    if (step_s > 0) {
+      ecu_x_oim_ = ecu_intake_o2_step(*params_, m, ecu_x_oim_, u.w_inj_mg, step_s);
+      ecu_p_im_prev_Pa_ = now.p_im_Pa;
+      ecu_h_prev_s_ = step_s;
+    }
+    return u;
   }
 
   void publish_safely() {
@@ -255,12 +312,15 @@ class DieselAirpathUnit final : public Unit {
   Experiment experiment_;
   std::optional<Parameters> params_;
   std::optional<FuelSystemMaps> maps_;
+  std::optional<SmokeLimiterMap> smoke_map_;
   std::optional<InputPolicy> policy_;
   std::unique_ptr<Simulator> sim_;
 
   // parameters
   std::string parameter_file_ = "engine_parameters.txt";
   std::string fuel_map_file_ = "fuel_system_maps.csv";
+  std::string smoke_limiter_file_ = "smoke_limiter.csv";
+  bool smoke_limiter_ = true;
   double rtol_ = 1e-8;
   bool actuator_dynamics_ = true;
   bool init_from_inputs_ = true;
@@ -272,6 +332,10 @@ class DieselAirpathUnit final : public Unit {
   double T_em_K_ = 0, n_t_rpm_ = 0, M_e_Nm_ = 0, p_rail_MPa_ = 0, soi_main_deg_ = 0, q_main_mm3_ = 0, q_pilot_mm3_ = 0;
   double T_1_K_ = 0, x_r_ = 0, X_Oe_ = 0, X_Oem_ = 0, W_eo_gs_ = 0, W_f_gs_ = 0, T_e_K_ = 0;
   double N_e_used_ = 0, w_inj_used_ = 0, u_egr_eff_ = 0, u_vgt_eff_ = 0;
+  double w_inj_requested_ = 0, w_inj_smoke_max_ = 0;
+  bool smoke_limiter_active_ = false;
+  // The ECU's intake O2 observer and its last p_im sample (part of the FMU state); x < 0: not started.
+  double ecu_x_oim_ = -1, ecu_p_im_prev_Pa_ = 0, ecu_h_prev_s_ = 0;
 };
 
 }  // namespace dieselmpc::airpath
