@@ -1,5 +1,6 @@
 #include "calibrate/calibrate_main.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -12,6 +13,7 @@
 #include <vector>
 
 #include "calibrate/calibration.hpp"
+#include "dieselmpc/airpath/smoke_limiter.hpp"
 #include "common/csv_table.hpp"
 
 #ifndef DIESELMPC_VERSION
@@ -37,6 +39,9 @@ output:
 inputs:
   --parameters FILE       plant parameter file [<source>/resources/dieselairpath/engine_parameters.txt]
   --fuel-maps FILE        fuel-system maps [<source>/resources/dieselairpath/fuel_system_maps.csv]
+  --smoke-limiter FILE    the ECU's smoke-limiter map lambda_min(N_e); the full-load smoke limit must lie above
+                          it at every speed, so no calibrated steady point is smoke-limited
+                          [<source>/resources/dieselairpath/smoke_limiter.csv]
 grids (a comma list "a,b,c" or a range "first:step:last"):
   --curve-speeds LIST     full-load curve and torque map speeds [rpm] [500:50:2000]
   --grid-speeds LIST      baseline calibration speeds [rpm] [500,700,900,1100,1300,1500,1700,1850,2000]
@@ -120,6 +125,7 @@ int calibrate_main(int argc, char** argv) {
   std::string out_dir = "resources/calibration";
   std::string param_file = std::string(DMPC_RESOURCES_DIR) + "/dieselairpath/engine_parameters.txt";
   std::string fuel_file = std::string(DMPC_RESOURCES_DIR) + "/dieselairpath/fuel_system_maps.csv";
+  std::string smoke_file = std::string(DMPC_RESOURCES_DIR) + "/dieselairpath/smoke_limiter.csv";
   FullLoadSettings fls;
   BaselineSettings bls;
   RunSettings run;
@@ -149,6 +155,7 @@ int calibrate_main(int argc, char** argv) {
       else if (opt == "--out") out_dir = value();
       else if (opt == "--parameters") param_file = value();
       else if (opt == "--fuel-maps") fuel_file = value();
+      else if (opt == "--smoke-limiter") smoke_file = value();
       else if (opt == "--curve-speeds") curve_speeds = parse_list(opt, value());
       else if (opt == "--grid-speeds") bls.speeds_rpm = parse_list(opt, value());
       else if (opt == "--grid-fuels") bls.fuels_mg = parse_list(opt, value());
@@ -199,6 +206,19 @@ int calibrate_main(int argc, char** argv) {
   };
   try {
     const Engine engine = Engine::load(param_file, fuel_file);
+    // The ECU's smoke limiter acts where the ECU's lambda estimate (exact at steady state) falls below
+    // lambda_min(N_e). The baseline grid's lambda bound is the full-load limit plus a margin, so a full-load
+    // limit above the map at every speed keeps every calibrated steady point (and the full-load curve) clear
+    // of the limiter: it acts only on transients, and the tables are those of the engine without it.
+    const airpath::SmokeLimiterMap smoke_map = airpath::SmokeLimiterMap::load(smoke_file);
+    double smoke_lambda_max = 0;
+    for (double n : curve_speeds) {
+      smoke_lambda_max = std::max(smoke_lambda_max, smoke_map.lambda_min(n));
+      if (!(fls.lambda_min > smoke_map.lambda_min(n)))
+        throw std::runtime_error("the full-load smoke limit lambda_O >= " + num(fls.lambda_min) + " is not above the ECU smoke "
+                                 "limiter's lambda_min = " + num(smoke_map.lambda_min(n)) + " at " + num(n) + " rpm (" +
+                                 smoke_file + "): the limiter would cut the steady full load (raise --lambda-min)");
+    }
     std::filesystem::create_directories(out_dir);
 
     TableHeader common;
@@ -206,6 +226,8 @@ int calibrate_main(int argc, char** argv) {
     common.version = DIESELMPC_VERSION;
     common.entries = {{"plant parameters", source_relative(param_file)},
                       {"fuel-system maps", source_relative(fuel_file)},
+                      {"ECU smoke limiter", source_relative(smoke_file) + " (lambda_min up to " + num(smoke_lambda_max) +
+                                                " < the full-load limit: no calibrated steady point is smoke-limited)"},
                       {"lambda_min (full load)", num(fls.lambda_min)},
                       {"p_em_max_kPa", num(fls.p_em_max_kPa)},
                       {"n_t_max_rpm", num(fls.n_t_max_rpm)},
