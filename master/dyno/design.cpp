@@ -150,19 +150,19 @@ TransientProgram::TransientProgram(const Envelope& env, const TransientOptions& 
     // Load steps are fractions of the room left (up to full load, down to zero load), with a quarter of the
     // tip-ins to full load and a third of the tip-outs to overrun: the program's time spreads over the load
     // range like the steady-state sites' (a fixed step would pile the time up at full load).
-    if (pick < 0.28) {  // tip-in (from overrun or part load)
+    if (pick < opt.tip_in_share) {  // tip-in (from overrun or part load)
       const double r0 = std::max(r, 0.0);
       const double to = u.next() < 0.25 ? 1.0 : r0 + u.in(0.25, 0.8) * (1.0 - r0);
       ramp = u.in(0.1, 1.0);
       what = "tip-in to " + fmt("%.0f", 100 * to) + " % load in " + fmt("%.2f", ramp) + " s";
       r = to;
-    } else if (pick < 0.52) {  // tip-out, a third of them to overrun (no fuel)
+    } else if (pick < opt.tip_in_share + opt.tip_out_share) {  // tip-out, a third of them to overrun (no fuel)
       const double to = u.next() < 0.33 ? -1.0 : std::max(r, 0.0) * (1.0 - u.in(0.25, 0.8));
       ramp = u.in(0.1, 1.0);
       what = (to < 0 ? std::string("tip-out to overrun") : "tip-out to " + fmt("%.0f", 100 * to) + " % load") +
              " in " + fmt("%.2f", ramp) + " s";
       r = to;
-    } else if (pick < 0.76) {  // speed ramp at a dyno rate, load kept or changed on the way
+    } else if (pick < opt.tip_in_share + opt.tip_out_share + opt.speed_ramp_share) {  // speed ramp at a dyno rate, load kept or changed on the way
       double to = N;
       while (std::fabs(to - N) < 150) to = u.in(n_lo, n_hi);
       const double rate = u.in(50, 300);
@@ -171,13 +171,17 @@ TransientProgram::TransientProgram(const Envelope& env, const TransientOptions& 
       what = "speed ramp to " + fmt("%.0f", to) + " rpm at " + fmt("%.0f", rate) + " rpm/s, load " +
              fmt("%.0f", 100 * std::max(r, 0.0)) + " %";
       N = to;
-    } else {  // actuator move around the baseline (each kept, moved or reset)
-      auto move = [&](double cur, double span) {
+    } else {  // actuator move: each kept, reset to the baseline, moved near it or anywhere in the travel
+      const double fuel = env.fuel_at(N, r);
+      auto move = [&](double cur, double span, double lo, double hi, double base) {
         const double q = u.next();
-        return q < 0.25 ? 0.0 : (q < 0.4 ? cur : u.in(-span, span));
+        if (q < 0.25) return 0.0;
+        if (q < 0.4) return cur;
+        if (u.next() < opt.wide_move_share) return u.in(lo, hi) - base;  // as an offset, kept through load changes
+        return u.in(-span, span);
       };
-      de = move(de, opt.egr_offset_max_pct);
-      dv = move(dv, opt.vgt_offset_max_pct);
+      de = move(de, opt.egr_offset_max_pct, env.u_egr_min_pct, env.u_egr_max_pct, env.u_egr_base_pct(N, fuel));
+      dv = move(dv, opt.vgt_offset_max_pct, env.u_vgt_min_pct, env.u_vgt_max_pct, env.u_vgt_base_pct(N, fuel));
       ramp = u.in(0.05, 0.5);
       what = "actuator move to EGR " + fmt("%+.1f", de) + " / VGT " + fmt("%+.1f", dv) + " %-points from the baseline";
     }

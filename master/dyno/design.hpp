@@ -24,8 +24,11 @@ struct Command {
 struct SteadyDesignOptions {
   std::size_t points = 306;
   std::size_t moves_per_site = 9;   // baseline + 8 moves (fewer: the first n of the move order)
-  double egr_step_pct = 15;         // EGR move size (percentage points of valve position)
-  double vgt_step_pct = 12;         // VGT move size
+  // Move sizes (percentage points of position). Wide enough that the steady-state cloud spans the travel the
+  // controllers use (the EMPC drives EGR to 98 %): the trainer's Mahalanobis filter keeps transient samples
+  // only inside that cloud (with +-15 / +-12 it removed 27 % of the wide-move transient program).
+  double egr_step_pct = 30;
+  double vgt_step_pct = 25;
   // The load axis of the Halton sites (load fraction r, Envelope::fuel_at): the first motoring_share of the
   // sequence's range sits at motoring (r = -1), the next low_load_share spans the overrun band up to the
   // lowest fuelled load (r in [-1, 0): very low load), the rest the fuelled range up to full load (r in
@@ -58,10 +61,15 @@ struct TransientOptions {
   double duration_s = 1200;
   std::uint64_t seed = 1;
   double initial_hold_s = 5;
-  // Actuator offsets from the baseline reach the steady-state moves (SteadyDesignOptions), not beyond: a
-  // static model trained on both sets should see transients inside the steady-state cloud.
+  // Actuator moves: near the baseline, offsets up to the steady-state moves (SteadyDesignOptions); a
+  // `wide_move_share` of them go to a position drawn over the whole travel of the envelope (EGR 0-100 %,
+  // VGT 20-100 %), because the EMPC tunings drive the valves that far in closed loop (EGR to 98 %) and the
+  // network must have seen those states (docs/dyno.md, "Transient set").
   double egr_offset_max_pct = 15;
   double vgt_offset_max_pct = 12;
+  double wide_move_share = 0.5;
+  // Event mix (shares of tip-in, tip-out, speed ramp; the rest are actuator moves).
+  double tip_in_share = 0.24, tip_out_share = 0.20, speed_ramp_share = 0.20;
 };
 
 struct TransientEvent {

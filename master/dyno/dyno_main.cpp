@@ -216,7 +216,10 @@ int dyno_main(int argc, char** argv) {
     h.lines.push_back("program: seeded random sequence (seed above) of " + std::to_string(program.events().size()) +
                       " events: tip-ins (+25..80 % load in 0.1-1 s), tip-outs (-25..80 % or to overrun), speed ramps "
                       "(50-300 rpm/s), actuator moves (EGR +-" + fmt("%g", topt.egr_offset_max_pct) + ", VGT +-" +
-                      fmt("%g", topt.vgt_offset_max_pct) + " %-points around the baseline); holds 2-12 s");
+                      fmt("%g", topt.vgt_offset_max_pct) + " %-points around the baseline, or with probability " +
+                      fmt("%g", topt.wide_move_share) + " to a position anywhere in EGR " + fmt("%g", env.u_egr_min_pct) +
+                      "-" + fmt("%g", env.u_egr_max_pct) + " %, VGT " + fmt("%g", env.u_vgt_min_pct) + "-" +
+                      fmt("%g", env.u_vgt_max_pct) + " %); holds 2-12 s");
     TransientSettings tset;
     tset.time_align = align;
     h.lines.push_back("procedure: commands at every " + fmt("%g", cc.step_s) + " s communication step, channels sampled at " +

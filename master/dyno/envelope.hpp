@@ -16,7 +16,8 @@ struct Envelope {
   double N_e_min_rpm = 600;    // speed range used by both datasets
   double N_e_max_rpm = 2000;
   double w_inj_overrun_mg = 1; // fuel in tip-outs to overrun (the plant's minimum)
-  double u_egr_min_pct = 0, u_egr_max_pct = 80;   // EGR valve travel used (the flow is flat above ~80 %)
+  double u_egr_min_pct = 0, u_egr_max_pct = 100;  // EGR valve travel: all of it (the flow is flat above ~80 %, but the
+                                                   // controllers use it and the network sees the position)
   double u_vgt_min_pct = 20, u_vgt_max_pct = 100; // VGT travel (100 = open)
   std::function<double(double)> fuel_min_mg;  // lowest fuelled load at a speed (load fraction 0)
   std::function<double(double)> fuel_max_mg;  // full-load fuel at a speed (load fraction 1)
