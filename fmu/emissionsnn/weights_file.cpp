@@ -1,5 +1,6 @@
 #include "emissionsnn/weights_file.hpp"
 
+#include <algorithm>
 #include <bit>
 #include <charconv>
 #include <cmath>
@@ -118,6 +119,13 @@ std::size_t NetworkWeights::parameter_count() const {
   return n;
 }
 
+bool NetworkWeights::has_input_ranges() const {
+  if (inputs.empty()) return false;
+  for (const auto& s : inputs)
+    if (!s.has_range) return false;
+  return true;
+}
+
 std::string NetworkWeights::provenance_value(std::string_view key) const {
   for (const auto& [k, v] : provenance)
     if (k == key) return v;
@@ -158,10 +166,19 @@ void NetworkWeights::validate(const std::string& where) const {
       if (!std::isfinite(sig.mean)) fail(std::string(kind) + " '" + sig.name + "' mean is not finite");
       if (!std::isfinite(sig.std) || !(sig.std > 0.0))
         fail(std::string(kind) + " '" + sig.name + "' std must be finite and > 0");
+      if (sig.has_range && !(std::isfinite(sig.range_min) && std::isfinite(sig.range_max) && sig.range_min <= sig.range_max))
+        fail(std::string(kind) + " '" + sig.name + "' range must be finite with min <= max");
     }
   };
   check_signals(inputs, layers.front().in, "input");
   check_signals(outputs, layers.back().out, "output");
+  std::size_t ranged = 0;
+  for (const auto& sig : inputs) ranged += sig.has_range ? 1 : 0;
+  if (ranged != 0 && ranged != inputs.size())
+    fail("input_range is given for " + std::to_string(ranged) + " of the " + std::to_string(inputs.size()) +
+         " inputs (all or none)");
+  for (const auto& sig : outputs)
+    if (sig.has_range) fail("output '" + sig.name + "' has a range (ranges are stored for inputs only)");
   for (const auto& [k, v] : provenance) {
     if (!is_token(k)) fail("provenance key '" + k + "' is empty or has blanks");
     if (v.find_first_of("\r\n") != std::string::npos) fail("provenance '" + k + "' has a line break");
@@ -205,6 +222,8 @@ std::string serialize_weights(const NetworkWeights& w) {
     h << "input " << s.name << ' ' << s.unit << ' ' << fmt("%.17g", s.mean) << ' ' << fmt("%.17g", s.std) << '\n';
   for (const auto& s : w.outputs)
     h << "output " << s.name << ' ' << s.unit << ' ' << fmt("%.17g", s.mean) << ' ' << fmt("%.17g", s.std) << '\n';
+  for (const auto& s : w.inputs)
+    if (s.has_range) h << "input_range " << s.name << ' ' << fmt("%.17g", s.range_min) << ' ' << fmt("%.17g", s.range_max) << '\n';
   for (const auto& [k, v] : w.provenance) h << "provenance " << k << (v.empty() ? "" : " ") << v << '\n';
   h << "payload float32le " << payload.size() << " crc32 " << hex32(crc32(payload)) << '\n';
   h << "end_header\n";
@@ -301,6 +320,16 @@ NetworkWeights parse_weights(std::string_view bytes, const std::string& source) 
       s.std = parse_real(t[4], fail, std::string(key) + " '" + s.name + "' std");
       if (!(s.std > 0.0)) fail(std::string(key) + " '" + s.name + "' std must be > 0");
       (key == "input" ? w.inputs : w.outputs).push_back(std::move(s));
+    } else if (key == "input_range") {
+      if (t.size() != 4) fail("'input_range' needs: name min max");
+      const std::string name(t[1]);
+      auto it = std::find_if(w.inputs.begin(), w.inputs.end(), [&](const Signal& s) { return s.name == name; });
+      if (it == w.inputs.end()) fail("input_range for '" + name + "', which is not an input given above");
+      if (it->has_range) fail("input_range for '" + name + "' given twice");
+      it->has_range = true;
+      it->range_min = parse_real(t[2], fail, "input_range '" + name + "' min");
+      it->range_max = parse_real(t[3], fail, "input_range '" + name + "' max");
+      if (!(it->range_min <= it->range_max)) fail("input_range '" + name + "': min above max");
     } else if (key == "provenance") {
       if (t.size() < 2) fail("'provenance' needs a key");
       const std::size_t at = t[1].data() + t[1].size() - line.data();

@@ -9,6 +9,8 @@
 //   activations relu relu relu linear
 //   input p_rail MPa 151.25 22.5           <- name, unit, z-score mean, z-score std (one per input)
 //   output NOx ppm 612.5 240.1
+//   input_range p_rail 60.0 250.0          <- optional (written by `train` since issue 12): the training
+//                                              data's min and max per input, physical units; all or none
 //   provenance seed 1                      <- key, then free text to the end of the line
 //   payload float32le 2213384 crc32 0x1c291ca3
 //   end_header
@@ -50,6 +52,9 @@ struct Signal {
   std::string unit;
   double mean = 0.0;
   double std = 1.0;
+  // The training data's range (inputs only; absent in files written before the range was stored).
+  bool has_range = false;
+  double range_min = 0.0, range_max = 0.0;
 };
 
 struct DenseLayer {
@@ -71,6 +76,8 @@ struct NetworkWeights {
   std::size_t parameter_count() const;
   // Throws WeightsError naming the first inconsistency (sizes, names, non-finite numbers, std <= 0).
   void validate(const std::string& where) const;
+  // True when every input carries its training range (input_range lines).
+  bool has_input_ranges() const;
   // Value of a provenance key; "" if absent.
   std::string provenance_value(std::string_view key) const;
 };

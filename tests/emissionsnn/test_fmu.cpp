@@ -11,6 +11,7 @@
 #include <fstream>
 #include <limits>
 #include <map>
+#include <mutex>
 #include <memory>
 #include <string>
 #include <thread>
@@ -334,6 +335,52 @@ TEST(EmissionsNnFmu, OutputsAreLimitedToThePhysicalRanges) {
       EXPECT_EQ(y[1], std::clamp(net[1], 0.0, 100.0));
     }
   }
+}
+
+// Issue 18 item 7: the network does not extrapolate silently. Weights with the training range per input warn
+// once per excursion outside it (again only after the input came back); weights without it load with a note.
+TEST(EmissionsNnFmu, InputsOutsideTheTrainingRangeWarnOncePerExcursion) {
+  nn::NetworkWeights w = make_weights(11);
+  for (auto& in : w.inputs) {
+    in.has_range = true;
+    in.range_min = in.name == "u_egr" ? 0.0 : -1e6;
+    in.range_max = in.name == "u_egr" ? 80.0 : 1e6;
+  }
+  const fs::path file = write_test_weights("ranged.weights", w);
+  Instance f;
+  ASSERT_EQ(f.set_weights(file.string()), fmi2OK);
+  ASSERT_EQ(f.initialize(), fmi2OK) << f.log.all();
+  EXPECT_FALSE(f.log.contains("stores no training input range")) << f.log.all();
+  std::array<double, 10> x = operating_points(1, 3)[0];
+  x[8] = 40;  // u_egr inside
+  double t = 0;
+  auto step = [&]() {
+    ASSERT_EQ(f.set_inputs(x), fmi2OK);
+    ASSERT_EQ(f.step(t, 0.01), fmi2OK) << f.log.all();
+    t += 0.01;
+  };
+  auto warnings = [&]() {
+    std::lock_guard<std::mutex> lock(f.log.mutex);
+    std::size_t n = 0;
+    for (const auto& e : f.log.entries) n += e.message.find("input 'u_egr' = 98") != std::string::npos;
+    return n;
+  };
+  step();
+  EXPECT_EQ(warnings(), 0u);
+  x[8] = 98;
+  for (int k = 0; k < 5; ++k) step();
+  EXPECT_EQ(warnings(), 1u) << f.log.all();
+  EXPECT_TRUE(f.log.contains("outside the training data's range 0 ... 80 %")) << f.log.all();
+  x[8] = 50;
+  step();
+  x[8] = 98;
+  step();
+  EXPECT_EQ(warnings(), 2u) << f.log.all();
+  // Weights written before the range was stored still load, with a note.
+  Instance old;
+  ASSERT_EQ(old.set_weights(weights_a().string()), fmi2OK);
+  ASSERT_EQ(old.initialize(), fmi2OK) << old.log.all();
+  EXPECT_TRUE(old.log.contains("stores no training input range")) << old.log.all();
 }
 
 TEST(EmissionsNnFmu, AbsolutePathOverridesTheResourceFile) {

@@ -223,3 +223,37 @@ TEST(WeightsFile, SerializeRefusesAnInconsistentNetwork) {
   w.outputs[0].name = "with blank";
   EXPECT_THROW(nn::serialize_weights(w), nn::WeightsError);
 }
+
+TEST(WeightsFile, InputRangesRoundTripAndAreOptional) {
+  nn::NetworkWeights w = small_net();
+  EXPECT_FALSE(w.has_input_ranges());
+  const nn::NetworkWeights old = nn::parse_weights(nn::serialize_weights(w), "old.weights");  // no input_range lines
+  EXPECT_FALSE(old.has_input_ranges());
+  const double lo[3] = {101.3, 600, 0}, hi[3] = {330.25, 2000, 99.5};
+  for (std::size_t k = 0; k < 3; ++k) {
+    w.inputs[k].has_range = true;
+    w.inputs[k].range_min = lo[k];
+    w.inputs[k].range_max = hi[k];
+  }
+  const std::string bytes = nn::serialize_weights(w);
+  EXPECT_NE(bytes.find("input_range p_im 101.3 330.25\n"), std::string::npos);
+  const nn::NetworkWeights r = nn::parse_weights(bytes, "new.weights");
+  ASSERT_TRUE(r.has_input_ranges());
+  for (std::size_t k = 0; k < 3; ++k) {
+    EXPECT_EQ(r.inputs[k].range_min, lo[k]);
+    EXPECT_EQ(r.inputs[k].range_max, hi[k]);
+  }
+  // Errors: a range for an unknown input, min above max, twice, or for some inputs only.
+  auto with = [&](const std::string& from, const std::string& to) {
+    std::string b = bytes;
+    b.replace(b.find(from), from.size(), to);
+    return b;
+  };
+  EXPECT_NE(expect_error(with("input_range p_im 101.3", "input_range MAP 101.3")).find("'MAP', which is not an input"),
+            std::string::npos);
+  EXPECT_NE(expect_error(with("input_range p_im 101.3 330.25", "input_range p_im 400 330.25")).find("min above max"),
+            std::string::npos);
+  EXPECT_NE(expect_error(with("input_range N_e", "input_range p_im")).find("given twice"), std::string::npos);
+  w.inputs[1].has_range = false;
+  EXPECT_THROW(nn::serialize_weights(w), nn::WeightsError);  // all or none
+}

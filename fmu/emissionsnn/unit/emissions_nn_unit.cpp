@@ -107,10 +107,39 @@ void EmissionsNnUnit::load_weights() {
   y_.assign(out.size(), 0.0);
   net_.emplace(std::move(net));
   loaded_weights_ = weights_;
+  std::fill(std::begin(outside_), std::end(outside_), false);
   if (ctx_.logger) {
     ctx_.logger->event("loaded " + weights_path_ + " (" + std::to_string(net_->weights().parameter_count()) +
                        " parameters, kernel " + std::string(to_string(net_->isa())) + ")");
+    if (!net_->weights().has_input_ranges())
+      ctx_.logger->warning("EmissionsNN: weights file " + weights_path_ +
+                           " stores no training input range (input_range lines; files written by `dieselmpc train` "
+                           "before the range was stored): inputs outside the training data are not reported");
   }
+}
+
+// A warning when an input leaves the training data's [min, max] (the network extrapolates there), once
+// per excursion: again only after the input came back inside.
+void EmissionsNnUnit::check_training_range() {
+  const auto& sig = net_->inputs();
+  for (std::size_t k = 0; k < 10; ++k) {
+    const Signal& s = sig[in_map_[k]];
+    if (!s.has_range) continue;
+    const bool out = in_[k] < s.range_min || in_[k] > s.range_max;
+    if (out && !outside_[k] && ctx_.logger) {
+      char msg[320];
+      std::snprintf(msg, sizeof msg,
+                    "EmissionsNN: input '%s' = %.6g %s at t = %.9g s is outside the training data's range %.6g ... %.6g "
+                    "%s: the network extrapolates (warned once per excursion)",
+                    s.name.c_str(), in_[k], s.unit.c_str(), time_s_, s.range_min, s.range_max, s.unit.c_str());
+      ctx_.logger->warning(msg);
+    }
+    outside_[k] = out;
+  }
+}
+
+void EmissionsNnUnit::save_state(fmu::StateWriter& w) const {
+  for (bool b : outside_) w.write_bool(b);
 }
 
 void EmissionsNnUnit::enter_initialization_mode(const fmu::Experiment& exp) {
@@ -118,14 +147,16 @@ void EmissionsNnUnit::enter_initialization_mode(const fmu::Experiment& exp) {
   load_weights();
 }
 
-void EmissionsNnUnit::load_state(fmu::StateReader&) {
+void EmissionsNnUnit::load_state(fmu::StateReader& r) {
   // The restored `weights` may name another file than the one this instance loaded (or none yet).
   if (!net_ || loaded_weights_ != weights_) load_weights();
+  for (bool& b : outside_) b = r.read_bool();
 }
 
 void EmissionsNnUnit::evaluate(const char* where) {
   if (!net_) throw InferenceError("EmissionsNN: no weights loaded (" + std::string(where) + ")");
   for (std::size_t k = 0; k < 10; ++k) x_[in_map_[k]] = in_[k];
+  check_training_range();
   try {
     net_->predict(x_, y_);
   } catch (const InferenceError& e) {

@@ -23,9 +23,10 @@ class EmissionsNnUnit final : public fmu::Unit {
   void compute_initial_outputs() override;
   void update_feedthrough_outputs() override;
   fmu::StepResult do_step(double t_s, double h_s) override;
-  // No hidden state (the declared variables are everything). A fresh instance restored from a
-  // state loads the weights named by the restored `weights` parameter.
-  void save_state(fmu::StateWriter&) const override {}
+  // The state beyond the declared variables is which inputs are outside the training range (for the
+  // once-per-excursion warning). A fresh instance restored from a state loads the weights named by the
+  // restored `weights` parameter.
+  void save_state(fmu::StateWriter& w) const override;
   void load_state(fmu::StateReader&) override;
 
   // The declared inputs and outputs, in declaration order (name, interface unit).
@@ -39,6 +40,7 @@ class EmissionsNnUnit final : public fmu::Unit {
  private:
   void load_weights();
   void evaluate(const char* where);
+  void check_training_range();
 
   fmu::UnitContext ctx_;
   std::string weights_ = "emissions_nn.weights";
@@ -56,6 +58,7 @@ class EmissionsNnUnit final : public fmu::Unit {
   std::size_t in_map_[10] = {};   // declared input k -> network input in_map_[k]
   std::size_t out_map_[2] = {};   // declared output k -> network output out_map_[k]
   std::vector<double> x_, y_;     // network order, sized at load (predict allocates nothing)
+  bool outside_[10] = {};         // declared input k is outside the training range (warned once per excursion)
 };
 
 }  // namespace dieselmpc::nn
