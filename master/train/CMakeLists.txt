@@ -11,6 +11,7 @@ add_library(dmpc_train STATIC
   gemm_avx512.cpp
   data_prep.cpp
   train_report.cpp
+  coverage.cpp
   train_pipeline.cpp
   train_main.cpp
   cli_entry.cpp)

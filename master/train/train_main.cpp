@@ -9,6 +9,12 @@
 #include <string_view>
 #include <vector>
 
+#include <fstream>
+#include <sstream>
+
+#include "common/csv_table.hpp"
+#include "emissionsnn/mlp_inference.hpp"
+#include "train/coverage.hpp"
 #include "train/train_pipeline.hpp"
 
 namespace dieselmpc::train {
@@ -38,10 +44,21 @@ network and optimiser:
   --hidden A,B,...        hidden layer sizes [1024,512,32]
   --output-activation X   linear | relu (the output layer; see docs/emissionsnn.md) [linear]
   --epochs N [1000]  --batch N [40]  --lr X [1e-4]  --momentum X [0.9]
-  --lr-step N [100]  --lr-gamma X [0.5]  --seed N [1]
+  --lr-step N [1000]  --lr-gamma X [0.5]  --seed N [1]
+  --paper-lr-schedule     the paper's StepLR (lr halved every 100 epochs; same as --lr-step 100). The default
+                          keeps lr 1e-4 for the 1000 epochs: about half the test error (docs/emissionsnn.md)
 output:
   --out DIR               report folder [train-out]
   --weights FILE          weights file [DIR/emissions_nn.weights]
+evaluation of a trained model (no training; the same data options as its training, docs/emissionsnn.md):
+  --evaluate              re-derive the test split of the weights file and write into --out's report.md
+                          the test error against the noise-free truth (the datasets' *_truth.csv of
+                          `dieselmpc dyno --truth`, when present) and, with --coverage-of, the coverage
+  --truth-steady FILE     noise-free steady-state dataset [<steady-state>_truth.csv]
+  --truth-transient FILE  noise-free transient dataset [<transient>_truth.csv]
+  --coverage-of DIR       how much of the closed-loop runs in DIR (*.csv, e.g. the study's out/runs) lies
+                          inside the training data (implies --evaluate; also writes coverage.md)
+  --coverage-component C  the network's component name in the run files' columns (C.p_im, ...) [nn]
   --quiet                 no per-epoch progress
   --help                  this text
 )";
@@ -73,8 +90,113 @@ T parse_num(std::string_view opt, std::string_view v) {
   return x;
 }
 
+std::filesystem::path coverage_of, truth_steady, truth_transient;
+std::string coverage_component = "nn";
+bool evaluate_only = false;
+
+std::filesystem::path truth_beside(const std::filesystem::path& dataset) {
+  return dataset.parent_path() / (dataset.stem().string() + "_truth" + dataset.extension().string());
+}
+
+// Replaces the report section starting with `title` (up to the next "## " heading) or appends it.
+void put_report_section(const std::filesystem::path& report, const std::string& title, const std::string& md) {
+  std::string text;
+  if (std::ifstream f(report); f) {
+    std::stringstream ss;
+    ss << f.rdbuf();
+    text = ss.str();
+  }
+  const std::size_t at = text.find(title);
+  if (at != std::string::npos) {
+    const std::size_t next = text.find("\n## ", at + 1);
+    text.erase(at, next == std::string::npos ? std::string::npos : next + 1 - at);
+  }
+  while (!text.empty() && text.back() == '\n') text.pop_back();
+  text += (text.empty() ? "" : "\n\n") + md;
+  if (text.back() != '\n') text += '\n';
+  std::ofstream(report) << text;
+}
+
+// The test split's error against the noise-free truth: predictions from the measured inputs, compared with
+// the outputs before the instruments (no noise, no analyser delay or lag) of the same rows.
+std::string truth_section(const TrainConfig& cfg, const PreparedData& d, nn::MlpInference& inf,
+                          const std::filesystem::path& ts_truth, const std::filesystem::path& ss_truth) {
+  const csv::Table tt = csv::read_csv(ts_truth), st = csv::read_csv(ss_truth);
+  std::vector<MetricsRow> rows;
+  std::vector<double> x(inf.input_count()), y(cfg.outputs.size());
+  for (int sub = 0; sub < 2; ++sub) {
+    const csv::Table& truth = sub == 0 ? tt : st;
+    const auto& file_rows = sub == 0 ? d.test_rows_transient : d.test_rows_steady;
+    const Eigen::Index col0 = sub == 0 ? 0 : static_cast<Eigen::Index>(d.n_test_transient);
+    for (std::size_t o = 0; o < cfg.outputs.size(); ++o) {
+      const std::string& name = cfg.outputs[o];
+      if (!truth.find(name)) throw std::runtime_error(truth.source + ": no column '" + name + "'");
+      std::vector<double> meas, pred;
+      for (std::size_t k = 0; k < file_rows.size(); ++k) {
+        if (file_rows[k] >= truth.rows())
+          throw std::runtime_error(truth.source + ": fewer rows than the dataset (row " + std::to_string(file_rows[k]) + ")");
+        const Eigen::Index c = col0 + static_cast<Eigen::Index>(k);
+        for (std::size_t i = 0; i < x.size(); ++i) x[i] = d.Xte(static_cast<Eigen::Index>(i), c);
+        inf.predict(x, y);
+        meas.push_back(truth.column(name)[file_rows[k]]);
+        pred.push_back(y[o]);
+      }
+      rows.push_back({sub == 0 ? "transient" : "steady state", name, truth.unit(name), error_metrics(meas, pred)});
+    }
+  }
+  return "## Test error against the noise-free truth\n\nThe same test rows, predicted from their measured inputs, "
+         "against the outputs before the instruments (`" + ts_truth.generic_string() + "`, `" + ss_truth.generic_string() +
+         "`: no noise, no analyser delay or lag; the steady-state truth is the mean over the averaging window).\n\n" +
+         metrics_markdown(rows);
+}
+
+// The evaluation mode: the test error against the truth and the closed-loop coverage of a trained model.
+void run_evaluation(const TrainConfig& cfg, std::ostream& log) {
+  PreparedData prepared = prepare_data(cfg, log);
+  const std::filesystem::path weights = cfg.weights.empty() ? cfg.out_dir / "emissions_nn.weights" : cfg.weights;
+  const nn::NetworkWeights w = nn::read_weights(weights);
+  const TrainResult& res = prepared.res;
+  const std::filesystem::path report = cfg.out_dir / "report.md";
+  const std::filesystem::path ts_truth = truth_transient.empty() ? truth_beside(cfg.transient_csv) : truth_transient;
+  const std::filesystem::path ss_truth = truth_steady.empty() ? truth_beside(cfg.steady_csv) : truth_steady;
+  if (std::filesystem::exists(ts_truth) && std::filesystem::exists(ss_truth)) {
+    nn::MlpInference inf = nn::MlpInference::from_file(weights);
+    const std::string md = truth_section(cfg, prepared, inf, ts_truth, ss_truth);
+    put_report_section(report, "## Test error against the noise-free truth", md + "\n(`" + cfg.command_line + "`)\n");
+    log << md << '\n';
+  } else {
+    log << "train: no truth datasets (" << ts_truth.string() << ", " << ss_truth.string() << "): no error against the truth\n";
+  }
+  if (coverage_of.empty()) return;
+  std::vector<std::string> names;
+  std::vector<double> mean, sd;
+  for (const auto& s : w.inputs) {
+    names.push_back(s.name);
+    mean.push_back(s.mean);
+    sd.push_back(s.std);
+  }
+  if (names != res.inputs)
+    throw std::runtime_error(weights.string() + ": its inputs are not those the data options select (train it with "
+                             "the same options, or pass the same --inputs)");
+  const Eigen::Index n_ts = static_cast<Eigen::Index>(res.ts_split.train), n_ss = static_cast<Eigen::Index>(res.ss_split.train);
+  Eigen::MatrixXd ref(prepared.Xtr.rows(), n_ts + n_ss);
+  ref << prepared.Xtr.leftCols(n_ts), prepared.Xtr.middleCols(n_ts, n_ss);  // the steady-state repeats once
+  const CoverageReport rep = closed_loop_coverage(names, ref, mean, sd, coverage_of, coverage_component);
+  const std::string md = coverage_markdown(rep, "the run files in `" + coverage_of.generic_string() + "`");
+  std::filesystem::create_directories(cfg.out_dir);
+  std::ofstream(cfg.out_dir / "coverage.md") << "<!-- " << cfg.command_line << " -->\n" << md;
+  put_report_section(report, "## Closed-loop coverage", md + "\n(`" + cfg.command_line + "`)\n");
+  log << "train: coverage " << rep.covered() << " of " << rep.samples() << " closed-loop samples ("
+      << 100.0 * rep.share() << " %), threshold " << rep.threshold << " (z-space); wrote " << (cfg.out_dir / "coverage.md").string()
+      << " and " << report.string() << '\n';
+}
+
 TrainConfig parse_args(int argc, char** argv, bool& help) {
   TrainConfig cfg;
+  cfg.opts.lr_step = 1000;  // the CLI's default (the library's TrainOptions keep the paper's 100)
+  coverage_of.clear(), truth_steady.clear(), truth_transient.clear();  // one command per call
+  coverage_component = "nn";
+  evaluate_only = false;
   std::string cmd = "dieselmpc";
   for (int i = 0; i < argc; ++i) cmd += std::string(" ") + argv[i];
   cfg.command_line = cmd;
@@ -153,6 +275,9 @@ TrainConfig parse_args(int argc, char** argv, bool& help) {
     } else if (arg == "--momentum") {
       cfg.opts.momentum = parse_num<float>(arg, need());
       if (cfg.opts.momentum < 0 || cfg.opts.momentum >= 1) throw UsageError("--momentum must be in [0, 1)");
+    } else if (arg == "--paper-lr-schedule") {
+      cfg.opts.lr_step = 100;
+      cfg.opts.lr_gamma = 0.5f;
     } else if (arg == "--lr-step") {
       cfg.opts.lr_step = parse_num<std::size_t>(arg, need());
     } else if (arg == "--lr-gamma") {
@@ -164,6 +289,17 @@ TrainConfig parse_args(int argc, char** argv, bool& help) {
       cfg.out_dir = need();
     } else if (arg == "--weights") {
       cfg.weights = need();
+    } else if (arg == "--coverage-of") {
+      coverage_of = need();
+      evaluate_only = true;
+    } else if (arg == "--evaluate") {
+      evaluate_only = true;
+    } else if (arg == "--truth-steady") {
+      truth_steady = need();
+    } else if (arg == "--truth-transient") {
+      truth_transient = need();
+    } else if (arg == "--coverage-component") {
+      coverage_component = need();
     } else {
       throw UsageError("unknown option '" + arg + "'");
     }
@@ -189,7 +325,10 @@ int train_main(int argc, char** argv) {
     return 0;
   }
   try {
-    run_training(cfg, std::cout);
+    if (evaluate_only)
+      run_evaluation(cfg, std::cout);
+    else
+      run_training(cfg, std::cout);
   } catch (const std::exception& e) {
     std::cerr << "dieselmpc train: error: " << e.what() << '\n';
     return 1;

@@ -202,6 +202,8 @@ PreparedData prepare_data(const TrainConfig& cfg, std::ostream& log) {
   prepared.Xte = stack(tsi.test, ssi.test, 1, in_idx);
   prepared.Yte = stack(tsi.test, ssi.test, 1, out_idx);
   prepared.n_test_transient = tsi.test.size();
+  prepared.test_rows_transient = tsi.test;
+  prepared.test_rows_steady = ssi.test;
   prepared.in_idx = in_idx;
   for (std::size_t k = 0; k < all.size(); ++k) prepared.unit.push_back(unit_of(k));
   res.train_rows = static_cast<std::size_t>(prepared.Xtr.cols());
@@ -253,7 +255,11 @@ TrainResult run_training(const TrainConfig& cfg, std::ostream& log) {
   // The weights file.
   nn::NetworkWeights w;
   net.to_weights(w);
-  for (std::size_t k = 0; k < d; ++k) w.inputs.push_back({res.inputs[k], unit_of(in_idx[k]), zin.mean[k], zin.std[k]});
+  for (std::size_t k = 0; k < d; ++k) {
+    // The training rows' range per input: EmissionsNN warns when a closed loop leaves it (extrapolation).
+    const auto row = Xtr.row(static_cast<Eigen::Index>(k));
+    w.inputs.push_back({res.inputs[k], unit_of(in_idx[k]), zin.mean[k], zin.std[k], true, row.minCoeff(), row.maxCoeff()});
+  }
   for (std::size_t o = 0; o < no; ++o) w.outputs.push_back({cfg.outputs[o], unit_of(nc + o), zout.mean[o], zout.std[o]});
   auto prov = [&](const std::string& k, const std::string& v) { w.provenance.emplace_back(k, v); };
   prov("tool", "dieselmpc train (format " + std::to_string(nn::kWeightsFormatVersion) + ")");

@@ -66,6 +66,7 @@ struct PreparedData {
   std::vector<std::size_t> in_idx;     // selected inputs as indices into the candidates
   Eigen::MatrixXd Xtr, Ytr, Xva, Yva, Xte, Yte;  // dims x samples, physical units; test: transient first
   std::size_t n_test_transient = 0;    // the first n_test_transient test columns are transient
+  std::vector<std::size_t> test_rows_transient, test_rows_steady;  // the test columns' rows in the files
 };
 PreparedData prepare_data(const TrainConfig& cfg, std::ostream& log);
 

@@ -1,0 +1,57 @@
+// Closed-loop coverage (train/coverage.hpp): the nearest-neighbour distances against a brute-force loop, and
+// the coverage criterion on a hand-made case whose answer is known.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <unistd.h>
+
+#include "train/coverage.hpp"
+
+namespace tr = dieselmpc::train;
+namespace fs = std::filesystem;
+
+TEST(Coverage, NearestNeighbourDistancesEqualABruteForceLoop) {
+  Eigen::MatrixXd R = Eigen::MatrixXd::Random(3, 700), Q = Eigen::MatrixXd::Random(3, 300);
+  const std::vector<double> d = tr::nearest_neighbour_distances(R, Q, false);
+  const std::vector<double> own = tr::nearest_neighbour_distances(R, R, true);
+  for (Eigen::Index j = 0; j < Q.cols(); ++j) {
+    double best = std::numeric_limits<double>::infinity();
+    for (Eigen::Index i = 0; i < R.cols(); ++i) best = std::min(best, (R.col(i) - Q.col(j)).norm());
+    EXPECT_NEAR(d[static_cast<std::size_t>(j)], best, 1e-7) << j;
+  }
+  for (Eigen::Index j = 0; j < R.cols(); j += 37) {
+    double best = std::numeric_limits<double>::infinity();
+    for (Eigen::Index i = 0; i < R.cols(); ++i)
+      if (i != j) best = std::min(best, (R.col(i) - R.col(j)).norm());
+    EXPECT_NEAR(own[static_cast<std::size_t>(j)], best, 1e-7) << j;
+  }
+}
+
+// Training rows on a 1-D grid 0, 1, ..., 100 (own leave-one-out distance 1 everywhere, so the threshold is 1
+// in z units of std 1); a run with samples at 50.5 (covered), 100.9 (covered: 0.9 from 100) and 103 (not).
+TEST(Coverage, CountsSamplesWithinTheTrainingSetsOwnSpacing) {
+  Eigen::MatrixXd R(1, 101);
+  for (int i = 0; i <= 100; ++i) R(0, i) = i;
+  const fs::path dir = fs::temp_directory_path() / ("coverage_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  std::ofstream(dir / "run_a.csv") << "time,nn.x\ns,kPa\n0,50.5\n0.1,100.9\n0.2,103\n0.3,-0.5\n";
+  const tr::CoverageReport r = tr::closed_loop_coverage({"x"}, R, {0.0}, {1.0}, dir, "nn");
+  EXPECT_DOUBLE_EQ(r.threshold, 1.0);
+  ASSERT_EQ(r.runs.size(), 1u);
+  EXPECT_EQ(r.runs[0].samples, 4u);
+  EXPECT_EQ(r.runs[0].covered, 3u);
+  EXPECT_EQ(r.runs[0].outside_range[0], 3u);  // 100.9, 103 and -0.5 are outside [0, 100]
+  EXPECT_DOUBLE_EQ(r.share(), 0.75);
+  EXPECT_NE(tr::coverage_markdown(r, "test").find("Covered: 3 of 4 samples, 75.00 %"), std::string::npos);
+  std::ofstream(dir / "run_b.csv") << "time,nn.y\ns,kPa\n0,1\n";
+  try {
+    tr::closed_loop_coverage({"x"}, R, {0.0}, {1.0}, dir, "nn");
+    FAIL() << "no error";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("run_b.csv: no column 'nn.x'"), std::string::npos) << e.what();
+  }
+  fs::remove_all(dir);
+}
