@@ -228,6 +228,21 @@ TrackingKpi tracking_kpi(std::span<const double> t, std::span<const double> targ
   return k;
 }
 
+DriveKpi drive_kpi(std::span<const double> t, std::span<const double> M_req, std::span<const double> M_del,
+                   std::span<const double> active, Window w) {
+  check({t, M_req, "requested torque"});
+  check({t, M_del, "delivered torque"});
+  check_window(w);
+  std::vector<double> e2(t.size());
+  for (std::size_t i = 0; i < t.size(); ++i) e2[i] = (M_req[i] - M_del[i]) * (M_req[i] - M_del[i]);
+  const Signal E2{t, e2, "torque deficit^2"};
+  DriveKpi k;
+  k.duration_s = require_covered(E2, w);
+  k.torque_deficit_rms_Nm = std::sqrt(integral(E2, w) / k.duration_s);
+  if (!active.empty()) k.smoke_limiter_active_s = time_above({t, active, "smoke limiter active"}, 0.5, w);
+  return k;
+}
+
 EmissionsKpi emissions_kpi(const csv::Table& r, const std::string& tc, const std::string& nc, const std::string& sc,
                            const EmissionsOptions& o) {
   return emissions_kpi(r.column(tc), r.column(nc), r.column(sc), o);

@@ -97,6 +97,18 @@ TrackingKpi tracking_kpi(std::span<const double> t_s, std::span<const double> ta
 std::vector<bool> steady_state_mask(std::span<const double> t_s, std::span<const double> target, double steady_band,
                                     double steady_min_s);
 
+// What limiting the fuel costs (the ECU's smoke limiter, and the EMPC's own fuel trade):
+//   torque_deficit_rms_Nm   RMS over the window of requested minus delivered brake torque, trapezoidal [N.m]
+//   smoke_limiter_active_s  time the smoke limiter is active (its 0/1 flag above 0.5, crossings interpolated) [s]
+struct DriveKpi {
+  double torque_deficit_rms_Nm = 0;
+  double smoke_limiter_active_s = 0;
+  double duration_s = 0;
+};
+// `limiter_active` may be empty (a plant without a smoke limiter): smoke_limiter_active_s = 0.
+DriveKpi drive_kpi(std::span<const double> t_s, std::span<const double> M_requested_Nm,
+                   std::span<const double> M_delivered_Nm, std::span<const double> limiter_active, Window window = {});
+
 // From a results CSV (master/common/csv_table.hpp) by column names.
 EmissionsKpi emissions_kpi(const csv::Table& results, const std::string& time_column, const std::string& NOx_column,
                            const std::string& soot_column, const EmissionsOptions& options = {});

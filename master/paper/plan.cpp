@@ -157,7 +157,11 @@ StudyPlan make_plan(StudyOptions o) {
   const std::set<std::string> whole{n.emissions, n.physics, n.controller};
   for (const auto& s : probe.signals()) {
     const bool own = s.component != master::kSystemSide && whole.count(sys.components()[s.component].name);
-    if (s.connected || own) plan.recorded.push_back(s.name);
+    // The plant's smoke limiter (flag, request) feeds nothing but is what the drive KPIs need.
+    const bool limiter = s.component != master::kSystemSide && sys.components()[s.component].name == n.plant &&
+                         (s.name == n.plant + ".smoke_limiter_active" || s.name == n.plant + ".w_inj_requested" ||
+                          s.name == n.plant + ".w_inj_smoke_max");
+    if (s.connected || own || limiter) plan.recorded.push_back(s.name);
   }
   plan.options = std::move(o);
   return plan;

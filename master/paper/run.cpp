@@ -77,7 +77,7 @@ study::RunResult run_kpis(const StudyPlan& plan, study::Scenario s, study::Tunin
   const LoopNames& n = plan.options.names;
   const kpi::Window w = kpi::Window::after_warmup(warmup_s);
   const kpi::EmissionsOptions eo{w, soot_max_pct};
-  study::RunResult r{s, t, kpi::emissions_kpi(series, "time", col(n.emissions, "NOx"), col(n.emissions, "soot"), eo), {}, {}, {}};
+  study::RunResult r{s, t, kpi::emissions_kpi(series, "time", col(n.emissions, "NOx"), col(n.emissions, "soot"), eo), {}, {}, {}, {}};
   if (plan.has_physics) r.physics = kpi::emissions_kpi(series, "time", col(n.physics, "NOx"), col(n.physics, "soot"), eo);
   // Actual against the EMPC-adjusted target (what the airpath MPC is asked to track), in the same unit.
   auto tracking = [&](const char* actual, const char* target, double band) {
@@ -89,6 +89,26 @@ study::RunResult run_kpis(const StudyPlan& plan, study::Scenario s, study::Tunin
   };
   r.p_im_kPa = tracking("p_im", "p_im_adj", plan.options.steady_band_p_im_kPa);
   r.chi_egr_pct = tracking("chi_egr", "chi_egr_adj", plan.options.steady_band_chi_egr_pct);
+  // Requested (the scenario's reference torque, linear between its samples) minus delivered brake torque, and
+  // the smoke limiter's time.
+  const cycles::Scenario& sc = plan.scenario(s).inputs;
+  if (series.find(col(n.plant, "M_e")) && !sc.t_s.empty()) {
+    const std::vector<double>& t = series.column("time");
+    std::vector<double> M_req(t.size());
+    for (std::size_t i = 0; i < t.size(); ++i) {
+      const auto it = std::upper_bound(sc.t_s.begin(), sc.t_s.end(), t[i]);
+      const std::size_t k = static_cast<std::size_t>(it - sc.t_s.begin());
+      if (k == 0 || k == sc.t_s.size()) {
+        M_req[i] = k == 0 ? sc.M_ref_Nm.front() : sc.M_ref_Nm.back();
+      } else {
+        const double f = (t[i] - sc.t_s[k - 1]) / (sc.t_s[k] - sc.t_s[k - 1]);
+        M_req[i] = sc.M_ref_Nm[k - 1] + f * (sc.M_ref_Nm[k] - sc.M_ref_Nm[k - 1]);
+      }
+    }
+    const std::string flag = col(n.plant, "smoke_limiter_active");
+    const std::span<const double> active = series.find(flag) ? std::span<const double>(series.column(flag)) : std::span<const double>();
+    r.drive = kpi::drive_kpi(t, M_req, series.column(col(n.plant, "M_e")), active, w);
+  }
   return r;
 }
 

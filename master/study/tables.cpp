@@ -240,7 +240,8 @@ std::string runs_markdown(std::span<const RunResult> runs) {
       "scenario",          "MPC",           "window [s]",           "cumulative NOx [ppm.s]",
       "peak NOx [ppm]",    "average soot [%]", "peak soot [%]",     "soot > limit [s]",
       "p_im RMS [kPa]",    "p_im steady RMS [kPa]", "p_im steady offset [kPa]", "p_im steady [s]",
-      "chi_egr RMS [%]",   "chi_egr steady RMS [%]", "chi_egr steady offset [%]", "chi_egr steady [s]"};
+      "chi_egr RMS [%]",   "chi_egr steady RMS [%]", "chi_egr steady offset [%]", "chi_egr steady [s]",
+      "torque deficit RMS [N.m]", "smoke limiter active [s]"};
   std::vector<std::vector<std::string>> rows;
   for (const RunResult* r : sorted_runs(runs)) {
     const auto& e = r->emissions;
@@ -255,10 +256,17 @@ std::string runs_markdown(std::span<const RunResult> runs) {
         row.insert(row.end(), 4, "-");
       }
     }
+    if (r->drive) {
+      row.push_back(fmt_value(r->drive->torque_deficit_rms_Nm));
+      row.push_back(fmt_value(r->drive->smoke_limiter_active_s));
+    } else {
+      row.insert(row.end(), 2, "-");
+    }
     rows.push_back(row);
   }
-  return "**Per run: emissions KPIs, soot-limit violation time and airpath tracking error (actual - "
-         "EMPC-adjusted target)**\n\n" +
+  return "**Per run: emissions KPIs, soot-limit violation time, airpath tracking error (actual - "
+         "EMPC-adjusted target), RMS of the scenario's reference torque minus the delivered torque and the time the "
+         "ECU's smoke limiter cuts the fuel**\n\n" +
          md_table(header, rows);
 }
 
@@ -291,6 +299,9 @@ csv::Table runs_csv(std::span<const RunResult> runs) {
     col(p + "_steady_mean", u, [&](const RunResult& r) { return tr(r) ? tr(r)->steady_mean : kNaN; });
     col(p + "_steady_time", "s", [&](const RunResult& r) { return tr(r) ? tr(r)->steady_time_s : kNaN; });
   }
+  // Named as agreed for the sweep (issue 15 reads KPIs by these names).
+  col("torque_deficit_rms_Nm", "N.m", [](const RunResult& r) { return r.drive ? r.drive->torque_deficit_rms_Nm : kNaN; });
+  col("smoke_limiter_active_s", "s", [](const RunResult& r) { return r.drive ? r.drive->smoke_limiter_active_s : kNaN; });
   return out;
 }
 

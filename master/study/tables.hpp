@@ -33,6 +33,7 @@ struct RunResult {
   std::optional<kpi::EmissionsKpi> physics;   // EmissionsPhysics on the same closed loop (second opinion)
   std::optional<kpi::TrackingKpi> p_im_kPa;   // actual vs EMPC-adjusted target
   std::optional<kpi::TrackingKpi> chi_egr_pct;
+  std::optional<kpi::DriveKpi> drive;         // torque deficit against the scenario's reference, smoke limiter time
 };
 
 double metric_value(const kpi::EmissionsKpi& k, Metric m);

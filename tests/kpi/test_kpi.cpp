@@ -203,3 +203,20 @@ TEST(Kpi, FromAResultsTable) {
   EXPECT_DOUBLE_EQ(tr.steady_time_s, 3.0);
   EXPECT_THROW(emissions_kpi(table, "time", "NOx", "em.soot"), std::runtime_error);
 }
+
+// Requested 100, 100, 200, 200 N.m at t = 0, 1, 2, 3 s, delivered 100, 100, 100, 200: the deficit is
+// 0, 0, 100, 0, so e^2 is 0 on [0, 1], rises linearly to 1e4 on [1, 2] and falls back on [2, 3]:
+// integral 1e4 (trapezoidal), mean over 3 s 3333.3, RMS 57.735 N.m. The limiter flag 0, 1, 1, 0 is above 0.5
+// from 0.5 s to 2.5 s: 2 s.
+TEST(DriveKpi, TorqueDeficitRmsAndSmokeLimiterTimeByHand) {
+  const std::vector<double> t{0, 1, 2, 3}, req{100, 100, 200, 200}, del{100, 100, 100, 200}, on{0, 1, 1, 0};
+  const dieselmpc::kpi::DriveKpi k = dieselmpc::kpi::drive_kpi(t, req, del, on);
+  EXPECT_NEAR(k.torque_deficit_rms_Nm, std::sqrt(1e4 / 3.0), 1e-9);
+  EXPECT_NEAR(k.smoke_limiter_active_s, 2.0, 1e-12);
+  EXPECT_DOUBLE_EQ(k.duration_s, 3.0);
+  // Window [1, 3]: integral 1e4 over 2 s.
+  const auto w = dieselmpc::kpi::drive_kpi(t, req, del, {}, dieselmpc::kpi::Window{1, 3});
+  EXPECT_NEAR(w.torque_deficit_rms_Nm, std::sqrt(1e4 / 2.0), 1e-9);
+  EXPECT_EQ(w.smoke_limiter_active_s, 0.0);  // no flag: no limiter
+  EXPECT_THROW(dieselmpc::kpi::drive_kpi(t, req, std::vector<double>{1, 2}, on), std::invalid_argument);
+}

@@ -258,6 +258,7 @@ TEST(RunsTable, ViolationAndTrackingPerRun) {
   kpi::TrackingKpi c = p;
   c.rms = 0.8;
   runs[2].chi_egr_pct = c;
+  runs[2].drive = kpi::DriveKpi{42.5, 3.25, 60};
   std::reverse(runs.begin(), runs.end());  // the tables sort by scenario, then tuning
   const csv::Table back = round_trip(runs_csv(runs));
   ASSERT_EQ(back.rows(), 5u);
@@ -269,9 +270,15 @@ TEST(RunsTable, ViolationAndTrackingPerRun) {
   EXPECT_EQ(back.column("chi_egr_rms")[2], 0.8);
   EXPECT_EQ(back.unit("chi_egr_rms"), "%");
   EXPECT_TRUE(std::isnan(back.column("p_im_rms")[0]));
+  EXPECT_EQ(back.column("torque_deficit_rms_Nm")[2], 42.5);  // the names the sweep reads
+  EXPECT_EQ(back.unit("torque_deficit_rms_Nm"), "N.m");
+  EXPECT_EQ(back.column("smoke_limiter_active_s")[2], 3.25);
+  EXPECT_TRUE(std::isnan(back.column("smoke_limiter_active_s")[0]));
   const auto rows = md_rows(runs_markdown(runs));
   ASSERT_EQ(rows.size(), 2u + 5);
-  for (const auto& r : rows) EXPECT_EQ(r.size(), 16u);
+  for (const auto& r : rows) EXPECT_EQ(r.size(), 18u);
+  EXPECT_EQ(rows[4][16], "42.50");
+  EXPECT_EQ(rows[2][17], "-");
   EXPECT_EQ(rows[4][1], "EMPC-B");
   EXPECT_EQ(rows[4][7], "12.50");
   EXPECT_EQ(rows[4][8], "1.500");
