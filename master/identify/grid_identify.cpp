@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <limits>
 #include <mutex>
@@ -189,6 +190,20 @@ GridResult identify_grid(const GridConfig& cfg) {
   return out;
 }
 
+namespace {
+// A path as the report names it: relative to the working directory when it lies inside it (the repository
+// root, where the shipped tables are made), so a shipped file names no machine's absolute paths.
+std::string report_path(const std::string& p) {
+  if (p.empty()) return p;
+  std::error_code ec;
+  const std::filesystem::path abs = std::filesystem::absolute(p, ec);
+  if (ec) return p;
+  const std::filesystem::path rel = abs.lexically_normal().lexically_proximate(std::filesystem::current_path(ec));
+  if (ec || rel.empty() || *rel.begin() == "..") return p;
+  return rel.generic_string();
+}
+}  // namespace
+
 std::string table_file_text(const GridConfig& cfg, const GridResult& r) {
   std::ostringstream os;
   hm::write_lpv_table(os, r.table);
@@ -197,8 +212,9 @@ std::string table_file_text(const GridConfig& cfg, const GridResult& r) {
   std::snprintf(b, sizeof b, "from six settled holds of %g s at baseline +- amplitude, kept by the fit", ex.hold_s);
   const std::string gains = ex.hold_s > 0 ? b : "fitted (no holds)";
   os << "# ---- identification report (dieselmpc identify, docs/identify.md) ----\n";
-  os << "# plant FMU: " << cfg.system.plant_fmu.string() << "\n# emissions FMU: " << cfg.system.emissions_fmu.string()
-     << "\n# baseline: " << cfg.baseline.source << "\n";
+  os << "# plant FMU: " << report_path(cfg.system.plant_fmu.string())
+     << "\n# emissions FMU: " << report_path(cfg.system.emissions_fmu.string())
+     << "\n# baseline: " << report_path(cfg.baseline.source) << "\n";
   std::snprintf(b, sizeof b,
                 "# excitation: random binary, clock %g s, EGR +-%g %%, VGT +-%g %% (open), fuel +-max(%g x w_inj, %g mg); "
                 "settle %g s, record %g s, seed %llu; airpath steady-state gains %s\n",
