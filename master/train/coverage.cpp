@@ -55,10 +55,10 @@ double CoverageReport::share() const { return samples() ? static_cast<double>(co
 
 CoverageReport closed_loop_coverage(const std::vector<std::string>& inputs, const Eigen::MatrixXd& reference,
                                     const std::vector<double>& mean, const std::vector<double>& sd,
-                                    const std::filesystem::path& runs_dir, const std::string& component,
+                                    const std::filesystem::path& runs_dir, const std::vector<std::string>& columns,
                                     double percentile) {
   const std::size_t d = inputs.size();
-  if (static_cast<std::size_t>(reference.rows()) != d || mean.size() != d || sd.size() != d)
+  if (static_cast<std::size_t>(reference.rows()) != d || mean.size() != d || sd.size() != d || columns.size() != d)
     throw std::invalid_argument("closed_loop_coverage: inputs, reference rows and statistics differ in size");
   CoverageReport rep;
   rep.inputs = inputs;
@@ -91,9 +91,10 @@ CoverageReport closed_loop_coverage(const std::vector<std::string>& inputs, cons
     run.name = file.filename().string();
     run.outside_range.assign(d, 0);
     std::vector<const std::vector<double>*> cols;
-    for (const auto& in : inputs) {
-      const std::string c = component + "." + in;
-      if (!t.find(c)) throw std::runtime_error(file.string() + ": no column '" + c + "' (the network input " + in + ")");
+    for (std::size_t k = 0; k < d; ++k) {
+      const std::string& c = columns[k];
+      if (!t.find(c))
+        throw std::runtime_error(file.string() + ": no column '" + c + "' (the network input " + inputs[k] + ")");
       cols.push_back(&t.column(c));
     }
     const Eigen::Index n = static_cast<Eigen::Index>(t.rows());

@@ -41,12 +41,13 @@ struct CoverageReport {
   double share() const;     // covered / samples
 };
 
-// Every *.csv in `runs_dir` (sorted by name) with the columns "<component>.<input>" for every input.
+// Every *.csv in `runs_dir` (sorted by name), reading input k from column `columns[k]` (e.g. "plant.p_rail",
+// the plant output that feeds the network in the closed loop).
 // `reference` d x n (physical units), `mean`/`std` the z-score per input, `range_min`/`range_max` the
 // training range. Throws std::runtime_error naming the file and the missing column.
 CoverageReport closed_loop_coverage(const std::vector<std::string>& inputs, const Eigen::MatrixXd& reference,
                                     const std::vector<double>& mean, const std::vector<double>& std,
-                                    const std::filesystem::path& runs_dir, const std::string& component,
+                                    const std::filesystem::path& runs_dir, const std::vector<std::string>& columns,
                                     double percentile = 99.0);
 
 // Markdown section ("## Closed-loop coverage ...") for the training report.

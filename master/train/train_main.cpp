@@ -1,5 +1,6 @@
 #include "train/train_main.hpp"
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <exception>
@@ -58,7 +59,11 @@ evaluation of a trained model (no training; the same data options as its trainin
   --truth-transient FILE  noise-free transient dataset [<transient>_truth.csv]
   --coverage-of DIR       how much of the closed-loop runs in DIR (*.csv, e.g. the study's out/runs) lies
                           inside the training data (implies --evaluate; also writes coverage.md)
-  --coverage-component C  the network's component name in the run files' columns (C.p_im, ...) [nn]
+  --coverage-map IN=COL   read network input IN from run-file column COL (repeatable, or comma list); the
+                          others from C.IN with C = --coverage-component [nn]. The shipped closed loop feeds
+                          the network from the plant: p_rail=plant.p_rail, ..., N_e=plant.N_e_used,
+                          u_egr=plant.u_egr_eff, u_vgt=plant.u_vgt_eff (docs/emissionsnn.md)
+  --coverage-component C  the component prefix of unmapped inputs' columns [nn]
   --quiet                 no per-epoch progress
   --help                  this text
 )";
@@ -92,6 +97,7 @@ T parse_num(std::string_view opt, std::string_view v) {
 
 std::filesystem::path coverage_of, truth_steady, truth_transient;
 std::string coverage_component = "nn";
+std::vector<std::pair<std::string, std::string>> coverage_map;
 bool evaluate_only = false;
 
 std::filesystem::path truth_beside(const std::filesystem::path& dataset) {
@@ -181,7 +187,17 @@ void run_evaluation(const TrainConfig& cfg, std::ostream& log) {
   const Eigen::Index n_ts = static_cast<Eigen::Index>(res.ts_split.train), n_ss = static_cast<Eigen::Index>(res.ss_split.train);
   Eigen::MatrixXd ref(prepared.Xtr.rows(), n_ts + n_ss);
   ref << prepared.Xtr.leftCols(n_ts), prepared.Xtr.middleCols(n_ts, n_ss);  // the steady-state repeats once
-  const CoverageReport rep = closed_loop_coverage(names, ref, mean, sd, coverage_of, coverage_component);
+  std::vector<std::string> columns;
+  for (const auto& n : names) {
+    std::string c = coverage_component + "." + n;
+    for (const auto& [in, col] : coverage_map)
+      if (in == n) c = col;
+    columns.push_back(c);
+  }
+  for (const auto& [in, col] : coverage_map)
+    if (std::find(names.begin(), names.end(), in) == names.end())
+      throw std::runtime_error("--coverage-map: '" + in + "' is not an input of " + weights.string());
+  const CoverageReport rep = closed_loop_coverage(names, ref, mean, sd, coverage_of, columns);
   const std::string md = coverage_markdown(rep, "the run files in `" + coverage_of.generic_string() + "`");
   std::filesystem::create_directories(cfg.out_dir);
   std::ofstream(cfg.out_dir / "coverage.md") << "<!-- " << cfg.command_line << " -->\n" << md;
@@ -196,6 +212,7 @@ TrainConfig parse_args(int argc, char** argv, bool& help) {
   cfg.opts.lr_step = 1000;  // the CLI's default (the library's TrainOptions keep the paper's 100)
   coverage_of.clear(), truth_steady.clear(), truth_transient.clear();  // one command per call
   coverage_component = "nn";
+  coverage_map.clear();
   evaluate_only = false;
   std::string cmd = "dieselmpc";
   for (int i = 0; i < argc; ++i) cmd += std::string(" ") + argv[i];
@@ -300,6 +317,18 @@ TrainConfig parse_args(int argc, char** argv, bool& help) {
       truth_transient = need();
     } else if (arg == "--coverage-component") {
       coverage_component = need();
+    } else if (arg == "--coverage-map") {
+      std::string list = need();
+      std::size_t at = 0;
+      while (at <= list.size()) {
+        const std::size_t comma = std::min(list.find(',', at), list.size());
+        const std::string m = list.substr(at, comma - at);
+        const auto eq = m.find('=');
+        if (eq == std::string::npos || eq == 0 || eq + 1 == m.size())
+          throw UsageError("--coverage-map: expected IN=COLUMN, got '" + m + "'");
+        coverage_map.emplace_back(m.substr(0, eq), m.substr(eq + 1));
+        at = comma + 1;
+      }
     } else {
       throw UsageError("unknown option '" + arg + "'");
     }

@@ -38,7 +38,7 @@ TEST(Coverage, CountsSamplesWithinTheTrainingSetsOwnSpacing) {
   const fs::path dir = fs::temp_directory_path() / ("coverage_" + std::to_string(::getpid()));
   fs::create_directories(dir);
   std::ofstream(dir / "run_a.csv") << "time,nn.x\ns,kPa\n0,50.5\n0.1,100.9\n0.2,103\n0.3,-0.5\n";
-  const tr::CoverageReport r = tr::closed_loop_coverage({"x"}, R, {0.0}, {1.0}, dir, "nn");
+  const tr::CoverageReport r = tr::closed_loop_coverage({"x"}, R, {0.0}, {1.0}, dir, {"nn.x"});
   EXPECT_DOUBLE_EQ(r.threshold, 1.0);
   ASSERT_EQ(r.runs.size(), 1u);
   EXPECT_EQ(r.runs[0].samples, 4u);
@@ -48,7 +48,7 @@ TEST(Coverage, CountsSamplesWithinTheTrainingSetsOwnSpacing) {
   EXPECT_NE(tr::coverage_markdown(r, "test").find("Covered: 3 of 4 samples, 75.00 %"), std::string::npos);
   std::ofstream(dir / "run_b.csv") << "time,nn.y\ns,kPa\n0,1\n";
   try {
-    tr::closed_loop_coverage({"x"}, R, {0.0}, {1.0}, dir, "nn");
+    tr::closed_loop_coverage({"x"}, R, {0.0}, {1.0}, dir, {"nn.x"});
     FAIL() << "no error";
   } catch (const std::runtime_error& e) {
     EXPECT_NE(std::string(e.what()).find("run_b.csv: no column 'nn.x'"), std::string::npos) << e.what();

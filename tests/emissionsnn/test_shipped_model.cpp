@@ -45,15 +45,15 @@ constexpr double kSteadyAveraged = 300.0;
 // and 0.13 % soot on this test split). A perfect model scores 1x on the transient set.
 //
 // These are regression guards, stated after seeing the model, not a quality claim: the shipped network
-// (paper defaults, time-aligned transient set) scores 5.7x (NOx) and 3.9x (soot) on the transient set and
-// 5.7x / 8.3x on the steady state (docs/emissionsnn.md); the bounds leave about 20 % room. Why it does not
+// (issue 12: whole-travel data, constant learning rate) scores 3.3x (NOx) and 2.5x (soot) on the transient
+// set and 5.8x / 4.1x on the steady state (docs/emissionsnn.md); the bounds leave about 20 % room. Why it does not
 // reach 1x on the transient set: the network is static, while the analysers, even time-aligned by their t50,
 // still smooth NOx over 0.35 s and soot over 0.10 s against inputs measured almost instantly, and the
 // inputs carry noise too. In the steady-state means the noise is averaged away (sd / sqrt(300), ~0.45
 // ppm), so what is left there is the network's fit error; it is compared with the raw-sample floor.
 // An untrained network (TheCheckRejectsAnUntrainedNetwork) is far beyond these bounds.
-constexpr double kTransientMaxFactor = 7.0;
-constexpr double kSteadyMaxFactorOfRawNoise = 10.0;
+constexpr double kTransientMaxFactor = 4.0;
+constexpr double kSteadyMaxFactorOfRawNoise = 7.0;
 constexpr double kMinR2 = 0.9;
 
 struct Split {
