@@ -157,9 +157,9 @@ TEST(HierarchicalMpcFmu, TuningFilesValidateAgainstTheSspSchemaAndSetTheirValues
     const char* file;
     std::string enabled, eta, soot_limit;
   };
-  for (const Expect& e : {Expect{"baseline.ssv", "false", "0.001", "false"}, {"empc_a.ssv", "true", "0.001", "false"},
-                          {"empc_b.ssv", "true", "0.01", "false"}, {"empc_c.ssv", "true", "0.001", "true"},
-                          {"empc_d.ssv", "true", "0.01", "true"}}) {
+  for (const Expect& e : {Expect{"baseline.ssv", "false", "0.001", "false"}, {"empc_a.ssv", "true", "0.005", "false"},
+                          {"empc_b.ssv", "true", "0.05", "false"}, {"empc_c.ssv", "true", "0.005", "true"},
+                          {"empc_d.ssv", "true", "0.05", "true"}}) {
     const auto values = ms::parse_ssv(kTunings / e.file);
     auto get = [&](const std::string& n) {
       for (const auto& v : values)
