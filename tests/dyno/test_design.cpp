@@ -48,11 +48,14 @@ TEST(DynoDesign, PaperCountIs34SitesOfNineDistinctActuatorSettingsAroundTheBasel
     EXPECT_EQ(b.move, 0u);
     EXPECT_DOUBLE_EQ(b.cmd.u_egr_pct, env.clamp_egr(env.u_egr_base_pct(b.cmd.N_e_rpm, b.cmd.w_inj_mg)));
     EXPECT_DOUBLE_EQ(b.cmd.u_vgt_pct, env.clamp_vgt(env.u_vgt_base_pct(b.cmd.N_e_rpm, b.cmd.w_inj_mg)));
-    // Every move is one step (or two, reflected at a travel end) from the baseline.
+    // Every move is one step (or two, reflected at a travel end) from the baseline: EGR 30, VGT 25 points.
+    const SteadyDesignOptions d;
+    ASSERT_EQ(d.egr_step_pct, 30);
+    ASSERT_EQ(d.vgt_step_pct, 25);
     for (const auto& p : site) {
       const double de = std::fabs(p.cmd.u_egr_pct - b.cmd.u_egr_pct), dv = std::fabs(p.cmd.u_vgt_pct - b.cmd.u_vgt_pct);
-      EXPECT_TRUE(de == 0 || std::fabs(de - 15) < 1e-9 || std::fabs(de - 30) < 1e-9) << p.label();
-      EXPECT_TRUE(dv == 0 || std::fabs(dv - 12) < 1e-9 || std::fabs(dv - 24) < 1e-9) << p.label();
+      EXPECT_TRUE(de == 0 || std::fabs(de - 30) < 1e-9 || std::fabs(de - 60) < 1e-9) << p.label();
+      EXPECT_TRUE(dv == 0 || std::fabs(dv - 25) < 1e-9 || std::fabs(dv - 50) < 1e-9) << p.label();
     }
     n_lo = std::min(n_lo, b.cmd.N_e_rpm);
     n_hi = std::max(n_hi, b.cmd.N_e_rpm);
@@ -122,6 +125,7 @@ TEST(DynoDesign, TransientProgramStaysInTheEnvelopeAndHoldsEveryKindOfEvent) {
   EXPECT_GT(act, 10);
   double w_max_rate = 0, n_max_rate = 0, n_lo = 1e9, n_hi = 0;
   double t_full_s = 0, t_overrun_s = 0, max_egr_offset = 0, max_vgt_offset = 0;
+  double egr_lo = 1e9, egr_hi = -1e9, vgt_lo = 1e9, vgt_hi = -1e9;
   Command prev = prog.command(0);
   for (double t = 0.01; t <= 1200; t += 0.01) {
     const Command c = prog.command(t);
@@ -143,17 +147,24 @@ TEST(DynoDesign, TransientProgramStaysInTheEnvelopeAndHoldsEveryKindOfEvent) {
     const double eb = env.u_egr_base_pct(c.N_e_rpm, c.w_inj_mg), vb = env.u_vgt_base_pct(c.N_e_rpm, c.w_inj_mg);
     if (c.u_egr_pct > env.u_egr_min_pct && c.u_egr_pct < env.u_egr_max_pct) max_egr_offset = std::max(max_egr_offset, std::fabs(c.u_egr_pct - eb));
     if (c.u_vgt_pct > env.u_vgt_min_pct && c.u_vgt_pct < env.u_vgt_max_pct) max_vgt_offset = std::max(max_vgt_offset, std::fabs(c.u_vgt_pct - vb));
+    egr_lo = std::min(egr_lo, c.u_egr_pct), egr_hi = std::max(egr_hi, c.u_egr_pct);
+    vgt_lo = std::min(vgt_lo, c.u_vgt_pct), vgt_hi = std::max(vgt_hi, c.u_vgt_pct);
     prev = c;
     if (HasFailure()) break;
   }
   EXPECT_LE(n_max_rate, 300 * 1.01) << "dyno ramps are at most 300 rpm/s";
-  // The time spreads over the load range (no pile-up at full load) and the actuators stay within the
-  // steady-state moves around the baseline (inside the steady-state cloud).
+  // The time spreads over the load range (no pile-up at full load), and the actuator moves span the whole
+  // travel the controllers use (issue 12: the wide moves go far beyond the near ones of +-15 / +-12 points).
   EXPECT_LT(t_full_s, 0.3 * 1200) << "time at full load";
   EXPECT_GT(t_full_s, 0.02 * 1200);
   EXPECT_GT(t_overrun_s, 0.02 * 1200);
-  EXPECT_LE(max_egr_offset, o.egr_offset_max_pct + 1e-9);
-  EXPECT_LE(max_vgt_offset, o.vgt_offset_max_pct + 1e-9);
+  EXPECT_GT(max_egr_offset, 2 * o.egr_offset_max_pct);
+  EXPECT_GT(max_vgt_offset, 2 * o.vgt_offset_max_pct);
+  EXPECT_LT(egr_lo, env.u_egr_min_pct + 5);
+  EXPECT_GT(egr_hi, env.u_egr_max_pct - 5);
+  EXPECT_EQ(env.u_egr_max_pct, 100);
+  EXPECT_LT(vgt_lo, env.u_vgt_min_pct + 5);
+  EXPECT_GT(vgt_hi, env.u_vgt_max_pct - 5);
   EXPECT_GT(w_max_rate, 100) << "tip-ins are fast (fuel rising by more than 100 mg/s somewhere)";
   EXPECT_LT(n_lo, env.N_e_min_rpm + 200);
   EXPECT_GT(n_hi, env.N_e_max_rpm - 200);

@@ -55,6 +55,8 @@ TEST(EmissionsPhysicsCoupled, TipInThroughBothFmusEqualsTheLibraries) {
   FmuInstance plant(plant_lib(), "plant"), cell(emissions_lib(), "cell");
   plant.setup_and_enter();
   ASSERT_EQ(plant.set_bool("init_from_inputs", true), fmi2OK);
+  // The libraries below have no ECU: compare without the smoke limiter (it would cut this tip-in's fuel).
+  ASSERT_EQ(plant.set_bool("smoke_limiter", false), fmi2OK);
   for (const auto& [n, v] : {std::pair{"N_e", 1200.0}, {"w_inj", 100.0}, {"u_egr", 30.0}, {"u_vgt", 50.0}})
     ASSERT_EQ(plant.set(n, v), fmi2OK) << plant.log_.text;
   plant.exit_init();
