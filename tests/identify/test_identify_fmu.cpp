@@ -176,10 +176,8 @@ TEST(IdentifyFmu, ShippedTableIsReproducedAtSamplePoints) {
   cfg.only = {{4, 5}, {8, 10}};
   const GridResult r = identify_grid(cfg);
   ASSERT_EQ(r.failed(), 0);
-  // 1e-9 when the table was made by this plant build. The shipped table predates the plant's exact actuator
-  // solution (docs/dieselairpath.md, "Integration"): its integration differences (~1e-5 relative in the
-  // states) move the least-squares coefficients by up to 1.0e-4. Back to 1e-9 once the table is regenerated.
-  const double coefficient_tol = 5e-4;
+  // The shipped table is made by this plant build (regenerated in issue 12 after the exact actuator solution).
+  const double coefficient_tol = 1e-9;
   for (const auto& p : r.points) {
     SCOPED_TRACE(describe(p.op));
     const auto& s = shipped.point(p.op.i, p.op.j);
