@@ -8,7 +8,8 @@ add_library(dmpc_airpath_model STATIC
   src/fuel_maps.cpp
   src/input_policy.cpp
 )
-target_include_directories(dmpc_airpath_model PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_include_directories(dmpc_airpath_model PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
+  PRIVATE ${PROJECT_SOURCE_DIR}/fmu/common/include)  # header-only dieselmpc/fmu/bounded_read.hpp
 target_link_libraries(dmpc_airpath_model PUBLIC Eigen3::Eigen PRIVATE dieselmpc_sundials)
 set_target_properties(dmpc_airpath_model PROPERTIES POSITION_INDEPENDENT_CODE ON)
 target_compile_definitions(dmpc_airpath_model PUBLIC

@@ -222,16 +222,18 @@ void Execution::set_inputs_of(std::size_t c, double t, const std::vector<double>
   std::size_t k = 0;
   for (const auto& tr : transfers_[c]) {
     double x = tr.factor * (tr.connection->delayed ? delayed_source : source)[tr.source] + tr.offset;
-    if (std::isnan(x))
-      throw SimulationError("t = " + num(t) + ": NaN on connection " + tr.connection->text + " (source " +
-                            signals_[tr.source].name + ")");
+    if (!std::isfinite(x))
+      throw SimulationError("t = " + num(t) + ": " + (std::isnan(x) ? "NaN" : x > 0 ? "+Inf" : "-Inf") +
+                            " on connection " + tr.connection->text + " (source " + signals_[tr.source].name + ")");
     if (tr.to->type == VarType::Real) buf[k++] = x;
     else in.set_from_double(*tr.to, x);
   }
   for (std::size_t f : feeds_of_[c]) {
     const auto& d = direct_feeds_[f];
     double x = d.f(t);
-    if (std::isnan(x)) throw SimulationError("t = " + num(t) + ": exogenous input '" + d.name + "' is NaN");
+    if (!std::isfinite(x))
+      throw SimulationError("t = " + num(t) + ": exogenous input '" + d.name + "' is " +
+                            (std::isnan(x) ? "NaN" : x > 0 ? "+Inf" : "-Inf"));
     if (d.to->type == VarType::Real) buf[k++] = x;
     else in.set_from_double(*d.to, x);
   }

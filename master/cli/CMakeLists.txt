@@ -5,7 +5,7 @@ add_library(dmpc_fmu_dir STATIC fmu_dir.cpp)
 target_include_directories(dmpc_fmu_dir PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
 target_link_libraries(dmpc_fmu_dir PUBLIC dmpc_system)
 
-add_library(dmpc_cli STATIC subcommands.cpp simulate.cpp check.cpp check_fmu.cpp)
+add_library(dmpc_cli STATIC subcommands.cpp simulate.cpp check.cpp check_fmu.cpp elf_reader.cpp)
 target_include_directories(dmpc_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
 target_link_libraries(dmpc_cli PUBLIC dmpc_master dmpc_fmu_dir)
 target_compile_definitions(dmpc_cli PRIVATE

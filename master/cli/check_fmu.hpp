@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "cli/elf_reader.hpp"
 #include "import/archive.hpp"
 
 namespace dieselmpc::cli {
@@ -27,8 +28,5 @@ struct CheckReport {
 };
 
 CheckReport check_fmu(const std::filesystem::path& fmu, const CheckOptions& options);
-
-// Defined, exported (GLOBAL/WEAK) function and object symbols of an ELF shared library.
-std::vector<std::string> exported_symbols(const std::filesystem::path& so);
 
 }  // namespace dieselmpc::cli

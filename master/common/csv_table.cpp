@@ -3,6 +3,7 @@
 #include <cctype>
 #include <charconv>
 #include <cmath>
+#include <cstdint>
 #include <sstream>
 #include <unordered_set>
 
@@ -33,6 +34,17 @@ std::string strip_brackets(std::string s) {
 
 bool is_blank(std::string_view line) { return trim(line).empty(); }
 
+// Input text quoted in a message: at most 80 characters, so that a 100 MB field does not become a
+// 100 MB message.
+std::string quote_excerpt(std::string_view s) {
+  constexpr std::size_t kShown = 80;
+  if (s.size() <= kShown) return "'" + std::string(s) + "'";
+  return "'" + std::string(s.substr(0, kShown)) + "...' (" + std::to_string(s.size()) + " characters)";
+}
+
+// No CSV the pipeline reads comes near this; a bound on memory for a device or a wrong file.
+constexpr std::uint64_t kMaxCsvBytes = std::uint64_t{4} << 30;
+
 }  // namespace
 
 CsvError::CsvError(std::string file, std::size_t line, std::size_t column, const std::string& what)
@@ -48,8 +60,9 @@ std::optional<std::size_t> Table::find(std::string_view name) const {
 std::size_t Table::index(std::string_view name) const {
   if (auto i = find(name)) return *i;
   std::string known;
-  for (const auto& n : names) known += (known.empty() ? "" : ", ") + n;
-  throw CsvError(source, 0, 0, "no column named '" + std::string(name) + "' (columns: " + known + ")");
+  for (std::size_t i = 0; i < names.size() && i < 20; ++i) known += (known.empty() ? "" : ", ") + quote_excerpt(names[i]);
+  if (names.size() > 20) known += ", ... (" + std::to_string(names.size()) + " in all)";
+  throw CsvError(source, 0, 0, "no column named " + quote_excerpt(name) + " (columns: " + known + ")");
 }
 
 void Table::add_column(std::string name, std::string unit, std::vector<double> values) {
@@ -62,7 +75,7 @@ void Table::add_column(std::string name, std::string unit, std::vector<double> v
   data.push_back(std::move(values));
 }
 
-std::vector<std::string> split_record(std::string_view line, char delimiter) {
+std::vector<std::string> split_record(std::string_view line, char delimiter, bool* unterminated_quote) {
   std::vector<std::string> fields;
   std::string field;
   bool quoted = false, was_quoted = false;
@@ -87,6 +100,7 @@ std::vector<std::string> split_record(std::string_view line, char delimiter) {
     }
   }
   fields.push_back(was_quoted ? field : std::string(trim(field)));
+  if (unterminated_quote) *unterminated_quote = quoted;
   return fields;
 }
 
@@ -133,13 +147,17 @@ Table parse_csv(std::string_view text, const std::string& source, const ReadOpti
   std::string_view line;
   while (next_line(line)) {
     if (is_blank(line) || trim(line).front() == '#') continue;
-    auto fields = split_record(line, options.delimiter);
+    bool unterminated = false;
+    auto fields = split_record(line, options.delimiter, &unterminated);
+    if (unterminated)
+      throw CsvError(source, line_no, fields.size(),
+                     "unterminated quote (a quoted field must end with '\"' on the same line)");
     if (stage == Header) {
       std::unordered_set<std::string> seen;
       for (std::size_t c = 0; c < fields.size(); ++c) {
         if (fields[c].empty()) throw CsvError(source, line_no, c + 1, "empty column name in the header row");
         if (!seen.insert(fields[c]).second)
-          throw CsvError(source, line_no, c + 1, "duplicate column name '" + fields[c] + "'");
+          throw CsvError(source, line_no, c + 1, "duplicate column name " + quote_excerpt(fields[c]));
       }
       t.names = fields;
       t.units.assign(fields.size(), "");
@@ -171,11 +189,11 @@ Table parse_csv(std::string_view text, const std::string& source, const ReadOpti
     }
     for (std::size_t c = 0; c < fields.size(); ++c) {
       if (fields[c].empty())
-        throw CsvError(source, line_no, c + 1, "empty value in column '" + t.names[c] + "' (write nan for a gap)");
+        throw CsvError(source, line_no, c + 1, "empty value in column " + quote_excerpt(t.names[c]) + " (write nan for a gap)");
       auto v = parse_number(fields[c]);
       if (!v)
         throw CsvError(source, line_no, c + 1,
-                       "'" + fields[c] + "' in column '" + t.names[c] + "' is not a number");
+                       quote_excerpt(fields[c]) + " in column " + quote_excerpt(t.names[c]) + " is not a number");
       t.data[c].push_back(*v);
     }
   }
@@ -184,11 +202,21 @@ Table parse_csv(std::string_view text, const std::string& source, const ReadOpti
 }
 
 Table read_csv(const std::filesystem::path& file, const ReadOptions& options) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(file, ec)) throw CsvError(file.string(), 0, 0, "is a directory, not a CSV file");
   std::ifstream in(file, std::ios::binary);
   if (!in) throw CsvError(file.string(), 0, 0, "cannot open the file for reading");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  Table t = parse_csv(ss.str(), file.string(), options);
+  std::string text;
+  char chunk[1 << 16];
+  while (in) {
+    in.read(chunk, sizeof chunk);
+    text.append(chunk, static_cast<std::size_t>(in.gcount()));
+    if (text.size() > kMaxCsvBytes)
+      throw CsvError(file.string(), 0, 0, "more than " + std::to_string(kMaxCsvBytes >> 30) +
+                                              " GiB: not read (a device such as /dev/zero, or the wrong file?)");
+  }
+  if (in.bad()) throw CsvError(file.string(), 0, 0, "read error");
+  Table t = parse_csv(text, file.string(), options);
   bool any_unit = false;
   for (const auto& u : t.units) any_unit = any_unit || !u.empty();
   std::filesystem::path sidecar = file.string() + ".units";
@@ -202,7 +230,7 @@ Table read_csv(const std::filesystem::path& file, const ReadOptions& options) {
       auto f = split_record(line, options.delimiter);
       if (f.size() != 2) throw CsvError(sidecar.string(), n, 0, "expected 'name,unit'");
       auto i = t.find(f[0]);
-      if (!i) throw CsvError(sidecar.string(), n, 1, "unit given for unknown column '" + f[0] + "'");
+      if (!i) throw CsvError(sidecar.string(), n, 1, "unit given for unknown column " + quote_excerpt(f[0]));
       t.units[*i] = strip_brackets(f[1]);
     }
   }

@@ -70,8 +70,9 @@ Table read_csv(const std::filesystem::path& file, const ReadOptions& options = {
 // Same as read_csv on text held in memory; `source` names it in errors.
 Table parse_csv(std::string_view text, const std::string& source, const ReadOptions& options = {});
 
-// Splits one CSV record into fields (RFC 4180 quotes, surrounding blanks trimmed).
-std::vector<std::string> split_record(std::string_view line, char delimiter = ',');
+// Splits one CSV record into fields (RFC 4180 quotes, surrounding blanks trimmed). When given,
+// *unterminated_quote tells whether the line ended inside a quoted field.
+std::vector<std::string> split_record(std::string_view line, char delimiter = ',', bool* unterminated_quote = nullptr);
 // Parses a number as read_csv does; nullopt when the text is not a number.
 std::optional<double> parse_number(std::string_view text);
 // Shortest text that reads back to exactly the same double.

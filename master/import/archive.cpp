@@ -6,6 +6,7 @@
 #include <zip.h>
 
 #include <cerrno>
+#include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <memory>
@@ -37,8 +38,14 @@ TempDir::~TempDir() {
 
 std::string unsafe_entry_reason(const std::string& name) {
   if (name.empty()) return "empty entry name";
-  for (unsigned char c : name)
-    if (c < 0x20) return "control character in the entry name";
+  // C0 controls, DEL, and the C1 controls U+0080..U+009F (UTF-8 C2 80..C2 9F, as libzip decodes
+  // CP437/UTF-8 names): they hide or rewrite what a terminal shows of the name.
+  for (std::size_t i = 0; i < name.size(); ++i) {
+    const auto c = static_cast<unsigned char>(name[i]);
+    const bool c1 = c == 0xC2 && i + 1 < name.size() && static_cast<unsigned char>(name[i + 1]) >= 0x80 &&
+                    static_cast<unsigned char>(name[i + 1]) <= 0x9F;
+    if (c < 0x20 || c == 0x7F || c1) return "control character in the entry name";
+  }
   if (name.find('\\') != std::string::npos) return "backslash in the entry name (zip paths use '/')";
   if (name.front() == '/') return "absolute path";
   if (name.size() >= 2 && name[1] == ':') return "drive-letter path";
@@ -56,6 +63,22 @@ std::string unsafe_entry_reason(const std::string& name) {
 }
 
 namespace {
+
+// The name as a message may show it: control bytes as \xHH, at most 200 characters.
+std::string printable(const std::string& name) {
+  std::string out;
+  for (unsigned char c : name) {
+    if (out.size() >= 200) return out + "...";
+    if (c < 0x20 || c == 0x7F) {
+      char buf[5];
+      std::snprintf(buf, sizeof buf, "\\x%02X", c);
+      out += buf;
+    } else {
+      out += static_cast<char>(c);
+    }
+  }
+  return out;
+}
 
 struct ZipCloser {
   void operator()(zip_t* z) const { zip_discard(z); }
@@ -91,8 +114,14 @@ void extract_archive(const fs::path& archive, const fs::path& destination, const
     if (zip_stat_index(za.get(), static_cast<zip_uint64_t>(i), 0, &st) != 0 || !(st.valid & ZIP_STAT_NAME))
       throw ImportError(where + ": cannot read entry #" + std::to_string(i));
     std::string name = st.name;
-    const std::string ent = where + ": entry '" + name + "': ";
+    const std::string ent = where + ": entry '" + printable(name) + "': ";
     if (auto why = unsafe_entry_reason(name); !why.empty()) throw ImportError(ent + "rejected, " + why);
+    // libzip decodes a name without the UTF-8 flag as CP437, turning control bytes into graphics
+    // (0x1B into U+2190): the bytes as stored are checked too.
+    if (const char* raw = zip_get_name(za.get(), static_cast<zip_uint64_t>(i), ZIP_FL_ENC_RAW))
+      for (const char* p = raw; *p; ++p)
+        if (static_cast<unsigned char>(*p) < 0x20 || *p == 0x7F)
+          throw ImportError(ent + "rejected, control character in the entry name");
     std::string key = name.back() == '/' ? name.substr(0, name.size() - 1) : name;
     if (!seen.insert(key).second) throw ImportError(ent + "rejected, duplicate name in the archive");
     zip_uint8_t opsys = 0;

@@ -6,6 +6,7 @@
 #include <libxml/tree.h>
 
 #include <charconv>
+#include <cmath>
 #include <cstring>
 #include <fstream>
 #include <memory>
@@ -111,7 +112,14 @@ void read_units(const R& r, const xmlNode* units, std::map<std::string, Unit>& o
     each_element(u, [&](xmlNode* b) {
       if (!is(b, "BaseUnit")) return;
       BaseUnit bu;
-      auto i = [&](const char* a) { return static_cast<int>(r.real(b, a).value_or(0)); };
+      // SI exponents: small whole numbers; anything else (1e300, nan) is refused, not cast (UB).
+      auto i = [&](const char* a) {
+        const double x = r.real(b, a).value_or(0);
+        if (!(std::fabs(x) <= 1000) || x != std::nearbyint(x))
+          r.fail(b, std::string("attribute ") + a + "=\"" + attribute(b, a).value_or("") +
+                        "\" is not a whole exponent between -1000 and 1000");
+        return static_cast<int>(x);
+      };
       bu.kg = i("kg"); bu.m = i("m"); bu.s = i("s"); bu.A = i("A"); bu.K = i("K");
       bu.mol = i("mol"); bu.cd = i("cd"); bu.rad = i("rad");
       bu.factor = r.real(b, "factor").value_or(1.0);

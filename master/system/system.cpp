@@ -59,6 +59,7 @@ Parameter System::make_parameter(const std::string& dotted, const std::string& v
     double x = std::strtod(value.c_str(), &end);
     if (value.empty() || *end != '\0' || std::isnan(x))
       throw SystemError(origin + ": '" + dotted + "' = '" + value + "' is not a number");
+    if (!std::isfinite(x)) throw SystemError(origin + ": '" + dotted + "' = '" + value + "' is not finite");
     if (v->type != VarType::Real && x != std::nearbyint(x))
       throw SystemError(origin + ": '" + dotted + "' = '" + value + "' is not an integer");
   } else if (v->type == VarType::Boolean && value != "true" && value != "false" && value != "1" && value != "0") {
@@ -68,6 +69,15 @@ Parameter System::make_parameter(const std::string& dotted, const std::string& v
 }
 
 namespace {
+
+// An SSV value element must be the variable's type (SSP 1.0: <ssv:Integer> sets an Integer or
+// Enumeration); a mismatch is a fault in the parameter file, not something to convert silently.
+void check_declared_type(const ParameterValue& p, const ScalarVariable& v) {
+  const auto base = [](VarType t) { return t == VarType::Enumeration ? VarType::Integer : t; };
+  if (base(p.type) != base(v.type))
+    throw SystemError(p.origin + ": parameter '" + p.name + "' is given as <ssv:" + to_string(p.type) +
+                      "> but the variable is " + to_string(v.type) + " (write <ssv:" + to_string(v.type) + ">)");
+}
 
 const Unit* find_unit(const SystemSpec& spec, const ModelDescription* md, const std::string& name) {
   if (md)
@@ -345,6 +355,7 @@ System build_system(SystemSpec spec, const std::vector<std::string>& params, con
                                 s.components[i].name + "' (ignored, as SSP 1.0 prescribes)");
         continue;
       }
+      check_declared_type(p, *sys.components_[i].fmu->model_description().find(p.name));
       sys.parameters_.push_back(sys.make_parameter(s.components[i].name + "." + p.name, p.value, p.origin));
     }
   for (const auto& p : s.parameters) {
@@ -354,6 +365,7 @@ System build_system(SystemSpec spec, const std::vector<std::string>& params, con
       sys.warnings_.push_back(p.origin + ": parameter '" + p.name + "' names no component variable (ignored, as SSP 1.0 prescribes)");
       continue;
     }
+    check_declared_type(p, *sys.resolve(p.name).second);
     sys.parameters_.push_back(sys.make_parameter(p.name, p.value, p.origin));
   }
   for (const auto& text : params) {

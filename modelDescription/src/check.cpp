@@ -3,9 +3,9 @@
 #include <cmath>
 #include <cstdlib>
 #include <map>
-#include <regex>
 #include <set>
 #include <sstream>
+#include <string_view>
 
 #include "dieselmpc/fmu/variable.hpp"
 #include "dieselmpc/md/model_description.hpp"
@@ -79,39 +79,116 @@ bool parse_double(const std::string& s, double& out) {
   return end && *end == '\0';
 }
 
-bool is_c_identifier(const std::string& s) {
-  if (s.empty() || !(std::isalpha(static_cast<unsigned char>(s[0])) || s[0] == '_')) return false;
-  return std::all_of(s.begin(), s.end(),
-                     [](char c) { return std::isalnum(static_cast<unsigned char>(c)) || c == '_'; });
-}
+
+// Hand-written scanners instead of std::regex: libstdc++'s regex executor recurses once per
+// character, so a 30 000-character attribute overflowed the stack (SIGSEGV). Both run in linear
+// time with constant stack.
+bool is_digit(char c) { return c >= '0' && c <= '9'; }
+bool is_ident_start(char c) { return (c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z') || c == '_'; }
 
 // FMI 2.0 structured naming (section 2.2.9), without the quoted-identifier alternative's
 // escapes: name := identifier ["[" unsignedInteger {"," unsignedInteger} "]"] {"." ...}
 // or der(name[,unsignedInteger]).
-bool is_structured_name(const std::string& n) {
-  const std::string ident = R"(([A-Za-z_][A-Za-z0-9_]*|'[^'\\]*'))";
-  const std::string array = R"((\[[0-9]+(,[0-9]+)*\])?)";
-  const std::string part = ident + array;
-  const std::regex name(part + "(\\." + part + ")*");
-  const std::regex der(R"(der\((.+?)(,[0-9]+)?\))");
-  std::smatch m;
-  if (std::regex_match(n, m, der)) return std::regex_match(m[1].str(), name);
-  return std::regex_match(n, name);
+bool is_structured_name_body(std::string_view n) {
+  std::size_t i = 0;
+  for (;;) {
+    if (i < n.size() && n[i] == '\'') {  // quoted identifier: anything but ' and backslash
+      ++i;
+      while (i < n.size() && n[i] != '\'' && n[i] != '\\') ++i;
+      if (i >= n.size() || n[i] != '\'') return false;
+      ++i;
+    } else if (i < n.size() && is_ident_start(n[i])) {
+      while (i < n.size() && (is_ident_start(n[i]) || is_digit(n[i]))) ++i;
+    } else {
+      return false;
+    }
+    if (i < n.size() && n[i] == '[') {
+      do {
+        ++i;
+        const std::size_t digits_from = i;
+        while (i < n.size() && is_digit(n[i])) ++i;
+        if (i == digits_from) return false;
+      } while (i < n.size() && n[i] == ',');
+      if (i >= n.size() || n[i] != ']') return false;
+      ++i;
+    }
+    if (i == n.size()) return true;
+    if (n[i] != '.') return false;
+    ++i;
+  }
 }
 
+bool is_structured_name(const std::string& n) {
+  std::string_view v(n);
+  if (v.size() >= 5 && v.substr(0, 4) == "der(" && v.back() == ')') {
+    std::string_view inner = v.substr(4, v.size() - 5);
+    // der(name,order): the order is the digits after the last comma, when the rest is a name.
+    const std::size_t comma = inner.rfind(',');
+    if (comma != std::string_view::npos && comma + 1 < inner.size() &&
+        std::all_of(inner.begin() + static_cast<std::ptrdiff_t>(comma) + 1, inner.end(), is_digit) &&
+        is_structured_name_body(inner.substr(0, comma)))
+      return true;
+    if (!inner.empty() && is_structured_name_body(inner)) return true;
+  }
+  return is_structured_name_body(v);
+}
+
+// xs:dateTime: -?YYYY+-MM-DDThh:mm:ss(.s+)?(Z|(+|-)hh:mm)?
 bool is_xs_datetime(const std::string& s) {
-  static const std::regex re(
-      R"(-?[0-9]{4,}-(0[1-9]|1[0-2])-(0[1-9]|[12][0-9]|3[01])T([01][0-9]|2[0-3]):[0-5][0-9]:[0-5][0-9](\.[0-9]+)?(Z|[+-]([01][0-9]|2[0-3]):[0-5][0-9])?)");
-  return std::regex_match(s, re);
+  std::size_t i = 0;
+  auto digits = [&](std::size_t count, int max_value) {
+    if (i + count > s.size()) return false;
+    int value = 0;
+    for (std::size_t k = 0; k < count; ++k) {
+      if (!is_digit(s[i + k])) return false;
+      value = value * 10 + (s[i + k] - '0');
+    }
+    i += count;
+    return value <= max_value;
+  };
+  auto literal = [&](char c) { return i < s.size() && s[i++] == c; };
+  if (i < s.size() && s[i] == '-') ++i;
+  const std::size_t year_from = i;
+  while (i < s.size() && is_digit(s[i])) ++i;
+  if (i - year_from < 4 || !literal('-')) return false;
+  const std::size_t month_at = i;
+  if (!digits(2, 12) || s.compare(month_at, 2, "00") == 0 || !literal('-')) return false;
+  const std::size_t day_at = i;
+  if (!digits(2, 31) || s.compare(day_at, 2, "00") == 0 || !literal('T')) return false;
+  if (!digits(2, 23) || !literal(':') || !digits(2, 59) || !literal(':') || !digits(2, 59)) return false;
+  if (i < s.size() && s[i] == '.') {
+    const std::size_t fraction_from = ++i;
+    while (i < s.size() && is_digit(s[i])) ++i;
+    if (i == fraction_from) return false;
+  }
+  if (i == s.size()) return true;
+  if (s[i] == 'Z') return i + 1 == s.size();
+  if (s[i] != '+' && s[i] != '-') return false;
+  ++i;
+  return digits(2, 23) && literal(':') && digits(2, 59) && i == s.size();
+}
+
+// Attribute text quoted in a message: at most 80 characters, so a hostile 100 MB attribute does
+// not become a 100 MB message.
+std::string quoted(const std::string& s) {
+  constexpr std::size_t kShown = 80;
+  if (s.size() <= kShown) return "'" + s + "'";
+  return "'" + s.substr(0, kShown) + "...' (" + std::to_string(s.size()) + " characters)";
 }
 
 std::string var_where(const ScalarVariable& v, std::size_t index) {
-  std::string w = "ScalarVariable '" + v.name + "' (index " + std::to_string(index);
+  std::string w = "ScalarVariable " + quoted(v.name) + " (index " + std::to_string(index);
   if (v.line > 0) w += ", line " + std::to_string(v.line);
   return w + ")";
 }
 
 }  // namespace
+
+bool is_c_identifier(const std::string& s) {
+  if (s.empty() || !(std::isalpha(static_cast<unsigned char>(s[0])) || s[0] == '_')) return false;
+  return std::all_of(s.begin(), s.end(),
+                     [](char c) { return std::isalnum(static_cast<unsigned char>(c)) || c == '_'; });
+}
 
 std::vector<Finding> check_semantics(const ModelDescription& md) {
   std::vector<Finding> findings;
@@ -123,8 +200,8 @@ std::vector<Finding> check_semantics(const ModelDescription& md) {
   if (md.model_name.empty()) sink.error("model-name", 0, kRoot, "modelName is empty");
   if (md.guid.empty()) sink.error("guid", 0, kRoot, "guid is empty");
   if (!md.generation_date_and_time.empty() && !is_xs_datetime(md.generation_date_and_time))
-    sink.error("date-time", 0, kRoot, "generationDateAndTime '" + md.generation_date_and_time +
-                                          "' is not an xs:dateTime (e.g. 2024-01-31T12:00:00Z)");
+    sink.error("date-time", 0, kRoot, "generationDateAndTime " + quoted(md.generation_date_and_time) +
+                                          " is not an xs:dateTime (e.g. 2024-01-31T12:00:00Z)");
   const bool structured = md.variable_naming_convention == "structured";
   if (!md.variable_naming_convention.empty() && !structured && md.variable_naming_convention != "flat")
     sink.error("naming-convention", 0, kRoot,
@@ -139,8 +216,8 @@ std::vector<Finding> check_semantics(const ModelDescription& md) {
   if (md.co_simulation) {
     const auto& cs = *md.co_simulation;
     if (!is_c_identifier(cs.model_identifier))
-      sink.error("model-identifier", cs.line, "CoSimulation", "modelIdentifier '" + cs.model_identifier +
-                                     "' is not a C identifier (it is the library's file name)");
+      sink.error("model-identifier", cs.line, "CoSimulation", "modelIdentifier " + quoted(cs.model_identifier) +
+                                     " is not a C identifier (it is the library's file name)");
     if (cs.can_serialize_fmu_state && !cs.can_get_and_set_fmu_state)
       sink.error("capabilities", cs.line, "CoSimulation", "canSerializeFMUstate=true requires canGetAndSetFMUstate=true");
     if (cs.max_output_derivative_order < 0)

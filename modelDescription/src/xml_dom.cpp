@@ -24,6 +24,30 @@ std::string trimmed(std::string s) {
 // substituted and no external subset is fetched.
 constexpr int kParseOptions = XML_PARSE_NONET | XML_PARSE_NOCDATA | XML_PARSE_NOERROR | XML_PARSE_NOWARNING;
 
+// No FMI or SSP attribute needs more; longer ones are refused before any rule (or message) sees them.
+constexpr std::size_t kMaxAttributeChars = 65536;
+
+// Walks the element tree without recursion (depth is attacker-chosen).
+void refuse_long_attributes(const xmlDoc* doc, const std::string& source) {
+  const xmlNode* n = xmlDocGetRootElement(const_cast<xmlDoc*>(doc));
+  while (n) {
+    if (n->type == XML_ELEMENT_NODE)
+      for (const xmlAttr* a = n->properties; a; a = a->next) {
+        std::size_t chars = 0;
+        for (const xmlNode* t = a->children; t; t = t->next)
+          if (t->content) chars += xmlStrlen(t->content);
+        if (chars > kMaxAttributeChars)
+          throw XmlError(source + ":" + std::to_string(xmlGetLineNo(n)) + ": attribute '" +
+                         reinterpret_cast<const char*>(a->name) + "' of <" + reinterpret_cast<const char*>(n->name) +
+                         "> is " + std::to_string(chars) + " characters long (at most " +
+                         std::to_string(kMaxAttributeChars) + " accepted)");
+      }
+    if (n->children && n->type == XML_ELEMENT_NODE) { n = n->children; continue; }
+    while (n && !n->next) n = n->parent && n->parent->type == XML_ELEMENT_NODE ? n->parent : nullptr;
+    if (n) n = n->next;
+  }
+}
+
 }  // namespace
 
 void prepare_libxml2() {
@@ -54,6 +78,7 @@ DocPtr read_document(const std::string& xml, const std::string& source) {
     throw XmlError(source + ":" + std::to_string(err ? err->line : 0) + ": malformed XML: " +
                    trimmed(err && err->message ? err->message : "unknown XML error"));
   }
+  refuse_long_attributes(doc.get(), source);
   return doc;
 }
 

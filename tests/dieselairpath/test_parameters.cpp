@@ -5,6 +5,7 @@
 
 #include "common.hpp"
 #include "dieselmpc/airpath/errors.hpp"
+#include "dieselmpc/airpath/fuel_maps.hpp"
 
 namespace dieselmpc::airpath {
 namespace {
@@ -78,6 +79,29 @@ TEST(AirpathParameters, MissingFileIsAClearError) {
     FAIL() << "no exception";
   } catch (const ResourceFileError& e) {
     EXPECT_NE(std::string(e.what()).find("/nonexistent/engine.txt"), std::string::npos);
+  }
+}
+
+// Issue 18: parameter_file / fuel_map_file set to a device or a folder: a bounded read and a
+// message, not reading until memory runs out.
+TEST(AirpathParameters, DeviceOrFolderIsRefusedWithABoundedRead) {
+  try {
+    load_parameters("/dev/zero");
+    FAIL() << "/dev/zero accepted";
+  } catch (const ResourceFileError& e) {
+    EXPECT_NE(std::string(e.what()).find("/dev/zero: more than"), std::string::npos) << e.what();
+  }
+  try {
+    load_parameters("/tmp");
+    FAIL() << "a folder accepted";
+  } catch (const ResourceFileError& e) {
+    EXPECT_NE(std::string(e.what()).find("is a directory"), std::string::npos) << e.what();
+  }
+  try {
+    FuelSystemMaps::load("/dev/zero", 830.0);
+    FAIL() << "/dev/zero accepted as fuel maps";
+  } catch (const ResourceFileError& e) {
+    EXPECT_NE(std::string(e.what()).find("more than"), std::string::npos) << e.what();
   }
 }
 

@@ -196,6 +196,21 @@ TEST(IllegalInstantiate, NullOrForeignComponentNeverCrashes) {
   EXPECT_EQ(lib.fmi2Terminate(not_an_instance), fmi2Error);
 }
 
+// Issue 18: a second fmi2FreeInstance of the same pointer (API misuse) must be refused without
+// reading the freed memory (AddressSanitizer reported a heap-use-after-free on the magic check).
+TEST(IllegalInstantiate, DoubleFreeInstanceNeverReadsFreedMemory) {
+  auto& lib = fixture_lib();
+  LogSink sink;
+  auto cb = callbacks_for(&sink);
+  const auto guid = fixture_guid();
+  const auto uri = fixture_resources_uri();
+  fmi2Component c = lib.fmi2Instantiate("twice", fmi2CoSimulation, guid.c_str(), uri.c_str(), &cb, 0, 0);
+  ASSERT_NE(c, nullptr) << sink.all();
+  lib.fmi2FreeInstance(c);
+  lib.fmi2FreeInstance(c);  // refused: not a live component
+  EXPECT_EQ(lib.fmi2DoStep(c, 0.0, 0.1, fmi2True), fmi2Error);
+}
+
 TEST(IllegalInstantiate, RefusedArguments) {
   auto& lib = fixture_lib();
   LogSink sink;

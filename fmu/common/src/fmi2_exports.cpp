@@ -1,13 +1,19 @@
 // The exported FMI 2.0 functions: argument checks that need no instance, exception barrier,
-// and dispatch to Instance. Nothing here keeps global or static mutable state.
+// and dispatch to Instance. The only process-wide state is the set of live components (below).
 #include <cstdint>
 #include <exception>
 #include <memory>
+#include <mutex>
 #include <new>
 #include <string>
+#include <unordered_set>
 
 #include "fmi2/fmi2Functions.h"
 #include "instance.hpp"
+
+namespace __gnu_cxx {
+void __freeres();  // libstdc++ (eh_alloc.cc): frees the emergency exception pool
+}
 
 using dieselmpc::fmu::FmuState;
 using dieselmpc::fmu::Instance;
@@ -22,9 +28,22 @@ struct Component {
   std::unique_ptr<Instance> instance;
 };
 
+// The components fmi2Instantiate handed out and fmi2FreeInstance has not freed. Looking a pointer up
+// here before reading it means a freed (double fmi2FreeInstance) or foreign pointer is refused
+// without touching its memory; the magic word alone had to read freed memory to decide.
+std::mutex live_mutex;
+std::unordered_set<const void*>& live_components() {
+  static std::unordered_set<const void*> live;
+  return live;
+}
+
 Instance* instance_of(fmi2Component c) {
+  {
+    std::lock_guard<std::mutex> lock(live_mutex);
+    if (c == nullptr || live_components().count(c) == 0) return nullptr;
+  }
   auto* comp = static_cast<Component*>(c);
-  if (comp == nullptr || comp->magic != kComponentMagic || !comp->instance) return nullptr;
+  if (comp->magic != kComponentMagic || !comp->instance) return nullptr;
   return comp->instance.get();
 }
 
@@ -59,6 +78,12 @@ void log_instantiate_error(const fmi2CallbackFunctions* f, fmi2String name, cons
   dieselmpc::fmu::Logger log(f->logger, f->componentEnvironment, name ? name : "");
   log.error("fmi2Instantiate: " + m);
 }
+
+// libstdc++, linked statically into every FMU, allocates a 72 704-byte emergency exception pool when
+// the library is loaded and never frees it: each dlopen/dlclose of an FMU leaked it (LeakSanitizer
+// reported it on every load). __freeres() is libstdc++'s own hook for releasing it; called when the
+// library is unloaded (or the process ends), after which nothing of this library runs.
+__attribute__((destructor)) void free_libstdcxx_emergency_pool() { __gnu_cxx::__freeres(); }
 
 }  // namespace
 
@@ -100,6 +125,8 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
       return nullptr;
     }
     comp->instance->logger().event("fmi2Instantiate: GUID " + comp->instance->guid());
+    std::lock_guard<std::mutex> lock(live_mutex);
+    live_components().insert(comp.get());
     return comp.release();
   } catch (const std::exception& e) {
     log_instantiate_error(functions, instanceName, e.what());
@@ -112,6 +139,10 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
 void fmi2FreeInstance(fmi2Component c) {
   auto* comp = static_cast<Component*>(c);
   if (instance_of(c) == nullptr) return;
+  {
+    std::lock_guard<std::mutex> lock(live_mutex);
+    live_components().erase(c);
+  }
   try {
     comp->magic = 0;
     delete comp;

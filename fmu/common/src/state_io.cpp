@@ -56,6 +56,7 @@ void StateReader::raw(void* out, std::size_t n) {
     throw StateFormatError(what_ + ": truncated at byte " + std::to_string(pos_) + " (need " +
                            std::to_string(n) + " more bytes, " + std::to_string(remaining()) +
                            " left)");
+  if (n == 0) return;  // an empty item: `out` may be an empty vector's null data()
   std::memcpy(out, p_ + pos_, n);
   pos_ += n;
 }

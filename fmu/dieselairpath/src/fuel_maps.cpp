@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "dieselmpc/airpath/errors.hpp"
+#include "dieselmpc/fmu/bounded_read.hpp"
 
 namespace dieselmpc::airpath {
 namespace {
@@ -110,11 +111,8 @@ FuelSystemMaps FuelSystemMaps::parse(const std::string& text, const std::string&
 }
 
 FuelSystemMaps FuelSystemMaps::load(const std::string& path, double rho) {
-  std::ifstream f(path, std::ios::binary);
-  if (!f) throw ResourceFileError(path + ": cannot open the fuel-system map file");
-  std::ostringstream buf;
-  buf << f.rdbuf();
-  return parse(buf.str(), path, rho);
+  // The shipped map is a few kB; 64 MB leaves room for far finer grids.
+  return parse(fmu::read_bounded<ResourceFileError>(path, 64u << 20, "fuel-system map file"), path, rho);
 }
 
 FuelSystemCommand FuelSystemMaps::evaluate(double N_e_rpm, double w_inj_mg, double dn_t_dt_rpm_s) const {

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "dieselmpc/airpath/errors.hpp"
+#include "dieselmpc/fmu/bounded_read.hpp"
 
 namespace dieselmpc::airpath {
 namespace {
@@ -152,12 +153,8 @@ Parameters parse_parameters(const std::string& text, const std::string& source) 
 }
 
 Parameters load_parameters(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
-  if (!f) throw ResourceFileError(path + ": cannot open the engine parameter file");
-  std::ostringstream buf;
-  buf << f.rdbuf();
-  if (f.bad()) throw ResourceFileError(path + ": read error");
-  return parse_parameters(buf.str(), path);
+  // A key = value text of a few kB; 16 MB is far beyond any real one.
+  return parse_parameters(fmu::read_bounded<ResourceFileError>(path, 16u << 20, "engine parameter file"), path);
 }
 
 }  // namespace dieselmpc::airpath

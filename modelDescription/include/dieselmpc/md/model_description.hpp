@@ -140,6 +140,8 @@ struct Finding {
 // causality/variability/initial combinations, start-value rules, units, declared types,
 // ModelStructure completeness and order. No third-party dependency: linked by the generator.
 std::vector<Finding> check_semantics(const ModelDescription& md);
+// [A-Za-z_][A-Za-z0-9_]*: what a modelIdentifier (the library's file name) must be.
+bool is_c_identifier(const std::string& s);
 bool has_errors(const std::vector<Finding>& findings);
 // "error: <where>: <message>" per line.
 std::string format_findings(const std::vector<Finding>& findings);
