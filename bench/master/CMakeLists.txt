@@ -13,3 +13,7 @@ add_custom_target(bench_master_cli
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/time_simulate.sh $<TARGET_FILE:dieselmpc> ${DMPC_FIXTURE_FMU_DIR}
   DEPENDS dieselmpc dmpc_fixture_fmus
   USES_TERMINAL VERBATIM)
+
+# Soak: a system run several times in one process (RSS after each run, bit-identical results).
+add_executable(soak_closed_loop soak_closed_loop.cpp)
+target_link_libraries(soak_closed_loop PRIVATE dmpc_master dmpc_fmu_dir)

@@ -1,5 +1,6 @@
 // Master overhead per communication step and per FMU, with the trivial Gain fixture FMU.
 //   BM_Master/<n>  : n gains in a chain (v -> g1 -> g2 ... -> gn), Gauss–Seidel, 10^6 steps, no recording
+//   BM_MasterIsolated/<n>: BM_Master with every FMU in its own process (isolated mode), 10^5 steps
 //   BM_RawFmi/<n>  : the same FMI calls made directly (SetReal, DoStep, GetReal per FMU per step),
 //                    the floor no master can go below; master overhead = BM_Master - BM_RawFmi.
 // Counters: ns_per_step, ns_per_fmu_step.
@@ -88,8 +89,33 @@ void BM_RawFmi(benchmark::State& state) {
       benchmark::Counter(kSteps * n * state.iterations(), benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
 }
 
+// Isolated mode (--isolate): each Gain in its own process, every FMI call a round trip over a Unix
+// socket. 10^5 steps (the round trips dominate); compare ns_per_fmu_step with BM_Master's.
+void BM_MasterIsolated(benchmark::State& state) {
+  const int n = static_cast<int>(state.range(0));
+  constexpr double kIsolatedSteps = 1e5;
+  LoadOptions isolated;
+  isolated.isolated = true;
+  System sys = load_ssd(chain_ssd(n), {"g1.k=1.0000001"}, isolated);
+  for (auto _ : state) {
+    ExecutionOptions o;
+    o.step = 1e-3;
+    o.stop = kIsolatedSteps * 1e-3;
+    Execution exe(sys, o);
+    exe.set_input("v", 1.0);
+    auto s = exe.run();
+    benchmark::DoNotOptimize(exe.values().data());
+    if (s.steps != static_cast<std::uint64_t>(kIsolatedSteps)) state.SkipWithError("wrong step count");
+  }
+  state.counters["ns_per_step"] =
+      benchmark::Counter(kIsolatedSteps * state.iterations(), benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+  state.counters["ns_per_fmu_step"] =
+      benchmark::Counter(kIsolatedSteps * n * state.iterations(), benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+}
+
 }  // namespace
 
+BENCHMARK(BM_MasterIsolated)->Arg(1)->Arg(4)->Iterations(1)->Unit(benchmark::kMillisecond)->MeasureProcessCPUTime()->UseRealTime();
 BENCHMARK(BM_Master)->ArgsProduct({{1, 2, 4, 8}, {0}})->Args({4, 1})->Iterations(1)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_RawFmi)->Arg(1)->Arg(2)->Arg(4)->Arg(8)->Iterations(1)->Unit(benchmark::kMillisecond);
 BENCHMARK_MAIN();

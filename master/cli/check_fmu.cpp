@@ -1,6 +1,5 @@
 #include "cli/check_fmu.hpp"
 
-#include <elf.h>
 #include <poll.h>
 #include <signal.h>
 #include <sys/wait.h>
@@ -22,46 +21,6 @@ namespace fs = std::filesystem;
 using namespace dieselmpc::master;
 
 namespace dieselmpc::cli {
-
-std::vector<std::string> exported_symbols(const fs::path& so) {
-  std::ifstream in(so, std::ios::binary);
-  if (!in) throw ImportError(so.string() + ": cannot open");
-  std::string data((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  auto bad = [&](const char* why) { return ImportError(so.string() + ": not a readable ELF64 library (" + why + ")"); };
-  if (data.size() < sizeof(Elf64_Ehdr) || std::memcmp(data.data(), ELFMAG, SELFMAG) != 0) throw bad("no ELF header");
-  Elf64_Ehdr eh;
-  std::memcpy(&eh, data.data(), sizeof eh);
-  if (eh.e_ident[EI_CLASS] != ELFCLASS64) throw bad("not 64-bit");
-  if (eh.e_machine != EM_X86_64) throw bad("not x86-64");
-  if (eh.e_shentsize != sizeof(Elf64_Shdr) || eh.e_shoff + std::uint64_t(eh.e_shnum) * sizeof(Elf64_Shdr) > data.size())
-    throw bad("section table out of range");
-  auto section = [&](std::size_t i) {
-    Elf64_Shdr sh;
-    std::memcpy(&sh, data.data() + eh.e_shoff + i * sizeof(Elf64_Shdr), sizeof sh);
-    return sh;
-  };
-  std::vector<std::string> out;
-  for (std::size_t i = 0; i < eh.e_shnum; ++i) {
-    Elf64_Shdr sh = section(i);
-    if (sh.sh_type != SHT_DYNSYM) continue;
-    if (sh.sh_link >= eh.e_shnum || sh.sh_offset + sh.sh_size > data.size() || sh.sh_entsize != sizeof(Elf64_Sym))
-      throw bad("dynamic symbol table out of range");
-    Elf64_Shdr str = section(sh.sh_link);
-    if (str.sh_offset + str.sh_size > data.size()) throw bad("string table out of range");
-    for (std::size_t k = 0; k < sh.sh_size / sizeof(Elf64_Sym); ++k) {
-      Elf64_Sym s;
-      std::memcpy(&s, data.data() + sh.sh_offset + k * sizeof(Elf64_Sym), sizeof s);
-      const int bind = ELF64_ST_BIND(s.st_info), type = ELF64_ST_TYPE(s.st_info);
-      if (s.st_shndx == SHN_UNDEF || (bind != STB_GLOBAL && bind != STB_WEAK)) continue;
-      if (type != STT_FUNC && type != STT_OBJECT && type != STT_GNU_IFUNC) continue;
-      if (ELF64_ST_VISIBILITY(s.st_other) != STV_DEFAULT && ELF64_ST_VISIBILITY(s.st_other) != STV_PROTECTED) continue;
-      if (s.st_name >= str.sh_size) throw bad("symbol name out of range");
-      const char* name = data.data() + str.sh_offset + s.st_name;
-      out.emplace_back(name, strnlen(name, str.sh_size - s.st_name));
-    }
-  }
-  return out;
-}
 
 namespace {
 
@@ -186,6 +145,38 @@ void short_run(const std::shared_ptr<Fmu>& fmu, const CheckOptions& o, int fd) {
   }
 }
 
+// In the checker's child: loads the FMU isolated, checks what its library says about itself and,
+// when `run`, makes the short run. Ends with "D" so that the parent can tell a finished check from
+// a process that ended early.
+void load_and_run(const fs::path& root, const std::string& name, const CheckOptions& o, bool run, int fd) {
+  auto say = [fd](char kind, const std::string& msg) {
+    std::string line = std::string(1, kind) + " " + msg;
+    for (auto& ch : line)
+      if (ch == '\n') ch = '\x1f';
+    line += '\n';
+    if (::write(fd, line.data(), line.size()) < 0) {}
+  };
+  {
+    std::shared_ptr<Fmu> fmu;
+    try {
+      LoadOptions isolated;
+      isolated.isolated = true;
+      isolated.call_timeout_seconds = o.timeout_seconds;
+      fmu = Fmu::load_extracted(root, name, isolated);
+    } catch (const std::exception& e) {
+      if (run) say('e', e.what());  // otherwise the rule violations are already listed
+      say('D', "");
+      return;
+    }
+    if (std::string(fmu->api().getVersion()) != "2.0")
+      say('e', name + ": fmi2GetVersion returns \"" + fmu->api().getVersion() + "\", not \"2.0\"");
+    if (std::string(fmu->api().getTypesPlatform()) != "default")
+      say('e', name + ": fmi2GetTypesPlatform returns \"" + fmu->api().getTypesPlatform() + "\", not \"default\"");
+    if (run && o.run) short_run(fmu, o, fd);
+  }  // the FMU's process ends here
+  say('D', "");
+}
+
 }  // namespace
 
 CheckReport check_fmu(const fs::path& file, const CheckOptions& o) {
@@ -242,6 +233,9 @@ CheckReport check_fmu(const fs::path& file, const CheckOptions& o) {
   if (!md.co_simulation) return r;
   // Binary and exported symbols.
   const std::string id = md.co_simulation->model_identifier;
+  // The identifier names a file: refuse it (already reported by the rule) before it becomes a path,
+  // so "../../usr/lib/libc.so.6"-style identifiers never reach outside the unpacked archive.
+  if (!dieselmpc::md::is_c_identifier(id)) return r;
   const fs::path so = dir.path() / "binaries" / "linux64" / (id + ".so");
   if (!fs::exists(so)) {
     r.errors.push_back(name + ": binaries/linux64/" + id + ".so not found (modelIdentifier=\"" + id + "\")");
@@ -274,22 +268,10 @@ CheckReport check_fmu(const fs::path& file, const CheckOptions& o) {
     r.errors.push_back(e.what());
     return r;
   }
-  std::shared_ptr<Fmu> fmu;
-  try {
-    fmu = Fmu::load_extracted(dir.path(), name);
-  } catch (const std::exception& e) {
-    if (n_err == 0) r.errors.push_back(e.what());  // otherwise the rule violations are already listed
-    return r;
-  }
-  if (std::string(fmu->api().getVersion()) != "2.0")
-    r.errors.push_back(name + ": fmi2GetVersion returns \"" + fmu->api().getVersion() + "\", not \"2.0\"");
-  if (std::string(fmu->api().getTypesPlatform()) != "default")
-    r.errors.push_back(name + ": fmi2GetTypesPlatform returns \"" + fmu->api().getTypesPlatform() + "\", not \"default\"");
-  if (!o.run || n_err > 0) {
-    if (n_err > 0) r.notes.push_back("short run: skipped (fix the model description first)");
-    return r;
-  }
-  // Short run in a child process.
+  if (o.run && n_err > 0) r.notes.push_back("short run: skipped (fix the model description first)");
+  // Loading (dlopen runs the library's constructors) and the short run happen in a child process,
+  // and the FMU's code in a grandchild (isolated mode, the --timeout as per-call limit), so that a
+  // crash, hang or exit anywhere in the FMU is reported, naming the call, instead of ending `check`.
   int fds[2];
   if (::pipe(fds) != 0) {
     r.errors.push_back("cannot create a pipe for the short run");
@@ -299,13 +281,14 @@ CheckReport check_fmu(const fs::path& file, const CheckOptions& o) {
   pid_t pid = ::fork();
   if (pid == 0) {
     ::close(fds[0]);
-    short_run(fmu, o, fds[1]);
+    load_and_run(dir.path(), name, o, n_err == 0, fds[1]);
     ::close(fds[1]);
     ::_exit(0);
   }
   ::close(fds[1]);
   std::string buf;
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(o.timeout_seconds);
+  // A grace beyond the per-call limit, so that the isolated call's own message (naming it) wins.
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(o.timeout_seconds + 10);
   bool timed_out = false;
   for (;;) {
     auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now()).count();
@@ -323,20 +306,25 @@ CheckReport check_fmu(const fs::path& file, const CheckOptions& o) {
   if (timed_out) ::kill(pid, SIGKILL);
   int status = 0;
   ::waitpid(pid, &status, 0);
+  bool finished = false;
   std::istringstream lines(buf);
   std::string line;
   while (std::getline(lines, line)) {
     if (line.size() < 2) continue;
     for (auto& ch : line)
       if (ch == '\x1f') ch = '\n';
-    std::string msg = name + ": " + line.substr(2);
-    (line[0] == 'E' ? r.errors : line[0] == 'W' ? r.warnings : r.notes).push_back(msg);
+    if (line[0] == 'D') { finished = true; continue; }
+    std::string msg = line[0] == 'e' ? line.substr(2) : name + ": " + line.substr(2);  // 'e': already names the file
+    (line[0] == 'E' || line[0] == 'e' ? r.errors : line[0] == 'W' ? r.warnings : r.notes).push_back(msg);
   }
   if (timed_out)
     r.errors.push_back(name + ": the short run did not finish within " + std::to_string(o.timeout_seconds) + " s (hang?)");
   else if (WIFSIGNALED(status))
     r.errors.push_back(name + ": the FMU crashed during the short run (signal " + std::to_string(WTERMSIG(status)) + ", " +
                        strsignal(WTERMSIG(status)) + ")");
+  else if (!finished)
+    r.errors.push_back(name + ": the short run ended early (the checker's process exited with status " +
+                       std::to_string(WIFEXITED(status) ? WEXITSTATUS(status) : -1) + "): not passed");
   return r;
 }
 

@@ -1,5 +1,9 @@
 // dieselmpc simulate: run a system (.ssd) or a single FMU; results to CSV.
+#include <unistd.h>
+
 #include <cstdio>
+#include <cstdlib>
+#include <functional>
 #include <filesystem>
 #include <limits>
 #include <memory>
@@ -49,6 +53,9 @@ row, one row per communication point; flushed as it goes, so a failed run keeps 
                           closes each (named in a warning) instead of refusing the system
   --strict                refuse FMUs that break any FMI 2.0 rule (default: warn, refuse only
                           ambiguous variables)
+  --isolate               run each FMU in a process of its own: a crash, hang or exit() of an FMU
+                          becomes an error naming component, call, time and signal (rows kept)
+  --call-timeout S        with --isolate: longest an FMI call may take [s] (default 600; 0 = none)
   --quiet                 no summary line, no progress
 )";
 
@@ -102,6 +109,8 @@ int simulate_main(int argc, char** argv) {
     else if (a.flag("--fmu-log")) opt.fmu_debug_logging = true;
     else if (a.flag("--quiet") || a.flag("-q")) quiet = true;
     else if (a.flag("--strict")) load.strict = true;
+    else if (a.flag("--isolate")) load.isolated = true;
+    else if (a.option("--call-timeout", d)) load.call_timeout_seconds = d;
     else if (a.flag("--break-loops")) break_loops = true;
     else if (target.empty()) target = a.positional();
     else a.unknown();
@@ -160,8 +169,13 @@ int simulate_main(int argc, char** argv) {
       for (auto& [name, ts] : series)
         if (name.find('.') == std::string::npos) name = single + "." + name;
     auto unmatched = exe.set_inputs(series);
-    for (const auto& u : unmatched)
-      std::fprintf(stderr, "warning: %s: column '%s' matches no system input (ignored)\n", file.c_str(), u.c_str());
+    // At most 20 named: a file with a million stray columns must not print a million lines.
+    for (std::size_t i = 0; i < unmatched.size() && i < 20; ++i)
+      std::fprintf(stderr, "warning: %s: column '%.80s' matches no system input (ignored)\n", file.c_str(),
+                   unmatched[i].c_str());
+    if (unmatched.size() > 20)
+      std::fprintf(stderr, "warning: %s: %zu more columns match no system input (ignored)\n", file.c_str(),
+                   unmatched.size() - 20);
   }
   if (output.empty()) output = sys->spec().name + "_results.csv";
   auto columns = split_list(record);
@@ -177,6 +191,24 @@ int simulate_main(int argc, char** argv) {
   if (!kpi_names.empty()) kpis = add_kpis(exe, kpi_names, kpi_from);
   if (!quiet) exe.add_observer(std::make_shared<ProgressObserver>(stderr));
   RunSummary summary;
+  // An in-process FMU that calls exit() must not end the run with status 0 as if it had succeeded:
+  // while the run is on, exit() keeps the rows and ends with status 1 (--isolate names the call).
+  static std::function<void()> on_exit_during_run;
+  static pid_t armed_in = 0;  // an isolated FMU's child process (a fork) inherits the handler: not there
+  armed_in = ::getpid();
+  on_exit_during_run = [&recorder, &output, &exe] {
+    if (::getpid() != armed_in) return;
+    recorder->failed(exe, "exit() called");  // flushes the rows
+    std::fprintf(stderr, "dieselmpc simulate: error: an FMU called exit() during the run (run with --isolate to see "
+                         "which component and call); %zu rows kept in %s\n", recorder->rows(), output.c_str());
+    std::fflush(stderr);
+    ::_exit(1);
+  };
+  static const bool registered = std::atexit([] { if (on_exit_during_run) on_exit_during_run(); }) == 0;
+  (void)registered;
+  struct Disarm {
+    ~Disarm() { on_exit_during_run = nullptr; }
+  } disarm;
   try {
     summary = exe.run();
   } catch (const std::exception& e) {

@@ -27,13 +27,6 @@ const char* to_string(fmi2Status s) {
 
 namespace {
 
-bool is_c_identifier(const std::string& s) {
-  if (s.empty() || !(std::isalpha(static_cast<unsigned char>(s[0])) || s[0] == '_')) return false;
-  for (char c : s)
-    if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '_')) return false;
-  return true;
-}
-
 std::string file_uri(const fs::path& p) {
   std::string out = "file://";
   for (unsigned char c : fs::absolute(p).string()) {
@@ -66,7 +59,7 @@ void log_trampoline(fmi2ComponentEnvironment env, fmi2String instance, fmi2Statu
 
 std::shared_ptr<Fmu> Fmu::load(const fs::path& fmu_file, const LoadOptions& options) {
   if (!fs::exists(fmu_file)) throw ImportError(fmu_file.string() + ": FMU file not found");
-  if (fs::is_directory(fmu_file)) return load_extracted(fmu_file);
+  if (fs::is_directory(fmu_file)) return load_extracted(fmu_file, {}, options);
   std::shared_ptr<Fmu> f(new Fmu());
   f->file_ = fmu_file;
   f->cache_ = std::make_unique<TempDir>("dieselmpc-fmu-", options.cache_parent);
@@ -111,7 +104,7 @@ void Fmu::bind_library(const LoadOptions& options) {
   if (!md_.co_simulation)
     throw ImportError(md_.source + ": no <CoSimulation> element: not a Co-Simulation FMU (Model Exchange only?)");
   const auto& id = md_.co_simulation->model_identifier;
-  if (!is_c_identifier(id))
+  if (!dieselmpc::md::is_c_identifier(id))
     throw ImportError(md_.source + ":" + std::to_string(md_.co_simulation->line) + ": modelIdentifier=\"" + id +
                       "\" is not a C identifier");
   if (md_.co_simulation->needs_execution_tool)
@@ -119,6 +112,11 @@ void Fmu::bind_library(const LoadOptions& options) {
   fs::path so = root_ / "binaries" / "linux64" / (id + ".so");
   if (!fs::exists(so))
     throw ImportError(file_.string() + ": binaries/linux64/" + id + ".so not found (no Linux x86-64 binary)");
+  if (options.isolated) {
+    isolated_lib_ = std::make_unique<IsolatedLibrary>(so, file_.string(), options.call_timeout_seconds);
+    api_ = isolated_lib_->api();
+    return;
+  }
   lib_ = std::make_unique<SharedLibrary>(so);
   try {
     api_ = lib_->bind();
@@ -173,7 +171,9 @@ Instance::Instance(std::shared_ptr<const Fmu> fmu, std::string instance_name, bo
 Instance::~Instance() {
   if (counted_ && c_) fmu_->live_instances_.fetch_sub(1);
   if (!c_ || fatal_) return;  // after fmi2Fatal no call is allowed, not even FreeInstance
-  if (initialized_ && !terminated_) fmu_->api().terminate(c_);
+  // fmi2Terminate only from the step states: a run that failed inside initialization mode goes
+  // straight to fmi2FreeInstance (FMI 2.0 section 4.2.4; terminating there is illegal).
+  if (initialized_ && !terminated_ && !in_initialization_mode_) fmu_->api().terminate(c_);
   fmu_->api().freeInstance(c_);
 }
 
@@ -210,11 +210,12 @@ void Instance::setup_experiment(double start, std::optional<double> stop, std::o
         "fmi2SetupExperiment");
 }
 void Instance::enter_initialization_mode() {
+  initialized_ = in_initialization_mode_ = true;  // set first: an Error here still leaves the FMU in this mode
   check(fmu_->api().enterInitializationMode(c_), "fmi2EnterInitializationMode");
-  initialized_ = true;
 }
 void Instance::exit_initialization_mode() {
   check(fmu_->api().exitInitializationMode(c_), "fmi2ExitInitializationMode");
+  in_initialization_mode_ = false;
 }
 fmi2Status Instance::do_step(double t, double h, bool no_set_prior) {
   if (fatal_) return fmi2Fatal;
@@ -223,13 +224,13 @@ fmi2Status Instance::do_step(double t, double h, bool no_set_prior) {
   return s;
 }
 void Instance::terminate() {
-  if (!initialized_ || terminated_ || fatal_) return;
+  if (!initialized_ || terminated_ || fatal_ || in_initialization_mode_) return;
   terminated_ = true;
   check(fmu_->api().terminate(c_), "fmi2Terminate");
 }
 void Instance::reset() {
   check(fmu_->api().reset(c_), "fmi2Reset");
-  initialized_ = terminated_ = false;
+  initialized_ = terminated_ = in_initialization_mode_ = false;
 }
 
 void Instance::get_real(const fmi2ValueReference* vr, std::size_t n, double* out) {

@@ -15,6 +15,7 @@
 
 #include "import/archive.hpp"
 #include "import/binding.hpp"
+#include "import/isolation.hpp"
 #include "import/model_description.hpp"
 
 namespace dieselmpc::master {
@@ -28,6 +29,11 @@ struct LoadOptions {
   // anonymous (no modelName, no guid) do, and the
   // rest are kept as warnings() — vendor FMUs often break minor rules and still run.
   bool strict = false;
+  // Isolated mode: the FMU's library runs in a child process of its own (master/import/isolation.hpp),
+  // so that its crash, hang or exit becomes an error of the call that was running instead of the
+  // master's end. Each FMI call may take at most call_timeout_seconds (0 = no limit).
+  bool isolated = false;
+  double call_timeout_seconds = 600;
 };
 
 class Fmu {
@@ -46,6 +52,7 @@ public:
   const ModelDescription& model_description() const { return md_; }
   const CoSimulationCaps& caps() const { return *md_.co_simulation; }
   const Fmi2Api& api() const { return api_; }
+  bool isolated() const { return isolated_lib_ != nullptr; }
   std::string resource_uri() const;  // file:// URI of <root>/resources, percent-encoded
   // The variable, or ImportError naming the FMU and listing close names.
   const ScalarVariable& variable(const std::string& name) const;
@@ -60,6 +67,7 @@ private:
   std::unique_ptr<TempDir> cache_;
   ModelDescription md_;
   std::unique_ptr<SharedLibrary> lib_;
+  std::unique_ptr<IsolatedLibrary> isolated_lib_;  // instead of lib_ in isolated mode
   Fmi2Api api_;
 };
 
@@ -153,6 +161,7 @@ private:
   mutable std::mutex log_mutex_;  // FMUs may log from their own threads
   std::deque<std::string> log_;
   bool initialized_ = false, terminated_ = false, fatal_ = false, counted_ = false;
+  bool in_initialization_mode_ = false;  // between fmi2EnterInitializationMode and a successful Exit
 };
 
 }  // namespace dieselmpc::master

@@ -10,11 +10,14 @@ target_compile_definitions(dmpc_master_testkit PRIVATE
   DMPC_NOCANCEL_SO="$<TARGET_FILE:dmpc_fixture_gain_nocancel>"
   DMPC_CRASH_SO="$<TARGET_FILE:dmpc_fixture_gain_crash>"
   DMPC_HANG_SO="$<TARGET_FILE:dmpc_fixture_gain_hang>"
+  DMPC_FIXTURE_VARIANT_DIR="${DMPC_FIXTURE_FMU_DIR}"
   DMPC_SHARED_DIR="${DIESELMPC_SHARED_DIR}")
 add_dependencies(dmpc_master_testkit dmpc_fixture_fmus)
 
-add_executable(test_master test_import.cpp test_system.cpp test_execution.cpp)
-target_link_libraries(test_master PRIVATE dmpc_master dmpc_master_testkit GTest::gtest_main)
+add_executable(test_master test_import.cpp test_system.cpp test_execution.cpp test_isolation.cpp
+  test_hostile_inputs.cpp)
+target_link_libraries(test_master PRIVATE dmpc_master dmpc_cli dmpc_master_testkit GTest::gtest_main)
+target_compile_definitions(test_master PRIVATE DMPC_PROJECT_FMU_DIR="${CMAKE_BINARY_DIR}/fmus")
 gtest_discover_tests(test_master TEST_PREFIX "master.")
 
 add_executable(test_master_cli test_cli.cpp)

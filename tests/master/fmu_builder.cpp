@@ -22,6 +22,20 @@ fs::path fixture(const std::string& n) {
 fs::path nocancel_library() { return DMPC_NOCANCEL_SO; }
 fs::path crash_library() { return DMPC_CRASH_SO; }
 fs::path hang_library() { return DMPC_HANG_SO; }
+fs::path broken_gain_library(const std::string& variant) {
+  fs::path p = fs::path(DMPC_FIXTURE_VARIANT_DIR) / ("gain_" + variant) / "Gain.so";
+  if (!fs::exists(p)) throw std::runtime_error(p.string() + ": no such fixture variant");
+  return p;
+}
+fs::path broken_gain_fmu(const std::string& variant, const fs::path& dst) {
+  auto entries = read_zip(fixture("Gain.fmu"));
+  bool replaced = false;
+  for (auto& e : entries)
+    if (e.name == "binaries/linux64/Gain.so") { e.data = read_file(broken_gain_library(variant)); replaced = true; }
+  if (!replaced) throw std::runtime_error("Gain.fmu has no binaries/linux64/Gain.so");
+  write_zip(dst, entries);
+  return dst;
+}
 fs::path shared_dir() { return DMPC_SHARED_DIR; }
 
 Scratch::Scratch() {

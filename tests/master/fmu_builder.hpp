@@ -14,6 +14,11 @@ fs::path fixture(const std::string& n);  // fixture_dir() / n, which must exist
 fs::path nocancel_library();            // Gain.so without fmi2CancelStep
 fs::path crash_library();               // Gain.so whose fmi2DoStep raises SIGSEGV
 fs::path hang_library();                // Gain.so whose fmi2DoStep never returns
+// Gain.so variants (tests/fixtures/CMakeLists.txt): "crash", "hang", "exit" (in fmi2DoStep from
+// t = 0.25 s on), "crash_instantiate", "crash_load", "hang_load" (library constructor).
+fs::path broken_gain_library(const std::string& variant);
+// Gain.fmu with that variant's binary, written to dst.
+fs::path broken_gain_fmu(const std::string& variant, const fs::path& dst);
 fs::path shared_dir();                  // DIESELMPC_SHARED_DIR (may not exist)
 
 // A fresh folder, removed at the end of the test.

@@ -1,4 +1,6 @@
 #include <gtest/gtest.h>
+
+#include <chrono>
 #include <sys/stat.h>
 
 #include <algorithm>
@@ -206,12 +208,75 @@ TEST(MasterCli, CheckSurvivesACrashingOrHangingFmu) {
       if (x.name == "binaries/linux64/Gain.so") x.data = read_file(so);
     write_zip(s / (std::string(name) + ".fmu"), e);
   }
+  // The trial run is isolated: the message names the call, the simulated time and the signal.
   auto r = sh("check " + (s / "crash.fmu").string());
   EXPECT_EQ(r.status, 1) << r.out;
-  EXPECT_NE(r.out.find("crashed during the short run (signal 11"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("the FMU crashed in fmi2DoStep at t = 0.3 s (step 0.1 s): signal 11"), std::string::npos) << r.out;
   r = sh("check --timeout 1 " + (s / "hang.fmu").string());
   EXPECT_EQ(r.status, 1) << r.out;
-  EXPECT_NE(r.out.find("did not finish within 1 s"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("fmi2DoStep at t = 0.3 s (step 0.1 s) did not return within the per-call limit of 1 s"),
+            std::string::npos) << r.out;
+}
+
+// Issue 18 item 3: a modelIdentifier climbing out of the archive is refused by the identifier rule
+// before it becomes a path: `check` never opens (or lists the exports of) a library outside.
+TEST(MasterCli, CheckNeverResolvesTheIdentifierOutsideTheArchive) {
+  Scratch s;
+  std::string up;
+  for (int i = 0; i < 30; ++i) up += "../";
+  const std::string id = up + "usr/lib/x86_64-linux-gnu/libm";
+  auto fmu = edited_fmu("Gain.fmu", s / "escape.fmu", [&](std::string md) {
+    return replace(md, "modelIdentifier=\"Gain\"", "modelIdentifier=\"" + id + "\"");
+  });
+  auto r = sh("check " + fmu.string());
+  EXPECT_EQ(r.status, 1) << r.out;
+  EXPECT_NE(r.out.find("is not a C identifier"), std::string::npos) << r.out;
+  EXPECT_EQ(r.out.find("not found"), std::string::npos) << r.out;  // no file looked up under that name
+  EXPECT_EQ(r.out.find("exports"), std::string::npos) << r.out;
+  EXPECT_EQ(r.out.find("not a readable ELF"), std::string::npos) << r.out;
+}
+
+// Issue 18: an FMU that exits in fmi2DoStep is not "passed"; a library constructor that crashes or
+// hangs at dlopen does not take `check` down or outlive --timeout.
+TEST(MasterCli, CheckReportsExitAndLoadFailuresOfTheFmu) {
+  Scratch s;
+  auto r = sh("check " + broken_gain_fmu("exit", s / "exit.fmu").string());
+  EXPECT_EQ(r.status, 1) << r.out;
+  EXPECT_NE(r.out.find("exited with status 0 in fmi2DoStep at t = 0.3"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("FAILED"), std::string::npos) << r.out;
+  r = sh("check " + broken_gain_fmu("crash_load", s / "crash_load.fmu").string());
+  EXPECT_EQ(r.status, 1) << r.out;
+  EXPECT_NE(r.out.find("crashed in dlopen (library constructors): signal 11"), std::string::npos) << r.out;
+  const auto t0 = std::chrono::steady_clock::now();
+  r = sh("check --timeout 1 " + broken_gain_fmu("hang_load", s / "hang_load.fmu").string());
+  EXPECT_EQ(r.status, 1) << r.out;
+  EXPECT_NE(r.out.find("did not return within the per-call limit of 1 s"), std::string::npos) << r.out;
+  EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::seconds(30));  // bounded, not a timing assertion
+  r = sh("check " + broken_gain_fmu("crash_instantiate", s / "crash_inst.fmu").string());
+  EXPECT_EQ(r.status, 1) << r.out;
+  EXPECT_NE(r.out.find("crashed in fmi2Instantiate: signal 11"), std::string::npos) << r.out;
+}
+
+// simulate --isolate: a crashing FMU is an error of ours with status 1, the rows before it kept;
+// without --isolate an FMU calling exit() still ends the run with status 1, not 0.
+TEST(MasterCli, SimulateIsolatedSurvivesACrashingFmu) {
+  Scratch s;
+  for (const char* f : {"gain_integrator.ssd", "gain.ssv", "Integrator.fmu"}) fs::copy_file(fixture(f), s / f);
+  broken_gain_fmu("crash", s / "Gain.fmu");
+  const std::string base = "simulate " + (s / "gain_integrator.ssd").string() + " --input " + fixture("ramp.csv").string() +
+                           " -q --stop 1 --step 0.1 -o " + (s / "r.csv").string();
+  auto r = sh(base + " --isolate");
+  EXPECT_EQ(r.status, 1) << r.out;
+  EXPECT_NE(r.out.find("component 'gain'"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("signal 11 (Segmentation fault)"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("4 rows kept"), std::string::npos) << r.out;
+  EXPECT_EQ(dieselmpc::csv::read_csv(s / "r.csv").rows(), 4u);
+  fs::remove(s / "Gain.fmu");
+  broken_gain_fmu("exit", s / "Gain.fmu");
+  r = sh(base);
+  EXPECT_EQ(r.status, 1) << r.out;
+  EXPECT_NE(r.out.find("an FMU called exit() during the run"), std::string::npos) << r.out;
+  EXPECT_EQ(dieselmpc::csv::read_csv(s / "r.csv").rows(), 4u);
 }
 
 // --fmu-dir: a system file whose FMUs are elsewhere (the shipped .ssd next to no FMU, run on a build's).
