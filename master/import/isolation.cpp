@@ -1,6 +1,5 @@
 #include "import/isolation.hpp"
 
-#include <poll.h>
 #include <signal.h>
 #include <sys/prctl.h>
 #include <sys/socket.h>
@@ -134,34 +133,53 @@ bool send_all(int fd, const std::string& data) {
   return true;
 }
 
-// Reads exactly n bytes; false on EOF/error. With a deadline (parent side), also false on timeout
-// (then *timed_out is set).
-bool recv_all(int fd, char* out, std::size_t n, const std::chrono::steady_clock::time_point* deadline, bool* timed_out) {
-  std::size_t done = 0;
-  while (done < n) {
-    if (deadline) {
-      const auto left =
-          std::chrono::duration_cast<std::chrono::milliseconds>(*deadline - std::chrono::steady_clock::now()).count();
-      if (left <= 0) { *timed_out = true; return false; }
-      pollfd p{fd, POLLIN, 0};
-      int pr = ::poll(&p, 1, static_cast<int>(std::min<long long>(left, 1000)));
-      if (pr < 0 && errno == EINTR) continue;
-      if (pr == 0) continue;
-    }
-    ssize_t r = ::recv(fd, out + done, n - done, 0);
-    if (r < 0 && errno == EINTR) continue;
-    if (r <= 0) return false;
-    done += static_cast<std::size_t>(r);
-  }
-  return true;
-}
+// Bytes received and not yet taken as frames. Each side reads as much as is there in one recv, so a
+// call costs one send and one recv per side (the round trip is the price of isolation).
+}  // namespace
 
-bool recv_frame(int fd, std::string& frame, const std::chrono::steady_clock::time_point* deadline, bool* timed_out) {
-  std::uint32_t n = 0;
-  if (!recv_all(fd, reinterpret_cast<char*>(&n), 4, deadline, timed_out)) return false;
-  if (n == 0 || n > kMaxFrameBytes) throw ProtocolError("message of " + std::to_string(n) + " bytes");
-  frame.resize(n);
-  return recv_all(fd, frame.data(), n, deadline, timed_out);
+struct RxBuffer {
+  std::string data;
+  std::size_t start = 0;
+};
+
+namespace {
+
+// The next frame, reading more as needed; false on EOF/error, or (with a deadline: the master's
+// side, whose socket has SO_RCVTIMEO so that a blocked recv wakes up to look) on timeout, then
+// *timed_out is set. Throws ProtocolError on an impossible length.
+bool recv_frame(int fd, RxBuffer& rx, std::string& frame, const std::chrono::steady_clock::time_point* deadline,
+                bool* timed_out) {
+  for (;;) {
+    const std::size_t avail = rx.data.size() - rx.start;
+    if (avail >= 4) {
+      std::uint32_t n = 0;
+      std::memcpy(&n, rx.data.data() + rx.start, 4);
+      if (n == 0 || n > kMaxFrameBytes) throw ProtocolError("message of " + std::to_string(n) + " bytes");
+      if (avail - 4 >= n) {
+        frame.assign(rx.data, rx.start + 4, n);
+        rx.start += 4 + std::size_t{n};
+        if (rx.start == rx.data.size()) {
+          rx.data.clear();
+          rx.start = 0;
+        }
+        return true;
+      }
+    }
+    if (deadline && std::chrono::steady_clock::now() >= *deadline) {
+      *timed_out = true;
+      return false;
+    }
+    if (rx.start > 0) {
+      rx.data.erase(0, rx.start);
+      rx.start = 0;
+    }
+    char chunk[1 << 16];
+    const ssize_t r = ::recv(fd, chunk, sizeof chunk, 0);
+    if (r < 0 && errno == EINTR) continue;
+    if (r < 0 && deadline && (errno == EAGAIN || errno == EWOULDBLOCK)) continue;  // SO_RCVTIMEO: look at the clock
+    if (r <= 0) return false;
+    rx.data.append(chunk, static_cast<std::size_t>(r));
+  }
 }
 
 // ---- the child ---------------------------------------------------------------------------------
@@ -208,9 +226,10 @@ std::uint64_t as_u64(const void* p) { return static_cast<std::uint64_t>(reinterp
   }
   std::map<fmi2Component, std::unique_ptr<fmi2CallbackFunctions>> callbacks;  // alive until FreeInstance
   std::string frame;
+  RxBuffer rx;
   for (;;) {
     try {
-      if (!recv_frame(fd, frame, nullptr, nullptr)) ::_exit(0);  // the master is gone
+      if (!recv_frame(fd, rx, frame, nullptr, nullptr)) ::_exit(0);  // the master is gone
       Reader in{frame};
       if (in.pod<std::uint8_t>() != kRequest) ::_exit(4);
       const auto op = in.pod<std::uint8_t>();
@@ -445,7 +464,7 @@ struct IsolatedLibrary::Impl {
       bool timed_out = false;
       bool got = false;
       try {
-        got = recv_frame(lib.fd_, frame, &deadline, &timed_out);
+        got = recv_frame(lib.fd_, *lib.rx_, frame, &deadline, &timed_out);
       } catch (const ProtocolError& e) {
         ::kill(lib.pid_, SIGKILL);
         lib.death_ = "it sent a malformed message (" + std::string(e.what()) + ") and was killed";
@@ -794,6 +813,13 @@ IsolatedLibrary::IsolatedLibrary(const std::filesystem::path& so, std::string la
   ::close(fds[1]);
   fd_ = fds[0];
   alive_ = true;
+  rx_ = std::make_shared<RxBuffer>();
+  {  // a blocked recv wakes at least once a second to compare with the call's deadline
+    const double wake_s = std::min(call_timeout_s_, 1.0);
+    timeval tv{static_cast<time_t>(wake_s), static_cast<suseconds_t>((wake_s - std::floor(wake_s)) * 1e6)};
+    if (tv.tv_sec == 0 && tv.tv_usec == 0) tv.tv_usec = 1000;
+    ::setsockopt(fd_, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
+  }
   // The child's first word: loaded (with version and platform) or why not.
   std::string frame;
   bool timed_out = false;
@@ -801,7 +827,7 @@ IsolatedLibrary::IsolatedLibrary(const std::filesystem::path& so, std::string la
                         std::chrono::milliseconds(static_cast<long long>(std::min(call_timeout_s_, 1e6) * 1000.0));
   std::string failure;
   try {
-    if (recv_frame(fd_, frame, &deadline, &timed_out)) {
+    if (recv_frame(fd_, *rx_, frame, &deadline, &timed_out)) {
       Reader in{frame};
       const auto kind = in.pod<std::uint8_t>();
       if (kind == kReady) {

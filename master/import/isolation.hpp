@@ -9,12 +9,15 @@
 #include <sys/types.h>
 
 #include <filesystem>
+#include <memory>
 #include <mutex>
 #include <string>
 
 #include "import/binding.hpp"
 
 namespace dieselmpc::master {
+
+struct RxBuffer;  // isolation.cpp
 
 class IsolatedLibrary {
 public:
@@ -43,6 +46,7 @@ private:
   std::string death_;  // what ended the child, once it is gone
   std::string version_, types_platform_;
   std::size_t slot_ = 0;
+  std::shared_ptr<RxBuffer> rx_;  // received bytes not yet taken as frames
   Fmi2Api api_;
 };
 
