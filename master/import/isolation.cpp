@@ -800,6 +800,9 @@ IsolatedLibrary::IsolatedLibrary(const std::filesystem::path& so, std::string la
     ::prctl(PR_SET_PDEATHSIG, SIGKILL);
     if (::getppid() != parent) ::_exit(5);
     ::signal(SIGPIPE, SIG_IGN);
+    // The FMU's crash must end this process by its signal, which the master reports: handlers the
+    // master installed (a sanitizer's, an application's) are not the FMU's.
+    for (int sig : {SIGSEGV, SIGBUS, SIGFPE, SIGILL, SIGABRT}) ::signal(sig, SIG_DFL);
     ::signal(SIGINT, SIG_IGN);  // Ctrl-C is the master's to handle; it ends the child by closing the socket
     const int fd = 3;
     if (fds[1] != fd) {

@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 #include <sys/stat.h>
 
+#include <algorithm>
 #include <cmath>
 #include <functional>
 
@@ -88,16 +89,18 @@ TEST(MasterArchive, RejectsDuplicateNames) {
 TEST(MasterArchive, RejectsOversizedEntries) {
   Scratch s;
   auto e = gain_entries();
-  e.push_back({"resources/big.bin", std::string(200000, 'x')});  // compresses to almost nothing
+  std::size_t largest = 0;  // Gain.so: ~20 kB in a release build, ~100 kB with the sanitizers
+  for (const auto& x : e) largest = std::max(largest, x.data.size());
+  e.push_back({"resources/big.bin", std::string(largest + 200000, 'x')});  // compresses to almost nothing
   write_zip(s / "big.fmu", e);
   ExtractLimits lim;
-  lim.max_entry_bytes = 100000;
+  lim.max_entry_bytes = largest + 100000;
   fs::create_directories(s / "out");
   auto msg = error_of([&] { extract_archive(s / "big.fmu", s / "out", lim); });
   EXPECT_NE(msg.find("resources/big.bin"), std::string::npos) << msg;
   EXPECT_NE(msg.find("limit"), std::string::npos) << msg;
   ExtractLimits total;
-  total.max_total_bytes = 150000;
+  total.max_total_bytes = largest + 150000;
   fs::create_directories(s / "out2");
   msg = error_of([&] { extract_archive(s / "big.fmu", s / "out2", total); });
   EXPECT_NE(msg.find("total limit"), std::string::npos) << msg;
