@@ -14,6 +14,18 @@ endif()
 # Code that wants AVX2/FMA (NN training, inference kernels) opts in per target or by runtime dispatch.
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
 
+# Sanitizers for every target, e.g. "address,undefined" (scripts/sanitize.sh); libFuzzer targets in
+# fuzz/ with clang (scripts/fuzz.sh). Both off in the normal build.
+set(DIESELMPC_SANITIZE "" CACHE STRING "-fsanitize= list for every target (empty: none)")
+option(DIESELMPC_FUZZ "Build the libFuzzer targets in fuzz/ (clang)" OFF)
+if(DIESELMPC_SANITIZE)
+  add_compile_options(-fsanitize=${DIESELMPC_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  add_link_options(-fsanitize=${DIESELMPC_SANITIZE})
+endif()
+if(DIESELMPC_FUZZ)
+  add_compile_options(-fsanitize=fuzzer-no-link)
+endif()
+
 option(DIESELMPC_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(DIESELMPC_BUILD_BENCH "Build the Google Benchmark programs" ON)
 
@@ -38,4 +50,7 @@ if(DIESELMPC_BUILD_TESTS)
 endif()
 if(DIESELMPC_BUILD_BENCH)
   add_subdirectory(bench)
+endif()
+if(DIESELMPC_FUZZ)
+  add_subdirectory(fuzz)
 endif()

@@ -1,8 +1,12 @@
 #!/usr/bin/env bash
 # Install the Debian packages dieselmpc needs (only those missing), then configure and build.
 # Usage: scripts/setup.sh [build-dir]   (default: build)
+#        scripts/setup.sh --packages-only [extra Debian packages]   (no build; scripts/sanitize.sh, fuzz.sh)
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+packages_only=0
+extra_packages=()
+if [[ "${1:-}" == "--packages-only" ]]; then packages_only=1; shift; extra_packages=("$@"); set --; fi
 build_dir="${1:-$here/build}"
 
 packages=(
@@ -12,6 +16,7 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   binutils
 )
+packages+=("${extra_packages[@]}")
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
@@ -23,6 +28,7 @@ if ((${#missing[@]})); then
   "${sudo_cmd[@]}" apt-get update -qq
   DEBIAN_FRONTEND=noninteractive "${sudo_cmd[@]}" apt-get install -y -qq --no-install-recommends "${missing[@]}"
 fi
+((packages_only)) && exit 0
 
 cmake -S "$here" -B "$build_dir" -G Ninja -DCMAKE_BUILD_TYPE=Release
 cmake --build "$build_dir" --parallel "$(nproc)"

@@ -45,8 +45,6 @@ int main(int argc, char** argv) {
   LoadOptions load;
   load.isolated = argc > 7 && std::string(argv[7]) == "--isolate";
   fs::create_directories(out);
-  dieselmpc::csv::Table first;
-  bool identical = true;
   for (int r = 0; r < runs; ++r) {
     const fs::path csv = out / ("run" + std::to_string(r) + ".csv");
     {
@@ -62,11 +60,16 @@ int main(int argc, char** argv) {
       std::printf("run %d: %llu steps, %.1f s wall\n", r, static_cast<unsigned long long>(s.steps), s.wall_seconds);
     }  // system, FMUs and instances gone: what is still resident now is what a run leaves behind
     std::printf("run %d: VmRSS %ld kB, VmHWM %ld kB\n", r, status_kb("VmRSS:"), status_kb("VmHWM:"));
-    auto t = dieselmpc::csv::read_csv(csv);
-    if (r == 0) { first = t; continue; }
+    std::fflush(stdout);
+  }
+  // Compared after all runs, so that reading the results does not count in the figures above.
+  bool identical = true;
+  const auto first = dieselmpc::csv::read_csv(out / "run0.csv");
+  for (int r = 1; r < runs; ++r) {
+    const auto t = dieselmpc::csv::read_csv(out / ("run" + std::to_string(r) + ".csv"));
     for (std::size_t c = 0; c < t.cols(); ++c) {
       if (t.names[c].find("solve_time") != std::string::npos) continue;
-      if (t.data[c] != first.data[c]) {
+      if (c >= first.cols() || t.names[c] != first.names[c] || t.data[c] != first.data[c]) {
         identical = false;
         std::printf("run %d: column %s differs from run 0\n", r, t.names[c].c_str());
       }
