@@ -10,7 +10,8 @@ add_library(dieselmpc_hierarchicalmpc STATIC
   controller/hierarchical_controller.cpp
   controller/communication_step.cpp
 )
-target_include_directories(dieselmpc_hierarchicalmpc PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_include_directories(dieselmpc_hierarchicalmpc PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
+  PRIVATE ${PROJECT_SOURCE_DIR}/fmu/common/include)  # header-only dieselmpc/fmu/bounded_read.hpp
 target_link_libraries(dieselmpc_hierarchicalmpc PUBLIC Eigen3::Eigen)
 target_compile_features(dieselmpc_hierarchicalmpc PUBLIC cxx_std_20)
 

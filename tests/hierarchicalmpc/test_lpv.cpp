@@ -200,5 +200,21 @@ TEST(LpvFile, MissingFileIsAClearError) {
   }
 }
 
+// Issue 18: `lpv_file` set to a device or a folder: a bounded read and a message.
+TEST(LpvFile, DeviceOrFolderIsRefusedWithABoundedRead) {
+  try {
+    read_lpv_table_file("/dev/zero");
+    FAIL() << "/dev/zero accepted";
+  } catch (const LpvError& e) {
+    EXPECT_NE(std::string(e.what()).find("/dev/zero: more than"), std::string::npos) << e.what();
+  }
+  try {
+    read_lpv_table_file("/tmp");
+    FAIL() << "a folder accepted";
+  } catch (const LpvError& e) {
+    EXPECT_NE(std::string(e.what()).find("is a directory"), std::string::npos) << e.what();
+  }
+}
+
 }  // namespace
 }  // namespace dieselmpc::hierarchicalmpc

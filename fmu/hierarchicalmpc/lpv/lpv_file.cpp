@@ -1,5 +1,7 @@
 #include "lpv/lpv_file.hpp"
 
+#include "dieselmpc/fmu/bounded_read.hpp"
+
 #include <array>
 #include <charconv>
 #include <cmath>
@@ -295,8 +297,9 @@ LpvTable read_lpv_table(std::istream& in, const std::string& name) {
 }
 
 LpvTable read_lpv_table_file(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw LpvError(path + ": cannot open LPV table file");
+  // A bounded read: `lpv_file` is an FMU parameter, and /dev/zero or a folder must fail with a message.
+  // The shipped tables are a few hundred kB; 64 MB is far beyond any identification grid.
+  std::istringstream in(fmu::read_bounded<LpvError>(path, 64u << 20, "LPV table file"));
   return read_lpv_table(in, path);
 }
 
