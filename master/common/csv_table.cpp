@@ -38,8 +38,11 @@ bool is_blank(std::string_view line) { return trim(line).empty(); }
 // 100 MB message.
 std::string quote_excerpt(std::string_view s) {
   constexpr std::size_t kShown = 80;
-  if (s.size() <= kShown) return "'" + std::string(s) + "'";
-  return "'" + std::string(s.substr(0, kShown)) + "...' (" + std::to_string(s.size()) + " characters)";
+  // Appended piecewise (a false -Wrestrict in GCC 12 otherwise, as in position()).
+  std::string out(1, '\'');
+  out.append(s.substr(0, kShown));
+  if (s.size() <= kShown) return out.append(1, '\'');
+  return out.append("...' (").append(std::to_string(s.size())).append(" characters)");
 }
 
 // No CSV the pipeline reads comes near this; a bound on memory for a device or a wrong file.
