@@ -279,6 +279,27 @@ TEST(MasterCli, SimulateIsolatedSurvivesACrashingFmu) {
   EXPECT_EQ(dieselmpc::csv::read_csv(s / "r.csv").rows(), 4u);
 }
 
+// Issue 18 item 8: stray --input columns are named up to 20, the rest counted (a million of them made
+// 67 MB of warnings before).
+TEST(MasterCli, UnmatchedInputColumnsAreCappedInTheWarnings) {
+  Scratch s;
+  std::string header = "time,v", row = "0,0", row2 = "1,1";
+  for (int i = 0; i < 50; ++i) {
+    header += ",stray" + std::to_string(i);
+    row += ",0";
+    row2 += ",0";
+  }
+  write_file(s / "in.csv", header + "\n" + row + "\n" + row2 + "\n");
+  auto r = sh("simulate " + fixture("gain_integrator.ssd").string() + " --input " + (s / "in.csv").string() +
+              " -q --stop 0.2 -o " + (s / "r.csv").string());
+  EXPECT_EQ(r.status, 0) << r.out;
+  std::size_t named = 0;
+  for (std::size_t p = r.out.find("matches no system input"); p != std::string::npos; p = r.out.find("matches no system input", p + 1))
+    ++named;
+  EXPECT_EQ(named, 20u) << r.out;
+  EXPECT_NE(r.out.find("30 more columns match no system input"), std::string::npos) << r.out;
+}
+
 // --fmu-dir: a system file whose FMUs are elsewhere (the shipped .ssd next to no FMU, run on a build's).
 TEST(MasterCli, SimulateFmuDirResolvesSourcesThereFirst) {
   Scratch s;
