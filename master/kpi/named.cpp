@@ -21,4 +21,9 @@ void append_named(const TrackingKpi& k, std::string_view signal, std::string_vie
   out.push_back({s + "_steady_mean" + suffix, u, k.steady_mean});
 }
 
+void append_named(const DriveKpi& k, std::vector<NamedValue>& out) {
+  out.push_back({"torque_deficit_rms_Nm", "N.m", k.torque_deficit_rms_Nm});
+  out.push_back({"smoke_limiter_active_s", "s", k.smoke_limiter_active_s});
+}
+
 }  // namespace dieselmpc::kpi

@@ -1,7 +1,7 @@
 // The KPIs of a run by name, for tools that pick KPIs from a list instead of from struct fields (the
 // sweep's spec and merged CSV, docs/sweep.md). One name per KPI, with its unit in the name where it has
-// one: "cumulative_NOx_ppm_s", "average_soot_pct", "p_im_rms_kPa". A KPI added to EmissionsKpi or
-// TrackingKpi gets its line here, and every sweep sees it.
+// one: "cumulative_NOx_ppm_s", "average_soot_pct", "p_im_rms_kPa". A KPI added to EmissionsKpi,
+// TrackingKpi or DriveKpi gets its line here, and every sweep sees it.
 #pragma once
 
 #include <string>
@@ -25,5 +25,8 @@ void append_named(const EmissionsKpi& k, std::string_view prefix, std::vector<Na
 // <signal>_rms_<unit>, <signal>_max_abs_<unit>, <signal>_steady_rms_<unit>, <signal>_steady_mean_<unit>:
 // the tracking error of one signal ("p_im", "kPa" gives p_im_rms_kPa, ...); unit "%" is written "pct".
 void append_named(const TrackingKpi& k, std::string_view signal, std::string_view unit, std::vector<NamedValue>& out);
+
+// torque_deficit_rms_Nm, smoke_limiter_active_s: what limiting the fuel costs (kpi.hpp, DriveKpi).
+void append_named(const DriveKpi& k, std::vector<NamedValue>& out);
 
 }  // namespace dieselmpc::kpi

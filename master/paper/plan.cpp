@@ -163,6 +163,11 @@ StudyPlan make_plan(StudyOptions o) {
                           s.name == n.plant + ".w_inj_smoke_max");
     if (s.connected || own || limiter) plan.recorded.push_back(s.name);
   }
+  plan.has_drive = std::find(plan.recorded.begin(), plan.recorded.end(), n.plant + ".M_e") != plan.recorded.end() &&
+                   std::all_of(plan.scenarios.begin(), plan.scenarios.end(),
+                               [](const ScenarioInputs& in) {
+                                 return !in.inputs.t_s.empty() && in.inputs.M_ref_Nm.size() == in.inputs.t_s.size();
+                               });
   plan.options = std::move(o);
   return plan;
 }

@@ -75,6 +75,7 @@ struct StudyPlan {
   std::unique_ptr<master::System> system;
   double step_s = 0;
   bool has_physics = false;
+  bool has_drive = false;  // the plant's torque M_e is recorded and every scenario has a reference torque
   std::vector<TuningFile> tunings;
   std::vector<ScenarioInputs> scenarios;
   std::vector<std::string> recorded;  // the time-series CSV's columns (after time)

@@ -92,7 +92,7 @@ study::RunResult run_kpis(const StudyPlan& plan, study::Scenario s, study::Tunin
   // Requested (the scenario's reference torque, linear between its samples) minus delivered brake torque, and
   // the smoke limiter's time.
   const cycles::Scenario& sc = plan.scenario(s).inputs;
-  if (series.find(col(n.plant, "M_e")) && !sc.t_s.empty()) {
+  if (plan.has_drive) {
     const std::vector<double>& t = series.column("time");
     std::vector<double> M_req(t.size());
     for (std::size_t i = 0; i < t.size(); ++i) {

@@ -49,20 +49,22 @@ std::vector<std::pair<std::string, std::string>> controller_values(const paper::
 
 study::Scenario scenario_of(const std::string& key) { return paper::parse_scenarios(key).front(); }
 
-// A KPI group added to study::RunResult (e.g. the drive KPIs with torque_deficit_rms_Nm) gets its line
-// here and in kpi_names' probe; then every sweep has it and collect's constraint applies.
+// A KPI group added to study::RunResult gets its line here and in kpi_names' probe; then every sweep has
+// it and collect's constraint applies (torque_deficit_rms_Nm comes with the drive KPIs).
 std::vector<kpi::NamedValue> named_kpis(const study::RunResult& r) {
   std::vector<kpi::NamedValue> out;
   kpi::append_named(r.emissions, "", out);
   if (r.physics) kpi::append_named(*r.physics, "physics_", out);
   if (r.p_im_kPa) kpi::append_named(*r.p_im_kPa, "p_im", "kPa", out);
   if (r.chi_egr_pct) kpi::append_named(*r.chi_egr_pct, "chi_egr", "%", out);
+  if (r.drive) kpi::append_named(*r.drive, out);
   return out;
 }
 
-std::vector<std::string> kpi_names(bool has_physics) {
+std::vector<std::string> kpi_names(bool has_physics, bool has_drive) {
   study::RunResult probe{study::Scenario::StepRamp, study::Tuning::Baseline, {}, {}, kpi::TrackingKpi{}, kpi::TrackingKpi{}};
   if (has_physics) probe.physics = kpi::EmissionsKpi{};
+  if (has_drive) probe.drive = kpi::DriveKpi{};
   std::vector<std::string> names;
   for (const auto& v : named_kpis(probe)) names.push_back(v.name);
   return names;
@@ -128,7 +130,7 @@ Sweep prepare(Spec spec, PrepareOptions options) {
       }
     }
 
-  const auto known = kpi_names(s.plan.has_physics);
+  const auto known = kpi_names(s.plan.has_physics, s.plan.has_drive);
   std::string known_list;
   for (const auto& k : known) known_list += (known_list.empty() ? "" : ", ") + k;
   s.outputs = spec.outputs.empty() ? known : spec.outputs;

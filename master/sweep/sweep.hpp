@@ -48,10 +48,10 @@ private:
 Sweep prepare(Spec spec, PrepareOptions options);
 
 // Every KPI of one run by name (kpi/named.hpp), in a fixed order: the loop's emissions model, the
-// physics model's second opinion (physics_*), the airpath tracking errors.
+// physics model's second opinion (physics_*), the airpath tracking errors, the drive KPIs (torque deficit).
 std::vector<kpi::NamedValue> named_kpis(const study::RunResult& r);
-// The names named_kpis gives for a plan (with or without the physics model).
-std::vector<std::string> kpi_names(bool has_physics);
+// The names named_kpis gives for a plan (with or without the physics model and the drive KPIs).
+std::vector<std::string> kpi_names(bool has_physics, bool has_drive);
 
 study::Scenario scenario_of(const std::string& file_key);
 

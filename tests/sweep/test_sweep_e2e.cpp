@@ -108,6 +108,10 @@ TEST(SweepThreads, RunsResumesAndMatchesThePaperPath) {
   EXPECT_EQ(kpi("average_soot_pct"), runs.column("average_soot")[row]);
   EXPECT_EQ(kpi("peak_NOx_ppm"), runs.column("peak_NOx")[row]);
   EXPECT_EQ(kpi("p_im_rms_kPa"), runs.column("p_im_rms")[row]);
+  // The drive KPIs reach the sweep too (the torque constraint of collect uses the first).
+  EXPECT_EQ(kpi("torque_deficit_rms_Nm"), runs.column("torque_deficit_rms_Nm")[row]);
+  EXPECT_EQ(kpi("smoke_limiter_active_s"), runs.column("smoke_limiter_active_s")[row]);
+  EXPECT_GT(kpi("torque_deficit_rms_Nm"), 0.0);
 
   // A rerun runs nothing and leaves the results alone.
   const auto some = sweep::result_file(dir, "step_ramp-baseline");
