@@ -6,6 +6,7 @@
 #include "common.hpp"
 #include "dieselmpc/airpath/errors.hpp"
 #include "dieselmpc/airpath/fuel_maps.hpp"
+#include "dieselmpc/airpath/smoke_limiter.hpp"
 
 namespace dieselmpc::airpath {
 namespace {
@@ -102,6 +103,18 @@ TEST(AirpathParameters, DeviceOrFolderIsRefusedWithABoundedRead) {
     FAIL() << "/dev/zero accepted as fuel maps";
   } catch (const ResourceFileError& e) {
     EXPECT_NE(std::string(e.what()).find("more than"), std::string::npos) << e.what();
+  }
+  try {
+    SmokeLimiterMap::load("/dev/zero");
+    FAIL() << "/dev/zero accepted as a smoke-limiter map";
+  } catch (const ResourceFileError& e) {
+    EXPECT_NE(std::string(e.what()).find("/dev/zero: more than"), std::string::npos) << e.what();
+  }
+  try {
+    SmokeLimiterMap::load("/tmp");
+    FAIL() << "a folder accepted as a smoke-limiter map";
+  } catch (const ResourceFileError& e) {
+    EXPECT_NE(std::string(e.what()).find("is a directory"), std::string::npos) << e.what();
   }
 }
 

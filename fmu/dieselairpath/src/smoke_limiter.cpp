@@ -3,11 +3,11 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
-#include <fstream>
 #include <sstream>
 
 #include "dieselmpc/airpath/errors.hpp"
 #include "dieselmpc/airpath/model.hpp"
+#include "dieselmpc/fmu/bounded_read.hpp"
 
 namespace dieselmpc::airpath {
 namespace {
@@ -69,11 +69,8 @@ SmokeLimiterMap SmokeLimiterMap::parse(const std::string& text, const std::strin
 }
 
 SmokeLimiterMap SmokeLimiterMap::load(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
-  if (!f) throw ResourceFileError(path + ": cannot open the smoke-limiter map file");
-  std::ostringstream buf;
-  buf << f.rdbuf();
-  return parse(buf.str(), path);
+  // A file-valued FMU parameter (smoke_limiter_file): bounded like every other resource file.
+  return parse(fmu::read_bounded<ResourceFileError>(path, 1u << 20, "smoke-limiter map file"), path);
 }
 
 double SmokeLimiterMap::lambda_min(double N_e_rpm) const {
