@@ -8,20 +8,14 @@
 #include <sstream>
 
 #include "dieselmpc/airpath/errors.hpp"
+#include "resource_text.hpp"
 #include "dieselmpc/fmu/bounded_read.hpp"
 
 namespace dieselmpc::airpath {
 namespace {
 
-[[noreturn]] void fail(const std::string& source, int line, const std::string& msg) {
-  throw ResourceFileError(source + (line > 0 ? ":" + std::to_string(line) : std::string()) + ": " + msg);
-}
-
-std::string trim(const std::string& s) {
-  const auto b = s.find_first_not_of(" \t\r");
-  if (b == std::string::npos) return {};
-  return s.substr(b, s.find_last_not_of(" \t\r") - b + 1);
-}
+using detail::fail;
+using detail::trim;
 
 // Index i and weight so that v ~ axis[i]*(1-w) + axis[i+1]*w, clamped to the axis.
 void locate(const std::vector<double>& axis, double v, std::size_t& i, double& w) {

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "dieselmpc/airpath/errors.hpp"
+#include "resource_text.hpp"
 #include "dieselmpc/fmu/bounded_read.hpp"
 
 namespace dieselmpc::airpath {
@@ -81,13 +82,7 @@ const std::vector<Field>& fields() {
 }
 #undef DMPC_FIELD
 
-[[noreturn]] void fail(const std::string& source, int line, const std::string& msg) {
-  std::ostringstream os;
-  os << source;
-  if (line > 0) os << ":" << line;
-  os << ": " << msg;
-  throw ResourceFileError(os.str());
-}
+using detail::fail;
 
 void check_ranges(const Parameters& p, const std::string& source) {
   auto require = [&](bool ok, const char* what) {

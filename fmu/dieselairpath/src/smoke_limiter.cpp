@@ -6,21 +6,15 @@
 #include <sstream>
 
 #include "dieselmpc/airpath/errors.hpp"
+#include "resource_text.hpp"
 #include "dieselmpc/airpath/model.hpp"
 #include "dieselmpc/fmu/bounded_read.hpp"
 
 namespace dieselmpc::airpath {
 namespace {
 
-[[noreturn]] void fail(const std::string& source, int line, const std::string& msg) {
-  throw ResourceFileError(source + (line > 0 ? ":" + std::to_string(line) : std::string()) + ": " + msg);
-}
-
-std::string trim(const std::string& s) {
-  const auto b = s.find_first_not_of(" \t\r");
-  if (b == std::string::npos) return {};
-  return s.substr(b, s.find_last_not_of(" \t\r") - b + 1);
-}
+using detail::fail;
+using detail::trim;
 
 double number(const std::string& cell, const std::string& source, int line, const char* what) {
   const std::string c = trim(cell);
