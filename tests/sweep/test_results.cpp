@@ -4,6 +4,8 @@
 // constraint's KPI, the references' dominance count.
 #include <gtest/gtest.h>
 
+#include "scratch.hpp"
+
 #include <fstream>
 #include <sstream>
 
@@ -18,23 +20,12 @@ namespace fs = std::filesystem;
 
 namespace {
 
-struct Scratch {
-  fs::path dir;
-  Scratch() {
-    dir = fs::temp_directory_path() / ("dmpc_sweep_results_" + std::to_string(::getpid()) + "_" +
-                                       ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir);
-    fs::create_directories(dir);
-  }
-  ~Scratch() { fs::remove_all(dir); }
-};
+using sweep_test::read;
 
-std::string read(const fs::path& f) {
-  std::ifstream in(f, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+// A scratch folder of this file's tests.
+struct Scratch : sweep_test::Scratch {
+  Scratch() : sweep_test::Scratch("dmpc_sweep_results") {}
+};
 
 void write(const fs::path& f, const std::string& t) { std::ofstream(f, std::ios::binary) << t; }
 

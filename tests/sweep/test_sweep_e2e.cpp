@@ -4,6 +4,8 @@
 // error and does not block the others, and a folder of another spec is refused.
 #include <gtest/gtest.h>
 
+#include "scratch.hpp"
+
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -20,23 +22,12 @@ using namespace dieselmpc;
 
 namespace {
 
-struct Scratch {
-  fs::path dir;
-  Scratch() {
-    dir = fs::temp_directory_path() / ("dmpc_sweep_e2e_" + std::to_string(::getpid()) + "_" +
-                                       ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir);
-    fs::create_directories(dir);
-  }
-  ~Scratch() { fs::remove_all(dir); }
-};
+using sweep_test::read;
 
-std::string read(const fs::path& f) {
-  std::ifstream in(f, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+// A scratch folder of this file's tests.
+struct Scratch : sweep_test::Scratch {
+  Scratch() : sweep_test::Scratch("dmpc_sweep_e2e") {}
+};
 
 int cli(const std::string& args, std::string& out) {
   const std::string cmd = std::string("'") + DMPC_CLI + "' " + args + " 2>&1";
