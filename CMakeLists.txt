@@ -42,6 +42,7 @@ if(DIESELMPC_BUILD_TESTS)
   include(GoogleTest)
 endif()
 
+add_subdirectory(lib)               # shared formats (layer 0): lib/<name>/include/dieselmpc/<name>/
 add_subdirectory(fmu)               # FMI 2.0 C API, the one adapter, one folder per unit
 add_subdirectory(modelDescription)  # modelDescription.xml generator (build time)
 add_subdirectory(master)            # importer, system, algorithm, observers, CLI

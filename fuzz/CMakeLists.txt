@@ -11,7 +11,7 @@ dmpc_fuzz_target(fuzz_model_description)
 target_link_libraries(fuzz_model_description PRIVATE dieselmpc_md_xml)
 
 dmpc_fuzz_target(fuzz_csv)
-target_link_libraries(fuzz_csv PRIVATE dmpc_csv)
+target_link_libraries(fuzz_csv PRIVATE dieselmpc::csv)
 
 dmpc_fuzz_target(fuzz_elf ${PROJECT_SOURCE_DIR}/master/cli/elf_reader.cpp)
 target_include_directories(fuzz_elf PRIVATE ${PROJECT_SOURCE_DIR}/master)
@@ -22,11 +22,9 @@ target_link_libraries(fuzz_ssp PRIVATE dmpc_system)
 dmpc_fuzz_target(fuzz_weights)
 target_link_libraries(fuzz_weights PRIVATE dmpc_nn)
 
-# The LPV reader and table only, not the whole controller library.
-dmpc_fuzz_target(fuzz_lpv ${PROJECT_SOURCE_DIR}/fmu/hierarchicalmpc/lpv/lpv_file.cpp
-                 ${PROJECT_SOURCE_DIR}/fmu/hierarchicalmpc/lpv/lpv_table.cpp)
-target_include_directories(fuzz_lpv PRIVATE ${PROJECT_SOURCE_DIR}/fmu/hierarchicalmpc ${PROJECT_SOURCE_DIR}/fmu/common/include)
-target_link_libraries(fuzz_lpv PRIVATE Eigen3::Eigen)
+# The LPV reader and table only (lib/lpv), not the controller library.
+dmpc_fuzz_target(fuzz_lpv)
+target_link_libraries(fuzz_lpv PRIVATE dieselmpc::lpv)
 
 dmpc_fuzz_target(fuzz_calibration)
-target_link_libraries(fuzz_calibration PRIVATE dmpc_calibration)
+target_link_libraries(fuzz_calibration PRIVATE dieselmpc::calibration)

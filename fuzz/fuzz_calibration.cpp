@@ -4,7 +4,7 @@
 #include <cstdint>
 #include <exception>
 
-#include "calibrate/tables.hpp"
+#include "dieselmpc/calibration/tables.hpp"
 #include "fuzz_file_input.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {

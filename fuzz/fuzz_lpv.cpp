@@ -5,7 +5,7 @@
 #include <sstream>
 #include <string>
 
-#include "lpv/lpv_file.hpp"
+#include "dieselmpc/lpv/lpv_file.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   std::istringstream in(std::string(reinterpret_cast<const char*>(data), size));

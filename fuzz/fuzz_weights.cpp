@@ -3,7 +3,7 @@
 #include <cstdint>
 #include <string_view>
 
-#include "emissionsnn/weights_file.hpp"
+#include "dieselmpc/nnweights/weights_file.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   try {

@@ -2,7 +2,7 @@
 # read from any FMU by the master's importer and `dieselmpc check`.
 #  dieselmpc_md          : ModelDescription representation, writer, unit table, from_unit(),
 #                          check_semantics()   (no third-party dependency: the generator links it)
-#  dieselmpc_md_xml      : parse_model_description_*() and validate_against_schema() (libxml2,
+#  dieselmpc_md_xml      : parse_model_description_*() and validate_against_schema() (libxml2 through lib/xml,
 #                          hardened for third-party files)
 #  dieselmpc_mdgen_main  : the generator's main(); dieselmpc_add_fmu() links it with the unit
 add_library(dieselmpc_md STATIC
@@ -14,8 +14,8 @@ add_library(dieselmpc_md STATIC
 target_include_directories(dieselmpc_md PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(dieselmpc_md PUBLIC dieselmpc_fmu_core)
 
-add_library(dieselmpc_md_xml STATIC src/xml_io.cpp src/xml_dom.cpp)
-target_link_libraries(dieselmpc_md_xml PUBLIC dieselmpc_md PkgConfig::LIBXML2)  # xml_dom.hpp exposes libxml2 types
+add_library(dieselmpc_md_xml STATIC src/xml_io.cpp)
+target_link_libraries(dieselmpc_md_xml PUBLIC dieselmpc_md dieselmpc::xml)  # md/xml_type.hpp exposes libxml2 types
 
 add_library(dieselmpc_mdgen_main STATIC src/mdgen_main.cpp)
 target_link_libraries(dieselmpc_mdgen_main PUBLIC dieselmpc_md)

@@ -29,4 +29,4 @@ endif()
 
 # bfloat16 weight storage against the float32 reference on the shipped datasets (docs/emissionsnn.md).
 add_executable(bench_emissionsnn_bf16_accuracy bf16_accuracy.cpp)
-target_link_libraries(bench_emissionsnn_bf16_accuracy PRIVATE dmpc_nn dmpc_csv)
+target_link_libraries(bench_emissionsnn_bf16_accuracy PRIVATE dmpc_nn dieselmpc::csv)

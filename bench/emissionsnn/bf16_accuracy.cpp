@@ -6,7 +6,7 @@
 #include <string>
 #include <vector>
 
-#include "common/csv_table.hpp"
+#include "dieselmpc/csv/csv_table.hpp"
 #include "emissionsnn/mlp_inference.hpp"
 
 namespace nn = dieselmpc::nn;

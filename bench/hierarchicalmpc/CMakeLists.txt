@@ -19,7 +19,7 @@ if(TARGET HierarchicalMPC_fmu AND TARGET DieselAirpath_fmu AND TARGET dmpc_maste
     HIERARCHICALMPC_FMU_DIR="${CMAKE_BINARY_DIR}/fmus/HierarchicalMPC"
     DIESEL_AIRPATH_FMU_DIR="${CMAKE_BINARY_DIR}/fmus/DieselAirpath"
     DIESELMPC_RESOURCES_DIR="${PROJECT_SOURCE_DIR}/resources")
-  target_link_libraries(hierarchicalmpc_fmu_bench PRIVATE dieselmpc_hierarchicalmpc dmpc_master dmpc_calibration
+  target_link_libraries(hierarchicalmpc_fmu_bench PRIVATE dieselmpc_hierarchicalmpc dmpc_master dieselmpc::calibration
                         dmpc_airpath_model benchmark::benchmark)
   add_dependencies(hierarchicalmpc_fmu_bench HierarchicalMPC_fmu DieselAirpath_fmu)
 endif()
@@ -27,4 +27,4 @@ endif()
 # Diagnostic: the airpath LPV model's DC gains against the plant's steady-state gains (docs/hierarchicalmpc.md §9.8).
 add_executable(hierarchicalmpc_gain_check airpath_gain_check.cpp)
 target_compile_definitions(hierarchicalmpc_gain_check PRIVATE DIESELMPC_RESOURCES_DIR="${PROJECT_SOURCE_DIR}/resources")
-target_link_libraries(hierarchicalmpc_gain_check PRIVATE dieselmpc_hierarchicalmpc dmpc_calibration dmpc_airpath_model)
+target_link_libraries(hierarchicalmpc_gain_check PRIVATE dieselmpc_hierarchicalmpc dieselmpc::calibration dmpc_airpath_model)

@@ -10,11 +10,11 @@
 #include <exception>
 #include <vector>
 
-#include "calibrate/tables.hpp"
+#include "dieselmpc/calibration/tables.hpp"
 #include "dieselmpc/airpath/parameters.hpp"
 #include "dieselmpc/airpath/steady_state.hpp"
 #include "airpath/airpath_mpc.hpp"
-#include "lpv/lpv_file.hpp"
+#include "dieselmpc/lpv/lpv_file.hpp"
 
 namespace {
 namespace ap = dieselmpc::airpath;

@@ -15,7 +15,7 @@
 #include <unistd.h>
 
 #include "import/fmu.hpp"
-#include "lpv/lpv_file.hpp"
+#include "dieselmpc/lpv/lpv_file.hpp"
 #include "plant_lpv.hpp"
 
 namespace fs = std::filesystem;

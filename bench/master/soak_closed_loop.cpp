@@ -13,7 +13,7 @@
 #include "algorithm/execution.hpp"
 #include "algorithm/exogenous.hpp"
 #include "cli/fmu_dir.hpp"
-#include "common/csv_table.hpp"
+#include "dieselmpc/csv/csv_table.hpp"
 #include "observers/csv_recorder.hpp"
 #include "system/system.hpp"
 

@@ -6,7 +6,7 @@ if(NOT TARGET dmpc_paper)
   return()
 endif()
 add_executable(bench_paper_split time_split.cpp)
-target_link_libraries(bench_paper_split PRIVATE dmpc_csv)
+target_link_libraries(bench_paper_split PRIVATE dieselmpc::csv)
 add_custom_target(bench_paper
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/time_paper.sh $<TARGET_FILE:dieselmpc> $<TARGET_FILE:bench_paper_split>
           ${CMAKE_BINARY_DIR}/fmus ${CMAKE_CURRENT_BINARY_DIR}/paper_out

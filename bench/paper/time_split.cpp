@@ -10,7 +10,7 @@
 #include <filesystem>
 #include <string>
 
-#include "common/csv_table.hpp"
+#include "dieselmpc/csv/csv_table.hpp"
 
 namespace fs = std::filesystem;
 using namespace dieselmpc;

@@ -9,9 +9,8 @@ add_library(dmpc_airpath_model STATIC
   src/input_policy.cpp
   src/smoke_limiter.cpp
 )
-target_include_directories(dmpc_airpath_model PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
-  PRIVATE ${PROJECT_SOURCE_DIR}/fmu/common/include)  # header-only dieselmpc/fmu/bounded_read.hpp
-target_link_libraries(dmpc_airpath_model PUBLIC Eigen3::Eigen PRIVATE dieselmpc_sundials)
+target_include_directories(dmpc_airpath_model PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(dmpc_airpath_model PUBLIC Eigen3::Eigen PRIVATE dieselmpc_sundials dieselmpc::text)
 set_target_properties(dmpc_airpath_model PROPERTIES POSITION_INDEPENDENT_CODE ON)
 target_compile_definitions(dmpc_airpath_model PUBLIC
   DIESELMPC_AIRPATH_RESOURCE_DIR="${PROJECT_SOURCE_DIR}/resources/dieselairpath")

@@ -16,7 +16,7 @@
 #include <vector>
 
 #include "emissionsnn/dense_kernels.hpp"
-#include "emissionsnn/weights_file.hpp"
+#include "dieselmpc/nnweights/weights_file.hpp"
 
 namespace dieselmpc::nn {
 

@@ -3,19 +3,16 @@
 add_library(dieselmpc_hierarchicalmpc STATIC
   qp/qp_problem.cpp
   qp/qp_solver.cpp
-  lpv/lpv_table.cpp
-  lpv/lpv_file.cpp
   empc/empc.cpp
   airpath/airpath_mpc.cpp
   controller/hierarchical_controller.cpp
 )
-target_include_directories(dieselmpc_hierarchicalmpc PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
-  PRIVATE ${PROJECT_SOURCE_DIR}/fmu/common/include)  # header-only dieselmpc/fmu/bounded_read.hpp
-target_link_libraries(dieselmpc_hierarchicalmpc PUBLIC Eigen3::Eigen)
+target_include_directories(dieselmpc_hierarchicalmpc PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(dieselmpc_hierarchicalmpc PUBLIC dieselmpc::lpv Eigen3::Eigen)
 target_compile_features(dieselmpc_hierarchicalmpc PUBLIC cxx_std_20)
 
-# The FMU: <build>/fmus/HierarchicalMPC.fmu. The look-up targets are read with dmpc_calibration (static, PIC,
-# std only through dmpc_csv; no NLopt, no libxml2). Resources: the baseline calibration and the identified
+# The FMU: <build>/fmus/HierarchicalMPC.fmu. The look-up targets are read with dieselmpc::calibration (static, PIC,
+# std only through dieselmpc::csv; no NLopt, no libxml2). Resources: the baseline calibration and the identified
 # LPV table(s) resources/lpv/lpv*.txt written by `dieselmpc identify` (not its validation figures); the glob
 # is re-checked at build time, so dropping a table in is enough.
 if(COMMAND dieselmpc_add_fmu AND TARGET dieselmpc_fmu_core)
@@ -24,6 +21,6 @@ if(COMMAND dieselmpc_add_fmu AND TARGET dieselmpc_fmu_core)
     NAME HierarchicalMPC
     MODEL_IDENTIFIER HierarchicalMPC
     SOURCES unit/hierarchical_mpc_unit.cpp
-    LINK_LIBRARIES dieselmpc_hierarchicalmpc dmpc_calibration
+    LINK_LIBRARIES dieselmpc_hierarchicalmpc dieselmpc::calibration
     RESOURCES ${PROJECT_SOURCE_DIR}/resources/calibration/baseline_calibration.csv ${hmpc_lpv_tables})
 endif()

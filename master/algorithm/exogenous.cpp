@@ -4,7 +4,7 @@
 #include <cmath>
 #include <stdexcept>
 
-#include "common/csv_table.hpp"
+#include "dieselmpc/csv/csv_table.hpp"
 
 namespace dieselmpc::master {
 

@@ -14,7 +14,7 @@
 
 #include "calibrate/calibration.hpp"
 #include "dieselmpc/airpath/smoke_limiter.hpp"
-#include "common/csv_table.hpp"
+#include "dieselmpc/csv/csv_table.hpp"
 
 #ifndef DIESELMPC_VERSION
 #define DIESELMPC_VERSION "unknown"

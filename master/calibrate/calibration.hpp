@@ -8,7 +8,7 @@
 #include <vector>
 
 #include "calibrate/engine_point.hpp"
-#include "calibrate/tables.hpp"
+#include "dieselmpc/calibration/tables.hpp"
 
 namespace dieselmpc::calibrate {
 

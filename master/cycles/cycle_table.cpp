@@ -5,7 +5,7 @@
 #include <fstream>
 #include <sstream>
 
-#include "common/csv_table.hpp"
+#include "dieselmpc/csv/csv_table.hpp"
 
 #ifndef DIESELMPC_CYCLES_DIR
 #define DIESELMPC_CYCLES_DIR "cycles"

@@ -4,7 +4,7 @@
 
 #include <memory>
 
-#include "calibrate/tables.hpp"
+#include "dieselmpc/calibration/tables.hpp"
 #include "cycles/engine_curves.hpp"
 
 namespace dieselmpc::cycles {

@@ -3,7 +3,7 @@
 #include <memory>
 #include <stdexcept>
 
-#include "calibrate/tables.hpp"
+#include "dieselmpc/calibration/tables.hpp"
 #include "cycles/cycle_table.hpp"
 #include "cycles/from_calibration.hpp"
 

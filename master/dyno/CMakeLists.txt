@@ -9,8 +9,8 @@ target_compile_definitions(dmpc_dyno PRIVATE
   DIESELMPC_DYNO_FMU_DIR="${CMAKE_BINARY_DIR}/fmus")
 # The baseline calibration and full-load curve come from `dieselmpc calibrate`'s tables when its reader
 # library exists in this build (master/calibrate is configured before this folder).
-if(TARGET dmpc_calibration)
-  target_link_libraries(dmpc_dyno PRIVATE dmpc_calibration)
+if(TARGET dieselmpc::calibration)
+  target_link_libraries(dmpc_dyno PRIVATE dieselmpc::calibration)
   target_compile_definitions(dmpc_dyno PRIVATE DIESELMPC_DYNO_HAVE_CALIBRATION)
 endif()
 

@@ -10,7 +10,7 @@
 #include <string>
 #include <vector>
 
-#include "common/csv_table.hpp"
+#include "dieselmpc/csv/csv_table.hpp"
 #include "dyno/procedures.hpp"
 
 namespace dieselmpc::dyno {

@@ -6,7 +6,7 @@
 #include <stdexcept>
 
 #ifdef DIESELMPC_DYNO_HAVE_CALIBRATION
-#include "calibrate/tables.hpp"
+#include "dieselmpc/calibration/tables.hpp"
 #endif
 
 namespace dieselmpc::dyno {

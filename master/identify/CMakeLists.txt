@@ -15,8 +15,8 @@ target_compile_definitions(dmpc_identify PRIVATE
   DMPC_IDENTIFY_RESOURCES_DIR="${CMAKE_SOURCE_DIR}/resources")
 # The calibration's tables (grid, baseline positions, targets) when the library exists (master/calibrate
 # sorts before this folder); otherwise only the documented provisional baseline is available.
-if(TARGET dmpc_calibration)
-  target_link_libraries(dmpc_identify PUBLIC dmpc_calibration)
+if(TARGET dieselmpc::calibration)
+  target_link_libraries(dmpc_identify PUBLIC dieselmpc::calibration)
   target_compile_definitions(dmpc_identify PUBLIC DMPC_IDENTIFY_HAVE_CALIBRATION=1)
   # The WHTC validation needs the calibration (curves, look-up tables), the cycle driver and the plot library.
   # master/plot sorts after this folder: test for its folder, the target is resolved at generation.

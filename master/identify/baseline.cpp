@@ -7,7 +7,7 @@
 #include <sstream>
 
 #ifdef DMPC_IDENTIFY_HAVE_CALIBRATION
-#include "calibrate/tables.hpp"
+#include "dieselmpc/calibration/tables.hpp"
 #endif
 
 namespace dieselmpc::identify {

@@ -12,7 +12,7 @@
 #include <stdexcept>
 #include <thread>
 
-#include "lpv/lpv_file.hpp"
+#include "dieselmpc/lpv/lpv_file.hpp"
 
 namespace dieselmpc::identify {
 

@@ -11,7 +11,7 @@
 #include "identify/least_squares.hpp"
 #include "identify/plant_mapping.hpp"
 #include "identify/point_run.hpp"
-#include "lpv/lpv_table.hpp"
+#include "dieselmpc/lpv/lpv_table.hpp"
 
 namespace dieselmpc::identify {
 

@@ -9,7 +9,7 @@
 
 #include "cli/subcommands.hpp"
 #include "identify/identify_main.hpp"
-#include "lpv/lpv_file.hpp"
+#include "dieselmpc/lpv/lpv_file.hpp"
 #ifdef DMPC_IDENTIFY_HAVE_VALIDATION
 #include "identify/validation.hpp"
 #endif

@@ -12,7 +12,7 @@
 #include <string>
 #include <vector>
 
-#include "lpv/lpv_table.hpp"
+#include "dieselmpc/lpv/lpv_table.hpp"
 
 namespace dieselmpc::identify {
 

@@ -6,7 +6,7 @@
 #include <stdexcept>
 #include <vector>
 
-#include "lpv/lpv_table.hpp"
+#include "dieselmpc/lpv/lpv_table.hpp"
 
 namespace dieselmpc::identify {
 

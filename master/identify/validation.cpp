@@ -9,7 +9,7 @@
 #include <stdexcept>
 
 #include "algorithm/execution.hpp"
-#include "calibrate/tables.hpp"
+#include "dieselmpc/calibration/tables.hpp"
 #include "cycles/cycle_table.hpp"
 #include "cycles/denormalize.hpp"
 #include "cycles/from_calibration.hpp"

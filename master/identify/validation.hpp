@@ -23,7 +23,7 @@
 #include <vector>
 
 #include "identify/plant_mapping.hpp"
-#include "lpv/lpv_table.hpp"
+#include "dieselmpc/lpv/lpv_table.hpp"
 #include "plot/figure.hpp"
 
 namespace dieselmpc::identify {

@@ -9,7 +9,7 @@
 #include <vector>
 
 #include "algorithm/execution.hpp"
-#include "common/csv_table.hpp"
+#include "dieselmpc/csv/csv_table.hpp"
 
 namespace dieselmpc::master {
 

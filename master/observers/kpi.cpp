@@ -5,7 +5,7 @@
 #include <limits>
 #include <sstream>
 
-#include "kpi/kpi.hpp"
+#include "dieselmpc/kpi/kpi.hpp"
 
 namespace dieselmpc::master {
 

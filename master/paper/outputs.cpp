@@ -10,7 +10,7 @@
 #include <optional>
 #include <sstream>
 
-#include "common/csv_table.hpp"
+#include "dieselmpc/csv/csv_table.hpp"
 #include "study/tables.hpp"
 
 namespace fs = std::filesystem;

@@ -11,7 +11,7 @@
 #include <vector>
 
 #include "algorithm/observer.hpp"
-#include "common/csv_table.hpp"
+#include "dieselmpc/csv/csv_table.hpp"
 #include "paper/plan.hpp"
 #include "study/tables.hpp"
 

@@ -8,8 +8,8 @@
 #include <span>
 #include <string>
 
-#include "common/csv_table.hpp"
-#include "kpi/kpi.hpp"
+#include "dieselmpc/csv/csv_table.hpp"
+#include "dieselmpc/kpi/kpi.hpp"
 #include "plot/figure.hpp"
 
 namespace dieselmpc::study {

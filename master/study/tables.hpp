@@ -15,8 +15,8 @@
 #include <string>
 #include <vector>
 
-#include "common/csv_table.hpp"
-#include "kpi/kpi.hpp"
+#include "dieselmpc/csv/csv_table.hpp"
+#include "dieselmpc/kpi/kpi.hpp"
 #include "study/paper_results.hpp"
 
 namespace dieselmpc::study {

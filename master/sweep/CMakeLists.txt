@@ -6,7 +6,7 @@ if(NOT TARGET dmpc_paper)
 endif()
 add_library(dmpc_sweep STATIC hash.cpp spec.cpp sweep.cpp results.cpp engine.cpp slurm.cpp pareto.cpp collect.cpp)
 target_include_directories(dmpc_sweep PUBLIC ${CMAKE_SOURCE_DIR}/master)
-target_link_libraries(dmpc_sweep PUBLIC dmpc_paper dmpc_study dmpc_kpi dmpc_plot Threads::Threads)
+target_link_libraries(dmpc_sweep PUBLIC dmpc_paper dmpc_study dieselmpc::kpi dmpc_plot Threads::Threads)
 target_compile_features(dmpc_sweep PUBLIC cxx_std_20)
 
 add_library(dmpc_sweep_cli STATIC sweep_main.cpp)

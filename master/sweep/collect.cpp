@@ -6,7 +6,7 @@
 #include <map>
 #include <sstream>
 
-#include "common/csv_table.hpp"
+#include "dieselmpc/csv/csv_table.hpp"
 #include "plot/figure.hpp"
 #include "study/paper_results.hpp"
 #include "paper/plan.hpp"

@@ -4,7 +4,7 @@
 #include <sstream>
 #include <unistd.h>
 
-#include "common/csv_table.hpp"
+#include "dieselmpc/csv/csv_table.hpp"
 #include "sweep/hash.hpp"
 
 namespace fs = std::filesystem;

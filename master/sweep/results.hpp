@@ -16,7 +16,7 @@
 #include <string>
 #include <vector>
 
-#include "kpi/named.hpp"
+#include "dieselmpc/kpi/named.hpp"
 #include "sweep/sweep.hpp"
 
 namespace dieselmpc::sweep {

@@ -6,7 +6,7 @@
 #include <set>
 #include <sstream>
 
-#include "common/csv_table.hpp"
+#include "dieselmpc/csv/csv_table.hpp"
 #include "sweep/hash.hpp"
 
 namespace fs = std::filesystem;

@@ -12,7 +12,7 @@
 #include <string>
 #include <vector>
 
-#include "kpi/named.hpp"
+#include "dieselmpc/kpi/named.hpp"
 #include "paper/plan.hpp"
 #include "paper/run.hpp"
 #include "sweep/spec.hpp"

@@ -1,6 +1,7 @@
 #include "system/ssp.hpp"
 
-#include "dieselmpc/md/xml_dom.hpp"
+#include "dieselmpc/md/xml_type.hpp"
+#include "dieselmpc/xml/xml_dom.hpp"
 
 #include <libxml/parser.h>
 #include <libxml/tree.h>
@@ -19,23 +20,23 @@ namespace dieselmpc::master {
 
 namespace {
 
-using md::xml::attribute;
-using md::xml::each_element;
-using md::xml::is;
-using md::xml::type_of;
+using xml::attribute;
+using xml::each_element;
+using xml::is;
+using md::type_of;
 
 struct Doc {
-  md::xml::DocPtr doc;
+  xml::DocPtr doc;
   std::string file;
 };
 
-// The project's hardened libxml2 reading (md/xml_dom.hpp), with this file's error type.
+// The project's hardened libxml2 reading (dieselmpc/xml/xml_dom.hpp), with this file's error type.
 Doc read_xml(const fs::path& file) {
   Doc d;
   d.file = file.string();
   try {
-    d.doc = md::xml::read_document(md::xml::read_file_bytes(file), d.file);
-  } catch (const md::xml::XmlError& e) {
+    d.doc = xml::read_document(xml::read_file_bytes(file), d.file);
+  } catch (const xml::XmlError& e) {
     throw SystemError(e.what());
   }
   if (d.doc->intSubset || d.doc->extSubset)

@@ -16,7 +16,7 @@ add_library(dmpc_train STATIC
   train_main.cpp
   cli_entry.cpp)
 target_include_directories(dmpc_train PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
-target_link_libraries(dmpc_train PUBLIC dmpc_nn dmpc_csv Eigen3::Eigen PRIVATE dmpc_plot)
+target_link_libraries(dmpc_train PUBLIC dmpc_nn dieselmpc::csv Eigen3::Eigen PRIVATE dmpc_plot)
 target_compile_features(dmpc_train PUBLIC cxx_std_20)
 # GCC 12 reports false -Wmaybe-uninitialized positives inside its own AVX intrinsics headers when Eigen is
 # built for AVX; they are not in our code.

@@ -12,7 +12,7 @@
 #include <functional>
 #include <vector>
 
-#include "emissionsnn/weights_file.hpp"
+#include "dieselmpc/nnweights/weights_file.hpp"
 #include "train/rng.hpp"
 
 namespace dieselmpc::train {

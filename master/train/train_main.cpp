@@ -13,7 +13,7 @@
 #include <fstream>
 #include <sstream>
 
-#include "common/csv_table.hpp"
+#include "dieselmpc/csv/csv_table.hpp"
 #include "emissionsnn/mlp_inference.hpp"
 #include "train/coverage.hpp"
 #include "train/train_pipeline.hpp"

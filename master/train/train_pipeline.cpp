@@ -10,8 +10,8 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "common/csv_table.hpp"
-#include "emissionsnn/crc32.hpp"
+#include "dieselmpc/csv/csv_table.hpp"
+#include "dieselmpc/nnweights/crc32.hpp"
 #include "emissionsnn/mlp_inference.hpp"
 #include "plot/figure.hpp"
 

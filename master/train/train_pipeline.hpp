@@ -11,7 +11,7 @@
 #include <utility>
 #include <vector>
 
-#include "emissionsnn/weights_file.hpp"
+#include "dieselmpc/nnweights/weights_file.hpp"
 #include "train/data_prep.hpp"
 #include "train/mlp_trainer.hpp"
 #include "train/train_report.hpp"

@@ -1,6 +1,7 @@
 #include "dieselmpc/md/xml_io.hpp"
 
-#include "dieselmpc/md/xml_dom.hpp"
+#include "dieselmpc/md/xml_type.hpp"
+#include "dieselmpc/xml/xml_dom.hpp"
 
 #include <libxml/parser.h>
 #include <libxml/tree.h>
@@ -20,7 +21,6 @@ using xml::attribute;
 using xml::DocPtr;
 using xml::each_element;
 using xml::is;
-using xml::type_of;
 
 std::string trimmed(std::string s) {
   while (!s.empty() && (s.back() == '\n' || s.back() == ' ')) s.pop_back();

@@ -10,7 +10,7 @@
 
 #include <unistd.h>
 
-#include "calibrate/tables.hpp"
+#include "dieselmpc/calibration/tables.hpp"
 
 namespace fs = std::filesystem;
 using namespace dieselmpc::calibrate;

@@ -7,7 +7,7 @@
 #include <numeric>
 #include <sstream>
 
-#include "common/csv_table.hpp"
+#include "dieselmpc/csv/csv_table.hpp"
 #include "cycles/cycle_table.hpp"
 
 namespace fs = std::filesystem;

@@ -7,7 +7,7 @@
 #include <unistd.h>
 
 #include "algorithm/exogenous.hpp"
-#include "calibrate/tables.hpp"
+#include "dieselmpc/calibration/tables.hpp"
 #include "cli/subcommands.hpp"
 #include "cycles/characteristic_speeds.hpp"
 #include "cycles/from_calibration.hpp"

@@ -6,7 +6,7 @@
 #include <fstream>
 
 #include "algorithm/exogenous.hpp"
-#include "common/csv_table.hpp"
+#include "dieselmpc/csv/csv_table.hpp"
 #include "cycles/scenario.hpp"
 #include "synthetic_engine.hpp"
 

@@ -5,7 +5,7 @@
 #include <cmath>
 #include <filesystem>
 
-#include "calibrate/tables.hpp"
+#include "dieselmpc/calibration/tables.hpp"
 #include "dyno/design.hpp"
 #include "dyno/envelope.hpp"
 

@@ -7,7 +7,7 @@
 #include <string>
 #include <sys/wait.h>
 
-#include "common/csv_table.hpp"
+#include "dieselmpc/csv/csv_table.hpp"
 #include "dyno/dataset.hpp"
 #include "dyno_test_support.hpp"
 

@@ -9,7 +9,7 @@
 #include <map>
 #include <filesystem>
 
-#include "common/csv_table.hpp"
+#include "dieselmpc/csv/csv_table.hpp"
 #include "dyno/dataset.hpp"
 #include "dyno/procedures.hpp"
 #include "dyno_test_support.hpp"

@@ -7,7 +7,7 @@
 #include <iostream>
 #include <numeric>
 
-#include "emissionsnn/weights_file.hpp"
+#include "dieselmpc/nnweights/weights_file.hpp"
 #include "train/mlp_trainer.hpp"
 
 namespace tr = dieselmpc::train;

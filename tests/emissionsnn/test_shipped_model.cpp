@@ -17,7 +17,7 @@
 #include <vector>
 
 #include "emissionsnn/mlp_inference.hpp"
-#include "emissionsnn/weights_file.hpp"
+#include "dieselmpc/nnweights/weights_file.hpp"
 #include "train/mlp_trainer.hpp"
 #include "train/train_pipeline.hpp"
 #include "train/train_report.hpp"

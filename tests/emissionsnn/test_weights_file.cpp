@@ -9,8 +9,8 @@
 #include <string>
 #include <unistd.h>
 
-#include "emissionsnn/crc32.hpp"
-#include "emissionsnn/weights_file.hpp"
+#include "dieselmpc/nnweights/crc32.hpp"
+#include "dieselmpc/nnweights/weights_file.hpp"
 
 namespace nn = dieselmpc::nn;
 

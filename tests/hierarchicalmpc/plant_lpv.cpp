@@ -2,7 +2,7 @@
 
 #include <cmath>
 
-#include "calibrate/tables.hpp"
+#include "dieselmpc/calibration/tables.hpp"
 #include "dieselmpc/airpath/parameters.hpp"
 #include "dieselmpc/airpath/steady_state.hpp"
 #include "synthetic_lpv.hpp"

@@ -6,7 +6,7 @@
 #include <string>
 #include <vector>
 
-#include "lpv/lpv_table.hpp"
+#include "dieselmpc/lpv/lpv_table.hpp"
 
 namespace dieselmpc::hierarchicalmpc::test {
 

@@ -1,7 +1,7 @@
 #pragma once
 // A synthetic 9 × 11 LPV table with physically signed, smoothly varying models (stands in for the
 // identified tables until the identification step exists). Not used by the library itself.
-#include "lpv/lpv_table.hpp"
+#include "dieselmpc/lpv/lpv_table.hpp"
 
 namespace dieselmpc::hierarchicalmpc::test {
 

@@ -10,7 +10,7 @@
 #include <vector>
 
 #include "controller/hierarchical_controller.hpp"
-#include "lpv/lpv_file.hpp"
+#include "dieselmpc/lpv/lpv_file.hpp"
 #include "synthetic_lpv.hpp"
 
 namespace dieselmpc::hierarchicalmpc {

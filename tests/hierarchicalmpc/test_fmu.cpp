@@ -16,10 +16,10 @@
 #include <vector>
 
 #include "algorithm/execution.hpp"
-#include "common/csv_table.hpp"
+#include "dieselmpc/csv/csv_table.hpp"
 #include "import/fmu.hpp"
 #include "dieselmpc/md/xml_io.hpp"
-#include "lpv/lpv_file.hpp"
+#include "dieselmpc/lpv/lpv_file.hpp"
 #include "plant_lpv.hpp"
 #include "system/ssp.hpp"
 #include "system/system.hpp"

@@ -8,8 +8,8 @@
 #include <sstream>
 #include <string>
 
-#include "lpv/lpv_file.hpp"
-#include "lpv/lpv_table.hpp"
+#include "dieselmpc/lpv/lpv_file.hpp"
+#include "dieselmpc/lpv/lpv_table.hpp"
 #include "synthetic_lpv.hpp"
 
 namespace dieselmpc::hierarchicalmpc {

@@ -12,7 +12,7 @@
 
 #include "dieselmpc/airpath/parameters.hpp"
 #include "dieselmpc/airpath/steady_state.hpp"
-#include "lpv/lpv_file.hpp"
+#include "dieselmpc/lpv/lpv_file.hpp"
 
 namespace ap = dieselmpc::airpath;
 namespace hm = dieselmpc::hierarchicalmpc;

@@ -10,7 +10,7 @@
 
 #include "identify/grid_identify.hpp"
 #include "identify/identify_main.hpp"
-#include "lpv/lpv_file.hpp"
+#include "dieselmpc/lpv/lpv_file.hpp"
 
 using namespace dieselmpc::identify;
 namespace hm = dieselmpc::hierarchicalmpc;

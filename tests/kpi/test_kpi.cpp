@@ -5,8 +5,8 @@
 #include <limits>
 #include <vector>
 
-#include "common/csv_table.hpp"
-#include "kpi/kpi.hpp"
+#include "dieselmpc/csv/csv_table.hpp"
+#include "dieselmpc/kpi/kpi.hpp"
 
 using namespace dieselmpc::kpi;
 using V = std::vector<double>;

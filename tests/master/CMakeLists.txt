@@ -1,6 +1,6 @@
 # The master's tests: CSV table, import, SSP system, execution, CLI (runs the dieselmpc binary).
 add_executable(test_master_csv test_csv_table.cpp)
-target_link_libraries(test_master_csv PRIVATE dmpc_csv GTest::gtest_main)
+target_link_libraries(test_master_csv PRIVATE dieselmpc::csv GTest::gtest_main)
 gtest_discover_tests(test_master_csv TEST_PREFIX "master.")
 
 add_library(dmpc_master_testkit STATIC fmu_builder.cpp)
@@ -21,7 +21,7 @@ target_compile_definitions(test_master PRIVATE DMPC_PROJECT_FMU_DIR="${CMAKE_BIN
 gtest_discover_tests(test_master TEST_PREFIX "master.")
 
 add_executable(test_master_cli test_cli.cpp)
-target_link_libraries(test_master_cli PRIVATE dmpc_csv dmpc_master_testkit GTest::gtest_main)
+target_link_libraries(test_master_cli PRIVATE dieselmpc::csv dmpc_master_testkit GTest::gtest_main)
 target_compile_definitions(test_master_cli PRIVATE DMPC_CLI="$<TARGET_FILE:dieselmpc>")
 add_dependencies(test_master_cli dieselmpc)
 gtest_discover_tests(test_master_cli TEST_PREFIX "master.")

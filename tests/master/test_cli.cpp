@@ -6,7 +6,7 @@
 #include <algorithm>
 #include <cmath>
 
-#include "common/csv_table.hpp"
+#include "dieselmpc/csv/csv_table.hpp"
 #include "fmu_builder.hpp"
 
 using namespace dmpc_test;

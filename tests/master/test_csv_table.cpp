@@ -4,7 +4,7 @@
 #include <filesystem>
 #include <fstream>
 
-#include "common/csv_table.hpp"
+#include "dieselmpc/csv/csv_table.hpp"
 
 namespace fs = std::filesystem;
 using namespace dieselmpc::csv;

@@ -7,7 +7,7 @@
 
 #include "algorithm/execution.hpp"
 #include "common/cpu_time.hpp"
-#include "common/csv_table.hpp"
+#include "dieselmpc/csv/csv_table.hpp"
 #include "fmu_builder.hpp"
 #include "observers/csv_recorder.hpp"
 #include "observers/kpi.hpp"

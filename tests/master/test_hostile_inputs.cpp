@@ -11,7 +11,7 @@
 
 #include "algorithm/execution.hpp"
 #include "cli/elf_reader.hpp"
-#include "common/csv_table.hpp"
+#include "dieselmpc/csv/csv_table.hpp"
 #include "dieselmpc/md/model_description.hpp"
 #include "dieselmpc/md/xml_io.hpp"
 #include "fmu_builder.hpp"

@@ -8,7 +8,7 @@
 #include <cmath>
 
 #include "algorithm/execution.hpp"
-#include "common/csv_table.hpp"
+#include "dieselmpc/csv/csv_table.hpp"
 #include "fmu_builder.hpp"
 #include "import/fmu.hpp"
 #include "observers/csv_recorder.hpp"

@@ -4,7 +4,7 @@
 
 #include <fstream>
 
-#include "common/csv_table.hpp"
+#include "dieselmpc/csv/csv_table.hpp"
 #include "paper/outputs.hpp"
 #include "paper/study_runner.hpp"
 #include "paper_testkit.hpp"

@@ -6,7 +6,7 @@
 #include <algorithm>
 #include <cmath>
 
-#include "common/csv_table.hpp"
+#include "dieselmpc/csv/csv_table.hpp"
 #include "paper/outputs.hpp"
 #include "paper/study_runner.hpp"
 #include "paper_testkit.hpp"

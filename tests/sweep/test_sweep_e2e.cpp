@@ -14,7 +14,7 @@
 #include <sstream>
 #include <sys/wait.h>
 
-#include "common/csv_table.hpp"
+#include "dieselmpc/csv/csv_table.hpp"
 #include "sweep/results.hpp"
 
 namespace fs = std::filesystem;

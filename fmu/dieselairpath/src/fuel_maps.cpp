@@ -9,7 +9,7 @@
 
 #include "dieselmpc/airpath/errors.hpp"
 #include "resource_text.hpp"
-#include "dieselmpc/fmu/bounded_read.hpp"
+#include "dieselmpc/text/bounded_read.hpp"
 
 namespace dieselmpc::airpath {
 namespace {
@@ -106,7 +106,7 @@ FuelSystemMaps FuelSystemMaps::parse(const std::string& text, const std::string&
 
 FuelSystemMaps FuelSystemMaps::load(const std::string& path, double rho) {
   // The shipped map is a few kB; 64 MB leaves room for far finer grids.
-  return parse(fmu::read_bounded<ResourceFileError>(path, 64u << 20, "fuel-system map file"), path, rho);
+  return parse(text::read_bounded<ResourceFileError>(path, 64u << 20, "fuel-system map file"), path, rho);
 }
 
 FuelSystemCommand FuelSystemMaps::evaluate(double N_e_rpm, double w_inj_mg, double dn_t_dt_rpm_s) const {

@@ -9,7 +9,7 @@
 
 #include "dieselmpc/airpath/errors.hpp"
 #include "resource_text.hpp"
-#include "dieselmpc/fmu/bounded_read.hpp"
+#include "dieselmpc/text/bounded_read.hpp"
 
 namespace dieselmpc::airpath {
 namespace {
@@ -149,7 +149,7 @@ Parameters parse_parameters(const std::string& text, const std::string& source) 
 
 Parameters load_parameters(const std::string& path) {
   // A key = value text of a few kB; 16 MB is far beyond any real one.
-  return parse_parameters(fmu::read_bounded<ResourceFileError>(path, 16u << 20, "engine parameter file"), path);
+  return parse_parameters(text::read_bounded<ResourceFileError>(path, 16u << 20, "engine parameter file"), path);
 }
 
 }  // namespace dieselmpc::airpath

@@ -8,7 +8,7 @@
 #include "dieselmpc/airpath/errors.hpp"
 #include "resource_text.hpp"
 #include "dieselmpc/airpath/model.hpp"
-#include "dieselmpc/fmu/bounded_read.hpp"
+#include "dieselmpc/text/bounded_read.hpp"
 
 namespace dieselmpc::airpath {
 namespace {
@@ -64,7 +64,7 @@ SmokeLimiterMap SmokeLimiterMap::parse(const std::string& text, const std::strin
 
 SmokeLimiterMap SmokeLimiterMap::load(const std::string& path) {
   // A file-valued FMU parameter (smoke_limiter_file): bounded like every other resource file.
-  return parse(fmu::read_bounded<ResourceFileError>(path, 1u << 20, "smoke-limiter map file"), path);
+  return parse(text::read_bounded<ResourceFileError>(path, 1u << 20, "smoke-limiter map file"), path);
 }
 
 double SmokeLimiterMap::lambda_min(double N_e_rpm) const {

@@ -7,7 +7,7 @@
 #include <Eigen/Dense>
 
 #include "empc/empc.hpp"  // ParameterError
-#include "lpv/lpv_table.hpp"
+#include "dieselmpc/lpv/lpv_table.hpp"
 #include "qp/qp_solver.hpp"
 
 namespace dieselmpc::hierarchicalmpc {

@@ -6,7 +6,7 @@
 
 #include "airpath/airpath_mpc.hpp"
 #include "empc/empc.hpp"
-#include "lpv/lpv_table.hpp"
+#include "dieselmpc/lpv/lpv_table.hpp"
 
 namespace dieselmpc::hierarchicalmpc {
 

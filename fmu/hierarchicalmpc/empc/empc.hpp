@@ -7,7 +7,7 @@
 #include <stdexcept>
 #include <vector>
 
-#include "lpv/lpv_table.hpp"
+#include "dieselmpc/lpv/lpv_table.hpp"
 #include "qp/qp_solver.hpp"
 
 namespace dieselmpc::hierarchicalmpc {

@@ -10,10 +10,10 @@
 #include <string>
 #include <vector>
 
-#include "calibrate/tables.hpp"
+#include "dieselmpc/calibration/tables.hpp"
 #include "controller/hierarchical_controller.hpp"
 #include "dieselmpc/fmu/export_unit.hpp"
-#include "lpv/lpv_file.hpp"
+#include "dieselmpc/lpv/lpv_file.hpp"
 
 namespace dieselmpc::hierarchicalmpc {
 

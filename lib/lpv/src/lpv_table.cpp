@@ -1,0 +1,150 @@
+#include "dieselmpc/lpv/lpv_table.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <complex>
+#include <sstream>
+
+namespace dieselmpc::hierarchicalmpc {
+
+double spectral_radius(const Eigen::Matrix2d& A) {
+  // Eigenvalues of a 2×2 matrix in closed form: λ = tr/2 ± √(tr²/4 − det).
+  const double tr = A.trace(), det = A.determinant();
+  const std::complex<double> disc = std::sqrt(std::complex<double>(tr * tr / 4 - det, 0.0));
+  return std::max(std::abs(tr / 2 + disc), std::abs(tr / 2 - disc));
+}
+
+namespace {
+void check_axis(const std::vector<double>& v, const char* name) {
+  if (v.empty()) throw LpvError(std::string("LPV grid axis ") + name + " is empty");
+  for (std::size_t i = 0; i < v.size(); ++i) {
+    if (!std::isfinite(v[i]))
+      throw LpvError(std::string("LPV grid axis ") + name + " value " + std::to_string(i) + " is not finite");
+    if (i > 0 && !(v[i] > v[i - 1]))
+      throw LpvError(std::string("LPV grid axis ") + name + " is not strictly increasing at index " +
+                     std::to_string(i));
+  }
+}
+
+template <class M>
+M lerp4(const M& a00, const M& a01, const M& a10, const M& a11, double wi, double wj) {
+  return (1 - wi) * ((1 - wj) * a00 + wj * a01) + wi * ((1 - wj) * a10 + wj * a11);
+}
+
+// Cell [k, k+1] containing v (clamped) and the weight of k+1.
+void locate(const std::vector<double>& axis, double v, int& k0, int& k1, double& w) {
+  const int n = static_cast<int>(axis.size());
+  if (n == 1 || !(v > axis.front())) {  // also catches NaN: clamps to the first point
+    k0 = k1 = 0;
+    w = 0;
+    return;
+  }
+  if (v >= axis.back()) {
+    k0 = k1 = n - 1;
+    w = 0;
+    return;
+  }
+  k1 = static_cast<int>(std::upper_bound(axis.begin(), axis.end(), v) - axis.begin());
+  k0 = k1 - 1;
+  w = (v - axis[k0]) / (axis[k1] - axis[k0]);
+}
+}  // namespace
+
+LpvTable::LpvTable(std::vector<double> N_e_rpm, std::vector<double> w_inj_mg)
+    : N_e_rpm_(std::move(N_e_rpm)), w_inj_mg_(std::move(w_inj_mg)) {
+  check_axis(N_e_rpm_, "N_e_rpm");
+  check_axis(w_inj_mg_, "w_inj_mg");
+  points_.resize(N_e_rpm_.size() * w_inj_mg_.size());
+  for (int i = 0; i < num_speeds(); ++i)
+    for (int j = 0; j < num_fuels(); ++j) point(i, j).airpath.w_inj_ss_mg = w_inj_mg_[j];
+}
+
+LpvPoint& LpvTable::point(int i, int j) {
+  if (i < 0 || i >= num_speeds() || j < 0 || j >= num_fuels())
+    throw LpvError("LPV point (" + std::to_string(i) + ", " + std::to_string(j) + ") outside the " +
+                   std::to_string(num_speeds()) + " x " + std::to_string(num_fuels()) + " grid");
+  return points_[static_cast<std::size_t>(i) * w_inj_mg_.size() + j];
+}
+const LpvPoint& LpvTable::point(int i, int j) const { return const_cast<LpvTable*>(this)->point(i, j); }
+
+LpvTable::Weights LpvTable::weights(double N_e_rpm, double w_inj_mg) const {
+  if (points_.empty()) throw LpvError("LPV table is empty (no grid)");
+  Weights w{};
+  locate(N_e_rpm_, N_e_rpm, w.i0, w.i1, w.wi);
+  locate(w_inj_mg_, w_inj_mg, w.j0, w.j1, w.wj);
+  return w;
+}
+
+EmissionsLpvModel LpvTable::emissions_at(double N_e_rpm, double w_inj_mg) const {
+  const Weights w = weights(N_e_rpm, w_inj_mg);
+  const auto& p00 = point(w.i0, w.j0).emissions;
+  const auto& p01 = point(w.i0, w.j1).emissions;
+  const auto& p10 = point(w.i1, w.j0).emissions;
+  const auto& p11 = point(w.i1, w.j1).emissions;
+  EmissionsLpvModel m;
+  m.A = lerp4(p00.A, p01.A, p10.A, p11.A, w.wi, w.wj);
+  m.B = lerp4(p00.B, p01.B, p10.B, p11.B, w.wi, w.wj);
+  m.x_ss = lerp4(p00.x_ss, p01.x_ss, p10.x_ss, p11.x_ss, w.wi, w.wj);
+  m.sigma_x = lerp4(p00.sigma_x, p01.sigma_x, p10.sigma_x, p11.sigma_x, w.wi, w.wj);
+  m.u_ss = lerp4(p00.u_ss, p01.u_ss, p10.u_ss, p11.u_ss, w.wi, w.wj);
+  m.sigma_u = lerp4(p00.sigma_u, p01.sigma_u, p10.sigma_u, p11.sigma_u, w.wi, w.wj);
+  return m;
+}
+
+AirpathLpvModel LpvTable::airpath_at(double N_e_rpm, double w_inj_mg) const {
+  const Weights w = weights(N_e_rpm, w_inj_mg);
+  const auto& p00 = point(w.i0, w.j0).airpath;
+  const auto& p01 = point(w.i0, w.j1).airpath;
+  const auto& p10 = point(w.i1, w.j0).airpath;
+  const auto& p11 = point(w.i1, w.j1).airpath;
+  AirpathLpvModel m;
+  m.A = lerp4(p00.A, p01.A, p10.A, p11.A, w.wi, w.wj);
+  m.B = lerp4(p00.B, p01.B, p10.B, p11.B, w.wi, w.wj);
+  m.B_f = lerp4(p00.B_f, p01.B_f, p10.B_f, p11.B_f, w.wi, w.wj);
+  m.z_ss = lerp4(p00.z_ss, p01.z_ss, p10.z_ss, p11.z_ss, w.wi, w.wj);
+  m.v_ss = lerp4(p00.v_ss, p01.v_ss, p10.v_ss, p11.v_ss, w.wi, w.wj);
+  m.w_inj_ss_mg = (1 - w.wj) * w_inj_mg_[w.j0] + w.wj * w_inj_mg_[w.j1];
+  return m;
+}
+
+std::vector<std::pair<int, int>> LpvTable::unstable_points(double threshold) const {
+  std::vector<std::pair<int, int>> out;
+  for (int i = 0; i < num_speeds(); ++i)
+    for (int j = 0; j < num_fuels(); ++j) {
+      const LpvPoint& p = point(i, j);
+      if (spectral_radius(p.emissions.A) >= threshold || spectral_radius(p.airpath.A) >= threshold) out.emplace_back(i, j);
+    }
+  return out;
+}
+
+void LpvTable::update_spectral_radii() {
+  for (auto& p : points_) {
+    p.fit.emissions_spectral_radius = spectral_radius(p.emissions.A);
+    p.fit.airpath_spectral_radius = spectral_radius(p.airpath.A);
+  }
+}
+
+void LpvTable::validate() const {
+  check_axis(N_e_rpm_, "N_e_rpm");
+  check_axis(w_inj_mg_, "w_inj_mg");
+  for (int i = 0; i < num_speeds(); ++i)
+    for (int j = 0; j < num_fuels(); ++j) {
+      const LpvPoint& p = point(i, j);
+      auto where = [&](const char* what) {
+        std::ostringstream os;
+        os << "LPV point (" << i << ", " << j << ") at N_e = " << N_e_rpm_[i] << " rpm, w_inj = " << w_inj_mg_[j]
+           << " mg: " << what;
+        return LpvError(os.str());
+      };
+      if (!p.emissions.A.allFinite() || !p.emissions.B.allFinite() || !p.emissions.x_ss.allFinite() ||
+          !p.emissions.u_ss.allFinite() || !p.emissions.sigma_x.allFinite() || !p.emissions.sigma_u.allFinite())
+        throw where("emissions model has a non-finite entry");
+      if ((p.emissions.sigma_x.array() <= 0).any() || (p.emissions.sigma_u.array() <= 0).any())
+        throw where("emissions normalisation sigma_x / sigma_u must be positive");
+      if (!p.airpath.A.allFinite() || !p.airpath.B.allFinite() || !p.airpath.B_f.allFinite() ||
+          !p.airpath.z_ss.allFinite() || !p.airpath.v_ss.allFinite())
+        throw where("airpath model has a non-finite entry");
+    }
+}
+
+}  // namespace dieselmpc::hierarchicalmpc
