@@ -10,7 +10,7 @@ add_library(dieselmpc_fmu_core STATIC
   src/guid.cpp
   src/resource_uri.cpp)
 target_include_directories(dieselmpc_fmu_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(dieselmpc_fmu_core PUBLIC fmi2_api)
+target_link_libraries(dieselmpc_fmu_core PUBLIC fmi2_api dieselmpc::text)
 set_target_properties(dieselmpc_fmu_core PROPERTIES
   POSITION_INDEPENDENT_CODE ON CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
 

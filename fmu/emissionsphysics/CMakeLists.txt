@@ -8,6 +8,7 @@ add_library(dmpc_emissions_physics STATIC
   src/sensor.cpp
 )
 target_include_directories(dmpc_emissions_physics PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(dmpc_emissions_physics PRIVATE dieselmpc::text)
 target_compile_features(dmpc_emissions_physics PUBLIC cxx_std_20)
 
 # The FMU: a thin unit on the library, through the one FMI 2.0 adapter (fmu/common).

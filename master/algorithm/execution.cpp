@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "common/cpu_time.hpp"
+#include "dieselmpc/text/number.hpp"
 
 namespace dieselmpc::master {
 
@@ -24,12 +25,6 @@ struct Execution::Feed {
 };
 
 namespace {
-std::string num(double x) {
-  std::ostringstream os;
-  os.precision(12);
-  os << x;
-  return os.str();
-}
 }  // namespace
 
 Execution::Execution(const System& system, ExecutionOptions options) : sys_(system), opt_(std::move(options)) {
@@ -181,12 +176,12 @@ void Execution::resolve_experiment() {
   if (!opt_.step && !spec.step_size && !fmu_step)
     step_note_ = spec.file.filename().string() + ": no communication step given (no --step, no DefaultExperiment "
                  "annotation org.dieselmpc.experiment stepSize, no FMU DefaultExperiment stepSize): using (stop - "
-                 "start) / " + std::to_string(kDefaultStepsPerRun) + " = " + num(h_) + " s";
+                 "start) / " + std::to_string(kDefaultStepsPerRun) + " = " + text::general(h_, 12) + " s";
   if (!std::isfinite(start_) || !std::isfinite(stop_) || !(stop_ > start_))
-    throw SimulationError("stop time " + num(stop_) + " must be after start time " + num(start_));
-  if (!(h_ > 0.0) || !std::isfinite(h_)) throw SimulationError("communication step " + num(h_) + " must be positive");
+    throw SimulationError("stop time " + text::general(stop_, 12) + " must be after start time " + text::general(start_, 12));
+  if (!(h_ > 0.0) || !std::isfinite(h_)) throw SimulationError("communication step " + text::general(h_, 12) + " must be positive");
   double n = (stop_ - start_) / h_;
-  if (n > 1e15) throw SimulationError("the interval " + num(start_) + ".." + num(stop_) + " needs more than 1e15 steps of " + num(h_));
+  if (n > 1e15) throw SimulationError("the interval " + text::general(start_, 12) + ".." + text::general(stop_, 12) + " needs more than 1e15 steps of " + text::general(h_, 12));
   double rn = std::round(n);
   if (std::fabs(n - rn) <= 1e-9 * std::max(1.0, n)) {
     n_steps_total_ = static_cast<std::uint64_t>(rn);
@@ -194,8 +189,8 @@ void Execution::resolve_experiment() {
     n_steps_total_ = static_cast<std::uint64_t>(std::ceil(n));
     for (const auto& c : sys_.components())
       if (!c.fmu->caps().can_handle_variable_communication_step_size)
-        throw SimulationError("the interval " + num(start_) + ".." + num(stop_) + " is not a multiple of the step " +
-                              num(h_) + " and component '" + c.name +
+        throw SimulationError("the interval " + text::general(start_, 12) + ".." + text::general(stop_, 12) + " is not a multiple of the step " +
+                              text::general(h_, 12) + " and component '" + c.name +
                               "' cannot vary its step (canHandleVariableCommunicationStepSize=false)");
   }
   if (n_steps_total_ == 0) n_steps_total_ = 1;
@@ -228,7 +223,7 @@ void Execution::set_inputs_of(std::size_t c, double t, const std::vector<double>
   for (const auto& tr : transfers_[c]) {
     double x = tr.factor * (tr.connection->delayed ? delayed_source : source)[tr.source] + tr.offset;
     if (!std::isfinite(x))
-      throw SimulationError("t = " + num(t) + ": " + (std::isnan(x) ? "NaN" : x > 0 ? "+Inf" : "-Inf") +
+      throw SimulationError("t = " + text::general(t, 12) + ": " + (std::isnan(x) ? "NaN" : x > 0 ? "+Inf" : "-Inf") +
                             " on connection " + tr.connection->text + " (source " + signals_[tr.source].name + ")");
     if (tr.to->type == VarType::Real) buf[k++] = x;
     else in.set_from_double(*tr.to, x);
@@ -237,7 +232,7 @@ void Execution::set_inputs_of(std::size_t c, double t, const std::vector<double>
     const auto& d = direct_feeds_[f];
     double x = d.f(t);
     if (!std::isfinite(x))
-      throw SimulationError("t = " + num(t) + ": exogenous input '" + d.name + "' is " +
+      throw SimulationError("t = " + text::general(t, 12) + ": exogenous input '" + d.name + "' is " +
                             (std::isnan(x) ? "NaN" : x > 0 ? "+Inf" : "-Inf"));
     if (d.to->type == VarType::Real) buf[k++] = x;
     else in.set_from_double(*d.to, x);
@@ -378,10 +373,10 @@ void Execution::fail_step(std::size_t c, double t, double h, fmi2Status s) {
   Instance& in = *inst_[c];
   auto log = in.recent_log();
   std::string msg = "component '" + in.name() + "' (" + in.fmu().file().filename().string() + "): fmi2DoStep at t = " +
-                    num(t) + " with step " + num(h) + " returned " + to_string(s);
+                    text::general(t, 12) + " with step " + text::general(h, 12) + " returned " + to_string(s);
   if (opt_.retry_smaller_step) msg += " (after " + std::to_string(retries_) + " retries with smaller steps)";
   if (s != fmi2Fatal)
-    if (auto lt = in.last_successful_time()) msg += "; last successful time " + num(*lt);
+    if (auto lt = in.last_successful_time()) msg += "; last successful time " + text::general(*lt, 12);
   msg += log.empty() ? "; the FMU logged nothing" : "; FMU log:";
   for (const auto& l : log) msg += "\n  " + l;
   for (auto& o : observers_) o->failed(*this, msg);
@@ -395,7 +390,7 @@ void Execution::step_with_retry(double t, double h, int depth) {
   if (s == fmi2OK) return;
   if (s == fmi2Discard && inst_[failed]->terminate_requested()) {  // the FMU ends the simulation: a normal end
     const double end = inst_[failed]->last_successful_time().value_or(t);
-    terminated_by_ = "component '" + inst_[failed]->name() + "' ended the simulation at t = " + num(end) +
+    terminated_by_ = "component '" + inst_[failed]->name() + "' ended the simulation at t = " + text::general(end, 12) +
                      " (fmi2Discard with fmi2Terminated, FMI 2.0 section 4.2.3)";
     terminated_at_ = end;
     return;
@@ -422,7 +417,7 @@ bool Execution::step() {
   } catch (const StepError&) {
     throw;
   } catch (const FmuError& e) {  // a get/set failing inside the step: say when
-    throw SimulationError("t = " + num(t) + ": " + e.what());
+    throw SimulationError("t = " + text::general(t, 12) + ": " + e.what());
   }
   if (!terminated_by_.empty()) {  // ended by an FMU: the values of the last complete communication point stay
     time_ = terminated_at_;

@@ -111,7 +111,6 @@ std::string join(const std::vector<double>& v) {
   return s;
 }
 
-std::string num(double v) { return csv::format_number(v); }
 
 // Files of the source tree are named relative to it in the table headers (the same on every machine).
 std::string source_relative(const std::string& path) {
@@ -215,8 +214,8 @@ int calibrate_main(int argc, char** argv) {
     for (double n : curve_speeds) {
       smoke_lambda_max = std::max(smoke_lambda_max, smoke_map.lambda_min(n));
       if (!(fls.lambda_min > smoke_map.lambda_min(n)))
-        throw std::runtime_error("the full-load smoke limit lambda_O >= " + num(fls.lambda_min) + " is not above the ECU smoke "
-                                 "limiter's lambda_min = " + num(smoke_map.lambda_min(n)) + " at " + num(n) + " rpm (" +
+        throw std::runtime_error("the full-load smoke limit lambda_O >= " + csv::format_number(fls.lambda_min) + " is not above the ECU smoke "
+                                 "limiter's lambda_min = " + csv::format_number(smoke_map.lambda_min(n)) + " at " + csv::format_number(n) + " rpm (" +
                                  smoke_file + "): the limiter would cut the steady full load (raise --lambda-min)");
     }
     std::filesystem::create_directories(out_dir);
@@ -226,12 +225,12 @@ int calibrate_main(int argc, char** argv) {
     common.version = DIESELMPC_VERSION;
     common.entries = {{"plant parameters", source_relative(param_file)},
                       {"fuel-system maps", source_relative(fuel_file)},
-                      {"ECU smoke limiter", source_relative(smoke_file) + " (lambda_min up to " + num(smoke_lambda_max) +
+                      {"ECU smoke limiter", source_relative(smoke_file) + " (lambda_min up to " + csv::format_number(smoke_lambda_max) +
                                                 " < the full-load limit: no calibrated steady point is smoke-limited)"},
-                      {"lambda_min (full load)", num(fls.lambda_min)},
-                      {"p_em_max_kPa", num(fls.p_em_max_kPa)},
-                      {"n_t_max_rpm", num(fls.n_t_max_rpm)},
-                      {"w_inj_max_mg", num(fls.w_inj_max_mg)}};
+                      {"lambda_min (full load)", csv::format_number(fls.lambda_min)},
+                      {"p_em_max_kPa", csv::format_number(fls.p_em_max_kPa)},
+                      {"n_t_max_rpm", csv::format_number(fls.n_t_max_rpm)},
+                      {"w_inj_max_mg", csv::format_number(fls.w_inj_max_mg)}};
 
     // 1. Full load (motoring torque filled in by the torque map step).
     FullLoadResult flr = compute_full_load(engine, fls, run);
@@ -246,18 +245,18 @@ int calibrate_main(int argc, char** argv) {
     blh.entries.emplace_back(
         "objective", "min (k_NOx m_NOx - P_e/(eta_ref q_HV))/m_fuel_full_load(N_e) + smoothness * sum over grid neighbours of "
                      "((du_egr/100)^2 + (du_vgt/100)^2)");
-    blh.entries.emplace_back("k_NOx", num(bls.k_NOx));
-    blh.entries.emplace_back("eta_ref", num(bls.eta_ref));
-    blh.entries.emplace_back("smoothness", num(bls.smoothness));
-    blh.entries.emplace_back("lambda_O bound", "lambda_min + " + num(bls.lambda_margin_full_load) + " + " +
-                                                   num(bls.lambda_margin_part_load - bls.lambda_margin_full_load) +
+    blh.entries.emplace_back("k_NOx", csv::format_number(bls.k_NOx));
+    blh.entries.emplace_back("eta_ref", csv::format_number(bls.eta_ref));
+    blh.entries.emplace_back("smoothness", csv::format_number(bls.smoothness));
+    blh.entries.emplace_back("lambda_O bound", "lambda_min + " + csv::format_number(bls.lambda_margin_full_load) + " + " +
+                                                   csv::format_number(bls.lambda_margin_part_load - bls.lambda_margin_full_load) +
                                                    " * (1 - w_inj/w_inj_full_load)");
-    blh.entries.emplace_back("soot bound mg/m3", "max(" + num(bls.soot_max_mg_m3) + ", " + num(bls.soot_growth) +
+    blh.entries.emplace_back("soot bound mg/m3", "max(" + csv::format_number(bls.soot_max_mg_m3) + ", " + csv::format_number(bls.soot_growth) +
                                                      " x least soot with the EGR valve closed)");
-    blh.entries.emplace_back("regularisation", num(bls.regularisation) + " * ((u_egr/100)^2 + ((u_vgt - " +
-                                                   num(bls.u_vgt_preferred_pct) + ")/100)^2)");
-    blh.entries.emplace_back("actuator ranges", "u_egr 0.." + num(bls.u_egr_max_pct) + " %, u_vgt " +
-                                                    num(bls.u_vgt_min_pct) + ".." + num(bls.u_vgt_max_pct) +
+    blh.entries.emplace_back("regularisation", csv::format_number(bls.regularisation) + " * ((u_egr/100)^2 + ((u_vgt - " +
+                                                   csv::format_number(bls.u_vgt_preferred_pct) + ")/100)^2)");
+    blh.entries.emplace_back("actuator ranges", "u_egr 0.." + csv::format_number(bls.u_egr_max_pct) + " %, u_vgt " +
+                                                    csv::format_number(bls.u_vgt_min_pct) + ".." + csv::format_number(bls.u_vgt_max_pct) +
                                                     " % (widened to include the full-load position)");
     blh.entries.emplace_back("full_load = 1", "w_inj >= full-load fuel: full-load actuator positions and full-load steady state");
     blh.entries.emplace_back("bsfc = 0", "no positive brake power");

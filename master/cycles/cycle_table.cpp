@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "dieselmpc/csv/csv_table.hpp"
+#include "dieselmpc/text/number.hpp"
 
 #ifndef DIESELMPC_CYCLES_DIR
 #define DIESELMPC_CYCLES_DIR "cycles"
@@ -25,12 +26,6 @@ std::string trim_cr(std::string_view line) {
 }
 
 bool blank(std::string_view s) { return s.find_first_not_of(" \t") == std::string_view::npos; }
-
-std::string fmt(double v) {
-  std::ostringstream o;
-  o << v;
-  return o.str();
-}
 
 }  // namespace
 
@@ -113,19 +108,19 @@ CycleTable parse_cycle(std::string_view text, const std::string& source, const C
                        "' (the schedule writes no torque on motoring records)");
       torque = number(2);
       if (torque < limits.torque_min_pct || torque > limits.torque_max_pct)
-        throw CsvError(source, line_no, col(2), "torque " + fmt(torque) + " % outside [" + fmt(limits.torque_min_pct) +
-                       ", " + fmt(limits.torque_max_pct) + "] %");
+        throw CsvError(source, line_no, col(2), "torque " + text::general(torque) + " % outside [" + text::general(limits.torque_min_pct) +
+                       ", " + text::general(limits.torque_max_pct) + "] %");
     }
     if (speed < limits.speed_min_pct || speed > limits.speed_max_pct)
-      throw CsvError(source, line_no, col(1), "speed " + fmt(speed) + " % outside [" + fmt(limits.speed_min_pct) +
-                     ", " + fmt(limits.speed_max_pct) + "] %");
+      throw CsvError(source, line_no, col(1), "speed " + text::general(speed) + " % outside [" + text::general(limits.speed_min_pct) +
+                     ", " + text::general(limits.speed_max_pct) + "] %");
     if (!t.time_s.empty()) {
       double dt = time - t.time_s.back();
       if (std::abs(dt - 1.0) > 1e-9)
-        throw CsvError(source, line_no, col(0), "time " + fmt(time) + " s follows " + fmt(t.time_s.back()) +
+        throw CsvError(source, line_no, col(0), "time " + text::general(time) + " s follows " + text::general(t.time_s.back()) +
                        " s: records must be 1 s apart and increasing");
     } else if (time < 0.0) {
-      throw CsvError(source, line_no, col(0), "negative first time " + fmt(time) + " s");
+      throw CsvError(source, line_no, col(0), "negative first time " + text::general(time) + " s");
     }
     t.time_s.push_back(time);
     t.speed_pct.push_back(speed);

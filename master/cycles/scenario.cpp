@@ -8,6 +8,7 @@
 #include <stdexcept>
 
 #include "dieselmpc/csv/csv_table.hpp"
+#include "dieselmpc/text/number.hpp"
 
 namespace dieselmpc::cycles {
 
@@ -48,12 +49,6 @@ struct Cursor {
 
 double lerp(const std::vector<double>& v, std::size_t j, double w) {
   return w == 0.0 ? v[j] : v[j] + w * (v[j + 1] - v[j]);
-}
-
-std::string fmt(double v) {
-  char b[64];
-  std::snprintf(b, sizeof b, "%g", v);
-  return b;
 }
 
 void check_options(const ScenarioOptions& o) {
@@ -97,15 +92,15 @@ Scenario cycle_scenario(const ReferenceCycle& c, const EngineCurves& engine, con
       // between: ask for full load, not more.
       const double fuel = map.fuel_for_torque_mg(N, std::min(M, engine.M_max_Nm(N)));
       if (!std::isfinite(fuel))
-        throw std::runtime_error("cycle_scenario: " + c.name + ": fuel map gives no fuel for " + fmt(M) + " N.m at " +
-                                 fmt(N) + " rpm (t = " + fmt(s.t_s[k]) + " s)");
+        throw std::runtime_error("cycle_scenario: " + c.name + ": fuel map gives no fuel for " + text::general(M) + " N.m at " +
+                                 text::general(N) + " rpm (t = " + text::general(s.t_s[k]) + " s)");
       s.w_inj_trg_mg[k] = std::max(0.0, fuel);
     }
   }
   s.notes = c.describe();
-  s.notes.push_back("record t of the schedule at " + fmt(o.warmup_s) + " + t s; the first record is held from 0 to " +
-                    fmt(bt.front()) + " s (the warm-up and the schedule's t = 0 before its first record)");
-  s.notes.push_back("1 Hz speed and torque interpolated linearly to a " + fmt(o.step_s) +
+  s.notes.push_back("record t of the schedule at " + text::general(o.warmup_s) + " + t s; the first record is held from 0 to " +
+                    text::general(bt.front()) + " s (the warm-up and the schedule's t = 0 before its first record)");
+  s.notes.push_back("1 Hz speed and torque interpolated linearly to a " + text::general(o.step_s) +
                     " s step, fuel from the torque->fuel map at each step");
   return s;
 }
@@ -167,16 +162,16 @@ StepRampCase parse_step_ramp(const std::string& text, const std::string& source,
     const auto c0 = static_cast<std::size_t>(col[0]) + 1, c1 = static_cast<std::size_t>(col[1]) + 1,
                c2 = static_cast<std::size_t>(col[2]) + 1;
     if (sr.t_s.empty() && v[0] != 0.0)
-      throw CsvError(source, no, c0, "the first row must be at time 0 (the end of the warm-up), found " + fmt(v[0]));
+      throw CsvError(source, no, c0, "the first row must be at time 0 (the end of the warm-up), found " + text::general(v[0]));
     if (!sr.t_s.empty()) {
       if (v[0] < sr.t_s.back())
-        throw CsvError(source, no, c0, "time " + fmt(v[0]) + " s goes back (previous row " + fmt(sr.t_s.back()) + " s)");
+        throw CsvError(source, no, c0, "time " + text::general(v[0]) + " s goes back (previous row " + text::general(sr.t_s.back()) + " s)");
       if (v[0] == sr.t_s.back() && sr.t_s.size() >= 2 && sr.t_s[sr.t_s.size() - 2] == v[0])
-        throw CsvError(source, no, c0, "a third row at time " + fmt(v[0]) + " s (a step needs exactly two)");
+        throw CsvError(source, no, c0, "a third row at time " + text::general(v[0]) + " s (a step needs exactly two)");
     }
     if (v[1] < n_min || v[1] > n_max)
-      throw CsvError(source, no, c1, "speed " + fmt(v[1]) + " rpm outside the plant's [" + fmt(n_min) + ", " + fmt(n_max) + "] rpm");
-    if (v[2] < 0) throw CsvError(source, no, c2, "negative fuel " + fmt(v[2]) + " mg/stroke");
+      throw CsvError(source, no, c1, "speed " + text::general(v[1]) + " rpm outside the plant's [" + text::general(n_min) + ", " + text::general(n_max) + "] rpm");
+    if (v[2] < 0) throw CsvError(source, no, c2, "negative fuel " + text::general(v[2]) + " mg/stroke");
     sr.t_s.push_back(v[0]);
     sr.N_e_rpm.push_back(v[1]);
     sr.w_inj_mg.push_back(v[2]);
@@ -218,8 +213,8 @@ Scenario step_ramp_scenario(const StepRampCase& sr, const FuelMap& map, Scenario
     s.M_ref_Nm[k] = map.torque_Nm(s.N_e_rpm[k], s.w_inj_trg_mg[k]);
   }
   s.notes.push_back("step/ramp case from " + sr.source + ": breakpoints linear in between, a repeated time is a step");
-  s.notes.push_back("warm-up 0.." + fmt(o.warmup_s) + " s holds the first row; row t at " + fmt(o.warmup_s) +
-                    " + t s; " + fmt(o.step_s) + " s step; reference torque from the fuel->torque map");
+  s.notes.push_back("warm-up 0.." + text::general(o.warmup_s) + " s holds the first row; row t at " + text::general(o.warmup_s) +
+                    " + t s; " + text::general(o.step_s) + " s step; reference torque from the fuel->torque map");
   return s;
 }
 
@@ -234,7 +229,7 @@ std::vector<std::pair<std::string, master::TimeSeries>> Scenario::as_inputs() co
 void write_scenario_csv(const std::filesystem::path& file, const Scenario& s, const std::vector<std::string>& comments) {
   std::vector<std::string> head;
   head.push_back("scenario " + s.name + ": exogenous inputs for dieselmpc simulate --input (docs/cycles.md)");
-  head.push_back("warm-up: 0.." + fmt(s.warmup_s) + " s (KPIs start at " + fmt(s.warmup_s) + " s)");
+  head.push_back("warm-up: 0.." + text::general(s.warmup_s) + " s (KPIs start at " + text::general(s.warmup_s) + " s)");
   head.insert(head.end(), s.notes.begin(), s.notes.end());
   head.insert(head.end(), comments.begin(), comments.end());
   csv::Writer w(file, {"time", "N_e", "w_inj_trg", "M_e_ref"}, {"s", "rpm", "mg/stroke", "N.m"}, head);

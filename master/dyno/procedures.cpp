@@ -1,4 +1,5 @@
 #include "dyno/procedures.hpp"
+#include "dieselmpc/text/number.hpp"
 
 #include <algorithm>
 #include <atomic>
@@ -16,12 +17,6 @@ namespace dieselmpc::dyno {
 namespace {
 constexpr std::uint64_t kSiteStream = 0x73697465ULL;
 constexpr std::uint64_t kTransientStream = 0x7472616eULL;
-
-std::string num(double v, const char* f = "%.4g") {
-  char b[64];
-  std::snprintf(b, sizeof b, f, v);
-  return b;
-}
 
 std::size_t reading_index(const SensorSettings& s, const std::string& column) {
   for (std::size_t i = 0; i < s.channels.size(); ++i)
@@ -152,9 +147,9 @@ private:
         if (st.ratio <= 1.0) break;
       }
       if (held >= s_.settle_max_s - 1e-9)
-        throw std::runtime_error("not stable after " + num(s_.settle_max_s) + " s: " + stab_name_[st.worst] +
-                                 " drifts " + num(st.ratio) + " times the allowed " + num(100 * s_.stability_rel) +
-                                 " % + abs over " + num(s_.stability_window_s) + " s");
+        throw std::runtime_error("not stable after " + text::general(s_.settle_max_s, 4) + " s: " + stab_name_[st.worst] +
+                                 " drifts " + text::general(st.ratio, 4) + " times the allowed " + text::general(100 * s_.stability_rel, 4) +
+                                 " % + abs over " + text::general(s_.stability_window_s, 4) + " s");
     }
     SteadyResult res;
     res.point = p;
@@ -316,7 +311,7 @@ void run_transient(const TestCell& cell, const TransientProgram& program, const 
     }
     run.finish();
   } catch (const std::exception& e) {
-    throw std::runtime_error("transient: failed at t = " + num(t, "%.2f") + " s, during '" + program.event_at(t).what +
+    throw std::runtime_error("transient: failed at t = " + text::fixed(t, 2) + " s, during '" + program.event_at(t).what +
                              "': " + e.what());
   }
 }

@@ -24,6 +24,7 @@
 #include <vector>
 
 #include "import/archive.hpp"
+#include "dieselmpc/text/number.hpp"
 
 namespace dieselmpc::master {
 
@@ -437,12 +438,6 @@ Remote* remote_of(fmi2Component c) {
   return g_remotes.count(r) ? r : nullptr;
 }
 
-std::string num(double x) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.10g", x);
-  return buf;
-}
-
 }  // namespace
 
 struct IsolatedLibrary::Impl {
@@ -501,7 +496,7 @@ struct IsolatedLibrary::Impl {
     ::close(lib.fd_);
     lib.fd_ = -1;
     if (timed_out)
-      lib.death_ = what + " did not return within the per-call limit of " + num(lib.call_timeout_s_) +
+      lib.death_ = what + " did not return within the per-call limit of " + text::general(lib.call_timeout_s_, 10) +
                    " s; the FMU's process was killed";
     else if (lib.death_.empty() && w > 0 && WIFSIGNALED(st))
       lib.death_ = "the FMU crashed in " + what + ": signal " + std::to_string(WTERMSIG(st)) + " (" +
@@ -522,7 +517,7 @@ struct IsolatedLibrary::Impl {
     if (r && r->logger) r->logger(r->env, r->name.c_str(), fmi2Fatal, "isolation", "%s", msg.c_str());
   }
 
-  static std::string at(const Remote* r) { return r ? " (simulated time " + num(r->time) + " s)" : ""; }
+  static std::string at(const Remote* r) { return r ? " (simulated time " + text::general(r->time, 10) + " s)" : ""; }
 
   static Writer request(std::uint8_t op, const Remote* r) {
     Writer w;
@@ -715,7 +710,7 @@ fmi2Status p_get_output_derivatives(fmi2Component c, const fmi2ValueReference vr
 fmi2Status p_do_step(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_set_prior) {
   fmi2Status s = I::run(c, opDoStep,
                         [&](Writer& w) { w.pod(t).pod(h).pod(static_cast<std::int32_t>(no_set_prior)); },
-                        I::no_outputs, " at t = " + num(t) + " s (step " + num(h) + " s)");
+                        I::no_outputs, " at t = " + text::general(t, 10) + " s (step " + text::general(h, 10) + " s)");
   if (s == fmi2OK || s == fmi2Warning)
     if (Remote* r = remote_of(c)) r->time = t + h;
   return s;

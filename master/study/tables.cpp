@@ -1,4 +1,5 @@
 #include "study/tables.hpp"
+#include "dieselmpc/text/number.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -24,19 +25,11 @@ std::map<std::pair<Scenario, Tuning>, const RunResult*> index_runs(std::span<con
   return by;
 }
 
-std::string fmt(const char* f, double v) {
-  char b[64];
-  std::snprintf(b, sizeof b, f, v);
-  return b;
-}
-
 // About four significant digits, fixed notation (KPIs span 0.01 % soot to 1e6 ppm.s).
 std::string fmt_value(double v) {
   if (!std::isfinite(v)) return "nan";
   const int mag = v == 0 ? 0 : static_cast<int>(std::floor(std::log10(std::abs(v))));
-  char b[64];
-  std::snprintf(b, sizeof b, "%.*f", std::clamp(3 - mag, 0, 6), v);
-  return b;
+  return text::fixed(v, std::clamp(3 - mag, 0, 6));
 }
 
 std::string arrow(double change_pct) {
@@ -44,7 +37,7 @@ std::string arrow(double change_pct) {
   return d > 0 ? "\xE2\x86\x91" : d < 0 ? "\xE2\x86\x93" : "=";  // U+2191 up, U+2193 down
 }
 
-std::string fmt_change(double change_pct) { return arrow(change_pct) + " " + fmt("%.3f", std::abs(change_pct)) + "%"; }
+std::string fmt_change(double change_pct) { return arrow(change_pct) + " " + text::fixed(std::abs(change_pct), 3) + "%"; }
 
 std::string fmt_paper(const PaperValue& p) { return arrow(p.change_pct) + " " + std::string(p.text) + "%"; }
 

@@ -12,6 +12,7 @@
 #include "paper/plan.hpp"
 #include "sweep/hash.hpp"
 #include "sweep/pareto.hpp"
+#include "dieselmpc/text/number.hpp"
 
 namespace fs = std::filesystem;
 
@@ -21,12 +22,7 @@ namespace {
 
 std::string num(double v) { return std::isfinite(v) ? csv::format_number(v) : "nan"; }
 
-std::string short_num(double v) {
-  if (!std::isfinite(v)) return "-";
-  char b[32];
-  std::snprintf(b, sizeof b, "%.4g", v);
-  return b;
-}
+std::string short_num(double v) { return std::isfinite(v) ? text::general(v, 4) : "-"; }
 
 // CSV text field: quoted when it holds a comma, quote or newline.
 std::string field(const std::string& s) {

@@ -17,6 +17,7 @@
 #include <string>
 
 #include "system/ssp.hpp"
+#include "dieselmpc/text/number.hpp"
 
 namespace fs = std::filesystem;
 using namespace dieselmpc::master;
@@ -37,18 +38,6 @@ std::string xml_escape(const std::string& s) {
   return r;
 }
 
-std::string num(double v) {
-  char b[32];
-  std::snprintf(b, sizeof b, "%.17g", v);
-  double back = 0;
-  for (int p = 1; p <= 17; ++p) {  // shortest text that reads back exactly
-    std::snprintf(b, sizeof b, "%.*g", p, v);
-    std::sscanf(b, "%lf", &back);
-    if (back == v) break;
-  }
-  return b;
-}
-
 const char* type_element(VarType t) {
   switch (t) {
     case VarType::Real: return "Real";
@@ -66,8 +55,8 @@ std::string base_unit(const BaseUnit& b) {
                                               {"mol", b.mol}, {"cd", b.cd}, {"rad", b.rad}};
   for (const auto& [n, e] : exps)
     if (e != 0) os << ' ' << n << "=\"" << e << '"';
-  if (b.factor != 1.0) os << " factor=\"" << num(b.factor) << '"';
-  if (b.offset != 0.0) os << " offset=\"" << num(b.offset) << '"';
+  if (b.factor != 1.0) os << " factor=\"" << dieselmpc::text::shortest_general(b.factor) << '"';
+  if (b.offset != 0.0) os << " offset=\"" << dieselmpc::text::shortest_general(b.offset) << '"';
   os << "/>";
   return os.str();
 }
@@ -182,8 +171,8 @@ int main(int argc, char** argv) {
       if (c.suppress_unit_conversion) os << " suppressUnitConversion=\"true\"";
       if (c.factor || c.offset) {
         os << "><ssc:LinearTransformation";
-        if (c.factor) os << " factor=\"" << num(*c.factor) << '"';
-        if (c.offset) os << " offset=\"" << num(*c.offset) << '"';
+        if (c.factor) os << " factor=\"" << dieselmpc::text::shortest_general(*c.factor) << '"';
+        if (c.offset) os << " offset=\"" << dieselmpc::text::shortest_general(*c.offset) << '"';
         os << "/></ssd:Connection>\n";
       } else {
         os << "/>\n";
@@ -196,19 +185,19 @@ int main(int argc, char** argv) {
       os << "    <ssd:Annotations>\n      <ssc:Annotation type=\"org.openmodelica\">\n"
          << "        <oms:Annotations xmlns:oms=\"https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd\">\n"
          << "          <oms:SimulationInformation>\n            <oms:FixedStepMaster description=\"oms-ma\" stepSize=\""
-         << num(*spec.step_size) << "\"/>\n          </oms:SimulationInformation>\n        </oms:Annotations>\n"
+         << dieselmpc::text::shortest_general(*spec.step_size) << "\"/>\n          </oms:SimulationInformation>\n        </oms:Annotations>\n"
          << "      </ssc:Annotation>\n    </ssd:Annotations>\n";
     }
     os << "  </ssd:System>\n  <ssd:Units>\n";
     for (const auto& [name, u] : units)
       if (u.base_unit) os << "    <ssc:Unit name=\"" << xml_escape(name) << "\">" << base_unit(*u.base_unit) << "</ssc:Unit>\n";
     os << "  </ssd:Units>\n  <ssd:DefaultExperiment";
-    if (spec.start_time) os << " startTime=\"" << num(*spec.start_time) << '"';
-    if (spec.stop_time) os << " stopTime=\"" << num(*spec.stop_time) << '"';
+    if (spec.start_time) os << " startTime=\"" << dieselmpc::text::shortest_general(*spec.start_time) << '"';
+    if (spec.stop_time) os << " stopTime=\"" << dieselmpc::text::shortest_general(*spec.stop_time) << '"';
     if (spec.step_size) {
       // SSP 1.0 has no step size; tools read it from their own annotation (this one is ours).
       os << ">\n    <ssd:Annotations>\n      <ssc:Annotation type=\"org.dieselmpc.experiment\">\n"
-         << "        <dmpc:Experiment xmlns:dmpc=\"urn:dieselmpc:experiment\" stepSize=\"" << num(*spec.step_size)
+         << "        <dmpc:Experiment xmlns:dmpc=\"urn:dieselmpc:experiment\" stepSize=\"" << dieselmpc::text::shortest_general(*spec.step_size)
          << "\"/>\n      </ssc:Annotation>\n    </ssd:Annotations>\n  </ssd:DefaultExperiment>\n";
     } else {
       os << "/>\n";

@@ -1,4 +1,5 @@
 #include "train/train_report.hpp"
+#include "dieselmpc/text/number.hpp"
 
 #include <cmath>
 #include <cstdio>
@@ -35,18 +36,13 @@ ErrorMetrics error_metrics(std::span<const double> y, std::span<const double> p)
 }
 
 namespace {
-std::string g(double v, const char* f = "%.6g") {
-  char b[48];
-  std::snprintf(b, sizeof b, f, v);
-  return b;
-}
 }  // namespace
 
 std::string metrics_csv(const std::vector<MetricsRow>& rows) {
   std::string s = "subset,output,unit,n,mae,rmse,r2,bias\n";
   for (const auto& r : rows)
-    s += "\"" + r.subset + "\"," + r.output + "," + r.unit + "," + std::to_string(r.m.n) + "," + g(r.m.mae) + "," +
-         g(r.m.rmse) + "," + g(r.m.r2) + "," + g(r.m.bias) + "\n";
+    s += "\"" + r.subset + "\"," + r.output + "," + r.unit + "," + std::to_string(r.m.n) + "," + text::general(r.m.mae) + "," +
+         text::general(r.m.rmse) + "," + text::general(r.m.r2) + "," + text::general(r.m.bias) + "\n";
   return s;
 }
 
@@ -54,7 +50,7 @@ std::string metrics_markdown(const std::vector<MetricsRow>& rows) {
   std::string s = "| subset | output | n | mean abs. error | RMSE | R² | bias |\n|---|---|---:|---:|---:|---:|---:|\n";
   for (const auto& r : rows)
     s += "| " + r.subset + " | " + r.output + " [" + r.unit + "] | " + std::to_string(r.m.n) + " | " +
-         g(r.m.mae, "%.4g") + " | " + g(r.m.rmse, "%.4g") + " | " + g(r.m.r2, "%.4f") + " | " + g(r.m.bias, "%.3g") +
+         text::general(r.m.mae, 4) + " | " + text::general(r.m.rmse, 4) + " | " + text::fixed(r.m.r2, 4) + " | " + text::general(r.m.bias, 3) +
          " |\n";
   return s;
 }

@@ -2,6 +2,7 @@
 #include <sstream>
 
 #include "dieselmpc/md/model_description.hpp"
+#include "dieselmpc/text/number.hpp"
 
 namespace dieselmpc::md {
 
@@ -25,19 +26,13 @@ std::string esc(const std::string& s) {
   return o;
 }
 
-std::string real(double v) {
-  char buf[40];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
-  return buf;
-}
-
 const char* b(bool v) { return v ? "true" : "false"; }
 
 void attr(std::ostringstream& os, const char* name, const std::string& value) {
   if (!value.empty()) os << ' ' << name << "=\"" << esc(value) << '"';
 }
 void attr(std::ostringstream& os, const char* name, const std::optional<double>& value) {
-  if (value) os << ' ' << name << "=\"" << real(*value) << '"';
+  if (value) os << ' ' << name << "=\"" << text::general(*value, 17) << '"';
 }
 
 std::string index_list(const std::vector<unsigned>& v) {
@@ -120,14 +115,14 @@ std::string write_xml(const ModelDescription& md) {
                                                     {"cd", bu.cd}, {"rad", bu.rad}};
         for (const auto& [n, e] : exps)
           if (e != 0) os << ' ' << n << "=\"" << e << '"';
-        if (bu.factor != 1.0) os << " factor=\"" << real(bu.factor) << '"';
-        if (bu.offset != 0.0) os << " offset=\"" << real(bu.offset) << '"';
+        if (bu.factor != 1.0) os << " factor=\"" << text::general(bu.factor, 17) << '"';
+        if (bu.offset != 0.0) os << " offset=\"" << text::general(bu.offset, 17) << '"';
         os << "/>\n";
       }
       for (const auto& d : u.display_units) {
         os << "      <DisplayUnit name=\"" << esc(d.name) << '"';
-        if (d.factor != 1.0) os << " factor=\"" << real(d.factor) << '"';
-        if (d.offset != 0.0) os << " offset=\"" << real(d.offset) << '"';
+        if (d.factor != 1.0) os << " factor=\"" << text::general(d.factor, 17) << '"';
+        if (d.offset != 0.0) os << " offset=\"" << text::general(d.offset, 17) << '"';
         os << "/>\n";
       }
       os << "    </Unit>\n";

@@ -1,4 +1,5 @@
 #include "dieselmpc/fmu/guid.hpp"
+#include "dieselmpc/text/number.hpp"
 
 #include <cstdint>
 #include <cstdio>
@@ -33,11 +34,7 @@ std::string opt(const std::optional<double>& v) { return v ? format_real(*v) : "
 
 }  // namespace
 
-std::string format_real(double v) {
-  char buf[40];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
-  return buf;
-}
+std::string format_real(double v) { return text::general(v, 17); }
 
 std::string canonical_interface_text(const ModelInfo& info, const Declaration& d) {
   std::string t;

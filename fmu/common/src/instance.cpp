@@ -10,6 +10,7 @@
 #include "dieselmpc/fmu/export_unit.hpp"
 #include "dieselmpc/fmu/guid.hpp"
 #include "dieselmpc/fmu/resource_uri.hpp"
+#include "dieselmpc/text/number.hpp"
 
 namespace dieselmpc::fmu {
 
@@ -40,12 +41,6 @@ std::uint64_t fnv1a64(const std::uint8_t* p, std::size_t n) {
     h *= 0x100000001b3ULL;
   }
   return h;
-}
-
-std::string num(double v) {
-  char buf[40];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
-  return buf;
 }
 
 std::string describe(const VariableInfo& v) {
@@ -154,20 +149,20 @@ fmi2Status Instance::setup_experiment(fmi2Boolean tol_defined, fmi2Real tol, fmi
   constexpr const char* fn = "fmi2SetupExperiment";
   fmi2Status st;
   if (!allowed(fn, {FmuState::instantiated}, st)) return st;
-  if (!std::isfinite(start)) return fail(fn, "startTime is not finite (" + num(start) + ")");
+  if (!std::isfinite(start)) return fail(fn, "startTime is not finite (" + text::general(start, 17) + ")");
   if (tol_defined && !(std::isfinite(tol) && tol > 0.0))
-    return fail(fn, "tolerance must be finite and > 0, got " + num(tol));
+    return fail(fn, "tolerance must be finite and > 0, got " + text::general(tol, 17));
   if (stop_defined && !(std::isfinite(stop) && stop >= start))
-    return fail(fn, "stopTime " + num(stop) + " must be finite and >= startTime " + num(start));
+    return fail(fn, "stopTime " + text::general(stop, 17) + " must be finite and >= startTime " + text::general(start, 17));
   experiment_.tolerance_defined = tol_defined != fmi2False;
   experiment_.tolerance = tol;
   experiment_.start_time_s = start;
   experiment_.stop_time_defined = stop_defined != fmi2False;
   experiment_.stop_time_s = stop;
   time_s_ = start;
-  logger_.event(std::string(fn) + ": startTime=" + num(start) +
-                (experiment_.stop_time_defined ? " stopTime=" + num(stop) : std::string()) +
-                (experiment_.tolerance_defined ? " tolerance=" + num(tol) : std::string()));
+  logger_.event(std::string(fn) + ": startTime=" + text::general(start, 17) +
+                (experiment_.stop_time_defined ? " stopTime=" + text::general(stop, 17) : std::string()) +
+                (experiment_.tolerance_defined ? " tolerance=" + text::general(tol, 17) : std::string()));
   return fmi2OK;
 }
 
@@ -194,7 +189,7 @@ fmi2Status Instance::exit_initialization_mode() {
     if (bv.info.type == VarType::real && bv.info.causality == Causality::output &&
         !std::isfinite(*std::get<double*>(bv.ref)))
       return fail(fn, "output " + describe(bv.info) + " is " +
-                          num(*std::get<double*>(bv.ref)) + " after initialization");
+                          text::general(*std::get<double*>(bv.ref), 17) + " after initialization");
   }
   state_ = FmuState::step_complete;
   last_successful_time_s_ = time_s_;
@@ -360,10 +355,10 @@ fmi2Status Instance::set_values(const char* fn, VarType t, const fmi2ValueRefere
         signed char& excursion = input_excursion_[static_cast<std::size_t>(targets[i] - decl_.variables().data())];
         if (side != 0 && side != excursion) {
           const std::string unit = info.unit.empty() || info.unit == "1" ? "" : " " + info.unit;
-          logger_.warning(std::string(fn) + ": input '" + info.name + "' = " + num(x) + unit +
-                          " is outside its declared range [" + (info.min ? num(*info.min) : std::string("-inf")) +
-                          ", " + (info.max ? num(*info.max) : std::string("inf")) + "]" + unit + ": clamped to " +
-                          num(side < 0 ? *info.min : *info.max) + unit +
+          logger_.warning(std::string(fn) + ": input '" + info.name + "' = " + text::general(x, 17) + unit +
+                          " is outside its declared range [" + (info.min ? text::general(*info.min, 17) : std::string("-inf")) +
+                          ", " + (info.max ? text::general(*info.max, 17) : std::string("inf")) + "]" + unit + ": clamped to " +
+                          text::general(side < 0 ? *info.min : *info.max, 17) + unit +
                           " (one warning per excursion)");
           result = fmi2Warning;
         }
@@ -403,8 +398,8 @@ fmi2Status check_range(const VariableInfo& info, T x, std::string& problem) {
   std::ostringstream os;
   os.precision(17);
   os << "value " << d << " of " << describe(info) << " is outside [" 
-     << (info.min ? num(*info.min) : std::string("-inf")) << ", "
-     << (info.max ? num(*info.max) : std::string("inf")) << "]";
+     << (info.min ? text::general(*info.min, 17) : std::string("-inf")) << ", "
+     << (info.max ? text::general(*info.max, 17) : std::string("inf")) << "]";
   problem = os.str();
   return fmi2Error;
 }
@@ -632,7 +627,7 @@ fmi2Status Instance::get_fmu_state(fmi2FMUstate* s) {
   }
   target->bytes = std::move(bytes);
   *s = target;
-  logger_.event(std::string(fn) + ": saved at t=" + num(time_s_) + " (" +
+  logger_.event(std::string(fn) + ": saved at t=" + text::general(time_s_, 17) + " (" +
                 std::to_string(target->bytes.size()) + " bytes)");
   return fmi2OK;
 }
@@ -650,7 +645,7 @@ fmi2Status Instance::set_fmu_state(fmi2FMUstate s) {
   } catch (const std::exception& e) {
     return fail(fn, e.what());
   }
-  logger_.event(std::string(fn) + ": restored t=" + num(time_s_) + " state " + to_string(state_));
+  logger_.event(std::string(fn) + ": restored t=" + text::general(time_s_, 17) + " state " + to_string(state_));
   return fmi2OK;
 }
 
@@ -735,16 +730,16 @@ fmi2Status Instance::do_step(fmi2Real t, fmi2Real h, fmi2Boolean) {
   fmi2Status st;
   if (!allowed(fn, {FmuState::step_complete}, st)) return st;
   if (!std::isfinite(t) || !std::isfinite(h))
-    return fail(fn, "currentCommunicationPoint " + num(t) + " or communicationStepSize " +
-                        num(h) + " is not finite");
-  if (!(h > 0.0)) return fail(fn, "communicationStepSize must be > 0, got " + num(h));
+    return fail(fn, "currentCommunicationPoint " + text::general(t, 17) + " or communicationStepSize " +
+                        text::general(h, 17) + " is not finite");
+  if (!(h > 0.0)) return fail(fn, "communicationStepSize must be > 0, got " + text::general(h, 17));
   if (std::fabs(t - time_s_) > std::min(time_tolerance(time_s_), 0.01 * h))
-    return fail(fn, "currentCommunicationPoint " + num(t) + " differs from the FMU's time " +
-                        num(time_s_) + " (a step was skipped or repeated)");
+    return fail(fn, "currentCommunicationPoint " + text::general(t, 17) + " differs from the FMU's time " +
+                        text::general(time_s_, 17) + " (a step was skipped or repeated)");
   if (experiment_.stop_time_defined &&
       t + h > experiment_.stop_time_s + time_tolerance(experiment_.stop_time_s))
-    return fail(fn, "the step to t=" + num(t + h) + " goes beyond stopTime " +
-                        num(experiment_.stop_time_s));
+    return fail(fn, "the step to t=" + text::general(t + h, 17) + " goes beyond stopTime " +
+                        text::general(experiment_.stop_time_s, 17));
   // Within tolerance, the importer's time is authoritative: no drift from summing steps.
   const StepResult r = unit_->do_step(t, h);
   switch (r.status) {
@@ -754,15 +749,15 @@ fmi2Status Instance::do_step(fmi2Real t, fmi2Real h, fmi2Boolean) {
         if (bv.info.type == VarType::real && bv.info.causality == Causality::output &&
             !std::isfinite(*std::get<double*>(bv.ref)))
           return fail(fn, "output " + describe(bv.info) + " is " +
-                              num(*std::get<double*>(bv.ref)) + " after the step from t=" +
-                              num(t) + " (h=" + num(h) + ")" +
+                              text::general(*std::get<double*>(bv.ref), 17) + " after the step from t=" +
+                              text::general(t, 17) + " (h=" + text::general(h, 17) + ")" +
                               (r.message.empty() ? std::string() : ": " + r.message));
       }
       time_s_ = t + h;
       last_successful_time_s_ = time_s_;
       feedthrough_dirty_ = false;
       if (r.status == StepStatus::warning) {
-        logger_.warning(std::string(fn) + " t=" + num(t) + ": " + r.message);
+        logger_.warning(std::string(fn) + " t=" + text::general(t, 17) + ": " + r.message);
         return fmi2Warning;
       }
       return fmi2OK;
@@ -774,12 +769,12 @@ fmi2Status Instance::do_step(fmi2Real t, fmi2Real h, fmi2Boolean) {
       time_s_ = last;
       terminate_requested_ = r.terminate_simulation;
       state_ = FmuState::step_failed;
-      logger_.discard(std::string(fn) + " t=" + num(t) + " h=" + num(h) + ": " + r.message +
-                      " (last successful time " + num(last) + ")");
+      logger_.discard(std::string(fn) + " t=" + text::general(t, 17) + " h=" + text::general(h, 17) + ": " + r.message +
+                      " (last successful time " + text::general(last, 17) + ")");
       return fmi2Discard;
     }
     case StepStatus::error:
-      return fail(fn, "t=" + num(t) + " h=" + num(h) + ": " + r.message);
+      return fail(fn, "t=" + text::general(t, 17) + " h=" + text::general(h, 17) + ": " + r.message);
   }
   return fail(fn, "unit returned an invalid step status");
 }

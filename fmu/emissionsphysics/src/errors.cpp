@@ -1,15 +1,12 @@
 #include "dieselmpc/emissionsphysics/errors.hpp"
+#include "dieselmpc/text/number.hpp"
 
 #include <cmath>
 #include <cstdio>
 
 namespace dieselmpc::emissionsphysics::detail {
 
-std::string format_number(double v) {
-  char buf[48];
-  std::snprintf(buf, sizeof buf, "%.9g", v);
-  return buf;
-}
+std::string format_number(double v) { return text::general(v, 9); }
 
 void require_in_range(std::string_view component, std::string_view name, double value, double lo, double hi,
                       std::string_view unit, std::string_view where) {

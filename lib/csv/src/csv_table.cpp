@@ -1,4 +1,5 @@
 #include "dieselmpc/csv/csv_table.hpp"
+#include "dieselmpc/text/number.hpp"
 
 #include <cctype>
 #include <charconv>
@@ -125,11 +126,7 @@ std::optional<double> parse_number(std::string_view text) {
   return v;
 }
 
-std::string format_number(double value) {
-  char buf[40];
-  auto [ptr, ec] = std::to_chars(buf, buf + sizeof buf, value);
-  return std::string(buf, ptr);
-}
+std::string format_number(double value) { return text::shortest(value); }
 
 Table parse_csv(std::string_view text, const std::string& source, const ReadOptions& options) {
   Table t;

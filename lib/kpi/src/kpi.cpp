@@ -7,16 +7,11 @@
 #include <stdexcept>
 
 #include "dieselmpc/csv/csv_table.hpp"
+#include "dieselmpc/text/number.hpp"
 
 namespace dieselmpc::kpi {
 
 namespace {
-
-std::string num(double v) {
-  char b[64];
-  std::snprintf(b, sizeof b, "%g", v);
-  return b;
-}
 
 void check(const Signal& s) {
   if (s.t.size() != s.v.size())
@@ -26,16 +21,16 @@ void check(const Signal& s) {
   for (std::size_t i = 0; i < s.t.size(); ++i) {
     if (!std::isfinite(s.t[i])) throw std::invalid_argument(s.name + ": time of sample " + std::to_string(i) + " is not finite");
     if (!std::isfinite(s.v[i]))
-      throw std::invalid_argument(s.name + ": sample " + std::to_string(i) + " (t = " + num(s.t[i]) + " s) is not finite");
+      throw std::invalid_argument(s.name + ": sample " + std::to_string(i) + " (t = " + text::general(s.t[i]) + " s) is not finite");
     if (i > 0 && s.t[i] < s.t[i - 1])
-      throw std::invalid_argument(s.name + ": time goes back at sample " + std::to_string(i) + " (" + num(s.t[i]) +
-                                  " s after " + num(s.t[i - 1]) + " s)");
+      throw std::invalid_argument(s.name + ": time goes back at sample " + std::to_string(i) + " (" + text::general(s.t[i]) +
+                                  " s after " + text::general(s.t[i - 1]) + " s)");
   }
 }
 
 void check_window(const Window& w) {
   if (std::isnan(w.t_begin) || std::isnan(w.t_end) || w.t_end < w.t_begin)
-    throw std::invalid_argument("KPI window [" + num(w.t_begin) + ", " + num(w.t_end) + "] s is empty or NaN");
+    throw std::invalid_argument("KPI window [" + text::general(w.t_begin) + ", " + text::general(w.t_end) + "] s is empty or NaN");
 }
 
 // Calls f(i, lo, hi, v_lo, v_hi) for every interval [t_i, t_i+1] of positive length, clipped to the window,
@@ -63,8 +58,8 @@ double covered(const Signal& s, const Window& w) {
 double require_covered(const Signal& s, const Window& w) {
   double d = covered(s, w);
   if (!(d > 0))
-    throw std::invalid_argument(s.name + ": no samples span the window [" + num(w.t_begin) + ", " + num(w.t_end) +
-                                "] s (samples " + num(s.t.front()) + ".." + num(s.t.back()) + " s)");
+    throw std::invalid_argument(s.name + ": no samples span the window [" + text::general(w.t_begin) + ", " + text::general(w.t_end) +
+                                "] s (samples " + text::general(s.t.front()) + ".." + text::general(s.t.back()) + " s)");
   return d;
 }
 
@@ -135,7 +130,7 @@ double time_above(const Signal& s, double thr, Window w) {
 
 double percent_change(double value, double baseline) {
   if (baseline == 0.0 || !std::isfinite(baseline) || !std::isfinite(value))
-    throw std::invalid_argument("percent change against a baseline of " + num(baseline) + " (value " + num(value) + ")");
+    throw std::invalid_argument("percent change against a baseline of " + text::general(baseline) + " (value " + text::general(value) + ")");
   return 100.0 * (value - baseline) / std::abs(baseline);
 }
 

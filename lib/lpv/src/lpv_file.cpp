@@ -1,6 +1,7 @@
 #include "dieselmpc/lpv/lpv_file.hpp"
 
 #include "dieselmpc/text/bounded_read.hpp"
+#include "dieselmpc/text/number.hpp"
 
 #include <array>
 #include <charconv>
@@ -34,16 +35,10 @@ constexpr std::array<Entry, 15> kEntries{{
 }};
 
 // Shortest text that reads back to the same double (round trip is exact).
-std::string fmt(double v) {
-  char buf[64];
-  const auto r = std::to_chars(buf, buf + sizeof buf, v);
-  return std::string(buf, r.ptr);
-}
-
 template <class M>
 void put_row_major(std::ostream& out, const M& m) {
   for (int r = 0; r < m.rows(); ++r)
-    for (int c = 0; c < m.cols(); ++c) out << ' ' << fmt(m(r, c));
+    for (int c = 0; c < m.cols(); ++c) out << ' ' << text::shortest(m(r, c));
 }
 
 template <class M>
@@ -112,12 +107,12 @@ void write_lpv_table(std::ostream& out, const LpvTable& table_in) {
   for (char& c : command)
     if (c == '\n' || c == '\r') c = ' ';
   out << "command " << (command.empty() ? "(unknown)" : command) << '\n';
-  out << "sample_time_emissions_s " << fmt(table.sample_time_emissions_s) << '\n';
-  out << "sample_time_airpath_s " << fmt(table.sample_time_airpath_s) << '\n';
+  out << "sample_time_emissions_s " << text::shortest(table.sample_time_emissions_s) << '\n';
+  out << "sample_time_airpath_s " << text::shortest(table.sample_time_airpath_s) << '\n';
   out << "grid N_e_rpm " << table.num_speeds();
-  for (double v : table.speeds_rpm()) out << ' ' << fmt(v);
+  for (double v : table.speeds_rpm()) out << ' ' << text::shortest(v);
   out << "\ngrid w_inj_mg " << table.num_fuels();
-  for (double v : table.fuels_mg()) out << ' ' << fmt(v);
+  for (double v : table.fuels_mg()) out << ' ' << text::shortest(v);
   out << '\n';
   // A readable summary of the fits (comments: the point blocks below are what is read).
   out << "# fit summary: i j N_e_rpm w_inj_mg | emissions: spectral radius, RMS NOx, RMS soot (normalised) |"
@@ -135,8 +130,8 @@ void write_lpv_table(std::ostream& out, const LpvTable& table_in) {
   for (int i = 0; i < table.num_speeds(); ++i)
     for (int j = 0; j < table.num_fuels(); ++j) {
       const LpvPoint& p = table.point(i, j);
-      out << "point " << i << ' ' << j << " N_e_rpm " << fmt(table.speeds_rpm()[i]) << " w_inj_mg "
-          << fmt(table.fuels_mg()[j]) << '\n';
+      out << "point " << i << ' ' << j << " N_e_rpm " << text::shortest(table.speeds_rpm()[i]) << " w_inj_mg "
+          << text::shortest(table.fuels_mg()[j]) << '\n';
       out << "  emissions.A";               put_row_major(out, p.emissions.A);                  out << '\n';
       out << "  emissions.B";               put_row_major(out, p.emissions.B);                  out << '\n';
       out << "  emissions.x_ss";            put_row_major(out, p.emissions.x_ss.transpose());   out << '\n';
@@ -144,14 +139,14 @@ void write_lpv_table(std::ostream& out, const LpvTable& table_in) {
       out << "  emissions.u_ss";            put_row_major(out, p.emissions.u_ss.transpose());   out << '\n';
       out << "  emissions.sigma_u";         put_row_major(out, p.emissions.sigma_u.transpose()); out << '\n';
       out << "  emissions.fit_rms";         put_row_major(out, p.fit.emissions_rms.transpose()); out << '\n';
-      out << "  emissions.spectral_radius " << fmt(p.fit.emissions_spectral_radius) << '\n';
+      out << "  emissions.spectral_radius " << text::shortest(p.fit.emissions_spectral_radius) << '\n';
       out << "  airpath.A";                 put_row_major(out, p.airpath.A);                    out << '\n';
       out << "  airpath.B";                 put_row_major(out, p.airpath.B);                    out << '\n';
       out << "  airpath.B_f";               put_row_major(out, p.airpath.B_f.transpose());      out << '\n';
       out << "  airpath.z_ss";              put_row_major(out, p.airpath.z_ss.transpose());     out << '\n';
       out << "  airpath.v_ss";              put_row_major(out, p.airpath.v_ss.transpose());     out << '\n';
       out << "  airpath.fit_rms";           put_row_major(out, p.fit.airpath_rms.transpose());  out << '\n';
-      out << "  airpath.spectral_radius " << fmt(p.fit.airpath_spectral_radius) << '\n';
+      out << "  airpath.spectral_radius " << text::shortest(p.fit.airpath_spectral_radius) << '\n';
       out << "end\n";
     }
   if (!out) throw LpvError("LPV table: write failed");
@@ -278,7 +273,7 @@ LpvTable read_lpv_table(std::istream& in, const std::string& name) {
       const double actual = spectral_radius(A);
       if (std::abs(stated - actual) > 1e-9 + 1e-7 * actual)
         ps.fail(std::string("point (") + std::to_string(i) + ", " + std::to_string(j) + "): " + what +
-                " spectral radius " + fmt(stated) + " does not match its matrix (" + fmt(actual) + ")");
+                " spectral radius " + text::shortest(stated) + " does not match its matrix (" + text::shortest(actual) + ")");
     };
     check_radius(p.fit.emissions_spectral_radius, p.emissions.A, "emissions.A");
     check_radius(p.fit.airpath_spectral_radius, p.airpath.A, "airpath.A");
