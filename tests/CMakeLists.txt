@@ -1,1 +1,5 @@
-dieselmpc_add_child_dirs()
+# The test suites, listed in order (the shared kit first).
+foreach(dir IN ITEMS support calibrate cycles dieselairpath dyno emissionsnn emissionsphysics fixtures fmi_layer
+                     hierarchicalmpc identify kpi master paper plot study sweep systems)
+  add_subdirectory(${dir})
+endforeach()

@@ -3,15 +3,12 @@
 add_executable(bench_emissionsnn bench_emissionsnn.cpp)
 target_link_libraries(bench_emissionsnn PRIVATE dmpc_train benchmark::benchmark)
 
-# The same training benchmark with only the baseline x86-64 GEMM (no AVX2 file), to measure what the
-# run-time dispatched AVX2+FMA kernel buys.
-add_executable(bench_emissionsnn_train_portable bench_emissionsnn.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/../../master/train/rng.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/../../master/train/gemm.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/../../master/train/mlp_trainer.cpp)
-target_compile_definitions(bench_emissionsnn_train_portable PRIVATE DIESELMPC_BENCH_TRAIN_ONLY=1 DIESELMPC_GEMM_GENERIC_ONLY=1)
-target_include_directories(bench_emissionsnn_train_portable PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../../master)
-target_link_libraries(bench_emissionsnn_train_portable PRIVATE dmpc_nn Eigen3::Eigen benchmark::benchmark)
+# The same training benchmark with only the baseline x86-64 GEMM (dmpc_train limited to it at run time,
+# limit_gemm_isa), to measure what the run-time dispatched AVX2+FMA kernel buys.
+add_executable(bench_emissionsnn_train_portable bench_emissionsnn.cpp)
+target_compile_definitions(bench_emissionsnn_train_portable PRIVATE DIESELMPC_BENCH_TRAIN_ONLY=1
+  DIESELMPC_BENCH_GENERIC_GEMM=1)
+target_link_libraries(bench_emissionsnn_train_portable PRIVATE dmpc_train benchmark::benchmark)
 
 add_executable(bench_emissionsnn_train_cli train_cli.cpp)
 target_link_libraries(bench_emissionsnn_train_cli PRIVATE dmpc_train)
@@ -19,8 +16,7 @@ target_link_libraries(bench_emissionsnn_train_cli PRIVATE dmpc_train)
 # Inference through the EmissionsNN FMU's C API (set inputs, doStep, get outputs) vs the library call.
 if(TARGET EmissionsNN_fmu AND TARGET dieselmpc_md_xml)
   add_executable(bench_emissionsnn_fmu bench_fmu.cpp)
-  target_include_directories(bench_emissionsnn_fmu PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../../tests/fmi_layer)
-  target_link_libraries(bench_emissionsnn_fmu PRIVATE dmpc_nn dieselmpc_md_xml fmi2_api benchmark::benchmark ${CMAKE_DL_LIBS})
+  target_link_libraries(bench_emissionsnn_fmu PRIVATE dmpc_nn dmpc_import benchmark::benchmark)
   target_compile_definitions(bench_emissionsnn_fmu PRIVATE
     EMISSIONSNN_FMU_DIR="${CMAKE_BINARY_DIR}/fmus/EmissionsNN"
     DIESELMPC_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}/../..")

@@ -7,12 +7,18 @@
 #include <vector>
 
 #include "emissionsnn/mlp_inference.hpp"
+#include "train/gemm.hpp"
 #include "train/mlp_trainer.hpp"
 
 namespace nn = dieselmpc::nn;
 namespace tr = dieselmpc::train;
 
 namespace {
+
+#ifdef DIESELMPC_BENCH_GENERIC_GEMM
+// bench_emissionsnn_train_portable: the trainer's GEMM limited to the baseline x86-64 kernel.
+[[maybe_unused]] const bool generic_gemm = (tr::limit_gemm_isa(tr::GemmIsa::Generic), true);
+#endif
 
 [[maybe_unused]] nn::NetworkWeights paper_network() {
   tr::Mlp net = tr::Mlp::zeros({10, 1024, 512, 32, 2}, nn::Activation::Relu, nn::Activation::Linear);

@@ -1,5 +1,5 @@
 // Single-sample inference latency through the EmissionsNN FMU (fmi2SetReal of the 10 inputs, fmi2DoStep,
-// fmi2GetReal of the 2 outputs), next to the library call the FMU makes (MlpInference::predict) on the
+// fmi2GetReal of the 2 outputs, through the master's importer), next to the library call the FMU makes (MlpInference::predict) on the
 // same weights file, so the difference is the FMI layer's cost per communication step.
 // Usage: bench_emissionsnn_fmu [weights file]   (default: the shipped resources/emissionsnn weights)
 #include <benchmark/benchmark.h>
@@ -11,9 +11,8 @@
 #include <string>
 #include <vector>
 
-#include "dieselmpc/md/xml_io.hpp"
 #include "emissionsnn/mlp_inference.hpp"
-#include "fmu_loader.hpp"
+#include "import/fmu.hpp"
 
 namespace nn = dieselmpc::nn;
 
@@ -52,44 +51,41 @@ BENCHMARK_CAPTURE(BM_Library, auto, nn::KernelIsa::Auto)->Unit(benchmark::kMicro
 BENCHMARK_CAPTURE(BM_Library, generic, nn::KernelIsa::Generic)->Unit(benchmark::kMicrosecond);
 
 void BM_Fmu(benchmark::State& state) {
-  const std::string dir = EMISSIONSNN_FMU_DIR;
-  fmi_layer_test::Fmi2Library lib(dir + "/binaries/linux64/EmissionsNN.so");
-  const auto md = dieselmpc::md::parse_model_description_file(dir + "/modelDescription.xml");
-  auto vr_of = [&](const std::string& n) {
-    for (const auto& v : md.variables)
-      if (v.name == n) return static_cast<fmi2ValueReference>(v.value_reference);
-    throw std::runtime_error("no variable " + n);
-  };
-  fmi_layer_test::LogSink log;
-  fmi2CallbackFunctions cb{fmi_layer_test::log_callback, nullptr, nullptr, nullptr, &log};
-  const std::string uri = "file://" + dir + "/resources";
-  fmi2Component c = lib.fmi2Instantiate("bench", fmi2CoSimulation, md.guid.c_str(), uri.c_str(), &cb, fmi2False, fmi2False);
-  const fmi2ValueReference wvr = vr_of("weights");
-  const char* wp = g_weights.c_str();
-  if (!c || lib.fmi2SetString(c, &wvr, 1, &wp) != fmi2OK || lib.fmi2SetupExperiment(c, fmi2False, 0, 0, fmi2False, 0) != fmi2OK ||
-      lib.fmi2EnterInitializationMode(c) != fmi2OK || lib.fmi2ExitInitializationMode(c) != fmi2OK) {
-    state.SkipWithError(("FMU initialisation failed: " + log.all()).c_str());
-    if (c) lib.fmi2FreeInstance(c);
+  // Through the master's importer (master/import: the library dlopen'ed, every call checked), as a
+  // co-simulation calls it.
+  namespace master = dieselmpc::master;
+  std::unique_ptr<master::Instance> in;
+  try {
+    const auto fmu = master::Fmu::load_extracted(EMISSIONSNN_FMU_DIR);
+    in = std::make_unique<master::Instance>(fmu, "bench");
+    in->set_string("weights", g_weights);
+    in->setup_experiment(0.0);
+    in->enter_initialization_mode();
+    in->exit_initialization_mode();
+  } catch (const std::exception& e) {
+    state.SkipWithError((std::string("FMU initialisation failed: ") + e.what()).c_str());
     return;
   }
+  const auto& md = in->model_description();
   std::array<fmi2ValueReference, 10> in_vr;
-  for (int i = 0; i < 10; ++i) in_vr[i] = vr_of(kInputs[i]);
-  const std::array<fmi2ValueReference, 2> out_vr = {vr_of("NOx"), vr_of("soot")};
+  for (int i = 0; i < 10; ++i) in_vr[i] = md.find(kInputs[i])->value_reference;
+  const std::array<fmi2ValueReference, 2> out_vr = {md.find("NOx")->value_reference, md.find("soot")->value_reference};
   std::array<double, 10> p;
   std::array<double, 2> y;
   double t = 0;
   for (auto _ : state) {
     operating_point(t, p);
-    lib.fmi2SetReal(c, in_vr.data(), 10, p.data());
-    if (lib.fmi2DoStep(c, t, 0.01, fmi2True) != fmi2OK) {
-      state.SkipWithError(("doStep failed: " + log.all()).c_str());
+    in->set_real(in_vr.data(), 10, p.data());
+    if (in->do_step(t, 0.01) != fmi2OK) {
+      std::string log;
+      for (const auto& l : in->recent_log()) log += l + "\n";
+      state.SkipWithError(("doStep failed: " + log).c_str());
       break;
     }
     t += 0.01;
-    lib.fmi2GetReal(c, out_vr.data(), 2, y.data());
+    in->get_real(out_vr.data(), 2, y.data());
     benchmark::DoNotOptimize(y.data());
   }
-  lib.fmi2FreeInstance(c);
 }
 BENCHMARK(BM_Fmu)->Unit(benchmark::kMicrosecond);
 

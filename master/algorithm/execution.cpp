@@ -153,7 +153,7 @@ std::optional<std::size_t> Execution::find_signal(const std::string& name) const
   return std::nullopt;
 }
 
-Instance& Execution::instance(const std::string& component) {
+Slave& Execution::slave(const std::string& component) {
   auto c = sys_.find_component(component);
   if (!c || *c >= inst_.size()) throw SimulationError("no instance of component '" + component + "' (initialized?)");
   return *inst_[*c];
@@ -222,7 +222,7 @@ void Execution::refresh_ports(double t) {
 void Execution::set_inputs_of(std::size_t c, double t, const std::vector<double>& source,
                               const std::vector<double>& delayed_source) {
   // All Real inputs of a component in one fmi2SetReal (order fixed in prepare_inputs()).
-  Instance& in = *inst_[c];
+  Slave& in = *inst_[c];
   double* buf = real_in_buf_[c].data();
   std::size_t k = 0;
   for (const auto& tr : transfers_[c]) {
@@ -292,7 +292,11 @@ void Execution::initialize_() {
       throw SimulationError("system input '" + sys_.inputs()[i].name + "' has no value: give it a column in the input "
                             "CSV (--input) or set it in code (Execution::set_input)");
   }
-  for (const auto& c : comps) inst_.push_back(std::make_unique<Instance>(c.fmu, c.name, opt_.fmu_debug_logging, opt_.log_sink));
+  for (const auto& c : comps) {
+    if (opt_.make_slave) inst_.push_back(opt_.make_slave(c, opt_.fmu_debug_logging, opt_.log_sink));
+    else inst_.push_back(std::make_unique<Instance>(c.fmu, c.name, opt_.fmu_debug_logging, opt_.log_sink));
+    if (!inst_.back()) throw SimulationError("no slave for component '" + c.name + "' (ExecutionOptions::make_slave)");
+  }
   if (opt_.time_components) {
     do_step_s_.assign(comps.size(), 0.0);
     do_step_cpu_s_.assign(comps.size(), 0.0);
@@ -375,9 +379,9 @@ void Execution::restore_all() {
 }
 
 void Execution::fail_step(std::size_t c, double t, double h, fmi2Status s) {
-  Instance& in = *inst_[c];
+  Slave& in = *inst_[c];
   auto log = in.recent_log();
-  std::string msg = "component '" + in.name() + "' (" + in.fmu().file().filename().string() + "): fmi2DoStep at t = " +
+  std::string msg = "component '" + in.name() + "' (" + in.origin() + "): fmi2DoStep at t = " +
                     num(t) + " with step " + num(h) + " returned " + to_string(s);
   if (opt_.retry_smaller_step) msg += " (after " + std::to_string(retries_) + " retries with smaller steps)";
   if (s != fmi2Fatal)

@@ -29,6 +29,11 @@ namespace dieselmpc::master {
 
 enum class Algorithm { GaussSeidel, Jacobi };
 
+// Makes the slave that plays a component (the seam of import/slave.hpp). Default: an Instance of the
+// component's Fmu (dlopen'ed, isolated or in-process, as the System loaded it).
+using SlaveFactory = std::function<std::unique_ptr<Slave>(const Component& component, bool fmu_debug_logging,
+                                                          const Instance::LogSink& log_sink)>;
+
 struct ExecutionOptions {
   Algorithm algorithm = Algorithm::GaussSeidel;
   // Unset: from the .ssd DefaultExperiment (step: its dieselmpc annotation, else the smallest
@@ -48,6 +53,7 @@ struct ExecutionOptions {
   // (Reading it on every n-th step only was tried: the read perturbs the step it brackets (cold caches
   // after the kernel entry), and the scaled sums came out 1.5x the thread's total.)
   Instance::LogSink log_sink;  // every message the FMUs log; default: kept only for error reports
+  SlaveFactory make_slave;     // empty: an Instance per component
 };
 
 class SimulationError : public std::runtime_error {
@@ -123,7 +129,7 @@ public:
   double value(std::size_t signal) const { return values_[signal]; }
   const std::vector<double>& values() const { return values_; }
   const System& system() const { return sys_; }
-  Instance& instance(const std::string& component);
+  Slave& slave(const std::string& component);  // the one playing `component` (after initialize)
   double wall_seconds() const;
 
 private:
@@ -146,7 +152,7 @@ private:
   const System& sys_;
   ExecutionOptions opt_;
   std::vector<Parameter> extra_params_;
-  std::vector<std::unique_ptr<Instance>> inst_;
+  std::vector<std::unique_ptr<Slave>> inst_;
   std::vector<std::shared_ptr<Observer>> observers_;
   std::vector<Signal> signals_;
   std::vector<double> values_, saved_values_, saved_state_values_;

@@ -78,7 +78,17 @@ std::shared_ptr<Fmu> Fmu::load_extracted(const fs::path& root, std::string label
   return f;
 }
 
-void Fmu::bind_library(const LoadOptions& options) {
+std::shared_ptr<Fmu> Fmu::in_process(const fs::path& root, const Fmi2Api& api, std::string label,
+                                     const LoadOptions& options) {
+  std::shared_ptr<Fmu> f(new Fmu());
+  f->file_ = label.empty() ? root : fs::path(label);
+  f->root_ = root;
+  f->read_model_description(options);
+  f->api_ = api;
+  return f;
+}
+
+void Fmu::read_model_description(const LoadOptions& options) {
   fs::path mdp = root_ / "modelDescription.xml";
   if (!fs::exists(mdp)) throw ImportError(file_.string() + ": no modelDescription.xml at the root of the archive");
   try {
@@ -109,6 +119,11 @@ void Fmu::bind_library(const LoadOptions& options) {
                       "\" is not a C identifier");
   if (md_.co_simulation->needs_execution_tool)
     throw ImportError(md_.source + ": needsExecutionTool=\"true\": the FMU needs a tool this master cannot provide");
+}
+
+void Fmu::bind_library(const LoadOptions& options) {
+  read_model_description(options);
+  const auto& id = md_.co_simulation->model_identifier;
   fs::path so = root_ / "binaries" / "linux64" / (id + ".so");
   if (!fs::exists(so))
     throw ImportError(file_.string() + ": binaries/linux64/" + id + ".so not found (no Linux x86-64 binary)");

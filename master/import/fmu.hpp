@@ -17,6 +17,7 @@
 #include "import/binding.hpp"
 #include "import/isolation.hpp"
 #include "import/model_description.hpp"
+#include "import/slave.hpp"
 
 namespace dieselmpc::master {
 
@@ -45,6 +46,11 @@ public:
   // Same, from an already extracted folder (no copy, nothing removed afterwards).
   static std::shared_ptr<Fmu> load_extracted(const std::filesystem::path& root, std::string label = {},
                                              const LoadOptions& options = {});
+  // In-process: the FMI functions are those linked into this process (import/in_process.hpp: fmu/common's
+  // adapter over one fmu::Unit), not a library's; the model description (checked as load does) and the
+  // resources come from `root`, an extracted FMU of the same unit. No dlopen.
+  static std::shared_ptr<Fmu> in_process(const std::filesystem::path& root, const Fmi2Api& api, std::string label = {},
+                                         const LoadOptions& options = {});
   const std::vector<std::string>& warnings() const { return warnings_; }
 
   const std::filesystem::path& file() const { return file_; }
@@ -53,6 +59,7 @@ public:
   const CoSimulationCaps& caps() const { return *md_.co_simulation; }
   const Fmi2Api& api() const { return api_; }
   bool isolated() const { return isolated_lib_ != nullptr; }
+  bool linked_in_process() const { return !lib_ && !isolated_lib_; }
   std::string resource_uri() const;  // file:// URI of <root>/resources, percent-encoded
   // The variable, or ImportError naming the FMU and listing close names.
   const ScalarVariable& variable(const std::string& name) const;
@@ -61,6 +68,7 @@ private:
   Fmu() = default;
   friend class Instance;
   void bind_library(const LoadOptions& options);
+  void read_model_description(const LoadOptions& options);
   std::filesystem::path file_, root_;
   std::vector<std::string> warnings_;
   mutable std::atomic<int> live_instances_{0};  // for canBeInstantiatedOnlyOncePerProcess
@@ -83,7 +91,7 @@ private:
   fmi2Status status_;
 };
 
-class Instance {
+class Instance : public Slave {
 public:
   using LogSink = std::function<void(const std::string& instance, fmi2Status, const std::string& category,
                                      const std::string& message)>;
@@ -92,26 +100,28 @@ public:
   // (e.g. on a GUID mismatch). `visible` = false, `logging_on` enables the FMU's debug logging.
   Instance(std::shared_ptr<const Fmu> fmu, std::string instance_name, bool logging_on = false,
            LogSink sink = {});
-  ~Instance();  // terminates (if initialized) and frees; never throws
+  ~Instance() override;  // terminates (if initialized) and frees; never throws
   Instance(const Instance&) = delete;
   Instance& operator=(const Instance&) = delete;
 
-  const std::string& name() const { return name_; }
+  const std::string& name() const override { return name_; }
   const Fmu& fmu() const { return *fmu_; }
-  const ModelDescription& model_description() const { return fmu_->model_description(); }
+  const ModelDescription& model_description() const override { return fmu_->model_description(); }
+  std::string origin() const override { return fmu_->file().filename().string(); }
 
   void setup_experiment(double start, std::optional<double> stop = std::nullopt,
-                        std::optional<double> tolerance = std::nullopt);
-  void enter_initialization_mode();
-  void exit_initialization_mode();
+                        std::optional<double> tolerance = std::nullopt) override;
+  void enter_initialization_mode() override;
+  void exit_initialization_mode() override;
   // Returns the status (OK, Warning, Discard, Error, Fatal); never throws for a status.
-  fmi2Status do_step(double t, double h, bool no_set_prior_state = true);
-  void terminate();
+  fmi2Status do_step(double t, double h) override { return do_step(t, h, true); }
+  fmi2Status do_step(double t, double h, bool no_set_prior_state);
+  void terminate() override;
   void reset();
 
   // By value reference (fast path used by the algorithm); throw FmuError on Error/Fatal.
-  void get_real(const fmi2ValueReference* vr, std::size_t n, double* out);
-  void set_real(const fmi2ValueReference* vr, std::size_t n, const double* in);
+  void get_real(const fmi2ValueReference* vr, std::size_t n, double* out) override;
+  void set_real(const fmi2ValueReference* vr, std::size_t n, const double* in) override;
   void get_integer(const fmi2ValueReference* vr, std::size_t n, int* out);
   void set_integer(const fmi2ValueReference* vr, std::size_t n, const int* in);
   void get_boolean(const fmi2ValueReference* vr, std::size_t n, int* out);
@@ -127,24 +137,24 @@ public:
   void set_boolean(const std::string& name, bool v);
   void set_string(const std::string& name, const std::string& v);
   // Any numeric type read as a double (Boolean: 0/1) / written from a double (Integer: must be whole).
-  double get_as_double(const ScalarVariable& v);
-  void set_from_double(const ScalarVariable& v, double x);
+  double get_as_double(const ScalarVariable& v) override;
+  void set_from_double(const ScalarVariable& v, double x) override;
   // Sets a value given as text (parameter files, --param): parsed according to the variable's type.
-  void set_from_text(const std::string& name, const std::string& text);
+  void set_from_text(const std::string& name, const std::string& text) override;
 
   // FMU state (only when canGetAndSetFMUstate); throw FmuError otherwise.
   bool can_save_state() const { return fmu_->caps().can_get_and_set_fmu_state; }
-  fmi2FMUstate save_state(fmi2FMUstate reuse = nullptr);
-  void restore_state(fmi2FMUstate s);
-  void free_state(fmi2FMUstate& s);
+  fmi2FMUstate save_state(fmi2FMUstate reuse = nullptr) override;
+  void restore_state(fmi2FMUstate s) override;
+  void free_state(fmi2FMUstate& s) override;
   // Serialization (only when canSerializeFMUstate).
   std::vector<char> serialize_state(fmi2FMUstate s);
   fmi2FMUstate deserialize_state(const std::vector<char>& bytes);
 
-  std::optional<double> last_successful_time();  // fmi2GetRealStatus(fmi2LastSuccessfulTime)
-  bool terminate_requested();  // fmi2GetBooleanStatus(fmi2Terminated) (false when it is not answered)
+  std::optional<double> last_successful_time() override;  // fmi2GetRealStatus(fmi2LastSuccessfulTime)
+  bool terminate_requested() override;  // fmi2GetBooleanStatus(fmi2Terminated) (false when it is not answered)
   // The last messages the FMU logged (at most 64), oldest first, as "[status] category: text".
-  std::vector<std::string> recent_log() const;
+  std::vector<std::string> recent_log() const override;
   bool fatal() const { return fatal_; }
 
   // For the C callback only.

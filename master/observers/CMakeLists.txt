@@ -1,5 +1,5 @@
 # Observers: CSV recorder, progress, run summary. dmpc_master is the whole in-process library.
-add_library(dmpc_observers STATIC csv_recorder.cpp progress.cpp kpi.cpp)
+add_library(dmpc_observers STATIC csv_recorder.cpp series_recorder.cpp progress.cpp kpi.cpp)
 # `simulate --kpi` computes with the study's KPI library (master/kpi).
 target_link_libraries(dmpc_observers PUBLIC dmpc_kpi)
 target_include_directories(dmpc_observers PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)

@@ -9,40 +9,38 @@
 
 namespace dieselmpc::master {
 
-KpiObserver::KpiObserver(std::vector<std::string> signals, double from_s) : names_(std::move(signals)), from_s_(from_s) {}
+KpiObserver::KpiObserver(std::vector<std::string> signals, double from_s)
+    : names_(std::move(signals)), from_s_(from_s), series_(names_) {}
 
 void KpiObserver::started(const Execution& exe) {
-  index_.clear();
-  units_.clear();
   kpis_.clear();
-  t_.clear();
-  for (const auto& n : names_) {
-    auto i = exe.find_signal(n);
-    if (!i) throw SimulationError("KPI signal '" + n + "' is not a signal of the execution (register it with add_kpis)");
-    index_.push_back(*i);
-    units_.push_back(exe.signals()[*i].unit);
-  }
-  v_.assign(index_.size(), {});
-  sample(exe);
+  for (const auto& n : names_)
+    if (!exe.find_signal(n))
+      throw SimulationError("KPI signal '" + n + "' is not a signal of the execution (register it with add_kpis)");
+  series_.started(exe);
 }
 
-void KpiObserver::stepped(const Execution& exe) { sample(exe); }
-void KpiObserver::finished(const Execution&, const RunSummary&) { evaluate(); }
-void KpiObserver::failed(const Execution&, const std::string&) { evaluate(); }
-
-void KpiObserver::sample(const Execution& exe) {
-  t_.push_back(exe.time());
-  for (std::size_t k = 0; k < index_.size(); ++k) v_[k].push_back(exe.value(index_[k]));
+void KpiObserver::stepped(const Execution& exe) { series_.stepped(exe); }
+void KpiObserver::finished(const Execution& exe, const RunSummary& summary) {
+  series_.finished(exe, summary);
+  evaluate();
+}
+void KpiObserver::failed(const Execution& exe, const std::string& message) {
+  series_.failed(exe, message);
+  evaluate();
 }
 
 void KpiObserver::evaluate() {
   kpis_.clear();
   const double nan = std::numeric_limits<double>::quiet_NaN();
-  for (std::size_t k = 0; k < index_.size(); ++k) {
+  const csv::Table& table = series_.table();
+  if (table.data.empty()) return;  // failed before the start
+  const std::vector<double>& t_ = table.data[0];
+  for (std::size_t k = 0; k + 1 < table.cols(); ++k) {
     Kpi p;
     p.signal = names_[k];
-    p.unit = units_[k];
-    const auto& v = v_[k];
+    p.unit = table.units[k + 1];
+    const auto& v = table.data[k + 1];
     if (v.empty()) {
       kpis_.push_back(p);
       continue;

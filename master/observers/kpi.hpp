@@ -1,7 +1,7 @@
 // KPIs of a run (`simulate --kpi`): per signal the time integral, mean (integral / duration), minimum
 // and maximum with their times, and the final value — computed with master/kpi (the study's one KPI
 // library: trapezoidal rule, piecewise-linear peaks, a window that can skip a warm-up) on the samples
-// collected at every communication point. E.g. cumulative NOx = integral of NOx; peak soot = max.
+// collected at every communication point (by a SeriesRecorder, as paper and sweep collect theirs). E.g. cumulative NOx = integral of NOx; peak soot = max.
 #pragma once
 
 #include <limits>
@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "algorithm/execution.hpp"
+#include "observers/series_recorder.hpp"
 
 namespace dieselmpc::master {
 
@@ -33,14 +34,10 @@ public:
   const Kpi& kpi(const std::string& signal) const;
 
 private:
-  void sample(const Execution& exe);
   void evaluate();
   std::vector<std::string> names_;
   double from_s_;
-  std::vector<std::size_t> index_;
-  std::vector<std::string> units_;
-  std::vector<double> t_;
-  std::vector<std::vector<double>> v_;  // per signal
+  SeriesRecorder series_;  // every communication point, exact values
   std::vector<Kpi> kpis_;
 };
 

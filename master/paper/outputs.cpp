@@ -78,7 +78,7 @@ std::string summary_markdown(const StudyPlan& plan, const StudyRun& st) {
      << " runs, " << st.jobs << " at a time (sum of the runs' wall times " << fmt("%.1f", sum_wall) << " s, of their thread CPU times "
      << fmt("%.1f", sum_cpu) << " s); load average " << fmt("%.2f", st.load_start) << " before, " << fmt("%.2f", st.load_end)
      << " after. CPU = the run thread's CPU clock; wall counts other processes' time on a "
-        "shared machine. Evaluation = reading the time series back, KPIs and the airpath figure, after the run.\n";
+        "shared machine. Evaluation = KPIs and the airpath figure from the recorded rows, after the run.\n";
   bool any_failed = false;
   for (const auto& r : st.runs)
     if (!r.ok) {

@@ -10,6 +10,7 @@
 
 #include "algorithm/execution.hpp"
 #include "observers/csv_recorder.hpp"
+#include "observers/series_recorder.hpp"
 #include "plot/png.hpp"
 #include "study/figures.hpp"
 
@@ -148,17 +149,28 @@ RunOutcome run_one(const StudyPlan& plan, study::Scenario s, study::Tuning t, co
   };
   std::unique_ptr<master::Execution> exe;
   std::shared_ptr<master::CsvRecorder> rec;
+  std::shared_ptr<master::SeriesRecorder> recorded;
   std::shared_ptr<RunProgress> watch;
+  // The run's CSV, when kept, holds 10 significant digits (far below the models' accuracy; a full WHTC run is
+  // ~20 MB, not ~30); the KPIs are taken live from the same rows at the same digits, so the tables are those
+  // of the shipped CSV.
+  constexpr int kSeriesDigits = 10;
+  const std::string source = r.csv.empty() ? setup.label : r.csv.string();
   try {
-    fs::create_directories(r.csv.parent_path());
+    if (!r.csv.empty()) fs::create_directories(r.csv.parent_path());
     exe = std::make_unique<master::Execution>(*plan.system, eo);
     for (const auto& [name, value] : setup.parameters) exe->set_parameter(name, value);
     exe->set_inputs(in.inputs.as_inputs());  // N_e and w_inj_trg (checked by the plan); M_e_ref feeds nothing
     std::optional<std::size_t> soot_max;
     if (plan.system->components()[*plan.system->find_component(n.controller)].fmu->model_description().find("soot_max"))
       soot_max = exe->add_signal(col(n.controller, "soot_max"));
-    rec = master::record_csv(*exe, r.csv, plan.recorded, o.record_every);
-    rec->set_significant_digits(10);  // far below the models' accuracy; a full WHTC run is ~20 MB, not ~30
+    if (!r.csv.empty()) {
+      rec = master::record_csv(*exe, r.csv, plan.recorded, o.record_every);
+      rec->set_significant_digits(kSeriesDigits);
+    }
+    recorded = master::record_series(*exe, plan.recorded, o.record_every);
+    recorded->set_significant_digits(kSeriesDigits);
+    recorded->set_source(source);
     watch = std::make_shared<RunProgress>(setup.label, progress, soot_max);
     exe->add_observer(watch);
     r.summary = exe->run();
@@ -175,17 +187,17 @@ RunOutcome run_one(const StudyPlan& plan, study::Scenario s, study::Tuning t, co
   }
   exe.reset();  // frees the instances (they may still log)
   r.fmu_log = std::move(log);
-  r.rows = rec ? rec->rows() : 0;
+  r.rows = rec ? rec->rows() : recorded ? recorded->rows() : 0;
   if (watch) r.soot_max_pct = watch->soot_max_pct;
   for (std::size_t i = 0; i < r.summary.do_step_seconds.size(); ++i)
     r.components.push_back({plan.system->components()[i].name, r.summary.do_step_seconds[i],
                             i < r.summary.do_step_cpu_seconds.size() ? r.summary.do_step_cpu_seconds[i] : 0.0});
   if (!r.ok) return r;
 
-  // KPIs and figures from the file just written: the numbers in the tables are those of the shipped CSV.
+  // KPIs and figures from the rows recorded live (the CSV's rows, at its digits).
   const auto e0 = std::chrono::steady_clock::now();
   try {
-    csv::Table series = csv::read_csv(r.csv);
+    csv::Table series = recorded->take_table();
     r.result = run_kpis(plan, s, t, series, r.warmup_s, r.soot_max_pct);
     if (!setup.airpath_figure.empty()) {
       study::AirpathColumns a;
@@ -216,7 +228,7 @@ RunOutcome run_one(const StudyPlan& plan, study::Scenario s, study::Tuning t, co
     r.series = std::move(kept);
   } catch (const std::exception& e) {
     r.ok = false;
-    r.error = std::string("after the run, evaluating ") + r.csv.string() + ": " + e.what();
+    r.error = std::string("after the run, evaluating ") + source + ": " + e.what();
   }
   r.evaluation_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - e0).count();
   return r;

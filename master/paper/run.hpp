@@ -33,7 +33,7 @@ struct RunOutcome {
   std::vector<std::string> fmu_log;  // the FMUs' warnings and errors, each message once (at most 20)
   master::RunSummary summary;  // steps, simulated and wall time, real-time factor
   std::vector<ComponentTime> components;
-  double evaluation_s = 0;     // after the run: reading the CSV back, KPIs, the airpath figure
+  double evaluation_s = 0;     // after the run: KPIs and the airpath figure from the recorded rows
   double warmup_s = 0;
   double soot_max_pct = 0;     // the controller's soot limit in this run (violation time)
   std::optional<study::RunResult> result;  // the KPIs, when the run finished and they could be computed
@@ -52,8 +52,8 @@ RunOutcome run_one(const StudyPlan& plan, study::Scenario scenario, study::Tunin
 
 // The same run with its parameters given explicitly (the sweep, master/sweep): `parameters` are
 // dotted names ("mpc.alpha", "plant.x") with their values as text, set in order after the system's
-// bindings; the time series goes to `csv`; `tuning` only labels the result. No airpath figure when
-// `airpath_figure` is empty.
+// bindings; the time series goes to `csv` (none when empty: the KPIs are computed from the rows kept in
+// memory either way); `tuning` only labels the result. No airpath figure when `airpath_figure` is empty.
 struct RunSetup {
   std::string label;  // progress lines
   std::vector<std::pair<std::string, std::string>> parameters;
@@ -63,8 +63,8 @@ struct RunSetup {
 RunOutcome run_one(const StudyPlan& plan, study::Scenario scenario, study::Tuning tuning, const RunSetup& setup,
                    const ProgressSink& progress);
 
-// The KPIs of a recorded run (window after the warm-up); throws (naming file and column) when a column
-// is missing or a series is unusable.
+// The KPIs of a recorded run (window after the warm-up), from the rows run_one keeps (master::SeriesRecorder) or a
+// CSV read back; throws (naming file and column) when a column is missing or a series is unusable.
 study::RunResult run_kpis(const StudyPlan& plan, study::Scenario scenario, study::Tuning tuning, const csv::Table& series,
                           double warmup_s, double soot_max_pct);
 

@@ -74,7 +74,8 @@ EngineReport run_in_process(const Sweep& sw, const fs::path& dir, const std::vec
       paper::RunSetup setup;
       setup.label = p.id;
       setup.parameters = sw.parameters(p);
-      setup.csv = series_scratch_file(dir, p.id);
+      // The KPIs come from the rows run_one keeps in memory; the CSV is written only to be kept.
+      if (sw.spec.keep_series) setup.csv = series_scratch_file(dir, p.id);
       RunResultFile res;
       res.id = p.id;
       res.spec_hash = sw.spec_hash;
@@ -107,7 +108,7 @@ EngineReport run_in_process(const Sweep& sw, const fs::path& dir, const std::vec
       res.cpu_s = thread_cpu_s() - c0;
       res.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
       std::error_code ec;
-      if (!sw.spec.keep_series || !res.ok) fs::remove(setup.csv, ec);
+      if (!setup.csv.empty() && !res.ok) fs::remove(setup.csv, ec);
       std::string line;
       try {
         write_result(dir, res);

@@ -5,7 +5,7 @@
 //   DIR/results/<id>.result     one run's outcome: status, error, parameters, KPIs, timings; written to a
 //                               temporary name and renamed, and closed by a checksum line, so a file is
 //                               either whole or detected as broken
-//   DIR/series/<id>.csv         the run's time series while it runs (kept only with keep_series)
+//   DIR/series/<id>.csv         the run's time series (written only with keep_series; KPIs come from memory)
 //
 // A result counts as done only when it parses, its checksum matches, its id, spec hash and binary hash
 // are the manifest's, its status is ok and it has every output KPI. Anything else is rerun.

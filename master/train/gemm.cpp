@@ -1,6 +1,8 @@
 #include "train/gemm.hpp"
 
 #include <Eigen/Core>
+#include <algorithm>
+#include <atomic>
 
 namespace dieselmpc::train {
 
@@ -10,12 +12,13 @@ const char* to_string(GemmIsa isa) {
   return isa == GemmIsa::Avx512 ? "avx512" : isa == GemmIsa::Avx2Fma ? "avx2+fma" : "generic (SSE2)";
 }
 
-// DIESELMPC_GEMM_GENERIC_ONLY: a build without the AVX2 file (bench_emissionsnn_train_portable measures the
-// baseline kernel with it).
+namespace {
+std::atomic<int> isa_limit{static_cast<int>(GemmIsa::Avx512)};  // limit_gemm_isa
+}
+
+void limit_gemm_isa(GemmIsa max) { isa_limit.store(static_cast<int>(max)); }
+
 GemmIsa gemm_isa_for_this_cpu() {
-#ifdef DIESELMPC_GEMM_GENERIC_ONLY
-  return GemmIsa::Generic;
-#else
   // Immutable after the first call; the trainer is not FMU code.
   static const GemmIsa isa = [] {
     if (__builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512vl") &&
@@ -24,17 +27,13 @@ GemmIsa gemm_isa_for_this_cpu() {
     if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma")) return GemmIsa::Avx2Fma;
     return GemmIsa::Generic;
   }();
-  return isa;
-#endif
+  return static_cast<GemmIsa>(std::min(static_cast<int>(isa), isa_limit.load()));
 }
 
 void gemm(bool ta, bool tb, long m, long n, long k, const float* A, long lda, const float* B, long ldb, float* C,
           long ldc, GemmIsa isa) {
-#ifndef DIESELMPC_GEMM_GENERIC_ONLY
   if (isa == GemmIsa::Avx512) return kernels::gemm_avx512(ta, tb, m, n, k, A, lda, B, ldb, C, ldc);
   if (isa == GemmIsa::Avx2Fma) return kernels::gemm_avx2_fma(ta, tb, m, n, k, A, lda, B, ldb, C, ldc);
-#endif
-  (void)isa;
   kernels::gemm_generic(ta, tb, m, n, k, A, lda, B, ldb, C, ldc);
 }
 

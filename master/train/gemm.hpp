@@ -11,7 +11,9 @@ const char* to_string(GemmIsa isa);
 
 // The best kernel for this CPU (__builtin_cpu_supports: AVX-512 F/VL/DQ/BW, else AVX2 + FMA; it checks the
 // OS's register state too).
-GemmIsa gemm_isa_for_this_cpu();
+GemmIsa gemm_isa_for_this_cpu();  // the best this CPU runs, at most the limit below
+// Caps what gemm_isa_for_this_cpu() answers from now on (bench_emissionsnn_train_portable: the baseline kernel).
+void limit_gemm_isa(GemmIsa max);
 
 void gemm(bool trans_a, bool trans_b, long m, long n, long k, const float* A, long lda, const float* B, long ldb,
           float* C, long ldc, GemmIsa isa = gemm_isa_for_this_cpu());

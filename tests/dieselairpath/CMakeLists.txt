@@ -15,7 +15,7 @@ target_link_libraries(dmpc_airpath_tests PRIVATE dmpc_airpath_model GTest::gtest
 # The FMU through its C API, when the FMI export layer builds it.
 if(TARGET fmu_DieselAirpath)
   target_sources(dmpc_airpath_tests PRIVATE test_fmu.cpp)
-  target_link_libraries(dmpc_airpath_tests PRIVATE fmi2_api Threads::Threads ${CMAKE_DL_LIBS})
+  target_link_libraries(dmpc_airpath_tests PRIVATE dieselmpc::test_support Threads::Threads)
   target_compile_definitions(dmpc_airpath_tests PRIVATE DIESELMPC_AIRPATH_FMU_DIR="${CMAKE_BINARY_DIR}/fmus/DieselAirpath")
   add_dependencies(dmpc_airpath_tests DieselAirpath_fmu)
 endif()

@@ -1,6 +1,5 @@
 // The built DieselAirpath FMU through its FMI 2.0 C API (dlopen of binaries/linux64/DieselAirpath.so), the way
 // an importer uses it: initialization at the steady state, interface units, input policy, FMU state, threads.
-#include <dlfcn.h>
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -19,6 +18,7 @@
 
 #include "common.hpp"
 #include "dieselmpc/airpath/simulator.hpp"
+#include "dieselmpc/test_support/fmu_loader.hpp"
 #include "fmi2/fmi2Functions.h"
 
 namespace dieselmpc::airpath {
@@ -26,42 +26,22 @@ namespace {
 
 const std::string kFmuDir = DIESELMPC_AIRPATH_FMU_DIR;
 
-struct Library {
-  void* handle = nullptr;
-#define DMPC_FN(name) name##TYPE* name = nullptr;
+// The tests' one loader (tests/support): every FMI function under its own name, and the model description.
+struct Library : test_support::UnpackedFmu {
+  std::string guid;
+  std::map<std::string, fmi2ValueReference> vr;
+
+  Library() : UnpackedFmu(kFmuDir) {
+    guid = md().guid;
+    for (const auto& v : md().variables) vr[v.name] = v.value_reference;
+  }
+#define DMPC_FN(name) name##TYPE* const name = lib.name;
   DMPC_FN(fmi2Instantiate) DMPC_FN(fmi2FreeInstance) DMPC_FN(fmi2SetupExperiment)
   DMPC_FN(fmi2EnterInitializationMode) DMPC_FN(fmi2ExitInitializationMode) DMPC_FN(fmi2Terminate)
   DMPC_FN(fmi2GetReal) DMPC_FN(fmi2GetBoolean) DMPC_FN(fmi2SetReal) DMPC_FN(fmi2SetBoolean) DMPC_FN(fmi2SetString) DMPC_FN(fmi2DoStep)
   DMPC_FN(fmi2GetFMUstate) DMPC_FN(fmi2SetFMUstate) DMPC_FN(fmi2FreeFMUstate)
   DMPC_FN(fmi2SerializedFMUstateSize) DMPC_FN(fmi2SerializeFMUstate) DMPC_FN(fmi2DeSerializeFMUstate)
 #undef DMPC_FN
-  std::string guid;
-  std::map<std::string, fmi2ValueReference> vr;
-
-  Library() {
-    handle = dlopen((kFmuDir + "/binaries/linux64/DieselAirpath.so").c_str(), RTLD_NOW | RTLD_LOCAL);
-    if (!handle) throw std::runtime_error(std::string("dlopen: ") + dlerror());
-#define DMPC_LOAD(name) name = reinterpret_cast<name##TYPE*>(dlsym(handle, #name));
-    DMPC_LOAD(fmi2Instantiate) DMPC_LOAD(fmi2FreeInstance) DMPC_LOAD(fmi2SetupExperiment)
-    DMPC_LOAD(fmi2EnterInitializationMode) DMPC_LOAD(fmi2ExitInitializationMode) DMPC_LOAD(fmi2Terminate)
-    DMPC_LOAD(fmi2GetReal) DMPC_LOAD(fmi2GetBoolean) DMPC_LOAD(fmi2SetReal) DMPC_LOAD(fmi2SetBoolean) DMPC_LOAD(fmi2SetString) DMPC_LOAD(fmi2DoStep)
-    DMPC_LOAD(fmi2GetFMUstate) DMPC_LOAD(fmi2SetFMUstate) DMPC_LOAD(fmi2FreeFMUstate)
-    DMPC_LOAD(fmi2SerializedFMUstateSize) DMPC_LOAD(fmi2SerializeFMUstate) DMPC_LOAD(fmi2DeSerializeFMUstate)
-#undef DMPC_LOAD
-    std::ifstream f(kFmuDir + "/modelDescription.xml");
-    std::stringstream ss;
-    ss << f.rdbuf();
-    const std::string md = ss.str();
-    std::smatch m;
-    if (!std::regex_search(md, m, std::regex("guid=\"([^\"]+)\""))) throw std::runtime_error("no guid");
-    guid = m[1];
-    const std::regex var("<ScalarVariable name=\"([^\"]+)\" valueReference=\"([0-9]+)\"");
-    for (auto it = std::sregex_iterator(md.begin(), md.end(), var); it != std::sregex_iterator(); ++it)
-      vr[(*it)[1]] = static_cast<fmi2ValueReference>(std::stoul((*it)[2]));
-  }
-  ~Library() {
-    if (handle) dlclose(handle);
-  }
 };
 
 Library& lib() {

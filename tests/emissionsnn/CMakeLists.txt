@@ -50,8 +50,7 @@ endif()
 # The EmissionsNN FMU through its C API (dlopen). Links dmpc_train for the trainer's forward pass.
 if(TARGET EmissionsNN_fmu AND TARGET dieselmpc_md_xml)
   add_executable(test_emissionsnn_fmu test_fmu.cpp)
-  target_include_directories(test_emissionsnn_fmu PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../fmi_layer)
-  target_link_libraries(test_emissionsnn_fmu PRIVATE dmpc_train dieselmpc_md_xml fmi2_api GTest::gtest_main
+  target_link_libraries(test_emissionsnn_fmu PRIVATE dmpc_train dieselmpc::test_support GTest::gtest_main
                         Threads::Threads ${CMAKE_DL_LIBS})
   target_compile_definitions(test_emissionsnn_fmu PRIVATE
     EMISSIONSNN_FMU_DIR="${CMAKE_BINARY_DIR}/fmus/EmissionsNN"

@@ -21,7 +21,7 @@
 #include "dieselmpc/md/xml_io.hpp"
 #include "emissionsnn/mlp_inference.hpp"
 #include "emissionsnn/weights_file.hpp"
-#include "fmu_loader.hpp"  // tests/fmi_layer: the project's test-side importer
+#include "dieselmpc/test_support/fmu_loader.hpp"
 #include "train/mlp_trainer.hpp"
 #include "train/rng.hpp"
 
@@ -101,7 +101,7 @@ struct Fmu {
   Fmu() : lib(std::string(EMISSIONSNN_FMU_DIR) + "/binaries/linux64/EmissionsNN.so") {
     md = dieselmpc::md::parse_model_description_file(std::string(EMISSIONSNN_FMU_DIR) + "/modelDescription.xml");
   }
-  fmi_layer_test::Fmi2Library lib;
+  dieselmpc::test_support::Fmi2Library lib;
   dieselmpc::md::ModelDescription md;
   const dieselmpc::md::ScalarVariable& var(const std::string& n) const {
     for (const auto& v : md.variables)
@@ -118,7 +118,7 @@ class Instance {
  public:
   explicit Instance(const fs::path& resources = resource_dir_with_a(), const std::string& name = "nn") {
     cb_ = std::make_unique<fmi2CallbackFunctions>(
-        fmi2CallbackFunctions{fmi_layer_test::log_callback, nullptr, nullptr, nullptr, &log});
+        fmi2CallbackFunctions{dieselmpc::test_support::log_callback, nullptr, nullptr, nullptr, &log});
     const std::string uri = "file://" + resources.string();
     c_ = fmu().lib.fmi2Instantiate(name.c_str(), fmi2CoSimulation, fmu().md.guid.c_str(), uri.c_str(), cb_.get(),
                                    fmi2False, fmi2True);
@@ -164,7 +164,7 @@ class Instance {
   }
   fmi2Status step(double t, double h) { return fmu().lib.fmi2DoStep(c_, t, h, fmi2True); }
   fmi2Component c() const { return c_; }
-  fmi_layer_test::LogSink log;
+  dieselmpc::test_support::LogSink log;
 
  private:
   std::unique_ptr<fmi2CallbackFunctions> cb_;

@@ -29,7 +29,7 @@ if(TARGET EmissionsPhysics_fmu AND TARGET dmpc_airpath_model AND TARGET dieselmp
     add_dependencies(dmpc_emissions_physics_fmu_tests DieselAirpath_fmu)
   endif()
   target_link_libraries(dmpc_emissions_physics_fmu_tests PRIVATE
-    dmpc_emissions_physics dmpc_airpath_model dieselmpc_md_xml fmi2_api GTest::gtest_main
+    dmpc_emissions_physics dmpc_airpath_model dieselmpc::test_support GTest::gtest_main
     Threads::Threads ${CMAKE_DL_LIBS})
   target_compile_definitions(dmpc_emissions_physics_fmu_tests PRIVATE
     EMISSIONS_PHYSICS_FMU_DIR="${CMAKE_BINARY_DIR}/fmus/EmissionsPhysics")

@@ -1,7 +1,6 @@
 #pragma once
-// A minimal FMI 2.0 Co-Simulation importer for these tests: dlopen() an unpacked FMU, read its
-// modelDescription.xml (GUID, value references), instantiate, get/set Reals by name, step.
-#include <dlfcn.h>
+// These tests' view of an FMU: the tests' one loader (tests/support) for an unpacked FMU, instantiate,
+// get/set Reals by name, step.
 #include <gtest/gtest.h>
 
 #include <cstdarg>
@@ -13,7 +12,7 @@
 #include <string>
 
 #include "dieselmpc/md/model_description.hpp"
-#include "dieselmpc/md/xml_io.hpp"
+#include "dieselmpc/test_support/fmu_loader.hpp"
 #include "fmi2/fmi2FunctionTypes.h"
 
 namespace dieselmpc::emissionsphysics::testing {
@@ -35,42 +34,31 @@ inline void fmu_logger(fmi2ComponentEnvironment env, fmi2String, fmi2Status, fmi
   log->text += std::string("[") + (category ? category : "") + "] " + buf + "\n";
 }
 
-// One loaded FMU binary and its model description (load once per process, share between instances).
+// One loaded FMU binary and its model description (load once per process, share between instances): the
+// tests' one loader (tests/support), with the few functions these tests call under short names.
 class FmuLibrary {
  public:
-  FmuLibrary(std::string unpacked_dir, const std::string& model_identifier) : dir_(std::move(unpacked_dir)) {
-    md_ = md::parse_model_description_file(dir_ + "/modelDescription.xml");
-    const std::string so = dir_ + "/binaries/linux64/" + model_identifier + ".so";
-    h_ = dlopen(so.c_str(), RTLD_NOW | RTLD_LOCAL);
-    if (!h_) throw std::runtime_error("dlopen " + so + ": " + dlerror());
-    instantiate = sym<fmi2InstantiateTYPE>("fmi2Instantiate");
-    free_instance = sym<fmi2FreeInstanceTYPE>("fmi2FreeInstance");
-    setup = sym<fmi2SetupExperimentTYPE>("fmi2SetupExperiment");
-    enter_init = sym<fmi2EnterInitializationModeTYPE>("fmi2EnterInitializationMode");
-    exit_init = sym<fmi2ExitInitializationModeTYPE>("fmi2ExitInitializationMode");
-    set_real = sym<fmi2SetRealTYPE>("fmi2SetReal");
-    get_real = sym<fmi2GetRealTYPE>("fmi2GetReal");
-    set_boolean = sym<fmi2SetBooleanTYPE>("fmi2SetBoolean");
-    do_step = sym<fmi2DoStepTYPE>("fmi2DoStep");
-  }
-  ~FmuLibrary() {
-    if (h_) dlclose(h_);
+  FmuLibrary(std::string unpacked_dir, const std::string& model_identifier) : fmu_(std::move(unpacked_dir)) {
+    if (!fmu_.md().co_simulation || fmu_.md().co_simulation->model_identifier != model_identifier)
+      throw std::runtime_error(fmu_.dir() + ": not the FMU " + model_identifier);
+    const auto& l = fmu_.lib;
+    instantiate = l.fmi2Instantiate;
+    free_instance = l.fmi2FreeInstance;
+    setup = l.fmi2SetupExperiment;
+    enter_init = l.fmi2EnterInitializationMode;
+    exit_init = l.fmi2ExitInitializationMode;
+    set_real = l.fmi2SetReal;
+    get_real = l.fmi2GetReal;
+    set_boolean = l.fmi2SetBoolean;
+    do_step = l.fmi2DoStep;
   }
   FmuLibrary(const FmuLibrary&) = delete;
   FmuLibrary& operator=(const FmuLibrary&) = delete;
 
-  const md::ModelDescription& md() const { return md_; }
-  const std::string& dir() const { return dir_; }
-  const md::ScalarVariable* find(const std::string& name) const {
-    for (const auto& v : md_.variables)
-      if (v.name == name) return &v;
-    return nullptr;
-  }
-  const md::ScalarVariable& var(const std::string& name) const {
-    const auto* v = find(name);
-    if (!v) throw std::runtime_error(md_.model_name + " has no variable " + name);
-    return *v;
-  }
+  const md::ModelDescription& md() const { return fmu_.md(); }
+  const std::string& dir() const { return fmu_.dir(); }
+  const md::ScalarVariable* find(const std::string& name) const { return fmu_.find(name); }
+  const md::ScalarVariable& var(const std::string& name) const { return fmu_.var(name); }
 
   fmi2InstantiateTYPE* instantiate;
   fmi2FreeInstanceTYPE* free_instance;
@@ -83,15 +71,7 @@ class FmuLibrary {
   fmi2DoStepTYPE* do_step;
 
  private:
-  template <class T>
-  T* sym(const char* name) {
-    void* p = dlsym(h_, name);
-    if (!p) throw std::runtime_error(std::string("missing symbol ") + name);
-    return reinterpret_cast<T*>(p);
-  }
-  std::string dir_;
-  md::ModelDescription md_;
-  void* h_ = nullptr;
+  test_support::UnpackedFmu fmu_;
 };
 
 class FmuInstance {

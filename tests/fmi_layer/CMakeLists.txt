@@ -41,7 +41,7 @@ inline constexpr const char* kVendorFixtureDir = \"${PROJECT_SOURCE_DIR}/tests/f
 
 add_executable(fmi_layer_state_helper state_helper_main.cpp)
 target_include_directories(fmi_layer_state_helper PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(fmi_layer_state_helper PRIVATE fmi2_api ${CMAKE_DL_LIBS})
+target_link_libraries(fmi_layer_state_helper PRIVATE dieselmpc::test_support)
 
 add_executable(fmi_layer_tests
   test_lifecycle.cpp
@@ -57,7 +57,7 @@ add_executable(fmi_layer_tests
 target_include_directories(fmi_layer_tests PRIVATE
   ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/generated)
 target_link_libraries(fmi_layer_tests PRIVATE
-  GTest::gtest_main dieselmpc_md_xml dieselmpc_md dieselmpc_fmu_core fmi2_api
+  GTest::gtest_main dieselmpc::test_support dieselmpc_md_xml dieselmpc_md dieselmpc_fmu_core fmi2_api
   PkgConfig::LIBZIP Threads::Threads ${CMAKE_DL_LIBS})
 add_dependencies(fmi_layer_tests fmi_layer_state_helper ${fmu_targets})
 gtest_discover_tests(fmi_layer_tests TEST_PREFIX "fmi_layer." DISCOVERY_TIMEOUT 60

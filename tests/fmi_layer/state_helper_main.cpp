@@ -9,7 +9,7 @@
 #include <iterator>
 #include <vector>
 
-#include "fmu_loader.hpp"
+#include "dieselmpc/test_support/fmu_loader.hpp"
 
 int main(int argc, char** argv) {
   if (argc != 9) {
@@ -17,9 +17,9 @@ int main(int argc, char** argv) {
     return 2;
   }
   try {
-    fmi_layer_test::Fmi2Library lib(argv[1]);
-    fmi_layer_test::LogSink sink;
-    auto cb = fmi_layer_test::callbacks_for(&sink);
+    dieselmpc::test_support::Fmi2Library lib(argv[1]);
+    dieselmpc::test_support::LogSink sink;
+    auto cb = dieselmpc::test_support::callbacks_for(&sink);
     fmi2Component c = lib.fmi2Instantiate("child", fmi2CoSimulation, argv[2], argv[3], &cb, 0, 0);
     if (c == nullptr) {
       std::fprintf(stderr, "instantiate failed:\n%s", sink.all().c_str());

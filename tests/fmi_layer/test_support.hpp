@@ -13,9 +13,11 @@
 
 #include "dieselmpc/md/xml_io.hpp"
 #include "fmi_layer_config.hpp"
-#include "fmu_loader.hpp"
+#include "dieselmpc/test_support/fmu_loader.hpp"
 
 namespace fmi_layer_test {
+
+using namespace dieselmpc::test_support;  // the tests' one FMU loader (tests/support)
 
 inline std::string fixture_so() {
   return std::string(kFixtureDir) + "/binaries/linux64/FixtureLag.so";

@@ -14,7 +14,7 @@ target_compile_definitions(dmpc_master_testkit PRIVATE
   DMPC_SHARED_DIR="${DIESELMPC_SHARED_DIR}")
 add_dependencies(dmpc_master_testkit dmpc_fixture_fmus)
 
-add_executable(test_master test_import.cpp test_system.cpp test_execution.cpp test_isolation.cpp
+add_executable(test_master test_import.cpp test_system.cpp test_execution.cpp test_series_recorder.cpp test_isolation.cpp
   test_hostile_inputs.cpp)
 target_link_libraries(test_master PRIVATE dmpc_master dmpc_cli dmpc_master_testkit GTest::gtest_main)
 target_compile_definitions(test_master PRIVATE DMPC_PROJECT_FMU_DIR="${CMAKE_BINARY_DIR}/fmus")
@@ -44,3 +44,13 @@ foreach(entry IN LISTS _project_fmus)
                          PASS_REGULAR_EXPRESSION "passed \\(0 errors" FAIL_REGULAR_EXPRESSION "NOT validated|FAILED")
   endif()
 endforeach()
+
+# The slave seam: the EmissionsNN unit linked in-process through fmu/common's adapter (no dlopen) against
+# its dlopen'ed FMU. Its own binary: the adapter's fmi2* symbols admit one unit per process.
+add_executable(test_master_in_process test_in_process.cpp)
+target_link_libraries(test_master_in_process PRIVATE dmpc_master fmu_EmissionsNN_unit dieselmpc_fmu_adapter
+  GTest::gtest_main)
+target_compile_definitions(test_master_in_process PRIVATE DMPC_PROJECT_FMU_DIR="${CMAKE_BINARY_DIR}/fmus"
+  DMPC_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+add_dependencies(test_master_in_process DieselAirpath_fmu EmissionsNN_fmu EmissionsPhysics_fmu HierarchicalMPC_fmu)
+gtest_discover_tests(test_master_in_process TEST_PREFIX "master.")

@@ -1,5 +1,13 @@
-// Test-side importer: dlopen()s an FMU shared library like FMI Library does (RTLD_NOW |
-// RTLD_LOCAL), resolves every FMI 2.0 function, and collects the FMU's log messages.
+// The tests' one FMU loader (tests/support): dlopen()s an FMU shared library like FMI Library does
+// (RTLD_NOW | RTLD_LOCAL), resolves every FMI 2.0 function, and collects the FMU's log messages. For the
+// tests of the FMI C API itself (fmi_layer, and each unit's FMU tests); tests of the master's use of FMUs
+// go through master/import instead.
+//
+//   UnpackedFmu fmu(dir);                 // <dir>/binaries/linux64/<modelIdentifier>.so + modelDescription.xml
+//   LogSink log;
+//   auto cb = callbacks_for(&log);
+//   fmi2Component c = fmu.lib.fmi2Instantiate("x", fmi2CoSimulation, fmu.guid().c_str(),
+//                                             fmu.resource_uri().c_str(), &cb, fmi2False, fmi2False);
 #pragma once
 
 #include <dlfcn.h>
@@ -12,9 +20,11 @@
 #include <string>
 #include <vector>
 
+#include "dieselmpc/md/model_description.hpp"
+#include "dieselmpc/md/xml_io.hpp"
 #include "fmi2/fmi2FunctionTypes.h"
 
-namespace fmi_layer_test {
+namespace dieselmpc::test_support {
 
 struct LogEntry {
   std::string instance;
@@ -165,4 +175,40 @@ inline fmi2CallbackFunctions callbacks_for(LogSink* sink) {
   return fmi2CallbackFunctions{log_callback, nullptr, nullptr, nullptr, sink};
 }
 
-}  // namespace fmi_layer_test
+// An unpacked FMU: its library bound by Fmi2Library and its model description parsed (GUID, value references).
+class UnpackedFmu {
+ public:
+  explicit UnpackedFmu(std::string dir)
+      : dir_(std::move(dir)), md_(md::parse_model_description_file(dir_ + "/modelDescription.xml")),
+        lib(dir_ + "/binaries/linux64/" + model_identifier(md_) + ".so") {}
+  UnpackedFmu(const UnpackedFmu&) = delete;
+  UnpackedFmu& operator=(const UnpackedFmu&) = delete;
+
+  const std::string& dir() const { return dir_; }
+  const md::ModelDescription& md() const { return md_; }
+  const std::string& guid() const { return md_.guid; }
+  std::string resource_uri() const { return "file://" + dir_ + "/resources/"; }
+  const md::ScalarVariable* find(const std::string& name) const {
+    for (const auto& v : md_.variables)
+      if (v.name == name) return &v;
+    return nullptr;
+  }
+  const md::ScalarVariable& var(const std::string& name) const {
+    if (const auto* v = find(name)) return *v;
+    throw std::runtime_error(md_.model_name + " has no variable " + name);
+  }
+  fmi2ValueReference vr(const std::string& name) const { return var(name).value_reference; }
+
+ private:
+  static std::string model_identifier(const md::ModelDescription& m) {
+    if (!m.co_simulation) throw std::runtime_error(m.model_name + ": no CoSimulation element");
+    return m.co_simulation->model_identifier;
+  }
+  std::string dir_;
+  md::ModelDescription md_;
+
+ public:
+  Fmi2Library lib;
+};
+
+}  // namespace dieselmpc::test_support

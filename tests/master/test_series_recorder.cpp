@@ -1,0 +1,74 @@
+// The live series (observers/series_recorder.hpp), from which `paper` and `sweep` take their KPIs, against the
+// CSV the same run writes and read_csv reads back: the same rows, names, units and values bit for bit, at the
+// paper's 10 digits and every n-th step, and exact values without a digit limit.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+
+#include "algorithm/execution.hpp"
+#include "common/csv_table.hpp"
+#include "fmu_builder.hpp"
+#include "observers/csv_recorder.hpp"
+#include "observers/series_recorder.hpp"
+#include "system/system.hpp"
+
+using namespace dieselmpc::master;
+using namespace dmpc_test;
+
+namespace {
+
+void expect_same_table(const dieselmpc::csv::Table& a, const dieselmpc::csv::Table& b) {
+  ASSERT_EQ(a.names, b.names);
+  ASSERT_EQ(a.units, b.units);
+  ASSERT_EQ(a.rows(), b.rows());
+  for (std::size_t c = 0; c < a.cols(); ++c)
+    for (std::size_t r = 0; r < a.rows(); ++r)
+      EXPECT_EQ(std::memcmp(&a.data[c][r], &b.data[c][r], sizeof(double)), 0)
+          << a.names[c] << " row " << r << ": " << a.data[c][r] << " vs " << b.data[c][r];
+}
+
+}  // namespace
+
+TEST(MasterObservers, SeriesHoldsTheRowsTheCsvReadsBackWith) {
+  System sys = load_ssd(fixture("gain_integrator.ssd"));
+  const std::vector<std::string> columns{"v", "gain.y", "integrator.x"};
+  for (const int digits : {10, 0})
+    for (const std::uint64_t every : {1u, 3u}) {
+      Scratch s;
+      ExecutionOptions o;
+      o.stop = 1.0;  // 10 steps of 0.1: with every 3, the rows at 0, 3, 6, 9 and the end
+      o.step = 0.1;
+      Execution exe(sys, o);
+      // Values with many digits, so that rounding to 10 of them shows.
+      exe.set_input("v", [](double t) { return std::sqrt(2.0) * t + std::exp(t) / 3.0; });
+      auto csv = record_csv(exe, s / "run.csv", columns, every);
+      csv->set_significant_digits(digits);
+      auto series = record_series(exe, columns, every);
+      series->set_significant_digits(digits);
+      series->set_source((s / "run.csv").string());
+      exe.run();
+      const auto back = dieselmpc::csv::read_csv(s / "run.csv");
+      EXPECT_EQ(series->table().source, back.source);
+      EXPECT_EQ(series->rows(), every == 1 ? 11u : 5u);
+      expect_same_table(series->table(), back);
+      if (digits == 0) {  // exact: the execution's own last values
+        EXPECT_EQ(series->table().column("integrator.x").back(), exe.value(*exe.find_signal("integrator.x")));
+      } else {  // rounded: not the exact value (the input has more than 10 digits)
+        EXPECT_NE(series->table().column("v").back(), exe.value(*exe.find_signal("v")));
+      }
+    }
+}
+
+TEST(MasterObservers, SeriesNamesAnUnknownSignal) {
+  System sys = load_ssd(fixture("gain_integrator.ssd"));
+  Execution exe(sys, {});
+  exe.set_input("v", 1.0);
+  exe.add_observer(std::make_shared<SeriesRecorder>(std::vector<std::string>{"gain.nonexistent"}));
+  try {
+    exe.run();
+    FAIL() << "no error";
+  } catch (const SimulationError& e) {
+    EXPECT_NE(std::string(e.what()).find("'gain.nonexistent'"), std::string::npos) << e.what();
+  }
+}
