@@ -1,4 +1,4 @@
 # The stepping algorithm (Gauss–Seidel / Jacobi, fixed step, retry with FMU state) and exogenous inputs.
-add_library(dmpc_algorithm STATIC exogenous.cpp execution.cpp)
+add_library(dmpc_algorithm STATIC exogenous.cpp stepping.cpp execution.cpp)
 target_include_directories(dmpc_algorithm PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
 target_link_libraries(dmpc_algorithm PUBLIC dmpc_system dmpc_csv)

@@ -69,10 +69,7 @@ Execution::Execution(const System& system, ExecutionOptions options) : sys_(syst
   values_.assign(signals_.size(), 0.0);
 }
 
-Execution::~Execution() {
-  for (std::size_t i = 0; i < states_.size() && i < inst_.size(); ++i)
-    if (states_[i] && inst_[i]) inst_[i]->free_state(states_[i]);
-}
+Execution::~Execution() = default;
 
 void Execution::set_parameter(const std::string& dotted, const std::string& value) {
   if (initialized_) throw SimulationError("set_parameter('" + dotted + "') after initialize()");
@@ -297,10 +294,6 @@ void Execution::initialize_() {
     else inst_.push_back(std::make_unique<Instance>(c.fmu, c.name, opt_.fmu_debug_logging, opt_.log_sink));
     if (!inst_.back()) throw SimulationError("no slave for component '" + c.name + "' (ExecutionOptions::make_slave)");
   }
-  if (opt_.time_components) {
-    do_step_s_.assign(comps.size(), 0.0);
-    do_step_cpu_s_.assign(comps.size(), 0.0);
-  }
   auto apply = [&](const Parameter& p) {
     try {
       inst_[p.component]->set_from_text(p.variable->name, p.value);
@@ -330,52 +323,15 @@ void Execution::initialize_() {
   for (std::size_t c = 0; c < comps.size(); ++c) refresh(c);
   refresh_ports(start_);
   time_ = start_;
-  states_.assign(inst_.size(), nullptr);
+  SteppingOptions so;
+  so.algorithm = opt_.algorithm;
+  so.any_delayed = any_delayed_;
+  so.retry_smaller_step = opt_.retry_smaller_step;
+  so.max_halvings = opt_.max_halvings;
+  so.time_components = opt_.time_components;
+  stepper_ = std::make_unique<Stepper>(inst_, sys_.gauss_seidel_order(), so);
   initialized_ = true;
   for (auto& o : observers_) o->started(*this);
-}
-
-fmi2Status Execution::timed_do_step(std::size_t c, double t, double h) {
-  if (!opt_.time_components) return inst_[c]->do_step(t, h);
-  const auto t0 = std::chrono::steady_clock::now();
-  const double cpu0 = thread_cpu_seconds();
-  const fmi2Status s = inst_[c]->do_step(t, h);
-  do_step_cpu_s_[c] += thread_cpu_seconds() - cpu0;
-  do_step_s_[c] += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  return s;
-}
-
-fmi2Status Execution::advance(double t, double h, std::size_t& failed) {
-  const auto& order = sys_.gauss_seidel_order();
-  refresh_ports(t);
-  if (opt_.algorithm == Algorithm::GaussSeidel) {
-    if (any_delayed_) saved_values_ = values_;  // the values at t_k, for delayed connections
-    for (std::size_t c : order) {
-      set_inputs_of(c, t, values_, saved_values_);
-      fmi2Status s = timed_do_step(c, t, h);
-      if (s != fmi2OK && s != fmi2Warning) { failed = c; return s; }
-      refresh(c);
-    }
-  } else {
-    saved_values_ = values_;
-    for (std::size_t c : order) set_inputs_of(c, t, saved_values_, saved_values_);
-    for (std::size_t c : order) {
-      fmi2Status s = timed_do_step(c, t, h);
-      if (s != fmi2OK && s != fmi2Warning) { failed = c; return s; }
-    }
-    for (std::size_t c : order) refresh(c);
-  }
-  return fmi2OK;
-}
-
-void Execution::save_all() {
-  for (std::size_t i = 0; i < inst_.size(); ++i) states_[i] = inst_[i]->save_state(states_[i]);
-  saved_state_values_ = values_;
-}
-
-void Execution::restore_all() {
-  for (std::size_t i = 0; i < inst_.size(); ++i) inst_[i]->restore_state(states_[i]);
-  values_ = saved_state_values_;
 }
 
 void Execution::fail_step(std::size_t c, double t, double h, fmi2Status s) {
@@ -383,33 +339,13 @@ void Execution::fail_step(std::size_t c, double t, double h, fmi2Status s) {
   auto log = in.recent_log();
   std::string msg = "component '" + in.name() + "' (" + in.origin() + "): fmi2DoStep at t = " +
                     num(t) + " with step " + num(h) + " returned " + to_string(s);
-  if (opt_.retry_smaller_step) msg += " (after " + std::to_string(retries_) + " retries with smaller steps)";
+  if (opt_.retry_smaller_step) msg += " (after " + std::to_string(stepper_->retries()) + " retries with smaller steps)";
   if (s != fmi2Fatal)
     if (auto lt = in.last_successful_time()) msg += "; last successful time " + num(*lt);
   msg += log.empty() ? "; the FMU logged nothing" : "; FMU log:";
   for (const auto& l : log) msg += "\n  " + l;
   for (auto& o : observers_) o->failed(*this, msg);
   throw StepError(msg, in.name(), t, h, s, log);
-}
-
-void Execution::step_with_retry(double t, double h, int depth) {
-  if (opt_.retry_smaller_step) save_all();
-  std::size_t failed = 0;
-  fmi2Status s = advance(t, h, failed);
-  if (s == fmi2OK) return;
-  if (s == fmi2Discard && inst_[failed]->terminate_requested()) {  // the FMU ends the simulation: a normal end
-    const double end = inst_[failed]->last_successful_time().value_or(t);
-    terminated_by_ = "component '" + inst_[failed]->name() + "' ended the simulation at t = " + num(end) +
-                     " (fmi2Discard with fmi2Terminated, FMI 2.0 section 4.2.3)";
-    terminated_at_ = end;
-    return;
-  }
-  if (!opt_.retry_smaller_step || depth >= opt_.max_halvings || s == fmi2Fatal || s == fmi2Pending)
-    fail_step(failed, t, h, s);
-  restore_all();
-  ++retries_;
-  step_with_retry(t, h / 2, depth + 1);
-  step_with_retry(t + h / 2, h / 2, depth + 1);
 }
 
 bool Execution::step() {
@@ -422,14 +358,15 @@ bool Execution::step() {
     if (std::fabs(last - h_) > 1e-9 * h_) h = last;  // shortened final step (checked in resolve_experiment)
   }
   try {
-    step_with_retry(t, h, 0);
+    StepFailure f;
+    if (!stepper_->step(*this, t, h, &f)) fail_step(f.slave, f.t, f.h, f.status);
   } catch (const StepError&) {
     throw;
   } catch (const FmuError& e) {  // a get/set failing inside the step: say when
     throw SimulationError("t = " + num(t) + ": " + e.what());
   }
-  if (!terminated_by_.empty()) {  // ended by an FMU: the values of the last complete communication point stay
-    time_ = terminated_at_;
+  if (!stepper_->terminated_by().empty()) {  // ended by a slave: the values of the last complete communication point stay
+    time_ = stepper_->terminated_at();
     n_steps_total_ = steps_;
     return false;
   }
@@ -443,22 +380,23 @@ bool Execution::step() {
 RunSummary Execution::finish() {
   RunSummary r;
   r.steps = steps_;
-  r.retries = retries_;
+  r.retries = stepper_ ? stepper_->retries() : 0;
   r.start_time = start_;
   r.stop_time = stop_;
   r.step_size = h_;
   r.end_time = time_;
-  r.terminated_by = terminated_by_;
+  if (stepper_) r.terminated_by = stepper_->terminated_by();
   if (!finished_) {
     finished_ = true;
-    for (std::size_t i = 0; i < states_.size(); ++i)
-      if (states_[i]) inst_[i]->free_state(states_[i]);
+    if (stepper_) stepper_->free_states();
     for (auto& in : inst_) in->terminate();
   }
   r.wall_seconds = wall_seconds();
   r.cpu_seconds = thread_cpu_seconds() - cpu_start_;
-  r.do_step_seconds = do_step_s_;
-  r.do_step_cpu_seconds = do_step_cpu_s_;
+  if (stepper_) {
+    r.do_step_seconds = stepper_->do_step_seconds();
+    r.do_step_cpu_seconds = stepper_->do_step_cpu_seconds();
+  }
   r.real_time_factor = r.wall_seconds > 0 ? (time_ - start_) / r.wall_seconds : 0.0;
   for (auto& o : observers_) o->finished(*this, r);
   return r;

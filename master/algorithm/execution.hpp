@@ -22,12 +22,11 @@
 
 #include "algorithm/exogenous.hpp"
 #include "algorithm/observer.hpp"
+#include "algorithm/stepping.hpp"
 #include "import/fmu.hpp"
 #include "system/system.hpp"
 
 namespace dieselmpc::master {
-
-enum class Algorithm { GaussSeidel, Jacobi };
 
 // Makes the slave that plays a component (the seam of import/slave.hpp). Default: an Instance of the
 // component's Fmu (dlopen'ed, isolated or in-process, as the System loaded it).
@@ -90,10 +89,12 @@ struct Signal {
   const ScalarVariable* variable = nullptr;
 };
 
-class Execution {
+// The data exchange between the slaves (signals, connections, exogenous inputs, observers); the stepping
+// itself is a Stepper (algorithm/stepping.hpp) driving this Execution as its Coupling.
+class Execution : private Coupling {
 public:
   explicit Execution(const System& system, ExecutionOptions options = {});
-  ~Execution();
+  ~Execution() override;
   Execution(const Execution&) = delete;
   Execution& operator=(const Execution&) = delete;
 
@@ -141,13 +142,16 @@ private:
   void set_inputs_of(std::size_t comp, double t, const std::vector<double>& source,
                      const std::vector<double>& delayed_source);
   void refresh(std::size_t comp);
-  void refresh_ports(double t);
-  fmi2Status advance(double t, double h, std::size_t& failed_comp);
-  fmi2Status timed_do_step(std::size_t comp, double t, double h);
-  void step_with_retry(double t, double h, int depth);
-  void save_all();
-  void restore_all();
   [[noreturn]] void fail_step(std::size_t comp, double t, double h, fmi2Status s);
+  // Coupling (what the Stepper asks for)
+  void refresh_ports(double t) override;
+  void remember_step_start() override { saved_values_ = values_; }
+  void feed(std::size_t comp, double t, bool from_step_start) override {
+    set_inputs_of(comp, t, from_step_start ? saved_values_ : values_, saved_values_);
+  }
+  void collect(std::size_t comp) override { refresh(comp); }
+  void save_values() override { saved_state_values_ = values_; }
+  void restore_values() override { values_ = saved_state_values_; }
 
   const System& sys_;
   ExecutionOptions opt_;
@@ -166,14 +170,10 @@ private:
   std::vector<std::vector<double>> real_in_buf_;
   std::vector<std::vector<std::size_t>> feeds_of_;  // direct feeds per component
   std::vector<double> scratch_;
-  std::vector<fmi2FMUstate> states_;
+  std::unique_ptr<Stepper> stepper_;  // after inst_: destroyed first (it frees the slaves' saved states)
   double start_ = 0, stop_ = 0, h_ = 0, time_ = 0;
-  std::vector<double> do_step_s_;  // per component, when options.time_components
-  std::vector<double> do_step_cpu_s_;  // per component, thread CPU time, when options.time_components
-  std::uint64_t n_steps_total_ = 0, steps_ = 0, retries_ = 0;
-  std::string terminated_by_;
-  std::string step_note_;  // how the step was chosen when nothing gave one  // set when a component ended the simulation (RunSummary::terminated_by)
-  double terminated_at_ = 0;
+  std::uint64_t n_steps_total_ = 0, steps_ = 0;
+  std::string step_note_;  // how the step was chosen when nothing gave one
   bool initialized_ = false, finished_ = false, can_vary_step_ = true, any_delayed_ = false;
   std::chrono::steady_clock::time_point wall_start_;
   double cpu_start_ = 0;  // thread_cpu_seconds() at initialization
