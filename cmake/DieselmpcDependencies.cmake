@@ -5,6 +5,7 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(LIBXML2 REQUIRED IMPORTED_TARGET libxml-2.0)
 pkg_check_modules(LIBZIP REQUIRED IMPORTED_TARGET libzip)
 pkg_check_modules(NLOPT REQUIRED IMPORTED_TARGET nlopt)
+pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo)   # master/plot: the figures
 
 # SUNDIALS: linked statically into the plant FMU, so its .so needs nothing beyond the C runtime.
 find_library(SUNDIALS_CVODE_STATIC NAMES libsundials_cvode.a REQUIRED)

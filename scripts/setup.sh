@@ -12,7 +12,8 @@ build_dir="${1:-$here/build}"
 packages=(
   g++ cmake ninja-build pkg-config make
   libeigen3-dev libsundials-dev libnlopt-dev libnlopt-cxx-dev
-  libxml2-dev libxml2-utils libzip-dev zlib1g-dev zip unzip
+  libxml2-dev libxml2-utils libzip-dev zip unzip
+  libcairo2-dev fonts-dejavu-core
   libgtest-dev libgmock-dev libbenchmark-dev
   binutils
   munge slurmctld slurmd slurm-client

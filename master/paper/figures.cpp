@@ -4,7 +4,7 @@
 #include <cmath>
 #include <optional>
 
-#include "plot/png.hpp"
+#include "plot/figure.hpp"
 #include "study/figures.hpp"
 
 namespace fs = std::filesystem;

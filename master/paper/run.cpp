@@ -10,7 +10,7 @@
 
 #include "algorithm/execution.hpp"
 #include "observers/csv_recorder.hpp"
-#include "plot/png.hpp"
+#include "plot/figure.hpp"
 #include "study/figures.hpp"
 
 namespace fs = std::filesystem;

@@ -2,11 +2,10 @@
 
 #include <algorithm>
 #include <cmath>
-#include <fstream>
 #include <limits>
 
-#include "plot/font.hpp"
 #include "plot/layout_constants.hpp"
+#include "plot/text.hpp"
 #include "plot/ticks.hpp"
 
 namespace dieselmpc::plot {
@@ -37,7 +36,7 @@ Layout layout(const Figure& f) {
   const double inf = std::numeric_limits<double>::infinity();
   using Range = std::pair<double, double>;
   std::vector<Range> x_data(f.panels.size(), {inf, -inf}), y_data(f.panels.size(), {inf, -inf});
-  std::vector<int> legend_w(f.panels.size(), 0);
+  std::vector<double> legend_w(f.panels.size(), 0);
   for (std::size_t p = 0; p < f.panels.size(); ++p) {
     const Panel& P = f.panels[p];
     if (P.series.empty()) throw PlotError(where(f, p, nullptr) + ": no series");
@@ -55,13 +54,13 @@ Layout layout(const Figure& f) {
       }
       if (finite == 0)
         throw PlotError(where(f, p, &s) + (s.t.empty() ? ": empty series (no points)" : ": no finite point"));
-      if (!s.label.empty()) legend_w[p] = std::max(legend_w[p], font::text_width(s.label, kTextScale));
+      if (!s.label.empty()) legend_w[p] = std::max(legend_w[p], detail::text_width(s.label, kTextPx));
     }
     for (const RefLine& r : P.ref_lines) {
       if (!std::isfinite(r.y)) throw PlotError(where(f, p, nullptr) + ": reference line '" + r.label + "' is not finite");
       y_data[p].first = std::min(y_data[p].first, r.y);
       y_data[p].second = std::max(y_data[p].second, r.y);
-      if (!r.label.empty()) legend_w[p] = std::max(legend_w[p], font::text_width(r.label, kTextScale));
+      if (!r.label.empty()) legend_w[p] = std::max(legend_w[p], detail::text_width(r.label, kTextPx));
     }
   }
   auto check_range = [&](const Range& r, const std::string& what) {
@@ -72,14 +71,14 @@ Layout layout(const Figure& f) {
     const double pad = 0.05 * (r.second - r.first);
     return nice_range(r.first - pad, r.second + pad, kYTicks);
   };
-  auto legend_space = [&](int w) { return w > 0 ? w + kLegendSample + 3 * kLegendPad : 0.0; };
+  auto legend_space = [&](double w) { return w > 0 ? w + kLegendSample + 3 * kLegendPad : 0.0; };
 
   // The x range of a stacked figure: all panels' data, exact (a time axis starts where the run starts).
   Range shared_x{inf, -inf};
   for (const Range& r : x_data) shared_x = {std::min(shared_x.first, r.first), std::max(shared_x.second, r.second)};
   if (f.x_range) shared_x = check_range(*f.x_range, "figure '" + f.title + "': x");
   else if (shared_x.second == shared_x.first) shared_x = {shared_x.first - 0.5, shared_x.second + 0.5};
-  const int max_legend = *std::max_element(legend_w.begin(), legend_w.end());
+  const double max_legend = *std::max_element(legend_w.begin(), legend_w.end());
 
   Layout L;
   const double top0 = f.title.empty() ? kMarginTop : kMarginTop + kTitleH;
@@ -127,16 +126,6 @@ Layout layout(const Figure& f) {
   for (const auto& pl : L.panels) bottom = std::max(bottom, pl.top + pl.height);
   L.height = static_cast<int>(bottom + kMarginBottom);
   return L;
-}
-
-void save_png(const Figure& figure, const std::filesystem::path& file) { write_png(file, render(figure)); }
-
-void save_svg(const Figure& figure, const std::filesystem::path& file) {
-  const std::string svg = to_svg(figure);
-  std::ofstream o(file);
-  if (!o) throw PlotError("save_svg: cannot open " + file.string() + " for writing");
-  o << svg;
-  if (!o) throw PlotError("save_svg: writing " + file.string() + " failed");
 }
 
 }  // namespace dieselmpc::plot

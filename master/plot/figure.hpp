@@ -1,7 +1,7 @@
 // A figure description for time plots like the paper's Figs 3-10: one or more panels stacked over a
 // shared time axis, each with several line series (distinct colours, a legend), nice ticks, an
 // optional horizontal reference line (e.g. the soot limit) and a title. The same description renders
-// to PNG (own rasteriser with antialiased lines, built-in bitmap font) and to SVG.
+// through cairo (anti-aliased lines, the font of text.hpp) to PNG, SVG and PDF from one drawing routine.
 //
 // Data rules: a non-finite value (NaN, inf) in t or y ends the line there and it restarts at the
 // next finite point, so gaps show as gaps. A series with no finite point, mismatched t/y lengths, a
@@ -13,7 +13,7 @@
 #include <string>
 #include <vector>
 
-#include "plot/png.hpp"
+#include "plot/image.hpp"
 
 namespace dieselmpc::plot {
 
@@ -67,7 +67,7 @@ struct Figure {
 // Distinct colours for series 0, 1, 2, ... (cycled).
 Rgb palette(std::size_t index);
 
-// Where everything goes, shared by the PNG and the SVG writers (pixel coordinates, y down).
+// Where everything goes, shared by every output format (pixel coordinates, y down; 1 px = 1 pt in PDF).
 struct PanelLayout {
   double left, top, width, height;   // the plot area
   double x_lo, x_hi, x_step;
@@ -92,9 +92,13 @@ struct Layout {
 // Checks the figure (see the data rules above) and computes its layout.
 Layout layout(const Figure& figure);
 
+// The figure as an RGB raster of layout(figure).width x height pixels (what save_png writes).
 Image render(const Figure& figure);
+// The figure as an SVG document (text as glyph outlines, so it looks the same in every viewer).
 std::string to_svg(const Figure& figure);
+// Files; each throws PlotError naming the file when it cannot be written.
 void save_png(const Figure& figure, const std::filesystem::path& file);
 void save_svg(const Figure& figure, const std::filesystem::path& file);
+void save_pdf(const Figure& figure, const std::filesystem::path& file);  // one page, vector, font embedded
 
 }  // namespace dieselmpc::plot

@@ -4,7 +4,7 @@
 #include <cstdio>
 #include <tuple>
 
-#include "plot/png.hpp"
+#include "plot/image.hpp"
 
 namespace dieselmpc::plot {
 namespace {

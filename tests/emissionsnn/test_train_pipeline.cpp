@@ -139,7 +139,9 @@ TEST(TrainPipeline, HandMadeDatasetsEndToEnd) {
   EXPECT_NE(md.find("q_pilot"), std::string::npos);
   const std::string pred = read(r.predictions_csv);
   EXPECT_EQ(std::count(pred.begin(), pred.end(), '\n'), 1 + 36);
-  EXPECT_EQ(read(r.plot_svg).rfind("<svg", 0), 0u);
+  const std::string svg = read(r.plot_svg);  // an XML declaration, then the <svg> root element
+  EXPECT_EQ(svg.rfind("<?xml", 0), 0u);
+  EXPECT_NE(svg.find("<svg"), std::string::npos);
 
   // Same seed -> the same weights file, byte for byte (no timestamps inside).
   cfg.out_dir = d.path / "out2";

@@ -10,7 +10,7 @@
 #include "paper/outputs.hpp"
 #include "paper/study_runner.hpp"
 #include "paper_testkit.hpp"
-#include "plot/png.hpp"
+#include "plot/figure.hpp"
 
 using namespace dieselmpc;
 using namespace paper_test;

@@ -7,12 +7,19 @@
 #include <limits>
 #include <string>
 #include <tuple>
+#include <algorithm>
+#include <cstdio>
 #include <unistd.h>
 
+#include <libxml/parser.h>
+#include <libxml/tree.h>
+
+#include <map>
+#include <set>
+
 #include "plot/figure.hpp"
-#include "plot/font.hpp"
-#include "plot/png.hpp"
 #include "plot/polyline.hpp"
+#include "plot/text.hpp"
 #include "plot/ticks.hpp"
 
 using namespace dieselmpc::plot;
@@ -20,7 +27,104 @@ namespace fs = std::filesystem;
 
 namespace {
 
-std::vector<std::uint8_t> bytes_of(std::string_view s) { return {s.begin(), s.end()}; }
+constexpr Rgb kSeriesBlue{0, 0, 90};  // dark (is_dark) and used by nothing else in a figure
+
+// A per-process scratch folder, removed at exit unless DMPC_KEEP_PLOTS is set.
+const fs::path& scratch_dir() {
+  static const fs::path dir = [] {
+    fs::path d = fs::temp_directory_path() / ("dmpc_plot_test_" + std::to_string(::getpid()));
+    fs::create_directories(d);
+    std::atexit([] {
+      if (!std::getenv("DMPC_KEEP_PLOTS")) fs::remove_all(fs::temp_directory_path() / ("dmpc_plot_test_" + std::to_string(::getpid())));
+    });
+    return d;
+  }();
+  return dir;
+}
+
+std::vector<std::uint8_t> file_bytes(const fs::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
+std::string file_text(const fs::path& file) {
+  const auto b = file_bytes(file);
+  return {b.begin(), b.end()};
+}
+
+fs::path write_bytes(const fs::path& file, const std::vector<std::uint8_t>& bytes) {
+  std::ofstream out(file, std::ios::binary);
+  out.write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
+  return file;
+}
+
+// An SVG document parsed by libxml2 (a second implementation reading what cairo wrote).
+struct Svg {
+  xmlDocPtr doc = nullptr;
+  explicit Svg(const std::string& text) {
+    doc = xmlReadMemory(text.data(), static_cast<int>(text.size()), "figure.svg", nullptr, XML_PARSE_NONET);
+  }
+  ~Svg() { xmlFreeDoc(doc); }
+  xmlNodePtr root() const { return doc ? xmlDocGetRootElement(doc) : nullptr; }
+  std::string attr(xmlNodePtr n, const char* name) const {
+    xmlChar* v = xmlGetProp(n, reinterpret_cast<const xmlChar*>(name));
+    std::string s = v ? reinterpret_cast<const char*>(v) : "";
+    xmlFree(v);
+    return s;
+  }
+  // An element's presentation properties: its attributes, overridden by its style="a:b;..." entries.
+  std::map<std::string, std::string> properties(xmlNodePtr n) const {
+    std::map<std::string, std::string> props;
+    for (xmlAttrPtr a = n->properties; a; a = a->next) props[reinterpret_cast<const char*>(a->name)] = attr(n, reinterpret_cast<const char*>(a->name));
+    std::string style = props["style"];
+    for (std::size_t pos = 0; pos < style.size();) {
+      std::size_t end = style.find(';', pos);
+      if (end == std::string::npos) end = style.size();
+      const std::string item = style.substr(pos, end - pos);
+      const std::size_t colon = item.find(':');
+      if (colon != std::string::npos) props[item.substr(0, colon)] = item.substr(colon + 1);
+      pos = end + 1;
+    }
+    return props;
+  }
+  template <class F>
+  void each_element(xmlNodePtr n, F&& f) const {
+    for (; n; n = n->next) {
+      if (n->type != XML_ELEMENT_NODE) continue;
+      f(n);
+      each_element(n->children, f);
+    }
+  }
+};
+
+// "rgb(86.27451%,0%,0%)", "rgb(220,0,0)" or "#dc0000" against an 8-bit colour.
+bool same_colour(std::string v, Rgb c) {
+  v.erase(std::remove(v.begin(), v.end(), ' '), v.end());
+  double r, g, b;
+  if (v.size() == 7 && v[0] == '#') {
+    const unsigned long x = std::stoul(v.substr(1), nullptr, 16);
+    r = (x >> 16) & 0xFF, g = (x >> 8) & 0xFF, b = x & 0xFF;
+  } else if (std::sscanf(v.c_str(), "rgb(%lf%%,%lf%%,%lf%%)", &r, &g, &b) == 3) {
+    r *= 2.55, g *= 2.55, b *= 2.55;
+  } else if (std::sscanf(v.c_str(), "rgb(%lf,%lf,%lf)", &r, &g, &b) != 3) {
+    return false;
+  }
+  return std::abs(r - c.r) < 0.6 && std::abs(g - c.g) < 0.6 && std::abs(b - c.b) < 0.6;
+}
+
+std::size_t svg_paths(const std::string& text, const char* property, Rgb c) {
+  const Svg svg(text);
+  std::size_t n = 0;
+  svg.each_element(svg.root(), [&](xmlNodePtr e) {
+    if (std::string(reinterpret_cast<const char*>(e->name)) != "path") return;
+    const auto props = svg.properties(e);
+    const auto it = props.find(property);
+    n += it != props.end() && same_colour(it->second, c);
+  });
+  return n;
+}
+std::size_t svg_paths_stroked(const std::string& text, Rgb c) { return svg_paths(text, "stroke", c); }
+std::size_t svg_paths_filled(const std::string& text, Rgb c) { return svg_paths(text, "fill", c); }
 
 std::uint32_t be32(const std::vector<std::uint8_t>& b, std::size_t i) {
   return (std::uint32_t(b[i]) << 24) | (std::uint32_t(b[i + 1]) << 16) | (std::uint32_t(b[i + 2]) << 8) | b[i + 3];
@@ -48,70 +152,52 @@ Figure one_line_figure() {
 
 }  // namespace
 
-// Published check values of the two checksums (the "123456789" CRC-32 check of the CRC catalogue;
-// RFC 1950's example-style Adler-32 of "Wikipedia").
-TEST(Checksums, KnownValues) {
-  EXPECT_EQ(crc32(bytes_of("123456789")), 0xCBF43926u);
-  EXPECT_EQ(crc32(bytes_of("")), 0u);
-  EXPECT_EQ(adler32(bytes_of("Wikipedia")), 0x11E60398u);
-  EXPECT_EQ(adler32(bytes_of("")), 1u);
-  // Running values continue across pieces.
-  EXPECT_EQ(crc32(bytes_of("6789"), crc32(bytes_of("12345"))), 0xCBF43926u);
-  EXPECT_EQ(adler32(bytes_of("pedia"), adler32(bytes_of("Wiki"))), 0x11E60398u);
-  // Long input: a = 1 + 255 n, b = n + 255 n (n + 1) / 2, both mod 65521 (exercises the deferred modulo).
-  const std::vector<std::uint8_t> ff(100000, 0xFF);
-  const std::uint64_t n = ff.size(), a = (1 + 255 * n) % 65521, b = (n + 255 * n * (n + 1) / 2) % 65521;
-  EXPECT_EQ(adler32(ff), static_cast<std::uint32_t>((b << 16) | a));
-}
-
-TEST(Png, StructureOfTheEncodedFile) {
-  Image img(7, 3, {10, 20, 30});
-  img.set(6, 2, {255, 0, 128});
-  const auto png = encode_png(img);
+// The PNG as a file: the signature and the IHDR chunk read byte by byte here (ISO/IEC 15948 5.2 and
+// 11.2.2), independently of cairo, and the whole file read back by cairo's reader (which checks every
+// chunk's CRC and the zlib stream) to the same pixels that render() gives.
+TEST(Png, FileIsAValidPngOfTheLayoutsSize) {
+  const Figure f = one_line_figure();
+  const Layout L = layout(f);
+  const fs::path file = scratch_dir() / "one_line.png";
+  save_png(f, file);
+  const auto png = file_bytes(file);
   const std::uint8_t sig[] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1A, '\n'};
-  ASSERT_GT(png.size(), 8u + 25 + 12 + 12);
+  ASSERT_GT(png.size(), 8u + 25 + 12);
   EXPECT_TRUE(std::equal(std::begin(sig), std::end(sig), png.begin()));
-  // IHDR first: length 13, width, height, bit depth 8, colour type 2 (RGB)
   EXPECT_EQ(be32(png, 8), 13u);
   EXPECT_EQ(std::string(png.begin() + 12, png.begin() + 16), "IHDR");
-  EXPECT_EQ(be32(png, 16), 7u);
-  EXPECT_EQ(be32(png, 20), 3u);
-  EXPECT_EQ(png[24], 8);
-  EXPECT_EQ(png[25], 2);
-  // Walk every chunk and check its CRC over type + data.
-  std::size_t pos = 8;
-  std::vector<std::string> types;
-  while (pos < png.size()) {
-    const std::uint32_t len = be32(png, pos);
-    types.emplace_back(png.begin() + pos + 4, png.begin() + pos + 8);
-    EXPECT_EQ(crc32(std::span(png).subspan(pos + 4, len + 4)), be32(png, pos + 8 + len)) << types.back();
-    pos += 12 + len;
-  }
-  EXPECT_EQ(pos, png.size());
-  EXPECT_EQ(types, (std::vector<std::string>{"IHDR", "IDAT", "IEND"}));
-  const Image back = decode_png(png);
-  EXPECT_EQ(back.width, 7);
-  EXPECT_EQ(back.height, 3);
-  EXPECT_EQ(back.rgb, img.rgb);
+  EXPECT_EQ(be32(png, 16), static_cast<std::uint32_t>(L.width));
+  EXPECT_EQ(be32(png, 20), static_cast<std::uint32_t>(L.height));
+  EXPECT_EQ(png[24], 8);  // bit depth
+  EXPECT_EQ(std::string(png.end() - 8, png.end() - 4), "IEND");
+  const Image back = read_png(file);
+  EXPECT_EQ(back.width, L.width);
+  EXPECT_EQ(back.height, L.height);
+  EXPECT_EQ(back.rgb, render(f).rgb);
 }
 
-TEST(Png, ReaderRejectsCorruption) {
-  Image img(4, 4, {1, 2, 3});
-  auto png = encode_png(img);
-  auto bad_sig = png;
+TEST(Png, ReaderRejectsCorruptionNamingTheFile) {
+  const fs::path good = scratch_dir() / "good.png";
+  save_png(one_line_figure(), good);
+  auto bytes = file_bytes(good);
+  auto expect_error = [](const fs::path& file) {
+    try {
+      read_png(file);
+      ADD_FAILURE() << "no error for " << file;
+    } catch (const PlotError& e) {
+      EXPECT_NE(std::string(e.what()).find(file.string()), std::string::npos) << e.what();
+    }
+  };
+  auto bad_sig = bytes;
   bad_sig[1] = 'X';
-  EXPECT_THROW(decode_png(bad_sig), PlotError);
-  auto bad_crc = png;
-  bad_crc[20] ^= 1;  // inside IHDR data (height)
-  try {
-    decode_png(bad_crc, "x.png");
-    FAIL();
-  } catch (const PlotError& e) {
-    EXPECT_NE(std::string(e.what()).find("CRC mismatch in chunk IHDR"), std::string::npos) << e.what();
-  }
-  auto truncated = png;
-  truncated.resize(png.size() - 12);  // no IEND
-  EXPECT_THROW(decode_png(truncated), PlotError);
+  expect_error(write_bytes(scratch_dir() / "bad_signature.png", bad_sig));
+  auto bad_crc = bytes;
+  bad_crc[20] ^= 1;  // inside IHDR data (height): its CRC no longer matches
+  expect_error(write_bytes(scratch_dir() / "bad_crc.png", bad_crc));
+  auto truncated = bytes;
+  truncated.resize(bytes.size() / 2);
+  expect_error(write_bytes(scratch_dir() / "truncated.png", truncated));
+  expect_error(scratch_dir() / "missing.png");
 }
 
 TEST(Ticks, HandCases) {
@@ -152,25 +238,34 @@ TEST(Ticks, Labels) {
   EXPECT_EQ(tick_label(2e-5, 1e-5), "0.00002");
 }
 
-TEST(Font, EveryPrintableAsciiHasAGlyphAndDigitsDiffer) {
-  for (char c = '!'; c <= '~'; ++c) {
-    const auto& g = font::glyph(c);
-    int bits = 0;
-    for (auto r : g) bits += __builtin_popcount(r);
-    EXPECT_GT(bits, 0) << "glyph '" << c << "' is blank";
-  }
-  for (char a = '0'; a <= '9'; ++a)
-    for (char b = a + 1; b <= '9'; ++b) EXPECT_NE(font::glyph(a), font::glyph(b)) << a << b;
-  EXPECT_EQ(font::glyph('\x01'), font::glyph('?'));
-  EXPECT_EQ(font::text_width("ab", 2), (2 * font::kAdvance - 1) * 2);
-  EXPECT_EQ(font::text_width("\xCF\x87", 1), font::kGlyphW);  // one UTF-8 character (chi) counts once
+// A real (outline, proportional) font: advance widths differ per glyph, which the old 5x7 monospace
+// bitmap font could not do, and text is anti-aliased: its edge pixels take many grey levels between the
+// text colour and white, not only the two of a bitmap.
+TEST(Text, ProportionalOutlineFontDrawnAntiAliased) {
+  EXPECT_GT(detail::text_width("W", 15), 1.5 * detail::text_width("i", 15));
+  EXPECT_NEAR(detail::text_width("abc", 30), 2 * detail::text_width("abc", 15), 0.5);
+  EXPECT_DOUBLE_EQ(detail::text_width("", 15), 0);
+  EXPECT_GT(detail::text_width("\xCF\x87", 15), 0);  // UTF-8 (chi) is drawn, not '?'
+  Figure f = one_line_figure();
+  f.title = "NOx and soot";
+  const Layout L = layout(f);
+  const Image img = render(f);
+  std::set<int> greys;
+  int dark = 0;
+  for (int y = 0; y < static_cast<int>(L.panels[0].top); ++y)  // the title band
+    for (int x = 0; x < img.width; ++x) {
+      const Rgb c = img.at(x, y);
+      if (c.r < 255) greys.insert(c.r);
+      dark += c.r < 100;
+    }
+  EXPECT_GT(dark, 50);            // the title is there
+  EXPECT_GT(greys.size(), 20u);   // and anti-aliased
 }
 
 TEST(Render, KnownHorizontalLineIsDrawnWhereTheLayoutSaysAndDecodesBack) {
   const Figure f = one_line_figure();
   const Layout L = layout(f);
-  const auto png = encode_png(render(f));
-  const Image img = decode_png(png);
+  const Image img = render(f);
   EXPECT_EQ(img.width, f.width_px);
   EXPECT_EQ(img.height, L.height);
   const double y5 = L.py(0, 5.0);
@@ -208,10 +303,9 @@ TEST(Render, NanPointsLeaveAGap) {
   s.y[0] = std::numeric_limits<double>::infinity();
   EXPECT_NO_THROW(render(f));
   EXPECT_NO_THROW(to_svg(f));
-  const std::string svg = to_svg(f);
-  std::size_t lines = 0;
-  for (std::size_t p = svg.find("<polyline"); p != std::string::npos; p = svg.find("<polyline", p + 1)) ++lines;
-  EXPECT_EQ(lines, 2u);  // [1..3] and [7..10]
+  s.color = kSeriesBlue;
+  // [1..3] and [7..10]: one stroke each, and the legend's sample
+  EXPECT_EQ(svg_paths_stroked(to_svg(f), kSeriesBlue), 2u + 1);
 }
 
 TEST(Render, ReferenceLineAndLegendColour) {
@@ -343,10 +437,11 @@ TEST(Render, SideBySideScatterWithEqualAxesAndIdentityLine) {
   const Rgb diag = at(0, 50, 50);           // identity line, grey
   EXPECT_LT(diag.r, 200);
   EXPECT_NEAR(diag.r, diag.b, 10);
+  // In the SVG: no line through the markers (no stroke with the markers' colour except the two
+  // crosses of panel 2... and the legend's), the dots filled, the crosses stroked.
   const std::string svg = to_svg(f);
-  EXPECT_EQ(svg.find("<polyline"), std::string::npos);
-  EXPECT_NE(svg.find("<circle"), std::string::npos);
-  EXPECT_NE(svg.find("<path d=\"M"), std::string::npos);
+  EXPECT_EQ(svg_paths_filled(svg, Rgb{220, 0, 0}), 3u + 1);    // panel 1: 3 dots + the legend's
+  EXPECT_EQ(svg_paths_stroked(svg, Rgb{220, 0, 0}), 3u + 1);  // panel 2: 3 crosses + the legend's
   f.panels[0].series[0].marker = Marker::None;
   EXPECT_THROW(layout(f), PlotError);  // neither line nor marker
 }
@@ -376,8 +471,10 @@ TEST(Render, ClearErrors) {
   EXPECT_THROW(render(f), PlotError);
 }
 
-TEST(Files, PngAndSvgAreWritten) {
-  const fs::path dir = fs::temp_directory_path() / ("dmpc_plot_test_" + std::to_string(::getpid()));
+// The three file formats of one figure, each read back: PNG by cairo's reader, SVG by libxml2, PDF by
+// its header, page box and font resources (ISO 32000-1 7.5.2, 7.7.3.3, 9.6.2).
+TEST(Files, PngSvgAndPdfAreWrittenAndReadBack) {
+  const fs::path dir = scratch_dir() / "files";
   fs::create_directories(dir);
   Figure f;
   f.title = "NOx and soot, baseline vs EMPC-B";
@@ -398,15 +495,49 @@ TEST(Files, PngAndSvgAreWritten) {
     if (k == 1) p.ref_lines.push_back({4.0, "soot limit"});
     f.panels.push_back(p);
   }
+  const Layout L = layout(f);
   save_png(f, dir / "demo.png");
   save_svg(f, dir / "demo.svg");
+  save_pdf(f, dir / "demo.pdf");
+
   const Image img = read_png(dir / "demo.png");
   EXPECT_EQ(img.width, f.width_px);
-  std::ifstream svg(dir / "demo.svg");
-  const std::string text((std::istreambuf_iterator<char>(svg)), std::istreambuf_iterator<char>());
-  EXPECT_EQ(text.rfind("<svg", 0), 0u);
-  EXPECT_NE(text.find("soot limit"), std::string::npos);
-  EXPECT_NE(text.find("</svg>"), std::string::npos);
-  if (!std::getenv("DMPC_KEEP_PLOTS")) fs::remove_all(dir);
+  EXPECT_EQ(img.height, L.height);
+  // The legend's third row of panel 2 (after the two series) is the soot limit: its red sample and its
+  // label's dark glyphs right of it.
+  const auto& pl = L.panels[1];
+  const double lx = pl.left + pl.width + 8, yc = pl.top + 4 + 2 * 22 + 11;
+  EXPECT_TRUE(is_reddish(img.at(static_cast<int>(lx + 15), static_cast<int>(yc))));
+  int label_dark = 0;
+  for (int y = static_cast<int>(yc) - 10; y <= static_cast<int>(yc) + 5; ++y)
+    for (int x = static_cast<int>(lx + 38); x < static_cast<int>(lx + 38 + detail::text_width("soot limit", 15)); ++x)
+      label_dark += img.at(x, y).r < 128;
+  EXPECT_GT(label_dark, 30);
+
+  const std::string svg_text = file_text(dir / "demo.svg");
+  const Svg svg(svg_text);
+  ASSERT_NE(svg.root(), nullptr) << "the SVG is not well-formed XML";
+  EXPECT_STREQ(reinterpret_cast<const char*>(svg.root()->name), "svg");
+  EXPECT_EQ(std::stod(svg.attr(svg.root(), "width")), L.width);
+  EXPECT_EQ(std::stod(svg.attr(svg.root(), "height")), L.height);
+  const Svg in_memory(to_svg(f));  // to_svg draws the same document as save_svg
+  ASSERT_NE(in_memory.root(), nullptr);
+  EXPECT_EQ(in_memory.attr(in_memory.root(), "viewBox"), svg.attr(svg.root(), "viewBox"));
+  std::size_t glyph_uses = 0;
+  svg.each_element(svg.root(), [&](xmlNodePtr e) { glyph_uses += std::string(reinterpret_cast<const char*>(e->name)) == "use"; });
+  EXPECT_GT(glyph_uses, std::string("soot limit").size());  // text drawn as the font's glyph outlines
+  EXPECT_EQ(svg_paths_stroked(svg_text, Rgb{200, 0, 0}), 2u);  // the soot limit and its legend sample
+
+  const std::string pdf = file_text(dir / "demo.pdf");
+  EXPECT_EQ(pdf.rfind("%PDF-1.", 0), 0u);
+  EXPECT_NE(pdf.find("%%EOF", pdf.size() - 8), std::string::npos);
+  EXPECT_NE(pdf.find("/MediaBox [ 0 0 " + std::to_string(L.width) + " " + std::to_string(L.height) + " ]"),
+            std::string::npos);
+  // The font resolved through fontconfig is embedded and named (a subset: "ABCDEF+DejaVuSans").
+  EXPECT_NE(pdf.find("+DejaVuSans"), std::string::npos) << "fonts-dejavu-core (scripts/setup.sh) is not used";
+  EXPECT_NE(pdf.find("/FontFile"), std::string::npos);
+
   EXPECT_THROW(save_png(f, dir / "missing_dir" / "x.png"), PlotError);
+  EXPECT_THROW(save_svg(f, dir / "missing_dir" / "x.svg"), PlotError);
+  EXPECT_THROW(save_pdf(f, dir / "missing_dir" / "x.pdf"), PlotError);
 }
