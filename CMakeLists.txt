@@ -12,7 +12,6 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
 endif()
 # Portable x86-64 code everywhere by default: FMU binaries must run on any x86-64.
 # Code that wants AVX2/FMA (NN training, inference kernels) opts in per target or by runtime dispatch.
-add_compile_options(-Wall -Wextra -Wno-unused-parameter)
 
 # Sanitizers for every target, e.g. "address,undefined" (scripts/sanitize.sh); libFuzzer targets in
 # fuzz/ with clang (scripts/fuzz.sh). Both off in the normal build.
@@ -33,6 +32,8 @@ option(DIESELMPC_BUILD_BENCH "Build the Google Benchmark programs" ON)
 set(DIESELMPC_SHARED_DIR "${CMAKE_CURRENT_SOURCE_DIR}/../shared" CACHE PATH "The project's shared/ folder")
 
 list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
+include(DieselmpcWarnings)     # dieselmpc::warnings (+ -Werror with DIESELMPC_WERROR)
+link_libraries(dieselmpc::warnings)  # every target created below uses it
 include(DieselmpcDependencies)
 include(DieselmpcSubdirs)
 include(DieselmpcFmu)          # dieselmpc_add_fmu(): unit -> <build>/fmus/<Name>.fmu

@@ -45,5 +45,7 @@ if ((${#missing[@]})); then
 fi
 ((packages_only)) && exit 0
 
-cmake -S "$here" -B "$build_dir" -G Ninja -DCMAKE_BUILD_TYPE=Release
+# DIESELMPC_WERROR=ON|OFF (scripts/test.sh sets ON when CI=true): warnings as errors; unset keeps the cache's value.
+cmake -S "$here" -B "$build_dir" -G Ninja -DCMAKE_BUILD_TYPE=Release \
+  ${DIESELMPC_WERROR:+"-DDIESELMPC_WERROR=$DIESELMPC_WERROR"}
 cmake --build "$build_dir" --parallel "$(nproc)"

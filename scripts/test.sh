@@ -6,6 +6,8 @@
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 build_dir="${DIESELMPC_BUILD_DIR:-$here/build}"
+# CI builds with -Werror (cmake/DieselmpcWarnings.cmake); setup.sh passes it on to the configure step.
+if [[ "${CI:-}" == true ]]; then export DIESELMPC_WERROR=ON; fi
 "$here/scripts/setup.sh" "$build_dir"
 cd "$build_dir"
 ctest --output-on-failure --parallel "$(nproc)" --timeout 1500 "$@"

@@ -28,9 +28,15 @@ TEST(DynoCalibration, DesignFollowsTheShippedFullLoadCurveAndBaseline) {
     // Fuelled sites: at least 5 % of full-load torque (at the baseline positions); idle: zero torque;
     // motoring: the plant's minimum fuel, negative torque.
     const double M_Nm = tq.torque_Nm(p.cmd.N_e_rpm, p.cmd.w_inj_mg), M_max_Nm = full.M_max_Nm(p.cmd.N_e_rpm);
-    if (p.load_fraction >= 0) EXPECT_GT(M_Nm, 0.04 * M_max_Nm);
-    if (p.site == 1) EXPECT_NEAR(M_Nm, 0, 0.01 * M_max_Nm);
-    if (p.load_fraction == -1) EXPECT_LT(M_Nm, 0);
+    if (p.load_fraction >= 0) {
+      EXPECT_GT(M_Nm, 0.04 * M_max_Nm);
+    }
+    if (p.site == 1) {
+      EXPECT_NEAR(M_Nm, 0, 0.01 * M_max_Nm);
+    }
+    if (p.load_fraction == -1) {
+      EXPECT_LT(M_Nm, 0);
+    }
     if (p.move == 0) {
       EXPECT_NEAR(p.cmd.u_egr_pct, base.u_egr_pct(p.cmd.N_e_rpm, p.cmd.w_inj_mg), 1e-9);
       EXPECT_NEAR(p.cmd.u_vgt_pct, base.u_vgt_pct(p.cmd.N_e_rpm, p.cmd.w_inj_mg), 1e-9);

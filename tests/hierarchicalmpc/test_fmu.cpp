@@ -440,7 +440,9 @@ TEST(HierarchicalMpcFmu, ClosedLoopWithTheAirpathPlantThroughTheMaster) {
   const ms::System sys = ms::load_ssd(ssd);  // an algebraic loop would be an error here
   // lpv: "" = the table packed in the FMU (resources/lpv/lpv_tables.txt, identified by `dieselmpc identify`).
   auto run = [&](bool empc, const std::string& lpv) {
-    ms::Execution exe(sys, {.stop = 6.0, .step = 0.01});
+    ms::ExecutionOptions options;
+    options.stop = 6.0, options.step = 0.01;
+    ms::Execution exe(sys, options);
     if (!lpv.empty()) exe.set_parameter("mpc.lpv_file", lpv);
     exe.set_parameter("mpc.empc_enabled", empc ? "true" : "false");
     exe.set_parameter("plant.init_from_inputs", "true");

@@ -370,7 +370,9 @@ TEST(IdentifyExcitation, LevelsShiftIntoRangeAndSequencesAreDeterministic) {
   // Switches only at clock ticks, both levels about equally often, and independent streams per input.
   int highs = 0;
   for (std::size_t k = 0; k < s1.size(); ++k) {
-    if (k % 2 == 1) EXPECT_EQ(s1[k], s1[k - 1]);
+    if (k % 2 == 1) {
+      EXPECT_EQ(s1[k], s1[k - 1]);
+    }
     highs += s1[k] > 10;
   }
   EXPECT_NEAR(highs / 2000.0, 0.5, 0.06);

@@ -27,7 +27,7 @@ kpi::EmissionsKpi emis(double cum, double peak_nox, double avg_soot, double peak
   return k;
 }
 
-RunResult run(Scenario s, Tuning t, kpi::EmissionsKpi e) { return {s, t, e, std::nullopt, std::nullopt, std::nullopt}; }
+RunResult run(Scenario s, Tuning t, kpi::EmissionsKpi e) { return {s, t, e, std::nullopt, std::nullopt, std::nullopt, std::nullopt}; }
 
 // Step/ramp case by hand: baseline 1000 ppm.s, 800 ppm, 2 %, 5 %.
 std::vector<RunResult> step_ramp_runs() {

@@ -57,7 +57,9 @@ std::string TrackingFigures::summary() const {
 
 TrackingFigures run_tracking(const TrackingRun& run) {
   const ms::System sys = ms::load_ssd(layout(run.tuning));
-  ms::Execution exe(sys, {.stop = run.stop_s, .step = 0.05});
+  ms::ExecutionOptions options;
+  options.stop = run.stop_s, options.step = 0.05;
+  ms::Execution exe(sys, options);
   exe.set_input("N_e", run.N_e_rpm);
   exe.set_input("w_inj_trg", run.w_inj_trg_mg);
   const auto p = exe.add_signal("plant.p_im"), chi = exe.add_signal("plant.chi_egr");

@@ -140,8 +140,9 @@ TEST(StrictImporter, EveryInputDeclaresARangeAndEveryRealAUnit) {
       if (v.type != ms::VarType::Real) continue;
       const auto* t = v.declared_type.empty() ? nullptr : fmu->model_description().find_type(v.declared_type);
       EXPECT_FALSE(v.unit.empty() && !(t && !t->unit.empty())) << comp << "." << v.name << " has no unit";
-      if (v.causality == "input")
+      if (v.causality == "input") {
         EXPECT_TRUE(v.min.has_value() && v.max.has_value()) << comp << "." << v.name << " declares no [min, max]";
+      }
     }
 }
 
