@@ -46,6 +46,7 @@ endif()
 add_subdirectory(fmu)               # FMI 2.0 C API, the one adapter, one folder per unit
 add_subdirectory(modelDescription)  # modelDescription.xml generator (build time)
 add_subdirectory(master)            # importer, system, algorithm, observers, CLI
+include(DieselmpcTestPaths)        # dieselmpc::test_paths: the generated header of paths, for tests/ and bench/
 if(DIESELMPC_BUILD_TESTS)
   add_subdirectory(tests)
 endif()
