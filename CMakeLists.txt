@@ -43,6 +43,7 @@ if(DIESELMPC_BUILD_TESTS)
   include(GoogleTest)
 endif()
 
+add_subdirectory(lib/datadir)       # where the command finds its data at run time
 add_subdirectory(fmu)               # FMI 2.0 C API, the one adapter, one folder per unit
 add_subdirectory(modelDescription)  # modelDescription.xml generator (build time)
 add_subdirectory(master)            # importer, system, algorithm, observers, CLI
@@ -56,3 +57,28 @@ endif()
 if(DIESELMPC_FUZZ)
   add_subdirectory(fuzz)
 endif()
+
+# The data folder of the build tree, <build>/share/dieselmpc/, which lib/datadir finds from the
+# executables (docs/CONTRIBUTING.md "Data at run time"): links, so edits in the checkout count at once.
+set(dieselmpc_share "${PROJECT_BINARY_DIR}/share/dieselmpc")
+file(MAKE_DIRECTORY "${dieselmpc_share}")
+foreach(link IN ITEMS "resources|${PROJECT_SOURCE_DIR}/resources" "cycles|${PROJECT_SOURCE_DIR}/cycles"
+                      "fmus|${PROJECT_BINARY_DIR}/fmus")
+  string(REPLACE "|" ";" link "${link}")
+  list(GET link 0 name)
+  list(GET link 1 target)
+  file(CREATE_LINK "${target}" "${dieselmpc_share}/${name}" SYMBOLIC)
+endforeach()
+
+# cmake --install <build> --prefix <p>: <p>/bin/dieselmpc and its data in <p>/share/dieselmpc/.
+include(GNUInstallDirs)
+install(TARGETS dieselmpc RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(DIRECTORY resources cycles DESTINATION ${CMAKE_INSTALL_DATADIR}/dieselmpc)
+get_property(dieselmpc_fmus GLOBAL PROPERTY DIESELMPC_FMUS)
+foreach(entry IN LISTS dieselmpc_fmus)
+  string(REPLACE "|" ";" fields "${entry}")
+  list(GET fields 2 archive)
+  if(archive MATCHES "^${PROJECT_BINARY_DIR}/fmus/")  # the products, not the test fixtures
+    install(FILES "${archive}" DESTINATION ${CMAKE_INSTALL_DATADIR}/dieselmpc/fmus)
+  endif()
+endforeach()

@@ -8,10 +8,8 @@ set_target_properties(dmpc_calibration PROPERTIES POSITION_INDEPENDENT_CODE ON) 
 
 add_library(dmpc_calibrate STATIC engine_point.cpp calibration.cpp calibrate_main.cpp cli_entry.cpp)
 target_link_libraries(dmpc_calibrate PUBLIC dmpc_calibration dmpc_airpath_model dmpc_emissions_physics
-                                      PkgConfig::NLOPT Threads::Threads)
-target_compile_definitions(dmpc_calibrate PRIVATE
-  DIESELMPC_VERSION="${PROJECT_VERSION}"
-  DMPC_RESOURCES_DIR="${CMAKE_SOURCE_DIR}/resources")
+                                      PkgConfig::NLOPT Threads::Threads PRIVATE dieselmpc::datadir)
+target_compile_definitions(dmpc_calibrate PRIVATE DIESELMPC_VERSION="${PROJECT_VERSION}")
 
 # The CLI folder (master/cli) is added after this one (name order), so link into its executable once
 # the top-level directory has been processed.

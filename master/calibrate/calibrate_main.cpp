@@ -15,12 +15,10 @@
 #include "calibrate/calibration.hpp"
 #include "dieselmpc/airpath/smoke_limiter.hpp"
 #include "common/csv_table.hpp"
+#include "dieselmpc/datadir/datadir.hpp"
 
 #ifndef DIESELMPC_VERSION
 #define DIESELMPC_VERSION "unknown"
-#endif
-#ifndef DMPC_RESOURCES_DIR
-#define DMPC_RESOURCES_DIR "resources"
 #endif
 
 namespace dieselmpc::calibrate {
@@ -115,7 +113,7 @@ std::string num(double v) { return csv::format_number(v); }
 
 // Files of the source tree are named relative to it in the table headers (the same on every machine).
 std::string source_relative(const std::string& path) {
-  const std::string root = std::string(DMPC_RESOURCES_DIR) + "/";
+  const std::string root = datadir::resources_dir().string() + "/";
   return path.rfind(root, 0) == 0 ? "resources/" + path.substr(root.size()) : path;
 }
 
@@ -123,9 +121,9 @@ std::string source_relative(const std::string& path) {
 
 int calibrate_main(int argc, char** argv) {
   std::string out_dir = "resources/calibration";
-  std::string param_file = std::string(DMPC_RESOURCES_DIR) + "/dieselairpath/engine_parameters.txt";
-  std::string fuel_file = std::string(DMPC_RESOURCES_DIR) + "/dieselairpath/fuel_system_maps.csv";
-  std::string smoke_file = std::string(DMPC_RESOURCES_DIR) + "/dieselairpath/smoke_limiter.csv";
+  std::string param_file = (datadir::resources_dir() / "dieselairpath/engine_parameters.txt").string();
+  std::string fuel_file = (datadir::resources_dir() / "dieselairpath/fuel_system_maps.csv").string();
+  std::string smoke_file = (datadir::resources_dir() / "dieselairpath/smoke_limiter.csv").string();
   FullLoadSettings fls;
   BaselineSettings bls;
   RunSettings run;

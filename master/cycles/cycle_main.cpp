@@ -9,10 +9,8 @@
 #include "cli/subcommands.hpp"
 #include "cycles/from_calibration.hpp"
 #include "cycles/shipped_scenario.hpp"
+#include "dieselmpc/datadir/datadir.hpp"
 
-#ifndef DMPC_CALIBRATION_DIR
-#define DMPC_CALIBRATION_DIR "resources/calibration"
-#endif
 
 namespace dieselmpc::cli {
 
@@ -86,7 +84,7 @@ private:
 
 int cycle_main(int argc, char** argv) {
   Options a(argc, argv);
-  std::string which, calib = DMPC_CALIBRATION_DIR, file, output, motoring = "curve";
+  std::string which, calib = (datadir::resources_dir() / "calibration").string(), file, output, motoring = "curve";
   double idle = cycles::kDefaultIdle_rpm, step = cycles::kDefaultStep, warmup = -1;
   bool quiet = false;
   while (!a.done()) {

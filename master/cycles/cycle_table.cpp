@@ -6,10 +6,8 @@
 #include <sstream>
 
 #include "common/csv_table.hpp"
+#include "dieselmpc/datadir/datadir.hpp"
 
-#ifndef DIESELMPC_CYCLES_DIR
-#define DIESELMPC_CYCLES_DIR "cycles"
-#endif
 
 namespace dieselmpc::cycles {
 
@@ -162,6 +160,6 @@ CycleTable load_ftp(const std::filesystem::path& file) {
   return load_cycle(file, l, "FTP", CycleKind::Ftp);
 }
 
-std::filesystem::path default_cycles_dir() { return DIESELMPC_CYCLES_DIR; }
+std::filesystem::path default_cycles_dir() { return datadir::cycles_dir(); }
 
 }  // namespace dieselmpc::cycles

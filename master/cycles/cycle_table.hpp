@@ -55,7 +55,7 @@ CycleTable load_whtc(const std::filesystem::path& file);
 CycleTable load_ftp(const std::filesystem::path& file);
 
 // The project's copies: <dir>/whtc.csv and <dir>/ftp_hd.csv; `dir` defaults to the repository's
-// cycles/ folder as configured at build time (DIESELMPC_CYCLES_DIR).
+// cycles/ folder as found at run time (dieselmpc/datadir/datadir.hpp: datadir::cycles_dir()).
 std::filesystem::path default_cycles_dir();
 
 }  // namespace dieselmpc::cycles

@@ -14,6 +14,7 @@
 #include "dyno/procedures.hpp"
 #include "dyno/sensors.hpp"
 #include "dyno/test_cell.hpp"
+#include "dieselmpc/datadir/datadir.hpp"
 
 #ifndef DIESELMPC_VERSION
 #define DIESELMPC_VERSION "unknown"
@@ -71,9 +72,9 @@ std::string fmt(const char* f, double v) {
 int dyno_main(int argc, char** argv) {
   cli::Args a(argc, argv, "dyno");
   fs::path out = "resources/dyno";
-  fs::path system_file = fs::path(DIESELMPC_DYNO_SOURCE_DIR) / "resources/dyno/test_cell.ssd";
-  fs::path fmu_dir = DIESELMPC_DYNO_FMU_DIR;
-  fs::path calib_dir = fs::path(DIESELMPC_DYNO_SOURCE_DIR) / "resources/calibration";
+  fs::path system_file = datadir::resources_dir() / "dyno/test_cell.ssd";
+  fs::path fmu_dir = datadir::fmu_dir();
+  fs::path calib_dir = datadir::resources_dir() / "calibration";
   unsigned long long seed = 1, points = 306, threads = 2;
   double duration = 1200;
   std::string only, text;

@@ -8,11 +8,9 @@ target_link_libraries(dmpc_identify_fit PUBLIC dieselmpc_hierarchicalmpc Eigen3:
 target_compile_features(dmpc_identify_fit PUBLIC cxx_std_20)
 
 add_library(dmpc_identify STATIC plant_mapping.cpp point_run.cpp grid_identify.cpp baseline.cpp)
-target_link_libraries(dmpc_identify PUBLIC dmpc_identify_fit dmpc_master dieselmpc_hierarchicalmpc Threads::Threads)
-target_compile_definitions(dmpc_identify PRIVATE
-  DIESELMPC_VERSION="${PROJECT_VERSION}"
-  DMPC_IDENTIFY_FMU_DIR="${CMAKE_BINARY_DIR}/fmus"
-  DMPC_IDENTIFY_RESOURCES_DIR="${CMAKE_SOURCE_DIR}/resources")
+target_link_libraries(dmpc_identify PUBLIC dmpc_identify_fit dmpc_master dieselmpc_hierarchicalmpc Threads::Threads
+                      PRIVATE dieselmpc::datadir)
+target_compile_definitions(dmpc_identify PRIVATE DIESELMPC_VERSION="${PROJECT_VERSION}")
 # The calibration's tables (grid, baseline positions, targets) when the library exists (master/calibrate
 # sorts before this folder); otherwise only the documented provisional baseline is available.
 if(TARGET dmpc_calibration)

@@ -6,6 +6,8 @@
 #include <iostream>
 #include <sstream>
 
+#include "dieselmpc/datadir/datadir.hpp"
+
 #ifdef DMPC_IDENTIFY_HAVE_CALIBRATION
 #include "calibrate/tables.hpp"
 #endif
@@ -14,13 +16,13 @@ namespace dieselmpc::identify {
 
 namespace fs = std::filesystem;
 
-std::string default_plant_fmu() { return std::string(DMPC_IDENTIFY_FMU_DIR) + "/DieselAirpath.fmu"; }
+std::string default_plant_fmu() { return (datadir::fmu_dir() / "DieselAirpath.fmu").string(); }
 // The paper identifies from the plant and its emissions NN (Sec. 2.2).
-std::string default_emissions_fmu() { return std::string(DMPC_IDENTIFY_FMU_DIR) + "/EmissionsNN.fmu"; }
-std::string default_controller_fmu() { return std::string(DMPC_IDENTIFY_FMU_DIR) + "/HierarchicalMPC.fmu"; }
-std::string default_controller_tuning() { return std::string(DMPC_IDENTIFY_RESOURCES_DIR) + "/hierarchicalmpc/baseline.ssv"; }
-std::string default_calibration_dir() { return std::string(DMPC_IDENTIFY_RESOURCES_DIR) + "/calibration"; }
-std::string default_table_path() { return std::string(DMPC_IDENTIFY_RESOURCES_DIR) + "/lpv/lpv_tables.txt"; }
+std::string default_emissions_fmu() { return (datadir::fmu_dir() / "EmissionsNN.fmu").string(); }
+std::string default_controller_fmu() { return (datadir::fmu_dir() / "HierarchicalMPC.fmu").string(); }
+std::string default_controller_tuning() { return (datadir::resources_dir() / "hierarchicalmpc/baseline.ssv").string(); }
+std::string default_calibration_dir() { return (datadir::resources_dir() / "calibration").string(); }
+std::string default_table_path() { return (datadir::resources_dir() / "lpv/lpv_tables.txt").string(); }
 
 Baseline load_baseline(const std::string& dir, const std::vector<double>& speeds, const std::vector<double>& fuels,
                        bool force_provisional) {

@@ -10,12 +10,7 @@ target_link_libraries(dmpc_paper PUBLIC dmpc_master dmpc_study dmpc_cycles_cli d
 target_compile_features(dmpc_paper PUBLIC cxx_std_20)
 
 add_library(dmpc_paper_cli STATIC paper_main.cpp)
-target_link_libraries(dmpc_paper_cli PUBLIC dmpc_paper)
-target_compile_definitions(dmpc_paper_cli PRIVATE
-  DMPC_PAPER_SYSTEM="${CMAKE_SOURCE_DIR}/resources/systems/closed_loop.ssd"
-  DMPC_PAPER_TUNING_DIR="${CMAKE_SOURCE_DIR}/resources/hierarchicalmpc"
-  DMPC_PAPER_FMU_DIR="${CMAKE_BINARY_DIR}/fmus"
-  DMPC_CALIBRATION_DIR="${CMAKE_SOURCE_DIR}/resources/calibration")
+target_link_libraries(dmpc_paper_cli PUBLIC dmpc_paper PRIVATE dieselmpc::datadir)
 if(COMMAND dieselmpc_add_cli_library)
   dieselmpc_add_cli_library(dmpc_paper_cli)
 endif()

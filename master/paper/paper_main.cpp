@@ -4,22 +4,11 @@
 #include <string>
 
 #include "cli/subcommands.hpp"
+#include "dieselmpc/datadir/datadir.hpp"
 #include "paper/outputs.hpp"
 #include "paper/plan.hpp"
 #include "paper/study_runner.hpp"
 
-#ifndef DMPC_PAPER_SYSTEM
-#define DMPC_PAPER_SYSTEM "resources/systems/closed_loop.ssd"
-#endif
-#ifndef DMPC_PAPER_TUNING_DIR
-#define DMPC_PAPER_TUNING_DIR "resources/hierarchicalmpc"
-#endif
-#ifndef DMPC_PAPER_FMU_DIR
-#define DMPC_PAPER_FMU_DIR "build/fmus"
-#endif
-#ifndef DMPC_CALIBRATION_DIR
-#define DMPC_CALIBRATION_DIR "resources/calibration"
-#endif
 
 namespace dieselmpc::cli {
 
@@ -57,10 +46,10 @@ Exit status 0 when every run and output was produced, 1 otherwise, 2 for a comma
 int paper_main(int argc, char** argv) {
   Args a(argc, argv, "paper");
   paper::StudyOptions o;
-  o.system_file = DMPC_PAPER_SYSTEM;
-  o.tuning_dir = DMPC_PAPER_TUNING_DIR;
-  o.calibration_dir = DMPC_CALIBRATION_DIR;
-  std::string fmu_dir = DMPC_PAPER_FMU_DIR, s;
+  o.system_file = (datadir::resources_dir() / "systems/closed_loop.ssd").string();
+  o.tuning_dir = (datadir::resources_dir() / "hierarchicalmpc").string();
+  o.calibration_dir = (datadir::resources_dir() / "calibration").string();
+  std::string fmu_dir = datadir::fmu_dir().string(), s;
   bool quiet = false;
   while (!a.done()) {
     double d;

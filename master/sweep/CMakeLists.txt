@@ -10,10 +10,7 @@ target_link_libraries(dmpc_sweep PUBLIC dmpc_paper dmpc_study dmpc_kpi dmpc_plot
 target_compile_features(dmpc_sweep PUBLIC cxx_std_20)
 
 add_library(dmpc_sweep_cli STATIC sweep_main.cpp)
-target_link_libraries(dmpc_sweep_cli PUBLIC dmpc_sweep)
-target_compile_definitions(dmpc_sweep_cli PRIVATE
-  DMPC_PAPER_FMU_DIR="${CMAKE_BINARY_DIR}/fmus"
-  DMPC_CALIBRATION_DIR="${CMAKE_SOURCE_DIR}/resources/calibration")
+target_link_libraries(dmpc_sweep_cli PUBLIC dmpc_sweep PRIVATE dieselmpc::datadir)
 if(COMMAND dieselmpc_add_cli_library)
   dieselmpc_add_cli_library(dmpc_sweep_cli)
 endif()

@@ -11,13 +11,8 @@
 #include "sweep/results.hpp"
 #include "sweep/slurm.hpp"
 #include "sweep/sweep.hpp"
+#include "dieselmpc/datadir/datadir.hpp"
 
-#ifndef DMPC_PAPER_FMU_DIR
-#define DMPC_PAPER_FMU_DIR "build/fmus"
-#endif
-#ifndef DMPC_CALIBRATION_DIR
-#define DMPC_CALIBRATION_DIR "resources/calibration"
-#endif
 
 namespace fs = std::filesystem;
 
@@ -136,7 +131,8 @@ int sweep_main(int argc, char** argv) {
     (void)a.positional();
     return task_main(a);
   }
-  std::string spec_file, out, engine = "threads", fmu_dir = DMPC_PAPER_FMU_DIR, calibration = DMPC_CALIBRATION_DIR, s;
+  std::string spec_file, out, engine = "threads", fmu_dir = datadir::fmu_dir().string(),
+              calibration = (datadir::resources_dir() / "calibration").string(), s;
   unsigned long long jobs = 0, u = 0;
   bool quiet = false, dry = false;
   sweep::SlurmOptions so;

@@ -78,7 +78,9 @@ TEST(CycleTable, FtpMatchesThePublishedStatistics) {
   for (std::size_t i = 0; i < 297; ++i) {
     EXPECT_EQ(f.speed_pct[902 + i], f.speed_pct[i]) << i;
     EXPECT_EQ(f.motoring[902 + i], f.motoring[i]) << i;
-    if (!f.motoring[i]) EXPECT_EQ(f.torque_pct[902 + i], f.torque_pct[i]) << i;
+    if (!f.motoring[i]) {
+      EXPECT_EQ(f.torque_pct[902 + i], f.torque_pct[i]) << i;
+    }
   }
 }
 
