@@ -67,9 +67,10 @@ std::vector<FigureEntry> write_figures(const StudyPlan& plan, const StudyRun& st
     auto draw = [&](const std::string& model, const std::string& component, const std::string& suffix) {
       const fs::path file = dir / (std::string(spec.file) + suffix + ".png");
       try {
-        plot::save_png(study::emissions_figure(std::string(spec.title) + " (" + model + ")", labelled,
-                                               {"time", component + ".NOx", component + ".soot"}, limit, w),
-                       file);
+        const plot::Figure figure = study::emissions_figure(std::string(spec.title) + " (" + model + ")", labelled,
+                                                            {"time", component + ".NOx", component + ".soot"}, limit, w);
+        plot::save_png(figure, file);
+        plot::save_pdf(figure, fs::path(file).replace_extension(".pdf"));  // vector copy for print
         out.push_back({file, std::string("like the paper's ") + spec.paper + "; by the " +
                                  (model == "NN" ? "NN (the loop's model)" : "physics model (second opinion)")});
       } catch (const std::exception& e) {

@@ -201,8 +201,9 @@ RunOutcome run_one(const StudyPlan& plan, study::Scenario s, study::Tuning t, co
       // Titles fit the figure (about 55 characters at the title's font size).
       const std::string title = std::string(study::name(s)) + ", " + std::string(study::name(t)) + ": airpath and fuel";
       fs::create_directories(setup.airpath_figure.parent_path());
-      plot::save_png(study::airpath_figure(title, series, a, kpi::Window::after_warmup(r.warmup_s)),
-                     setup.airpath_figure);
+      const plot::Figure figure = study::airpath_figure(title, series, a, kpi::Window::after_warmup(r.warmup_s));
+      plot::save_png(figure, setup.airpath_figure);
+      plot::save_pdf(figure, fs::path(setup.airpath_figure).replace_extension(".pdf"));  // vector copy for print
     }
     // Keep only what the comparison figures need (a WHTC run holds ~40 columns x 38 000 rows).
     csv::Table kept;

@@ -101,6 +101,8 @@ TEST(PaperStudy, ShortenedStudyEndToEnd) {
     if (f.extension() != ".png") continue;
     const auto img = plot::read_png(f);
     EXPECT_EQ(img.width, 1000) << f;
+    const std::string pdf = read_text(fs::path(f).replace_extension(".pdf"));  // the vector copy beside it
+    EXPECT_EQ(pdf.rfind("%PDF-", 0), 0u) << f;
   }
 
   // Time series: the whole run at the communication step, the study's columns.
