@@ -5,9 +5,8 @@
 #include <fstream>
 #include <sstream>
 
-#include "common/csv_table.hpp"
+#include "dieselmpc/csv/csv_table.hpp"
 #include "dieselmpc/datadir/datadir.hpp"
-
 
 namespace dieselmpc::cycles {
 

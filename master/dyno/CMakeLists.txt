@@ -6,8 +6,8 @@ target_compile_features(dmpc_dyno PUBLIC cxx_std_20)
 target_compile_definitions(dmpc_dyno PRIVATE DIESELMPC_VERSION="${PROJECT_VERSION}")
 # The baseline calibration and full-load curve come from `dieselmpc calibrate`'s tables when its reader
 # library exists in this build (master/calibrate is configured before this folder).
-if(TARGET dmpc_calibration)
-  target_link_libraries(dmpc_dyno PRIVATE dmpc_calibration)
+if(TARGET dieselmpc::calibration)
+  target_link_libraries(dmpc_dyno PRIVATE dieselmpc::calibration)
   target_compile_definitions(dmpc_dyno PRIVATE DIESELMPC_DYNO_HAVE_CALIBRATION)
 endif()
 

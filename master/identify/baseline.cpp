@@ -9,7 +9,7 @@
 #include "dieselmpc/datadir/datadir.hpp"
 
 #ifdef DMPC_IDENTIFY_HAVE_CALIBRATION
-#include "calibrate/tables.hpp"
+#include "dieselmpc/calibration/tables.hpp"
 #endif
 
 namespace dieselmpc::identify {
