@@ -22,8 +22,8 @@
 #include <string>
 #include <vector>
 
-#include "dieselmpc/airpath/simulator.hpp"
-#include "dieselmpc/airpath/steady_state.hpp"
+#include "dieselmpc/dieselairpath/simulator.hpp"
+#include "dieselmpc/dieselairpath/steady_state.hpp"
 
 using namespace dieselmpc::airpath;
 

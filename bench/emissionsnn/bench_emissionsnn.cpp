@@ -6,7 +6,7 @@
 #include <cmath>
 #include <vector>
 
-#include "emissionsnn/mlp_inference.hpp"
+#include "dieselmpc/emissionsnn/mlp_inference.hpp"
 #include "train/mlp_trainer.hpp"
 
 namespace nn = dieselmpc::nn;

@@ -12,7 +12,7 @@
 #include <vector>
 
 #include "dieselmpc/md/xml_io.hpp"
-#include "emissionsnn/mlp_inference.hpp"
+#include "dieselmpc/emissionsnn/mlp_inference.hpp"
 #include "fmu_loader.hpp"
 
 namespace nn = dieselmpc::nn;

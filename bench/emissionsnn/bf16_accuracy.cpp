@@ -7,7 +7,7 @@
 #include <vector>
 
 #include "dieselmpc/csv/csv_table.hpp"
-#include "emissionsnn/mlp_inference.hpp"
+#include "dieselmpc/emissionsnn/mlp_inference.hpp"
 
 namespace nn = dieselmpc::nn;
 

@@ -11,9 +11,9 @@
 #include <vector>
 
 #include "dieselmpc/calibration/tables.hpp"
-#include "dieselmpc/airpath/parameters.hpp"
-#include "dieselmpc/airpath/steady_state.hpp"
-#include "airpath/airpath_mpc.hpp"
+#include "dieselmpc/dieselairpath/parameters.hpp"
+#include "dieselmpc/dieselairpath/steady_state.hpp"
+#include "dieselmpc/hierarchicalmpc/airpath_mpc.hpp"
 #include "dieselmpc/lpv/lpv_file.hpp"
 
 namespace {

@@ -13,7 +13,7 @@
 #include <string>
 #include <vector>
 
-#include "controller/hierarchical_controller.hpp"
+#include "dieselmpc/hierarchicalmpc/hierarchical_controller.hpp"
 #include "qp_reference.hpp"
 #include "synthetic_lpv.hpp"
 

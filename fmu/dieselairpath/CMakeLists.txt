@@ -9,6 +9,7 @@ add_library(dmpc_airpath_model STATIC
   src/input_policy.cpp
   src/smoke_limiter.cpp
 )
+add_library(dieselmpc::dieselairpath ALIAS dmpc_airpath_model)
 target_include_directories(dmpc_airpath_model PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(dmpc_airpath_model PUBLIC Eigen3::Eigen PRIVATE dieselmpc_sundials dieselmpc::text)
 set_target_properties(dmpc_airpath_model PROPERTIES POSITION_INDEPENDENT_CODE ON)

@@ -3,9 +3,10 @@
 # x86-64. The dense kernels are dispatched at run time (dense_kernels.hpp); the AVX2/FMA variant is
 # compiled with a function attribute, so nothing else in the binary is built for AVX2.
 add_library(dmpc_nn STATIC
-  dense_kernels.cpp
-  mlp_inference.cpp)
-target_include_directories(dmpc_nn PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
+  src/dense_kernels.cpp
+  src/mlp_inference.cpp)
+add_library(dieselmpc::emissionsnn ALIAS dmpc_nn)
+target_include_directories(dmpc_nn PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(dmpc_nn PUBLIC dieselmpc::nnweights)  # the weights file format (lib/nnweights)
 target_compile_features(dmpc_nn PUBLIC cxx_std_20)
 # Linked into a shared object (the FMU).

@@ -7,6 +7,7 @@ add_library(dmpc_emissions_physics STATIC
   src/noise.cpp
   src/sensor.cpp
 )
+add_library(dieselmpc::emissionsphysics ALIAS dmpc_emissions_physics)
 target_include_directories(dmpc_emissions_physics PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(dmpc_emissions_physics PRIVATE dieselmpc::text)
 target_compile_features(dmpc_emissions_physics PUBLIC cxx_std_20)

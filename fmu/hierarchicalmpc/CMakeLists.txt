@@ -1,13 +1,14 @@
 # HierarchicalMPC: the QP solver, the LPV evaluation library, the EMPC and airpath MPC formulations and the
 # multi-rate controller object, as one plain C++ library (the FMU unit class links it later).
 add_library(dieselmpc_hierarchicalmpc STATIC
-  qp/qp_problem.cpp
-  qp/qp_solver.cpp
-  empc/empc.cpp
-  airpath/airpath_mpc.cpp
-  controller/hierarchical_controller.cpp
+  src/qp_problem.cpp
+  src/qp_solver.cpp
+  src/empc.cpp
+  src/airpath_mpc.cpp
+  src/hierarchical_controller.cpp
 )
-target_include_directories(dieselmpc_hierarchicalmpc PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+add_library(dieselmpc::hierarchicalmpc ALIAS dieselmpc_hierarchicalmpc)
+target_include_directories(dieselmpc_hierarchicalmpc PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(dieselmpc_hierarchicalmpc PUBLIC dieselmpc::lpv Eigen3::Eigen)
 target_compile_features(dieselmpc_hierarchicalmpc PUBLIC cxx_std_20)
 

@@ -13,7 +13,7 @@
 #include <vector>
 
 #include "calibrate/calibration.hpp"
-#include "dieselmpc/airpath/smoke_limiter.hpp"
+#include "dieselmpc/dieselairpath/smoke_limiter.hpp"
 #include "dieselmpc/csv/csv_table.hpp"
 
 #ifndef DIESELMPC_VERSION

@@ -5,7 +5,7 @@
 #include <limits>
 #include <numbers>
 
-#include "dieselmpc/airpath/errors.hpp"
+#include "dieselmpc/dieselairpath/errors.hpp"
 #include "dieselmpc/emissionsphysics/interface_units.hpp"
 
 namespace dieselmpc::calibrate {

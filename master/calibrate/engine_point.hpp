@@ -7,8 +7,8 @@
 #include <stdexcept>
 #include <string>
 
-#include "dieselmpc/airpath/fuel_maps.hpp"
-#include "dieselmpc/airpath/steady_state.hpp"
+#include "dieselmpc/dieselairpath/fuel_maps.hpp"
+#include "dieselmpc/dieselairpath/steady_state.hpp"
 #include "dieselmpc/emissionsphysics/model.hpp"
 
 namespace dieselmpc::calibrate {

@@ -1,7 +1,7 @@
 # LPV identification (issue 6, docs/identify.md): excitation signals, one-step-ahead least squares, the
 # per-point co-simulation of plant + emissions FMU through the master, the grid runner with a thread pool,
 # the WHTC validation and the `identify` subcommand. Tables are written with the LPV library of the
-# controller (fmu/hierarchicalmpc/lpv).
+# controller (lib/lpv).
 add_library(dmpc_identify_fit STATIC excitation.cpp least_squares.cpp stable_least_squares.cpp)
 target_include_directories(dmpc_identify_fit PUBLIC ${CMAKE_SOURCE_DIR}/master)
 target_link_libraries(dmpc_identify_fit PUBLIC dieselmpc_hierarchicalmpc Eigen3::Eigen)

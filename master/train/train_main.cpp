@@ -14,7 +14,7 @@
 #include <sstream>
 
 #include "dieselmpc/csv/csv_table.hpp"
-#include "emissionsnn/mlp_inference.hpp"
+#include "dieselmpc/emissionsnn/mlp_inference.hpp"
 #include "train/coverage.hpp"
 #include "train/train_pipeline.hpp"
 

@@ -12,7 +12,7 @@
 
 #include "dieselmpc/csv/csv_table.hpp"
 #include "dieselmpc/nnweights/crc32.hpp"
-#include "emissionsnn/mlp_inference.hpp"
+#include "dieselmpc/emissionsnn/mlp_inference.hpp"
 #include "plot/figure.hpp"
 
 namespace dieselmpc::train {

@@ -14,7 +14,7 @@
 
 #include "calibrate/calibrate_main.hpp"
 #include "calibrate/calibration.hpp"
-#include "dieselmpc/airpath/steady_state.hpp"
+#include "dieselmpc/dieselairpath/steady_state.hpp"
 
 namespace fs = std::filesystem;
 using namespace dieselmpc;

@@ -1,7 +1,7 @@
 #pragma once
 #include <string>
 
-#include "dieselmpc/airpath/parameters.hpp"
+#include "dieselmpc/dieselairpath/parameters.hpp"
 
 namespace dieselmpc::airpath::test {
 

@@ -18,7 +18,7 @@
 #include <vector>
 
 #include "common.hpp"
-#include "dieselmpc/airpath/simulator.hpp"
+#include "dieselmpc/dieselairpath/simulator.hpp"
 #include "fmi2/fmi2Functions.h"
 
 namespace dieselmpc::airpath {

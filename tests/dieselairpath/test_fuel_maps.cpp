@@ -4,8 +4,8 @@
 #include <limits>
 
 #include "common.hpp"
-#include "dieselmpc/airpath/errors.hpp"
-#include "dieselmpc/airpath/fuel_maps.hpp"
+#include "dieselmpc/dieselairpath/errors.hpp"
+#include "dieselmpc/dieselairpath/fuel_maps.hpp"
 
 namespace dieselmpc::airpath {
 namespace {

@@ -3,8 +3,8 @@
 #include <limits>
 
 #include "common.hpp"
-#include "dieselmpc/airpath/errors.hpp"
-#include "dieselmpc/airpath/input_policy.hpp"
+#include "dieselmpc/dieselairpath/errors.hpp"
+#include "dieselmpc/dieselairpath/input_policy.hpp"
 
 namespace dieselmpc::airpath {
 namespace {

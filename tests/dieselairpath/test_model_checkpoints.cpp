@@ -7,7 +7,7 @@
 #include <string>
 
 #include "common.hpp"
-#include "dieselmpc/airpath/steady_state.hpp"
+#include "dieselmpc/dieselairpath/steady_state.hpp"
 
 namespace dieselmpc::airpath {
 namespace {

@@ -4,9 +4,9 @@
 #include <sstream>
 
 #include "common.hpp"
-#include "dieselmpc/airpath/errors.hpp"
-#include "dieselmpc/airpath/fuel_maps.hpp"
-#include "dieselmpc/airpath/smoke_limiter.hpp"
+#include "dieselmpc/dieselairpath/errors.hpp"
+#include "dieselmpc/dieselairpath/fuel_maps.hpp"
+#include "dieselmpc/dieselairpath/smoke_limiter.hpp"
 
 namespace dieselmpc::airpath {
 namespace {

@@ -5,9 +5,9 @@
 #include <random>
 
 #include "common.hpp"
-#include "dieselmpc/airpath/errors.hpp"
-#include "dieselmpc/airpath/simulator.hpp"
-#include "dieselmpc/airpath/steady_state.hpp"
+#include "dieselmpc/dieselairpath/errors.hpp"
+#include "dieselmpc/dieselairpath/simulator.hpp"
+#include "dieselmpc/dieselairpath/steady_state.hpp"
 
 namespace dieselmpc::airpath {
 namespace {

@@ -7,9 +7,9 @@
 #include <string>
 
 #include "common.hpp"
-#include "dieselmpc/airpath/errors.hpp"
-#include "dieselmpc/airpath/smoke_limiter.hpp"
-#include "dieselmpc/airpath/steady_state.hpp"
+#include "dieselmpc/dieselairpath/errors.hpp"
+#include "dieselmpc/dieselairpath/smoke_limiter.hpp"
+#include "dieselmpc/dieselairpath/steady_state.hpp"
 
 namespace dieselmpc::airpath {
 namespace {

@@ -6,9 +6,9 @@
 #include <cmath>
 #include <vector>
 
-#include "dieselmpc/airpath/fuel_maps.hpp"
-#include "dieselmpc/airpath/parameters.hpp"
-#include "dieselmpc/airpath/steady_state.hpp"
+#include "dieselmpc/dieselairpath/fuel_maps.hpp"
+#include "dieselmpc/dieselairpath/parameters.hpp"
+#include "dieselmpc/dieselairpath/steady_state.hpp"
 #include "dieselmpc/emissionsphysics/interface_units.hpp"
 #include "dieselmpc/emissionsphysics/model.hpp"
 #include "dyno/dataset.hpp"

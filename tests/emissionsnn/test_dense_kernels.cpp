@@ -5,7 +5,7 @@
 #include <cstdint>
 #include <vector>
 
-#include "emissionsnn/dense_kernels.hpp"
+#include "dieselmpc/emissionsnn/dense_kernels.hpp"
 
 namespace nn = dieselmpc::nn;
 

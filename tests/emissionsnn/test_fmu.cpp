@@ -19,7 +19,7 @@
 
 #include "dieselmpc/md/model_description.hpp"
 #include "dieselmpc/md/xml_io.hpp"
-#include "emissionsnn/mlp_inference.hpp"
+#include "dieselmpc/emissionsnn/mlp_inference.hpp"
 #include "dieselmpc/nnweights/weights_file.hpp"
 #include "fmu_loader.hpp"  // tests/fmi_layer: the project's test-side importer
 #include "train/mlp_trainer.hpp"

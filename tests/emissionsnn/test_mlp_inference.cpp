@@ -10,7 +10,7 @@
 #include <thread>
 #include <vector>
 
-#include "emissionsnn/mlp_inference.hpp"
+#include "dieselmpc/emissionsnn/mlp_inference.hpp"
 
 namespace nn = dieselmpc::nn;
 

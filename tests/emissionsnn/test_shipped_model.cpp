@@ -16,7 +16,7 @@
 #include <string>
 #include <vector>
 
-#include "emissionsnn/mlp_inference.hpp"
+#include "dieselmpc/emissionsnn/mlp_inference.hpp"
 #include "dieselmpc/nnweights/weights_file.hpp"
 #include "train/mlp_trainer.hpp"
 #include "train/train_pipeline.hpp"

@@ -10,7 +10,7 @@
 #include <unistd.h>
 #include <vector>
 
-#include "emissionsnn/mlp_inference.hpp"
+#include "dieselmpc/emissionsnn/mlp_inference.hpp"
 #include "train/train_main.hpp"
 #include "train/train_pipeline.hpp"
 

@@ -1,8 +1,8 @@
 #pragma once
 // Glue for the plant-dependent suites: the plant's signals as EmissionsPhysics inputs (the same mapping
 // the FMU's connections make: p_im, T_1, x_r, X_Oim, X_Oe, lambda_O, W_eo, N_e, w_inj).
-#include "dieselmpc/airpath/model.hpp"
-#include "dieselmpc/airpath/parameters.hpp"
+#include "dieselmpc/dieselairpath/model.hpp"
+#include "dieselmpc/dieselairpath/parameters.hpp"
 #include "dieselmpc/emissionsphysics/model.hpp"
 
 namespace dieselmpc::emissionsphysics::testing {

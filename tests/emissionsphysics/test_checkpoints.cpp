@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "dieselmpc/airpath/steady_state.hpp"
+#include "dieselmpc/dieselairpath/steady_state.hpp"
 #include "dieselmpc/emissionsphysics/interface_units.hpp"
 #include "dieselmpc/emissionsphysics/model.hpp"
 #include "plant_signals.hpp"

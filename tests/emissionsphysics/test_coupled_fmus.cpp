@@ -8,8 +8,8 @@
 #include <string>
 #include <vector>
 
-#include "dieselmpc/airpath/fuel_maps.hpp"
-#include "dieselmpc/airpath/simulator.hpp"
+#include "dieselmpc/dieselairpath/fuel_maps.hpp"
+#include "dieselmpc/dieselairpath/simulator.hpp"
 #include "dieselmpc/emissionsphysics/interface_units.hpp"
 #include "dieselmpc/emissionsphysics/model.hpp"
 #include "fmu_harness.hpp"

@@ -10,7 +10,7 @@
 #include <thread>
 #include <vector>
 
-#include "dieselmpc/airpath/steady_state.hpp"
+#include "dieselmpc/dieselairpath/steady_state.hpp"
 #include "dieselmpc/emissionsphysics/model.hpp"
 #include "fmu_harness.hpp"
 #include "plant_signals.hpp"

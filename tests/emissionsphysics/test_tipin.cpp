@@ -4,7 +4,7 @@
 
 #include <cmath>
 
-#include "dieselmpc/airpath/simulator.hpp"
+#include "dieselmpc/dieselairpath/simulator.hpp"
 #include "dieselmpc/emissionsphysics/model.hpp"
 #include "plant_signals.hpp"
 

@@ -3,8 +3,8 @@
 #include <cmath>
 
 #include "dieselmpc/calibration/tables.hpp"
-#include "dieselmpc/airpath/parameters.hpp"
-#include "dieselmpc/airpath/steady_state.hpp"
+#include "dieselmpc/dieselairpath/parameters.hpp"
+#include "dieselmpc/dieselairpath/steady_state.hpp"
 #include "synthetic_lpv.hpp"
 
 namespace dieselmpc::hierarchicalmpc::test {

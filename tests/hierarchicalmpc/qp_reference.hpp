@@ -5,7 +5,7 @@
 #include <optional>
 #include <random>
 
-#include "qp/qp_problem.hpp"
+#include "dieselmpc/hierarchicalmpc/qp_problem.hpp"
 
 namespace dieselmpc::hierarchicalmpc::test {
 

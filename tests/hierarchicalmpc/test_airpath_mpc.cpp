@@ -6,7 +6,7 @@
 #include <cstdio>
 #include <string>
 
-#include "airpath/airpath_mpc.hpp"
+#include "dieselmpc/hierarchicalmpc/airpath_mpc.hpp"
 #include "qp_reference.hpp"
 #include "synthetic_lpv.hpp"
 

@@ -9,7 +9,7 @@
 #include <thread>
 #include <vector>
 
-#include "controller/hierarchical_controller.hpp"
+#include "dieselmpc/hierarchicalmpc/hierarchical_controller.hpp"
 #include "dieselmpc/lpv/lpv_file.hpp"
 #include "synthetic_lpv.hpp"
 

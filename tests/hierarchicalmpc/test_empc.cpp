@@ -8,7 +8,7 @@
 #include <limits>
 #include <string>
 
-#include "empc/empc.hpp"
+#include "dieselmpc/hierarchicalmpc/empc.hpp"
 #include "qp_reference.hpp"
 #include "synthetic_lpv.hpp"
 

@@ -8,7 +8,7 @@
 #include <random>
 
 #include "alloc_counter.hpp"
-#include "qp/qp_solver.hpp"
+#include "dieselmpc/hierarchicalmpc/qp_solver.hpp"
 #include "qp_reference.hpp"
 
 namespace dieselmpc::hierarchicalmpc {

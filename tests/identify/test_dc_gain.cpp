@@ -10,8 +10,8 @@
 #include <cstdio>
 #include <filesystem>
 
-#include "dieselmpc/airpath/parameters.hpp"
-#include "dieselmpc/airpath/steady_state.hpp"
+#include "dieselmpc/dieselairpath/parameters.hpp"
+#include "dieselmpc/dieselairpath/steady_state.hpp"
 #include "dieselmpc/lpv/lpv_file.hpp"
 
 namespace ap = dieselmpc::airpath;

@@ -1,4 +1,4 @@
-#include "dieselmpc/airpath/fuel_maps.hpp"
+#include "dieselmpc/dieselairpath/fuel_maps.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -7,7 +7,7 @@
 #include <map>
 #include <sstream>
 
-#include "dieselmpc/airpath/errors.hpp"
+#include "dieselmpc/dieselairpath/errors.hpp"
 #include "resource_text.hpp"
 #include "dieselmpc/text/bounded_read.hpp"
 

@@ -1,9 +1,9 @@
-#include "dieselmpc/airpath/input_policy.hpp"
+#include "dieselmpc/dieselairpath/input_policy.hpp"
 
 #include <cmath>
 #include <sstream>
 
-#include "dieselmpc/airpath/errors.hpp"
+#include "dieselmpc/dieselairpath/errors.hpp"
 
 namespace dieselmpc::airpath {
 namespace {

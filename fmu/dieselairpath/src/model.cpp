@@ -1,4 +1,4 @@
-#include "dieselmpc/airpath/model.hpp"
+#include "dieselmpc/dieselairpath/model.hpp"
 
 #include <algorithm>
 #include <cmath>

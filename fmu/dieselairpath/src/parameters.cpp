@@ -1,4 +1,4 @@
-#include "dieselmpc/airpath/parameters.hpp"
+#include "dieselmpc/dieselairpath/parameters.hpp"
 
 #include <cmath>
 #include <cstdlib>
@@ -7,7 +7,7 @@
 #include <sstream>
 #include <vector>
 
-#include "dieselmpc/airpath/errors.hpp"
+#include "dieselmpc/dieselairpath/errors.hpp"
 #include "resource_text.hpp"
 #include "dieselmpc/text/bounded_read.hpp"
 

@@ -4,7 +4,7 @@
 
 #include <string>
 
-#include "dieselmpc/airpath/errors.hpp"
+#include "dieselmpc/dieselairpath/errors.hpp"
 
 namespace dieselmpc::airpath::detail {
 

@@ -1,4 +1,4 @@
-#include "dieselmpc/airpath/simulator.hpp"
+#include "dieselmpc/dieselairpath/simulator.hpp"
 
 #include <cvode/cvode.h>
 #include <nvector/nvector_serial.h>
@@ -10,8 +10,8 @@
 #include <cstdlib>
 #include <sstream>
 
-#include "dieselmpc/airpath/errors.hpp"
-#include "dieselmpc/airpath/steady_state.hpp"
+#include "dieselmpc/dieselairpath/errors.hpp"
+#include "dieselmpc/dieselairpath/steady_state.hpp"
 
 namespace dieselmpc::airpath {
 namespace {

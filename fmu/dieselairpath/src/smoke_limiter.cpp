@@ -1,13 +1,13 @@
-#include "dieselmpc/airpath/smoke_limiter.hpp"
+#include "dieselmpc/dieselairpath/smoke_limiter.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <sstream>
 
-#include "dieselmpc/airpath/errors.hpp"
+#include "dieselmpc/dieselairpath/errors.hpp"
 #include "resource_text.hpp"
-#include "dieselmpc/airpath/model.hpp"
+#include "dieselmpc/dieselairpath/model.hpp"
 #include "dieselmpc/text/bounded_read.hpp"
 
 namespace dieselmpc::airpath {

@@ -1,4 +1,4 @@
-#include "dieselmpc/airpath/steady_state.hpp"
+#include "dieselmpc/dieselairpath/steady_state.hpp"
 
 #include <Eigen/Dense>
 #include <algorithm>
@@ -6,7 +6,7 @@
 #include <numbers>
 #include <sstream>
 
-#include "dieselmpc/airpath/errors.hpp"
+#include "dieselmpc/dieselairpath/errors.hpp"
 
 namespace dieselmpc::airpath {
 namespace {

@@ -8,12 +8,12 @@
 #include <sstream>
 #include <string>
 
-#include "dieselmpc/airpath/errors.hpp"
-#include "dieselmpc/airpath/fuel_maps.hpp"
-#include "dieselmpc/airpath/input_policy.hpp"
-#include "dieselmpc/airpath/simulator.hpp"
-#include "dieselmpc/airpath/smoke_limiter.hpp"
-#include "dieselmpc/airpath/steady_state.hpp"
+#include "dieselmpc/dieselairpath/errors.hpp"
+#include "dieselmpc/dieselairpath/fuel_maps.hpp"
+#include "dieselmpc/dieselairpath/input_policy.hpp"
+#include "dieselmpc/dieselairpath/simulator.hpp"
+#include "dieselmpc/dieselairpath/smoke_limiter.hpp"
+#include "dieselmpc/dieselairpath/steady_state.hpp"
 #include "dieselmpc/fmu/export_unit.hpp"
 
 namespace dieselmpc::airpath {

@@ -9,7 +9,7 @@
 #include <vector>
 
 #include "dieselmpc/fmu/unit.hpp"
-#include "emissionsnn/mlp_inference.hpp"
+#include "dieselmpc/emissionsnn/mlp_inference.hpp"
 
 namespace dieselmpc::nn {
 

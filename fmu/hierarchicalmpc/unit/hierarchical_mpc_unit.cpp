@@ -11,7 +11,7 @@
 #include <vector>
 
 #include "dieselmpc/calibration/tables.hpp"
-#include "controller/hierarchical_controller.hpp"
+#include "dieselmpc/hierarchicalmpc/hierarchical_controller.hpp"
 #include "dieselmpc/fmu/export_unit.hpp"
 #include "dieselmpc/lpv/lpv_file.hpp"
 

@@ -4,8 +4,8 @@
 #include <string>
 #include <vector>
 
-#include "airpath/airpath_mpc.hpp"
-#include "empc/empc.hpp"
+#include "dieselmpc/hierarchicalmpc/airpath_mpc.hpp"
+#include "dieselmpc/hierarchicalmpc/empc.hpp"
 #include "dieselmpc/lpv/lpv_table.hpp"
 
 namespace dieselmpc::hierarchicalmpc {

@@ -21,8 +21,8 @@
 #include <string>
 #include <vector>
 
-#include "dieselmpc/airpath/parameters.hpp"
-#include "dieselmpc/airpath/steady_state.hpp"
+#include "dieselmpc/dieselairpath/parameters.hpp"
+#include "dieselmpc/dieselairpath/steady_state.hpp"
 
 namespace dieselmpc::airpath {
 

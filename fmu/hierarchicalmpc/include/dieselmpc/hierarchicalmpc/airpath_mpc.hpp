@@ -6,9 +6,9 @@
 // VGT in % closed (= 100 − u_vgt). Formulation: docs/hierarchicalmpc.md.
 #include <Eigen/Dense>
 
-#include "empc/empc.hpp"  // ParameterError
+#include "dieselmpc/hierarchicalmpc/empc.hpp"  // ParameterError
 #include "dieselmpc/lpv/lpv_table.hpp"
-#include "qp/qp_solver.hpp"
+#include "dieselmpc/hierarchicalmpc/qp_solver.hpp"
 
 namespace dieselmpc::hierarchicalmpc {
 

@@ -6,7 +6,7 @@
 #include <string>
 #include <vector>
 
-#include "dieselmpc/airpath/model.hpp"
+#include "dieselmpc/dieselairpath/model.hpp"
 
 namespace dieselmpc::airpath {
 

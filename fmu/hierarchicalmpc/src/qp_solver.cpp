@@ -1,4 +1,4 @@
-#include "qp/qp_solver.hpp"
+#include "dieselmpc/hierarchicalmpc/qp_solver.hpp"
 
 #include <algorithm>
 #include <cmath>

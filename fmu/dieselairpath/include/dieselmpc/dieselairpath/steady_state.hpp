@@ -5,7 +5,7 @@
 // into plain Newton near it). Actuator states are set to their equilibrium (= the commands).
 #include <optional>
 
-#include "dieselmpc/airpath/model.hpp"
+#include "dieselmpc/dieselairpath/model.hpp"
 
 namespace dieselmpc::airpath {
 

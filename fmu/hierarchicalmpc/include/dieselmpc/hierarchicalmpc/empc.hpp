@@ -8,7 +8,7 @@
 #include <vector>
 
 #include "dieselmpc/lpv/lpv_table.hpp"
-#include "qp/qp_solver.hpp"
+#include "dieselmpc/hierarchicalmpc/qp_solver.hpp"
 
 namespace dieselmpc::hierarchicalmpc {
 

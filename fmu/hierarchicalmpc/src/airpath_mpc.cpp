@@ -1,4 +1,4 @@
-#include "airpath/airpath_mpc.hpp"
+#include "dieselmpc/hierarchicalmpc/airpath_mpc.hpp"
 
 #include <algorithm>
 #include <chrono>

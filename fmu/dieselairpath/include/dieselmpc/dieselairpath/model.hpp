@@ -4,7 +4,7 @@
 // inputs, which keep the engine's units (rpm, mg per cylinder and cycle, % actuator position).
 #include <array>
 
-#include "dieselmpc/airpath/parameters.hpp"
+#include "dieselmpc/dieselairpath/parameters.hpp"
 
 namespace dieselmpc::airpath {
 

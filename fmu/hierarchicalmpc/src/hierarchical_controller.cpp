@@ -1,4 +1,4 @@
-#include "controller/hierarchical_controller.hpp"
+#include "dieselmpc/hierarchicalmpc/hierarchical_controller.hpp"
 
 #include <algorithm>
 #include <cmath>

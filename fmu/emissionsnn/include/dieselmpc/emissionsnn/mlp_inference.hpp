@@ -15,7 +15,7 @@
 #include <string_view>
 #include <vector>
 
-#include "emissionsnn/dense_kernels.hpp"
+#include "dieselmpc/emissionsnn/dense_kernels.hpp"
 #include "dieselmpc/nnweights/weights_file.hpp"
 
 namespace dieselmpc::nn {

@@ -14,7 +14,7 @@
 #include <string>
 #include <vector>
 
-#include "dieselmpc/airpath/model.hpp"
+#include "dieselmpc/dieselairpath/model.hpp"
 
 namespace dieselmpc::airpath {
 

@@ -1,4 +1,4 @@
-#include "qp/qp_problem.hpp"
+#include "dieselmpc/hierarchicalmpc/qp_problem.hpp"
 
 #include <limits>
 

@@ -1,4 +1,4 @@
-#include "empc/empc.hpp"
+#include "dieselmpc/hierarchicalmpc/empc.hpp"
 
 #include <algorithm>
 #include <chrono>

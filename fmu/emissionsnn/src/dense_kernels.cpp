@@ -1,4 +1,4 @@
-#include "emissionsnn/dense_kernels.hpp"
+#include "dieselmpc/emissionsnn/dense_kernels.hpp"
 
 #include <immintrin.h>
 

@@ -1,4 +1,4 @@
-#include "emissionsnn/mlp_inference.hpp"
+#include "dieselmpc/emissionsnn/mlp_inference.hpp"
 
 #include <algorithm>
 #include <cmath>

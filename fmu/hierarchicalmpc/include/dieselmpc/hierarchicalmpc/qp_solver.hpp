@@ -9,7 +9,7 @@
 #include <Eigen/Cholesky>
 #include <Eigen/Dense>
 
-#include "qp/qp_problem.hpp"
+#include "dieselmpc/hierarchicalmpc/qp_problem.hpp"
 
 namespace dieselmpc::hierarchicalmpc {
 
