@@ -14,7 +14,7 @@ target_link_libraries(dieselmpc_fmu_core PUBLIC fmi2_api dieselmpc::text)
 set_target_properties(dieselmpc_fmu_core PROPERTIES
   POSITION_INDEPENDENT_CODE ON CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
 
-add_library(dieselmpc_fmu_adapter OBJECT src/instance.cpp src/fmi2_exports.cpp)
+add_library(dieselmpc_fmu_adapter OBJECT src/instance.cpp src/instance_state.cpp src/fmi2_exports.cpp)
 target_link_libraries(dieselmpc_fmu_adapter PUBLIC dieselmpc_fmu_core)
 set_target_properties(dieselmpc_fmu_adapter PROPERTIES
   POSITION_INDEPENDENT_CODE ON CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
