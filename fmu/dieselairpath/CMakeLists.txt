@@ -22,7 +22,7 @@ if(COMMAND dieselmpc_add_fmu AND TARGET dieselmpc_fmu_core)
     NAME DieselAirpath
     MODEL_IDENTIFIER DieselAirpath
     SOURCES unit/airpath_unit.cpp
-    LINK_LIBRARIES dmpc_airpath_model dieselmpc_sundials
+    LINK_LIBRARIES dmpc_airpath_model dieselmpc_sundials dieselmpc::signals
     RESOURCES ${PROJECT_SOURCE_DIR}/resources/dieselairpath/engine_parameters.txt
               ${PROJECT_SOURCE_DIR}/resources/dieselairpath/fuel_system_maps.csv
               ${PROJECT_SOURCE_DIR}/resources/dieselairpath/smoke_limiter.csv)

@@ -27,7 +27,7 @@ if(COMMAND dieselmpc_add_fmu AND TARGET dieselmpc_fmu_core)
     NAME EmissionsNN
     MODEL_IDENTIFIER EmissionsNN
     SOURCES unit/emissions_nn_unit.cpp
-    LINK_LIBRARIES dmpc_nn
+    LINK_LIBRARIES dmpc_nn dieselmpc::signals
     ${nn_resources})
   target_include_directories(fmu_EmissionsNN_unit PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/unit)
 endif()

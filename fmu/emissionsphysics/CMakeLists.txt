@@ -19,6 +19,6 @@ if(COMMAND dieselmpc_add_fmu AND TARGET dieselmpc_fmu_core)
     NAME EmissionsPhysics
     MODEL_IDENTIFIER EmissionsPhysics
     SOURCES unit/emissions_physics_unit.cpp
-    LINK_LIBRARIES dmpc_emissions_physics)
+    LINK_LIBRARIES dmpc_emissions_physics dieselmpc::signals)
   target_include_directories(fmu_EmissionsPhysics_unit PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/unit)
 endif()

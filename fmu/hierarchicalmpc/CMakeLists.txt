@@ -22,6 +22,6 @@ if(COMMAND dieselmpc_add_fmu AND TARGET dieselmpc_fmu_core)
     NAME HierarchicalMPC
     MODEL_IDENTIFIER HierarchicalMPC
     SOURCES unit/hierarchical_mpc_unit.cpp
-    LINK_LIBRARIES dieselmpc_hierarchicalmpc dieselmpc::calibration
+    LINK_LIBRARIES dieselmpc_hierarchicalmpc dieselmpc::calibration dieselmpc::signals
     RESOURCES ${PROJECT_SOURCE_DIR}/resources/calibration/baseline_calibration.csv ${hmpc_lpv_tables})
 endif()

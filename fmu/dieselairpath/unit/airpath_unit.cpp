@@ -15,6 +15,7 @@
 #include "dieselmpc/dieselairpath/smoke_limiter.hpp"
 #include "dieselmpc/dieselairpath/steady_state.hpp"
 #include "dieselmpc/fmu/export_unit.hpp"
+#include "dieselmpc/signals/signals.hpp"
 
 namespace dieselmpc::airpath {
 
@@ -71,56 +72,56 @@ class DieselAirpathUnit final : public Unit {
     // Inputs.
     // The declared ranges are the model's input ranges of the packed engine_parameters.txt (checked at
     // initialization); values outside are clamped into them, with one warning per excursion.
-    d.real("N_e", N_e_).input().unit("rpm").nominal(1000).range(kInputMin[0], kInputMax[0])
+    d.real(signals::N_e, N_e_).input().unit("rpm").nominal(1000).range(kInputMin[0], kInputMax[0])
         .description("engine speed (clamped to 500..2000 rpm with a warning)");
-    d.real("w_inj", w_inj_).input().unit("mg/stroke").nominal(100).range(kInputMin[1], kInputMax[1])
+    d.real(signals::w_inj, w_inj_).input().unit("mg/stroke").nominal(100).range(kInputMin[1], kInputMax[1])
         .description("requested fuel per cylinder and cycle (clamped to 1..250 mg with a warning; the ECU's smoke "
                      "limiter may inject less: w_inj_used)");
-    d.real("u_egr", u_egr_).input().unit("%").range(kInputMin[2], kInputMax[2])
+    d.real(signals::u_egr, u_egr_).input().unit("%").range(kInputMin[2], kInputMax[2])
         .description("EGR valve position, 0 = closed (clamped to 0..100 %)");
-    d.real("u_vgt", u_vgt_).input().unit("%").range(kInputMin[3], kInputMax[3])
+    d.real(signals::u_vgt, u_vgt_).input().unit("%").range(kInputMin[3], kInputMax[3])
         .description("VGT position, 100 = fully open (clamped to 20..100 %)");
     // Outputs. States only: no direct feedthrough. Through W_f and W_ei (fuel, speed) the cylinder-out
     // temperature, lambda, torque and the maps feed through at once; W_egr also on u_egr (no actuator dynamics).
-    const std::vector<std::string> speed_fuel{"N_e", "w_inj"};
-    const std::vector<std::string> speed_fuel_egr{"N_e", "w_inj", "u_egr"};
-    d.real("p_im", p_im_kPa_).output().unit("kPa").depends_on_nothing().description("intake manifold pressure");
-    d.real("p_em", p_em_kPa_).output().unit("kPa").depends_on_nothing().description("exhaust manifold pressure");
-    d.real("chi_egr", chi_egr_pct_).output().unit("%").depends_on(speed_fuel_egr)
+    const std::vector<std::string> speed_fuel{signals::N_e, signals::w_inj};
+    const std::vector<std::string> speed_fuel_egr{signals::N_e, signals::w_inj, signals::u_egr};
+    d.real(signals::p_im, p_im_kPa_).output().unit("kPa").depends_on_nothing().description("intake manifold pressure");
+    d.real(signals::p_em, p_em_kPa_).output().unit("kPa").depends_on_nothing().description("exhaust manifold pressure");
+    d.real(signals::chi_egr, chi_egr_pct_).output().unit("%").depends_on(speed_fuel_egr)
         .description("EGR rate W_egr/(W_egr+W_c)");
-    d.real("maf", maf_gs_).output().unit("g/s").depends_on_nothing().description("fresh air mass flow (compressor)");
-    d.real("W_egr", W_egr_gs_).output().unit("g/s").depends_on(speed_fuel_egr).description("EGR mass flow");
-    d.real("lambda_O", lambda_O_).output().unit("1").depends_on(speed_fuel).description("oxygen-based air/fuel equivalence ratio");
-    d.real("x_O_im", x_O_im_).output().unit("1").depends_on_nothing().description("O2 mass fraction in the intake manifold");
-    d.real("T_em", T_em_K_).output().unit("K").depends_on(speed_fuel).description("exhaust manifold temperature");
-    d.real("n_t", n_t_rpm_).output().unit("rpm").depends_on_nothing().description("turbocharger speed");
-    d.real("M_e", M_e_Nm_).output().unit("N.m").depends_on(speed_fuel).description("brake torque");
-    d.real("p_rail", p_rail_MPa_).output().unit("MPa").depends_on(speed_fuel).description("rail pressure (ECU base map)");
-    d.real("soi_main", soi_main_deg_).output().unit("deg").depends_on(speed_fuel)
+    d.real(signals::maf, maf_gs_).output().unit("g/s").depends_on_nothing().description("fresh air mass flow (compressor)");
+    d.real(signals::W_egr, W_egr_gs_).output().unit("g/s").depends_on(speed_fuel_egr).description("EGR mass flow");
+    d.real(signals::lambda_O, lambda_O_).output().unit("1").depends_on(speed_fuel).description("oxygen-based air/fuel equivalence ratio");
+    d.real(signals::x_O_im, x_O_im_).output().unit("1").depends_on_nothing().description("O2 mass fraction in the intake manifold");
+    d.real(signals::T_em, T_em_K_).output().unit("K").depends_on(speed_fuel).description("exhaust manifold temperature");
+    d.real(signals::n_t, n_t_rpm_).output().unit("rpm").depends_on_nothing().description("turbocharger speed");
+    d.real(signals::M_e, M_e_Nm_).output().unit("N.m").depends_on(speed_fuel).description("brake torque");
+    d.real(signals::p_rail, p_rail_MPa_).output().unit("MPa").depends_on(speed_fuel).description("rail pressure (ECU base map)");
+    d.real(signals::soi_main, soi_main_deg_).output().unit("deg").depends_on(speed_fuel)
         .description("main injection timing, degrees before TDC (ECU base map)");
-    d.real("q_main", q_main_mm3_).output().unit("mm3/stroke").depends_on(speed_fuel).description("main injection quantity");
-    d.real("q_pilot", q_pilot_mm3_).output().unit("mm3/stroke").depends_on(speed_fuel).description("pilot injection quantity");
-    d.real("T_1", T_1_K_).output().unit("K").depends_on(speed_fuel).description("charge temperature at intake valve closing");
-    d.real("x_r", x_r_).output().unit("1").depends_on(speed_fuel).description("residual gas fraction");
-    d.real("X_Oe", X_Oe_).output().unit("1").depends_on(speed_fuel).description("O2 mass fraction of the cylinder-out gas");
+    d.real(signals::q_main, q_main_mm3_).output().unit("mm3/stroke").depends_on(speed_fuel).description("main injection quantity");
+    d.real(signals::q_pilot, q_pilot_mm3_).output().unit("mm3/stroke").depends_on(speed_fuel).description("pilot injection quantity");
+    d.real(signals::T_1, T_1_K_).output().unit("K").depends_on(speed_fuel).description("charge temperature at intake valve closing");
+    d.real(signals::x_r, x_r_).output().unit("1").depends_on(speed_fuel).description("residual gas fraction");
+    d.real(signals::X_Oe, X_Oe_).output().unit("1").depends_on(speed_fuel).description("O2 mass fraction of the cylinder-out gas");
     d.real("X_Oem", X_Oem_).output().unit("1").depends_on_nothing().description("O2 mass fraction in the exhaust manifold");
-    d.real("W_eo", W_eo_gs_).output().unit("g/s").depends_on(speed_fuel).description("cylinder-out mass flow");
+    d.real(signals::W_eo, W_eo_gs_).output().unit("g/s").depends_on(speed_fuel).description("cylinder-out mass flow");
     d.real("W_f", W_f_gs_).output().unit("g/s").depends_on(speed_fuel).description("fuel mass flow");
     d.real("T_e", T_e_K_).output().unit("K").depends_on(speed_fuel).description("cylinder-out temperature");
-    d.real("N_e_used", N_e_used_).output().unit("rpm").depends_on({"N_e"}).description("engine speed after clamping");
+    d.real("N_e_used", N_e_used_).output().unit("rpm").depends_on({signals::N_e}).description("engine speed after clamping");
     d.real("w_inj_used", w_inj_used_).output().unit("mg/stroke").depends_on(speed_fuel)
         .description("injected fuel: the request after clamping and the ECU smoke limiter");
-    d.real("w_inj_requested", w_inj_requested_).output().unit("mg/stroke").depends_on({"w_inj"})
+    d.real("w_inj_requested", w_inj_requested_).output().unit("mg/stroke").depends_on({signals::w_inj})
         .description("requested fuel after clamping to the plant's range (before the smoke limiter)");
-    d.real("w_inj_smoke_max", w_inj_smoke_max_).output().unit("mg/stroke").depends_on({"N_e"})
+    d.real("w_inj_smoke_max", w_inj_smoke_max_).output().unit("mg/stroke").depends_on({signals::N_e})
         .description("the smoke limiter's largest fuel at the current air (lambda estimate = lambda_min(N_e))");
     d.boolean("smoke_limiter_active", smoke_limiter_active_).output().depends_on(speed_fuel)
         .description("true while the smoke limiter cuts the requested fuel");
-    d.real("u_egr_eff", u_egr_eff_).output().unit("%").depends_on({"u_egr"}).description("effective EGR valve position");
-    d.real("u_vgt_eff", u_vgt_eff_).output().unit("%").depends_on({"u_vgt"}).description("effective VGT position");
+    d.real("u_egr_eff", u_egr_eff_).output().unit("%").depends_on({signals::u_egr}).description("effective EGR valve position");
+    d.real("u_vgt_eff", u_vgt_eff_).output().unit("%").depends_on({signals::u_vgt}).description("effective VGT position");
     // At initialization every output is the steady state of the inputs (init_from_inputs) or of the start
     // point, with the engine and map files: declared, so an importer need not assume every known.
-    const std::vector<std::string> initial{"N_e",         "w_inj",         "u_egr",           "u_vgt",
+    const std::vector<std::string> initial{signals::N_e,         signals::w_inj,         signals::u_egr,           signals::u_vgt,
                                            "N_e_start",   "w_inj_start",   "u_egr_start",     "u_vgt_start",
                                            "init_from_inputs", "actuator_dynamics", "parameter_file",
                                            "fuel_map_file", "smoke_limiter", "smoke_limiter_file"};
@@ -219,7 +220,7 @@ class DieselAirpathUnit final : public Unit {
     const Parameters& q = *params_;
     const double lo[4] = {q.N_e_min_rpm, q.w_inj_min_mg, q.u_egr_min_pct, q.u_vgt_min_pct};
     const double hi[4] = {q.N_e_max_rpm, q.w_inj_max_mg, q.u_egr_max_pct, q.u_vgt_max_pct};
-    static const char* const names[4] = {"N_e", "w_inj", "u_egr", "u_vgt"};
+    static const char* const names[4] = {signals::N_e, signals::w_inj, signals::u_egr, signals::u_vgt};
     for (int i = 0; i < 4; ++i)
       if (lo[i] != kInputMin[i] || hi[i] != kInputMax[i]) {
         std::ostringstream os;

@@ -6,6 +6,7 @@
 #include <string>
 
 #include "dieselmpc/fmu/export_unit.hpp"
+#include "dieselmpc/signals/signals.hpp"
 
 namespace dieselmpc::nn {
 
@@ -17,13 +18,13 @@ const char* const kUnitName = "EmissionsNN";
 // system file connects plant -> network by name with no unit conversion.
 const std::vector<EmissionsNnUnit::Port>& EmissionsNnUnit::input_ports() {
   static const std::vector<Port> ports{
-      {"p_rail", "MPa"}, {"soi_main", "deg"}, {"q_main", "mm3/stroke"}, {"M_e", "N.m"}, {"N_e", "rpm"},
-      {"p_im", "kPa"},   {"p_em", "kPa"},     {"maf", "g/s"},           {"u_egr", "%"}, {"u_vgt", "%"}};
+      {signals::p_rail, "MPa"}, {signals::soi_main, "deg"}, {signals::q_main, "mm3/stroke"}, {signals::M_e, "N.m"}, {signals::N_e, "rpm"},
+      {signals::p_im, "kPa"},   {signals::p_em, "kPa"},     {signals::maf, "g/s"},           {signals::u_egr, "%"}, {signals::u_vgt, "%"}};
   return ports;
 }
 
 const std::vector<EmissionsNnUnit::Port>& EmissionsNnUnit::output_ports() {
-  static const std::vector<Port> ports{{"NOx", "ppm"}, {"soot", "%"}};
+  static const std::vector<Port> ports{{signals::NOx, "ppm"}, {signals::soot, "%"}};
   return ports;
 }
 
@@ -77,9 +78,9 @@ void EmissionsNnUnit::declare(fmu::Declaration& d) {
   // initialization (where the weights file decides too).
   std::vector<std::string> initial = all_inputs;
   initial.push_back("weights");
-  d.real("NOx", out_[0]).output().unit("ppm").depends_on(all_inputs).initial_depends_on(initial)
+  d.real(signals::NOx, out_[0]).output().unit("ppm").depends_on(all_inputs).initial_depends_on(initial)
       .description("engine-out NOx (as the CLD analyser of the training data), floored at 0");
-  d.real("soot", out_[1]).output().unit("%").depends_on(all_inputs).initial_depends_on(initial)
+  d.real(signals::soot, out_[1]).output().unit("%").depends_on(all_inputs).initial_depends_on(initial)
       .description("engine-out smoke opacity (as the opacimeter of the training data), limited to 0-100 %");
   d.real("NOx_net", net_out_[0]).output().unit("ppm").depends_on(all_inputs).initial_depends_on(initial)
       .description("the network's NOx before the physical floor (negative off its training data)");

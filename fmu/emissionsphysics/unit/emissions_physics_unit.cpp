@@ -7,6 +7,7 @@
 #include "dieselmpc/emissionsphysics/errors.hpp"
 #include "dieselmpc/emissionsphysics/interface_units.hpp"
 #include "dieselmpc/fmu/export_unit.hpp"
+#include "dieselmpc/signals/signals.hpp"
 
 namespace dieselmpc::emissionsphysics {
 
@@ -53,59 +54,59 @@ void EmissionsPhysicsUnit::declare(fmu::Declaration& d) {
       .description("effective optical length of the opacimeter");
 
   // Inputs: the plant's outputs.
-  d.real("p_im", p_im_kPa_).input().unit("kPa").range(R::p_im_Pa_min * 1e-3, R::p_im_Pa_max * 1e-3)
+  d.real(signals::p_im, p_im_kPa_).input().unit("kPa").range(R::p_im_Pa_min * 1e-3, R::p_im_Pa_max * 1e-3)
       .description("intake manifold pressure");
-  d.real("T_1", T_1_K_).input().unit("K").range(R::T_1_K_min, R::T_1_K_max)
+  d.real(signals::T_1, T_1_K_).input().unit("K").range(R::T_1_K_min, R::T_1_K_max)
       .description("cylinder charge temperature at intake valve closing");
-  d.real("x_r", x_r_).input().unit("1").range(0, 1).description("residual gas fraction");
-  d.real("x_O_im", x_O_im_).input().unit("1").range(0, 1).description("O2 mass fraction in the intake manifold");
-  d.real("X_Oe", X_Oe_).input().unit("1").range(0, 1).description("O2 mass fraction of the cylinder-out gas");
-  d.real("lambda_O", lambda_O_).input().unit("1").range(R::lambda_O_min, R::lambda_O_max)
+  d.real(signals::x_r, x_r_).input().unit("1").range(0, 1).description("residual gas fraction");
+  d.real(signals::x_O_im, x_O_im_).input().unit("1").range(0, 1).description("O2 mass fraction in the intake manifold");
+  d.real(signals::X_Oe, X_Oe_).input().unit("1").range(0, 1).description("O2 mass fraction of the cylinder-out gas");
+  d.real(signals::lambda_O, lambda_O_).input().unit("1").range(R::lambda_O_min, R::lambda_O_max)
       .description("oxygen-based air/fuel equivalence ratio");
-  d.real("W_eo", W_eo_g_s_).input().unit("g/s").range(R::W_eo_kg_s_min * 1e3, R::W_eo_kg_s_max * 1e3)
+  d.real(signals::W_eo, W_eo_g_s_).input().unit("g/s").range(R::W_eo_kg_s_min * 1e3, R::W_eo_kg_s_max * 1e3)
       .description("cylinder-out mass flow");
-  d.real("N_e", N_e_rpm_).input().unit("rpm").range(R::n_e_rpm_min, R::n_e_rpm_max).description("engine speed");
-  d.real("w_inj", w_inj_mg_).input().unit("mg/stroke").range(R::u_delta_mg_min, R::u_delta_mg_max)
+  d.real(signals::N_e, N_e_rpm_).input().unit("rpm").range(R::n_e_rpm_min, R::n_e_rpm_max).description("engine speed");
+  d.real(signals::w_inj, w_inj_mg_).input().unit("mg/stroke").range(R::u_delta_mg_min, R::u_delta_mg_max)
       .description("injected fuel per cylinder and cycle");
-  d.real("soi_main", soi_main_deg_btdc_).input().unit("deg")
+  d.real(signals::soi_main, soi_main_deg_btdc_).input().unit("deg")
       .range(units::soi_main_deg_btdc_from_theta_soi_deg_atdc(R::theta_soi_deg_max),
              units::soi_main_deg_btdc_from_theta_soi_deg_atdc(R::theta_soi_deg_min))
       .description("start of main injection, degrees BEFORE TDC (positive = advanced)");
-  d.real("p_rail", p_rail_MPa_).input().unit("MPa")
+  d.real(signals::p_rail, p_rail_MPa_).input().unit("MPa")
       .range(units::p_rail_MPa_from_bar(R::p_rail_bar_min), units::p_rail_MPa_from_bar(R::p_rail_bar_max))
       .description("common-rail pressure");
 
   // Outputs, with their direct dependencies on the inputs.
-  const std::vector<std::string> all = {"p_im", "T_1",  "x_r",  "x_O_im",   "X_Oe",  "lambda_O",
-                                        "W_eo", "N_e", "w_inj", "soi_main", "p_rail"};
-  const std::vector<std::string> o2 = {"x_r", "x_O_im", "X_Oe"};
-  const std::vector<std::string> t_pk = {"T_1", "x_r", "x_O_im", "X_Oe", "soi_main"};
-  d.real("NOx", NOx_ppm_).output().unit("ppm")
-      .depends_on({"p_im", "T_1", "x_r", "x_O_im", "X_Oe", "lambda_O", "N_e", "soi_main", "p_rail"})
+  const std::vector<std::string> all = {signals::p_im, signals::T_1,  signals::x_r,  signals::x_O_im,   signals::X_Oe,  signals::lambda_O,
+                                        signals::W_eo, signals::N_e, signals::w_inj, signals::soi_main, signals::p_rail};
+  const std::vector<std::string> o2 = {signals::x_r, signals::x_O_im, signals::X_Oe};
+  const std::vector<std::string> t_pk = {signals::T_1, signals::x_r, signals::x_O_im, signals::X_Oe, signals::soi_main};
+  d.real(signals::NOx, NOx_ppm_).output().unit("ppm")
+      .depends_on({signals::p_im, signals::T_1, signals::x_r, signals::x_O_im, signals::X_Oe, signals::lambda_O, signals::N_e, signals::soi_main, signals::p_rail})
       .description("engine-out NOx at the cylinder (no sensor dynamics)");
-  d.real("soot", soot_pct_).output().unit("%").depends_on(all)
+  d.real(signals::soot, soot_pct_).output().unit("%").depends_on(all)
       .description("engine-out smoke opacity at the cylinder (no sensor dynamics)");
   d.real("soot_mg_m3", soot_mg_m3_).output().unit("mg/m3").depends_on(all)
       .description("engine-out soot mass concentration [mg/m^3]");
   d.real("X_Ocyl", X_Ocyl_).output().unit("1").depends_on(o2).description("in-cylinder O2 mass fraction");
-  d.real("T_tdc", T_tdc_K_).output().unit("K").depends_on({"T_1"}).description("motored temperature at TDC");
-  d.real("p_tdc", p_tdc_kPa_).output().unit("kPa").depends_on({"p_im"}).description("motored pressure at TDC");
+  d.real("T_tdc", T_tdc_K_).output().unit("K").depends_on({signals::T_1}).description("motored temperature at TDC");
+  d.real("p_tdc", p_tdc_kPa_).output().unit("kPa").depends_on({signals::p_im}).description("motored pressure at TDC");
   d.real("dT_st", dT_st_K_).output().unit("K").depends_on(o2).description("stoichiometric flame temperature rise");
-  d.real("theta50", theta50_deg_atdc_).output().unit("deg").depends_on({"soi_main"})
+  d.real("theta50", theta50_deg_atdc_).output().unit("deg").depends_on({signals::soi_main})
       .description("50 % burn angle, degrees AFTER TDC");
   d.real("T_pk", T_pk_K_).output().unit("K").depends_on(t_pk).description("peak burned-gas temperature");
-  d.real("tau_res", tau_res_ms_).output().unit("ms").depends_on({"N_e", "soi_main"})
+  d.real("tau_res", tau_res_ms_).output().unit("ms").depends_on({signals::N_e, signals::soi_main})
       .description("NOx residence time");
   d.real("S_f", S_f_).output().unit("1")
-      .depends_on({"p_im", "T_1", "x_r", "x_O_im", "X_Oe", "w_inj", "soi_main", "p_rail"})
+      .depends_on({signals::p_im, signals::T_1, signals::x_r, signals::x_O_im, signals::X_Oe, signals::w_inj, signals::soi_main, signals::p_rail})
       .description("soot formation term [mg bar^0.5]");
-  d.real("eta_ox", eta_ox_).output().unit("1").depends_on({"x_r", "x_O_im", "X_Oe", "lambda_O", "N_e", "soi_main"})
+  d.real("eta_ox", eta_ox_).output().unit("1").depends_on({signals::x_r, signals::x_O_im, signals::X_Oe, signals::lambda_O, signals::N_e, signals::soi_main})
       .description("soot oxidation efficiency");
   d.real("m_s", m_s_mg_).output().unit("mg")
-      .depends_on({"p_im", "T_1", "x_r", "x_O_im", "X_Oe", "lambda_O", "N_e", "w_inj", "soi_main", "p_rail"})
+      .depends_on({signals::p_im, signals::T_1, signals::x_r, signals::x_O_im, signals::X_Oe, signals::lambda_O, signals::N_e, signals::w_inj, signals::soi_main, signals::p_rail})
       .description("engine-out soot per cylinder and cycle");
-  d.real("tau_ox", tau_ox_ms_).output().unit("ms").depends_on({"N_e", "soi_main"}).description("soot oxidation time");
-  d.real("excess_O2", excess_O2_).output().unit("1").depends_on({"x_r", "x_O_im", "X_Oe", "lambda_O"})
+  d.real("tau_ox", tau_ox_ms_).output().unit("ms").depends_on({signals::N_e, signals::soi_main}).description("soot oxidation time");
+  d.real("excess_O2", excess_O2_).output().unit("1").depends_on({signals::x_r, signals::x_O_im, signals::X_Oe, signals::lambda_O})
       .description("excess O2 of the soot oxidation, (1 - 1/lambda_O) X_Ocyl / X_Oc");
   // Quasi-static: at initialization each output is the same function of the same inputs.
   for (auto& bv : d.variables())

@@ -14,6 +14,7 @@
 #include "dieselmpc/hierarchicalmpc/hierarchical_controller.hpp"
 #include "dieselmpc/fmu/export_unit.hpp"
 #include "dieselmpc/lpv/lpv_file.hpp"
+#include "dieselmpc/signals/signals.hpp"
 
 namespace dieselmpc::hierarchicalmpc {
 
@@ -91,33 +92,33 @@ class HierarchicalMpcUnit final : public Unit {
     // Inputs.
     // Declared ranges, clamped into by the adapter with one warning per excursion: speed and fuel = the LPV
     // grid's and the plant's (fuel from 0: motoring), measurements their physical ranges.
-    d.real("N_e", N_e_).input().unit("rpm").nominal(1000).range(500, 2000).description("engine speed");
-    d.real("w_inj_trg", w_inj_trg_).input().unit("mg/stroke").nominal(100).range(0, 250)
+    d.real(signals::N_e, N_e_).input().unit("rpm").nominal(1000).range(500, 2000).description("engine speed");
+    d.real(signals::w_inj_trg, w_inj_trg_).input().unit("mg/stroke").nominal(100).range(0, 250)
         .description("fuel demand per cylinder and cycle");
-    d.real("p_im", p_im_).input().unit("kPa").nominal(100).range(10, 2000)
+    d.real(signals::p_im, p_im_).input().unit("kPa").nominal(100).range(10, 2000)
         .description("measured intake manifold pressure");
-    d.real("chi_egr", chi_egr_).input().unit("%").range(0, 100).description("measured EGR rate");
-    d.real("NOx", NOx_).input().unit("ppm").nominal(100).range(0, 10000)
+    d.real(signals::chi_egr, chi_egr_).input().unit("%").range(0, 100).description("measured EGR rate");
+    d.real(signals::NOx, NOx_).input().unit("ppm").nominal(100).range(0, 10000)
         .description("measured engine-out NOx");
-    d.real("soot", soot_).input().unit("%").range(0, 100).description("measured smoke opacity");
+    d.real(signals::soot, soot_).input().unit("%").range(0, 100).description("measured smoke opacity");
     // Outputs. The loops sample their inputs at the start of a communication step and publish at its end
     // (strictly proper): commands and diagnostics depend on no input. The look-up targets are a static map
     // of (N_e, w_inj_trg), the baseline hands them and the fuel demand straight through, and between EMPC
     // samples w_inj_adj is clamped into the band of the current demand: those feed through.
-    const std::vector<std::string> schedule{"N_e", "w_inj_trg"};
+    const std::vector<std::string> schedule{signals::N_e, signals::w_inj_trg};
     // At initialization the commands are the baseline calibration's positions and the targets its look-up at
     // (N_e, w_inj_trg), the fuel the demand; the diagnostics start at their constants.
-    const std::vector<std::string> initial_schedule{"N_e", "w_inj_trg", "targets_file"};
-    d.real("u_egr", u_egr_).output().initial_depends_on(initial_schedule).unit("%").depends_on_nothing().description("EGR valve command, 0 = closed");
-    d.real("u_vgt", u_vgt_).output().initial_depends_on(initial_schedule).unit("%").depends_on_nothing()
+    const std::vector<std::string> initial_schedule{signals::N_e, signals::w_inj_trg, "targets_file"};
+    d.real(signals::u_egr, u_egr_).output().initial_depends_on(initial_schedule).unit("%").depends_on_nothing().description("EGR valve command, 0 = closed");
+    d.real(signals::u_vgt, u_vgt_).output().initial_depends_on(initial_schedule).unit("%").depends_on_nothing()
         .description("VGT command, % open (100 = fully open)");
-    d.real("w_inj_adj", w_inj_adj_).output().initial_depends_on({"w_inj_trg"}).unit("mg/stroke").depends_on({"w_inj_trg"})
+    d.real(signals::w_inj_adj, w_inj_adj_).output().initial_depends_on({signals::w_inj_trg}).unit("mg/stroke").depends_on({signals::w_inj_trg})
         .description("fuel command (EMPC-adjusted, within [0.9, 1] w_inj_trg)");
-    d.real("p_im_trg", p_im_trg_).output().initial_depends_on(initial_schedule).unit("kPa").depends_on(schedule).description("look-up p_im target");
-    d.real("chi_egr_trg", chi_egr_trg_).output().initial_depends_on(initial_schedule).unit("%").depends_on(schedule).description("look-up EGR-rate target");
-    d.real("p_im_adj", p_im_adj_).output().initial_depends_on(initial_schedule).unit("kPa").depends_on(schedule)
+    d.real(signals::p_im_trg, p_im_trg_).output().initial_depends_on(initial_schedule).unit("kPa").depends_on(schedule).description("look-up p_im target");
+    d.real(signals::chi_egr_trg, chi_egr_trg_).output().initial_depends_on(initial_schedule).unit("%").depends_on(schedule).description("look-up EGR-rate target");
+    d.real(signals::p_im_adj, p_im_adj_).output().initial_depends_on(initial_schedule).unit("kPa").depends_on(schedule)
         .description("EMPC-adjusted p_im target tracked by the airpath MPC");
-    d.real("chi_egr_adj", chi_egr_adj_).output().initial_depends_on(initial_schedule).unit("%").depends_on(schedule)
+    d.real(signals::chi_egr_adj, chi_egr_adj_).output().initial_depends_on(initial_schedule).unit("%").depends_on(schedule)
         .description("EMPC-adjusted EGR-rate target tracked by the airpath MPC");
     d.integer("empc_status", empc_status_).output().initial_depends_on({}).depends_on_nothing()
         .description("EMPC QP status: 0 optimal, 1 iteration limit, 2 primal infeasible, 3 dual infeasible, 4 "

@@ -28,6 +28,11 @@ inline constexpr char p_rail[] = "p_rail";      // rail pressure from the base m
 inline constexpr char soi_main[] = "soi_main";  // main injection timing [deg BTDC]
 inline constexpr char q_main[] = "q_main";      // main injection quantity [mm3/stroke]
 inline constexpr char q_pilot[] = "q_pilot";    // pilot injection quantity [mm3/stroke]
+// "Whatever else the physics emissions model needs" (DESIGN.md): DieselAirpath outputs, EmissionsPhysics inputs.
+inline constexpr char T_1[] = "T_1";    // charge temperature at intake valve closing [K]
+inline constexpr char x_r[] = "x_r";    // residual gas fraction [1]
+inline constexpr char X_Oe[] = "X_Oe";  // O2 mass fraction of the cylinder-out gas [1]
+inline constexpr char W_eo[] = "W_eo";  // cylinder-out mass flow [g/s]
 
 // EmissionsNN and EmissionsPhysics outputs.
 inline constexpr char NOx[] = "NOx";    // [ppm]
