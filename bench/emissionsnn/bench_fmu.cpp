@@ -11,7 +11,7 @@
 #include <string>
 #include <vector>
 
-#include "emissionsnn/mlp_inference.hpp"
+#include "dieselmpc/emissionsnn/mlp_inference.hpp"
 #include "import/fmu.hpp"
 
 namespace nn = dieselmpc::nn;

@@ -7,6 +7,7 @@ add_library(dmpc_emissions_physics STATIC
   src/noise.cpp
   src/sensor.cpp
 )
+add_library(dieselmpc::emissionsphysics ALIAS dmpc_emissions_physics)
 target_include_directories(dmpc_emissions_physics PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(dmpc_emissions_physics PRIVATE dieselmpc::text)
 target_compile_features(dmpc_emissions_physics PUBLIC cxx_std_20)
@@ -18,6 +19,6 @@ if(COMMAND dieselmpc_add_fmu AND TARGET dieselmpc_fmu_core)
     NAME EmissionsPhysics
     MODEL_IDENTIFIER EmissionsPhysics
     SOURCES unit/emissions_physics_unit.cpp
-    LINK_LIBRARIES dmpc_emissions_physics)
+    LINK_LIBRARIES dmpc_emissions_physics dieselmpc::signals)
   target_include_directories(fmu_EmissionsPhysics_unit PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/unit)
 endif()

@@ -17,7 +17,7 @@
 #include <vector>
 
 #include "common.hpp"
-#include "dieselmpc/airpath/simulator.hpp"
+#include "dieselmpc/dieselairpath/simulator.hpp"
 #include "dieselmpc/test_support/fmu_loader.hpp"
 #include "fmi2/fmi2Functions.h"
 

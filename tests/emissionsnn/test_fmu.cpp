@@ -19,7 +19,7 @@
 
 #include "dieselmpc/md/model_description.hpp"
 #include "dieselmpc/md/xml_io.hpp"
-#include "emissionsnn/mlp_inference.hpp"
+#include "dieselmpc/emissionsnn/mlp_inference.hpp"
 #include "dieselmpc/nnweights/weights_file.hpp"
 #include "dieselmpc/test_support/fmu_loader.hpp"
 #include "train/mlp_trainer.hpp"
