@@ -22,6 +22,7 @@
 #include <string>
 #include <vector>
 
+#include "dieselmpc/test_paths.hpp"
 #include "dieselmpc/airpath/simulator.hpp"
 #include "dieselmpc/airpath/steady_state.hpp"
 
@@ -30,7 +31,7 @@ using namespace dieselmpc::airpath;
 namespace {
 
 const Parameters& params() {
-  static const Parameters p = load_parameters(DIESELMPC_AIRPATH_RESOURCE_DIR "/engine_parameters.txt");
+  static const Parameters p = load_parameters(DMPC_TEST_RESOURCES_DIR "/dieselairpath/engine_parameters.txt");
   return p;
 }
 

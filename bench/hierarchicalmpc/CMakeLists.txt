@@ -19,7 +19,7 @@ if(TARGET HierarchicalMPC_fmu AND TARGET DieselAirpath_fmu AND TARGET dmpc_maste
     HIERARCHICALMPC_FMU_DIR="${CMAKE_BINARY_DIR}/fmus/HierarchicalMPC"
     DIESEL_AIRPATH_FMU_DIR="${CMAKE_BINARY_DIR}/fmus/DieselAirpath"
     DIESELMPC_RESOURCES_DIR="${PROJECT_SOURCE_DIR}/resources")
-  target_link_libraries(hierarchicalmpc_fmu_bench PRIVATE dieselmpc_hierarchicalmpc dmpc_master dieselmpc::calibration
+  target_link_libraries(hierarchicalmpc_fmu_bench PRIVATE dieselmpc::test_paths dieselmpc_hierarchicalmpc dmpc_master dieselmpc::calibration
                         dmpc_airpath_model benchmark::benchmark)
   add_dependencies(hierarchicalmpc_fmu_bench HierarchicalMPC_fmu DieselAirpath_fmu)
 endif()

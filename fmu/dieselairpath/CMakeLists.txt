@@ -12,8 +12,6 @@ add_library(dmpc_airpath_model STATIC
 target_include_directories(dmpc_airpath_model PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(dmpc_airpath_model PUBLIC Eigen3::Eigen PRIVATE dieselmpc_sundials dieselmpc::text)
 set_target_properties(dmpc_airpath_model PROPERTIES POSITION_INDEPENDENT_CODE ON)
-target_compile_definitions(dmpc_airpath_model PUBLIC
-  DIESELMPC_AIRPATH_RESOURCE_DIR="${PROJECT_SOURCE_DIR}/resources/dieselairpath")
 
 # The FMU (FMI 2.0 Co-Simulation): <build>/fmus/DieselAirpath.fmu, SUNDIALS linked statically.
 if(COMMAND dieselmpc_add_fmu AND TARGET dieselmpc_fmu_core)

@@ -11,7 +11,7 @@ add_executable(dmpc_airpath_tests
   test_input_policy.cpp
   test_smoke_limiter.cpp
 )
-target_link_libraries(dmpc_airpath_tests PRIVATE dmpc_airpath_model GTest::gtest_main)
+target_link_libraries(dmpc_airpath_tests PRIVATE dieselmpc::test_paths dmpc_airpath_model GTest::gtest_main)
 # The FMU through its C API, when the FMI export layer builds it.
 if(TARGET fmu_DieselAirpath)
   target_sources(dmpc_airpath_tests PRIVATE test_fmu.cpp)

@@ -115,7 +115,7 @@ TEST_P(SteadyStateTable, StatesWithin0p1PercentDerivedWithin0p5Percent) {
 INSTANTIATE_TEST_SUITE_P(Section6, SteadyStateTable, ::testing::ValuesIn(kRows),
                          [](const ::testing::TestParamInfo<Row>& info) {
                            const Row& r = info.param;
-                           return "N" + std::to_string(static_cast<int>(r.n_e)) + "_fuel" +
+                           return std::string("N") + std::to_string(static_cast<int>(r.n_e)) + "_fuel" +
                                   std::to_string(static_cast<int>(r.u_d)) + "_egr" +
                                   std::to_string(static_cast<int>(r.u_egr)) + "_vgt" +
                                   std::to_string(static_cast<int>(r.u_vgt)) + "_row" + std::to_string(info.index + 1);

@@ -7,6 +7,7 @@
 #include <sstream>
 #include <string>
 
+#include "dieselmpc/test_paths.hpp"
 #include "dyno/test_cell.hpp"
 
 namespace dyno_test {
@@ -48,7 +49,7 @@ inline std::string read_text(const std::filesystem::path& p) {
 // The shipped fuel-system map with the main SOI moved to 40 deg BTDC at and below `n_max` rpm: outside the
 // emissions unit's range (-20..30 deg BTDC), so every point there fails in the cell.
 inline std::filesystem::path broken_fuel_map(const std::filesystem::path& dir, double n_max) {
-  std::ifstream in(DIESELMPC_AIRPATH_RESOURCE_DIR "/fuel_system_maps.csv");
+  std::ifstream in(DMPC_TEST_RESOURCES_DIR "/dieselairpath/fuel_system_maps.csv");
   std::ofstream out(dir / "broken_fuel_map.csv");
   std::string line;
   int changed = 0;

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <vector>
 
+#include "dieselmpc/test_paths.hpp"
 #include "dieselmpc/airpath/fuel_maps.hpp"
 #include "dieselmpc/airpath/parameters.hpp"
 #include "dieselmpc/airpath/steady_state.hpp"
@@ -83,8 +84,8 @@ TEST(DynoSteadyState, ReducedDesignSettlesAtThePlantsOwnSteadyStateThroughTheFmu
   ASSERT_TRUE(out.failures.empty()) << out.failures.front().message;
   ASSERT_EQ(out.results.size(), 3u);
 
-  const ap::Parameters P = ap::load_parameters(DIESELMPC_AIRPATH_RESOURCE_DIR "/engine_parameters.txt");
-  const auto maps = ap::FuelSystemMaps::load(DIESELMPC_AIRPATH_RESOURCE_DIR "/fuel_system_maps.csv", P.rho_fuel);
+  const ap::Parameters P = ap::load_parameters(DMPC_TEST_RESOURCES_DIR "/dieselairpath/engine_parameters.txt");
+  const auto maps = ap::FuelSystemMaps::load(DMPC_TEST_RESOURCES_DIR "/dieselairpath/fuel_system_maps.csv", P.rho_fuel);
   for (const auto& r : out.results) {
     SCOPED_TRACE(r.point.label());
     // Settled by the criterion, and not before the minimum hold.

@@ -12,7 +12,7 @@ if(TARGET dmpc_airpath_model)
     test_checkpoints.cpp
     test_tipin.cpp
   )
-  target_link_libraries(dmpc_emissions_physics_plant_tests PRIVATE
+  target_link_libraries(dmpc_emissions_physics_plant_tests PRIVATE dieselmpc::test_paths
     dmpc_emissions_physics dmpc_airpath_model GTest::gtest_main)
   gtest_discover_tests(dmpc_emissions_physics_plant_tests DISCOVERY_TIMEOUT 60)
 else()
@@ -28,7 +28,7 @@ if(TARGET EmissionsPhysics_fmu AND TARGET dmpc_airpath_model AND TARGET dieselmp
       DIESEL_AIRPATH_FMU_DIR="${CMAKE_BINARY_DIR}/fmus/DieselAirpath")
     add_dependencies(dmpc_emissions_physics_fmu_tests DieselAirpath_fmu)
   endif()
-  target_link_libraries(dmpc_emissions_physics_fmu_tests PRIVATE
+  target_link_libraries(dmpc_emissions_physics_fmu_tests PRIVATE dieselmpc::test_paths
     dmpc_emissions_physics dmpc_airpath_model dieselmpc_md_xml fmi2_api GTest::gtest_main
     Threads::Threads ${CMAKE_DL_LIBS})
   target_compile_definitions(dmpc_emissions_physics_fmu_tests PRIVATE

@@ -1,6 +1,7 @@
 #pragma once
 // Glue for the plant-dependent suites: the plant's signals as EmissionsPhysics inputs (the same mapping
 // the FMU's connections make: p_im, T_1, x_r, X_Oim, X_Oe, lambda_O, W_eo, N_e, w_inj).
+#include "dieselmpc/test_paths.hpp"
 #include "dieselmpc/airpath/model.hpp"
 #include "dieselmpc/airpath/parameters.hpp"
 #include "dieselmpc/emissionsphysics/model.hpp"
@@ -9,7 +10,7 @@ namespace dieselmpc::emissionsphysics::testing {
 
 inline const airpath::Parameters& plant_parameters() {
   static const airpath::Parameters p =
-      airpath::load_parameters(DIESELMPC_AIRPATH_RESOURCE_DIR "/engine_parameters.txt");
+      airpath::load_parameters(DMPC_TEST_RESOURCES_DIR "/dieselairpath/engine_parameters.txt");
   return p;
 }
 

@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "dieselmpc/test_paths.hpp"
 #include "dieselmpc/airpath/fuel_maps.hpp"
 #include "dieselmpc/airpath/simulator.hpp"
 #include "dieselmpc/emissionsphysics/interface_units.hpp"
@@ -79,7 +80,7 @@ TEST(EmissionsPhysicsCoupled, TipInThroughBothFmusEqualsTheLibraries) {
 
   // --- the same with the libraries.
   const auto& P = ep::testing::plant_parameters();
-  const auto maps = ap::FuelSystemMaps::load(DIESELMPC_AIRPATH_RESOURCE_DIR "/fuel_system_maps.csv", P.rho_fuel);
+  const auto maps = ap::FuelSystemMaps::load(DMPC_TEST_RESOURCES_DIR "/dieselairpath/fuel_system_maps.csv", P.rho_fuel);
   ap::Simulator sim(P);
   const ap::Inputs before{1200, 100, 30, 50}, after{1200, 200, 30, 50};
   sim.initialize_at_steady_state(0.0, before);

@@ -15,7 +15,7 @@ gtest_discover_tests(hierarchicalmpc_tests TEST_PREFIX "hierarchicalmpc." DISCOV
 # The FMU through its C API (the master's importer) and in closed loop with the DieselAirpath FMU.
 if(TARGET HierarchicalMPC_fmu AND TARGET DieselAirpath_fmu AND TARGET dmpc_master)
   add_executable(hierarchicalmpc_fmu_tests test_fmu.cpp plant_lpv.cpp synthetic_lpv.cpp)
-  target_link_libraries(hierarchicalmpc_fmu_tests PRIVATE dieselmpc_hierarchicalmpc dmpc_master dieselmpc::calibration
+  target_link_libraries(hierarchicalmpc_fmu_tests PRIVATE dieselmpc::test_paths dieselmpc_hierarchicalmpc dmpc_master dieselmpc::calibration
                         dmpc_airpath_model GTest::gtest_main Threads::Threads)
   target_compile_definitions(hierarchicalmpc_fmu_tests PRIVATE
     HIERARCHICALMPC_FMU_DIR="${CMAKE_BINARY_DIR}/fmus/HierarchicalMPC"

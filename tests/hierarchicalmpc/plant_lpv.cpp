@@ -1,3 +1,4 @@
+#include "dieselmpc/test_paths.hpp"
 #include "plant_lpv.hpp"
 
 #include <cmath>
@@ -17,7 +18,7 @@ Eigen::Vector2d steady_z(const airpath::Parameters& P, double N, double w, doubl
 
 LpvTable plant_linearised_table(const std::vector<double>& speeds, const std::vector<double>& fuels,
                                 const std::string& calibration_csv) {
-  const airpath::Parameters P = airpath::load_parameters(DIESELMPC_AIRPATH_RESOURCE_DIR "/engine_parameters.txt");
+  const airpath::Parameters P = airpath::load_parameters(DMPC_TEST_RESOURCES_DIR "/dieselairpath/engine_parameters.txt");
   const calibrate::BaselineCalibration cal = calibrate::BaselineCalibration::load(calibration_csv);
   const LpvTable synthetic = synthetic_table();
   LpvTable t(speeds, fuels);
