@@ -1,15 +1,20 @@
-# The master: import/, system/, algorithm/, observers/, common/, cli/, plus one folder per pipeline
-# step (calibrate/, train/, ...), each added automatically.
-
-# A pipeline step links its library into the `dieselmpc` command with
-#   dieselmpc_add_cli_library(<its library target>)
-# (and adds its line to the table in cli/subcommands.cpp). Deferred to the end of the configure
-# step, so it works whether the step's folder sorts before or after cli/.
-function(dieselmpc_add_cli_library target)
-  # A deferred call evaluates its arguments when it runs, outside this function, so the target
-  # name is baked in through EVAL now.
-  cmake_language(EVAL CODE
-    "cmake_language(DEFER DIRECTORY [[${CMAKE_SOURCE_DIR}]] CALL target_link_libraries dieselmpc PRIVATE [[${target}]])")
-endfunction()
-
-dieselmpc_add_child_dirs()
+# The master, in dependency order: the core (import/, system/, algorithm/, observers/, common/), the
+# pipeline steps as libraries, each exporting a run function with typed options (calibrate/, cycles/, ...),
+# and on top cli/, the `dieselmpc` command table (the only folder naming every step).
+add_subdirectory(common)     # CSV tables, UsageError, CPU time
+add_subdirectory(import)     # FMU import
+add_subdirectory(system)     # SSP system, --fmu-dir resolution, the SSP archive
+add_subdirectory(algorithm)  # stepping, exogenous inputs
+add_subdirectory(kpi)        # KPIs of a run
+add_subdirectory(observers)  # CSV recorder, progress, live KPIs; dmpc_master
+add_subdirectory(plot)       # figures
+add_subdirectory(check)      # `check`
+add_subdirectory(simulate)   # `simulate`
+add_subdirectory(calibrate)  # the calibration tables and `calibrate`
+add_subdirectory(cycles)     # cycles, scenarios and `cycle`
+add_subdirectory(dyno)       # `dyno`
+add_subdirectory(train)      # `train`
+add_subdirectory(identify)   # `identify` (uses cycles, plot)
+add_subdirectory(paper)      # `paper`, the study's tables and figures (uses cycles)
+add_subdirectory(sweep)      # `sweep` (uses paper)
+add_subdirectory(cli)        # the `dieselmpc` executable

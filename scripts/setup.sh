@@ -14,7 +14,7 @@ packages=(
   libeigen3-dev libsundials-dev libnlopt-dev libnlopt-cxx-dev
   libxml2-dev libxml2-utils libzip-dev zlib1g-dev zip unzip
   libgtest-dev libgmock-dev libbenchmark-dev
-  binutils
+  binutils libcli11-dev
   munge slurmctld slurmd slurm-client
 )
 packages+=("${extra_packages[@]}")

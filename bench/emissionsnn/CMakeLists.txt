@@ -14,7 +14,7 @@ target_include_directories(bench_emissionsnn_train_portable PRIVATE ${CMAKE_CURR
 target_link_libraries(bench_emissionsnn_train_portable PRIVATE dmpc_nn Eigen3::Eigen benchmark::benchmark)
 
 add_executable(bench_emissionsnn_train_cli train_cli.cpp)
-target_link_libraries(bench_emissionsnn_train_cli PRIVATE dmpc_train)
+target_link_libraries(bench_emissionsnn_train_cli PRIVATE dmpc_cli)
 
 # Inference through the EmissionsNN FMU's C API (set inputs, doStep, get outputs) vs the library call.
 if(TARGET EmissionsNN_fmu AND TARGET dieselmpc_md_xml)

@@ -1,10 +1,11 @@
-// `dieselmpc train` without the master's CLI, for whole-command timings (run_bench.sh) and for
-// trying the procedure before the CLI links it: bench_emissionsnn_train_cli --help.
-#include "train/train_main.hpp"
+// `dieselmpc train` as its own program, for whole-command timings (run_bench.sh): the command line's
+// train command alone (bench_emissionsnn_train_cli --help).
+#include <vector>
+
+#include "cli/cli.hpp"
 
 int main(int argc, char** argv) {
-  // train_main expects argv[0] to be the subcommand name.
-  char name[] = "train";
-  argv[0] = name;
-  return dieselmpc::train::train_main(argc, argv);
+  std::vector<char*> args{argv[0], const_cast<char*>("train")};
+  args.insert(args.end(), argv + 1, argv + argc);
+  return dieselmpc::cli::run(static_cast<int>(args.size()), args.data());
 }

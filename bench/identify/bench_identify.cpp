@@ -5,7 +5,7 @@
 #include <ctime>
 
 #include "identify/grid_identify.hpp"
-#include "identify/identify_main.hpp"
+#include "identify/command.hpp"
 
 using namespace dieselmpc::identify;
 

@@ -16,4 +16,4 @@ add_custom_target(bench_master_cli
 
 # Soak: a system run several times in one process (RSS after each run, bit-identical results).
 add_executable(soak_closed_loop soak_closed_loop.cpp)
-target_link_libraries(soak_closed_loop PRIVATE dmpc_master dmpc_fmu_dir)
+target_link_libraries(soak_closed_loop PRIVATE dmpc_master)

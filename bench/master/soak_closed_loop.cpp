@@ -12,7 +12,7 @@
 
 #include "algorithm/execution.hpp"
 #include "algorithm/exogenous.hpp"
-#include "cli/fmu_dir.hpp"
+#include "system/fmu_dir.hpp"
 #include "common/csv_table.hpp"
 #include "observers/csv_recorder.hpp"
 #include "system/system.hpp"
@@ -49,7 +49,7 @@ int main(int argc, char** argv) {
     const fs::path csv = out / ("run" + std::to_string(r) + ".csv");
     {
       SystemSpec spec = parse_ssd(ssd);
-      dieselmpc::cli::resolve_fmu_sources(spec, fmu_dir);
+      dieselmpc::master::resolve_fmu_sources(spec, fmu_dir);
       System sys = build_system(std::move(spec), {}, load, false);
       ExecutionOptions o;
       o.stop = stop;

@@ -1,13 +1,17 @@
-# The `dieselmpc` command line. Subcommands are listed in subcommands.cpp; a pipeline step adds its
-# line there and links its library from its own folder: target_link_libraries(dieselmpc PRIVATE ...).
-# --fmu-dir resolution of a system file's FMU sources (simulate, paper).
-add_library(dmpc_fmu_dir STATIC fmu_dir.cpp)
-target_include_directories(dmpc_fmu_dir PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
-target_link_libraries(dmpc_fmu_dir PUBLIC dmpc_system)
+# The `dieselmpc` command line: the command table (commands.cpp) on CLI11, one file per command binding
+# its options to the step's typed options; every step is a library below this folder.
+find_package(CLI11 CONFIG REQUIRED)
 
-add_library(dmpc_cli STATIC subcommands.cpp simulate.cpp check.cpp check_fmu.cpp elf_reader.cpp)
-target_include_directories(dmpc_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
-target_link_libraries(dmpc_cli PUBLIC dmpc_master dmpc_fmu_dir)
+add_library(dmpc_cli STATIC cli.cpp command_line.cpp commands.cpp
+  simulate_command.cpp check_command.cpp calibrate_command.cpp dyno_command.cpp identify_command.cpp
+  train_command.cpp paper_command.cpp sweep_command.cpp cycle_command.cpp)
+add_library(dieselmpc::cli ALIAS dmpc_cli)
+target_include_directories(dmpc_cli PUBLIC ${CMAKE_SOURCE_DIR}/master)
+target_link_libraries(dmpc_cli
+  PUBLIC dmpc_common
+  PRIVATE CLI11::CLI11 dmpc_simulate dmpc_check dmpc_calibrate dmpc_dyno dmpc_identify dmpc_train dmpc_paper
+          dmpc_sweep dmpc_cycles)
+target_compile_definitions(dmpc_cli PRIVATE DIESELMPC_VERSION="${PROJECT_VERSION}")
 
 # The official FMI 2.0 and SSP 1.0 schemas are not part of the repository. When the shared folder has them
 # they are copied into the build (<build>/schemas/), where `dieselmpc check` finds the FMI one relative to
@@ -23,4 +27,3 @@ endforeach()
 
 add_executable(dieselmpc main.cpp)
 target_link_libraries(dieselmpc PRIVATE dmpc_cli)
-target_compile_definitions(dieselmpc PRIVATE DIESELMPC_VERSION="${PROJECT_VERSION}")

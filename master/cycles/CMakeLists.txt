@@ -1,19 +1,12 @@
-# Cycle tables (WHTC, FTP), their denormalization per GTR 4 / 40 CFR 86+1065, the step/ramp case, and
-# the scenarios (exogenous input series) that drive a system. docs/cycles.md.
-add_library(dmpc_cycles STATIC cycle_table.cpp characteristic_speeds.cpp denormalize.cpp scenario.cpp)
+# Cycle tables (WHTC, FTP), their denormalization per GTR 4 / 40 CFR 86+1065, the step/ramp case, the
+# scenarios (exogenous input series) that drive a system, the shipped scenarios from the calibration's
+# tables and the `cycle` command (command.hpp). docs/cycles.md.
+add_library(dmpc_cycles STATIC cycle_table.cpp characteristic_speeds.cpp denormalize.cpp scenario.cpp
+                               shipped_scenario.cpp command.cpp)
+add_library(dieselmpc::cycles ALIAS dmpc_cycles)
 target_include_directories(dmpc_cycles PUBLIC ${CMAKE_SOURCE_DIR}/master)
-target_link_libraries(dmpc_cycles PUBLIC dmpc_csv dmpc_algorithm)
+target_link_libraries(dmpc_cycles PUBLIC dmpc_csv dmpc_algorithm dmpc_calibration dmpc_common)
 target_compile_features(dmpc_cycles PUBLIC cxx_std_20)
-target_compile_definitions(dmpc_cycles PRIVATE DIESELMPC_CYCLES_DIR="${CMAKE_SOURCE_DIR}/cycles")
-
-# With the calibration's table library: the `cycle` subcommand's entry (cli::cycle_main) and the adapter
-# from_calibration.hpp. master/calibrate is added before this folder (name order).
-if(TARGET dmpc_calibration)
-  add_library(dmpc_cycles_cli STATIC cycle_main.cpp shipped_scenario.cpp)
-  target_link_libraries(dmpc_cycles_cli PUBLIC dmpc_cycles dmpc_calibration)
-  target_include_directories(dmpc_cycles_cli PRIVATE ${CMAKE_SOURCE_DIR}/master)  # cli/subcommands.hpp: UsageError only
-  target_compile_definitions(dmpc_cycles_cli PRIVATE DMPC_CALIBRATION_DIR="${CMAKE_SOURCE_DIR}/resources/calibration")
-  if(TARGET dieselmpc)
-    target_link_libraries(dieselmpc PRIVATE dmpc_cycles_cli)
-  endif()
-endif()
+target_compile_definitions(dmpc_cycles PRIVATE
+  DIESELMPC_CYCLES_DIR="${CMAKE_SOURCE_DIR}/cycles"
+  DMPC_CALIBRATION_DIR="${CMAKE_SOURCE_DIR}/resources/calibration")

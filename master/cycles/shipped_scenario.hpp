@@ -1,6 +1,6 @@
 // The three scenarios of the paper (step/ramp case, WHTC, FTP) made from the shipped files: the cycle
 // tables in cycles/ and the calibration's full-load curve and torque<->fuel map. One place for what
-// `dieselmpc cycle` writes and what `dieselmpc paper` runs in-process. Link dmpc_cycles_cli.
+// `dieselmpc cycle` writes and what `dieselmpc paper` runs in-process. Link dmpc_cycles.
 #pragma once
 
 #include <filesystem>

@@ -1,17 +1,12 @@
-# `dieselmpc dyno`: the virtual test cell (docs/dyno.md). Library dmpc_dyno; the CLI links it.
-add_library(dmpc_dyno STATIC envelope.cpp design.cpp sensors.cpp test_cell.cpp procedures.cpp dataset.cpp dyno_main.cpp)
+# `dieselmpc dyno`: the virtual test cell (docs/dyno.md). The baseline calibration and full-load curve come
+# from `dieselmpc calibrate`'s tables.
+add_library(dmpc_dyno STATIC envelope.cpp design.cpp sensors.cpp test_cell.cpp procedures.cpp dataset.cpp command.cpp)
+add_library(dieselmpc::dyno ALIAS dmpc_dyno)
 target_include_directories(dmpc_dyno PUBLIC ${CMAKE_SOURCE_DIR}/master)
-target_link_libraries(dmpc_dyno PUBLIC dmpc_master dmpc_emissions_physics Threads::Threads PRIVATE dmpc_cli)
+target_link_libraries(dmpc_dyno PUBLIC dmpc_master dmpc_emissions_physics Threads::Threads dmpc_common
+                                PRIVATE dmpc_calibration)
 target_compile_features(dmpc_dyno PUBLIC cxx_std_20)
 target_compile_definitions(dmpc_dyno PRIVATE
   DIESELMPC_VERSION="${PROJECT_VERSION}"
   DIESELMPC_DYNO_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
   DIESELMPC_DYNO_FMU_DIR="${CMAKE_BINARY_DIR}/fmus")
-# The baseline calibration and full-load curve come from `dieselmpc calibrate`'s tables when its reader
-# library exists in this build (master/calibrate is configured before this folder).
-if(TARGET dmpc_calibration)
-  target_link_libraries(dmpc_dyno PRIVATE dmpc_calibration)
-  target_compile_definitions(dmpc_dyno PRIVATE DIESELMPC_DYNO_HAVE_CALIBRATION)
-endif()
-
-dieselmpc_add_cli_library(dmpc_dyno)

@@ -5,9 +5,7 @@
 #include <memory>
 #include <stdexcept>
 
-#ifdef DIESELMPC_DYNO_HAVE_CALIBRATION
 #include "calibrate/tables.hpp"
-#endif
 
 namespace dieselmpc::dyno {
 
@@ -53,9 +51,6 @@ Envelope provisional_envelope() {
   return e;
 }
 
-#ifdef DIESELMPC_DYNO_HAVE_CALIBRATION
-bool have_calibration_library() { return true; }
-
 Envelope calibration_envelope(const std::filesystem::path& dir) {
   auto full = std::make_shared<const calibrate::FullLoadCurve>(calibrate::FullLoadCurve::load(dir / calibrate::kFullLoadFile));
   auto base = std::make_shared<const calibrate::BaselineCalibration>(
@@ -78,13 +73,5 @@ Envelope calibration_envelope(const std::filesystem::path& dir) {
   e.u_vgt_base_pct = [base](double n, double w) { return base->u_vgt_pct(n, w); };
   return e;
 }
-#else
-bool have_calibration_library() { return false; }
-
-Envelope calibration_envelope(const std::filesystem::path& dir) {
-  throw std::runtime_error("dyno: this build has no calibration library (dmpc_calibration); cannot read " +
-                           dir.string() + " (use --provisional-baseline)");
-}
-#endif
 
 }  // namespace dieselmpc::dyno

@@ -37,8 +37,7 @@ struct Envelope {
 Envelope provisional_envelope();
 
 // From calibration tables in `dir` (full_load_curve.csv, baseline_calibration.csv). Throws
-// std::runtime_error naming the file when they cannot be read, or when this build has no dmpc_calibration.
+// std::runtime_error naming the file when they cannot be read.
 Envelope calibration_envelope(const std::filesystem::path& dir);
-bool have_calibration_library();
 
 }  // namespace dieselmpc::dyno

@@ -1,4 +1,4 @@
-#include "identify/identify_main.hpp"
+#include "identify/command.hpp"
 
 #include <cstdio>
 #include <cstdlib>
@@ -6,9 +6,7 @@
 #include <iostream>
 #include <sstream>
 
-#ifdef DMPC_IDENTIFY_HAVE_CALIBRATION
 #include "calibrate/tables.hpp"
-#endif
 
 namespace dieselmpc::identify {
 
@@ -26,20 +24,13 @@ Baseline load_baseline(const std::string& dir, const std::vector<double>& speeds
                        bool force_provisional) {
   Baseline b;
   const fs::path file = fs::path(dir) / "baseline_calibration.csv";
-  bool loaded = false;
-#ifdef DMPC_IDENTIFY_HAVE_CALIBRATION
   if (!force_provisional && fs::exists(file)) {
     auto cal = std::make_shared<calibrate::BaselineCalibration>(calibrate::BaselineCalibration::load(file));
     b.N_e_rpm = cal->N_e_axis_rpm();
     b.w_inj_mg = cal->w_inj_axis_mg();
     b.positions = [cal](double n, double w) { return std::pair{cal->u_egr_pct(n, w), cal->u_vgt_pct(n, w)}; };
     b.source = file.string();
-    loaded = true;
-  }
-#endif
-  if (!loaded) {
-    if (!force_provisional && fs::exists(file))
-      throw std::runtime_error(file.string() + ": found, but this build has no calibration library (dmpc_calibration)");
+  } else {
     b = provisional_baseline();
   }
   if (!speeds.empty()) b.N_e_rpm = speeds;

@@ -1,21 +1,16 @@
-# The paper study (`dieselmpc paper`): plan, parallel runs on the in-process master, tables, figures,
-# summary. docs/study.md. Needs the calibration tables (master/calibrate) for the cycles.
-if(NOT TARGET dmpc_cycles_cli)
-  message(STATUS "master/paper: no dmpc_cycles_cli (master/calibrate): the paper subcommand is not built")
-  return()
-endif()
-add_library(dmpc_paper STATIC plan.cpp run.cpp study_runner.cpp figures.cpp outputs.cpp)
+# The paper study (`dieselmpc paper`, command.hpp): plan, parallel runs on the in-process master, tables,
+# figures, summary. docs/study.md. The cycles come from the calibration tables (master/cycles).
+# paper_results, tables, result_figures (namespace dieselmpc::study): the paper's Tables 2-5 with our %
+# changes beside the paper's, the per-run and physics tables (Markdown, CSV), and the figure descriptions
+# (Figs 3-10) from recorded results; also what `sweep collect` uses.
+add_library(dmpc_paper STATIC paper_results.cpp tables.cpp result_figures.cpp
+                              plan.cpp run.cpp study_runner.cpp figures.cpp outputs.cpp command.cpp)
+add_library(dieselmpc::paper ALIAS dmpc_paper)
 target_include_directories(dmpc_paper PUBLIC ${CMAKE_SOURCE_DIR}/master)
-target_link_libraries(dmpc_paper PUBLIC dmpc_master dmpc_study dmpc_cycles_cli dmpc_fmu_dir Threads::Threads)
+target_link_libraries(dmpc_paper PUBLIC dmpc_master dmpc_kpi dmpc_csv dmpc_plot dmpc_cycles dmpc_common Threads::Threads)
 target_compile_features(dmpc_paper PUBLIC cxx_std_20)
-
-add_library(dmpc_paper_cli STATIC paper_main.cpp)
-target_link_libraries(dmpc_paper_cli PUBLIC dmpc_paper)
-target_compile_definitions(dmpc_paper_cli PRIVATE
+target_compile_definitions(dmpc_paper PRIVATE
   DMPC_PAPER_SYSTEM="${CMAKE_SOURCE_DIR}/resources/systems/closed_loop.ssd"
   DMPC_PAPER_TUNING_DIR="${CMAKE_SOURCE_DIR}/resources/hierarchicalmpc"
   DMPC_PAPER_FMU_DIR="${CMAKE_BINARY_DIR}/fmus"
   DMPC_CALIBRATION_DIR="${CMAKE_SOURCE_DIR}/resources/calibration")
-if(COMMAND dieselmpc_add_cli_library)
-  dieselmpc_add_cli_library(dmpc_paper_cli)
-endif()

@@ -5,7 +5,7 @@
 #include <optional>
 
 #include "plot/png.hpp"
-#include "study/figures.hpp"
+#include "paper/result_figures.hpp"
 
 namespace fs = std::filesystem;
 

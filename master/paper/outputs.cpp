@@ -11,7 +11,7 @@
 #include <sstream>
 
 #include "common/csv_table.hpp"
-#include "study/tables.hpp"
+#include "paper/tables.hpp"
 
 namespace fs = std::filesystem;
 

@@ -5,7 +5,7 @@
 #include <set>
 
 #include "algorithm/execution.hpp"
-#include "cli/fmu_dir.hpp"
+#include "system/fmu_dir.hpp"
 #include "cycles/shipped_scenario.hpp"
 
 namespace fs = std::filesystem;
@@ -103,7 +103,7 @@ StudyPlan make_plan(StudyOptions o) {
 
   // The system, loaded once; the controller's own bindings are the driver's to make (one per run).
   master::SystemSpec spec = master::parse_ssd(o.system_file);
-  if (o.fmu_dir) cli::resolve_fmu_sources(spec, *o.fmu_dir);
+  if (o.fmu_dir) master::resolve_fmu_sources(spec, *o.fmu_dir);
   auto ctrl = std::find_if(spec.components.begin(), spec.components.end(),
                            [&](const master::SspComponent& c) { return c.name == n.controller; });
   if (ctrl == spec.components.end())

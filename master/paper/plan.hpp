@@ -14,7 +14,7 @@
 #include <vector>
 
 #include "cycles/scenario.hpp"
-#include "study/paper_results.hpp"
+#include "paper/paper_results.hpp"
 #include "system/system.hpp"
 
 namespace dieselmpc::paper {

@@ -11,7 +11,7 @@
 #include "algorithm/execution.hpp"
 #include "observers/csv_recorder.hpp"
 #include "plot/png.hpp"
-#include "study/figures.hpp"
+#include "paper/result_figures.hpp"
 
 namespace fs = std::filesystem;
 

@@ -13,7 +13,7 @@
 #include "algorithm/observer.hpp"
 #include "common/csv_table.hpp"
 #include "paper/plan.hpp"
-#include "study/tables.hpp"
+#include "paper/tables.hpp"
 
 namespace dieselmpc::paper {
 

@@ -8,7 +8,7 @@
 
 #include "common/csv_table.hpp"
 #include "plot/figure.hpp"
-#include "study/paper_results.hpp"
+#include "paper/paper_results.hpp"
 #include "paper/plan.hpp"
 #include "sweep/hash.hpp"
 #include "sweep/pareto.hpp"

@@ -1,7 +1,7 @@
 # Calibration: the table library (hand-made tables) and the calibration itself on reduced grids against
 # the plant, plus the shipped resources/calibration files.
 add_executable(dmpc_calibrate_tests test_tables.cpp test_calibration.cpp)
-target_link_libraries(dmpc_calibrate_tests PRIVATE dmpc_calibrate GTest::gtest_main)
+target_link_libraries(dmpc_calibrate_tests PRIVATE dmpc_calibrate dmpc_cli GTest::gtest_main)
 target_compile_definitions(dmpc_calibrate_tests PRIVATE
   DMPC_RESOURCES_DIR="${CMAKE_SOURCE_DIR}/resources")
 gtest_discover_tests(dmpc_calibrate_tests TEST_PREFIX "calibrate." DISCOVERY_TIMEOUT 60)

@@ -12,7 +12,7 @@
 
 #include <unistd.h>
 
-#include "calibrate/calibrate_main.hpp"
+#include "cli/cli.hpp"
 #include "calibrate/calibration.hpp"
 #include "dieselmpc/airpath/steady_state.hpp"
 
@@ -53,10 +53,10 @@ const Shipped& shipped() {
 }
 
 int run_cli(std::vector<std::string> args) {
-  args.insert(args.begin(), "calibrate");
+  args.insert(args.begin(), {"dieselmpc", "calibrate"});
   std::vector<char*> argv;
   for (auto& a : args) argv.push_back(a.data());
-  return calibrate_main(static_cast<int>(argv.size()), argv.data());
+  return dieselmpc::cli::run(static_cast<int>(argv.size()), argv.data());
 }
 
 fs::path temp_dir(const std::string& name) {

@@ -6,10 +6,8 @@ target_compile_definitions(test_cycles PRIVATE
   DMPC_SHARED_CYCLES_DIR="${DIESELMPC_SHARED_DIR}/cycles")
 gtest_discover_tests(test_cycles TEST_PREFIX "cycles.")
 
-# The calibration adapter and the `cycle` subcommand entry, when the calibration library is built.
-if(TARGET dmpc_cycles_cli)
-  add_executable(test_cycles_calibration test_from_calibration.cpp)
-  target_link_libraries(test_cycles_calibration PRIVATE dmpc_cycles_cli GTest::gtest_main)
-  target_compile_definitions(test_cycles_calibration PRIVATE DMPC_CALIBRATION_DIR="${CMAKE_SOURCE_DIR}/resources/calibration")
-  gtest_discover_tests(test_cycles_calibration TEST_PREFIX "cycles.")
-endif()
+# The calibration adapter and the `cycle` command (through the command line's table).
+add_executable(test_cycles_calibration test_from_calibration.cpp)
+target_link_libraries(test_cycles_calibration PRIVATE dmpc_cycles dmpc_cli GTest::gtest_main)
+target_compile_definitions(test_cycles_calibration PRIVATE DMPC_CALIBRATION_DIR="${CMAKE_SOURCE_DIR}/resources/calibration")
+gtest_discover_tests(test_cycles_calibration TEST_PREFIX "cycles.")

@@ -1,4 +1,4 @@
-// The calibration's tables through the adapter and the `cycle` subcommand entry: a full-load curve that is
+// The calibration's tables through the adapter and the `cycle` command (as the CLI parses it): a full-load curve that is
 // piecewise linear in torque (so the calibration's linear interpolation reproduces it exactly) with
 // characteristic speeds solved by hand, and a torque map linear in speed and fuel.
 #include <gtest/gtest.h>
@@ -8,17 +8,14 @@
 
 #include "algorithm/exogenous.hpp"
 #include "calibrate/tables.hpp"
-#include "cli/subcommands.hpp"
+#include "cli/cli.hpp"
+#include "common/usage_error.hpp"
 #include "cycles/characteristic_speeds.hpp"
 #include "cycles/from_calibration.hpp"
 #include "cycles/scenario.hpp"
 
 namespace fs = std::filesystem;
 using namespace dieselmpc;
-
-namespace dieselmpc::cli {
-int cycle_main(int argc, char** argv);
-}
 
 namespace {
 
@@ -103,7 +100,7 @@ TEST(FromCalibration, CycleCommandWritesTheInputs) {
   std::vector<std::string> args = {"cycle", "whtc", "--calibration", cal, "--step", "0.5", "--output", out, "--quiet"};
   std::vector<char*> argv;
   for (auto& s : args) argv.push_back(s.data());
-  ASSERT_EQ(cli::cycle_main(int(argv.size()), argv.data()), 0);
+  ASSERT_EQ(cli::run_command(int(argv.size()), argv.data()), 0);
   auto series = master::load_input_csv(out, master::Interpolation::Linear);
   ASSERT_EQ(series.size(), 3u);
   const auto& N = series[0].second;
@@ -127,7 +124,7 @@ TEST(FromCalibration, CycleCommandWritesTheInputs) {
   args = {"cycle", "step-ramp", "--calibration", cal, "--output", (dir / "sr.csv").string(), "--quiet"};
   argv.clear();
   for (auto& s : args) argv.push_back(s.data());
-  ASSERT_EQ(cli::cycle_main(int(argv.size()), argv.data()), 0);
+  ASSERT_EQ(cli::run_command(int(argv.size()), argv.data()), 0);
   auto sr = master::load_input_csv(dir / "sr.csv", master::Interpolation::Linear);
   EXPECT_DOUBLE_EQ(sr[1].second.at(45.0), 112.0);
   EXPECT_NEAR(sr[2].second.at(45.0), 10.0 * 112.0 - 240.0, 1e-9);
@@ -139,8 +136,8 @@ TEST(FromCalibration, CycleCommandRefusesBadArguments) {
     std::vector<char*> argv;
     for (auto& s : args) argv.push_back(s.data());
     try {
-      cli::cycle_main(int(argv.size()), argv.data());
-    } catch (const cli::UsageError& e) {
+      cli::run_command(int(argv.size()), argv.data());
+    } catch (const UsageError& e) {
       return std::string(e.what());
     } catch (const std::exception& e) {
       return std::string("error: ") + e.what();

@@ -15,7 +15,6 @@ namespace cal = dieselmpc::calibrate;
 TEST(DynoCalibration, DesignFollowsTheShippedFullLoadCurveAndBaseline) {
   const std::filesystem::path dir = DYNO_TEST_CALIBRATION_DIR;
   if (!std::filesystem::exists(dir / cal::kBaselineFile)) GTEST_SKIP() << "no calibration tables in " << dir;
-  ASSERT_TRUE(have_calibration_library());
   const Envelope env = calibration_envelope(dir);
   const auto full = cal::FullLoadCurve::load(dir / cal::kFullLoadFile);
   const auto base = cal::BaselineCalibration::load(dir / cal::kBaselineFile);

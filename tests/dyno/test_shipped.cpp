@@ -31,8 +31,7 @@ void expect_same(double file, double now, const std::string& what, double rel_to
 constexpr double kTransientRelTol = 1e-4;
 
 Envelope shipped_envelope() {
-  return have_calibration_library() && std::filesystem::exists(std::filesystem::path(DYNO_TEST_CALIBRATION_DIR) /
-                                                               "baseline_calibration.csv")
+  return std::filesystem::exists(std::filesystem::path(DYNO_TEST_CALIBRATION_DIR) / "baseline_calibration.csv")
              ? calibration_envelope(DYNO_TEST_CALIBRATION_DIR)
              : provisional_envelope();
 }

@@ -11,7 +11,7 @@
 #include <vector>
 
 #include "emissionsnn/mlp_inference.hpp"
-#include "train/train_main.hpp"
+#include "cli/cli.hpp"
 #include "train/train_pipeline.hpp"
 
 namespace tr = dieselmpc::train;
@@ -19,6 +19,13 @@ namespace nn = dieselmpc::nn;
 namespace fs = std::filesystem;
 
 namespace {
+
+// `dieselmpc train ...` as the command line runs it; argv[0] is "train".
+int train_main(int argc, char** argv) {
+  std::vector<char*> args{const_cast<char*>("dieselmpc")};
+  args.insert(args.end(), argv, argv + argc);
+  return dieselmpc::cli::run(argc + 1, args.data());
+}
 
 struct TempDir {
   fs::path path;
@@ -210,28 +217,28 @@ TEST(TrainMain, HelpUsageAndFailures) {
     char a0[] = "train", a1[] = "--help";
     char* argv[] = {a0, a1};
     testing::internal::CaptureStdout();
-    EXPECT_EQ(tr::train_main(2, argv), 0);
+    EXPECT_EQ(train_main(2, argv), 0);
     EXPECT_NE(testing::internal::GetCapturedStdout().find("usage: dieselmpc train"), std::string::npos);
   }
   {
     char a0[] = "train", a1[] = "--bogus";
     char* argv[] = {a0, a1};
     testing::internal::CaptureStderr();
-    EXPECT_EQ(tr::train_main(2, argv), 2);
+    EXPECT_EQ(train_main(2, argv), 2);
     EXPECT_NE(testing::internal::GetCapturedStderr().find("unknown option '--bogus'"), std::string::npos);
   }
   {
     char a0[] = "train", a1[] = "--steady-state", a2[] = "/nonexistent/s.csv", a3[] = "--transient", a4[] = "/nonexistent/t.csv";
     char* argv[] = {a0, a1, a2, a3, a4};
     testing::internal::CaptureStderr();
-    EXPECT_EQ(tr::train_main(5, argv), 1);
+    EXPECT_EQ(train_main(5, argv), 1);
     EXPECT_NE(testing::internal::GetCapturedStderr().find("/nonexistent/s.csv"), std::string::npos);
   }
   {
     char a0[] = "train", a1[] = "--epochs", a2[] = "ten";
     char* argv[] = {a0, a1, a2};
     testing::internal::CaptureStderr();
-    EXPECT_EQ(tr::train_main(3, argv), 2);
+    EXPECT_EQ(train_main(3, argv), 2);
     EXPECT_NE(testing::internal::GetCapturedStderr().find("'ten' is not a valid number"), std::string::npos);
   }
 }
@@ -248,7 +255,7 @@ TEST(TrainMain, RunsTheProcedureFromTheCommandLine) {
   std::vector<char*> argv;
   for (auto& a : args) argv.push_back(a.data());
   testing::internal::CaptureStdout();
-  EXPECT_EQ(tr::train_main(static_cast<int>(argv.size()), argv.data()), 0);
+  EXPECT_EQ(train_main(static_cast<int>(argv.size()), argv.data()), 0);
   const std::string out = testing::internal::GetCapturedStdout();
   EXPECT_NE(out.find("dropped by |r| < 0.05: q_pilot"), std::string::npos) << out;
   const nn::NetworkWeights w = nn::read_weights(fs::path(o) / "emissions_nn.weights");

@@ -9,7 +9,7 @@
 #include <sstream>
 
 #include "identify/grid_identify.hpp"
-#include "identify/identify_main.hpp"
+#include "identify/command.hpp"
 #include "lpv/lpv_file.hpp"
 
 using namespace dieselmpc::identify;
@@ -190,7 +190,6 @@ TEST(IdentifyFmu, ShippedTableIsReproducedAtSamplePoints) {
   }
 }
 
-#ifdef DMPC_IDENTIFY_HAVE_VALIDATION
 #include "identify/validation.hpp"
 
 namespace {
@@ -273,4 +272,3 @@ TEST(IdentifyFmu, ClosedLoopValidationTracksTheTargetsWithTheBaselineController)
   for (double e : {v.mae_nox_trg, v.mae_nox_act, v.mae_soot_trg, v.mae_soot_act, v.mae_p_im, v.mae_chi})
     EXPECT_TRUE(std::isfinite(e));
 }
-#endif

@@ -10,7 +10,7 @@
 #include <limits>
 
 #include "algorithm/execution.hpp"
-#include "cli/elf_reader.hpp"
+#include "check/elf_reader.hpp"
 #include "common/csv_table.hpp"
 #include "dieselmpc/md/model_description.hpp"
 #include "dieselmpc/md/xml_io.hpp"
@@ -106,12 +106,12 @@ TEST(HostileInputs, OverlongAttributeIsRefusedWithItsLength) {
 // Item 2: offsets and counts that wrap around 2^64 must be refused, not read.
 TEST(HostileInputs, ElfReaderRefusesWrappingOffsets) {
   const std::string good = read_file(crash_library());  // any real shared object of the build
-  auto syms = dieselmpc::cli::exported_symbols_of(good, "Gain.so");
+  auto syms = dieselmpc::check::exported_symbols_of(good, "Gain.so");
   EXPECT_NE(std::find(syms.begin(), syms.end(), "fmi2DoStep"), syms.end());
 
   auto expect_refused = [](const std::string& bytes, const std::string& why) {
     try {
-      dieselmpc::cli::exported_symbols_of(bytes, "crafted.so");
+      dieselmpc::check::exported_symbols_of(bytes, "crafted.so");
       FAIL() << "accepted: " << why;
     } catch (const ImportError& e) {
       EXPECT_NE(std::string(e.what()).find("crafted.so: not a readable ELF64 library (" + why), std::string::npos) << e.what();

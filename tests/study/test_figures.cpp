@@ -3,7 +3,7 @@
 #include <cmath>
 
 #include "plot/figure.hpp"
-#include "study/figures.hpp"
+#include "paper/result_figures.hpp"
 
 using namespace dieselmpc;
 using namespace dieselmpc::study;

@@ -6,7 +6,7 @@
 #include <sstream>
 #include <unistd.h>
 
-#include "study/tables.hpp"
+#include "paper/tables.hpp"
 
 using namespace dieselmpc;
 using namespace dieselmpc::study;
