@@ -3,4 +3,4 @@
 add_library(dmpc_check STATIC check_fmu.cpp elf_reader.cpp command.cpp)
 add_library(dieselmpc::check ALIAS dmpc_check)
 target_include_directories(dmpc_check PUBLIC ${CMAKE_SOURCE_DIR}/master)
-target_link_libraries(dmpc_check PUBLIC dmpc_master dmpc_common)
+target_link_libraries(dmpc_check PUBLIC dmpc_master dieselmpc::common)

@@ -8,9 +8,9 @@ add_library(dmpc_cli STATIC cli.cpp command_line.cpp commands.cpp
 add_library(dieselmpc::cli ALIAS dmpc_cli)
 target_include_directories(dmpc_cli PUBLIC ${CMAKE_SOURCE_DIR}/master)
 target_link_libraries(dmpc_cli
-  PUBLIC dmpc_common
-  PRIVATE CLI11::CLI11 dmpc_simulate dmpc_check dmpc_calibrate dmpc_dyno dmpc_identify dmpc_train dmpc_paper
-          dmpc_sweep dmpc_cycles)
+  PUBLIC dieselmpc::common
+  PRIVATE CLI11::CLI11 dieselmpc::simulate dieselmpc::check dieselmpc::calibrate dieselmpc::dyno dieselmpc::identify
+          dieselmpc::train dieselmpc::paper dieselmpc::sweep dieselmpc::cycles)
 target_compile_definitions(dmpc_cli PRIVATE DIESELMPC_VERSION="${PROJECT_VERSION}")
 
 # The official FMI 2.0 and SSP 1.0 schemas are not part of the repository. When the shared folder has them
@@ -26,4 +26,4 @@ foreach(_schema fmi2-schema ssp-schema)
 endforeach()
 
 add_executable(dieselmpc main.cpp)
-target_link_libraries(dieselmpc PRIVATE dmpc_cli)
+target_link_libraries(dieselmpc PRIVATE dieselmpc::cli)

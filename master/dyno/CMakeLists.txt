@@ -3,8 +3,8 @@
 add_library(dmpc_dyno STATIC envelope.cpp design.cpp sensors.cpp test_cell.cpp procedures.cpp dataset.cpp command.cpp)
 add_library(dieselmpc::dyno ALIAS dmpc_dyno)
 target_include_directories(dmpc_dyno PUBLIC ${CMAKE_SOURCE_DIR}/master)
-target_link_libraries(dmpc_dyno PUBLIC dmpc_master dmpc_emissions_physics Threads::Threads dmpc_common
-                                PRIVATE dmpc_calibration)
+target_link_libraries(dmpc_dyno PUBLIC dmpc_master dmpc_emissions_physics Threads::Threads dieselmpc::common
+                                PRIVATE dieselmpc::calibration)
 target_compile_features(dmpc_dyno PUBLIC cxx_std_20)
 target_compile_definitions(dmpc_dyno PRIVATE
   DIESELMPC_VERSION="${PROJECT_VERSION}"

@@ -5,7 +5,7 @@
 #include <memory>
 #include <stdexcept>
 
-#include "calibrate/tables.hpp"
+#include "dieselmpc/calibration/tables.hpp"
 
 namespace dieselmpc::dyno {
 

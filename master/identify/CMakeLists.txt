@@ -10,8 +10,8 @@ target_compile_features(dmpc_identify_fit PUBLIC cxx_std_20)
 
 add_library(dmpc_identify STATIC plant_mapping.cpp point_run.cpp grid_identify.cpp baseline.cpp validation.cpp command.cpp)
 add_library(dieselmpc::identify ALIAS dmpc_identify)
-target_link_libraries(dmpc_identify PUBLIC dmpc_identify_fit dmpc_master dieselmpc_hierarchicalmpc dmpc_calibration
-                                    dmpc_cycles dmpc_plot dmpc_common Threads::Threads)
+target_link_libraries(dmpc_identify PUBLIC dieselmpc::identify_fit dmpc_master dieselmpc_hierarchicalmpc dieselmpc::calibration
+                                    dieselmpc::cycles dmpc_plot dieselmpc::common Threads::Threads)
 target_compile_definitions(dmpc_identify PRIVATE
   DIESELMPC_VERSION="${PROJECT_VERSION}"
   DMPC_IDENTIFY_FMU_DIR="${CMAKE_BINARY_DIR}/fmus"

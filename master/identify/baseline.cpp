@@ -6,7 +6,7 @@
 #include <iostream>
 #include <sstream>
 
-#include "calibrate/tables.hpp"
+#include "dieselmpc/calibration/tables.hpp"
 
 namespace dieselmpc::identify {
 

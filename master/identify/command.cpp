@@ -12,7 +12,7 @@
 
 #include "common/usage_error.hpp"
 #include "identify/validation.hpp"
-#include "lpv/lpv_file.hpp"
+#include "dieselmpc/lpv/lpv_file.hpp"
 
 namespace fs = std::filesystem;
 

@@ -7,7 +7,7 @@
 #include <unistd.h>
 
 #include "algorithm/exogenous.hpp"
-#include "calibrate/tables.hpp"
+#include "dieselmpc/calibration/tables.hpp"
 #include "cli/cli.hpp"
 #include "common/usage_error.hpp"
 #include "cycles/characteristic_speeds.hpp"
