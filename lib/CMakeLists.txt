@@ -10,3 +10,4 @@ add_subdirectory(calibration)  # the calibration tables (baseline_calibration.cs
 add_subdirectory(lpv)          # the LPV table and its file (resources/lpv/lpv*.txt)
 add_subdirectory(nnweights)    # the EmissionsNN weights file
 add_subdirectory(kpi)          # KPIs of a run
+add_subdirectory(datadir)      # where the command finds its data at run time (not a format: no FMU links it)

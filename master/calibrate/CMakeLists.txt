@@ -4,7 +4,5 @@ add_library(dmpc_calibrate STATIC engine_point.cpp calibration.cpp command.cpp)
 add_library(dieselmpc::calibrate ALIAS dmpc_calibrate)
 target_include_directories(dmpc_calibrate PUBLIC ${CMAKE_SOURCE_DIR}/master)
 target_link_libraries(dmpc_calibrate PUBLIC dieselmpc::calibration dmpc_airpath_model dmpc_emissions_physics
-                                      PkgConfig::NLOPT Threads::Threads dieselmpc::common)
-target_compile_definitions(dmpc_calibrate PRIVATE
-  DIESELMPC_VERSION="${PROJECT_VERSION}"
-  DMPC_RESOURCES_DIR="${CMAKE_SOURCE_DIR}/resources")
+                                      PkgConfig::NLOPT Threads::Threads dieselmpc::common PRIVATE dieselmpc::datadir)
+target_compile_definitions(dmpc_calibrate PRIVATE DIESELMPC_VERSION="${PROJECT_VERSION}")

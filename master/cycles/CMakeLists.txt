@@ -5,8 +5,6 @@ add_library(dmpc_cycles STATIC cycle_table.cpp characteristic_speeds.cpp denorma
                                shipped_scenario.cpp command.cpp)
 add_library(dieselmpc::cycles ALIAS dmpc_cycles)
 target_include_directories(dmpc_cycles PUBLIC ${CMAKE_SOURCE_DIR}/master)
-target_link_libraries(dmpc_cycles PUBLIC dieselmpc::csv dmpc_algorithm dieselmpc::calibration dieselmpc::common)
+target_link_libraries(dmpc_cycles PUBLIC dieselmpc::csv dmpc_algorithm dieselmpc::calibration dieselmpc::common
+                          PRIVATE dieselmpc::datadir)
 target_compile_features(dmpc_cycles PUBLIC cxx_std_20)
-target_compile_definitions(dmpc_cycles PRIVATE
-  DIESELMPC_CYCLES_DIR="${CMAKE_SOURCE_DIR}/cycles"
-  DMPC_CALIBRATION_DIR="${CMAKE_SOURCE_DIR}/resources/calibration")

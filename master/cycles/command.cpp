@@ -8,14 +8,11 @@
 
 #include "common/usage_error.hpp"
 #include "cycles/shipped_scenario.hpp"
-
-#ifndef DMPC_CALIBRATION_DIR
-#define DMPC_CALIBRATION_DIR "resources/calibration"
-#endif
+#include "dieselmpc/datadir/datadir.hpp"
 
 namespace dieselmpc::cycles {
 
-std::string default_calibration_dir() { return DMPC_CALIBRATION_DIR; }
+std::string default_calibration_dir() { return (datadir::resources_dir() / "calibration").string(); }
 
 int run(const CycleOptions& o) {
   const std::string& which = o.scenario;

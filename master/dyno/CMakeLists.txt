@@ -4,9 +4,6 @@ add_library(dmpc_dyno STATIC envelope.cpp design.cpp sensors.cpp test_cell.cpp p
 add_library(dieselmpc::dyno ALIAS dmpc_dyno)
 target_include_directories(dmpc_dyno PUBLIC ${CMAKE_SOURCE_DIR}/master)
 target_link_libraries(dmpc_dyno PUBLIC dmpc_master dmpc_emissions_physics Threads::Threads dieselmpc::common
-                                PRIVATE dieselmpc::calibration)
+                                PRIVATE dieselmpc::calibration dieselmpc::datadir)
 target_compile_features(dmpc_dyno PUBLIC cxx_std_20)
-target_compile_definitions(dmpc_dyno PRIVATE
-  DIESELMPC_VERSION="${PROJECT_VERSION}"
-  DIESELMPC_DYNO_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
-  DIESELMPC_DYNO_FMU_DIR="${CMAKE_BINARY_DIR}/fmus")
+target_compile_definitions(dmpc_dyno PRIVATE DIESELMPC_VERSION="${PROJECT_VERSION}")

@@ -14,6 +14,7 @@
 #include "dyno/procedures.hpp"
 #include "dyno/sensors.hpp"
 #include "dyno/test_cell.hpp"
+#include "dieselmpc/datadir/datadir.hpp"
 
 #ifndef DIESELMPC_VERSION
 #define DIESELMPC_VERSION "unknown"
@@ -32,9 +33,9 @@ std::string fmt(const char* f, double v) {
 }
 }  // namespace
 
-std::filesystem::path default_system_file() { return fs::path(DIESELMPC_DYNO_SOURCE_DIR) / "resources/dyno/test_cell.ssd"; }
-std::filesystem::path default_fmu_dir() { return DIESELMPC_DYNO_FMU_DIR; }
-std::filesystem::path default_calibration_dir() { return fs::path(DIESELMPC_DYNO_SOURCE_DIR) / "resources/calibration"; }
+std::filesystem::path default_system_file() { return datadir::resources_dir() / "dyno/test_cell.ssd"; }
+std::filesystem::path default_fmu_dir() { return datadir::fmu_dir(); }
+std::filesystem::path default_calibration_dir() { return datadir::resources_dir() / "calibration"; }
 
 int run(const DynoOptions& o) {
   const fs::path &out = o.out, &system_file = o.system_file, &fmu_dir = o.fmu_dir, &calib_dir = o.calibration_dir;

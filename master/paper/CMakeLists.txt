@@ -7,10 +7,6 @@ add_library(dmpc_paper STATIC paper_results.cpp tables.cpp result_figures.cpp
                               plan.cpp run.cpp study_runner.cpp figures.cpp outputs.cpp command.cpp)
 add_library(dieselmpc::paper ALIAS dmpc_paper)
 target_include_directories(dmpc_paper PUBLIC ${CMAKE_SOURCE_DIR}/master)
-target_link_libraries(dmpc_paper PUBLIC dmpc_master dieselmpc::kpi dieselmpc::csv dmpc_plot dieselmpc::cycles dieselmpc::common Threads::Threads)
+target_link_libraries(dmpc_paper PUBLIC dmpc_master dieselmpc::kpi dieselmpc::csv dmpc_plot dieselmpc::cycles dieselmpc::common Threads::Threads
+                          PRIVATE dieselmpc::datadir)
 target_compile_features(dmpc_paper PUBLIC cxx_std_20)
-target_compile_definitions(dmpc_paper PRIVATE
-  DMPC_PAPER_SYSTEM="${CMAKE_SOURCE_DIR}/resources/systems/closed_loop.ssd"
-  DMPC_PAPER_TUNING_DIR="${CMAKE_SOURCE_DIR}/resources/hierarchicalmpc"
-  DMPC_PAPER_FMU_DIR="${CMAKE_BINARY_DIR}/fmus"
-  DMPC_CALIBRATION_DIR="${CMAKE_SOURCE_DIR}/resources/calibration")

@@ -5,34 +5,23 @@
 #include <string>
 
 #include "common/usage_error.hpp"
+#include "dieselmpc/datadir/datadir.hpp"
 #include "paper/outputs.hpp"
 #include "paper/plan.hpp"
 #include "paper/study_runner.hpp"
 
-#ifndef DMPC_PAPER_SYSTEM
-#define DMPC_PAPER_SYSTEM "resources/systems/closed_loop.ssd"
-#endif
-#ifndef DMPC_PAPER_TUNING_DIR
-#define DMPC_PAPER_TUNING_DIR "resources/hierarchicalmpc"
-#endif
-#ifndef DMPC_PAPER_FMU_DIR
-#define DMPC_PAPER_FMU_DIR "build/fmus"
-#endif
-#ifndef DMPC_CALIBRATION_DIR
-#define DMPC_CALIBRATION_DIR "resources/calibration"
-#endif
 
 namespace dieselmpc::paper {
 
 StudyOptions default_study_options() {
   StudyOptions o;
-  o.system_file = DMPC_PAPER_SYSTEM;
-  o.tuning_dir = DMPC_PAPER_TUNING_DIR;
-  o.calibration_dir = DMPC_CALIBRATION_DIR;
+  o.system_file = (datadir::resources_dir() / "systems/closed_loop.ssd").string();
+  o.tuning_dir = (datadir::resources_dir() / "hierarchicalmpc").string();
+  o.calibration_dir = (datadir::resources_dir() / "calibration").string();
   return o;
 }
 
-std::string default_fmu_dir() { return DMPC_PAPER_FMU_DIR; }
+std::string default_fmu_dir() { return datadir::fmu_dir().string(); }
 
 int run(const PaperOptions& options) {
   StudyOptions o = options.study;

@@ -3,8 +3,5 @@
 add_library(dmpc_sweep STATIC hash.cpp spec.cpp sweep.cpp results.cpp engine.cpp slurm.cpp pareto.cpp collect.cpp command.cpp)
 add_library(dieselmpc::sweep ALIAS dmpc_sweep)
 target_include_directories(dmpc_sweep PUBLIC ${CMAKE_SOURCE_DIR}/master)
-target_link_libraries(dmpc_sweep PUBLIC dieselmpc::paper dieselmpc::kpi dmpc_plot dieselmpc::common Threads::Threads)
+target_link_libraries(dmpc_sweep PUBLIC dieselmpc::paper dieselmpc::kpi dmpc_plot dieselmpc::common Threads::Threads PRIVATE dieselmpc::datadir)
 target_compile_features(dmpc_sweep PUBLIC cxx_std_20)
-target_compile_definitions(dmpc_sweep PRIVATE
-  DMPC_PAPER_FMU_DIR="${CMAKE_BINARY_DIR}/fmus"
-  DMPC_CALIBRATION_DIR="${CMAKE_SOURCE_DIR}/resources/calibration")

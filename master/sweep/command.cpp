@@ -9,18 +9,13 @@
 #include <string>
 
 #include "common/usage_error.hpp"
+#include "dieselmpc/datadir/datadir.hpp"
 #include "sweep/collect.hpp"
 #include "sweep/engine.hpp"
 #include "sweep/results.hpp"
 #include "sweep/slurm.hpp"
 #include "sweep/sweep.hpp"
 
-#ifndef DMPC_PAPER_FMU_DIR
-#define DMPC_PAPER_FMU_DIR "build/fmus"
-#endif
-#ifndef DMPC_CALIBRATION_DIR
-#define DMPC_CALIBRATION_DIR "resources/calibration"
-#endif
 
 namespace fs = std::filesystem;
 
@@ -37,8 +32,8 @@ fs::path self_binary() {
 
 }  // namespace
 
-std::string default_fmu_dir() { return DMPC_PAPER_FMU_DIR; }
-std::string default_calibration_dir() { return DMPC_CALIBRATION_DIR; }
+std::string default_fmu_dir() { return datadir::fmu_dir().string(); }
+std::string default_calibration_dir() { return (datadir::resources_dir() / "calibration").string(); }
 
 int collect(const CollectOptions& o) {
   const std::string& dir = o.dir;
