@@ -15,7 +15,7 @@ packages=(
   libxml2-dev libxml2-utils libzip-dev zip unzip
   libcairo2-dev fonts-dejavu-core
   libgtest-dev libgmock-dev libbenchmark-dev
-  binutils
+  binutils libcli11-dev
   munge slurmctld slurmd slurm-client
 )
 packages+=("${extra_packages[@]}")

@@ -11,7 +11,7 @@ target_compile_definitions(bench_emissionsnn_train_portable PRIVATE DIESELMPC_BE
 target_link_libraries(bench_emissionsnn_train_portable PRIVATE dmpc_train benchmark::benchmark)
 
 add_executable(bench_emissionsnn_train_cli train_cli.cpp)
-target_link_libraries(bench_emissionsnn_train_cli PRIVATE dmpc_train)
+target_link_libraries(bench_emissionsnn_train_cli PRIVATE dmpc_cli)
 
 # Inference through the EmissionsNN FMU's C API (set inputs, doStep, get outputs) vs the library call.
 if(TARGET EmissionsNN_fmu AND TARGET dieselmpc_md_xml)

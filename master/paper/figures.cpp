@@ -4,8 +4,8 @@
 #include <cmath>
 #include <optional>
 
+#include "paper/result_figures.hpp"
 #include "plot/figure.hpp"
-#include "study/figures.hpp"
 
 namespace fs = std::filesystem;
 

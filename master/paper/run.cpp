@@ -10,9 +10,9 @@
 
 #include "algorithm/execution.hpp"
 #include "observers/csv_recorder.hpp"
+#include "paper/result_figures.hpp"
 #include "observers/series_recorder.hpp"
 #include "plot/figure.hpp"
-#include "study/figures.hpp"
 
 namespace fs = std::filesystem;
 
