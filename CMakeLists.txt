@@ -35,7 +35,6 @@ list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
 include(DieselmpcWarnings)     # dieselmpc::warnings (+ -Werror with DIESELMPC_WERROR)
 link_libraries(dieselmpc::warnings)  # every target created below uses it
 include(DieselmpcDependencies)
-include(DieselmpcSubdirs)
 include(DieselmpcFmu)          # dieselmpc_add_fmu(): unit -> <build>/fmus/<Name>.fmu
 
 if(DIESELMPC_BUILD_TESTS)

@@ -1,1 +1,7 @@
-dieselmpc_add_child_dirs()
+# The benches, one folder per area; each stands on the libraries (never on tests/ sources).
+add_subdirectory(dieselairpath)
+add_subdirectory(emissionsnn)
+add_subdirectory(hierarchicalmpc)
+add_subdirectory(identify)
+add_subdirectory(master)
+add_subdirectory(paper)

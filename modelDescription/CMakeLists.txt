@@ -19,5 +19,3 @@ target_link_libraries(dieselmpc_md_xml PUBLIC dieselmpc_md dieselmpc::xml)  # md
 
 add_library(dieselmpc_mdgen_main STATIC src/mdgen_main.cpp)
 target_link_libraries(dieselmpc_mdgen_main PUBLIC dieselmpc_md)
-
-dieselmpc_add_child_dirs()

@@ -66,7 +66,9 @@ void BM_RawFmi(benchmark::State& state) {
   for (auto _ : state) {
     std::vector<std::unique_ptr<Instance>> in;
     for (int i = 0; i < n; ++i) {
-      in.push_back(std::make_unique<Instance>(fmu, "g" + std::to_string(i)));
+      std::string name = "g";
+      name += std::to_string(i);  // built in steps: GCC 12 -Wrestrict misfires on "g" + std::string
+      in.push_back(std::make_unique<Instance>(fmu, name));
       in.back()->setup_experiment(0.0);
       in.back()->enter_initialization_mode();
       in.back()->exit_initialization_mode();
