@@ -22,15 +22,16 @@
 #include <string>
 #include <vector>
 
-#include "dieselmpc/airpath/simulator.hpp"
-#include "dieselmpc/airpath/steady_state.hpp"
+#include "dieselmpc/test_paths.hpp"
+#include "dieselmpc/dieselairpath/simulator.hpp"
+#include "dieselmpc/dieselairpath/steady_state.hpp"
 
 using namespace dieselmpc::airpath;
 
 namespace {
 
 const Parameters& params() {
-  static const Parameters p = load_parameters(DIESELMPC_AIRPATH_RESOURCE_DIR "/engine_parameters.txt");
+  static const Parameters p = load_parameters(DMPC_TEST_RESOURCES_DIR "/dieselairpath/engine_parameters.txt");
   return p;
 }
 

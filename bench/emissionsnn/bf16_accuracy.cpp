@@ -6,8 +6,8 @@
 #include <string>
 #include <vector>
 
-#include "common/csv_table.hpp"
-#include "emissionsnn/mlp_inference.hpp"
+#include "dieselmpc/csv/csv_table.hpp"
+#include "dieselmpc/emissionsnn/mlp_inference.hpp"
 
 namespace nn = dieselmpc::nn;
 

@@ -9,8 +9,8 @@
 #include <thread>
 #include <vector>
 
-#include "controller/hierarchical_controller.hpp"
-#include "lpv/lpv_file.hpp"
+#include "dieselmpc/hierarchicalmpc/hierarchical_controller.hpp"
+#include "dieselmpc/lpv/lpv_file.hpp"
 #include "synthetic_lpv.hpp"
 
 namespace dieselmpc::hierarchicalmpc {

@@ -16,10 +16,10 @@
 #include <vector>
 
 #include "algorithm/execution.hpp"
-#include "common/csv_table.hpp"
+#include "dieselmpc/csv/csv_table.hpp"
 #include "import/fmu.hpp"
 #include "dieselmpc/md/xml_io.hpp"
-#include "lpv/lpv_file.hpp"
+#include "dieselmpc/lpv/lpv_file.hpp"
 #include "plant_lpv.hpp"
 #include "system/ssp.hpp"
 #include "system/system.hpp"
@@ -440,7 +440,9 @@ TEST(HierarchicalMpcFmu, ClosedLoopWithTheAirpathPlantThroughTheMaster) {
   const ms::System sys = ms::load_ssd(ssd);  // an algebraic loop would be an error here
   // lpv: "" = the table packed in the FMU (resources/lpv/lpv_tables.txt, identified by `dieselmpc identify`).
   auto run = [&](bool empc, const std::string& lpv) {
-    ms::Execution exe(sys, {.stop = 6.0, .step = 0.01});
+    ms::ExecutionOptions options;
+    options.stop = 6.0, options.step = 0.01;
+    ms::Execution exe(sys, options);
     if (!lpv.empty()) exe.set_parameter("mpc.lpv_file", lpv);
     exe.set_parameter("mpc.empc_enabled", empc ? "true" : "false");
     exe.set_parameter("plant.init_from_inputs", "true");

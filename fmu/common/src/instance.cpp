@@ -10,6 +10,7 @@
 #include "dieselmpc/fmu/export_unit.hpp"
 #include "dieselmpc/fmu/guid.hpp"
 #include "dieselmpc/fmu/resource_uri.hpp"
+#include "dieselmpc/text/number.hpp"
 
 namespace dieselmpc::fmu {
 
@@ -27,26 +28,6 @@ const char* to_string(FmuState s) {
 }
 
 namespace {
-
-constexpr char kStateMagic[8] = {'D', 'M', 'P', 'C', 'F', 'M', 'U', 'S'};
-constexpr std::uint32_t kStateFormatVersion = 1;
-constexpr std::size_t kStateHeaderSize = 8 + 4 + 4 + 8 + 8;  // magic, version, header size,
-                                                             // total size, payload checksum
-
-std::uint64_t fnv1a64(const std::uint8_t* p, std::size_t n) {
-  std::uint64_t h = 0xcbf29ce484222325ULL;
-  for (std::size_t i = 0; i < n; ++i) {
-    h ^= p[i];
-    h *= 0x100000001b3ULL;
-  }
-  return h;
-}
-
-std::string num(double v) {
-  char buf[40];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
-  return buf;
-}
 
 std::string describe(const VariableInfo& v) {
   return "'" + v.name + "' (vr " + std::to_string(v.value_reference) + ", causality=" +
@@ -154,20 +135,20 @@ fmi2Status Instance::setup_experiment(fmi2Boolean tol_defined, fmi2Real tol, fmi
   constexpr const char* fn = "fmi2SetupExperiment";
   fmi2Status st;
   if (!allowed(fn, {FmuState::instantiated}, st)) return st;
-  if (!std::isfinite(start)) return fail(fn, "startTime is not finite (" + num(start) + ")");
+  if (!std::isfinite(start)) return fail(fn, "startTime is not finite (" + text::general(start, 17) + ")");
   if (tol_defined && !(std::isfinite(tol) && tol > 0.0))
-    return fail(fn, "tolerance must be finite and > 0, got " + num(tol));
+    return fail(fn, "tolerance must be finite and > 0, got " + text::general(tol, 17));
   if (stop_defined && !(std::isfinite(stop) && stop >= start))
-    return fail(fn, "stopTime " + num(stop) + " must be finite and >= startTime " + num(start));
+    return fail(fn, "stopTime " + text::general(stop, 17) + " must be finite and >= startTime " + text::general(start, 17));
   experiment_.tolerance_defined = tol_defined != fmi2False;
   experiment_.tolerance = tol;
   experiment_.start_time_s = start;
   experiment_.stop_time_defined = stop_defined != fmi2False;
   experiment_.stop_time_s = stop;
   time_s_ = start;
-  logger_.event(std::string(fn) + ": startTime=" + num(start) +
-                (experiment_.stop_time_defined ? " stopTime=" + num(stop) : std::string()) +
-                (experiment_.tolerance_defined ? " tolerance=" + num(tol) : std::string()));
+  logger_.event(std::string(fn) + ": startTime=" + text::general(start, 17) +
+                (experiment_.stop_time_defined ? " stopTime=" + text::general(stop, 17) : std::string()) +
+                (experiment_.tolerance_defined ? " tolerance=" + text::general(tol, 17) : std::string()));
   return fmi2OK;
 }
 
@@ -194,7 +175,7 @@ fmi2Status Instance::exit_initialization_mode() {
     if (bv.info.type == VarType::real && bv.info.causality == Causality::output &&
         !std::isfinite(*std::get<double*>(bv.ref)))
       return fail(fn, "output " + describe(bv.info) + " is " +
-                          num(*std::get<double*>(bv.ref)) + " after initialization");
+                          text::general(*std::get<double*>(bv.ref), 17) + " after initialization");
   }
   state_ = FmuState::step_complete;
   last_successful_time_s_ = time_s_;
@@ -360,10 +341,10 @@ fmi2Status Instance::set_values(const char* fn, VarType t, const fmi2ValueRefere
         signed char& excursion = input_excursion_[static_cast<std::size_t>(targets[i] - decl_.variables().data())];
         if (side != 0 && side != excursion) {
           const std::string unit = info.unit.empty() || info.unit == "1" ? "" : " " + info.unit;
-          logger_.warning(std::string(fn) + ": input '" + info.name + "' = " + num(x) + unit +
-                          " is outside its declared range [" + (info.min ? num(*info.min) : std::string("-inf")) +
-                          ", " + (info.max ? num(*info.max) : std::string("inf")) + "]" + unit + ": clamped to " +
-                          num(side < 0 ? *info.min : *info.max) + unit +
+          logger_.warning(std::string(fn) + ": input '" + info.name + "' = " + text::general(x, 17) + unit +
+                          " is outside its declared range [" + (info.min ? text::general(*info.min, 17) : std::string("-inf")) +
+                          ", " + (info.max ? text::general(*info.max, 17) : std::string("inf")) + "]" + unit + ": clamped to " +
+                          text::general(side < 0 ? *info.min : *info.max, 17) + unit +
                           " (one warning per excursion)");
           result = fmi2Warning;
         }
@@ -403,8 +384,8 @@ fmi2Status check_range(const VariableInfo& info, T x, std::string& problem) {
   std::ostringstream os;
   os.precision(17);
   os << "value " << d << " of " << describe(info) << " is outside [" 
-     << (info.min ? num(*info.min) : std::string("-inf")) << ", "
-     << (info.max ? num(*info.max) : std::string("inf")) << "]";
+     << (info.min ? text::general(*info.min, 17) : std::string("-inf")) << ", "
+     << (info.max ? text::general(*info.max, 17) : std::string("inf")) << "]";
   problem = os.str();
   return fmi2Error;
 }
@@ -445,156 +426,7 @@ fmi2Status Instance::set_string(const fmi2ValueReference vr[], size_t n, const f
                     });
 }
 
-// ---- FMU state -------------------------------------------------------------------------
-
-std::vector<std::uint8_t> Instance::save() const {
-  StateWriter w;
-  w.write_string(guid_);
-  w.write_u64(static_cast<std::uint64_t>(state_));
-  w.write_f64(time_s_);
-  w.write_f64(last_successful_time_s_);
-  w.write_bool(terminate_requested_);
-  w.write_bool(initial_outputs_dirty_);
-  w.write_bool(feedthrough_dirty_);
-  w.write_bool(experiment_.tolerance_defined);
-  w.write_f64(experiment_.tolerance);
-  w.write_f64(experiment_.start_time_s);
-  w.write_bool(experiment_.stop_time_defined);
-  w.write_f64(experiment_.stop_time_s);
-  w.write_u64(decl_.variables().size());
-  for (const auto& bv : decl_.variables()) {
-    std::visit(
-        [&](auto* p) {
-          using T = std::remove_pointer_t<decltype(p)>;
-          if constexpr (std::is_same_v<T, double>) w.write_f64(*p);
-          else if constexpr (std::is_same_v<T, std::int32_t>) w.write_i64(*p);
-          else if constexpr (std::is_same_v<T, bool>) w.write_bool(*p);
-          else w.write_string(*p);
-        },
-        bv.ref);
-  }
-  StateWriter unit_state;
-  unit_->save_state(unit_state);
-  w.write_bytes(unit_state.bytes());
-
-  const auto& payload = w.bytes();
-  std::vector<std::uint8_t> out(kStateHeaderSize + payload.size());
-  const std::uint32_t version = kStateFormatVersion;
-  const std::uint32_t header = kStateHeaderSize;
-  const std::uint64_t total = out.size();
-  const std::uint64_t sum = fnv1a64(payload.data(), payload.size());
-  std::memcpy(out.data(), kStateMagic, 8);
-  std::memcpy(out.data() + 8, &version, 4);
-  std::memcpy(out.data() + 12, &header, 4);
-  std::memcpy(out.data() + 16, &total, 8);
-  std::memcpy(out.data() + 24, &sum, 8);
-  std::memcpy(out.data() + kStateHeaderSize, payload.data(), payload.size());
-  return out;
-}
-
-void Instance::validate(const std::vector<std::uint8_t>& bytes) const {
-  if (bytes.size() < kStateHeaderSize)
-    throw StateFormatError("serialized FMU state is " + std::to_string(bytes.size()) +
-                           " bytes, shorter than its " + std::to_string(kStateHeaderSize) +
-                           "-byte header");
-  if (std::memcmp(bytes.data(), kStateMagic, 8) != 0)
-    throw StateFormatError("serialized FMU state does not start with the DMPCFMUS magic "
-                           "(not a state of a dieselmpc FMU)");
-  std::uint32_t version, header;
-  std::uint64_t total, sum;
-  std::memcpy(&version, bytes.data() + 8, 4);
-  std::memcpy(&header, bytes.data() + 12, 4);
-  std::memcpy(&total, bytes.data() + 16, 8);
-  std::memcpy(&sum, bytes.data() + 24, 8);
-  if (version != kStateFormatVersion)
-    throw StateFormatError("serialized FMU state has format version " + std::to_string(version) +
-                           "; this FMU reads version " + std::to_string(kStateFormatVersion));
-  if (header != kStateHeaderSize)
-    throw StateFormatError("serialized FMU state header size " + std::to_string(header) +
-                           " is wrong");
-  if (total != bytes.size())
-    throw StateFormatError("serialized FMU state says it is " + std::to_string(total) +
-                           " bytes but " + std::to_string(bytes.size()) + " were given");
-  if (fnv1a64(bytes.data() + kStateHeaderSize, bytes.size() - kStateHeaderSize) != sum)
-    throw StateFormatError("serialized FMU state checksum mismatch (corrupted data)");
-  StateReader r(bytes.data() + kStateHeaderSize, bytes.size() - kStateHeaderSize);
-  const std::string g = r.read_string();
-  if (g != guid_)
-    throw StateFormatError("serialized FMU state belongs to GUID " + g + ", this FMU is " + guid_);
-  const auto s = r.read_u64();
-  if (s < static_cast<std::uint64_t>(FmuState::instantiated) ||
-      s > static_cast<std::uint64_t>(FmuState::terminated))
-    throw StateFormatError("serialized FMU state has invalid machine state " + std::to_string(s));
-  r.read_f64();
-  r.read_f64();
-  r.read_bool();  // terminate requested
-  r.read_bool();  // initial outputs dirty
-  r.read_bool();  // feedthrough dirty
-  r.read_bool();  // tolerance defined
-  r.read_f64();
-  r.read_f64();
-  r.read_bool();
-  r.read_f64();
-  const auto nvars = r.read_u64();
-  if (nvars != decl_.variables().size())
-    throw StateFormatError("serialized FMU state has " + std::to_string(nvars) +
-                           " variables, this FMU declares " +
-                           std::to_string(decl_.variables().size()));
-  for (const auto& bv : decl_.variables()) {
-    switch (bv.info.type) {
-      case VarType::real: r.read_f64(); break;
-      case VarType::integer: {
-        const auto x = r.read_i64();
-        if (x < INT32_MIN || x > INT32_MAX)
-          throw StateFormatError("serialized FMU state: Integer '" + bv.info.name +
-                                 "' out of 32-bit range");
-        break;
-      }
-      case VarType::boolean: r.read_bool(); break;
-      case VarType::string: r.read_string(); break;
-    }
-  }
-  r.read_bytes();
-  if (!r.at_end())
-    throw StateFormatError("serialized FMU state has " + std::to_string(r.remaining()) +
-                           " trailing bytes");
-}
-
-void Instance::restore(const std::vector<std::uint8_t>& bytes) {
-  validate(bytes);
-  StateReader r(bytes.data() + kStateHeaderSize, bytes.size() - kStateHeaderSize);
-  r.read_string();
-  const auto s = static_cast<FmuState>(r.read_u64());
-  time_s_ = r.read_f64();
-  last_successful_time_s_ = r.read_f64();
-  terminate_requested_ = r.read_bool();
-  initial_outputs_dirty_ = r.read_bool();
-  feedthrough_dirty_ = r.read_bool();
-  experiment_.tolerance_defined = r.read_bool();
-  experiment_.tolerance = r.read_f64();
-  experiment_.start_time_s = r.read_f64();
-  experiment_.stop_time_defined = r.read_bool();
-  experiment_.stop_time_s = r.read_f64();
-  r.read_u64();
-  for (auto& bv : decl_.variables()) {
-    std::visit(
-        [&](auto* p) {
-          using T = std::remove_pointer_t<decltype(p)>;
-          if constexpr (std::is_same_v<T, double>) *p = r.read_f64();
-          else if constexpr (std::is_same_v<T, std::int32_t>) *p = static_cast<std::int32_t>(r.read_i64());
-          else if constexpr (std::is_same_v<T, bool>) *p = r.read_bool();
-          else *p = r.read_string();
-        },
-        bv.ref);
-  }
-  const auto unit_bytes = r.read_bytes();
-  StateReader ur(unit_bytes.data(), unit_bytes.size(), "hidden state of unit " + info_.model_name);
-  unit_->load_state(ur);
-  if (!ur.at_end())
-    throw StateFormatError("unit " + info_.model_name + ": load_state left " +
-                           std::to_string(ur.remaining()) + " bytes of its saved state unread");
-  state_ = s;
-}
+// ---- FMU state (the byte encoding is instance_state.cpp) ----------------------------
 
 SavedState* Instance::owned(fmi2FMUstate s) {
   auto* p = static_cast<SavedState*>(s);
@@ -632,7 +464,7 @@ fmi2Status Instance::get_fmu_state(fmi2FMUstate* s) {
   }
   target->bytes = std::move(bytes);
   *s = target;
-  logger_.event(std::string(fn) + ": saved at t=" + num(time_s_) + " (" +
+  logger_.event(std::string(fn) + ": saved at t=" + text::general(time_s_, 17) + " (" +
                 std::to_string(target->bytes.size()) + " bytes)");
   return fmi2OK;
 }
@@ -650,7 +482,7 @@ fmi2Status Instance::set_fmu_state(fmi2FMUstate s) {
   } catch (const std::exception& e) {
     return fail(fn, e.what());
   }
-  logger_.event(std::string(fn) + ": restored t=" + num(time_s_) + " state " + to_string(state_));
+  logger_.event(std::string(fn) + ": restored t=" + text::general(time_s_, 17) + " state " + to_string(state_));
   return fmi2OK;
 }
 
@@ -735,16 +567,16 @@ fmi2Status Instance::do_step(fmi2Real t, fmi2Real h, fmi2Boolean) {
   fmi2Status st;
   if (!allowed(fn, {FmuState::step_complete}, st)) return st;
   if (!std::isfinite(t) || !std::isfinite(h))
-    return fail(fn, "currentCommunicationPoint " + num(t) + " or communicationStepSize " +
-                        num(h) + " is not finite");
-  if (!(h > 0.0)) return fail(fn, "communicationStepSize must be > 0, got " + num(h));
+    return fail(fn, "currentCommunicationPoint " + text::general(t, 17) + " or communicationStepSize " +
+                        text::general(h, 17) + " is not finite");
+  if (!(h > 0.0)) return fail(fn, "communicationStepSize must be > 0, got " + text::general(h, 17));
   if (std::fabs(t - time_s_) > std::min(time_tolerance(time_s_), 0.01 * h))
-    return fail(fn, "currentCommunicationPoint " + num(t) + " differs from the FMU's time " +
-                        num(time_s_) + " (a step was skipped or repeated)");
+    return fail(fn, "currentCommunicationPoint " + text::general(t, 17) + " differs from the FMU's time " +
+                        text::general(time_s_, 17) + " (a step was skipped or repeated)");
   if (experiment_.stop_time_defined &&
       t + h > experiment_.stop_time_s + time_tolerance(experiment_.stop_time_s))
-    return fail(fn, "the step to t=" + num(t + h) + " goes beyond stopTime " +
-                        num(experiment_.stop_time_s));
+    return fail(fn, "the step to t=" + text::general(t + h, 17) + " goes beyond stopTime " +
+                        text::general(experiment_.stop_time_s, 17));
   // Within tolerance, the importer's time is authoritative: no drift from summing steps.
   const StepResult r = unit_->do_step(t, h);
   switch (r.status) {
@@ -754,15 +586,15 @@ fmi2Status Instance::do_step(fmi2Real t, fmi2Real h, fmi2Boolean) {
         if (bv.info.type == VarType::real && bv.info.causality == Causality::output &&
             !std::isfinite(*std::get<double*>(bv.ref)))
           return fail(fn, "output " + describe(bv.info) + " is " +
-                              num(*std::get<double*>(bv.ref)) + " after the step from t=" +
-                              num(t) + " (h=" + num(h) + ")" +
+                              text::general(*std::get<double*>(bv.ref), 17) + " after the step from t=" +
+                              text::general(t, 17) + " (h=" + text::general(h, 17) + ")" +
                               (r.message.empty() ? std::string() : ": " + r.message));
       }
       time_s_ = t + h;
       last_successful_time_s_ = time_s_;
       feedthrough_dirty_ = false;
       if (r.status == StepStatus::warning) {
-        logger_.warning(std::string(fn) + " t=" + num(t) + ": " + r.message);
+        logger_.warning(std::string(fn) + " t=" + text::general(t, 17) + ": " + r.message);
         return fmi2Warning;
       }
       return fmi2OK;
@@ -774,12 +606,12 @@ fmi2Status Instance::do_step(fmi2Real t, fmi2Real h, fmi2Boolean) {
       time_s_ = last;
       terminate_requested_ = r.terminate_simulation;
       state_ = FmuState::step_failed;
-      logger_.discard(std::string(fn) + " t=" + num(t) + " h=" + num(h) + ": " + r.message +
-                      " (last successful time " + num(last) + ")");
+      logger_.discard(std::string(fn) + " t=" + text::general(t, 17) + " h=" + text::general(h, 17) + ": " + r.message +
+                      " (last successful time " + text::general(last, 17) + ")");
       return fmi2Discard;
     }
     case StepStatus::error:
-      return fail(fn, "t=" + num(t) + " h=" + num(h) + ": " + r.message);
+      return fail(fn, "t=" + text::general(t, 17) + " h=" + text::general(h, 17) + ": " + r.message);
   }
   return fail(fn, "unit returned an invalid step status");
 }

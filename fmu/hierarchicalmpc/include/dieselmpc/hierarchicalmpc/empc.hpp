@@ -1,0 +1,138 @@
+#pragma once
+// The economic MPC of the paper (problem "modified emission MPC", Sec. 3.1): rate-based LPV emissions
+// prediction with the extended state (Δx, x̃_{j−1}, ũ_{j−1}), matrices at ρ_k held over the horizon,
+// condensed into a dense QP in z = (Δũ_0 … Δũ_{N−1}, ε_1 … ε_N). Formulation: docs/hierarchicalmpc.md.
+#include <Eigen/Dense>
+#include <limits>
+#include <stdexcept>
+#include <vector>
+
+#include "dieselmpc/lpv/lpv_table.hpp"
+#include "dieselmpc/hierarchicalmpc/qp_solver.hpp"
+
+namespace dieselmpc::hierarchicalmpc {
+
+class ParameterError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+struct EmpcParameters {
+  int horizon = 10;            // N
+  double sample_time_s = 0.1;  // must equal the emissions LPV sample time
+  // Stage cost, physical units (see the doc for the scaling rationale):
+  double alpha = 2e-3;  // [1/kPa²]   α (p_im_trg − p_im_adj)²
+  double beta = 2e-2;   // [1/%²]     β (chi_egr_trg − chi_egr_adj)²
+  double gamma = 0.2;   // [1/mg]     γ (w_inj_trg − w_inj_adj), ≥ 0 by the fuel constraint
+  double eta = 1e-3;    // [1/ppm]    η NOx
+  double zeta = 10.0;   // [1/%]      ζ ε (soot slack)
+  Eigen::Vector3d R = Eigen::Vector3d(0.5, 0.5, 0.5);  // on the normalised rates Δũ (dimensionless)
+  bool soot_limit_enabled = false;
+  double soot_max_pct = 5.0;
+  double fuel_min_fraction = 0.9;  // 0.9 w_trg ≤ w_adj ≤ 1.0 w_trg
+  double fuel_max_fraction = 1.0;
+  // Where the paper is silent: the adjusted targets stay within a band around the look-up targets and
+  // within what the airpath can reach, so the inner loop is never asked for the impossible.
+  double p_im_band_kPa = 40.0;
+  double chi_egr_band_pct = 15.0;
+  double p_im_min_kPa = 80.0, p_im_max_kPa = 400.0;
+  double chi_egr_min_pct = 0.0, chi_egr_max_pct = 60.0;
+  // Steady-state reachability: every planned adjusted (p_im, chi_egr) must be the settled output of the
+  // airpath LPV model for actuator positions within [actuator_min, actuator_max] (EGR %, VGT % open) at the
+  // adjusted fuel, after adding the measured bias (EmpcInput::actuator_bias_pct). The controller sets the
+  // range from the airpath MPC's limits less its feedforward margin. If the look-up target itself needs
+  // positions outside, the range is widened to include them (always feasible).
+  bool reachability_enabled = true;
+  Eigen::Vector2d actuator_min = Eigen::Vector2d(2.0, 22.0), actuator_max = Eigen::Vector2d(98.0, 98.0);
+  // ... and within ±model_window_pct of the table's steady-state positions v_ss (the calibration the model
+  // was linearised at; (EGR, VGT) in %-points, +inf = no window). The airpath model is one linearisation per
+  // (N_e, w_inj); the plant's EGR valve is not linear: at 1400 rpm its dp_im/du_egr is 0 above ~80 % open and
+  // 2-6x the model's below 50 % (hierarchicalmpc_gain_check), which the airpath FB cannot absorb (limit
+  // cycle). The VGT's gain stays within 10 % of the model's, so it gets no window by default.
+  Eigen::Vector2d model_window_pct = Eigen::Vector2d(10.0, std::numeric_limits<double>::infinity());
+  // ... and the same positions without the bias (where the FF places its command in the model) within
+  // ±ff_window_pct of v_ss. With the bias window alone, a target the FF model reaches only far outside its
+  // range saturated the FF and the FB limit-cycled on the step/ramp tip-out (EMPC-B, C, D). 20 %-points: the
+  // EMPC-D fuel-step test passes for 15-25 and fails for 10 (the window pins its EGR position) and 30.
+  Eigen::Vector2d ff_window_pct = Eigen::Vector2d(20.0, std::numeric_limits<double>::infinity());
+  bool warm_start = true;
+  QpSettings qp;
+
+  void validate() const;  // throws ParameterError naming the parameter
+};
+
+struct EmpcInput {
+  double N_e_rpm = 0;          // ρ₁
+  double w_inj_trg_mg = 0;     // ρ₂ and the fuel demand
+  double p_im_trg_kPa = 0;     // look-up target
+  double chi_egr_trg_pct = 0;  // look-up target
+  double NOx_ppm = 0;          // measured x_k
+  double soot_pct = 0;
+  // Plant positions minus the model's, measured by the airpath MPC (AirpathOutput::reach_bias); added
+  // to the model-based reach rows.
+  Eigen::Vector2d actuator_bias_pct = Eigen::Vector2d::Zero();
+};
+
+struct EmpcOutput {
+  double p_im_adj_kPa = 0;
+  double chi_egr_adj_pct = 0;
+  double w_inj_adj_mg = 0;
+  QpStatus status = QpStatus::Optimal;
+  int iterations = 0;
+  double solve_time_s = 0;
+  double soot_slack_pct = 0;  // max_j ε_j of the solution
+  bool fallback = false;      // the look-up targets were applied because the QP failed or input was invalid
+  const char* message = "";   // why, when fallback (points into the EMPC object or a literal)
+};
+
+class Empc {
+ public:
+  explicit Empc(EmpcParameters parameters);
+
+  // One EMPC sample at ρ_k from the given table. Never throws for bad measurements: falls back.
+  EmpcOutput step(const LpvTable& table, const EmpcInput& in);
+  // Builds the QP for this input without solving it or changing the memory (tests, benchmarks).
+  const QpProblem& build(const LpvTable& table, const EmpcInput& in);
+
+  void reset();  // forget the rate memory (next step initialises from the look-up targets)
+  const EmpcParameters& parameters() const { return p_; }
+  const QpProblem& problem() const { return qp_; }
+  const QpSolver& solver() const { return solver_; }
+
+  // Predictions of the last successful solve, physical units: rows j = 1..N of (NOx, soot) and rows
+  // j = 0..N−1 of (p_im, chi_egr, w_inj); slack ε_j for j = 1..N.
+  const Eigen::MatrixXd& predicted_states() const { return X_pred_; }
+  const Eigen::MatrixXd& planned_inputs() const { return U_plan_; }
+  const Eigen::VectorXd& planned_slack() const { return eps_plan_; }
+
+  // Memory of the rate-based formulation, flat (for FMU state save/restore).
+  int state_size() const;
+  void save_state(double* out) const;
+  void restore_state(const double* in);
+
+  int num_variables() const { return 4 * p_.horizon; }
+
+ private:
+  void condense(const EmissionsLpvModel& m, const AirpathLpvModel& air, const EmpcInput& in);
+  void prepare_warm_start();
+  void extract(const EmissionsLpvModel& m, const EmpcInput& in);
+
+  EmpcParameters p_;
+  QpProblem qp_;
+  QpSolver solver_;
+  // Memory: x_{k−1} (NOx, soot measured), u_{k−1} (applied adjusted targets), initialised flag,
+  // warm-start point (z, λ, μ) of the last solve.
+  bool initialised_ = false;
+  Eigen::Vector2d x_prev_ = Eigen::Vector2d::Zero();
+  Eigen::Vector3d u_prev_ = Eigen::Vector3d::Zero();
+  bool have_warm_ = false;
+  Eigen::VectorXd warm_z_, warm_lambda_, warm_mu_;
+  // Workspace of the condensation.
+  std::vector<Eigen::Matrix2d> Qsum_;            // Q_m = Σ_{q=0}^{m} Ãᵠ, m = 0..N
+  std::vector<Eigen::Matrix<double, 2, 3>> QB_;  // D_x Q_m B̃, m = 0..N−1
+  Eigen::MatrixXd X_pred_, U_plan_;
+  Eigen::VectorXd eps_plan_, empty_;
+  Eigen::Vector2d dx0_ = Eigen::Vector2d::Zero();
+};
+
+}  // namespace dieselmpc::hierarchicalmpc
