@@ -177,8 +177,8 @@ std::vector<double> HierarchicalController::save_state() const {
                    c.p_im_trg_kPa, c.chi_egr_trg_pct, c.p_im_adj_kPa, c.chi_egr_adj_pct, double(d.empc_status),
                    double(d.empc_iterations), d.empc_solve_time_s, d.soot_slack_pct, double(d.empc_fallback),
                    double(d.airpath_ff_status), double(d.airpath_fb_status), double(d.airpath_iterations),
-                   d.airpath_solve_time_s, double(d.airpath_fallback), d.empc_fallback_count,
-                   d.airpath_fallback_count, double(d.empc_sampled), double(d.airpath_sampled),
+                   d.airpath_solve_time_s, double(d.airpath_fallback), double(d.empc_fallback_count),
+                   double(d.airpath_fallback_count), double(d.empc_sampled), double(d.airpath_sampled),
                    d.u_egr_ff_pct, d.u_vgt_ff_pct, double(d.airpath_limited), reach_bias_[0], reach_bias_[1]})
     s.push_back(v);
   s.resize(size);
@@ -203,7 +203,7 @@ void HierarchicalController::restore_state(const std::vector<double>& s) {
   d.empc_status = int(v[12]); d.empc_iterations = int(v[13]); d.empc_solve_time_s = v[14]; d.soot_slack_pct = v[15];
   d.empc_fallback = v[16] != 0; d.airpath_ff_status = int(v[17]); d.airpath_fb_status = int(v[18]);
   d.airpath_iterations = int(v[19]); d.airpath_solve_time_s = v[20]; d.airpath_fallback = v[21] != 0;
-  d.empc_fallback_count = v[22]; d.airpath_fallback_count = v[23]; d.empc_sampled = v[24] != 0;
+  d.empc_fallback_count = std::int32_t(v[22]); d.airpath_fallback_count = std::int32_t(v[23]); d.empc_sampled = v[24] != 0;
   d.airpath_sampled = v[25] != 0;
   d.u_egr_ff_pct = v[26]; d.u_vgt_ff_pct = v[27]; d.airpath_limited = v[28] != 0;
   reach_bias_ << v[29], v[30];

@@ -8,6 +8,8 @@
 #include <optional>
 #include <sstream>
 #include <string>
+#include <type_traits>
+#include <variant>
 #include <vector>
 
 #include "dieselmpc/calibration/tables.hpp"
@@ -22,24 +24,9 @@ using namespace dieselmpc::fmu;
 
 class HierarchicalMpcUnit final : public Unit {
  public:
-  explicit HierarchicalMpcUnit(const UnitContext& ctx) : ctx_(ctx) {
-    const ControllerParameters d;  // start values = the library's defaults (tuning EMPC-A)
-    empc_enabled_ = d.empc_enabled;
-    alpha_ = d.empc.alpha;
-    beta_ = d.empc.beta;
-    gamma_ = d.empc.gamma;
-    eta_ = d.empc.eta;
-    zeta_ = d.empc.zeta;
-    R_p_im_ = d.empc.R(0);
-    R_chi_egr_ = d.empc.R(1);
-    R_w_inj_ = d.empc.R(2);
-    soot_limit_enabled_ = d.empc.soot_limit_enabled;
-    soot_max_ = d.empc.soot_max_pct;
-    N_empc_ = d.empc.horizon;
-    Ts_empc_ = d.empc.sample_time_s;
-    N_airpath_ = d.airpath.horizon;
-    Ts_airpath_ = d.airpath.sample_time_s;
-  }
+  // Parameters start at the library's defaults (tuning EMPC-A): the declaration binds the members of
+  // parameters_ itself, so the start values are those of ControllerParameters.
+  explicit HierarchicalMpcUnit(const UnitContext& ctx) : ctx_(ctx) {}
 
   ModelInfo model_info() const override {
     ModelInfo m;
@@ -60,91 +47,92 @@ class HierarchicalMpcUnit final : public Unit {
   }
 
   void declare(Declaration& d) override {
-    // Parameters.
-    d.boolean("empc_enabled", empc_enabled_).parameter()
+    parameters_bound_.clear();
+    // Parameters: bound to the library's ControllerParameters (and the two file names).
+    parameter(d, "empc_enabled", parameters_.empc_enabled)
         .description("true: the EMPC adjusts the targets; false: the paper's baseline (look-up targets, fuel as "
                      "demanded)");
-    d.real("alpha", alpha_).parameter().unit("1/kPa2").min(0).description("EMPC weight on (p_im_trg - p_im_adj)^2 [1/kPa^2]");
-    d.real("beta", beta_).parameter().unit("1/%2").min(0).description("EMPC weight on (chi_egr_trg - chi_egr_adj)^2 [1/%^2]");
-    d.real("gamma", gamma_).parameter().unit("1/mg").min(0).description("EMPC weight on the fuel cut w_inj_trg - w_inj_adj [1/mg]");
-    d.real("eta", eta_).parameter().unit("1/ppm").min(0).description("EMPC weight on predicted NOx [1/ppm]");
-    d.real("zeta", zeta_).parameter().unit("1/%").min(0).description("EMPC weight on the soot-limit slack [1/%]");
-    d.real("R_p_im", R_p_im_).parameter().unit("1").min(0)
+    parameter(d, "alpha", parameters_.empc.alpha).unit("1/kPa2").min(0).description("EMPC weight on (p_im_trg - p_im_adj)^2 [1/kPa^2]");
+    parameter(d, "beta", parameters_.empc.beta).unit("1/%2").min(0).description("EMPC weight on (chi_egr_trg - chi_egr_adj)^2 [1/%^2]");
+    parameter(d, "gamma", parameters_.empc.gamma).unit("1/mg").min(0).description("EMPC weight on the fuel cut w_inj_trg - w_inj_adj [1/mg]");
+    parameter(d, "eta", parameters_.empc.eta).unit("1/ppm").min(0).description("EMPC weight on predicted NOx [1/ppm]");
+    parameter(d, "zeta", parameters_.empc.zeta).unit("1/%").min(0).description("EMPC weight on the soot-limit slack [1/%]");
+    parameter(d, "R_p_im", parameters_.empc.R(0)).unit("1").min(0)
         .description("EMPC weight on the normalised rate of p_im_adj (dimensionless)");
-    d.real("R_chi_egr", R_chi_egr_).parameter().unit("1").min(0)
+    parameter(d, "R_chi_egr", parameters_.empc.R(1)).unit("1").min(0)
         .description("EMPC weight on the normalised rate of chi_egr_adj (dimensionless)");
-    d.real("R_w_inj", R_w_inj_).parameter().unit("1").min(0)
+    parameter(d, "R_w_inj", parameters_.empc.R(2)).unit("1").min(0)
         .description("EMPC weight on the normalised rate of w_inj_adj (dimensionless)");
-    d.boolean("soot_limit_enabled", soot_limit_enabled_).parameter()
+    parameter(d, "soot_limit_enabled", parameters_.empc.soot_limit_enabled)
         .description("soft soot constraint soot <= soot_max + slack over the EMPC horizon");
-    d.real("soot_max", soot_max_).parameter().unit("%").min(0).description("soot (opacity) limit of the EMPC");
-    d.integer("N_empc", N_empc_).parameter().min(1).max(200).description("EMPC horizon (samples)");
-    d.real("Ts_empc", Ts_empc_).parameter().unit("s").min(1e-4)
+    parameter(d, "soot_max", parameters_.empc.soot_max_pct).unit("%").min(0).description("soot (opacity) limit of the EMPC");
+    parameter(d, "N_empc", parameters_.empc.horizon).min(1).max(200).description("EMPC horizon (samples)");
+    parameter(d, "Ts_empc", parameters_.empc.sample_time_s).unit("s").min(1e-4)
         .description("EMPC sample time (must equal the LPV table's emissions sample time)");
-    d.integer("N_airpath", N_airpath_).parameter().min(1).max(200).description("airpath MPC horizon (samples)");
-    d.real("Ts_airpath", Ts_airpath_).parameter().unit("s").min(1e-4)
+    parameter(d, "N_airpath", parameters_.airpath.horizon).min(1).max(200).description("airpath MPC horizon (samples)");
+    parameter(d, "Ts_airpath", parameters_.airpath.sample_time_s).unit("s").min(1e-4)
         .description("airpath MPC sample time (must equal the LPV table's airpath sample time)");
-    d.string("lpv_file", lpv_file_).parameter()
+    parameter(d, "lpv_file", lpv_file_)
         .description("LPV table (dieselmpc-lpv 1): file name in resources/ or an absolute path");
-    d.string("targets_file", targets_file_).parameter()
+    parameter(d, "targets_file", targets_file_)
         .description("baseline calibration with p_im_trg, chi_egr_trg over (N_e, w_inj): file name in resources/ or "
                      "an absolute path");
-    // Inputs.
+    // Inputs: the controller's Measurements and the fuel demand.
     // Declared ranges, clamped into by the adapter with one warning per excursion: speed and fuel = the LPV
     // grid's and the plant's (fuel from 0: motoring), measurements their physical ranges.
-    d.real(signals::N_e, N_e_).input().unit("rpm").nominal(1000).range(500, 2000).description("engine speed");
-    d.real(signals::w_inj_trg, w_inj_trg_).input().unit("mg/stroke").nominal(100).range(0, 250)
+    d.real(signals::N_e, measurements_.N_e_rpm).input().unit("rpm").nominal(1000).range(500, 2000).description("engine speed");
+    d.real(signals::w_inj_trg, w_inj_trg_mg_).input().unit("mg/stroke").nominal(100).range(0, 250)
         .description("fuel demand per cylinder and cycle");
-    d.real(signals::p_im, p_im_).input().unit("kPa").nominal(100).range(10, 2000)
+    d.real(signals::p_im, measurements_.p_im_kPa).input().unit("kPa").nominal(100).range(10, 2000)
         .description("measured intake manifold pressure");
-    d.real(signals::chi_egr, chi_egr_).input().unit("%").range(0, 100).description("measured EGR rate");
-    d.real(signals::NOx, NOx_).input().unit("ppm").nominal(100).range(0, 10000)
+    d.real(signals::chi_egr, measurements_.chi_egr_pct).input().unit("%").range(0, 100).description("measured EGR rate");
+    d.real(signals::NOx, measurements_.NOx_ppm).input().unit("ppm").nominal(100).range(0, 10000)
         .description("measured engine-out NOx");
-    d.real(signals::soot, soot_).input().unit("%").range(0, 100).description("measured smoke opacity");
-    // Outputs. The loops sample their inputs at the start of a communication step and publish at its end
-    // (strictly proper): commands and diagnostics depend on no input. The look-up targets are a static map
+    d.real(signals::soot, measurements_.soot_pct).input().unit("%").range(0, 100).description("measured smoke opacity");
+    // Outputs: the controller's Commands and Diagnostics, published as they are. The loops sample their
+    // inputs at the start of a communication step and publish at its end (strictly proper): commands and diagnostics depend on no input. The look-up targets are a static map
     // of (N_e, w_inj_trg), the baseline hands them and the fuel demand straight through, and between EMPC
     // samples w_inj_adj is clamped into the band of the current demand: those feed through.
     const std::vector<std::string> schedule{signals::N_e, signals::w_inj_trg};
     // At initialization the commands are the baseline calibration's positions and the targets its look-up at
     // (N_e, w_inj_trg), the fuel the demand; the diagnostics start at their constants.
     const std::vector<std::string> initial_schedule{signals::N_e, signals::w_inj_trg, "targets_file"};
-    d.real(signals::u_egr, u_egr_).output().initial_depends_on(initial_schedule).unit("%").depends_on_nothing().description("EGR valve command, 0 = closed");
-    d.real(signals::u_vgt, u_vgt_).output().initial_depends_on(initial_schedule).unit("%").depends_on_nothing()
+    d.real(signals::u_egr, commands_.u_egr_pct).output().initial_depends_on(initial_schedule).unit("%").depends_on_nothing().description("EGR valve command, 0 = closed");
+    d.real(signals::u_vgt, commands_.u_vgt_pct).output().initial_depends_on(initial_schedule).unit("%").depends_on_nothing()
         .description("VGT command, % open (100 = fully open)");
-    d.real(signals::w_inj_adj, w_inj_adj_).output().initial_depends_on({signals::w_inj_trg}).unit("mg/stroke").depends_on({signals::w_inj_trg})
+    d.real(signals::w_inj_adj, commands_.w_inj_adj_mg).output().initial_depends_on({signals::w_inj_trg}).unit("mg/stroke").depends_on({signals::w_inj_trg})
         .description("fuel command (EMPC-adjusted, within [0.9, 1] w_inj_trg)");
-    d.real(signals::p_im_trg, p_im_trg_).output().initial_depends_on(initial_schedule).unit("kPa").depends_on(schedule).description("look-up p_im target");
-    d.real(signals::chi_egr_trg, chi_egr_trg_).output().initial_depends_on(initial_schedule).unit("%").depends_on(schedule).description("look-up EGR-rate target");
-    d.real(signals::p_im_adj, p_im_adj_).output().initial_depends_on(initial_schedule).unit("kPa").depends_on(schedule)
+    d.real(signals::p_im_trg, commands_.p_im_trg_kPa).output().initial_depends_on(initial_schedule).unit("kPa").depends_on(schedule).description("look-up p_im target");
+    d.real(signals::chi_egr_trg, commands_.chi_egr_trg_pct).output().initial_depends_on(initial_schedule).unit("%").depends_on(schedule).description("look-up EGR-rate target");
+    d.real(signals::p_im_adj, commands_.p_im_adj_kPa).output().initial_depends_on(initial_schedule).unit("kPa").depends_on(schedule)
         .description("EMPC-adjusted p_im target tracked by the airpath MPC");
-    d.real(signals::chi_egr_adj, chi_egr_adj_).output().initial_depends_on(initial_schedule).unit("%").depends_on(schedule)
+    d.real(signals::chi_egr_adj, commands_.chi_egr_adj_pct).output().initial_depends_on(initial_schedule).unit("%").depends_on(schedule)
         .description("EMPC-adjusted EGR-rate target tracked by the airpath MPC");
-    d.integer("empc_status", empc_status_).output().initial_depends_on({}).depends_on_nothing()
+    d.integer("empc_status", diagnostics_.empc_status).output().initial_depends_on({}).depends_on_nothing()
         .description("EMPC QP status: 0 optimal, 1 iteration limit, 2 primal infeasible, 3 dual infeasible, 4 "
                      "numerical failure, 5 invalid input");
-    d.integer("empc_iterations", empc_iterations_).output().initial_depends_on({}).depends_on_nothing().description("EMPC QP iterations");
-    d.real("soot_slack", soot_slack_).output().initial_depends_on({}).unit("%").depends_on_nothing()
+    d.integer("empc_iterations", diagnostics_.empc_iterations).output().initial_depends_on({}).depends_on_nothing().description("EMPC QP iterations");
+    d.real("soot_slack", diagnostics_.soot_slack_pct).output().initial_depends_on({}).unit("%").depends_on_nothing()
         .description("largest soot-limit slack of the EMPC solution");
-    d.boolean("empc_fallback", empc_fallback_).output().initial_depends_on({}).depends_on_nothing()
+    d.boolean("empc_fallback", diagnostics_.empc_fallback).output().initial_depends_on({}).depends_on_nothing()
         .description("the last EMPC sample applied the look-up targets (QP failure or invalid input)");
-    d.integer("empc_fallback_count", empc_fallback_count_).output().initial_depends_on({}).depends_on_nothing()
+    d.integer("empc_fallback_count", diagnostics_.empc_fallback_count).output().initial_depends_on({}).depends_on_nothing()
         .description("EMPC fallbacks since the start");
-    d.integer("airpath_ff_status", airpath_ff_status_).output().initial_depends_on({}).depends_on_nothing()
+    d.integer("airpath_ff_status", diagnostics_.airpath_ff_status).output().initial_depends_on({}).depends_on_nothing()
         .description("airpath feedforward QP status (codes as empc_status)");
-    d.integer("airpath_fb_status", airpath_fb_status_).output().initial_depends_on({}).depends_on_nothing()
+    d.integer("airpath_fb_status", diagnostics_.airpath_fb_status).output().initial_depends_on({}).depends_on_nothing()
         .description("airpath feedback QP status (codes as empc_status)");
-    d.integer("airpath_iterations", airpath_iterations_).output().initial_depends_on({}).depends_on_nothing()
+    d.integer("airpath_iterations", diagnostics_.airpath_iterations).output().initial_depends_on({}).depends_on_nothing()
         .description("airpath QP iterations (feedforward + feedback)");
-    d.boolean("airpath_fallback", airpath_fallback_).output().initial_depends_on({}).depends_on_nothing()
+    d.boolean("airpath_fallback", diagnostics_.airpath_fallback).output().initial_depends_on({}).depends_on_nothing()
         .description("the last airpath sample held a part of the command (QP failure or invalid input)");
-    d.integer("airpath_fallback_count", airpath_fallback_count_).output().initial_depends_on({}).depends_on_nothing()
+    d.integer("airpath_fallback_count", diagnostics_.airpath_fallback_count).output().initial_depends_on({}).depends_on_nothing()
         .description("airpath fallbacks since the start");
-    d.real("u_egr_ff", u_egr_ff_).output().initial_depends_on(initial_schedule).unit("%").depends_on_nothing()
+    d.real("u_egr_ff", diagnostics_.u_egr_ff_pct).output().initial_depends_on(initial_schedule).unit("%").depends_on_nothing()
         .description("feedforward part of the EGR command (u_egr - u_egr_ff is the feedback's)");
-    d.real("u_vgt_ff", u_vgt_ff_).output().initial_depends_on(initial_schedule).unit("%").depends_on_nothing()
+    d.real("u_vgt_ff", diagnostics_.u_vgt_ff_pct).output().initial_depends_on(initial_schedule).unit("%").depends_on_nothing()
         .description("feedforward part of the VGT command, % open");
-    d.boolean("airpath_limited", airpath_limited_).output().initial_depends_on({}).depends_on_nothing()
+    d.boolean("airpath_limited", diagnostics_.airpath_limited).output().initial_depends_on({}).depends_on_nothing()
         .description("an actuator command sits at its position limit: the adjusted targets may be out of reach");
   }
 
@@ -156,48 +144,37 @@ class HierarchicalMpcUnit final : public Unit {
     const Targets trg = targets();
     // The airpath starts from the baseline calibration's actuator positions at the initial operating point,
     // the steady state the plant initialises to when it receives them.
-    controller_->set_initial_actuators(calibration_->u_egr_pct(N_e_, w_inj_trg_), calibration_->u_vgt_pct(N_e_, w_inj_trg_));
-    u_egr_ = calibration_->u_egr_pct(N_e_, w_inj_trg_);
-    u_vgt_ = calibration_->u_vgt_pct(N_e_, w_inj_trg_);
-    w_inj_adj_ = trg.w_inj_trg_mg;
-    p_im_trg_ = p_im_adj_ = trg.p_im_trg_kPa;
-    chi_egr_trg_ = chi_egr_adj_ = trg.chi_egr_trg_pct;
-    held_w_inj_adj_ = w_inj_adj_;
-    Diagnostics initial;
-    initial.u_egr_ff_pct = u_egr_;
-    initial.u_vgt_ff_pct = u_vgt_;
-    publish_diagnostics(initial);
+    const double N_e_rpm = measurements_.N_e_rpm;
+    controller_->set_initial_actuators(calibration_->u_egr_pct(N_e_rpm, w_inj_trg_mg_),
+                                       calibration_->u_vgt_pct(N_e_rpm, w_inj_trg_mg_));
+    commands_.u_egr_pct = calibration_->u_egr_pct(N_e_rpm, w_inj_trg_mg_);
+    commands_.u_vgt_pct = calibration_->u_vgt_pct(N_e_rpm, w_inj_trg_mg_);
+    commands_.w_inj_adj_mg = trg.w_inj_trg_mg;
+    commands_.p_im_trg_kPa = commands_.p_im_adj_kPa = trg.p_im_trg_kPa;
+    commands_.chi_egr_trg_pct = commands_.chi_egr_adj_pct = trg.chi_egr_trg_pct;
+    held_w_inj_adj_ = commands_.w_inj_adj_mg;
+    diagnostics_ = Diagnostics{};
+    diagnostics_.u_egr_ff_pct = commands_.u_egr_pct;
+    diagnostics_.u_vgt_ff_pct = commands_.u_vgt_pct;
   }
 
   StepResult do_step(double t_s, double h_s) override {
     if (!controller_) return StepResult::error("HierarchicalMPC: doStep before initialization");
-    if (!(h_s <= Ts_airpath_ * (1 + 1e-6)) && !warned_coarse_) {
+    const double Ts_airpath = parameters_.airpath.sample_time_s;
+    if (!(h_s <= Ts_airpath * (1 + 1e-6)) && !warned_coarse_) {
       warned_coarse_ = true;
       std::ostringstream os;
-      os << "HierarchicalMPC: communication step " << h_s << " s is longer than Ts_airpath = " << Ts_airpath_
+      os << "HierarchicalMPC: communication step " << h_s << " s is longer than Ts_airpath = " << Ts_airpath
          << " s: both loops still sample at their own rates, but on the measurements of the step's start, held "
             "over the step; use a step <= Ts_airpath for measurements at every sample";
       ctx_.logger->warning(os.str());
     }
-    Measurements m;
-    m.N_e_rpm = N_e_;
-    m.p_im_kPa = p_im_;
-    m.chi_egr_pct = chi_egr_;
-    m.NOx_ppm = NOx_;
-    m.soot_pct = soot_;
-    const std::size_t empc_fallbacks = static_cast<std::size_t>(controller_->output().diagnostics.empc_fallback_count);
-    const std::size_t air_fallbacks = static_cast<std::size_t>(controller_->output().diagnostics.airpath_fallback_count);
-    const ControllerOutput& out = controller_->step(t_s, h_s, m, targets());
-    const Commands& c = out.commands;
-    u_egr_ = c.u_egr_pct;
-    u_vgt_ = c.u_vgt_pct;
-    held_w_inj_adj_ = c.w_inj_adj_mg;
-    w_inj_adj_ = c.w_inj_adj_mg;
-    p_im_trg_ = c.p_im_trg_kPa;
-    chi_egr_trg_ = c.chi_egr_trg_pct;
-    p_im_adj_ = c.p_im_adj_kPa;
-    chi_egr_adj_ = c.chi_egr_adj_pct;
-    publish_diagnostics(out.diagnostics);
+    const auto empc_fallbacks = controller_->output().diagnostics.empc_fallback_count;
+    const auto air_fallbacks = controller_->output().diagnostics.airpath_fallback_count;
+    const ControllerOutput& out = controller_->step(t_s, h_s, measurements_, targets());
+    commands_ = out.commands;
+    diagnostics_ = out.diagnostics;
+    held_w_inj_adj_ = commands_.w_inj_adj_mg;
     const bool new_fallback = out.diagnostics.empc_fallback_count > empc_fallbacks ||
                               out.diagnostics.airpath_fallback_count > air_fallbacks;
     if (new_fallback) return StepResult::warning(std::string("HierarchicalMPC: ") + out.diagnostics.message);
@@ -207,16 +184,16 @@ class HierarchicalMpcUnit final : public Unit {
   void update_feedthrough_outputs() override {
     if (!controller_) return;
     const Targets trg = targets();
-    p_im_trg_ = trg.p_im_trg_kPa;
-    chi_egr_trg_ = trg.chi_egr_trg_pct;
-    if (!empc_enabled_) {
-      p_im_adj_ = trg.p_im_trg_kPa;
-      chi_egr_adj_ = trg.chi_egr_trg_pct;
-      w_inj_adj_ = trg.w_inj_trg_mg;
+    commands_.p_im_trg_kPa = trg.p_im_trg_kPa;
+    commands_.chi_egr_trg_pct = trg.chi_egr_trg_pct;
+    if (!parameters_.empc_enabled) {
+      commands_.p_im_adj_kPa = trg.p_im_trg_kPa;
+      commands_.chi_egr_adj_pct = trg.chi_egr_trg_pct;
+      commands_.w_inj_adj_mg = trg.w_inj_trg_mg;
     } else {
       // As the controller does between EMPC samples: never more fuel than demanded, nor below the band.
       const EmpcParameters& e = controller_->parameters().empc;
-      w_inj_adj_ = std::clamp(held_w_inj_adj_, e.fuel_min_fraction * trg.w_inj_trg_mg,
+      commands_.w_inj_adj_mg = std::clamp(held_w_inj_adj_, e.fuel_min_fraction * trg.w_inj_trg_mg,
                               e.fuel_max_fraction * trg.w_inj_trg_mg);
     }
   }
@@ -281,24 +258,10 @@ class HierarchicalMpcUnit final : public Unit {
     for (const auto& [i, j] : table.unstable_points())
       ctx_.logger->warning("HierarchicalMPC: " + lpv.string() + ": the model at grid point (" + std::to_string(i) +
                            ", " + std::to_string(j) + ") is unstable (spectral radius >= 1)");
-    ControllerParameters p;
-    p.empc_enabled = empc_enabled_;
-    p.empc.alpha = alpha_;
-    p.empc.beta = beta_;
-    p.empc.gamma = gamma_;
-    p.empc.eta = eta_;
-    p.empc.zeta = zeta_;
-    p.empc.R = Eigen::Vector3d(R_p_im_, R_chi_egr_, R_w_inj_);
-    p.empc.soot_limit_enabled = soot_limit_enabled_;
-    p.empc.soot_max_pct = soot_max_;
-    p.empc.horizon = N_empc_;
-    p.empc.sample_time_s = Ts_empc_;
-    p.airpath.horizon = N_airpath_;
-    p.airpath.sample_time_s = Ts_airpath_;
     try {
-      p.empc.validate();
-      p.airpath.validate();
-      controller_ = std::make_unique<HierarchicalController>(std::move(table), std::move(p));
+      parameters_.empc.validate();
+      parameters_.airpath.validate();
+      controller_ = std::make_unique<HierarchicalController>(std::move(table), parameters_);
     } catch (const std::exception& e) {
       throw ParameterError(std::string("HierarchicalMPC: ") + e.what() + " (lpv_file " + lpv.string() + ")");
     }
@@ -306,39 +269,30 @@ class HierarchicalMpcUnit final : public Unit {
     built_signature_ = sig;
   }
 
+  // Declares a parameter bound to `member` and remembers the binding for parameter_signature().
+  template <class T>
+  VariableBuilder parameter(Declaration& d, const char* name, T& member) {
+    parameters_bound_.emplace_back(&member);
+    if constexpr (std::is_same_v<T, double>) return d.real(name, member).parameter();
+    else if constexpr (std::is_same_v<T, std::int32_t>) return d.integer(name, member).parameter();
+    else if constexpr (std::is_same_v<T, bool>) return d.boolean(name, member).parameter();
+    else return d.string(name, member).parameter();
+  }
+
   // Parameters may still be set in initialization mode: the controller is rebuilt when any changed.
   std::string parameter_signature() const {
     std::ostringstream os;
     os.precision(17);
-    os << empc_enabled_ << ' ' << alpha_ << ' ' << beta_ << ' ' << gamma_ << ' ' << eta_ << ' ' << zeta_ << ' '
-       << R_p_im_ << ' ' << R_chi_egr_ << ' ' << R_w_inj_ << ' ' << soot_limit_enabled_ << ' ' << soot_max_ << ' '
-       << N_empc_ << ' ' << Ts_empc_ << ' ' << N_airpath_ << ' ' << Ts_airpath_ << '\n'
-       << lpv_file_ << '\n' << targets_file_;
+    for (const VariableRef& ref : parameters_bound_) std::visit([&os](const auto* v) { os << *v << '\n'; }, ref);
     return os.str();
   }
 
   Targets targets() const {
     Targets t;
-    t.w_inj_trg_mg = w_inj_trg_;
-    t.p_im_trg_kPa = calibration_->p_im_trg_kPa(N_e_, w_inj_trg_);
-    t.chi_egr_trg_pct = calibration_->chi_egr_trg_pct(N_e_, w_inj_trg_);
+    t.w_inj_trg_mg = w_inj_trg_mg_;
+    t.p_im_trg_kPa = calibration_->p_im_trg_kPa(measurements_.N_e_rpm, w_inj_trg_mg_);
+    t.chi_egr_trg_pct = calibration_->chi_egr_trg_pct(measurements_.N_e_rpm, w_inj_trg_mg_);
     return t;
-  }
-
-  void publish_diagnostics(const Diagnostics& d) {
-    empc_status_ = d.empc_status;
-    empc_iterations_ = d.empc_iterations;
-    soot_slack_ = d.soot_slack_pct;
-    empc_fallback_ = d.empc_fallback;
-    empc_fallback_count_ = static_cast<std::int32_t>(d.empc_fallback_count);
-    airpath_ff_status_ = d.airpath_ff_status;
-    airpath_fb_status_ = d.airpath_fb_status;
-    airpath_iterations_ = d.airpath_iterations;
-    airpath_fallback_ = d.airpath_fallback;
-    airpath_fallback_count_ = static_cast<std::int32_t>(d.airpath_fallback_count);
-    u_egr_ff_ = d.u_egr_ff_pct;
-    u_vgt_ff_ = d.u_vgt_ff_pct;
-    airpath_limited_ = d.airpath_limited;
   }
 
   UnitContext ctx_;
@@ -348,26 +302,17 @@ class HierarchicalMpcUnit final : public Unit {
   double held_w_inj_adj_ = 0;  // the controller's fuel command before the feedthrough clamp
   bool warned_coarse_ = false;
 
-  // parameters
-  bool empc_enabled_ = true;
-  double alpha_ = 0, beta_ = 0, gamma_ = 0, eta_ = 0, zeta_ = 0, R_p_im_ = 0, R_chi_egr_ = 0, R_w_inj_ = 0;
-  bool soot_limit_enabled_ = false;
-  double soot_max_ = 0;
-  std::int32_t N_empc_ = 0, N_airpath_ = 0;
-  double Ts_empc_ = 0, Ts_airpath_ = 0;
+  // The variables, bound by declare(): the controller's own structs wherever it has one.
+  ControllerParameters parameters_;  // start values = the library's defaults (tuning EMPC-A)
   std::string lpv_file_ = "lpv_tables.txt";
   std::string targets_file_ = "baseline_calibration.csv";
+  std::vector<VariableRef> parameters_bound_;  // every parameter's binding, in declaration order
   // inputs (start values: a mid-load point of the calibration grid)
-  double N_e_ = 1300, w_inj_trg_ = 100, p_im_ = 150, chi_egr_ = 10, NOx_ = 500, soot_ = 1;
+  Measurements measurements_{.N_e_rpm = 1300, .p_im_kPa = 150, .chi_egr_pct = 10, .NOx_ppm = 500, .soot_pct = 1};
+  double w_inj_trg_mg_ = 100;
   // outputs
-  double u_egr_ = 0, u_vgt_ = 0, w_inj_adj_ = 0, p_im_trg_ = 0, chi_egr_trg_ = 0, p_im_adj_ = 0, chi_egr_adj_ = 0;
-  std::int32_t empc_status_ = 0, empc_iterations_ = 0, empc_fallback_count_ = 0;
-  double soot_slack_ = 0;
-  bool empc_fallback_ = false;
-  std::int32_t airpath_ff_status_ = 0, airpath_fb_status_ = 0, airpath_iterations_ = 0, airpath_fallback_count_ = 0;
-  bool airpath_fallback_ = false;
-  double u_egr_ff_ = 0, u_vgt_ff_ = 0;
-  bool airpath_limited_ = false;
+  Commands commands_;
+  Diagnostics diagnostics_;
 };
 
 }  // namespace dieselmpc::hierarchicalmpc

@@ -1,6 +1,7 @@
 #pragma once
 // The HierarchicalMPC controller object the FMU unit wraps: EMPC (outer, slow) over the airpath MPC
 // (inner, fast), multi-rate inside, safe fallbacks, diagnostics and pointer-free state save/restore.
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -52,7 +53,7 @@ struct Diagnostics {
   double u_egr_ff_pct = 0, u_vgt_ff_pct = 0;  // feedforward part of the command (the rest is feedback)
   // An actuator sits at a position limit: the adjusted targets may be out of the plant's reach.
   bool airpath_limited = false;
-  double empc_fallback_count = 0, airpath_fallback_count = 0;  // totals since reset
+  std::int32_t empc_fallback_count = 0, airpath_fallback_count = 0;  // totals since reset
   bool empc_sampled = false, airpath_sampled = false;          // this call ran the loop
   int empc_samples = 0, airpath_samples = 0;  // how many sample instants of each loop this call's step held
   const char* message = "";     // the latest fallback reason (valid until the next step)
