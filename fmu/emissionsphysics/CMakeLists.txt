@@ -1,11 +1,9 @@
-# EmissionsPhysics: the virtual test cell's engine-out NOx/soot model (emissions-physics.md §B)
-# and the test-cell analyser model, as a plain C++ library. No dependency on the plant: the unit
+# EmissionsPhysics: the virtual test cell's engine-out NOx/soot model (emissions-physics.md §B), as a
+# plain C++ library (the test cell's analysers are master/dyno's sensor model). No dependency on the plant: the unit
 # receives the plant's signals through its inputs.
 add_library(dmpc_emissions_physics STATIC
   src/errors.cpp
   src/model.cpp
-  src/noise.cpp
-  src/sensor.cpp
 )
 add_library(dieselmpc::emissionsphysics ALIAS dmpc_emissions_physics)
 target_include_directories(dmpc_emissions_physics PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

@@ -1,8 +1,7 @@
-# EmissionsPhysics tests. The formula and sensor suites need only the library; the checkpoint and tip-in
-# suites take their operating points from the plant library (steady-state solver, CVODE simulator).
+# EmissionsPhysics tests. The formula suite needs only the library (the test-cell analysers are tested in
+# tests/dyno/test_sensor.cpp); the checkpoint and tip-in suites take their operating points from the plant library (steady-state solver, CVODE simulator).
 add_executable(dmpc_emissions_physics_tests
   test_formulas.cpp
-  test_sensor.cpp
 )
 target_link_libraries(dmpc_emissions_physics_tests PRIVATE dmpc_emissions_physics GTest::gtest_main)
 gtest_discover_tests(dmpc_emissions_physics_tests DISCOVERY_TIMEOUT 60)

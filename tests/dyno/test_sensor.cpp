@@ -8,13 +8,14 @@
 #include <vector>
 
 #include "dieselmpc/emissionsphysics/errors.hpp"
-#include "dieselmpc/emissionsphysics/sensor.hpp"
+#include "dyno/sensors.hpp"
 
 namespace ep = dieselmpc::emissionsphysics;
+namespace dyno = dieselmpc::dyno;
 
 namespace {
-ep::AnalyserSpec spec(double delay, double tau, ep::InputHold hold = ep::InputHold::linear) {
-  ep::AnalyserSpec s;
+dyno::AnalyserSpec spec(double delay, double tau, dyno::InputHold hold = dyno::InputHold::linear) {
+  dyno::AnalyserSpec s;
   s.transport_delay_s = delay;
   s.time_constant_s = tau;
   s.hold = hold;
@@ -24,7 +25,7 @@ ep::AnalyserSpec spec(double delay, double tau, ep::InputHold hold = ep::InputHo
 
 TEST(EmissionsPhysicsSensor, StepResponseIsDelayedExponential) {
   // Zero-order hold: the sample at t = 1 s holds from 1 s on, so the analyser sees a clean step at 1.2 s.
-  ep::AnalyserDynamics a("NOx", spec(0.2, 0.35, ep::InputHold::zero_order));
+  dyno::AnalyserDynamics a("NOx", spec(0.2, 0.35, dyno::InputHold::zero_order));
   a.initialize(0.0, 100.0);
   for (int k = 1; k <= 500; ++k) {
     const double t = 0.01 * k;
@@ -37,7 +38,7 @@ TEST(EmissionsPhysicsSensor, StepResponseIsDelayedExponential) {
 TEST(EmissionsPhysicsSensor, RampResponseClosedForm) {
   // Input u = 50 t (t >= 0), delay d, lag tau: y = 50 (s - tau (1 - exp(-s/tau))), s = t - d > 0.
   const double d = 0.15, tau = 0.1;
-  ep::AnalyserDynamics a("opacity", spec(d, tau));
+  dyno::AnalyserDynamics a("opacity", spec(d, tau));
   a.initialize(0.0, 0.0);
   for (int k = 1; k <= 300; ++k) {
     const double t = 0.013 * k;  // a sample time that does not divide the delay
@@ -57,7 +58,7 @@ TEST(EmissionsPhysicsSensor, SameReadingsForAnySampleTime) {
     const double w = t / 0.1 - i;
     return knots[i] + w * (knots[i + 1] - knots[i]);
   };
-  ep::AnalyserDynamics coarse("NOx", spec(0.2, 0.35)), fine("NOx", spec(0.2, 0.35)), odd("NOx", spec(0.2, 0.35));
+  dyno::AnalyserDynamics coarse("NOx", spec(0.2, 0.35)), fine("NOx", spec(0.2, 0.35)), odd("NOx", spec(0.2, 0.35));
   coarse.initialize(0, u(0));
   fine.initialize(0, u(0));
   odd.initialize(0, u(0));
@@ -78,7 +79,7 @@ TEST(EmissionsPhysicsSensor, SameReadingsForAnySampleTime) {
 }
 
 TEST(EmissionsPhysicsSensor, PureDelayWithoutLag) {
-  ep::AnalyserDynamics a("delay", spec(0.25, 0.0));
+  dyno::AnalyserDynamics a("delay", spec(0.25, 0.0));
   a.initialize(0.0, 1.0);
   for (int k = 1; k <= 100; ++k) {
     const double t = 0.05 * k;
@@ -88,14 +89,14 @@ TEST(EmissionsPhysicsSensor, PureDelayWithoutLag) {
 }
 
 TEST(EmissionsPhysicsSensor, HistoryStaysBounded) {
-  ep::AnalyserDynamics a("NOx", spec(0.2, 0.35));
+  dyno::AnalyserDynamics a("NOx", spec(0.2, 0.35));
   a.initialize(0.0, 0.0);
   for (int k = 1; k <= 20000; ++k) a.update(0.001 * k, std::sin(0.001 * k));
   EXPECT_LE(a.state().hist_t_s.size(), 202u);  // 0.2 s at 1 kHz, plus the bracketing samples
 }
 
 TEST(EmissionsPhysicsSensor, ErrorsNameTheProblem) {
-  ep::AnalyserDynamics a("NOx", spec(0.2, 0.35));
+  dyno::AnalyserDynamics a("NOx", spec(0.2, 0.35));
   EXPECT_THROW(a.update(0.1, 1.0), ep::UsageError);  // before initialize
   a.initialize(0.0, 1.0);
   a.update(1.0, 2.0);
@@ -113,17 +114,17 @@ TEST(EmissionsPhysicsSensor, ErrorsNameTheProblem) {
     EXPECT_NE(std::string(e.what()).find("t = 1.1 s"), std::string::npos) << e.what();
   }
   EXPECT_DOUBLE_EQ(a.update(1.0, 5.0), a.reading());  // same time: no change
-  EXPECT_THROW(ep::AnalyserDynamics("x", spec(-0.1, 0.3)), ep::InvalidParameterError);
-  EXPECT_THROW(ep::AnalyserDynamics("x", spec(0.1, std::numeric_limits<double>::infinity())),
+  EXPECT_THROW(dyno::AnalyserDynamics("x", spec(-0.1, 0.3)), ep::InvalidParameterError);
+  EXPECT_THROW(dyno::AnalyserDynamics("x", spec(0.1, std::numeric_limits<double>::infinity())),
                ep::InvalidParameterError);
 }
 
 TEST(EmissionsPhysicsSensor, NoiseIsSeededWithConfiguredLevel) {
-  ep::TestCellSensorsConfig cfg;
+  dyno::TestCellSensorsConfig cfg;
   cfg.seed = 7;
-  ep::TestCellSensors a(ep::Parameters{}, cfg), b(ep::Parameters{}, cfg);
+  dyno::TestCellSensors a(ep::Parameters{}, cfg), b(ep::Parameters{}, cfg);
   cfg.seed = 8;
-  ep::TestCellSensors c(ep::Parameters{}, cfg);
+  dyno::TestCellSensors c(ep::Parameters{}, cfg);
   a.initialize(0, 500, 20);
   b.initialize(0, 500, 20);
   c.initialize(0, 500, 20);
@@ -158,7 +159,7 @@ TEST(EmissionsPhysicsSensor, NoiseIsSeededWithConfiguredLevel) {
 }
 
 TEST(EmissionsPhysicsSensor, GaussianSourceMoments) {
-  ep::GaussianNoise g(12345);
+  dyno::GaussianNoise g(12345);
   const int n = 200000;
   double m1 = 0, m2 = 0, m4 = 0;
   int beyond3 = 0;
@@ -180,20 +181,20 @@ TEST(EmissionsPhysicsSensor, GaussianSourceIsSplitmix64BoxMuller) {
   // splitmix64 from state 0 outputs 0xe220a8397b1dcdaf, 0x6e789e6aa1b965f4 (the published reference
   // sequence); Box-Muller of their top 53 bits is -0.45275774021745807. A dataset generated with a seed is
   // reproducible only while this holds.
-  ep::GaussianNoise g(0);
+  dyno::GaussianNoise g(0);
   EXPECT_NEAR(g.next(), -0.45275774021745807, 1e-15);
   EXPECT_EQ(g.state(), 2 * 0x9E3779B97F4A7C15ULL);
 }
 
 TEST(EmissionsPhysicsSensor, OpacimeterLagsConcentrationNotOpacity) {
   // The chamber gas lags; the opacity is Beer-Lambert of the lagged concentration.
-  ep::TestCellSensorsConfig cfg;
+  dyno::TestCellSensorsConfig cfg;
   cfg.noise_enabled = false;
-  cfg.smoke.hold = ep::InputHold::zero_order;  // the step fed at 10 ms holds from 10 ms on
+  cfg.smoke.hold = dyno::InputHold::zero_order;  // the step fed at 10 ms holds from 10 ms on
   const ep::Parameters P{};
-  ep::TestCellSensors s(P, cfg);
+  dyno::TestCellSensors s(P, cfg);
   s.initialize(0, 800, 5);
-  ep::TestCellReading r{};
+  dyno::TestCellReading r{};
   for (int k = 1; k <= 30; ++k) r = s.update(0.01 * k, 800, 400);
   const double C = 5 + 395 * (1 - std::exp(-(0.30 - 0.01 - 0.15) / 0.10));
   EXPECT_NEAR(r.soot_mg_m3_clean, C, 1e-9);
@@ -205,18 +206,18 @@ TEST(EmissionsPhysicsSensor, OpacimeterLagsConcentrationNotOpacity) {
 
 TEST(EmissionsPhysicsSensor, SaveRestoreContinuesBitIdentically) {
   const ep::Parameters P{};
-  ep::TestCellSensorsConfig cfg;
+  dyno::TestCellSensorsConfig cfg;
   cfg.seed = 99;
-  ep::TestCellSensors a(P, cfg);
+  dyno::TestCellSensors a(P, cfg);
   a.initialize(0, 300, 10);
   auto nox = [](double t) { return 300 + 250 * std::sin(t); };
   auto soot = [](double t) { return 10 + 40 * std::fabs(std::cos(0.7 * t)); };
   for (int k = 1; k <= 123; ++k) a.update(0.05 * k, nox(0.05 * k), soot(0.05 * k));
   const std::vector<std::uint8_t> blob = a.save_state();
-  std::vector<ep::TestCellReading> cont;
+  std::vector<dyno::TestCellReading> cont;
   for (int k = 124; k <= 300; ++k) cont.push_back(a.update(0.05 * k, nox(0.05 * k), soot(0.05 * k)));
 
-  ep::TestCellSensors b(P, cfg);  // fresh instance, never initialized
+  dyno::TestCellSensors b(P, cfg);  // fresh instance, never initialized
   b.load_state(blob);
   for (int k = 124; k <= 300; ++k) {
     const auto r = b.update(0.05 * k, nox(0.05 * k), soot(0.05 * k));
@@ -233,12 +234,12 @@ TEST(EmissionsPhysicsSensor, SaveRestoreContinuesBitIdentically) {
 
 TEST(EmissionsPhysicsSensor, RejectsForeignOrCorruptState) {
   const ep::Parameters P{};
-  ep::TestCellSensors a(P, {});
+  dyno::TestCellSensors a(P, {});
   a.initialize(0, 300, 10);
   a.update(0.1, 310, 11);
   std::vector<std::uint8_t> blob = a.save_state();
 
-  ep::TestCellSensors b(P, {});
+  dyno::TestCellSensors b(P, {});
   b.initialize(0, 1, 1);
   auto truncated = blob;
   truncated.resize(blob.size() - 5);
@@ -252,9 +253,9 @@ TEST(EmissionsPhysicsSensor, RejectsForeignOrCorruptState) {
   // The unchanged sensor still works after the rejected loads.
   EXPECT_NO_THROW(b.update(0.1, 1, 1));
 
-  ep::TestCellSensorsConfig other;
+  dyno::TestCellSensorsConfig other;
   other.nox.time_constant_s = 0.5;
-  ep::TestCellSensors c(P, other);
+  dyno::TestCellSensors c(P, other);
   try {
     c.load_state(blob);
     ADD_FAILURE() << "state of another configuration accepted";
@@ -264,16 +265,16 @@ TEST(EmissionsPhysicsSensor, RejectsForeignOrCorruptState) {
 }
 
 TEST(EmissionsPhysicsSensor, ReadingsStayInAnalyserRange) {
-  ep::TestCellSensorsConfig cfg;
+  dyno::TestCellSensorsConfig cfg;
   cfg.nox.noise_abs = 50;  // large noise around zero gas
   cfg.smoke.noise_abs = 5;
-  ep::TestCellSensors s(ep::Parameters{}, cfg);
+  dyno::TestCellSensors s(ep::Parameters{}, cfg);
   s.initialize(0, 0, 0);
   for (int k = 1; k <= 2000; ++k) {
     const auto r = s.update(0.1 * k, 0, k % 2 ? 0 : 5000);
     ASSERT_GE(r.NOx_ppm, 0);
     ASSERT_GE(r.opacity_pct, 0);
-    ASSERT_LE(r.opacity_pct, ep::TestCellSensors::opacity_max_pct);
+    ASSERT_LE(r.opacity_pct, dyno::TestCellSensors::opacity_max_pct);
     ASSERT_TRUE(std::isfinite(r.soot_mg_m3));
   }
   EXPECT_THROW(s.update(300, -1, 0), ep::InvalidInputError);
