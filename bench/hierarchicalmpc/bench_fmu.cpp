@@ -16,7 +16,7 @@
 
 #include "import/fmu.hpp"
 #include "dieselmpc/lpv/lpv_file.hpp"
-#include "plant_lpv.hpp"
+#include "dieselmpc/hierarchicalmpc/reference/plant_lpv.hpp"
 
 namespace fs = std::filesystem;
 namespace ms = dieselmpc::master;
@@ -74,9 +74,10 @@ const std::string& table_file() {
   static const std::string f = [] {
     const fs::path p = fs::temp_directory_path() / ("hmpc_bench_" + std::to_string(::getpid()) + ".lpv");
     dieselmpc::hierarchicalmpc::write_lpv_table_file(
-        p.string(), dieselmpc::hierarchicalmpc::test::plant_linearised_table(
+        p.string(), dieselmpc::hierarchicalmpc::reference::plant_linearised_table(
                         {1100, 1300, 1500, 1700, 1850}, {75, 100, 125, 150, 175, 200},
-                        DIESELMPC_RESOURCES_DIR "/calibration/baseline_calibration.csv"));
+                        DIESELMPC_RESOURCES_DIR "/calibration/baseline_calibration.csv",
+                        DIESELMPC_RESOURCES_DIR "/dieselairpath/engine_parameters.txt"));
     return p.string();
   }();
   return f;

@@ -14,8 +14,8 @@
 #include <vector>
 
 #include "dieselmpc/hierarchicalmpc/hierarchical_controller.hpp"
-#include "qp_reference.hpp"
-#include "synthetic_lpv.hpp"
+#include "dieselmpc/hierarchicalmpc/reference/qp_reference.hpp"
+#include "dieselmpc/hierarchicalmpc/reference/synthetic_lpv.hpp"
 
 namespace hm = dieselmpc::hierarchicalmpc;
 
@@ -62,7 +62,7 @@ double cpu_us() {
 // each timed on its own. Synthetic engine: N_e 800…2400 rpm over 0…100 % speed, w_inj 10…130 mg over
 // 0…100 % torque; airpath and emissions plants with gain and offset mismatch.
 void BM_HierarchyWhtc(benchmark::State& state) {
-  const hm::LpvTable table = hm::test::synthetic_table();
+  const hm::LpvTable table = hm::reference::synthetic_table();
   static const std::vector<CyclePoint> cycle = load_cycle();  // benchmark program only, read once
   hm::EmpcParameters pe;
   pe.horizon = static_cast<int>(state.range(0));
@@ -80,8 +80,8 @@ void BM_HierarchyWhtc(benchmark::State& state) {
     hm::AirpathMpc airpath(pa);
     Eigen::Matrix2d gain;
     gain << 0.85, 0.05, -0.05, 1.15;
-    hm::test::AirpathPlant air{&table, gain, Eigen::Vector2d(0.2, -0.05)};
-    hm::test::EmissionsPlant emis{&table, 1.1, Eigen::Vector2d(2.0, 0.0)};
+    hm::reference::AirpathPlant air{&table, gain, Eigen::Vector2d(0.2, -0.05)};
+    hm::reference::EmissionsPlant emis{&table, 1.1, Eigen::Vector2d(2.0, 0.0)};
     air.z = table.airpath_at(800, 10).z_ss;
     emis.x = table.emissions_at(800, 10).x_ss;
     te.clear();
@@ -97,7 +97,7 @@ void BM_HierarchyWhtc(benchmark::State& state) {
       const double N_e = 800 + 16.0 * std::clamp(n, 0.0, 100.0);
       const double w = 10 + 1.2 * std::clamp(m, 0.0, 100.0);
       if (k % 2 == 0) {
-        const hm::EmpcInput in{N_e, w, hm::test::synthetic_p_im_kPa(N_e, w), hm::test::synthetic_chi_egr_pct(N_e, w),
+        const hm::EmpcInput in{N_e, w, hm::reference::synthetic_p_im_kPa(N_e, w), hm::reference::synthetic_chi_egr_pct(N_e, w),
                                emis.x[0], emis.x[1]};
         const double c0 = cpu_us();
         e = empc.step(table, in);
@@ -141,14 +141,14 @@ BENCHMARK(BM_HierarchyWhtc)
 
 // The bare EMPC QP (40 variables, 40 two-sided rows at N = 10), cold solve, built once.
 void BM_EmpcQp(benchmark::State& state) {
-  const hm::LpvTable table = hm::test::synthetic_table();
+  const hm::LpvTable table = hm::reference::synthetic_table();
   hm::EmpcParameters p;
   p.horizon = static_cast<int>(state.range(0));
   p.soot_limit_enabled = true;
   p.soot_max_pct = 3.0;
   p.eta = 5e-3;
   hm::Empc empc(p);
-  hm::EmpcInput in{1500, 60, hm::test::synthetic_p_im_kPa(1500, 60), hm::test::synthetic_chi_egr_pct(1500, 60), 950, 3.2};
+  hm::EmpcInput in{1500, 60, hm::reference::synthetic_p_im_kPa(1500, 60), hm::reference::synthetic_chi_egr_pct(1500, 60), 950, 3.2};
   const hm::QpProblem qp = empc.build(table, in);
   hm::QpSolver solver;
   int iterations = 0;
@@ -165,20 +165,20 @@ BENCHMARK(BM_EmpcQp)->Arg(5)->Arg(10)->Arg(20)->Arg(40)->Unit(benchmark::kMicros
 // The same QP with NLopt's SLSQP from z = 0 (the second solver of the tests), for comparison.
 // objective_gap: SLSQP's objective minus the IPM's (≥ 0 up to SLSQP's tolerance).
 void BM_EmpcQpNloptSlsqp(benchmark::State& state) {
-  const hm::LpvTable table = hm::test::synthetic_table();
+  const hm::LpvTable table = hm::reference::synthetic_table();
   hm::EmpcParameters p;
   p.horizon = static_cast<int>(state.range(0));
   p.soot_limit_enabled = true;
   p.soot_max_pct = 3.0;
   p.eta = 5e-3;
   hm::Empc empc(p);
-  hm::EmpcInput in{1500, 60, hm::test::synthetic_p_im_kPa(1500, 60), hm::test::synthetic_chi_egr_pct(1500, 60), 950, 3.2};
+  hm::EmpcInput in{1500, 60, hm::reference::synthetic_p_im_kPa(1500, 60), hm::reference::synthetic_chi_egr_pct(1500, 60), 950, 3.2};
   const hm::QpProblem qp = empc.build(table, in);
   hm::QpSolver ipm;
   ipm.solve(qp);
   double gap = 0;
   for (auto _ : state) {
-    const auto x = hm::test::nlopt_qp(qp, Eigen::VectorXd::Zero(qp.num_variables()));
+    const auto x = hm::reference::nlopt_qp(qp, Eigen::VectorXd::Zero(qp.num_variables()));
     gap = x ? qp.objective(*x) - ipm.result().objective : std::nan("");
   }
   state.counters["objective_gap"] = gap;

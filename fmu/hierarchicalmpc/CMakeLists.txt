@@ -12,6 +12,9 @@ target_include_directories(dieselmpc_hierarchicalmpc PUBLIC ${CMAKE_CURRENT_SOUR
 target_link_libraries(dieselmpc_hierarchicalmpc PUBLIC dieselmpc::lpv Eigen3::Eigen)
 target_compile_features(dieselmpc_hierarchicalmpc PUBLIC cxx_std_20)
 
+# The references the library is tested and benchmarked against (not linked into the FMU).
+add_subdirectory(reference)
+
 # The FMU: <build>/fmus/HierarchicalMPC.fmu. The look-up targets are read with dieselmpc::calibration (static, PIC,
 # std only through dieselmpc::csv; no NLopt, no libxml2). Resources: the baseline calibration and the identified
 # LPV table(s) resources/lpv/lpv*.txt written by `dieselmpc identify` (not its validation figures); the glob

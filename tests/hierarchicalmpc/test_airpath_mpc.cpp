@@ -7,8 +7,8 @@
 #include <string>
 
 #include "dieselmpc/hierarchicalmpc/airpath_mpc.hpp"
-#include "qp_reference.hpp"
-#include "synthetic_lpv.hpp"
+#include "dieselmpc/hierarchicalmpc/reference/qp_reference.hpp"
+#include "dieselmpc/hierarchicalmpc/reference/synthetic_lpv.hpp"
 
 namespace dieselmpc::hierarchicalmpc {
 namespace {
@@ -26,10 +26,10 @@ struct LoopResult {
 LoopResult closed_loop(const LpvTable& t, AirpathMpcParameters p, const Eigen::Matrix2d& gain, const Eigen::Vector2d& offset,
                 const Eigen::Vector2d& step1, const Eigen::Vector2d& step2, int steps = 240) {
   AirpathMpc mpc(p);
-  test::AirpathPlant plant{&t, gain, offset};
+  reference::AirpathPlant plant{&t, gain, offset};
   const double N_e = 1500, w = 60;
   plant.z = t.airpath_at(N_e, w).z_ss;
-  const Eigen::Vector2d base(test::synthetic_p_im_kPa(N_e, w), test::synthetic_chi_egr_pct(N_e, w));
+  const Eigen::Vector2d base(reference::synthetic_p_im_kPa(N_e, w), reference::synthetic_chi_egr_pct(N_e, w));
   LoopResult r;
   Eigen::Vector2d v_prev = t.airpath_at(N_e, w).v_ss, ref = base;
   for (int k = 0; k < steps; ++k) {
@@ -58,7 +58,7 @@ LoopResult closed_loop(const LpvTable& t, AirpathMpcParameters p, const Eigen::M
 }
 
 TEST(AirpathMpc, FeedbackGivesOffsetFreeTrackingUnderModelMismatch) {
-  const LpvTable t = test::synthetic_table();
+  const LpvTable t = reference::synthetic_table();
   Eigen::Matrix2d gain;
   gain << 0.7, 0.1, -0.1, 1.25;  // actuator effectiveness off by 25-30 % and cross-coupled
   const Eigen::Vector2d offset(0.4, -0.15);  // constant disturbance, kPa and % per step
@@ -78,7 +78,7 @@ TEST(AirpathMpc, FeedbackGivesOffsetFreeTrackingUnderModelMismatch) {
 }
 
 TEST(AirpathMpc, FeedforwardAloneTracksAnExactModel) {
-  const LpvTable t = test::synthetic_table();
+  const LpvTable t = reference::synthetic_table();
   AirpathMpcParameters p;
   p.feedback_enabled = false;
   const LoopResult r = closed_loop(t, p, Eigen::Matrix2d::Identity(), Eigen::Vector2d::Zero(), {6.0, -1.5}, {-4.0, 2.0});
@@ -87,7 +87,7 @@ TEST(AirpathMpc, FeedforwardAloneTracksAnExactModel) {
 }
 
 TEST(AirpathMpc, ActuatorLimitsAndRatesHoldInClosedLoop) {
-  const LpvTable t = test::synthetic_table();
+  const LpvTable t = reference::synthetic_table();
   AirpathMpcParameters p;
   Eigen::Matrix2d gain;
   gain << 0.8, 0, 0, 0.8;
@@ -103,13 +103,13 @@ TEST(AirpathMpc, ActuatorLimitsAndRatesHoldInClosedLoop) {
 }
 
 TEST(AirpathMpc, BothQpsMeetKktIndependently) {
-  const LpvTable t = test::synthetic_table();
+  const LpvTable t = reference::synthetic_table();
   AirpathMpc mpc(AirpathMpcParameters{});
   AirpathInput in{1500, 60, 190, 22, 170, 25};
   for (int k = 0; k < 3; ++k) ASSERT_FALSE(mpc.step(t, in).fb_fallback);
   for (const auto* pr : {&mpc.ff_problem(), &mpc.fb_problem()}) {
     const QpSolver& s = pr == &mpc.ff_problem() ? mpc.ff_solver() : mpc.fb_solver();
-    const auto k = test::check_kkt(*pr, s.x(), s.y(), s.lambda(), s.mu());
+    const auto k = reference::check_kkt(*pr, s.x(), s.y(), s.lambda(), s.mu());
     EXPECT_LT(k.stationarity, 1e-6 * std::max(1.0, pr->f.lpNorm<Eigen::Infinity>()));
     EXPECT_LT(k.primal, 1e-6);
     EXPECT_LT(k.dual_sign, 1e-9);
@@ -119,7 +119,7 @@ TEST(AirpathMpc, BothQpsMeetKktIndependently) {
 
 TEST(AirpathMpc, MoreBoostClosesTheVgtInOurConvention) {
   // u_vgt is % open (100 = fully open): raising the p_im target must lower u_vgt.
-  const LpvTable t = test::synthetic_table();
+  const LpvTable t = reference::synthetic_table();
   AirpathMpc mpc(AirpathMpcParameters{});
   const auto z = t.airpath_at(1500, 60).z_ss;
   mpc.set_initial_actuators(t.airpath_at(1500, 60).v_ss[0], t.airpath_at(1500, 60).v_ss[1]);
@@ -128,7 +128,7 @@ TEST(AirpathMpc, MoreBoostClosesTheVgtInOurConvention) {
 }
 
 TEST(AirpathMpc, BadMeasurementHoldsTheFeedbackAndSaysSo) {
-  const LpvTable t = test::synthetic_table();
+  const LpvTable t = reference::synthetic_table();
   AirpathMpc mpc(AirpathMpcParameters{});
   AirpathInput in{1500, 60, 180, 24, 175, 25};
   const AirpathOutput a = mpc.step(t, in);
@@ -146,7 +146,7 @@ TEST(AirpathMpc, BadMeasurementHoldsTheFeedbackAndSaysSo) {
 }
 
 TEST(AirpathMpc, SolverFailureHoldsASafeCommandWithinTheLimits) {
-  const LpvTable t = test::synthetic_table();
+  const LpvTable t = reference::synthetic_table();
   AirpathMpcParameters p;
   AirpathMpc good(p);
   p.qp.max_iterations = 1;
@@ -165,12 +165,12 @@ TEST(AirpathMpc, SolverFailureHoldsASafeCommandWithinTheLimits) {
 }
 
 TEST(AirpathMpc, SaveRestoreReproducesTheContinuationExactly) {
-  const LpvTable t = test::synthetic_table();
+  const LpvTable t = reference::synthetic_table();
   AirpathMpcParameters p;
   AirpathMpc mpc(p);
-  test::AirpathPlant plant{&t};
+  reference::AirpathPlant plant{&t};
   plant.z << 170, 25;
-  auto run = [&](AirpathMpc& c, test::AirpathPlant& pl, int n, std::vector<double>* out) {
+  auto run = [&](AirpathMpc& c, reference::AirpathPlant& pl, int n, std::vector<double>* out) {
     for (int k = 0; k < n; ++k) {
       const AirpathOutput o = c.step(t, AirpathInput{1500, 60, 185, 22, pl.z[0], pl.z[1]});
       pl.step(1500, 60, Eigen::Vector2d(o.u_egr_pct, o.u_vgt_pct));
@@ -180,7 +180,7 @@ TEST(AirpathMpc, SaveRestoreReproducesTheContinuationExactly) {
   run(mpc, plant, 10, nullptr);
   std::vector<double> state(mpc.state_size());
   mpc.save_state(state.data());
-  test::AirpathPlant plant2 = plant;
+  reference::AirpathPlant plant2 = plant;
   std::vector<double> a, b;
   run(mpc, plant, 10, &a);
   AirpathMpc other(p);

@@ -11,19 +11,19 @@
 
 #include "dieselmpc/hierarchicalmpc/hierarchical_controller.hpp"
 #include "dieselmpc/lpv/lpv_file.hpp"
-#include "synthetic_lpv.hpp"
+#include "dieselmpc/hierarchicalmpc/reference/synthetic_lpv.hpp"
 
 namespace dieselmpc::hierarchicalmpc {
 namespace {
 
 Targets lookup(double N_e, double w) {
-  return Targets{w, test::synthetic_p_im_kPa(N_e, w), test::synthetic_chi_egr_pct(N_e, w)};
+  return Targets{w, reference::synthetic_p_im_kPa(N_e, w), reference::synthetic_chi_egr_pct(N_e, w)};
 }
 
 TEST(Controller, EveryCommunicationStepKeepsBothDesignRates) {
   // Steps that divide the sample times, multiples, and neither (0.02, 0.03, 0.16 s: what third-party
   // tools pick): 4.8 s always holds 48 EMPC and 96 airpath samples, each run exactly once.
-  const LpvTable t = test::synthetic_table();
+  const LpvTable t = reference::synthetic_table();
   for (double h : {0.01, 0.02, 0.025, 0.03, 0.05, 0.1, 0.16, 0.6}) {
     HierarchicalController c(t, ControllerParameters{});
     int empc_runs = 0, air_runs = 0, max_air_per_step = 0;
@@ -44,7 +44,7 @@ TEST(Controller, EveryCommunicationStepKeepsBothDesignRates) {
 TEST(Controller, WithHeldInputsTheCommandsDoNotDependOnTheCommunicationStep) {
   // The samples run at t0 + k·Ts whatever the step: with the inputs constant, every step size gives
   // bit-identical outputs at the communication points the step sizes share (multiples of 0.8 s).
-  const LpvTable t = test::synthetic_table();
+  const LpvTable t = reference::synthetic_table();
   ControllerParameters p;
   p.empc.soot_limit_enabled = true;
   p.empc.soot_max_pct = 1.5;
@@ -69,7 +69,7 @@ TEST(Controller, WithHeldInputsTheCommandsDoNotDependOnTheCommunicationStep) {
 }
 
 TEST(Controller, BaselinePassesTheLookUpTargetsAndTheFuelDemandThrough) {
-  const LpvTable t = test::synthetic_table();
+  const LpvTable t = reference::synthetic_table();
   ControllerParameters p;
   p.empc_enabled = false;
   HierarchicalController c(t, p);
@@ -84,7 +84,7 @@ TEST(Controller, BaselinePassesTheLookUpTargetsAndTheFuelDemandThrough) {
 }
 
 TEST(Controller, FuelNeverExceedsTheDemandBetweenEmpcSamples) {
-  const LpvTable t = test::synthetic_table();
+  const LpvTable t = reference::synthetic_table();
   HierarchicalController c(t, ControllerParameters{});
   c.step(0.0, 0.05, Measurements{1500, 170, 25, 900, 2.0}, lookup(1500, 80));
   const auto& o = c.step(0.05, 0.05, Measurements{1500, 170, 25, 900, 2.0}, lookup(1500, 30));  // tip-out mid-sample
@@ -104,8 +104,8 @@ CycleResult run_cycle(const LpvTable& t, const ControllerParameters& p) {
   HierarchicalController c(t, p);
   Eigen::Matrix2d gain;
   gain << 0.85, 0.05, -0.05, 1.15;
-  test::AirpathPlant air{&t, gain, Eigen::Vector2d(0.2, -0.05)};
-  test::EmissionsPlant emis{&t, 1.1, Eigen::Vector2d(2.0, 0.0)};
+  reference::AirpathPlant air{&t, gain, Eigen::Vector2d(0.2, -0.05)};
+  reference::EmissionsPlant emis{&t, 1.1, Eigen::Vector2d(2.0, 0.0)};
   air.z = t.airpath_at(1200, 40).z_ss;
   emis.x = t.emissions_at(1200, 40).x_ss;
   c.set_initial_actuators(t.airpath_at(1200, 40).v_ss[0], t.airpath_at(1200, 40).v_ss[1]);
@@ -131,7 +131,7 @@ CycleResult run_cycle(const LpvTable& t, const ControllerParameters& p) {
 }
 
 TEST(Controller, HierarchyInClosedLoopReducesNoxAndRespectsTheSootLimit) {
-  const LpvTable t = test::synthetic_table();
+  const LpvTable t = reference::synthetic_table();
   ControllerParameters base;
   base.empc_enabled = false;
   const CycleResult b = run_cycle(t, base);
@@ -154,7 +154,7 @@ TEST(Controller, HierarchyInClosedLoopReducesNoxAndRespectsTheSootLimit) {
 }
 
 TEST(Controller, FallbackIsReportedAndCommandsStayFinite) {
-  const LpvTable t = test::synthetic_table();
+  const LpvTable t = reference::synthetic_table();
   HierarchicalController c(t, ControllerParameters{});
   c.step(0.0, 0.05, Measurements{1500, 170, 25, 900, 2.0}, lookup(1500, 60));
   c.step(0.05, 0.05, Measurements{1500, 170, 25, 900, 2.0}, lookup(1500, 60));
@@ -168,7 +168,7 @@ TEST(Controller, FallbackIsReportedAndCommandsStayFinite) {
 }
 
 TEST(Controller, SaveRestoreContinuesBitIdentically) {
-  const LpvTable t = test::synthetic_table();
+  const LpvTable t = reference::synthetic_table();
   ControllerParameters p;
   p.empc.soot_limit_enabled = true;
   p.empc.soot_max_pct = 3.0;
@@ -199,7 +199,7 @@ TEST(Controller, WarmAndColdStartedQpsGiveTheSameClosedLoop) {
   // Warm starting changes where the IPM begins, not where it ends: the commands agree to the tolerance
   // (10⁻³ %: the FB's curvature along the airpath's weak direction is small, so the IPM's 10⁻⁸ relative
   // optimality leaves ~10⁻⁴ % along it).
-  const LpvTable t = test::synthetic_table();
+  const LpvTable t = reference::synthetic_table();
   ControllerParameters warm, cold;
   warm.empc.soot_limit_enabled = cold.empc.soot_limit_enabled = true;
   warm.empc.soot_max_pct = cold.empc.soot_max_pct = 3.0;
@@ -218,7 +218,7 @@ TEST(Controller, WarmAndColdStartedQpsGiveTheSameClosedLoop) {
 }
 
 TEST(Controller, RunsFromATableReadBackFromItsFile) {
-  const LpvTable t = test::synthetic_table();
+  const LpvTable t = reference::synthetic_table();
   const std::string path = ::testing::TempDir() + "hmpc_controller_table.lpv";
   write_lpv_table_file(path, t);
   HierarchicalController from_file(read_lpv_table_file(path), ControllerParameters{});
@@ -233,7 +233,7 @@ TEST(Controller, RunsFromATableReadBackFromItsFile) {
 
 TEST(Controller, InstancesInParallelThreadsDoNotInteract) {
   // No shared mutable state: two instances stepping concurrently give what each gives alone.
-  const LpvTable t = test::synthetic_table();
+  const LpvTable t = reference::synthetic_table();
   ControllerParameters p;
   p.empc.soot_limit_enabled = true;
   p.empc.soot_max_pct = 3.0;
@@ -258,7 +258,7 @@ TEST(Controller, InstancesInParallelThreadsDoNotInteract) {
 }
 
 TEST(Controller, SampleTimesMustMatchTheTable) {
-  const LpvTable t = test::synthetic_table();
+  const LpvTable t = reference::synthetic_table();
   ControllerParameters p;
   p.airpath.sample_time_s = 0.02;
   try {

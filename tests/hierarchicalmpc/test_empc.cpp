@@ -9,8 +9,8 @@
 #include <string>
 
 #include "dieselmpc/hierarchicalmpc/empc.hpp"
-#include "qp_reference.hpp"
-#include "synthetic_lpv.hpp"
+#include "dieselmpc/hierarchicalmpc/reference/qp_reference.hpp"
+#include "dieselmpc/hierarchicalmpc/reference/synthetic_lpv.hpp"
 
 namespace dieselmpc::hierarchicalmpc {
 namespace {
@@ -76,15 +76,15 @@ EmpcInput operating_point() {
   EmpcInput in;
   in.N_e_rpm = 1500;
   in.w_inj_trg_mg = 60;
-  in.p_im_trg_kPa = test::synthetic_p_im_kPa(1500, 60);
-  in.chi_egr_trg_pct = test::synthetic_chi_egr_pct(1500, 60);
+  in.p_im_trg_kPa = reference::synthetic_p_im_kPa(1500, 60);
+  in.chi_egr_trg_pct = reference::synthetic_chi_egr_pct(1500, 60);
   in.NOx_ppm = 950;
   in.soot_pct = 3.0;
   return in;
 }
 
 TEST(Empc, UnconstrainedSolutionMatchesClosedFormOfThePaperModel) {
-  const LpvTable t = test::synthetic_table();
+  const LpvTable t = reference::synthetic_table();
   EmpcParameters p = unconstrained_parameters();
   p.gamma = 0.05;
   Empc empc(p);
@@ -143,7 +143,7 @@ TEST(Empc, UnconstrainedSolutionMatchesClosedFormOfThePaperModel) {
 }
 
 TEST(Empc, QpMeetsKktIndependently) {
-  const LpvTable t = test::synthetic_table();
+  const LpvTable t = reference::synthetic_table();
   EmpcParameters p;
   p.reachability_enabled = false;  // NLopt SLSQP returns no solution with the 20 reach rows on (measured)
   p.soot_limit_enabled = true;
@@ -151,7 +151,7 @@ TEST(Empc, QpMeetsKktIndependently) {
   Empc empc(p);
   const EmpcInput in = operating_point();
   ASSERT_FALSE(empc.step(t, in).fallback);
-  const auto k = test::check_kkt(empc.problem(), empc.solver().x(), empc.solver().y(), empc.solver().lambda(),
+  const auto k = reference::check_kkt(empc.problem(), empc.solver().x(), empc.solver().y(), empc.solver().lambda(),
                                  empc.solver().mu());
   EXPECT_LT(k.stationarity, 1e-6);
   EXPECT_LT(k.primal, 1e-6);
@@ -159,7 +159,7 @@ TEST(Empc, QpMeetsKktIndependently) {
   EXPECT_LT(k.complementarity, 1e-6);
   EXPECT_EQ(empc.num_variables(), 40);
   // A second solver on the same QP: SLSQP cannot find a lower objective, and lands on the same plan.
-  const auto ref = test::nlopt_qp(empc.problem(), Eigen::VectorXd::Zero(40));
+  const auto ref = reference::nlopt_qp(empc.problem(), Eigen::VectorXd::Zero(40));
   ASSERT_TRUE(ref.has_value());
   const double obj = empc.solver().result().objective;
   EXPECT_GE(empc.problem().objective(*ref), obj - 1e-6 * std::max(1.0, std::abs(obj)));
@@ -169,7 +169,7 @@ TEST(Empc, QpMeetsKktIndependently) {
 TEST(Empc, RateBasedPredictionRemovesAConstantModelOffset) {
   // The true plant is the LPV model plus a constant additive error c in x̃ each step. The rate-based
   // prediction (Δx) is exact for it; the positional prediction of the same model is not.
-  const LpvTable t = test::synthetic_table();
+  const LpvTable t = reference::synthetic_table();
   EmpcParameters p;
   Empc empc(p);
   EmpcInput in = operating_point();
@@ -214,7 +214,7 @@ TEST(Empc, RateBasedPredictionRemovesAConstantModelOffset) {
 }
 
 TEST(Empc, SootLimitHoldsInThePredictionUpToTheSlack) {
-  const LpvTable t = test::synthetic_table();
+  const LpvTable t = reference::synthetic_table();
   EmpcInput in = operating_point();
   in.soot_pct = 4.0;  // above the limit now: the slack must absorb what cannot be removed at once
   EmpcParameters p;
@@ -243,7 +243,7 @@ TEST(Empc, SootLimitHoldsInThePredictionUpToTheSlack) {
 }
 
 TEST(Empc, HigherNoxPenaltyLowersPredictedNox) {
-  const LpvTable t = test::synthetic_table();
+  const LpvTable t = reference::synthetic_table();
   const EmpcInput in = operating_point();
   double previous = kInf;
   for (double eta : {0.0, 1e-3, 5e-3, 2e-2}) {
@@ -258,13 +258,13 @@ TEST(Empc, HigherNoxPenaltyLowersPredictedNox) {
 }
 
 TEST(Empc, ConstraintsMetInClosedLoopOnAnLpvPlant) {
-  const LpvTable t = test::synthetic_table();
+  const LpvTable t = reference::synthetic_table();
   EmpcParameters p;
   p.soot_limit_enabled = true;
   p.soot_max_pct = 3.0;
   p.eta = 5e-3;
   Empc empc(p);
-  test::EmissionsPlant plant{&t, 1.15, Eigen::Vector2d(5.0, 0.01)};  // gain and offset mismatch
+  reference::EmissionsPlant plant{&t, 1.15, Eigen::Vector2d(5.0, 0.01)};  // gain and offset mismatch
   plant.x << 800, 2.0;
   int fallbacks = 0, soot_active = 0, fuel_cut = 0;
   double max_excess = 0;
@@ -273,8 +273,8 @@ TEST(Empc, ConstraintsMetInClosedLoopOnAnLpvPlant) {
     EmpcInput in;
     in.N_e_rpm = 1200 + 400 * std::sin(0.3 * time);
     in.w_inj_trg_mg = k < 50 ? 40 : k < 120 ? 95 : 55;  // tip-in, tip-out
-    in.p_im_trg_kPa = test::synthetic_p_im_kPa(in.N_e_rpm, in.w_inj_trg_mg);
-    in.chi_egr_trg_pct = test::synthetic_chi_egr_pct(in.N_e_rpm, in.w_inj_trg_mg);
+    in.p_im_trg_kPa = reference::synthetic_p_im_kPa(in.N_e_rpm, in.w_inj_trg_mg);
+    in.chi_egr_trg_pct = reference::synthetic_chi_egr_pct(in.N_e_rpm, in.w_inj_trg_mg);
     in.NOx_ppm = plant.x[0];
     in.soot_pct = plant.x[1];
     const EmpcOutput o = empc.step(t, in);
@@ -304,7 +304,7 @@ TEST(Empc, ConstraintsMetInClosedLoopOnAnLpvPlant) {
 }
 
 TEST(Empc, InvalidMeasurementFallsBackToTheLookUpTargets) {
-  const LpvTable t = test::synthetic_table();
+  const LpvTable t = reference::synthetic_table();
   Empc empc(EmpcParameters{});
   EmpcInput in = operating_point();
   ASSERT_FALSE(empc.step(t, in).fallback);
@@ -321,7 +321,7 @@ TEST(Empc, InvalidMeasurementFallsBackToTheLookUpTargets) {
 }
 
 TEST(Empc, SolverFailureFallsBackAndSaysSo) {
-  const LpvTable t = test::synthetic_table();
+  const LpvTable t = reference::synthetic_table();
   EmpcParameters p;
   p.qp.max_iterations = 1;  // the QP cannot converge: status IterationLimit
   Empc empc(p);
@@ -354,7 +354,7 @@ TEST(Empc, ParameterErrorsNameTheParameter) {
 }
 
 TEST(Empc, SaveRestoreReproducesTheContinuationExactly) {
-  const LpvTable t = test::synthetic_table();
+  const LpvTable t = reference::synthetic_table();
   EmpcParameters p;
   p.soot_limit_enabled = true;
   p.soot_max_pct = 3.0;
@@ -385,7 +385,7 @@ TEST(Empc, AdjustedTargetsStayReachableByTheAirpathModelWithTheMeasuredBias) {
   // A strong NOx price pushes the targets as far as the band allows; the reach rows keep them where the
   // airpath model settles with actuators inside [actuator_min, actuator_max] once the measured bias is
   // added. Negative control: without the rows the same EMPC asks for positions outside.
-  const LpvTable t = test::synthetic_table();
+  const LpvTable t = reference::synthetic_table();
   EmpcInput in = operating_point();
   const AirpathLpvModel air = t.airpath_at(in.N_e_rpm, in.w_inj_trg_mg);
   const Eigen::Matrix2d I = Eigen::Matrix2d::Identity();
@@ -428,7 +428,7 @@ TEST(Empc, AdjustedTargetsStayReachableByTheAirpathModelWithTheMeasuredBias) {
         << "bias " << bias.transpose() << ": positions " << v.transpose();
     EXPECT_TRUE((v.array() <= p.actuator_min.array() + 1e-3).any() || (v.array() >= p.actuator_max.array() - 1e-3).any())
         << "a reach row must bind: " << v.transpose();
-    const auto k = test::check_kkt(empc.problem(), empc.solver().x(), empc.solver().y(), empc.solver().lambda(),
+    const auto k = reference::check_kkt(empc.problem(), empc.solver().x(), empc.solver().y(), empc.solver().lambda(),
                                    empc.solver().mu());
     EXPECT_LT(k.primal, 1e-6);
     EXPECT_LT(k.stationarity, 1e-6);
@@ -457,7 +457,7 @@ TEST(Empc, AdjustedTargetsStayWithinTheModelWindowAroundTheLinearisationPoint) {
   // The airpath model is one linearisation at v_ss; the reach rows also keep the settled positions within
   // v_ss ± model_window_pct (widened to the look-up target's positions). Negative control: with no window
   // (and the default limits) the same NOx price moves the positions further from v_ss than the window.
-  const LpvTable t = test::synthetic_table();
+  const LpvTable t = reference::synthetic_table();
   const EmpcInput in = operating_point();
   const AirpathLpvModel air = t.airpath_at(in.N_e_rpm, in.w_inj_trg_mg);
   auto settled_positions = [&](double p, double chi, double w) { return model_positions(air, p, chi, w); };
@@ -490,7 +490,7 @@ TEST(Empc, WithABiasTheFfModelsOwnPositionsStayWithinTheFfWindow) {
   // the FB limit-cycled on the plant (docs, section 9.8). The reach rows also keep v_ss + G_dc⁻¹Δz within
   // v_ss ± ff_window_pct (widened to the look-up target's). Negative control: without the FF window the same
   // NOx price and bias put the FF model's positions outside it.
-  const LpvTable t = test::synthetic_table();
+  const LpvTable t = reference::synthetic_table();
   EmpcInput in = operating_point();
   const AirpathLpvModel air = t.airpath_at(in.N_e_rpm, in.w_inj_trg_mg);
   auto model_positions_here = [&](double p, double chi, double w) { return model_positions(air, p, chi, w); };

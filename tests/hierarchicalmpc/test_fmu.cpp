@@ -20,7 +20,7 @@
 #include "import/fmu.hpp"
 #include "dieselmpc/md/xml_io.hpp"
 #include "dieselmpc/lpv/lpv_file.hpp"
-#include "plant_lpv.hpp"
+#include "dieselmpc/hierarchicalmpc/reference/plant_lpv.hpp"
 #include "system/ssp.hpp"
 #include "system/system.hpp"
 
@@ -42,7 +42,8 @@ struct Scratch {
   Scratch() {
     dir = fs::temp_directory_path() / ("hmpc_fmu_test_" + std::to_string(::getpid()));
     fs::create_directories(dir);
-    table = hm::test::plant_linearised_table({1100, 1300, 1500, 1700, 1850}, {75, 100, 125, 150, 175, 200}, kCalibration.string());
+    table = hm::reference::plant_linearised_table({1100, 1300, 1500, 1700, 1850}, {75, 100, 125, 150, 175, 200}, kCalibration.string(),
+                                                  DIESELMPC_RESOURCES_DIR "/dieselairpath/engine_parameters.txt");
     lpv = dir / "lpv_tables.txt";
     hm::write_lpv_table_file(lpv.string(), table);
   }

@@ -10,7 +10,7 @@
 
 #include "dieselmpc/lpv/lpv_file.hpp"
 #include "dieselmpc/lpv/lpv_table.hpp"
-#include "synthetic_lpv.hpp"
+#include "dieselmpc/hierarchicalmpc/reference/synthetic_lpv.hpp"
 
 namespace dieselmpc::hierarchicalmpc {
 namespace {
@@ -24,7 +24,7 @@ TEST(LpvTable, SpectralRadiusOfKnownMatrices) {
 }
 
 TEST(LpvTable, ExactAtGridPoints) {
-  const LpvTable t = test::synthetic_table();
+  const LpvTable t = reference::synthetic_table();
   for (int i = 0; i < t.num_speeds(); ++i)
     for (int j = 0; j < t.num_fuels(); ++j) {
       const auto e = t.emissions_at(t.speeds_rpm()[i], t.fuels_mg()[j]);
@@ -43,7 +43,7 @@ TEST(LpvTable, ExactAtGridPoints) {
 }
 
 TEST(LpvTable, BilinearInsideACell) {
-  const LpvTable t = test::synthetic_table();
+  const LpvTable t = reference::synthetic_table();
   // At (N0 + 0.25 ΔN, w0 + 0.6 Δw) the value is the bilinear blend of the four corners.
   const int i = 3, j = 6;
   const double N = t.speeds_rpm()[i] + 0.25 * (t.speeds_rpm()[i + 1] - t.speeds_rpm()[i]);
@@ -56,7 +56,7 @@ TEST(LpvTable, BilinearInsideACell) {
 }
 
 TEST(LpvTable, ContinuousAcrossCellEdgesAndClampedOutside) {
-  const LpvTable t = test::synthetic_table();
+  const LpvTable t = reference::synthetic_table();
   const double eps = 1e-7;
   for (int i = 1; i + 1 < t.num_speeds(); ++i)
     for (double w : {15.0, 47.3, 101.0}) {
@@ -81,7 +81,7 @@ TEST(LpvTable, ContinuousAcrossCellEdgesAndClampedOutside) {
 }
 
 TEST(LpvTable, FlagsUnstablePointsInTheTableAndTheFileSummary) {
-  LpvTable t = test::synthetic_table();
+  LpvTable t = reference::synthetic_table();
   EXPECT_TRUE(t.unstable_points().empty());
   t.point(4, 7).airpath.A << 1.02, 0.0, 0.0, 0.5;
   const auto bad = t.unstable_points();
@@ -97,7 +97,7 @@ TEST(LpvTable, FlagsUnstablePointsInTheTableAndTheFileSummary) {
 TEST(LpvTable, RejectsBadGrids) {
   EXPECT_THROW(LpvTable({800, 800}, {10}), LpvError);
   EXPECT_THROW(LpvTable({}, {10}), LpvError);
-  LpvTable t = test::synthetic_table();
+  LpvTable t = reference::synthetic_table();
   t.point(2, 3).emissions.sigma_u[1] = 0.0;
   try {
     t.validate();
@@ -108,7 +108,7 @@ TEST(LpvTable, RejectsBadGrids) {
 }
 
 TEST(LpvFile, RoundTripIsExact) {
-  const LpvTable t = test::synthetic_table();
+  const LpvTable t = reference::synthetic_table();
   std::stringstream ss;
   write_lpv_table(ss, t);
   const LpvTable r = read_lpv_table(ss, "memory");
@@ -146,7 +146,7 @@ TEST(LpvFile, RoundTripIsExact) {
 // Applies `edit` to the text of a valid file and expects an LpvError whose message matches `pattern`.
 void expect_error(const std::function<std::string(std::string)>& edit, const std::string& pattern) {
   std::stringstream ss;
-  write_lpv_table(ss, test::synthetic_table());
+  write_lpv_table(ss, reference::synthetic_table());
   std::istringstream in(edit(ss.str()));
   try {
     read_lpv_table(in, "table.lpv");

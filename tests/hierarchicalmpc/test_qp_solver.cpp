@@ -9,12 +9,12 @@
 
 #include "alloc_counter.hpp"
 #include "dieselmpc/hierarchicalmpc/qp_solver.hpp"
-#include "qp_reference.hpp"
+#include "dieselmpc/hierarchicalmpc/reference/qp_reference.hpp"
 
 namespace dieselmpc::hierarchicalmpc {
 namespace {
 
-using test::check_kkt;
+using reference::check_kkt;
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
 QpSettings tight() {
@@ -38,7 +38,7 @@ void expect_kkt(const QpProblem& p, const QpSolver& s, double tol) {
 TEST(QpSolver, UnconstrainedMatchesClosedForm) {
   std::mt19937 rng(1);
   QpProblem p(6, 0, 0);
-  p.H = test::random_spd(6, 100.0, rng);
+  p.H = reference::random_spd(6, 100.0, rng);
   p.f.setLinSpaced(6, -2.0, 3.0);
   QpSolver s;
   ASSERT_EQ(s.solve(p).status, QpStatus::Optimal) << s.result().message.data();
@@ -49,7 +49,7 @@ TEST(QpSolver, UnconstrainedMatchesClosedForm) {
 
 TEST(QpSolver, EqualityConstrainedMatchesKktSolve) {
   std::mt19937 rng(2);
-  QpProblem p = test::random_feasible_qp(7, 0, 3, 10.0, rng, false);
+  QpProblem p = reference::random_feasible_qp(7, 0, 3, 10.0, rng, false);
   QpSolver s;
   ASSERT_EQ(s.solve(p, tight()).status, QpStatus::Optimal) << s.result().message.data();
   Eigen::MatrixXd K = Eigen::MatrixXd::Zero(10, 10);
@@ -68,11 +68,11 @@ TEST(QpSolver, SmallRandomProblemsMatchBruteForceEnumeration) {
   int compared = 0;
   for (int trial = 0; trial < 60; ++trial) {
     const int n = 2 + trial % 3, m = 1 + trial % 4, meq = trial % 5 == 0 ? 1 : 0;
-    QpProblem p = test::random_feasible_qp(n, m, meq, 30.0, rng);
+    QpProblem p = reference::random_feasible_qp(n, m, meq, 30.0, rng);
     QpSolver s;
     ASSERT_EQ(s.solve(p, tight()).status, QpStatus::Optimal) << "trial " << trial << ": " << s.result().message.data();
     expect_kkt(p, s, 1e-8);
-    const auto ref = test::brute_force_qp(p);
+    const auto ref = reference::brute_force_qp(p);
     ASSERT_TRUE(ref.has_value()) << "trial " << trial;
     EXPECT_LT((s.x() - *ref).lpNorm<Eigen::Infinity>(), 1e-6) << "trial " << trial;
     ++compared;
@@ -83,10 +83,10 @@ TEST(QpSolver, SmallRandomProblemsMatchBruteForceEnumeration) {
 TEST(QpSolver, SmallRandomProblemsMatchNloptSlsqp) {
   std::mt19937 rng(4);
   for (int trial = 0; trial < 30; ++trial) {
-    QpProblem p = test::random_feasible_qp(5, 6, 0, 10.0, rng);
+    QpProblem p = reference::random_feasible_qp(5, 6, 0, 10.0, rng);
     QpSolver s;
     ASSERT_EQ(s.solve(p).status, QpStatus::Optimal) << s.result().message.data();
-    const auto ref = test::nlopt_qp(p, Eigen::VectorXd::Zero(5));
+    const auto ref = reference::nlopt_qp(p, Eigen::VectorXd::Zero(5));
     ASSERT_TRUE(ref.has_value());
     // SLSQP may stop slightly early; the IPM's point must be at least as good and close.
     EXPECT_LE(p.objective(s.x()), p.objective(*ref) + 1e-7) << "trial " << trial;
@@ -102,7 +102,7 @@ TEST(QpSolver, ResizedSolverMatchesAFreshOne) {
   QpSolver reused;
   const int shapes[][3] = {{10, 12, 2}, {40, 40, 0}, {6, 3, 1}, {40, 60, 4}, {10, 12, 2}};
   for (const auto& sh : shapes) {
-    const QpProblem p = test::random_feasible_qp(sh[0], sh[1], sh[2], 1e2, rng);
+    const QpProblem p = reference::random_feasible_qp(sh[0], sh[1], sh[2], 1e2, rng);
     QpSolver fresh;
     ASSERT_EQ(fresh.solve(p).status, QpStatus::Optimal) << fresh.result().message.data();
     ASSERT_EQ(reused.solve(p).status, QpStatus::Optimal) << reused.result().message.data();
@@ -116,7 +116,7 @@ TEST(QpSolver, ResizedSolverMatchesAFreshOne) {
 TEST(QpSolver, MpcSizedProblemsMeetKkt) {
   std::mt19937 rng(5);
   for (int trial = 0; trial < 20; ++trial) {
-    QpProblem p = test::random_feasible_qp(40, 40, trial % 2 ? 4 : 0, 1e3, rng);
+    QpProblem p = reference::random_feasible_qp(40, 40, trial % 2 ? 4 : 0, 1e3, rng);
     QpSolver s;
     ASSERT_EQ(s.solve(p).status, QpStatus::Optimal) << s.result().message.data();
     EXPECT_LT(s.result().iterations, 30);
@@ -128,11 +128,11 @@ TEST(QpSolver, IllConditionedProblemsMeetKkt) {
   std::mt19937 rng(6);
   for (double cond : {1e6, 1e8, 1e10}) {
     for (int trial = 0; trial < 5; ++trial) {
-      QpProblem p = test::random_feasible_qp(20, 15, 0, cond, rng);
+      QpProblem p = reference::random_feasible_qp(20, 15, 0, cond, rng);
       QpSolver s;
       ASSERT_EQ(s.solve(p).status, QpStatus::Optimal) << "cond " << cond << ": " << s.result().message.data();
       expect_kkt(p, s, 1e-6);
-      const auto ref = test::nlopt_qp(p, s.x());  // polished from our point: must not find a better one
+      const auto ref = reference::nlopt_qp(p, s.x());  // polished from our point: must not find a better one
       if (ref) {
         EXPECT_GE(p.objective(*ref), p.objective(s.x()) - 1e-6 * std::max(1.0, std::abs(p.objective(s.x()))));
       }
@@ -159,7 +159,7 @@ TEST(QpSolver, DegenerateProblems) {
   EXPECT_NEAR(s.x()[1], 1.0, 1e-5);
   EXPECT_NEAR(s.x()[2], 0.5, 1e-7);
   expect_kkt(p, s, 1e-6);
-  const auto ref = test::brute_force_qp(p);
+  const auto ref = reference::brute_force_qp(p);
   ASSERT_TRUE(ref);
   EXPECT_LT((s.x() - *ref).norm(), 1e-5);
 }
@@ -234,7 +234,7 @@ TEST(QpSolver, DetectsPrimalInfeasibility) {
   // Random infeasible: a feasible problem plus a row contradicting a combination of two others.
   std::mt19937 rng(7);
   for (int trial = 0; trial < 10; ++trial) {
-    QpProblem r = test::random_feasible_qp(10, 8, 0, 10.0, rng, false);
+    QpProblem r = reference::random_feasible_qp(10, 8, 0, 10.0, rng, false);
     r.A.row(0).setRandom();
     r.A.row(1) = -r.A.row(0);
     r.lb[0] = 1.0; r.ub[0] = kInf;
@@ -266,7 +266,7 @@ TEST(QpSolver, InfeasibilityCertificatesVerifyIndependently) {
   std::uniform_real_distribution<double> u(0.0, 1.0);
   for (int trial = 0; trial < 20; ++trial) {
     // Random rows plus a row band that contradicts a positive combination of two other rows.
-    QpProblem r = test::random_feasible_qp(8, 6, trial % 3 == 0 ? 2 : 0, 10.0, rng, true);
+    QpProblem r = reference::random_feasible_qp(8, 6, trial % 3 == 0 ? 2 : 0, 10.0, rng, true);
     const double a = 0.5 + u(rng), b = 0.5 + u(rng);
     r.A.row(5) = a * r.A.row(0) + b * r.A.row(1);
     r.lb[0] = -kInf; r.ub[0] = 0.0;
@@ -338,7 +338,7 @@ TEST(QpSolver, NonConvexHessianIsANumericalFailureNotACrash) {
 
 TEST(QpSolver, IterationCapIsHonoured) {
   std::mt19937 rng(8);
-  QpProblem p = test::random_feasible_qp(30, 30, 0, 1e4, rng);
+  QpProblem p = reference::random_feasible_qp(30, 30, 0, 1e4, rng);
   QpSettings set;
   set.max_iterations = 2;
   QpSolver s;
@@ -353,7 +353,7 @@ TEST(QpSolver, WarmStartFromANearbySolutionReducesIterations) {
   std::normal_distribution<double> g(0.0, 1.0);
   int cold_total = 0, warm_total = 0;
   for (int trial = 0; trial < 10; ++trial) {
-    QpProblem p = test::random_feasible_qp(40, 40, 0, 100.0, rng);
+    QpProblem p = reference::random_feasible_qp(40, 40, 0, 100.0, rng);
     QpSolver warm;
     ASSERT_EQ(warm.solve(p).status, QpStatus::Optimal);
     // The next MPC sample: a slightly different linear term and bounds.
@@ -380,7 +380,7 @@ TEST(QpSolver, SparseAndDenseNewtonAssemblyAgree) {
   dense.sparse_row_density = 0.0;   // never sparse
   sparse.sparse_row_density = 1.1;  // always sparse
   for (int trial = 0; trial < 10; ++trial) {
-    QpProblem p = test::random_feasible_qp(30, 40, trial % 2 ? 3 : 0, 100.0, rng);
+    QpProblem p = reference::random_feasible_qp(30, 40, trial % 2 ? 3 : 0, 100.0, rng);
     for (int i = 0; i < 40; ++i)  // sparsify while keeping the problem feasible: widen the band of each row
       for (int j = 0; j < 30; ++j)
         if (u(rng) < 0.75) p.A(i, j) = 0.0;
@@ -403,7 +403,7 @@ TEST(QpSolver, SparseAndDenseNewtonAssemblyAgree) {
 
 TEST(QpSolver, NoHeapAllocationOnceSized) {
   std::mt19937 rng(10);
-  QpProblem p = test::random_feasible_qp(40, 40, 3, 100.0, rng);
+  QpProblem p = reference::random_feasible_qp(40, 40, 3, 100.0, rng);
   QpSolver s;
   ASSERT_EQ(s.solve(p).status, QpStatus::Optimal);
   const std::size_t before = test::allocation_count();

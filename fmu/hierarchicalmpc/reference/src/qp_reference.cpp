@@ -1,4 +1,4 @@
-#include "qp_reference.hpp"
+#include "dieselmpc/hierarchicalmpc/reference/qp_reference.hpp"
 
 #include <nlopt.h>
 
@@ -7,7 +7,7 @@
 #include <limits>
 #include <vector>
 
-namespace dieselmpc::hierarchicalmpc::test {
+namespace dieselmpc::hierarchicalmpc::reference {
 
 KktCheck check_kkt(const QpProblem& p, const Eigen::VectorXd& x, const Eigen::VectorXd& y,
                    const Eigen::VectorXd& lambda, const Eigen::VectorXd& mu) {
@@ -215,4 +215,4 @@ QpProblem random_feasible_qp(int n, int m, int meq, double cond, std::mt19937& r
   return p;
 }
 
-}  // namespace dieselmpc::hierarchicalmpc::test
+}  // namespace dieselmpc::hierarchicalmpc::reference

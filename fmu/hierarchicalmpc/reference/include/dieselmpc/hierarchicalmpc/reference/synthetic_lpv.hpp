@@ -3,7 +3,7 @@
 // identified tables until the identification step exists). Not used by the library itself.
 #include "dieselmpc/lpv/lpv_table.hpp"
 
-namespace dieselmpc::hierarchicalmpc::test {
+namespace dieselmpc::hierarchicalmpc::reference {
 
 // Steady-state targets of the synthetic engine (the role of the baseline look-up tables).
 double synthetic_p_im_kPa(double N_e_rpm, double w_inj_mg);
@@ -11,9 +11,9 @@ double synthetic_chi_egr_pct(double N_e_rpm, double w_inj_mg);
 
 LpvTable synthetic_table();
 
-}  // namespace dieselmpc::hierarchicalmpc::test
+}  // namespace dieselmpc::hierarchicalmpc::reference
 
-namespace dieselmpc::hierarchicalmpc::test {
+namespace dieselmpc::hierarchicalmpc::reference {
 
 // Positional LPV plants built from a table's models, with optional mismatch: the "true" engine of the
 // closed-loop tests. gain scales B (B̃), offset is added to the state each step (a constant model error).
@@ -35,4 +35,4 @@ struct AirpathPlant {
   void step(double N_e, double w_inj, const Eigen::Vector2d& v);
 };
 
-}  // namespace dieselmpc::hierarchicalmpc::test
+}  // namespace dieselmpc::hierarchicalmpc::reference

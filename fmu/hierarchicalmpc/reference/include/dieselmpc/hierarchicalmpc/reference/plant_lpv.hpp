@@ -8,10 +8,11 @@
 
 #include "dieselmpc/lpv/lpv_table.hpp"
 
-namespace dieselmpc::hierarchicalmpc::test {
+namespace dieselmpc::hierarchicalmpc::reference {
 
-// Grid speeds × fuels; baseline positions read from `baseline_calibration_csv`.
+// Grid speeds × fuels; baseline positions read from `baseline_calibration_csv`, the plant's parameters from
+// `engine_parameters_file` (resources/dieselairpath/engine_parameters.txt).
 LpvTable plant_linearised_table(const std::vector<double>& N_e_rpm, const std::vector<double>& w_inj_mg,
-                                const std::string& baseline_calibration_csv);
+                                const std::string& baseline_calibration_csv, const std::string& engine_parameters_file);
 
-}  // namespace dieselmpc::hierarchicalmpc::test
+}  // namespace dieselmpc::hierarchicalmpc::reference

@@ -1,9 +1,9 @@
-#include "synthetic_lpv.hpp"
+#include "dieselmpc/hierarchicalmpc/reference/synthetic_lpv.hpp"
 
 #include <cmath>
 #include <vector>
 
-namespace dieselmpc::hierarchicalmpc::test {
+namespace dieselmpc::hierarchicalmpc::reference {
 
 double synthetic_p_im_kPa(double N_e, double w) { return 100.0 + 1.2 * w + 0.03 * (N_e - 800.0); }
 double synthetic_chi_egr_pct(double N_e, double w) { return 35.0 - 0.15 * w - 0.004 * (N_e - 800.0); }
@@ -13,7 +13,7 @@ LpvTable synthetic_table() {
   for (int i = 0; i < 9; ++i) speeds.push_back(800.0 + 200.0 * i);  // 800 … 2400 rpm
   for (int j = 0; j < 11; ++j) fuels.push_back(10.0 + 12.0 * j);    // 10 … 130 mg/stroke
   LpvTable t(speeds, fuels);
-  t.command = "synthetic_table() (tests/hierarchicalmpc)";
+  t.command = "synthetic_table() (fmu/hierarchicalmpc/reference)";
   t.sample_time_emissions_s = 0.1;
   t.sample_time_airpath_s = 0.05;
   for (int i = 0; i < 9; ++i)
@@ -47,9 +47,9 @@ LpvTable synthetic_table() {
   return t;
 }
 
-}  // namespace dieselmpc::hierarchicalmpc::test
+}  // namespace dieselmpc::hierarchicalmpc::reference
 
-namespace dieselmpc::hierarchicalmpc::test {
+namespace dieselmpc::hierarchicalmpc::reference {
 
 void EmissionsPlant::step(double N_e, const Eigen::Vector3d& u) {
   const EmissionsLpvModel m = table->emissions_at(N_e, u[2]);
@@ -68,4 +68,4 @@ void AirpathPlant::step(double N_e, double w_inj, const Eigen::Vector2d& v) {
   z = m.z_ss + m.A * (z - m.z_ss) + m.B * gain * (v - m.v_ss) + m.B_f * (w_inj - m.w_inj_ss_mg) + offset;
 }
 
-}  // namespace dieselmpc::hierarchicalmpc::test
+}  // namespace dieselmpc::hierarchicalmpc::reference

@@ -1,14 +1,13 @@
-#include "dieselmpc/test_paths.hpp"
-#include "plant_lpv.hpp"
+#include "dieselmpc/hierarchicalmpc/reference/plant_lpv.hpp"
 
 #include <cmath>
 
 #include "dieselmpc/calibration/tables.hpp"
 #include "dieselmpc/dieselairpath/parameters.hpp"
 #include "dieselmpc/dieselairpath/steady_state.hpp"
-#include "synthetic_lpv.hpp"
+#include "dieselmpc/hierarchicalmpc/reference/synthetic_lpv.hpp"
 
-namespace dieselmpc::hierarchicalmpc::test {
+namespace dieselmpc::hierarchicalmpc::reference {
 namespace {
 Eigen::Vector2d steady_z(const airpath::Parameters& P, double N, double w, double egr, double vgt) {
   const airpath::Signals s = airpath::solve_steady_state(P, airpath::Inputs{N, w, egr, vgt}).signals;
@@ -17,12 +16,12 @@ Eigen::Vector2d steady_z(const airpath::Parameters& P, double N, double w, doubl
 }  // namespace
 
 LpvTable plant_linearised_table(const std::vector<double>& speeds, const std::vector<double>& fuels,
-                                const std::string& calibration_csv) {
-  const airpath::Parameters P = airpath::load_parameters(DMPC_TEST_RESOURCES_DIR "/dieselairpath/engine_parameters.txt");
+                                const std::string& calibration_csv, const std::string& engine_parameters_file) {
+  const airpath::Parameters P = airpath::load_parameters(engine_parameters_file);
   const calibrate::BaselineCalibration cal = calibrate::BaselineCalibration::load(calibration_csv);
   const LpvTable synthetic = synthetic_table();
   LpvTable t(speeds, fuels);
-  t.command = "plant_linearised_table() (tests/hierarchicalmpc): DieselAirpath steady-state finite differences";
+  t.command = "plant_linearised_table() (fmu/hierarchicalmpc/reference): DieselAirpath steady-state finite differences";
   t.sample_time_emissions_s = 0.1;
   t.sample_time_airpath_s = 0.05;
   // Assumed closed-valve time constants of the airpath response (0.3 s p_im, 0.15 s EGR rate) at Ts = 0.05 s.
@@ -48,4 +47,4 @@ LpvTable plant_linearised_table(const std::vector<double>& speeds, const std::ve
   return t;
 }
 
-}  // namespace dieselmpc::hierarchicalmpc::test
+}  // namespace dieselmpc::hierarchicalmpc::reference

@@ -7,7 +7,7 @@
 
 #include "dieselmpc/hierarchicalmpc/qp_problem.hpp"
 
-namespace dieselmpc::hierarchicalmpc::test {
+namespace dieselmpc::hierarchicalmpc::reference {
 
 struct KktCheck {
   double stationarity = 0, primal = 0, dual_sign = 0, complementarity = 0;
@@ -32,4 +32,4 @@ Eigen::MatrixXd random_spd(int n, double cond, std::mt19937& rng);
 // Random feasible problem: general rows and bounds built around a random interior point.
 QpProblem random_feasible_qp(int n, int m, int meq, double cond, std::mt19937& rng, bool bounds = true);
 
-}  // namespace dieselmpc::hierarchicalmpc::test
+}  // namespace dieselmpc::hierarchicalmpc::reference
