@@ -4,6 +4,7 @@
 // Usage: bench_emissionsnn_fmu [weights file]   (default: the shipped resources/emissionsnn weights)
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <filesystem>
@@ -47,6 +48,26 @@ void BM_Library(benchmark::State& state, nn::KernelIsa isa) {
     m.predict(x, y);
     benchmark::DoNotOptimize(y.data());
   }
+  // What limits the sparse-input kernels: the share of non-zero inputs of each ReLU-fed layer (the columns
+  // whose weights are read) over the same operating points.
+  const auto& layers = m.weights().layers;
+  std::vector<double> nonzero(layers.size(), 0.0);
+  const int samples = 200;
+  for (int s = 0; s < samples; ++s) {
+    operating_point(0.01 * s, p);
+    std::vector<float> a(layers[0].in), next;
+    for (int i = 0; i < 10; ++i)
+      a[idx[i]] = static_cast<float>((p[i] - m.inputs()[idx[i]].mean) / m.inputs()[idx[i]].std);
+    for (std::size_t l = 0; l < layers.size(); ++l) {
+      if (l > 0) nonzero[l] += double(std::count_if(a.begin(), a.end(), [](float v) { return v != 0.0f; })) / a.size();
+      next.assign(layers[l].out, 0.0f);
+      nn::dense_generic(layers[l].weight.data(), layers[l].bias.data(), a.data(), next.data(), layers[l].out,
+                        layers[l].in, layers[l].activation == nn::Activation::Relu);
+      a.swap(next);
+    }
+  }
+  for (std::size_t l = 1; l < layers.size(); ++l)
+    state.counters["nonzero_in_pct_L" + std::to_string(l + 1)] = 100.0 * nonzero[l] / samples;
 }
 BENCHMARK_CAPTURE(BM_Library, auto, nn::KernelIsa::Auto)->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(BM_Library, generic, nn::KernelIsa::Generic)->Unit(benchmark::kMicrosecond);

@@ -2,6 +2,7 @@
 
 #include <immintrin.h>
 
+#include <algorithm>
 #include <cstring>
 #include <stdexcept>
 #include <string>
@@ -262,6 +263,108 @@ __attribute__((target("avx2,fma"))) void dense_avx2_fma_bf16(const std::uint16_t
     for (; c < cols; ++c) s = __builtin_fmaf(from_bfloat16(wr[c]), x[c], s);
     s += b[r];
     y[r] = (relu && !(s > 0.0f)) ? 0.0f : s;
+  }
+}
+
+void pack_sparse_input_panels(const float* w, std::size_t rows, std::size_t cols, float* packed) {
+  for (std::size_t r0 = 0; r0 < rows; r0 += kSparsePanelRows) {
+    const std::size_t width = std::min(kSparsePanelRows, rows - r0);
+    float* panel = packed + r0 * cols;
+    for (std::size_t c = 0; c < cols; ++c)
+      for (std::size_t i = 0; i < width; ++i) panel[c * width + i] = w[(r0 + i) * cols + c];
+  }
+}
+
+SparseInputKernel sparse_input_kernel(KernelIsa resolved) {
+  return resolved == KernelIsa::Avx2Fma ? &dense_avx2_fma_sparse_input : &dense_sparse_input_generic;
+}
+
+namespace {
+// Indices of the non-zero entries of x (branch-free: about half are zero, in no pattern).
+std::size_t nonzero_indices(const float* x, std::size_t cols, std::uint32_t* nz) {
+  std::size_t n = 0;
+  for (std::size_t c = 0; c < cols; ++c) {
+    nz[n] = static_cast<std::uint32_t>(c);
+    n += x[c] != 0.0f ? 1 : 0;
+  }
+  return n;
+}
+}  // namespace
+
+void dense_sparse_input_generic(const float* packed, const float* b, const float* x, float* y, std::size_t rows,
+                                std::size_t cols, bool relu, std::uint32_t* nz) {
+  const std::size_t n = nonzero_indices(x, cols, nz);
+  for (std::size_t r0 = 0; r0 < rows; r0 += kSparsePanelRows) {
+    const std::size_t width = std::min(kSparsePanelRows, rows - r0);
+    const float* panel = packed + r0 * cols;
+    float acc[kSparsePanelRows] = {};
+    if (width == kSparsePanelRows) {
+      for (std::size_t k = 0; k < n; ++k) {  // fixed trip count: the compiler vectorises it
+        const float xv = x[nz[k]];
+        const float* col = panel + nz[k] * kSparsePanelRows;
+        for (std::size_t i = 0; i < kSparsePanelRows; ++i) acc[i] += col[i] * xv;
+      }
+    } else {
+      for (std::size_t k = 0; k < n; ++k) {
+        const float xv = x[nz[k]];
+        const float* col = panel + nz[k] * width;
+        for (std::size_t i = 0; i < width; ++i) acc[i] += col[i] * xv;
+      }
+    }
+    for (std::size_t i = 0; i < width; ++i) {
+      const float s = acc[i] + b[r0 + i];
+      y[r0 + i] = (relu && !(s > 0.0f)) ? 0.0f : s;
+    }
+  }
+}
+
+// Eight 8-lane accumulators per full panel (64 rows); a narrower last panel in 8-row groups, then rows.
+__attribute__((target("avx2,fma"))) void dense_avx2_fma_sparse_input(const float* packed, const float* b,
+                                                                      const float* x, float* y, std::size_t rows,
+                                                                      std::size_t cols, bool relu,
+                                                                      std::uint32_t* nz) {
+  const std::size_t n = nonzero_indices(x, cols, nz);
+  const __m256 zero = _mm256_setzero_ps();
+  for (std::size_t r0 = 0; r0 < rows; r0 += kSparsePanelRows) {
+    const std::size_t width = std::min(kSparsePanelRows, rows - r0);
+    const float* panel = packed + r0 * cols;
+    if (width == kSparsePanelRows) {
+      __m256 a0 = zero, a1 = zero, a2 = zero, a3 = zero, a4 = zero, a5 = zero, a6 = zero, a7 = zero;
+      for (std::size_t k = 0; k < n; ++k) {
+        const __m256 xv = _mm256_broadcast_ss(x + nz[k]);
+        const float* col = panel + nz[k] * kSparsePanelRows;
+        a0 = _mm256_fmadd_ps(_mm256_loadu_ps(col), xv, a0);
+        a1 = _mm256_fmadd_ps(_mm256_loadu_ps(col + 8), xv, a1);
+        a2 = _mm256_fmadd_ps(_mm256_loadu_ps(col + 16), xv, a2);
+        a3 = _mm256_fmadd_ps(_mm256_loadu_ps(col + 24), xv, a3);
+        a4 = _mm256_fmadd_ps(_mm256_loadu_ps(col + 32), xv, a4);
+        a5 = _mm256_fmadd_ps(_mm256_loadu_ps(col + 40), xv, a5);
+        a6 = _mm256_fmadd_ps(_mm256_loadu_ps(col + 48), xv, a6);
+        a7 = _mm256_fmadd_ps(_mm256_loadu_ps(col + 56), xv, a7);
+      }
+      const __m256 acc[8] = {a0, a1, a2, a3, a4, a5, a6, a7};
+      for (int v = 0; v < 8; ++v) {
+        __m256 s = _mm256_add_ps(acc[v], _mm256_loadu_ps(b + r0 + 8 * v));
+        if (relu) s = _mm256_max_ps(s, zero);
+        _mm256_storeu_ps(y + r0 + 8 * v, s);
+      }
+      continue;
+    }
+    std::size_t i = 0;
+    for (; i + 8 <= width; i += 8) {
+      __m256 a = zero;
+      for (std::size_t k = 0; k < n; ++k)
+        a = _mm256_fmadd_ps(_mm256_loadu_ps(panel + nz[k] * width + i), _mm256_broadcast_ss(x + nz[k]), a);
+      __m256 s = _mm256_add_ps(a, _mm256_loadu_ps(b + r0 + i));
+      if (relu) s = _mm256_max_ps(s, zero);
+      _mm256_storeu_ps(y + r0 + i, s);
+    }
+    for (; i < width; ++i) {
+      float a = 0.0f;
+      for (std::size_t k = 0; k < n; ++k) a = __builtin_fmaf(panel[nz[k] * width + i], x[nz[k]], a);
+      const float s = a + b[r0 + i];
+      y[r0 + i] = (relu && !(s > 0.0f)) ? 0.0f : s;
+    }
   }
 }
 

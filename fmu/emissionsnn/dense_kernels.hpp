@@ -44,4 +44,23 @@ void dense_avx2_fma_bf16(const std::uint16_t* w, const float* b, const float* x,
                          std::size_t cols, bool relu);
 DenseBf16Kernel dense_bf16_kernel(KernelIsa resolved);
 
+// Layers fed by a ReLU: about half of their inputs are exact zeros, and a zero input contributes nothing,
+// so y = W x + b is summed column by column over the non-zero inputs only (the weights of skipped columns
+// are never read: the 512x1024 layer is memory-bound, 2 MB of float32 outside the L2 cache). The weights
+// are repacked once into row panels of kSparsePanelRows rows (the last panel narrower), each panel column
+// by column: element (r, c) of panel p (rows r0 = p*kSparsePanelRows ..) at r0*cols + c*width + (r - r0).
+// A panel's partial sums stay in registers while its columns stream past. Each output is the sum in
+// column order of the non-zero terms, then + b: a different rounding order than the row kernels'
+// (results agree to float rounding, see the tests).
+inline constexpr std::size_t kSparsePanelRows = 64;
+void pack_sparse_input_panels(const float* w, std::size_t rows, std::size_t cols, float* packed);
+// nz_scratch: cols entries (the indices of the non-zero inputs).
+using SparseInputKernel = void (*)(const float* packed, const float* b, const float* x, float* y, std::size_t rows,
+                                   std::size_t cols, bool relu, std::uint32_t* nz_scratch);
+void dense_sparse_input_generic(const float* packed, const float* b, const float* x, float* y, std::size_t rows,
+                                std::size_t cols, bool relu, std::uint32_t* nz_scratch);
+void dense_avx2_fma_sparse_input(const float* packed, const float* b, const float* x, float* y, std::size_t rows,
+                                 std::size_t cols, bool relu, std::uint32_t* nz_scratch);
+SparseInputKernel sparse_input_kernel(KernelIsa resolved);
+
 }  // namespace dieselmpc::nn

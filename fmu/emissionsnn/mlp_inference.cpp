@@ -7,7 +7,10 @@
 namespace dieselmpc::nn {
 
 MlpInference::MlpInference(NetworkWeights weights, KernelIsa isa, WeightStorage storage)
-    : isa_(resolve_isa(isa)), kernel_(dense_kernel(isa_)), bf16_kernel_(dense_bf16_kernel(isa_)) {
+    : isa_(resolve_isa(isa)),
+      kernel_(dense_kernel(isa_)),
+      bf16_kernel_(dense_bf16_kernel(isa_)),
+      sparse_kernel_(sparse_input_kernel(isa_)) {
   weights.validate("EmissionsNN weights");
   for (const auto& L : weights.layers) widest_ = std::max({widest_, L.in, L.out});
   if (storage == WeightStorage::BFloat16) {
@@ -17,10 +20,20 @@ MlpInference::MlpInference(NetworkWeights weights, KernelIsa isa, WeightStorage 
       std::transform(L.weight.begin(), L.weight.end(), bf->back().begin(), to_bfloat16);
     }
     bf16_weights_ = std::move(bf);
+  } else {
+    auto packed = std::make_shared<std::vector<std::vector<float>>>(weights.layers.size());
+    for (std::size_t l = 1; l < weights.layers.size(); ++l) {
+      if (weights.layers[l - 1].activation != Activation::Relu) continue;
+      const auto& L = weights.layers[l];
+      (*packed)[l].resize(L.weight.size());
+      pack_sparse_input_panels(L.weight.data(), L.out, L.in, (*packed)[l].data());
+    }
+    packed_weights_ = std::move(packed);
   }
   weights_ = std::make_shared<const NetworkWeights>(std::move(weights));
   buf_a_.assign(widest_, 0.0f);
   buf_b_.assign(widest_, 0.0f);
+  nonzero_scratch_.assign(widest_, 0);
 }
 
 MlpInference MlpInference::from_file(const std::filesystem::path& file, KernelIsa isa) {
@@ -45,7 +58,10 @@ const float* MlpInference::run_layers() {
   float* nxt = buf_b_.data();
   for (std::size_t l = 0; l < weights_->layers.size(); ++l) {
     const auto& L = weights_->layers[l];
-    if (bf16_weights_)
+    if (packed_weights_ && !(*packed_weights_)[l].empty())
+      sparse_kernel_((*packed_weights_)[l].data(), L.bias.data(), cur, nxt, L.out, L.in,
+                     L.activation == Activation::Relu, nonzero_scratch_.data());
+    else if (bf16_weights_)
       bf16_kernel_((*bf16_weights_)[l].data(), L.bias.data(), cur, nxt, L.out, L.in, L.activation == Activation::Relu);
     else
       kernel_(L.weight.data(), L.bias.data(), cur, nxt, L.out, L.in, L.activation == Activation::Relu);

@@ -3,6 +3,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <utility>
 #include <vector>
 
 #include "emissionsnn/dense_kernels.hpp"
@@ -139,4 +140,43 @@ TEST(DenseKernels, Bfloat16RoundingAndKernels) {
       }
     }
   }
+}
+
+// The sparse-input kernels (panel-packed weights, zero inputs skipped) against the double reference, on
+// inputs with about half exact zeros (as after a ReLU), all zeros, and none; shapes across panel edges.
+TEST(DenseKernels, SparseInputKernelsMatchDoubleReference) {
+  std::vector<std::pair<nn::SparseInputKernel, const char*>> kernels = {{&nn::dense_sparse_input_generic, "generic"}};
+  if (nn::cpu_has_avx2_fma()) kernels.emplace_back(&nn::dense_avx2_fma_sparse_input, "avx2");
+  for (const auto& [kernel, name] : kernels)
+    for (std::size_t rows : {1u, 2u, 7u, 8u, 9u, 32u, 63u, 64u, 65u, 136u, 512u})
+      for (std::size_t cols : {1u, 3u, 16u, 33u, 1024u})
+        for (int zeros : {0, 1, 2}) {  // none, every other (by sign), all
+          Case c = make_case(rows, cols, static_cast<std::uint32_t>(rows * 7 + cols + zeros));
+          for (auto& v : c.x)
+            if (zeros == 2 || (zeros == 1 && v < 0)) v = 0.0f;
+          std::vector<float> packed(rows * cols);
+          nn::pack_sparse_input_panels(c.w.data(), rows, cols, packed.data());
+          std::vector<std::uint32_t> scratch(cols);
+          for (bool relu : {false, true}) {
+            std::vector<float> y(rows, 12345.0f);
+            kernel(packed.data(), c.b.data(), c.x.data(), y.data(), rows, cols, relu, scratch.data());
+            std::vector<double> ref, scale;
+            reference(c, relu, ref, scale);
+            for (std::size_t r = 0; r < rows; ++r)
+              ASSERT_NEAR(y[r], ref[r], 4e-7 * (cols + 1) * scale[r] + 1e-30)
+                  << name << " rows " << rows << " cols " << cols << " zeros " << zeros << " relu " << relu << " r " << r;
+          }
+        }
+}
+
+TEST(DenseKernels, SparseInputPanelLayout) {
+  // 70 x 3: one full panel of 64 rows, one of 6; element (r, c) at r0*cols + c*width + (r - r0).
+  const std::size_t rows = 70, cols = 3;
+  std::vector<float> w(rows * cols), packed(rows * cols);
+  for (std::size_t i = 0; i < w.size(); ++i) w[i] = static_cast<float>(i);
+  nn::pack_sparse_input_panels(w.data(), rows, cols, packed.data());
+  EXPECT_EQ(packed[0 * 64 + 5], w[5 * cols + 0]);
+  EXPECT_EQ(packed[2 * 64 + 63], w[63 * cols + 2]);
+  EXPECT_EQ(packed[64 * cols + 1 * 6 + 4], w[68 * cols + 1]);
+  EXPECT_EQ(nn::sparse_input_kernel(nn::KernelIsa::Generic), &nn::dense_sparse_input_generic);
 }
