@@ -20,6 +20,60 @@ double limit_step(double t, const Eigen::VectorXd& mask, const Eigen::VectorXd& 
   return t;
 }
 
+// In-place Cholesky L Lᵀ of the lower triangle of a column-major n × n matrix, left-looking by columns: each
+// column's update is a run of contiguous axpys (vectorised), four earlier columns at a time. At the MPC sizes (n = 20, 40) Eigen's blocked
+// LLT spent more in blocking and packing than in arithmetic. Fails on a pivot ≤ 0, as Eigen's LLT does.
+bool cholesky_lower_in_place(double* a, int n) {
+  for (int j = 0; j < n; ++j) {
+    double* cj = a + static_cast<std::ptrdiff_t>(j) * n;
+    int k = 0;
+    for (; k + 4 <= j; k += 4) {  // four earlier columns per pass: one load and store of column j per four
+      const double* c0 = a + static_cast<std::ptrdiff_t>(k) * n;
+      const double* c1 = c0 + n;
+      const double* c2 = c1 + n;
+      const double* c3 = c2 + n;
+      const double l0 = c0[j], l1 = c1[j], l2 = c2[j], l3 = c3[j];
+      for (int i = j; i < n; ++i) cj[i] -= (l0 * c0[i] + l1 * c1[i]) + (l2 * c2[i] + l3 * c3[i]);
+    }
+    for (; k < j; ++k) {
+      const double* ck = a + static_cast<std::ptrdiff_t>(k) * n;
+      const double ljk = ck[j];
+      for (int i = j; i < n; ++i) cj[i] -= ljk * ck[i];
+    }
+    const double d = cj[j];
+    if (d <= 0.0) return false;
+    const double l = std::sqrt(d);
+    cj[j] = l;
+    const double inv = 1.0 / l;
+    for (int i = j + 1; i < n; ++i) cj[i] *= inv;
+  }
+  return true;
+}
+
+// v ← (L Lᵀ)⁻¹ v with L from cholesky_lower_in_place: forward by columns (axpys), backward by dot products
+// down the columns.
+void cholesky_solve_in_place(const double* L, int n, double* v) {
+  for (int j = 0; j < n; ++j) {
+    const double* cj = L + static_cast<std::ptrdiff_t>(j) * n;
+    const double vj = v[j] / cj[j];
+    v[j] = vj;
+    for (int i = j + 1; i < n; ++i) v[i] -= cj[i] * vj;
+  }
+  for (int j = n - 1; j >= 0; --j) {
+    const double* cj = L + static_cast<std::ptrdiff_t>(j) * n;
+    double t0 = 0, t1 = 0, t2 = 0, t3 = 0;  // four chains: one would wait on the add latency
+    int i = j + 1;
+    for (; i + 4 <= n; i += 4) {
+      t0 += cj[i] * v[i];
+      t1 += cj[i + 1] * v[i + 1];
+      t2 += cj[i + 2] * v[i + 2];
+      t3 += cj[i + 3] * v[i + 3];
+    }
+    for (; i < n; ++i) t0 += cj[i] * v[i];
+    v[j] = (v[j] - ((t0 + t1) + (t2 + t3))) / cj[j];
+  }
+}
+
 bool all_finite(const Eigen::MatrixXd& m, Eigen::Index& r, Eigen::Index& c) {
   for (c = 0; c < m.cols(); ++c)
     for (r = 0; r < m.rows(); ++r)
@@ -58,13 +112,15 @@ void QpSolver::resize(int n, int meq, int m) {
   WA_.setZero(m, n);
   rows_.assign(static_cast<std::size_t>(m), 0);
   nz_start_.assign(static_cast<std::size_t>(m) + 1, 0);
+  chain_start_.assign(static_cast<std::size_t>(m) + 1, 0);
+  chain_weight_.assign(static_cast<std::size_t>(n), 0.0);
+  chain_vw_.assign(static_cast<std::size_t>(n), 0.0);
   nz_col_.assign(static_cast<std::size_t>(m) * n, 0);
   nz_val_.assign(static_cast<std::size_t>(m) * n, 0.0);
   MinvAeqT_.setZero(n, meq);
   S_.setZero(meq, meq);
-  // Size the factorisations' storage by factorising identities: LLT(n) leaves its info member
+  // Size the factorisation's storage by factorising an identity: LLT(n) leaves its info member
   // uninitialised, and move-assigning it read that indeterminate value (UBSan, issue 18 item 5).
-  llt_M_.compute(Eigen::MatrixXd::Identity(n, n));
   llt_S_.compute(Eigen::MatrixXd::Identity(meq, meq));
   have_solution_ = false;
 }
@@ -151,13 +207,39 @@ bool QpSolver::validate(const QpProblem& p) {
   return true;
 }
 
+void QpSolver::multiply_A(const QpProblem& p, const Eigen::VectorXd& v, Eigen::VectorXd& out) const {
+  if (!sparse_products_) {
+    out.noalias() = p.A * v;
+    return;
+  }
+  for (int i = 0; i < m_; ++i) {
+    double t = 0.0;
+    for (int q = nz_start_[i]; q < nz_start_[i + 1]; ++q) t += nz_val_[q] * v[nz_col_[q]];
+    out[i] = t;
+  }
+}
+
+void QpSolver::add_At_times(const QpProblem& p, const Eigen::VectorXd& v, double sign, Eigen::VectorXd& out) const {
+  if (!sparse_products_) {
+    out.noalias() += sign * (p.A.transpose() * v);
+    return;
+  }
+  for (int i = 0; i < m_; ++i) {
+    const double vi = sign * v[i];
+    if (vi == 0.0) continue;
+    for (int q = nz_start_[i]; q < nz_start_[i + 1]; ++q) out[nz_col_[q]] += nz_val_[q] * vi;
+  }
+}
+
+void QpSolver::solve_M(Eigen::VectorXd& v) const { cholesky_solve_in_place(M_.data(), n_, v.data()); }
+
 void QpSolver::residuals(const QpProblem& p) {
-  Ax_.noalias() = p.A * x_;
+  multiply_A(p, x_, Ax_);
   Hx_.noalias() = p.H * x_;
   rd_ = Hx_ + p.f;
   if (meq_ > 0) rd_.noalias() += p.Aeq.transpose() * y_;
   qA_ = zu_ - zl_;
-  rd_.noalias() += p.A.transpose() * qA_;
+  if (m_ > 0) add_At_times(p, qA_, 1.0, rd_);
   rd_ += zxu_ - zxl_;
   if (meq_ > 0) {
     req_.noalias() = p.Aeq * x_;
@@ -179,15 +261,35 @@ bool QpSolver::factor(const QpProblem& p, double reg) {
   // M = H + Aᵀ W A + W_x, only its lower triangle (what the Cholesky reads).
   M_.triangularView<Eigen::Lower>() = p.H;
   if (num_rows_ > 0 && sparse_rows_) {
-    // Σ_r w_r a_r a_rᵀ over each row's non-zeros (ascending columns), lower triangle only.
-    for (int k = 0; k < num_rows_; ++k) {
-      const double w = wA_[rows_[k]];
-      if (w == 0.0) continue;
-      const int b = nz_start_[k], e = nz_start_[k + 1];
-      for (int q = b; q < e; ++q) {
-        const double wq = w * nz_val_[q];
-        const int cq = nz_col_[q];
-        for (int r = b; r <= q; ++r) M_(cq, nz_col_[r]) += wq * nz_val_[r];
+    // Σ_r w_r a_r a_rᵀ over the non-zeros, lower triangle only, one nested chain at a time (see solve()):
+    // rows a_k that are prefixes (in non-zero order t = 0, 1, ...) of the chain's last row v sum to
+    // M(c_q, c_r) += v_r v_q W(q) for r ≤ q, W(q) = Σ of w_k over the rows longer than q. The MPC's band,
+    // fuel and reach rows are such chains (row j = the prefix sums up to sample j): one v vᵀ per chain
+    // instead of one per row. By columns of M, so one row's writes stay within one column.
+    double* M = M_.data();
+    double* W = chain_weight_.data();
+    double* vw = chain_vw_.data();
+    for (int c = 0; c < num_chains_; ++c) {
+      const int k0 = chain_start_[c], k1 = chain_start_[c + 1];
+      const int last = rows_[k1 - 1];
+      const int b = nz_start_[last], len = nz_start_[last + 1] - b;
+      if (len == 0) continue;
+      std::fill(W, W + len, 0.0);
+      bool any = false;
+      for (int k = k0; k < k1; ++k) {
+        const int i = rows_[k], l = nz_start_[i + 1] - nz_start_[i];
+        if (l > 0 && wA_[i] != 0.0) {
+          W[l - 1] += wA_[i];
+          any = true;
+        }
+      }
+      if (!any) continue;
+      for (int t = len - 2; t >= 0; --t) W[t] += W[t + 1];
+      for (int t = 0; t < len; ++t) vw[t] = nz_val_[b + t] * W[t];
+      for (int r = 0; r < len; ++r) {
+        const double vr = nz_val_[b + r];
+        double* col = M + static_cast<std::ptrdiff_t>(nz_col_[b + r]) * n_;
+        for (int q = r; q < len; ++q) col[nz_col_[b + q]] += vr * vw[q];
       }
     }
   } else if (num_rows_ > 0) {
@@ -201,11 +303,11 @@ bool QpSolver::factor(const QpProblem& p, double reg) {
   }
   M_.diagonal() += wX_;
   M_.diagonal().array() += reg;
-  llt_M_.compute(M_);
-  if (llt_M_.info() != Eigen::Success) return false;
+  M_diag_max_ = n_ > 0 ? M_.diagonal().cwiseAbs().maxCoeff() : 0.0;
+  if (!cholesky_lower_in_place(M_.data(), n_)) return false;  // M_'s lower triangle becomes its factor
   if (meq_ > 0) {
     MinvAeqT_ = p.Aeq.transpose();
-    llt_M_.solveInPlace(MinvAeqT_);
+    for (int c = 0; c < meq_; ++c) cholesky_solve_in_place(M_.data(), n_, MinvAeqT_.col(c).data());
     S_.noalias() = p.Aeq * MinvAeqT_;
     S_.diagonal().array() += reg;
     llt_S_.compute(S_);
@@ -231,10 +333,10 @@ void QpSolver::solve_newton(const QpProblem& p, bool corrector, double sigma_mu)
     qX_[i] = qu - ql;
   }
   rhs_x_ = -rd_ - qX_;
-  if (m_ > 0) rhs_x_.noalias() -= p.A.transpose() * qA_;
+  if (m_ > 0) add_At_times(p, qA_, -1.0, rhs_x_);
   if (meq_ > 0) {
     tmp_n_ = rhs_x_;
-    llt_M_.solveInPlace(tmp_n_);
+    solve_M(tmp_n_);
     tmp_meq_.noalias() = p.Aeq * tmp_n_;
     tmp_meq_ += req_;
     dy_ = tmp_meq_;
@@ -243,9 +345,9 @@ void QpSolver::solve_newton(const QpProblem& p, bool corrector, double sigma_mu)
     dx_.noalias() -= MinvAeqT_ * dy_;
   } else {
     dx_ = rhs_x_;
-    llt_M_.solveInPlace(dx_);
+    solve_M(dx_);
   }
-  Adx_.noalias() = p.A * dx_;
+  multiply_A(p, dx_, Adx_);
   for (int i = 0; i < m_; ++i) {
     dsu_[i] = mu_mask_[i] * (-ru_[i] - Adx_[i]);
     dzu_[i] = mu_mask_[i] * (-rc(su_[i], zu_[i], dsu_a_[i], dzu_a_[i]) - zu_[i] * dsu_[i]) / su_[i];
@@ -289,9 +391,9 @@ void QpSolver::cold_start(const QpProblem& p, const QpSettings& s) {
   if (ok) {
     for (int i = 0; i < m_; ++i) qA_[i] = mu_mask_[i] * ubf_[i] - ml_mask_[i] * lbf_[i];
     rhs_x_ = -p.f + mxu_mask_.cwiseProduct(xubf_) - mxl_mask_.cwiseProduct(xlbf_);
-    if (m_ > 0) rhs_x_.noalias() += p.A.transpose() * qA_;
+    if (m_ > 0) add_At_times(p, qA_, 1.0, rhs_x_);
     tmp_n_ = rhs_x_;
-    llt_M_.solveInPlace(tmp_n_);
+    solve_M(tmp_n_);
     if (meq_ > 0) {
       tmp_meq_.noalias() = p.Aeq * tmp_n_;
       tmp_meq_ -= p.beq;
@@ -309,7 +411,7 @@ void QpSolver::cold_start(const QpProblem& p, const QpSettings& s) {
   }
   if (!y_.allFinite()) y_.setZero();
   cold_ok_ = ok;
-  Ax_.noalias() = p.A * x_;
+  multiply_A(p, x_, Ax_);
   for (int i = 0; i < m_; ++i) {
     su_[i] = mu_mask_[i] > 0 ? std::max(ubf_[i] - Ax_[i], 1.0) : 1.0;
     sl_[i] = ml_mask_[i] > 0 ? std::max(Ax_[i] - lbf_[i], 1.0) : 1.0;
@@ -324,7 +426,7 @@ void QpSolver::warm_point(const QpProblem& p) {
   // Start at the given primal point with slacks and multipliers pushed off the boundary, so that the
   // first iterates are well centred: θ balances re-centring cost against distance to the solution.
   constexpr double theta = 1e-2;
-  Ax_.noalias() = p.A * x_;
+  multiply_A(p, x_, Ax_);
   for (int i = 0; i < m_; ++i) {
     su_[i] = mu_mask_[i] > 0 ? std::max(ubf_[i] - Ax_[i], theta) : 1.0;
     sl_[i] = ml_mask_[i] > 0 ? std::max(Ax_[i] - lbf_[i], theta) : 1.0;
@@ -449,19 +551,38 @@ const QpResult& QpSolver::solve(const QpProblem& p, const QpSettings& s, bool wa
   norm_h_ = std::max(norm_h_, inf_norm(p.beq));
   // Sparsity pattern of the rows that take part (the storage is sized once, in resize()).
   {
-    int nnz = 0;
+    // Over every row (the products A·v need them all), counting the rows that take part separately.
+    int nnz = 0, nnz_taking_part = 0;
     nz_start_[0] = 0;
-    for (int k = 0; k < num_rows_; ++k) {
-      const int i = rows_[k];
+    for (int i = 0; i < m_; ++i) {
       for (int j = 0; j < n_; ++j)
         if (p.A(i, j) != 0.0) {
           nz_col_[nnz] = j;
           nz_val_[nnz] = p.A(i, j);
           ++nnz;
         }
-      nz_start_[k + 1] = nnz;
+      nz_start_[i + 1] = nnz;
+      if (std::isfinite(p.ub[i]) || std::isfinite(p.lb[i])) nnz_taking_part += nz_start_[i + 1] - nz_start_[i];
     }
-    sparse_rows_ = num_rows_ > 0 && nnz < s.sparse_row_density * double(num_rows_) * double(n_);
+    sparse_rows_ = num_rows_ > 0 && nnz_taking_part < s.sparse_row_density * double(num_rows_) * double(n_);
+    // Nested chains of consecutive rows taking part: each row's non-zeros (columns and values) are the
+    // first ones of the next row's. chain_start_ lists where each chain begins in rows_, then num_rows_
+    // (the storage is sized once).
+    int chains = 0;
+    for (int k = 0; k < num_rows_; ++k) {
+      bool nested = k > 0;
+      if (nested) {
+        const int prev = rows_[k - 1], cur = rows_[k];
+        const int bp = nz_start_[prev], lp = nz_start_[prev + 1] - bp, bc = nz_start_[cur];
+        nested = nz_start_[cur + 1] - bc >= lp;
+        for (int t = 0; nested && t < lp; ++t)
+          nested = nz_col_[bc + t] == nz_col_[bp + t] && nz_val_[bc + t] == nz_val_[bp + t];
+      }
+      if (!nested) chain_start_[chains++] = k;
+    }
+    chain_start_[chains] = num_rows_;
+    num_chains_ = chains;
+    sparse_products_ = m_ > 0 && nnz < s.sparse_row_density * double(m_) * double(n_);
   }
   norm_A_ = std::max(m_ > 0 ? p.A.lpNorm<Eigen::Infinity>() : 0.0, meq_ > 0 ? p.Aeq.lpNorm<Eigen::Infinity>() : 0.0);
   norm_H_ = n_ > 0 ? p.H.lpNorm<Eigen::Infinity>() : 0.0;
@@ -520,7 +641,7 @@ const QpResult& QpSolver::solve(const QpProblem& p, const QpSettings& s, bool wa
     bool ok = factor(p, reg);
     if (!ok) {
       // Large barrier weights can make M lose definiteness to round-off: regularise relative to its diagonal.
-      const double dmax = M_.diagonal().cwiseAbs().maxCoeff();
+      const double dmax = M_diag_max_;
       for (double rel = 1e-14; rel <= 1e-8 && !ok; rel *= 100) ok = factor(p, std::max(reg, rel * dmax));
     }
     if (!ok) {

@@ -99,6 +99,10 @@ class QpSolver {
   void residuals(const QpProblem& p);
   bool factor(const QpProblem& p, double reg);
   void solve_newton(const QpProblem& p, bool corrector, double sigma_mu);
+  // A·v and out += sign·Aᵀv, over the non-zeros when A is sparse (sparse_products_), else dense.
+  void multiply_A(const QpProblem& p, const Eigen::VectorXd& v, Eigen::VectorXd& out) const;
+  void add_At_times(const QpProblem& p, const Eigen::VectorXd& v, double sign, Eigen::VectorXd& out) const;
+  void solve_M(Eigen::VectorXd& v) const;  // v ← M⁻¹v with the factor in M_
   double max_step() const;
   bool primal_infeasible(const QpProblem& p, const QpSettings& s, double relax);
   bool dual_infeasible(const QpProblem& p, const QpSettings& s);
@@ -112,9 +116,13 @@ class QpSolver {
   int num_rows_ = 0;  // rows of A with at least one finite side, listed in rows_
   std::vector<int> rows_;
   bool sparse_rows_ = false;     // accumulate Aᵀ W A over non-zeros (see QpSettings::sparse_row_density)
-  std::vector<int> nz_start_;    // CSR-like pattern of A over rows_: nz_col_[nz_start_[k] .. nz_start_[k+1])
+  bool sparse_products_ = false;  // A·v and Aᵀv over the non-zeros (same density rule, all rows)
+  std::vector<int> nz_start_;    // CSR pattern of A, every row i: nz_col_[nz_start_[i] .. nz_start_[i+1])
   std::vector<int> nz_col_;
   std::vector<double> nz_val_;
+  std::vector<int> chain_start_;  // nested row chains for the assembly of Aᵀ W A (see solve())
+  int num_chains_ = 0;
+  std::vector<double> chain_weight_, chain_vw_;
   // Primal, equality multipliers, slacks and multipliers per side.
   Eigen::VectorXd x_, y_;
   Eigen::VectorXd su_, zu_, sl_, zl_, sxu_, zxu_, sxl_, zxl_;
@@ -125,8 +133,9 @@ class QpSolver {
   Eigen::VectorXd dsu_a_, dzu_a_, dsl_a_, dzl_a_, dsxu_a_, dzxu_a_, dsxl_a_, dzxl_a_;
   Eigen::VectorXd Adx_, wA_, wX_, qA_, qX_, rhs_x_, tmp_n_, tmp_meq_, Hx_;
   Eigen::VectorXd ubf_, lbf_, xubf_, xlbf_;  // bounds with absent sides set to 0
-  Eigen::MatrixXd M_, WA_, MinvAeqT_, S_;
-  Eigen::LLT<Eigen::MatrixXd> llt_M_, llt_S_;
+  Eigen::MatrixXd M_, WA_, MinvAeqT_, S_;  // after factor(), M_'s lower triangle holds its Cholesky factor
+  double M_diag_max_ = 0;                     // largest |diagonal| of the last assembled M_
+  Eigen::LLT<Eigen::MatrixXd> llt_S_;
   double reg_used_ = 0;
   double norm_A_ = 1, norm_h_ = 1, norm_f_ = 1, norm_H_ = 1;
   bool have_solution_ = false;
