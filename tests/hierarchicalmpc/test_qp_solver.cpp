@@ -401,6 +401,48 @@ TEST(QpSolver, SparseAndDenseNewtonAssemblyAgree) {
   }
 }
 
+// Rows that are nested prefix chains, as the MPCs build them (row j = the prefix sums up to sample j), two
+// chains interleaved like the airpath's two actuators, plus rows that are no chain: the chain assembly of
+// the Newton matrix (one v v' per chain) against the dense rank update, and the KKT conditions.
+TEST(QpSolver, NestedRowChainsAssembleAsTheDenseUpdate) {
+  std::mt19937 rng(21);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  QpSettings dense, sparse;
+  dense.sparse_row_density = 0.0;
+  sparse.sparse_row_density = 1.1;
+  const int N = 8, n = 3 * N;
+  for (int trial = 0; trial < 6; ++trial) {
+    QpProblem p = test::random_feasible_qp(n, 4 * N, 0, 100.0, rng);
+    p.A.setZero();
+    const Eigen::Vector3d c0(u(rng), u(rng), u(rng)), c1(u(rng), 0.0, u(rng));
+    for (int j = 0; j < N; ++j) {
+      for (int i = 0; i <= j; ++i) {
+        p.A.block<1, 3>(2 * j, 3 * i) = c0.transpose();      // chain 0 on the even rows
+        p.A.block<1, 3>(2 * j + 1, 3 * i) = c1.transpose();  // chain 1 on the odd rows
+      }
+      for (int i = 0; i < 3; ++i) p.A(2 * N + j, 3 * ((j + i) % N) + i) = u(rng);  // no chain
+      p.A(3 * N + j, 3 * j) = 1.0;
+      if (j > 0) p.A(3 * N + j, 3 * (j - 1)) = -1.0;  // rate rows: no chain either
+    }
+    const Eigen::VectorXd x0 = Eigen::VectorXd::NullaryExpr(n, [&] { return u(rng); });
+    const Eigen::VectorXd ax = p.A * x0;
+    for (int r = 0; r < 4 * N; ++r) {  // feasible at x0, some rows one-sided, some tight
+      p.lb[r] = (r % 3 == 0) ? -std::numeric_limits<double>::infinity() : ax[r] - 0.2;
+      p.ub[r] = ax[r] + (r % 5 == 0 ? 0.0 : 0.3);
+    }
+    p.xlb.setConstant(-std::numeric_limits<double>::infinity());
+    p.xub.setConstant(std::numeric_limits<double>::infinity());
+    QpSolver a, b;
+    ASSERT_EQ(a.solve(p, dense).status, QpStatus::Optimal) << a.result().message.data();
+    ASSERT_EQ(b.solve(p, sparse).status, QpStatus::Optimal) << b.result().message.data();
+    EXPECT_LT((a.x() - b.x()).lpNorm<Eigen::Infinity>(), 1e-7 * std::max(1.0, a.x().lpNorm<Eigen::Infinity>()))
+        << "trial " << trial;
+    // A wrong Newton matrix would still converge (to the same point) but along other steps.
+    EXPECT_EQ(a.result().iterations, b.result().iterations) << "trial " << trial;
+    expect_kkt(p, b, 1e-6);
+  }
+}
+
 TEST(QpSolver, NoHeapAllocationOnceSized) {
   std::mt19937 rng(10);
   QpProblem p = test::random_feasible_qp(40, 40, 3, 100.0, rng);

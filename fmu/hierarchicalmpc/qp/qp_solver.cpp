@@ -23,7 +23,7 @@ double limit_step(double t, const Eigen::VectorXd& mask, const Eigen::VectorXd& 
 // In-place Cholesky L Lᵀ of the lower triangle of a column-major n × n matrix, left-looking by columns: each
 // column's update is a run of contiguous axpys (vectorised), four earlier columns at a time. At the MPC sizes (n = 20, 40) Eigen's blocked
 // LLT spent more in blocking and packing than in arithmetic. Fails on a pivot ≤ 0, as Eigen's LLT does.
-bool cholesky_lower_in_place(double* a, int n) {
+bool cholesky_lower_in_place(double* a, int n, double* inv_diag) {
   for (int j = 0; j < n; ++j) {
     double* cj = a + static_cast<std::ptrdiff_t>(j) * n;
     int k = 0;
@@ -45,17 +45,18 @@ bool cholesky_lower_in_place(double* a, int n) {
     const double l = std::sqrt(d);
     cj[j] = l;
     const double inv = 1.0 / l;
+    inv_diag[j] = inv;
     for (int i = j + 1; i < n; ++i) cj[i] *= inv;
   }
   return true;
 }
 
 // v ← (L Lᵀ)⁻¹ v with L from cholesky_lower_in_place: forward by columns (axpys), backward by dot products
-// down the columns.
-void cholesky_solve_in_place(const double* L, int n, double* v) {
+// down the columns; by the diagonal's reciprocals (a division's latency on every step was a third of it).
+void cholesky_solve_in_place(const double* L, const double* inv_diag, int n, double* v) {
   for (int j = 0; j < n; ++j) {
     const double* cj = L + static_cast<std::ptrdiff_t>(j) * n;
-    const double vj = v[j] / cj[j];
+    const double vj = v[j] * inv_diag[j];
     v[j] = vj;
     for (int i = j + 1; i < n; ++i) v[i] -= cj[i] * vj;
   }
@@ -70,7 +71,7 @@ void cholesky_solve_in_place(const double* L, int n, double* v) {
       t3 += cj[i + 3] * v[i + 3];
     }
     for (; i < n; ++i) t0 += cj[i] * v[i];
-    v[j] = (v[j] - ((t0 + t1) + (t2 + t3))) / cj[j];
+    v[j] = (v[j] - ((t0 + t1) + (t2 + t3))) * inv_diag[j];
   }
 }
 
@@ -105,7 +106,7 @@ void QpSolver::resize(int n, int meq, int m) {
     v->setZero(m);
   for (Eigen::VectorXd* v : {&mxu_mask_, &mxl_mask_, &x_, &sxu_, &zxu_, &sxl_, &zxl_, &rd_, &rxu_, &rxl_, &dx_,
                              &dsxu_, &dzxu_, &dsxl_, &dzxl_, &dsxu_a_, &dzxu_a_, &dsxl_a_, &dzxl_a_, &wX_, &qX_,
-                             &rhs_x_, &tmp_n_, &Hx_, &xubf_, &xlbf_})
+                             &rhs_x_, &tmp_n_, &Hx_, &xubf_, &xlbf_, &inv_diag_})
     v->setZero(n);
   for (Eigen::VectorXd* v : {&y_, &req_, &dy_, &tmp_meq_}) v->setZero(meq);
   M_.setZero(n, n);
@@ -113,6 +114,9 @@ void QpSolver::resize(int n, int meq, int m) {
   rows_.assign(static_cast<std::size_t>(m), 0);
   nz_start_.assign(static_cast<std::size_t>(m) + 1, 0);
   chain_start_.assign(static_cast<std::size_t>(m) + 1, 0);
+  chain_rows_.assign(static_cast<std::size_t>(m), 0);
+  chain_of_.assign(static_cast<std::size_t>(m), 0);
+  chain_last_.assign(static_cast<std::size_t>(m), 0);
   chain_weight_.assign(static_cast<std::size_t>(n), 0.0);
   chain_vw_.assign(static_cast<std::size_t>(n), 0.0);
   nz_col_.assign(static_cast<std::size_t>(m) * n, 0);
@@ -231,7 +235,7 @@ void QpSolver::add_At_times(const QpProblem& p, const Eigen::VectorXd& v, double
   }
 }
 
-void QpSolver::solve_M(Eigen::VectorXd& v) const { cholesky_solve_in_place(M_.data(), n_, v.data()); }
+void QpSolver::solve_M(Eigen::VectorXd& v) const { cholesky_solve_in_place(M_.data(), inv_diag_.data(), n_, v.data()); }
 
 void QpSolver::residuals(const QpProblem& p) {
   multiply_A(p, x_, Ax_);
@@ -271,13 +275,13 @@ bool QpSolver::factor(const QpProblem& p, double reg) {
     double* vw = chain_vw_.data();
     for (int c = 0; c < num_chains_; ++c) {
       const int k0 = chain_start_[c], k1 = chain_start_[c + 1];
-      const int last = rows_[k1 - 1];
+      const int last = chain_rows_[k1 - 1];
       const int b = nz_start_[last], len = nz_start_[last + 1] - b;
       if (len == 0) continue;
       std::fill(W, W + len, 0.0);
       bool any = false;
       for (int k = k0; k < k1; ++k) {
-        const int i = rows_[k], l = nz_start_[i + 1] - nz_start_[i];
+        const int i = chain_rows_[k], l = nz_start_[i + 1] - nz_start_[i];
         if (l > 0 && wA_[i] != 0.0) {
           W[l - 1] += wA_[i];
           any = true;
@@ -304,10 +308,10 @@ bool QpSolver::factor(const QpProblem& p, double reg) {
   M_.diagonal() += wX_;
   M_.diagonal().array() += reg;
   M_diag_max_ = n_ > 0 ? M_.diagonal().cwiseAbs().maxCoeff() : 0.0;
-  if (!cholesky_lower_in_place(M_.data(), n_)) return false;  // M_'s lower triangle becomes its factor
+  if (!cholesky_lower_in_place(M_.data(), n_, inv_diag_.data())) return false;  // M_'s lower triangle becomes its factor
   if (meq_ > 0) {
     MinvAeqT_ = p.Aeq.transpose();
-    for (int c = 0; c < meq_; ++c) cholesky_solve_in_place(M_.data(), n_, MinvAeqT_.col(c).data());
+    for (int c = 0; c < meq_; ++c) cholesky_solve_in_place(M_.data(), inv_diag_.data(), n_, MinvAeqT_.col(c).data());
     S_.noalias() = p.Aeq * MinvAeqT_;
     S_.diagonal().array() += reg;
     llt_S_.compute(S_);
@@ -565,22 +569,35 @@ const QpResult& QpSolver::solve(const QpProblem& p, const QpSettings& s, bool wa
       if (std::isfinite(p.ub[i]) || std::isfinite(p.lb[i])) nnz_taking_part += nz_start_[i + 1] - nz_start_[i];
     }
     sparse_rows_ = num_rows_ > 0 && nnz_taking_part < s.sparse_row_density * double(num_rows_) * double(n_);
-    // Nested chains of consecutive rows taking part: each row's non-zeros (columns and values) are the
-    // first ones of the next row's. chain_start_ lists where each chain begins in rows_, then num_rows_
-    // (the storage is sized once).
+    // Nested chains among the rows taking part: each row's non-zeros (columns and values) are the first
+    // ones of the chain's next row. A row joins the most recent of the last kChainLookBack chains whose last
+    // row it extends (the airpath's two actuators interleave their chains), else starts a chain. chain_rows_
+    // lists the rows chain by chain (each in order), chain_start_ where each chain begins, then num_rows_.
+    constexpr int kChainLookBack = 4;
+    auto extends = [&](int prev, int cur) {
+      const int bp = nz_start_[prev], lp = nz_start_[prev + 1] - bp, bc = nz_start_[cur];
+      if (nz_start_[cur + 1] - bc < lp) return false;
+      for (int t = 0; t < lp; ++t)
+        if (nz_col_[bc + t] != nz_col_[bp + t] || nz_val_[bc + t] != nz_val_[bp + t]) return false;
+      return true;
+    };
     int chains = 0;
     for (int k = 0; k < num_rows_; ++k) {
-      bool nested = k > 0;
-      if (nested) {
-        const int prev = rows_[k - 1], cur = rows_[k];
-        const int bp = nz_start_[prev], lp = nz_start_[prev + 1] - bp, bc = nz_start_[cur];
-        nested = nz_start_[cur + 1] - bc >= lp;
-        for (int t = 0; nested && t < lp; ++t)
-          nested = nz_col_[bc + t] == nz_col_[bp + t] && nz_val_[bc + t] == nz_val_[bp + t];
-      }
-      if (!nested) chain_start_[chains++] = k;
+      const int i = rows_[k];
+      int joined = -1;
+      for (int c = chains - 1; c >= 0 && c >= chains - kChainLookBack && joined < 0; --c)
+        if (extends(chain_last_[c], i)) joined = c;
+      if (joined < 0) joined = chains++;
+      chain_last_[joined] = i;
+      chain_of_[k] = joined;
     }
-    chain_start_[chains] = num_rows_;
+    // Counting sort of the rows by chain (stable: each chain keeps the rows' order).
+    std::fill(chain_start_.begin(), chain_start_.begin() + chains + 1, 0);
+    for (int k = 0; k < num_rows_; ++k) ++chain_start_[chain_of_[k] + 1];
+    for (int c = 0; c < chains; ++c) chain_start_[c + 1] += chain_start_[c];
+    for (int k = 0; k < num_rows_; ++k) chain_rows_[chain_start_[chain_of_[k]]++] = rows_[k];
+    for (int c = chains; c > 0; --c) chain_start_[c] = chain_start_[c - 1];
+    chain_start_[0] = 0;
     num_chains_ = chains;
     sparse_products_ = m_ > 0 && nnz < s.sparse_row_density * double(m_) * double(n_);
   }

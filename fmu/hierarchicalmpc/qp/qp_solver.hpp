@@ -120,7 +120,9 @@ class QpSolver {
   std::vector<int> nz_start_;    // CSR pattern of A, every row i: nz_col_[nz_start_[i] .. nz_start_[i+1])
   std::vector<int> nz_col_;
   std::vector<double> nz_val_;
-  std::vector<int> chain_start_;  // nested row chains for the assembly of Aᵀ W A (see solve())
+  // Nested row chains for the assembly of Aᵀ W A (see solve()): the rows of chain c are
+  // chain_rows_[chain_start_[c] .. chain_start_[c+1]); chain_of_, chain_last_: scratch of the detection.
+  std::vector<int> chain_start_, chain_rows_, chain_of_, chain_last_;
   int num_chains_ = 0;
   std::vector<double> chain_weight_, chain_vw_;
   // Primal, equality multipliers, slacks and multipliers per side.
@@ -133,6 +135,7 @@ class QpSolver {
   Eigen::VectorXd dsu_a_, dzu_a_, dsl_a_, dzl_a_, dsxu_a_, dzxu_a_, dsxl_a_, dzxl_a_;
   Eigen::VectorXd Adx_, wA_, wX_, qA_, qX_, rhs_x_, tmp_n_, tmp_meq_, Hx_;
   Eigen::VectorXd ubf_, lbf_, xubf_, xlbf_;  // bounds with absent sides set to 0
+  Eigen::VectorXd inv_diag_;                 // 1 / diagonal of M_'s Cholesky factor
   Eigen::MatrixXd M_, WA_, MinvAeqT_, S_;  // after factor(), M_'s lower triangle holds its Cholesky factor
   double M_diag_max_ = 0;                     // largest |diagonal| of the last assembled M_
   Eigen::LLT<Eigen::MatrixXd> llt_S_;
