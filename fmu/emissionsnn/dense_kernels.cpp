@@ -280,6 +280,9 @@ SparseInputKernel sparse_input_kernel(KernelIsa resolved) {
 }
 
 namespace {
+constexpr std::size_t kPrefetchAhead = 8;  // columns; a panel column is 256 bytes (four cache lines)
+static_assert(kSparsePanelRows * sizeof(float) == 4 * 64);
+
 // Indices of the non-zero entries of x (branch-free: about half are zero, in no pattern).
 std::size_t nonzero_indices(const float* x, std::size_t cols, std::uint32_t* nz) {
   std::size_t n = 0;
@@ -300,6 +303,10 @@ void dense_sparse_input_generic(const float* packed, const float* b, const float
     float acc[kSparsePanelRows] = {};
     if (width == kSparsePanelRows) {
       for (std::size_t k = 0; k < n; ++k) {  // fixed trip count: the compiler vectorises it
+        if (k + kPrefetchAhead < n) {  // as in the AVX2 kernel
+          const char* ahead = reinterpret_cast<const char*>(panel + nz[k + kPrefetchAhead] * kSparsePanelRows);
+          for (int line = 0; line < 4; ++line) _mm_prefetch(ahead + 64 * line, _MM_HINT_T0);
+        }
         const float xv = x[nz[k]];
         const float* col = panel + nz[k] * kSparsePanelRows;
         for (std::size_t i = 0; i < kSparsePanelRows; ++i) acc[i] += col[i] * xv;
@@ -331,6 +338,12 @@ __attribute__((target("avx2,fma"))) void dense_avx2_fma_sparse_input(const float
     if (width == kSparsePanelRows) {
       __m256 a0 = zero, a1 = zero, a2 = zero, a3 = zero, a4 = zero, a5 = zero, a6 = zero, a7 = zero;
       for (std::size_t k = 0; k < n; ++k) {
+        // The columns read are irregular (the non-zero inputs) and, in a co-simulation, not in cache (the
+        // plant and the MPC ran since): fetch a column's four cache lines kPrefetchAhead columns early.
+        if (k + kPrefetchAhead < n) {
+          const char* ahead = reinterpret_cast<const char*>(panel + nz[k + kPrefetchAhead] * kSparsePanelRows);
+          for (int line = 0; line < 4; ++line) _mm_prefetch(ahead + 64 * line, _MM_HINT_T0);
+        }
         const __m256 xv = _mm256_broadcast_ss(x + nz[k]);
         const float* col = panel + nz[k] * kSparsePanelRows;
         a0 = _mm256_fmadd_ps(_mm256_loadu_ps(col), xv, a0);
