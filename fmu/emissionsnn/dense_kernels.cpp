@@ -266,12 +266,22 @@ __attribute__((target("avx2,fma"))) void dense_avx2_fma_bf16(const std::uint16_t
   }
 }
 
+std::size_t sparse_panel_column(std::size_t c, std::size_t cols) {
+  const std::size_t cols8 = cols - cols % 8;
+  if (c >= cols8) return c;
+  const std::size_t lane = c % 16, whole = cols8 / 16, half = (cols8 % 16) ? 1 : 0;  // lanes 0-7 may have one more
+  const std::size_t before = lane * whole + std::min<std::size_t>(lane, 8) * half;
+  return before + c / 16;
+}
+
 void pack_sparse_input_panels(const float* w, std::size_t rows, std::size_t cols, float* packed) {
   for (std::size_t r0 = 0; r0 < rows; r0 += kSparsePanelRows) {
     const std::size_t width = std::min(kSparsePanelRows, rows - r0);
     float* panel = packed + r0 * cols;
-    for (std::size_t c = 0; c < cols; ++c)
-      for (std::size_t i = 0; i < width; ++i) panel[c * width + i] = w[(r0 + i) * cols + c];
+    for (std::size_t c = 0; c < cols; ++c) {
+      float* col = panel + sparse_panel_column(c, cols) * width;
+      for (std::size_t i = 0; i < width; ++i) col[i] = w[(r0 + i) * cols + c];
+    }
   }
 }
 
@@ -294,29 +304,204 @@ std::size_t nonzero_indices(const float* x, std::size_t cols, std::uint32_t* nz)
 }
 }  // namespace
 
+namespace {
+// The non-zero inputs among the columns c < cols8 (whole 8-column chunks) grouped by c mod classes, each
+// group in increasing c: the order in which the row kernels' partial sums meet them. class_end[k] is where
+// group k ends in nz. Returns the count.
+std::size_t nonzero_by_class(const float* x, std::size_t cols8, std::size_t classes, std::uint32_t* nz,
+                             std::size_t* class_end) {
+  std::size_t n = 0;
+  for (std::size_t k = 0; k < classes; ++k) {
+    for (std::size_t c = k; c < cols8; c += classes) {
+      nz[n] = static_cast<std::uint32_t>(c);
+      n += x[c] != 0.0f ? 1 : 0;
+    }
+    class_end[k] = n;
+  }
+  return n;
+}
+}  // namespace
+
+// dense_generic's order: lane k of every row sums w*x (multiply, then add) over c ≡ k (mod 8) of the whole
+// 8-column chunks, the lanes reduce as ((0+4)+(2+6))+((1+5)+(3+7)), the tail columns follow one by one, then
+// + b. A skipped zero input would have added w*0 = ±0 to a partial sum that is never -0 (it starts at +0,
+// and x + -x = +0): the results are those of dense_generic bit for bit.
 void dense_sparse_input_generic(const float* packed, const float* b, const float* x, float* y, std::size_t rows,
                                 std::size_t cols, bool relu, std::uint32_t* nz) {
-  const std::size_t n = nonzero_indices(x, cols, nz);
+  constexpr std::size_t kLanes = 8;
+  const std::size_t cols8 = cols - cols % kLanes;
+  std::size_t class_end[kLanes];
+  nonzero_by_class(x, cols8, kLanes, nz, class_end);
   for (std::size_t r0 = 0; r0 < rows; r0 += kSparsePanelRows) {
     const std::size_t width = std::min(kSparsePanelRows, rows - r0);
     const float* panel = packed + r0 * cols;
-    float acc[kSparsePanelRows] = {};
-    if (width == kSparsePanelRows) {
-      for (std::size_t k = 0; k < n; ++k) {  // fixed trip count: the compiler vectorises it
-        if (k + kPrefetchAhead < n) {  // as in the AVX2 kernel
-          const char* ahead = reinterpret_cast<const char*>(panel + nz[k + kPrefetchAhead] * kSparsePanelRows);
-          for (int line = 0; line < 4; ++line) _mm_prefetch(ahead + 64 * line, _MM_HINT_T0);
+    float acc[kLanes][kSparsePanelRows] = {};
+    std::size_t k0 = 0;
+    for (std::size_t lane = 0; lane < kLanes; ++lane) {
+      float* a = acc[lane];
+      for (std::size_t k = k0; k < class_end[lane]; ++k) {
+        const float xv = x[nz[k]];
+        const float* col = panel + sparse_panel_column(nz[k], cols) * width;
+        for (std::size_t i = 0; i < width; ++i) a[i] += col[i] * xv;
+      }
+      k0 = class_end[lane];
+    }
+    for (std::size_t i = 0; i < width; ++i) {
+      float s = ((acc[0][i] + acc[4][i]) + (acc[2][i] + acc[6][i])) + ((acc[1][i] + acc[5][i]) + (acc[3][i] + acc[7][i]));
+      for (std::size_t c = cols8; c < cols; ++c) s += panel[c * width + i] * x[c];
+      const float out = s + b[r0 + i];
+      y[r0 + i] = (relu && !(out > 0.0f)) ? 0.0f : out;
+    }
+  }
+}
+
+namespace {
+// dense_avx2_fma's order for one of its trailing rows (r ≥ rows − rows % 4): one 8-lane FMA sum over
+// c ≡ lane (mod 8) of the whole chunks, reduced as hsum256, then the tail columns fused onto it, then + b.
+__attribute__((target("avx2,fma"))) float avx2_trailing_row(const float* panel, std::size_t width, std::size_t i,
+                                                            const float* x, std::size_t cols, float bias, bool relu) {
+  const std::size_t cols8 = cols - cols % 8;
+  float lane_sum[8];
+  for (std::size_t lane = 0; lane < 8; ++lane) {
+    float a = 0.0f;
+    for (std::size_t c = lane; c < cols8; c += 8)
+      if (x[c] != 0.0f) a = __builtin_fmaf(panel[sparse_panel_column(c, cols) * width + i], x[c], a);
+    lane_sum[lane] = a;
+  }
+  float s = hsum256(_mm256_loadu_ps(lane_sum));
+  for (std::size_t c = cols8; c < cols; ++c) s = __builtin_fmaf(panel[c * width + i], x[c], s);
+  s += bias;
+  return (relu && !(s > 0.0f)) ? 0.0f : s;
+}
+}  // namespace
+
+// dense_avx2_fma's order for its rows in fours: 16 FMA partial sums per row, lane L over c ≡ L (mod 16)
+// of the whole 8-column chunks (two 8-lane accumulators), added pairwise (L, L + 8) and reduced as
+// hsum4x256 does (((0+1)+(2+3))+((4+5)+(6+7))), the tail columns' own fused sum added, then + b: the
+// partial sums are accumulated class by class in registers (a 64-row panel: eight accumulators) and kept
+// in memory between classes. Bit for bit dense_avx2_fma's results (see dense_sparse_input_generic for why
+// the skipped zeros change nothing).
+__attribute__((target("avx2,fma"))) void dense_avx2_fma_sparse_input(const float* packed, const float* b,
+                                                                      const float* x, float* y, std::size_t rows,
+                                                                      std::size_t cols, bool relu,
+                                                                      std::uint32_t* nz) {
+  constexpr std::size_t kClasses = 16;
+  const std::size_t cols8 = cols - cols % 8;
+  const std::size_t rows4 = rows - rows % 4;
+  // The non-zero inputs by lane (c mod 16), stored as their panel positions (what the loads and the
+  // prefetch need; c = 16 (position − the lane's first) + lane).
+  std::size_t class_end[kClasses], class_first[kClasses];
+  std::size_t n = 0;
+  for (std::size_t cls = 0; cls < kClasses; ++cls) {
+    class_first[cls] = sparse_panel_column(cls, cols);
+    for (std::size_t c = cls, pos = class_first[cls]; c < cols8; c += kClasses, ++pos) {
+      nz[n] = static_cast<std::uint32_t>(pos);
+      n += x[c] != 0.0f ? 1 : 0;
+    }
+    class_end[cls] = n;
+  }
+  const __m256 zero = _mm256_setzero_ps();
+  alignas(32) float acc[kClasses][kSparsePanelRows];
+  for (std::size_t r0 = 0; r0 < rows; r0 += kSparsePanelRows) {
+    const std::size_t width = std::min(kSparsePanelRows, rows - r0);
+    const float* panel = packed + r0 * cols;
+    if (r0 < rows4) {
+      std::size_t k = 0;
+      for (std::size_t cls = 0; cls < kClasses; ++cls) {
+        const std::size_t k_end = class_end[cls];
+        const std::size_t first = class_first[cls];
+        auto input = [&](std::size_t q) { return x + (nz[q] - first) * kClasses + cls; };
+        if (width == kSparsePanelRows) {
+          __m256 a0 = zero, a1 = zero, a2 = zero, a3 = zero, a4 = zero, a5 = zero, a6 = zero, a7 = zero;
+          for (; k < k_end; ++k) {
+            // Irregular columns, in a co-simulation out of cache (the plant and the MPC ran since): fetch a
+            // column's four cache lines kPrefetchAhead columns early.
+            if (k + kPrefetchAhead < n) {
+              const char* ahead = reinterpret_cast<const char*>(panel + nz[k + kPrefetchAhead] * kSparsePanelRows);
+              for (int line = 0; line < 4; ++line) _mm_prefetch(ahead + 64 * line, _MM_HINT_T0);
+            }
+            const __m256 xv = _mm256_broadcast_ss(input(k));
+            const float* col = panel + nz[k] * kSparsePanelRows;
+            a0 = _mm256_fmadd_ps(_mm256_loadu_ps(col), xv, a0);
+            a1 = _mm256_fmadd_ps(_mm256_loadu_ps(col + 8), xv, a1);
+            a2 = _mm256_fmadd_ps(_mm256_loadu_ps(col + 16), xv, a2);
+            a3 = _mm256_fmadd_ps(_mm256_loadu_ps(col + 24), xv, a3);
+            a4 = _mm256_fmadd_ps(_mm256_loadu_ps(col + 32), xv, a4);
+            a5 = _mm256_fmadd_ps(_mm256_loadu_ps(col + 40), xv, a5);
+            a6 = _mm256_fmadd_ps(_mm256_loadu_ps(col + 48), xv, a6);
+            a7 = _mm256_fmadd_ps(_mm256_loadu_ps(col + 56), xv, a7);
+          }
+          float* o = acc[cls];
+          _mm256_store_ps(o, a0);
+          _mm256_store_ps(o + 8, a1);
+          _mm256_store_ps(o + 16, a2);
+          _mm256_store_ps(o + 24, a3);
+          _mm256_store_ps(o + 32, a4);
+          _mm256_store_ps(o + 40, a5);
+          _mm256_store_ps(o + 48, a6);
+          _mm256_store_ps(o + 56, a7);
+        } else {
+          std::size_t i = 0;
+          for (; i + 8 <= width; i += 8) {
+            __m256 a = zero;
+            for (std::size_t q = k; q < k_end; ++q)
+              a = _mm256_fmadd_ps(_mm256_loadu_ps(panel + nz[q] * width + i), _mm256_broadcast_ss(input(q)), a);
+            _mm256_store_ps(acc[cls] + i, a);
+          }
+          for (; i < width; ++i) {
+            float a = 0.0f;
+            for (std::size_t q = k; q < k_end; ++q)
+              a = __builtin_fmaf(panel[nz[q] * width + i], *input(q), a);
+            acc[cls][i] = a;
+          }
+          k = k_end;
         }
-        const float xv = x[nz[k]];
-        const float* col = panel + nz[k] * kSparsePanelRows;
-        for (std::size_t i = 0; i < kSparsePanelRows; ++i) acc[i] += col[i] * xv;
       }
-    } else {
-      for (std::size_t k = 0; k < n; ++k) {
-        const float xv = x[nz[k]];
-        const float* col = panel + nz[k] * width;
-        for (std::size_t i = 0; i < width; ++i) acc[i] += col[i] * xv;
+    }
+    std::size_t i = 0;
+    if (cols8 == cols)  // no tail columns: eight rows at a time, the same additions lane by lane
+      for (; i + 8 <= width && r0 + i + 8 <= rows4; i += 8) {
+        __m256 s[8];
+        for (std::size_t lane = 0; lane < 8; ++lane)
+          s[lane] = _mm256_add_ps(_mm256_load_ps(acc[lane] + i), _mm256_load_ps(acc[lane + 8] + i));
+        __m256 sum = _mm256_add_ps(_mm256_add_ps(_mm256_add_ps(s[0], s[1]), _mm256_add_ps(s[2], s[3])),
+                                   _mm256_add_ps(_mm256_add_ps(s[4], s[5]), _mm256_add_ps(s[6], s[7])));
+        sum = _mm256_add_ps(_mm256_add_ps(sum, zero), _mm256_loadu_ps(b + r0 + i));  // + tail (0), + b
+        if (relu) sum = _mm256_max_ps(sum, zero);
+        _mm256_storeu_ps(y + r0 + i, sum);
       }
+    for (; i < width; ++i) {
+      const std::size_t r = r0 + i;
+      if (r >= rows4) {
+        y[r] = avx2_trailing_row(panel, width, i, x, cols, b[r], relu);
+        continue;
+      }
+      float s[8];
+      for (std::size_t lane = 0; lane < 8; ++lane) s[lane] = acc[lane][i] + acc[lane + 8][i];
+      float sum = ((s[0] + s[1]) + (s[2] + s[3])) + ((s[4] + s[5]) + (s[6] + s[7]));
+      float tail = 0.0f;
+      for (std::size_t c = cols8; c < cols; ++c) tail = __builtin_fmaf(panel[c * width + i], x[c], tail);  // tail: in place
+      sum = (sum + tail) + b[r];
+      y[r] = relu ? _mm_cvtss_f32(_mm_max_ss(_mm_set_ss(sum), _mm_setzero_ps())) : sum;
+    }
+  }
+}
+
+SparseInputBf16Kernel sparse_input_bf16_kernel(KernelIsa resolved) {
+  return resolved == KernelIsa::Avx2Fma ? &dense_avx2_fma_bf16_sparse_input : &dense_bf16_sparse_input_generic;
+}
+
+void dense_bf16_sparse_input_generic(const std::uint16_t* packed, const float* b, const float* x, float* y,
+                                     std::size_t rows, std::size_t cols, bool relu, std::uint32_t* nz) {
+  const std::size_t n = nonzero_indices(x, cols, nz);
+  for (std::size_t r0 = 0; r0 < rows; r0 += kSparsePanelRows) {
+    const std::size_t width = std::min(kSparsePanelRows, rows - r0);
+    const std::uint16_t* panel = packed + r0 * cols;
+    float acc[kSparsePanelRows] = {};
+    for (std::size_t k = 0; k < n; ++k) {
+      const float xv = x[nz[k]];
+      const std::uint16_t* col = panel + sparse_panel_column(nz[k], cols) * width;
+      for (std::size_t i = 0; i < width; ++i) acc[i] += from_bfloat16(col[i]) * xv;
     }
     for (std::size_t i = 0; i < width; ++i) {
       const float s = acc[i] + b[r0 + i];
@@ -325,35 +510,34 @@ void dense_sparse_input_generic(const float* packed, const float* b, const float
   }
 }
 
-// Eight 8-lane accumulators per full panel (64 rows); a narrower last panel in 8-row groups, then rows.
-__attribute__((target("avx2,fma"))) void dense_avx2_fma_sparse_input(const float* packed, const float* b,
-                                                                      const float* x, float* y, std::size_t rows,
-                                                                      std::size_t cols, bool relu,
-                                                                      std::uint32_t* nz) {
+// As dense_avx2_fma_sparse_input; a bfloat16 panel column is 128 bytes (two cache lines).
+__attribute__((target("avx2,fma"))) void dense_avx2_fma_bf16_sparse_input(const std::uint16_t* packed,
+                                                                           const float* b, const float* x, float* y,
+                                                                           std::size_t rows, std::size_t cols,
+                                                                           bool relu, std::uint32_t* nz) {
   const std::size_t n = nonzero_indices(x, cols, nz);
   const __m256 zero = _mm256_setzero_ps();
   for (std::size_t r0 = 0; r0 < rows; r0 += kSparsePanelRows) {
     const std::size_t width = std::min(kSparsePanelRows, rows - r0);
-    const float* panel = packed + r0 * cols;
+    const std::uint16_t* panel = packed + r0 * cols;
     if (width == kSparsePanelRows) {
       __m256 a0 = zero, a1 = zero, a2 = zero, a3 = zero, a4 = zero, a5 = zero, a6 = zero, a7 = zero;
       for (std::size_t k = 0; k < n; ++k) {
-        // The columns read are irregular (the non-zero inputs) and, in a co-simulation, not in cache (the
-        // plant and the MPC ran since): fetch a column's four cache lines kPrefetchAhead columns early.
         if (k + kPrefetchAhead < n) {
-          const char* ahead = reinterpret_cast<const char*>(panel + nz[k + kPrefetchAhead] * kSparsePanelRows);
-          for (int line = 0; line < 4; ++line) _mm_prefetch(ahead + 64 * line, _MM_HINT_T0);
+          const char* ahead = reinterpret_cast<const char*>(panel + sparse_panel_column(nz[k + kPrefetchAhead], cols) * kSparsePanelRows);
+          _mm_prefetch(ahead, _MM_HINT_T0);
+          _mm_prefetch(ahead + 64, _MM_HINT_T0);
         }
         const __m256 xv = _mm256_broadcast_ss(x + nz[k]);
-        const float* col = panel + nz[k] * kSparsePanelRows;
-        a0 = _mm256_fmadd_ps(_mm256_loadu_ps(col), xv, a0);
-        a1 = _mm256_fmadd_ps(_mm256_loadu_ps(col + 8), xv, a1);
-        a2 = _mm256_fmadd_ps(_mm256_loadu_ps(col + 16), xv, a2);
-        a3 = _mm256_fmadd_ps(_mm256_loadu_ps(col + 24), xv, a3);
-        a4 = _mm256_fmadd_ps(_mm256_loadu_ps(col + 32), xv, a4);
-        a5 = _mm256_fmadd_ps(_mm256_loadu_ps(col + 40), xv, a5);
-        a6 = _mm256_fmadd_ps(_mm256_loadu_ps(col + 48), xv, a6);
-        a7 = _mm256_fmadd_ps(_mm256_loadu_ps(col + 56), xv, a7);
+        const std::uint16_t* col = panel + sparse_panel_column(nz[k], cols) * kSparsePanelRows;
+        a0 = _mm256_fmadd_ps(load_bf16x8(col), xv, a0);
+        a1 = _mm256_fmadd_ps(load_bf16x8(col + 8), xv, a1);
+        a2 = _mm256_fmadd_ps(load_bf16x8(col + 16), xv, a2);
+        a3 = _mm256_fmadd_ps(load_bf16x8(col + 24), xv, a3);
+        a4 = _mm256_fmadd_ps(load_bf16x8(col + 32), xv, a4);
+        a5 = _mm256_fmadd_ps(load_bf16x8(col + 40), xv, a5);
+        a6 = _mm256_fmadd_ps(load_bf16x8(col + 48), xv, a6);
+        a7 = _mm256_fmadd_ps(load_bf16x8(col + 56), xv, a7);
       }
       const __m256 acc[8] = {a0, a1, a2, a3, a4, a5, a6, a7};
       for (int v = 0; v < 8; ++v) {
@@ -367,14 +551,14 @@ __attribute__((target("avx2,fma"))) void dense_avx2_fma_sparse_input(const float
     for (; i + 8 <= width; i += 8) {
       __m256 a = zero;
       for (std::size_t k = 0; k < n; ++k)
-        a = _mm256_fmadd_ps(_mm256_loadu_ps(panel + nz[k] * width + i), _mm256_broadcast_ss(x + nz[k]), a);
+        a = _mm256_fmadd_ps(load_bf16x8(panel + sparse_panel_column(nz[k], cols) * width + i), _mm256_broadcast_ss(x + nz[k]), a);
       __m256 s = _mm256_add_ps(a, _mm256_loadu_ps(b + r0 + i));
       if (relu) s = _mm256_max_ps(s, zero);
       _mm256_storeu_ps(y + r0 + i, s);
     }
     for (; i < width; ++i) {
       float a = 0.0f;
-      for (std::size_t k = 0; k < n; ++k) a = __builtin_fmaf(panel[nz[k] * width + i], x[nz[k]], a);
+      for (std::size_t k = 0; k < n; ++k) a = __builtin_fmaf(from_bfloat16(panel[sparse_panel_column(nz[k], cols) * width + i]), x[nz[k]], a);
       const float s = a + b[r0 + i];
       y[r0 + i] = (relu && !(s > 0.0f)) ? 0.0f : s;
     }

@@ -48,11 +48,13 @@ DenseBf16Kernel dense_bf16_kernel(KernelIsa resolved);
 // so y = W x + b is summed column by column over the non-zero inputs only (the weights of skipped columns
 // are never read: the 512x1024 layer is memory-bound, 2 MB of float32 outside the L2 cache). The weights
 // are repacked once into row panels of kSparsePanelRows rows (the last panel narrower), each panel column
-// by column: element (r, c) of panel p (rows r0 = p*kSparsePanelRows ..) at r0*cols + c*width + (r - r0).
-// A panel's partial sums stay in registers while its columns stream past. Each output is the sum in
-// column order of the non-zero terms, then + b: a different rounding order than the row kernels'
-// (results agree to float rounding, see the tests).
+// by column: element (r, c) of panel p (rows r0 = p*kSparsePanelRows ..) at
+// r0*cols + sparse_panel_column(c, cols)*width + (r - r0). The columns are grouped by c mod 16 (the partial
+// sum of dense_avx2_fma that meets them; the tail columns past the last whole 8-column chunk stay last), so
+// a group streams through memory while the panel's partial sums stay in registers. The float32 kernels
+// sum the same partial sums in the same order as dense_generic / dense_avx2_fma: bit-identical results.
 inline constexpr std::size_t kSparsePanelRows = 64;
+std::size_t sparse_panel_column(std::size_t c, std::size_t cols);
 void pack_sparse_input_panels(const float* w, std::size_t rows, std::size_t cols, float* packed);
 // nz_scratch: cols entries (the indices of the non-zero inputs).
 using SparseInputKernel = void (*)(const float* packed, const float* b, const float* x, float* y, std::size_t rows,
@@ -62,5 +64,13 @@ void dense_sparse_input_generic(const float* packed, const float* b, const float
 void dense_avx2_fma_sparse_input(const float* packed, const float* b, const float* x, float* y, std::size_t rows,
                                  std::size_t cols, bool relu, std::uint32_t* nz_scratch);
 SparseInputKernel sparse_input_kernel(KernelIsa resolved);
+// The same over bfloat16 panels (to_bfloat16 of the packed float32 weights), widened and computed in float32.
+using SparseInputBf16Kernel = void (*)(const std::uint16_t* packed, const float* b, const float* x, float* y,
+                                       std::size_t rows, std::size_t cols, bool relu, std::uint32_t* nz_scratch);
+void dense_bf16_sparse_input_generic(const std::uint16_t* packed, const float* b, const float* x, float* y,
+                                     std::size_t rows, std::size_t cols, bool relu, std::uint32_t* nz_scratch);
+void dense_avx2_fma_bf16_sparse_input(const std::uint16_t* packed, const float* b, const float* x, float* y,
+                                      std::size_t rows, std::size_t cols, bool relu, std::uint32_t* nz_scratch);
+SparseInputBf16Kernel sparse_input_bf16_kernel(KernelIsa resolved);
 
 }  // namespace dieselmpc::nn

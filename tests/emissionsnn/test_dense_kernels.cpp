@@ -3,6 +3,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <utility>
 #include <vector>
 
@@ -170,13 +171,80 @@ TEST(DenseKernels, SparseInputKernelsMatchDoubleReference) {
 }
 
 TEST(DenseKernels, SparseInputPanelLayout) {
-  // 70 x 3: one full panel of 64 rows, one of 6; element (r, c) at r0*cols + c*width + (r - r0).
+  // 70 x 3: one full panel of 64 rows, one of 6; element (r, c) at r0*cols + position(c)*width + (r - r0).
   const std::size_t rows = 70, cols = 3;
   std::vector<float> w(rows * cols), packed(rows * cols);
   for (std::size_t i = 0; i < w.size(); ++i) w[i] = static_cast<float>(i);
   nn::pack_sparse_input_panels(w.data(), rows, cols, packed.data());
+  // 3 columns: all tail (no whole 8-column chunk), in place.
   EXPECT_EQ(packed[0 * 64 + 5], w[5 * cols + 0]);
   EXPECT_EQ(packed[2 * 64 + 63], w[63 * cols + 2]);
   EXPECT_EQ(packed[64 * cols + 1 * 6 + 4], w[68 * cols + 1]);
+  // Whole chunks grouped by c mod 16: 40 columns = 2 x 16 + 8, lanes 0-7 hold 3 columns, lanes 8-15 two.
+  EXPECT_EQ(nn::sparse_panel_column(0, 40), 0u);
+  EXPECT_EQ(nn::sparse_panel_column(16, 40), 1u);
+  EXPECT_EQ(nn::sparse_panel_column(32, 40), 2u);
+  EXPECT_EQ(nn::sparse_panel_column(1, 40), 3u);
+  EXPECT_EQ(nn::sparse_panel_column(8, 40), 24u);
+  EXPECT_EQ(nn::sparse_panel_column(24, 40), 25u);
+  EXPECT_EQ(nn::sparse_panel_column(15, 40), 38u);
+  EXPECT_EQ(nn::sparse_panel_column(31, 40), 39u);
+  EXPECT_EQ(nn::sparse_panel_column(9, 42), 26u);  // 42: one more tail column pair, the chunks as for 40
+  EXPECT_EQ(nn::sparse_panel_column(41, 42), 41u);
   EXPECT_EQ(nn::sparse_input_kernel(nn::KernelIsa::Generic), &nn::dense_sparse_input_generic);
+}
+
+// The bfloat16 sparse-input kernels: weights that are exact bfloat16 values, so the double reference of the
+// float32 weights is the reference of these too.
+TEST(DenseKernels, Bfloat16SparseInputKernelsMatchDoubleReference) {
+  std::vector<nn::SparseInputBf16Kernel> kernels{&nn::dense_bf16_sparse_input_generic};
+  if (nn::cpu_has_avx2_fma()) kernels.push_back(&nn::dense_avx2_fma_bf16_sparse_input);
+  EXPECT_EQ(nn::sparse_input_bf16_kernel(nn::KernelIsa::Generic), &nn::dense_bf16_sparse_input_generic);
+  for (auto kernel : kernels)
+    for (std::size_t rows : {2u, 9u, 64u, 65u, 512u})
+      for (std::size_t cols : {3u, 33u, 1024u}) {
+        Case c = make_case(rows, cols, static_cast<std::uint32_t>(rows * 11 + cols));
+        for (auto& v : c.w) v = nn::from_bfloat16(nn::to_bfloat16(v));
+        for (auto& v : c.x)
+          if (v < 0) v = 0.0f;
+        std::vector<float> packed(rows * cols);
+        nn::pack_sparse_input_panels(c.w.data(), rows, cols, packed.data());
+        std::vector<std::uint16_t> packed_bf16(packed.size());
+        for (std::size_t i = 0; i < packed.size(); ++i) packed_bf16[i] = nn::to_bfloat16(packed[i]);
+        std::vector<std::uint32_t> scratch(cols);
+        std::vector<float> y(rows, 12345.0f);
+        kernel(packed_bf16.data(), c.b.data(), c.x.data(), y.data(), rows, cols, true, scratch.data());
+        std::vector<double> ref, scale;
+        reference(c, true, ref, scale);
+        for (std::size_t r = 0; r < rows; ++r)
+          ASSERT_NEAR(y[r], ref[r], 4e-7 * (cols + 1) * scale[r] + 1e-30) << rows << "x" << cols << " r " << r;
+      }
+}
+
+// The float32 sparse-input kernels give the row kernels' results bit for bit (same partial sums in the same
+// order, the skipped zeros adding nothing), so the shipped network's outputs (and the LPV tables identified
+// from them) do not change: paper layers and odd shapes (trailing rows, tail columns), with zero inputs.
+TEST(DenseKernels, SparseInputKernelsEqualTheRowKernelsBitForBit) {
+  std::vector<std::pair<nn::SparseInputKernel, nn::DenseKernel>> pairs = {{&nn::dense_sparse_input_generic, &nn::dense_generic}};
+  if (nn::cpu_has_avx2_fma()) pairs.emplace_back(&nn::dense_avx2_fma_sparse_input, &nn::dense_avx2_fma);
+  const std::size_t shapes[][2] = {{1024, 10}, {512, 1024}, {32, 512}, {2, 32}, {70, 37}, {3, 9}, {65, 24}, {9, 8}};
+  for (const auto& [sparse, dense] : pairs)
+    for (const auto& sh : shapes)
+      for (int zeros : {0, 1, 2}) {
+        Case c = make_case(sh[0], sh[1], static_cast<std::uint32_t>(sh[0] * 3 + sh[1] + zeros));
+        for (auto& v : c.x)
+          if (zeros == 2 || (zeros == 1 && v < 0)) v = 0.0f;
+        std::vector<float> packed(c.w.size());
+        nn::pack_sparse_input_panels(c.w.data(), sh[0], sh[1], packed.data());
+        std::vector<std::uint32_t> scratch(sh[1]);
+        for (bool relu : {false, true}) {
+          std::vector<float> ys(sh[0], 1.0f), yd(sh[0], 2.0f);
+          sparse(packed.data(), c.b.data(), c.x.data(), ys.data(), sh[0], sh[1], relu, scratch.data());
+          dense(c.w.data(), c.b.data(), c.x.data(), yd.data(), sh[0], sh[1], relu);
+          for (std::size_t r = 0; r < sh[0]; ++r)
+            ASSERT_EQ(std::memcmp(&ys[r], &yd[r], sizeof(float)), 0)
+                << sh[0] << "x" << sh[1] << " zeros " << zeros << " relu " << relu << " row " << r << ": " << ys[r]
+                << " vs " << yd[r];
+        }
+      }
 }
