@@ -293,18 +293,6 @@ namespace {
 constexpr std::size_t kPrefetchAhead = 8;  // columns; a panel column is 256 bytes (four cache lines)
 static_assert(kSparsePanelRows * sizeof(float) == 4 * 64);
 
-// Indices of the non-zero entries of x (branch-free: about half are zero, in no pattern).
-std::size_t nonzero_indices(const float* x, std::size_t cols, std::uint32_t* nz) {
-  std::size_t n = 0;
-  for (std::size_t c = 0; c < cols; ++c) {
-    nz[n] = static_cast<std::uint32_t>(c);
-    n += x[c] != 0.0f ? 1 : 0;
-  }
-  return n;
-}
-}  // namespace
-
-namespace {
 // The non-zero inputs among the columns c < cols8 (whole 8-column chunks) grouped by c mod classes, each
 // group in increasing c: the order in which the row kernels' partial sums meet them. class_end[k] is where
 // group k ends in nz. Returns the count.
@@ -483,84 +471,6 @@ __attribute__((target("avx2,fma"))) void dense_avx2_fma_sparse_input(const float
       for (std::size_t c = cols8; c < cols; ++c) tail = __builtin_fmaf(panel[c * width + i], x[c], tail);  // tail: in place
       sum = (sum + tail) + b[r];
       y[r] = relu ? _mm_cvtss_f32(_mm_max_ss(_mm_set_ss(sum), _mm_setzero_ps())) : sum;
-    }
-  }
-}
-
-SparseInputBf16Kernel sparse_input_bf16_kernel(KernelIsa resolved) {
-  return resolved == KernelIsa::Avx2Fma ? &dense_avx2_fma_bf16_sparse_input : &dense_bf16_sparse_input_generic;
-}
-
-void dense_bf16_sparse_input_generic(const std::uint16_t* packed, const float* b, const float* x, float* y,
-                                     std::size_t rows, std::size_t cols, bool relu, std::uint32_t* nz) {
-  const std::size_t n = nonzero_indices(x, cols, nz);
-  for (std::size_t r0 = 0; r0 < rows; r0 += kSparsePanelRows) {
-    const std::size_t width = std::min(kSparsePanelRows, rows - r0);
-    const std::uint16_t* panel = packed + r0 * cols;
-    float acc[kSparsePanelRows] = {};
-    for (std::size_t k = 0; k < n; ++k) {
-      const float xv = x[nz[k]];
-      const std::uint16_t* col = panel + sparse_panel_column(nz[k], cols) * width;
-      for (std::size_t i = 0; i < width; ++i) acc[i] += from_bfloat16(col[i]) * xv;
-    }
-    for (std::size_t i = 0; i < width; ++i) {
-      const float s = acc[i] + b[r0 + i];
-      y[r0 + i] = (relu && !(s > 0.0f)) ? 0.0f : s;
-    }
-  }
-}
-
-// As dense_avx2_fma_sparse_input; a bfloat16 panel column is 128 bytes (two cache lines).
-__attribute__((target("avx2,fma"))) void dense_avx2_fma_bf16_sparse_input(const std::uint16_t* packed,
-                                                                           const float* b, const float* x, float* y,
-                                                                           std::size_t rows, std::size_t cols,
-                                                                           bool relu, std::uint32_t* nz) {
-  const std::size_t n = nonzero_indices(x, cols, nz);
-  const __m256 zero = _mm256_setzero_ps();
-  for (std::size_t r0 = 0; r0 < rows; r0 += kSparsePanelRows) {
-    const std::size_t width = std::min(kSparsePanelRows, rows - r0);
-    const std::uint16_t* panel = packed + r0 * cols;
-    if (width == kSparsePanelRows) {
-      __m256 a0 = zero, a1 = zero, a2 = zero, a3 = zero, a4 = zero, a5 = zero, a6 = zero, a7 = zero;
-      for (std::size_t k = 0; k < n; ++k) {
-        if (k + kPrefetchAhead < n) {
-          const char* ahead = reinterpret_cast<const char*>(panel + sparse_panel_column(nz[k + kPrefetchAhead], cols) * kSparsePanelRows);
-          _mm_prefetch(ahead, _MM_HINT_T0);
-          _mm_prefetch(ahead + 64, _MM_HINT_T0);
-        }
-        const __m256 xv = _mm256_broadcast_ss(x + nz[k]);
-        const std::uint16_t* col = panel + sparse_panel_column(nz[k], cols) * kSparsePanelRows;
-        a0 = _mm256_fmadd_ps(load_bf16x8(col), xv, a0);
-        a1 = _mm256_fmadd_ps(load_bf16x8(col + 8), xv, a1);
-        a2 = _mm256_fmadd_ps(load_bf16x8(col + 16), xv, a2);
-        a3 = _mm256_fmadd_ps(load_bf16x8(col + 24), xv, a3);
-        a4 = _mm256_fmadd_ps(load_bf16x8(col + 32), xv, a4);
-        a5 = _mm256_fmadd_ps(load_bf16x8(col + 40), xv, a5);
-        a6 = _mm256_fmadd_ps(load_bf16x8(col + 48), xv, a6);
-        a7 = _mm256_fmadd_ps(load_bf16x8(col + 56), xv, a7);
-      }
-      const __m256 acc[8] = {a0, a1, a2, a3, a4, a5, a6, a7};
-      for (int v = 0; v < 8; ++v) {
-        __m256 s = _mm256_add_ps(acc[v], _mm256_loadu_ps(b + r0 + 8 * v));
-        if (relu) s = _mm256_max_ps(s, zero);
-        _mm256_storeu_ps(y + r0 + 8 * v, s);
-      }
-      continue;
-    }
-    std::size_t i = 0;
-    for (; i + 8 <= width; i += 8) {
-      __m256 a = zero;
-      for (std::size_t k = 0; k < n; ++k)
-        a = _mm256_fmadd_ps(load_bf16x8(panel + sparse_panel_column(nz[k], cols) * width + i), _mm256_broadcast_ss(x + nz[k]), a);
-      __m256 s = _mm256_add_ps(a, _mm256_loadu_ps(b + r0 + i));
-      if (relu) s = _mm256_max_ps(s, zero);
-      _mm256_storeu_ps(y + r0 + i, s);
-    }
-    for (; i < width; ++i) {
-      float a = 0.0f;
-      for (std::size_t k = 0; k < n; ++k) a = __builtin_fmaf(from_bfloat16(panel[sparse_panel_column(nz[k], cols) * width + i]), x[nz[k]], a);
-      const float s = a + b[r0 + i];
-      y[r0 + i] = (relu && !(s > 0.0f)) ? 0.0f : s;
     }
   }
 }

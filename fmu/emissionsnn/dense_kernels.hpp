@@ -64,13 +64,5 @@ void dense_sparse_input_generic(const float* packed, const float* b, const float
 void dense_avx2_fma_sparse_input(const float* packed, const float* b, const float* x, float* y, std::size_t rows,
                                  std::size_t cols, bool relu, std::uint32_t* nz_scratch);
 SparseInputKernel sparse_input_kernel(KernelIsa resolved);
-// The same over bfloat16 panels (to_bfloat16 of the packed float32 weights), widened and computed in float32.
-using SparseInputBf16Kernel = void (*)(const std::uint16_t* packed, const float* b, const float* x, float* y,
-                                       std::size_t rows, std::size_t cols, bool relu, std::uint32_t* nz_scratch);
-void dense_bf16_sparse_input_generic(const std::uint16_t* packed, const float* b, const float* x, float* y,
-                                     std::size_t rows, std::size_t cols, bool relu, std::uint32_t* nz_scratch);
-void dense_avx2_fma_bf16_sparse_input(const std::uint16_t* packed, const float* b, const float* x, float* y,
-                                      std::size_t rows, std::size_t cols, bool relu, std::uint32_t* nz_scratch);
-SparseInputBf16Kernel sparse_input_bf16_kernel(KernelIsa resolved);
 
 }  // namespace dieselmpc::nn

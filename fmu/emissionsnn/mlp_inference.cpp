@@ -10,31 +10,25 @@ MlpInference::MlpInference(NetworkWeights weights, KernelIsa isa, WeightStorage 
     : isa_(resolve_isa(isa)),
       kernel_(dense_kernel(isa_)),
       bf16_kernel_(dense_bf16_kernel(isa_)),
-      sparse_kernel_(sparse_input_kernel(isa_)),
-      sparse_bf16_kernel_(sparse_input_bf16_kernel(isa_)) {
+      sparse_kernel_(sparse_input_kernel(isa_)) {
   weights.validate("EmissionsNN weights");
   for (const auto& L : weights.layers) widest_ = std::max({widest_, L.in, L.out});
-  // Layers fed by a ReLU get panel-packed weights for the sparse-input kernels; the others keep rows.
-  auto packed = std::make_shared<std::vector<std::vector<float>>>(weights.layers.size());
-  for (std::size_t l = 1; l < weights.layers.size(); ++l) {
-    if (weights.layers[l - 1].activation != Activation::Relu) continue;
-    const auto& L = weights.layers[l];
-    (*packed)[l].resize(L.weight.size());
-    pack_sparse_input_panels(L.weight.data(), L.out, L.in, (*packed)[l].data());
-  }
   if (storage == WeightStorage::BFloat16) {
     auto bf = std::make_shared<std::vector<std::vector<std::uint16_t>>>();
-    auto packed_bf = std::make_shared<std::vector<std::vector<std::uint16_t>>>(weights.layers.size());
-    for (std::size_t l = 0; l < weights.layers.size(); ++l) {
-      const auto& L = weights.layers[l];
-      bf->emplace_back((*packed)[l].empty() ? L.weight.size() : 0);  // rows only where no panels
-      if ((*packed)[l].empty()) std::transform(L.weight.begin(), L.weight.end(), bf->back().begin(), to_bfloat16);
-      (*packed_bf)[l].resize((*packed)[l].size());
-      std::transform((*packed)[l].begin(), (*packed)[l].end(), (*packed_bf)[l].begin(), to_bfloat16);
+    for (const auto& L : weights.layers) {
+      bf->emplace_back(L.weight.size());
+      std::transform(L.weight.begin(), L.weight.end(), bf->back().begin(), to_bfloat16);
     }
     bf16_weights_ = std::move(bf);
-    packed_bf16_weights_ = std::move(packed_bf);
   } else {
+    // Layers fed by a ReLU get panel-packed weights for the sparse-input kernel; the others keep rows.
+    auto packed = std::make_shared<std::vector<std::vector<float>>>(weights.layers.size());
+    for (std::size_t l = 1; l < weights.layers.size(); ++l) {
+      if (weights.layers[l - 1].activation != Activation::Relu) continue;
+      const auto& L = weights.layers[l];
+      (*packed)[l].resize(L.weight.size());
+      pack_sparse_input_panels(L.weight.data(), L.out, L.in, (*packed)[l].data());
+    }
     packed_weights_ = std::move(packed);
   }
   weights_ = std::make_shared<const NetworkWeights>(std::move(weights));
@@ -65,10 +59,7 @@ const float* MlpInference::run_layers() {
   float* nxt = buf_b_.data();
   for (std::size_t l = 0; l < weights_->layers.size(); ++l) {
     const auto& L = weights_->layers[l];
-    if (packed_bf16_weights_ && !(*packed_bf16_weights_)[l].empty())
-      sparse_bf16_kernel_((*packed_bf16_weights_)[l].data(), L.bias.data(), cur, nxt, L.out, L.in,
-                          L.activation == Activation::Relu, nonzero_scratch_.data());
-    else if (packed_weights_ && !(*packed_weights_)[l].empty())
+    if (packed_weights_ && !(*packed_weights_)[l].empty())
       sparse_kernel_((*packed_weights_)[l].data(), L.bias.data(), cur, nxt, L.out, L.in,
                      L.activation == Activation::Relu, nonzero_scratch_.data());
     else if (bf16_weights_)

@@ -1,7 +1,8 @@
 // Float32 inference of an EmissionsNN weights file: z-score the physical inputs, run the dense
 // layers with the run-time dispatched kernel, de-normalise the outputs. Layers fed by a ReLU layer
-// run the sparse-input kernel on panel-packed weights (float32 or bfloat16): only the columns of non-zero
-// inputs are read (dense_kernels.hpp).
+// (float32 storage) run the sparse-input kernel on panel-packed weights: only the columns of non-zero
+// inputs are read, with the row kernel's results bit for bit (dense_kernels.hpp). BFloat16 storage keeps
+// the row kernels (a bfloat16 sparse-input kernel measured slower: 31 vs 23 us).
 //
 // Thread safety and FMU use: the (immutable) weights are shared between copies; each object owns its
 // own scratch buffers, so give every FMU instance / thread its own MlpInference. No global or static
@@ -58,15 +59,12 @@ private:
 
   std::shared_ptr<const NetworkWeights> weights_;
   std::shared_ptr<const std::vector<std::vector<std::uint16_t>>> bf16_weights_;  // per layer, when BFloat16
-  // Per layer: the panel-packed weights when the layer's input comes from a ReLU, else empty (float32 or,
-  // with BFloat16 storage, bfloat16).
+  // Per layer: the panel-packed weights when the layer's input comes from a ReLU (float32), else empty.
   std::shared_ptr<const std::vector<std::vector<float>>> packed_weights_;
-  std::shared_ptr<const std::vector<std::vector<std::uint16_t>>> packed_bf16_weights_;
   KernelIsa isa_;
   DenseKernel kernel_;
   DenseBf16Kernel bf16_kernel_;
   SparseInputKernel sparse_kernel_;
-  SparseInputBf16Kernel sparse_bf16_kernel_;
   std::vector<std::uint32_t> nonzero_scratch_;  // indices of a layer's non-zero inputs
   std::size_t widest_ = 0;
   std::vector<float> buf_a_, buf_b_;  // ping-pong activations, widest layer each

@@ -194,33 +194,6 @@ TEST(DenseKernels, SparseInputPanelLayout) {
   EXPECT_EQ(nn::sparse_input_kernel(nn::KernelIsa::Generic), &nn::dense_sparse_input_generic);
 }
 
-// The bfloat16 sparse-input kernels: weights that are exact bfloat16 values, so the double reference of the
-// float32 weights is the reference of these too.
-TEST(DenseKernels, Bfloat16SparseInputKernelsMatchDoubleReference) {
-  std::vector<nn::SparseInputBf16Kernel> kernels{&nn::dense_bf16_sparse_input_generic};
-  if (nn::cpu_has_avx2_fma()) kernels.push_back(&nn::dense_avx2_fma_bf16_sparse_input);
-  EXPECT_EQ(nn::sparse_input_bf16_kernel(nn::KernelIsa::Generic), &nn::dense_bf16_sparse_input_generic);
-  for (auto kernel : kernels)
-    for (std::size_t rows : {2u, 9u, 64u, 65u, 512u})
-      for (std::size_t cols : {3u, 33u, 1024u}) {
-        Case c = make_case(rows, cols, static_cast<std::uint32_t>(rows * 11 + cols));
-        for (auto& v : c.w) v = nn::from_bfloat16(nn::to_bfloat16(v));
-        for (auto& v : c.x)
-          if (v < 0) v = 0.0f;
-        std::vector<float> packed(rows * cols);
-        nn::pack_sparse_input_panels(c.w.data(), rows, cols, packed.data());
-        std::vector<std::uint16_t> packed_bf16(packed.size());
-        for (std::size_t i = 0; i < packed.size(); ++i) packed_bf16[i] = nn::to_bfloat16(packed[i]);
-        std::vector<std::uint32_t> scratch(cols);
-        std::vector<float> y(rows, 12345.0f);
-        kernel(packed_bf16.data(), c.b.data(), c.x.data(), y.data(), rows, cols, true, scratch.data());
-        std::vector<double> ref, scale;
-        reference(c, true, ref, scale);
-        for (std::size_t r = 0; r < rows; ++r)
-          ASSERT_NEAR(y[r], ref[r], 4e-7 * (cols + 1) * scale[r] + 1e-30) << rows << "x" << cols << " r " << r;
-      }
-}
-
 // The float32 sparse-input kernels give the row kernels' results bit for bit (same partial sums in the same
 // order, the skipped zeros adding nothing), so the shipped network's outputs (and the LPV tables identified
 // from them) do not change: paper layers and odd shapes (trailing rows, tail columns), with zero inputs.
