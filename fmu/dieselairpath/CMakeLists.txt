@@ -9,12 +9,10 @@ add_library(dmpc_airpath_model STATIC
   src/input_policy.cpp
   src/smoke_limiter.cpp
 )
-target_include_directories(dmpc_airpath_model PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
-  PRIVATE ${PROJECT_SOURCE_DIR}/fmu/common/include)  # header-only dieselmpc/fmu/bounded_read.hpp
-target_link_libraries(dmpc_airpath_model PUBLIC Eigen3::Eigen PRIVATE dieselmpc_sundials)
+add_library(dieselmpc::dieselairpath ALIAS dmpc_airpath_model)
+target_include_directories(dmpc_airpath_model PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(dmpc_airpath_model PUBLIC Eigen3::Eigen PRIVATE dieselmpc_sundials dieselmpc::text)
 set_target_properties(dmpc_airpath_model PROPERTIES POSITION_INDEPENDENT_CODE ON)
-target_compile_definitions(dmpc_airpath_model PUBLIC
-  DIESELMPC_AIRPATH_RESOURCE_DIR="${PROJECT_SOURCE_DIR}/resources/dieselairpath")
 
 # The FMU (FMI 2.0 Co-Simulation): <build>/fmus/DieselAirpath.fmu, SUNDIALS linked statically.
 if(COMMAND dieselmpc_add_fmu AND TARGET dieselmpc_fmu_core)
@@ -22,7 +20,7 @@ if(COMMAND dieselmpc_add_fmu AND TARGET dieselmpc_fmu_core)
     NAME DieselAirpath
     MODEL_IDENTIFIER DieselAirpath
     SOURCES unit/airpath_unit.cpp
-    LINK_LIBRARIES dmpc_airpath_model dieselmpc_sundials
+    LINK_LIBRARIES dmpc_airpath_model dieselmpc_sundials dieselmpc::signals
     RESOURCES ${PROJECT_SOURCE_DIR}/resources/dieselairpath/engine_parameters.txt
               ${PROJECT_SOURCE_DIR}/resources/dieselairpath/fuel_system_maps.csv
               ${PROJECT_SOURCE_DIR}/resources/dieselairpath/smoke_limiter.csv)

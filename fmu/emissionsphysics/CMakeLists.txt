@@ -7,7 +7,9 @@ add_library(dmpc_emissions_physics STATIC
   src/noise.cpp
   src/sensor.cpp
 )
+add_library(dieselmpc::emissionsphysics ALIAS dmpc_emissions_physics)
 target_include_directories(dmpc_emissions_physics PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(dmpc_emissions_physics PRIVATE dieselmpc::text)
 target_compile_features(dmpc_emissions_physics PUBLIC cxx_std_20)
 
 # The FMU: a thin unit on the library, through the one FMI 2.0 adapter (fmu/common).
@@ -17,6 +19,6 @@ if(COMMAND dieselmpc_add_fmu AND TARGET dieselmpc_fmu_core)
     NAME EmissionsPhysics
     MODEL_IDENTIFIER EmissionsPhysics
     SOURCES unit/emissions_physics_unit.cpp
-    LINK_LIBRARIES dmpc_emissions_physics)
+    LINK_LIBRARIES dmpc_emissions_physics dieselmpc::signals)
   target_include_directories(fmu_EmissionsPhysics_unit PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/unit)
 endif()

@@ -7,7 +7,7 @@
 #include <utility>
 #include <vector>
 
-#include "emissionsnn/dense_kernels.hpp"
+#include "dieselmpc/emissionsnn/dense_kernels.hpp"
 
 namespace nn = dieselmpc::nn;
 
