@@ -412,7 +412,7 @@ TEST(QpSolver, NestedRowChainsAssembleAsTheDenseUpdate) {
   sparse.sparse_row_density = 1.1;
   const int N = 8, n = 3 * N;
   for (int trial = 0; trial < 6; ++trial) {
-    QpProblem p = test::random_feasible_qp(n, 4 * N, 0, 100.0, rng);
+    QpProblem p = reference::random_feasible_qp(n, 4 * N, 0, 100.0, rng);
     p.A.setZero();
     const Eigen::Vector3d c0(u(rng), u(rng), u(rng)), c1(u(rng), 0.0, u(rng));
     for (int j = 0; j < N; ++j) {
