@@ -8,3 +8,4 @@ target_include_directories(dmpc_cycles PUBLIC ${CMAKE_SOURCE_DIR}/master)
 target_link_libraries(dmpc_cycles PUBLIC dieselmpc::csv dmpc_algorithm dieselmpc::calibration dieselmpc::common
                           PRIVATE dieselmpc::datadir)
 target_compile_features(dmpc_cycles PUBLIC cxx_std_20)
+target_link_libraries(dmpc_cycles PUBLIC dieselmpc::signals)  # the contract's signal names

@@ -9,6 +9,7 @@
 
 #include "dieselmpc/csv/csv_table.hpp"
 #include "dieselmpc/text/number.hpp"
+#include "dieselmpc/signals/signals.hpp"
 
 namespace dieselmpc::cycles {
 
@@ -109,7 +110,7 @@ StepRampCase parse_step_ramp(const std::string& text, const std::string& source,
   StepRampCase sr;
   sr.source = source;
   int col[3] = {-1, -1, -1};
-  const char* names[3] = {"time_s", "N_e", "w_inj_trg"};
+  const char* names[3] = {"time_s", signals::N_e, signals::w_inj_trg};
   const char* units[3] = {"s", "rpm", "mg/stroke"};
   std::size_t ncols = 0, data_rows_seen = 0;
   bool header = false;
@@ -220,8 +221,8 @@ Scenario step_ramp_scenario(const StepRampCase& sr, const FuelMap& map, Scenario
 
 std::vector<std::pair<std::string, master::TimeSeries>> Scenario::as_inputs() const {
   std::vector<std::pair<std::string, master::TimeSeries>> out;
-  out.emplace_back("N_e", master::TimeSeries(t_s, N_e_rpm, master::Interpolation::Linear, name + ".N_e"));
-  out.emplace_back("w_inj_trg", master::TimeSeries(t_s, w_inj_trg_mg, master::Interpolation::Linear, name + ".w_inj_trg"));
+  out.emplace_back(signals::N_e, master::TimeSeries(t_s, N_e_rpm, master::Interpolation::Linear, name + "." + signals::N_e));
+  out.emplace_back(signals::w_inj_trg, master::TimeSeries(t_s, w_inj_trg_mg, master::Interpolation::Linear, name + "." + signals::w_inj_trg));
   out.emplace_back("M_e_ref", master::TimeSeries(t_s, M_ref_Nm, master::Interpolation::Linear, name + ".M_e_ref"));
   return out;
 }
@@ -232,7 +233,7 @@ void write_scenario_csv(const std::filesystem::path& file, const Scenario& s, co
   head.push_back("warm-up: 0.." + text::general(s.warmup_s) + " s (KPIs start at " + text::general(s.warmup_s) + " s)");
   head.insert(head.end(), s.notes.begin(), s.notes.end());
   head.insert(head.end(), comments.begin(), comments.end());
-  csv::Writer w(file, {"time", "N_e", "w_inj_trg", "M_e_ref"}, {"s", "rpm", "mg/stroke", "N.m"}, head);
+  csv::Writer w(file, {"time", signals::N_e, signals::w_inj_trg, "M_e_ref"}, {"s", "rpm", "mg/stroke", "N.m"}, head);
   w.set_flush_interval(1.0);
   double row[4];
   for (std::size_t k = 0; k < s.size(); ++k) {

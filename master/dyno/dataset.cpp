@@ -1,4 +1,5 @@
 #include "dyno/dataset.hpp"
+#include "dieselmpc/signals/signals.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -8,8 +9,8 @@
 namespace dieselmpc::dyno {
 
 const std::vector<std::string>& table1_candidates() {
-  static const std::vector<std::string> v{"p_rail", "soi_main", "q_main", "q_pilot", "M_e", "N_e",
-                                          "p_im",   "p_em",     "maf",    "u_egr",   "u_vgt"};
+  static const std::vector<std::string> v{signals::p_rail, signals::soi_main, signals::q_main, signals::q_pilot, signals::M_e, signals::N_e,
+                                          signals::p_im,   signals::p_em,     signals::maf,    signals::u_egr,   signals::u_vgt};
   return v;
 }
 
@@ -21,8 +22,8 @@ std::vector<ExportColumn> export_columns(const SensorSettings& s) {
   for (const auto& name : t1)
     for (std::size_t i = 0; i < nc; ++i)
       if (s.channels[i].column == name) cols.push_back({name, s.channels[i].unit, i, i});
-  cols.push_back({"NOx", "ppm", nc, nc});
-  cols.push_back({"soot", "%", nc + 1, nc + 2});
+  cols.push_back({signals::NOx, "ppm", nc, nc});
+  cols.push_back({signals::soot, "%", nc + 1, nc + 2});
   for (std::size_t i = 0; i < nc; ++i)
     if (!is_t1(s.channels[i].column)) cols.push_back({s.channels[i].column, s.channels[i].unit, i, i});
   cols.push_back({"soot_mg_m3", "mg/m3", nc + 2, nc + 1});

@@ -1,5 +1,6 @@
 #include "dyno/procedures.hpp"
 #include "dieselmpc/text/number.hpp"
+#include "dieselmpc/signals/signals.hpp"
 
 #include <algorithm>
 #include <atomic>
@@ -21,8 +22,8 @@ constexpr std::uint64_t kTransientStream = 0x7472616eULL;
 std::size_t reading_index(const SensorSettings& s, const std::string& column) {
   for (std::size_t i = 0; i < s.channels.size(); ++i)
     if (s.channels[i].column == column) return i;
-  if (column == "NOx") return s.channels.size();
-  if (column == "soot") return s.channels.size() + 1;
+  if (column == signals::NOx) return s.channels.size();
+  if (column == signals::soot) return s.channels.size() + 1;
   throw std::invalid_argument("dyno: no channel '" + column + "'");
 }
 
@@ -197,7 +198,7 @@ private:
 }  // namespace
 
 std::vector<StabilityChannel> stability_channels() {
-  return {{"p_im", 0.1}, {"p_em", 0.2}, {"maf", 0.1}, {"M_e", 1.0}, {"NOx", 1.0}, {"soot", 0.05}};
+  return {{signals::p_im, 0.1}, {signals::p_em, 0.2}, {signals::maf, 0.1}, {signals::M_e, 1.0}, {signals::NOx, 1.0}, {signals::soot, 0.05}};
 }
 
 std::vector<std::string> chain_sources(const SensorSettings& s) {

@@ -1,4 +1,5 @@
 #include "dyno/test_cell.hpp"
+#include "dieselmpc/signals/signals.hpp"
 
 #include <cmath>
 #include <system_error>
@@ -26,7 +27,7 @@ master::System load(const CellConfig& cfg) {
 }  // namespace
 
 TestCell::TestCell(const CellConfig& cfg) : cfg_(cfg), sys_(load(cfg)) {
-  for (const char* in : {"N_e", "w_inj", "u_egr", "u_vgt"}) {
+  for (const char* in : {signals::N_e, signals::w_inj, signals::u_egr, signals::u_vgt}) {
     bool found = false;
     for (const auto& p : sys_.inputs()) found = found || p.name == in;
     if (!found)
@@ -67,10 +68,10 @@ CellRun::CellRun(const TestCell& cell, const Command& initial, double stop_s, co
   };
   exe_ = std::make_unique<master::Execution>(cell.system(), o);
   auto c = cmd_;
-  exe_->set_input("N_e", std::function<double(double)>([c](double) { return c->N_e_rpm; }));
-  exe_->set_input("w_inj", std::function<double(double)>([c](double) { return c->w_inj_mg; }));
-  exe_->set_input("u_egr", std::function<double(double)>([c](double) { return c->u_egr_pct; }));
-  exe_->set_input("u_vgt", std::function<double(double)>([c](double) { return c->u_vgt_pct; }));
+  exe_->set_input(signals::N_e, std::function<double(double)>([c](double) { return c->N_e_rpm; }));
+  exe_->set_input(signals::w_inj, std::function<double(double)>([c](double) { return c->w_inj_mg; }));
+  exe_->set_input(signals::u_egr, std::function<double(double)>([c](double) { return c->u_egr_pct; }));
+  exe_->set_input(signals::u_vgt, std::function<double(double)>([c](double) { return c->u_vgt_pct; }));
   for (const auto& s : signals) idx_.push_back(exe_->add_signal(s));
   values_.resize(idx_.size());
   exe_->initialize();

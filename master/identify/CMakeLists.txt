@@ -7,9 +7,11 @@ add_library(dieselmpc::identify_fit ALIAS dmpc_identify_fit)
 target_include_directories(dmpc_identify_fit PUBLIC ${CMAKE_SOURCE_DIR}/master)
 target_link_libraries(dmpc_identify_fit PUBLIC dieselmpc_hierarchicalmpc Eigen3::Eigen)
 target_compile_features(dmpc_identify_fit PUBLIC cxx_std_20)
+target_link_libraries(dmpc_identify_fit PUBLIC dieselmpc::signals)  # the contract's signal names
 
 add_library(dmpc_identify STATIC plant_mapping.cpp point_run.cpp grid_identify.cpp baseline.cpp validation.cpp command.cpp)
 add_library(dieselmpc::identify ALIAS dmpc_identify)
+target_link_libraries(dmpc_identify PUBLIC dieselmpc::signals)  # the contract's signal names
 target_link_libraries(dmpc_identify PUBLIC dieselmpc::identify_fit dmpc_master dieselmpc_hierarchicalmpc dieselmpc::calibration
                                     dieselmpc::cycles dmpc_plot dieselmpc::common Threads::Threads
                              PRIVATE dieselmpc::datadir)

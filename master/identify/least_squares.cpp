@@ -1,6 +1,7 @@
 #include "identify/least_squares.hpp"
 
 #include "identify/stable_least_squares.hpp"
+#include "dieselmpc/signals/signals.hpp"
 
 #include <cmath>
 #include <cstdio>
@@ -79,8 +80,8 @@ EmissionsFit fit_emissions(const EmissionsRecord& rec, const LsOptions& o) {
   check_finite(rec.x, "NOx/soot");
   check_finite(rec.u, "p_im/chi_egr/w_inj");
   EmissionsFit f;
-  static const char* xn[] = {"NOx", "soot"};
-  static const char* un[] = {"p_im", "chi_egr", "w_inj"};
+  static const char* xn[] = {signals::NOx, signals::soot};
+  static const char* un[] = {signals::p_im, signals::chi_egr, signals::w_inj};
   auto sigma_of = [&](const Eigen::VectorXd& v, double ss, const char* name) {
     double s = stddev(v);
     const double floor = 1e-9 * std::max(1.0, std::abs(ss));
@@ -151,7 +152,7 @@ AirpathFit fit_airpath(const AirpathRecord& rec, const LsOptions& o) {
     throw std::invalid_argument("airpath record: z must be (N+1) x 2, v at least N x 2 and w at least N");
   check_finite(rec.z, "p_im/chi_egr");
   check_finite(rec.v, "u_egr/u_vgt");
-  check_finite(rec.w, "w_inj");
+  check_finite(rec.w, signals::w_inj);
   AirpathFit f;
   Eigen::MatrixXd phi(N, 5), y(N, 2);
   for (Eigen::Index k = 0; k < N; ++k) {
@@ -163,7 +164,7 @@ AirpathFit fit_airpath(const AirpathRecord& rec, const LsOptions& o) {
     y(k, 0) = rec.z(k + 1, 0) - rec.z_ss(0);
     y(k, 1) = rec.z(k + 1, 1) - rec.z_ss(1);
   }
-  static const char* names[] = {"p_im", "chi_egr", "u_egr", "u_vgt", "w_inj"};
+  static const char* names[] = {signals::p_im, signals::chi_egr, signals::u_egr, signals::u_vgt, signals::w_inj};
   for (int c = 0; c < 5; ++c)
     if (phi.col(c).cwiseAbs().maxCoeff() == 0.0) f.notes.push_back(std::string(names[c]) + " did not move");
   auto& m = f.model;

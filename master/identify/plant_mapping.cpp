@@ -5,6 +5,7 @@
 
 #include "import/fmu.hpp"
 #include "system/ssp.hpp"
+#include "dieselmpc/signals/signals.hpp"
 
 namespace dieselmpc::identify {
 
@@ -85,9 +86,9 @@ master::System build(const SystemConfig& cfg, const ControllerConfig* ctrl) {
   std::map<std::string, std::pair<std::string, std::string>> command;
   for (const auto& r : plant_input_roles()) command[r] = {"", r};
   if (ctrl) {
-    command["w_inj"] = {kController, "w_inj_adj"};
-    command["u_egr"] = {kController, "u_egr"};
-    command["u_vgt"] = {kController, "u_vgt"};
+    command[signals::w_inj] = {kController, signals::w_inj_adj};
+    command[signals::u_egr] = {kController, signals::u_egr};
+    command[signals::u_vgt] = {kController, signals::u_vgt};
   }
   for (const auto& [role, src] : command)
     if (src.first.empty()) {
@@ -99,7 +100,7 @@ master::System build(const SystemConfig& cfg, const ControllerConfig* ctrl) {
     }
   if (ctrl) {
     master::SspConnector c;
-    c.name = "w_inj_trg";
+    c.name = signals::w_inj_trg;
     c.kind = "input";
     c.type = master::VarType::Real;
     spec.connectors.push_back(c);
@@ -150,12 +151,12 @@ master::System build(const SystemConfig& cfg, const ControllerConfig* ctrl) {
   std::vector<std::string> params = cfg.params;
   if (ctrl) {
     // The controller's interface is the project's own (DESIGN.md), so its names are not mapped.
-    connect("", "N_e", kController, "N_e");
-    connect("", "w_inj_trg", kController, "w_inj_trg");
-    connect(kPlant, mapped(cfg, "p_im"), kController, "p_im");
-    connect(kPlant, mapped(cfg, "chi_egr"), kController, "chi_egr");
-    connect(kEmissions, mapped(cfg, "NOx"), kController, "NOx");
-    connect(kEmissions, mapped(cfg, "soot"), kController, "soot");
+    connect("", signals::N_e, kController, signals::N_e);
+    connect("", signals::w_inj_trg, kController, signals::w_inj_trg);
+    connect(kPlant, mapped(cfg, signals::p_im), kController, signals::p_im);
+    connect(kPlant, mapped(cfg, signals::chi_egr), kController, signals::chi_egr);
+    connect(kEmissions, mapped(cfg, signals::NOx), kController, signals::NOx);
+    connect(kEmissions, mapped(cfg, signals::soot), kController, signals::soot);
     params.insert(params.end(), ctrl->params.begin(), ctrl->params.end());
   }
   return master::build_system(std::move(spec), params);

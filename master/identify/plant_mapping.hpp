@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "system/system.hpp"
+#include "dieselmpc/signals/signals.hpp"
 
 namespace dieselmpc::identify {
 
@@ -33,15 +34,15 @@ inline constexpr const char* kPlant = "plant";
 inline constexpr const char* kEmissions = "emissions";
 // The roles, in the order used everywhere.
 inline const std::vector<std::string>& plant_input_roles() {
-  static const std::vector<std::string> r{"N_e", "w_inj", "u_egr", "u_vgt"};
+  static const std::vector<std::string> r{signals::N_e, signals::w_inj, signals::u_egr, signals::u_vgt};
   return r;
 }
 inline const std::vector<std::string>& plant_output_roles() {
-  static const std::vector<std::string> r{"p_im", "chi_egr"};
+  static const std::vector<std::string> r{signals::p_im, signals::chi_egr};
   return r;
 }
 inline const std::vector<std::string>& emissions_output_roles() {
-  static const std::vector<std::string> r{"NOx", "soot"};
+  static const std::vector<std::string> r{signals::NOx, signals::soot};
   return r;
 }
 

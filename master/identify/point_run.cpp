@@ -8,6 +8,7 @@
 
 #include "algorithm/execution.hpp"
 #include "identify/excitation.hpp"
+#include "dieselmpc/signals/signals.hpp"
 
 namespace dieselmpc::identify {
 
@@ -101,14 +102,14 @@ PointRecord run_point(const master::System& sys, const SystemConfig& cfg, const 
         return v[static_cast<std::size_t>(std::min(k, n_total - 1))];
       };
     };
-    exe.set_input("N_e", op.N_e_rpm);
-    exe.set_input("u_egr", std::function<double(double)>(pick(sig->u_egr, op.u_egr_pct)));
-    exe.set_input("u_vgt", std::function<double(double)>(pick(sig->u_vgt, op.u_vgt_pct)));
-    exe.set_input("w_inj", std::function<double(double)>(pick(sig->w_inj, op.w_inj_mg)));
-    const std::size_t ip = exe.add_signal(plant_signal(cfg, "p_im"));
-    const std::size_t ic = exe.add_signal(plant_signal(cfg, "chi_egr"));
-    const std::size_t in = exe.add_signal(emissions_signal(cfg, "NOx"));
-    const std::size_t is = exe.add_signal(emissions_signal(cfg, "soot"));
+    exe.set_input(signals::N_e, op.N_e_rpm);
+    exe.set_input(signals::u_egr, std::function<double(double)>(pick(sig->u_egr, op.u_egr_pct)));
+    exe.set_input(signals::u_vgt, std::function<double(double)>(pick(sig->u_vgt, op.u_vgt_pct)));
+    exe.set_input(signals::w_inj, std::function<double(double)>(pick(sig->w_inj, op.w_inj_mg)));
+    const std::size_t ip = exe.add_signal(plant_signal(cfg, signals::p_im));
+    const std::size_t ic = exe.add_signal(plant_signal(cfg, signals::chi_egr));
+    const std::size_t in = exe.add_signal(emissions_signal(cfg, signals::NOx));
+    const std::size_t is = exe.add_signal(emissions_signal(cfg, signals::soot));
 
     PointRecord rec;
     auto& ap = rec.airpath;

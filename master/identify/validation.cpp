@@ -15,6 +15,7 @@
 #include "cycles/from_calibration.hpp"
 #include "cycles/scenario.hpp"
 #include "plot/figure.hpp"
+#include "dieselmpc/signals/signals.hpp"
 
 namespace dieselmpc::identify {
 
@@ -66,23 +67,23 @@ ValidationResult validate_on_whtc(const hierarchicalmpc::LpvTable& table, const 
       return (*v)[static_cast<std::size_t>(k)];
     });
   };
-  exe.set_input("N_e", at(speed));
+  exe.set_input(signals::N_e, at(speed));
   if (closed) {
-    exe.set_input("w_inj_trg", at(fuel));
+    exe.set_input(signals::w_inj_trg, at(fuel));
   } else {
-    exe.set_input("w_inj", at(fuel));
-    exe.set_input("u_egr", at(egr));
-    exe.set_input("u_vgt", at(vgt));
+    exe.set_input(signals::w_inj, at(fuel));
+    exe.set_input(signals::u_egr, at(egr));
+    exe.set_input(signals::u_vgt, at(vgt));
   }
-  const std::size_t ip = exe.add_signal(plant_signal(cfg.system, "p_im"));
-  const std::size_t ic = exe.add_signal(plant_signal(cfg.system, "chi_egr"));
-  const std::size_t in = exe.add_signal(emissions_signal(cfg.system, "NOx"));
-  const std::size_t is = exe.add_signal(emissions_signal(cfg.system, "soot"));
+  const std::size_t ip = exe.add_signal(plant_signal(cfg.system, signals::p_im));
+  const std::size_t ic = exe.add_signal(plant_signal(cfg.system, signals::chi_egr));
+  const std::size_t in = exe.add_signal(emissions_signal(cfg.system, signals::NOx));
+  const std::size_t is = exe.add_signal(emissions_signal(cfg.system, signals::soot));
   // The commands the plant received: after the step to t_{k+1} its inputs hold what it got over [t_k, t_{k+1}),
   // whatever order the master stepped the controller and the plant in.
-  const std::size_t ie = exe.add_signal(plant_signal(cfg.system, "u_egr"));
-  const std::size_t iv = exe.add_signal(plant_signal(cfg.system, "u_vgt"));
-  const std::size_t iw = exe.add_signal(plant_signal(cfg.system, "w_inj"));
+  const std::size_t ie = exe.add_signal(plant_signal(cfg.system, signals::u_egr));
+  const std::size_t iv = exe.add_signal(plant_signal(cfg.system, signals::u_vgt));
+  const std::size_t iw = exe.add_signal(plant_signal(cfg.system, signals::w_inj));
   std::vector<double> P, C, NX, S;
   exe.initialize();
   auto rec = [&]() {

@@ -10,3 +10,4 @@ target_include_directories(dmpc_paper PUBLIC ${CMAKE_SOURCE_DIR}/master)
 target_link_libraries(dmpc_paper PUBLIC dmpc_master dieselmpc::kpi dieselmpc::csv dmpc_plot dieselmpc::cycles dieselmpc::common Threads::Threads
                           PRIVATE dieselmpc::datadir)
 target_compile_features(dmpc_paper PUBLIC cxx_std_20)
+target_link_libraries(dmpc_paper PUBLIC dieselmpc::signals)  # the contract's signal names

@@ -6,6 +6,7 @@
 
 #include "paper/result_figures.hpp"
 #include "plot/figure.hpp"
+#include "dieselmpc/signals/signals.hpp"
 
 namespace fs = std::filesystem;
 
@@ -68,7 +69,7 @@ std::vector<FigureEntry> write_figures(const StudyPlan& plan, const StudyRun& st
       const fs::path file = dir / (std::string(spec.file) + suffix + ".png");
       try {
         const plot::Figure figure = study::emissions_figure(std::string(spec.title) + " (" + model + ")", labelled,
-                                                            {"time", component + ".NOx", component + ".soot"}, limit, w);
+                                                            {"time", component + "." + signals::NOx, component + "." + signals::soot}, limit, w);
         plot::save_png(figure, file);
         plot::save_pdf(figure, fs::path(file).replace_extension(".pdf"));  // vector copy for print
         out.push_back({file, std::string("like the paper's ") + spec.paper + "; by the " +

@@ -7,6 +7,7 @@
 #include "algorithm/execution.hpp"
 #include "system/fmu_dir.hpp"
 #include "cycles/shipped_scenario.hpp"
+#include "dieselmpc/signals/signals.hpp"
 
 namespace fs = std::filesystem;
 
@@ -113,16 +114,16 @@ StudyPlan make_plan(StudyOptions o) {
   const master::System& sys = *plan.system;
 
   const std::vector<std::pair<std::string, std::string>> required{
-      {n.plant, "p_im"},           {n.plant, "chi_egr"},          {n.emissions, "NOx"},       {n.emissions, "soot"},
-      {n.controller, "p_im_trg"},  {n.controller, "p_im_adj"},    {n.controller, "chi_egr_trg"},
-      {n.controller, "chi_egr_adj"}, {n.controller, "w_inj_adj"}};
+      {n.plant, signals::p_im},           {n.plant, signals::chi_egr},          {n.emissions, signals::NOx},       {n.emissions, signals::soot},
+      {n.controller, signals::p_im_trg},  {n.controller, signals::p_im_adj},    {n.controller, signals::chi_egr_trg},
+      {n.controller, signals::chi_egr_adj}, {n.controller, signals::w_inj_adj}};
   for (const auto& [c, v] : required)
     if (!has_output(sys, c, v))
       throw PaperError(o.system_file.string() + ": the study reads '" + c + "." + v + "', which is not an output in the system");
-  for (const char* port : {"N_e", "w_inj_trg"})
+  for (const char* port : {signals::N_e, signals::w_inj_trg})
     if (std::none_of(sys.inputs().begin(), sys.inputs().end(), [&](const master::SystemPort& p) { return p.name == port; }))
       throw PaperError(o.system_file.string() + ": no system input connector '" + port + "' (the scenarios drive N_e and w_inj_trg)");
-  plan.has_physics = has_output(sys, n.physics, "NOx") && has_output(sys, n.physics, "soot");
+  plan.has_physics = has_output(sys, n.physics, signals::NOx) && has_output(sys, n.physics, signals::soot);
   plan.step_s = sys.spec().step_size.value_or(cycles::kDefaultStep);
 
   // Tunings: <tuning_dir>/<name>.ssv, every value checked against the controller's variables.
@@ -163,7 +164,7 @@ StudyPlan make_plan(StudyOptions o) {
                           s.name == n.plant + ".w_inj_smoke_max");
     if (s.connected || own || limiter) plan.recorded.push_back(s.name);
   }
-  plan.has_drive = std::find(plan.recorded.begin(), plan.recorded.end(), n.plant + ".M_e") != plan.recorded.end() &&
+  plan.has_drive = std::find(plan.recorded.begin(), plan.recorded.end(), n.plant + "." + signals::M_e) != plan.recorded.end() &&
                    std::all_of(plan.scenarios.begin(), plan.scenarios.end(),
                                [](const ScenarioInputs& in) {
                                  return !in.inputs.t_s.empty() && in.inputs.M_ref_Nm.size() == in.inputs.t_s.size();

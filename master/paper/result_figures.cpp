@@ -1,4 +1,5 @@
 #include "paper/result_figures.hpp"
+#include "dieselmpc/signals/signals.hpp"
 
 namespace dieselmpc::study {
 namespace {
@@ -30,8 +31,8 @@ plot::Figure emissions_figure(const std::string& title, std::span<const Labelled
   plot::Panel nox, soot;
   nox.title = "(a) NOx";
   soot.title = "(b) soot";
-  nox.y_label = axis_label(*runs.front().results, c.NOx, "NOx", "ppm");
-  soot.y_label = axis_label(*runs.front().results, c.soot, "soot", "%");
+  nox.y_label = axis_label(*runs.front().results, c.NOx, signals::NOx, "ppm");
+  soot.y_label = axis_label(*runs.front().results, c.soot, signals::soot, "%");
   for (const auto& r : runs) {
     nox.series.push_back(series(*r.results, c.time, c.NOx, r.label, window));
     soot.series.push_back(series(*r.results, c.time, c.soot, r.label, window));
@@ -63,9 +64,9 @@ plot::Figure airpath_figure(const std::string& title, const csv::Table& tab, con
     }
     return p;
   };
-  f.panels = {panel("(a) p_im", "p_im", "kPa", c.p_im_trg, c.p_im_adj, c.p_im),
-              panel("(b) chi_egr", "chi_egr", "%", c.chi_egr_trg, c.chi_egr_adj, c.chi_egr),
-              panel("(c) fuel", "w_inj", "mg/stroke", c.w_inj_trg, c.w_inj_adj, c.w_inj)};
+  f.panels = {panel("(a) p_im", signals::p_im, "kPa", c.p_im_trg, c.p_im_adj, c.p_im),
+              panel("(b) chi_egr", signals::chi_egr, "%", c.chi_egr_trg, c.chi_egr_adj, c.chi_egr),
+              panel("(c) fuel", signals::w_inj, "mg/stroke", c.w_inj_trg, c.w_inj_adj, c.w_inj)};
   return f;
 }
 

@@ -11,6 +11,7 @@
 #include "dieselmpc/csv/csv_table.hpp"
 #include "dieselmpc/kpi/kpi.hpp"
 #include "plot/figure.hpp"
+#include "dieselmpc/signals/signals.hpp"
 
 namespace dieselmpc::study {
 
@@ -20,14 +21,14 @@ struct LabelledResults {
 };
 
 struct EmissionsColumns {
-  std::string time = "time", NOx = "NOx", soot = "soot";
+  std::string time = "time", NOx = signals::NOx, soot = signals::soot;
 };
 
 struct AirpathColumns {
   std::string time = "time";
-  std::string p_im_trg = "p_im_trg", p_im_adj = "p_im_adj", p_im = "p_im";
-  std::string chi_egr_trg = "chi_egr_trg", chi_egr_adj = "chi_egr_adj", chi_egr = "chi_egr";
-  std::string w_inj_trg = "w_inj_trg", w_inj_adj = "w_inj_adj";
+  std::string p_im_trg = signals::p_im_trg, p_im_adj = signals::p_im_adj, p_im = signals::p_im;
+  std::string chi_egr_trg = signals::chi_egr_trg, chi_egr_adj = signals::chi_egr_adj, chi_egr = signals::chi_egr;
+  std::string w_inj_trg = signals::w_inj_trg, w_inj_adj = signals::w_inj_adj;
   std::string w_inj;  // the fuel the plant received, when recorded apart from w_inj_adj; empty = not drawn
 };
 

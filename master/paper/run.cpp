@@ -13,6 +13,7 @@
 #include "paper/result_figures.hpp"
 #include "observers/series_recorder.hpp"
 #include "plot/figure.hpp"
+#include "dieselmpc/signals/signals.hpp"
 
 namespace fs = std::filesystem;
 
@@ -78,8 +79,8 @@ study::RunResult run_kpis(const StudyPlan& plan, study::Scenario s, study::Tunin
   const LoopNames& n = plan.options.names;
   const kpi::Window w = kpi::Window::after_warmup(warmup_s);
   const kpi::EmissionsOptions eo{w, soot_max_pct};
-  study::RunResult r{s, t, kpi::emissions_kpi(series, "time", col(n.emissions, "NOx"), col(n.emissions, "soot"), eo), {}, {}, {}, {}};
-  if (plan.has_physics) r.physics = kpi::emissions_kpi(series, "time", col(n.physics, "NOx"), col(n.physics, "soot"), eo);
+  study::RunResult r{s, t, kpi::emissions_kpi(series, "time", col(n.emissions, signals::NOx), col(n.emissions, signals::soot), eo), {}, {}, {}, {}};
+  if (plan.has_physics) r.physics = kpi::emissions_kpi(series, "time", col(n.physics, signals::NOx), col(n.physics, signals::soot), eo);
   // Actual against the EMPC-adjusted target (what the airpath MPC is asked to track), in the same unit.
   auto tracking = [&](const char* actual, const char* target, double band) {
     const std::string a = col(n.plant, actual), g = col(n.controller, target);
@@ -88,8 +89,8 @@ study::RunResult run_kpis(const StudyPlan& plan, study::Scenario s, study::Tunin
                        "] are in different units");
     return kpi::tracking_kpi(series, "time", g, a, {w, band, plan.options.steady_min_s});
   };
-  r.p_im_kPa = tracking("p_im", "p_im_adj", plan.options.steady_band_p_im_kPa);
-  r.chi_egr_pct = tracking("chi_egr", "chi_egr_adj", plan.options.steady_band_chi_egr_pct);
+  r.p_im_kPa = tracking(signals::p_im, signals::p_im_adj, plan.options.steady_band_p_im_kPa);
+  r.chi_egr_pct = tracking(signals::chi_egr, signals::chi_egr_adj, plan.options.steady_band_chi_egr_pct);
   // Requested (the scenario's reference torque, linear between its samples) minus delivered brake torque, and
   // the smoke limiter's time.
   const cycles::Scenario& sc = plan.scenario(s).inputs;
@@ -108,7 +109,7 @@ study::RunResult run_kpis(const StudyPlan& plan, study::Scenario s, study::Tunin
     }
     const std::string flag = col(n.plant, "smoke_limiter_active");
     const std::span<const double> active = series.find(flag) ? std::span<const double>(series.column(flag)) : std::span<const double>();
-    r.drive = kpi::drive_kpi(t, M_req, series.column(col(n.plant, "M_e")), active, w);
+    r.drive = kpi::drive_kpi(t, M_req, series.column(col(n.plant, signals::M_e)), active, w);
   }
   return r;
 }
@@ -201,14 +202,14 @@ RunOutcome run_one(const StudyPlan& plan, study::Scenario s, study::Tuning t, co
     r.result = run_kpis(plan, s, t, series, r.warmup_s, r.soot_max_pct);
     if (!setup.airpath_figure.empty()) {
       study::AirpathColumns a;
-      a.p_im_trg = col(n.controller, "p_im_trg");
-      a.p_im_adj = col(n.controller, "p_im_adj");
-      a.p_im = col(n.plant, "p_im");
-      a.chi_egr_trg = col(n.controller, "chi_egr_trg");
-      a.chi_egr_adj = col(n.controller, "chi_egr_adj");
-      a.chi_egr = col(n.plant, "chi_egr");
-      a.w_inj_trg = "w_inj_trg";
-      a.w_inj_adj = col(n.controller, "w_inj_adj");
+      a.p_im_trg = col(n.controller, signals::p_im_trg);
+      a.p_im_adj = col(n.controller, signals::p_im_adj);
+      a.p_im = col(n.plant, signals::p_im);
+      a.chi_egr_trg = col(n.controller, signals::chi_egr_trg);
+      a.chi_egr_adj = col(n.controller, signals::chi_egr_adj);
+      a.chi_egr = col(n.plant, signals::chi_egr);
+      a.w_inj_trg = signals::w_inj_trg;
+      a.w_inj_adj = col(n.controller, signals::w_inj_adj);
       if (series.find(col(n.plant, "w_inj_used"))) a.w_inj = col(n.plant, "w_inj_used");
       // Titles fit the figure (about 55 characters at the title's font size).
       const std::string title = std::string(study::name(s)) + ", " + std::string(study::name(t)) + ": airpath and fuel";
@@ -220,8 +221,8 @@ RunOutcome run_one(const StudyPlan& plan, study::Scenario s, study::Tuning t, co
     // Keep only what the comparison figures need (a WHTC run holds ~40 columns x 38 000 rows).
     csv::Table kept;
     kept.source = series.source;
-    std::vector<std::string> names{"time", col(n.emissions, "NOx"), col(n.emissions, "soot")};
-    if (plan.has_physics) names.insert(names.end(), {col(n.physics, "NOx"), col(n.physics, "soot")});
+    std::vector<std::string> names{"time", col(n.emissions, signals::NOx), col(n.emissions, signals::soot)};
+    if (plan.has_physics) names.insert(names.end(), {col(n.physics, signals::NOx), col(n.physics, signals::soot)});
     for (const auto& c : names) {
       const std::size_t i = series.index(c);
       kept.add_column(c, series.units[i], std::move(series.data[i]));

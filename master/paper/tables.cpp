@@ -1,5 +1,6 @@
 #include "paper/tables.hpp"
 #include "dieselmpc/text/number.hpp"
+#include "dieselmpc/signals/signals.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -109,7 +110,7 @@ PaperTable paper_table(int number, std::span<const RunResult> runs) {
                     : std::vector{Metric::AverageSoot, Metric::PeakSoot};
   const std::vector<Scenario> candidates =
       number <= 3 ? std::vector{Scenario::StepRamp} : std::vector{Scenario::Ftp, Scenario::Whtc};
-  tab.caption = "Table " + std::to_string(number) + ": " + (nox ? "NOx" : "soot") + " results, " +
+  tab.caption = "Table " + std::to_string(number) + ": " + (nox ? signals::NOx : signals::soot) + " results, " +
                 (number <= 3 ? "step/ramp case" : "FTP and WHTC cycles") + " (% change against w/o EMPC)";
   for (Scenario s : candidates) {
     bool any = false;
@@ -283,7 +284,7 @@ csv::Table runs_csv(std::span<const RunResult> runs) {
   col("t_peak_soot", "s", [](const RunResult& r) { return r.emissions.t_peak_soot_s; });
   col("soot_violation", "s", [](const RunResult& r) { return r.emissions.soot_violation_s; });
   for (const auto& [prefix, unit_name, member] :
-       {std::tuple{"p_im", "kPa", &RunResult::p_im_kPa}, std::tuple{"chi_egr", "%", &RunResult::chi_egr_pct}}) {
+       {std::tuple{signals::p_im, "kPa", &RunResult::p_im_kPa}, std::tuple{signals::chi_egr, "%", &RunResult::chi_egr_pct}}) {
     auto tr = [m = member](const RunResult& r) { return r.*m; };
     const std::string p = prefix, u = unit_name;
     col(p + "_rms", u, [&](const RunResult& r) { return tr(r) ? tr(r)->rms : kNaN; });

@@ -5,3 +5,4 @@ add_library(dieselmpc::sweep ALIAS dmpc_sweep)
 target_include_directories(dmpc_sweep PUBLIC ${CMAKE_SOURCE_DIR}/master)
 target_link_libraries(dmpc_sweep PUBLIC dieselmpc::paper dieselmpc::kpi dmpc_plot dieselmpc::common Threads::Threads PRIVATE dieselmpc::datadir)
 target_compile_features(dmpc_sweep PUBLIC cxx_std_20)
+target_link_libraries(dmpc_sweep PUBLIC dieselmpc::signals)  # the contract's signal names

@@ -5,6 +5,7 @@
 
 #include "sweep/hash.hpp"
 #include "system/ssp.hpp"
+#include "dieselmpc/signals/signals.hpp"
 
 namespace fs = std::filesystem;
 
@@ -55,8 +56,8 @@ std::vector<kpi::NamedValue> named_kpis(const study::RunResult& r) {
   std::vector<kpi::NamedValue> out;
   kpi::append_named(r.emissions, "", out);
   if (r.physics) kpi::append_named(*r.physics, "physics_", out);
-  if (r.p_im_kPa) kpi::append_named(*r.p_im_kPa, "p_im", "kPa", out);
-  if (r.chi_egr_pct) kpi::append_named(*r.chi_egr_pct, "chi_egr", "%", out);
+  if (r.p_im_kPa) kpi::append_named(*r.p_im_kPa, signals::p_im, "kPa", out);
+  if (r.chi_egr_pct) kpi::append_named(*r.chi_egr_pct, signals::chi_egr, "%", out);
   if (r.drive) kpi::append_named(*r.drive, out);
   return out;
 }

@@ -18,6 +18,7 @@ add_library(dieselmpc::train ALIAS dmpc_train)
 target_include_directories(dmpc_train PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
 target_link_libraries(dmpc_train PUBLIC dmpc_nn dieselmpc::csv dieselmpc::common Eigen3::Eigen PRIVATE dmpc_plot)
 target_compile_features(dmpc_train PUBLIC cxx_std_20)
+target_link_libraries(dmpc_train PUBLIC dieselmpc::signals)  # the contract's signal names
 # GCC 12 reports false -Wmaybe-uninitialized positives inside its own AVX intrinsics headers when Eigen is
 # built for AVX; they are not in our code.
 set_source_files_properties(gemm_avx2_fma.cpp PROPERTIES COMPILE_OPTIONS "-mavx2;-mfma;-Wno-maybe-uninitialized")

@@ -15,6 +15,7 @@
 #include "train/data_prep.hpp"
 #include "train/mlp_trainer.hpp"
 #include "train/train_report.hpp"
+#include "dieselmpc/signals/signals.hpp"
 
 namespace dieselmpc::train {
 
@@ -26,9 +27,9 @@ struct TrainConfig {
 
   // Model-side names (what the weights file and the FMU call them). The paper's Table 1 candidates,
   // named as in DESIGN.md; q_pilot is the pre-injection quantity.
-  std::vector<std::string> candidates = {"p_rail", "soi_main", "q_main", "q_pilot", "M_e", "N_e",
-                                         "p_im",   "p_em",     "maf",    "u_egr",   "u_vgt"};
-  std::vector<std::string> outputs = {"NOx", "soot"};
+  std::vector<std::string> candidates = {signals::p_rail, signals::soi_main, signals::q_main, signals::q_pilot, signals::M_e, signals::N_e,
+                                         signals::p_im,   signals::p_em,     signals::maf,    signals::u_egr,   signals::u_vgt};
+  std::vector<std::string> outputs = {signals::NOx, signals::soot};
   // model name -> CSV column, for data whose columns are named differently.
   std::vector<std::pair<std::string, std::string>> column_map;
   std::vector<std::string> forced_inputs;  // non-empty: use these, skip the selection rule
