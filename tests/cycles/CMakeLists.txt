@@ -1,6 +1,6 @@
 # Cycle tables, characteristic speeds, denormalization and scenarios (docs/cycles.md).
 add_executable(test_cycles test_cycle_table.cpp test_characteristic_speeds.cpp test_denormalize.cpp test_scenario.cpp)
-target_link_libraries(test_cycles PRIVATE dmpc_cycles GTest::gtest_main)
+target_link_libraries(test_cycles PRIVATE dmpc_cycles dieselmpc::test_support GTest::gtest_main)
 target_compile_definitions(test_cycles PRIVATE
   DMPC_CYCLES_DIR="${CMAKE_SOURCE_DIR}/cycles"
   DMPC_SHARED_CYCLES_DIR="${DIESELMPC_SHARED_DIR}/cycles")

@@ -9,19 +9,13 @@
 
 #include "dieselmpc/csv/csv_table.hpp"
 #include "cycles/cycle_table.hpp"
+#include "dieselmpc/test_support/scratch.hpp"
 
 namespace fs = std::filesystem;
 using namespace dieselmpc::cycles;
 using dieselmpc::csv::CsvError;
 
 namespace {
-
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
 
 double mean(const std::vector<double>& v) { return std::accumulate(v.begin(), v.end(), 0.0) / double(v.size()); }
 
@@ -45,7 +39,7 @@ TEST(CycleTable, ProjectCopiesEqualTheReference) {
   for (const char* f : {"whtc.csv", "ftp_hd.csv"}) {
     fs::path ref = fs::path(DMPC_SHARED_CYCLES_DIR) / f;
     if (!fs::exists(ref)) GTEST_SKIP() << "no reference at " << ref;
-    EXPECT_EQ(slurp(fs::path(DMPC_CYCLES_DIR) / f), slurp(ref)) << f;
+    EXPECT_EQ(dieselmpc::test_support::read_text(fs::path(DMPC_CYCLES_DIR) / f), dieselmpc::test_support::read_text(ref)) << f;
   }
 }
 

@@ -14,7 +14,7 @@ add_executable(test_emissionsnn_train
   test_train_pipeline.cpp
   test_coverage.cpp
   test_shipped_model.cpp)
-target_link_libraries(test_emissionsnn_train PRIVATE dmpc_train dmpc_cli GTest::gtest_main)
+target_link_libraries(test_emissionsnn_train PRIVATE dmpc_train dmpc_cli dieselmpc::test_support GTest::gtest_main)
 target_compile_definitions(test_emissionsnn_train PRIVATE DIESELMPC_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}/../..")
 gtest_discover_tests(test_emissionsnn_train TEST_PREFIX "emissionsnn.train." DISCOVERY_TIMEOUT 60)
 

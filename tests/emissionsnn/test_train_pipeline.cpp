@@ -13,6 +13,9 @@
 #include "dieselmpc/emissionsnn/mlp_inference.hpp"
 #include "cli/cli.hpp"
 #include "train/train_pipeline.hpp"
+#include "dieselmpc/test_support/scratch.hpp"
+
+using dieselmpc::test_support::read_text;
 
 namespace tr = dieselmpc::train;
 namespace nn = dieselmpc::nn;
@@ -81,13 +84,6 @@ tr::TrainConfig small_config(const TempDir& d) {
   return cfg;
 }
 
-std::string read(const fs::path& p) {
-  std::ifstream f(p);
-  std::stringstream s;
-  s << f.rdbuf();
-  return s.str();
-}
-
 }  // namespace
 
 TEST(TrainPipeline, HandMadeDatasetsEndToEnd) {
@@ -141,19 +137,19 @@ TEST(TrainPipeline, HandMadeDatasetsEndToEnd) {
   // The report: every file present, the prediction CSV has one row per test point.
   for (const auto& p : {r.report_md, r.metrics_csv, r.history_csv, r.predictions_csv, r.xcov_csv, r.plot_svg})
     EXPECT_TRUE(fs::is_regular_file(p)) << p;
-  const std::string md = read(r.report_md);
+  const std::string md = read_text(r.report_md);
   EXPECT_NE(md.find("Table 1"), std::string::npos);
   EXPECT_NE(md.find("q_pilot"), std::string::npos);
-  const std::string pred = read(r.predictions_csv);
+  const std::string pred = read_text(r.predictions_csv);
   EXPECT_EQ(std::count(pred.begin(), pred.end(), '\n'), 1 + 36);
-  const std::string svg = read(r.plot_svg);  // an XML declaration, then the <svg> root element
+  const std::string svg = read_text(r.plot_svg);  // an XML declaration, then the <svg> root element
   EXPECT_EQ(svg.rfind("<?xml", 0), 0u);
   EXPECT_NE(svg.find("<svg"), std::string::npos);
 
   // Same seed -> the same weights file, byte for byte (no timestamps inside).
   cfg.out_dir = d.path / "out2";
   tr::run_training(cfg, log);
-  EXPECT_EQ(read(r.weights), read(cfg.out_dir / "emissions_nn.weights"));
+  EXPECT_EQ(read_text(r.weights), read_text(cfg.out_dir / "emissions_nn.weights"));
 }
 
 TEST(TrainPipeline, DataErrorsNameFileColumnAndRow) {

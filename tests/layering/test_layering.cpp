@@ -5,19 +5,14 @@
 #include <unistd.h>
 
 #include "dieselmpc/test_paths.hpp"
+#include "dieselmpc/test_support/scratch.hpp"
 #include "layering.hpp"
 
 namespace fs = std::filesystem;
 using namespace dieselmpc::layering;
+using dieselmpc::test_support::read_text;
 
 namespace {
-
-std::string read_text(const fs::path& file) {
-  std::ifstream in(file);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
 
 std::string joined(const std::vector<std::string>& v) {
   std::string s;

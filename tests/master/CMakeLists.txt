@@ -4,7 +4,7 @@ target_link_libraries(test_master_csv PRIVATE dieselmpc::csv GTest::gtest_main)
 gtest_discover_tests(test_master_csv TEST_PREFIX "master.")
 
 add_library(dmpc_master_testkit STATIC fmu_builder.cpp)
-target_link_libraries(dmpc_master_testkit PUBLIC PkgConfig::LIBZIP)
+target_link_libraries(dmpc_master_testkit PUBLIC PkgConfig::LIBZIP dieselmpc::test_support)
 target_compile_definitions(dmpc_master_testkit PRIVATE
   DMPC_FIXTURE_FMU_DIR="${DMPC_FIXTURE_FMU_DIR}"
   DMPC_NOCANCEL_SO="$<TARGET_FILE:dmpc_fixture_gain_nocancel>"

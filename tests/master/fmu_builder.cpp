@@ -38,16 +38,6 @@ fs::path broken_gain_fmu(const std::string& variant, const fs::path& dst) {
 }
 fs::path shared_dir() { return DMPC_SHARED_DIR; }
 
-Scratch::Scratch() {
-  std::string templ = (fs::temp_directory_path() / "dmpc-test-XXXXXX").string();
-  if (!::mkdtemp(templ.data())) throw std::runtime_error("mkdtemp failed");
-  path_ = templ;
-}
-Scratch::~Scratch() {
-  std::error_code ec;
-  fs::remove_all(path_, ec);
-}
-
 std::vector<Entry> read_zip(const fs::path& zip) {
   int err = 0;
   zip_t* z = zip_open(zip.c_str(), ZIP_RDONLY, &err);

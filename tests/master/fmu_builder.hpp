@@ -5,6 +5,8 @@
 #include <string>
 #include <vector>
 
+#include "dieselmpc/test_support/scratch.hpp"
+
 namespace dmpc_test {
 
 namespace fs = std::filesystem;
@@ -21,17 +23,8 @@ fs::path broken_gain_library(const std::string& variant);
 fs::path broken_gain_fmu(const std::string& variant, const fs::path& dst);
 fs::path shared_dir();                  // DIESELMPC_SHARED_DIR (may not exist)
 
-// A fresh folder, removed at the end of the test.
-class Scratch {
-public:
-  Scratch();
-  ~Scratch();
-  const fs::path& path() const { return path_; }
-  fs::path operator/(const std::string& n) const { return path_ / n; }
-
-private:
-  fs::path path_;
-};
+// A fresh folder, removed at the end of the test (the shared test setup).
+using Scratch = dieselmpc::test_support::Scratch;
 
 struct Entry {
   std::string name;

@@ -5,7 +5,7 @@ if(NOT TARGET dmpc_paper)
   return()
 endif()
 add_executable(test_paper paper_testkit.cpp test_plan.cpp test_study_e2e.cpp test_failures.cpp)
-target_link_libraries(test_paper PRIVATE dmpc_paper GTest::gtest_main)
+target_link_libraries(test_paper PRIVATE dmpc_paper dieselmpc::test_support GTest::gtest_main)
 target_compile_definitions(test_paper PRIVATE
   DMPC_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
   DMPC_FMU_DIR="${CMAKE_BINARY_DIR}/fmus"

@@ -11,17 +11,6 @@
 
 namespace paper_test {
 
-Scratch::Scratch() {
-  std::string tmpl = (fs::temp_directory_path() / "dmpc-paper-test-XXXXXX").string();
-  if (!mkdtemp(tmpl.data())) throw std::runtime_error("mkdtemp failed");
-  dir_ = tmpl;
-}
-
-Scratch::~Scratch() {
-  std::error_code ec;
-  fs::remove_all(dir_, ec);
-}
-
 dieselmpc::paper::StudyOptions shipped_options(const fs::path& out) {
   dieselmpc::paper::StudyOptions o;
   const fs::path src = DMPC_SOURCE_DIR;
@@ -42,13 +31,6 @@ int run_cli(const std::string& args, std::string& output) {
   while (std::size_t n = fread(buf.data(), 1, buf.size(), p)) output.append(buf.data(), n);
   const int st = pclose(p);
   return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-}
-
-std::string read_text(const fs::path& file) {
-  std::ifstream f(file, std::ios::binary);
-  std::ostringstream os;
-  os << f.rdbuf();
-  return os.str();
 }
 
 std::vector<MdTable> markdown_tables(const std::string& text) {

@@ -4,7 +4,7 @@
 // constraint's KPI, the references' dominance count.
 #include <gtest/gtest.h>
 
-#include "scratch.hpp"
+#include "dieselmpc/test_support/scratch.hpp"
 
 #include <fstream>
 #include <sstream>
@@ -20,11 +20,11 @@ namespace fs = std::filesystem;
 
 namespace {
 
-using sweep_test::read;
+using test_support::read_text;
 
 // A scratch folder of this file's tests.
-struct Scratch : sweep_test::Scratch {
-  Scratch() : sweep_test::Scratch("dmpc_sweep_results") {}
+struct Scratch : test_support::Scratch {
+  Scratch() : test_support::Scratch("dmpc_sweep_results") {}
 };
 
 void write(const fs::path& f, const std::string& t) { std::ofstream(f, std::ios::binary) << t; }
@@ -60,9 +60,9 @@ ManifestHeader header(const std::vector<std::string>& ids) {
 
 TEST(SweepResults, RoundTripKeepsEveryBit) {
   Scratch s;
-  write_result(s.dir, sample("r1"));
+  write_result(s.path(), sample("r1"));
   std::string why;
-  const auto r = read_result(result_file(s.dir, "r1"), why);
+  const auto r = read_result(result_file(s.path(), "r1"), why);
   ASSERT_TRUE(r) << why;
   EXPECT_EQ(r->parameters, sample("r1").parameters);
   ASSERT_EQ(r->kpis.size(), 2u);
@@ -72,7 +72,7 @@ TEST(SweepResults, RoundTripKeepsEveryBit) {
   EXPECT_EQ(r->point, 7u);
   // No temporary file is left beside it.
   std::size_t files = 0;
-  for (const auto& e : fs::directory_iterator(s.dir / "results")) files += e.is_regular_file();
+  for (const auto& e : fs::directory_iterator(s.path() / "results")) files += e.is_regular_file();
   EXPECT_EQ(files, 1u);
 }
 
@@ -89,21 +89,21 @@ TEST(SweepResults, BrokenFilesAreNotDone) {
       r.kpis.clear();
     }
     if (std::string(id) == "lacking") r.kpis.pop_back();
-    write_result(s.dir, r);
+    write_result(s.path(), r);
   }
   {
-    const auto f = result_file(s.dir, "truncated");
-    const std::string t = read(f);
+    const auto f = result_file(s.path(), "truncated");
+    const std::string t = read_text(f);
     write(f, t.substr(0, t.size() / 2));
   }
   {
-    const auto f = result_file(s.dir, "edited");
-    std::string t = read(f);
+    const auto f = result_file(s.path(), "edited");
+    std::string t = read_text(f);
     t.replace(t.find("17148.12"), 8, "17148.13");
     write(f, t);
   }
-  fs::copy_file(result_file(s.dir, "whole"), result_file(s.dir, "wrong_id"), fs::copy_options::overwrite_existing);
-  const auto st = scan(s.dir, header({"whole", "truncated", "edited", "other_spec", "other_binary", "wrong_id", "failed", "lacking", "missing"}),
+  fs::copy_file(result_file(s.path(), "whole"), result_file(s.path(), "wrong_id"), fs::copy_options::overwrite_existing);
+  const auto st = scan(s.path(), header({"whole", "truncated", "edited", "other_spec", "other_binary", "wrong_id", "failed", "lacking", "missing"}),
                        outputs);
   ASSERT_EQ(st.size(), 9u);
   EXPECT_EQ(st[0].state, RunState::Done);
@@ -133,9 +133,9 @@ struct SyntheticSweep {
     const std::string spec =
         "dieselmpc-sweep 1\nsystem = loop.ssd\ntuning = t.ssv\nscenarios = step_ramp\nparam mpc.eta = list 1\n"
         "references = empc_b\nconstraint = torque_deficit_rms_Nm <= 10\n";
-    write(s.dir / "spec.sweep", spec);
+    write(s.path() / "spec.sweep", spec);
     std::ostringstream m;
-    m << "# " << kManifestFormat << "\n#spec\t" << (s.dir / "spec.sweep").string() << "\n#spec_text_hash\t" << hex64(fnv1a64(spec))
+    m << "# " << kManifestFormat << "\n#spec\t" << (s.path() / "spec.sweep").string() << "\n#spec_text_hash\t" << hex64(fnv1a64(spec))
       << "\n#spec_hash\t00000000000000aa\n#binary_hash\t00000000000000bb\n#runs\t" << rows.size() << "\nid\tscenario\ttuning\tseed\tpoint\tmpc.eta\n";
     std::size_t k = 0;
     for (const auto& [tuning, x, y, torque] : rows) {
@@ -146,16 +146,16 @@ struct SyntheticSweep {
       r.parameters = {{"mpc.eta", std::to_string(k)}};
       r.kpis = {{"cumulative_NOx_ppm_s", "ppm.s", x}, {"average_soot_pct", "%", y}};
       if (with_torque) r.kpis.push_back({"torque_deficit_rms_Nm", "N.m", torque});
-      write_result(s.dir, r);
+      write_result(s.path(), r);
       m << r.id << "\tstep_ramp\t" << tuning << "\t\t" << r.point << "\t" << k << "\n";
       ids.push_back(r.id);
       ++k;
     }
-    write(manifest_file(s.dir), m.str());
+    write(manifest_file(s.path()), m.str());
   }
   // pareto.csv's on_front column per tuning row, in manifest order.
   std::vector<int> front_flags() const {
-    std::istringstream in(read(s.dir / "pareto.csv"));
+    std::istringstream in(read_text(s.path() / "pareto.csv"));
     std::string line;
     std::getline(in, line);
     std::vector<int> flags;
@@ -175,7 +175,7 @@ TEST(SweepCollect, TheTorqueConstraintShapesTheFrontWhenTheResultsCarryIt) {
   SyntheticSweep w;
   // (NOx, soot, torque deficit): run2 would dominate run0 and run1 but misses the torque limit.
   w.make({{"sweep", 10, 1, 5}, {"sweep", 5, 3, 5}, {"sweep", 4, 0.5, 30}, {"sweep", 11, 4, 1}, {"empc_b", 12, 5, 2}}, true);
-  const Collected c = collect(w.s.dir, false);
+  const Collected c = collect(w.s.path(), false);
   EXPECT_EQ(c.done, 5u);
   EXPECT_TRUE(c.notes.empty());
   EXPECT_EQ(w.front_flags(), (std::vector<int>{1, 1, 0, 0, 0}));
@@ -183,7 +183,7 @@ TEST(SweepCollect, TheTorqueConstraintShapesTheFrontWhenTheResultsCarryIt) {
   EXPECT_NE(c.report_markdown.find("| EMPC-B |"), std::string::npos);
   EXPECT_NE(c.report_markdown.find("dominated by 3 sweep tunings"), std::string::npos) << c.report_markdown;  // run0, run1, run3
   // sweep.csv: one row per run, every KPI at full precision.
-  const std::string csv = read(w.s.dir / "sweep.csv");
+  const std::string csv = read_text(w.s.path() / "sweep.csv");
   EXPECT_NE(csv.find("id,scenario,tuning,seed,point,mpc.eta,status,cumulative_NOx_ppm_s,average_soot_pct,torque_deficit_rms_Nm"),
             std::string::npos)
       << csv;
@@ -193,33 +193,33 @@ TEST(SweepCollect, TheTorqueConstraintShapesTheFrontWhenTheResultsCarryIt) {
 TEST(SweepCollect, WithoutTheTorqueKpiTheFrontIsUnconstrainedAndSaysSo) {
   SyntheticSweep w;
   w.make({{"sweep", 10, 1, 5}, {"sweep", 5, 3, 5}, {"sweep", 4, 0.5, 30}, {"sweep", 11, 4, 1}, {"empc_b", 12, 5, 2}}, false);
-  const Collected c = collect(w.s.dir, true);
+  const Collected c = collect(w.s.path(), true);
   ASSERT_EQ(c.notes.size(), 1u);
   EXPECT_NE(c.notes[0].find("not applied: the results carry no KPI 'torque_deficit_rms_Nm'"), std::string::npos);
   EXPECT_EQ(w.front_flags(), (std::vector<int>{0, 0, 1, 0, 0}));  // run2 alone dominates the others
-  EXPECT_TRUE(fs::file_size(w.s.dir / "front_step_ramp.png") > 1000);
+  EXPECT_TRUE(fs::file_size(w.s.path() / "front_step_ramp.png") > 1000);
 }
 
 TEST(SweepCollect, AMissingRunIsListedAndAChangedSpecRefused) {
   SyntheticSweep w;
   w.make({{"sweep", 10, 1, 5}, {"sweep", 5, 3, 5}}, true);
-  fs::remove(result_file(w.s.dir, "run1"));
-  const Collected c = collect(w.s.dir, false);
+  fs::remove(result_file(w.s.path(), "run1"));
+  const Collected c = collect(w.s.path(), false);
   EXPECT_EQ(c.done, 1u);
   EXPECT_EQ(c.missing, 1u);
-  EXPECT_NE(read(w.s.dir / "sweep.csv").find("run1,,,,,nan,missing,nan,nan,nan"), std::string::npos) << read(w.s.dir / "sweep.csv");
+  EXPECT_NE(read_text(w.s.path() / "sweep.csv").find("run1,,,,,nan,missing,nan,nan,nan"), std::string::npos) << read_text(w.s.path() / "sweep.csv");
   EXPECT_NE(c.report_markdown.find("- run1: no result yet"), std::string::npos) << c.report_markdown;
-  std::ofstream(w.s.dir / "spec.sweep", std::ios::app) << "# edited\n";
-  EXPECT_THROW((void)collect(w.s.dir, false), SweepError);
+  std::ofstream(w.s.path() / "spec.sweep", std::ios::app) << "# edited\n";
+  EXPECT_THROW((void)collect(w.s.path(), false), SweepError);
 }
 
 TEST(SweepSlurm, ATaskGetsItsShareOfTheBatch) {
   Scratch s;
-  const fs::path batch = s.dir / "batch-1.ids";
+  const fs::path batch = s.path() / "batch-1.ids";
   write(batch, "a\nb\nc\nd\ne\n");
   EXPECT_EQ(task_share(batch, 0, 2), (std::vector<std::string>{"a", "b"}));
   EXPECT_EQ(task_share(batch, 2, 2), (std::vector<std::string>{"e"}));
   EXPECT_THROW((void)task_share(batch, 1, 5), SweepError);  // past the end: a task with no runs is a mistake
   EXPECT_THROW((void)task_share(batch, 0, 0), SweepError);
-  EXPECT_THROW((void)task_share(s.dir / "none.ids", 0, 1), SweepError);
+  EXPECT_THROW((void)task_share(s.path() / "none.ids", 0, 1), SweepError);
 }

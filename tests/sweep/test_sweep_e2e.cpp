@@ -4,7 +4,7 @@
 // error and does not block the others, and a folder of another spec is refused.
 #include <gtest/gtest.h>
 
-#include "scratch.hpp"
+#include "dieselmpc/test_support/scratch.hpp"
 
 #include <algorithm>
 #include <array>
@@ -22,11 +22,11 @@ using namespace dieselmpc;
 
 namespace {
 
-using sweep_test::read;
+using test_support::read_text;
 
 // A scratch folder of this file's tests.
-struct Scratch : sweep_test::Scratch {
-  Scratch() : sweep_test::Scratch("dmpc_sweep_e2e") {}
+struct Scratch : test_support::Scratch {
+  Scratch() : test_support::Scratch("dmpc_sweep_e2e") {}
 };
 
 int cli(const std::string& args, std::string& out) {
@@ -62,13 +62,13 @@ std::vector<std::string> lines(const std::string& text) {
 
 TEST(SweepThreads, RunsResumesAndMatchesThePaperPath) {
   Scratch s;
-  const fs::path spec = s.dir / "small.sweep", dir = s.dir / "out";
+  const fs::path spec = s.path() / "small.sweep", dir = s.path() / "out";
   write_spec(spec, "param mpc.eta = list 0.001 0.01\nparam mpc.zeta = list 10 100\n", "references = baseline, empc_b\n");
   const std::string run = "sweep " + spec.string() + " --out " + dir.string() + " --jobs 2 --fmu-dir " + DMPC_FMU_DIR;
   std::string out;
   ASSERT_EQ(cli(run, out), 0) << out;
   ASSERT_EQ(cli("sweep collect " + dir.string(), out), 0) << out;
-  const std::string merged = read(dir / "sweep.csv");
+  const std::string merged = read_text(dir / "sweep.csv");
   const auto rows = lines(merged);
   ASSERT_EQ(rows.size(), 2u + 6u) << merged;  // comment, header, 4 sweep points + 2 references
   EXPECT_EQ(rows[1].rfind("id,scenario,tuning,seed,point,mpc.eta,mpc.zeta,status,cumulative_NOx_ppm_s,", 0), 0u) << rows[1];
@@ -76,7 +76,7 @@ TEST(SweepThreads, RunsResumesAndMatchesThePaperPath) {
   EXPECT_TRUE(!fs::exists(dir / "series") || fs::is_empty(dir / "series"));
 
   // The reference EMPC-B is the paper step's run of EMPC-B: the same KPIs, bit for bit.
-  const fs::path paper_out = s.dir / "paper";
+  const fs::path paper_out = s.path() / "paper";
   ASSERT_EQ(cli("paper --scenarios step_ramp --tunings baseline,empc_b --duration 8 --no-figures --quiet --fmu-dir " +
                     std::string(DMPC_FMU_DIR) + " --out " + paper_out.string(),
                 out),
@@ -116,7 +116,7 @@ TEST(SweepThreads, RunsResumesAndMatchesThePaperPath) {
   for (const auto& e : fs::directory_iterator(dir / "results")) files.push_back(e.path());
   std::sort(files.begin(), files.end());
   ASSERT_EQ(files.size(), 6u);
-  const std::string text = read(files[1]);
+  const std::string text = read_text(files[1]);
   std::ofstream(files[1], std::ios::binary | std::ios::trunc) << text.substr(0, text.size() - 30);
   fs::remove(files[3]);
   ASSERT_EQ(cli(run + " --dry-run", out), 1) << out;
@@ -130,7 +130,7 @@ TEST(SweepThreads, RunsResumesAndMatchesThePaperPath) {
   ASSERT_EQ(cli(run, out), 0) << out;
   EXPECT_NE(out.find("2 ok, 0 failed"), std::string::npos) << out;
   ASSERT_EQ(cli("sweep collect " + dir.string(), out), 0) << out;
-  EXPECT_EQ(read(dir / "sweep.csv"), merged);
+  EXPECT_EQ(read_text(dir / "sweep.csv"), merged);
 
   // Another spec into the same folder is refused, naming why; the results stay.
   write_spec(spec, "param mpc.eta = list 0.001 0.02\nparam mpc.zeta = list 10 100\n", "references = baseline, empc_b\n");
@@ -141,7 +141,7 @@ TEST(SweepThreads, RunsResumesAndMatchesThePaperPath) {
 
 TEST(SweepThreads, AFailingRunIsReportedAndDoesNotBlockTheOthers) {
   Scratch s;
-  const fs::path spec = s.dir / "fail.sweep", dir = s.dir / "out";
+  const fs::path spec = s.path() / "fail.sweep", dir = s.path() / "out";
   // An EMPC sample time other than the LPV table's: the controller refuses it at initialization.
   write_spec(spec, "param mpc.Ts_empc = list 0.1 0.125\n");
   const std::string run = "sweep " + spec.string() + " --out " + dir.string() + " --jobs 2 --quiet --fmu-dir " + DMPC_FMU_DIR;
@@ -163,8 +163,8 @@ TEST(SweepThreads, AFailingRunIsReportedAndDoesNotBlockTheOthers) {
 TEST(SweepThreads, PlantVariationThroughAFileValuedParameter) {
   Scratch s;
   // The shipped engine parameters as they are, and with a 20 K hotter ambient and intake.
-  const fs::path nominal = s.dir / "nominal.txt", hot = s.dir / "hot.txt";
-  const std::string text = read(fs::path(kRes) / "dieselairpath/engine_parameters.txt");
+  const fs::path nominal = s.path() / "nominal.txt", hot = s.path() / "hot.txt";
+  const std::string text = read_text(fs::path(kRes) / "dieselairpath/engine_parameters.txt");
   std::ofstream(nominal, std::ios::binary) << text;
   std::string warm = text;
   for (const std::string key : {"T_amb       298.4636", "T_im        300.6186"}) {
@@ -173,13 +173,13 @@ TEST(SweepThreads, PlantVariationThroughAFileValuedParameter) {
     warm.replace(i, key.size(), key.substr(0, 12) + (key[2] == 'a' ? "318.4636" : "320.6186"));
   }
   std::ofstream(hot, std::ios::binary) << warm;
-  const fs::path spec = s.dir / "plants.sweep", dir = s.dir / "out";
+  const fs::path spec = s.path() / "plants.sweep", dir = s.path() / "out";
   write_spec(spec, "param plant.parameter_file = files nominal.txt hot.txt\n", "references = empc_c\n");
   std::string out;
   ASSERT_EQ(cli("sweep " + spec.string() + " --out " + dir.string() + " --jobs 2 --quiet --fmu-dir " + DMPC_FMU_DIR, out), 0) << out;
   ASSERT_EQ(cli("sweep collect " + dir.string() + " --no-figures", out), 0) << out;
   // Rows: nominal, hot, the reference EMPC-C (the base tuning on the packed parameter file).
-  const auto rows = lines(read(dir / "sweep.csv"));
+  const auto rows = lines(read_text(dir / "sweep.csv"));
   ASSERT_EQ(rows.size(), 5u);
   auto kpis = [](const std::string& row) { return row.substr(row.find(",ok,")); };
   EXPECT_NE(rows[2].find(nominal.string()), std::string::npos) << rows[2];
@@ -189,14 +189,14 @@ TEST(SweepThreads, PlantVariationThroughAFileValuedParameter) {
 
 TEST(SweepThreads, SpecErrorsAreReportedBeforeAnythingRuns) {
   Scratch s;
-  const fs::path spec = s.dir / "bad.sweep";
+  const fs::path spec = s.path() / "bad.sweep";
   std::string out;
   write_spec(spec, "param mpc.no_such_weight = list 1 2\n");
-  EXPECT_EQ(cli("sweep " + spec.string() + " --out " + (s.dir / "o").string() + " --fmu-dir " + DMPC_FMU_DIR, out), 1) << out;
+  EXPECT_EQ(cli("sweep " + spec.string() + " --out " + (s.path() / "o").string() + " --fmu-dir " + DMPC_FMU_DIR, out), 1) << out;
   EXPECT_NE(out.find("bad.sweep:6: parameter 'mpc.no_such_weight'"), std::string::npos) << out;
   write_spec(spec, "param mpc.eta = list 1 2\n", "outputs = cumulative_NOx_ppm_s, nox_total\n");
-  EXPECT_EQ(cli("sweep " + spec.string() + " --out " + (s.dir / "o").string() + " --fmu-dir " + DMPC_FMU_DIR, out), 1) << out;
+  EXPECT_EQ(cli("sweep " + spec.string() + " --out " + (s.path() / "o").string() + " --fmu-dir " + DMPC_FMU_DIR, out), 1) << out;
   EXPECT_NE(out.find("outputs: unknown KPI 'nox_total'"), std::string::npos) << out;
-  EXPECT_FALSE(fs::exists(s.dir / "o" / "results"));
+  EXPECT_FALSE(fs::exists(s.path() / "o" / "results"));
   EXPECT_EQ(cli("sweep " + spec.string() + " --engine cloud", out), 2) << out;
 }
