@@ -2,6 +2,5 @@
 # the plant, plus the shipped resources/calibration files.
 add_executable(dmpc_calibrate_tests test_tables.cpp test_calibration.cpp)
 target_link_libraries(dmpc_calibrate_tests PRIVATE dmpc_calibrate dmpc_cli GTest::gtest_main)
-target_compile_definitions(dmpc_calibrate_tests PRIVATE
-  DMPC_RESOURCES_DIR="${CMAKE_SOURCE_DIR}/resources")
+target_link_libraries(dmpc_calibrate_tests PRIVATE dieselmpc::test_paths)
 gtest_discover_tests(dmpc_calibrate_tests TEST_PREFIX "calibrate." DISCOVERY_TIMEOUT 60)

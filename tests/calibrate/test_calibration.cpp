@@ -2,6 +2,7 @@
 // (not through the calibration's own evaluation), local optimality, plausibility and consistency of the
 // shipped tables, determinism, and the command on a reduced grid reproducing the shipped full-load entries.
 #include <gtest/gtest.h>
+#include "dieselmpc/test_paths.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -22,7 +23,7 @@ using namespace dieselmpc::calibrate;
 
 namespace {
 
-const std::string kRes = DMPC_RESOURCES_DIR;
+const std::string kRes = DMPC_TEST_RESOURCES_DIR;
 const fs::path kShipped = fs::path(kRes) / "calibration";
 
 const Engine& engine() {

@@ -1,6 +1,7 @@
 // The cycle tables: the project's copies against the reference transcriptions and the published
 // statistics (../shared/cycles/README.md), and every validation rule on malformed text.
 #include <gtest/gtest.h>
+#include "dieselmpc/test_paths.hpp"
 
 #include <cmath>
 #include <fstream>
@@ -37,14 +38,14 @@ const char* kHead = "time_s,speed_norm_pct,torque_norm_pct,motoring\n";
 
 TEST(CycleTable, ProjectCopiesEqualTheReference) {
   for (const char* f : {"whtc.csv", "ftp_hd.csv"}) {
-    fs::path ref = fs::path(DMPC_SHARED_CYCLES_DIR) / f;
+    fs::path ref = fs::path(DMPC_TEST_SHARED_DIR "/cycles") / f;
     if (!fs::exists(ref)) GTEST_SKIP() << "no reference at " << ref;
-    EXPECT_EQ(dieselmpc::test_support::read_text(fs::path(DMPC_CYCLES_DIR) / f), dieselmpc::test_support::read_text(ref)) << f;
+    EXPECT_EQ(dieselmpc::test_support::read_text(fs::path(DMPC_TEST_CYCLES_DIR) / f), dieselmpc::test_support::read_text(ref)) << f;
   }
 }
 
 TEST(CycleTable, WhtcMatchesThePublishedStatistics) {
-  CycleTable w = load_whtc(fs::path(DMPC_CYCLES_DIR) / "whtc.csv");
+  CycleTable w = load_whtc(fs::path(DMPC_TEST_CYCLES_DIR) / "whtc.csv");
   ASSERT_EQ(w.size(), 1800u);
   EXPECT_EQ(w.time_s.front(), 1.0);
   EXPECT_EQ(w.time_s.back(), 1800.0);
@@ -61,7 +62,7 @@ TEST(CycleTable, WhtcMatchesThePublishedStatistics) {
 }
 
 TEST(CycleTable, FtpMatchesThePublishedStatistics) {
-  CycleTable f = load_ftp(fs::path(DMPC_CYCLES_DIR) / "ftp_hd.csv");
+  CycleTable f = load_ftp(fs::path(DMPC_TEST_CYCLES_DIR) / "ftp_hd.csv");
   ASSERT_EQ(f.size(), 1199u);
   EXPECT_EQ(f.kind, CycleKind::Ftp);
   EXPECT_EQ(f.motoring_count(), 178u);

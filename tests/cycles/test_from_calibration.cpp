@@ -2,6 +2,7 @@
 // piecewise linear in torque (so the calibration's linear interpolation reproduces it exactly) with
 // characteristic speeds solved by hand, and a torque map linear in speed and fuel.
 #include <gtest/gtest.h>
+#include "dieselmpc/test_paths.hpp"
 
 #include <cmath>
 #include <unistd.h>
@@ -86,7 +87,7 @@ void expect_same_speeds(const calibrate::FullLoadCurve& c) {
 
 TEST(FromCalibration, SpeedsAgreeWithTheCalibrationsLevelSearch) {
   expect_same_speeds(*hand_curve());
-  const fs::path shipped = fs::path(DMPC_CALIBRATION_DIR) / calibrate::kFullLoadFile;
+  const fs::path shipped = fs::path(DMPC_TEST_RESOURCES_DIR "/calibration") / calibrate::kFullLoadFile;
   if (!fs::exists(shipped)) GTEST_SKIP() << "no " << shipped;
   expect_same_speeds(calibrate::FullLoadCurve::load(shipped));
 }

@@ -1,6 +1,7 @@
 // Scenarios: warm-up hold, set-point interpolation, torque -> fuel with motoring, the step/ramp file, and
 // the CSV the master reads back. Expected values are worked out by hand from synthetic_engine.hpp.
 #include <gtest/gtest.h>
+#include "dieselmpc/test_paths.hpp"
 
 #include <cmath>
 #include <fstream>
@@ -105,7 +106,7 @@ TEST(Scenario, FullLoadDemandIsCappedAtTheCurve) {
 
 TEST(Scenario, WhtcAndFtpOnTheSyntheticEngine) {
   const EngineCurves e = synthetic_engine();
-  for (auto cycle : {load_whtc(fs::path(DMPC_CYCLES_DIR) / "whtc.csv"), load_ftp(fs::path(DMPC_CYCLES_DIR) / "ftp_hd.csv")}) {
+  for (auto cycle : {load_whtc(fs::path(DMPC_TEST_CYCLES_DIR) / "whtc.csv"), load_ftp(fs::path(DMPC_TEST_CYCLES_DIR) / "ftp_hd.csv")}) {
     ReferenceCycle r = denormalize(cycle, e);
     EXPECT_EQ(r.clamped_count(), 0u) << cycle.name;
     Scenario s = cycle_scenario(r, e, linear_fuel_map(), {0.1, kCycleWarmup_s});
@@ -126,7 +127,7 @@ TEST(Scenario, WhtcAndFtpOnTheSyntheticEngine) {
 }
 
 TEST(Scenario, StepRampFileOfTheProject) {
-  StepRampCase sr = load_step_ramp(fs::path(DMPC_CYCLES_DIR) / "step_ramp.csv");
+  StepRampCase sr = load_step_ramp(fs::path(DMPC_TEST_CYCLES_DIR) / "step_ramp.csv");
   ASSERT_GE(sr.t_s.size(), 4u);
   EXPECT_EQ(sr.t_s.front(), 0.0);
   const FuelMap m = linear_fuel_map();

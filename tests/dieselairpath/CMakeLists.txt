@@ -16,7 +16,7 @@ target_link_libraries(dmpc_airpath_tests PRIVATE dieselmpc::test_paths dmpc_airp
 if(TARGET fmu_DieselAirpath)
   target_sources(dmpc_airpath_tests PRIVATE test_fmu.cpp)
   target_link_libraries(dmpc_airpath_tests PRIVATE dieselmpc::test_support Threads::Threads)
-  target_compile_definitions(dmpc_airpath_tests PRIVATE DIESELMPC_AIRPATH_FMU_DIR="${CMAKE_BINARY_DIR}/fmus/DieselAirpath")
+  target_link_libraries(dmpc_airpath_tests PRIVATE dieselmpc::test_paths)
   add_dependencies(dmpc_airpath_tests DieselAirpath_fmu)
 endif()
 gtest_discover_tests(dmpc_airpath_tests TEST_PREFIX "airpath." DISCOVERY_TIMEOUT 60)

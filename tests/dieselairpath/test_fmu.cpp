@@ -1,6 +1,7 @@
 // The built DieselAirpath FMU through its FMI 2.0 C API (dlopen of binaries/linux64/DieselAirpath.so), the way
 // an importer uses it: initialization at the steady state, interface units, input policy, FMU state, threads.
 #include <gtest/gtest.h>
+#include "dieselmpc/test_paths.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -24,7 +25,7 @@
 namespace dieselmpc::airpath {
 namespace {
 
-const std::string kFmuDir = DIESELMPC_AIRPATH_FMU_DIR;
+const std::string kFmuDir = DMPC_TEST_FMU_DIR "/DieselAirpath";
 
 // The tests' one loader (tests/support): every FMI function under its own name, and the model description.
 struct Library : test_support::UnpackedFmu {

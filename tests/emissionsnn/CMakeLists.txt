@@ -15,7 +15,7 @@ add_executable(test_emissionsnn_train
   test_coverage.cpp
   test_shipped_model.cpp)
 target_link_libraries(test_emissionsnn_train PRIVATE dmpc_train dmpc_cli dieselmpc::test_support GTest::gtest_main)
-target_compile_definitions(test_emissionsnn_train PRIVATE DIESELMPC_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}/../..")
+target_link_libraries(test_emissionsnn_train PRIVATE dieselmpc::test_paths)
 gtest_discover_tests(test_emissionsnn_train TEST_PREFIX "emissionsnn.train." DISCOVERY_TIMEOUT 60)
 
 # Optional cross-check against PyTorch itself (same initial weights, batches and hyper-parameters
@@ -52,14 +52,9 @@ if(TARGET EmissionsNN_fmu AND TARGET dieselmpc_md_xml)
   add_executable(test_emissionsnn_fmu test_fmu.cpp)
   target_link_libraries(test_emissionsnn_fmu PRIVATE dmpc_train dieselmpc::test_support GTest::gtest_main
                         Threads::Threads ${CMAKE_DL_LIBS})
-  target_compile_definitions(test_emissionsnn_fmu PRIVATE
-    EMISSIONSNN_FMU_DIR="${CMAKE_BINARY_DIR}/fmus/EmissionsNN"
-    EMISSIONSNN_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/tmp")
+  target_link_libraries(test_emissionsnn_fmu PRIVATE dieselmpc::test_paths)
   add_dependencies(test_emissionsnn_fmu EmissionsNN_fmu)
-  if(TARGET DieselAirpath_fmu)
-    target_compile_definitions(test_emissionsnn_fmu PRIVATE DIESEL_AIRPATH_FMU_DIR="${CMAKE_BINARY_DIR}/fmus/DieselAirpath")
-    add_dependencies(test_emissionsnn_fmu DieselAirpath_fmu)
-  endif()
+  add_dependencies(test_emissionsnn_fmu DieselAirpath_fmu)
   gtest_discover_tests(test_emissionsnn_fmu TEST_PREFIX "emissionsnn." DISCOVERY_TIMEOUT 60)
   # The finished FMU binary: AVX only inside the dispatched kernel.
   add_test(NAME emissionsnn.FmuPortableObjectCode

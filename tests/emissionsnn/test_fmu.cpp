@@ -3,6 +3,7 @@
 // bad weights files -> fmi2Error naming file and fault, resource name vs absolute-path override, FMU
 // state, several instances in parallel threads.
 #include <gtest/gtest.h>
+#include "dieselmpc/test_paths.hpp"
 
 #include <algorithm>
 #include <array>
@@ -41,7 +42,7 @@ const std::vector<std::pair<std::string, std::string>> kInputs = {
 // One folder per test process: ctest runs the discovered tests as parallel processes.
 fs::path temp_dir() {
   static const fs::path d = [] {
-    fs::path p = fs::path(EMISSIONSNN_TEST_TMP) / ("fmu_" + std::to_string(::getpid()));
+    fs::path p = fs::path(DMPC_TEST_BUILD_DIR "/tests/emissionsnn/tmp") / ("fmu_" + std::to_string(::getpid()));
     fs::remove_all(p);
     fs::create_directories(p);
     return p;
@@ -98,8 +99,8 @@ const fs::path& resource_dir_with_a() {
 }
 
 struct Fmu {
-  Fmu() : lib(std::string(EMISSIONSNN_FMU_DIR) + "/binaries/linux64/EmissionsNN.so") {
-    md = dieselmpc::md::parse_model_description_file(std::string(EMISSIONSNN_FMU_DIR) + "/modelDescription.xml");
+  Fmu() : lib(std::string(DMPC_TEST_FMU_DIR "/EmissionsNN") + "/binaries/linux64/EmissionsNN.so") {
+    md = dieselmpc::md::parse_model_description_file(std::string(DMPC_TEST_FMU_DIR "/EmissionsNN") + "/modelDescription.xml");
   }
   dieselmpc::test_support::Fmi2Library lib;
   dieselmpc::md::ModelDescription md;
@@ -233,9 +234,8 @@ TEST(EmissionsNnFmu, DeclaresThePlantNamedInterface) {
   EXPECT_EQ(fmu().var("weights").causality, "parameter");
   const auto findings = dieselmpc::md::check_semantics(fmu().md);
   EXPECT_FALSE(dieselmpc::md::has_errors(findings)) << dieselmpc::md::format_findings(findings);
-#ifdef DIESEL_AIRPATH_FMU_DIR
   // Connectable by name: each input is an output (or, for the actuators, an input) of the plant with the same unit.
-  const auto plant = dieselmpc::md::parse_model_description_file(std::string(DIESEL_AIRPATH_FMU_DIR) + "/modelDescription.xml");
+  const auto plant = dieselmpc::md::parse_model_description_file(std::string(DMPC_TEST_FMU_DIR "/DieselAirpath") + "/modelDescription.xml");
   for (const auto& [name, unit] : kInputs) {
     const dieselmpc::md::ScalarVariable* pv = nullptr;
     for (const auto& v : plant.variables)
@@ -244,7 +244,6 @@ TEST(EmissionsNnFmu, DeclaresThePlantNamedInterface) {
     EXPECT_EQ(pv->unit, unit) << name;
     EXPECT_TRUE(pv->causality == "output" || name == "u_egr" || name == "u_vgt" || name == "N_e") << name;
   }
-#endif
 }
 
 TEST(EmissionsNnFmu, LifecycleWithFeedthroughStepsTerminateAndReset) {
@@ -570,7 +569,7 @@ TEST(EmissionsNnFmu, InstancesInParallelThreadsDoNotInteract) {
 }
 
 TEST(EmissionsNnFmu, PackedShippedWeightsLoadFromTheFmusOwnResources) {
-  const fs::path res = fs::path(EMISSIONSNN_FMU_DIR) / "resources";
+  const fs::path res = fs::path(DMPC_TEST_FMU_DIR "/EmissionsNN") / "resources";
   if (!fs::exists(res / "emissions_nn.weights")) GTEST_SKIP() << "no shipped weights packed (resources/emissionsnn/)";
   nn::MlpInference inf = nn::MlpInference::from_file(res / "emissions_nn.weights");
   Instance f(res);

@@ -5,6 +5,7 @@
 // virtual test cell injected (docs/dyno.md, instruments): sd = abs + rel * |reading| per 10 Hz sample, and
 // sd / sqrt(300) in the steady-state means (300 samples averaged). No training here.
 #include <gtest/gtest.h>
+#include "dieselmpc/test_paths.hpp"
 
 #include <cmath>
 #include <filesystem>
@@ -28,7 +29,7 @@ namespace tr = dieselmpc::train;
 
 namespace {
 
-const fs::path kRoot = DIESELMPC_SOURCE_DIR;
+const fs::path kRoot = DMPC_TEST_SOURCE_DIR;
 const fs::path kWeights = kRoot / "resources/emissionsnn/emissions_nn.weights";
 const fs::path kSteady = kRoot / "resources/dyno/steady_state.csv";
 const fs::path kTransient = kRoot / "resources/dyno/transient.csv";

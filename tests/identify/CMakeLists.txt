@@ -4,9 +4,7 @@ if(TARGET dmpc_identify)
   add_executable(test_identify test_fit.cpp test_identify_fmu.cpp test_dc_gain.cpp)
   # dmpc_airpath_model: the plant's steady-state solver, the second implementation of the DC gains.
   target_link_libraries(test_identify PRIVATE dmpc_identify dmpc_airpath_model GTest::gtest_main)
-  target_compile_definitions(test_identify PRIVATE
-    IDENTIFY_TEST_FMU_DIR="${CMAKE_BINARY_DIR}/fmus"
-    IDENTIFY_TEST_RESOURCES_DIR="${CMAKE_SOURCE_DIR}/resources")
+  target_link_libraries(test_identify PRIVATE dieselmpc::test_paths)
   foreach(fmu DieselAirpath_fmu EmissionsPhysics_fmu EmissionsNN_fmu HierarchicalMPC_fmu)
     if(TARGET ${fmu})
       add_dependencies(test_identify ${fmu})

@@ -6,6 +6,7 @@
 //               identification's excitation amplitudes (3 %-points, max(3 %, 0.5 mg)), i.e. the same secant.
 // The numbers are in docs/identify.md.
 #include <gtest/gtest.h>
+#include "dieselmpc/test_paths.hpp"
 
 #include <cstdio>
 #include <filesystem>
@@ -31,10 +32,10 @@ Eigen::Vector2d steady_z(const ap::Parameters& P, double N, double w, double egr
 }  // namespace
 
 TEST(IdentifyDcGain, AirpathGainsMatchThePlantSteadyState) {
-  const std::string path = std::string(IDENTIFY_TEST_RESOURCES_DIR) + "/lpv/lpv_tables.txt";
+  const std::string path = std::string(DMPC_TEST_RESOURCES_DIR) + "/lpv/lpv_tables.txt";
   if (!std::filesystem::exists(path)) GTEST_SKIP() << path << " not shipped yet";
   const hm::LpvTable table = hm::read_lpv_table_file(path);
-  const ap::Parameters P = ap::load_parameters(std::string(IDENTIFY_TEST_RESOURCES_DIR) + "/dieselairpath/engine_parameters.txt");
+  const ap::Parameters P = ap::load_parameters(std::string(DMPC_TEST_RESOURCES_DIR) + "/dieselairpath/engine_parameters.txt");
   // Grid points (speed, fuel index) over the part-load area the WHTC and the FTP spend their time in, with EGR
   // open (at the full-load points the valve is closed and p_im > p_em: no EGR gain to compare).
   const std::vector<std::pair<int, int>> points = {{2, 2}, {3, 4}, {4, 3}, {4, 5}, {5, 6}, {6, 4}, {7, 6}};

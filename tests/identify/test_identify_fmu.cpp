@@ -2,6 +2,7 @@
 // grid with short records, a failing point among good ones, the mapping errors, and the shipped table
 // reproduced point by point.
 #include <gtest/gtest.h>
+#include "dieselmpc/test_paths.hpp"
 
 #include <cmath>
 #include <filesystem>
@@ -21,8 +22,8 @@ constexpr double kClosedLoopTrackingTol_kPa = 2.0, kClosedLoopTrackingTol_pct = 
 
 SystemConfig project_fmus() {
   SystemConfig s;
-  s.plant_fmu = std::string(IDENTIFY_TEST_FMU_DIR) + "/DieselAirpath.fmu";
-  s.emissions_fmu = std::string(IDENTIFY_TEST_FMU_DIR) + "/EmissionsPhysics.fmu";
+  s.plant_fmu = std::string(DMPC_TEST_FMU_DIR) + "/DieselAirpath.fmu";
+  s.emissions_fmu = std::string(DMPC_TEST_FMU_DIR) + "/EmissionsPhysics.fmu";
   return s;
 }
 
@@ -35,12 +36,12 @@ std::string shipped_emissions_fmu(const std::string& text) {
   return std::filesystem::path(text.substr(a + key.size(), b - a - key.size())).filename().string();
 }
 
-std::string shipped_table_path() { return std::string(IDENTIFY_TEST_RESOURCES_DIR) + "/lpv/lpv_tables.txt"; }
+std::string shipped_table_path() { return std::string(DMPC_TEST_RESOURCES_DIR) + "/lpv/lpv_tables.txt"; }
 
 GridConfig reduced() {
   GridConfig c;
   c.system = project_fmus();
-  c.baseline = load_baseline(std::string(IDENTIFY_TEST_RESOURCES_DIR) + "/calibration", {1000, 1500}, {60, 120}, false);
+  c.baseline = load_baseline(std::string(DMPC_TEST_RESOURCES_DIR) + "/calibration", {1000, 1500}, {60, 120}, false);
   c.excitation.settle_s = 2.0;
   c.excitation.record_s = 12.0;
   c.threads = 2;
@@ -168,8 +169,8 @@ TEST(IdentifyFmu, ShippedTableIsReproducedAtSamplePoints) {
   // command's settings with that FMU of this build.
   GridConfig cfg;
   cfg.system = project_fmus();
-  cfg.system.emissions_fmu = std::string(IDENTIFY_TEST_FMU_DIR) + "/" + shipped_emissions_fmu(text);
-  cfg.baseline = load_baseline(std::string(IDENTIFY_TEST_RESOURCES_DIR) + "/calibration", {}, {},
+  cfg.system.emissions_fmu = std::string(DMPC_TEST_FMU_DIR) + "/" + shipped_emissions_fmu(text);
+  cfg.baseline = load_baseline(std::string(DMPC_TEST_RESOURCES_DIR) + "/calibration", {}, {},
                                text.find("# baseline: provisional") != std::string::npos);
   ASSERT_EQ(cfg.baseline.N_e_rpm, shipped.speeds_rpm()) << "the calibration grid changed: regenerate the table";
   ASSERT_EQ(cfg.baseline.w_inj_mg, shipped.fuels_mg());
@@ -197,7 +198,7 @@ namespace {
 ValidationConfig whtc_validation_config() {
   ValidationConfig vc;
   vc.system = project_fmus();
-  vc.calibration_dir = std::string(IDENTIFY_TEST_RESOURCES_DIR) + "/calibration";
+  vc.calibration_dir = std::string(DMPC_TEST_RESOURCES_DIR) + "/calibration";
   return vc;
 }
 }  // namespace
@@ -251,8 +252,8 @@ TEST(IdentifyFmu, ClosedLoopValidationTracksTheTargetsWithTheBaselineController)
   vc.duration_s = 10;
   vc.warmup_s = 20;
   vc.table_file = path;
-  vc.controller.fmu = std::string(IDENTIFY_TEST_FMU_DIR) + "/HierarchicalMPC.fmu";
-  vc.controller.ssv = std::string(IDENTIFY_TEST_RESOURCES_DIR) + "/hierarchicalmpc/baseline.ssv";
+  vc.controller.fmu = std::string(DMPC_TEST_FMU_DIR) + "/HierarchicalMPC.fmu";
+  vc.controller.ssv = std::string(DMPC_TEST_RESOURCES_DIR) + "/hierarchicalmpc/baseline.ssv";
   const ValidationResult v = validate_on_whtc(table, vc);
   EXPECT_TRUE(v.closed_loop);
   EXPECT_NE(v.description.find("closed loop (HierarchicalMPC.fmu, baseline.ssv)"), std::string::npos) << v.description;

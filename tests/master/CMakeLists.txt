@@ -4,20 +4,16 @@ target_link_libraries(test_master_csv PRIVATE dieselmpc::csv GTest::gtest_main)
 gtest_discover_tests(test_master_csv TEST_PREFIX "master.")
 
 add_library(dmpc_master_testkit STATIC fmu_builder.cpp)
-target_link_libraries(dmpc_master_testkit PUBLIC PkgConfig::LIBZIP dieselmpc::test_support)
+target_link_libraries(dmpc_master_testkit PUBLIC PkgConfig::LIBZIP dieselmpc::test_support dieselmpc::test_paths)
 target_compile_definitions(dmpc_master_testkit PRIVATE
-  DMPC_FIXTURE_FMU_DIR="${DMPC_FIXTURE_FMU_DIR}"
   DMPC_NOCANCEL_SO="$<TARGET_FILE:dmpc_fixture_gain_nocancel>"
   DMPC_CRASH_SO="$<TARGET_FILE:dmpc_fixture_gain_crash>"
-  DMPC_HANG_SO="$<TARGET_FILE:dmpc_fixture_gain_hang>"
-  DMPC_FIXTURE_VARIANT_DIR="${DMPC_FIXTURE_FMU_DIR}"
-  DMPC_SHARED_DIR="${DIESELMPC_SHARED_DIR}")
+  DMPC_HANG_SO="$<TARGET_FILE:dmpc_fixture_gain_hang>")
 add_dependencies(dmpc_master_testkit dmpc_fixture_fmus)
 
 add_executable(test_master test_import.cpp test_system.cpp test_execution.cpp test_series_recorder.cpp test_isolation.cpp
   test_hostile_inputs.cpp)
 target_link_libraries(test_master PRIVATE dmpc_master dmpc_cli dmpc_master_testkit GTest::gtest_main)
-target_compile_definitions(test_master PRIVATE DMPC_PROJECT_FMU_DIR="${CMAKE_BINARY_DIR}/fmus")
 gtest_discover_tests(test_master TEST_PREFIX "master.")
 
 add_executable(test_master_cli test_cli.cpp)
@@ -50,7 +46,6 @@ endforeach()
 add_executable(test_master_in_process test_in_process.cpp)
 target_link_libraries(test_master_in_process PRIVATE dmpc_master fmu_EmissionsNN_unit dieselmpc_fmu_adapter
   GTest::gtest_main)
-target_compile_definitions(test_master_in_process PRIVATE DMPC_PROJECT_FMU_DIR="${CMAKE_BINARY_DIR}/fmus"
-  DMPC_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+target_link_libraries(test_master_in_process PRIVATE dieselmpc::test_paths)
 add_dependencies(test_master_in_process DieselAirpath_fmu EmissionsNN_fmu EmissionsPhysics_fmu HierarchicalMPC_fmu)
 gtest_discover_tests(test_master_in_process TEST_PREFIX "master.")

@@ -1,4 +1,5 @@
 #include "fmu_builder.hpp"
+#include "dieselmpc/test_paths.hpp"
 
 #include <sys/wait.h>
 #include <unistd.h>
@@ -13,7 +14,7 @@
 
 namespace dmpc_test {
 
-fs::path fixture_dir() { return DMPC_FIXTURE_FMU_DIR; }
+fs::path fixture_dir() { return DMPC_TEST_FIXTURE_FMU_DIR; }
 fs::path fixture(const std::string& n) {
   fs::path p = fixture_dir() / n;
   if (!fs::exists(p)) throw std::runtime_error("fixture not built: " + p.string());
@@ -23,7 +24,7 @@ fs::path nocancel_library() { return DMPC_NOCANCEL_SO; }
 fs::path crash_library() { return DMPC_CRASH_SO; }
 fs::path hang_library() { return DMPC_HANG_SO; }
 fs::path broken_gain_library(const std::string& variant) {
-  fs::path p = fs::path(DMPC_FIXTURE_VARIANT_DIR) / ("gain_" + variant) / "Gain.so";
+  fs::path p = fs::path(DMPC_TEST_FIXTURE_FMU_DIR) / ("gain_" + variant) / "Gain.so";
   if (!fs::exists(p)) throw std::runtime_error(p.string() + ": no such fixture variant");
   return p;
 }
@@ -36,7 +37,7 @@ fs::path broken_gain_fmu(const std::string& variant, const fs::path& dst) {
   write_zip(dst, entries);
   return dst;
 }
-fs::path shared_dir() { return DMPC_SHARED_DIR; }
+fs::path shared_dir() { return DMPC_TEST_SHARED_DIR; }
 
 std::vector<Entry> read_zip(const fs::path& zip) {
   int err = 0;

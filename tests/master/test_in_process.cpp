@@ -3,6 +3,7 @@
 // into this test, no dlopen) gives bit for bit the same run as with the dlopen'ed EmissionsNN.fmu. The NN
 // feeds the controller, so a difference anywhere in it would show in every signal of the loop.
 #include <gtest/gtest.h>
+#include "dieselmpc/test_paths.hpp"
 
 #include <cstring>
 #include <filesystem>
@@ -21,8 +22,8 @@ using namespace dieselmpc::master;
 
 namespace {
 
-const fs::path kFmuDir = DMPC_PROJECT_FMU_DIR;
-const fs::path kClosedLoop = fs::path(DMPC_SOURCE_DIR) / "resources/systems/closed_loop.ssd";
+const fs::path kFmuDir = DMPC_TEST_FMU_DIR;
+const fs::path kClosedLoop = fs::path(DMPC_TEST_SOURCE_DIR) / "resources/systems/closed_loop.ssd";
 
 System closed_loop() {
   SystemSpec spec = parse_ssd(kClosedLoop);

@@ -2,6 +2,7 @@
 // Gain variants (tests/fixtures) crash, hang or exit in fmi2DoStep from t = 0.25 s on, crash in
 // fmi2Instantiate, or crash/hang in their constructor at dlopen.
 #include <gtest/gtest.h>
+#include "dieselmpc/test_paths.hpp"
 
 #include <malloc.h>
 
@@ -177,7 +178,7 @@ TEST(MasterIsolation, NoTerminateFromInitializationMode) {
 // exception pool behind; the adapter now frees it at unload. 20 in-process load/unload cycles must
 // not grow the heap by anything near 20 pools.
 TEST(MasterIsolation, LoadingAnFmuRepeatedlyLeavesNoPoolBehind) {
-  const fs::path fmu_file = fs::path(DMPC_PROJECT_FMU_DIR) / "EmissionsPhysics.fmu";
+  const fs::path fmu_file = fs::path(DMPC_TEST_FMU_DIR) / "EmissionsPhysics.fmu";
   if (!fs::exists(fmu_file)) GTEST_SKIP() << fmu_file << " not built";
   auto cycle = [&] {
     auto fmu = Fmu::load(fmu_file);

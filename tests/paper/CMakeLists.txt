@@ -5,11 +5,8 @@ if(NOT TARGET dmpc_paper)
   return()
 endif()
 add_executable(test_paper paper_testkit.cpp test_plan.cpp test_study_e2e.cpp test_failures.cpp)
-target_link_libraries(test_paper PRIVATE dmpc_paper dieselmpc::test_support GTest::gtest_main)
+target_link_libraries(test_paper PRIVATE dmpc_paper dieselmpc::test_support dieselmpc::test_paths GTest::gtest_main)
 target_compile_definitions(test_paper PRIVATE
-  DMPC_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
-  DMPC_FMU_DIR="${CMAKE_BINARY_DIR}/fmus"
-  DMPC_FIXTURE_FMU_DIR="${DMPC_FIXTURE_FMU_DIR}"
   DMPC_CLI="$<TARGET_FILE:dieselmpc>")
 add_dependencies(test_paper dieselmpc DieselAirpath_fmu EmissionsNN_fmu EmissionsPhysics_fmu HierarchicalMPC_fmu dmpc_fixture_fmus)
 gtest_discover_tests(test_paper TEST_PREFIX "paper." PROPERTIES TIMEOUT 300)

@@ -1,4 +1,5 @@
 #include "paper_testkit.hpp"
+#include "dieselmpc/test_paths.hpp"
 
 #include <sys/wait.h>
 
@@ -13,10 +14,10 @@ namespace paper_test {
 
 dieselmpc::paper::StudyOptions shipped_options(const fs::path& out) {
   dieselmpc::paper::StudyOptions o;
-  const fs::path src = DMPC_SOURCE_DIR;
+  const fs::path src = DMPC_TEST_SOURCE_DIR;
   o.out_dir = out;
   o.system_file = src / "resources/systems/closed_loop.ssd";
-  o.fmu_dir = fs::path(DMPC_FMU_DIR);
+  o.fmu_dir = fs::path(DMPC_TEST_FMU_DIR);
   o.tuning_dir = src / "resources/hierarchicalmpc";
   o.calibration_dir = src / "resources/calibration";
   return o;

@@ -1,6 +1,7 @@
 // A failing run next to a good one: the failure is reported (component, time, the FMU's message), its
 // rows are kept, the other run's results are written. And the command line's errors.
 #include <gtest/gtest.h>
+#include "dieselmpc/test_paths.hpp"
 
 #include <fstream>
 
@@ -16,7 +17,7 @@ namespace {
 
 void copy_tunings(const fs::path& to) {
   fs::create_directories(to);
-  for (const auto& e : fs::directory_iterator(fs::path(DMPC_SOURCE_DIR) / "resources/hierarchicalmpc"))
+  for (const auto& e : fs::directory_iterator(fs::path(DMPC_TEST_SOURCE_DIR) / "resources/hierarchicalmpc"))
     if (e.path().extension() == ".ssv") fs::copy_file(e.path(), to / e.path().filename());
 }
 
@@ -105,7 +106,7 @@ TEST(PaperFailures, CommandLineShortStudy) {
 
 // simulate's KPI observer computes with master/kpi; --kpi-from skips a warm-up.
 TEST(PaperFailures, SimulateKpiFromSkipsTheWarmup) {
-  const fs::path fx = DMPC_FIXTURE_FMU_DIR;
+  const fs::path fx = DMPC_TEST_FIXTURE_FMU_DIR;
   Scratch s;
   std::string out;
   ASSERT_EQ(run_cli("simulate " + (fx / "gain_integrator.ssd").string() + " --input " + (fx / "ramp.csv").string() +
@@ -121,7 +122,7 @@ TEST(PaperFailures, SimulateKpiFromSkipsTheWarmup) {
 // fail there and keep their 60 s of rows; the step/ramp runs, which end before, have their results.
 TEST(PaperFailures, AMidRunFailureKeepsItsRows) {
   Scratch s;
-  std::string ssd = read_text(fs::path(DMPC_SOURCE_DIR) / "resources/systems/closed_loop.ssd");
+  std::string ssd = read_text(fs::path(DMPC_TEST_SOURCE_DIR) / "resources/systems/closed_loop.ssd");
   const std::string anchor = "    </ssd:Elements>";
   const auto i = ssd.find(anchor);
   ASSERT_NE(i, std::string::npos);
@@ -131,13 +132,13 @@ TEST(PaperFailures, AMidRunFailureKeepsItsRows) {
   const std::string rel = "source=\"../hierarchicalmpc/baseline.ssv\"";
   const auto b = ssd.find(rel);
   ASSERT_NE(b, std::string::npos);
-  ssd.replace(b, rel.size(), "source=\"" + (fs::path(DMPC_SOURCE_DIR) / "resources/hierarchicalmpc/baseline.ssv").string() + "\"");
+  ssd.replace(b, rel.size(), "source=\"" + (fs::path(DMPC_TEST_SOURCE_DIR) / "resources/hierarchicalmpc/baseline.ssv").string() + "\"");
   std::ofstream(s / "loop.ssd", std::ios::binary) << ssd;
   std::ofstream(s / "failer.ssv", std::ios::binary)
       << "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<ssv:ParameterSet version=\"1.0\" name=\"failer\" "
          "xmlns:ssv=\"http://ssp-standard.org/SSP1/SystemStructureParameterValues\"><ssv:Parameters>"
          "<ssv:Parameter name=\"fail_time\"><ssv:Real value=\"60.01\"/></ssv:Parameter></ssv:Parameters></ssv:ParameterSet>\n";
-  fs::copy_file(fs::path(DMPC_FIXTURE_FMU_DIR) / "Failer.fmu", s / "Failer.fmu");  // next to the .ssd, not in --fmu-dir
+  fs::copy_file(fs::path(DMPC_TEST_FIXTURE_FMU_DIR) / "Failer.fmu", s / "Failer.fmu");  // next to the .ssd, not in --fmu-dir
 
   auto o = shipped_options(s / "out");
   o.system_file = s / "loop.ssd";

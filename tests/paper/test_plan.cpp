@@ -1,5 +1,6 @@
 // The plan: lists, tunings, FMUs and the system's signals are checked before anything runs.
 #include <gtest/gtest.h>
+#include "dieselmpc/test_paths.hpp"
 
 #include <algorithm>
 #include <fstream>
@@ -26,7 +27,7 @@ void expect_error(F f, const std::vector<std::string>& needles) {
 
 void copy_tunings(const fs::path& to) {
   fs::create_directories(to);
-  for (const auto& e : fs::directory_iterator(fs::path(DMPC_SOURCE_DIR) / "resources/hierarchicalmpc"))
+  for (const auto& e : fs::directory_iterator(fs::path(DMPC_TEST_SOURCE_DIR) / "resources/hierarchicalmpc"))
     if (e.path().extension() == ".ssv") fs::copy_file(e.path(), to / e.path().filename());
 }
 

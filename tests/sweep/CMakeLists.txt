@@ -6,10 +6,8 @@ if(NOT TARGET dmpc_sweep)
   return()
 endif()
 add_executable(test_sweep test_spec.cpp test_pareto.cpp test_results.cpp test_sweep_e2e.cpp)
-target_link_libraries(test_sweep PRIVATE dmpc_sweep dieselmpc::test_support GTest::gtest_main)
+target_link_libraries(test_sweep PRIVATE dmpc_sweep dieselmpc::test_support dieselmpc::test_paths GTest::gtest_main)
 target_compile_definitions(test_sweep PRIVATE
-  DMPC_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
-  DMPC_FMU_DIR="${CMAKE_BINARY_DIR}/fmus"
   DMPC_CLI="$<TARGET_FILE:dieselmpc>")
 add_dependencies(test_sweep dieselmpc DieselAirpath_fmu EmissionsNN_fmu EmissionsPhysics_fmu HierarchicalMPC_fmu)
 gtest_discover_tests(test_sweep TEST_PREFIX "sweep." PROPERTIES TIMEOUT 300)

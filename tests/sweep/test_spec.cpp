@@ -2,6 +2,7 @@
 // unique. The hypercube is checked against its definition (one point per stratum of every parameter),
 // not against numbers of our own implementation.
 #include <gtest/gtest.h>
+#include "dieselmpc/test_paths.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -147,7 +148,7 @@ TEST(SweepSpec, ARepeatedValueIsAnError) {
 }
 
 TEST(SweepSpec, TheShippedSpecParses) {
-  const Spec s = load_spec(fs::path(DMPC_SOURCE_DIR) / "resources/sweeps/empc_weights.sweep");
+  const Spec s = load_spec(fs::path(DMPC_TEST_SOURCE_DIR) / "resources/sweeps/empc_weights.sweep");
   EXPECT_EQ(s.design, Design::LatinHypercube);
   EXPECT_EQ(expand(s).size(), s.samples + s.references.size());
   EXPECT_TRUE(fs::is_regular_file(s.system)) << s.system;

@@ -3,6 +3,7 @@
 // missing results are rerun and give the same merged CSV bit for bit, a failing run is reported with its
 // error and does not block the others, and a folder of another spec is refused.
 #include <gtest/gtest.h>
+#include "dieselmpc/test_paths.hpp"
 
 #include "dieselmpc/test_support/scratch.hpp"
 
@@ -40,7 +41,7 @@ int cli(const std::string& args, std::string& out) {
   return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
 }
 
-const std::string kRes = std::string(DMPC_SOURCE_DIR) + "/resources";
+const std::string kRes = std::string(DMPC_TEST_SOURCE_DIR) + "/resources";
 
 void write_spec(const fs::path& f, const std::string& params, const std::string& extra = "") {
   std::ofstream(f) << "dieselmpc-sweep 1\n"
@@ -64,7 +65,7 @@ TEST(SweepThreads, RunsResumesAndMatchesThePaperPath) {
   Scratch s;
   const fs::path spec = s.path() / "small.sweep", dir = s.path() / "out";
   write_spec(spec, "param mpc.eta = list 0.001 0.01\nparam mpc.zeta = list 10 100\n", "references = baseline, empc_b\n");
-  const std::string run = "sweep " + spec.string() + " --out " + dir.string() + " --jobs 2 --fmu-dir " + DMPC_FMU_DIR;
+  const std::string run = "sweep " + spec.string() + " --out " + dir.string() + " --jobs 2 --fmu-dir " + DMPC_TEST_FMU_DIR;
   std::string out;
   ASSERT_EQ(cli(run, out), 0) << out;
   ASSERT_EQ(cli("sweep collect " + dir.string(), out), 0) << out;
@@ -78,7 +79,7 @@ TEST(SweepThreads, RunsResumesAndMatchesThePaperPath) {
   // The reference EMPC-B is the paper step's run of EMPC-B: the same KPIs, bit for bit.
   const fs::path paper_out = s.path() / "paper";
   ASSERT_EQ(cli("paper --scenarios step_ramp --tunings baseline,empc_b --duration 8 --no-figures --quiet --fmu-dir " +
-                    std::string(DMPC_FMU_DIR) + " --out " + paper_out.string(),
+                    std::string(DMPC_TEST_FMU_DIR) + " --out " + paper_out.string(),
                 out),
             0)
       << out;
@@ -144,7 +145,7 @@ TEST(SweepThreads, AFailingRunIsReportedAndDoesNotBlockTheOthers) {
   const fs::path spec = s.path() / "fail.sweep", dir = s.path() / "out";
   // An EMPC sample time other than the LPV table's: the controller refuses it at initialization.
   write_spec(spec, "param mpc.Ts_empc = list 0.1 0.125\n");
-  const std::string run = "sweep " + spec.string() + " --out " + dir.string() + " --jobs 2 --quiet --fmu-dir " + DMPC_FMU_DIR;
+  const std::string run = "sweep " + spec.string() + " --out " + dir.string() + " --jobs 2 --quiet --fmu-dir " + DMPC_TEST_FMU_DIR;
   std::string out;
   EXPECT_EQ(cli(run, out), 1) << out;
   EXPECT_NE(out.find("1 ok, 1 failed"), std::string::npos) << out;
@@ -176,7 +177,7 @@ TEST(SweepThreads, PlantVariationThroughAFileValuedParameter) {
   const fs::path spec = s.path() / "plants.sweep", dir = s.path() / "out";
   write_spec(spec, "param plant.parameter_file = files nominal.txt hot.txt\n", "references = empc_c\n");
   std::string out;
-  ASSERT_EQ(cli("sweep " + spec.string() + " --out " + dir.string() + " --jobs 2 --quiet --fmu-dir " + DMPC_FMU_DIR, out), 0) << out;
+  ASSERT_EQ(cli("sweep " + spec.string() + " --out " + dir.string() + " --jobs 2 --quiet --fmu-dir " + DMPC_TEST_FMU_DIR, out), 0) << out;
   ASSERT_EQ(cli("sweep collect " + dir.string() + " --no-figures", out), 0) << out;
   // Rows: nominal, hot, the reference EMPC-C (the base tuning on the packed parameter file).
   const auto rows = lines(read_text(dir / "sweep.csv"));
@@ -192,10 +193,10 @@ TEST(SweepThreads, SpecErrorsAreReportedBeforeAnythingRuns) {
   const fs::path spec = s.path() / "bad.sweep";
   std::string out;
   write_spec(spec, "param mpc.no_such_weight = list 1 2\n");
-  EXPECT_EQ(cli("sweep " + spec.string() + " --out " + (s.path() / "o").string() + " --fmu-dir " + DMPC_FMU_DIR, out), 1) << out;
+  EXPECT_EQ(cli("sweep " + spec.string() + " --out " + (s.path() / "o").string() + " --fmu-dir " + DMPC_TEST_FMU_DIR, out), 1) << out;
   EXPECT_NE(out.find("bad.sweep:6: parameter 'mpc.no_such_weight'"), std::string::npos) << out;
   write_spec(spec, "param mpc.eta = list 1 2\n", "outputs = cumulative_NOx_ppm_s, nox_total\n");
-  EXPECT_EQ(cli("sweep " + spec.string() + " --out " + (s.path() / "o").string() + " --fmu-dir " + DMPC_FMU_DIR, out), 1) << out;
+  EXPECT_EQ(cli("sweep " + spec.string() + " --out " + (s.path() / "o").string() + " --fmu-dir " + DMPC_TEST_FMU_DIR, out), 1) << out;
   EXPECT_NE(out.find("outputs: unknown KPI 'nox_total'"), std::string::npos) << out;
   EXPECT_FALSE(fs::exists(s.path() / "o" / "results"));
   EXPECT_EQ(cli("sweep " + spec.string() + " --engine cloud", out), 2) << out;

@@ -22,8 +22,7 @@ if(TARGET dmpc_master AND TARGET HierarchicalMPC_fmu AND TARGET DieselAirpath_fm
    AND TARGET EmissionsPhysics_fmu)
   add_executable(systems_closed_loop_tests test_closed_loop_tracking.cpp test_strict_importer.cpp closed_loop_harness.cpp)
   target_link_libraries(systems_closed_loop_tests PRIVATE dmpc_master GTest::gtest_main)
-  target_compile_definitions(systems_closed_loop_tests PRIVATE DIESELMPC_FMU_DIR="${CMAKE_BINARY_DIR}/fmus"
-                             DIESELMPC_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+  target_link_libraries(systems_closed_loop_tests PRIVATE dieselmpc::test_paths)
   add_dependencies(systems_closed_loop_tests HierarchicalMPC_fmu DieselAirpath_fmu EmissionsNN_fmu EmissionsPhysics_fmu)
   gtest_discover_tests(systems_closed_loop_tests TEST_PREFIX "systems." DISCOVERY_TIMEOUT 60)
 endif()

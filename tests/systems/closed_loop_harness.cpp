@@ -1,4 +1,5 @@
 #include "closed_loop_harness.hpp"
+#include "dieselmpc/test_paths.hpp"
 
 #include <unistd.h>
 
@@ -30,11 +31,11 @@ fs::path layout(const std::string& tuning) {
   fs::create_directories(dir);
   for (const char* f : {"DieselAirpath", "EmissionsNN", "EmissionsPhysics", "HierarchicalMPC"}) {
     const fs::path link = dir / (std::string(f) + ".fmu");
-    if (!fs::exists(link)) fs::create_symlink(fs::path(DIESELMPC_FMU_DIR) / (std::string(f) + ".fmu"), link);
+    if (!fs::exists(link)) fs::create_symlink(fs::path(DMPC_TEST_FMU_DIR) / (std::string(f) + ".fmu"), link);
   }
-  const fs::path ssv = fs::path(DIESELMPC_SOURCE_DIR) / "resources/hierarchicalmpc" / (tuning + ".ssv");
+  const fs::path ssv = fs::path(DMPC_TEST_SOURCE_DIR) / "resources/hierarchicalmpc" / (tuning + ".ssv");
   fs::copy_file(ssv, dir / ssv.filename(), fs::copy_options::overwrite_existing);
-  std::string ssd = read_text(fs::path(DIESELMPC_SOURCE_DIR) / "resources/systems/closed_loop.ssd");
+  std::string ssd = read_text(fs::path(DMPC_TEST_SOURCE_DIR) / "resources/systems/closed_loop.ssd");
   // The shipped file binds the baseline tuning (by a path relative to it): bind the copy next to it.
   const auto end = ssd.find("baseline.ssv\"");
   const auto begin = end == std::string::npos ? end : ssd.rfind("source=\"", end);

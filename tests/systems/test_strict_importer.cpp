@@ -4,6 +4,7 @@
 // InitialUnknowns likewise), and communication steps a tool picks itself (0.02 and 0.16 s, neither a
 // divisor nor a multiple of the controller's 0.05 / 0.1 s samples). docs/importing.md.
 #include <gtest/gtest.h>
+#include "dieselmpc/test_paths.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -23,8 +24,8 @@ namespace ms = dieselmpc::master;
 
 namespace {
 
-const fs::path kFmuDir = DIESELMPC_FMU_DIR;
-const fs::path kSsd = fs::path(DIESELMPC_SOURCE_DIR) / "resources/systems/closed_loop.ssd";
+const fs::path kFmuDir = DMPC_TEST_FMU_DIR;
+const fs::path kSsd = fs::path(DMPC_TEST_SOURCE_DIR) / "resources/systems/closed_loop.ssd";
 
 struct Loop {
   ms::SystemSpec spec = ms::parse_ssd(kSsd);
