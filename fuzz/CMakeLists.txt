@@ -13,7 +13,7 @@ target_link_libraries(fuzz_model_description PRIVATE dieselmpc_md_xml)
 dmpc_fuzz_target(fuzz_csv)
 target_link_libraries(fuzz_csv PRIVATE dieselmpc::csv)
 
-dmpc_fuzz_target(fuzz_elf ${PROJECT_SOURCE_DIR}/master/cli/elf_reader.cpp)
+dmpc_fuzz_target(fuzz_elf ${PROJECT_SOURCE_DIR}/master/check/elf_reader.cpp)
 target_include_directories(fuzz_elf PRIVATE ${PROJECT_SOURCE_DIR}/master)
 
 dmpc_fuzz_target(fuzz_ssp)

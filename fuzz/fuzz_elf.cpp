@@ -4,12 +4,12 @@
 #include <cstdint>
 #include <string_view>
 
-#include "cli/elf_reader.hpp"
+#include "check/elf_reader.hpp"
 #include "import/archive.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   try {
-    (void)dieselmpc::cli::exported_symbols_of(std::string_view(reinterpret_cast<const char*>(data), size), "fuzz.so");
+    (void)dieselmpc::check::exported_symbols_of(std::string_view(reinterpret_cast<const char*>(data), size), "fuzz.so");
   } catch (const dieselmpc::master::ImportError&) {
   }
   return 0;
