@@ -106,15 +106,29 @@ __attribute__((target("avx2,fma"))) inline __m128 hsum4x256(__m256 v0, __m256 v1
 }  // namespace
 
 // Four rows x two 8-lane accumulators = eight independent FMA chains, enough to cover FMA latency.
-__attribute__((target("avx2,fma"))) void dense_avx2_fma(const float* w, const float* b, const float* x, float* y,
-                                                         std::size_t rows, std::size_t cols, bool relu) {
+namespace {
+// Eight bfloat16 weights widened to float32 (a shift into the upper half).
+__attribute__((target("avx2,fma"))) inline __m256 load_bf16x8(const std::uint16_t* p) {
+  const __m256i w = _mm256_cvtepu16_epi32(_mm_loadu_si128(reinterpret_cast<const __m128i*>(p)));
+  return _mm256_castsi256_ps(_mm256_slli_epi32(w, 16));
+}
+__attribute__((target("avx2,fma"))) inline __m256 load8(const float* p) { return _mm256_loadu_ps(p); }
+__attribute__((target("avx2,fma"))) inline __m256 load8(const std::uint16_t* p) { return load_bf16x8(p); }
+inline float widen(float v) { return v; }
+inline float widen(std::uint16_t v) { return from_bfloat16(v); }
+
+// y = W x + b (ReLU optional) for float32 or bfloat16 rows W: four rows x two 8-lane accumulators, the
+// column tail in scalar FMAs, the last rows one at a time. One body, so both storages sum in the same order.
+template <class W>
+__attribute__((target("avx2,fma"))) void dense_avx2_fma_rows(const W* w, const float* b, const float* x, float* y,
+                                                              std::size_t rows, std::size_t cols, bool relu) {
   const __m128 zero = _mm_setzero_ps();
   std::size_t r = 0;
   for (; r + 4 <= rows; r += 4) {
-    const float* w0 = w + r * cols;
-    const float* w1 = w0 + cols;
-    const float* w2 = w1 + cols;
-    const float* w3 = w2 + cols;
+    const W* w0 = w + r * cols;
+    const W* w1 = w0 + cols;
+    const W* w2 = w1 + cols;
+    const W* w3 = w2 + cols;
     __m256 a0 = _mm256_setzero_ps(), a1 = _mm256_setzero_ps(), a2 = _mm256_setzero_ps(),
            a3 = _mm256_setzero_ps();
     __m256 c0 = _mm256_setzero_ps(), c1 = _mm256_setzero_ps(), c2 = _mm256_setzero_ps(),
@@ -123,31 +137,31 @@ __attribute__((target("avx2,fma"))) void dense_avx2_fma(const float* w, const fl
     for (; c + 16 <= cols; c += 16) {
       const __m256 xa = _mm256_loadu_ps(x + c);
       const __m256 xb = _mm256_loadu_ps(x + c + 8);
-      a0 = _mm256_fmadd_ps(_mm256_loadu_ps(w0 + c), xa, a0);
-      a1 = _mm256_fmadd_ps(_mm256_loadu_ps(w1 + c), xa, a1);
-      a2 = _mm256_fmadd_ps(_mm256_loadu_ps(w2 + c), xa, a2);
-      a3 = _mm256_fmadd_ps(_mm256_loadu_ps(w3 + c), xa, a3);
-      c0 = _mm256_fmadd_ps(_mm256_loadu_ps(w0 + c + 8), xb, c0);
-      c1 = _mm256_fmadd_ps(_mm256_loadu_ps(w1 + c + 8), xb, c1);
-      c2 = _mm256_fmadd_ps(_mm256_loadu_ps(w2 + c + 8), xb, c2);
-      c3 = _mm256_fmadd_ps(_mm256_loadu_ps(w3 + c + 8), xb, c3);
+      a0 = _mm256_fmadd_ps(load8(w0 + c), xa, a0);
+      a1 = _mm256_fmadd_ps(load8(w1 + c), xa, a1);
+      a2 = _mm256_fmadd_ps(load8(w2 + c), xa, a2);
+      a3 = _mm256_fmadd_ps(load8(w3 + c), xa, a3);
+      c0 = _mm256_fmadd_ps(load8(w0 + c + 8), xb, c0);
+      c1 = _mm256_fmadd_ps(load8(w1 + c + 8), xb, c1);
+      c2 = _mm256_fmadd_ps(load8(w2 + c + 8), xb, c2);
+      c3 = _mm256_fmadd_ps(load8(w3 + c + 8), xb, c3);
     }
     for (; c + 8 <= cols; c += 8) {
       const __m256 xa = _mm256_loadu_ps(x + c);
-      a0 = _mm256_fmadd_ps(_mm256_loadu_ps(w0 + c), xa, a0);
-      a1 = _mm256_fmadd_ps(_mm256_loadu_ps(w1 + c), xa, a1);
-      a2 = _mm256_fmadd_ps(_mm256_loadu_ps(w2 + c), xa, a2);
-      a3 = _mm256_fmadd_ps(_mm256_loadu_ps(w3 + c), xa, a3);
+      a0 = _mm256_fmadd_ps(load8(w0 + c), xa, a0);
+      a1 = _mm256_fmadd_ps(load8(w1 + c), xa, a1);
+      a2 = _mm256_fmadd_ps(load8(w2 + c), xa, a2);
+      a3 = _mm256_fmadd_ps(load8(w3 + c), xa, a3);
     }
     __m128 s = hsum4x256(_mm256_add_ps(a0, c0), _mm256_add_ps(a1, c1), _mm256_add_ps(a2, c2),
                          _mm256_add_ps(a3, c3));
     alignas(16) float tail[4] = {0, 0, 0, 0};
     for (; c < cols; ++c) {
       const float xv = x[c];
-      tail[0] = __builtin_fmaf(w0[c], xv, tail[0]);
-      tail[1] = __builtin_fmaf(w1[c], xv, tail[1]);
-      tail[2] = __builtin_fmaf(w2[c], xv, tail[2]);
-      tail[3] = __builtin_fmaf(w3[c], xv, tail[3]);
+      tail[0] = __builtin_fmaf(widen(w0[c]), xv, tail[0]);
+      tail[1] = __builtin_fmaf(widen(w1[c]), xv, tail[1]);
+      tail[2] = __builtin_fmaf(widen(w2[c]), xv, tail[2]);
+      tail[3] = __builtin_fmaf(widen(w3[c]), xv, tail[3]);
     }
     s = _mm_add_ps(s, _mm_load_ps(tail));
     s = _mm_add_ps(s, _mm_loadu_ps(b + r));
@@ -155,15 +169,27 @@ __attribute__((target("avx2,fma"))) void dense_avx2_fma(const float* w, const fl
     _mm_storeu_ps(y + r, s);
   }
   for (; r < rows; ++r) {
-    const float* wr = w + r * cols;
+    const W* wr = w + r * cols;
     __m256 a = _mm256_setzero_ps();
     std::size_t c = 0;
-    for (; c + 8 <= cols; c += 8) a = _mm256_fmadd_ps(_mm256_loadu_ps(wr + c), _mm256_loadu_ps(x + c), a);
+    for (; c + 8 <= cols; c += 8) a = _mm256_fmadd_ps(load8(wr + c), _mm256_loadu_ps(x + c), a);
     float s = hsum256(a);
-    for (; c < cols; ++c) s = __builtin_fmaf(wr[c], x[c], s);
+    for (; c < cols; ++c) s = __builtin_fmaf(widen(wr[c]), x[c], s);
     s += b[r];
     y[r] = (relu && !(s > 0.0f)) ? 0.0f : s;
   }
+}
+}  // namespace
+
+__attribute__((target("avx2,fma"))) void dense_avx2_fma(const float* w, const float* b, const float* x, float* y,
+                                                         std::size_t rows, std::size_t cols, bool relu) {
+  dense_avx2_fma_rows(w, b, x, y, rows, cols, relu);
+}
+
+// The bfloat16 storage (weights widened to float32 as they are loaded).
+__attribute__((target("avx2,fma"))) void dense_avx2_fma_bf16(const std::uint16_t* w, const float* b, const float* x,
+                                                              float* y, std::size_t rows, std::size_t cols, bool relu) {
+  dense_avx2_fma_rows(w, b, x, y, rows, cols, relu);
 }
 
 std::uint16_t to_bfloat16(float v) {
@@ -200,71 +226,7 @@ void dense_bf16_generic(const std::uint16_t* w, const float* b, const float* x, 
   }
 }
 
-namespace {
-// Eight bfloat16 weights widened to float32 (a shift into the upper half).
-__attribute__((target("avx2,fma"))) inline __m256 load_bf16x8(const std::uint16_t* p) {
-  const __m256i w = _mm256_cvtepu16_epi32(_mm_loadu_si128(reinterpret_cast<const __m128i*>(p)));
-  return _mm256_castsi256_ps(_mm256_slli_epi32(w, 16));
-}
-}  // namespace
 
-// As dense_avx2_fma: four rows x two 8-lane accumulators.
-__attribute__((target("avx2,fma"))) void dense_avx2_fma_bf16(const std::uint16_t* w, const float* b, const float* x,
-                                                              float* y, std::size_t rows, std::size_t cols, bool relu) {
-  const __m128 zero = _mm_setzero_ps();
-  std::size_t r = 0;
-  for (; r + 4 <= rows; r += 4) {
-    const std::uint16_t* w0 = w + r * cols;
-    const std::uint16_t* w1 = w0 + cols;
-    const std::uint16_t* w2 = w1 + cols;
-    const std::uint16_t* w3 = w2 + cols;
-    __m256 a0 = _mm256_setzero_ps(), a1 = _mm256_setzero_ps(), a2 = _mm256_setzero_ps(), a3 = _mm256_setzero_ps();
-    __m256 c0 = _mm256_setzero_ps(), c1 = _mm256_setzero_ps(), c2 = _mm256_setzero_ps(), c3 = _mm256_setzero_ps();
-    std::size_t c = 0;
-    for (; c + 16 <= cols; c += 16) {
-      const __m256 xa = _mm256_loadu_ps(x + c);
-      const __m256 xb = _mm256_loadu_ps(x + c + 8);
-      a0 = _mm256_fmadd_ps(load_bf16x8(w0 + c), xa, a0);
-      a1 = _mm256_fmadd_ps(load_bf16x8(w1 + c), xa, a1);
-      a2 = _mm256_fmadd_ps(load_bf16x8(w2 + c), xa, a2);
-      a3 = _mm256_fmadd_ps(load_bf16x8(w3 + c), xa, a3);
-      c0 = _mm256_fmadd_ps(load_bf16x8(w0 + c + 8), xb, c0);
-      c1 = _mm256_fmadd_ps(load_bf16x8(w1 + c + 8), xb, c1);
-      c2 = _mm256_fmadd_ps(load_bf16x8(w2 + c + 8), xb, c2);
-      c3 = _mm256_fmadd_ps(load_bf16x8(w3 + c + 8), xb, c3);
-    }
-    for (; c + 8 <= cols; c += 8) {
-      const __m256 xa = _mm256_loadu_ps(x + c);
-      a0 = _mm256_fmadd_ps(load_bf16x8(w0 + c), xa, a0);
-      a1 = _mm256_fmadd_ps(load_bf16x8(w1 + c), xa, a1);
-      a2 = _mm256_fmadd_ps(load_bf16x8(w2 + c), xa, a2);
-      a3 = _mm256_fmadd_ps(load_bf16x8(w3 + c), xa, a3);
-    }
-    __m128 s = hsum4x256(_mm256_add_ps(a0, c0), _mm256_add_ps(a1, c1), _mm256_add_ps(a2, c2), _mm256_add_ps(a3, c3));
-    alignas(16) float tail[4] = {0, 0, 0, 0};
-    for (; c < cols; ++c) {
-      const float xv = x[c];
-      tail[0] = __builtin_fmaf(from_bfloat16(w0[c]), xv, tail[0]);
-      tail[1] = __builtin_fmaf(from_bfloat16(w1[c]), xv, tail[1]);
-      tail[2] = __builtin_fmaf(from_bfloat16(w2[c]), xv, tail[2]);
-      tail[3] = __builtin_fmaf(from_bfloat16(w3[c]), xv, tail[3]);
-    }
-    s = _mm_add_ps(s, _mm_load_ps(tail));
-    s = _mm_add_ps(s, _mm_loadu_ps(b + r));
-    if (relu) s = _mm_max_ps(s, zero);
-    _mm_storeu_ps(y + r, s);
-  }
-  for (; r < rows; ++r) {
-    const std::uint16_t* wr = w + r * cols;
-    __m256 a = _mm256_setzero_ps();
-    std::size_t c = 0;
-    for (; c + 8 <= cols; c += 8) a = _mm256_fmadd_ps(load_bf16x8(wr + c), _mm256_loadu_ps(x + c), a);
-    float s = hsum256(a);
-    for (; c < cols; ++c) s = __builtin_fmaf(from_bfloat16(wr[c]), x[c], s);
-    s += b[r];
-    y[r] = (relu && !(s > 0.0f)) ? 0.0f : s;
-  }
-}
 
 std::size_t sparse_panel_column(std::size_t c, std::size_t cols) {
   const std::size_t cols8 = cols - cols % 8;
