@@ -56,16 +56,23 @@ std::string mapped(const SystemConfig& cfg, const std::string& role);
 // mapped variable exists with the right causality. Errors name the FMU, the role and the variable.
 master::System build_identification_system(const SystemConfig& cfg);
 
-// The closed loop of the paper's validation (Fig. 8): the same plant + emissions FMU under the project's
-// HierarchicalMPC FMU (component `controller`), which gets N_e and the fuel demand w_inj_trg (the system
-// inputs), the measured p_im, chi_egr, NOx, soot, and commands u_egr, u_vgt and w_inj_adj to the plant.
-// Emissions inputs that share a plant command get the controller's command.
+// The closed loop of the paper's validation (Fig. 8): the shipped resources/systems/closed_loop.ssd (or
+// ControllerConfig::system), with its plant, emissions and controller components played by the configured FMUs
+// (named here `plant`, `emissions`, `controller`), the plant's variables under the mapped names, the controller's
+// tuning from ControllerConfig::ssv instead of the file's binding, and --connect replacing the file's source of an
+// emissions input; an emissions FMU other than the file's gets the file's connections into the inputs it has and
+// the rest by build_identification_system's rule. Components of the file feeding none of the three (the physics
+// model) are left out.
 struct ControllerConfig {
   std::filesystem::path fmu;         // HierarchicalMPC.fmu
   std::filesystem::path ssv;         // its tuning (resources/hierarchicalmpc/baseline.ssv); empty: FMU defaults
   std::vector<std::string> params;   // "controller.var=value", after the .ssv
+  std::filesystem::path system;      // the loop's .ssd/.ssp; empty: default_closed_loop_system()
+  // The file's names of the three components.
+  std::string plant_component = "plant", emissions_component = "nn", controller_component = "mpc";
 };
 inline constexpr const char* kController = "controller";
+std::filesystem::path default_closed_loop_system();  // resources/systems/closed_loop.ssd
 master::System build_closed_loop_system(const SystemConfig& cfg, const ControllerConfig& controller);
 
 // "plant.p_im" style signal names for the roles.
