@@ -12,7 +12,8 @@ build_dir="${1:-$here/build}"
 packages=(
   g++ cmake ninja-build pkg-config make
   libeigen3-dev libsundials-dev libnlopt-dev libnlopt-cxx-dev
-  libxml2-dev libxml2-utils libzip-dev zlib1g-dev zip unzip
+  libxml2-dev libxml2-utils libzip-dev zip unzip
+  libcairo2-dev fonts-dejavu-core
   libgtest-dev libgmock-dev libbenchmark-dev
   binutils
   munge slurmctld slurmd slurm-client
@@ -44,5 +45,7 @@ if ((${#missing[@]})); then
 fi
 ((packages_only)) && exit 0
 
-cmake -S "$here" -B "$build_dir" -G Ninja -DCMAKE_BUILD_TYPE=Release
+# DIESELMPC_WERROR=ON|OFF (scripts/test.sh sets ON when CI=true): warnings as errors; unset keeps the cache's value.
+cmake -S "$here" -B "$build_dir" -G Ninja -DCMAKE_BUILD_TYPE=Release \
+  ${DIESELMPC_WERROR:+"-DDIESELMPC_WERROR=$DIESELMPC_WERROR"}
 cmake --build "$build_dir" --parallel "$(nproc)"

@@ -1,20 +1,11 @@
 #include "algorithm/stepping.hpp"
 
 #include <chrono>
-#include <sstream>
 
 #include "common/cpu_time.hpp"
+#include "dieselmpc/text/number.hpp"
 
 namespace dieselmpc::master {
-
-namespace {
-std::string num(double x) {
-  std::ostringstream os;
-  os.precision(12);
-  os << x;
-  return os.str();
-}
-}  // namespace
 
 Stepper::Stepper(std::vector<std::unique_ptr<Slave>>& slaves, std::vector<std::size_t> order, SteppingOptions options)
     : slaves_(slaves), order_(std::move(order)), opt_(options), states_(slaves.size(), nullptr) {
@@ -82,7 +73,7 @@ bool Stepper::step_with_retry(Coupling& k, double t, double h, int depth, StepFa
   if (s == fmi2OK) return true;
   if (s == fmi2Discard && slaves_[failed]->terminate_requested()) {  // the slave ends the simulation: a normal end
     const double end = slaves_[failed]->last_successful_time().value_or(t);
-    terminated_by_ = "component '" + slaves_[failed]->name() + "' ended the simulation at t = " + num(end) +
+    terminated_by_ = "component '" + slaves_[failed]->name() + "' ended the simulation at t = " + text::general(end, 12) +
                      " (fmi2Discard with fmi2Terminated, FMI 2.0 section 4.2.3)";
     terminated_at_ = end;
     return true;

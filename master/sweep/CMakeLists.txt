@@ -6,14 +6,11 @@ if(NOT TARGET dmpc_paper)
 endif()
 add_library(dmpc_sweep STATIC hash.cpp spec.cpp sweep.cpp results.cpp engine.cpp slurm.cpp pareto.cpp collect.cpp)
 target_include_directories(dmpc_sweep PUBLIC ${CMAKE_SOURCE_DIR}/master)
-target_link_libraries(dmpc_sweep PUBLIC dmpc_paper dmpc_study dmpc_kpi dmpc_plot Threads::Threads)
+target_link_libraries(dmpc_sweep PUBLIC dmpc_paper dmpc_study dieselmpc::kpi dmpc_plot Threads::Threads)
 target_compile_features(dmpc_sweep PUBLIC cxx_std_20)
 
 add_library(dmpc_sweep_cli STATIC sweep_main.cpp)
-target_link_libraries(dmpc_sweep_cli PUBLIC dmpc_sweep)
-target_compile_definitions(dmpc_sweep_cli PRIVATE
-  DMPC_PAPER_FMU_DIR="${CMAKE_BINARY_DIR}/fmus"
-  DMPC_CALIBRATION_DIR="${CMAKE_SOURCE_DIR}/resources/calibration")
+target_link_libraries(dmpc_sweep_cli PUBLIC dmpc_sweep PRIVATE dieselmpc::datadir)
 if(COMMAND dieselmpc_add_cli_library)
   dieselmpc_add_cli_library(dmpc_sweep_cli)
 endif()
