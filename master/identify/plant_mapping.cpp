@@ -5,6 +5,7 @@
 #include <memory>
 #include <stdexcept>
 
+#include "dieselmpc/datadir/datadir.hpp"
 #include "import/fmu.hpp"
 #include "system/ssp.hpp"
 
@@ -154,7 +155,7 @@ master::System build_identification_system(const SystemConfig& cfg) {
 }
 
 std::filesystem::path default_closed_loop_system() {
-  return std::filesystem::path(DMPC_IDENTIFY_RESOURCES_DIR) / "systems" / "closed_loop.ssd";
+  return datadir::resources_dir() / "systems" / "closed_loop.ssd";
 }
 
 master::System build_closed_loop_system(const SystemConfig& cfg, const ControllerConfig& ctrl) {
