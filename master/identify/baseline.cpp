@@ -20,7 +20,6 @@ std::string default_emissions_fmu() { return (datadir::fmu_dir() / "EmissionsNN.
 std::string default_controller_fmu() { return (datadir::fmu_dir() / "HierarchicalMPC.fmu").string(); }
 std::string default_controller_tuning() { return (datadir::resources_dir() / "hierarchicalmpc/baseline.ssv").string(); }
 std::string default_calibration_dir() { return (datadir::resources_dir() / "calibration").string(); }
-std::string default_table_path() { return (datadir::resources_dir() / "lpv/lpv_tables.txt").string(); }
 
 Baseline load_baseline(const std::string& dir, const std::vector<double>& speeds, const std::vector<double>& fuels,
                        bool force_provisional) {

@@ -59,7 +59,13 @@ int run(const IdentifyOptions& o) {
   GridConfig cfg = o.grid;
   cfg.command = o.command_line;
   const std::string& cal_dir = o.calibration_dir;
-  const std::string& out = o.out;
+  // --out is a folder, like the other steps' (a table file name there is the old usage: refused, not a folder
+  // named lpv_tables.txt).
+  if (o.out.empty()) throw UsageError("--out: empty folder name");
+  if (fs::path(o.out).extension() == ".txt" || fs::is_regular_file(o.out))
+    throw UsageError("--out '" + o.out + "': expected the output folder (identify writes " + kTableFileName +
+                     " and the validation plot into it), not a file");
+  const std::string out = (fs::path(o.out) / kTableFileName).string();
   const std::vector<double>&speeds = o.speeds, &fuels = o.fuels;
   const bool provisional = o.provisional, quiet = o.quiet, do_validate = o.validate || o.validate_only,
              validate_only = o.validate_only, open_loop = o.open_loop;
@@ -74,11 +80,11 @@ int run(const IdentifyOptions& o) {
   int status = 0;
   if (!validate_only) {
     cfg.baseline = load_baseline(cal_dir, speeds, fuels, provisional);
+    fs::create_directories(o.out);
     if (!quiet) cfg.progress = [](const std::string& line) { std::fprintf(stderr, "%s\n", line.c_str()); };
     std::fprintf(stderr, "identify: %zu x %zu grid, baseline %s, %d thread(s)\n", cfg.baseline.N_e_rpm.size(),
                  cfg.baseline.w_inj_mg.size(), cfg.baseline.source.c_str(), cfg.threads);
     const GridResult r = identify_grid(cfg);
-    fs::create_directories(fs::absolute(out).parent_path());
     write_table_file(out, cfg, r);
     for (const auto& w : r.warnings()) std::fprintf(stderr, "%s\n", w.c_str());
     double emax = 0, amax = 0;
@@ -93,6 +99,9 @@ int run(const IdentifyOptions& o) {
     status = r.failed() ? 1 : 0;
   }
   if (do_validate) {
+    if (validate_only && !fs::is_regular_file(out))
+      throw UsageError("--validate-only: no table " + out + " (identify into --out first, or pass the folder of one: "
+                       "--out resources/lpv for the shipped table)");
     const hierarchicalmpc::LpvTable table = hierarchicalmpc::read_lpv_table_file(out);
     ValidationConfig vc;
     vc.system = cfg.system;
@@ -104,8 +113,7 @@ int run(const IdentifyOptions& o) {
       vc.controller.ssv = tuning;
     }
     const ValidationResult v = validate_on_whtc(table, vc);
-    const fs::path folder = fs::absolute(out).parent_path();
-    if (plot.empty()) plot = (folder / "whtc_validation.png").string();
+    if (plot.empty()) plot = (fs::path(o.out) / kValidationPlotName).string();
 
     const plot::Figure fig = validation_figure(v);
     if (fs::path(plot).extension() == ".svg") plot::save_svg(fig, plot);

@@ -63,6 +63,7 @@ std::vector<std::string> GridResult::warnings() const {
     }
     for (const auto& n : p.emissions.notes) w.push_back("NOTE " + describe(p.op) + ": emissions " + n);
     for (const auto& n : p.airpath.notes) w.push_back("NOTE " + describe(p.op) + ": airpath " + n);
+    for (const auto& n : p.plant_notes) w.push_back("NOTE " + describe(p.op) + ": plant " + n);
   }
   return w;
 }
@@ -83,6 +84,7 @@ PointResult fit_point(const OperatingPoint& op, const PointRecord& rec, const Ls
     r.error = describe(op) + ": fit: " + e.what();
   }
   r.wall_s = rec.wall_s;
+  r.plant_notes = rec.notes;
   return r;
 }
 
@@ -256,6 +258,7 @@ std::string table_file_text(const GridConfig& cfg, const GridResult& r) {
                   p.ok ? p.airpath.condition : NAN, p.emissions.rank, p.airpath.rank, flags.c_str());
     os << b;
     if (!p.ok) os << "#   error: " << p.error << "\n";
+    for (const auto& n : p.plant_notes) os << "#   plant: " << n << "\n";
   }
   return os.str();
 }

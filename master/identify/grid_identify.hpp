@@ -45,6 +45,7 @@ struct PointResult {
   AirpathFit airpath;
   double wall_s = 0;
   std::optional<std::pair<int, int>> filled_from;  // failed point: the table holds this point's models
+  std::vector<std::string> plant_notes;             // what the plant applied differently (PointRecord::notes)
 };
 
 struct GridResult {

@@ -42,9 +42,10 @@ const master::ScalarVariable& need(const master::ModelDescription& md, const std
 void add_name_mapping(SystemConfig& cfg, const std::string& entry) {
   auto [role, name] = split_entry(entry, "--map");
   if (!is_role(plant_input_roles(), role) && !is_role(plant_output_roles(), role) &&
-      !is_role(emissions_output_roles(), role))
+      !is_role(emissions_output_roles(), role) && !is_role(plant_applied_roles(), role))
     throw std::invalid_argument("--map '" + entry +
-                                "': unknown role (N_e, w_inj, u_egr, u_vgt, p_im, chi_egr, NOx, soot)");
+                                "': unknown role (N_e, w_inj, u_egr, u_vgt, p_im, chi_egr, NOx, soot, w_inj_used, "
+                                "u_egr_eff, u_vgt_eff)");
   cfg.names[role] = name;
 }
 
@@ -60,6 +61,12 @@ std::string mapped(const SystemConfig& cfg, const std::string& role) {
 
 std::string plant_signal(const SystemConfig& cfg, const std::string& role) {
   return std::string(kPlant) + "." + mapped(cfg, role);
+}
+std::string applied_signal(const master::System& sys, const SystemConfig& cfg, const std::string& role) {
+  const auto c = sys.find_component(kPlant);
+  if (!c) return {};
+  const master::ScalarVariable* v = sys.components()[*c].fmu->model_description().find(mapped(cfg, role));
+  return v && v->causality == "output" && v->type == master::VarType::Real ? plant_signal(cfg, role) : "";
 }
 std::string emissions_signal(const SystemConfig& cfg, const std::string& role) {
   return std::string(kEmissions) + "." + mapped(cfg, role);

@@ -45,6 +45,14 @@ inline const std::vector<std::string>& emissions_output_roles() {
   static const std::vector<std::string> r{signals::NOx, signals::soot};
   return r;
 }
+// Optional plant outputs saying what the plant applied of the fuel and actuator commands (after its clamps, a
+// smoke limiter, its actuator dynamics); the identification records them where the plant has them (point_run.hpp).
+// (DieselAirpath's output names; the contract's signal names header does not carry them yet.)
+inline constexpr char kWinjUsed[] = "w_inj_used", kUegrEff[] = "u_egr_eff", kUvgtEff[] = "u_vgt_eff";
+inline const std::vector<std::string>& plant_applied_roles() {
+  static const std::vector<std::string> r{kWinjUsed, kUegrEff, kUvgtEff};
+  return r;
+}
 
 // "role=name" entries into SystemConfig::names; throws std::invalid_argument for an unknown role.
 void add_name_mapping(SystemConfig& cfg, const std::string& entry);
@@ -78,6 +86,8 @@ master::System build_closed_loop_system(const SystemConfig& cfg, const Controlle
 
 // "plant.p_im" style signal names for the roles.
 std::string plant_signal(const SystemConfig& cfg, const std::string& role);
+// plant_signal of an applied role when the plant in `sys` has it as a Real output; empty otherwise.
+std::string applied_signal(const master::System& sys, const SystemConfig& cfg, const std::string& role);
 std::string emissions_signal(const SystemConfig& cfg, const std::string& role);
 
 }  // namespace dieselmpc::identify

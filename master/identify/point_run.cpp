@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <memory>
+#include <optional>
 #include <stdexcept>
 
 #include "algorithm/execution.hpp"
@@ -110,6 +111,11 @@ PointRecord run_point(const master::System& sys, const SystemConfig& cfg, const 
     const std::size_t ic = exe.add_signal(plant_signal(cfg, signals::chi_egr));
     const std::size_t in = exe.add_signal(emissions_signal(cfg, signals::NOx));
     const std::size_t is = exe.add_signal(emissions_signal(cfg, signals::soot));
+    // What the plant applied (plant_applied_roles: fuel, EGR, VGT), where it says so.
+    std::array<std::optional<std::size_t>, 3> applied;
+    for (std::size_t a = 0; a < 3; ++a)
+      if (const std::string name = applied_signal(sys, cfg, plant_applied_roles()[a]); !name.empty())
+        applied[a] = exe.add_signal(name);
 
     PointRecord rec;
     auto& ap = rec.airpath;
@@ -122,6 +128,36 @@ PointRecord run_point(const master::System& sys, const SystemConfig& cfg, const 
     const long n_check = std::lround(1.0 / h);
     double p_check = 0, c_check = 0;
     std::array<Eigen::Vector2d, 6> z_hold, z_hold_check, x_hold;
+    // Applied fuel: after the step to t_k the plant's output tells what it injected over [t_{k-1}, t_k).
+    double w_base = op.w_inj_mg, fuel_dev_max = 0;
+    long fuel_dev_n = 0;
+    std::array<double, 6> w_hold{};
+    std::vector<std::string> position_notes;
+    auto check_positions = [&](double egr_cmd, double vgt_cmd, const std::string& where) {
+      const double cmd[2] = {egr_cmd, vgt_cmd};
+      static const char* name[] = {"EGR", "VGT"};
+      for (int a = 0; a < 2; ++a) {
+        if (!applied[a + 1]) continue;
+        const double eff = exe.value(*applied[a + 1]);
+        if (std::abs(eff - cmd[a]) > kAppliedPositionTol_pct) {
+          char b[256];
+          std::snprintf(b, sizeof b, "the plant's effective %s position settled at %.4g %% for the command %.4g %% (%s): "
+                        "it clamps or limits the actuator there; the fit's input is the command", name[a], eff, cmd[a],
+                        where.c_str());
+          position_notes.push_back(b);
+        }
+      }
+    };
+    auto applied_fuel = [&](double commanded) {
+      if (!applied[0]) return commanded;
+      const double w = exe.value(*applied[0]);
+      if (!std::isfinite(w)) throw std::runtime_error("non-finite applied fuel at t = " + std::to_string(exe.time()) + " s");
+      if (w != commanded) {
+        fuel_dev_max = std::max(fuel_dev_max, std::abs(w - commanded));
+        ++fuel_dev_n;
+      }
+      return w;
+    };
 
     exe.initialize();
     long k_total = 0;
@@ -135,12 +171,20 @@ PointRecord run_point(const master::System& sys, const SystemConfig& cfg, const 
       }
       const long k = k_total - n_settle;
       if (k < 0) return;
+      if (k >= 1 && k <= n_air) {  // the fuel applied over the previous sample
+        const long kp = k - 1;
+        ap.w(kp) = applied_fuel(sig->w_inj[kp]);
+        if (kp % r == 0 && kp / r < n_em) em.u(kp / r, 2) = ap.w(kp);
+      }
       if (k > n_air) {  // in the holds: the value at the end of each, and 1 s before it for the settling check
         const long q = k - n_air, seg = (q - 1) / n_hold, in_seg = (q - 1) % n_hold + 1;
         if (in_seg == n_hold - n_check) z_hold_check[seg] << p, c;
         if (in_seg == n_hold) {
           z_hold[seg] << p, c;
           x_hold[seg] << nox, soot;
+          w_hold[seg] = applied_fuel(sig->w_inj[n_air + q - 1]);
+          check_positions(sig->u_egr[n_air + q - 1], sig->u_vgt[n_air + q - 1],
+                          "end of hold " + std::to_string(seg + 1) + " of 6");
         }
         return;
       }
@@ -154,21 +198,20 @@ PointRecord run_point(const master::System& sys, const SystemConfig& cfg, const 
                         ex.settle_s, dp, dc);
           throw std::runtime_error(b);
         }
+        w_base = applied_fuel(op.w_inj_mg);
+        check_positions(op.u_egr_pct, op.u_vgt_pct, "end of the settling");
         ap.z_ss << p, c;
         ap.v_ss << op.u_egr_pct, op.u_vgt_pct;
-        ap.w_ss = op.w_inj_mg;
+        ap.w_ss = w_base;
         em.x_ss << nox, soot;
-        em.u_ss << p, c, op.w_inj_mg;
+        em.u_ss << p, c, w_base;
       }
       ap.z.row(k) << p, c;
-      if (k < n_air) {
-        ap.v.row(k) << sig->u_egr[k], sig->u_vgt[k];
-        ap.w(k) = sig->w_inj[k];
-      }
+      if (k < n_air) ap.v.row(k) << sig->u_egr[k], sig->u_vgt[k];  // the fuel ap.w(k): after the next step
       if (k % r == 0 && k / r <= n_em) {
         const long m = k / r;
         em.x.row(m) << nox, soot;
-        if (m < n_em) em.u.row(m) << p, c, sig->w_inj[k];
+        if (m < n_em) em.u.row(m) << p, c, sig->w_inj[k];  // its fuel column: replaced by the applied fuel
       }
     };
     sample();
@@ -196,14 +239,27 @@ PointRecord run_point(const master::System& sys, const SystemConfig& cfg, const 
             throw std::runtime_error(b);
           }
         }
-        G.col(c) = (z_hold[2 * c] - z_hold[2 * c + 1]) / (lv[2 * c] - lv[2 * c + 1]);
+        // The fuel difference the plant injected (the commanded one unless it clamped or limited it).
+        const double du = c == 2 ? w_hold[4] - w_hold[5] : lv[2 * c] - lv[2 * c + 1];
+        if (du == 0) throw std::runtime_error("the plant injected the same fuel in both fuel holds (it clamps them)");
+        G.col(c) = (z_hold[2 * c] - z_hold[2 * c + 1]) / du;
         dX.col(c) = x_hold[2 * c] - x_hold[2 * c + 1];
-        dU.col(c) << z_hold[2 * c] - z_hold[2 * c + 1], c == 2 ? lv[4] - lv[5] : 0.0;
+        dU.col(c) << z_hold[2 * c] - z_hold[2 * c + 1], c == 2 ? du : 0.0;
       }
       ap.G_ss = G;
       em.hold_dX = dX;
       em.hold_dU = dU;
     }
+    if (!applied[0])
+      rec.notes.push_back("the plant has no output '" + mapped(cfg, kWinjUsed) +
+                          "' (map it with --map w_inj_used=<name>): the record holds the fuel commands");
+    if (fuel_dev_n > 0) {
+      char b[256];
+      std::snprintf(b, sizeof b, "the plant injected other fuel than commanded in %ld samples (by up to %.4g mg): "
+                    "the record holds what it injected", fuel_dev_n, fuel_dev_max);
+      rec.notes.push_back(b);
+    }
+    rec.notes.insert(rec.notes.end(), position_notes.begin(), position_notes.end());
     rec.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
     return rec;
   } catch (const std::exception& e) {

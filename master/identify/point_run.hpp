@@ -6,6 +6,7 @@
 #include <array>
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include "identify/least_squares.hpp"
 #include "identify/plant_mapping.hpp"
@@ -40,11 +41,20 @@ struct OperatingPoint {
   double u_egr_pct = 0, u_vgt_pct = 0;  // baseline positions
 };
 
+// The fuel input of the records is what the plant injected (its output w_inj_used, plant_applied_roles(), when
+// it has one; else the command): a plant clamping or smoke-limiting the excitation then gives a model of what
+// it did, and a note says by how much. The EGR/VGT inputs stay the commands, which the airpath model maps to
+// p_im and chi_egr through the plant's actuator dynamics (the controller sends commands); their effective
+// positions (u_egr_eff, u_vgt_eff) are compared with the commands where both are settled (end of the settling
+// and of each hold), and a note names a plant that holds its actuator elsewhere (a clamp, a limit).
 struct PointRecord {
   EmissionsRecord emissions;
   AirpathRecord airpath;
   double wall_s = 0;
+  std::vector<std::string> notes;  // what the plant applied differently from the commands
 };
+// An effective position this far from its settled command is reported [%-points].
+inline constexpr double kAppliedPositionTol_pct = 0.1;
 
 // Throws std::runtime_error naming the point ("point (i, j) N_e .. rpm, w_inj .. mg: ...") on any failure:
 // FMU errors, a plant that does not settle, non-finite outputs.

@@ -54,6 +54,9 @@ ValidationResult validate_on_whtc(const hierarchicalmpc::LpvTable& table, const 
   if (closed) {
     if (cfg.table_file.empty()) throw std::invalid_argument("validation: closed loop needs the table file for the controller");
     ctrl.params.insert(ctrl.params.begin(), std::string(kController) + ".lpv_file=" + fs::absolute(cfg.table_file).string());
+    // The targets the cycle's look-up uses, not those packed in the FMU (another plant's calibration).
+    ctrl.params.insert(ctrl.params.begin() + 1,
+                       std::string(kController) + ".targets_file=" + fs::absolute(dir / calibrate::kBaselineFile).string());
   }
   const master::System sys = closed ? build_closed_loop_system(cfg.system, ctrl) : build_identification_system(cfg.system);
   master::ExecutionOptions o;

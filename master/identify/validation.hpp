@@ -32,7 +32,8 @@ struct ValidationConfig {
   SystemConfig system;
   ControllerConfig controller;  // fmu empty: open loop on the look-up positions
   std::string table_file;       // the validated table, given to the controller as its lpv_file (closed loop)
-  std::string calibration_dir;  // full_load_curve.csv, torque_fuel_map.csv, baseline_calibration.csv
+  std::string calibration_dir;  // full_load_curve.csv, torque_fuel_map.csv, baseline_calibration.csv (closed
+                                // loop: also the controller's targets_file)
   std::string cycle_file;       // the normalised WHTC (default: the project's cycles/whtc.csv)
   double duration_s = 600;      // compared span, after the warm-up
   double warmup_s = 20;         // the first record held before (the plant starts at its steady state)

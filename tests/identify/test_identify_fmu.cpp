@@ -4,13 +4,17 @@
 #include <gtest/gtest.h>
 #include "dieselmpc/test_paths.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <tuple>
 
 #include "identify/grid_identify.hpp"
 #include "identify/command.hpp"
+#include "common/usage_error.hpp"
+#include "dieselmpc/calibration/tables.hpp"
 #include "dieselmpc/lpv/lpv_file.hpp"
 
 using namespace dieselmpc::identify;
@@ -272,4 +276,130 @@ TEST(IdentifyFmu, ClosedLoopValidationTracksTheTargetsWithTheBaselineController)
   EXPECT_GT(diff, 0.1);
   for (double e : {v.mae_nox_trg, v.mae_nox_act, v.mae_soot_trg, v.mae_soot_act, v.mae_p_im, v.mae_chi})
     EXPECT_TRUE(std::isfinite(e));
+}
+
+// Issue 14 item 7: the record holds what the plant applied. DieselAirpath clamps its fuel input to 1..250 mg
+// (docs/dieselairpath.md) and reports the injected fuel as w_inj_used: an excitation reaching below 1 mg at
+// a 1 mg point is recorded as the clamped fuel, and a note says so; an excitation inside the plant's ranges is
+// recorded exactly as commanded, without a note.
+TEST(IdentifyFmu, RecordHoldsTheFuelThePlantInjected) {
+  GridConfig cfg = reduced();
+  const auto sys = build_identification_system(cfg.system);
+  OperatingPoint op = {};
+  op.N_e_rpm = 1000;
+  op.w_inj_mg = 1;
+  std::tie(op.u_egr_pct, op.u_vgt_pct) = cfg.baseline.positions(op.N_e_rpm, op.w_inj_mg);
+  ExcitationConfig ex = cfg.excitation;
+  ex.fuel_min = 0;  // the excitation's low level 0.5 mg, below the plant's range
+  const PointRecord rec = run_point(sys, cfg.system, op, ex);
+  const auto n = static_cast<std::size_t>(rec.airpath.w.size());
+  const ExcitationSignals commanded = excitation_for(op, ex, n);
+  int clamped = 0;
+  for (std::size_t k = 0; k < n; ++k) {
+    ASSERT_EQ(rec.airpath.w(k), std::max(commanded.w_inj[k], 1.0)) << "sample " << k;
+    clamped += commanded.w_inj[k] < 1.0;
+  }
+  EXPECT_GT(clamped, 0);
+  ASSERT_EQ(rec.notes.size(), 1u);
+  EXPECT_NE(rec.notes[0].find("injected other fuel than commanded in"), std::string::npos) << rec.notes[0];
+  // The fuel gain of the holds is taken over the fuel injected (1.5 - 1 mg), not the commanded 1.5 - 0.5 mg:
+  // the emissions holds' input difference says which.
+  ASSERT_TRUE(rec.emissions.hold_dU.has_value());
+  EXPECT_DOUBLE_EQ((*rec.emissions.hold_dU)(2, 2), 0.5);
+
+  op.w_inj_mg = 60;
+  std::tie(op.u_egr_pct, op.u_vgt_pct) = cfg.baseline.positions(op.N_e_rpm, op.w_inj_mg);
+  const PointRecord inside = run_point(sys, cfg.system, op, cfg.excitation);
+  const ExcitationSignals c2 = excitation_for(op, cfg.excitation, n);
+  for (std::size_t k = 0; k < n; ++k) ASSERT_EQ(inside.airpath.w(k), c2.w_inj[k]) << "sample " << k;
+  EXPECT_TRUE(inside.notes.empty()) << inside.notes.front();
+}
+
+// ... and an actuator the plant holds elsewhere than commanded (here DieselAirpath's EGR clamp at 100 %) is
+// named by a note, where the fit alone would only flag the point ill-conditioned.
+TEST(IdentifyFmu, ActuatorThePlantClampsIsNamed) {
+  GridConfig cfg = reduced();
+  const auto sys = build_identification_system(cfg.system);
+  OperatingPoint op = {};
+  op.N_e_rpm = 1000;
+  op.w_inj_mg = 60;
+  std::tie(op.u_egr_pct, op.u_vgt_pct) = cfg.baseline.positions(op.N_e_rpm, op.w_inj_mg);
+  op.u_egr_pct = 105;
+  ExcitationConfig ex = cfg.excitation;
+  ex.egr_max = 120;
+  const PointRecord rec = run_point(sys, cfg.system, op, ex);
+  bool named = false;
+  for (const auto& n : rec.notes)
+    named = named || n.find("effective EGR position settled at 100 % for the command 105 % (end of the settling)") !=
+                         std::string::npos;
+  EXPECT_TRUE(named) << (rec.notes.empty() ? std::string("no note") : rec.notes.front());
+}
+
+// Issue 14 item 3: the closed-loop validation gives the controller the calibration it validates on (its
+// targets_file), not the one packed in the FMU. A calibration whose EGR-rate targets are 3 %-points lower
+// everywhere: the controller must track those (within the tolerance of the test above), which the packed
+// targets would miss by 3 %-points.
+TEST(IdentifyFmu, ClosedLoopValidationUsesTheGivenCalibrationsTargets) {
+  namespace cal = dieselmpc::calibrate;
+  const std::string path = shipped_table_path();
+  if (!std::filesystem::exists(path)) GTEST_SKIP() << path << " not shipped yet";
+  const std::filesystem::path shipped = std::filesystem::path(DMPC_TEST_RESOURCES_DIR) / "calibration";
+  const std::filesystem::path dir = std::filesystem::path(testing::TempDir()) / "identify_other_targets";
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  for (const char* f : {cal::kFullLoadFile, cal::kTorqueFuelFile})
+    std::filesystem::copy_file(shipped / f, dir / f);
+  const cal::BaselineCalibration b = cal::BaselineCalibration::load(shipped / cal::kBaselineFile);
+  std::vector<cal::BaselinePoint> points = b.points();
+  for (auto& p : points) p.chi_egr_trg_pct = std::max(0.0, p.chi_egr_trg_pct - 3.0);
+  cal::BaselineCalibration(b.N_e_axis_rpm(), b.w_inj_axis_mg(), points, b.header()).save(dir / cal::kBaselineFile);
+
+  ValidationConfig vc = whtc_validation_config();
+  vc.calibration_dir = dir.string();
+  vc.duration_s = 10;
+  vc.warmup_s = 20;
+  vc.table_file = path;
+  vc.controller.fmu = std::string(DMPC_TEST_FMU_DIR) + "/HierarchicalMPC.fmu";
+  vc.controller.ssv = std::string(DMPC_TEST_RESOURCES_DIR) + "/hierarchicalmpc/baseline.ssv";
+  const ValidationResult v = validate_on_whtc(hm::read_lpv_table_file(path), vc);
+  const auto& t = v.trace;
+  ASSERT_FALSE(t.chi.empty());
+  EXPECT_NEAR(t.chi_trg.front(), b.chi_egr_trg_pct(t.N_e.front(), t.w_inj.front()) - 3.0, 1e-9);
+  EXPECT_NEAR(t.chi.front(), t.chi_trg.front(), kClosedLoopTrackingTol_pct);
+  EXPECT_NEAR(t.p_im.front(), t.p_im_trg.front(), kClosedLoopTrackingTol_kPa);
+}
+
+// Issue 14 items 2 and 4: `identify` writes into its --out folder, by default identify-out/ under the current
+// directory, never into the source tree's resources/lpv unless asked; a table file name as --out (the old
+// usage) is refused, as is --validate-only on a folder without a table.
+TEST(IdentifyFmu, CommandWritesIntoItsOutFolderOnly) {
+  const std::filesystem::path work = std::filesystem::path(testing::TempDir()) / "identify_out_default";
+  std::filesystem::remove_all(work);
+  std::filesystem::create_directories(work);
+  const std::filesystem::path shipped = shipped_table_path();
+  const auto shipped_time = std::filesystem::exists(shipped) ? std::filesystem::last_write_time(shipped)
+                                                             : std::filesystem::file_time_type{};
+  IdentifyOptions o;
+  o.grid = reduced();
+  o.grid.only = {{0, 0}};
+  o.calibration_dir = std::string(DMPC_TEST_RESOURCES_DIR) + "/calibration";
+  o.speeds = {1000, 1500};
+  o.fuels = {60, 120};
+  o.quiet = true;
+  const std::filesystem::path before = std::filesystem::current_path();
+  std::filesystem::current_path(work);
+  int status = -1;
+  EXPECT_NO_THROW(status = run(o));
+  IdentifyOptions file_as_out = o;
+  file_as_out.out = "tables/lpv_tables.txt";
+  EXPECT_THROW(run(file_as_out), dieselmpc::UsageError);
+  IdentifyOptions nothing_to_validate = o;
+  nothing_to_validate.out = "empty";
+  nothing_to_validate.validate_only = true;
+  EXPECT_THROW(run(nothing_to_validate), dieselmpc::UsageError);
+  std::filesystem::current_path(before);
+  EXPECT_EQ(status, 0);
+  EXPECT_TRUE(std::filesystem::is_regular_file(work / kDefaultOutDir / kTableFileName));
+  EXPECT_FALSE(std::filesystem::exists(work / "tables"));
+  if (std::filesystem::exists(shipped)) EXPECT_EQ(std::filesystem::last_write_time(shipped), shipped_time);
 }
