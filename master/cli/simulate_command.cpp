@@ -17,8 +17,8 @@ row, one row per communication point; flushed as it goes, so a failed run keeps 
                           (or component.variable); repeatable
   --interpolation M       linear (default) or hold (zero-order hold) for --input
   --time-column NAME      the time column of --input (default: the first column)
-  --fmu-dir DIR           look the .ssd's FMU sources up in DIR first (e.g. build/fmus), then next
-                          to the .ssd
+  --fmu-dir DIR           look the .ssd's FMU sources up in DIR first, then next to the .ssd
+                          (default: the build's fmus/ when it exists; 'none': next to the .ssd only)
   --param C.V=VALUE       set a parameter/start value before initialization; repeatable
   --output FILE.csv       results file (default: <system name>_results.csv)
   --record A,B,...        record these signals (default: every connected output, system inputs and outputs)
@@ -55,7 +55,7 @@ Command simulate_command(CLI::App& root) {
   text(*app, "--interpolation", o->interpolation);
   text(*app, "--time-column", o->time_column);
   texts(*app, "--param", o->params);
-  text(*app, "--fmu-dir", o->fmu_dir);
+  value(*app, "--fmu-dir", [o](const std::string& s) { o->fmu_dir = s; });
   text(*app, "-o,--output", o->output);
   text(*app, "--record", o->record);
   text(*app, "--kpi", o->kpis);

@@ -17,6 +17,7 @@
 #include "observers/kpi.hpp"
 #include "observers/progress.hpp"
 #include "system/fmu_dir.hpp"
+#include "dieselmpc/datadir/datadir.hpp"
 #include "system/system.hpp"
 
 namespace fs = std::filesystem;
@@ -40,7 +41,7 @@ std::vector<std::string> split_list(const std::string& s) {
 int run(const SimulateOptions& o) {
   const std::string& target = o.target;
   const std::string &algorithm = o.algorithm, &interpolation = o.interpolation, &time_column = o.time_column,
-                    &record = o.record, &fmu_dir = o.fmu_dir;
+                    &record = o.record;
   const std::vector<std::string>& inputs = o.inputs;
   const std::vector<std::string>& params = o.params;
   const LoadOptions& load = o.load;
@@ -69,8 +70,11 @@ int run(const SimulateOptions& o) {
   const fs::path path(target);
   std::unique_ptr<System> sys;
   std::string single;  // component name when simulating one FMU
-  if (path.extension() == ".fmu" && !fmu_dir.empty())
+  if (path.extension() == ".fmu" && o.fmu_dir)
     throw UsageError("--fmu-dir applies to a system file (.ssd), not to a single FMU");
+  // The default folder only when it exists (an installation without FMUs runs the .ssd's own sources).
+  std::string fmu_dir = o.fmu_dir.value_or(datadir::fmu_dir().string());
+  if (fmu_dir == "none" || (!o.fmu_dir && !fs::is_directory(fmu_dir))) fmu_dir.clear();
   if (path.extension() == ".fmu") {
     SystemSpec spec;
     spec.file = path;

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <limits>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -20,7 +21,10 @@ struct SimulateOptions {
   std::string time_column;              // of --input; empty: the first column
   std::vector<std::string> inputs;      // exogenous-input CSV files
   std::vector<std::string> params;      // C.V=VALUE before initialization
-  std::string fmu_dir;                  // .ssd sources looked up here first (empty: next to the .ssd)
+  // A system file's FMU sources are looked up here first, then next to the .ssd. Unset: the build's (or the
+  // installation's) fmus/ folder when it exists, as paper, sweep and dyno do; "none": next to the .ssd only.
+  // Refused for a single .fmu.
+  std::optional<std::string> fmu_dir;
   std::string output;                   // empty: <system name>_results.csv
   std::string record;                   // A,B,...; empty: the default columns
   unsigned long long every = 1;         // record one communication point in N

@@ -8,6 +8,7 @@
 
 #include "dieselmpc/csv/csv_table.hpp"
 #include "fmu_builder.hpp"
+#include "dieselmpc/test_paths.hpp"
 
 using namespace dmpc_test;
 
@@ -360,4 +361,21 @@ TEST(MasterCli, SimulateFmuDirResolvesSourcesThereFirst) {
   EXPECT_EQ(r.status, 1) << r.out;
   EXPECT_NE(r.out.find("nowhere: not a folder"), std::string::npos) << r.out;
   EXPECT_EQ(sh("simulate " + fixture("Gain.fmu").string() + " --fmu-dir " + fixture_dir().string()).status, 2);
+}
+
+// Issue 14 item 7: `simulate` finds a system file's FMUs in the build's fmus/ by default, as paper, sweep and
+// dyno do, so the shipped closed loop (next to no FMU) runs in place; '--fmu-dir none' looks next to it only.
+TEST(MasterCli, SimulateFindsTheBuildsFmusByDefault) {
+  const fs::path fmus = DMPC_TEST_FMU_DIR, ssd = fs::path(DMPC_TEST_RESOURCES_DIR) / "systems/closed_loop.ssd";
+  if (!fs::exists(fmus / "HierarchicalMPC.fmu")) GTEST_SKIP() << "the project's FMUs are not built";
+  Scratch s;
+  write_file(s / "in.csv", "time,N_e,w_inj_trg\n0,1300,100\n1,1300,100\n");
+  const std::string base = "simulate " + ssd.string() + " --input " + (s / "in.csv").string() +
+                           " -q --stop 0.2 -o " + (s / "r.csv").string();
+  auto r = sh(base);
+  ASSERT_EQ(r.status, 0) << r.out;
+  EXPECT_EQ(dieselmpc::csv::read_csv(s / "r.csv").rows(), 5u);
+  r = sh(base + " --fmu-dir none");
+  EXPECT_EQ(r.status, 1) << r.out;
+  EXPECT_NE(r.out.find("not found"), std::string::npos) << r.out;
 }
