@@ -27,6 +27,8 @@ Exit status 0 when every run and output was produced, 1 otherwise, 2 for a comma
   --controller NAME   the component the tuning is bound to (default: mpc); also --plant NAME (plant),
                       --emissions NAME (nn), --physics NAME (physics; optional in the system)
   --calibration DIR   full-load curve and torque<->fuel map for the cycles (default: resources/calibration)
+  --param C.V=VALUE   set a start value or parameter of component C of the system, after its bindings and
+                      each run's tuning (e.g. nn.weights_file=/x/w.txt, mpc.soot_max=7); repeatable
   --every N           time-series CSV: one communication point in N (default 1; KPIs use the CSV)
   --no-figures        tables and time series only
   --quiet             no progress lines
@@ -60,6 +62,7 @@ Command paper_command(CLI::App& root) {
   text(*app, "--emissions", s.names.emissions);
   text(*app, "--physics", s.names.physics);
   path(*app, "--calibration", s.calibration_dir);
+  texts(*app, "--param", s.params);
   value(*app, "--every", [&s](const std::string& v) { s.record_every = non_negative_integer("--every", v); });
   set_false(*app, "--no-figures", s.figures);
   set_true(*app, "-q,--quiet", o->quiet);

@@ -203,7 +203,13 @@ Outputs write_outputs(const StudyPlan& plan, const StudyRun& st) {
   const StudyOptions& o = plan.options;
   rep << "# dieselmpc paper: the study of the paper's Sec. 4\n\n"
       << "- system: `" << o.system_file.string() << "`" << (o.fmu_dir ? ", FMUs from `" + o.fmu_dir->string() + "`" : "")
-      << "\n- tunings: `" << o.tuning_dir.string() << "` (bound to component `" << o.names.controller << "`)\n"
+      << "\n- tunings: `" << o.tuning_dir.string() << "` (bound to component `" << o.names.controller << "`)\n";
+  if (!plan.param_overrides.empty()) {
+    rep << "- set after the bindings and each tuning (--param):";
+    for (const auto& [name, value] : plan.param_overrides) rep << " `" << name << "=" << value << "`";
+    rep << "\n";
+  }
+  rep
       << "- communication step " << plan.step_s << " s; KPIs after the warm-up (30 s step/ramp, 100 s cycles)"
       << (o.duration_s ? "; shortened study: " + fmt("%g", *o.duration_s) + " s after each warm-up" : "") << "\n"
       << "- tracking error: actual - EMPC-adjusted target; steady state = target within " << o.steady_band_p_im_kPa

@@ -110,8 +110,16 @@ StudyPlan make_plan(StudyOptions o) {
   if (ctrl == spec.components.end())
     throw PaperError(o.system_file.string() + ": no component '" + n.controller + "' (the controller the tunings bind to)");
   ctrl->parameters.clear();
-  plan.system = std::make_unique<master::System>(master::build_system(std::move(spec)));
+  try {
+    plan.system = std::make_unique<master::System>(master::build_system(std::move(spec), o.params));
+  } catch (const master::SystemError& e) {
+    if (o.params.empty()) throw;
+    throw PaperError(std::string(e.what()) + " (a --param names a component and variable of " + o.system_file.string() + ")");
+  }
   const master::System& sys = *plan.system;
+  for (const auto& p : sys.parameters())
+    if (p.origin.rfind("--param ", 0) == 0)
+      plan.param_overrides.emplace_back(sys.components()[p.component].name + "." + p.variable->name, p.value);
 
   const std::vector<std::pair<std::string, std::string>> required{
       {n.plant, signals::p_im},           {n.plant, signals::chi_egr},          {n.emissions, signals::NOx},       {n.emissions, signals::soot},

@@ -43,6 +43,9 @@ struct StudyOptions {
   std::filesystem::path tuning_dir;        // <tuning>.ssv: baseline.ssv, empc_a.ssv, ...
   std::filesystem::path calibration_dir;   // full-load curve and torque<->fuel map (denormalization)
   LoopNames names;
+  // "component.variable=value" (paper --param): a start value or parameter of any component, set after the
+  // .ssd's bindings and after each run's tuning (so it wins over both); parsed by master::build_system.
+  std::vector<std::string> params;
   std::uint64_t record_every = 1;          // time-series CSV: one communication point in N
   bool figures = true;
   // Steady-state tracking: the target must have stayed inside this band for steady_min_s.
@@ -77,6 +80,8 @@ struct StudyPlan {
   bool has_physics = false;
   bool has_drive = false;  // the plant's torque M_e is recorded and every scenario has a reference torque
   std::vector<TuningFile> tunings;
+  // options.params as the system resolved them ("component.variable", value), set again after each tuning.
+  std::vector<std::pair<std::string, std::string>> param_overrides;
   std::vector<ScenarioInputs> scenarios;
   std::vector<std::string> recorded;  // the time-series CSV's columns (after time)
   const TuningFile& tuning(study::Tuning t) const;

@@ -119,6 +119,7 @@ RunOutcome run_one(const StudyPlan& plan, study::Scenario s, study::Tuning t, co
   RunSetup setup;
   setup.label = label(s, t);
   for (const auto& v : plan.tuning(t).values) setup.parameters.emplace_back(o.names.controller + "." + v.name, v.value);
+  setup.parameters.insert(setup.parameters.end(), plan.param_overrides.begin(), plan.param_overrides.end());
   setup.csv = series_file(o, s, t);
   if (o.figures) setup.airpath_figure = airpath_figure_file(o, s, t);
   return run_one(plan, s, t, setup, progress);

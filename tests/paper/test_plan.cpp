@@ -6,6 +6,7 @@
 #include <fstream>
 
 #include "paper/plan.hpp"
+#include "paper/run.hpp"
 #include "paper_testkit.hpp"
 
 using namespace dieselmpc;
@@ -124,4 +125,30 @@ TEST(Plan, SystemWithoutTheStudysSignalsOrController) {
   EXPECT_NO_THROW(paper::make_plan(o));
   o.names.plant = "nn";  // the NN has no p_im output
   expect_error([&] { paper::make_plan(o); }, {"the study reads 'nn.p_im', which is not an output"});
+}
+
+// Issue 14 item 4: `paper --param C.V=X` sets a start value or parameter of any component, after the .ssd's
+// bindings and after each run's tuning (EMPC-B's soot_max is 5 % in its .ssv; the run gets 7 %); a name the
+// system does not have is refused up front, naming it.
+
+TEST(Plan, ParamOverridesTheTuningInEveryRun) {
+  Scratch s;
+  auto o = shipped_options(s / "out");
+  o.scenarios = {study::Scenario::StepRamp};
+  o.tunings = {study::Tuning::B};
+  o.duration_s = 0.5;
+  o.figures = false;
+  o.params = {"mpc.no_such_parameter=1"};
+  expect_error([&] { paper::make_plan(o); }, {"no_such_parameter"});
+  o.params = {"ghost.soot_max=1"};
+  expect_error([&] { paper::make_plan(o); }, {"ghost"});
+  o.params = {"mpc.soot_max=7"};
+  const paper::StudyPlan plan = paper::make_plan(o);
+  fs::create_directories(o.out_dir);
+  ASSERT_EQ(plan.param_overrides.size(), 1u);
+  EXPECT_EQ(plan.param_overrides[0].first, "mpc.soot_max");
+  EXPECT_EQ(plan.param_overrides[0].second, "7");
+  const paper::RunOutcome r = paper::run_one(plan, study::Scenario::StepRamp, study::Tuning::B, nullptr);
+  ASSERT_TRUE(r.ok) << r.error;
+  EXPECT_EQ(r.soot_max_pct, 7.0);
 }
