@@ -93,6 +93,24 @@ TEST(Controller, FuelNeverExceedsTheDemandBetweenEmpcSamples) {
   EXPECT_GE(o.commands.w_inj_adj_mg, 27.0 - 1e-12);
 }
 
+// Issue 14 item 7: at zero fuel demand (motoring) the fuel command is exactly 0 at every sample, EMPC
+// samples included: the QP's solution meets its band [0.9, 1] w_inj_trg only to its tolerance, and a plant
+// whose fuel range starts at 0 warned of -1e-12 mg at every step.
+TEST(Controller, FuelCommandStaysInTheBandAtZeroDemand) {
+  const LpvTable t = reference::synthetic_table();
+  HierarchicalController c(t, ControllerParameters{});
+  int empc_samples = 0;
+  for (int k = 0; k < 40; ++k) {
+    const double w = k < 10 ? 60.0 - 6.0 * k : 0.0;  // a tip-out to motoring
+    const auto& o = c.step(0.05 * k, 0.05, Measurements{1500, 150, 20, 900, 2.0}, lookup(1500, w));
+    empc_samples += o.diagnostics.empc_samples;
+    EXPECT_GE(o.commands.w_inj_adj_mg, 0.9 * w) << "step " << k;
+    EXPECT_LE(o.commands.w_inj_adj_mg, w) << "step " << k;
+    if (w == 0.0) EXPECT_EQ(o.commands.w_inj_adj_mg, 0.0) << "step " << k;
+  }
+  EXPECT_GE(empc_samples, 20);
+}
+
 struct CycleResult {
   double nox_sum = 0, soot_max = 0, soot_excess = 0, track_err = 0;
   double empc_fallbacks = 0, airpath_fallbacks = 0;

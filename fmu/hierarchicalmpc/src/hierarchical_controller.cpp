@@ -89,6 +89,8 @@ const ControllerOutput& HierarchicalController::step(double t, double h, const M
     if (!(instant < t_end)) break;
     if (next_empc <= instant + tol) {
       run_empc(instant, meas, trg);
+      // The QP meets its fuel band only to its tolerance (-1e-12 mg at zero demand): the command sent is in it.
+      clamp_fuel_to_demand();
       k_empc_ += 1;
       empc_in_step = true;
     } else if (p_.empc_enabled) {
