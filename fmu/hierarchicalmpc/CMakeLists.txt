@@ -5,6 +5,8 @@ add_library(dieselmpc_hierarchicalmpc STATIC
   src/qp_solver.cpp
   src/empc.cpp
   src/airpath_mpc.cpp
+  src/airpath_parameters.cpp
+  src/airpath_tuning.cpp
   src/hierarchical_controller.cpp
 )
 add_library(dieselmpc::hierarchicalmpc ALIAS dieselmpc_hierarchicalmpc)

@@ -15,7 +15,7 @@ struct Row {
 constexpr double kPi = 3.14159265358979323846;
 
 // value_SI = factor * value + offset. Stroke, cylinder and cycle counts are dimensionless.
-constexpr std::array<Row, 47> kUnits = {{
+constexpr std::array<Row, 48> kUnits = {{
     //  name           kg  m   s  A  K mol cd rad  factor                 offset
     {"1",              0,  0,  0, 0, 0, 0, 0, 0,  1.0,                   0.0},
     {"%",              0,  0,  0, 0, 0, 0, 0, 0,  0.01,                  0.0},
@@ -24,6 +24,7 @@ constexpr std::array<Row, 47> kUnits = {{
     {"ms",             0,  0,  1, 0, 0, 0, 0, 0,  1e-3,                  0.0},
     {"h",              0,  0,  1, 0, 0, 0, 0, 0,  3600.0,                0.0},
     {"1/s",            0,  0, -1, 0, 0, 0, 0, 0,  1.0,                   0.0},
+    {"%/s",            0,  0, -1, 0, 0, 0, 0, 0,  0.01,                  0.0},
     {"Hz",             0,  0, -1, 0, 0, 0, 0, 0,  1.0,                   0.0},
     {"m",              0,  1,  0, 0, 0, 0, 0, 0,  1.0,                   0.0},
     {"mm",             0,  1,  0, 0, 0, 0, 0, 0,  1e-3,                  0.0},

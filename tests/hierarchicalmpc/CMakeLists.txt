@@ -6,6 +6,7 @@ add_executable(hierarchicalmpc_tests
   test_empc.cpp
   test_airpath_mpc.cpp
   test_controller.cpp
+  test_airpath_tuning.cpp
 )
 target_link_libraries(hierarchicalmpc_tests PRIVATE dieselmpc_hierarchicalmpc dieselmpc::hierarchicalmpc_reference GTest::gtest_main
                       Threads::Threads)

@@ -20,6 +20,8 @@
 #include "import/fmu.hpp"
 #include "dieselmpc/md/xml_io.hpp"
 #include "dieselmpc/lpv/lpv_file.hpp"
+#include "dieselmpc/hierarchicalmpc/airpath_parameters.hpp"
+#include "dieselmpc/hierarchicalmpc/airpath_tuning.hpp"
 #include "dieselmpc/hierarchicalmpc/reference/plant_lpv.hpp"
 #include "system/ssp.hpp"
 #include "system/system.hpp"
@@ -407,6 +409,46 @@ TEST(HierarchicalMpcFmu, BadParametersAreErrorsNamingThem) {
   }
 }
 
+// Issue 14 item 3: the airpath MPC's weights and rate limits are parameters, with the library's table's names,
+// units and minimum, starting at the library's defaults (so every tuning that does not set them is unchanged),
+// and they act: an EGR rate limit of 10 %/s holds every EGR move to 0.5 % per 50 ms sample, which the default
+// 200 %/s does not on the same run.
+TEST(HierarchicalMpcFmu, AirpathWeightsAndRateLimitsAreParametersWithTheLibrarysDefaults) {
+  hm::AirpathMpcParameters defaults;
+  const auto values = hm::airpath_parameter_values(defaults);
+  ASSERT_EQ(values.size(), hm::airpath_parameters().size());
+  for (std::size_t k = 0; k < values.size(); ++k) {
+    const hm::AirpathParameter& a = hm::airpath_parameters()[k];
+    SCOPED_TRACE(a.name);
+    const ms::ScalarVariable& v = var(a.name);
+    EXPECT_EQ(v.causality, "parameter");
+    EXPECT_EQ(v.unit, a.unit);
+    ASSERT_TRUE(v.min.has_value());
+    EXPECT_EQ(*v.min, a.min);
+    ASSERT_TRUE(v.start.has_value());
+    EXPECT_EQ(std::stod(*v.start), values[k].second);
+    EXPECT_FALSE(v.description.empty());
+  }
+  EXPECT_EQ(var("rate_u_egr").unit, "%/s");
+  auto largest_egr_move = [](double rate_pct_s) {
+    Mpc m(false);
+    m.in.set_real("rate_u_egr", rate_pct_s);
+    m.set_inputs(1300, 100, 120, 5, 500, 1);  // far below the targets: the FB moves both actuators
+    m.init();
+    double prev = m.r("u_egr"), largest = 0;
+    for (int k = 0; k < 40; ++k) {
+      EXPECT_EQ(m.in.do_step(0.05 * k, 0.05), fmi2OK) << m.log();
+      largest = std::max(largest, std::abs(m.r("u_egr") - prev));
+      prev = m.r("u_egr");
+    }
+    return largest;
+  };
+  EXPECT_GT(largest_egr_move(200), 0.5 + 1e-6);
+  EXPECT_LE(largest_egr_move(10), 0.5 + 1e-9);
+  Mpc bad;
+  EXPECT_THROW(bad.in.set_real("Q_fb_p_im", -1), ms::FmuError);
+}
+
 TEST(HierarchicalMpcFmu, ClosedLoopWithTheAirpathPlantThroughTheMaster) {
   const fs::path plant_fmu = fs::path(DIESEL_AIRPATH_FMU_FILE), mpc_file = kFmuDir.string() + ".fmu";
   const fs::path ssd = scratch().dir / "closed_loop.ssd";
@@ -498,4 +540,32 @@ TEST(HierarchicalMpcFmu, ClosedLoopWithTheAirpathPlantThroughTheMaster) {
   if (fs::exists(kFmuDir / "resources" / "lpv_tables.txt")) {
     for (bool empc : {false, true}) check(empc, "");
   }
+}
+
+// The tuning rule on the shipped table (identified on DieselAirpath, for which the defaults were tuned): it keeps
+// the defaults (scale 1), every judged point contracting within the rule's bound.
+TEST(HierarchicalMpcFmu, AirpathTuningRuleKeepsTheDefaultsOnTheShippedTable) {
+  const std::string path = std::string(DIESELMPC_RESOURCES_DIR) + "/lpv/lpv_tables.txt";
+  if (!std::filesystem::exists(path)) GTEST_SKIP() << path << " not shipped";
+  const hm::LpvTable t = hm::read_lpv_table_file(path);
+  const hm::AirpathMpcParameters defaults;
+  const hm::AirpathTuningResult r = hm::choose_airpath_weights(t, defaults);
+  EXPECT_TRUE(r.satisfied) << "worst contraction " << r.worst_contraction << " at (" << r.worst_i << ", " << r.worst_j << ")";
+  EXPECT_EQ(r.scale, 1.0) << "worst contraction " << r.worst_contraction << " at (" << r.worst_i << ", " << r.worst_j << ")";
+  EXPECT_EQ(hm::airpath_parameter_values(r.parameters), hm::airpath_parameter_values(defaults));
+  std::size_t judged = 0;
+  for (const auto& p : r.points) judged += p.limited ? 0 : 1;
+  EXPECT_GT(judged, r.points.size() / 2);
+  std::printf("airpath tuning rule on the shipped table: scale %g, worst contraction %.4g at (%d, %d), %zu of %zu points judged\n",
+              r.scale, r.worst_contraction, r.worst_i, r.worst_j, judged, r.points.size());
+  // A plant with 100 ms of actuator delay the model lacks: the defaults oscillate (the moves grow), the rule
+  // slows the feedback by 4 and the loop contracts again.
+  hm::AirpathTuningRule slower;
+  slower.delay_samples = 2;
+  const hm::AirpathTuningPoint worst = hm::airpath_contraction(t, 1, 2, defaults, slower);
+  EXPECT_GT(worst.contraction, 1.0);
+  const hm::AirpathTuningResult s = hm::choose_airpath_weights(t, defaults, slower);
+  EXPECT_TRUE(s.satisfied) << s.worst_contraction;
+  EXPECT_EQ(s.scale, 4.0);
+  EXPECT_EQ(s.parameters.R_fb_output, defaults.R_fb_output * 4.0);
 }

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "dieselmpc/calibration/tables.hpp"
+#include "dieselmpc/hierarchicalmpc/airpath_parameters.hpp"
 #include "dieselmpc/hierarchicalmpc/hierarchical_controller.hpp"
 #include "dieselmpc/fmu/export_unit.hpp"
 #include "dieselmpc/lpv/lpv_file.hpp"
@@ -134,6 +135,10 @@ class HierarchicalMpcUnit final : public Unit {
         .description("feedforward part of the VGT command, % open");
     d.boolean("airpath_limited", diagnostics_.airpath_limited).output().initial_depends_on({}).depends_on_nothing()
         .description("an actuator command sits at its position limit: the adjusted targets may be out of reach");
+    // The airpath MPC's weights and rate limits (issue 14 item 3), from the library's table and bound to
+    // parameters_.airpath; declared last so the value references above stay what they were.
+    for (const AirpathParameter& a : airpath_parameters())
+      parameter(d, a.name, a.bind(parameters_.airpath)).unit(a.unit).min(a.min).description(a.description);
   }
 
   void enter_initialization_mode(const Experiment&) override { build(); }
