@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <stdexcept>
 #include <string>
 
@@ -165,6 +166,28 @@ void SgdMomentum::step(Mlp& net, const Gradients& g, float lr) {
   first_ = false;
 }
 
+Adam::Adam(const Mlp& net, float beta1, float beta2, float eps)
+    : beta1_(beta1), beta2_(beta2), eps_(eps), m_(Gradients::like(net)), v_(Gradients::like(net)) {}
+
+void Adam::step(Mlp& net, const Gradients& g, float lr) {
+  ++t_;
+  const float c1 = 1.0f - static_cast<float>(std::pow(static_cast<double>(beta1_), static_cast<double>(t_)));
+  const float c2 = 1.0f - static_cast<float>(std::pow(static_cast<double>(beta2_), static_cast<double>(t_)));
+  const float step = lr / c1, root_c2 = std::sqrt(c2);
+  auto update = [&](auto& p, const auto& grad, auto& m, auto& v) {
+    m = beta1_ * m + (1.0f - beta1_) * grad;
+    v = beta2_ * v + (1.0f - beta2_) * grad.cwiseProduct(grad);
+    // p -= lr/c1 * m / (sqrt(v)/sqrt(c2) + eps), PyTorch's order of operations
+    p.array() -= step * m.array() / (v.array().sqrt() / root_c2 + eps_);
+  };
+  for (std::size_t l = 0; l < net.layers(); ++l) {
+    update(net.W[l], g.W[l], m_.W[l], v_.W[l]);
+    update(net.b[l], g.b[l], m_.b[l], v_.b[l]);
+  }
+}
+
+const char* to_string(Optimizer o) { return o == Optimizer::Adam ? "adam" : "sgd"; }
+
 float step_lr(float lr0, std::size_t epoch, std::size_t step_size, float gamma) {
   if (step_size == 0) return lr0;
   float lr = lr0;
@@ -183,7 +206,9 @@ std::vector<EpochStats> train(Mlp& net, const MatrixXf& X, const MatrixXf& Y, co
   if (opts.batch == 0) throw std::invalid_argument("train: batch size must be positive");
 
   Rng shuffle_rng(opts.seed, RngStream::Shuffle);
-  SgdMomentum opt(net, opts.momentum);
+  SgdMomentum sgd(net, opts.optimizer == Optimizer::Sgd ? opts.momentum : 0.0f);
+  std::optional<Adam> adam;
+  if (opts.optimizer == Optimizer::Adam) adam.emplace(net, opts.adam_beta1, opts.adam_beta2, opts.adam_eps);
   Workspace ws;
   Gradients g = Gradients::like(net);
   MatrixXf xb, yb, dY;
@@ -212,7 +237,10 @@ std::vector<EpochStats> train(Mlp& net, const MatrixXf& X, const MatrixXf& Y, co
                                  std::to_string(epoch + 1) + " (learning rate too high, or bad data)");
       loss_sum += static_cast<double>(loss) * static_cast<double>(m);
       backward(net, xb, dY, ws, g);
-      opt.step(net, g, lr);
+      if (adam)
+        adam->step(net, g, lr);
+      else
+        sgd.step(net, g, lr);
     }
     EpochStats s;
     s.epoch = epoch + 1;

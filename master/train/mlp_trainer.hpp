@@ -73,16 +73,34 @@ private:
   Gradients buf_;
 };
 
+// Adam, PyTorch semantics (torch.optim.Adam, amsgrad=False, weight_decay=0): m = b1 m + (1-b1) g,
+// v = b2 v + (1-b2) g^2, p -= lr * (m / (1-b1^t)) / (sqrt(v / (1-b2^t)) + eps), t counted from 1.
+class Adam {
+public:
+  Adam(const Mlp& net, float beta1, float beta2, float eps);
+  void step(Mlp& net, const Gradients& g, float lr);
+
+private:
+  float beta1_, beta2_, eps_;
+  long t_ = 0;
+  Gradients m_, v_;
+};
+
 // StepLR: lr0 * gamma^floor(epoch / step_size), epoch counted from 0.
 float step_lr(float lr0, std::size_t epoch, std::size_t step_size, float gamma);
 
+enum class Optimizer { Sgd, Adam };
+const char* to_string(Optimizer o);  // "sgd", "adam"
+
 struct TrainOptions {
+  Optimizer optimizer = Optimizer::Sgd;  // the paper's; `momentum` applies to SGD, the adam_* to Adam
   std::size_t epochs = 1000;
   std::size_t batch = 40;
   float lr = 1e-4f;
   float momentum = 0.9f;
   std::size_t lr_step = 100;
   float lr_gamma = 0.5f;
+  float adam_beta1 = 0.9f, adam_beta2 = 0.999f, adam_eps = 1e-8f;  // PyTorch's defaults
   std::uint64_t seed = 1;
 };
 
