@@ -7,7 +7,7 @@ add_library(dmpc_nn STATIC
   src/mlp_inference.cpp)
 add_library(dieselmpc::emissionsnn ALIAS dmpc_nn)
 target_include_directories(dmpc_nn PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(dmpc_nn PUBLIC dieselmpc::nnweights)  # the weights file format (lib/nnweights)
+target_link_libraries(dmpc_nn PUBLIC dieselmpc::nnweights dieselmpc::signals)  # the weights file format (lib/nnweights); contract.hpp's names
 target_compile_features(dmpc_nn PUBLIC cxx_std_20)
 # Linked into a shared object (the FMU).
 set_target_properties(dmpc_nn PROPERTIES POSITION_INDEPENDENT_CODE ON)

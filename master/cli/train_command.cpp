@@ -12,7 +12,8 @@ const char* kUsage = R"(usage: dieselmpc train --steady-state FILE --transient F
 Trains the EmissionsNN with the procedure of the paper (Sec. 2.1): normalised cross-covariance table
 (Table 1), input selection, Mahalanobis outlier removal of transient points against the steady-state
 set, 70/15/15 split, steady-state training points repeated 7x, z-score normalisation, MLP with ReLU,
-MSE loss, SGD with momentum and StepLR. Writes the weights file and a report (Markdown, CSV, SVG).
+MSE loss, StepLR; the optimiser is Adam (the paper's SGD with momentum: --paper-optimizer).
+Writes the weights file and a report (Markdown, CSV, SVG).
 
 data:
   --steady-state FILE     steady-state dataset (CSV, header row of names, unit row or .units sidecar)
@@ -22,6 +23,9 @@ data:
   --outputs A,B,...       outputs [NOx,soot]
   --map NAME=COLUMN       read model name NAME from CSV column COLUMN (repeatable, or comma list)
   --inputs A,B,...        use exactly these inputs (skips the selection rule; table still reported)
+  --input-set fmu|selection  without --inputs: fmu = the EmissionsNN FMU's 10 declared inputs (its contract;
+                          the rule's verdict is reported beside them), selection = whatever the rule keeps
+                          (a network for another FMU; EmissionsNN refuses a different set) [fmu]
   --xcov-threshold T      keep a candidate if in every dataset max |r| over outputs >= T [0.05]
   --epsilon E             Mahalanobis threshold; 0 disables the removal [sqrt(chi2 quantile)]
   --outlier-quantile P    chi-square quantile for the default epsilon [0.999]
@@ -30,10 +34,13 @@ data:
 network and optimiser:
   --hidden A,B,...        hidden layer sizes [1024,512,32]
   --output-activation X   linear | relu (the output layer; see docs/emissionsnn.md) [linear]
-  --epochs N [1000]  --batch N [40]  --lr X [1e-4]  --momentum X [0.9]
-  --lr-step N [1000]  --lr-gamma X [0.5]  --seed N [1]
-  --paper-lr-schedule     the paper's StepLR (lr halved every 100 epochs; same as --lr-step 100). The default
-                          keeps lr 1e-4 for the 1000 epochs: about half the test error (docs/emissionsnn.md)
+  --optimizer sgd|adam    SGD with momentum (the paper's) or Adam (betas 0.9, 0.999, eps 1e-8) [adam]
+  --epochs N [600]  --batch N [40]  --lr X [1e-3]  --momentum X (SGD) [0.9]
+  --lr-step N [100]  --lr-gamma X [0.5]  --seed N [1]
+  --paper-optimizer       the paper's optimiser and schedule: SGD lr 1e-4 momentum 0.9, lr halved every 100
+                          epochs, 1000 epochs (options after it override). The default, Adam lr 1e-3 under the
+                          same StepLR for 600 epochs, reaches a fraction of its error (docs/emissionsnn.md)
+  --paper-lr-schedule     the paper's StepLR (same as --lr-step 100 --lr-gamma 0.5; the default's too)
 output:
   --out DIR               report folder [train-out]
   --weights FILE          weights file [DIR/emissions_nn.weights]
@@ -67,6 +74,16 @@ Command train_command(CLI::App& root) {
   value(*app, "--candidates", [&cfg](const std::string& s) { cfg.candidates = parse_list(s); });
   value(*app, "--outputs", [&cfg](const std::string& s) { cfg.outputs = parse_list(s); });
   value(*app, "--inputs", [&cfg](const std::string& s) { cfg.forced_inputs = parse_list(s); });
+  value(*app, "--input-set", [&cfg](const std::string& v) {
+    if (v == "fmu") cfg.input_set = train::TrainConfig::InputSet::Contract;
+    else if (v == "selection") cfg.input_set = train::TrainConfig::InputSet::Selection;
+    else throw UsageError("--input-set: expected fmu or selection, got '" + v + "'");
+  });
+  value(*app, "--optimizer", [&cfg](const std::string& v) {
+    if (v == "sgd") cfg.opts.optimizer = train::Optimizer::Sgd;
+    else if (v == "adam") cfg.opts.optimizer = train::Optimizer::Adam;
+    else throw UsageError("--optimizer: expected sgd or adam, got '" + v + "'");
+  });
   value(*app, "--map", [&cfg](const std::string& s) {
     for (const auto& m : parse_list(s))
       for (auto& p : train::parse_pairs("--map", m, "NAME=COLUMN")) cfg.column_map.push_back(std::move(p));
@@ -117,6 +134,7 @@ Command train_command(CLI::App& root) {
     cfg.opts.momentum = parse_number<float>("--momentum", s);
     if (cfg.opts.momentum < 0 || cfg.opts.momentum >= 1) throw UsageError("--momentum must be in [0, 1)");
   });
+  flag(*app, "--paper-optimizer", [&cfg] { train::paper_optimizer(cfg.opts); });
   flag(*app, "--paper-lr-schedule", [&cfg] {
     cfg.opts.lr_step = 100;
     cfg.opts.lr_gamma = 0.5f;

@@ -178,7 +178,26 @@ void run_evaluation(const TrainCommandOptions& o, std::ostream& log) {
 
 }  // namespace
 
-TrainCommandOptions::TrainCommandOptions() { config.opts.lr_step = 1000; }  // the library's TrainOptions keep the paper's 100
+// The command's optimiser (issue 12, docs/emissionsnn.md "Optimiser"): Adam lr 1e-3 under the paper's StepLR
+// (halved every 100 epochs) for 600 epochs. The library's TrainOptions keep the paper's SGD; --paper-optimizer
+// (paper_optimizer()) restores it on the command line.
+TrainCommandOptions::TrainCommandOptions() {
+  config.opts.optimizer = Optimizer::Adam;
+  config.opts.lr = 1e-3f;
+  config.opts.lr_step = 100;
+  config.opts.lr_gamma = 0.5f;
+  config.opts.epochs = 600;
+}
+
+void paper_optimizer(TrainOptions& o) {
+  const TrainOptions paper;  // the library's defaults are the paper's
+  o.optimizer = paper.optimizer;
+  o.lr = paper.lr;
+  o.momentum = paper.momentum;
+  o.lr_step = paper.lr_step;
+  o.lr_gamma = paper.lr_gamma;
+  o.epochs = paper.epochs;
+}
 
 int run(const TrainCommandOptions& o) {
   const TrainConfig& cfg = o.config;

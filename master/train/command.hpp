@@ -13,7 +13,7 @@
 namespace dieselmpc::train {
 
 struct TrainCommandOptions {
-  TrainCommandOptions();        // the command's defaults (lr kept for the 1000 epochs, docs/emissionsnn.md)
+  TrainCommandOptions();        // the command's defaults (Adam, docs/emissionsnn.md "Optimiser")
   TrainConfig config;           // data, network, optimiser, output, command line
   bool evaluate = false;        // evaluation of config.weights instead of training
   std::filesystem::path truth_steady, truth_transient;  // empty: <dataset>_truth.csv
@@ -21,6 +21,9 @@ struct TrainCommandOptions {
   std::string coverage_component = "nn";
   std::vector<std::pair<std::string, std::string>> coverage_map;  // input -> run-file column
 };
+
+// The paper's optimiser and schedule (SGD lr 1e-4 momentum 0.9, StepLR 100 x0.5, 1000 epochs; `--paper-optimizer`).
+void paper_optimizer(TrainOptions& options);
 
 // Exit status 0, or 1 on a failure while running (message on stderr); refused options are thrown as UsageError.
 int run(const TrainCommandOptions& options);

@@ -1,5 +1,6 @@
 #include "train/train_pipeline.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <fstream>
@@ -36,6 +37,16 @@ std::string file_crc(const std::filesystem::path& p) {
   char b[16];
   std::snprintf(b, sizeof b, "%08x", nn::crc32(bytes));
   return b;
+}
+
+// "SGD lr 0.0001 momentum 0.9", "Adam lr 0.001 betas 0.9,0.999 eps 1e-08"
+std::string optimizer_text(const TrainOptions& o) {
+  std::ostringstream s;
+  if (o.optimizer == Optimizer::Adam)
+    s << "Adam lr " << o.lr << " betas " << o.adam_beta1 << "," << o.adam_beta2 << " eps " << o.adam_eps;
+  else
+    s << "SGD lr " << o.lr << " momentum " << o.momentum;
+  return s.str();
 }
 
 void write_text(const std::filesystem::path& p, const std::string& text) {
@@ -147,7 +158,40 @@ PreparedData prepare_data(const TrainConfig& cfg, std::ostream& log) {
     res.xcov.value.push_back(std::move(d));
   }
   res.selection = select_inputs(res.xcov, cfg.xcov_threshold);
-  res.inputs = cfg.forced_inputs.empty() ? res.selection.kept : cfg.forced_inputs;
+  if (!cfg.forced_inputs.empty()) {
+    res.inputs = cfg.forced_inputs;
+    res.inputs_basis = "given by --inputs";
+  } else if (cfg.input_set == TrainConfig::InputSet::Selection) {
+    res.inputs = res.selection.kept;
+    res.inputs_basis = "the selection rule's (--input-set selection)";
+    if (std::set<std::string>(res.inputs.begin(), res.inputs.end()) !=
+        std::set<std::string>(cfg.contract_inputs.begin(), cfg.contract_inputs.end()))
+      log << "train: warning: the selection rule keeps " << res.inputs.size() << " inputs (" << join(res.inputs, ", ")
+          << "), not the EmissionsNN FMU's " << cfg.contract_inputs.size() << " (" << join(cfg.contract_inputs, ", ")
+          << "): that FMU will refuse these weights (use them with an FMU that declares these inputs)\n";
+  } else {
+    for (const auto& n : cfg.contract_inputs)
+      if (std::find(cfg.candidates.begin(), cfg.candidates.end(), n) == cfg.candidates.end())
+        throw std::runtime_error("train: the EmissionsNN FMU's input '" + n + "' is not among the candidates (" +
+                                 join(cfg.candidates, ", ") + "): the FMU takes exactly " + join(cfg.contract_inputs, ", ") +
+                                 "; add it to --candidates (or --map it to your column), or pass --input-set selection "
+                                 "or --inputs for a network meant for another FMU");
+    res.inputs = cfg.contract_inputs;
+    std::vector<std::string> extra, missing;
+    for (const auto& n : res.selection.kept)
+      if (std::find(res.inputs.begin(), res.inputs.end(), n) == res.inputs.end()) extra.push_back(n);
+    for (const auto& n : res.inputs)
+      if (std::find(res.selection.kept.begin(), res.selection.kept.end(), n) == res.selection.kept.end()) missing.push_back(n);
+    res.inputs_basis = "the EmissionsNN FMU's contract (--input-set fmu); ";
+    if (extra.empty() && missing.empty()) {
+      res.inputs_basis += "the selection rule alone keeps the same set";
+    } else {
+      res.inputs_basis += "the selection rule alone would keep " + std::to_string(res.selection.kept.size()) + " (" +
+                          (extra.empty() ? "" : "adding " + join(extra, ", ")) + (extra.empty() || missing.empty() ? "" : "; ") +
+                          (missing.empty() ? "" : "dropping " + join(missing, ", ")) + "), which the FMU would refuse";
+      log << "train: note: " << res.inputs_basis << '\n';
+    }
+  }
   if (res.inputs.empty()) throw std::runtime_error("train: no input passes the selection rule (lower --xcov-threshold)");
   log << "train: inputs (" << res.inputs.size() << "): " << join(res.inputs, ", ");
   if (cfg.forced_inputs.empty())
@@ -236,8 +280,7 @@ TrainResult run_training(const TrainConfig& cfg, std::ostream& log) {
   std::string arch;
   for (auto s : sizes) arch += (arch.empty() ? "" : "-") + std::to_string(s);
   log << "train: " << arch << " ReLU (output " << nn::to_string(cfg.output_activation) << "), " << cfg.opts.epochs
-      << " epochs, batch " << cfg.opts.batch << ", SGD lr " << cfg.opts.lr << " momentum " << cfg.opts.momentum
-      << ", lr x" << cfg.opts.lr_gamma << " every " << cfg.opts.lr_step << " epochs, seed " << cfg.opts.seed << '\n';
+      << " epochs, batch " << cfg.opts.batch << ", " << optimizer_text(cfg.opts) << ", lr x" << cfg.opts.lr_gamma << " every " << cfg.opts.lr_step << " epochs, seed " << cfg.opts.seed << '\n';
   const auto t0 = std::chrono::steady_clock::now();
   ProgressFn progress;
   if (cfg.verbose)
@@ -267,13 +310,17 @@ TrainResult run_training(const TrainConfig& cfg, std::ostream& log) {
   prov("seed", std::to_string(cfg.opts.seed));
   prov("dataset_steady_state", cfg.steady_csv.filename().string() + " rows " + std::to_string(res.ss_rows) + " crc32 " + file_crc(cfg.steady_csv));
   prov("dataset_transient", cfg.transient_csv.filename().string() + " rows " + std::to_string(res.ts_rows) + " crc32 " + file_crc(cfg.transient_csv));
-  prov("selection", "min over datasets of max |xcov| >= " + fmt("%g", cfg.xcov_threshold) + (cfg.forced_inputs.empty() ? "" : " (overridden by --inputs)") +
+  prov("selection", "min over datasets of max |xcov| >= " + fmt("%g", cfg.xcov_threshold) + "; inputs " + res.inputs_basis +
                         "; dropped " + (res.selection.dropped.empty() ? "none" : join(res.selection.dropped)));
   prov("outliers", "mahalanobis epsilon " + fmt("%.6g", res.epsilon) + " removed " + std::to_string(res.ts_removed));
   prov("split", "train/val/test transient " + std::to_string(res.ts_split.train) + "/" + std::to_string(res.ts_split.val) + "/" +
                     std::to_string(res.ts_split.test) + " steady " + std::to_string(res.ss_split.train) + "/" +
                     std::to_string(res.ss_split.val) + "/" + std::to_string(res.ss_split.test) + " ss_repeat " + std::to_string(cfg.ss_repeat));
-  prov("optimizer", "sgd lr " + fmt("%g", cfg.opts.lr) + " momentum " + fmt("%g", cfg.opts.momentum) + " steplr " +
+  prov("optimizer", std::string(to_string(cfg.opts.optimizer)) + " lr " + fmt("%g", cfg.opts.lr) +
+                        (cfg.opts.optimizer == Optimizer::Adam
+                             ? " betas " + fmt("%g", cfg.opts.adam_beta1) + "," + fmt("%g", cfg.opts.adam_beta2) + " eps " + fmt("%g", cfg.opts.adam_eps)
+                             : " momentum " + fmt("%g", cfg.opts.momentum)) +
+                        " steplr " +
                         std::to_string(cfg.opts.lr_step) + " gamma " + fmt("%g", cfg.opts.lr_gamma) + " batch " +
                         std::to_string(cfg.opts.batch) + " epochs " + std::to_string(cfg.opts.epochs) + " loss mse");
   if (!res.history.empty())
@@ -409,12 +456,11 @@ TrainResult run_training(const TrainConfig& cfg, std::ostream& log) {
        << "- transient data: `" << cfg.transient_csv.string() << "` (" << res.ts_rows << " rows)\n"
        << "- network: " << arch << ", hidden ReLU, output " << nn::to_string(cfg.output_activation) << ", "
        << w.parameter_count() << " parameters; weights: `" << res.weights.string() << "`\n"
-       << "- seed " << cfg.opts.seed << "; " << cfg.opts.epochs << " epochs, batch " << cfg.opts.batch << ", SGD lr "
-       << cfg.opts.lr << " momentum " << cfg.opts.momentum << ", StepLR " << cfg.opts.lr_step << " x" << cfg.opts.lr_gamma << "\n\n";
+       << "- seed " << cfg.opts.seed << "; " << cfg.opts.epochs << " epochs, batch " << cfg.opts.batch << ", "
+       << optimizer_text(cfg.opts) << ", StepLR " << cfg.opts.lr_step << " x" << cfg.opts.lr_gamma << "\n\n";
     md << "## Normalised zero-lag cross-covariance (paper Table 1)\n\n" << xcov_md << "\n";
     md << "Selection rule: keep a candidate when in every dataset its largest |r| over the outputs is at least "
-       << cfg.xcov_threshold << " (score = that minimum)." << (cfg.forced_inputs.empty() ? "" : " Overridden: --inputs given.")
-       << " Inputs: " << join(res.inputs, ", ") << ".\n\n";
+       << cfg.xcov_threshold << " (score = that minimum). Inputs: " << join(res.inputs, ", ") << " (" << res.inputs_basis << ").\n\n";
     md << "## Data\n\n- Mahalanobis outlier removal of transient points against the steady-state inputs, epsilon = "
        << fmt("%.4g", res.epsilon) << (cfg.epsilon ? "" : (" (sqrt of the chi-square " + fmt("%g", cfg.outlier_quantile) + " quantile, " + std::to_string(d) + " dof)"))
        << ": removed " << res.ts_removed << " of " << res.ts_rows << ".\n"

@@ -11,6 +11,7 @@
 #include <utility>
 #include <vector>
 
+#include "dieselmpc/emissionsnn/contract.hpp"
 #include "dieselmpc/nnweights/weights_file.hpp"
 #include "train/data_prep.hpp"
 #include "train/mlp_trainer.hpp"
@@ -33,6 +34,13 @@ struct TrainConfig {
   // model name -> CSV column, for data whose columns are named differently.
   std::vector<std::pair<std::string, std::string>> column_map;
   std::vector<std::string> forced_inputs;  // non-empty: use these, skip the selection rule
+  // Without forced_inputs, which inputs the network takes (docs/emissionsnn.md, "Input contract"):
+  //  - Contract (default): `contract_inputs`, the EmissionsNN FMU's declared inputs, whatever the selection
+  //    rule keeps (its verdict is reported beside them), so the weights are ones the FMU loads;
+  //  - Selection: the rule's set (a network for another FMU; the EmissionsNN FMU refuses a different set).
+  enum class InputSet { Contract, Selection };
+  InputSet input_set = InputSet::Contract;
+  std::vector<std::string> contract_inputs = nn::emissions_nn_input_names();
 
   double xcov_threshold = 0.05;
   std::optional<double> epsilon;           // Mahalanobis threshold; unset: sqrt(chi2 quantile); 0: off
@@ -50,6 +58,7 @@ struct TrainResult {
   XcovTable xcov;
   Selection selection;
   std::vector<std::string> inputs;  // the selected inputs, in weights order
+  std::string inputs_basis;         // why these: "--inputs", the rule, or the FMU contract (and the rule's verdict)
   double epsilon = 0.0;
   std::size_t ts_rows = 0, ts_removed = 0, ss_rows = 0;
   SplitSizes ts_split, ss_split;

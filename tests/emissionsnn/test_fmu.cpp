@@ -14,6 +14,7 @@
 #include <map>
 #include <mutex>
 #include <memory>
+#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
@@ -24,6 +25,7 @@
 #include "dieselmpc/nnweights/weights_file.hpp"
 #include "dieselmpc/test_support/fmu_loader.hpp"
 #include "train/mlp_trainer.hpp"
+#include "train/train_pipeline.hpp"
 #include "train/rng.hpp"
 
 #include <unistd.h>
@@ -580,5 +582,78 @@ TEST(EmissionsNnFmu, PackedShippedWeightsLoadFromTheFmusOwnResources) {
     ASSERT_EQ(f.step(t, 0.1), fmi2OK) << f.log.all();
     t += 0.1;
     EXPECT_EQ(f.outputs(), library_predict(inf, p));
+  }
+}
+
+// Issue 14 item 5: a vendor's data whose pilot quantity varies with load passes the selection rule with all
+// 11 candidates. By default `train` keeps the FMU's contract (its 10 declared inputs), so the weights load in
+// EmissionsNN; with --input-set selection it trains on the rule's 11, which the FMU refuses at start with a
+// message naming the counts.
+namespace {
+void write_eleven_candidate_dataset(const fs::path& file, int n, std::uint64_t seed) {
+  tr::Rng rng(seed, tr::RngStream::Synthetic);
+  std::ofstream f(file);
+  f << "p_rail,soi_main,q_main,q_pilot,M_e,N_e,p_im,p_em,maf,u_egr,u_vgt,NOx,soot\n";
+  f << "MPa,deg,mm3/stroke,mm3/stroke,N.m,rpm,kPa,kPa,g/s,%,%,ppm,%\n";
+  for (int i = 0; i < n; ++i) {
+    double z[11], sum = 0;
+    for (double& v : z) sum += (v = 2 * rng.uniform01() - 1);
+    const double x[11] = {120 + 30 * z[0], 5 + 3 * z[1],  100 + 50 * z[2], 1.5 + 0.5 * z[3], 1000 + 500 * z[4], 1300 + 400 * z[5],
+                          200 + 50 * z[6], 220 + 60 * z[7], 300 + 100 * z[8], 40 + 30 * z[9],  60 + 30 * z[10]};
+    for (double v : x) f << v << ',';
+    f << 600 + 80 * sum << ',' << 5 + 0.5 * sum + 0.2 * z[3] << '\n';
+  }
+}
+}  // namespace
+
+TEST(EmissionsNnFmu, TrainKeepsTheFmusInputContractWhenTheRuleKeepsEleven) {
+  const fs::path dir = temp_dir() / "contract";
+  fs::create_directories(dir);
+  write_eleven_candidate_dataset(dir / "steady.csv", 60, 1);
+  write_eleven_candidate_dataset(dir / "transient.csv", 200, 2);
+  tr::TrainConfig cfg;
+  cfg.steady_csv = dir / "steady.csv";
+  cfg.transient_csv = dir / "transient.csv";
+  cfg.hidden = {16};
+  cfg.opts.epochs = 2;
+  cfg.epsilon = 0.0;
+  cfg.verbose = false;
+  std::ostringstream log;
+
+  cfg.out_dir = dir / "fmu";
+  const tr::TrainResult kept = tr::run_training(cfg, log);
+  EXPECT_EQ(kept.selection.kept.size(), 11u) << "the rule alone keeps the varying pilot too";
+  std::vector<std::string> declared;
+  for (const auto& [name, unit] : kInputs) declared.push_back(name);
+  EXPECT_EQ(kept.inputs, declared);
+  EXPECT_NE(kept.inputs_basis.find("would keep 11 (adding q_pilot)"), std::string::npos) << kept.inputs_basis;
+  EXPECT_NE(log.str().find("would keep 11 (adding q_pilot)"), std::string::npos) << log.str();
+  {
+    Instance f;
+    ASSERT_EQ(f.set_weights(fs::absolute(kept.weights).string()), fmi2OK);
+    EXPECT_EQ(f.initialize(), fmi2OK) << f.log.all();
+  }
+
+  cfg.out_dir = dir / "selection";
+  cfg.input_set = tr::TrainConfig::InputSet::Selection;
+  const tr::TrainResult rule = tr::run_training(cfg, log);
+  EXPECT_EQ(rule.inputs.size(), 11u);
+  EXPECT_NE(log.str().find("that FMU will refuse these weights"), std::string::npos) << log.str();
+  {
+    Instance f;
+    ASSERT_EQ(f.set_weights(fs::absolute(rule.weights).string()), fmi2OK);
+    EXPECT_NE(f.initialize(), fmi2OK);
+    EXPECT_NE(f.log.all().find("11 inputs"), std::string::npos) << f.log.all();
+  }
+
+  // Data without one of the FMU's inputs: a clear error naming it, not a network the FMU refuses.
+  cfg.input_set = tr::TrainConfig::InputSet::Contract;
+  cfg.candidates = {"p_rail", "soi_main", "q_main", "q_pilot", "M_e", "N_e", "p_im", "p_em", "u_egr", "u_vgt"};
+  try {
+    tr::run_training(cfg, log);
+    ADD_FAILURE() << "expected an error for the missing maf";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("the EmissionsNN FMU's input 'maf' is not among the candidates"), std::string::npos)
+        << e.what();
   }
 }

@@ -81,6 +81,7 @@ tr::TrainConfig small_config(const TempDir& d) {
   cfg.opts.lr = 0.01f;
   cfg.opts.lr_step = 15;
   cfg.verbose = false;
+  cfg.input_set = tr::TrainConfig::InputSet::Selection;  // three-input data: not the EmissionsNN FMU's contract
   return cfg;
 }
 
@@ -249,7 +250,7 @@ TEST(TrainMain, RunsTheProcedureFromTheCommandLine) {
                     o = (d.path / "cli").string();
   std::vector<std::string> args = {"train", "--steady-state", s, "--transient", t, "--out", o,
                                    "--candidates", "p_rail,soi_main,q_pilot,N_e", "--map", "p_rail=Rail_MPa,NOx=NOx_ppm",
-                                   "--hidden=16,8", "--epochs", "3", "--lr", "1e-3", "--seed", "5", "--quiet"};
+                                   "--input-set", "selection", "--hidden=16,8", "--epochs", "3", "--lr", "1e-3", "--seed", "5", "--quiet"};
   std::vector<char*> argv;
   for (auto& a : args) argv.push_back(a.data());
   testing::internal::CaptureStdout();

@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <string>
 
+#include "dieselmpc/emissionsnn/contract.hpp"
 #include "dieselmpc/fmu/export_unit.hpp"
 #include "dieselmpc/signals/signals.hpp"
 
@@ -14,17 +15,22 @@ namespace {
 const char* const kUnitName = "EmissionsNN";
 }
 
-// Names and units are those of the DieselAirpath FMU's outputs (and its u_egr/u_vgt inputs), so that a
-// system file connects plant -> network by name with no unit conversion.
+// The contract (dieselmpc/emissionsnn/contract.hpp): what `dieselmpc train` keeps by default.
 const std::vector<EmissionsNnUnit::Port>& EmissionsNnUnit::input_ports() {
-  static const std::vector<Port> ports{
-      {signals::p_rail, "MPa"}, {signals::soi_main, "deg"}, {signals::q_main, "mm3/stroke"}, {signals::M_e, "N.m"}, {signals::N_e, "rpm"},
-      {signals::p_im, "kPa"},   {signals::p_em, "kPa"},     {signals::maf, "g/s"},           {signals::u_egr, "%"}, {signals::u_vgt, "%"}};
+  static const std::vector<Port> ports = [] {
+    std::vector<Port> v;
+    for (const auto& p : kEmissionsNnInputs) v.push_back({p.name, p.unit});
+    return v;
+  }();
   return ports;
 }
 
 const std::vector<EmissionsNnUnit::Port>& EmissionsNnUnit::output_ports() {
-  static const std::vector<Port> ports{{signals::NOx, "ppm"}, {signals::soot, "%"}};
+  static const std::vector<Port> ports = [] {
+    std::vector<Port> v;
+    for (const auto& p : kEmissionsNnOutputs) v.push_back({p.name, p.unit});
+    return v;
+  }();
   return ports;
 }
 
