@@ -28,7 +28,7 @@ options:
   --provisional-baseline use the provisional envelope of docs/dyno.md instead of calibration tables
   --ramp S               command ramp between steady-state points [3]
   --settle-min S         hold after the ramp before the stability check [15]
-  --settle-max S         a point not stable by then fails [120]
+  --settle-max S         a point not stable by then fails [300]
   --average S            averaging window [30]
   --no-noise             instruments without noise (delays and lags kept)
   --no-align             transient readings as read, not time-aligned by the instruments' t50

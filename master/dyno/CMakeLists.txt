@@ -4,7 +4,7 @@ add_library(dmpc_dyno STATIC envelope.cpp design.cpp sensors.cpp test_cell.cpp p
 add_library(dieselmpc::dyno ALIAS dmpc_dyno)
 target_include_directories(dmpc_dyno PUBLIC ${CMAKE_SOURCE_DIR}/master)
 target_link_libraries(dmpc_dyno PUBLIC dmpc_master dmpc_emissions_physics Threads::Threads dieselmpc::common
-                                PRIVATE dieselmpc::calibration dieselmpc::datadir)
+                                PRIVATE dieselmpc::calibration dieselmpc::cycles dieselmpc::datadir)
 target_compile_features(dmpc_dyno PUBLIC cxx_std_20)
 target_link_libraries(dmpc_dyno PUBLIC dieselmpc::signals)  # the contract's signal names
 target_compile_definitions(dmpc_dyno PRIVATE DIESELMPC_VERSION="${PROJECT_VERSION}")

@@ -100,7 +100,9 @@ int run(const DynoOptions& o) {
     const auto design = steady_state_design(env, dopt);
     FileHeader h = header("steady-state dataset, " + std::to_string(design.size()) + " points");
     h.lines.push_back("design: " + std::to_string(design.back().site) + " speed-load sites (" +
-                      (dopt.idle_site ? "idle at " + fmt("%.0f", env.N_e_min_rpm) + " rpm and zero torque, then " : std::string()) +
+                      (dopt.idle_site ? "idle at " + fmt("%.0f", env.N_e_min_rpm) + " rpm and zero torque, " : std::string()) +
+                      (dopt.low_speed_sites ? "idle at " + fmt("%.0f", env.N_e_idle_rpm) + " rpm, motoring and full load at " +
+                                                  fmt("%.0f", env.N_e_min_rpm) + " rpm, " : std::string()) + "then " +
                       "Halton bases 2/3 over N_e " + fmt("%.0f", env.N_e_min_rpm) + "-" + fmt("%.0f", env.N_e_max_rpm) +
                       " rpm x load: " + fmt("%.0f", 100 * dopt.motoring_share) + " % of the axis at motoring (" +
                       fmt("%g", env.w_inj_overrun_mg) + " mg), " + fmt("%.0f", 100 * dopt.low_load_share) +
@@ -149,12 +151,15 @@ int run(const DynoOptions& o) {
     const TransientProgram program(env, topt);
     FileHeader h = header("transient dataset, " + fmt("%g", duration) + " s at 10 Hz");
     h.lines.push_back("program: seeded random sequence (seed above) of " + std::to_string(program.events().size()) +
-                      " events: tip-ins (+25..80 % load in 0.1-1 s), tip-outs (-25..80 % or to overrun), speed ramps "
-                      "(50-300 rpm/s), actuator moves (EGR +-" + fmt("%g", topt.egr_offset_max_pct) + ", VGT +-" +
-                      fmt("%g", topt.vgt_offset_max_pct) + " %-points around the baseline, or with probability " +
-                      fmt("%g", topt.wide_move_share) + " to a position anywhere in EGR " + fmt("%g", env.u_egr_min_pct) +
-                      "-" + fmt("%g", env.u_egr_max_pct) + " %, VGT " + fmt("%g", env.u_vgt_min_pct) + "-" +
-                      fmt("%g", env.u_vgt_max_pct) + " %); holds 2-12 s");
+                      " events: tip-ins (+25..80 % of the room to full load or to full load, in 0.1-1 s), tip-outs "
+                      "(-25..80 % or to overrun), speed ramps (50-300 rpm/s, N_e " + fmt("%.0f", env.N_e_min_rpm) + "-" +
+                      fmt("%.0f", env.N_e_max_rpm) + " rpm), idle (down to " + fmt("%.0f", env.N_e_min_rpm) + "-" +
+                      fmt("%.0f", env.N_e_idle_rpm) + " rpm at zero torque, actuators moved), actuator moves (EGR +-" +
+                      fmt("%g", topt.egr_offset_max_pct) + ", VGT +-" + fmt("%g", topt.vgt_offset_max_pct) +
+                      " %-points around the baseline, with probability " + fmt("%g", topt.end_stop_share) +
+                      " stepped to an end stop, else with probability " + fmt("%g", topt.wide_move_share) +
+                      " to a position anywhere in EGR " + fmt("%g", env.u_egr_min_pct) + "-" + fmt("%g", env.u_egr_max_pct) +
+                      " %, VGT " + fmt("%g", env.u_vgt_min_pct) + "-" + fmt("%g", env.u_vgt_max_pct) + " %); holds 2-12 s");
     TransientSettings tset;
     tset.time_align = align;
     h.lines.push_back("procedure: commands at every " + fmt("%g", cc.step_s) + " s communication step, channels sampled at " +

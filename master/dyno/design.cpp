@@ -94,12 +94,16 @@ std::vector<SteadyPoint> steady_state_design(const Envelope& env, const SteadyDe
     return std::min(1.0, (h - h_0) / (h_1 - h_0));
   };
   std::vector<Site> s(sites);
-  const std::size_t first_halton = opt.idle_site ? 1 : 0;
-  if (opt.idle_site) {
-    const double N = env.N_e_min_rpm, w_idle = env.fuel_idle_mg(N), lo = env.fuel_min_mg(N);
-    // r of the zero-torque fuel in the overrun band (fuel_at is linear there).
-    s[0] = {N, std::clamp(-(lo - w_idle) / (lo - env.w_inj_overrun_mg), -1.0, 0.0)};
+  std::vector<Site> fixed;
+  if (opt.idle_site) fixed.push_back({env.N_e_min_rpm, env.idle_load_fraction(env.N_e_min_rpm)});
+  if (opt.low_speed_sites) {
+    if (env.N_e_idle_rpm > env.N_e_min_rpm + 1 && env.N_e_idle_rpm < env.N_e_max_rpm)
+      fixed.push_back({env.N_e_idle_rpm, env.idle_load_fraction(env.N_e_idle_rpm)});
+    fixed.push_back({env.N_e_min_rpm, -1.0});  // motoring
+    fixed.push_back({env.N_e_min_rpm, 1.0});   // full load
   }
+  const std::size_t first_halton = std::min(fixed.size(), sites);
+  for (std::size_t i = 0; i < first_halton; ++i) s[i] = fixed[i];
   for (std::size_t i = first_halton; i < sites; ++i) {
     // Halton points from index 1 (index 0 is the corner (0, 0)).
     const std::size_t k = i + 1 - first_halton;
@@ -143,6 +147,20 @@ TransientProgram::TransientProgram(const Envelope& env, const TransientOptions& 
   events_.push_back({0.0, "start at " + fmt("%.0f", N) + " rpm, " + fmt("%.0f", 100 * r) + " % load, baseline actuators"});
   t = std::min(opt.initial_hold_s, opt.duration_s);
   add(t, N, r, de, dv);
+  bool end_stop = false;  // the current move sends an actuator to an end stop (stepped, not ramped)
+  // One actuator's new offset from the baseline: reset, kept, near the baseline, anywhere in the travel, or
+  // to an end stop (an offset of a whole travel past it, so it stays there through load and speed changes).
+  auto move = [&](double cur, double span, double lo, double hi, double base) {
+    const double q = u.next();
+    if (q < 0.25) return 0.0;
+    if (q < 0.4) return cur;
+    if (u.next() < opt.end_stop_share) {
+      end_stop = true;
+      return u.next() < 0.5 ? lo - (hi - lo) - base : hi + (hi - lo) - base;
+    }
+    if (u.next() < opt.wide_move_share) return u.in(lo, hi) - base;  // as an offset, kept through load changes
+    return u.in(-span, span);
+  };
   while (t < opt.duration_s) {
     const double pick = u.next();
     std::string what;
@@ -162,6 +180,18 @@ TransientProgram::TransientProgram(const Envelope& env, const TransientOptions& 
       what = (to < 0 ? std::string("tip-out to overrun") : "tip-out to " + fmt("%.0f", 100 * to) + " % load") +
              " in " + fmt("%.2f", ramp) + " s";
       r = to;
+    } else if (pick < opt.tip_in_share + opt.tip_out_share + opt.speed_ramp_share + opt.idle_share &&
+               pick >= opt.tip_in_share + opt.tip_out_share + opt.speed_ramp_share) {  // to idle, actuators moved there
+      const double n_top = std::clamp(env.N_e_idle_rpm, n_lo, n_hi);
+      const double to = u.in(n_lo, n_top);
+      const double rate = u.in(50, 300);
+      ramp = std::max(std::fabs(to - N) / rate, u.in(0.1, 1.0));
+      N = to;
+      r = env.idle_load_fraction(N);
+      de = move(de, opt.egr_offset_max_pct, env.u_egr_min_pct, env.u_egr_max_pct, env.u_egr_base_pct(N, env.fuel_at(N, r)));
+      dv = move(dv, opt.vgt_offset_max_pct, env.u_vgt_min_pct, env.u_vgt_max_pct, env.u_vgt_base_pct(N, env.fuel_at(N, r)));
+      what = "to idle at " + fmt("%.0f", N) + " rpm in " + fmt("%.2f", ramp) + " s, actuators EGR " + fmt("%+.1f", de) +
+             " / VGT " + fmt("%+.1f", dv) + " %-points from the baseline";
     } else if (pick < opt.tip_in_share + opt.tip_out_share + opt.speed_ramp_share) {  // speed ramp at a dyno rate, load kept or changed on the way
       double to = N;
       while (std::fabs(to - N) < 150) to = u.in(n_lo, n_hi);
@@ -173,17 +203,12 @@ TransientProgram::TransientProgram(const Envelope& env, const TransientOptions& 
       N = to;
     } else {  // actuator move: each kept, reset to the baseline, moved near it or anywhere in the travel
       const double fuel = env.fuel_at(N, r);
-      auto move = [&](double cur, double span, double lo, double hi, double base) {
-        const double q = u.next();
-        if (q < 0.25) return 0.0;
-        if (q < 0.4) return cur;
-        if (u.next() < opt.wide_move_share) return u.in(lo, hi) - base;  // as an offset, kept through load changes
-        return u.in(-span, span);
-      };
+      end_stop = false;
       de = move(de, opt.egr_offset_max_pct, env.u_egr_min_pct, env.u_egr_max_pct, env.u_egr_base_pct(N, fuel));
       dv = move(dv, opt.vgt_offset_max_pct, env.u_vgt_min_pct, env.u_vgt_max_pct, env.u_vgt_base_pct(N, fuel));
-      ramp = u.in(0.05, 0.5);
-      what = "actuator move to EGR " + fmt("%+.1f", de) + " / VGT " + fmt("%+.1f", dv) + " %-points from the baseline";
+      ramp = end_stop ? u.in(0.01, 0.05) : u.in(0.05, 0.5);
+      what = "actuator move to EGR " + fmt("%+.1f", de) + " / VGT " + fmt("%+.1f", dv) + " %-points from the baseline" +
+             (end_stop ? " (end stop, step)" : "");
     }
     const double hold = u.in(2.0, 12.0);
     if (t >= opt.duration_s) break;

@@ -38,6 +38,10 @@ struct SteadyDesignOptions {
   double low_load_share = 0.12;
   double full_load_share = 0.08;
   bool idle_site = true;  // site 1 is idle: lowest speed, zero brake torque (Envelope::fuel_idle_mg)
+  // The low-speed edge the cycles visit (their idle and the FTP's negative speeds below it): besides the idle
+  // site, idle at the warm idle speed (Envelope::N_e_idle_rpm, when above the lowest speed), motoring and full
+  // load at the lowest speed. The ECU's maps (main SOI, rail pressure) take their lowest values there.
+  bool low_speed_sites = true;
 };
 
 struct SteadyPoint {
@@ -68,8 +72,16 @@ struct TransientOptions {
   double egr_offset_max_pct = 15;
   double vgt_offset_max_pct = 12;
   double wide_move_share = 0.5;
-  // Event mix (shares of tip-in, tip-out, speed ramp; the rest are actuator moves).
-  double tip_in_share = 0.24, tip_out_share = 0.20, speed_ramp_share = 0.20;
+  // A share of the moved actuators goes to an end stop of the travel (EGR 0 or 100 %, VGT 20 or 100 %) in a
+  // step of 0.01-0.05 s: the closed loop's controllers saturate the valves in single steps, and the EGR
+  // actuator's second-order response then overshoots past the stop (effective position below 0 or above
+  // 100 %), which the position feedback records.
+  double end_stop_share = 0.25;
+  // Event mix (shares of tip-in, tip-out, speed ramp, idle; the rest are actuator moves). An idle event ramps
+  // the speed down to a speed between the envelope's lowest and the warm idle (Envelope::N_e_idle_rpm) at zero
+  // brake torque and moves the actuators there as an actuator move does: the cycles spend a third of their
+  // time at idle, under every controller's positions.
+  double tip_in_share = 0.22, tip_out_share = 0.18, speed_ramp_share = 0.16, idle_share = 0.10;
 };
 
 struct TransientEvent {

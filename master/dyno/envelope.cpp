@@ -2,9 +2,13 @@
 
 #include <algorithm>
 #include <array>
+#include <cstdio>
+#include <cmath>
 #include <memory>
 #include <stdexcept>
 
+#include "cycles/from_calibration.hpp"
+#include "cycles/shipped_scenario.hpp"
 #include "dieselmpc/calibration/tables.hpp"
 
 namespace dieselmpc::dyno {
@@ -14,6 +18,10 @@ double Envelope::fuel_at(double N_e_rpm, double r) const {
   const double lo = fuel_min_mg(N_e_rpm);
   if (r < 0) return lo + (-r) * (w_inj_overrun_mg - lo);
   return lo + r * (fuel_max_mg(N_e_rpm) - lo);
+}
+double Envelope::idle_load_fraction(double N) const {
+  const double w_idle = fuel_idle_mg(N), lo = fuel_min_mg(N);
+  return std::clamp(-(lo - w_idle) / (lo - w_inj_overrun_mg), -1.0, 0.0);
 }
 double Envelope::clamp_egr(double u) const { return std::clamp(u, u_egr_min_pct, u_egr_max_pct); }
 double Envelope::clamp_vgt(double u) const { return std::clamp(u, u_vgt_min_pct, u_vgt_max_pct); }
@@ -61,8 +69,25 @@ Envelope calibration_envelope(const std::filesystem::path& dir) {
   e.source = "calibration tables " + (shown / calibrate::kFullLoadFile).string() + ", " +
              (shown / calibrate::kTorqueFuelFile).string() + ", " + (shown / calibrate::kBaselineFile).string() +
              " (made by: " + full->header().command + ", version " + full->header().version + ")";
-  e.N_e_min_rpm = std::max(600.0, std::max(full->N_e_min_rpm(), base->N_e_axis_rpm().front()));
+  // The lowest speed: the shipped cycles denormalised on this calibration at the warm idle, as `dieselmpc
+  // paper` runs them (their reference speeds are what the plant's dyno speed follows in closed loop).
+  e.N_e_idle_rpm = cycles::kDefaultIdle_rpm;
+  e.N_e_cycles_min_rpm = e.N_e_idle_rpm;
+  for (auto which : {cycles::ShippedScenario::Whtc, cycles::ShippedScenario::Ftp}) {
+    cycles::ShippedScenarioOptions so;
+    so.calibration_dir = dir;
+    so.idle_rpm = e.N_e_idle_rpm;
+    const cycles::Scenario sc = cycles::make_shipped_scenario(which, so);
+    for (double n : sc.N_e_rpm) e.N_e_cycles_min_rpm = std::min(e.N_e_cycles_min_rpm, n);
+  }
+  const double lowest = std::floor(e.N_e_cycles_min_rpm / kLowSpeedMargin_rpm) * kLowSpeedMargin_rpm - kLowSpeedMargin_rpm;
+  e.N_e_min_rpm = std::max(lowest, std::max(full->N_e_min_rpm(), base->N_e_axis_rpm().front()));
   e.N_e_max_rpm = std::min(2000.0, std::min(full->N_e_max_rpm(), base->N_e_axis_rpm().back()));
+  char speeds[160];
+  std::snprintf(speeds, sizeof speeds, "; speeds %.0f-%.0f rpm (the WHTC's and FTP's lowest reference speed %.1f rpm "
+                "at idle %.0f rpm, rounded down, less %.0f rpm)", e.N_e_min_rpm, e.N_e_max_rpm, e.N_e_cycles_min_rpm,
+                e.N_e_idle_rpm, kLowSpeedMargin_rpm);
+  e.source += speeds;
   e.fuel_max_mg = [full](double n) { return full->fuel_max_mg(n); };
   // Lowest fuelled load: the fuel of a small positive brake torque (5 % of the full-load torque) on the
   // calibrated torque map, so no steady-state site is motored.

@@ -21,7 +21,8 @@ namespace dieselmpc::dyno {
 struct SteadyStateSettings {
   double ramp_s = 3;           // command ramp from the previous point
   double settle_min_s = 15;    // after the ramp, before the first stability check
-  double settle_max_s = 120;   // not stable by then: the point fails
+  double settle_max_s = 300;   // not stable by then: the point fails (a low-speed, high-load point with the EGR
+                               // open settles in 137 s: the turbocharger at little exhaust energy)
   double stability_window_s = 5;   // drift measured over this window (10 Hz samples of the clean readings)
   double stability_rel = 0.002;    // allowed drift over the window: rel * |mean| + abs (per channel, below)
   double average_s = 30;       // averaging window

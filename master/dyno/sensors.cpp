@@ -366,8 +366,16 @@ std::vector<Channel> default_channels() {
     c.range_min = 0;  // no channel here reads below zero except the torque (motoring)
     if (c.unit == "%") c.range_max = 100;
   }
-  for (auto& c : v)
+  for (auto& c : v) {
     if (c.column == "M_e") c.range_min = -1e300;
+    // The position feedback reads the actuator's effective position, which the EGR actuator's second-order
+    // response carries past the end stops on a fast move (the closed loop's u_egr_eff runs -7 ... 107 %):
+    // the sensor's span is that of EmissionsNN's declared u_egr range, -20 ... 120 %.
+    if (c.column == "u_egr" || c.column == "u_vgt") {
+      c.range_min = -20;
+      c.range_max = 120;
+    }
+  }
   return v;
 }
 

@@ -113,16 +113,16 @@ TEST(DynoCli, AFailingPointGivesExitStatusOneAndTheFileKeepsTheOthers) {
   dyno_test::Scratch tmp;
   const auto map = dyno_test::broken_fuel_map(tmp.path(), 1000);
   std::string out;
-  // 18 points = 2 sites: idle at 600 rpm (SOI out of the emissions unit's range) and the first Halton site,
-  // 1300 rpm (fine).
-  const int st = run("--out " + tmp.path().string() + " --only steady --points 18 --param plant.fuel_map_file=" +
+  // 36 points = 4 sites: the three low-speed sites at 600 rpm (motoring, idle, full load: SOI out of the
+  // emissions unit's range) and the first Halton site, 1300 rpm (fine).
+  const int st = run("--out " + tmp.path().string() + " --only steady --points 36 --param plant.fuel_map_file=" +
                          map.string() + kQuick, out);
   EXPECT_EQ(st, 1) << out;
-  EXPECT_NE(out.find("9 of 18 steady-state points failed"), std::string::npos) << out;
+  EXPECT_NE(out.find("27 of 36 steady-state points failed"), std::string::npos) << out;
   EXPECT_NE(out.find("point 1 (site 1, baseline: N_e 600 rpm"), std::string::npos) << out;
   const csv::Table ss = csv::read_csv(tmp.path() / "steady_state.csv");
-  EXPECT_EQ(ss.rows(), 9u);
-  EXPECT_EQ(ss.column("point").front(), 10.0);
+  ASSERT_EQ(ss.rows(), 9u);
+  EXPECT_EQ(ss.column("point").front(), 28.0);
   const std::string failures = dyno_test::read_text(tmp.path() / "steady_state_failures.txt");
   EXPECT_NE(failures.find("point 9 (site 1, EGR-VGT-"), std::string::npos) << failures;
   EXPECT_FALSE(std::filesystem::exists(tmp.path() / "transient.csv"));

@@ -67,10 +67,19 @@ TEST(DynoDesign, PaperCountIs34SitesOfNineDistinctActuatorSettingsAroundTheBasel
   // Spread over the speed range and the load range (Halton: no two sites close in both).
   EXPECT_LT(n_lo, 700);
   EXPECT_GT(n_hi, 1900);
-  // The regions the test cycles visit: idle (site 1: lowest speed, zero torque), motoring (the plant's
-  // minimum fuel), very low load (between motoring and 5 % torque), up to full load.
-  EXPECT_DOUBLE_EQ(pts[0].cmd.N_e_rpm, env.N_e_min_rpm);
-  EXPECT_NEAR(pts[0].cmd.w_inj_mg, env.fuel_idle_mg(env.N_e_min_rpm), 1e-9);
+  // The regions the test cycles visit: the low-speed edge (sites 1-3 at the lowest speed: motoring, idle at
+  // zero torque, full load; the provisional envelope's warm idle is its lowest speed, so no second idle site),
+  // motoring (the plant's minimum fuel), very low load (between motoring and 5 % torque), up to full load.
+  ASSERT_EQ(env.N_e_idle_rpm, env.N_e_min_rpm);
+  const double low_site_loads[3] = {-1.0, env.idle_load_fraction(env.N_e_min_rpm), 1.0};
+  for (std::size_t s = 0; s < 3; ++s) {
+    const SteadyPoint& b = pts[9 * s];
+    EXPECT_EQ(b.site, s + 1);
+    EXPECT_DOUBLE_EQ(b.cmd.N_e_rpm, env.N_e_min_rpm);
+    EXPECT_EQ(b.load_fraction, low_site_loads[s]) << b.label();
+  }
+  EXPECT_NEAR(pts[9].cmd.w_inj_mg, env.fuel_idle_mg(env.N_e_min_rpm), 1e-9);
+  EXPECT_GT(pts[27].cmd.N_e_rpm, env.N_e_min_rpm) << "then the Halton sites";
   std::size_t motoring = 0, low = 0, fuelled = 0, full = 0;
   for (const auto& p : pts) {
     if (p.move != 0) continue;
@@ -79,10 +88,10 @@ TEST(DynoDesign, PaperCountIs34SitesOfNineDistinctActuatorSettingsAroundTheBasel
     fuelled += p.load_fraction >= 0;
     full += p.load_fraction == 1.0;
   }
-  EXPECT_EQ(motoring, 2u);
+  EXPECT_EQ(motoring, 3u) << "the low-speed site and two Halton sites";
   EXPECT_EQ(low, 5u) << "idle and four very-low-load sites";
-  EXPECT_EQ(fuelled, 27u);
-  EXPECT_EQ(full, 2u);
+  EXPECT_EQ(fuelled, 26u);
+  EXPECT_EQ(full, 3u) << "the low-speed site and two Halton sites";
 }
 
 TEST(DynoDesign, RemainderSiteAndBadOptions) {
@@ -110,8 +119,10 @@ TEST(DynoDesign, TransientProgramStaysInTheEnvelopeAndHoldsEveryKindOfEvent) {
   TransientOptions o;
   o.seed = 3;
   const TransientProgram prog(env, o);
-  int tipin = 0, tipout = 0, ramp = 0, act = 0, overrun = 0;
+  int tipin = 0, tipout = 0, ramp = 0, act = 0, overrun = 0, idle = 0, end_stop = 0;
   for (const auto& e : prog.events()) {
+    idle += e.what.rfind("to idle", 0) == 0;
+    end_stop += e.what.find("(end stop, step)") != std::string::npos;
     tipin += e.what.rfind("tip-in", 0) == 0;
     tipout += e.what.rfind("tip-out", 0) == 0;
     overrun += e.what.find("overrun") != std::string::npos;
@@ -123,9 +134,12 @@ TEST(DynoDesign, TransientProgramStaysInTheEnvelopeAndHoldsEveryKindOfEvent) {
   EXPECT_GT(overrun, 2);
   EXPECT_GT(ramp, 10);
   EXPECT_GT(act, 10);
+  EXPECT_GT(idle, 5);
+  EXPECT_GT(end_stop, 5);
   double w_max_rate = 0, n_max_rate = 0, n_lo = 1e9, n_hi = 0;
   double t_full_s = 0, t_overrun_s = 0, max_egr_offset = 0, max_vgt_offset = 0;
   double egr_lo = 1e9, egr_hi = -1e9, vgt_lo = 1e9, vgt_hi = -1e9;
+  double t_egr_stop_s[2] = {0, 0}, t_vgt_stop_s[2] = {0, 0};  // time at the end stops (closed, open)
   Command prev = prog.command(0);
   for (double t = 0.01; t <= 1200; t += 0.01) {
     const Command c = prog.command(t);
@@ -148,6 +162,10 @@ TEST(DynoDesign, TransientProgramStaysInTheEnvelopeAndHoldsEveryKindOfEvent) {
     if (c.u_egr_pct > env.u_egr_min_pct && c.u_egr_pct < env.u_egr_max_pct) max_egr_offset = std::max(max_egr_offset, std::fabs(c.u_egr_pct - eb));
     if (c.u_vgt_pct > env.u_vgt_min_pct && c.u_vgt_pct < env.u_vgt_max_pct) max_vgt_offset = std::max(max_vgt_offset, std::fabs(c.u_vgt_pct - vb));
     egr_lo = std::min(egr_lo, c.u_egr_pct), egr_hi = std::max(egr_hi, c.u_egr_pct);
+    t_egr_stop_s[0] += c.u_egr_pct == env.u_egr_min_pct ? 0.01 : 0;
+    t_egr_stop_s[1] += c.u_egr_pct == env.u_egr_max_pct ? 0.01 : 0;
+    t_vgt_stop_s[0] += c.u_vgt_pct == env.u_vgt_min_pct ? 0.01 : 0;
+    t_vgt_stop_s[1] += c.u_vgt_pct == env.u_vgt_max_pct ? 0.01 : 0;
     vgt_lo = std::min(vgt_lo, c.u_vgt_pct), vgt_hi = std::max(vgt_hi, c.u_vgt_pct);
     prev = c;
     if (HasFailure()) break;
@@ -165,6 +183,11 @@ TEST(DynoDesign, TransientProgramStaysInTheEnvelopeAndHoldsEveryKindOfEvent) {
   EXPECT_EQ(env.u_egr_max_pct, 100);
   EXPECT_LT(vgt_lo, env.u_vgt_min_pct + 5);
   EXPECT_GT(vgt_hi, env.u_vgt_max_pct - 5);
+  // The end stops are held (stepped there; the EGR actuator's overshoot past them is the plant's, docs/dyno.md).
+  for (int k = 0; k < 2; ++k) {
+    EXPECT_GT(t_egr_stop_s[k], 0.02 * 1200) << "EGR end stop " << k;
+    EXPECT_GT(t_vgt_stop_s[k], 0.02 * 1200) << "VGT end stop " << k;
+  }
   EXPECT_GT(w_max_rate, 100) << "tip-ins are fast (fuel rising by more than 100 mg/s somewhere)";
   EXPECT_LT(n_lo, env.N_e_min_rpm + 200);
   EXPECT_GT(n_hi, env.N_e_max_rpm - 200);

@@ -24,11 +24,9 @@ void expect_same(double file, double now, const std::string& what, double rel_to
   EXPECT_NEAR(file, now, rel_tol * std::max(1.0, std::fabs(now))) << what;  // 8 significant digits written
 }
 
-// The transient set is a simulation: 8 digits when it was made by this plant build. The shipped set predates
-// the plant's exact actuator solution (docs/dieselairpath.md, "Integration"), whose integration differences
-// are up to 4e-5 relative over these 20 s (NOx); the plant's stated accuracy is 1e-4. Back to 2e-7 once the
-// set is regenerated.
-constexpr double kTransientRelTol = 1e-4;
+// The transient set is a simulation: 8 digits when it was made by this plant build (regenerated for issue 12
+// on the plant with the exact actuator solution, so the 1e-4 allowance for the older plant is gone).
+constexpr double kTransientRelTol = 2e-7;
 
 Envelope shipped_envelope() {
   return std::filesystem::exists(std::filesystem::path(DYNO_TEST_CALIBRATION_DIR) / "baseline_calibration.csv")
@@ -79,8 +77,9 @@ TEST(DynoShipped, FirstTwentySecondsOfTheTransientSetReproduce) {
 
 // The point of the moves: at (nearly) every site the shipped set shows the actuator sensitivities the
 // EMPC exploits. EGR rate rises and NOx falls along the three EGR levels; p_im falls as the VGT opens.
-// Exceptions in the shipped set: the two full-load sites at 1081 and 1344 rpm, where p_im > p_em drives no EGR,
-// and a motoring site, where NOx (10 ppm from the plant's 1 mg minimum fuel) is at the analyser's noise.
+// Exceptions in the shipped set: the two Halton full-load sites at 1055 and 1325 rpm, where p_im > p_em drives no
+// EGR, and two motoring sites (560 and 1775 rpm), where NOx (10-16 ppm from the plant's 1 mg minimum fuel) is at
+// the analyser's noise (issue 12's low-speed motoring site is the fourth, so 30 of 34, were 31).
 TEST(DynoShipped, EverySiteHoldsTheActuatorSensitivities) {
   if (!std::filesystem::exists(kShipped / "steady_state.csv")) GTEST_SKIP() << "no shipped dataset";
   const csv::Table t = csv::read_csv(kShipped / "steady_state.csv");
@@ -103,6 +102,6 @@ TEST(DynoShipped, EverySiteHoldsTheActuatorSensitivities) {
     egr_ok += chi[e[0]] < chi[e[1]] && chi[e[1]] < chi[e[2]] && nox[e[0]] > nox[e[1]] && nox[e[1]] > nox[e[2]];
     vgt_ok += pim[v[0]] > pim[v[1]] && pim[v[1]] > pim[v[2]];
   }
-  EXPECT_GE(egr_ok, 31);
+  EXPECT_GE(egr_ok, 30);
   EXPECT_EQ(vgt_ok, 34);
 }
