@@ -148,6 +148,72 @@ TEST(Sgd, MomentumSemanticsHandComputed) {
   EXPECT_NEAR(net.b[0](0), 0.0638f, 1e-6);
 }
 
+TEST(Adam, EqualsTheTextbookAlgorithmInDouble) {
+  // The same linear unit as above, trained by Adam against Kingma & Ba's Algorithm 1 written out here in
+  // double (m, v, bias-corrected m^ and v^, theta -= alpha m^ / (sqrt(v^) + eps)), which is also what
+  // torch.optim.Adam computes (its eps is added to sqrt(v)/sqrt(1 - b2^t), the same quantity).
+  tr::Mlp net = tr::Mlp::zeros({1, 1}, nn::Activation::Relu, nn::Activation::Linear);
+  net.W[0](0, 0) = 0.5f;
+  net.b[0](0) = 0.1f;
+  MatrixXf X(1, 1), T(1, 1), dY;
+  X << 2.0f;
+  T << 1.0f;
+  const double lr = 0.01, b1 = 0.9, b2 = 0.999, eps = 1e-8;
+  tr::Adam opt(net, static_cast<float>(b1), static_cast<float>(b2), static_cast<float>(eps));
+  tr::Workspace ws;
+  tr::Gradients g = tr::Gradients::like(net);
+  double w = 0.5, b = 0.1, mw = 0, mb = 0, vw = 0, vb = 0;
+  for (int t = 1; t <= 20; ++t) {
+    tr::mse_loss(tr::forward(net, X, ws), T, &dY);
+    tr::backward(net, X, dY, ws, g);
+    opt.step(net, g, static_cast<float>(lr));
+    // Reference: loss (w x + b - 1)^2, d/dw = 2 (w x + b - 1) x, d/db = 2 (w x + b - 1).
+    const double r = w * 2.0 + b - 1.0, gw = 2 * r * 2.0, gb = 2 * r;
+    mw = b1 * mw + (1 - b1) * gw, mb = b1 * mb + (1 - b1) * gb;
+    vw = b2 * vw + (1 - b2) * gw * gw, vb = b2 * vb + (1 - b2) * gb * gb;
+    const double c1 = 1 - std::pow(b1, t), c2 = 1 - std::pow(b2, t);
+    w -= lr * (mw / c1) / (std::sqrt(vw / c2) + eps);
+    b -= lr * (mb / c1) / (std::sqrt(vb / c2) + eps);
+    EXPECT_NEAR(net.W[0](0, 0), w, 2e-6) << "step " << t;
+    EXPECT_NEAR(net.b[0](0), b, 2e-6) << "step " << t;
+  }
+  // The first step moves each parameter by lr against its gradient's sign, whatever its size.
+  tr::Mlp fresh = tr::Mlp::zeros({1, 1}, nn::Activation::Relu, nn::Activation::Linear);
+  tr::Adam first(fresh, 0.9f, 0.999f, 1e-8f);
+  tr::Gradients big = tr::Gradients::like(fresh);
+  big.W[0](0, 0) = 1234.0f;
+  big.b[0](0) = -0.001f;
+  first.step(fresh, big, 0.01f);
+  EXPECT_NEAR(fresh.W[0](0, 0), -0.01f, 1e-7);
+  EXPECT_NEAR(fresh.b[0](0), 0.01f, 1e-6);
+}
+
+TEST(Train, AdamLowersValidationLossOnASmoothFunction) {
+  tr::Rng rng(21, tr::RngStream::Synthetic);
+  MatrixXf X = random_matrix(3, 1500, rng, 1.5f), Xv = random_matrix(3, 300, rng, 1.5f), Y(2, 1500), Yv(2, 300);
+  auto f = [](const MatrixXf& x, MatrixXf& y) {
+    for (Eigen::Index i = 0; i < x.cols(); ++i) {
+      y(0, i) = std::sin(x(0, i)) + 0.5f * x(1, i) * x(1, i) - 0.3f * x(2, i);
+      y(1, i) = x(0, i) * x(1, i) + 0.2f;
+    }
+  };
+  f(X, Y);
+  f(Xv, Yv);
+  tr::Mlp net = tr::Mlp::zeros({3, 64, 32, 2}, nn::Activation::Relu, nn::Activation::Linear);
+  tr::Rng init(4);
+  tr::init_like_pytorch(net, init);
+  const double before = tr::mse_loss(tr::predict(net, Xv), Yv);
+  tr::TrainOptions o;
+  o.optimizer = tr::Optimizer::Adam;
+  o.epochs = 40;
+  o.lr = 1e-3f;
+  o.lr_step = 20;
+  const auto h = tr::train(net, X, Y, Xv, Yv, o);
+  EXPECT_LT(h.back().val_loss, 0.1 * before) << "before " << before << " after " << h.back().val_loss;
+  EXPECT_LT(h.back().val_loss, 0.05);
+  EXPECT_STREQ(tr::to_string(o.optimizer), "adam");
+}
+
 TEST(StepLr, HalvesEveryStepSizeEpochs) {
   EXPECT_FLOAT_EQ(tr::step_lr(1e-4f, 0, 100, 0.5f), 1e-4f);
   EXPECT_FLOAT_EQ(tr::step_lr(1e-4f, 99, 100, 0.5f), 1e-4f);

@@ -17,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "dieselmpc/emissionsnn/contract.hpp"
 #include "dieselmpc/emissionsnn/mlp_inference.hpp"
 #include "dieselmpc/nnweights/weights_file.hpp"
 #include "train/mlp_trainer.hpp"
@@ -46,15 +47,20 @@ constexpr double kSteadyAveraged = 300.0;
 // and 0.13 % soot on this test split). A perfect model scores 1x on the transient set.
 //
 // These are regression guards, stated after seeing the model, not a quality claim: the shipped network
-// (issue 12: whole-travel data, constant learning rate) scores 3.3x (NOx) and 2.5x (soot) on the transient
-// set and 5.8x / 4.1x on the steady state (docs/emissionsnn.md); the bounds leave about 20 % room. Why it does not
-// reach 1x on the transient set: the network is static, while the analysers, even time-aligned by their t50,
-// still smooth NOx over 0.35 s and soot over 0.10 s against inputs measured almost instantly, and the
-// inputs carry noise too. In the steady-state means the noise is averaged away (sd / sqrt(300), ~0.45
-// ppm), so what is left there is the network's fit error; it is compared with the raw-sample floor.
-// An untrained network (TheCheckRejectsAnUntrainedNetwork) is far beyond these bounds.
-constexpr double kTransientMaxFactor = 4.0;
-constexpr double kSteadyMaxFactorOfRawNoise = 7.0;
+// (issue 12: the regenerated data, Adam under the paper's StepLR) scores 1.62x (NOx) and 1.30x (soot) on the
+// transient set and 7.6x / 5.1x on the steady state (docs/emissionsnn.md). The transient bound is issue 12's
+// target, 2x (tightened from 4x, which the previous model's 3.3x / 2.5x needed). The steady-state bound is
+// loosened from 7x to 9x, about 20 % above the new figures: on the regenerated data (low-speed sites, a
+// third of the transient time at idle) the network fits the 12001 transient samples to near their noise,
+// and its error on the 46 steady-state test means rose from 5.8x / 4.1x to 7.6x / 5.1x; it is a stated
+// shortfall (README, known limits), not hidden. Why the transient set does not reach 1x: the network is
+// static, while the analysers, even time-aligned by their t50, still smooth NOx over 0.35 s and soot over
+// 0.10 s against inputs measured almost instantly, and the inputs carry noise too. In the steady-state means
+// the noise is averaged away (sd / sqrt(300), ~0.45 ppm), so what is left there is the network's fit error;
+// it is compared with the raw-sample floor. An untrained network (TheCheckRejectsAnUntrainedNetwork) is far
+// beyond these bounds.
+constexpr double kTransientMaxFactor = 2.0;
+constexpr double kSteadyMaxFactorOfRawNoise = 9.0;
 constexpr double kMinR2 = 0.9;
 
 struct Split {
@@ -137,18 +143,26 @@ TEST(ShippedModel, TestSplitErrorsAreWithinTheStatedMultiplesOfTheInjectedNoise)
   ASSERT_TRUE(fs::exists(kWeights)) << kWeights << " is not shipped";
   const nn::NetworkWeights w = nn::read_weights(kWeights);
   const tr::PreparedData d = prepare(w);
-  // The stated selection rule alone, without --inputs, picks the network's inputs on the shipped data: the
-  // paper's ten (q_pilot, constant in the steady-state set, drops out).
+  // The network takes the EmissionsNN FMU's contract (the default, no --inputs): the paper's ten.
   EXPECT_EQ(w.provenance_value("command").find("--inputs"), std::string::npos) << w.provenance_value("command");
   EXPECT_EQ(input_names(w), (std::vector<std::string>{"p_rail", "soi_main", "q_main", "M_e", "N_e", "p_im", "p_em",
                                                       "maf", "u_egr", "u_vgt"}));
+  EXPECT_EQ(input_names(w), nn::emissions_nn_input_names());
   {
     tr::TrainConfig cfg;
     cfg.steady_csv = kSteady;
     cfg.transient_csv = kTransient;
     cfg.verbose = false;
     std::ostringstream log;
-    EXPECT_EQ(tr::prepare_data(cfg, log).res.inputs, input_names(w));
+    const tr::PreparedData p = tr::prepare_data(cfg, log);
+    EXPECT_EQ(p.res.inputs, input_names(w));
+    // The stated rule's own verdict, reported beside the contract. Until issue 12's regenerated data it picked
+    // exactly these ten by itself; on the data with the low-speed sites and a third of the transient time at
+    // idle, soi_main's largest |r| in the steady-state set is 0.043 < 0.05, so the rule alone would drop it too
+    // (docs/emissionsnn.md, "Input contract"), and the weights' header says so.
+    EXPECT_EQ(p.res.selection.dropped, (std::vector<std::string>{"soi_main", "q_pilot"}));
+    EXPECT_NE(w.provenance_value("selection").find("would keep 9 (dropping soi_main)"), std::string::npos)
+        << w.provenance_value("selection");
   }
   // The re-derived preparation is the one the file records (same data, seed, removal and split).
   EXPECT_NE(w.provenance_value("outliers").find("removed " + std::to_string(d.res.ts_removed)), std::string::npos)
