@@ -609,8 +609,10 @@ void write_eleven_candidate_dataset(const fs::path& file, int n, std::uint64_t s
 TEST(EmissionsNnFmu, TrainKeepsTheFmusInputContractWhenTheRuleKeepsEleven) {
   const fs::path dir = temp_dir() / "contract";
   fs::create_directories(dir);
-  write_eleven_candidate_dataset(dir / "steady.csv", 60, 1);
-  write_eleven_candidate_dataset(dir / "transient.csv", 200, 2);
+  // Each candidate carries 1/sqrt(11) = 0.30 of the outputs' variance in r: with 400 / 800 rows its |r| is
+  // 0.30 +- 0.05 (1 sd), far above the rule's 0.05 in both datasets.
+  write_eleven_candidate_dataset(dir / "steady.csv", 400, 1);
+  write_eleven_candidate_dataset(dir / "transient.csv", 800, 2);
   tr::TrainConfig cfg;
   cfg.steady_csv = dir / "steady.csv";
   cfg.transient_csv = dir / "transient.csv";
