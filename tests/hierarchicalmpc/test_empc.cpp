@@ -521,5 +521,124 @@ TEST(Empc, WithABiasTheFfModelsOwnPositionsStayWithinTheFfWindow) {
   EXPECT_TRUE((v.array() >= lo.array() - 1e-6).all() && (v.array() <= hi.array() + 1e-6).all())
       << "FF positions " << v.transpose() << ", window [" << lo.transpose() << "] .. [" << hi.transpose() << "]";
 }
+
+// Issue 12: the emissions model's inputs are the actual p_im and chi_egr, which approach the adjusted
+// targets from the measurement with the airpath model's poles. Reference: the paper's extended-state model
+// (simulate_paper) driven by the increments of that first-order recursion, written here from its definition.
+TEST(Empc, AirpathLagPredictionIsThePaperModelDrivenByTheLaggedInputs) {
+  const LpvTable t = reference::synthetic_table();
+  EmpcParameters p = unconstrained_parameters();
+  p.predict_airpath_lag = true;
+  Empc empc(p);
+  EmpcInput in = operating_point();
+  ASSERT_FALSE(empc.step(t, in).fallback);
+  const Eigen::Vector2d x_prev(in.NOx_ppm, in.soot_pct);
+  const EmpcOutput first = empc.step(t, in);
+  const Eigen::Vector3d u_prev(first.p_im_adj_kPa, first.chi_egr_adj_pct, first.w_inj_adj_mg);
+  in.NOx_ppm = 1010;
+  in.soot_pct = 2.7;
+  in.p_im_kPa = u_prev[0] - 30;  // a tip-in's turbo lag: p_im 30 kPa below its target
+  in.chi_egr_pct = u_prev[1] + 2;
+  ASSERT_EQ(empc.step(t, in).status, QpStatus::Optimal);
+  const EmissionsLpvModel m = t.emissions_at(in.N_e_rpm, in.w_inj_trg_mg);
+  const AirpathLpvModel air = t.airpath_at(in.N_e_rpm, in.w_inj_trg_mg);
+  const int r = static_cast<int>(std::lround(t.sample_time_emissions_s / t.sample_time_airpath_s));
+  Eigen::Matrix2d Ar = Eigen::Matrix2d::Identity();
+  for (int q = 0; q < r; ++q) Ar *= air.A;
+  const Eigen::Vector2d a(Ar(0, 0), Ar(1, 1));
+  ASSERT_GT(a.minCoeff(), 0.0);
+  ASSERT_LT(a.maxCoeff(), 0.999);
+  const int N = p.horizon;
+  Eigen::VectorXd z_act = Eigen::VectorXd::Zero(4 * N);
+  Eigen::Vector2d zhat(in.p_im_kPa, in.chi_egr_pct);
+  double w_last = u_prev[2];
+  for (int j = 0; j < N; ++j) {
+    const Eigen::Vector3d u = empc.planned_inputs().row(j).transpose();
+    const Eigen::Vector2d next = a.cwiseProduct(zhat) + (Eigen::Vector2d::Ones() - a).cwiseProduct(u.head<2>());
+    z_act[3 * j] = (next[0] - zhat[0]) / m.sigma_u[0];
+    z_act[3 * j + 1] = (next[1] - zhat[1]) / m.sigma_u[1];
+    z_act[3 * j + 2] = (u[2] - w_last) / m.sigma_u[2];
+    zhat = next;
+    w_last = u[2];
+  }
+  const Eigen::Vector3d u_prev_act(in.p_im_kPa, in.chi_egr_pct, u_prev[2]);
+  const PaperSimulation s = simulate_paper(m, p, in, x_prev, u_prev_act, z_act);
+  EXPECT_LT((s.X - empc.predicted_states()).cwiseAbs().maxCoeff(), 1e-8)
+      << "lagged\n" << s.X << "\nEMPC\n" << empc.predicted_states();
+  // The lag matters: the same plan read with actual = target predicts visibly different emissions.
+  const PaperSimulation no_lag = simulate_paper(m, p, in, x_prev, u_prev, empc.solver().x());
+  EXPECT_GT(((no_lag.X - s.X).col(1)).cwiseAbs().maxCoeff(), 0.05);
+}
+
+TEST(Empc, WithoutTheLagOptionTheMeasuredAirpathChangesNothing) {
+  const LpvTable t = reference::synthetic_table();
+  EmpcParameters p;
+  p.soot_limit_enabled = true;
+  p.soot_max_pct = 2.5;
+  Empc a(p), b(p);
+  EmpcInput in = operating_point();
+  ASSERT_FALSE(a.step(t, in).fallback);
+  ASSERT_FALSE(b.step(t, in).fallback);
+  EmpcInput measured = in;
+  measured.p_im_kPa = in.p_im_trg_kPa - 25;
+  measured.chi_egr_pct = in.chi_egr_trg_pct + 3;
+  const QpProblem& qa = a.build(t, in);
+  const QpProblem& qb = b.build(t, measured);
+  EXPECT_EQ(qa.f, qb.f);
+  EXPECT_EQ(qa.A, qb.A);
+  EXPECT_EQ(qa.ub, qb.ub);
+  EXPECT_EQ(qa.lb, qb.lb);
+}
+
+// The soot rows are tightened by soot_margin_rms × the LPV soot model's one-step RMS residual at ρ_k (the fit
+// report times σ_soot, bilinear between grid points); everything else stays.
+TEST(Empc, SootMarginTightensTheSootRowsByTheModelsOwnResidual) {
+  LpvTable t = reference::synthetic_table();
+  // A residual of 0.4 % opacity at every point, whatever σ_soot is there: the margin is 0.4 % anywhere.
+  for (int i = 0; i < t.num_speeds(); ++i)
+    for (int j = 0; j < t.num_fuels(); ++j) t.point(i, j).fit.emissions_rms[1] = 0.4 / t.point(i, j).emissions.sigma_x[1];
+  EmpcParameters p;
+  p.soot_limit_enabled = true;
+  p.soot_max_pct = 3.0;
+  p.zeta = 50;
+  EmpcInput in = operating_point();
+  in.N_e_rpm = 0.5 * (t.speeds_rpm()[0] + t.speeds_rpm()[1]);  // between grid points
+  Empc plain(p);
+  p.soot_margin_rms = 1.0;
+  Empc tight(p);
+  const QpProblem q0 = plain.build(t, in);
+  const QpProblem& q1 = tight.build(t, in);
+  const int N = p.horizon;
+  for (int j = 0; j < N; ++j) EXPECT_NEAR(q0.ub[j] - q1.ub[j], 0.4, 1e-12) << "soot row " << j;
+  EXPECT_EQ(q0.ub.tail(5 * N), q1.ub.tail(5 * N));
+  EXPECT_EQ(q0.A, q1.A);
+  // Solved, the predicted soot stays below soot_max − margin up to the slack.
+  in.soot_pct = 3.5;
+  ASSERT_EQ(tight.step(t, in).status, QpStatus::Optimal);
+  for (int j = 0; j < N; ++j)
+    EXPECT_LE(tight.predicted_states()(j, 1), p.soot_max_pct - 0.4 + tight.planned_slack()[j] + 1e-6);
+  p.soot_margin_rms = -1;
+  EXPECT_THROW(Empc{p}, ParameterError);
+}
+
+// Under the soot limit the fuel cut is the transient lever against soot: the reach rows are judged at the
+// demanded fuel (no fuel column), so a cut does not pull the p_im target down. Without it they follow w_j.
+TEST(Empc, UnderTheSootLimitReachIsJudgedAtTheDemandedFuel) {
+  const LpvTable t = reference::synthetic_table();
+  EmpcParameters p;
+  const EmpcInput in = operating_point();
+  const int N = p.horizon;
+  auto fuel_column_norm = [&](bool limit) {
+    p.soot_limit_enabled = limit;
+    Empc e(p);
+    const QpProblem& q = e.build(t, in);
+    double n = 0;
+    for (int r = 4 * N; r < 6 * N; ++r)
+      for (int i = 0; i < N; ++i) n = std::max(n, std::abs(q.A(r, 3 * i + 2)));
+    return n;
+  };
+  EXPECT_GT(fuel_column_norm(false), 1e-6);
+  EXPECT_EQ(fuel_column_norm(true), 0.0);
+}
 }  // namespace
 }  // namespace dieselmpc::hierarchicalmpc

@@ -11,6 +11,36 @@ namespace {
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr int kRowGroups = 6;  // soot, fuel, p_im band, chi_egr band, EGR reach, VGT reach (N rows each)
 
+// Airpath samples per EMPC sample (the lag's per-sample pole is A_air^r); 1 if the table's times do not divide.
+// The LPV soot model's one-step RMS residual in % at ρ (the fit report's normalised RMS × σ_soot), bilinear
+// between the grid points like the models themselves, ρ clamped to the grid.
+double soot_rms_at(const LpvTable& t, double N_e, double w) {
+  auto bracket = [](const std::vector<double>& g, double x, int& i0, double& f) {
+    i0 = 0;
+    f = 0;
+    if (g.size() < 2 || !(x > g.front())) return;
+    if (x >= g.back()) { i0 = static_cast<int>(g.size()) - 2; f = 1; return; }
+    while (g[i0 + 1] < x) ++i0;
+    f = (x - g[i0]) / (g[i0 + 1] - g[i0]);
+  };
+  int i0, j0;
+  double fi, fj;
+  bracket(t.speeds_rpm(), N_e, i0, fi);
+  bracket(t.fuels_mg(), w, j0, fj);
+  auto at = [&](int i, int j) {
+    i = std::min(i, t.num_speeds() - 1);
+    j = std::min(j, t.num_fuels() - 1);
+    const LpvPoint& p = t.point(i, j);
+    return p.fit.emissions_rms[1] * p.emissions.sigma_x[1];
+  };
+  return (1 - fi) * ((1 - fj) * at(i0, j0) + fj * at(i0, j0 + 1)) + fi * ((1 - fj) * at(i0 + 1, j0) + fj * at(i0 + 1, j0 + 1));
+}
+
+int airpath_steps(const LpvTable& table) {
+  const double r = table.sample_time_emissions_s / table.sample_time_airpath_s;
+  return std::isfinite(r) && r >= 1 ? static_cast<int>(std::lround(r)) : 1;
+}
+
 void require(bool ok, const std::string& what) {
   if (!ok) throw ParameterError("EMPC parameter " + what);
 }
@@ -26,6 +56,7 @@ void EmpcParameters::validate() const {
   require(std::isfinite(zeta) && zeta > 0, "zeta must be finite and > 0 (it prices the soot slack)");
   require(R.allFinite() && (R.array() > 0).all(), "R must be positive (it makes the QP strictly convex in the rates)");
   require(std::isfinite(soot_max_pct) || !soot_limit_enabled, "soot_max_pct must be finite when the soot limit is on");
+  require(std::isfinite(soot_margin_rms) && soot_margin_rms >= 0, "soot_margin_rms must be finite and >= 0");
   require(std::isfinite(fuel_min_fraction) && std::isfinite(fuel_max_fraction) && fuel_min_fraction > 0 &&
               fuel_min_fraction <= fuel_max_fraction,
           "fuel_min_fraction/fuel_max_fraction must satisfy 0 < min <= max");
@@ -49,6 +80,8 @@ Empc::Empc(EmpcParameters parameters) : p_(std::move(parameters)) {
   warm_mu_.setZero(4 * N);
   Qsum_.resize(N + 1);
   QB_.resize(N);
+  G_.resize(static_cast<std::size_t>(N) * N);
+  x_free_.resize(N);
   X_pred_.setZero(N, 2);
   U_plan_.setZero(N, 3);
   eps_plan_.setZero(N);
@@ -59,7 +92,7 @@ void Empc::reset() {
   have_warm_ = false;
 }
 
-void Empc::condense(const EmissionsLpvModel& m, const AirpathLpvModel& air, const EmpcInput& in) {
+void Empc::condense(const EmissionsLpvModel& m, const AirpathLpvModel& air, const EmpcInput& in, int airpath_steps) {
   const int N = p_.horizon;
   const Eigen::Vector3d& su = m.sigma_u;
   const Eigen::Vector2d& sx = m.sigma_x;
@@ -68,6 +101,34 @@ void Empc::condense(const EmissionsLpvModel& m, const AirpathLpvModel& air, cons
   Qsum_[0].setIdentity();
   for (int q = 1; q <= N; ++q) Qsum_[q] = Eigen::Matrix2d::Identity() + m.A * Qsum_[q - 1];
   for (int q = 0; q < N; ++q) QB_[q] = sx.asDiagonal() * (Qsum_[q] * m.B);
+  // The emissions model's inputs: the adjusted targets at once (paper), or the actual p_im, chi_egr that
+  // approach them from the measurement with the airpath model's poles (predict_airpath_lag):
+  // Δũ^act_i = e_i + Σ_{l≤i} W_{i−l} Δũ_l, e_i = a^i (1−a)(u_{k−1} − z_meas)/σ_u (the lag's own approach).
+  Eigen::Vector2d lag = Eigen::Vector2d::Zero();
+  Eigen::Vector2d z_meas(u_prev_[0], u_prev_[1]);
+  if (p_.predict_airpath_lag && std::isfinite(in.p_im_kPa) && std::isfinite(in.chi_egr_pct)) {
+    Eigen::Matrix2d Ar = Eigen::Matrix2d::Identity();
+    for (int q = 0; q < airpath_steps; ++q) Ar = Ar * air.A;
+    for (int c = 0; c < 2; ++c) lag[c] = std::clamp(Ar(c, c), 0.0, 0.999);
+    z_meas << in.p_im_kPa, in.chi_egr_pct;
+  }
+  auto lag_weight = [&](int c, int d) { return c == 2 ? (d == 0 ? 1.0 : 0.0) : (1 - lag[c]) * std::pow(lag[c], d); };
+  for (int j = 1; j <= N; ++j) {
+    Eigen::Vector2d x = xk + sx.cwiseProduct((Qsum_[j] - Eigen::Matrix2d::Identity()) * dx0_);
+    for (int i = 0; i < j; ++i) {
+      Eigen::Vector3d e = Eigen::Vector3d::Zero();
+      for (int c = 0; c < 2; ++c) e[c] = std::pow(lag[c], i) * (1 - lag[c]) * (u_prev_[c] - z_meas[c]) / su[c];
+      x += QB_[j - 1 - i] * e;
+    }
+    x_free_[j - 1] = x;
+    for (int l = 0; l < j; ++l) {
+      Eigen::Matrix<double, 2, 3> g = Eigen::Matrix<double, 2, 3>::Zero();
+      for (int i = l; i < j; ++i)
+        for (int c = 0; c < 3; ++c) g.col(c) += QB_[j - 1 - i].col(c) * lag_weight(c, i - l);
+      G_[static_cast<std::size_t>(j - 1) * N + l] = g;
+    }
+  }
+  auto G = [&](int j, int l) -> const Eigen::Matrix<double, 2, 3>& { return G_[static_cast<std::size_t>(j - 1) * N + l]; };
 
   qp_.H.setZero();
   qp_.f.setZero();
@@ -86,24 +147,25 @@ void Empc::condense(const EmissionsLpvModel& m, const AirpathLpvModel& air, cons
     qp_.f[3 * i + 2] += -p_.gamma * su[2] * (N - i);
     for (int c = 0; c < 3; ++c) qp_.H(3 * i + c, 3 * i + c) += 2 * p_.R[c];
   }
-  // η NOx_j over j = 1..N: linear in Δũ; NOx_j = NOx_free_j + Σ_{i<j} [D_x Q_{j−1−i} B̃]_NOx Δũ_i.
-  {
+  // η NOx_j over j = 1..N: linear in Δũ; NOx_j = NOx_free_j + Σ_{l<j} [G_{j,l}]_NOx Δũ_l.
+  for (int l = 0; l < N; ++l) {
     Eigen::RowVector3d acc = Eigen::RowVector3d::Zero();
-    for (int i = N - 1; i >= 0; --i) {
-      acc += QB_[N - 1 - i].row(0);  // Σ_{q=0}^{N−1−i} QB_q
-      qp_.f.segment<3>(3 * i) += p_.eta * acc.transpose();
-    }
+    for (int j = l + 1; j <= N; ++j) acc += G(j, l).row(0);
+    qp_.f.segment<3>(3 * l) += p_.eta * acc.transpose();
   }
   for (int j = 1; j <= N; ++j) qp_.f[3 * N + j - 1] = p_.zeta;
 
+  // Constraint tightening against the model's error: soot_margin_rms × the LPV soot model's one-step RMS
+  // residual at ρ_k (the identification's fit report, % opacity).
+  const double soot_margin = p_.soot_margin_rms > 0 ? p_.soot_margin_rms * soot_rms_pct_ : 0.0;
   // Rows: [0,N) soot_j ≤ soot_max + ε_j, [N,2N) fuel band, [2N,3N) p_im band, [3N,4N) chi_egr band.
   for (int j = 1; j <= N; ++j) {
     const int r = j - 1;
-    for (int i = 0; i < j; ++i) qp_.A.block<1, 3>(r, 3 * i) = QB_[j - 1 - i].row(1);
+    for (int i = 0; i < j; ++i) qp_.A.block<1, 3>(r, 3 * i) = G(j, i).row(1);
     qp_.A(r, 3 * N + r) = -1.0;
-    const double soot_free = xk[1] + sx[1] * ((Qsum_[j] - Eigen::Matrix2d::Identity()) * dx0_)[1];
+    const double soot_free = x_free_[j - 1][1];
     qp_.lb[r] = -kInf;
-    qp_.ub[r] = p_.soot_limit_enabled ? p_.soot_max_pct - soot_free : kInf;
+    qp_.ub[r] = p_.soot_limit_enabled ? p_.soot_max_pct - soot_margin - soot_free : kInf;
   }
   auto band = [](double target, double width, double lo_lim, double hi_lim, double& lo, double& hi) {
     lo = std::max(lo_lim, target - width);
@@ -145,9 +207,14 @@ void Empc::condense(const EmissionsLpvModel& m, const AirpathLpvModel& air, cons
     }
   }
   const Eigen::Vector2d bias = in.actuator_bias_pct.allFinite() ? in.actuator_bias_pct : Eigen::Vector2d::Zero();
+  // The fuel the reach is judged at: the adjusted fuel w_j, where the fuel cut is an economic decision (no soot
+  // limit: the EMPC may settle there); the demanded fuel under the soot limit, whose cut is a transient lever
+  // against soot: judged at the cut fuel, the reach pulled the p_im target down by 23-29 kPa on the WHTC's
+  // tip-ins (less boost asked for exactly when soot needs air; docs, section 3).
+  const bool reach_at_demand = p_.soot_limit_enabled;
   auto positions = [&](double p, double chi, double w) {
     return Eigen::Vector2d(air.v_ss + bias + M * Eigen::Vector2d(p - air.z_ss[0], chi - air.z_ss[1]) -
-                           MGf * (w - air.w_inj_ss_mg));
+                           MGf * ((reach_at_demand ? in.w_inj_trg_mg : w) - air.w_inj_ss_mg));
   };
   const Eigen::Vector2d v_prev = positions(u_prev_[0], u_prev_[1], u_prev_[2]);
   const Eigen::Vector2d v_trg = positions(in.p_im_trg_kPa, in.chi_egr_trg_pct, in.w_inj_trg_mg);
@@ -170,7 +237,7 @@ void Empc::condense(const EmissionsLpvModel& m, const AirpathLpvModel& air, cons
       for (int i = 0; i <= j; ++i) {
         qp_.A(r, 3 * i) = M(a, 0) * su[0];
         qp_.A(r, 3 * i + 1) = M(a, 1) * su[1];
-        qp_.A(r, 3 * i + 2) = -MGf[a] * su[2];
+        qp_.A(r, 3 * i + 2) = reach_at_demand ? 0.0 : -MGf[a] * su[2];
       }
       qp_.lb[r] = reach ? v_lo[a] - v_prev[a] : -kInf;
       qp_.ub[r] = reach ? v_hi[a] - v_prev[a] : kInf;
@@ -188,7 +255,9 @@ const QpProblem& Empc::build(const LpvTable& table, const EmpcInput& in) {
     x_prev_ << in.NOx_ppm, in.soot_pct;
     u_prev_ << in.p_im_trg_kPa, in.chi_egr_trg_pct, in.w_inj_trg_mg;
   }
-  condense(table.emissions_at(in.N_e_rpm, in.w_inj_trg_mg), table.airpath_at(in.N_e_rpm, in.w_inj_trg_mg), in);
+  soot_rms_pct_ = soot_rms_at(table, in.N_e_rpm, in.w_inj_trg_mg);
+  condense(table.emissions_at(in.N_e_rpm, in.w_inj_trg_mg), table.airpath_at(in.N_e_rpm, in.w_inj_trg_mg), in,
+           airpath_steps(table));
   x_prev_ = x_save;
   u_prev_ = u_save;
   return qp_;
@@ -208,18 +277,17 @@ void Empc::prepare_warm_start() {
   warm_mu_.segment<3>(3 * (N - 1)).setZero();
 }
 
-void Empc::extract(const EmissionsLpvModel& m, const EmpcInput& in) {
+void Empc::extract(const EmissionsLpvModel& m, const EmpcInput& /*in*/) {
   const int N = p_.horizon;
   const Eigen::VectorXd& z = solver_.x();
-  const Eigen::Vector2d xk(in.NOx_ppm, in.soot_pct);
   Eigen::Vector3d u = u_prev_;
   for (int j = 0; j < N; ++j) {
     u += m.sigma_u.cwiseProduct(z.segment<3>(3 * j));
     U_plan_.row(j) = u.transpose();
   }
   for (int j = 1; j <= N; ++j) {
-    Eigen::Vector2d x = xk + m.sigma_x.cwiseProduct((Qsum_[j] - Eigen::Matrix2d::Identity()) * dx0_);
-    for (int i = 0; i < j; ++i) x += QB_[j - 1 - i] * z.segment<3>(3 * i);
+    Eigen::Vector2d x = x_free_[j - 1];
+    for (int i = 0; i < j; ++i) x += G_[static_cast<std::size_t>(j - 1) * N + i] * z.segment<3>(3 * i);
     X_pred_.row(j - 1) = x.transpose();
   }
   eps_plan_ = z.tail(N);
@@ -264,7 +332,8 @@ EmpcOutput Empc::step(const LpvTable& table, const EmpcInput& in) {
     have_warm_ = false;
   }
   const EmissionsLpvModel m = table.emissions_at(in.N_e_rpm, in.w_inj_trg_mg);
-  condense(m, table.airpath_at(in.N_e_rpm, in.w_inj_trg_mg), in);
+  soot_rms_pct_ = soot_rms_at(table, in.N_e_rpm, in.w_inj_trg_mg);
+  condense(m, table.airpath_at(in.N_e_rpm, in.w_inj_trg_mg), in, airpath_steps(table));
   const bool warm = p_.warm_start && have_warm_;
   if (warm) {
     prepare_warm_start();

@@ -116,6 +116,8 @@ void HierarchicalController::run_empc(double instant, const Measurements& meas, 
   in.NOx_ppm = meas.NOx_ppm;
   in.soot_pct = meas.soot_pct;
   in.actuator_bias_pct = reach_bias_;
+  in.p_im_kPa = meas.p_im_kPa;
+  in.chi_egr_pct = meas.chi_egr_pct;
   const EmpcOutput e = empc_.step(table_, in);
   c.p_im_adj_kPa = e.p_im_adj_kPa;
   c.chi_egr_adj_pct = e.chi_egr_adj_pct;

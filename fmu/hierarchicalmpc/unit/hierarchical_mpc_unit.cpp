@@ -66,6 +66,14 @@ class HierarchicalMpcUnit final : public Unit {
     parameter(d, "soot_limit_enabled", parameters_.empc.soot_limit_enabled)
         .description("soft soot constraint soot <= soot_max + slack over the EMPC horizon");
     parameter(d, "soot_max", parameters_.empc.soot_max_pct).unit("%").min(0).description("soot (opacity) limit of the EMPC");
+    parameter(d, "fuel_min_fraction", parameters_.empc.fuel_min_fraction).min(0.01).max(1)
+        .description("EMPC fuel authority: w_inj_adj >= fuel_min_fraction * w_inj_trg (the paper's 0.9)");
+    parameter(d, "soot_margin_rms", parameters_.empc.soot_margin_rms).min(0)
+        .description("EMPC soot constraint tightened by this many one-step RMS residuals of the LPV soot model at the "
+                     "operating point (0: soot_max as it is)");
+    parameter(d, "predict_airpath_lag", parameters_.empc.predict_airpath_lag)
+        .description("EMPC predicts the emissions from the actual p_im, chi_egr approaching its targets with the "
+                     "airpath model's poles (false: the paper's reading, actual = target at once)");
     parameter(d, "N_empc", parameters_.empc.horizon).min(1).max(200).description("EMPC horizon (samples)");
     parameter(d, "Ts_empc", parameters_.empc.sample_time_s).unit("s").min(1e-4)
         .description("EMPC sample time (must equal the LPV table's emissions sample time)");

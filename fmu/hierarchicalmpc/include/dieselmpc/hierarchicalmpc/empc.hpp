@@ -55,6 +55,17 @@ struct EmpcParameters {
   // range saturated the FF and the FB limit-cycled on the step/ramp tip-out (EMPC-B, C, D). 20 %-points: the
   // EMPC-D fuel-step test passes for 15-25 and fails for 10 (the window pins its EGR position) and 30.
   Eigen::Vector2d ff_window_pct = Eigen::Vector2d(20.0, std::numeric_limits<double>::infinity());
+  // Airpath lag in the emissions prediction (issue 12). The LPV emissions model maps the *actual* p_im and
+  // chi_egr to NOx and soot (it is identified from them), while the EMPC decides *targets*. false: the
+  // paper's reading, actual = adjusted target at once. true: the actual values start at the measured ones
+  // and approach the planned targets with the airpath model's own poles at ρ_k (diagonal of A_air^r,
+  // r = Ts_empc / Ts_air): ẑ_j = a ẑ_{j−1} + (1 − a) u_j, ẑ_{−1} = measured. On the cycles' tip-ins p_im
+  // lags its target by ~36 kPa (turbo), which the paper's reading credits with ~8 % less soot at once.
+  bool predict_airpath_lag = false;
+  // The soot rows hold soot_j ≤ soot_max − soot_margin_rms·e(ρ_k) + ε_j, with e the LPV soot model's one-step
+  // RMS residual at ρ_k (% opacity, the identification's fit report). 0: the paper's limit as it is. A
+  // constraint placed exactly at the limit puts the measured soot on both sides of it under model error.
+  double soot_margin_rms = 0.0;
   bool warm_start = true;
   QpSettings qp;
 
@@ -71,6 +82,10 @@ struct EmpcInput {
   // Plant positions minus the model's, measured by the airpath MPC (AirpathOutput::reach_bias); added
   // to the model-based reach rows.
   Eigen::Vector2d actuator_bias_pct = Eigen::Vector2d::Zero();
+  // Measured p_im and chi_egr, the start of the predicted airpath lag (EmpcParameters::predict_airpath_lag);
+  // NaN: taken as the last applied adjusted targets (no lag to predict).
+  double p_im_kPa = std::numeric_limits<double>::quiet_NaN();
+  double chi_egr_pct = std::numeric_limits<double>::quiet_NaN();
 };
 
 struct EmpcOutput {
@@ -113,7 +128,7 @@ class Empc {
   int num_variables() const { return 4 * p_.horizon; }
 
  private:
-  void condense(const EmissionsLpvModel& m, const AirpathLpvModel& air, const EmpcInput& in);
+  void condense(const EmissionsLpvModel& m, const AirpathLpvModel& air, const EmpcInput& in, int airpath_steps);
   void prepare_warm_start();
   void extract(const EmissionsLpvModel& m, const EmpcInput& in);
 
@@ -130,9 +145,15 @@ class Empc {
   // Workspace of the condensation.
   std::vector<Eigen::Matrix2d> Qsum_;            // Q_m = Σ_{q=0}^{m} Ãᵠ, m = 0..N
   std::vector<Eigen::Matrix<double, 2, 3>> QB_;  // D_x Q_m B̃, m = 0..N−1
+  // Effect of Δũ_l on x_j, G_[(j−1)·N + l] (j = 1..N, l < j): Σ_{i=l}^{j−1} QB_{j−1−i} W_{i−l}, W_d the lag
+  // weights (diag((1−a_p)a_pᵈ, (1−a_χ)a_χᵈ, [d = 0])); without the lag G = QB_{j−1−l}. x_free_: the free
+  // response of x_j (measured Δx₀ and the lag's own approach to the last targets).
+  std::vector<Eigen::Matrix<double, 2, 3>> G_;
+  std::vector<Eigen::Vector2d> x_free_;
   Eigen::MatrixXd X_pred_, U_plan_;
   Eigen::VectorXd eps_plan_, empty_;
   Eigen::Vector2d dx0_ = Eigen::Vector2d::Zero();
+  double soot_rms_pct_ = 0;  // the LPV soot model's one-step RMS residual at ρ_k, % (soot_margin_rms)
 };
 
 }  // namespace dieselmpc::hierarchicalmpc
