@@ -57,6 +57,8 @@ void EmpcParameters::validate() const {
   require(R.allFinite() && (R.array() > 0).all(), "R must be positive (it makes the QP strictly convex in the rates)");
   require(std::isfinite(soot_max_pct) || !soot_limit_enabled, "soot_max_pct must be finite when the soot limit is on");
   require(std::isfinite(soot_margin_rms) && soot_margin_rms >= 0, "soot_margin_rms must be finite and >= 0");
+  require(std::isfinite(soot_fuel_min_fraction) && soot_fuel_min_fraction > 0 && soot_fuel_min_fraction <= fuel_max_fraction,
+          "soot_fuel_min_fraction must satisfy 0 < soot_fuel_min_fraction <= fuel_max_fraction");
   require(std::isfinite(fuel_min_fraction) && std::isfinite(fuel_max_fraction) && fuel_min_fraction > 0 &&
               fuel_min_fraction <= fuel_max_fraction,
           "fuel_min_fraction/fuel_max_fraction must satisfy 0 < min <= max");
@@ -181,7 +183,7 @@ void Empc::condense(const EmissionsLpvModel& m, const AirpathLpvModel& air, cons
       qp_.A(2 * N + j, 3 * i) = su[0];
       qp_.A(3 * N + j, 3 * i + 1) = su[1];
     }
-    qp_.lb[N + j] = p_.fuel_min_fraction * in.w_inj_trg_mg - u_prev_[2];
+    qp_.lb[N + j] = fuel_floor_ * in.w_inj_trg_mg - u_prev_[2];
     qp_.ub[N + j] = p_.fuel_max_fraction * in.w_inj_trg_mg - u_prev_[2];
     qp_.lb[2 * N + j] = p_lo - u_prev_[0];
     qp_.ub[2 * N + j] = p_hi - u_prev_[0];
@@ -256,6 +258,7 @@ const QpProblem& Empc::build(const LpvTable& table, const EmpcInput& in) {
     u_prev_ << in.p_im_trg_kPa, in.chi_egr_trg_pct, in.w_inj_trg_mg;
   }
   soot_rms_pct_ = soot_rms_at(table, in.N_e_rpm, in.w_inj_trg_mg);
+  fuel_floor_ = p_.fuel_min_fraction;
   condense(table.emissions_at(in.N_e_rpm, in.w_inj_trg_mg), table.airpath_at(in.N_e_rpm, in.w_inj_trg_mg), in,
            airpath_steps(table));
   x_prev_ = x_save;
@@ -333,14 +336,33 @@ EmpcOutput Empc::step(const LpvTable& table, const EmpcInput& in) {
   }
   const EmissionsLpvModel m = table.emissions_at(in.N_e_rpm, in.w_inj_trg_mg);
   soot_rms_pct_ = soot_rms_at(table, in.N_e_rpm, in.w_inj_trg_mg);
+  fuel_floor_ = p_.fuel_min_fraction;
   condense(m, table.airpath_at(in.N_e_rpm, in.w_inj_trg_mg), in, airpath_steps(table));
   const bool warm = p_.warm_start && have_warm_;
   if (warm) {
     prepare_warm_start();
     solver_.set_warm_start(warm_z_, empty_, warm_lambda_, warm_mu_);
   }
-  const QpResult& r = solver_.solve(qp_, p_.qp, warm);
-  out.iterations = r.iterations;
+  const QpResult* res = &solver_.solve(qp_, p_.qp, warm);
+  // The soot limit not met within the paper's fuel authority (the plan needs slack) while the measured soot is
+  // above the tightened limit: the same sample once more with the soot limit's authority. The measurement in
+  // the condition keeps the deep cut off where only the free response's one-increment extrapolation predicts
+  // a violation (section 9.9's loop: on the step/ramp fuel step at 2.6 % soot it limit-cycled EMPC-D).
+  const int N = p_.horizon;
+  constexpr double kSlackUsed_pct = 1e-3;
+  const double tightened_limit = p_.soot_max_pct - (p_.soot_margin_rms > 0 ? p_.soot_margin_rms * soot_rms_pct_ : 0.0);
+  if (res->ok() && p_.soot_limit_enabled && p_.soot_fuel_min_fraction < p_.fuel_min_fraction &&
+      in.soot_pct > tightened_limit && solver_.x().tail(N).maxCoeff() > kSlackUsed_pct) {
+    const int first_iterations = res->iterations;
+    fuel_floor_ = p_.soot_fuel_min_fraction;
+    for (int j = 0; j < N; ++j) qp_.lb[N + j] = fuel_floor_ * in.w_inj_trg_mg - u_prev_[2];
+    warm_z_ = solver_.x();  // overwritten by the final plan below
+    solver_.set_warm_start_primal(warm_z_);
+    res = &solver_.solve(qp_, p_.qp, true);
+    out.iterations = first_iterations;  // the second solve's are added below
+  }
+  const QpResult& r = *res;
+  out.iterations += r.iterations;
   out.status = r.status;
   if (!r.ok()) {
     const int it = r.iterations;

@@ -67,7 +67,7 @@ const ControllerOutput& HierarchicalController::step(double t, double h, const M
   // Between EMPC samples the demand may fall: never inject more than demanded nor below the band.
   auto clamp_fuel_to_demand = [&] {
     if (std::isfinite(trg.w_inj_trg_mg))
-      c.w_inj_adj_mg = std::clamp(c.w_inj_adj_mg, p_.empc.fuel_min_fraction * trg.w_inj_trg_mg,
+      c.w_inj_adj_mg = std::clamp(c.w_inj_adj_mg, p_.empc.fuel_floor_fraction() * trg.w_inj_trg_mg,
                                   p_.empc.fuel_max_fraction * trg.w_inj_trg_mg);
   };
 

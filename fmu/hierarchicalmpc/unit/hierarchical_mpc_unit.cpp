@@ -66,9 +66,10 @@ class HierarchicalMpcUnit final : public Unit {
     parameter(d, "soot_limit_enabled", parameters_.empc.soot_limit_enabled)
         .description("soft soot constraint soot <= soot_max + slack over the EMPC horizon");
     parameter(d, "soot_max", parameters_.empc.soot_max_pct).unit("%").min(0).description("soot (opacity) limit of the EMPC");
-    parameter(d, "fuel_min_fraction", parameters_.empc.fuel_min_fraction).min(0.01).max(1)
-        .description("EMPC fuel authority: w_inj_adj >= fuel_min_fraction * w_inj_trg (the paper's 0.9)");
-    parameter(d, "soot_margin_rms", parameters_.empc.soot_margin_rms).min(0)
+    parameter(d, "soot_fuel_min_fraction", parameters_.empc.soot_fuel_min_fraction).unit("1").min(0.01).max(1)
+        .description("EMPC fuel authority of the soot limit: when the soot limit is not met with w_inj_adj >= 0.9 "
+                     "w_inj_trg (the paper's bound), the sample is solved again with w_inj_adj >= this * w_inj_trg");
+    parameter(d, "soot_margin_rms", parameters_.empc.soot_margin_rms).unit("1").min(0)
         .description("EMPC soot constraint tightened by this many one-step RMS residuals of the LPV soot model at the "
                      "operating point (0: soot_max as it is)");
     parameter(d, "predict_airpath_lag", parameters_.empc.predict_airpath_lag)
@@ -201,7 +202,7 @@ class HierarchicalMpcUnit final : public Unit {
     } else {
       // As the controller does between EMPC samples: never more fuel than demanded, nor below the band.
       const EmpcParameters& e = controller_->parameters().empc;
-      commands_.w_inj_adj_mg = std::clamp(held_w_inj_adj_, e.fuel_min_fraction * trg.w_inj_trg_mg,
+      commands_.w_inj_adj_mg = std::clamp(held_w_inj_adj_, e.fuel_floor_fraction() * trg.w_inj_trg_mg,
                               e.fuel_max_fraction * trg.w_inj_trg_mg);
     }
   }

@@ -31,6 +31,16 @@ struct EmpcParameters {
   double soot_max_pct = 5.0;
   double fuel_min_fraction = 0.9;  // 0.9 w_trg ≤ w_adj ≤ 1.0 w_trg
   double fuel_max_fraction = 1.0;
+  // The soot limit's own fuel authority (issue 12): when the soot rows cannot be met within fuel_min_fraction
+  // (the solve needs slack), the sample is solved again with w_adj ≥ soot_fuel_min_fraction·w_trg. So the deeper
+  // cut serves the soot limit only, never the NOx price (with it as the plain bound, EMPC-D cut fuel for NOx and
+  // limit-cycled on the step/ramp fuel step). ≥ fuel_min_fraction: no extra authority.
+  double soot_fuel_min_fraction = 0.9;
+  // The lowest fuel fraction the EMPC may command: soot_fuel_min_fraction with the soot limit on, else
+  // fuel_min_fraction (the clamps between EMPC samples use it).
+  double fuel_floor_fraction() const {
+    return soot_limit_enabled ? std::min(fuel_min_fraction, soot_fuel_min_fraction) : fuel_min_fraction;
+  }
   // Where the paper is silent: the adjusted targets stay within a band around the look-up targets and
   // within what the airpath can reach, so the inner loop is never asked for the impossible.
   double p_im_band_kPa = 40.0;
@@ -153,7 +163,8 @@ class Empc {
   Eigen::MatrixXd X_pred_, U_plan_;
   Eigen::VectorXd eps_plan_, empty_;
   Eigen::Vector2d dx0_ = Eigen::Vector2d::Zero();
-  double soot_rms_pct_ = 0;  // the LPV soot model's one-step RMS residual at ρ_k, % (soot_margin_rms)
+  double soot_rms_pct_ = 0;
+  double fuel_floor_ = 0.9;  // the fuel rows' lower bound of this solve (fuel_min_fraction or the soot one)  // the LPV soot model's one-step RMS residual at ρ_k, % (soot_margin_rms)
 };
 
 }  // namespace dieselmpc::hierarchicalmpc
