@@ -640,5 +640,42 @@ TEST(Empc, UnderTheSootLimitReachIsJudgedAtTheDemandedFuel) {
   EXPECT_GT(fuel_column_norm(false), 1e-6);
   EXPECT_EQ(fuel_column_norm(true), 0.0);
 }
+
+// The soot limit's own fuel authority: used only when the plan cannot meet the limit within the paper's 0.9
+// and the measured soot is above the (tightened) limit; never for the NOx price alone.
+TEST(Empc, SootFuelAuthorityIsReleasedOnlyWhileTheMeasuredSootViolatesTheLimit) {
+  const LpvTable t = reference::synthetic_table();
+  EmpcParameters p;
+  p.soot_limit_enabled = true;
+  p.soot_max_pct = 2.0;
+  p.zeta = 500;
+  p.eta = 5e-2;
+  p.R = Eigen::Vector3d(0.05, 0.05, 0.05);
+  p.reachability_enabled = false;
+  p.soot_fuel_min_fraction = 0.6;
+  EmpcInput in = operating_point();
+  auto lowest_fuel_fraction = [&](double soot_pct) {
+    Empc e(p);
+    in.soot_pct = soot_pct;
+    double lowest = 1;
+    for (int k = 0; k < 10; ++k) {
+      const EmpcOutput o = e.step(t, in);
+      EXPECT_EQ(o.status, QpStatus::Optimal) << o.message;
+      for (int j = 0; j < p.horizon; ++j) {
+        const double f = e.planned_inputs()(j, 2) / in.w_inj_trg_mg;
+        EXPECT_GE(f, p.soot_fuel_min_fraction - 1e-9);
+        lowest = std::min(lowest, f);
+      }
+    }
+    return lowest;
+  };
+  // Far above the limit: the plan goes below the paper's bound.
+  EXPECT_LT(lowest_fuel_fraction(6.0), p.fuel_min_fraction - 0.01);
+  // Measured below the limit: the paper's bound holds, whatever the NOx price would buy.
+  EXPECT_GE(lowest_fuel_fraction(1.0), p.fuel_min_fraction - 1e-9);
+  // Without the soot limit the authority is never used.
+  p.soot_limit_enabled = false;
+  EXPECT_GE(lowest_fuel_fraction(6.0), p.fuel_min_fraction - 1e-9);
+}
 }  // namespace
 }  // namespace dieselmpc::hierarchicalmpc
