@@ -67,7 +67,7 @@ const ControllerOutput& HierarchicalController::step(double t, double h, const M
   // Between EMPC samples the demand may fall: never inject more than demanded nor below the band.
   auto clamp_fuel_to_demand = [&] {
     if (std::isfinite(trg.w_inj_trg_mg))
-      c.w_inj_adj_mg = std::clamp(c.w_inj_adj_mg, p_.empc.fuel_min_fraction * trg.w_inj_trg_mg,
+      c.w_inj_adj_mg = std::clamp(c.w_inj_adj_mg, p_.empc.fuel_floor_fraction() * trg.w_inj_trg_mg,
                                   p_.empc.fuel_max_fraction * trg.w_inj_trg_mg);
   };
 
@@ -118,6 +118,8 @@ void HierarchicalController::run_empc(double instant, const Measurements& meas, 
   in.NOx_ppm = meas.NOx_ppm;
   in.soot_pct = meas.soot_pct;
   in.actuator_bias_pct = reach_bias_;
+  in.p_im_kPa = meas.p_im_kPa;
+  in.chi_egr_pct = meas.chi_egr_pct;
   const EmpcOutput e = empc_.step(table_, in);
   c.p_im_adj_kPa = e.p_im_adj_kPa;
   c.chi_egr_adj_pct = e.chi_egr_adj_pct;
