@@ -23,6 +23,7 @@ if(TARGET EmissionsNN_fmu AND TARGET dieselmpc_md_xml)
   add_dependencies(bench_emissionsnn_fmu EmissionsNN_fmu)
 endif()
 
-# bfloat16 weight storage against the float32 reference on the shipped datasets (docs/emissionsnn.md).
-add_executable(bench_emissionsnn_bf16_accuracy bf16_accuracy.cpp)
-target_link_libraries(bench_emissionsnn_bf16_accuracy PRIVATE dmpc_nn dieselmpc::csv)
+# bfloat16 and int8 weight storage against the float32 reference on the shipped datasets, and the storages'
+# effective weights as float32 files for closed-loop runs (docs/emissionsnn.md).
+add_executable(bench_emissionsnn_storage_accuracy storage_accuracy.cpp)
+target_link_libraries(bench_emissionsnn_storage_accuracy PRIVATE dmpc_nn dieselmpc::csv)

@@ -80,6 +80,8 @@ BENCHMARK_CAPTURE(BM_Inference, generic, nn::KernelIsa::Generic, nn::WeightStora
 BENCHMARK_CAPTURE(BM_Inference, avx2_fma, nn::KernelIsa::Avx2Fma, nn::WeightStorage::Float32)->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(BM_Inference, generic_bf16, nn::KernelIsa::Generic, nn::WeightStorage::BFloat16)->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(BM_Inference, avx2_fma_bf16, nn::KernelIsa::Avx2Fma, nn::WeightStorage::BFloat16)->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_Inference, generic_int8, nn::KernelIsa::Generic, nn::WeightStorage::Int8)->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_Inference, avx2_fma_int8, nn::KernelIsa::Avx2Fma, nn::WeightStorage::Int8)->Unit(benchmark::kMicrosecond);
 
 void BM_LoadWeights(benchmark::State& state) {
   const std::string bytes = nn::serialize_weights(paper_network());

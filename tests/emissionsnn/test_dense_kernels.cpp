@@ -1,6 +1,7 @@
 // The two dense kernels against hand-computed values, a double-precision reference, and each other.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -137,6 +138,48 @@ TEST(DenseKernels, Bfloat16RoundingAndKernels) {
           ref += static_cast<double>(nn::from_bfloat16(w[r * cols + c])) * x[c];
           mag += std::abs(static_cast<double>(nn::from_bfloat16(w[r * cols + c])) * x[c]);
         }
+        ASSERT_NEAR(y[r], std::max(ref, 0.0), 1e-6 * mag + 1e-7) << rows << "x" << cols << " row " << r;
+      }
+    }
+  }
+}
+
+// int8 storage with per-row scales: the quantisation against hand values (scale = max |w| / 127, rounding to
+// nearest, an all-zero row), and both int8 kernels against a double-precision product with the dequantised
+// weights scale · q, on odd sizes (tails) and a paper layer.
+TEST(DenseKernels, Int8QuantisationAndKernels) {
+  {
+    const float w[2 * 3] = {0.5f, -1.27f, 0.3f, 0.0f, 0.0f, 0.0f};
+    std::int8_t q[6];
+    float scale[2];
+    nn::quantize_int8_rows(w, 2, 3, q, scale);
+    EXPECT_FLOAT_EQ(scale[0], 1.27f / 127.0f);
+    EXPECT_EQ(q[0], 50);
+    EXPECT_EQ(q[1], -127);
+    EXPECT_EQ(q[2], 30);
+    EXPECT_EQ(scale[1], 1.0f);
+    EXPECT_EQ(q[3], 0);
+  }
+  for (const auto& [rows, cols] : std::vector<std::pair<std::size_t, std::size_t>>{{7, 13}, {33, 31}, {512, 1024}}) {
+    std::vector<float> wf(rows * cols), scale(rows), b(rows), x(cols), y(rows);
+    std::vector<std::int8_t> q(rows * cols);
+    for (std::size_t i = 0; i < wf.size(); ++i) wf[i] = std::sin(0.37f * static_cast<float>(i)) * 0.1f;
+    nn::quantize_int8_rows(wf.data(), rows, cols, q.data(), scale.data());
+    for (std::size_t r = 0; r < rows; ++r) b[r] = 0.01f * static_cast<float>(r % 5) - 0.02f;
+    for (std::size_t c = 0; c < cols; ++c) x[c] = std::cos(0.11f * static_cast<float>(c));
+    std::vector<nn::DenseInt8Kernel> kernels{&nn::dense_int8_generic};
+    if (nn::cpu_has_avx2_fma()) kernels.push_back(&nn::dense_avx2_fma_int8);
+    for (auto kernel : kernels) {
+      kernel(q.data(), scale.data(), b.data(), x.data(), y.data(), rows, cols, true);
+      for (std::size_t r = 0; r < rows; ++r) {
+        double ref = b[r], mag = std::abs(b[r]), quant_err = 0;
+        for (std::size_t c = 0; c < cols; ++c) {
+          const double wq = static_cast<double>(scale[r]) * q[r * cols + c];
+          ref += wq * x[c];
+          mag += std::abs(wq * x[c]);
+          quant_err = std::max(quant_err, std::abs(wq - wf[r * cols + c]));
+        }
+        ASSERT_LE(quant_err, 0.5001 * scale[r]) << "row " << r;  // rounding to nearest: half a step at most
         ASSERT_NEAR(y[r], std::max(ref, 0.0), 1e-6 * mag + 1e-7) << rows << "x" << cols << " row " << r;
       }
     }

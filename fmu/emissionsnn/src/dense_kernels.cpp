@@ -3,6 +3,8 @@
 #include <immintrin.h>
 
 #include <algorithm>
+#include <cmath>
+#include <type_traits>
 #include <cstring>
 #include <stdexcept>
 #include <string>
@@ -114,14 +116,21 @@ __attribute__((target("avx2,fma"))) inline __m256 load_bf16x8(const std::uint16_
 }
 __attribute__((target("avx2,fma"))) inline __m256 load8(const float* p) { return _mm256_loadu_ps(p); }
 __attribute__((target("avx2,fma"))) inline __m256 load8(const std::uint16_t* p) { return load_bf16x8(p); }
+// Eight int8 weights sign-extended and converted to float32 (exact).
+__attribute__((target("avx2,fma"))) inline __m256 load8(const std::int8_t* p) {
+  return _mm256_cvtepi32_ps(_mm256_cvtepi8_epi32(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(p))));
+}
 inline float widen(float v) { return v; }
 inline float widen(std::uint16_t v) { return from_bfloat16(v); }
+inline float widen(std::int8_t v) { return static_cast<float>(v); }
 
-// y = W x + b (ReLU optional) for float32 or bfloat16 rows W: four rows x two 8-lane accumulators, the
-// column tail in scalar FMAs, the last rows one at a time. One body, so both storages sum in the same order.
+// y = W x + b (ReLU optional) for float32, bfloat16 or int8 rows W: four rows x two 8-lane accumulators, the
+// column tail in scalar FMAs, the last rows one at a time. One body, so all storages sum in the same order;
+// int8 rows multiply the sum by their scale before the bias (scale is null for the other storages).
 template <class W>
 __attribute__((target("avx2,fma"))) void dense_avx2_fma_rows(const W* w, const float* b, const float* x, float* y,
-                                                              std::size_t rows, std::size_t cols, bool relu) {
+                                                              std::size_t rows, std::size_t cols, bool relu,
+                                                              const float* scale = nullptr) {
   const __m128 zero = _mm_setzero_ps();
   std::size_t r = 0;
   for (; r + 4 <= rows; r += 4) {
@@ -164,6 +173,7 @@ __attribute__((target("avx2,fma"))) void dense_avx2_fma_rows(const W* w, const f
       tail[3] = __builtin_fmaf(widen(w3[c]), xv, tail[3]);
     }
     s = _mm_add_ps(s, _mm_load_ps(tail));
+    if constexpr (std::is_same_v<W, std::int8_t>) s = _mm_mul_ps(s, _mm_loadu_ps(scale + r));
     s = _mm_add_ps(s, _mm_loadu_ps(b + r));
     if (relu) s = _mm_max_ps(s, zero);  // max(s, 0): NaN-free inputs are checked by the caller
     _mm_storeu_ps(y + r, s);
@@ -175,6 +185,7 @@ __attribute__((target("avx2,fma"))) void dense_avx2_fma_rows(const W* w, const f
     for (; c + 8 <= cols; c += 8) a = _mm256_fmadd_ps(load8(wr + c), _mm256_loadu_ps(x + c), a);
     float s = hsum256(a);
     for (; c < cols; ++c) s = __builtin_fmaf(widen(wr[c]), x[c], s);
+    if constexpr (std::is_same_v<W, std::int8_t>) s *= scale[r];
     s += b[r];
     y[r] = (relu && !(s > 0.0f)) ? 0.0f : s;
   }
@@ -190,6 +201,44 @@ __attribute__((target("avx2,fma"))) void dense_avx2_fma(const float* w, const fl
 __attribute__((target("avx2,fma"))) void dense_avx2_fma_bf16(const std::uint16_t* w, const float* b, const float* x,
                                                               float* y, std::size_t rows, std::size_t cols, bool relu) {
   dense_avx2_fma_rows(w, b, x, y, rows, cols, relu);
+}
+
+// The int8 storage (weights converted to float32 as they are loaded, the row's scale applied to its sum).
+__attribute__((target("avx2,fma"))) void dense_avx2_fma_int8(const std::int8_t* q, const float* scale, const float* b,
+                                                              const float* x, float* y, std::size_t rows,
+                                                              std::size_t cols, bool relu) {
+  dense_avx2_fma_rows(q, b, x, y, rows, cols, relu, scale);
+}
+
+void quantize_int8_rows(const float* w, std::size_t rows, std::size_t cols, std::int8_t* q, float* scale) {
+  for (std::size_t r = 0; r < rows; ++r) {
+    const float* wr = w + r * cols;
+    float largest = 0.0f;
+    for (std::size_t c = 0; c < cols; ++c) largest = std::max(largest, std::abs(wr[c]));
+    const float s = largest > 0.0f ? largest / 127.0f : 1.0f;  // an all-zero row keeps q = 0
+    scale[r] = s;
+    for (std::size_t c = 0; c < cols; ++c)
+      q[r * cols + c] = static_cast<std::int8_t>(std::clamp(std::nearbyint(wr[c] / s), -127.0f, 127.0f));
+  }
+}
+
+DenseInt8Kernel dense_int8_kernel(KernelIsa resolved) {
+  return resolved == KernelIsa::Avx2Fma ? &dense_avx2_fma_int8 : &dense_int8_generic;
+}
+
+void dense_int8_generic(const std::int8_t* q, const float* scale, const float* b, const float* x, float* y,
+                        std::size_t rows, std::size_t cols, bool relu) {
+  for (std::size_t r = 0; r < rows; ++r) {
+    const std::int8_t* qr = q + r * cols;
+    float a[8] = {};
+    std::size_t c = 0;
+    for (; c + 8 <= cols; c += 8)
+      for (int k = 0; k < 8; ++k) a[k] += static_cast<float>(qr[c + k]) * x[c + k];
+    float s = ((a[0] + a[4]) + (a[2] + a[6])) + ((a[1] + a[5]) + (a[3] + a[7]));
+    for (; c < cols; ++c) s += static_cast<float>(qr[c]) * x[c];
+    s = s * scale[r] + b[r];
+    y[r] = (relu && !(s > 0.0f)) ? 0.0f : s;
+  }
 }
 
 std::uint16_t to_bfloat16(float v) {

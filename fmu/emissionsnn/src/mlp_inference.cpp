@@ -10,6 +10,7 @@ MlpInference::MlpInference(NetworkWeights weights, KernelIsa isa, WeightStorage 
     : isa_(resolve_isa(isa)),
       kernel_(dense_kernel(isa_)),
       bf16_kernel_(dense_bf16_kernel(isa_)),
+      int8_kernel_(dense_int8_kernel(isa_)),
       sparse_kernel_(sparse_input_kernel(isa_)) {
   weights.validate("EmissionsNN weights");
   for (const auto& L : weights.layers) widest_ = std::max({widest_, L.in, L.out});
@@ -20,6 +21,13 @@ MlpInference::MlpInference(NetworkWeights weights, KernelIsa isa, WeightStorage 
       std::transform(L.weight.begin(), L.weight.end(), bf->back().begin(), to_bfloat16);
     }
     bf16_weights_ = std::move(bf);
+  } else if (storage == WeightStorage::Int8) {
+    auto q = std::make_shared<std::vector<Int8Layer>>();
+    for (const auto& L : weights.layers) {
+      q->push_back({std::vector<std::int8_t>(L.weight.size()), std::vector<float>(L.out)});
+      quantize_int8_rows(L.weight.data(), L.out, L.in, q->back().q.data(), q->back().scale.data());
+    }
+    int8_weights_ = std::move(q);
   } else {
     // Layers fed by a ReLU get panel-packed weights for the sparse-input kernel; the others keep rows.
     auto packed = std::make_shared<std::vector<std::vector<float>>>(weights.layers.size());
@@ -62,6 +70,9 @@ const float* MlpInference::run_layers() {
     if (packed_weights_ && !(*packed_weights_)[l].empty())
       sparse_kernel_((*packed_weights_)[l].data(), L.bias.data(), cur, nxt, L.out, L.in,
                      L.activation == Activation::Relu, nonzero_scratch_.data());
+    else if (int8_weights_)
+      int8_kernel_((*int8_weights_)[l].q.data(), (*int8_weights_)[l].scale.data(), L.bias.data(), cur, nxt, L.out,
+                   L.in, L.activation == Activation::Relu);
     else if (bf16_weights_)
       bf16_kernel_((*bf16_weights_)[l].data(), L.bias.data(), cur, nxt, L.out, L.in, L.activation == Activation::Relu);
     else

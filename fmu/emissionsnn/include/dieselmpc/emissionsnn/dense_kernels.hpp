@@ -44,6 +44,18 @@ void dense_avx2_fma_bf16(const std::uint16_t* w, const float* b, const float* x,
                          std::size_t cols, bool relu);
 DenseBf16Kernel dense_bf16_kernel(KernelIsa resolved);
 
+// int8 storage with one scale per row (measured, not the default; issue 16): w ≈ scale[r] · q[r][c] with
+// scale[r] = max_c |w[r][c]| / 127 and q rounded to nearest, so a quarter of the float32 bytes (0.55 MB for
+// the 10-1024-512-32-2 network). Computed in float32: y[r] = scale[r] · Σ_c q[r][c] x[c] + b[r].
+void quantize_int8_rows(const float* w, std::size_t rows, std::size_t cols, std::int8_t* q, float* scale);
+using DenseInt8Kernel = void (*)(const std::int8_t* q, const float* scale, const float* b, const float* x, float* y,
+                                 std::size_t rows, std::size_t cols, bool relu);
+void dense_int8_generic(const std::int8_t* q, const float* scale, const float* b, const float* x, float* y,
+                        std::size_t rows, std::size_t cols, bool relu);
+void dense_avx2_fma_int8(const std::int8_t* q, const float* scale, const float* b, const float* x, float* y,
+                         std::size_t rows, std::size_t cols, bool relu);
+DenseInt8Kernel dense_int8_kernel(KernelIsa resolved);
+
 // Layers fed by a ReLU: about half of their inputs are exact zeros, and a zero input contributes nothing,
 // so y = W x + b is summed column by column over the non-zero inputs only (the weights of skipped columns
 // are never read: the 512x1024 layer is memory-bound, 2 MB of float32 outside the L2 cache). The weights

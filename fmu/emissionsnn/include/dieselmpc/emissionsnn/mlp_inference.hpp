@@ -29,12 +29,14 @@ public:
 };
 
 // How the layer weights are held for inference; always computed in float32. Float32 is the reference.
-enum class WeightStorage { Float32, BFloat16 };
+// Int8: per-row scales (dense_kernels.hpp, quantize_int8_rows). Reduced storages run the row kernels.
+enum class WeightStorage { Float32, BFloat16, Int8 };
 
 class MlpInference {
 public:
   // Validates the weights (WeightsError) and resolves the kernel ISA (see resolve_isa()). With
-  // WeightStorage::BFloat16 the weights are rounded to bfloat16 once here (biases stay float32).
+  // WeightStorage::BFloat16 the weights are rounded to bfloat16 once here, with Int8 quantised per row
+  // (biases stay float32).
   explicit MlpInference(NetworkWeights weights, KernelIsa isa = KernelIsa::Auto,
                         WeightStorage storage = WeightStorage::Float32);
   static MlpInference from_file(const std::filesystem::path& file, KernelIsa isa = KernelIsa::Auto);
@@ -59,11 +61,17 @@ private:
 
   std::shared_ptr<const NetworkWeights> weights_;
   std::shared_ptr<const std::vector<std::vector<std::uint16_t>>> bf16_weights_;  // per layer, when BFloat16
+  struct Int8Layer {
+    std::vector<std::int8_t> q;
+    std::vector<float> scale;  // one per row
+  };
+  std::shared_ptr<const std::vector<Int8Layer>> int8_weights_;  // per layer, when Int8
   // Per layer: the panel-packed weights when the layer's input comes from a ReLU (float32), else empty.
   std::shared_ptr<const std::vector<std::vector<float>>> packed_weights_;
   KernelIsa isa_;
   DenseKernel kernel_;
   DenseBf16Kernel bf16_kernel_;
+  DenseInt8Kernel int8_kernel_;
   SparseInputKernel sparse_kernel_;
   std::vector<std::uint32_t> nonzero_scratch_;  // indices of a layer's non-zero inputs
   std::size_t widest_ = 0;
