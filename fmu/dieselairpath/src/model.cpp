@@ -93,6 +93,9 @@ bool evaluate(const Parameters& p, const ModelOptions& opt, const State& x, cons
     s.Pi_e = p_em / p_im;
     const double Pi_e_inv_ga = std::pow(s.Pi_e, 1.0 / ga);
     const double Pi_e_1m = std::pow(s.Pi_e, 1.0 - 1.0 / ga);
+    // The loop-invariant part of T_e's product, out of the fixed-point loop (the same factors in the same
+    // order, so the same value; issue 16: the loop's pow calls were the plant's largest cost).
+    const double T_e_factor = p.eta_sc * Pi_e_1m * std::pow(p.r_c, 1.0 - ga);
     const double fuel_share = s.W_f * p.q_HV / (s.W_f + s.W_ei);
     double x_r = 0.0;
     double T_1 = opt.temperature == TemperatureModel::kFixedPoint ? p.T_im : kSinglePassT1_K;
@@ -106,7 +109,7 @@ bool evaluate(const Parameters& p, const ModelOptions& opt, const State& x, cons
       x_p = 1.0 + q_in * p.x_cv / (p.c_va * T_1 * rc_g);
       x_v = 1.0 + q_in * (1.0 - p.x_cv) / (p.c_pa * (q_in * p.x_cv / p.c_va + T_1 * rc_g));
       const double x_r_new = sat(Pi_e_inv_ga * std::pow(x_p, -1.0 / ga) / (p.r_c * x_v), 0.0, 1.0);
-      T_e = std::min(p.T_e_max, p.eta_sc * Pi_e_1m * std::pow(p.r_c, 1.0 - ga) * std::pow(x_p, 1.0 / ga - 1.0) *
+      T_e = std::min(p.T_e_max, T_e_factor * std::pow(x_p, 1.0 / ga - 1.0) *
                                     (q_in * ((1.0 - p.x_cv) / p.c_pa + p.x_cv / p.c_va) + T_1 * rc_g));
       const double T_1_new = std::max(p.T_1_min, x_r_new * T_e + (1.0 - x_r_new) * p.T_im);
       const double dT = std::abs(T_1_new - T_1), dx = std::abs(x_r_new - x_r);
