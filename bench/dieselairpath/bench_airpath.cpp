@@ -7,7 +7,9 @@
 //  - BM_ClosedLoopReplay: the plant alone on the commands of a recorded closed-loop run (a run CSV of
 //    `dieselmpc paper`, path in DMPC_CLOSED_LOOP_CSV; columns time, N_e, mpc.w_inj_adj, mpc.u_egr, mpc.u_vgt),
 //    stepped as the master steps it: every communication step a new command, so every step has a CVODE
-//    segment boundary at its start and where the delayed EGR / VGT commands arrive. Argument: -log10(rtol).
+//    segment boundary at its start and where the delayed EGR / VGT commands arrive. Argument: -log10(rtol)
+//    (absolute tolerances scaled alike, options_for_tolerance); counters also give the largest p_im and
+//    chi_egr error against the rtol 1e-11 run (the tolerance study).
 //  - BM_SteadyState: one steady-state solve from the generic guess (what calibrate calls).
 //  - BM_Evaluate: one model evaluation (right-hand side with the temperature fixed point).
 #include <benchmark/benchmark.h>
@@ -149,23 +151,52 @@ const Replay& closed_loop_replay() {
   return r;
 }
 
+// p_im [kPa] and the EGR fraction chi_egr [%] at every communication point of a replay at one rtol.
+struct ReplayOutputs {
+  std::vector<double> p_im_kPa, chi_egr_pct;
+};
+
+ReplayOutputs replay(const Replay& r, double rtol, SolverStatistics* stats) {
+  Simulator sim(params(), options_for_tolerance(rtol));  // rtol with the absolute tolerances scaled alike
+  sim.initialize_at_steady_state(r.t_s[0], r.u[0]);
+  ReplayOutputs out;
+  Signals sig{};
+  for (std::size_t k = 0; k + 1 < r.t_s.size(); ++k) {
+    sim.step(r.t_s[k + 1], r.u[k]);
+    out.p_im_kPa.push_back(sim.state()[kPim] * 1e-3);
+    evaluate(params(), ModelOptions{}, sim.state(), r.u[k], nullptr, &sig);
+    out.chi_egr_pct.push_back(100.0 * sig.x_egr);
+  }
+  if (stats) *stats = sim.statistics();
+  return out;
+}
+
+// The tightest run of the study (rtol 1e-11), once: the reference of the error counters.
+const ReplayOutputs& tightest_replay(const Replay& r) {
+  static const ReplayOutputs ref = replay(r, 1e-11, nullptr);
+  return ref;
+}
+
+// Counters: CVODE work and, against the rtol 1e-11 run, the largest p_im and chi_egr error over the
+// communication points (the tolerance study of issue 16 item 2; NOx follows these through the NN).
 void BM_ClosedLoopReplay(benchmark::State& state) {
   const Replay& r = closed_loop_replay();
   if (r.t_s.size() < 2) {
     state.SkipWithError("set DMPC_CLOSED_LOOP_CSV to a run CSV of dieselmpc paper (runs/whtc_baseline.csv)");
     return;
   }
+  const ReplayOutputs& ref = tightest_replay(r);
   for (auto _ : state) {
-    SimulatorOptions o;
-    o.rtol = std::pow(10.0, -static_cast<double>(state.range(0)));
-    Simulator sim(params(), o);
-    sim.initialize_at_steady_state(r.t_s[0], r.u[0]);
-    double p_im_sum = 0;
-    for (std::size_t k = 0; k + 1 < r.t_s.size(); ++k) {
-      sim.step(r.t_s[k + 1], r.u[k]);
-      p_im_sum += sim.state()[kPim];
+    SolverStatistics s;
+    const ReplayOutputs got = replay(r, std::pow(10.0, -static_cast<double>(state.range(0))), &s);
+    double p_im_sum = 0, p_im_err = 0, chi_err = 0;
+    for (std::size_t k = 0; k < got.p_im_kPa.size(); ++k) {
+      p_im_sum += got.p_im_kPa[k];
+      p_im_err = std::max(p_im_err, std::abs(got.p_im_kPa[k] - ref.p_im_kPa[k]));
+      chi_err = std::max(chi_err, std::abs(got.chi_egr_pct[k] - ref.chi_egr_pct[k]));
     }
-    const SolverStatistics& s = sim.statistics();
+    state.counters["p_im_max_err_kPa"] = p_im_err;
+    state.counters["chi_egr_max_err_pct"] = chi_err;
     const double simulated = r.t_s.back() - r.t_s.front();
     state.counters["simulated_s"] = simulated;
     state.counters["comm_steps"] = static_cast<double>(r.t_s.size() - 1);
@@ -176,7 +207,7 @@ void BM_ClosedLoopReplay(benchmark::State& state) {
     state.counters["err_test_fails"] = static_cast<double>(s.error_test_failures);
     state.counters["nonlin_fails"] = static_cast<double>(s.nonlinear_conv_failures);
     state.counters["reinits"] = static_cast<double>(s.reinits);
-    state.counters["p_im_mean_kPa"] = p_im_sum / static_cast<double>(r.t_s.size() - 1) * 1e-3;
+    state.counters["p_im_mean_kPa"] = p_im_sum / static_cast<double>(r.t_s.size() - 1);
   }
 }
 BENCHMARK(BM_ClosedLoopReplay)->DenseRange(5, 10)->ArgName("neg_log10_rtol")->Iterations(1)->Unit(benchmark::kSecond);
