@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numbers>
 
 namespace dieselmpc::airpath {
@@ -103,13 +104,21 @@ bool evaluate(const Parameters& p, const ModelOptions& opt, const State& x, cons
     s.temperature_converged = opt.temperature == TemperatureModel::kSinglePass;
     int it = 0;
     double q_in = 0, x_p = 1, x_v = 1, T_e = 0;
+    // The two powers of x_p, recomputed only when x_p changed: near convergence x_p repeats to the last bit
+    // while T_1 still settles (the same pow of the same value, so the same results; issue 16).
+    double x_p_powered = std::numeric_limits<double>::quiet_NaN(), x_p_pow_inv_ga = 0, x_p_pow_1m = 0;
     while (it < max_iter) {
       ++it;
       q_in = fuel_share * (1.0 - x_r);
       x_p = 1.0 + q_in * p.x_cv / (p.c_va * T_1 * rc_g);
       x_v = 1.0 + q_in * (1.0 - p.x_cv) / (p.c_pa * (q_in * p.x_cv / p.c_va + T_1 * rc_g));
-      const double x_r_new = sat(Pi_e_inv_ga * std::pow(x_p, -1.0 / ga) / (p.r_c * x_v), 0.0, 1.0);
-      T_e = std::min(p.T_e_max, T_e_factor * std::pow(x_p, 1.0 / ga - 1.0) *
+      if (!(x_p == x_p_powered)) {
+        x_p_pow_inv_ga = std::pow(x_p, -1.0 / ga);
+        x_p_pow_1m = std::pow(x_p, 1.0 / ga - 1.0);
+        x_p_powered = x_p;
+      }
+      const double x_r_new = sat(Pi_e_inv_ga * x_p_pow_inv_ga / (p.r_c * x_v), 0.0, 1.0);
+      T_e = std::min(p.T_e_max, T_e_factor * x_p_pow_1m *
                                     (q_in * ((1.0 - p.x_cv) / p.c_pa + p.x_cv / p.c_va) + T_1 * rc_g));
       const double T_1_new = std::max(p.T_1_min, x_r_new * T_e + (1.0 - x_r_new) * p.T_im);
       const double dT = std::abs(T_1_new - T_1), dx = std::abs(x_r_new - x_r);
