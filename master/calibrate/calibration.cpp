@@ -24,7 +24,7 @@ std::string fmt(const char* f, double a, double b = 0, double c = 0, double d = 
 // constraints at the same point separately. The last converged state warm-starts the next steady state.
 class PointCache {
 public:
-  PointCache(const Engine& e, double n) : e_(e), n_(n) {}
+  PointCache(const SteadyPlant& e, double n) : e_(e), n_(n) {}
   // nullptr when the steady state failed (counted; the optimiser then sees a penalty)
   const PointResult* get(double w, double egr, double vgt) {
     if (valid_ && w == w_ && egr == egr_ && vgt == vgt_) return ok_ ? &r_ : nullptr;
@@ -46,7 +46,7 @@ public:
   const std::string& last_error() const { return last_error_; }
 
 private:
-  const Engine& e_;
+  const SteadyPlant& e_;
   double n_;
   double w_ = 0, egr_ = 0, vgt_ = 0;
   bool valid_ = false, ok_ = false;
@@ -165,10 +165,10 @@ double max_feasible_fuel(PointCache& c, const FullLoadLimits& lim, double egr, d
 
 }  // namespace
 
-FullLoadResult compute_full_load(const Engine& e, const FullLoadSettings& s, const RunSettings& run) {
+FullLoadResult compute_full_load(const SteadyPlant& e, const FullLoadSettings& s, const RunSettings& run) {
   if (s.speeds_rpm.size() < 2) throw CalibrationError("full-load curve: at least 2 speeds needed");
   const FullLoadLimits lim{s.lambda_min, s.p_em_max_kPa, s.n_t_max_rpm};
-  const double w_lo = std::max(e.plant.w_inj_min_mg, 10.0), w_hi = s.w_inj_max_mg;
+  const double w_lo = std::max(e.w_inj_min_mg(), 10.0), w_hi = s.w_inj_max_mg;
   const double vgt_lo = s.u_vgt_min_pct, vgt_hi = s.u_vgt_max_pct, egr_hi = s.u_egr_max_pct;
   FullLoadResult out;
   out.points.resize(s.speeds_rpm.size());
@@ -265,7 +265,7 @@ FullLoadResult compute_full_load(const Engine& e, const FullLoadSettings& s, con
 namespace {
 
 struct BaselineProblemData {
-  const Engine* e;
+  const SteadyPlant* e;
   const BaselineSettings* s;
   double n, w, lambda_min, soot_cap, p_em_max, n_t_max;
 };
@@ -289,7 +289,7 @@ BaselinePoint to_baseline_point(const PointResult& r, double egr, double vgt, in
 
 }  // namespace
 
-BaselineResult compute_baseline(const Engine& e, const BaselineSettings& s, const FullLoadCurve& fl,
+BaselineResult compute_baseline(const SteadyPlant& e, const BaselineSettings& s, const FullLoadCurve& fl,
                                 double lambda_min_fl, double p_em_max_kPa, double n_t_max_rpm,
                                 const RunSettings& run) {
   const std::size_t nn = s.speeds_rpm.size(), nw = s.fuels_mg.size();
@@ -299,7 +299,7 @@ BaselineResult compute_baseline(const Engine& e, const BaselineSettings& s, cons
   for (std::size_t j = 1; j < nw; ++j)
     if (!(s.fuels_mg[j] > s.fuels_mg[j - 1])) throw CalibrationError("baseline grid fuels not increasing");
   const double egr_hi = s.u_egr_max_pct;
-  const double q_HV_kJ_g = e.plant.q_HV * 1e-6;
+  const double q_HV_kJ_g = e.q_HV_J_kg() * 1e-6;
 
   BaselineResult out;
   out.points.resize(nn * nw);
@@ -336,7 +336,7 @@ BaselineResult compute_baseline(const Engine& e, const BaselineSettings& s, cons
     const double r_load = std::clamp(w / fl.fuel_max_mg(n), 0.0, 1.0);
     // J is scaled by the full-load fuel flow at this speed (not by the point's own fuel flow, which would
     // magnify the few ppm of NOx near motoring), so the penalty weights mean the same across a speed.
-    const double fuel_scale_g_s = fl.fuel_max_mg(n) * 1e-3 * e.plant.n_cyl * n / 120.0;
+    const double fuel_scale_g_s = fl.fuel_max_mg(n) * 1e-3 * e.n_cyl() * n / 120.0;
     const double lmin = lambda_min_fl + s.lambda_margin_full_load +
                         (s.lambda_margin_part_load - s.lambda_margin_full_load) * (1.0 - r_load);
     double cap = s.soot_max_mg_m3;
@@ -475,7 +475,7 @@ BaselineResult compute_baseline(const Engine& e, const BaselineSettings& s, cons
 }
 
 // ----------------------------------------------------------------------------------------- torque map
-TorqueMapResult compute_torque_map(const Engine& e, const std::vector<double>& speeds,
+TorqueMapResult compute_torque_map(const SteadyPlant& e, const std::vector<double>& speeds,
                                    const std::vector<double>& fuels, const FullLoadCurve& fl,
                                    const BaselineCalibration& bl, const RunSettings& run) {
   if (fuels.size() < 2 || fuels.front() != 0.0) throw CalibrationError("torque map: the fuel axis must start at 0 mg");
@@ -488,13 +488,13 @@ TorqueMapResult compute_torque_map(const Engine& e, const std::vector<double>& s
     for (std::size_t j = 0; j < nw; ++j) {
       // The motoring row: the plant's smallest fuel at the baseline positions of that fuel, with the
       // indicated work of the fuel removed (the closed-throttle torque, w_inj -> 0).
-      const double w = j == 0 ? e.plant.w_inj_min_mg : fuels[j];
+      const double w = j == 0 ? e.w_inj_min_mg() : fuels[j];
       const double egr = bl.u_egr_pct(n, w), vgt = bl.u_vgt_pct(n, w);
       const PointResult r = evaluate_point(e, n, w, egr, vgt, warm);
       warm = r.ss.x;
       if (j == 0) {
-        mot[i] = r.motoring_torque_Nm;
-        m[i * nw] = r.motoring_torque_Nm;
+        mot[i] = e.motoring_torque_Nm(n, egr, vgt, r);
+        m[i * nw] = mot[i];
       } else {
         m[i * nw + j] = r.M_e_Nm;
       }

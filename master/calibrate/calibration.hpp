@@ -61,7 +61,7 @@ struct FullLoadResult {
   std::vector<FullLoadPoint> points;  // M_motoring filled in later by the torque map step
   std::vector<std::string> warnings;  // points where the optimiser struggled
 };
-FullLoadResult compute_full_load(const Engine& e, const FullLoadSettings& s, const RunSettings& run);
+FullLoadResult compute_full_load(const SteadyPlant& e, const FullLoadSettings& s, const RunSettings& run);
 
 struct BaselineResult {
   std::vector<BaselinePoint> points;  // speed-major
@@ -69,7 +69,7 @@ struct BaselineResult {
   int infeasible = 0;                 // points where no start met every constraint (least violation kept)
 };
 // lambda_min_full_load: the full-load smoke limit (the margins are added to it).
-BaselineResult compute_baseline(const Engine& e, const BaselineSettings& s, const FullLoadCurve& full_load,
+BaselineResult compute_baseline(const SteadyPlant& e, const BaselineSettings& s, const FullLoadCurve& full_load,
                                 double lambda_min_full_load, double p_em_max_kPa, double n_t_max_rpm,
                                 const RunSettings& run);
 
@@ -80,7 +80,7 @@ struct TorqueMapResult {
   Grid2D torque;
   std::vector<double> motoring_Nm;
 };
-TorqueMapResult compute_torque_map(const Engine& e, const std::vector<double>& speeds_rpm,
+TorqueMapResult compute_torque_map(const SteadyPlant& e, const std::vector<double>& speeds_rpm,
                                    const std::vector<double>& fuels_mg, const FullLoadCurve& full_load,
                                    const BaselineCalibration& baseline, const RunSettings& run);
 

@@ -7,12 +7,16 @@
 #include <cstdlib>
 #include <filesystem>
 #include <iostream>
+#include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <thread>
 #include <vector>
 
 #include "calibrate/calibration.hpp"
+#include "calibrate/fmi_plant.hpp"
+#include "import/fmu.hpp"
 #include "dieselmpc/dieselairpath/smoke_limiter.hpp"
 #include "dieselmpc/csv/csv_table.hpp"
 #include "common/usage_error.hpp"
@@ -89,7 +93,78 @@ CalibrateOptions::CalibrateOptions()
   baseline.fuels_mg = parse_grid("--grid-fuels", "1,25,50,75,100,125,150,175,200,225,250");
 }
 
-int run(const CalibrateOptions& o) {
+namespace {
+
+// `count` values first..last, rounded to `quantum`.
+std::vector<double> rescaled(const std::vector<double>& shipped, double shipped_lo, double shipped_hi, double lo, double hi,
+                             double quantum) {
+  std::vector<double> out;
+  for (double x : shipped) {
+    const double v = lo + (x - shipped_lo) / (shipped_hi - shipped_lo) * (hi - lo);
+    out.push_back(std::round(v / quantum) * quantum);
+  }
+  return out;
+}
+
+}  // namespace
+
+void adapt_to_plant(CalibrateOptions& o, const FmiPlant& plant) {
+  const CalibrateOptions shipped;
+  const double n_lo = plant.speed_range().min, n_hi = plant.speed_range().max;
+  const double w_lo = plant.fuel_range().min, w_hi = plant.fuel_range().max;
+  if (!o.given.curve_speeds) {
+    // 50 rpm apart where the range allows it (DieselAirpath: 500:50:2000), else 31 speeds.
+    const double count = (n_hi - n_lo) / 50.0;
+    o.curve_speeds_rpm.clear();
+    if (std::abs(count - std::round(count)) < 1e-9 && count >= 10) {
+      for (long k = 0; k <= std::lround(count); ++k) o.curve_speeds_rpm.push_back(n_lo + 50.0 * double(k));
+    } else {
+      for (int k = 0; k <= 30; ++k) o.curve_speeds_rpm.push_back(std::round(n_lo + (n_hi - n_lo) * k / 30.0));
+      o.curve_speeds_rpm.front() = n_lo, o.curve_speeds_rpm.back() = n_hi;
+    }
+  }
+  if (!o.given.grid_speeds) {
+    o.baseline.speeds_rpm = rescaled(shipped.baseline.speeds_rpm, 500, 2000, n_lo, n_hi, 1.0);
+    o.baseline.speeds_rpm.front() = n_lo, o.baseline.speeds_rpm.back() = n_hi;
+  }
+  if (!o.given.fuel_max) o.full_load.w_inj_max_mg = w_hi;
+  const double w_max = o.full_load.w_inj_max_mg;
+  if (!o.given.grid_fuels) {
+    // The smallest fuel, then tenths of the fuel limit (DieselAirpath: 1, 25, 50, ..., 250).
+    o.baseline.fuels_mg = {w_lo};
+    for (int k = 1; k <= 10; ++k)
+      if (w_max * k / 10.0 > w_lo) o.baseline.fuels_mg.push_back(w_max * k / 10.0);
+  }
+  if (!o.given.map_fuels) {
+    o.map_fuels_mg = {0.0, w_lo};
+    for (double x : shipped.map_fuels_mg)
+      if (x > 1.0 && x * w_max / 250.0 > w_lo) o.map_fuels_mg.push_back(std::round(x * w_max / 250.0 * 1e6) * 1e-6);
+  }
+  // Actuator search ranges: the shipped positions clipped to the plant's travel.
+  const InputRange &egr = plant.egr_range(), &vgt = plant.vgt_range();
+  o.full_load.u_egr_max_pct = std::clamp(o.full_load.u_egr_max_pct, egr.min, egr.max);
+  o.full_load.u_vgt_min_pct = std::clamp(o.full_load.u_vgt_min_pct, vgt.min, vgt.max);
+  o.full_load.u_vgt_max_pct = std::clamp(o.full_load.u_vgt_max_pct, vgt.min, vgt.max);
+  o.baseline.u_egr_max_pct = std::clamp(o.baseline.u_egr_max_pct, egr.min, egr.max);
+  o.baseline.u_vgt_min_pct = std::clamp(o.baseline.u_vgt_min_pct, vgt.min, vgt.max);
+  o.baseline.u_vgt_max_pct = std::clamp(o.baseline.u_vgt_max_pct, vgt.min, vgt.max);
+}
+
+int run(const CalibrateOptions& options) {
+  // The plant: the DieselAirpath library, or a plant FMU whose ranges the grids follow.
+  CalibrateOptions o = options;
+  std::unique_ptr<FmiPlant> fmi_plant;
+  if (!o.plant_fmu.empty()) {
+    try {
+      FmiPlantOptions po = o.plant_options;
+      po.parameters = o.plant_parameters;
+      fmi_plant = std::make_unique<FmiPlant>(master::Fmu::load(o.plant_fmu), po);
+    } catch (const std::exception& e) {
+      std::cerr << "dieselmpc calibrate: " << e.what() << "\n";
+      return 1;
+    }
+    adapt_to_plant(o, *fmi_plant);
+  }
   const std::string &out_dir = o.out_dir, &param_file = o.parameters_file, &fuel_file = o.fuel_maps_file,
                     &smoke_file = o.smoke_limiter_file, &command = o.command_line;
   FullLoadSettings fls = o.full_load;
@@ -98,18 +173,24 @@ int run(const CalibrateOptions& o) {
   run.threads = o.threads;
   const bool quiet = o.quiet;
   const std::vector<double> &curve_speeds = o.curve_speeds_rpm, &map_fuels = o.map_fuels_mg;
+  // The plant's ranges: DieselAirpath's 500..2000 rpm and 1..250 mg, or the FMU's.
+  const double n_min = fmi_plant ? fmi_plant->speed_range().min : 500, n_max = fmi_plant ? fmi_plant->speed_range().max : 2000;
+  const double w_min = fmi_plant ? fmi_plant->fuel_range().min : 1, w_max = fmi_plant ? fmi_plant->fuel_range().max : 250;
   if (!(fls.lambda_min > 1.0)) throw UsageError("--lambda-min must be above 1");
   if (!(fls.p_em_max_kPa > 101.325)) throw UsageError("--p-em-max must be above ambient pressure");
   if (!(fls.n_t_max_rpm > 0)) throw UsageError("--n-t-max must be positive");
-  if (!(fls.w_inj_max_mg > 10 && fls.w_inj_max_mg <= 250)) throw UsageError("--fuel-max must be in (10, 250] mg");
+  if (!(fls.w_inj_max_mg > 10 * w_min && fls.w_inj_max_mg <= w_max))
+    throw UsageError("--fuel-max must be in (" + csv::format_number(10 * w_min) + ", " + csv::format_number(w_max) + "] mg");
   if (!(bls.k_NOx >= 0)) throw UsageError("--k-nox must not be negative");
   if (!(bls.soot_max_mg_m3 > 0)) throw UsageError("--soot-max must be positive");
   if (!(bls.smoothness >= 0)) throw UsageError("--smoothness must not be negative");
   if (map_fuels.front() != 0.0) throw UsageError("--map-fuels must start at 0 (the motoring row)");
   if (map_fuels.back() < fls.w_inj_max_mg) throw UsageError("--map-fuels must reach --fuel-max");
   for (const std::vector<double>* axis : std::initializer_list<const std::vector<double>*>{&curve_speeds, &bls.speeds_rpm})
-    if (axis->front() < 500 || axis->back() > 2000) throw UsageError("speeds must lie in the plant's 500..2000 rpm");
-  if (bls.fuels_mg.front() < 1 || bls.fuels_mg.back() > 250) throw UsageError("--grid-fuels must lie in 1..250 mg");
+    if (axis->front() < n_min || axis->back() > n_max)
+      throw UsageError("speeds must lie in the plant's " + csv::format_number(n_min) + ".." + csv::format_number(n_max) + " rpm");
+  if (bls.fuels_mg.front() < w_min || bls.fuels_mg.back() > w_max)
+    throw UsageError("--grid-fuels must lie in " + csv::format_number(w_min) + ".." + csv::format_number(w_max) + " mg");
   fls.speeds_rpm = curve_speeds;
 
   const auto t0 = std::chrono::steady_clock::now();
@@ -120,33 +201,43 @@ int run(const CalibrateOptions& o) {
     std::cout << line << "\n" << std::flush;
   };
   try {
-    const Engine engine = Engine::load(param_file, fuel_file);
-    // The ECU's smoke limiter acts where the ECU's lambda estimate (exact at steady state) falls below
-    // lambda_min(N_e). The baseline grid's lambda bound is the full-load limit plus a margin, so a full-load
-    // limit above the map at every speed keeps every calibrated steady point (and the full-load curve) clear
-    // of the limiter: it acts only on transients, and the tables are those of the engine without it.
-    const airpath::SmokeLimiterMap smoke_map = airpath::SmokeLimiterMap::load(smoke_file);
-    double smoke_lambda_max = 0;
-    for (double n : curve_speeds) {
-      smoke_lambda_max = std::max(smoke_lambda_max, smoke_map.lambda_min(n));
-      if (!(fls.lambda_min > smoke_map.lambda_min(n)))
-        throw std::runtime_error("the full-load smoke limit lambda_O >= " + csv::format_number(fls.lambda_min) + " is not above the ECU smoke "
-                                 "limiter's lambda_min = " + csv::format_number(smoke_map.lambda_min(n)) + " at " + csv::format_number(n) + " rpm (" +
-                                 smoke_file + "): the limiter would cut the steady full load (raise --lambda-min)");
-    }
-    std::filesystem::create_directories(out_dir);
-
     TableHeader common;
     common.command = command;
     common.version = DIESELMPC_VERSION;
-    common.entries = {{"plant parameters", source_relative(param_file)},
-                      {"fuel-system maps", source_relative(fuel_file)},
-                      {"ECU smoke limiter", source_relative(smoke_file) + " (lambda_min up to " + csv::format_number(smoke_lambda_max) +
-                                                " < the full-load limit: no calibrated steady point is smoke-limited)"},
-                      {"lambda_min (full load)", csv::format_number(fls.lambda_min)},
-                      {"p_em_max_kPa", csv::format_number(fls.p_em_max_kPa)},
-                      {"n_t_max_rpm", csv::format_number(fls.n_t_max_rpm)},
-                      {"w_inj_max_mg", csv::format_number(fls.w_inj_max_mg)}};
+    std::optional<Engine> library_engine;
+    std::string plant_name = "the DieselAirpath plant";
+    if (fmi_plant) {
+      plant_name = "the plant FMU " + std::filesystem::path(o.plant_fmu).filename().string();
+      common.entries = fmi_plant->header_entries();
+      common.entries.emplace_back("ECU smoke limiter", "the plant's own, if any (not readable through FMI): the steady points "
+                                                       "are what the FMU applies (w_inj_used)");
+    } else {
+      library_engine = Engine::load(param_file, fuel_file);
+      // The ECU's smoke limiter acts where the ECU's lambda estimate (exact at steady state) falls below
+      // lambda_min(N_e). The baseline grid's lambda bound is the full-load limit plus a margin, so a full-load
+      // limit above the map at every speed keeps every calibrated steady point (and the full-load curve) clear
+      // of the limiter: it acts only on transients, and the tables are those of the engine without it.
+      const airpath::SmokeLimiterMap smoke_map = airpath::SmokeLimiterMap::load(smoke_file);
+      double smoke_lambda_max = 0;
+      for (double n : curve_speeds) {
+        smoke_lambda_max = std::max(smoke_lambda_max, smoke_map.lambda_min(n));
+        if (!(fls.lambda_min > smoke_map.lambda_min(n)))
+          throw std::runtime_error("the full-load smoke limit lambda_O >= " + csv::format_number(fls.lambda_min) + " is not above the ECU smoke "
+                                   "limiter's lambda_min = " + csv::format_number(smoke_map.lambda_min(n)) + " at " + csv::format_number(n) + " rpm (" +
+                                   smoke_file + "): the limiter would cut the steady full load (raise --lambda-min)");
+      }
+      common.entries = {{"plant parameters", source_relative(param_file)},
+                        {"fuel-system maps", source_relative(fuel_file)},
+                        {"ECU smoke limiter", source_relative(smoke_file) + " (lambda_min up to " + csv::format_number(smoke_lambda_max) +
+                                                  " < the full-load limit: no calibrated steady point is smoke-limited)"}};
+    }
+    const SteadyPlant& engine = fmi_plant ? static_cast<const SteadyPlant&>(*fmi_plant) : *library_engine;
+    common.entries.emplace_back("lambda_min (full load)", csv::format_number(fls.lambda_min));
+    common.entries.emplace_back("p_em_max_kPa", csv::format_number(fls.p_em_max_kPa));
+    common.entries.emplace_back("n_t_max_rpm", csv::format_number(fls.n_t_max_rpm));
+    common.entries.emplace_back("w_inj_max_mg", csv::format_number(fls.w_inj_max_mg));
+    std::filesystem::create_directories(out_dir);
+    if (fmi_plant) run.log("plant: " + fmi_plant->label() + "; " + fmi_plant->steady_state_method());
 
     // 1. Full load (motoring torque filled in by the torque map step).
     FullLoadResult flr = compute_full_load(engine, fls, run);
@@ -155,7 +246,7 @@ int run(const CalibrateOptions& o) {
     // 2. Baseline calibration.
     BaselineResult blr = compute_baseline(engine, bls, fl_tmp, fls.lambda_min, fls.p_em_max_kPa, fls.n_t_max_rpm, run);
     TableHeader blh = common;
-    blh.title = "baseline EGR/VGT calibration and targets of the DieselAirpath plant (steady state)";
+    blh.title = "baseline EGR/VGT calibration and targets of " + plant_name + " (steady state)";
     blh.entries.emplace_back("grid N_e_rpm", join(bls.speeds_rpm));
     blh.entries.emplace_back("grid w_inj_mg", join(bls.fuels_mg));
     blh.entries.emplace_back(
@@ -183,13 +274,14 @@ int run(const CalibrateOptions& o) {
     TorqueMapResult tm = compute_torque_map(engine, curve_speeds, map_fuels, fl_tmp, baseline, run);
     for (std::size_t i = 0; i < flr.points.size(); ++i) flr.points[i].M_motoring_Nm = tm.motoring_Nm[i];
     TableHeader flh = common;
-    flh.title = "full-load torque curve of the DieselAirpath plant (steady state, max brake torque within the limits)";
-    flh.entries.emplace_back("M_motoring", "closed-throttle torque -(W_p + W_fric)/(4 pi) at the baseline positions of the lowest fuel");
+    flh.title = "full-load torque curve of " + plant_name + " (steady state, max brake torque within the limits)";
+    flh.entries.emplace_back("M_motoring", fmi_plant ? "brake torque extrapolated linearly to 0 mg from the two smallest fuels at the baseline positions of the lowest fuel"
+                                                     : "closed-throttle torque -(W_p + W_fric)/(4 pi) at the baseline positions of the lowest fuel");
     const FullLoadCurve curve(flr.points, flh);
     std::vector<double> fuel_max;
     for (const auto& p : flr.points) fuel_max.push_back(p.w_inj_mg);
     TableHeader tmh = common;
-    tmh.title = "steady-state torque <-> fuel map of the DieselAirpath plant at the baseline actuator positions";
+    tmh.title = "steady-state torque <-> fuel map of " + plant_name + " at the baseline actuator positions";
     tmh.entries.emplace_back("grid N_e_rpm", join(curve_speeds));
     tmh.entries.emplace_back("grid w_inj_mg", join(map_fuels));
     tmh.entries.emplace_back("w_inj = 0 row", "motoring torque (as in full_load_curve.csv)");
@@ -217,6 +309,10 @@ int run(const CalibrateOptions& o) {
                 n_full ? chi_full / n_full : 0.0);
     std::printf("wrote %s, %s, %s in %s (%.1f s wall, %u threads)\n", kFullLoadFile, kTorqueFuelFile, kBaselineFile,
                 out_dir.c_str(), wall, run.threads);
+    if (fmi_plant) {
+      const auto [points, simulated_s] = fmi_plant->effort();
+      std::printf("plant FMU: %ld steady points, %.0f s simulated while settling\n", points, simulated_s);
+    }
     return 0;
   } catch (const std::exception& e) {
     std::cerr << "dieselmpc calibrate: " << e.what() << "\n";

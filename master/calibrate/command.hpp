@@ -3,9 +3,11 @@
 #pragma once
 
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "calibrate/calibration.hpp"
+#include "calibrate/fmi_plant.hpp"
 
 namespace dieselmpc::calibrate {
 
@@ -13,6 +15,15 @@ struct CalibrateOptions {
   CalibrateOptions();  // the shipped inputs, grids, limits and objective
   std::string out_dir = "resources/calibration";
   std::string parameters_file, fuel_maps_file, smoke_limiter_file;  // the source tree's resources/dieselairpath
+  // A plant FMU instead of the DieselAirpath library (through master/import; fmi_plant.hpp): the grids, the fuel
+  // limit and the actuator ranges not given explicitly (`given`) follow the plant's input ranges.
+  std::string plant_fmu;
+  std::vector<std::pair<std::string, std::string>> plant_parameters;  // NAME=VALUE on the plant FMU
+  FmiPlantOptions plant_options;                                      // settling (parameters: plant_parameters)
+  struct Given {
+    bool curve_speeds = false, grid_speeds = false, grid_fuels = false, map_fuels = false, fuel_max = false;
+    bool egr_max = false, vgt_range = false;
+  } given;  // set by the command line: an explicit value is kept as it is on a plant FMU
   std::vector<double> curve_speeds_rpm, map_fuels_mg;
   FullLoadSettings full_load;   // limits (its speeds are curve_speeds_rpm)
   BaselineSettings baseline;    // grid and objective
@@ -28,6 +39,10 @@ int run(const CalibrateOptions& options);
 // The option values' grammar: a finite number, and a grid "a,b,c" or "first:step:last" (mixed, strictly
 // increasing, at least 2 values); a mistake is a UsageError naming the option.
 double parse_number(const std::string& option, const std::string& text);
+// The defaults of `options` adapted to a plant's input ranges where not `given`: the shipped grids are
+// DieselAirpath's 500..2000 rpm, 1..250 mg; on another range they keep their relative positions (speeds rounded
+// to 1 rpm), and the actuator search ranges are clipped to the plant's. Identity on DieselAirpath's ranges.
+void adapt_to_plant(CalibrateOptions& options, const FmiPlant& plant);
 std::vector<double> parse_grid(const std::string& option, const std::string& text);
 
 }  // namespace dieselmpc::calibrate

@@ -11,7 +11,8 @@
 namespace dieselmpc::calibrate {
 
 Engine Engine::load(const std::string& parameter_file, const std::string& fuel_map_file) {
-  Engine e{airpath::load_parameters(parameter_file), {}, {}};
+  Engine e;
+  e.plant = airpath::load_parameters(parameter_file);
   e.fuel_maps = airpath::FuelSystemMaps::load(fuel_map_file, e.plant.rho_fuel);
   e.emissions.r_c = e.plant.r_c;
   e.emissions.n_cyl = e.plant.n_cyl;
@@ -28,8 +29,15 @@ std::string describe_point(double n, double w, double egr, double vgt) {
   return b;
 }
 
-PointResult evaluate_point(const Engine& e, double n, double w, double egr, double vgt,
+PointResult evaluate_point(const SteadyPlant& plant, double n, double w, double egr, double vgt,
                            const std::optional<airpath::State>& warm) {
+  return plant.evaluate(n, w, egr, vgt, warm);
+}
+
+double Engine::motoring_torque_Nm(double, double, double, const PointResult& r) const { return r.motoring_torque_Nm; }
+
+PointResult Engine::evaluate(double n, double w, double egr, double vgt, const std::optional<airpath::State>& warm) const {
+  const Engine& e = *this;
   if (!std::isfinite(n) || !std::isfinite(w) || !std::isfinite(egr) || !std::isfinite(vgt))
     throw CalibrationError("operating point not finite: " + describe_point(n, w, egr, vgt));
   PointResult r{};
@@ -49,8 +57,34 @@ PointResult evaluate_point(const Engine& e, double n, double w, double egr, doub
     throw CalibrationError("no steady state at " + describe_point(n, w, egr, vgt) + ": " + ex.what());
   }
   const airpath::Signals& s = r.ss.signals;
-  namespace u = emissionsphysics::units;
   const auto fuel = e.fuel_maps.evaluate(s.N_e_rpm, s.w_inj_mg);
+  PlantOutputs o;
+  o.N_e_rpm = s.N_e_rpm;
+  o.w_inj_mg = s.w_inj_mg;
+  o.M_e_Nm = s.M_e_Nm;
+  o.lambda_O = s.lambda_O;
+  o.p_im_Pa = s.p_im_Pa;
+  o.p_em_kPa = s.p_em_Pa * 1e-3;
+  o.n_t_rpm = s.n_t_rpm;
+  const double w_total = s.W_egr + s.W_c;
+  o.chi_egr_pct = w_total > 0 ? 100.0 * s.W_egr / w_total : 0.0;
+  o.T_em_K = s.T_em_K;
+  o.W_f_g_s = s.W_f * 1e3;
+  o.W_eo_kg_s = s.W_eo;
+  o.T_1_K = s.T_1_K;
+  o.x_r = s.x_r;
+  o.X_Oim = s.X_Oim;
+  o.X_Oe = s.X_Oe;
+  o.soi_main_deg_btdc = fuel.soi_main_degBTDC;
+  o.p_rail_MPa = fuel.p_rail_MPa;
+  complete_point(e.emissions, o, describe_point(n, w, egr, vgt), r);
+  r.motoring_torque_Nm = -(s.W_p_J + s.W_fric_J) / (4.0 * std::numbers::pi);
+  return r;
+}
+
+void complete_point(const emissionsphysics::Parameters& emissions, const PlantOutputs& s, const std::string& where,
+                    PointResult& r) {
+  namespace u = emissionsphysics::units;
   emissionsphysics::Inputs in;
   in.p_im_Pa = s.p_im_Pa;
   in.T_1_K = s.T_1_K;
@@ -58,35 +92,33 @@ PointResult evaluate_point(const Engine& e, double n, double w, double egr, doub
   in.X_Oim = s.X_Oim;
   in.X_Oe = s.X_Oe;
   in.lambda_O = s.lambda_O;
-  in.W_eo_kg_s = s.W_eo;
+  in.W_eo_kg_s = s.W_eo_kg_s;
   in.n_e_rpm = s.N_e_rpm;
   in.u_delta_mg = s.w_inj_mg;
-  in.theta_soi_deg_atdc = u::theta_soi_deg_atdc_from_soi_main_deg_btdc(fuel.soi_main_degBTDC);
-  in.p_rail_bar = u::p_rail_bar_from_MPa(fuel.p_rail_MPa);
+  in.theta_soi_deg_atdc = u::theta_soi_deg_atdc_from_soi_main_deg_btdc(s.soi_main_deg_btdc);
+  in.p_rail_bar = u::p_rail_bar_from_MPa(s.p_rail_MPa);
   try {
-    r.em = emissionsphysics::evaluate(e.emissions, in, describe_point(n, w, egr, vgt));
+    r.em = emissionsphysics::evaluate(emissions, in, where);
   } catch (const std::exception& ex) {
-    throw CalibrationError("emissions model failed at " + describe_point(n, w, egr, vgt) + ": " + ex.what());
+    throw CalibrationError("emissions model failed at " + where + ": " + ex.what());
   }
   const double omega = s.N_e_rpm * 2.0 * std::numbers::pi / 60.0;
   r.M_e_Nm = s.M_e_Nm;
   r.P_e_kW = s.M_e_Nm * omega * 1e-3;
   r.lambda_O = s.lambda_O;
   r.p_im_kPa = s.p_im_Pa * 1e-3;
-  r.p_em_kPa = s.p_em_Pa * 1e-3;
+  r.p_em_kPa = s.p_em_kPa;
   r.n_t_rpm = s.n_t_rpm;
-  const double w_total = s.W_egr + s.W_c;
-  r.chi_egr_pct = w_total > 0 ? 100.0 * s.W_egr / w_total : 0.0;
+  r.chi_egr_pct = s.chi_egr_pct;
   r.T_em_K = s.T_em_K;
-  r.fuel_g_s = s.W_f * 1e3;
+  r.fuel_g_s = s.W_f_g_s;
   constexpr double kUgasNOx = 0.001586;  // g/s per (ppm * kg/s), UN GTR No. 4, raw diesel exhaust
-  r.NOx_g_s = kUgasNOx * r.em.NOx_ppm * s.W_eo;
+  r.NOx_g_s = kUgasNOx * r.em.NOx_ppm * in.W_eo_kg_s;
   r.soot_mg_m3 = r.em.soot_mg_m3;
   r.bsfc_g_kWh = r.P_e_kW > 0 ? r.fuel_g_s * 3600.0 / r.P_e_kW : std::numeric_limits<double>::quiet_NaN();
-  r.motoring_torque_Nm = -(s.W_p_J + s.W_fric_J) / (4.0 * std::numbers::pi);
+  r.motoring_torque_Nm = std::numeric_limits<double>::quiet_NaN();
   if (!std::isfinite(r.M_e_Nm) || !std::isfinite(r.NOx_g_s) || !std::isfinite(r.soot_mg_m3))
-    throw CalibrationError("non-finite result at " + describe_point(n, w, egr, vgt));
-  return r;
+    throw CalibrationError("non-finite result at " + where);
 }
 
 }  // namespace dieselmpc::calibrate

@@ -1,0 +1,187 @@
+// `calibrate --plant X.fmu`: the same optimisations through FMI (master/import) on the built DieselAirpath.fmu,
+// against the library-based calibration of the same grid (the second implementation: the C++ plant library and
+// its steady-state solver); the errors for a plant FMU the calibration cannot use.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "calibrate/command.hpp"
+#include "calibrate/fmi_plant.hpp"
+#include "cli/cli.hpp"
+#include "dieselmpc/calibration/tables.hpp"
+#include "dieselmpc/test_paths.hpp"
+#include "import/fmu.hpp"
+
+namespace fs = std::filesystem;
+using namespace dieselmpc;
+using namespace dieselmpc::calibrate;
+
+namespace {
+
+const fs::path kPlantFmu = fs::path(DMPC_TEST_FMU_DIR) / "DieselAirpath.fmu";
+const fs::path kPlantExtracted = fs::path(DMPC_TEST_FMU_DIR) / "DieselAirpath";
+
+int run_cli(std::vector<std::string> args) {
+  args.insert(args.begin(), {"dieselmpc", "calibrate"});
+  std::vector<char*> argv;
+  for (auto& a : args) argv.push_back(a.data());
+  return dieselmpc::cli::run(static_cast<int>(argv.size()), argv.data());
+}
+
+fs::path temp_dir(const std::string& name) {
+  const fs::path d = fs::temp_directory_path() / ("dmpc_calib_fmi_" + name + "_" + std::to_string(::getpid()));
+  fs::remove_all(d);
+  return d;
+}
+
+// The FMU unpacked into a scratch folder with its modelDescription.xml edited by `edit`.
+fs::path edited_copy(const std::string& name, const std::function<void(std::string&)>& edit) {
+  const fs::path d = temp_dir(name);
+  fs::copy(kPlantExtracted, d, fs::copy_options::recursive);
+  std::ifstream in(d / "modelDescription.xml");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  std::string xml = ss.str();
+  edit(xml);
+  std::ofstream(d / "modelDescription.xml", std::ios::trunc) << xml;
+  return d;
+}
+
+void rename_variable(std::string& xml, const std::string& from, const std::string& to) {
+  const std::string key = "name=\"" + from + "\"";
+  const auto at = xml.find(key);
+  ASSERT_NE(at, std::string::npos) << from;
+  xml.replace(at, key.size(), "name=\"" + to + "\"");
+}
+
+// The reduced grid both calibrations run (each full-load speed is optimised on its own, the baseline's
+// smoothing couples the 2 x 3 points only among themselves).
+const std::vector<std::string> kGrid{"--curve-speeds", "700,1200,1850", "--grid-speeds", "700,1850",
+                                     "--grid-fuels", "25,150,250", "--map-fuels", "0,10,100,250"};
+
+}  // namespace
+
+TEST(CalibrationFmi, DieselAirpathFmuMatchesTheLibraryCalibration) {
+  ASSERT_TRUE(fs::exists(kPlantFmu)) << kPlantFmu;
+  const fs::path lib = temp_dir("lib"), fmi = temp_dir("fmi");
+  std::vector<std::string> a{"--quiet", "--out", lib.string()}, b{"--quiet", "--out", fmi.string(), "--plant", kPlantFmu.string(),
+                                                                   "--plant-param", "smoke_limiter=false"};
+  a.insert(a.end(), kGrid.begin(), kGrid.end());
+  b.insert(b.end(), kGrid.begin(), kGrid.end());
+  ASSERT_EQ(run_cli(a), 0);
+  ASSERT_EQ(run_cli(b), 0);
+  const FullLoadCurve c1 = FullLoadCurve::load(lib / kFullLoadFile), c2 = FullLoadCurve::load(fmi / kFullLoadFile);
+  ASSERT_EQ(c1.points().size(), c2.points().size());
+  EXPECT_NE(c2.header().get("plant FMU").find("DieselAirpath.fmu"), std::string::npos);
+  EXPECT_NE(c2.header().get("speed range").find("500..2000 rpm (declared"), std::string::npos);
+  EXPECT_NE(c2.header().get("steady state").find("starts at the steady state"), std::string::npos) << c2.header().get("steady state");
+  EXPECT_EQ(c2.header().get("cylinders").substr(0, 2), "6 ");
+  for (std::size_t i = 0; i < c1.points().size(); ++i) {
+    const auto &p = c1.points()[i], &q = c2.points()[i];
+    // The FMU initialises at the steady state with the same solver (from its generic guess, not warm-started):
+    // the optimum agrees to the solver's accuracy.
+    EXPECT_NEAR(q.M_max_Nm, p.M_max_Nm, 1e-4 * p.M_max_Nm) << p.N_e_rpm;
+    EXPECT_NEAR(q.w_inj_mg, p.w_inj_mg, 1e-3 * p.w_inj_mg) << p.N_e_rpm;
+    EXPECT_EQ(q.active_limits, p.active_limits) << p.N_e_rpm;
+    // Motoring torque: extrapolated from 1 and 2 mg through FMI, the pumping + friction work in the library.
+    EXPECT_NEAR(q.M_motoring_Nm, p.M_motoring_Nm, 0.01 * std::abs(p.M_motoring_Nm)) << p.N_e_rpm;
+  }
+  const BaselineCalibration b1 = BaselineCalibration::load(lib / kBaselineFile), b2 = BaselineCalibration::load(fmi / kBaselineFile);
+  ASSERT_EQ(b1.points().size(), b2.points().size());
+  for (std::size_t k = 0; k < b1.points().size(); ++k) {
+    const auto &p = b1.points()[k], &q = b2.points()[k];
+    EXPECT_NEAR(q.u_egr_pct, p.u_egr_pct, 0.5) << k;
+    EXPECT_NEAR(q.u_vgt_pct, p.u_vgt_pct, 0.5) << k;
+    EXPECT_NEAR(q.p_im_trg_kPa, p.p_im_trg_kPa, 5e-3 * p.p_im_trg_kPa) << k;
+    EXPECT_NEAR(q.chi_egr_trg_pct, p.chi_egr_trg_pct, 0.3) << k;
+    EXPECT_EQ(q.full_load, p.full_load) << k;
+  }
+  const TorqueFuelMap m1 = TorqueFuelMap::load(lib / kTorqueFuelFile), m2 = TorqueFuelMap::load(fmi / kTorqueFuelFile);
+  ASSERT_EQ(m1.grid().values().size(), m2.grid().values().size());
+  for (std::size_t k = 0; k < m1.grid().values().size(); ++k)
+    EXPECT_NEAR(m2.grid().values()[k], m1.grid().values()[k], 0.01 * std::abs(m1.grid().values()[k]) + 1.0) << k;
+  fs::remove_all(lib);
+  fs::remove_all(fmi);
+}
+
+TEST(CalibrationFmi, GridsFollowThePlantsDeclaredRanges) {
+  // DieselAirpath's ranges give the shipped grids exactly; another range keeps their relative positions.
+  const fs::path d = edited_copy("ranges", [](std::string& xml) {
+    const auto n = xml.find("name=\"N_e\"");
+    const auto a = xml.find("min=\"500\" max=\"2000\"", n);
+    ASSERT_NE(a, std::string::npos);
+    xml.replace(a, std::string("min=\"500\" max=\"2000\"").size(), "min=\"600\" max=\"1800\"");
+    const auto w = xml.find("name=\"w_inj\"");
+    const auto b = xml.find("min=\"1\" max=\"250\"", w);
+    ASSERT_NE(b, std::string::npos);
+    xml.replace(b, std::string("min=\"1\" max=\"250\"").size(), "min=\"1\" max=\"150\"");
+  });
+  FmiPlant shipped(master::Fmu::load_extracted(kPlantExtracted)), other(master::Fmu::load_extracted(d));
+  CalibrateOptions o1, o2, reference;
+  adapt_to_plant(o1, shipped);
+  adapt_to_plant(o2, other);
+  EXPECT_EQ(o1.curve_speeds_rpm, reference.curve_speeds_rpm);
+  EXPECT_EQ(o1.baseline.speeds_rpm, reference.baseline.speeds_rpm);
+  EXPECT_EQ(o1.baseline.fuels_mg, reference.baseline.fuels_mg);
+  EXPECT_EQ(o1.map_fuels_mg, reference.map_fuels_mg);
+  EXPECT_EQ(o1.full_load.w_inj_max_mg, 250.0);
+  EXPECT_EQ(o2.curve_speeds_rpm.front(), 600.0);
+  EXPECT_EQ(o2.curve_speeds_rpm.back(), 1800.0);
+  EXPECT_EQ(o2.curve_speeds_rpm.size(), 25u);  // 600:50:1800
+  EXPECT_EQ(o2.baseline.speeds_rpm, (std::vector<double>{600, 760, 920, 1080, 1240, 1400, 1560, 1680, 1800}));
+  EXPECT_EQ(o2.baseline.fuels_mg, (std::vector<double>{1, 15, 30, 45, 60, 75, 90, 105, 120, 135, 150}));
+  EXPECT_EQ(o2.map_fuels_mg.back(), 150.0);
+  EXPECT_EQ(o2.full_load.w_inj_max_mg, 150.0);
+  fs::remove_all(d);
+}
+
+TEST(CalibrationFmi, MissingOrMisdeclaredVariablesAreOneErrorNamingEach) {
+  const fs::path d = edited_copy("missing", [](std::string& xml) {
+    rename_variable(xml, "n_t", "turbo_speed");
+    rename_variable(xml, "X_Oe", "X_O_exhaust");
+    const auto at = xml.find("unit=\"kPa\"", xml.find("name=\"p_em\""));
+    xml.replace(at, std::string("unit=\"kPa\"").size(), "unit=\"bar\"");
+  });
+  try {
+    FmiPlant p(master::Fmu::load_extracted(d));
+    FAIL() << "no error";
+  } catch (const CalibrationError& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("no variable 'n_t' (output, rpm)"), std::string::npos) << m;
+    EXPECT_NE(m.find("no variable 'X_Oe'"), std::string::npos) << m;
+    EXPECT_NE(m.find("'p_em' declares unit 'bar', the interface's is 'kPa'"), std::string::npos) << m;
+    EXPECT_NE(m.find("cannot be calibrated"), std::string::npos) << m;
+  }
+  // The command: exit 1 with the same message, nothing written.
+  const fs::path out = temp_dir("missing_out");
+  fs::path packed = temp_dir("missing_fmu");
+  fs::create_directories(packed);
+  const std::string zip = "cd '" + d.string() + "' && zip -qr '" + (packed / "Broken.fmu").string() + "' .";
+  ASSERT_EQ(std::system(zip.c_str()), 0);
+  testing::internal::CaptureStderr();
+  EXPECT_EQ(run_cli({"--quiet", "--out", out.string(), "--plant", (packed / "Broken.fmu").string()}), 1);
+  const std::string err = testing::internal::GetCapturedStderr();
+  EXPECT_NE(err.find("no variable 'n_t'"), std::string::npos) << err;
+  EXPECT_FALSE(fs::exists(out / kFullLoadFile));
+  fs::remove_all(d);
+  fs::remove_all(packed);
+}
+
+TEST(CalibrationFmi, UnknownPlantParameterIsAnError) {
+  try {
+    FmiPlantOptions o;
+    o.parameters = {{"no_such_parameter", "1"}};
+    FmiPlant p(master::Fmu::load_extracted(kPlantExtracted), o);
+    FAIL() << "no error";
+  } catch (const CalibrationError& e) {
+    EXPECT_NE(std::string(e.what()).find("no_such_parameter=1: no such variable"), std::string::npos) << e.what();
+  }
+}
