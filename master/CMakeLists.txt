@@ -16,4 +16,5 @@ add_subdirectory(train)      # `train`
 add_subdirectory(identify)   # `identify` (uses cycles, plot)
 add_subdirectory(paper)      # `paper`, the study's tables and figures (uses cycles)
 add_subdirectory(sweep)      # `sweep` (uses paper)
+add_subdirectory(retarget)   # `retarget` (uses calibrate, dyno, train, identify, cycles)
 add_subdirectory(cli)        # the `dieselmpc` executable

@@ -310,8 +310,9 @@ int run(const CalibrateOptions& options) {
     std::printf("wrote %s, %s, %s in %s (%.1f s wall, %u threads)\n", kFullLoadFile, kTorqueFuelFile, kBaselineFile,
                 out_dir.c_str(), wall, run.threads);
     if (fmi_plant) {
-      const auto [points, simulated_s] = fmi_plant->effort();
-      std::printf("plant FMU: %ld steady points, %.0f s simulated while settling\n", points, simulated_s);
+      const auto e = fmi_plant->effort();
+      std::printf("plant FMU: %ld steady points (%ld continued from a neighbour where its own start failed), %.0f s "
+                  "simulated while settling\n", e.points, e.continued, e.simulated_s);
     }
     return 0;
   } catch (const std::exception& e) {

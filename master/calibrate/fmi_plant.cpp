@@ -5,6 +5,8 @@
 #include <cmath>
 #include <cstdio>
 #include <mutex>
+#include <vector>
+#include <optional>
 
 #include "import/fmu.hpp"
 
@@ -48,10 +50,12 @@ struct FmiPlant::Impl {
   struct Slot {
     std::unique_ptr<master::Instance> instance;
     bool initialised = false;  // fmi2Reset before the next initialisation
+    std::optional<std::array<double, 4>> last_ok;  // the inputs of its last successful point
   };
   std::vector<Slot> idle;
   unsigned created = 0;
-  long points = 0;
+  std::vector<std::array<double, 4>> probes;  // inputs where the FMU's own start worked (constructor)
+  long points = 0, continued = 0;
   double simulated_s = 0;
 
   Slot acquire() {
@@ -61,7 +65,7 @@ struct FmiPlant::Impl {
       idle.pop_back();
       return s;
     }
-    return {std::make_unique<master::Instance>(fmu, "calibrate_plant_" + std::to_string(created++)), false};
+    return {std::make_unique<master::Instance>(fmu, "calibrate_plant_" + std::to_string(created++)), false, std::nullopt};
   }
   void release(Slot s, long pts, double sim_s) {
     std::lock_guard<std::mutex> lk(mutex);
@@ -73,12 +77,12 @@ struct FmiPlant::Impl {
 
 namespace {
 
-// One run of the FMU at constant inputs: initialised there, then stepped until settled (settle), or for
-// hold_s (not settle; 0: not at all). Returns the outputs and the simulated time; throws CalibrationError
-// naming the point and the FMU's log.
+// One run of the FMU at constant inputs: initialised there (or at `start`, then the inputs set to u and
+// settled), then stepped until settled (settle), or for hold_s (not settle; 0: not at all). Returns the
+// outputs and the simulated time; throws CalibrationError naming the point and the FMU's log.
 std::array<double, kOutputs> run_point(FmiPlant::Impl::Slot& slot, const FmiPlant::Impl& im, const FmiPlantOptions& o,
                                        const std::array<double, 4>& u, bool settle, double hold_s, double& simulated_s,
-                                       const std::string& where) {
+                                       const std::string& where, const std::array<double, 4>* start = nullptr) {
   master::Instance& inst = *slot.instance;
   std::array<double, kOutputs> y{};
   auto read = [&] {
@@ -89,10 +93,15 @@ std::array<double, kOutputs> run_point(FmiPlant::Impl::Slot& slot, const FmiPlan
   slot.initialised = true;
   for (const auto& [name, value] : o.parameters) inst.set_from_text(name, value);
   inst.setup_experiment(0.0, std::nullopt, std::nullopt);
-  inst.set_real(im.in_vr.data(), 4, u.data());
+  const std::array<double, 4>& u0 = start ? *start : u;
+  inst.set_real(im.in_vr.data(), 4, u0.data());
   inst.enter_initialization_mode();
-  inst.set_real(im.in_vr.data(), 4, u.data());
+  inst.set_real(im.in_vr.data(), 4, u0.data());
   inst.exit_initialization_mode();
+  if (start) {
+    inst.set_real(im.in_vr.data(), 4, u.data());
+    settle = true;
+  }
   read();
   simulated_s = 0;
   if (!settle && !(hold_s > 0)) return y;
@@ -212,6 +221,7 @@ FmiPlant::FmiPlant(std::shared_ptr<const master::Fmu> fmu, FmiPlantOptions optio
       const std::string where = describe_point(u[0], u[1], u[2], u[3]);
       double sim = 0;
       const auto y0 = run_point(slot, *impl_, options_, u, false, 0.0, sim, where);
+      impl_->probes.push_back(u);
       // The outputs after 2 s at the same inputs against those at the start.
       const auto y1 = run_point(slot, *impl_, options_, u, false, 2.0, sim, where);
       for (const auto& [k, scale] : kSettled)
@@ -256,8 +266,36 @@ PointResult FmiPlant::evaluate(double n, double w, double egr, double vgt, const
   Impl::Slot slot = impl_->acquire();
   double sim = 0;
   std::array<double, kOutputs> y{};
+  const std::array<double, 4> u{n, w, egr, vgt};
   try {
-    y = run_point(slot, *impl_, options_, {n, w, egr, vgt}, !starts_steady_, 0.0, sim, where);
+    try {
+      y = run_point(slot, *impl_, options_, u, !starts_steady_, 0.0, sim, where);
+    } catch (const master::FmuError&) {
+      // The FMU's own start failed here (e.g. its steady-state solver from a generic guess): continue from
+      // the last point this instance reached, in a fresh instance, and simulate until settled.
+      // Starts: the instance's last point, then the probe points nearest first.
+      std::vector<std::array<double, 4>> starts;
+      if (slot.last_ok && *slot.last_ok != u) starts.push_back(*slot.last_ok);
+      std::vector<std::array<double, 4>> probes = impl_->probes;
+      auto distance = [&](const std::array<double, 4>& a) {
+        return std::abs(a[0] - n) / (speed_.max - speed_.min) + std::abs(a[1] - w) / (fuel_.max - fuel_.min);
+      };
+      std::sort(probes.begin(), probes.end(), [&](const auto& a, const auto& b) { return distance(a) < distance(b); });
+      starts.insert(starts.end(), probes.begin(), probes.end());
+      bool done = false;
+      for (std::size_t k = 0; k < starts.size() && !done; ++k) {
+        slot = Impl::Slot{std::make_unique<master::Instance>(impl_->fmu, "calibrate_plant_retry"), false, std::nullopt};
+        try {
+          y = run_point(slot, *impl_, options_, u, true, 0.0, sim, where, &starts[k]);
+          done = true;
+        } catch (const master::FmuError&) {
+          if (k + 1 == starts.size()) throw;
+        }
+      }
+      if (!done) throw;
+      std::lock_guard<std::mutex> lk(impl_->mutex);
+      ++impl_->continued;
+    }
   } catch (const master::FmuError& e) {
     impl_->release({}, 1, sim);  // an instance after an error is not reused
     throw CalibrationError("plant FMU failed at " + where + ": " + e.what());
@@ -265,6 +303,7 @@ PointResult FmiPlant::evaluate(double n, double w, double egr, double vgt, const
     impl_->release({}, 1, sim);
     throw;
   }
+  slot.last_ok = u;
   impl_->release(std::move(slot), 1, sim);
   PlantOutputs o;
   o.N_e_rpm = impl_->has[N_e_used] ? y[N_e_used] : n;
@@ -317,9 +356,9 @@ std::vector<std::pair<std::string, std::string>> FmiPlant::header_entries() cons
                                   num(2 * fuel_.min) + " mg at the baseline positions of the smallest fuel"}};
 }
 
-std::pair<long, double> FmiPlant::effort() const {
+FmiPlant::Effort FmiPlant::effort() const {
   std::lock_guard<std::mutex> lk(impl_->mutex);
-  return {impl_->points, impl_->simulated_s};
+  return {impl_->points, impl_->continued, impl_->simulated_s};
 }
 
 }  // namespace dieselmpc::calibrate

@@ -65,8 +65,13 @@ public:
   std::string label() const;  // the FMU's file name and model name
   // Every declared or probed fact the tables' headers state (key, value).
   std::vector<std::pair<std::string, std::string>> header_entries() const;
-  // Points evaluated so far and the simulated seconds it took (for the summary).
-  std::pair<long, double> effort() const;
+  // Points evaluated so far, those continued from a neighbour because the FMU's own start failed there, and
+  // the simulated seconds settling took (for the summary).
+  struct Effort {
+    long points = 0, continued = 0;
+    double simulated_s = 0;
+  };
+  Effort effort() const;
 
   struct Impl;  // the FMU, its variables and a pool of instances (one per calibration thread at a time)
 

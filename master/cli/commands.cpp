@@ -13,6 +13,7 @@ Command train_command(CLI::App& root);
 Command paper_command(CLI::App& root);
 std::vector<Command> sweep_commands(CLI::App& root);  // sweep, sweep collect, sweep task
 Command cycle_command(CLI::App& root);
+Command retarget_command(CLI::App& root);
 
 const std::vector<CommandLine>& command_lines() {
   static const std::vector<CommandLine> table{
@@ -25,6 +26,7 @@ const std::vector<CommandLine>& command_lines() {
       {"paper", "the paper's study: step/ramp, WHTC, FTP x baseline, EMPC-A..D; Tables 2-5, figures, KPIs, run summary"},
       {"sweep", "tuning sweeps (grid, list, Latin hypercube) in threads or as a SLURM job array, resumable; collect: CSV + Pareto front"},
       {"cycle", "cycle/step-ramp exogenous inputs (WHTC GTR 4, FTP 40 CFR 1065) from the calibration; prints n_lo..f_ntest"},
+      {"retarget", "the pipeline on another plant FMU into one folder: calibrate, dyno + train, identify, tunings, ready system"},
   };
   return table;
 }
@@ -35,6 +37,7 @@ std::vector<Command> make_commands(CLI::App& root) {
                                 paper_command(root)};
   for (auto& c : sweep_commands(root)) commands.push_back(std::move(c));
   commands.push_back(cycle_command(root));
+  commands.push_back(retarget_command(root));
   return commands;
 }
 

@@ -27,6 +27,7 @@ Exit status 0 when every run and output was produced, 1 otherwise, 2 for a comma
   --controller NAME   the component the tuning is bound to (default: mpc); also --plant NAME (plant),
                       --emissions NAME (nn), --physics NAME (physics; optional in the system)
   --calibration DIR   full-load curve and torque<->fuel map for the cycles (default: resources/calibration)
+  --step-ramp FILE    the step/ramp case's breakpoints (default: cycles/step_ramp.csv; `retarget` writes one per plant)
   --every N           time-series CSV: one communication point in N (default 1; KPIs use the CSV)
   --no-figures        tables and time series only
   --quiet             no progress lines
@@ -60,6 +61,7 @@ Command paper_command(CLI::App& root) {
   text(*app, "--emissions", s.names.emissions);
   text(*app, "--physics", s.names.physics);
   path(*app, "--calibration", s.calibration_dir);
+  path(*app, "--step-ramp", s.step_ramp_file);
   value(*app, "--every", [&s](const std::string& v) { s.record_every = non_negative_integer("--every", v); });
   set_false(*app, "--no-figures", s.figures);
   set_true(*app, "-q,--quiet", o->quiet);

@@ -33,7 +33,8 @@ Scenario make_shipped_scenario(ShippedScenario which, const ShippedScenarioOptio
       calibrate::TorqueFuelMap::load(o.calibration_dir / calibrate::kTorqueFuelFile));
   const FuelMap fuel = fuel_map(map);
   if (which == ShippedScenario::StepRamp) {
-    auto sr = load_step_ramp(o.file.empty() ? dir / "step_ramp.csv" : o.file);
+    // Speeds inside the calibrated plant's range (the torque map's speed axis).
+    auto sr = load_step_ramp(o.file.empty() ? dir / "step_ramp.csv" : o.file, map->grid().x().front(), map->grid().x().back());
     return step_ramp_scenario(sr, fuel, {o.step_s, o.warmup_s >= 0 ? o.warmup_s : kStepRampWarmup_s});
   }
   auto curve = std::make_shared<const calibrate::FullLoadCurve>(

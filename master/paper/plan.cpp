@@ -146,6 +146,7 @@ StudyPlan make_plan(StudyOptions o) {
   for (study::Scenario s : o.scenarios) {
     cycles::ShippedScenarioOptions so;
     so.calibration_dir = o.calibration_dir;
+    if (s == study::Scenario::StepRamp) so.file = o.step_ramp_file;
     so.step_s = plan.step_s;
     ScenarioInputs in{s, cycles::make_shipped_scenario(shipped(s), so), 0};
     in.stop_s = o.duration_s ? std::min(in.inputs.end_s(), in.inputs.warmup_s + *o.duration_s) : in.inputs.end_s();

@@ -42,6 +42,7 @@ struct StudyOptions {
   std::optional<std::filesystem::path> fmu_dir;  // FMU sources looked up here first
   std::filesystem::path tuning_dir;        // <tuning>.ssv: baseline.ssv, empc_a.ssv, ...
   std::filesystem::path calibration_dir;   // full-load curve and torque<->fuel map (denormalization)
+  std::filesystem::path step_ramp_file;    // the step/ramp case; empty: the shipped cycles/step_ramp.csv
   LoopNames names;
   std::uint64_t record_every = 1;          // time-series CSV: one communication point in N
   bool figures = true;

@@ -414,6 +414,12 @@ std::vector<std::filesystem::path> write_tables(const std::filesystem::path& dir
     md << physics_markdown(runs) << "\n";
     csv::write_csv(dir / "physics.csv", physics_csv(runs), csv_legend());
     written.push_back(dir / "physics.csv");
+  } else {
+    // Said, not silently absent: EmissionsPhysics is calibrated for the DieselAirpath engine, and a system
+    // made by `retarget` for another plant leaves it out.
+    md << "**No physics second opinion** in these runs: the system has no physics-model component with NOx and soot "
+          "(EmissionsPhysics is calibrated for the DieselAirpath engine; `dieselmpc retarget` leaves it out of a system "
+          "for another plant, docs/retarget.md).\n\n";
   }
   const auto mdf = dir / "tables.md";
   std::ofstream o(mdf);

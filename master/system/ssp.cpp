@@ -131,7 +131,8 @@ void read_units(const R& r, const xmlNode* units, std::map<std::string, Unit>& o
   });
 }
 
-std::vector<ParameterValue> read_parameter_set(const R& r, const xmlNode* set, const std::string& prefix) {
+std::vector<ParameterValue> read_parameter_set(const R& r, const xmlNode* set, const std::string& prefix,
+                                              const fs::path& base_dir) {
   if (!is(set, "ParameterSet")) r.fail(set, "expected <ssv:ParameterSet>");
   std::vector<ParameterValue> out;
   auto version = attribute(set, "version");
@@ -151,6 +152,13 @@ std::vector<ParameterValue> read_parameter_set(const R& r, const xmlNode* set, c
           v.value = r.required(t, "value");
           v.unit = attribute(t, "unit").value_or("");
           if (*ty == VarType::Real) r.real(t, "value");  // reject non-numbers here, with the line
+          // A String "file:REL" names a file relative to the parameter file (so a folder of .ssd, .ssv and data
+          // moves as a whole); the FMU gets the absolute path. "file:///abs" is the absolute path.
+          if (*ty == VarType::String && v.value.rfind("file:", 0) == 0) {
+            std::string rest = v.value.substr(v.value.rfind("file://", 0) == 0 ? 7 : 5);
+            if (rest.empty()) r.fail(t, "parameter '" + v.name + "': empty file: path");
+            v.value = (fs::path(rest).is_absolute() ? fs::path(rest) : fs::absolute(base_dir / rest)).lexically_normal().string();
+          }
         } else if (is(t, "Binary")) {
           r.fail(t, "parameter '" + v.name + "': Binary values are not supported");
         }
@@ -189,7 +197,7 @@ std::vector<ParameterValue> read_bindings(const R& r, const xmlNode* list, const
         if (!is(c, "ParameterValues")) return;
         each_element(c, [&](xmlNode* set) {
           inline_found = true;
-          got = read_parameter_set(r, set, prefix);
+          got = read_parameter_set(r, set, prefix, base_dir);
         });
       });
       if (!inline_found) r.fail(b, "neither a source attribute nor inline ParameterValues");
@@ -204,7 +212,7 @@ std::vector<ParameterValue> read_bindings(const R& r, const xmlNode* list, const
 std::vector<ParameterValue> parse_ssv(const fs::path& file, const std::string& prefix) {
   Doc d = read_xml(file);
   R r(d.file);
-  return read_parameter_set(r, xmlDocGetRootElement(d.doc.get()), prefix);
+  return read_parameter_set(r, xmlDocGetRootElement(d.doc.get()), prefix, fs::absolute(file).parent_path());
 }
 
 SystemSpec parse_ssd(const fs::path& file) {

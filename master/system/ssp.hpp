@@ -32,7 +32,7 @@ struct SspConnector {
 struct ParameterValue {
   std::string name;   // as bound: "var" (component binding) or "comp.var" (system binding)
   VarType type = VarType::Real;
-  std::string value;  // text, as written
+  std::string value;  // text, as written (a String "file:REL" resolved to the absolute path, REL relative to the .ssv)
   std::string unit;
   std::string origin;  // "file.ssv:12"
 };

@@ -19,7 +19,9 @@ fmu::ModelInfo EmissionsPhysicsUnit::model_info() const {
   m.model_identifier = "EmissionsPhysics";
   m.description =
       "Virtual test cell: physics-based engine-out NOx and soot (quasi-static per cycle; extended Zeldovich "
-      "structure, two-step soot) from the airpath plant's signals, injection timing and rail pressure";
+      "structure, two-step soot) from the airpath plant's signals, injection timing and rail pressure. Calibrated for "
+      "the DieselAirpath engine (C_N, A_f: 1000 ppm and 8 mg/m^3 at its reference point, r_c, n_cyl of that engine): "
+      "on another engine recalibrate them or leave the unit out (dieselmpc retarget leaves it out)";
   m.author = "dieselmpc";
   m.version = "1.0";
   m.default_experiment.start_time_s = 0.0;
@@ -38,10 +40,10 @@ void EmissionsPhysicsUnit::declare(fmu::Declaration& d) {
   d.real("AFs", params_.AFs).parameter().unit("1").min(1).description("stoichiometric air/fuel ratio");
   d.real("X_Oc", params_.X_Oc).parameter().unit("1").range(0.01, 1).description("O2 mass fraction of air");
   d.real("C_N", params_.C_N).parameter().unit("1").min(0)
-      .description("NOx calibration constant (1000 ppm at the reference point), ppm/(bar^0.5 s)");
+      .description("NOx calibration constant (1000 ppm at the DieselAirpath engine's reference point), ppm/(bar^0.5 s)");
   d.real("E_N", params_.E_N_K).parameter().unit("K").min(0).description("effective NOx activation temperature");
   d.real("A_f", params_.A_f).parameter().unit("1").min(0)
-      .description("soot calibration constant (8 mg/m^3 at the reference point)");
+      .description("soot calibration constant (8 mg/m^3 at the DieselAirpath engine's reference point)");
   d.real("ignition_delay", params_.ignition_delay_deg).parameter().unit("deg").min(0)
       .description("crank angle from start of injection to ignition");
   d.real("burn_to_50", params_.burn_to_50_deg).parameter().unit("deg").min(0)
