@@ -30,8 +30,10 @@ const fs::path kSsd = fs::path(DMPC_TEST_SOURCE_DIR) / "resources/systems/closed
 struct Loop {
   ms::SystemSpec spec = ms::parse_ssd(kSsd);
   std::map<std::string, std::shared_ptr<ms::Fmu>> fmus;  // by component name
-  Loop() {
-    for (const auto& c : spec.components) fmus[c.name] = ms::Fmu::load(kFmuDir / c.source_text);
+  // `plant`: another plant FMU in the `plant` component (the README's "Swap the plant"), else ours.
+  explicit Loop(const fs::path& plant = {}) {
+    for (const auto& c : spec.components)
+      fmus[c.name] = ms::Fmu::load(c.name == "plant" && !plant.empty() ? plant : kFmuDir / c.source_text);
   }
   const ms::ModelDescription& md(const std::string& comp) const { return fmus.at(comp)->model_description(); }
 };
@@ -197,5 +199,26 @@ TEST(StrictImporter, RunsTheClosedLoopAtStepsAToolPicks) {
     EXPECT_LE(u_egr, 100.0);
   }
 }
+
+#ifdef DMPC_VENDOR_FMU
+// The same for the loop with the second plant (tests/vendor_plant, a vendor-style FMU in plain C) swapped in.
+TEST(StrictImporter, TheLoopWithTheVendorPlantHasNoAlgebraicLoopAndRunsAtStepsAToolPicks) {
+  Loop loop(DMPC_VENDOR_FMU);
+  for (bool init : {false, true}) {
+    const Order o = dependency_order(loop, init);
+    EXPECT_TRUE(o.cycle.empty()) << (init ? "InitialUnknowns" : "Outputs") << ": algebraic loop " << o.cycle;
+  }
+  for (const auto& v : loop.md("plant").variables)
+    if (v.causality == "input") {
+      EXPECT_TRUE(v.min.has_value() && v.max.has_value() && v.start.has_value()) << v.name;
+    }
+  for (double h : {0.02, 0.16}) {
+    const double u_egr = run_as_strict_importer(loop, h, 4.8);
+    EXPECT_TRUE(std::isfinite(u_egr)) << h;
+    EXPECT_GE(u_egr, 0.0);
+    EXPECT_LE(u_egr, 100.0);
+  }
+}
+#endif
 
 }  // namespace
