@@ -281,7 +281,7 @@ int run(const RetargetOptions& o) {
       if (!o.keep_nn) id.grid.system.params.push_back("emissions.weights=" + (dir / "nn" / "emissions_nn.weights").string());
       id.grid.threads = static_cast<int>(o.threads);
       id.calibration_dir = (dir / "calibration").string();
-      id.out = (dir / "lpv" / "lpv_tables.txt").string();
+      id.out = (dir / "lpv").string();  // identify writes <out>/lpv_tables.txt
       id.quiet = true;
       id.command_line = o.command_line + " (identify)";
       if (o.coarse) id.grid.excitation.record_s = 30.0;
