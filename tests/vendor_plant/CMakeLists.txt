@@ -46,3 +46,17 @@ target_link_libraries(vendor_plant_tests PRIVATE dmpc_master GTest::gtest_main d
 target_compile_definitions(vendor_plant_tests PRIVATE DMPC_VENDOR_FMU="${DMPC_VENDOR_FMU}")
 add_dependencies(vendor_plant_tests dmpc_vendor_engine_fmu DieselAirpath_fmu)
 gtest_discover_tests(vendor_plant_tests TEST_PREFIX "vendor_plant." DISCOVERY_TIMEOUT 60 PROPERTIES LABELS vendor_plant)
+
+# End to end (issue 14 item 5): `dieselmpc retarget --keep-nn` on this plant and a shortened study, checked for
+# tracking, no idle limit cycle and EMPC-B's NOx. Registered once the retarget step exists (engineer C's branch).
+# One ctest with its own label: `ctest -L vendor_plant_e2e` (≈ 2 min on the loaded 2-core machine).
+if(EXISTS "${PROJECT_SOURCE_DIR}/master/retarget")
+  add_executable(vendor_plant_e2e_tests test_retarget_e2e.cpp)
+  target_link_libraries(vendor_plant_e2e_tests PRIVATE dieselmpc::csv GTest::gtest_main)
+  target_compile_definitions(vendor_plant_e2e_tests PRIVATE DMPC_VENDOR_FMU="${DMPC_VENDOR_FMU}"
+    DMPC_CLI="$<TARGET_FILE:dieselmpc>" DMPC_TEST_FMU_DIR_E2E="${CMAKE_BINARY_DIR}/fmus"
+    DMPC_E2E_WORK_DIR="${CMAKE_CURRENT_BINARY_DIR}/retarget_e2e")
+  add_dependencies(vendor_plant_e2e_tests dmpc_vendor_engine_fmu dieselmpc)
+  add_test(NAME vendor_plant.retarget_e2e COMMAND vendor_plant_e2e_tests)
+  set_tests_properties(vendor_plant.retarget_e2e PROPERTIES LABELS vendor_plant_e2e TIMEOUT 900)
+endif()

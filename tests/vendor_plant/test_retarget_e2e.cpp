@@ -1,0 +1,179 @@
+// End to end on the second plant (issue 14 item 5), as a user runs it: `dieselmpc retarget --keep-nn` on
+// VendorEngine.fmu, then the shortened study with the command retarget prints (docs/retarget.md), and the
+// closed loop's behaviour checked from the study's time series:
+//   - the airpath MPC tracks: on the step/ramp plateaus, p_im and chi_egr settle on the controller's targets
+//     (p_im_adj, chi_egr_adj) within kPlateauPimTol_kPa / kPlateauChiTol_pct;
+//   - no actuator limit cycle at idle: over the cycle's idle phases the EGR and VGT commands reverse direction
+//     less than kIdleReversalsPerS times per second and move by less than kIdleMeanMovePct per sample;
+//   - the actuators are not parked at their limits most of the time (as before retargeting: 97 % of the
+//     step/ramp, docs/vendor_plant.md);
+//   - EMPC-B lowers cumulative NOx against the baseline on the step/ramp and on the shortened WHTC.
+// The whole test is one ctest (label vendor_plant_e2e): `ctest -L vendor_plant_e2e`.
+#include <gtest/gtest.h>
+
+#include <sys/wait.h>
+
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "dieselmpc/csv/csv_table.hpp"
+
+namespace fs = std::filesystem;
+
+namespace {
+
+// Stated tolerances (docs/vendor_plant.md, "End-to-end test").
+constexpr double kPlateauPimTol_kPa = 3.0;     // |mean(p_im - p_im_adj)| over each plateau's last 5 s
+constexpr double kPlateauChiTol_pct = 1.5;     // |mean(chi_egr - chi_egr_adj)| likewise, %-points
+constexpr double kIdleReversalsPerS = 0.5;     // direction reversals (moves > 0.1 %-point) of u_egr + u_vgt per s
+constexpr double kIdleMeanMovePct = 0.2;       // mean |u(k+1) - u(k)| of u_egr at idle, %-points per 0.05 s
+constexpr double kMaxAtLimitPct = 50.0;        // share of the step/ramp with an actuator at a limit
+constexpr double kStepRampWarmup_s = 30.0, kCycleWarmup_s = 100.0;
+
+int run(const std::string& command, std::string& output) {
+  output.clear();
+  std::FILE* p = ::popen((command + " 2>&1").c_str(), "r");
+  if (!p) return -1;
+  std::array<char, 4096> buf;
+  std::size_t n;
+  while ((n = std::fread(buf.data(), 1, buf.size(), p)) > 0) output.append(buf.data(), n);
+  const int st = ::pclose(p);
+  return WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
+}
+
+std::string tail(const std::string& s, std::size_t n = 4000) { return s.size() > n ? "..." + s.substr(s.size() - n) : s; }
+
+struct Series {
+  dieselmpc::csv::Table t;
+  explicit Series(const fs::path& p) : t(dieselmpc::csv::read_csv(p)) {}
+  const std::vector<double>& operator[](const char* name) const { return t.column(name); }
+};
+
+// Mean of (a - b) over rows with t0 <= time < t1.
+double mean_difference(const Series& s, const char* a, const char* b, double t0, double t1) {
+  const auto &t = s["time"], &x = s[a], &y = s[b];
+  double sum = 0.0;
+  int n = 0;
+  for (std::size_t i = 0; i < t.size(); ++i)
+    if (t[i] >= t0 && t[i] < t1) {
+      sum += x[i] - y[i];
+      ++n;
+    }
+  EXPECT_GT(n, 0) << a << " " << t0 << ".." << t1;
+  return n ? sum / n : NAN;
+}
+
+double cumulative(const Series& s, const char* name, double from_s) {
+  const auto &t = s["time"], &x = s[name];
+  double sum = 0.0;
+  for (std::size_t i = 1; i < t.size(); ++i)
+    if (t[i] > from_s) sum += x[i] * (t[i] - t[i - 1]);
+  return sum;
+}
+
+double at_limit_pct(const Series& s, double from_s) {
+  const auto &t = s["time"], &egr = s["mpc.u_egr"], &vgt = s["mpc.u_vgt"];
+  int n = 0, at = 0;
+  for (std::size_t i = 0; i < t.size(); ++i) {
+    if (t[i] < from_s) continue;
+    ++n;
+    at += egr[i] <= 0.5 || egr[i] >= 99.5 || vgt[i] <= 20.5 || vgt[i] >= 99.5;  // the airpath MPC's limits
+  }
+  return n ? 100.0 * at / n : NAN;
+}
+
+struct Idle {
+  double seconds = 0, reversals_per_s = 0, mean_move_egr_pct = 0;
+};
+// Idle phases: the speed at its least value (+10 rpm) for at least 3 s; the first second of each is skipped.
+Idle idle_behaviour(const Series& s, double from_s) {
+  const auto &t = s["time"], &N = s["N_e"], &egr = s["mpc.u_egr"], &vgt = s["mpc.u_vgt"];
+  double n_min = 1e9;
+  for (std::size_t i = 0; i < t.size(); ++i)
+    if (t[i] >= from_s) n_min = std::min(n_min, N[i]);
+  std::vector<std::vector<std::size_t>> phases(1);
+  for (std::size_t i = 0; i < t.size(); ++i) {
+    if (t[i] >= from_s && N[i] <= n_min + 10.0) phases.back().push_back(i);
+    else if (!phases.back().empty()) phases.emplace_back();
+  }
+  Idle r;
+  int reversals = 0, moves = 0;
+  double move_sum = 0;
+  for (auto& ph : phases) {
+    if (ph.size() < 60) continue;
+    ph.erase(ph.begin(), ph.begin() + 20);
+    r.seconds += ph.size() * 0.05;
+    for (const auto* u : {&egr, &vgt})
+      for (std::size_t k = 0; k + 2 < ph.size(); ++k) {
+        const double d0 = (*u)[ph[k + 1]] - (*u)[ph[k]], d1 = (*u)[ph[k + 2]] - (*u)[ph[k + 1]];
+        reversals += d0 * d1 < 0 && std::abs(d0) > 0.1 && std::abs(d1) > 0.1;
+      }
+    for (std::size_t k = 0; k + 1 < ph.size(); ++k) {
+      move_sum += std::abs(egr[ph[k + 1]] - egr[ph[k]]);
+      ++moves;
+    }
+  }
+  r.reversals_per_s = r.seconds > 0 ? reversals / r.seconds : 0;
+  r.mean_move_egr_pct = moves ? move_sum / moves : 0;
+  return r;
+}
+
+TEST(VendorPlantEndToEnd, RetargetKeepNnThenTheShortenedStudyTracksWithoutIdleLimitCycleAndEmpcBLowersNox) {
+  const fs::path work = DMPC_E2E_WORK_DIR, dir = work / "retarget", study = work / "study";
+  fs::remove_all(work);
+  fs::create_directories(work);
+  const std::string cli = DMPC_CLI;
+  std::string out;
+  // 1. retarget: calibrate through FMI, identify, tunings, the ready system (coarse grid: a test's time budget)
+  ASSERT_EQ(run(cli + " retarget --plant " + std::string(DMPC_VENDOR_FMU) + " --out " + dir.string() +
+                    " --keep-nn --coarse --threads 2 --quiet --fmu-dir " + std::string(DMPC_TEST_FMU_DIR_E2E),
+                out),
+            0)
+      << tail(out);
+  for (const char* f : {"closed_loop.ssd", "tunings/baseline.ssv", "tunings/empc_b.ssv", "lpv/lpv_tables.txt",
+                        "calibration/baseline_calibration.csv", "cycles/step_ramp.csv", "retarget.md"})
+    ASSERT_TRUE(fs::exists(dir / f)) << f << " missing; retarget said:\n" << tail(out);
+  // 2. the study as retarget.md says to run it, shortened: step/ramp and 300 s of the WHTC, baseline and EMPC-B
+  ASSERT_EQ(run(cli + " paper --system " + (dir / "closed_loop.ssd").string() + " --tuning-dir " +
+                    (dir / "tunings").string() + " --calibration " + (dir / "calibration").string() + " --step-ramp " +
+                    (dir / "cycles/step_ramp.csv").string() + " --scenarios step_ramp,whtc --tunings baseline,empc_b" +
+                    " --duration 300 --jobs 2 --no-figures --quiet --out " + study.string(),
+                out),
+            0)
+      << tail(out);
+  const Series sr_base(study / "runs/step_ramp_baseline.csv"), sr_b(study / "runs/step_ramp_empc_b.csv");
+  const Series cy_base(study / "runs/whtc_baseline.csv"), cy_b(study / "runs/whtc_empc_b.csv");
+
+  // 3. tracking on the step/ramp plateaus (last 5 s of each level; docs/cycles.md's case at the plant's
+  //    relative operating point)
+  for (const Series* s : {&sr_base, &sr_b})
+    for (auto [a, b] : {std::pair{5.0, 10.0}, {20.0, 25.0}, {35.0, 40.0}, {65.0, 70.0}}) {
+      const double t0 = kStepRampWarmup_s + a, t1 = kStepRampWarmup_s + b;
+      EXPECT_LT(std::abs(mean_difference(*s, "plant.p_im", "mpc.p_im_adj", t0, t1)), kPlateauPimTol_kPa)
+          << s->t.source << " plateau " << a << ".." << b << " s";
+      EXPECT_LT(std::abs(mean_difference(*s, "plant.chi_egr", "mpc.chi_egr_adj", t0, t1)), kPlateauChiTol_pct)
+          << s->t.source << " plateau " << a << ".." << b << " s";
+    }
+  for (const Series* s : {&sr_base, &sr_b}) EXPECT_LT(at_limit_pct(*s, kStepRampWarmup_s), kMaxAtLimitPct) << s->t.source;
+
+  // 4. no actuator limit cycle at idle
+  for (const Series* s : {&cy_base, &cy_b}) {
+    const Idle idle = idle_behaviour(*s, kCycleWarmup_s);
+    EXPECT_GT(idle.seconds, 20.0) << s->t.source << ": the shortened WHTC has idle phases";
+    EXPECT_LT(idle.reversals_per_s, kIdleReversalsPerS) << s->t.source;
+    EXPECT_LT(idle.mean_move_egr_pct, kIdleMeanMovePct) << s->t.source;
+  }
+
+  // 5. EMPC-B lowers cumulative NOx (the NN's) against the baseline
+  EXPECT_LT(cumulative(sr_b, "nn.NOx", kStepRampWarmup_s), cumulative(sr_base, "nn.NOx", kStepRampWarmup_s));
+  EXPECT_LT(cumulative(cy_b, "nn.NOx", kCycleWarmup_s), cumulative(cy_base, "nn.NOx", kCycleWarmup_s));
+  EXPECT_GT(cumulative(sr_base, "nn.NOx", kStepRampWarmup_s), 0.0);  // a real NOx level, not a clipped network
+}
+
+}  // namespace
