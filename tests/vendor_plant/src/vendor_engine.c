@@ -433,14 +433,96 @@ static Inputs model_inputs(Comp* c, int warn) {
   return u;
 }
 
-/* Initial state: a first guess from the inputs, then the model integrated at the held inputs until every
- * state's rate is negligible (steady state; at most 300 s of model time). */
+/* Steady state by Newton's method on the six states that have dynamics at constant actuator positions
+ * (p_im, p_em, omega_tc, F_im, F_em, T_em; a_egr, a_vgt = the commands), scaled, with a forward-difference
+ * Jacobian and a backtracking line search. Returns 1 when the scaled rates are below tol [1/s]. */
+static const int kSteadyStates[6] = {X_P_IM, X_P_EM, X_OMEGA, X_F_IM, X_F_EM, X_T_EM};
+static const double kSteadyScale[6] = {1e5, 1e5, 1e4, 1.0, 1.0, 1e3};
+
+static double scaled_residual(const double* x, const Inputs* u, const Params* P, double* r) {
+  Eval e;
+  double worst = 0.0;
+  int i;
+  evaluate(x, u, P, &e);
+  for (i = 0; i < 6; ++i) {
+    r[i] = e.dx[kSteadyStates[i]] / kSteadyScale[i];
+    if (!isfinite(r[i])) return INFINITY;
+    if (fabs(r[i]) > worst) worst = fabs(r[i]);
+  }
+  return worst;
+}
+
+static int solve6(double A[6][6], double* b) { /* Gaussian elimination with partial pivoting; b := A^-1 b */
+  int i, j, k, piv;
+  for (k = 0; k < 6; ++k) {
+    piv = k;
+    for (i = k + 1; i < 6; ++i)
+      if (fabs(A[i][k]) > fabs(A[piv][k])) piv = i;
+    if (!(fabs(A[piv][k]) > 1e-300)) return 0;
+    if (piv != k) {
+      double t;
+      for (j = 0; j < 6; ++j) { t = A[k][j]; A[k][j] = A[piv][j]; A[piv][j] = t; }
+      t = b[k]; b[k] = b[piv]; b[piv] = t;
+    }
+    for (i = k + 1; i < 6; ++i) {
+      const double f = A[i][k] / A[k][k];
+      for (j = k; j < 6; ++j) A[i][j] -= f * A[k][j];
+      b[i] -= f * b[k];
+    }
+  }
+  for (k = 5; k >= 0; --k) {
+    for (j = k + 1; j < 6; ++j) b[k] -= A[k][j] * b[j];
+    b[k] /= A[k][k];
+  }
+  return 1;
+}
+
+static int newton_steady(double* x, const Inputs* u, const Params* P, double tol) {
+  double r[6], rt[6], J[6][6], dz[6], xt[NX];
+  double norm = scaled_residual(x, u, P, r);
+  int it, i, j;
+  for (it = 0; it < 40 && norm > tol; ++it) {
+    for (j = 0; j < 6; ++j) { /* one-sided differences, one state at a time */
+      const int sj = kSteadyStates[j];
+      double dh = 1e-7 * kSteadyScale[j] * (1.0 + fabs(x[sj]) / kSteadyScale[j]);
+      if ((sj == X_F_IM || sj == X_F_EM) && x[sj] + dh > 1.0) dh = -dh; /* stay inside [0, 1] */
+      memcpy(xt, x, sizeof xt);
+      xt[sj] += dh;
+      if (!isfinite(scaled_residual(xt, u, P, rt))) return 0;
+      for (i = 0; i < 6; ++i) J[i][j] = (rt[i] - r[i]) / (dh / kSteadyScale[j]);
+    }
+    for (i = 0; i < 6; ++i) dz[i] = -r[i];
+    if (!solve6(J, dz)) return 0;
+    { /* backtracking: the largest of 1, 1/2, ... that lowers the residual and keeps the state physical */
+      double step = 1.0, nt = INFINITY;
+      for (; step > 1e-4; step *= 0.5) {
+        memcpy(xt, x, sizeof xt);
+        for (i = 0; i < 6; ++i) xt[kSteadyStates[i]] += step * dz[i] * kSteadyScale[i];
+        /* fractions projected onto [0, 1] (a rich steady state sits on F_em = 1), the rest must stay physical */
+        xt[X_F_IM] = clampd(xt[X_F_IM], 0.0, 1.0);
+        xt[X_F_EM] = clampd(xt[X_F_EM], 0.0, 1.0);
+        if (xt[X_P_IM] < 2e4 || xt[X_P_EM] < 2e4 || xt[X_OMEGA] < 0.0 || xt[X_T_EM] < 250.0) continue;
+        nt = scaled_residual(xt, u, P, rt);
+        if (nt < norm) break;
+      }
+      if (!(nt < norm)) return 0;
+      memcpy(x, xt, sizeof xt);
+      memcpy(r, rt, sizeof r);
+      norm = nt;
+    }
+  }
+  return norm <= tol;
+}
+
+/* Initial state: the steady state of the held inputs. A first guess from the inputs, 5 s of the model at those
+ * inputs (into the basin of the operating point), then Newton to a residual of 1e-10/s (scaled rates); if Newton
+ * does not converge, the model is integrated on until every rate is negligible (at most 300 s model time). */
 static int initialize_steady(Comp* c) {
   Inputs u = model_inputs(c, 1);
   double* x = c->s.x;
   const double h = c->s.solver_step;
-  Eval e;
-  long k, max_steps = (long)(300.0 / h);
+  double r[6];
+  long k, max_steps = (long)(300.0 / h), settle_steps = (long)(5.0 / h);
   x[X_P_IM] = c->s.P.p_amb * (1.0 + 1.2 * u.w_req / 150.0 * u.N_e / 2500.0);
   x[X_P_EM] = x[X_P_IM] * 1.15;
   x[X_OMEGA] = 3000.0 + 9000.0 * u.w_req / 150.0 * u.N_e / 2500.0;
@@ -449,15 +531,22 @@ static int initialize_steady(Comp* c) {
   x[X_T_EM] = 450.0 + 400.0 * u.w_req / 150.0;
   x[X_A_EGR] = u.u_egr / 100.0;
   x[X_A_VGT] = u.u_vgt / 100.0;
-  for (k = 0; k < max_steps; ++k) {
+  for (k = 0; k < settle_steps; ++k) {
     rk4_step(x, h, &u, &c->s.P);
     if (!finite_state(x)) return 0;
-    if (k % 100 == 99) {
-      evaluate(x, &u, &c->s.P, &e);
-      if (fabs(e.dx[X_P_IM]) < 1.0 && fabs(e.dx[X_P_EM]) < 1.0 && fabs(e.dx[X_OMEGA]) < 0.05 &&
-          fabs(e.dx[X_F_IM]) < 1e-6 && fabs(e.dx[X_F_EM]) < 1e-6 && fabs(e.dx[X_T_EM]) < 1e-3)
-        return 1;
+  }
+  {
+    double x_newton[NX];
+    memcpy(x_newton, x, sizeof x_newton);
+    if (newton_steady(x_newton, &u, &c->s.P, 1e-10)) {
+      memcpy(x, x_newton, sizeof x_newton);
+      return 1;
     }
+  }
+  for (k = settle_steps; k < max_steps; ++k) {
+    rk4_step(x, h, &u, &c->s.P);
+    if (!finite_state(x)) return 0;
+    if (k % 100 == 99 && scaled_residual(x, &u, &c->s.P, r) < 1e-8) return 1;
   }
   return 1; /* slow convergence is not an error: the state is close and keeps settling */
 }
