@@ -514,15 +514,16 @@ static int newton_steady(double* x, const Inputs* u, const Params* P, double tol
   return norm <= tol;
 }
 
-/* Initial state: the steady state of the held inputs. A first guess from the inputs, 5 s of the model at those
- * inputs (into the basin of the operating point), then Newton to a residual of 1e-10/s (scaled rates); if Newton
- * does not converge, the model is integrated on until every rate is negligible (at most 300 s model time). */
+/* Initial state: the steady state of the held inputs. From a first guess, Newton is tried at once and then
+ * after 0.5, 1, 2, 4, ... s of the model integrated at those inputs (each attempt from the trajectory's state,
+ * which walks into the operating point's basin), to a residual of 1e-10/s (scaled rates); the integration alone
+ * ends the search when the rates fall below 1e-8/s, at the latest after 300 s of model time. */
 static int initialize_steady(Comp* c) {
   Inputs u = model_inputs(c, 1);
   double* x = c->s.x;
   const double h = c->s.solver_step;
-  double r[6];
-  long k, max_steps = (long)(300.0 / h), settle_steps = (long)(5.0 / h);
+  double r[6], x_newton[NX];
+  long k = 0, next_try = 0, max_steps = (long)(300.0 / h);
   x[X_P_IM] = c->s.P.p_amb * (1.0 + 1.2 * u.w_req / 150.0 * u.N_e / 2500.0);
   x[X_P_EM] = x[X_P_IM] * 1.15;
   x[X_OMEGA] = 3000.0 + 9000.0 * u.w_req / 150.0 * u.N_e / 2500.0;
@@ -531,24 +532,20 @@ static int initialize_steady(Comp* c) {
   x[X_T_EM] = 450.0 + 400.0 * u.w_req / 150.0;
   x[X_A_EGR] = u.u_egr / 100.0;
   x[X_A_VGT] = u.u_vgt / 100.0;
-  for (k = 0; k < settle_steps; ++k) {
-    rk4_step(x, h, &u, &c->s.P);
-    if (!finite_state(x)) return 0;
-  }
-  {
-    double x_newton[NX];
-    memcpy(x_newton, x, sizeof x_newton);
-    if (newton_steady(x_newton, &u, &c->s.P, 1e-10)) {
-      memcpy(x, x_newton, sizeof x_newton);
-      return 1;
+  for (;; ++k) {
+    if (k == next_try) {
+      memcpy(x_newton, x, sizeof x_newton);
+      if (newton_steady(x_newton, &u, &c->s.P, 1e-10)) {
+        memcpy(x, x_newton, sizeof x_newton);
+        return 1;
+      }
+      next_try = k == 0 ? (long)(0.5 / h) : 2 * k;
     }
-  }
-  for (k = settle_steps; k < max_steps; ++k) {
+    if (k >= max_steps) return 1; /* slow convergence is not an error: the state is close and keeps settling */
     rk4_step(x, h, &u, &c->s.P);
     if (!finite_state(x)) return 0;
     if (k % 100 == 99 && scaled_residual(x, &u, &c->s.P, r) < 1e-8) return 1;
   }
-  return 1; /* slow convergence is not an error: the state is close and keeps settling */
 }
 
 static int same_setup(const Core* a, const Core* b) {
