@@ -478,7 +478,7 @@ static int solve6(double A[6][6], double* b) { /* Gaussian elimination with part
 }
 
 static int newton_steady(double* x, const Inputs* u, const Params* P, double tol) {
-  double r[6], rt[6], J[6][6], dz[6], xt[NX];
+  double r[6] = {0}, rt[6] = {0}, J[6][6], dz[6], xt[NX];
   double norm = scaled_residual(x, u, P, r);
   int it, i, j;
   for (it = 0; it < 40 && norm > tol; ++it) {
