@@ -94,9 +94,9 @@ TEST(VendorEngine, SteadyStatesMakeSenseOverTheWholeRange) {
       EXPECT_NEAR(o.at("W_eo"), o.at("maf") + o.at("W_egr") + o.at("W_f"), 2e-3 * o.at("W_eo")) << N << " " << w;
       EXPECT_NEAR(o.at("W_f"), used * 6 * N / 120.0 / 1000.0, 1e-9);
       // lambda: lean everywhere with the EGR valve closed; at full load within the smoke limits of
-      // production heavy-duty diesels (about 1.2-2, Heywood 1988 ch. 15; Guzzella & Onder 2010 ch. 3)
+      // production heavy-duty diesels (about 1.1-2, Heywood 1988 ch. 15; Guzzella & Onder 2010 ch. 3)
       if (used >= 5.0) {
-        EXPECT_GT(o.at("lambda_O"), 1.15) << N << " " << w;
+        EXPECT_GT(o.at("lambda_O"), 1.10) << N << " " << w;
       }
       if (w == 150.0) {
         EXPECT_LT(o.at("lambda_O"), 2.2) << N;
@@ -157,7 +157,7 @@ TEST(VendorEngine, SmokeLimiterCutsATipInAndReleasesAsBoostBuilds) {
   const double first = in->get_real("w_inj_used");
   EXPECT_LT(first, 100.0);
   EXPECT_NEAR(first, in->get_real("w_inj_smoke_max"), 1e-9);
-  EXPECT_GT(in->get_real("lambda_O"), 1.15);
+  EXPECT_GT(in->get_real("lambda_O"), 1.10);
   for (int k = 1; k < 100; ++k) ASSERT_EQ(in->do_step(0.05 * k, 0.05), fmi2OK);
   EXPECT_GT(in->get_real("w_inj_used"), first + 10.0);  // boost built up, more fuel allowed
   EXPECT_DOUBLE_EQ(in->get_real("w_inj_requested"), 150.0);

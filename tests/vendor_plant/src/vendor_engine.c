@@ -126,7 +126,7 @@ static const double kPilot[NMAP_N][NMAP_W] = {
     {1.5, 2.5, 2.2, 1.8, 1.4, 1.0, 0.8}, {1.5, 2.5, 2.2, 1.8, 1.4, 1.0, 0.8}, {1.2, 2.2, 2.0, 1.6, 1.2, 0.8, 0.6},
     {1.0, 2.0, 1.8, 1.4, 1.0, 0.6, 0.4}, {0.8, 1.6, 1.4, 1.0, 0.6, 0.4, 0.0}};
 /* smoke limiter: lambda_min(N_e) of the boost-compensated full-load stop */
-static const double kSmokeLambdaMin[NMAP_N] = {1.30, 1.22, 1.18, 1.18, 1.20};
+static const double kSmokeLambdaMin[NMAP_N] = {1.20, 1.15, 1.12, 1.12, 1.15};
 /* ECU's volumetric-efficiency estimate for the air charge (fresh air assumed: EGR closes on the limiter) */
 static const double kEcuEtaV[NMAP_N] = {0.88, 0.90, 0.91, 0.90, 0.88};
 /* EGR valve: effective area fraction over the position (poppet valve, progressive opening) */
