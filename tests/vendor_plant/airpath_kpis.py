@@ -2,7 +2,8 @@
 """Airpath and emissions KPIs of a `dieselmpc paper` output folder, from its runs/*.csv time series:
 actuator-limit time, step/ramp plateau offsets, the idle limit cycle, cumulative NOx and average soot.
 The definitions are test_retarget_e2e.cpp's (idle = the speed at its least value +10 rpm for >= 3 s, first second
-skipped; a reversal = two successive moves > 0.1 %-point of opposite sign; limits EGR 0/100 %, VGT 20/100 %).
+skipped; sustained oscillation = >= 10 successive reversals of direction, every move > 0.25 %-point; limits EGR
+0/100 %, VGT 20/100 %). Idle figures are meaningful for the cycles only (the step/ramp has no idle).
 Used for the figures of docs/vendor_plant.md:  python3 airpath_kpis.py OUT_DIR [emissions]"""
 import csv, sys, os, glob
 def load(p):
@@ -35,22 +36,29 @@ def analyse(path, warm, egr_lim=(0, 100), vgt_lim=(20, 100), fuel_max=150.0):
             if len(cur) >= 60: segs.append(cur)
             cur = []
     if len(cur) >= 60: segs.append(cur)
-    idle_s = 0.0; rev = 0; pp_e = pp_v = 0.0; mv = []
+    idle_n = 0; osc = {'mpc.u_egr': 0, 'mpc.u_vgt': 0}; pp_e = pp_v = 0.0; mv = []
     for s in segs:
         s = s[20:]
-        idle_s += len(s) * 0.05
-        d = [ue[s[k + 1]] - ue[s[k]] for k in range(len(s) - 1)]
-        dv = [uv[s[k + 1]] - uv[s[k]] for k in range(len(s) - 1)]
-        rev += sum(1 for k in range(len(d) - 1) if d[k] * d[k + 1] < 0 and abs(d[k]) > 0.1 and abs(d[k + 1]) > 0.1)
-        rev += sum(1 for k in range(len(dv) - 1) if dv[k] * dv[k + 1] < 0 and abs(dv[k]) > 0.1 and abs(dv[k + 1]) > 0.1)
+        idle_n += len(s)
+        for name in osc:  # sustained oscillation: >= 10 successive reversals, every move > 0.25 %-point
+            u = c[name]; run = 0
+            for k in range(len(s) - 2):
+                d0 = u[s[k + 1]] - u[s[k]]; d1 = u[s[k + 2]] - u[s[k + 1]]
+                if d0 * d1 < 0 and abs(d0) > 0.25 and abs(d1) > 0.25: run += 1; continue
+                if run >= 10: osc[name] += run
+                run = 0
+            if run >= 10: osc[name] += run
         pp_e = max(pp_e, max(ue[i] for i in s) - min(ue[i] for i in s))
         pp_v = max(pp_v, max(uv[i] for i in s) - min(uv[i] for i in s))
-        mv += [abs(x) for x in d]
+        mv += [abs(ue[s[k + 1]] - ue[s[k]]) for k in range(len(s) - 1)]
+    idle_s = idle_n * 0.05
     return dict(egr_limit_pct=egr, vgt_limit_pct=vgt, any_limit_pct=anyl, fuel_over_max_pct=fuel_over,
                 p_im_err_rms=rms(dp), chi_err_rms=rms(dx), idle_s=idle_s,
-                idle_reversals_per_s=(rev / idle_s if idle_s else float('nan')), idle_pp_egr=pp_e, idle_pp_vgt=pp_v,
+                idle_egr_oscillating_pct=(100 * osc['mpc.u_egr'] / idle_n if idle_n else float('nan')),
+                idle_vgt_oscillating_pct=(100 * osc['mpc.u_vgt'] / idle_n if idle_n else float('nan')),
+                idle_pp_egr=pp_e, idle_pp_vgt=pp_v,
                 idle_mean_abs_du_egr=(sum(mv) / len(mv) if mv else float('nan')),
-                w_trg_max=max(c['w_inj_trg'][i] for i in idx), w_used_max=max(c['plant.w_inj_used'][i] for i in idx))
+                w_trg_max=max(c['w_inj_trg'][i] for i in idx), w_used_max=max(c['plant.w_inj_used'][i] for i in idx) if 'plant.w_inj_used' in c else float('nan'))
 def plateaus(path, warm=30.0):
     c = load(path); t = c['time']; out = []
     for a, b in [(5, 10), (20, 25), (35, 40), (65, 70)]:

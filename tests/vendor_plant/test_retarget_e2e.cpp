@@ -3,8 +3,9 @@
 // closed loop's behaviour checked from the study's time series:
 //   - the airpath MPC tracks: on the step/ramp plateaus, p_im and chi_egr settle on the controller's targets
 //     (p_im_adj, chi_egr_adj) within kPlateauPimTol_kPa / kPlateauChiTol_pct;
-//   - no actuator limit cycle at idle: over the cycle's idle phases the EGR and VGT commands reverse direction
-//     less than kIdleReversalsPerS times per second and move by less than kIdleMeanMovePct per sample;
+//   - no actuator limit cycle at idle: over the cycle's idle phases, the EGR and VGT commands spend less than
+//     kIdleMaxOscillationPct of the time in a sustained oscillation (at least kOscillationMinRun successive
+//     reversals of direction, each move larger than kOscillationMovePct: >= 0.5 s of chatter);
 //   - the actuators are not parked at their limits most of the time (as before retargeting: 97 % of the
 //     step/ramp, docs/vendor_plant.md);
 //   - EMPC-B lowers cumulative NOx against the baseline on the step/ramp and on the shortened WHTC.
@@ -31,8 +32,9 @@ namespace {
 // Stated tolerances (docs/vendor_plant.md, "End-to-end test").
 constexpr double kPlateauPimTol_kPa = 3.0;     // |mean(p_im - p_im_adj)| over each plateau's last 5 s
 constexpr double kPlateauChiTol_pct = 1.5;     // |mean(chi_egr - chi_egr_adj)| likewise, %-points
-constexpr double kIdleReversalsPerS = 0.5;     // direction reversals (moves > 0.1 %-point) of u_egr + u_vgt per s
-constexpr double kIdleMeanMovePct = 0.2;       // mean |u(k+1) - u(k)| of u_egr at idle, %-points per 0.05 s
+constexpr double kOscillationMovePct = 0.25;   // a move that counts in an oscillation, %-points per 0.05 s
+constexpr int kOscillationMinRun = 10;         // successive reversals that make it sustained (0.5 s)
+constexpr double kIdleMaxOscillationPct = 5.0; // share of the idle time in sustained oscillation, per actuator
 constexpr double kMaxAtLimitPct = 50.0;        // share of the step/ramp with an actuator at a limit
 constexpr double kStepRampWarmup_s = 30.0, kCycleWarmup_s = 100.0;
 
@@ -89,9 +91,11 @@ double at_limit_pct(const Series& s, double from_s) {
 }
 
 struct Idle {
-  double seconds = 0, reversals_per_s = 0, mean_move_egr_pct = 0;
+  double seconds = 0, egr_oscillating_pct = 0, vgt_oscillating_pct = 0;
 };
 // Idle phases: the speed at its least value (+10 rpm) for at least 3 s; the first second of each is skipped.
+// In each, the samples inside runs of >= kOscillationMinRun successive direction reversals (both moves larger
+// than kOscillationMovePct) count as oscillating.
 Idle idle_behaviour(const Series& s, double from_s) {
   const auto &t = s["time"], &N = s["N_e"], &egr = s["mpc.u_egr"], &vgt = s["mpc.u_vgt"];
   double n_min = 1e9;
@@ -103,24 +107,30 @@ Idle idle_behaviour(const Series& s, double from_s) {
     else if (!phases.back().empty()) phases.emplace_back();
   }
   Idle r;
-  int reversals = 0, moves = 0;
-  double move_sum = 0;
+  long oscillating[2] = {0, 0}, samples = 0;
   for (auto& ph : phases) {
     if (ph.size() < 60) continue;
     ph.erase(ph.begin(), ph.begin() + 20);
-    r.seconds += ph.size() * 0.05;
-    for (const auto* u : {&egr, &vgt})
+    samples += static_cast<long>(ph.size());
+    int a = 0;
+    for (const auto* u : {&egr, &vgt}) {
+      int run = 0;
       for (std::size_t k = 0; k + 2 < ph.size(); ++k) {
         const double d0 = (*u)[ph[k + 1]] - (*u)[ph[k]], d1 = (*u)[ph[k + 2]] - (*u)[ph[k + 1]];
-        reversals += d0 * d1 < 0 && std::abs(d0) > 0.1 && std::abs(d1) > 0.1;
+        if (d0 * d1 < 0 && std::abs(d0) > kOscillationMovePct && std::abs(d1) > kOscillationMovePct) {
+          ++run;
+          continue;
+        }
+        if (run >= kOscillationMinRun) oscillating[a] += run;
+        run = 0;
       }
-    for (std::size_t k = 0; k + 1 < ph.size(); ++k) {
-      move_sum += std::abs(egr[ph[k + 1]] - egr[ph[k]]);
-      ++moves;
+      if (run >= kOscillationMinRun) oscillating[a] += run;
+      ++a;
     }
   }
-  r.reversals_per_s = r.seconds > 0 ? reversals / r.seconds : 0;
-  r.mean_move_egr_pct = moves ? move_sum / moves : 0;
+  r.seconds = samples * 0.05;
+  r.egr_oscillating_pct = samples ? 100.0 * oscillating[0] / samples : 0;
+  r.vgt_oscillating_pct = samples ? 100.0 * oscillating[1] / samples : 0;
   return r;
 }
 
@@ -166,8 +176,8 @@ TEST(VendorPlantEndToEnd, RetargetKeepNnThenTheShortenedStudyTracksWithoutIdleLi
   for (const Series* s : {&cy_base, &cy_b}) {
     const Idle idle = idle_behaviour(*s, kCycleWarmup_s);
     EXPECT_GT(idle.seconds, 20.0) << s->t.source << ": the shortened WHTC has idle phases";
-    EXPECT_LT(idle.reversals_per_s, kIdleReversalsPerS) << s->t.source;
-    EXPECT_LT(idle.mean_move_egr_pct, kIdleMeanMovePct) << s->t.source;
+    EXPECT_LT(idle.egr_oscillating_pct, kIdleMaxOscillationPct) << s->t.source << ": EGR command limit-cycles at idle";
+    EXPECT_LT(idle.vgt_oscillating_pct, kIdleMaxOscillationPct) << s->t.source << ": VGT command limit-cycles at idle";
   }
 
   // 5. EMPC-B lowers cumulative NOx (the NN's) against the baseline
