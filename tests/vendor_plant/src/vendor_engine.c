@@ -17,7 +17,8 @@
  *   cylinder  volumetric-efficiency map, burned-gas balance, indicated-efficiency map, Chen-Flynn friction
  *   ECU       rail pressure / main timing / pilot maps over (N_e, fuel); boost-compensated smoke limiter (LDA)
  *   solver    classic 4th-order Runge-Kutta, fixed internal step (parameter solver_step), equal sub-steps per
- *             communication step; initialization integrates the model at the held inputs to its steady state. */
+ *             communication step; initialization: the steady state of the held inputs (Newton on the dynamic
+ *             states along the model's trajectory). */
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
