@@ -401,5 +401,7 @@ TEST(IdentifyFmu, CommandWritesIntoItsOutFolderOnly) {
   EXPECT_EQ(status, 0);
   EXPECT_TRUE(std::filesystem::is_regular_file(work / kDefaultOutDir / kTableFileName));
   EXPECT_FALSE(std::filesystem::exists(work / "tables"));
-  if (std::filesystem::exists(shipped)) EXPECT_EQ(std::filesystem::last_write_time(shipped), shipped_time);
+  if (std::filesystem::exists(shipped)) {
+    EXPECT_EQ(std::filesystem::last_write_time(shipped), shipped_time);
+  }
 }

@@ -108,7 +108,11 @@ TEST(Retarget, CoarseKeepNnOnDieselAirpathReproducesTheShippedCalibrationAndRuns
   auto list = [](const std::vector<double>& v) {
     std::string out;
     char b[40];
-    for (double x : v) std::snprintf(b, sizeof b, "%.17g", x), out += (out.empty() ? "" : ",") + std::string(b);
+    for (double x : v) {
+      std::snprintf(b, sizeof b, "%.17g", x);
+      if (!out.empty()) out += ',';
+      out += b;
+    }
     return out;
   };
   std::vector<double> curve_speeds;
