@@ -106,7 +106,9 @@ TEST(Controller, FuelCommandStaysInTheBandAtZeroDemand) {
     empc_samples += o.diagnostics.empc_samples;
     EXPECT_GE(o.commands.w_inj_adj_mg, 0.9 * w) << "step " << k;
     EXPECT_LE(o.commands.w_inj_adj_mg, w) << "step " << k;
-    if (w == 0.0) EXPECT_EQ(o.commands.w_inj_adj_mg, 0.0) << "step " << k;
+    if (w == 0.0) {
+      EXPECT_EQ(o.commands.w_inj_adj_mg, 0.0) << "step " << k;
+    }
   }
   EXPECT_GE(empc_samples, 20);
 }
