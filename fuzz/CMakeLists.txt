@@ -13,8 +13,8 @@ target_link_libraries(fuzz_model_description PRIVATE dieselmpc_md_xml)
 dmpc_fuzz_target(fuzz_csv)
 target_link_libraries(fuzz_csv PRIVATE dieselmpc::csv)
 
-dmpc_fuzz_target(fuzz_elf ${PROJECT_SOURCE_DIR}/master/check/elf_reader.cpp)
-target_include_directories(fuzz_elf PRIVATE ${PROJECT_SOURCE_DIR}/master)
+dmpc_fuzz_target(fuzz_elf ${PROJECT_SOURCE_DIR}/master/check/src/elf_reader.cpp)
+target_include_directories(fuzz_elf PRIVATE ${PROJECT_SOURCE_DIR}/master/check/include)
 
 dmpc_fuzz_target(fuzz_ssp)
 target_link_libraries(fuzz_ssp PRIVATE dmpc_system)

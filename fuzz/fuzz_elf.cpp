@@ -4,8 +4,8 @@
 #include <cstdint>
 #include <string_view>
 
-#include "check/elf_reader.hpp"
-#include "import/archive.hpp"
+#include "dieselmpc/check/elf_reader.hpp"
+#include "dieselmpc/import/archive.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   try {

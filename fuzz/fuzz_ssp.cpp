@@ -5,7 +5,7 @@
 #include <exception>
 
 #include "fuzz_file_input.hpp"
-#include "system/ssp.hpp"
+#include "dieselmpc/system/ssp.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   const auto ssd = dmpc_fuzz::write_input("s.ssd", data, size);

@@ -7,8 +7,8 @@
 #include <vector>
 
 #include "dieselmpc/emissionsnn/mlp_inference.hpp"
-#include "train/gemm.hpp"
-#include "train/mlp_trainer.hpp"
+#include "dieselmpc/train/gemm.hpp"
+#include "dieselmpc/train/mlp_trainer.hpp"
 
 namespace nn = dieselmpc::nn;
 namespace tr = dieselmpc::train;

@@ -13,7 +13,7 @@
 #include <vector>
 
 #include "dieselmpc/emissionsnn/mlp_inference.hpp"
-#include "import/fmu.hpp"
+#include "dieselmpc/import/fmu.hpp"
 
 namespace nn = dieselmpc::nn;
 

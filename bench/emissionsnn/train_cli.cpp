@@ -2,7 +2,7 @@
 // train command alone (bench_emissionsnn_train_cli --help).
 #include <vector>
 
-#include "cli/cli.hpp"
+#include "dieselmpc/cli/cli.hpp"
 
 int main(int argc, char** argv) {
   std::vector<char*> args{argv[0], const_cast<char*>("train")};

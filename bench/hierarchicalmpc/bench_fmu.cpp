@@ -14,7 +14,7 @@
 #include <string>
 #include <unistd.h>
 
-#include "import/fmu.hpp"
+#include "dieselmpc/import/fmu.hpp"
 #include "dieselmpc/lpv/lpv_file.hpp"
 #include "dieselmpc/hierarchicalmpc/reference/plant_lpv.hpp"
 

@@ -4,8 +4,8 @@
 
 #include <ctime>
 
-#include "identify/grid_identify.hpp"
-#include "identify/command.hpp"
+#include "dieselmpc/identify/grid_identify.hpp"
+#include "dieselmpc/identify/command.hpp"
 
 using namespace dieselmpc::identify;
 

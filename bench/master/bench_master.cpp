@@ -9,8 +9,8 @@
 #include <filesystem>
 #include <fstream>
 
-#include "algorithm/execution.hpp"
-#include "system/system.hpp"
+#include "dieselmpc/algorithm/execution.hpp"
+#include "dieselmpc/system/system.hpp"
 
 namespace fs = std::filesystem;
 using namespace dieselmpc::master;

@@ -10,12 +10,12 @@
 #include <fstream>
 #include <string>
 
-#include "algorithm/execution.hpp"
-#include "algorithm/exogenous.hpp"
-#include "system/fmu_dir.hpp"
+#include "dieselmpc/algorithm/execution.hpp"
+#include "dieselmpc/algorithm/exogenous.hpp"
+#include "dieselmpc/system/fmu_dir.hpp"
 #include "dieselmpc/csv/csv_table.hpp"
-#include "observers/csv_recorder.hpp"
-#include "system/system.hpp"
+#include "dieselmpc/observers/csv_recorder.hpp"
+#include "dieselmpc/system/system.hpp"
 
 namespace fs = std::filesystem;
 using namespace dieselmpc::master;

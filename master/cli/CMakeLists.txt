@@ -1,12 +1,12 @@
-# The `dieselmpc` command line: the command table (commands.cpp) on CLI11, one file per command binding
+# The `dieselmpc` command line: the command table (src/commands.cpp) on CLI11, one file per command binding
 # its options to the step's typed options; every step is a library below this folder.
 find_package(CLI11 CONFIG REQUIRED)
 
-add_library(dmpc_cli STATIC cli.cpp command_line.cpp commands.cpp
-  simulate_command.cpp check_command.cpp calibrate_command.cpp dyno_command.cpp identify_command.cpp
-  train_command.cpp paper_command.cpp sweep_command.cpp cycle_command.cpp retarget_command.cpp)
+add_library(dmpc_cli STATIC src/cli.cpp src/command_line.cpp src/commands.cpp
+  src/simulate_command.cpp src/check_command.cpp src/calibrate_command.cpp src/dyno_command.cpp src/identify_command.cpp
+  src/train_command.cpp src/paper_command.cpp src/sweep_command.cpp src/cycle_command.cpp src/retarget_command.cpp)
 add_library(dieselmpc::cli ALIAS dmpc_cli)
-target_include_directories(dmpc_cli PUBLIC ${CMAKE_SOURCE_DIR}/master)
+target_include_directories(dmpc_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(dmpc_cli
   PUBLIC dieselmpc::common
   PRIVATE CLI11::CLI11 dieselmpc::simulate dieselmpc::check dieselmpc::calibrate dieselmpc::dyno dieselmpc::identify
@@ -25,5 +25,7 @@ foreach(_schema fmi2-schema ssp-schema)
   endif()
 endforeach()
 
-add_executable(dieselmpc main.cpp)
+add_executable(dieselmpc src/main.cpp)
 target_link_libraries(dieselmpc PRIVATE dieselmpc::cli)
+target_include_directories(dmpc_cli PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+target_include_directories(dieselmpc PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)

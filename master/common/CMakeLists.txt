@@ -2,5 +2,5 @@
 # UsageError of the commands), cpu_time.hpp.
 add_library(dmpc_common INTERFACE)
 add_library(dieselmpc::common ALIAS dmpc_common)
-target_include_directories(dmpc_common INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/..)
+target_include_directories(dmpc_common INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_compile_features(dmpc_common INTERFACE cxx_std_20)

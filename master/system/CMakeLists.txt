@@ -1,10 +1,10 @@
 # The system: SSP 1.0 (.ssd/.ssv) subset, resolved against the FMUs, with the Gauss–Seidel order.
-add_library(dmpc_system STATIC ssp.cpp system.cpp fmu_dir.cpp)
-target_include_directories(dmpc_system PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
+add_library(dmpc_system STATIC src/ssp.cpp src/system.cpp src/fmu_dir.cpp)
+target_include_directories(dmpc_system PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(dmpc_system PUBLIC dmpc_import PRIVATE PkgConfig::LIBXML2)
 
 # Build tool: packs a system file and the FMUs into the folder of a self-contained SSP archive.
-add_executable(dmpc_ssp_pack ssp_pack_main.cpp)
+add_executable(dmpc_ssp_pack src/ssp_pack_main.cpp)
 target_link_libraries(dmpc_ssp_pack PRIVATE dmpc_system)
 
 # <build>/closed_loop.ssp: resources/systems/closed_loop.ssd with its FMUs, tuning and start values in one
@@ -25,3 +25,5 @@ add_custom_command(OUTPUT "${_ssp}"
           "${PROJECT_SOURCE_DIR}/resources/hierarchicalmpc/baseline.ssv" ${_ssp_fmus}
   COMMENT "SSP archive ${_ssp}" VERBATIM)
 add_custom_target(closed_loop_ssp ALL DEPENDS "${_ssp}")
+target_include_directories(dmpc_system PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+target_include_directories(dmpc_ssp_pack PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)

@@ -13,8 +13,8 @@
 
 #include <unistd.h>
 
-#include "cli/cli.hpp"
-#include "calibrate/calibration.hpp"
+#include "dieselmpc/cli/cli.hpp"
+#include "dieselmpc/calibrate/calibration.hpp"
 #include "dieselmpc/dieselairpath/steady_state.hpp"
 
 namespace fs = std::filesystem;

@@ -13,12 +13,12 @@
 #include <string>
 #include <vector>
 
-#include "calibrate/command.hpp"
-#include "calibrate/fmi_plant.hpp"
-#include "cli/cli.hpp"
+#include "dieselmpc/calibrate/command.hpp"
+#include "dieselmpc/calibrate/fmi_plant.hpp"
+#include "dieselmpc/cli/cli.hpp"
 #include "dieselmpc/calibration/tables.hpp"
 #include "dieselmpc/test_paths.hpp"
-#include "import/fmu.hpp"
+#include "dieselmpc/import/fmu.hpp"
 
 namespace fs = std::filesystem;
 using namespace dieselmpc;

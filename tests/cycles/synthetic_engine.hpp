@@ -9,7 +9,7 @@
 #include <cmath>
 #include <numbers>
 
-#include "cycles/engine_curves.hpp"
+#include "dieselmpc/cycles/engine_curves.hpp"
 
 namespace dieselmpc::cycles::testing {
 

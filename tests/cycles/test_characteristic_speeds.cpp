@@ -4,7 +4,7 @@
 
 #include <cmath>
 
-#include "cycles/characteristic_speeds.hpp"
+#include "dieselmpc/cycles/characteristic_speeds.hpp"
 #include "synthetic_engine.hpp"
 
 using namespace dieselmpc::cycles;

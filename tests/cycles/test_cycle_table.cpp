@@ -9,7 +9,7 @@
 #include <sstream>
 
 #include "dieselmpc/csv/csv_table.hpp"
-#include "cycles/cycle_table.hpp"
+#include "dieselmpc/cycles/cycle_table.hpp"
 #include "dieselmpc/test_support/scratch.hpp"
 
 namespace fs = std::filesystem;

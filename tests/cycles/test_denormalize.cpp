@@ -3,7 +3,7 @@
 
 #include <cmath>
 
-#include "cycles/denormalize.hpp"
+#include "dieselmpc/cycles/denormalize.hpp"
 #include "synthetic_engine.hpp"
 
 using namespace dieselmpc::cycles;

@@ -7,13 +7,13 @@
 #include <cmath>
 #include <unistd.h>
 
-#include "algorithm/exogenous.hpp"
+#include "dieselmpc/algorithm/exogenous.hpp"
 #include "dieselmpc/calibration/tables.hpp"
-#include "cli/cli.hpp"
-#include "common/usage_error.hpp"
-#include "cycles/characteristic_speeds.hpp"
-#include "cycles/from_calibration.hpp"
-#include "cycles/scenario.hpp"
+#include "dieselmpc/cli/cli.hpp"
+#include "dieselmpc/common/usage_error.hpp"
+#include "dieselmpc/cycles/characteristic_speeds.hpp"
+#include "dieselmpc/cycles/from_calibration.hpp"
+#include "dieselmpc/cycles/scenario.hpp"
 
 namespace fs = std::filesystem;
 using namespace dieselmpc;

@@ -6,9 +6,9 @@
 #include <cmath>
 #include <fstream>
 
-#include "algorithm/exogenous.hpp"
+#include "dieselmpc/algorithm/exogenous.hpp"
 #include "dieselmpc/csv/csv_table.hpp"
-#include "cycles/scenario.hpp"
+#include "dieselmpc/cycles/scenario.hpp"
 #include "synthetic_engine.hpp"
 
 namespace fs = std::filesystem;

@@ -8,7 +8,7 @@
 #include <string>
 
 #include "dieselmpc/test_paths.hpp"
-#include "dyno/test_cell.hpp"
+#include "dieselmpc/dyno/test_cell.hpp"
 
 namespace dyno_test {
 

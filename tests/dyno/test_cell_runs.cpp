@@ -12,8 +12,8 @@
 #include "dieselmpc/dieselairpath/steady_state.hpp"
 #include "dieselmpc/emissionsphysics/interface_units.hpp"
 #include "dieselmpc/emissionsphysics/model.hpp"
-#include "dyno/dataset.hpp"
-#include "dyno/procedures.hpp"
+#include "dieselmpc/dyno/dataset.hpp"
+#include "dieselmpc/dyno/procedures.hpp"
 #include "dyno_test_support.hpp"
 
 using namespace dieselmpc::dyno;

@@ -8,7 +8,7 @@
 #include <sys/wait.h>
 
 #include "dieselmpc/csv/csv_table.hpp"
-#include "dyno/dataset.hpp"
+#include "dieselmpc/dyno/dataset.hpp"
 #include "dyno_test_support.hpp"
 
 namespace csv = dieselmpc::csv;

@@ -7,8 +7,8 @@
 #include <cmath>
 #include <set>
 
-#include "dyno/design.hpp"
-#include "dyno/envelope.hpp"
+#include "dieselmpc/dyno/design.hpp"
+#include "dieselmpc/dyno/envelope.hpp"
 
 using namespace dieselmpc::dyno;
 

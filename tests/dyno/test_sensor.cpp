@@ -8,7 +8,7 @@
 #include <vector>
 
 #include "dieselmpc/emissionsphysics/errors.hpp"
-#include "dyno/sensors.hpp"
+#include "dieselmpc/dyno/sensors.hpp"
 
 namespace ep = dieselmpc::emissionsphysics;
 namespace dyno = dieselmpc::dyno;

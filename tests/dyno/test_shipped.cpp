@@ -10,8 +10,8 @@
 #include <filesystem>
 
 #include "dieselmpc/csv/csv_table.hpp"
-#include "dyno/dataset.hpp"
-#include "dyno/procedures.hpp"
+#include "dieselmpc/dyno/dataset.hpp"
+#include "dieselmpc/dyno/procedures.hpp"
 #include "dyno_test_support.hpp"
 
 using namespace dieselmpc::dyno;

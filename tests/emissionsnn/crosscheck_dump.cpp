@@ -8,7 +8,7 @@
 #include <numeric>
 
 #include "dieselmpc/nnweights/weights_file.hpp"
-#include "train/mlp_trainer.hpp"
+#include "dieselmpc/train/mlp_trainer.hpp"
 
 namespace tr = dieselmpc::train;
 namespace nn = dieselmpc::nn;

@@ -8,7 +8,7 @@
 #include <limits>
 #include <unistd.h>
 
-#include "train/coverage.hpp"
+#include "dieselmpc/train/coverage.hpp"
 
 namespace tr = dieselmpc::train;
 namespace fs = std::filesystem;

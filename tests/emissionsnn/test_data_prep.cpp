@@ -7,7 +7,7 @@
 #include <set>
 #include <vector>
 
-#include "train/data_prep.hpp"
+#include "dieselmpc/train/data_prep.hpp"
 
 namespace tr = dieselmpc::train;
 

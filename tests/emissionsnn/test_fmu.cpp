@@ -24,9 +24,9 @@
 #include "dieselmpc/emissionsnn/mlp_inference.hpp"
 #include "dieselmpc/nnweights/weights_file.hpp"
 #include "dieselmpc/test_support/fmu_loader.hpp"
-#include "train/mlp_trainer.hpp"
-#include "train/train_pipeline.hpp"
-#include "train/rng.hpp"
+#include "dieselmpc/train/mlp_trainer.hpp"
+#include "dieselmpc/train/train_pipeline.hpp"
+#include "dieselmpc/train/rng.hpp"
 
 #include <unistd.h>
 

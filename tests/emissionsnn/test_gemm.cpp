@@ -6,8 +6,8 @@
 #include <cmath>
 #include <vector>
 
-#include "train/gemm.hpp"
-#include "train/rng.hpp"
+#include "dieselmpc/train/gemm.hpp"
+#include "dieselmpc/train/rng.hpp"
 
 namespace tr = dieselmpc::train;
 

@@ -7,7 +7,7 @@
 #include <vector>
 
 #include "dieselmpc/emissionsnn/mlp_inference.hpp"
-#include "train/mlp_trainer.hpp"
+#include "dieselmpc/train/mlp_trainer.hpp"
 
 namespace tr = dieselmpc::train;
 namespace nn = dieselmpc::nn;

@@ -5,7 +5,7 @@
 #include <cmath>
 #include <vector>
 
-#include "train/rng.hpp"
+#include "dieselmpc/train/rng.hpp"
 
 using dieselmpc::train::Rng;
 using dieselmpc::train::RngStream;

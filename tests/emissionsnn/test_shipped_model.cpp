@@ -20,9 +20,9 @@
 #include "dieselmpc/emissionsnn/contract.hpp"
 #include "dieselmpc/emissionsnn/mlp_inference.hpp"
 #include "dieselmpc/nnweights/weights_file.hpp"
-#include "train/mlp_trainer.hpp"
-#include "train/train_pipeline.hpp"
-#include "train/train_report.hpp"
+#include "dieselmpc/train/mlp_trainer.hpp"
+#include "dieselmpc/train/train_pipeline.hpp"
+#include "dieselmpc/train/train_report.hpp"
 
 namespace fs = std::filesystem;
 namespace nn = dieselmpc::nn;

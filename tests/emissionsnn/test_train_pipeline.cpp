@@ -11,8 +11,8 @@
 #include <vector>
 
 #include "dieselmpc/emissionsnn/mlp_inference.hpp"
-#include "cli/cli.hpp"
-#include "train/train_pipeline.hpp"
+#include "dieselmpc/cli/cli.hpp"
+#include "dieselmpc/train/train_pipeline.hpp"
 #include "dieselmpc/test_support/scratch.hpp"
 
 using dieselmpc::test_support::read_text;

@@ -15,16 +15,16 @@
 #include <string>
 #include <vector>
 
-#include "algorithm/execution.hpp"
+#include "dieselmpc/algorithm/execution.hpp"
 #include "dieselmpc/csv/csv_table.hpp"
-#include "import/fmu.hpp"
+#include "dieselmpc/import/fmu.hpp"
 #include "dieselmpc/md/xml_io.hpp"
 #include "dieselmpc/lpv/lpv_file.hpp"
 #include "dieselmpc/hierarchicalmpc/airpath_parameters.hpp"
 #include "dieselmpc/hierarchicalmpc/airpath_tuning.hpp"
 #include "dieselmpc/hierarchicalmpc/reference/plant_lpv.hpp"
-#include "system/ssp.hpp"
-#include "system/system.hpp"
+#include "dieselmpc/system/ssp.hpp"
+#include "dieselmpc/system/system.hpp"
 
 namespace fs = std::filesystem;
 namespace hm = dieselmpc::hierarchicalmpc;

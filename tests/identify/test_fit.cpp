@@ -6,9 +6,9 @@
 #include <limits>
 #include <random>
 
-#include "identify/excitation.hpp"
-#include "identify/least_squares.hpp"
-#include "identify/stable_least_squares.hpp"
+#include "dieselmpc/identify/excitation.hpp"
+#include "dieselmpc/identify/least_squares.hpp"
+#include "dieselmpc/identify/stable_least_squares.hpp"
 
 using namespace dieselmpc::identify;
 

@@ -11,9 +11,9 @@
 #include <sstream>
 #include <tuple>
 
-#include "identify/grid_identify.hpp"
-#include "identify/command.hpp"
-#include "common/usage_error.hpp"
+#include "dieselmpc/identify/grid_identify.hpp"
+#include "dieselmpc/identify/command.hpp"
+#include "dieselmpc/common/usage_error.hpp"
 #include "dieselmpc/calibration/tables.hpp"
 #include "dieselmpc/lpv/lpv_file.hpp"
 
@@ -195,7 +195,7 @@ TEST(IdentifyFmu, ShippedTableIsReproducedAtSamplePoints) {
   }
 }
 
-#include "identify/validation.hpp"
+#include "dieselmpc/identify/validation.hpp"
 
 namespace {
 // The WHTC validation on this build's FMUs and the shipped calibration; tests set duration, warm-up, controller.

@@ -5,15 +5,15 @@
 #include <memory>
 #include <thread>
 
-#include "algorithm/execution.hpp"
-#include "common/cpu_time.hpp"
+#include "dieselmpc/algorithm/execution.hpp"
+#include "dieselmpc/common/cpu_time.hpp"
 #include "dieselmpc/csv/csv_table.hpp"
 #include "fmu_builder.hpp"
-#include "observers/csv_recorder.hpp"
-#include "observers/kpi.hpp"
-#include "observers/progress.hpp"
+#include "dieselmpc/observers/csv_recorder.hpp"
+#include "dieselmpc/observers/kpi.hpp"
+#include "dieselmpc/observers/progress.hpp"
 #include "ssd_text.hpp"
-#include "system/system.hpp"
+#include "dieselmpc/system/system.hpp"
 
 using namespace dieselmpc::master;
 using namespace dmpc_test;

@@ -9,15 +9,15 @@
 #include <cstring>
 #include <limits>
 
-#include "algorithm/execution.hpp"
-#include "check/elf_reader.hpp"
+#include "dieselmpc/algorithm/execution.hpp"
+#include "dieselmpc/check/elf_reader.hpp"
 #include "dieselmpc/csv/csv_table.hpp"
 #include "dieselmpc/md/model_description.hpp"
 #include "dieselmpc/md/xml_io.hpp"
 #include "fmu_builder.hpp"
-#include "import/archive.hpp"
+#include "dieselmpc/import/archive.hpp"
 #include "ssd_text.hpp"
-#include "system/system.hpp"
+#include "dieselmpc/system/system.hpp"
 
 using namespace dieselmpc::master;
 using namespace dmpc_test;

@@ -6,9 +6,9 @@
 #include <functional>
 
 #include "fmu_builder.hpp"
-#include "import/archive.hpp"
-#include "import/fmu.hpp"
-#include "import/model_description.hpp"
+#include "dieselmpc/import/archive.hpp"
+#include "dieselmpc/import/fmu.hpp"
+#include "dieselmpc/import/model_description.hpp"
 
 using namespace dieselmpc::master;
 using namespace dmpc_test;

@@ -1,4 +1,4 @@
-// The slave seam (master/import/slave.hpp): the closed loop of resources/systems/closed_loop.ssd with its
+// The slave seam (master/import/include/dieselmpc/import/slave.hpp): the closed loop of resources/systems/closed_loop.ssd with its
 // emissions network played by an in-process slave (fmu/common's adapter over the EmissionsNN unit, linked
 // into this test, no dlopen) gives bit for bit the same run as with the dlopen'ed EmissionsNN.fmu. The NN
 // feeds the controller, so a difference anywhere in it would show in every signal of the loop.
@@ -11,11 +11,11 @@
 #include <string>
 #include <vector>
 
-#include "algorithm/execution.hpp"
-#include "import/fmu.hpp"
-#include "import/in_process.hpp"
-#include "system/ssp.hpp"
-#include "system/system.hpp"
+#include "dieselmpc/algorithm/execution.hpp"
+#include "dieselmpc/import/fmu.hpp"
+#include "dieselmpc/import/in_process.hpp"
+#include "dieselmpc/system/ssp.hpp"
+#include "dieselmpc/system/system.hpp"
 
 namespace fs = std::filesystem;
 using namespace dieselmpc::master;

@@ -1,4 +1,4 @@
-// Isolated mode (master/import/isolation.hpp): the FMU's library in a child process. The broken
+// Isolated mode (master/import/include/dieselmpc/import/isolation.hpp): the FMU's library in a child process. The broken
 // Gain variants (tests/fixtures) crash, hang or exit in fmi2DoStep from t = 0.25 s on, crash in
 // fmi2Instantiate, or crash/hang in their constructor at dlopen.
 #include <gtest/gtest.h>
@@ -8,12 +8,12 @@
 
 #include <cmath>
 
-#include "algorithm/execution.hpp"
+#include "dieselmpc/algorithm/execution.hpp"
 #include "dieselmpc/csv/csv_table.hpp"
 #include "fmu_builder.hpp"
-#include "import/fmu.hpp"
-#include "observers/csv_recorder.hpp"
-#include "system/system.hpp"
+#include "dieselmpc/import/fmu.hpp"
+#include "dieselmpc/observers/csv_recorder.hpp"
+#include "dieselmpc/system/system.hpp"
 
 using namespace dieselmpc::master;
 using namespace dmpc_test;

@@ -6,12 +6,12 @@
 #include <cmath>
 #include <cstring>
 
-#include "algorithm/execution.hpp"
+#include "dieselmpc/algorithm/execution.hpp"
 #include "dieselmpc/csv/csv_table.hpp"
 #include "fmu_builder.hpp"
-#include "observers/csv_recorder.hpp"
-#include "observers/series_recorder.hpp"
-#include "system/system.hpp"
+#include "dieselmpc/observers/csv_recorder.hpp"
+#include "dieselmpc/observers/series_recorder.hpp"
+#include "dieselmpc/system/system.hpp"
 
 using namespace dieselmpc::master;
 using namespace dmpc_test;

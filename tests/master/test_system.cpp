@@ -5,7 +5,7 @@
 #include "fmu_builder.hpp"
 #include "dieselmpc/md/xml_io.hpp"
 #include "ssd_text.hpp"
-#include "system/system.hpp"
+#include "dieselmpc/system/system.hpp"
 
 using namespace dieselmpc::master;
 using namespace dmpc_test;

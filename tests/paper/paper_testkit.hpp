@@ -7,7 +7,7 @@
 #include <vector>
 
 #include "dieselmpc/test_support/scratch.hpp"
-#include "paper/plan.hpp"
+#include "dieselmpc/paper/plan.hpp"
 
 namespace paper_test {
 

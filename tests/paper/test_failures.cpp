@@ -6,8 +6,8 @@
 #include <fstream>
 
 #include "dieselmpc/csv/csv_table.hpp"
-#include "paper/outputs.hpp"
-#include "paper/study_runner.hpp"
+#include "dieselmpc/paper/outputs.hpp"
+#include "dieselmpc/paper/study_runner.hpp"
 #include "paper_testkit.hpp"
 
 using namespace dieselmpc;

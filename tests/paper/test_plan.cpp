@@ -5,8 +5,8 @@
 #include <algorithm>
 #include <fstream>
 
-#include "paper/plan.hpp"
-#include "paper/run.hpp"
+#include "dieselmpc/paper/plan.hpp"
+#include "dieselmpc/paper/run.hpp"
 #include "paper_testkit.hpp"
 
 using namespace dieselmpc;

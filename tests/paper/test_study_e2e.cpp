@@ -7,10 +7,10 @@
 #include <cmath>
 
 #include "dieselmpc/csv/csv_table.hpp"
-#include "paper/outputs.hpp"
-#include "paper/study_runner.hpp"
+#include "dieselmpc/paper/outputs.hpp"
+#include "dieselmpc/paper/study_runner.hpp"
 #include "paper_testkit.hpp"
-#include "plot/figure.hpp"
+#include "dieselmpc/plot/figure.hpp"
 
 using namespace dieselmpc;
 using namespace paper_test;

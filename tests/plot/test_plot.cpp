@@ -17,10 +17,10 @@
 #include <map>
 #include <set>
 
-#include "plot/figure.hpp"
-#include "plot/polyline.hpp"
-#include "plot/text.hpp"
-#include "plot/ticks.hpp"
+#include "dieselmpc/plot/figure.hpp"
+#include "dieselmpc/plot/polyline.hpp"
+#include "dieselmpc/plot/text.hpp"
+#include "dieselmpc/plot/ticks.hpp"
 
 using namespace dieselmpc::plot;
 namespace fs = std::filesystem;

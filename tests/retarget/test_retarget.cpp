@@ -13,11 +13,11 @@
 #include <string>
 #include <vector>
 
-#include "cli/cli.hpp"
-#include "cycles/scenario.hpp"
+#include "dieselmpc/cli/cli.hpp"
+#include "dieselmpc/cycles/scenario.hpp"
 #include "dieselmpc/calibration/tables.hpp"
 #include "dieselmpc/test_paths.hpp"
-#include "retarget/retarget.hpp"
+#include "dieselmpc/retarget/retarget.hpp"
 
 namespace fs = std::filesystem;
 using namespace dieselmpc;

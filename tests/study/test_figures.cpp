@@ -2,8 +2,8 @@
 
 #include <cmath>
 
-#include "plot/figure.hpp"
-#include "paper/result_figures.hpp"
+#include "dieselmpc/plot/figure.hpp"
+#include "dieselmpc/paper/result_figures.hpp"
 
 using namespace dieselmpc;
 using namespace dieselmpc::study;

@@ -6,7 +6,7 @@
 #include <sstream>
 #include <unistd.h>
 
-#include "paper/tables.hpp"
+#include "dieselmpc/paper/tables.hpp"
 
 using namespace dieselmpc;
 using namespace dieselmpc::study;

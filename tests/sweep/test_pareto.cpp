@@ -6,7 +6,7 @@
 #include <cmath>
 #include <random>
 
-#include "sweep/pareto.hpp"
+#include "dieselmpc/sweep/pareto.hpp"
 
 using namespace dieselmpc::sweep;
 

@@ -9,10 +9,10 @@
 #include <fstream>
 #include <sstream>
 
-#include "sweep/collect.hpp"
-#include "sweep/hash.hpp"
-#include "sweep/results.hpp"
-#include "sweep/slurm.hpp"
+#include "dieselmpc/sweep/collect.hpp"
+#include "dieselmpc/sweep/hash.hpp"
+#include "dieselmpc/sweep/results.hpp"
+#include "dieselmpc/sweep/slurm.hpp"
 
 using namespace dieselmpc;
 using namespace dieselmpc::sweep;

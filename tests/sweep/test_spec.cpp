@@ -8,7 +8,7 @@
 #include <cmath>
 #include <set>
 
-#include "sweep/spec.hpp"
+#include "dieselmpc/sweep/spec.hpp"
 
 using namespace dieselmpc::sweep;
 namespace fs = std::filesystem;

@@ -16,7 +16,7 @@
 #include <sys/wait.h>
 
 #include "dieselmpc/csv/csv_table.hpp"
-#include "sweep/results.hpp"
+#include "dieselmpc/sweep/results.hpp"
 
 namespace fs = std::filesystem;
 using namespace dieselmpc;

@@ -9,8 +9,8 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "algorithm/execution.hpp"
-#include "system/ssp.hpp"
+#include "dieselmpc/algorithm/execution.hpp"
+#include "dieselmpc/system/ssp.hpp"
 
 namespace fs = std::filesystem;
 namespace ms = dieselmpc::master;

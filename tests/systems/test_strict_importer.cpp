@@ -16,8 +16,8 @@
 #include <string>
 #include <vector>
 
-#include "import/fmu.hpp"
-#include "system/ssp.hpp"
+#include "dieselmpc/import/fmu.hpp"
+#include "dieselmpc/system/ssp.hpp"
 
 namespace fs = std::filesystem;
 namespace ms = dieselmpc::master;

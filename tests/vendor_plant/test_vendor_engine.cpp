@@ -12,7 +12,7 @@
 #include <vector>
 
 #include "dieselmpc/test_paths.hpp"
-#include "import/fmu.hpp"
+#include "dieselmpc/import/fmu.hpp"
 
 namespace ms = dieselmpc::master;
 

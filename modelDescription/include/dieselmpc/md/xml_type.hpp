@@ -1,5 +1,5 @@
 // The FMI/SSP type element of an XML node, shared by the modelDescription reader (xml_io.cpp) and the
-// SSP reader (master/system/ssp.cpp): both documents spell a variable's type as a child element.
+// SSP reader (master/system/src/ssp.cpp): both documents spell a variable's type as a child element.
 #pragma once
 
 #include <optional>

@@ -1,0 +1,73 @@
+// `dieselmpc dyno` on the command table: master/dyno/include/dieselmpc/dyno/command.hpp.
+#include "command_line.hpp"
+#include "dieselmpc/dyno/command.hpp"
+
+namespace dieselmpc::cli {
+
+namespace {
+const char* kUsage = R"(usage: dieselmpc dyno [options]
+
+The virtual test cell: the plant and emissions FMUs run through the master with the cell's instruments
+(transport delays, lags, seeded noise), giving the two datasets of the paper's Sec. 2.1 (docs/dyno.md):
+  steady_state.csv  idle, motoring and speed-load sites up to the full-load curve, at each the baseline
+                    EGR/VGT and eight moves around it; each point ramped to, held until stable, averaged
+  transient.csv     a seeded random program of tip-ins, tip-outs, speed ramps and actuator moves, 10 Hz,
+                    the analysers time-aligned to the engine signals
+
+options:
+  --out DIR              output folder [resources/dyno]
+  --seed N               seed of the transient program and of every sensor's noise [1]
+  --points N             steady-state points [306]
+  --duration S           transient duration in s; samples = 10 S + 1 [1200]
+  --only steady|transient  run one dataset only
+  --threads N            steady-state sites run in parallel [2]
+  --system FILE.ssd      test-cell system [resources/dyno/test_cell.ssd of the source tree]
+  --fmu-dir DIR          where FMUs named by the system are found when not next to it [<build>/fmus]
+  --param comp.var=V     set a parameter of a component (repeatable), e.g. plant.rtol=1e-7
+  --calibration DIR      baseline EGR/VGT and full-load curve tables [resources/calibration]
+  --provisional-baseline use the provisional envelope of docs/dyno.md instead of calibration tables
+  --ramp S               command ramp between steady-state points [3]
+  --settle-min S         hold after the ramp before the stability check [15]
+  --settle-max S         a point not stable by then fails [300]
+  --average S            averaging window [30]
+  --no-noise             instruments without noise (delays and lags kept)
+  --no-align             transient readings as read, not time-aligned by the instruments' t50
+  --truth                also write *_truth.csv: steady state without noise, transient before the instruments
+  --quiet                no progress lines
+)";
+}  // namespace
+
+Command dyno_command(CLI::App& root) {
+  auto o = std::make_shared<dyno::DynoOptions>();
+  CLI::App* app = add_command(root, "dyno", kUsage);
+  path(*app, "--out", o->out);
+  count(*app, "--seed", o->seed);
+  count(*app, "--points", o->points);
+  number(*app, "--duration", o->duration_s);
+  count(*app, "--threads", o->threads);
+  value(*app, "--only", [o](const std::string& s) {
+    if (s != "steady" && s != "transient") throw UsageError("--only " + s + ": use steady or transient");
+    o->only = s;
+  });
+  path(*app, "--system", o->system_file);
+  path(*app, "--fmu-dir", o->fmu_dir);
+  texts(*app, "--param", o->params);
+  value(*app, "--calibration", [o](const std::string& s) {
+    o->calibration_dir = s;
+    o->calibration_given = true;
+  });
+  set_true(*app, "--provisional-baseline", o->provisional_baseline);
+  number(*app, "--ramp", o->steady.ramp_s);
+  number(*app, "--settle-min", o->steady.settle_min_s);
+  number(*app, "--settle-max", o->steady.settle_max_s);
+  number(*app, "--average", o->steady.average_s);
+  set_false(*app, "--no-noise", o->noise);
+  set_false(*app, "--no-align", o->align);
+  set_true(*app, "--truth", o->truth);
+  set_true(*app, "--quiet", o->quiet);
+  Command c{app, kUsage, nullptr, [o] { return dyno::run(*o); }};
+  c.command_line = &o->command_line;
+  return c;
+}
+
+}  // namespace dieselmpc::cli

@@ -1,0 +1,39 @@
+// `dieselmpc dyno`: the virtual test cell's two datasets (steady state, transient) into a folder.
+#pragma once
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "dieselmpc/dyno/procedures.hpp"
+
+namespace dieselmpc::dyno {
+
+// The source tree's test-cell system and calibration, the build's FMUs.
+std::filesystem::path default_system_file();
+std::filesystem::path default_fmu_dir();
+std::filesystem::path default_calibration_dir();
+
+struct DynoOptions {
+  std::filesystem::path out = "resources/dyno";
+  unsigned long long seed = 1;
+  unsigned long long points = 306;          // steady-state points
+  unsigned long long threads = 2;           // steady-state sites in parallel
+  double duration_s = 1200;                 // transient
+  std::string only;                         // "", steady or transient
+  std::filesystem::path system_file = default_system_file();
+  std::filesystem::path fmu_dir = default_fmu_dir();
+  std::filesystem::path calibration_dir = default_calibration_dir();
+  bool calibration_given = false;           // --calibration: its tables must exist
+  std::vector<std::string> params;          // comp.var=V
+  bool provisional_baseline = false;
+  SteadyStateSettings steady;               // ramp, settle, average (threads from `threads`)
+  bool noise = true, align = true, truth = false, quiet = false;
+  std::string command_line = "dieselmpc dyno";  // written into the files' headers
+};
+
+// Exit status 0, or 1 when a point or the transient failed (the files keep what was computed); refused
+// options are thrown as UsageError.
+int run(const DynoOptions& options);
+
+}  // namespace dieselmpc::dyno

@@ -1,0 +1,201 @@
+#include "dieselmpc/dyno/command.hpp"
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <string>
+#include <unistd.h>
+
+#include "dieselmpc/common/usage_error.hpp"
+#include "dieselmpc/dyno/dataset.hpp"
+#include "dieselmpc/dyno/design.hpp"
+#include "dieselmpc/dyno/envelope.hpp"
+#include "dieselmpc/dyno/procedures.hpp"
+#include "dieselmpc/dyno/sensors.hpp"
+#include "dieselmpc/dyno/test_cell.hpp"
+#include "dieselmpc/datadir/datadir.hpp"
+
+#ifndef DIESELMPC_VERSION
+#define DIESELMPC_VERSION "unknown"
+#endif
+
+namespace dieselmpc::dyno {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string fmt(const char* f, double v) {
+  char b[128];
+  std::snprintf(b, sizeof b, f, v);
+  return b;
+}
+}  // namespace
+
+std::filesystem::path default_system_file() { return datadir::resources_dir() / "dyno/test_cell.ssd"; }
+std::filesystem::path default_fmu_dir() { return datadir::fmu_dir(); }
+std::filesystem::path default_calibration_dir() { return datadir::resources_dir() / "calibration"; }
+
+int run(const DynoOptions& o) {
+  const fs::path &out = o.out, &system_file = o.system_file, &fmu_dir = o.fmu_dir, &calib_dir = o.calibration_dir;
+  const unsigned long long seed = o.seed, points = o.points, threads = o.threads;
+  const double duration = o.duration_s;
+  const std::string& only = o.only;
+  const std::vector<std::string>& params = o.params;
+  const bool provisional = o.provisional_baseline, truth = o.truth, quiet = o.quiet, noise = o.noise, align = o.align;
+  SteadyStateSettings ss = o.steady;
+  if (!only.empty() && only != "steady" && only != "transient") throw UsageError("--only " + only + ": use steady or transient");
+  if (points == 0) throw UsageError("--points must be at least 1");
+  if (!(duration >= 0.1)) throw UsageError("--duration must be at least 0.1 s");
+  if (threads == 0) throw UsageError("--threads must be at least 1");
+  if (ss.settle_max_s < ss.settle_min_s) throw UsageError("--settle-max must not be below --settle-min");
+  if (!(ss.average_s > 0)) throw UsageError("--average must be positive");
+  ss.threads = static_cast<unsigned>(threads);
+
+  // The calibration tables when this build can read them and they exist (or were asked for); else the
+  // provisional envelope, said so on stderr and in the headers.
+  Envelope env;
+  const bool calib_given = o.calibration_given;
+  std::error_code ec0;
+  if (provisional) env = provisional_envelope();
+  else if (calib_given || fs::exists(calib_dir / "baseline_calibration.csv", ec0))
+    env = calibration_envelope(calib_dir);
+  else {
+    env = provisional_envelope();
+    if (!quiet)
+      std::cerr << "dyno: no calibration tables (" << calib_dir.string()
+                << "): using the provisional envelope of docs/dyno.md\n";
+  }
+  CellConfig cc;
+  cc.system_file = system_file;
+  cc.fmu_dir = fmu_dir;
+  cc.params = params;
+  const TestCell cell(cc);
+  SensorSettings sensors;
+  sensors.noise = noise;
+  fs::create_directories(out);
+
+  const std::string& command = o.command_line;
+  auto header = [&](const std::string& what) {
+    FileHeader h;
+    h.lines = {"dieselmpc dyno: virtual test cell, " + what,
+               "command: " + command,
+               "version: dieselmpc " DIESELMPC_VERSION,
+               "seed: " + std::to_string(seed),
+               "system: " + fs::proximate(system_file).lexically_normal().string() + ": " + cell.describe(),
+               "envelope: " + env.source};
+    for (const auto& p : params) h.lines.push_back("parameter: " + p);
+    return h;
+  };
+  const bool tty = isatty(fileno(stderr));
+  auto say = [&](const std::string& s) {
+    if (!quiet) std::cerr << s << "\n";
+  };
+  int status = 0;
+
+  if (only != "transient") {
+    SteadyDesignOptions dopt;
+    dopt.points = points;
+    const auto design = steady_state_design(env, dopt);
+    FileHeader h = header("steady-state dataset, " + std::to_string(design.size()) + " points");
+    h.lines.push_back("design: " + std::to_string(design.back().site) + " speed-load sites (" +
+                      (dopt.idle_site ? "idle at " + fmt("%.0f", env.N_e_min_rpm) + " rpm and zero torque, " : std::string()) +
+                      (dopt.low_speed_sites ? "idle at " + fmt("%.0f", env.N_e_idle_rpm) + " rpm, motoring and full load at " +
+                                                  fmt("%.0f", env.N_e_min_rpm) + " rpm, " : std::string()) + "then " +
+                      "Halton bases 2/3 over N_e " + fmt("%.0f", env.N_e_min_rpm) + "-" + fmt("%.0f", env.N_e_max_rpm) +
+                      " rpm x load: " + fmt("%.0f", 100 * dopt.motoring_share) + " % of the axis at motoring (" +
+                      fmt("%g", env.w_inj_overrun_mg) + " mg), " + fmt("%.0f", 100 * dopt.low_load_share) +
+                      " % over the overrun band up to 5 % of full-load torque, the rest up to full load), at each the "
+                      "baseline EGR/VGT and the moves "
+                      "EGR+-" + fmt("%.0f", dopt.egr_step_pct) + " x VGT+-" + fmt("%.0f", dopt.vgt_step_pct) +
+                      " %-points (3x3; a move past the travel goes 2 steps the other way)");
+    h.lines.push_back("procedure: ramp " + fmt("%g", ss.ramp_s) + " s, hold >= " + fmt("%g", ss.settle_min_s) +
+                      " s until stable (drift over " + fmt("%g", ss.stability_window_s) + " s <= " +
+                      fmt("%g", 100 * ss.stability_rel) + " % + floor on p_im, p_em, maf, M_e, NOx, soot; max " +
+                      fmt("%g", ss.settle_max_s) + " s), then average " + fmt("%g", ss.average_s) + " s at " +
+                      fmt("%g", ss.sample_hz) + " Hz; communication step " + fmt("%g", cc.step_s) + " s");
+    for (const auto& l : describe_sensors(sensors)) h.lines.push_back(l);
+    h.lines.push_back("columns: point, Table 1 candidates (means), NOx [ppm], soot [%, opacity], extras; NOx_sd/soot_sd: "
+                      "sd of the samples; t_settle: hold until stable; stability: drift/allowed at the start of averaging; "
+                      "site, move (0 baseline, 1 EGR+, 2 EGR-, 3 VGT+, 4 VGT-, 5 EGR+VGT+, 6 EGR+VGT-, 7 EGR-VGT+, 8 EGR-VGT-)");
+    say("dyno: steady state, " + std::to_string(design.size()) + " points on " + std::to_string(ss.threads) + " thread(s)");
+    auto progress = [&](const std::string& s) {
+      if (quiet) return;
+      if (tty || s.find("FAILED") != std::string::npos) std::cerr << s << "\n";
+    };
+    const SteadyOutcome res = run_steady_state(cell, design, sensors, ss, seed, progress);
+    // No wall time in the file: the same command and build give the same bytes (a test re-runs parts of it).
+    h.lines.push_back("failed points: " + std::to_string(res.failures.size()));
+    write_steady_state(out / "steady_state.csv", res, sensors, h, false);
+    if (truth) write_steady_state(out / "steady_state_truth.csv", res, sensors, h, true);
+    const fs::path failures = out / "steady_state_failures.txt";
+    std::error_code ec;
+    fs::remove(failures, ec);
+    if (!res.failures.empty()) {
+      write_failures(failures, res, h);
+      for (const auto& f : res.failures) std::cerr << "dyno: steady state: " << f.message << "\n";
+      std::cerr << "dyno: " << res.failures.size() << " of " << design.size() << " steady-state points failed (listed in "
+                << failures.string() << "); " << (out / "steady_state.csv").string() << " holds the "
+                << res.results.size() << " others\n";
+      status = 1;
+    }
+    say("dyno: " + (out / "steady_state.csv").string() + ": " + std::to_string(res.results.size()) + " points, " +
+        fmt("%.1f", res.wall_s) + " s wall");
+  }
+
+  if (only != "steady") {
+    TransientOptions topt;
+    topt.duration_s = duration;
+    topt.seed = seed;
+    const TransientProgram program(env, topt);
+    FileHeader h = header("transient dataset, " + fmt("%g", duration) + " s at 10 Hz");
+    h.lines.push_back("program: seeded random sequence (seed above) of " + std::to_string(program.events().size()) +
+                      " events: tip-ins (+25..80 % of the room to full load or to full load, in 0.1-1 s), tip-outs "
+                      "(-25..80 % or to overrun), speed ramps (50-300 rpm/s, N_e " + fmt("%.0f", env.N_e_min_rpm) + "-" +
+                      fmt("%.0f", env.N_e_max_rpm) + " rpm), idle (down to " + fmt("%.0f", env.N_e_min_rpm) + "-" +
+                      fmt("%.0f", env.N_e_idle_rpm) + " rpm at zero torque, actuators moved), actuator moves (EGR +-" +
+                      fmt("%g", topt.egr_offset_max_pct) + ", VGT +-" + fmt("%g", topt.vgt_offset_max_pct) +
+                      " %-points around the baseline, with probability " + fmt("%g", topt.end_stop_share) +
+                      " stepped to an end stop, else with probability " + fmt("%g", topt.wide_move_share) +
+                      " to a position anywhere in EGR " + fmt("%g", env.u_egr_min_pct) + "-" + fmt("%g", env.u_egr_max_pct) +
+                      " %, VGT " + fmt("%g", env.u_vgt_min_pct) + "-" + fmt("%g", env.u_vgt_max_pct) + " %); holds 2-12 s");
+    TransientSettings tset;
+    tset.time_align = align;
+    h.lines.push_back("procedure: commands at every " + fmt("%g", cc.step_s) + " s communication step, channels sampled at " +
+                      fmt("%g", tset.sample_hz) + " Hz");
+    for (const auto& l : describe_sensors(sensors)) h.lines.push_back(l);
+    h.lines.push_back(align ? describe_alignment(sensors, tset.sample_hz) : "alignment: none (--no-align): readings as read");
+    const auto t0 = std::chrono::steady_clock::now();
+    TransientWriter w(out / "transient.csv", sensors, h, false);
+    std::unique_ptr<TransientWriter> wt;
+    if (truth) {
+      FileHeader ht = h;
+      ht.lines[0] += " (truth: the signals before the instruments)";
+      ht.lines.back() = "alignment: none needed (no instruments, no delays)";
+      wt = std::make_unique<TransientWriter>(out / "transient_truth.csv", sensors, ht, true);
+    }
+    say("dyno: transient, " + fmt("%g", duration) + " s, " + std::to_string(program.events().size()) + " events");
+    double next_report = 0;
+    try {
+      run_transient(cell, program, sensors, tset, seed, [&](const TransientSample& x) {
+        w.write(x);
+        if (wt) wt->write(x);
+        if (!quiet && tty && x.t_s >= next_report) {
+          std::cerr << "transient " << fmt("%.0f", x.t_s) << " / " << fmt("%g", duration) << " s\r" << std::flush;
+          next_report += 30;
+        }
+      });
+    } catch (const std::exception& e) {
+      std::cerr << "dyno: " << e.what() << "\ndyno: " << (out / "transient.csv").string() << " keeps the " << w.rows()
+                << " samples before the failure\n";
+      return 1;
+    }
+    const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    say("dyno: " + (out / "transient.csv").string() + ": " + std::to_string(w.rows()) + " samples, " +
+        fmt("%.1f", wall) + " s wall");
+  }
+  return status;
+}
+
+}  // namespace dieselmpc::dyno

@@ -1,0 +1,206 @@
+#include "dieselmpc/identify/least_squares.hpp"
+
+#include "dieselmpc/identify/stable_least_squares.hpp"
+#include "dieselmpc/signals/signals.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <stdexcept>
+
+namespace dieselmpc::identify {
+
+namespace {
+double stddev(const Eigen::VectorXd& v) {
+  const double m = v.mean();
+  return std::sqrt((v.array() - m).square().sum() / static_cast<double>(v.size()));
+}
+
+void check_finite(const Eigen::MatrixXd& m, const char* what) {
+  if (!m.allFinite()) throw std::invalid_argument(std::string("identification data '") + what + "' is not finite");
+}
+
+// The LS solution under the spectral-radius bound of the options, with its one-step RMS residuals.
+Eigen::MatrixXd bounded(const Eigen::MatrixXd& phi, const Eigen::MatrixXd& y, const LsResult& ls, const LsOptions& o,
+                        bool& stabilized, double& radius_unconstrained, Eigen::Vector2d& rms) {
+  Eigen::MatrixXd theta = ls.theta;
+  radius_unconstrained = hierarchicalmpc::spectral_radius(Eigen::Matrix2d(ls.theta.leftCols<2>()));
+  stabilized = false;
+  if (std::isfinite(o.max_spectral_radius)) {
+    const StableLsResult s = bound_spectral_radius(phi, y, ls.theta, o.max_spectral_radius, o.rank_tolerance);
+    theta = s.theta;
+    stabilized = s.constrained;
+  }
+  const Eigen::MatrixXd e = y - phi * theta.transpose();
+  rms = (e.colwise().squaredNorm() / static_cast<double>(e.rows())).cwiseSqrt().transpose();
+  return theta;
+}
+}  // namespace
+
+LsResult one_step_least_squares(const Eigen::MatrixXd& phi, const Eigen::MatrixXd& y, const LsOptions& o) {
+  if (phi.rows() != y.rows()) throw std::invalid_argument("least squares: regressor and target rows differ");
+  if (phi.rows() < phi.cols())
+    throw std::invalid_argument("least squares: " + std::to_string(phi.rows()) + " samples for " +
+                                std::to_string(phi.cols()) + " regressors");
+  check_finite(phi, "regressor");
+  check_finite(y, "target");
+  const Eigen::Index np = phi.cols();
+  Eigen::VectorXd scale(np);
+  for (Eigen::Index c = 0; c < np; ++c) {
+    const double r = std::sqrt(phi.col(c).squaredNorm() / static_cast<double>(phi.rows()));
+    scale(c) = r > 0 ? r : 1.0;
+  }
+  const Eigen::MatrixXd ps = phi * scale.cwiseInverse().asDiagonal();
+  Eigen::JacobiSVD<Eigen::MatrixXd> svd(ps, Eigen::ComputeThinU | Eigen::ComputeThinV);
+  const Eigen::VectorXd& s = svd.singularValues();
+  const double smax = s(0);
+  LsResult r;
+  r.rank = 0;
+  Eigen::VectorXd sinv = Eigen::VectorXd::Zero(np);
+  for (Eigen::Index k = 0; k < np; ++k)
+    if (smax > 0 && s(k) > o.rank_tolerance * smax) {
+      sinv(k) = 1.0 / s(k);
+      ++r.rank;
+    }
+  const double smin = s(np - 1);
+  r.condition = (r.rank == np && smin > 0) ? smax / smin : std::numeric_limits<double>::infinity();
+  r.ill_conditioned = !(r.condition <= o.max_condition);
+  // θ_scaled^T = V Σ⁺ Uᵀ Y, then undo the column scaling.
+  const Eigen::MatrixXd theta_s_t = svd.matrixV() * sinv.asDiagonal() * svd.matrixU().transpose() * y;
+  r.theta = (scale.cwiseInverse().asDiagonal() * theta_s_t).transpose();
+  const Eigen::MatrixXd e = y - phi * r.theta.transpose();
+  r.rms = (e.colwise().squaredNorm() / static_cast<double>(e.rows())).cwiseSqrt().transpose();
+  return r;
+}
+
+EmissionsFit fit_emissions(const EmissionsRecord& rec, const LsOptions& o) {
+  const Eigen::Index N = rec.x.rows() - 1;
+  if (rec.x.cols() != 2 || rec.u.cols() != 3 || N < 1 || rec.u.rows() < N)
+    throw std::invalid_argument("emissions record: x must be (N+1) x 2 and u at least N x 3");
+  check_finite(rec.x, "NOx/soot");
+  check_finite(rec.u, "p_im/chi_egr/w_inj");
+  EmissionsFit f;
+  static const char* xn[] = {signals::NOx, signals::soot};
+  static const char* un[] = {signals::p_im, signals::chi_egr, signals::w_inj};
+  auto sigma_of = [&](const Eigen::VectorXd& v, double ss, const char* name) {
+    double s = stddev(v);
+    const double floor = 1e-9 * std::max(1.0, std::abs(ss));
+    if (!(s > floor)) {
+      char b[160];
+      std::snprintf(b, sizeof b, "%s did not move (sigma %.3g); sigma set to %.3g", name, s, floor);
+      f.notes.push_back(b);
+      s = floor;
+    }
+    return s;
+  };
+  auto& m = f.model;
+  m.x_ss = rec.x_ss;
+  m.u_ss = rec.u_ss;
+  for (int i = 0; i < 2; ++i) m.sigma_x(i) = sigma_of(rec.x.col(i), rec.x_ss(i), xn[i]);
+  for (int i = 0; i < 3; ++i) m.sigma_u(i) = sigma_of(rec.u.col(i).head(N), rec.u_ss(i), un[i]);
+  Eigen::MatrixXd xt(N + 1, 2), phi(N, 5);
+  for (Eigen::Index k = 0; k <= N; ++k)
+    for (int i = 0; i < 2; ++i) xt(k, i) = (rec.x(k, i) - m.x_ss(i)) / m.sigma_x(i);
+  for (Eigen::Index k = 0; k < N; ++k) {
+    phi(k, 0) = xt(k, 0);
+    phi(k, 1) = xt(k, 1);
+    for (int i = 0; i < 3; ++i) phi(k, 2 + i) = (rec.u(k, i) - m.u_ss(i)) / m.sigma_u(i);
+  }
+  const Eigen::MatrixXd y = xt.bottomRows(N);
+  LsResult ls;
+  Eigen::MatrixXd theta;
+  if (rec.hold_dX && rec.hold_dU) {
+    // Steady-state gains in normalised units from the holds, G̃ dŨ = dX̃, by a truncated pseudo-inverse: where the
+    // airpath moves p_im and chi_egr together (low speed), their split is not determined and gets no gain.
+    const Eigen::Matrix3d dU = m.sigma_u.cwiseInverse().asDiagonal() * (*rec.hold_dU);
+    const Eigen::Matrix<double, 2, 3> dX = m.sigma_x.cwiseInverse().asDiagonal() * (*rec.hold_dX);
+    Eigen::JacobiSVD<Eigen::Matrix3d> svd(dU, Eigen::ComputeFullU | Eigen::ComputeFullV);
+    Eigen::Vector3d sinv = Eigen::Vector3d::Zero();
+    for (int k = 0; k < 3; ++k)
+      if (svd.singularValues()(k) > o.hold_gain_rel_tolerance * svd.singularValues()(0)) {
+        sinv(k) = 1.0 / svd.singularValues()(k);
+        ++f.gain_rank;
+      }
+    const Eigen::Matrix<double, 2, 3> G = dX * svd.matrixV() * sinv.asDiagonal() * svd.matrixU().transpose();
+    const Eigen::MatrixXd Gu = phi.rightCols<3>() * G.transpose();
+    const Eigen::MatrixXd xi = phi.leftCols<2>() - Gu, eta = y - Gu;
+    ls = one_step_least_squares(xi, eta, o);
+    Eigen::Vector2d rms_xi;
+    const Eigen::Matrix2d A = bounded(xi, eta, ls, o, f.stabilized, f.spectral_radius_unconstrained, rms_xi);
+    theta.resize(2, 5);
+    theta << A, (Eigen::Matrix2d::Identity() - A) * G;
+    const Eigen::MatrixXd e = y - phi * theta.transpose();
+    f.rms = (e.colwise().squaredNorm() / static_cast<double>(e.rows())).cwiseSqrt().transpose();
+    f.gains_from_steady_state = true;
+  } else {
+    ls = one_step_least_squares(phi, y, o);
+    theta = bounded(phi, y, ls, o, f.stabilized, f.spectral_radius_unconstrained, f.rms);
+  }
+  m.A = theta.leftCols<2>();
+  m.B = theta.rightCols<3>();
+  f.condition = ls.condition;
+  f.rank = ls.rank;
+  f.ill_conditioned = ls.ill_conditioned;
+  f.spectral_radius = hierarchicalmpc::spectral_radius(m.A);
+  f.unstable = !(f.spectral_radius < 1.0);
+  return f;
+}
+
+AirpathFit fit_airpath(const AirpathRecord& rec, const LsOptions& o) {
+  const Eigen::Index N = rec.z.rows() - 1;
+  if (rec.z.cols() != 2 || rec.v.cols() != 2 || N < 1 || rec.v.rows() < N || rec.w.size() < N)
+    throw std::invalid_argument("airpath record: z must be (N+1) x 2, v at least N x 2 and w at least N");
+  check_finite(rec.z, "p_im/chi_egr");
+  check_finite(rec.v, "u_egr/u_vgt");
+  check_finite(rec.w, signals::w_inj);
+  AirpathFit f;
+  Eigen::MatrixXd phi(N, 5), y(N, 2);
+  for (Eigen::Index k = 0; k < N; ++k) {
+    phi(k, 0) = rec.z(k, 0) - rec.z_ss(0);
+    phi(k, 1) = rec.z(k, 1) - rec.z_ss(1);
+    phi(k, 2) = rec.v(k, 0) - rec.v_ss(0);
+    phi(k, 3) = rec.v(k, 1) - rec.v_ss(1);
+    phi(k, 4) = rec.w(k) - rec.w_ss;
+    y(k, 0) = rec.z(k + 1, 0) - rec.z_ss(0);
+    y(k, 1) = rec.z(k + 1, 1) - rec.z_ss(1);
+  }
+  static const char* names[] = {signals::p_im, signals::chi_egr, signals::u_egr, signals::u_vgt, signals::w_inj};
+  for (int c = 0; c < 5; ++c)
+    if (phi.col(c).cwiseAbs().maxCoeff() == 0.0) f.notes.push_back(std::string(names[c]) + " did not move");
+  auto& m = f.model;
+  Eigen::MatrixXd theta(2, 5);
+  if (rec.G_ss) {
+    if (!rec.G_ss->allFinite()) throw std::invalid_argument("airpath record: steady-state gains are not finite");
+    const Eigen::Matrix<double, 2, 3>& G = *rec.G_ss;
+    const Eigen::MatrixXd Gu = phi.rightCols<3>() * G.transpose();  // static response to the inputs
+    const Eigen::MatrixXd xi = phi.leftCols<2>() - Gu, eta = y - Gu;
+    const LsResult ls = one_step_least_squares(xi, eta, o);
+    Eigen::Vector2d rms_xi;
+    const Eigen::MatrixXd a = bounded(xi, eta, ls, o, f.stabilized, f.spectral_radius_unconstrained, rms_xi);
+    const Eigen::Matrix2d A = a;
+    theta << A, (Eigen::Matrix2d::Identity() - A) * G;
+    f.condition = ls.condition;
+    f.rank = ls.rank;
+    f.ill_conditioned = ls.ill_conditioned;
+    f.gains_from_steady_state = true;
+    const Eigen::MatrixXd e = y - phi * theta.transpose();
+    f.rms = (e.colwise().squaredNorm() / static_cast<double>(e.rows())).cwiseSqrt().transpose();
+  } else {
+    const LsResult ls = one_step_least_squares(phi, y, o);
+    theta = bounded(phi, y, ls, o, f.stabilized, f.spectral_radius_unconstrained, f.rms);
+    f.condition = ls.condition;
+    f.rank = ls.rank;
+    f.ill_conditioned = ls.ill_conditioned;
+  }
+  m.A = theta.leftCols<2>();
+  m.B = theta.middleCols<2>(2);
+  m.B_f = theta.col(4);
+  m.z_ss = rec.z_ss;
+  m.v_ss = rec.v_ss;
+  m.w_inj_ss_mg = rec.w_ss;
+  f.spectral_radius = hierarchicalmpc::spectral_radius(m.A);
+  f.unstable = !(f.spectral_radius < 1.0);
+  return f;
+}
+
+}  // namespace dieselmpc::identify

@@ -1,0 +1,54 @@
+// Keeps signals in memory as a table (csv::Table: "time" then one column per signal, with units) at the
+// same communication points a CsvRecorder writes: the start, every n-th step and the end. The one place
+// the KPIs of a run are taken from, live: `simulate --kpi` (KpiObserver, every step, exact values),
+// `paper` and `sweep` (paper::run_one, every n-th step, rounded to the digits the run's CSV holds, so
+// that the tables are those of the shipped CSV without reading it back).
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "dieselmpc/algorithm/execution.hpp"
+#include "dieselmpc/csv/csv_table.hpp"
+
+namespace dieselmpc::master {
+
+class SeriesRecorder : public Observer {
+public:
+  // columns: signal names as in Execution::signals() (record_series() also registers non-outputs).
+  // every: keep one row in n (the last communication point is always kept).
+  explicit SeriesRecorder(std::vector<std::string> columns, std::uint64_t every = 1);
+  // 0 (default): exact values. n: each value as a CSV written with n significant digits reads back
+  // (csv::Writer::set_significant_digits(n), then csv::read_csv), bit for bit.
+  void set_significant_digits(int digits) { digits_ = digits; }
+  // Names the table in errors (Table::source), e.g. the CSV file the same run writes.
+  void set_source(std::string source) { table_.source = std::move(source); }
+
+  void started(const Execution& exe) override;
+  void stepped(const Execution& exe) override;
+  void finished(const Execution& exe, const RunSummary&) override;
+
+  // The rows recorded so far (all of them once the run finished or failed).
+  const csv::Table& table() const { return table_; }
+  csv::Table take_table() { return std::move(table_); }
+  std::size_t rows() const { return table_.rows(); }
+
+private:
+  void sample(const Execution& exe);
+  double stored(double v) const;
+  std::vector<std::string> columns_;
+  std::vector<std::size_t> index_;
+  std::uint64_t every_;
+  int digits_ = 0;
+  csv::Table table_;
+  double last_time_ = 0;
+  bool kept_last_ = false;
+};
+
+// Registers the columns with `exe` (so any variable can be recorded) and adds the recorder.
+std::shared_ptr<SeriesRecorder> record_series(Execution& exe, const std::vector<std::string>& columns,
+                                              std::uint64_t every = 1);
+
+}  // namespace dieselmpc::master

@@ -1,0 +1,64 @@
+#include "dieselmpc/observers/series_recorder.hpp"
+
+#include <charconv>
+
+namespace dieselmpc::master {
+
+SeriesRecorder::SeriesRecorder(std::vector<std::string> columns, std::uint64_t every)
+    : columns_(std::move(columns)), every_(every == 0 ? 1 : every) {}
+
+void SeriesRecorder::started(const Execution& exe) {
+  index_.clear();
+  std::string source = std::move(table_.source);
+  table_ = csv::Table{};
+  table_.source = std::move(source);
+  table_.names = {"time"};
+  table_.units = {"s"};
+  for (const auto& n : columns_) {
+    auto i = exe.find_signal(n);
+    if (!i)
+      throw SimulationError("recorded signal '" + n + "' is not a signal of the execution (register it with record_series)");
+    index_.push_back(*i);
+    table_.names.push_back(exe.signals()[*i].name);
+    table_.units.push_back(exe.signals()[*i].unit);
+  }
+  table_.data.assign(table_.names.size(), {});
+  sample(exe);
+}
+
+void SeriesRecorder::stepped(const Execution& exe) {
+  kept_last_ = exe.steps_done() % every_ == 0;
+  if (kept_last_) sample(exe);
+}
+
+void SeriesRecorder::finished(const Execution& exe, const RunSummary&) {
+  if (!table_.data.empty() && !kept_last_ && exe.time() != last_time_) sample(exe);  // always end at the stop time
+}
+
+double SeriesRecorder::stored(double v) const {
+  if (digits_ <= 0) return v;
+  // The text csv::Writer writes and the number csv::read_csv parses back from it.
+  char buf[64];
+  const char* end = std::to_chars(buf, buf + sizeof buf, v, std::chars_format::general, digits_).ptr;
+  const std::string_view text(buf, static_cast<std::size_t>(end - buf));
+  const std::optional<double> back = csv::parse_number(text);
+  if (!back) throw csv::CsvError(table_.source, 0, 0, "value " + std::string(text) + " does not read back as a number");
+  return *back;
+}
+
+void SeriesRecorder::sample(const Execution& exe) {
+  table_.data[0].push_back(stored(exe.time()));
+  for (std::size_t k = 0; k < index_.size(); ++k) table_.data[k + 1].push_back(stored(exe.value(index_[k])));
+  last_time_ = exe.time();
+}
+
+std::shared_ptr<SeriesRecorder> record_series(Execution& exe, const std::vector<std::string>& columns,
+                                              std::uint64_t every) {
+  for (const auto& c : columns)
+    if (!exe.find_signal(c)) exe.add_signal(c);
+  auto r = std::make_shared<SeriesRecorder>(columns, every);
+  exe.add_observer(r);
+  return r;
+}
+
+}  // namespace dieselmpc::master

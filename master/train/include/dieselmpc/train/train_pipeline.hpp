@@ -1,0 +1,86 @@
+// The `train` step end to end: two CSV datasets (steady state, transient) -> Table 1 -> input
+// selection -> Mahalanobis outlier removal -> split + sevenfold duplication -> z-score -> SGD ->
+// weights file + report. Every default is the paper's (Sec. 2.1); every one can be overridden.
+#pragma once
+
+#include <cstddef>
+#include <filesystem>
+#include <iosfwd>
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "dieselmpc/emissionsnn/contract.hpp"
+#include "dieselmpc/nnweights/weights_file.hpp"
+#include "dieselmpc/train/data_prep.hpp"
+#include "dieselmpc/train/mlp_trainer.hpp"
+#include "dieselmpc/train/train_report.hpp"
+#include "dieselmpc/signals/signals.hpp"
+
+namespace dieselmpc::train {
+
+struct TrainConfig {
+  std::filesystem::path steady_csv;
+  std::filesystem::path transient_csv;
+  std::filesystem::path out_dir = "train-out";
+  std::filesystem::path weights;  // default: out_dir / "emissions_nn.weights"
+
+  // Model-side names (what the weights file and the FMU call them). The paper's Table 1 candidates,
+  // named as in DESIGN.md; q_pilot is the pre-injection quantity.
+  std::vector<std::string> candidates = {signals::p_rail, signals::soi_main, signals::q_main, signals::q_pilot, signals::M_e, signals::N_e,
+                                         signals::p_im,   signals::p_em,     signals::maf,    signals::u_egr,   signals::u_vgt};
+  std::vector<std::string> outputs = {signals::NOx, signals::soot};
+  // model name -> CSV column, for data whose columns are named differently.
+  std::vector<std::pair<std::string, std::string>> column_map;
+  std::vector<std::string> forced_inputs;  // non-empty: use these, skip the selection rule
+  // Without forced_inputs, which inputs the network takes (docs/emissionsnn.md, "Input contract"):
+  //  - Contract (default): `contract_inputs`, the EmissionsNN FMU's declared inputs, whatever the selection
+  //    rule keeps (its verdict is reported beside them), so the weights are ones the FMU loads;
+  //  - Selection: the rule's set (a network for another FMU; the EmissionsNN FMU refuses a different set).
+  enum class InputSet { Contract, Selection };
+  InputSet input_set = InputSet::Contract;
+  std::vector<std::string> contract_inputs = nn::emissions_nn_input_names();
+
+  double xcov_threshold = 0.05;
+  std::optional<double> epsilon;           // Mahalanobis threshold; unset: sqrt(chi2 quantile); 0: off
+  double outlier_quantile = 0.999;
+  std::size_t ss_repeat = 7;
+  double f_train = 0.70, f_val = 0.15;     // test = the rest
+  std::vector<std::size_t> hidden = {1024, 512, 32};
+  Activation output_activation = Activation::Linear;
+  TrainOptions opts;
+  std::string command_line;                // recorded as provenance
+  bool verbose = true;                     // per-epoch progress on the log stream
+};
+
+struct TrainResult {
+  XcovTable xcov;
+  Selection selection;
+  std::vector<std::string> inputs;  // the selected inputs, in weights order
+  std::string inputs_basis;         // why these: "--inputs", the rule, or the FMU contract (and the rule's verdict)
+  double epsilon = 0.0;
+  std::size_t ts_rows = 0, ts_removed = 0, ss_rows = 0;
+  SplitSizes ts_split, ss_split;
+  std::size_t train_rows = 0;       // after duplication
+  std::vector<EpochStats> history;
+  std::vector<MetricsRow> metrics;  // test split, physical units, from the written weights file
+  std::filesystem::path weights, report_md, metrics_csv, history_csv, predictions_csv, xcov_csv, plot_svg;
+};
+
+// The data side of run_training (read, Table 1, selection, outlier removal, split, duplication), without
+// training: what a check of a shipped weights file needs to evaluate it on the same test split.
+struct PreparedData {
+  TrainResult res;                     // filled up to train_rows (no history, no metrics, no files)
+  std::vector<std::string> unit;       // unit of each candidate, then each output
+  std::vector<std::size_t> in_idx;     // selected inputs as indices into the candidates
+  Eigen::MatrixXd Xtr, Ytr, Xva, Yva, Xte, Yte;  // dims x samples, physical units; test: transient first
+  std::size_t n_test_transient = 0;    // the first n_test_transient test columns are transient
+  std::vector<std::size_t> test_rows_transient, test_rows_steady;  // the test columns' rows in the files
+};
+PreparedData prepare_data(const TrainConfig& cfg, std::ostream& log);
+
+// Throws std::runtime_error (or csv::CsvError / nn::WeightsError) naming the file, column or row.
+TrainResult run_training(const TrainConfig& cfg, std::ostream& log);
+
+}  // namespace dieselmpc::train

@@ -1,0 +1,217 @@
+#include "dieselmpc/train/command.hpp"
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <exception>
+#include <iostream>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include <fstream>
+#include <sstream>
+
+#include "dieselmpc/csv/csv_table.hpp"
+#include "dieselmpc/common/usage_error.hpp"
+#include "dieselmpc/emissionsnn/mlp_inference.hpp"
+#include "dieselmpc/train/coverage.hpp"
+#include "dieselmpc/train/train_pipeline.hpp"
+
+namespace dieselmpc::train {
+
+std::vector<std::string> parse_list(const std::string& s) {
+  std::vector<std::string> out;
+  std::size_t i = 0;
+  while (i <= s.size()) {
+    const std::size_t j = std::min(s.find(',', i), s.size());
+    std::string item(s.substr(i, j - i));
+    if (item.empty()) throw UsageError("empty item in list '" + std::string(s) + "'");
+    out.push_back(item);
+    i = j + 1;
+  }
+  return out;
+}
+
+template <class T>
+T parse_number(const std::string& opt, const std::string& v) {
+  T x{};
+  auto [p, ec] = std::from_chars(v.data(), v.data() + v.size(), x);
+  if (ec != std::errc() || p != v.data() + v.size()) throw UsageError(std::string(opt) + ": '" + std::string(v) + "' is not a valid number");
+  if constexpr (std::is_floating_point_v<T>)
+    if (!std::isfinite(x)) throw UsageError(std::string(opt) + ": value must be finite");
+  return x;
+}
+template double parse_number<double>(const std::string&, const std::string&);
+template float parse_number<float>(const std::string&, const std::string&);
+template std::size_t parse_number<std::size_t>(const std::string&, const std::string&);
+
+std::vector<std::pair<std::string, std::string>> parse_pairs(const std::string& opt, const std::string& list,
+                                                             const std::string& what) {
+  std::vector<std::pair<std::string, std::string>> pairs;
+  std::size_t at = 0;
+  while (at <= list.size()) {
+    const std::size_t comma = std::min(list.find(',', at), list.size());
+    const std::string m = list.substr(at, comma - at);
+    const auto eq = m.find('=');
+    if (eq == std::string::npos || eq == 0 || eq + 1 == m.size())
+      throw UsageError(opt + ": expected " + what + ", got '" + m + "'");
+    pairs.emplace_back(m.substr(0, eq), m.substr(eq + 1));
+    at = comma + 1;
+  }
+  return pairs;
+}
+
+namespace {
+
+std::filesystem::path truth_beside(const std::filesystem::path& dataset) {
+  return dataset.parent_path() / (dataset.stem().string() + "_truth" + dataset.extension().string());
+}
+
+// Replaces the report section starting with `title` (up to the next "## " heading) or appends it.
+void put_report_section(const std::filesystem::path& report, const std::string& title, const std::string& md) {
+  std::string text;
+  if (std::ifstream f(report); f) {
+    std::stringstream ss;
+    ss << f.rdbuf();
+    text = ss.str();
+  }
+  const std::size_t at = text.find(title);
+  if (at != std::string::npos) {
+    const std::size_t next = text.find("\n## ", at + 1);
+    text.erase(at, next == std::string::npos ? std::string::npos : next + 1 - at);
+  }
+  while (!text.empty() && text.back() == '\n') text.pop_back();
+  text += (text.empty() ? "" : "\n\n") + md;
+  if (text.back() != '\n') text += '\n';
+  std::ofstream(report) << text;
+}
+
+// The test split's error against the noise-free truth: predictions from the measured inputs, compared with
+// the outputs before the instruments (no noise, no analyser delay or lag) of the same rows.
+std::string truth_section(const TrainConfig& cfg, const PreparedData& d, nn::MlpInference& inf,
+                          const std::filesystem::path& ts_truth, const std::filesystem::path& ss_truth) {
+  const csv::Table tt = csv::read_csv(ts_truth), st = csv::read_csv(ss_truth);
+  std::vector<MetricsRow> rows;
+  std::vector<double> x(inf.input_count()), y(cfg.outputs.size());
+  for (int sub = 0; sub < 2; ++sub) {
+    const csv::Table& truth = sub == 0 ? tt : st;
+    const auto& file_rows = sub == 0 ? d.test_rows_transient : d.test_rows_steady;
+    const Eigen::Index col0 = sub == 0 ? 0 : static_cast<Eigen::Index>(d.n_test_transient);
+    for (std::size_t o = 0; o < cfg.outputs.size(); ++o) {
+      const std::string& name = cfg.outputs[o];
+      if (!truth.find(name)) throw std::runtime_error(truth.source + ": no column '" + name + "'");
+      std::vector<double> meas, pred;
+      for (std::size_t k = 0; k < file_rows.size(); ++k) {
+        if (file_rows[k] >= truth.rows())
+          throw std::runtime_error(truth.source + ": fewer rows than the dataset (row " + std::to_string(file_rows[k]) + ")");
+        const Eigen::Index c = col0 + static_cast<Eigen::Index>(k);
+        for (std::size_t i = 0; i < x.size(); ++i) x[i] = d.Xte(static_cast<Eigen::Index>(i), c);
+        inf.predict(x, y);
+        meas.push_back(truth.column(name)[file_rows[k]]);
+        pred.push_back(y[o]);
+      }
+      rows.push_back({sub == 0 ? "transient" : "steady state", name, truth.unit(name), error_metrics(meas, pred)});
+    }
+  }
+  return "## Test error against the noise-free truth\n\nThe same test rows, predicted from their measured inputs, "
+         "against the outputs before the instruments (`" + ts_truth.generic_string() + "`, `" + ss_truth.generic_string() +
+         "`: no noise, no analyser delay or lag; the steady-state truth is the mean over the averaging window).\n\n" +
+         metrics_markdown(rows);
+}
+
+// The evaluation mode: the test error against the truth and the closed-loop coverage of a trained model.
+void run_evaluation(const TrainCommandOptions& o, std::ostream& log) {
+  const TrainConfig& cfg = o.config;
+  const std::filesystem::path &truth_transient = o.truth_transient, &truth_steady = o.truth_steady, &coverage_of = o.coverage_of;
+  const std::string& coverage_component = o.coverage_component;
+  const auto& coverage_map = o.coverage_map;
+  PreparedData prepared = prepare_data(cfg, log);
+  const std::filesystem::path weights = cfg.weights.empty() ? cfg.out_dir / "emissions_nn.weights" : cfg.weights;
+  const nn::NetworkWeights w = nn::read_weights(weights);
+  const TrainResult& res = prepared.res;
+  const std::filesystem::path report = cfg.out_dir / "report.md";
+  const std::filesystem::path ts_truth = truth_transient.empty() ? truth_beside(cfg.transient_csv) : truth_transient;
+  const std::filesystem::path ss_truth = truth_steady.empty() ? truth_beside(cfg.steady_csv) : truth_steady;
+  if (std::filesystem::exists(ts_truth) && std::filesystem::exists(ss_truth)) {
+    nn::MlpInference inf = nn::MlpInference::from_file(weights);
+    const std::string md = truth_section(cfg, prepared, inf, ts_truth, ss_truth);
+    put_report_section(report, "## Test error against the noise-free truth", md + "\n(`" + cfg.command_line + "`)\n");
+    log << md << '\n';
+  } else {
+    log << "train: no truth datasets (" << ts_truth.string() << ", " << ss_truth.string() << "): no error against the truth\n";
+  }
+  if (coverage_of.empty()) return;
+  std::vector<std::string> names;
+  std::vector<double> mean, sd;
+  for (const auto& s : w.inputs) {
+    names.push_back(s.name);
+    mean.push_back(s.mean);
+    sd.push_back(s.std);
+  }
+  if (names != res.inputs)
+    throw std::runtime_error(weights.string() + ": its inputs are not those the data options select (train it with "
+                             "the same options, or pass the same --inputs)");
+  const Eigen::Index n_ts = static_cast<Eigen::Index>(res.ts_split.train), n_ss = static_cast<Eigen::Index>(res.ss_split.train);
+  Eigen::MatrixXd ref(prepared.Xtr.rows(), n_ts + n_ss);
+  ref << prepared.Xtr.leftCols(n_ts), prepared.Xtr.middleCols(n_ts, n_ss);  // the steady-state repeats once
+  std::vector<std::string> columns;
+  for (const auto& n : names) {
+    std::string c = coverage_component + "." + n;
+    for (const auto& [in, col] : coverage_map)
+      if (in == n) c = col;
+    columns.push_back(c);
+  }
+  for (const auto& [in, col] : coverage_map)
+    if (std::find(names.begin(), names.end(), in) == names.end())
+      throw std::runtime_error("--coverage-map: '" + in + "' is not an input of " + weights.string());
+  const CoverageReport rep = closed_loop_coverage(names, ref, mean, sd, coverage_of, columns);
+  const std::string md = coverage_markdown(rep, "the run files in `" + coverage_of.generic_string() + "`");
+  std::filesystem::create_directories(cfg.out_dir);
+  std::ofstream(cfg.out_dir / "coverage.md") << "<!-- " << cfg.command_line << " -->\n" << md;
+  put_report_section(report, "## Closed-loop coverage", md + "\n(`" + cfg.command_line + "`)\n");
+  log << "train: coverage " << rep.covered() << " of " << rep.samples() << " closed-loop samples ("
+      << 100.0 * rep.share() << " %), threshold " << rep.threshold << " (z-space); wrote " << (cfg.out_dir / "coverage.md").string()
+      << " and " << report.string() << '\n';
+}
+
+}  // namespace
+
+// The command's optimiser (issue 12, docs/emissionsnn.md "Optimiser"): Adam lr 1e-3 under the paper's StepLR
+// (halved every 100 epochs) for 600 epochs. The library's TrainOptions keep the paper's SGD; --paper-optimizer
+// (paper_optimizer()) restores it on the command line.
+TrainCommandOptions::TrainCommandOptions() {
+  config.opts.optimizer = Optimizer::Adam;
+  config.opts.lr = 1e-3f;
+  config.opts.lr_step = 100;
+  config.opts.lr_gamma = 0.5f;
+  config.opts.epochs = 600;
+}
+
+void paper_optimizer(TrainOptions& o) {
+  const TrainOptions paper;  // the library's defaults are the paper's
+  o.optimizer = paper.optimizer;
+  o.lr = paper.lr;
+  o.momentum = paper.momentum;
+  o.lr_step = paper.lr_step;
+  o.lr_gamma = paper.lr_gamma;
+  o.epochs = paper.epochs;
+}
+
+int run(const TrainCommandOptions& o) {
+  const TrainConfig& cfg = o.config;
+  if (cfg.steady_csv.empty() || cfg.transient_csv.empty()) throw UsageError("--steady-state and --transient are required");
+  try {
+    if (o.evaluate || !o.coverage_of.empty())
+      run_evaluation(o, std::cout);
+    else
+      run_training(cfg, std::cout);
+  } catch (const std::exception& e) {
+    std::cerr << "dieselmpc train: error: " << e.what() << '\n';
+    return 1;
+  }
+  return 0;
+}
+
+}  // namespace dieselmpc::train

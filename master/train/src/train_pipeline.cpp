@@ -1,0 +1,493 @@
+#include "dieselmpc/train/train_pipeline.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <fstream>
+#include <iomanip>
+#include <iterator>
+#include <ostream>
+#include <set>
+#include <sstream>
+#include <stdexcept>
+
+#include "dieselmpc/csv/csv_table.hpp"
+#include "dieselmpc/nnweights/crc32.hpp"
+#include "dieselmpc/emissionsnn/mlp_inference.hpp"
+#include "dieselmpc/plot/figure.hpp"
+
+namespace dieselmpc::train {
+namespace {
+
+std::string fmt(const char* f, double v) {
+  char b[64];
+  std::snprintf(b, sizeof b, f, v);
+  return b;
+}
+
+std::string join(const std::vector<std::string>& v, const char* sep = ",") {
+  std::string s;
+  for (const auto& x : v) s += (s.empty() ? "" : sep) + x;
+  return s;
+}
+
+std::string file_crc(const std::filesystem::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  char b[16];
+  std::snprintf(b, sizeof b, "%08x", nn::crc32(bytes));
+  return b;
+}
+
+// "SGD lr 0.0001 momentum 0.9", "Adam lr 0.001 betas 0.9,0.999 eps 1e-08"
+std::string optimizer_text(const TrainOptions& o) {
+  std::ostringstream s;
+  if (o.optimizer == Optimizer::Adam)
+    s << "Adam lr " << o.lr << " betas " << o.adam_beta1 << "," << o.adam_beta2 << " eps " << o.adam_eps;
+  else
+    s << "SGD lr " << o.lr << " momentum " << o.momentum;
+  return s.str();
+}
+
+void write_text(const std::filesystem::path& p, const std::string& text) {
+  std::ofstream out(p, std::ios::binary | std::ios::trunc);
+  if (!out) throw std::runtime_error(p.string() + ": cannot open for writing");
+  out << text;
+  if (!out) throw std::runtime_error(p.string() + ": write failed");
+}
+
+// One dataset's columns for the model names, resolved through the column map, all checked finite.
+struct Columns {
+  const csv::Table* table = nullptr;
+  std::vector<const std::vector<double>*> col;  // per model name
+  std::vector<std::string> unit;
+};
+
+Columns resolve(const csv::Table& t, const std::vector<std::string>& names, const TrainConfig& cfg) {
+  Columns c;
+  c.table = &t;
+  for (const auto& name : names) {
+    std::string column = name;
+    for (const auto& [model, csv_name] : cfg.column_map)
+      if (model == name) column = csv_name;
+    const auto idx = t.find(column);
+    if (!idx)
+      throw std::runtime_error(t.source + ": no column '" + column + "'" +
+                               (column != name ? " (mapped from '" + name + "')" : std::string()) +
+                               "; columns are: " + join(t.names, ", ") + " (use --map " + name + "=COLUMN)");
+    const auto& v = t.data[*idx];
+    for (std::size_t r = 0; r < v.size(); ++r)
+      if (!std::isfinite(v[r]))
+        throw std::runtime_error(t.source + ": column '" + column + "', data row " + std::to_string(r + 1) +
+                                 ": value is " + (std::isnan(v[r]) ? "NaN" : "infinite") +
+                                 " (remove or repair the row)");
+    c.col.push_back(&v);
+    std::string u = t.units[*idx];
+    for (char& ch : u)
+      if (ch == ' ' || ch == '\t') ch = '_';
+    c.unit.push_back(u);
+  }
+  return c;
+}
+
+// rows x names matrix (double) of the selected rows.
+Eigen::MatrixXd gather(const Columns& c, const std::vector<std::size_t>& name_idx, const std::vector<std::size_t>& rows) {
+  Eigen::MatrixXd m(static_cast<Eigen::Index>(rows.size()), static_cast<Eigen::Index>(name_idx.size()));
+  for (std::size_t r = 0; r < rows.size(); ++r)
+    for (std::size_t k = 0; k < name_idx.size(); ++k) m(r, k) = (*c.col[name_idx[k]])[rows[r]];
+  return m;
+}
+
+std::vector<std::size_t> iota(std::size_t n) {
+  std::vector<std::size_t> v(n);
+  for (std::size_t i = 0; i < n; ++i) v[i] = i;
+  return v;
+}
+
+}  // namespace
+
+PreparedData prepare_data(const TrainConfig& cfg, std::ostream& log) {
+  if (cfg.steady_csv.empty() || cfg.transient_csv.empty())
+    throw std::runtime_error("train: both a steady-state and a transient CSV are needed");
+  if (cfg.outputs.empty()) throw std::runtime_error("train: no outputs given");
+  if (cfg.ss_repeat == 0) throw std::runtime_error("train: --ss-repeat must be at least 1");
+  {
+    std::set<std::string> seen;
+    for (const auto& n : cfg.candidates)
+      if (!seen.insert(n).second) throw std::runtime_error("train: candidate '" + n + "' given twice");
+    for (const auto& n : cfg.outputs)
+      if (!seen.insert(n).second) throw std::runtime_error("train: '" + n + "' is both an input and an output, or twice");
+    for (const auto& [model, column] : cfg.column_map)
+      if (!seen.count(model))
+        throw std::runtime_error("train: --map names '" + model + "', which is neither a candidate nor an output");
+    for (const auto& n : cfg.forced_inputs)
+      if (std::find(cfg.candidates.begin(), cfg.candidates.end(), n) == cfg.candidates.end())
+        throw std::runtime_error("train: --inputs names '" + n + "', which is not among the candidates");
+  }
+  PreparedData prepared;
+  TrainResult& res = prepared.res;
+  const csv::Table ss = csv::read_csv(cfg.steady_csv);
+  const csv::Table ts = csv::read_csv(cfg.transient_csv);
+  std::vector<std::string> all = cfg.candidates;
+  all.insert(all.end(), cfg.outputs.begin(), cfg.outputs.end());
+  const Columns css = resolve(ss, all, cfg), cts = resolve(ts, all, cfg);
+  for (std::size_t k = 0; k < all.size(); ++k) {
+    if (!css.unit[k].empty() && !cts.unit[k].empty() && css.unit[k] != cts.unit[k])
+      throw std::runtime_error("train: '" + all[k] + "' is in [" + css.unit[k] + "] in " + ss.source + " but in [" +
+                               cts.unit[k] + "] in " + ts.source);
+  }
+  auto unit_of = [&](std::size_t k) {
+    const std::string& u = !css.unit[k].empty() ? css.unit[k] : cts.unit[k];
+    return u.empty() ? std::string("unspecified") : u;
+  };
+  res.ss_rows = ss.rows();
+  res.ts_rows = ts.rows();
+  if (res.ss_rows < 3 || res.ts_rows < 3) throw std::runtime_error("train: each dataset needs at least 3 rows");
+  log << "train: steady state " << ss.source << " (" << res.ss_rows << " rows), transient " << ts.source << " ("
+      << res.ts_rows << " rows)\n";
+
+  // Table 1: normalised zero-lag cross-covariance of each candidate with each output.
+  const std::size_t nc = cfg.candidates.size(), no = cfg.outputs.size();
+  res.xcov.candidates = cfg.candidates;
+  res.xcov.outputs = cfg.outputs;
+  res.xcov.datasets = {"transient", "steady state"};
+  for (const Columns* c : {&cts, &css}) {
+    std::vector<std::vector<double>> d(nc, std::vector<double>(no));
+    for (std::size_t i = 0; i < nc; ++i)
+      for (std::size_t o = 0; o < no; ++o) d[i][o] = normalized_xcov(*c->col[i], *c->col[nc + o]);
+    res.xcov.value.push_back(std::move(d));
+  }
+  res.selection = select_inputs(res.xcov, cfg.xcov_threshold);
+  if (!cfg.forced_inputs.empty()) {
+    res.inputs = cfg.forced_inputs;
+    res.inputs_basis = "given by --inputs";
+  } else if (cfg.input_set == TrainConfig::InputSet::Selection) {
+    res.inputs = res.selection.kept;
+    res.inputs_basis = "the selection rule's (--input-set selection)";
+    if (std::set<std::string>(res.inputs.begin(), res.inputs.end()) !=
+        std::set<std::string>(cfg.contract_inputs.begin(), cfg.contract_inputs.end()))
+      log << "train: warning: the selection rule keeps " << res.inputs.size() << " inputs (" << join(res.inputs, ", ")
+          << "), not the EmissionsNN FMU's " << cfg.contract_inputs.size() << " (" << join(cfg.contract_inputs, ", ")
+          << "): that FMU will refuse these weights (use them with an FMU that declares these inputs)\n";
+  } else {
+    for (const auto& n : cfg.contract_inputs)
+      if (std::find(cfg.candidates.begin(), cfg.candidates.end(), n) == cfg.candidates.end())
+        throw std::runtime_error("train: the EmissionsNN FMU's input '" + n + "' is not among the candidates (" +
+                                 join(cfg.candidates, ", ") + "): the FMU takes exactly " + join(cfg.contract_inputs, ", ") +
+                                 "; add it to --candidates (or --map it to your column), or pass --input-set selection "
+                                 "or --inputs for a network meant for another FMU");
+    res.inputs = cfg.contract_inputs;
+    std::vector<std::string> extra, missing;
+    for (const auto& n : res.selection.kept)
+      if (std::find(res.inputs.begin(), res.inputs.end(), n) == res.inputs.end()) extra.push_back(n);
+    for (const auto& n : res.inputs)
+      if (std::find(res.selection.kept.begin(), res.selection.kept.end(), n) == res.selection.kept.end()) missing.push_back(n);
+    res.inputs_basis = "the EmissionsNN FMU's contract (--input-set fmu); ";
+    if (extra.empty() && missing.empty()) {
+      res.inputs_basis += "the selection rule alone keeps the same set";
+    } else {
+      res.inputs_basis += "the selection rule alone would keep " + std::to_string(res.selection.kept.size()) + " (" +
+                          (extra.empty() ? "" : "adding " + join(extra, ", ")) + (extra.empty() || missing.empty() ? "" : "; ") +
+                          (missing.empty() ? "" : "dropping " + join(missing, ", ")) + "), which the FMU would refuse";
+      log << "train: note: " << res.inputs_basis << '\n';
+    }
+  }
+  if (res.inputs.empty()) throw std::runtime_error("train: no input passes the selection rule (lower --xcov-threshold)");
+  log << "train: inputs (" << res.inputs.size() << "): " << join(res.inputs, ", ");
+  if (cfg.forced_inputs.empty())
+    log << "; dropped by |r| < " << cfg.xcov_threshold << ": " << (res.selection.dropped.empty() ? "none" : join(res.selection.dropped, ", "));
+  log << '\n';
+  std::vector<std::size_t> in_idx, out_idx;
+  for (const auto& n : res.inputs)
+    in_idx.push_back(static_cast<std::size_t>(std::find(all.begin(), all.end(), n) - all.begin()));
+  for (std::size_t o = 0; o < no; ++o) out_idx.push_back(nc + o);
+  const std::size_t d = in_idx.size();
+
+  // Mahalanobis outlier removal of transient points against the steady-state inputs.
+  const Eigen::MatrixXd ss_in = gather(css, in_idx, iota(res.ss_rows));
+  res.epsilon = cfg.epsilon ? *cfg.epsilon : std::sqrt(chi_square_quantile(cfg.outlier_quantile, d));
+  std::vector<std::size_t> ts_keep;
+  if (res.epsilon > 0.0) {
+    const Gaussian gss = fit_gaussian(ss_in);
+    const std::vector<double> r = mahalanobis(gather(cts, in_idx, iota(res.ts_rows)), gss, res.inputs);
+    for (std::size_t i = 0; i < r.size(); ++i)
+      if (!(r[i] > res.epsilon)) ts_keep.push_back(i);
+  } else {
+    ts_keep = iota(res.ts_rows);
+  }
+  res.ts_removed = res.ts_rows - ts_keep.size();
+  log << "train: Mahalanobis epsilon " << fmt("%.4g", res.epsilon) << " removed " << res.ts_removed << " of "
+      << res.ts_rows << " transient points\n";
+  if (ts_keep.size() < 3) throw std::runtime_error("train: fewer than 3 transient points left after outlier removal (raise --epsilon)");
+
+  // Split each dataset 70/15/15 on its unique points (stratified, so both subsets appear in every
+  // split); then repeat the steady-state training points ss_repeat times. Duplicating before the
+  // split would put copies of one test point into the training set.
+  Rng split_rng(cfg.opts.seed, RngStream::Split);
+  SplitIndices tsi = split_indices(ts_keep.size(), cfg.f_train, cfg.f_val, split_rng);
+  for (auto* v : {&tsi.train, &tsi.val, &tsi.test})
+    for (auto& i : *v) i = ts_keep[i];
+  const SplitIndices ssi = split_indices(res.ss_rows, cfg.f_train, cfg.f_val, split_rng);
+  res.ts_split = {tsi.train.size(), tsi.val.size(), tsi.test.size()};
+  res.ss_split = {ssi.train.size(), ssi.val.size(), ssi.test.size()};
+
+  auto stack = [&](const std::vector<std::size_t>& t, const std::vector<std::size_t>& s, std::size_t rep,
+                   const std::vector<std::size_t>& cols) {
+    const Eigen::MatrixXd a = gather(cts, cols, t), b = gather(css, cols, s);
+    Eigen::MatrixXd m(a.rows() + b.rows() * static_cast<Eigen::Index>(rep), a.cols());
+    m.topRows(a.rows()) = a;
+    for (std::size_t k = 0; k < rep; ++k) m.middleRows(a.rows() + b.rows() * static_cast<Eigen::Index>(k), b.rows()) = b;
+    return Eigen::MatrixXd(m.transpose());  // dims x samples
+  };
+  prepared.Xtr = stack(tsi.train, ssi.train, cfg.ss_repeat, in_idx);
+  prepared.Ytr = stack(tsi.train, ssi.train, cfg.ss_repeat, out_idx);
+  prepared.Xva = stack(tsi.val, ssi.val, 1, in_idx);
+  prepared.Yva = stack(tsi.val, ssi.val, 1, out_idx);
+  prepared.Xte = stack(tsi.test, ssi.test, 1, in_idx);
+  prepared.Yte = stack(tsi.test, ssi.test, 1, out_idx);
+  prepared.n_test_transient = tsi.test.size();
+  prepared.test_rows_transient = tsi.test;
+  prepared.test_rows_steady = ssi.test;
+  prepared.in_idx = in_idx;
+  for (std::size_t k = 0; k < all.size(); ++k) prepared.unit.push_back(unit_of(k));
+  res.train_rows = static_cast<std::size_t>(prepared.Xtr.cols());
+  log << "train: split transient " << res.ts_split.train << "/" << res.ts_split.val << "/" << res.ts_split.test
+      << ", steady state " << res.ss_split.train << "/" << res.ss_split.val << "/" << res.ss_split.test << " (x"
+      << cfg.ss_repeat << " in training: " << res.train_rows << " training rows)\n";
+
+  return prepared;
+}
+
+TrainResult run_training(const TrainConfig& cfg, std::ostream& log) {
+  PreparedData prepared = prepare_data(cfg, log);
+  TrainResult res = std::move(prepared.res);
+  const std::vector<std::size_t>& in_idx = prepared.in_idx;
+  auto unit_of = [&](std::size_t k) { return prepared.unit[k]; };
+  const std::size_t nc = cfg.candidates.size(), no = cfg.outputs.size(), d = in_idx.size();
+  const Eigen::MatrixXd &Xtr = prepared.Xtr, &Ytr = prepared.Ytr, &Xva = prepared.Xva, &Yva = prepared.Yva;
+  const Eigen::MatrixXd &Xte = prepared.Xte, &Yte = prepared.Yte;
+
+  const ZScore zin = fit_zscore(Xtr, res.inputs, "input");
+  const ZScore zout = fit_zscore(Ytr, cfg.outputs, "output");
+
+  std::vector<std::size_t> sizes{d};
+  sizes.insert(sizes.end(), cfg.hidden.begin(), cfg.hidden.end());
+  sizes.push_back(no);
+  Mlp net = Mlp::zeros(sizes, Activation::Relu, cfg.output_activation);
+  Rng init_rng(cfg.opts.seed, RngStream::Init);
+  init_like_pytorch(net, init_rng);
+
+  std::string arch;
+  for (auto s : sizes) arch += (arch.empty() ? "" : "-") + std::to_string(s);
+  log << "train: " << arch << " ReLU (output " << nn::to_string(cfg.output_activation) << "), " << cfg.opts.epochs
+      << " epochs, batch " << cfg.opts.batch << ", " << optimizer_text(cfg.opts) << ", lr x" << cfg.opts.lr_gamma << " every " << cfg.opts.lr_step << " epochs, seed " << cfg.opts.seed << '\n';
+  const auto t0 = std::chrono::steady_clock::now();
+  ProgressFn progress;
+  if (cfg.verbose)
+    progress = [&](const EpochStats& s) {
+      const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      const double eta = el / static_cast<double>(s.epoch) * static_cast<double>(cfg.opts.epochs - s.epoch);
+      log << "epoch " << s.epoch << "/" << cfg.opts.epochs << "  lr " << fmt("%.3g", s.lr) << "  train "
+          << fmt("%.6f", s.train_loss) << "  val " << fmt("%.6f", s.val_loss) << "  (" << fmt("%.2f", s.seconds)
+          << " s, ETA " << fmt("%.0f", eta) << " s)\n"
+          << std::flush;
+    };
+  res.history = train(net, apply_zscore(Xtr, zin), apply_zscore(Ytr, zout), apply_zscore(Xva, zin),
+                      apply_zscore(Yva, zout), cfg.opts, progress);
+
+  // The weights file.
+  nn::NetworkWeights w;
+  net.to_weights(w);
+  for (std::size_t k = 0; k < d; ++k) {
+    // The training rows' range per input: EmissionsNN warns when a closed loop leaves it (extrapolation).
+    const auto row = Xtr.row(static_cast<Eigen::Index>(k));
+    w.inputs.push_back({res.inputs[k], unit_of(in_idx[k]), zin.mean[k], zin.std[k], true, row.minCoeff(), row.maxCoeff()});
+  }
+  for (std::size_t o = 0; o < no; ++o) w.outputs.push_back({cfg.outputs[o], unit_of(nc + o), zout.mean[o], zout.std[o]});
+  auto prov = [&](const std::string& k, const std::string& v) { w.provenance.emplace_back(k, v); };
+  prov("tool", "dieselmpc train (format " + std::to_string(nn::kWeightsFormatVersion) + ")");
+  if (!cfg.command_line.empty()) prov("command", cfg.command_line);
+  prov("seed", std::to_string(cfg.opts.seed));
+  prov("dataset_steady_state", cfg.steady_csv.filename().string() + " rows " + std::to_string(res.ss_rows) + " crc32 " + file_crc(cfg.steady_csv));
+  prov("dataset_transient", cfg.transient_csv.filename().string() + " rows " + std::to_string(res.ts_rows) + " crc32 " + file_crc(cfg.transient_csv));
+  prov("selection", "min over datasets of max |xcov| >= " + fmt("%g", cfg.xcov_threshold) + "; inputs " + res.inputs_basis +
+                        "; dropped " + (res.selection.dropped.empty() ? "none" : join(res.selection.dropped)));
+  prov("outliers", "mahalanobis epsilon " + fmt("%.6g", res.epsilon) + " removed " + std::to_string(res.ts_removed));
+  prov("split", "train/val/test transient " + std::to_string(res.ts_split.train) + "/" + std::to_string(res.ts_split.val) + "/" +
+                    std::to_string(res.ts_split.test) + " steady " + std::to_string(res.ss_split.train) + "/" +
+                    std::to_string(res.ss_split.val) + "/" + std::to_string(res.ss_split.test) + " ss_repeat " + std::to_string(cfg.ss_repeat));
+  prov("optimizer", std::string(to_string(cfg.opts.optimizer)) + " lr " + fmt("%g", cfg.opts.lr) +
+                        (cfg.opts.optimizer == Optimizer::Adam
+                             ? " betas " + fmt("%g", cfg.opts.adam_beta1) + "," + fmt("%g", cfg.opts.adam_beta2) + " eps " + fmt("%g", cfg.opts.adam_eps)
+                             : " momentum " + fmt("%g", cfg.opts.momentum)) +
+                        " steplr " +
+                        std::to_string(cfg.opts.lr_step) + " gamma " + fmt("%g", cfg.opts.lr_gamma) + " batch " +
+                        std::to_string(cfg.opts.batch) + " epochs " + std::to_string(cfg.opts.epochs) + " loss mse");
+  if (!res.history.empty())
+    prov("final_loss", "train " + fmt("%.6g", res.history.back().train_loss) + " val " + fmt("%.6g", res.history.back().val_loss));
+
+  std::filesystem::create_directories(cfg.out_dir);
+  res.weights = cfg.weights.empty() ? cfg.out_dir / "emissions_nn.weights" : cfg.weights;
+  if (res.weights.has_parent_path()) std::filesystem::create_directories(res.weights.parent_path());
+  nn::write_weights(res.weights, w);
+  log << "train: wrote " << res.weights.string() << '\n';
+
+  // Test-split metrics from the file just written, through the inference library the FMU uses.
+  nn::MlpInference inf = nn::MlpInference::from_file(res.weights);
+  const std::size_t n_test_ts = prepared.n_test_transient;
+  std::vector<std::vector<double>> meas(no), pred(no);
+  std::vector<double> x(d), y(no);
+  for (Eigen::Index i = 0; i < Xte.cols(); ++i) {
+    for (std::size_t k = 0; k < d; ++k) x[k] = Xte(k, i);
+    inf.predict(x, y);
+    for (std::size_t o = 0; o < no; ++o) {
+      meas[o].push_back(Yte(o, i));
+      pred[o].push_back(y[o]);
+    }
+  }
+  for (const char* subset : {"transient", "steady state", "all"}) {
+    const std::size_t a = std::string(subset) == "steady state" ? n_test_ts : 0;
+    const std::size_t b = std::string(subset) == "transient" ? n_test_ts : meas[0].size();
+    for (std::size_t o = 0; o < no; ++o) {
+      MetricsRow r{subset, cfg.outputs[o], unit_of(nc + o), {}};
+      r.m = error_metrics(std::span(meas[o]).subspan(a, b - a), std::span(pred[o]).subspan(a, b - a));
+      res.metrics.push_back(r);
+    }
+  }
+
+  // Files of the report.
+  res.metrics_csv = cfg.out_dir / "metrics.csv";
+  res.history_csv = cfg.out_dir / "history.csv";
+  res.predictions_csv = cfg.out_dir / "test_predictions.csv";
+  res.xcov_csv = cfg.out_dir / "xcov.csv";
+  res.plot_svg = cfg.out_dir / "pred_vs_meas.svg";
+  res.report_md = cfg.out_dir / "report.md";
+  write_text(res.metrics_csv, metrics_csv(res.metrics));
+  {
+    std::string s = "epoch,lr,train_loss,val_loss,seconds\n";
+    for (const auto& h : res.history)
+      s += std::to_string(h.epoch) + "," + fmt("%.6g", h.lr) + "," + fmt("%.8g", h.train_loss) + "," +
+           fmt("%.8g", h.val_loss) + "," + fmt("%.4f", h.seconds) + "\n";
+    write_text(res.history_csv, s);
+  }
+  {
+    std::string s = "subset";
+    for (const auto& o : cfg.outputs) s += "," + o + "_measured," + o + "_predicted";
+    s += "\n";
+    for (std::size_t i = 0; i < meas[0].size(); ++i) {
+      s += i < n_test_ts ? "transient" : "steady_state";
+      for (std::size_t o = 0; o < no; ++o) {
+        s += ',';
+        s += csv::format_number(meas[o][i]);
+        s += ',';
+        s += csv::format_number(pred[o][i]);
+      }
+      s += "\n";
+    }
+    write_text(res.predictions_csv, s);
+  }
+  std::string xcov_md;
+  {
+    std::string s = "candidate";
+    xcov_md = "| candidate |";
+    std::string sep = "|---|";
+    for (const auto& ds : res.xcov.datasets)
+      for (const auto& o : cfg.outputs) {
+        s += ",\"" + ds + " " + o + "\"";
+        xcov_md += " " + ds + " " + o + " |";
+        sep += "---:|";
+      }
+    s += ",score,kept\n";
+    xcov_md += " score | kept |\n" + sep + "---:|---|\n";
+    for (std::size_t c = 0; c < nc; ++c) {
+      const bool kept = std::find(res.inputs.begin(), res.inputs.end(), cfg.candidates[c]) != res.inputs.end();
+      s += cfg.candidates[c];
+      xcov_md += "| " + cfg.candidates[c] + " [" + unit_of(c) + "] |";
+      for (std::size_t ds = 0; ds < res.xcov.value.size(); ++ds)
+        for (std::size_t o = 0; o < no; ++o) {
+          // Appended piecewise: GCC 12 warns falsely (-Wrestrict, PR 105329) on "," + std::string.
+          s += ',';
+          s += fmt("%.4g", res.xcov.value[ds][c][o]);
+          xcov_md += ' ';
+          xcov_md += fmt("%.2f", res.xcov.value[ds][c][o]);
+          xcov_md += " |";
+        }
+      s += "," + fmt("%.4g", res.selection.score[c]) + "," + (kept ? "yes" : "no") + "\n";
+      xcov_md += " " + fmt("%.3f", res.selection.score[c]) + " | " + (kept ? "yes" : "**no**") + " |\n";
+    }
+    write_text(res.xcov_csv, s);
+  }
+  {
+    // Predicted vs measured, one square panel per output: transient as dots, steady state as crosses, y = x.
+    plot::Figure fig;
+    fig.title = "EmissionsNN: predicted vs measured (" + arch + ")";
+    fig.arrangement = plot::Arrangement::SideBySide;
+    for (std::size_t o = 0; o < no; ++o) {
+      plot::Panel p;
+      p.title = cfg.outputs[o] + " - test split";
+      p.x_label = "measured " + cfg.outputs[o] + " [" + unit_of(nc + o) + "]";
+      p.y_label = "predicted " + cfg.outputs[o] + " [" + unit_of(nc + o) + "]";
+      p.equal_axes = true;
+      p.identity_line = true;
+      plot::Series ts, ss;
+      ts.label = "transient";
+      ss.label = "steady state";
+      for (auto* s : {&ts, &ss}) s->line = false;
+      ts.marker = plot::Marker::Dot;
+      ts.marker_px = 3;
+      ss.marker = plot::Marker::Cross;
+      ss.marker_px = 7;
+      for (std::size_t i = 0; i < meas[o].size(); ++i) {
+        auto& s = i < n_test_ts ? ts : ss;
+        s.t.push_back(meas[o][i]);
+        s.y.push_back(pred[o][i]);
+      }
+      for (auto* s : {&ts, &ss})
+        if (!s->t.empty()) p.series.push_back(std::move(*s));
+      if (!p.series.empty()) fig.panels.push_back(std::move(p));
+    }
+    if (!fig.panels.empty()) plot::save_svg(fig, res.plot_svg);
+  }
+  {
+    std::ostringstream md;
+    md << "# EmissionsNN training report\n\n";
+    if (!cfg.command_line.empty()) md << "Command: `" << cfg.command_line << "`\n\n";
+    md << "- steady-state data: `" << cfg.steady_csv.string() << "` (" << res.ss_rows << " rows)\n"
+       << "- transient data: `" << cfg.transient_csv.string() << "` (" << res.ts_rows << " rows)\n"
+       << "- network: " << arch << ", hidden ReLU, output " << nn::to_string(cfg.output_activation) << ", "
+       << w.parameter_count() << " parameters; weights: `" << res.weights.string() << "`\n"
+       << "- seed " << cfg.opts.seed << "; " << cfg.opts.epochs << " epochs, batch " << cfg.opts.batch << ", "
+       << optimizer_text(cfg.opts) << ", StepLR " << cfg.opts.lr_step << " x" << cfg.opts.lr_gamma << "\n\n";
+    md << "## Normalised zero-lag cross-covariance (paper Table 1)\n\n" << xcov_md << "\n";
+    md << "Selection rule: keep a candidate when in every dataset its largest |r| over the outputs is at least "
+       << cfg.xcov_threshold << " (score = that minimum). Inputs: " << join(res.inputs, ", ") << " (" << res.inputs_basis << ").\n\n";
+    md << "## Data\n\n- Mahalanobis outlier removal of transient points against the steady-state inputs, epsilon = "
+       << fmt("%.4g", res.epsilon) << (cfg.epsilon ? "" : (" (sqrt of the chi-square " + fmt("%g", cfg.outlier_quantile) + " quantile, " + std::to_string(d) + " dof)"))
+       << ": removed " << res.ts_removed << " of " << res.ts_rows << ".\n"
+       << "- Split (train/val/test) on unique points, per dataset: transient " << res.ts_split.train << "/" << res.ts_split.val << "/"
+       << res.ts_split.test << ", steady state " << res.ss_split.train << "/" << res.ss_split.val << "/" << res.ss_split.test
+       << "; steady-state training points repeated x" << cfg.ss_repeat << " -> " << res.train_rows << " training rows.\n\n";
+    md << "## Training\n\n| epoch | lr | train loss | val loss |\n|---:|---:|---:|---:|\n";
+    const std::size_t every = std::max<std::size_t>(1, res.history.size() / 10);
+    for (std::size_t i = 0; i < res.history.size(); ++i)
+      if (i == 0 || (i + 1) % every == 0 || i + 1 == res.history.size())
+        md << "| " << res.history[i].epoch << " | " << fmt("%.3g", res.history[i].lr) << " | " << fmt("%.6f", res.history[i].train_loss)
+           << " | " << fmt("%.6f", res.history[i].val_loss) << " |\n";
+    double secs = 0.0;
+    for (const auto& h : res.history) secs += h.seconds;
+    md << "\nLosses are MSE in normalised (z-scored) output space. Training time " << fmt("%.1f", secs) << " s ("
+       << fmt("%.3f", res.history.empty() ? 0.0 : secs / res.history.size()) << " s/epoch).\n\n";
+    md << "## Test-split errors (physical units, evaluated from the weights file)\n\n" << metrics_markdown(res.metrics)
+       << "\nThe paper reports mean errors of 49.8 ppm (transient) and 129.8 ppm (steady state) for NOx and 0.45 % / 5.7 % for soot"
+          " on its dynamometer data.\n\n![predicted vs measured](pred_vs_meas.svg)\n";
+    write_text(res.report_md, md.str());
+  }
+  log << "train: report " << res.report_md.string() << '\n';
+  for (const auto& r : res.metrics)
+    if (r.subset != "all")
+      log << "  test " << r.subset << " " << r.output << ": MAE " << fmt("%.4g", r.m.mae) << " " << r.unit << ", RMSE "
+          << fmt("%.4g", r.m.rmse) << ", R2 " << fmt("%.4f", r.m.r2) << " (n=" << r.m.n << ")\n";
+  return res;
+}
+
+}  // namespace dieselmpc::train
