@@ -3,7 +3,7 @@
 //   full_load_curve.csv       FullLoadCurve       M_max(N_e), motoring torque, power, full-load fuel
 //   torque_fuel_map.csv       TorqueFuelMap       M_e(N_e, w_inj) at the baseline actuator positions, inverse
 //   baseline_calibration.csv  BaselineCalibration u_egr, u_vgt, p_im_trg, chi_egr_trg on the (N_e, w_inj) grid
-// Files are CSV (master/common/csv_table.hpp layout: '#' header lines naming the command, version, grid and
+// Files are CSV (lib/csv layout: '#' header lines naming the command, version, grid and
 // limits; a name row; a unit row; numeric rows). Look-ups interpolate (bilinearly on grids, linearly on the
 // curve) and clamp at the edges, never extrapolate. Every load error is a TableError naming file:line.
 // Library: target dmpc_calibration. Everything here is immutable after load and safe to share across threads.

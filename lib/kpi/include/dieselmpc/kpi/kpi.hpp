@@ -109,7 +109,7 @@ struct DriveKpi {
 DriveKpi drive_kpi(std::span<const double> t_s, std::span<const double> M_requested_Nm,
                    std::span<const double> M_delivered_Nm, std::span<const double> limiter_active, Window window = {});
 
-// From a results CSV (master/common/csv_table.hpp) by column names.
+// From a results CSV (lib/csv) by column names.
 EmissionsKpi emissions_kpi(const csv::Table& results, const std::string& time_column, const std::string& NOx_column,
                            const std::string& soot_column, const EmissionsOptions& options = {});
 TrackingKpi tracking_kpi(const csv::Table& results, const std::string& time_column, const std::string& target_column,

@@ -1,4 +1,4 @@
-// The calibration's tables (master/calibrate/tables.hpp, written by `dieselmpc calibrate`) as the
+// The calibration's tables (lib/calibration: dieselmpc/calibration/tables.hpp, written by `dieselmpc calibrate`) as the
 // EngineCurves and FuelMap the denormalization uses. Header-only; link dmpc_calibration.
 #pragma once
 

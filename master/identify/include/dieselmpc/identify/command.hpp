@@ -9,7 +9,7 @@
 
 namespace dieselmpc::identify {
 
-// Loads the baseline from a calibration folder (baseline_calibration.csv, master/calibrate/tables.hpp) when it
+// Loads the baseline from a calibration folder (baseline_calibration.csv, lib/calibration: dieselmpc/calibration/tables.hpp) when it
 // exists; otherwise the provisional baseline. `speeds`/`fuels`, when
 // non-empty, replace the grid (positions interpolated bilinearly from the calibration, clamped).
 Baseline load_baseline(const std::string& calibration_dir, const std::vector<double>& speeds,
