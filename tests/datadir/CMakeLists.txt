@@ -2,6 +2,5 @@
 # no build path in the shipped binaries (the command and the product FMUs).
 add_executable(test_datadir test_datadir.cpp)
 target_link_libraries(test_datadir PRIVATE dieselmpc::datadir dieselmpc::test_paths GTest::gtest_main)
-target_compile_definitions(test_datadir PRIVATE DMPC_TEST_DIESELMPC_EXE="$<TARGET_FILE:dieselmpc>")
 add_dependencies(test_datadir dieselmpc)
 gtest_discover_tests(test_datadir TEST_PREFIX "datadir.")

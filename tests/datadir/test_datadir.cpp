@@ -71,7 +71,7 @@ TEST(DataDir, EnvironmentOverridesAndATypoIsAnError) {
 TEST(DataDir, NoBuildPathInShippedBinaries) {
   const fs::path scratch = fs::temp_directory_path() / ("dmpc_rodata_" + std::to_string(::getpid()));
   fs::create_directories(scratch);
-  std::vector<fs::path> binaries{DMPC_TEST_DIESELMPC_EXE};
+  std::vector<fs::path> binaries{DMPC_TEST_CLI};
   for (const char* unit : {"DieselAirpath", "EmissionsPhysics", "EmissionsNN", "HierarchicalMPC"})
     binaries.push_back(fs::path(DMPC_TEST_FMU_DIR) / unit / "binaries" / "linux64" / (std::string(unit) + ".so"));
   for (const fs::path& bin : binaries) {

@@ -6,7 +6,6 @@ if(TARGET dmpc_dyno AND TARGET DieselAirpath_fmu AND TARGET EmissionsPhysics_fmu
   target_compile_definitions(test_dyno PRIVATE
     DYNO_TEST_SSD="${CMAKE_SOURCE_DIR}/resources/dyno/test_cell.ssd"
     DYNO_TEST_FMU_DIR="${CMAKE_BINARY_DIR}/fmus"
-    DYNO_TEST_CLI="$<TARGET_FILE:dieselmpc>"
     DYNO_TEST_SHIPPED_DIR="${CMAKE_SOURCE_DIR}/resources/dyno"
     DYNO_TEST_CALIBRATION_DIR="${CMAKE_SOURCE_DIR}/resources/calibration")
   add_dependencies(test_dyno DieselAirpath_fmu EmissionsPhysics_fmu dieselmpc)

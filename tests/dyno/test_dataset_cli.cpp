@@ -9,6 +9,7 @@
 
 #include "dieselmpc/csv/csv_table.hpp"
 #include "dieselmpc/dyno/dataset.hpp"
+#include "dieselmpc/test_paths.hpp"
 #include "dyno_test_support.hpp"
 
 namespace csv = dieselmpc::csv;
@@ -17,7 +18,7 @@ using namespace dieselmpc::dyno;
 namespace {
 int run(const std::string& args, std::string& output) {
   output.clear();
-  std::FILE* p = ::popen((std::string(DYNO_TEST_CLI) + " dyno " + args + " 2>&1").c_str(), "r");
+  std::FILE* p = ::popen((std::string(DMPC_TEST_CLI) + " dyno " + args + " 2>&1").c_str(), "r");
   if (!p) return -1;
   std::array<char, 4096> buf;
   std::size_t n;

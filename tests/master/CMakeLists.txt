@@ -18,7 +18,7 @@ gtest_discover_tests(test_master TEST_PREFIX "master.")
 
 add_executable(test_master_cli test_cli.cpp)
 target_link_libraries(test_master_cli PRIVATE dieselmpc::csv dmpc_master_testkit GTest::gtest_main)
-target_compile_definitions(test_master_cli PRIVATE DMPC_CLI="$<TARGET_FILE:dieselmpc>")
+target_link_libraries(test_master_cli PRIVATE dieselmpc::test_paths)
 add_dependencies(test_master_cli dieselmpc)
 gtest_discover_tests(test_master_cli TEST_PREFIX "master.")
 

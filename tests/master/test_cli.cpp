@@ -14,7 +14,7 @@ using namespace dmpc_test;
 
 namespace {
 
-std::string cli() { return DMPC_CLI; }
+std::string cli() { return DMPC_TEST_CLI; }
 
 struct Result {
   int status;

@@ -6,7 +6,5 @@ if(NOT TARGET dmpc_paper)
 endif()
 add_executable(test_paper paper_testkit.cpp test_plan.cpp test_study_e2e.cpp test_failures.cpp)
 target_link_libraries(test_paper PRIVATE dmpc_paper dieselmpc::test_support dieselmpc::test_paths GTest::gtest_main)
-target_compile_definitions(test_paper PRIVATE
-  DMPC_CLI="$<TARGET_FILE:dieselmpc>")
 add_dependencies(test_paper dieselmpc DieselAirpath_fmu EmissionsNN_fmu EmissionsPhysics_fmu HierarchicalMPC_fmu dmpc_fixture_fmus)
 gtest_discover_tests(test_paper TEST_PREFIX "paper." PROPERTIES TIMEOUT 300)

@@ -24,7 +24,7 @@ dieselmpc::paper::StudyOptions shipped_options(const fs::path& out) {
 }
 
 int run_cli(const std::string& args, std::string& output) {
-  const std::string cmd = std::string(DMPC_CLI) + " " + args + " 2>&1";
+  const std::string cmd = std::string(DMPC_TEST_CLI) + " " + args + " 2>&1";
   FILE* p = popen(cmd.c_str(), "r");
   if (!p) throw std::runtime_error("popen failed: " + cmd);
   std::array<char, 4096> buf;

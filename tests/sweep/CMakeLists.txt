@@ -7,8 +7,6 @@ if(NOT TARGET dmpc_sweep)
 endif()
 add_executable(test_sweep test_spec.cpp test_pareto.cpp test_results.cpp test_sweep_e2e.cpp)
 target_link_libraries(test_sweep PRIVATE dmpc_sweep dieselmpc::test_support dieselmpc::test_paths GTest::gtest_main)
-target_compile_definitions(test_sweep PRIVATE
-  DMPC_CLI="$<TARGET_FILE:dieselmpc>")
 add_dependencies(test_sweep dieselmpc DieselAirpath_fmu EmissionsNN_fmu EmissionsPhysics_fmu HierarchicalMPC_fmu)
 gtest_discover_tests(test_sweep TEST_PREFIX "sweep." PROPERTIES TIMEOUT 300)
 

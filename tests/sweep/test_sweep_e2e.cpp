@@ -31,7 +31,7 @@ struct Scratch : test_support::Scratch {
 };
 
 int cli(const std::string& args, std::string& out) {
-  const std::string cmd = std::string("'") + DMPC_CLI + "' " + args + " 2>&1";
+  const std::string cmd = std::string("'") + DMPC_TEST_CLI + "' " + args + " 2>&1";
   FILE* p = popen(cmd.c_str(), "r");
   if (!p) return -1;
   std::array<char, 4096> buf{};

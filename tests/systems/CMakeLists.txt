@@ -25,7 +25,6 @@ if(TARGET dmpc_master AND TARGET HierarchicalMPC_fmu AND TARGET DieselAirpath_fm
   target_link_libraries(systems_closed_loop_tests PRIVATE dieselmpc::test_paths)
   add_dependencies(systems_closed_loop_tests HierarchicalMPC_fmu DieselAirpath_fmu EmissionsNN_fmu EmissionsPhysics_fmu)
   # the strict importer also runs the loop with the second plant (tests/vendor_plant) swapped in
-  target_compile_definitions(systems_closed_loop_tests PRIVATE DMPC_VENDOR_FMU="${CMAKE_BINARY_DIR}/tests/vendor_plant/VendorEngine.fmu")
   add_dependencies(systems_closed_loop_tests dmpc_vendor_engine_fmu)
   gtest_discover_tests(systems_closed_loop_tests TEST_PREFIX "systems." DISCOVERY_TIMEOUT 60)
 endif()

@@ -200,10 +200,9 @@ TEST(StrictImporter, RunsTheClosedLoopAtStepsAToolPicks) {
   }
 }
 
-#ifdef DMPC_VENDOR_FMU
 // The same for the loop with the second plant (tests/vendor_plant, a vendor-style FMU in plain C) swapped in.
 TEST(StrictImporter, TheLoopWithTheVendorPlantHasNoAlgebraicLoopAndRunsAtStepsAToolPicks) {
-  Loop loop(DMPC_VENDOR_FMU);
+  Loop loop(DMPC_TEST_VENDOR_FMU);
   for (bool init : {false, true}) {
     const Order o = dependency_order(loop, init);
     EXPECT_TRUE(o.cycle.empty()) << (init ? "InitialUnknowns" : "Outputs") << ": algebraic loop " << o.cycle;
@@ -219,6 +218,5 @@ TEST(StrictImporter, TheLoopWithTheVendorPlantHasNoAlgebraicLoopAndRunsAtStepsAT
     EXPECT_LE(u_egr, 100.0);
   }
 }
-#endif
 
 }  // namespace

@@ -43,27 +43,22 @@ endif()
 # The engine's own tests through the master's importer: steady states over the range, no NaN, bad input.
 add_executable(vendor_plant_tests test_vendor_engine.cpp)
 target_link_libraries(vendor_plant_tests PRIVATE dmpc_master GTest::gtest_main dieselmpc::test_paths)
-target_compile_definitions(vendor_plant_tests PRIVATE DMPC_VENDOR_FMU="${DMPC_VENDOR_FMU}")
 add_dependencies(vendor_plant_tests dmpc_vendor_engine_fmu DieselAirpath_fmu)
 gtest_discover_tests(vendor_plant_tests TEST_PREFIX "vendor_plant." DISCOVERY_TIMEOUT 60 PROPERTIES LABELS vendor_plant)
 
 # End to end (issue 14 item 5): `dieselmpc retarget --keep-nn` on this plant and a shortened study, checked for
-# tracking, no idle limit cycle and EMPC-B's NOx. Registered once the retarget step exists (engineer C's branch).
+# tracking, no idle limit cycle and EMPC-B's NOx.
 # One ctest with its own label: `ctest -L vendor_plant_e2e` (≈ 2 min on the loaded 2-core machine).
-if(EXISTS "${PROJECT_SOURCE_DIR}/master/retarget")
-  add_executable(vendor_plant_e2e_tests test_retarget_e2e.cpp)
-  target_link_libraries(vendor_plant_e2e_tests PRIVATE dieselmpc::csv GTest::gtest_main)
-  target_compile_definitions(vendor_plant_e2e_tests PRIVATE DMPC_VENDOR_FMU="${DMPC_VENDOR_FMU}"
-    DMPC_CLI="$<TARGET_FILE:dieselmpc>" DMPC_TEST_FMU_DIR_E2E="${CMAKE_BINARY_DIR}/fmus"
-    DMPC_E2E_WORK_DIR="${CMAKE_CURRENT_BINARY_DIR}/retarget_e2e")
-  add_dependencies(vendor_plant_e2e_tests dmpc_vendor_engine_fmu dieselmpc)
-  set(_acceptance "*NoActuatorLimitCycleAtIdle:*EmpcBLowersCycleNox")
-  add_test(NAME vendor_plant.retarget_e2e COMMAND vendor_plant_e2e_tests --gtest_filter=-${_acceptance})
-  set_tests_properties(vendor_plant.retarget_e2e PROPERTIES LABELS vendor_plant_e2e TIMEOUT 900)
-  # Issue 14's idle and cycle-NOx criteria on this plant. Not met at s5-retarget (EMPC-B: the EGR command
-  # chatters 12 % of the idle time, WHTC NOx +79 % over its first 300 s; docs/vendor_plant.md), so DISABLED:
-  # enable it when `retarget` chooses the airpath MPC's parameters by its rule (issue 14 item 3). Run it now with
-  # `build/tests/vendor_plant/vendor_plant_e2e_tests`.
-  add_test(NAME vendor_plant.retarget_e2e_acceptance COMMAND vendor_plant_e2e_tests --gtest_filter=${_acceptance})
-  set_tests_properties(vendor_plant.retarget_e2e_acceptance PROPERTIES LABELS vendor_plant_e2e TIMEOUT 900 DISABLED TRUE)
-endif()
+add_executable(vendor_plant_e2e_tests test_retarget_e2e.cpp)
+target_link_libraries(vendor_plant_e2e_tests PRIVATE dieselmpc::csv dieselmpc::test_paths GTest::gtest_main)
+target_compile_definitions(vendor_plant_e2e_tests PRIVATE DMPC_E2E_WORK_DIR="${CMAKE_CURRENT_BINARY_DIR}/retarget_e2e")
+add_dependencies(vendor_plant_e2e_tests dmpc_vendor_engine_fmu dieselmpc)
+set(_acceptance "*NoActuatorLimitCycleAtIdle:*EmpcBLowersCycleNox")
+add_test(NAME vendor_plant.retarget_e2e COMMAND vendor_plant_e2e_tests --gtest_filter=-${_acceptance})
+set_tests_properties(vendor_plant.retarget_e2e PROPERTIES LABELS vendor_plant_e2e TIMEOUT 900)
+# Issue 14's idle and cycle-NOx criteria on this plant. Not met at s5-retarget (EMPC-B: the EGR command
+# chatters 12 % of the idle time, WHTC NOx +79 % over its first 300 s; docs/vendor_plant.md), so DISABLED:
+# enable it when `retarget` chooses the airpath MPC's parameters by its rule (issue 14 item 3). Run it now with
+# `build/tests/vendor_plant/vendor_plant_e2e_tests`.
+add_test(NAME vendor_plant.retarget_e2e_acceptance COMMAND vendor_plant_e2e_tests --gtest_filter=${_acceptance})
+set_tests_properties(vendor_plant.retarget_e2e_acceptance PROPERTIES LABELS vendor_plant_e2e TIMEOUT 900 DISABLED TRUE)

@@ -26,6 +26,7 @@
 #include <vector>
 
 #include "dieselmpc/csv/csv_table.hpp"
+#include "dieselmpc/test_paths.hpp"
 
 namespace fs = std::filesystem;
 
@@ -158,11 +159,11 @@ class VendorPlantEndToEnd : public ::testing::Test {
     const fs::path work = DMPC_E2E_WORK_DIR, dir = work / "retarget", out_dir = work / "study";
     fs::remove_all(work);
     fs::create_directories(work);
-    const std::string cli = DMPC_CLI;
+    const std::string cli = DMPC_TEST_CLI;
     std::string out;
     // 1. retarget: calibrate through FMI, identify, tunings, the ready system (coarse grid: a test's time budget)
-    if (run(cli + " retarget --plant " + std::string(DMPC_VENDOR_FMU) + " --out " + dir.string() +
-                " --keep-nn --coarse --threads 2 --quiet --fmu-dir " + std::string(DMPC_TEST_FMU_DIR_E2E),
+    if (run(cli + " retarget --plant " + std::string(DMPC_TEST_VENDOR_FMU) + " --out " + dir.string() +
+                " --keep-nn --coarse --threads 2 --quiet --fmu-dir " + std::string(DMPC_TEST_FMU_DIR),
             out) != 0) {
       r.failure = "retarget failed:\n" + tail(out);
       return r;

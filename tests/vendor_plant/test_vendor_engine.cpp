@@ -19,7 +19,7 @@ namespace ms = dieselmpc::master;
 namespace {
 
 std::shared_ptr<ms::Fmu> vendor() {
-  static std::shared_ptr<ms::Fmu> fmu = ms::Fmu::load(DMPC_VENDOR_FMU);
+  static std::shared_ptr<ms::Fmu> fmu = ms::Fmu::load(DMPC_TEST_VENDOR_FMU);
   return fmu;
 }
 
