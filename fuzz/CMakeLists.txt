@@ -14,7 +14,7 @@ dmpc_fuzz_target(fuzz_csv)
 target_link_libraries(fuzz_csv PRIVATE dieselmpc::csv)
 
 dmpc_fuzz_target(fuzz_elf ${PROJECT_SOURCE_DIR}/master/check/src/elf_reader.cpp)
-target_include_directories(fuzz_elf PRIVATE ${PROJECT_SOURCE_DIR}/master/check/include)
+target_include_directories(fuzz_elf PRIVATE ${PROJECT_SOURCE_DIR}/master/check/include ${PROJECT_SOURCE_DIR}/master/import/include)
 
 dmpc_fuzz_target(fuzz_ssp)
 target_link_libraries(fuzz_ssp PRIVATE dmpc_system)
