@@ -590,6 +590,69 @@ TEST(Empc, WithoutTheLagOptionTheMeasuredAirpathChangesNothing) {
   EXPECT_EQ(qa.lb, qb.lb);
 }
 
+// Issue 12: with free_response_from_model the free response continues the model's own predicted increment, and
+// the measurement sets only the level. Where the plant did what the model predicted, the QP is the paper's bit for
+// bit; a measured soot off the prediction by δ moves every soot row's bound by exactly δ (a level, not a trend the
+// horizon extrapolates), while the paper's measured increment turns the same δ into a growing excursion.
+TEST(Empc, FreeResponseFromTheModelContinuesItsOwnIncrement) {
+  const LpvTable t = reference::synthetic_table();
+  EmpcParameters p;
+  p.soot_limit_enabled = true;
+  p.soot_max_pct = 2.5;
+  EmpcParameters pm = p;
+  pm.free_response_from_model = true;
+  Empc paper(p), model(pm);
+  EmpcInput in = operating_point();
+  in.w_inj_trg_mg = 66;  // a fuel step, so that the plan moves and the model predicts an increment
+  ASSERT_FALSE(paper.step(t, in).fallback);
+  ASSERT_FALSE(model.step(t, in).fallback);
+  ASSERT_EQ(paper.predicted_states(), model.predicted_states()) << "the first sample has no increment in either";
+  EmpcInput as_predicted = in;
+  as_predicted.NOx_ppm = model.predicted_states()(0, 0);
+  as_predicted.soot_pct = model.predicted_states()(0, 1);
+  ASSERT_GT(std::abs(as_predicted.NOx_ppm - in.NOx_ppm), 1e-3) << "the test needs a predicted increment";
+  const QpProblem qp_paper = paper.build(t, as_predicted);
+  const QpProblem qp_model = model.build(t, as_predicted);
+  EXPECT_LT((qp_paper.ub - qp_model.ub).cwiseAbs().maxCoeff(), 1e-9);
+  EXPECT_EQ(qp_paper.f, qp_model.f);
+  EmpcInput off = as_predicted;
+  const double delta = 0.3;
+  off.soot_pct += delta;
+  const QpProblem off_model = model.build(t, off);
+  const QpProblem off_paper = paper.build(t, off);
+  const int N = pm.horizon;
+  for (int r = 0; r < N; ++r) {
+    EXPECT_NEAR(qp_model.ub[r] - off_model.ub[r], delta, 1e-9) << "soot row " << r;
+  }
+  EXPECT_GT(qp_paper.ub[N - 1] - off_paper.ub[N - 1], 1.5 * delta) << "the paper's extrapolates the increment";
+}
+
+// The soot limit's fuel authority: released on the plan's need alone (soot_fuel_release_on_prediction), or only
+// while the measured soot is also above the tightened limit.
+TEST(Empc, SootFuelAuthorityReleasedOnThePredictionAlone) {
+  const LpvTable t = reference::synthetic_table();
+  EmpcParameters p;
+  p.soot_limit_enabled = true;
+  p.soot_fuel_min_fraction = 0.65;
+  EmpcInput in = operating_point();
+  p.soot_max_pct = in.soot_pct + 0.05;  // the measured soot stays below the limit
+  EmpcParameters pr = p;
+  pr.soot_fuel_release_on_prediction = true;
+  Empc measured(p), predicted(pr);
+  ASSERT_FALSE(measured.step(t, in).fallback);
+  ASSERT_FALSE(predicted.step(t, in).fallback);
+  EmpcInput tip_in = in;  // the demand steps up: the plan's fuel rise predicts soot above the limit
+  tip_in.w_inj_trg_mg = 1.5 * in.w_inj_trg_mg;
+  const EmpcOutput om = measured.step(t, tip_in);
+  const EmpcOutput op = predicted.step(t, tip_in);
+  ASSERT_EQ(om.status, QpStatus::Optimal);
+  ASSERT_EQ(op.status, QpStatus::Optimal);
+  ASSERT_GT(om.soot_slack_pct, 1e-3) << "the test needs a plan that needs slack within the paper's bound";
+  EXPECT_GE(om.w_inj_adj_mg, p.fuel_min_fraction * tip_in.w_inj_trg_mg - 1e-6) << "not released: measured soot below";
+  EXPECT_LT(op.w_inj_adj_mg, p.fuel_min_fraction * tip_in.w_inj_trg_mg - 1e-3) << "released on the prediction";
+  EXPECT_GE(op.w_inj_adj_mg, pr.soot_fuel_min_fraction * tip_in.w_inj_trg_mg - 1e-6);
+}
+
 // The soot rows are tightened by soot_margin_rms × the LPV soot model's one-step RMS residual at ρ_k (the fit
 // report times σ_soot, bilinear between grid points); everything else stays.
 TEST(Empc, SootMarginTightensTheSootRowsByTheModelsOwnResidual) {

@@ -92,6 +92,7 @@ Empc::Empc(EmpcParameters parameters) : p_(std::move(parameters)) {
 void Empc::reset() {
   initialised_ = false;
   have_warm_ = false;
+  have_model_next_ = false;
 }
 
 void Empc::condense(const EmissionsLpvModel& m, const AirpathLpvModel& air, const EmpcInput& in, int airpath_steps) {
@@ -100,6 +101,8 @@ void Empc::condense(const EmissionsLpvModel& m, const AirpathLpvModel& air, cons
   const Eigen::Vector2d& sx = m.sigma_x;
   const Eigen::Vector2d xk(in.NOx_ppm, in.soot_pct);
   dx0_ = (xk - x_prev_).cwiseQuotient(sx);  // Δx_0 = x̃_k − x̃_{k−1} (x_ss cancels at fixed ρ)
+  if (p_.free_response_from_model)  // the model's own increment, not the plant's (0 until a solve predicted one)
+    dx0_ = have_model_next_ ? Eigen::Vector2d((x_model_next_ - x_prev_).cwiseQuotient(sx)) : Eigen::Vector2d::Zero();
   Qsum_[0].setIdentity();
   for (int q = 1; q <= N; ++q) Qsum_[q] = Eigen::Matrix2d::Identity() + m.A * Qsum_[q - 1];
   for (int q = 0; q < N; ++q) QB_[q] = sx.asDiagonal() * (Qsum_[q] * m.B);
@@ -318,6 +321,7 @@ EmpcOutput Empc::step(const LpvTable& table, const EmpcInput& in) {
       }
     }
     have_warm_ = false;
+    have_model_next_ = false;
     out.solve_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     return out;
   };
@@ -333,6 +337,7 @@ EmpcOutput Empc::step(const LpvTable& table, const EmpcInput& in) {
     u_prev_ << in.p_im_trg_kPa, in.chi_egr_trg_pct, in.w_inj_trg_mg;
     initialised_ = true;
     have_warm_ = false;
+    have_model_next_ = false;
   }
   const EmissionsLpvModel m = table.emissions_at(in.N_e_rpm, in.w_inj_trg_mg);
   soot_rms_pct_ = soot_rms_at(table, in.N_e_rpm, in.w_inj_trg_mg);
@@ -352,7 +357,8 @@ EmpcOutput Empc::step(const LpvTable& table, const EmpcInput& in) {
   constexpr double kSlackUsed_pct = 1e-3;
   const double tightened_limit = p_.soot_max_pct - (p_.soot_margin_rms > 0 ? p_.soot_margin_rms * soot_rms_pct_ : 0.0);
   if (res->ok() && p_.soot_limit_enabled && p_.soot_fuel_min_fraction < p_.fuel_min_fraction &&
-      in.soot_pct > tightened_limit && solver_.x().tail(N).maxCoeff() > kSlackUsed_pct) {
+      (p_.soot_fuel_release_on_prediction || in.soot_pct > tightened_limit) &&
+      solver_.x().tail(N).maxCoeff() > kSlackUsed_pct) {
     const int first_iterations = res->iterations;
     fuel_floor_ = p_.soot_fuel_min_fraction;
     for (int j = 0; j < N; ++j) qp_.lb[N + j] = fuel_floor_ * in.w_inj_trg_mg - u_prev_[2];
@@ -380,11 +386,13 @@ EmpcOutput Empc::step(const LpvTable& table, const EmpcInput& in) {
   out.soot_slack_pct = eps_plan_.maxCoeff();
   u_prev_ = U_plan_.row(0).transpose();
   x_prev_ << in.NOx_ppm, in.soot_pct;
+  x_model_next_ = X_pred_.row(0).transpose();
+  have_model_next_ = true;
   out.solve_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return out;
 }
 
-int Empc::state_size() const { return 7 + (8 + kRowGroups) * p_.horizon; }
+int Empc::state_size() const { return 10 + (8 + kRowGroups) * p_.horizon; }
 
 void Empc::save_state(double* o) const {
   const int n = 4 * p_.horizon;
@@ -392,6 +400,8 @@ void Empc::save_state(double* o) const {
   *o++ = x_prev_[0]; *o++ = x_prev_[1];
   *o++ = u_prev_[0]; *o++ = u_prev_[1]; *o++ = u_prev_[2];
   *o++ = have_warm_ ? 1.0 : 0.0;
+  *o++ = have_model_next_ ? 1.0 : 0.0;
+  *o++ = x_model_next_[0]; *o++ = x_model_next_[1];
   for (int i = 0; i < n; ++i) *o++ = warm_z_[i];
   for (Eigen::Index i = 0; i < warm_lambda_.size(); ++i) *o++ = warm_lambda_[i];
   for (int i = 0; i < n; ++i) *o++ = warm_mu_[i];
@@ -403,6 +413,8 @@ void Empc::restore_state(const double* s) {
   x_prev_[0] = *s++; x_prev_[1] = *s++;
   u_prev_[0] = *s++; u_prev_[1] = *s++; u_prev_[2] = *s++;
   have_warm_ = *s++ != 0.0;
+  have_model_next_ = *s++ != 0.0;
+  x_model_next_[0] = *s++; x_model_next_[1] = *s++;
   for (int i = 0; i < n; ++i) warm_z_[i] = *s++;
   for (Eigen::Index i = 0; i < warm_lambda_.size(); ++i) warm_lambda_[i] = *s++;
   for (int i = 0; i < n; ++i) warm_mu_[i] = *s++;

@@ -76,6 +76,12 @@ class HierarchicalMpcUnit final : public Unit {
     parameter(d, "predict_airpath_lag", parameters_.empc.predict_airpath_lag)
         .description("EMPC predicts the emissions from the actual p_im, chi_egr approaching its targets with the "
                      "airpath model's poles (false: the paper's reading, actual = target at once)");
+    parameter(d, "free_response_from_model", parameters_.empc.free_response_from_model)
+        .description("EMPC free response from the model's own predicted increment (false: the paper's, the measured "
+                     "increment of NOx and soot extrapolated over the horizon)");
+    parameter(d, "soot_fuel_release_on_prediction", parameters_.empc.soot_fuel_release_on_prediction)
+        .description("the soot limit's fuel authority is released whenever the plan needs soot slack (false: only "
+                     "while the measured soot is also above the tightened limit)");
     parameter(d, "N_empc", parameters_.empc.horizon).min(1).max(200).description("EMPC horizon (samples)");
     parameter(d, "Ts_empc", parameters_.empc.sample_time_s).unit("s").min(1e-4)
         .description("EMPC sample time (must equal the LPV table's emissions sample time)");

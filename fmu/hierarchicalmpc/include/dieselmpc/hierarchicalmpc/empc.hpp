@@ -76,6 +76,16 @@ struct EmpcParameters {
   // RMS residual at ρ_k (% opacity, the identification's fit report). 0: the paper's limit as it is. A
   // constraint placed exactly at the limit puts the measured soot on both sides of it under model error.
   double soot_margin_rms = 0.0;
+  // Free response from the model's own increment (issue 12). false: the paper's Δx₀ = x̃_k − x̃_{k−1}, the
+  // measured increment, extrapolated over the horizon by (Q_j − I)Δx₀. true: Δx₀ is the increment the model
+  // itself predicted for this sample at the last one (its x̂_k − x_{k−1}, with the move then applied); the
+  // measurement still sets the level x_k. The NN answers a target move within one sample and with other gains
+  // than the LPV model, and the model's large off-diagonal Ã turned that measured increment into a predicted
+  // soot excursion the soot rows then acted on: a loop through the plant (docs/hierarchicalmpc.md 9.10).
+  bool free_response_from_model = false;
+  // When the soot limit's fuel authority is released. false: the plan within the paper's bound needs slack *and*
+  // the measured soot is above the tightened limit (one sample late on a tip-in). true: the plan's need alone.
+  bool soot_fuel_release_on_prediction = false;
   bool warm_start = true;
   QpSettings qp;
 
@@ -163,6 +173,9 @@ class Empc {
   Eigen::MatrixXd X_pred_, U_plan_;
   Eigen::VectorXd eps_plan_, empty_;
   Eigen::Vector2d dx0_ = Eigen::Vector2d::Zero();
+  // The model's one-step prediction of x_k made at k−1 (free_response_from_model); valid after a solve.
+  bool have_model_next_ = false;
+  Eigen::Vector2d x_model_next_ = Eigen::Vector2d::Zero();
   double soot_rms_pct_ = 0;
   double fuel_floor_ = 0.9;  // the fuel rows' lower bound of this solve (fuel_min_fraction or the soot one)  // the LPV soot model's one-step RMS residual at ρ_k, % (soot_margin_rms)
 };
