@@ -30,22 +30,33 @@ TEST(Coverage, NearestNeighbourDistancesEqualABruteForceLoop) {
   }
 }
 
-// Training rows on a 1-D grid 0, 1, ..., 100 (own leave-one-out distance 1 everywhere, so the threshold is 1
-// in z units of std 1); a run with samples at 50.5 (covered), 100.9 (covered: 0.9 from 100) and 103 (not).
-TEST(Coverage, CountsSamplesWithinTheTrainingSetsOwnSpacing) {
+// Training rows on a 1-D grid 0, 1, ..., 100 (std 1, so z = x); a run with samples at 50.5 (0.5 from a row:
+// covered at radius 0.6), 100.5 (covered), 103 (not) and -0.7 (not).
+TEST(Coverage, CountsSamplesWithinAFixedRadiusOfATrainingRow) {
   Eigen::MatrixXd R(1, 101);
   for (int i = 0; i <= 100; ++i) R(0, i) = i;
   const fs::path dir = fs::temp_directory_path() / ("coverage_" + std::to_string(::getpid()));
   fs::create_directories(dir);
-  std::ofstream(dir / "run_a.csv") << "time,nn.x\ns,kPa\n0,50.5\n0.1,100.9\n0.2,103\n0.3,-0.5\n";
-  const tr::CoverageReport r = tr::closed_loop_coverage({"x"}, R, {0.0}, {1.0}, dir, {"nn.x"});
-  EXPECT_DOUBLE_EQ(r.threshold, 1.0);
+  std::ofstream(dir / "run_a.csv") << "time,nn.x\ns,kPa\n0,50.5\n0.1,100.5\n0.2,103\n0.3,-0.7\n";
+  const tr::CoverageReport r = tr::closed_loop_coverage({"x"}, R, {0.0}, {1.0}, dir, {"nn.x"}, 0.6);
+  EXPECT_DOUBLE_EQ(r.radius, 0.6);
+  EXPECT_NEAR(r.training_spacing_p99, 1.0, 1e-12);  // reported for context only
+  EXPECT_NEAR(r.sample_distance_quantiles[0], 0.6, 1e-12);  // distances 0.5, 0.5, 0.7, 3: median 0.6
   ASSERT_EQ(r.runs.size(), 1u);
   EXPECT_EQ(r.runs[0].samples, 4u);
-  EXPECT_EQ(r.runs[0].covered, 3u);
-  EXPECT_EQ(r.runs[0].outside_range[0], 3u);  // 100.9, 103 and -0.5 are outside [0, 100]
-  EXPECT_DOUBLE_EQ(r.share(), 0.75);
-  EXPECT_NE(tr::coverage_markdown(r, "test").find("Covered: 3 of 4 samples, 75.00 %"), std::string::npos);
+  EXPECT_EQ(r.runs[0].covered, 2u);
+  EXPECT_EQ(r.runs[0].outside_range[0], 3u);  // 100.5, 103 and -0.7 are outside [0, 100]
+  EXPECT_DOUBLE_EQ(r.share(), 0.5);
+  EXPECT_NE(tr::coverage_markdown(r, "test").find("Covered: 2 of 4 samples, 50.00 %"), std::string::npos);
+  // The criterion does not depend on the data's density: against a grid ten times as dense over the same range
+  // (own spacing 0.1, so the old criterion's threshold would fall to 0.1 and cover only 50.5) the same samples
+  // are covered.
+  Eigen::MatrixXd dense(1, 1001);
+  for (int i = 0; i <= 1000; ++i) dense(0, i) = 0.1 * i;
+  const tr::CoverageReport rd = tr::closed_loop_coverage({"x"}, dense, {0.0}, {1.0}, dir, {"nn.x"}, 0.6);
+  EXPECT_NEAR(rd.training_spacing_p99, 0.1, 1e-9);
+  EXPECT_EQ(rd.runs[0].covered, 2u);
+  EXPECT_THROW(tr::closed_loop_coverage({"x"}, R, {0.0}, {1.0}, dir, {"nn.x"}, 0.0), std::invalid_argument);
   std::ofstream(dir / "run_b.csv") << "time,nn.y\ns,kPa\n0,1\n";
   try {
     tr::closed_loop_coverage({"x"}, R, {0.0}, {1.0}, dir, {"nn.x"});

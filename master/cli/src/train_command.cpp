@@ -57,6 +57,8 @@ evaluation of a trained model (no training; the same data options as its trainin
                           the network from the plant: p_rail=plant.p_rail, ..., N_e=plant.N_e_used,
                           u_egr=plant.u_egr_eff, u_vgt=plant.u_vgt_eff (docs/emissionsnn.md)
   --coverage-component C  the component prefix of unmapped inputs' columns [nn]
+  --coverage-radius R     a sample is covered when a training row lies within R of it in the network's
+                          z-scored input space; fixed, so denser data cannot lower the figure [0.5]
   --quiet                 no per-epoch progress
   --help                  this text
 )";
@@ -155,6 +157,10 @@ Command train_command(CLI::App& root) {
   path(*app, "--truth-steady", o->truth_steady);
   path(*app, "--truth-transient", o->truth_transient);
   text(*app, "--coverage-component", o->coverage_component);
+  value(*app, "--coverage-radius", [o](const std::string& s) {
+    o->coverage_radius_z = train::parse_number<double>("--coverage-radius", s);
+    if (!(o->coverage_radius_z > 0)) throw UsageError("--coverage-radius must be > 0 (a z-space distance)");
+  });
   value(*app, "--coverage-map", [o](const std::string& s) {
     for (auto& p : train::parse_pairs("--coverage-map", s, "IN=COLUMN")) o->coverage_map.push_back(std::move(p));
   });

@@ -4,6 +4,8 @@
 #include <charconv>
 #include <cmath>
 #include <exception>
+#include <limits>
+#include <optional>
 #include <iostream>
 #include <stdexcept>
 #include <string>
@@ -142,7 +144,6 @@ void run_evaluation(const TrainCommandOptions& o, std::ostream& log) {
   } else {
     log << "train: no truth datasets (" << ts_truth.string() << ", " << ss_truth.string() << "): no error against the truth\n";
   }
-  if (coverage_of.empty()) return;
   std::vector<std::string> names;
   std::vector<double> mean, sd;
   for (const auto& s : w.inputs) {
@@ -156,6 +157,38 @@ void run_evaluation(const TrainCommandOptions& o, std::ostream& log) {
   const Eigen::Index n_ts = static_cast<Eigen::Index>(res.ts_split.train), n_ss = static_cast<Eigen::Index>(res.ss_split.train);
   Eigen::MatrixXd ref(prepared.Xtr.rows(), n_ts + n_ss);
   ref << prepared.Xtr.leftCols(n_ts), prepared.Xtr.middleCols(n_ts, n_ss);  // the steady-state repeats once
+  {
+    // The test rows' error against their distance to the training rows: what the coverage radius rests on.
+    Eigen::VectorXd m(static_cast<Eigen::Index>(names.size())), s(m.size());
+    for (std::size_t k = 0; k < names.size(); ++k) {
+      m[static_cast<Eigen::Index>(k)] = mean[k];
+      s[static_cast<Eigen::Index>(k)] = sd[k];
+    }
+    const Eigen::MatrixXd Rz = (ref.colwise() - m).array().colwise() / s.array();
+    const Eigen::MatrixXd Qz = (prepared.Xte.colwise() - m).array().colwise() / s.array();
+    const std::vector<double> dist = nearest_neighbour_distances(Rz, Qz, false);
+    nn::MlpInference inf = nn::MlpInference::from_file(weights);
+    Eigen::MatrixXd pred(prepared.Yte.rows(), prepared.Yte.cols());
+    std::vector<double> x(inf.input_count()), y(cfg.outputs.size());
+    for (Eigen::Index j = 0; j < prepared.Xte.cols(); ++j) {
+      for (std::size_t i = 0; i < x.size(); ++i) x[i] = prepared.Xte(static_cast<Eigen::Index>(i), j);
+      inf.predict(x, y);
+      for (std::size_t k = 0; k < y.size(); ++k) pred(static_cast<Eigen::Index>(k), j) = y[k];
+    }
+    std::vector<std::optional<InjectedNoise>> noise;
+    std::vector<std::string> units;
+    for (std::size_t k = 0; k < cfg.outputs.size(); ++k) {
+      noise.push_back(injected_noise(cfg.transient_csv, cfg.outputs[k]));
+      units.push_back(prepared.unit[prepared.unit.size() - cfg.outputs.size() + k]);
+    }
+    const std::vector<double> edges{0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.8, 1.0, std::numeric_limits<double>::infinity()};
+    const std::string md = error_by_distance_markdown(
+        error_by_distance(dist, prepared.Yte, pred, prepared.n_test_transient, noise, edges), cfg.outputs, units,
+        o.coverage_radius_z);
+    put_report_section(report, "## Test error by distance to the training data", md + "\n(`" + cfg.command_line + "`)\n");
+    log << md << '\n';
+  }
+  if (coverage_of.empty()) return;
   std::vector<std::string> columns;
   for (const auto& n : names) {
     std::string c = coverage_component + "." + n;
@@ -166,13 +199,13 @@ void run_evaluation(const TrainCommandOptions& o, std::ostream& log) {
   for (const auto& [in, col] : coverage_map)
     if (std::find(names.begin(), names.end(), in) == names.end())
       throw std::runtime_error("--coverage-map: '" + in + "' is not an input of " + weights.string());
-  const CoverageReport rep = closed_loop_coverage(names, ref, mean, sd, coverage_of, columns);
+  const CoverageReport rep = closed_loop_coverage(names, ref, mean, sd, coverage_of, columns, o.coverage_radius_z);
   const std::string md = coverage_markdown(rep, "the run files in `" + coverage_of.generic_string() + "`");
   std::filesystem::create_directories(cfg.out_dir);
   std::ofstream(cfg.out_dir / "coverage.md") << "<!-- " << cfg.command_line << " -->\n" << md;
   put_report_section(report, "## Closed-loop coverage", md + "\n(`" + cfg.command_line + "`)\n");
   log << "train: coverage " << rep.covered() << " of " << rep.samples() << " closed-loop samples ("
-      << 100.0 * rep.share() << " %), threshold " << rep.threshold << " (z-space); wrote " << (cfg.out_dir / "coverage.md").string()
+      << 100.0 * rep.share() << " %), radius " << rep.radius << " (z-space); wrote " << (cfg.out_dir / "coverage.md").string()
       << " and " << report.string() << '\n';
 }
 

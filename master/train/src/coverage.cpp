@@ -3,7 +3,9 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <fstream>
 #include <limits>
+#include <numbers>
 #include <sstream>
 #include <stdexcept>
 
@@ -16,6 +18,15 @@ std::string fmt(const char* f, double v) {
   char b[64];
   std::snprintf(b, sizeof b, f, v);
   return b;
+}
+
+// Linear interpolation between order statistics of sorted `v` (the percentile p in [0, 100]).
+double percentile_of_sorted(const std::vector<double>& v, double p) {
+  if (v.empty()) return std::numeric_limits<double>::quiet_NaN();
+  const double pos = p / 100.0 * static_cast<double>(v.size() - 1);
+  const std::size_t i0 = static_cast<std::size_t>(pos);
+  const double f = pos - static_cast<double>(i0);
+  return i0 + 1 < v.size() ? v[i0] * (1 - f) + v[i0 + 1] * f : v.back();
 }
 
 }  // namespace
@@ -56,13 +67,15 @@ double CoverageReport::share() const { return samples() ? static_cast<double>(co
 CoverageReport closed_loop_coverage(const std::vector<std::string>& inputs, const Eigen::MatrixXd& reference,
                                     const std::vector<double>& mean, const std::vector<double>& sd,
                                     const std::filesystem::path& runs_dir, const std::vector<std::string>& columns,
-                                    double percentile) {
+                                    double radius_z) {
   const std::size_t d = inputs.size();
   if (static_cast<std::size_t>(reference.rows()) != d || mean.size() != d || sd.size() != d || columns.size() != d)
     throw std::invalid_argument("closed_loop_coverage: inputs, reference rows and statistics differ in size");
+  if (!(radius_z > 0) || !std::isfinite(radius_z))
+    throw std::invalid_argument("closed_loop_coverage: the radius must be a positive finite z-space distance");
   CoverageReport rep;
   rep.inputs = inputs;
-  rep.percentile = percentile;
+  rep.radius = radius_z;
   rep.reference_rows = static_cast<std::size_t>(reference.cols());
   Eigen::VectorXd m(d), s(d), lo(d), hi(d);
   for (std::size_t k = 0; k < d; ++k) {
@@ -72,12 +85,12 @@ CoverageReport closed_loop_coverage(const std::vector<std::string>& inputs, cons
     hi[k] = reference.row(k).maxCoeff();
   }
   const Eigen::MatrixXd Rz = (reference.colwise() - m).array().colwise() / s.array();
-  std::vector<double> own = nearest_neighbour_distances(Rz, Rz, true);
-  std::sort(own.begin(), own.end());
-  const double pos = percentile / 100.0 * static_cast<double>(own.size() - 1);
-  const std::size_t i0 = static_cast<std::size_t>(pos);
-  const double f = pos - static_cast<double>(i0);
-  rep.threshold = i0 + 1 < own.size() ? own[i0] * (1 - f) + own[i0 + 1] * f : own.back();
+  if (Rz.cols() > 1) {
+    std::vector<double> own = nearest_neighbour_distances(Rz, Rz, true);
+    std::sort(own.begin(), own.end());
+    rep.training_spacing_p99 = percentile_of_sorted(own, 99.0);
+  }
+  std::vector<double> all_distances;
 
   std::vector<std::filesystem::path> files;
   if (!std::filesystem::is_directory(runs_dir)) throw std::runtime_error(runs_dir.string() + ": not a folder of run CSVs");
@@ -107,9 +120,13 @@ CoverageReport closed_loop_coverage(const std::vector<std::string>& inputs, cons
       }
     const std::vector<double> dist = nearest_neighbour_distances(Rz, Q, false);
     run.samples = dist.size();
-    for (double x : dist) run.covered += x <= rep.threshold ? 1 : 0;
+    for (double x : dist) run.covered += x <= rep.radius ? 1 : 0;
+    all_distances.insert(all_distances.end(), dist.begin(), dist.end());
     rep.runs.push_back(std::move(run));
   }
+  std::sort(all_distances.begin(), all_distances.end());
+  rep.sample_distance_quantiles = {percentile_of_sorted(all_distances, 50), percentile_of_sorted(all_distances, 90),
+                                   percentile_of_sorted(all_distances, 99)};
   return rep;
 }
 
@@ -118,11 +135,16 @@ std::string coverage_markdown(const CoverageReport& r, const std::string& runs_l
   o << "## Closed-loop coverage\n\n"
     << "Share of the closed-loop samples of " << runs_label << " whose " << r.inputs.size()
     << " network inputs lie inside the training data: a sample is covered when its nearest-neighbour distance to the "
-    << r.reference_rows << " unique training rows, in the network's z-scored input space, is at most the "
-    << fmt("%g", r.percentile) << "th percentile of the training rows' own leave-one-out nearest-neighbour distance ("
-    << fmt("%.4g", r.threshold) << "). Target >= 99 %.\n\n"
+    << r.reference_rows << " unique training rows, in the network's z-scored input space, is at most "
+    << fmt("%g", r.radius)
+    << ", a fixed radius: the distance up to which the network's held-out test rows stay within 2x the raw-sample "
+       "noise floor (\"Test error by distance to the training data\"), so denser data can only cover more. "
+       "Target >= 99 %.\n\n"
     << "**Covered: " << r.covered() << " of " << r.samples() << " samples, " << fmt("%.2f", 100.0 * r.share())
-    << " %.**\n\n| run | samples | covered [%] |";
+    << " %.** The closed-loop samples' distance to the nearest training row: median " << fmt("%.3g", r.sample_distance_quantiles[0])
+    << ", 90th percentile " << fmt("%.3g", r.sample_distance_quantiles[1]) << ", 99th percentile "
+    << fmt("%.3g", r.sample_distance_quantiles[2]) << " (for comparison, the training rows' own leave-one-out spacing, 99th percentile: "
+    << fmt("%.3g", r.training_spacing_p99) << ").\n\n| run | samples | covered [%] |";
   for (const auto& in : r.inputs) o << " " << in << " outside range [%] |";
   o << "\n|---|---:|---:|";
   for (std::size_t k = 0; k < r.inputs.size(); ++k) o << "---:|";
@@ -131,6 +153,102 @@ std::string coverage_markdown(const CoverageReport& r, const std::string& runs_l
     const double n = static_cast<double>(std::max<std::size_t>(run.samples, 1));
     o << "| " << run.name << " | " << run.samples << " | " << fmt("%.2f", 100.0 * static_cast<double>(run.covered) / n) << " |";
     for (std::size_t v : run.outside_range) o << " " << fmt("%.2f", 100.0 * static_cast<double>(v) / n) << " |";
+    o << '\n';
+  }
+  return o.str();
+}
+
+std::optional<InjectedNoise> injected_noise(const std::filesystem::path& dataset, const std::string& output) {
+  std::ifstream in(dataset);
+  if (!in) throw std::runtime_error(dataset.string() + ": cannot be read");
+  const std::string key = "# sensor " + output + " [";
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] != '#') break;  // the header block ends at the names row
+    if (line.rfind(key, 0) != 0) continue;
+    const std::size_t at = line.find("noise sd ");
+    if (at == std::string::npos) return std::nullopt;
+    std::istringstream f(line.substr(at + 9));
+    double a = 0, r = 0;
+    std::string unit, plus, pct;
+    if (!(f >> a >> unit >> plus >> r >> pct) || plus != "+" || pct != "%")
+      throw std::runtime_error(dataset.string() + ": cannot read the noise of '" + output + "' from: " + line);
+    return InjectedNoise{a, r / 100.0};
+  }
+  return std::nullopt;
+}
+
+std::vector<DistanceBin> error_by_distance(const std::vector<double>& distance, const Eigen::MatrixXd& measured,
+                                           const Eigen::MatrixXd& predicted, std::size_t n_transient,
+                                           const std::vector<std::optional<InjectedNoise>>& noise,
+                                           const std::vector<double>& edges) {
+  const std::size_t n_out = static_cast<std::size_t>(measured.rows());
+  if (static_cast<std::size_t>(measured.cols()) != distance.size() || predicted.rows() != measured.rows() ||
+      predicted.cols() != measured.cols() || noise.size() != n_out || n_transient > distance.size() || edges.size() < 2)
+    throw std::invalid_argument("error_by_distance: sizes differ");
+  std::vector<DistanceBin> bins(edges.size() - 1);
+  std::vector<std::array<std::vector<double>, 2>> sum_abs(bins.size()), sum_sd(bins.size());
+  for (std::size_t b = 0; b < bins.size(); ++b) {
+    bins[b].lo = edges[b];
+    bins[b].hi = edges[b + 1];
+    for (int sub = 0; sub < 2; ++sub) {
+      sum_abs[b][sub].assign(n_out, 0.0);
+      sum_sd[b][sub].assign(n_out, 0.0);
+    }
+  }
+  for (std::size_t j = 0; j < distance.size(); ++j) {
+    const auto it = std::upper_bound(edges.begin(), edges.end(), distance[j]);
+    if (it == edges.begin() || it == edges.end()) continue;  // outside [edges.front(), edges.back())
+    const std::size_t b = static_cast<std::size_t>(it - edges.begin()) - 1;
+    const int sub = j < n_transient ? 0 : 1;
+    ++bins[b].n[sub];
+    for (std::size_t o = 0; o < n_out; ++o) {
+      const Eigen::Index oi = static_cast<Eigen::Index>(o), ji = static_cast<Eigen::Index>(j);
+      sum_abs[b][sub][o] += std::abs(predicted(oi, ji) - measured(oi, ji));
+      if (noise[o]) sum_sd[b][sub][o] += noise[o]->abs + noise[o]->rel * std::abs(measured(oi, ji));
+    }
+  }
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  for (std::size_t b = 0; b < bins.size(); ++b)
+    for (int sub = 0; sub < 2; ++sub) {
+      const double n = static_cast<double>(bins[b].n[sub]);
+      bins[b].mae[sub].assign(n_out, nan);
+      bins[b].floor[sub].assign(n_out, nan);
+      if (n == 0) continue;
+      for (std::size_t o = 0; o < n_out; ++o) {
+        bins[b].mae[sub][o] = sum_abs[b][sub][o] / n;
+        if (noise[o]) bins[b].floor[sub][o] = std::sqrt(2.0 / std::numbers::pi) * sum_sd[b][sub][o] / n;
+      }
+    }
+  return bins;
+}
+
+std::string error_by_distance_markdown(const std::vector<DistanceBin>& bins, const std::vector<std::string>& outputs,
+                                       const std::vector<std::string>& units, double radius_z) {
+  std::ostringstream o;
+  o << "## Test error by distance to the training data\n\n"
+    << "The test rows (held out of training) binned by their nearest-neighbour distance to the unique training rows "
+       "in the network's z-scored input space: mean absolute error and, in brackets, its multiple of the raw-sample "
+       "noise floor sqrt(2/pi) * mean(sd) of the same rows (sd = the noise the cell injected, from the dataset "
+       "headers). The coverage radius (" << fmt("%g", radius_z) << ") is meant to be the distance up to which these "
+       "stay within issue 12's 2x; the criterion itself does not depend on how dense the data are.\n\n"
+    << "| distance | transient rows | steady-state rows |";
+  for (std::size_t k = 0; k < outputs.size(); ++k)
+    o << " transient " << outputs[k] << " [" << units[k] << "] | steady-state " << outputs[k] << " [" << units[k] << "] |";
+  o << "\n|---|---:|---:|";
+  for (std::size_t k = 0; k < outputs.size(); ++k) o << "---:|---:|";
+  o << '\n';
+  auto cell = [&](double mae, double floor) {
+    if (std::isnan(mae)) return std::string("-");
+    std::string c = fmt("%.3g", mae);
+    if (!std::isnan(floor) && floor > 0) c += " (" + fmt("%.2f", mae / floor) + "x)";
+    return c;
+  };
+  for (const DistanceBin& b : bins) {
+    o << "| " << fmt("%g", b.lo) << "-" << (std::isinf(b.hi) ? std::string("inf") : fmt("%g", b.hi)) << " | " << b.n[0]
+      << " | " << b.n[1] << " |";
+    for (std::size_t k = 0; k < outputs.size(); ++k)
+      o << " " << cell(b.mae[0][k], b.floor[0][k]) << " | " << cell(b.mae[1][k], b.floor[1][k]) << " |";
     o << '\n';
   }
   return o.str();

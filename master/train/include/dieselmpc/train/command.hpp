@@ -8,6 +8,7 @@
 #include <utility>
 #include <vector>
 
+#include "dieselmpc/train/coverage.hpp"
 #include "dieselmpc/train/train_pipeline.hpp"
 
 namespace dieselmpc::train {
@@ -19,6 +20,7 @@ struct TrainCommandOptions {
   std::filesystem::path truth_steady, truth_transient;  // empty: <dataset>_truth.csv
   std::filesystem::path coverage_of;                    // run files' folder (implies evaluate)
   std::string coverage_component = "nn";
+  double coverage_radius_z = kCoverageRadiusZ;          // coverage.hpp
   std::vector<std::pair<std::string, std::string>> coverage_map;  // input -> run-file column
 };
 
