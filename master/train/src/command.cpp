@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <charconv>
+#include <cstdio>
 #include <cmath>
 #include <exception>
 #include <limits>
@@ -66,6 +67,12 @@ std::vector<std::pair<std::string, std::string>> parse_pairs(const std::string& 
 }
 
 namespace {
+
+std::string fmt_g(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.3g", v);
+  return b;
+}
 
 std::filesystem::path truth_beside(const std::filesystem::path& dataset) {
   return dataset.parent_path() / (dataset.stem().string() + "_truth" + dataset.extension().string());
@@ -182,9 +189,21 @@ void run_evaluation(const TrainCommandOptions& o, std::ostream& log) {
       units.push_back(prepared.unit[prepared.unit.size() - cfg.outputs.size() + k]);
     }
     const std::vector<double> edges{0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.8, 1.0, std::numeric_limits<double>::infinity()};
-    const std::string md = error_by_distance_markdown(
+    std::string md = error_by_distance_markdown(
         error_by_distance(dist, prepared.Yte, pred, prepared.n_test_transient, noise, edges), cfg.outputs, units,
         o.coverage_radius_z);
+    // The check the radius stands on: all test rows within it, per subset, against their noise floor.
+    const DistanceBin in = error_by_distance(dist, prepared.Yte, pred, prepared.n_test_transient, noise,
+                                             {0, o.coverage_radius_z, std::numeric_limits<double>::infinity()})[0];
+    md += "\nTest rows within the coverage radius " + fmt_g(o.coverage_radius_z) + ":";
+    for (int sub = 0; sub < 2; ++sub) {
+      md += std::string(sub == 0 ? " transient " : "; steady state ") + std::to_string(in.n[sub]) + " rows";
+      for (std::size_t k = 0; k < cfg.outputs.size(); ++k) {
+        md += ", " + cfg.outputs[k] + " MAE " + fmt_g(in.mae[sub][k]) + " " + units[k];
+        if (in.floor[sub][k] > 0) md += " (" + fmt_g(in.mae[sub][k] / in.floor[sub][k]) + "x the floor)";
+      }
+    }
+    md += ".\n";
     put_report_section(report, "## Test error by distance to the training data", md + "\n(`" + cfg.command_line + "`)\n");
     log << md << '\n';
   }
