@@ -1,5 +1,6 @@
-// The shipped datasets (resources/dyno/, from `dieselmpc dyno` with the defaults) are what the pipeline
-// makes: the first site of the steady-state set and the first 20 s of the transient set are run again
+// The shipped datasets (resources/dyno/, from `dieselmpc dyno --truth --points 3672 --duration 2400`: issue 12's
+// denser steady-state design and longer program; the design's first site and the program's start do not
+// depend on the point count or the duration, so the defaults rerun them) are what the pipeline makes: the first site of the steady-state set and the first 20 s of the transient set are run again
 // here (each site and the start of the program depend on nothing after them) and must equal the files to
 // their printed digits.
 #include <gtest/gtest.h>
@@ -38,8 +39,10 @@ Envelope shipped_envelope() {
 TEST(DynoShipped, FirstSiteOfTheSteadyStateSetReproduces) {
   if (!std::filesystem::exists(kShipped / "steady_state.csv")) GTEST_SKIP() << "no shipped dataset";
   const csv::Table file = csv::read_csv(kShipped / "steady_state.csv");
-  ASSERT_EQ(file.rows(), 306u);
-  auto design = steady_state_design(shipped_envelope(), SteadyDesignOptions{});
+  ASSERT_EQ(file.rows(), 3672u);  // --points 3672
+  SteadyDesignOptions dopt;
+  dopt.points = 3672;  // as shipped
+  auto design = steady_state_design(shipped_envelope(), dopt);
   std::vector<SteadyPoint> site1;
   for (const auto& p : design)
     if (p.site == 1) site1.push_back(p);
@@ -58,8 +61,8 @@ TEST(DynoShipped, FirstSiteOfTheSteadyStateSetReproduces) {
 TEST(DynoShipped, FirstTwentySecondsOfTheTransientSetReproduce) {
   if (!std::filesystem::exists(kShipped / "transient.csv")) GTEST_SKIP() << "no shipped dataset";
   const csv::Table file = csv::read_csv(kShipped / "transient.csv");
-  ASSERT_EQ(file.rows(), 12001u);
-  TransientOptions o;  // defaults: 1200 s, seed 1
+  ASSERT_EQ(file.rows(), 24001u);  // --duration 2400
+  TransientOptions o;  // defaults but the duration (1200 s, seed 1): the first 20 s are the same program
   const TransientProgram prog(shipped_envelope(), o);
   const SensorSettings sensors;
   TransientSettings ts;
@@ -77,17 +80,17 @@ TEST(DynoShipped, FirstTwentySecondsOfTheTransientSetReproduce) {
 
 // The point of the moves: at (nearly) every site the shipped set shows the actuator sensitivities the
 // EMPC exploits. EGR rate rises and NOx falls along the three EGR levels; p_im falls as the VGT opens.
-// Exceptions in the shipped set: the two Halton full-load sites at 1055 and 1325 rpm, where p_im > p_em drives no
-// EGR, and two motoring sites (560 and 1775 rpm), where NOx (10-16 ppm from the plant's 1 mg minimum fuel) is at
-// the analyser's noise (issue 12's low-speed motoring site is the fourth, so 30 of 34, were 31).
+// Exceptions, by the physics, not by site number: at and near full load (fuel >= 230 mg) p_im reaches or
+// passes p_em, so little or no EGR can flow; at motoring and the lowest fuel (<= 5 mg) NOx (10-47 ppm) is at the
+// analyser's noise. Every site between those shows the EGR ordering (356 of the 408 sites of --points 3672).
 TEST(DynoShipped, EverySiteHoldsTheActuatorSensitivities) {
   if (!std::filesystem::exists(kShipped / "steady_state.csv")) GTEST_SKIP() << "no shipped dataset";
   const csv::Table t = csv::read_csv(kShipped / "steady_state.csv");
   std::map<int, std::map<int, std::size_t>> sites;  // site -> move -> row
   for (std::size_t r = 0; r < t.rows(); ++r)
     sites[static_cast<int>(t.column("site")[r])][static_cast<int>(t.column("move")[r])] = r;
-  ASSERT_EQ(sites.size(), 34u);
-  int egr_ok = 0, vgt_ok = 0;
+  ASSERT_EQ(sites.size(), 408u);
+  int egr_ok = 0, egr_sites = 0, vgt_ok = 0;
   auto sorted_by = [&](std::vector<std::size_t> rows, const char* key) {
     std::sort(rows.begin(), rows.end(), [&](std::size_t a, std::size_t b) { return t.column(key)[a] < t.column(key)[b]; });
     return rows;
@@ -99,9 +102,16 @@ TEST(DynoShipped, EverySiteHoldsTheActuatorSensitivities) {
     const auto& chi = t.column("chi_egr");
     const auto& nox = t.column("NOx");
     const auto& pim = t.column("p_im");
-    egr_ok += chi[e[0]] < chi[e[1]] && chi[e[1]] < chi[e[2]] && nox[e[0]] > nox[e[1]] && nox[e[1]] > nox[e[2]];
+    const double fuel_mg = t.column("w_inj")[m[0]];
+    if (fuel_mg > 5 && fuel_mg < 230) {
+      ++egr_sites;
+      const bool ordered = chi[e[0]] < chi[e[1]] && chi[e[1]] < chi[e[2]] && nox[e[0]] > nox[e[1]] && nox[e[1]] > nox[e[2]];
+      egr_ok += ordered;
+      EXPECT_TRUE(ordered) << "site " << site << " (" << fuel_mg << " mg): EGR rate or NOx not ordered along the EGR levels";
+    }
     vgt_ok += pim[v[0]] > pim[v[1]] && pim[v[1]] > pim[v[2]];
   }
-  EXPECT_GE(egr_ok, 30);
-  EXPECT_EQ(vgt_ok, 34);
+  EXPECT_GE(egr_sites, 300);
+  EXPECT_EQ(egr_ok, egr_sites);
+  EXPECT_EQ(vgt_ok, 408);
 }
