@@ -48,6 +48,12 @@ TEST(ClosedLoopTracking, EmpcDWithTheSootLimitIsOffsetFreeAtTheStepRampPoint) {
   expect_offset_free(st::run_tracking(fuel_step("empc_d", 1400, 80, 112)), "EMPC-D 1400 rpm 80->112 mg");
 }
 
+// The soot limit's fuel authority released on the prediction (session 6) in the low-NOx-penalty tuning too. C settles
+// more slowly than D (EGR travel 1.8 % in the 4 s window ending at 20 s, 0.2 % at 40 s; measured), so the window ends at 30 s.
+TEST(ClosedLoopTracking, EmpcCWithTheSootLimitIsOffsetFreeAtTheStepRampPoint) {
+  expect_offset_free(st::run_tracking(fuel_step("empc_c", 1400, 80, 112, 30)), "EMPC-C 1400 rpm 80->112 mg");
+}
+
 TEST(ClosedLoopTracking, BaselineIsOffsetFreeAcrossTheGrid) {
   // At 1000 rpm the turbo is slow and the airpath gain nearly singular: settled after about 20 s (measured on
   // the e4f0064 table), so the window there is 26-30 s.
