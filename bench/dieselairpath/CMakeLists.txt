@@ -1,7 +1,3 @@
 # Benchmarks of the DieselAirpath plant (Google Benchmark): open-loop WHTC, steady-state solve, model evaluation.
-if(NOT TARGET dmpc_airpath_model)
-  return()
-endif()
 add_executable(dmpc_airpath_bench bench_airpath.cpp)
 target_link_libraries(dmpc_airpath_bench PRIVATE dieselmpc::test_paths dmpc_airpath_model benchmark::benchmark)
-target_compile_definitions(dmpc_airpath_bench PRIVATE DIESELMPC_SHARED_DIR="${DIESELMPC_SHARED_DIR}")

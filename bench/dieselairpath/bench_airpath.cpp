@@ -43,7 +43,7 @@ struct Record {
 };
 
 std::vector<Record> load_whtc() {
-  const std::string path = std::string(DIESELMPC_SHARED_DIR) + "/cycles/whtc.csv";
+  const std::string path = std::string(DMPC_TEST_SHARED_DIR) + "/cycles/whtc.csv";
   std::ifstream f(path);
   if (!f) throw std::runtime_error("cannot open " + path);
   std::vector<Record> r{{0, 0, 0, false}};  // the cycle starts at idle at t = 0

@@ -14,14 +14,9 @@ add_executable(bench_emissionsnn_train_cli train_cli.cpp)
 target_link_libraries(bench_emissionsnn_train_cli PRIVATE dmpc_cli)
 
 # Inference through the EmissionsNN FMU's C API (set inputs, doStep, get outputs) vs the library call.
-if(TARGET EmissionsNN_fmu AND TARGET dieselmpc_md_xml)
-  add_executable(bench_emissionsnn_fmu bench_fmu.cpp)
-  target_link_libraries(bench_emissionsnn_fmu PRIVATE dmpc_nn dmpc_import benchmark::benchmark)
-  target_compile_definitions(bench_emissionsnn_fmu PRIVATE
-    EMISSIONSNN_FMU_DIR="${CMAKE_BINARY_DIR}/fmus/EmissionsNN"
-    DIESELMPC_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}/../..")
-  add_dependencies(bench_emissionsnn_fmu EmissionsNN_fmu)
-endif()
+add_executable(bench_emissionsnn_fmu bench_fmu.cpp)
+target_link_libraries(bench_emissionsnn_fmu PRIVATE dmpc_nn dmpc_import dieselmpc::test_paths benchmark::benchmark)
+add_dependencies(bench_emissionsnn_fmu EmissionsNN_fmu)
 
 # bfloat16 and int8 weight storage against the float32 reference on the shipped datasets, and the storages'
 # effective weights as float32 files for closed-loop runs (docs/emissionsnn.md).

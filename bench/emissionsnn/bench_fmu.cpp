@@ -3,6 +3,7 @@
 // same weights file, so the difference is the FMI layer's cost per communication step.
 // Usage: bench_emissionsnn_fmu [weights file]   (default: the shipped resources/emissionsnn weights)
 #include <benchmark/benchmark.h>
+#include "dieselmpc/test_paths.hpp"
 
 #include <algorithm>
 #include <array>
@@ -19,7 +20,7 @@ namespace nn = dieselmpc::nn;
 
 namespace {
 
-std::string g_weights = std::string(DIESELMPC_SOURCE_DIR) + "/resources/emissionsnn/emissions_nn.weights";
+std::string g_weights = DMPC_TEST_RESOURCES_DIR "/emissionsnn/emissions_nn.weights";
 const char* const kInputs[10] = {"p_rail", "soi_main", "q_main", "M_e", "N_e", "p_im", "p_em", "maf", "u_egr", "u_vgt"};
 
 // A new operating point per call (as in a co-simulation), inside the map.
@@ -77,7 +78,7 @@ void BM_Fmu(benchmark::State& state) {
   namespace master = dieselmpc::master;
   std::unique_ptr<master::Instance> in;
   try {
-    const auto fmu = master::Fmu::load_extracted(EMISSIONSNN_FMU_DIR);
+    const auto fmu = master::Fmu::load_extracted(DMPC_TEST_FMU_DIR "/EmissionsNN");
     in = std::make_unique<master::Instance>(fmu, "bench");
     in->set_string("weights", g_weights);
     in->setup_experiment(0.0);

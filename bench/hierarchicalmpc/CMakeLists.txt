@@ -1,21 +1,13 @@
 # Solve-time benchmarks of the HierarchicalMPC QPs (closed loop over the WHTC, horizon scaling).
 add_executable(hierarchicalmpc_bench bench_hierarchicalmpc.cpp)
-target_compile_definitions(hierarchicalmpc_bench PRIVATE DIESELMPC_SHARED_DIR="${DIESELMPC_SHARED_DIR}")
-target_link_libraries(hierarchicalmpc_bench PRIVATE dieselmpc_hierarchicalmpc dieselmpc::hierarchicalmpc_reference benchmark::benchmark)
+target_link_libraries(hierarchicalmpc_bench PRIVATE dieselmpc::test_paths dieselmpc_hierarchicalmpc dieselmpc::hierarchicalmpc_reference benchmark::benchmark)
 
 # Per-step cost of the FMU (doStep through the C API) in closed loop with the DieselAirpath FMU.
-if(TARGET HierarchicalMPC_fmu AND TARGET DieselAirpath_fmu AND TARGET dmpc_master)
-  add_executable(hierarchicalmpc_fmu_bench bench_fmu.cpp)
-  target_compile_definitions(hierarchicalmpc_fmu_bench PRIVATE
-    HIERARCHICALMPC_FMU_DIR="${CMAKE_BINARY_DIR}/fmus/HierarchicalMPC"
-    DIESEL_AIRPATH_FMU_DIR="${CMAKE_BINARY_DIR}/fmus/DieselAirpath"
-    DIESELMPC_RESOURCES_DIR="${PROJECT_SOURCE_DIR}/resources")
-  target_link_libraries(hierarchicalmpc_fmu_bench PRIVATE dieselmpc::test_paths dieselmpc_hierarchicalmpc dieselmpc::hierarchicalmpc_reference dmpc_master dieselmpc::calibration
-                        dmpc_airpath_model benchmark::benchmark)
-  add_dependencies(hierarchicalmpc_fmu_bench HierarchicalMPC_fmu DieselAirpath_fmu)
-endif()
+add_executable(hierarchicalmpc_fmu_bench bench_fmu.cpp)
+target_link_libraries(hierarchicalmpc_fmu_bench PRIVATE dieselmpc::test_paths dieselmpc_hierarchicalmpc dieselmpc::hierarchicalmpc_reference dmpc_master dieselmpc::calibration
+                      dmpc_airpath_model benchmark::benchmark)
+add_dependencies(hierarchicalmpc_fmu_bench HierarchicalMPC_fmu DieselAirpath_fmu)
 
 # Diagnostic: the airpath LPV model's DC gains against the plant's steady-state gains (docs/hierarchicalmpc.md §9.8).
 add_executable(hierarchicalmpc_gain_check airpath_gain_check.cpp)
-target_compile_definitions(hierarchicalmpc_gain_check PRIVATE DIESELMPC_RESOURCES_DIR="${PROJECT_SOURCE_DIR}/resources")
-target_link_libraries(hierarchicalmpc_gain_check PRIVATE dieselmpc_hierarchicalmpc dieselmpc::calibration dmpc_airpath_model)
+target_link_libraries(hierarchicalmpc_gain_check PRIVATE dieselmpc::test_paths dieselmpc_hierarchicalmpc dieselmpc::calibration dmpc_airpath_model)

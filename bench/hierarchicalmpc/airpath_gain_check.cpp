@@ -5,6 +5,7 @@
 // limit. Also the emissions model's DC gains, flagged where their EGR-rate signs are not an engine's.
 // Usage: hierarchicalmpc_gain_check [lpv_table_file] [N_e_rpm w_inj_mg ...]
 #include <Eigen/Eigenvalues>
+#include "dieselmpc/test_paths.hpp"
 #include <cstdio>
 #include <cstdlib>
 #include <exception>
@@ -51,13 +52,13 @@ Eigen::Vector2d steady_z(const ap::Parameters& P, double N, double w, double egr
 }  // namespace
 
 int main(int argc, char** argv) try {
-  const char* lpv = argc > 1 ? argv[1] : DIESELMPC_RESOURCES_DIR "/lpv/lpv_tables.txt";
+  const char* lpv = argc > 1 ? argv[1] : DMPC_TEST_RESOURCES_DIR "/lpv/lpv_tables.txt";
   std::vector<std::pair<double, double>> points;
   for (int a = 2; a + 1 < argc; a += 2) points.emplace_back(std::atof(argv[a]), std::atof(argv[a + 1]));
   if (points.empty()) points = {{1400, 80}, {1400, 112}, {1700, 80}, {900, 50}, {1100, 150}, {1700, 170}, {2000, 200}};
   const hm::LpvTable table = hm::read_lpv_table_file(lpv);
-  const ap::Parameters P = ap::load_parameters(DIESELMPC_RESOURCES_DIR "/dieselairpath/engine_parameters.txt");
-  const auto cal = dieselmpc::calibrate::BaselineCalibration::load(DIESELMPC_RESOURCES_DIR "/calibration/baseline_calibration.csv");
+  const ap::Parameters P = ap::load_parameters(DMPC_TEST_RESOURCES_DIR "/dieselairpath/engine_parameters.txt");
+  const auto cal = dieselmpc::calibrate::BaselineCalibration::load(DMPC_TEST_RESOURCES_DIR "/calibration/baseline_calibration.csv");
   std::printf("table %s\n", lpv);
   std::printf("N_e w_inj | u_egr u_vgt | plant G [dp/degr dp/dvgt; dchi/degr dchi/dvgt] | model G | eig(Gp Gm^-1)\n");
   for (const auto& [N, w] : points) {

@@ -3,6 +3,7 @@
 // demand alternating 170/180 mg every 2 s, communication step 0.01 s. The table is the plant-linearised
 // stand-in of the FMU tests until resources/lpv/lpv_tables.txt exists.
 #include <benchmark/benchmark.h>
+#include "dieselmpc/test_paths.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -23,8 +24,8 @@ namespace ms = dieselmpc::master;
 
 namespace {
 struct Loop {
-  std::shared_ptr<ms::Fmu> mpc_fmu = ms::Fmu::load_extracted(HIERARCHICALMPC_FMU_DIR, "HierarchicalMPC");
-  std::shared_ptr<ms::Fmu> plant_fmu = ms::Fmu::load_extracted(DIESEL_AIRPATH_FMU_DIR, "DieselAirpath");
+  std::shared_ptr<ms::Fmu> mpc_fmu = ms::Fmu::load_extracted(DMPC_TEST_FMU_DIR "/HierarchicalMPC", "HierarchicalMPC");
+  std::shared_ptr<ms::Fmu> plant_fmu = ms::Fmu::load_extracted(DMPC_TEST_FMU_DIR "/DieselAirpath", "DieselAirpath");
   std::unique_ptr<ms::Instance> mpc, plant;
   double t = 0;
   Loop(const std::string& lpv, bool empc) {
@@ -76,8 +77,8 @@ const std::string& table_file() {
     dieselmpc::hierarchicalmpc::write_lpv_table_file(
         p.string(), dieselmpc::hierarchicalmpc::reference::plant_linearised_table(
                         {1100, 1300, 1500, 1700, 1850}, {75, 100, 125, 150, 175, 200},
-                        DIESELMPC_RESOURCES_DIR "/calibration/baseline_calibration.csv",
-                        DIESELMPC_RESOURCES_DIR "/dieselairpath/engine_parameters.txt"));
+                        DMPC_TEST_RESOURCES_DIR "/calibration/baseline_calibration.csv",
+                        DMPC_TEST_RESOURCES_DIR "/dieselairpath/engine_parameters.txt"));
     return p.string();
   }();
   return f;

@@ -3,6 +3,7 @@
 // Counters: median, p99 and max per-sample thread CPU time (condensing + QP) in microseconds, mean
 // iterations.
 #include <benchmark/benchmark.h>
+#include "dieselmpc/test_paths.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -28,7 +29,7 @@ struct CyclePoint {
 // WHTC at 1 Hz from the shared folder; a synthetic tip-in/tip-out profile if it is absent.
 std::vector<CyclePoint> load_cycle() {
   std::vector<CyclePoint> c{{0, 0}};
-  std::ifstream in(std::string(DIESELMPC_SHARED_DIR) + "/cycles/whtc.csv");
+  std::ifstream in(std::string(DMPC_TEST_SHARED_DIR) + "/cycles/whtc.csv");
   std::string line;
   std::getline(in, line);
   while (std::getline(in, line)) {

@@ -1,6 +1,7 @@
 // `identify` over the full calibration grid (the default settings of the command), wall time with 1 and 2
 // worker threads. Counters: points, failed, summed per-point wall time (the work), and CPU of the process.
 #include <benchmark/benchmark.h>
+#include "dieselmpc/test_paths.hpp"
 
 #include <ctime>
 
@@ -11,9 +12,9 @@ using namespace dieselmpc::identify;
 
 static void BM_IdentifyGrid(benchmark::State& state) {
   GridConfig cfg;
-  cfg.system.plant_fmu = std::string(IDENTIFY_BENCH_FMU_DIR) + "/DieselAirpath.fmu";
-  cfg.system.emissions_fmu = std::string(IDENTIFY_BENCH_FMU_DIR) + "/EmissionsNN.fmu";  // the default, as the paper
-  cfg.baseline = load_baseline(std::string(IDENTIFY_BENCH_RESOURCES_DIR) + "/calibration", {}, {}, false);
+  cfg.system.plant_fmu = std::string(DMPC_TEST_FMU_DIR) + "/DieselAirpath.fmu";
+  cfg.system.emissions_fmu = std::string(DMPC_TEST_FMU_DIR) + "/EmissionsNN.fmu";  // the default, as the paper
+  cfg.baseline = load_baseline(std::string(DMPC_TEST_RESOURCES_DIR) + "/calibration", {}, {}, false);
   cfg.threads = static_cast<int>(state.range(0));
   cfg.command = "bench_identify";
   double work = 0, failed = 0, points = 0;

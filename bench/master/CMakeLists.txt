@@ -1,11 +1,11 @@
 # Master overhead benchmarks (in-process, Google Benchmark) and the whole-command timing script.
-if(NOT TARGET dmpc_fixture_fmus)
+# The fixture FMUs they run are built with the tests (tests/fixtures).
+if(NOT DIESELMPC_BUILD_TESTS)
   message(STATUS "bench/master: fixture FMUs not built (DIESELMPC_BUILD_TESTS=OFF); master benchmarks skipped")
   return()
 endif()
 add_executable(bench_master bench_master.cpp)
-target_link_libraries(bench_master PRIVATE dmpc_master benchmark::benchmark)
-target_compile_definitions(bench_master PRIVATE DMPC_FIXTURE_FMU_DIR="${DMPC_FIXTURE_FMU_DIR}")
+target_link_libraries(bench_master PRIVATE dmpc_master dieselmpc::test_paths benchmark::benchmark)
 add_dependencies(bench_master dmpc_fixture_fmus)
 
 # Whole command: `cmake --build <dir> --target bench_master_cli` times dieselmpc simulate, 10^6 steps.

@@ -5,6 +5,7 @@
 //                    the floor no master can go below; master overhead = BM_Master - BM_RawFmi.
 // Counters: ns_per_step, ns_per_fmu_step.
 #include <benchmark/benchmark.h>
+#include "dieselmpc/test_paths.hpp"
 
 #include <filesystem>
 #include <fstream>
@@ -23,7 +24,7 @@ fs::path chain_ssd(int n) {
   static fs::path dir = [] {
     fs::path d = fs::temp_directory_path() / ("dmpc-bench-" + std::to_string(::getpid()));
     fs::create_directories(d);
-    fs::copy_file(fs::path(DMPC_FIXTURE_FMU_DIR) / "Gain.fmu", d / "Gain.fmu", fs::copy_options::overwrite_existing);
+    fs::copy_file(fs::path(DMPC_TEST_FIXTURE_FMU_DIR) / "Gain.fmu", d / "Gain.fmu", fs::copy_options::overwrite_existing);
     return d;
   }();
   fs::path p = dir / ("chain" + std::to_string(n) + ".ssd");
@@ -61,7 +62,7 @@ void BM_Master(benchmark::State& state) {
 
 void BM_RawFmi(benchmark::State& state) {
   const int n = static_cast<int>(state.range(0));
-  auto fmu = Fmu::load(fs::path(DMPC_FIXTURE_FMU_DIR) / "Gain.fmu");
+  auto fmu = Fmu::load(fs::path(DMPC_TEST_FIXTURE_FMU_DIR) / "Gain.fmu");
   const fmi2ValueReference vu = fmu->variable("u").value_reference, vy = fmu->variable("y").value_reference;
   for (auto _ : state) {
     std::vector<std::unique_ptr<Instance>> in;

@@ -2,9 +2,6 @@
 # `dieselmpc paper` on the shipped defaults (all 15 runs, 2 at a time) and prints per run the wall time,
 # the real-time factor and where the time went: each FMU's doStep (plant, NN, physics, controller, of
 # which the QPs by the controller's own solve-time outputs) and the master (data exchange, CSV recording).
-if(NOT TARGET dmpc_paper)
-  return()
-endif()
 add_executable(bench_paper_split time_split.cpp)
 target_link_libraries(bench_paper_split PRIVATE dieselmpc::csv)
 add_custom_target(bench_paper

@@ -1,5 +1,5 @@
 # DieselAirpath: the Wahlstrom-Eriksson MVEM plant as a plain C++ library (dmpc_airpath_model), and the
-# FMU unit on top of it (added once the FMI export layer in fmu/common exists).
+# FMU unit on top of it (through the FMI export layer of fmu/common).
 add_library(dmpc_airpath_model STATIC
   src/parameters.cpp
   src/model.cpp
@@ -15,13 +15,11 @@ target_link_libraries(dmpc_airpath_model PUBLIC Eigen3::Eigen PRIVATE dieselmpc_
 set_target_properties(dmpc_airpath_model PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 # The FMU (FMI 2.0 Co-Simulation): <build>/fmus/DieselAirpath.fmu, SUNDIALS linked statically.
-if(COMMAND dieselmpc_add_fmu AND TARGET dieselmpc_fmu_core)
-  dieselmpc_add_fmu(
-    NAME DieselAirpath
-    MODEL_IDENTIFIER DieselAirpath
-    SOURCES unit/airpath_unit.cpp
-    LINK_LIBRARIES dmpc_airpath_model dieselmpc_sundials dieselmpc::signals
-    RESOURCES ${PROJECT_SOURCE_DIR}/resources/dieselairpath/engine_parameters.txt
-              ${PROJECT_SOURCE_DIR}/resources/dieselairpath/fuel_system_maps.csv
-              ${PROJECT_SOURCE_DIR}/resources/dieselairpath/smoke_limiter.csv)
-endif()
+dieselmpc_add_fmu(
+  NAME DieselAirpath
+  MODEL_IDENTIFIER DieselAirpath
+  SOURCES unit/airpath_unit.cpp
+  LINK_LIBRARIES dmpc_airpath_model dieselmpc_sundials dieselmpc::signals
+  RESOURCES ${PROJECT_SOURCE_DIR}/resources/dieselairpath/engine_parameters.txt
+            ${PROJECT_SOURCE_DIR}/resources/dieselairpath/fuel_system_maps.csv
+            ${PROJECT_SOURCE_DIR}/resources/dieselairpath/smoke_limiter.csv)

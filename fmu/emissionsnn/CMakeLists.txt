@@ -12,22 +12,12 @@ target_compile_features(dmpc_nn PUBLIC cxx_std_20)
 # Linked into a shared object (the FMU).
 set_target_properties(dmpc_nn PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
-# The EmissionsNN FMU: a thin unit over dmpc_nn (no Eigen, no trainer). It packs
-# the shipped weights from resources/emissionsnn/ when they exist; without them the FMU still builds and
-# fmi2EnterInitializationMode fails naming the missing file (unless `weights` names an absolute path).
-if(COMMAND dieselmpc_add_fmu AND TARGET dieselmpc_fmu_core)
-  set(DIESELMPC_NN_SHIPPED_WEIGHTS ${CMAKE_CURRENT_SOURCE_DIR}/../../resources/emissionsnn/emissions_nn.weights)
-  set(nn_resources "")
-  if(EXISTS ${DIESELMPC_NN_SHIPPED_WEIGHTS})
-    set(nn_resources RESOURCES ${DIESELMPC_NN_SHIPPED_WEIGHTS})
-  else()
-    message(STATUS "EmissionsNN FMU: no shipped weights (${DIESELMPC_NN_SHIPPED_WEIGHTS}); packing none")
-  endif()
-  dieselmpc_add_fmu(
-    NAME EmissionsNN
-    MODEL_IDENTIFIER EmissionsNN
-    SOURCES unit/emissions_nn_unit.cpp
-    LINK_LIBRARIES dmpc_nn dieselmpc::signals
-    ${nn_resources})
-  target_include_directories(fmu_EmissionsNN_unit PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/unit)
-endif()
+# The EmissionsNN FMU: a thin unit over dmpc_nn (no Eigen, no trainer), packing the shipped weights
+# (resources/emissionsnn/). A `weights` parameter naming another file replaces them at run time.
+dieselmpc_add_fmu(
+  NAME EmissionsNN
+  MODEL_IDENTIFIER EmissionsNN
+  SOURCES unit/emissions_nn_unit.cpp
+  LINK_LIBRARIES dmpc_nn dieselmpc::signals
+  RESOURCES ${PROJECT_SOURCE_DIR}/resources/emissionsnn/emissions_nn.weights)
+target_include_directories(fmu_EmissionsNN_unit PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/unit)

@@ -11,12 +11,10 @@ target_link_libraries(dmpc_emissions_physics PRIVATE dieselmpc::text)
 target_compile_features(dmpc_emissions_physics PUBLIC cxx_std_20)
 
 # The FMU: a thin unit on the library, through the one FMI 2.0 adapter (fmu/common).
-if(COMMAND dieselmpc_add_fmu AND TARGET dieselmpc_fmu_core)
-  set_target_properties(dmpc_emissions_physics PROPERTIES POSITION_INDEPENDENT_CODE ON)
-  dieselmpc_add_fmu(
-    NAME EmissionsPhysics
-    MODEL_IDENTIFIER EmissionsPhysics
-    SOURCES unit/emissions_physics_unit.cpp
-    LINK_LIBRARIES dmpc_emissions_physics dieselmpc::signals)
-  target_include_directories(fmu_EmissionsPhysics_unit PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/unit)
-endif()
+set_target_properties(dmpc_emissions_physics PROPERTIES POSITION_INDEPENDENT_CODE ON)
+dieselmpc_add_fmu(
+  NAME EmissionsPhysics
+  MODEL_IDENTIFIER EmissionsPhysics
+  SOURCES unit/emissions_physics_unit.cpp
+  LINK_LIBRARIES dmpc_emissions_physics dieselmpc::signals)
+target_include_directories(fmu_EmissionsPhysics_unit PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/unit)

@@ -21,12 +21,10 @@ add_subdirectory(reference)
 # std only through dieselmpc::csv; no NLopt, no libxml2). Resources: the baseline calibration and the identified
 # LPV table(s) resources/lpv/lpv*.txt written by `dieselmpc identify` (not its validation figures); the glob
 # is re-checked at build time, so dropping a table in is enough.
-if(COMMAND dieselmpc_add_fmu AND TARGET dieselmpc_fmu_core)
-  file(GLOB hmpc_lpv_tables CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/resources/lpv/lpv*.txt)
-  dieselmpc_add_fmu(
-    NAME HierarchicalMPC
-    MODEL_IDENTIFIER HierarchicalMPC
-    SOURCES unit/hierarchical_mpc_unit.cpp
-    LINK_LIBRARIES dieselmpc_hierarchicalmpc dieselmpc::calibration dieselmpc::signals
-    RESOURCES ${PROJECT_SOURCE_DIR}/resources/calibration/baseline_calibration.csv ${hmpc_lpv_tables})
-endif()
+file(GLOB hmpc_lpv_tables CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/resources/lpv/lpv*.txt)
+dieselmpc_add_fmu(
+  NAME HierarchicalMPC
+  MODEL_IDENTIFIER HierarchicalMPC
+  SOURCES unit/hierarchical_mpc_unit.cpp
+  LINK_LIBRARIES dieselmpc_hierarchicalmpc dieselmpc::calibration dieselmpc::signals
+  RESOURCES ${PROJECT_SOURCE_DIR}/resources/calibration/baseline_calibration.csv ${hmpc_lpv_tables})

@@ -1,7 +1,4 @@
 # GoogleTest suite of the DieselAirpath plant; ctest names start with "airpath."
-if(NOT TARGET dmpc_airpath_model)
-  return()
-endif()
 add_executable(dmpc_airpath_tests
   test_parameters.cpp
   test_model_checkpoints.cpp
@@ -10,13 +7,9 @@ add_executable(dmpc_airpath_tests
   test_fuel_maps.cpp
   test_input_policy.cpp
   test_smoke_limiter.cpp
+  test_fmu.cpp  # the FMU through its C API
 )
 target_link_libraries(dmpc_airpath_tests PRIVATE dieselmpc::test_paths dmpc_airpath_model GTest::gtest_main)
-# The FMU through its C API, when the FMI export layer builds it.
-if(TARGET fmu_DieselAirpath)
-  target_sources(dmpc_airpath_tests PRIVATE test_fmu.cpp)
-  target_link_libraries(dmpc_airpath_tests PRIVATE dieselmpc::test_support Threads::Threads)
-  target_link_libraries(dmpc_airpath_tests PRIVATE dieselmpc::test_paths)
-  add_dependencies(dmpc_airpath_tests DieselAirpath_fmu)
-endif()
+target_link_libraries(dmpc_airpath_tests PRIVATE dieselmpc::test_support Threads::Threads)
+add_dependencies(dmpc_airpath_tests DieselAirpath_fmu)
 gtest_discover_tests(dmpc_airpath_tests TEST_PREFIX "airpath." DISCOVERY_TIMEOUT 60)

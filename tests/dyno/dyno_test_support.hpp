@@ -15,8 +15,8 @@ namespace dyno_test {
 inline const dieselmpc::dyno::TestCell& cell() {
   static const dieselmpc::dyno::TestCell c([] {
     dieselmpc::dyno::CellConfig cfg;
-    cfg.system_file = DYNO_TEST_SSD;
-    cfg.fmu_dir = DYNO_TEST_FMU_DIR;
+    cfg.system_file = DMPC_TEST_RESOURCES_DIR "/dyno/test_cell.ssd";
+    cfg.fmu_dir = DMPC_TEST_FMU_DIR;
     return cfg;
   }());
   return c;

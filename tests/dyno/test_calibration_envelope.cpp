@@ -1,6 +1,7 @@
 // With the shipped calibration tables (`dieselmpc calibrate`), the steady-state design sits inside their
 // full-load curve, reaches idle and motoring, and moves the actuators around their baseline.
 #include <gtest/gtest.h>
+#include "dieselmpc/test_paths.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -14,7 +15,7 @@ using namespace dieselmpc::dyno;
 namespace cal = dieselmpc::calibrate;
 
 TEST(DynoCalibration, DesignFollowsTheShippedFullLoadCurveAndBaseline) {
-  const std::filesystem::path dir = DYNO_TEST_CALIBRATION_DIR;
+  const std::filesystem::path dir = DMPC_TEST_RESOURCES_DIR "/calibration";
   if (!std::filesystem::exists(dir / cal::kBaselineFile)) GTEST_SKIP() << "no calibration tables in " << dir;
   const Envelope env = calibration_envelope(dir);
   const auto full = cal::FullLoadCurve::load(dir / cal::kFullLoadFile);
@@ -51,7 +52,7 @@ TEST(DynoCalibration, DesignFollowsTheShippedFullLoadCurveAndBaseline) {
 // from the cycle table and the FTP's f_ntest, docs/cycles.md), so both programs reach below it, and the
 // steady-state design holds idle at both idle speeds and motoring and full load at the lowest speed.
 TEST(DynoCalibration, LowestSpeedComesFromTheCyclesAndTheDesignCoversTheLowSpeedEdge) {
-  const std::filesystem::path dir = DYNO_TEST_CALIBRATION_DIR;
+  const std::filesystem::path dir = DMPC_TEST_RESOURCES_DIR "/calibration";
   if (!std::filesystem::exists(dir / cal::kBaselineFile)) GTEST_SKIP() << "no calibration tables in " << dir;
   const Envelope env = calibration_envelope(dir);
   EXPECT_EQ(env.N_e_idle_rpm, 600);

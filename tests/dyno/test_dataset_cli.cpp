@@ -28,7 +28,7 @@ int run(const std::string& args, std::string& output) {
 }
 
 const std::string kQuick =
-    " --system " DYNO_TEST_SSD " --fmu-dir " DYNO_TEST_FMU_DIR
+    " --system " DMPC_TEST_RESOURCES_DIR "/dyno/test_cell.ssd --fmu-dir " DMPC_TEST_FMU_DIR
     " --provisional-baseline --ramp 1 --settle-min 3 --settle-max 60 --average 2 --quiet";
 
 // The documented columns (docs/dyno.md), in file order.

@@ -3,6 +3,7 @@
 // here (each site and the start of the program depend on nothing after them) and must equal the files to
 // their printed digits.
 #include <gtest/gtest.h>
+#include "dieselmpc/test_paths.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -18,7 +19,7 @@ using namespace dieselmpc::dyno;
 namespace csv = dieselmpc::csv;
 
 namespace {
-const std::filesystem::path kShipped = DYNO_TEST_SHIPPED_DIR;
+const std::filesystem::path kShipped = DMPC_TEST_RESOURCES_DIR "/dyno";
 
 void expect_same(double file, double now, const std::string& what, double rel_tol = 2e-7) {
   EXPECT_NEAR(file, now, rel_tol * std::max(1.0, std::fabs(now))) << what;  // 8 significant digits written
@@ -29,8 +30,8 @@ void expect_same(double file, double now, const std::string& what, double rel_to
 constexpr double kTransientRelTol = 2e-7;
 
 Envelope shipped_envelope() {
-  return std::filesystem::exists(std::filesystem::path(DYNO_TEST_CALIBRATION_DIR) / "baseline_calibration.csv")
-             ? calibration_envelope(DYNO_TEST_CALIBRATION_DIR)
+  return std::filesystem::exists(std::filesystem::path(DMPC_TEST_RESOURCES_DIR "/calibration") / "baseline_calibration.csv")
+             ? calibration_envelope(DMPC_TEST_RESOURCES_DIR "/calibration")
              : provisional_envelope();
 }
 }  // namespace

@@ -40,24 +40,20 @@ add_test(NAME emissionsnn.TrainerPortableObjectCode
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_portable_isa.sh $<TARGET_FILE:dmpc_train> "dieselmpc_eigen_avx2|8avx2_fma|dieselmpc_eigen_avx512|6avx512")
 set_tests_properties(emissionsnn.TrainerPortableObjectCode PROPERTIES SKIP_RETURN_CODE 77)
 # The whole CLI: AVX only in the dispatched trainer GEMMs and the inference library's dispatched kernel.
-if(TARGET dieselmpc)
-  add_test(NAME emissionsnn.CliPortableObjectCode
-           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_portable_isa.sh $<TARGET_FILE:dieselmpc>
-                   "dieselmpc_eigen_avx2|8avx2_fma|dieselmpc_eigen_avx512|6avx512|dense_avx2_fma")
-  set_tests_properties(emissionsnn.CliPortableObjectCode PROPERTIES SKIP_RETURN_CODE 77)
-endif()
+add_test(NAME emissionsnn.CliPortableObjectCode
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_portable_isa.sh $<TARGET_FILE:dieselmpc>
+                 "dieselmpc_eigen_avx2|8avx2_fma|dieselmpc_eigen_avx512|6avx512|dense_avx2_fma")
+set_tests_properties(emissionsnn.CliPortableObjectCode PROPERTIES SKIP_RETURN_CODE 77)
 
 # The EmissionsNN FMU through its C API (dlopen). Links dmpc_train for the trainer's forward pass.
-if(TARGET EmissionsNN_fmu AND TARGET dieselmpc_md_xml)
-  add_executable(test_emissionsnn_fmu test_fmu.cpp)
-  target_link_libraries(test_emissionsnn_fmu PRIVATE dmpc_train dieselmpc::test_support GTest::gtest_main
-                        Threads::Threads ${CMAKE_DL_LIBS})
-  target_link_libraries(test_emissionsnn_fmu PRIVATE dieselmpc::test_paths)
-  add_dependencies(test_emissionsnn_fmu EmissionsNN_fmu)
-  add_dependencies(test_emissionsnn_fmu DieselAirpath_fmu)
-  gtest_discover_tests(test_emissionsnn_fmu TEST_PREFIX "emissionsnn." DISCOVERY_TIMEOUT 60)
-  # The finished FMU binary: AVX only inside the dispatched kernel.
-  add_test(NAME emissionsnn.FmuPortableObjectCode
-           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_portable_isa.sh $<TARGET_FILE:fmu_EmissionsNN> dense_avx2_fma)
-  set_tests_properties(emissionsnn.FmuPortableObjectCode PROPERTIES SKIP_RETURN_CODE 77)
-endif()
+add_executable(test_emissionsnn_fmu test_fmu.cpp)
+target_link_libraries(test_emissionsnn_fmu PRIVATE dmpc_train dieselmpc::test_support GTest::gtest_main
+                      Threads::Threads ${CMAKE_DL_LIBS})
+target_link_libraries(test_emissionsnn_fmu PRIVATE dieselmpc::test_paths)
+add_dependencies(test_emissionsnn_fmu EmissionsNN_fmu)
+add_dependencies(test_emissionsnn_fmu DieselAirpath_fmu)
+gtest_discover_tests(test_emissionsnn_fmu TEST_PREFIX "emissionsnn." DISCOVERY_TIMEOUT 60)
+# The finished FMU binary: AVX only inside the dispatched kernel.
+add_test(NAME emissionsnn.FmuPortableObjectCode
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_portable_isa.sh $<TARGET_FILE:fmu_EmissionsNN> dense_avx2_fma)
+set_tests_properties(emissionsnn.FmuPortableObjectCode PROPERTIES SKIP_RETURN_CODE 77)

@@ -23,11 +23,11 @@ using ep::testing::FmuLibrary;
 
 namespace {
 FmuLibrary& plant_lib() {
-  static FmuLibrary l(DIESEL_AIRPATH_FMU_DIR, "DieselAirpath");
+  static FmuLibrary l(DMPC_TEST_FMU_DIR "/DieselAirpath", "DieselAirpath");
   return l;
 }
 FmuLibrary& emissions_lib() {
-  static FmuLibrary l(EMISSIONS_PHYSICS_FMU_DIR, "EmissionsPhysics");
+  static FmuLibrary l(DMPC_TEST_FMU_DIR "/EmissionsPhysics", "EmissionsPhysics");
   return l;
 }
 std::vector<std::string> emissions_inputs() {

@@ -2,6 +2,7 @@
 // interface, outputs equal to the library's at the interface-unit conversions, direct feedthrough,
 // errors for bad inputs, independent instances in parallel threads.
 #include <gtest/gtest.h>
+#include "dieselmpc/test_paths.hpp"
 
 #include <cmath>
 #include <limits>
@@ -23,7 +24,7 @@ using ep::testing::FmuInstance;
 using ep::testing::FmuLibrary;
 
 FmuLibrary& lib() {
-  static FmuLibrary l(EMISSIONS_PHYSICS_FMU_DIR, "EmissionsPhysics");
+  static FmuLibrary l(DMPC_TEST_FMU_DIR "/EmissionsPhysics", "EmissionsPhysics");
   return l;
 }
 const dieselmpc::md::ModelDescription& md() { return lib().md(); }

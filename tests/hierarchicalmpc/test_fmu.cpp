@@ -4,6 +4,7 @@
 // communication-step rule, FMU state round trips, bad files and parameters as fmi2Error, and the closed loop
 // with the DieselAirpath FMU through the master (plant -> controller -> plant).
 #include <gtest/gtest.h>
+#include "dieselmpc/test_paths.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -32,9 +33,9 @@ namespace ms = dieselmpc::master;
 
 namespace {
 
-const fs::path kFmuDir = HIERARCHICALMPC_FMU_DIR;
-const fs::path kCalibration = DIESELMPC_RESOURCES_DIR "/calibration/baseline_calibration.csv";
-const fs::path kTunings = DIESELMPC_RESOURCES_DIR "/hierarchicalmpc";
+const fs::path kFmuDir = DMPC_TEST_FMU_DIR "/HierarchicalMPC";
+const fs::path kCalibration = DMPC_TEST_RESOURCES_DIR "/calibration/baseline_calibration.csv";
+const fs::path kTunings = DMPC_TEST_RESOURCES_DIR "/hierarchicalmpc";
 
 // A per-process scratch folder with the LPV table the FMU reads (written with the library's writer).
 struct Scratch {
@@ -45,7 +46,7 @@ struct Scratch {
     dir = fs::temp_directory_path() / ("hmpc_fmu_test_" + std::to_string(::getpid()));
     fs::create_directories(dir);
     table = hm::reference::plant_linearised_table({1100, 1300, 1500, 1700, 1850}, {75, 100, 125, 150, 175, 200}, kCalibration.string(),
-                                                  DIESELMPC_RESOURCES_DIR "/dieselairpath/engine_parameters.txt");
+                                                  DMPC_TEST_RESOURCES_DIR "/dieselairpath/engine_parameters.txt");
     lpv = dir / "lpv_tables.txt";
     hm::write_lpv_table_file(lpv.string(), table);
   }
@@ -149,7 +150,7 @@ TEST(HierarchicalMpcFmu, CommandsHaveNoDirectFeedthroughSoThePlantLoopIsNoAlgebr
 }
 
 TEST(HierarchicalMpcFmu, TuningFilesValidateAgainstTheSspSchemaAndSetTheirValues) {
-  const fs::path xsd = fs::path(DIESELMPC_SHARED_DIR) / "ssp-schema" / "SystemStructureParameterValues.xsd";
+  const fs::path xsd = fs::path(DMPC_TEST_SHARED_DIR) / "ssp-schema" / "SystemStructureParameterValues.xsd";
   if (!fs::exists(xsd)) GTEST_SKIP() << "SSP schema not found: " << xsd;
   for (const char* f : {"baseline.ssv", "empc_a.ssv", "empc_b.ssv", "empc_c.ssv", "empc_d.ssv"}) {
     const auto errors = dieselmpc::md::validate_against_schema(kTunings / f, xsd);
@@ -450,7 +451,7 @@ TEST(HierarchicalMpcFmu, AirpathWeightsAndRateLimitsAreParametersWithTheLibrarys
 }
 
 TEST(HierarchicalMpcFmu, ClosedLoopWithTheAirpathPlantThroughTheMaster) {
-  const fs::path plant_fmu = fs::path(DIESEL_AIRPATH_FMU_FILE), mpc_file = kFmuDir.string() + ".fmu";
+  const fs::path plant_fmu = fs::path(DMPC_TEST_FMU_DIR "/DieselAirpath.fmu"), mpc_file = kFmuDir.string() + ".fmu";
   const fs::path ssd = scratch().dir / "closed_loop.ssd";
   std::ofstream(ssd) << R"(<?xml version="1.0" encoding="UTF-8"?>
 <ssd:SystemStructureDescription version="1.0" name="closed_loop"
@@ -545,7 +546,7 @@ TEST(HierarchicalMpcFmu, ClosedLoopWithTheAirpathPlantThroughTheMaster) {
 // The tuning rule on the shipped table (identified on DieselAirpath, for which the defaults were tuned): it keeps
 // the defaults (scale 1), every judged point contracting within the rule's bound.
 TEST(HierarchicalMpcFmu, AirpathTuningRuleKeepsTheDefaultsOnTheShippedTable) {
-  const std::string path = std::string(DIESELMPC_RESOURCES_DIR) + "/lpv/lpv_tables.txt";
+  const std::string path = std::string(DMPC_TEST_RESOURCES_DIR) + "/lpv/lpv_tables.txt";
   if (!std::filesystem::exists(path)) GTEST_SKIP() << path << " not shipped";
   const hm::LpvTable t = hm::read_lpv_table_file(path);
   const hm::AirpathMpcParameters defaults;

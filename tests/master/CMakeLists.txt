@@ -5,10 +5,6 @@ gtest_discover_tests(test_master_csv TEST_PREFIX "master.")
 
 add_library(dmpc_master_testkit STATIC fmu_builder.cpp)
 target_link_libraries(dmpc_master_testkit PUBLIC PkgConfig::LIBZIP dieselmpc::test_support dieselmpc::test_paths)
-target_compile_definitions(dmpc_master_testkit PRIVATE
-  DMPC_NOCANCEL_SO="$<TARGET_FILE:dmpc_fixture_gain_nocancel>"
-  DMPC_CRASH_SO="$<TARGET_FILE:dmpc_fixture_gain_crash>"
-  DMPC_HANG_SO="$<TARGET_FILE:dmpc_fixture_gain_hang>")
 add_dependencies(dmpc_master_testkit dmpc_fixture_fmus)
 
 add_executable(test_master test_import.cpp test_system.cpp test_execution.cpp test_series_recorder.cpp test_isolation.cpp

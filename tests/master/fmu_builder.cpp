@@ -20,9 +20,9 @@ fs::path fixture(const std::string& n) {
   if (!fs::exists(p)) throw std::runtime_error("fixture not built: " + p.string());
   return p;
 }
-fs::path nocancel_library() { return DMPC_NOCANCEL_SO; }
-fs::path crash_library() { return DMPC_CRASH_SO; }
-fs::path hang_library() { return DMPC_HANG_SO; }
+fs::path nocancel_library() { return DMPC_TEST_FIXTURE_FMU_DIR "/gain_nocancel/Gain.so"; }
+fs::path crash_library() { return DMPC_TEST_FIXTURE_FMU_DIR "/gain_crash/Gain.so"; }
+fs::path hang_library() { return DMPC_TEST_FIXTURE_FMU_DIR "/gain_hang/Gain.so"; }
 fs::path broken_gain_library(const std::string& variant) {
   fs::path p = fs::path(DMPC_TEST_FIXTURE_FMU_DIR) / ("gain_" + variant) / "Gain.so";
   if (!fs::exists(p)) throw std::runtime_error(p.string() + ": no such fixture variant");

@@ -2,9 +2,6 @@
 # Pareto front against a brute-force second implementation, a small sweep end to end in threads
 # (resume, damaged results, a failing run, another spec refused), and a real single-node SLURM cluster
 # (threads vs job array bit for bit, a task killed mid-run and the resubmission). docs/sweep.md.
-if(NOT TARGET dmpc_sweep)
-  return()
-endif()
 add_executable(test_sweep test_spec.cpp test_pareto.cpp test_results.cpp test_sweep_e2e.cpp)
 target_link_libraries(test_sweep PRIVATE dmpc_sweep dieselmpc::test_support dieselmpc::test_paths GTest::gtest_main)
 add_dependencies(test_sweep dieselmpc DieselAirpath_fmu EmissionsNN_fmu EmissionsPhysics_fmu HierarchicalMPC_fmu)

@@ -18,13 +18,10 @@ add_test(NAME systems.closed_loop_ssp
 set_tests_properties(systems.closed_loop_ssp PROPERTIES REQUIRED_FILES "${CMAKE_BINARY_DIR}/closed_loop.ssp")
 
 # Offset-free tracking of the shipped closed loop against the real plant FMU (actuator dynamics on).
-if(TARGET dmpc_master AND TARGET HierarchicalMPC_fmu AND TARGET DieselAirpath_fmu AND TARGET EmissionsNN_fmu
-   AND TARGET EmissionsPhysics_fmu)
-  add_executable(systems_closed_loop_tests test_closed_loop_tracking.cpp test_strict_importer.cpp closed_loop_harness.cpp)
-  target_link_libraries(systems_closed_loop_tests PRIVATE dmpc_master GTest::gtest_main)
-  target_link_libraries(systems_closed_loop_tests PRIVATE dieselmpc::test_paths)
-  add_dependencies(systems_closed_loop_tests HierarchicalMPC_fmu DieselAirpath_fmu EmissionsNN_fmu EmissionsPhysics_fmu)
-  # the strict importer also runs the loop with the second plant (tests/vendor_plant) swapped in
-  add_dependencies(systems_closed_loop_tests dmpc_vendor_engine_fmu)
-  gtest_discover_tests(systems_closed_loop_tests TEST_PREFIX "systems." DISCOVERY_TIMEOUT 60)
-endif()
+add_executable(systems_closed_loop_tests test_closed_loop_tracking.cpp test_strict_importer.cpp closed_loop_harness.cpp)
+target_link_libraries(systems_closed_loop_tests PRIVATE dmpc_master GTest::gtest_main)
+target_link_libraries(systems_closed_loop_tests PRIVATE dieselmpc::test_paths)
+add_dependencies(systems_closed_loop_tests HierarchicalMPC_fmu DieselAirpath_fmu EmissionsNN_fmu EmissionsPhysics_fmu)
+# the strict importer also runs the loop with the second plant (tests/vendor_plant) swapped in
+add_dependencies(systems_closed_loop_tests dmpc_vendor_engine_fmu)
+gtest_discover_tests(systems_closed_loop_tests TEST_PREFIX "systems." DISCOVERY_TIMEOUT 60)

@@ -51,7 +51,6 @@ gtest_discover_tests(vendor_plant_tests TEST_PREFIX "vendor_plant." DISCOVERY_TI
 # One ctest with its own label: `ctest -L vendor_plant_e2e` (≈ 2 min on the loaded 2-core machine).
 add_executable(vendor_plant_e2e_tests test_retarget_e2e.cpp)
 target_link_libraries(vendor_plant_e2e_tests PRIVATE dieselmpc::csv dieselmpc::test_paths GTest::gtest_main)
-target_compile_definitions(vendor_plant_e2e_tests PRIVATE DMPC_E2E_WORK_DIR="${CMAKE_CURRENT_BINARY_DIR}/retarget_e2e")
 add_dependencies(vendor_plant_e2e_tests dmpc_vendor_engine_fmu dieselmpc)
 set(_acceptance "*NoActuatorLimitCycleAtIdle:*EmpcBLowersCycleNox")
 add_test(NAME vendor_plant.retarget_e2e COMMAND vendor_plant_e2e_tests --gtest_filter=-${_acceptance})

@@ -156,7 +156,7 @@ class VendorPlantEndToEnd : public ::testing::Test {
  private:
   static Study run_pipeline() {
     Study r;
-    const fs::path work = DMPC_E2E_WORK_DIR, dir = work / "retarget", out_dir = work / "study";
+    const fs::path work = DMPC_TEST_BUILD_DIR "/tests/vendor_plant/retarget_e2e", dir = work / "retarget", out_dir = work / "study";
     fs::remove_all(work);
     fs::create_directories(work);
     const std::string cli = DMPC_TEST_CLI;
