@@ -13,7 +13,7 @@
 
 #include <unistd.h>
 
-#include "dieselmpc/cli/cli.hpp"
+#include "dieselmpc/test_support/command.hpp"
 #include "dieselmpc/calibrate/calibration.hpp"
 #include "dieselmpc/dieselairpath/steady_state.hpp"
 
@@ -54,17 +54,11 @@ const Shipped& shipped() {
 }
 
 int run_cli(std::vector<std::string> args) {
-  args.insert(args.begin(), {"dieselmpc", "calibrate"});
-  std::vector<char*> argv;
-  for (auto& a : args) argv.push_back(a.data());
-  return dieselmpc::cli::run(static_cast<int>(argv.size()), argv.data());
+  args.insert(args.begin(), "calibrate");
+  return test_support::run_dieselmpc(std::move(args));
 }
 
-fs::path temp_dir(const std::string& name) {
-  const fs::path d = fs::temp_directory_path() / ("dmpc_calib_" + name + "_" + std::to_string(::getpid()));
-  fs::remove_all(d);
-  return d;
-}
+fs::path temp_dir(const std::string& name) { return test_support::fresh_output_dir("dmpc_calib_" + name); }
 
 }  // namespace
 

@@ -15,7 +15,7 @@
 
 #include "dieselmpc/calibrate/command.hpp"
 #include "dieselmpc/calibrate/fmi_plant.hpp"
-#include "dieselmpc/cli/cli.hpp"
+#include "dieselmpc/test_support/command.hpp"
 #include "dieselmpc/calibration/tables.hpp"
 #include "dieselmpc/test_paths.hpp"
 #include "dieselmpc/import/fmu.hpp"
@@ -30,17 +30,11 @@ const fs::path kPlantFmu = fs::path(DMPC_TEST_FMU_DIR) / "DieselAirpath.fmu";
 const fs::path kPlantExtracted = fs::path(DMPC_TEST_FMU_DIR) / "DieselAirpath";
 
 int run_cli(std::vector<std::string> args) {
-  args.insert(args.begin(), {"dieselmpc", "calibrate"});
-  std::vector<char*> argv;
-  for (auto& a : args) argv.push_back(a.data());
-  return dieselmpc::cli::run(static_cast<int>(argv.size()), argv.data());
+  args.insert(args.begin(), "calibrate");
+  return test_support::run_dieselmpc(std::move(args));
 }
 
-fs::path temp_dir(const std::string& name) {
-  const fs::path d = fs::temp_directory_path() / ("dmpc_calib_fmi_" + name + "_" + std::to_string(::getpid()));
-  fs::remove_all(d);
-  return d;
-}
+fs::path temp_dir(const std::string& name) { return test_support::fresh_output_dir("dmpc_calib_fmi_" + name); }
 
 // The FMU unpacked into a scratch folder with its modelDescription.xml edited by `edit`.
 fs::path edited_copy(const std::string& name, const std::function<void(std::string&)>& edit) {

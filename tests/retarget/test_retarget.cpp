@@ -13,7 +13,7 @@
 #include <string>
 #include <vector>
 
-#include "dieselmpc/cli/cli.hpp"
+#include "dieselmpc/test_support/command.hpp"
 #include "dieselmpc/cycles/scenario.hpp"
 #include "dieselmpc/calibration/tables.hpp"
 #include "dieselmpc/test_paths.hpp"
@@ -27,18 +27,9 @@ namespace {
 const fs::path kRes = DMPC_TEST_RESOURCES_DIR;
 const fs::path kFmus = DMPC_TEST_FMU_DIR;
 
-int run_cli(std::vector<std::string> args) {
-  args.insert(args.begin(), "dieselmpc");
-  std::vector<char*> argv;
-  for (auto& a : args) argv.push_back(a.data());
-  return dieselmpc::cli::run(static_cast<int>(argv.size()), argv.data());
-}
+int run_cli(std::vector<std::string> args) { return dieselmpc::test_support::run_dieselmpc(std::move(args)); }
 
-fs::path temp_dir(const std::string& name) {
-  const fs::path d = fs::temp_directory_path() / ("dmpc_retarget_" + name + "_" + std::to_string(::getpid()));
-  fs::remove_all(d);
-  return d;
-}
+fs::path temp_dir(const std::string& name) { return dieselmpc::test_support::fresh_output_dir("dmpc_retarget_" + name); }
 
 std::string read(const fs::path& f) {
   std::ifstream in(f);
