@@ -37,11 +37,11 @@ foreach(entry IN LISTS _project_fmus)
   endif()
 endforeach()
 
-# The slave seam: the EmissionsNN unit linked in-process through fmu/common's adapter (no dlopen) against
-# its dlopen'ed FMU. Its own binary: the adapter's fmi2* symbols admit one unit per process.
+# The slave seam: the four units linked in-process through fmu/common's adapter (no dlopen) against their
+# dlopen'ed FMUs.
 add_executable(test_master_in_process test_in_process.cpp)
-target_link_libraries(test_master_in_process PRIVATE dmpc_master fmu_EmissionsNN_unit dieselmpc_fmu_adapter
-  GTest::gtest_main)
+target_link_libraries(test_master_in_process PRIVATE dmpc_master dieselmpc::test_in_process_units
+  dieselmpc::test_support GTest::gtest_main)
 target_link_libraries(test_master_in_process PRIVATE dieselmpc::test_paths)
 add_dependencies(test_master_in_process DieselAirpath_fmu EmissionsNN_fmu EmissionsPhysics_fmu HierarchicalMPC_fmu)
 gtest_discover_tests(test_master_in_process TEST_PREFIX "master.")

@@ -1,5 +1,6 @@
 #include "paper_testkit.hpp"
 #include "dieselmpc/test_paths.hpp"
+#include "dieselmpc/test_support/in_process_units.hpp"
 
 #include <sys/wait.h>
 
@@ -11,6 +12,10 @@
 #include <stdexcept>
 
 namespace paper_test {
+
+// The study, not the FMU binaries: every run of this binary has the units in-process (no dlopen); the tests'
+// broken or foreign FMUs still load from their archives.
+const dieselmpc::test_support::UnitsInProcess kUnitsInProcess;
 
 dieselmpc::paper::StudyOptions shipped_options(const fs::path& out) {
   dieselmpc::paper::StudyOptions o;

@@ -17,7 +17,8 @@ namespace fs = std::filesystem;
 using dieselmpc::test_support::Scratch;
 using dieselmpc::test_support::read_text;
 
-// The defaults of `dieselmpc paper` (shipped system, tunings, calibration; FMUs of this build).
+// The defaults of `dieselmpc paper` (shipped system, tunings, calibration; FMUs of this build, their units run
+// in-process: tests/support in_process_units).
 dieselmpc::paper::StudyOptions shipped_options(const fs::path& out);
 
 // Runs `dieselmpc ARGS` with stderr merged into `output`; returns the exit status.

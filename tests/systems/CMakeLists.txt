@@ -20,7 +20,7 @@ set_tests_properties(systems.closed_loop_ssp PROPERTIES REQUIRED_FILES "${CMAKE_
 # Offset-free tracking of the shipped closed loop against the real plant FMU (actuator dynamics on).
 add_executable(systems_closed_loop_tests test_closed_loop_tracking.cpp test_strict_importer.cpp closed_loop_harness.cpp)
 target_link_libraries(systems_closed_loop_tests PRIVATE dmpc_master GTest::gtest_main)
-target_link_libraries(systems_closed_loop_tests PRIVATE dieselmpc::test_paths)
+target_link_libraries(systems_closed_loop_tests PRIVATE dieselmpc::test_paths dieselmpc::test_in_process_units)
 add_dependencies(systems_closed_loop_tests HierarchicalMPC_fmu DieselAirpath_fmu EmissionsNN_fmu EmissionsPhysics_fmu)
 # the strict importer also runs the loop with the second plant (tests/vendor_plant) swapped in
 add_dependencies(systems_closed_loop_tests dmpc_vendor_engine_fmu)

@@ -11,6 +11,7 @@
 
 #include "dieselmpc/algorithm/execution.hpp"
 #include "dieselmpc/system/ssp.hpp"
+#include "dieselmpc/test_support/in_process_units.hpp"
 
 namespace fs = std::filesystem;
 namespace ms = dieselmpc::master;
@@ -57,6 +58,8 @@ std::string TrackingFigures::summary() const {
 }
 
 TrackingFigures run_tracking(const TrackingRun& run) {
+  // The units in-process (no dlopen): this is the loop's tracking, not the FMU binaries (test_strict_importer.cpp).
+  const dieselmpc::test_support::UnitsInProcess in_process;
   const ms::System sys = ms::load_ssd(layout(run.tuning));
   ms::ExecutionOptions options;
   options.stop = run.stop_s, options.step = 0.05;

@@ -8,6 +8,7 @@
 #include <string>
 #include <unordered_set>
 
+#include "dieselmpc/fmu/adapter.hpp"
 #include "fmi2/fmi2Functions.h"
 #include "instance.hpp"
 
@@ -87,15 +88,10 @@ __attribute__((destructor)) void free_libstdcxx_emergency_pool() { __gnu_cxx::__
 
 }  // namespace
 
-extern "C" {
-
-const char* fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
-const char* fmi2GetVersion(void) { return fmi2Version; }
-
-fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String fmuGUID,
-                              fmi2String fmuResourceLocation,
-                              const fmi2CallbackFunctions* functions, fmi2Boolean visible,
-                              fmi2Boolean loggingOn) {
+fmi2Component dieselmpc::fmu::instantiate(UnitFactory factory, fmi2String instanceName, fmi2Type fmuType,
+                                          fmi2String fmuGUID, fmi2String fmuResourceLocation,
+                                          const fmi2CallbackFunctions* functions, fmi2Boolean visible,
+                                          fmi2Boolean loggingOn) {
   // Without a logger there is no way to explain a failure; the standard requires one.
   if (functions == nullptr || functions->logger == nullptr) return nullptr;
   try {
@@ -115,7 +111,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     }
     auto comp = std::make_unique<Component>();
     comp->instance = std::make_unique<Instance>(
-        instanceName, fmuResourceLocation ? fmuResourceLocation : "", *functions,
+        factory, instanceName, fmuResourceLocation ? fmuResourceLocation : "", *functions,
         loggingOn != fmi2False);
     if (comp->instance->guid() != fmuGUID) {
       log_instantiate_error(functions, instanceName,
@@ -135,6 +131,11 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
   }
   return nullptr;
 }
+
+extern "C" {
+
+const char* fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
+const char* fmi2GetVersion(void) { return fmi2Version; }
 
 void fmi2FreeInstance(fmi2Component c) {
   auto* comp = static_cast<Component*>(c);

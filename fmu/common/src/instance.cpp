@@ -47,9 +47,10 @@ double time_tolerance(double t) { return 1e-9 * std::max(1.0, std::fabs(t)); }
 
 }  // namespace
 
-Instance::Instance(std::string instance_name, std::string resource_uri,
+Instance::Instance(UnitFactory factory, std::string instance_name, std::string resource_uri,
                    const fmi2CallbackFunctions& cb, bool logging_on)
-    : name_(std::move(instance_name)),
+    : factory_(factory),
+      name_(std::move(instance_name)),
       resource_uri_(std::move(resource_uri)),
       logger_(cb.logger, cb.componentEnvironment, name_) {
   if (logging_on) logger_.set_all(true);
@@ -66,7 +67,7 @@ Instance::~Instance() {
 void Instance::build_unit() {
   // Build completely before replacing anything: if the unit throws, the old one stays intact
   // (the bindings in decl_ point into unit_, so both are replaced together).
-  auto unit = create_unit(ctx_);
+  auto unit = factory_(ctx_);
   if (!unit) throw std::runtime_error("the unit factory returned no unit");
   ModelInfo info = unit->model_info();
   Declaration decl;

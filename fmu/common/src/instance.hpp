@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "dieselmpc/fmu/unit.hpp"
+#include "dieselmpc/fmu/export_unit.hpp"
 #include "fmi2/fmi2FunctionTypes.h"
 
 namespace dieselmpc::fmu {
@@ -34,8 +34,9 @@ struct SavedState {
 class Instance {
  public:
   // Throws on failure (the caller logs and returns NULL).
-  Instance(std::string instance_name, std::string resource_uri, const fmi2CallbackFunctions& cb,
-           bool logging_on);
+  // `factory` makes the unit (again at fmi2Reset).
+  Instance(UnitFactory factory, std::string instance_name, std::string resource_uri,
+           const fmi2CallbackFunctions& cb, bool logging_on);
   ~Instance();
 
   Logger& logger() { return logger_; }
@@ -95,6 +96,7 @@ class Instance {
   void validate(const std::vector<std::uint8_t>& bytes) const;  // throws StateFormatError
   SavedState* owned(fmi2FMUstate s);
 
+  UnitFactory factory_;
   std::string name_;
   std::string resource_uri_;
   UnitContext ctx_;

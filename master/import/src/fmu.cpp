@@ -1,5 +1,6 @@
 #include "dieselmpc/import/fmu.hpp"
 
+#include "dieselmpc/import/in_process.hpp"
 #include "dieselmpc/md/model_description.hpp"
 
 #include <cctype>
@@ -8,6 +9,8 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <mutex>
+#include <utility>
 
 namespace fs = std::filesystem;
 
@@ -57,9 +60,34 @@ void log_trampoline(fmi2ComponentEnvironment env, fmi2String instance, fmi2Statu
 
 }  // namespace
 
+namespace {
+std::mutex in_process_mutex;
+InProcessProvider& in_process_provider() {
+  static InProcessProvider provider;
+  return provider;
+}
+}  // namespace
+
+InProcessProvider serve_in_process(InProcessProvider provider) {
+  std::lock_guard<std::mutex> lock(in_process_mutex);
+  std::swap(in_process_provider(), provider);
+  return provider;
+}
+
+std::shared_ptr<Fmu> in_process_fmu(const fs::path& fmu_file, const LoadOptions& options) {
+  InProcessProvider provider;
+  {
+    std::lock_guard<std::mutex> lock(in_process_mutex);
+    provider = in_process_provider();
+  }
+  return provider ? provider(fmu_file, options) : nullptr;
+}
+
 std::shared_ptr<Fmu> Fmu::load(const fs::path& fmu_file, const LoadOptions& options) {
   if (!fs::exists(fmu_file)) throw ImportError(fmu_file.string() + ": FMU file not found");
   if (fs::is_directory(fmu_file)) return load_extracted(fmu_file, {}, options);
+  if (!options.isolated)
+    if (auto linked = in_process_fmu(fmu_file, options)) return linked;
   std::shared_ptr<Fmu> f(new Fmu());
   f->file_ = fmu_file;
   f->cache_ = std::make_unique<TempDir>("dieselmpc-fmu-", options.cache_parent);
