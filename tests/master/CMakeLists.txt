@@ -5,10 +5,6 @@ gtest_discover_tests(test_master_csv TEST_PREFIX "master.")
 
 add_library(dmpc_master_testkit STATIC fmu_builder.cpp)
 target_link_libraries(dmpc_master_testkit PUBLIC PkgConfig::LIBZIP dieselmpc::test_support dieselmpc::test_paths)
-target_compile_definitions(dmpc_master_testkit PRIVATE
-  DMPC_NOCANCEL_SO="$<TARGET_FILE:dmpc_fixture_gain_nocancel>"
-  DMPC_CRASH_SO="$<TARGET_FILE:dmpc_fixture_gain_crash>"
-  DMPC_HANG_SO="$<TARGET_FILE:dmpc_fixture_gain_hang>")
 add_dependencies(dmpc_master_testkit dmpc_fixture_fmus)
 
 add_executable(test_master test_import.cpp test_system.cpp test_execution.cpp test_series_recorder.cpp test_isolation.cpp
@@ -41,11 +37,11 @@ foreach(entry IN LISTS _project_fmus)
   endif()
 endforeach()
 
-# The slave seam: the EmissionsNN unit linked in-process through fmu/common's adapter (no dlopen) against
-# its dlopen'ed FMU. Its own binary: the adapter's fmi2* symbols admit one unit per process.
+# The slave seam: the four units linked in-process through fmu/common's adapter (no dlopen) against their
+# dlopen'ed FMUs.
 add_executable(test_master_in_process test_in_process.cpp)
-target_link_libraries(test_master_in_process PRIVATE dmpc_master fmu_EmissionsNN_unit dieselmpc_fmu_adapter
-  GTest::gtest_main)
+target_link_libraries(test_master_in_process PRIVATE dmpc_master dieselmpc::test_in_process_units
+  dieselmpc::test_support GTest::gtest_main)
 target_link_libraries(test_master_in_process PRIVATE dieselmpc::test_paths)
 add_dependencies(test_master_in_process DieselAirpath_fmu EmissionsNN_fmu EmissionsPhysics_fmu HierarchicalMPC_fmu)
 gtest_discover_tests(test_master_in_process TEST_PREFIX "master.")
