@@ -6,10 +6,11 @@
 //    Jacobian evaluations, error-test failures, re-initialisations.
 //  - BM_ClosedLoopReplay: the plant alone on the commands of a recorded closed-loop run (a run CSV of
 //    `dieselmpc paper`, path in DMPC_CLOSED_LOOP_CSV; columns time, N_e, mpc.w_inj_adj, mpc.u_egr, mpc.u_vgt),
-//    stepped as the master steps it: every communication step a new command, so every step has a CVODE
-//    segment boundary at its start and where the delayed EGR / VGT commands arrive. Argument: -log10(rtol)
-//    (absolute tolerances scaled alike, options_for_tolerance); counters also give the largest p_im and
-//    chi_egr error against the rtol 1e-11 run (the tolerance study).
+//    stepped as the master steps it: every communication step a new command. Arguments: -log10(rtol)
+//    (absolute tolerances scaled alike, options_for_tolerance) and the restart policy (keep_history 0: a
+//    CVODE restart at every step; 1: history kept across smooth command changes); counters also give the
+//    largest p_im and chi_egr error against the rtol 1e-11 run with a restart at every step (the tolerance
+//    study).
 //  - BM_SteadyState: one steady-state solve from the generic guess (what calibrate calls).
 //  - BM_Evaluate: one model evaluation (right-hand side with the temperature fixed point).
 #include <benchmark/benchmark.h>
@@ -98,6 +99,7 @@ void BM_WhtcOpenLoop(benchmark::State& state) {
     state.counters["jac_evals"] = static_cast<double>(s.jacobian_evals);
     state.counters["err_test_fails"] = static_cast<double>(s.error_test_failures);
     state.counters["reinits"] = static_cast<double>(s.reinits);
+    state.counters["continued"] = static_cast<double>(s.continued);
     state.counters["p_im_max_kPa"] = p_im_max * 1e-3;
     benchmark::DoNotOptimize(lambda_min);
   }
@@ -156,8 +158,10 @@ struct ReplayOutputs {
   std::vector<double> p_im_kPa, chi_egr_pct;
 };
 
-ReplayOutputs replay(const Replay& r, double rtol, SolverStatistics* stats) {
-  Simulator sim(params(), options_for_tolerance(rtol));  // rtol with the absolute tolerances scaled alike
+ReplayOutputs replay(const Replay& r, double rtol, bool keep_history, SolverStatistics* stats) {
+  SimulatorOptions o = options_for_tolerance(rtol);  // rtol with the absolute tolerances scaled alike
+  o.keep_history = keep_history;
+  Simulator sim(params(), o);
   sim.initialize_at_steady_state(r.t_s[0], r.u[0]);
   ReplayOutputs out;
   Signals sig{};
@@ -171,9 +175,10 @@ ReplayOutputs replay(const Replay& r, double rtol, SolverStatistics* stats) {
   return out;
 }
 
-// The tightest run of the study (rtol 1e-11), once: the reference of the error counters.
+// The tightest run of the study (rtol 1e-11, a restart at every step), once: the reference of the error
+// counters.
 const ReplayOutputs& tightest_replay(const Replay& r) {
-  static const ReplayOutputs ref = replay(r, 1e-11, nullptr);
+  static const ReplayOutputs ref = replay(r, 1e-11, false, nullptr);
   return ref;
 }
 
@@ -188,7 +193,7 @@ void BM_ClosedLoopReplay(benchmark::State& state) {
   const ReplayOutputs& ref = tightest_replay(r);
   for (auto _ : state) {
     SolverStatistics s;
-    const ReplayOutputs got = replay(r, std::pow(10.0, -static_cast<double>(state.range(0))), &s);
+    const ReplayOutputs got = replay(r, std::pow(10.0, -static_cast<double>(state.range(0))), state.range(1) != 0, &s);
     double p_im_sum = 0, p_im_err = 0, chi_err = 0;
     for (std::size_t k = 0; k < got.p_im_kPa.size(); ++k) {
       p_im_sum += got.p_im_kPa[k];
@@ -207,10 +212,15 @@ void BM_ClosedLoopReplay(benchmark::State& state) {
     state.counters["err_test_fails"] = static_cast<double>(s.error_test_failures);
     state.counters["nonlin_fails"] = static_cast<double>(s.nonlinear_conv_failures);
     state.counters["reinits"] = static_cast<double>(s.reinits);
+    state.counters["continued"] = static_cast<double>(s.continued);
     state.counters["p_im_mean_kPa"] = p_im_sum / static_cast<double>(r.t_s.size() - 1);
   }
 }
-BENCHMARK(BM_ClosedLoopReplay)->DenseRange(5, 10)->ArgName("neg_log10_rtol")->Iterations(1)->Unit(benchmark::kSecond);
+BENCHMARK(BM_ClosedLoopReplay)
+    ->ArgsProduct({benchmark::CreateDenseRange(5, 10, 1), {0, 1}})
+    ->ArgNames({"neg_log10_rtol", "keep_history"})
+    ->Iterations(1)
+    ->Unit(benchmark::kSecond);
 
 void BM_SteadyState(benchmark::State& state) {
   const Inputs pts[] = {{1500, 110, 80, 75}, {800, 200, 40, 30}, {2000, 20, 0, 100}, {650, 110, 0, 55}, {1200, 240, 100, 20}};

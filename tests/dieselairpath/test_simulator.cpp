@@ -1,6 +1,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
+#include <algorithm>
 #include <limits>
 #include <random>
 
@@ -199,6 +201,48 @@ TEST(AirpathDynamics, SaveRestoreReproducesTheTrajectoryBitForBit) {
       ASSERT_EQ(a[k][i], c[k][i]) << "step " << k << " state " << i;
     }
   EXPECT_EQ(Simulator::deserialize(Simulator::serialize(snap)), snap);
+}
+
+// The restart policy (issue 16, off by default): across small command changes CVODE keeps its history; a
+// jump, a snapshot and a restore restart it. The trajectory agrees with a restart at every step (the behaviour before) within
+// the integration tolerance, far inside the 10 ms / 1 ms accuracy bounds above.
+TEST(AirpathDynamics, RestartPolicyKeepsHistoryAcrossSmoothCommandChanges) {
+  SimulatorOptions keep_history, restart_always;
+  keep_history.keep_history = true;
+  Simulator keep(test::params(), keep_history), every(test::params(), restart_always);
+  const Inputs u0{1400, 100, 30, 50};
+  keep.initialize_at_steady_state(0, u0);
+  every.initialize_at_steady_state(0, u0);
+  auto command = [](int k) {  // 50 ms steps; smooth speed, fuel and actuator moves, one fuel jump at k = 100
+    const double fuel = k >= 100 && k < 140 ? 180.0 : 100.0 + 4.0 * std::sin(0.2 * k);
+    return Inputs{1400 + 40.0 * std::sin(0.05 * k), fuel, 30.0 + 10.0 * std::sin(0.1 * k), 50.0 + 8.0 * std::cos(0.07 * k)};
+  };
+  double p_rel = 0, x_abs = 0, w_rel = 0;
+  for (int k = 0; k < 200; ++k) {
+    keep.step(0.05 * (k + 1), command(k));
+    every.step(0.05 * (k + 1), command(k));
+    const State& a = keep.state();
+    const State& b = every.state();
+    p_rel = std::max({p_rel, std::abs(a[kPim] / b[kPim] - 1), std::abs(a[kPem] / b[kPem] - 1)});
+    x_abs = std::max({x_abs, std::abs(a[kXOim] - b[kXOim]), std::abs(a[kXOem] - b[kXOem])});
+    w_rel = std::max(w_rel, std::abs(a[kOmegaT] / b[kOmegaT] - 1));
+  }
+  // Restarts: the first step, the jump up (k = 100) and down (k = 140); every other step continued.
+  EXPECT_EQ(keep.statistics().reinits, 3);
+  EXPECT_EQ(keep.statistics().continued, 197);
+  EXPECT_EQ(every.statistics().reinits, 200);
+  EXPECT_EQ(every.statistics().continued, 0);
+  // Measured: 1.3e-5, 1.3e-6, 9.7e-6 (the 10 ms / 1 ms accuracy bounds above are 1e-4, 5e-5, 1e-4).
+  EXPECT_LT(p_rel, 5e-5);
+  EXPECT_LT(x_abs, 5e-6);
+  EXPECT_LT(w_rel, 5e-5);
+  // A snapshot is a restart point (so restore() reproduces the uninterrupted run bit for bit).
+  const long before = keep.statistics().reinits;
+  (void)keep.snapshot();
+  keep.step(10.05, command(200));
+  EXPECT_EQ(keep.statistics().reinits, before + 1);
+  keep.step(10.10, command(201));
+  EXPECT_EQ(keep.statistics().reinits, before + 1);
 }
 
 TEST(AirpathDynamics, MalformedSerializedStateIsRejected) {

@@ -191,6 +191,7 @@ TEST(DenseKernels, Int8QuantisationAndKernels) {
 TEST(DenseKernels, SparseInputKernelsMatchDoubleReference) {
   std::vector<std::pair<nn::SparseInputKernel, const char*>> kernels = {{&nn::dense_sparse_input_generic, "generic"}};
   if (nn::cpu_has_avx2_fma()) kernels.emplace_back(&nn::dense_avx2_fma_sparse_input, "avx2");
+  if (nn::cpu_has_avx2_fma() && nn::cpu_has_avx512f()) kernels.emplace_back(&nn::dense_avx512_sparse_input, "avx512");
   for (const auto& [kernel, name] : kernels)
     for (std::size_t rows : {1u, 2u, 7u, 8u, 9u, 32u, 63u, 64u, 65u, 136u, 512u})
       for (std::size_t cols : {1u, 3u, 16u, 33u, 1024u})
@@ -235,6 +236,13 @@ TEST(DenseKernels, SparseInputPanelLayout) {
   EXPECT_EQ(nn::sparse_panel_column(9, 42), 26u);  // 42: one more tail column pair, the chunks as for 40
   EXPECT_EQ(nn::sparse_panel_column(41, 42), 41u);
   EXPECT_EQ(nn::sparse_input_kernel(nn::KernelIsa::Generic), &nn::dense_sparse_input_generic);
+  // The AVX-512 variant only where the CPU has AVX-512F: without it the AVX2 kernel (and the generic one
+  // on a baseline x86-64 CPU, where Auto resolves to Generic).
+  EXPECT_EQ(nn::sparse_input_kernel(nn::KernelIsa::Avx2Fma, false), &nn::dense_avx2_fma_sparse_input);
+  EXPECT_EQ(nn::sparse_input_kernel(nn::KernelIsa::Avx2Fma, true), &nn::dense_avx512_sparse_input);
+  EXPECT_EQ(nn::sparse_input_kernel(nn::KernelIsa::Generic, true), &nn::dense_sparse_input_generic);
+  EXPECT_EQ(nn::sparse_input_kernel(nn::KernelIsa::Avx2Fma), nn::cpu_has_avx512f() ? &nn::dense_avx512_sparse_input
+                                                                                   : &nn::dense_avx2_fma_sparse_input);
 }
 
 // The float32 sparse-input kernels give the row kernels' results bit for bit (same partial sums in the same
@@ -243,6 +251,7 @@ TEST(DenseKernels, SparseInputPanelLayout) {
 TEST(DenseKernels, SparseInputKernelsEqualTheRowKernelsBitForBit) {
   std::vector<std::pair<nn::SparseInputKernel, nn::DenseKernel>> pairs = {{&nn::dense_sparse_input_generic, &nn::dense_generic}};
   if (nn::cpu_has_avx2_fma()) pairs.emplace_back(&nn::dense_avx2_fma_sparse_input, &nn::dense_avx2_fma);
+  if (nn::cpu_has_avx2_fma() && nn::cpu_has_avx512f()) pairs.emplace_back(&nn::dense_avx512_sparse_input, &nn::dense_avx2_fma);
   const std::size_t shapes[][2] = {{1024, 10}, {512, 1024}, {32, 512}, {2, 32}, {70, 37}, {3, 9}, {65, 24}, {9, 8}};
   for (const auto& [sparse, dense] : pairs)
     for (const auto& sh : shapes)

@@ -86,6 +86,11 @@ struct Simulator::Impl {
   SUNLinearSolver LS = nullptr;
   void* cvode = nullptr;
   bool cvode_started = false;
+  // CVODE's history is that of the trajectory up to t (the last segment ended at t without a failure, and
+  // nothing was snapshotted or restored since): the next segment may continue it instead of restarting.
+  // Mutable: snapshot() clears it, so that the snapshot is a restart point of the uninterrupted run too.
+  mutable bool history_continues = false;
+  SolverStatistics stats_at_restart;  // CVODE's own counters start from zero at every (re)init
 
   bool initialized = false;
   double t = 0;
@@ -249,9 +254,21 @@ struct Simulator::Impl {
     }
   }
 
-  // One CVODE segment from a to b (a fresh start: the new command at a is a jump in N_e / w_inj).
+  // The restart policy: may the segment starting now with the right-hand side's inputs `next` continue
+  // CVODE's history? (Its N_e / w_inj are those of the last segment, seg_u, moved by a small step.)
+  bool may_continue(const Inputs& next) const {
+    return opt.keep_history && cvode_started && history_continues &&
+           std::abs(next.N_e_rpm - seg_u.N_e_rpm) <= opt.smooth_N_e_change_rpm &&
+           std::abs(next.w_inj_mg - seg_u.w_inj_mg) <= opt.smooth_w_inj_change_mg;
+  }
+
+  // One CVODE segment from a to b: a fresh start (CVodeReInit) or, by the restart policy, a continuation
+  // of the history across the new command's small jump in N_e / w_inj.
   void integrate_segment(double a, double b) {
-    seg_u = model_inputs_at(0.5 * (a + b));
+    const Inputs next_u = model_inputs_at(0.5 * (a + b));
+    const bool continuing = may_continue(next_u);
+    history_continues = false;  // until this segment has succeeded
+    seg_u = next_u;
     sync_frozen_actuators();
     if (opt.actuator_dynamics) {
       build_path(egr1, p.tau_egr1, p.tau_degr, true, kUegr1, a, b, egr_cuts);
@@ -262,7 +279,9 @@ struct Simulator::Impl {
     cvode_message.clear();
     rhs_message.clear();
     int flag;
-    if (!cvode_started) {
+    if (continuing) {
+      ++stats.continued;  // CVODE stands at a with y = x[0..4] (the last segment's end, its tstop)
+    } else if (!cvode_started) {
       flag = CVodeInit(cvode, rhs_fn, a, y);
       if (flag != CV_SUCCESS) fail(flag, "CVodeInit", a, b);
       cvode_started = true;
@@ -276,9 +295,12 @@ struct Simulator::Impl {
       flag = CVodeReInit(cvode, a, y);
       if (flag != CV_SUCCESS) fail(flag, "CVodeReInit", a, b);
     }
-    ++stats.reinits;
+    if (!continuing) {
+      ++stats.reinits;
+      stats_at_restart = stats;
+    }
     if ((flag = CVodeSetStopTime(cvode, b)) != CV_SUCCESS) fail(flag, "CVodeSetStopTime", a, b);
-    const SolverStatistics before = stats;
+    const SolverStatistics& before = stats_at_restart;
     realtype tret = a;
     while (true) {
       flag = CVode(cvode, b, y, &tret, CV_NORMAL);
@@ -293,6 +315,7 @@ struct Simulator::Impl {
       if (!std::isfinite(v)) fail(CV_ILL_INPUT, "CVode (non-finite state)", a, b);
     x = xb;
     t = b;
+    history_continues = true;
   }
 
   void prune() {
@@ -317,6 +340,7 @@ void Simulator::initialize(double t0_s, const State& x0, const Inputs& u0) {
   m.x = x0;
   m.history.assign(1, CommandSample{t0_s, u0});
   m.sync_frozen_actuators();
+  m.history_continues = false;
   m.initialized = true;
 }
 
@@ -390,6 +414,7 @@ Signals Simulator::signals() const {
 
 Snapshot Simulator::snapshot() const {
   if (!impl_->initialized) throw InvalidInputError("airpath simulator: snapshot() before initialize()");
+  impl_->history_continues = false;  // the snapshot is a restart point, as it will be after restore()
   return Snapshot{impl_->t, impl_->x, impl_->history};
 }
 
@@ -399,6 +424,7 @@ void Simulator::restore(const Snapshot& s) {
   m.t = s.t_s;
   m.x = s.x;
   m.history = s.history;
+  m.history_continues = false;
   m.initialized = true;
 }
 

@@ -26,6 +26,11 @@ bool cpu_has_avx2_fma() {
   return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
 }
 
+bool cpu_has_avx512f() {
+  __builtin_cpu_init();  // checks the OS saves the ZMM state too
+  return __builtin_cpu_supports("avx512f");
+}
+
 KernelIsa resolve_isa(KernelIsa requested) {
   if (requested == KernelIsa::Auto) return cpu_has_avx2_fma() ? KernelIsa::Avx2Fma : KernelIsa::Generic;
   if (requested == KernelIsa::Avx2Fma && !cpu_has_avx2_fma())
@@ -296,8 +301,9 @@ void pack_sparse_input_panels(const float* w, std::size_t rows, std::size_t cols
   }
 }
 
-SparseInputKernel sparse_input_kernel(KernelIsa resolved) {
-  return resolved == KernelIsa::Avx2Fma ? &dense_avx2_fma_sparse_input : &dense_sparse_input_generic;
+SparseInputKernel sparse_input_kernel(KernelIsa resolved, bool cpu_avx512f) {
+  if (resolved != KernelIsa::Avx2Fma) return &dense_sparse_input_generic;
+  return cpu_avx512f ? &dense_avx512_sparse_input : &dense_avx2_fma_sparse_input;
 }
 
 namespace {
@@ -380,10 +386,76 @@ __attribute__((target("avx2,fma"))) float avx2_trailing_row(const float* panel, 
 // partial sums are accumulated class by class in registers (a 64-row panel: eight accumulators) and kept
 // in memory between classes. Bit for bit dense_avx2_fma's results (see dense_sparse_input_generic for why
 // the skipped zeros change nothing).
-__attribute__((target("avx2,fma"))) void dense_avx2_fma_sparse_input(const float* packed, const float* b,
-                                                                      const float* x, float* y, std::size_t rows,
-                                                                      std::size_t cols, bool relu,
-                                                                      std::uint32_t* nz) {
+namespace {
+// One class's partial sums over a full 64-row panel: for the non-zero inputs nz[k .. k_end) (panel
+// positions; input q is x_class[(nz[q] - first) * 16]), acc64[i] = fma(col_q[i], x_q, acc64[i]) in q order,
+// from 0. The same fused multiply-adds per row whatever the vector width, so the AVX2 and AVX-512 versions
+// give the same bits. Not inlined into the caller: the AVX-512 one has its own target.
+using FullPanelSums = void (*)(const float* panel, const std::uint32_t* nz, std::size_t k, std::size_t k_end,
+                               std::size_t n, const float* x_class, std::size_t first, float* acc64);
+
+__attribute__((target("avx2,fma"))) void full_panel_sums_avx2(const float* panel, const std::uint32_t* nz,
+                                                               std::size_t k, std::size_t k_end, std::size_t n,
+                                                               const float* x_class, std::size_t first,
+                                                               float* acc64) {
+  const __m256 zero = _mm256_setzero_ps();
+  __m256 a0 = zero, a1 = zero, a2 = zero, a3 = zero, a4 = zero, a5 = zero, a6 = zero, a7 = zero;
+  for (; k < k_end; ++k) {
+    // Irregular columns, in a co-simulation out of cache (the plant and the MPC ran since): fetch a
+    // column's four cache lines kPrefetchAhead columns early.
+    if (k + kPrefetchAhead < n) {
+      const char* ahead = reinterpret_cast<const char*>(panel + nz[k + kPrefetchAhead] * kSparsePanelRows);
+      for (int line = 0; line < 4; ++line) _mm_prefetch(ahead + 64 * line, _MM_HINT_T0);
+    }
+    const __m256 xv = _mm256_broadcast_ss(x_class + (nz[k] - first) * 16);
+    const float* col = panel + nz[k] * kSparsePanelRows;
+    a0 = _mm256_fmadd_ps(_mm256_loadu_ps(col), xv, a0);
+    a1 = _mm256_fmadd_ps(_mm256_loadu_ps(col + 8), xv, a1);
+    a2 = _mm256_fmadd_ps(_mm256_loadu_ps(col + 16), xv, a2);
+    a3 = _mm256_fmadd_ps(_mm256_loadu_ps(col + 24), xv, a3);
+    a4 = _mm256_fmadd_ps(_mm256_loadu_ps(col + 32), xv, a4);
+    a5 = _mm256_fmadd_ps(_mm256_loadu_ps(col + 40), xv, a5);
+    a6 = _mm256_fmadd_ps(_mm256_loadu_ps(col + 48), xv, a6);
+    a7 = _mm256_fmadd_ps(_mm256_loadu_ps(col + 56), xv, a7);
+  }
+  _mm256_store_ps(acc64, a0);
+  _mm256_store_ps(acc64 + 8, a1);
+  _mm256_store_ps(acc64 + 16, a2);
+  _mm256_store_ps(acc64 + 24, a3);
+  _mm256_store_ps(acc64 + 32, a4);
+  _mm256_store_ps(acc64 + 40, a5);
+  _mm256_store_ps(acc64 + 48, a6);
+  _mm256_store_ps(acc64 + 56, a7);
+}
+
+// The same with 16-lane registers: a 256-byte panel column is four loads and four FMAs instead of eight.
+__attribute__((target("avx512f"))) void full_panel_sums_avx512(const float* panel, const std::uint32_t* nz,
+                                                               std::size_t k, std::size_t k_end, std::size_t n,
+                                                               const float* x_class, std::size_t first,
+                                                               float* acc64) {
+  const __m512 zero = _mm512_setzero_ps();
+  __m512 a0 = zero, a1 = zero, a2 = zero, a3 = zero;
+  for (; k < k_end; ++k) {
+    if (k + kPrefetchAhead < n) {
+      const char* ahead = reinterpret_cast<const char*>(panel + nz[k + kPrefetchAhead] * kSparsePanelRows);
+      for (int line = 0; line < 4; ++line) _mm_prefetch(ahead + 64 * line, _MM_HINT_T0);
+    }
+    const __m512 xv = _mm512_set1_ps(x_class[(nz[k] - first) * 16]);
+    const float* col = panel + nz[k] * kSparsePanelRows;
+    a0 = _mm512_fmadd_ps(_mm512_loadu_ps(col), xv, a0);
+    a1 = _mm512_fmadd_ps(_mm512_loadu_ps(col + 16), xv, a1);
+    a2 = _mm512_fmadd_ps(_mm512_loadu_ps(col + 32), xv, a2);
+    a3 = _mm512_fmadd_ps(_mm512_loadu_ps(col + 48), xv, a3);
+  }
+  _mm512_store_ps(acc64, a0);
+  _mm512_store_ps(acc64 + 16, a1);
+  _mm512_store_ps(acc64 + 32, a2);
+  _mm512_store_ps(acc64 + 48, a3);
+}
+
+__attribute__((target("avx2,fma"))) void sparse_input_rows(const float* packed, const float* b, const float* x,
+                                                            float* y, std::size_t rows, std::size_t cols, bool relu,
+                                                            std::uint32_t* nz, FullPanelSums full_panel_sums) {
   constexpr std::size_t kClasses = 16;
   const std::size_t cols8 = cols - cols % 8;
   const std::size_t rows4 = rows - rows % 4;
@@ -400,7 +472,7 @@ __attribute__((target("avx2,fma"))) void dense_avx2_fma_sparse_input(const float
     class_end[cls] = n;
   }
   const __m256 zero = _mm256_setzero_ps();
-  alignas(32) float acc[kClasses][kSparsePanelRows];
+  alignas(64) float acc[kClasses][kSparsePanelRows];
   for (std::size_t r0 = 0; r0 < rows; r0 += kSparsePanelRows) {
     const std::size_t width = std::min(kSparsePanelRows, rows - r0);
     const float* panel = packed + r0 * cols;
@@ -411,34 +483,8 @@ __attribute__((target("avx2,fma"))) void dense_avx2_fma_sparse_input(const float
         const std::size_t first = class_first[cls];
         auto input = [&](std::size_t q) { return x + (nz[q] - first) * kClasses + cls; };
         if (width == kSparsePanelRows) {
-          __m256 a0 = zero, a1 = zero, a2 = zero, a3 = zero, a4 = zero, a5 = zero, a6 = zero, a7 = zero;
-          for (; k < k_end; ++k) {
-            // Irregular columns, in a co-simulation out of cache (the plant and the MPC ran since): fetch a
-            // column's four cache lines kPrefetchAhead columns early.
-            if (k + kPrefetchAhead < n) {
-              const char* ahead = reinterpret_cast<const char*>(panel + nz[k + kPrefetchAhead] * kSparsePanelRows);
-              for (int line = 0; line < 4; ++line) _mm_prefetch(ahead + 64 * line, _MM_HINT_T0);
-            }
-            const __m256 xv = _mm256_broadcast_ss(input(k));
-            const float* col = panel + nz[k] * kSparsePanelRows;
-            a0 = _mm256_fmadd_ps(_mm256_loadu_ps(col), xv, a0);
-            a1 = _mm256_fmadd_ps(_mm256_loadu_ps(col + 8), xv, a1);
-            a2 = _mm256_fmadd_ps(_mm256_loadu_ps(col + 16), xv, a2);
-            a3 = _mm256_fmadd_ps(_mm256_loadu_ps(col + 24), xv, a3);
-            a4 = _mm256_fmadd_ps(_mm256_loadu_ps(col + 32), xv, a4);
-            a5 = _mm256_fmadd_ps(_mm256_loadu_ps(col + 40), xv, a5);
-            a6 = _mm256_fmadd_ps(_mm256_loadu_ps(col + 48), xv, a6);
-            a7 = _mm256_fmadd_ps(_mm256_loadu_ps(col + 56), xv, a7);
-          }
-          float* o = acc[cls];
-          _mm256_store_ps(o, a0);
-          _mm256_store_ps(o + 8, a1);
-          _mm256_store_ps(o + 16, a2);
-          _mm256_store_ps(o + 24, a3);
-          _mm256_store_ps(o + 32, a4);
-          _mm256_store_ps(o + 40, a5);
-          _mm256_store_ps(o + 48, a6);
-          _mm256_store_ps(o + 56, a7);
+          full_panel_sums(panel, nz, k, k_end, n, x + cls, first, acc[cls]);
+          k = k_end;
         } else {
           std::size_t i = 0;
           for (; i + 8 <= width; i += 8) {
@@ -484,6 +530,18 @@ __attribute__((target("avx2,fma"))) void dense_avx2_fma_sparse_input(const float
       y[r] = relu ? _mm_cvtss_f32(_mm_max_ss(_mm_set_ss(sum), _mm_setzero_ps())) : sum;
     }
   }
+}
+
+}  // namespace
+
+void dense_avx2_fma_sparse_input(const float* packed, const float* b, const float* x, float* y, std::size_t rows,
+                                 std::size_t cols, bool relu, std::uint32_t* nz) {
+  sparse_input_rows(packed, b, x, y, rows, cols, relu, nz, &full_panel_sums_avx2);
+}
+
+void dense_avx512_sparse_input(const float* packed, const float* b, const float* x, float* y, std::size_t rows,
+                               std::size_t cols, bool relu, std::uint32_t* nz) {
+  sparse_input_rows(packed, b, x, y, rows, cols, relu, nz, &full_panel_sums_avx512);
 }
 
 }  // namespace dieselmpc::nn

@@ -4,11 +4,13 @@
 // pointer-free snapshot of the simulation state (ODE states + command history + time).
 //
 // Commands are piecewise constant: step(t_end, u) applies u from the current time to t_end, as one CVODE
-// segment started with CVodeReInit (the new command makes N_e / w_inj jump). CVODE integrates the five
+// segment (the new command makes N_e / w_inj jump), continued or restarted by the restart policy below. CVODE integrates the five
 // physical states; the actuator states are linear lags of the delayed commands and are solved exactly, so a
 // delayed actuator command arriving inside a step (tau_degr / tau_dvgt after it was given) is a kink in the
-// effective positions, not a jump, and needs no restart. Every segment starts from nothing but the snapshot
-// content, which is why restore() reproduces a trajectory bit for bit.
+// effective positions, not a jump, and needs no restart. A restarted segment starts from nothing but the
+// snapshot content. CVODE keeps its history across a communication point only when the command changes smoothly
+// (SimulatorOptions::keep_history); taking a snapshot makes the next step a restart, in the uninterrupted
+// run and after restore() alike, which is why restore() still reproduces a trajectory bit for bit.
 #include <memory>
 #include <span>
 #include <string>
@@ -26,6 +28,16 @@ struct SimulatorOptions {
   bool actuator_dynamics = true;     // false: actuators follow the commands at once, without delay
   TemperatureModel temperature = TemperatureModel::kFixedPoint;
   long max_steps_per_segment = 20000;  // CVODE mxstep: a bound that turns a stall into an error, not a hang
+  // Restart policy (issue 16). keep_history: CVODE carries its history (order, step size, Nordsieck array,
+  // Jacobian) across a communication point whose new command moves N_e and w_inj by at most the two bounds;
+  // a larger change, the first step, and the first step after snapshot(), restore() or a failure restart it
+  // (CVodeReInit). Off by default, by measurement: on the closed loop's WHTC commands (BM_ClosedLoopReplay,
+  // rtol 1e-8) continuing across the small per-step jumps took 816 k steps and 106 k error-test failures
+  // against 644 k / 53 k with a restart at every communication point (1.83 s against 1.51 s CPU): the error
+  // test finds each jump by failing, a fresh order-1 start is cheaper (docs/dieselairpath.md).
+  bool keep_history = false;
+  double smooth_N_e_change_rpm = 50;
+  double smooth_w_inj_change_mg = 5;
 };
 
 // Options for one tolerance figure: rtol, and the default absolute tolerances scaled by rtol / 1e-8 (the
@@ -57,6 +69,7 @@ struct Snapshot {
 struct SolverStatistics {
   long steps = 0, rhs_evals = 0, rhs_evals_jacobian = 0, jacobian_evals = 0, linear_setups = 0;
   long error_test_failures = 0, nonlinear_conv_failures = 0, reinits = 0;
+  long continued = 0;  // communication points CVODE went across with its history (no restart)
 };
 
 class Simulator {

@@ -75,6 +75,13 @@ void dense_sparse_input_generic(const float* packed, const float* b, const float
                                 std::size_t cols, bool relu, std::uint32_t* nz_scratch);
 void dense_avx2_fma_sparse_input(const float* packed, const float* b, const float* x, float* y, std::size_t rows,
                                  std::size_t cols, bool relu, std::uint32_t* nz_scratch);
-SparseInputKernel sparse_input_kernel(KernelIsa resolved);
+// The AVX2 kernel's arithmetic with 16-lane AVX-512F registers for the full panels (the same fused
+// multiply-adds per row: bit for bit dense_avx2_fma_sparse_input). Run-time dispatched: only on a CPU with
+// AVX-512F (cpu_has_avx512f), so the portable FMU keeps running on any x86-64.
+void dense_avx512_sparse_input(const float* packed, const float* b, const float* x, float* y, std::size_t rows,
+                               std::size_t cols, bool relu, std::uint32_t* nz_scratch);
+bool cpu_has_avx512f();
+// The kernel for a resolved (non-Auto) ISA: the AVX-512 variant of the AVX2 one where the CPU has it.
+SparseInputKernel sparse_input_kernel(KernelIsa resolved, bool cpu_avx512f = cpu_has_avx512f());
 
 }  // namespace dieselmpc::nn
