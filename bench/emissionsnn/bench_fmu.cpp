@@ -4,6 +4,8 @@
 // Usage: bench_emissionsnn_fmu [weights file]   (default: the shipped resources/emissionsnn weights)
 #include <benchmark/benchmark.h>
 
+#include "dieselmpc/emissionsnn/dense_kernels.hpp"
+
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -70,6 +72,53 @@ void BM_Library(benchmark::State& state, nn::KernelIsa isa) {
 }
 BENCHMARK_CAPTURE(BM_Library, auto, nn::KernelIsa::Auto)->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(BM_Library, generic, nn::KernelIsa::Generic)->Unit(benchmark::kMicrosecond);
+
+// The largest layer of the shipped network (512 x 1024, fed by a ReLU) alone through the two float32
+// sparse-input kernels the FMU dispatches between (arg 0: AVX2+FMA, 1: AVX-512F), on the hidden activations
+// of the same operating points: what the AVX-512 variant (bit-identical) buys.
+void BM_SparseLayer(benchmark::State& state) {
+  const bool avx512 = state.range(0) != 0;
+  if (!nn::cpu_has_avx2_fma() || (avx512 && !nn::cpu_has_avx512f())) {
+    state.SkipWithError("CPU without the kernel's instructions");
+    return;
+  }
+  const nn::SparseInputKernel kernel = nn::sparse_input_kernel(nn::KernelIsa::Avx2Fma, avx512);
+  nn::MlpInference m = nn::MlpInference::from_file(g_weights, nn::KernelIsa::Generic);
+  const auto& layers = m.weights().layers;
+  std::size_t big = 1;
+  for (std::size_t l = 1; l < layers.size(); ++l)
+    if (layers[l].in * layers[l].out > layers[big].in * layers[big].out) big = l;
+  const auto& L = layers[big];
+  std::vector<float> packed(L.weight.size());
+  nn::pack_sparse_input_panels(L.weight.data(), L.out, L.in, packed.data());
+  // Its inputs: the ReLU outputs of the layers before it at 64 operating points.
+  std::vector<std::vector<float>> inputs;
+  std::array<double, 10> p;
+  for (int s = 0; s < 64; ++s) {
+    operating_point(0.37 * s, p);
+    std::vector<float> a(layers[0].in), next;
+    for (int i = 0; i < 10; ++i) {
+      const std::size_t j = *m.input_index(kInputs[i]);
+      a[j] = static_cast<float>((p[i] - m.inputs()[j].mean) / m.inputs()[j].std);
+    }
+    for (std::size_t l = 0; l < big; ++l) {
+      next.assign(layers[l].out, 0.0f);
+      nn::dense_generic(layers[l].weight.data(), layers[l].bias.data(), a.data(), next.data(), layers[l].out,
+                        layers[l].in, layers[l].activation == nn::Activation::Relu);
+      a.swap(next);
+    }
+    inputs.push_back(a);
+  }
+  std::vector<float> y(L.out);
+  std::vector<std::uint32_t> scratch(L.in);
+  std::size_t k = 0;
+  for (auto _ : state) {
+    kernel(packed.data(), L.bias.data(), inputs[k++ % inputs.size()].data(), y.data(), L.out, L.in, true,
+           scratch.data());
+    benchmark::DoNotOptimize(y.data());
+  }
+}
+BENCHMARK(BM_SparseLayer)->Arg(0)->Arg(1)->ArgName("avx512")->Unit(benchmark::kMicrosecond);
 
 void BM_Fmu(benchmark::State& state) {
   // Through the master's importer (master/import: the library dlopen'ed, every call checked), as a
