@@ -31,9 +31,9 @@ if(DIESELMPC_SYSTEM_PYTHON3)
   set_tests_properties(emissionsnn.train.PyTorchCrossCheck PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120)
 endif()
 
-# The inference library goes into FMU binaries: no AVX outside the run-time dispatched kernel.
+# The inference library goes into FMU binaries: no AVX outside the run-time dispatched kernels (AVX2, AVX-512).
 add_test(NAME emissionsnn.PortableObjectCode
-         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_portable_isa.sh $<TARGET_FILE:dmpc_nn> dense_avx2_fma)
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_portable_isa.sh $<TARGET_FILE:dmpc_nn> "dense_avx2_fma|dense_avx512")
 set_tests_properties(emissionsnn.PortableObjectCode PROPERTIES SKIP_RETURN_CODE 77)
 # The trainer (and so the CLI that links it): AVX only in the dispatched GEMM builds (their renamed Eigen).
 add_test(NAME emissionsnn.TrainerPortableObjectCode
@@ -43,7 +43,7 @@ set_tests_properties(emissionsnn.TrainerPortableObjectCode PROPERTIES SKIP_RETUR
 if(TARGET dieselmpc)
   add_test(NAME emissionsnn.CliPortableObjectCode
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_portable_isa.sh $<TARGET_FILE:dieselmpc>
-                   "dieselmpc_eigen_avx2|8avx2_fma|dieselmpc_eigen_avx512|6avx512|dense_avx2_fma")
+                   "dieselmpc_eigen_avx2|8avx2_fma|dieselmpc_eigen_avx512|6avx512|dense_avx2_fma|dense_avx512")
   set_tests_properties(emissionsnn.CliPortableObjectCode PROPERTIES SKIP_RETURN_CODE 77)
 endif()
 
@@ -58,6 +58,6 @@ if(TARGET EmissionsNN_fmu AND TARGET dieselmpc_md_xml)
   gtest_discover_tests(test_emissionsnn_fmu TEST_PREFIX "emissionsnn." DISCOVERY_TIMEOUT 60)
   # The finished FMU binary: AVX only inside the dispatched kernel.
   add_test(NAME emissionsnn.FmuPortableObjectCode
-           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_portable_isa.sh $<TARGET_FILE:fmu_EmissionsNN> dense_avx2_fma)
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_portable_isa.sh $<TARGET_FILE:fmu_EmissionsNN> "dense_avx2_fma|dense_avx512")
   set_tests_properties(emissionsnn.FmuPortableObjectCode PROPERTIES SKIP_RETURN_CODE 77)
 endif()

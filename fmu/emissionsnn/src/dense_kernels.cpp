@@ -394,7 +394,7 @@ namespace {
 using FullPanelSums = void (*)(const float* panel, const std::uint32_t* nz, std::size_t k, std::size_t k_end,
                                std::size_t n, const float* x_class, std::size_t first, float* acc64);
 
-__attribute__((target("avx2,fma"))) void full_panel_sums_avx2(const float* panel, const std::uint32_t* nz,
+__attribute__((target("avx2,fma"))) void dense_avx2_fma_panel_sums(const float* panel, const std::uint32_t* nz,
                                                                std::size_t k, std::size_t k_end, std::size_t n,
                                                                const float* x_class, std::size_t first,
                                                                float* acc64) {
@@ -429,7 +429,7 @@ __attribute__((target("avx2,fma"))) void full_panel_sums_avx2(const float* panel
 }
 
 // The same with 16-lane registers: a 256-byte panel column is four loads and four FMAs instead of eight.
-__attribute__((target("avx512f"))) void full_panel_sums_avx512(const float* panel, const std::uint32_t* nz,
+__attribute__((target("avx512f"))) void dense_avx512_panel_sums(const float* panel, const std::uint32_t* nz,
                                                                std::size_t k, std::size_t k_end, std::size_t n,
                                                                const float* x_class, std::size_t first,
                                                                float* acc64) {
@@ -453,7 +453,7 @@ __attribute__((target("avx512f"))) void full_panel_sums_avx512(const float* pane
   _mm512_store_ps(acc64 + 48, a3);
 }
 
-__attribute__((target("avx2,fma"))) void sparse_input_rows(const float* packed, const float* b, const float* x,
+__attribute__((target("avx2,fma"))) void dense_avx2_fma_sparse_rows(const float* packed, const float* b, const float* x,
                                                             float* y, std::size_t rows, std::size_t cols, bool relu,
                                                             std::uint32_t* nz, FullPanelSums full_panel_sums) {
   constexpr std::size_t kClasses = 16;
@@ -536,12 +536,12 @@ __attribute__((target("avx2,fma"))) void sparse_input_rows(const float* packed, 
 
 void dense_avx2_fma_sparse_input(const float* packed, const float* b, const float* x, float* y, std::size_t rows,
                                  std::size_t cols, bool relu, std::uint32_t* nz) {
-  sparse_input_rows(packed, b, x, y, rows, cols, relu, nz, &full_panel_sums_avx2);
+  dense_avx2_fma_sparse_rows(packed, b, x, y, rows, cols, relu, nz, &dense_avx2_fma_panel_sums);
 }
 
 void dense_avx512_sparse_input(const float* packed, const float* b, const float* x, float* y, std::size_t rows,
                                std::size_t cols, bool relu, std::uint32_t* nz) {
-  sparse_input_rows(packed, b, x, y, rows, cols, relu, nz, &full_panel_sums_avx512);
+  dense_avx2_fma_sparse_rows(packed, b, x, y, rows, cols, relu, nz, &dense_avx512_panel_sums);
 }
 
 }  // namespace dieselmpc::nn
