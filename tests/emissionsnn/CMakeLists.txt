@@ -31,9 +31,9 @@ if(DIESELMPC_SYSTEM_PYTHON3)
   set_tests_properties(emissionsnn.train.PyTorchCrossCheck PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120)
 endif()
 
-# The inference library goes into FMU binaries: no AVX outside the run-time dispatched kernel.
+# The inference library goes into FMU binaries: no AVX outside the run-time dispatched kernels (AVX2, AVX-512).
 add_test(NAME emissionsnn.PortableObjectCode
-         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_portable_isa.sh $<TARGET_FILE:dmpc_nn> dense_avx2_fma)
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_portable_isa.sh $<TARGET_FILE:dmpc_nn> "dense_avx2_fma|dense_avx512")
 set_tests_properties(emissionsnn.PortableObjectCode PROPERTIES SKIP_RETURN_CODE 77)
 # The trainer (and so the CLI that links it): AVX only in the dispatched GEMM builds (their renamed Eigen).
 add_test(NAME emissionsnn.TrainerPortableObjectCode
@@ -42,7 +42,7 @@ set_tests_properties(emissionsnn.TrainerPortableObjectCode PROPERTIES SKIP_RETUR
 # The whole CLI: AVX only in the dispatched trainer GEMMs and the inference library's dispatched kernel.
 add_test(NAME emissionsnn.CliPortableObjectCode
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_portable_isa.sh $<TARGET_FILE:dieselmpc>
-                 "dieselmpc_eigen_avx2|8avx2_fma|dieselmpc_eigen_avx512|6avx512|dense_avx2_fma")
+                 "dieselmpc_eigen_avx2|8avx2_fma|dieselmpc_eigen_avx512|6avx512|dense_avx2_fma|dense_avx512")
 set_tests_properties(emissionsnn.CliPortableObjectCode PROPERTIES SKIP_RETURN_CODE 77)
 
 # The EmissionsNN FMU through its C API (dlopen). Links dmpc_train for the trainer's forward pass.
