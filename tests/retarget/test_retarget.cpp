@@ -18,6 +18,8 @@
 #include "dieselmpc/calibration/tables.hpp"
 #include "dieselmpc/test_paths.hpp"
 #include "dieselmpc/retarget/retarget.hpp"
+#include "dieselmpc/retarget/tunings.hpp"
+#include "dieselmpc/hierarchicalmpc/airpath_parameters.hpp"
 
 namespace fs = std::filesystem;
 using namespace dieselmpc;
@@ -72,6 +74,51 @@ TEST(RetargetRules, StepRampOnTheShippedCalibrationIsTheShippedCase) {
 TEST(RetargetRules, SootRatioOfTheShippedTableIsOne) {
   const fs::path t = kRes / "lpv" / "lpv_tables.txt";
   EXPECT_NEAR(retarget::soot_level_ratio(t, t), 1.0, 1e-12);
+}
+
+// The airpath weights retarget writes (tunings.hpp): on the shipped table (identified on DieselAirpath, the
+// engine the defaults were tuned on) the rule keeps the defaults, and the tunings carry them exactly, so a
+// retargeted DieselAirpath runs the controller our study runs. With two samples of unmodelled delay the rule
+// slows the feedback (x4, the figure of docs/hierarchicalmpc.md) and the tunings carry that.
+TEST(RetargetRules, AirpathWeightsOnTheShippedTableAreTheDefaultsWrittenExactly) {
+  const fs::path t = kRes / "lpv" / "lpv_tables.txt";
+  const retarget::AirpathChoice c = retarget::choose_airpath(t);
+  EXPECT_TRUE(c.result.satisfied) << c.summary();
+  EXPECT_EQ(c.result.scale, 1.0) << c.summary();
+  const auto defaults = hierarchicalmpc::airpath_parameter_values(hierarchicalmpc::AirpathMpcParameters{});
+  EXPECT_EQ(c.values, defaults);
+  EXPECT_GT(c.judged_points, c.result.points.size() / 2);
+  const fs::path shipped = kRes / "hierarchicalmpc" / "empc_b.ssv";
+  const std::string ssv = retarget::tuning_ssv(shipped, 1.0, c.values, "test");
+  ASSERT_EQ(defaults.size(), 16u);
+  for (const auto& [name, value] : defaults) {
+    const std::string key = "name=\"" + name + "\"><ssv:Real value=\"";
+    const auto at = ssv.find(key);
+    ASSERT_NE(at, std::string::npos) << name;
+    EXPECT_EQ(std::stod(ssv.substr(at + key.size())), value) << name;  // bit for bit
+    EXPECT_EQ(ssv.find(key, at + 1), std::string::npos) << name << " written twice";
+  }
+  std::printf("%s\n", c.summary().c_str());
+
+  hierarchicalmpc::AirpathTuningRule delayed;
+  delayed.delay_samples = 2;
+  const retarget::AirpathChoice d = retarget::choose_airpath(t, delayed);
+  EXPECT_EQ(d.result.scale, 4.0) << d.summary();
+  const std::string slower = retarget::tuning_ssv(shipped, 1.0, d.values, "test");
+  EXPECT_NE(slower.find("name=\"R_fb_u_egr\"><ssv:Real value=\"0.0040000000000000001\""), std::string::npos);
+  EXPECT_NE(slower.find("name=\"R_fb_output_chi_egr\"><ssv:Real value=\"40\""), std::string::npos);
+  // A tuning that sets an airpath parameter itself has it replaced, not doubled.
+  const fs::path dir = temp_dir("airpath");
+  fs::create_directories(dir);
+  std::string own = read(shipped);
+  own.replace(own.find("  </ssv:Parameters>"), 0, "    <ssv:Parameter name=\"R_fb_u_vgt\"><ssv:Real value=\"7\"/></ssv:Parameter>\n");
+  std::ofstream(dir / "own.ssv") << own;
+  const std::string replaced = retarget::tuning_ssv(dir / "own.ssv", 1.0, d.values, "test");
+  EXPECT_EQ(replaced.find("value=\"7\""), std::string::npos);
+  const auto first = replaced.find("name=\"R_fb_u_vgt\"");
+  EXPECT_NE(first, std::string::npos);
+  EXPECT_EQ(replaced.find("name=\"R_fb_u_vgt\"", first + 1), std::string::npos);
+  fs::remove_all(dir);
 }
 
 TEST(Retarget, CoarseKeepNnOnDieselAirpathReproducesTheShippedCalibrationAndRunsTheStudy) {
@@ -137,7 +184,9 @@ TEST(Retarget, CoarseKeepNnOnDieselAirpathReproducesTheShippedCalibrationAndRuns
     const double s0 = soot_max_of(kRes / "hierarchicalmpc" / (std::string(t) + ".ssv"));
     EXPECT_NEAR(soot_max_of(dir / "tunings" / (std::string(t) + ".ssv")), s0, 0.25 * s0) << t;  // 1.20 measured (coarse grid)
     EXPECT_NE(read(dir / "tunings" / (std::string(t) + ".ssv")).find("file:../lpv/lpv_tables.txt"), std::string::npos);
+    EXPECT_NE(read(dir / "tunings" / (std::string(t) + ".ssv")).find("name=\"R_fb_output_p_im\""), std::string::npos);
   }
+  std::printf("%s\n", read(dir / "retarget.md").c_str());
   // The same engine (same GUID): the physics second opinion stays; the plant is DIR's copy.
   const std::string ssd = read(dir / "closed_loop.ssd");
   EXPECT_NE(ssd.find("source=\"plant/DieselAirpath.fmu\""), std::string::npos);

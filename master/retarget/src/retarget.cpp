@@ -1,4 +1,5 @@
 #include "dieselmpc/retarget/retarget.hpp"
+#include "dieselmpc/retarget/tunings.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -96,24 +97,6 @@ std::string closed_loop_ssd(const fs::path& shipped, const std::string& plant_so
 std::string test_cell_ssd(const fs::path& shipped, const std::string& plant_source) {
   std::string s = read_text(shipped);
   replace_once(s, "<ssd:Component name=\"plant\" source=\"DieselAirpath.fmu\"", "<ssd:Component name=\"plant\" source=\"" + plant_source + "\"", shipped);
-  return s;
-}
-
-// A shipped tuning bound to DIR's LPV table and targets, its soot limit rescaled.
-std::string tuning_ssv(const fs::path& shipped, double soot_ratio, const std::string& rule_comment) {
-  std::string s = read_text(shipped);
-  const std::string key = "<ssv:Parameter name=\"soot_max\"><ssv:Real value=\"";
-  const auto at = s.find(key);
-  if (at == std::string::npos) throw StepError(shipped.string() + ": no soot_max parameter");
-  const auto end = s.find('"', at + key.size());
-  const double shipped_soot = std::stod(s.substr(at + key.size(), end - at - key.size()));
-  s.replace(at + key.size(), end - at - key.size(), num(shipped_soot * soot_ratio, "%.4g"));
-  replace_once(s, "  </ssv:Parameters>",
-               "    <ssv:Parameter name=\"lpv_file\"><ssv:String value=\"file:../lpv/lpv_tables.txt\"/></ssv:Parameter>\n"
-               "    <ssv:Parameter name=\"targets_file\"><ssv:String value=\"file:../calibration/baseline_calibration.csv\"/></ssv:Parameter>\n"
-               "  </ssv:Parameters>",
-               shipped);
-  replace_once(s, "<ssv:ParameterSet", "<!-- " + rule_comment + " -->\n<ssv:ParameterSet", shipped);
   return s;
 }
 
@@ -289,16 +272,20 @@ int run(const RetargetOptions& o) {
       check(identify::run(id), "identify");
     });
 
-    // 5. Tunings: the shipped five on DIR's LPV table and targets; the soot limit relative to the steady soot level.
+    // 5. Tunings: the shipped five on DIR's LPV table and targets; the soot limit relative to the steady soot level;
+    // the inner airpath MPC's weights by the rule on DIR's table (tunings.hpp).
+    AirpathChoice airpath;
+    timed("airpath weights", [&] { airpath = choose_airpath(dir / "lpv" / "lpv_tables.txt"); });
+    say(airpath.summary());
     const double soot_ratio = soot_level_ratio(dir / "lpv" / "lpv_tables.txt", res / "lpv" / "lpv_tables.txt");
     const std::string rule =
         "Made by `dieselmpc retarget` from resources/hierarchicalmpc/ (retarget.md): lpv_file and targets_file are this folder's "
         "(file: paths relative to this file); soot_max is engine-relative: the shipped value times " + num(soot_ratio, "%.4g") +
         ", the mean steady NN soot over the identification grid on this plant over the same on DieselAirpath "
         "(resources/lpv/lpv_tables.txt). Every other value is absolute: the weights price NOx [ppm], soot [%] and fuel [mg] the same "
-        "way on any engine, the horizons and sample times are the controller's.";
+        "way on any engine, the horizons and sample times are the controller's. The " + airpath.summary() + ".";
     for (const char* t : {"baseline", "empc_a", "empc_b", "empc_c", "empc_d"})
-      write_text(dir / "tunings" / (std::string(t) + ".ssv"), tuning_ssv(res / "hierarchicalmpc" / (std::string(t) + ".ssv"), soot_ratio, rule));
+      write_text(dir / "tunings" / (std::string(t) + ".ssv"), tuning_ssv(res / "hierarchicalmpc" / (std::string(t) + ".ssv"), soot_ratio, airpath.values, rule));
 
     // 6. The step/ramp case at the same relative operating point.
     write_text(dir / "cycles" / "step_ramp.csv",
@@ -338,7 +325,7 @@ int run(const RetargetOptions& o) {
           "denormalised from `calibration/` by `paper --calibration`\n"
        << "- `closed_loop.ssd`: the project's closed loop with this plant; the physics second opinion "
        << (same_engine ? "kept (the plant is DieselAirpath, same GUID)" : "left out: " + physics_note) << "\n"
-       << "- inner airpath MPC: the controller's default weights and rate limits (no rule chosen here)\n";
+       << "- " << airpath.summary() << " (written into every tuning)\n";
     write_text(dir / "retarget.md", md.str());
     say("wrote " + (dir / "retarget.md").string());
     std::cout << "run the study: " << paper << "\n";
