@@ -56,9 +56,9 @@ add_dependencies(vendor_plant_e2e_tests dmpc_vendor_engine_fmu dieselmpc)
 set(_acceptance "*NoActuatorLimitCycleAtIdle:*EmpcBLowersCycleNox")
 add_test(NAME vendor_plant.retarget_e2e COMMAND vendor_plant_e2e_tests --gtest_filter=-${_acceptance})
 set_tests_properties(vendor_plant.retarget_e2e PROPERTIES LABELS vendor_plant_e2e TIMEOUT 900)
-# Issue 14's idle and cycle-NOx criteria on this plant. Not met at s5-retarget (EMPC-B: the EGR command
-# chatters 12 % of the idle time, WHTC NOx +79 % over its first 300 s; docs/vendor_plant.md), so DISABLED:
-# enable it when `retarget` chooses the airpath MPC's parameters by its rule (issue 14 item 3). Run it now with
-# `build/tests/vendor_plant/vendor_plant_e2e_tests`.
+# Issue 14's idle and cycle-NOx criteria on this plant (their own ctest, so a failure says which kind). DISABLED
+# until session 6: the coarse grid then had no idle point (EGR chatter 11-12 % of the idle time under EMPC-B);
+# retarget's coarse grid now holds the cycles' idle speed and a light-load fuel (docs/vendor_plant.md).
 add_test(NAME vendor_plant.retarget_e2e_acceptance COMMAND vendor_plant_e2e_tests --gtest_filter=${_acceptance})
-set_tests_properties(vendor_plant.retarget_e2e_acceptance PROPERTIES LABELS vendor_plant_e2e TIMEOUT 900 DISABLED TRUE)
+set_tests_properties(vendor_plant.retarget_e2e_acceptance PROPERTIES LABELS vendor_plant_e2e TIMEOUT 900
+                     ENVIRONMENT DMPC_E2E_WORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/retarget_e2e_acceptance)

@@ -18,6 +18,7 @@
 #include <array>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <memory>
@@ -156,7 +157,10 @@ class VendorPlantEndToEnd : public ::testing::Test {
  private:
   static Study run_pipeline() {
     Study r;
-    const fs::path work = DMPC_E2E_WORK_DIR, dir = work / "retarget", out_dir = work / "study";
+    // Each ctest of this binary runs the pipeline in a folder of its own (DMPC_E2E_WORK_DIR in its environment), so
+    // the two can run in parallel.
+    const char* own = std::getenv("DMPC_E2E_WORK_DIR");
+    const fs::path work = own && *own ? fs::path(own) : fs::path(DMPC_E2E_WORK_DIR), dir = work / "retarget", out_dir = work / "study";
     fs::remove_all(work);
     fs::create_directories(work);
     const std::string cli = DMPC_TEST_CLI;
@@ -217,7 +221,7 @@ TEST_F(VendorPlantEndToEnd, EmpcBLowersStepRampNox) {
 }
 
 // Acceptance criteria of issue 14 item 5 that the pipeline did not meet at s5-retarget (docs/vendor_plant.md):
-// registered as their own ctest, vendor_plant.retarget_e2e_acceptance (DISABLED until they pass).
+// registered as their own ctest, vendor_plant.retarget_e2e_acceptance.
 TEST_F(VendorPlantEndToEnd, NoActuatorLimitCycleAtIdle) {
   for (const Series* s : {study().cy_base.get(), study().cy_b.get()}) {
     const Idle idle = idle_behaviour(*s, kCycleWarmup_s);

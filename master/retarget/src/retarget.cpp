@@ -13,6 +13,7 @@
 #include "dieselmpc/calibrate/command.hpp"
 #include "dieselmpc/common/cpu_time.hpp"
 #include "dieselmpc/common/usage_error.hpp"
+#include "dieselmpc/cycles/from_calibration.hpp"
 #include "dieselmpc/cycles/scenario.hpp"
 #include "dieselmpc/calibration/tables.hpp"
 #include "dieselmpc/csv/csv_table.hpp"
@@ -209,7 +210,18 @@ int run(const RetargetOptions& o) {
         c.curve_speeds_rpm.clear(), c.baseline.speeds_rpm.clear();
         for (int k = 0; k <= 10; ++k) c.curve_speeds_rpm.push_back(std::round(n0 + (n1 - n0) * k / 10.0));
         for (int k = 0; k <= 4; ++k) c.baseline.speeds_rpm.push_back(std::round(n0 + (n1 - n0) * k / 4.0));
-        c.baseline.fuels_mg = {w0, w1 / 3.0, 2.0 * w1 / 3.0, w1};
+        // And the cycles' idle speed, where the WHTC spends a fifth of its time: interpolated between 500 and
+        // 1000 rpm and 1.5 and 50 mg, the idle models and targets made EMPC-B's EGR command chatter there on the
+        // vendor plant (12 % of the idle time; 3 % with the idle point in the grid: docs/vendor_plant.md).
+        if (cycles::kDefaultIdle_rpm > n0 && cycles::kDefaultIdle_rpm < n1 &&
+            std::find(c.baseline.speeds_rpm.begin(), c.baseline.speeds_rpm.end(), cycles::kDefaultIdle_rpm) == c.baseline.speeds_rpm.end()) {
+          c.baseline.speeds_rpm.push_back(cycles::kDefaultIdle_rpm);
+          std::sort(c.baseline.speeds_rpm.begin(), c.baseline.speeds_rpm.end());
+        }
+        // w1 / 30 (5 mg of the vendor plant's 150): the light load of idle (3.7 mg there) and of the cycles'
+        // motoring-near phases, between the smallest fuel and a third of the range.
+        c.baseline.fuels_mg = {w0, w1 / 30.0, w1 / 3.0, 2.0 * w1 / 3.0, w1};
+        if (!(w1 / 30.0 > w0)) c.baseline.fuels_mg.erase(c.baseline.fuels_mg.begin() + 1);
         c.given.curve_speeds = c.given.grid_speeds = c.given.grid_fuels = true;
       }
       check(calibrate::run(c), "calibrate");

@@ -27,8 +27,8 @@ struct RetargetOptions {
   bool keep_nn = false;                 // keep the shipped NN weights: no dyno, no training
   std::filesystem::path fmu_dir;        // the project's FMUs (NN, controller, physics); empty: the build's
   std::vector<std::pair<std::string, std::string>> plant_parameters;  // NAME=VALUE on the plant FMU, every step
-  // A shortened run (tests, a first look): a 5-speed x 4-fuel calibration grid (so 20 identification points),
-  // 11 full-load speeds, short identification records and holds, a 60-point dyno and a 300 s transient.
+  // A shortened run (tests, a first look): a 5-speed x 4-fuel calibration grid plus the cycles' idle speed and a
+  // light-load fuel (6 x 5, so 30 identification points), 11 full-load speeds, short identification records and holds, a 60-point dyno and a 300 s transient.
   bool coarse = false;
   std::size_t epochs = 1000;            // NN training epochs (the paper's 1000)
   unsigned threads = 2;
