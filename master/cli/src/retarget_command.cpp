@@ -27,8 +27,9 @@ options:
   --keep-nn               keep the shipped NN weights: no dyno, no training
   --plant-param NAME=VALUE  a parameter of the plant FMU in every step (repeatable)
   --fmu-dir DIR           the project's FMUs (EmissionsNN, HierarchicalMPC, EmissionsPhysics) [<build>/fmus]
-  --coarse                a shortened run: 11 full-load speeds, a 5 x 4 calibration grid (20 identification
-                          points, 30 s records), a 60-point dyno and a 300 s transient
+  --coarse                a shortened run: 11 full-load speeds, a 5 x 4 calibration grid plus the cycles' idle
+                          speed and a light-load fuel (30 identification points, 30 s records), a 60-point dyno
+                          and a 300 s transient
   --epochs N              NN training epochs [1000]
   --threads N             worker threads of every step [2]
   --quiet                 fewer progress lines
