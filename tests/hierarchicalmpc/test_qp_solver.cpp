@@ -373,6 +373,86 @@ TEST(QpSolver, WarmStartFromANearbySolutionReducesIterations) {
   std::printf("warm start: %d iterations over 10 problems, cold: %d\n", warm_total, cold_total);
 }
 
+// The active-set phase of a warm-started solve (QpSettings::max_active_set_solves): over a sequence of nearby
+// problems, like consecutive MPC samples, each warm solve matches the brute-force enumeration of the active
+// sets (a second method) and meets the KKT conditions checked independently; the phase is actually taken on
+// most of them, and a solve with it switched off (the interior point alone) reaches the same point.
+TEST(QpSolver, ActiveSetWarmStartMatchesBruteForceOnNearbyProblems) {
+  std::mt19937 rng(13);
+  std::normal_distribution<double> g(0.0, 1.0);
+  int taken = 0, total = 0;
+  for (int seq = 0; seq < 8; ++seq) {
+    QpProblem p = reference::random_feasible_qp(4, 5, 0, 30.0, rng);
+    QpSolver warm;
+    ASSERT_EQ(warm.solve(p).status, QpStatus::Optimal);
+    for (int k = 0; k < 10; ++k, ++total) {
+      for (int i = 0; i < 4; ++i) p.f[i] += 0.05 * g(rng);  // the next sample: the linear term moves
+      ASSERT_EQ(warm.solve(p, tight(), true).status, QpStatus::Optimal) << warm.result().message.data();
+      expect_kkt(p, warm, 1e-8);
+      const auto ref = reference::brute_force_qp(p);
+      ASSERT_TRUE(ref.has_value());
+      EXPECT_LT((warm.x() - *ref).lpNorm<Eigen::Infinity>(), 1e-7) << "sequence " << seq << " sample " << k;
+      QpSettings ipm_only = tight();
+      ipm_only.max_active_set_solves = 0;
+      QpSolver ipm;
+      ASSERT_EQ(ipm.solve(p, ipm_only).status, QpStatus::Optimal);
+      EXPECT_FALSE(ipm.result().active_set);
+      EXPECT_LT((warm.x() - ipm.x()).lpNorm<Eigen::Infinity>(), 1e-7);
+      if (warm.result().active_set) {
+        ++taken;
+        EXPECT_EQ(warm.result().iterations, warm.result().active_set_solves);
+        // An exact vertex: the multipliers of the inactive sides are exactly zero.
+        const Eigen::VectorXd Ax = p.A * warm.x(), lam = warm.lambda();
+        for (int i = 0; i < 5; ++i) {
+          const bool inactive = Ax[i] < p.ub[i] - 1e-6 && Ax[i] > p.lb[i] + 1e-6;
+          if (inactive) {
+            EXPECT_EQ(lam[i], 0.0) << "row " << i;
+          }
+        }
+      }
+    }
+  }
+  EXPECT_GT(taken, total / 2) << taken << " of " << total;
+  std::printf("active-set phase taken on %d of %d warm solves\n", taken, total);
+}
+
+// A warm point whose active set is far from the new problem's (the linear term flipped) needs more active-set
+// steps than allowed: the solve falls back to the interior point from the same warm point and is still optimal;
+// the equality QPs tried are counted in the iterations. A semidefinite problem whose warm point leaves a
+// zero-curvature variable free (neither of its sides in the working set) is optimal too, by either path.
+TEST(QpSolver, ActiveSetPhaseFallsBackToTheInteriorPoint) {
+  std::mt19937 rng(14);
+  QpProblem p = reference::random_feasible_qp(30, 30, 0, 100.0, rng);
+  QpSolver s;
+  ASSERT_EQ(s.solve(p).status, QpStatus::Optimal);
+  p.f = -p.f * 50.0;
+  QpSettings one;
+  one.max_active_set_solves = 1;
+  ASSERT_EQ(s.solve(p, one, true).status, QpStatus::Optimal) << s.result().message.data();
+  EXPECT_FALSE(s.result().active_set);
+  EXPECT_EQ(s.result().active_set_solves, 1);
+  EXPECT_GT(s.result().iterations, 1);
+  expect_kkt(p, s, 1e-6);
+  QpSolver cold;
+  ASSERT_EQ(cold.solve(p).status, QpStatus::Optimal);
+  EXPECT_LT((s.x() - cold.x()).lpNorm<Eigen::Infinity>(), 1e-5 * std::max(1.0, cold.x().lpNorm<Eigen::Infinity>()));
+
+  // min e + (x − 2)² s.t. x − e ≤ 1, e ≥ 0 (an EMPC slack e with no quadratic cost); warm point: nothing active.
+  QpProblem q(2, 0, 1);
+  q.H << 2, 0, 0, 0;
+  q.f << -4, 1;
+  q.A << 1, -1;
+  q.ub << 1;
+  q.xlb << -kInf, 0;
+  QpSolver t;
+  t.resize(2, 0, 1);
+  t.set_warm_start(Eigen::Vector2d(0.0, 5.0), Eigen::VectorXd(), Eigen::VectorXd::Zero(1), Eigen::Vector2d::Zero());
+  ASSERT_EQ(t.solve(q, tight(), true).status, QpStatus::Optimal) << t.result().message.data();
+  EXPECT_NEAR(t.x()[0], 1.5, 1e-8);  // 2(x − 2) + λ = 0, 1 − λ = 0 ⇒ x = 1.5, e = 0.5
+  EXPECT_NEAR(t.x()[1], 0.5, 1e-8);
+  expect_kkt(q, t, 1e-8);
+}
+
 TEST(QpSolver, SparseAndDenseNewtonAssemblyAgree) {
   std::mt19937 rng(12);
   std::uniform_real_distribution<double> u(0.0, 1.0);

@@ -109,6 +109,10 @@ void QpSolver::resize(int n, int meq, int m) {
                              &rhs_x_, &tmp_n_, &Hx_, &xubf_, &xlbf_, &inv_diag_})
     v->setZero(n);
   for (Eigen::VectorXd* v : {&y_, &req_, &dy_, &tmp_meq_}) v->setZero(meq);
+  for (Eigen::VectorXd* v : {&lam_, &zu_warm_, &zl_warm_}) v->setZero(m);
+  for (Eigen::VectorXd* v : {&lamx_, &x_warm_, &zxu_warm_, &zxl_warm_}) v->setZero(n);
+  act_row_.assign(static_cast<std::size_t>(m), 0);
+  act_x_.assign(static_cast<std::size_t>(n), 0);
   M_.setZero(n, n);
   WA_.setZero(m, n);
   rows_.assign(static_cast<std::size_t>(m), 0);
@@ -262,6 +266,10 @@ void QpSolver::residuals(const QpProblem& p) {
 bool QpSolver::factor(const QpProblem& p, double reg) {
   for (int i = 0; i < m_; ++i) wA_[i] = mu_mask_[i] * zu_[i] / su_[i] + ml_mask_[i] * zl_[i] / sl_[i];
   for (int i = 0; i < n_; ++i) wX_[i] = mxu_mask_[i] * zxu_[i] / sxu_[i] + mxl_mask_[i] * zxl_[i] / sxl_[i];
+  return assemble_and_factor(p, reg);
+}
+
+bool QpSolver::assemble_and_factor(const QpProblem& p, double reg) {
   // M = H + Aᵀ W A + W_x, only its lower triangle (what the Cholesky reads).
   M_.triangularView<Eigen::Lower>() = p.H;
   if (num_rows_ > 0 && sparse_rows_) {
@@ -445,6 +453,148 @@ void QpSolver::warm_point(const QpProblem& p) {
   }
 }
 
+// The termination test of the interior-point iterates (docs/hierarchicalmpc.md, section 1), on the residuals of
+// the current point (residuals() must have been called).
+bool QpSolver::converged(const QpProblem& p, const QpSettings& s, double& pres, double& pscale, double& dres,
+                         double& dscale, double& gap) const {
+  gap = su_.dot(zu_) + sl_.dot(zl_) + sxu_.dot(zxu_) + sxl_.dot(zxl_);
+  const double pobj = 0.5 * x_.dot(Hx_) + p.f.dot(x_);
+  pres = std::max({inf_norm(req_), inf_norm(ru_), inf_norm(rl_), inf_norm(rxu_), inf_norm(rxl_)});
+  pscale = std::max({1.0, norm_h_, inf_norm(Ax_), inf_norm(x_)});
+  double gtz = 0;  // ‖Aeqᵀy + Aᵀλ + μ‖ = ‖rd − Hx − f‖
+  for (int i = 0; i < n_; ++i) gtz = std::max(gtz, std::abs(rd_[i] - Hx_[i] - p.f[i]));
+  dscale = std::max({1.0, norm_f_, inf_norm(Hx_), gtz});
+  dres = inf_norm(rd_);
+  return pres <= s.tol_feasibility * pscale && dres <= s.tol_stationarity * dscale &&
+         gap <= s.tol_complementarity * std::max(1.0, std::abs(pobj));
+}
+
+// The equality QP of the working set (act_row_, act_x_): minimise ½xᵀHx + fᵀx with the working rows and
+// bounds held at their sides, C x = d. Solved by the method of multipliers on one factorisation of
+// M = H + ρ CᵀC: x = M⁻¹(−f + Cᵀ(ρd − λ)), λ ← λ + ρ(Cx − d). Its fixed point is the equality QP's KKT point
+// (Hx + f + Cᵀλ = 0, Cx = d), and each pass is one iterative refinement on it, so a large ρ (λ contracts by
+// about 1/(1 + ρσ_min(C H⁻¹Cᵀ)) per pass) costs digits in no iterate's residual. M is not positive definite
+// when the working set leaves a direction of zero curvature free (an EMPC slack with neither its bound nor its
+// row in the set): false, like a failure to converge, and the caller falls back to the interior point.
+bool QpSolver::solve_equality_qp(const QpProblem& p, const QpSettings& s) {
+  double row_norm2 = 1.0;  // ρ relative to H and the rows' scale
+  for (int i = 0; i < m_; ++i)
+    if (act_row_[i] != 0) {
+      double a2 = 0;
+      for (int q = nz_start_[i]; q < nz_start_[i + 1]; ++q) a2 += nz_val_[q] * nz_val_[q];
+      row_norm2 = std::max(row_norm2, a2);
+    }
+  const double rho = 1e3 * std::max(1.0, norm_H_) / row_norm2;
+  for (int i = 0; i < m_; ++i) wA_[i] = act_row_[i] != 0 ? rho : 0.0;
+  for (int i = 0; i < n_; ++i) wX_[i] = act_x_[i] != 0 ? rho : 0.0;
+  // No regularisation: δI would stay in the solution's stationarity (δ‖x‖), which no pass refines away.
+  if (!assemble_and_factor(p, 0.0)) return false;
+  auto row_target = [&](int i) { return act_row_[i] > 0 ? ubf_[i] : lbf_[i]; };
+  auto x_target = [&](int i) { return act_x_[i] > 0 ? xubf_[i] : xlbf_[i]; };
+  constexpr int kMaxPasses = 20;
+  double r_last = kInf;
+  for (int pass = 0; pass < kMaxPasses; ++pass) {
+    for (int i = 0; i < m_; ++i) qA_[i] = act_row_[i] != 0 ? rho * row_target(i) - lam_[i] : 0.0;
+    for (int i = 0; i < n_; ++i) x_[i] = -p.f[i] + (act_x_[i] != 0 ? rho * x_target(i) - lamx_[i] : 0.0);
+    if (m_ > 0) add_At_times(p, qA_, 1.0, x_);
+    solve_M(x_);
+    multiply_A(p, x_, Ax_);
+    double r_max = 0;
+    for (int i = 0; i < m_; ++i)
+      if (act_row_[i] != 0) {
+        const double r = Ax_[i] - row_target(i);
+        lam_[i] += rho * r;
+        r_max = std::max(r_max, std::abs(r));
+      }
+    for (int i = 0; i < n_; ++i)
+      if (act_x_[i] != 0) {
+        const double r = x_[i] - x_target(i);
+        lamx_[i] += rho * r;
+        r_max = std::max(r_max, std::abs(r));
+      }
+    if (!x_.allFinite()) return false;
+    const double pscale = std::max({1.0, norm_h_, inf_norm(Ax_), inf_norm(x_)});
+    // Converged well inside the tolerance, or stalled at round-off (the final KKT test decides).
+    if (r_max <= 1e-3 * s.tol_feasibility * pscale || (pass > 0 && r_max > 0.5 * r_last)) return true;
+    r_last = r_max;
+  }
+  return false;
+}
+
+// Primal-dual active-set steps from the warm point's active set (section 1 of the doc): a side is in the first
+// working set where its multiplier exceeds its slack at the warm x. Each step solves the working set's equality
+// QP, then drops the sides whose multiplier has the wrong sign and adds the violated ones; when nothing changes,
+// the point is returned if it passes the interior point's own termination test (slacks max(h − gx, 0),
+// multipliers the equality QP's). True: result_ holds the solution. False: x_ and the multipliers are the warm
+// point again, for the interior point.
+bool QpSolver::active_set_phase(const QpProblem& p, const QpSettings& s) {
+  x_warm_ = x_;
+  zu_warm_ = zu_; zl_warm_ = zl_; zxu_warm_ = zxu_; zxl_warm_ = zxl_;
+  multiply_A(p, x_, Ax_);
+  for (int i = 0; i < m_; ++i) {
+    const double up = mu_mask_[i] > 0 && zu_[i] > std::max(ubf_[i] - Ax_[i], 0.0) ? zu_[i] : 0.0;
+    const double lo = ml_mask_[i] > 0 && zl_[i] > std::max(Ax_[i] - lbf_[i], 0.0) ? zl_[i] : 0.0;
+    act_row_[i] = up > lo ? 1 : (lo > 0 ? -1 : 0);
+    lam_[i] = act_row_[i] > 0 ? zu_[i] : (act_row_[i] < 0 ? -zl_[i] : 0.0);
+  }
+  for (int i = 0; i < n_; ++i) {
+    const double up = mxu_mask_[i] > 0 && zxu_[i] > std::max(xubf_[i] - x_[i], 0.0) ? zxu_[i] : 0.0;
+    const double lo = mxl_mask_[i] > 0 && zxl_[i] > std::max(x_[i] - xlbf_[i], 0.0) ? zxl_[i] : 0.0;
+    act_x_[i] = up > lo ? 1 : (lo > 0 ? -1 : 0);
+    lamx_[i] = act_x_[i] > 0 ? zxu_[i] : (act_x_[i] < 0 ? -zxl_[i] : 0.0);
+  }
+  // A multiplier this close to 0 is taken as 0: clamping it moves the stationarity residual by less than the
+  // interior point's tolerance, which the final test checks anyway.
+  const double lam_tol = 1e-3 * s.tol_stationarity * std::max(1.0, norm_f_);
+  auto restore = [&]() {
+    x_ = x_warm_;
+    zu_ = zu_warm_; zl_ = zl_warm_; zxu_ = zxu_warm_; zxl_ = zxl_warm_;
+    return false;
+  };
+  for (int k = 0; k < s.max_active_set_solves; ++k) {
+    ++result_.active_set_solves;
+    if (!solve_equality_qp(p, s)) return restore();
+    const double vtol = s.tol_feasibility * std::max({1.0, norm_h_, inf_norm(Ax_), inf_norm(x_)});
+    bool changed = false;
+    // One side per row or bound: +1 upper, −1 lower; a wrong-signed multiplier of a pinned pair (lb = ub)
+    // moves it to the other side.
+    auto update = [&](signed char& a, double lam, double g, double lo, double hi, double has_lo, double has_hi) {
+      if (a > 0 && lam < -lam_tol) { a = (has_lo > 0 && lo == hi) ? -1 : 0; changed = true; }
+      else if (a < 0 && lam > lam_tol) { a = (has_hi > 0 && lo == hi) ? 1 : 0; changed = true; }
+      else if (a == 0 && has_hi > 0 && g > hi + vtol) { a = 1; changed = true; }
+      else if (a == 0 && has_lo > 0 && g < lo - vtol) { a = -1; changed = true; }
+    };
+    for (int i = 0; i < m_; ++i) update(act_row_[i], lam_[i], Ax_[i], lbf_[i], ubf_[i], ml_mask_[i], mu_mask_[i]);
+    for (int i = 0; i < n_; ++i) update(act_x_[i], lamx_[i], x_[i], xlbf_[i], xubf_[i], mxl_mask_[i], mxu_mask_[i]);
+    if (changed) {
+      for (int i = 0; i < m_; ++i) if (act_row_[i] == 0) lam_[i] = 0.0;
+      for (int i = 0; i < n_; ++i) if (act_x_[i] == 0) lamx_[i] = 0.0;
+      continue;
+    }
+    // The working set is optimal: multipliers and slacks in the interior point's variables, then its test.
+    for (int i = 0; i < m_; ++i) {
+      zu_[i] = act_row_[i] > 0 ? std::max(lam_[i], 0.0) : 0.0;
+      zl_[i] = act_row_[i] < 0 ? std::max(-lam_[i], 0.0) : 0.0;
+      su_[i] = mu_mask_[i] > 0 ? std::max(ubf_[i] - Ax_[i], 0.0) : 1.0;
+      sl_[i] = ml_mask_[i] > 0 ? std::max(Ax_[i] - lbf_[i], 0.0) : 1.0;
+    }
+    for (int i = 0; i < n_; ++i) {
+      zxu_[i] = act_x_[i] > 0 ? std::max(lamx_[i], 0.0) : 0.0;
+      zxl_[i] = act_x_[i] < 0 ? std::max(-lamx_[i], 0.0) : 0.0;
+      sxu_[i] = mxu_mask_[i] > 0 ? std::max(xubf_[i] - x_[i], 0.0) : 1.0;
+      sxl_[i] = mxl_mask_[i] > 0 ? std::max(x_[i] - xlbf_[i], 0.0) : 1.0;
+    }
+    residuals(p);
+    double pres, pscale, dres, dscale, gap;
+    if (!converged(p, s, pres, pscale, dres, dscale, gap)) return restore();
+    result_.active_set = true;
+    result_.iterations = result_.active_set_solves;
+    finish(p, QpStatus::Optimal);
+    return true;
+  }
+  return restore();
+}
+
 bool QpSolver::primal_infeasible(const QpProblem& p, const QpSettings& s, double relax) {
   // Farkas: y, z ≥ 0 with Aeqᵀy + Gᵀz = 0 and beqᵀy + hᵀz < 0 prove {Aeq x = beq, Gx ≤ h} empty.
   double nu = inf_norm(y_);
@@ -606,6 +756,7 @@ const QpResult& QpSolver::solve(const QpProblem& p, const QpSettings& s, bool wa
   norm_f_ = inf_norm(p.f);
 
   result_.warm_started = warm_start && sizes_kept && have_solution_;
+  if (result_.warm_started && meq_ == 0 && s.max_active_set_solves > 0 && active_set_phase(p, s)) return result_;
   if (result_.warm_started)
     warm_point(p);
   else
@@ -622,22 +773,14 @@ const QpResult& QpSolver::solve(const QpProblem& p, const QpSettings& s, bool wa
   int tiny_steps = 0;
   for (int it = 0;; ++it) {
     residuals(p);
-    result_.iterations = it;
+    result_.iterations = it + result_.active_set_solves;
     if (!x_.allFinite() || !rd_.allFinite()) {
       set_message("non-finite iterate at iteration %d", it);
       finish(p, QpStatus::NumericalFailure);
       return result_;
     }
-    double gap = su_.dot(zu_) + sl_.dot(zl_) + sxu_.dot(zxu_) + sxl_.dot(zxl_);
-    const double pobj = 0.5 * x_.dot(Hx_) + p.f.dot(x_);
-    double pres = std::max({inf_norm(req_), inf_norm(ru_), inf_norm(rl_), inf_norm(rxu_), inf_norm(rxl_)});
-    const double pscale = std::max({1.0, norm_h_, inf_norm(Ax_), inf_norm(x_)});
-    double gtz = 0;  // ‖Aeqᵀy + Aᵀλ + μ‖ = ‖rd − Hx − f‖
-    for (int i = 0; i < n_; ++i) gtz = std::max(gtz, std::abs(rd_[i] - Hx_[i] - p.f[i]));
-    const double dscale = std::max({1.0, norm_f_, inf_norm(Hx_), gtz});
-    const double dres = inf_norm(rd_);
-    if (pres <= s.tol_feasibility * pscale && dres <= s.tol_stationarity * dscale &&
-        gap <= s.tol_complementarity * std::max(1.0, std::abs(pobj))) {
+    double pres, pscale, dres, dscale, gap;
+    if (converged(p, s, pres, pscale, dres, dscale, gap)) {
       finish(p, QpStatus::Optimal);
       return result_;
     }

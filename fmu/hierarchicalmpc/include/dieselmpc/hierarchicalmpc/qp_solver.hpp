@@ -35,6 +35,12 @@ struct QpSettings {
   // Aᵀ W A is accumulated row by row over the non-zeros when A's density is below this (MPC rows are
   // prefix sums and block-triangular: about a quarter dense), else by a dense rank-m update.
   double sparse_row_density = 0.35;
+  // Warm-started solves first try the active set of the warm point (primal-dual active-set steps: solve the
+  // equality QP of the guessed active constraints, add the violated ones, drop the wrong-signed multipliers)
+  // and return its point only if it passes the same KKT test as the interior-point iterates; otherwise the
+  // interior-point method runs from the warm point as without it. Up to this many equality QPs per solve
+  // (0: interior point only). Problems with equality rows (Aeq) always take the interior-point path.
+  int max_active_set_solves = 3;
 };
 
 // KKT residuals evaluated at the returned x and multipliers (infinity norms):
@@ -53,6 +59,8 @@ struct QpResult {
   double objective = 0;
   KktResidual kkt;
   bool warm_started = false;
+  int active_set_solves = 0;  // equality QPs of the active-set phase (counted in iterations too)
+  bool active_set = false;    // the returned point is the active-set phase's (an exact vertex of the active set)
   std::array<char, 192> message{};  // why, for any status other than Optimal (no allocation)
   bool ok() const { return status == QpStatus::Optimal; }
 };
@@ -98,6 +106,11 @@ class QpSolver {
   void warm_point(const QpProblem& p);
   void residuals(const QpProblem& p);
   bool factor(const QpProblem& p, double reg);
+  bool assemble_and_factor(const QpProblem& p, double reg);  // M = H + Aᵀ diag(wA_) A + diag(wX_) + reg I
+  bool converged(const QpProblem& p, const QpSettings& s, double& pres, double& pscale, double& dres,
+                 double& dscale, double& gap) const;
+  bool active_set_phase(const QpProblem& p, const QpSettings& s);
+  bool solve_equality_qp(const QpProblem& p, const QpSettings& s);
   void solve_newton(const QpProblem& p, bool corrector, double sigma_mu);
   // A·v and out += sign·Aᵀv, over the non-zeros when A is sparse (sparse_products_), else dense.
   void multiply_A(const QpProblem& p, const Eigen::VectorXd& v, Eigen::VectorXd& out) const;
@@ -139,6 +152,10 @@ class QpSolver {
   Eigen::MatrixXd M_, WA_, MinvAeqT_, S_;  // after factor(), M_'s lower triangle holds its Cholesky factor
   double M_diag_max_ = 0;                     // largest |diagonal| of the last assembled M_
   Eigen::LLT<Eigen::MatrixXd> llt_S_;
+  // Active-set phase: the side of each row / bound in the working set (+1 upper, −1 lower, 0 none), the
+  // equality QP's signed multipliers, and the warm point kept for the interior-point fallback.
+  std::vector<signed char> act_row_, act_x_;
+  Eigen::VectorXd lam_, lamx_, x_warm_, zu_warm_, zl_warm_, zxu_warm_, zxl_warm_;
   double reg_used_ = 0;
   double norm_A_ = 1, norm_h_ = 1, norm_f_ = 1, norm_H_ = 1;
   bool have_solution_ = false;
