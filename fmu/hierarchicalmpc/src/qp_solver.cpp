@@ -477,16 +477,16 @@ bool QpSolver::converged(const QpProblem& p, const QpSettings& s, double& pres, 
 // when the working set leaves a direction of zero curvature free (an EMPC slack with neither its bound nor its
 // row in the set): false, like a failure to converge, and the caller falls back to the interior point.
 bool QpSolver::solve_equality_qp(const QpProblem& p, const QpSettings& s) {
-  double row_norm2 = 1.0;  // ρ relative to H and the rows' scale
-  for (int i = 0; i < m_; ++i)
-    if (act_row_[i] != 0) {
-      double a2 = 0;
+  // ρ per working row, relative to H and that row's own scale (one ρ for rows of very different norms left
+  // the small ones contracting slowly): M = H + Cᵀ diag(ρ) C, λᵢ ← λᵢ + ρᵢ(cᵢx − dᵢ).
+  const double rho_H = 1e3 * std::max(1.0, norm_H_);
+  for (int i = 0; i < m_; ++i) {
+    double a2 = 0;
+    if (act_row_[i] != 0)
       for (int q = nz_start_[i]; q < nz_start_[i + 1]; ++q) a2 += nz_val_[q] * nz_val_[q];
-      row_norm2 = std::max(row_norm2, a2);
-    }
-  const double rho = 1e3 * std::max(1.0, norm_H_) / row_norm2;
-  for (int i = 0; i < m_; ++i) wA_[i] = act_row_[i] != 0 ? rho : 0.0;
-  for (int i = 0; i < n_; ++i) wX_[i] = act_x_[i] != 0 ? rho : 0.0;
+    wA_[i] = act_row_[i] != 0 && a2 > 0 ? rho_H / a2 : 0.0;
+  }
+  for (int i = 0; i < n_; ++i) wX_[i] = act_x_[i] != 0 ? rho_H : 0.0;
   // No regularisation: δI would stay in the solution's stationarity (δ‖x‖), which no pass refines away.
   if (!assemble_and_factor(p, 0.0)) return false;
   auto row_target = [&](int i) { return act_row_[i] > 0 ? ubf_[i] : lbf_[i]; };
@@ -494,8 +494,8 @@ bool QpSolver::solve_equality_qp(const QpProblem& p, const QpSettings& s) {
   constexpr int kMaxPasses = 20;
   double r_last = kInf;
   for (int pass = 0; pass < kMaxPasses; ++pass) {
-    for (int i = 0; i < m_; ++i) qA_[i] = act_row_[i] != 0 ? rho * row_target(i) - lam_[i] : 0.0;
-    for (int i = 0; i < n_; ++i) x_[i] = -p.f[i] + (act_x_[i] != 0 ? rho * x_target(i) - lamx_[i] : 0.0);
+    for (int i = 0; i < m_; ++i) qA_[i] = act_row_[i] != 0 ? wA_[i] * row_target(i) - lam_[i] : 0.0;
+    for (int i = 0; i < n_; ++i) x_[i] = -p.f[i] + (act_x_[i] != 0 ? wX_[i] * x_target(i) - lamx_[i] : 0.0);
     if (m_ > 0) add_At_times(p, qA_, 1.0, x_);
     solve_M(x_);
     multiply_A(p, x_, Ax_);
@@ -503,13 +503,13 @@ bool QpSolver::solve_equality_qp(const QpProblem& p, const QpSettings& s) {
     for (int i = 0; i < m_; ++i)
       if (act_row_[i] != 0) {
         const double r = Ax_[i] - row_target(i);
-        lam_[i] += rho * r;
+        lam_[i] += wA_[i] * r;
         r_max = std::max(r_max, std::abs(r));
       }
     for (int i = 0; i < n_; ++i)
       if (act_x_[i] != 0) {
         const double r = x_[i] - x_target(i);
-        lamx_[i] += rho * r;
+        lamx_[i] += wX_[i] * r;
         r_max = std::max(r_max, std::abs(r));
       }
     if (!x_.allFinite()) return false;

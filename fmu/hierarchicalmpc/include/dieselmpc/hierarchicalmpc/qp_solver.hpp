@@ -40,7 +40,7 @@ struct QpSettings {
   // and return its point only if it passes the same KKT test as the interior-point iterates; otherwise the
   // interior-point method runs from the warm point as without it. Up to this many equality QPs per solve
   // (0: interior point only). Problems with equality rows (Aeq) always take the interior-point path.
-  int max_active_set_solves = 3;
+  int max_active_set_solves = 5;
 };
 
 // KKT residuals evaluated at the returned x and multipliers (infinity norms):
