@@ -271,10 +271,13 @@ TEST(HierarchicalMpcFmu, AnyCommunicationStepRunsAndGivesTheSameSamples) {
   // the sample times are legal: the loops run at their own instants inside the steps. With constant
   // inputs the commands at the points all step sizes share (multiples of 2.4 s) are bit-identical.
   std::vector<std::vector<double>> runs;
+  std::vector<double> initial;
   for (double h : {0.05, 0.005, 0.01, 0.02, 0.03, 0.08, 0.16, 0.24}) {
     Mpc m;
     m.set_inputs(1300, 100, 150, 10, 500, 1);
     m.init();
+    if (initial.empty())
+      for (const char* o : {"u_egr", "u_vgt", "w_inj_adj", "p_im_adj", "chi_egr_adj"}) initial.push_back(m.r(o));
     std::vector<double> shared;
     const int calls = static_cast<int>(std::lround(7.2 / h)), per_point = static_cast<int>(std::lround(2.4 / h));
     for (int k = 0; k < calls; ++k) {
@@ -289,8 +292,9 @@ TEST(HierarchicalMpcFmu, AnyCommunicationStepRunsAndGivesTheSameSamples) {
     }
   }
   for (std::size_t i = 1; i < runs.size(); ++i) EXPECT_EQ(runs[i], runs[0]) << "run " << i;
-  // The commands moved between 2.4 and 7.2 s: not a comparison of constants.
-  EXPECT_NE(std::vector<double>(runs[0].begin(), runs[0].begin() + 5), std::vector<double>(runs[0].begin() + 10, runs[0].end()));
+  // The commands moved from their initial values: not a comparison of constants. (Not between 2.4 and 7.2 s: with
+  // the QP's active-set warm start the loop on constant inputs settles exactly by 2.4 s.)
+  EXPECT_NE(std::vector<double>(runs[0].begin(), runs[0].begin() + 5), initial);
 }
 
 TEST(HierarchicalMpcFmu, QpSolveTimesAreNoOutputsButLoggedAtTerminate) {
