@@ -185,3 +185,71 @@ TEST(CalibrationFmi, UnknownPlantParameterIsAnError) {
     EXPECT_NE(std::string(e.what()).find("no_such_parameter=1: no such variable"), std::string::npos) << e.what();
   }
 }
+
+TEST(CalibrationFmi, PlantsOwnSmokeLimiterCapsTheFullLoadAtTheInjectedFuel) {
+  // DieselAirpath.fmu with an ECU smoke-limiter map of its own that holds lambda >= 1.5 up to 1000 rpm, above
+  // the calibration's full-load limit 1.3: the plant cuts every steady full-load request there (as the vendor
+  // plant's first limiter map did at 500 rpm), and injects what it is asked above 1100 rpm (lambda_min 1.2).
+  const fs::path d = temp_dir("limiter");
+  fs::create_directories(d);
+  const fs::path map = d / "smoke_limiter_strict.csv";
+  std::ofstream(map) << "# lambda_min above the full-load limit at low speed\nN_e_rpm,lambda_min\n500,1.5\n1000,1.5\n1100,1.2\n2000,1.2\n";
+  const fs::path fmi = d / "fmi", lib = d / "lib";
+  std::vector<std::string> b{"--quiet", "--out", fmi.string(), "--plant", kPlantFmu.string(), "--plant-param",
+                             "smoke_limiter_file=" + map.string()};
+  b.insert(b.end(), kGrid.begin(), kGrid.end());
+  ASSERT_EQ(run_cli(b), 0);
+  const FullLoadCurve c = FullLoadCurve::load(fmi / kFullLoadFile);
+  const TorqueFuelMap m = TorqueFuelMap::load(fmi / kTorqueFuelFile);  // loads: the torque rises up to the full-load fuel
+  ASSERT_EQ(c.points().size(), 3u);
+  const std::string cap = c.header().get("plant fuel cap");
+  EXPECT_NE(cap.find("at 1 of 3 full-load speeds the plant injected less than requested"), std::string::npos) << cap;
+  EXPECT_NE(cap.find("700 rpm: requested 250, injected"), std::string::npos) << cap;
+  EXPECT_NE(c.header().get("injected fuel").find("w_inj_used"), std::string::npos);
+
+  // The second implementation: the library's full-load optimisation at lambda_O >= 1.5 (700 rpm: the limiter's
+  // lambda, which the ECU estimates exactly at steady state) and at the calibration's 1.3 (1200, 1850 rpm).
+  const Engine engine = Engine::load((fs::path(DMPC_TEST_RESOURCES_DIR) / "dieselairpath/engine_parameters.txt").string(),
+                                     (fs::path(DMPC_TEST_RESOURCES_DIR) / "dieselairpath/fuel_system_maps.csv").string());
+  FullLoadSettings strict, shipped;
+  strict.speeds_rpm = {700, 750};
+  strict.lambda_min = 1.5;
+  shipped.speeds_rpm = {1200, 1850};
+  const FullLoadResult r15 = compute_full_load(engine, strict, RunSettings{}), r13 = compute_full_load(engine, shipped, RunSettings{});
+  const FullLoadPoint& limited = c.points()[0];
+  EXPECT_EQ(limited.N_e_rpm, 700.0);
+  EXPECT_TRUE(limited.active_limits & kLimitPlant) << limits_to_string(limited.active_limits);
+  EXPECT_FALSE(limited.active_limits & (kLimitSmoke | kLimitFuel)) << limits_to_string(limited.active_limits);
+  EXPECT_NEAR(limited.lambda_O, 1.5, 2e-3);
+  EXPECT_NEAR(limited.w_inj_mg, r15.points[0].w_inj_mg, 5e-3 * r15.points[0].w_inj_mg);
+  EXPECT_NEAR(limited.M_max_Nm, r15.points[0].M_max_Nm, 5e-3 * r15.points[0].M_max_Nm);
+  EXPECT_EQ(m.fuel_max_mg(700), limited.w_inj_mg);
+  for (std::size_t i = 1; i < 3; ++i) {
+    const auto &p = r13.points[i - 1], &q = c.points()[i];
+    EXPECT_EQ(q.active_limits & kLimitPlant, 0u) << q.N_e_rpm;
+    EXPECT_NEAR(q.M_max_Nm, p.M_max_Nm, 1e-4 * p.M_max_Nm) << q.N_e_rpm;
+    EXPECT_NEAR(q.w_inj_mg, p.w_inj_mg, 1e-3 * p.w_inj_mg) << q.N_e_rpm;
+  }
+
+  // The plant delivers what the tables say: the full-load fuel and every part-load baseline point are injected as
+  // requested, and the full-load torque is the plant's at that fuel.
+  FmiPlantOptions po;
+  po.parameters = {{"smoke_limiter_file", map.string()}};
+  FmiPlant plant(master::Fmu::load(kPlantFmu), po);
+  const PointResult at_full = plant.evaluate(700, limited.w_inj_mg, limited.u_egr_pct, limited.u_vgt_pct, std::nullopt);
+  EXPECT_NEAR(at_full.w_inj_applied_mg, limited.w_inj_mg, 1e-4 * limited.w_inj_mg);
+  EXPECT_NEAR(at_full.M_e_Nm, limited.M_max_Nm, 1e-3 * limited.M_max_Nm);
+  const BaselineCalibration bl = BaselineCalibration::load(fmi / kBaselineFile);
+  int part_load = 0;
+  for (std::size_t i = 0; i < bl.N_e_axis_rpm().size(); ++i)
+    for (std::size_t j = 0; j < bl.w_inj_axis_mg().size(); ++j) {
+      const BaselinePoint& q = bl.at(i, j);
+      if (q.full_load) continue;
+      ++part_load;
+      const double n = bl.N_e_axis_rpm()[i], w = bl.w_inj_axis_mg()[j];
+      const PointResult r = plant.evaluate(n, w, q.u_egr_pct, q.u_vgt_pct, std::nullopt);
+      EXPECT_GE(r.w_inj_applied_mg, w * (1 - 2e-4)) << n << " rpm " << w << " mg";
+    }
+  EXPECT_GE(part_load, 2);
+  fs::remove_all(d);
+}

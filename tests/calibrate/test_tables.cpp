@@ -111,6 +111,16 @@ TEST(CalibrationTables, FullLoadFileRoundTripAndErrors) {
   EXPECT_NEAR(r.points()[1].M_max_Nm, 1800.123456789, 1e-6);  // 10 significant digits
   EXPECT_EQ(r.points()[1].active_limits, kLimitPem | kLimitTurbo);
   EXPECT_EQ(limits_to_string(r.points()[1].active_limits), "p_em+n_t");
+  EXPECT_EQ(r.header().get("active_limits bits").find("32"), std::string::npos);  // named only where it occurs
+  {  // a plant-capped point (bit 32) round-trips and names the bit in the header
+    auto capped = c.points();
+    capped[0].active_limits = kLimitPlant;
+    FullLoadCurve(capped, h).save(f);
+    const FullLoadCurve rc = FullLoadCurve::load(f);
+    EXPECT_EQ(rc.points()[0].active_limits, kLimitPlant);
+    EXPECT_EQ(limits_to_string(rc.points()[0].active_limits), "plant");
+    EXPECT_NE(rc.header().get("active_limits bits").find("32 the plant's own fuel cap"), std::string::npos);
+  }
   EXPECT_EQ(r.header().command, "dieselmpc calibrate --test");
   EXPECT_EQ(r.header().version, "9.9");
   EXPECT_EQ(r.header().title, "test curve");
@@ -142,6 +152,8 @@ TEST(CalibrationTables, FullLoadFileRoundTripAndErrors) {
   expect_error_at([&] { FullLoadCurve::load(bad); }, name + ":" + std::to_string(first_row + 3), "increasing");
   write(bad, variant(first_row, "1000,2000,250,0,50,1.4,200,80000,200,0,-100,3.5"));
   expect_error_at([&] { FullLoadCurve::load(bad); }, name + ":" + std::to_string(first_row + 1), "active_limits");
+  write(bad, variant(first_row, "1000,2000,250,0,50,1.4,200,80000,200,0,-100,64"));
+  expect_error_at([&] { FullLoadCurve::load(bad); }, name + ":" + std::to_string(first_row + 1), "0..63");
   write(bad, variant(first_row, "1000,2000,250,0,50,1.4,200,80000,200,0,2100,1"));
   expect_error_at([&] { FullLoadCurve::load(bad); }, name + ":" + std::to_string(first_row + 1), "M_motoring");
   write(bad, variant(1, "# no command here"));

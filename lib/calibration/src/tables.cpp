@@ -154,6 +154,7 @@ std::string limits_to_string(unsigned m) {
   add(kLimitTurbo, "n_t");
   add(kLimitFuel, "fuel");
   add(kLimitStruggled, "struggled");
+  add(kLimitPlant, "plant");
   return s;
 }
 
@@ -298,8 +299,8 @@ FullLoadCurve FullLoadCurve::load(const std::filesystem::path& file) {
     p.chi_egr_pct = col("chi_egr")[i];
     p.M_motoring_Nm = col("M_motoring")[i];
     const double lim = col("active_limits")[i];
-    if (lim < 0 || lim > 31 || lim != std::floor(lim))
-      fail(r.file, r.row_line[i], "active_limits must be an integer bit mask 0..31");
+    if (lim < 0 || lim > 63 || lim != std::floor(lim))
+      fail(r.file, r.row_line[i], "active_limits must be an integer bit mask 0..63");
     p.active_limits = static_cast<unsigned>(lim);
     if (i > 0 && !(p.N_e_rpm > pts.back().N_e_rpm)) fail(r.file, r.row_line[i], "N_e is not strictly increasing");
     if (!(p.w_inj_mg > 0)) fail(r.file, r.row_line[i], "full-load fuel must be positive");
@@ -321,7 +322,10 @@ void FullLoadCurve::save(const std::filesystem::path& file) const {
   h.entries.emplace_back("P_max_kW", csv::format_number(p_max_));
   h.entries.emplace_back("N_e_Mmax_rpm", csv::format_number(n_mmax_));
   h.entries.emplace_back("M_peak_Nm", csv::format_number(m_peak_));
-  h.entries.emplace_back("active_limits bits", "1 smoke (lambda_O), 2 p_em, 4 n_t, 8 fuel, 16 optimiser struggled");
+  // bit 32 is named only where it occurs (a plant FMU's cap), so the library's tables keep their header
+  const bool plant_cap = std::any_of(pts_.begin(), pts_.end(), [](const auto& p) { return (p.active_limits & kLimitPlant) != 0; });
+  h.entries.emplace_back("active_limits bits", std::string("1 smoke (lambda_O), 2 p_em, 4 n_t, 8 fuel, 16 optimiser struggled") +
+                                                   (plant_cap ? ", 32 the plant's own fuel cap (it injected less than requested)" : ""));
   csv::Writer w(file, kFullLoadColumns, kFullLoadUnits, header_lines(h));
   w.set_significant_digits(10);
   for (const auto& p : pts_) {

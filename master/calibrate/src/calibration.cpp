@@ -172,7 +172,7 @@ FullLoadResult compute_full_load(const SteadyPlant& e, const FullLoadSettings& s
   const double vgt_lo = s.u_vgt_min_pct, vgt_hi = s.u_vgt_max_pct, egr_hi = s.u_egr_max_pct;
   FullLoadResult out;
   out.points.resize(s.speeds_rpm.size());
-  std::vector<std::string> warn(s.speeds_rpm.size());
+  std::vector<std::string> warn(s.speeds_rpm.size()), caps(s.speeds_rpm.size());
 
   parallel_for(s.speeds_rpm.size(), run.threads, [&](std::size_t k) {
     const double n = s.speeds_rpm[k];
@@ -224,7 +224,24 @@ FullLoadResult compute_full_load(const SteadyPlant& e, const FullLoadSettings& s
       throw CalibrationError("full-load optimisation found no feasible point at N_e = " + fmt("%g", n) +
                              " rpm (" + std::to_string(cache.failures()) + " failed steady states; last: " +
                              cache.last_error() + ")");
-    const PointResult r = evaluate_point(e, n, best_w, best_egr, best_vgt);
+    PointResult r = evaluate_point(e, n, best_w, best_egr, best_vgt);
+    // The plant's own limiter (a plant FMU's smoke limiter or fuel cap) may inject less than asked: then more
+    // requested fuel gives no more torque, and the full load is what the plant delivers. The point is taken
+    // again at the injected fuel as the request, which the plant must then deliver.
+    const double requested_w = best_w;
+    const bool plant_cut = r.w_inj_applied_mg < best_w * (1 - kFeasibilityTolerance);
+    if (plant_cut) {
+      best_w = r.w_inj_applied_mg;
+      const PointResult again = evaluate_point(e, n, best_w, best_egr, best_vgt);
+      if (again.w_inj_applied_mg < best_w * (1 - kFeasibilityTolerance) ||
+          std::abs(again.M_e_Nm - r.M_e_Nm) > 1e-3 * std::max(std::abs(r.M_e_Nm), 100.0))
+        throw CalibrationError("full load at N_e = " + fmt("%g rpm: the plant injected %.6g mg of %.6g mg requested, ", n,
+                                                           best_w, requested_w) +
+                               fmt("but %.6g mg of %.6g mg requested when asked for that (torque %.6g against ", again.w_inj_applied_mg,
+                                   best_w, again.M_e_Nm) +
+                               fmt("%.6g N.m): its fuel cap depends on the request, so no full-load fuel is defined", r.M_e_Nm));
+      r = again;
+    }
     FullLoadPoint p{};
     p.N_e_rpm = n;
     p.M_max_Nm = r.M_e_Nm;
@@ -242,6 +259,10 @@ FullLoadResult compute_full_load(const SteadyPlant& e, const FullLoadSettings& s
     if (r.p_em_kPa >= s.p_em_max_kPa * (1 - band)) p.active_limits |= kLimitPem;
     if (r.n_t_rpm >= s.n_t_max_rpm * (1 - band)) p.active_limits |= kLimitTurbo;
     if (best_w >= w_hi - 1e-3) p.active_limits |= kLimitFuel;
+    if (plant_cut) {
+      p.active_limits |= kLimitPlant;
+      caps[k] = fmt("%g rpm: requested %.4g, injected %.4g mg", n, requested_w, best_w);
+    }
     if (good_starts < static_cast<int>(s.start_vgt_pct.size()) || cache.failures() > 0) {
       if (good_starts < static_cast<int>(s.start_vgt_pct.size())) p.active_limits |= kLimitStruggled;
       warn[k] = "full load at N_e = " + fmt("%g", n) + " rpm: " + std::to_string(good_starts) + " of " +
@@ -258,6 +279,8 @@ FullLoadResult compute_full_load(const SteadyPlant& e, const FullLoadSettings& s
   });
   for (auto& w : warn)
     if (!w.empty()) out.warnings.push_back(w);
+  for (auto& c : caps)
+    if (!c.empty()) out.plant_caps.push_back(c);
   return out;
 }
 
@@ -347,7 +370,8 @@ BaselineResult compute_baseline(const SteadyPlant& e, const BaselineSettings& s,
       double soot0 = std::numeric_limits<double>::infinity();
       for (int q = 0; q <= 8; ++q) {
         const PointResult* r0 = cache.get(w, 0.0, vgt_lo + (vgt_hi - vgt_lo) * q / 8.0);
-        if (r0 && r0->lambda_O >= lmin && r0->p_em_kPa <= p_em_max_kPa && r0->n_t_rpm <= n_t_max_rpm)
+        if (r0 && r0->lambda_O >= lmin && r0->p_em_kPa <= p_em_max_kPa && r0->n_t_rpm <= n_t_max_rpm &&
+            r0->w_inj_applied_mg >= w * (1 - kFeasibilityTolerance))
           soot0 = std::min(soot0, r0->soot_mg_m3);
       }
       if (!std::isfinite(soot0))
@@ -364,7 +388,11 @@ BaselineResult compute_baseline(const SteadyPlant& e, const BaselineSettings& s,
     };
     Problem pb;
     pb.n = 2;
-    pb.m = 4;
+    // A plant that can cut the fuel (its own smoke limiter) must inject the grid's fuel at a part-load point:
+    // a fifth constraint, injected >= requested within the feasibility tolerance (strictly inactive where it
+    // injects the request, so it does not move the optimiser there).
+    const bool cut_constraint = e.may_cut_fuel();
+    pb.m = cut_constraint ? 5 : 4;
     pb.objective = [&](const double* z) {
       double egr, vgt;
       unscale(z, egr, vgt);
@@ -386,13 +414,14 @@ BaselineResult compute_baseline(const SteadyPlant& e, const BaselineSettings& s,
       unscale(z, egr, vgt);
       const PointResult* r = cache.get(w, egr, vgt);
       if (!r) {
-        g[0] = g[1] = g[2] = g[3] = 1.0;
+        for (std::size_t q = 0; q < pb.m; ++q) g[q] = 1.0;
         return;
       }
       g[0] = (lmin - r->lambda_O) / lmin;
       g[1] = (r->soot_mg_m3 - cap) / cap;
       g[2] = (r->p_em_kPa - p_em_max_kPa) / p_em_max_kPa;
       g[3] = (r->n_t_rpm - n_t_max_rpm) / n_t_max_rpm;
+      if (cut_constraint) g[4] = (w - r->w_inj_applied_mg) / w - kFeasibilityTolerance;
     };
     double best_f = std::numeric_limits<double>::infinity(), best_v = std::numeric_limits<double>::infinity();
     std::pair<double, double> best{0, 0};
@@ -481,7 +510,7 @@ TorqueMapResult compute_torque_map(const SteadyPlant& e, const std::vector<doubl
   if (fuels.size() < 2 || fuels.front() != 0.0) throw CalibrationError("torque map: the fuel axis must start at 0 mg");
   const std::size_t nn = speeds.size(), nw = fuels.size();
   std::vector<double> m(nn * nw), mot(nn);
-  (void)fl;
+  std::vector<std::string> cut(nn);  // a map point below full load where the plant injected less than requested
   parallel_for(nn, run.threads, [&](std::size_t i) {
     const double n = speeds[i];
     std::optional<airpath::State> warm;
@@ -492,6 +521,10 @@ TorqueMapResult compute_torque_map(const SteadyPlant& e, const std::vector<doubl
       const double egr = bl.u_egr_pct(n, w), vgt = bl.u_vgt_pct(n, w);
       const PointResult r = evaluate_point(e, n, w, egr, vgt, warm);
       warm = r.ss.x;
+      if (cut[i].empty() && w < fl.fuel_max_mg(n) * (1 - kFeasibilityTolerance) &&
+          r.w_inj_applied_mg < w * (1 - kFeasibilityTolerance))
+        cut[i] = describe_point(n, w, egr, vgt) + fmt(" (injected %.6g mg; full-load fuel %.6g mg)", r.w_inj_applied_mg,
+                                                      fl.fuel_max_mg(n));
       if (j == 0) {
         mot[i] = e.motoring_torque_Nm(n, egr, vgt, r);
         m[i * nw] = mot[i];
@@ -503,6 +536,11 @@ TorqueMapResult compute_torque_map(const SteadyPlant& e, const std::vector<doubl
       run.log(fmt("torque map %5.0f rpm: motoring %7.1f N.m, at %g mg %7.1f N.m", n, mot[i], fuels.back(),
                   m[i * nw + nw - 1]));
   });
+  for (const auto& c : cut)
+    if (!c.empty())
+      throw CalibrationError("torque map: the plant's own fuel cap cut a point below the full-load fuel at the baseline "
+                             "actuator positions, " + c + ": the baseline calibration does not give the air the plant's "
+                             "limiter needs there (more --grid-fuels near full load)");
   return {Grid2D(speeds, fuels, m), mot};
 }
 

@@ -209,8 +209,8 @@ int run(const CalibrateOptions& options) {
     if (fmi_plant) {
       plant_name = "the plant FMU " + std::filesystem::path(o.plant_fmu).filename().string();
       common.entries = fmi_plant->header_entries();
-      common.entries.emplace_back("ECU smoke limiter", "the plant's own, if any (not readable through FMI): the steady points "
-                                                       "are what the FMU applies (w_inj_used)");
+      common.entries.emplace_back("ECU smoke limiter", "the plant's own, if any (not readable through FMI): probed at every steady "
+                                                       "point as the injected fuel (see 'plant fuel cap')");
     } else {
       library_engine = Engine::load(param_file, fuel_file);
       // The ECU's smoke limiter acts where the ECU's lambda estimate (exact at steady state) falls below
@@ -242,6 +242,21 @@ int run(const CalibrateOptions& options) {
     // 1. Full load (motoring torque filled in by the torque map step).
     FullLoadResult flr = compute_full_load(engine, fls, run);
     FullLoadCurve fl_tmp(flr.points);
+    if (engine.may_cut_fuel()) {
+      // What the plant's own limiter did, probed: the full load is what it injects; part load must inject the grid's fuel.
+      std::string caps;
+      for (const auto& c : flr.plant_caps) caps += "; " + c;
+      const std::string part = "; every part-load baseline point is held to injected = requested (within " +
+                               csv::format_number(kFeasibilityTolerance) + ", a fifth constraint)";
+      common.entries.emplace_back(
+          "plant fuel cap",
+          flr.plant_caps.empty()
+              ? "none at the full-load optimum of any speed (injected = requested)" + part
+              : "at " + std::to_string(flr.plant_caps.size()) + " of " + std::to_string(flr.points.size()) +
+                    " full-load speeds the plant injected less than requested (active_limits 32): the full-load fuel there is "
+                    "the injected fuel, and the torque map's full-load clamp with it" + caps + part);
+      for (const auto& c : flr.plant_caps) run.log("full load capped by the plant: " + c);
+    }
 
     // 2. Baseline calibration.
     BaselineResult blr = compute_baseline(engine, bls, fl_tmp, fls.lambda_min, fls.p_em_max_kPa, fls.n_t_max_rpm, run);

@@ -111,6 +111,7 @@ void complete_point(const emissionsphysics::Parameters& emissions, const PlantOu
   r.n_t_rpm = s.n_t_rpm;
   r.chi_egr_pct = s.chi_egr_pct;
   r.T_em_K = s.T_em_K;
+  r.w_inj_applied_mg = s.w_inj_mg;
   r.fuel_g_s = s.W_f_g_s;
   constexpr double kUgasNOx = 0.001586;  // g/s per (ppm * kg/s), UN GTR No. 4, raw diesel exhaust
   r.NOx_g_s = kUgasNOx * r.em.NOx_ppm * in.W_eo_kg_s;

@@ -307,7 +307,9 @@ PointResult FmiPlant::evaluate(double n, double w, double egr, double vgt, const
   impl_->release(std::move(slot), 1, sim);
   PlantOutputs o;
   o.N_e_rpm = impl_->has[N_e_used] ? y[N_e_used] : n;
-  o.w_inj_mg = impl_->has[w_inj_used] ? y[w_inj_used] : w;
+  // The injected fuel: w_inj_used, or (a plant without it) the fuel flow W_f per stroke, so that a plant's own
+  // smoke limiter or fuel cap shows up either way.
+  o.w_inj_mg = impl_->has[w_inj_used] ? y[w_inj_used] : 120.0 * y[W_f] / (n_cyl_ * 1e-3 * o.N_e_rpm);
   o.M_e_Nm = y[M_e];
   o.lambda_O = y[lambda_O];
   o.p_im_Pa = y[p_im] * 1e3;
@@ -348,6 +350,8 @@ std::vector<std::pair<std::string, std::string>> FmiPlant::header_entries() cons
           {"VGT range", range(vgt_, "%")},
           {"steady state", method_},
           {"cylinders", num(n_cyl_) + " (from W_f = w_inj n_cyl N_e / 120 at the probe points)"},
+          {"injected fuel", impl_->has[w_inj_used] ? "the plant's w_inj_used (after its own clamps and smoke limiter)"
+                                                   : "W_f 120 / (n_cyl N_e) (the plant has no w_inj_used)"},
           {"emissions model", "EmissionsPhysics (fmu/emissionsphysics) on the FMU's outputs, its constants (r_c " +
                                   num(options_.emissions.r_c) + ", q_HV " + num(options_.emissions.q_HV_J_kg) + " J/kg, AFs " +
                                   num(options_.emissions.AFs) + ", X_Oc " + num(options_.emissions.X_Oc) +

@@ -63,6 +63,9 @@ inline constexpr unsigned kLimitPem = 2;    // p_em at p_em_max
 inline constexpr unsigned kLimitTurbo = 4;  // n_t at n_t_max
 inline constexpr unsigned kLimitFuel = 8;   // fuel at its maximum
 inline constexpr unsigned kLimitStruggled = 16;  // optimiser result from fewer successful starts than asked
+// the plant injected less than requested at the optimum (a plant FMU's own smoke limiter or fuel cap): the
+// point's fuel is what it injected (w_inj_used)
+inline constexpr unsigned kLimitPlant = 32;
 // "smoke+p_em", ... ("none" for 0).
 std::string limits_to_string(unsigned active_limits);
 

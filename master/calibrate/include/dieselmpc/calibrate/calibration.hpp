@@ -60,6 +60,9 @@ struct RunSettings {
 struct FullLoadResult {
   std::vector<FullLoadPoint> points;  // M_motoring filled in later by the torque map step
   std::vector<std::string> warnings;  // points where the optimiser struggled
+  // Speeds where the plant injected less than requested at the optimum (its own limiter, kLimitPlant), as
+  // "N rpm: requested R, injected I mg": the curve is at the injected fuel there.
+  std::vector<std::string> plant_caps;
 };
 FullLoadResult compute_full_load(const SteadyPlant& e, const FullLoadSettings& s, const RunSettings& run);
 

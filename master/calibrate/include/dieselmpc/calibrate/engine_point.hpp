@@ -24,6 +24,7 @@ struct PointResult {
   emissionsphysics::Outputs em;
   // interface units
   double M_e_Nm, P_e_kW, lambda_O, p_im_kPa, p_em_kPa, n_t_rpm, chi_egr_pct, T_em_K;
+  double w_inj_applied_mg;  // the fuel the plant injected: the request, or less where its own limiter cut it
   double fuel_g_s;      // fuel mass flow
   double NOx_g_s;       // NOx mass flow (as NO2, UN GTR 4 u_gas = 0.001586 for raw diesel exhaust)
   double soot_mg_m3;
@@ -46,6 +47,9 @@ public:
   virtual double motoring_torque_Nm(double N_e_rpm, double u_egr_pct, double u_vgt_pct,
                                     const PointResult& at_min_fuel) const = 0;
   virtual double w_inj_min_mg() const = 0;  // the plant's smallest fuel
+  // Whether the injected fuel can fall short of the request (a plant FMU's own smoke limiter or fuel cap);
+  // the library's steady state injects what is asked (its ECU smoke limiter is checked against the limits).
+  virtual bool may_cut_fuel() const { return false; }
   virtual double n_cyl() const = 0;         // cylinders (fuel flow per stroke -> per second)
   virtual double q_HV_J_kg() const = 0;     // the fuel's lower heating value
 };

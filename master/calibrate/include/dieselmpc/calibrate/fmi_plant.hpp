@@ -53,6 +53,7 @@ public:
                             const PointResult& at_min_fuel) const override;
   double w_inj_min_mg() const override { return fuel_.min; }
   double n_cyl() const override { return n_cyl_; }
+  bool may_cut_fuel() const override { return true; }
   double q_HV_J_kg() const override { return options_.emissions.q_HV_J_kg; }
 
   const InputRange& speed_range() const { return speed_; }
