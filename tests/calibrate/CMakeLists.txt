@@ -7,4 +7,6 @@ target_link_libraries(dmpc_calibrate_tests PRIVATE dieselmpc::test_paths)
 if(TARGET DieselAirpath_fmu)
   add_dependencies(dmpc_calibrate_tests DieselAirpath_fmu)
 endif()
+# ... and on the vendor-style plant (tests/vendor_plant), whose own smoke limiter cuts steady points.
+add_dependencies(dmpc_calibrate_tests dmpc_vendor_engine_fmu)
 gtest_discover_tests(dmpc_calibrate_tests TEST_PREFIX "calibrate." DISCOVERY_TIMEOUT 60)

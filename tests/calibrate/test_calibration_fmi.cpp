@@ -253,3 +253,37 @@ TEST(CalibrationFmi, PlantsOwnSmokeLimiterCapsTheFullLoadAtTheInjectedFuel) {
   EXPECT_GE(part_load, 2);
   fs::remove_all(d);
 }
+
+TEST(CalibrationFmi, VendorPlantsSmokeLimiterCutsTheFullLoadBelowItsLambda) {
+  // The vendor-style plant (tests/vendor_plant, a different structure) with its own boost-compensated smoke
+  // limiter, lambda_min 1.20 at 500 rpm on the ECU's fresh-air estimate. A full-load limit below it (lambda_O >=
+  // 1.15) leaves the limiter to cut the steady full load at low speed: the curve is at what the plant injects.
+  const fs::path vendor = DMPC_TEST_VENDOR_FMU;
+  ASSERT_TRUE(fs::exists(vendor)) << vendor;
+  const fs::path d = temp_dir("vendor_limiter");
+  ASSERT_EQ(run_cli({"--quiet", "--out", d.string(), "--plant", vendor.string(), "--lambda-min", "1.15", "--curve-speeds",
+                     "500,1000,2500", "--grid-speeds", "500,2500", "--grid-fuels", "15,75,150", "--map-fuels", "0,6,60,150"}),
+            0);
+  const FullLoadCurve c = FullLoadCurve::load(d / kFullLoadFile);
+  const TorqueFuelMap m = TorqueFuelMap::load(d / kTorqueFuelFile);  // the torque rises up to the full-load fuel
+  const FullLoadPoint& low = c.points()[0];
+  ASSERT_EQ(low.N_e_rpm, 500.0);
+  EXPECT_TRUE(low.active_limits & kLimitPlant) << limits_to_string(low.active_limits);
+  EXPECT_GT(low.lambda_O, 1.15 * 1.002);  // the plant's limiter, not the calibration's limit, ended the fuel
+  EXPECT_NE(c.header().get("plant fuel cap").find("500 rpm: requested"), std::string::npos) << c.header().get("plant fuel cap");
+  EXPECT_EQ(m.fuel_max_mg(500), low.w_inj_mg);
+
+  // The plant at the written point: a request of the full 150 mg is cut to the curve's fuel; with the limiter
+  // off, the curve's fuel at the same positions gives the curve's torque (the limiter is the only cut).
+  FmiPlant on(master::Fmu::load(vendor));
+  const PointResult cut = on.evaluate(500, 150, low.u_egr_pct, low.u_vgt_pct, std::nullopt);
+  EXPECT_NEAR(cut.w_inj_applied_mg, low.w_inj_mg, 1e-3 * low.w_inj_mg);
+  FmiPlantOptions po;
+  po.parameters = {{"smoke_limiter", "false"}};
+  FmiPlant off(master::Fmu::load(vendor), po);
+  const PointResult free = off.evaluate(500, low.w_inj_mg, low.u_egr_pct, low.u_vgt_pct, std::nullopt);
+  EXPECT_NEAR(free.M_e_Nm, low.M_max_Nm, 1e-3 * low.M_max_Nm);
+  const PointResult more = off.evaluate(500, 150, low.u_egr_pct, low.u_vgt_pct, std::nullopt);
+  EXPECT_GT(more.M_e_Nm, low.M_max_Nm * 1.02);  // without its limiter the plant would give more torque there
+  fs::remove_all(d);
+}

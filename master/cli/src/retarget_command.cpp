@@ -29,7 +29,7 @@ options:
   --fmu-dir DIR           the project's FMUs (EmissionsNN, HierarchicalMPC, EmissionsPhysics) [<build>/fmus]
   --coarse                a shortened run: 11 full-load speeds, a 5 x 4 calibration grid (20 identification
                           points, 30 s records), a 60-point dyno and a 300 s transient
-  --epochs N              NN training epochs [1000]
+  --epochs N              NN training epochs [train's default: 600, Adam under the paper's StepLR]
   --threads N             worker threads of every step [2]
   --quiet                 fewer progress lines
 )";

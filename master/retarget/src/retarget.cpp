@@ -166,7 +166,6 @@ int run(const RetargetOptions& o) {
   if (o.plant_fmu.empty()) throw UsageError("--plant FMU is required");
   if (o.out_dir.empty()) throw UsageError("--out DIR is required");
   if (!fs::is_regular_file(o.plant_fmu)) throw UsageError("--plant " + o.plant_fmu.string() + ": no such file");
-  if (o.epochs < 1) throw UsageError("--epochs must be at least 1");
   const fs::path dir = fs::absolute(o.out_dir).lexically_normal();
   const fs::path res = datadir::resources_dir();
   if (fs::exists(res)) {
@@ -182,16 +181,19 @@ int run(const RetargetOptions& o) {
   };
   std::vector<std::string> record;  // the lines of retarget.md's "what was done"
   const auto wall0 = std::chrono::steady_clock::now();
-  const double cpu0 = process_cpu_seconds();
+  const double cpu0 = process_cpu_seconds(), load_start = load_average_1min();
   std::string step = "setup";
   auto timed = [&](const std::string& name, auto&& f) {
     step = name;
     say(name + " ...");
     const auto t0 = std::chrono::steady_clock::now();
-    const double c0 = process_cpu_seconds();
+    const double c0 = process_cpu_seconds(), load0 = load_average_1min();
     f();
     const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    record.push_back("- " + name + ": " + num(wall, "%.1f") + " s wall, " + num(process_cpu_seconds() - c0, "%.1f") + " s CPU");
+    // The load average at both ends says how shared the machine was (wall time counts the others' time as ours).
+    record.push_back("- " + name + ": " + num(wall, "%.1f") + " s wall, " + num(process_cpu_seconds() - c0, "%.1f") +
+                     " s CPU (user + system, all threads), load average " + num(load0, "%.1f") + " -> " +
+                     num(load_average_1min(), "%.1f"));
     say(name + " done (" + num(wall, "%.1f") + " s wall)");
   };
   auto check = [&](int status, const std::string& what) {
@@ -234,6 +236,7 @@ int run(const RetargetOptions& o) {
 
     // 3. Dyno + training, or the shipped NN.
     std::string nn_binding;
+    std::size_t epochs_trained = 0;
     if (!o.keep_nn) {
       timed("dyno", [&] {
         write_text(dir / "systems" / "test_cell.ssd", test_cell_ssd(res / "dyno" / "test_cell.ssd", "../plant/" + plant_name));
@@ -259,7 +262,8 @@ int run(const RetargetOptions& o) {
         // The EmissionsNN FMU's ten inputs (paper Table 1 less the pilot), whatever the selection rule would keep.
         t.config.forced_inputs = {signals::p_rail, signals::soi_main, signals::q_main, signals::M_e, signals::N_e,
                                   signals::p_im,   signals::p_em,     signals::maf,    signals::u_egr, signals::u_vgt};
-        t.config.opts.epochs = o.epochs;
+        if (o.epochs > 0) t.config.opts.epochs = o.epochs;  // else train's own default (and its optimiser's schedule)
+        epochs_trained = t.config.opts.epochs;
         t.config.verbose = !o.quiet;
         t.config.command_line = o.command_line + " (train)";
         check(train::run(t), "train");
@@ -320,8 +324,9 @@ int run(const RetargetOptions& o) {
                               " --step-ramp " + (dir / "cycles" / "step_ramp.csv").string() + " --out " + (dir / "study").string();
     std::ostringstream md;
     md << "# Retargeted to " << plant_name << "\n\nMade by `" << o.command_line << "` (" << (o.coarse ? "coarse grids, " : "")
-       << (o.keep_nn ? "the shipped NN kept" : "NN retrained, " + std::to_string(o.epochs) + " epochs") << ") in "
-       << num(wall, "%.0f") << " s wall, " << num(process_cpu_seconds() - cpu0, "%.0f") << " s CPU of this process.\n\n"
+       << (o.keep_nn ? "the shipped NN kept" : "NN retrained, " + std::to_string(epochs_trained) + " epochs") << ") in "
+       << num(wall, "%.0f") << " s wall, " << num(process_cpu_seconds() - cpu0, "%.0f") << " s CPU of this process (load average "
+       << num(load_start, "%.1f") << " -> " << num(load_average_1min(), "%.1f") << ").\n\n"
        << "Run the study:\n\n    " << paper << "\n\n## Steps\n";
     for (const auto& l : record) md << l << "\n";
     md << "\n## Files (all paths inside this folder are relative)\n"

@@ -30,7 +30,7 @@ struct RetargetOptions {
   // A shortened run (tests, a first look): a 5-speed x 4-fuel calibration grid (so 20 identification points),
   // 11 full-load speeds, short identification records and holds, a 60-point dyno and a 300 s transient.
   bool coarse = false;
-  std::size_t epochs = 1000;            // NN training epochs (the paper's 1000)
+  std::size_t epochs = 0;               // NN training epochs; 0: the train command's default (TrainCommandOptions)
   unsigned threads = 2;
   bool quiet = false;
   std::string command_line = "dieselmpc retarget";
