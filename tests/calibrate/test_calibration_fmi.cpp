@@ -283,7 +283,8 @@ TEST(CalibrationFmi, VendorPlantsSmokeLimiterCutsTheFullLoadBelowItsLambda) {
   FmiPlant off(master::Fmu::load(vendor), po);
   const PointResult free = off.evaluate(500, low.w_inj_mg, low.u_egr_pct, low.u_vgt_pct, std::nullopt);
   EXPECT_NEAR(free.M_e_Nm, low.M_max_Nm, 1e-3 * low.M_max_Nm);
-  const PointResult more = off.evaluate(500, 150, low.u_egr_pct, low.u_vgt_pct, std::nullopt);
-  EXPECT_GT(more.M_e_Nm, low.M_max_Nm * 1.02);  // without its limiter the plant would give more torque there
+  // Without its limiter 5 % more fuel gives more torque there: the cap, not the engine, ends the curve.
+  const PointResult more = off.evaluate(500, 1.05 * low.w_inj_mg, low.u_egr_pct, low.u_vgt_pct, std::nullopt);
+  EXPECT_GT(more.M_e_Nm, low.M_max_Nm * 1.01);
   fs::remove_all(d);
 }

@@ -229,5 +229,13 @@ TEST(Retarget, ErrorsNameWhatIsWrong) {
   EXPECT_EQ(run_cli({"retarget", "--plant", (kFmus / "DieselAirpath.fmu").string(), "--out", kRes.parent_path().string()}), 2);
   err = testing::internal::GetCapturedStderr();
   EXPECT_NE(err.find("source tree"), std::string::npos) << err;
+  // The engine limits reach the calibrate step, whose checks refuse a smoke limit at or below stoichiometric.
+  testing::internal::CaptureStderr();
+  EXPECT_EQ(run_cli({"retarget", "--plant", (kFmus / "DieselAirpath.fmu").string(), "--out", (dir / "limits").string(),
+                     "--keep-nn", "--quiet", "--lambda-min", "0.9"}),
+            2);
+  err = testing::internal::GetCapturedStderr();
+  EXPECT_NE(err.find("--lambda-min must be above 1"), std::string::npos) << err;
+  EXPECT_FALSE(fs::exists(dir / "limits" / "calibration" / "full_load_curve.csv"));
   fs::remove_all(dir);
 }

@@ -510,7 +510,8 @@ TorqueMapResult compute_torque_map(const SteadyPlant& e, const std::vector<doubl
   if (fuels.size() < 2 || fuels.front() != 0.0) throw CalibrationError("torque map: the fuel axis must start at 0 mg");
   const std::size_t nn = speeds.size(), nw = fuels.size();
   std::vector<double> m(nn * nw), mot(nn);
-  std::vector<std::string> cut(nn);  // a map point below full load where the plant injected less than requested
+  std::vector<std::vector<std::string>> cut(nn);  // map points below full load where the plant injected less than requested
+  std::vector<std::string> not_rising(nn);
   parallel_for(nn, run.threads, [&](std::size_t i) {
     const double n = speeds[i];
     std::optional<airpath::State> warm;
@@ -521,10 +522,14 @@ TorqueMapResult compute_torque_map(const SteadyPlant& e, const std::vector<doubl
       const double egr = bl.u_egr_pct(n, w), vgt = bl.u_vgt_pct(n, w);
       const PointResult r = evaluate_point(e, n, w, egr, vgt, warm);
       warm = r.ss.x;
-      if (cut[i].empty() && w < fl.fuel_max_mg(n) * (1 - kFeasibilityTolerance) &&
-          r.w_inj_applied_mg < w * (1 - kFeasibilityTolerance))
-        cut[i] = describe_point(n, w, egr, vgt) + fmt(" (injected %.6g mg; full-load fuel %.6g mg)", r.w_inj_applied_mg,
-                                                      fl.fuel_max_mg(n));
+      if (j > 0 && w < fl.fuel_max_mg(n) * (1 - kFeasibilityTolerance) && r.w_inj_applied_mg < w * (1 - kFeasibilityTolerance)) {
+        const std::string c = fmt("N_e = %g rpm, w_inj = %g mg (injected %.4g mg)", n, w, r.w_inj_applied_mg);
+        cut[i].push_back(c);
+        if (j > 1 && !(r.M_e_Nm > m[i * nw + j - 1]) && not_rising[i].empty())
+          not_rising[i] = describe_point(n, w, egr, vgt) + fmt(" (injected %.6g mg; full-load fuel %.6g mg; torque %.6g N.m, ",
+                                                               r.w_inj_applied_mg, fl.fuel_max_mg(n), r.M_e_Nm) +
+                          fmt("%.6g N.m at the fuel below)", m[i * nw + j - 1]);
+      }
       if (j == 0) {
         mot[i] = e.motoring_torque_Nm(n, egr, vgt, r);
         m[i * nw] = mot[i];
@@ -536,12 +541,14 @@ TorqueMapResult compute_torque_map(const SteadyPlant& e, const std::vector<doubl
       run.log(fmt("torque map %5.0f rpm: motoring %7.1f N.m, at %g mg %7.1f N.m", n, mot[i], fuels.back(),
                   m[i * nw + nw - 1]));
   });
-  for (const auto& c : cut)
+  for (const auto& c : not_rising)
     if (!c.empty())
       throw CalibrationError("torque map: the plant's own fuel cap cut a point below the full-load fuel at the baseline "
-                             "actuator positions, " + c + ": the baseline calibration does not give the air the plant's "
-                             "limiter needs there (more --grid-fuels near full load)");
-  return {Grid2D(speeds, fuels, m), mot};
+                             "actuator positions so that the torque no longer rises with the fuel, " + c + ": the baseline "
+                             "calibration does not give the air the plant's limiter needs there (more --grid-fuels near full load)");
+  TorqueMapResult out{Grid2D(speeds, fuels, m), mot, {}};
+  for (const auto& row : cut) out.plant_cuts.insert(out.plant_cuts.end(), row.begin(), row.end());
+  return out;
 }
 
 }  // namespace dieselmpc::calibrate

@@ -301,6 +301,17 @@ int run(const CalibrateOptions& options) {
     tmh.entries.emplace_back("grid w_inj_mg", join(map_fuels));
     tmh.entries.emplace_back("w_inj = 0 row", "motoring torque (as in full_load_curve.csv)");
     tmh.entries.emplace_back("w_inj_full_load", "full-load fuel at that speed: upper clamp of fuel_for_torque");
+    if (engine.may_cut_fuel()) {
+      std::string cuts;
+      for (std::size_t k = 0; k < tm.plant_cuts.size() && k < 8; ++k) cuts += "; " + tm.plant_cuts[k];
+      if (tm.plant_cuts.size() > 8) cuts += "; ...";
+      tmh.entries.emplace_back("plant fuel cap below full load",
+                               tm.plant_cuts.empty()
+                                   ? "none: at every map point below the full-load fuel the plant injected the request"
+                                   : std::to_string(tm.plant_cuts.size()) + " map points below the full-load fuel were cut by the "
+                                     "plant at the (interpolated) baseline positions; M_e there is the plant's torque at the "
+                                     "request, still rising with it" + cuts);
+    }
     const TorqueFuelMap map(tm.torque, fuel_max, tmh);
 
     const std::filesystem::path dir(out_dir);

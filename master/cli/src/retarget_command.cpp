@@ -2,6 +2,7 @@
 #include <cmath>
 
 #include "command_line.hpp"
+#include "dieselmpc/calibrate/command.hpp"
 #include "dieselmpc/retarget/retarget.hpp"
 
 namespace dieselmpc::cli {
@@ -30,6 +31,9 @@ options:
   --coarse                a shortened run: 11 full-load speeds, a 5 x 4 calibration grid (20 identification
                           points, 30 s records), a 60-point dyno and a 300 s transient
   --epochs N              NN training epochs [train's default: 600, Adam under the paper's StepLR]
+  --lambda-min X, --p-em-max KPA, --n-t-max RPM
+                          the engine limits of the calibration (calibrate's options) [DieselAirpath's:
+                          1.3, 300 kPa, 105000 rpm; a plant FMU does not declare them]
   --threads N             worker threads of every step [2]
   --quiet                 fewer progress lines
 )";
@@ -54,6 +58,9 @@ Command retarget_command(CLI::App& root) {
     if (s.empty() || *end || !(v >= 1) || v != std::floor(v) || v > 1e7) throw UsageError("--epochs " + s + ": a whole number >= 1");
     o->epochs = static_cast<std::size_t>(v);
   });
+  for (auto [name, field] : {std::pair{"--lambda-min", &o->lambda_min}, std::pair{"--p-em-max", &o->p_em_max_kPa},
+                             std::pair{"--n-t-max", &o->n_t_max_rpm}})
+    value(*app, name, [field, name = std::string(name)](const std::string& s) { *field = calibrate::parse_number(name, s); });
   value(*app, "--threads", [o](const std::string& s) {
     char* end = nullptr;
     const double v = std::strtod(s.c_str(), &end);

@@ -204,6 +204,9 @@ int run(const RetargetOptions& o) {
       c.threads = o.threads;
       c.quiet = true;
       c.command_line = o.command_line + " (calibrate --plant " + plant_name + ")";
+      if (!std::isnan(o.lambda_min)) c.full_load.lambda_min = o.lambda_min;
+      if (!std::isnan(o.p_em_max_kPa)) c.full_load.p_em_max_kPa = o.p_em_max_kPa;
+      if (!std::isnan(o.n_t_max_rpm)) c.full_load.n_t_max_rpm = o.n_t_max_rpm;
       if (o.coarse) {
         // 11 curve speeds, a 5 x 4 grid, over the plant's declared ranges (calibrate::adapt_to_plant's rules).
         calibrate::FmiPlant probe(plant_fmu, [&] { calibrate::FmiPlantOptions po; po.parameters = o.plant_parameters; return po; }());
@@ -328,8 +331,8 @@ int run(const RetargetOptions& o) {
        << " (engine-relative, see each file's comment), everything else absolute\n"
        << "- `cycles/step_ramp.csv`: the step/ramp case at the same relative operating point; the WHTC and FTP are "
           "denormalised from `calibration/` by `paper --calibration`\n"
-       << "- `closed_loop.ssd`: the project's closed loop with this plant; the physics second opinion "
-       << (same_engine ? "kept (the plant is DieselAirpath, same GUID)" : "left out: " + physics_note) << "\n"
+       << "- `closed_loop.ssd`: the project's closed loop with this plant; "
+       << (same_engine ? "the physics second opinion kept (the plant is DieselAirpath, same GUID)" : physics_note) << "\n"
        << "- " << airpath.summary() << " (written into every tuning)\n";
     write_text(dir / "retarget.md", md.str());
     say("wrote " + (dir / "retarget.md").string());

@@ -79,9 +79,13 @@ BaselineResult compute_baseline(const SteadyPlant& e, const BaselineSettings& s,
 // Torque on the grid (speeds x fuels; fuels[0] must be 0: the motoring row) with the actuator positions of
 // the baseline calibration (full-load positions at and above the full-load fuel). Also returns the motoring
 // torque per speed (w_inj -> 0 at the baseline positions of the lowest fuel).
+// A map point below the full-load fuel that the plant cuts (its own smoke limiter at the interpolated baseline
+// positions) keeps the plant's torque at that request, listed in plant_cuts; an error only where the torque then
+// no longer rises with the request.
 struct TorqueMapResult {
   Grid2D torque;
   std::vector<double> motoring_Nm;
+  std::vector<std::string> plant_cuts;  // "N_e = ..., w_inj = ... (injected X mg)"
 };
 TorqueMapResult compute_torque_map(const SteadyPlant& e, const std::vector<double>& speeds_rpm,
                                    const std::vector<double>& fuels_mg, const FullLoadCurve& full_load,

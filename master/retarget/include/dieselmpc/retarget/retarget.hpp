@@ -15,6 +15,7 @@
 #pragma once
 
 #include <filesystem>
+#include <limits>
 #include <string>
 #include <utility>
 #include <vector>
@@ -27,6 +28,11 @@ struct RetargetOptions {
   bool keep_nn = false;                 // keep the shipped NN weights: no dyno, no training
   std::filesystem::path fmu_dir;        // the project's FMUs (NN, controller, physics); empty: the build's
   std::vector<std::pair<std::string, std::string>> plant_parameters;  // NAME=VALUE on the plant FMU, every step
+  // The engine limits of the calibration (calibrate --lambda-min/--p-em-max/--n-t-max); NaN: calibrate's
+  // defaults, which are DieselAirpath's (a plant FMU does not declare them).
+  double lambda_min = std::numeric_limits<double>::quiet_NaN();
+  double p_em_max_kPa = std::numeric_limits<double>::quiet_NaN();
+  double n_t_max_rpm = std::numeric_limits<double>::quiet_NaN();
   // A shortened run (tests, a first look): a 5-speed x 4-fuel calibration grid (so 20 identification points),
   // 11 full-load speeds, short identification records and holds, a 60-point dyno and a 300 s transient.
   bool coarse = false;
