@@ -512,8 +512,10 @@ TorqueMapResult compute_torque_map(const SteadyPlant& e, const std::vector<doubl
   std::vector<double> m(nn * nw), mot(nn);
   std::vector<std::vector<std::string>> cut(nn);  // map points below full load where the plant injected less than requested
   std::vector<std::string> not_rising(nn);
+  std::vector<double> clamp(nn);
   parallel_for(nn, run.threads, [&](std::size_t i) {
     const double n = speeds[i];
+    clamp[i] = fl.fuel_max_mg(n);
     std::optional<airpath::State> warm;
     for (std::size_t j = 0; j < nw; ++j) {
       // The motoring row: the plant's smallest fuel at the baseline positions of that fuel, with the
@@ -525,10 +527,12 @@ TorqueMapResult compute_torque_map(const SteadyPlant& e, const std::vector<doubl
       if (j > 0 && w < fl.fuel_max_mg(n) * (1 - kFeasibilityTolerance) && r.w_inj_applied_mg < w * (1 - kFeasibilityTolerance)) {
         const std::string c = fmt("N_e = %g rpm, w_inj = %g mg (injected %.4g mg)", n, w, r.w_inj_applied_mg);
         cut[i].push_back(c);
-        if (j > 1 && !(r.M_e_Nm > m[i * nw + j - 1]) && not_rising[i].empty())
-          not_rising[i] = describe_point(n, w, egr, vgt) + fmt(" (injected %.6g mg; full-load fuel %.6g mg; torque %.6g N.m, ",
-                                                               r.w_inj_applied_mg, fl.fuel_max_mg(n), r.M_e_Nm) +
-                          fmt("%.6g N.m at the fuel below)", m[i * nw + j - 1]);
+        if (j > 1 && !(r.M_e_Nm > m[i * nw + j - 1]) && not_rising[i].empty() && w < clamp[i]) {
+          clamp[i] = fuels[j - 1];
+          not_rising[i] = fmt("%g rpm: %g mg (the plant injected %.4g mg of %g requested at ", n, fuels[j - 1], r.w_inj_applied_mg, w) +
+                          fmt("the baseline positions, torque %.6g N.m against %.6g N.m; full-load fuel %.6g mg)", r.M_e_Nm,
+                              m[i * nw + j - 1], fl.fuel_max_mg(n));
+        }
       }
       if (j == 0) {
         mot[i] = e.motoring_torque_Nm(n, egr, vgt, r);
@@ -541,13 +545,10 @@ TorqueMapResult compute_torque_map(const SteadyPlant& e, const std::vector<doubl
       run.log(fmt("torque map %5.0f rpm: motoring %7.1f N.m, at %g mg %7.1f N.m", n, mot[i], fuels.back(),
                   m[i * nw + nw - 1]));
   });
-  for (const auto& c : not_rising)
-    if (!c.empty())
-      throw CalibrationError("torque map: the plant's own fuel cap cut a point below the full-load fuel at the baseline "
-                             "actuator positions so that the torque no longer rises with the fuel, " + c + ": the baseline "
-                             "calibration does not give the air the plant's limiter needs there (more --grid-fuels near full load)");
-  TorqueMapResult out{Grid2D(speeds, fuels, m), mot, {}};
+  TorqueMapResult out{Grid2D(speeds, fuels, m), mot, clamp, {}, {}};
   for (const auto& row : cut) out.plant_cuts.insert(out.plant_cuts.end(), row.begin(), row.end());
+  for (const auto& c : not_rising)
+    if (!c.empty()) out.clamp_lowered.push_back(c);
   return out;
 }
 

@@ -293,8 +293,7 @@ int run(const CalibrateOptions& options) {
     flh.entries.emplace_back("M_motoring", fmi_plant ? "brake torque extrapolated linearly to 0 mg from the two smallest fuels at the baseline positions of the lowest fuel"
                                                      : "closed-throttle torque -(W_p + W_fric)/(4 pi) at the baseline positions of the lowest fuel");
     const FullLoadCurve curve(flr.points, flh);
-    std::vector<double> fuel_max;
-    for (const auto& p : flr.points) fuel_max.push_back(p.w_inj_mg);
+    const std::vector<double>& fuel_max = tm.fuel_clamp_mg;  // the full-load fuel, or lower where the plant's cut ends the rise
     TableHeader tmh = common;
     tmh.title = "steady-state torque <-> fuel map of " + plant_name + " at the baseline actuator positions";
     tmh.entries.emplace_back("grid N_e_rpm", join(curve_speeds));
@@ -310,7 +309,14 @@ int run(const CalibrateOptions& options) {
                                    ? "none: at every map point below the full-load fuel the plant injected the request"
                                    : std::to_string(tm.plant_cuts.size()) + " map points below the full-load fuel were cut by the "
                                      "plant at the (interpolated) baseline positions; M_e there is the plant's torque at the "
-                                     "request, still rising with it" + cuts);
+                                     "request" + cuts);
+      std::string lowered;
+      for (const auto& c : tm.clamp_lowered) lowered += "; " + c;
+      if (!tm.clamp_lowered.empty())
+        tmh.entries.emplace_back("w_inj_full_load lowered", "at " + std::to_string(tm.clamp_lowered.size()) + " speeds the torque stops "
+                                 "rising along the baseline positions below the full-load fuel (the plant's cut), so the clamp is the "
+                                 "last map fuel before" + lowered);
+      for (const auto& c : tm.clamp_lowered) run.log("torque map clamp lowered by the plant's cut: " + c);
     }
     const TorqueFuelMap map(tm.torque, fuel_max, tmh);
 

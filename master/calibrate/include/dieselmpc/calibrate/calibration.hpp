@@ -80,12 +80,15 @@ BaselineResult compute_baseline(const SteadyPlant& e, const BaselineSettings& s,
 // the baseline calibration (full-load positions at and above the full-load fuel). Also returns the motoring
 // torque per speed (w_inj -> 0 at the baseline positions of the lowest fuel).
 // A map point below the full-load fuel that the plant cuts (its own smoke limiter at the interpolated baseline
-// positions) keeps the plant's torque at that request, listed in plant_cuts; an error only where the torque then
-// no longer rises with the request.
+// positions) keeps the plant's torque at that request, listed in plant_cuts. Where the torque then stops rising
+// with the request, the map's full-load clamp at that speed is lowered to the last fuel before (what the plant
+// delivers along the baseline positions), listed in clamp_lowered.
 struct TorqueMapResult {
   Grid2D torque;
   std::vector<double> motoring_Nm;
+  std::vector<double> fuel_clamp_mg;    // per speed: the full-load fuel, or lower where the plant's cut ends the rise
   std::vector<std::string> plant_cuts;  // "N_e = ..., w_inj = ... (injected X mg)"
+  std::vector<std::string> clamp_lowered;
 };
 TorqueMapResult compute_torque_map(const SteadyPlant& e, const std::vector<double>& speeds_rpm,
                                    const std::vector<double>& fuels_mg, const FullLoadCurve& full_load,
