@@ -468,7 +468,16 @@ BaselineResult compute_baseline(const SteadyPlant& e, const BaselineSettings& s,
   });
 
   // Pass 1: every part-load point on its own from several starts.
-  parallel_for(free_idx.size(), run.threads, [&](std::size_t t) { solve_point(free_idx[t], s.starts, {}, true); });
+  // On a plant that can cut the fuel, the full-load positions at the point's speed are one more start: they give
+  // the air for the full-load fuel without a cut, where the shipped starts (VGT 40-80 %) may all be cut near full
+  // load (DieselAirpath.fmu with its own limiter at 700 rpm, 200 mg). The library's starts are unchanged.
+  parallel_for(free_idx.size(), run.threads, [&](std::size_t t) {
+    const std::size_t k = free_idx[t];
+    if (!e.may_cut_fuel()) return solve_point(k, s.starts, {}, true);
+    std::vector<std::pair<double, double>> starts = s.starts;
+    starts.push_back(fl_position(s.speeds_rpm[k / nw]));
+    solve_point(k, starts, {}, true);
+  });
 
   // Pass 2: smoothing sweeps, red-black so that a sweep's result does not depend on the thread count.
   for (int sweep = 0; sweep < s.smoothing_sweeps && s.smoothness > 0; ++sweep) {
