@@ -172,7 +172,7 @@ FullLoadResult compute_full_load(const SteadyPlant& e, const FullLoadSettings& s
   const double vgt_lo = s.u_vgt_min_pct, vgt_hi = s.u_vgt_max_pct, egr_hi = s.u_egr_max_pct;
   FullLoadResult out;
   out.points.resize(s.speeds_rpm.size());
-  std::vector<std::string> warn(s.speeds_rpm.size());
+  std::vector<std::string> warn(s.speeds_rpm.size()), caps(s.speeds_rpm.size());
 
   parallel_for(s.speeds_rpm.size(), run.threads, [&](std::size_t k) {
     const double n = s.speeds_rpm[k];
@@ -224,7 +224,24 @@ FullLoadResult compute_full_load(const SteadyPlant& e, const FullLoadSettings& s
       throw CalibrationError("full-load optimisation found no feasible point at N_e = " + fmt("%g", n) +
                              " rpm (" + std::to_string(cache.failures()) + " failed steady states; last: " +
                              cache.last_error() + ")");
-    const PointResult r = evaluate_point(e, n, best_w, best_egr, best_vgt);
+    PointResult r = evaluate_point(e, n, best_w, best_egr, best_vgt);
+    // The plant's own limiter (a plant FMU's smoke limiter or fuel cap) may inject less than asked: then more
+    // requested fuel gives no more torque, and the full load is what the plant delivers. The point is taken
+    // again at the injected fuel as the request, which the plant must then deliver.
+    const double requested_w = best_w;
+    const bool plant_cut = r.w_inj_applied_mg < best_w * (1 - kFeasibilityTolerance);
+    if (plant_cut) {
+      best_w = r.w_inj_applied_mg;
+      const PointResult again = evaluate_point(e, n, best_w, best_egr, best_vgt);
+      if (again.w_inj_applied_mg < best_w * (1 - kFeasibilityTolerance) ||
+          std::abs(again.M_e_Nm - r.M_e_Nm) > 1e-3 * std::max(std::abs(r.M_e_Nm), 100.0))
+        throw CalibrationError("full load at N_e = " + fmt("%g rpm: the plant injected %.6g mg of %.6g mg requested, ", n,
+                                                           best_w, requested_w) +
+                               fmt("but %.6g mg of %.6g mg requested when asked for that (torque %.6g against ", again.w_inj_applied_mg,
+                                   best_w, again.M_e_Nm) +
+                               fmt("%.6g N.m): its fuel cap depends on the request, so no full-load fuel is defined", r.M_e_Nm));
+      r = again;
+    }
     FullLoadPoint p{};
     p.N_e_rpm = n;
     p.M_max_Nm = r.M_e_Nm;
@@ -242,6 +259,10 @@ FullLoadResult compute_full_load(const SteadyPlant& e, const FullLoadSettings& s
     if (r.p_em_kPa >= s.p_em_max_kPa * (1 - band)) p.active_limits |= kLimitPem;
     if (r.n_t_rpm >= s.n_t_max_rpm * (1 - band)) p.active_limits |= kLimitTurbo;
     if (best_w >= w_hi - 1e-3) p.active_limits |= kLimitFuel;
+    if (plant_cut) {
+      p.active_limits |= kLimitPlant;
+      caps[k] = fmt("%g rpm: requested %.4g, injected %.4g mg", n, requested_w, best_w);
+    }
     if (good_starts < static_cast<int>(s.start_vgt_pct.size()) || cache.failures() > 0) {
       if (good_starts < static_cast<int>(s.start_vgt_pct.size())) p.active_limits |= kLimitStruggled;
       warn[k] = "full load at N_e = " + fmt("%g", n) + " rpm: " + std::to_string(good_starts) + " of " +
@@ -258,6 +279,8 @@ FullLoadResult compute_full_load(const SteadyPlant& e, const FullLoadSettings& s
   });
   for (auto& w : warn)
     if (!w.empty()) out.warnings.push_back(w);
+  for (auto& c : caps)
+    if (!c.empty()) out.plant_caps.push_back(c);
   return out;
 }
 
@@ -347,7 +370,8 @@ BaselineResult compute_baseline(const SteadyPlant& e, const BaselineSettings& s,
       double soot0 = std::numeric_limits<double>::infinity();
       for (int q = 0; q <= 8; ++q) {
         const PointResult* r0 = cache.get(w, 0.0, vgt_lo + (vgt_hi - vgt_lo) * q / 8.0);
-        if (r0 && r0->lambda_O >= lmin && r0->p_em_kPa <= p_em_max_kPa && r0->n_t_rpm <= n_t_max_rpm)
+        if (r0 && r0->lambda_O >= lmin && r0->p_em_kPa <= p_em_max_kPa && r0->n_t_rpm <= n_t_max_rpm &&
+            r0->w_inj_applied_mg >= w * (1 - kFeasibilityTolerance))
           soot0 = std::min(soot0, r0->soot_mg_m3);
       }
       if (!std::isfinite(soot0))
@@ -364,7 +388,11 @@ BaselineResult compute_baseline(const SteadyPlant& e, const BaselineSettings& s,
     };
     Problem pb;
     pb.n = 2;
-    pb.m = 4;
+    // A plant that can cut the fuel (its own smoke limiter) must inject the grid's fuel at a part-load point:
+    // a fifth constraint, injected >= requested within the feasibility tolerance (strictly inactive where it
+    // injects the request, so it does not move the optimiser there).
+    const bool cut_constraint = e.may_cut_fuel();
+    pb.m = cut_constraint ? 5 : 4;
     pb.objective = [&](const double* z) {
       double egr, vgt;
       unscale(z, egr, vgt);
@@ -386,13 +414,14 @@ BaselineResult compute_baseline(const SteadyPlant& e, const BaselineSettings& s,
       unscale(z, egr, vgt);
       const PointResult* r = cache.get(w, egr, vgt);
       if (!r) {
-        g[0] = g[1] = g[2] = g[3] = 1.0;
+        for (std::size_t q = 0; q < pb.m; ++q) g[q] = 1.0;
         return;
       }
       g[0] = (lmin - r->lambda_O) / lmin;
       g[1] = (r->soot_mg_m3 - cap) / cap;
       g[2] = (r->p_em_kPa - p_em_max_kPa) / p_em_max_kPa;
       g[3] = (r->n_t_rpm - n_t_max_rpm) / n_t_max_rpm;
+      if (cut_constraint) g[4] = (w - r->w_inj_applied_mg) / w - kFeasibilityTolerance;
     };
     double best_f = std::numeric_limits<double>::infinity(), best_v = std::numeric_limits<double>::infinity();
     std::pair<double, double> best{0, 0};
@@ -439,7 +468,16 @@ BaselineResult compute_baseline(const SteadyPlant& e, const BaselineSettings& s,
   });
 
   // Pass 1: every part-load point on its own from several starts.
-  parallel_for(free_idx.size(), run.threads, [&](std::size_t t) { solve_point(free_idx[t], s.starts, {}, true); });
+  // On a plant that can cut the fuel, the full-load positions at the point's speed are one more start: they give
+  // the air for the full-load fuel without a cut, where the shipped starts (VGT 40-80 %) may all be cut near full
+  // load (DieselAirpath.fmu with its own limiter at 700 rpm, 200 mg). The library's starts are unchanged.
+  parallel_for(free_idx.size(), run.threads, [&](std::size_t t) {
+    const std::size_t k = free_idx[t];
+    if (!e.may_cut_fuel()) return solve_point(k, s.starts, {}, true);
+    std::vector<std::pair<double, double>> starts = s.starts;
+    starts.push_back(fl_position(s.speeds_rpm[k / nw]));
+    solve_point(k, starts, {}, true);
+  });
 
   // Pass 2: smoothing sweeps, red-black so that a sweep's result does not depend on the thread count.
   for (int sweep = 0; sweep < s.smoothing_sweeps && s.smoothness > 0; ++sweep) {
@@ -481,9 +519,12 @@ TorqueMapResult compute_torque_map(const SteadyPlant& e, const std::vector<doubl
   if (fuels.size() < 2 || fuels.front() != 0.0) throw CalibrationError("torque map: the fuel axis must start at 0 mg");
   const std::size_t nn = speeds.size(), nw = fuels.size();
   std::vector<double> m(nn * nw), mot(nn);
-  (void)fl;
+  std::vector<std::vector<std::string>> cut(nn);  // map points below full load where the plant injected less than requested
+  std::vector<std::string> not_rising(nn);
+  std::vector<double> clamp(nn);
   parallel_for(nn, run.threads, [&](std::size_t i) {
     const double n = speeds[i];
+    clamp[i] = fl.fuel_max_mg(n);
     std::optional<airpath::State> warm;
     for (std::size_t j = 0; j < nw; ++j) {
       // The motoring row: the plant's smallest fuel at the baseline positions of that fuel, with the
@@ -492,6 +533,16 @@ TorqueMapResult compute_torque_map(const SteadyPlant& e, const std::vector<doubl
       const double egr = bl.u_egr_pct(n, w), vgt = bl.u_vgt_pct(n, w);
       const PointResult r = evaluate_point(e, n, w, egr, vgt, warm);
       warm = r.ss.x;
+      if (j > 0 && w < fl.fuel_max_mg(n) * (1 - kFeasibilityTolerance) && r.w_inj_applied_mg < w * (1 - kFeasibilityTolerance)) {
+        const std::string c = fmt("N_e = %g rpm, w_inj = %g mg (injected %.4g mg)", n, w, r.w_inj_applied_mg);
+        cut[i].push_back(c);
+        if (j > 1 && !(r.M_e_Nm > m[i * nw + j - 1]) && not_rising[i].empty() && w < clamp[i]) {
+          clamp[i] = fuels[j - 1];
+          not_rising[i] = fmt("%g rpm: %g mg (the plant injected %.4g mg of %g requested at ", n, fuels[j - 1], r.w_inj_applied_mg, w) +
+                          fmt("the baseline positions, torque %.6g N.m against %.6g N.m; full-load fuel %.6g mg)", r.M_e_Nm,
+                              m[i * nw + j - 1], fl.fuel_max_mg(n));
+        }
+      }
       if (j == 0) {
         mot[i] = e.motoring_torque_Nm(n, egr, vgt, r);
         m[i * nw] = mot[i];
@@ -503,7 +554,11 @@ TorqueMapResult compute_torque_map(const SteadyPlant& e, const std::vector<doubl
       run.log(fmt("torque map %5.0f rpm: motoring %7.1f N.m, at %g mg %7.1f N.m", n, mot[i], fuels.back(),
                   m[i * nw + nw - 1]));
   });
-  return {Grid2D(speeds, fuels, m), mot};
+  TorqueMapResult out{Grid2D(speeds, fuels, m), mot, clamp, {}, {}};
+  for (const auto& row : cut) out.plant_cuts.insert(out.plant_cuts.end(), row.begin(), row.end());
+  for (const auto& c : not_rising)
+    if (!c.empty()) out.clamp_lowered.push_back(c);
+  return out;
 }
 
 }  // namespace dieselmpc::calibrate

@@ -209,8 +209,8 @@ int run(const CalibrateOptions& options) {
     if (fmi_plant) {
       plant_name = "the plant FMU " + std::filesystem::path(o.plant_fmu).filename().string();
       common.entries = fmi_plant->header_entries();
-      common.entries.emplace_back("ECU smoke limiter", "the plant's own, if any (not readable through FMI): the steady points "
-                                                       "are what the FMU applies (w_inj_used)");
+      common.entries.emplace_back("ECU smoke limiter", "the plant's own, if any (not readable through FMI): probed at every steady "
+                                                       "point as the injected fuel (see 'plant fuel cap')");
     } else {
       library_engine = Engine::load(param_file, fuel_file);
       // The ECU's smoke limiter acts where the ECU's lambda estimate (exact at steady state) falls below
@@ -242,6 +242,21 @@ int run(const CalibrateOptions& options) {
     // 1. Full load (motoring torque filled in by the torque map step).
     FullLoadResult flr = compute_full_load(engine, fls, run);
     FullLoadCurve fl_tmp(flr.points);
+    if (engine.may_cut_fuel()) {
+      // What the plant's own limiter did, probed: the full load is what it injects; part load must inject the grid's fuel.
+      std::string caps;
+      for (const auto& c : flr.plant_caps) caps += "; " + c;
+      const std::string part = "; every part-load baseline point is held to injected = requested (within " +
+                               csv::format_number(kFeasibilityTolerance) + ", a fifth constraint)";
+      common.entries.emplace_back(
+          "plant fuel cap",
+          flr.plant_caps.empty()
+              ? "none at the full-load optimum of any speed (injected = requested)" + part
+              : "at " + std::to_string(flr.plant_caps.size()) + " of " + std::to_string(flr.points.size()) +
+                    " full-load speeds the plant injected less than requested (active_limits 32): the full-load fuel there is "
+                    "the injected fuel, and the torque map's full-load clamp with it" + caps + part);
+      for (const auto& c : flr.plant_caps) run.log("full load capped by the plant: " + c);
+    }
 
     // 2. Baseline calibration.
     BaselineResult blr = compute_baseline(engine, bls, fl_tmp, fls.lambda_min, fls.p_em_max_kPa, fls.n_t_max_rpm, run);
@@ -278,14 +293,31 @@ int run(const CalibrateOptions& options) {
     flh.entries.emplace_back("M_motoring", fmi_plant ? "brake torque extrapolated linearly to 0 mg from the two smallest fuels at the baseline positions of the lowest fuel"
                                                      : "closed-throttle torque -(W_p + W_fric)/(4 pi) at the baseline positions of the lowest fuel");
     const FullLoadCurve curve(flr.points, flh);
-    std::vector<double> fuel_max;
-    for (const auto& p : flr.points) fuel_max.push_back(p.w_inj_mg);
+    const std::vector<double>& fuel_max = tm.fuel_clamp_mg;  // the full-load fuel, or lower where the plant's cut ends the rise
     TableHeader tmh = common;
     tmh.title = "steady-state torque <-> fuel map of " + plant_name + " at the baseline actuator positions";
     tmh.entries.emplace_back("grid N_e_rpm", join(curve_speeds));
     tmh.entries.emplace_back("grid w_inj_mg", join(map_fuels));
     tmh.entries.emplace_back("w_inj = 0 row", "motoring torque (as in full_load_curve.csv)");
     tmh.entries.emplace_back("w_inj_full_load", "full-load fuel at that speed: upper clamp of fuel_for_torque");
+    if (engine.may_cut_fuel()) {
+      std::string cuts;
+      for (std::size_t k = 0; k < tm.plant_cuts.size() && k < 8; ++k) cuts += "; " + tm.plant_cuts[k];
+      if (tm.plant_cuts.size() > 8) cuts += "; ...";
+      tmh.entries.emplace_back("plant fuel cap below full load",
+                               tm.plant_cuts.empty()
+                                   ? "none: at every map point below the full-load fuel the plant injected the request"
+                                   : std::to_string(tm.plant_cuts.size()) + " map points below the full-load fuel were cut by the "
+                                     "plant at the (interpolated) baseline positions; M_e there is the plant's torque at the "
+                                     "request" + cuts);
+      std::string lowered;
+      for (const auto& c : tm.clamp_lowered) lowered += "; " + c;
+      if (!tm.clamp_lowered.empty())
+        tmh.entries.emplace_back("w_inj_full_load lowered", "at " + std::to_string(tm.clamp_lowered.size()) + " speeds the torque stops "
+                                 "rising along the baseline positions below the full-load fuel (the plant's cut), so the clamp is the "
+                                 "last map fuel before" + lowered);
+      for (const auto& c : tm.clamp_lowered) run.log("torque map clamp lowered by the plant's cut: " + c);
+    }
     const TorqueFuelMap map(tm.torque, fuel_max, tmh);
 
     const std::filesystem::path dir(out_dir);

@@ -150,7 +150,6 @@ int run(const RetargetOptions& o) {
   if (o.plant_fmu.empty()) throw UsageError("--plant FMU is required");
   if (o.out_dir.empty()) throw UsageError("--out DIR is required");
   if (!fs::is_regular_file(o.plant_fmu)) throw UsageError("--plant " + o.plant_fmu.string() + ": no such file");
-  if (o.epochs < 1) throw UsageError("--epochs must be at least 1");
   const fs::path dir = fs::absolute(o.out_dir).lexically_normal();
   const fs::path res = datadir::resources_dir();
   if (fs::exists(res)) {
@@ -166,16 +165,19 @@ int run(const RetargetOptions& o) {
   };
   std::vector<std::string> record;  // the lines of retarget.md's "what was done"
   const auto wall0 = std::chrono::steady_clock::now();
-  const double cpu0 = process_cpu_seconds();
+  const double cpu0 = process_cpu_seconds(), load_start = load_average_1min();
   std::string step = "setup";
   auto timed = [&](const std::string& name, auto&& f) {
     step = name;
     say(name + " ...");
     const auto t0 = std::chrono::steady_clock::now();
-    const double c0 = process_cpu_seconds();
+    const double c0 = process_cpu_seconds(), load0 = load_average_1min();
     f();
     const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    record.push_back("- " + name + ": " + num(wall, "%.1f") + " s wall, " + num(process_cpu_seconds() - c0, "%.1f") + " s CPU");
+    // The load average at both ends says how shared the machine was (wall time counts the others' time as ours).
+    record.push_back("- " + name + ": " + num(wall, "%.1f") + " s wall, " + num(process_cpu_seconds() - c0, "%.1f") +
+                     " s CPU (user + system, all threads), load average " + num(load0, "%.1f") + " -> " +
+                     num(load_average_1min(), "%.1f"));
     say(name + " done (" + num(wall, "%.1f") + " s wall)");
   };
   auto check = [&](int status, const std::string& what) {
@@ -203,6 +205,9 @@ int run(const RetargetOptions& o) {
       c.threads = o.threads;
       c.quiet = true;
       c.command_line = o.command_line + " (calibrate --plant " + plant_name + ")";
+      if (!std::isnan(o.lambda_min)) c.full_load.lambda_min = o.lambda_min;
+      if (!std::isnan(o.p_em_max_kPa)) c.full_load.p_em_max_kPa = o.p_em_max_kPa;
+      if (!std::isnan(o.n_t_max_rpm)) c.full_load.n_t_max_rpm = o.n_t_max_rpm;
       if (o.coarse) {
         // 11 curve speeds, a 5 x 4 grid, over the plant's declared ranges (calibrate::adapt_to_plant's rules).
         calibrate::FmiPlant probe(plant_fmu, [&] { calibrate::FmiPlantOptions po; po.parameters = o.plant_parameters; return po; }());
@@ -229,6 +234,7 @@ int run(const RetargetOptions& o) {
 
     // 3. Dyno + training, or the shipped NN.
     std::string nn_binding;
+    std::size_t epochs_trained = 0;
     if (!o.keep_nn) {
       timed("dyno", [&] {
         write_text(dir / "systems" / "test_cell.ssd", test_cell_ssd(res / "dyno" / "test_cell.ssd", "../plant/" + plant_name));
@@ -254,7 +260,8 @@ int run(const RetargetOptions& o) {
         // The EmissionsNN FMU's ten inputs (paper Table 1 less the pilot), whatever the selection rule would keep.
         t.config.forced_inputs = {signals::p_rail, signals::soi_main, signals::q_main, signals::M_e, signals::N_e,
                                   signals::p_im,   signals::p_em,     signals::maf,    signals::u_egr, signals::u_vgt};
-        t.config.opts.epochs = o.epochs;
+        if (o.epochs > 0) t.config.opts.epochs = o.epochs;  // else train's own default (and its optimiser's schedule)
+        epochs_trained = t.config.opts.epochs;
         t.config.verbose = !o.quiet;
         t.config.command_line = o.command_line + " (train)";
         check(train::run(t), "train");
@@ -319,8 +326,9 @@ int run(const RetargetOptions& o) {
                               " --step-ramp " + (dir / "cycles" / "step_ramp.csv").string() + " --out " + (dir / "study").string();
     std::ostringstream md;
     md << "# Retargeted to " << plant_name << "\n\nMade by `" << o.command_line << "` (" << (o.coarse ? "coarse grids, " : "")
-       << (o.keep_nn ? "the shipped NN kept" : "NN retrained, " + std::to_string(o.epochs) + " epochs") << ") in "
-       << num(wall, "%.0f") << " s wall, " << num(process_cpu_seconds() - cpu0, "%.0f") << " s CPU of this process.\n\n"
+       << (o.keep_nn ? "the shipped NN kept" : "NN retrained, " + std::to_string(epochs_trained) + " epochs") << ") in "
+       << num(wall, "%.0f") << " s wall, " << num(process_cpu_seconds() - cpu0, "%.0f") << " s CPU of this process (load average "
+       << num(load_start, "%.1f") << " -> " << num(load_average_1min(), "%.1f") << ").\n\n"
        << "Run the study:\n\n    " << paper << "\n\n## Steps\n";
     for (const auto& l : record) md << l << "\n";
     md << "\n## Files (all paths inside this folder are relative)\n"
@@ -335,8 +343,8 @@ int run(const RetargetOptions& o) {
        << " (engine-relative, see each file's comment), everything else absolute\n"
        << "- `cycles/step_ramp.csv`: the step/ramp case at the same relative operating point; the WHTC and FTP are "
           "denormalised from `calibration/` by `paper --calibration`\n"
-       << "- `closed_loop.ssd`: the project's closed loop with this plant; the physics second opinion "
-       << (same_engine ? "kept (the plant is DieselAirpath, same GUID)" : "left out: " + physics_note) << "\n"
+       << "- `closed_loop.ssd`: the project's closed loop with this plant; "
+       << (same_engine ? "the physics second opinion kept (the plant is DieselAirpath, same GUID)" : physics_note) << "\n"
        << "- " << airpath.summary() << " (written into every tuning)\n";
     write_text(dir / "retarget.md", md.str());
     say("wrote " + (dir / "retarget.md").string());

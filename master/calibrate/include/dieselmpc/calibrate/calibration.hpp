@@ -60,6 +60,9 @@ struct RunSettings {
 struct FullLoadResult {
   std::vector<FullLoadPoint> points;  // M_motoring filled in later by the torque map step
   std::vector<std::string> warnings;  // points where the optimiser struggled
+  // Speeds where the plant injected less than requested at the optimum (its own limiter, kLimitPlant), as
+  // "N rpm: requested R, injected I mg": the curve is at the injected fuel there.
+  std::vector<std::string> plant_caps;
 };
 FullLoadResult compute_full_load(const SteadyPlant& e, const FullLoadSettings& s, const RunSettings& run);
 
@@ -76,9 +79,16 @@ BaselineResult compute_baseline(const SteadyPlant& e, const BaselineSettings& s,
 // Torque on the grid (speeds x fuels; fuels[0] must be 0: the motoring row) with the actuator positions of
 // the baseline calibration (full-load positions at and above the full-load fuel). Also returns the motoring
 // torque per speed (w_inj -> 0 at the baseline positions of the lowest fuel).
+// A map point below the full-load fuel that the plant cuts (its own smoke limiter at the interpolated baseline
+// positions) keeps the plant's torque at that request, listed in plant_cuts. Where the torque then stops rising
+// with the request, the map's full-load clamp at that speed is lowered to the last fuel before (what the plant
+// delivers along the baseline positions), listed in clamp_lowered.
 struct TorqueMapResult {
   Grid2D torque;
   std::vector<double> motoring_Nm;
+  std::vector<double> fuel_clamp_mg;    // per speed: the full-load fuel, or lower where the plant's cut ends the rise
+  std::vector<std::string> plant_cuts;  // "N_e = ..., w_inj = ... (injected X mg)"
+  std::vector<std::string> clamp_lowered;
 };
 TorqueMapResult compute_torque_map(const SteadyPlant& e, const std::vector<double>& speeds_rpm,
                                    const std::vector<double>& fuels_mg, const FullLoadCurve& full_load,

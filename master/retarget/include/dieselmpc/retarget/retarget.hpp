@@ -15,6 +15,7 @@
 #pragma once
 
 #include <filesystem>
+#include <limits>
 #include <string>
 #include <utility>
 #include <vector>
@@ -27,10 +28,15 @@ struct RetargetOptions {
   bool keep_nn = false;                 // keep the shipped NN weights: no dyno, no training
   std::filesystem::path fmu_dir;        // the project's FMUs (NN, controller, physics); empty: the build's
   std::vector<std::pair<std::string, std::string>> plant_parameters;  // NAME=VALUE on the plant FMU, every step
+  // The engine limits of the calibration (calibrate --lambda-min/--p-em-max/--n-t-max); NaN: calibrate's
+  // defaults, which are DieselAirpath's (a plant FMU does not declare them).
+  double lambda_min = std::numeric_limits<double>::quiet_NaN();
+  double p_em_max_kPa = std::numeric_limits<double>::quiet_NaN();
+  double n_t_max_rpm = std::numeric_limits<double>::quiet_NaN();
   // A shortened run (tests, a first look): a 5-speed x 4-fuel calibration grid plus the cycles' idle speed and a
   // light-load fuel (6 x 5, so 30 identification points), 11 full-load speeds, short identification records and holds, a 60-point dyno and a 300 s transient.
   bool coarse = false;
-  std::size_t epochs = 1000;            // NN training epochs (the paper's 1000)
+  std::size_t epochs = 0;               // NN training epochs; 0: the train command's default (TrainCommandOptions)
   unsigned threads = 2;
   bool quiet = false;
   std::string command_line = "dieselmpc retarget";
