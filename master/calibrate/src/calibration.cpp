@@ -468,12 +468,15 @@ BaselineResult compute_baseline(const SteadyPlant& e, const BaselineSettings& s,
   });
 
   // Pass 1: every part-load point on its own from several starts.
-  // On a plant that can cut the fuel, the full-load positions at the point's speed are one more start: they give
-  // the air for the full-load fuel without a cut, where the shipped starts (VGT 40-80 %) may all be cut near full
-  // load (DieselAirpath.fmu with its own limiter at 700 rpm, 200 mg). The library's starts are unchanged.
+  // On a plant that can cut the fuel, a point where no shipped start met every constraint is solved again with
+  // the full-load positions at its speed as one more start: they give the air for the full-load fuel without a
+  // cut, where the shipped starts (VGT 40-80 %) may all be cut near full load (DieselAirpath.fmu with its own
+  // limiter at 700 rpm, 200 mg). Only as a fallback, so a point the shipped starts solve stays the optimum the
+  // library calibration finds (an extra start elsewhere reaches other local optima where the objective is flat).
   parallel_for(free_idx.size(), run.threads, [&](std::size_t t) {
     const std::size_t k = free_idx[t];
-    if (!e.may_cut_fuel()) return solve_point(k, s.starts, {}, true);
+    solve_point(k, s.starts, {}, true);
+    if (feasible[k] || !e.may_cut_fuel()) return;
     std::vector<std::pair<double, double>> starts = s.starts;
     starts.push_back(fl_position(s.speeds_rpm[k / nw]));
     solve_point(k, starts, {}, true);
