@@ -55,5 +55,5 @@ add_dependencies(test_emissionsnn_fmu DieselAirpath_fmu)
 gtest_discover_tests(test_emissionsnn_fmu TEST_PREFIX "emissionsnn." DISCOVERY_TIMEOUT 60)
 # The finished FMU binary: AVX only inside the dispatched kernel.
 add_test(NAME emissionsnn.FmuPortableObjectCode
-         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_portable_isa.sh $<TARGET_FILE:fmu_EmissionsNN> dense_avx2_fma)
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_portable_isa.sh $<TARGET_FILE:fmu_EmissionsNN> "dense_avx2_fma|dense_avx512")
 set_tests_properties(emissionsnn.FmuPortableObjectCode PROPERTIES SKIP_RETURN_CODE 77)
