@@ -6,6 +6,8 @@
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
+#include <string>
+#include <utility>
 
 #include "dieselmpc/csv/csv_table.hpp"
 #include "dieselmpc/text/number.hpp"
@@ -57,6 +59,25 @@ void check_options(const ScenarioOptions& o) {
     throw std::invalid_argument("scenario: warm-up must be >= 0 s");
 }
 
+// A scenario on the communication grid that covers breakpoint times `time_s` after the warm-up: its signal
+// vectors sized to the grid; `bt` receives the shifted breakpoints (the Cursor's).
+Scenario empty_scenario(std::string name, const std::vector<double>& time_s, const ScenarioOptions& o,
+                        std::vector<double>& bt) {
+  Scenario s;
+  s.name = std::move(name);
+  s.warmup_s = o.warmup_s;
+  s.step_s = o.step_s;
+  bt.resize(time_s.size());
+  for (std::size_t i = 0; i < bt.size(); ++i) bt[i] = o.warmup_s + time_s[i];
+  s.t_s = make_grid(bt.back(), o.step_s);
+  const std::size_t n = s.t_s.size();
+  s.N_e_rpm.resize(n);
+  s.w_inj_trg_mg.resize(n);
+  s.M_ref_Nm.resize(n);
+  s.motoring.resize(n);
+  return s;
+}
+
 }  // namespace
 
 Scenario cycle_scenario(const ReferenceCycle& c, const EngineCurves& engine, const FuelMap& map,
@@ -65,18 +86,9 @@ Scenario cycle_scenario(const ReferenceCycle& c, const EngineCurves& engine, con
   validate(map);
   check_options(o);
   if (c.size() == 0) throw std::invalid_argument("cycle_scenario: empty cycle '" + c.name + "'");
-  Scenario s;
-  s.name = c.name;
-  s.warmup_s = o.warmup_s;
-  s.step_s = o.step_s;
-  std::vector<double> bt(c.size());
-  for (std::size_t i = 0; i < c.size(); ++i) bt[i] = o.warmup_s + c.time_s[i];
-  s.t_s = make_grid(bt.back(), o.step_s);
+  std::vector<double> bt;
+  Scenario s = empty_scenario(c.name, c.time_s, o, bt);
   const std::size_t n = s.t_s.size();
-  s.N_e_rpm.resize(n);
-  s.w_inj_trg_mg.resize(n);
-  s.M_ref_Nm.resize(n);
-  s.motoring.resize(n);
   Cursor cur{bt};
   for (std::size_t k = 0; k < n; ++k) {
     auto [j, w] = cur.at(s.t_s[k]);
@@ -193,18 +205,9 @@ StepRampCase load_step_ramp(const std::filesystem::path& file, double n_min, dou
 Scenario step_ramp_scenario(const StepRampCase& sr, const FuelMap& map, ScenarioOptions o) {
   validate(map);
   check_options(o);
-  Scenario s;
-  s.name = "step_ramp";
-  s.warmup_s = o.warmup_s;
-  s.step_s = o.step_s;
-  std::vector<double> bt(sr.t_s.size());
-  for (std::size_t i = 0; i < bt.size(); ++i) bt[i] = o.warmup_s + sr.t_s[i];
-  s.t_s = make_grid(bt.back(), o.step_s);
+  std::vector<double> bt;
+  Scenario s = empty_scenario("step_ramp", sr.t_s, o, bt);
   const std::size_t n = s.t_s.size();
-  s.N_e_rpm.resize(n);
-  s.w_inj_trg_mg.resize(n);
-  s.M_ref_Nm.resize(n);
-  s.motoring.resize(n);
   Cursor cur{bt};
   for (std::size_t k = 0; k < n; ++k) {
     auto [j, w] = cur.at(s.t_s[k]);
