@@ -1,4 +1,6 @@
 #include "dieselmpc/retarget/retarget.hpp"
+
+#include "file_edit.hpp"
 #include "dieselmpc/retarget/tunings.hpp"
 
 #include <algorithm>
@@ -29,38 +31,11 @@ namespace fs = std::filesystem;
 
 namespace {
 
-class StepError : public std::runtime_error {
-public:
-  using std::runtime_error::runtime_error;
-};
-
-std::string read_text(const fs::path& file) {
-  std::ifstream in(file);
-  if (!in) throw StepError("cannot read " + file.string());
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-void write_text(const fs::path& file, const std::string& text) {
-  fs::create_directories(file.parent_path());
-  std::ofstream out(file, std::ios::trunc);
-  out << text;
-  if (!out) throw StepError("cannot write " + file.string());
-}
-
-// The shipped files are edited at named places; a place that moved is an error naming the file.
-void replace_once(std::string& text, const std::string& from, const std::string& to, const fs::path& file) {
-  const auto at = text.find(from);
-  if (at == std::string::npos) throw StepError(file.string() + ": expected text not found (the shipped file changed?): " + from);
-  text.replace(at, from.size(), to);
-}
-
-std::string num(double x, const char* f = "%.6g") {
-  char b[64];
-  std::snprintf(b, sizeof b, f, x);
-  return b;
-}
+using detail::num;
+using detail::read_text;
+using detail::replace_once;
+using detail::StepError;
+using detail::write_text;
 
 // The project's closed loop with the plant swapped; the physics second opinion removed when `physics` is false.
 std::string closed_loop_ssd(const fs::path& shipped, const std::string& plant_source, bool physics,
@@ -295,14 +270,15 @@ int run(const RetargetOptions& o) {
     // the inner airpath MPC's weights by the rule on DIR's table (tunings.hpp).
     AirpathChoice airpath;
     timed("airpath weights", [&] { airpath = choose_airpath(dir / "lpv" / "lpv_tables.txt"); });
-    say(airpath.summary());
+    const std::string airpath_summary = airpath.summary();
+    say(airpath_summary);
     const double soot_ratio = soot_level_ratio(dir / "lpv" / "lpv_tables.txt", res / "lpv" / "lpv_tables.txt");
     const std::string rule =
         "Made by `dieselmpc retarget` from resources/hierarchicalmpc/ (retarget.md): lpv_file and targets_file are this folder's "
         "(file: paths relative to this file); soot_max is engine-relative: the shipped value times " + num(soot_ratio, "%.4g") +
         ", the mean steady NN soot over the identification grid on this plant over the same on DieselAirpath "
         "(resources/lpv/lpv_tables.txt). Every other value is absolute: the weights price NOx [ppm], soot [%] and fuel [mg] the same "
-        "way on any engine, the horizons and sample times are the controller's. The " + airpath.summary() + ".";
+        "way on any engine, the horizons and sample times are the controller's. The " + airpath_summary + ".";
     for (const char* t : {"baseline", "empc_a", "empc_b", "empc_c", "empc_d"})
       write_text(dir / "tunings" / (std::string(t) + ".ssv"), tuning_ssv(res / "hierarchicalmpc" / (std::string(t) + ".ssv"), soot_ratio, airpath.values, rule));
 
@@ -345,7 +321,7 @@ int run(const RetargetOptions& o) {
           "denormalised from `calibration/` by `paper --calibration`\n"
        << "- `closed_loop.ssd`: the project's closed loop with this plant; "
        << (same_engine ? "the physics second opinion kept (the plant is DieselAirpath, same GUID)" : physics_note) << "\n"
-       << "- " << airpath.summary() << " (written into every tuning)\n";
+       << "- " << airpath_summary << " (written into every tuning)\n";
     write_text(dir / "retarget.md", md.str());
     say("wrote " + (dir / "retarget.md").string());
     std::cout << "run the study: " << paper << "\n";

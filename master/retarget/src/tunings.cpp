@@ -1,5 +1,7 @@
 #include "dieselmpc/retarget/tunings.hpp"
 
+#include "file_edit.hpp"
+
 #include <cstdio>
 #include <fstream>
 #include <sstream>
@@ -12,29 +14,9 @@ namespace dieselmpc::retarget {
 namespace fs = std::filesystem;
 namespace hm = hierarchicalmpc;
 
-namespace {
-
-std::string num(double x, const char* f) {
-  char b[64];
-  std::snprintf(b, sizeof b, f, x);
-  return b;
-}
-
-std::string read_text(const fs::path& file) {
-  std::ifstream in(file);
-  if (!in) throw std::runtime_error("cannot read " + file.string());
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-void replace_once(std::string& text, const std::string& from, const std::string& to, const fs::path& file) {
-  const auto at = text.find(from);
-  if (at == std::string::npos) throw std::runtime_error(file.string() + ": expected text not found (the shipped file changed?): " + from);
-  text.replace(at, from.size(), to);
-}
-
-}  // namespace
+using detail::num;
+using detail::read_text;
+using detail::replace_once;
 
 std::string AirpathChoice::summary() const {
   const hm::AirpathTuningResult& r = result;
