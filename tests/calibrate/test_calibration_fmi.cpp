@@ -199,7 +199,7 @@ TEST(CalibrationFmi, PlantsOwnSmokeLimiterCapsTheFullLoadAtTheInjectedFuel) {
   const std::string cap = c.header().get("plant fuel cap");
   EXPECT_NE(cap.find("at 1 of 3 full-load speeds the plant injected less than requested"), std::string::npos) << cap;
   EXPECT_NE(cap.find("700 rpm: requested 250, injected"), std::string::npos) << cap;
-  EXPECT_NE(c.header().get("injected fuel").find("w_inj_used"), std::string::npos);
+  EXPECT_NE(c.header().get("injected fuel").find("the plant's w_inj_used"), std::string::npos);  // not the W_f fallback
 
   // The second implementation: the library's full-load optimisation at lambda_O >= 1.5 (700 rpm: the limiter's
   // lambda, which the ECU estimates exactly at steady state) and at the calibration's 1.3 (1200, 1850 rpm).

@@ -385,6 +385,12 @@ TEST(QpSolver, ActiveSetWarmStartMatchesBruteForceOnNearbyProblems) {
     QpProblem p = reference::random_feasible_qp(4, 5, 0, 30.0, rng);
     QpSolver warm;
     ASSERT_EQ(warm.solve(p).status, QpStatus::Optimal);
+    // The interior point alone, warm-started along the same sequence: with max_active_set_solves = 0 it must never
+    // take the active-set phase.
+    QpSettings ipm_only = tight();
+    ipm_only.max_active_set_solves = 0;
+    QpSolver ipm;
+    ASSERT_EQ(ipm.solve(p, ipm_only).status, QpStatus::Optimal);
     for (int k = 0; k < 10; ++k, ++total) {
       for (int i = 0; i < 4; ++i) p.f[i] += 0.05 * g(rng);  // the next sample: the linear term moves
       ASSERT_EQ(warm.solve(p, tight(), true).status, QpStatus::Optimal) << warm.result().message.data();
@@ -392,10 +398,7 @@ TEST(QpSolver, ActiveSetWarmStartMatchesBruteForceOnNearbyProblems) {
       const auto ref = reference::brute_force_qp(p);
       ASSERT_TRUE(ref.has_value());
       EXPECT_LT((warm.x() - *ref).lpNorm<Eigen::Infinity>(), 1e-7) << "sequence " << seq << " sample " << k;
-      QpSettings ipm_only = tight();
-      ipm_only.max_active_set_solves = 0;
-      QpSolver ipm;
-      ASSERT_EQ(ipm.solve(p, ipm_only).status, QpStatus::Optimal);
+      ASSERT_EQ(ipm.solve(p, ipm_only, true).status, QpStatus::Optimal);
       EXPECT_FALSE(ipm.result().active_set);
       EXPECT_LT((warm.x() - ipm.x()).lpNorm<Eigen::Infinity>(), 1e-7);
       if (warm.result().active_set) {
