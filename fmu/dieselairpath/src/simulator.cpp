@@ -257,7 +257,7 @@ struct Simulator::Impl {
   // The restart policy: may the segment starting now with the right-hand side's inputs `next` continue
   // CVODE's history? (Its N_e / w_inj are those of the last segment, seg_u, moved by a small step.)
   bool may_continue(const Inputs& next) const {
-    return opt.keep_history && cvode_started && history_continues &&
+    return opt.keep_history && history_continues &&  // history_continues implies CVODE has started
            std::abs(next.N_e_rpm - seg_u.N_e_rpm) <= opt.smooth_N_e_change_rpm &&
            std::abs(next.w_inj_mg - seg_u.w_inj_mg) <= opt.smooth_w_inj_change_mg;
   }

@@ -391,6 +391,15 @@ namespace {
 // positions; input q is x_class[(nz[q] - first) * 16]), acc64[i] = fma(col_q[i], x_q, acc64[i]) in q order,
 // from 0. The same fused multiply-adds per row whatever the vector width, so the AVX2 and AVX-512 versions
 // give the same bits. Not inlined into the caller: the AVX-512 one has its own target.
+// Irregular columns, in a co-simulation out of cache (the plant and the MPC ran since): fetch column k's
+// successor kPrefetchAhead positions on, its four cache lines (a prefetch is SSE: inlines into either target).
+inline void prefetch_column_ahead(const float* panel, const std::uint32_t* nz, std::size_t k, std::size_t n) {
+  if (k + kPrefetchAhead < n) {
+    const char* ahead = reinterpret_cast<const char*>(panel + nz[k + kPrefetchAhead] * kSparsePanelRows);
+    for (int line = 0; line < 4; ++line) _mm_prefetch(ahead + 64 * line, _MM_HINT_T0);
+  }
+}
+
 using FullPanelSums = void (*)(const float* panel, const std::uint32_t* nz, std::size_t k, std::size_t k_end,
                                std::size_t n, const float* x_class, std::size_t first, float* acc64);
 
@@ -401,12 +410,7 @@ __attribute__((target("avx2,fma"))) void dense_avx2_fma_panel_sums(const float* 
   const __m256 zero = _mm256_setzero_ps();
   __m256 a0 = zero, a1 = zero, a2 = zero, a3 = zero, a4 = zero, a5 = zero, a6 = zero, a7 = zero;
   for (; k < k_end; ++k) {
-    // Irregular columns, in a co-simulation out of cache (the plant and the MPC ran since): fetch a
-    // column's four cache lines kPrefetchAhead columns early.
-    if (k + kPrefetchAhead < n) {
-      const char* ahead = reinterpret_cast<const char*>(panel + nz[k + kPrefetchAhead] * kSparsePanelRows);
-      for (int line = 0; line < 4; ++line) _mm_prefetch(ahead + 64 * line, _MM_HINT_T0);
-    }
+    prefetch_column_ahead(panel, nz, k, n);
     const __m256 xv = _mm256_broadcast_ss(x_class + (nz[k] - first) * 16);
     const float* col = panel + nz[k] * kSparsePanelRows;
     a0 = _mm256_fmadd_ps(_mm256_loadu_ps(col), xv, a0);
@@ -436,10 +440,7 @@ __attribute__((target("avx512f"))) void dense_avx512_panel_sums(const float* pan
   const __m512 zero = _mm512_setzero_ps();
   __m512 a0 = zero, a1 = zero, a2 = zero, a3 = zero;
   for (; k < k_end; ++k) {
-    if (k + kPrefetchAhead < n) {
-      const char* ahead = reinterpret_cast<const char*>(panel + nz[k + kPrefetchAhead] * kSparsePanelRows);
-      for (int line = 0; line < 4; ++line) _mm_prefetch(ahead + 64 * line, _MM_HINT_T0);
-    }
+    prefetch_column_ahead(panel, nz, k, n);
     const __m512 xv = _mm512_set1_ps(x_class[(nz[k] - first) * 16]);
     const float* col = panel + nz[k] * kSparsePanelRows;
     a0 = _mm512_fmadd_ps(_mm512_loadu_ps(col), xv, a0);
