@@ -231,19 +231,33 @@ DenseInt8Kernel dense_int8_kernel(KernelIsa resolved) {
   return resolved == KernelIsa::Avx2Fma ? &dense_avx2_fma_int8 : &dense_int8_generic;
 }
 
-void dense_int8_generic(const std::int8_t* q, const float* scale, const float* b, const float* x, float* y,
-                        std::size_t rows, std::size_t cols, bool relu) {
+namespace {
+// y = W x + b (ReLU optional) for bfloat16 or int8 rows W at the baseline ISA, one row at a time: eight partial
+// sums per row over the whole 8-column chunks, reduced as dense_generic reduces them, the column tail, then
+// (int8) the row's scale and the bias. One body for both reduced-precision storages; scale is null for bfloat16.
+template <class W>
+void dense_generic_rows(const W* w, const float* b, const float* x, float* y, std::size_t rows, std::size_t cols,
+                        bool relu, const float* scale = nullptr) {
   for (std::size_t r = 0; r < rows; ++r) {
-    const std::int8_t* qr = q + r * cols;
+    const W* wr = w + r * cols;
     float a[8] = {};
     std::size_t c = 0;
     for (; c + 8 <= cols; c += 8)
-      for (int k = 0; k < 8; ++k) a[k] += static_cast<float>(qr[c + k]) * x[c + k];
+      for (int k = 0; k < 8; ++k) a[k] += widen(wr[c + k]) * x[c + k];
     float s = ((a[0] + a[4]) + (a[2] + a[6])) + ((a[1] + a[5]) + (a[3] + a[7]));
-    for (; c < cols; ++c) s += static_cast<float>(qr[c]) * x[c];
-    s = s * scale[r] + b[r];
+    for (; c < cols; ++c) s += widen(wr[c]) * x[c];
+    if constexpr (std::is_same_v<W, std::int8_t>)
+      s = s * scale[r] + b[r];
+    else
+      s += b[r];
     y[r] = (relu && !(s > 0.0f)) ? 0.0f : s;
   }
+}
+}  // namespace
+
+void dense_int8_generic(const std::int8_t* q, const float* scale, const float* b, const float* x, float* y,
+                        std::size_t rows, std::size_t cols, bool relu) {
+  dense_generic_rows(q, b, x, y, rows, cols, relu, scale);
 }
 
 std::uint16_t to_bfloat16(float v) {
@@ -267,17 +281,7 @@ DenseBf16Kernel dense_bf16_kernel(KernelIsa resolved) {
 
 void dense_bf16_generic(const std::uint16_t* w, const float* b, const float* x, float* y, std::size_t rows,
                         std::size_t cols, bool relu) {
-  for (std::size_t r = 0; r < rows; ++r) {
-    const std::uint16_t* wr = w + r * cols;
-    float a[8] = {};
-    std::size_t c = 0;
-    for (; c + 8 <= cols; c += 8)
-      for (int k = 0; k < 8; ++k) a[k] += from_bfloat16(wr[c + k]) * x[c + k];
-    float s = ((a[0] + a[4]) + (a[2] + a[6])) + ((a[1] + a[5]) + (a[3] + a[7]));
-    for (; c < cols; ++c) s += from_bfloat16(wr[c]) * x[c];
-    s += b[r];
-    y[r] = (relu && !(s > 0.0f)) ? 0.0f : s;
-  }
+  dense_generic_rows(w, b, x, y, rows, cols, relu);
 }
 
 
