@@ -32,6 +32,24 @@ void operating_point(double t, std::array<double, 10>& x) {
   for (int i = 0; i < 10; ++i) x[i] = mid[i] + amp[i] * std::sin(t + i);
 }
 
+// The input of every layer of `m` and its output at operating point p (inputs z-scored as the FMU scores them,
+// the layers through the portable float32 kernel): element l is layer l's input, the last one the network's output.
+std::vector<std::vector<float>> layer_inputs(const nn::MlpInference& m, const std::array<double, 10>& p) {
+  const auto& layers = m.weights().layers;
+  std::vector<std::vector<float>> a(layers.size() + 1);
+  a[0].assign(layers[0].in, 0.0f);
+  for (int i = 0; i < 10; ++i) {
+    const std::size_t j = *m.input_index(kInputs[i]);
+    a[0][j] = static_cast<float>((p[i] - m.inputs()[j].mean) / m.inputs()[j].std);
+  }
+  for (std::size_t l = 0; l < layers.size(); ++l) {
+    a[l + 1].assign(layers[l].out, 0.0f);
+    nn::dense_generic(layers[l].weight.data(), layers[l].bias.data(), a[l].data(), a[l + 1].data(), layers[l].out,
+                      layers[l].in, layers[l].activation == nn::Activation::Relu);
+  }
+  return a;
+}
+
 void BM_Library(benchmark::State& state, nn::KernelIsa isa) {
   if (isa == nn::KernelIsa::Avx2Fma && !nn::cpu_has_avx2_fma()) {
     state.SkipWithError("CPU without AVX2/FMA");
@@ -57,16 +75,9 @@ void BM_Library(benchmark::State& state, nn::KernelIsa isa) {
   const int samples = 200;
   for (int s = 0; s < samples; ++s) {
     operating_point(0.01 * s, p);
-    std::vector<float> a(layers[0].in), next;
-    for (int i = 0; i < 10; ++i)
-      a[idx[i]] = static_cast<float>((p[i] - m.inputs()[idx[i]].mean) / m.inputs()[idx[i]].std);
-    for (std::size_t l = 0; l < layers.size(); ++l) {
-      if (l > 0) nonzero[l] += double(std::count_if(a.begin(), a.end(), [](float v) { return v != 0.0f; })) / a.size();
-      next.assign(layers[l].out, 0.0f);
-      nn::dense_generic(layers[l].weight.data(), layers[l].bias.data(), a.data(), next.data(), layers[l].out,
-                        layers[l].in, layers[l].activation == nn::Activation::Relu);
-      a.swap(next);
-    }
+    const std::vector<std::vector<float>> a = layer_inputs(m, p);
+    for (std::size_t l = 1; l < layers.size(); ++l)
+      nonzero[l] += double(std::count_if(a[l].begin(), a[l].end(), [](float v) { return v != 0.0f; })) / a[l].size();
   }
   for (std::size_t l = 1; l < layers.size(); ++l)
     state.counters["nonzero_in_pct_L" + std::to_string(l + 1)] = 100.0 * nonzero[l] / samples;
@@ -97,18 +108,7 @@ void BM_SparseLayer(benchmark::State& state) {
   std::array<double, 10> p;
   for (int s = 0; s < 64; ++s) {
     operating_point(0.37 * s, p);
-    std::vector<float> a(layers[0].in), next;
-    for (int i = 0; i < 10; ++i) {
-      const std::size_t j = *m.input_index(kInputs[i]);
-      a[j] = static_cast<float>((p[i] - m.inputs()[j].mean) / m.inputs()[j].std);
-    }
-    for (std::size_t l = 0; l < big; ++l) {
-      next.assign(layers[l].out, 0.0f);
-      nn::dense_generic(layers[l].weight.data(), layers[l].bias.data(), a.data(), next.data(), layers[l].out,
-                        layers[l].in, layers[l].activation == nn::Activation::Relu);
-      a.swap(next);
-    }
-    inputs.push_back(a);
+    inputs.push_back(layer_inputs(m, p)[big]);
   }
   std::vector<float> y(L.out);
   std::vector<std::uint32_t> scratch(L.in);
