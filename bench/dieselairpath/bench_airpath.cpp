@@ -8,9 +8,10 @@
 //    `dieselmpc paper`, path in DMPC_CLOSED_LOOP_CSV; columns time, N_e, mpc.w_inj_adj, mpc.u_egr, mpc.u_vgt),
 //    stepped as the master steps it: every communication step a new command. Arguments: -log10(rtol)
 //    (absolute tolerances scaled alike, options_for_tolerance) and the restart policy (keep_history 0: a
-//    CVODE restart at every step; 1: history kept across smooth command changes); counters also give the
-//    largest p_im and chi_egr error against the rtol 1e-11 run with a restart at every step (the tolerance
-//    study).
+//    CVODE restart at every step; 1: history kept across smooth command changes). The time is the plant's
+//    alone (its steps, keeping each point's state and delayed command); counters also give the largest p_im and
+//    chi_egr error against the rtol 1e-11 run with a restart at every step (the tolerance study), on the outputs
+//    as the FMU publishes them, evaluated outside the timing.
 //  - BM_SteadyState: one steady-state solve from the generic guess (what calibrate calls).
 //  - BM_Evaluate: one model evaluation (right-hand side with the temperature fixed point).
 #include <benchmark/benchmark.h>
@@ -153,32 +154,61 @@ const Replay& closed_loop_replay() {
   return r;
 }
 
-// p_im [kPa] and the EGR fraction chi_egr [%] at every communication point of a replay at one rtol.
+// What the plant holds at one communication point: its state and the command its actuators see (after the
+// transport delays), all its outputs depend on.
+struct ReplayPoint {
+  State x;
+  Inputs delayed_u;
+};
+
+SimulatorOptions replay_options(double rtol, bool keep_history) {
+  SimulatorOptions o = options_for_tolerance(rtol);  // rtol with the absolute tolerances scaled alike
+  o.keep_history = keep_history;
+  return o;
+}
+
+// The plant stepped through a replay (the part BM_ClosedLoopReplay times): every communication point's state and
+// delayed command, kept for the outputs afterwards.
+std::vector<ReplayPoint> replay_plant(const Replay& r, const SimulatorOptions& o, SolverStatistics* stats) {
+  Simulator sim(params(), o);
+  sim.initialize_at_steady_state(r.t_s[0], r.u[0]);
+  std::vector<ReplayPoint> points;
+  points.reserve(r.t_s.size() - 1);
+  for (std::size_t k = 0; k + 1 < r.t_s.size(); ++k) {
+    sim.step(r.t_s[k + 1], r.u[k]);
+    points.push_back({sim.state(), sim.delayed_command()});
+  }
+  if (stats) *stats = sim.statistics();
+  return points;
+}
+
+// p_im [kPa] and the EGR rate chi_egr [%] at every communication point of a replay at one rtol.
 struct ReplayOutputs {
   std::vector<double> p_im_kPa, chi_egr_pct;
 };
 
-ReplayOutputs replay(const Replay& r, double rtol, bool keep_history, SolverStatistics* stats) {
-  SimulatorOptions o = options_for_tolerance(rtol);  // rtol with the absolute tolerances scaled alike
-  o.keep_history = keep_history;
-  Simulator sim(params(), o);
-  sim.initialize_at_steady_state(r.t_s[0], r.u[0]);
+// The outputs as the FMU publishes them (Simulator::signals(): the model at the state and the delayed command;
+// chi_egr = 100 W_egr / (W_egr + W_c)).
+ReplayOutputs replay_outputs(const std::vector<ReplayPoint>& points, const SimulatorOptions& o) {
+  const ModelOptions model{o.actuator_dynamics, o.temperature};
   ReplayOutputs out;
   Signals sig{};
-  for (std::size_t k = 0; k + 1 < r.t_s.size(); ++k) {
-    sim.step(r.t_s[k + 1], r.u[k]);
-    out.p_im_kPa.push_back(sim.state()[kPim] * 1e-3);
-    evaluate(params(), ModelOptions{}, sim.state(), r.u[k], nullptr, &sig);
-    out.chi_egr_pct.push_back(100.0 * sig.x_egr);
+  for (const ReplayPoint& q : points) {
+    if (!evaluate(params(), model, q.x, q.delayed_u, nullptr, &sig))
+      throw std::runtime_error("replay: the model is undefined at a communication point");
+    out.p_im_kPa.push_back(sig.p_im_Pa * 1e-3);
+    out.chi_egr_pct.push_back(100.0 * sig.W_egr / (sig.W_egr + sig.W_c));
   }
-  if (stats) *stats = sim.statistics();
   return out;
 }
 
 // The tightest run of the study (rtol 1e-11, a restart at every step), once: the reference of the error
 // counters.
 const ReplayOutputs& tightest_replay(const Replay& r) {
-  static const ReplayOutputs ref = replay(r, 1e-11, false, nullptr);
+  static const ReplayOutputs ref = [&] {
+    const SimulatorOptions o = replay_options(1e-11, false);
+    return replay_outputs(replay_plant(r, o, nullptr), o);
+  }();
   return ref;
 }
 
@@ -191,9 +221,12 @@ void BM_ClosedLoopReplay(benchmark::State& state) {
     return;
   }
   const ReplayOutputs& ref = tightest_replay(r);
+  const SimulatorOptions o = replay_options(std::pow(10.0, -static_cast<double>(state.range(0))), state.range(1) != 0);
   for (auto _ : state) {
     SolverStatistics s;
-    const ReplayOutputs got = replay(r, std::pow(10.0, -static_cast<double>(state.range(0))), state.range(1) != 0, &s);
+    const std::vector<ReplayPoint> points = replay_plant(r, o, &s);
+    state.PauseTiming();  // the plant's figure: the outputs are evaluated outside it
+    const ReplayOutputs got = replay_outputs(points, o);
     double p_im_sum = 0, p_im_err = 0, chi_err = 0;
     for (std::size_t k = 0; k < got.p_im_kPa.size(); ++k) {
       p_im_sum += got.p_im_kPa[k];
@@ -214,6 +247,7 @@ void BM_ClosedLoopReplay(benchmark::State& state) {
     state.counters["reinits"] = static_cast<double>(s.reinits);
     state.counters["continued"] = static_cast<double>(s.continued);
     state.counters["p_im_mean_kPa"] = p_im_sum / static_cast<double>(r.t_s.size() - 1);
+    state.ResumeTiming();
   }
 }
 BENCHMARK(BM_ClosedLoopReplay)
