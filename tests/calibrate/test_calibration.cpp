@@ -14,6 +14,7 @@
 #include <unistd.h>
 
 #include "dieselmpc/test_support/command.hpp"
+#include "dieselmpc/test_support/scratch.hpp"
 #include "dieselmpc/calibrate/calibration.hpp"
 #include "dieselmpc/dieselairpath/steady_state.hpp"
 
@@ -57,8 +58,6 @@ int run_cli(std::vector<std::string> args) {
   args.insert(args.begin(), "calibrate");
   return test_support::run_dieselmpc(std::move(args));
 }
-
-fs::path temp_dir(const std::string& name) { return test_support::fresh_output_dir("dmpc_calib_" + name); }
 
 }  // namespace
 
@@ -223,7 +222,8 @@ TEST(CalibrationTorqueMap, InverseAgainstThePlant) {
 }
 
 TEST(CalibrationCommand, ReducedGridReproducesShippedFullLoadEntries) {
-  const fs::path out = temp_dir("reduced");
+  const test_support::Scratch scratch("dmpc_calib_reduced");
+  const fs::path out = scratch / "out";
   ASSERT_EQ(run_cli({"--quiet", "--out", out.string(), "--curve-speeds", "700,1200,1850", "--grid-speeds", "700,1850",
                      "--grid-fuels", "25,150,250", "--map-fuels", "0,10,100,250"}),
             0);
@@ -244,12 +244,12 @@ TEST(CalibrationCommand, ReducedGridReproducesShippedFullLoadEntries) {
     EXPECT_NEAR(p.u_egr_pct, it->u_egr_pct, 1e-6 * 100);
     EXPECT_EQ(p.active_limits, it->active_limits);
   }
-  fs::remove_all(out);
 }
 
 TEST(CalibrationCommand, DefaultRunReproducesTheShippedFiles) {
   // The shipped tables are what the default command writes (the header's command line aside).
-  const fs::path out = temp_dir("full");
+  const test_support::Scratch scratch("dmpc_calib_full");
+  const fs::path out = scratch / "out";
   ASSERT_EQ(run_cli({"--quiet", "--out", out.string()}), 0);
   const auto a = FullLoadCurve::load(out / kFullLoadFile);
   const auto& b = shipped().curve;
@@ -272,7 +272,6 @@ TEST(CalibrationCommand, DefaultRunReproducesTheShippedFiles) {
     EXPECT_NEAR(p.p_im_trg_kPa, q.p_im_trg_kPa, 1e-6 * q.p_im_trg_kPa);
     EXPECT_NEAR(p.chi_egr_trg_pct, q.chi_egr_trg_pct, 1e-6);
   }
-  fs::remove_all(out);
 }
 
 TEST(CalibrationCommand, UsageAndInputErrors) {
@@ -287,15 +286,14 @@ TEST(CalibrationCommand, UsageAndInputErrors) {
   EXPECT_EQ(run_cli({"--lambda-min", "abc"}), 2);
   testing::internal::GetCapturedStderr();
   // a malformed parameter file: exit 1 and the message names file and line
-  const fs::path dir = temp_dir("badparam");
-  fs::create_directories(dir);
+  const test_support::Scratch scratch("dmpc_calib_badparam");
+  const fs::path& dir = scratch.path();
   const fs::path bad = dir / "params.txt";
   std::ofstream(bad) << "c_pa        abc            J/(kg.K)\n";
   testing::internal::CaptureStderr();
   EXPECT_EQ(run_cli({"--quiet", "--parameters", bad.string(), "--out", (dir / "out").string()}), 1);
   const std::string err = testing::internal::GetCapturedStderr();
   EXPECT_NE(err.find(bad.string() + ":1"), std::string::npos) << err;
-  fs::remove_all(dir);
 }
 
 TEST(CalibrationPoint, ErrorNamesTheOperatingPoint) {

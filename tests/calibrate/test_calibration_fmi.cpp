@@ -16,6 +16,7 @@
 #include "dieselmpc/calibrate/command.hpp"
 #include "dieselmpc/calibrate/fmi_plant.hpp"
 #include "dieselmpc/test_support/command.hpp"
+#include "dieselmpc/test_support/scratch.hpp"
 #include "dieselmpc/calibration/tables.hpp"
 #include "dieselmpc/test_paths.hpp"
 #include "dieselmpc/import/fmu.hpp"
@@ -34,11 +35,8 @@ int run_cli(std::vector<std::string> args) {
   return test_support::run_dieselmpc(std::move(args));
 }
 
-fs::path temp_dir(const std::string& name) { return test_support::fresh_output_dir("dmpc_calib_fmi_" + name); }
-
-// The FMU unpacked into a scratch folder with its modelDescription.xml edited by `edit`.
-fs::path edited_copy(const std::string& name, const std::function<void(std::string&)>& edit) {
-  const fs::path d = temp_dir(name);
+// The FMU unpacked into the new folder d (in a scratch folder) with its modelDescription.xml edited by `edit`.
+fs::path edited_copy(const fs::path& d, const std::function<void(std::string&)>& edit) {
   fs::copy(kPlantExtracted, d, fs::copy_options::recursive);
   std::ifstream in(d / "modelDescription.xml");
   std::stringstream ss;
@@ -65,7 +63,8 @@ const std::vector<std::string> kGrid{"--curve-speeds", "700,1200,1850", "--grid-
 
 TEST(CalibrationFmi, DieselAirpathFmuMatchesTheLibraryCalibration) {
   ASSERT_TRUE(fs::exists(kPlantFmu)) << kPlantFmu;
-  const fs::path lib = temp_dir("lib"), fmi = temp_dir("fmi");
+  const test_support::Scratch scratch("dmpc_calib_fmi");
+  const fs::path lib = scratch / "lib", fmi = scratch / "fmi";
   std::vector<std::string> a{"--quiet", "--out", lib.string()}, b{"--quiet", "--out", fmi.string(), "--plant", kPlantFmu.string(),
                                                                    "--plant-param", "smoke_limiter=false"};
   a.insert(a.end(), kGrid.begin(), kGrid.end());
@@ -102,13 +101,12 @@ TEST(CalibrationFmi, DieselAirpathFmuMatchesTheLibraryCalibration) {
   ASSERT_EQ(m1.grid().values().size(), m2.grid().values().size());
   for (std::size_t k = 0; k < m1.grid().values().size(); ++k)
     EXPECT_NEAR(m2.grid().values()[k], m1.grid().values()[k], 0.01 * std::abs(m1.grid().values()[k]) + 1.0) << k;
-  fs::remove_all(lib);
-  fs::remove_all(fmi);
 }
 
 TEST(CalibrationFmi, GridsFollowThePlantsDeclaredRanges) {
   // DieselAirpath's ranges give the shipped grids exactly; another range keeps their relative positions.
-  const fs::path d = edited_copy("ranges", [](std::string& xml) {
+  const test_support::Scratch scratch("dmpc_calib_fmi_ranges");
+  const fs::path d = edited_copy(scratch / "fmu", [](std::string& xml) {
     const auto n = xml.find("name=\"N_e\"");
     const auto a = xml.find("min=\"500\" max=\"2000\"", n);
     ASSERT_NE(a, std::string::npos);
@@ -134,11 +132,11 @@ TEST(CalibrationFmi, GridsFollowThePlantsDeclaredRanges) {
   EXPECT_EQ(o2.baseline.fuels_mg, (std::vector<double>{1, 15, 30, 45, 60, 75, 90, 105, 120, 135, 150}));
   EXPECT_EQ(o2.map_fuels_mg.back(), 150.0);
   EXPECT_EQ(o2.full_load.w_inj_max_mg, 150.0);
-  fs::remove_all(d);
 }
 
 TEST(CalibrationFmi, MissingOrMisdeclaredVariablesAreOneErrorNamingEach) {
-  const fs::path d = edited_copy("missing", [](std::string& xml) {
+  const test_support::Scratch scratch("dmpc_calib_fmi_missing");
+  const fs::path d = edited_copy(scratch / "fmu", [](std::string& xml) {
     rename_variable(xml, "n_t", "turbo_speed");
     rename_variable(xml, "X_Oe", "X_O_exhaust");
     const auto at = xml.find("unit=\"kPa\"", xml.find("name=\"p_em\""));
@@ -155,8 +153,7 @@ TEST(CalibrationFmi, MissingOrMisdeclaredVariablesAreOneErrorNamingEach) {
     EXPECT_NE(m.find("cannot be calibrated"), std::string::npos) << m;
   }
   // The command: exit 1 with the same message, nothing written.
-  const fs::path out = temp_dir("missing_out");
-  fs::path packed = temp_dir("missing_fmu");
+  const fs::path out = scratch / "out", packed = scratch / "packed";
   fs::create_directories(packed);
   const std::string zip = "cd '" + d.string() + "' && zip -qr '" + (packed / "Broken.fmu").string() + "' .";
   ASSERT_EQ(std::system(zip.c_str()), 0);
@@ -165,8 +162,6 @@ TEST(CalibrationFmi, MissingOrMisdeclaredVariablesAreOneErrorNamingEach) {
   const std::string err = testing::internal::GetCapturedStderr();
   EXPECT_NE(err.find("no variable 'n_t'"), std::string::npos) << err;
   EXPECT_FALSE(fs::exists(out / kFullLoadFile));
-  fs::remove_all(d);
-  fs::remove_all(packed);
 }
 
 TEST(CalibrationFmi, UnknownPlantParameterIsAnError) {
@@ -184,8 +179,8 @@ TEST(CalibrationFmi, PlantsOwnSmokeLimiterCapsTheFullLoadAtTheInjectedFuel) {
   // DieselAirpath.fmu with an ECU smoke-limiter map of its own that holds lambda >= 1.5 up to 1000 rpm, above
   // the calibration's full-load limit 1.3: the plant cuts every steady full-load request there (as the vendor
   // plant's first limiter map did at 500 rpm), and injects what it is asked above 1100 rpm (lambda_min 1.2).
-  const fs::path d = temp_dir("limiter");
-  fs::create_directories(d);
+  const test_support::Scratch scratch("dmpc_calib_fmi_limiter");
+  const fs::path& d = scratch.path();
   const fs::path map = d / "smoke_limiter_strict.csv";
   std::ofstream(map) << "# lambda_min above the full-load limit at low speed\nN_e_rpm,lambda_min\n500,1.5\n1000,1.5\n1100,1.2\n2000,1.2\n";
   const fs::path fmi = d / "fmi", lib = d / "lib";
@@ -245,7 +240,6 @@ TEST(CalibrationFmi, PlantsOwnSmokeLimiterCapsTheFullLoadAtTheInjectedFuel) {
       EXPECT_GE(r.w_inj_applied_mg, w * (1 - 2e-4)) << n << " rpm " << w << " mg";
     }
   EXPECT_GE(part_load, 2);
-  fs::remove_all(d);
 }
 
 TEST(CalibrationFmi, VendorPlantsSmokeLimiterCutsTheFullLoadBelowItsLambda) {
@@ -254,7 +248,8 @@ TEST(CalibrationFmi, VendorPlantsSmokeLimiterCutsTheFullLoadBelowItsLambda) {
   // 1.15) leaves the limiter to cut the steady full load at low speed: the curve is at what the plant injects.
   const fs::path vendor = DMPC_TEST_VENDOR_FMU;
   ASSERT_TRUE(fs::exists(vendor)) << vendor;
-  const fs::path d = temp_dir("vendor_limiter");
+  const test_support::Scratch scratch("dmpc_calib_fmi_vendor_limiter");
+  const fs::path d = scratch / "out";
   ASSERT_EQ(run_cli({"--quiet", "--out", d.string(), "--plant", vendor.string(), "--lambda-min", "1.15", "--curve-speeds",
                      "500,1000,2500", "--grid-speeds", "500,2500", "--grid-fuels", "15,75,150", "--map-fuels", "0,6,60,150"}),
             0);
@@ -280,5 +275,4 @@ TEST(CalibrationFmi, VendorPlantsSmokeLimiterCutsTheFullLoadBelowItsLambda) {
   // Without its limiter 5 % more fuel gives more torque there: the cap, not the engine, ends the curve.
   const PointResult more = off.evaluate(500, 1.05 * low.w_inj_mg, low.u_egr_pct, low.u_vgt_pct, std::nullopt);
   EXPECT_GT(more.M_e_Nm, low.M_max_Nm * 1.01);
-  fs::remove_all(d);
 }

@@ -8,19 +8,18 @@
 #include <numbers>
 #include <string>
 
-#include <unistd.h>
-
 #include "dieselmpc/calibration/tables.hpp"
+#include "dieselmpc/test_support/scratch.hpp"
 
 namespace fs = std::filesystem;
 using namespace dieselmpc::calibrate;
 
 namespace {
 
+// A file name in this binary's scratch folder (removed at exit).
 fs::path temp_file(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() / ("dmpc_calib_tables_" + std::to_string(::getpid()));
-  fs::create_directories(dir);
-  return dir / name;
+  static const dieselmpc::test_support::Scratch scratch("dmpc_calib_tables");
+  return scratch / name;
 }
 
 void write(const fs::path& p, const std::string& text) { std::ofstream(p) << text; }

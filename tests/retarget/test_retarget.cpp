@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "dieselmpc/test_support/command.hpp"
+#include "dieselmpc/test_support/scratch.hpp"
 #include "dieselmpc/cycles/scenario.hpp"
 #include "dieselmpc/calibration/tables.hpp"
 #include "dieselmpc/test_paths.hpp"
@@ -30,8 +31,6 @@ const fs::path kRes = DMPC_TEST_RESOURCES_DIR;
 const fs::path kFmus = DMPC_TEST_FMU_DIR;
 
 int run_cli(std::vector<std::string> args) { return dieselmpc::test_support::run_dieselmpc(std::move(args)); }
-
-fs::path temp_dir(const std::string& name) { return dieselmpc::test_support::fresh_output_dir("dmpc_retarget_" + name); }
 
 std::string read(const fs::path& f) {
   std::ifstream in(f);
@@ -50,8 +49,8 @@ double soot_max_of(const fs::path& ssv) {
 }  // namespace
 
 TEST(RetargetRules, StepRampOnTheShippedCalibrationIsTheShippedCase) {
-  const fs::path dir = temp_dir("sr");
-  fs::create_directories(dir);
+  const test_support::Scratch scratch("dmpc_retarget_sr");
+  const fs::path& dir = scratch.path();
   std::ofstream(dir / "step_ramp.csv") << retarget::retarget_step_ramp(fs::path(DMPC_TEST_CYCLES_DIR) / "step_ramp.csv",
                                                                       kRes / "calibration", kRes / "calibration");
   const auto a = cycles::load_step_ramp(dir / "step_ramp.csv");
@@ -59,7 +58,6 @@ TEST(RetargetRules, StepRampOnTheShippedCalibrationIsTheShippedCase) {
   EXPECT_EQ(a.t_s, b.t_s);
   EXPECT_EQ(a.N_e_rpm, b.N_e_rpm);
   EXPECT_EQ(a.w_inj_mg, b.w_inj_mg);
-  fs::remove_all(dir);
 }
 
 TEST(RetargetRules, SootRatioOfTheShippedTableIsOne) {
@@ -99,8 +97,8 @@ TEST(RetargetRules, AirpathWeightsOnTheShippedTableAreTheDefaultsWrittenExactly)
   EXPECT_NE(slower.find("name=\"R_fb_u_egr\"><ssv:Real value=\"0.0040000000000000001\""), std::string::npos);
   EXPECT_NE(slower.find("name=\"R_fb_output_chi_egr\"><ssv:Real value=\"40\""), std::string::npos);
   // A tuning that sets an airpath parameter itself has it replaced, not doubled.
-  const fs::path dir = temp_dir("airpath");
-  fs::create_directories(dir);
+  const test_support::Scratch scratch("dmpc_retarget_airpath");
+  const fs::path& dir = scratch.path();
   std::string own = read(shipped);
   own.replace(own.find("  </ssv:Parameters>"), 0, "    <ssv:Parameter name=\"R_fb_u_vgt\"><ssv:Real value=\"7\"/></ssv:Parameter>\n");
   std::ofstream(dir / "own.ssv") << own;
@@ -109,11 +107,11 @@ TEST(RetargetRules, AirpathWeightsOnTheShippedTableAreTheDefaultsWrittenExactly)
   const auto first = replaced.find("name=\"R_fb_u_vgt\"");
   EXPECT_NE(first, std::string::npos);
   EXPECT_EQ(replaced.find("name=\"R_fb_u_vgt\"", first + 1), std::string::npos);
-  fs::remove_all(dir);
 }
 
 TEST(Retarget, CoarseKeepNnOnDieselAirpathReproducesTheShippedCalibrationAndRunsTheStudy) {
-  const fs::path dir = temp_dir("e2e");
+  const test_support::Scratch scratch("dmpc_retarget_e2e");
+  const fs::path dir = scratch / "out";
   ASSERT_EQ(run_cli({"retarget", "--plant", (kFmus / "DieselAirpath.fmu").string(), "--out", dir.string(), "--keep-nn",
                      "--coarse", "--quiet", "--plant-param", "smoke_limiter=false"}),
             0);
@@ -191,14 +189,13 @@ TEST(Retarget, CoarseKeepNnOnDieselAirpathReproducesTheShippedCalibrationAndRuns
                      "--no-figures", "--quiet", "--jobs", "2", "--out", (dir / "study").string()}),
             0);
   EXPECT_TRUE(fs::exists(dir / "study" / "report.md"));
-  fs::remove_all(dir);
 }
 
 TEST(Retarget, ErrorsNameWhatIsWrong) {
-  const fs::path dir = temp_dir("errors");
+  const test_support::Scratch scratch("dmpc_retarget_errors");
+  const fs::path& dir = scratch.path();
   // A plant FMU without a variable the pipeline needs: exit 1, the calibrate step named with the variable.
   const fs::path broken = dir / "src";
-  fs::create_directories(dir);
   fs::copy(kFmus / "DieselAirpath", broken, fs::copy_options::recursive);
   std::string xml = read(broken / "modelDescription.xml");
   const auto at = xml.find("name=\"lambda_O\"");
@@ -228,5 +225,4 @@ TEST(Retarget, ErrorsNameWhatIsWrong) {
   err = testing::internal::GetCapturedStderr();
   EXPECT_NE(err.find("--lambda-min must be above 1"), std::string::npos) << err;
   EXPECT_FALSE(fs::exists(dir / "limits" / "calibration" / "full_load_curve.csv"));
-  fs::remove_all(dir);
 }
