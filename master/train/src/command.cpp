@@ -17,6 +17,7 @@
 #include <sstream>
 
 #include "dieselmpc/csv/csv_table.hpp"
+#include "dieselmpc/text/number.hpp"
 #include "dieselmpc/common/usage_error.hpp"
 #include "dieselmpc/emissionsnn/mlp_inference.hpp"
 #include "dieselmpc/train/coverage.hpp"
@@ -67,12 +68,6 @@ std::vector<std::pair<std::string, std::string>> parse_pairs(const std::string& 
 }
 
 namespace {
-
-std::string fmt_g(double v) {
-  char b[32];
-  std::snprintf(b, sizeof b, "%.3g", v);
-  return b;
-}
 
 std::filesystem::path truth_beside(const std::filesystem::path& dataset) {
   return dataset.parent_path() / (dataset.stem().string() + "_truth" + dataset.extension().string());
@@ -195,12 +190,12 @@ void run_evaluation(const TrainCommandOptions& o, std::ostream& log) {
     // The check the radius stands on: all test rows within it, per subset, against their noise floor.
     const DistanceBin in = error_by_distance(dist, prepared.Yte, pred, prepared.n_test_transient, noise,
                                              {0, o.coverage_radius_z, std::numeric_limits<double>::infinity()})[0];
-    md += "\nTest rows within the coverage radius " + fmt_g(o.coverage_radius_z) + ":";
+    md += "\nTest rows within the coverage radius " + text::general(o.coverage_radius_z, 3) + ":";
     for (int sub = 0; sub < 2; ++sub) {
       md += std::string(sub == 0 ? " transient " : "; steady state ") + std::to_string(in.n[sub]) + " rows";
       for (std::size_t k = 0; k < cfg.outputs.size(); ++k) {
-        md += ", " + cfg.outputs[k] + " MAE " + fmt_g(in.mae[sub][k]) + " " + units[k];
-        if (in.floor[sub][k] > 0) md += " (" + fmt_g(in.mae[sub][k] / in.floor[sub][k]) + "x the floor)";
+        md += ", " + cfg.outputs[k] + " MAE " + text::general(in.mae[sub][k], 3) + " " + units[k];
+        if (in.floor[sub][k] > 0) md += " (" + text::general(in.mae[sub][k] / in.floor[sub][k], 3) + "x the floor)";
       }
     }
     md += ".\n";

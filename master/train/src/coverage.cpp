@@ -10,15 +10,10 @@
 #include <stdexcept>
 
 #include "dieselmpc/csv/csv_table.hpp"
+#include "dieselmpc/text/number.hpp"
 
 namespace dieselmpc::train {
 namespace {
-
-std::string fmt(const char* f, double v) {
-  char b[64];
-  std::snprintf(b, sizeof b, f, v);
-  return b;
-}
 
 // Linear interpolation between order statistics of sorted `v` (the percentile p in [0, 100]).
 double percentile_of_sorted(const std::vector<double>& v, double p) {
@@ -136,23 +131,23 @@ std::string coverage_markdown(const CoverageReport& r, const std::string& runs_l
     << "Share of the closed-loop samples of " << runs_label << " whose " << r.inputs.size()
     << " network inputs lie inside the training data: a sample is covered when its nearest-neighbour distance to the "
     << r.reference_rows << " unique training rows, in the network's z-scored input space, is at most "
-    << fmt("%g", r.radius)
+    << text::general(r.radius)
     << ", a fixed radius: the distance up to which the network's held-out test rows stay within 2x the raw-sample "
        "noise floor (\"Test error by distance to the training data\"), so denser data can only cover more. "
        "Target >= 99 %.\n\n"
-    << "**Covered: " << r.covered() << " of " << r.samples() << " samples, " << fmt("%.2f", 100.0 * r.share())
-    << " %.** The closed-loop samples' distance to the nearest training row: median " << fmt("%.3g", r.sample_distance_quantiles[0])
-    << ", 90th percentile " << fmt("%.3g", r.sample_distance_quantiles[1]) << ", 99th percentile "
-    << fmt("%.3g", r.sample_distance_quantiles[2]) << " (for comparison, the training rows' own leave-one-out spacing, 99th percentile: "
-    << fmt("%.3g", r.training_spacing_p99) << ").\n\n| run | samples | covered [%] |";
+    << "**Covered: " << r.covered() << " of " << r.samples() << " samples, " << text::fixed(100.0 * r.share(), 2)
+    << " %.** The closed-loop samples' distance to the nearest training row: median " << text::general(r.sample_distance_quantiles[0], 3)
+    << ", 90th percentile " << text::general(r.sample_distance_quantiles[1], 3) << ", 99th percentile "
+    << text::general(r.sample_distance_quantiles[2], 3) << " (for comparison, the training rows' own leave-one-out spacing, 99th percentile: "
+    << text::general(r.training_spacing_p99, 3) << ").\n\n| run | samples | covered [%] |";
   for (const auto& in : r.inputs) o << " " << in << " outside range [%] |";
   o << "\n|---|---:|---:|";
   for (std::size_t k = 0; k < r.inputs.size(); ++k) o << "---:|";
   o << '\n';
   for (const auto& run : r.runs) {
     const double n = static_cast<double>(std::max<std::size_t>(run.samples, 1));
-    o << "| " << run.name << " | " << run.samples << " | " << fmt("%.2f", 100.0 * static_cast<double>(run.covered) / n) << " |";
-    for (std::size_t v : run.outside_range) o << " " << fmt("%.2f", 100.0 * static_cast<double>(v) / n) << " |";
+    o << "| " << run.name << " | " << run.samples << " | " << text::fixed(100.0 * static_cast<double>(run.covered) / n, 2) << " |";
+    for (std::size_t v : run.outside_range) o << " " << text::fixed(100.0 * static_cast<double>(v) / n, 2) << " |";
     o << '\n';
   }
   return o.str();
@@ -230,7 +225,7 @@ std::string error_by_distance_markdown(const std::vector<DistanceBin>& bins, con
     << "The test rows (held out of training) binned by their nearest-neighbour distance to the unique training rows "
        "in the network's z-scored input space: mean absolute error and, in brackets, its multiple of the raw-sample "
        "noise floor sqrt(2/pi) * mean(sd) of the same rows (sd = the noise the cell injected, from the dataset "
-       "headers). The coverage radius (" << fmt("%g", radius_z) << ") is meant to be the distance up to which these "
+       "headers). The coverage radius (" << text::general(radius_z) << ") is meant to be the distance up to which these "
        "stay within issue 12's 2x; the criterion itself does not depend on how dense the data are.\n\n"
     << "| distance | transient rows | steady-state rows |";
   for (std::size_t k = 0; k < outputs.size(); ++k)
@@ -240,12 +235,12 @@ std::string error_by_distance_markdown(const std::vector<DistanceBin>& bins, con
   o << '\n';
   auto cell = [&](double mae, double floor) {
     if (std::isnan(mae)) return std::string("-");
-    std::string c = fmt("%.3g", mae);
-    if (!std::isnan(floor) && floor > 0) c += " (" + fmt("%.2f", mae / floor) + "x)";
+    std::string c = text::general(mae, 3);
+    if (!std::isnan(floor) && floor > 0) c += " (" + text::fixed(mae / floor, 2) + "x)";
     return c;
   };
   for (const DistanceBin& b : bins) {
-    o << "| " << fmt("%g", b.lo) << "-" << (std::isinf(b.hi) ? std::string("inf") : fmt("%g", b.hi)) << " | " << b.n[0]
+    o << "| " << text::general(b.lo) << "-" << (std::isinf(b.hi) ? std::string("inf") : text::general(b.hi)) << " | " << b.n[0]
       << " | " << b.n[1] << " |";
     for (std::size_t k = 0; k < outputs.size(); ++k)
       o << " " << cell(b.mae[0][k], b.floor[0][k]) << " | " << cell(b.mae[1][k], b.floor[1][k]) << " |";

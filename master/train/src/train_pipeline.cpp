@@ -15,15 +15,10 @@
 #include "dieselmpc/nnweights/crc32.hpp"
 #include "dieselmpc/emissionsnn/mlp_inference.hpp"
 #include "dieselmpc/plot/figure.hpp"
+#include "dieselmpc/text/number.hpp"
 
 namespace dieselmpc::train {
 namespace {
-
-std::string fmt(const char* f, double v) {
-  char b[64];
-  std::snprintf(b, sizeof b, f, v);
-  return b;
-}
 
 std::string join(const std::vector<std::string>& v, const char* sep = ",") {
   std::string s;
@@ -216,7 +211,7 @@ PreparedData prepare_data(const TrainConfig& cfg, std::ostream& log) {
     ts_keep = iota(res.ts_rows);
   }
   res.ts_removed = res.ts_rows - ts_keep.size();
-  log << "train: Mahalanobis epsilon " << fmt("%.4g", res.epsilon) << " removed " << res.ts_removed << " of "
+  log << "train: Mahalanobis epsilon " << text::general(res.epsilon, 4) << " removed " << res.ts_removed << " of "
       << res.ts_rows << " transient points\n";
   if (ts_keep.size() < 3) throw std::runtime_error("train: fewer than 3 transient points left after outlier removal (raise --epsilon)");
 
@@ -287,9 +282,9 @@ TrainResult run_training(const TrainConfig& cfg, std::ostream& log) {
     progress = [&](const EpochStats& s) {
       const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       const double eta = el / static_cast<double>(s.epoch) * static_cast<double>(cfg.opts.epochs - s.epoch);
-      log << "epoch " << s.epoch << "/" << cfg.opts.epochs << "  lr " << fmt("%.3g", s.lr) << "  train "
-          << fmt("%.6f", s.train_loss) << "  val " << fmt("%.6f", s.val_loss) << "  (" << fmt("%.2f", s.seconds)
-          << " s, ETA " << fmt("%.0f", eta) << " s)\n"
+      log << "epoch " << s.epoch << "/" << cfg.opts.epochs << "  lr " << text::general(s.lr, 3) << "  train "
+          << text::fixed(s.train_loss, 6) << "  val " << text::fixed(s.val_loss, 6) << "  (" << text::fixed(s.seconds, 2)
+          << " s, ETA " << text::fixed(eta, 0) << " s)\n"
           << std::flush;
     };
   res.history = train(net, apply_zscore(Xtr, zin), apply_zscore(Ytr, zout), apply_zscore(Xva, zin),
@@ -310,21 +305,21 @@ TrainResult run_training(const TrainConfig& cfg, std::ostream& log) {
   prov("seed", std::to_string(cfg.opts.seed));
   prov("dataset_steady_state", cfg.steady_csv.filename().string() + " rows " + std::to_string(res.ss_rows) + " crc32 " + file_crc(cfg.steady_csv));
   prov("dataset_transient", cfg.transient_csv.filename().string() + " rows " + std::to_string(res.ts_rows) + " crc32 " + file_crc(cfg.transient_csv));
-  prov("selection", "min over datasets of max |xcov| >= " + fmt("%g", cfg.xcov_threshold) + "; inputs " + res.inputs_basis +
+  prov("selection", "min over datasets of max |xcov| >= " + text::general(cfg.xcov_threshold) + "; inputs " + res.inputs_basis +
                         "; dropped " + (res.selection.dropped.empty() ? "none" : join(res.selection.dropped)));
-  prov("outliers", "mahalanobis epsilon " + fmt("%.6g", res.epsilon) + " removed " + std::to_string(res.ts_removed));
+  prov("outliers", "mahalanobis epsilon " + text::general(res.epsilon, 6) + " removed " + std::to_string(res.ts_removed));
   prov("split", "train/val/test transient " + std::to_string(res.ts_split.train) + "/" + std::to_string(res.ts_split.val) + "/" +
                     std::to_string(res.ts_split.test) + " steady " + std::to_string(res.ss_split.train) + "/" +
                     std::to_string(res.ss_split.val) + "/" + std::to_string(res.ss_split.test) + " ss_repeat " + std::to_string(cfg.ss_repeat));
-  prov("optimizer", std::string(to_string(cfg.opts.optimizer)) + " lr " + fmt("%g", cfg.opts.lr) +
+  prov("optimizer", std::string(to_string(cfg.opts.optimizer)) + " lr " + text::general(cfg.opts.lr) +
                         (cfg.opts.optimizer == Optimizer::Adam
-                             ? " betas " + fmt("%g", cfg.opts.adam_beta1) + "," + fmt("%g", cfg.opts.adam_beta2) + " eps " + fmt("%g", cfg.opts.adam_eps)
-                             : " momentum " + fmt("%g", cfg.opts.momentum)) +
+                             ? " betas " + text::general(cfg.opts.adam_beta1) + "," + text::general(cfg.opts.adam_beta2) + " eps " + text::general(cfg.opts.adam_eps)
+                             : " momentum " + text::general(cfg.opts.momentum)) +
                         " steplr " +
-                        std::to_string(cfg.opts.lr_step) + " gamma " + fmt("%g", cfg.opts.lr_gamma) + " batch " +
+                        std::to_string(cfg.opts.lr_step) + " gamma " + text::general(cfg.opts.lr_gamma) + " batch " +
                         std::to_string(cfg.opts.batch) + " epochs " + std::to_string(cfg.opts.epochs) + " loss mse");
   if (!res.history.empty())
-    prov("final_loss", "train " + fmt("%.6g", res.history.back().train_loss) + " val " + fmt("%.6g", res.history.back().val_loss));
+    prov("final_loss", "train " + text::general(res.history.back().train_loss, 6) + " val " + text::general(res.history.back().val_loss, 6));
 
   std::filesystem::create_directories(cfg.out_dir);
   res.weights = cfg.weights.empty() ? cfg.out_dir / "emissions_nn.weights" : cfg.weights;
@@ -366,8 +361,8 @@ TrainResult run_training(const TrainConfig& cfg, std::ostream& log) {
   {
     std::string s = "epoch,lr,train_loss,val_loss,seconds\n";
     for (const auto& h : res.history)
-      s += std::to_string(h.epoch) + "," + fmt("%.6g", h.lr) + "," + fmt("%.8g", h.train_loss) + "," +
-           fmt("%.8g", h.val_loss) + "," + fmt("%.4f", h.seconds) + "\n";
+      s += std::to_string(h.epoch) + "," + text::general(h.lr, 6) + "," + text::general(h.train_loss, 8) + "," +
+           text::general(h.val_loss, 8) + "," + text::fixed(h.seconds, 4) + "\n";
     write_text(res.history_csv, s);
   }
   {
@@ -407,13 +402,13 @@ TrainResult run_training(const TrainConfig& cfg, std::ostream& log) {
         for (std::size_t o = 0; o < no; ++o) {
           // Appended piecewise: GCC 12 warns falsely (-Wrestrict, PR 105329) on "," + std::string.
           s += ',';
-          s += fmt("%.4g", res.xcov.value[ds][c][o]);
+          s += text::general(res.xcov.value[ds][c][o], 4);
           xcov_md += ' ';
-          xcov_md += fmt("%.2f", res.xcov.value[ds][c][o]);
+          xcov_md += text::fixed(res.xcov.value[ds][c][o], 2);
           xcov_md += " |";
         }
-      s += "," + fmt("%.4g", res.selection.score[c]) + "," + (kept ? "yes" : "no") + "\n";
-      xcov_md += " " + fmt("%.3f", res.selection.score[c]) + " | " + (kept ? "yes" : "**no**") + " |\n";
+      s += "," + text::general(res.selection.score[c], 4) + "," + (kept ? "yes" : "no") + "\n";
+      xcov_md += " " + text::fixed(res.selection.score[c], 3) + " | " + (kept ? "yes" : "**no**") + " |\n";
     }
     write_text(res.xcov_csv, s);
   }
@@ -462,7 +457,7 @@ TrainResult run_training(const TrainConfig& cfg, std::ostream& log) {
     md << "Selection rule: keep a candidate when in every dataset its largest |r| over the outputs is at least "
        << cfg.xcov_threshold << " (score = that minimum). Inputs: " << join(res.inputs, ", ") << " (" << res.inputs_basis << ").\n\n";
     md << "## Data\n\n- Mahalanobis outlier removal of transient points against the steady-state inputs, epsilon = "
-       << fmt("%.4g", res.epsilon) << (cfg.epsilon ? "" : (" (sqrt of the chi-square " + fmt("%g", cfg.outlier_quantile) + " quantile, " + std::to_string(d) + " dof)"))
+       << text::general(res.epsilon, 4) << (cfg.epsilon ? "" : (" (sqrt of the chi-square " + text::general(cfg.outlier_quantile) + " quantile, " + std::to_string(d) + " dof)"))
        << ": removed " << res.ts_removed << " of " << res.ts_rows << ".\n"
        << "- Split (train/val/test) on unique points, per dataset: transient " << res.ts_split.train << "/" << res.ts_split.val << "/"
        << res.ts_split.test << ", steady state " << res.ss_split.train << "/" << res.ss_split.val << "/" << res.ss_split.test
@@ -471,12 +466,12 @@ TrainResult run_training(const TrainConfig& cfg, std::ostream& log) {
     const std::size_t every = std::max<std::size_t>(1, res.history.size() / 10);
     for (std::size_t i = 0; i < res.history.size(); ++i)
       if (i == 0 || (i + 1) % every == 0 || i + 1 == res.history.size())
-        md << "| " << res.history[i].epoch << " | " << fmt("%.3g", res.history[i].lr) << " | " << fmt("%.6f", res.history[i].train_loss)
-           << " | " << fmt("%.6f", res.history[i].val_loss) << " |\n";
+        md << "| " << res.history[i].epoch << " | " << text::general(res.history[i].lr, 3) << " | " << text::fixed(res.history[i].train_loss, 6)
+           << " | " << text::fixed(res.history[i].val_loss, 6) << " |\n";
     double secs = 0.0;
     for (const auto& h : res.history) secs += h.seconds;
-    md << "\nLosses are MSE in normalised (z-scored) output space. Training time " << fmt("%.1f", secs) << " s ("
-       << fmt("%.3f", res.history.empty() ? 0.0 : secs / res.history.size()) << " s/epoch).\n\n";
+    md << "\nLosses are MSE in normalised (z-scored) output space. Training time " << text::fixed(secs, 1) << " s ("
+       << text::fixed(res.history.empty() ? 0.0 : secs / res.history.size(), 3) << " s/epoch).\n\n";
     md << "## Test-split errors (physical units, evaluated from the weights file)\n\n" << metrics_markdown(res.metrics)
        << "\nThe paper reports mean errors of 49.8 ppm (transient) and 129.8 ppm (steady state) for NOx and 0.45 % / 5.7 % for soot"
           " on its dynamometer data.\n\n![predicted vs measured](pred_vs_meas.svg)\n";
@@ -485,8 +480,8 @@ TrainResult run_training(const TrainConfig& cfg, std::ostream& log) {
   log << "train: report " << res.report_md.string() << '\n';
   for (const auto& r : res.metrics)
     if (r.subset != "all")
-      log << "  test " << r.subset << " " << r.output << ": MAE " << fmt("%.4g", r.m.mae) << " " << r.unit << ", RMSE "
-          << fmt("%.4g", r.m.rmse) << ", R2 " << fmt("%.4f", r.m.r2) << " (n=" << r.m.n << ")\n";
+      log << "  test " << r.subset << " " << r.output << ": MAE " << text::general(r.m.mae, 4) << " " << r.unit << ", RMSE "
+          << text::general(r.m.rmse, 4) << ", R2 " << text::fixed(r.m.r2, 4) << " (n=" << r.m.n << ")\n";
   return res;
 }
 
