@@ -16,11 +16,17 @@
 #include "dieselmpc/common/usage_error.hpp"
 #include "dieselmpc/calibration/tables.hpp"
 #include "dieselmpc/lpv/lpv_file.hpp"
+#include "dieselmpc/test_support/in_process_units.hpp"
 
 using namespace dieselmpc::identify;
 namespace hm = dieselmpc::hierarchicalmpc;
 
 namespace {
+// The tests of what identify computes hold a UnitsInProcess: the build's product FMUs run linked into this binary
+// (the same adapter and runs, without unpacking and dlopen for every point); ReducedGridEndToEnd and
+// CommandWritesIntoItsOutFolderOnly load the real archives.
+using dieselmpc::test_support::UnitsInProcess;
+
 // How close the baseline controller holds the targets at the end of the validation's warm-up.
 constexpr double kClosedLoopTrackingTol_kPa = 2.0, kClosedLoopTrackingTol_pct = 1.0;
 
@@ -94,6 +100,7 @@ TEST(IdentifyFmu, ReducedGridEndToEnd) {
 }
 
 TEST(IdentifyFmu, ModelPredictsAnIndependentRecord) {
+  const UnitsInProcess in_process;
   // Identify at one point, then predict a record excited with another seed one step ahead: the error stays
   // near the identification residual (the fit generalises, it does not memorise its record).
   GridConfig cfg = reduced();
@@ -119,6 +126,7 @@ TEST(IdentifyFmu, ModelPredictsAnIndependentRecord) {
 }
 
 TEST(IdentifyFmu, FailingPointIsNamedAndOthersKept) {
+  const UnitsInProcess in_process;
   GridConfig cfg = reduced();
   auto inner = cfg.baseline.positions;
   cfg.baseline.positions = [inner](double n, double w) {
@@ -142,6 +150,7 @@ TEST(IdentifyFmu, FailingPointIsNamedAndOthersKept) {
 }
 
 TEST(IdentifyFmu, MappingErrorsNameRoleAndVariable) {
+  const UnitsInProcess in_process;
   SystemConfig s = project_fmus();
   add_name_mapping(s, "p_im=p_intake");
   try {
@@ -162,6 +171,7 @@ TEST(IdentifyFmu, MappingErrorsNameRoleAndVariable) {
 }
 
 TEST(IdentifyFmu, ShippedTableIsReproducedAtSamplePoints) {
+  const UnitsInProcess in_process;
   const std::string path = shipped_table_path();
   if (!std::filesystem::exists(path)) GTEST_SKIP() << path << " not shipped yet";
   const hm::LpvTable shipped = hm::read_lpv_table_file(path);
@@ -208,6 +218,7 @@ ValidationConfig whtc_validation_config() {
 }  // namespace
 
 TEST(IdentifyFmu, WhtcValidationConvergesToTheLpvFixedPointDuringWarmup) {
+  const UnitsInProcess in_process;
   // The shipped table against the co-simulation over the first 30 s of the WHTC after a 20 s warm-up that
   // holds the first record (idle, between grid points). Over the warm-up the inputs are constant, so each
   // free-running LPV model must sit at its own fixed point at that ρ, computed here by hand from the
@@ -243,6 +254,7 @@ TEST(IdentifyFmu, WhtcValidationConvergesToTheLpvFixedPointDuringWarmup) {
   EXPECT_EQ(validation_figure(v).panels.size(), 4u);
 }
 TEST(IdentifyFmu, ClosedLoopValidationTracksTheTargetsWithTheBaselineController) {
+  const UnitsInProcess in_process;
   // The paper's Fig. 8 setting: the co-simulation under the HierarchicalMPC FMU in its baseline tuning
   // (empc_enabled = false), on the shipped table. Over the 20 s warm-up at the WHTC's first record the
   // controller must bring p_im and chi_egr to the look-up targets, which the look-up positions alone reach
@@ -283,6 +295,7 @@ TEST(IdentifyFmu, ClosedLoopValidationTracksTheTargetsWithTheBaselineController)
 // a 1 mg point is recorded as the clamped fuel, and a note says so; an excitation inside the plant's ranges is
 // recorded exactly as commanded, without a note.
 TEST(IdentifyFmu, RecordHoldsTheFuelThePlantInjected) {
+  const UnitsInProcess in_process;
   GridConfig cfg = reduced();
   const auto sys = build_identification_system(cfg.system);
   OperatingPoint op = {};
@@ -318,6 +331,7 @@ TEST(IdentifyFmu, RecordHoldsTheFuelThePlantInjected) {
 // ... and an actuator the plant holds elsewhere than commanded (here DieselAirpath's EGR clamp at 100 %) is
 // named by a note, where the fit alone would only flag the point ill-conditioned.
 TEST(IdentifyFmu, ActuatorThePlantClampsIsNamed) {
+  const UnitsInProcess in_process;
   GridConfig cfg = reduced();
   const auto sys = build_identification_system(cfg.system);
   OperatingPoint op = {};
@@ -340,6 +354,7 @@ TEST(IdentifyFmu, ActuatorThePlantClampsIsNamed) {
 // everywhere: the controller must track those (within the tolerance of the test above), which the packed
 // targets would miss by 3 %-points.
 TEST(IdentifyFmu, ClosedLoopValidationUsesTheGivenCalibrationsTargets) {
+  const UnitsInProcess in_process;
   namespace cal = dieselmpc::calibrate;
   const std::string path = shipped_table_path();
   if (!std::filesystem::exists(path)) GTEST_SKIP() << path << " not shipped yet";
