@@ -3,7 +3,8 @@
 # (resume, damaged results, a failing run, another spec refused), and a real single-node SLURM cluster
 # (threads vs job array bit for bit, a task killed mid-run and the resubmission). docs/sweep.md.
 add_executable(test_sweep test_spec.cpp test_pareto.cpp test_results.cpp test_sweep_e2e.cpp)
-target_link_libraries(test_sweep PRIVATE dmpc_sweep dieselmpc::test_support dieselmpc::test_paths GTest::gtest_main)
+target_link_libraries(test_sweep PRIVATE dmpc_sweep dieselmpc::cli dieselmpc::test_support dieselmpc::test_in_process_units
+                      dieselmpc::test_paths GTest::gtest_main)
 add_dependencies(test_sweep dieselmpc DieselAirpath_fmu EmissionsNN_fmu EmissionsPhysics_fmu HierarchicalMPC_fmu)
 gtest_discover_tests(test_sweep TEST_PREFIX "sweep." PROPERTIES TIMEOUT 300)
 

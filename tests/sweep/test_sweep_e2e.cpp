@@ -5,15 +5,14 @@
 #include <gtest/gtest.h>
 #include "dieselmpc/test_paths.hpp"
 
+#include "dieselmpc/test_support/command.hpp"
+#include "dieselmpc/test_support/in_process_units.hpp"
 #include "dieselmpc/test_support/scratch.hpp"
 
 #include <algorithm>
-#include <array>
 #include <cmath>
-#include <cstdio>
 #include <fstream>
 #include <sstream>
-#include <sys/wait.h>
 
 #include "dieselmpc/csv/csv_table.hpp"
 #include "dieselmpc/sweep/results.hpp"
@@ -30,15 +29,22 @@ struct Scratch : test_support::Scratch {
   Scratch() : test_support::Scratch("dmpc_sweep_e2e") {}
 };
 
-int cli(const std::string& args, std::string& out) {
-  const std::string cmd = std::string("'") + DMPC_TEST_CLI + "' " + args + " 2>&1";
-  FILE* p = popen(cmd.c_str(), "r");
-  if (!p) return -1;
-  std::array<char, 4096> buf{};
-  out.clear();
-  for (std::size_t n; (n = fread(buf.data(), 1, buf.size(), p)) > 0;) out.append(buf.data(), n);
-  const int st = pclose(p);
-  return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+// The sweeps, not the FMU binaries: the product FMUs run linked into this binary (no unpacking and dlopen per run);
+// sweep.slurm_job_array runs the `dieselmpc` executable on the real archives.
+const test_support::UnitsInProcess kUnitsInProcess;
+
+// `dieselmpc <args>` (words separated by spaces) run in this process: its exit status; its stdout, then its
+// stderr, in out.
+int run_cli(const std::string& args, std::string& out) {
+  std::vector<std::string> words;
+  std::istringstream in(args);
+  for (std::string w; in >> w;) words.push_back(w);
+  testing::internal::CaptureStdout();
+  testing::internal::CaptureStderr();
+  const int status = test_support::run_dieselmpc(words);
+  out = testing::internal::GetCapturedStdout();
+  out += testing::internal::GetCapturedStderr();
+  return status;
 }
 
 const std::string kRes = std::string(DMPC_TEST_SOURCE_DIR) + "/resources";
@@ -67,8 +73,8 @@ TEST(SweepThreads, RunsResumesAndMatchesThePaperPath) {
   write_spec(spec, "param mpc.eta = list 0.001 0.01\nparam mpc.zeta = list 10 100\n", "references = baseline, empc_b\n");
   const std::string run = "sweep " + spec.string() + " --out " + dir.string() + " --jobs 2 --fmu-dir " + DMPC_TEST_FMU_DIR;
   std::string out;
-  ASSERT_EQ(cli(run, out), 0) << out;
-  ASSERT_EQ(cli("sweep collect " + dir.string(), out), 0) << out;
+  ASSERT_EQ(run_cli(run, out), 0) << out;
+  ASSERT_EQ(run_cli("sweep collect " + dir.string(), out), 0) << out;
   const std::string merged = read_text(dir / "sweep.csv");
   const auto rows = lines(merged);
   ASSERT_EQ(rows.size(), 2u + 6u) << merged;  // comment, header, 4 sweep points + 2 references
@@ -78,7 +84,7 @@ TEST(SweepThreads, RunsResumesAndMatchesThePaperPath) {
 
   // The reference EMPC-B is the paper step's run of EMPC-B: the same KPIs, bit for bit.
   const fs::path paper_out = s.path() / "paper";
-  ASSERT_EQ(cli("paper --scenarios step_ramp --tunings baseline,empc_b --duration 8 --no-figures --quiet --fmu-dir " +
+  ASSERT_EQ(run_cli("paper --scenarios step_ramp --tunings baseline,empc_b --duration 8 --no-figures --quiet --fmu-dir " +
                     std::string(DMPC_TEST_FMU_DIR) + " --out " + paper_out.string(),
                 out),
             0)
@@ -108,7 +114,7 @@ TEST(SweepThreads, RunsResumesAndMatchesThePaperPath) {
   // A rerun runs nothing and leaves the results alone.
   const auto some = sweep::result_file(dir, "step_ramp-baseline");
   const auto stamp = fs::last_write_time(some);
-  ASSERT_EQ(cli(run, out), 0) << out;
+  ASSERT_EQ(run_cli(run, out), 0) << out;
   EXPECT_NE(out.find("every run is done"), std::string::npos) << out;
   EXPECT_EQ(fs::last_write_time(some), stamp);
 
@@ -120,7 +126,7 @@ TEST(SweepThreads, RunsResumesAndMatchesThePaperPath) {
   const std::string text = read_text(files[1]);
   std::ofstream(files[1], std::ios::binary | std::ios::trunc) << text.substr(0, text.size() - 30);
   fs::remove(files[3]);
-  ASSERT_EQ(cli(run + " --dry-run", out), 1) << out;
+  ASSERT_EQ(run_cli(run + " --dry-run", out), 1) << out;
   const auto listed = lines(out);
   std::vector<std::string> ids;
   for (const auto& l : listed)
@@ -128,14 +134,14 @@ TEST(SweepThreads, RunsResumesAndMatchesThePaperPath) {
   std::sort(ids.begin(), ids.end());
   EXPECT_EQ(ids, (std::vector<std::string>{files[1].stem().string(), files[3].stem().string()})) << out;
   EXPECT_NE(out.find("not whole"), std::string::npos) << out;
-  ASSERT_EQ(cli(run, out), 0) << out;
+  ASSERT_EQ(run_cli(run, out), 0) << out;
   EXPECT_NE(out.find("2 ok, 0 failed"), std::string::npos) << out;
-  ASSERT_EQ(cli("sweep collect " + dir.string(), out), 0) << out;
+  ASSERT_EQ(run_cli("sweep collect " + dir.string(), out), 0) << out;
   EXPECT_EQ(read_text(dir / "sweep.csv"), merged);
 
   // Another spec into the same folder is refused, naming why; the results stay.
   write_spec(spec, "param mpc.eta = list 0.001 0.02\nparam mpc.zeta = list 10 100\n", "references = baseline, empc_b\n");
-  EXPECT_EQ(cli(run, out), 1) << out;
+  EXPECT_EQ(run_cli(run, out), 1) << out;
   EXPECT_NE(out.find("holds the sweep of another spec"), std::string::npos) << out;
   EXPECT_EQ(std::distance(fs::directory_iterator(dir / "results"), fs::directory_iterator{}), 6);
 }
@@ -147,14 +153,14 @@ TEST(SweepThreads, AFailingRunIsReportedAndDoesNotBlockTheOthers) {
   write_spec(spec, "param mpc.Ts_empc = list 0.1 0.125\n");
   const std::string run = "sweep " + spec.string() + " --out " + dir.string() + " --jobs 2 --quiet --fmu-dir " + DMPC_TEST_FMU_DIR;
   std::string out;
-  EXPECT_EQ(cli(run, out), 1) << out;
+  EXPECT_EQ(run_cli(run, out), 1) << out;
   EXPECT_NE(out.find("1 ok, 1 failed"), std::string::npos) << out;
   EXPECT_NE(out.find("0.125"), std::string::npos) << out;
-  EXPECT_EQ(cli("sweep collect " + dir.string() + " --no-figures", out), 1) << out;
+  EXPECT_EQ(run_cli("sweep collect " + dir.string() + " --no-figures", out), 1) << out;
   EXPECT_NE(out.find("1 of 2 runs done, 1 failed"), std::string::npos) << out;
   EXPECT_NE(out.find("failed: "), std::string::npos) << out;
   // A rerun tries the failed run again, and only that one.
-  EXPECT_EQ(cli(run + " --dry-run", out), 1) << out;
+  EXPECT_EQ(run_cli(run + " --dry-run", out), 1) << out;
   EXPECT_NE(out.find("failed before, rerun"), std::string::npos) << out;
   std::size_t listed = 0;
   for (const auto& l : lines(out)) listed += l.rfind("step_ramp-sweep-", 0) == 0;
@@ -177,8 +183,8 @@ TEST(SweepThreads, PlantVariationThroughAFileValuedParameter) {
   const fs::path spec = s.path() / "plants.sweep", dir = s.path() / "out";
   write_spec(spec, "param plant.parameter_file = files nominal.txt hot.txt\n", "references = empc_c\n");
   std::string out;
-  ASSERT_EQ(cli("sweep " + spec.string() + " --out " + dir.string() + " --jobs 2 --quiet --fmu-dir " + DMPC_TEST_FMU_DIR, out), 0) << out;
-  ASSERT_EQ(cli("sweep collect " + dir.string() + " --no-figures", out), 0) << out;
+  ASSERT_EQ(run_cli("sweep " + spec.string() + " --out " + dir.string() + " --jobs 2 --quiet --fmu-dir " + DMPC_TEST_FMU_DIR, out), 0) << out;
+  ASSERT_EQ(run_cli("sweep collect " + dir.string() + " --no-figures", out), 0) << out;
   // Rows: nominal, hot, the reference EMPC-C (the base tuning on the packed parameter file).
   const auto rows = lines(read_text(dir / "sweep.csv"));
   ASSERT_EQ(rows.size(), 5u);
@@ -193,11 +199,11 @@ TEST(SweepThreads, SpecErrorsAreReportedBeforeAnythingRuns) {
   const fs::path spec = s.path() / "bad.sweep";
   std::string out;
   write_spec(spec, "param mpc.no_such_weight = list 1 2\n");
-  EXPECT_EQ(cli("sweep " + spec.string() + " --out " + (s.path() / "o").string() + " --fmu-dir " + DMPC_TEST_FMU_DIR, out), 1) << out;
+  EXPECT_EQ(run_cli("sweep " + spec.string() + " --out " + (s.path() / "o").string() + " --fmu-dir " + DMPC_TEST_FMU_DIR, out), 1) << out;
   EXPECT_NE(out.find("bad.sweep:6: parameter 'mpc.no_such_weight'"), std::string::npos) << out;
   write_spec(spec, "param mpc.eta = list 1 2\n", "outputs = cumulative_NOx_ppm_s, nox_total\n");
-  EXPECT_EQ(cli("sweep " + spec.string() + " --out " + (s.path() / "o").string() + " --fmu-dir " + DMPC_TEST_FMU_DIR, out), 1) << out;
+  EXPECT_EQ(run_cli("sweep " + spec.string() + " --out " + (s.path() / "o").string() + " --fmu-dir " + DMPC_TEST_FMU_DIR, out), 1) << out;
   EXPECT_NE(out.find("outputs: unknown KPI 'nox_total'"), std::string::npos) << out;
   EXPECT_FALSE(fs::exists(s.path() / "o" / "results"));
-  EXPECT_EQ(cli("sweep " + spec.string() + " --engine cloud", out), 2) << out;
+  EXPECT_EQ(run_cli("sweep " + spec.string() + " --engine cloud", out), 2) << out;
 }
