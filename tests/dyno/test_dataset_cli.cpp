@@ -2,14 +2,12 @@
 // (against the FMUs' own declarations), row counts, the truth files, exit statuses, a failing point.
 #include <gtest/gtest.h>
 
-#include <array>
-#include <cstdio>
 #include <string>
-#include <sys/wait.h>
 
 #include "dieselmpc/csv/csv_table.hpp"
 #include "dieselmpc/dyno/dataset.hpp"
 #include "dieselmpc/test_paths.hpp"
+#include "dieselmpc/test_support/shell.hpp"
 #include "dyno_test_support.hpp"
 
 namespace csv = dieselmpc::csv;
@@ -17,14 +15,7 @@ using namespace dieselmpc::dyno;
 
 namespace {
 int run(const std::string& args, std::string& output) {
-  output.clear();
-  std::FILE* p = ::popen((std::string(DMPC_TEST_CLI) + " dyno " + args + " 2>&1").c_str(), "r");
-  if (!p) return -1;
-  std::array<char, 4096> buf;
-  std::size_t n;
-  while ((n = std::fread(buf.data(), 1, buf.size(), p)) > 0) output.append(buf.data(), n);
-  const int st = ::pclose(p);
-  return WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
+  return dieselmpc::test_support::run_shell(std::string(DMPC_TEST_CLI) + " dyno " + args, output);
 }
 
 const std::string kQuick =

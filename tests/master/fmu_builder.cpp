@@ -1,12 +1,10 @@
 #include "fmu_builder.hpp"
 #include "dieselmpc/test_paths.hpp"
+#include "dieselmpc/test_support/shell.hpp"
 
-#include <sys/wait.h>
 #include <unistd.h>
 #include <zip.h>
 
-#include <array>
-#include <cstdio>
 #include <cstdlib>
 #include <fstream>
 #include <sstream>
@@ -140,14 +138,7 @@ std::string replace(std::string s, const std::string& from, const std::string& t
 }
 
 int run(const std::string& command, std::string& output) {
-  output.clear();
-  std::FILE* p = ::popen((command + " 2>&1").c_str(), "r");
-  if (!p) return -1;
-  std::array<char, 4096> buf;
-  std::size_t n;
-  while ((n = std::fread(buf.data(), 1, buf.size(), p)) > 0) output.append(buf.data(), n);
-  int st = ::pclose(p);
-  return WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
+  return dieselmpc::test_support::run_shell(command, output);
 }
 
 }  // namespace dmpc_test

@@ -1,11 +1,8 @@
 #include "paper_testkit.hpp"
 #include "dieselmpc/test_paths.hpp"
 #include "dieselmpc/test_support/in_process_units.hpp"
+#include "dieselmpc/test_support/shell.hpp"
 
-#include <sys/wait.h>
-
-#include <array>
-#include <cstdio>
 #include <cstdlib>
 #include <fstream>
 #include <sstream>
@@ -29,14 +26,7 @@ dieselmpc::paper::StudyOptions shipped_options(const fs::path& out) {
 }
 
 int run_cli(const std::string& args, std::string& output) {
-  const std::string cmd = std::string(DMPC_TEST_CLI) + " " + args + " 2>&1";
-  FILE* p = popen(cmd.c_str(), "r");
-  if (!p) throw std::runtime_error("popen failed: " + cmd);
-  std::array<char, 4096> buf;
-  output.clear();
-  while (std::size_t n = fread(buf.data(), 1, buf.size(), p)) output.append(buf.data(), n);
-  const int st = pclose(p);
-  return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+  return dieselmpc::test_support::run_shell(std::string(DMPC_TEST_CLI) + " " + args, output);
 }
 
 std::vector<MdTable> markdown_tables(const std::string& text) {

@@ -2,7 +2,8 @@
 # log; include "dieselmpc/test_support/fmu_loader.hpp"). Tests of the master's use of FMUs go through
 # master/import (and its in-process slaves, master/import/include/dieselmpc/import/in_process.hpp) instead.
 # The shared setup: scratch folders and reading a file (scratch.hpp); the `dieselmpc` command run in the test
-# process (command.hpp; the suite links dieselmpc::cli too), writing into a folder in a Scratch.
+# process (command.hpp; the suite links dieselmpc::cli too), writing into a folder in a Scratch; a command line run
+# by the shell in a child process (shell.hpp).
 add_library(dmpc_test_support INTERFACE)
 add_library(dieselmpc::test_support ALIAS dmpc_test_support)
 target_include_directories(dmpc_test_support INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/include)

@@ -13,11 +13,7 @@
 // vendor_plant.retarget_e2e_acceptance (label vendor_plant_e2e: `ctest -L vendor_plant_e2e`; CMakeLists.txt).
 #include <gtest/gtest.h>
 
-#include <sys/wait.h>
-
-#include <array>
 #include <cmath>
-#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -28,6 +24,7 @@
 
 #include "dieselmpc/csv/csv_table.hpp"
 #include "dieselmpc/test_paths.hpp"
+#include "dieselmpc/test_support/shell.hpp"
 
 namespace fs = std::filesystem;
 
@@ -42,16 +39,7 @@ constexpr double kIdleMaxOscillationPct = 5.0; // share of the idle time in sust
 constexpr double kMaxAtLimitPct = 50.0;        // share of the step/ramp with an actuator at a limit
 constexpr double kStepRampWarmup_s = 30.0, kCycleWarmup_s = 100.0;
 
-int run(const std::string& command, std::string& output) {
-  output.clear();
-  std::FILE* p = ::popen((command + " 2>&1").c_str(), "r");
-  if (!p) return -1;
-  std::array<char, 4096> buf;
-  std::size_t n;
-  while ((n = std::fread(buf.data(), 1, buf.size(), p)) > 0) output.append(buf.data(), n);
-  const int st = ::pclose(p);
-  return WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
-}
+using dieselmpc::test_support::run_shell;
 
 std::string tail(const std::string& s, std::size_t n = 4000) { return s.size() > n ? "..." + s.substr(s.size() - n) : s; }
 
@@ -166,7 +154,7 @@ class VendorPlantEndToEnd : public ::testing::Test {
     const std::string cli = DMPC_TEST_CLI;
     std::string out;
     // 1. retarget: calibrate through FMI, identify, tunings, the ready system (coarse grid: a test's time budget)
-    if (run(cli + " retarget --plant " + std::string(DMPC_TEST_VENDOR_FMU) + " --out " + dir.string() +
+    if (run_shell(cli + " retarget --plant " + std::string(DMPC_TEST_VENDOR_FMU) + " --out " + dir.string() +
                 " --keep-nn --coarse --threads 2 --quiet --fmu-dir " + std::string(DMPC_TEST_FMU_DIR),
             out) != 0) {
       r.failure = "retarget failed:\n" + tail(out);
@@ -179,7 +167,7 @@ class VendorPlantEndToEnd : public ::testing::Test {
         return r;
       }
     // 2. the study as retarget.md says to run it, shortened: step/ramp and 300 s of the WHTC, baseline and EMPC-B
-    if (run(cli + " paper --system " + (dir / "closed_loop.ssd").string() + " --tuning-dir " + (dir / "tunings").string() +
+    if (run_shell(cli + " paper --system " + (dir / "closed_loop.ssd").string() + " --tuning-dir " + (dir / "tunings").string() +
                 " --calibration " + (dir / "calibration").string() + " --step-ramp " +
                 (dir / "cycles/step_ramp.csv").string() + " --scenarios step_ramp,whtc --tunings baseline,empc_b" +
                 " --duration 300 --jobs 2 --no-figures --quiet --out " + out_dir.string(),
