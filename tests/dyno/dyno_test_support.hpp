@@ -1,14 +1,14 @@
 #pragma once
 // Shared fixtures of the dyno tests: the shipped test-cell system on the built FMUs, short procedure
-// settings, scratch folders.
+// settings, scratch folders (test_support::Scratch).
 #include <filesystem>
 #include <fstream>
-#include <random>
 #include <sstream>
 #include <string>
 
 #include "dieselmpc/test_paths.hpp"
 #include "dieselmpc/dyno/test_cell.hpp"
+#include "dieselmpc/test_support/scratch.hpp"
 
 namespace dyno_test {
 
@@ -22,29 +22,8 @@ inline const dieselmpc::dyno::TestCell& cell() {
   return c;
 }
 
-class Scratch {
-public:
-  Scratch() {
-    std::random_device rd;
-    path_ = std::filesystem::temp_directory_path() / ("dyno-test-" + std::to_string(rd()) + std::to_string(rd()));
-    std::filesystem::create_directories(path_);
-  }
-  ~Scratch() {
-    std::error_code ec;
-    std::filesystem::remove_all(path_, ec);
-  }
-  const std::filesystem::path& path() const { return path_; }
-
-private:
-  std::filesystem::path path_;
-};
-
-inline std::string read_text(const std::filesystem::path& p) {
-  std::ifstream f(p);
-  std::stringstream s;
-  s << f.rdbuf();
-  return s.str();
-}
+using dieselmpc::test_support::read_text;
+using dieselmpc::test_support::Scratch;
 
 // The shipped fuel-system map with the main SOI moved to 40 deg BTDC at and below `n_max` rpm: outside the
 // emissions unit's range (-20..30 deg BTDC), so every point there fails in the cell.
