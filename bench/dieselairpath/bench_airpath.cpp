@@ -3,7 +3,7 @@
 //    speed mapped linearly onto 600..1900 rpm (until the calibrated full-load curve exists); fuel: the torque
 //    column scaled onto 1..250 mg (motoring records: 1 mg); records interpolated linearly; EGR 30 %, VGT 60 %.
 //    Counters: real-time factor, CVODE steps, RHS evaluations (incl. those of the difference Jacobian),
-//    Jacobian evaluations, error-test failures, re-initialisations.
+//    Jacobian evaluations, error-test and nonlinear-convergence failures, re-initialisations.
 //  - BM_ClosedLoopReplay: the plant alone on the commands of a recorded closed-loop run (a run CSV of
 //    `dieselmpc paper`, path in DMPC_CLOSED_LOOP_CSV; columns time, N_e, mpc.w_inj_adj, mpc.u_egr, mpc.u_vgt),
 //    stepped as the master steps it: every communication step a new command. Arguments: -log10(rtol)
@@ -74,6 +74,18 @@ Inputs whtc_inputs(const std::vector<Record>& rec, double t) {
   return Inputs{(1 - w) * speed(rec[i]) + w * speed(rec[i + 1]), (1 - w) * fuel(rec[i]) + w * fuel(rec[i + 1]), 30.0, 60.0};
 }
 
+// CVODE's work over a run as counters (both plant benchmarks report the same ones).
+void solver_counters(benchmark::State& state, const SolverStatistics& s) {
+  state.counters["cvode_steps"] = static_cast<double>(s.steps);
+  state.counters["rhs_evals"] = static_cast<double>(s.rhs_evals);
+  state.counters["rhs_evals_jac"] = static_cast<double>(s.rhs_evals_jacobian);
+  state.counters["jac_evals"] = static_cast<double>(s.jacobian_evals);
+  state.counters["err_test_fails"] = static_cast<double>(s.error_test_failures);
+  state.counters["nonlin_fails"] = static_cast<double>(s.nonlinear_conv_failures);
+  state.counters["reinits"] = static_cast<double>(s.reinits);
+  state.counters["continued"] = static_cast<double>(s.continued);
+}
+
 void BM_WhtcOpenLoop(benchmark::State& state) {
   const std::vector<Record> rec = load_whtc();
   const double h = 0.01;
@@ -91,16 +103,9 @@ void BM_WhtcOpenLoop(benchmark::State& state) {
     }
     const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     lambda_min = sim.signals().lambda_O;
-    const SolverStatistics& s = sim.statistics();
     state.counters["wall_s"] = wall;
     state.counters["real_time_factor"] = 1800.0 / wall;
-    state.counters["cvode_steps"] = static_cast<double>(s.steps);
-    state.counters["rhs_evals"] = static_cast<double>(s.rhs_evals);
-    state.counters["rhs_evals_jac"] = static_cast<double>(s.rhs_evals_jacobian);
-    state.counters["jac_evals"] = static_cast<double>(s.jacobian_evals);
-    state.counters["err_test_fails"] = static_cast<double>(s.error_test_failures);
-    state.counters["reinits"] = static_cast<double>(s.reinits);
-    state.counters["continued"] = static_cast<double>(s.continued);
+    solver_counters(state, sim.statistics());
     state.counters["p_im_max_kPa"] = p_im_max * 1e-3;
     benchmark::DoNotOptimize(lambda_min);
   }
@@ -238,14 +243,7 @@ void BM_ClosedLoopReplay(benchmark::State& state) {
     const double simulated = r.t_s.back() - r.t_s.front();
     state.counters["simulated_s"] = simulated;
     state.counters["comm_steps"] = static_cast<double>(r.t_s.size() - 1);
-    state.counters["cvode_steps"] = static_cast<double>(s.steps);
-    state.counters["rhs_evals"] = static_cast<double>(s.rhs_evals);
-    state.counters["rhs_evals_jac"] = static_cast<double>(s.rhs_evals_jacobian);
-    state.counters["jac_evals"] = static_cast<double>(s.jacobian_evals);
-    state.counters["err_test_fails"] = static_cast<double>(s.error_test_failures);
-    state.counters["nonlin_fails"] = static_cast<double>(s.nonlinear_conv_failures);
-    state.counters["reinits"] = static_cast<double>(s.reinits);
-    state.counters["continued"] = static_cast<double>(s.continued);
+    solver_counters(state, s);
     state.counters["p_im_mean_kPa"] = p_im_sum / static_cast<double>(r.t_s.size() - 1);
     state.ResumeTiming();
   }
