@@ -1,6 +1,6 @@
 # The master's tests: CSV table, import, SSP system, execution, CLI (runs the dieselmpc binary).
 add_executable(test_master_csv test_csv_table.cpp)
-target_link_libraries(test_master_csv PRIVATE dieselmpc::csv GTest::gtest_main)
+target_link_libraries(test_master_csv PRIVATE dieselmpc::csv dieselmpc::test_support GTest::gtest_main)
 gtest_discover_tests(test_master_csv TEST_PREFIX "master.")
 
 add_library(dmpc_master_testkit STATIC fmu_builder.cpp)

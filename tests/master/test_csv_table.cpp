@@ -5,15 +5,16 @@
 #include <fstream>
 
 #include "dieselmpc/csv/csv_table.hpp"
+#include "dieselmpc/test_support/scratch.hpp"
 
 namespace fs = std::filesystem;
 using namespace dieselmpc::csv;
 
 namespace {
+// `text` as a file in this binary's scratch folder (removed at exit).
 fs::path temp_file(const std::string& name, const std::string& text) {
-  fs::path dir = fs::temp_directory_path() / ("dmpc_csv_test_" + std::to_string(::getpid()));
-  fs::create_directories(dir);
-  fs::path p = dir / name;
+  static const dieselmpc::test_support::Scratch scratch("dmpc_csv_test");
+  fs::path p = scratch / name;
   std::ofstream(p, std::ios::binary) << text;
   return p;
 }
