@@ -147,7 +147,7 @@ TEST(AirpathFmu, SameTrajectoryAsTheLibrary) {
   Log log;
   Instance fmu(log);
   fmu.initialize(Inputs{1500, 110, 80, 75});
-  Simulator sim(test::params());
+  Simulator sim(test::params(), options_for_tolerance(fmu.value("rtol")));  // the FMU's default tolerance
   sim.initialize_at_steady_state(0, Inputs{1500, 110, 80, 75});
   fmu.set_inputs(Inputs{1500, 110, 80, 65});
   double t = 0;

@@ -57,8 +57,8 @@ class DieselAirpathUnit final : public Unit {
         .description("ECU smoke limiter on: the injected fuel is limited so that the ECU's in-cylinder lambda "
                      "estimate (from maf, p_im, N_e) stays at or above lambda_min(N_e); false: injected = requested");
     d.real("rtol", rtol_).parameter().unit("1").range(1e-12, 1e-2)
-        .description("CVODE relative tolerance; the absolute tolerances scale with it (1 Pa on the pressures at 1e-8; a "
-                     "tighter fmi2SetupExperiment tolerance wins)");
+        .description("CVODE relative tolerance; the absolute tolerances scale with it (1 Pa on the pressures at 1e-8, "
+                     "10 Pa at the default 1e-7; a tighter fmi2SetupExperiment tolerance wins)");
     d.boolean("actuator_dynamics", actuator_dynamics_).parameter()
         .description("EGR (2nd order, overshoot) and VGT (1st order) actuator dynamics with transport delays; false: "
                      "actuators follow the commands at once");
@@ -352,7 +352,10 @@ class DieselAirpathUnit final : public Unit {
   std::string fuel_map_file_ = "fuel_system_maps.csv";
   std::string smoke_limiter_file_ = "smoke_limiter.csv";
   bool smoke_limiter_ = true;
-  double rtol_ = 1e-8;
+  // 1e-7 by the closed-loop tolerance study (docs/dieselairpath.md, issue 16): against the tightest run (1e-11)
+  // p99 0.78 kPa p_im, 1.65 %-points chi_egr, 34.5 ppm NOx, every study table cell within 0.375 %-points,
+  // a fifth less plant CPU than 1e-8 in the WHTC closed loop. The library's SimulatorOptions keep 1e-8.
+  double rtol_ = 1e-7;
   bool actuator_dynamics_ = true;
   bool init_from_inputs_ = true;
   double N_e_start_ = 1500, w_inj_start_ = 110, u_egr_start_ = 0, u_vgt_start_ = 75;
