@@ -22,32 +22,44 @@ void Stepper::free_states() {
     if (states_[i] && slaves_[i]) slaves_[i]->free_state(states_[i]);
 }
 
-fmi2Status Stepper::timed_do_step(std::size_t c, double t, double h) {
-  if (!opt_.time_components) return slaves_[c]->do_step(t, h);
-  const auto t0 = std::chrono::steady_clock::now();
-  const double cpu0 = thread_cpu_seconds();
-  const fmi2Status s = slaves_[c]->do_step(t, h);
-  do_step_cpu_s_[c] += thread_cpu_seconds() - cpu0;
-  do_step_s_[c] += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  return s;
+// The clocks are read once per boundary between two slaves' work and the interval charged to the slave that
+// ran in it, so n slaves cost n + 1 reads per step instead of 2n. The thread CPU clock is a system call
+// (about 1.3 us of CPU on this project's VM), 8 reads per WHTC step were ~0.4 s of a 5 s run.
+void Stepper::ClockMarks::start() {
+  wall = std::chrono::steady_clock::now();
+  cpu = thread_cpu_seconds();
+}
+
+void Stepper::ClockMarks::charge(Stepper& s, std::size_t c) {
+  const double cpu_now = thread_cpu_seconds();
+  const auto wall_now = std::chrono::steady_clock::now();
+  s.do_step_cpu_s_[c] += cpu_now - cpu;
+  s.do_step_s_[c] += std::chrono::duration<double>(wall_now - wall).count();
+  cpu = cpu_now;
+  wall = wall_now;
 }
 
 fmi2Status Stepper::advance(Coupling& k, double t, double h, std::size_t& failed) {
   k.refresh_ports(t);
+  ClockMarks clock;
   if (opt_.algorithm == Algorithm::GaussSeidel) {
     if (opt_.any_delayed) k.remember_step_start();  // the values at t_k, for delayed connections
+    if (opt_.time_components) clock.start();
     for (std::size_t c : order_) {
       k.feed(c, t, false);
-      fmi2Status s = timed_do_step(c, t, h);
+      fmi2Status s = slaves_[c]->do_step(t, h);
       if (s != fmi2OK && s != fmi2Warning) { failed = c; return s; }
       k.collect(c);
+      if (opt_.time_components) clock.charge(*this, c);  // its inputs set, its doStep, its outputs read
     }
   } else {
     k.remember_step_start();
     for (std::size_t c : order_) k.feed(c, t, true);
+    if (opt_.time_components) clock.start();
     for (std::size_t c : order_) {
-      fmi2Status s = timed_do_step(c, t, h);
+      fmi2Status s = slaves_[c]->do_step(t, h);
       if (s != fmi2OK && s != fmi2Warning) { failed = c; return s; }
+      if (opt_.time_components) clock.charge(*this, c);
     }
     for (std::size_t c : order_) k.collect(c);
   }

@@ -105,10 +105,10 @@ void write_summary_csv(const fs::path& file, const StudyPlan& plan, const StudyR
   names.insert(names.end(), {"master_and_recording_cpu", "load_average"});
   units.insert(units.end(), {"s", "1"});
   auto comments = study::csv_legend();
-  comments.insert(comments.begin(), "dieselmpc paper: per-run status and wall time; do_step_<component> = wall time inside "
-                                    "fmi2DoStep, master_and_recording = the rest (data exchange, CSV, observers); evaluation = "
+  comments.insert(comments.begin(), "dieselmpc paper: per-run status and wall time; do_step_<component> = wall time of the "
+                                    "component's part of the steps (its inputs set, fmi2DoStep, its outputs read), master_and_recording = the rest (data exchange, CSV, observers); evaluation = "
                                     "after the run (CSV read back, KPIs, airpath figure); cpu = the run thread's CPU time, "
-                                    "do_step_cpu_<component> its part inside fmi2DoStep, "
+                                    "do_step_cpu_<component> the component's part, "
                                     "master_and_recording_cpu the rest; load_average = 1-minute load average at the end of the study");
   csv::Writer w(file, names, units, comments);
   w.set_flush_interval(0);

@@ -44,11 +44,13 @@ struct ExecutionOptions {
   bool retry_smaller_step = false;
   int max_halvings = 6;
   bool fmu_debug_logging = false;
-  // Accumulate each component's fmi2DoStep wall time (RunSummary::do_step_seconds) and thread CPU time
-  // (do_step_cpu_seconds): where a run's time goes. Off by default: two clock reads per FMU-step.
+  // Accumulate each component's wall time (RunSummary::do_step_seconds) and thread CPU time
+  // (do_step_cpu_seconds) in its part of each step (Gauss-Seidel: its inputs set, fmi2DoStep, its outputs
+  // read; Jacobi: fmi2DoStep): where a run's time goes. Off by default: n + 1 reads of each clock per step.
   bool time_components = false;
-  // The thread CPU clock is a system call: about 1.5 us per read on this machine (KVM), against 30 ns for
-  // the wall clock, so timing costs about 12 us per communication step of the four-unit closed loop.
+  // The thread CPU clock is a system call: about 1.3-1.5 us of CPU per read on this machine (KVM), against
+  // 30-80 ns for the wall clock, so timing costs about 7 us per communication step of the four-unit closed
+  // loop (12 us with two reads per FMU-step, before session 7).
   // (Reading it on every n-th step only was tried: the read perturbs the step it brackets (cold caches
   // after the kernel entry), and the scaled sums came out 1.5x the thread's total.)
   Instance::LogSink log_sink;  // every message the FMUs log; default: kept only for error reports

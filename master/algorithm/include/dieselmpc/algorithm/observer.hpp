@@ -19,8 +19,8 @@ struct RunSummary {
   // end: unlike wall time it does not count other processes' time on a shared machine.
   double cpu_seconds = 0;
   double real_time_factor = 0;  // simulated seconds per wall-clock second
-  // Per component (System order), the wall time and the thread CPU time spent in fmi2DoStep; empty unless
-  // ExecutionOptions::time_components.
+  // Per component (System order), the wall time and the thread CPU time spent in its part of the steps
+  // (ExecutionOptions::time_components says which part); empty unless time_components.
   std::vector<double> do_step_seconds, do_step_cpu_seconds;
   bool failed = false;
   std::string failure;

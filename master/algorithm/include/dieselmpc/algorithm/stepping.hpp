@@ -5,6 +5,7 @@
 // own.
 #pragma once
 
+#include <chrono>
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -60,13 +61,20 @@ public:
   std::uint64_t retries() const { return retries_; }
   const std::string& terminated_by() const { return terminated_by_; }
   double terminated_at() const { return terminated_at_; }
-  // Per slave: wall and thread CPU time in fmi2DoStep (empty unless options.time_components).
+  // Per slave: wall and thread CPU time in its part of each step (empty unless options.time_components):
+  // Gauss-Seidel: its inputs set, its fmi2DoStep and its outputs read; Jacobi: its fmi2DoStep.
   const std::vector<double>& do_step_seconds() const { return do_step_s_; }
   const std::vector<double>& do_step_cpu_seconds() const { return do_step_cpu_s_; }
 
 private:
   fmi2Status advance(Coupling& coupling, double t, double h, std::size_t& failed);
-  fmi2Status timed_do_step(std::size_t slave, double t, double h);
+  // The last clock reads of a timed step (time_components).
+  struct ClockMarks {
+    std::chrono::steady_clock::time_point wall;
+    double cpu = 0;
+    void start();
+    void charge(Stepper& stepper, std::size_t slave);  // the time since the last read, to this slave
+  };
   bool step_with_retry(Coupling& coupling, double t, double h, int depth, StepFailure* failure);
   void save_all(Coupling& coupling);
   void restore_all(Coupling& coupling);

@@ -19,8 +19,8 @@ namespace dieselmpc::paper {
 
 struct ComponentTime {
   std::string component;
-  double do_step_s = 0;  // wall time inside fmi2DoStep over the run
-  double do_step_cpu_s = 0;  // thread CPU time inside fmi2DoStep (estimated from sampled steps)
+  double do_step_s = 0;      // wall time of the component's part of the steps (inputs set, fmi2DoStep, outputs read)
+  double do_step_cpu_s = 0;  // thread CPU time of the same
 };
 
 struct RunOutcome {
