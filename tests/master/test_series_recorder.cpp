@@ -5,6 +5,9 @@
 
 #include <cmath>
 #include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
 
 #include "dieselmpc/algorithm/execution.hpp"
 #include "dieselmpc/csv/csv_table.hpp"
@@ -57,6 +60,37 @@ TEST(MasterObservers, SeriesHoldsTheRowsTheCsvReadsBackWith) {
       } else {  // rounded: not the exact value (the input has more than 10 digits)
         EXPECT_NE(series->table().column("v").back(), exe.value(*exe.find_signal("v")));
       }
+    }
+}
+
+std::string file_bytes(const std::filesystem::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
+// The series writing its own CSV (what `paper` does: each value formatted once) writes the bytes a CsvRecorder
+// with the same columns, digits and row choice writes, and keeps the table that file reads back as.
+TEST(MasterObservers, SeriesWritesTheCsvACsvRecorderWrites) {
+  System sys = load_ssd(fixture("gain_integrator.ssd"));
+  const std::vector<std::string> columns{"v", "gain.y", "integrator.x"};
+  for (const int digits : {10, 0})
+    for (const std::uint64_t every : {1u, 3u}) {
+      Scratch s;
+      ExecutionOptions o;
+      o.stop = 1.0;
+      o.step = 0.1;
+      Execution exe(sys, o);
+      exe.set_input("v", [](double t) { return std::sqrt(2.0) * t + std::exp(t) / 3.0; });
+      auto csv = record_csv(exe, s / "recorder.csv", columns, every);
+      csv->set_significant_digits(digits);
+      auto series = record_series(exe, columns, every);
+      series->set_significant_digits(digits);
+      series->write_csv(s / "series.csv");
+      exe.run();
+      const std::string expected = file_bytes(s / "recorder.csv");
+      EXPECT_GT(expected.size(), 100u);
+      EXPECT_EQ(file_bytes(s / "series.csv"), expected) << "digits " << digits << ", every " << every;
+      expect_same_table(series->table(), dieselmpc::csv::read_csv(s / "series.csv"));
     }
 }
 

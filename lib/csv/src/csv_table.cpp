@@ -128,6 +128,11 @@ std::optional<double> parse_number(std::string_view text) {
 
 std::string format_number(double value) { return text::shortest(value); }
 
+char* format_value(char* first, char* last, double value, int digits) {
+  return digits > 0 ? std::to_chars(first, last, value, std::chars_format::general, digits).ptr
+                    : std::to_chars(first, last, value).ptr;
+}
+
 Table parse_csv(std::string_view text, const std::string& source, const ReadOptions& options) {
   Table t;
   t.source = source;
@@ -277,13 +282,20 @@ void Writer::write_row(std::span<const double> values) {
   if (values.size() != cols_)
     throw CsvError(path_.string(), 0, 0, "row of " + std::to_string(values.size()) + " values for " +
                                              std::to_string(cols_) + " columns");
-  char buf[40];
+  char buf[kMaxValueChars];
   for (std::size_t i = 0; i < values.size(); ++i) {
     if (i) buffer_ += ',';
-    char* end = digits_ > 0 ? std::to_chars(buf, buf + sizeof buf, values[i], std::chars_format::general, digits_).ptr
-                            : std::to_chars(buf, buf + sizeof buf, values[i]).ptr;
-    buffer_.append(buf, end);
+    buffer_.append(buf, format_value(buf, buf + sizeof buf, values[i], digits_));
   }
+  end_row();
+}
+
+void Writer::write_formatted_row(std::string_view fields) {
+  buffer_.append(fields);
+  end_row();
+}
+
+void Writer::end_row() {
   buffer_ += '\n';
   ++rows_;
   if (flush_interval_s_ <= 0.0 || buffer_.size() > (1u << 20)) {

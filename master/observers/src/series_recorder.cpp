@@ -23,6 +23,11 @@ void SeriesRecorder::started(const Execution& exe) {
     table_.units.push_back(exe.signals()[*i].unit);
   }
   table_.data.assign(table_.names.size(), {});
+  if (!csv_file_.empty()) {
+    writer_.emplace(csv_file_, table_.names, table_.units);
+    writer_->set_significant_digits(digits_);
+    writer_->set_flush_interval(flush_s_);
+  }
   sample(exe);
 }
 
@@ -33,22 +38,34 @@ void SeriesRecorder::stepped(const Execution& exe) {
 
 void SeriesRecorder::finished(const Execution& exe, const RunSummary&) {
   if (!table_.data.empty() && !kept_last_ && exe.time() != last_time_) sample(exe);  // always end at the stop time
+  if (writer_) writer_->flush();
 }
 
-double SeriesRecorder::stored(double v) const {
-  if (digits_ <= 0) return v;
+void SeriesRecorder::failed(const Execution&, const std::string&) {
+  if (writer_) writer_->flush();
+}
+
+double SeriesRecorder::stored(double v) {
+  if (digits_ <= 0 && !writer_) return v;
   // The text csv::Writer writes and the number csv::read_csv parses back from it.
-  char buf[64];
-  const char* end = std::to_chars(buf, buf + sizeof buf, v, std::chars_format::general, digits_).ptr;
+  char buf[csv::kMaxValueChars];
+  const char* end = csv::format_value(buf, buf + sizeof buf, v, digits_);
   const std::string_view text(buf, static_cast<std::size_t>(end - buf));
+  if (writer_) {
+    if (!line_.empty()) line_ += ',';
+    line_.append(text);
+  }
+  if (digits_ <= 0) return v;
   const std::optional<double> back = csv::parse_number(text);
   if (!back) throw csv::CsvError(table_.source, 0, 0, "value " + std::string(text) + " does not read back as a number");
   return *back;
 }
 
 void SeriesRecorder::sample(const Execution& exe) {
+  line_.clear();
   table_.data[0].push_back(stored(exe.time()));
   for (std::size_t k = 0; k < index_.size(); ++k) table_.data[k + 1].push_back(stored(exe.value(index_[k])));
+  if (writer_) writer_->write_formatted_row(line_);
   last_time_ = exe.time();
 }
 

@@ -9,7 +9,6 @@
 #include <optional>
 
 #include "dieselmpc/algorithm/execution.hpp"
-#include "dieselmpc/observers/csv_recorder.hpp"
 #include "dieselmpc/paper/result_figures.hpp"
 #include "dieselmpc/observers/series_recorder.hpp"
 #include "dieselmpc/plot/figure.hpp"
@@ -150,7 +149,6 @@ RunOutcome run_one(const StudyPlan& plan, study::Scenario s, study::Tuning t, co
     if (std::find(log.begin(), log.end(), line) == log.end()) log.push_back(std::move(line));
   };
   std::unique_ptr<master::Execution> exe;
-  std::shared_ptr<master::CsvRecorder> rec;
   std::shared_ptr<master::SeriesRecorder> recorded;
   std::shared_ptr<RunProgress> watch;
   // The run's CSV, when kept, holds 10 significant digits (far below the models' accuracy; a full WHTC run is
@@ -166,13 +164,10 @@ RunOutcome run_one(const StudyPlan& plan, study::Scenario s, study::Tuning t, co
     std::optional<std::size_t> soot_max;
     if (plan.system->components()[*plan.system->find_component(n.controller)].fmu->model_description().find("soot_max"))
       soot_max = exe->add_signal(col(n.controller, "soot_max"));
-    if (!r.csv.empty()) {
-      rec = master::record_csv(*exe, r.csv, plan.recorded, o.record_every);
-      rec->set_significant_digits(kSeriesDigits);
-    }
     recorded = master::record_series(*exe, plan.recorded, o.record_every);
     recorded->set_significant_digits(kSeriesDigits);
     recorded->set_source(source);
+    if (!r.csv.empty()) recorded->write_csv(r.csv);  // the same rows and digits, each value formatted once
     watch = std::make_shared<RunProgress>(setup.label, progress, soot_max);
     exe->add_observer(watch);
     r.summary = exe->run();
@@ -189,7 +184,7 @@ RunOutcome run_one(const StudyPlan& plan, study::Scenario s, study::Tuning t, co
   }
   exe.reset();  // frees the instances (they may still log)
   r.fmu_log = std::move(log);
-  r.rows = rec ? rec->rows() : recorded ? recorded->rows() : 0;
+  r.rows = recorded ? recorded->rows() : 0;
   if (watch) r.soot_max_pct = watch->soot_max_pct;
   for (std::size_t i = 0; i < r.summary.do_step_seconds.size(); ++i)
     r.components.push_back({plan.system->components()[i].name, r.summary.do_step_seconds[i],

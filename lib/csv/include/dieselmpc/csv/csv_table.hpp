@@ -77,6 +77,10 @@ std::vector<std::string> split_record(std::string_view line, char delimiter = ',
 std::optional<double> parse_number(std::string_view text);
 // Shortest text that reads back to exactly the same double.
 std::string format_number(double value);
+// The text Writer writes for a value (digits as Writer::set_significant_digits) into [first, last), which
+// must hold kMaxValueChars; returns the end of the text.
+constexpr std::size_t kMaxValueChars = 40;
+char* format_value(char* first, char* last, double value, int digits);
 
 // Streams rows to a file, flushed as it goes so that a run that fails keeps everything before:
 // by default every row reaches the file at once; set_flush_interval(s) batches rows and flushes
@@ -90,6 +94,9 @@ public:
   Writer(const Writer&) = delete;
   Writer& operator=(const Writer&) = delete;
   void write_row(std::span<const double> values);
+  // One row already formatted (format_value, comma-separated, no line end): for a caller that also keeps
+  // the values as the text reads back (master::SeriesRecorder), so each value is formatted once.
+  void write_formatted_row(std::string_view fields);
   void flush();
   // 0 (default): shortest text that reads back exactly; n: n significant digits (results for
   // people and spreadsheets, e.g. 15 so that 0.1 * 3 prints as 0.3).
@@ -107,6 +114,7 @@ private:
   double flush_interval_s_ = 0.0;
   std::chrono::steady_clock::time_point last_flush_ = std::chrono::steady_clock::now();
   std::string buffer_;
+  void end_row();
 };
 
 void write_csv(const std::filesystem::path& file, const Table& table,

@@ -2,10 +2,12 @@
 // same communication points a CsvRecorder writes: the start, every n-th step and the end. The one place
 // the KPIs of a run are taken from, live: `simulate --kpi` (KpiObserver, every step, exact values),
 // `paper` and `sweep` (paper::run_one, every n-th step, rounded to the digits the run's CSV holds, so
-// that the tables are those of the shipped CSV without reading it back).
+// that the tables are those of the shipped CSV without reading it back; write_csv() writes that CSV too).
 #pragma once
 
 #include <cstdint>
+#include <filesystem>
+#include <optional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -25,10 +27,17 @@ public:
   void set_significant_digits(int digits) { digits_ = digits; }
   // Names the table in errors (Table::source), e.g. the CSV file the same run writes.
   void set_source(std::string source) { table_.source = std::move(source); }
+  // Also writes the rows to this CSV file, as a CsvRecorder with the same columns, digits and flush
+  // interval would, byte for byte; each value is formatted once for both (call before the run starts).
+  void write_csv(std::filesystem::path file, double flush_interval_s = 0.2) {
+    csv_file_ = std::move(file);
+    flush_s_ = flush_interval_s;
+  }
 
   void started(const Execution& exe) override;
   void stepped(const Execution& exe) override;
   void finished(const Execution& exe, const RunSummary&) override;
+  void failed(const Execution& exe, const std::string&) override;
 
   // The rows recorded so far (all of them once the run finished or failed).
   const csv::Table& table() const { return table_; }
@@ -37,7 +46,8 @@ public:
 
 private:
   void sample(const Execution& exe);
-  double stored(double v) const;
+  // The value as kept, and its text appended to line_ when a CSV is written.
+  double stored(double v);
   std::vector<std::string> columns_;
   std::vector<std::size_t> index_;
   std::uint64_t every_;
@@ -45,6 +55,10 @@ private:
   csv::Table table_;
   double last_time_ = 0;
   bool kept_last_ = false;
+  std::filesystem::path csv_file_;
+  double flush_s_ = 0.2;
+  std::optional<csv::Writer> writer_;
+  std::string line_;  // the row being formatted
 };
 
 // Registers the columns with `exe` (so any variable can be recorded) and adds the recorder.
