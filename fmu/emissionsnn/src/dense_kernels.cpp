@@ -363,8 +363,10 @@ void dense_sparse_input_generic(const float* packed, const float* b, const float
 namespace {
 // dense_avx2_fma's order for one of its trailing rows (r ≥ rows − rows % 4): one 8-lane FMA sum over
 // c ≡ lane (mod 8) of the whole chunks, reduced as hsum256, then the tail columns fused onto it, then + b.
-__attribute__((target("avx2,fma"))) float avx2_trailing_row(const float* panel, std::size_t width, std::size_t i,
-                                                            const float* x, std::size_t cols, float bias, bool relu) {
+// (Named as a dispatched kernel: it is called only from them, and check_portable_isa.sh allows AVX there.)
+__attribute__((target("avx2,fma"))) float dense_avx2_fma_trailing_row(const float* panel, std::size_t width,
+                                                                     std::size_t i, const float* x, std::size_t cols,
+                                                                     float bias, bool relu) {
   const std::size_t cols8 = cols - cols % 8;
   float lane_sum[8];
   for (std::size_t lane = 0; lane < 8; ++lane) {
@@ -403,7 +405,7 @@ inline void prefetch_column_ahead(const float* panel, const std::uint32_t* nz, s
 using FullPanelSums = void (*)(const float* panel, const std::uint32_t* nz, std::size_t k, std::size_t k_end,
                                std::size_t n, const float* x_class, std::size_t first, float* acc64);
 
-__attribute__((target("avx2,fma"))) void dense_avx2_fma_panel_sums(const float* panel, const std::uint32_t* nz,
+__attribute__((target("avx2,fma"))) inline void dense_avx2_fma_panel_sums(const float* panel, const std::uint32_t* nz,
                                                                std::size_t k, std::size_t k_end, std::size_t n,
                                                                const float* x_class, std::size_t first,
                                                                float* acc64) {
@@ -433,7 +435,7 @@ __attribute__((target("avx2,fma"))) void dense_avx2_fma_panel_sums(const float* 
 }
 
 // The same with 16-lane registers: a 256-byte panel column is four loads and four FMAs instead of eight.
-__attribute__((target("avx512f"))) void dense_avx512_panel_sums(const float* panel, const std::uint32_t* nz,
+__attribute__((target("avx512f"))) inline void dense_avx512_panel_sums(const float* panel, const std::uint32_t* nz,
                                                                std::size_t k, std::size_t k_end, std::size_t n,
                                                                const float* x_class, std::size_t first,
                                                                float* acc64) {
@@ -454,9 +456,13 @@ __attribute__((target("avx512f"))) void dense_avx512_panel_sums(const float* pan
   _mm512_store_ps(acc64 + 48, a3);
 }
 
-__attribute__((target("avx2,fma"))) void dense_avx2_fma_sparse_rows(const float* packed, const float* b, const float* x,
-                                                            float* y, std::size_t rows, std::size_t cols, bool relu,
-                                                            std::uint32_t* nz, FullPanelSums full_panel_sums) {
+// The panel sums are a template parameter, not a function pointer (128 indirect calls per 512 x 1024 layer):
+// this body is always inlined into its two entry points below, and the AVX-512 one's target lets its panel
+// sums inline there too (a function of target avx2,fma cannot inline an avx512f one itself).
+template <FullPanelSums full_panel_sums>
+__attribute__((target("avx2,fma"), always_inline)) inline void dense_avx2_fma_sparse_rows(
+    const float* packed, const float* b, const float* x, float* y, std::size_t rows, std::size_t cols, bool relu,
+    std::uint32_t* nz) {
   constexpr std::size_t kClasses = 16;
   const std::size_t cols8 = cols - cols % 8;
   const std::size_t rows4 = rows - rows % 4;
@@ -519,7 +525,7 @@ __attribute__((target("avx2,fma"))) void dense_avx2_fma_sparse_rows(const float*
     for (; i < width; ++i) {
       const std::size_t r = r0 + i;
       if (r >= rows4) {
-        y[r] = avx2_trailing_row(panel, width, i, x, cols, b[r], relu);
+        y[r] = dense_avx2_fma_trailing_row(panel, width, i, x, cols, b[r], relu);
         continue;
       }
       float s[8];
@@ -535,14 +541,19 @@ __attribute__((target("avx2,fma"))) void dense_avx2_fma_sparse_rows(const float*
 
 }  // namespace
 
-void dense_avx2_fma_sparse_input(const float* packed, const float* b, const float* x, float* y, std::size_t rows,
-                                 std::size_t cols, bool relu, std::uint32_t* nz) {
-  dense_avx2_fma_sparse_rows(packed, b, x, y, rows, cols, relu, nz, &dense_avx2_fma_panel_sums);
+__attribute__((target("avx2,fma"))) void dense_avx2_fma_sparse_input(const float* packed, const float* b,
+                                                                 const float* x, float* y, std::size_t rows,
+                                                                 std::size_t cols, bool relu, std::uint32_t* nz) {
+  dense_avx2_fma_sparse_rows<&dense_avx2_fma_panel_sums>(packed, b, x, y, rows, cols, relu, nz);
 }
 
-void dense_avx512_sparse_input(const float* packed, const float* b, const float* x, float* y, std::size_t rows,
-                               std::size_t cols, bool relu, std::uint32_t* nz) {
-  dense_avx2_fma_sparse_rows(packed, b, x, y, rows, cols, relu, nz, &dense_avx512_panel_sums);
+// Run only where __builtin_cpu_supports("avx512f") (sparse_input_kernel). The same operations in the same
+// order as the AVX2 entry point (no reassociation or contraction is allowed), so the same bits.
+__attribute__((target("avx2,fma,avx512f"))) void dense_avx512_sparse_input(const float* packed, const float* b,
+                                                                        const float* x, float* y, std::size_t rows,
+                                                                        std::size_t cols, bool relu,
+                                                                        std::uint32_t* nz) {
+  dense_avx2_fma_sparse_rows<&dense_avx512_panel_sums>(packed, b, x, y, rows, cols, relu, nz);
 }
 
 }  // namespace dieselmpc::nn
