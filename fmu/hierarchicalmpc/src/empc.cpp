@@ -83,6 +83,7 @@ Empc::Empc(EmpcParameters parameters) : p_(std::move(parameters)) {
   Qsum_.resize(N + 1);
   QB_.resize(N);
   G_.resize(static_cast<std::size_t>(N) * N);
+  lag_weight_.resize(N);
   x_free_.resize(N);
   X_pred_.setZero(N, 2);
   U_plan_.setZero(N, 3);
@@ -117,21 +118,26 @@ void Empc::condense(const EmissionsLpvModel& m, const AirpathLpvModel& air, cons
     for (int c = 0; c < 2; ++c) lag[c] = std::clamp(Ar(c, c), 0.0, 0.999);
     z_meas << in.p_im_kPa, in.chi_egr_pct;
   }
-  auto lag_weight = [&](int c, int d) { return c == 2 ? (d == 0 ? 1.0 : 0.0) : (1 - lag[c]) * std::pow(lag[c], d); };
+  // The lag weights W_d once per sample (N pow calls per channel, not one per (j, l, i)), the same numbers.
+  for (int d = 0; d < N; ++d)
+    for (int c = 0; c < 3; ++c)
+      lag_weight_[d][c] = c == 2 ? (d == 0 ? 1.0 : 0.0) : (1 - lag[c]) * std::pow(lag[c], d);
+  // G_{j,l} = Σ_{d<j−l} QB_{j−l−1−d} W_d depends on j − l only (Toeplitz): each distinct block once, summed in the
+  // order of the sum over i = l + d, then copied down its diagonal.
+  for (int k = 1; k <= N; ++k) {
+    Eigen::Matrix<double, 2, 3> g = Eigen::Matrix<double, 2, 3>::Zero();
+    for (int d = 0; d < k; ++d)
+      for (int c = 0; c < 3; ++c) g.col(c) += QB_[k - 1 - d].col(c) * lag_weight_[d][c];
+    for (int l = 0; l + k <= N; ++l) G_[static_cast<std::size_t>(l + k - 1) * N + l] = g;
+  }
   for (int j = 1; j <= N; ++j) {
     Eigen::Vector2d x = xk + sx.cwiseProduct((Qsum_[j] - Eigen::Matrix2d::Identity()) * dx0_);
     for (int i = 0; i < j; ++i) {
       Eigen::Vector3d e = Eigen::Vector3d::Zero();
-      for (int c = 0; c < 2; ++c) e[c] = std::pow(lag[c], i) * (1 - lag[c]) * (u_prev_[c] - z_meas[c]) / su[c];
+      for (int c = 0; c < 2; ++c) e[c] = lag_weight_[i][c] * (u_prev_[c] - z_meas[c]) / su[c];
       x += QB_[j - 1 - i] * e;
     }
     x_free_[j - 1] = x;
-    for (int l = 0; l < j; ++l) {
-      Eigen::Matrix<double, 2, 3> g = Eigen::Matrix<double, 2, 3>::Zero();
-      for (int i = l; i < j; ++i)
-        for (int c = 0; c < 3; ++c) g.col(c) += QB_[j - 1 - i].col(c) * lag_weight(c, i - l);
-      G_[static_cast<std::size_t>(j - 1) * N + l] = g;
-    }
   }
   auto G = [&](int j, int l) -> const Eigen::Matrix<double, 2, 3>& { return G_[static_cast<std::size_t>(j - 1) * N + l]; };
 

@@ -75,7 +75,26 @@ void cholesky_solve_in_place(const double* L, const double* inv_diag, int n, dou
   }
 }
 
+// Largest |entry| (the ∞-norm of the entries, as lpNorm<Infinity>), in four lanes: Eigen's reduction ran scalar.
+double max_abs(const Eigen::MatrixXd& m) {
+  const double* a = m.data();
+  const Eigen::Index n = m.size();
+  double t0 = 0, t1 = 0, t2 = 0, t3 = 0;
+  Eigen::Index i = 0;
+  for (; i + 4 <= n; i += 4) {
+    t0 = std::max(t0, std::abs(a[i]));
+    t1 = std::max(t1, std::abs(a[i + 1]));
+    t2 = std::max(t2, std::abs(a[i + 2]));
+    t3 = std::max(t3, std::abs(a[i + 3]));
+  }
+  for (; i < n; ++i) t0 = std::max(t0, std::abs(a[i]));
+  return std::max(std::max(t0, t1), std::max(t2, t3));
+}
+
 bool all_finite(const Eigen::MatrixXd& m, Eigen::Index& r, Eigen::Index& c) {
+  // x·0 is 0 for a finite x and NaN otherwise; the sum runs in SIMD lanes with no early exit (allFinite()
+  // did not vectorise). The scalar scan below only locates the first bad entry.
+  if (std::isfinite((m.array() * 0.0).sum())) return true;
   for (c = 0; c < m.cols(); ++c)
     for (r = 0; r < m.rows(); ++r)
       if (!std::isfinite(m(r, c))) return false;
@@ -125,6 +144,7 @@ void QpSolver::resize(int n, int meq, int m) {
   chain_vw_.assign(static_cast<std::size_t>(n), 0.0);
   nz_col_.assign(static_cast<std::size_t>(m) * n, 0);
   nz_val_.assign(static_cast<std::size_t>(m) * n, 0.0);
+  row_norm2_.assign(static_cast<std::size_t>(m), 0.0);
   MinvAeqT_.setZero(n, meq);
   S_.setZero(meq, meq);
   // Size the factorisation's storage by factorising an identity: LLT(n) leaves its info member
@@ -184,9 +204,8 @@ bool QpSolver::validate(const QpProblem& p) {
     if (!std::isfinite(p.f[i])) { set_message("f(%ld) = %g is not finite", long(i), p.f[i]); result_.status = QpStatus::InvalidInput; return false; }
   for (Eigen::Index i = 0; i < meq; ++i)
     if (!std::isfinite(p.beq[i])) { set_message("beq(%ld) = %g is not finite", long(i), p.beq[i]); result_.status = QpStatus::InvalidInput; return false; }
-  double hmax = 0;
-  for (Eigen::Index j = 0; j < n; ++j)
-    for (Eigen::Index i = 0; i < n; ++i) hmax = std::max(hmax, std::abs(p.H(i, j)));
+  const double hmax = max_abs(p.H);
+  norm_H_ = hmax;
   for (Eigen::Index j = 0; j < n; ++j)
     for (Eigen::Index i = j + 1; i < n; ++i)
       if (std::abs(p.H(i, j) - p.H(j, i)) > 1e-12 * std::max(1.0, hmax)) {
@@ -453,6 +472,9 @@ void QpSolver::warm_point(const QpProblem& p) {
   }
 }
 
+// The scale of the primal residuals at the current point: max(1, ‖h‖, ‖Ax‖, ‖x‖) (Ax_ must be current).
+double QpSolver::primal_scale() const { return std::max({1.0, norm_h_, inf_norm(Ax_), inf_norm(x_)}); }
+
 // The termination test of the interior-point iterates (docs/hierarchicalmpc.md, section 1), on the residuals of
 // the current point (residuals() must have been called).
 bool QpSolver::converged(const QpProblem& p, const QpSettings& s, double& pres, double& pscale, double& dres,
@@ -460,7 +482,7 @@ bool QpSolver::converged(const QpProblem& p, const QpSettings& s, double& pres, 
   gap = su_.dot(zu_) + sl_.dot(zl_) + sxu_.dot(zxu_) + sxl_.dot(zxl_);
   const double pobj = 0.5 * x_.dot(Hx_) + p.f.dot(x_);
   pres = std::max({inf_norm(req_), inf_norm(ru_), inf_norm(rl_), inf_norm(rxu_), inf_norm(rxl_)});
-  pscale = std::max({1.0, norm_h_, inf_norm(Ax_), inf_norm(x_)});
+  pscale = primal_scale();
   double gtz = 0;  // ‖Aeqᵀy + Aᵀλ + μ‖ = ‖rd − Hx − f‖
   for (int i = 0; i < n_; ++i) gtz = std::max(gtz, std::abs(rd_[i] - Hx_[i] - p.f[i]));
   dscale = std::max({1.0, norm_f_, inf_norm(Hx_), gtz});
@@ -480,12 +502,7 @@ bool QpSolver::solve_equality_qp(const QpProblem& p, const QpSettings& s) {
   // ρ per working row, relative to H and that row's own scale (one ρ for rows of very different norms left
   // the small ones contracting slowly): M = H + Cᵀ diag(ρ) C, λᵢ ← λᵢ + ρᵢ(cᵢx − dᵢ).
   const double rho_H = 1e3 * std::max(1.0, norm_H_);
-  for (int i = 0; i < m_; ++i) {
-    double a2 = 0;
-    if (act_row_[i] != 0)
-      for (int q = nz_start_[i]; q < nz_start_[i + 1]; ++q) a2 += nz_val_[q] * nz_val_[q];
-    wA_[i] = act_row_[i] != 0 && a2 > 0 ? rho_H / a2 : 0.0;
-  }
+  for (int i = 0; i < m_; ++i) wA_[i] = act_row_[i] != 0 && row_norm2_[i] > 0 ? rho_H / row_norm2_[i] : 0.0;
   for (int i = 0; i < n_; ++i) wX_[i] = act_x_[i] != 0 ? rho_H : 0.0;
   // No regularisation: δI would stay in the solution's stationarity (δ‖x‖), which no pass refines away.
   if (!assemble_and_factor(p, 0.0)) return false;
@@ -513,7 +530,7 @@ bool QpSolver::solve_equality_qp(const QpProblem& p, const QpSettings& s) {
         r_max = std::max(r_max, std::abs(r));
       }
     if (!x_.allFinite()) return false;
-    const double pscale = std::max({1.0, norm_h_, inf_norm(Ax_), inf_norm(x_)});
+    const double pscale = primal_scale();
     // Converged well inside the tolerance, or stalled at round-off (the final KKT test decides).
     if (r_max <= 1e-3 * s.tol_feasibility * pscale || (pass > 0 && r_max > 0.5 * r_last)) return true;
     r_last = r_max;
@@ -554,7 +571,7 @@ bool QpSolver::active_set_phase(const QpProblem& p, const QpSettings& s) {
   for (int k = 0; k < s.max_active_set_solves; ++k) {
     ++result_.active_set_solves;
     if (!solve_equality_qp(p, s)) return restore();
-    const double vtol = s.tol_feasibility * std::max({1.0, norm_h_, inf_norm(Ax_), inf_norm(x_)});
+    const double vtol = s.tol_feasibility * primal_scale();
     bool changed = false;
     // One side per row or bound: +1 upper, −1 lower; a wrong-signed multiplier of a pinned pair (lb = ub)
     // moves it to the other side.
@@ -706,15 +723,21 @@ const QpResult& QpSolver::solve(const QpProblem& p, const QpSettings& s, bool wa
   // Sparsity pattern of the rows that take part (the storage is sized once, in resize()).
   {
     // Over every row (the products A·v need them all), counting the rows that take part separately.
+    // Each row's squared norm too (the active-set phase's ρ per row), summed in the non-zeros' order.
     int nnz = 0, nnz_taking_part = 0;
+    double a_max = 0;  // ‖A‖ over the entries, read here anyway
     nz_start_[0] = 0;
     for (int i = 0; i < m_; ++i) {
-      for (int j = 0; j < n_; ++j)
-        if (p.A(i, j) != 0.0) {
-          nz_col_[nnz] = j;
-          nz_val_[nnz] = p.A(i, j);
-          ++nnz;
-        }
+      double a2 = 0;
+      for (int j = 0; j < n_; ++j) {
+        const double a = p.A(i, j);
+        nz_col_[nnz] = j;  // written for every entry, kept for the non-zeros: no branch on the pattern
+        nz_val_[nnz] = a;
+        a2 += a * a;  // + 0 on a zero: the sum is the non-zeros' own
+        a_max = std::max(a_max, std::abs(a));
+        nnz += a != 0.0;
+      }
+      row_norm2_[i] = a2;
       nz_start_[i + 1] = nnz;
       if (std::isfinite(p.ub[i]) || std::isfinite(p.lb[i])) nnz_taking_part += nz_start_[i + 1] - nz_start_[i];
     }
@@ -750,9 +773,9 @@ const QpResult& QpSolver::solve(const QpProblem& p, const QpSettings& s, bool wa
     chain_start_[0] = 0;
     num_chains_ = chains;
     sparse_products_ = m_ > 0 && nnz < s.sparse_row_density * double(m_) * double(n_);
+    norm_A_ = std::max(a_max, max_abs(p.Aeq));
   }
-  norm_A_ = std::max(m_ > 0 ? p.A.lpNorm<Eigen::Infinity>() : 0.0, meq_ > 0 ? p.Aeq.lpNorm<Eigen::Infinity>() : 0.0);
-  norm_H_ = n_ > 0 ? p.H.lpNorm<Eigen::Infinity>() : 0.0;
+  // norm_H_ = max |H_ij|, set by validate().
   norm_f_ = inf_norm(p.f);
 
   result_.warm_started = warm_start && sizes_kept && have_solution_;

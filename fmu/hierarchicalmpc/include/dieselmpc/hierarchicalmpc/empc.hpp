@@ -169,6 +169,7 @@ class Empc {
   // weights (diag((1−a_p)a_pᵈ, (1−a_χ)a_χᵈ, [d = 0])); without the lag G = QB_{j−1−l}. x_free_: the free
   // response of x_j (measured Δx₀ and the lag's own approach to the last targets).
   std::vector<Eigen::Matrix<double, 2, 3>> G_;
+  std::vector<Eigen::Vector3d> lag_weight_;  // W_d's diagonal, d = 0..N−1
   std::vector<Eigen::Vector2d> x_free_;
   Eigen::MatrixXd X_pred_, U_plan_;
   Eigen::VectorXd eps_plan_, empty_;

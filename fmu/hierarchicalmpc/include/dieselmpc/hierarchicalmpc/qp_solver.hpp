@@ -107,6 +107,7 @@ class QpSolver {
   void residuals(const QpProblem& p);
   bool factor(const QpProblem& p, double reg);
   bool assemble_and_factor(const QpProblem& p, double reg);  // M = H + Aᵀ diag(wA_) A + diag(wX_) + reg I
+  double primal_scale() const;
   bool converged(const QpProblem& p, const QpSettings& s, double& pres, double& pscale, double& dres,
                  double& dscale, double& gap) const;
   bool active_set_phase(const QpProblem& p, const QpSettings& s);
@@ -133,6 +134,7 @@ class QpSolver {
   std::vector<int> nz_start_;    // CSR pattern of A, every row i: nz_col_[nz_start_[i] .. nz_start_[i+1])
   std::vector<int> nz_col_;
   std::vector<double> nz_val_;
+  std::vector<double> row_norm2_;  // ‖a_i‖² of every row of A, over its non-zeros
   // Nested row chains for the assembly of Aᵀ W A (see solve()): the rows of chain c are
   // chain_rows_[chain_start_[c] .. chain_start_[c+1]); chain_of_, chain_last_: scratch of the detection.
   std::vector<int> chain_start_, chain_rows_, chain_of_, chain_last_;
