@@ -23,7 +23,16 @@ double limit_step(double t, const Eigen::VectorXd& mask, const Eigen::VectorXd& 
 // In-place Cholesky L Lᵀ of the lower triangle of a column-major n × n matrix, left-looking by columns: each
 // column's update is a run of contiguous axpys (vectorised), four earlier columns at a time. At the MPC sizes (n = 20, 40) Eigen's blocked
 // LLT spent more in blocking and packing than in arithmetic. Fails on a pivot ≤ 0, as Eigen's LLT does.
-bool cholesky_lower_in_place(double* a, int n, double* inv_diag) {
+// Both kernels are also compiled for AVX2 and picked at load time (GCC's target_clones: an ifunc), so the portable
+// FMU runs them four lanes wide where the CPU has it. Bit-identical to the SSE2 build: the same operations per
+// element in the same order, no FMA (the "avx2" clone does not enable it, and ISO C++ mode contracts nothing).
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__linux__)
+#define DMPC_QP_KERNEL __attribute__((target_clones("avx2", "default")))
+#else
+#define DMPC_QP_KERNEL
+#endif
+
+DMPC_QP_KERNEL bool cholesky_lower_in_place(double* a, int n, double* inv_diag) {
   for (int j = 0; j < n; ++j) {
     double* cj = a + static_cast<std::ptrdiff_t>(j) * n;
     int k = 0;
@@ -53,7 +62,7 @@ bool cholesky_lower_in_place(double* a, int n, double* inv_diag) {
 
 // v ← (L Lᵀ)⁻¹ v with L from cholesky_lower_in_place: forward by columns (axpys), backward by dot products
 // down the columns; by the diagonal's reciprocals (a division's latency on every step was a third of it).
-void cholesky_solve_in_place(const double* L, const double* inv_diag, int n, double* v) {
+DMPC_QP_KERNEL void cholesky_solve_in_place(const double* L, const double* inv_diag, int n, double* v) {
   for (int j = 0; j < n; ++j) {
     const double* cj = L + static_cast<std::ptrdiff_t>(j) * n;
     const double vj = v[j] * inv_diag[j];
