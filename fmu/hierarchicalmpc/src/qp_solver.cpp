@@ -25,7 +25,7 @@ double limit_step(double t, const Eigen::VectorXd& mask, const Eigen::VectorXd& 
 // LLT spent more in blocking and packing than in arithmetic. Fails on a pivot ≤ 0, as Eigen's LLT does.
 // Both kernels are also compiled for AVX2 and picked at load time (GCC's target_clones: an ifunc), so the portable
 // FMU runs them four lanes wide where the CPU has it. Bit-identical to the SSE2 build: the same operations per
-// element in the same order, no FMA (the "avx2" clone does not enable it, and ISO C++ mode contracts nothing).
+// element in the same order, and no FMA to contract into (the "avx2" clone does not enable it, nor does x86-64).
 #if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__linux__)
 #define DMPC_QP_KERNEL __attribute__((target_clones("avx2", "default")))
 #else
@@ -144,6 +144,7 @@ void QpSolver::resize(int n, int meq, int m) {
   M_.setZero(n, n);
   WA_.setZero(m, n);
   rows_.assign(static_cast<std::size_t>(m), 0);
+  idle_rows_.assign(static_cast<std::size_t>(m), 0);
   nz_start_.assign(static_cast<std::size_t>(m) + 1, 0);
   chain_start_.assign(static_cast<std::size_t>(m) + 1, 0);
   chain_rows_.assign(static_cast<std::size_t>(m), 0);
@@ -248,7 +249,22 @@ void QpSolver::multiply_A(const QpProblem& p, const Eigen::VectorXd& v, Eigen::V
     out.noalias() = p.A * v;
     return;
   }
-  for (int i = 0; i < m_; ++i) {
+  // The rows taking part chain by chain: a chain's rows are prefixes of its last row (the same columns and
+  // values), so one running sum along the last row gives each row's product at its own length, by the very
+  // operations of its own dot product (bit-identical). The rows without a finite side one by one.
+  for (int c = 0; c < num_chains_; ++c) {
+    const int k0 = chain_start_[c], k1 = chain_start_[c + 1];
+    const int b = nz_start_[chain_rows_[k1 - 1]];
+    double t = 0.0;
+    int q = 0;
+    for (int k = k0; k < k1; ++k) {  // lengths non-decreasing along the chain
+      const int i = chain_rows_[k], len = nz_start_[i + 1] - nz_start_[i];
+      for (; q < len; ++q) t += nz_val_[b + q] * v[nz_col_[b + q]];
+      out[i] = t;
+    }
+  }
+  for (int k = 0; k < num_idle_rows_; ++k) {
+    const int i = idle_rows_[k];
     double t = 0.0;
     for (int q = nz_start_[i]; q < nz_start_[i + 1]; ++q) t += nz_val_[q] * v[nz_col_[q]];
     out[i] = t;
@@ -710,9 +726,11 @@ const QpResult& QpSolver::solve(const QpProblem& p, const QpSettings& s, bool wa
 
   num_ineq_ = 0;
   num_rows_ = 0;
+  num_idle_rows_ = 0;
   norm_h_ = 0;
   for (int i = 0; i < m_; ++i) {
     if (std::isfinite(p.ub[i]) || std::isfinite(p.lb[i])) rows_[num_rows_++] = i;
+    else idle_rows_[num_idle_rows_++] = i;
     mu_mask_[i] = std::isfinite(p.ub[i]) ? 1.0 : 0.0;
     ml_mask_[i] = std::isfinite(p.lb[i]) ? 1.0 : 0.0;
     ubf_[i] = mu_mask_[i] > 0 ? p.ub[i] : 0.0;

@@ -129,6 +129,8 @@ class QpSolver {
   int num_ineq_ = 0;  // number of finite sides
   int num_rows_ = 0;  // rows of A with at least one finite side, listed in rows_
   std::vector<int> rows_;
+  int num_idle_rows_ = 0;  // the other rows (both sides infinite), listed in idle_rows_
+  std::vector<int> idle_rows_;
   bool sparse_rows_ = false;     // accumulate Aᵀ W A over non-zeros (see QpSettings::sparse_row_density)
   bool sparse_products_ = false;  // A·v and Aᵀv over the non-zeros (same density rule, all rows)
   std::vector<int> nz_start_;    // CSR pattern of A, every row i: nz_col_[nz_start_[i] .. nz_start_[i+1])
