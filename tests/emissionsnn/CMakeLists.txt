@@ -39,10 +39,11 @@ set_tests_properties(emissionsnn.PortableObjectCode PROPERTIES SKIP_RETURN_CODE 
 add_test(NAME emissionsnn.TrainerPortableObjectCode
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_portable_isa.sh $<TARGET_FILE:dmpc_train> "dieselmpc_eigen_avx2|8avx2_fma|dieselmpc_eigen_avx512|6avx512")
 set_tests_properties(emissionsnn.TrainerPortableObjectCode PROPERTIES SKIP_RETURN_CODE 77)
-# The whole CLI: AVX only in the dispatched trainer GEMMs and the inference library's dispatched kernel.
+# The whole CLI: AVX only in the dispatched trainer GEMMs, the inference library's dispatched kernel and the
+# QP solver's AVX2 clones of its Cholesky kernels (target_clones, chosen at load time).
 add_test(NAME emissionsnn.CliPortableObjectCode
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_portable_isa.sh $<TARGET_FILE:dieselmpc>
-                 "dieselmpc_eigen_avx2|8avx2_fma|dieselmpc_eigen_avx512|6avx512|dense_avx2_fma|dense_avx512")
+                 "dieselmpc_eigen_avx2|8avx2_fma|dieselmpc_eigen_avx512|6avx512|dense_avx2_fma|dense_avx512|cholesky_[a-z_]*in_place.*avx2")
 set_tests_properties(emissionsnn.CliPortableObjectCode PROPERTIES SKIP_RETURN_CODE 77)
 
 # The EmissionsNN FMU through its C API (dlopen). Links dmpc_train for the trainer's forward pass.
