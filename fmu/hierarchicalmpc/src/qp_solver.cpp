@@ -23,7 +23,16 @@ double limit_step(double t, const Eigen::VectorXd& mask, const Eigen::VectorXd& 
 // In-place Cholesky L Lᵀ of the lower triangle of a column-major n × n matrix, left-looking by columns: each
 // column's update is a run of contiguous axpys (vectorised), four earlier columns at a time. At the MPC sizes (n = 20, 40) Eigen's blocked
 // LLT spent more in blocking and packing than in arithmetic. Fails on a pivot ≤ 0, as Eigen's LLT does.
-bool cholesky_lower_in_place(double* a, int n, double* inv_diag) {
+// Both kernels are also compiled for AVX2 and picked at load time (GCC's target_clones: an ifunc), so the portable
+// FMU runs them four lanes wide where the CPU has it. Bit-identical to the SSE2 build: the same operations per
+// element in the same order, and no FMA to contract into (the "avx2" clone does not enable it, nor does x86-64).
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__linux__)
+#define DMPC_QP_KERNEL __attribute__((target_clones("avx2", "default")))
+#else
+#define DMPC_QP_KERNEL
+#endif
+
+DMPC_QP_KERNEL bool cholesky_lower_in_place(double* a, int n, double* inv_diag) {
   for (int j = 0; j < n; ++j) {
     double* cj = a + static_cast<std::ptrdiff_t>(j) * n;
     int k = 0;
@@ -53,7 +62,7 @@ bool cholesky_lower_in_place(double* a, int n, double* inv_diag) {
 
 // v ← (L Lᵀ)⁻¹ v with L from cholesky_lower_in_place: forward by columns (axpys), backward by dot products
 // down the columns; by the diagonal's reciprocals (a division's latency on every step was a third of it).
-void cholesky_solve_in_place(const double* L, const double* inv_diag, int n, double* v) {
+DMPC_QP_KERNEL void cholesky_solve_in_place(const double* L, const double* inv_diag, int n, double* v) {
   for (int j = 0; j < n; ++j) {
     const double* cj = L + static_cast<std::ptrdiff_t>(j) * n;
     const double vj = v[j] * inv_diag[j];
@@ -75,7 +84,26 @@ void cholesky_solve_in_place(const double* L, const double* inv_diag, int n, dou
   }
 }
 
+// Largest |entry| (the ∞-norm of the entries, as lpNorm<Infinity>), in four lanes: Eigen's reduction ran scalar.
+double max_abs(const Eigen::MatrixXd& m) {
+  const double* a = m.data();
+  const Eigen::Index n = m.size();
+  double t0 = 0, t1 = 0, t2 = 0, t3 = 0;
+  Eigen::Index i = 0;
+  for (; i + 4 <= n; i += 4) {
+    t0 = std::max(t0, std::abs(a[i]));
+    t1 = std::max(t1, std::abs(a[i + 1]));
+    t2 = std::max(t2, std::abs(a[i + 2]));
+    t3 = std::max(t3, std::abs(a[i + 3]));
+  }
+  for (; i < n; ++i) t0 = std::max(t0, std::abs(a[i]));
+  return std::max(std::max(t0, t1), std::max(t2, t3));
+}
+
 bool all_finite(const Eigen::MatrixXd& m, Eigen::Index& r, Eigen::Index& c) {
+  // x·0 is 0 for a finite x and NaN otherwise; the sum runs in SIMD lanes with no early exit (allFinite()
+  // did not vectorise). The scalar scan below only locates the first bad entry.
+  if (std::isfinite((m.array() * 0.0).sum())) return true;
   for (c = 0; c < m.cols(); ++c)
     for (r = 0; r < m.rows(); ++r)
       if (!std::isfinite(m(r, c))) return false;
@@ -116,6 +144,7 @@ void QpSolver::resize(int n, int meq, int m) {
   M_.setZero(n, n);
   WA_.setZero(m, n);
   rows_.assign(static_cast<std::size_t>(m), 0);
+  idle_rows_.assign(static_cast<std::size_t>(m), 0);
   nz_start_.assign(static_cast<std::size_t>(m) + 1, 0);
   chain_start_.assign(static_cast<std::size_t>(m) + 1, 0);
   chain_rows_.assign(static_cast<std::size_t>(m), 0);
@@ -125,6 +154,7 @@ void QpSolver::resize(int n, int meq, int m) {
   chain_vw_.assign(static_cast<std::size_t>(n), 0.0);
   nz_col_.assign(static_cast<std::size_t>(m) * n, 0);
   nz_val_.assign(static_cast<std::size_t>(m) * n, 0.0);
+  row_norm2_.assign(static_cast<std::size_t>(m), 0.0);
   MinvAeqT_.setZero(n, meq);
   S_.setZero(meq, meq);
   // Size the factorisation's storage by factorising an identity: LLT(n) leaves its info member
@@ -184,9 +214,8 @@ bool QpSolver::validate(const QpProblem& p) {
     if (!std::isfinite(p.f[i])) { set_message("f(%ld) = %g is not finite", long(i), p.f[i]); result_.status = QpStatus::InvalidInput; return false; }
   for (Eigen::Index i = 0; i < meq; ++i)
     if (!std::isfinite(p.beq[i])) { set_message("beq(%ld) = %g is not finite", long(i), p.beq[i]); result_.status = QpStatus::InvalidInput; return false; }
-  double hmax = 0;
-  for (Eigen::Index j = 0; j < n; ++j)
-    for (Eigen::Index i = 0; i < n; ++i) hmax = std::max(hmax, std::abs(p.H(i, j)));
+  const double hmax = max_abs(p.H);
+  norm_H_ = hmax;
   for (Eigen::Index j = 0; j < n; ++j)
     for (Eigen::Index i = j + 1; i < n; ++i)
       if (std::abs(p.H(i, j) - p.H(j, i)) > 1e-12 * std::max(1.0, hmax)) {
@@ -220,7 +249,22 @@ void QpSolver::multiply_A(const QpProblem& p, const Eigen::VectorXd& v, Eigen::V
     out.noalias() = p.A * v;
     return;
   }
-  for (int i = 0; i < m_; ++i) {
+  // The rows taking part chain by chain: a chain's rows are prefixes of its last row (the same columns and
+  // values), so one running sum along the last row gives each row's product at its own length, by the very
+  // operations of its own dot product (bit-identical). The rows without a finite side one by one.
+  for (int c = 0; c < num_chains_; ++c) {
+    const int k0 = chain_start_[c], k1 = chain_start_[c + 1];
+    const int b = nz_start_[chain_rows_[k1 - 1]];
+    double t = 0.0;
+    int q = 0;
+    for (int k = k0; k < k1; ++k) {  // lengths non-decreasing along the chain
+      const int i = chain_rows_[k], len = nz_start_[i + 1] - nz_start_[i];
+      for (; q < len; ++q) t += nz_val_[b + q] * v[nz_col_[b + q]];
+      out[i] = t;
+    }
+  }
+  for (int k = 0; k < num_idle_rows_; ++k) {
+    const int i = idle_rows_[k];
     double t = 0.0;
     for (int q = nz_start_[i]; q < nz_start_[i + 1]; ++q) t += nz_val_[q] * v[nz_col_[q]];
     out[i] = t;
@@ -453,6 +497,9 @@ void QpSolver::warm_point(const QpProblem& p) {
   }
 }
 
+// The scale of the primal residuals at the current point: max(1, ‖h‖, ‖Ax‖, ‖x‖) (Ax_ must be current).
+double QpSolver::primal_scale() const { return std::max({1.0, norm_h_, inf_norm(Ax_), inf_norm(x_)}); }
+
 // The termination test of the interior-point iterates (docs/hierarchicalmpc.md, section 1), on the residuals of
 // the current point (residuals() must have been called).
 bool QpSolver::converged(const QpProblem& p, const QpSettings& s, double& pres, double& pscale, double& dres,
@@ -460,7 +507,7 @@ bool QpSolver::converged(const QpProblem& p, const QpSettings& s, double& pres, 
   gap = su_.dot(zu_) + sl_.dot(zl_) + sxu_.dot(zxu_) + sxl_.dot(zxl_);
   const double pobj = 0.5 * x_.dot(Hx_) + p.f.dot(x_);
   pres = std::max({inf_norm(req_), inf_norm(ru_), inf_norm(rl_), inf_norm(rxu_), inf_norm(rxl_)});
-  pscale = std::max({1.0, norm_h_, inf_norm(Ax_), inf_norm(x_)});
+  pscale = primal_scale();
   double gtz = 0;  // ‖Aeqᵀy + Aᵀλ + μ‖ = ‖rd − Hx − f‖
   for (int i = 0; i < n_; ++i) gtz = std::max(gtz, std::abs(rd_[i] - Hx_[i] - p.f[i]));
   dscale = std::max({1.0, norm_f_, inf_norm(Hx_), gtz});
@@ -480,12 +527,7 @@ bool QpSolver::solve_equality_qp(const QpProblem& p, const QpSettings& s) {
   // ρ per working row, relative to H and that row's own scale (one ρ for rows of very different norms left
   // the small ones contracting slowly): M = H + Cᵀ diag(ρ) C, λᵢ ← λᵢ + ρᵢ(cᵢx − dᵢ).
   const double rho_H = 1e3 * std::max(1.0, norm_H_);
-  for (int i = 0; i < m_; ++i) {
-    double a2 = 0;
-    if (act_row_[i] != 0)
-      for (int q = nz_start_[i]; q < nz_start_[i + 1]; ++q) a2 += nz_val_[q] * nz_val_[q];
-    wA_[i] = act_row_[i] != 0 && a2 > 0 ? rho_H / a2 : 0.0;
-  }
+  for (int i = 0; i < m_; ++i) wA_[i] = act_row_[i] != 0 && row_norm2_[i] > 0 ? rho_H / row_norm2_[i] : 0.0;
   for (int i = 0; i < n_; ++i) wX_[i] = act_x_[i] != 0 ? rho_H : 0.0;
   // No regularisation: δI would stay in the solution's stationarity (δ‖x‖), which no pass refines away.
   if (!assemble_and_factor(p, 0.0)) return false;
@@ -513,7 +555,7 @@ bool QpSolver::solve_equality_qp(const QpProblem& p, const QpSettings& s) {
         r_max = std::max(r_max, std::abs(r));
       }
     if (!x_.allFinite()) return false;
-    const double pscale = std::max({1.0, norm_h_, inf_norm(Ax_), inf_norm(x_)});
+    const double pscale = primal_scale();
     // Converged well inside the tolerance, or stalled at round-off (the final KKT test decides).
     if (r_max <= 1e-3 * s.tol_feasibility * pscale || (pass > 0 && r_max > 0.5 * r_last)) return true;
     r_last = r_max;
@@ -554,7 +596,7 @@ bool QpSolver::active_set_phase(const QpProblem& p, const QpSettings& s) {
   for (int k = 0; k < s.max_active_set_solves; ++k) {
     ++result_.active_set_solves;
     if (!solve_equality_qp(p, s)) return restore();
-    const double vtol = s.tol_feasibility * std::max({1.0, norm_h_, inf_norm(Ax_), inf_norm(x_)});
+    const double vtol = s.tol_feasibility * primal_scale();
     bool changed = false;
     // One side per row or bound: +1 upper, −1 lower; a wrong-signed multiplier of a pinned pair (lb = ub)
     // moves it to the other side.
@@ -684,9 +726,11 @@ const QpResult& QpSolver::solve(const QpProblem& p, const QpSettings& s, bool wa
 
   num_ineq_ = 0;
   num_rows_ = 0;
+  num_idle_rows_ = 0;
   norm_h_ = 0;
   for (int i = 0; i < m_; ++i) {
     if (std::isfinite(p.ub[i]) || std::isfinite(p.lb[i])) rows_[num_rows_++] = i;
+    else idle_rows_[num_idle_rows_++] = i;
     mu_mask_[i] = std::isfinite(p.ub[i]) ? 1.0 : 0.0;
     ml_mask_[i] = std::isfinite(p.lb[i]) ? 1.0 : 0.0;
     ubf_[i] = mu_mask_[i] > 0 ? p.ub[i] : 0.0;
@@ -706,15 +750,21 @@ const QpResult& QpSolver::solve(const QpProblem& p, const QpSettings& s, bool wa
   // Sparsity pattern of the rows that take part (the storage is sized once, in resize()).
   {
     // Over every row (the products A·v need them all), counting the rows that take part separately.
+    // Each row's squared norm too (the active-set phase's ρ per row), summed in the non-zeros' order.
     int nnz = 0, nnz_taking_part = 0;
+    double a_max = 0;  // ‖A‖ over the entries, read here anyway
     nz_start_[0] = 0;
     for (int i = 0; i < m_; ++i) {
-      for (int j = 0; j < n_; ++j)
-        if (p.A(i, j) != 0.0) {
-          nz_col_[nnz] = j;
-          nz_val_[nnz] = p.A(i, j);
-          ++nnz;
-        }
+      double a2 = 0;
+      for (int j = 0; j < n_; ++j) {
+        const double a = p.A(i, j);
+        nz_col_[nnz] = j;  // written for every entry, kept for the non-zeros: no branch on the pattern
+        nz_val_[nnz] = a;
+        a2 += a * a;  // + 0 on a zero: the sum is the non-zeros' own
+        a_max = std::max(a_max, std::abs(a));
+        nnz += a != 0.0;
+      }
+      row_norm2_[i] = a2;
       nz_start_[i + 1] = nnz;
       if (std::isfinite(p.ub[i]) || std::isfinite(p.lb[i])) nnz_taking_part += nz_start_[i + 1] - nz_start_[i];
     }
@@ -750,9 +800,9 @@ const QpResult& QpSolver::solve(const QpProblem& p, const QpSettings& s, bool wa
     chain_start_[0] = 0;
     num_chains_ = chains;
     sparse_products_ = m_ > 0 && nnz < s.sparse_row_density * double(m_) * double(n_);
+    norm_A_ = std::max(a_max, max_abs(p.Aeq));
   }
-  norm_A_ = std::max(m_ > 0 ? p.A.lpNorm<Eigen::Infinity>() : 0.0, meq_ > 0 ? p.Aeq.lpNorm<Eigen::Infinity>() : 0.0);
-  norm_H_ = n_ > 0 ? p.H.lpNorm<Eigen::Infinity>() : 0.0;
+  // norm_H_ = max |H_ij|, set by validate().
   norm_f_ = inf_norm(p.f);
 
   result_.warm_started = warm_start && sizes_kept && have_solution_;
