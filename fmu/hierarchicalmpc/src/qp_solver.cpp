@@ -526,7 +526,8 @@ bool QpSolver::converged(const QpProblem& p, const QpSettings& s, double& pres, 
 bool QpSolver::solve_equality_qp(const QpProblem& p, const QpSettings& s) {
   // ρ per working row, relative to H and that row's own scale (one ρ for rows of very different norms left
   // the small ones contracting slowly): M = H + Cᵀ diag(ρ) C, λᵢ ← λᵢ + ρᵢ(cᵢx − dᵢ).
-  const double rho_H = 1e3 * std::max(1.0, norm_H_);
+  // 10⁵ (was 10³): each pass contracts λ about 100× more, so fewer passes; the passes refine round-off away.
+  const double rho_H = 1e5 * std::max(1.0, norm_H_);
   for (int i = 0; i < m_; ++i) wA_[i] = act_row_[i] != 0 && row_norm2_[i] > 0 ? rho_H / row_norm2_[i] : 0.0;
   for (int i = 0; i < n_; ++i) wX_[i] = act_x_[i] != 0 ? rho_H : 0.0;
   // No regularisation: δI would stay in the solution's stationarity (δ‖x‖), which no pass refines away.
