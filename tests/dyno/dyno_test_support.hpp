@@ -22,6 +22,17 @@ inline const dieselmpc::dyno::TestCell& cell() {
   return c;
 }
 
+// The cell with the controller in the loop (closed-loop segments), on the built FMUs.
+inline const dieselmpc::dyno::TestCell& closed_loop_cell() {
+  static const dieselmpc::dyno::TestCell c([] {
+    dieselmpc::dyno::CellConfig cfg;
+    cfg.system_file = DMPC_TEST_RESOURCES_DIR "/dyno/test_cell_closed_loop.ssd";
+    cfg.fmu_dir = DMPC_TEST_FMU_DIR;
+    return cfg;
+  }());
+  return c;
+}
+
 class Scratch {
 public:
   Scratch() {

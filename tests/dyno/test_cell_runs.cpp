@@ -3,7 +3,9 @@
 // the data; failures named by point.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <stdexcept>
 #include <vector>
 
 #include "dieselmpc/test_paths.hpp"
@@ -285,4 +287,58 @@ TEST(DynoTransient, FailureNamesTimeAndEvent) {
     EXPECT_NE(m.find("during '"), std::string::npos) << m;
   }
   (void)rows;
+}
+
+// The closed-loop segments: one per shipped tuning, in name order, one sample period after each other; the
+// controller's tuning is what the segment sets (two tunings on the same drive program give different actuator
+// trajectories, the same tuning the same numbers), and the open-loop cell's commands are not used.
+TEST(DynoTransient, ClosedLoopSegmentsRunEachTuningWithTheControllerInTheLoop) {
+  const auto segs = closed_loop_segments(DMPC_TEST_RESOURCES_DIR "/hierarchicalmpc", 1, 20, 4);
+  ASSERT_EQ(segs.size(), 5u);
+  const char* names[] = {"baseline", "empc_a", "empc_b", "empc_c", "empc_d"};
+  for (std::size_t k = 0; k < segs.size(); ++k) {
+    EXPECT_EQ(segs[k].tuning, names[k]);
+    EXPECT_NEAR(segs[k].start_s, 20.1 + 4.1 * static_cast<double>(k), 1e-9);
+    EXPECT_FALSE(segs[k].options.actuator_moves);
+    if (k > 0) {
+      EXPECT_NE(segs[k].options.seed, segs[0].options.seed);
+      EXPECT_NE(segs[k].noise_seed, segs[0].noise_seed);
+    }
+  }
+  bool names_empc_enabled = false;
+  for (const auto& [name, value] : segs[2].parameters) names_empc_enabled = names_empc_enabled || name == "mpc.empc_enabled";
+  EXPECT_TRUE(names_empc_enabled);
+  EXPECT_FALSE(dyno_test::closed_loop_cell().actuator_commands());
+  EXPECT_TRUE(cell().actuator_commands());
+
+  const SensorSettings sensors;
+  std::size_t egr = 0, fuel = 0;
+  for (std::size_t i = 0; i < sensors.channels.size(); ++i) {
+    if (sensors.channels[i].source == "plant.u_egr_eff") egr = i;
+    if (sensors.channels[i].source == "plant.w_inj_used") fuel = i;
+  }
+  ASSERT_NE(egr, fuel);
+  const TransientProgram drive(provisional_envelope(), segs[0].options);
+  auto run = [&](const ClosedLoopSegment& sg) {
+    TransientSettings ts;
+    ts.time_offset_s = sg.start_s;
+    ts.parameters = sg.parameters;
+    std::vector<TransientSample> v;
+    run_transient(dyno_test::closed_loop_cell(), drive, sensors, ts, sg.noise_seed, [&](const TransientSample& x) { v.push_back(x); });
+    return v;
+  };
+  const auto base = run(segs[0]), again = run(segs[0]), empc_b = run(segs[2]);
+  ASSERT_EQ(base.size(), 41u);
+  ASSERT_EQ(empc_b.size(), 41u);
+  EXPECT_NEAR(base.front().t_s, 20.1, 1e-9);
+  EXPECT_NEAR(base.back().t_s, 24.1, 1e-9);
+  double d_egr = 0, d_fuel = 0;
+  for (std::size_t i = 0; i < base.size(); ++i) {
+    EXPECT_EQ(base[i].reading.measured, again[i].reading.measured) << "t = " << base[i].t_s;
+    d_egr = std::max(d_egr, std::fabs(base[i].raw[egr] - empc_b[i].raw[egr]));
+    d_fuel = std::max(d_fuel, std::fabs(base[i].raw[fuel] - empc_b[i].raw[fuel]));
+  }
+  EXPECT_GT(d_egr + d_fuel, 1.0) << "EMPC-B's tuning moves the actuators or the fuel differently from the baseline's";
+
+  EXPECT_THROW(closed_loop_segments(DMPC_TEST_RESOURCES_DIR "/dyno", 1, 20, 4), std::runtime_error);
 }

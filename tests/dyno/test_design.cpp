@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <set>
+#include <stdexcept>
 
 #include "dieselmpc/dyno/design.hpp"
 #include "dieselmpc/dyno/envelope.hpp"
@@ -207,4 +208,59 @@ TEST(DynoDesign, TransientProgramIsAFunctionOfTheSeed) {
   }
   EXPECT_EQ(diff12, 0.0);
   EXPECT_GT(diff13, 20.0);
+}
+
+// The FTP runs at the envelope's top speed (2000 rpm) for 6 % of its time; uniform speed targets left the data
+// below 1942 rpm. A quarter of the speed ramps go to the top speed.
+TEST(DynoDesign, TransientProgramHoldsTheTopSpeed) {
+  const Envelope env = provisional_envelope();
+  TransientOptions o;
+  o.seed = 3;
+  o.duration_s = 2400;
+  auto time_at_top = [&](const TransientOptions& opt) {
+    const TransientProgram prog(env, opt);
+    double t_top_s = 0;
+    for (double t = 0; t <= opt.duration_s; t += 0.01) t_top_s += prog.command(t).N_e_rpm >= env.N_e_max_rpm - 1e-9 ? 0.01 : 0;
+    return t_top_s;
+  };
+  EXPECT_GT(time_at_top(o), 0.03 * o.duration_s);
+  o.top_speed_share = 0;  // the former program: the top speed only by chance
+  EXPECT_LT(time_at_top(o), 0.01 * o.duration_s);
+}
+
+// The closed-loop segments' drive program: the dyno sets speed and fuel demand only (the controller moves the
+// actuators), with every other kind of event and the shorter holds asked for, inside the envelope.
+TEST(DynoDesign, DriveProgramWithoutActuatorMovesKeepsTheOtherEvents) {
+  const Envelope env = provisional_envelope();
+  TransientOptions o;
+  o.seed = 4;
+  o.duration_s = 600;
+  o.actuator_moves = false;
+  o.hold_min_s = 1;
+  o.hold_max_s = 6;
+  const TransientProgram prog(env, o);
+  int tipin = 0, tipout = 0, ramp = 0, act = 0, idle = 0;
+  for (const auto& e : prog.events()) {
+    idle += e.what.rfind("to idle", 0) == 0;
+    tipin += e.what.rfind("tip-in", 0) == 0;
+    tipout += e.what.rfind("tip-out", 0) == 0;
+    ramp += e.what.rfind("speed ramp", 0) == 0;
+    act += e.what.rfind("actuator", 0) == 0;
+  }
+  EXPECT_EQ(act, 0);
+  EXPECT_GT(tipin, 20);
+  EXPECT_GT(tipout, 15);
+  EXPECT_GT(ramp, 15);
+  EXPECT_GT(idle, 8);
+  // Holds of 1-6 s plus ramps: more events than the open-loop program's 2-12 s holds give in the same time.
+  EXPECT_GT(prog.events().size(), 600 / 6.5);
+  for (double t = 0; t <= o.duration_s; t += 0.01) {
+    const Command c = prog.command(t);
+    ASSERT_GE(c.N_e_rpm, env.N_e_min_rpm - 1e-9);
+    ASSERT_LE(c.N_e_rpm, env.N_e_max_rpm + 1e-9);
+    ASSERT_LE(c.w_inj_mg, env.fuel_max_mg(c.N_e_rpm) + 1e-9);
+    ASSERT_GE(c.w_inj_mg, env.w_inj_overrun_mg - 1e-9);
+  }
+  o.hold_min_s = 0;
+  EXPECT_THROW(TransientProgram(env, o), std::invalid_argument);
 }

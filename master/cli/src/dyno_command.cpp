@@ -12,13 +12,18 @@ The virtual test cell: the plant and emissions FMUs run through the master with 
   steady_state.csv  idle, motoring and speed-load sites up to the full-load curve, at each the baseline
                     EGR/VGT and eight moves around it; each point ramped to, held until stable, averaged
   transient.csv     a seeded random program of tip-ins, tip-outs, speed ramps and actuator moves, 10 Hz,
-                    the analysers time-aligned to the engine signals
+                    the analysers time-aligned to the engine signals (then the --closed-loop segments)
 
 options:
   --out DIR              output folder [resources/dyno]
   --seed N               seed of the transient program and of every sensor's noise [1]
   --points N             steady-state points [306]
   --duration S           transient duration in s; samples = 10 S + 1 [1200]
+  --closed-loop S        append to transient.csv, per controller tuning, S s of a drive program (speed and
+                         fuel demand; tip-ins, tip-outs, speed ramps, idle) with the controller setting the
+                         actuators and the fuel in the closed-loop cell [0: none]
+  --closed-loop-system FILE.ssd  the cell with the controller [resources/dyno/test_cell_closed_loop.ssd]
+  --tunings DIR          the controller tunings, one segment per DIR/*.ssv in name order [resources/hierarchicalmpc]
   --only steady|transient  run one dataset only
   --threads N            steady-state sites run in parallel [2]
   --system FILE.ssd      test-cell system [resources/dyno/test_cell.ssd of the source tree]
@@ -45,6 +50,9 @@ Command dyno_command(CLI::App& root) {
   count(*app, "--points", o->points);
   number(*app, "--duration", o->duration_s);
   count(*app, "--threads", o->threads);
+  number(*app, "--closed-loop", o->closed_loop_s);
+  path(*app, "--closed-loop-system", o->closed_loop_system_file);
+  path(*app, "--tunings", o->tuning_dir);
   value(*app, "--only", [o](const std::string& s) {
     if (s != "steady" && s != "transient") throw UsageError("--only " + s + ": use steady or transient");
     o->only = s;

@@ -1,10 +1,15 @@
 #include "dieselmpc/dyno/command.hpp"
 
+#include <algorithm>
 #include <chrono>
+#include <cstdint>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <memory>
 #include <string>
+#include <utility>
+#include <vector>
 #include <unistd.h>
 
 #include "dieselmpc/common/usage_error.hpp"
@@ -36,6 +41,8 @@ std::string fmt(const char* f, double v) {
 std::filesystem::path default_system_file() { return datadir::resources_dir() / "dyno/test_cell.ssd"; }
 std::filesystem::path default_fmu_dir() { return datadir::fmu_dir(); }
 std::filesystem::path default_calibration_dir() { return datadir::resources_dir() / "calibration"; }
+std::filesystem::path default_closed_loop_system_file() { return datadir::resources_dir() / "dyno/test_cell_closed_loop.ssd"; }
+std::filesystem::path default_tuning_dir() { return datadir::resources_dir() / "hierarchicalmpc"; }
 
 int run(const DynoOptions& o) {
   const fs::path &out = o.out, &system_file = o.system_file, &fmu_dir = o.fmu_dir, &calib_dir = o.calibration_dir;
@@ -49,6 +56,7 @@ int run(const DynoOptions& o) {
   if (points == 0) throw UsageError("--points must be at least 1");
   if (!(duration >= 0.1)) throw UsageError("--duration must be at least 0.1 s");
   if (threads == 0) throw UsageError("--threads must be at least 1");
+  if (!(o.closed_loop_s >= 0)) throw UsageError("--closed-loop must be 0 (none) or a duration in s");
   if (ss.settle_max_s < ss.settle_min_s) throw UsageError("--settle-max must not be below --settle-min");
   if (!(ss.average_s > 0)) throw UsageError("--average must be positive");
   ss.threads = static_cast<unsigned>(threads);
@@ -149,7 +157,23 @@ int run(const DynoOptions& o) {
     topt.duration_s = duration;
     topt.seed = seed;
     const TransientProgram program(env, topt);
-    FileHeader h = header("transient dataset, " + fmt("%g", duration) + " s at 10 Hz");
+    // The closed-loop segments: one drive program per tuning, each with its own seeds, the controller in the loop.
+    std::vector<ClosedLoopSegment> segments;
+    std::unique_ptr<TestCell> cl_cell;
+    if (o.closed_loop_s > 0) {
+      segments = closed_loop_segments(o.tuning_dir, seed, duration, o.closed_loop_s);
+      CellConfig ccl = cc;
+      ccl.system_file = o.closed_loop_system_file;
+      cl_cell = std::make_unique<TestCell>(ccl);
+      if (cl_cell->actuator_commands())
+        throw UsageError("--closed-loop-system " + o.closed_loop_system_file.string() +
+                         ": the system takes EGR/VGT commands (u_egr, u_vgt inputs); the closed-loop cell's controller sets them");
+    }
+    const double total_s = duration + static_cast<double>(segments.size()) * (o.closed_loop_s + 0.1);
+    FileHeader h = header("transient dataset, " + fmt("%g", duration) + " s at 10 Hz" +
+                          (segments.empty() ? std::string()
+                                            : " and " + std::to_string(segments.size()) + " closed-loop segments of " +
+                                                  fmt("%g", o.closed_loop_s) + " s"));
     h.lines.push_back("program: seeded random sequence (seed above) of " + std::to_string(program.events().size()) +
                       " events: tip-ins (+25..80 % of the room to full load or to full load, in 0.1-1 s), tip-outs "
                       "(-25..80 % or to overrun), speed ramps (50-300 rpm/s, N_e " + fmt("%.0f", env.N_e_min_rpm) + "-" +
@@ -160,6 +184,18 @@ int run(const DynoOptions& o) {
                       " stepped to an end stop, else with probability " + fmt("%g", topt.wide_move_share) +
                       " to a position anywhere in EGR " + fmt("%g", env.u_egr_min_pct) + "-" + fmt("%g", env.u_egr_max_pct) +
                       " %, VGT " + fmt("%g", env.u_vgt_min_pct) + "-" + fmt("%g", env.u_vgt_max_pct) + " %); holds 2-12 s");
+    if (!segments.empty()) {
+      std::string l = "closed loop: from t = " + fmt("%g", duration + 0.1) + " s, " + std::to_string(segments.size()) +
+                      " segments of " + fmt("%g", o.closed_loop_s) + " s in " +
+                      fs::proximate(o.closed_loop_system_file).lexically_normal().string() + " (" + cl_cell->describe() +
+                      "), the controller mpc setting u_egr, u_vgt and w_inj from the dyno's speed and fuel demand, with "
+                      "the tunings";
+      for (const auto& sg : segments) l += " " + sg.tuning;
+      l += " (" + fs::proximate(o.tuning_dir).lexically_normal().string() +
+           ") in turn; each a drive program of tip-ins, tip-outs, speed ramps and idle (as above, no actuator moves; "
+           "seeds derived from the seed above), started at its first command's steady state";
+      h.lines.push_back(l);
+    }
     TransientSettings tset;
     tset.time_align = align;
     h.lines.push_back("procedure: commands at every " + fmt("%g", cc.step_s) + " s communication step, channels sampled at " +
@@ -178,14 +214,24 @@ int run(const DynoOptions& o) {
     say("dyno: transient, " + fmt("%g", duration) + " s, " + std::to_string(program.events().size()) + " events");
     double next_report = 0;
     try {
-      run_transient(cell, program, sensors, tset, seed, [&](const TransientSample& x) {
+      auto sink = [&](const TransientSample& x) {
         w.write(x);
         if (wt) wt->write(x);
         if (!quiet && tty && x.t_s >= next_report) {
-          std::cerr << "transient " << fmt("%.0f", x.t_s) << " / " << fmt("%g", duration) << " s\r" << std::flush;
+          std::cerr << "transient " << fmt("%.0f", x.t_s) << " / " << fmt("%g", total_s) << " s\r" << std::flush;
           next_report += 30;
         }
-      });
+      };
+      run_transient(cell, program, sensors, tset, seed, sink);
+      for (const auto& sg : segments) {
+        const TransientProgram drive(env, sg.options);
+        TransientSettings cs = tset;
+        cs.time_offset_s = sg.start_s;
+        cs.parameters = sg.parameters;
+        say("dyno: closed loop, tuning " + sg.tuning + ", " + fmt("%g", o.closed_loop_s) + " s from t = " +
+            fmt("%g", sg.start_s) + " s, " + std::to_string(drive.events().size()) + " events");
+        run_transient(*cl_cell, drive, sensors, cs, sg.noise_seed, sink);
+      }
     } catch (const std::exception& e) {
       std::cerr << "dyno: " << e.what() << "\ndyno: " << (out / "transient.csv").string() << " keeps the " << w.rows()
                 << " samples before the failure\n";

@@ -138,6 +138,8 @@ void TransientProgram::add(double t, double N, double r, double de, double dv) {
 
 TransientProgram::TransientProgram(const Envelope& env, const TransientOptions& opt) : env_(env), opt_(opt) {
   if (!(opt.duration_s > 0)) throw std::invalid_argument("transient program: duration must be positive");
+  if (!(opt.hold_min_s > 0 && opt.hold_max_s >= opt.hold_min_s))
+    throw std::invalid_argument("transient program: need 0 < hold_min_s <= hold_max_s");
   Uniform u(derive_seed(opt.seed, 0x7472616e73ULL));
   const double n_lo = env.N_e_min_rpm, n_hi = env.N_e_max_rpm;
   double N = u.in(n_lo + 0.2 * (n_hi - n_lo), n_lo + 0.6 * (n_hi - n_lo));
@@ -162,7 +164,8 @@ TransientProgram::TransientProgram(const Envelope& env, const TransientOptions& 
     return u.in(-span, span);
   };
   while (t < opt.duration_s) {
-    const double pick = u.next();
+    const double non_actuator = opt.tip_in_share + opt.tip_out_share + opt.speed_ramp_share + opt.idle_share;
+    const double pick = opt.actuator_moves ? u.next() : u.next() * non_actuator;
     std::string what;
     double ramp = 0;
     // Load steps are fractions of the room left (up to full load, down to zero load), with a quarter of the
@@ -194,6 +197,7 @@ TransientProgram::TransientProgram(const Envelope& env, const TransientOptions& 
              " / VGT " + fmt("%+.1f", dv) + " %-points from the baseline";
     } else if (pick < opt.tip_in_share + opt.tip_out_share + opt.speed_ramp_share) {  // speed ramp at a dyno rate, load kept or changed on the way
       double to = N;
+      if (u.next() < opt.top_speed_share && n_hi - N >= 150) to = n_hi;
       while (std::fabs(to - N) < 150) to = u.in(n_lo, n_hi);
       const double rate = u.in(50, 300);
       ramp = std::fabs(to - N) / rate;
@@ -210,7 +214,7 @@ TransientProgram::TransientProgram(const Envelope& env, const TransientOptions& 
       what = "actuator move to EGR " + fmt("%+.1f", de) + " / VGT " + fmt("%+.1f", dv) + " %-points from the baseline" +
              (end_stop ? " (end stop, step)" : "");
     }
-    const double hold = u.in(2.0, 12.0);
+    const double hold = u.in(opt.hold_min_s, opt.hold_max_s);
     if (t >= opt.duration_s) break;
     events_.push_back({t, what});
     add(t + ramp, N, r, de, dv);

@@ -1,4 +1,5 @@
 #include "dieselmpc/dyno/procedures.hpp"
+#include "dieselmpc/system/ssp.hpp"
 #include "dieselmpc/text/number.hpp"
 #include "dieselmpc/signals/signals.hpp"
 
@@ -285,6 +286,7 @@ void run_transient(const TestCell& cell, const TransientProgram& program, const 
         y.reading.measured[c] = taken[shift[c]].reading.measured[c];
         y.reading.clean[c] = taken[shift[c]].reading.clean[c];
       }
+      y.t_s += s.time_offset_s;
       sink(y);
       ++emitted;
     }
@@ -292,7 +294,7 @@ void run_transient(const TestCell& cell, const TransientProgram& program, const 
   };
   double t = 0;
   try {
-    CellRun run(cell, program.command(0.0), static_cast<double>(n_run) * h, sources);
+    CellRun run(cell, program.command(0.0), static_cast<double>(n_run) * h, sources, s.parameters);
     MeasurementChain chain(sensors, derive_seed(seed, kTransientStream));
     auto feed = [&](bool init) {
       const auto& v = run.values();
@@ -312,9 +314,42 @@ void run_transient(const TestCell& cell, const TransientProgram& program, const 
     }
     run.finish();
   } catch (const std::exception& e) {
-    throw std::runtime_error("transient: failed at t = " + text::fixed(t, 2) + " s, during '" + program.event_at(t).what +
+    throw std::runtime_error("transient: failed at t = " + text::fixed(t + s.time_offset_s, 2) + " s, during '" + program.event_at(t).what +
                              "': " + e.what());
   }
+}
+
+std::vector<ClosedLoopSegment> closed_loop_segments(const std::filesystem::path& tuning_dir, std::uint64_t seed,
+                                                    double open_loop_s, double segment_s, double sample_hz) {
+  // Seed streams of the segments (program and noise), independent of the open-loop program's.
+  constexpr std::uint64_t kProgramStream = 0x636c70726f67ULL, kNoiseStream = 0x636c6e6f6973ULL;
+  // Shorter holds than the open-loop program's: the cycles' fuel demand changes every second or two, and the
+  // closed loop's boost-deficit states (p_im far below its target) follow each change.
+  constexpr double kClosedLoopHoldMin_s = 1, kClosedLoopHoldMax_s = 6;
+  std::vector<std::filesystem::path> files;
+  std::error_code ec;
+  for (const auto& e : std::filesystem::directory_iterator(tuning_dir, ec))
+    if (e.is_regular_file() && e.path().extension() == ".ssv") files.push_back(e.path());
+  if (ec || files.empty())
+    throw std::runtime_error(tuning_dir.string() + ": no controller tunings (*.ssv) for the closed-loop segments");
+  std::sort(files.begin(), files.end());
+  std::vector<ClosedLoopSegment> v;
+  double start = open_loop_s + 1.0 / sample_hz;
+  for (std::size_t k = 0; k < files.size(); ++k) {
+    ClosedLoopSegment sg;
+    sg.tuning = files[k].stem().string();
+    for (const auto& p : master::parse_ssv(files[k])) sg.parameters.emplace_back("mpc." + p.name, p.value);
+    sg.options.duration_s = segment_s;
+    sg.options.seed = derive_seed(seed, kProgramStream, k);
+    sg.options.actuator_moves = false;
+    sg.options.hold_min_s = kClosedLoopHoldMin_s;
+    sg.options.hold_max_s = kClosedLoopHoldMax_s;
+    sg.noise_seed = derive_seed(seed, kNoiseStream, k);
+    sg.start_s = start;
+    start += segment_s + 1.0 / sample_hz;
+    v.push_back(std::move(sg));
+  }
+  return v;
 }
 
 }  // namespace dieselmpc::dyno

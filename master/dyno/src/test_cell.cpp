@@ -27,13 +27,22 @@ master::System load(const CellConfig& cfg) {
 }  // namespace
 
 TestCell::TestCell(const CellConfig& cfg) : cfg_(cfg), sys_(load(cfg)) {
-  for (const char* in : {signals::N_e, signals::w_inj, signals::u_egr, signals::u_vgt}) {
-    bool found = false;
-    for (const auto& p : sys_.inputs()) found = found || p.name == in;
-    if (!found)
+  auto has = [&](const char* in) {
+    for (const auto& p : sys_.inputs())
+      if (p.name == in) return true;
+    return false;
+  };
+  for (const char* in : {signals::N_e, signals::w_inj})
+    if (!has(in))
       throw master::SystemError(cfg.system_file.string() + ": the test-cell system needs an input connector '" + in +
-                                "' (dyno speed, fuel demand, EGR and VGT commands)");
-  }
+                                "' (dyno speed, fuel demand, and EGR and VGT commands unless a controller sets them)");
+  // Both actuator commands are the cell's, or neither is (a controller in the system sets them).
+  actuator_commands_ = has(signals::u_egr);
+  if (actuator_commands_ != has(signals::u_vgt))
+    throw master::SystemError(cfg.system_file.string() + ": the test-cell system has an input connector '" +
+                              (actuator_commands_ ? signals::u_egr : signals::u_vgt) + "' but not '" +
+                              (actuator_commands_ ? signals::u_vgt : signals::u_egr) +
+                              "' (both actuator commands come from the cell, or both from a controller in the system)");
 }
 
 std::string TestCell::describe() const {
@@ -49,7 +58,8 @@ std::string TestCell::describe() const {
   return s;
 }
 
-CellRun::CellRun(const TestCell& cell, const Command& initial, double stop_s, const std::vector<std::string>& signals)
+CellRun::CellRun(const TestCell& cell, const Command& initial, double stop_s, const std::vector<std::string>& signals,
+                 const std::vector<std::pair<std::string, std::string>>& parameters)
     : cmd_(std::make_shared<Command>(initial)) {
   master::ExecutionOptions o;
   o.start = 0.0;
@@ -70,8 +80,11 @@ CellRun::CellRun(const TestCell& cell, const Command& initial, double stop_s, co
   auto c = cmd_;
   exe_->set_input(signals::N_e, std::function<double(double)>([c](double) { return c->N_e_rpm; }));
   exe_->set_input(signals::w_inj, std::function<double(double)>([c](double) { return c->w_inj_mg; }));
-  exe_->set_input(signals::u_egr, std::function<double(double)>([c](double) { return c->u_egr_pct; }));
-  exe_->set_input(signals::u_vgt, std::function<double(double)>([c](double) { return c->u_vgt_pct; }));
+  if (cell.actuator_commands()) {
+    exe_->set_input(signals::u_egr, std::function<double(double)>([c](double) { return c->u_egr_pct; }));
+    exe_->set_input(signals::u_vgt, std::function<double(double)>([c](double) { return c->u_vgt_pct; }));
+  }
+  for (const auto& [name, value] : parameters) exe_->set_parameter(name, value);
   for (const auto& s : signals) idx_.push_back(exe_->add_signal(s));
   values_.resize(idx_.size());
   exe_->initialize();

@@ -13,6 +13,8 @@ namespace dieselmpc::dyno {
 std::filesystem::path default_system_file();
 std::filesystem::path default_fmu_dir();
 std::filesystem::path default_calibration_dir();
+std::filesystem::path default_closed_loop_system_file();
+std::filesystem::path default_tuning_dir();
 
 struct DynoOptions {
   std::filesystem::path out = "resources/dyno";
@@ -20,6 +22,11 @@ struct DynoOptions {
   unsigned long long points = 306;          // steady-state points
   unsigned long long threads = 2;           // steady-state sites in parallel
   double duration_s = 1200;                 // transient
+  // Closed-loop segments appended to the transient set: per tuning (each .ssv of tuning_dir, name order) a drive
+  // program of this length with the controller in the loop (0: none).
+  double closed_loop_s = 0;
+  std::filesystem::path closed_loop_system_file = default_closed_loop_system_file();
+  std::filesystem::path tuning_dir = default_tuning_dir();
   std::string only;                         // "", steady or transient
   std::filesystem::path system_file = default_system_file();
   std::filesystem::path fmu_dir = default_fmu_dir();

@@ -82,6 +82,14 @@ struct TransientOptions {
   // brake torque and moves the actuators there as an actuator move does: the cycles spend a third of their
   // time at idle, under every controller's positions.
   double tip_in_share = 0.22, tip_out_share = 0.18, speed_ramp_share = 0.16, idle_share = 0.10;
+  // A share of the speed ramps goes to the envelope's top speed: the FTP runs at its 2000 rpm for 6 % of its
+  // time, and uniform targets left the data below 1942 rpm.
+  double top_speed_share = 0.25;
+  // false: no actuator-move events (the other events in their shares), for a cell whose controller sets the
+  // actuators (the closed-loop segment, docs/dyno.md); the commands' EGR/VGT are then not used.
+  bool actuator_moves = true;
+  // Each event is followed by a hold drawn in [hold_min_s, hold_max_s].
+  double hold_min_s = 2, hold_max_s = 12;
 };
 
 struct TransientEvent {

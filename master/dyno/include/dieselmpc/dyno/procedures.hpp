@@ -10,6 +10,7 @@
 #include <functional>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "dieselmpc/dyno/design.hpp"
@@ -71,6 +72,10 @@ struct TransientSettings {
   // Readings time-aligned by alignment_shifts (the cell runs on past the end by the largest shift, holding
   // the program's last command, so every exported sample has its aligned readings). false: as read.
   bool time_align = true;
+  // Added to the samples' times (a segment appended to an earlier one in the same file).
+  double time_offset_s = 0;
+  // "comp.var" values set before the run (the tuning of a controller in the cell).
+  std::vector<std::pair<std::string, std::string>> parameters;
 };
 
 // One sample row of the transient set.
@@ -86,6 +91,21 @@ struct TransientSample {
 // Throws std::runtime_error naming the time and the running event when the co-simulation fails.
 void run_transient(const TestCell& cell, const TransientProgram& program, const SensorSettings& sensors,
                    const TransientSettings& s, std::uint64_t seed, const std::function<void(const TransientSample&)>& sink);
+
+// The closed-loop segments of the transient set (docs/dyno.md): one per controller tuning (each .ssv of
+// `tuning_dir`, in name order), a drive program of `segment_s` without actuator moves, seeded from `seed` (its
+// own program and noise streams), its samples from `start_s` on: right after the open-loop program's
+// `open_loop_s` and the previous segment, one sample period apart. Throws std::runtime_error when the folder
+// holds no tuning.
+struct ClosedLoopSegment {
+  std::string tuning;                                           // the .ssv's stem, e.g. "empc_b"
+  std::vector<std::pair<std::string, std::string>> parameters;  // "mpc.<name>" = value
+  TransientOptions options;
+  std::uint64_t noise_seed = 0;
+  double start_s = 0;
+};
+std::vector<ClosedLoopSegment> closed_loop_segments(const std::filesystem::path& tuning_dir, std::uint64_t seed,
+                                                    double open_loop_s, double segment_s, double sample_hz = 10);
 
 // The signals read from the cell: channel sources, then NOx [ppm], soot [mg/m3], opacity [%] (cylinder-out).
 std::vector<std::string> chain_sources(const SensorSettings& s);

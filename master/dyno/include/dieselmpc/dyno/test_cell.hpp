@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "dieselmpc/algorithm/execution.hpp"
@@ -28,17 +29,24 @@ public:
   const CellConfig& config() const { return cfg_; }
   // "plant=/path/DieselAirpath.fmu (guid {...}), cell=..." for the file headers.
   std::string describe() const;
+  // The cell commands EGR and VGT (system inputs u_egr, u_vgt); false: a controller in the system sets them
+  // (resources/dyno/test_cell_closed_loop.ssd) and the commands' positions are not used.
+  bool actuator_commands() const { return actuator_commands_; }
 
 private:
   CellConfig cfg_;
   master::System sys_;
+  bool actuator_commands_ = true;
 };
 
-// One Execution of the cell. The system inputs N_e, w_inj, u_egr, u_vgt read command() at every step.
+// One Execution of the cell. The system inputs N_e, w_inj (and u_egr, u_vgt when the cell commands them) read
+// command() at every step.
 class CellRun {
 public:
-  // `signals`: "comp.var" names to read after each step (the channels' and analysers' sources).
-  CellRun(const TestCell& cell, const Command& initial, double stop_s, const std::vector<std::string>& signals);
+  // `signals`: "comp.var" names to read after each step (the channels' and analysers' sources); `parameters`:
+  // "comp.var" values set before initialisation (a controller's tuning).
+  CellRun(const TestCell& cell, const Command& initial, double stop_s, const std::vector<std::string>& signals,
+          const std::vector<std::pair<std::string, std::string>>& parameters = {});
   Command& command() { return *cmd_; }
   void step();  // one communication step; throws master::SimulationError/StepError (or others) on failure
   double time() const { return exe_->time(); }
