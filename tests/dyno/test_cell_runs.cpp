@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
+#include <tuple>
 #include <vector>
 
 #include "dieselmpc/test_paths.hpp"
@@ -219,14 +220,14 @@ TEST(DynoTransient, InstrumentDelaysShowAsCrossCorrelationLags) {
   const auto l0 = lags(no_delay, false);
   EXPECT_NEAR(l[0] - l0[0], 0.20, 0.06);
   EXPECT_NEAR(l0[1], l[1], 1e-12);
-  // Time alignment (the default) moves each analyser's readings earlier by its t50 rounded to the sample:
-  // NOx 0.20 + ln2 x 0.35 = 0.44 -> 0.4 s, opacimeter 0.15 + ln2 x 0.10 = 0.22 -> 0.2 s; the torque stays.
+  // Time alignment (the default) moves each analyser's readings earlier by its mean delay rounded down to the
+  // sample: NOx 0.20 + 0.35 = 0.55 -> 0.5 s, opacimeter 0.15 + 0.10 = 0.25 -> 0.2 s; the torque stays.
   const auto shifts = alignment_shifts(sensors, 10);
-  EXPECT_EQ(shifts[nc], 4u);
+  EXPECT_EQ(shifts[nc], 5u);
   EXPECT_EQ(shifts[nc + 1], 2u);
   EXPECT_EQ(shifts[col(sensors, "M_e")], 0u);
   const auto la = lags(sensors, true);
-  EXPECT_NEAR(l[0] - la[0], 0.4, 0.05);
+  EXPECT_NEAR(l[0] - la[0], 0.5, 0.05);
   EXPECT_NEAR(l[1] - la[1], 0.2, 0.05);
   EXPECT_NEAR(la[2], l[2], 1e-12);
   EXPECT_LE(std::fabs(la[0]), 0.15) << "aligned NOx follows the engine within a sample or so";
@@ -341,4 +342,40 @@ TEST(DynoTransient, ClosedLoopSegmentsRunEachTuningWithTheControllerInTheLoop) {
   EXPECT_GT(d_egr + d_fuel, 1.0) << "EMPC-B's tuning moves the actuators or the fuel differently from the baseline's";
 
   EXPECT_THROW(closed_loop_segments(DMPC_TEST_RESOURCES_DIR "/dyno", 1, 20, 4), std::runtime_error);
+}
+
+// The alignment's shifts are the ones a static model needs: the noise-free NOx and opacity readings, moved
+// earlier by the chosen shift, misfit the engine's signal (before the instruments) less than one sample either
+// side (MAE over a 300 s program; the t50 rule's 0.4 s for the CLD was one sample short).
+TEST(DynoTransient, AlignmentShiftsMinimiseTheMisfitToTheEngineSignal) {
+  const Envelope env = provisional_envelope();
+  TransientOptions o;
+  o.duration_s = 300;
+  o.seed = 7;
+  const TransientProgram prog(env, o);
+  SensorSettings sensors;
+  sensors.noise = false;
+  const std::size_t nc = sensors.channels.size();
+  std::vector<double> nox_raw, nox, opa_raw, opa;
+  TransientSettings ts;
+  ts.time_align = false;
+  run_transient(cell(), prog, sensors, ts, 1, [&](const TransientSample& x) {
+    nox_raw.push_back(x.raw[nc]);
+    nox.push_back(x.reading.clean[nc]);
+    opa_raw.push_back(x.raw[nc + 2]);
+    opa.push_back(x.reading.clean[nc + 1]);
+  });
+  auto mae = [](const std::vector<double>& engine, const std::vector<double>& reading, std::size_t k) {
+    double s = 0;
+    std::size_t n = 0;
+    for (std::size_t i = 0; i + 10 < engine.size(); ++i, ++n) s += std::fabs(engine[i] - reading[i + k]);
+    return s / static_cast<double>(n);
+  };
+  const auto shifts = alignment_shifts(sensors, 10);
+  for (const auto& [engine, reading, k, what] :
+       {std::tuple{&nox_raw, &nox, shifts[nc], "NOx"}, std::tuple{&opa_raw, &opa, shifts[nc + 1], "opacity"}}) {
+    const double at = mae(*engine, *reading, k);
+    EXPECT_LT(at, mae(*engine, *reading, k - 1)) << what;
+    EXPECT_LT(at, mae(*engine, *reading, k + 1)) << what;
+  }
 }

@@ -434,9 +434,14 @@ Reading MeasurementChain::sample() {
 }
 
 namespace {
+// The whole samples not above the instrument's mean delay (delay + lag: the centroid of its impulse response,
+// the shift that best lines a lagged reading up with a static model of the engine signal). The t50 (delay +
+// ln2 x lag, rounded; 40 CFR 1065's step-response convention) was one sample short for the CLD: on session 6's
+// transient set the noise-free engine NOx against the aligned reading misfit by 15.5 ppm (MAE) at its 0.4 s,
+// 13.9 ppm at 0.5 s, 15.3 ppm at 0.6 s; the opacity by 0.164 % at 0.2 s (both rules) and 0.176 % at 0.3 s.
 std::size_t shift_samples(const AnalyserSpec& sp, double hz) {
-  const double t50_s = sp.transport_delay_s + std::log(2.0) * sp.time_constant_s;
-  return static_cast<std::size_t>(std::llround(t50_s * hz));
+  const double mean_delay_s = sp.transport_delay_s + sp.time_constant_s;
+  return static_cast<std::size_t>(std::floor(mean_delay_s * hz + 1e-9));
 }
 }  // namespace
 
@@ -451,7 +456,7 @@ std::vector<std::size_t> alignment_shifts(const SensorSettings& s, double hz) {
 
 std::string describe_alignment(const SensorSettings& s, double hz) {
   const auto k = alignment_shifts(s, hz);
-  std::string out = "alignment: readings shifted earlier by their instrument's t50 (delay + ln2 x lag), rounded to the "
+  std::string out = "alignment: readings shifted earlier by their instrument's mean delay (delay + lag), rounded down to the "
                     "sample period:";
   const std::size_t nc = s.channels.size();
   char b[96];
@@ -463,7 +468,7 @@ std::string describe_alignment(const SensorSettings& s, double hz) {
     out += b;
     any = true;
   }
-  return out + (any ? "; the others by 0 (t50 below half a sample)" : " none (every t50 below half a sample)");
+  return out + (any ? "; the others by 0 (mean delay below one sample)" : " none (every mean delay below one sample)");
 }
 
 std::vector<std::string> describe_sensors(const SensorSettings& s) {

@@ -191,8 +191,8 @@ private:
 };
 
 // Time alignment of the transient export, as a cell's post-processing does before emissions are related to
-// the engine signals (40 CFR 1065.650(c)): each reading is shifted earlier by its instrument's t50, the time
-// to half of a step response (transport delay + ln 2 x lag), rounded to the sample period. One shift in
+// the engine signals (40 CFR 1065.650(c)): each reading is shifted earlier by its instrument's mean delay
+// (transport delay + lag), rounded down to the sample period (docs/dyno.md: why not the t50). One shift in
 // samples per Reading::measured index (channels, NOx, opacity, soot mass); 0 for the fast instruments.
 std::vector<std::size_t> alignment_shifts(const SensorSettings& s, double sample_hz);
 // "alignment: NOx -0.4 s, soot -0.2 s, ..." for the file headers.
