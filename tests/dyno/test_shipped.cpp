@@ -1,5 +1,6 @@
-// The shipped datasets (resources/dyno/, from `dieselmpc dyno --truth --points 3672 --duration 2400 --closed-loop
-// 720`: issue 12's denser steady-state design, longer program and closed-loop segments; the design's first site
+// The shipped datasets (resources/dyno/: the steady state from `dieselmpc dyno --truth --points 3672 ...`, the
+// transient set from `dieselmpc dyno --only transient --truth --duration 1800 --closed-loop 480`, docs/dyno.md:
+// issue 12's denser steady-state design, longer program and closed-loop segments; the design's first site
 // and the program's start do not depend on the point count or the duration, so the defaults rerun them) are what
 // the pipeline makes: the first site of the steady-state set, the first 20 s of the transient set and of each
 // closed-loop segment are run again
@@ -32,10 +33,11 @@ void expect_same(double file, double now, const std::string& what, double rel_to
 // on the plant with the exact actuator solution, so the 1e-4 allowance for the older plant is gone).
 constexpr double kTransientRelTol = 2e-7;
 
-// --duration 2400 --closed-loop 720: the open-loop program's 24001 rows, then five closed-loop segments (one per
-// shipped tuning) of 7201 rows each.
-constexpr double kOpenLoop_s = 2400, kSegment_s = 720;
-constexpr std::size_t kTransientRows = 24001 + 5 * 7201;
+// --duration 1800 --closed-loop 480: the open-loop program's 18001 rows, then five closed-loop segments (one per
+// shipped tuning) of 4801 rows each.
+constexpr double kOpenLoop_s = 1800, kSegment_s = 480;
+constexpr std::size_t kOpenLoopRows = 18001, kSegmentRows = 4801;
+constexpr std::size_t kTransientRows = kOpenLoopRows + 5 * kSegmentRows;
 
 Envelope shipped_envelope() {
   return std::filesystem::exists(std::filesystem::path(DMPC_TEST_RESOURCES_DIR "/calibration") / "baseline_calibration.csv")
@@ -69,7 +71,7 @@ TEST(DynoShipped, FirstSiteOfTheSteadyStateSetReproduces) {
 TEST(DynoShipped, FirstTwentySecondsOfTheTransientSetReproduce) {
   if (!std::filesystem::exists(kShipped / "transient.csv")) GTEST_SKIP() << "no shipped dataset";
   const csv::Table file = csv::read_csv(kShipped / "transient.csv");
-  ASSERT_EQ(file.rows(), kTransientRows);  // --duration 2400 --closed-loop 720
+  ASSERT_EQ(file.rows(), kTransientRows);  // --duration 1800 --closed-loop 480
   TransientOptions o;  // defaults but the duration (1200 s, seed 1): the first 20 s are the same program
   const TransientProgram prog(shipped_envelope(), o);
   const SensorSettings sensors;
@@ -99,7 +101,7 @@ TEST(DynoShipped, FirstTwentySecondsOfEveryClosedLoopSegmentReproduce) {
   const auto& time = file.column("time");
   for (std::size_t k = 0; k < segments.size(); ++k) {
     const ClosedLoopSegment& sg = segments[k];
-    std::size_t row = 24001 + k * 7201;
+    std::size_t row = kOpenLoopRows + k * kSegmentRows;
     ASSERT_NEAR(time[row], sg.start_s, 1e-6) << sg.tuning;
     ASSERT_NEAR(time[row - 1] + 0.1, sg.start_s, 1e-6) << sg.tuning;
     const TransientProgram drive(shipped_envelope(), sg.options);
