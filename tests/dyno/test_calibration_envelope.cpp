@@ -82,7 +82,7 @@ TEST(DynoCalibration, LowestSpeedComesFromTheCyclesAndTheDesignCoversTheLowSpeed
   // The transient program goes below the cycles' lowest speed, and spends time at idle (zero torque at
   // speeds up to the warm idle) with the actuators away from the baseline.
   TransientOptions shipped;
-  shipped.duration_s = 1800;  // the shipped program's (--duration 1800)
+  shipped.duration_s = 2400;  // the shipped program's (--duration 2400)
   const TransientProgram prog(env, shipped);
   // The actuators span their whole travel, end stops included, while at idle too.
   double n_lo = 1e9, t_idle_s = 0, egr_lo = 1e9, egr_hi = -1e9, vgt_lo = 1e9, vgt_hi = -1e9;
@@ -101,8 +101,8 @@ TEST(DynoCalibration, LowestSpeedComesFromTheCyclesAndTheDesignCoversTheLowSpeed
   EXPECT_EQ(egr_hi, env.u_egr_max_pct);
   EXPECT_EQ(vgt_lo, env.u_vgt_min_pct);
   // Not the open VGT stop at idle: a chance draw (about 2 expected in 2400 s) that the shipped seed no longer makes
-  // since a quarter of the speed ramps go to the top speed (the program's VGT at idle reaches 66 %). The
-  // controllers open it to 92 % at idle (session 6's study), and the shipped set's closed-loop segments hold
-  // their own idle positions (up to 100.6 % there).
+  // since a quarter of the speed ramps go to the top speed (the program's VGT at idle reaches 76 %). The
+  // controllers open it to 92 % at most at idle (session 6's study); `dyno --closed-loop` records their own idle
+  // positions (up to 100.6 % in a 5 x 480 s trial, docs/dyno.md).
   (void)vgt_hi;
 }

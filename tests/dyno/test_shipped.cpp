@@ -1,9 +1,8 @@
 // The shipped datasets (resources/dyno/: the steady state from `dieselmpc dyno --truth --points 3672 ...`, the
-// transient set from `dieselmpc dyno --only transient --truth --duration 1800 --closed-loop 480`, docs/dyno.md:
-// issue 12's denser steady-state design, longer program and closed-loop segments; the design's first site
+// transient set from `dieselmpc dyno --only transient --truth --duration 2400`, docs/dyno.md: issue 12's denser
+// steady-state design and longer program; the design's first site
 // and the program's start do not depend on the point count or the duration, so the defaults rerun them) are what
-// the pipeline makes: the first site of the steady-state set, the first 20 s of the transient set and of each
-// closed-loop segment are run again
+// the pipeline makes: the first site of the steady-state set and the first 20 s of the transient set are run again
 // here (each site and the start of the program depend on nothing after them) and must equal the files to
 // their printed digits.
 #include <gtest/gtest.h>
@@ -33,11 +32,8 @@ void expect_same(double file, double now, const std::string& what, double rel_to
 // on the plant with the exact actuator solution, so the 1e-4 allowance for the older plant is gone).
 constexpr double kTransientRelTol = 2e-7;
 
-// --duration 1800 --closed-loop 480: the open-loop program's 18001 rows, then five closed-loop segments (one per
-// shipped tuning) of 4801 rows each.
-constexpr double kOpenLoop_s = 1800, kSegment_s = 480;
-constexpr std::size_t kOpenLoopRows = 18001, kSegmentRows = 4801;
-constexpr std::size_t kTransientRows = kOpenLoopRows + 5 * kSegmentRows;
+// --duration 2400: the open-loop program's 24001 rows (no closed-loop segments: docs/dyno.md, "Measured").
+constexpr std::size_t kTransientRows = 24001;
 
 Envelope shipped_envelope() {
   return std::filesystem::exists(std::filesystem::path(DMPC_TEST_RESOURCES_DIR "/calibration") / "baseline_calibration.csv")
@@ -71,7 +67,7 @@ TEST(DynoShipped, FirstSiteOfTheSteadyStateSetReproduces) {
 TEST(DynoShipped, FirstTwentySecondsOfTheTransientSetReproduce) {
   if (!std::filesystem::exists(kShipped / "transient.csv")) GTEST_SKIP() << "no shipped dataset";
   const csv::Table file = csv::read_csv(kShipped / "transient.csv");
-  ASSERT_EQ(file.rows(), kTransientRows);  // --duration 1800 --closed-loop 480
+  ASSERT_EQ(file.rows(), kTransientRows);  // --duration 2400
   TransientOptions o;  // defaults but the duration (1200 s, seed 1): the first 20 s are the same program
   const TransientProgram prog(shipped_envelope(), o);
   const SensorSettings sensors;
@@ -86,39 +82,6 @@ TEST(DynoShipped, FirstTwentySecondsOfTheTransientSetReproduce) {
     ++row;
   });
   EXPECT_EQ(row, 201u);
-}
-
-// Each closed-loop segment's start, run again with its tuning on the closed-loop cell, equals the file from the
-// segment's first row: the tunings, their order, the seeds and the start times are what the command made.
-TEST(DynoShipped, FirstTwentySecondsOfEveryClosedLoopSegmentReproduce) {
-  if (!std::filesystem::exists(kShipped / "transient.csv")) GTEST_SKIP() << "no shipped dataset";
-  const csv::Table file = csv::read_csv(kShipped / "transient.csv");
-  ASSERT_EQ(file.rows(), kTransientRows);
-  const auto segments = closed_loop_segments(DMPC_TEST_RESOURCES_DIR "/hierarchicalmpc", 1, kOpenLoop_s, kSegment_s);
-  ASSERT_EQ(segments.size(), 5u);
-  const SensorSettings sensors;
-  const auto cols = export_columns(sensors);
-  const auto& time = file.column("time");
-  for (std::size_t k = 0; k < segments.size(); ++k) {
-    const ClosedLoopSegment& sg = segments[k];
-    std::size_t row = kOpenLoopRows + k * kSegmentRows;
-    ASSERT_NEAR(time[row], sg.start_s, 1e-6) << sg.tuning;
-    ASSERT_NEAR(time[row - 1] + 0.1, sg.start_s, 1e-6) << sg.tuning;
-    const TransientProgram drive(shipped_envelope(), sg.options);
-    TransientSettings ts;
-    ts.stop_s = 20;
-    ts.time_offset_s = sg.start_s;
-    ts.parameters = sg.parameters;
-    const std::size_t first = row;
-    run_transient(dyno_test::closed_loop_cell(), drive, sensors, ts, sg.noise_seed, [&](const TransientSample& x) {
-      expect_same(time[row], x.t_s, "time");
-      for (const auto& c : cols)
-        expect_same(file.column(c.name)[row], x.reading.measured[c.reading], sg.tuning + " " + c.name, kTransientRelTol);
-      ++row;
-    });
-    EXPECT_EQ(row - first, 201u) << sg.tuning;
-    if (HasFailure()) break;
-  }
 }
 
 // The point of the moves: at (nearly) every site the shipped set shows the actuator sensitivities the
