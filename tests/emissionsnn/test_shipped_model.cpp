@@ -59,8 +59,8 @@ constexpr double kSteadyAveraged = 300.0;
 // away (sd / sqrt(300)), so what is left there is the network's fit error; it is compared with the raw-sample
 // floor, as the issue states the target. An untrained network (TheCheckRejectsAnUntrainedNetwork) is far beyond
 // these bounds.
-// Session 7 (plant rtol 1e-7, mean-delay alignment, top-speed ramps): 1.35x / 0.75x steady state, transient NOx
-// 2.30x and soot 1.36x; the transient bound is 2.4x, a stated shortfall against the 2x target (docs/emissionsnn.md).
+// Session 7 (plant rtol 1e-7, mean-delay alignment, top-speed ramps): 1.34x / 0.73x steady state, transient NOx
+// 2.30x and soot 1.42x; the transient bound is 2.4x, a stated shortfall against the 2x target (docs/emissionsnn.md).
 constexpr double kTransientMaxFactor = 2.4;
 constexpr double kSteadyMaxFactorOfRawNoise = 2.0;
 constexpr double kMinR2 = 0.9;
