@@ -567,7 +567,14 @@ TEST(HierarchicalMpcFmu, AirpathTuningRuleKeepsTheDefaultsOnTheShippedTable) {
   // slows the feedback by 4 and the loop contracts again.
   hm::AirpathTuningRule slower;
   slower.delay_samples = 2;
-  const hm::AirpathTuningPoint worst = hm::airpath_contraction(t, 1, 2, defaults, slower);
+  // At 700 rpm / 50 mg (found by value: the grid's indices move when its axes do, e.g. the idle point).
+  const auto index_of = [](const std::vector<double>& axis, double v) {
+    return static_cast<int>(std::find(axis.begin(), axis.end(), v) - axis.begin());
+  };
+  const int i700 = index_of(t.speeds_rpm(), 700.0), j50 = index_of(t.fuels_mg(), 50.0);
+  ASSERT_LT(i700, t.num_speeds());
+  ASSERT_LT(j50, t.num_fuels());
+  const hm::AirpathTuningPoint worst = hm::airpath_contraction(t, i700, j50, defaults, slower);
   EXPECT_GT(worst.contraction, 1.0);
   const hm::AirpathTuningResult s = hm::choose_airpath_weights(t, defaults, slower);
   EXPECT_TRUE(s.satisfied) << s.worst_contraction;

@@ -141,6 +141,56 @@ TEST(IdentifyFmu, FailingPointIsNamedAndOthersKept) {
   EXPECT_NE(table_file_text(cfg, r).find("FAILED(filled_from_"), std::string::npos);
 }
 
+// At 600 rpm / 125 mg with the VGT nearly closed the turbo's slowest mode is ~6 s: the VGT hold has not settled
+// after the default 20 s, so it goes on until it has (a note says how long), and fails naming --hold-max only when
+// the longest hold is too short.
+TEST(IdentifyFmu, SlowHoldGoesOnUntilSettled) {
+  GridConfig cfg = reduced();
+  cfg.baseline = load_baseline(std::string(DMPC_TEST_RESOURCES_DIR) + "/calibration", {600}, {125}, false);
+  cfg.excitation.settle_s = 10.0;
+  cfg.excitation.record_s = 4.0;
+  ASSERT_EQ(cfg.excitation.hold_s, 20.0);
+  const GridResult r = identify_grid(cfg);
+  ASSERT_EQ(r.failed(), 0) << r.warnings().front();
+  const auto& notes = r.points.front().plant_notes;
+  ASSERT_EQ(notes.size(), 1u);
+  EXPECT_NE(notes.front().find("the VGT hold at"), std::string::npos) << notes.front();
+  EXPECT_NE(notes.front().find("s to settle (--hold 20 s)"), std::string::npos) << notes.front();
+  EXPECT_LT(r.points.front().airpath.spectral_radius, 1.0);
+
+  cfg.excitation.hold_max_s = cfg.excitation.hold_s;  // no extension: the pre-extension behaviour
+  const GridResult f = identify_grid(cfg);
+  ASSERT_EQ(f.failed(), 1);
+  EXPECT_NE(f.points.front().error.find("did not settle in the VGT hold"), std::string::npos) << f.points.front().error;
+  EXPECT_NE(f.points.front().error.find("lengthen --hold-max"), std::string::npos) << f.points.front().error;
+}
+
+// The default grid is the calibration's plus the cycles' warm idle: 600 rpm and the fuel of zero torque there
+// (the cycle driver's fuel at idle), so the WHTC's idle is a grid point, not an interpolation between 500/700 rpm
+// and 1/25 mg. Axes given explicitly are taken as they are.
+TEST(IdentifyFmu, DefaultGridHoldsTheCyclesIdlePoint) {
+  const std::string dir = std::string(DMPC_TEST_RESOURCES_DIR) + "/calibration";
+  const Baseline b = load_baseline(dir, {}, {}, false);
+  const auto cal = dieselmpc::calibrate::BaselineCalibration::load(std::filesystem::path(dir) / "baseline_calibration.csv");
+  const auto map = dieselmpc::calibrate::TorqueFuelMap::load(std::filesystem::path(dir) / "torque_fuel_map.csv");
+  EXPECT_EQ(b.N_e_rpm.size(), cal.N_e_axis_rpm().size() + 1);
+  EXPECT_EQ(b.w_inj_mg.size(), cal.w_inj_axis_mg().size() + 1);
+  EXPECT_TRUE(std::is_sorted(b.N_e_rpm.begin(), b.N_e_rpm.end()));
+  EXPECT_TRUE(std::is_sorted(b.w_inj_mg.begin(), b.w_inj_mg.end()));
+  ASSERT_NE(std::find(b.N_e_rpm.begin(), b.N_e_rpm.end(), 600.0), b.N_e_rpm.end());
+  // The added fuel line is the one where the torque map gives zero torque at 600 rpm.
+  std::vector<double> added;
+  for (double w : b.w_inj_mg)
+    if (std::find(cal.w_inj_axis_mg().begin(), cal.w_inj_axis_mg().end(), w) == cal.w_inj_axis_mg().end()) added.push_back(w);
+  ASSERT_EQ(added.size(), 1u);
+  EXPECT_NEAR(map.torque_Nm(600.0, added.front()), 0.0, 1e-6);
+  EXPECT_GT(added.front(), 1.0);
+  EXPECT_LT(added.front(), 25.0);
+  const Baseline given = load_baseline(dir, {500, 700}, {1, 25}, false);
+  EXPECT_EQ(given.N_e_rpm, (std::vector<double>{500, 700}));
+  EXPECT_EQ(given.w_inj_mg, (std::vector<double>{1, 25}));
+}
+
 TEST(IdentifyFmu, MappingErrorsNameRoleAndVariable) {
   SystemConfig s = project_fmus();
   add_name_mapping(s, "p_im=p_intake");
@@ -254,7 +304,9 @@ TEST(IdentifyFmu, ClosedLoopValidationTracksTheTargetsWithTheBaselineController)
   const hm::LpvTable table = hm::read_lpv_table_file(path);
   ValidationConfig vc = whtc_validation_config();
   vc.duration_s = 10;
-  vc.warmup_s = 20;
+  // 30 s: from the look-up positions of the unshifted targets, 3 %-points of chi_egr at idle take the baseline
+  // controller ~22 s on the table with the idle grid point (its idle airpath model is the measured one).
+  vc.warmup_s = 30;
   vc.table_file = path;
   vc.controller.fmu = std::string(DMPC_TEST_FMU_DIR) + "/HierarchicalMPC.fmu";
   vc.controller.ssv = std::string(DMPC_TEST_RESOURCES_DIR) + "/hierarchicalmpc/baseline.ssv";
@@ -357,7 +409,9 @@ TEST(IdentifyFmu, ClosedLoopValidationUsesTheGivenCalibrationsTargets) {
   ValidationConfig vc = whtc_validation_config();
   vc.calibration_dir = dir.string();
   vc.duration_s = 10;
-  vc.warmup_s = 20;
+  // 30 s: from the look-up positions of the unshifted targets, 3 %-points of chi_egr at idle take the baseline
+  // controller ~22 s on the table with the idle grid point (its idle airpath model is the measured one).
+  vc.warmup_s = 30;
   vc.table_file = path;
   vc.controller.fmu = std::string(DMPC_TEST_FMU_DIR) + "/HierarchicalMPC.fmu";
   vc.controller.ssv = std::string(DMPC_TEST_RESOURCES_DIR) + "/hierarchicalmpc/baseline.ssv";

@@ -211,7 +211,8 @@ std::string table_file_text(const GridConfig& cfg, const GridResult& r) {
   hm::write_lpv_table(os, r.table);
   const auto& ex = cfg.excitation;
   char b[512];
-  std::snprintf(b, sizeof b, "from six settled holds of %g s at baseline +- amplitude, kept by the fit", ex.hold_s);
+  std::snprintf(b, sizeof b, "from six settled holds of %g s (up to %g s until settled) at baseline +- amplitude, kept by the fit",
+                ex.hold_s, ex.hold_max_s);
   const std::string gains = ex.hold_s > 0 ? b : "fitted (no holds)";
   os << "# ---- identification report (dieselmpc identify, docs/identify.md) ----\n";
   os << "# plant FMU: " << report_path(cfg.system.plant_fmu.string())

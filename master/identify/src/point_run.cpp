@@ -33,6 +33,9 @@ void validate(const ExcitationConfig& ex) {
   if (!(ex.hold_s >= 0)) throw std::invalid_argument("excitation: the hold time must be >= 0");
   if (ex.hold_s > 0 && ex.hold_s < 2) throw std::invalid_argument("excitation: holds need >= 2 s (the settling check spans 1 s)");
   if (ex.hold_s > 0) ratio(ex.hold_s, ex.ts_airpath_s, "the hold time / airpath sample time");
+  if (ex.hold_s > 0 && !(ex.hold_max_s >= ex.hold_s))
+    throw std::invalid_argument("excitation: the longest hold (--hold-max) must be >= the hold time (--hold)");
+  if (ex.hold_s > 0) ratio(ex.hold_max_s, ex.ts_airpath_s, "the longest hold / airpath sample time");
 }
 
 std::string describe(const OperatingPoint& op) {
@@ -78,35 +81,39 @@ PointRecord run_point(const master::System& sys, const SystemConfig& cfg, const 
         op.u_vgt_pct > ex.vgt_max || op.w_inj_mg < ex.fuel_min || op.w_inj_mg > ex.fuel_max)
       throw std::invalid_argument("baseline outside the admissible input ranges");
     auto sig = std::make_shared<ExcitationSignals>(excitation_for(op, ex, static_cast<std::size_t>(n_air)));
-    // The six holds follow the record: the baseline with one input at a level, the others at the baseline.
+    // The six holds follow the record: the baseline with one input at a level, the others at the baseline. Each
+    // lasts n_hold steps, longer if it has not settled by then (up to n_hold_max), so the inputs of a hold come
+    // from the segment the run is in (hold_seg, advanced by sample() after the step that ended a segment).
     const long n_hold = ex.hold_s > 0 ? ratio(ex.hold_s, h, "hold") : 0;
+    const long n_hold_max = ex.hold_s > 0 ? ratio(ex.hold_max_s, h, "longest hold") : 0;
     const std::array<double, 6> lv = hold_levels(op, ex);
-    for (int seg = 0; seg < (n_hold > 0 ? 6 : 0); ++seg)
-      for (long q = 0; q < n_hold; ++q) {
-        sig->u_egr.push_back(seg / 2 == 0 ? lv[seg] : op.u_egr_pct);
-        sig->u_vgt.push_back(seg / 2 == 1 ? lv[seg] : op.u_vgt_pct);
-        sig->w_inj.push_back(seg / 2 == 2 ? lv[seg] : op.w_inj_mg);
-      }
-    const long n_total = n_air + 6 * n_hold;
+    const int n_seg = n_hold > 0 ? 6 : 0;
+    auto hold_seg = std::make_shared<int>(0);
+    auto hold_input = [lv, op](int seg, int input) {  // input 0 EGR, 1 VGT, 2 fuel
+      const double base[3] = {op.u_egr_pct, op.u_vgt_pct, op.w_inj_mg};
+      return seg < 6 && seg / 2 == input ? lv[seg] : base[input];
+    };
+    const long n_total_max = n_air + n_seg * n_hold_max;
 
     master::ExecutionOptions o;
     o.start = 0.0;
     o.step = h;
-    o.stop = static_cast<double>(n_settle + n_total) * h;
+    o.stop = static_cast<double>(n_settle + n_total_max) * h;  // the run ends after the last hold
     master::Execution exe(sys, o);
     const double t_rec = static_cast<double>(n_settle) * h;
     // Sample index of a communication time; the master evaluates inputs only at t_k = k h.
-    auto pick = [sig, t_rec, h, n_total](const std::vector<double>& v, double base) {
-      return [&v, sig, base, t_rec, h, n_total](double t) {
+    auto pick = [sig, hold_seg, hold_input, t_rec, h, n_air](const std::vector<double>& v, double base, int input) {
+      return [&v, sig, hold_seg, hold_input, base, t_rec, h, n_air, input](double t) {
         const long k = std::lround((t - t_rec) / h);
         if (k < 0) return base;
-        return v[static_cast<std::size_t>(std::min(k, n_total - 1))];
+        if (k < n_air) return v[static_cast<std::size_t>(k)];
+        return hold_input(*hold_seg, input);
       };
     };
     exe.set_input(signals::N_e, op.N_e_rpm);
-    exe.set_input(signals::u_egr, std::function<double(double)>(pick(sig->u_egr, op.u_egr_pct)));
-    exe.set_input(signals::u_vgt, std::function<double(double)>(pick(sig->u_vgt, op.u_vgt_pct)));
-    exe.set_input(signals::w_inj, std::function<double(double)>(pick(sig->w_inj, op.w_inj_mg)));
+    exe.set_input(signals::u_egr, std::function<double(double)>(pick(sig->u_egr, op.u_egr_pct, 0)));
+    exe.set_input(signals::u_vgt, std::function<double(double)>(pick(sig->u_vgt, op.u_vgt_pct, 1)));
+    exe.set_input(signals::w_inj, std::function<double(double)>(pick(sig->w_inj, op.w_inj_mg, 2)));
     const std::size_t ip = exe.add_signal(plant_signal(cfg, signals::p_im));
     const std::size_t ic = exe.add_signal(plant_signal(cfg, signals::chi_egr));
     const std::size_t in = exe.add_signal(emissions_signal(cfg, signals::NOx));
@@ -128,6 +135,12 @@ PointRecord run_point(const master::System& sys, const SystemConfig& cfg, const 
     const long n_check = std::lround(1.0 / h);
     double p_check = 0, c_check = 0;
     std::array<Eigen::Vector2d, 6> z_hold, z_hold_check, x_hold;
+    std::array<long, 6> hold_steps{};     // how long each hold lasted
+    std::vector<Eigen::Vector2d> seg_z;  // (p_im, chi_egr) of the current hold, one per step
+    auto settled = [&](const Eigen::Vector2d& now, const Eigen::Vector2d& before) {
+      const Eigen::Vector2d d = (now - before).cwiseAbs();
+      return d(0) <= ex.settle_tol_p_rel * std::abs(now(0)) && d(1) <= ex.settle_tol_chi_pct;
+    };
     // Applied fuel: after the step to t_k the plant's output tells what it injected over [t_{k-1}, t_k).
     double w_base = op.w_inj_mg, fuel_dev_max = 0;
     long fuel_dev_n = 0;
@@ -177,15 +190,21 @@ PointRecord run_point(const master::System& sys, const SystemConfig& cfg, const 
         if (kp % r == 0 && kp / r < n_em) em.u(kp / r, 2) = ap.w(kp);
       }
       if (k > n_air) {  // in the holds: the value at the end of each, and 1 s before it for the settling check
-        const long q = k - n_air, seg = (q - 1) / n_hold, in_seg = (q - 1) % n_hold + 1;
-        if (in_seg == n_hold - n_check) z_hold_check[seg] << p, c;
-        if (in_seg == n_hold) {
-          z_hold[seg] << p, c;
-          x_hold[seg] << nox, soot;
-          w_hold[seg] = applied_fuel(sig->w_inj[n_air + q - 1]);
-          check_positions(sig->u_egr[n_air + q - 1], sig->u_vgt[n_air + q - 1],
-                          "end of hold " + std::to_string(seg + 1) + " of 6");
-        }
+        const int seg = *hold_seg;
+        if (seg >= n_seg) return;
+        seg_z.emplace_back(p, c);
+        const long in_seg = static_cast<long>(seg_z.size());
+        if (in_seg < n_hold) return;
+        const Eigen::Vector2d before = seg_z[static_cast<std::size_t>(in_seg - n_check - 1)];
+        if (!settled(seg_z.back(), before) && in_seg < n_hold_max) return;  // not yet: the hold goes on
+        z_hold_check[seg] = before;
+        z_hold[seg] = seg_z.back();
+        x_hold[seg] << nox, soot;
+        hold_steps[seg] = in_seg;
+        w_hold[seg] = applied_fuel(hold_input(seg, 2));
+        check_positions(hold_input(seg, 0), hold_input(seg, 1), "end of hold " + std::to_string(seg + 1) + " of 6");
+        seg_z.clear();
+        ++*hold_seg;
         return;
       }
       if (k == 0) {
@@ -216,13 +235,14 @@ PointRecord run_point(const master::System& sys, const SystemConfig& cfg, const 
     };
     sample();
     // step() performs a step and tells whether another one remains.
-    for (bool more = true; more;) {
+    for (bool more = true; more && !(k_total >= n_settle + n_air && *hold_seg >= n_seg);) {
       more = exe.step();
       ++k_total;
       sample();
     }
     exe.finish();
-    if (k_total != n_settle + n_total) throw std::runtime_error("the run ended early at step " + std::to_string(k_total));
+    if (k_total < n_settle + n_air || *hold_seg < n_seg)
+      throw std::runtime_error("the run ended early at step " + std::to_string(k_total));
     if (n_hold > 0) {
       static const char* in_name[] = {"EGR", "VGT", "fuel"};
       Eigen::Matrix<double, 2, 3> G, dX;
@@ -230,13 +250,19 @@ PointRecord run_point(const master::System& sys, const SystemConfig& cfg, const 
       for (int c = 0; c < 3; ++c) {
         for (int seg = 2 * c; seg < 2 * c + 2; ++seg) {
           const Eigen::Vector2d d = (z_hold[seg] - z_hold_check[seg]).cwiseAbs();
-          if (d(0) > ex.settle_tol_p_rel * std::abs(z_hold[seg](0)) || d(1) > ex.settle_tol_chi_pct) {
+          if (!settled(z_hold[seg], z_hold_check[seg])) {
             char b[256];
             std::snprintf(b, sizeof b,
-                          "the plant did not settle in the %s hold at %g: over its last 1 s p_im moved %.4g kPa and "
-                          "chi_egr %.4g %% (lengthen --hold)",
-                          in_name[c], lv[seg], d(0), d(1));
+                          "the plant did not settle in the %s hold at %g within %g s: over its last 1 s p_im moved "
+                          "%.4g kPa and chi_egr %.4g %% (lengthen --hold-max)",
+                          in_name[c], lv[seg], ex.hold_max_s, d(0), d(1));
             throw std::runtime_error(b);
+          }
+          if (hold_steps[seg] > n_hold) {
+            char b[256];
+            std::snprintf(b, sizeof b, "the %s hold at %g needed %g s to settle (--hold %g s)", in_name[c], lv[seg],
+                          static_cast<double>(hold_steps[seg]) * h, ex.hold_s);
+            rec.notes.push_back(b);
           }
         }
         // The fuel difference the plant injected (the commanded one unless it clamped or limited it).

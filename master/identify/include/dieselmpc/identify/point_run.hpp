@@ -28,6 +28,10 @@ struct ExcitationConfig {
   // VGT, fuel), which measure the airpath's steady-state gains by central differences (the airpath fit keeps
   // them, least_squares.hpp). 0 = no holds: plain one-step LS for the airpath too.
   double hold_s = 20.0;  // the turbo at 500-900 rpm needs ~15 s to settle to the check's tolerance
+  // A hold that has not passed the settling check (over its last 1 s) after hold_s goes on, checked at every step,
+  // until it passes or reaches hold_max_s (then the point fails). The slowest mode decides: at 600 rpm / 125 mg
+  // with the VGT nearly closed the turbo's time constant is ~6 s (airpath radius 0.992 at 0.05 s), 20 s are 3 of them.
+  double hold_max_s = 60.0;
   // Admissible ranges (the levels are shifted inside, never clipped): the plant's input ranges.
   double egr_min = 0, egr_max = 100, vgt_min = 20, vgt_max = 100, fuel_min = 1, fuel_max = 250;
   // Settling check over the last second before recording: |Δp_im| ≤ tol_p·p_im and |Δchi| ≤ tol_chi.
