@@ -246,6 +246,7 @@ TEST(IdentifyFmu, ShippedTableIsReproducedAtSamplePoints) {
 }
 
 #include "dieselmpc/identify/validation.hpp"
+#include "dieselmpc/hierarchicalmpc/empc.hpp"
 
 namespace {
 // The WHTC validation on this build's FMUs and the shipped calibration; tests set duration, warm-up, controller.
@@ -287,7 +288,16 @@ TEST(IdentifyFmu, WhtcValidationConvergesToTheLpvFixedPointDuringWarmup) {
   const Eigen::Vector2d xs = m.x_ss + m.sigma_x.cwiseProduct((Eigen::Matrix2d::Identity() - m.A).inverse() * m.B * ut);
   EXPECT_NEAR(t.nox_lpv_act.front(), xs(0), 1e-4 * std::max(1.0, std::abs(xs(0))));
   EXPECT_NEAR(t.soot_lpv_act.front(), xs(1), 1e-4 * std::max(1.0, std::abs(xs(1))));
-  for (double e : {v.mae_nox_trg, v.mae_nox_act, v.mae_soot_trg, v.mae_soot_act, v.mae_p_im, v.mae_chi})
+  // The lagged-targets reading (the EMPC's predicted airpath lag): its inputs approach the targets with the poles
+  // of A_air² at ρ, so after the warm-up's 200 samples it sits at the fixed point of the targets' inputs.
+  const Eigen::Vector2d lag = hm::predicted_airpath_lag(a, hm::airpath_steps_per_sample(table));
+  ASSERT_LT(std::pow(lag.maxCoeff(), 200.0), 1e-6) << "the lag has not died out over the warm-up";
+  const Eigen::Vector3d ug = (Eigen::Vector3d(t.p_im_trg.front(), t.chi_trg.front(), w) - m.u_ss).cwiseQuotient(m.sigma_u);
+  const Eigen::Vector2d xg = m.x_ss + m.sigma_x.cwiseProduct((Eigen::Matrix2d::Identity() - m.A).inverse() * m.B * ug);
+  EXPECT_NEAR(t.nox_lpv_lag.front(), xg(0), 1e-4 * std::max(1.0, std::abs(xg(0))));
+  EXPECT_NEAR(t.soot_lpv_lag.front(), xg(1), 1e-4 * std::max(1.0, std::abs(xg(1))));
+  for (double e : {v.mae_nox_trg, v.mae_nox_act, v.mae_nox_lag, v.mae_soot_trg, v.mae_soot_act, v.mae_soot_lag,
+                   v.mae_p_im, v.mae_chi})
     EXPECT_TRUE(std::isfinite(e));
   EXPECT_GT(v.mean_nox, 0.0);
   EXPECT_EQ(validation_figure(v).panels.size(), 4u);

@@ -36,15 +36,23 @@ double soot_rms_at(const LpvTable& t, double N_e, double w) {
   return (1 - fi) * ((1 - fj) * at(i0, j0) + fj * at(i0, j0 + 1)) + fi * ((1 - fj) * at(i0 + 1, j0) + fj * at(i0 + 1, j0 + 1));
 }
 
-int airpath_steps(const LpvTable& table) {
-  const double r = table.sample_time_emissions_s / table.sample_time_airpath_s;
-  return std::isfinite(r) && r >= 1 ? static_cast<int>(std::lround(r)) : 1;
-}
-
 void require(bool ok, const std::string& what) {
   if (!ok) throw ParameterError("EMPC parameter " + what);
 }
 }  // namespace
+
+int airpath_steps_per_sample(const LpvTable& table) {
+  const double r = table.sample_time_emissions_s / table.sample_time_airpath_s;
+  return std::isfinite(r) && r >= 1 ? static_cast<int>(std::lround(r)) : 1;
+}
+
+Eigen::Vector2d predicted_airpath_lag(const AirpathLpvModel& air, int airpath_steps) {
+  Eigen::Matrix2d Ar = Eigen::Matrix2d::Identity();
+  for (int q = 0; q < airpath_steps; ++q) Ar = Ar * air.A;
+  Eigen::Vector2d lag;
+  for (int c = 0; c < 2; ++c) lag[c] = std::clamp(Ar(c, c), 0.0, 0.999);
+  return lag;
+}
 
 void EmpcParameters::validate() const {
   require(horizon >= 1 && horizon <= 200, "horizon must be in 1..200, got " + std::to_string(horizon));
@@ -112,9 +120,7 @@ void Empc::condense(const EmissionsLpvModel& m, const AirpathLpvModel& air, cons
   Eigen::Vector2d lag = Eigen::Vector2d::Zero();
   Eigen::Vector2d z_meas(u_prev_[0], u_prev_[1]);
   if (p_.predict_airpath_lag && std::isfinite(in.p_im_kPa) && std::isfinite(in.chi_egr_pct)) {
-    Eigen::Matrix2d Ar = Eigen::Matrix2d::Identity();
-    for (int q = 0; q < airpath_steps; ++q) Ar = Ar * air.A;
-    for (int c = 0; c < 2; ++c) lag[c] = std::clamp(Ar(c, c), 0.0, 0.999);
+    lag = predicted_airpath_lag(air, airpath_steps);
     z_meas << in.p_im_kPa, in.chi_egr_pct;
   }
   auto lag_weight = [&](int c, int d) { return c == 2 ? (d == 0 ? 1.0 : 0.0) : (1 - lag[c]) * std::pow(lag[c], d); };
@@ -263,7 +269,7 @@ const QpProblem& Empc::build(const LpvTable& table, const EmpcInput& in) {
   soot_rms_pct_ = soot_rms_at(table, in.N_e_rpm, in.w_inj_trg_mg);
   fuel_floor_ = p_.fuel_min_fraction;
   condense(table.emissions_at(in.N_e_rpm, in.w_inj_trg_mg), table.airpath_at(in.N_e_rpm, in.w_inj_trg_mg), in,
-           airpath_steps(table));
+           airpath_steps_per_sample(table));
   x_prev_ = x_save;
   u_prev_ = u_save;
   return qp_;
@@ -342,7 +348,7 @@ EmpcOutput Empc::step(const LpvTable& table, const EmpcInput& in) {
   const EmissionsLpvModel m = table.emissions_at(in.N_e_rpm, in.w_inj_trg_mg);
   soot_rms_pct_ = soot_rms_at(table, in.N_e_rpm, in.w_inj_trg_mg);
   fuel_floor_ = p_.fuel_min_fraction;
-  condense(m, table.airpath_at(in.N_e_rpm, in.w_inj_trg_mg), in, airpath_steps(table));
+  condense(m, table.airpath_at(in.N_e_rpm, in.w_inj_trg_mg), in, airpath_steps_per_sample(table));
   const bool warm = p_.warm_start && have_warm_;
   if (warm) {
     prepare_warm_start();

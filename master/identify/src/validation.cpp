@@ -1,5 +1,7 @@
 #include "dieselmpc/identify/validation.hpp"
 
+#include "dieselmpc/hierarchicalmpc/empc.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -134,8 +136,10 @@ ValidationResult validate_on_whtc(const hierarchicalmpc::LpvTable& table, const 
   res.mae_p_im = sp / na;
   res.mae_chi = sc2 / na;
   // Emissions model, free run at the EMPC sample time, with both input readings.
-  Eigen::Vector2d xt(NX[0], S[0]), xa = xt;
-  double e[4] = {0, 0, 0, 0}, mn = 0, ms = 0;
+  Eigen::Vector2d xt(NX[0], S[0]), xa = xt, xl = xt;
+  Eigen::Vector2d u_lag(P[0], C[0]);  // the lagged targets start at the co-simulation's airpath state
+  const int lag_steps = hierarchicalmpc::airpath_steps_per_sample(table);
+  double e[6] = {0, 0, 0, 0, 0, 0}, mn = 0, ms = 0;
   long ne = 0;
   for (long k = 0; k <= n_steps; k += r) {
     const double N = (*speed)[k], w = (*fuel)[k];
@@ -155,6 +159,10 @@ ValidationResult validate_on_whtc(const hierarchicalmpc::LpvTable& table, const 
       tr.soot_lpv_trg.push_back(xt(1));
       tr.nox_lpv_act.push_back(xa(0));
       tr.soot_lpv_act.push_back(xa(1));
+      tr.nox_lpv_lag.push_back(xl(0));
+      tr.soot_lpv_lag.push_back(xl(1));
+      e[4] += std::abs(xl(0) - NX[k]);
+      e[5] += std::abs(xl(1) - S[k]);
       e[0] += std::abs(xt(0) - NX[k]);
       e[1] += std::abs(xt(1) - S[k]);
       e[2] += std::abs(xa(0) - NX[k]);
@@ -170,13 +178,19 @@ ValidationResult validate_on_whtc(const hierarchicalmpc::LpvTable& table, const 
       const Eigen::Vector3d un = (u - m.u_ss).cwiseQuotient(m.sigma_u);
       return m.x_ss + m.sigma_x.cwiseProduct(m.A * xn + m.B * un);
     };
-    xt = stepx(xt, Eigen::Vector3d(cal->p_im_trg_kPa(N, w), cal->chi_egr_trg_pct(N, w), w));
+    const Eigen::Vector2d trg(cal->p_im_trg_kPa(N, w), cal->chi_egr_trg_pct(N, w));
+    const Eigen::Vector2d a = hierarchicalmpc::predicted_airpath_lag(table.airpath_at(N, w), lag_steps);
+    u_lag = a.cwiseProduct(u_lag) + (Eigen::Vector2d::Ones() - a).cwiseProduct(trg);
+    xt = stepx(xt, Eigen::Vector3d(trg(0), trg(1), w));
     xa = stepx(xa, Eigen::Vector3d(P[k], C[k], w));
+    xl = stepx(xl, Eigen::Vector3d(u_lag(0), u_lag(1), w));
   }
   res.mae_nox_trg = e[0] / ne;
   res.mae_soot_trg = e[1] / ne;
   res.mae_nox_act = e[2] / ne;
   res.mae_soot_act = e[3] / ne;
+  res.mae_nox_lag = e[4] / ne;
+  res.mae_soot_lag = e[5] / ne;
   res.mean_nox = mn / ne;
   res.mean_soot = ms / ne;
   std::ostringstream d;
@@ -195,8 +209,10 @@ plot::Figure validation_figure(const ValidationResult& r) {
   const auto& t = r.trace;
   char title[128], pa[128], pb[128], pc[96], pd[96];
   std::snprintf(title, sizeof title, "WHTC 0-600 s, %s", r.closed_loop ? "closed loop (baseline MPC)" : "open loop");
-  std::snprintf(pa, sizeof pa, "(a) NOx, MAE %.0f ppm (targets), %.0f ppm (actual)", r.mae_nox_trg, r.mae_nox_act);
-  std::snprintf(pb, sizeof pb, "(b) soot, MAE %.2f %% (targets), %.2f %% (actual)", r.mae_soot_trg, r.mae_soot_act);
+  std::snprintf(pa, sizeof pa, "(a) NOx, MAE %.0f ppm (targets), %.0f ppm (lagged), %.0f ppm (actual)", r.mae_nox_trg,
+                r.mae_nox_lag, r.mae_nox_act);
+  std::snprintf(pb, sizeof pb, "(b) soot, MAE %.2f %% (targets), %.2f %% (lagged), %.2f %% (actual)", r.mae_soot_trg,
+                r.mae_soot_lag, r.mae_soot_act);
   std::snprintf(pc, sizeof pc, "(c) intake pressure, MAE %.2f kPa", r.mae_p_im);
   std::snprintf(pd, sizeof pd, "(d) EGR rate, MAE %.2f %%", r.mae_chi);
   plot::Figure f;
@@ -221,9 +237,11 @@ plot::Figure validation_figure(const ValidationResult& r) {
   };
   f.panels.push_back(panel(pa, "NOx [ppm]",
                            {series("co-simulation", t.t_s, t.nox, 1.5), series("LPV, u = look-up targets", t.t_s, t.nox_lpv_trg, 1.0),
+                            series("LPV, u = lagged targets", t.t_s, t.nox_lpv_lag, 1.0),
                             series("LPV, u = co-sim. p_im, chi_egr", t.t_s, t.nox_lpv_act, 1.0)}));
   f.panels.push_back(panel(pb, "soot [%]",
                            {series("co-simulation", t.t_s, t.soot, 1.5), series("LPV, u = look-up targets", t.t_s, t.soot_lpv_trg, 1.0),
+                            series("LPV, u = lagged targets", t.t_s, t.soot_lpv_lag, 1.0),
                             series("LPV, u = co-sim. p_im, chi_egr", t.t_s, t.soot_lpv_act, 1.0)}));
   f.panels.push_back(panel(pc, "p_im [kPa]",
                            {series("co-simulation", t.t_air_s, t.p_im_air, 1.5), series("airpath LPV", t.t_air_s, t.p_im_lpv, 1.0)}));
@@ -238,14 +256,14 @@ void write_validation_csv(const std::string& path, const ValidationResult& r) {
   const auto& t = r.trace;
   f << "# " << r.description << "\n";
   f << "time,N_e,w_inj,u_egr,u_vgt,p_im_trg,chi_egr_trg,p_im,chi_egr,NOx,soot,NOx_lpv_targets,soot_lpv_targets,"
-       "NOx_lpv_actual,soot_lpv_actual\n";
+       "NOx_lpv_actual,soot_lpv_actual,NOx_lpv_lagged,soot_lpv_lagged\n";
   f << "s,rpm,mg/stroke,%,%,kPa,%,kPa,%,ppm,%,ppm,%,ppm,%\n";
   f.precision(9);
   for (std::size_t k = 0; k < t.t_s.size(); ++k)
     f << t.t_s[k] << ',' << t.N_e[k] << ',' << t.w_inj[k] << ',' << t.u_egr[k] << ',' << t.u_vgt[k] << ','
       << t.p_im_trg[k] << ',' << t.chi_trg[k] << ',' << t.p_im[k] << ',' << t.chi[k] << ',' << t.nox[k] << ','
       << t.soot[k] << ',' << t.nox_lpv_trg[k] << ',' << t.soot_lpv_trg[k] << ',' << t.nox_lpv_act[k] << ','
-      << t.soot_lpv_act[k] << '\n';
+      << t.soot_lpv_act[k] << ',' << t.nox_lpv_lag[k] << ',' << t.soot_lpv_lag[k] << '\n';
 }
 
 }  // namespace dieselmpc::identify

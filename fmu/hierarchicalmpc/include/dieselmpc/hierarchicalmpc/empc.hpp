@@ -92,6 +92,12 @@ struct EmpcParameters {
   void validate() const;  // throws ParameterError naming the parameter
 };
 
+// The per-channel poles of the airpath lag the EMPC predicts the emissions' inputs with
+// (EmpcParameters::predict_airpath_lag): the diagonal of A_air^r, r = Ts_empc / Ts_air (airpath_steps_per_sample),
+// clamped to [0, 0.999]. The identification's WHTC validation drives the LPV emissions model with the same lag.
+Eigen::Vector2d predicted_airpath_lag(const AirpathLpvModel& air, int airpath_steps);
+int airpath_steps_per_sample(const LpvTable& table);  // Ts_empc / Ts_air, at least 1
+
 struct EmpcInput {
   double N_e_rpm = 0;          // ρ₁
   double w_inj_trg_mg = 0;     // ρ₂ and the fuel demand
