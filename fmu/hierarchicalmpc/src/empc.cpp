@@ -168,7 +168,7 @@ void Empc::condense(const EmissionsLpvModel& m, const AirpathLpvModel& air, cons
 
   // Constraint tightening against the model's error: soot_margin_rms × the LPV soot model's one-step RMS
   // residual at ρ_k (the identification's fit report, % opacity).
-  const double soot_margin = p_.soot_margin_rms > 0 ? p_.soot_margin_rms * soot_rms_pct_ : 0.0;
+  const double soot_margin = soot_margin_pct();
   // Rows: [0,N) soot_j ≤ soot_max + ε_j, [N,2N) fuel band, [2N,3N) p_im band, [3N,4N) chi_egr band.
   for (int j = 1; j <= N; ++j) {
     const int r = j - 1;
@@ -192,7 +192,7 @@ void Empc::condense(const EmissionsLpvModel& m, const AirpathLpvModel& air, cons
       qp_.A(2 * N + j, 3 * i) = su[0];
       qp_.A(3 * N + j, 3 * i + 1) = su[1];
     }
-    qp_.lb[N + j] = fuel_floor_ * in.w_inj_trg_mg - u_prev_[2];
+    qp_.lb[N + j] = p_.fuel_min_fraction * in.w_inj_trg_mg - u_prev_[2];
     qp_.ub[N + j] = p_.fuel_max_fraction * in.w_inj_trg_mg - u_prev_[2];
     qp_.lb[2 * N + j] = p_lo - u_prev_[0];
     qp_.ub[2 * N + j] = p_hi - u_prev_[0];
@@ -267,7 +267,6 @@ const QpProblem& Empc::build(const LpvTable& table, const EmpcInput& in) {
     u_prev_ << in.p_im_trg_kPa, in.chi_egr_trg_pct, in.w_inj_trg_mg;
   }
   soot_rms_pct_ = soot_rms_at(table, in.N_e_rpm, in.w_inj_trg_mg);
-  fuel_floor_ = p_.fuel_min_fraction;
   condense(table.emissions_at(in.N_e_rpm, in.w_inj_trg_mg), table.airpath_at(in.N_e_rpm, in.w_inj_trg_mg), in,
            airpath_steps_per_sample(table));
   x_prev_ = x_save;
@@ -347,7 +346,6 @@ EmpcOutput Empc::step(const LpvTable& table, const EmpcInput& in) {
   }
   const EmissionsLpvModel m = table.emissions_at(in.N_e_rpm, in.w_inj_trg_mg);
   soot_rms_pct_ = soot_rms_at(table, in.N_e_rpm, in.w_inj_trg_mg);
-  fuel_floor_ = p_.fuel_min_fraction;
   condense(m, table.airpath_at(in.N_e_rpm, in.w_inj_trg_mg), in, airpath_steps_per_sample(table));
   const bool warm = p_.warm_start && have_warm_;
   if (warm) {
@@ -361,15 +359,13 @@ EmpcOutput Empc::step(const LpvTable& table, const EmpcInput& in) {
   // a violation (section 9.9's loop: on the step/ramp fuel step at 2.6 % soot it limit-cycled EMPC-D).
   const int N = p_.horizon;
   constexpr double kSlackUsed_pct = 1e-3;
-  const double tightened_limit = p_.soot_max_pct - (p_.soot_margin_rms > 0 ? p_.soot_margin_rms * soot_rms_pct_ : 0.0);
+  const double tightened_limit = p_.soot_max_pct - soot_margin_pct();
   if (res->ok() && p_.soot_limit_enabled && p_.soot_fuel_min_fraction < p_.fuel_min_fraction &&
       (p_.soot_fuel_release_on_prediction || in.soot_pct > tightened_limit) &&
       solver_.x().tail(N).maxCoeff() > kSlackUsed_pct) {
     const int first_iterations = res->iterations;
-    fuel_floor_ = p_.soot_fuel_min_fraction;
-    for (int j = 0; j < N; ++j) qp_.lb[N + j] = fuel_floor_ * in.w_inj_trg_mg - u_prev_[2];
-    warm_z_ = solver_.x();  // overwritten by the final plan below
-    solver_.set_warm_start_primal(warm_z_);
+    for (int j = 0; j < N; ++j) qp_.lb[N + j] = p_.soot_fuel_min_fraction * in.w_inj_trg_mg - u_prev_[2];
+    solver_.set_warm_start_primal(solver_.x());  // from the first solve's plan
     res = &solver_.solve(qp_, p_.qp, true);
     out.iterations = first_iterations;  // the second solve's are added below
   }
@@ -377,7 +373,7 @@ EmpcOutput Empc::step(const LpvTable& table, const EmpcInput& in) {
   out.iterations += r.iterations;
   out.status = r.status;
   if (!r.ok()) {
-    const int it = r.iterations;
+    const int it = out.iterations;  // both solves, when the soot limit's re-solve ran
     EmpcOutput o = fallback(r.message[0] ? r.message.data() : to_string(r.status), r.status);
     o.iterations = it;
     return o;

@@ -182,8 +182,9 @@ class Empc {
   // The model's one-step prediction of x_k made at k−1 (free_response_from_model); valid after a solve.
   bool have_model_next_ = false;
   Eigen::Vector2d x_model_next_ = Eigen::Vector2d::Zero();
-  double soot_rms_pct_ = 0;
-  double fuel_floor_ = 0.9;  // the fuel rows' lower bound of this solve (fuel_min_fraction or the soot one)  // the LPV soot model's one-step RMS residual at ρ_k, % (soot_margin_rms)
+  double soot_rms_pct_ = 0;  // the LPV soot model's one-step RMS residual at ρ_k, % (soot_margin_rms)
+  // The soot rows' tightening below soot_max_pct: soot_margin_rms × soot_rms_pct_ [% opacity].
+  double soot_margin_pct() const { return p_.soot_margin_rms > 0 ? p_.soot_margin_rms * soot_rms_pct_ : 0.0; }
 };
 
 }  // namespace dieselmpc::hierarchicalmpc
