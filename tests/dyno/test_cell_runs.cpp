@@ -3,7 +3,10 @@
 // the data; failures named by point.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <stdexcept>
+#include <tuple>
 #include <vector>
 
 #include "dieselmpc/test_paths.hpp"
@@ -217,14 +220,14 @@ TEST(DynoTransient, InstrumentDelaysShowAsCrossCorrelationLags) {
   const auto l0 = lags(no_delay, false);
   EXPECT_NEAR(l[0] - l0[0], 0.20, 0.06);
   EXPECT_NEAR(l0[1], l[1], 1e-12);
-  // Time alignment (the default) moves each analyser's readings earlier by its t50 rounded to the sample:
-  // NOx 0.20 + ln2 x 0.35 = 0.44 -> 0.4 s, opacimeter 0.15 + ln2 x 0.10 = 0.22 -> 0.2 s; the torque stays.
+  // Time alignment (the default) moves each analyser's readings earlier by its mean delay rounded down to the
+  // sample: NOx 0.20 + 0.35 = 0.55 -> 0.5 s, opacimeter 0.15 + 0.10 = 0.25 -> 0.2 s; the torque stays.
   const auto shifts = alignment_shifts(sensors, 10);
-  EXPECT_EQ(shifts[nc], 4u);
+  EXPECT_EQ(shifts[nc], 5u);
   EXPECT_EQ(shifts[nc + 1], 2u);
   EXPECT_EQ(shifts[col(sensors, "M_e")], 0u);
   const auto la = lags(sensors, true);
-  EXPECT_NEAR(l[0] - la[0], 0.4, 0.05);
+  EXPECT_NEAR(l[0] - la[0], 0.5, 0.05);
   EXPECT_NEAR(l[1] - la[1], 0.2, 0.05);
   EXPECT_NEAR(la[2], l[2], 1e-12);
   EXPECT_LE(std::fabs(la[0]), 0.15) << "aligned NOx follows the engine within a sample or so";
@@ -285,4 +288,94 @@ TEST(DynoTransient, FailureNamesTimeAndEvent) {
     EXPECT_NE(m.find("during '"), std::string::npos) << m;
   }
   (void)rows;
+}
+
+// The closed-loop segments: one per shipped tuning, in name order, one sample period after each other; the
+// controller's tuning is what the segment sets (two tunings on the same drive program give different actuator
+// trajectories, the same tuning the same numbers), and the open-loop cell's commands are not used.
+TEST(DynoTransient, ClosedLoopSegmentsRunEachTuningWithTheControllerInTheLoop) {
+  const auto segs = closed_loop_segments(DMPC_TEST_RESOURCES_DIR "/hierarchicalmpc", 1, 20, 4);
+  ASSERT_EQ(segs.size(), 5u);
+  const char* names[] = {"baseline", "empc_a", "empc_b", "empc_c", "empc_d"};
+  for (std::size_t k = 0; k < segs.size(); ++k) {
+    EXPECT_EQ(segs[k].tuning, names[k]);
+    EXPECT_NEAR(segs[k].start_s, 20.1 + 4.1 * static_cast<double>(k), 1e-9);
+    EXPECT_FALSE(segs[k].options.actuator_moves);
+    if (k > 0) {
+      EXPECT_NE(segs[k].options.seed, segs[0].options.seed);
+      EXPECT_NE(segs[k].noise_seed, segs[0].noise_seed);
+    }
+  }
+  bool names_empc_enabled = false;
+  for (const auto& [name, value] : segs[2].parameters) names_empc_enabled = names_empc_enabled || name == "mpc.empc_enabled";
+  EXPECT_TRUE(names_empc_enabled);
+  EXPECT_FALSE(dyno_test::closed_loop_cell().actuator_commands());
+  EXPECT_TRUE(cell().actuator_commands());
+
+  const SensorSettings sensors;
+  std::size_t egr = 0, fuel = 0;
+  for (std::size_t i = 0; i < sensors.channels.size(); ++i) {
+    if (sensors.channels[i].source == "plant.u_egr_eff") egr = i;
+    if (sensors.channels[i].source == "plant.w_inj_used") fuel = i;
+  }
+  ASSERT_NE(egr, fuel);
+  const TransientProgram drive(provisional_envelope(), segs[0].options);
+  auto run = [&](const ClosedLoopSegment& sg) {
+    TransientSettings ts;
+    ts.time_offset_s = sg.start_s;
+    ts.parameters = sg.parameters;
+    std::vector<TransientSample> v;
+    run_transient(dyno_test::closed_loop_cell(), drive, sensors, ts, sg.noise_seed, [&](const TransientSample& x) { v.push_back(x); });
+    return v;
+  };
+  const auto base = run(segs[0]), again = run(segs[0]), empc_b = run(segs[2]);
+  ASSERT_EQ(base.size(), 41u);
+  ASSERT_EQ(empc_b.size(), 41u);
+  EXPECT_NEAR(base.front().t_s, 20.1, 1e-9);
+  EXPECT_NEAR(base.back().t_s, 24.1, 1e-9);
+  double d_egr = 0, d_fuel = 0;
+  for (std::size_t i = 0; i < base.size(); ++i) {
+    EXPECT_EQ(base[i].reading.measured, again[i].reading.measured) << "t = " << base[i].t_s;
+    d_egr = std::max(d_egr, std::fabs(base[i].raw[egr] - empc_b[i].raw[egr]));
+    d_fuel = std::max(d_fuel, std::fabs(base[i].raw[fuel] - empc_b[i].raw[fuel]));
+  }
+  EXPECT_GT(d_egr + d_fuel, 1.0) << "EMPC-B's tuning moves the actuators or the fuel differently from the baseline's";
+
+  EXPECT_THROW(closed_loop_segments(DMPC_TEST_RESOURCES_DIR "/dyno", 1, 20, 4), std::runtime_error);
+}
+
+// The alignment's shifts are the ones a static model needs: the noise-free NOx and opacity readings, moved
+// earlier by the chosen shift, misfit the engine's signal (before the instruments) less than one sample either
+// side (MAE over a 300 s program; the t50 rule's 0.4 s for the CLD was one sample short).
+TEST(DynoTransient, AlignmentShiftsMinimiseTheMisfitToTheEngineSignal) {
+  const Envelope env = provisional_envelope();
+  TransientOptions o;
+  o.duration_s = 300;
+  o.seed = 7;
+  const TransientProgram prog(env, o);
+  SensorSettings sensors;
+  sensors.noise = false;
+  const std::size_t nc = sensors.channels.size();
+  std::vector<double> nox_raw, nox, opa_raw, opa;
+  TransientSettings ts;
+  ts.time_align = false;
+  run_transient(cell(), prog, sensors, ts, 1, [&](const TransientSample& x) {
+    nox_raw.push_back(x.raw[nc]);
+    nox.push_back(x.reading.clean[nc]);
+    opa_raw.push_back(x.raw[nc + 2]);
+    opa.push_back(x.reading.clean[nc + 1]);
+  });
+  auto mae = [](const std::vector<double>& engine, const std::vector<double>& reading, std::size_t k) {
+    double s = 0;
+    std::size_t n = 0;
+    for (std::size_t i = 0; i + 10 < engine.size(); ++i, ++n) s += std::fabs(engine[i] - reading[i + k]);
+    return s / static_cast<double>(n);
+  };
+  const auto shifts = alignment_shifts(sensors, 10);
+  for (const auto& [engine, reading, k, what] :
+       {std::tuple{&nox_raw, &nox, shifts[nc], "NOx"}, std::tuple{&opa_raw, &opa, shifts[nc + 1], "opacity"}}) {
+    const double at = mae(*engine, *reading, k);
+    EXPECT_LT(at, mae(*engine, *reading, k - 1)) << what;
+    EXPECT_LT(at, mae(*engine, *reading, k + 1)) << what;
+  }
 }
