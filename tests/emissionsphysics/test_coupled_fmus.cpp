@@ -81,7 +81,7 @@ TEST(EmissionsPhysicsCoupled, TipInThroughBothFmusEqualsTheLibraries) {
   // --- the same with the libraries.
   const auto& P = ep::testing::plant_parameters();
   const auto maps = ap::FuelSystemMaps::load(DMPC_TEST_RESOURCES_DIR "/dieselairpath/fuel_system_maps.csv", P.rho_fuel);
-  ap::Simulator sim(P);
+  ap::Simulator sim(P, ap::options_for_tolerance(plant.get("rtol")));  // the plant FMU's default tolerance
   const ap::Inputs before{1200, 100, 30, 50}, after{1200, 200, 30, 50};
   sim.initialize_at_steady_state(0.0, before);
   auto emissions = [&](const ap::Signals& s) {
