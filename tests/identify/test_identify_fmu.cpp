@@ -149,6 +149,56 @@ TEST(IdentifyFmu, FailingPointIsNamedAndOthersKept) {
   EXPECT_NE(table_file_text(cfg, r).find("FAILED(filled_from_"), std::string::npos);
 }
 
+// At 600 rpm / 125 mg with the VGT nearly closed the turbo's slowest mode is ~6 s: the VGT hold has not settled
+// after the default 20 s, so it goes on until it has (a note says how long), and fails naming --hold-max only when
+// the longest hold is too short.
+TEST(IdentifyFmu, SlowHoldGoesOnUntilSettled) {
+  GridConfig cfg = reduced();
+  cfg.baseline = load_baseline(std::string(DMPC_TEST_RESOURCES_DIR) + "/calibration", {600}, {125}, false);
+  cfg.excitation.settle_s = 10.0;
+  cfg.excitation.record_s = 4.0;
+  ASSERT_EQ(cfg.excitation.hold_s, 20.0);
+  const GridResult r = identify_grid(cfg);
+  ASSERT_EQ(r.failed(), 0) << r.warnings().front();
+  const auto& notes = r.points.front().plant_notes;
+  ASSERT_EQ(notes.size(), 1u);
+  EXPECT_NE(notes.front().find("the VGT hold at"), std::string::npos) << notes.front();
+  EXPECT_NE(notes.front().find("s to settle (--hold 20 s)"), std::string::npos) << notes.front();
+  EXPECT_LT(r.points.front().airpath.spectral_radius, 1.0);
+
+  cfg.excitation.hold_max_s = cfg.excitation.hold_s;  // no extension: the pre-extension behaviour
+  const GridResult f = identify_grid(cfg);
+  ASSERT_EQ(f.failed(), 1);
+  EXPECT_NE(f.points.front().error.find("did not settle in the VGT hold"), std::string::npos) << f.points.front().error;
+  EXPECT_NE(f.points.front().error.find("lengthen --hold-max"), std::string::npos) << f.points.front().error;
+}
+
+// The default grid is the calibration's plus the cycles' warm idle: 600 rpm and the fuel of zero torque there
+// (the cycle driver's fuel at idle), so the WHTC's idle is a grid point, not an interpolation between 500/700 rpm
+// and 1/25 mg. Axes given explicitly are taken as they are.
+TEST(IdentifyFmu, DefaultGridHoldsTheCyclesIdlePoint) {
+  const std::string dir = std::string(DMPC_TEST_RESOURCES_DIR) + "/calibration";
+  const Baseline b = load_baseline(dir, {}, {}, false);
+  const auto cal = dieselmpc::calibrate::BaselineCalibration::load(std::filesystem::path(dir) / "baseline_calibration.csv");
+  const auto map = dieselmpc::calibrate::TorqueFuelMap::load(std::filesystem::path(dir) / "torque_fuel_map.csv");
+  EXPECT_EQ(b.N_e_rpm.size(), cal.N_e_axis_rpm().size() + 1);
+  EXPECT_EQ(b.w_inj_mg.size(), cal.w_inj_axis_mg().size() + 1);
+  EXPECT_TRUE(std::is_sorted(b.N_e_rpm.begin(), b.N_e_rpm.end()));
+  EXPECT_TRUE(std::is_sorted(b.w_inj_mg.begin(), b.w_inj_mg.end()));
+  ASSERT_NE(std::find(b.N_e_rpm.begin(), b.N_e_rpm.end(), 600.0), b.N_e_rpm.end());
+  // The added fuel line is the one where the torque map gives zero torque at 600 rpm.
+  std::vector<double> added;
+  for (double w : b.w_inj_mg)
+    if (std::find(cal.w_inj_axis_mg().begin(), cal.w_inj_axis_mg().end(), w) == cal.w_inj_axis_mg().end()) added.push_back(w);
+  ASSERT_EQ(added.size(), 1u);
+  EXPECT_NEAR(map.torque_Nm(600.0, added.front()), 0.0, 1e-6);
+  EXPECT_GT(added.front(), 1.0);
+  EXPECT_LT(added.front(), 25.0);
+  const Baseline given = load_baseline(dir, {500, 700}, {1, 25}, false);
+  EXPECT_EQ(given.N_e_rpm, (std::vector<double>{500, 700}));
+  EXPECT_EQ(given.w_inj_mg, (std::vector<double>{1, 25}));
+}
+
 TEST(IdentifyFmu, MappingErrorsNameRoleAndVariable) {
   const UnitsInProcess in_process;
   SystemConfig s = project_fmus();
@@ -206,6 +256,7 @@ TEST(IdentifyFmu, ShippedTableIsReproducedAtSamplePoints) {
 }
 
 #include "dieselmpc/identify/validation.hpp"
+#include "dieselmpc/hierarchicalmpc/empc.hpp"
 
 namespace {
 // The WHTC validation on this build's FMUs and the shipped calibration; tests set duration, warm-up, controller.
@@ -248,7 +299,16 @@ TEST(IdentifyFmu, WhtcValidationConvergesToTheLpvFixedPointDuringWarmup) {
   const Eigen::Vector2d xs = m.x_ss + m.sigma_x.cwiseProduct((Eigen::Matrix2d::Identity() - m.A).inverse() * m.B * ut);
   EXPECT_NEAR(t.nox_lpv_act.front(), xs(0), 1e-4 * std::max(1.0, std::abs(xs(0))));
   EXPECT_NEAR(t.soot_lpv_act.front(), xs(1), 1e-4 * std::max(1.0, std::abs(xs(1))));
-  for (double e : {v.mae_nox_trg, v.mae_nox_act, v.mae_soot_trg, v.mae_soot_act, v.mae_p_im, v.mae_chi})
+  // The lagged-targets reading (the EMPC's predicted airpath lag): its inputs approach the targets with the poles
+  // of A_air² at ρ, so after the warm-up's 200 samples it sits at the fixed point of the targets' inputs.
+  const Eigen::Vector2d lag = hm::predicted_airpath_lag(a, hm::airpath_steps_per_sample(table));
+  ASSERT_LT(std::pow(lag.maxCoeff(), 200.0), 1e-6) << "the lag has not died out over the warm-up";
+  const Eigen::Vector3d ug = (Eigen::Vector3d(t.p_im_trg.front(), t.chi_trg.front(), w) - m.u_ss).cwiseQuotient(m.sigma_u);
+  const Eigen::Vector2d xg = m.x_ss + m.sigma_x.cwiseProduct((Eigen::Matrix2d::Identity() - m.A).inverse() * m.B * ug);
+  EXPECT_NEAR(t.nox_lpv_lag.front(), xg(0), 1e-4 * std::max(1.0, std::abs(xg(0))));
+  EXPECT_NEAR(t.soot_lpv_lag.front(), xg(1), 1e-4 * std::max(1.0, std::abs(xg(1))));
+  for (double e : {v.mae_nox_trg, v.mae_nox_act, v.mae_nox_lag, v.mae_soot_trg, v.mae_soot_act, v.mae_soot_lag,
+                   v.mae_p_im, v.mae_chi})
     EXPECT_TRUE(std::isfinite(e));
   EXPECT_GT(v.mean_nox, 0.0);
   EXPECT_EQ(validation_figure(v).panels.size(), 4u);
@@ -266,7 +326,9 @@ TEST(IdentifyFmu, ClosedLoopValidationTracksTheTargetsWithTheBaselineController)
   const hm::LpvTable table = hm::read_lpv_table_file(path);
   ValidationConfig vc = whtc_validation_config();
   vc.duration_s = 10;
-  vc.warmup_s = 20;
+  // 30 s: from the look-up positions of the unshifted targets, 3 %-points of chi_egr at idle take the baseline
+  // controller ~22 s on the table with the idle grid point (its idle airpath model is the measured one).
+  vc.warmup_s = 30;
   vc.table_file = path;
   vc.controller.fmu = std::string(DMPC_TEST_FMU_DIR) + "/HierarchicalMPC.fmu";
   vc.controller.ssv = std::string(DMPC_TEST_RESOURCES_DIR) + "/hierarchicalmpc/baseline.ssv";
@@ -372,7 +434,9 @@ TEST(IdentifyFmu, ClosedLoopValidationUsesTheGivenCalibrationsTargets) {
   ValidationConfig vc = whtc_validation_config();
   vc.calibration_dir = dir.string();
   vc.duration_s = 10;
-  vc.warmup_s = 20;
+  // 30 s: from the look-up positions of the unshifted targets, 3 %-points of chi_egr at idle take the baseline
+  // controller ~22 s on the table with the idle grid point (its idle airpath model is the measured one).
+  vc.warmup_s = 30;
   vc.table_file = path;
   vc.controller.fmu = std::string(DMPC_TEST_FMU_DIR) + "/HierarchicalMPC.fmu";
   vc.controller.ssv = std::string(DMPC_TEST_RESOURCES_DIR) + "/hierarchicalmpc/baseline.ssv";

@@ -92,6 +92,12 @@ struct EmpcParameters {
   void validate() const;  // throws ParameterError naming the parameter
 };
 
+// The per-channel poles of the airpath lag the EMPC predicts the emissions' inputs with
+// (EmpcParameters::predict_airpath_lag): the diagonal of A_air^r, r = Ts_empc / Ts_air (airpath_steps_per_sample),
+// clamped to [0, 0.999]. The identification's WHTC validation drives the LPV emissions model with the same lag.
+Eigen::Vector2d predicted_airpath_lag(const AirpathLpvModel& air, int airpath_steps);
+int airpath_steps_per_sample(const LpvTable& table);  // Ts_empc / Ts_air, at least 1
+
 struct EmpcInput {
   double N_e_rpm = 0;          // ρ₁
   double w_inj_trg_mg = 0;     // ρ₂ and the fuel demand
@@ -177,8 +183,9 @@ class Empc {
   // The model's one-step prediction of x_k made at k−1 (free_response_from_model); valid after a solve.
   bool have_model_next_ = false;
   Eigen::Vector2d x_model_next_ = Eigen::Vector2d::Zero();
-  double soot_rms_pct_ = 0;
-  double fuel_floor_ = 0.9;  // the fuel rows' lower bound of this solve (fuel_min_fraction or the soot one)  // the LPV soot model's one-step RMS residual at ρ_k, % (soot_margin_rms)
+  double soot_rms_pct_ = 0;  // the LPV soot model's one-step RMS residual at ρ_k, % (soot_margin_rms)
+  // The soot rows' tightening below soot_max_pct: soot_margin_rms × soot_rms_pct_ [% opacity].
+  double soot_margin_pct() const { return p_.soot_margin_rms > 0 ? p_.soot_margin_rms * soot_rms_pct_ : 0.0; }
 };
 
 }  // namespace dieselmpc::hierarchicalmpc
