@@ -12,24 +12,22 @@
 
 namespace dyno_test {
 
+// A test cell on the built FMUs, from one of the shipped system files in resources/dyno.
+inline dieselmpc::dyno::CellConfig cell_config(const char* system_file_in_resources) {
+  dieselmpc::dyno::CellConfig cfg;
+  cfg.system_file = std::string(DMPC_TEST_RESOURCES_DIR) + "/dyno/" + system_file_in_resources;
+  cfg.fmu_dir = DMPC_TEST_FMU_DIR;
+  return cfg;
+}
+
 inline const dieselmpc::dyno::TestCell& cell() {
-  static const dieselmpc::dyno::TestCell c([] {
-    dieselmpc::dyno::CellConfig cfg;
-    cfg.system_file = DMPC_TEST_RESOURCES_DIR "/dyno/test_cell.ssd";
-    cfg.fmu_dir = DMPC_TEST_FMU_DIR;
-    return cfg;
-  }());
+  static const dieselmpc::dyno::TestCell c(cell_config("test_cell.ssd"));
   return c;
 }
 
-// The cell with the controller in the loop (closed-loop segments), on the built FMUs.
+// The cell with the controller in the loop (closed-loop segments).
 inline const dieselmpc::dyno::TestCell& closed_loop_cell() {
-  static const dieselmpc::dyno::TestCell c([] {
-    dieselmpc::dyno::CellConfig cfg;
-    cfg.system_file = DMPC_TEST_RESOURCES_DIR "/dyno/test_cell_closed_loop.ssd";
-    cfg.fmu_dir = DMPC_TEST_FMU_DIR;
-    return cfg;
-  }());
+  static const dieselmpc::dyno::TestCell c(cell_config("test_cell_closed_loop.ssd"));
   return c;
 }
 
