@@ -311,10 +311,14 @@ TEST(MasterCli, SimulateIsolatedSurvivesACrashingFmu) {
   EXPECT_EQ(dieselmpc::csv::read_csv(s / "r.csv").rows(), 4u);
   fs::remove(s / "Gain.fmu");
   broken_gain_fmu("exit", s / "Gain.fmu");
-  r = sh(base);
+  // exit() skips the destructors: the extracted FMUs' cache folders must still go (they piled up in /tmp).
+  const fs::path tmp = s / "tmp";
+  fs::create_directories(tmp);
+  r.status = run("TMPDIR=" + tmp.string() + " " + cli() + " " + base, r.out);
   EXPECT_EQ(r.status, 1) << r.out;
   EXPECT_NE(r.out.find("an FMU called exit() during the run"), std::string::npos) << r.out;
   EXPECT_EQ(dieselmpc::csv::read_csv(s / "r.csv").rows(), 4u);
+  for (const auto& left : fs::directory_iterator(tmp)) ADD_FAILURE() << "left behind: " << left.path();
 }
 
 // Issue 18 item 8: stray --input columns are named up to 20, the rest counted (a million of them made

@@ -10,12 +10,26 @@
 #include <cstdlib>
 #include <cstring>
 #include <memory>
+#include <mutex>
 #include <unordered_set>
 #include <vector>
 
 namespace fs = std::filesystem;
 
 namespace dieselmpc::master {
+
+namespace {
+// The folders of the TempDirs alive in this process. Never destroyed, so an exit handler that runs after
+// the static destructors can still read it.
+struct LiveTempDirs {
+  std::mutex mutex;
+  std::unordered_set<std::string> paths;
+};
+LiveTempDirs& live_temp_dirs() {
+  static auto* dirs = new LiveTempDirs();
+  return *dirs;
+}
+}  // namespace
 
 TempDir::TempDir(const std::string& prefix, fs::path parent) {
   if (parent.empty()) {
@@ -28,12 +42,33 @@ TempDir::TempDir(const std::string& prefix, fs::path parent) {
   if (!::mkdtemp(buf.data()))
     throw ImportError("cannot create a cache folder under " + parent.string() + ": " + std::strerror(errno));
   path_ = buf.data();
+  std::lock_guard<std::mutex> lock(live_temp_dirs().mutex);
+  live_temp_dirs().paths.insert(path_.string());
 }
 
 TempDir::~TempDir() {
   if (keep_ || path_.empty()) return;
+  {
+    std::lock_guard<std::mutex> lock(live_temp_dirs().mutex);
+    live_temp_dirs().paths.erase(path_.string());
+  }
   std::error_code ec;
   fs::remove_all(path_, ec);
+}
+
+void TempDir::keep() {
+  keep_ = true;
+  std::lock_guard<std::mutex> lock(live_temp_dirs().mutex);
+  live_temp_dirs().paths.erase(path_.string());
+}
+
+void remove_live_temp_dirs() noexcept {
+  std::lock_guard<std::mutex> lock(live_temp_dirs().mutex);
+  for (const auto& p : live_temp_dirs().paths) {
+    std::error_code ec;
+    fs::remove_all(p, ec);
+  }
+  live_temp_dirs().paths.clear();
 }
 
 std::string unsafe_entry_reason(const std::string& name) {

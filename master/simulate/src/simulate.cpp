@@ -18,6 +18,7 @@
 #include "dieselmpc/observers/progress.hpp"
 #include "dieselmpc/system/fmu_dir.hpp"
 #include "dieselmpc/datadir/datadir.hpp"
+#include "dieselmpc/import/archive.hpp"
 #include "dieselmpc/system/system.hpp"
 
 namespace fs = std::filesystem;
@@ -140,6 +141,7 @@ int run(const SimulateOptions& o) {
     std::fprintf(stderr, "dieselmpc simulate: error: an FMU called exit() during the run (run with --isolate to see "
                          "which component and call); %zu rows kept in %s\n", recorder->rows(), output.c_str());
     std::fflush(stderr);
+    master::remove_live_temp_dirs();  // _exit skips the destructors that remove the extracted FMUs
     ::_exit(1);
   };
   static const bool registered = std::atexit([] { if (on_exit_during_run) on_exit_during_run(); }) == 0;

@@ -28,12 +28,16 @@ public:
   TempDir(const TempDir&) = delete;
   TempDir& operator=(const TempDir&) = delete;
   const std::filesystem::path& path() const { return path_; }
-  void keep() { keep_ = true; }
+  void keep();
 
 private:
   std::filesystem::path path_;
   bool keep_ = false;
 };
+
+// Removes the folder of every TempDir still alive in this process. For an exit path that skips the
+// destructors (the master's exit() handler ends with _exit): without it the extracted FMUs stay behind.
+void remove_live_temp_dirs() noexcept;
 
 // Checks one archive entry name; returns the reason it is unsafe, or "" when it is fine.
 // Rejected: empty names, absolute paths (also "C:" drive forms), backslashes, "." or ".." components,
