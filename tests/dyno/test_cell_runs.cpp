@@ -187,6 +187,9 @@ TEST(DynoTransient, InstrumentDelaysShowAsCrossCorrelationLags) {
   TransientOptions o;
   o.duration_s = 60;
   o.seed = 2;
+  // The program the bounds below were set on (before the coupled load steps): the test is about the
+  // instruments, and a lag estimated from 60 s depends on which transients the draw holds.
+  o.coupled_step_share = 0;
   const TransientProgram prog(env, o);
   SensorSettings sensors;
   sensors.noise = false;

@@ -1,6 +1,6 @@
 // The shipped datasets (resources/dyno/: the steady state from `dieselmpc dyno --truth --points 3672 ...`, the
-// transient set from `dieselmpc dyno --only transient --truth --duration 2400`, docs/dyno.md: issue 12's denser
-// steady-state design and longer program; the design's first site
+// transient set from `dieselmpc dyno --only transient --truth --duration 3000`, docs/dyno.md: issue 12's denser
+// steady-state design and longer program with coupled load steps; the design's first site
 // and the program's start do not depend on the point count or the duration, so the defaults rerun them) are what
 // the pipeline makes: the first site of the steady-state set and the first 20 s of the transient set are run again
 // here (each site and the start of the program depend on nothing after them) and must equal the files to
@@ -32,8 +32,8 @@ void expect_same(double file, double now, const std::string& what, double rel_to
 // on the plant with the exact actuator solution, so the 1e-4 allowance for the older plant is gone).
 constexpr double kTransientRelTol = 2e-7;
 
-// --duration 2400: the open-loop program's 24001 rows (no closed-loop segments: docs/dyno.md, "Measured").
-constexpr std::size_t kTransientRows = 24001;
+// --duration 3000: the open-loop program's 30001 rows (no closed-loop segments: docs/dyno.md, "Measured").
+constexpr std::size_t kTransientRows = 30001;
 
 Envelope shipped_envelope() {
   return std::filesystem::exists(std::filesystem::path(DMPC_TEST_RESOURCES_DIR "/calibration") / "baseline_calibration.csv")
@@ -67,7 +67,7 @@ TEST(DynoShipped, FirstSiteOfTheSteadyStateSetReproduces) {
 TEST(DynoShipped, FirstTwentySecondsOfTheTransientSetReproduce) {
   if (!std::filesystem::exists(kShipped / "transient.csv")) GTEST_SKIP() << "no shipped dataset";
   const csv::Table file = csv::read_csv(kShipped / "transient.csv");
-  ASSERT_EQ(file.rows(), kTransientRows);  // --duration 2400
+  ASSERT_EQ(file.rows(), kTransientRows);  // --duration 3000
   TransientOptions o;  // defaults but the duration (1200 s, seed 1): the first 20 s are the same program
   const TransientProgram prog(shipped_envelope(), o);
   const SensorSettings sensors;

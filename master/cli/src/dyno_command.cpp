@@ -19,6 +19,8 @@ options:
   --seed N               seed of the transient program and of every sensor's noise [1]
   --points N             steady-state points [306]
   --duration S           transient duration in s; samples = 10 S + 1 [1200]
+  --coupled-steps SHARE  share of the transient program's tip-ins and tip-outs that step EGR and VGT with the
+                         fuel, towards the side an airpath controller takes (docs/dyno.md) [0.5]
   --closed-loop S        append to transient.csv, per controller tuning, S s of a drive program (speed and
                          fuel demand; tip-ins, tip-outs, speed ramps, idle) with the controller setting the
                          actuators and the fuel in the closed-loop cell [0: none]
@@ -50,6 +52,7 @@ Command dyno_command(CLI::App& root) {
   count(*app, "--points", o->points);
   number(*app, "--duration", o->duration_s);
   count(*app, "--threads", o->threads);
+  number(*app, "--coupled-steps", o->coupled_step_share);
   number(*app, "--closed-loop", o->closed_loop_s);
   path(*app, "--closed-loop-system", o->closed_loop_system_file);
   path(*app, "--tunings", o->tuning_dir);

@@ -57,6 +57,8 @@ int run(const DynoOptions& o) {
   if (!(duration >= 0.1)) throw UsageError("--duration must be at least 0.1 s");
   if (threads == 0) throw UsageError("--threads must be at least 1");
   if (!(o.closed_loop_s >= 0)) throw UsageError("--closed-loop must be 0 (none) or a duration in s");
+  if (!(o.coupled_step_share >= 0 && o.coupled_step_share <= 1))
+    throw UsageError("--coupled-steps must be a share in [0, 1]");
   if (ss.settle_max_s < ss.settle_min_s) throw UsageError("--settle-max must not be below --settle-min");
   if (!(ss.average_s > 0)) throw UsageError("--average must be positive");
   ss.threads = static_cast<unsigned>(threads);
@@ -156,6 +158,7 @@ int run(const DynoOptions& o) {
     TransientOptions topt;
     topt.duration_s = duration;
     topt.seed = seed;
+    topt.coupled_step_share = o.coupled_step_share;
     const TransientProgram program(env, topt);
     // The closed-loop segments: one drive program per tuning, each with its own seeds, the controller in the loop.
     std::vector<ClosedLoopSegment> segments;
@@ -183,7 +186,11 @@ int run(const DynoOptions& o) {
                       " %-points around the baseline, with probability " + fmt("%g", topt.end_stop_share) +
                       " stepped to an end stop, else with probability " + fmt("%g", topt.wide_move_share) +
                       " to a position anywhere in EGR " + fmt("%g", env.u_egr_min_pct) + "-" + fmt("%g", env.u_egr_max_pct) +
-                      " %, VGT " + fmt("%g", env.u_vgt_min_pct) + "-" + fmt("%g", env.u_vgt_max_pct) + " %); holds 2-12 s");
+                      " %, VGT " + fmt("%g", env.u_vgt_min_pct) + "-" + fmt("%g", env.u_vgt_max_pct) + " %); " +
+                      fmt("%g", topt.coupled_step_share) +
+                      " of the tip-ins and tip-outs with both actuators stepped with the fuel towards the side an airpath "
+                      "controller takes (tip-in: EGR and VGT closing; tip-out: EGR opening, VGT closing; each to the end "
+                      "stop, the 30 % of the travel next to it or anywhere, with chances 1/2, 1/4, 1/4); holds 2-12 s");
     if (!segments.empty()) {
       std::string l = "closed loop: from t = " + fmt("%g", duration + 0.1) + " s, " + std::to_string(segments.size()) +
                       " segments of " + fmt("%g", o.closed_loop_s) + " s in " +

@@ -171,18 +171,21 @@ TransientProgram::TransientProgram(const Envelope& env, const TransientOptions& 
     // Load steps are fractions of the room left (up to full load, down to zero load), with a quarter of the
     // tip-ins to full load and a third of the tip-outs to overrun: the program's time spreads over the load
     // range like the steady-state sites' (a fixed step would pile the time up at full load).
+    bool coupled = false;  // the actuators follow this load step (coupled_step_share)
     if (pick < opt.tip_in_share) {  // tip-in (from overrun or part load)
       const double r0 = std::max(r, 0.0);
       const double to = u.next() < 0.25 ? 1.0 : r0 + u.in(0.25, 0.8) * (1.0 - r0);
       ramp = u.in(0.1, 1.0);
       what = "tip-in to " + fmt("%.0f", 100 * to) + " % load in " + fmt("%.2f", ramp) + " s";
       r = to;
+      coupled = opt.actuator_moves && opt.coupled_step_share > 0 && u.next() < opt.coupled_step_share;
     } else if (pick < opt.tip_in_share + opt.tip_out_share) {  // tip-out, a third of them to overrun (no fuel)
       const double to = u.next() < 0.33 ? -1.0 : std::max(r, 0.0) * (1.0 - u.in(0.25, 0.8));
       ramp = u.in(0.1, 1.0);
       what = (to < 0 ? std::string("tip-out to overrun") : "tip-out to " + fmt("%.0f", 100 * to) + " % load") +
              " in " + fmt("%.2f", ramp) + " s";
       r = to;
+      coupled = opt.actuator_moves && opt.coupled_step_share > 0 && u.next() < opt.coupled_step_share;
     } else if (pick < opt.tip_in_share + opt.tip_out_share + opt.speed_ramp_share + opt.idle_share &&
                pick >= opt.tip_in_share + opt.tip_out_share + opt.speed_ramp_share) {  // to idle, actuators moved there
       const double n_top = std::clamp(env.N_e_idle_rpm, n_lo, n_hi);
@@ -214,9 +217,49 @@ TransientProgram::TransientProgram(const Envelope& env, const TransientOptions& 
       what = "actuator move to EGR " + fmt("%+.1f", de) + " / VGT " + fmt("%+.1f", dv) + " %-points from the baseline" +
              (end_stop ? " (end stop, step)" : "");
     }
+    // A coupled step moves the actuators `delay` s after the load step starts, over `move_s` (knots at every
+    // break of the piecewise-linear channels, so each channel stays exactly linear between them).
+    double delay = -1, move_s = 0;
+    const double de0 = de, dv0 = dv;
+    if (coupled) {
+      // Towards the side of the travel an airpath controller takes on this load step (TransientOptions).
+      const bool tip_in = pick < opt.tip_in_share;
+      const double fuel = env.fuel_at(N, r);
+      auto toward = [&](bool to_low, double lo, double hi, double base) {
+        const double q = u.next(), span = hi - lo;
+        if (q < 0.5) return to_low ? lo - span - base : hi + span - base;  // end stop, kept through what follows
+        if (q < 0.75) return (to_low ? u.in(lo, lo + 0.3 * span) : u.in(hi - 0.3 * span, hi)) - base;
+        return u.in(lo, hi) - base;
+      };
+      de = toward(tip_in, env.u_egr_min_pct, env.u_egr_max_pct, env.u_egr_base_pct(N, fuel));
+      dv = toward(true, env.u_vgt_min_pct, env.u_vgt_max_pct, env.u_vgt_base_pct(N, fuel));
+      // A controller answers the load step after its boost error has built up and its actuators take time:
+      // the closed loop's VGT closes 0.5-1.5 s after a tip-in's fuel, while the fuel is already up and the
+      // boost not (the boost-deficit states), so the actuators follow with a delay and a ramp of their own.
+      delay = u.in(opt.coupled_delay_min_s, opt.coupled_delay_max_s);
+      move_s = u.in(opt.coupled_move_min_s, opt.coupled_move_max_s);
+      what += ", actuators moved " + fmt("%.2f", delay) + " s after it in " + fmt("%.2f", move_s) + " s to EGR " +
+              fmt("%+.1f", de) + " / VGT " + fmt("%+.1f", dv) + " %-points from the baseline";
+    }
     const double hold = u.in(opt.hold_min_s, opt.hold_max_s);
     if (t >= opt.duration_s) break;
     events_.push_back({t, what});
+    if (coupled) {
+      const Knot k0 = knots_.back();
+      auto at = [&](double dt) {  // every channel at t + dt
+        const double fl = std::clamp(dt / ramp, 0.0, 1.0);
+        const double fa = std::clamp((dt - delay) / move_s, 0.0, 1.0);
+        add(t + dt, k0.N + fl * (N - k0.N), k0.r + fl * (r - k0.r), de0 + fa * (de - de0), dv0 + fa * (dv - dv0));
+      };
+      std::vector<double> breaks{delay, delay + move_s, ramp};
+      std::sort(breaks.begin(), breaks.end());
+      for (double b : breaks)
+        if (b > 0) at(b);
+      const double end = std::max(ramp, delay + move_s);
+      t += end + hold;
+      add(t, N, r, de, dv);
+      continue;
+    }
     add(t + ramp, N, r, de, dv);
     t += ramp + hold;
     add(t, N, r, de, dv);

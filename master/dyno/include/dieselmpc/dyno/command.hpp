@@ -25,6 +25,9 @@ struct DynoOptions {
   // Closed-loop segments appended to the transient set: per tuning (each .ssv of tuning_dir, name order) a drive
   // program of this length with the controller in the loop (0: none).
   double closed_loop_s = 0;
+  // Share of the transient program's tip-ins and tip-outs that step the actuators with the fuel
+  // (TransientOptions::coupled_step_share; 0 gives the program before issue 12's coupled load steps).
+  double coupled_step_share = TransientOptions{}.coupled_step_share;
   std::filesystem::path closed_loop_system_file = default_closed_loop_system_file();
   std::filesystem::path tuning_dir = default_tuning_dir();
   std::string only;                         // "", steady or transient

@@ -85,6 +85,17 @@ struct TransientOptions {
   // A share of the speed ramps goes to the envelope's top speed: the FTP runs at its 2000 rpm for 6 % of its
   // time, and uniform targets left the data below 1942 rpm.
   double top_speed_share = 0.25;
+  // A share of the tip-ins and tip-outs also moves both actuators, shortly after the fuel (coupled_delay,
+  // coupled_move below), to the side of the travel an airpath controller takes on that load step: on a tip-in EGR
+  // towards closed and VGT towards closed (to build boost; the turbo then lags the fuel and the smoke limiter
+  // acts), on a tip-out EGR towards open and VGT towards closed. Independent moves reach those corners of the
+  // (EGR, VGT) travel only by chance, while the closed loop sits there on every load step (issue 12 item 2,
+  // docs/dyno.md "Coupled load steps"). Each actuator goes with chance 1/2 to the end stop of that side, 1/4 to a
+  // position in the 30 % of the travel next to it, 1/4 anywhere in the travel.
+  double coupled_step_share = 0.5;
+  // The actuators of a coupled step start moving delay s after the load step and take move s.
+  double coupled_delay_min_s = 0, coupled_delay_max_s = 1.5;
+  double coupled_move_min_s = 0.05, coupled_move_max_s = 1.5;
   // false: no actuator-move events (the other events in their shares), for a cell whose controller sets the
   // actuators (the closed-loop segment, docs/dyno.md); the commands' EGR/VGT are then not used.
   bool actuator_moves = true;
