@@ -60,8 +60,10 @@ constexpr double kSteadyAveraged = 300.0;
 // floor, as the issue states the target. An untrained network (TheCheckRejectsAnUntrainedNetwork) is far beyond
 // these bounds.
 // Session 7 (plant rtol 1e-7, mean-delay alignment, top-speed ramps): 1.34x / 0.73x steady state, transient NOx
-// 2.30x and soot 1.42x; the transient bound is 2.4x, a stated shortfall against the 2x target (docs/emissionsnn.md).
-constexpr double kTransientMaxFactor = 2.4;
+// 2.30x and soot 1.42x; the transient bound was 2.4x, a stated shortfall against the 2x target.
+// Session 8 (coupled load steps, 3000 s program): steady state 1.39x / 0.81x, transient NOx 1.94x and soot 1.34x, so
+// the transient bound is issue 12's target, 2x, too (docs/emissionsnn.md).
+constexpr double kTransientMaxFactor = 2.0;
 constexpr double kSteadyMaxFactorOfRawNoise = 2.0;
 constexpr double kMinR2 = 0.9;
 
