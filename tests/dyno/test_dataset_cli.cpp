@@ -39,6 +39,9 @@ TEST(DynoCli, HelpAndUsageErrors) {
   EXPECT_EQ(run("--bogus", out), 2) << out;
   EXPECT_EQ(run("--points 0", out), 2) << out;
   EXPECT_EQ(run("--only both", out), 2) << out;
+  EXPECT_EQ(run("--coupled-steps 1.5", out), 2) << out;
+  EXPECT_NE(out.find("--coupled-steps must be a share in [0, 1]"), std::string::npos) << out;
+  EXPECT_EQ(run("--coupled-steps -0.1", out), 2) << out;
 }
 
 TEST(DynoCli, ReducedRunWritesTheDocumentedColumnsUnitsAndHeader) {
