@@ -7,8 +7,9 @@
 //  - BM_ClosedLoopReplay: the plant alone on the commands of a recorded closed-loop run (a run CSV of
 //    `dieselmpc paper`, path in DMPC_CLOSED_LOOP_CSV; columns time, N_e, mpc.w_inj_adj, mpc.u_egr, mpc.u_vgt),
 //    stepped as the master steps it: every communication step a new command. Arguments: -log10(rtol)
-//    (absolute tolerances scaled alike, options_for_tolerance) and the restart policy (keep_history 0: a
-//    CVODE restart at every step; 1: history kept across smooth command changes). The time is the plant's
+//    (absolute tolerances scaled alike, options_for_tolerance), the restart policy (keep_history 0: a
+//    CVODE restart at every step; 1: history kept across smooth command changes) and the Jacobian
+//    (exact_o2_jacobian 0: CVODE's difference quotients; 1: exact oxygen columns, the default). The time is the plant's
 //    alone (its steps, keeping each point's state and delayed command); counters also give the largest p_im and
 //    chi_egr error against the rtol 1e-11 run with a restart at every step (the tolerance study), on the outputs
 //    as the FMU publishes them, evaluated outside the timing.
@@ -80,6 +81,7 @@ void solver_counters(benchmark::State& state, const SolverStatistics& s) {
   state.counters["rhs_evals"] = static_cast<double>(s.rhs_evals);
   state.counters["rhs_evals_jac"] = static_cast<double>(s.rhs_evals_jacobian);
   state.counters["jac_evals"] = static_cast<double>(s.jacobian_evals);
+  state.counters["lin_setups"] = static_cast<double>(s.linear_setups);
   state.counters["err_test_fails"] = static_cast<double>(s.error_test_failures);
   state.counters["nonlin_fails"] = static_cast<double>(s.nonlinear_conv_failures);
   state.counters["reinits"] = static_cast<double>(s.reinits);
@@ -166,9 +168,11 @@ struct ReplayPoint {
   Inputs delayed_u;
 };
 
-SimulatorOptions replay_options(double rtol, bool keep_history) {
+SimulatorOptions replay_options(double rtol, bool keep_history,
+                                JacobianMethod jacobian = JacobianMethod::kExactOxygenColumns) {
   SimulatorOptions o = options_for_tolerance(rtol);  // rtol with the absolute tolerances scaled alike
   o.keep_history = keep_history;
+  o.jacobian = jacobian;
   return o;
 }
 
@@ -225,8 +229,15 @@ void BM_ClosedLoopReplay(benchmark::State& state) {
     state.SkipWithError("set DMPC_CLOSED_LOOP_CSV to a run CSV of dieselmpc paper (runs/whtc_baseline.csv)");
     return;
   }
-  const ReplayOutputs& ref = tightest_replay(r);
-  const SimulatorOptions o = replay_options(std::pow(10.0, -static_cast<double>(state.range(0))), state.range(1) != 0);
+  // DMPC_CLOSED_LOOP_REFERENCE=0: no rtol 1e-11 reference run and no error counters (for callgrind, whose
+  // instruction counts of the plant would otherwise be buried under the reference's).
+  const char* want_reference = std::getenv("DMPC_CLOSED_LOOP_REFERENCE");
+  const bool with_reference = !(want_reference && std::string(want_reference) == "0");
+  static const ReplayOutputs no_reference;
+  const ReplayOutputs& ref = with_reference ? tightest_replay(r) : no_reference;
+  const SimulatorOptions o =
+      replay_options(std::pow(10.0, -static_cast<double>(state.range(0))), state.range(1) != 0,
+                     state.range(2) != 0 ? JacobianMethod::kExactOxygenColumns : JacobianMethod::kDifferenceQuotient);
   for (auto _ : state) {
     SolverStatistics s;
     const std::vector<ReplayPoint> points = replay_plant(r, o, &s);
@@ -235,11 +246,14 @@ void BM_ClosedLoopReplay(benchmark::State& state) {
     double p_im_sum = 0, p_im_err = 0, chi_err = 0;
     for (std::size_t k = 0; k < got.p_im_kPa.size(); ++k) {
       p_im_sum += got.p_im_kPa[k];
+      if (!with_reference) continue;
       p_im_err = std::max(p_im_err, std::abs(got.p_im_kPa[k] - ref.p_im_kPa[k]));
       chi_err = std::max(chi_err, std::abs(got.chi_egr_pct[k] - ref.chi_egr_pct[k]));
     }
-    state.counters["p_im_max_err_kPa"] = p_im_err;
-    state.counters["chi_egr_max_err_pct"] = chi_err;
+    if (with_reference) {
+      state.counters["p_im_max_err_kPa"] = p_im_err;
+      state.counters["chi_egr_max_err_pct"] = chi_err;
+    }
     const double simulated = r.t_s.back() - r.t_s.front();
     state.counters["simulated_s"] = simulated;
     state.counters["comm_steps"] = static_cast<double>(r.t_s.size() - 1);
@@ -249,8 +263,8 @@ void BM_ClosedLoopReplay(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_ClosedLoopReplay)
-    ->ArgsProduct({benchmark::CreateDenseRange(5, 10, 1), {0, 1}})
-    ->ArgNames({"neg_log10_rtol", "keep_history"})
+    ->ArgsProduct({benchmark::CreateDenseRange(5, 10, 1), {0, 1}, {0, 1}})
+    ->ArgNames({"neg_log10_rtol", "keep_history", "exact_o2_jacobian"})
     ->Iterations(1)
     ->Unit(benchmark::kSecond);
 

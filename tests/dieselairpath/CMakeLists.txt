@@ -4,6 +4,7 @@ add_executable(dmpc_airpath_tests
   test_model_checkpoints.cpp
   test_steady_state.cpp
   test_simulator.cpp
+  test_jacobian.cpp
   test_fuel_maps.cpp
   test_input_policy.cpp
   test_smoke_limiter.cpp

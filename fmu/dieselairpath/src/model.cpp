@@ -209,6 +209,19 @@ bool evaluate(const Parameters& p, const ModelOptions& opt, const State& x, cons
          std::isfinite(s.P_t_W) && std::isfinite(s.P_c_W);
 }
 
+OxygenJacobianColumns oxygen_jacobian_columns(const Parameters& p, const Signals& s) {
+  // dX_Oim/dt = c_im ((X_Oem - X_Oim) W_egr + (X_Oc - X_Oim) W_c), c_im = R_a T_im / (p_im V_im);
+  // dX_Oem/dt = c_em (X_Oe - X_Oem) W_eo, c_em = R_e T_em / (p_em V_em), X_Oe = (W_ei X_Oim - W_f AFs X_Oc) / W_eo.
+  const double c_im = p.R_a * p.T_im / (s.p_im_Pa * p.V_im);
+  const double c_em = p.R_e * s.T_em_K / (s.p_em_Pa * p.V_em);
+  OxygenJacobianColumns j;
+  j.d_dX_Oim[kXOim] = -c_im * (s.W_egr + s.W_c);
+  j.d_dX_Oem[kXOim] = c_im * s.W_egr;
+  j.d_dX_Oim[kXOem] = s.X_Oe > 0 ? c_em * s.W_ei : 0.0;  // W_eo dX_Oe/dX_Oim = W_ei where X_Oe is not clamped
+  j.d_dX_Oem[kXOem] = -c_em * s.W_eo;
+  return j;
+}
+
 std::array<double, 5> balance_residuals(const Parameters& p, const Signals& s) {
   const double o2_ref = s.W_ei * p.X_Oc;
   const double p_ref = std::max({s.P_c_W, s.P_t_W, 1.0});

@@ -1,6 +1,7 @@
 #include "dieselmpc/dieselairpath/simulator.hpp"
 
 #include <cvode/cvode.h>
+#include <cvode/cvode_ls.h>
 #include <nvector/nvector_serial.h>
 #include <sunlinsol/sunlinsol_dense.h>
 #include <sunmatrix/sunmatrix_dense.h>
@@ -8,6 +9,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
+#include <limits>
 #include <sstream>
 
 #include "dieselmpc/dieselairpath/errors.hpp"
@@ -101,6 +103,13 @@ struct Simulator::Impl {
   std::vector<double> egr_cuts, vgt_cuts;  // delayed command arrivals inside the current step
   std::string cvode_message, rhs_message;
   SolverStatistics stats;
+  // The last successful right-hand side (time, physical states, signals): the Jacobian's point, where CVODE
+  // has just evaluated it (checked bit for bit, otherwise evaluated again).
+  bool rhs_point_valid = false;
+  double rhs_point_t = 0;
+  std::array<double, kNumOde> rhs_point_y{};
+  Signals rhs_point_signals{};
+  long jacobian_rhs_evals_since_restart = 0;  // our own Jacobian's model evaluations (CVODE does not count them)
 
   Impl(const Parameters& params, const SimulatorOptions& o) : p(params), opt(o) {
     mopt.actuator_dynamics = opt.actuator_dynamics;
@@ -156,27 +165,94 @@ struct Simulator::Impl {
     xs[kUvgt] = vgt.at(time);
   }
 
+  void note_undefined(const State& xs) {
+    std::ostringstream os;
+    os.precision(10);
+    os << "model undefined at p_im=" << xs[kPim] << " Pa, p_em=" << xs[kPem] << " Pa, X_Oim=" << xs[kXOim]
+       << ", X_Oem=" << xs[kXOem] << ", omega_t=" << xs[kOmegaT] << " rad/s";
+    rhs_message = os.str();
+  }
+
   static int rhs_fn(realtype time, N_Vector yv, N_Vector ydot, void* user) {
     auto* self = static_cast<Impl*>(user);
     try {
       State xs, dx;
       for (int i = 0; i < kNumOde; ++i) xs[i] = NV_Ith_S(yv, i);
       self->actuators_at(time, xs);
-      if (!evaluate(self->p, self->mopt, xs, self->seg_u, &dx, nullptr)) {
-        std::ostringstream os;
-        os.precision(10);
-        os << "model undefined at p_im=" << xs[kPim] << " Pa, p_em=" << xs[kPem] << " Pa, X_Oim=" << xs[kXOim]
-           << ", X_Oem=" << xs[kXOem] << ", omega_t=" << xs[kOmegaT] << " rad/s";
-        self->rhs_message = os.str();
+      self->rhs_point_valid = false;
+      if (!evaluate(self->p, self->mopt, xs, self->seg_u, &dx, &self->rhs_point_signals)) {
+        self->note_undefined(xs);
         return 1;  // recoverable: CVODE retries with a smaller step
       }
-      for (int i = 0; i < kNumOde; ++i) NV_Ith_S(ydot, i) = dx[i];
+      for (int i = 0; i < kNumOde; ++i) {
+        NV_Ith_S(ydot, i) = dx[i];
+        self->rhs_point_y[i] = xs[i];
+      }
+      self->rhs_point_t = time;
+      self->rhs_point_valid = true;
       return 0;
     } catch (const std::exception& e) {
       self->rhs_message = e.what();
       return -1;
     } catch (...) {
       self->rhs_message = "unknown exception in the right-hand side";
+      return -1;
+    }
+  }
+
+  // JacobianMethod::kExactOxygenColumns. The columns of p_im, p_em and omega_t are difference quotients with
+  // the increment rule of CVODE's own dense Jacobian (CVODE user guide, "Dense difference-quotient Jacobian"):
+  // sigma_j = max(sqrt(U) |y_j|, sigma_0 / w_j), sigma_0 = 1000 |h| U N ||f||_WRMS (U the unit round-off, w the
+  // error weights), column (f(y + sigma_j e_j) - f(y)) / sigma_j; the oxygen columns are exact.
+  static int jacobian_fn(realtype time, N_Vector yv, N_Vector fy, SUNMatrix J, void* user, N_Vector ewt,
+                         N_Vector, N_Vector) {
+    auto* self = static_cast<Impl*>(user);
+    try {
+      State xs;
+      for (int i = 0; i < kNumOde; ++i) xs[i] = NV_Ith_S(yv, i);
+      self->actuators_at(time, xs);
+      bool same_point = self->rhs_point_valid && self->rhs_point_t == time;
+      for (int i = 0; i < kNumOde && same_point; ++i) same_point = self->rhs_point_y[i] == xs[i];
+      Signals s_local;
+      const Signals* s = &self->rhs_point_signals;
+      if (!same_point) {
+        ++self->jacobian_rhs_evals_since_restart;
+        if (!evaluate(self->p, self->mopt, xs, self->seg_u, nullptr, &s_local)) {
+          self->note_undefined(xs);
+          return 1;
+        }
+        s = &s_local;
+      }
+      const OxygenJacobianColumns oxygen = oxygen_jacobian_columns(self->p, *s);
+      for (int i = 0; i < kNumOde; ++i) {
+        SM_ELEMENT_D(J, i, kXOim) = oxygen.d_dX_Oim[i];
+        SM_ELEMENT_D(J, i, kXOem) = oxygen.d_dX_Oem[i];
+      }
+      if (CVodeGetErrWeights(self->cvode, ewt) != CV_SUCCESS) return -1;
+      realtype h = 0;
+      if (CVodeGetCurrentStep(self->cvode, &h) != CV_SUCCESS) return -1;
+      const double unit_roundoff = std::numeric_limits<double>::epsilon();
+      const double f_norm = N_VWrmsNorm(fy, ewt);
+      const double min_increment = f_norm != 0 ? 1000.0 * std::abs(h) * unit_roundoff * kNumOde * f_norm : 1.0;
+      for (int j : {static_cast<int>(kPim), static_cast<int>(kPem), static_cast<int>(kOmegaT)}) {
+        const double increment = std::max(std::sqrt(unit_roundoff) * std::abs(xs[j]), min_increment / NV_Ith_S(ewt, j));
+        State xj = xs;
+        xj[j] += increment;
+        State fj;
+        ++self->jacobian_rhs_evals_since_restart;
+        if (!evaluate(self->p, self->mopt, xj, self->seg_u, &fj, nullptr)) {
+          self->note_undefined(xj);
+          return 1;  // recoverable: CVODE cuts the step
+        }
+        const double inv = 1.0 / increment;
+        for (int i = 0; i < kNumOde; ++i) SM_ELEMENT_D(J, i, j) = inv * (fj[i] - NV_Ith_S(fy, i));
+      }
+      return 0;
+    } catch (const std::exception& e) {
+      self->rhs_message = e.what();
+      return -1;
+    } catch (...) {
+      self->rhs_message = "unknown exception in the Jacobian";
       return -1;
     }
   }
@@ -215,7 +291,8 @@ struct Simulator::Impl {
     long v = 0;
     if (CVodeGetNumSteps(cvode, &v) == CV_SUCCESS) stats.steps = before.steps + v;
     if (CVodeGetNumRhsEvals(cvode, &v) == CV_SUCCESS) stats.rhs_evals = before.rhs_evals + v;
-    if (CVodeGetNumLinRhsEvals(cvode, &v) == CV_SUCCESS) stats.rhs_evals_jacobian = before.rhs_evals_jacobian + v;
+    if (CVodeGetNumLinRhsEvals(cvode, &v) == CV_SUCCESS)
+      stats.rhs_evals_jacobian = before.rhs_evals_jacobian + v + jacobian_rhs_evals_since_restart;
     if (CVodeGetNumJacEvals(cvode, &v) == CV_SUCCESS) stats.jacobian_evals = before.jacobian_evals + v;
     if (CVodeGetNumLinSolvSetups(cvode, &v) == CV_SUCCESS) stats.linear_setups = before.linear_setups + v;
     if (CVodeGetNumErrTestFails(cvode, &v) == CV_SUCCESS) stats.error_test_failures = before.error_test_failures + v;
@@ -289,6 +366,8 @@ struct Simulator::Impl {
       if ((flag = CVodeSetErrHandlerFn(cvode, err_fn, this)) != CV_SUCCESS) fail(flag, "CVodeSetErrHandlerFn", a, b);
       if ((flag = CVodeSVtolerances(cvode, opt.rtol, abstol)) != CV_SUCCESS) fail(flag, "CVodeSVtolerances", a, b);
       if ((flag = CVodeSetLinearSolver(cvode, LS, A)) != CV_SUCCESS) fail(flag, "CVodeSetLinearSolver", a, b);
+      if (opt.jacobian == JacobianMethod::kExactOxygenColumns && (flag = CVodeSetJacFn(cvode, jacobian_fn)) != CV_SUCCESS)
+        fail(flag, "CVodeSetJacFn", a, b);
       if ((flag = CVodeSetMaxNumSteps(cvode, opt.max_steps_per_segment)) != CV_SUCCESS)
         fail(flag, "CVodeSetMaxNumSteps", a, b);
     } else {
@@ -298,6 +377,7 @@ struct Simulator::Impl {
     if (!continuing) {
       ++stats.reinits;
       stats_at_restart = stats;
+      jacobian_rhs_evals_since_restart = 0;
     }
     if ((flag = CVodeSetStopTime(cvode, b)) != CV_SUCCESS) fail(flag, "CVodeSetStopTime", a, b);
     const SolverStatistics& before = stats_at_restart;

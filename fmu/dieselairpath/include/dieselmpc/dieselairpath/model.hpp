@@ -70,6 +70,17 @@ struct Signals {
 bool evaluate(const Parameters& p, const ModelOptions& opt, const State& x, const Inputs& u, State* dxdt,
               Signals* out);
 
+// The exact oxygen columns of the Jacobian of the five physical states' derivatives (issue 16). The O2 mass
+// fractions X_Oim and X_Oem enter no flow, temperature or power of the model (they only carry oxygen): the
+// derivatives of p_im, p_em and omega_t do not depend on them, and those of X_Oim and X_Oem are linear in
+// them (X_Oe is clamped at 0: its slope is taken on the side the state is on). d_dX_Oim[i] and d_dX_Oem[i] are
+// d(dx_i/dt)/dX_Oim and d(dx_i/dt)/dX_Oem for i = p_im, p_em, X_Oim, X_Oem, omega_t, from the signals `s` of
+// an evaluation at the state (tested against difference quotients of evaluate()).
+struct OxygenJacobianColumns {
+  std::array<double, 5> d_dX_Oim{}, d_dX_Oem{};
+};
+OxygenJacobianColumns oxygen_jacobian_columns(const Parameters& p, const Signals& s);
+
 // Algebraic sub-models, exposed for tests and for users of the maps.
 double f_egr(const Parameters& p, double u_egr_eff_pct);        // effective EGR area fraction
 double f_vgt(const Parameters& p, double u_vgt_eff_pct);        // effective VGT area fraction

@@ -1,6 +1,6 @@
 #pragma once
-// Time integration of the airpath model with SUNDIALS CVODE (BDF, Newton, dense direct solver, difference
-// Jacobian), actuator transport delays as time-shifted look-ups of the command history, and a complete,
+// Time integration of the airpath model with SUNDIALS CVODE (BDF, Newton, dense direct solver; Jacobian:
+// JacobianMethod), actuator transport delays as time-shifted look-ups of the command history, and a complete,
 // pointer-free snapshot of the simulation state (ODE states + command history + time).
 //
 // Commands are piecewise constant: step(t_end, u) applies u from the current time to t_end, as one CVODE
@@ -20,6 +20,16 @@
 
 namespace dieselmpc::airpath {
 
+// The Jacobian CVODE's Newton iteration uses (issue 16).
+enum class JacobianMethod {
+  // CVODE's own difference quotients on all five physical states: five right-hand sides per Jacobian.
+  kDifferenceQuotient,
+  // The oxygen columns exact (oxygen_jacobian_columns, from the signals of the right-hand side CVODE has just
+  // evaluated at the same point) and difference quotients with CVODE's increment rule for p_im, p_em and
+  // omega_t: three right-hand sides per Jacobian.
+  kExactOxygenColumns,
+};
+
 struct SimulatorOptions {
   double rtol = 1e-8;                // CVODE relative tolerance
   // Absolute tolerances per state (p_im, p_em [Pa], X_Oim, X_Oem [1], omega_t [rad/s]). The actuator
@@ -36,6 +46,7 @@ struct SimulatorOptions {
   // against 644 k / 53 k with a restart at every communication point (1.83 s against 1.51 s CPU): the error
   // test finds each jump by failing, a fresh order-1 start is cheaper (docs/dieselairpath.md).
   bool keep_history = false;
+  JacobianMethod jacobian = JacobianMethod::kExactOxygenColumns;
   double smooth_N_e_change_rpm = 50;
   double smooth_w_inj_change_mg = 5;
 };
