@@ -2,6 +2,9 @@
 // heap allocation per predict() call.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cstdint>
+
 #include <atomic>
 #include <cmath>
 #include <cstdlib>
@@ -141,6 +144,28 @@ TEST(MlpInference, GenericAndAvx2AgreeOnThePaperNetwork) {
     a.predict(x, ya);
     for (int o = 0; o < 2; ++o) EXPECT_NEAR(yg[o], ya[o], 1e-4 * 3.0 * (1 + std::abs(yg[o] - 10) / 3)) << k;
   }
+}
+
+// The 2 MiB panel-packed 512 x 1024 layer sits in one 2 MiB-aligned block advised for huge pages (issue 16);
+// its contents are the packing of the layer's rows, so the predictions are the row kernel's bit for bit.
+TEST(MlpInference, PackedWeightsAreOneHugePageAlignedBlockWithThePackedRows) {
+  const auto w = random_net({10, 1024, 512, 32, 2}, 5);
+  const nn::MlpInference m(w, nn::KernelIsa::Generic);
+  EXPECT_EQ(m.packed_weights(0), nullptr);  // the first layer's input is not a ReLU's
+  const nn::WeightBlock* big = m.packed_weights(1);
+  ASSERT_NE(big, nullptr);
+  ASSERT_EQ(big->size(), 512u * 1024u);
+  EXPECT_EQ(reinterpret_cast<std::uintptr_t>(big->data()) % (std::uintptr_t{2} << 20), 0u);
+#ifdef __linux__
+  EXPECT_TRUE(big->huge_page_advised());
+#endif
+  std::vector<float> packed(512 * 1024);
+  nn::pack_sparse_input_panels(w.layers[1].weight.data(), 512, 1024, packed.data());
+  EXPECT_TRUE(std::equal(packed.begin(), packed.end(), big->data()));
+  const nn::WeightBlock* small = m.packed_weights(2);
+  ASSERT_NE(small, nullptr);
+  EXPECT_EQ(reinterpret_cast<std::uintptr_t>(small->data()) % 64, 0u);
+  EXPECT_FALSE(small->huge_page_advised());  // 64 KiB: not worth a 2 MiB page
 }
 
 TEST(MlpInference, PredictDoesNotAllocate) {

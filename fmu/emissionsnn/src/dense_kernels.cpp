@@ -1,11 +1,16 @@
 #include "dieselmpc/emissionsnn/dense_kernels.hpp"
 
 #include <immintrin.h>
+#ifdef __linux__
+#include <sys/mman.h>
+#endif
 
 #include <algorithm>
 #include <cmath>
 #include <type_traits>
+#include <cstdlib>
 #include <cstring>
+#include <new>
 #include <stdexcept>
 #include <string>
 
@@ -285,6 +290,24 @@ void dense_bf16_generic(const std::uint16_t* w, const float* b, const float* x, 
 }
 
 
+
+WeightBlock::WeightBlock(std::size_t count) : size_(count) {
+  if (count == 0) return;
+  constexpr std::size_t kHugePage = std::size_t{2} << 20, kLine = 64;
+  const std::size_t bytes = count * sizeof(float);
+  const bool huge = bytes >= (std::size_t{1} << 20);
+  const std::size_t align = huge ? kHugePage : kLine;
+  const std::size_t rounded = (bytes + align - 1) / align * align;  // aligned_alloc wants a multiple
+  void* p = std::aligned_alloc(align, rounded);
+  if (!p) throw std::bad_alloc();
+#ifdef __linux__
+  if (huge) huge_page_advised_ = madvise(p, rounded, MADV_HUGEPAGE) == 0;  // before the first touch
+#endif
+  std::memset(p, 0, rounded);
+  data_.reset(static_cast<float*>(p));
+}
+
+void WeightBlock::Free::operator()(float* p) const { std::free(p); }
 
 std::size_t sparse_panel_column(std::size_t c, std::size_t cols) {
   const std::size_t cols8 = cols - cols % 8;

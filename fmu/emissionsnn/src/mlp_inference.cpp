@@ -30,11 +30,11 @@ MlpInference::MlpInference(NetworkWeights weights, KernelIsa isa, WeightStorage 
     int8_weights_ = std::move(q);
   } else {
     // Layers fed by a ReLU get panel-packed weights for the sparse-input kernel; the others keep rows.
-    auto packed = std::make_shared<std::vector<std::vector<float>>>(weights.layers.size());
+    auto packed = std::make_shared<std::vector<WeightBlock>>(weights.layers.size());
     for (std::size_t l = 1; l < weights.layers.size(); ++l) {
       if (weights.layers[l - 1].activation != Activation::Relu) continue;
       const auto& L = weights.layers[l];
-      (*packed)[l].resize(L.weight.size());
+      (*packed)[l] = WeightBlock(L.weight.size());
       pack_sparse_input_panels(L.weight.data(), L.out, L.in, (*packed)[l].data());
     }
     packed_weights_ = std::move(packed);

@@ -7,6 +7,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <memory>
 #include <string_view>
 
 namespace dieselmpc::nn {
@@ -66,6 +67,31 @@ DenseInt8Kernel dense_int8_kernel(KernelIsa resolved);
 // a group streams through memory while the panel's partial sums stay in registers. The float32 kernels
 // sum the same partial sums in the same order as dense_generic / dense_avx2_fma: bit-identical results.
 inline constexpr std::size_t kSparsePanelRows = 64;
+
+// A block of float32 weights that a kernel streams (issue 16): blocks of at least 1 MiB are aligned to 2 MiB
+// and marked for transparent huge pages before they are written (madvise(MADV_HUGEPAGE) on Linux), so the
+// 2 MiB panel-packed 512 x 1024 layer sits in one TLB entry instead of 512 (the layer reads ~35 % of its
+// columns, spread over every 4 KiB page; in a co-simulation the TLB has been refilled by the plant and the
+// MPC between two inferences). Smaller blocks are aligned to a cache line. Where the kernel refuses huge
+// pages, ordinary pages: the same contents, the same results. Zero-initialised.
+class WeightBlock {
+public:
+  WeightBlock() = default;
+  explicit WeightBlock(std::size_t count);
+  float* data() { return data_.get(); }
+  const float* data() const { return data_.get(); }
+  std::size_t size() const { return size_; }
+  bool empty() const { return size_ == 0; }
+  bool huge_page_advised() const { return huge_page_advised_; }  // the madvise call succeeded
+
+private:
+  struct Free {
+    void operator()(float* p) const;
+  };
+  std::unique_ptr<float[], Free> data_;
+  std::size_t size_ = 0;
+  bool huge_page_advised_ = false;
+};
 std::size_t sparse_panel_column(std::size_t c, std::size_t cols);
 void pack_sparse_input_panels(const float* w, std::size_t rows, std::size_t cols, float* packed);
 // nz_scratch: cols entries (the indices of the non-zero inputs).

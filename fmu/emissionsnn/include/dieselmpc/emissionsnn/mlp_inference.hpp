@@ -49,6 +49,11 @@ public:
   std::optional<std::size_t> output_index(std::string_view name) const;
   const NetworkWeights& weights() const { return *weights_; }
   KernelIsa isa() const { return isa_; }
+  // The panel-packed weights of layer l (float32 storage, a layer fed by a ReLU), else null.
+  const WeightBlock* packed_weights(std::size_t l) const {
+    return packed_weights_ && l < packed_weights_->size() && !(*packed_weights_)[l].empty() ? &(*packed_weights_)[l]
+                                                                                             : nullptr;
+  }
 
   // Physical units in the order of inputs() / outputs(). Throws InferenceError on a size mismatch
   // or a non-finite input (naming the input); outputs are untouched then.
@@ -67,7 +72,7 @@ private:
   };
   std::shared_ptr<const std::vector<Int8Layer>> int8_weights_;  // per layer, when Int8
   // Per layer: the panel-packed weights when the layer's input comes from a ReLU (float32), else empty.
-  std::shared_ptr<const std::vector<std::vector<float>>> packed_weights_;
+  std::shared_ptr<const std::vector<WeightBlock>> packed_weights_;
   KernelIsa isa_;
   DenseKernel kernel_;
   DenseBf16Kernel bf16_kernel_;
