@@ -376,3 +376,42 @@ TEST(AirpathDynamics, UndefinedStateIsASolverErrorNotACrash) {
 
 }  // namespace
 }  // namespace dieselmpc::airpath
+
+namespace dieselmpc::airpath {
+namespace {
+
+// signals() is kept between two calls at the same time and state (the FMU asks twice per step) and follows
+// every step(), restore() and initialize(): always the model at the current state and delayed command.
+TEST(AirpathDynamics, SignalsFollowStepRestoreAndInitialize) {
+  const Parameters& p = test::params();
+  Simulator sim(p);
+  sim.initialize_at_steady_state(0, Inputs{1500, 110, 80, 75});
+  auto fresh = [&] {
+    Signals s;
+    EXPECT_TRUE(evaluate(p, ModelOptions{}, sim.state(), sim.delayed_command(), nullptr, &s));
+    return s;
+  };
+  auto same = [](const Signals& a, const Signals& b) {
+    return a.p_im_Pa == b.p_im_Pa && a.W_c == b.W_c && a.W_egr == b.W_egr && a.M_e_Nm == b.M_e_Nm &&
+           a.T_em_K == b.T_em_K && a.u_vgt_eff_pct == b.u_vgt_eff_pct && a.N_e_rpm == b.N_e_rpm;
+  };
+  EXPECT_TRUE(same(sim.signals(), fresh()));
+  const Snapshot start = sim.snapshot();
+  const Signals at_start = sim.signals();
+  sim.step(0.05, Inputs{1600, 150, 60, 55});
+  const Signals after = sim.signals();
+  EXPECT_FALSE(same(after, at_start));
+  EXPECT_TRUE(same(after, fresh()));
+  EXPECT_TRUE(same(sim.signals(), after));  // asked again: the same
+  sim.step(0.05, Inputs{1700, 150, 60, 55});  // a new command at the same time (no time passes)
+  EXPECT_TRUE(same(sim.signals(), fresh()));
+  EXPECT_EQ(sim.signals().N_e_rpm, 1700);
+  sim.restore(start);
+  EXPECT_TRUE(same(sim.signals(), at_start));
+  sim.initialize_at_steady_state(0, Inputs{1000, 50, 20, 60});
+  EXPECT_TRUE(same(sim.signals(), fresh()));
+  EXPECT_EQ(sim.signals().N_e_rpm, 1000);
+}
+
+}  // namespace
+}  // namespace dieselmpc::airpath

@@ -110,6 +110,10 @@ struct Simulator::Impl {
   std::array<double, kNumOde> rhs_point_y{};
   Signals rhs_point_signals{};
   long jacobian_rhs_evals_since_restart = 0;  // our own Jacobian's model evaluations (CVODE does not count them)
+  // signals() at the current time and state, until step(), initialize() or restore() changes them (the FMU asks
+  // twice per communication step: its ECU at the start, its outputs at the end; issue 16).
+  mutable bool signals_valid = false;
+  mutable Signals signals_now{};
 
   Impl(const Parameters& params, const SimulatorOptions& o) : p(params), opt(o) {
     mopt.actuator_dynamics = opt.actuator_dynamics;
@@ -416,6 +420,7 @@ void Simulator::initialize(double t0_s, const State& x0, const Inputs& u0) {
     if (!std::isfinite(x0[i]))
       throw InvalidInputError("airpath simulator: non-finite initial state component " + std::to_string(i));
   Impl& m = *impl_;
+  m.signals_valid = false;
   m.t = t0_s;
   m.x = x0;
   m.history.assign(1, CommandSample{t0_s, u0});
@@ -435,6 +440,7 @@ double Simulator::initialize_at_steady_state(double t0_s, const Inputs& u0) {
 void Simulator::step(double t_end_s, const Inputs& u) {
   Impl& m = *impl_;
   if (!m.initialized) throw InvalidInputError("airpath simulator: step() before initialize()");
+  m.signals_valid = false;
   if (!finite_inputs(u)) {
     std::ostringstream os;
     os.precision(10);
@@ -481,6 +487,7 @@ Inputs Simulator::delayed_command() const { return impl_->model_inputs_at(impl_-
 Signals Simulator::signals() const {
   const Impl& m = *impl_;
   if (!m.initialized) throw InvalidInputError("airpath simulator: signals() before initialize()");
+  if (m.signals_valid) return m.signals_now;
   Signals s;
   if (!evaluate(m.p, m.mopt, m.x, m.model_inputs_at(m.t), nullptr, &s)) {
     std::ostringstream os;
@@ -489,6 +496,8 @@ Signals Simulator::signals() const {
        << " Pa, p_em=" << m.x[kPem] << " Pa, omega_t=" << m.x[kOmegaT] << " rad/s)";
     throw AirpathError(os.str());
   }
+  m.signals_now = s;
+  m.signals_valid = true;
   return s;
 }
 
@@ -501,6 +510,7 @@ Snapshot Simulator::snapshot() const {
 void Simulator::restore(const Snapshot& s) {
   if (s.history.empty()) throw InvalidInputError("airpath simulator: restore() from a snapshot without commands");
   Impl& m = *impl_;
+  m.signals_valid = false;
   m.t = s.t_s;
   m.x = s.x;
   m.history = s.history;
