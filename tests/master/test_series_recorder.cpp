@@ -106,3 +106,37 @@ TEST(MasterObservers, SeriesNamesAnUnknownSignal) {
     EXPECT_NE(std::string(e.what()).find("'gain.nonexistent'"), std::string::npos) << e.what();
   }
 }
+
+// Repeated values (held inputs: what most status and command columns of a cycle run are) are formatted once
+// and reused (issue 16); a value that differs only in its sign bit (-0 after 0) or returns after another one
+// is formatted again: the same bytes as a CsvRecorder's, the same table as the file reads back.
+TEST(MasterObservers, SeriesReusesTheTextOfARepeatedValueOnlyWhenItIsBitIdentical) {
+  System sys = load_ssd(fixture("gain_integrator.ssd"));
+  const std::vector<std::string> columns{"v", "gain.y"};
+  for (const int digits : {10, 0}) {
+    Scratch s;
+    ExecutionOptions o;
+    o.stop = 1.0;
+    o.step = 0.05;
+    Execution exe(sys, o);
+    exe.set_input("v", [](double t) {
+      if (t < 0.32) return 1.0 / 3.0;
+      if (t < 0.52) return -0.0;
+      if (t < 0.72) return 0.0;
+      return 1.0 / 3.0;
+    });
+    auto csv = record_csv(exe, s / "recorder.csv", columns, 1);
+    csv->set_significant_digits(digits);
+    auto series = record_series(exe, columns, 1);
+    series->set_significant_digits(digits);
+    series->write_csv(s / "series.csv");
+    exe.run();
+    const std::string expected = file_bytes(s / "recorder.csv");
+    EXPECT_NE(expected.find("-0"), std::string::npos);
+    EXPECT_EQ(file_bytes(s / "series.csv"), expected) << "digits " << digits;
+    expect_same_table(series->table(), dieselmpc::csv::read_csv(s / "series.csv"));
+    const auto& v = series->table().column("v");
+    EXPECT_TRUE(std::signbit(v[8]) && v[8] == 0.0);  // t = 0.4: -0
+    EXPECT_FALSE(std::signbit(v[12]));                // t = 0.6: +0
+  }
+}

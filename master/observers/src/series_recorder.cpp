@@ -1,5 +1,6 @@
 #include "dieselmpc/observers/series_recorder.hpp"
 
+#include <bit>
 #include <charconv>
 
 namespace dieselmpc::master {
@@ -23,6 +24,13 @@ void SeriesRecorder::started(const Execution& exe) {
     table_.units.push_back(exe.signals()[*i].unit);
   }
   table_.data.assign(table_.names.size(), {});
+  last_.assign(table_.names.size(), LastValue{});
+  // Room for the rows of the whole run (start, every kept step, the stop time), not a doubling copy per column.
+  const double steps = exe.step_size() > 0 ? (exe.stop_time() - exe.start_time()) / exe.step_size() : 0.0;
+  if (steps > 0 && steps < 1e8) {
+    const auto rows = static_cast<std::size_t>(steps / static_cast<double>(every_)) + 3;
+    for (auto& column : table_.data) column.reserve(rows);
+  }
   if (!csv_file_.empty()) {
     writer_.emplace(csv_file_, table_.names, table_.units);
     writer_->set_significant_digits(digits_);
@@ -45,26 +53,36 @@ void SeriesRecorder::failed(const Execution&, const std::string&) {
   if (writer_) writer_->flush();
 }
 
-double SeriesRecorder::stored(double v) {
+double SeriesRecorder::stored(std::size_t column, double v) {
   if (digits_ <= 0 && !writer_) return v;
-  // The text csv::Writer writes and the number csv::read_csv parses back from it.
-  char buf[csv::kMaxValueChars];
-  const char* end = csv::format_value(buf, buf + sizeof buf, v, digits_);
-  const std::string_view text(buf, static_cast<std::size_t>(end - buf));
+  LastValue& last = last_[column];
+  const std::uint64_t bits = std::bit_cast<std::uint64_t>(v);
+  if (!last.valid || last.bits != bits) {
+    // The text csv::Writer writes and the number csv::read_csv parses back from it.
+    const char* end = csv::format_value(last.text, last.text + sizeof last.text, v, digits_);
+    last.length = static_cast<std::uint8_t>(end - last.text);
+    last.kept = v;
+    if (digits_ > 0) {
+      const std::string_view text(last.text, last.length);
+      const std::optional<double> back = csv::parse_number(text);
+      if (!back)
+        throw csv::CsvError(table_.source, 0, 0, "value " + std::string(text) + " does not read back as a number");
+      last.kept = *back;
+    }
+    last.bits = bits;
+    last.valid = true;
+  }
   if (writer_) {
     if (!line_.empty()) line_ += ',';
-    line_.append(text);
+    line_.append(last.text, last.length);
   }
-  if (digits_ <= 0) return v;
-  const std::optional<double> back = csv::parse_number(text);
-  if (!back) throw csv::CsvError(table_.source, 0, 0, "value " + std::string(text) + " does not read back as a number");
-  return *back;
+  return last.kept;
 }
 
 void SeriesRecorder::sample(const Execution& exe) {
   line_.clear();
-  table_.data[0].push_back(stored(exe.time()));
-  for (std::size_t k = 0; k < index_.size(); ++k) table_.data[k + 1].push_back(stored(exe.value(index_[k])));
+  table_.data[0].push_back(stored(0, exe.time()));
+  for (std::size_t k = 0; k < index_.size(); ++k) table_.data[k + 1].push_back(stored(k + 1, exe.value(index_[k])));
   if (writer_) writer_->write_formatted_row(line_);
   last_time_ = exe.time();
 }

@@ -46,8 +46,19 @@ public:
 
 private:
   void sample(const Execution& exe);
-  // The value as kept, and its text appended to line_ when a CSV is written.
-  double stored(double v);
+  // The value of column `column` (0 = time) as kept, and its text appended to line_ when a CSV is written.
+  double stored(std::size_t column, double v);
+  // Per column, the last value's text and kept value: a value equal (bit for bit) to the column's previous
+  // one is neither formatted nor read back again (issue 16: 28 % of a WHTC run's values repeat, the status
+  // and count columns and the held commands).
+  struct LastValue {
+    bool valid = false;
+    std::uint64_t bits = 0;
+    double kept = 0;
+    std::uint8_t length = 0;
+    char text[csv::kMaxValueChars];
+  };
+  std::vector<LastValue> last_;
   std::vector<std::string> columns_;
   std::vector<std::size_t> index_;
   std::uint64_t every_;
