@@ -49,8 +49,8 @@ private:
   // The value of column `column` (0 = time) as kept, and its text appended to line_ when a CSV is written.
   double stored(std::size_t column, double v);
   // Per column, the last value's text and kept value: a value equal (bit for bit) to the column's previous
-  // one is neither formatted nor read back again (issue 16: 28 % of a WHTC run's values repeat, the status
-  // and count columns and the held commands).
+  // one is neither formatted nor read back again (issue 16: up to 28 % of a WHTC run's values repeat, the
+  // status and count columns and the held commands).
   struct LastValue {
     bool valid = false;
     std::uint64_t bits = 0;
