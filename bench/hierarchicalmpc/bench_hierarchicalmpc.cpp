@@ -5,11 +5,20 @@
 #include <benchmark/benchmark.h>
 #include "dieselmpc/test_paths.hpp"
 
+#include <sys/resource.h>
+#if __has_include(<valgrind/callgrind.h>)
+#include <valgrind/callgrind.h>
+#define DMPC_HAVE_CALLGRIND 1
+#endif
+
 #include <algorithm>
 #include <chrono>
+#include <cstdio>
+#include <cstdlib>
 #include <ctime>
 #include <cmath>
 #include <fstream>
+#include <set>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -59,6 +68,36 @@ double cpu_us() {
   return ts.tv_sec * 1e6 + ts.tv_nsec * 1e-3;
 }
 
+// Per-thread minor/major page faults and voluntary/involuntary context switches (getrusage RUSAGE_THREAD):
+// a sample whose CPU time includes a fault or a preemption is not the solver's cost alone.
+struct ThreadEvents {
+  long minflt = 0, majflt = 0, nvcsw = 0, nivcsw = 0;
+};
+ThreadEvents thread_events() {
+  rusage u{};
+  getrusage(RUSAGE_THREAD, &u);
+  return {u.ru_minflt, u.ru_majflt, u.ru_nvcsw, u.ru_nivcsw};
+}
+
+// Diagnostics of the EMPC samples, off by default (the timed loop then reads no extra clocks):
+// DMPC_BENCH_SAMPLES_CSV=path writes one row per EMPC sample of the first benchmark run (time, iterations, the
+// active-set phase's equality QPs, whether it returned the point, the soot limit's re-solve, faults and context
+// switches during the sample); DMPC_BENCH_CALLGRIND_SAMPLES=k1,k2,... (under valgrind --tool=callgrind
+// --collect-atstart=no) collects instructions over those EMPC samples only and dumps each as its own part, so a
+// slow sample's instruction count can be set beside a median one's (load-independent: the loop is deterministic).
+std::set<int> callgrind_samples() {
+  std::set<int> out;
+  if (const char* e = std::getenv("DMPC_BENCH_CALLGRIND_SAMPLES"))
+    for (const char* c = e; *c;) {
+      char* end = nullptr;
+      const long k = std::strtol(c, &end, 10);
+      if (end == c) break;
+      out.insert(static_cast<int>(k));
+      c = *end ? end + 1 : end;
+    }
+  return out;
+}
+
 // The controller's two loops as HierarchicalController schedules them (EMPC every second airpath sample),
 // each timed on its own. Synthetic engine: N_e 800…2400 rpm over 0…100 % speed, w_inj 10…130 mg over
 // 0…100 % torque; airpath and emissions plants with gain and offset mismatch.
@@ -76,6 +115,12 @@ void BM_HierarchyWhtc(benchmark::State& state) {
   const double duration_s = 300.0, h = pa.sample_time_s;
   std::vector<double> te, ta;
   double it_e = 0, it_a = 0, fallbacks = 0;
+  const char* samples_csv = std::getenv("DMPC_BENCH_SAMPLES_CSV");
+  std::FILE* csv = samples_csv ? std::fopen(samples_csv, "w") : nullptr;
+  if (csv)
+    std::fprintf(csv, "sample,t_s,cpu_us,iterations,last_solve_iterations,active_set_solves,active_set_returned,"
+                      "resolved,warm_started,minflt,majflt,nvcsw,nivcsw\n");
+  const std::set<int> cg_samples = callgrind_samples();
   for (auto _ : state) {
     hm::Empc empc(pe);
     hm::AirpathMpc airpath(pa);
@@ -100,9 +145,31 @@ void BM_HierarchyWhtc(benchmark::State& state) {
       if (k % 2 == 0) {
         const hm::EmpcInput in{N_e, w, hm::reference::synthetic_p_im_kPa(N_e, w), hm::reference::synthetic_chi_egr_pct(N_e, w),
                                emis.x[0], emis.x[1]};
+        const int sample = static_cast<int>(te.size());
+        const bool cg = cg_samples.count(sample) > 0;
+        const ThreadEvents ev0 = csv ? thread_events() : ThreadEvents{};
+#ifdef DMPC_HAVE_CALLGRIND
+        if (cg) CALLGRIND_TOGGLE_COLLECT;
+#endif
         const double c0 = cpu_us();
         e = empc.step(table, in);
         te.push_back(cpu_us() - c0);
+#ifdef DMPC_HAVE_CALLGRIND
+        if (cg) {
+          CALLGRIND_TOGGLE_COLLECT;
+          char name[64];
+          std::snprintf(name, sizeof name, "empc sample %d", sample);
+          CALLGRIND_DUMP_STATS_AT(name);
+        }
+#endif
+        if (csv) {
+          const ThreadEvents ev1 = thread_events();
+          const hm::QpResult& r = empc.solver().result();
+          std::fprintf(csv, "%d,%.2f,%.3f,%d,%d,%d,%d,%d,%d,%ld,%ld,%ld,%ld\n", sample, t, te.back(), e.iterations,
+                       r.iterations, r.active_set_solves, r.active_set ? 1 : 0, e.iterations != r.iterations ? 1 : 0,
+                       r.warm_started ? 1 : 0, ev1.minflt - ev0.minflt, ev1.majflt - ev0.majflt,
+                       ev1.nvcsw - ev0.nvcsw, ev1.nivcsw - ev0.nivcsw);
+        }
         it_e += e.iterations;
         fallbacks += e.fallback;
       }
@@ -116,13 +183,19 @@ void BM_HierarchyWhtc(benchmark::State& state) {
       air.step(N_e, e.w_inj_adj_mg, Eigen::Vector2d(a.u_egr_pct, a.u_vgt_pct));
       if (k % 2 == 1) emis.step(N_e, Eigen::Vector3d(air.z[0], air.z[1], e.w_inj_adj_mg));
     }
+    if (csv) {
+      std::fclose(csv);
+      csv = nullptr;
+    }
   }
   state.counters["empc_median_us"] = percentile(te, 0.5);
   state.counters["empc_p99_us"] = percentile(te, 0.99);
+  state.counters["empc_p999_us"] = percentile(te, 0.999);
   state.counters["empc_max_us"] = percentile(te, 1.0);
   state.counters["empc_iter"] = te.empty() ? 0 : it_e / te.size();
   state.counters["air_median_us"] = percentile(ta, 0.5);
   state.counters["air_p99_us"] = percentile(ta, 0.99);
+  state.counters["air_p999_us"] = percentile(ta, 0.999);
   state.counters["air_max_us"] = percentile(ta, 1.0);
   state.counters["air_iter"] = ta.empty() ? 0 : it_a / ta.size();  // FF + FB per sample
   state.counters["fallbacks"] = fallbacks;
