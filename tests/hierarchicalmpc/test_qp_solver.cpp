@@ -8,6 +8,7 @@
 #include <random>
 
 #include "alloc_counter.hpp"
+#include "dieselmpc/hierarchicalmpc/qp_cholesky.hpp"
 #include "dieselmpc/hierarchicalmpc/qp_solver.hpp"
 #include "dieselmpc/hierarchicalmpc/reference/qp_reference.hpp"
 
@@ -454,6 +455,173 @@ TEST(QpSolver, ActiveSetPhaseFallsBackToTheInteriorPoint) {
   EXPECT_NEAR(t.x()[0], 1.5, 1e-8);  // 2(x − 2) + λ = 0, 1 − λ = 0 ⇒ x = 1.5, e = 0.5
   EXPECT_NEAR(t.x()[1], 0.5, 1e-8);
   expect_kkt(q, t, 1e-8);
+}
+
+// The rank-one kernels against a direct factorisation (Eigen's LLT) of the updated / downdated matrix: random
+// SPD matrices of the MPC sizes and the solver's scales (a ρ-weighted row 10⁵ above H), vectors with leading
+// zeros (first > 0), the zero vector, and downdates to a singular or indefinite matrix, which must be refused.
+Eigen::MatrixXd random_spd(int n, double cond, std::mt19937& rng) {
+  std::normal_distribution<double> g(0.0, 1.0);
+  Eigen::MatrixXd q = Eigen::MatrixXd::NullaryExpr(n, n, [&]() { return g(rng); });
+  Eigen::HouseholderQR<Eigen::MatrixXd> qr(q);
+  const Eigen::MatrixXd Q = qr.householderQ();
+  Eigen::VectorXd d(n);
+  for (int i = 0; i < n; ++i) d[i] = std::pow(cond, n > 1 ? double(i) / (n - 1) : 0.0);
+  return Q * d.asDiagonal() * Q.transpose();
+}
+
+// L (lower triangle of a column-major n × n buffer) and its inverse diagonal from our in-place kernel.
+struct Factor {
+  Eigen::MatrixXd L;
+  Eigen::VectorXd inv_diag;
+};
+Factor factor_of(const Eigen::MatrixXd& a) {
+  Factor f{a, Eigen::VectorXd::Zero(a.rows())};
+  EXPECT_TRUE(detail::cholesky_lower_in_place(f.L.data(), int(a.rows()), f.inv_diag.data()));
+  return f;
+}
+
+// Backward: |L Lᵀ − a| ≤ tol·|a| (entries); forward, where a is well conditioned (forward_tol > 0): |L − L_ref|
+// relative to |L_ref| against Eigen's LLT (both lower with a positive diagonal: the factor is unique); the inverse
+// diagonal is the reciprocal of the diagonal.
+void expect_factor_of(const Factor& f, const Eigen::MatrixXd& a, double tol, double forward_tol, const char* what) {
+  const Eigen::MatrixXd L = f.L.triangularView<Eigen::Lower>();
+  EXPECT_LT((L * L.transpose() - a).lpNorm<Eigen::Infinity>(), tol * a.cwiseAbs().maxCoeff()) << what;
+  for (int i = 0; i < a.rows(); ++i) EXPECT_NEAR(f.inv_diag[i] * L(i, i), 1.0, 1e-15) << what << " diagonal " << i;
+  if (forward_tol > 0) {
+    Eigen::LLT<Eigen::MatrixXd> ref(a);
+    ASSERT_EQ(ref.info(), Eigen::Success) << what;
+    const Eigen::MatrixXd Lref = ref.matrixL();
+    EXPECT_LT((L - Lref).lpNorm<Eigen::Infinity>(), forward_tol * Lref.lpNorm<Eigen::Infinity>()) << what;
+  }
+}
+
+TEST(QpCholesky, RankOneUpdateAndDowndateMatchADirectFactorisation) {
+  std::mt19937 rng(31);
+  std::normal_distribution<double> g(0.0, 1.0);
+  for (int n : {1, 2, 5, 20, 40}) {
+    for (int trial = 0; trial < 6; ++trial) {
+      const Eigen::MatrixXd a = random_spd(n, trial % 2 ? 1e4 : 10.0, rng);
+      // The solver's weights: √ρ·a_i with ρ = 10⁵·‖H‖/‖a_i‖², the row's first non-zero at `first`.
+      const int first = trial < 3 ? 0 : std::min(n - 1, trial);
+      Eigen::VectorXd w = Eigen::VectorXd::Zero(n);
+      for (int i = first; i < n; ++i) w[i] = g(rng);
+      w *= std::sqrt(1e5 * a.cwiseAbs().maxCoeff()) / w.norm();
+      const Eigen::MatrixXd b = a + w * w.transpose();
+      Factor f = factor_of(a);
+      Eigen::VectorXd v = w;
+      ASSERT_TRUE(detail::cholesky_rank_one_in_place(f.L.data(), f.inv_diag.data(), n, v.data(), first, 1.0, 1e-10));
+      // b's condition number: up to 10⁹ at cond(a) = 10⁴ (the ρ-weighted row), so the forward check only at 10.
+      expect_factor_of(f, b, 1e-14 * n, trial % 2 ? 0.0 : 1e-11, "update");
+      // Back down: the factor of a again, to the accuracy a fresh factorisation of b carries (its ρ scale).
+      v = w;
+      ASSERT_TRUE(detail::cholesky_rank_one_in_place(f.L.data(), f.inv_diag.data(), n, v.data(), first, -1.0, 1e-10));
+      const Eigen::MatrixXd L = f.L.triangularView<Eigen::Lower>();
+      EXPECT_LT((L * L.transpose() - a).lpNorm<Eigen::Infinity>(), 1e-14 * n * b.cwiseAbs().maxCoeff())
+          << "n " << n << " trial " << trial;
+      // A downdate from the factor of b itself (not from an updated one).
+      Factor fb = factor_of(b);
+      v = w;
+      ASSERT_TRUE(detail::cholesky_rank_one_in_place(fb.L.data(), fb.inv_diag.data(), n, v.data(), first, -1.0, 1e-10));
+      const Eigen::MatrixXd Lb = fb.L.triangularView<Eigen::Lower>();
+      EXPECT_LT((Lb * Lb.transpose() - a).lpNorm<Eigen::Infinity>(), 1e-14 * n * b.cwiseAbs().maxCoeff());
+      // And the solve with the updated factor solves b.
+      const Eigen::VectorXd rhs = Eigen::VectorXd::NullaryExpr(n, [&]() { return g(rng); });
+      Factor fu = factor_of(a);
+      v = w;
+      ASSERT_TRUE(detail::cholesky_rank_one_in_place(fu.L.data(), fu.inv_diag.data(), n, v.data(), first, 1.0, 1e-10));
+      Eigen::VectorXd x = rhs;
+      detail::cholesky_solve_in_place(fu.L.data(), fu.inv_diag.data(), n, x.data());
+      EXPECT_LT((b * x - rhs).norm(), 1e-9 * rhs.norm() * std::max(1.0, b.norm() * x.norm() / rhs.norm()));
+    }
+  }
+}
+
+TEST(QpCholesky, DegenerateRankOneCases) {
+  std::mt19937 rng(32);
+  std::normal_distribution<double> g(0.0, 1.0);
+  const int n = 8;
+  const Eigen::MatrixXd a = random_spd(n, 100.0, rng);
+  // The zero vector changes nothing, bit for bit.
+  Factor f = factor_of(a);
+  const Factor f0 = f;
+  Eigen::VectorXd z = Eigen::VectorXd::Zero(n);
+  ASSERT_TRUE(detail::cholesky_rank_one_in_place(f.L.data(), f.inv_diag.data(), n, z.data(), 0, -1.0, 1e-10));
+  EXPECT_EQ(f.L.triangularView<Eigen::Lower>().toDenseMatrix(), f0.L.triangularView<Eigen::Lower>().toDenseMatrix());
+  EXPECT_EQ(f.inv_diag, f0.inv_diag);
+  // A unit vector at the last index (a bound): only the last column changes.
+  Eigen::VectorXd e = Eigen::VectorXd::Zero(n);
+  e[n - 1] = 3.0;
+  ASSERT_TRUE(detail::cholesky_rank_one_in_place(f.L.data(), f.inv_diag.data(), n, e.data(), n - 1, 1.0, 1e-10));
+  Eigen::MatrixXd b = a;
+  b(n - 1, n - 1) += 9.0;
+  expect_factor_of(f, b, 1e-14, 1e-13, "bound");
+  EXPECT_EQ(f.L.leftCols(n - 1).triangularView<Eigen::Lower>().toDenseMatrix(),
+            f0.L.leftCols(n - 1).triangularView<Eigen::Lower>().toDenseMatrix());
+  // Downdate to a singular matrix: c = a with one direction removed exactly (c = P a P, P a projector), c + w wᵀ
+  // positive definite; removing w again must be refused, not return a factor of a numerically singular matrix.
+  Eigen::VectorXd u = Eigen::VectorXd::NullaryExpr(n, [&]() { return g(rng); });
+  u.normalize();
+  const Eigen::MatrixXd P = Eigen::MatrixXd::Identity(n, n) - u * u.transpose();
+  const Eigen::MatrixXd c = P * a * P;
+  const Eigen::VectorXd w = 20.0 * u;  // wᵀa⁻¹w ≥ 400/100 > 1: a − w wᵀ is indefinite
+  Factor fc = factor_of(c + w * w.transpose());
+  Eigen::VectorXd v = w;
+  EXPECT_FALSE(detail::cholesky_rank_one_in_place(fc.L.data(), fc.inv_diag.data(), n, v.data(), 0, -1.0, 1e-10));
+  // An indefinite result (a − w wᵀ: remove twice what was added) is refused too.
+  Factor fi = factor_of(a + w * w.transpose());
+  v = std::sqrt(2.0) * w;
+  EXPECT_FALSE(detail::cholesky_rank_one_in_place(fi.L.data(), fi.inv_diag.data(), n, v.data(), 0, -1.0, 1e-10));
+  // n = 1: the scalar case, exactly sqrt(a² ± w²).
+  double l = 2.0, inv = 0.5, w1 = 1.5;
+  ASSERT_TRUE(detail::cholesky_rank_one_in_place(&l, &inv, 1, &w1, 0, 1.0, 1e-10));
+  EXPECT_DOUBLE_EQ(l, 2.5);
+  EXPECT_DOUBLE_EQ(inv, 0.4);
+}
+
+// The active-set phase on rank-one updates of its factor against the same phase refactorising every working set
+// (max_rank_one_changes = 0) and a brute-force enumeration, along sequences of nearby problems: the same status, the
+// same solution to the KKT tolerance, and the updates actually taken.
+TEST(QpSolver, RankOneUpdatedActiveSetMatchesRefactorising) {
+  std::mt19937 rng(33);
+  std::normal_distribution<double> g(0.0, 1.0);
+  int updates = 0, active = 0, total = 0, as_upd = 0, as_ref = 0;
+  for (int seq = 0; seq < 6; ++seq) {
+    const bool small = seq < 3;
+    QpProblem p = reference::random_feasible_qp(small ? 4 : 24, small ? 5 : 30, 0, 100.0, rng);
+    // The MPC-sized ones at the default tolerances (the interior point of a fallback does not reach 10⁻¹¹ on them).
+    const QpSettings updating = small ? tight() : QpSettings{};
+    QpSettings refactor = updating;
+    refactor.max_rank_one_changes = 0;
+    QpSolver upd, ref;
+    ASSERT_EQ(upd.solve(p, updating).status, QpStatus::Optimal);
+    ASSERT_EQ(ref.solve(p, refactor).status, QpStatus::Optimal);
+    for (int k = 0; k < 12; ++k, ++total) {
+      for (int i = 0; i < p.f.size(); ++i) p.f[i] += 0.1 * g(rng);
+      const QpResult& ru = upd.solve(p, updating, true);
+      ASSERT_EQ(ru.status, QpStatus::Optimal) << ru.message.data() << " sequence " << seq << " sample " << k;
+      const QpResult& rr = ref.solve(p, refactor, true);
+      ASSERT_EQ(rr.status, QpStatus::Optimal) << rr.message.data() << " sequence " << seq << " sample " << k;
+      EXPECT_EQ(rr.factor_updates, 0);
+      updates += ru.factor_updates;
+      active += ru.active_set;
+      // The same working sets: an updated factor that failed the final test would take one equality QP more.
+      as_upd += ru.active_set_solves;
+      as_ref += rr.active_set_solves;
+      expect_kkt(p, upd, 1e-8);
+      const double scale = std::max(1.0, ref.x().lpNorm<Eigen::Infinity>());
+      EXPECT_LT((upd.x() - ref.x()).lpNorm<Eigen::Infinity>(), 1e-7 * scale) << "sequence " << seq << " sample " << k;
+      if (small) {
+        const auto bf = reference::brute_force_qp(p);
+        ASSERT_TRUE(bf.has_value());
+        EXPECT_LT((upd.x() - *bf).lpNorm<Eigen::Infinity>(), 1e-7 * scale);
+      }
+    }
+  }
+  EXPECT_GT(updates, 0);
+  EXPECT_GT(active, total / 2);
+  EXPECT_LE(as_upd, as_ref + total / 20) << "equality QPs with updates " << as_upd << ", refactorising " << as_ref;
+  std::printf("%d rank-one updates over %d warm solves (%d by the active set)\n", updates, total, active);
 }
 
 TEST(QpSolver, SparseAndDenseNewtonAssemblyAgree) {

@@ -1,5 +1,7 @@
 #include "dieselmpc/hierarchicalmpc/qp_solver.hpp"
 
+#include "dieselmpc/hierarchicalmpc/qp_cholesky.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdarg>
@@ -20,6 +22,35 @@ double limit_step(double t, const Eigen::VectorXd& mask, const Eigen::VectorXd& 
   return t;
 }
 
+// Largest |entry| (the ∞-norm of the entries, as lpNorm<Infinity>), in four lanes: Eigen's reduction ran scalar.
+double max_abs(const Eigen::MatrixXd& m) {
+  const double* a = m.data();
+  const Eigen::Index n = m.size();
+  double t0 = 0, t1 = 0, t2 = 0, t3 = 0;
+  Eigen::Index i = 0;
+  for (; i + 4 <= n; i += 4) {
+    t0 = std::max(t0, std::abs(a[i]));
+    t1 = std::max(t1, std::abs(a[i + 1]));
+    t2 = std::max(t2, std::abs(a[i + 2]));
+    t3 = std::max(t3, std::abs(a[i + 3]));
+  }
+  for (; i < n; ++i) t0 = std::max(t0, std::abs(a[i]));
+  return std::max(std::max(t0, t1), std::max(t2, t3));
+}
+
+bool all_finite(const Eigen::MatrixXd& m, Eigen::Index& r, Eigen::Index& c) {
+  // x·0 is 0 for a finite x and NaN otherwise; the sum runs in SIMD lanes with no early exit (allFinite()
+  // did not vectorise). The scalar scan below only locates the first bad entry.
+  if (std::isfinite((m.array() * 0.0).sum())) return true;
+  for (c = 0; c < m.cols(); ++c)
+    for (r = 0; r < m.rows(); ++r)
+      if (!std::isfinite(m(r, c))) return false;
+  return true;
+}
+
+}  // namespace
+
+namespace detail {
 // In-place Cholesky L Lᵀ of the lower triangle of a column-major n × n matrix, left-looking by columns: each
 // column's update is a run of contiguous axpys (vectorised), four earlier columns at a time. At the MPC sizes (n = 20, 40) Eigen's blocked
 // LLT spent more in blocking and packing than in arithmetic. Fails on a pivot ≤ 0, as Eigen's LLT does.
@@ -84,33 +115,36 @@ DMPC_QP_KERNEL void cholesky_solve_in_place(const double* L, const double* inv_d
   }
 }
 
-// Largest |entry| (the ∞-norm of the entries, as lpNorm<Infinity>), in four lanes: Eigen's reduction ran scalar.
-double max_abs(const Eigen::MatrixXd& m) {
-  const double* a = m.data();
-  const Eigen::Index n = m.size();
-  double t0 = 0, t1 = 0, t2 = 0, t3 = 0;
-  Eigen::Index i = 0;
-  for (; i + 4 <= n; i += 4) {
-    t0 = std::max(t0, std::abs(a[i]));
-    t1 = std::max(t1, std::abs(a[i + 1]));
-    t2 = std::max(t2, std::abs(a[i + 2]));
-    t3 = std::max(t3, std::abs(a[i + 3]));
+// Rank-one update or downdate (qp_cholesky.hpp): for each column k, the rotation that zeroes w_k against L_kk,
+// applied down the column (one contiguous pass over L's column and w, vectorised). A zero w_k leaves the column
+// as it is (the rotation is the identity), so rows and bounds that touch only late columns cost only those.
+DMPC_QP_KERNEL bool cholesky_rank_one_in_place(double* L, double* inv_diag, int n, double* w, int first, double sign,
+                                               double min_pivot_ratio) {
+  for (int k = first; k < n; ++k) {
+    const double wk = w[k];
+    if (wk == 0.0) continue;
+    double* ck = L + static_cast<std::ptrdiff_t>(k) * n;
+    const double lkk = ck[k];
+    const double r2 = lkk * lkk + sign * (wk * wk);
+    if (!(r2 > min_pivot_ratio * (lkk * lkk))) return false;
+    const double r = std::sqrt(r2);
+    const double c = r / lkk, sn = wk / lkk, inv_c = lkk / r, ssn = sign * sn;
+    ck[k] = r;
+    inv_diag[k] = 1.0 / r;
+    for (int i = k + 1; i < n; ++i) {
+      const double l = (ck[i] + ssn * w[i]) * inv_c;
+      w[i] = c * w[i] - sn * l;
+      ck[i] = l;
+    }
   }
-  for (; i < n; ++i) t0 = std::max(t0, std::abs(a[i]));
-  return std::max(std::max(t0, t1), std::max(t2, t3));
-}
-
-bool all_finite(const Eigen::MatrixXd& m, Eigen::Index& r, Eigen::Index& c) {
-  // x·0 is 0 for a finite x and NaN otherwise; the sum runs in SIMD lanes with no early exit (allFinite()
-  // did not vectorise). The scalar scan below only locates the first bad entry.
-  if (std::isfinite((m.array() * 0.0).sum())) return true;
-  for (c = 0; c < m.cols(); ++c)
-    for (r = 0; r < m.rows(); ++r)
-      if (!std::isfinite(m(r, c))) return false;
   return true;
 }
 
-}  // namespace
+}  // namespace detail
+
+using detail::cholesky_lower_in_place;
+using detail::cholesky_solve_in_place;
+using detail::cholesky_rank_one_in_place;
 
 const char* to_string(QpStatus status) {
   switch (status) {
@@ -141,6 +175,10 @@ void QpSolver::resize(int n, int meq, int m) {
   for (Eigen::VectorXd* v : {&lamx_, &x_warm_, &zxu_warm_, &zxl_warm_}) v->setZero(n);
   act_row_.assign(static_cast<std::size_t>(m), 0);
   act_x_.assign(static_cast<std::size_t>(n), 0);
+  fact_row_.assign(static_cast<std::size_t>(m), 0);
+  fact_x_.assign(static_cast<std::size_t>(n), 0);
+  eq_factor_valid_ = false;
+  w_update_.setZero(n);
   M_.setZero(n, n);
   WA_.setZero(m, n);
   rows_.assign(static_cast<std::size_t>(m), 0);
@@ -530,8 +568,16 @@ bool QpSolver::solve_equality_qp(const QpProblem& p, const QpSettings& s) {
   const double rho_H = 1e5 * std::max(1.0, norm_H_);
   for (int i = 0; i < m_; ++i) wA_[i] = act_row_[i] != 0 && row_norm2_[i] > 0 ? rho_H / row_norm2_[i] : 0.0;
   for (int i = 0; i < n_; ++i) wX_[i] = act_x_[i] != 0 ? rho_H : 0.0;
+  // The last working set's factor, updated by the rows and bounds that changed; else assembled and factorised.
   // No regularisation: δI would stay in the solution's stationarity (δ‖x‖), which no pass refines away.
-  if (!assemble_and_factor(p, 0.0)) return false;
+  if (!update_equality_factor(s, rho_H)) {
+    eq_factor_valid_ = false;
+    if (!assemble_and_factor(p, 0.0)) return false;
+    eq_factor_updated_ = false;
+  }
+  for (int i = 0; i < m_; ++i) fact_row_[i] = wA_[i] > 0 ? 1 : 0;
+  for (int i = 0; i < n_; ++i) fact_x_[i] = act_x_[i] != 0 ? 1 : 0;
+  eq_factor_valid_ = true;
   auto row_target = [&](int i) { return act_row_[i] > 0 ? ubf_[i] : lbf_[i]; };
   auto x_target = [&](int i) { return act_x_[i] > 0 ? xubf_[i] : xlbf_[i]; };
   constexpr int kMaxPasses = 20;
@@ -564,6 +610,51 @@ bool QpSolver::solve_equality_qp(const QpProblem& p, const QpSettings& s) {
   return false;
 }
 
+// M_ holds the factor of the working set fact_row_/fact_x_ (eq_factor_valid_): update it to the one of act_row_/act_x_
+// (weights wA_, wX_ already set for it) by one rank-one update per added row or bound and one downdate per dropped
+// one, additions first (they keep the matrix safely definite). w = √ρᵢ·aᵢ over the row's non-zeros, √ρ·e_j for a
+// bound; a side switched on a pinned pair (lb = ub) leaves M as it is. False: more changes than
+// max_rank_one_changes, no valid factor, or a downdate cancelled its pivot (M_ is then stale: the caller refactorises).
+bool QpSolver::update_equality_factor(const QpSettings& s, double rho_H) {
+  if (!eq_factor_valid_ || s.max_rank_one_changes <= 0) return false;
+  int changes = 0;
+  for (int i = 0; i < m_; ++i) changes += (wA_[i] > 0) != (fact_row_[i] != 0);
+  for (int i = 0; i < n_; ++i) changes += (act_x_[i] != 0) != (fact_x_[i] != 0);
+  if (changes > s.max_rank_one_changes) return false;
+  if (changes == 0) return true;
+  // A downdate leaving less than 10⁻¹⁰ of a pivot's square has cancelled ten digits of it (or the matrix is
+  // singular: a zero-curvature slack left free): the fresh factorisation decides.
+  constexpr double kMinPivotRatio = 1e-10;
+  double* w = w_update_.data();
+  for (int pass = 0; pass < 2; ++pass) {
+    const bool adding = pass == 0;
+    const double sign = adding ? 1.0 : -1.0;
+    for (int i = 0; i < m_; ++i) {
+      const bool now = wA_[i] > 0, was = fact_row_[i] != 0;
+      if (now == was || now != adding) continue;
+      const double sq = std::sqrt(rho_H / row_norm2_[i]);  // the weight it has (now) or had (was) in M
+      std::fill(w, w + n_, 0.0);
+      int first = n_;
+      for (int q = nz_start_[i]; q < nz_start_[i + 1]; ++q) {
+        w[nz_col_[q]] = sq * nz_val_[q];
+        first = std::min(first, nz_col_[q]);
+      }
+      if (!cholesky_rank_one_in_place(M_.data(), inv_diag_.data(), n_, w, first, sign, kMinPivotRatio)) return false;
+      ++result_.factor_updates;
+    }
+    for (int i = 0; i < n_; ++i) {
+      const bool now = act_x_[i] != 0, was = fact_x_[i] != 0;
+      if (now == was || now != adding) continue;
+      std::fill(w, w + n_, 0.0);
+      w[i] = std::sqrt(rho_H);
+      if (!cholesky_rank_one_in_place(M_.data(), inv_diag_.data(), n_, w, i, sign, kMinPivotRatio)) return false;
+      ++result_.factor_updates;
+    }
+  }
+  eq_factor_updated_ = true;
+  return true;
+}
+
 // Primal-dual active-set steps from the warm point's active set (section 1 of the doc): a side is in the first
 // working set where its multiplier exceeds its slack at the warm x. Each step solves the working set's equality
 // QP, then drops the sides whose multiplier has the wrong sign and adds the violated ones; when nothing changes,
@@ -571,6 +662,7 @@ bool QpSolver::solve_equality_qp(const QpProblem& p, const QpSettings& s) {
 // multipliers the equality QP's). True: result_ holds the solution. False: x_ and the multipliers are the warm
 // point again, for the interior point.
 bool QpSolver::active_set_phase(const QpProblem& p, const QpSettings& s) {
+  eq_factor_valid_ = false;  // M_ holds nothing of this problem yet
   x_warm_ = x_;
   zu_warm_ = zu_; zl_warm_ = zl_; zxu_warm_ = zxu_; zxl_warm_ = zxl_;
   multiply_A(p, x_, Ax_);
@@ -629,7 +721,15 @@ bool QpSolver::active_set_phase(const QpProblem& p, const QpSettings& s) {
     }
     residuals(p);
     double pres, pscale, dres, dscale, gap;
-    if (!converged(p, s, pres, pscale, dres, dscale, gap)) return restore();
+    if (!converged(p, s, pres, pscale, dres, dscale, gap)) {
+      // A factor by rank-one updates carries their round-off into the equality QP's fixed point: the same working
+      // set once more on a fresh factorisation before giving up.
+      if (eq_factor_updated_) {
+        eq_factor_valid_ = false;
+        continue;
+      }
+      return restore();
+    }
     result_.active_set = true;
     result_.iterations = result_.active_set_solves;
     finish(p, QpStatus::Optimal);

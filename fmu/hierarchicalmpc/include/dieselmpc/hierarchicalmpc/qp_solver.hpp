@@ -40,7 +40,14 @@ struct QpSettings {
   // and return its point only if it passes the same KKT test as the interior-point iterates; otherwise the
   // interior-point method runs from the warm point as without it. Up to this many equality QPs per solve
   // (0: interior point only). Problems with equality rows (Aeq) always take the interior-point path.
-  int max_active_set_solves = 5;
+  // 20 (was 5): on the WHTC bench 16 % of the EMPC's samples needed 6-16 equality QPs; with 5 they paid 5 and
+  // then 5-11 interior-point iterations (the worst samples, 2.5·10⁶ instructions against 0.4·10⁶ at the median).
+  int max_active_set_solves = 20;
+  // A working set that differs from the one last factorised in at most this many rows or bounds (added or
+  // dropped) updates the Cholesky factor of H + Cᵀdiag(ρ)C by rank-one updates and downdates instead of
+  // assembling and factorising it again (0: always refactorise). A downdate that cancels the pivot, or an
+  // updated factor whose solution fails the final KKT test, refactorises.
+  int max_rank_one_changes = 4;
 };
 
 // KKT residuals evaluated at the returned x and multipliers (infinity norms):
@@ -60,6 +67,7 @@ struct QpResult {
   KktResidual kkt;
   bool warm_started = false;
   int active_set_solves = 0;  // equality QPs of the active-set phase (counted in iterations too)
+  int factor_updates = 0;     // rank-one updates/downdates of the equality QPs' factor (instead of refactorising)
   bool active_set = false;    // the returned point is the active-set phase's (an exact vertex of the active set)
   std::array<char, 192> message{};  // why, for any status other than Optimal (no allocation)
   bool ok() const { return status == QpStatus::Optimal; }
@@ -112,6 +120,7 @@ class QpSolver {
                  double& dscale, double& gap) const;
   bool active_set_phase(const QpProblem& p, const QpSettings& s);
   bool solve_equality_qp(const QpProblem& p, const QpSettings& s);
+  bool update_equality_factor(const QpSettings& s, double rho_H);
   void solve_newton(const QpProblem& p, bool corrector, double sigma_mu);
   // A·v and out += sign·Aᵀv, over the non-zeros when A is sparse (sparse_products_), else dense.
   void multiply_A(const QpProblem& p, const Eigen::VectorXd& v, Eigen::VectorXd& out) const;
@@ -160,6 +169,11 @@ class QpSolver {
   // equality QP's signed multipliers, and the warm point kept for the interior-point fallback.
   std::vector<signed char> act_row_, act_x_;
   Eigen::VectorXd lam_, lamx_, x_warm_, zu_warm_, zl_warm_, zxu_warm_, zxl_warm_;
+  // The working set whose H + Cᵀdiag(ρ)C is factorised in M_ (1 = in the set), whether M_ holds it
+  // (eq_factor_valid_), whether by rank-one updates since its last factorisation, and the update vector.
+  std::vector<signed char> fact_row_, fact_x_;
+  bool eq_factor_valid_ = false, eq_factor_updated_ = false;
+  Eigen::VectorXd w_update_;
   double reg_used_ = 0;
   double norm_A_ = 1, norm_h_ = 1, norm_f_ = 1, norm_H_ = 1;
   bool have_solution_ = false;
