@@ -87,7 +87,9 @@ struct EmpcParameters {
   // the measured soot is above the tightened limit (one sample late on a tip-in). true: the plan's need alone.
   bool soot_fuel_release_on_prediction = false;
   bool warm_start = true;
-  QpSettings qp;
+  // Up to 20 equality QPs of the active-set phase (the solver's default 5): 16 % of the WHTC bench's EMPC samples
+  // needed 6-16 and paid 5 plus the interior point (docs, section 7). The airpath MPC keeps 5 (more cost it more).
+  QpSettings qp = QpSettings{.max_active_set_solves = 20};
 
   void validate() const;  // throws ParameterError naming the parameter
 };

@@ -40,9 +40,8 @@ struct QpSettings {
   // and return its point only if it passes the same KKT test as the interior-point iterates; otherwise the
   // interior-point method runs from the warm point as without it. Up to this many equality QPs per solve
   // (0: interior point only). Problems with equality rows (Aeq) always take the interior-point path.
-  // 20 (was 5): on the WHTC bench 16 % of the EMPC's samples needed 6-16 equality QPs; with 5 they paid 5 and
-  // then 5-11 interior-point iterations (the worst samples, 2.5·10⁶ instructions against 0.4·10⁶ at the median).
-  int max_active_set_solves = 20;
+  // The EMPC takes 20 (EmpcParameters::qp).
+  int max_active_set_solves = 5;
   // A working set that differs from the one last factorised in at most this many rows or bounds (added or
   // dropped) updates the Cholesky factor of H + Cᵀdiag(ρ)C by rank-one updates and downdates instead of
   // assembling and factorising it again (0: always refactorise). A downdate that cancels the pivot, or an
