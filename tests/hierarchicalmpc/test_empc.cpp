@@ -242,6 +242,102 @@ TEST(Empc, SootLimitHoldsInThePredictionUpToTheSlack) {
   EXPECT_GT(free_empc.predicted_states().col(1).maxCoeff(), p.soot_max_pct);
 }
 
+// The synthetic table with a log soot state, log(soot + s₀): x_ss and σ mapped to the state's coordinates
+// (σ by the slope at x_ss), the normalised dynamics kept.
+constexpr double kSootLogOffset_pct = 1.0;
+LpvTable log_soot_synthetic_table() {
+  LpvTable t = reference::synthetic_table();
+  for (int i = 0; i < t.num_speeds(); ++i)
+    for (int j = 0; j < t.num_fuels(); ++j) {
+      EmissionsLpvModel& e = t.point(i, j).emissions;
+      const double s_ss = e.x_ss[1];
+      e.state.log_offset = Eigen::Vector2d(0, kSootLogOffset_pct);
+      e.x_ss[1] = std::log(s_ss + kSootLogOffset_pct);
+      e.sigma_x[1] /= s_ss + kSootLogOffset_pct;
+    }
+  return t;
+}
+
+TEST(Empc, LogSootPredictionMatchesADirectEvaluation) {
+  // The EMPC's predicted soot with a log state against the paper's extended-state model run in the state's
+  // coordinates (simulate_paper, independent of the condensing) and mapped back, exp(ℓ) − s₀.
+  const LpvTable t = log_soot_synthetic_table();
+  EmpcParameters p = unconstrained_parameters();
+  p.eta = 5e-3;
+  Empc empc(p);
+  EmpcInput in = operating_point();
+  ASSERT_FALSE(empc.step(t, in).fallback);
+  const EmpcOutput first = empc.step(t, in);
+  const Eigen::Vector3d u_prev(first.p_im_adj_kPa, first.chi_egr_adj_pct, first.w_inj_adj_mg);
+  const Eigen::Vector2d x_prev(in.NOx_ppm, in.soot_pct);
+  in.NOx_ppm = 1010;
+  in.soot_pct = 2.2;
+  ASSERT_EQ(empc.step(t, in).status, QpStatus::Optimal);
+  const EmissionsLpvModel m = t.emissions_at(in.N_e_rpm, in.w_inj_trg_mg);
+  EmpcInput in_state = in;
+  in_state.soot_pct = std::log(in.soot_pct + kSootLogOffset_pct);
+  const Eigen::Vector2d x_prev_state(x_prev[0], std::log(x_prev[1] + kSootLogOffset_pct));
+  const PaperSimulation s = simulate_paper(m, p, in_state, x_prev_state, u_prev, empc.solver().x());
+  for (int j = 0; j < p.horizon; ++j) {
+    EXPECT_NEAR(empc.predicted_states()(j, 0), s.X(j, 0), 1e-8) << "NOx, j = " << j + 1;
+    const double soot_direct = std::exp(s.X(j, 1)) - kSootLogOffset_pct;
+    EXPECT_NEAR(empc.predicted_states()(j, 1), soot_direct, 1e-10 * std::max(1.0, soot_direct)) << "soot, j = " << j + 1;
+  }
+  // The same table in linear coordinates predicts a different soot (the map is in use, not ignored).
+  Empc linear(p);
+  const LpvTable lin = reference::synthetic_table();
+  EmpcInput in0 = operating_point();
+  ASSERT_FALSE(linear.step(lin, in0).fallback);
+  linear.step(lin, in0);
+  linear.step(lin, in);
+  EXPECT_GT((linear.predicted_states().col(1) - empc.predicted_states().col(1)).cwiseAbs().maxCoeff(), 1e-3);
+}
+
+TEST(Empc, LogSootLimitIsTheLinearRowInLogSpace) {
+  // soot_j ≤ soot_max as log(soot_j + s₀) ≤ log(soot_max + s₀), scaled by (soot_max + s₀): the predicted soot is
+  // at or below the limit where no slack is used, and the slack is the row's excess in % at the limit.
+  const LpvTable t = log_soot_synthetic_table();
+  EmpcInput in = operating_point();
+  in.soot_pct = 4.0;
+  EmpcParameters p;
+  p.eta = 5e-3;
+  p.soot_limit_enabled = true;
+  p.soot_max_pct = 3.0;
+  p.zeta = 50.0;
+  Empc limited(p);
+  Empc free_empc([&] { EmpcParameters q = p; q.soot_limit_enabled = false; return q; }());
+  ASSERT_EQ(free_empc.step(t, in).status, QpStatus::Optimal);
+  const EmpcOutput o = limited.step(t, in);
+  ASSERT_EQ(o.status, QpStatus::Optimal) << o.message;
+  const auto& X = limited.predicted_states();
+  const auto& eps = limited.planned_slack();
+  const double c = p.soot_max_pct + kSootLogOffset_pct;
+  int binding = 0;
+  for (int j = 0; j < p.horizon; ++j) {
+    const double row = c * (std::log(X(j, 1) + kSootLogOffset_pct) - std::log(c));
+    EXPECT_LE(row, eps[j] + 1e-6) << "j = " << j + 1;
+    EXPECT_LE(eps[j], std::max(0.0, row) + 1e-5) << "the slack is the smallest that works, j = " << j + 1;
+    if (eps[j] < 1e-7) EXPECT_LE(X(j, 1), p.soot_max_pct + 1e-6) << "j = " << j + 1;
+    binding += row > -1e-4;
+  }
+  EXPECT_GT(binding, 0) << "the limit binds somewhere";
+  EXPECT_GT(free_empc.predicted_states().col(1).maxCoeff(), p.soot_max_pct);
+  EXPECT_LT(X(p.horizon - 1, 1), free_empc.predicted_states()(p.horizon - 1, 1) - 1e-3);
+}
+
+TEST(Empc, LogNoxTableIsRefused) {
+  LpvTable t = reference::synthetic_table();
+  for (int i = 0; i < t.num_speeds(); ++i)
+    for (int j = 0; j < t.num_fuels(); ++j) t.point(i, j).emissions.state.log_offset[0] = 10.0;
+  try {
+    check_empc_table(t);
+    FAIL() << "no error";
+  } catch (const ParameterError& e) {
+    EXPECT_NE(std::string(e.what()).find("NOx state is log"), std::string::npos) << e.what();
+  }
+  EXPECT_NO_THROW(check_empc_table(log_soot_synthetic_table()));
+}
+
 TEST(Empc, HigherNoxPenaltyLowersPredictedNox) {
   const LpvTable t = reference::synthetic_table();
   const EmpcInput in = operating_point();

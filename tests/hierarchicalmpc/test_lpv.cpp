@@ -165,8 +165,8 @@ std::string replace_first(std::string s, const std::string& from, const std::str
 
 TEST(LpvFile, MalformedFilesGiveFileAndLine) {
   expect_error([](std::string) { return std::string(); }, "^table.lpv:0: empty file");
-  expect_error([](std::string s) { return replace_first(s, "dieselmpc-lpv 1", "something else"); }, "^table.lpv:1: not an LPV table");
-  expect_error([](std::string s) { return replace_first(s, "dieselmpc-lpv 1", "dieselmpc-lpv 7"); }, "^table.lpv:1: unsupported format version 7");
+  expect_error([](std::string s) { return replace_first(s, "dieselmpc-lpv 2", "something else"); }, "^table.lpv:1: not an LPV table");
+  expect_error([](std::string s) { return replace_first(s, "dieselmpc-lpv 2", "dieselmpc-lpv 7"); }, "^table.lpv:1: unsupported format version 7 \\(this reader knows 1 to 2\\)");
   expect_error([](std::string s) { return replace_first(s, "sample_time_airpath_s 0.05", "sample_time_airpath_s -1"); }, "^table.lpv:[0-9]+: sample_time_airpath_s must be positive");
   expect_error([](std::string s) { return replace_first(s, "sample_time_airpath_s 0.05\n", ""); }, "lacks sample_time_airpath_s");
   expect_error([](std::string s) { return replace_first(s, "grid N_e_rpm 9 800 1000", "grid N_e_rpm 9 1000 1000"); }, "^table.lpv:[0-9]+: grid N_e_rpm is not strictly increasing");
@@ -189,6 +189,83 @@ TEST(LpvFile, MalformedFilesGiveFileAndLine) {
   }, "point \\(0, 0\\) from line [0-9]+ lacks airpath.v_ss");
   // Line numbers count comments and blank lines.
   expect_error([](std::string s) { return replace_first(s, "command", "\n# a comment\n\nbogus 1\ncommand"); }, "^table.lpv:8: unknown header key 'bogus'");
+}
+
+// Format 2: the emissions state map. Written and read back exactly; version 1 files (no map) still read, as linear
+// states; a malformed map line is named by file and line.
+LpvTable log_soot_table() {
+  LpvTable t = reference::synthetic_table();
+  for (int i = 0; i < t.num_speeds(); ++i)
+    for (int j = 0; j < t.num_fuels(); ++j) t.point(i, j).emissions.state.log_offset = Eigen::Vector2d(0, 0.75);
+  return t;
+}
+
+TEST(LpvFile, EmissionsStateMapRoundTrip) {
+  std::stringstream ss;
+  write_lpv_table(ss, log_soot_table());
+  EXPECT_NE(ss.str().find("\nemissions_state NOx linear soot log 0.75\n"), std::string::npos) << ss.str().substr(0, 600);
+  const LpvTable r = read_lpv_table(ss, "memory");
+  for (int i = 0; i < r.num_speeds(); ++i)
+    for (int j = 0; j < r.num_fuels(); ++j) {
+      EXPECT_FALSE(r.point(i, j).emissions.state.is_log(0));
+      EXPECT_EQ(r.point(i, j).emissions.state.log_offset[1], 0.75);
+    }
+  EXPECT_EQ(r.emissions_at(1333, 57).state.log_offset[1], 0.75);
+  // A linear table says so explicitly.
+  std::stringstream lin;
+  write_lpv_table(lin, reference::synthetic_table());
+  EXPECT_NE(lin.str().find("\nemissions_state NOx linear soot linear\n"), std::string::npos);
+}
+
+TEST(LpvFile, Version1FilesAreReadAsLinearStates) {
+  std::stringstream ss;
+  write_lpv_table(ss, reference::synthetic_table());
+  std::string v1 = replace_first(ss.str(), "dieselmpc-lpv 2", "dieselmpc-lpv 1");
+  v1 = replace_first(v1, "emissions_state NOx linear soot linear\n", "");
+  std::istringstream in(v1);
+  const LpvTable r = read_lpv_table(in, "old.lpv");
+  EXPECT_TRUE(r.point(3, 4).emissions.state.linear());
+  EXPECT_EQ(r.point(3, 4).emissions.A, reference::synthetic_table().point(3, 4).emissions.A);
+}
+
+TEST(LpvFile, MalformedEmissionsStateGivesFileAndLine) {
+  const std::string line = "emissions_state NOx linear soot linear";
+  auto with = [&](std::string replacement) {
+    return [line, replacement](std::string s) { return replace_first(s, line, replacement); };
+  };
+  expect_error(with(""), "^table.lpv:[0-9]+: header lacks emissions_state \\(required from format 2\\)");
+  expect_error([line](std::string s) { return replace_first(replace_first(s, "dieselmpc-lpv 2", "dieselmpc-lpv 1"), line, line); },
+               "^table.lpv:6: emissions_state is a format 2 key \\(this file says format 1\\)");
+  expect_error(with("emissions_state NOx linear soot log -1"), "^table.lpv:6: emissions_state: soot log offset must be positive, got -1");
+  expect_error(with("emissions_state NOx linear soot log 0"), "^table.lpv:6: emissions_state: soot log offset must be positive");
+  expect_error(with("emissions_state NOx linear soot log"), "^table.lpv:6: emissions_state: soot log needs its offset");
+  expect_error(with("emissions_state NOx linear soot log nan"), "^table.lpv:6: emissions_state soot log offset is not finite");
+  expect_error(with("emissions_state NOx linear soot cubic"), "^table.lpv:6: emissions_state: soot must be 'linear' or 'log OFFSET'");
+  expect_error(with("emissions_state soot linear NOx linear"), "^table.lpv:6: emissions_state: expected 'NOx' at value 1");
+  expect_error(with("emissions_state NOx linear soot linear extra"), "^table.lpv:6: emissions_state: unexpected 'extra'");
+  expect_error([line](std::string s) { return replace_first(s, line, line + "\n" + line); }, "^table.lpv:7: emissions_state given twice");
+}
+
+TEST(LpvTable, OneStateMapPerTable) {
+  LpvTable t = log_soot_table();
+  t.point(4, 2).emissions.state.log_offset[1] = 0.5;
+  try {
+    t.validate();
+    FAIL() << "no error";
+  } catch (const LpvError& e) {
+    EXPECT_NE(std::string(e.what()).find("(4, 2)"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("state map differs"), std::string::npos) << e.what();
+  }
+}
+
+TEST(LpvTable, LogStateMapsBothWays) {
+  EmissionsStateMap m;
+  m.log_offset = Eigen::Vector2d(0, 2.0);
+  EXPECT_EQ(m.to_state(0, 123.0), 123.0);
+  EXPECT_DOUBLE_EQ(m.to_state(1, 3.0), std::log(5.0));
+  EXPECT_DOUBLE_EQ(m.to_physical(1, std::log(5.0)), 3.0);
+  EXPECT_DOUBLE_EQ(m.slope(1, std::log(5.0)), 5.0);  // d soot / d log(soot + 2) at soot 3
+  EXPECT_EQ(m.to_state(1, -1.0), std::log(2.0));  // opacity below 0 counts as 0
 }
 
 TEST(LpvFile, MissingFileIsAClearError) {

@@ -111,6 +111,53 @@ TEST(IdentifyFit, EmissionsKeepTheSteadyStateGainsOfTheHolds) {
   }
 }
 
+TEST(IdentifyFit, LogSootStateIsFittedInItsOwnCoordinates) {
+  // The truth is linear in (NOx, log(soot + s₀)); the record holds physical soot = exp(ℓ) − s₀, and the holds'
+  // levels in physical units. With the log map the fit recovers the truth exactly (x_ss and the steady-state gains in
+  // log units); the linear fit of the same record does not.
+  const double s0 = 0.5;
+  dieselmpc::hierarchicalmpc::EmissionsStateMap map;
+  map.log_offset = Eigen::Vector2d(0, s0);
+  for (const auto& t : lpv_truth()) {
+    Truth lt = t;
+    lt.B.row(1) *= 0.5;   // log-soot moves of ~0.1-0.3 (soot ±10-30 % of its level) over the record,
+    lt.A(1, 0) *= 0.01;   // and NOx's coupling into log soot scaled to it (soot stays positive: no clamp at 0)
+    EmissionsRecord r = simulate_emissions(lt.A, lt.B, 400, 0.0, 7);  // (NOx, ℓ) with ℓ_ss = 3.0
+    const Eigen::Matrix<double, 2, 3> G = (Eigen::Matrix2d::Identity() - lt.A).inverse() * lt.B;
+    Eigen::Matrix3d dU;
+    dU << 6.0, -8.0, 4.0, 3.0, 2.5, -0.5, 0.0, 0.0, 5.0;
+    const Eigen::Vector3d u_low = r.u_ss - 0.5 * dU.rowwise().sum();  // any levels: the holds' low ends
+    Eigen::Matrix<double, 2, 3> X_low, dX;
+    for (int c = 0; c < 3; ++c) {
+      const Eigen::Vector2d lo = r.x_ss + G * (u_low - r.u_ss), hi = lo + G * dU.col(c);
+      X_low.col(c) << lo[0], std::exp(lo[1]) - s0;
+      dX.col(c) << hi[0] - lo[0], (std::exp(hi[1]) - s0) - (std::exp(lo[1]) - s0);
+    }
+    EmissionsRecord phys = r;
+    for (Eigen::Index k = 0; k < r.x.rows(); ++k) phys.x(k, 1) = std::exp(r.x(k, 1)) - s0;
+    phys.x_ss[1] = std::exp(r.x_ss[1]) - s0;
+    phys.hold_dU = dU;
+    phys.hold_dX = dX;
+    phys.hold_X_low = X_low;
+    LsOptions o;
+    o.emissions_state = map;
+    const EmissionsFit f = fit_emissions(phys, o);
+    EXPECT_EQ(f.model.state, map);
+    EXPECT_NEAR(f.model.x_ss[1], r.x_ss[1], 1e-12);
+    Eigen::Matrix2d A;
+    Eigen::Matrix<double, 2, 3> B;
+    physical(f, A, B);
+    EXPECT_LT((A - lt.A).cwiseAbs().maxCoeff(), 1e-9) << "fit\n" << A << "\ntruth\n" << lt.A << "\nrms " << f.rms.transpose()
+                                                       << " gain rank " << f.gain_rank << " stabilized " << f.stabilized;
+    EXPECT_LT((B - lt.B).cwiseAbs().maxCoeff(), 1e-8 * lt.B.cwiseAbs().maxCoeff()) << B << "\n" << lt.B;
+    const EmissionsFit lin = fit_emissions(phys);
+    EXPECT_GT(lin.rms.maxCoeff(), 1e3 * std::max(f.rms.maxCoeff(), 1e-12)) << "the log map is what fits";
+    // Without the holds' levels the log map cannot form their differences: an error, not a guess.
+    phys.hold_X_low.reset();
+    EXPECT_THROW(fit_emissions(phys, o), std::invalid_argument);
+  }
+}
+
 TEST(IdentifyFit, NoisyDataWithinStatedTolerance) {
   // Measurement noise 1 % of the signal's σ on the states makes the one-step LS biased (errors in variables);
   // with 4000 samples the physical A is recovered to 0.03 absolute and B to 5 % of its largest entry.

@@ -36,10 +36,23 @@ double soot_rms_at(const LpvTable& t, double N_e, double w) {
   return (1 - fi) * ((1 - fj) * at(i0, j0) + fj * at(i0, j0 + 1)) + fi * ((1 - fj) * at(i0 + 1, j0) + fj * at(i0 + 1, j0 + 1));
 }
 
+// The table's emissions state map (one per table; a linear one for an empty table, which emissions_at refuses).
+const EmissionsStateMap& state_map(const LpvTable& t) {
+  static const EmissionsStateMap kLinear{};
+  return t.num_speeds() > 0 && t.num_fuels() > 0 ? t.point(0, 0).emissions.state : kLinear;
+}
+
 void require(bool ok, const std::string& what) {
   if (!ok) throw ParameterError("EMPC parameter " + what);
 }
 }  // namespace
+
+void check_empc_table(const LpvTable& table) {
+  if (state_map(table).is_log(0))
+    throw ParameterError(
+        "EMPC: the LPV table's NOx state is log(NOx + offset) (emissions_state), but the EMPC prices NOx linearly; "
+        "identify the table with a linear NOx state (no --log-nox)");
+}
 
 int airpath_steps_per_sample(const LpvTable& table) {
   const double r = table.sample_time_emissions_s / table.sample_time_airpath_s;
@@ -108,7 +121,8 @@ void Empc::condense(const EmissionsLpvModel& m, const AirpathLpvModel& air, cons
   const int N = p_.horizon;
   const Eigen::Vector3d& su = m.sigma_u;
   const Eigen::Vector2d& sx = m.sigma_x;
-  const Eigen::Vector2d xk(in.NOx_ppm, in.soot_pct);
+  // The measured x_k in the model's state coordinates (log soot with a format-2 table; x_prev_ is kept in them).
+  const Eigen::Vector2d xk = m.state.to_state(Eigen::Vector2d(in.NOx_ppm, in.soot_pct));
   dx0_ = (xk - x_prev_).cwiseQuotient(sx);  // Δx_0 = x̃_k − x̃_{k−1} (x_ss cancels at fixed ρ)
   if (p_.free_response_from_model)  // the model's own increment, not the plant's (0 until a solve predicted one)
     dx0_ = have_model_next_ ? Eigen::Vector2d((x_model_next_ - x_prev_).cwiseQuotient(sx)) : Eigen::Vector2d::Zero();
@@ -173,16 +187,21 @@ void Empc::condense(const EmissionsLpvModel& m, const AirpathLpvModel& air, cons
   for (int j = 1; j <= N; ++j) qp_.f[3 * N + j - 1] = p_.zeta;
 
   // Constraint tightening against the model's error: soot_margin_rms × the LPV soot model's one-step RMS
-  // residual at ρ_k (the identification's fit report, % opacity).
-  const double soot_margin = soot_margin_pct();
+  // residual at ρ_k (the identification's fit report, in the soot state's units), applied in the state.
+  // With a log soot state the limit is the same linear row in log space, log(soot + s₀) ≤ log(soot_max + s₀)
+  // − margin, scaled by d soot/d state at the limit (soot_max + s₀) so that ε_j stays in % opacity at the limit
+  // and ζ keeps its meaning; with a linear state the scale is 1 and the row is the paper's.
+  const double soot_limit_state = m.state.to_state(1, p_.soot_max_pct) - soot_margin_state();
+  tightened_soot_limit_pct_ = m.state.to_physical(1, soot_limit_state);
+  const double soot_row_scale = m.state.slope(1, soot_limit_state);
   // Rows: [0,N) soot_j ≤ soot_max + ε_j, [N,2N) fuel band, [2N,3N) p_im band, [3N,4N) chi_egr band.
   for (int j = 1; j <= N; ++j) {
     const int r = j - 1;
-    for (int i = 0; i < j; ++i) qp_.A.block<1, 3>(r, 3 * i) = G(j, i).row(1);
+    for (int i = 0; i < j; ++i) qp_.A.block<1, 3>(r, 3 * i) = soot_row_scale * G(j, i).row(1);
     qp_.A(r, 3 * N + r) = -1.0;
     const double soot_free = x_free_[j - 1][1];
     qp_.lb[r] = -kInf;
-    qp_.ub[r] = p_.soot_limit_enabled ? p_.soot_max_pct - soot_margin - soot_free : kInf;
+    qp_.ub[r] = p_.soot_limit_enabled ? soot_row_scale * (soot_limit_state - soot_free) : kInf;
   }
   auto band = [](double target, double width, double lo_lim, double hi_lim, double& lo, double& hi) {
     lo = std::max(lo_lim, target - width);
@@ -269,10 +288,10 @@ const QpProblem& Empc::build(const LpvTable& table, const EmpcInput& in) {
   const Eigen::Vector2d x_save = x_prev_;
   const Eigen::Vector3d u_save = u_prev_;
   if (!initialised_) {
-    x_prev_ << in.NOx_ppm, in.soot_pct;
+    x_prev_ = state_map(table).to_state(Eigen::Vector2d(in.NOx_ppm, in.soot_pct));
     u_prev_ << in.p_im_trg_kPa, in.chi_egr_trg_pct, in.w_inj_trg_mg;
   }
-  soot_rms_pct_ = soot_rms_at(table, in.N_e_rpm, in.w_inj_trg_mg);
+  soot_rms_state_ = soot_rms_at(table, in.N_e_rpm, in.w_inj_trg_mg);
   condense(table.emissions_at(in.N_e_rpm, in.w_inj_trg_mg), table.airpath_at(in.N_e_rpm, in.w_inj_trg_mg), in,
            airpath_steps_per_sample(table));
   x_prev_ = x_save;
@@ -295,6 +314,7 @@ void Empc::prepare_warm_start() {
 }
 
 void Empc::extract(const EmissionsLpvModel& m, const EmpcInput& /*in*/) {
+  // X_pred_ in physical units; the model's own next state (free_response_from_model) in its coordinates.
   const int N = p_.horizon;
   const Eigen::VectorXd& z = solver_.x();
   Eigen::Vector3d u = u_prev_;
@@ -305,7 +325,8 @@ void Empc::extract(const EmissionsLpvModel& m, const EmpcInput& /*in*/) {
   for (int j = 1; j <= N; ++j) {
     Eigen::Vector2d x = x_free_[j - 1];
     for (int i = 0; i < j; ++i) x += G_[static_cast<std::size_t>(j - 1) * N + i] * z.segment<3>(3 * i);
-    X_pred_.row(j - 1) = x.transpose();
+    if (j == 1) x_model_next_ = x;
+    X_pred_.row(j - 1) = m.state.to_physical(x).transpose();
   }
   eps_plan_ = z.tail(N);
 }
@@ -327,7 +348,7 @@ EmpcOutput Empc::step(const LpvTable& table, const EmpcInput& in) {
     if (finite_targets) {
       u_prev_ << out.p_im_adj_kPa, out.chi_egr_adj_pct, out.w_inj_adj_mg;
       if (std::isfinite(in.NOx_ppm) && std::isfinite(in.soot_pct)) {
-        x_prev_ << in.NOx_ppm, in.soot_pct;
+        x_prev_ = state_map(table).to_state(Eigen::Vector2d(in.NOx_ppm, in.soot_pct));
         initialised_ = true;
       }
     }
@@ -344,14 +365,14 @@ EmpcOutput Empc::step(const LpvTable& table, const EmpcInput& in) {
   if (!std::isfinite(in.NOx_ppm)) return fallback("EMPC measurement NOx_ppm is not finite", QpStatus::InvalidInput);
   if (!std::isfinite(in.soot_pct)) return fallback("EMPC measurement soot_pct is not finite", QpStatus::InvalidInput);
   if (!initialised_) {
-    x_prev_ << in.NOx_ppm, in.soot_pct;
+    x_prev_ = state_map(table).to_state(Eigen::Vector2d(in.NOx_ppm, in.soot_pct));
     u_prev_ << in.p_im_trg_kPa, in.chi_egr_trg_pct, in.w_inj_trg_mg;
     initialised_ = true;
     have_warm_ = false;
     have_model_next_ = false;
   }
   const EmissionsLpvModel m = table.emissions_at(in.N_e_rpm, in.w_inj_trg_mg);
-  soot_rms_pct_ = soot_rms_at(table, in.N_e_rpm, in.w_inj_trg_mg);
+  soot_rms_state_ = soot_rms_at(table, in.N_e_rpm, in.w_inj_trg_mg);
   condense(m, table.airpath_at(in.N_e_rpm, in.w_inj_trg_mg), in, airpath_steps_per_sample(table));
   const bool warm = p_.warm_start && have_warm_;
   if (warm) {
@@ -365,7 +386,7 @@ EmpcOutput Empc::step(const LpvTable& table, const EmpcInput& in) {
   // a violation (section 9.9's loop: on the step/ramp fuel step at 2.6 % soot it limit-cycled EMPC-D).
   const int N = p_.horizon;
   constexpr double kSlackUsed_pct = 1e-3;
-  const double tightened_limit = p_.soot_max_pct - soot_margin_pct();
+  const double tightened_limit = tightened_soot_limit_pct_;
   if (res->ok() && p_.soot_limit_enabled && p_.soot_fuel_min_fraction < p_.fuel_min_fraction &&
       (p_.soot_fuel_release_on_prediction || in.soot_pct > tightened_limit) &&
       solver_.x().tail(N).maxCoeff() > kSlackUsed_pct) {
@@ -393,9 +414,8 @@ EmpcOutput Empc::step(const LpvTable& table, const EmpcInput& in) {
   out.w_inj_adj_mg = U_plan_(0, 2);
   out.soot_slack_pct = eps_plan_.maxCoeff();
   u_prev_ = U_plan_.row(0).transpose();
-  x_prev_ << in.NOx_ppm, in.soot_pct;
-  x_model_next_ = X_pred_.row(0).transpose();
-  have_model_next_ = true;
+  x_prev_ = m.state.to_state(Eigen::Vector2d(in.NOx_ppm, in.soot_pct));
+  have_model_next_ = true;  // x_model_next_: set by extract
   out.solve_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return out;
 }

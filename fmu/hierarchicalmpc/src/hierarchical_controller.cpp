@@ -27,6 +27,7 @@ ControllerParameters with_airpath_reach(ControllerParameters p) {
 HierarchicalController::HierarchicalController(LpvTable table, ControllerParameters parameters)
     : table_(std::move(table)), p_(with_airpath_reach(std::move(parameters))), empc_(p_.empc), airpath_(p_.airpath) {
   table_.validate();
+  check_empc_table(table_);
   check_sample_time(p_.empc.sample_time_s, table_.sample_time_emissions_s, "EMPC sample_time_s");
   check_sample_time(p_.airpath.sample_time_s, table_.sample_time_airpath_s, "airpath MPC sample_time_s");
   const double ratio = p_.empc.sample_time_s / p_.airpath.sample_time_s;

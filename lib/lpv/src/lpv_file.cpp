@@ -18,7 +18,11 @@ namespace dieselmpc::hierarchicalmpc {
 namespace {
 
 constexpr const char* kMagic = "dieselmpc-lpv";
-constexpr int kVersion = 1;
+// 2 (issue 12): the header's `emissions_state` line (linear or log state per emission). Version 1 files are still
+// read, as linear states (what they are).
+constexpr int kVersion = 2;
+constexpr int kOldestVersion = 1;
+constexpr const char* kStateNames[2] = {"NOx", "soot"};
 
 // The per-point entries: key, number of values. Order here is the order written.
 struct Entry {
@@ -101,12 +105,24 @@ void write_lpv_table(std::ostream& out, const LpvTable& table_in) {
   table.update_spectral_radii();
   out << kMagic << ' ' << kVersion << '\n';
   out << "# LPV emissions and airpath models of dieselmpc (format: docs/hierarchicalmpc.md).\n";
-  out << "# emissions: x = (NOx ppm, soot %), u = (p_im kPa, chi_egr %, w_inj mg/stroke), normalised;\n";
+  out << "# emissions: x = (NOx ppm, soot %) as emissions_state maps them, u = (p_im kPa, chi_egr %, w_inj mg/stroke),"
+         " normalised;\n";
   out << "# airpath: z = (p_im kPa, chi_egr %), v = (u_egr %, u_vgt % open), w_ss = w_inj of the point.\n";
   std::string command = table.command;
   for (char& c : command)
     if (c == '\n' || c == '\r') c = ' ';
   out << "command " << (command.empty() ? "(unknown)" : command) << '\n';
+  out << "emissions_state";
+  const EmissionsStateMap& map = table.num_speeds() > 0 && table.num_fuels() > 0 ? table.point(0, 0).emissions.state
+                                                                                  : EmissionsStateMap{};
+  for (int i = 0; i < 2; ++i) {
+    out << ' ' << kStateNames[i];
+    if (map.is_log(i))
+      out << " log " << text::shortest(map.log_offset[i]);
+    else
+      out << " linear";
+  }
+  out << '\n';
   out << "sample_time_emissions_s " << text::shortest(table.sample_time_emissions_s) << '\n';
   out << "sample_time_airpath_s " << text::shortest(table.sample_time_airpath_s) << '\n';
   out << "grid N_e_rpm " << table.num_speeds();
@@ -165,8 +181,12 @@ LpvTable read_lpv_table(std::istream& in, const std::string& name) {
   std::vector<std::string> t;
   if (!ps.next(t)) ps.fail("empty file: expected '" + std::string(kMagic) + " " + std::to_string(kVersion) + "'");
   if (t.size() != 2 || t[0] != kMagic) ps.fail("not an LPV table: expected '" + std::string(kMagic) + " <version>'");
-  if (ps.integer(t[1], "format version") != kVersion)
-    ps.fail("unsupported format version " + t[1] + " (this reader knows " + std::to_string(kVersion) + ")");
+  const int version = ps.integer(t[1], "format version");
+  if (version < kOldestVersion || version > kVersion)
+    ps.fail("unsupported format version " + t[1] + " (this reader knows " + std::to_string(kOldestVersion) + " to " +
+            std::to_string(kVersion) + ")");
+  EmissionsStateMap state_map;  // version 1: linear states
+  bool have_state_map = false;
 
   std::string command;
   double ts_e = -1, ts_a = -1;
@@ -184,6 +204,31 @@ LpvTable read_lpv_table(std::istream& in, const std::string& name) {
       const double v = ps.number(t[1], key);
       if (!(v > 0)) ps.fail(key + " must be positive, got " + t[1]);
       (key == "sample_time_emissions_s" ? ts_e : ts_a) = v;
+    } else if (key == "emissions_state") {
+      if (version < 2) ps.fail("emissions_state is a format 2 key (this file says format " + std::to_string(version) + ")");
+      if (have_state_map) ps.fail("emissions_state given twice");
+      // emissions_state NOx <linear | log OFFSET> soot <linear | log OFFSET>
+      std::size_t k = 1;
+      for (int i = 0; i < 2; ++i) {
+        const std::string expected = kStateNames[i];
+        if (k >= t.size() || t[k] != expected)
+          ps.fail("emissions_state: expected '" + expected + "' at value " + std::to_string(k) +
+                  " (emissions_state NOx <linear | log OFFSET> soot <linear | log OFFSET>)");
+        ++k;
+        if (k < t.size() && t[k] == "linear") {
+          ++k;
+        } else if (k < t.size() && t[k] == "log") {
+          if (++k >= t.size()) ps.fail("emissions_state: " + expected + " log needs its offset");
+          const double off = ps.number(t[k], "emissions_state " + expected + " log offset");
+          if (!(off > 0)) ps.fail("emissions_state: " + expected + " log offset must be positive, got " + t[k]);
+          state_map.log_offset[i] = off;
+          ++k;
+        } else {
+          ps.fail("emissions_state: " + expected + " must be 'linear' or 'log OFFSET'");
+        }
+      }
+      if (k != t.size()) ps.fail("emissions_state: unexpected '" + t[k] + "' after the soot state");
+      have_state_map = true;
     } else if (key == "grid") {
       if (t.size() < 3) ps.fail("grid needs a name, a count and the values");
       const int a = t[1] == "N_e_rpm" ? 0 : t[1] == "w_inj_mg" ? 1 : -1;
@@ -206,6 +251,7 @@ LpvTable read_lpv_table(std::istream& in, const std::string& name) {
   if (!have_axis[0] || !have_axis[1]) ps.fail("point before both grid axes (N_e_rpm, w_inj_mg) were given");
   if (ts_e < 0) ps.fail("header lacks sample_time_emissions_s");
   if (ts_a < 0) ps.fail("header lacks sample_time_airpath_s");
+  if (version >= 2 && !have_state_map) ps.fail("header lacks emissions_state (required from format 2)");
 
   LpvTable table(axes[0], axes[1]);
   table.command = command;
@@ -259,6 +305,7 @@ LpvTable read_lpv_table(std::istream& in, const std::string& name) {
     p.emissions.sigma_u = Eigen::Map<Eigen::Vector3d>(values["emissions.sigma_u"].data());
     p.fit.emissions_rms = Eigen::Map<Eigen::Vector2d>(values["emissions.fit_rms"].data());
     p.fit.emissions_spectral_radius = values["emissions.spectral_radius"][0];
+    p.emissions.state = state_map;
     get_row_major(p.airpath.A, values["airpath.A"]);
     get_row_major(p.airpath.B, values["airpath.B"]);
     p.airpath.B_f = Eigen::Map<Eigen::Vector2d>(values["airpath.B_f"].data());

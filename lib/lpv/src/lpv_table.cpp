@@ -88,6 +88,7 @@ EmissionsLpvModel LpvTable::emissions_at(double N_e_rpm, double w_inj_mg) const 
   m.sigma_x = lerp4(p00.sigma_x, p01.sigma_x, p10.sigma_x, p11.sigma_x, w.wi, w.wj);
   m.u_ss = lerp4(p00.u_ss, p01.u_ss, p10.u_ss, p11.u_ss, w.wi, w.wj);
   m.sigma_u = lerp4(p00.sigma_u, p01.sigma_u, p10.sigma_u, p11.sigma_u, w.wi, w.wj);
+  m.state = p00.state;
   return m;
 }
 
@@ -141,6 +142,10 @@ void LpvTable::validate() const {
         throw where("emissions model has a non-finite entry");
       if ((p.emissions.sigma_x.array() <= 0).any() || (p.emissions.sigma_u.array() <= 0).any())
         throw where("emissions normalisation sigma_x / sigma_u must be positive");
+      if (!p.emissions.state.log_offset.allFinite() || (p.emissions.state.log_offset.array() < 0).any())
+        throw where("emissions state log offsets must be finite and >= 0");
+      if (!(p.emissions.state == point(0, 0).emissions.state))
+        throw where("emissions state map differs from point (0, 0)'s (one map per table)");
       if (!p.airpath.A.allFinite() || !p.airpath.B.allFinite() || !p.airpath.B_f.allFinite() ||
           !p.airpath.z_ss.allFinite() || !p.airpath.v_ss.allFinite())
         throw where("airpath model has a non-finite entry");

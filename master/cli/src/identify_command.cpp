@@ -42,6 +42,8 @@ excitation and fit:
   --max-radius R          bound the spectral radius of the fitted A, A~ to R (constrained LS) [0.995]
   --no-radius-bound       plain LS (points with a radius >= 1 are then flagged UNSTABLE_*)
   --emissions-radius-free do not bound the emissions' radius by the airpath's (a dynamic emissions FMU)
+  --log-soot OFFSET       the emissions model's soot state is log(soot + OFFSET %) (0: soot itself) [0]
+  --log-nox OFFSET        the same for NOx, log(NOx + OFFSET ppm); the EMPC takes a linear NOx state only [0]
 run:
   --threads N             worker threads [2]
   --out DIR               output folder: DIR/lpv_tables.txt, DIR/whtc_validation.png [identify-out]; the
@@ -106,6 +108,14 @@ Command identify_command(CLI::App& root) {
     if (!(g.ls.max_spectral_radius > 0)) throw UsageError("--max-radius must be > 0");
   });
   flag(*app, "--emissions-radius-free", [&g] { g.ls.emissions_no_slower_than_airpath = false; });
+  value(*app, "--log-soot", [&g](const std::string& s) {
+    g.ls.emissions_state.log_offset[1] = finite_number("--log-soot", s);
+    if (g.ls.emissions_state.log_offset[1] < 0) throw UsageError("--log-soot must be >= 0 (0: a linear soot state)");
+  });
+  value(*app, "--log-nox", [&g](const std::string& s) {
+    g.ls.emissions_state.log_offset[0] = finite_number("--log-nox", s);
+    if (g.ls.emissions_state.log_offset[0] < 0) throw UsageError("--log-nox must be >= 0 (0: a linear NOx state)");
+  });
   flag(*app, "--no-radius-bound", [&g] { g.ls.max_spectral_radius = std::numeric_limits<double>::infinity(); });
   value(*app, "--seed", [&ex](const std::string& s) { ex.seed = non_negative_integer("--seed", s); });
   value(*app, "--threads", [&g](const std::string& s) {

@@ -73,7 +73,30 @@ LsResult one_step_least_squares(const Eigen::MatrixXd& phi, const Eigen::MatrixX
   return r;
 }
 
-EmissionsFit fit_emissions(const EmissionsRecord& rec, const LsOptions& o) {
+namespace {
+// The record in the model's state coordinates (x, x_ss and the holds' differences mapped; inputs unchanged).
+EmissionsRecord in_state_coordinates(const EmissionsRecord& r, const hierarchicalmpc::EmissionsStateMap& map) {
+  EmissionsRecord s = r;
+  for (Eigen::Index k = 0; k < s.x.rows(); ++k)
+    for (int i = 0; i < 2; ++i) s.x(k, i) = map.to_state(i, r.x(k, i));
+  s.x_ss = map.to_state(r.x_ss);
+  if (r.hold_dX) {
+    if (!r.hold_X_low) throw std::invalid_argument("emissions record: a log state needs the holds' levels (hold_X_low)");
+    for (int c = 0; c < 3; ++c)
+      for (int i = 0; i < 2; ++i) {
+        const double lo = (*r.hold_X_low)(i, c), hi = lo + (*r.hold_dX)(i, c);
+        (*s.hold_dX)(i, c) = map.to_state(i, hi) - map.to_state(i, lo);
+        (*s.hold_X_low)(i, c) = map.to_state(i, lo);
+      }
+  }
+  return s;
+}
+}  // namespace
+
+EmissionsFit fit_emissions(const EmissionsRecord& rec_physical, const LsOptions& o) {
+  check_finite(rec_physical.x, "NOx/soot");
+  const EmissionsRecord rec =
+      o.emissions_state.linear() ? rec_physical : in_state_coordinates(rec_physical, o.emissions_state);
   const Eigen::Index N = rec.x.rows() - 1;
   if (rec.x.cols() != 2 || rec.u.cols() != 3 || N < 1 || rec.u.rows() < N)
     throw std::invalid_argument("emissions record: x must be (N+1) x 2 and u at least N x 3");
@@ -94,6 +117,7 @@ EmissionsFit fit_emissions(const EmissionsRecord& rec, const LsOptions& o) {
     return s;
   };
   auto& m = f.model;
+  m.state = o.emissions_state;
   m.x_ss = rec.x_ss;
   m.u_ss = rec.u_ss;
   for (int i = 0; i < 2; ++i) m.sigma_x(i) = sigma_of(rec.x.col(i), rec.x_ss(i), xn[i]);

@@ -245,7 +245,7 @@ PointRecord run_point(const master::System& sys, const SystemConfig& cfg, const 
       throw std::runtime_error("the run ended early at step " + std::to_string(k_total));
     if (n_hold > 0) {
       static const char* in_name[] = {"EGR", "VGT", "fuel"};
-      Eigen::Matrix<double, 2, 3> G, dX;
+      Eigen::Matrix<double, 2, 3> G, dX, X_low;
       Eigen::Matrix3d dU;
       for (int c = 0; c < 3; ++c) {
         for (int seg = 2 * c; seg < 2 * c + 2; ++seg) {
@@ -270,11 +270,13 @@ PointRecord run_point(const master::System& sys, const SystemConfig& cfg, const 
         if (du == 0) throw std::runtime_error("the plant injected the same fuel in both fuel holds (it clamps them)");
         G.col(c) = (z_hold[2 * c] - z_hold[2 * c + 1]) / du;
         dX.col(c) = x_hold[2 * c] - x_hold[2 * c + 1];
+        X_low.col(c) = x_hold[2 * c + 1];
         dU.col(c) << z_hold[2 * c] - z_hold[2 * c + 1], c == 2 ? du : 0.0;
       }
       ap.G_ss = G;
       em.hold_dX = dX;
       em.hold_dU = dU;
+      em.hold_X_low = X_low;
     }
     if (!applied[0])
       rec.notes.push_back("the plant has no output '" + mapped(cfg, kWinjUsed) +

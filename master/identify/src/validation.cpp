@@ -173,10 +173,11 @@ ValidationResult validate_on_whtc(const hierarchicalmpc::LpvTable& table, const 
     }
     if (k + r > n_steps) break;
     const auto m = table.emissions_at(N, w);
+    // One step in the model's state coordinates (log soot with a format-2 table), physical in and out.
     auto stepx = [&m](const Eigen::Vector2d& x, const Eigen::Vector3d& u) -> Eigen::Vector2d {
-      const Eigen::Vector2d xn = (x - m.x_ss).cwiseQuotient(m.sigma_x);
+      const Eigen::Vector2d xn = (m.state.to_state(x) - m.x_ss).cwiseQuotient(m.sigma_x);
       const Eigen::Vector3d un = (u - m.u_ss).cwiseQuotient(m.sigma_u);
-      return m.x_ss + m.sigma_x.cwiseProduct(m.A * xn + m.B * un);
+      return m.state.to_physical(Eigen::Vector2d(m.x_ss + m.sigma_x.cwiseProduct(m.A * xn + m.B * un)));
     };
     const Eigen::Vector2d trg(cal->p_im_trg_kPa(N, w), cal->chi_egr_trg_pct(N, w));
     const Eigen::Vector2d a = hierarchicalmpc::predicted_airpath_lag(table.airpath_at(N, w), lag_steps);

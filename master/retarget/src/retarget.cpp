@@ -112,10 +112,12 @@ double soot_level_ratio(const fs::path& new_lpv, const fs::path& shipped_lpv) {
   double s1 = 0, s0 = 0;
   for (int i = 0; i < t1.num_speeds(); ++i)
     for (int j = 0; j < t1.num_fuels(); ++j) {
-      s1 += t1.point(i, j).emissions.x_ss(1);
+      const auto& e1 = t1.point(i, j).emissions;  // x_ss in the state's coordinates (log soot in format 2)
+      s1 += e1.state.to_physical(1, e1.x_ss(1));
       const double n = n0.front() + rel(n1[i], n1) * (n0.back() - n0.front());
       const double w = w1[j] / w1.back() * w0.back();
-      s0 += t0.emissions_at(n, w).x_ss(1);
+      const auto e0 = t0.emissions_at(n, w);
+      s0 += e0.state.to_physical(1, e0.x_ss(1));
     }
   if (!(s1 > 0) || !(s0 > 0)) throw StepError(new_lpv.string() + ": no positive steady soot on the grid");
   return s1 / s0;

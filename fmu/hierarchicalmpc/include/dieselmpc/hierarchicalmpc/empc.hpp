@@ -97,6 +97,9 @@ struct EmpcParameters {
 // clamped to [0, 0.999]. The identification's WHTC validation drives the LPV emissions model with the same lag.
 Eigen::Vector2d predicted_airpath_lag(const AirpathLpvModel& air, int airpath_steps);
 int airpath_steps_per_sample(const LpvTable& table);  // Ts_empc / Ts_air, at least 1
+// Throws ParameterError when the EMPC cannot use the table: a log NOx state (the NOx price is linear in NOx).
+// A log soot state is supported (the soot rows in log space, docs/hierarchicalmpc.md section 3).
+void check_empc_table(const LpvTable& table);
 
 struct EmpcInput {
   double N_e_rpm = 0;          // ρ₁
@@ -140,7 +143,7 @@ class Empc {
   const QpProblem& problem() const { return qp_; }
   const QpSolver& solver() const { return solver_; }
 
-  // Predictions of the last successful solve, physical units: rows j = 1..N of (NOx, soot) and rows
+  // Predictions of the last successful solve, physical units (a log soot state mapped back): rows j = 1..N of (NOx, soot) and rows
   // j = 0..N−1 of (p_im, chi_egr, w_inj); slack ε_j for j = 1..N.
   const Eigen::MatrixXd& predicted_states() const { return X_pred_; }
   const Eigen::MatrixXd& planned_inputs() const { return U_plan_; }
@@ -161,7 +164,7 @@ class Empc {
   EmpcParameters p_;
   QpProblem qp_;
   QpSolver solver_;
-  // Memory: x_{k−1} (NOx, soot measured), u_{k−1} (applied adjusted targets), initialised flag,
+  // Memory: x_{k−1} (NOx, soot measured, in the table's state coordinates), u_{k−1} (applied adjusted targets), initialised flag,
   // warm-start point (z, λ, μ) of the last solve.
   bool initialised_ = false;
   Eigen::Vector2d x_prev_ = Eigen::Vector2d::Zero();
@@ -180,12 +183,16 @@ class Empc {
   Eigen::MatrixXd X_pred_, U_plan_;
   Eigen::VectorXd eps_plan_, empty_;
   Eigen::Vector2d dx0_ = Eigen::Vector2d::Zero();
-  // The model's one-step prediction of x_k made at k−1 (free_response_from_model); valid after a solve.
+  // The model's one-step prediction of x_k made at k−1 (free_response_from_model; state coordinates); valid after
+  // a solve.
   bool have_model_next_ = false;
   Eigen::Vector2d x_model_next_ = Eigen::Vector2d::Zero();
-  double soot_rms_pct_ = 0;  // the LPV soot model's one-step RMS residual at ρ_k, % (soot_margin_rms)
-  // The soot rows' tightening below soot_max_pct: soot_margin_rms × soot_rms_pct_ [% opacity].
-  double soot_margin_pct() const { return p_.soot_margin_rms > 0 ? p_.soot_margin_rms * soot_rms_pct_ : 0.0; }
+  // The LPV soot model's one-step RMS residual at ρ_k in the soot state's units (% opacity, or log units for a
+  // log soot state; soot_margin_rms).
+  double soot_rms_state_ = 0;
+  // The soot rows' tightening below soot_max in the state: soot_margin_rms × soot_rms_state_.
+  double soot_margin_state() const { return p_.soot_margin_rms > 0 ? p_.soot_margin_rms * soot_rms_state_ : 0.0; }
+  double tightened_soot_limit_pct_ = 0;  // soot_max less the margin, % opacity (set by condense)
 };
 
 }  // namespace dieselmpc::hierarchicalmpc

@@ -2,8 +2,9 @@
 // The LPV table file: a line-oriented text format written by the identification step and read by the
 // controller. The format is specified in docs/hierarchicalmpc.md ("LPV table file"); in short:
 //
-//   dieselmpc-lpv 1
+//   dieselmpc-lpv 2                       (version 1 files, without emissions_state, are read as linear states)
 //   command <the command line that produced the file>
+//   emissions_state NOx <linear | log OFFSET> soot <linear | log OFFSET>
 //   sample_time_emissions_s <Ts>
 //   sample_time_airpath_s <Ts>
 //   grid N_e_rpm <n> <v1> ... <vn>

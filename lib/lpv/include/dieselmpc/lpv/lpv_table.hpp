@@ -3,6 +3,8 @@
 // per grid point the normalised emissions model (paper eq. LPV model) and the airpath model (eq. airpath
 // LPV model), evaluated by bilinear interpolation clamped at the grid edges.
 #include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
 #include <stdexcept>
 #include <string>
 #include <utility>
@@ -10,8 +12,29 @@
 
 namespace dieselmpc::hierarchicalmpc {
 
+// How the emissions model's state x is formed from the measured (NOx [ppm], soot [%]) (file format 2): each
+// component is the value itself (offset 0) or log(value + offset) (offset > 0, in the value's unit). A log state
+// carries the multiplicative large-signal response of soot as λ collapses on a tip-in (docs/identify.md); a limit
+// value ≤ x_max stays linear in it: log(x + offset) ≤ log(x_max + offset). Values below 0 count as 0 (NOx and
+// opacity are not negative).
+struct EmissionsStateMap {
+  Eigen::Vector2d log_offset = Eigen::Vector2d::Zero();  // (NOx ppm, soot %); 0: linear
+  bool is_log(int i) const { return log_offset[i] > 0; }
+  bool linear() const { return !is_log(0) && !is_log(1); }
+  double to_state(int i, double value) const {
+    return is_log(i) ? std::log(std::max(value, 0.0) + log_offset[i]) : value;
+  }
+  double to_physical(int i, double state) const { return is_log(i) ? std::exp(state) - log_offset[i] : state; }
+  // d(physical)/d(state) at a state value: 1 for a linear component, value + offset for a log one.
+  double slope(int i, double state) const { return is_log(i) ? std::exp(state) : 1.0; }
+  Eigen::Vector2d to_state(const Eigen::Vector2d& x) const { return {to_state(0, x[0]), to_state(1, x[1])}; }
+  Eigen::Vector2d to_physical(const Eigen::Vector2d& s) const { return {to_physical(0, s[0]), to_physical(1, s[1])}; }
+  bool operator==(const EmissionsStateMap& o) const { return log_offset == o.log_offset; }
+};
+
 // x̃_{k+1} = Ã x̃_k + B̃ ũ_k with x̃ = (x − x_ss)/σ_x, ũ = (u − u_ss)/σ_u (elementwise);
-// x = (NOx [ppm], soot [%]), u = (p_im [kPa], chi_egr [%], w_inj [mg/stroke]).
+// x = state.to_state(NOx [ppm], soot [%]) (x_ss, σ_x in the state's units), u = (p_im [kPa], chi_egr [%],
+// w_inj [mg/stroke]).
 struct EmissionsLpvModel {
   Eigen::Matrix2d A = Eigen::Matrix2d::Zero();
   Eigen::Matrix<double, 2, 3> B = Eigen::Matrix<double, 2, 3>::Zero();
@@ -19,6 +42,7 @@ struct EmissionsLpvModel {
   Eigen::Vector2d sigma_x = Eigen::Vector2d::Ones();
   Eigen::Vector3d u_ss = Eigen::Vector3d::Zero();
   Eigen::Vector3d sigma_u = Eigen::Vector3d::Ones();
+  EmissionsStateMap state;  // the same at every point of a table (LpvTable::validate checks it)
 };
 
 // z_{k+1} − z_ss = A (z_k − z_ss) + B (v_k − v_ss) + B_f (w_inj,k − w_ss), with

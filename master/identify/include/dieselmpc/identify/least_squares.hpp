@@ -33,6 +33,9 @@ struct LsOptions {
   // emissions' steady-state gains (they get the minimum-norm gain 0 there).
   double hold_gain_rel_tolerance = 0.1;
   bool emissions_no_slower_than_airpath = true;
+  // The emissions model's state (file format 2): e.g. log(soot + offset) for soot. fit_emissions fits in these
+  // coordinates (record, steady state and holds mapped) and the model carries the map.
+  hierarchicalmpc::EmissionsStateMap emissions_state;
 };
 
 struct LsResult {
@@ -60,6 +63,9 @@ struct EmissionsRecord {
   // dw_inj). When set, the fit keeps the steady-state gains they determine (see fit_emissions).
   std::optional<Eigen::Matrix<double, 2, 3>> hold_dX;
   std::optional<Eigen::Matrix3d> hold_dU;
+  // The settled (NOx, soot) at the low end of each pair (columns as hold_dX): with a log state the holds'
+  // differences are taken in the state's coordinates, which needs the levels, not only their difference.
+  std::optional<Eigen::Matrix<double, 2, 3>> hold_X_low;
 };
 
 struct EmissionsFit {
