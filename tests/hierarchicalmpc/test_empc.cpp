@@ -317,7 +317,9 @@ TEST(Empc, LogSootLimitIsTheLinearRowInLogSpace) {
     const double row = c * (std::log(X(j, 1) + kSootLogOffset_pct) - std::log(c));
     EXPECT_LE(row, eps[j] + 1e-6) << "j = " << j + 1;
     EXPECT_LE(eps[j], std::max(0.0, row) + 1e-5) << "the slack is the smallest that works, j = " << j + 1;
-    if (eps[j] < 1e-7) EXPECT_LE(X(j, 1), p.soot_max_pct + 1e-6) << "j = " << j + 1;
+    if (eps[j] < 1e-7) {
+      EXPECT_LE(X(j, 1), p.soot_max_pct + 1e-6) << "j = " << j + 1;
+    }
     binding += row > -1e-4;
   }
   EXPECT_GT(binding, 0) << "the limit binds somewhere";
