@@ -8,6 +8,7 @@
 #include <atomic>
 #include <cmath>
 #include <cstdlib>
+#include <filesystem>
 #include <limits>
 #include <new>
 #include <thread>
@@ -157,7 +158,10 @@ TEST(MlpInference, PackedWeightsAreOneHugePageAlignedBlockWithThePackedRows) {
   ASSERT_EQ(big->size(), 512u * 1024u);
   EXPECT_EQ(reinterpret_cast<std::uintptr_t>(big->data()) % (std::uintptr_t{2} << 20), 0u);
 #ifdef __linux__
-  EXPECT_TRUE(big->huge_page_advised());
+  // madvise(MADV_HUGEPAGE) is EINVAL on a kernel built without transparent huge pages (no sysfs folder).
+  if (std::filesystem::exists("/sys/kernel/mm/transparent_hugepage")) {
+    EXPECT_TRUE(big->huge_page_advised());
+  }
 #endif
   std::vector<float> packed(512 * 1024);
   nn::pack_sparse_input_panels(w.layers[1].weight.data(), 512, 1024, packed.data());

@@ -350,6 +350,7 @@ struct Simulator::Impl {
     const bool continuing = may_continue(next_u);
     history_continues = false;  // until this segment has succeeded
     seg_u = next_u;
+    rhs_point_valid = false;  // the last right-hand side's signals were for the previous segment's inputs
     sync_frozen_actuators();
     if (opt.actuator_dynamics) {
       build_path(egr1, p.tau_egr1, p.tau_degr, true, kUegr1, a, b, egr_cuts);

@@ -58,6 +58,7 @@ double SeriesRecorder::stored(std::size_t column, double v) {
   LastValue& last = last_[column];
   const std::uint64_t bits = std::bit_cast<std::uint64_t>(v);
   if (!last.valid || last.bits != bits) {
+    last.valid = false;  // until the new text has read back: a throw below must not leave it paired with old bits
     // The text csv::Writer writes and the number csv::read_csv parses back from it.
     const char* end = csv::format_value(last.text, last.text + sizeof last.text, v, digits_);
     last.length = static_cast<std::uint8_t>(end - last.text);

@@ -24,7 +24,10 @@ public:
   explicit SeriesRecorder(std::vector<std::string> columns, std::uint64_t every = 1);
   // 0 (default): exact values. n: each value as a CSV written with n significant digits reads back
   // (csv::Writer::set_significant_digits(n), then csv::read_csv), bit for bit.
-  void set_significant_digits(int digits) { digits_ = digits; }
+  void set_significant_digits(int digits) {
+    digits_ = digits;
+    for (auto& l : last_) l.valid = false;  // a kept text is in the old digits
+  }
   // Names the table in errors (Table::source), e.g. the CSV file the same run writes.
   void set_source(std::string source) { table_.source = std::move(source); }
   // Also writes the rows to this CSV file, as a CsvRecorder with the same columns, digits and flush
