@@ -273,3 +273,31 @@ TEST(DenseKernels, SparseInputKernelsEqualTheRowKernelsBitForBit) {
         }
       }
 }
+
+// A moved-from weight block is empty like a default-constructed one (the defaulted moves nulled the data but
+// kept the size, so a moved-from block claimed to hold weights); the block moved into keeps the contents.
+TEST(DenseKernels, MovedFromWeightBlockIsEmpty) {
+  nn::WeightBlock a(300 * 1024);  // >= 1 MiB: the huge-page path
+  ASSERT_FALSE(a.empty());
+  a.data()[7] = 2.5f;
+  const float* contents = a.data();
+  const bool advised = a.huge_page_advised();
+  nn::WeightBlock b(std::move(a));
+  EXPECT_TRUE(a.empty());  // NOLINT(bugprone-use-after-move): the moved-from state is what is tested
+  EXPECT_EQ(a.size(), 0u);
+  EXPECT_EQ(a.data(), nullptr);
+  EXPECT_FALSE(a.huge_page_advised());
+  EXPECT_EQ(b.size(), 300u * 1024u);
+  EXPECT_EQ(b.data(), contents);
+  EXPECT_EQ(b.data()[7], 2.5f);
+  EXPECT_EQ(b.huge_page_advised(), advised);
+
+  nn::WeightBlock c(16);
+  c = std::move(b);
+  EXPECT_TRUE(b.empty());  // NOLINT(bugprone-use-after-move)
+  EXPECT_EQ(b.data(), nullptr);
+  EXPECT_FALSE(b.huge_page_advised());
+  EXPECT_EQ(c.size(), 300u * 1024u);
+  EXPECT_EQ(c.data(), contents);
+  EXPECT_EQ(c.huge_page_advised(), advised);
+}

@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <memory>
 #include <string_view>
+#include <utility>
 
 namespace dieselmpc::nn {
 
@@ -78,6 +79,18 @@ class WeightBlock {
 public:
   WeightBlock() = default;
   explicit WeightBlock(std::size_t count);
+  // A moved-from block is empty (size 0, no advice), like a default-constructed one: the defaulted moves
+  // would null the data but keep the size.
+  WeightBlock(WeightBlock&& other) noexcept
+      : data_(std::move(other.data_)),
+        size_(std::exchange(other.size_, 0)),
+        huge_page_advised_(std::exchange(other.huge_page_advised_, false)) {}
+  WeightBlock& operator=(WeightBlock&& other) noexcept {
+    data_ = std::move(other.data_);
+    size_ = std::exchange(other.size_, 0);
+    huge_page_advised_ = std::exchange(other.huge_page_advised_, false);
+    return *this;
+  }
   float* data() { return data_.get(); }
   const float* data() const { return data_.get(); }
   std::size_t size() const { return size_; }
