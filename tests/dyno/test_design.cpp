@@ -14,6 +14,21 @@
 
 using namespace dieselmpc::dyno;
 
+namespace {
+// A transient command inside the envelope: speed range, fuel between overrun and full load, both actuators in
+// their travel. The first bound it breaks, with the command, otherwise success.
+::testing::AssertionResult inside_envelope(const Envelope& env, const Command& c) {
+  const bool ok = c.N_e_rpm >= env.N_e_min_rpm - 1e-9 && c.N_e_rpm <= env.N_e_max_rpm + 1e-9 &&
+                  c.w_inj_mg <= env.fuel_max_mg(c.N_e_rpm) + 1e-9 && c.w_inj_mg >= env.w_inj_overrun_mg - 1e-9 &&
+                  c.u_egr_pct >= env.u_egr_min_pct && c.u_egr_pct <= env.u_egr_max_pct &&
+                  c.u_vgt_pct >= env.u_vgt_min_pct && c.u_vgt_pct <= env.u_vgt_max_pct;
+  if (ok) return ::testing::AssertionSuccess();
+  return ::testing::AssertionFailure() << "outside the envelope: N_e " << c.N_e_rpm << " rpm, w_inj " << c.w_inj_mg
+                                       << " mg (full load " << env.fuel_max_mg(c.N_e_rpm) << "), u_egr " << c.u_egr_pct
+                                       << " %, u_vgt " << c.u_vgt_pct << " %";
+}
+}  // namespace
+
 TEST(DynoDesign, PaperCountIs34SitesOfNineDistinctActuatorSettingsAroundTheBaseline) {
   const Envelope env = provisional_envelope();
   const auto pts = steady_state_design(env, SteadyDesignOptions{});
@@ -145,14 +160,7 @@ TEST(DynoDesign, TransientProgramStaysInTheEnvelopeAndHoldsEveryKindOfEvent) {
   Command prev = prog.command(0);
   for (double t = 0.01; t <= 1200; t += 0.01) {
     const Command c = prog.command(t);
-    EXPECT_GE(c.N_e_rpm, env.N_e_min_rpm - 1e-9);
-    EXPECT_LE(c.N_e_rpm, env.N_e_max_rpm + 1e-9);
-    EXPECT_LE(c.w_inj_mg, env.fuel_max_mg(c.N_e_rpm) + 1e-9);
-    EXPECT_GE(c.w_inj_mg, env.w_inj_overrun_mg - 1e-9);
-    EXPECT_GE(c.u_egr_pct, env.u_egr_min_pct);
-    EXPECT_LE(c.u_egr_pct, env.u_egr_max_pct);
-    EXPECT_GE(c.u_vgt_pct, env.u_vgt_min_pct);
-    EXPECT_LE(c.u_vgt_pct, env.u_vgt_max_pct);
+    EXPECT_TRUE(inside_envelope(env, c)) << "t = " << t << " s";
     n_max_rate = std::max(n_max_rate, std::fabs(c.N_e_rpm - prev.N_e_rpm) / 0.01);
     w_max_rate = std::max(w_max_rate, std::fabs(c.w_inj_mg - prev.w_inj_mg) / 0.01);
     n_lo = std::min(n_lo, c.N_e_rpm);
@@ -212,21 +220,32 @@ TEST(DynoDesign, TransientProgramIsAFunctionOfTheSeed) {
 }
 
 // The FTP runs at the envelope's top speed (2000 rpm) for 6 % of its time; uniform speed targets left the data
-// below 1942 rpm. A quarter of the speed ramps go to the top speed.
+// below 1942 rpm. A quarter of the speed ramps go to the top speed: a property of the generator, so over several
+// seeds (one seed's draw is a handful of visits: seed 3 held it for 1.2 % of 2400 s, seed 5 for 22 %). The event
+// mix starts a visit with 16 % (speed ramp) x 25 % (top_speed_share) = 4 % of the events and ends it with the next
+// speed ramp or idle event (26 %), so the chain holds the top speed for about 0.04 / (0.04 + 0.26) = 13 % of its
+// events. The mean over seeds 1-8 must reach at least the FTP's 6 %, the generator's aim (measured: 11.0 %);
+// without top-speed targets it stays below 1 % (the former program: the top speed only by chance).
 TEST(DynoDesign, TransientProgramHoldsTheTopSpeed) {
   const Envelope env = provisional_envelope();
-  TransientOptions o;
-  o.seed = 1;  // the shipped program's seed (seed 3 held it for 1.2 % of the time once the coupled steps changed the draws)
-  o.duration_s = 2400;
-  auto time_at_top = [&](const TransientOptions& opt) {
+  auto share_at_top = [&](const TransientOptions& opt) {
     const TransientProgram prog(env, opt);
     double t_top_s = 0;
     for (double t = 0; t <= opt.duration_s; t += 0.01) t_top_s += prog.command(t).N_e_rpm >= env.N_e_max_rpm - 1e-9 ? 0.01 : 0;
-    return t_top_s;
+    return t_top_s / opt.duration_s;
   };
-  EXPECT_GT(time_at_top(o), 0.03 * o.duration_s);
-  o.top_speed_share = 0;  // the former program: the top speed only by chance
-  EXPECT_LT(time_at_top(o), 0.01 * o.duration_s);
+  constexpr int kSeeds = 8;
+  double mean_with = 0, mean_without = 0;
+  for (int seed = 1; seed <= kSeeds; ++seed) {
+    TransientOptions o;
+    o.seed = seed;
+    o.duration_s = 2400;
+    mean_with += share_at_top(o) / kSeeds;
+    o.top_speed_share = 0;
+    mean_without += share_at_top(o) / kSeeds;
+  }
+  EXPECT_GT(mean_with, 0.06) << "mean share of the time at the top speed over seeds 1-" << kSeeds;
+  EXPECT_LT(mean_without, 0.01);
 }
 
 // The closed-loop segments' drive program: the dyno sets speed and fuel demand only (the controller moves the
@@ -339,13 +358,6 @@ TEST(DynoDesign, CoupledLoadStepsMoveTheActuatorsAfterTheFuelTowardsTheControlle
   const TransientProgram all(env, o);
   for (double t = 0; t <= o.duration_s; t += 0.01) {
     const Command c = all.command(t);
-    ASSERT_GE(c.N_e_rpm, env.N_e_min_rpm - 1e-9);
-    ASSERT_LE(c.N_e_rpm, env.N_e_max_rpm + 1e-9);
-    ASSERT_LE(c.w_inj_mg, env.fuel_max_mg(c.N_e_rpm) + 1e-9);
-    ASSERT_GE(c.w_inj_mg, env.w_inj_overrun_mg - 1e-9);
-    ASSERT_GE(c.u_egr_pct, env.u_egr_min_pct);
-    ASSERT_LE(c.u_egr_pct, env.u_egr_max_pct);
-    ASSERT_GE(c.u_vgt_pct, env.u_vgt_min_pct);
-    ASSERT_LE(c.u_vgt_pct, env.u_vgt_max_pct);
+    ASSERT_TRUE(inside_envelope(env, c)) << "t = " << t << " s";
   }
 }
