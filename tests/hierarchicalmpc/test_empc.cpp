@@ -340,6 +340,30 @@ TEST(Empc, LogNoxTableIsRefused) {
   EXPECT_NO_THROW(check_empc_table(log_soot_synthetic_table()));
 }
 
+// A direct Empc user (no HierarchicalController in front) is refused the log-NOx table too, by step and build,
+// and the refused step leaves the EMPC uninitialised: the next step on a usable table starts from its input.
+TEST(Empc, DirectUserIsRefusedALogNoxTable) {
+  LpvTable log_nox = reference::synthetic_table();
+  for (int i = 0; i < log_nox.num_speeds(); ++i)
+    for (int j = 0; j < log_nox.num_fuels(); ++j) log_nox.point(i, j).emissions.state.log_offset[0] = 10.0;
+  const EmpcInput in = operating_point();
+  Empc e{EmpcParameters{}};
+  try {
+    e.step(log_nox, in);
+    FAIL() << "step: no error";
+  } catch (const ParameterError& err) {
+    EXPECT_NE(std::string(err.what()).find("NOx state is log"), std::string::npos) << err.what();
+  }
+  EXPECT_THROW(e.build(log_nox, in), ParameterError);
+  Empc fresh{EmpcParameters{}};
+  const EmpcOutput a = e.step(reference::synthetic_table(), in);
+  const EmpcOutput b = fresh.step(reference::synthetic_table(), in);
+  ASSERT_EQ(a.status, QpStatus::Optimal) << a.message;
+  EXPECT_EQ(a.p_im_adj_kPa, b.p_im_adj_kPa);
+  EXPECT_EQ(a.chi_egr_adj_pct, b.chi_egr_adj_pct);
+  EXPECT_EQ(a.w_inj_adj_mg, b.w_inj_adj_mg);
+}
+
 TEST(Empc, HigherNoxPenaltyLowersPredictedNox) {
   const LpvTable t = reference::synthetic_table();
   const EmpcInput in = operating_point();

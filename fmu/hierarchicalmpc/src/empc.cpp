@@ -285,6 +285,7 @@ void Empc::condense(const EmissionsLpvModel& m, const AirpathLpvModel& air, cons
 }
 
 const QpProblem& Empc::build(const LpvTable& table, const EmpcInput& in) {
+  check_empc_table(table);  // here too, not only in HierarchicalController: a direct user would price log NOx
   const Eigen::Vector2d x_save = x_prev_;
   const Eigen::Vector3d u_save = u_prev_;
   if (!initialised_) {
@@ -332,6 +333,7 @@ void Empc::extract(const EmissionsLpvModel& m, const EmpcInput& /*in*/) {
 }
 
 EmpcOutput Empc::step(const LpvTable& table, const EmpcInput& in) {
+  check_empc_table(table);  // a table the EMPC cannot use is an error, not a measurement to fall back on
   EmpcOutput out;
   const auto t0 = std::chrono::steady_clock::now();
   auto fallback = [&](const char* why, QpStatus st) {

@@ -135,7 +135,8 @@ class Empc {
  public:
   explicit Empc(EmpcParameters parameters);
 
-  // One EMPC sample at ρ_k from the given table. Never throws for bad measurements: falls back.
+  // One EMPC sample at ρ_k from the given table. Never throws for bad measurements: falls back. Throws
+  // ParameterError for a table the EMPC cannot use (check_empc_table), as build does.
   EmpcOutput step(const LpvTable& table, const EmpcInput& in);
   // Builds the QP for this input without solving it or changing the memory (tests, benchmarks).
   const QpProblem& build(const LpvTable& table, const EmpcInput& in);
