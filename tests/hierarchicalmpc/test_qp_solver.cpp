@@ -708,5 +708,30 @@ TEST(QpSolver, NoHeapAllocationOnceSized) {
   EXPECT_EQ(after - before, 0u);
 }
 
+// factor_updates counts the rank-one changes of factors that were kept. Here one warm step's working set adds the
+// row x <= 1 and drops the bound y >= 0 of a variable with curvature 1e-6: the addition goes in first, then the
+// downdate leaves 1e-6 / (1e5 + 1e-6) of its pivot's square (below 1e-10) and is refused, so the whole update is
+// discarded and the factor assembled afresh: no update was kept (the count had said 1).
+TEST(QpSolver, FactorUpdatesCountOnlyTheKeptUpdates) {
+  QpProblem p(2, 0, 1);
+  p.H(0, 0) = 1.0;
+  p.H(1, 1) = 1e-6;
+  p.A(0, 0) = 1.0;
+  p.ub[0] = 1.0;
+  p.xlb[1] = 0.0;
+  p.f << 0.0, 1e-3;  // optimum x = 0, y = 0 on its bound (multiplier 1e-3), the row inactive
+  QpSolver s;
+  ASSERT_EQ(s.solve(p).status, QpStatus::Optimal);
+  EXPECT_NEAR(s.x()[1], 0.0, 1e-4);  // the interior point, to its tolerance
+  p.f << -5.0, -1e-3;  // optimum x = 1 on the row, y = 1000 off its bound
+  const QpResult& r = s.solve(p, QpSettings{}, true);
+  ASSERT_EQ(r.status, QpStatus::Optimal) << r.message.data();
+  EXPECT_TRUE(r.active_set);
+  EXPECT_NEAR(s.x()[0], 1.0, 1e-7);
+  EXPECT_NEAR(s.x()[1], 1000.0, 1e-4);
+  EXPECT_EQ(r.factor_updates, 0);
+  EXPECT_GE(r.active_set_solves, 2);  // the bound's working set, then the row's on a fresh factor
+}
+
 }  // namespace
 }  // namespace dieselmpc::hierarchicalmpc

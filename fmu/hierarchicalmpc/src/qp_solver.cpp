@@ -626,6 +626,7 @@ bool QpSolver::update_equality_factor(const QpSettings& s, double rho_H) {
   // singular: a zero-curvature slack left free): the fresh factorisation decides.
   constexpr double kMinPivotRatio = 1e-10;
   double* w = w_update_.data();
+  int applied = 0;  // counted into result_ only when the whole update is kept (a refused downdate discards it)
   for (int pass = 0; pass < 2; ++pass) {
     const bool adding = pass == 0;
     const double sign = adding ? 1.0 : -1.0;
@@ -640,7 +641,7 @@ bool QpSolver::update_equality_factor(const QpSettings& s, double rho_H) {
         first = std::min(first, nz_col_[q]);
       }
       if (!cholesky_rank_one_in_place(M_.data(), inv_diag_.data(), n_, w, first, sign, kMinPivotRatio)) return false;
-      ++result_.factor_updates;
+      ++applied;
     }
     for (int i = 0; i < n_; ++i) {
       const bool now = act_x_[i] != 0, was = fact_x_[i] != 0;
@@ -648,9 +649,10 @@ bool QpSolver::update_equality_factor(const QpSettings& s, double rho_H) {
       std::fill(w, w + n_, 0.0);
       w[i] = std::sqrt(rho_H);
       if (!cholesky_rank_one_in_place(M_.data(), inv_diag_.data(), n_, w, i, sign, kMinPivotRatio)) return false;
-      ++result_.factor_updates;
+      ++applied;
     }
   }
+  result_.factor_updates += applied;
   eq_factor_updated_ = true;
   return true;
 }

@@ -66,7 +66,9 @@ struct QpResult {
   KktResidual kkt;
   bool warm_started = false;
   int active_set_solves = 0;  // equality QPs of the active-set phase (counted in iterations too)
-  int factor_updates = 0;     // rank-one updates/downdates of the equality QPs' factor (instead of refactorising)
+  // Rank-one updates/downdates of the equality QPs' factor instead of refactorising: the kept ones only (an update
+  // discarded because a later downdate of the same working-set change was refused does not count).
+  int factor_updates = 0;
   bool active_set = false;    // the returned point is the active-set phase's (an exact vertex of the active set)
   std::array<char, 192> message{};  // why, for any status other than Optimal (no allocation)
   bool ok() const { return status == QpStatus::Optimal; }
