@@ -140,3 +140,22 @@ TEST(MasterObservers, SeriesReusesTheTextOfARepeatedValueOnlyWhenItIsBitIdentica
     EXPECT_FALSE(std::signbit(v[12]));                // t = 0.6: +0
   }
 }
+
+// A long run at a small step reserves at most kMaxReservedRows per column up front (it once reserved every row
+// of the run, here 10 million per column, before the first step), and still records every row it steps.
+TEST(MasterObservers, SeriesReservesAtMostItsCapOfRowsUpFront) {
+  System sys = load_ssd(fixture("gain_integrator.ssd"));
+  ExecutionOptions o;
+  o.stop = 1e6;
+  o.step = 0.1;
+  Execution exe(sys, o);
+  exe.set_input("v", 1.0);
+  auto series = record_series(exe, {"v", "gain.y", "integrator.x"});
+  exe.initialize();
+  for (int i = 0; i < 5; ++i) ASSERT_TRUE(exe.step());
+  EXPECT_EQ(series->rows(), 6u);
+  for (const auto& column : series->table().data) {
+    EXPECT_LE(column.capacity(), SeriesRecorder::kMaxReservedRows);
+    EXPECT_GE(column.capacity(), SeriesRecorder::kMaxReservedRows);  // the cap itself: 1e7 rows would exceed it
+  }
+}

@@ -1,5 +1,6 @@
 #include "dieselmpc/observers/series_recorder.hpp"
 
+#include <algorithm>
 #include <bit>
 #include <charconv>
 
@@ -25,11 +26,13 @@ void SeriesRecorder::started(const Execution& exe) {
   }
   table_.data.assign(table_.names.size(), {});
   last_.assign(table_.names.size(), LastValue{});
-  // Room for the rows of the whole run (start, every kept step, the stop time), not a doubling copy per column.
+  // Room for the rows of the whole run (start, every kept step, the stop time), not a doubling copy per column;
+  // at most kMaxReservedRows, so a long run at a small step does not reserve gigabytes before its first step
+  // (beyond that the columns grow as they fill).
   const double steps = exe.step_size() > 0 ? (exe.stop_time() - exe.start_time()) / exe.step_size() : 0.0;
-  if (steps > 0 && steps < 1e8) {
-    const auto rows = static_cast<std::size_t>(steps / static_cast<double>(every_)) + 3;
-    for (auto& column : table_.data) column.reserve(rows);
+  if (steps > 0) {
+    const double rows = std::min(steps / static_cast<double>(every_) + 3.0, static_cast<double>(kMaxReservedRows));
+    for (auto& column : table_.data) column.reserve(static_cast<std::size_t>(rows));
   }
   if (!csv_file_.empty()) {
     writer_.emplace(csv_file_, table_.names, table_.units);
