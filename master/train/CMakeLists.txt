@@ -12,6 +12,7 @@ add_library(dmpc_train STATIC
   src/data_prep.cpp
   src/train_report.cpp
   src/coverage.cpp
+  src/analyser_lag.cpp
   src/train_pipeline.cpp
   src/command.cpp)
 add_library(dieselmpc::train ALIAS dmpc_train)

@@ -84,6 +84,7 @@ tr::PreparedData prepare(const nn::NetworkWeights& w) {
   cfg.transient_csv = kTransient;
   cfg.forced_inputs = input_names(w);
   cfg.opts.seed = std::stoull(w.provenance_value("seed"));
+  cfg.analyser_lag = tr::trained_with_analyser_lag(w);  // then the readings are predicted through the lag
   cfg.verbose = false;
   std::ostringstream log;
   return tr::prepare_data(cfg, log);
@@ -94,15 +95,12 @@ Split evaluate(nn::MlpInference& inf, const tr::PreparedData& d) {
   s.meas.resize(2);
   s.pred.resize(2);
   s.n_ts = d.n_test_transient;
-  std::vector<double> x(inf.input_count()), y(2);
-  for (Eigen::Index i = 0; i < d.Xte.cols(); ++i) {
-    for (std::size_t k = 0; k < x.size(); ++k) x[k] = d.Xte(static_cast<Eigen::Index>(k), i);
-    inf.predict(x, y);
+  const Eigen::MatrixXd p = tr::reading_predictions(d, inf);  // what each measured value is compared with
+  for (Eigen::Index i = 0; i < d.Xte.cols(); ++i)
     for (std::size_t o = 0; o < 2; ++o) {
       s.meas[o].push_back(d.Yte(static_cast<Eigen::Index>(o), i));
-      s.pred[o].push_back(y[o]);
+      s.pred[o].push_back(p(static_cast<Eigen::Index>(o), i));
     }
-  }
   return s;
 }
 

@@ -31,6 +31,11 @@ data:
   --outlier-quantile P    chi-square quantile for the default epsilon [0.999]
   --ss-repeat K           steady-state training points repeated K times [7]
   --split TRAIN,VAL       fractions of unique points (test = rest) [0.70,0.15]
+  --analyser-lag          train against the analysers' dynamics: each transient reading is compared with the
+                          network's prediction passed through its analyser's first-order lag (delay, lag and
+                          alignment from the transient file's '# sensor' and '# alignment' header lines), so the
+                          network learns the engine-out value (docs/emissionsnn.md)
+  --lag-block N           with --analyser-lag: consecutive transient rows per minibatch [64]
 network and optimiser:
   --hidden A,B,...        hidden layer sizes [1024,512,32]
   --output-activation X   linear | relu (the output layer; see docs/emissionsnn.md) [linear]
@@ -102,6 +107,11 @@ Command train_command(CLI::App& root) {
   value(*app, "--ss-repeat", [&cfg](const std::string& s) {
     cfg.ss_repeat = parse_number<std::size_t>("--ss-repeat", s);
     if (cfg.ss_repeat == 0) throw UsageError("--ss-repeat must be >= 1");
+  });
+  flag(*app, "--analyser-lag", [&cfg] { cfg.analyser_lag = true; });
+  value(*app, "--lag-block", [&cfg](const std::string& s) {
+    cfg.lag_block_rows = parse_number<std::size_t>("--lag-block", s);
+    if (cfg.lag_block_rows == 0) throw UsageError("--lag-block must be >= 1");
   });
   value(*app, "--split", [&cfg](const std::string& s) {
     const auto f = parse_list(s);

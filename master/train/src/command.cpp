@@ -98,7 +98,7 @@ std::string truth_section(const TrainConfig& cfg, const PreparedData& d, nn::Mlp
                           const std::filesystem::path& ts_truth, const std::filesystem::path& ss_truth) {
   const csv::Table tt = csv::read_csv(ts_truth), st = csv::read_csv(ss_truth);
   std::vector<MetricsRow> rows;
-  std::vector<double> x(inf.input_count()), y(cfg.outputs.size());
+  const Eigen::MatrixXd engine = engine_predictions(d, inf);  // the network's output: the engine-out value
   for (int sub = 0; sub < 2; ++sub) {
     const csv::Table& truth = sub == 0 ? tt : st;
     const auto& file_rows = sub == 0 ? d.test_rows_transient : d.test_rows_steady;
@@ -111,15 +111,14 @@ std::string truth_section(const TrainConfig& cfg, const PreparedData& d, nn::Mlp
         if (file_rows[k] >= truth.rows())
           throw std::runtime_error(truth.source + ": fewer rows than the dataset (row " + std::to_string(file_rows[k]) + ")");
         const Eigen::Index c = col0 + static_cast<Eigen::Index>(k);
-        for (std::size_t i = 0; i < x.size(); ++i) x[i] = d.Xte(static_cast<Eigen::Index>(i), c);
-        inf.predict(x, y);
         meas.push_back(truth.column(name)[file_rows[k]]);
-        pred.push_back(y[o]);
+        pred.push_back(engine(static_cast<Eigen::Index>(o), c));
       }
       rows.push_back({sub == 0 ? "transient" : "steady state", name, truth.unit(name), error_metrics(meas, pred)});
     }
   }
-  return "## Test error against the noise-free truth\n\nThe same test rows, predicted from their measured inputs, "
+  return "## Test error against the noise-free truth\n\nThe same test rows: the network's output from their measured inputs "
+         "(never through an analyser's lag, also for a network trained with --analyser-lag), "
          "against the outputs before the instruments (`" + ts_truth.generic_string() + "`, `" + ss_truth.generic_string() +
          "`: no noise, no analyser delay or lag; the steady-state truth is the mean over the averaging window).\n\n" +
          metrics_markdown(rows);
@@ -127,13 +126,15 @@ std::string truth_section(const TrainConfig& cfg, const PreparedData& d, nn::Mlp
 
 // The evaluation mode: the test error against the truth and the closed-loop coverage of a trained model.
 void run_evaluation(const TrainCommandOptions& o, std::ostream& log) {
-  const TrainConfig& cfg = o.config;
+  // A network trained against the analysers' lag is evaluated the same way (its weights file says so).
+  TrainConfig cfg = o.config;
   const std::filesystem::path &truth_transient = o.truth_transient, &truth_steady = o.truth_steady, &coverage_of = o.coverage_of;
   const std::string& coverage_component = o.coverage_component;
   const auto& coverage_map = o.coverage_map;
-  PreparedData prepared = prepare_data(cfg, log);
   const std::filesystem::path weights = cfg.weights.empty() ? cfg.out_dir / "emissions_nn.weights" : cfg.weights;
   const nn::NetworkWeights w = nn::read_weights(weights);
+  if (trained_with_analyser_lag(w)) cfg.analyser_lag = true;
+  PreparedData prepared = prepare_data(cfg, log);
   const TrainResult& res = prepared.res;
   const std::filesystem::path report = cfg.out_dir / "report.md";
   const std::filesystem::path ts_truth = truth_transient.empty() ? truth_beside(cfg.transient_csv) : truth_transient;
@@ -170,13 +171,8 @@ void run_evaluation(const TrainCommandOptions& o, std::ostream& log) {
     const Eigen::MatrixXd Qz = (prepared.Xte.colwise() - m).array().colwise() / s.array();
     const std::vector<double> dist = nearest_neighbour_distances(Rz, Qz, false);
     nn::MlpInference inf = nn::MlpInference::from_file(weights);
-    Eigen::MatrixXd pred(prepared.Yte.rows(), prepared.Yte.cols());
-    std::vector<double> x(inf.input_count()), y(cfg.outputs.size());
-    for (Eigen::Index j = 0; j < prepared.Xte.cols(); ++j) {
-      for (std::size_t i = 0; i < x.size(); ++i) x[i] = prepared.Xte(static_cast<Eigen::Index>(i), j);
-      inf.predict(x, y);
-      for (std::size_t k = 0; k < y.size(); ++k) pred(static_cast<Eigen::Index>(k), j) = y[k];
-    }
+    // Against the readings: with the analyser lag, the transient rows' lagged predictions.
+    const Eigen::MatrixXd pred = reading_predictions(prepared, inf);
     std::vector<std::optional<InjectedNoise>> noise;
     std::vector<std::string> units;
     for (std::size_t k = 0; k < cfg.outputs.size(); ++k) {

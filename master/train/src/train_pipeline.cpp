@@ -243,8 +243,30 @@ PreparedData prepare_data(const TrainConfig& cfg, std::ostream& log) {
   prepared.n_test_transient = tsi.test.size();
   prepared.test_rows_transient = tsi.test;
   prepared.test_rows_steady = ssi.test;
+  prepared.train_rows_transient = tsi.train;
+  prepared.val_rows_transient = tsi.val;
   prepared.in_idx = in_idx;
   for (std::size_t k = 0; k < all.size(); ++k) prepared.unit.push_back(unit_of(k));
+  prepared.Xts_all = gather(cts, in_idx, iota(res.ts_rows)).transpose();
+  prepared.Yts_all = gather(cts, out_idx, iota(res.ts_rows)).transpose();
+  if (cfg.analyser_lag) {
+    const auto time_idx = ts.find("time");
+    if (!time_idx) throw std::runtime_error(ts.source + ": --analyser-lag needs the transient file's 'time' column");
+    const std::vector<double>& time = ts.data[*time_idx];
+    if (time.size() < 2 || !(time[1] > time[0]))
+      throw std::runtime_error(ts.source + ": --analyser-lag needs an increasing 'time' column");
+    const double h = time[1] - time[0];
+    prepared.ts_segments = transient_segments(cfg.transient_csv, time);
+    for (const auto& o : cfg.outputs) {
+      const auto lag = analyser_lag(cfg.transient_csv, o);
+      if (!lag)
+        throw std::runtime_error(ts.source + ": --analyser-lag: the header has no '# sensor " + o +
+                                 " [...]: ...; delay ... s, lag ... s' line (dieselmpc dyno writes one per instrument)");
+      prepared.lags.push_back(*lag);
+      prepared.filters.push_back(lag_filter(*lag, h));
+    }
+    log << "train: analyser lag: " << describe_lag(cfg.outputs, prepared.lags, prepared.filters) << '\n';
+  }
   res.train_rows = static_cast<std::size_t>(prepared.Xtr.cols());
   log << "train: split transient " << res.ts_split.train << "/" << res.ts_split.val << "/" << res.ts_split.test
       << ", steady state " << res.ss_split.train << "/" << res.ss_split.val << "/" << res.ss_split.test << " (x"
@@ -252,6 +274,37 @@ PreparedData prepare_data(const TrainConfig& cfg, std::ostream& log) {
 
   return prepared;
 }
+
+Eigen::MatrixXd engine_predictions(const PreparedData& d, nn::MlpInference& inf) {
+  Eigen::MatrixXd P(static_cast<Eigen::Index>(inf.output_count()), d.Xte.cols());
+  std::vector<double> x(inf.input_count()), y(inf.output_count());
+  for (Eigen::Index j = 0; j < d.Xte.cols(); ++j) {
+    for (std::size_t i = 0; i < x.size(); ++i) x[i] = d.Xte(static_cast<Eigen::Index>(i), j);
+    inf.predict(x, y);
+    for (std::size_t k = 0; k < y.size(); ++k) P(static_cast<Eigen::Index>(k), j) = y[k];
+  }
+  return P;
+}
+
+Eigen::MatrixXd reading_predictions(const PreparedData& d, nn::MlpInference& inf) {
+  Eigen::MatrixXd P = engine_predictions(d, inf);
+  if (d.filters.empty()) return P;
+  if (d.filters.size() != inf.output_count() || static_cast<std::size_t>(d.Xts_all.rows()) != inf.input_count())
+    throw std::runtime_error("reading_predictions: the network's outputs or inputs do not match the prepared data");
+  Eigen::MatrixXd engine(static_cast<Eigen::Index>(inf.output_count()), d.Xts_all.cols());
+  std::vector<double> x(inf.input_count()), y(inf.output_count());
+  for (Eigen::Index j = 0; j < d.Xts_all.cols(); ++j) {
+    for (std::size_t i = 0; i < x.size(); ++i) x[i] = d.Xts_all(static_cast<Eigen::Index>(i), j);
+    inf.predict(x, y);
+    for (std::size_t k = 0; k < y.size(); ++k) engine(static_cast<Eigen::Index>(k), j) = y[k];
+  }
+  const Eigen::MatrixXd lagged = apply_lag(engine, d.filters, d.ts_segments);
+  for (std::size_t k = 0; k < d.n_test_transient; ++k)
+    P.col(static_cast<Eigen::Index>(k)) = lagged.col(static_cast<Eigen::Index>(d.test_rows_transient[k]));
+  return P;
+}
+
+bool trained_with_analyser_lag(const nn::NetworkWeights& w) { return !w.provenance_value("analyser_lag").empty(); }
 
 TrainResult run_training(const TrainConfig& cfg, std::ostream& log) {
   PreparedData prepared = prepare_data(cfg, log);
@@ -287,8 +340,24 @@ TrainResult run_training(const TrainConfig& cfg, std::ostream& log) {
           << " s, ETA " << text::fixed(eta, 0) << " s)\n"
           << std::flush;
     };
-  res.history = train(net, apply_zscore(Xtr, zin), apply_zscore(Ytr, zout), apply_zscore(Xva, zin),
-                      apply_zscore(Yva, zout), cfg.opts, progress);
+  if (prepared.filters.empty()) {
+    res.history = train(net, apply_zscore(Xtr, zin), apply_zscore(Ytr, zout), apply_zscore(Xva, zin),
+                        apply_zscore(Yva, zout), cfg.opts, progress);
+  } else {
+    // The steady-state columns follow the transient ones in Xtr / Xva (stack()).
+    const Eigen::Index ntr = static_cast<Eigen::Index>(res.ts_split.train), nva = static_cast<Eigen::Index>(res.ts_split.val);
+    LaggedTransient lt;
+    lt.X = apply_zscore(prepared.Xts_all, zin);
+    lt.Y = apply_zscore(prepared.Yts_all, zout);
+    lt.train_rows = prepared.train_rows_transient;
+    lt.val_rows = prepared.val_rows_transient;
+    lt.segments = prepared.ts_segments;
+    lt.filters = prepared.filters;
+    lt.block_rows = cfg.lag_block_rows;
+    res.history = train_lagged(net, lt, apply_zscore(Xtr.rightCols(Xtr.cols() - ntr), zin),
+                               apply_zscore(Ytr.rightCols(Ytr.cols() - ntr), zout), apply_zscore(Xva.rightCols(Xva.cols() - nva), zin),
+                               apply_zscore(Yva.rightCols(Yva.cols() - nva), zout), cfg.opts, progress);
+  }
 
   // The weights file.
   nn::NetworkWeights w;
@@ -317,7 +386,9 @@ TrainResult run_training(const TrainConfig& cfg, std::ostream& log) {
                              : " momentum " + text::general(cfg.opts.momentum)) +
                         " steplr " +
                         std::to_string(cfg.opts.lr_step) + " gamma " + text::general(cfg.opts.lr_gamma) + " batch " +
-                        std::to_string(cfg.opts.batch) + " epochs " + std::to_string(cfg.opts.epochs) + " loss mse");
+                        std::to_string(cfg.opts.batch) + " epochs " + std::to_string(cfg.opts.epochs) +
+                        (prepared.filters.empty() ? " loss mse" : " loss mse-through-analyser-lag block " + std::to_string(cfg.lag_block_rows)));
+  if (!prepared.filters.empty()) prov("analyser_lag", describe_lag(cfg.outputs, prepared.lags, prepared.filters));
   if (!res.history.empty())
     prov("final_loss", "train " + text::general(res.history.back().train_loss, 6) + " val " + text::general(res.history.back().val_loss, 6));
 
@@ -331,15 +402,12 @@ TrainResult run_training(const TrainConfig& cfg, std::ostream& log) {
   nn::MlpInference inf = nn::MlpInference::from_file(res.weights);
   const std::size_t n_test_ts = prepared.n_test_transient;
   std::vector<std::vector<double>> meas(no), pred(no);
-  std::vector<double> x(d), y(no);
-  for (Eigen::Index i = 0; i < Xte.cols(); ++i) {
-    for (std::size_t k = 0; k < d; ++k) x[k] = Xte(k, i);
-    inf.predict(x, y);
+  const Eigen::MatrixXd P = reading_predictions(prepared, inf);
+  for (Eigen::Index i = 0; i < Xte.cols(); ++i)
     for (std::size_t o = 0; o < no; ++o) {
       meas[o].push_back(Yte(o, i));
-      pred[o].push_back(y[o]);
+      pred[o].push_back(P(o, i));
     }
-  }
   for (const char* subset : {"transient", "steady state", "all"}) {
     const std::size_t a = std::string(subset) == "steady state" ? n_test_ts : 0;
     const std::size_t b = std::string(subset) == "transient" ? n_test_ts : meas[0].size();
@@ -452,7 +520,14 @@ TrainResult run_training(const TrainConfig& cfg, std::ostream& log) {
        << "- network: " << arch << ", hidden ReLU, output " << nn::to_string(cfg.output_activation) << ", "
        << w.parameter_count() << " parameters; weights: `" << res.weights.string() << "`\n"
        << "- seed " << cfg.opts.seed << "; " << cfg.opts.epochs << " epochs, batch " << cfg.opts.batch << ", "
-       << optimizer_text(cfg.opts) << ", StepLR " << cfg.opts.lr_step << " x" << cfg.opts.lr_gamma << "\n\n";
+       << optimizer_text(cfg.opts) << ", StepLR " << cfg.opts.lr_step << " x" << cfg.opts.lr_gamma << "\n"
+       << "- loss: " << (prepared.filters.empty()
+                            ? std::string("MSE of the network's output against each reading")
+                            : "MSE of the transient readings against the network's predictions through the analysers' lag (`--analyser-lag`; " +
+                                  describe_lag(cfg.outputs, prepared.lags, prepared.filters) + "; minibatches of " +
+                                  std::to_string(cfg.lag_block_rows) + " consecutive transient rows with the steady-state rows' share), "
+                                  "of the steady-state means against its output")
+       << "\n\n";
     md << "## Normalised zero-lag cross-covariance (paper Table 1)\n\n" << xcov_md << "\n";
     md << "Selection rule: keep a candidate when in every dataset its largest |r| over the outputs is at least "
        << cfg.xcov_threshold << " (score = that minimum). Inputs: " << join(res.inputs, ", ") << " (" << res.inputs_basis << ").\n\n";
@@ -472,7 +547,15 @@ TrainResult run_training(const TrainConfig& cfg, std::ostream& log) {
     for (const auto& h : res.history) secs += h.seconds;
     md << "\nLosses are MSE in normalised (z-scored) output space. Training time " << text::fixed(secs, 1) << " s ("
        << text::fixed(res.history.empty() ? 0.0 : secs / res.history.size(), 3) << " s/epoch).\n\n";
-    md << "## Test-split errors (physical units, evaluated from the weights file)\n\n" << metrics_markdown(res.metrics)
+    md << "## Test-split errors (physical units, evaluated from the weights file)\n\n"
+       << (prepared.filters.empty()
+               ? std::string("Each test row's reading (the time-aligned transient sample, the steady-state mean) against the network's output.\n\n")
+               : "Trained against the analysers' lag (" + describe_lag(cfg.outputs, prepared.lags, prepared.filters) +
+                     "): each transient test reading against the network's engine-out predictions of the transient sequence passed "
+                     "through its analyser's lag (the reading's prediction); each steady-state mean against the network's output. "
+                     "The network's own output is the engine-out value: the section against the noise-free truth compares it with "
+                     "the signal before the instruments.\n\n")
+       << metrics_markdown(res.metrics)
        << "\nThe paper reports mean errors of 49.8 ppm (transient) and 129.8 ppm (steady state) for NOx and 0.45 % / 5.7 % for soot"
           " on its dynamometer data.\n\n![predicted vs measured](pred_vs_meas.svg)\n";
     write_text(res.report_md, md.str());

@@ -13,6 +13,8 @@
 
 #include "dieselmpc/emissionsnn/contract.hpp"
 #include "dieselmpc/nnweights/weights_file.hpp"
+#include "dieselmpc/emissionsnn/mlp_inference.hpp"
+#include "dieselmpc/train/analyser_lag.hpp"
 #include "dieselmpc/train/data_prep.hpp"
 #include "dieselmpc/train/mlp_trainer.hpp"
 #include "dieselmpc/train/train_report.hpp"
@@ -50,6 +52,12 @@ struct TrainConfig {
   std::vector<std::size_t> hidden = {1024, 512, 32};
   Activation output_activation = Activation::Linear;
   TrainOptions opts;
+  // Train against the analysers' dynamics (`--analyser-lag`, docs/emissionsnn.md): the transient rows' loss
+  // compares each reading with the network's prediction through that analyser's lag (constants from the
+  // transient file's header), so the network learns the engine-out value. Minibatches of `lag_block_rows`
+  // consecutive transient rows.
+  bool analyser_lag = false;
+  std::size_t lag_block_rows = 64;
   std::string command_line;                // recorded as provenance
   bool verbose = true;                     // per-epoch progress on the log stream
 };
@@ -77,8 +85,24 @@ struct PreparedData {
   Eigen::MatrixXd Xtr, Ytr, Xva, Yva, Xte, Yte;  // dims x samples, physical units; test: transient first
   std::size_t n_test_transient = 0;    // the first n_test_transient test columns are transient
   std::vector<std::size_t> test_rows_transient, test_rows_steady;  // the test columns' rows in the files
+  std::vector<std::size_t> train_rows_transient, val_rows_transient;
+  Eigen::MatrixXd Xts_all, Yts_all;    // every transient row in file order (dims x rows, physical units)
+  Segments ts_segments;                // the transient file's runs (each starts in steady state)
+  // With cfg.analyser_lag: per output, the analyser and its filter (empty otherwise).
+  std::vector<AnalyserLag> lags;
+  std::vector<LagFilter> filters;
 };
 PreparedData prepare_data(const TrainConfig& cfg, std::ostream& log);
+
+// The prediction each test column's measured value is compared with (outputs x test columns, physical units):
+// the network's output for the steady-state means; for the transient rows, the reading's prediction, i.e.
+// with d.filters the network's engine-out predictions of the whole transient sequence through the analysers'
+// lag, without them the network's output itself.
+Eigen::MatrixXd reading_predictions(const PreparedData& d, nn::MlpInference& inf);
+// The network's own output (the engine-out value) for every test column: what the noise-free truth is compared with.
+Eigen::MatrixXd engine_predictions(const PreparedData& d, nn::MlpInference& inf);
+// Whether a weights file was trained against the analysers' lag (its `analyser_lag` provenance line).
+bool trained_with_analyser_lag(const nn::NetworkWeights& w);
 
 // Throws std::runtime_error (or csv::CsvError / nn::WeightsError) naming the file, column or row.
 TrainResult run_training(const TrainConfig& cfg, std::ostream& log);
