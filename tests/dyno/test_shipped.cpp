@@ -32,8 +32,9 @@ void expect_same(double file, double now, const std::string& what, double rel_to
 // on the plant with the exact actuator solution, so the 1e-4 allowance for the older plant is gone).
 constexpr double kTransientRelTol = 2e-7;
 
-// --duration 3000: the open-loop program's 30001 rows (no closed-loop segments: docs/dyno.md, "Measured").
-constexpr std::size_t kTransientRows = 30001;
+// --duration 1500 --closed-loop 300 (session 9): the open-loop program's 15001 rows, then five closed-loop
+// segments of 3001 rows, one per tuning (docs/dyno.md, "Measured").
+constexpr std::size_t kTransientRows = 15001 + 5 * 3001;
 
 Envelope shipped_envelope() {
   return std::filesystem::exists(std::filesystem::path(DMPC_TEST_RESOURCES_DIR "/calibration") / "baseline_calibration.csv")
@@ -67,7 +68,7 @@ TEST(DynoShipped, FirstSiteOfTheSteadyStateSetReproduces) {
 TEST(DynoShipped, FirstTwentySecondsOfTheTransientSetReproduce) {
   if (!std::filesystem::exists(kShipped / "transient.csv")) GTEST_SKIP() << "no shipped dataset";
   const csv::Table file = csv::read_csv(kShipped / "transient.csv");
-  ASSERT_EQ(file.rows(), kTransientRows);  // --duration 3000
+  ASSERT_EQ(file.rows(), kTransientRows);
   TransientOptions o;  // defaults but the duration (1200 s, seed 1): the first 20 s are the same program
   const TransientProgram prog(shipped_envelope(), o);
   const SensorSettings sensors;

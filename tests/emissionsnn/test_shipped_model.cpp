@@ -63,6 +63,9 @@ constexpr double kSteadyAveraged = 300.0;
 // 2.30x and soot 1.42x; the transient bound was 2.4x, a stated shortfall against the 2x target.
 // Session 8 (coupled load steps, 3000 s program): steady state 1.39x / 0.81x, transient NOx 1.94x and soot 1.34x, so
 // the transient bound is issue 12's target, 2x, too (docs/emissionsnn.md).
+// Session 9 (`train --analyser-lag` on the program with five closed-loop segments): the transient readings are
+// compared with the network's predictions through the analysers' lag (tr::reading_predictions, as train's own
+// metrics); transient NOx 1.95x, soot 1.42x, steady state 1.82x / 1.01x, all within the 2x target.
 constexpr double kTransientMaxFactor = 2.0;
 constexpr double kSteadyMaxFactorOfRawNoise = 2.0;
 constexpr double kMinR2 = 0.9;

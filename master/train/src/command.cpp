@@ -6,6 +6,7 @@
 #include <cmath>
 #include <exception>
 #include <limits>
+#include <numbers>
 #include <optional>
 #include <iostream>
 #include <stdexcept>
@@ -197,6 +198,46 @@ void run_evaluation(const TrainCommandOptions& o, std::ostream& log) {
     md += ".\n";
     put_report_section(report, "## Test error by distance to the training data", md + "\n(`" + cfg.command_line + "`)\n");
     log << md << '\n';
+    // With closed-loop segments: the transient test rows of the open-loop program and of the segments apart.
+    const csv::Table ts_table = csv::read_csv(cfg.transient_csv);
+    const auto time_col = ts_table.find("time");
+    const Segments seg = time_col ? transient_segments(cfg.transient_csv, ts_table.data[*time_col]) : Segments{};
+    const std::size_t first_segment = seg.first.empty() ? 0 : seg.last[0] + 1;
+    if (first_segment > 0 && first_segment < seg.first.size()) {
+      std::string t = "## Transient test error: open-loop program and closed-loop segments\n\n"
+                      "The transient test rows of the open-loop program (rows before " + std::to_string(first_segment) +
+                      ") and of the `--closed-loop` segments, each against its reading (as above), with the raw-sample floor, and the "
+                      "network's own output against the noise-free truth (as in that section; when the truth file is there).\n\n"
+                      "| rows | n | output | MAE | floor | MAE / floor | MAE against the truth |\n|---|---:|---|---:|---:|---:|---:|\n";
+      std::optional<csv::Table> truth;
+      if (const auto tp = truth_transient.empty() ? truth_beside(cfg.transient_csv) : truth_transient; std::filesystem::exists(tp))
+        truth = csv::read_csv(tp);
+      const Eigen::MatrixXd engine = engine_predictions(prepared, inf);
+      for (int part = 0; part < 2; ++part)
+        for (std::size_t k = 0; k < cfg.outputs.size(); ++k) {
+          double sum_abs = 0, sum_sd = 0, sum_truth = 0;
+          std::size_t count = 0;
+          const std::vector<double>* truth_col = truth && truth->find(cfg.outputs[k]) ? &truth->column(cfg.outputs[k]) : nullptr;
+          for (std::size_t j = 0; j < prepared.n_test_transient; ++j) {
+            if ((prepared.test_rows_transient[j] >= first_segment) != (part == 1)) continue;
+            const double m = prepared.Yte(static_cast<Eigen::Index>(k), static_cast<Eigen::Index>(j));
+            sum_abs += std::abs(pred(static_cast<Eigen::Index>(k), static_cast<Eigen::Index>(j)) - m);
+            if (noise[k]) sum_sd += noise[k]->abs + noise[k]->rel * std::abs(m);
+            if (truth_col && prepared.test_rows_transient[j] < truth_col->size())
+              sum_truth += std::abs(engine(static_cast<Eigen::Index>(k), static_cast<Eigen::Index>(j)) -
+                                    (*truth_col)[prepared.test_rows_transient[j]]);
+            ++count;
+          }
+          if (count == 0) continue;
+          const double mae = sum_abs / static_cast<double>(count), floor = std::sqrt(2.0 / std::numbers::pi) * sum_sd / static_cast<double>(count);
+          t += std::string("| ") + (part == 0 ? "open-loop program" : "closed-loop segments") + " | " + std::to_string(count) + " | " +
+               cfg.outputs[k] + " [" + units[k] + "] | " + text::general(mae, 4) + " | " + text::general(floor, 4) + " | " +
+               (floor > 0 ? text::fixed(mae / floor, 2) : std::string("-")) + " | " +
+               (truth_col ? text::general(sum_truth / static_cast<double>(count), 4) : std::string("-")) + " |\n";
+        }
+      put_report_section(report, "## Transient test error: open-loop program and closed-loop segments", t + "\n(`" + cfg.command_line + "`)\n");
+      log << t << '\n';
+    }
   }
   if (coverage_of.empty()) return;
   std::vector<std::string> columns;
