@@ -258,6 +258,14 @@ TEST(LpvTable, OneStateMapPerTable) {
   }
 }
 
+TEST(LpvTable, EmissionsStateIsTheTablesMap) {
+  EXPECT_TRUE(LpvTable().emissions_state().linear());  // empty table: linear
+  const LpvTable t = log_soot_table();
+  EXPECT_TRUE(t.emissions_state() == t.point(0, 0).emissions.state);
+  EXPECT_EQ(t.emissions_state().log_offset[1], 0.75);
+  EXPECT_FALSE(t.emissions_state().is_log(0));
+}
+
 TEST(LpvTable, LogStateMapsBothWays) {
   EmissionsStateMap m;
   m.log_offset = Eigen::Vector2d(0, 2.0);

@@ -36,19 +36,13 @@ double soot_rms_at(const LpvTable& t, double N_e, double w) {
   return (1 - fi) * ((1 - fj) * at(i0, j0) + fj * at(i0, j0 + 1)) + fi * ((1 - fj) * at(i0 + 1, j0) + fj * at(i0 + 1, j0 + 1));
 }
 
-// The table's emissions state map (one per table; a linear one for an empty table, which emissions_at refuses).
-const EmissionsStateMap& state_map(const LpvTable& t) {
-  static const EmissionsStateMap kLinear{};
-  return t.num_speeds() > 0 && t.num_fuels() > 0 ? t.point(0, 0).emissions.state : kLinear;
-}
-
 void require(bool ok, const std::string& what) {
   if (!ok) throw ParameterError("EMPC parameter " + what);
 }
 }  // namespace
 
 void check_empc_table(const LpvTable& table) {
-  if (state_map(table).is_log(0))
+  if (table.emissions_state().is_log(0))
     throw ParameterError(
         "EMPC: the LPV table's NOx state is log(NOx + offset) (emissions_state), but the EMPC prices NOx linearly; "
         "identify the table with a linear NOx state (no --log-nox)");
@@ -289,7 +283,7 @@ const QpProblem& Empc::build(const LpvTable& table, const EmpcInput& in) {
   const Eigen::Vector2d x_save = x_prev_;
   const Eigen::Vector3d u_save = u_prev_;
   if (!initialised_) {
-    x_prev_ = state_map(table).to_state(Eigen::Vector2d(in.NOx_ppm, in.soot_pct));
+    x_prev_ = table.emissions_state().to_state(Eigen::Vector2d(in.NOx_ppm, in.soot_pct));
     u_prev_ << in.p_im_trg_kPa, in.chi_egr_trg_pct, in.w_inj_trg_mg;
   }
   soot_rms_state_ = soot_rms_at(table, in.N_e_rpm, in.w_inj_trg_mg);
@@ -350,7 +344,7 @@ EmpcOutput Empc::step(const LpvTable& table, const EmpcInput& in) {
     if (finite_targets) {
       u_prev_ << out.p_im_adj_kPa, out.chi_egr_adj_pct, out.w_inj_adj_mg;
       if (std::isfinite(in.NOx_ppm) && std::isfinite(in.soot_pct)) {
-        x_prev_ = state_map(table).to_state(Eigen::Vector2d(in.NOx_ppm, in.soot_pct));
+        x_prev_ = table.emissions_state().to_state(Eigen::Vector2d(in.NOx_ppm, in.soot_pct));
         initialised_ = true;
       }
     }
@@ -367,7 +361,7 @@ EmpcOutput Empc::step(const LpvTable& table, const EmpcInput& in) {
   if (!std::isfinite(in.NOx_ppm)) return fallback("EMPC measurement NOx_ppm is not finite", QpStatus::InvalidInput);
   if (!std::isfinite(in.soot_pct)) return fallback("EMPC measurement soot_pct is not finite", QpStatus::InvalidInput);
   if (!initialised_) {
-    x_prev_ = state_map(table).to_state(Eigen::Vector2d(in.NOx_ppm, in.soot_pct));
+    x_prev_ = table.emissions_state().to_state(Eigen::Vector2d(in.NOx_ppm, in.soot_pct));
     u_prev_ << in.p_im_trg_kPa, in.chi_egr_trg_pct, in.w_inj_trg_mg;
     initialised_ = true;
     have_warm_ = false;

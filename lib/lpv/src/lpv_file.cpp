@@ -113,8 +113,7 @@ void write_lpv_table(std::ostream& out, const LpvTable& table_in) {
     if (c == '\n' || c == '\r') c = ' ';
   out << "command " << (command.empty() ? "(unknown)" : command) << '\n';
   out << "emissions_state";
-  const EmissionsStateMap& map = table.num_speeds() > 0 && table.num_fuels() > 0 ? table.point(0, 0).emissions.state
-                                                                                  : EmissionsStateMap{};
+  const EmissionsStateMap& map = table.emissions_state();
   for (int i = 0; i < 2; ++i) {
     out << ' ' << kStateNames[i];
     if (map.is_log(i))

@@ -92,6 +92,11 @@ EmissionsLpvModel LpvTable::emissions_at(double N_e_rpm, double w_inj_mg) const 
   return m;
 }
 
+const EmissionsStateMap& LpvTable::emissions_state() const {
+  static const EmissionsStateMap kLinear{};
+  return num_speeds() > 0 && num_fuels() > 0 ? point(0, 0).emissions.state : kLinear;
+}
+
 AirpathLpvModel LpvTable::airpath_at(double N_e_rpm, double w_inj_mg) const {
   const Weights w = weights(N_e_rpm, w_inj_mg);
   const auto& p00 = point(w.i0, w.j0).airpath;
@@ -144,7 +149,7 @@ void LpvTable::validate() const {
         throw where("emissions normalisation sigma_x / sigma_u must be positive");
       if (!p.emissions.state.log_offset.allFinite() || (p.emissions.state.log_offset.array() < 0).any())
         throw where("emissions state log offsets must be finite and >= 0");
-      if (!(p.emissions.state == point(0, 0).emissions.state))
+      if (!(p.emissions.state == emissions_state()))
         throw where("emissions state map differs from point (0, 0)'s (one map per table)");
       if (!p.airpath.A.allFinite() || !p.airpath.B.allFinite() || !p.airpath.B_f.allFinite() ||
           !p.airpath.z_ss.allFinite() || !p.airpath.v_ss.allFinite())

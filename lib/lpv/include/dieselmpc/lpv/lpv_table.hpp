@@ -92,6 +92,10 @@ class LpvTable {
   LpvPoint& point(int i_speed, int j_fuel);
   const LpvPoint& point(int i_speed, int j_fuel) const;
 
+  // The table's emissions state map (one per table, validate() checks it): point (0, 0)'s, a linear map for an
+  // empty table (which emissions_at refuses anyway).
+  const EmissionsStateMap& emissions_state() const;
+
   // Bilinear interpolation of every entry, ρ clamped to the grid. Exact at grid points.
   EmissionsLpvModel emissions_at(double N_e_rpm, double w_inj_mg) const;
   AirpathLpvModel airpath_at(double N_e_rpm, double w_inj_mg) const;
