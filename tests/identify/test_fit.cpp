@@ -111,6 +111,39 @@ TEST(IdentifyFit, EmissionsKeepTheSteadyStateGainsOfTheHolds) {
   }
 }
 
+TEST(IdentifyFit, TipInHoldMovesAreEqualizedBeforeTheTruncation) {
+  // Tip-in holds (EGR closed, VGT open) move p_im and chi_egr far more than the fuel pair moves anything. Without
+  // equalizing, the fuel direction falls under the 10 % truncation and loses its gain; with it the three
+  // independent moves determine the known gains exactly. A pair that did not move (EGR closed at the baseline
+  // already) is dropped, not inverted.
+  for (const auto& t : lpv_truth()) {
+    EmissionsRecord r = simulate_emissions(t.A, t.B, 400, 0.0, 7);
+    const Eigen::Matrix<double, 2, 3> G = (Eigen::Matrix2d::Identity() - t.A).inverse() * t.B;
+    Eigen::Matrix3d dU;
+    dU << -20.0, -90.0, 0.02, -14.0, -3.0, 0.01, 0.0, -1.0, 1.0;  // columns: EGR closed, VGT open, fuel pair
+    r.hold_dU = dU;
+    r.hold_dX = G * dU;
+    const EmissionsFit plain = fit_emissions(r);
+    EXPECT_LT(plain.gain_rank, 3) << "sigma_u " << plain.model.sigma_u.transpose();
+    r.hold_moves_equalized = true;
+    const EmissionsFit f = fit_emissions(r);
+    EXPECT_EQ(f.gain_rank, 3);
+    Eigen::Matrix2d A;
+    Eigen::Matrix<double, 2, 3> B;
+    physical(f, A, B);
+    EXPECT_LT((A - t.A).cwiseAbs().maxCoeff(), 1e-10);
+    EXPECT_LT((B - t.B).cwiseAbs().maxCoeff(), 1e-9 * t.B.cwiseAbs().maxCoeff());
+
+    dU.col(0) *= 1e-6;  // the EGR-closed hold left the airpath where it was
+    r.hold_dU = dU;
+    r.hold_dX = G * dU;
+    const EmissionsFit g = fit_emissions(r);
+    EXPECT_EQ(g.gain_rank, 2);
+    EXPECT_TRUE(g.model.B.allFinite());
+    EXPECT_LT(g.model.B.cwiseAbs().maxCoeff(), 10.0 * f.model.B.cwiseAbs().maxCoeff());
+  }
+}
+
 TEST(IdentifyFit, LogSootStateIsFittedInItsOwnCoordinates) {
   // The truth is linear in (NOx, log(soot + s₀)); the record holds physical soot = exp(ℓ) − s₀, and the holds'
   // levels in physical units. With the log map the fit recovers the truth exactly (x_ss and the steady-state gains in

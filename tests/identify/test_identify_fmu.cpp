@@ -307,8 +307,15 @@ TEST(IdentifyFmu, WhtcValidationConvergesToTheLpvFixedPointDuringWarmup) {
   const Eigen::Vector2d xg = m.x_ss + m.sigma_x.cwiseProduct((Eigen::Matrix2d::Identity() - m.A).inverse() * m.B * ug);
   EXPECT_NEAR(t.nox_lpv_lag.front(), xg(0), 1e-4 * std::max(1.0, std::abs(xg(0))));
   EXPECT_NEAR(t.soot_lpv_lag.front(), xg(1), 1e-4 * std::max(1.0, std::abs(xg(1))));
+  // The chained reading (the emissions model fed the airpath model's own free run) sits at the emissions fixed point
+  // of the airpath model's fixed point zs.
+  const Eigen::Vector3d uc = (Eigen::Vector3d(zs(0), zs(1), w) - m.u_ss).cwiseQuotient(m.sigma_u);
+  const Eigen::Vector2d xc = m.x_ss + m.sigma_x.cwiseProduct((Eigen::Matrix2d::Identity() - m.A).inverse() * m.B * uc);
+  EXPECT_NEAR(t.nox_lpv_air.front(), xc(0), 1e-4 * std::max(1.0, std::abs(xc(0))));
+  EXPECT_NEAR(t.soot_lpv_air.front(), xc(1), 1e-4 * std::max(1.0, std::abs(xc(1))));
+  EXPECT_EQ(t.nox_lpv_air.size(), t.t_s.size());
   for (double e : {v.mae_nox_trg, v.mae_nox_act, v.mae_nox_lag, v.mae_soot_trg, v.mae_soot_act, v.mae_soot_lag,
-                   v.mae_p_im, v.mae_chi})
+                   v.mae_nox_air, v.mae_soot_air, v.mae_p_im, v.mae_chi})
     EXPECT_TRUE(std::isfinite(e));
   EXPECT_GT(v.mean_nox, 0.0);
   EXPECT_EQ(validation_figure(v).panels.size(), 4u);
@@ -388,6 +395,46 @@ TEST(IdentifyFmu, RecordHoldsTheFuelThePlantInjected) {
   const ExcitationSignals c2 = excitation_for(op, cfg.excitation, n);
   for (std::size_t k = 0; k < n; ++k) ASSERT_EQ(inside.airpath.w(k), c2.w_inj[k]) << "sample " << k;
   EXPECT_TRUE(inside.notes.empty()) << inside.notes.front();
+}
+
+// Tip-in holds (--tipin-holds): two more holds at the tip-in's airpath state, EGR closed and VGT open to its end stop.
+// On DieselAirpath they lower chi_egr and p_im as a tip-in's deficit does, the emissions' EGR/VGT pairs are the
+// baseline -> hold moves (flagged for the equalized gain solve), and the airpath's gains stay the small-move ones.
+TEST(IdentifyFmu, TipInHoldsMoveTheAirpathToTheDeficit) {
+  const UnitsInProcess in_process;
+  GridConfig cfg = reduced();
+  const auto sys = build_identification_system(cfg.system);
+  OperatingPoint op = {};
+  op.N_e_rpm = 1500;
+  op.w_inj_mg = 120;
+  std::tie(op.u_egr_pct, op.u_vgt_pct) = cfg.baseline.positions(op.N_e_rpm, op.w_inj_mg);
+  ASSERT_GT(op.u_egr_pct, 5.0);
+  ASSERT_LT(op.u_vgt_pct, 90.0);
+  ExcitationConfig ex = cfg.excitation;
+  const std::array<double, 3> base = {op.u_egr_pct, op.u_vgt_pct, op.w_inj_mg};
+  const std::array<double, 6> lv = hold_levels(op, ex);
+  for (int seg = 0; seg < 6; ++seg)
+    for (int c = 0; c < 3; ++c)
+      EXPECT_EQ(hold_inputs(op, ex, seg)[c], seg / 2 == c ? lv[seg] : base[c]) << seg << " " << c;
+  EXPECT_EQ(hold_inputs(op, ex, 6), (std::array<double, 3>{ex.egr_min, base[1], base[2]}));
+  EXPECT_EQ(hold_inputs(op, ex, 7), (std::array<double, 3>{base[0], ex.vgt_max, base[2]}));
+
+  const PointRecord small = run_point(sys, cfg.system, op, ex);
+  ex.tipin_holds = true;
+  const PointRecord tip = run_point(sys, cfg.system, op, ex);
+  ASSERT_TRUE(tip.emissions.hold_dU.has_value());
+  const Eigen::Matrix3d& dU = *tip.emissions.hold_dU;
+  EXPECT_TRUE(tip.emissions.hold_moves_equalized);
+  EXPECT_FALSE(small.emissions.hold_moves_equalized);
+  EXPECT_LT(dU(1, 0), -5.0) << "EGR closed: chi_egr falls by more than 5 %-points\n" << dU;
+  EXPECT_LT(dU(0, 1), -10.0) << "VGT open: p_im falls by more than 10 kPa\n" << dU;
+  EXPECT_GT(dU.col(0).norm(), 3.0 * small.emissions.hold_dU->col(0).norm());
+  // The baseline (end of the settling) is the low end of the tip-in pairs; the fuel pair is the small one.
+  EXPECT_EQ(tip.emissions.hold_X_low->col(0), tip.emissions.x_ss);
+  EXPECT_EQ(tip.emissions.hold_dU->col(2), small.emissions.hold_dU->col(2));
+  ASSERT_TRUE(tip.airpath.G_ss && small.airpath.G_ss);
+  EXPECT_EQ(*tip.airpath.G_ss, *small.airpath.G_ss);
+  EXPECT_EQ(tip.airpath.z, small.airpath.z);  // the record before the holds is the same
 }
 
 // ... and an actuator the plant holds elsewhere than commanded (here DieselAirpath's EGR clamp at 100 %) is

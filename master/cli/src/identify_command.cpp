@@ -34,6 +34,8 @@ excitation and fit:
   --hold S                after it, six settled holds at baseline +- amplitude (EGR, VGT, fuel) that give the
                           airpath's steady-state gains, which its fit keeps [20]; 0: plain one-step LS
   --hold-max S            a hold not settled after --hold goes on until it is, up to S (then the point fails) [60]
+  --tipin-holds           two more holds at the tip-in's airpath state (EGR closed; VGT open to its end stop): the
+                          emissions' EGR/VGT steady-state gains from baseline -> them, over the deficit's range
   --clock S               random-binary clock [0.5]
   --amp-egr PCT --amp-vgt PCT   amplitudes [3, 3] (% points)
   --amp-fuel FRAC --amp-fuel-min MG   fuel amplitude max(FRAC x w_inj, MG) [0.03, 0.5]
@@ -97,6 +99,7 @@ Command identify_command(CLI::App& root) {
   number(*app, "--record", ex.record_s);
   number(*app, "--hold", ex.hold_s);
   number(*app, "--hold-max", ex.hold_max_s);
+  flag(*app, "--tipin-holds", [&ex] { ex.tipin_holds = true; });
   number(*app, "--clock", ex.clock_s);
   number(*app, "--amp-egr", ex.amp_egr_pct);
   number(*app, "--amp-vgt", ex.amp_vgt_pct);

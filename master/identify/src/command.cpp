@@ -122,9 +122,10 @@ int run(const IdentifyOptions& o) {
     std::printf("validation (%s):\n  LPV emissions, u = look-up targets: mean |error| NOx %.1f ppm, soot %.3f %%\n"
                 "  LPV emissions, u = look-up targets through the EMPC's predicted airpath lag: NOx %.1f ppm, soot %.3f %%\n"
                 "  LPV emissions, u = co-simulation p_im, chi_egr: NOx %.1f ppm, soot %.3f %%\n"
+                "  LPV emissions, u = the airpath LPV model's p_im, chi_egr (both models from the commands): NOx %.1f ppm, soot %.3f %%\n"
                 "  (co-simulation means: NOx %.1f ppm, soot %.3f %%)\n"
                 "  airpath LPV: p_im %.2f kPa, chi_egr %.2f %%\n  plot %s%s%s\n",
-                v.description.c_str(), v.mae_nox_trg, v.mae_soot_trg, v.mae_nox_lag, v.mae_soot_lag, v.mae_nox_act, v.mae_soot_act, v.mean_nox,
+                v.description.c_str(), v.mae_nox_trg, v.mae_soot_trg, v.mae_nox_lag, v.mae_soot_lag, v.mae_nox_act, v.mae_soot_act, v.mae_nox_air, v.mae_soot_air, v.mean_nox,
                 v.mean_soot, v.mae_p_im, v.mae_chi, plot.c_str(), trace.empty() ? "" : ", traces ", trace.c_str());
   }
   return status;

@@ -225,6 +225,9 @@ std::string table_file_text(const GridConfig& cfg, const GridResult& r) {
                 ex.record_s, static_cast<unsigned long long>(ex.seed),
                 gains.c_str());
   os << b;
+  if (ex.tipin_holds && ex.hold_s > 0)
+    os << "# emissions steady-state gains: EGR and VGT directions from the baseline to two tip-in holds (EGR closed at "
+       << ex.egr_min << " %, VGT open at " << ex.vgt_max << " %), fuel from its pair (--tipin-holds)\n";
   std::snprintf(b, sizeof b,
                 "# flags: ill-conditioned when the scaled regressor condition number > %g; STABILIZED_* when the LS optimum "
                 "had a spectral radius above the bound %g%s (value in brackets) and the bounded optimum is used\n",

@@ -136,8 +136,18 @@ EmissionsFit fit_emissions(const EmissionsRecord& rec_physical, const LsOptions&
   if (rec.hold_dX && rec.hold_dU) {
     // Steady-state gains in normalised units from the holds, G̃ dŨ = dX̃, by a truncated pseudo-inverse: where the
     // airpath moves p_im and chi_egr together (low speed), their split is not determined and gets no gain.
-    const Eigen::Matrix3d dU = m.sigma_u.cwiseInverse().asDiagonal() * (*rec.hold_dU);
-    const Eigen::Matrix<double, 2, 3> dX = m.sigma_x.cwiseInverse().asDiagonal() * (*rec.hold_dX);
+    Eigen::Matrix3d dU = m.sigma_u.cwiseInverse().asDiagonal() * (*rec.hold_dU);
+    Eigen::Matrix<double, 2, 3> dX = m.sigma_x.cwiseInverse().asDiagonal() * (*rec.hold_dX);
+    // Tip-in holds: each pair's move scaled to unit length first, so that the truncation judges how parallel the
+    // moves are, not how large (they move p_im and chi_egr ten times further than the fuel pair, whose direction
+    // would otherwise fall under the tolerance). A move shorter than the tolerance in units of the record's σ_u is
+    // a pair that did not move the inputs (EGR already closed at the baseline): it is dropped, not blown up.
+    for (int c = 0; c < 3 && rec.hold_moves_equalized; ++c) {
+      const double len = dU.col(c).norm();
+      const double scale = len > o.hold_gain_rel_tolerance ? 1.0 / len : 0.0;
+      dU.col(c) *= scale;
+      dX.col(c) *= scale;
+    }
     Eigen::JacobiSVD<Eigen::Matrix3d> svd(dU, Eigen::ComputeFullU | Eigen::ComputeFullV);
     Eigen::Vector3d sinv = Eigen::Vector3d::Zero();
     for (int k = 0; k < 3; ++k)

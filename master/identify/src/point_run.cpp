@@ -66,6 +66,14 @@ std::array<double, 6> hold_levels(const OperatingPoint& op, const ExcitationConf
   return {e_hi, e_lo, v_hi, v_lo, w_hi, w_lo};
 }
 
+std::array<double, 3> hold_inputs(const OperatingPoint& op, const ExcitationConfig& ex, int seg) {
+  std::array<double, 3> u = {op.u_egr_pct, op.u_vgt_pct, op.w_inj_mg};
+  if (seg >= 0 && seg < 6) u[static_cast<std::size_t>(seg / 2)] = hold_levels(op, ex)[static_cast<std::size_t>(seg)];
+  if (seg == 6) u[0] = ex.egr_min;
+  if (seg == 7) u[1] = ex.vgt_max;
+  return u;
+}
+
 PointRecord run_point(const master::System& sys, const SystemConfig& cfg, const OperatingPoint& op,
                       const ExcitationConfig& ex) {
   const auto wall0 = std::chrono::steady_clock::now();
@@ -87,11 +95,13 @@ PointRecord run_point(const master::System& sys, const SystemConfig& cfg, const 
     const long n_hold = ex.hold_s > 0 ? ratio(ex.hold_s, h, "hold") : 0;
     const long n_hold_max = ex.hold_s > 0 ? ratio(ex.hold_max_s, h, "longest hold") : 0;
     const std::array<double, 6> lv = hold_levels(op, ex);
-    const int n_seg = n_hold > 0 ? 6 : 0;
+    const int n_seg = n_hold > 0 ? (ex.tipin_holds ? 8 : 6) : 0;
     auto hold_seg = std::make_shared<int>(0);
-    auto hold_input = [lv, op](int seg, int input) {  // input 0 EGR, 1 VGT, 2 fuel
+    std::array<std::array<double, 3>, 8> hold_u;
+    for (int seg = 0; seg < 8; ++seg) hold_u[static_cast<std::size_t>(seg)] = hold_inputs(op, ex, seg);
+    auto hold_input = [hold_u, op, n_seg](int seg, int input) {  // input 0 EGR, 1 VGT, 2 fuel
       const double base[3] = {op.u_egr_pct, op.u_vgt_pct, op.w_inj_mg};
-      return seg < 6 && seg / 2 == input ? lv[seg] : base[input];
+      return seg < n_seg ? hold_u[static_cast<std::size_t>(seg)][static_cast<std::size_t>(input)] : base[input];
     };
     const long n_total_max = n_air + n_seg * n_hold_max;
 
@@ -134,8 +144,8 @@ PointRecord run_point(const master::System& sys, const SystemConfig& cfg, const 
     em.u.resize(n_em, 3);
     const long n_check = std::lround(1.0 / h);
     double p_check = 0, c_check = 0;
-    std::array<Eigen::Vector2d, 6> z_hold, z_hold_check, x_hold;
-    std::array<long, 6> hold_steps{};     // how long each hold lasted
+    std::array<Eigen::Vector2d, 8> z_hold, z_hold_check, x_hold;
+    std::array<long, 8> hold_steps{};     // how long each hold lasted
     std::vector<Eigen::Vector2d> seg_z;  // (p_im, chi_egr) of the current hold, one per step
     auto settled = [&](const Eigen::Vector2d& now, const Eigen::Vector2d& before) {
       const Eigen::Vector2d d = (now - before).cwiseAbs();
@@ -144,7 +154,7 @@ PointRecord run_point(const master::System& sys, const SystemConfig& cfg, const 
     // Applied fuel: after the step to t_k the plant's output tells what it injected over [t_{k-1}, t_k).
     double w_base = op.w_inj_mg, fuel_dev_max = 0;
     long fuel_dev_n = 0;
-    std::array<double, 6> w_hold{};
+    std::array<double, 8> w_hold{};
     std::vector<std::string> position_notes;
     auto check_positions = [&](double egr_cmd, double vgt_cmd, const std::string& where) {
       const double cmd[2] = {egr_cmd, vgt_cmd};
@@ -202,7 +212,8 @@ PointRecord run_point(const master::System& sys, const SystemConfig& cfg, const 
         x_hold[seg] << nox, soot;
         hold_steps[seg] = in_seg;
         w_hold[seg] = applied_fuel(hold_input(seg, 2));
-        check_positions(hold_input(seg, 0), hold_input(seg, 1), "end of hold " + std::to_string(seg + 1) + " of 6");
+        check_positions(hold_input(seg, 0), hold_input(seg, 1),
+                        "end of hold " + std::to_string(seg + 1) + " of " + std::to_string(n_seg));
         seg_z.clear();
         ++*hold_seg;
         return;
@@ -274,6 +285,33 @@ PointRecord run_point(const master::System& sys, const SystemConfig& cfg, const 
         dU.col(c) << z_hold[2 * c] - z_hold[2 * c + 1], c == 2 ? du : 0.0;
       }
       ap.G_ss = G;
+      if (ex.tipin_holds) {
+        // The emissions' EGR and VGT directions from the baseline to the tip-in holds (7: EGR closed, 8: VGT open),
+        // settled like the others; the baseline (end of the settling) is the low end of each pair.
+        static const char* tipin_name[] = {"EGR-closed", "VGT-open"};
+        for (int c = 0; c < 2; ++c) {
+          const int seg = 6 + c;
+          if (!settled(z_hold[seg], z_hold_check[seg])) {
+            const Eigen::Vector2d d = (z_hold[seg] - z_hold_check[seg]).cwiseAbs();
+            char b[256];
+            std::snprintf(b, sizeof b,
+                          "the plant did not settle in the %s tip-in hold within %g s: over its last 1 s p_im moved "
+                          "%.4g kPa and chi_egr %.4g %% (lengthen --hold-max)",
+                          tipin_name[c], ex.hold_max_s, d(0), d(1));
+            throw std::runtime_error(b);
+          }
+          if (hold_steps[seg] > n_hold) {
+            char b[256];
+            std::snprintf(b, sizeof b, "the %s tip-in hold needed %g s to settle (--hold %g s)", tipin_name[c],
+                          static_cast<double>(hold_steps[seg]) * h, ex.hold_s);
+            rec.notes.push_back(b);
+          }
+          dX.col(c) = x_hold[seg] - em.x_ss;
+          X_low.col(c) = em.x_ss;
+          dU.col(c) << z_hold[seg] - ap.z_ss, w_hold[seg] - w_base;
+        }
+        em.hold_moves_equalized = true;
+      }
       em.hold_dX = dX;
       em.hold_dU = dU;
       em.hold_X_low = X_low;

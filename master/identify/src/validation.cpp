@@ -117,7 +117,10 @@ ValidationResult validate_on_whtc(const hierarchicalmpc::LpvTable& table, const 
   const long k0 = std::lround(cfg.warmup_s / h);
   double sp = 0, sc2 = 0;
   long na = 0;
+  std::vector<Eigen::Vector2d> Z_lpv;  // the airpath model's free run at every airpath sample (the chained reading)
+  Z_lpv.reserve(static_cast<std::size_t>(n_steps) + 1);
   for (long k = 0; k <= n_steps; ++k) {
+    Z_lpv.push_back(z);
     if (k >= k0) {
       tr.t_air_s.push_back(k * h - cfg.warmup_s);
       tr.p_im_air.push_back(P[k]);
@@ -136,10 +139,10 @@ ValidationResult validate_on_whtc(const hierarchicalmpc::LpvTable& table, const 
   res.mae_p_im = sp / na;
   res.mae_chi = sc2 / na;
   // Emissions model, free run at the EMPC sample time, with both input readings.
-  Eigen::Vector2d xt(NX[0], S[0]), xa = xt, xl = xt;
+  Eigen::Vector2d xt(NX[0], S[0]), xa = xt, xl = xt, xc = xt;
   Eigen::Vector2d u_lag(P[0], C[0]);  // the lagged targets start at the co-simulation's airpath state
   const int lag_steps = hierarchicalmpc::airpath_steps_per_sample(table);
-  double e[6] = {0, 0, 0, 0, 0, 0}, mn = 0, ms = 0;
+  double e[8] = {0, 0, 0, 0, 0, 0, 0, 0}, mn = 0, ms = 0;
   long ne = 0;
   for (long k = 0; k <= n_steps; k += r) {
     const double N = (*speed)[k], w = (*fuel)[k];
@@ -161,6 +164,10 @@ ValidationResult validate_on_whtc(const hierarchicalmpc::LpvTable& table, const 
       tr.soot_lpv_act.push_back(xa(1));
       tr.nox_lpv_lag.push_back(xl(0));
       tr.soot_lpv_lag.push_back(xl(1));
+      tr.nox_lpv_air.push_back(xc(0));
+      tr.soot_lpv_air.push_back(xc(1));
+      e[6] += std::abs(xc(0) - NX[k]);
+      e[7] += std::abs(xc(1) - S[k]);
       e[4] += std::abs(xl(0) - NX[k]);
       e[5] += std::abs(xl(1) - S[k]);
       e[0] += std::abs(xt(0) - NX[k]);
@@ -185,6 +192,8 @@ ValidationResult validate_on_whtc(const hierarchicalmpc::LpvTable& table, const 
     xt = stepx(xt, Eigen::Vector3d(trg(0), trg(1), w));
     xa = stepx(xa, Eigen::Vector3d(P[k], C[k], w));
     xl = stepx(xl, Eigen::Vector3d(u_lag(0), u_lag(1), w));
+    const Eigen::Vector2d& za = Z_lpv[static_cast<std::size_t>(k)];
+    xc = stepx(xc, Eigen::Vector3d(za(0), za(1), w));
   }
   res.mae_nox_trg = e[0] / ne;
   res.mae_soot_trg = e[1] / ne;
@@ -192,6 +201,8 @@ ValidationResult validate_on_whtc(const hierarchicalmpc::LpvTable& table, const 
   res.mae_soot_act = e[3] / ne;
   res.mae_nox_lag = e[4] / ne;
   res.mae_soot_lag = e[5] / ne;
+  res.mae_nox_air = e[6] / ne;
+  res.mae_soot_air = e[7] / ne;
   res.mean_nox = mn / ne;
   res.mean_soot = ms / ne;
   std::ostringstream d;
@@ -257,14 +268,15 @@ void write_validation_csv(const std::string& path, const ValidationResult& r) {
   const auto& t = r.trace;
   f << "# " << r.description << "\n";
   f << "time,N_e,w_inj,u_egr,u_vgt,p_im_trg,chi_egr_trg,p_im,chi_egr,NOx,soot,NOx_lpv_targets,soot_lpv_targets,"
-       "NOx_lpv_actual,soot_lpv_actual,NOx_lpv_lagged,soot_lpv_lagged\n";
-  f << "s,rpm,mg/stroke,%,%,kPa,%,kPa,%,ppm,%,ppm,%,ppm,%\n";
+       "NOx_lpv_actual,soot_lpv_actual,NOx_lpv_lagged,soot_lpv_lagged,NOx_lpv_airpath_model,soot_lpv_airpath_model\n";
+  f << "s,rpm,mg/stroke,%,%,kPa,%,kPa,%,ppm,%,ppm,%,ppm,%,ppm,%,ppm,%\n";
   f.precision(9);
   for (std::size_t k = 0; k < t.t_s.size(); ++k)
     f << t.t_s[k] << ',' << t.N_e[k] << ',' << t.w_inj[k] << ',' << t.u_egr[k] << ',' << t.u_vgt[k] << ','
       << t.p_im_trg[k] << ',' << t.chi_trg[k] << ',' << t.p_im[k] << ',' << t.chi[k] << ',' << t.nox[k] << ','
       << t.soot[k] << ',' << t.nox_lpv_trg[k] << ',' << t.soot_lpv_trg[k] << ',' << t.nox_lpv_act[k] << ','
-      << t.soot_lpv_act[k] << ',' << t.nox_lpv_lag[k] << ',' << t.soot_lpv_lag[k] << '\n';
+      << t.soot_lpv_act[k] << ',' << t.nox_lpv_lag[k] << ',' << t.soot_lpv_lag[k] << ',' << t.nox_lpv_air[k] << ','
+      << t.soot_lpv_air[k] << '\n';
 }
 
 }  // namespace dieselmpc::identify

@@ -66,6 +66,9 @@ struct EmissionsRecord {
   // The settled (NOx, soot) at the low end of each pair (columns as hold_dX): with a log state the holds'
   // differences are taken in the state's coordinates, which needs the levels, not only their difference.
   std::optional<Eigen::Matrix<double, 2, 3>> hold_X_low;
+  // The pairs' moves differ in size by design (tip-in holds against the fuel pair): the gain solve scales each to
+  // unit length before truncating, so the tolerance tests parallel moves, not short ones (fit_emissions).
+  bool hold_moves_equalized = false;
 };
 
 struct EmissionsFit {

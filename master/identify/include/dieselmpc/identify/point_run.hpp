@@ -32,6 +32,12 @@ struct ExcitationConfig {
   // until it passes or reaches hold_max_s (then the point fails). The slowest mode decides: at 600 rpm / 125 mg
   // with the VGT nearly closed the turbo's time constant is ~6 s (airpath radius 0.992 at 0.05 s), 20 s are 3 of them.
   double hold_max_s = 60.0;
+  // Tip-in holds (issue 12 item 4): two more settled holds after the six, at the airpath's state on a tip-in, the
+  // deficit the closed loop runs into when the turbo lags: the EGR valve closed (egr_min, the others at the baseline)
+  // and the VGT open to its end stop (vgt_max, the lowest boost the VGT gives at this speed and fuel). The emissions'
+  // steady-state gains then come from baseline -> these holds (secants over the deficit's whole range) for the EGR
+  // and VGT directions and from the fuel pair as before; the airpath's gains stay the small-move ones.
+  bool tipin_holds = false;
   // Admissible ranges (the levels are shifted inside, never clipped): the plant's input ranges.
   double egr_min = 0, egr_max = 100, vgt_min = 20, vgt_max = 100, fuel_min = 1, fuel_max = 250;
   // Settling check over the last second before recording: |Δp_im| ≤ tol_p·p_im and |Δchi| ≤ tol_chi.
@@ -75,6 +81,9 @@ struct ExcitationSignals {
 // The hold levels: for input c (0 EGR, 1 VGT, 2 fuel), levels[2c] and levels[2c+1] are the high and low
 // level (the excitation's two levels, shifted into range as the excitation's are).
 std::array<double, 6> hold_levels(const OperatingPoint& op, const ExcitationConfig& ex);
+// The inputs (EGR, VGT, fuel) of hold `seg`: 0-5 the pairs of hold_levels, 6 EGR closed and 7 VGT open (tip-in
+// holds), the other inputs at the baseline.
+std::array<double, 3> hold_inputs(const OperatingPoint& op, const ExcitationConfig& ex, int seg);
 ExcitationSignals excitation_for(const OperatingPoint& op, const ExcitationConfig& ex, std::size_t n);
 
 void validate(const ExcitationConfig& ex);

@@ -17,6 +17,9 @@
 //                 (EmpcParameters::predict_airpath_lag, hierarchicalmpc::predicted_airpath_lag at ρ_k), from the
 //                 co-simulation's initial p_im, chi_egr: û_k = a∘û_{k−1} + (1 − a)∘u_trg,k. What the EMPC's
 //                 prediction feeds the model, without the measurement it restarts from at every sample.
+//      "airpath model": u = the LPV airpath model's own free run below (p_im, chi_egr from the commands the plant
+//                 got): both LPV models chained, fed only what the controller knows (its commands, N_e, w_inj);
+//                 it sees the tip-ins' deficit where the actuators saturate, which the targets cannot carry.
 //  * LPV airpath model, free run: v = the EGR/VGT positions the plant got (the controller's commands, or the
 //    look-up positions), w_inj and ρ as above; compared on p_im, chi_egr.
 // Stepping a scheduled model: x_{k+1} = x_ss(ρ_k) + σ_x(ρ_k)∘[Ã(ρ_k) x̃_k + B̃(ρ_k) ũ_k], with x̃_k, ũ_k
@@ -49,6 +52,7 @@ struct ValidationTrace {
   std::vector<double> nox_lpv_trg, soot_lpv_trg;                  // LPV emissions, u = targets
   std::vector<double> nox_lpv_act, soot_lpv_act;                  // LPV emissions, u = co-simulation values
   std::vector<double> nox_lpv_lag, soot_lpv_lag;                  // LPV emissions, u = lagged targets
+  std::vector<double> nox_lpv_air, soot_lpv_air;                  // LPV emissions, u = airpath LPV model
   std::vector<double> t_air_s, p_im_air, chi_air, p_im_lpv, chi_lpv;  // airpath samples
 };
 
@@ -57,6 +61,7 @@ struct ValidationResult {
   double mae_nox_trg = 0, mae_soot_trg = 0;  // [ppm], [%]
   double mae_nox_act = 0, mae_soot_act = 0;
   double mae_nox_lag = 0, mae_soot_lag = 0;
+  double mae_nox_air = 0, mae_soot_air = 0;
   double mae_p_im = 0, mae_chi = 0;          // airpath model [kPa], [%]
   double mean_nox = 0, mean_soot = 0;        // co-simulation means, for scale
   std::string description;                   // scenario facts (cycle, clamping, baseline source)
