@@ -193,7 +193,8 @@ ValidationResult validate_on_whtc(const hierarchicalmpc::LpvTable& table, const 
     xa = stepx(xa, Eigen::Vector3d(P[k], C[k], w));
     xl = stepx(xl, Eigen::Vector3d(u_lag(0), u_lag(1), w));
     const Eigen::Vector2d& za = Z_lpv[static_cast<std::size_t>(k)];
-    xc = stepx(xc, Eigen::Vector3d(za(0), za(1), w));
+    // An EGR rate is a share of the charge: the linear model's excursions below 0 on fast valve moves are fed as 0.
+    xc = stepx(xc, Eigen::Vector3d(za(0), std::clamp(za(1), 0.0, 100.0), w));
   }
   res.mae_nox_trg = e[0] / ne;
   res.mae_soot_trg = e[1] / ne;
@@ -219,12 +220,12 @@ ValidationResult validate_on_whtc(const hierarchicalmpc::LpvTable& table, const 
 
 plot::Figure validation_figure(const ValidationResult& r) {
   const auto& t = r.trace;
-  char title[128], pa[128], pb[128], pc[96], pd[96];
+  char title[128], pa[160], pb[160], pc[96], pd[96];
   std::snprintf(title, sizeof title, "WHTC 0-600 s, %s", r.closed_loop ? "closed loop (baseline MPC)" : "open loop");
-  std::snprintf(pa, sizeof pa, "(a) NOx, MAE %.0f ppm (targets), %.0f ppm (lagged), %.0f ppm (actual)", r.mae_nox_trg,
-                r.mae_nox_lag, r.mae_nox_act);
-  std::snprintf(pb, sizeof pb, "(b) soot, MAE %.2f %% (targets), %.2f %% (lagged), %.2f %% (actual)", r.mae_soot_trg,
-                r.mae_soot_lag, r.mae_soot_act);
+  std::snprintf(pa, sizeof pa, "(a) NOx, MAE %.0f ppm (targets), %.0f ppm (lagged), %.0f ppm (actual), %.0f ppm (airpath model)",
+                r.mae_nox_trg, r.mae_nox_lag, r.mae_nox_act, r.mae_nox_air);
+  std::snprintf(pb, sizeof pb, "(b) soot, MAE %.2f %% (targets), %.2f %% (lagged), %.2f %% (actual), %.2f %% (airpath model)",
+                r.mae_soot_trg, r.mae_soot_lag, r.mae_soot_act, r.mae_soot_air);
   std::snprintf(pc, sizeof pc, "(c) intake pressure, MAE %.2f kPa", r.mae_p_im);
   std::snprintf(pd, sizeof pd, "(d) EGR rate, MAE %.2f %%", r.mae_chi);
   plot::Figure f;
@@ -250,11 +251,13 @@ plot::Figure validation_figure(const ValidationResult& r) {
   f.panels.push_back(panel(pa, "NOx [ppm]",
                            {series("co-simulation", t.t_s, t.nox, 1.5), series("LPV, u = look-up targets", t.t_s, t.nox_lpv_trg, 1.0),
                             series("LPV, u = lagged targets", t.t_s, t.nox_lpv_lag, 1.0),
-                            series("LPV, u = co-sim. p_im, chi_egr", t.t_s, t.nox_lpv_act, 1.0)}));
+                            series("LPV, u = co-sim. p_im, chi_egr", t.t_s, t.nox_lpv_act, 1.0),
+                            series("LPV, u = airpath LPV model", t.t_s, t.nox_lpv_air, 1.0)}));
   f.panels.push_back(panel(pb, "soot [%]",
                            {series("co-simulation", t.t_s, t.soot, 1.5), series("LPV, u = look-up targets", t.t_s, t.soot_lpv_trg, 1.0),
                             series("LPV, u = lagged targets", t.t_s, t.soot_lpv_lag, 1.0),
-                            series("LPV, u = co-sim. p_im, chi_egr", t.t_s, t.soot_lpv_act, 1.0)}));
+                            series("LPV, u = co-sim. p_im, chi_egr", t.t_s, t.soot_lpv_act, 1.0),
+                            series("LPV, u = airpath LPV model", t.t_s, t.soot_lpv_air, 1.0)}));
   f.panels.push_back(panel(pc, "p_im [kPa]",
                            {series("co-simulation", t.t_air_s, t.p_im_air, 1.5), series("airpath LPV", t.t_air_s, t.p_im_lpv, 1.0)}));
   f.panels.push_back(panel(pd, "chi_egr [%]",
