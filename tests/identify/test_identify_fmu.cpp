@@ -418,6 +418,13 @@ TEST(IdentifyFmu, TipInHoldsMoveTheAirpathToTheDeficit) {
       EXPECT_EQ(hold_inputs(op, ex, seg)[c], seg / 2 == c ? lv[seg] : base[c]) << seg << " " << c;
   EXPECT_EQ(hold_inputs(op, ex, 6), (std::array<double, 3>{ex.egr_min, base[1], base[2]}));
   EXPECT_EQ(hold_inputs(op, ex, 7), (std::array<double, 3>{base[0], ex.vgt_max, base[2]}));
+  ExcitationConfig by = ex;  // --tipin-egr 4 --tipin-vgt 5: that far from the baseline, never beyond the range
+  by.tipin_egr_pct = 4;
+  by.tipin_vgt_pct = 5;
+  EXPECT_EQ(hold_inputs(op, by, 6)[0], std::max(ex.egr_min, base[0] - 4));
+  EXPECT_EQ(hold_inputs(op, by, 7)[1], std::min(ex.vgt_max, base[1] + 5));
+  by.tipin_vgt_pct = 0;
+  EXPECT_THROW(validate(by), std::invalid_argument);
 
   const PointRecord small = run_point(sys, cfg.system, op, ex);
   ex.tipin_holds = true;

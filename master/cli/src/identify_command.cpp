@@ -36,6 +36,7 @@ excitation and fit:
   --hold-max S            a hold not settled after --hold goes on until it is, up to S (then the point fails) [60]
   --tipin-holds           two more holds at the tip-in's airpath state (EGR closed; VGT open to its end stop): the
                           emissions' EGR/VGT steady-state gains from baseline -> them, over the deficit's range
+  --tipin-egr PCT --tipin-vgt PCT   how far those holds move from the baseline (%-points) [to the end stops]
   --clock S               random-binary clock [0.5]
   --amp-egr PCT --amp-vgt PCT   amplitudes [3, 3] (% points)
   --amp-fuel FRAC --amp-fuel-min MG   fuel amplitude max(FRAC x w_inj, MG) [0.03, 0.5]
@@ -100,6 +101,8 @@ Command identify_command(CLI::App& root) {
   number(*app, "--hold", ex.hold_s);
   number(*app, "--hold-max", ex.hold_max_s);
   flag(*app, "--tipin-holds", [&ex] { ex.tipin_holds = true; });
+  number(*app, "--tipin-egr", ex.tipin_egr_pct);
+  number(*app, "--tipin-vgt", ex.tipin_vgt_pct);
   number(*app, "--clock", ex.clock_s);
   number(*app, "--amp-egr", ex.amp_egr_pct);
   number(*app, "--amp-vgt", ex.amp_vgt_pct);

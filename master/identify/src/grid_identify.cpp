@@ -225,9 +225,17 @@ std::string table_file_text(const GridConfig& cfg, const GridResult& r) {
                 ex.record_s, static_cast<unsigned long long>(ex.seed),
                 gains.c_str());
   os << b;
-  if (ex.tipin_holds && ex.hold_s > 0)
-    os << "# emissions steady-state gains: EGR and VGT directions from the baseline to two tip-in holds (EGR closed at "
-       << ex.egr_min << " %, VGT open at " << ex.vgt_max << " %), fuel from its pair (--tipin-holds)\n";
+  if (ex.tipin_holds && ex.hold_s > 0) {
+    auto move = [](double d, const char* bound, double end) {
+      std::ostringstream m;
+      if (std::isinf(d)) m << "to " << end << " %";
+      else m << "by " << d << " %-points, not " << bound << " " << end << " %";
+      return m.str();
+    };
+    os << "# emissions steady-state gains: EGR and VGT directions from the baseline to two tip-in holds (EGR closed "
+       << move(ex.tipin_egr_pct, "below", ex.egr_min) << ", VGT opened " << move(ex.tipin_vgt_pct, "above", ex.vgt_max)
+       << "), fuel from its pair (--tipin-holds)\n";
+  }
   std::snprintf(b, sizeof b,
                 "# flags: ill-conditioned when the scaled regressor condition number > %g; STABILIZED_* when the LS optimum "
                 "had a spectral radius above the bound %g%s (value in brackets) and the bounded optimum is used\n",

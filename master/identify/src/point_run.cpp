@@ -30,6 +30,8 @@ void validate(const ExcitationConfig& ex) {
   ratio(ex.clock_s, ex.ts_emissions_s, "the excitation clock / EMPC sample time");
   ratio(ex.settle_s, ex.ts_airpath_s, "the settling time / airpath sample time");
   ratio(ex.record_s, ex.ts_emissions_s, "the record length / EMPC sample time");
+  if (!(ex.tipin_egr_pct > 0) || !(ex.tipin_vgt_pct > 0))
+    throw std::invalid_argument("excitation: the tip-in holds' moves (--tipin-egr, --tipin-vgt) must be > 0");
   if (!(ex.hold_s >= 0)) throw std::invalid_argument("excitation: the hold time must be >= 0");
   if (ex.hold_s > 0 && ex.hold_s < 2) throw std::invalid_argument("excitation: holds need >= 2 s (the settling check spans 1 s)");
   if (ex.hold_s > 0) ratio(ex.hold_s, ex.ts_airpath_s, "the hold time / airpath sample time");
@@ -69,8 +71,8 @@ std::array<double, 6> hold_levels(const OperatingPoint& op, const ExcitationConf
 std::array<double, 3> hold_inputs(const OperatingPoint& op, const ExcitationConfig& ex, int seg) {
   std::array<double, 3> u = {op.u_egr_pct, op.u_vgt_pct, op.w_inj_mg};
   if (seg >= 0 && seg < 6) u[static_cast<std::size_t>(seg / 2)] = hold_levels(op, ex)[static_cast<std::size_t>(seg)];
-  if (seg == 6) u[0] = ex.egr_min;
-  if (seg == 7) u[1] = ex.vgt_max;
+  if (seg == 6) u[0] = std::max(ex.egr_min, std::min(op.u_egr_pct, op.u_egr_pct - ex.tipin_egr_pct));
+  if (seg == 7) u[1] = std::min(ex.vgt_max, std::max(op.u_vgt_pct, op.u_vgt_pct + ex.tipin_vgt_pct));
   return u;
 }
 

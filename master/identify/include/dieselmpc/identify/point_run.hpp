@@ -5,6 +5,7 @@
 
 #include <array>
 #include <cstdint>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -38,6 +39,8 @@ struct ExcitationConfig {
   // steady-state gains then come from baseline -> these holds (secants over the deficit's whole range) for the EGR
   // and VGT directions and from the fuel pair as before; the airpath's gains stay the small-move ones.
   bool tipin_holds = false;
+  // How far the tip-in holds move from the baseline [%-points]; they stop at the range's end (∞: the end stops).
+  double tipin_egr_pct = std::numeric_limits<double>::infinity(), tipin_vgt_pct = std::numeric_limits<double>::infinity();
   // Admissible ranges (the levels are shifted inside, never clipped): the plant's input ranges.
   double egr_min = 0, egr_max = 100, vgt_min = 20, vgt_max = 100, fuel_min = 1, fuel_max = 250;
   // Settling check over the last second before recording: |Δp_im| ≤ tol_p·p_im and |Δchi| ≤ tol_chi.
@@ -82,7 +85,7 @@ struct ExcitationSignals {
 // level (the excitation's two levels, shifted into range as the excitation's are).
 std::array<double, 6> hold_levels(const OperatingPoint& op, const ExcitationConfig& ex);
 // The inputs (EGR, VGT, fuel) of hold `seg`: 0-5 the pairs of hold_levels, 6 EGR closed and 7 VGT open (tip-in
-// holds), the other inputs at the baseline.
+// holds, by tipin_egr_pct / tipin_vgt_pct from the baseline, at most to the range's end), the others at the baseline.
 std::array<double, 3> hold_inputs(const OperatingPoint& op, const ExcitationConfig& ex, int seg);
 ExcitationSignals excitation_for(const OperatingPoint& op, const ExcitationConfig& ex, std::size_t n);
 
