@@ -258,26 +258,30 @@ PointRecord run_point(const master::System& sys, const SystemConfig& cfg, const 
       throw std::runtime_error("the run ended early at step " + std::to_string(k_total));
     if (n_hold > 0) {
       static const char* in_name[] = {"EGR", "VGT", "fuel"};
+      // A hold that did not settle fails the point; one that needed longer than --hold gets a note.
+      auto check_hold = [&](int seg) {
+        char what[64];
+        if (seg < 6) std::snprintf(what, sizeof what, "%s hold at %g", in_name[seg / 2], lv[seg]);
+        else std::snprintf(what, sizeof what, "%s tip-in hold", seg == 6 ? "EGR-closed" : "VGT-open");
+        const Eigen::Vector2d d = (z_hold[seg] - z_hold_check[seg]).cwiseAbs();
+        char b[320];
+        if (!settled(z_hold[seg], z_hold_check[seg])) {
+          std::snprintf(b, sizeof b,
+                        "the plant did not settle in the %s within %g s: over its last 1 s p_im moved "
+                        "%.4g kPa and chi_egr %.4g %% (lengthen --hold-max)",
+                        what, ex.hold_max_s, d(0), d(1));
+          throw std::runtime_error(b);
+        }
+        if (hold_steps[seg] > n_hold) {
+          std::snprintf(b, sizeof b, "the %s needed %g s to settle (--hold %g s)", what,
+                        static_cast<double>(hold_steps[seg]) * h, ex.hold_s);
+          rec.notes.push_back(b);
+        }
+      };
       Eigen::Matrix<double, 2, 3> G, dX, X_low;
       Eigen::Matrix3d dU;
       for (int c = 0; c < 3; ++c) {
-        for (int seg = 2 * c; seg < 2 * c + 2; ++seg) {
-          const Eigen::Vector2d d = (z_hold[seg] - z_hold_check[seg]).cwiseAbs();
-          if (!settled(z_hold[seg], z_hold_check[seg])) {
-            char b[256];
-            std::snprintf(b, sizeof b,
-                          "the plant did not settle in the %s hold at %g within %g s: over its last 1 s p_im moved "
-                          "%.4g kPa and chi_egr %.4g %% (lengthen --hold-max)",
-                          in_name[c], lv[seg], ex.hold_max_s, d(0), d(1));
-            throw std::runtime_error(b);
-          }
-          if (hold_steps[seg] > n_hold) {
-            char b[256];
-            std::snprintf(b, sizeof b, "the %s hold at %g needed %g s to settle (--hold %g s)", in_name[c], lv[seg],
-                          static_cast<double>(hold_steps[seg]) * h, ex.hold_s);
-            rec.notes.push_back(b);
-          }
-        }
+        for (int seg = 2 * c; seg < 2 * c + 2; ++seg) check_hold(seg);
         // The fuel difference the plant injected (the commanded one unless it clamped or limited it).
         const double du = c == 2 ? w_hold[4] - w_hold[5] : lv[2 * c] - lv[2 * c + 1];
         if (du == 0) throw std::runtime_error("the plant injected the same fuel in both fuel holds (it clamps them)");
@@ -290,24 +294,9 @@ PointRecord run_point(const master::System& sys, const SystemConfig& cfg, const 
       if (ex.tipin_holds) {
         // The emissions' EGR and VGT directions from the baseline to the tip-in holds (7: EGR closed, 8: VGT open),
         // settled like the others; the baseline (end of the settling) is the low end of each pair.
-        static const char* tipin_name[] = {"EGR-closed", "VGT-open"};
         for (int c = 0; c < 2; ++c) {
           const int seg = 6 + c;
-          if (!settled(z_hold[seg], z_hold_check[seg])) {
-            const Eigen::Vector2d d = (z_hold[seg] - z_hold_check[seg]).cwiseAbs();
-            char b[256];
-            std::snprintf(b, sizeof b,
-                          "the plant did not settle in the %s tip-in hold within %g s: over its last 1 s p_im moved "
-                          "%.4g kPa and chi_egr %.4g %% (lengthen --hold-max)",
-                          tipin_name[c], ex.hold_max_s, d(0), d(1));
-            throw std::runtime_error(b);
-          }
-          if (hold_steps[seg] > n_hold) {
-            char b[256];
-            std::snprintf(b, sizeof b, "the %s tip-in hold needed %g s to settle (--hold %g s)", tipin_name[c],
-                          static_cast<double>(hold_steps[seg]) * h, ex.hold_s);
-            rec.notes.push_back(b);
-          }
+          check_hold(seg);
           dX.col(c) = x_hold[seg] - em.x_ss;
           X_low.col(c) = em.x_ss;
           dU.col(c) << z_hold[seg] - ap.z_ss, w_hold[seg] - w_base;
