@@ -30,6 +30,8 @@ void validate(const ExcitationConfig& ex) {
   ratio(ex.clock_s, ex.ts_emissions_s, "the excitation clock / EMPC sample time");
   ratio(ex.settle_s, ex.ts_airpath_s, "the settling time / airpath sample time");
   ratio(ex.record_s, ex.ts_emissions_s, "the record length / EMPC sample time");
+  if (!(ex.tipin_egr_pct > 0) || !(ex.tipin_vgt_pct > 0))
+    throw std::invalid_argument("excitation: the tip-in holds' moves (--tipin-egr, --tipin-vgt) must be > 0");
   if (!(ex.hold_s >= 0)) throw std::invalid_argument("excitation: the hold time must be >= 0");
   if (ex.hold_s > 0 && ex.hold_s < 2) throw std::invalid_argument("excitation: holds need >= 2 s (the settling check spans 1 s)");
   if (ex.hold_s > 0) ratio(ex.hold_s, ex.ts_airpath_s, "the hold time / airpath sample time");
@@ -66,6 +68,14 @@ std::array<double, 6> hold_levels(const OperatingPoint& op, const ExcitationConf
   return {e_hi, e_lo, v_hi, v_lo, w_hi, w_lo};
 }
 
+std::array<double, 3> hold_inputs(const OperatingPoint& op, const ExcitationConfig& ex, int seg) {
+  std::array<double, 3> u = {op.u_egr_pct, op.u_vgt_pct, op.w_inj_mg};
+  if (seg >= 0 && seg < 6) u[static_cast<std::size_t>(seg / 2)] = hold_levels(op, ex)[static_cast<std::size_t>(seg)];
+  if (seg == 6) u[0] = std::max(ex.egr_min, std::min(op.u_egr_pct, op.u_egr_pct - ex.tipin_egr_pct));
+  if (seg == 7) u[1] = std::min(ex.vgt_max, std::max(op.u_vgt_pct, op.u_vgt_pct + ex.tipin_vgt_pct));
+  return u;
+}
+
 PointRecord run_point(const master::System& sys, const SystemConfig& cfg, const OperatingPoint& op,
                       const ExcitationConfig& ex) {
   const auto wall0 = std::chrono::steady_clock::now();
@@ -87,11 +97,13 @@ PointRecord run_point(const master::System& sys, const SystemConfig& cfg, const 
     const long n_hold = ex.hold_s > 0 ? ratio(ex.hold_s, h, "hold") : 0;
     const long n_hold_max = ex.hold_s > 0 ? ratio(ex.hold_max_s, h, "longest hold") : 0;
     const std::array<double, 6> lv = hold_levels(op, ex);
-    const int n_seg = n_hold > 0 ? 6 : 0;
+    const int n_seg = n_hold > 0 ? (ex.tipin_holds ? 8 : 6) : 0;
     auto hold_seg = std::make_shared<int>(0);
-    auto hold_input = [lv, op](int seg, int input) {  // input 0 EGR, 1 VGT, 2 fuel
+    std::array<std::array<double, 3>, 8> hold_u;
+    for (int seg = 0; seg < 8; ++seg) hold_u[static_cast<std::size_t>(seg)] = hold_inputs(op, ex, seg);
+    auto hold_input = [hold_u, op, n_seg](int seg, int input) {  // input 0 EGR, 1 VGT, 2 fuel
       const double base[3] = {op.u_egr_pct, op.u_vgt_pct, op.w_inj_mg};
-      return seg < 6 && seg / 2 == input ? lv[seg] : base[input];
+      return seg < n_seg ? hold_u[static_cast<std::size_t>(seg)][static_cast<std::size_t>(input)] : base[input];
     };
     const long n_total_max = n_air + n_seg * n_hold_max;
 
@@ -134,8 +146,8 @@ PointRecord run_point(const master::System& sys, const SystemConfig& cfg, const 
     em.u.resize(n_em, 3);
     const long n_check = std::lround(1.0 / h);
     double p_check = 0, c_check = 0;
-    std::array<Eigen::Vector2d, 6> z_hold, z_hold_check, x_hold;
-    std::array<long, 6> hold_steps{};     // how long each hold lasted
+    std::array<Eigen::Vector2d, 8> z_hold, z_hold_check, x_hold;
+    std::array<long, 8> hold_steps{};     // how long each hold lasted
     std::vector<Eigen::Vector2d> seg_z;  // (p_im, chi_egr) of the current hold, one per step
     auto settled = [&](const Eigen::Vector2d& now, const Eigen::Vector2d& before) {
       const Eigen::Vector2d d = (now - before).cwiseAbs();
@@ -144,7 +156,7 @@ PointRecord run_point(const master::System& sys, const SystemConfig& cfg, const 
     // Applied fuel: after the step to t_k the plant's output tells what it injected over [t_{k-1}, t_k).
     double w_base = op.w_inj_mg, fuel_dev_max = 0;
     long fuel_dev_n = 0;
-    std::array<double, 6> w_hold{};
+    std::array<double, 8> w_hold{};
     std::vector<std::string> position_notes;
     auto check_positions = [&](double egr_cmd, double vgt_cmd, const std::string& where) {
       const double cmd[2] = {egr_cmd, vgt_cmd};
@@ -202,7 +214,8 @@ PointRecord run_point(const master::System& sys, const SystemConfig& cfg, const 
         x_hold[seg] << nox, soot;
         hold_steps[seg] = in_seg;
         w_hold[seg] = applied_fuel(hold_input(seg, 2));
-        check_positions(hold_input(seg, 0), hold_input(seg, 1), "end of hold " + std::to_string(seg + 1) + " of 6");
+        check_positions(hold_input(seg, 0), hold_input(seg, 1),
+                        "end of hold " + std::to_string(seg + 1) + " of " + std::to_string(n_seg));
         seg_z.clear();
         ++*hold_seg;
         return;
@@ -245,26 +258,30 @@ PointRecord run_point(const master::System& sys, const SystemConfig& cfg, const 
       throw std::runtime_error("the run ended early at step " + std::to_string(k_total));
     if (n_hold > 0) {
       static const char* in_name[] = {"EGR", "VGT", "fuel"};
+      // A hold that did not settle fails the point; one that needed longer than --hold gets a note.
+      auto check_hold = [&](int seg) {
+        char what[64];
+        if (seg < 6) std::snprintf(what, sizeof what, "%s hold at %g", in_name[seg / 2], lv[seg]);
+        else std::snprintf(what, sizeof what, "%s tip-in hold", seg == 6 ? "EGR-closed" : "VGT-open");
+        const Eigen::Vector2d d = (z_hold[seg] - z_hold_check[seg]).cwiseAbs();
+        char b[320];
+        if (!settled(z_hold[seg], z_hold_check[seg])) {
+          std::snprintf(b, sizeof b,
+                        "the plant did not settle in the %s within %g s: over its last 1 s p_im moved "
+                        "%.4g kPa and chi_egr %.4g %% (lengthen --hold-max)",
+                        what, ex.hold_max_s, d(0), d(1));
+          throw std::runtime_error(b);
+        }
+        if (hold_steps[seg] > n_hold) {
+          std::snprintf(b, sizeof b, "the %s needed %g s to settle (--hold %g s)", what,
+                        static_cast<double>(hold_steps[seg]) * h, ex.hold_s);
+          rec.notes.push_back(b);
+        }
+      };
       Eigen::Matrix<double, 2, 3> G, dX, X_low;
       Eigen::Matrix3d dU;
       for (int c = 0; c < 3; ++c) {
-        for (int seg = 2 * c; seg < 2 * c + 2; ++seg) {
-          const Eigen::Vector2d d = (z_hold[seg] - z_hold_check[seg]).cwiseAbs();
-          if (!settled(z_hold[seg], z_hold_check[seg])) {
-            char b[256];
-            std::snprintf(b, sizeof b,
-                          "the plant did not settle in the %s hold at %g within %g s: over its last 1 s p_im moved "
-                          "%.4g kPa and chi_egr %.4g %% (lengthen --hold-max)",
-                          in_name[c], lv[seg], ex.hold_max_s, d(0), d(1));
-            throw std::runtime_error(b);
-          }
-          if (hold_steps[seg] > n_hold) {
-            char b[256];
-            std::snprintf(b, sizeof b, "the %s hold at %g needed %g s to settle (--hold %g s)", in_name[c], lv[seg],
-                          static_cast<double>(hold_steps[seg]) * h, ex.hold_s);
-            rec.notes.push_back(b);
-          }
-        }
+        for (int seg = 2 * c; seg < 2 * c + 2; ++seg) check_hold(seg);
         // The fuel difference the plant injected (the commanded one unless it clamped or limited it).
         const double du = c == 2 ? w_hold[4] - w_hold[5] : lv[2 * c] - lv[2 * c + 1];
         if (du == 0) throw std::runtime_error("the plant injected the same fuel in both fuel holds (it clamps them)");
@@ -274,6 +291,18 @@ PointRecord run_point(const master::System& sys, const SystemConfig& cfg, const 
         dU.col(c) << z_hold[2 * c] - z_hold[2 * c + 1], c == 2 ? du : 0.0;
       }
       ap.G_ss = G;
+      if (ex.tipin_holds) {
+        // The emissions' EGR and VGT directions from the baseline to the tip-in holds (7: EGR closed, 8: VGT open),
+        // settled like the others; the baseline (end of the settling) is the low end of each pair.
+        for (int c = 0; c < 2; ++c) {
+          const int seg = 6 + c;
+          check_hold(seg);
+          dX.col(c) = x_hold[seg] - em.x_ss;
+          X_low.col(c) = em.x_ss;
+          dU.col(c) << z_hold[seg] - ap.z_ss, w_hold[seg] - w_base;
+        }
+        em.hold_moves_equalized = true;
+      }
       em.hold_dX = dX;
       em.hold_dU = dU;
       em.hold_X_low = X_low;
