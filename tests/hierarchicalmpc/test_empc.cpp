@@ -862,5 +862,112 @@ TEST(Empc, SootFuelAuthorityIsReleasedOnlyWhileTheMeasuredSootViolatesTheLimit) 
   p.soot_limit_enabled = false;
   EXPECT_GE(lowest_fuel_fraction(6.0), p.fuel_min_fraction - 1e-9);
 }
+
+// Issue 12: the prediction horizon N_p > N (prediction_horizon). The QP's cost, written out from the paper's problem:
+// the stage cost summed over j = 0..N_p−1 (inputs) and j = 1..N_p (NOx) with the plan held after its N moves, the
+// emissions model driven by the *actual* p_im, chi_egr approaching the held plan with the airpath lag, and each of the
+// N soot slacks priced ζ N_p / N. Checked through the QP's objective at random plans (differences, so the constant
+// drops out), independent of the condensing code.
+double held_plan_cost(const EmissionsLpvModel& m, const Eigen::Vector2d& lag, const EmpcParameters& p, const EmpcInput& in,
+                      const Eigen::Vector2d& x_prev, const Eigen::Vector3d& u_prev, const Eigen::VectorXd& z, int Np) {
+  const int N = p.horizon;
+  Eigen::Matrix<double, 7, 7> Aext = Eigen::Matrix<double, 7, 7>::Zero();
+  Aext.block<2, 2>(0, 0) = m.A;
+  Aext.block<2, 2>(2, 0).setIdentity();
+  Aext.block<2, 2>(2, 2).setIdentity();
+  Aext.block<3, 3>(4, 4).setIdentity();
+  Eigen::Matrix<double, 7, 3> Bext = Eigen::Matrix<double, 7, 3>::Zero();
+  Bext.block<2, 3>(0, 0) = m.B;
+  Bext.block<3, 3>(4, 0).setIdentity();
+  const Eigen::Vector2d xk(in.NOx_ppm, in.soot_pct);
+  const Eigen::Vector3d act_prev(in.p_im_kPa, in.chi_egr_pct, u_prev[2]);  // the emissions model's last input
+  Eigen::Matrix<double, 7, 1> ext;
+  ext.segment<2>(0) = (xk - x_prev).cwiseQuotient(m.sigma_x);
+  ext.segment<2>(2) = (x_prev - m.x_ss).cwiseQuotient(m.sigma_x);
+  ext.segment<3>(4) = (act_prev - m.u_ss).cwiseQuotient(m.sigma_u);
+  Eigen::Vector3d u = u_prev, act = act_prev;
+  double cost = 0;
+  for (int j = 0; j < Np; ++j) {
+    const Eigen::Vector3d du = j < N ? Eigen::Vector3d(z.segment<3>(3 * j)) : Eigen::Vector3d::Zero();
+    u += m.sigma_u.cwiseProduct(du);  // the planned target, held after the last move
+    Eigen::Vector3d next = u;
+    for (int c = 0; c < 2; ++c) next[c] = lag[c] * act[c] + (1 - lag[c]) * u[c];
+    ext = Aext * ext + Bext * (next - act).cwiseQuotient(m.sigma_u);
+    act = next;
+    const Eigen::Vector2d x = m.x_ss + m.sigma_x.cwiseProduct(ext.segment<2>(2) + ext.segment<2>(0));
+    cost += p.alpha * std::pow(in.p_im_trg_kPa - u[0], 2) + p.beta * std::pow(in.chi_egr_trg_pct - u[1], 2) +
+            p.gamma * (in.w_inj_trg_mg - u[2]) + p.eta * x[0] + du.dot(p.R.asDiagonal() * du);
+    if (j < N) cost += p.zeta * Np / N * z[3 * N + j];
+  }
+  return cost;
+}
+
+TEST(Empc, PredictionHorizonSumsThePapersStageCostOverTheHeldPlan) {
+  const LpvTable t = reference::synthetic_table();
+  EmpcParameters p = unconstrained_parameters();
+  p.predict_airpath_lag = true;
+  p.prediction_horizon = 30;
+  Empc empc(p);
+  EmpcInput in = operating_point();
+  in.p_im_kPa = in.p_im_trg_kPa;
+  in.chi_egr_pct = in.chi_egr_trg_pct;
+  ASSERT_FALSE(empc.step(t, in).fallback);  // initialises the memory: u_{k−1} = look-up targets, x_{k−1} = measured
+  const Eigen::Vector2d x_prev(in.NOx_ppm, in.soot_pct);
+  const EmpcOutput first = empc.step(t, in);
+  ASSERT_FALSE(first.fallback);
+  const Eigen::Vector3d u_prev(first.p_im_adj_kPa, first.chi_egr_adj_pct, first.w_inj_adj_mg);
+  in.NOx_ppm = 1010;
+  in.soot_pct = 2.7;
+  in.p_im_kPa = u_prev[0] - 20;  // the turbo behind its target: the lag has its own approach to predict
+  in.chi_egr_pct = u_prev[1] + 1.5;
+  const QpProblem& qp = empc.build(t, in);
+  const EmissionsLpvModel m = t.emissions_at(in.N_e_rpm, in.w_inj_trg_mg);
+  const Eigen::Vector2d lag = predicted_airpath_lag(t.airpath_at(in.N_e_rpm, in.w_inj_trg_mg), airpath_steps_per_sample(t));
+  ASSERT_GT(lag.minCoeff(), 0.0);
+  const int N = p.horizon;
+  const Eigen::VectorXd zero = Eigen::VectorXd::Zero(4 * N);
+  const double c0 = held_plan_cost(m, lag, p, in, x_prev, u_prev, zero, 30), q0 = qp.objective(zero);
+  std::srand(12);
+  for (int trial = 0; trial < 5; ++trial) {
+    Eigen::VectorXd z = Eigen::VectorXd::Random(4 * N);
+    z.tail(N) = z.tail(N).cwiseAbs();
+    const double direct = held_plan_cost(m, lag, p, in, x_prev, u_prev, z, 30) - c0;
+    EXPECT_NEAR(qp.objective(z) - q0, direct, 1e-8 * std::max(1.0, std::abs(direct))) << "trial " << trial;
+    // The held tail is in the cost: the same plan priced over N alone differs.
+    EmpcParameters pN = p;
+    pN.prediction_horizon = 0;
+    const double over_N = held_plan_cost(m, lag, pN, in, x_prev, u_prev, z, N) - held_plan_cost(m, lag, pN, in, x_prev, u_prev, zero, N);
+    EXPECT_GT(std::abs(direct - over_N), 1e-3 * std::max(1.0, std::abs(direct))) << "trial " << trial;
+  }
+}
+
+// N_p ≤ N (0, the default, or N itself) is the paper's problem bit for bit.
+TEST(Empc, PredictionHorizonAtTheMovesHorizonIsThePapersQp) {
+  const LpvTable t = reference::synthetic_table();
+  EmpcParameters p;
+  p.soot_limit_enabled = true;
+  p.soot_max_pct = 2.5;
+  p.predict_airpath_lag = true;
+  EmpcParameters pN = p, pLong = p;
+  pN.prediction_horizon = p.horizon;
+  pLong.prediction_horizon = 3 * p.horizon;
+  Empc a(p), b(pN), c(pLong);
+  EmpcInput in = operating_point();
+  in.p_im_kPa = in.p_im_trg_kPa - 15;
+  in.chi_egr_pct = in.chi_egr_trg_pct;
+  const QpProblem qa = a.build(t, in);
+  const QpProblem qb = b.build(t, in);
+  EXPECT_EQ(qa.H, qb.H);
+  EXPECT_EQ(qa.f, qb.f);
+  EXPECT_EQ(qa.A, qb.A);
+  EXPECT_EQ(qa.ub, qb.ub);
+  const QpProblem& qc = c.build(t, in);
+  EXPECT_EQ(qc.A, qa.A);  // the rows stay N's
+  EXPECT_EQ(qc.ub, qa.ub);
+  EXPECT_GT((qc.f - qa.f).cwiseAbs().maxCoeff(), 1e-6);
+  EXPECT_EQ(c.num_variables(), a.num_variables());
+  EXPECT_THROW(Empc([] { EmpcParameters q; q.prediction_horizon = -1; return q; }()), ParameterError);
+}
+
 }  // namespace
 }  // namespace dieselmpc::hierarchicalmpc

@@ -115,7 +115,7 @@ TEST(HierarchicalMpcFmu, DeclaresTheDesignInterface) {
                         "airpath_fallback", "airpath_fallback_count"})
     EXPECT_EQ(var(n).causality, "output") << n;
   for (const char* n : {"empc_enabled", "alpha", "beta", "gamma", "eta", "zeta", "R_p_im", "R_chi_egr", "R_w_inj",
-                        "soot_max", "soot_limit_enabled", "N_empc", "Ts_empc", "N_airpath", "Ts_airpath", "lpv_file",
+                        "soot_max", "soot_limit_enabled", "N_empc", "N_empc_cost", "Ts_empc", "N_airpath", "Ts_airpath", "lpv_file",
                         "targets_file"})
     EXPECT_EQ(var(n).causality, "parameter") << n;
   EXPECT_EQ(var("empc_status").type, ms::VarType::Integer);
@@ -161,9 +161,9 @@ TEST(HierarchicalMpcFmu, TuningFilesValidateAgainstTheSspSchemaAndSetTheirValues
     const char* file;
     std::string enabled, eta, soot_limit;
   };
-  for (const Expect& e : {Expect{"baseline.ssv", "false", "0.001", "false"}, {"empc_a.ssv", "true", "0.005", "false"},
-                          {"empc_b.ssv", "true", "0.05", "false"}, {"empc_c.ssv", "true", "0.005", "true"},
-                          {"empc_d.ssv", "true", "0.05", "true"}}) {
+  for (const Expect& e : {Expect{"baseline.ssv", "false", "0.001", "false"}, {"empc_a.ssv", "true", "0.0025", "false"},
+                          {"empc_b.ssv", "true", "0.025", "false"}, {"empc_c.ssv", "true", "0.0025", "true"},
+                          {"empc_d.ssv", "true", "0.025", "true"}}) {
     const auto values = ms::parse_ssv(kTunings / e.file);
     auto get = [&](const std::string& n) {
       for (const auto& v : values)
@@ -174,6 +174,8 @@ TEST(HierarchicalMpcFmu, TuningFilesValidateAgainstTheSspSchemaAndSetTheirValues
     EXPECT_EQ(get("empc_enabled"), e.enabled) << e.file;
     EXPECT_EQ(get("eta"), e.eta) << e.file;
     EXPECT_EQ(get("soot_limit_enabled"), e.soot_limit) << e.file;
+    // The one rule's prediction horizon (docs/hierarchicalmpc.md 9.11): the cost over 3 N_empc samples in every tuning.
+    EXPECT_EQ(std::stoi(get("N_empc_cost")), 3 * std::stoi(get("N_empc"))) << e.file;
     for (const auto& v : values) EXPECT_NO_THROW(var(v.name)) << e.file << ": " << v.name;  // every name exists
   }
 }

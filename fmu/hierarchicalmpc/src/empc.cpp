@@ -69,6 +69,8 @@ Eigen::Vector2d predicted_airpath_lag(const AirpathLpvModel& air, int airpath_st
 
 void EmpcParameters::validate() const {
   require(horizon >= 1 && horizon <= 200, "horizon must be in 1..200, got " + std::to_string(horizon));
+  require(prediction_horizon >= 0 && prediction_horizon <= 1000,
+          "prediction_horizon must be in 0..1000 (0: the horizon), got " + std::to_string(prediction_horizon));
   require(std::isfinite(sample_time_s) && sample_time_s > 0, "sample_time_s must be positive");
   require(std::isfinite(alpha) && alpha >= 0, "alpha must be finite and >= 0");
   require(std::isfinite(beta) && beta >= 0, "beta must be finite and >= 0");
@@ -95,16 +97,17 @@ void EmpcParameters::validate() const {
 
 Empc::Empc(EmpcParameters parameters) : p_(std::move(parameters)) {
   p_.validate();
-  const int N = p_.horizon;
+  const int N = p_.horizon, Np = p_.cost_horizon();
   qp_.resize(4 * N, 0, kRowGroups * N);
   solver_.resize(4 * N, 0, kRowGroups * N);
   warm_z_.setZero(4 * N);
   warm_lambda_.setZero(kRowGroups * N);
   warm_mu_.setZero(4 * N);
-  Qsum_.resize(N + 1);
-  QB_.resize(N);
+  Qsum_.resize(Np + 1);
+  QB_.resize(Np);
   G_.resize(static_cast<std::size_t>(N) * N);
-  lag_weight_.resize(N);
+  nox_effect_sum_.resize(Np + 1);
+  lag_weight_.resize(Np);
   x_free_.resize(N);
   X_pred_.setZero(N, 2);
   U_plan_.setZero(N, 3);
@@ -118,7 +121,7 @@ void Empc::reset() {
 }
 
 void Empc::condense(const EmissionsLpvModel& m, const AirpathLpvModel& air, const EmpcInput& in, int airpath_steps) {
-  const int N = p_.horizon;
+  const int N = p_.horizon, Np = p_.cost_horizon();
   const Eigen::Vector3d& su = m.sigma_u;
   const Eigen::Vector2d& sx = m.sigma_x;
   // The measured x_k in the model's state coordinates (log soot with a format-2 table; x_prev_ is kept in them).
@@ -127,8 +130,8 @@ void Empc::condense(const EmissionsLpvModel& m, const AirpathLpvModel& air, cons
   if (p_.free_response_from_model)  // the model's own increment, not the plant's (0 until a solve predicted one)
     dx0_ = have_model_next_ ? Eigen::Vector2d((x_model_next_ - x_prev_).cwiseQuotient(sx)) : Eigen::Vector2d::Zero();
   Qsum_[0].setIdentity();
-  for (int q = 1; q <= N; ++q) Qsum_[q] = Eigen::Matrix2d::Identity() + m.A * Qsum_[q - 1];
-  for (int q = 0; q < N; ++q) QB_[q] = sx.asDiagonal() * (Qsum_[q] * m.B);
+  for (int q = 1; q <= Np; ++q) Qsum_[q] = Eigen::Matrix2d::Identity() + m.A * Qsum_[q - 1];
+  for (int q = 0; q < Np; ++q) QB_[q] = sx.asDiagonal() * (Qsum_[q] * m.B);
   // The emissions model's inputs: the adjusted targets at once (paper), or the actual p_im, chi_egr that
   // approach them from the measurement with the airpath model's poles (predict_airpath_lag):
   // Δũ^act_i = e_i + Σ_{l≤i} W_{i−l} Δũ_l, e_i = a^i (1−a)(u_{k−1} − z_meas)/σ_u (the lag's own approach).
@@ -139,16 +142,19 @@ void Empc::condense(const EmissionsLpvModel& m, const AirpathLpvModel& air, cons
     z_meas << in.p_im_kPa, in.chi_egr_pct;
   }
   // The lag weights W_d once per sample (N pow calls per channel, not one per (j, l, i)), the same numbers.
-  for (int d = 0; d < N; ++d)
+  for (int d = 0; d < Np; ++d)
     for (int c = 0; c < 3; ++c)
       lag_weight_[d][c] = c == 2 ? (d == 0 ? 1.0 : 0.0) : (1 - lag[c]) * std::pow(lag[c], d);
   // G_{j,l} = Σ_{d<j−l} QB_{j−l−1−d} W_d depends on j − l only (Toeplitz): each distinct block once, summed in the
-  // order of the sum over i = l + d, then copied down its diagonal.
-  for (int k = 1; k <= N; ++k) {
+  // order of the sum over i = l + d, then copied down its diagonal. The blocks hold for j > N too (the lag keeps
+  // approaching the held plan), and nox_effect_sum_[k] = Σ_{k'≤k} [G_{l+k',l}]_NOx prices NOx up to N_p.
+  nox_effect_sum_[0].setZero();
+  for (int k = 1; k <= Np; ++k) {
     Eigen::Matrix<double, 2, 3> g = Eigen::Matrix<double, 2, 3>::Zero();
     for (int d = 0; d < k; ++d)
       for (int c = 0; c < 3; ++c) g.col(c) += QB_[k - 1 - d].col(c) * lag_weight_[d][c];
     for (int l = 0; l + k <= N; ++l) G_[static_cast<std::size_t>(l + k - 1) * N + l] = g;
+    nox_effect_sum_[k] = nox_effect_sum_[k - 1] + g.row(0);
   }
   for (int j = 1; j <= N; ++j) {
     Eigen::Vector2d x = xk + sx.cwiseProduct((Qsum_[j] - Eigen::Matrix2d::Identity()) * dx0_);
@@ -164,27 +170,26 @@ void Empc::condense(const EmissionsLpvModel& m, const AirpathLpvModel& air, cons
   qp_.H.setZero();
   qp_.f.setZero();
   qp_.A.setZero();
-  // Quadratic tracking of p_im and chi_egr over j = 0..N−1: u_j = u_{k−1} + σ_u Σ_{i≤j} Δũ_i.
+  // Quadratic tracking of p_im and chi_egr over j = 0..N_p−1: u_j = u_{k−1} + σ_u Σ_{i≤min(j,N−1)} Δũ_i (held after
+  // the last move).
   const double e_p = in.p_im_trg_kPa - u_prev_[0], e_c = in.chi_egr_trg_pct - u_prev_[1];
   for (int i = 0; i < N; ++i) {
     for (int l = 0; l < N; ++l) {
-      const double cnt = N - std::max(i, l);
+      const double cnt = Np - std::max(i, l);
       qp_.H(3 * i, 3 * l) += 2 * p_.alpha * su[0] * su[0] * cnt;
       qp_.H(3 * i + 1, 3 * l + 1) += 2 * p_.beta * su[1] * su[1] * cnt;
     }
-    qp_.f[3 * i] += -2 * p_.alpha * su[0] * e_p * (N - i);
-    qp_.f[3 * i + 1] += -2 * p_.beta * su[1] * e_c * (N - i);
+    qp_.f[3 * i] += -2 * p_.alpha * su[0] * e_p * (Np - i);
+    qp_.f[3 * i + 1] += -2 * p_.beta * su[1] * e_c * (Np - i);
     // γ (w_trg − w_j): linear, the argument is ≥ 0 by the fuel constraint.
-    qp_.f[3 * i + 2] += -p_.gamma * su[2] * (N - i);
+    qp_.f[3 * i + 2] += -p_.gamma * su[2] * (Np - i);
     for (int c = 0; c < 3; ++c) qp_.H(3 * i + c, 3 * i + c) += 2 * p_.R[c];
   }
-  // η NOx_j over j = 1..N: linear in Δũ; NOx_j = NOx_free_j + Σ_{l<j} [G_{j,l}]_NOx Δũ_l.
-  for (int l = 0; l < N; ++l) {
-    Eigen::RowVector3d acc = Eigen::RowVector3d::Zero();
-    for (int j = l + 1; j <= N; ++j) acc += G(j, l).row(0);
-    qp_.f.segment<3>(3 * l) += p_.eta * acc.transpose();
-  }
-  for (int j = 1; j <= N; ++j) qp_.f[3 * N + j - 1] = p_.zeta;
+  // η NOx_j over j = 1..N_p: linear in Δũ; NOx_j = NOx_free_j + Σ_{l<min(j,N)} [G_{j,l}]_NOx Δũ_l.
+  for (int l = 0; l < N; ++l) qp_.f.segment<3>(3 * l) += p_.eta * nox_effect_sum_[Np - l].transpose();
+  // ζ ε_j: the N soot rows stand for the N_p cost samples, so each slack is priced ζ N_p / N (the soot limit as stiff
+  // against the other terms, which sum over N_p, as in the paper's problem; bit for bit the paper's at N_p = N).
+  for (int j = 1; j <= N; ++j) qp_.f[3 * N + j - 1] = Np == N ? p_.zeta : p_.zeta * Np / N;
 
   // Constraint tightening against the model's error: soot_margin_rms × the LPV soot model's one-step RMS
   // residual at ρ_k (the identification's fit report, in the soot state's units), applied in the state.

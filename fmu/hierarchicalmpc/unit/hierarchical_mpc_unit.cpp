@@ -83,6 +83,9 @@ class HierarchicalMpcUnit final : public Unit {
         .description("the soot limit's fuel authority is released whenever the plan needs soot slack (false: only "
                      "while the measured soot is also above the tightened limit)");
     parameter(d, "N_empc", parameters_.empc.horizon).min(1).max(200).description("EMPC horizon (samples)");
+    parameter(d, "N_empc_cost", parameters_.empc.prediction_horizon).min(0).max(1000)
+        .description("EMPC prediction horizon of the cost (samples): the stage cost summed over it with the plan held "
+                     "after N_empc moves; 0 or <= N_empc: N_empc (the paper's)");
     parameter(d, "Ts_empc", parameters_.empc.sample_time_s).unit("s").min(1e-4)
         .description("EMPC sample time (must equal the LPV table's emissions sample time)");
     parameter(d, "N_airpath", parameters_.airpath.horizon).min(1).max(200).description("airpath MPC horizon (samples)");

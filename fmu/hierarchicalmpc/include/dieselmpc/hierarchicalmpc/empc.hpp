@@ -18,7 +18,14 @@ class ParameterError : public std::runtime_error {
 };
 
 struct EmpcParameters {
-  int horizon = 10;            // N
+  int horizon = 10;            // N: the plan's moves Δũ_0 … Δũ_{N−1} and the soot rows j = 1..N
+  // N_p ≥ N: the samples the stage cost is summed over, with the plan held after its last move (u_j = u_{N−1} for
+  // j ≥ N; prediction horizon N_p, control horizon N). 0 = N, the paper's problem. The QP keeps its size: the moves
+  // and the soot rows stay N's, each row's slack priced ζ N_p / N. Why (issue 12): a target move persists after the
+  // horizon, and over 1 s the LPV model's NOx answer is its first samples', whose sign differs from its settled gain
+  // at many points (docs/hierarchicalmpc.md 9.11).
+  int prediction_horizon = 0;
+  int cost_horizon() const { return prediction_horizon > horizon ? prediction_horizon : horizon; }
   double sample_time_s = 0.1;  // must equal the emissions LPV sample time
   // Stage cost, physical units (see the doc for the scaling rationale):
   double alpha = 2e-3;  // [1/kPa²]   α (p_im_trg − p_im_adj)²
@@ -175,13 +182,14 @@ class Empc {
   bool have_warm_ = false;
   Eigen::VectorXd warm_z_, warm_lambda_, warm_mu_;
   // Workspace of the condensation.
-  std::vector<Eigen::Matrix2d> Qsum_;            // Q_m = Σ_{q=0}^{m} Ãᵠ, m = 0..N
-  std::vector<Eigen::Matrix<double, 2, 3>> QB_;  // D_x Q_m B̃, m = 0..N−1
+  std::vector<Eigen::Matrix2d> Qsum_;            // Q_m = Σ_{q=0}^{m} Ãᵠ, m = 0..N_p
+  std::vector<Eigen::Matrix<double, 2, 3>> QB_;  // D_x Q_m B̃, m = 0..N_p−1
   // Effect of Δũ_l on x_j, G_[(j−1)·N + l] (j = 1..N, l < j): Σ_{i=l}^{j−1} QB_{j−1−i} W_{i−l}, W_d the lag
   // weights (diag((1−a_p)a_pᵈ, (1−a_χ)a_χᵈ, [d = 0])); without the lag G = QB_{j−1−l}. x_free_: the free
   // response of x_j (measured Δx₀ and the lag's own approach to the last targets).
   std::vector<Eigen::Matrix<double, 2, 3>> G_;
-  std::vector<Eigen::Vector3d> lag_weight_;  // W_d's diagonal, d = 0..N−1
+  std::vector<Eigen::RowVector3d> nox_effect_sum_;  // Σ_{k'≤k} [G_{l+k',l}]_NOx, k = 0..N_p: the NOx price of Δũ_l
+  std::vector<Eigen::Vector3d> lag_weight_;  // W_d's diagonal, d = 0..N_p−1
   std::vector<Eigen::Vector2d> x_free_;
   Eigen::MatrixXd X_pred_, U_plan_;
   Eigen::VectorXd eps_plan_, empty_;
