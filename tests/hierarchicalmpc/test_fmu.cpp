@@ -23,6 +23,7 @@
 #include "dieselmpc/lpv/lpv_file.hpp"
 #include "dieselmpc/hierarchicalmpc/airpath_parameters.hpp"
 #include "dieselmpc/hierarchicalmpc/airpath_tuning.hpp"
+#include "dieselmpc/hierarchicalmpc/empc.hpp"
 #include "dieselmpc/hierarchicalmpc/reference/plant_lpv.hpp"
 #include "dieselmpc/system/ssp.hpp"
 #include "dieselmpc/system/system.hpp"
@@ -178,6 +179,54 @@ TEST(HierarchicalMpcFmu, TuningFilesValidateAgainstTheSspSchemaAndSetTheirValues
     EXPECT_EQ(std::stoi(get("N_empc_cost")), 3 * std::stoi(get("N_empc"))) << e.file;
     for (const auto& v : values) EXPECT_NO_THROW(var(v.name)) << e.file << ": " << v.name;  // every name exists
   }
+}
+
+// The one rule's prediction horizon on the shipped table (docs/hierarchicalmpc.md 9.11): N_empc_cost is the smallest
+// multiple of N_empc at which the EMPC's NOx price of a held target move (the model's NOx response summed over the
+// cost's samples, with the airpath lag the EMPC predicts) has the sign of the same model's settled NOx gain at
+// ≥ 97.5 % of the table's points, for p_im, chi_egr and fuel alike. Written from the table's matrices, not the EMPC.
+TEST(HierarchicalMpcFmu, TuningsPredictionHorizonIsTheRulesOnTheShippedTable) {
+  const std::string path = std::string(DMPC_TEST_RESOURCES_DIR) + "/lpv/lpv_tables.txt";
+  if (!fs::exists(path)) GTEST_SKIP() << path << " not shipped";
+  const hm::LpvTable t = hm::read_lpv_table_file(path);
+  const auto values = ms::parse_ssv(kTunings / "empc_b.ssv");
+  int N = 0, Np = 0;
+  for (const auto& v : values) {
+    if (v.name == "N_empc") N = std::stoi(v.value);
+    if (v.name == "N_empc_cost") Np = std::stoi(v.value);
+  }
+  ASSERT_GT(N, 0);
+  const int steps = hm::airpath_steps_per_sample(t);
+  // Share of points (worst of the three inputs) whose summed response over n samples has the settled gain's sign.
+  auto agreement = [&](int n) {
+    double worst = 1;
+    for (int c = 0; c < 3; ++c) {
+      int agree = 0, count = 0;
+      for (int i = 0; i < t.num_speeds(); ++i)
+        for (int j = 0; j < t.num_fuels(); ++j) {
+          const hm::LpvPoint& pt = t.point(i, j);
+          const Eigen::Matrix2d& A = pt.emissions.A;
+          const double a = c < 2 ? hm::predicted_airpath_lag(pt.airpath, steps)[c] : 0.0;
+          const Eigen::Vector2d b = pt.emissions.B.col(c);
+          Eigen::Vector2d x = Eigen::Vector2d::Zero();
+          double actual = 0, sum = 0;
+          for (int k = 0; k < n; ++k) {
+            actual = a * actual + (1 - a);  // the actual input approaching a unit target step
+            x = A * x + b * actual;
+            sum += x[0];
+          }
+          const double settled = ((Eigen::Matrix2d::Identity() - A).inverse() * b)[0];
+          ++count;
+          agree += (sum > 0) == (settled > 0);
+        }
+      worst = std::min(worst, static_cast<double>(agree) / count);
+    }
+    return worst;
+  };
+  EXPECT_GE(agreement(Np), 0.975) << "N_empc_cost " << Np;
+  EXPECT_EQ(Np % N, 0);
+  for (int m = N; m < Np; m += N) EXPECT_LT(agreement(m), 0.975) << "a smaller multiple meets the rule: " << m;
+  std::cout << "sign agreement (worst input): N " << agreement(N) << ", N_empc_cost " << agreement(Np) << "\n";
 }
 
 TEST(HierarchicalMpcFmu, LifecycleStepTerminateResetAndInitializeAgain) {
