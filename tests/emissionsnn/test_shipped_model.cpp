@@ -63,6 +63,9 @@ constexpr double kSteadyAveraged = 300.0;
 // 2.30x and soot 1.42x; the transient bound was 2.4x, a stated shortfall against the 2x target.
 // Session 8 (coupled load steps, 3000 s program): steady state 1.39x / 0.81x, transient NOx 1.94x and soot 1.34x, so
 // the transient bound is issue 12's target, 2x, too (docs/emissionsnn.md).
+// Session 9 (`train --analyser-lag` on the program with five closed-loop segments): the transient readings are
+// compared with the network's predictions through the analysers' lag (tr::reading_predictions, as train's own
+// metrics); transient NOx 1.95x, soot 1.42x, steady state 1.82x / 1.01x, all within the 2x target.
 constexpr double kTransientMaxFactor = 2.0;
 constexpr double kSteadyMaxFactorOfRawNoise = 2.0;
 constexpr double kMinR2 = 0.9;
@@ -84,6 +87,7 @@ tr::PreparedData prepare(const nn::NetworkWeights& w) {
   cfg.transient_csv = kTransient;
   cfg.forced_inputs = input_names(w);
   cfg.opts.seed = std::stoull(w.provenance_value("seed"));
+  cfg.analyser_lag = tr::trained_with_analyser_lag(w);  // then the readings are predicted through the lag
   cfg.verbose = false;
   std::ostringstream log;
   return tr::prepare_data(cfg, log);
@@ -94,15 +98,12 @@ Split evaluate(nn::MlpInference& inf, const tr::PreparedData& d) {
   s.meas.resize(2);
   s.pred.resize(2);
   s.n_ts = d.n_test_transient;
-  std::vector<double> x(inf.input_count()), y(2);
-  for (Eigen::Index i = 0; i < d.Xte.cols(); ++i) {
-    for (std::size_t k = 0; k < x.size(); ++k) x[k] = d.Xte(static_cast<Eigen::Index>(k), i);
-    inf.predict(x, y);
+  const Eigen::MatrixXd p = tr::reading_predictions(d, inf);  // what each measured value is compared with
+  for (Eigen::Index i = 0; i < d.Xte.cols(); ++i)
     for (std::size_t o = 0; o < 2; ++o) {
       s.meas[o].push_back(d.Yte(static_cast<Eigen::Index>(o), i));
-      s.pred[o].push_back(y[o]);
+      s.pred[o].push_back(p(static_cast<Eigen::Index>(o), i));
     }
-  }
   return s;
 }
 
