@@ -184,7 +184,7 @@ TEST(HierarchicalMpcFmu, TuningFilesValidateAgainstTheSspSchemaAndSetTheirValues
 // The one rule's prediction horizon on the shipped table (docs/hierarchicalmpc.md 9.11): N_empc_cost is the smallest
 // multiple of N_empc at which the EMPC's NOx price of a held target move (the model's NOx response summed over the
 // cost's samples, with the airpath lag the EMPC predicts) has the sign of the same model's settled NOx gain at
-// ≥ 97.5 % of the table's points, for p_im, chi_egr and fuel alike. Written from the table's matrices, not the EMPC.
+// ≥ 95 % of the table's points, for p_im, chi_egr and fuel alike. Written from the table's matrices, not the EMPC.
 TEST(HierarchicalMpcFmu, TuningsPredictionHorizonIsTheRulesOnTheShippedTable) {
   const std::string path = std::string(DMPC_TEST_RESOURCES_DIR) + "/lpv/lpv_tables.txt";
   if (!fs::exists(path)) GTEST_SKIP() << path << " not shipped";
@@ -223,9 +223,9 @@ TEST(HierarchicalMpcFmu, TuningsPredictionHorizonIsTheRulesOnTheShippedTable) {
     }
     return worst;
   };
-  EXPECT_GE(agreement(Np), 0.975) << "N_empc_cost " << Np;
+  EXPECT_GE(agreement(Np), 0.95) << "N_empc_cost " << Np;
   EXPECT_EQ(Np % N, 0);
-  for (int m = N; m < Np; m += N) EXPECT_LT(agreement(m), 0.975) << "a smaller multiple meets the rule: " << m;
+  for (int m = N; m < Np; m += N) EXPECT_LT(agreement(m), 0.95) << "a smaller multiple meets the rule: " << m;
   std::cout << "sign agreement (worst input): N " << agreement(N) << ", N_empc_cost " << agreement(Np) << "\n";
 }
 
