@@ -209,4 +209,15 @@ TEST(AnalyserLag, TheLaggedLossRecoversTheEngineValueTheStaticLossCannot) {
   EXPECT_GT(mae_static, 4 * mae_lagged) << "lagged " << mae_lagged;
   // Its validation loss is the lagged prediction against the readings, so it falls as the fit improves.
   EXPECT_LT(hist.back().val_loss, 0.05 * hist.front().val_loss);
+
+  // The unlagged comparison's weight (--lag-static-weight) moves the result towards the static fit: with a weight
+  // far above the lag's gain the engine-out estimate is the smoothed reading again.
+  tr::LaggedTransient heavy = lt;
+  heavy.static_weight = 100.0;
+  tr::Mlp heavy_net = fresh();
+  (void)tr::train_lagged(heavy_net, heavy, none, none_y, none, none_y, opts);
+  const double mae_heavy = engine_mae(heavy_net);
+  EXPECT_GT(mae_heavy, 0.5 * mae_static) << "lagged " << mae_lagged << ", static " << mae_static;
+  heavy.static_weight = -1.0;
+  EXPECT_THROW((void)tr::train_lagged(heavy_net, heavy, none, none_y, none, none_y, opts), std::invalid_argument);
 }

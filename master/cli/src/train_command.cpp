@@ -36,6 +36,8 @@ data:
                           alignment from the transient file's '# sensor' and '# alignment' header lines), so the
                           network learns the engine-out value (docs/emissionsnn.md)
   --lag-block N           with --analyser-lag: consecutive transient rows per minibatch [64]
+  --lag-static-weight W   with --analyser-lag: add W x (prediction - reading)^2 of each transient training row,
+                          which damps the engine-out estimate's fast errors that the lag hides [0]
 network and optimiser:
   --hidden A,B,...        hidden layer sizes [1024,512,32]
   --output-activation X   linear | relu (the output layer; see docs/emissionsnn.md) [linear]
@@ -112,6 +114,10 @@ Command train_command(CLI::App& root) {
   value(*app, "--lag-block", [&cfg](const std::string& s) {
     cfg.lag_block_rows = parse_number<std::size_t>("--lag-block", s);
     if (cfg.lag_block_rows == 0) throw UsageError("--lag-block must be >= 1");
+  });
+  value(*app, "--lag-static-weight", [&cfg](const std::string& s) {
+    cfg.lag_static_weight = parse_number<double>("--lag-static-weight", s);
+    if (cfg.lag_static_weight < 0) throw UsageError("--lag-static-weight must be >= 0");
   });
   value(*app, "--split", [&cfg](const std::string& s) {
     const auto f = parse_list(s);

@@ -198,6 +198,9 @@ std::vector<EpochStats> train_lagged(Mlp& net, const LaggedTransient& ts, const 
       Xs.cols() != Ys.cols() || Xvs.cols() != Yvs.cols() || (Xs.cols() > 0 && Xs.rows() != ts.X.rows()))
     throw std::invalid_argument("train_lagged: data dimensions do not match the network or each other");
   if (ts.block_rows == 0) throw std::invalid_argument("train_lagged: block size must be positive");
+  if (!(ts.static_weight >= 0) || !std::isfinite(ts.static_weight))
+    throw std::invalid_argument("train_lagged: the unlagged comparison's weight must be finite and >= 0");
+  const float w_static = static_cast<float>(ts.static_weight);
   long max_past = 0, max_future = 0;
   for (const auto& f : ts.filters) {
     max_past = std::max(max_past, f.past());
@@ -283,6 +286,11 @@ std::vector<EpochStats> train_lagged(Mlp& net, const LaggedTransient& ts, const 
           for (std::size_t k = 0; k < f.taps.size(); ++k)
             dY(oi, std::clamp(static_cast<long>(i) + f.future - static_cast<long>(k), lo_seg, hi_seg) - c0) +=
                 scale * r * static_cast<float>(f.taps[k]);
+          if (w_static > 0) {
+            const float rs = pred(oi, static_cast<long>(i) - c0) - ts.Y(oi, static_cast<Eigen::Index>(i));
+            sq += static_cast<double>(w_static) * rs * rs;
+            dY(oi, static_cast<long>(i) - c0) += scale * w_static * rs;
+          }
         }
       for (Eigen::Index j = 0; j < ns; ++j)
         for (std::size_t o = 0; o < no; ++o) {

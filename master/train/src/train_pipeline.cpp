@@ -354,6 +354,7 @@ TrainResult run_training(const TrainConfig& cfg, std::ostream& log) {
     lt.segments = prepared.ts_segments;
     lt.filters = prepared.filters;
     lt.block_rows = cfg.lag_block_rows;
+    lt.static_weight = cfg.lag_static_weight;
     res.history = train_lagged(net, lt, apply_zscore(Xtr.rightCols(Xtr.cols() - ntr), zin),
                                apply_zscore(Ytr.rightCols(Ytr.cols() - ntr), zout), apply_zscore(Xva.rightCols(Xva.cols() - nva), zin),
                                apply_zscore(Yva.rightCols(Yva.cols() - nva), zout), cfg.opts, progress);
@@ -387,7 +388,9 @@ TrainResult run_training(const TrainConfig& cfg, std::ostream& log) {
                         " steplr " +
                         std::to_string(cfg.opts.lr_step) + " gamma " + text::general(cfg.opts.lr_gamma) + " batch " +
                         std::to_string(cfg.opts.batch) + " epochs " + std::to_string(cfg.opts.epochs) +
-                        (prepared.filters.empty() ? " loss mse" : " loss mse-through-analyser-lag block " + std::to_string(cfg.lag_block_rows)));
+                        (prepared.filters.empty() ? " loss mse"
+                                                  : " loss mse-through-analyser-lag block " + std::to_string(cfg.lag_block_rows) +
+                                                        (cfg.lag_static_weight > 0 ? " unlagged-weight " + text::general(cfg.lag_static_weight) : "")));
   if (!prepared.filters.empty()) prov("analyser_lag", describe_lag(cfg.outputs, prepared.lags, prepared.filters));
   if (!res.history.empty())
     prov("final_loss", "train " + text::general(res.history.back().train_loss, 6) + " val " + text::general(res.history.back().val_loss, 6));
@@ -525,7 +528,10 @@ TrainResult run_training(const TrainConfig& cfg, std::ostream& log) {
                             ? std::string("MSE of the network's output against each reading")
                             : "MSE of the transient readings against the network's predictions through the analysers' lag (`--analyser-lag`; " +
                                   describe_lag(cfg.outputs, prepared.lags, prepared.filters) + "; minibatches of " +
-                                  std::to_string(cfg.lag_block_rows) + " consecutive transient rows with the steady-state rows' share), "
+                                  std::to_string(cfg.lag_block_rows) + " consecutive transient rows with the steady-state rows' share" +
+                                  (cfg.lag_static_weight > 0 ? "; plus " + text::general(cfg.lag_static_weight) +
+                                                                   " x the unlagged comparison of each transient training row"
+                                                             : std::string()) + "), "
                                   "of the steady-state means against its output")
        << "\n\n";
     md << "## Normalised zero-lag cross-covariance (paper Table 1)\n\n" << xcov_md << "\n";

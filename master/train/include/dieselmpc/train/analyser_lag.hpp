@@ -70,6 +70,11 @@ struct LaggedTransient {
   Segments segments;
   std::vector<LagFilter> filters;            // per output
   std::size_t block_rows = 64;               // consecutive rows per minibatch
+  // Weight of the unlagged comparison (prediction against the same row's reading) added for each transient
+  // training row: 0 = the lagged loss alone. The lag passes little of a fast component (the CLD ~9 % at 5 Hz),
+  // so the lagged loss leaves fast errors of the engine-out estimate nearly free; this term damps them at the
+  // cost of a bias towards the smoothed reading where the lag's gain is below ~sqrt(weight).
+  double static_weight = 0.0;
 };
 
 // train() with the transient rows' loss taken through the lag: each minibatch is one block of consecutive
@@ -79,6 +84,8 @@ struct LaggedTransient {
 // and (prediction - mean)^2 for the static rows; its gradient with respect to the prediction of row j is
 // the anticausal filter of the residuals, sum_k taps[k] r_{j - future + k}. Validation: the same loss on the
 // validation rows of both sets. Blocks and static rows are shuffled every epoch (RngStream::Shuffle).
+// With ts.static_weight w > 0 each transient training row adds w (prediction - reading)^2 (the validation loss
+// stays the lagged comparison alone).
 std::vector<EpochStats> train_lagged(Mlp& net, const LaggedTransient& ts, const Eigen::MatrixXf& X_static,
                                      const Eigen::MatrixXf& Y_static, const Eigen::MatrixXf& Xval_static,
                                      const Eigen::MatrixXf& Yval_static, const TrainOptions& opts,

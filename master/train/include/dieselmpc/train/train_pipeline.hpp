@@ -58,6 +58,7 @@ struct TrainConfig {
   // consecutive transient rows.
   bool analyser_lag = false;
   std::size_t lag_block_rows = 64;
+  double lag_static_weight = 0.0;  // `--lag-static-weight`: LaggedTransient::static_weight
   std::string command_line;                // recorded as provenance
   bool verbose = true;                     // per-epoch progress on the log stream
 };
