@@ -140,7 +140,7 @@ TEST(Retarget, CoarseKeepNnOnDieselAirpathReproducesTheShippedCalibrationAndRuns
   // smoke limiter is off here, as the library has none: on, it cuts the fuel where COBYLA explores low lambda and
   // steers it elsewhere (500-875 rpm, 167 mg: VGT 79 against 20 %).
   const auto bl1 = calibrate::BaselineCalibration::load(dir / "calibration" / calibrate::kBaselineFile);
-  ASSERT_EQ(bl1.points().size(), 30u);  // 5 speeds and the idle speed x 4 fuels and a light load
+  ASSERT_EQ(bl1.points().size(), 36u);  // 5 speeds and the idle speed x 4 fuels and two light loads
   auto list = [](const std::vector<double>& v) {
     std::string out;
     char b[40];

@@ -29,7 +29,7 @@ options:
   --plant-param NAME=VALUE  a parameter of the plant FMU in every step (repeatable)
   --fmu-dir DIR           the project's FMUs (EmissionsNN, HierarchicalMPC, EmissionsPhysics) [<build>/fmus]
   --coarse                a shortened run: 11 full-load speeds, a 5 x 4 calibration grid plus the cycles' idle
-                          speed and a light-load fuel (30 identification points, 30 s records), a 60-point dyno
+                          speed and two light-load fuels (36 identification points, 30 s records), a 60-point dyno
                           and a 300 s transient
   --epochs N              NN training epochs [train's default: 600, Adam under the paper's StepLR]
   --lambda-min X, --p-em-max KPA, --n-t-max RPM

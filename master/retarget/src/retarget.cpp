@@ -186,7 +186,7 @@ int run(const RetargetOptions& o) {
       if (!std::isnan(o.p_em_max_kPa)) c.full_load.p_em_max_kPa = o.p_em_max_kPa;
       if (!std::isnan(o.n_t_max_rpm)) c.full_load.n_t_max_rpm = o.n_t_max_rpm;
       if (o.coarse) {
-        // 11 curve speeds, a 5 x 4 grid, over the plant's declared ranges (calibrate::adapt_to_plant's rules).
+        // 11 curve speeds, a 5 x 4 grid (plus idle and two light-load fuels, below), over the plant's declared ranges (calibrate::adapt_to_plant's rules).
         calibrate::FmiPlant probe(plant_fmu, [&] { calibrate::FmiPlantOptions po; po.parameters = o.plant_parameters; return po; }());
         const double n0 = probe.speed_range().min, n1 = probe.speed_range().max, w0 = probe.fuel_range().min, w1 = probe.fuel_range().max;
         c.curve_speeds_rpm.clear(), c.baseline.speeds_rpm.clear();
@@ -201,8 +201,10 @@ int run(const RetargetOptions& o) {
           std::sort(c.baseline.speeds_rpm.begin(), c.baseline.speeds_rpm.end());
         }
         // w1 / 30 (5 mg of the vendor plant's 150): the light load of idle (3.7 mg there) and of the cycles'
-        // motoring-near phases, between the smallest fuel and a third of the range.
-        c.baseline.fuels_mg = {w0, w1 / 30.0, w1 / 3.0, 2.0 * w1 / 3.0, w1};
+        // motoring-near phases, between the smallest fuel and a third of the range. w1 / 10 (15 mg): the urban
+        // part's light load (the WHTC's first 300 s run at 5-30 mg), where models interpolated across 5-50 mg made
+        // EMPC-B raise NOx on the vendor plant with session 9's network (docs/vendor_plant.md).
+        c.baseline.fuels_mg = {w0, w1 / 30.0, w1 / 10.0, w1 / 3.0, 2.0 * w1 / 3.0, w1};
         if (!(w1 / 30.0 > w0)) c.baseline.fuels_mg.erase(c.baseline.fuels_mg.begin() + 1);
         c.given.curve_speeds = c.given.grid_speeds = c.given.grid_fuels = true;
       }

@@ -34,7 +34,7 @@ struct RetargetOptions {
   double p_em_max_kPa = std::numeric_limits<double>::quiet_NaN();
   double n_t_max_rpm = std::numeric_limits<double>::quiet_NaN();
   // A shortened run (tests, a first look): a 5-speed x 4-fuel calibration grid plus the cycles' idle speed and a
-  // light-load fuel (6 x 5, so 30 identification points), 11 full-load speeds, short identification records and holds, a 60-point dyno and a 300 s transient.
+  // two light-load fuels (6 x 6, so 36 identification points), 11 full-load speeds, short identification records and holds, a 60-point dyno and a 300 s transient.
   bool coarse = false;
   std::size_t epochs = 0;               // NN training epochs; 0: the train command's default (TrainCommandOptions)
   unsigned threads = 2;
