@@ -423,6 +423,9 @@ TEST(IdentifyFmu, TipInHoldsMoveTheAirpathToTheDeficit) {
   by.tipin_vgt_pct = 5;
   EXPECT_EQ(hold_inputs(op, by, 6)[0], std::max(ex.egr_min, base[0] - 4));
   EXPECT_EQ(hold_inputs(op, by, 7)[1], std::min(ex.vgt_max, base[1] + 5));
+  EXPECT_THROW(validate(by), std::invalid_argument);  // moves of holds that --tipin-holds does not add
+  by.tipin_holds = true;
+  EXPECT_NO_THROW(validate(by));
   by.tipin_vgt_pct = 0;
   EXPECT_THROW(validate(by), std::invalid_argument);
 

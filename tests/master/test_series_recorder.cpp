@@ -141,8 +141,8 @@ TEST(MasterObservers, SeriesReusesTheTextOfARepeatedValueOnlyWhenItIsBitIdentica
   }
 }
 
-// A long run at a small step reserves at most kMaxReservedRows per column up front (it once reserved every row
-// of the run, here 10 million per column, before the first step), and still records every row it steps.
+// A long run at a small step reserves at most kMaxReservedValues in all up front (it once reserved every row of
+// the run, here 10 million per column, before the first step), and still records every row it steps.
 TEST(MasterObservers, SeriesReservesAtMostItsCapOfRowsUpFront) {
   System sys = load_ssd(fixture("gain_integrator.ssd"));
   ExecutionOptions o;
@@ -154,8 +154,10 @@ TEST(MasterObservers, SeriesReservesAtMostItsCapOfRowsUpFront) {
   exe.initialize();
   for (int i = 0; i < 5; ++i) ASSERT_TRUE(exe.step());
   EXPECT_EQ(series->rows(), 6u);
-  for (const auto& column : series->table().data) {
-    EXPECT_LE(column.capacity(), SeriesRecorder::kMaxReservedRows);
-    EXPECT_GE(column.capacity(), SeriesRecorder::kMaxReservedRows);  // the cap itself: 1e7 rows would exceed it
+  const auto& data = series->table().data;
+  ASSERT_EQ(data.size(), 4u);  // time and the three columns
+  for (const auto& column : data) {  // the cap itself: 1e7 rows would exceed it
+    EXPECT_LE(column.capacity(), SeriesRecorder::kMaxReservedValues / 4);
+    EXPECT_GE(column.capacity(), SeriesRecorder::kMaxReservedValues / 4);
   }
 }

@@ -32,6 +32,9 @@ void validate(const ExcitationConfig& ex) {
   ratio(ex.record_s, ex.ts_emissions_s, "the record length / EMPC sample time");
   if (!(ex.tipin_egr_pct > 0) || !(ex.tipin_vgt_pct > 0))
     throw std::invalid_argument("excitation: the tip-in holds' moves (--tipin-egr, --tipin-vgt) must be > 0");
+  if (!ex.tipin_holds && (std::isfinite(ex.tipin_egr_pct) || std::isfinite(ex.tipin_vgt_pct)))
+    throw std::invalid_argument("excitation: --tipin-egr / --tipin-vgt set how far the tip-in holds move, which only "
+                                "--tipin-holds adds");
   if (!(ex.hold_s >= 0)) throw std::invalid_argument("excitation: the hold time must be >= 0");
   if (ex.hold_s > 0 && ex.hold_s < 2) throw std::invalid_argument("excitation: holds need >= 2 s (the settling check spans 1 s)");
   if (ex.hold_s > 0) ratio(ex.hold_s, ex.ts_airpath_s, "the hold time / airpath sample time");

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <bit>
 #include <charconv>
+#include <cmath>
 
 namespace dieselmpc::master {
 
@@ -27,11 +28,12 @@ void SeriesRecorder::started(const Execution& exe) {
   table_.data.assign(table_.names.size(), {});
   last_.assign(table_.names.size(), LastValue{});
   // Room for the rows of the whole run (start, every kept step, the stop time), not a doubling copy per column;
-  // at most kMaxReservedRows, so a long run at a small step does not reserve gigabytes before its first step
-  // (beyond that the columns grow as they fill).
+  // at most kMaxReservedValues in all, so a long run at a small step does not reserve gigabytes before its first
+  // step (beyond that the columns grow as they fill); nothing for an endless run.
   const double steps = exe.step_size() > 0 ? (exe.stop_time() - exe.start_time()) / exe.step_size() : 0.0;
-  if (steps > 0) {
-    const double rows = std::min(steps / static_cast<double>(every_) + 3.0, static_cast<double>(kMaxReservedRows));
+  if (std::isfinite(steps) && steps > 0) {
+    const double cap = static_cast<double>(kMaxReservedValues / table_.data.size());
+    const double rows = std::min(steps / static_cast<double>(every_) + 3.0, cap);
     for (auto& column : table_.data) column.reserve(static_cast<std::size_t>(rows));
   }
   if (!csv_file_.empty()) {

@@ -204,8 +204,10 @@ int run(const RetargetOptions& o) {
         // motoring-near phases, between the smallest fuel and a third of the range. w1 / 10 (15 mg): the urban
         // part's light load (the WHTC's first 300 s run at 5-30 mg), where models interpolated across 5-50 mg made
         // EMPC-B raise NOx on the vendor plant with session 9's network (docs/vendor_plant.md).
-        c.baseline.fuels_mg = {w0, w1 / 30.0, w1 / 10.0, w1 / 3.0, 2.0 * w1 / 3.0, w1};
-        if (!(w1 / 30.0 > w0)) c.baseline.fuels_mg.erase(c.baseline.fuels_mg.begin() + 1);
+        // The light loads above the smallest fuel only (a plant whose range starts above w1 / 10 keeps fewer).
+        c.baseline.fuels_mg = {w0};
+        for (const double w : {w1 / 30.0, w1 / 10.0, w1 / 3.0, 2.0 * w1 / 3.0, w1})
+          if (w > c.baseline.fuels_mg.back()) c.baseline.fuels_mg.push_back(w);
         c.given.curve_speeds = c.given.grid_speeds = c.given.grid_fuels = true;
       }
       check(calibrate::run(c), "calibrate");

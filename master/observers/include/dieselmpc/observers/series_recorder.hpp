@@ -19,8 +19,9 @@ namespace dieselmpc::master {
 
 class SeriesRecorder : public Observer {
 public:
-  // The rows reserved up front at most (16 MiB per column; a WHTC at 10 ms is 180 001 rows).
-  static constexpr std::size_t kMaxReservedRows = std::size_t{1} << 21;
+  // The values (rows x columns) reserved up front at most, 128 MiB: a WHTC at 10 ms is 180 001 rows, so up to 93
+  // columns of it are reserved whole.
+  static constexpr std::size_t kMaxReservedValues = std::size_t{1} << 24;
   // columns: signal names as in Execution::signals() (record_series() also registers non-outputs).
   // every: keep one row in n (the last communication point is always kept).
   explicit SeriesRecorder(std::vector<std::string> columns, std::uint64_t every = 1);
