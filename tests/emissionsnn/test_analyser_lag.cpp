@@ -3,7 +3,8 @@
 // (dyno::AnalyserDynamics, integrated exactly at any sample time: a second implementation), the header parsing
 // against the shipped dataset, and the trainer on a synthetic cell where the engine value is a known function
 // of the inputs and only its lagged reading is seen: the lagged loss recovers the engine value, the static one
-// cannot.
+// cannot; and the trainer's gradient against central differences of its own loss (and that loss against apply_lag)
+// at the segments' starts and ends.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -220,4 +221,142 @@ TEST(AnalyserLag, TheLaggedLossRecoversTheEngineValueTheStaticLossCannot) {
   EXPECT_GT(mae_heavy, 0.5 * mae_static) << "lagged " << mae_lagged << ", static " << mae_static;
   heavy.static_weight = -1.0;
   EXPECT_THROW((void)tr::train_lagged(heavy_net, heavy, none, none_y, none, none_y, opts), std::invalid_argument);
+}
+
+namespace {
+
+// The trainer does not expose the lagged loss and its gradient on their own, so they are read through its
+// smallest seam: one epoch of train_lagged with a single block carrying training rows (one optimisation step),
+// plain SGD (no momentum) and a learning rate of 1, so the step moves every parameter by exactly minus the
+// gradient the trainer computed; the epoch's train_loss is the loss at the parameters before the step.
+// The hidden layer is linear so the loss is a polynomial of the parameters and central differences are
+// accurate to O(eps^2) (ReLU's backward() is checked in test_mlp_trainer.cpp).
+struct LaggedStep {
+  double loss;
+  std::vector<float> gradient;  // layer by layer, W (column-major) then b
+};
+
+std::vector<float*> parameters(tr::Mlp& net) {
+  std::vector<float*> p;
+  for (std::size_t l = 0; l < net.layers(); ++l) {
+    for (Eigen::Index k = 0; k < net.W[l].size(); ++k) p.push_back(net.W[l].data() + k);
+    for (Eigen::Index k = 0; k < net.b[l].size(); ++k) p.push_back(net.b[l].data() + k);
+  }
+  return p;
+}
+
+LaggedStep lagged_step(const tr::Mlp& net, const tr::LaggedTransient& lt, const Eigen::MatrixXf& Xs, const Eigen::MatrixXf& Ys) {
+  tr::TrainOptions opts;
+  opts.optimizer = tr::Optimizer::Sgd;
+  opts.momentum = 0.0f;
+  opts.lr = 1.0f;
+  opts.lr_step = 0;
+  opts.epochs = 1;
+  const Eigen::MatrixXf none_x(Xs.rows(), 0), none_y(Ys.rows(), 0);
+  tr::Mlp before = net, after = net;
+  const auto hist = tr::train_lagged(after, lt, Xs, Ys, none_x, none_y, opts);
+  LaggedStep s{hist.at(0).train_loss, {}};
+  const std::vector<float*> p0 = parameters(before), p1 = parameters(after);
+  for (std::size_t k = 0; k < p0.size(); ++k) s.gradient.push_back(*p0[k] - *p1[k]);
+  return s;
+}
+
+// The loss by a second route: apply_lag (the documented hold of a segment's first / last value) on the whole
+// sequence's predictions in double, the unlagged term and the static rows, averaged over the step's elements.
+double reference_loss(const tr::Mlp& net, const tr::LaggedTransient& lt, const Eigen::MatrixXf& Xs, const Eigen::MatrixXf& Ys) {
+  const Eigen::MatrixXd pred = tr::predict(net, lt.X).cast<double>();
+  const Eigen::MatrixXd lagged = tr::apply_lag(pred, lt.filters, lt.segments);
+  double sq = 0;
+  for (std::size_t i : lt.train_rows)
+    for (Eigen::Index o = 0; o < pred.rows(); ++o) {
+      const Eigen::Index c = static_cast<Eigen::Index>(i);
+      sq += std::pow(lagged(o, c) - lt.Y(o, c), 2) + lt.static_weight * std::pow(pred(o, c) - lt.Y(o, c), 2);
+    }
+  sq += (tr::predict(net, Xs).cast<double>() - Ys.cast<double>()).squaredNorm();
+  return sq / (static_cast<double>(lt.train_rows.size() + static_cast<std::size_t>(Xs.cols())) * static_cast<double>(pred.rows()));
+}
+
+// Central differences of the trainer's loss against the gradient its step applied, for every parameter.
+void expect_gradient_matches_loss(const tr::LaggedTransient& lt, const Eigen::MatrixXf& Xs, const Eigen::MatrixXf& Ys) {
+  tr::Mlp net = tr::Mlp::zeros({3, 5, 2}, tr::Activation::Linear, tr::Activation::Linear);
+  tr::Rng r(4, tr::RngStream::Init);
+  tr::init_like_pytorch(net, r);
+  const LaggedStep at = lagged_step(net, lt, Xs, Ys);
+  EXPECT_NEAR(at.loss, reference_loss(net, lt, Xs, Ys), 1e-5 * at.loss);
+  const std::size_t np = at.gradient.size();
+  ASSERT_EQ(np, 3u * 5 + 5 + 5 * 2 + 2);
+  double largest = 0;
+  for (float g : at.gradient) largest = std::max(largest, static_cast<double>(std::abs(g)));
+  ASSERT_GT(largest, 1e-2);  // a loss far from its minimum: the comparison is not between two zeros
+  const float eps = 1e-2f;
+  double worst = 0;
+  std::size_t worst_k = 0;
+  std::vector<double> fd(np);
+  for (std::size_t k = 0; k < np; ++k) {
+    tr::Mlp plus = net, minus = net;
+    *parameters(plus)[k] += eps;
+    *parameters(minus)[k] -= eps;
+    const double step = static_cast<double>(*parameters(plus)[k]) - static_cast<double>(*parameters(minus)[k]);
+    fd[k] = (lagged_step(plus, lt, Xs, Ys).loss - lagged_step(minus, lt, Xs, Ys).loss) / step;
+    const double err = std::abs(fd[k] - static_cast<double>(at.gradient[k]));
+    if (err > worst) {
+      worst = err;
+      worst_k = k;
+    }
+  }
+  // Float forward pass, loss summed in double: the differences' rounding is ~1e-7 L / eps, their truncation
+  // ~eps^2 L''' ; both far below 1e-3 of the largest component.
+  EXPECT_LT(worst, 1e-3 * largest) << "parameter " << worst_k << ": analytic " << at.gradient[worst_k] << ", central difference "
+                                   << fd[worst_k] << " (largest component " << largest << ")";
+}
+
+// Two short segments (rows 0-19 and 20-33) of three inputs, two outputs: the CLD's filter (3 samples ahead,
+// ~14 taps at the coarser tail) and the opacimeter's (half a sample ahead, interpolated), so a block's context
+// is clamped at its segment's start and end; blocks of 6 rows, a non-zero unlagged weight, three static rows.
+tr::LaggedTransient two_segments() {
+  const std::size_t n = 34, first_segment_rows = 20;
+  std::mt19937 rng(11);
+  std::normal_distribution<float> z(0.0f, 1.0f);
+  tr::LaggedTransient lt;
+  lt.X.resize(3, static_cast<Eigen::Index>(n));
+  lt.Y.resize(2, static_cast<Eigen::Index>(n));
+  for (Eigen::Index i = 0; i < lt.X.size(); ++i) lt.X.data()[i] = z(rng);
+  for (Eigen::Index i = 0; i < lt.Y.size(); ++i) lt.Y.data()[i] = z(rng);
+  for (std::size_t i = 0; i < n; ++i) {
+    lt.segments.first.push_back(i < first_segment_rows ? 0 : first_segment_rows);
+    lt.segments.last.push_back(i < first_segment_rows ? first_segment_rows - 1 : n - 1);
+  }
+  lt.filters = {tr::lag_filter({0.2, 0.35, 0.5}, 0.1, 1e-2), tr::lag_filter({0.15, 0.10, 0.2}, 0.1, 1e-2)};
+  lt.block_rows = 6;
+  lt.static_weight = 0.7;
+  return lt;
+}
+
+}  // namespace
+
+TEST(AnalyserLag, TheLaggedGradientMatchesCentralDifferencesAtSegmentBoundaries) {
+  tr::LaggedTransient lt = two_segments();
+  ASSERT_EQ(lt.filters[0].future, 3);
+  ASSERT_EQ(lt.filters[1].future, 1);
+  ASSERT_GT(lt.filters[0].past(), 12);  // reaches past the start of segment 1 from the block below
+  std::mt19937 rng(5);
+  std::normal_distribution<float> z(0.0f, 1.0f);
+  Eigen::MatrixXf Xs(3, 3), Ys(2, 3);
+  for (Eigen::Index i = 0; i < Xs.size(); ++i) Xs.data()[i] = z(rng);
+  for (Eigen::Index i = 0; i < Ys.size(); ++i) Ys.data()[i] = z(rng);
+  {
+    SCOPED_TRACE("block 12-17 of segment 0-19: row 17's CLD reading reaches rows 18-20, held at row 19");
+    lt.train_rows = {12, 14, 15, 17};
+    expect_gradient_matches_loss(lt, Xs, Ys);
+  }
+  {
+    SCOPED_TRACE("block 20-25 at the start of segment 20-33: every reading's past is held at row 20");
+    lt.train_rows = {20, 21, 23, 25};
+    expect_gradient_matches_loss(lt, Xs, Ys);
+  }
+  {
+    SCOPED_TRACE("the last block 32-33 of the sequence, clamped at both ends, no static rows");
+    lt.train_rows = {32, 33};
+    expect_gradient_matches_loss(lt, Xs.leftCols(0), Ys.leftCols(0));
+  }
 }
