@@ -902,48 +902,98 @@ double held_plan_cost(const EmissionsLpvModel& m, const Eigen::Vector2d& lag, co
   return cost;
 }
 
-TEST(Empc, PredictionHorizonSumsThePapersStageCostOverTheHeldPlan) {
-  const LpvTable t = reference::synthetic_table();
-  EmpcParameters p = unconstrained_parameters();
-  p.predict_airpath_lag = true;
-  p.prediction_horizon = 30;
+// The QP built at a third sample from a known memory (u_{k−1} = the EMPC's first output, x_{k−1} = the first
+// measurement), with the emissions moved and, with the lag predicted, the turbo behind its target.
+struct BuiltQp {
+  QpProblem qp;
+  EmpcInput in;
+  Eigen::Vector2d x_prev;
+  Eigen::Vector3d u_prev;
+};
+BuiltQp build_from_a_known_memory(const LpvTable& t, const EmpcParameters& p) {
   Empc empc(p);
   EmpcInput in = operating_point();
   in.p_im_kPa = in.p_im_trg_kPa;
   in.chi_egr_pct = in.chi_egr_trg_pct;
-  ASSERT_FALSE(empc.step(t, in).fallback);  // initialises the memory: u_{k−1} = look-up targets, x_{k−1} = measured
-  const Eigen::Vector2d x_prev(in.NOx_ppm, in.soot_pct);
+  EXPECT_FALSE(empc.step(t, in).fallback);  // initialises the memory: u_{k−1} = look-up targets, x_{k−1} = measured
+  BuiltQp b;
+  b.x_prev = Eigen::Vector2d(in.NOx_ppm, in.soot_pct);
   const EmpcOutput first = empc.step(t, in);
-  ASSERT_FALSE(first.fallback);
-  const Eigen::Vector3d u_prev(first.p_im_adj_kPa, first.chi_egr_adj_pct, first.w_inj_adj_mg);
+  EXPECT_FALSE(first.fallback);
+  b.u_prev = Eigen::Vector3d(first.p_im_adj_kPa, first.chi_egr_adj_pct, first.w_inj_adj_mg);
   in.NOx_ppm = 1010;
   in.soot_pct = 2.7;
-  in.p_im_kPa = u_prev[0] - 20;  // the turbo behind its target: the lag has its own approach to predict
-  in.chi_egr_pct = u_prev[1] + 1.5;
-  const QpProblem& qp = empc.build(t, in);
-  const EmissionsLpvModel m = t.emissions_at(in.N_e_rpm, in.w_inj_trg_mg);
-  const Eigen::Vector2d lag = predicted_airpath_lag(t.airpath_at(in.N_e_rpm, in.w_inj_trg_mg), airpath_steps_per_sample(t));
-  ASSERT_GT(lag.minCoeff(), 0.0);
-  const int N = p.horizon;
+  in.p_im_kPa = b.u_prev[0] - 20;  // the turbo behind its target: the lag has its own approach to predict
+  in.chi_egr_pct = b.u_prev[1] + 1.5;
+  b.qp = empc.build(t, in);
+  b.in = in;
+  return b;
+}
+
+// The QP's objective at random plans (differences, so the constant drops out) against a cost written out independently.
+void expect_objective_is(const BuiltQp& b, int N, const std::function<double(const Eigen::VectorXd&)>& written_out,
+                         const std::string& what) {
   const Eigen::VectorXd zero = Eigen::VectorXd::Zero(4 * N);
-  const double c0 = held_plan_cost(m, lag, p, in, x_prev, u_prev, zero, 30), q0 = qp.objective(zero);
+  const double c0 = written_out(zero), q0 = b.qp.objective(zero);
   std::srand(12);
   for (int trial = 0; trial < 5; ++trial) {
     Eigen::VectorXd z = Eigen::VectorXd::Random(4 * N);
     z.tail(N) = z.tail(N).cwiseAbs();
-    const double direct = held_plan_cost(m, lag, p, in, x_prev, u_prev, z, 30) - c0;
-    EXPECT_NEAR(qp.objective(z) - q0, direct, 1e-8 * std::max(1.0, std::abs(direct))) << "trial " << trial;
-    // The held tail is in the cost: the same plan priced over N alone differs.
-    EmpcParameters pN = p;
-    pN.prediction_horizon = 0;
-    const double over_N = held_plan_cost(m, lag, pN, in, x_prev, u_prev, z, N) - held_plan_cost(m, lag, pN, in, x_prev, u_prev, zero, N);
-    EXPECT_GT(std::abs(direct - over_N), 1e-3 * std::max(1.0, std::abs(direct))) << "trial " << trial;
+    const double direct = written_out(z) - c0;
+    EXPECT_NEAR(b.qp.objective(z) - q0, direct, 1e-8 * std::max(1.0, std::abs(direct))) << what << ", trial " << trial;
   }
 }
 
-// N_p ≤ N (0, the default, or N itself) is the paper's problem bit for bit.
+TEST(Empc, PredictionHorizonSumsThePapersStageCostOverTheHeldPlan) {
+  const LpvTable t = reference::synthetic_table();
+  EmpcParameters p = unconstrained_parameters();
+  p.predict_airpath_lag = true;
+  const int N = p.horizon;
+  const EmissionsLpvModel m = t.emissions_at(operating_point().N_e_rpm, operating_point().w_inj_trg_mg);
+  const Eigen::Vector2d lag = predicted_airpath_lag(t.airpath_at(operating_point().N_e_rpm, operating_point().w_inj_trg_mg),
+                                                    airpath_steps_per_sample(t));
+  ASSERT_GT(lag.minCoeff(), 0.0);
+  // 0 (the default) and N are the paper's horizon; 30 > N holds the plan for 30 − N samples.
+  for (const int horizon_setting : {0, N, 30}) {
+    p.prediction_horizon = horizon_setting;
+    const int Np = std::max(horizon_setting, N);
+    const BuiltQp b = build_from_a_known_memory(t, p);
+    expect_objective_is(
+        b, N, [&](const Eigen::VectorXd& z) { return held_plan_cost(m, lag, p, b.in, b.x_prev, b.u_prev, z, Np); },
+        "prediction_horizon " + std::to_string(horizon_setting));
+    if (Np == N) continue;
+    // The held tail is in the cost: the same plans priced over N alone differ.
+    EmpcParameters pN = p;
+    pN.prediction_horizon = 0;
+    std::srand(12);
+    const Eigen::VectorXd zero = Eigen::VectorXd::Zero(4 * N);
+    for (int trial = 0; trial < 5; ++trial) {
+      Eigen::VectorXd z = Eigen::VectorXd::Random(4 * N);
+      z.tail(N) = z.tail(N).cwiseAbs();
+      const double over_Np = held_plan_cost(m, lag, p, b.in, b.x_prev, b.u_prev, z, Np) -
+                             held_plan_cost(m, lag, p, b.in, b.x_prev, b.u_prev, zero, Np);
+      const double over_N = held_plan_cost(m, lag, pN, b.in, b.x_prev, b.u_prev, z, N) -
+                            held_plan_cost(m, lag, pN, b.in, b.x_prev, b.u_prev, zero, N);
+      EXPECT_GT(std::abs(over_Np - over_N), 1e-3 * std::max(1.0, std::abs(over_Np))) << "trial " << trial;
+    }
+  }
+}
+
+// N_p ≤ N (0, the default, or N itself) is the paper's problem: without the lag option, the QP's objective is the
+// paper's stage cost over N samples from its extended-state model (simulate_paper, the pre-N_p problem), and the two
+// settings build the same QP bit for bit; a longer N_p changes the cost only, not the rows.
 TEST(Empc, PredictionHorizonAtTheMovesHorizonIsThePapersQp) {
   const LpvTable t = reference::synthetic_table();
+  const int N = EmpcParameters{}.horizon;
+  for (const int horizon_setting : {0, N}) {
+    EmpcParameters paper = unconstrained_parameters();
+    paper.prediction_horizon = horizon_setting;
+    const BuiltQp b = build_from_a_known_memory(t, paper);
+    const EmissionsLpvModel m = t.emissions_at(b.in.N_e_rpm, b.in.w_inj_trg_mg);
+    expect_objective_is(
+        b, N, [&](const Eigen::VectorXd& z) { return simulate_paper(m, paper, b.in, b.x_prev, b.u_prev, z).cost; },
+        "paper's cost, prediction_horizon " + std::to_string(horizon_setting));
+  }
   EmpcParameters p;
   p.soot_limit_enabled = true;
   p.soot_max_pct = 2.5;
