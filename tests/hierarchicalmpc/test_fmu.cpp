@@ -7,6 +7,7 @@
 #include "dieselmpc/test_paths.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -184,7 +185,8 @@ TEST(HierarchicalMpcFmu, TuningFilesValidateAgainstTheSspSchemaAndSetTheirValues
 // The one rule's prediction horizon on the shipped table (docs/hierarchicalmpc.md 9.11): N_empc_cost is the smallest
 // multiple of N_empc at which the EMPC's NOx price of a held target move (the model's NOx response summed over the
 // cost's samples, with the airpath lag the EMPC predicts) has the sign of the same model's settled NOx gain at
-// ≥ 95 % of the table's points, for p_im, chi_egr and fuel alike. Written from the table's matrices, not the EMPC.
+// ≥ 95 % of the table's points with a nonzero settled gain, for p_im, chi_egr and fuel alike. Written from the table's
+// matrices, not the EMPC.
 TEST(HierarchicalMpcFmu, TuningsPredictionHorizonIsTheRulesOnTheShippedTable) {
   const std::string path = std::string(DMPC_TEST_RESOURCES_DIR) + "/lpv/lpv_tables.txt";
   if (!fs::exists(path)) GTEST_SKIP() << path << " not shipped";
@@ -197,11 +199,28 @@ TEST(HierarchicalMpcFmu, TuningsPredictionHorizonIsTheRulesOnTheShippedTable) {
   }
   ASSERT_GT(N, 0);
   const int steps = hm::airpath_steps_per_sample(t);
-  // Share of points (worst of the three inputs) whose summed response over n samples has the settled gain's sign.
+  // Per input: the points whose summed response over n samples has the settled gain's strict sign, among the points
+  // with a nonzero settled gain (a zero gain has no sign to agree with; counted, it agreed trivially).
+  struct Agreement {
+    int agree[3] = {0, 0, 0}, count[3] = {0, 0, 0};
+    double worst() const {
+      double w = 1;
+      for (int c = 0; c < 3; ++c) w = std::min(w, count[c] ? static_cast<double>(agree[c]) / count[c] : 0.0);
+      return w;
+    }
+    std::string text() const {
+      std::string s;
+      for (int c = 0; c < 3; ++c)
+        s += std::string(c ? ", " : "") + std::array{"p_im", "chi_egr", "fuel"}[c] + " " + std::to_string(agree[c]) +
+             "/" + std::to_string(count[c]);
+      return s;
+    }
+  };
+  int zero_gains = 0;
   auto agreement = [&](int n) {
-    double worst = 1;
-    for (int c = 0; c < 3; ++c) {
-      int agree = 0, count = 0;
+    Agreement r;
+    zero_gains = 0;
+    for (int c = 0; c < 3; ++c)
       for (int i = 0; i < t.num_speeds(); ++i)
         for (int j = 0; j < t.num_fuels(); ++j) {
           const hm::LpvPoint& pt = t.point(i, j);
@@ -216,17 +235,25 @@ TEST(HierarchicalMpcFmu, TuningsPredictionHorizonIsTheRulesOnTheShippedTable) {
             sum += x[0];
           }
           const double settled = ((Eigen::Matrix2d::Identity() - A).inverse() * b)[0];
-          ++count;
-          agree += (sum > 0) == (settled > 0);
+          if (settled == 0) {
+            ++zero_gains;
+            continue;
+          }
+          ++r.count[c];
+          r.agree[c] += (sum > 0 && settled > 0) || (sum < 0 && settled < 0);
         }
-      worst = std::min(worst, static_cast<double>(agree) / count);
-    }
-    return worst;
+    return r;
   };
-  EXPECT_GE(agreement(Np), 0.95) << "N_empc_cost " << Np;
+  const Agreement at_N = agreement(N), at_Np = agreement(Np);
+  EXPECT_GE(at_Np.worst(), 0.95) << "N_empc_cost " << Np << ": " << at_Np.text();
   EXPECT_EQ(Np % N, 0);
-  for (int m = N; m < Np; m += N) EXPECT_LT(agreement(m), 0.95) << "a smaller multiple meets the rule: " << m;
-  std::cout << "sign agreement (worst input): N " << agreement(N) << ", N_empc_cost " << agreement(Np) << "\n";
+  for (int m = N; m < Np; m += N)
+    EXPECT_LT(agreement(m).worst(), 0.95) << "a smaller multiple meets the rule: " << m << ": " << agreement(m).text();
+  // The margin on the shipped table (docs/hierarchicalmpc.md 9.11 quotes these figures).
+  const std::string margin = "N " + std::to_string(N) + ": " + at_N.text() + "; N_empc_cost " + std::to_string(Np) +
+                             ": " + at_Np.text() + "; zero settled gains excluded: " + std::to_string(zero_gains);
+  RecordProperty("sign_agreement", margin);
+  std::cout << "sign agreement (nonzero settled gains): " << margin << "\n";
 }
 
 TEST(HierarchicalMpcFmu, LifecycleStepTerminateResetAndInitializeAgain) {
