@@ -223,11 +223,8 @@ std::vector<EpochStats> train_lagged(Mlp& net, const LaggedTransient& ts, const 
     }
 
   Rng shuffle_rng(opts.seed, RngStream::Shuffle);
-  SgdMomentum sgd(net, opts.optimizer == Optimizer::Sgd ? opts.momentum : 0.0f);
-  std::optional<Adam> adam;
-  if (opts.optimizer == Optimizer::Adam) adam.emplace(net, opts.adam_beta1, opts.adam_beta2, opts.adam_eps);
+  MinibatchStep minibatch_step(net, opts);
   Workspace ws;
-  Gradients g = Gradients::like(net);
   Eigen::MatrixXf xb, dY;
   std::vector<std::size_t> block_order(blocks.size()), static_order(static_cast<std::size_t>(Xs.cols()));
   for (std::size_t i = 0; i < block_order.size(); ++i) block_order[i] = i;
@@ -300,16 +297,9 @@ std::vector<EpochStats> train_lagged(Mlp& net, const LaggedTransient& ts, const 
           dY(oi, nt + j) = scale * r;
         }
       const double loss = sq / (rows * static_cast<double>(no));
-      if (!std::isfinite(loss))
-        throw std::runtime_error("train: loss became " + std::to_string(loss) + " in epoch " + std::to_string(epoch + 1) +
-                                 " (learning rate too high, or bad data)");
+      minibatch_step(net, xb, dY, ws, loss, epoch, lr);
       loss_sum += loss * rows;
       rows_sum += rows;
-      backward(net, xb, dY, ws, g);
-      if (adam)
-        adam->step(net, g, lr);
-      else
-        sgd.step(net, g, lr);
     }
     EpochStats st;
     st.epoch = epoch + 1;

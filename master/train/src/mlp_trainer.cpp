@@ -196,6 +196,23 @@ float step_lr(float lr0, std::size_t epoch, std::size_t step_size, float gamma) 
   return lr;
 }
 
+MinibatchStep::MinibatchStep(const Mlp& net, const TrainOptions& opts)
+    : sgd_(net, opts.optimizer == Optimizer::Sgd ? opts.momentum : 0.0f), g_(Gradients::like(net)) {
+  if (opts.optimizer == Optimizer::Adam) adam_.emplace(net, opts.adam_beta1, opts.adam_beta2, opts.adam_eps);
+}
+
+void MinibatchStep::operator()(Mlp& net, const MatrixXf& X, const MatrixXf& dY, Workspace& ws, double batch_loss,
+                               std::size_t epoch, float lr) {
+  if (!std::isfinite(batch_loss))
+    throw std::runtime_error("train: loss became " + std::to_string(batch_loss) + " in epoch " +
+                             std::to_string(epoch + 1) + " (learning rate too high, or bad data)");
+  backward(net, X, dY, ws, g_);
+  if (adam_)
+    adam_->step(net, g_, lr);
+  else
+    sgd_.step(net, g_, lr);
+}
+
 std::vector<EpochStats> train(Mlp& net, const MatrixXf& X, const MatrixXf& Y, const MatrixXf& Xval,
                               const MatrixXf& Yval, const TrainOptions& opts, const ProgressFn& progress) {
   const Eigen::Index n = X.cols();
@@ -206,11 +223,8 @@ std::vector<EpochStats> train(Mlp& net, const MatrixXf& X, const MatrixXf& Y, co
   if (opts.batch == 0) throw std::invalid_argument("train: batch size must be positive");
 
   Rng shuffle_rng(opts.seed, RngStream::Shuffle);
-  SgdMomentum sgd(net, opts.optimizer == Optimizer::Sgd ? opts.momentum : 0.0f);
-  std::optional<Adam> adam;
-  if (opts.optimizer == Optimizer::Adam) adam.emplace(net, opts.adam_beta1, opts.adam_beta2, opts.adam_eps);
+  MinibatchStep minibatch_step(net, opts);
   Workspace ws;
-  Gradients g = Gradients::like(net);
   MatrixXf xb, yb, dY;
   std::vector<std::size_t> order(static_cast<std::size_t>(n));
   for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
@@ -232,15 +246,8 @@ std::vector<EpochStats> train(Mlp& net, const MatrixXf& X, const MatrixXf& Y, co
       }
       const MatrixXf& pred = forward(net, xb, ws);
       const float loss = mse_loss(pred, yb, &dY);
-      if (!std::isfinite(loss))
-        throw std::runtime_error("train: loss became " + std::to_string(loss) + " in epoch " +
-                                 std::to_string(epoch + 1) + " (learning rate too high, or bad data)");
+      minibatch_step(net, xb, dY, ws, loss, epoch, lr);
       loss_sum += static_cast<double>(loss) * static_cast<double>(m);
-      backward(net, xb, dY, ws, g);
-      if (adam)
-        adam->step(net, g, lr);
-      else
-        sgd.step(net, g, lr);
     }
     EpochStats s;
     s.epoch = epoch + 1;

@@ -10,6 +10,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <functional>
+#include <optional>
 #include <vector>
 
 #include "dieselmpc/nnweights/weights_file.hpp"
@@ -102,6 +103,21 @@ struct TrainOptions {
   float lr_gamma = 0.5f;
   float adam_beta1 = 0.9f, adam_beta2 = 0.999f, adam_eps = 1e-8f;  // PyTorch's defaults
   std::uint64_t seed = 1;
+};
+
+// One minibatch step, as train() and train_lagged() take it: the optimiser TrainOptions names; a non-finite batch
+// loss is refused (naming the epoch), then the gradient of dY back through the workspace's forward pass of X and
+// the optimiser's step at learning rate lr.
+class MinibatchStep {
+public:
+  MinibatchStep(const Mlp& net, const TrainOptions& opts);
+  void operator()(Mlp& net, const Eigen::MatrixXf& X, const Eigen::MatrixXf& dY, Workspace& ws, double batch_loss,
+                  std::size_t epoch, float lr);
+
+private:
+  SgdMomentum sgd_;
+  std::optional<Adam> adam_;
+  Gradients g_;
 };
 
 struct EpochStats {
