@@ -138,6 +138,115 @@ TEST(Split, IndicesAreADisjointCoverAndSeeded) {
   EXPECT_FALSE(std::is_sorted(s.train.begin(), s.train.end()));  // shuffled, not the first 70
 }
 
+namespace {
+// Segment table (Segments::first) of consecutive segments of the given lengths.
+std::vector<std::size_t> segments_of(const std::vector<std::size_t>& lengths) {
+  std::vector<std::size_t> first;
+  for (std::size_t len : lengths) {
+    const std::size_t start = first.size();
+    first.insert(first.end(), len, start);
+  }
+  return first;
+}
+std::vector<std::size_t> all_rows(std::size_t n) {
+  std::vector<std::size_t> v(n);
+  for (std::size_t i = 0; i < n; ++i) v[i] = i;
+  return v;
+}
+// 0 train, 1 val, 2 test, -1 in no subset.
+std::vector<int> subset_of_rows(const tr::SplitIndices& s, std::size_t n) {
+  std::vector<int> k(n, -1);
+  for (int sub = 0; sub < 3; ++sub)
+    for (std::size_t r : (sub == 0 ? s.train : sub == 1 ? s.val : s.test)) {
+      EXPECT_EQ(k.at(r), -1) << "row " << r << " in two subsets";
+      k.at(r) = sub;
+    }
+  return k;
+}
+}  // namespace
+
+TEST(BlockSplit, BlocksNeverStraddleASegmentAndKeepTheShares) {
+  // The shipped file's layout, shortened: an open-loop program of 1000 rows, then segments of 650 and 1030 rows;
+  // blocks of 100 rows. Written out independently: segment 1 has 6 full blocks and a 50-row piece (half a block:
+  // a block of its own), segment 2 has 10 blocks, its 30-row piece joining the last (130 rows).
+  const std::vector<std::size_t> first = segments_of({1000, 650, 1030});
+  std::vector<std::size_t> block(first.size());
+  for (std::size_t r = 0; r < first.size(); ++r) {
+    if (r < 1000) block[r] = r / 100;
+    else if (r < 1650) block[r] = 10 + (r - 1000) / 100;
+    else block[r] = 17 + std::min<std::size_t>(9, (r - 1650) / 100);
+  }
+  tr::Rng rng(1, tr::RngStream::BlockSplit);
+  const tr::BlockSplit bs = tr::split_blocks(all_rows(first.size()), first, 100, 0, 0.70, 0.15, rng);
+  EXPECT_EQ(bs.blocks, 27u);
+  EXPECT_EQ(bs.guard_dropped, 0u);
+  const std::vector<int> k = subset_of_rows(bs.split, first.size());
+  for (std::size_t r = 0; r < first.size(); ++r) {
+    ASSERT_NE(k[r], -1) << "row " << r << " left out without a guard";
+    if (r > 0 && block[r] == block[r - 1]) {
+      ASSERT_EQ(k[r], k[r - 1]) << "a block split at row " << r;
+    }
+  }
+  // 2680 rows: test 402 and val 402 targets (split_sizes), each reached within one block (<= 130 rows) over.
+  const tr::SplitSizes target = tr::split_sizes(first.size(), 0.70, 0.15);
+  EXPECT_GE(bs.split.test.size(), target.test);
+  EXPECT_LT(bs.split.test.size(), target.test + 130);
+  EXPECT_GE(bs.split.val.size(), target.val);
+  EXPECT_LT(bs.split.val.size(), target.val + 130);
+  EXPECT_NEAR(static_cast<double>(bs.split.train.size()) / first.size(), 0.70, 0.1);
+  EXPECT_TRUE(std::is_sorted(bs.split.test.begin(), bs.split.test.end()));
+  // Seeded: the same seed gives the same split, another seed another one.
+  tr::Rng same(1, tr::RngStream::BlockSplit), other(2, tr::RngStream::BlockSplit);
+  EXPECT_EQ(tr::split_blocks(all_rows(first.size()), first, 100, 0, 0.70, 0.15, same).split.test, bs.split.test);
+  EXPECT_NE(tr::split_blocks(all_rows(first.size()), first, 100, 0, 0.70, 0.15, other).split.test, bs.split.test);
+}
+
+TEST(BlockSplit, SharesAreOfTheGivenRowsAndTheGuardKeepsTrainingRowsAway) {
+  // Every third row removed (as by the outlier removal): the shares count the rows given, not the file's.
+  const std::vector<std::size_t> first = segments_of({600, 900});
+  std::vector<std::size_t> rows;
+  for (std::size_t r = 0; r < first.size(); ++r)
+    if (r % 3 != 0) rows.push_back(r);
+  tr::Rng rng(3, tr::RngStream::BlockSplit);
+  const std::size_t guard = 7;
+  const tr::BlockSplit bs = tr::split_blocks(rows, first, 50, guard, 0.70, 0.15, rng);
+  const tr::SplitSizes target = tr::split_sizes(rows.size(), 0.70, 0.15);
+  EXPECT_GE(bs.split.test.size(), target.test);
+  EXPECT_LT(bs.split.test.size(), target.test + 34);  // a block holds 33 or 34 of the given rows
+  const std::vector<int> k = subset_of_rows(bs.split, first.size());
+  std::size_t dropped = 0;
+  for (std::size_t r = 0; r < first.size(); ++r) {
+    if (r % 3 == 0) {
+      EXPECT_EQ(k[r], -1) << "row " << r << " was not given";
+      continue;
+    }
+    // Nearest held-out (val/test) row of the same segment, in file rows.
+    std::size_t nearest = first.size();
+    for (std::size_t q = 0; q < first.size(); ++q)
+      if (first[q] == first[r] && k[q] >= 1) nearest = std::min(nearest, q > r ? q - r : r - q);
+    if (k[r] == 0) {
+      EXPECT_GE(nearest, guard) << "training row " << r << " next to a held-out row";
+    }
+    if (k[r] == -1) {
+      ++dropped;
+      EXPECT_LT(nearest, guard) << "row " << r << " left out though far from every held-out row";
+    }
+  }
+  EXPECT_EQ(dropped, bs.guard_dropped);
+  EXPECT_GT(dropped, 0u);
+}
+
+TEST(BlockSplit, BadArgumentsAreRefused) {
+  const std::vector<std::size_t> first = segments_of({10, 10});
+  tr::Rng rng(1, tr::RngStream::BlockSplit);
+  EXPECT_THROW(tr::split_blocks(all_rows(20), first, 0, 0, 0.7, 0.15, rng), std::invalid_argument);
+  EXPECT_THROW(tr::split_blocks({3, 2}, first, 5, 0, 0.7, 0.15, rng), std::invalid_argument);
+  EXPECT_THROW(tr::split_blocks({25}, first, 5, 0, 0.7, 0.15, rng), std::invalid_argument);
+  std::vector<std::size_t> broken = first;
+  broken[15] = 3;  // not a segment start
+  EXPECT_THROW(tr::split_blocks(all_rows(20), broken, 5, 0, 0.7, 0.15, rng), std::invalid_argument);
+}
+
 TEST(ZScore, StatisticsAndConstantColumn) {
   Eigen::MatrixXd X(2, 4);
   X << 1, 2, 3, 4, 10, 10, 10, 10;

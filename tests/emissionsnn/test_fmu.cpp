@@ -619,6 +619,7 @@ TEST(EmissionsNnFmu, TrainKeepsTheFmusInputContractWhenTheRuleKeepsEleven) {
   cfg.hidden = {16};
   cfg.opts.epochs = 2;
   cfg.epsilon = 0.0;
+  cfg.transient_split = tr::TrainConfig::TransientSplit::Random;  // no time column: independent rows
   cfg.verbose = false;
   std::ostringstream log;
 

@@ -88,6 +88,7 @@ tr::PreparedData prepare(const nn::NetworkWeights& w) {
   cfg.forced_inputs = input_names(w);
   cfg.opts.seed = std::stoull(w.provenance_value("seed"));
   cfg.analyser_lag = tr::trained_with_analyser_lag(w);  // then the readings are predicted through the lag
+  tr::use_recorded_split(w, cfg);                       // blocks or random rows, as trained
   cfg.verbose = false;
   std::ostringstream log;
   return tr::prepare_data(cfg, log);

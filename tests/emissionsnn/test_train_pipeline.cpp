@@ -82,6 +82,7 @@ tr::TrainConfig small_config(const TempDir& d) {
   cfg.opts.lr_step = 15;
   cfg.verbose = false;
   cfg.input_set = tr::TrainConfig::InputSet::Selection;  // three-input data: not the EmissionsNN FMU's contract
+  cfg.transient_split = tr::TrainConfig::TransientSplit::Random;  // rows independent of each other: no blocks needed
   return cfg;
 }
 
@@ -151,6 +152,72 @@ TEST(TrainPipeline, HandMadeDatasetsEndToEnd) {
   cfg.out_dir = d.path / "out2";
   tr::run_training(cfg, log);
   EXPECT_EQ(read_text(r.weights), read_text(cfg.out_dir / "emissions_nn.weights"));
+}
+
+TEST(TrainPipeline, BlockSplitHoldsOutContiguousTransientBlocksAndLeavesTheSteadyStateSplit) {
+  TempDir d;
+  write_dataset(d.path / "steady.csv", 40, true, 1, false);
+  write_dataset(d.path / "transient.csv", 201, false, 2, false);  // 0 ... 20 s at 10 Hz, one segment
+  tr::TrainConfig random_cfg = small_config(d);
+  tr::TrainConfig block_cfg = random_cfg;
+  block_cfg.transient_split = tr::TrainConfig::TransientSplit::Blocks;
+  block_cfg.split_block_s = 2.0;  // 20 rows; the last row joins the tenth block
+  block_cfg.split_guard_s = 0.3;  // 3 rows
+  std::ostringstream log;
+  const tr::PreparedData a = tr::prepare_data(random_cfg, log), b = tr::prepare_data(block_cfg, log);
+  EXPECT_EQ(a.test_rows_steady, b.test_rows_steady) << "the steady-state split must not depend on the transient one";
+  // Test: split_sizes' 30 rows, reached with two whole blocks (40 rows, 41 with the last one); validation likewise.
+  const auto whole_blocks = [](const std::vector<std::size_t>& rows) {
+    std::size_t blocks = 0;
+    for (std::size_t k = 0; k < rows.size(); k += rows[k] == 180 ? 21 : 20, ++blocks) {
+      EXPECT_EQ(rows[k] % 20, 0u) << "a held-out block starts off the block grid at row " << rows[k];
+      const std::size_t len = rows[k] == 180 ? 21 : 20;
+      for (std::size_t j = 1; j < len; ++j)
+        if (k + j >= rows.size() || rows[k + j] != rows[k] + j) {
+          ADD_FAILURE() << "block at row " << rows[k] << " not whole";
+          return blocks;
+        }
+    }
+    return blocks;
+  };
+  EXPECT_EQ(whole_blocks(b.test_rows_transient), 2u);
+  EXPECT_EQ(whole_blocks(b.val_rows_transient), 2u);
+  const std::size_t held_rows = b.test_rows_transient.size() + b.val_rows_transient.size();
+  // No training row within 3 rows of a held-out one; what the guard left out is counted.
+  std::vector<std::size_t> held = b.test_rows_transient;
+  held.insert(held.end(), b.val_rows_transient.begin(), b.val_rows_transient.end());
+  for (std::size_t r : b.train_rows_transient)
+    for (std::size_t h : held) EXPECT_GE(r > h ? r - h : h - r, 3u) << "training row " << r << ", held-out row " << h;
+  EXPECT_EQ(b.train_rows_transient.size() + held_rows + std::stoul(b.res.ts_split_text.substr(b.res.ts_split_text.rfind(' ') + 1)),
+            201u);
+  EXPECT_EQ(a.res.ts_split_text, "random rows");
+
+  // The weights file records the split, and the evaluation re-derives it from there.
+  block_cfg.opts.epochs = 1;
+  const tr::TrainResult r = tr::run_training(block_cfg, log);
+  const nn::NetworkWeights w = nn::read_weights(r.weights);
+  EXPECT_NE(w.provenance_value("split").find("transient split blocks of 2 s (20 rows, 10 blocks"), std::string::npos)
+      << w.provenance_value("split");
+  tr::TrainConfig again = small_config(d);
+  tr::use_recorded_split(w, again);
+  EXPECT_EQ(again.transient_split, tr::TrainConfig::TransientSplit::Blocks);
+  EXPECT_EQ(again.split_block_s, 2.0);
+  EXPECT_EQ(again.split_guard_s, 0.3);
+  EXPECT_EQ(tr::prepare_data(again, log).test_rows_transient, b.test_rows_transient);
+  nn::NetworkWeights old = w;  // a file from before session 10: no split mode named
+  for (auto& [key, value] : old.provenance)
+    if (key == "split") value = value.substr(0, value.find(';'));
+  tr::use_recorded_split(old, again);
+  EXPECT_EQ(again.transient_split, tr::TrainConfig::TransientSplit::Random);
+
+  // Too short for its blocks: refused with the fix named.
+  block_cfg.split_block_s = 15.0;
+  try {
+    (void)tr::prepare_data(block_cfg, log);
+    ADD_FAILURE() << "one block cannot fill three subsets";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("--split-block"), std::string::npos) << e.what();
+  }
 }
 
 TEST(TrainPipeline, DataErrorsNameFileColumnAndRow) {
@@ -250,7 +317,8 @@ TEST(TrainMain, RunsTheProcedureFromTheCommandLine) {
                     o = (d.path / "cli").string();
   std::vector<std::string> args = {"train", "--steady-state", s, "--transient", t, "--out", o,
                                    "--candidates", "p_rail,soi_main,q_pilot,N_e", "--map", "p_rail=Rail_MPa,NOx=NOx_ppm",
-                                   "--input-set", "selection", "--hidden=16,8", "--epochs", "3", "--lr", "1e-3", "--seed", "5", "--quiet"};
+                                   "--input-set", "selection", "--hidden=16,8", "--epochs", "3", "--lr", "1e-3", "--seed", "5", "--quiet",
+                                   "--split-block", "1", "--split-guard", "0.2"};
   std::vector<char*> argv;
   for (auto& a : args) argv.push_back(a.data());
   testing::internal::CaptureStdout();
@@ -261,4 +329,7 @@ TEST(TrainMain, RunsTheProcedureFromTheCommandLine) {
   EXPECT_EQ(w.layer_sizes(), (std::vector<std::size_t>{3, 16, 8, 2}));
   EXPECT_EQ(w.provenance_value("seed"), "5");
   EXPECT_NE(w.provenance_value("command").find("--hidden=16,8"), std::string::npos);
+  // The default transient split is block-wise (10 s of data, blocks of 1 s), and the file says so.
+  EXPECT_NE(w.provenance_value("split").find("transient split blocks of 1 s (10 rows"), std::string::npos)
+      << w.provenance_value("split");
 }

@@ -31,6 +31,11 @@ data:
   --outlier-quantile P    chi-square quantile for the default epsilon [0.999]
   --ss-repeat K           steady-state training points repeated K times [7]
   --split TRAIN,VAL       fractions of unique points (test = rest) [0.70,0.15]
+  --transient-split blocks|random  how the transient rows are split: contiguous blocks inside each segment
+                          (a held-out test figure) or random rows (sessions 1-9: a test row's neighbours are
+                          fitted, an interpolation test); the steady-state points are split at random [blocks]
+  --split-block S         block length in seconds [20]
+  --split-guard S         training rows within S seconds of a validation or test row are left out [2.5]
   --analyser-lag          train against the analysers' dynamics: each transient reading is compared with the
                           network's prediction passed through its analyser's first-order lag (delay, lag and
                           alignment from the transient file's '# sensor' and '# alignment' header lines), so the
@@ -126,6 +131,19 @@ Command train_command(CLI::App& root) {
     cfg.f_val = parse_number<double>("--split", f[1]);
     if (cfg.f_train <= 0 || cfg.f_val < 0 || cfg.f_train + cfg.f_val > 1.0 + 1e-12)
       throw UsageError("--split: fractions must be > 0 and sum to at most 1");
+  });
+  value(*app, "--transient-split", [&cfg](const std::string& v) {
+    if (v == "blocks") cfg.transient_split = train::TrainConfig::TransientSplit::Blocks;
+    else if (v == "random") cfg.transient_split = train::TrainConfig::TransientSplit::Random;
+    else throw UsageError("--transient-split: expected blocks or random, got '" + v + "'");
+  });
+  value(*app, "--split-block", [&cfg](const std::string& s) {
+    cfg.split_block_s = parse_number<double>("--split-block", s);
+    if (!(cfg.split_block_s > 0)) throw UsageError("--split-block must be > 0 (seconds)");
+  });
+  value(*app, "--split-guard", [&cfg](const std::string& s) {
+    cfg.split_guard_s = parse_number<double>("--split-guard", s);
+    if (!(cfg.split_guard_s >= 0)) throw UsageError("--split-guard must be >= 0 (seconds)");
   });
   value(*app, "--hidden", [&cfg](const std::string& s) {
     cfg.hidden.clear();

@@ -135,8 +135,19 @@ void run_evaluation(const TrainCommandOptions& o, std::ostream& log) {
   const std::filesystem::path weights = cfg.weights.empty() ? cfg.out_dir / "emissions_nn.weights" : cfg.weights;
   const nn::NetworkWeights w = nn::read_weights(weights);
   if (trained_with_analyser_lag(w)) cfg.analyser_lag = true;
+  use_recorded_split(w, cfg);  // the test split is the weights' own
   PreparedData prepared = prepare_data(cfg, log);
   const TrainResult& res = prepared.res;
+  if (cfg.analyser_lag) {
+    // The filters the network was trained through are the weights' (their provenance line); the evaluated file's
+    // header must give the same, or the lagged test figures would be of another instrument.
+    const std::string trained = w.provenance_value("analyser_lag");
+    const std::string data = describe_lag(cfg.outputs, prepared.lags, prepared.filters);
+    if (trained != data)
+      throw std::runtime_error(weights.string() + " was trained through the analysers' lag '" + trained + "', but " +
+                               cfg.transient_csv.string() + "'s header gives '" + data +
+                               "': evaluate it on data from the same instruments (or retrain on this file)");
+  }
   const std::filesystem::path report = cfg.out_dir / "report.md";
   const std::filesystem::path ts_truth = truth_transient.empty() ? truth_beside(cfg.transient_csv) : truth_transient;
   const std::filesystem::path ss_truth = truth_steady.empty() ? truth_beside(cfg.steady_csv) : truth_steady;

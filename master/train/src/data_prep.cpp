@@ -134,6 +134,69 @@ SplitIndices split_indices(std::size_t n, double f_train, double f_val, Rng& rng
   return out;
 }
 
+BlockSplit split_blocks(const std::vector<std::size_t>& rows, const std::vector<std::size_t>& segment_first,
+                        std::size_t block_rows, std::size_t guard_rows, double f_train, double f_val, Rng& rng) {
+  if (block_rows == 0) throw std::invalid_argument("split_blocks: block_rows must be at least 1");
+  const std::size_t n_file = segment_first.size();
+  for (std::size_t i = 0; i < rows.size(); ++i)
+    if (rows[i] >= n_file || (i > 0 && rows[i] <= rows[i - 1]))
+      throw std::invalid_argument("split_blocks: rows must be increasing file rows below the segment table's size");
+  for (std::size_t r = 0; r < n_file; ++r)
+    if (segment_first[r] > r || (r > 0 && segment_first[r] != segment_first[r - 1] && segment_first[r] != r))
+      throw std::invalid_argument("split_blocks: segment_first is not a table of contiguous segments");
+  // Block of each file row: cut every segment at multiples of block_rows from its first row.
+  std::vector<std::size_t> block_of(n_file);
+  std::size_t blocks = 0;
+  for (std::size_t start = 0; start < n_file;) {
+    std::size_t end = start;
+    while (end < n_file && segment_first[end] == start) ++end;  // [start, end) is one segment
+    const std::size_t len = end - start;
+    std::size_t nb = std::max<std::size_t>(1, len / block_rows);
+    if (len > nb * block_rows && 2 * (len - nb * block_rows) >= block_rows) ++nb;  // a long enough last piece
+    for (std::size_t r = start; r < end; ++r) block_of[r] = blocks + std::min(nb - 1, (r - start) / block_rows);
+    blocks += nb;
+    start = end;
+  }
+  std::vector<std::size_t> members(blocks, 0);
+  for (std::size_t r : rows) ++members[block_of[r]];
+  const SplitSizes target = split_sizes(rows.size(), f_train, f_val);
+  // 0 train, 1 val, 2 test
+  std::vector<int> subset(blocks, 0);
+  std::size_t n_test = 0, n_val = 0;
+  for (std::size_t b : rng.permutation(blocks)) {
+    if (members[b] == 0) continue;
+    if (n_test < target.test) {
+      subset[b] = 2;
+      n_test += members[b];
+    } else if (n_val < target.val) {
+      subset[b] = 1;
+      n_val += members[b];
+    }
+  }
+  BlockSplit out;
+  out.blocks = blocks;
+  // Whether a held-out row of r's segment lies closer than guard_rows file rows.
+  std::vector<bool> held(n_file, false);
+  for (std::size_t r : rows) held[r] = subset[block_of[r]] != 0;
+  auto near_held = [&](std::size_t r) {
+    if (guard_rows == 0) return false;
+    const std::size_t lo = segment_first[r];
+    for (std::size_t k = 1; k < guard_rows; ++k) {
+      if (r >= lo + k && held[r - k]) return true;
+      if (r + k < n_file && segment_first[r + k] == lo && held[r + k]) return true;
+    }
+    return false;
+  };
+  for (std::size_t r : rows) {
+    const int s = subset[block_of[r]];
+    if (s == 2) out.split.test.push_back(r);
+    else if (s == 1) out.split.val.push_back(r);
+    else if (near_held(r)) ++out.guard_dropped;
+    else out.split.train.push_back(r);
+  }
+  return out;
+}
+
 ZScore fit_zscore(const Eigen::MatrixXd& X, const std::vector<std::string>& names, const std::string& what) {
   if (X.cols() < 2) throw std::runtime_error("z-score: the training split has fewer than 2 samples");
   ZScore z;

@@ -218,11 +218,39 @@ PreparedData prepare_data(const TrainConfig& cfg, std::ostream& log) {
   // Split each dataset 70/15/15 on its unique points (stratified, so both subsets appear in every
   // split); then repeat the steady-state training points ss_repeat times. Duplicating before the
   // split would put copies of one test point into the training set.
+  // The random transient permutation is drawn in both modes, so the steady-state split (drawn next from the
+  // same stream) is the same whichever way the transient rows are split.
   Rng split_rng(cfg.opts.seed, RngStream::Split);
   SplitIndices tsi = split_indices(ts_keep.size(), cfg.f_train, cfg.f_val, split_rng);
   for (auto* v : {&tsi.train, &tsi.val, &tsi.test})
     for (auto& i : *v) i = ts_keep[i];
   const SplitIndices ssi = split_indices(res.ss_rows, cfg.f_train, cfg.f_val, split_rng);
+  std::optional<std::vector<double>> ts_time;
+  if (const auto time_idx = ts.find("time")) ts_time = ts.data[*time_idx];
+  if (cfg.transient_split == TrainConfig::TransientSplit::Blocks) {
+    if (!ts_time || ts_time->size() < 2 || !((*ts_time)[1] > (*ts_time)[0]))
+      throw std::runtime_error(ts.source + ": the block-wise transient split needs an increasing 'time' column "
+                                           "(or --transient-split random)");
+    const double h = (*ts_time)[1] - (*ts_time)[0];
+    if (!(cfg.split_block_s >= h)) throw std::runtime_error("train: --split-block is shorter than the transient file's sample period");
+    const auto block_rows = static_cast<std::size_t>(std::llround(cfg.split_block_s / h));
+    const auto guard_rows = static_cast<std::size_t>(std::llround(std::max(0.0, cfg.split_guard_s) / h));
+    Rng block_rng(cfg.opts.seed, RngStream::BlockSplit);
+    const BlockSplit bs = split_blocks(ts_keep, transient_segments(cfg.transient_csv, *ts_time).first, block_rows, guard_rows,
+                                       cfg.f_train, cfg.f_val, block_rng);
+    tsi = bs.split;
+    if (tsi.train.empty() || (cfg.f_val > 0 && tsi.val.empty()) || tsi.test.empty())
+      throw std::runtime_error(ts.source + ": the block-wise transient split of " + std::to_string(ts_keep.size()) + " rows into " +
+                               std::to_string(bs.blocks) + " blocks of " + text::general(cfg.split_block_s) +
+                               " s leaves the training, validation or test subset empty (" + std::to_string(tsi.train.size()) + "/" +
+                               std::to_string(tsi.val.size()) + "/" + std::to_string(tsi.test.size()) +
+                               "): give a shorter --split-block, or --transient-split random");
+    res.ts_split_text = "blocks of " + text::general(cfg.split_block_s) + " s (" + std::to_string(block_rows) + " rows, " +
+                        std::to_string(bs.blocks) + " blocks inside the segments), training rows within " +
+                        text::general(cfg.split_guard_s) + " s of a held-out row left out: " + std::to_string(bs.guard_dropped);
+  } else {
+    res.ts_split_text = "random rows";
+  }
   res.ts_split = {tsi.train.size(), tsi.val.size(), tsi.test.size()};
   res.ss_split = {ssi.train.size(), ssi.val.size(), ssi.test.size()};
 
@@ -250,9 +278,8 @@ PreparedData prepare_data(const TrainConfig& cfg, std::ostream& log) {
   prepared.Xts_all = gather(cts, in_idx, iota(res.ts_rows)).transpose();
   prepared.Yts_all = gather(cts, out_idx, iota(res.ts_rows)).transpose();
   if (cfg.analyser_lag) {
-    const auto time_idx = ts.find("time");
-    if (!time_idx) throw std::runtime_error(ts.source + ": --analyser-lag needs the transient file's 'time' column");
-    const std::vector<double>& time = ts.data[*time_idx];
+    if (!ts_time) throw std::runtime_error(ts.source + ": --analyser-lag needs the transient file's 'time' column");
+    const std::vector<double>& time = *ts_time;
     if (time.size() < 2 || !(time[1] > time[0]))
       throw std::runtime_error(ts.source + ": --analyser-lag needs an increasing 'time' column");
     const double h = time[1] - time[0];
@@ -268,36 +295,35 @@ PreparedData prepare_data(const TrainConfig& cfg, std::ostream& log) {
     log << "train: analyser lag: " << describe_lag(cfg.outputs, prepared.lags, prepared.filters) << '\n';
   }
   res.train_rows = static_cast<std::size_t>(prepared.Xtr.cols());
-  log << "train: split transient " << res.ts_split.train << "/" << res.ts_split.val << "/" << res.ts_split.test
+  log << "train: split transient (" << res.ts_split_text << ") " << res.ts_split.train << "/" << res.ts_split.val << "/" << res.ts_split.test
       << ", steady state " << res.ss_split.train << "/" << res.ss_split.val << "/" << res.ss_split.test << " (x"
       << cfg.ss_repeat << " in training: " << res.train_rows << " training rows)\n";
 
   return prepared;
 }
 
-Eigen::MatrixXd engine_predictions(const PreparedData& d, nn::MlpInference& inf) {
-  Eigen::MatrixXd P(static_cast<Eigen::Index>(inf.output_count()), d.Xte.cols());
+Eigen::MatrixXd predict_columns(const Eigen::MatrixXd& X, nn::MlpInference& inf) {
+  if (static_cast<std::size_t>(X.rows()) != inf.input_count())
+    throw std::runtime_error("predict_columns: " + std::to_string(X.rows()) + " input rows for a network of " +
+                             std::to_string(inf.input_count()) + " inputs");
+  Eigen::MatrixXd P(static_cast<Eigen::Index>(inf.output_count()), X.cols());
   std::vector<double> x(inf.input_count()), y(inf.output_count());
-  for (Eigen::Index j = 0; j < d.Xte.cols(); ++j) {
-    for (std::size_t i = 0; i < x.size(); ++i) x[i] = d.Xte(static_cast<Eigen::Index>(i), j);
+  for (Eigen::Index j = 0; j < X.cols(); ++j) {
+    for (std::size_t i = 0; i < x.size(); ++i) x[i] = X(static_cast<Eigen::Index>(i), j);
     inf.predict(x, y);
     for (std::size_t k = 0; k < y.size(); ++k) P(static_cast<Eigen::Index>(k), j) = y[k];
   }
   return P;
 }
 
+Eigen::MatrixXd engine_predictions(const PreparedData& d, nn::MlpInference& inf) { return predict_columns(d.Xte, inf); }
+
 Eigen::MatrixXd reading_predictions(const PreparedData& d, nn::MlpInference& inf) {
   Eigen::MatrixXd P = engine_predictions(d, inf);
   if (d.filters.empty()) return P;
-  if (d.filters.size() != inf.output_count() || static_cast<std::size_t>(d.Xts_all.rows()) != inf.input_count())
-    throw std::runtime_error("reading_predictions: the network's outputs or inputs do not match the prepared data");
-  Eigen::MatrixXd engine(static_cast<Eigen::Index>(inf.output_count()), d.Xts_all.cols());
-  std::vector<double> x(inf.input_count()), y(inf.output_count());
-  for (Eigen::Index j = 0; j < d.Xts_all.cols(); ++j) {
-    for (std::size_t i = 0; i < x.size(); ++i) x[i] = d.Xts_all(static_cast<Eigen::Index>(i), j);
-    inf.predict(x, y);
-    for (std::size_t k = 0; k < y.size(); ++k) engine(static_cast<Eigen::Index>(k), j) = y[k];
-  }
+  if (d.filters.size() != inf.output_count())
+    throw std::runtime_error("reading_predictions: the network's outputs do not match the prepared data's analysers");
+  const Eigen::MatrixXd engine = predict_columns(d.Xts_all, inf);
   const Eigen::MatrixXd lagged = apply_lag(engine, d.filters, d.ts_segments);
   for (std::size_t k = 0; k < d.n_test_transient; ++k)
     P.col(static_cast<Eigen::Index>(k)) = lagged.col(static_cast<Eigen::Index>(d.test_rows_transient[k]));
@@ -305,6 +331,25 @@ Eigen::MatrixXd reading_predictions(const PreparedData& d, nn::MlpInference& inf
 }
 
 bool trained_with_analyser_lag(const nn::NetworkWeights& w) { return !w.provenance_value("analyser_lag").empty(); }
+
+void use_recorded_split(const nn::NetworkWeights& w, TrainConfig& cfg) {
+  const std::string split = w.provenance_value("split");
+  const std::size_t at = split.find("transient split blocks of ");
+  if (at == std::string::npos) {
+    cfg.transient_split = TrainConfig::TransientSplit::Random;  // "transient split random rows", or before session 10
+    return;
+  }
+  auto number_after = [&](const std::string& key) {
+    const std::size_t k = split.find(key, at);
+    double v = 0;
+    if (k == std::string::npos || !(std::istringstream(split.substr(k + key.size())) >> v) || !std::isfinite(v))
+      throw std::runtime_error("weights file: cannot read '" + key + "...' from its split line: " + split);
+    return v;
+  };
+  cfg.transient_split = TrainConfig::TransientSplit::Blocks;
+  cfg.split_block_s = number_after("transient split blocks of ");
+  cfg.split_guard_s = number_after("training rows within ");
+}
 
 TrainResult run_training(const TrainConfig& cfg, std::ostream& log) {
   PreparedData prepared = prepare_data(cfg, log);
@@ -380,7 +425,8 @@ TrainResult run_training(const TrainConfig& cfg, std::ostream& log) {
   prov("outliers", "mahalanobis epsilon " + text::general(res.epsilon, 6) + " removed " + std::to_string(res.ts_removed));
   prov("split", "train/val/test transient " + std::to_string(res.ts_split.train) + "/" + std::to_string(res.ts_split.val) + "/" +
                     std::to_string(res.ts_split.test) + " steady " + std::to_string(res.ss_split.train) + "/" +
-                    std::to_string(res.ss_split.val) + "/" + std::to_string(res.ss_split.test) + " ss_repeat " + std::to_string(cfg.ss_repeat));
+                    std::to_string(res.ss_split.val) + "/" + std::to_string(res.ss_split.test) + " ss_repeat " + std::to_string(cfg.ss_repeat) +
+                    "; transient split " + res.ts_split_text);
   prov("optimizer", std::string(to_string(cfg.opts.optimizer)) + " lr " + text::general(cfg.opts.lr) +
                         (cfg.opts.optimizer == Optimizer::Adam
                              ? " betas " + text::general(cfg.opts.adam_beta1) + "," + text::general(cfg.opts.adam_beta2) + " eps " + text::general(cfg.opts.adam_eps)
@@ -541,7 +587,7 @@ TrainResult run_training(const TrainConfig& cfg, std::ostream& log) {
        << text::general(res.epsilon, 4) << (cfg.epsilon ? "" : (" (sqrt of the chi-square " + text::general(cfg.outlier_quantile) + " quantile, " + std::to_string(d) + " dof)"))
        << ": removed " << res.ts_removed << " of " << res.ts_rows << ".\n"
        << "- Split (train/val/test) on unique points, per dataset: transient " << res.ts_split.train << "/" << res.ts_split.val << "/"
-       << res.ts_split.test << ", steady state " << res.ss_split.train << "/" << res.ss_split.val << "/" << res.ss_split.test
+       << res.ts_split.test << " (" << res.ts_split_text << "), steady state " << res.ss_split.train << "/" << res.ss_split.val << "/" << res.ss_split.test
        << "; steady-state training points repeated x" << cfg.ss_repeat << " -> " << res.train_rows << " training rows.\n\n";
     md << "## Training\n\n| epoch | lr | train loss | val loss |\n|---:|---:|---:|---:|\n";
     const std::size_t every = std::max<std::size_t>(1, res.history.size() / 10);

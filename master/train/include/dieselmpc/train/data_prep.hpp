@@ -66,6 +66,24 @@ struct SplitIndices {
 // A seeded random permutation of 0..n-1 cut by split_sizes().
 SplitIndices split_indices(std::size_t n, double f_train, double f_val, Rng& rng);
 
+// Block-wise split of a time series (issue 12: a held-out transient test figure). `segment_first[r]` is the
+// first row of file row r's segment (a run that starts in steady state; Segments::first); `rows` the rows to
+// split (increasing file rows, e.g. those left after the outlier removal). Each segment is cut into
+// contiguous blocks of `block_rows` file rows (a last piece shorter than half a block joins the block
+// before it), so a block never straddles a segment boundary. The blocks, in a seeded random order, fill the
+// test subset until it holds split_sizes()'s test count of `rows`, then the validation subset likewise; the
+// rest is training (each share within one block of its target). Then, with `guard_rows` > 0, the training
+// rows closer than `guard_rows` file rows to a validation or test row of their segment are left out of all
+// three subsets (`guard_dropped`), so that no training reading's neighbours within a lag filter's span are
+// held-out rows, and a held-out row is at least that far from every fitted one. Each subset in file order.
+struct BlockSplit {
+  SplitIndices split;
+  std::size_t blocks = 0;         // blocks cut
+  std::size_t guard_dropped = 0;  // training rows left out by the guard
+};
+BlockSplit split_blocks(const std::vector<std::size_t>& rows, const std::vector<std::size_t>& segment_first,
+                        std::size_t block_rows, std::size_t guard_rows, double f_train, double f_val, Rng& rng);
+
 // Z-score statistics per row of X (dims x samples); std with denominator n - 1.
 // Throws naming the variable when a std is 0 (constant in the training split).
 struct ZScore {

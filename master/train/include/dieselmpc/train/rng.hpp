@@ -12,7 +12,7 @@ namespace dieselmpc::train {
 
 // Independent streams derived from one user seed, so that e.g. the number of epochs does not change
 // the initial weights or the data split.
-enum class RngStream : std::uint64_t { Init = 1, Split = 2, Shuffle = 3, Synthetic = 4 };
+enum class RngStream : std::uint64_t { Init = 1, Split = 2, Shuffle = 3, Synthetic = 4, BlockSplit = 5 };
 
 class Rng {
 public:

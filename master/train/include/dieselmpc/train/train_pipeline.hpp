@@ -49,6 +49,15 @@ struct TrainConfig {
   double outlier_quantile = 0.999;
   std::size_t ss_repeat = 7;
   double f_train = 0.70, f_val = 0.15;     // test = the rest
+  // How the transient rows are split (the steady-state points are always split at random, as unique points):
+  //  - Blocks (default, issue 12): contiguous blocks of `split_block_s` inside each segment (split_blocks()),
+  //    training rows within `split_guard_s` of a held-out row left out, so the transient test figure is a
+  //    held-out one, not an interpolation between fitted 10 Hz neighbours;
+  //  - Random: a random permutation of the rows (sessions 1-9; `--transient-split random`).
+  enum class TransientSplit { Blocks, Random };
+  TransientSplit transient_split = TransientSplit::Blocks;
+  double split_block_s = 20.0;
+  double split_guard_s = 2.5;  // the NOx analyser filter's span at 10 Hz (25 taps, docs/emissionsnn.md)
   std::vector<std::size_t> hidden = {1024, 512, 32};
   Activation output_activation = Activation::Linear;
   TrainOptions opts;
@@ -71,6 +80,7 @@ struct TrainResult {
   double epsilon = 0.0;
   std::size_t ts_rows = 0, ts_removed = 0, ss_rows = 0;
   SplitSizes ts_split, ss_split;
+  std::string ts_split_text;        // how the transient rows were split (report and provenance)
   std::size_t train_rows = 0;       // after duplication
   std::vector<EpochStats> history;
   std::vector<MetricsRow> metrics;  // test split, physical units, from the written weights file
@@ -100,10 +110,15 @@ PreparedData prepare_data(const TrainConfig& cfg, std::ostream& log);
 // with d.filters the network's engine-out predictions of the whole transient sequence through the analysers'
 // lag, without them the network's output itself.
 Eigen::MatrixXd reading_predictions(const PreparedData& d, nn::MlpInference& inf);
+// The network's output for every column of X (inputs x columns, physical units): outputs x columns.
+Eigen::MatrixXd predict_columns(const Eigen::MatrixXd& X, nn::MlpInference& inf);
 // The network's own output (the engine-out value) for every test column: what the noise-free truth is compared with.
 Eigen::MatrixXd engine_predictions(const PreparedData& d, nn::MlpInference& inf);
 // Whether a weights file was trained against the analysers' lag (its `analyser_lag` provenance line).
 bool trained_with_analyser_lag(const nn::NetworkWeights& w);
+// Sets cfg's transient split to the one a weights file records (its `split` provenance line: blocks with their
+// length and guard; files that name none were split at random rows), so its test split can be re-derived.
+void use_recorded_split(const nn::NetworkWeights& w, TrainConfig& cfg);
 
 // Throws std::runtime_error (or csv::CsvError / nn::WeightsError) naming the file, column or row.
 TrainResult run_training(const TrainConfig& cfg, std::ostream& log);
