@@ -5,6 +5,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <unistd.h>
@@ -220,6 +221,29 @@ TEST(TrainPipeline, BlockSplitHoldsOutContiguousTransientBlocksAndLeavesTheStead
   }
 }
 
+TEST(TrainPipeline, EpsilonZeroKeepsEveryTransientRowAndALargerEpsilonRemovesNoMore) {
+  // The planted point sits 40 half-ranges off in p_rail: its Mahalanobis distance to the steady state is about
+  // 40 sqrt(3) = 69 (p_rail's sd is 1/sqrt(3) half-ranges), every regular point's at most sqrt(3 * 3) = 3.
+  TempDir d;
+  write_dataset(d.path / "steady.csv", 40, true, 1, false);
+  write_dataset(d.path / "transient.csv", 201, false, 2, true);
+  tr::TrainConfig cfg = small_config(d);
+  std::ostringstream log;
+  const auto removed = [&](std::optional<double> eps) {
+    cfg.epsilon = eps;
+    const tr::PreparedData p = tr::prepare_data(cfg, log);
+    EXPECT_EQ(p.res.ts_split.train + p.res.ts_split.val + p.res.ts_split.test + p.res.ts_removed, 201u);
+    return p.res.ts_removed;
+  };
+  EXPECT_EQ(removed(0.0), 0u) << "--epsilon 0 switches the removal off";
+  EXPECT_EQ(removed(4.0), 1u);
+  EXPECT_EQ(removed(30.0), 1u);
+  EXPECT_EQ(removed(200.0), 0u) << "the planted point lies within 200";
+  EXPECT_GE(removed(2.0), 1u);
+  EXPECT_GE(removed(1.0), removed(2.0)) << "a smaller epsilon removes at least as many";
+  EXPECT_EQ(removed(std::nullopt), 1u) << "the default sqrt(chi2_3^-1(0.999)) = 4.03";
+}
+
 TEST(TrainPipeline, DataErrorsNameFileColumnAndRow) {
   TempDir d;
   write_dataset(d.path / "steady.csv", 40, true, 1, false);
@@ -332,4 +356,41 @@ TEST(TrainMain, RunsTheProcedureFromTheCommandLine) {
   // The default transient split is block-wise (10 s of data, blocks of 1 s), and the file says so.
   EXPECT_NE(w.provenance_value("split").find("transient split blocks of 1 s (10 rows"), std::string::npos)
       << w.provenance_value("split");
+}
+
+TEST(TrainMain, EvaluateRefusesDataWhoseAnalyserLagIsNotTheWeights) {
+  // A network trained through the analysers' lag is evaluated through the filters its weights record; a transient
+  // file whose header states other instruments is refused, naming both, instead of scored through the wrong lag.
+  TempDir d;
+  write_dataset(d.path / "steady.csv", 40, true, 1, false);
+  write_dataset(d.path / "plain.csv", 201, false, 2, false);
+  const auto with_sensors = [&](const fs::path& out, const char* nox_lag) {
+    std::ofstream f(out);
+    f << "# sensor NOx [ppm]: CLD (cell.NOx); delay 0.2 s, lag " << nox_lag << " s, noise sd 3 ppm + 1 % of reading\n"
+      << "# sensor soot [%]: opacimeter (cell.soot); delay 0.15 s, lag 0.1 s, noise sd 0.1 % + 1 % of reading\n"
+      << read_text(d.path / "plain.csv");
+  };
+  with_sensors(d.path / "transient.csv", "0.35");
+  with_sensors(d.path / "other_cell.csv", "0.8");
+  const std::string s = (d.path / "steady.csv").string(), o = (d.path / "lag").string();
+  auto run = [&](const fs::path& transient, std::vector<std::string> extra) {
+    std::vector<std::string> args = {"train", "--steady-state", s, "--transient", transient.string(), "--out", o,
+                                     "--candidates", "p_rail,soi_main,q_pilot,N_e", "--map", "p_rail=Rail_MPa,NOx=NOx_ppm",
+                                     "--input-set", "selection", "--hidden=8", "--epochs", "1", "--split-block", "1",
+                                     "--quiet"};
+    args.insert(args.end(), extra.begin(), extra.end());
+    std::vector<char*> argv;
+    for (auto& a : args) argv.push_back(a.data());
+    testing::internal::CaptureStdout();
+    testing::internal::CaptureStderr();
+    const int rc = train_main(static_cast<int>(argv.size()), argv.data());
+    (void)testing::internal::GetCapturedStdout();
+    return std::make_pair(rc, testing::internal::GetCapturedStderr());
+  };
+  ASSERT_EQ(run(d.path / "transient.csv", {"--analyser-lag"}).first, 0);
+  EXPECT_EQ(run(d.path / "transient.csv", {"--evaluate"}).first, 0) << "the same instruments evaluate";
+  const auto [rc, err] = run(d.path / "other_cell.csv", {"--evaluate"});
+  EXPECT_EQ(rc, 1);
+  EXPECT_NE(err.find("was trained through the analysers' lag 'NOx delay 0.2 s lag 0.35 s"), std::string::npos) << err;
+  EXPECT_NE(err.find("NOx delay 0.2 s lag 0.8 s"), std::string::npos) << err;
 }

@@ -138,6 +138,18 @@ void run_evaluation(const TrainCommandOptions& o, std::ostream& log) {
   use_recorded_split(w, cfg);  // the test split is the weights' own
   PreparedData prepared = prepare_data(cfg, log);
   const TrainResult& res = prepared.res;
+  {
+    // The data options (e.g. --epsilon) come from the command line, so a screen can re-derive other training rows
+    // with a network's normalisation; say so when the split is not the one the weights were trained on.
+    const std::string recorded = w.provenance_value("split"), derived =
+        "train/val/test transient " + std::to_string(res.ts_split.train) + "/" + std::to_string(res.ts_split.val) + "/" +
+        std::to_string(res.ts_split.test) + " steady " + std::to_string(res.ss_split.train) + "/" + std::to_string(res.ss_split.val) +
+        "/" + std::to_string(res.ss_split.test);
+    if (!recorded.empty() && recorded.rfind(derived, 0) != 0)
+      log << "train: warning: the re-derived split (" << derived << ") is not the one " << weights.string() << " records ("
+          << recorded << "): the data options differ from its training's (e.g. --epsilon), so its test figures here are not "
+          << "of its own held-out rows\n";
+  }
   if (cfg.analyser_lag) {
     // The filters the network was trained through are the weights' (their provenance line); the evaluated file's
     // header must give the same, or the lagged test figures would be of another instrument.
