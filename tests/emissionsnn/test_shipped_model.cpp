@@ -173,11 +173,8 @@ TEST(ShippedModel, TestSplitErrorsAreWithinTheStatedMultiplesOfTheInjectedNoise)
     // would have dropped soi_main too (its largest |r| in the steady-state set was 0.043 < 0.05); on the denser
     // shipped data (3672 points, whose sites span the SOI map's range) it picks exactly the paper's ten again
     // (docs/emissionsnn.md, "Input contract"), and the weights' header says so.
-    // Session 10's transient set (1000 s open loop, 5 x 800 s closed loop): the closed loop moves the VGT with the
-    // load, so u_vgt's largest transient |r| falls below 0.05 and the rule alone would drop it too; the contract
-    // keeps it, and the header says so.
-    EXPECT_EQ(p.res.selection.dropped, (std::vector<std::string>{"q_pilot", "u_vgt"}));
-    EXPECT_NE(w.provenance_value("selection").find("would keep 9 (dropping u_vgt)"), std::string::npos)
+    EXPECT_EQ(p.res.selection.dropped, (std::vector<std::string>{"q_pilot"}));
+    EXPECT_NE(w.provenance_value("selection").find("the selection rule alone keeps the same set"), std::string::npos)
         << w.provenance_value("selection");
   }
   // The re-derived preparation is the one the file records (same data, seed, removal and split).

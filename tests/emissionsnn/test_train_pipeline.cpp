@@ -342,7 +342,7 @@ TEST(TrainMain, RunsTheProcedureFromTheCommandLine) {
   std::vector<std::string> args = {"train", "--steady-state", s, "--transient", t, "--out", o,
                                    "--candidates", "p_rail,soi_main,q_pilot,N_e", "--map", "p_rail=Rail_MPa,NOx=NOx_ppm",
                                    "--input-set", "selection", "--hidden=16,8", "--epochs", "3", "--lr", "1e-3", "--seed", "5", "--quiet",
-                                   "--split-block", "1", "--split-guard", "0.2"};
+                                   "--transient-split", "blocks", "--split-block", "1", "--split-guard", "0.2"};
   std::vector<char*> argv;
   for (auto& a : args) argv.push_back(a.data());
   testing::internal::CaptureStdout();
@@ -353,7 +353,7 @@ TEST(TrainMain, RunsTheProcedureFromTheCommandLine) {
   EXPECT_EQ(w.layer_sizes(), (std::vector<std::size_t>{3, 16, 8, 2}));
   EXPECT_EQ(w.provenance_value("seed"), "5");
   EXPECT_NE(w.provenance_value("command").find("--hidden=16,8"), std::string::npos);
-  // The default transient split is block-wise (10 s of data, blocks of 1 s), and the file says so.
+  // The block-wise transient split (10 s of data, blocks of 1 s), and the file says so.
   EXPECT_NE(w.provenance_value("split").find("transient split blocks of 1 s (10 rows"), std::string::npos)
       << w.provenance_value("split");
 }
@@ -376,7 +376,7 @@ TEST(TrainMain, EvaluateRefusesDataWhoseAnalyserLagIsNotTheWeights) {
   auto run = [&](const fs::path& transient, std::vector<std::string> extra) {
     std::vector<std::string> args = {"train", "--steady-state", s, "--transient", transient.string(), "--out", o,
                                      "--candidates", "p_rail,soi_main,q_pilot,N_e", "--map", "p_rail=Rail_MPa,NOx=NOx_ppm",
-                                     "--input-set", "selection", "--hidden=8", "--epochs", "1", "--split-block", "1",
+                                     "--input-set", "selection", "--hidden=8", "--epochs", "1", "--transient-split", "blocks", "--split-block", "1",
                                      "--quiet"};
     args.insert(args.end(), extra.begin(), extra.end());
     std::vector<char*> argv;

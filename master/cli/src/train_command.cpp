@@ -32,10 +32,11 @@ data:
   --ss-repeat K           steady-state training points repeated K times [7]
   --split TRAIN,VAL       fractions of unique points (test = rest) [0.70,0.15]
   --transient-split blocks|random  how the transient rows are split: contiguous blocks inside each segment
-                          (a held-out test figure) or random rows (sessions 1-9: a test row's neighbours are
-                          fitted, an interpolation test); the steady-state points are split at random [blocks]
-  --split-block S         block length in seconds [20]
-  --split-guard S         training rows within S seconds of a validation or test row are left out [2.5]
+                          (a held-out test figure) or random rows (the shipped network's: a test row's
+                          neighbours are fitted, an interpolation test); steady-state points: at random [random]
+  --split-block S         with blocks: block length in seconds [20]
+  --split-guard S         with blocks: training rows within S seconds of a validation or test row are left
+                          out (2.5 s: the CLD filter's span at 10 Hz) [2.5]
   --analyser-lag          train against the analysers' dynamics: each transient reading is compared with the
                           network's prediction passed through its analyser's first-order lag (delay, lag and
                           alignment from the transient file's '# sensor' and '# alignment' header lines), so the
@@ -57,9 +58,11 @@ output:
   --out DIR               report folder [train-out]
   --weights FILE          weights file [DIR/emissions_nn.weights]
 evaluation of a trained model (no training; the same data options as its training, docs/emissionsnn.md):
-  --evaluate              re-derive the test split of the weights file and write into --out's report.md
-                          the test error against the noise-free truth (the datasets' *_truth.csv of
-                          `dieselmpc dyno --truth`, when present) and, with --coverage-of, the coverage
+  --evaluate              re-derive the test split of the weights file (its transient split mode and analyser
+                          lag from its header; the other data options from the command line, warned when the
+                          split then differs) and write into --out's report.md the test error against the
+                          noise-free truth (the datasets' *_truth.csv of `dieselmpc dyno --truth`, when
+                          present) and, with --coverage-of, the coverage
   --truth-steady FILE     noise-free steady-state dataset [<steady-state>_truth.csv]
   --truth-transient FILE  noise-free transient dataset [<transient>_truth.csv]
   --coverage-of DIR       how much of the closed-loop runs in DIR (*.csv, e.g. the study's out/runs) lies

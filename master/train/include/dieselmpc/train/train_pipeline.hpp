@@ -50,12 +50,13 @@ struct TrainConfig {
   std::size_t ss_repeat = 7;
   double f_train = 0.70, f_val = 0.15;     // test = the rest
   // How the transient rows are split (the steady-state points are always split at random, as unique points):
-  //  - Blocks (default, issue 12): contiguous blocks of `split_block_s` inside each segment (split_blocks()),
-  //    training rows within `split_guard_s` of a held-out row left out, so the transient test figure is a
-  //    held-out one, not an interpolation between fitted 10 Hz neighbours;
-  //  - Random: a random permutation of the rows (sessions 1-9; `--transient-split random`).
+  //  - Blocks (`--transient-split blocks`, issue 12): contiguous blocks of `split_block_s` inside each segment
+  //    (split_blocks()), training rows within `split_guard_s` of a held-out row left out, so the transient test
+  //    figure is a held-out one, not an interpolation between fitted 10 Hz neighbours;
+  //  - Random (the default while the shipped network is one trained so; sessions 1-9): a random permutation of
+  //    the rows. The default is what reproduces the shipped weights from the command their header records.
   enum class TransientSplit { Blocks, Random };
-  TransientSplit transient_split = TransientSplit::Blocks;
+  TransientSplit transient_split = TransientSplit::Random;
   double split_block_s = 20.0;
   double split_guard_s = 2.5;  // the NOx analyser filter's span at 10 Hz (25 taps, docs/emissionsnn.md)
   std::vector<std::size_t> hidden = {1024, 512, 32};
