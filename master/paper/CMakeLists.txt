@@ -2,8 +2,8 @@
 # figures, summary. docs/study.md. The cycles come from the calibration tables (master/cycles).
 # paper_results, tables, result_figures (namespace dieselmpc::study): the paper's Tables 2-5 with our %
 # changes beside the paper's, the per-run and physics tables (Markdown, CSV), and the figure descriptions
-# (Figs 3-10) from recorded results; also what `sweep collect` uses.
-add_library(dmpc_paper STATIC src/paper_results.cpp src/tables.cpp src/result_figures.cpp
+# (Figs 3-10) from recorded results; targets (issue 12 item 5's targets judged on the runs' KPIs); also what `sweep collect` uses.
+add_library(dmpc_paper STATIC src/paper_results.cpp src/tables.cpp src/targets.cpp src/result_figures.cpp
                               src/plan.cpp src/run.cpp src/study_runner.cpp src/figures.cpp src/outputs.cpp src/command.cpp)
 add_library(dieselmpc::paper ALIAS dmpc_paper)
 target_include_directories(dmpc_paper PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

@@ -7,6 +7,7 @@
 #include <cmath>
 
 #include "dieselmpc/csv/csv_table.hpp"
+#include "dieselmpc/paper/targets.hpp"
 #include "dieselmpc/paper/outputs.hpp"
 #include "dieselmpc/paper/study_runner.hpp"
 #include "paper_testkit.hpp"
@@ -82,7 +83,7 @@ TEST(PaperStudy, ShortenedStudyEndToEnd) {
   // Every file.
   const fs::path d = o.out_dir;
   std::vector<fs::path> expected{d / "tables.md", d / "table2.csv", d / "table3.csv", d / "table4.csv", d / "table5.csv",
-                                 d / "runs.csv", d / "physics.csv", d / "summary.md", d / "summary.csv", d / "report.md"};
+                                 d / "runs.csv", d / "physics.csv", d / "targets.csv", d / "summary.md", d / "summary.csv", d / "report.md"};
   for (const char* f : {"step_ramp_emissions_no_soot_limit", "ftp_emissions", "whtc_emissions"}) {
     expected.push_back(d / "figures" / (std::string(f) + ".png"));
     expected.push_back(d / "figures" / (std::string(f) + "_physics.png"));
@@ -114,9 +115,10 @@ TEST(PaperStudy, ShortenedStudyEndToEnd) {
     for (const auto& c : plan.recorded) EXPECT_TRUE(t.find(c)) << c << " in " << r.csv;
   }
 
-  // Markdown: Tables 2-5, then the per-run and physics tables, every row as wide as its header, no empty cell.
+  // Markdown: Tables 2-5, then the per-run, physics and item-5 target tables, every row as wide as its header, no
+  // empty cell.
   const auto md = markdown_tables(read_text(d / "tables.md"));
-  ASSERT_EQ(md.size(), 6u);
+  ASSERT_EQ(md.size(), 7u);
   for (const auto& t : md) {
     ASSERT_GE(t.size(), 2u);
     for (const auto& row : t) {
@@ -226,4 +228,29 @@ TEST(PaperStudy, ShortenedStudyEndToEnd) {
     EXPECT_NE(report.find(fs::relative(f, d).string()), std::string::npos) << f;
   }
   EXPECT_NE(report.find("## Tables"), std::string::npos);
+
+  // Issue 12 item 5's targets, judged on the same KPIs: EMPC-B's NOx cut on each cycle is runs.csv's change; the
+  // checks that need C or D are not judged (no run), and the report carries the section.
+  EXPECT_NE(report.find("**Issue 12 item 5 targets**"), std::string::npos);
+  const csv::Table targets = csv::read_csv(d / "targets.csv");
+  auto runs_value = [&](double scenario, double tuning, const char* col) {
+    for (std::size_t r = 0; r < runs.rows(); ++r)
+      if (runs.column("scenario")[r] == scenario && runs.column("tuning")[r] == tuning) return runs.column(col)[r];
+    return double(NAN);
+  };
+  int b_cuts = 0;
+  for (std::size_t r = 0; r < targets.rows(); ++r) {
+    const auto target = static_cast<study::Target>(static_cast<int>(targets.column("target")[r]));
+    const double sc = targets.column("scenario")[r], tu = targets.column("tuning")[r];
+    if (tu == study::code(study::Tuning::C) || tu == study::code(study::Tuning::D)) {
+      EXPECT_TRUE(std::isnan(targets.column("met")[r])) << "row " << r;
+    }
+    if (target != study::Target::BNoxCut) continue;
+    ++b_cuts;
+    const double change = 100.0 * (runs_value(sc, 2, "cumulative_NOx") - runs_value(sc, 0, "cumulative_NOx")) /
+                          runs_value(sc, 0, "cumulative_NOx");
+    EXPECT_NEAR(targets.column("value")[r], change, 1e-9 * std::abs(change));
+    EXPECT_EQ(targets.column("met")[r], change <= -15.0 ? 1.0 : 0.0);
+  }
+  EXPECT_EQ(b_cuts, 2);
 }

@@ -7,27 +7,16 @@
 #include <unistd.h>
 
 #include "dieselmpc/paper/tables.hpp"
+#include "study_kpis.hpp"
 
 using namespace dieselmpc;
 using namespace dieselmpc::study;
+using namespace dieselmpc::study::testing;
 namespace fs = std::filesystem;
 
 namespace {
 
 const std::string kUp = "\xE2\x86\x91", kDown = "\xE2\x86\x93";
-
-kpi::EmissionsKpi emis(double cum, double peak_nox, double avg_soot, double peak_soot, double viol = 0) {
-  kpi::EmissionsKpi k;
-  k.cumulative_NOx_ppm_s = cum;
-  k.peak_NOx_ppm = peak_nox;
-  k.average_soot_pct = avg_soot;
-  k.peak_soot_pct = peak_soot;
-  k.soot_violation_s = viol;
-  k.duration_s = 100;
-  return k;
-}
-
-RunResult run(Scenario s, Tuning t, kpi::EmissionsKpi e) { return {s, t, e, std::nullopt, std::nullopt, std::nullopt, std::nullopt}; }
 
 // Step/ramp case by hand: baseline 1000 ppm.s, 800 ppm, 2 %, 5 %.
 std::vector<RunResult> step_ramp_runs() {
@@ -315,7 +304,7 @@ TEST(Files, WriteTablesWritesEveryFileReadableBack) {
   std::vector<std::string> names;
   for (const auto& f : files) names.push_back(f.filename().string());
   EXPECT_EQ(names, (std::vector<std::string>{"tables.md", "table2.csv", "table3.csv", "table4.csv", "table5.csv",
-                                             "runs.csv"}));
+                                             "runs.csv", "targets.csv"}));
   const csv::Table t5 = csv::read_csv(dir / "table5.csv");
   EXPECT_EQ(t5.rows(), 2u);  // baseline, D
   EXPECT_EQ(t5.cols(), 1u + 2 * 4);
@@ -324,7 +313,7 @@ TEST(Files, WriteTablesWritesEveryFileReadableBack) {
   EXPECT_EQ(csv::read_csv(dir / "runs.csv").rows(), 7u);
   std::ifstream md(dir / "tables.md");
   const std::string text((std::istreambuf_iterator<char>(md)), std::istreambuf_iterator<char>());
-  for (const char* caption : {"Table 2:", "Table 3:", "Table 4:", "Table 5:", "Per run"})
+  for (const char* caption : {"Table 2:", "Table 3:", "Table 4:", "Table 5:", "Per run", "Issue 12 item 5 targets"})
     EXPECT_NE(text.find(caption), std::string::npos) << caption;
   fs::remove_all(dir);
 }

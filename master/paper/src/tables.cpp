@@ -1,4 +1,6 @@
 #include "dieselmpc/paper/tables.hpp"
+#include "dieselmpc/paper/targets.hpp"
+#include "table_format.hpp"
 #include "dieselmpc/text/number.hpp"
 #include "dieselmpc/signals/signals.hpp"
 
@@ -17,7 +19,10 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 std::string run_name(Scenario s, Tuning t) { return std::string(name(s)) + " / " + std::string(name(t)); }
 
-// The runs by (scenario, tuning), refusing duplicates.
+}  // namespace
+
+namespace detail {
+
 std::map<std::pair<Scenario, Tuning>, const RunResult*> index_runs(std::span<const RunResult> runs) {
   std::map<std::pair<Scenario, Tuning>, const RunResult*> by;
   for (const RunResult& r : runs)
@@ -40,8 +45,6 @@ std::string arrow(double change_pct) {
 
 std::string fmt_change(double change_pct) { return arrow(change_pct) + " " + text::fixed(std::abs(change_pct), 3) + "%"; }
 
-std::string fmt_paper(const PaperValue& p) { return arrow(p.change_pct) + " " + std::string(p.text) + "%"; }
-
 std::string md_row(const std::vector<std::string>& cells) {
   std::string s = "|";
   for (const auto& c : cells) s += " " + c + " |";
@@ -56,6 +59,18 @@ std::string md_table(const std::vector<std::string>& header, const std::vector<s
   for (const auto& r : rows) s += md_row(r);
   return s;
 }
+
+}  // namespace detail
+
+namespace {
+
+using detail::arrow;
+using detail::fmt_change;
+using detail::fmt_value;
+using detail::index_runs;
+using detail::md_table;
+
+std::string fmt_paper(const PaperValue& p) { return arrow(p.change_pct) + " " + std::string(p.text) + "%"; }
 
 double agree_value(Agreement a) {
   return a == Agreement::Agrees ? 1.0 : a == Agreement::Disagrees ? 0.0 : kNaN;
@@ -421,6 +436,19 @@ std::vector<std::filesystem::path> write_tables(const std::filesystem::path& dir
           "(EmissionsPhysics is calibrated for the DieselAirpath engine; `dieselmpc retarget` leaves it out of a system "
           "for another plant, docs/retarget.md).\n\n";
   }
+  // Issue 12 item 5's targets, from the same KPIs (targets.hpp).
+  const auto checks = item5_targets(runs);
+  md << targets_markdown(checks) << "\n";
+  auto target_comments = csv_legend();
+  std::string codes = "target codes:";
+  for (Target t : kTargets) codes += " " + std::to_string(static_cast<int>(t)) + " = " + std::string(description(t)) + ";";
+  target_comments.insert(target_comments.begin(),
+                         {"Issue 12 item 5 targets (tables.md): value = the network's figure (% change against the "
+                          "baseline; peak soot [%] for target 1; network vs physics peak NOx [%] for target 5), "
+                          "physics_value = the physics model's (its peak NOx [ppm] for target 5), met = 1 / 0, nan: no run",
+                          codes});
+  csv::write_csv(dir / "targets.csv", targets_csv(checks), target_comments);
+  written.push_back(dir / "targets.csv");
   const auto mdf = dir / "tables.md";
   std::ofstream o(mdf);
   o << md.str();

@@ -3,7 +3,8 @@
 //   inputs/<scenario>_inputs.csv     the exogenous inputs (also usable with `dieselmpc simulate --input`)
 //   runs/<scenario>_<tuning>.csv     the full time series of each run
 //   tables.md, table2..5.csv         the paper's Tables 2-5 (ours, the paper's, agreement), runs.csv
-//                                    (per-run KPIs, soot-limit time, tracking error), physics.csv
+//                                    (per-run KPIs, soot-limit time, tracking error), physics.csv, targets.csv
+//                                    (issue 12 item 5 targets, also in tables.md)
 //   figures/*.png                    like the paper's Figs: NOx and soot baseline vs EMPC (NN, and the
 //                                    physics model's second opinion), airpath per run
 //   summary.md, summary.csv          per run: status, wall time, real-time factor, doStep time per component

@@ -93,8 +93,8 @@ csv::Table physics_csv(std::span<const RunResult> runs);
 // The comment lines written at the top of every CSV: what the codes mean.
 std::vector<std::string> csv_legend();
 
-// Writes tables.md (Tables 2-5, the per-run table, and the physics table when available) and
-// table<N>.csv, runs.csv, physics.csv into `dir` (created). Returns the files written.
+// Writes tables.md (Tables 2-5, the per-run table, the physics table when available, and issue 12 item 5's
+// targets, targets.hpp) and table<N>.csv, runs.csv, physics.csv, targets.csv into `dir` (created). Returns the files written.
 std::vector<std::filesystem::path> write_tables(const std::filesystem::path& dir, std::span<const RunResult> runs);
 
 }  // namespace dieselmpc::study
