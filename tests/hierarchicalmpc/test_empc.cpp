@@ -17,8 +17,37 @@ namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
-// The paper's extended state x_ext = (Δx, x̃_{j−1}, ũ_{j−1}) propagated with its block matrices, and the
-// stage cost summed over the horizon: written from the paper, independent of the condensing code.
+// The paper's extended-state model, x_ext = (Δx_j, x̃_{j−1}, ũ_{j−1}) (scaled: x̃ = (x − x_ss) / σ_x, ũ likewise),
+// x_ext⁺ = A x_ext + B Δũ with the block matrices from the LPV model's A, B: written from the paper, independent of
+// the condensing code; the test oracles below (simulate_paper, held_plan_cost) both propagate it.
+struct PaperExtendedModel {
+  using State = Eigen::Matrix<double, 7, 1>;
+  const EmissionsLpvModel& m;
+  Eigen::Matrix<double, 7, 7> A = Eigen::Matrix<double, 7, 7>::Zero();
+  Eigen::Matrix<double, 7, 3> B = Eigen::Matrix<double, 7, 3>::Zero();
+  explicit PaperExtendedModel(const EmissionsLpvModel& model) : m(model) {
+    A.block<2, 2>(0, 0) = m.A;
+    A.block<2, 2>(2, 0).setIdentity();
+    A.block<2, 2>(2, 2).setIdentity();
+    A.block<3, 3>(4, 4).setIdentity();
+    B.block<2, 3>(0, 0) = m.B;
+    B.block<3, 3>(4, 0).setIdentity();
+  }
+  // From the measured emissions x_k, the previous sample's x_{k−1} and the previous (physical) input.
+  State state(const Eigen::Vector2d& x_k, const Eigen::Vector2d& x_prev, const Eigen::Vector3d& u_prev) const {
+    State ext;
+    ext.segment<2>(0) = (x_k - x_prev).cwiseQuotient(m.sigma_x);
+    ext.segment<2>(2) = (x_prev - m.x_ss).cwiseQuotient(m.sigma_x);
+    ext.segment<3>(4) = (u_prev - m.u_ss).cwiseQuotient(m.sigma_u);
+    return ext;
+  }
+  // The physical emissions x_j = x_ss + σ_x (x̃_{j−1} + Δx_j) of a propagated state.
+  Eigen::Vector2d emissions(const State& ext) const {
+    return m.x_ss + m.sigma_x.cwiseProduct(ext.segment<2>(2) + ext.segment<2>(0));
+  }
+};
+
+// The paper's extended state propagated and the stage cost summed over the horizon.
 struct PaperSimulation {
   Eigen::MatrixXd X;  // N × 2 physical states x_1..x_N
   Eigen::MatrixXd U;  // N × 3 physical inputs u_0..u_{N−1}
@@ -28,29 +57,17 @@ PaperSimulation simulate_paper(const EmissionsLpvModel& m, const EmpcParameters&
                                const Eigen::Vector2d& x_prev, const Eigen::Vector3d& u_prev,
                                const Eigen::VectorXd& z) {
   const int N = p.horizon;
-  Eigen::Matrix<double, 7, 7> Aext = Eigen::Matrix<double, 7, 7>::Zero();
-  Aext.block<2, 2>(0, 0) = m.A;
-  Aext.block<2, 2>(2, 0).setIdentity();
-  Aext.block<2, 2>(2, 2).setIdentity();
-  Aext.block<3, 3>(4, 4).setIdentity();
-  Eigen::Matrix<double, 7, 3> Bext = Eigen::Matrix<double, 7, 3>::Zero();
-  Bext.block<2, 3>(0, 0) = m.B;
-  Bext.block<3, 3>(4, 0).setIdentity();
-  const Eigen::Vector2d xk(in.NOx_ppm, in.soot_pct);
-  Eigen::Matrix<double, 7, 1> ext;
-  ext.segment<2>(0) = (xk - m.x_ss).cwiseQuotient(m.sigma_x) - (x_prev - m.x_ss).cwiseQuotient(m.sigma_x);
-  ext.segment<2>(2) = (x_prev - m.x_ss).cwiseQuotient(m.sigma_x);
-  ext.segment<3>(4) = (u_prev - m.u_ss).cwiseQuotient(m.sigma_u);
-  // Advance once with Δu = 0 semantics: the state at j = 0 is (Δx_0, x̃_{−1}, ũ_{−1}).
+  const PaperExtendedModel model(m);
+  // The state at j = 0 is (Δx_0, x̃_{−1}, ũ_{−1}).
+  PaperExtendedModel::State ext = model.state(Eigen::Vector2d(in.NOx_ppm, in.soot_pct), x_prev, u_prev);
   PaperSimulation s;
   s.X.resize(N, 2);
   s.U.resize(N, 3);
   for (int j = 0; j < N; ++j) {
     const Eigen::Vector3d du = z.segment<3>(3 * j);
-    ext = Aext * ext + Bext * du;  // now (Δx_{j+1}, x̃_j, ũ_j)
-    const Eigen::Vector2d xt_next = ext.segment<2>(2) + ext.segment<2>(0);
+    ext = model.A * ext + model.B * du;  // now (Δx_{j+1}, x̃_j, ũ_j)
     const Eigen::Vector3d u = m.u_ss + m.sigma_u.cwiseProduct(ext.segment<3>(4));
-    const Eigen::Vector2d x = m.x_ss + m.sigma_x.cwiseProduct(xt_next);
+    const Eigen::Vector2d x = model.emissions(ext);
     s.X.row(j) = x.transpose();
     s.U.row(j) = u.transpose();
     const double eps = z[3 * N + j];
@@ -871,20 +888,9 @@ TEST(Empc, SootFuelAuthorityIsReleasedOnlyWhileTheMeasuredSootViolatesTheLimit) 
 double held_plan_cost(const EmissionsLpvModel& m, const Eigen::Vector2d& lag, const EmpcParameters& p, const EmpcInput& in,
                       const Eigen::Vector2d& x_prev, const Eigen::Vector3d& u_prev, const Eigen::VectorXd& z, int Np) {
   const int N = p.horizon;
-  Eigen::Matrix<double, 7, 7> Aext = Eigen::Matrix<double, 7, 7>::Zero();
-  Aext.block<2, 2>(0, 0) = m.A;
-  Aext.block<2, 2>(2, 0).setIdentity();
-  Aext.block<2, 2>(2, 2).setIdentity();
-  Aext.block<3, 3>(4, 4).setIdentity();
-  Eigen::Matrix<double, 7, 3> Bext = Eigen::Matrix<double, 7, 3>::Zero();
-  Bext.block<2, 3>(0, 0) = m.B;
-  Bext.block<3, 3>(4, 0).setIdentity();
-  const Eigen::Vector2d xk(in.NOx_ppm, in.soot_pct);
+  const PaperExtendedModel model(m);
   const Eigen::Vector3d act_prev(in.p_im_kPa, in.chi_egr_pct, u_prev[2]);  // the emissions model's last input
-  Eigen::Matrix<double, 7, 1> ext;
-  ext.segment<2>(0) = (xk - x_prev).cwiseQuotient(m.sigma_x);
-  ext.segment<2>(2) = (x_prev - m.x_ss).cwiseQuotient(m.sigma_x);
-  ext.segment<3>(4) = (act_prev - m.u_ss).cwiseQuotient(m.sigma_u);
+  PaperExtendedModel::State ext = model.state(Eigen::Vector2d(in.NOx_ppm, in.soot_pct), x_prev, act_prev);
   Eigen::Vector3d u = u_prev, act = act_prev;
   double cost = 0;
   for (int j = 0; j < Np; ++j) {
@@ -892,9 +898,9 @@ double held_plan_cost(const EmissionsLpvModel& m, const Eigen::Vector2d& lag, co
     u += m.sigma_u.cwiseProduct(du);  // the planned target, held after the last move
     Eigen::Vector3d next = u;
     for (int c = 0; c < 2; ++c) next[c] = lag[c] * act[c] + (1 - lag[c]) * u[c];
-    ext = Aext * ext + Bext * (next - act).cwiseQuotient(m.sigma_u);
+    ext = model.A * ext + model.B * (next - act).cwiseQuotient(m.sigma_u);
     act = next;
-    const Eigen::Vector2d x = m.x_ss + m.sigma_x.cwiseProduct(ext.segment<2>(2) + ext.segment<2>(0));
+    const Eigen::Vector2d x = model.emissions(ext);
     cost += p.alpha * std::pow(in.p_im_trg_kPa - u[0], 2) + p.beta * std::pow(in.chi_egr_trg_pct - u[1], 2) +
             p.gamma * (in.w_inj_trg_mg - u[2]) + p.eta * x[0] + du.dot(p.R.asDiagonal() * du);
     if (j < N) cost += p.zeta * Np / N * z[3 * N + j];
