@@ -245,6 +245,15 @@ TEST(PaperStudy, ShortenedStudyEndToEnd) {
     if (tu == study::code(study::Tuning::C) || tu == study::code(study::Tuning::D)) {
       EXPECT_TRUE(std::isnan(targets.column("met")[r])) << "row " << r;
     }
+    // A peak target not met has its time-series figure, linked from the report.
+    const bool peak_target = target == study::Target::TipInNnVsPhysics || target == study::Target::PeakSootLowered ||
+                             target == study::Target::NoPeakPinned;
+    if (peak_target && targets.column("met")[r] == 0.0) {
+      const fs::path fig = fs::relative(
+          paper::target_figure_file(o, target, static_cast<study::Scenario>(int(sc)), static_cast<study::Tuning>(int(tu))), d);
+      EXPECT_TRUE(fs::is_regular_file(d / fig)) << fig;
+      EXPECT_NE(report.find(fig.string()), std::string::npos) << fig;
+    }
     if (target != study::Target::BNoxCut) continue;
     ++b_cuts;
     const double change = 100.0 * (runs_value(sc, 2, "cumulative_NOx") - runs_value(sc, 0, "cumulative_NOx")) /

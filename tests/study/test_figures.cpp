@@ -86,3 +86,36 @@ TEST(Figures, AirpathTargetsAdjustedAndActual) {
   cols.w_inj = "w_inj";
   EXPECT_THROW(airpath_figure("x", r, cols), csv::CsvError);
 }
+
+// The event figure of a target check: NN solid and physics dashed in the run's colour, the fuel and EGR panels only
+// when their columns are given, samples inside the window.
+TEST(Figures, EventFigureNnAgainstPhysicsAroundThePeak) {
+  const csv::Table base = results(1.0), d = results(1.2);
+  const std::vector<LabelledResults> runs{{"w/o EMPC", &base}, {"EMPC-D", &d}};
+  EventColumns cols;
+  cols.nn_NOx = "emis.NOx", cols.nn_soot = "emis.soot", cols.physics_NOx = "p_im", cols.physics_soot = "chi_egr_adj";
+  cols.w_inj = "w_inj_adj", cols.chi_egr = "chi_egr";
+  const plot::Figure f = event_figure("FTP EMPC-D", runs, cols, 5.0, kpi::Window{20, 23});
+  ASSERT_EQ(f.panels.size(), 4u);
+  EXPECT_EQ(f.panels[0].title, "(a) NOx");
+  EXPECT_EQ(f.panels[3].title, "(d) EGR rate");
+  ASSERT_EQ(f.panels[0].series.size(), 4u);  // two runs x (NN, physics)
+  EXPECT_EQ(f.panels[0].series[2].label, "EMPC-D, NN");
+  EXPECT_EQ(f.panels[0].series[3].label, "EMPC-D, physics");
+  EXPECT_EQ(f.panels[0].series[3].dash, plot::Dash::Dashed);
+  EXPECT_EQ(f.panels[0].series[2].dash, plot::Dash::Solid);
+  EXPECT_EQ(f.panels[0].series[3].color, f.panels[0].series[2].color);
+  EXPECT_NE(f.panels[0].series[0].color, f.panels[0].series[2].color);
+  ASSERT_EQ(f.panels[0].series[2].t.size(), 7u);  // 20, 20.5, ..., 23
+  EXPECT_DOUBLE_EQ(f.panels[0].series[2].y.front(), 1.2 * (500 + 10 * std::sin(20.0)));
+  EXPECT_DOUBLE_EQ(f.panels[0].series[3].y.front(), 144 + 0.1 * 40);  // the "physics" column given
+  ASSERT_EQ(f.panels[2].series.size(), 2u);  // fuel: one series per run, no physics
+  EXPECT_EQ(f.panels[2].series[1].label, "EMPC-D");
+  ASSERT_EQ(f.panels[1].ref_lines.size(), 1u);
+  EXPECT_NO_THROW(plot::render(f));
+  // Without the optional columns: NOx and soot only; a missing column is named.
+  cols.w_inj.clear(), cols.chi_egr.clear();
+  EXPECT_EQ(event_figure("x", runs, cols, std::nullopt, kpi::Window{20, 23}).panels.size(), 2u);
+  cols.nn_NOx = "nope";
+  EXPECT_THROW(event_figure("x", runs, cols, std::nullopt, kpi::Window{20, 23}), std::exception);
+}

@@ -91,4 +91,49 @@ std::vector<FigureEntry> write_figures(const StudyPlan& plan, const StudyRun& st
   return out;
 }
 
+std::vector<FigureEntry> write_target_figures(const StudyPlan& plan, const StudyRun& st,
+                                              std::span<const study::TargetCheck> checks, std::vector<std::string>& problems) {
+  std::vector<FigureEntry> out;
+  const LoopNames& n = plan.options.names;
+  const fs::path dir = plan.options.out_dir / "figures";
+  for (const study::TargetCheck& c : checks) {
+    if (c.verdict != study::Verdict::NotMet) continue;
+    const bool nox = c.target == study::Target::TipInNnVsPhysics;
+    if (!nox && c.target != study::Target::PeakSootLowered && c.target != study::Target::NoPeakPinned) continue;
+    const RunOutcome* r = st.find(c.scenario, c.tuning);
+    if (!r || !r->ok || !r->series || !r->result) continue;
+    std::vector<const RunOutcome*> runs;
+    const RunOutcome* base = st.find(c.scenario, Tuning::Baseline);
+    if (c.target == study::Target::PeakSootLowered && base && base->ok && base->series) runs.push_back(base);
+    runs.push_back(r);
+    std::vector<study::LabelledResults> labelled;
+    for (const auto* x : runs) labelled.push_back({std::string(study::name(x->tuning)), &*x->series});
+    // The run's own peak, a few seconds either side (the tip-in's NOx transient is faster than a soot event).
+    const double t_event = nox ? r->result->emissions.t_peak_NOx_s : r->result->emissions.t_peak_soot_s;
+    const double half_s = nox ? 1.5 : 3.0;
+    study::EventColumns cols;
+    cols.nn_NOx = n.emissions + "." + signals::NOx, cols.nn_soot = n.emissions + "." + signals::soot;
+    if (plan.has_physics) cols.physics_NOx = n.physics + "." + signals::NOx, cols.physics_soot = n.physics + "." + signals::soot;
+    if (r->series->find(n.plant + ".w_inj_used")) cols.w_inj = n.plant + ".w_inj_used";
+    if (r->series->find(n.plant + "." + signals::chi_egr)) cols.chi_egr = n.plant + "." + signals::chi_egr;
+    const std::string key = std::string(study::label(c.target));
+    const fs::path file = target_figure_file(plan.options, c.target, c.scenario, c.tuning);
+    try {
+      fs::create_directories(dir);
+      const plot::Figure figure = study::event_figure(
+          std::string(study::name(c.scenario)) + " " + std::string(study::name(c.tuning)) + ": " + key + " (not met)",
+          labelled, cols, std::isfinite(r->soot_max_pct) ? std::optional<double>(r->soot_max_pct) : std::nullopt,
+          {t_event - half_s, t_event + half_s});
+      plot::save_png(figure, file);
+      plot::save_pdf(figure, fs::path(file).replace_extension(".pdf"));
+      out.push_back({file, "issue 12 item 5 target not met, " + key + ", " + std::string(study::name(c.scenario)) + " " +
+                               std::string(study::name(c.tuning)) + ": the " + (nox ? "NOx" : "soot") +
+                               " peak by the NN (solid) and the physics model (dashed), fuel received, EGR rate"});
+    } catch (const std::exception& e) {
+      problems.push_back(file.string() + ": " + e.what());
+    }
+  }
+  return out;
+}
+
 }  // namespace dieselmpc::paper

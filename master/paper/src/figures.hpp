@@ -4,10 +4,12 @@
 #pragma once
 
 #include <filesystem>
+#include <span>
 #include <string>
 #include <vector>
 
 #include "dieselmpc/paper/plan.hpp"
+#include "dieselmpc/paper/targets.hpp"
 #include "dieselmpc/paper/study_runner.hpp"
 
 namespace dieselmpc::paper {
@@ -20,5 +22,11 @@ struct FigureEntry {
 // Draws the comparison figures the runs allow into <out>/figures; a figure that cannot be drawn goes to
 // `problems`. Returns every figure of the study (the comparisons and the runs' airpath figures).
 std::vector<FigureEntry> write_figures(const StudyPlan& plan, const StudyRun& study, std::vector<std::string>& problems);
+
+// For every issue-12 target check that is not met and names an event (a peak: PeakSootLowered, NoPeakPinned,
+// TipInNnVsPhysics), the time series around it (event_figure: the run and, for a change against the baseline, the
+// baseline; NN and physics model): figures/target_<target>_<scenario>_<tuning>.png. Returns them for the index.
+std::vector<FigureEntry> write_target_figures(const StudyPlan& plan, const StudyRun& study,
+                                              std::span<const study::TargetCheck> checks, std::vector<std::string>& problems);
 
 }  // namespace dieselmpc::paper

@@ -12,6 +12,7 @@
 
 #include "dieselmpc/csv/csv_table.hpp"
 #include "dieselmpc/paper/tables.hpp"
+#include "dieselmpc/paper/targets.hpp"
 
 namespace fs = std::filesystem;
 
@@ -190,6 +191,14 @@ Outputs write_outputs(const StudyPlan& plan, const StudyRun& st) {
 
   std::vector<FigureEntry> figures;
   if (plan.options.figures) figures = write_figures(plan, st, out.problems);
+  if (plan.options.figures && !results.empty()) {
+    try {
+      const auto checks = study::item5_targets(results);
+      for (auto& f : write_target_figures(plan, st, checks, out.problems)) figures.push_back(std::move(f));
+    } catch (const std::exception& e) {
+      out.problems.push_back("target figures: " + std::string(e.what()));
+    }
+  }
   for (const auto& f : figures) out.files.push_back(f.file);
 
   out.summary_markdown = "**Run summary**\n\n" + summary_markdown(plan, st);

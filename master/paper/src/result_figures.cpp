@@ -42,6 +42,38 @@ plot::Figure emissions_figure(const std::string& title, std::span<const Labelled
   return f;
 }
 
+plot::Figure event_figure(const std::string& title, std::span<const LabelledResults> runs, const EventColumns& c,
+                          std::optional<double> soot_max_pct, kpi::Window window) {
+  if (runs.empty()) throw std::invalid_argument("event_figure '" + title + "': no runs");
+  plot::Figure f;
+  f.title = title;
+  f.panel_height_px = 200;
+  const csv::Table& first = *runs.front().results;
+  auto panel = [&](std::string name, const std::string& nn, const std::string& physics, const std::string& quantity,
+                   const std::string& unit) {
+    plot::Panel p;
+    p.title = std::move(name);
+    p.y_label = axis_label(first, nn, quantity, unit);
+    for (std::size_t i = 0; i < runs.size(); ++i) {
+      plot::Series a = series(*runs[i].results, c.time, nn, runs[i].label + (physics.empty() ? "" : ", NN"), window);
+      a.color = plot::palette(i);
+      p.series.push_back(a);
+      if (physics.empty()) continue;
+      plot::Series b = series(*runs[i].results, c.time, physics, runs[i].label + ", physics", window);
+      b.color = a.color, b.dash = plot::Dash::Dashed;
+      p.series.push_back(b);
+    }
+    return p;
+  };
+  f.panels = {panel("(a) NOx", c.nn_NOx, c.physics_NOx, signals::NOx, "ppm"),
+              panel("(b) soot", c.nn_soot, c.physics_soot, signals::soot, "%")};
+  if (soot_max_pct) f.panels[1].ref_lines.push_back({*soot_max_pct, "soot limit"});
+  if (!c.w_inj.empty()) f.panels.push_back(panel("(c) fuel received", c.w_inj, "", signals::w_inj, "mg/stroke"));
+  if (!c.chi_egr.empty())
+    f.panels.push_back(panel(std::string(c.w_inj.empty() ? "(c)" : "(d)") + " EGR rate", c.chi_egr, "", signals::chi_egr, "%"));
+  return f;
+}
+
 plot::Figure airpath_figure(const std::string& title, const csv::Table& tab, const AirpathColumns& c,
                             kpi::Window window) {
   plot::Figure f;

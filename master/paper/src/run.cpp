@@ -1,6 +1,8 @@
 #include "dieselmpc/paper/run.hpp"
+#include "dieselmpc/paper/targets.hpp"
 
 #include <algorithm>
+#include <cctype>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -71,6 +73,13 @@ fs::path series_file(const StudyOptions& o, study::Scenario s, study::Tuning t) 
 
 fs::path airpath_figure_file(const StudyOptions& o, study::Scenario s, study::Tuning t) {
   return o.out_dir / "figures" / ("airpath_" + std::string(file_key(s)) + "_" + std::string(file_key(t)) + ".png");
+}
+
+fs::path target_figure_file(const StudyOptions& o, study::Target target, study::Scenario s, study::Tuning t) {
+  std::string slug;
+  for (char ch : study::label(target)) slug += std::isalnum(static_cast<unsigned char>(ch)) ? ch : '_';
+  return o.out_dir / "figures" /
+         ("target_" + slug + "_" + std::string(file_key(s)) + "_" + std::string(file_key(t)) + ".png");
 }
 
 study::RunResult run_kpis(const StudyPlan& plan, study::Scenario s, study::Tuning t, const csv::Table& series,
@@ -219,6 +228,9 @@ RunOutcome run_one(const StudyPlan& plan, study::Scenario s, study::Tuning t, co
     kept.source = series.source;
     std::vector<std::string> names{"time", col(n.emissions, signals::NOx), col(n.emissions, signals::soot)};
     if (plan.has_physics) names.insert(names.end(), {col(n.physics, signals::NOx), col(n.physics, signals::soot)});
+    // And what the target figures show of the cause (fuel received, EGR rate), when recorded.
+    for (const auto& c : {col(n.plant, "w_inj_used"), col(n.plant, signals::chi_egr)})
+      if (series.find(c)) names.push_back(c);
     for (const auto& c : names) {
       const std::size_t i = series.index(c);
       kept.add_column(c, series.units[i], std::move(series.data[i]));

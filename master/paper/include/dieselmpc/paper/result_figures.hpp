@@ -39,6 +39,18 @@ plot::Figure emissions_figure(const std::string& title, std::span<const Labelled
                               const EmissionsColumns& columns = {}, std::optional<double> soot_max_pct = {},
                               kpi::Window window = {});
 
+// The event behind an issue-12 target check, over a short window: (a) NOx and (b) soot of each run by the loop's
+// network (solid) and the physics model (dashed, same colour), (c) the fuel the plant received and (d) the EGR rate,
+// when the columns are given (empty: panel left out). Says at a glance whether a peak is the engine's (both models
+// see it) or the network's (only the NN does), and what the controller did.
+struct EventColumns {
+  std::string time = "time";
+  std::string nn_NOx, nn_soot, physics_NOx, physics_soot;
+  std::string w_inj, chi_egr;  // optional
+};
+plot::Figure event_figure(const std::string& title, std::span<const LabelledResults> runs, const EventColumns& columns,
+                          std::optional<double> soot_max_pct, kpi::Window window);
+
 // Three stacked panels, (a) p_im, (b) chi_egr, (c) fuel: the look-up target (grey, dashed), the
 // EMPC-adjusted target (red, dotted) and the actual signal (black).
 plot::Figure airpath_figure(const std::string& title, const csv::Table& results, const AirpathColumns& columns = {},

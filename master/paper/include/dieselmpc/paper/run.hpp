@@ -14,6 +14,7 @@
 #include "dieselmpc/csv/csv_table.hpp"
 #include "dieselmpc/paper/plan.hpp"
 #include "dieselmpc/paper/tables.hpp"
+#include "dieselmpc/paper/targets.hpp"
 
 namespace dieselmpc::paper {
 
@@ -71,5 +72,8 @@ study::RunResult run_kpis(const StudyPlan& plan, study::Scenario scenario, study
 // Where a run's files go under the output folder.
 std::filesystem::path series_file(const StudyOptions& o, study::Scenario s, study::Tuning t);     // runs/<s>_<t>.csv
 std::filesystem::path airpath_figure_file(const StudyOptions& o, study::Scenario s, study::Tuning t);  // figures/airpath_<s>_<t>.png
+// figures/target_<label>_<s>_<t>.png: the time series around a target check that is not met (targets.hpp's label,
+// non-alphanumerics as '_').
+std::filesystem::path target_figure_file(const StudyOptions& o, study::Target target, study::Scenario s, study::Tuning t);
 
 }  // namespace dieselmpc::paper
