@@ -115,10 +115,10 @@ TEST(PaperStudy, ShortenedStudyEndToEnd) {
     for (const auto& c : plan.recorded) EXPECT_TRUE(t.find(c)) << c << " in " << r.csv;
   }
 
-  // Markdown: Tables 2-5, then the per-run, physics and item-5 target tables, every row as wide as its header, no
+  // Markdown: Tables 2-5, then the per-run, physics and the two item-5 target tables, every row as wide as its header, no
   // empty cell.
   const auto md = markdown_tables(read_text(d / "tables.md"));
-  ASSERT_EQ(md.size(), 7u);
+  ASSERT_EQ(md.size(), 8u);
   for (const auto& t : md) {
     ASSERT_GE(t.size(), 2u);
     for (const auto& row : t) {

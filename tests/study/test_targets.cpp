@@ -220,24 +220,33 @@ TEST(Item5Targets, MarkdownSaysEachTargetAndEveryCheck) {
   const auto cs = item5_targets(v);
   const std::string md = targets_markdown(cs);
   EXPECT_EQ(md.rfind("**Issue 12 item 5 targets**", 0), 0u) << md;
-  EXPECT_NE(md.find("- peak soot lowered: " + std::string(description(Target::PeakSootLowered)) + ": **not met (3 of 4)**"),
+  // The per-target table: each check's figure and the verdict.
+  EXPECT_NE(md.find("| " + std::string(description(Target::PeakSootLowered)) + " | FTP EMPC-C \xE2\x86\x93 0.002%; FTP EMPC-D "
+                    "\xE2\x86\x91 2.000%; WHTC EMPC-C \xE2\x86\x93 0.002%; WHTC EMPC-D \xE2\x86\x93 10.000% | "),
             std::string::npos)
       << md;
-  EXPECT_NE(md.find(std::string(description(Target::BNoxCut)) + ": **met**"), std::string::npos) << md;
+  EXPECT_NE(md.find("| < the baseline's | **not met** (3 of 4) |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| " + std::string(description(Target::BNoxCut)) + " | FTP EMPC-B \xE2\x86\x93 15.000%; WHTC EMPC-B "
+                    "\xE2\x86\x93 15.000% | "),
+            std::string::npos)
+      << md;
+  EXPECT_NE(md.find("| **met** |"), std::string::npos) << md;
+  EXPECT_NE(md.find("step/ramp w/o EMPC +15.0 %; step/ramp EMPC-A \xE2\x88\x92" "15.0 %"), std::string::npos) << md;
   // One table row per check, plus header and separator.
   int rows = 0;
   std::istringstream in(md);
   for (std::string line; std::getline(in, line);) rows += !line.empty() && line[0] == '|';
-  EXPECT_EQ(rows, static_cast<int>(cs.size()) + 2);
+  EXPECT_EQ(rows, static_cast<int>(cs.size()) + 2 + std::size(kTargets) + 2);
   EXPECT_NE(md.find("| peak soot lowered | FTP EMPC-D | peak soot | 51.00 % against 50.00: \xE2\x86\x91 2.000% |"),
             std::string::npos)
       << md;
   EXPECT_NE(md.find("| within \xC2\xB1" "15 % | yes |"), std::string::npos) << md;
-  // Every row has the header's 7 cells: no '|' inside a cell.
+  // Every row has its table's header's cells (5, then 7): no '|' inside a cell.
   std::istringstream again(md);
+  int row = 0;
   for (std::string line; std::getline(again, line);)
     if (!line.empty() && line[0] == '|') {
-      EXPECT_EQ(std::count(line.begin(), line.end(), '|'), 8) << line;
+      EXPECT_EQ(std::count(line.begin(), line.end(), '|'), row++ < int(std::size(kTargets)) + 2 ? 6 : 8) << line;
     }
 }
 

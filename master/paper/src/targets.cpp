@@ -203,17 +203,38 @@ std::vector<TargetSummary> summarize(std::span<const TargetCheck> checks) {
 std::string targets_markdown(std::span<const TargetCheck> checks) {
   std::string md =
       "**Issue 12 item 5 targets** (computed from the runs' KPIs: judged on the loop's network, the physics model's "
-      "figure on the same closed loop beside it; thresholds compared on the KPIs, so a run exactly at one meets it)\n\n";
+      "figure on the same closed loop beside it; thresholds compared on the KPIs, so a run exactly at one meets it; "
+      "every check below)\n\n";
+  // One row per target: each check's figure, "FTP EMPC-C ↓ 55.963%; ...".
+  auto short_figure = [](const TargetCheck& c, bool physics) -> std::string {
+    const double v = physics ? c.physics_value : c.value;
+    if (c.verdict == Verdict::NoRun) return "no run";
+    if (c.target == Target::TipInNnVsPhysics)
+      return physics ? fmt_value(v) + " ppm"
+                     : (v >= 0 ? "+" : "\xE2\x88\x92") + text::fixed(std::abs(v), 1) + " %";
+    if (!std::isfinite(v)) return physics ? "-" : "no %";
+    return c.target == Target::NoPeakPinned ? fmt_value(v) + " %" : fmt_pct(v);
+  };
+  std::vector<std::vector<std::string>> summary_rows;
   for (const TargetSummary& s : summarize(checks)) {
+    std::string nn, ph, threshold = "-";
+    for (const TargetCheck& c : checks) {
+      if (c.target != s.target) continue;
+      const std::string run = std::string(name(c.scenario)) + " " + std::string(name(c.tuning)) +
+                              (s.target == Target::DLowersNoxAndSoot ? " " + std::string(c.quantity) : "");
+      nn += (nn.empty() ? "" : "; ") + run + " " + short_figure(c, false);
+      ph += (ph.empty() ? "" : "; ") + run + " " + short_figure(c, true);
+      threshold = threshold_text(c);
+    }
     const int judged = s.met + s.not_met;
-    md += "- " + std::string(label(s.target)) + ": " + std::string(description(s.target)) + ": **" +
-          (judged == 0 ? std::string("not judged (no run)")
-           : s.not_met == 0 && s.no_run == 0 ? "met"
-                                              : (s.not_met == 0 ? std::string("met where run") : std::string("not met")) +
-                                                   " (" + std::to_string(s.met) + " of " + std::to_string(judged) + ")") +
-          "**" + (s.no_run ? ", " + std::to_string(s.no_run) + " not judged (no run)" : "") + "\n";
+    std::string verdict = judged == 0                     ? std::string("not judged (no run)")
+                          : s.not_met == 0 && s.no_run == 0 ? std::string("**met**")
+                                                            : std::string(s.not_met == 0 ? "**met where run**" : "**not met**") +
+                                                                  " (" + std::to_string(s.met) + " of " + std::to_string(judged) + ")";
+    if (s.no_run && judged) verdict += ", " + std::to_string(s.no_run) + " not judged (no run)";
+    summary_rows.push_back({std::string(description(s.target)), nn.empty() ? "-" : nn, ph.empty() ? "-" : ph, threshold, verdict});
   }
-  md += "\n";
+  md += detail::md_table({"target", "network (judged)", "physics model", "threshold", "met"}, summary_rows) + "\n";
   std::vector<std::vector<std::string>> rows;
   for (const TargetCheck& c : checks)
     rows.push_back({std::string(label(c.target)), std::string(name(c.scenario)) + " " + std::string(name(c.tuning)),
