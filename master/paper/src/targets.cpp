@@ -67,9 +67,10 @@ private:
 constexpr Scenario kCycles[] = {Scenario::Ftp, Scenario::Whtc};
 
 double violation(const kpi::EmissionsKpi& k) { return k.soot_violation_s; }
-double peak_soot(const kpi::EmissionsKpi& k) { return k.peak_soot_pct; }
-double cumulative_nox(const kpi::EmissionsKpi& k) { return k.cumulative_NOx_ppm_s; }
-double average_soot(const kpi::EmissionsKpi& k) { return k.average_soot_pct; }
+// One of the tables' four KPIs (metric_value), as a getter.
+auto metric(Metric m) {
+  return [m](const kpi::EmissionsKpi& k) { return metric_value(k, m); };
+}
 
 bool strictly_lower(double v, double b) { return v < b; }
 
@@ -147,20 +148,21 @@ std::vector<TargetCheck> item5_targets(std::span<const RunResult> runs) {
 
   for (Scenario s : kCycles)
     for (Tuning t : {Tuning::C, Tuning::D})
-      out.push_back(ck.against_baseline(Target::PeakSootLowered, s, t, "peak soot", "%", 0.0, "<", peak_soot, strictly_lower));
+      out.push_back(ck.against_baseline(Target::PeakSootLowered, s, t, "peak soot", "%", 0.0, "<", metric(Metric::PeakSoot),
+                                        strictly_lower));
 
   for (Scenario s : kCycles)
     out.push_back(ck.against_baseline(Target::BNoxCut, s, Tuning::B, "cumulative NOx", "ppm.s", -kBNoxCutPct, "<=",
-                                      cumulative_nox, [](double v, double b) {
+                                      metric(Metric::CumulativeNOx), [](double v, double b) {
                                         // v <= (1 - 15 %) b, on the scale of the percentages: exact at the threshold
                                         return 100.0 * (b - v) >= kBNoxCutPct * std::abs(b);
                                       }));
 
   for (Scenario s : kCycles) {
     out.push_back(ck.against_baseline(Target::DLowersNoxAndSoot, s, Tuning::D, "cumulative NOx", "ppm.s", 0.0, "<",
-                                      cumulative_nox, strictly_lower));
+                                      metric(Metric::CumulativeNOx), strictly_lower));
     out.push_back(ck.against_baseline(Target::DLowersNoxAndSoot, s, Tuning::D, "average soot", "%", 0.0, "<",
-                                      average_soot, strictly_lower));
+                                      metric(Metric::AverageSoot), strictly_lower));
   }
 
   for (Tuning t : kTunings) {
