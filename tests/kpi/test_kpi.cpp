@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "dieselmpc/csv/csv_table.hpp"
+#include "dieselmpc/kpi/idle.hpp"
 #include "dieselmpc/kpi/kpi.hpp"
 
 using namespace dieselmpc::kpi;
@@ -219,4 +220,41 @@ TEST(DriveKpi, TorqueDeficitRmsAndSmokeLimiterTimeByHand) {
   EXPECT_NEAR(w.torque_deficit_rms_Nm, std::sqrt(1e4 / 2.0), 1e-9);
   EXPECT_EQ(w.smoke_limiter_active_s, 0.0);  // no flag: no limiter
   EXPECT_THROW(dieselmpc::kpi::drive_kpi(t, req, std::vector<double>{1, 2}, on), std::invalid_argument);
+}
+
+// Idle oscillation by hand, at 0.05 s: 300 samples; the speed at 600 rpm (its least) on samples 50..149 (a 100-sample
+// phase) and 200..239 (40 samples: shorter than 60, not an idle phase), 900 rpm elsewhere. In the phase, after its
+// first 20 samples (70..149, 80 idle samples), the command zigzags by ±1 on samples 100..115: moves at 100->101 ...
+// 115->116 alternate in sign, reversals at k = 100..114 (15 of them, >= 10): 15 oscillating samples, 18.75 %.
+TEST(IdleOscillation, ByHandPhasesReversalsAndThresholds) {
+  V t, N, u;
+  for (int i = 0; i < 300; ++i) {
+    t.push_back(0.05 * i);
+    N.push_back((i >= 50 && i < 150) || (i >= 200 && i < 240) ? 600 : 900);
+    u.push_back(i >= 100 && i <= 116 ? 10.0 + ((i - 100) % 2 ? 1.0 : 0.0) : 10.0);
+  }
+  // The short phase chatters too: not idle, so not counted.
+  for (int i = 200; i < 240; ++i) u[i] = 10.0 + (i % 2);
+  const IdleOscillationKpi k = idle_oscillation(t, N, u);
+  EXPECT_NEAR(k.idle_s, 80 * 0.05, 1e-9);
+  EXPECT_NEAR(k.oscillating_pct, 100.0 * 15 / 80, 1e-12);
+  // Moves exactly at the threshold do not count (strictly larger); nine reversals are no sustained oscillation.
+  IdleOscillationOptions o;
+  o.min_move = 1.0;
+  EXPECT_EQ(idle_oscillation(t, N, u, o).oscillating_pct, 0.0);
+  o = {};
+  o.min_reversals = 16;
+  EXPECT_EQ(idle_oscillation(t, N, u, o).oscillating_pct, 0.0);
+  o.min_reversals = 15;
+  EXPECT_NEAR(idle_oscillation(t, N, u, o).oscillating_pct, 18.75, 1e-12);
+  // A window that starts after the phase: the least speed there is 600 rpm again only on the short phase: no idle.
+  o = {};
+  o.window = Window::after_warmup(8.0);
+  const auto late = idle_oscillation(t, N, u, o);
+  EXPECT_EQ(late.idle_s, 0.0);
+  EXPECT_EQ(late.oscillating_pct, 0.0);
+  // Bad input is named.
+  EXPECT_THROW(idle_oscillation(t, N, V(299, 10.0)), std::invalid_argument);
+  o.window = Window{20, 30};
+  EXPECT_THROW(idle_oscillation(t, N, u, o), std::invalid_argument);
 }

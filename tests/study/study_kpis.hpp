@@ -19,7 +19,7 @@ inline kpi::EmissionsKpi emis(double cum, double peak_nox, double avg_soot, doub
 }
 
 inline RunResult run(Scenario s, Tuning t, kpi::EmissionsKpi e, std::optional<kpi::EmissionsKpi> physics = std::nullopt) {
-  return {s, t, e, physics, std::nullopt, std::nullopt, std::nullopt};
+  return {s, t, e, physics, std::nullopt, std::nullopt, std::nullopt, std::nullopt};
 }
 
 }  // namespace dieselmpc::study::testing

@@ -22,7 +22,7 @@ namespace {
 // Every target met, each at its threshold where there is one to sit on:
 //   C's time above the soot limit exactly half the baseline's; B's cumulative NOx exactly 15 % below; A's peak soot
 //   just under the opacimeter's 99.9 %; the baseline's and D's tip-in NN peaks exactly +15 %, A's exactly -15 %,
-//   against the physics model's.
+//   against the physics model's; D's EGR command oscillating for 4.99 % of the idle time (limit 5 %).
 std::vector<RunResult> all_met() {
   std::vector<RunResult> v;
   const auto phys = emis(900, 450, 2.5, 40, 180);
@@ -33,6 +33,8 @@ std::vector<RunResult> all_met() {
     v.push_back(run(s, Tuning::C, emis(990, 510, 2.0, 49.999, 100), emis(890, 455, 1.5, 30, 80)));
     v.push_back(run(s, Tuning::D, emis(999.9, 505, 2.999, 45, 0), emis(880, 450, 1.4, 35, 70)));
   }
+  // The EGR command at idle: every cycle run below the 5 % limit, D just below it.
+  for (auto& r : v) r.idle_egr = kpi::IdleOscillationKpi{200, r.tuning == Tuning::D ? 4.99 : 0.5};
   v.push_back(run(Scenario::StepRamp, Tuning::Baseline, emis(100, 115, 1, 5), emis(100, 100, 1, 5)));
   v.push_back(run(Scenario::StepRamp, Tuning::A, emis(100, 85, 1, 5), emis(100, 100, 1, 5)));
   v.push_back(run(Scenario::StepRamp, Tuning::B, emis(100, 100, 1, 5), emis(100, 100, 1, 5)));
@@ -64,8 +66,8 @@ int count(const std::vector<TargetCheck>& cs, Verdict v) {
 
 TEST(Item5Targets, EveryCheckOfEveryTargetIsThere) {
   const auto cs = item5_targets(all_met());
-  // 4 soot-limit times, 10 cycle peaks, 4 peak-soot changes, 2 B NOx cuts, 2 x 2 D rows, 5 tip-ins.
-  ASSERT_EQ(cs.size(), 4u + 10 + 4 + 2 + 4 + 5);
+  // 4 soot-limit times, 10 cycle peaks, 4 peak-soot changes, 2 B NOx cuts, 2 x 2 D rows, 5 tip-ins, 10 idles.
+  ASSERT_EQ(cs.size(), 4u + 10 + 4 + 2 + 4 + 5 + 10);
   for (const auto& s : summarize(cs)) {
     EXPECT_EQ(s.not_met, 0) << description(s.target);
     EXPECT_EQ(s.no_run, 0) << description(s.target);
@@ -103,6 +105,7 @@ TEST(Item5Targets, EachTargetNotMetOneStepPastItsThreshold) {
   find(v, Scenario::Ftp, Tuning::D).emissions.average_soot_pct = 3.001;      // above the baseline's
   find(v, Scenario::StepRamp, Tuning::Baseline).emissions.peak_NOx_ppm = 115.01;  // +15.01 %
   find(v, Scenario::StepRamp, Tuning::A).emissions.peak_NOx_ppm = 84.99;          // -15.01 %
+  find(v, Scenario::Whtc, Tuning::D).idle_egr->oscillating_pct = 5.0;              // at the limit: not below it
   const auto cs = item5_targets(v);
   EXPECT_EQ(check(cs, Target::SootLimitTimeHalved, Scenario::Ftp, Tuning::C).verdict, Verdict::NotMet);
   EXPECT_EQ(check(cs, Target::SootLimitTimeHalved, Scenario::Ftp, Tuning::D).verdict, Verdict::Met);
@@ -119,11 +122,13 @@ TEST(Item5Targets, EachTargetNotMetOneStepPastItsThreshold) {
   EXPECT_EQ(check(cs, Target::TipInNnVsPhysics, Scenario::StepRamp, Tuning::Baseline).verdict, Verdict::NotMet);
   EXPECT_EQ(check(cs, Target::TipInNnVsPhysics, Scenario::StepRamp, Tuning::A).verdict, Verdict::NotMet);
   EXPECT_EQ(check(cs, Target::TipInNnVsPhysics, Scenario::StepRamp, Tuning::D).verdict, Verdict::Met);
+  EXPECT_EQ(check(cs, Target::NoIdleEgrOscillation, Scenario::Whtc, Tuning::D).verdict, Verdict::NotMet);
+  EXPECT_EQ(check(cs, Target::NoIdleEgrOscillation, Scenario::Ftp, Tuning::D).verdict, Verdict::Met);
   // Exactly one miss per row changed above, every other check still met.
-  EXPECT_EQ(count(cs, Verdict::NotMet), 8);
+  EXPECT_EQ(count(cs, Verdict::NotMet), 9);
   for (const auto& s : summarize(cs)) {
     EXPECT_GT(s.not_met, 0) << description(s.target);
-    EXPECT_EQ(s.met + s.not_met, s.target == Target::NoPeakPinned       ? 10
+    EXPECT_EQ(s.met + s.not_met, s.target == Target::NoPeakPinned || s.target == Target::NoIdleEgrOscillation ? 10
                                   : s.target == Target::TipInNnVsPhysics ? 5
                                   : s.target == Target::BNoxCut          ? 2
                                                                          : 4)
@@ -152,6 +157,13 @@ TEST(Item5Targets, MissingRunsAndPhysicsAreNotJudged) {
   EXPECT_EQ(check(cs, Target::DLowersNoxAndSoot, Scenario::Whtc, Tuning::D, "average soot").verdict, Verdict::NoRun);
   EXPECT_EQ(check(cs, Target::TipInNnVsPhysics, Scenario::StepRamp, Tuning::B).verdict, Verdict::NoRun);
   EXPECT_EQ(check(cs, Target::TipInNnVsPhysics, Scenario::StepRamp, Tuning::B).figure, "no physics model in the run");
+  // No idle recorded, or none found: not judged.
+  find(v, Scenario::Ftp, Tuning::A).idle_egr.reset();
+  find(v, Scenario::Ftp, Tuning::B).idle_egr->idle_s = 0;
+  const auto idle = item5_targets(v);
+  EXPECT_EQ(check(idle, Target::NoIdleEgrOscillation, Scenario::Ftp, Tuning::A).figure, "no EGR command or speed recorded");
+  EXPECT_EQ(check(idle, Target::NoIdleEgrOscillation, Scenario::Ftp, Tuning::B).figure, "no idle phase in the run");
+  EXPECT_EQ(check(idle, Target::NoIdleEgrOscillation, Scenario::Ftp, Tuning::B).verdict, Verdict::NoRun);
   // A cycle run that was not made is no cycle peak: 9 rows, all met.
   int peaks = 0;
   for (const auto& c : cs) peaks += c.target == Target::NoPeakPinned;

@@ -50,7 +50,7 @@ gtest_discover_tests(vendor_plant_tests TEST_PREFIX "vendor_plant." DISCOVERY_TI
 # tracking, no idle limit cycle and EMPC-B's NOx.
 # One ctest with its own label: `ctest -L vendor_plant_e2e` (≈ 2 min on the loaded 2-core machine).
 add_executable(vendor_plant_e2e_tests test_retarget_e2e.cpp)
-target_link_libraries(vendor_plant_e2e_tests PRIVATE dieselmpc::csv dieselmpc::test_paths dieselmpc::test_support GTest::gtest_main)
+target_link_libraries(vendor_plant_e2e_tests PRIVATE dieselmpc::csv dieselmpc::kpi dieselmpc::test_paths dieselmpc::test_support GTest::gtest_main)
 add_dependencies(vendor_plant_e2e_tests dmpc_vendor_engine_fmu dieselmpc)
 set(_acceptance "*NoActuatorLimitCycleAtIdle:*EmpcBLowersCycleNox")
 add_test(NAME vendor_plant.retarget_e2e COMMAND vendor_plant_e2e_tests --gtest_filter=-${_acceptance})

@@ -23,6 +23,7 @@
 #include <vector>
 
 #include "dieselmpc/csv/csv_table.hpp"
+#include "dieselmpc/kpi/idle.hpp"
 #include "dieselmpc/test_paths.hpp"
 #include "dieselmpc/test_support/shell.hpp"
 
@@ -35,7 +36,7 @@ constexpr double kPlateauPimTol_kPa = 3.0;     // |mean(p_im - p_im_adj)| over e
 constexpr double kPlateauChiTol_pct = 1.5;     // |mean(chi_egr - chi_egr_adj)| likewise, %-points
 constexpr double kOscillationMovePct = 0.25;   // a move that counts in an oscillation, %-points per 0.05 s
 constexpr int kOscillationMinRun = 10;         // successive reversals that make it sustained (0.5 s)
-constexpr double kIdleMaxOscillationPct = 5.0; // share of the idle time in sustained oscillation, per actuator
+constexpr double kIdleMaxOscillationPct = dieselmpc::kpi::kIdleOscillationLimitPct;  // share of the idle time, per actuator
 constexpr double kMaxAtLimitPct = 50.0;        // share of the step/ramp with an actuator at a limit
 constexpr double kStepRampWarmup_s = 30.0, kCycleWarmup_s = 100.0;
 
@@ -85,45 +86,16 @@ double at_limit_pct(const Series& s, double from_s) {
 struct Idle {
   double seconds = 0, egr_oscillating_pct = 0, vgt_oscillating_pct = 0;
 };
-// Idle phases: the speed at its least value (+10 rpm) for at least 3 s; the first second of each is skipped.
-// In each, the samples inside runs of >= kOscillationMinRun successive direction reversals (both moves larger
-// than kOscillationMovePct) count as oscillating.
+// Idle phases and sustained oscillation as kpi::idle_oscillation defines them (the speed at its least value +10 rpm
+// for at least 3 s, the first second skipped; runs of >= kOscillationMinRun reversals, moves > kOscillationMovePct).
 Idle idle_behaviour(const Series& s, double from_s) {
-  const auto &t = s["time"], &N = s["N_e"], &egr = s["mpc.u_egr"], &vgt = s["mpc.u_vgt"];
-  double n_min = 1e9;
-  for (std::size_t i = 0; i < t.size(); ++i)
-    if (t[i] >= from_s) n_min = std::min(n_min, N[i]);
-  std::vector<std::vector<std::size_t>> phases(1);
-  for (std::size_t i = 0; i < t.size(); ++i) {
-    if (t[i] >= from_s && N[i] <= n_min + 10.0) phases.back().push_back(i);
-    else if (!phases.back().empty()) phases.emplace_back();
-  }
-  Idle r;
-  long oscillating[2] = {0, 0}, samples = 0;
-  for (auto& ph : phases) {
-    if (ph.size() < 60) continue;
-    ph.erase(ph.begin(), ph.begin() + 20);
-    samples += static_cast<long>(ph.size());
-    int a = 0;
-    for (const auto* u : {&egr, &vgt}) {
-      int run = 0;
-      for (std::size_t k = 0; k + 2 < ph.size(); ++k) {
-        const double d0 = (*u)[ph[k + 1]] - (*u)[ph[k]], d1 = (*u)[ph[k + 2]] - (*u)[ph[k + 1]];
-        if (d0 * d1 < 0 && std::abs(d0) > kOscillationMovePct && std::abs(d1) > kOscillationMovePct) {
-          ++run;
-          continue;
-        }
-        if (run >= kOscillationMinRun) oscillating[a] += run;
-        run = 0;
-      }
-      if (run >= kOscillationMinRun) oscillating[a] += run;
-      ++a;
-    }
-  }
-  r.seconds = samples * 0.05;
-  r.egr_oscillating_pct = samples ? 100.0 * oscillating[0] / samples : 0;
-  r.vgt_oscillating_pct = samples ? 100.0 * oscillating[1] / samples : 0;
-  return r;
+  dieselmpc::kpi::IdleOscillationOptions o;
+  o.window = dieselmpc::kpi::Window::after_warmup(from_s);
+  o.min_move = kOscillationMovePct;
+  o.min_reversals = kOscillationMinRun;
+  const auto egr = dieselmpc::kpi::idle_oscillation(s["time"], s["N_e"], s["mpc.u_egr"], o);
+  const auto vgt = dieselmpc::kpi::idle_oscillation(s["time"], s["N_e"], s["mpc.u_vgt"], o);
+  return {egr.idle_s, egr.oscillating_pct, vgt.oscillating_pct};
 }
 
 // The pipeline runs once per process (retarget, then the study); every test below reads its outputs.

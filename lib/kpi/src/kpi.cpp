@@ -1,9 +1,11 @@
 #include "dieselmpc/kpi/kpi.hpp"
+#include "dieselmpc/kpi/idle.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <deque>
+#include <limits>
 #include <stdexcept>
 
 #include "dieselmpc/csv/csv_table.hpp"
@@ -246,6 +248,49 @@ EmissionsKpi emissions_kpi(const csv::Table& r, const std::string& tc, const std
 TrackingKpi tracking_kpi(const csv::Table& r, const std::string& tc, const std::string& target, const std::string& actual,
                          const TrackingOptions& o) {
   return tracking_kpi(r.column(tc), r.column(target), r.column(actual), o);
+}
+
+IdleOscillationKpi idle_oscillation(std::span<const double> t, std::span<const double> N_e, std::span<const double> u,
+                                    const IdleOscillationOptions& o) {
+  check({t, N_e, "engine speed"});
+  check({t, u, "actuator command"});
+  check_window(o.window);
+  auto in_window = [&](std::size_t i) { return t[i] >= o.window.t_begin && t[i] <= o.window.t_end; };
+  double n_min = std::numeric_limits<double>::infinity();
+  std::size_t first = t.size(), last = 0;
+  for (std::size_t i = 0; i < t.size(); ++i)
+    if (in_window(i)) n_min = std::min(n_min, N_e[i]), first = std::min(first, i), last = i;
+  if (first == t.size()) throw std::invalid_argument("idle oscillation: no samples in the window");
+  IdleOscillationKpi r;
+  long oscillating = 0, samples = 0;
+  auto phase_done = [&](std::size_t begin, std::size_t end) {  // [begin, end) of consecutive idle samples
+    if (end - begin < o.min_phase_samples) return;
+    begin += std::min(o.skip_samples, end - begin);
+    samples += static_cast<long>(end - begin);
+    int run = 0;
+    for (std::size_t k = begin; k + 2 < end; ++k) {
+      const double d0 = u[k + 1] - u[k], d1 = u[k + 2] - u[k + 1];
+      if (d0 * d1 < 0 && std::abs(d0) > o.min_move && std::abs(d1) > o.min_move) {
+        ++run;
+        continue;
+      }
+      if (run >= o.min_reversals) oscillating += run;
+      run = 0;
+    }
+    if (run >= o.min_reversals) oscillating += run;
+  };
+  std::size_t begin = 0;
+  bool inside = false;
+  for (std::size_t i = first; i <= last; ++i) {
+    const bool idle = in_window(i) && N_e[i] <= n_min + o.idle_band_rpm;
+    if (idle && !inside) begin = i, inside = true;
+    if (!idle && inside) phase_done(begin, i), inside = false;
+  }
+  if (inside) phase_done(begin, last + 1);
+  const double dt = last > first ? (t[last] - t[first]) / static_cast<double>(last - first) : 0.0;
+  r.idle_s = static_cast<double>(samples) * dt;
+  r.oscillating_pct = samples ? 100.0 * static_cast<double>(oscillating) / static_cast<double>(samples) : 0.0;
+  return r;
 }
 
 }  // namespace dieselmpc::kpi

@@ -1,5 +1,6 @@
 #include "dieselmpc/paper/run.hpp"
 #include "dieselmpc/paper/targets.hpp"
+#include "dieselmpc/kpi/idle.hpp"
 
 #include <algorithm>
 #include <cctype>
@@ -87,7 +88,7 @@ study::RunResult run_kpis(const StudyPlan& plan, study::Scenario s, study::Tunin
   const LoopNames& n = plan.options.names;
   const kpi::Window w = kpi::Window::after_warmup(warmup_s);
   const kpi::EmissionsOptions eo{w, soot_max_pct};
-  study::RunResult r{s, t, kpi::emissions_kpi(series, "time", col(n.emissions, signals::NOx), col(n.emissions, signals::soot), eo), {}, {}, {}, {}};
+  study::RunResult r{s, t, kpi::emissions_kpi(series, "time", col(n.emissions, signals::NOx), col(n.emissions, signals::soot), eo), {}, {}, {}, {}, {}};
   if (plan.has_physics) r.physics = kpi::emissions_kpi(series, "time", col(n.physics, signals::NOx), col(n.physics, signals::soot), eo);
   // Actual against the EMPC-adjusted target (what the airpath MPC is asked to track), in the same unit.
   auto tracking = [&](const char* actual, const char* target, double band) {
@@ -99,6 +100,10 @@ study::RunResult run_kpis(const StudyPlan& plan, study::Scenario s, study::Tunin
   };
   r.p_im_kPa = tracking(signals::p_im, signals::p_im_adj, plan.options.steady_band_p_im_kPa);
   r.chi_egr_pct = tracking(signals::chi_egr, signals::chi_egr_adj, plan.options.steady_band_chi_egr_pct);
+  // The EGR command at idle, on the cycles (the step/ramp case has no idle; its least speed is a plateau).
+  if (s != study::Scenario::StepRamp && series.find(signals::N_e) && series.find(col(n.controller, signals::u_egr)))
+    r.idle_egr = kpi::idle_oscillation(series.column("time"), series.column(signals::N_e),
+                                       series.column(col(n.controller, signals::u_egr)), {.window = w});
   // Requested (the scenario's reference torque, linear between its samples) minus delivered brake torque, and
   // the smoke limiter's time.
   const cycles::Scenario& sc = plan.scenario(s).inputs;

@@ -83,6 +83,7 @@ std::string threshold_text(const TargetCheck& c) {
     case Target::DLowersNoxAndSoot: return "< the baseline's";
     case Target::BNoxCut: return "<= \xE2\x88\x92" + text::fixed(kBNoxCutPct, 0) + " %";
     case Target::TipInNnVsPhysics: return "within \xC2\xB1" + text::fixed(c.threshold, 0) + " %";
+    case Target::NoIdleEgrOscillation: return "< " + text::fixed(c.threshold, 0) + " % of the idle time";
   }
   return "?";
 }
@@ -97,6 +98,7 @@ std::string_view label(Target t) {
     case Target::BNoxCut: return "EMPC-B NOx cut";
     case Target::DLowersNoxAndSoot: return "EMPC-D lowers NOx, soot";
     case Target::TipInNnVsPhysics: return "tip-in NN vs physics";
+    case Target::NoIdleEgrOscillation: return "no idle EGR oscillation";
   }
   throw StudyError("study: unknown target");
 }
@@ -109,6 +111,8 @@ std::string_view description(Target t) {
     case Target::BNoxCut: return "EMPC-B cumulative NOx at least 15 % below the baseline, FTP and WHTC";
     case Target::DLowersNoxAndSoot: return "EMPC-D lowers cumulative NOx and average soot, FTP and WHTC";
     case Target::TipInNnVsPhysics: return "step/ramp tip-in peak NOx, network vs physics model within 15 %, every run";
+    case Target::NoIdleEgrOscillation:
+      return "no sustained EGR oscillation at idle (below 5 % of the idle time, the vendor-plant check), every cycle run";
   }
   throw StudyError("study: unknown target");
 }
@@ -186,6 +190,24 @@ std::vector<TargetCheck> item5_targets(std::span<const RunResult> runs) {
                   verdict(100.0 * std::abs(nn - ph) <= kTipInNnVsPhysicsPct * ph)};
     out.push_back(c);
   }
+
+  // The EGR command at idle: the network plays no part (a controller and airpath figure), so no physics column.
+  for (Scenario s : kCycles)
+    for (Tuning t : kTunings) {
+      const RunResult* r = ck.find(s, t);
+      constexpr std::string_view q = "EGR command oscillating at idle";
+      const double limit = kpi::kIdleOscillationLimitPct;
+      if (!r) continue;  // as for the peaks: a tuning not run has no idle
+      if (!r->idle_egr || r->idle_egr->idle_s <= 0) {
+        out.push_back(ck.no_run(Target::NoIdleEgrOscillation, s, t, q, limit, "<",
+                                !r->idle_egr ? "no EGR command or speed recorded" : "no idle phase in the run"));
+        continue;
+      }
+      const double pct = r->idle_egr->oscillating_pct;
+      out.push_back({Target::NoIdleEgrOscillation, s, t, q, pct, kNaN, limit, "<",
+                     text::fixed(pct, 2) + " % of " + fmt_value(r->idle_egr->idle_s) + " s of idle", "-",
+                     verdict(pct < limit)});
+    }
   return out;
 }
 
@@ -215,6 +237,7 @@ std::string targets_markdown(std::span<const TargetCheck> checks) {
       return physics ? fmt_value(v) + " ppm"
                      : (v >= 0 ? "+" : "\xE2\x88\x92") + text::fixed(std::abs(v), 1) + " %";
     if (!std::isfinite(v)) return physics ? "-" : "no %";
+    if (c.target == Target::NoIdleEgrOscillation) return text::fixed(v, 2) + " %";
     return c.target == Target::NoPeakPinned ? fmt_value(v) + " %" : fmt_pct(v);
   };
   std::vector<std::vector<std::string>> summary_rows;
@@ -229,11 +252,11 @@ std::string targets_markdown(std::span<const TargetCheck> checks) {
       threshold = threshold_text(c);
     }
     const int judged = s.met + s.not_met;
-    std::string verdict = judged == 0                     ? std::string("not judged (no run)")
+    std::string verdict = judged == 0                     ? std::string("not judged (no run or no data)")
                           : s.not_met == 0 && s.no_run == 0 ? std::string("**met**")
-                                                            : std::string(s.not_met == 0 ? "**met where run**" : "**not met**") +
+                                                            : std::string(s.not_met == 0 ? "**met where judged**" : "**not met**") +
                                                                   " (" + std::to_string(s.met) + " of " + std::to_string(judged) + ")";
-    if (s.no_run && judged) verdict += ", " + std::to_string(s.no_run) + " not judged (no run)";
+    if (s.no_run && judged) verdict += ", " + std::to_string(s.no_run) + " not judged (no run or no data)";
     summary_rows.push_back({std::string(description(s.target)), nn.empty() ? "-" : nn, ph.empty() ? "-" : ph, threshold, verdict});
   }
   md += detail::md_table({"target", "network (judged)", "physics model", "threshold", "met"}, summary_rows) + "\n";

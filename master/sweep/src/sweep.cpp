@@ -63,7 +63,8 @@ std::vector<kpi::NamedValue> named_kpis(const study::RunResult& r) {
 }
 
 std::vector<std::string> kpi_names(bool has_physics, bool has_drive) {
-  study::RunResult probe{study::Scenario::StepRamp, study::Tuning::Baseline, {}, {}, kpi::TrackingKpi{}, kpi::TrackingKpi{}, std::nullopt};
+  study::RunResult probe{study::Scenario::StepRamp, study::Tuning::Baseline, {}, {}, kpi::TrackingKpi{}, kpi::TrackingKpi{}, std::nullopt,
+                         std::nullopt};
   if (has_physics) probe.physics = kpi::EmissionsKpi{};
   if (has_drive) probe.drive = kpi::DriveKpi{};
   std::vector<std::string> names;

@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "dieselmpc/csv/csv_table.hpp"
+#include "dieselmpc/kpi/idle.hpp"
 #include "dieselmpc/kpi/kpi.hpp"
 #include "dieselmpc/paper/paper_results.hpp"
 
@@ -34,6 +35,7 @@ struct RunResult {
   std::optional<kpi::TrackingKpi> p_im_kPa;   // actual vs EMPC-adjusted target
   std::optional<kpi::TrackingKpi> chi_egr_pct;
   std::optional<kpi::DriveKpi> drive;         // torque deficit against the scenario's reference, smoke limiter time
+  std::optional<kpi::IdleOscillationKpi> idle_egr;  // cycles: the EGR command's sustained oscillation at idle
 };
 
 double metric_value(const kpi::EmissionsKpi& k, Metric m);

@@ -8,6 +8,8 @@
 //   BNoxCut              EMPC-B on FTP and WHTC: cumulative NOx at least 15 % below the baseline's
 //   DLowersNoxAndSoot    EMPC-D on FTP and WHTC: cumulative NOx and average soot below the baseline's (one row each)
 //   TipInNnVsPhysics     step/ramp, every run: peak NOx of the network within 15 % of the physics model's
+//   NoIdleEgrOscillation every cycle run: the EGR command in sustained oscillation below 5 % of the idle time
+//                        (kpi::idle_oscillation, the vendor-plant acceptance check's definition and limit)
 //
 // Each check compares exactly at its threshold (on the same scale: a cut of exactly 15 %, a time of exactly half,
 // a tip-in exactly 15 % apart is met; "lower" is strict). A check whose run, baseline or physics opinion is missing
@@ -31,9 +33,18 @@ inline constexpr double kBNoxCutPct = 15.0;             // EMPC-B's cumulative N
 inline constexpr double kTipInNnVsPhysicsPct = 15.0;    // |NN - physics| / physics peak NOx on the tip-in, at most
 inline constexpr double kSootLimitTimeRatio = 0.5;      // EMPC-C/D's time above the limit, at most, of the baseline's
 
-enum class Target { SootLimitTimeHalved, NoPeakPinned, PeakSootLowered, BNoxCut, DLowersNoxAndSoot, TipInNnVsPhysics };
+enum class Target {
+  SootLimitTimeHalved,
+  NoPeakPinned,
+  PeakSootLowered,
+  BNoxCut,
+  DLowersNoxAndSoot,
+  TipInNnVsPhysics,
+  NoIdleEgrOscillation
+};
 inline constexpr Target kTargets[] = {Target::SootLimitTimeHalved, Target::NoPeakPinned,      Target::PeakSootLowered,
-                                      Target::BNoxCut,             Target::DLowersNoxAndSoot, Target::TipInNnVsPhysics};
+                                      Target::BNoxCut,             Target::DLowersNoxAndSoot, Target::TipInNnVsPhysics,
+                                      Target::NoIdleEgrOscillation};
 std::string_view description(Target t);  // the target as the issue states it
 std::string_view label(Target t);        // a short name for the table's rows: "soot-limit time halved", ...
 
@@ -46,7 +57,8 @@ struct TargetCheck {
   Tuning tuning;
   std::string_view quantity;  // the KPI compared: "time above the soot limit", "peak soot", "cumulative NOx",
                               // "average soot", "peak NOx"
-  double value;         // the NN's figure: % change against the baseline; the peak [%] for NoPeakPinned; NN vs
+  double value;         // the NN's figure: % change against the baseline; the peak [%] for NoPeakPinned; the
+                        // oscillating share of the idle time [%] for NoIdleEgrOscillation; NN vs
                         // physics [%] for the tip-in. NaN: no run (or a zero baseline, no % change)
   double physics_value; // the physics model's figure of the same (the physics peak NOx [ppm] for the tip-in); NaN: none
   double threshold;     // on the value's scale, with `relation`
