@@ -293,6 +293,62 @@ TEST(Empc, LogSootPredictionMatchesADirectEvaluation) {
   EXPECT_GT((linear.predicted_states().col(1) - empc.predicted_states().col(1)).cwiseAbs().maxCoeff(), 1e-3);
 }
 
+// Format 3: the soot output's λ term in the QP is the validated model (emissions_step and emissions_output, the
+// library's) linearised along the plan. Its soot rows, applied to a small plan, give the model's own response to that plan (λ read from the
+// measured airpath moved by the plan's p_im, chi_egr and fuel, the lag off) up to second order: halving the plan quarters
+// the difference. And the term acts: without it the rows differ by more than that.
+TEST(Empc, SootLambdaTermIsTheModelLinearisedAlongThePlan) {
+  LpvTable t = reference::synthetic_table();
+  auto curve = std::make_shared<SootLambdaCurve>();
+  curve->lambda = {1.0, 1.3, 1.6, 2.0, 3.0};
+  curve->soot_pct = {50, 30, 10, 4, 1};
+  t.soot_lambda = curve;
+  for (int i = 0; i < t.num_speeds(); ++i)
+    for (int j = 0; j < t.num_fuels(); ++j) t.point(i, j).emissions.lambda_ss = 1.45;
+  EmpcParameters p = unconstrained_parameters();
+  EmpcInput in = operating_point();
+  in.p_im_kPa = in.p_im_trg_kPa - 12;  // the airpath behind its target: λ̂ inside the curve's steep [1.3, 1.6] segment
+  in.chi_egr_pct = in.chi_egr_trg_pct - 1;
+  const EmissionsLpvModel m = t.emissions_at(in.N_e_rpm, in.w_inj_trg_mg);
+  const Eigen::Vector3d u_prev(in.p_im_trg_kPa, in.chi_egr_trg_pct, in.w_inj_trg_mg);  // the first build's
+  const Eigen::Vector3d z_meas(in.p_im_kPa, in.chi_egr_pct, in.w_inj_trg_mg);
+  const double l0 = lambda_estimate(m, z_meas);
+  ASSERT_GT(l0, 1.3);
+  ASSERT_LT(l0, 1.55);
+  Empc e(p);
+  const QpProblem qp = e.build(t, in);
+  Empc plain_e(p);
+  const QpProblem plain = plain_e.build(reference::synthetic_table(), in);
+  const int N = p.horizon;
+  auto difference = [&](double scale, double* qp_minus_plain) {
+    Eigen::VectorXd z = Eigen::VectorXd::Zero(qp.A.cols());
+    std::vector<Eigen::Vector3d> du(static_cast<std::size_t>(N));
+    for (int i = 0; i < N; ++i) {
+      du[static_cast<std::size_t>(i)] = scale * Eigen::Vector3d(0.4, 0.1 * (i % 2 ? 1 : -1), -0.3);
+      z.segment<3>(3 * i) = du[static_cast<std::size_t>(i)].cwiseQuotient(m.sigma_u);
+    }
+    Eigen::Vector2d xa(in.NOx_ppm, in.soot_pct), xb = xa;
+    Eigen::Vector3d u = u_prev;
+    double worst = 0;
+    *qp_minus_plain = 0;
+    for (int j = 1; j <= N; ++j) {
+      u += du[static_cast<std::size_t>(j - 1)];
+      xa = emissions_step(m, xa, u);
+      xb = emissions_step(m, xb, u_prev);
+      const double model = emissions_output(m, xa, z_meas + (u - u_prev))[1] - emissions_output(m, xb, z_meas)[1];
+      const double rows = qp.A.row(j - 1).head(3 * N).dot(z.head(3 * N));
+      worst = std::max(worst, std::abs(model - rows));
+      *qp_minus_plain = std::max(*qp_minus_plain, std::abs(rows - plain.A.row(j - 1).head(3 * N).dot(z.head(3 * N))));
+    }
+    return worst;
+  };
+  double term_full = 0, term_half = 0;
+  const double full = difference(1.0, &term_full), half = difference(0.5, &term_half);
+  EXPECT_LT(half, full / 3.5) << "full " << full << " half " << half;
+  EXPECT_LT(full, 0.05 * term_full) << "the linearised term misses the model's response";
+  EXPECT_GT(term_full, 0.1);  // % soot over the horizon: the λ term moves the rows
+}
+
 TEST(Empc, LogSootLimitIsTheLinearRowInLogSpace) {
   // soot_j ≤ soot_max as log(soot_j + s₀) ≤ log(soot_max + s₀), scaled by (soot_max + s₀): the predicted soot is
   // at or below the limit where no slack is used, and the slack is the row's excess in % at the limit.

@@ -166,7 +166,7 @@ std::string replace_first(std::string s, const std::string& from, const std::str
 TEST(LpvFile, MalformedFilesGiveFileAndLine) {
   expect_error([](std::string) { return std::string(); }, "^table.lpv:0: empty file");
   expect_error([](std::string s) { return replace_first(s, "dieselmpc-lpv 2", "something else"); }, "^table.lpv:1: not an LPV table");
-  expect_error([](std::string s) { return replace_first(s, "dieselmpc-lpv 2", "dieselmpc-lpv 7"); }, "^table.lpv:1: unsupported format version 7 \\(this reader knows 1 to 2\\)");
+  expect_error([](std::string s) { return replace_first(s, "dieselmpc-lpv 2", "dieselmpc-lpv 7"); }, "^table.lpv:1: unsupported format version 7 \\(this reader knows 1 to 3\\)");
   expect_error([](std::string s) { return replace_first(s, "sample_time_airpath_s 0.05", "sample_time_airpath_s -1"); }, "^table.lpv:[0-9]+: sample_time_airpath_s must be positive");
   expect_error([](std::string s) { return replace_first(s, "sample_time_airpath_s 0.05\n", ""); }, "lacks sample_time_airpath_s");
   expect_error([](std::string s) { return replace_first(s, "grid N_e_rpm 9 800 1000", "grid N_e_rpm 9 1000 1000"); }, "^table.lpv:[0-9]+: grid N_e_rpm is not strictly increasing");
@@ -299,6 +299,141 @@ TEST(LpvFile, DeviceOrFolderIsRefusedWithABoundedRead) {
   } catch (const LpvError& e) {
     EXPECT_NE(std::string(e.what()).find("is a directory"), std::string::npos) << e.what();
   }
+}
+
+// Format 3 (session 10): the soot row's λ term, a curve soot(λ) in the header and λ_ss per point.
+LpvTable lambda_table() {
+  LpvTable t = reference::synthetic_table();
+  auto c = std::make_shared<SootLambdaCurve>();
+  c->lambda = {1.1, 1.3, 1.6, 2.0, 3.0, 6.0};
+  c->soot_pct = {40, 25, 10, 4, 1, 0.1};
+  t.soot_lambda = c;
+  for (int i = 0; i < t.num_speeds(); ++i)
+    for (int j = 0; j < t.num_fuels(); ++j) t.point(i, j).emissions.lambda_ss = 1.4 + 0.1 * i + 0.05 * j;
+  return t;
+}
+
+TEST(LpvFile, Format3RoundTripAndFormat2Unchanged) {
+  std::stringstream ss;
+  write_lpv_table(ss, lambda_table());
+  EXPECT_EQ(ss.str().rfind("dieselmpc-lpv 3\n", 0), 0u);
+  EXPECT_NE(ss.str().find("\nsoot_lambda_curve 6 1.1 1.3 1.6 2 3 6 40 25 10 4 1 0.1\n"), std::string::npos);
+  const LpvTable r = read_lpv_table(ss, "memory");
+  ASSERT_NE(r.soot_lambda, nullptr);
+  EXPECT_EQ(*r.soot_lambda, *lambda_table().soot_lambda);
+  for (int i = 0; i < r.num_speeds(); ++i)
+    for (int j = 0; j < r.num_fuels(); ++j) EXPECT_EQ(r.point(i, j).emissions.lambda_ss, lambda_table().point(i, j).emissions.lambda_ss);
+  const EmissionsLpvModel m = r.emissions_at(1333, 57);
+  EXPECT_TRUE(m.has_lambda_term());
+  EXPECT_EQ(m.lambda_ss, r.lambda_ss_at(1333, 57));
+  // Without the curve the writer keeps format 2 (the shipped tables before the term read and write as they did).
+  std::stringstream two;
+  write_lpv_table(two, reference::synthetic_table());
+  EXPECT_EQ(two.str().rfind("dieselmpc-lpv 2\n", 0), 0u);
+  EXPECT_EQ(two.str().find("lambda"), std::string::npos);
+  EXPECT_FALSE(read_lpv_table(two, "two").emissions_at(1333, 57).has_lambda_term());
+}
+
+TEST(LpvFile, MalformedFormat3GivesFileAndLine) {
+  auto expect = [](const std::function<std::string(std::string)>& edit, const std::string& pattern) {
+    std::stringstream ss;
+    write_lpv_table(ss, lambda_table());
+    std::istringstream in(edit(ss.str()));
+    try {
+      read_lpv_table(in, "t3.lpv");
+      ADD_FAILURE() << "no error for pattern " << pattern;
+    } catch (const LpvError& e) {
+      EXPECT_TRUE(std::regex_search(e.what(), std::regex(pattern))) << "message: " << e.what() << "\npattern: " << pattern;
+    }
+  };
+  const std::string curve = "soot_lambda_curve 6 1.1 1.3 1.6 2 3 6 40 25 10 4 1 0.1";
+  expect([&](std::string s) { return replace_first(s, curve + "\n", ""); }, "^t3.lpv:[0-9]+: header lacks soot_lambda_curve \\(required in format 3\\)");
+  expect([&](std::string s) { return replace_first(s, "dieselmpc-lpv 3", "dieselmpc-lpv 2"); }, "^t3.lpv:[0-9]+: soot_lambda_curve is a format 3 key \\(this file says format 2\\)");
+  expect([&](std::string s) { return replace_first(s, curve, "soot_lambda_curve 6 1.1 1.3 1.6 2 3 6 40 25 10 4 1"); }, "declares 6 knots \\(at least 2\\) but lists 11 values");
+  expect([&](std::string s) { return replace_first(s, curve, "soot_lambda_curve 6 1.1 1.3 1.3 2 3 6 40 25 10 4 1 0.1"); }, "lambda is not strictly increasing at knot 2");
+  expect([&](std::string s) { return replace_first(s, curve, "soot_lambda_curve 6 -1 1.3 1.6 2 3 6 40 25 10 4 1 0.1"); }, "soot_lambda_curve lambda 0 must be positive");
+  expect([&](std::string s) { return replace_first(s, curve, curve + "\n" + curve); }, "soot_lambda_curve given twice");
+  expect([](std::string s) {
+    const auto a = s.find("  emissions.lambda_ss");
+    return s.erase(a, s.find('\n', a) - a + 1);
+  }, "point \\(0, 0\\) from line [0-9]+ lacks emissions.lambda_ss \\(required in format 3\\)");
+  expect([](std::string s) {
+    const auto a = s.find("  emissions.lambda_ss");
+    return s.replace(a, s.find('\n', a) - a, "  emissions.lambda_ss -0.5");
+  }, "^t3.lpv: LPV point \\(0, 0\\).*lambda_ss must be finite and above the EGR fraction");
+  // A format-2 file does not take the per-point entry.
+  std::stringstream two;
+  write_lpv_table(two, reference::synthetic_table());
+  std::istringstream in(replace_first(two.str(), "  emissions.spectral_radius", "  emissions.lambda_ss 1.5\n  emissions.spectral_radius"));
+  try {
+    read_lpv_table(in, "t2.lpv");
+    ADD_FAILURE() << "format 2 with lambda_ss accepted";
+  } catch (const LpvError& e) {
+    EXPECT_NE(std::string(e.what()).find("emissions.lambda_ss is a format 3 entry (this file says format 2)"), std::string::npos) << e.what();
+  }
+}
+
+// λ̂ against an independent solution of the same relations: λ_O = λ_air (1 − χ/λ_O) by fixed-point iteration (not the
+// quadratic's root), λ_air by speed-density from the point; exact at the point's steady state; the gradients
+// against central differences.
+TEST(LpvLambda, EstimateSolvesTheOxygenBalanceAndItsGradientIsTheDerivative) {
+  EmissionsLpvModel m;
+  m.lambda_ss = 1.8;
+  m.u_ss << 180.0, 15.0, 120.0;
+  m.soot_lambda = lambda_table().soot_lambda;
+  EXPECT_NEAR(lambda_estimate(m, m.u_ss), 1.8, 1e-12);
+  for (const Eigen::Vector3d u : {Eigen::Vector3d(150, 5, 130), Eigen::Vector3d(200, 25, 90), Eigen::Vector3d(120, 0, 120)}) {
+    const double chi_ss = 0.15, chi = u[1] / 100;
+    const double la_ss = 1.8 / (1 - chi_ss / 1.8);  // λ_O = λ_air (1 − χ/λ_O) at the point
+    const double la = la_ss * (u[0] / 180.0) * (120.0 / u[2]);
+    double l = la;
+    for (int it = 0; it < 200; ++it) l = la * (1 - chi / l);
+    EXPECT_NEAR(lambda_estimate(m, u), l, 1e-10) << u.transpose();
+    Eigen::Vector3d g;
+    lambda_estimate(m, u, &g);
+    for (int c = 0; c < 3; ++c) {
+      Eigen::Vector3d up = u, dn = u;
+      const double h = 1e-4 * std::max(1.0, std::abs(u[c]));
+      up[c] += h;
+      dn[c] -= h;
+      if (c == 1 && u[1] == 0) continue;  // at the EGR rate's end the estimate has no gradient (one-sided)
+      EXPECT_NEAR(g[c], (lambda_estimate(m, up) - lambda_estimate(m, dn)) / (2 * h), 1e-7) << "u " << u.transpose() << " c " << c;
+    }
+    Eigen::Vector3d dh;
+    const double hterm = soot_lambda_term(m, u, &dh);
+    EXPECT_NEAR(hterm, m.soot_lambda->at(l) - m.soot_lambda->at(1.8), 1e-9);
+    EXPECT_NEAR(dh[0], m.soot_lambda->slope(l) * g[0], 1e-12);
+  }
+}
+
+// The curve: piecewise linear through its knots, constant beyond them; the slope the segment's.
+TEST(LpvLambda, CurveInterpolatesItsKnots) {
+  const LpvTable t = lambda_table();
+  const SootLambdaCurve& c = *t.soot_lambda;
+  EXPECT_EQ(c.at(1.3), 25);
+  EXPECT_NEAR(c.at(1.45), 17.5, 1e-12);
+  EXPECT_EQ(c.at(0.5), 40);
+  EXPECT_EQ(c.at(9), 0.1);
+  EXPECT_NEAR(c.slope(1.45), -50, 1e-9);
+  EXPECT_EQ(c.slope(9), 0);
+}
+
+// The output's λ term: soot is the state's plus h, NOx and the state equation are the linear model's (the state steps
+// the same with and without the term).
+TEST(LpvLambda, OutputAddsTheTermToSootOnly) {
+  const LpvTable t = lambda_table();
+  const EmissionsLpvModel m = t.emissions_at(1333, 57);
+  EmissionsLpvModel lin = m;
+  lin.soot_lambda = nullptr;
+  const Eigen::Vector3d u = m.u_ss + Eigen::Vector3d(-0.5, 0.4, 0.3).cwiseProduct(m.sigma_u);
+  const Eigen::Vector3d u_air(m.u_ss[0] - 20, m.u_ss[1] - 3, m.u_ss[2]);
+  const Eigen::Vector2d x(m.x_ss[0] + 3, m.x_ss[1] + 0.2);
+  EXPECT_EQ(emissions_step(m, x, u), emissions_step(lin, x, u));
+  const double h = soot_lambda_term(m, u_air);
+  EXPECT_GT(h, 1.0);  // 20 kPa and 3 points below the point: λ falls, soot rises
+  EXPECT_EQ(emissions_output(m, x, u_air), Eigen::Vector2d(x[0], x[1] + h));
+  EXPECT_EQ(emissions_output(lin, x, u_air), x);
+  EXPECT_NEAR(soot_lambda_term(m, m.u_ss), 0.0, 1e-12);  // at the point's steady state the term vanishes
 }
 
 }  // namespace

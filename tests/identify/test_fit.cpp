@@ -2,6 +2,7 @@
 // noise, a stated tolerance with noise, and the flags (unstable, ill-conditioned).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <random>
@@ -141,6 +142,38 @@ TEST(IdentifyFit, TipInHoldMovesAreEqualizedBeforeTheTruncation) {
     EXPECT_EQ(g.gain_rank, 2);
     EXPECT_TRUE(g.model.B.allFinite());
     EXPECT_LT(g.model.B.cwiseAbs().maxCoeff(), 10.0 * f.model.B.cwiseAbs().maxCoeff());
+  }
+}
+
+// The equalized solve's two thresholds are separate (session 9's review nit): a pair counts as moved by its length in
+// σ_u (hold_move_min_sigma_u), the truncation by the ratio of singular values (hold_gain_rel_tolerance). A coarser
+// truncation no longer drops a short but independent move, and a move below the length is dropped whatever the ratio.
+TEST(IdentifyFit, EqualizedHoldsJudgeMoveLengthApartFromTheTruncation) {
+  for (const auto& t : lpv_truth()) {
+    EmissionsRecord r = simulate_emissions(t.A, t.B, 400, 0.0, 7);
+    const Eigen::Matrix<double, 2, 3> G = (Eigen::Matrix2d::Identity() - t.A).inverse() * t.B;
+    const EmissionsFit probe = fit_emissions(r);  // the record's σ_u, to size the moves in its units
+    const Eigen::Vector3d su = probe.model.sigma_u;
+    Eigen::Matrix3d dU = Eigen::Matrix3d::Zero();  // three orthogonal moves in σ_u units: 0.2, 5, 1 long
+    dU.col(0) << 0.2 * su[0], 0, 0;
+    dU.col(1) << 0, 5 * su[1], 0;
+    dU.col(2) << 0, 0, su[2];
+    r.hold_dU = dU;
+    r.hold_dX = G * dU;
+    r.hold_moves_equalized = true;
+    LsOptions coarse;
+    coarse.hold_gain_rel_tolerance = 0.3;  // above the short move's 0.2: that length used to drop it
+    for (const LsOptions& o : {LsOptions{}, coarse}) {
+      const EmissionsFit f = fit_emissions(r, o);
+      EXPECT_EQ(f.gain_rank, 3) << "tolerance " << o.hold_gain_rel_tolerance;
+      Eigen::Matrix2d A;
+      Eigen::Matrix<double, 2, 3> B;
+      physical(f, A, B);
+      EXPECT_LT((B - t.B).cwiseAbs().maxCoeff(), 1e-9 * t.B.cwiseAbs().maxCoeff());
+    }
+    LsOptions strict_length;
+    strict_length.hold_move_min_sigma_u = 0.5;  // now the 0.2-long move counts as not moved
+    EXPECT_EQ(fit_emissions(r, strict_length).gain_rank, 2);
   }
 }
 
@@ -461,4 +494,68 @@ TEST(IdentifyExcitation, LevelsShiftIntoRangeAndSequencesAreDeterministic) {
   double c = 0;
   for (std::size_t k = 0; k < e.size(); ++k) c += e[k] * v[k];
   EXPECT_LT(std::abs(c / 4000.0), 0.06);
+}
+
+// The soot(λ) curve of table format 3: noise-free samples of a piecewise-linear curve with the same knots give it
+// back; with noise the knot values equal the least-squares solution written out here (the normal equations of the
+// hat basis built from its definition, solved by Cholesky, not the fitter's QR); knots without data are dropped.
+TEST(IdentifySootLambda, FitIsTheLeastSquaresCurveOnItsKnots) {
+  const std::vector<double> knots{1.0, 1.2, 1.5, 2.0, 3.0, 5.0};
+  const std::vector<double> truth{45, 30, 12, 4, 1, 0.2};
+  auto curve_at = [&](double l) {
+    if (l <= knots.front()) return truth.front();
+    if (l >= knots.back()) return truth.back();
+    std::size_t i = 0;
+    while (knots[i + 1] < l) ++i;
+    return truth[i] + (truth[i + 1] - truth[i]) * (l - knots[i]) / (knots[i + 1] - knots[i]);
+  };
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> U(0.9, 6.0);
+  std::normal_distribution<double> noise(0, 1.5);
+  std::vector<double> L, S, Sn;
+  for (int k = 0; k < 3000; ++k) {
+    L.push_back(U(rng));
+    S.push_back(curve_at(L.back()));
+    Sn.push_back(S.back() + noise(rng));
+  }
+  const SootLambdaFit exact = fit_soot_lambda_curve(L, S, knots);
+  ASSERT_EQ(exact.curve.lambda, knots);
+  for (std::size_t i = 0; i < knots.size(); ++i) EXPECT_NEAR(exact.curve.soot_pct[i], truth[i], 1e-9) << i;
+  EXPECT_LT(exact.rms_pct, 1e-9);
+  EXPECT_TRUE(exact.dropped_knots.empty());
+
+  const SootLambdaFit noisy = fit_soot_lambda_curve(L, Sn, knots);
+  const int m = static_cast<int>(knots.size());
+  Eigen::MatrixXd XtX = Eigen::MatrixXd::Zero(m, m);
+  Eigen::VectorXd Xty = Eigen::VectorXd::Zero(m);
+  for (std::size_t k = 0; k < L.size(); ++k) {
+    Eigen::VectorXd phi = Eigen::VectorXd::Zero(m);  // φ_i(λ) = max(0, 1 − |λ − λ_i| / (width of the side λ is on))
+    for (int i = 0; i < m; ++i) {
+      const double l = std::clamp(L[k], knots.front(), knots.back());
+      if (l >= knots[i] && i + 1 < m && l < knots[i + 1]) phi[i] = (knots[i + 1] - l) / (knots[i + 1] - knots[i]);
+      if (l < knots[i] && i > 0 && l > knots[i - 1]) phi[i] = (l - knots[i - 1]) / (knots[i] - knots[i - 1]);
+      if (l == knots[i] && (i + 1 == m || l != knots[i + 1])) phi[i] = std::max(phi[i], 1.0);
+    }
+    XtX += phi * phi.transpose();
+    Xty += phi * Sn[k];
+  }
+  const Eigen::VectorXd c = XtX.llt().solve(Xty);
+  for (int i = 0; i < m; ++i) EXPECT_NEAR(noisy.curve.soot_pct[static_cast<std::size_t>(i)], c[i], 1e-8) << i;
+  EXPECT_NEAR(noisy.rms_pct, 1.5, 0.1);
+
+  // A knot inside a gap of the data is dropped (and named), its neighbours span the gap.
+  std::vector<double> L2, S2;
+  for (std::size_t k = 0; k < L.size(); ++k)
+    if (L[k] < 2.0 || L[k] > 5.0) {  // no data in the knot 3.2's support (2, 5)
+      L2.push_back(L[k]);
+      S2.push_back(S[k]);
+    }
+  const SootLambdaFit gap = fit_soot_lambda_curve(L2, S2, {1.0, 1.2, 1.5, 2.0, 3.2, 5.0}, 20);
+  EXPECT_EQ(gap.dropped_knots, std::vector<double>{3.2});
+  EXPECT_EQ(gap.curve.lambda, (std::vector<double>{1.0, 1.2, 1.5, 2.0, 5.0}));
+  // Bad input is refused.
+  EXPECT_THROW(fit_soot_lambda_curve({1.0, 2.0}, {1.0}, knots), std::invalid_argument);
+  EXPECT_THROW(fit_soot_lambda_curve({1.0, NAN}, {1.0, 2.0}, knots), std::invalid_argument);
+  EXPECT_THROW(fit_soot_lambda_curve(L, S, {1.0, 1.0, 2.0}), std::invalid_argument);
+  EXPECT_THROW(fit_soot_lambda_curve({1.5, 1.6}, {1.0, 2.0}, knots), std::invalid_argument);  // too few samples anywhere
 }

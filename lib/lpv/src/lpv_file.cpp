@@ -20,7 +20,9 @@ namespace {
 constexpr const char* kMagic = "dieselmpc-lpv";
 // 2 (issue 12): the header's `emissions_state` line (linear or log state per emission). Version 1 files are still
 // read, as linear states (what they are).
-constexpr int kVersion = 2;
+// 3 (issue 12, session 10): the soot row's λ term, the header's `soot_lambda_curve` and each point's
+// `emissions.lambda_ss`. Written only for a table with the term (a table without it stays format 2, byte for byte).
+constexpr int kVersion = 3;
 constexpr int kOldestVersion = 1;
 constexpr const char* kStateNames[2] = {"NOx", "soot"};
 
@@ -37,6 +39,9 @@ constexpr std::array<Entry, 15> kEntries{{
     {"airpath.z_ss", 2},        {"airpath.v_ss", 2},       {"airpath.fit_rms", 2},
     {"airpath.spectral_radius", 1},
 }};
+
+// Format 3's per-point entry (after emissions.spectral_radius): the plant's λ_O at the point's steady state.
+constexpr Entry kLambdaEntry{"emissions.lambda_ss", 1};
 
 // Shortest text that reads back to the same double (round trip is exact).
 template <class M>
@@ -103,7 +108,8 @@ void write_lpv_table(std::ostream& out, const LpvTable& table_in) {
   table_in.validate();
   LpvTable table = table_in;
   table.update_spectral_radii();
-  out << kMagic << ' ' << kVersion << '\n';
+  const bool lambda_term = table.soot_lambda != nullptr;
+  out << kMagic << ' ' << (lambda_term ? 3 : 2) << '\n';
   out << "# LPV emissions and airpath models of dieselmpc (format: docs/hierarchicalmpc.md).\n";
   out << "# emissions: x = (NOx ppm, soot %) as emissions_state maps them, u = (p_im kPa, chi_egr %, w_inj mg/stroke),"
          " normalised;\n";
@@ -122,6 +128,14 @@ void write_lpv_table(std::ostream& out, const LpvTable& table_in) {
       out << " linear";
   }
   out << '\n';
+  if (lambda_term) {
+    const SootLambdaCurve& c = *table.soot_lambda;
+    out << "# soot lambda curve: knots, then lambda_O [1] and soot [%] at each (docs/identify.md)\n";
+    out << "soot_lambda_curve " << c.lambda.size();
+    for (double v : c.lambda) out << ' ' << text::shortest(v);
+    for (double v : c.soot_pct) out << ' ' << text::shortest(v);
+    out << '\n';
+  }
   out << "sample_time_emissions_s " << text::shortest(table.sample_time_emissions_s) << '\n';
   out << "sample_time_airpath_s " << text::shortest(table.sample_time_airpath_s) << '\n';
   out << "grid N_e_rpm " << table.num_speeds();
@@ -155,6 +169,7 @@ void write_lpv_table(std::ostream& out, const LpvTable& table_in) {
       out << "  emissions.sigma_u";         put_row_major(out, p.emissions.sigma_u.transpose()); out << '\n';
       out << "  emissions.fit_rms";         put_row_major(out, p.fit.emissions_rms.transpose()); out << '\n';
       out << "  emissions.spectral_radius " << text::shortest(p.fit.emissions_spectral_radius) << '\n';
+      if (lambda_term) out << "  emissions.lambda_ss " << text::shortest(p.emissions.lambda_ss) << '\n';
       out << "  airpath.A";                 put_row_major(out, p.airpath.A);                    out << '\n';
       out << "  airpath.B";                 put_row_major(out, p.airpath.B);                    out << '\n';
       out << "  airpath.B_f";               put_row_major(out, p.airpath.B_f.transpose());      out << '\n';
@@ -186,6 +201,7 @@ LpvTable read_lpv_table(std::istream& in, const std::string& name) {
             std::to_string(kVersion) + ")");
   EmissionsStateMap state_map;  // version 1: linear states
   bool have_state_map = false;
+  std::shared_ptr<const SootLambdaCurve> curve;  // version 3
 
   std::string command;
   double ts_e = -1, ts_a = -1;
@@ -228,6 +244,23 @@ LpvTable read_lpv_table(std::istream& in, const std::string& name) {
       }
       if (k != t.size()) ps.fail("emissions_state: unexpected '" + t[k] + "' after the soot state");
       have_state_map = true;
+    } else if (key == "soot_lambda_curve") {
+      if (version < 3) ps.fail("soot_lambda_curve is a format 3 key (this file says format " + std::to_string(version) + ")");
+      if (curve) ps.fail("soot_lambda_curve given twice");
+      if (t.size() < 2) ps.fail("soot_lambda_curve needs a count, the lambda values and the soot values");
+      const int n = ps.integer(t[1], "soot_lambda_curve count");
+      if (n < 2 || static_cast<std::size_t>(2 * n) + 2 != t.size())
+        ps.fail("soot_lambda_curve declares " + t[1] + " knots (at least 2) but lists " + std::to_string(t.size() - 2) +
+                " values (expected twice the count: lambda values, then soot values)");
+      auto c = std::make_shared<SootLambdaCurve>();
+      for (int k = 0; k < n; ++k) {
+        c->lambda.push_back(ps.number(t[2 + k], "soot_lambda_curve lambda " + std::to_string(k)));
+        if (!(c->lambda[k] > 0)) ps.fail("soot_lambda_curve lambda " + std::to_string(k) + " must be positive");
+        if (k > 0 && !(c->lambda[k] > c->lambda[k - 1]))
+          ps.fail("soot_lambda_curve lambda is not strictly increasing at knot " + std::to_string(k));
+      }
+      for (int k = 0; k < n; ++k) c->soot_pct.push_back(ps.number(t[2 + n + k], "soot_lambda_curve soot " + std::to_string(k)));
+      curve = std::move(c);
     } else if (key == "grid") {
       if (t.size() < 3) ps.fail("grid needs a name, a count and the values");
       const int a = t[1] == "N_e_rpm" ? 0 : t[1] == "w_inj_mg" ? 1 : -1;
@@ -251,11 +284,14 @@ LpvTable read_lpv_table(std::istream& in, const std::string& name) {
   if (ts_e < 0) ps.fail("header lacks sample_time_emissions_s");
   if (ts_a < 0) ps.fail("header lacks sample_time_airpath_s");
   if (version >= 2 && !have_state_map) ps.fail("header lacks emissions_state (required from format 2)");
+  if (version >= 3 && !curve) ps.fail("header lacks soot_lambda_curve (required in format 3)");
+  if (curve && !state_map.linear()) ps.fail("soot_lambda_curve needs a linear emissions_state (the term adds % soot)");
 
   LpvTable table(axes[0], axes[1]);
   table.command = command;
   table.sample_time_emissions_s = ts_e;
   table.sample_time_airpath_s = ts_a;
+  table.soot_lambda = curve;
   std::vector<char> seen(static_cast<std::size_t>(table.num_speeds() * table.num_fuels()), 0);
   int points_read = 0;
   // t holds a "point" line here.
@@ -284,6 +320,10 @@ LpvTable read_lpv_table(std::istream& in, const std::string& name) {
       const Entry* e = nullptr;
       for (const Entry& k : kEntries)
         if (t[0] == k.key) e = &k;
+      if (t[0] == kLambdaEntry.key) {
+        if (version < 3) ps.fail("emissions.lambda_ss is a format 3 entry (this file says format " + std::to_string(version) + ")");
+        e = &kLambdaEntry;
+      }
       if (!e) ps.fail("unknown point entry '" + t[0] + "'");
       if (values.count(t[0])) ps.fail("entry " + t[0] + " given twice in this point");
       if (static_cast<int>(t.size()) - 1 != e->count)
@@ -296,6 +336,12 @@ LpvTable read_lpv_table(std::istream& in, const std::string& name) {
       if (!values.count(k.key))
         ps.fail("point (" + std::to_string(i) + ", " + std::to_string(j) + ") from line " + std::to_string(point_line) +
                 " lacks " + k.key);
+    if (version >= 3) {
+      if (!values.count(kLambdaEntry.key))
+        ps.fail("point (" + std::to_string(i) + ", " + std::to_string(j) + ") from line " + std::to_string(point_line) +
+                " lacks " + kLambdaEntry.key + " (required in format 3)");
+      p.emissions.lambda_ss = values[kLambdaEntry.key][0];
+    }
     get_row_major(p.emissions.A, values["emissions.A"]);
     get_row_major(p.emissions.B, values["emissions.B"]);
     p.emissions.x_ss = Eigen::Map<Eigen::Vector2d>(values["emissions.x_ss"].data());
@@ -333,6 +379,13 @@ LpvTable read_lpv_table(std::istream& in, const std::string& name) {
           ps.fail("end of file: point (" + std::to_string(i) + ", " + std::to_string(j) + ") missing (" +
                   std::to_string(points_read) + " of " + std::to_string(table.num_speeds() * table.num_fuels()) +
                   " points given)");
+  }
+  if (version >= 3) {  // the λ term's entries against each other (lambda_ss above the point's EGR fraction)
+    try {
+      table.validate();
+    } catch (const LpvError& e) {
+      throw LpvError(name + ": " + e.what());
+    }
   }
   return table;
 }

@@ -89,7 +89,17 @@ EmissionsLpvModel LpvTable::emissions_at(double N_e_rpm, double w_inj_mg) const 
   m.u_ss = lerp4(p00.u_ss, p01.u_ss, p10.u_ss, p11.u_ss, w.wi, w.wj);
   m.sigma_u = lerp4(p00.sigma_u, p01.sigma_u, p10.sigma_u, p11.sigma_u, w.wi, w.wj);
   m.state = p00.state;
+  if (soot_lambda) {
+    m.lambda_ss = lambda_ss_at(N_e_rpm, w_inj_mg);
+    m.soot_lambda = soot_lambda;
+  }
   return m;
+}
+
+double LpvTable::lambda_ss_at(double N_e_rpm, double w_inj_mg) const {
+  const Weights w = weights(N_e_rpm, w_inj_mg);
+  return lerp4(point(w.i0, w.j0).emissions.lambda_ss, point(w.i0, w.j1).emissions.lambda_ss,
+               point(w.i1, w.j0).emissions.lambda_ss, point(w.i1, w.j1).emissions.lambda_ss, w.wi, w.wj);
 }
 
 const EmissionsStateMap& LpvTable::emissions_state() const {
@@ -130,9 +140,77 @@ void LpvTable::update_spectral_radii() {
   }
 }
 
+double SootLambdaCurve::at(double l) const {
+  if (lambda.empty()) return 0;
+  if (!(l > lambda.front())) return soot_pct.front();
+  if (l >= lambda.back()) return soot_pct.back();
+  const auto k = static_cast<std::size_t>(std::upper_bound(lambda.begin(), lambda.end(), l) - lambda.begin()) - 1;
+  return soot_pct[k] + (soot_pct[k + 1] - soot_pct[k]) * (l - lambda[k]) / (lambda[k + 1] - lambda[k]);
+}
+
+double SootLambdaCurve::slope(double l) const {
+  if (lambda.size() < 2 || l < lambda.front() || l >= lambda.back()) return 0;
+  const auto k = static_cast<std::size_t>(std::upper_bound(lambda.begin(), lambda.end(), l) - lambda.begin()) - 1;
+  return (soot_pct[k + 1] - soot_pct[k]) / (lambda[k + 1] - lambda[k]);
+}
+
+double lambda_estimate(const EmissionsLpvModel& m, const Eigen::Vector3d& u, Eigen::Vector3d* grad) {
+  if (!(m.lambda_ss > 0)) throw LpvError("lambda_estimate: the model has no lambda_ss (format 3)");
+  const double l_ss = m.lambda_ss, chi_ss = m.u_ss[1] / 100, chi = std::clamp(u[1] / 100, 0.0, 1.0);
+  const double p = std::max(u[0], 1e-6), w = std::max(u[2], 1e-6);
+  const double la = l_ss * l_ss / std::max(l_ss - chi_ss, 1e-6) * (p / m.u_ss[0]) * (m.u_ss[2] / w);
+  const double d2 = la * la - 4 * la * chi;
+  const double d = std::sqrt(std::max(d2, 0.0));
+  if (grad) {
+    // dλ̂/dλ_air = (1 + (λ_air − 2χ)/D)/2, dλ̂/dχ = −λ_air/D; λ_air ∝ p_im / w_inj. Where D → 0 (EGR rates the estimate
+    // does not hold) no gradient.
+    if (d2 > 1e-12) {
+      const double dl_dla = 0.5 * (1 + (la - 2 * chi) / d), dl_dchi = -la / d;
+      *grad << dl_dla * la / p, (u[1] > 0 && u[1] < 100) ? dl_dchi / 100 : 0.0, -dl_dla * la / w;
+    } else {
+      grad->setZero();
+    }
+  }
+  return 0.5 * (la + d);
+}
+
+double soot_lambda_term(const EmissionsLpvModel& m, const Eigen::Vector3d& u, Eigen::Vector3d* grad) {
+  if (!m.has_lambda_term()) {
+    if (grad) grad->setZero();
+    return 0;
+  }
+  Eigen::Vector3d dl;
+  const double l = lambda_estimate(m, u, grad ? &dl : nullptr);
+  if (grad) *grad = m.soot_lambda->slope(l) * dl;
+  return m.soot_lambda->at(l) - m.soot_lambda->at(m.lambda_ss);
+}
+
+Eigen::Vector2d emissions_step(const EmissionsLpvModel& m, const Eigen::Vector2d& x, const Eigen::Vector3d& u) {
+  const Eigen::Vector2d xn = (m.state.to_state(x) - m.x_ss).cwiseQuotient(m.sigma_x);
+  const Eigen::Vector3d un = (u - m.u_ss).cwiseQuotient(m.sigma_u);
+  return m.state.to_physical(Eigen::Vector2d(m.x_ss + m.sigma_x.cwiseProduct(m.A * xn + m.B * un)));
+}
+
+Eigen::Vector2d emissions_output(const EmissionsLpvModel& m, const Eigen::Vector2d& x, const Eigen::Vector3d& u_lambda) {
+  return m.has_lambda_term() ? Eigen::Vector2d(x[0], x[1] + soot_lambda_term(m, u_lambda)) : x;
+}
+
 void LpvTable::validate() const {
   check_axis(N_e_rpm_, "N_e_rpm");
   check_axis(w_inj_mg_, "w_inj_mg");
+  if (soot_lambda) {
+    const auto& c = *soot_lambda;
+    if (c.lambda.size() < 2 || c.lambda.size() != c.soot_pct.size())
+      throw LpvError("LPV soot lambda curve: needs at least 2 knots, as many soot values as lambda values");
+    for (std::size_t k = 0; k < c.lambda.size(); ++k) {
+      if (!std::isfinite(c.lambda[k]) || !std::isfinite(c.soot_pct[k]) || !(c.lambda[k] > 0))
+        throw LpvError("LPV soot lambda curve: knot " + std::to_string(k) + " is not finite or lambda <= 0");
+      if (k > 0 && !(c.lambda[k] > c.lambda[k - 1]))
+        throw LpvError("LPV soot lambda curve: lambda not strictly increasing at knot " + std::to_string(k));
+    }
+    if (!emissions_state().linear())
+      throw LpvError("LPV soot lambda curve: needs a linear emissions state (the term adds % soot)");
+  }
   for (int i = 0; i < num_speeds(); ++i)
     for (int j = 0; j < num_fuels(); ++j) {
       const LpvPoint& p = point(i, j);
@@ -154,6 +232,11 @@ void LpvTable::validate() const {
       if (!p.airpath.A.allFinite() || !p.airpath.B.allFinite() || !p.airpath.B_f.allFinite() ||
           !p.airpath.z_ss.allFinite() || !p.airpath.v_ss.allFinite())
         throw where("airpath model has a non-finite entry");
+      if (soot_lambda ? !(std::isfinite(p.emissions.lambda_ss) && p.emissions.lambda_ss > p.emissions.u_ss[1] / 100 &&
+                          p.emissions.lambda_ss > 0)
+                      : p.emissions.lambda_ss != 0)
+        throw where(soot_lambda ? "emissions lambda_ss must be finite and above the EGR fraction (format 3)"
+                                : "emissions lambda_ss without the table's soot lambda curve");
     }
 }
 

@@ -46,6 +46,8 @@ excitation and fit:
   --no-radius-bound       plain LS (points with a radius >= 1 are then flagged UNSTABLE_*)
   --emissions-radius-free do not bound the emissions' radius by the airpath's (a dynamic emissions FMU)
   --log-soot OFFSET       the emissions model's soot state is log(soot + OFFSET %) (0: soot itself) [0]
+  --no-soot-lambda        no soot(lambda) term: a format-2 table (the term's curve is fitted on the FTP under the
+                          closed loop's --controller/--tuning, lambda_ss per point from the plant's lambda_O)
   --log-nox OFFSET        the same for NOx, log(NOx + OFFSET ppm); the EMPC takes a linear NOx state only [0]
 run:
   --threads N             worker threads [2]
@@ -131,6 +133,7 @@ Command identify_command(CLI::App& root) {
   });
   text(*app, "--out", o->out);
   set_true(*app, "--quiet", o->quiet);
+  flag(*app, "--no-soot-lambda", [o] { o->soot_lambda = false; });
   set_true(*app, "--validate", o->validate);
   set_true(*app, "--validate-only", o->validate_only);
   set_true(*app, "--open-loop", o->open_loop);

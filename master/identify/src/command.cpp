@@ -55,6 +55,67 @@ std::vector<std::pair<int, int>> parse_points(const std::string& opt, const std:
   return points;
 }
 
+namespace {
+// The soot row's λ term (docs/identify.md, "Soot scheduled on λ"): the FTP under the closed loop's baseline controller
+// on the table just written (its airpath models; the baseline tuning does not use the emissions models), λ̂ from the
+// table's λ_ss and the measured p_im, chi_egr and fuel command at every EMPC sample, the curve fitted to the NN's soot;
+// then the table is written again, in format 3. A plant without lambda_O keeps the format-2 table, with a note.
+void add_soot_lambda(GridResult& r, const GridConfig& cfg, const IdentifyOptions& o, const std::string& out) {
+  if (!cfg.only.empty()) {
+    r.soot_lambda_note = "none: --points identifies part of the grid (the curve's lambda needs every point's lambda_ss)";
+    write_table_file(out, cfg, r);
+    return;
+  }
+  if (!r.table.emissions_state().linear()) {
+    r.soot_lambda_note = "none: a log emissions state (--log-soot/--log-nox) takes no soot lambda term";
+    write_table_file(out, cfg, r);
+    return;
+  }
+  for (const auto& p : r.points)
+    if (p.ok && !(p.lambda_ss > 0)) {
+      r.soot_lambda_note = "none: the plant has no lambda_O output (map it with --map lambda_O=<name>)";
+      std::fprintf(stderr, "NOTE identify: %s; the table stays format 2\n", r.soot_lambda_note.c_str());
+      write_table_file(out, cfg, r);
+      return;
+    }
+  hierarchicalmpc::LpvTable with_lambda = r.table;
+  for (const auto& p : r.points) with_lambda.point(p.op.i, p.op.j).emissions.lambda_ss = p.lambda_ss;
+  ValidationConfig fc;
+  fc.system = cfg.system;
+  fc.calibration_dir = o.calibration_dir;
+  fc.warmup_s = o.warmup_s;
+  fc.table_file = out;
+  fc.controller.fmu = o.controller;
+  fc.controller.ssv = o.tuning;
+  fc.ftp = true;
+  fc.duration_s = 0;  // the whole cycle
+  const ValidationResult f = validate_on_whtc(r.table, fc);
+  std::vector<double> lambda, soot;
+  for (std::size_t k = 0; k < f.trace.t_s.size(); ++k) {
+    // λ_ss interpolated like every other entry (emissions_at passes it on only with a curve, which is being fitted).
+    hierarchicalmpc::EmissionsLpvModel m = with_lambda.emissions_at(f.trace.N_e[k], f.trace.w_inj[k]);
+    m.lambda_ss = with_lambda.lambda_ss_at(f.trace.N_e[k], f.trace.w_inj[k]);
+    lambda.push_back(hierarchicalmpc::lambda_estimate(m, Eigen::Vector3d(f.trace.p_im[k], f.trace.chi[k], f.trace.w_inj[k])));
+    soot.push_back(f.trace.soot[k]);
+  }
+  const SootLambdaFit fit = fit_soot_lambda_curve(lambda, soot, default_soot_lambda_knots());
+  attach_soot_lambda(r, fit.curve);
+  std::ostringstream note;
+  note << "curve fitted to the NN's soot over lambda_hat on the FTP (" << report_path(o.controller) << ", "
+       << report_path(o.tuning) << ", whole cycle after a " << o.warmup_s << " s warm-up, " << fit.samples
+       << " samples at the EMPC sample time), " << fit.curve.lambda.size() << " knots";
+  if (!fit.dropped_knots.empty()) {
+    note << " (dropped for lack of data:";
+    for (double d : fit.dropped_knots) note << ' ' << d;
+    note << ")";
+  }
+  note << ", residual RMS " << fit.rms_pct << " %";
+  r.soot_lambda_note = note.str();
+  write_table_file(out, cfg, r);
+  if (!o.quiet) std::fprintf(stderr, "identify: soot lambda term: %s\n", r.soot_lambda_note.c_str());
+}
+}  // namespace
+
 int run(const IdentifyOptions& o) {
   GridConfig cfg = o.grid;
   cfg.command = o.command_line;
@@ -84,8 +145,9 @@ int run(const IdentifyOptions& o) {
     if (!quiet) cfg.progress = [](const std::string& line) { std::fprintf(stderr, "%s\n", line.c_str()); };
     std::fprintf(stderr, "identify: %zu x %zu grid, baseline %s, %d thread(s)\n", cfg.baseline.N_e_rpm.size(),
                  cfg.baseline.w_inj_mg.size(), cfg.baseline.source.c_str(), cfg.threads);
-    const GridResult r = identify_grid(cfg);
+    GridResult r = identify_grid(cfg);
     write_table_file(out, cfg, r);
+    if (o.soot_lambda) add_soot_lambda(r, cfg, o, out);
     for (const auto& w : r.warnings()) std::fprintf(stderr, "%s\n", w.c_str());
     double emax = 0, amax = 0;
     for (const auto& p : r.points)

@@ -79,6 +79,7 @@ PointResult fit_point(const OperatingPoint& op, const PointRecord& rec, const Ls
       le.max_spectral_radius = std::min(ls.max_spectral_radius, std::pow(r.airpath.spectral_radius, samples_per_em));
     }
     r.emissions = fit_emissions(rec.emissions, le);
+    r.lambda_ss = rec.emissions.lambda_ss;
     r.ok = true;
   } catch (const std::exception& e) {
     r.error = describe(op) + ": fit: " + e.what();
@@ -192,9 +193,23 @@ GridResult identify_grid(const GridConfig& cfg) {
   return out;
 }
 
-namespace {
-// A path as the report names it: relative to the working directory when it lies inside it (the repository
-// root, where the shipped tables are made), so a shipped file names no machine's absolute paths.
+void attach_soot_lambda(GridResult& r, const hm::SootLambdaCurve& curve) {
+  for (const auto& p : r.points) {
+    const PointResult* src = &p;
+    if (!p.ok) {
+      if (!p.filled_from) continue;
+      for (const auto& q : r.points)
+        if (q.op.i == p.filled_from->first && q.op.j == p.filled_from->second) src = &q;
+    }
+    if (!(src->lambda_ss > 0))
+      throw std::invalid_argument(describe(src->op) + ": no lambda_O at the steady state (the plant has no lambda_O output; "
+                                  "map it with --map lambda_O=<name>, or --no-soot-lambda)");
+    r.table.point(p.op.i, p.op.j).emissions.lambda_ss = src->lambda_ss;
+  }
+  r.table.soot_lambda = std::make_shared<const hm::SootLambdaCurve>(curve);
+  r.table.validate();
+}
+
 std::string report_path(const std::string& p) {
   if (p.empty()) return p;
   std::error_code ec;
@@ -204,7 +219,6 @@ std::string report_path(const std::string& p) {
   if (ec || rel.empty() || *rel.begin() == "..") return p;
   return rel.generic_string();
 }
-}  // namespace
 
 std::string table_file_text(const GridConfig& cfg, const GridResult& r) {
   std::ostringstream os;
@@ -242,6 +256,7 @@ std::string table_file_text(const GridConfig& cfg, const GridResult& r) {
                 cfg.ls.max_condition, cfg.ls.max_spectral_radius,
                 cfg.ls.emissions_no_slower_than_airpath ? " (emissions: also the airpath's radius^(Ts_em/Ts_air))" : "");
   os << b;
+  if (!r.soot_lambda_note.empty()) os << "# soot lambda term: " << r.soot_lambda_note << "\n";
   os << "# i j N_e_rpm w_inj_mg u_egr_pct u_vgt_pct cond_emissions cond_airpath rank_em rank_ap flags\n";
   for (const auto& p : r.points) {
     std::string flags;

@@ -3,6 +3,7 @@
 #include "dieselmpc/identify/stable_least_squares.hpp"
 #include "dieselmpc/signals/signals.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -140,11 +141,11 @@ EmissionsFit fit_emissions(const EmissionsRecord& rec_physical, const LsOptions&
     Eigen::Matrix<double, 2, 3> dX = m.sigma_x.cwiseInverse().asDiagonal() * (*rec.hold_dX);
     // Tip-in holds: each pair's move scaled to unit length first, so that the truncation judges how parallel the
     // moves are, not how large (they move p_im and chi_egr ten times further than the fuel pair, whose direction
-    // would otherwise fall under the tolerance). A move shorter than the tolerance in units of the record's σ_u is
-    // a pair that did not move the inputs (EGR already closed at the baseline): it is dropped, not blown up.
+    // would otherwise fall under the tolerance). A move shorter than hold_move_min_sigma_u (in units of the record's
+    // σ_u) is a pair that did not move the inputs (EGR already closed at the baseline): it is dropped, not blown up.
     for (int c = 0; c < 3 && rec.hold_moves_equalized; ++c) {
       const double len = dU.col(c).norm();
-      const double scale = len > o.hold_gain_rel_tolerance ? 1.0 / len : 0.0;
+      const double scale = len > o.hold_move_min_sigma_u ? 1.0 / len : 0.0;
       dU.col(c) *= scale;
       dX.col(c) *= scale;
     }
@@ -235,6 +236,65 @@ AirpathFit fit_airpath(const AirpathRecord& rec, const LsOptions& o) {
   f.spectral_radius = hierarchicalmpc::spectral_radius(m.A);
   f.unstable = !(f.spectral_radius < 1.0);
   return f;
+}
+
+std::vector<double> default_soot_lambda_knots() {
+  std::vector<double> k;
+  for (int i = 10; i <= 20; ++i) k.push_back(i / 10.0);
+  for (double v : {2.25, 2.5, 3.0, 3.5, 4.0, 5.0, 6.0, 8.0, 10.0, 15.0}) k.push_back(v);
+  return k;
+}
+
+SootLambdaFit fit_soot_lambda_curve(const std::vector<double>& lambda, const std::vector<double>& soot_pct,
+                                    const std::vector<double>& knots_in, std::size_t min_samples) {
+  if (lambda.size() != soot_pct.size()) throw std::invalid_argument("soot lambda fit: lambda and soot sizes differ");
+  for (std::size_t k = 0; k < lambda.size(); ++k)
+    if (!std::isfinite(lambda[k]) || !std::isfinite(soot_pct[k]))
+      throw std::invalid_argument("soot lambda fit: sample " + std::to_string(k) + " is not finite");
+  for (std::size_t k = 0; k < knots_in.size(); ++k)
+    if (!std::isfinite(knots_in[k]) || !(knots_in[k] > 0) || (k > 0 && !(knots_in[k] > knots_in[k - 1])))
+      throw std::invalid_argument("soot lambda fit: knots must be positive and strictly increasing");
+  SootLambdaFit out;
+  // Drop knots whose support holds too few samples (repeat: dropping one widens its neighbours' support).
+  std::vector<double> knots = knots_in;
+  for (bool changed = true; changed && knots.size() >= 2;) {
+    changed = false;
+    for (std::size_t i = 0; i < knots.size(); ++i) {
+      const double lo = i == 0 ? -INFINITY : knots[i - 1], hi = i + 1 == knots.size() ? INFINITY : knots[i + 1];
+      std::size_t n = 0;
+      for (double l : lambda) n += l > lo && l < hi;
+      if (n < min_samples) {
+        out.dropped_knots.push_back(knots[i]);
+        knots.erase(knots.begin() + static_cast<std::ptrdiff_t>(i));
+        changed = true;
+        break;
+      }
+    }
+  }
+  if (knots.size() < 2) throw std::invalid_argument("soot lambda fit: fewer than two knots have data");
+  std::sort(out.dropped_knots.begin(), out.dropped_knots.end());
+  // Hat basis: soot(λ) = Σ_i c_i φ_i(λ), φ_i the linear interpolation weight of knot i (clamped at the ends).
+  const Eigen::Index n = static_cast<Eigen::Index>(lambda.size()), m = static_cast<Eigen::Index>(knots.size());
+  Eigen::MatrixXd X = Eigen::MatrixXd::Zero(n, m);
+  Eigen::VectorXd y(n);
+  for (Eigen::Index r = 0; r < n; ++r) {
+    const double l = lambda[static_cast<std::size_t>(r)];
+    y[r] = soot_pct[static_cast<std::size_t>(r)];
+    if (!(l > knots.front())) X(r, 0) = 1;
+    else if (l >= knots.back()) X(r, m - 1) = 1;
+    else {
+      const auto i = static_cast<Eigen::Index>(std::upper_bound(knots.begin(), knots.end(), l) - knots.begin()) - 1;
+      const double f = (l - knots[static_cast<std::size_t>(i)]) / (knots[static_cast<std::size_t>(i) + 1] - knots[static_cast<std::size_t>(i)]);
+      X(r, i) = 1 - f;
+      X(r, i + 1) = f;
+    }
+  }
+  const Eigen::VectorXd c = X.colPivHouseholderQr().solve(y);
+  out.curve.lambda = knots;
+  out.curve.soot_pct.assign(c.data(), c.data() + m);
+  out.samples = lambda.size();
+  out.rms_pct = std::sqrt((X * c - y).squaredNorm() / static_cast<double>(std::max<Eigen::Index>(n, 1)));
+  return out;
 }
 
 }  // namespace dieselmpc::identify

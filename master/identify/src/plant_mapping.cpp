@@ -42,10 +42,10 @@ const master::ScalarVariable& need(const master::ModelDescription& md, const std
 void add_name_mapping(SystemConfig& cfg, const std::string& entry) {
   auto [role, name] = split_entry(entry, "--map");
   if (!is_role(plant_input_roles(), role) && !is_role(plant_output_roles(), role) &&
-      !is_role(emissions_output_roles(), role) && !is_role(plant_applied_roles(), role))
+      !is_role(emissions_output_roles(), role) && !is_role(plant_applied_roles(), role) && role != plant_lambda_role())
     throw std::invalid_argument("--map '" + entry +
                                 "': unknown role (N_e, w_inj, u_egr, u_vgt, p_im, chi_egr, NOx, soot, w_inj_used, "
-                                "u_egr_eff, u_vgt_eff)");
+                                "u_egr_eff, u_vgt_eff, lambda_O)");
   cfg.names[role] = name;
 }
 

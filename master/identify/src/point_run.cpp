@@ -139,6 +139,10 @@ PointRecord run_point(const master::System& sys, const SystemConfig& cfg, const 
       if (const std::string name = applied_signal(sys, cfg, plant_applied_roles()[a]); !name.empty())
         applied[a] = exe.add_signal(name);
 
+    const std::string lambda_name = applied_signal(sys, cfg, plant_lambda_role());
+    const std::optional<std::size_t> il =
+        lambda_name.empty() ? std::nullopt : std::optional<std::size_t>(exe.add_signal(lambda_name));
+
     PointRecord rec;
     auto& ap = rec.airpath;
     auto& em = rec.emissions;
@@ -240,6 +244,7 @@ PointRecord run_point(const master::System& sys, const SystemConfig& cfg, const 
         ap.w_ss = w_base;
         em.x_ss << nox, soot;
         em.u_ss << p, c, w_base;
+        if (il) em.lambda_ss = exe.value(*il);
       }
       ap.z.row(k) << p, c;
       if (k < n_air) ap.v.row(k) << sig->u_egr[k], sig->u_vgt[k];  // the fuel ap.w(k): after the next step

@@ -33,13 +33,15 @@ ValidationResult validate_on_whtc(const hierarchicalmpc::LpvTable& table, const 
   auto map = std::make_shared<const calibrate::TorqueFuelMap>(calibrate::TorqueFuelMap::load(dir / calibrate::kTorqueFuelFile));
   auto cal = std::make_shared<const calibrate::BaselineCalibration>(
       calibrate::BaselineCalibration::load(dir / calibrate::kBaselineFile));
-  const fs::path cycle_file = cfg.cycle_file.empty() ? cycles::default_cycles_dir() / "whtc.csv" : fs::path(cfg.cycle_file);
-  const cycles::ReferenceCycle ref = cycles::denormalize(cycles::load_whtc(cycle_file), cycles::engine_curves(curve));
+  const fs::path cycle_file = cfg.cycle_file.empty() ? cycles::default_cycles_dir() / (cfg.ftp ? "ftp_hd.csv" : "whtc.csv")
+                                                    : fs::path(cfg.cycle_file);
+  const cycles::ReferenceCycle ref = cycles::denormalize(cfg.ftp ? cycles::load_ftp(cycle_file) : cycles::load_whtc(cycle_file),
+                                                         cycles::engine_curves(curve));
   cycles::ScenarioOptions so;
   so.step_s = h;
   so.warmup_s = cfg.warmup_s;
   const cycles::Scenario sc = cycles::cycle_scenario(ref, cycles::engine_curves(curve), cycles::fuel_map(map), so);
-  const long n_steps = std::lround((cfg.warmup_s + cfg.duration_s) / h);
+  const long n_steps = cfg.duration_s > 0 ? std::lround((cfg.warmup_s + cfg.duration_s) / h) : static_cast<long>(sc.size()) - 2;
   if (static_cast<long>(sc.size()) <= n_steps) throw std::runtime_error("validation: the scenario is shorter than asked");
   // The plant takes at least 1 mg (its input range); motoring records are fed that, to both models alike.
   auto fuel = std::make_shared<std::vector<double>>(sc.w_inj_trg_mg.begin(), sc.w_inj_trg_mg.begin() + n_steps + 1);
@@ -89,13 +91,16 @@ ValidationResult validate_on_whtc(const hierarchicalmpc::LpvTable& table, const 
   const std::size_t ie = exe.add_signal(plant_signal(cfg.system, signals::u_egr));
   const std::size_t iv = exe.add_signal(plant_signal(cfg.system, signals::u_vgt));
   const std::size_t iw = exe.add_signal(plant_signal(cfg.system, signals::w_inj));
-  std::vector<double> P, C, NX, S;
+  const std::string lambda_name = applied_signal(sys, cfg.system, signals::lambda_O);
+  const std::size_t il = lambda_name.empty() ? 0 : exe.add_signal(lambda_name);
+  std::vector<double> P, C, NX, S, L;
   exe.initialize();
   auto rec = [&]() {
     P.push_back(exe.value(ip));
     C.push_back(exe.value(ic));
     NX.push_back(exe.value(in));
     S.push_back(exe.value(is));
+    L.push_back(lambda_name.empty() ? std::nan("") : exe.value(il));
   };
   rec();
   long k_step = 0;
@@ -139,14 +144,25 @@ ValidationResult validate_on_whtc(const hierarchicalmpc::LpvTable& table, const 
   res.mae_p_im = sp / na;
   res.mae_chi = sc2 / na;
   // Emissions model, free run at the EMPC sample time, with both input readings.
-  Eigen::Vector2d xt(NX[0], S[0]), xa = xt, xl = xt, xc = xt;
+  // The models' states (NOx, soot state); the output adds the soot row's λ term (format 3), which reads the airpath the
+  // controller measures in every reading: λ is scheduled on the measured p_im, chi_egr like the model on the measured
+  // N_e, w_inj (docs/identify.md, "Soot scheduled on λ"). The states start where the output is the co-simulation's.
+  const auto m0 = table.emissions_at((*speed)[0], (*fuel)[0]);
+  const double h0 = hierarchicalmpc::soot_lambda_term(m0, Eigen::Vector3d(P[0], C[0], (*fuel)[0]));
+  Eigen::Vector2d xt(NX[0], S[0] - h0), xa = xt, xl = xt, xc = xt;
   Eigen::Vector2d u_lag(P[0], C[0]);  // the lagged targets start at the co-simulation's airpath state
   const int lag_steps = hierarchicalmpc::airpath_steps_per_sample(table);
   double e[8] = {0, 0, 0, 0, 0, 0, 0, 0}, mn = 0, ms = 0;
   long ne = 0;
   for (long k = 0; k <= n_steps; k += r) {
     const double N = (*speed)[k], w = (*fuel)[k];
+    const auto m = table.emissions_at(N, w);
+    const Eigen::Vector3d z_measured(P[k], C[k], w);
     if (k >= k0) {
+      const Eigen::Vector2d yt = hierarchicalmpc::emissions_output(m, xt, z_measured),
+                            ya = hierarchicalmpc::emissions_output(m, xa, z_measured),
+                            yl = hierarchicalmpc::emissions_output(m, xl, z_measured),
+                            yc = hierarchicalmpc::emissions_output(m, xc, z_measured);
       tr.t_s.push_back(k * h - cfg.warmup_s);
       tr.N_e.push_back(N);
       tr.w_inj.push_back(w);
@@ -158,33 +174,31 @@ ValidationResult validate_on_whtc(const hierarchicalmpc::LpvTable& table, const 
       tr.soot.push_back(S[k]);
       tr.p_im.push_back(P[k]);
       tr.chi.push_back(C[k]);
-      tr.nox_lpv_trg.push_back(xt(0));
-      tr.soot_lpv_trg.push_back(xt(1));
-      tr.nox_lpv_act.push_back(xa(0));
-      tr.soot_lpv_act.push_back(xa(1));
-      tr.nox_lpv_lag.push_back(xl(0));
-      tr.soot_lpv_lag.push_back(xl(1));
-      tr.nox_lpv_air.push_back(xc(0));
-      tr.soot_lpv_air.push_back(xc(1));
-      e[6] += std::abs(xc(0) - NX[k]);
-      e[7] += std::abs(xc(1) - S[k]);
-      e[4] += std::abs(xl(0) - NX[k]);
-      e[5] += std::abs(xl(1) - S[k]);
-      e[0] += std::abs(xt(0) - NX[k]);
-      e[1] += std::abs(xt(1) - S[k]);
-      e[2] += std::abs(xa(0) - NX[k]);
-      e[3] += std::abs(xa(1) - S[k]);
+      tr.lambda_O.push_back(L[k]);
+      tr.nox_lpv_trg.push_back(yt(0));
+      tr.soot_lpv_trg.push_back(yt(1));
+      tr.nox_lpv_act.push_back(ya(0));
+      tr.soot_lpv_act.push_back(ya(1));
+      tr.nox_lpv_lag.push_back(yl(0));
+      tr.soot_lpv_lag.push_back(yl(1));
+      tr.nox_lpv_air.push_back(yc(0));
+      tr.soot_lpv_air.push_back(yc(1));
+      e[6] += std::abs(yc(0) - NX[k]);
+      e[7] += std::abs(yc(1) - S[k]);
+      e[4] += std::abs(yl(0) - NX[k]);
+      e[5] += std::abs(yl(1) - S[k]);
+      e[0] += std::abs(yt(0) - NX[k]);
+      e[1] += std::abs(yt(1) - S[k]);
+      e[2] += std::abs(ya(0) - NX[k]);
+      e[3] += std::abs(ya(1) - S[k]);
       mn += NX[k];
       ms += S[k];
       ++ne;
     }
     if (k + r > n_steps) break;
-    const auto m = table.emissions_at(N, w);
     // One step in the model's state coordinates (log soot with a format-2 table), physical in and out.
     auto stepx = [&m](const Eigen::Vector2d& x, const Eigen::Vector3d& u) -> Eigen::Vector2d {
-      const Eigen::Vector2d xn = (m.state.to_state(x) - m.x_ss).cwiseQuotient(m.sigma_x);
-      const Eigen::Vector3d un = (u - m.u_ss).cwiseQuotient(m.sigma_u);
-      return m.state.to_physical(Eigen::Vector2d(m.x_ss + m.sigma_x.cwiseProduct(m.A * xn + m.B * un)));
+      return hierarchicalmpc::emissions_step(m, x, u);
     };
     const Eigen::Vector2d trg(cal->p_im_trg_kPa(N, w), cal->chi_egr_trg_pct(N, w));
     const Eigen::Vector2d a = hierarchicalmpc::predicted_airpath_lag(table.airpath_at(N, w), lag_steps);
@@ -211,7 +225,7 @@ ValidationResult validate_on_whtc(const hierarchicalmpc::LpvTable& table, const 
                      (cfg.controller.ssv.empty() ? std::string("FMU defaults") : cfg.controller.ssv.filename().string()) +
                      ")"
                 : std::string("open loop (look-up positions)"))
-    << ", WHTC " << cycle_file.string() << ", first " << cfg.duration_s << " s after a " << cfg.warmup_s
+    << (cfg.ftp ? ", FTP " : ", WHTC ") << cycle_file.string() << ", first " << cfg.duration_s << " s after a " << cfg.warmup_s
     << " s warm-up; calibration " << cfg.calibration_dir << "; " << ref.clamped_count() << " speed records clamped";
   res.description = d.str();
   res.closed_loop = closed;
@@ -271,15 +285,15 @@ void write_validation_csv(const std::string& path, const ValidationResult& r) {
   const auto& t = r.trace;
   f << "# " << r.description << "\n";
   f << "time,N_e,w_inj,u_egr,u_vgt,p_im_trg,chi_egr_trg,p_im,chi_egr,NOx,soot,NOx_lpv_targets,soot_lpv_targets,"
-       "NOx_lpv_actual,soot_lpv_actual,NOx_lpv_lagged,soot_lpv_lagged,NOx_lpv_airpath_model,soot_lpv_airpath_model\n";
-  f << "s,rpm,mg/stroke,%,%,kPa,%,kPa,%,ppm,%,ppm,%,ppm,%,ppm,%,ppm,%\n";
+       "NOx_lpv_actual,soot_lpv_actual,NOx_lpv_lagged,soot_lpv_lagged,NOx_lpv_airpath_model,soot_lpv_airpath_model,lambda_O\n";
+  f << "s,rpm,mg/stroke,%,%,kPa,%,kPa,%,ppm,%,ppm,%,ppm,%,ppm,%,ppm,%,1\n";
   f.precision(9);
   for (std::size_t k = 0; k < t.t_s.size(); ++k)
     f << t.t_s[k] << ',' << t.N_e[k] << ',' << t.w_inj[k] << ',' << t.u_egr[k] << ',' << t.u_vgt[k] << ','
       << t.p_im_trg[k] << ',' << t.chi_trg[k] << ',' << t.p_im[k] << ',' << t.chi[k] << ',' << t.nox[k] << ','
       << t.soot[k] << ',' << t.nox_lpv_trg[k] << ',' << t.soot_lpv_trg[k] << ',' << t.nox_lpv_act[k] << ','
       << t.soot_lpv_act[k] << ',' << t.nox_lpv_lag[k] << ',' << t.soot_lpv_lag[k] << ',' << t.nox_lpv_air[k] << ','
-      << t.soot_lpv_air[k] << '\n';
+      << t.soot_lpv_air[k] << ',' << t.lambda_O[k] << '\n';
 }
 
 }  // namespace dieselmpc::identify

@@ -191,6 +191,10 @@ class Empc {
   std::vector<Eigen::RowVector3d> nox_effect_sum_;  // Σ_{k'≤k} [G_{l+k',l}]_NOx, k = 0..N_p: the NOx price of Δũ_l
   std::vector<Eigen::Vector3d> lag_weight_;  // W_d's diagonal, d = 0..N_p−1
   std::vector<Eigen::Vector2d> x_free_;
+  // The soot output's λ term linearised at the measurement (format 3; zero otherwise): dh/dũ [% soot per normalised
+  // input] and the free response's part at j = 1 (taken out of the model's own next state).
+  Eigen::RowVector3d lambda_gain_ = Eigen::RowVector3d::Zero();
+  double lambda_free_1_ = 0;
   Eigen::MatrixXd X_pred_, U_plan_;
   Eigen::VectorXd eps_plan_, empty_;
   Eigen::Vector2d dx0_ = Eigen::Vector2d::Zero();

@@ -5,6 +5,7 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
+#include <memory>
 #include <stdexcept>
 #include <string>
 #include <utility>
@@ -32,6 +33,15 @@ struct EmissionsStateMap {
   bool operator==(const EmissionsStateMap& o) const { return log_offset == o.log_offset; }
 };
 
+// The soot row's λ term (file format 3, docs/identify.md "Soot scheduled on λ"): one static curve soot(λ) in % over
+// the oxygen-fuel ratio λ_O, piecewise linear between knots (λ strictly increasing), constant beyond the ends.
+struct SootLambdaCurve {
+  std::vector<double> lambda, soot_pct;
+  double at(double l) const;
+  double slope(double l) const;  // d soot/d λ [%]; 0 beyond the ends, the right segment's at a knot
+  bool operator==(const SootLambdaCurve& o) const { return lambda == o.lambda && soot_pct == o.soot_pct; }
+};
+
 // x̃_{k+1} = Ã x̃_k + B̃ ũ_k with x̃ = (x − x_ss)/σ_x, ũ = (u − u_ss)/σ_u (elementwise);
 // x = state.to_state(NOx [ppm], soot [%]) (x_ss, σ_x in the state's units), u = (p_im [kPa], chi_egr [%],
 // w_inj [mg/stroke]).
@@ -43,7 +53,27 @@ struct EmissionsLpvModel {
   Eigen::Vector3d u_ss = Eigen::Vector3d::Zero();
   Eigen::Vector3d sigma_u = Eigen::Vector3d::Ones();
   EmissionsStateMap state;  // the same at every point of a table (LpvTable::validate checks it)
+  // Format 3: the plant's λ_O at the point's steady state and the table's soot(λ) curve. With both, the soot output
+  // is the linear model's soot state plus a static term, soot_k = x_soot,k + h_k, h_k = g(λ̂_k) − g(λ_ss), λ̂ estimated
+  // from (p_im, chi_egr, w_inj) of the actual airpath at k (lambda_estimate); the state equation and NOx are the
+  // paper's (the term has no path into them: in the state equation's input it moved NOx by the coupling Ã_NOx,soot).
+  double lambda_ss = 0;  // 0: no λ term (formats 1, 2)
+  std::shared_ptr<const SootLambdaCurve> soot_lambda;
+  bool has_lambda_term() const { return lambda_ss > 0 && soot_lambda != nullptr; }
 };
+
+// λ̂ from u = (p_im kPa, chi_egr %, w_inj mg) at the model's point, by speed-density from its steady state: the charge
+// per stroke scales with p_im (T_im and η_v as at the point), λ_air = λ_air,ss (p_im/p_ss)(w_ss/w_inj) with
+// λ_air,ss = λ_ss²/(λ_ss − χ_ss), and the oxygen-based λ_O = λ_air (1 − χ/λ_O) (the EGR carries the exhaust's
+// oxygen, X_Oe/X_Oc ≈ 1 − 1/λ_O): λ̂ = (λ_air + sqrt(λ_air² − 4 λ_air χ))/2, χ as a fraction. Exact at u = u_ss.
+// grad (optional): dλ̂/du. Requires lambda_ss > 0.
+double lambda_estimate(const EmissionsLpvModel& m, const Eigen::Vector3d& u, Eigen::Vector3d* grad = nullptr);
+// h = g(λ̂(u)) − g(λ_ss) [%] and (optional) dh/du; 0 without a λ term.
+double soot_lambda_term(const EmissionsLpvModel& m, const Eigen::Vector3d& u, Eigen::Vector3d* grad = nullptr);
+// One step of the model's state in physical units (NOx ppm, soot %; the state map applied): x_{k+1} from x_k, u_k.
+Eigen::Vector2d emissions_step(const EmissionsLpvModel& m, const Eigen::Vector2d& x, const Eigen::Vector3d& u);
+// The model's output from its state x and the airpath the λ term reads: (NOx, soot + h); x itself without a λ term.
+Eigen::Vector2d emissions_output(const EmissionsLpvModel& m, const Eigen::Vector2d& x, const Eigen::Vector3d& u_lambda);
 
 // z_{k+1} − z_ss = A (z_k − z_ss) + B (v_k − v_ss) + B_f (w_inj,k − w_ss), with
 // z = (p_im [kPa], chi_egr [%]), v = (u_egr [%], u_vgt [% open, 100 = fully open]) and w_ss = ρ₂
@@ -99,6 +129,8 @@ class LpvTable {
   // Bilinear interpolation of every entry, ρ clamped to the grid. Exact at grid points.
   EmissionsLpvModel emissions_at(double N_e_rpm, double w_inj_mg) const;
   AirpathLpvModel airpath_at(double N_e_rpm, double w_inj_mg) const;
+  // The points' λ_ss, interpolated like the models (also without a curve: the identification fits the curve on it).
+  double lambda_ss_at(double N_e_rpm, double w_inj_mg) const;
 
   // Grid points (i_speed, j_fuel) whose emissions or airpath model has a spectral radius ≥ threshold.
   std::vector<std::pair<int, int>> unstable_points(double threshold = 1.0) const;
@@ -107,6 +139,9 @@ class LpvTable {
   void update_spectral_radii();
   // Throws LpvError naming the point and entry if a model is non-finite or a σ is not positive.
   void validate() const;
+
+  // Format 3: the soot row's λ curve (null: none; every point then has lambda_ss 0). emissions_at passes it on.
+  std::shared_ptr<const SootLambdaCurve> soot_lambda;
 
   // Header information carried by the file.
   std::string command;               // the command line that produced the table

@@ -34,6 +34,10 @@ struct IdentifyOptions {
   std::vector<double> speeds, fuels;        // replace the grid's axes (empty: the calibration's)
   std::string out = kDefaultOutDir;         // the output folder: <out>/lpv_tables.txt (read by --validate-only)
   bool quiet = false;
+  // The soot row's λ term (table format 3): the curve soot(λ) from the FTP under the closed loop's baseline
+  // controller (the same controller and tuning as the validation's), λ_ss per point from the plant's lambda_O.
+  // false (--no-soot-lambda): a format-2 table, the paper's structure without the term.
+  bool soot_lambda = true;
   // Validation on the WHTC (paper Fig. 8).
   bool validate = false, validate_only = false, open_loop = false;
   std::string controller = default_controller_fmu(), tuning = default_controller_tuning();

@@ -44,6 +44,7 @@ struct PointResult {
   EmissionsFit emissions;
   AirpathFit airpath;
   double wall_s = 0;
+  double lambda_ss = 0;  // the plant's λ_O at the steady state (0: the plant has none)
   std::optional<std::pair<int, int>> filled_from;  // failed point: the table holds this point's models
   std::vector<std::string> plant_notes;             // what the plant applied differently (PointRecord::notes)
 };
@@ -53,6 +54,7 @@ struct GridResult {
   std::vector<PointResult> points;  // index i * n_fuel + j (or in `only` order)
   double wall_s = 0;
   int threads = 0;
+  std::string soot_lambda_note;  // where the table's soot(λ) curve came from, or why it has none (report block)
   int failed() const;
   std::vector<std::string> warnings() const;  // one line per flagged / failed point
 };
@@ -64,6 +66,14 @@ GridResult identify_grid(const GridConfig& cfg);
 
 // The table file (written with the LPV library) followed by a comment block: settings, then one line per
 // point with condition numbers and flags (UNSTABLE, ILL-CONDITIONED, FAILED). The LPV reader skips comments.
+// Gives the table the soot row's λ term: the curve and each point's λ_ss (a failed point's from the point it was
+// filled from). Throws std::invalid_argument when an identified point has no λ_ss (the plant has no lambda_O).
+// A path as the report names it: relative to the working directory when it lies inside it (the repository
+// root, where the shipped tables are made), so a shipped file names no machine's absolute paths.
+std::string report_path(const std::string& path);
+
+void attach_soot_lambda(GridResult& r, const hierarchicalmpc::SootLambdaCurve& curve);
+
 std::string table_file_text(const GridConfig& cfg, const GridResult& r);
 void write_table_file(const std::string& path, const GridConfig& cfg, const GridResult& r);
 

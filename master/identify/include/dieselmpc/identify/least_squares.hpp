@@ -32,6 +32,9 @@ struct LsOptions {
   // Directions of the holds' normalised input moves below this fraction of the largest are not used for the
   // emissions' steady-state gains (they get the minimum-norm gain 0 there).
   double hold_gain_rel_tolerance = 0.1;
+  // With equalized hold moves (tip-in holds): a pair whose input move is shorter than this, in units of the record's
+  // σ_u (a length, not a ratio), did not move the inputs (EGR already closed at the baseline) and is dropped.
+  double hold_move_min_sigma_u = 0.1;
   bool emissions_no_slower_than_airpath = true;
   // The emissions model's state (file format 2): e.g. log(soot + offset) for soot. fit_emissions fits in these
   // coordinates (record, steady state and holds mapped) and the model carries the map.
@@ -69,6 +72,8 @@ struct EmissionsRecord {
   // The pairs' moves differ in size by design (tip-in holds against the fuel pair): the gain solve scales each to
   // unit length before truncating, so the tolerance tests parallel moves, not short ones (fit_emissions).
   bool hold_moves_equalized = false;
+  // The plant's λ_O at the end of the settling (the point's steady state); 0 when the plant has no λ_O output.
+  double lambda_ss = 0;
 };
 
 struct EmissionsFit {
@@ -121,5 +126,21 @@ struct AirpathFit {
 };
 
 AirpathFit fit_airpath(const AirpathRecord& r, const LsOptions& o = {});
+
+// The soot row's static curve soot(λ) (table format 3, docs/identify.md "Soot scheduled on λ"): least squares of a
+// piecewise-linear function with the given knots (strictly increasing) to samples (λ_k, soot_k), constant beyond the
+// end knots (samples there count for the end knot). A knot whose support (the segments on either side of it) holds
+// fewer than min_samples samples is dropped before the fit, so no knot is left without data; throws
+// std::invalid_argument when fewer than two knots remain or on bad input (sizes, non-finite values).
+struct SootLambdaFit {
+  hierarchicalmpc::SootLambdaCurve curve;
+  std::size_t samples = 0;
+  std::vector<double> dropped_knots;
+  double rms_pct = 0;  // residual RMS of the fit
+};
+SootLambdaFit fit_soot_lambda_curve(const std::vector<double>& lambda, const std::vector<double>& soot_pct,
+                                    const std::vector<double>& knots, std::size_t min_samples = 20);
+// The default knots: every 0.1 from 1.0 to 2.0 (where soot rises steeply), then 2.25, 2.5, 3, 3.5, 4, 5, 6, 8, 10, 15.
+std::vector<double> default_soot_lambda_knots();
 
 }  // namespace dieselmpc::identify

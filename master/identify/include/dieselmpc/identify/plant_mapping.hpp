@@ -54,6 +54,13 @@ inline const std::vector<std::string>& plant_applied_roles() {
   return r;
 }
 
+// Optional plant output: the oxygen-fuel ratio λ_O [1], recorded at each point's steady state for the soot row's λ
+// term (table format 3, docs/identify.md); a plant without it gets a format-2 table and a note.
+inline const std::string& plant_lambda_role() {
+  static const std::string r{signals::lambda_O};
+  return r;
+}
+
 // "role=name" entries into SystemConfig::names; throws std::invalid_argument for an unknown role.
 void add_name_mapping(SystemConfig& cfg, const std::string& entry);
 // "emissions_input=source" into SystemConfig::connect.

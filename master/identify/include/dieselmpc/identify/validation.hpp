@@ -42,13 +42,15 @@ struct ValidationConfig {
   std::string calibration_dir;  // full_load_curve.csv, torque_fuel_map.csv, baseline_calibration.csv (closed
                                 // loop: also the controller's targets_file)
   std::string cycle_file;       // the normalised WHTC (default: the project's cycles/whtc.csv)
-  double duration_s = 600;      // compared span, after the warm-up
+  bool ftp = false;             // the cycle file is an FTP (cycles::load_ftp; default file cycles/ftp_hd.csv), not a WHTC
+  double duration_s = 600;      // compared span, after the warm-up; <= 0: the whole cycle
   double warmup_s = 20;         // the first record held before (the plant starts at its steady state)
 };
 
 struct ValidationTrace {
   std::vector<double> t_s, N_e, w_inj, u_egr, u_vgt, p_im_trg, chi_trg;
   std::vector<double> nox, soot, p_im, chi;                       // co-simulation (EMPC samples for NOx, soot)
+  std::vector<double> lambda_O;  // the plant's oxygen-fuel ratio (its output lambda_O; NaN for a plant without it)
   std::vector<double> nox_lpv_trg, soot_lpv_trg;                  // LPV emissions, u = targets
   std::vector<double> nox_lpv_act, soot_lpv_act;                  // LPV emissions, u = co-simulation values
   std::vector<double> nox_lpv_lag, soot_lpv_lag;                  // LPV emissions, u = lagged targets
