@@ -293,8 +293,8 @@ TEST(Empc, LogSootPredictionMatchesADirectEvaluation) {
   EXPECT_GT((linear.predicted_states().col(1) - empc.predicted_states().col(1)).cwiseAbs().maxCoeff(), 1e-3);
 }
 
-// Format 3: the soot output's λ term in the QP is the validated model (emissions_step and emissions_output, the
-// library's) linearised along the plan. Its soot rows, applied to a small plan, give the model's own response to that plan (λ read from the
+// Format 3 with soot_lambda_along_plan: the soot output's λ term in the QP is the validated model (emissions_step and
+// emissions_output, the library's) linearised along the plan. Its soot rows, applied to a small plan, give the model's own response to that plan (λ read from the
 // measured airpath moved by the plan's p_im, chi_egr and fuel, the lag off) up to second order: halving the plan quarters
 // the difference. And the term acts: without it the rows differ by more than that.
 TEST(Empc, SootLambdaTermIsTheModelLinearisedAlongThePlan) {
@@ -306,6 +306,7 @@ TEST(Empc, SootLambdaTermIsTheModelLinearisedAlongThePlan) {
   for (int i = 0; i < t.num_speeds(); ++i)
     for (int j = 0; j < t.num_fuels(); ++j) t.point(i, j).emissions.lambda_ss = 1.45;
   EmpcParameters p = unconstrained_parameters();
+  p.soot_lambda_along_plan = true;
   EmpcInput in = operating_point();
   in.p_im_kPa = in.p_im_trg_kPa - 12;  // the airpath behind its target: λ̂ inside the curve's steep [1.3, 1.6] segment
   in.chi_egr_pct = in.chi_egr_trg_pct - 1;
@@ -347,6 +348,14 @@ TEST(Empc, SootLambdaTermIsTheModelLinearisedAlongThePlan) {
   EXPECT_LT(half, full / 3.5) << "full " << full << " half " << half;
   EXPECT_LT(full, 0.05 * term_full) << "the linearised term misses the model's response";
   EXPECT_GT(term_full, 0.1);  // % soot over the horizon: the λ term moves the rows
+  // The default schedules λ at the measurement and freezes it (like ρ): the velocity-form rows and the whole QP are
+  // the format-2 table's, bit for bit.
+  EmpcParameters frozen = unconstrained_parameters();
+  Empc fe(frozen), fp(frozen);
+  const QpProblem a = fe.build(t, in), b = fp.build(reference::synthetic_table(), in);
+  EXPECT_EQ(a.A, b.A);
+  EXPECT_EQ(a.ub, b.ub);
+  EXPECT_EQ(a.f, b.f);
 }
 
 TEST(Empc, LogSootLimitIsTheLinearRowInLogSpace) {

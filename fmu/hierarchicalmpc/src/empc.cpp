@@ -126,11 +126,12 @@ void Empc::condense(const EmissionsLpvModel& m, const AirpathLpvModel& air, cons
   Qsum_[0].setIdentity();
   for (int q = 1; q <= Np; ++q) Qsum_[q] = Eigen::Matrix2d::Identity() + m.A * Qsum_[q - 1];
   for (int q = 0; q < Np; ++q) QB_[q] = sx.asDiagonal() * (Qsum_[q] * m.B);
-  // The soot output's λ term (format 3): soot_j = x_soot,j + h(airpath_j), linearised at the measured airpath and the
-  // last fuel sent, h_j − h_k = dh/dũ · (ũ^act_{j−1} − z̃_meas): the validated model with its λ moved by the planned
-  // airpath and fuel to first order (docs/identify.md, "Soot scheduled on λ"). Zero without the term.
+  // The soot output's λ term (format 3): soot_j = x_soot,j + h(airpath_j). With soot_lambda_along_plan, linearised at
+  // the measured airpath and the last fuel sent, h_j − h_k = dh/dũ · (ũ^act_{j−1} − z̃_meas): the validated model with
+  // its λ moved by the planned airpath and fuel to first order. Otherwise (and without the term) zero: λ scheduled at
+  // the measurement and frozen, as ρ is (docs/identify.md, "Soot scheduled on λ").
   lambda_gain_.setZero();
-  if (m.has_lambda_term() && std::isfinite(in.p_im_kPa) && std::isfinite(in.chi_egr_pct)) {
+  if (p_.soot_lambda_along_plan && m.has_lambda_term() && std::isfinite(in.p_im_kPa) && std::isfinite(in.chi_egr_pct)) {
     Eigen::Vector3d dh_du;
     soot_lambda_term(m, Eigen::Vector3d(in.p_im_kPa, in.chi_egr_pct, u_prev_[2]), &dh_du);
     lambda_gain_ = dh_du.cwiseProduct(su).transpose();

@@ -92,7 +92,7 @@ class HierarchicalMpcUnit final : public Unit {
     parameter(d, "Ts_airpath", parameters_.airpath.sample_time_s).unit("s").min(1e-4)
         .description("airpath MPC sample time (must equal the LPV table's airpath sample time)");
     parameter(d, "lpv_file", lpv_file_)
-        .description("LPV table (dieselmpc-lpv 2, or 1): file name in resources/ or an absolute path");
+        .description("LPV table (dieselmpc-lpv 3, 2 or 1): file name in resources/ or an absolute path");
     parameter(d, "targets_file", targets_file_)
         .description("baseline calibration with p_im_trg, chi_egr_trg over (N_e, w_inj): file name in resources/ or "
                      "an absolute path");

@@ -90,6 +90,12 @@ struct EmpcParameters {
   // than the LPV model, and the model's large off-diagonal Ã turned that measured increment into a predicted
   // soot excursion the soot rows then acted on: a loop through the plant (docs/hierarchicalmpc.md 9.10).
   bool free_response_from_model = false;
+  // Format 3 tables (the soot output's λ term, docs/identify.md "Soot scheduled on λ"). false: λ is a scheduling
+  // variable like ρ = (N_e, w_inj), taken at the measurement and frozen over the horizon, so the term drops out of
+  // the velocity-form prediction (which restarts from the measured soot each sample). true: the term moves with the
+  // planned airpath (the lag from the measurement) and fuel, linearised at the measurement. Measured on the study
+  // (session 10): true lost three of the four C/D peak-soot cells and WHTC C's halved soot-limit time, so false.
+  bool soot_lambda_along_plan = false;
   // When the soot limit's fuel authority is released. false: the plan within the paper's bound needs slack *and*
   // the measured soot is above the tightened limit (one sample late on a tip-in). true: the plan's need alone.
   bool soot_fuel_release_on_prediction = false;
