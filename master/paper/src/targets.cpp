@@ -232,7 +232,7 @@ std::string targets_markdown(std::span<const TargetCheck> checks) {
   // One row per target: each check's figure, "FTP EMPC-C ↓ 55.963%; ...".
   auto short_figure = [](const TargetCheck& c, bool physics) -> std::string {
     const double v = physics ? c.physics_value : c.value;
-    if (c.verdict == Verdict::NoRun) return "no run";
+    if (c.verdict == Verdict::NoRun) return physics ? "-" : c.figure;  // why it is not judged
     if (c.target == Target::TipInNnVsPhysics)
       return physics ? fmt_value(v) + " ppm"
                      : (v >= 0 ? "+" : "\xE2\x88\x92") + text::fixed(std::abs(v), 1) + " %";
