@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "dieselmpc/csv/csv_table.hpp"
+#include "dieselmpc/kpi/idle.hpp"
 #include "dieselmpc/kpi/kpi.hpp"
 #include "dieselmpc/paper/paper_results.hpp"
 
@@ -34,6 +35,7 @@ struct RunResult {
   std::optional<kpi::TrackingKpi> p_im_kPa;   // actual vs EMPC-adjusted target
   std::optional<kpi::TrackingKpi> chi_egr_pct;
   std::optional<kpi::DriveKpi> drive;         // torque deficit against the scenario's reference, smoke limiter time
+  std::optional<kpi::IdleOscillationKpi> idle_egr;  // cycles: the EGR command's sustained oscillation at idle
 };
 
 double metric_value(const kpi::EmissionsKpi& k, Metric m);
@@ -93,8 +95,8 @@ csv::Table physics_csv(std::span<const RunResult> runs);
 // The comment lines written at the top of every CSV: what the codes mean.
 std::vector<std::string> csv_legend();
 
-// Writes tables.md (Tables 2-5, the per-run table, and the physics table when available) and
-// table<N>.csv, runs.csv, physics.csv into `dir` (created). Returns the files written.
+// Writes tables.md (Tables 2-5, the per-run table, the physics table when available, and issue 12 item 5's
+// targets, targets.hpp) and table<N>.csv, runs.csv, physics.csv, targets.csv into `dir` (created). Returns the files written.
 std::vector<std::filesystem::path> write_tables(const std::filesystem::path& dir, std::span<const RunResult> runs);
 
 }  // namespace dieselmpc::study
