@@ -349,7 +349,11 @@ TEST(Empc, SootLambdaTermIsTheModelLinearisedAlongThePlan) {
   EXPECT_LT(full, 0.05 * term_full) << "the linearised term misses the model's response";
   EXPECT_GT(term_full, 0.1);  // % soot over the horizon: the λ term moves the rows
   // The default schedules λ at the measurement and freezes it (like ρ): the velocity-form rows and the whole QP are
-  // the format-2 table's, bit for bit.
+  // the format-2 table's, bit for bit (the NOx output's EGR term likewise, scheduled on the measured EGR rate).
+  auto nox = std::make_shared<SootLambdaCurve>();
+  nox->lambda = {-20, 0, 5};
+  nox->soot_pct = {3, 1, 0.9};
+  t.nox_egr = nox;
   EmpcParameters frozen = unconstrained_parameters();
   Empc fe(frozen), fp(frozen);
   const QpProblem a = fe.build(t, in), b = fp.build(reference::synthetic_table(), in);

@@ -308,6 +308,10 @@ LpvTable lambda_table() {
   c->lambda = {1.1, 1.3, 1.6, 2.0, 3.0, 6.0};
   c->soot_pct = {40, 25, 10, 4, 1, 0.1};
   t.soot_lambda = c;
+  auto n = std::make_shared<SootLambdaCurve>();
+  n->lambda = {-20, -5, 0, 5};
+  n->soot_pct = {3.5, 1.4, 1.0, 0.9};
+  t.nox_egr = n;
   for (int i = 0; i < t.num_speeds(); ++i)
     for (int j = 0; j < t.num_fuels(); ++j) t.point(i, j).emissions.lambda_ss = 1.4 + 0.1 * i + 0.05 * j;
   return t;
@@ -321,6 +325,9 @@ TEST(LpvFile, Format3RoundTripAndFormat2Unchanged) {
   const LpvTable r = read_lpv_table(ss, "memory");
   ASSERT_NE(r.soot_lambda, nullptr);
   EXPECT_EQ(*r.soot_lambda, *lambda_table().soot_lambda);
+  EXPECT_NE(ss.str().find("\nnox_egr_curve 4 -20 -5 0 5 3.5 1.4 1 0.9\n"), std::string::npos);
+  ASSERT_NE(r.nox_egr, nullptr);
+  EXPECT_EQ(*r.nox_egr, *lambda_table().nox_egr);
   for (int i = 0; i < r.num_speeds(); ++i)
     for (int j = 0; j < r.num_fuels(); ++j) EXPECT_EQ(r.point(i, j).emissions.lambda_ss, lambda_table().point(i, j).emissions.lambda_ss);
   const EmissionsLpvModel m = r.emissions_at(1333, 57);
@@ -353,6 +360,12 @@ TEST(LpvFile, MalformedFormat3GivesFileAndLine) {
   expect([&](std::string s) { return replace_first(s, curve, "soot_lambda_curve 6 1.1 1.3 1.3 2 3 6 40 25 10 4 1 0.1"); }, "lambda is not strictly increasing at knot 2");
   expect([&](std::string s) { return replace_first(s, curve, "soot_lambda_curve 6 -1 1.3 1.6 2 3 6 40 25 10 4 1 0.1"); }, "soot_lambda_curve lambda 0 must be positive");
   expect([&](std::string s) { return replace_first(s, curve, curve + "\n" + curve); }, "soot_lambda_curve given twice");
+  const std::string nox = "nox_egr_curve 4 -20 -5 0 5 3.5 1.4 1 0.9";
+  expect([&](std::string s) { return replace_first(s, nox, "nox_egr_curve 4 -20 -5 -5 5 3.5 1.4 1 0.9"); }, "nox_egr_curve deviation is not strictly increasing at knot 2");
+  expect([&](std::string s) { return replace_first(s, nox, "nox_egr_curve 4 -20 -5 0 5 3.5 1.4 1"); }, "nox_egr_curve declares 4 knots \\(at least 2\\) but lists 7 values");
+  expect([&](std::string s) { return replace_first(s, nox, nox + "\n" + nox); }, "nox_egr_curve given twice");
+  expect([&](std::string s) { return replace_first(replace_first(s, curve + "\n", ""), "dieselmpc-lpv 3", "dieselmpc-lpv 2"); },
+         "nox_egr_curve is a format 3 key \\(this file says format 2\\)");
   expect([](std::string s) {
     const auto a = s.find("  emissions.lambda_ss");
     return s.erase(a, s.find('\n', a) - a + 1);
@@ -418,8 +431,8 @@ TEST(LpvLambda, CurveInterpolatesItsKnots) {
   EXPECT_EQ(c.slope(9), 0);
 }
 
-// The output's λ term: soot is the state's plus h, NOx and the state equation are the linear model's (the state steps
-// the same with and without the term).
+// The output's terms: soot is the state's plus h, NOx the state's plus the EGR term; the state equation is the linear
+// model's (the state steps the same with and without the terms).
 TEST(LpvLambda, OutputAddsTheTermToSootOnly) {
   const LpvTable t = lambda_table();
   const EmissionsLpvModel m = t.emissions_at(1333, 57);
@@ -431,7 +444,13 @@ TEST(LpvLambda, OutputAddsTheTermToSootOnly) {
   EXPECT_EQ(emissions_step(m, x, u), emissions_step(lin, x, u));
   const double h = soot_lambda_term(m, u_air);
   EXPECT_GT(h, 1.0);  // 20 kPa and 3 points below the point: λ falls, soot rises
-  EXPECT_EQ(emissions_output(m, x, u_air), Eigen::Vector2d(x[0], x[1] + h));
+  // The NOx row's EGR term: NOx_ss (r(chi − chi_ss) − r(0)), here r(−3) = 1 + 0.4·3/5 (between the knots −5 and 0).
+  const double nox_term = m.x_ss[0] * (1.0 + 0.4 * 3.0 / 5.0 - 1.0);
+  EXPECT_NEAR(nox_egr_term(m, u_air), nox_term, 1e-9 * m.x_ss[0]);
+  const Eigen::Vector2d y = emissions_output(m, x, u_air);
+  EXPECT_NEAR(y[0], x[0] + nox_term, 1e-9 * m.x_ss[0]);
+  EXPECT_EQ(y[1], x[1] + h);
+  lin.nox_egr = nullptr;
   EXPECT_EQ(emissions_output(lin, x, u_air), x);
   EXPECT_NEAR(soot_lambda_term(m, m.u_ss), 0.0, 1e-12);  // at the point's steady state the term vanishes
 }

@@ -136,6 +136,14 @@ void write_lpv_table(std::ostream& out, const LpvTable& table_in) {
     for (double v : c.soot_pct) out << ' ' << text::shortest(v);
     out << '\n';
   }
+  if (lambda_term && table.nox_egr) {
+    const SootLambdaCurve& c = *table.nox_egr;
+    out << "# NOx EGR curve: knots, then the EGR rate's deviation from the point's [%-points] and NOx / NOx_ss at each\n";
+    out << "nox_egr_curve " << c.lambda.size();
+    for (double v : c.lambda) out << ' ' << text::shortest(v);
+    for (double v : c.soot_pct) out << ' ' << text::shortest(v);
+    out << '\n';
+  }
   out << "sample_time_emissions_s " << text::shortest(table.sample_time_emissions_s) << '\n';
   out << "sample_time_airpath_s " << text::shortest(table.sample_time_airpath_s) << '\n';
   out << "grid N_e_rpm " << table.num_speeds();
@@ -201,7 +209,7 @@ LpvTable read_lpv_table(std::istream& in, const std::string& name) {
             std::to_string(kVersion) + ")");
   EmissionsStateMap state_map;  // version 1: linear states
   bool have_state_map = false;
-  std::shared_ptr<const SootLambdaCurve> curve;  // version 3
+  std::shared_ptr<const SootLambdaCurve> curve, nox_curve;  // version 3 (nox_curve optional)
 
   std::string command;
   double ts_e = -1, ts_a = -1;
@@ -261,6 +269,22 @@ LpvTable read_lpv_table(std::istream& in, const std::string& name) {
       }
       for (int k = 0; k < n; ++k) c->soot_pct.push_back(ps.number(t[2 + n + k], "soot_lambda_curve soot " + std::to_string(k)));
       curve = std::move(c);
+    } else if (key == "nox_egr_curve") {
+      if (version < 3) ps.fail("nox_egr_curve is a format 3 key (this file says format " + std::to_string(version) + ")");
+      if (nox_curve) ps.fail("nox_egr_curve given twice");
+      if (t.size() < 2) ps.fail("nox_egr_curve needs a count, the EGR-rate deviations and the NOx ratios");
+      const int n = ps.integer(t[1], "nox_egr_curve count");
+      if (n < 2 || static_cast<std::size_t>(2 * n) + 2 != t.size())
+        ps.fail("nox_egr_curve declares " + t[1] + " knots (at least 2) but lists " + std::to_string(t.size() - 2) +
+                " values (expected twice the count)");
+      auto c = std::make_shared<SootLambdaCurve>();
+      for (int k = 0; k < n; ++k) {
+        c->lambda.push_back(ps.number(t[2 + k], "nox_egr_curve deviation " + std::to_string(k)));
+        if (k > 0 && !(c->lambda[k] > c->lambda[k - 1]))
+          ps.fail("nox_egr_curve deviation is not strictly increasing at knot " + std::to_string(k));
+      }
+      for (int k = 0; k < n; ++k) c->soot_pct.push_back(ps.number(t[2 + n + k], "nox_egr_curve ratio " + std::to_string(k)));
+      nox_curve = std::move(c);
     } else if (key == "grid") {
       if (t.size() < 3) ps.fail("grid needs a name, a count and the values");
       const int a = t[1] == "N_e_rpm" ? 0 : t[1] == "w_inj_mg" ? 1 : -1;
@@ -292,6 +316,7 @@ LpvTable read_lpv_table(std::istream& in, const std::string& name) {
   table.sample_time_emissions_s = ts_e;
   table.sample_time_airpath_s = ts_a;
   table.soot_lambda = curve;
+  table.nox_egr = nox_curve;
   std::vector<char> seen(static_cast<std::size_t>(table.num_speeds() * table.num_fuels()), 0);
   int points_read = 0;
   // t holds a "point" line here.

@@ -93,6 +93,7 @@ EmissionsLpvModel LpvTable::emissions_at(double N_e_rpm, double w_inj_mg) const 
     m.lambda_ss = lambda_ss_at(N_e_rpm, w_inj_mg);
     m.soot_lambda = soot_lambda;
   }
+  m.nox_egr = nox_egr;
   return m;
 }
 
@@ -191,8 +192,13 @@ Eigen::Vector2d emissions_step(const EmissionsLpvModel& m, const Eigen::Vector2d
   return m.state.to_physical(Eigen::Vector2d(m.x_ss + m.sigma_x.cwiseProduct(m.A * xn + m.B * un)));
 }
 
+double nox_egr_term(const EmissionsLpvModel& m, const Eigen::Vector3d& u) {
+  if (!m.nox_egr) return 0;
+  return m.x_ss[0] * (m.nox_egr->at(u[1] - m.u_ss[1]) - m.nox_egr->at(0.0));
+}
+
 Eigen::Vector2d emissions_output(const EmissionsLpvModel& m, const Eigen::Vector2d& x, const Eigen::Vector3d& u_lambda) {
-  return m.has_lambda_term() ? Eigen::Vector2d(x[0], x[1] + soot_lambda_term(m, u_lambda)) : x;
+  return Eigen::Vector2d(x[0] + nox_egr_term(m, u_lambda), m.has_lambda_term() ? x[1] + soot_lambda_term(m, u_lambda) : x[1]);
 }
 
 void LpvTable::validate() const {
@@ -210,6 +216,18 @@ void LpvTable::validate() const {
     }
     if (!emissions_state().linear())
       throw LpvError("LPV soot lambda curve: needs a linear emissions state (the term adds % soot)");
+  }
+  if (nox_egr) {
+    const auto& c = *nox_egr;
+    if (!soot_lambda) throw LpvError("LPV NOx EGR curve: a format 3 term, needs the soot lambda curve too");
+    if (c.lambda.size() < 2 || c.lambda.size() != c.soot_pct.size())
+      throw LpvError("LPV NOx EGR curve: needs at least 2 knots, as many ratios as EGR-rate deviations");
+    for (std::size_t k = 0; k < c.lambda.size(); ++k) {
+      if (!std::isfinite(c.lambda[k]) || !std::isfinite(c.soot_pct[k]))
+        throw LpvError("LPV NOx EGR curve: knot " + std::to_string(k) + " is not finite");
+      if (k > 0 && !(c.lambda[k] > c.lambda[k - 1]))
+        throw LpvError("LPV NOx EGR curve: EGR-rate deviation not strictly increasing at knot " + std::to_string(k));
+    }
   }
   for (int i = 0; i < num_speeds(); ++i)
     for (int j = 0; j < num_fuels(); ++j) {

@@ -90,16 +90,24 @@ void add_soot_lambda(GridResult& r, const GridConfig& cfg, const IdentifyOptions
   fc.ftp = true;
   fc.duration_s = 0;  // the whole cycle
   const ValidationResult f = validate_on_whtc(r.table, fc);
-  std::vector<double> lambda, soot;
+  std::vector<double> lambda, soot, chi_dev, nox_ratio;
   for (std::size_t k = 0; k < f.trace.t_s.size(); ++k) {
     // λ_ss interpolated like every other entry (emissions_at passes it on only with a curve, which is being fitted).
     hierarchicalmpc::EmissionsLpvModel m = with_lambda.emissions_at(f.trace.N_e[k], f.trace.w_inj[k]);
     m.lambda_ss = with_lambda.lambda_ss_at(f.trace.N_e[k], f.trace.w_inj[k]);
     lambda.push_back(hierarchicalmpc::lambda_estimate(m, Eigen::Vector3d(f.trace.p_im[k], f.trace.chi[k], f.trace.w_inj[k])));
     soot.push_back(f.trace.soot[k]);
+    // The NOx EGR term: NOx / NOx_ss over the measured EGR rate's deviation from the point's (where NOx_ss > 1 ppm).
+    if (m.x_ss[0] > 1) {
+      chi_dev.push_back(f.trace.chi[k] - m.u_ss[1]);
+      nox_ratio.push_back(f.trace.nox[k] / m.x_ss[0]);
+    }
   }
   const SootLambdaFit fit = fit_soot_lambda_curve(lambda, soot, default_soot_lambda_knots());
+  const SootLambdaFit nox_fit = fit_soot_lambda_curve(chi_dev, nox_ratio, default_nox_egr_knots());
   attach_soot_lambda(r, fit.curve);
+  r.table.nox_egr = std::make_shared<const hierarchicalmpc::SootLambdaCurve>(nox_fit.curve);
+  r.table.validate();
   std::ostringstream note;
   note << "curve fitted to the NN's soot over lambda_hat on the FTP (" << report_path(o.controller) << ", "
        << report_path(o.tuning) << ", whole cycle after a " << o.warmup_s << " s warm-up, " << fit.samples
@@ -109,7 +117,14 @@ void add_soot_lambda(GridResult& r, const GridConfig& cfg, const IdentifyOptions
     for (double d : fit.dropped_knots) note << ' ' << d;
     note << ")";
   }
-  note << ", residual RMS " << fit.rms_pct << " %";
+  note << ", residual RMS " << fit.rms_pct << " %; NOx EGR curve (NOx / NOx_ss over chi_egr - chi_egr_ss) on the same run, "
+       << nox_fit.samples << " samples, " << nox_fit.curve.lambda.size() << " knots";
+  if (!nox_fit.dropped_knots.empty()) {
+    note << " (dropped:";
+    for (double d : nox_fit.dropped_knots) note << ' ' << d;
+    note << ")";
+  }
+  note << ", residual RMS " << nox_fit.rms_pct;
   r.soot_lambda_note = note.str();
   write_table_file(out, cfg, r);
   if (!o.quiet) std::fprintf(stderr, "identify: soot lambda term: %s\n", r.soot_lambda_note.c_str());

@@ -245,6 +245,10 @@ std::vector<double> default_soot_lambda_knots() {
   return k;
 }
 
+std::vector<double> default_nox_egr_knots() {
+  return {-30, -20, -15, -10, -7, -5, -3, -2, -1, 0, 1, 2, 3, 5, 10, 25};
+}
+
 SootLambdaFit fit_soot_lambda_curve(const std::vector<double>& lambda, const std::vector<double>& soot_pct,
                                     const std::vector<double>& knots_in, std::size_t min_samples) {
   if (lambda.size() != soot_pct.size()) throw std::invalid_argument("soot lambda fit: lambda and soot sizes differ");
@@ -252,8 +256,8 @@ SootLambdaFit fit_soot_lambda_curve(const std::vector<double>& lambda, const std
     if (!std::isfinite(lambda[k]) || !std::isfinite(soot_pct[k]))
       throw std::invalid_argument("soot lambda fit: sample " + std::to_string(k) + " is not finite");
   for (std::size_t k = 0; k < knots_in.size(); ++k)
-    if (!std::isfinite(knots_in[k]) || !(knots_in[k] > 0) || (k > 0 && !(knots_in[k] > knots_in[k - 1])))
-      throw std::invalid_argument("soot lambda fit: knots must be positive and strictly increasing");
+    if (!std::isfinite(knots_in[k]) || (k > 0 && !(knots_in[k] > knots_in[k - 1])))
+      throw std::invalid_argument("soot lambda fit: knots must be finite and strictly increasing");
   SootLambdaFit out;
   // Drop knots whose support holds too few samples (repeat: dropping one widens its neighbours' support).
   std::vector<double> knots = knots_in;

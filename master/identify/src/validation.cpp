@@ -144,12 +144,13 @@ ValidationResult validate_on_whtc(const hierarchicalmpc::LpvTable& table, const 
   res.mae_p_im = sp / na;
   res.mae_chi = sc2 / na;
   // Emissions model, free run at the EMPC sample time, with both input readings.
-  // The models' states (NOx, soot state); the output adds the soot row's λ term (format 3), which reads the airpath the
-  // controller measures in every reading: λ is scheduled on the measured p_im, chi_egr like the model on the measured
+  // The models' states (NOx, soot state); the output adds the soot row's λ term and the NOx row's EGR term (format 3),
+  // which read the airpath the controller measures in every reading: λ is scheduled on the measured p_im, chi_egr like the model on the measured
   // N_e, w_inj (docs/identify.md, "Soot scheduled on λ"). The states start where the output is the co-simulation's.
   const auto m0 = table.emissions_at((*speed)[0], (*fuel)[0]);
-  const double h0 = hierarchicalmpc::soot_lambda_term(m0, Eigen::Vector3d(P[0], C[0], (*fuel)[0]));
-  Eigen::Vector2d xt(NX[0], S[0] - h0), xa = xt, xl = xt, xc = xt;
+  const Eigen::Vector3d z0(P[0], C[0], (*fuel)[0]);
+  const Eigen::Vector2d xt0(NX[0], S[0]);
+  Eigen::Vector2d xt = xt0 - (hierarchicalmpc::emissions_output(m0, xt0, z0) - xt0), xa = xt, xl = xt, xc = xt;
   Eigen::Vector2d u_lag(P[0], C[0]);  // the lagged targets start at the co-simulation's airpath state
   const int lag_steps = hierarchicalmpc::airpath_steps_per_sample(table);
   double e[8] = {0, 0, 0, 0, 0, 0, 0, 0}, mn = 0, ms = 0;

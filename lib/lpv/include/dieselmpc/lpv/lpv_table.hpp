@@ -34,7 +34,8 @@ struct EmissionsStateMap {
 };
 
 // The soot row's λ term (file format 3, docs/identify.md "Soot scheduled on λ"): one static curve soot(λ) in % over
-// the oxygen-fuel ratio λ_O, piecewise linear between knots (λ strictly increasing), constant beyond the ends.
+// the oxygen-fuel ratio λ_O, piecewise linear between knots (λ strictly increasing), constant beyond the ends. The
+// NOx row's EGR term uses the same piecewise-linear form (`lambda` then holds its abscissa, the EGR-rate deviation).
 struct SootLambdaCurve {
   std::vector<double> lambda, soot_pct;
   double at(double l) const;
@@ -60,6 +61,9 @@ struct EmissionsLpvModel {
   double lambda_ss = 0;  // 0: no λ term (formats 1, 2)
   std::shared_ptr<const SootLambdaCurve> soot_lambda;
   bool has_lambda_term() const { return lambda_ss > 0 && soot_lambda != nullptr; }
+  // Format 3, optional: the NOx output's EGR term, NOx_k = x_NOx,k + x_ss,NOx (r(chi_egr,k − chi_egr,ss) − r(0)), r the
+  // table's curve of NOx / NOx_ss over the measured EGR rate's deviation from the point's [%-points].
+  std::shared_ptr<const SootLambdaCurve> nox_egr;
 };
 
 // λ̂ from u = (p_im kPa, chi_egr %, w_inj mg) at the model's point, by speed-density from its steady state: the charge
@@ -70,9 +74,12 @@ struct EmissionsLpvModel {
 double lambda_estimate(const EmissionsLpvModel& m, const Eigen::Vector3d& u, Eigen::Vector3d* grad = nullptr);
 // h = g(λ̂(u)) − g(λ_ss) [%] and (optional) dh/du; 0 without a λ term.
 double soot_lambda_term(const EmissionsLpvModel& m, const Eigen::Vector3d& u, Eigen::Vector3d* grad = nullptr);
+// The NOx output's EGR term [ppm] at the airpath u = (p_im, chi_egr, w_inj); 0 without the curve.
+double nox_egr_term(const EmissionsLpvModel& m, const Eigen::Vector3d& u);
 // One step of the model's state in physical units (NOx ppm, soot %; the state map applied): x_{k+1} from x_k, u_k.
 Eigen::Vector2d emissions_step(const EmissionsLpvModel& m, const Eigen::Vector2d& x, const Eigen::Vector3d& u);
-// The model's output from its state x and the airpath the λ term reads: (NOx, soot + h); x itself without a λ term.
+// The model's output from its state x and the airpath its terms read: (NOx + the EGR term, soot + h); x itself without
+// the terms.
 Eigen::Vector2d emissions_output(const EmissionsLpvModel& m, const Eigen::Vector2d& x, const Eigen::Vector3d& u_lambda);
 
 // z_{k+1} − z_ss = A (z_k − z_ss) + B (v_k − v_ss) + B_f (w_inj,k − w_ss), with
@@ -142,6 +149,8 @@ class LpvTable {
 
   // Format 3: the soot row's λ curve (null: none; every point then has lambda_ss 0). emissions_at passes it on.
   std::shared_ptr<const SootLambdaCurve> soot_lambda;
+  // Format 3, optional: the NOx output's EGR term's curve (null: none).
+  std::shared_ptr<const SootLambdaCurve> nox_egr;
 
   // Header information carried by the file.
   std::string command;               // the command line that produced the table

@@ -127,8 +127,8 @@ struct AirpathFit {
 
 AirpathFit fit_airpath(const AirpathRecord& r, const LsOptions& o = {});
 
-// The soot row's static curve soot(λ) (table format 3, docs/identify.md "Soot scheduled on λ"): least squares of a
-// piecewise-linear function with the given knots (strictly increasing) to samples (λ_k, soot_k), constant beyond the
+// The soot row's static curve soot(λ) (table format 3, docs/identify.md "Soot scheduled on λ"), and the NOx row's
+// over the EGR-rate deviation: least squares of a piecewise-linear function with the given knots (strictly increasing) to samples (λ_k, soot_k), constant beyond the
 // end knots (samples there count for the end knot). A knot whose support (the segments on either side of it) holds
 // fewer than min_samples samples is dropped before the fit, so no knot is left without data; throws
 // std::invalid_argument when fewer than two knots remain or on bad input (sizes, non-finite values).
@@ -142,5 +142,8 @@ SootLambdaFit fit_soot_lambda_curve(const std::vector<double>& lambda, const std
                                     const std::vector<double>& knots, std::size_t min_samples = 20);
 // The default knots: every 0.1 from 1.0 to 2.0 (where soot rises steeply), then 2.25, 2.5, 3, 3.5, 4, 5, 6, 8, 10, 15.
 std::vector<double> default_soot_lambda_knots();
+// The NOx EGR term's knots (the same fit, of NOx / NOx_ss over the EGR rate's deviation from the point's, %-points):
+// -30, -20, -15, -10, -7, -5, -3, -2, -1, 0, 1, 2, 3, 5, 10, 25.
+std::vector<double> default_nox_egr_knots();
 
 }  // namespace dieselmpc::identify
