@@ -226,7 +226,9 @@ ValidationResult validate_on_whtc(const hierarchicalmpc::LpvTable& table, const 
                      (cfg.controller.ssv.empty() ? std::string("FMU defaults") : cfg.controller.ssv.filename().string()) +
                      ")"
                 : std::string("open loop (look-up positions)"))
-    << (cfg.ftp ? ", FTP " : ", WHTC ") << cycle_file.string() << ", first " << cfg.duration_s << " s after a " << cfg.warmup_s
+    << (cfg.ftp ? ", FTP " : ", WHTC ") << cycle_file.string()
+    << (cfg.duration_s > 0 ? ", first " + std::to_string(static_cast<long>(cfg.duration_s)) + " s" : std::string(", whole cycle"))
+    << " after a " << cfg.warmup_s
     << " s warm-up; calibration " << cfg.calibration_dir << "; " << ref.clamped_count() << " speed records clamped";
   res.description = d.str();
   res.closed_loop = closed;
