@@ -56,10 +56,11 @@ std::vector<std::pair<int, int>> parse_points(const std::string& opt, const std:
 }
 
 namespace {
-// The soot row's λ term (docs/identify.md, "Soot scheduled on λ"): the FTP under the closed loop's baseline controller
-// on the table just written (its airpath models; the baseline tuning does not use the emissions models), λ̂ from the
-// table's λ_ss and the measured p_im, chi_egr and fuel command at every EMPC sample, the curve fitted to the NN's soot;
-// then the table is written again, in format 3. A plant without lambda_O keeps the format-2 table, with a note.
+// The output terms of format 3 (docs/identify.md, "Soot scheduled on λ, NOx on the EGR rate"): the FTP under the closed
+// loop's baseline controller on the table just written (its airpath models; the baseline tuning does not use the
+// emissions models), λ̂ from the table's λ_ss and the measured p_im, chi_egr and fuel command at every EMPC sample, the
+// soot(λ̂) curve fitted to the NN's soot and the NOx/NOx_ss curve over the EGR rate's deviation to its NOx; then the
+// table is written again, in format 3. A plant without lambda_O keeps the format-2 table, with a note.
 void add_soot_lambda(GridResult& r, const GridConfig& cfg, const IdentifyOptions& o, const std::string& out) {
   if (!cfg.only.empty()) {
     r.soot_lambda_note = "none: --points identifies part of the grid (the curve's lambda needs every point's lambda_ss)";
@@ -78,8 +79,15 @@ void add_soot_lambda(GridResult& r, const GridConfig& cfg, const IdentifyOptions
       write_table_file(out, cfg, r);
       return;
     }
+  // λ_ss of every point (a failed point's from the point it was filled from, as attach_soot_lambda does).
   hierarchicalmpc::LpvTable with_lambda = r.table;
-  for (const auto& p : r.points) with_lambda.point(p.op.i, p.op.j).emissions.lambda_ss = p.lambda_ss;
+  for (const auto& p : r.points) {
+    double l = p.lambda_ss;
+    if (!p.ok && p.filled_from)
+      for (const auto& q : r.points)
+        if (q.op.i == p.filled_from->first && q.op.j == p.filled_from->second) l = q.lambda_ss;
+    with_lambda.point(p.op.i, p.op.j).emissions.lambda_ss = l;
+  }
   ValidationConfig fc;
   fc.system = cfg.system;
   fc.calibration_dir = o.calibration_dir;
