@@ -56,10 +56,11 @@ std::vector<std::pair<int, int>> parse_points(const std::string& opt, const std:
 }
 
 namespace {
-// The soot row's λ term (docs/identify.md, "Soot scheduled on λ"): the FTP under the closed loop's baseline controller
-// on the table just written (its airpath models; the baseline tuning does not use the emissions models), λ̂ from the
-// table's λ_ss and the measured p_im, chi_egr and fuel command at every EMPC sample, the curve fitted to the NN's soot;
-// then the table is written again, in format 3. A plant without lambda_O keeps the format-2 table, with a note.
+// The output terms of format 3 (docs/identify.md, "Soot scheduled on λ, NOx on the EGR rate"): the FTP under the closed
+// loop's baseline controller on the table just written (its airpath models; the baseline tuning does not use the
+// emissions models), λ̂ from the table's λ_ss and the measured p_im, chi_egr and fuel command at every EMPC sample, the
+// soot(λ̂) curve fitted to the NN's soot and the NOx/NOx_ss curve over the EGR rate's deviation to its NOx; then the
+// table is written again, in format 3. A plant without lambda_O keeps the format-2 table, with a note.
 void add_soot_lambda(GridResult& r, const GridConfig& cfg, const IdentifyOptions& o, const std::string& out) {
   if (!cfg.only.empty()) {
     r.soot_lambda_note = "none: --points identifies part of the grid (the curve's lambda needs every point's lambda_ss)";
@@ -78,8 +79,15 @@ void add_soot_lambda(GridResult& r, const GridConfig& cfg, const IdentifyOptions
       write_table_file(out, cfg, r);
       return;
     }
+  // λ_ss of every point (a failed point's from the point it was filled from, as attach_soot_lambda does).
   hierarchicalmpc::LpvTable with_lambda = r.table;
-  for (const auto& p : r.points) with_lambda.point(p.op.i, p.op.j).emissions.lambda_ss = p.lambda_ss;
+  for (const auto& p : r.points) {
+    double l = p.lambda_ss;
+    if (!p.ok && p.filled_from)
+      for (const auto& q : r.points)
+        if (q.op.i == p.filled_from->first && q.op.j == p.filled_from->second) l = q.lambda_ss;
+    with_lambda.point(p.op.i, p.op.j).emissions.lambda_ss = l;
+  }
   ValidationConfig fc;
   fc.system = cfg.system;
   fc.calibration_dir = o.calibration_dir;
@@ -90,16 +98,24 @@ void add_soot_lambda(GridResult& r, const GridConfig& cfg, const IdentifyOptions
   fc.ftp = true;
   fc.duration_s = 0;  // the whole cycle
   const ValidationResult f = validate_on_whtc(r.table, fc);
-  std::vector<double> lambda, soot;
+  std::vector<double> lambda, soot, chi_dev, nox_ratio;
   for (std::size_t k = 0; k < f.trace.t_s.size(); ++k) {
     // λ_ss interpolated like every other entry (emissions_at passes it on only with a curve, which is being fitted).
     hierarchicalmpc::EmissionsLpvModel m = with_lambda.emissions_at(f.trace.N_e[k], f.trace.w_inj[k]);
     m.lambda_ss = with_lambda.lambda_ss_at(f.trace.N_e[k], f.trace.w_inj[k]);
     lambda.push_back(hierarchicalmpc::lambda_estimate(m, Eigen::Vector3d(f.trace.p_im[k], f.trace.chi[k], f.trace.w_inj[k])));
     soot.push_back(f.trace.soot[k]);
+    // The NOx EGR term: NOx / NOx_ss over the measured EGR rate's deviation from the point's (where NOx_ss > 1 ppm).
+    if (m.x_ss[0] > 1) {
+      chi_dev.push_back(f.trace.chi[k] - m.u_ss[1]);
+      nox_ratio.push_back(f.trace.nox[k] / m.x_ss[0]);
+    }
   }
   const SootLambdaFit fit = fit_soot_lambda_curve(lambda, soot, default_soot_lambda_knots());
+  const SootLambdaFit nox_fit = fit_soot_lambda_curve(chi_dev, nox_ratio, default_nox_egr_knots());
   attach_soot_lambda(r, fit.curve);
+  r.table.nox_egr = std::make_shared<const hierarchicalmpc::SootLambdaCurve>(nox_fit.curve);
+  r.table.validate();
   std::ostringstream note;
   note << "curve fitted to the NN's soot over lambda_hat on the FTP (" << report_path(o.controller) << ", "
        << report_path(o.tuning) << ", whole cycle after a " << o.warmup_s << " s warm-up, " << fit.samples
@@ -109,7 +125,14 @@ void add_soot_lambda(GridResult& r, const GridConfig& cfg, const IdentifyOptions
     for (double d : fit.dropped_knots) note << ' ' << d;
     note << ")";
   }
-  note << ", residual RMS " << fit.rms_pct << " %";
+  note << ", residual RMS " << fit.rms_pct << " %; NOx EGR curve (NOx / NOx_ss over chi_egr - chi_egr_ss) on the same run, "
+       << nox_fit.samples << " samples, " << nox_fit.curve.lambda.size() << " knots";
+  if (!nox_fit.dropped_knots.empty()) {
+    note << " (dropped:";
+    for (double d : nox_fit.dropped_knots) note << ' ' << d;
+    note << ")";
+  }
+  note << ", residual RMS " << nox_fit.rms_pct;
   r.soot_lambda_note = note.str();
   write_table_file(out, cfg, r);
   if (!o.quiet) std::fprintf(stderr, "identify: soot lambda term: %s\n", r.soot_lambda_note.c_str());
