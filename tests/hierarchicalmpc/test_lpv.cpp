@@ -395,7 +395,7 @@ TEST(LpvLambda, EstimateSolvesTheOxygenBalanceAndItsGradientIsTheDerivative) {
   m.u_ss << 180.0, 15.0, 120.0;
   m.soot_lambda = lambda_table().soot_lambda;
   EXPECT_NEAR(lambda_estimate(m, m.u_ss), 1.8, 1e-12);
-  for (const Eigen::Vector3d u : {Eigen::Vector3d(150, 5, 130), Eigen::Vector3d(200, 25, 90), Eigen::Vector3d(120, 0, 120)}) {
+  for (const Eigen::Vector3d& u : {Eigen::Vector3d(150, 5, 130), Eigen::Vector3d(200, 25, 90), Eigen::Vector3d(120, 0, 120)}) {
     const double chi_ss = 0.15, chi = u[1] / 100;
     const double la_ss = 1.8 / (1 - chi_ss / 1.8);  // λ_O = λ_air (1 − χ/λ_O) at the point
     const double la = la_ss * (u[0] / 180.0) * (120.0 / u[2]);

@@ -253,9 +253,13 @@ TEST(IdentifyFmu, ShippedTableIsReproducedAtSamplePoints) {
     EXPECT_LT((s.airpath.B_f - p.airpath.model.B_f).cwiseAbs().maxCoeff(), coefficient_tol);
     EXPECT_LT((s.emissions.x_ss - p.emissions.model.x_ss).cwiseAbs().maxCoeff(), 1e-6);
     // Format 3: the point's λ_ss is the plant's λ_O at its settled baseline.
-    if (shipped.soot_lambda) EXPECT_NEAR(s.emissions.lambda_ss, p.lambda_ss, 1e-9 * s.emissions.lambda_ss);
+    if (shipped.soot_lambda) {
+      EXPECT_NEAR(s.emissions.lambda_ss, p.lambda_ss, 1e-9 * s.emissions.lambda_ss);
+    }
   }
-  if (shipped.soot_lambda) EXPECT_EQ(text.rfind("dieselmpc-lpv 3\n", 0), 0u);
+  if (shipped.soot_lambda) {
+    EXPECT_EQ(text.rfind("dieselmpc-lpv 3\n", 0), 0u);
+  }
 }
 
 #include "dieselmpc/identify/validation.hpp"
