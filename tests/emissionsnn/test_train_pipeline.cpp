@@ -205,6 +205,17 @@ TEST(TrainPipeline, BlockSplitHoldsOutContiguousTransientBlocksAndLeavesTheStead
   EXPECT_EQ(again.split_block_s, 2.0);
   EXPECT_EQ(again.split_guard_s, 0.3);
   EXPECT_EQ(tr::prepare_data(again, log).test_rows_transient, b.test_rows_transient);
+  // The split's seed is the weights' too, whatever the command line gave.
+  again.opts.seed = block_cfg.opts.seed + 41;
+  tr::use_recorded_split(w, again);
+  EXPECT_EQ(again.opts.seed, block_cfg.opts.seed);
+  EXPECT_EQ(tr::prepare_data(again, log).test_rows_transient, b.test_rows_transient);
+  {
+    nn::NetworkWeights bad = w;
+    for (auto& [key, value] : bad.provenance)
+      if (key == "seed") value = "seven";
+    EXPECT_THROW(tr::use_recorded_split(bad, again), std::runtime_error);
+  }
   nn::NetworkWeights old = w;  // a file from before session 10: no split mode named
   for (auto& [key, value] : old.provenance)
     if (key == "split") value = value.substr(0, value.find(';'));

@@ -145,7 +145,7 @@ void run_evaluation(const TrainCommandOptions& o, std::ostream& log) {
         "train/val/test transient " + std::to_string(res.ts_split.train) + "/" + std::to_string(res.ts_split.val) + "/" +
         std::to_string(res.ts_split.test) + " steady " + std::to_string(res.ss_split.train) + "/" + std::to_string(res.ss_split.val) +
         "/" + std::to_string(res.ss_split.test);
-    if (!recorded.empty() && recorded.rfind(derived, 0) != 0)
+    if (!recorded.empty() && recorded.rfind(derived + " ", 0) != 0)  // whole fields: ".../3" is not ".../30"
       log << "train: warning: the re-derived split (" << derived << ") is not the one " << weights.string() << " records ("
           << recorded << "): the data options differ from its training's (e.g. --epsilon), so its test figures here are not "
           << "of its own held-out rows\n";

@@ -333,6 +333,13 @@ Eigen::MatrixXd reading_predictions(const PreparedData& d, nn::MlpInference& inf
 bool trained_with_analyser_lag(const nn::NetworkWeights& w) { return !w.provenance_value("analyser_lag").empty(); }
 
 void use_recorded_split(const nn::NetworkWeights& w, TrainConfig& cfg) {
+  // The split is drawn from the training's seed: a different --seed would re-derive a "test" set of mostly training rows.
+  if (const std::string seed = w.provenance_value("seed"); !seed.empty()) {
+    std::uint64_t v = 0;
+    std::istringstream in(seed);
+    if (!(in >> v) || !(in >> std::ws).eof()) throw std::runtime_error("weights file: cannot read its seed line: " + seed);
+    cfg.opts.seed = v;
+  }
   const std::string split = w.provenance_value("split");
   const std::size_t at = split.find("transient split blocks of ");
   if (at == std::string::npos) {
