@@ -164,16 +164,55 @@ TEST(Item5Targets, MissingRunsAndPhysicsAreNotJudged) {
   EXPECT_EQ(check(idle, Target::NoIdleEgrOscillation, Scenario::Ftp, Tuning::A).figure, "no EGR command or speed recorded");
   EXPECT_EQ(check(idle, Target::NoIdleEgrOscillation, Scenario::Ftp, Tuning::B).figure, "no idle phase in the run");
   EXPECT_EQ(check(idle, Target::NoIdleEgrOscillation, Scenario::Ftp, Tuning::B).verdict, Verdict::NoRun);
-  // A cycle run that was not made is no cycle peak: 9 rows, all met.
-  int peaks = 0;
-  for (const auto& c : cs) peaks += c.target == Target::NoPeakPinned;
-  EXPECT_EQ(peaks, 9);
+  // A cycle run that was not made is not judged on its peak or idle either: 10 rows each, 9 met, the missing one
+  // "no run"; so neither target reads plain "met".
+  EXPECT_EQ(check(cs, Target::NoPeakPinned, Scenario::Whtc, Tuning::D).verdict, Verdict::NoRun);
+  EXPECT_EQ(check(cs, Target::NoPeakPinned, Scenario::Whtc, Tuning::D).figure, "no run");
+  EXPECT_EQ(check(cs, Target::NoIdleEgrOscillation, Scenario::Whtc, Tuning::D).verdict, Verdict::NoRun);
+  for (const auto& s : summarize(cs))
+    if (s.target == Target::NoPeakPinned || s.target == Target::NoIdleEgrOscillation) {
+      EXPECT_EQ(s.met, 9) << description(s.target);
+      EXPECT_EQ(s.no_run, 1) << description(s.target);
+    }
   // Without the baselines nothing against them is judged.
   std::erase_if(v, [](const RunResult& r) { return r.tuning == Tuning::Baseline && r.scenario != Scenario::StepRamp; });
   const auto none = item5_targets(v);
   EXPECT_EQ(check(none, Target::BNoxCut, Scenario::Ftp, Tuning::B).verdict, Verdict::NoRun);
   EXPECT_EQ(check(none, Target::BNoxCut, Scenario::Ftp, Tuning::B).figure, "no baseline (w/o EMPC) run");
   EXPECT_EQ(count(none, Verdict::NotMet), 0);
+}
+
+// A run that failed (the study drops it before the targets, outputs.cpp) leaves every target that asked for it not
+// judged: here a crashed WHTC EMPC-D, whose peak and idle were once skipped so that both targets read "met".
+TEST(Item5Targets, FailedRunIsNotJudgedAndNoTargetReadsMet) {
+  auto v = all_met();
+  std::erase_if(v, [](const RunResult& r) { return r.scenario == Scenario::Whtc && r.tuning == Tuning::D; });
+  const auto cs = item5_targets(v);
+  for (Target t : {Target::SootLimitTimeHalved, Target::NoPeakPinned, Target::DLowersNoxAndSoot,
+                   Target::PeakSootLowered, Target::NoIdleEgrOscillation}) {
+    const auto& c = check(cs, t, Scenario::Whtc, Tuning::D);
+    EXPECT_EQ(c.verdict, Verdict::NoRun) << description(t);
+    EXPECT_TRUE(std::isnan(c.value)) << description(t);
+  }
+  for (const auto& s : summarize(cs)) {
+    EXPECT_EQ(s.not_met, 0) << description(s.target);
+    const bool needs_whtc_d = s.target != Target::BNoxCut && s.target != Target::TipInNnVsPhysics;
+    EXPECT_EQ(s.no_run > 0, needs_whtc_d) << description(s.target);
+  }
+  const std::string md = targets_markdown(cs);
+  for (Target t : {Target::NoPeakPinned, Target::NoIdleEgrOscillation}) {
+    const std::string head = "| " + std::string(description(t)) + " |";
+    const auto row = md.find(head);
+    ASSERT_NE(row, std::string::npos) << md;
+    const std::string line = md.substr(row, md.find('\n', row) - row);
+    EXPECT_NE(line.find("**met where judged** (9 of 9), 1 not judged"), std::string::npos) << line;
+    EXPECT_EQ(line.find("| **met** |"), std::string::npos) << line;
+  }
+  // The CSV: the missing run's rows are nan, not 1.
+  const csv::Table t = targets_csv(cs);
+  int nan_rows = 0;
+  for (std::size_t i = 0; i < t.rows(); ++i) nan_rows += std::isnan(t.column("met")[i]);
+  EXPECT_EQ(nan_rows, 6);  // soot-limit time, peak, peak lowered, D's NOx and soot, idle
 }
 
 TEST(Item5Targets, ZeroBaselineTimeNeedsZeroAndPrintsNoPercent) {

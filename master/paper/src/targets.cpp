@@ -139,7 +139,10 @@ std::vector<TargetCheck> item5_targets(std::span<const RunResult> runs) {
   for (Scenario s : kCycles)
     for (Tuning t : kTunings) {
       const RunResult* r = ck.find(s, t);
-      if (!r) continue;  // every cycle run there is; a tuning not run is no cycle peak
+      if (!r) {  // asked for but missing or failed: not judged, never counted as met
+        out.push_back(ck.no_run(Target::NoPeakPinned, s, t, "peak soot", kSootFullScalePct, "<", "no run"));
+        continue;
+      }
       const double peak = r->emissions.peak_soot_pct;
       TargetCheck c{Target::NoPeakPinned, s, t, "peak soot", peak, kNaN, kSootFullScalePct, "<",
                     fmt_value(peak) + " %", "-", verdict(peak < kSootFullScalePct)};
@@ -197,7 +200,10 @@ std::vector<TargetCheck> item5_targets(std::span<const RunResult> runs) {
       const RunResult* r = ck.find(s, t);
       constexpr std::string_view q = "EGR command oscillating at idle";
       const double limit = kpi::kIdleOscillationLimitPct;
-      if (!r) continue;  // as for the peaks: a tuning not run has no idle
+      if (!r) {  // as for the peaks: missing or failed is not judged
+        out.push_back(ck.no_run(Target::NoIdleEgrOscillation, s, t, q, limit, "<", "no run"));
+        continue;
+      }
       if (!r->idle_egr || r->idle_egr->idle_s <= 0) {
         out.push_back(ck.no_run(Target::NoIdleEgrOscillation, s, t, q, limit, "<",
                                 !r->idle_egr ? "no EGR command or speed recorded" : "no idle phase in the run"));

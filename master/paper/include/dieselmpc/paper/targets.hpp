@@ -13,7 +13,8 @@
 //
 // Each check compares exactly at its threshold (on the same scale: a cut of exactly 15 %, a time of exactly half,
 // a tip-in exactly 15 % apart is met; "lower" is strict). A check whose run, baseline or physics opinion is missing
-// is "no run", neither met nor not met.
+// is "no run", neither met nor not met: every tuning of kTunings has its row on each cycle and the step/ramp, so
+// a tuning whose run is missing (failed, or not run) never lets a target read plain "met".
 #pragma once
 
 #include <span>
