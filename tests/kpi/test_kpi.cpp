@@ -222,7 +222,7 @@ TEST(DriveKpi, TorqueDeficitRmsAndSmokeLimiterTimeByHand) {
   EXPECT_THROW(dieselmpc::kpi::drive_kpi(t, req, std::vector<double>{1, 2}, on), std::invalid_argument);
 }
 
-// Idle oscillation by hand, at 0.05 s: 300 samples; the speed at 600 rpm (its least) on samples 50..149 (a 100-sample
+// Idle oscillation by hand, at 0.05 s: 300 samples; the speed at 600 rpm (its 2 % quantile) on samples 50..149 (a 100-sample
 // phase) and 200..239 (40 samples: shorter than 60, not an idle phase), 900 rpm elsewhere. In the phase, after its
 // first 20 samples (70..149, 80 idle samples), the command zigzags by ±1 on samples 100..115: moves at 100->101 ...
 // 115->116 alternate in sign, reversals at k = 100..114 (15 of them, >= 10): 15 oscillating samples, 18.75 %.
@@ -238,7 +238,8 @@ TEST(IdleOscillation, ByHandPhasesReversalsAndThresholds) {
   const IdleOscillationKpi k = idle_oscillation(t, N, u);
   EXPECT_NEAR(k.idle_s, 80 * 0.05, 1e-9);
   EXPECT_NEAR(k.oscillating_pct, 100.0 * 15 / 80, 1e-12);
-  // Moves exactly at the threshold do not count (strictly larger); nine reversals are no sustained oscillation.
+  // Moves exactly at the threshold do not count (strictly larger); with 16 reversals asked for, the 15 are no
+  // sustained oscillation, with 15 they are.
   IdleOscillationOptions o;
   o.min_move = 1.0;
   EXPECT_EQ(idle_oscillation(t, N, u, o).oscillating_pct, 0.0);
@@ -257,4 +258,37 @@ TEST(IdleOscillation, ByHandPhasesReversalsAndThresholds) {
   EXPECT_THROW(idle_oscillation(t, N, V(299, 10.0)), std::invalid_argument);
   o.window = Window{20, 30};
   EXPECT_THROW(idle_oscillation(t, N, u, o), std::invalid_argument);
+  o = {};
+  o.idle_speed_quantile = 0.5;
+  EXPECT_THROW(idle_oscillation(t, N, u, o), std::invalid_argument);
+  o.idle_speed_quantile = std::nan("");
+  EXPECT_THROW(idle_oscillation(t, N, u, o), std::invalid_argument);
+}
+
+// One dip below idle (the FTP's tip-out undershoot to 571.3 rpm, one sample) must not hide the idle phase: the
+// least speed would put the band at 571-581 rpm, where no 3 s phase sits (idle_s 0); the 2 % quantile stays at
+// 600 rpm and finds the same 80 idle samples and 15 oscillating reversals as without the dip. Two dips (1 % of the
+// window) still leave it there; a quantile of 0 (the least speed) is the old definition and loses the phase.
+TEST(IdleOscillation, DipBelowIdleDoesNotHideTheIdlePhase) {
+  V t, N, u;
+  for (int i = 0; i < 300; ++i) {
+    t.push_back(0.05 * i);
+    N.push_back(i >= 50 && i < 150 ? 600 : 900);
+    u.push_back(i >= 100 && i <= 116 ? 10.0 + ((i - 100) % 2 ? 1.0 : 0.0) : 10.0);
+  }
+  N[170] = 571.3;
+  const IdleOscillationKpi k = idle_oscillation(t, N, u);
+  EXPECT_NEAR(k.idle_s, 80 * 0.05, 1e-9);
+  EXPECT_NEAR(k.oscillating_pct, 100.0 * 15 / 80, 1e-12);
+  N[260] = 580.0;
+  EXPECT_NEAR(idle_oscillation(t, N, u).idle_s, 80 * 0.05, 1e-9);
+  IdleOscillationOptions least;
+  least.idle_speed_quantile = 0;
+  EXPECT_EQ(idle_oscillation(t, N, u, least).idle_s, 0.0);
+  // Samples just inside the band on either side of the idle speed are idle; one just outside ends the phase.
+  N[60] = 590.0;
+  N[61] = 610.0;
+  EXPECT_NEAR(idle_oscillation(t, N, u).idle_s, 80 * 0.05, 1e-9);
+  N[60] = 589.9;  // the phase is now 61..149: 89 samples, 69 after the skip
+  EXPECT_NEAR(idle_oscillation(t, N, u).idle_s, 69 * 0.05, 1e-9);
 }

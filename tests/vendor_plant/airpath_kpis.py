@@ -1,8 +1,10 @@
 #!/usr/bin/env python3
 """Airpath and emissions KPIs of a `dieselmpc paper` output folder, from its runs/*.csv time series:
 actuator-limit time, step/ramp plateau offsets, the idle limit cycle, cumulative NOx and average soot.
-The definitions are test_retarget_e2e.cpp's (idle = the speed at its least value +10 rpm for >= 3 s, first second
-skipped; sustained oscillation = >= 10 successive reversals of direction, every move > 0.25 %-point; limits EGR
+The idle definitions are kpi::idle_oscillation's (lib/kpi idle.hpp), written again here as a second implementation
+(idle speed = the window's 2 % speed quantile, the value of rank floor(0.02 (n - 1)) sorted, not its least speed;
+idle = within 10 rpm of it, either side, for >= 3 s, first second skipped; sustained oscillation = >= 10 successive
+reversals of direction, every move > 0.25 %-point, counted per reversal), the vendor-plant test's; limits EGR
 0/100 %, VGT 20/100 %). Idle figures are meaningful for the cycles only (the step/ramp has no idle).
 Used for the figures of docs/vendor_plant.md:  python3 airpath_kpis.py OUT_DIR [emissions]"""
 import csv, sys, os, glob
@@ -27,11 +29,13 @@ def analyse(path, warm, egr_lim=(0, 100), vgt_lim=(20, 100), fuel_max=150.0):
     dp = [c['plant.p_im'][i] - c['mpc.p_im_adj'][i] for i in idx]
     dx = [c['plant.chi_egr'][i] - c['mpc.chi_egr_adj'][i] for i in idx]
     rms = lambda v: (sum(x * x for x in v) / len(v)) ** 0.5
-    # idle: N_e at its least value (+10 rpm) for at least 3 s; skip the first second of each phase
-    nmin = min(c['N_e'][i] for i in idx)
+    # idle: N_e within 10 rpm of the idle speed (the 2 % quantile: one dip below idle does not move it) for at
+    # least 3 s; skip the first second of each phase
+    speeds = sorted(c['N_e'][i] for i in idx)
+    n_idle = speeds[int(0.02 * (len(speeds) - 1))]
     segs, cur = [], []
     for i in idx:
-        if c['N_e'][i] <= nmin + 10: cur.append(i)
+        if abs(c['N_e'][i] - n_idle) <= 10: cur.append(i)
         else:
             if len(cur) >= 60: segs.append(cur)
             cur = []

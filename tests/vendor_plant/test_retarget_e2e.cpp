@@ -86,8 +86,9 @@ double at_limit_pct(const Series& s, double from_s) {
 struct Idle {
   double seconds = 0, egr_oscillating_pct = 0, vgt_oscillating_pct = 0;
 };
-// Idle phases and sustained oscillation as kpi::idle_oscillation defines them (the speed at its least value +10 rpm
-// for at least 3 s, the first second skipped; runs of >= kOscillationMinRun reversals, moves > kOscillationMovePct).
+// Idle phases and sustained oscillation as kpi::idle_oscillation defines them (the speed within 10 rpm of its 2 %
+// quantile for at least 3 s, the first second skipped; runs of >= kOscillationMinRun reversals, moves >
+// kOscillationMovePct).
 Idle idle_behaviour(const Series& s, double from_s) {
   dieselmpc::kpi::IdleOscillationOptions o;
   o.window = dieselmpc::kpi::Window::after_warmup(from_s);

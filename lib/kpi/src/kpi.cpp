@@ -7,6 +7,8 @@
 #include <deque>
 #include <limits>
 #include <stdexcept>
+#include <string>
+#include <vector>
 
 #include "dieselmpc/csv/csv_table.hpp"
 #include "dieselmpc/text/number.hpp"
@@ -255,12 +257,20 @@ IdleOscillationKpi idle_oscillation(std::span<const double> t, std::span<const d
   check({t, N_e, "engine speed"});
   check({t, u, "actuator command"});
   check_window(o.window);
+  if (!(o.idle_speed_quantile >= 0 && o.idle_speed_quantile < 0.5))
+    throw std::invalid_argument("idle oscillation: idle_speed_quantile must be in [0, 0.5), not " +
+                                std::to_string(o.idle_speed_quantile));
   auto in_window = [&](std::size_t i) { return t[i] >= o.window.t_begin && t[i] <= o.window.t_end; };
-  double n_min = std::numeric_limits<double>::infinity();
+  std::vector<double> speeds;
   std::size_t first = t.size(), last = 0;
   for (std::size_t i = 0; i < t.size(); ++i)
-    if (in_window(i)) n_min = std::min(n_min, N_e[i]), first = std::min(first, i), last = i;
+    if (in_window(i)) speeds.push_back(N_e[i]), first = std::min(first, i), last = i;
   if (first == t.size()) throw std::invalid_argument("idle oscillation: no samples in the window");
+  // The idle speed: a low quantile of the window's speeds, not their least value, so that a short dip below idle
+  // (the FTP's 571 rpm for a fraction of a second) does not move the idle band away from the cycle's idle.
+  const auto rank = speeds.begin() + static_cast<std::ptrdiff_t>(o.idle_speed_quantile * static_cast<double>(speeds.size() - 1));
+  std::nth_element(speeds.begin(), rank, speeds.end());
+  const double n_idle = *rank;
   IdleOscillationKpi r;
   long oscillating = 0, samples = 0;
   auto phase_done = [&](std::size_t begin, std::size_t end) {  // [begin, end) of consecutive idle samples
@@ -282,7 +292,7 @@ IdleOscillationKpi idle_oscillation(std::span<const double> t, std::span<const d
   std::size_t begin = 0;
   bool inside = false;
   for (std::size_t i = first; i <= last; ++i) {
-    const bool idle = in_window(i) && N_e[i] <= n_min + o.idle_band_rpm;
+    const bool idle = in_window(i) && std::abs(N_e[i] - n_idle) <= o.idle_band_rpm;
     if (idle && !inside) begin = i, inside = true;
     if (!idle && inside) phase_done(begin, i), inside = false;
   }
