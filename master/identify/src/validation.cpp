@@ -3,6 +3,7 @@
 #include "dieselmpc/hierarchicalmpc/empc.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -22,6 +23,131 @@
 namespace dieselmpc::identify {
 
 namespace fs = std::filesystem;
+
+ValidationResult score_lpv_readings(const hierarchicalmpc::LpvTable& table, const CoSimulationRecord& rec, double warmup_s) {
+  const double h = table.sample_time_airpath_s;
+  const long r = std::lround(table.sample_time_emissions_s / h);
+  if (r < 1 || std::abs(r * h - table.sample_time_emissions_s) > 1e-9)
+    throw std::invalid_argument("validation: the table's EMPC sample time is not a multiple of its airpath one");
+  const std::size_t n = rec.N_e_rpm.size();
+  for (const auto* v : {&rec.w_inj_mg, &rec.u_egr_pct, &rec.u_vgt_pct, &rec.p_im_kPa, &rec.chi_egr_pct, &rec.nox_ppm,
+                        &rec.soot_pct, &rec.lambda_O, &rec.p_im_trg_kPa, &rec.chi_egr_trg_pct})
+    if (v->size() != n) throw std::invalid_argument("validation: the co-simulation record's signals differ in length");
+  const long k0 = std::lround(warmup_s / h);
+  if (n < 2 || k0 < 0 || k0 >= static_cast<long>(n))
+    throw std::invalid_argument("validation: the co-simulation record is empty or no longer than the warm-up");
+  const long n_steps = static_cast<long>(n) - 1;
+  const auto& speed = rec.N_e_rpm;
+  const auto& fuel = rec.w_inj_mg;
+  const auto& P = rec.p_im_kPa;
+  const auto& C = rec.chi_egr_pct;
+  const auto& NX = rec.nox_ppm;
+  const auto& S = rec.soot_pct;
+  ValidationResult res;
+  auto& tr = res.trace;
+  // Airpath model, free run at its sample time.
+  Eigen::Vector2d z(P[0], C[0]);
+  double sp = 0, sc2 = 0;
+  long na = 0;
+  std::vector<Eigen::Vector2d> Z_lpv;  // the airpath model's free run at every airpath sample (the chained reading)
+  Z_lpv.reserve(n);
+  for (long k = 0; k <= n_steps; ++k) {
+    Z_lpv.push_back(z);
+    if (k >= k0) {
+      tr.t_air_s.push_back(k * h - warmup_s);
+      tr.p_im_air.push_back(P[k]);
+      tr.chi_air.push_back(C[k]);
+      tr.p_im_lpv.push_back(z(0));
+      tr.chi_lpv.push_back(z(1));
+      sp += std::abs(z(0) - P[k]);
+      sc2 += std::abs(z(1) - C[k]);
+      ++na;
+    }
+    if (k == n_steps) break;
+    const auto a = table.airpath_at(speed[k], fuel[k]);
+    const Eigen::Vector2d v(rec.u_egr_pct[k], rec.u_vgt_pct[k]);
+    z = a.z_ss + a.A * (z - a.z_ss) + a.B * (v - a.v_ss) + a.B_f * (fuel[k] - a.w_inj_ss_mg);
+  }
+  res.mae_p_im = sp / na;
+  res.mae_chi = sc2 / na;
+  // Emissions model, free run at the EMPC sample time, in four readings. Each reading feeds one airpath u to its model:
+  // the state equation and the format-3 output terms (the soot row's g(λ̂), the NOx row's EGR term) alike, so only the
+  // "actual" reading sees the measured airpath. The states start where each reading's output is the co-simulation's.
+  // The airpath u of each reading at sample k (the lagged targets after taking in the targets at k).
+  const int lag_steps = hierarchicalmpc::airpath_steps_per_sample(table);
+  Eigen::Vector2d u_lag(P[0], C[0]);  // the lagged targets start at the co-simulation's airpath state
+  auto inputs_at = [&](long k) {
+    const double w = fuel[k];
+    const Eigen::Vector2d trg(rec.p_im_trg_kPa[k], rec.chi_egr_trg_pct[k]);
+    const Eigen::Vector2d a = hierarchicalmpc::predicted_airpath_lag(table.airpath_at(speed[k], w), lag_steps);
+    u_lag = a.cwiseProduct(u_lag) + (Eigen::Vector2d::Ones() - a).cwiseProduct(trg);
+    const Eigen::Vector2d& za = Z_lpv[static_cast<std::size_t>(k)];
+    // An EGR rate is a share of the charge: the linear model's excursions below 0 on fast valve moves are fed as 0.
+    return std::array<Eigen::Vector3d, 4>{Eigen::Vector3d(trg(0), trg(1), w), Eigen::Vector3d(P[k], C[k], w),
+                                          Eigen::Vector3d(u_lag(0), u_lag(1), w),
+                                          Eigen::Vector3d(za(0), std::clamp(za(1), 0.0, 100.0), w)};
+  };
+  enum { kTargets, kActual, kLagged, kAirpathModel };
+  std::array<Eigen::Vector3d, 4> u = inputs_at(0);
+  std::array<Eigen::Vector2d, 4> x;
+  {
+    const auto m0 = table.emissions_at(speed[0], fuel[0]);
+    const Eigen::Vector2d y0(NX[0], S[0]);
+    for (int i = 0; i < 4; ++i) x[i] = y0 - (hierarchicalmpc::emissions_output(m0, y0, u[i]) - y0);
+  }
+  double e[8] = {0, 0, 0, 0, 0, 0, 0, 0}, mn = 0, ms = 0;
+  long ne = 0;
+  for (long k = 0; k <= n_steps; k += r) {
+    if (k > 0) u = inputs_at(k);
+    const double N = speed[k], w = fuel[k];
+    const auto m = table.emissions_at(N, w);
+    if (k >= k0) {
+      std::array<Eigen::Vector2d, 4> y;
+      for (int i = 0; i < 4; ++i) y[i] = hierarchicalmpc::emissions_output(m, x[i], u[i]);
+      tr.t_s.push_back(k * h - warmup_s);
+      tr.N_e.push_back(N);
+      tr.w_inj.push_back(w);
+      tr.u_egr.push_back(rec.u_egr_pct[k]);
+      tr.u_vgt.push_back(rec.u_vgt_pct[k]);
+      tr.p_im_trg.push_back(rec.p_im_trg_kPa[k]);
+      tr.chi_trg.push_back(rec.chi_egr_trg_pct[k]);
+      tr.nox.push_back(NX[k]);
+      tr.soot.push_back(S[k]);
+      tr.p_im.push_back(P[k]);
+      tr.chi.push_back(C[k]);
+      tr.lambda_O.push_back(rec.lambda_O[k]);
+      tr.nox_lpv_trg.push_back(y[kTargets](0));
+      tr.soot_lpv_trg.push_back(y[kTargets](1));
+      tr.nox_lpv_act.push_back(y[kActual](0));
+      tr.soot_lpv_act.push_back(y[kActual](1));
+      tr.nox_lpv_lag.push_back(y[kLagged](0));
+      tr.soot_lpv_lag.push_back(y[kLagged](1));
+      tr.nox_lpv_air.push_back(y[kAirpathModel](0));
+      tr.soot_lpv_air.push_back(y[kAirpathModel](1));
+      for (int i = 0; i < 4; ++i) {
+        e[2 * i] += std::abs(y[i](0) - NX[k]);
+        e[2 * i + 1] += std::abs(y[i](1) - S[k]);
+      }
+      mn += NX[k];
+      ms += S[k];
+      ++ne;
+    }
+    if (k + r > n_steps) break;
+    // One step in the model's state coordinates (log soot with a format-2 table), physical in and out.
+    for (int i = 0; i < 4; ++i) x[i] = hierarchicalmpc::emissions_step(m, x[i], u[i]);
+  }
+  res.mae_nox_trg = e[2 * kTargets] / ne;
+  res.mae_soot_trg = e[2 * kTargets + 1] / ne;
+  res.mae_nox_act = e[2 * kActual] / ne;
+  res.mae_soot_act = e[2 * kActual + 1] / ne;
+  res.mae_nox_lag = e[2 * kLagged] / ne;
+  res.mae_soot_lag = e[2 * kLagged + 1] / ne;
+  res.mae_nox_air = e[2 * kAirpathModel] / ne;
+  res.mae_soot_air = e[2 * kAirpathModel + 1] / ne;
+  res.mean_nox = mn / ne;
+  res.mean_soot = ms / ne;
+  return res;
+}
 
 ValidationResult validate_on_whtc(const hierarchicalmpc::LpvTable& table, const ValidationConfig& cfg) {
   const double h = table.sample_time_airpath_s;
@@ -115,112 +241,21 @@ ValidationResult validate_on_whtc(const hierarchicalmpc::LpvTable& table, const 
   }
   exe.finish();
 
-  ValidationResult res;
-  auto& tr = res.trace;
-  // Airpath model, free run at its sample time.
-  Eigen::Vector2d z(P[0], C[0]);
-  const long k0 = std::lround(cfg.warmup_s / h);
-  double sp = 0, sc2 = 0;
-  long na = 0;
-  std::vector<Eigen::Vector2d> Z_lpv;  // the airpath model's free run at every airpath sample (the chained reading)
-  Z_lpv.reserve(static_cast<std::size_t>(n_steps) + 1);
+  CoSimulationRecord record;
+  record.N_e_rpm = *speed;
+  record.w_inj_mg = *fuel;
+  record.u_egr_pct = *egr;
+  record.u_vgt_pct = *vgt;
+  record.p_im_kPa = std::move(P);
+  record.chi_egr_pct = std::move(C);
+  record.nox_ppm = std::move(NX);
+  record.soot_pct = std::move(S);
+  record.lambda_O = std::move(L);
   for (long k = 0; k <= n_steps; ++k) {
-    Z_lpv.push_back(z);
-    if (k >= k0) {
-      tr.t_air_s.push_back(k * h - cfg.warmup_s);
-      tr.p_im_air.push_back(P[k]);
-      tr.chi_air.push_back(C[k]);
-      tr.p_im_lpv.push_back(z(0));
-      tr.chi_lpv.push_back(z(1));
-      sp += std::abs(z(0) - P[k]);
-      sc2 += std::abs(z(1) - C[k]);
-      ++na;
-    }
-    if (k == n_steps) break;
-    const auto a = table.airpath_at((*speed)[k], (*fuel)[k]);
-    const Eigen::Vector2d v((*egr)[k], (*vgt)[k]);
-    z = a.z_ss + a.A * (z - a.z_ss) + a.B * (v - a.v_ss) + a.B_f * ((*fuel)[k] - a.w_inj_ss_mg);
+    record.p_im_trg_kPa.push_back(cal->p_im_trg_kPa((*speed)[k], (*fuel)[k]));
+    record.chi_egr_trg_pct.push_back(cal->chi_egr_trg_pct((*speed)[k], (*fuel)[k]));
   }
-  res.mae_p_im = sp / na;
-  res.mae_chi = sc2 / na;
-  // Emissions model, free run at the EMPC sample time, with both input readings.
-  // The models' states (NOx, soot state); the output adds the soot row's λ term and the NOx row's EGR term (format 3),
-  // which read the airpath the controller measures in every reading: λ is scheduled on the measured p_im, chi_egr like the model on the measured
-  // N_e, w_inj (docs/identify.md, "Soot scheduled on λ"). The states start where the output is the co-simulation's.
-  const auto m0 = table.emissions_at((*speed)[0], (*fuel)[0]);
-  const Eigen::Vector3d z0(P[0], C[0], (*fuel)[0]);
-  const Eigen::Vector2d xt0(NX[0], S[0]);
-  Eigen::Vector2d xt = xt0 - (hierarchicalmpc::emissions_output(m0, xt0, z0) - xt0), xa = xt, xl = xt, xc = xt;
-  Eigen::Vector2d u_lag(P[0], C[0]);  // the lagged targets start at the co-simulation's airpath state
-  const int lag_steps = hierarchicalmpc::airpath_steps_per_sample(table);
-  double e[8] = {0, 0, 0, 0, 0, 0, 0, 0}, mn = 0, ms = 0;
-  long ne = 0;
-  for (long k = 0; k <= n_steps; k += r) {
-    const double N = (*speed)[k], w = (*fuel)[k];
-    const auto m = table.emissions_at(N, w);
-    const Eigen::Vector3d z_measured(P[k], C[k], w);
-    if (k >= k0) {
-      const Eigen::Vector2d yt = hierarchicalmpc::emissions_output(m, xt, z_measured),
-                            ya = hierarchicalmpc::emissions_output(m, xa, z_measured),
-                            yl = hierarchicalmpc::emissions_output(m, xl, z_measured),
-                            yc = hierarchicalmpc::emissions_output(m, xc, z_measured);
-      tr.t_s.push_back(k * h - cfg.warmup_s);
-      tr.N_e.push_back(N);
-      tr.w_inj.push_back(w);
-      tr.u_egr.push_back((*egr)[k]);
-      tr.u_vgt.push_back((*vgt)[k]);
-      tr.p_im_trg.push_back(cal->p_im_trg_kPa(N, w));
-      tr.chi_trg.push_back(cal->chi_egr_trg_pct(N, w));
-      tr.nox.push_back(NX[k]);
-      tr.soot.push_back(S[k]);
-      tr.p_im.push_back(P[k]);
-      tr.chi.push_back(C[k]);
-      tr.lambda_O.push_back(L[k]);
-      tr.nox_lpv_trg.push_back(yt(0));
-      tr.soot_lpv_trg.push_back(yt(1));
-      tr.nox_lpv_act.push_back(ya(0));
-      tr.soot_lpv_act.push_back(ya(1));
-      tr.nox_lpv_lag.push_back(yl(0));
-      tr.soot_lpv_lag.push_back(yl(1));
-      tr.nox_lpv_air.push_back(yc(0));
-      tr.soot_lpv_air.push_back(yc(1));
-      e[6] += std::abs(yc(0) - NX[k]);
-      e[7] += std::abs(yc(1) - S[k]);
-      e[4] += std::abs(yl(0) - NX[k]);
-      e[5] += std::abs(yl(1) - S[k]);
-      e[0] += std::abs(yt(0) - NX[k]);
-      e[1] += std::abs(yt(1) - S[k]);
-      e[2] += std::abs(ya(0) - NX[k]);
-      e[3] += std::abs(ya(1) - S[k]);
-      mn += NX[k];
-      ms += S[k];
-      ++ne;
-    }
-    if (k + r > n_steps) break;
-    // One step in the model's state coordinates (log soot with a format-2 table), physical in and out.
-    auto stepx = [&m](const Eigen::Vector2d& x, const Eigen::Vector3d& u) -> Eigen::Vector2d {
-      return hierarchicalmpc::emissions_step(m, x, u);
-    };
-    const Eigen::Vector2d trg(cal->p_im_trg_kPa(N, w), cal->chi_egr_trg_pct(N, w));
-    const Eigen::Vector2d a = hierarchicalmpc::predicted_airpath_lag(table.airpath_at(N, w), lag_steps);
-    u_lag = a.cwiseProduct(u_lag) + (Eigen::Vector2d::Ones() - a).cwiseProduct(trg);
-    xt = stepx(xt, Eigen::Vector3d(trg(0), trg(1), w));
-    xa = stepx(xa, Eigen::Vector3d(P[k], C[k], w));
-    xl = stepx(xl, Eigen::Vector3d(u_lag(0), u_lag(1), w));
-    const Eigen::Vector2d& za = Z_lpv[static_cast<std::size_t>(k)];
-    // An EGR rate is a share of the charge: the linear model's excursions below 0 on fast valve moves are fed as 0.
-    xc = stepx(xc, Eigen::Vector3d(za(0), std::clamp(za(1), 0.0, 100.0), w));
-  }
-  res.mae_nox_trg = e[0] / ne;
-  res.mae_soot_trg = e[1] / ne;
-  res.mae_nox_act = e[2] / ne;
-  res.mae_soot_act = e[3] / ne;
-  res.mae_nox_lag = e[4] / ne;
-  res.mae_soot_lag = e[5] / ne;
-  res.mae_nox_air = e[6] / ne;
-  res.mae_soot_air = e[7] / ne;
-  res.mean_nox = mn / ne;
-  res.mean_soot = ms / ne;
+  ValidationResult res = score_lpv_readings(table, record, cfg.warmup_s);
   std::ostringstream d;
   d << (closed ? "closed loop (" + cfg.controller.fmu.filename().string() + ", " +
                      (cfg.controller.ssv.empty() ? std::string("FMU defaults") : cfg.controller.ssv.filename().string()) +

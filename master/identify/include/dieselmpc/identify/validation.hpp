@@ -22,6 +22,8 @@
 //                 it sees the tip-ins' deficit where the actuators saturate, which the targets cannot carry.
 //  * LPV airpath model, free run: v = the EGR/VGT positions the plant got (the controller's commands, or the
 //    look-up positions), w_inj and ρ as above; compared on p_im, chi_egr.
+//  Every reading feeds its u to the model's format-3 output terms too (soot g(λ̂), the NOx EGR term), not only to its
+//  state equation: only the "actual" reading sees the measured airpath (score_lpv_readings).
 // Stepping a scheduled model: x_{k+1} = x_ss(ρ_k) + σ_x(ρ_k)∘[Ã(ρ_k) x̃_k + B̃(ρ_k) ũ_k], with x̃_k, ũ_k
 // normalised at ρ_k — the LPV form of the paper with the model frozen over one sample.
 #pragma once
@@ -71,6 +73,21 @@ struct ValidationResult {
 };
 
 ValidationResult validate_on_whtc(const hierarchicalmpc::LpvTable& table, const ValidationConfig& cfg);
+
+// The co-simulation's record at every airpath sample k = 0..n (t_k = k Ts_air), as validate_on_whtc takes it.
+struct CoSimulationRecord {
+  std::vector<double> N_e_rpm, w_inj_mg;      // the schedule (w_inj: the fuel the plant got)
+  std::vector<double> u_egr_pct, u_vgt_pct;   // the commands the plant got over [t_k, t_{k+1})
+  std::vector<double> p_im_kPa, chi_egr_pct;  // the measured airpath
+  std::vector<double> nox_ppm, soot_pct, lambda_O;
+  std::vector<double> p_im_trg_kPa, chi_egr_trg_pct;  // the look-up targets at (N_e, w_inj)
+};
+// The LPV models' readings of a record (the header comment's four, and the airpath model's free run); the first
+// warmup_s are run but not compared. Each reading feeds its one airpath u to both the model's state equation and its
+// format-3 output terms (soot g(λ̂), the NOx EGR term): only the "actual" reading sees the measured airpath.
+// Fills every field but description and closed_loop. Throws std::invalid_argument on signals of unequal length.
+ValidationResult score_lpv_readings(const hierarchicalmpc::LpvTable& table, const CoSimulationRecord& record,
+                                    double warmup_s);
 
 // The paper's Fig. 8 as a figure of the project's plot library (master/plot): NOx, soot, p_im, chi_egr,
 // co-simulation against the LPV models; save with plot::save_png / save_svg.
