@@ -365,8 +365,9 @@ TEST(Empc, SootLambdaTermIsTheModelLinearisedAlongThePlan) {
   EXPECT_LT(half, full / 3.5) << "full " << full << " half " << half;
   EXPECT_LT(full, 0.05 * term_full) << "the linearised term misses the model's response";
   EXPECT_GT(term_full, 0.1);  // % soot over the horizon: the λ term moves the rows
-  // The default schedules λ at the measurement and freezes it (like ρ): the velocity-form rows and the whole QP are
-  // the format-2 table's, bit for bit (the NOx output's EGR term likewise, scheduled on the measured EGR rate).
+  // The default holds λ̂ and the NOx term's EGR rate at the measurement over the horizon: held terms drop out of the
+  // velocity-form rows, so the whole QP is the format-2 table's, bit for bit. This shows that the default ignores the
+  // terms, not that it uses them.
   auto nox = std::make_shared<SootLambdaCurve>();
   nox->lambda = {-20, 0, 5};
   nox->soot_pct = {3, 1, 0.9};
@@ -374,9 +375,15 @@ TEST(Empc, SootLambdaTermIsTheModelLinearisedAlongThePlan) {
   EmpcParameters frozen = unconstrained_parameters();
   Empc fe(frozen), fp(frozen);
   const QpProblem a = fe.build(t, in), b = fp.build(reference::synthetic_table(), in);
-  EXPECT_EQ(a.A, b.A);
-  EXPECT_EQ(a.ub, b.ub);
+  EXPECT_EQ(a.H, b.H);
   EXPECT_EQ(a.f, b.f);
+  EXPECT_EQ(a.Aeq, b.Aeq);
+  EXPECT_EQ(a.beq, b.beq);
+  EXPECT_EQ(a.A, b.A);
+  EXPECT_EQ(a.lb, b.lb);
+  EXPECT_EQ(a.ub, b.ub);
+  EXPECT_EQ(a.xlb, b.xlb);
+  EXPECT_EQ(a.xub, b.xub);
 }
 
 TEST(Empc, LogSootLimitIsTheLinearRowInLogSpace) {
