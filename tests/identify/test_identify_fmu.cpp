@@ -303,7 +303,10 @@ TEST(IdentifyFmu, WhtcValidationConvergesToTheLpvFixedPointDuringWarmup) {
   EXPECT_NEAR(t.chi_lpv.front(), zs(1), 1e-4 * std::max(1.0, std::abs(zs(1))));
   const auto m = table.emissions_at(N, w);
   const Eigen::Vector3d ut = (Eigen::Vector3d(t.p_im.front(), t.chi.front(), w) - m.u_ss).cwiseQuotient(m.sigma_u);
-  const Eigen::Vector2d xs = m.x_ss + m.sigma_x.cwiseProduct((Eigen::Matrix2d::Identity() - m.A).inverse() * m.B * ut);
+  // The output adds the format-3 terms at the reading's own airpath (the state's input).
+  const Eigen::Vector2d xs = hm::emissions_output(
+      m, m.x_ss + m.sigma_x.cwiseProduct((Eigen::Matrix2d::Identity() - m.A).inverse() * m.B * ut),
+      Eigen::Vector3d(t.p_im.front(), t.chi.front(), w));
   EXPECT_NEAR(t.nox_lpv_act.front(), xs(0), 1e-4 * std::max(1.0, std::abs(xs(0))));
   EXPECT_NEAR(t.soot_lpv_act.front(), xs(1), 1e-4 * std::max(1.0, std::abs(xs(1))));
   // The lagged-targets reading (the EMPC's predicted airpath lag): its inputs approach the targets with the poles
@@ -311,13 +314,17 @@ TEST(IdentifyFmu, WhtcValidationConvergesToTheLpvFixedPointDuringWarmup) {
   const Eigen::Vector2d lag = hm::predicted_airpath_lag(a, hm::airpath_steps_per_sample(table));
   ASSERT_LT(std::pow(lag.maxCoeff(), 200.0), 1e-6) << "the lag has not died out over the warm-up";
   const Eigen::Vector3d ug = (Eigen::Vector3d(t.p_im_trg.front(), t.chi_trg.front(), w) - m.u_ss).cwiseQuotient(m.sigma_u);
-  const Eigen::Vector2d xg = m.x_ss + m.sigma_x.cwiseProduct((Eigen::Matrix2d::Identity() - m.A).inverse() * m.B * ug);
+  const Eigen::Vector2d xg = hm::emissions_output(
+      m, m.x_ss + m.sigma_x.cwiseProduct((Eigen::Matrix2d::Identity() - m.A).inverse() * m.B * ug),
+      Eigen::Vector3d(t.p_im_trg.front(), t.chi_trg.front(), w));
   EXPECT_NEAR(t.nox_lpv_lag.front(), xg(0), 1e-4 * std::max(1.0, std::abs(xg(0))));
   EXPECT_NEAR(t.soot_lpv_lag.front(), xg(1), 1e-4 * std::max(1.0, std::abs(xg(1))));
   // The chained reading (the emissions model fed the airpath model's own free run) sits at the emissions fixed point
   // of the airpath model's fixed point zs.
   const Eigen::Vector3d uc = (Eigen::Vector3d(zs(0), zs(1), w) - m.u_ss).cwiseQuotient(m.sigma_u);
-  const Eigen::Vector2d xc = m.x_ss + m.sigma_x.cwiseProduct((Eigen::Matrix2d::Identity() - m.A).inverse() * m.B * uc);
+  const Eigen::Vector2d xc = hm::emissions_output(
+      m, m.x_ss + m.sigma_x.cwiseProduct((Eigen::Matrix2d::Identity() - m.A).inverse() * m.B * uc),
+      Eigen::Vector3d(zs(0), std::clamp(zs(1), 0.0, 100.0), w));
   EXPECT_NEAR(t.nox_lpv_air.front(), xc(0), 1e-4 * std::max(1.0, std::abs(xc(0))));
   EXPECT_NEAR(t.soot_lpv_air.front(), xc(1), 1e-4 * std::max(1.0, std::abs(xc(1))));
   EXPECT_EQ(t.nox_lpv_air.size(), t.t_s.size());
