@@ -1,6 +1,8 @@
 // LPV table: interpolation (exact at grid points, bilinear, continuous, clamped) and the file format.
 #include <gtest/gtest.h>
 
+#include <limits>
+
 #include <cstdio>
 #include <functional>
 #include <fstream>
@@ -373,7 +375,7 @@ TEST(LpvFile, MalformedFormat3GivesFileAndLine) {
   expect([](std::string s) {
     const auto a = s.find("  emissions.lambda_ss");
     return s.replace(a, s.find('\n', a) - a, "  emissions.lambda_ss -0.5");
-  }, "^t3.lpv: LPV point \\(0, 0\\).*lambda_ss must be finite and above the EGR fraction");
+  }, "^t3.lpv: LPV point \\(0, 0\\).*lambda_ss must be finite and above twice the EGR fraction");
   // A format-2 file does not take the per-point entry.
   std::stringstream two;
   write_lpv_table(two, reference::synthetic_table());
@@ -429,6 +431,34 @@ TEST(LpvLambda, CurveInterpolatesItsKnots) {
   EXPECT_EQ(c.at(9), 0.1);
   EXPECT_NEAR(c.slope(1.45), -50, 1e-9);
   EXPECT_EQ(c.slope(9), 0);
+}
+
+// A NaN abscissa (a missing measurement) or a non-finite airpath gives NaN, not the first knot's value nor a read past
+// the knots; λ_ss at or below twice the EGR fraction is refused (the estimate's root is λ_ss only above it).
+TEST(LpvLambda, NonFiniteInputsGiveNaN) {
+  const LpvTable t = lambda_table();
+  const SootLambdaCurve& c = *t.soot_lambda;
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_TRUE(std::isnan(c.at(nan)));
+  EXPECT_TRUE(std::isnan(c.slope(nan)));
+  const EmissionsLpvModel m = t.emissions_at(1333, 57);
+  for (int i = 0; i < 3; ++i)
+    for (const double bad : {nan, std::numeric_limits<double>::infinity()}) {
+      Eigen::Vector3d u = m.u_ss, g;
+      u[i] = bad;
+      EXPECT_TRUE(std::isnan(lambda_estimate(m, u, &g))) << i;
+      EXPECT_TRUE(g.array().isNaN().all()) << i;
+      EXPECT_TRUE(std::isnan(soot_lambda_term(m, u))) << i;
+      EXPECT_TRUE(std::isnan(emissions_output(m, m.x_ss, u)[1])) << i;
+    }
+  EmissionsLpvModel low = m;
+  low.u_ss[1] = 40;     // χ_ss = 0.4
+  low.lambda_ss = 0.7;  // between χ_ss and 2 χ_ss: the quadratic's larger root is not λ_ss
+  EXPECT_GT(std::abs(lambda_estimate(low, low.u_ss) - 0.7), 0.1);
+  LpvTable bad = lambda_table();
+  bad.point(0, 0).emissions.u_ss[1] = 40;
+  bad.point(0, 0).emissions.lambda_ss = 0.7;
+  EXPECT_THROW(bad.validate(), LpvError);
 }
 
 // The output's terms: soot is the state's plus h, NOx the state's plus the EGR term; the state equation is the linear

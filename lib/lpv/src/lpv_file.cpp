@@ -102,6 +102,42 @@ class Parser {
   int line_ = 0;
 };
 
+// The names a header curve's messages use (format 3's `soot_lambda_curve` and `nox_egr_curve` share one layout:
+// count, the abscissae strictly increasing, then the values).
+struct CurveSyntax {
+  const char* key;
+  const char* x_name;        // one abscissa, in messages
+  const char* y_name;        // one value
+  const char* needs;         // what the line lists after the count
+  const char* count_hint;    // appended to the count mismatch
+  const char* not_increasing;
+  bool x_positive;           // λ is; an EGR-rate deviation is not
+};
+
+// One header curve line `KEY K x_1 ... x_K y_1 ... y_K`; `given` if the file had the key already.
+std::shared_ptr<const SootLambdaCurve> read_curve(const Parser& ps, const std::vector<std::string>& t, int version,
+                                                  bool given, const CurveSyntax& c) {
+  const std::string key = c.key;
+  if (version < 3) ps.fail(key + " is a format 3 key (this file says format " + std::to_string(version) + ")");
+  if (given) ps.fail(key + " given twice");
+  if (t.size() < 2) ps.fail(key + " needs a count, " + c.needs);
+  const int n = ps.integer(t[1], key + " count");
+  if (n < 2 || static_cast<std::size_t>(2 * n) + 2 != t.size())
+    ps.fail(key + " declares " + t[1] + " knots (at least 2) but lists " + std::to_string(t.size() - 2) + " values" +
+            c.count_hint);
+  auto curve = std::make_shared<SootLambdaCurve>();
+  for (int k = 0; k < n; ++k) {
+    curve->lambda.push_back(ps.number(t[2 + k], key + " " + c.x_name + " " + std::to_string(k)));
+    if (c.x_positive && !(curve->lambda[k] > 0))
+      ps.fail(key + " " + c.x_name + " " + std::to_string(k) + " must be positive");
+    if (k > 0 && !(curve->lambda[k] > curve->lambda[k - 1]))
+      ps.fail(key + " " + c.not_increasing + " at knot " + std::to_string(k));
+  }
+  for (int k = 0; k < n; ++k)
+    curve->soot_pct.push_back(ps.number(t[2 + n + k], key + " " + c.y_name + " " + std::to_string(k)));
+  return curve;
+}
+
 }  // namespace
 
 void write_lpv_table(std::ostream& out, const LpvTable& table_in) {
@@ -128,21 +164,19 @@ void write_lpv_table(std::ostream& out, const LpvTable& table_in) {
       out << " linear";
   }
   out << '\n';
-  if (lambda_term) {
-    const SootLambdaCurve& c = *table.soot_lambda;
-    out << "# soot lambda curve: knots, then lambda_O [1] and soot [%] at each (docs/identify.md)\n";
-    out << "soot_lambda_curve " << c.lambda.size();
+  auto write_curve = [&out](const char* key, const SootLambdaCurve& c) {
+    out << key << ' ' << c.lambda.size();
     for (double v : c.lambda) out << ' ' << text::shortest(v);
     for (double v : c.soot_pct) out << ' ' << text::shortest(v);
     out << '\n';
+  };
+  if (lambda_term) {
+    out << "# soot lambda curve: knots, then lambda_O [1] and soot [%] at each (docs/identify.md)\n";
+    write_curve("soot_lambda_curve", *table.soot_lambda);
   }
   if (lambda_term && table.nox_egr) {
-    const SootLambdaCurve& c = *table.nox_egr;
     out << "# NOx EGR curve: knots, then the EGR rate's deviation from the point's [%-points] and NOx / NOx_ss at each\n";
-    out << "nox_egr_curve " << c.lambda.size();
-    for (double v : c.lambda) out << ' ' << text::shortest(v);
-    for (double v : c.soot_pct) out << ' ' << text::shortest(v);
-    out << '\n';
+    write_curve("nox_egr_curve", *table.nox_egr);
   }
   out << "sample_time_emissions_s " << text::shortest(table.sample_time_emissions_s) << '\n';
   out << "sample_time_airpath_s " << text::shortest(table.sample_time_airpath_s) << '\n';
@@ -253,38 +287,14 @@ LpvTable read_lpv_table(std::istream& in, const std::string& name) {
       if (k != t.size()) ps.fail("emissions_state: unexpected '" + t[k] + "' after the soot state");
       have_state_map = true;
     } else if (key == "soot_lambda_curve") {
-      if (version < 3) ps.fail("soot_lambda_curve is a format 3 key (this file says format " + std::to_string(version) + ")");
-      if (curve) ps.fail("soot_lambda_curve given twice");
-      if (t.size() < 2) ps.fail("soot_lambda_curve needs a count, the lambda values and the soot values");
-      const int n = ps.integer(t[1], "soot_lambda_curve count");
-      if (n < 2 || static_cast<std::size_t>(2 * n) + 2 != t.size())
-        ps.fail("soot_lambda_curve declares " + t[1] + " knots (at least 2) but lists " + std::to_string(t.size() - 2) +
-                " values (expected twice the count: lambda values, then soot values)");
-      auto c = std::make_shared<SootLambdaCurve>();
-      for (int k = 0; k < n; ++k) {
-        c->lambda.push_back(ps.number(t[2 + k], "soot_lambda_curve lambda " + std::to_string(k)));
-        if (!(c->lambda[k] > 0)) ps.fail("soot_lambda_curve lambda " + std::to_string(k) + " must be positive");
-        if (k > 0 && !(c->lambda[k] > c->lambda[k - 1]))
-          ps.fail("soot_lambda_curve lambda is not strictly increasing at knot " + std::to_string(k));
-      }
-      for (int k = 0; k < n; ++k) c->soot_pct.push_back(ps.number(t[2 + n + k], "soot_lambda_curve soot " + std::to_string(k)));
-      curve = std::move(c);
+      curve = read_curve(ps, t, version, curve != nullptr,
+                         {"soot_lambda_curve", "lambda", "soot", "the lambda values and the soot values",
+                          " (expected twice the count: lambda values, then soot values)", "lambda is not strictly increasing",
+                          true});
     } else if (key == "nox_egr_curve") {
-      if (version < 3) ps.fail("nox_egr_curve is a format 3 key (this file says format " + std::to_string(version) + ")");
-      if (nox_curve) ps.fail("nox_egr_curve given twice");
-      if (t.size() < 2) ps.fail("nox_egr_curve needs a count, the EGR-rate deviations and the NOx ratios");
-      const int n = ps.integer(t[1], "nox_egr_curve count");
-      if (n < 2 || static_cast<std::size_t>(2 * n) + 2 != t.size())
-        ps.fail("nox_egr_curve declares " + t[1] + " knots (at least 2) but lists " + std::to_string(t.size() - 2) +
-                " values (expected twice the count)");
-      auto c = std::make_shared<SootLambdaCurve>();
-      for (int k = 0; k < n; ++k) {
-        c->lambda.push_back(ps.number(t[2 + k], "nox_egr_curve deviation " + std::to_string(k)));
-        if (k > 0 && !(c->lambda[k] > c->lambda[k - 1]))
-          ps.fail("nox_egr_curve deviation is not strictly increasing at knot " + std::to_string(k));
-      }
-      for (int k = 0; k < n; ++k) c->soot_pct.push_back(ps.number(t[2 + n + k], "nox_egr_curve ratio " + std::to_string(k)));
-      nox_curve = std::move(c);
+      nox_curve = read_curve(ps, t, version, nox_curve != nullptr,
+                             {"nox_egr_curve", "deviation", "ratio", "the EGR-rate deviations and the NOx ratios",
+                              " (expected twice the count)", "deviation is not strictly increasing", false});
     } else if (key == "grid") {
       if (t.size() < 3) ps.fail("grid needs a name, a count and the values");
       const int a = t[1] == "N_e_rpm" ? 0 : t[1] == "w_inj_mg" ? 1 : -1;

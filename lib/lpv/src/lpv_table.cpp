@@ -1,6 +1,7 @@
 #include "dieselmpc/lpv/lpv_table.hpp"
 
 #include <algorithm>
+#include <limits>
 #include <cmath>
 #include <complex>
 #include <sstream>
@@ -143,6 +144,7 @@ void LpvTable::update_spectral_radii() {
 
 double SootLambdaCurve::at(double l) const {
   if (lambda.empty()) return 0;
+  if (std::isnan(l)) return l;  // no knot: a NaN abscissa (a missing measurement) stays NaN
   if (!(l > lambda.front())) return soot_pct.front();
   if (l >= lambda.back()) return soot_pct.back();
   const auto k = static_cast<std::size_t>(std::upper_bound(lambda.begin(), lambda.end(), l) - lambda.begin()) - 1;
@@ -150,6 +152,7 @@ double SootLambdaCurve::at(double l) const {
 }
 
 double SootLambdaCurve::slope(double l) const {
+  if (std::isnan(l)) return l;  // upper_bound would find no segment
   if (lambda.size() < 2 || l < lambda.front() || l >= lambda.back()) return 0;
   const auto k = static_cast<std::size_t>(std::upper_bound(lambda.begin(), lambda.end(), l) - lambda.begin()) - 1;
   return (soot_pct[k + 1] - soot_pct[k]) / (lambda[k + 1] - lambda[k]);
@@ -157,6 +160,11 @@ double SootLambdaCurve::slope(double l) const {
 
 double lambda_estimate(const EmissionsLpvModel& m, const Eigen::Vector3d& u, Eigen::Vector3d* grad) {
   if (!(m.lambda_ss > 0)) throw LpvError("lambda_estimate: the model has no lambda_ss (format 3)");
+  if (!u.allFinite()) {
+    // A missing airpath measurement or fuel: no estimate (the clamps below would pass a NaN as a bound's value).
+    if (grad) grad->setConstant(std::numeric_limits<double>::quiet_NaN());
+    return std::numeric_limits<double>::quiet_NaN();
+  }
   const double l_ss = m.lambda_ss, chi_ss = m.u_ss[1] / 100, chi = std::clamp(u[1] / 100, 0.0, 1.0);
   const double p = std::max(u[0], 1e-6), w = std::max(u[2], 1e-6);
   const double la = l_ss * l_ss / std::max(l_ss - chi_ss, 1e-6) * (p / m.u_ss[0]) * (m.u_ss[2] / w);
@@ -204,30 +212,26 @@ Eigen::Vector2d emissions_output(const EmissionsLpvModel& m, const Eigen::Vector
 void LpvTable::validate() const {
   check_axis(N_e_rpm_, "N_e_rpm");
   check_axis(w_inj_mg_, "w_inj_mg");
-  if (soot_lambda) {
-    const auto& c = *soot_lambda;
+  // The two format-3 curves share a layout: at least 2 finite knots, the abscissae strictly increasing.
+  auto check_curve = [](const SootLambdaCurve& c, const std::string& what, const char* x_name, const char* y_names,
+                        bool x_positive) {
     if (c.lambda.size() < 2 || c.lambda.size() != c.soot_pct.size())
-      throw LpvError("LPV soot lambda curve: needs at least 2 knots, as many soot values as lambda values");
+      throw LpvError(what + ": needs at least 2 knots, as many " + y_names + " as " + x_name + " values");
     for (std::size_t k = 0; k < c.lambda.size(); ++k) {
-      if (!std::isfinite(c.lambda[k]) || !std::isfinite(c.soot_pct[k]) || !(c.lambda[k] > 0))
-        throw LpvError("LPV soot lambda curve: knot " + std::to_string(k) + " is not finite or lambda <= 0");
+      if (!std::isfinite(c.lambda[k]) || !std::isfinite(c.soot_pct[k]) || (x_positive && !(c.lambda[k] > 0)))
+        throw LpvError(what + ": knot " + std::to_string(k) + " is not finite" + (x_positive ? " or lambda <= 0" : ""));
       if (k > 0 && !(c.lambda[k] > c.lambda[k - 1]))
-        throw LpvError("LPV soot lambda curve: lambda not strictly increasing at knot " + std::to_string(k));
+        throw LpvError(what + ": " + x_name + " not strictly increasing at knot " + std::to_string(k));
     }
+  };
+  if (soot_lambda) {
+    check_curve(*soot_lambda, "LPV soot lambda curve", "lambda", "soot values", true);
     if (!emissions_state().linear())
       throw LpvError("LPV soot lambda curve: needs a linear emissions state (the term adds % soot)");
   }
   if (nox_egr) {
-    const auto& c = *nox_egr;
     if (!soot_lambda) throw LpvError("LPV NOx EGR curve: a format 3 term, needs the soot lambda curve too");
-    if (c.lambda.size() < 2 || c.lambda.size() != c.soot_pct.size())
-      throw LpvError("LPV NOx EGR curve: needs at least 2 knots, as many ratios as EGR-rate deviations");
-    for (std::size_t k = 0; k < c.lambda.size(); ++k) {
-      if (!std::isfinite(c.lambda[k]) || !std::isfinite(c.soot_pct[k]))
-        throw LpvError("LPV NOx EGR curve: knot " + std::to_string(k) + " is not finite");
-      if (k > 0 && !(c.lambda[k] > c.lambda[k - 1]))
-        throw LpvError("LPV NOx EGR curve: EGR-rate deviation not strictly increasing at knot " + std::to_string(k));
-    }
+    check_curve(*nox_egr, "LPV NOx EGR curve", "EGR-rate deviation", "ratios", false);
   }
   for (int i = 0; i < num_speeds(); ++i)
     for (int j = 0; j < num_fuels(); ++j) {
@@ -250,10 +254,12 @@ void LpvTable::validate() const {
       if (!p.airpath.A.allFinite() || !p.airpath.B.allFinite() || !p.airpath.B_f.allFinite() ||
           !p.airpath.z_ss.allFinite() || !p.airpath.v_ss.allFinite())
         throw where("airpath model has a non-finite entry");
-      if (soot_lambda ? !(std::isfinite(p.emissions.lambda_ss) && p.emissions.lambda_ss > p.emissions.u_ss[1] / 100 &&
+      // Above twice the EGR fraction: lambda_estimate's root at u_ss is λ_ss only then (the quadratic's other root is
+      // λ_ss χ_ss/(λ_ss − χ_ss)).
+      if (soot_lambda ? !(std::isfinite(p.emissions.lambda_ss) && p.emissions.lambda_ss > 2 * p.emissions.u_ss[1] / 100 &&
                           p.emissions.lambda_ss > 0)
                       : p.emissions.lambda_ss != 0)
-        throw where(soot_lambda ? "emissions lambda_ss must be finite and above the EGR fraction (format 3)"
+        throw where(soot_lambda ? "emissions lambda_ss must be finite and above twice the EGR fraction (format 3)"
                                 : "emissions lambda_ss without the table's soot lambda curve");
     }
 }

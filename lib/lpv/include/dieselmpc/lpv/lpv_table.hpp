@@ -38,8 +38,8 @@ struct EmissionsStateMap {
 // NOx row's EGR term uses the same piecewise-linear form (`lambda` then holds its abscissa, the EGR-rate deviation).
 struct SootLambdaCurve {
   std::vector<double> lambda, soot_pct;
-  double at(double l) const;
-  double slope(double l) const;  // d soot/d λ [%]; 0 beyond the ends, the right segment's at a knot
+  double at(double l) const;     // NaN for a NaN l
+  double slope(double l) const;  // d soot/d λ [%]; 0 beyond the ends, the right segment's at a knot; NaN for a NaN l
   bool operator==(const SootLambdaCurve& o) const { return lambda == o.lambda && soot_pct == o.soot_pct; }
 };
 
@@ -69,8 +69,10 @@ struct EmissionsLpvModel {
 // λ̂ from u = (p_im kPa, chi_egr %, w_inj mg) at the model's point, by speed-density from its steady state: the charge
 // per stroke scales with p_im (T_im and η_v as at the point), λ_air = λ_air,ss (p_im/p_ss)(w_ss/w_inj) with
 // λ_air,ss = λ_ss²/(λ_ss − χ_ss), and the oxygen-based λ_O = λ_air (1 − χ/λ_O) (the EGR carries the exhaust's
-// oxygen, X_Oe/X_Oc ≈ 1 − 1/λ_O): λ̂ = (λ_air + sqrt(λ_air² − 4 λ_air χ))/2, χ as a fraction. Exact at u = u_ss.
-// grad (optional): dλ̂/du. Requires lambda_ss > 0.
+// oxygen, X_Oe/X_Oc ≈ 1 − 1/λ_O): λ̂ = (λ_air + sqrt(λ_air² − 4 λ_air χ))/2, χ as a fraction. Exact at u = u_ss when
+// λ_ss > 2 χ_ss (the larger root is λ_ss only then; LpvTable::validate requires it). w_inj is the fuel the caller
+// gives: the commanded fuel in the EMPC and the validation, not what a smoke limiter downstream may cut it to.
+// grad (optional): dλ̂/du. Requires lambda_ss > 0; a non-finite u gives NaN (and a NaN grad).
 double lambda_estimate(const EmissionsLpvModel& m, const Eigen::Vector3d& u, Eigen::Vector3d* grad = nullptr);
 // h = g(λ̂(u)) − g(λ_ss) [%] and (optional) dh/du; 0 without a λ term.
 double soot_lambda_term(const EmissionsLpvModel& m, const Eigen::Vector3d& u, Eigen::Vector3d* grad = nullptr);
