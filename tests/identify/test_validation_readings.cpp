@@ -1,11 +1,13 @@
 // The validation's four emissions readings (master/identify/validation.hpp, score_lpv_readings) on a small synthetic
 // format-3 table and record: each reading feeds one airpath u to both the state equation and the output terms
-// (soot g(λ̂), the NOx EGR term), so only the "actual" reading responds to the measured airpath.
+// (soot g(λ̂), the NOx EGR term), so only the "actual" reading responds to the measured airpath. And attaching the
+// soot curve to an identified grid (grid_identify.hpp, attach_soot_lambda) on the same table.
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <memory>
 
+#include "dieselmpc/identify/grid_identify.hpp"
 #include "dieselmpc/identify/validation.hpp"
 
 using namespace dieselmpc::identify;
@@ -109,4 +111,45 @@ TEST(ValidationReadings, RejectsSignalsOfUnequalLength) {
   CoSimulationRecord r = record(0);
   r.chi_egr_trg_pct.pop_back();
   EXPECT_THROW(score_lpv_readings(table(), r, 0.5), std::invalid_argument);
+}
+
+// attach_soot_lambda: each point's λ_ss from its own steady state, a failed point's from the point it was filled from;
+// an identified point without λ_O (a plant with no lambda_O output) is refused, naming the point.
+TEST(SootLambdaAttach, FilledPointsTakeTheirSourcesLambdaAndAPointWithoutLambdaIsRefused) {
+  GridResult r;
+  r.table = table();
+  r.table.soot_lambda = nullptr;
+  r.table.nox_egr = nullptr;
+  for (int i = 0; i < 2; ++i)
+    for (int j = 0; j < 2; ++j) r.table.point(i, j).emissions.lambda_ss = 0;
+  r.table.validate();  // format 2
+  const double lambdas[4] = {2.0, 2.1, 0.0, 2.3};
+  for (int k = 0; k < 4; ++k) {
+    PointResult p;
+    p.op.i = k / 2;
+    p.op.j = k % 2;
+    p.op.N_e_rpm = r.table.speeds_rpm()[p.op.i];
+    p.op.w_inj_mg = r.table.fuels_mg()[p.op.j];
+    p.ok = k != 2;
+    p.lambda_ss = lambdas[k];
+    if (k == 2) p.filled_from = std::make_pair(0, 1);
+    r.points.push_back(p);
+  }
+  const hm::SootLambdaCurve curve = *table().soot_lambda;
+  GridResult refused = r;
+  refused.points[3].lambda_ss = 0;
+  try {
+    attach_soot_lambda(refused, curve);
+    ADD_FAILURE() << "a point without lambda_ss was accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("point (1, 1)"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("no lambda_O"), std::string::npos) << e.what();
+  }
+  attach_soot_lambda(r, curve);
+  ASSERT_NE(r.table.soot_lambda, nullptr);
+  EXPECT_EQ(*r.table.soot_lambda, curve);
+  EXPECT_EQ(r.table.point(0, 0).emissions.lambda_ss, 2.0);
+  EXPECT_EQ(r.table.point(0, 1).emissions.lambda_ss, 2.1);
+  EXPECT_EQ(r.table.point(1, 0).emissions.lambda_ss, 2.1);  // filled from (0, 1)
+  EXPECT_EQ(r.table.point(1, 1).emissions.lambda_ss, 2.3);
 }
