@@ -81,13 +81,7 @@ void add_soot_lambda(GridResult& r, const GridConfig& cfg, const IdentifyOptions
     }
   // λ_ss of every point (a failed point's from the point it was filled from, as attach_soot_lambda does).
   hierarchicalmpc::LpvTable with_lambda = r.table;
-  for (const auto& p : r.points) {
-    double l = p.lambda_ss;
-    if (!p.ok && p.filled_from)
-      for (const auto& q : r.points)
-        if (q.op.i == p.filled_from->first && q.op.j == p.filled_from->second) l = q.lambda_ss;
-    with_lambda.point(p.op.i, p.op.j).emissions.lambda_ss = l;
-  }
+  for (const auto& p : r.points) with_lambda.point(p.op.i, p.op.j).emissions.lambda_ss = table_source(r, p).lambda_ss;
   ValidationConfig fc;
   fc.system = cfg.system;
   fc.calibration_dir = o.calibration_dir;

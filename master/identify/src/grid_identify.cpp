@@ -193,14 +193,18 @@ GridResult identify_grid(const GridConfig& cfg) {
   return out;
 }
 
+const PointResult& table_source(const GridResult& r, const PointResult& p) {
+  const PointResult* src = &p;
+  if (!p.ok && p.filled_from)
+    for (const auto& q : r.points)
+      if (q.op.i == p.filled_from->first && q.op.j == p.filled_from->second) src = &q;
+  return *src;
+}
+
 void attach_soot_lambda(GridResult& r, const hm::SootLambdaCurve& curve) {
   for (const auto& p : r.points) {
-    const PointResult* src = &p;
-    if (!p.ok) {
-      if (!p.filled_from) continue;
-      for (const auto& q : r.points)
-        if (q.op.i == p.filled_from->first && q.op.j == p.filled_from->second) src = &q;
-    }
+    if (!p.ok && !p.filled_from) continue;
+    const PointResult* src = &table_source(r, p);
     if (!(src->lambda_ss > 0))
       throw std::invalid_argument(describe(src->op) + ": no lambda_O at the steady state (the plant has no lambda_O output; "
                                   "map it with --map lambda_O=<name>, or --no-soot-lambda)");

@@ -72,6 +72,9 @@ GridResult identify_grid(const GridConfig& cfg);
 // root, where the shipped tables are made), so a shipped file names no machine's absolute paths.
 std::string report_path(const std::string& path);
 
+// The point whose steady state stands for p in the table: p itself, or for a failed point the one it was filled from
+// (p itself when it has none).
+const PointResult& table_source(const GridResult& r, const PointResult& p);
 void attach_soot_lambda(GridResult& r, const hierarchicalmpc::SootLambdaCurve& curve);
 
 std::string table_file_text(const GridConfig& cfg, const GridResult& r);
