@@ -310,80 +310,68 @@ TEST(Empc, LogSootPredictionMatchesADirectEvaluation) {
   EXPECT_GT((linear.predicted_states().col(1) - empc.predicted_states().col(1)).cwiseAbs().maxCoeff(), 1e-3);
 }
 
-// Format 3 with soot_lambda_along_plan: the soot output's λ term in the QP is the validated model (emissions_step and
-// emissions_output, the library's) linearised along the plan. Its soot rows, applied to a small plan, give the model's own response to that plan (λ read from the
-// measured airpath moved by the plan's p_im, chi_egr and fuel, the lag off) up to second order: halving the plan quarters
-// the difference. And the term acts: without it the rows differ by more than that.
-TEST(Empc, SootLambdaTermIsTheModelLinearisedAlongThePlan) {
+// A format-3 table's output terms (the soot λ term and the NOx EGR term) leave the EMPC's QP the format-2 table's, bit
+// for bit: the EMPC reads λ̂ and the EGR rate at the measurement and holds them over the horizon, and held output terms
+// drop out of the velocity-form rows. At this input both terms are far from zero (the airpath behind its target), so
+// an EMPC that put them into its prediction (session 10's along-plan option, measured worse and removed) fails here;
+// so does one whose free response read them. With and without the predicted airpath lag (which reads the measured
+// airpath), the built QP and three solved samples.
+TEST(Empc, Format3TermsLeaveTheQpTheFormat2Tables) {
   LpvTable t = reference::synthetic_table();
   auto curve = std::make_shared<SootLambdaCurve>();
   curve->lambda = {1.0, 1.3, 1.6, 2.0, 3.0};
   curve->soot_pct = {50, 30, 10, 4, 1};
   t.soot_lambda = curve;
-  for (int i = 0; i < t.num_speeds(); ++i)
-    for (int j = 0; j < t.num_fuels(); ++j) t.point(i, j).emissions.lambda_ss = 1.45;
-  EmpcParameters p = unconstrained_parameters();
-  p.soot_lambda_along_plan = true;
-  EmpcInput in = operating_point();
-  in.p_im_kPa = in.p_im_trg_kPa - 12;  // the airpath behind its target: λ̂ inside the curve's steep [1.3, 1.6] segment
-  in.chi_egr_pct = in.chi_egr_trg_pct - 1;
-  const EmissionsLpvModel m = t.emissions_at(in.N_e_rpm, in.w_inj_trg_mg);
-  const Eigen::Vector3d u_prev(in.p_im_trg_kPa, in.chi_egr_trg_pct, in.w_inj_trg_mg);  // the first build's
-  const Eigen::Vector3d z_meas(in.p_im_kPa, in.chi_egr_pct, in.w_inj_trg_mg);
-  const double l0 = lambda_estimate(m, z_meas);
-  ASSERT_GT(l0, 1.3);
-  ASSERT_LT(l0, 1.55);
-  Empc e(p);
-  const QpProblem qp = e.build(t, in);
-  Empc plain_e(p);
-  const QpProblem plain = plain_e.build(reference::synthetic_table(), in);
-  const int N = p.horizon;
-  auto difference = [&](double scale, double* qp_minus_plain) {
-    Eigen::VectorXd z = Eigen::VectorXd::Zero(qp.A.cols());
-    std::vector<Eigen::Vector3d> du(static_cast<std::size_t>(N));
-    for (int i = 0; i < N; ++i) {
-      du[static_cast<std::size_t>(i)] = scale * Eigen::Vector3d(0.4, 0.1 * (i % 2 ? 1 : -1), -0.3);
-      z.segment<3>(3 * i) = du[static_cast<std::size_t>(i)].cwiseQuotient(m.sigma_u);
-    }
-    Eigen::Vector2d xa(in.NOx_ppm, in.soot_pct), xb = xa;
-    Eigen::Vector3d u = u_prev;
-    double worst = 0;
-    *qp_minus_plain = 0;
-    for (int j = 1; j <= N; ++j) {
-      u += du[static_cast<std::size_t>(j - 1)];
-      xa = emissions_step(m, xa, u);
-      xb = emissions_step(m, xb, u_prev);
-      const double model = emissions_output(m, xa, z_meas + (u - u_prev))[1] - emissions_output(m, xb, z_meas)[1];
-      const double rows = qp.A.row(j - 1).head(3 * N).dot(z.head(3 * N));
-      worst = std::max(worst, std::abs(model - rows));
-      *qp_minus_plain = std::max(*qp_minus_plain, std::abs(rows - plain.A.row(j - 1).head(3 * N).dot(z.head(3 * N))));
-    }
-    return worst;
-  };
-  double term_full = 0, term_half = 0;
-  const double full = difference(1.0, &term_full), half = difference(0.5, &term_half);
-  EXPECT_LT(half, full / 3.5) << "full " << full << " half " << half;
-  EXPECT_LT(full, 0.05 * term_full) << "the linearised term misses the model's response";
-  EXPECT_GT(term_full, 0.1);  // % soot over the horizon: the λ term moves the rows
-  // The default holds λ̂ and the NOx term's EGR rate at the measurement over the horizon: held terms drop out of the
-  // velocity-form rows, so the whole QP is the format-2 table's, bit for bit. This shows that the default ignores the
-  // terms, not that it uses them.
   auto nox = std::make_shared<SootLambdaCurve>();
   nox->lambda = {-20, 0, 5};
   nox->soot_pct = {3, 1, 0.9};
   t.nox_egr = nox;
-  EmpcParameters frozen = unconstrained_parameters();
-  Empc fe(frozen), fp(frozen);
-  const QpProblem a = fe.build(t, in), b = fp.build(reference::synthetic_table(), in);
-  EXPECT_EQ(a.H, b.H);
-  EXPECT_EQ(a.f, b.f);
-  EXPECT_EQ(a.Aeq, b.Aeq);
-  EXPECT_EQ(a.beq, b.beq);
-  EXPECT_EQ(a.A, b.A);
-  EXPECT_EQ(a.lb, b.lb);
-  EXPECT_EQ(a.ub, b.ub);
-  EXPECT_EQ(a.xlb, b.xlb);
-  EXPECT_EQ(a.xub, b.xub);
+  for (int i = 0; i < t.num_speeds(); ++i)
+    for (int j = 0; j < t.num_fuels(); ++j) t.point(i, j).emissions.lambda_ss = 1.45;
+  t.validate();
+  const LpvTable plain = reference::synthetic_table();
+  EmpcInput in = operating_point();
+  in.p_im_kPa = in.p_im_trg_kPa - 12;  // λ̂ inside the curve's steep [1.3, 1.6] segment
+  in.chi_egr_pct = in.chi_egr_trg_pct - 3;
+  const EmissionsLpvModel m = t.emissions_at(in.N_e_rpm, in.w_inj_trg_mg);
+  ASSERT_TRUE(m.has_lambda_term());
+  const Eigen::Vector3d z_meas(in.p_im_kPa, in.chi_egr_pct, in.w_inj_trg_mg);
+  EXPECT_GT(std::abs(soot_lambda_term(m, z_meas)), 1.0);  // % soot
+  EXPECT_GT(std::abs(nox_egr_term(m, z_meas)), 10.0);     // ppm
+  auto expect_same_qp = [](const QpProblem& a, const QpProblem& b) {
+    EXPECT_EQ(a.H, b.H);
+    EXPECT_EQ(a.f, b.f);
+    EXPECT_EQ(a.Aeq, b.Aeq);
+    EXPECT_EQ(a.beq, b.beq);
+    EXPECT_EQ(a.A, b.A);
+    EXPECT_EQ(a.lb, b.lb);
+    EXPECT_EQ(a.ub, b.ub);
+    EXPECT_EQ(a.xlb, b.xlb);
+    EXPECT_EQ(a.xub, b.xub);
+  };
+  for (const bool lag : {false, true}) {
+    SCOPED_TRACE(lag ? "with the airpath lag" : "without the airpath lag");
+    EmpcParameters p = unconstrained_parameters();
+    p.predict_airpath_lag = lag;
+    p.free_response_from_model = lag;  // the model's own increment (x_model_next_) as well, in one of the two
+    p.soot_limit_enabled = true;
+    p.soot_max_pct = 2.5;  // below the measured 3 %: the soot rows bind
+    Empc a(p), b(p);
+    expect_same_qp(a.build(t, in), b.build(plain, in));
+    EmpcInput step_in = in;
+    for (int k = 0; k < 3; ++k) {
+      const EmpcOutput oa = a.step(t, step_in), ob = b.step(plain, step_in);
+      ASSERT_FALSE(oa.fallback) << oa.message;
+      expect_same_qp(a.problem(), b.problem());
+      EXPECT_EQ(oa.p_im_adj_kPa, ob.p_im_adj_kPa);
+      EXPECT_EQ(oa.chi_egr_adj_pct, ob.chi_egr_adj_pct);
+      EXPECT_EQ(oa.w_inj_adj_mg, ob.w_inj_adj_mg);
+      EXPECT_EQ(a.predicted_states(), b.predicted_states());
+      step_in.NOx_ppm += 20;
+      step_in.soot_pct -= 0.1;
+      step_in.p_im_kPa += 3;
+    }
+  }
 }
 
 TEST(Empc, LogSootLimitIsTheLinearRowInLogSpace) {

@@ -126,16 +126,11 @@ void Empc::condense(const EmissionsLpvModel& m, const AirpathLpvModel& air, cons
   Qsum_[0].setIdentity();
   for (int q = 1; q <= Np; ++q) Qsum_[q] = Eigen::Matrix2d::Identity() + m.A * Qsum_[q - 1];
   for (int q = 0; q < Np; ++q) QB_[q] = sx.asDiagonal() * (Qsum_[q] * m.B);
-  // The soot output's λ term (format 3): soot_j = x_soot,j + h(airpath_j). With soot_lambda_along_plan, linearised at
-  // the measured airpath and the last fuel sent, h_j − h_k = dh/dũ · (ũ^act_{j−1} − z̃_meas): the validated model with
-  // its λ moved by the planned airpath and fuel to first order. Otherwise (and without the term) zero: λ scheduled at
-  // the measurement and frozen, as ρ is (docs/identify.md, "Soot scheduled on λ").
-  lambda_gain_.setZero();
-  if (p_.soot_lambda_along_plan && m.has_lambda_term() && std::isfinite(in.p_im_kPa) && std::isfinite(in.chi_egr_pct)) {
-    Eigen::Vector3d dh_du;
-    soot_lambda_term(m, Eigen::Vector3d(in.p_im_kPa, in.chi_egr_pct, u_prev_[2]), &dh_du);
-    lambda_gain_ = dh_du.cwiseProduct(su).transpose();
-  }
+  // A format-3 table's output terms (docs/identify.md "Soot scheduled on λ") are not in the prediction: λ̂ and the NOx
+  // term's EGR rate are read at the measurement and held over the horizon, like ρ, and a held output term drops out of
+  // the velocity form (which restarts from the measured emissions every sample), so the QP is the format-2 table's.
+  // Moving the soot term with the plan was measured on the study (session 10: three of the four C/D peak-soot cells
+  // lost) and removed (docs/hierarchicalmpc.md section 2).
   // The emissions model's inputs: the adjusted targets at once (paper), or the actual p_im, chi_egr that
   // approach them from the measurement with the airpath model's poles (predict_airpath_lag):
   // Δũ^act_i = e_i + Σ_{l≤i} W_{i−l} Δũ_l, e_i = a^i (1−a)(u_{k−1} − z_meas)/σ_u (the lag's own approach).
@@ -158,23 +153,15 @@ void Empc::condense(const EmissionsLpvModel& m, const AirpathLpvModel& air, cons
     for (int d = 0; d < k; ++d)
       for (int c = 0; c < 3; ++c) g.col(c) += QB_[k - 1 - d].col(c) * lag_weight_[d][c];
     nox_effect_sum_[k] = nox_effect_sum_[k - 1] + g.row(0);
-    // The λ term on soot: Σ_{d<k} W_d ∘ dh/dũ, the planned airpath's approach up to sample j − 1 = l + k − 1.
-    for (int d = 0; d < k; ++d)
-      for (int c = 0; c < 3; ++c) g(1, c) += lambda_gain_[c] * lag_weight_[d][c];
     for (int l = 0; l + k <= N; ++l) G_[static_cast<std::size_t>(l + k - 1) * N + l] = g;
   }
-  lambda_free_1_ = 0;
   for (int j = 1; j <= N; ++j) {
     Eigen::Vector2d x = xk + sx.cwiseProduct((Qsum_[j] - Eigen::Matrix2d::Identity()) * dx0_);
-    double lambda_free = 0;  // the λ term of the lag's own approach, Σ_{i<j} dh/dũ · e_i
     for (int i = 0; i < j; ++i) {
       Eigen::Vector3d e = Eigen::Vector3d::Zero();
       for (int c = 0; c < 2; ++c) e[c] = lag_weight_[i][c] * (u_prev_[c] - z_meas[c]) / su[c];
       x += QB_[j - 1 - i] * e;
-      lambda_free += lambda_gain_.dot(e);
     }
-    x[1] += lambda_free;
-    if (j == 1) lambda_free_1_ = lambda_free;
     x_free_[j - 1] = x;
   }
   auto G = [&](int j, int l) -> const Eigen::Matrix<double, 2, 3>& { return G_[static_cast<std::size_t>(j - 1) * N + l]; };
@@ -343,8 +330,7 @@ void Empc::extract(const EmissionsLpvModel& m, const EmpcInput& /*in*/) {
   for (int j = 1; j <= N; ++j) {
     Eigen::Vector2d x = x_free_[j - 1];
     for (int i = 0; i < j; ++i) x += G_[static_cast<std::size_t>(j - 1) * N + i] * z.segment<3>(3 * i);
-    // The model's own next state for the free response: the λ term is an output, not a state increment.
-    if (j == 1) x_model_next_ = x - Eigen::Vector2d(0, lambda_free_1_ + lambda_gain_.dot(lag_weight_[0].cwiseProduct(z.segment<3>(0))));
+    if (j == 1) x_model_next_ = x;  // the model's own next state (free_response_from_model)
     X_pred_.row(j - 1) = m.state.to_physical(x).transpose();
   }
   eps_plan_ = z.tail(N);

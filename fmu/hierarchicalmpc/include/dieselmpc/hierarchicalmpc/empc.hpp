@@ -90,12 +90,6 @@ struct EmpcParameters {
   // than the LPV model, and the model's large off-diagonal Ã turned that measured increment into a predicted
   // soot excursion the soot rows then acted on: a loop through the plant (docs/hierarchicalmpc.md 9.10).
   bool free_response_from_model = false;
-  // Format 3 tables (the soot output's λ term, docs/identify.md "Soot scheduled on λ"). false: λ is a scheduling
-  // variable like ρ = (N_e, w_inj), taken at the measurement and frozen over the horizon, so the term drops out of
-  // the velocity-form prediction (which restarts from the measured soot each sample). true: the term moves with the
-  // planned airpath (the lag from the measurement) and fuel, linearised at the measurement. Measured on the study
-  // (session 10): true lost three of the four C/D peak-soot cells and WHTC C's halved soot-limit time, so false.
-  bool soot_lambda_along_plan = false;
   // When the soot limit's fuel authority is released. false: the plan within the paper's bound needs slack *and*
   // the measured soot is above the tightened limit (one sample late on a tip-in). true: the plan's need alone.
   bool soot_fuel_release_on_prediction = false;
@@ -197,10 +191,6 @@ class Empc {
   std::vector<Eigen::RowVector3d> nox_effect_sum_;  // Σ_{k'≤k} [G_{l+k',l}]_NOx, k = 0..N_p: the NOx price of Δũ_l
   std::vector<Eigen::Vector3d> lag_weight_;  // W_d's diagonal, d = 0..N_p−1
   std::vector<Eigen::Vector2d> x_free_;
-  // The soot output's λ term linearised at the measurement (format 3; zero otherwise): dh/dũ [% soot per normalised
-  // input] and the free response's part at j = 1 (taken out of the model's own next state).
-  Eigen::RowVector3d lambda_gain_ = Eigen::RowVector3d::Zero();
-  double lambda_free_1_ = 0;
   Eigen::MatrixXd X_pred_, U_plan_;
   Eigen::VectorXd eps_plan_, empty_;
   Eigen::Vector2d dx0_ = Eigen::Vector2d::Zero();
