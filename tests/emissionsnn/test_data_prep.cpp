@@ -1,13 +1,17 @@
 // Cross-covariance, the selection rule, Mahalanobis removal, chi-square quantiles, split sizes and
-// z-scores on hand-made data.
+// z-scores on hand-made data; the block split's guard against the shipped dataset's analyser filters.
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <set>
 #include <vector>
 
+#include "dieselmpc/test_paths.hpp"
+#include "dieselmpc/train/analyser_lag.hpp"
 #include "dieselmpc/train/data_prep.hpp"
+#include "dieselmpc/train/train_pipeline.hpp"
 
 namespace tr = dieselmpc::train;
 
@@ -234,6 +238,72 @@ TEST(BlockSplit, SharesAreOfTheGivenRowsAndTheGuardKeepsTrainingRowsAway) {
   }
   EXPECT_EQ(dropped, bs.guard_dropped);
   EXPECT_GT(dropped, 0u);
+}
+
+// The guard at its boundary, against the analysers' lag windows (the shipped transient file's instruments at its
+// 10 Hz, the default --split-guard). A reading of row r is made of the engine values of rows r - past ... r + future
+// of its segment (LagFilter), so a training reading and a held-out one share an engine value when their rows are
+// closer than the filter's taps. Independently of split_blocks' search: the rows guard - 1, guard and guard + 1 away
+// from a held-out stretch (on both sides, nearer to no other held-out row) are left out, kept, kept; and no kept
+// training row's window of either filter reaches a held-out row or shares a row with a held-out row's window. The
+// NOx filter's 25 taps are what the 25-row guard is for: at guard - 1 the windows would share a row.
+TEST(BlockSplit, GuardBoundaryAgainstTheAnalysersLagWindows) {
+  const double h = 0.1;  // the transient file's sample period (10 Hz, its first header line)
+  const auto guard = static_cast<std::size_t>(std::llround(tr::TrainConfig{}.split_guard_s / h));  // as train does
+  ASSERT_EQ(guard, 25u);
+  const std::filesystem::path data = std::filesystem::path(DMPC_TEST_RESOURCES_DIR) / "dyno" / "transient.csv";
+  std::vector<tr::LagFilter> filters;
+  for (const char* output : {"NOx", "soot"}) {
+    const auto lag = tr::analyser_lag(data, output);
+    ASSERT_TRUE(lag) << output;
+    filters.push_back(tr::lag_filter(*lag, h));
+  }
+  ASSERT_EQ(filters[0].taps.size(), 25u);  // CLD: 21 rows back, 3 ahead
+  ASSERT_EQ(filters[0].future, 3);
+  ASSERT_EQ(filters[1].taps.size(), 9u);  // opacimeter: 7 back, 1 ahead
+  ASSERT_EQ(filters[1].future, 1);
+  const std::vector<std::size_t> first = segments_of({4000, 2600});
+  const std::size_t n = first.size();
+  tr::Rng rng(5, tr::RngStream::BlockSplit);
+  const tr::BlockSplit bs = tr::split_blocks(all_rows(n), first, 200, guard, 0.70, 0.15, rng);
+  const std::vector<int> k = subset_of_rows(bs.split, n);
+  auto held = [&](std::size_t r) { return k[r] >= 1; };
+  auto same_segment = [&](long r, std::size_t of) { return r >= 0 && static_cast<std::size_t>(r) < n && first[static_cast<std::size_t>(r)] == first[of]; };
+  // The boundary rows, found from the held-out stretches' edges.
+  std::size_t checked[3] = {0, 0, 0};
+  for (std::size_t a = 0; a < n; ++a) {
+    if (!held(a)) continue;
+    for (const int side : {-1, +1}) {
+      const long next = static_cast<long>(a) + side;
+      if (same_segment(next, a) && held(static_cast<std::size_t>(next))) continue;  // not the stretch's edge on this side
+      for (std::size_t i = 0; i < 3; ++i) {
+        const std::size_t d = guard - 1 + i;
+        const long x = static_cast<long>(a) + side * static_cast<long>(d);
+        if (!same_segment(x, a)) continue;
+        bool nearer = false;  // another held-out row nearer to x than d
+        for (long q = x - static_cast<long>(d) + 1; q < x + static_cast<long>(d) && !nearer; ++q)
+          nearer = same_segment(q, a) && held(static_cast<std::size_t>(q));
+        if (nearer) continue;
+        EXPECT_EQ(k[static_cast<std::size_t>(x)], d < guard ? -1 : 0) << "row " << x << ", " << d << " rows from held-out row " << a;
+        ++checked[i];
+      }
+    }
+  }
+  for (std::size_t i = 0; i < 3; ++i) EXPECT_GE(checked[i], 4u) << "too few stretch edges at distance " << guard - 1 + i;
+  // No kept training reading shares an engine value with a held-out reading (nor is one itself).
+  for (const tr::LagFilter& f : filters) {
+    const long back = f.past(), ahead = f.future;
+    for (std::size_t r = 0; r < n; ++r) {
+      if (k[r] != 0) continue;
+      for (long q = static_cast<long>(r) - back - ahead; q <= static_cast<long>(r) + back + ahead; ++q)
+        if (same_segment(q, r) && held(static_cast<std::size_t>(q))) {
+          ADD_FAILURE() << "training row " << r << " and held-out row " << q << " share lag-window rows (taps " << f.taps.size() << ")";
+          break;
+        }
+    }
+  }
+  // ... and the guard is no longer than the NOx filter needs: windows of rows guard - 1 apart share a row.
+  EXPECT_EQ(static_cast<long>(guard) - 1, filters[0].past() + filters[0].future);
 }
 
 TEST(BlockSplit, BadArgumentsAreRefused) {

@@ -35,8 +35,8 @@ data:
                           (a held-out test figure) or random rows (the shipped network's: a test row's
                           neighbours are fitted, an interpolation test); steady-state points: at random [random]
   --split-block S         with blocks: block length in seconds [20]
-  --split-guard S         with blocks: training rows within S seconds of a validation or test row are left
-                          out (2.5 s: the CLD filter's span at 10 Hz) [2.5]
+  --split-guard S         with blocks: training rows closer than S seconds to a validation or test row are
+                          left out, a row S seconds away is kept (2.5 s: the CLD filter's 25 taps at 10 Hz) [2.5]
   --analyser-lag          train against the analysers' dynamics: each transient reading is compared with the
                           network's prediction passed through its analyser's first-order lag (delay, lag and
                           alignment from the transient file's '# sensor' and '# alignment' header lines), so the

@@ -175,7 +175,8 @@ BlockSplit split_blocks(const std::vector<std::size_t>& rows, const std::vector<
   }
   BlockSplit out;
   out.blocks = blocks;
-  // Whether a held-out row of r's segment lies closer than guard_rows file rows.
+  // Whether a held-out row of r's segment lies closer than guard_rows file rows. A row exactly guard_rows away is kept:
+  // readings whose rows are as far apart as a lag filter has taps share no engine value (docs/emissionsnn.md).
   std::vector<bool> held(n_file, false);
   for (std::size_t r : rows) held[r] = subset[block_of[r]] != 0;
   auto near_held = [&](std::size_t r) {
