@@ -1,11 +1,12 @@
 // Reduced identifications end to end through the project's FMUs (DieselAirpath + EmissionsPhysics): a 2 × 2
 // grid with short records, a failing point among good ones, the mapping errors, and the shipped table
-// reproduced point by point.
+// reproduced point by point, a plant without lambda_O getting the format-2 table.
 #include <gtest/gtest.h>
 #include "dieselmpc/test_paths.hpp"
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -17,6 +18,7 @@
 #include "dieselmpc/calibration/tables.hpp"
 #include "dieselmpc/lpv/lpv_file.hpp"
 #include "dieselmpc/test_support/in_process_units.hpp"
+#include "dieselmpc/test_support/scratch.hpp"
 
 using namespace dieselmpc::identify;
 namespace hm = dieselmpc::hierarchicalmpc;
@@ -554,4 +556,64 @@ TEST(IdentifyFmu, CommandWritesIntoItsOutFolderOnly) {
   if (std::filesystem::exists(shipped)) {
     EXPECT_EQ(std::filesystem::last_write_time(shipped), shipped_time);
   }
+}
+
+// A plant without lambda_O (docs/identify.md "Soot scheduled on λ"): identify with the soot λ term on (the default)
+// says so and writes the format-2 table, byte for byte the file --no-soot-lambda writes for the same plant but for the
+// report's line that says why; no FTP run. The foreign plant is DieselAirpath with lambda_O renamed to lambda,
+// unpacked, edited and zipped as the retarget and calibrate tests make theirs; the emissions FMU's lambda_O input is
+// connected to it (--connect), the identification's lambda_O role is not mapped (no --map).
+TEST(IdentifyFmu, PlantWithoutLambdaOGetsTheFormat2Table) {
+  namespace fs = std::filesystem;
+  const dieselmpc::test_support::Scratch scratch("dmpc_identify_no_lambda_O");
+  const fs::path src = scratch / "src", plant = scratch / "NoLambda.fmu";
+  fs::copy(fs::path(DMPC_TEST_FMU_DIR) / "DieselAirpath", src, fs::copy_options::recursive);
+  std::string xml = dieselmpc::test_support::read_text(src / "modelDescription.xml");
+  const std::string key = "name=\"lambda_O\"";
+  const auto at = xml.find(key);
+  ASSERT_NE(at, std::string::npos);
+  xml.replace(at, key.size(), "name=\"lambda\"");
+  ASSERT_EQ(xml.find(key), std::string::npos);
+  std::ofstream(src / "modelDescription.xml", std::ios::trunc) << xml;
+  const std::string zip = "cd '" + src.string() + "' && zip -qr '" + plant.string() + "' .";
+  ASSERT_EQ(std::system(zip.c_str()), 0);
+
+  IdentifyOptions with;
+  with.grid = reduced();
+  with.grid.system.plant_fmu = plant;
+  add_connection(with.grid.system, "lambda_O=lambda");  // EmissionsPhysics reads λ: fed, but not mapped to the role
+  with.calibration_dir = std::string(DMPC_TEST_RESOURCES_DIR) + "/calibration";
+  with.speeds = {1000, 1500};
+  with.fuels = {60, 120};
+  with.quiet = true;
+  with.command_line = "test_identify no lambda_O";
+  ASSERT_TRUE(with.soot_lambda);  // the default
+  with.out = (scratch / "with").string();
+  IdentifyOptions without = with;
+  without.soot_lambda = false;
+  without.out = (scratch / "without").string();
+  testing::internal::CaptureStderr();
+  const int status_with = run(with);
+  const std::string err = testing::internal::GetCapturedStderr();
+  ASSERT_EQ(status_with, 0) << err;
+  ASSERT_EQ(run(without), 0);
+  EXPECT_NE(err.find("NOTE identify: none: the plant has no lambda_O output (map it with --map lambda_O=<name>); the table "
+                     "stays format 2"),
+            std::string::npos)
+      << err;
+
+  const std::string a = dieselmpc::test_support::read_text(fs::path(with.out) / kTableFileName);
+  const std::string b = dieselmpc::test_support::read_text(fs::path(without.out) / kTableFileName);
+  ASSERT_EQ(b.rfind("dieselmpc-lpv 2\n", 0), 0u) << b.substr(0, 40);
+  const std::string note = "# soot lambda term: none: the plant has no lambda_O output (map it with --map lambda_O=<name>)\n";
+  const auto note_at = a.find(note);
+  ASSERT_NE(note_at, std::string::npos) << a;
+  EXPECT_EQ(std::string(a).erase(note_at, note.size()), b);  // byte for byte, the note apart
+  for (const char* format3 : {"lambda_ss", "soot_lambda_curve", "nox_egr_curve"}) {
+    EXPECT_EQ(a.find(format3), std::string::npos) << format3;
+  }
+  const hm::LpvTable t = hm::read_lpv_table_file((fs::path(with.out) / kTableFileName).string());
+  EXPECT_FALSE(t.emissions_at(1200, 90).has_lambda_term());
+  EXPECT_EQ(t.soot_lambda, nullptr);
+  EXPECT_EQ(t.nox_egr, nullptr);
 }
