@@ -22,6 +22,7 @@
 #include "dieselmpc/common/usage_error.hpp"
 #include "dieselmpc/emissionsnn/mlp_inference.hpp"
 #include "dieselmpc/train/coverage.hpp"
+#include "dieselmpc/train/static_floor.hpp"
 #include "dieselmpc/train/train_pipeline.hpp"
 
 namespace dieselmpc::train {
@@ -161,6 +162,7 @@ void run_evaluation(const TrainCommandOptions& o, std::ostream& log) {
                                "': evaluate it on data from the same instruments (or retrain on this file)");
   }
   const std::filesystem::path report = cfg.out_dir / "report.md";
+  std::filesystem::create_directories(cfg.out_dir);  // the sections below go into its report.md
   const std::filesystem::path ts_truth = truth_transient.empty() ? truth_beside(cfg.transient_csv) : truth_transient;
   const std::filesystem::path ss_truth = truth_steady.empty() ? truth_beside(cfg.steady_csv) : truth_steady;
   if (std::filesystem::exists(ts_truth) && std::filesystem::exists(ss_truth)) {
@@ -261,6 +263,10 @@ void run_evaluation(const TrainCommandOptions& o, std::ostream& log) {
       put_report_section(report, "## Transient test error: open-loop program and closed-loop segments", t + "\n(`" + cfg.command_line + "`)\n");
       log << t << '\n';
     }
+    // What any static map of the inputs could score on the same rows (issue 12 item 3).
+    const std::string floor_md = static_floor_section(cfg, prepared, w, inf, pred, ts_truth, ss_truth, log);
+    put_report_section(report, "## Static-map floor", floor_md + "\n(`" + cfg.command_line + "`)\n");
+    log << floor_md << '\n';
   }
   if (coverage_of.empty()) return;
   std::vector<std::string> columns;

@@ -26,25 +26,56 @@ double percentile_of_sorted(const std::vector<double>& v, double p) {
 
 }  // namespace
 
-std::vector<double> nearest_neighbour_distances(const Eigen::MatrixXd& R, const Eigen::MatrixXd& Q, bool loo) {
-  if (R.rows() != Q.rows()) throw std::invalid_argument("nearest_neighbour_distances: dimension mismatch");
-  if (R.cols() == 0) throw std::invalid_argument("nearest_neighbour_distances: no reference rows");
+Neighbours nearest_neighbours(const Eigen::MatrixXd& R, const Eigen::MatrixXd& Q, std::size_t k,
+                              const std::vector<Eigen::Index>& skip) {
+  if (R.rows() != Q.rows()) throw std::invalid_argument("nearest_neighbours: dimension mismatch");
+  if (R.cols() == 0) throw std::invalid_argument("nearest_neighbours: no reference rows");
+  if (k == 0) throw std::invalid_argument("nearest_neighbours: k must be at least 1");
+  if (!skip.empty() && skip.size() != static_cast<std::size_t>(Q.cols()))
+    throw std::invalid_argument("nearest_neighbours: one skip entry per query needed");
   const Eigen::VectorXd rn = R.colwise().squaredNorm().transpose();
-  std::vector<double> out(static_cast<std::size_t>(Q.cols()));
+  const std::size_t m = static_cast<std::size_t>(Q.cols());
+  Neighbours out;
+  out.k = k;
+  out.index.assign(m * k, -1);
+  out.distance.assign(m * k, std::numeric_limits<double>::infinity());
   constexpr Eigen::Index kBlock = 256;
+  Eigen::MatrixXd D;
   for (Eigen::Index b0 = 0; b0 < Q.cols(); b0 += kBlock) {
     const Eigen::Index nb = std::min(kBlock, Q.cols() - b0);
-    const Eigen::MatrixXd Qb = Q.middleCols(b0, nb);
-    // |q - r|^2 = |q|^2 + |r|^2 - 2 q.r, one GEMM per block.
-    Eigen::MatrixXd D = -2.0 * (Qb.transpose() * R);
-    D.colwise() += Qb.colwise().squaredNorm().transpose();
-    D.rowwise() += rn.transpose();
+    // Squared distances, reference x query: each query's candidates are one contiguous column.
+    D.noalias() = -2.0 * (R.transpose() * Q.middleCols(b0, nb));
+    D.colwise() += rn;
+    D.rowwise() += Q.middleCols(b0, nb).colwise().squaredNorm();
     for (Eigen::Index i = 0; i < nb; ++i) {
-      if (loo) D(i, b0 + i) = std::numeric_limits<double>::infinity();
-      out[static_cast<std::size_t>(b0 + i)] = std::sqrt(std::max(0.0, D.row(i).minCoeff()));
+      const std::size_t j = static_cast<std::size_t>(b0 + i);
+      const Eigen::Index own = skip.empty() ? -1 : skip[j];
+      Eigen::Index* idx = &out.index[j * k];
+      double* dist = &out.distance[j * k];  // squared until the end, kept sorted (insertion: k is small)
+      for (Eigen::Index r = 0; r < R.cols(); ++r) {
+        const double v = std::max(0.0, D(r, i));
+        if (!(v < dist[k - 1]) || r == own) continue;
+        std::size_t at = k - 1;
+        for (; at > 0 && dist[at - 1] > v; --at) {
+          dist[at] = dist[at - 1];
+          idx[at] = idx[at - 1];
+        }
+        dist[at] = v;
+        idx[at] = r;
+      }
+      for (std::size_t q = 0; q < k; ++q) dist[q] = std::sqrt(dist[q]);
     }
   }
   return out;
+}
+
+std::vector<double> nearest_neighbour_distances(const Eigen::MatrixXd& R, const Eigen::MatrixXd& Q, bool loo) {
+  std::vector<Eigen::Index> self;
+  if (loo) {
+    if (R.cols() != Q.cols()) throw std::invalid_argument("nearest_neighbour_distances: leave-one-out needs queries = reference");
+    for (Eigen::Index j = 0; j < Q.cols(); ++j) self.push_back(j);
+  }
+  return nearest_neighbours(R, Q, 1, self).distance;
 }
 
 std::size_t CoverageReport::samples() const {
@@ -227,7 +258,14 @@ std::string error_by_distance_markdown(const std::vector<DistanceBin>& bins, con
        "noise floor sqrt(2/pi) * mean(sd) of the same rows (sd = the noise the cell injected, from the dataset "
        "headers). The coverage radius (" << text::general(radius_z) << ") is meant to be the distance up to which these "
        "stay within issue 12's 2x; the criterion itself does not depend on how dense the data are.\n\n"
-    << "| distance | transient rows | steady-state rows |";
+    << distance_bins_table(bins, outputs, units);
+  return o.str();
+}
+
+std::string distance_bins_table(const std::vector<DistanceBin>& bins, const std::vector<std::string>& outputs,
+                                const std::vector<std::string>& units) {
+  std::ostringstream o;
+  o << "| distance | transient rows | steady-state rows |";
   for (std::size_t k = 0; k < outputs.size(); ++k)
     o << " transient " << outputs[k] << " [" << units[k] << "] | steady-state " << outputs[k] << " [" << units[k] << "] |";
   o << "\n|---|---:|---:|";

@@ -273,6 +273,7 @@ PreparedData prepare_data(const TrainConfig& cfg, std::ostream& log) {
   prepared.test_rows_steady = ssi.test;
   prepared.train_rows_transient = tsi.train;
   prepared.val_rows_transient = tsi.val;
+  prepared.train_rows_steady = ssi.train;
   prepared.in_idx = in_idx;
   for (std::size_t k = 0; k < all.size(); ++k) prepared.unit.push_back(unit_of(k));
   prepared.Xts_all = gather(cts, in_idx, iota(res.ts_rows)).transpose();

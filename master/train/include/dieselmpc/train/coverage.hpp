@@ -26,6 +26,18 @@
 
 namespace dieselmpc::train {
 
+// The k nearest columns of `reference` (d x n) to every column of `queries` (d x m), nearest first: one GEMM per
+// block of 256 queries (|q - r|^2 = |q|^2 + |r|^2 - 2 q.r). `skip[j]` (when given, one per query; -1 = none) is a
+// reference column query j must not count as its neighbour (itself, for a leave-one-out estimate). A query with
+// fewer than k candidates gets index -1 and distance +inf in the missing places.
+struct Neighbours {
+  std::size_t k = 0;
+  std::vector<Eigen::Index> index;  // index[j * k + m]: the m-th nearest reference column of query j
+  std::vector<double> distance;     // the same places: Euclidean distances
+};
+Neighbours nearest_neighbours(const Eigen::MatrixXd& reference, const Eigen::MatrixXd& queries, std::size_t k,
+                              const std::vector<Eigen::Index>& skip = {});
+
 // Distances from every column of `queries` (d x m) to the nearest column of `reference` (d x n); with
 // `leave_one_out`, queries must be the reference itself and a column's own distance is skipped.
 std::vector<double> nearest_neighbour_distances(const Eigen::MatrixXd& reference, const Eigen::MatrixXd& queries,
@@ -88,5 +100,8 @@ std::vector<DistanceBin> error_by_distance(const std::vector<double>& distance, 
                                            const std::vector<double>& edges);
 std::string error_by_distance_markdown(const std::vector<DistanceBin>& bins, const std::vector<std::string>& outputs,
                                        const std::vector<std::string>& units, double radius_z);
+// The table of that section alone (rows per bin; MAE and, in brackets, its multiple of the floor).
+std::string distance_bins_table(const std::vector<DistanceBin>& bins, const std::vector<std::string>& outputs,
+                                const std::vector<std::string>& units);
 
 }  // namespace dieselmpc::train

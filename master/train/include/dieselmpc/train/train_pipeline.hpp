@@ -98,6 +98,7 @@ struct PreparedData {
   std::size_t n_test_transient = 0;    // the first n_test_transient test columns are transient
   std::vector<std::size_t> test_rows_transient, test_rows_steady;  // the test columns' rows in the files
   std::vector<std::size_t> train_rows_transient, val_rows_transient;
+  std::vector<std::size_t> train_rows_steady;  // unique (the Xtr columns after the transient ones repeat them)
   Eigen::MatrixXd Xts_all, Yts_all;    // every transient row in file order (dims x rows, physical units)
   Segments ts_segments;                // the transient file's runs (each starts in steady state)
   // With cfg.analyser_lag: per output, the analyser and its filter (empty otherwise).
