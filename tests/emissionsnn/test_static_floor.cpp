@@ -117,14 +117,14 @@ Cell make_cell(double c_hidden) {
   return cell;
 }
 
-const std::vector<std::size_t> kKs{1, 2, 4, 8, 16};
+const std::vector<tr::StaticEstimator> kKs{{1, false}, {2, false}, {4, false}, {8, false}, {16, false}, {16, true}};
 
 TEST(StaticFloor, AStaticTruthIsEstimatedDownToTheNoiseFloorOnHeldOutBlocks) {
   const Cell cell = make_cell(0.0);
   const tr::StaticFloor f = tr::static_floor(cell.d, tr::static_floor_neighbours(cell.d, cell.ts_x, cell.ss_x, 16), kKs);
   const tr::StaticFloorFigures& best = f.by_k[f.best];
   EXPECT_GT(best.reading.n[0], 3000u);
-  EXPECT_LT(best.ratio(0, 0), 1.15) << "transient, k " << best.k;
+  EXPECT_LT(best.ratio(0, 0), 1.15) << "transient, " << best.estimator.name();
   EXPECT_GT(best.ratio(0, 0), 0.85) << "the readings' noise is a floor no estimate goes below";
   EXPECT_LT(best.mae_truth[0][0], 0.3 * 0.05) << "against the truth, well below the noise";
   // The steady-state means carry 1/sqrt(300) of the raw noise: judged against the raw floor they score below 1x, and
@@ -136,7 +136,7 @@ TEST(StaticFloor, AHiddenLaggedStateKeepsTheFloorWellAboveTheNoiseUntilItIsAnInp
   const Cell cell = make_cell(1.0);
   const tr::StaticFloor without = tr::static_floor(cell.d, tr::static_floor_neighbours(cell.d, cell.ts_x, cell.ss_x, 16), kKs);
   const tr::StaticFloor with = tr::static_floor(cell.d, tr::static_floor_neighbours(cell.d, cell.ts_xs, cell.ss_xs, 16), kKs);
-  for (const tr::StaticFloorFigures& fk : without.by_k) EXPECT_GT(fk.ratio(0, 0), 3.0) << "no k reaches the floor: k " << fk.k;
+  for (const tr::StaticFloorFigures& fk : without.by_k) EXPECT_GT(fk.ratio(0, 0), 3.0) << "no estimator reaches the floor: " << fk.estimator.name();
   EXPECT_LT(with.by_k[with.best].ratio(0, 0), 1.4) << "the state as an input removes it (measured 1.23x)";
   // The steady-state points (s = x1 there) have transient rows as their nearest neighbours, whose hidden part the
   // inputs do not tell apart: only with the state are they estimated well too.
@@ -154,9 +154,9 @@ TEST(StaticFloor, TheLagWindowUsesTheEstimatesNotTheTruthOfNeighbouringTrainingR
   const tr::StaticFloorNeighbours nb = tr::static_floor_neighbours(d, cell.ts_x, cell.ss_x, 4);
   EXPECT_EQ(nb.ts_rows.size(), static_cast<std::size_t>(d.ts_target.cols())) << "the windows cover every row";
   for (std::size_t j = 0; j < nb.ts_rows.size(); j += 101) EXPECT_NE(nb.ts.index[j * nb.ts.k], -1);
-  const tr::StaticFloor f = tr::static_floor(d, nb, {1});
+  const tr::StaticFloor f = tr::static_floor(d, nb, {{1, false}});
   EXPECT_GT(f.by_k[0].mae_truth[0][0], 1e-3);
-  EXPECT_THROW(tr::static_floor(d, nb, {8}), std::invalid_argument) << "k beyond the neighbours searched";
+  EXPECT_THROW(tr::static_floor(d, nb, {{8, false}}), std::invalid_argument) << "k beyond the neighbours searched";
 }
 
 // `dieselmpc train ...` as the command line runs it.

@@ -13,6 +13,10 @@
 
 namespace dieselmpc::train {
 
+std::string StaticEstimator::name() const {
+  return (local_linear ? "local linear over " : "mean of ") + std::to_string(k);
+}
+
 double StaticFloorFigures::ratio(int subset, std::size_t output) const {
   const double f = reading.floor[subset][output];
   return f > 0 ? reading.mae[subset][output] / f : std::numeric_limits<double>::quiet_NaN();
@@ -68,19 +72,22 @@ StaticFloorNeighbours static_floor_neighbours(const StaticFloorData& d, const Ei
     self[j] = ref_of_ts[nb.ts_rows[j]];
   }
   nb.ts = nearest_neighbours(ref, q, k_max, self);
+  nb.ref = std::move(ref);
+  nb.ts_q = std::move(q);
   Eigen::MatrixXd qs(ss_x.rows(), static_cast<Eigen::Index>(d.ss_test.size()));
   for (std::size_t j = 0; j < d.ss_test.size(); ++j) qs.col(static_cast<Eigen::Index>(j)) = ss_x.col(static_cast<Eigen::Index>(d.ss_test[j]));
-  if (qs.cols() > 0) nb.ss = nearest_neighbours(ref, qs, k_max);
+  if (qs.cols() > 0) nb.ss = nearest_neighbours(nb.ref, qs, k_max);
   else nb.ss.k = k_max;
+  nb.ss_q = std::move(qs);
   return nb;
 }
 
-StaticFloor static_floor(const StaticFloorData& d, const StaticFloorNeighbours& nb, const std::vector<std::size_t>& ks) {
+StaticFloor static_floor(const StaticFloorData& d, const StaticFloorNeighbours& nb, const std::vector<StaticEstimator>& estimators) {
   const Eigen::Index no = d.ts_target.rows();
   const std::size_t n_out = static_cast<std::size_t>(no);
-  if (ks.empty()) throw std::invalid_argument("static_floor: no k given");
-  for (std::size_t k : ks)
-    if (k == 0 || k > nb.ts.k) throw std::invalid_argument("static_floor: k must be in 1.." + std::to_string(nb.ts.k));
+  if (estimators.empty()) throw std::invalid_argument("static_floor: no estimator given");
+  for (const StaticEstimator& e : estimators)
+    if (e.k == 0 || e.k > nb.ts.k) throw std::invalid_argument("static_floor: k must be in 1.." + std::to_string(nb.ts.k));
   if (d.ss_target.rows() != no || d.ts_reading.rows() != no || d.ss_reading.rows() != no || d.noise.size() != n_out ||
       (!d.filters.empty() && d.filters.size() != n_out) || d.ts_reading.cols() != d.ts_target.cols() ||
       d.ss_reading.cols() != d.ss_target.cols())
@@ -90,15 +97,34 @@ StaticFloor static_floor(const StaticFloorData& d, const StaticFloorNeighbours& 
   for (std::size_t c = 0; c < d.ts_train.size(); ++c) t_ref.col(static_cast<Eigen::Index>(c)) = d.ts_target.col(static_cast<Eigen::Index>(d.ts_train[c]));
   for (std::size_t c = 0; c < d.ss_train.size(); ++c)
     t_ref.col(static_cast<Eigen::Index>(d.ts_train.size() + c)) = d.ss_target.col(static_cast<Eigen::Index>(d.ss_train[c]));
-  auto mean_of = [&](const Neighbours& n, std::size_t j, std::size_t k) {
-    Eigen::VectorXd s = Eigen::VectorXd::Zero(no);
-    std::size_t used = 0;
-    for (std::size_t m = 0; m < k; ++m)
-      if (const Eigen::Index c = n.index[j * n.k + m]; c >= 0) {
-        s += t_ref.col(c);
-        ++used;
-      }
-    return used ? Eigen::VectorXd(s / static_cast<double>(used)) : Eigen::VectorXd::Constant(no, std::numeric_limits<double>::quiet_NaN());
+  const Eigen::Index dim = nb.ref.rows();
+  // The estimate at query j (inputs x) from its first k neighbours.
+  auto estimate = [&](const Neighbours& n, std::size_t j, const Eigen::VectorXd& x, const StaticEstimator& e) {
+    std::vector<Eigen::Index> cols;
+    for (std::size_t m = 0; m < e.k; ++m)
+      if (const Eigen::Index c = n.index[j * n.k + m]; c >= 0) cols.push_back(c);
+    if (cols.empty()) return Eigen::VectorXd::Constant(no, std::numeric_limits<double>::quiet_NaN()).eval();
+    Eigen::VectorXd mean = Eigen::VectorXd::Zero(no), lo = t_ref.col(cols[0]), hi = lo;
+    for (Eigen::Index c : cols) {
+      mean += t_ref.col(c);
+      lo = lo.cwiseMin(t_ref.col(c));
+      hi = hi.cwiseMax(t_ref.col(c));
+    }
+    mean /= static_cast<double>(cols.size());
+    if (!e.local_linear || static_cast<Eigen::Index>(cols.size()) <= dim + 1) return mean;
+    // Least squares of [1, r - x] beta = t over the neighbours; the value at x is beta_0.
+    const Eigen::Index kk = static_cast<Eigen::Index>(cols.size());
+    Eigen::MatrixXd A(kk, dim + 1), T(kk, no);
+    for (Eigen::Index m = 0; m < kk; ++m) {
+      A(m, 0) = 1.0;
+      A.row(m).tail(dim) = (nb.ref.col(cols[static_cast<std::size_t>(m)]) - x).transpose();
+      T.row(m) = t_ref.col(cols[static_cast<std::size_t>(m)]).transpose();
+    }
+    Eigen::MatrixXd G = A.transpose() * A;
+    const double ridge = 1e-3 * std::max(1e-12, A.rightCols(dim).squaredNorm() / static_cast<double>(kk));
+    G.diagonal().tail(dim).array() += ridge * static_cast<double>(kk);
+    const Eigen::VectorXd b0 = G.ldlt().solve(A.transpose() * T).row(0).transpose();
+    return b0.cwiseMax(lo).cwiseMin(hi).eval();
   };
 
   const std::size_t nt = d.ts_test.size(), ncol = nt + d.ss_test.size();
@@ -118,10 +144,10 @@ StaticFloor static_floor(const StaticFloorData& d, const StaticFloorNeighbours& 
   const std::vector<double> one_bin{0, std::numeric_limits<double>::infinity()};
   const std::vector<std::optional<InjectedNoise>> no_noise(n_out);
   double best_sum = std::numeric_limits<double>::infinity();
-  for (std::size_t k : ks) {
+  for (const StaticEstimator& e : estimators) {
     // The engine-out estimate of every needed transient row (the others are never read: NaN).
     Eigen::MatrixXd engine = Eigen::MatrixXd::Constant(no, d.ts_target.cols(), std::numeric_limits<double>::quiet_NaN());
-    for (std::size_t j = 0; j < nb.ts_rows.size(); ++j) engine.col(static_cast<Eigen::Index>(nb.ts_rows[j])) = mean_of(nb.ts, j, k);
+    for (std::size_t j = 0; j < nb.ts_rows.size(); ++j) engine.col(static_cast<Eigen::Index>(nb.ts_rows[j])) = estimate(nb.ts, j, nb.ts_q.col(static_cast<Eigen::Index>(j)), e);
     const Eigen::MatrixXd lagged = d.filters.empty() ? engine : apply_lag(engine, d.filters, d.segments);
     Eigen::MatrixXd pred(no, static_cast<Eigen::Index>(ncol)), pred_engine(no, static_cast<Eigen::Index>(ncol));
     for (std::size_t j = 0; j < ncol; ++j) {
@@ -130,11 +156,11 @@ StaticFloor static_floor(const StaticFloorData& d, const StaticFloorNeighbours& 
         pred.col(c) = lagged.col(static_cast<Eigen::Index>(d.ts_test[j]));
         pred_engine.col(c) = engine.col(static_cast<Eigen::Index>(d.ts_test[j]));
       } else {
-        pred.col(c) = pred_engine.col(c) = mean_of(nb.ss, j - nt, k);
+        pred.col(c) = pred_engine.col(c) = estimate(nb.ss, j - nt, nb.ss_q.col(static_cast<Eigen::Index>(j - nt)), e);
       }
     }
     StaticFloorFigures f;
-    f.k = k;
+    f.estimator = e;
     f.reading = error_by_distance(out.test_distance, out.test_reading, pred, nt, d.noise, one_bin)[0];
     f.mae_truth = error_by_distance(out.test_distance, truth, pred_engine, nt, no_noise, one_bin)[0].mae;
     if (const double s = f.ratio_sum(); s < best_sum) {
@@ -270,11 +296,14 @@ std::string static_floor_section(const TrainConfig& cfg, const PreparedData& p, 
     sets.push_back({label, zscored(cfg, a, names, m, s), zscored(cfg, b, names, m, s)});
   }
 
-  const std::vector<std::size_t> ks{1, 2, 4, 8, 16, 32};
+  std::vector<StaticEstimator> ks;
+  for (std::size_t k : {1, 2, 4, 8, 16, 32}) ks.push_back({k, false});
+  for (std::size_t k : {24, 48, 96}) ks.push_back({k, true});
+  const std::size_t k_max = 96;
   std::vector<StaticFloor> floors;
   StaticFloorNeighbours measured_nb;
   for (std::size_t i = 0; i < sets.size(); ++i) {
-    StaticFloorNeighbours nb = static_floor_neighbours(d, sets[i].ts, sets[i].ss, ks.back());
+    StaticFloorNeighbours nb = static_floor_neighbours(d, sets[i].ts, sets[i].ss, k_max);
     floors.push_back(static_floor(d, nb, ks));
     if (i == 0) measured_nb = std::move(nb);
   }
@@ -327,10 +356,10 @@ std::string static_floor_section(const TrainConfig& cfg, const PreparedData& p, 
                                  describe_lag(cfg.outputs, p.lags, p.filters) + ")")
      << ", each steady-state mean against its estimate; MAE and, in brackets, its multiple of the raw-sample noise floor "
         "sqrt(2/pi) * mean(sd). \"Against the truth\": the engine-out estimate against the truth of the same rows (no lag). "
-        "k is the one of 1-32 with the smallest sum of the four multiples (the static map's most favourable case; all k "
-        "below). kNN over-states the floor where the data are sparse: the estimator's own error is measured on the last "
+        "The estimator shown is the one (of the means of 1-32 and the local fits over 24-96 neighbours) with the smallest "
+        "sum of the four multiples (the static map's most favourable case; all of them below). kNN over-states the floor where the data are sparse: the estimator's own error is measured on the last "
         "row, where the target is the network's output, an exact static function of the measured inputs.\n\n";
-  md << "| inputs | k |";
+  md << "| inputs | estimator (k nearest) |";
   for (const char* sub : {"transient", "steady state"})
     for (std::size_t o = 0; o < no; ++o) md << ' ' << sub << ' ' << cfg.outputs[o] << " [" << units[o] << "] |";
   for (const char* sub : {"transient", "steady state"})
@@ -347,16 +376,16 @@ std::string static_floor_section(const TrainConfig& cfg, const PreparedData& p, 
     md << '\n';
   };
   row("the network (these weights, its test-split cells)", "-", net);
-  for (std::size_t i = 0; i < sets.size(); ++i) row("static map of the " + sets[i].label, std::to_string(ks[floors[i].best]), floors[i].by_k[floors[i].best]);
+  for (std::size_t i = 0; i < sets.size(); ++i) row("static map of the " + sets[i].label, ks[floors[i].best].name(), floors[i].by_k[floors[i].best]);
   row("estimator check: its own error on the network's output as the target (measured inputs, noise-free readings)",
-      std::to_string(ks[floors[0].best]), bias_floor.by_k[floors[0].best]);
+      ks[floors[0].best].name(), bias_floor.by_k[floors[0].best]);
   md << '\n';
   if (!skipped.empty()) {
     md << "Not measured:";
     for (const auto& s : skipped) md << ' ' << s << ';';
     md << "\n\n";
   }
-  md << "### Against k\n\nMultiples of the raw-sample noise floor, and the transient engine-out error against the truth.\n\n| inputs | k |";
+  md << "### Against k\n\nMultiples of the raw-sample noise floor, and the transient engine-out error against the truth.\n\n| inputs | estimator (k nearest) |";
   for (const char* sub : {"transient", "steady state"})
     for (std::size_t o = 0; o < no; ++o) md << ' ' << sub << ' ' << cfg.outputs[o] << " |";
   for (std::size_t o = 0; o < no; ++o) md << " transient " << cfg.outputs[o] << " against the truth [" << units[o] << "] |";
@@ -365,7 +394,7 @@ std::string static_floor_section(const TrainConfig& cfg, const PreparedData& p, 
   md << '\n';
   auto k_rows = [&](const std::string& label, const StaticFloor& f) {
     for (const StaticFloorFigures& fk : f.by_k) {
-      md << "| " << label << " | " << fk.k << " |";
+      md << "| " << label << " | " << fk.estimator.name() << " |";
       for (int sub = 0; sub < 2; ++sub)
         for (std::size_t o = 0; o < no; ++o) {
           const double r = fk.ratio(sub, o);
@@ -377,8 +406,8 @@ std::string static_floor_section(const TrainConfig& cfg, const PreparedData& p, 
   };
   for (std::size_t i = 0; i < sets.size(); ++i) k_rows(sets[i].label, floors[i]);
   k_rows("estimator check (the network's output as the target)", bias_floor);
-  md << "\n### Against the distance to the nearest training row\n\nThe static map of the " << sets[0].label << " at k = "
-     << ks[floors[0].best]
+  md << "\n### Against the distance to the nearest training row\n\nThe static map of the " << sets[0].label << " ("
+     << ks[floors[0].best].name() << ")"
      << ", the test rows binned by their distance to the nearest training row (the same bins as \"Test error by distance "
         "to the training data\"; there, the network's), against the readings.\n\n"
      << distance_bins_table(error_by_distance(floors[0].test_distance, floors[0].test_reading, floors[0].best_prediction,

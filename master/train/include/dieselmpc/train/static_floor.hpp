@@ -50,6 +50,16 @@ struct StaticFloorData {
 struct StaticFloorNeighbours {
   std::vector<std::size_t> ts_rows;
   Neighbours ts, ss;  // of ts_rows; of ss_test
+  Eigen::MatrixXd ref, ts_q, ss_q;  // the inputs of the reference columns, of ts_rows and of ss_test (local fits)
+};
+
+// How the neighbours' truth becomes the estimate: their plain mean, or (`local_linear`) the value at the query of a
+// linear fit over them (ridge 1e-3 of the offsets' mean square on the slopes, clipped to the neighbours' range). The
+// mean's bias grows with the neighbours' distance; the local fit removes its first-order part, so it needs k > d + 1.
+struct StaticEstimator {
+  std::size_t k = 1;
+  bool local_linear = false;
+  std::string name() const;  // "mean of 4", "local linear over 32"
 };
 StaticFloorNeighbours static_floor_neighbours(const StaticFloorData& d, const Eigen::MatrixXd& ts_x,
                                               const Eigen::MatrixXd& ss_x, std::size_t k_max);
@@ -57,20 +67,20 @@ StaticFloorNeighbours static_floor_neighbours(const StaticFloorData& d, const Ei
 // The cells for one k: `reading` is one bin over all test rows (n, and per subset [0 transient, 1 steady state]
 // and output the MAE against the readings and the floor); `mae_truth` the engine-out estimate against the target.
 struct StaticFloorFigures {
-  std::size_t k = 0;
+  StaticEstimator estimator;
   DistanceBin reading;
   std::array<std::vector<double>, 2> mae_truth;
   double ratio(int subset, std::size_t output) const;  // MAE / floor (NaN without a floor)
   double ratio_sum() const;                            // over the cells with a floor: what picks the best k
 };
 struct StaticFloor {
-  std::vector<StaticFloorFigures> by_k;  // in the order of `ks`
+  std::vector<StaticFloorFigures> by_k;  // in the order of `estimators`
   std::size_t best = 0;                  // the by_k entry with the smallest ratio_sum (the static map's best case)
   std::vector<double> test_distance;     // per test column (transient first): distance to the nearest training row
   Eigen::MatrixXd test_reading, best_prediction;  // outputs x test columns: readings, best k's reading predictions
 };
-// Every k of `ks` must be at most the neighbours' k_max.
-StaticFloor static_floor(const StaticFloorData& d, const StaticFloorNeighbours& nb, const std::vector<std::size_t>& ks);
+// Every estimator's k must be at most the neighbours' k_max.
+StaticFloor static_floor(const StaticFloorData& d, const StaticFloorNeighbours& nb, const std::vector<StaticEstimator>& estimators);
 
 // The "## Static-map floor" section of `train --evaluate` on prepare_data()'s split `p` of the weights `w`: the floor
 // for the measured inputs (what the network sees), the noise-free inputs of the truth files, those plus the truth's
