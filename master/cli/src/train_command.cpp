@@ -62,7 +62,9 @@ evaluation of a trained model (no training; the same data options as its trainin
                           lag from its header; the other data options from the command line, warned when the
                           split then differs) and write into --out's report.md the test error against the
                           noise-free truth (the datasets' *_truth.csv of `dieselmpc dyno --truth`, when
-                          present) and, with --coverage-of, the coverage
+                          present), the static-map floor (what any static map of the inputs could score on the
+                          same rows, by k-nearest-neighbour regression of that truth from the training rows) and,
+                          with --coverage-of, the coverage
   --truth-steady FILE     noise-free steady-state dataset [<steady-state>_truth.csv]
   --truth-transient FILE  noise-free transient dataset [<transient>_truth.csv]
   --coverage-of DIR       how much of the closed-loop runs in DIR (*.csv, e.g. the study's out/runs) lies
