@@ -207,6 +207,8 @@ TEST(StaticFloor, EvaluateWritesTheSectionOrSaysWhichTruthFileIsMissing) {
   };
   ASSERT_EQ(with({}).first, 0);
   ASSERT_EQ(with({"--evaluate"}).first, 0);
+  EXPECT_EQ(read_text(dir / "out" / "report.md").find("## Static-map floor"), std::string::npos) << "only on request";
+  ASSERT_EQ(with({"--evaluate", "--static-floor"}).first, 0);
   const std::string report = read_text(dir / "out" / "report.md");
   const std::size_t at = report.find("## Static-map floor");
   ASSERT_NE(at, std::string::npos) << report;
@@ -216,7 +218,7 @@ TEST(StaticFloor, EvaluateWritesTheSectionOrSaysWhichTruthFileIsMissing) {
     EXPECT_NE(report.find(part, at), std::string::npos) << part;
   // Without the transient truth the section says why; a truth of another run is an error naming it.
   fs::rename(dir / "transient_truth.csv", dir / "elsewhere.csv");
-  ASSERT_EQ(with({"--evaluate"}).first, 0);
+  ASSERT_EQ(with({"--evaluate", "--static-floor"}).first, 0);
   const std::string skipped = read_text(dir / "out" / "report.md");
   EXPECT_NE(skipped.find("Not measured: the noise-free truth `" + (dir / "transient_truth.csv").generic_string() + "` is not there"),
             std::string::npos)
@@ -226,7 +228,7 @@ TEST(StaticFloor, EvaluateWritesTheSectionOrSaysWhichTruthFileIsMissing) {
     const std::string text = read_text(dir / "elsewhere.csv");
     std::ofstream(dir / "transient_truth.csv") << text.substr(0, text.find('\n', text.size() / 2) + 1);  // half the lines
   }
-  const auto [rc, err] = with({"--evaluate"});
+  const auto [rc, err] = with({"--evaluate", "--static-floor"});
   EXPECT_EQ(rc, 1);
   EXPECT_NE(err.find((dir / "transient_truth.csv").string()), std::string::npos) << err;
   fs::remove_all(dir);

@@ -62,9 +62,10 @@ evaluation of a trained model (no training; the same data options as its trainin
                           lag from its header; the other data options from the command line, warned when the
                           split then differs) and write into --out's report.md the test error against the
                           noise-free truth (the datasets' *_truth.csv of `dieselmpc dyno --truth`, when
-                          present), the static-map floor (what any static map of the inputs could score on the
-                          same rows, by k-nearest-neighbour regression of that truth from the training rows) and,
-                          with --coverage-of, the coverage
+                          present) and, with --coverage-of, the coverage
+  --static-floor          with --evaluate: also the static-map floor (what any static map of the inputs could
+                          score on the same rows, by k-nearest-neighbour regression of that truth from the
+                          training rows; 10-60 s more)
   --truth-steady FILE     noise-free steady-state dataset [<steady-state>_truth.csv]
   --truth-transient FILE  noise-free transient dataset [<transient>_truth.csv]
   --coverage-of DIR       how much of the closed-loop runs in DIR (*.csv, e.g. the study's out/runs) lies
@@ -193,6 +194,7 @@ Command train_command(CLI::App& root) {
     o->evaluate = true;
   });
   set_true(*app, "--evaluate", o->evaluate);
+  set_true(*app, "--static-floor", o->static_floor);
   path(*app, "--truth-steady", o->truth_steady);
   path(*app, "--truth-transient", o->truth_transient);
   text(*app, "--coverage-component", o->coverage_component);

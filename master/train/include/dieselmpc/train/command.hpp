@@ -19,6 +19,7 @@ struct TrainCommandOptions {
   bool evaluate = false;        // evaluation of config.weights instead of training
   std::filesystem::path truth_steady, truth_transient;  // empty: <dataset>_truth.csv
   std::filesystem::path coverage_of;                    // run files' folder (implies evaluate)
+  bool static_floor = false;  // the evaluation also writes the static-map floor (static_floor.hpp; 10-60 s more)
   std::string coverage_component = "nn";
   double coverage_radius_z = kCoverageRadiusZ;          // coverage.hpp
   std::vector<std::pair<std::string, std::string>> coverage_map;  // input -> run-file column
