@@ -31,6 +31,12 @@ inline const dieselmpc::dyno::TestCell& closed_loop_cell() {
   return c;
 }
 
+// The same with the emissions network of the FMU folder in the controller's loop (test_cell_closed_loop_nn.ssd).
+inline const dieselmpc::dyno::TestCell& closed_loop_nn_cell() {
+  static const dieselmpc::dyno::TestCell c(cell_config("test_cell_closed_loop_nn.ssd"));
+  return c;
+}
+
 using dieselmpc::test_support::read_text;
 using dieselmpc::test_support::Scratch;
 

@@ -16,6 +16,7 @@
 #include "dieselmpc/emissionsphysics/interface_units.hpp"
 #include "dieselmpc/emissionsphysics/model.hpp"
 #include "dieselmpc/dyno/dataset.hpp"
+#include "dieselmpc/dyno/envelope.hpp"
 #include "dieselmpc/dyno/procedures.hpp"
 #include "dyno_test_support.hpp"
 
@@ -345,6 +346,52 @@ TEST(DynoTransient, ClosedLoopSegmentsRunEachTuningWithTheControllerInTheLoop) {
   EXPECT_GT(d_egr + d_fuel, 1.0) << "EMPC-B's tuning moves the actuators or the fuel differently from the baseline's";
 
   EXPECT_THROW(closed_loop_segments(DMPC_TEST_RESOURCES_DIR "/dyno", 1, 20, 4), std::runtime_error);
+}
+
+// The closed-loop cell with the network in the controller's loop (test_cell_closed_loop_nn.ssd, `dyno
+// --closed-loop-system`): the cell records the same sources (its own emissions unit, not the network). Of the
+// shipped tunings only the soot-limited ones (EMPC-C, D) read the measured soot (the others act on the LPV tables),
+// so EMPC-B's segment gives the same numbers in both cells and EMPC-C's drives the engine differently once the
+// network's soot, not the engine's, meets the limit (seed 1's EMPC-C program on the calibrated envelope: a tip-in
+// 5.7 s in, as in the session-11 data).
+TEST(DynoTransient, ClosedLoopWithTheNetworkInTheLoopRecordsTheCellsEmissions) {
+  const auto segs = closed_loop_segments(DMPC_TEST_RESOURCES_DIR "/hierarchicalmpc", 1, 20, 10);
+  ASSERT_EQ(segs.size(), 5u);
+  ASSERT_EQ(segs[2].tuning, "empc_b");
+  ASSERT_EQ(segs[3].tuning, "empc_c");
+  const TestCell& nn = dyno_test::closed_loop_nn_cell();
+  EXPECT_FALSE(nn.actuator_commands());
+  EXPECT_NE(nn.describe().find("nn=EmissionsNN.fmu"), std::string::npos) << nn.describe();
+  const SensorSettings sensors;
+  EXPECT_EQ(sensors.emissions.nox.rfind("cell.", 0), 0u) << sensors.emissions.nox;
+  EXPECT_EQ(sensors.emissions.soot_mg_m3.rfind("cell.", 0), 0u) << sensors.emissions.soot_mg_m3;
+  std::size_t egr = 0, fuel = 0;
+  for (std::size_t i = 0; i < sensors.channels.size(); ++i) {
+    if (sensors.channels[i].source == "plant.u_egr_eff") egr = i;
+    if (sensors.channels[i].source == "plant.w_inj_used") fuel = i;
+  }
+  ASSERT_NE(egr, fuel);
+  const Envelope env = calibration_envelope(DMPC_TEST_RESOURCES_DIR "/calibration");
+  auto run = [&](const TestCell& cell, const ClosedLoopSegment& sg) {
+    const TransientProgram drive(env, sg.options);
+    TransientSettings ts;
+    ts.time_offset_s = sg.start_s;
+    ts.parameters = sg.parameters;
+    std::vector<TransientSample> v;
+    run_transient(cell, drive, sensors, ts, sg.noise_seed, [&](const TransientSample& x) { v.push_back(x); });
+    return v;
+  };
+  const auto b_physics = run(dyno_test::closed_loop_cell(), segs[2]), b_nn = run(nn, segs[2]);
+  const auto c_physics = run(dyno_test::closed_loop_cell(), segs[3]), c_nn = run(nn, segs[3]);
+  ASSERT_EQ(b_nn.size(), 101u);
+  ASSERT_EQ(b_nn.size(), b_physics.size());
+  ASSERT_EQ(c_nn.size(), c_physics.size());
+  for (std::size_t i = 0; i < b_nn.size(); ++i)
+    EXPECT_EQ(b_nn[i].reading.measured, b_physics[i].reading.measured) << "t = " << b_nn[i].t_s;
+  double d = 0;
+  for (std::size_t i = 0; i < c_nn.size(); ++i)
+    d = std::max({d, std::fabs(c_nn[i].raw[egr] - c_physics[i].raw[egr]), std::fabs(c_nn[i].raw[fuel] - c_physics[i].raw[fuel])});
+  EXPECT_GT(d, 1e-3) << "EMPC-C's soot limit acting on the network's soot moves the actuators or the fuel as on the engine's";
 }
 
 // The alignment's shifts are the ones a static model needs: the noise-free NOx and opacity readings, moved

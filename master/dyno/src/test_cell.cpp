@@ -2,6 +2,7 @@
 #include "dieselmpc/signals/signals.hpp"
 
 #include <cmath>
+#include <set>
 #include <system_error>
 
 namespace dieselmpc::dyno {
@@ -70,9 +71,14 @@ CellRun::CellRun(const TestCell& cell, const Command& initial, double stop_s, co
   // An emissions model whose input (from the plant) left its declared range gets it clamped by the FMU
   // (fmi2Warning): a reading there would be the model at its range's edge, not a measurement, so the run
   // fails. The plant's own inputs are the cell's commands; clamping them is the plant's documented policy.
+  // Only the components the cell reads count: a model in the controller's loop that nothing records (the
+  // network of test_cell_closed_loop_nn.ssd) clamps as it does in the study's closed loop.
   auto clamped = clamped_;
-  o.log_sink = [clamped](const std::string& instance, fmi2Status st, const std::string&, const std::string& msg) {
-    if (st == fmi2Warning && instance != "plant" && clamped->empty() &&
+  auto recorded = std::make_shared<std::set<std::string>>();
+  for (const auto& s : signals) recorded->insert(s.substr(0, s.find('.')));
+  recorded->erase("plant");
+  o.log_sink = [clamped, recorded](const std::string& instance, fmi2Status st, const std::string&, const std::string& msg) {
+    if (st == fmi2Warning && recorded->count(instance) != 0 && clamped->empty() &&
         msg.find("is outside its declared range") != std::string::npos)
       *clamped = "component '" + instance + "': " + msg;
   };
