@@ -42,6 +42,20 @@ TEST(DynoCli, HelpAndUsageErrors) {
   EXPECT_EQ(run("--coupled-steps 1.5", out), 2) << out;
   EXPECT_NE(out.find("--coupled-steps must be a share in [0, 1]"), std::string::npos) << out;
   EXPECT_EQ(run("--coupled-steps -0.1", out), 2) << out;
+  EXPECT_EQ(run("--closed-loop-speeds 1500", out), 2) << out;
+  EXPECT_NE(out.find("--closed-loop-speeds 1500: expected LO:HI in rpm"), std::string::npos) << out;
+  EXPECT_EQ(run("--closed-loop-speeds 2000:1200", out), 2) << out;
+  EXPECT_NE(out.find("expected 0 < LO < HI"), std::string::npos) << out;
+  EXPECT_EQ(run("--closed-loop-idle 1.5", out), 2) << out;
+  EXPECT_NE(out.find("--closed-loop-idle must be a share in [0, 1]"), std::string::npos) << out;
+  // A band narrower than a speed ramp needs, inside the envelope, is refused before anything runs.
+  dyno_test::Scratch tmp;
+  EXPECT_EQ(run("--out " + tmp.path().string() + " --only transient --duration 1 --closed-loop 1 --closed-loop-speeds 1800:2500" +
+                    kQuick,
+                out),
+            2)
+      << out;
+  EXPECT_NE(out.find("--closed-loop-speeds: transient program: the speed band 1800-"), std::string::npos) << out;
 }
 
 TEST(DynoCli, ReducedRunWritesTheDocumentedColumnsUnitsAndHeader) {

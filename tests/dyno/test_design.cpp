@@ -361,3 +361,68 @@ TEST(DynoDesign, CoupledLoadStepsMoveTheActuatorsAfterTheFuelTowardsTheControlle
     ASSERT_TRUE(inside_envelope(env, c)) << "t = " << t << " s";
   }
 }
+
+// The closed-loop drive program's speed band and idle share (`dyno --closed-loop-speeds`, `--closed-loop-idle`):
+// the start and every speed ramp stay in the band, only idle events leave it (to idle), no idle events at share 0;
+// the band of the envelope's own range is the default program, draw for draw; a band too narrow for a speed ramp
+// is refused, naming it.
+TEST(DynoDesign, SpeedBandAndIdleShareShapeTheDriveProgram) {
+  const Envelope env = provisional_envelope();
+  TransientOptions o;
+  o.seed = 5;
+  o.duration_s = 1200;
+  o.actuator_moves = false;
+  o.hold_min_s = 1;
+  o.hold_max_s = 6;
+  const TransientProgram plain(env, o);
+  TransientOptions whole = o;
+  whole.speed_min_rpm = env.N_e_min_rpm;
+  whole.speed_max_rpm = env.N_e_max_rpm;
+  const TransientProgram same(env, whole);
+  ASSERT_EQ(same.events().size(), plain.events().size());
+  for (std::size_t i = 0; i < plain.events().size(); ++i) EXPECT_EQ(same.events()[i].what, plain.events()[i].what);
+
+  TransientOptions band = o;
+  band.speed_min_rpm = 1200;
+  band.speed_max_rpm = 2000;
+  band.idle_share = 0;
+  const TransientProgram loaded(env, band);
+  int ramps = 0, idles = 0;
+  for (const auto& e : loaded.events()) {
+    idles += e.what.rfind("to idle", 0) == 0;
+    if (e.what.rfind("speed ramp to ", 0) != 0) continue;
+    ++ramps;
+    double to = 0;
+    ASSERT_EQ(std::sscanf(e.what.c_str(), "speed ramp to %lf", &to), 1) << e.what;
+    EXPECT_GE(to, 1200 - 0.5) << e.what;
+    EXPECT_LE(to, std::min(2000.0, env.N_e_max_rpm) + 0.5) << e.what;
+  }
+  EXPECT_GT(ramps, 10);
+  EXPECT_EQ(idles, 0);
+  for (double t = 0; t <= band.duration_s; t += 0.1) {
+    const double n = loaded.command(t).N_e_rpm;
+    ASSERT_GE(n, 1200 - 1e-6) << "t = " << t << " s";
+    ASSERT_LE(n, env.N_e_max_rpm + 1e-6) << "t = " << t << " s";
+  }
+  // Idle events still go to idle (below the band), from which the next speed ramp returns into it.
+  band.idle_share = 0.3;
+  const TransientProgram with_idle(env, band);
+  int idle_events = 0;
+  for (const auto& e : with_idle.events()) {
+    if (e.what.rfind("to idle", 0) != 0) continue;
+    ++idle_events;
+    double at = 0;
+    ASSERT_EQ(std::sscanf(e.what.c_str(), "to idle at %lf", &at), 1) << e.what;
+    EXPECT_LE(at, env.N_e_idle_rpm + 0.5) << e.what;
+  }
+  EXPECT_GT(idle_events, 10);
+  TransientOptions narrow = o;
+  narrow.speed_min_rpm = 1700;
+  narrow.speed_max_rpm = 2000;
+  try {
+    const TransientProgram p(env, narrow);
+    FAIL() << "a 300 rpm band was taken";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("speed band 1700-2000 rpm"), std::string::npos) << e.what();
+  }
+}

@@ -24,7 +24,13 @@ options:
   --closed-loop S        append to transient.csv, per controller tuning, S s of a drive program (speed and
                          fuel demand; tip-ins, tip-outs, speed ramps, idle) with the controller setting the
                          actuators and the fuel in the closed-loop cell [0: none]
-  --closed-loop-system FILE.ssd  the cell with the controller [resources/dyno/test_cell_closed_loop.ssd]
+  --closed-loop-speeds LO:HI  the closed-loop drive program's start speed and speed-ramp targets in LO-HI rpm
+                         (at least 400 rpm wide inside the envelope; idle events still go to idle) [the envelope's]
+  --closed-loop-idle SHARE  the closed-loop drive program's share of idle events, counted with the open-loop
+                         program's actuator moves (the other events keep their ratios) [0.1]
+  --closed-loop-system FILE.ssd  the cell with the controller [resources/dyno/test_cell_closed_loop.ssd;
+                         resources/dyno/test_cell_closed_loop_nn.ssd: the controller reads the FMU folder's
+                         emissions network, the cell still records its own emissions unit]
   --tunings DIR          the controller tunings, one segment per DIR/*.ssv in name order [resources/hierarchicalmpc]
   --only steady|transient  run one dataset only
   --threads N            steady-state sites run in parallel [2]
@@ -54,6 +60,15 @@ Command dyno_command(CLI::App& root) {
   count(*app, "--threads", o->threads);
   number(*app, "--coupled-steps", o->coupled_step_share);
   number(*app, "--closed-loop", o->closed_loop_s);
+  value(*app, "--closed-loop-speeds", [o](const std::string& s) {
+    const auto colon = s.find(':');
+    if (colon == std::string::npos) throw UsageError("--closed-loop-speeds " + s + ": expected LO:HI in rpm");
+    o->closed_loop_speed_min_rpm = finite_number("--closed-loop-speeds", s.substr(0, colon));
+    o->closed_loop_speed_max_rpm = finite_number("--closed-loop-speeds", s.substr(colon + 1));
+    if (!(o->closed_loop_speed_min_rpm > 0 && o->closed_loop_speed_max_rpm > o->closed_loop_speed_min_rpm))
+      throw UsageError("--closed-loop-speeds " + s + ": expected 0 < LO < HI in rpm");
+  });
+  number(*app, "--closed-loop-idle", o->closed_loop_idle_share);
   path(*app, "--closed-loop-system", o->closed_loop_system_file);
   path(*app, "--tunings", o->tuning_dir);
   value(*app, "--only", [o](const std::string& s) {

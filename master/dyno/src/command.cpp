@@ -57,6 +57,10 @@ int run(const DynoOptions& o) {
   if (!(duration >= 0.1)) throw UsageError("--duration must be at least 0.1 s");
   if (threads == 0) throw UsageError("--threads must be at least 1");
   if (!(o.closed_loop_s >= 0)) throw UsageError("--closed-loop must be 0 (none) or a duration in s");
+  if (!(o.closed_loop_idle_share >= 0 && o.closed_loop_idle_share <= 1))
+    throw UsageError("--closed-loop-idle must be a share in [0, 1]");
+  if (!(o.closed_loop_speed_min_rpm >= 0 && o.closed_loop_speed_max_rpm >= 0))
+    throw UsageError("--closed-loop-speeds: the speeds must be positive (rpm)");
   if (!(o.coupled_step_share >= 0 && o.coupled_step_share <= 1))
     throw UsageError("--coupled-steps must be a share in [0, 1]");
   if (ss.settle_max_s < ss.settle_min_s) throw UsageError("--settle-max must not be below --settle-min");
@@ -165,6 +169,16 @@ int run(const DynoOptions& o) {
     std::unique_ptr<TestCell> cl_cell;
     if (o.closed_loop_s > 0) {
       segments = closed_loop_segments(o.tuning_dir, seed, duration, o.closed_loop_s);
+      for (auto& sg : segments) {
+        sg.options.speed_min_rpm = o.closed_loop_speed_min_rpm;
+        sg.options.speed_max_rpm = o.closed_loop_speed_max_rpm;
+        sg.options.idle_share = o.closed_loop_idle_share;
+        try {
+          (void)TransientProgram(env, sg.options);
+        } catch (const std::invalid_argument& e) {
+          throw UsageError(std::string("--closed-loop-speeds: ") + e.what());
+        }
+      }
       CellConfig ccl = cc;
       ccl.system_file = o.closed_loop_system_file;
       cl_cell = std::make_unique<TestCell>(ccl);
@@ -192,6 +206,14 @@ int run(const DynoOptions& o) {
                       "controller takes (tip-in: EGR and VGT closing; tip-out: EGR opening, VGT closing; each to the end "
                       "stop, the 30 % of the travel next to it or anywhere, with chances 1/2, 1/4, 1/4); holds 2-12 s");
     if (!segments.empty()) {
+      // The drive program's departures from the default (none: the header as before these options).
+      std::string drive;
+      const TransientOptions& d = segments.front().options;
+      if (o.closed_loop_speed_min_rpm > 0 || o.closed_loop_speed_max_rpm > 0)
+        drive += "; start and speed ramps in " +
+                 fmt("%.0f", d.speed_min_rpm > 0 ? std::max(d.speed_min_rpm, env.N_e_min_rpm) : env.N_e_min_rpm) + "-" +
+                 fmt("%.0f", d.speed_max_rpm > 0 ? std::min(d.speed_max_rpm, env.N_e_max_rpm) : env.N_e_max_rpm) + " rpm";
+      if (d.idle_share != TransientOptions{}.idle_share) drive += "; idle share " + fmt("%g", d.idle_share);
       std::string l = "closed loop: from t = " + fmt("%g", duration + 0.1) + " s, " + std::to_string(segments.size()) +
                       " segments of " + fmt("%g", o.closed_loop_s) + " s in " +
                       fs::proximate(o.closed_loop_system_file).lexically_normal().string() + " (" + cl_cell->describe() +
@@ -200,7 +222,8 @@ int run(const DynoOptions& o) {
       for (const auto& sg : segments) l += " " + sg.tuning;
       l += " (" + fs::proximate(o.tuning_dir).lexically_normal().string() +
            ") in turn; each a drive program of tip-ins, tip-outs, speed ramps and idle (as above, no actuator moves; "
-           "seeds derived from the seed above), started at its first command's steady state";
+           "seeds derived from the seed above" + drive +
+           "), started at its first command's steady state";
       h.lines.push_back(l);
     }
     TransientSettings tset;

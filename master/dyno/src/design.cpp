@@ -45,6 +45,9 @@ std::string fmt(const char* f, double v) {
   return b;
 }
 
+// The narrowest speed band of a program: a speed ramp draws targets at least 150 rpm from the current speed.
+constexpr double kSpeedBandMin_rpm = 400;
+
 // Move order: baseline, the four axial moves, the four diagonals ({EGR, VGT} multipliers of the steps).
 constexpr int kMoves[9][2] = {{0, 0}, {1, 0}, {-1, 0}, {0, 1}, {0, -1}, {1, 1}, {1, -1}, {-1, 1}, {-1, -1}};
 constexpr const char* kMoveNames[9] = {"baseline", "EGR+",      "EGR-",      "VGT+",     "VGT-",
@@ -140,8 +143,15 @@ TransientProgram::TransientProgram(const Envelope& env, const TransientOptions& 
   if (!(opt.duration_s > 0)) throw std::invalid_argument("transient program: duration must be positive");
   if (!(opt.hold_min_s > 0 && opt.hold_max_s >= opt.hold_min_s))
     throw std::invalid_argument("transient program: need 0 < hold_min_s <= hold_max_s");
+  const double n_lo = opt.speed_min_rpm > 0 ? std::max(opt.speed_min_rpm, env.N_e_min_rpm) : env.N_e_min_rpm;
+  const double n_hi = opt.speed_max_rpm > 0 ? std::min(opt.speed_max_rpm, env.N_e_max_rpm) : env.N_e_max_rpm;
+  // A speed ramp goes at least 150 rpm away, from anywhere in the band (or from idle below it).
+  if (!(n_hi - n_lo >= kSpeedBandMin_rpm))
+    throw std::invalid_argument("transient program: the speed band " + fmt("%.0f", n_lo) + "-" + fmt("%.0f", n_hi) +
+                                " rpm (inside the envelope's " + fmt("%.0f", env.N_e_min_rpm) + "-" +
+                                fmt("%.0f", env.N_e_max_rpm) + " rpm) must be at least " +
+                                fmt("%.0f", kSpeedBandMin_rpm) + " rpm wide");
   Uniform u(derive_seed(opt.seed, 0x7472616e73ULL));
-  const double n_lo = env.N_e_min_rpm, n_hi = env.N_e_max_rpm;
   double N = u.in(n_lo + 0.2 * (n_hi - n_lo), n_lo + 0.6 * (n_hi - n_lo));
   double r = u.in(0.2, 0.5), de = 0, dv = 0;
   double t = 0;
@@ -188,8 +198,8 @@ TransientProgram::TransientProgram(const Envelope& env, const TransientOptions& 
       coupled = opt.actuator_moves && opt.coupled_step_share > 0 && u.next() < opt.coupled_step_share;
     } else if (pick < opt.tip_in_share + opt.tip_out_share + opt.speed_ramp_share + opt.idle_share &&
                pick >= opt.tip_in_share + opt.tip_out_share + opt.speed_ramp_share) {  // to idle, actuators moved there
-      const double n_top = std::clamp(env.N_e_idle_rpm, n_lo, n_hi);
-      const double to = u.in(n_lo, n_top);
+      const double n_top = std::clamp(env.N_e_idle_rpm, env.N_e_min_rpm, env.N_e_max_rpm);
+      const double to = u.in(env.N_e_min_rpm, n_top);
       const double rate = u.in(50, 300);
       ramp = std::max(std::fabs(to - N) / rate, u.in(0.1, 1.0));
       N = to;

@@ -25,6 +25,10 @@ struct DynoOptions {
   // Closed-loop segments appended to the transient set: per tuning (each .ssv of tuning_dir, name order) a drive
   // program of this length with the controller in the loop (0: none).
   double closed_loop_s = 0;
+  // The closed-loop segments' drive program (docs/dyno.md): the band of its start speed and speed-ramp targets
+  // (0: the envelope's lowest / highest speed) and its share of idle events (TransientOptions::idle_share).
+  double closed_loop_speed_min_rpm = 0, closed_loop_speed_max_rpm = 0;
+  double closed_loop_idle_share = TransientOptions{}.idle_share;
   // Share of the transient program's tip-ins and tip-outs that step the actuators with the fuel
   // (TransientOptions::coupled_step_share; 0 gives the program before issue 12's coupled load steps).
   double coupled_step_share = TransientOptions{}.coupled_step_share;

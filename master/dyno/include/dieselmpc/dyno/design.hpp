@@ -101,6 +101,10 @@ struct TransientOptions {
   bool actuator_moves = true;
   // Each event is followed by a hold drawn in [hold_min_s, hold_max_s].
   double hold_min_s = 2, hold_max_s = 12;
+  // The band of the start speed and the speed ramps' targets (the top-speed ramps go to its top); 0: the
+  // envelope's lowest / highest speed. Idle events still go to idle. A closed-loop drive program can aim at the
+  // speeds where the closed loop's loaded airpath transients are (docs/dyno.md, `--closed-loop-speeds`).
+  double speed_min_rpm = 0, speed_max_rpm = 0;
 };
 
 struct TransientEvent {
