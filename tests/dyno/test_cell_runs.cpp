@@ -350,10 +350,10 @@ TEST(DynoTransient, ClosedLoopSegmentsRunEachTuningWithTheControllerInTheLoop) {
 
 // The closed-loop cell with the network in the controller's loop (test_cell_closed_loop_nn.ssd, `dyno
 // --closed-loop-system`): the cell records the same sources (its own emissions unit, not the network). Of the
-// shipped tunings only the soot-limited ones (EMPC-C, D) read the measured soot (the others act on the LPV tables),
-// so EMPC-B's segment gives the same numbers in both cells and EMPC-C's drives the engine differently once the
-// network's soot, not the engine's, meets the limit (seed 1's EMPC-C program on the calibrated envelope: a tip-in
-// 5.7 s in, as in the session-11 data).
+// shipped tunings only the soot-limited ones (EMPC-C, D) act differently on the network's emissions (measured on
+// the session-11 data), so EMPC-B's segment gives the same numbers in both cells and EMPC-C's drives the engine
+// differently once the network's soot, not the engine's, meets the limit (seed 1's EMPC-C program on the calibrated
+// envelope: a tip-in 5.7 s in, as in those data).
 TEST(DynoTransient, ClosedLoopWithTheNetworkInTheLoopRecordsTheCellsEmissions) {
   const auto segs = closed_loop_segments(DMPC_TEST_RESOURCES_DIR "/hierarchicalmpc", 1, 20, 10);
   ASSERT_EQ(segs.size(), 5u);
