@@ -405,3 +405,35 @@ TEST(TrainMain, EvaluateRefusesDataWhoseAnalyserLagIsNotTheWeights) {
   EXPECT_NE(err.find("was trained through the analysers' lag 'NOx delay 0.2 s lag 0.35 s"), std::string::npos) << err;
   EXPECT_NE(err.find("NOx delay 0.2 s lag 0.8 s"), std::string::npos) << err;
 }
+
+TEST(TrainMain, EvaluateTakesTheTransientSplitFromTheCommandLineWhenGiven) {
+  // A screen of candidate data for a block-split retrain, with an existing (random-split) network's normalisation:
+  // without --transient-split the evaluation re-derives the weights' recorded random split; with it, the blocks asked
+  // for (so a screen needs no edited copy of the weights header).
+  TempDir d;
+  write_dataset(d.path / "steady.csv", 40, true, 1, false);
+  write_dataset(d.path / "transient.csv", 201, false, 2, false);
+  const std::string s = (d.path / "steady.csv").string(), t = (d.path / "transient.csv").string(),
+                    o = (d.path / "screen").string();
+  auto run = [&](std::vector<std::string> extra) {
+    std::vector<std::string> args = {"train", "--steady-state", s, "--transient", t, "--out", o,
+                                     "--candidates", "p_rail,soi_main,q_pilot,N_e", "--map", "p_rail=Rail_MPa,NOx=NOx_ppm",
+                                     "--input-set", "selection", "--hidden=8", "--epochs", "1"};
+    args.insert(args.end(), extra.begin(), extra.end());
+    std::vector<char*> argv;
+    for (auto& a : args) argv.push_back(a.data());
+    testing::internal::CaptureStdout();
+    const int rc = train_main(static_cast<int>(argv.size()), argv.data());
+    return std::make_pair(rc, testing::internal::GetCapturedStdout());
+  };
+  ASSERT_EQ(run({}).first, 0);  // trained with the default random split
+  const auto recorded = run({"--evaluate"});
+  ASSERT_EQ(recorded.first, 0);
+  EXPECT_NE(recorded.second.find("train: split transient (random rows"), std::string::npos) << recorded.second;
+  EXPECT_EQ(recorded.second.find("command line's (--transient-split)"), std::string::npos) << recorded.second;
+  const auto asked = run({"--evaluate", "--transient-split", "blocks", "--split-block", "1", "--split-guard", "0.2"});
+  ASSERT_EQ(asked.first, 0);
+  EXPECT_NE(asked.second.find("train: split transient (blocks of 1 s (10 rows"), std::string::npos) << asked.second;
+  EXPECT_NE(asked.second.find("command line's (--transient-split)"), std::string::npos) << asked.second;
+  EXPECT_NE(asked.second.find("is not the one"), std::string::npos) << "the split differs from the recorded one: warned";
+}

@@ -59,8 +59,9 @@ output:
   --weights FILE          weights file [DIR/emissions_nn.weights]
 evaluation of a trained model (no training; the same data options as its training, docs/emissionsnn.md):
   --evaluate              re-derive the test split of the weights file (its transient split mode and analyser
-                          lag from its header; the other data options from the command line, warned when the
-                          split then differs) and write into --out's report.md the test error against the
+                          lag from its header, the split mode from --transient-split if given: a screen of
+                          other data for a retrain; the other data options from the command line, warned
+                          when the split then differs) and write into --out's report.md the test error against the
                           noise-free truth (the datasets' *_truth.csv of `dieselmpc dyno --truth`, when
                           present) and, with --coverage-of, the coverage
   --static-floor          with --evaluate: also the static-map floor (what any static map of the inputs could
@@ -138,7 +139,8 @@ Command train_command(CLI::App& root) {
     if (cfg.f_train <= 0 || cfg.f_val < 0 || cfg.f_train + cfg.f_val > 1.0 + 1e-12)
       throw UsageError("--split: fractions must be > 0 and sum to at most 1");
   });
-  value(*app, "--transient-split", [&cfg](const std::string& v) {
+  value(*app, "--transient-split", [&cfg, o](const std::string& v) {
+    o->transient_split_from_command_line = true;
     if (v == "blocks") cfg.transient_split = train::TrainConfig::TransientSplit::Blocks;
     else if (v == "random") cfg.transient_split = train::TrainConfig::TransientSplit::Random;
     else throw UsageError("--transient-split: expected blocks or random, got '" + v + "'");

@@ -136,7 +136,14 @@ void run_evaluation(const TrainCommandOptions& o, std::ostream& log) {
   const std::filesystem::path weights = cfg.weights.empty() ? cfg.out_dir / "emissions_nn.weights" : cfg.weights;
   const nn::NetworkWeights w = nn::read_weights(weights);
   if (trained_with_analyser_lag(w)) cfg.analyser_lag = true;
-  use_recorded_split(w, cfg);  // the test split is the weights' own
+  use_recorded_split(w, cfg);  // the test split is the weights' own (its seed too) ...
+  if (o.transient_split_from_command_line) {  // ... unless the command line names one
+    cfg.transient_split = o.config.transient_split;
+    cfg.split_block_s = o.config.split_block_s;
+    cfg.split_guard_s = o.config.split_guard_s;
+    log << "train: the transient split is the command line's (--transient-split), not necessarily the one " << weights.string()
+        << " records\n";
+  }
   PreparedData prepared = prepare_data(cfg, log);
   const TrainResult& res = prepared.res;
   {

@@ -17,6 +17,10 @@ struct TrainCommandOptions {
   TrainCommandOptions();        // the command's defaults (Adam, docs/emissionsnn.md "Optimiser")
   TrainConfig config;           // data, network, optimiser, output, command line
   bool evaluate = false;        // evaluation of config.weights instead of training
+  // --transient-split given: an evaluation re-derives the transient split the command line asks for (with its
+  // --split-block, --split-guard) instead of the weights' recorded one, e.g. to screen a candidate data set for the
+  // retrain it is meant for with an existing network's normalisation.
+  bool transient_split_from_command_line = false;
   std::filesystem::path truth_steady, truth_transient;  // empty: <dataset>_truth.csv
   std::filesystem::path coverage_of;                    // run files' folder (implies evaluate)
   bool static_floor = false;  // the evaluation also writes the static-map floor (static_floor.hpp; 10-60 s more)
