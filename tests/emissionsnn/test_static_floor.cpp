@@ -8,6 +8,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <numbers>
 #include <numeric>
 #include <string>
@@ -49,6 +50,25 @@ TEST(StaticFloor, KNearestNeighboursEqualABruteForceSortAndSkipTheirOwnRow) {
   EXPECT_TRUE(std::isinf(few.distance[2]));
   EXPECT_THROW(tr::nearest_neighbours(R, Q, 0), std::invalid_argument);
   EXPECT_THROW(tr::nearest_neighbours(R, Q.topRows(3), 1), std::invalid_argument);
+}
+
+TEST(StaticFloor, ANonFiniteValueIsNeverANeighbour) {
+  Eigen::MatrixXd R = Eigen::MatrixXd::Random(3, 50), Q = Eigen::MatrixXd::Random(3, 20);
+  R(1, 5) = std::numeric_limits<double>::quiet_NaN();  // a reference column with a NaN: nobody's neighbour
+  Q(2, 4) = std::numeric_limits<double>::quiet_NaN();  // a query with a NaN: no neighbour at all
+  const std::size_t k = 3;
+  const tr::Neighbours nb = tr::nearest_neighbours(R, Q, k);
+  for (std::size_t j = 0; j < 20; ++j)
+    for (std::size_t m = 0; m < k; ++m) {
+      EXPECT_NE(nb.index[j * k + m], 5) << "query " << j;
+      if (j == 4) {
+        EXPECT_EQ(nb.index[j * k + m], -1);
+        EXPECT_TRUE(std::isinf(nb.distance[j * k + m]));
+      } else {
+        EXPECT_GE(nb.index[j * k + m], 0) << "query " << j;
+        EXPECT_TRUE(std::isfinite(nb.distance[j * k + m])) << "query " << j;
+      }
+    }
 }
 
 // A synthetic test cell at 10 Hz: x1 held at a random level for 0.5-3 s, then stepped; x2 drifting slowly; a state s

@@ -53,8 +53,10 @@ Neighbours nearest_neighbours(const Eigen::MatrixXd& R, const Eigen::MatrixXd& Q
       Eigen::Index* idx = &out.index[j * k];
       double* dist = &out.distance[j * k];  // squared until the end, kept sorted (insertion: k is small)
       for (Eigen::Index r = 0; r < R.cols(); ++r) {
+        // Compared before clamping: a NaN (a NaN in the query or in this reference column) never qualifies, where
+        // max(0, NaN) = 0 would make it the nearest; the clamp only removes the expansion's rounding below 0.
+        if (!(D(r, i) < dist[k - 1]) || r == own) continue;
         const double v = std::max(0.0, D(r, i));
-        if (!(v < dist[k - 1]) || r == own) continue;
         std::size_t at = k - 1;
         for (; at > 0 && dist[at - 1] > v; --at) {
           dist[at] = dist[at - 1];
