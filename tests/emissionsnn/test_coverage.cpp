@@ -8,6 +8,7 @@
 #include <limits>
 #include <unistd.h>
 
+#include "dieselmpc/test_support/scratch.hpp"
 #include "dieselmpc/train/coverage.hpp"
 
 namespace tr = dieselmpc::train;
@@ -65,4 +66,17 @@ TEST(Coverage, CountsSamplesWithinAFixedRadiusOfATrainingRow) {
     EXPECT_NE(std::string(e.what()).find("run_b.csv: no column 'nn.x'"), std::string::npos) << e.what();
   }
   fs::remove_all(dir);
+}
+
+TEST(Coverage, ANonFiniteRunValueIsAnErrorNamingFileColumnAndRow) {
+  Eigen::MatrixXd R(1, 11);
+  for (int i = 0; i <= 10; ++i) R(0, i) = i;
+  const dieselmpc::test_support::Scratch dir("coverage");
+  std::ofstream(dir / "run_a.csv") << "time,nn.x\ns,kPa\n0,1\n0.1,2\n0.2,nan\n0.3,4\n";
+  try {
+    tr::closed_loop_coverage({"x"}, R, {0.0}, {1.0}, dir.path(), {"nn.x"}, 0.6);
+    FAIL() << "a NaN sample counted";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("run_a.csv: column 'nn.x', data row 3: value is NaN"), std::string::npos) << e.what();
+  }
 }

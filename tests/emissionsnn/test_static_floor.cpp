@@ -11,6 +11,7 @@
 #include <limits>
 #include <numbers>
 #include <numeric>
+#include <sstream>
 #include <string>
 #include <unistd.h>
 #include <vector>
@@ -251,6 +252,25 @@ TEST(StaticFloor, EvaluateWritesTheSectionOrSaysWhichTruthFileIsMissing) {
   const auto [rc, err] = with({"--evaluate", "--static-floor"});
   EXPECT_EQ(rc, 1);
   EXPECT_NE(err.find((dir / "transient_truth.csv").string()), std::string::npos) << err;
+  // A NaN in a truth file is an error naming the file, the column and the data row.
+  {
+    std::istringstream in(read_text(dir / "elsewhere.csv"));
+    std::ostringstream out;
+    std::string line;
+    for (int i = 0; std::getline(in, line); ++i) {
+      if (i == 3 + 10) {  // two comment lines, names, units, then data row 10: its NOx (the fourth field) NaN
+        std::size_t at = 0;
+        for (int field = 0; field < 3; ++field) at = line.find(',', at) + 1;
+        line = line.substr(0, at) + "nan" + line.substr(line.find(',', at));
+      }
+      out << line << '\n';
+    }
+    std::ofstream(dir / "transient_truth.csv") << out.str();
+  }
+  const auto [rc_nan, err_nan] = with({"--evaluate", "--static-floor"});
+  EXPECT_EQ(rc_nan, 1);
+  EXPECT_NE(err_nan.find((dir / "transient_truth.csv").string() + ": column 'NOx', data row 10: value is NaN"), std::string::npos)
+      << err_nan;
   fs::remove_all(dir);
 }
 

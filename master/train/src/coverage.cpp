@@ -11,6 +11,7 @@
 
 #include "dieselmpc/csv/csv_table.hpp"
 #include "dieselmpc/text/number.hpp"
+#include "dieselmpc/train/train_pipeline.hpp"
 
 namespace dieselmpc::train {
 namespace {
@@ -136,6 +137,7 @@ CoverageReport closed_loop_coverage(const std::vector<std::string>& inputs, cons
       const std::string& c = columns[k];
       if (!t.find(c))
         throw std::runtime_error(file.string() + ": no column '" + c + "' (the network input " + inputs[k] + ")");
+      require_finite(t, c);
       cols.push_back(&t.column(c));
     }
     const Eigen::Index n = static_cast<Eigen::Index>(t.rows());

@@ -176,21 +176,12 @@ StaticFloor static_floor(const StaticFloorData& d, const StaticFloorNeighbours& 
 
 namespace {
 
-// The CSV column of a model name (the training's --map).
-std::string column_of(const TrainConfig& cfg, const std::string& name) {
-  for (const auto& [model, column] : cfg.column_map)
-    if (model == name) return column;
-  return name;
-}
-
 // names x rows of a table, each row z-scored by (mean, sd).
 Eigen::MatrixXd zscored(const TrainConfig& cfg, const csv::Table& t, const std::vector<std::string>& names,
                         const std::vector<double>& mean, const std::vector<double>& sd) {
   Eigen::MatrixXd m(static_cast<Eigen::Index>(names.size()), static_cast<Eigen::Index>(t.rows()));
   for (std::size_t k = 0; k < names.size(); ++k) {
-    const std::string c = column_of(cfg, names[k]);
-    if (!t.find(c)) throw std::runtime_error(t.source + ": no column '" + c + "' (the static-map floor's input " + names[k] + ")");
-    const std::vector<double>& v = t.column(c);
+    const std::vector<double>& v = dataset_column(t, names[k], cfg);
     for (std::size_t r = 0; r < v.size(); ++r) m(static_cast<Eigen::Index>(k), static_cast<Eigen::Index>(r)) = (v[r] - mean[k]) / sd[k];
   }
   return m;
@@ -199,9 +190,7 @@ Eigen::MatrixXd zscored(const TrainConfig& cfg, const csv::Table& t, const std::
 Eigen::MatrixXd outputs_of(const TrainConfig& cfg, const csv::Table& t) {
   Eigen::MatrixXd m(static_cast<Eigen::Index>(cfg.outputs.size()), static_cast<Eigen::Index>(t.rows()));
   for (std::size_t o = 0; o < cfg.outputs.size(); ++o) {
-    const std::string c = column_of(cfg, cfg.outputs[o]);
-    if (!t.find(c)) throw std::runtime_error(t.source + ": no column '" + c + "' (the output " + cfg.outputs[o] + ")");
-    const std::vector<double>& v = t.column(c);
+    const std::vector<double>& v = dataset_column(t, cfg.outputs[o], cfg);
     for (std::size_t r = 0; r < v.size(); ++r) m(static_cast<Eigen::Index>(o), static_cast<Eigen::Index>(r)) = v[r];
   }
   return m;
@@ -216,7 +205,7 @@ struct InputSet {
 // The z-score of an added input from the training rows of both files.
 std::pair<double, double> training_stats(const TrainConfig& cfg, const csv::Table& ts, const csv::Table& ss, const std::string& name,
                                          const StaticFloorData& d) {
-  const std::vector<double>&a = ts.column(column_of(cfg, name)), &b = ss.column(column_of(cfg, name));
+  const std::vector<double>&a = dataset_column(ts, name, cfg), &b = dataset_column(ss, name, cfg);
   double s = 0, s2 = 0;
   std::size_t n = 0;
   for (std::size_t r : d.ts_train) s += a[r], s2 += a[r] * a[r], ++n;
@@ -283,8 +272,9 @@ std::string static_floor_section(const TrainConfig& cfg, const PreparedData& p, 
   for (int measured = 0; measured < 2; ++measured) {
     const csv::Table &a = measured ? ts : tt, &b = measured ? ss : st;
     const std::string label = measured ? "measured inputs + measured " + extra : "noise-free inputs + the truth's " + extra;
-    if (!a.find(column_of(cfg, extra)) || !b.find(column_of(cfg, extra))) {
-      skipped.push_back(label + " (no column '" + column_of(cfg, extra) + "' in " + (a.find(column_of(cfg, extra)) ? b.source : a.source) + ")");
+    const std::string extra_column = column_name(cfg, extra);
+    if (!a.find(extra_column) || !b.find(extra_column)) {
+      skipped.push_back(label + " (no column '" + extra_column + "' in " + (a.find(extra_column) ? b.source : a.source) + ")");
       continue;
     }
     std::vector<std::string> names = inputs;
@@ -315,7 +305,7 @@ std::string static_floor_section(const TrainConfig& cfg, const PreparedData& p, 
   {
     Eigen::MatrixXd ss_x(static_cast<Eigen::Index>(inputs.size()), static_cast<Eigen::Index>(ss.rows()));
     for (std::size_t k = 0; k < inputs.size(); ++k) {
-      const std::vector<double>& v = ss.column(column_of(cfg, inputs[k]));
+      const std::vector<double>& v = dataset_column(ss, inputs[k], cfg);
       for (std::size_t r = 0; r < v.size(); ++r) ss_x(static_cast<Eigen::Index>(k), static_cast<Eigen::Index>(r)) = v[r];
     }
     bias.ss_target = predict_columns(ss_x, inf);

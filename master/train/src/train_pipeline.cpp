@@ -62,22 +62,10 @@ Columns resolve(const csv::Table& t, const std::vector<std::string>& names, cons
   Columns c;
   c.table = &t;
   for (const auto& name : names) {
-    std::string column = name;
-    for (const auto& [model, csv_name] : cfg.column_map)
-      if (model == name) column = csv_name;
-    const auto idx = t.find(column);
-    if (!idx)
-      throw std::runtime_error(t.source + ": no column '" + column + "'" +
-                               (column != name ? " (mapped from '" + name + "')" : std::string()) +
-                               "; columns are: " + join(t.names, ", ") + " (use --map " + name + "=COLUMN)");
-    const auto& v = t.data[*idx];
-    for (std::size_t r = 0; r < v.size(); ++r)
-      if (!std::isfinite(v[r]))
-        throw std::runtime_error(t.source + ": column '" + column + "', data row " + std::to_string(r + 1) +
-                                 ": value is " + (std::isnan(v[r]) ? "NaN" : "infinite") +
-                                 " (remove or repair the row)");
+    const std::vector<double>& v = dataset_column(t, name, cfg);
+    const std::size_t idx = t.index(column_name(cfg, name));
     c.col.push_back(&v);
-    std::string u = t.units[*idx];
+    std::string u = t.units[idx];
     for (char& ch : u)
       if (ch == ' ' || ch == '\t') ch = '_';
     c.unit.push_back(u);
@@ -100,6 +88,31 @@ std::vector<std::size_t> iota(std::size_t n) {
 }
 
 }  // namespace
+
+std::string column_name(const TrainConfig& cfg, const std::string& name) {
+  std::string column = name;
+  for (const auto& [model, csv_name] : cfg.column_map)
+    if (model == name) column = csv_name;
+  return column;
+}
+
+void require_finite(const csv::Table& t, const std::string& column) {
+  const std::vector<double>& v = t.column(column);
+  for (std::size_t r = 0; r < v.size(); ++r)
+    if (!std::isfinite(v[r]))
+      throw std::runtime_error(t.source + ": column '" + column + "', data row " + std::to_string(r + 1) + ": value is " +
+                               (std::isnan(v[r]) ? "NaN" : "infinite") + " (remove or repair the row)");
+}
+
+const std::vector<double>& dataset_column(const csv::Table& t, const std::string& name, const TrainConfig& cfg) {
+  const std::string column = column_name(cfg, name);
+  if (!t.find(column))
+    throw std::runtime_error(t.source + ": no column '" + column + "'" +
+                             (column != name ? " (mapped from '" + name + "')" : std::string()) +
+                             "; columns are: " + join(t.names, ", ") + " (use --map " + name + "=COLUMN)");
+  require_finite(t, column);
+  return t.column(column);
+}
 
 PreparedData prepare_data(const TrainConfig& cfg, std::ostream& log) {
   if (cfg.steady_csv.empty() || cfg.transient_csv.empty())

@@ -20,6 +20,10 @@
 #include "dieselmpc/train/train_report.hpp"
 #include "dieselmpc/signals/signals.hpp"
 
+namespace dieselmpc::csv {
+struct Table;
+}
+
 namespace dieselmpc::train {
 
 struct TrainConfig {
@@ -121,6 +125,16 @@ bool trained_with_analyser_lag(const nn::NetworkWeights& w);
 // Sets cfg's transient split to the one a weights file records (its `split` provenance line: blocks with their
 // length and guard; files that name none were split at random rows), so its test split can be re-derived.
 void use_recorded_split(const nn::NetworkWeights& w, TrainConfig& cfg);
+
+// The CSV column of a model name: its --map column (cfg.column_map), or the name itself. One rule for the datasets
+// and for their truth files (`dyno --truth` writes those with the dataset's own column names).
+std::string column_name(const TrainConfig& cfg, const std::string& name);
+// Throws std::runtime_error naming the file, the column and the data row (1-based) of the first non-finite value of
+// column `column` of `t` (which must have it).
+void require_finite(const csv::Table& t, const std::string& column);
+// The values of model name `name` in a dataset or truth file `t`, through column_name(), all finite: throws naming the
+// file and the missing column, or require_finite()'s row.
+const std::vector<double>& dataset_column(const csv::Table& t, const std::string& name, const TrainConfig& cfg);
 
 // Throws std::runtime_error (or csv::CsvError / nn::WeightsError) naming the file, column or row.
 TrainResult run_training(const TrainConfig& cfg, std::ostream& log);
