@@ -165,8 +165,10 @@ TEST(StaticFloor, AHiddenLaggedStateKeepsTheFloorWellAboveTheNoiseUntilItIsAnInp
 }
 
 TEST(StaticFloor, TheLagWindowUsesTheEstimatesNotTheTruthOfNeighbouringTrainingRows) {
-  // With the random rows of a static truth as the split, every test row's lag window is mostly training rows; each
-  // leaves itself out, so k = 1 is its nearest OTHER row, never its own truth: the figure is not zero error.
+  // With random rows as the split, every test row's lag window is mostly training rows; each leaves itself out, so
+  // k = 1 is its nearest OTHER row, never its own truth. Were a window row's own truth its estimate, the readings
+  // would be matched by the truth through the lag (the hidden state included) and score near the noise floor
+  // (measured 1.19x without the skip, 3.35x with it).
   Cell cell = make_cell(1.0);
   tr::StaticFloorData& d = cell.d;
   d.ts_train.clear();
@@ -174,8 +176,20 @@ TEST(StaticFloor, TheLagWindowUsesTheEstimatesNotTheTruthOfNeighbouringTrainingR
   for (std::size_t i = 0; i < static_cast<std::size_t>(d.ts_target.cols()); ++i) (i % 7 == 3 ? d.ts_test : d.ts_train).push_back(i);
   const tr::StaticFloorNeighbours nb = tr::static_floor_neighbours(d, cell.ts_x, cell.ss_x, 4);
   EXPECT_EQ(nb.ts_rows.size(), static_cast<std::size_t>(d.ts_target.cols())) << "the windows cover every row";
-  for (std::size_t j = 0; j < nb.ts_rows.size(); j += 101) EXPECT_NE(nb.ts.index[j * nb.ts.k], -1);
+  std::vector<Eigen::Index> ref_of_row(static_cast<std::size_t>(d.ts_target.cols()), -1);  // reference columns: ts_train first
+  for (std::size_t c = 0; c < d.ts_train.size(); ++c) ref_of_row[d.ts_train[c]] = static_cast<Eigen::Index>(c);
+  std::size_t own = 0, training_rows = 0;
+  for (std::size_t j = 0; j < nb.ts_rows.size(); ++j) {
+    EXPECT_NE(nb.ts.index[j * nb.ts.k], -1);
+    if (const Eigen::Index c = ref_of_row[nb.ts_rows[j]]; c >= 0) {
+      ++training_rows;
+      for (std::size_t m = 0; m < nb.ts.k; ++m) own += nb.ts.index[j * nb.ts.k + m] == c ? 1 : 0;
+    }
+  }
+  EXPECT_GT(training_rows, nb.ts_rows.size() / 2);
+  EXPECT_EQ(own, 0u) << "training rows of the windows with their own reference column among their neighbours";
   const tr::StaticFloor f = tr::static_floor(d, nb, {{1, false}});
+  EXPECT_GT(f.by_k[0].ratio(0, 0), 2.0) << "the hidden state is not read back from the window rows' own truth";
   EXPECT_GT(f.by_k[0].mae_truth[0][0], 1e-3);
   EXPECT_THROW(tr::static_floor(d, nb, {{8, false}}), std::invalid_argument) << "k beyond the neighbours searched";
 }
