@@ -31,6 +31,18 @@ TEST(Coverage, NearestNeighbourDistancesEqualABruteForceLoop) {
   }
 }
 
+TEST(Coverage, ALargeReferenceIsSearchedInSmallerBlocksWithTheSameResult) {
+  // 40000 reference columns: 2^23 / 40000 = 209 queries per block, so 600 queries span three blocks, the last partial.
+  const Eigen::MatrixXd R = Eigen::MatrixXd::Random(2, 40000), Q = Eigen::MatrixXd::Random(2, 600);
+  const tr::Neighbours nb = tr::nearest_neighbours(R, Q, 1);
+  for (Eigen::Index j = 0; j < Q.cols(); ++j) {
+    Eigen::Index at = 0;
+    const double best = (R.colwise() - Q.col(j)).colwise().norm().minCoeff(&at);
+    EXPECT_EQ(nb.index[static_cast<std::size_t>(j)], at) << j;
+    EXPECT_NEAR(nb.distance[static_cast<std::size_t>(j)], best, 1e-7) << j;
+  }
+}
+
 // Training rows on a 1-D grid 0, 1, ..., 100 (std 1, so z = x); a run with samples at 50.5 (0.5 from a row:
 // covered at radius 0.6), 100.5 (covered), 103 (not) and -0.7 (not).
 TEST(Coverage, CountsSamplesWithinAFixedRadiusOfATrainingRow) {

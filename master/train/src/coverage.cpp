@@ -40,7 +40,8 @@ Neighbours nearest_neighbours(const Eigen::MatrixXd& R, const Eigen::MatrixXd& Q
   out.k = k;
   out.index.assign(m * k, -1);
   out.distance.assign(m * k, std::numeric_limits<double>::infinity());
-  constexpr Eigen::Index kBlock = 256;
+  // Queries per block: at most 256, and a distance block D (reference x block) of at most 2^23 doubles (64 MB).
+  const Eigen::Index kBlock = std::clamp<Eigen::Index>((Eigen::Index{1} << 23) / R.cols(), 1, 256);
   Eigen::MatrixXd D;
   for (Eigen::Index b0 = 0; b0 < Q.cols(); b0 += kBlock) {
     const Eigen::Index nb = std::min(kBlock, Q.cols() - b0);

@@ -27,7 +27,7 @@
 namespace dieselmpc::train {
 
 // The k nearest columns of `reference` (d x n) to every column of `queries` (d x m), nearest first: one GEMM per
-// block of 256 queries (|q - r|^2 = |q|^2 + |r|^2 - 2 q.r). `skip[j]` (when given, one per query; -1 = none) is a
+// block of queries (256, fewer for a large reference: the block's distances stay within 64 MB) (|q - r|^2 = |q|^2 + |r|^2 - 2 q.r). `skip[j]` (when given, one per query; -1 = none) is a
 // reference column query j must not count as its neighbour (itself, for a leave-one-out estimate). A query with
 // fewer than k candidates gets index -1 and distance +inf in the missing places; a non-finite value is never a
 // candidate (a query with one has none; a reference column with one is nobody's neighbour).
