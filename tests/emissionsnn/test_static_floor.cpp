@@ -240,6 +240,10 @@ TEST(StaticFloor, EvaluateWritesTheSectionOrSaysWhichTruthFileIsMissing) {
     (void)testing::internal::GetCapturedStdout();
     return std::make_pair(rc, testing::internal::GetCapturedStderr());
   };
+  const auto [rc_alone, err_alone] = with({"--static-floor"});
+  EXPECT_EQ(rc_alone, 2) << "a usage error, not a training run";
+  EXPECT_NE(err_alone.find("--static-floor needs --evaluate"), std::string::npos) << err_alone;
+  EXPECT_FALSE(fs::exists(dir / "out" / "emissions_nn.weights")) << "nothing trained";
   ASSERT_EQ(with({}).first, 0);
   ASSERT_EQ(with({"--evaluate"}).first, 0);
   EXPECT_EQ(read_text(dir / "out" / "report.md").find("## Static-map floor"), std::string::npos) << "only on request";

@@ -318,6 +318,8 @@ void paper_optimizer(TrainOptions& o) {
 int run(const TrainCommandOptions& o) {
   const TrainConfig& cfg = o.config;
   if (cfg.steady_csv.empty() || cfg.transient_csv.empty()) throw UsageError("--steady-state and --transient are required");
+  // Without an evaluation it would be silently ignored and a whole training run instead.
+  if (o.static_floor && !o.evaluate && o.coverage_of.empty()) throw UsageError("--static-floor needs --evaluate (or --coverage-of)");
   try {
     if (o.evaluate || !o.coverage_of.empty())
       run_evaluation(o, std::cout);
