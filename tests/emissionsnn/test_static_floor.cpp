@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "dieselmpc/cli/cli.hpp"
+#include "dieselmpc/test_support/command.hpp"
 #include "dieselmpc/test_support/scratch.hpp"
 #include "dieselmpc/train/rng.hpp"
 #include "dieselmpc/train/static_floor.hpp"
@@ -202,14 +203,15 @@ int train_cli(std::vector<std::string> args) {
   return dieselmpc::cli::run(static_cast<int>(argv.size()), argv.data());
 }
 
-// Files of the hidden-state cell: inputs a, b; outputs NOx, soot; chi_egr the hidden state; `<name>_truth.csv` beside.
-void write_cell(const fs::path& dir) {
+// Files of the hidden-state cell: inputs a, b; outputs NOx (column `nox_column`), soot; chi_egr the hidden state;
+// `<name>_truth.csv` beside.
+void write_cell(const fs::path& dir, const std::string& nox_column = "NOx") {
   const Cell cell = make_cell(1.0);
   auto write = [&](const fs::path& file, bool steady, bool truth) {
     std::ofstream f(file);
     f << "# sensor NOx [ppm]: test analyser; delay 0 s, lag 0 s, noise sd 0.05 ppm + 0 % of reading\n"
       << "# sensor soot [%]: test analyser; delay 0 s, lag 0 s, noise sd 0.05 % + 0 % of reading\n"
-      << "time,a,b,NOx,soot,chi_egr\ns,1,1,ppm,%,%\n";
+      << "time,a,b," << nox_column << ",soot,chi_egr\ns,1,1,ppm,%,%\n";
     const tr::StaticFloorData& d = cell.d;
     const Eigen::MatrixXd& x = steady ? cell.ss_xs : cell.ts_xs;
     const Eigen::MatrixXd& y = truth ? (steady ? d.ss_target : d.ts_target) : (steady ? d.ss_reading : d.ts_reading);
@@ -290,6 +292,30 @@ TEST(StaticFloor, EvaluateWritesTheSectionOrSaysWhichTruthFileIsMissing) {
   EXPECT_NE(err_nan.find((dir / "transient_truth.csv").string() + ": column 'NOx', data row 10: value is NaN"), std::string::npos)
       << err_nan;
   fs::remove_all(dir);
+}
+
+TEST(StaticFloor, TheTruthFilesAreReadThroughTheDatasetsColumnMap) {
+  // `dyno --truth` writes the truth with the dataset's own column names: a mapped dataset's truth is mapped alike, in
+  // the error against the truth and in the floor (the truth section looked the model name up).
+  const dieselmpc::test_support::Scratch dir("static_floor_map");
+  write_cell(dir.path(), "nox_ppm");
+  const std::vector<std::string> args = {"train", "--steady-state", (dir / "steady.csv").string(), "--transient",
+                                         (dir / "transient.csv").string(), "--out", (dir / "out").string(),
+                                         "--candidates", "a,b", "--inputs", "a,b", "--map", "NOx=nox_ppm", "--epsilon", "0",
+                                         "--hidden=8", "--epochs", "1", "--quiet", "--transient-split", "blocks"};
+  testing::internal::CaptureStdout();
+  testing::internal::CaptureStderr();
+  const int trained = dieselmpc::test_support::run_dieselmpc(args);
+  std::vector<std::string> evaluate = args;
+  evaluate.insert(evaluate.end(), {"--evaluate", "--static-floor"});
+  const int evaluated = dieselmpc::test_support::run_dieselmpc(evaluate);
+  (void)testing::internal::GetCapturedStdout();
+  const std::string err = testing::internal::GetCapturedStderr();
+  ASSERT_EQ(trained, 0) << err;
+  ASSERT_EQ(evaluated, 0) << err;
+  const std::string report = read_text(dir / "out" / "report.md");
+  EXPECT_NE(report.find("## Test error against the noise-free truth"), std::string::npos) << report;
+  EXPECT_NE(report.find("static map of the measured 2 inputs"), std::string::npos) << report;
 }
 
 }  // namespace

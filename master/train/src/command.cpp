@@ -107,16 +107,16 @@ std::string truth_section(const TrainConfig& cfg, const PreparedData& d, nn::Mlp
     const Eigen::Index col0 = sub == 0 ? 0 : static_cast<Eigen::Index>(d.n_test_transient);
     for (std::size_t o = 0; o < cfg.outputs.size(); ++o) {
       const std::string& name = cfg.outputs[o];
-      if (!truth.find(name)) throw std::runtime_error(truth.source + ": no column '" + name + "'");
+      const std::vector<double>& truth_col = dataset_column(truth, name, cfg);  // the dataset's --map holds for its truth
       std::vector<double> meas, pred;
       for (std::size_t k = 0; k < file_rows.size(); ++k) {
         if (file_rows[k] >= truth.rows())
           throw std::runtime_error(truth.source + ": fewer rows than the dataset (row " + std::to_string(file_rows[k]) + ")");
         const Eigen::Index c = col0 + static_cast<Eigen::Index>(k);
-        meas.push_back(truth.column(name)[file_rows[k]]);
+        meas.push_back(truth_col[file_rows[k]]);
         pred.push_back(engine(static_cast<Eigen::Index>(o), c));
       }
-      rows.push_back({sub == 0 ? "transient" : "steady state", name, truth.unit(name), error_metrics(meas, pred)});
+      rows.push_back({sub == 0 ? "transient" : "steady state", name, truth.unit(column_name(cfg, name)), error_metrics(meas, pred)});
     }
   }
   return "## Test error against the noise-free truth\n\nThe same test rows: the network's output from their measured inputs "
@@ -242,7 +242,8 @@ void run_evaluation(const TrainCommandOptions& o, std::ostream& log) {
         for (std::size_t k = 0; k < cfg.outputs.size(); ++k) {
           double sum_abs = 0, sum_sd = 0, sum_truth = 0;
           std::size_t count = 0;
-          const std::vector<double>* truth_col = truth && truth->find(cfg.outputs[k]) ? &truth->column(cfg.outputs[k]) : nullptr;
+          const std::vector<double>* truth_col =
+              truth && truth->find(column_name(cfg, cfg.outputs[k])) ? &dataset_column(*truth, cfg.outputs[k], cfg) : nullptr;
           for (std::size_t j = 0; j < prepared.n_test_transient; ++j) {
             if ((prepared.test_rows_transient[j] >= first_segment) != (part == 1)) continue;
             const double m = prepared.Yte(static_cast<Eigen::Index>(k), static_cast<Eigen::Index>(j));
