@@ -13,10 +13,8 @@
 #include <numeric>
 #include <sstream>
 #include <string>
-#include <unistd.h>
 #include <vector>
 
-#include "dieselmpc/cli/cli.hpp"
 #include "dieselmpc/test_support/command.hpp"
 #include "dieselmpc/test_support/scratch.hpp"
 #include "dieselmpc/train/rng.hpp"
@@ -195,14 +193,6 @@ TEST(StaticFloor, TheLagWindowUsesTheEstimatesNotTheTruthOfNeighbouringTrainingR
   EXPECT_THROW(tr::static_floor(d, nb, {{8, false}}), std::invalid_argument) << "k beyond the neighbours searched";
 }
 
-// `dieselmpc train ...` as the command line runs it.
-int train_cli(std::vector<std::string> args) {
-  args.insert(args.begin(), "dieselmpc");
-  std::vector<char*> argv;
-  for (auto& a : args) argv.push_back(a.data());
-  return dieselmpc::cli::run(static_cast<int>(argv.size()), argv.data());
-}
-
 // Files of the hidden-state cell: inputs a, b; outputs NOx (column `nox_column`), soot; chi_egr the hidden state;
 // `<name>_truth.csv` beside.
 void write_cell(const fs::path& dir, const std::string& nox_column = "NOx") {
@@ -226,8 +216,8 @@ void write_cell(const fs::path& dir, const std::string& nox_column = "NOx") {
 }
 
 TEST(StaticFloor, EvaluateWritesTheSectionOrSaysWhichTruthFileIsMissing) {
-  const fs::path dir = fs::temp_directory_path() / ("static_floor_" + std::to_string(::getpid()));
-  fs::create_directories(dir);
+  const dieselmpc::test_support::Scratch scratch("static_floor");
+  const fs::path& dir = scratch.path();
   write_cell(dir);
   const std::vector<std::string> common = {"train", "--steady-state", (dir / "steady.csv").string(), "--transient",
                                            (dir / "transient.csv").string(), "--out", (dir / "out").string(),
@@ -238,7 +228,7 @@ TEST(StaticFloor, EvaluateWritesTheSectionOrSaysWhichTruthFileIsMissing) {
     a.insert(a.end(), extra.begin(), extra.end());
     testing::internal::CaptureStdout();
     testing::internal::CaptureStderr();
-    const int rc = train_cli(a);
+    const int rc = dieselmpc::test_support::run_dieselmpc(a);
     (void)testing::internal::GetCapturedStdout();
     return std::make_pair(rc, testing::internal::GetCapturedStderr());
   };
@@ -291,7 +281,6 @@ TEST(StaticFloor, EvaluateWritesTheSectionOrSaysWhichTruthFileIsMissing) {
   EXPECT_EQ(rc_nan, 1);
   EXPECT_NE(err_nan.find((dir / "transient_truth.csv").string() + ": column 'NOx', data row 10: value is NaN"), std::string::npos)
       << err_nan;
-  fs::remove_all(dir);
 }
 
 TEST(StaticFloor, TheTruthFilesAreReadThroughTheDatasetsColumnMap) {

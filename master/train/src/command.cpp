@@ -173,13 +173,7 @@ void run_evaluation(const TrainCommandOptions& o, std::ostream& log) {
   } else {
     log << "train: no truth datasets (" << ts_truth.string() << ", " << ss_truth.string() << "): no error against the truth\n";
   }
-  std::vector<std::string> names;
-  std::vector<double> mean, sd;
-  for (const auto& s : w.inputs) {
-    names.push_back(s.name);
-    mean.push_back(s.mean);
-    sd.push_back(s.std);
-  }
+  const auto [names, mean, sd] = input_normalisation(w);
   if (names != res.inputs)
     throw std::runtime_error(weights.string() + ": its inputs are not those the data options select (train it with "
                              "the same options, or pass the same --inputs)");

@@ -267,6 +267,13 @@ std::string error_by_distance_markdown(const std::vector<DistanceBin>& bins, con
   return o.str();
 }
 
+std::string mae_cell(double mae, double floor) {
+  if (!std::isfinite(mae)) return "-";
+  std::string c = text::general(mae, 3);
+  if (std::isfinite(floor) && floor > 0) c += " (" + text::fixed(mae / floor, 2) + "x)";
+  return c;
+}
+
 std::string distance_bins_table(const std::vector<DistanceBin>& bins, const std::vector<std::string>& outputs,
                                 const std::vector<std::string>& units) {
   std::ostringstream o;
@@ -276,17 +283,11 @@ std::string distance_bins_table(const std::vector<DistanceBin>& bins, const std:
   o << "\n|---|---:|---:|";
   for (std::size_t k = 0; k < outputs.size(); ++k) o << "---:|---:|";
   o << '\n';
-  auto cell = [&](double mae, double floor) {
-    if (std::isnan(mae)) return std::string("-");
-    std::string c = text::general(mae, 3);
-    if (!std::isnan(floor) && floor > 0) c += " (" + text::fixed(mae / floor, 2) + "x)";
-    return c;
-  };
   for (const DistanceBin& b : bins) {
     o << "| " << text::general(b.lo) << "-" << (std::isinf(b.hi) ? std::string("inf") : text::general(b.hi)) << " | " << b.n[0]
       << " | " << b.n[1] << " |";
     for (std::size_t k = 0; k < outputs.size(); ++k)
-      o << " " << cell(b.mae[0][k], b.floor[0][k]) << " | " << cell(b.mae[1][k], b.floor[1][k]) << " |";
+      o << " " << mae_cell(b.mae[0][k], b.floor[0][k]) << " | " << mae_cell(b.mae[1][k], b.floor[1][k]) << " |";
     o << '\n';
   }
   return o.str();

@@ -214,13 +214,6 @@ std::pair<double, double> training_stats(const TrainConfig& cfg, const csv::Tabl
   return {m, var > 0 ? std::sqrt(var) : 1.0};
 }
 
-std::string cell(double mae, double floor) {
-  if (!std::isfinite(mae)) return "-";
-  std::string c = text::general(mae, 3);
-  if (std::isfinite(floor) && floor > 0) c += " (" + text::fixed(mae / floor, 2) + "x)";
-  return c;
-}
-
 }  // namespace
 
 std::string static_floor_section(const TrainConfig& cfg, const PreparedData& p, const nn::NetworkWeights& w,
@@ -244,11 +237,8 @@ std::string static_floor_section(const TrainConfig& cfg, const PreparedData& p, 
                              std::to_string(tt.rows() != ts.rows() ? ts.rows() : ss.rows()) +
                              ": the truth must be of the same run (`dieselmpc dyno --truth`)");
   const std::vector<std::string>& inputs = p.res.inputs;
-  std::vector<double> mean, sd;
-  for (const auto& s : w.inputs) {
-    mean.push_back(s.mean);
-    sd.push_back(s.std);
-  }
+  const auto [weight_inputs, mean, sd] = input_normalisation(w);
+  if (weight_inputs != inputs) throw std::invalid_argument("static_floor_section: the weights' inputs are not the split's");
   StaticFloorData d;
   d.ts_target = outputs_of(cfg, tt);
   d.ss_target = outputs_of(cfg, st);
@@ -360,7 +350,7 @@ std::string static_floor_section(const TrainConfig& cfg, const PreparedData& p, 
   auto row = [&](const std::string& label, const std::string& k, const StaticFloorFigures& f) {
     md << "| " << label << " | " << k << " |";
     for (int sub = 0; sub < 2; ++sub)
-      for (std::size_t o = 0; o < no; ++o) md << ' ' << cell(f.reading.mae[sub][o], f.reading.floor[sub][o]) << " |";
+      for (std::size_t o = 0; o < no; ++o) md << ' ' << mae_cell(f.reading.mae[sub][o], f.reading.floor[sub][o]) << " |";
     for (int sub = 0; sub < 2; ++sub)
       for (std::size_t o = 0; o < no; ++o) md << ' ' << (std::isfinite(f.mae_truth[sub][o]) ? text::general(f.mae_truth[sub][o], 3) : "-") << " |";
     md << '\n';

@@ -89,6 +89,16 @@ std::vector<std::size_t> iota(std::size_t n) {
 
 }  // namespace
 
+InputNormalisation input_normalisation(const nn::NetworkWeights& w) {
+  InputNormalisation z;
+  for (const auto& s : w.inputs) {
+    z.names.push_back(s.name);
+    z.mean.push_back(s.mean);
+    z.sd.push_back(s.std);
+  }
+  return z;
+}
+
 std::string column_name(const TrainConfig& cfg, const std::string& name) {
   std::string column = name;
   for (const auto& [model, csv_name] : cfg.column_map)

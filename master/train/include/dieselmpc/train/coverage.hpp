@@ -101,6 +101,8 @@ std::vector<DistanceBin> error_by_distance(const std::vector<double>& distance, 
                                            const std::vector<double>& edges);
 std::string error_by_distance_markdown(const std::vector<DistanceBin>& bins, const std::vector<std::string>& outputs,
                                        const std::vector<std::string>& units, double radius_z);
+// One cell of those tables: the MAE (3 digits) and, with a floor, " (1.23x)"; "-" without a finite MAE.
+std::string mae_cell(double mae, double floor);
 // The table of that section alone (rows per bin; MAE and, in brackets, its multiple of the floor).
 std::string distance_bins_table(const std::vector<DistanceBin>& bins, const std::vector<std::string>& outputs,
                                 const std::vector<std::string>& units);

@@ -120,6 +120,12 @@ Eigen::MatrixXd reading_predictions(const PreparedData& d, nn::MlpInference& inf
 Eigen::MatrixXd predict_columns(const Eigen::MatrixXd& X, nn::MlpInference& inf);
 // The network's own output (the engine-out value) for every test column: what the noise-free truth is compared with.
 Eigen::MatrixXd engine_predictions(const PreparedData& d, nn::MlpInference& inf);
+// A weights file's input normalisation, per input in its order: the name, and the mean and std it z-scores by.
+struct InputNormalisation {
+  std::vector<std::string> names;
+  std::vector<double> mean, sd;
+};
+InputNormalisation input_normalisation(const nn::NetworkWeights& w);
 // Whether a weights file was trained against the analysers' lag (its `analyser_lag` provenance line).
 bool trained_with_analyser_lag(const nn::NetworkWeights& w);
 // Sets cfg's transient split to the one a weights file records (its `split` provenance line: blocks with their
