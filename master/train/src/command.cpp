@@ -261,9 +261,9 @@ void run_evaluation(const TrainCommandOptions& o, std::ostream& log) {
     // What any static map of the inputs could score on the same rows (issue 12 item 3). On request: it costs 10-60 s,
     // several times the rest of the evaluation, and a coverage screen does not need it.
     if (o.static_floor) {
-    const std::string floor_md = static_floor_section(cfg, prepared, w, inf, pred, ts_truth, ss_truth, log);
-    put_report_section(report, "## Static-map floor", floor_md + "\n(`" + cfg.command_line + "`)\n");
-    log << floor_md << '\n';
+      const std::string floor_md = static_floor_section(cfg, prepared, w, inf, pred, ts_truth, ss_truth, log);
+      put_report_section(report, "## Static-map floor", floor_md + "\n(`" + cfg.command_line + "`)\n");
+      log << floor_md << '\n';
     }
   }
   if (coverage_of.empty()) return;
