@@ -191,6 +191,11 @@ TEST(StaticFloor, TheLagWindowUsesTheEstimatesNotTheTruthOfNeighbouringTrainingR
   EXPECT_GT(f.by_k[0].ratio(0, 0), 2.0) << "the hidden state is not read back from the window rows' own truth";
   EXPECT_GT(f.by_k[0].mae_truth[0][0], 1e-3);
   EXPECT_THROW(tr::static_floor(d, nb, {{8, false}}), std::invalid_argument) << "k beyond the neighbours searched";
+  EXPECT_THROW(tr::static_floor(d, nb, {{3, true}}), std::invalid_argument) << "a local fit of 3 parameters over 3";
+  tr::StaticFloorData shorter = d;
+  shorter.ts_target = d.ts_target.leftCols(100);  // readings alike, so only the neighbours' rows are beyond
+  shorter.ts_reading = d.ts_reading.leftCols(100);
+  EXPECT_THROW(tr::static_floor(shorter, nb, {{1, false}}), std::invalid_argument) << "rows beyond the target";
 }
 
 // Files of the hidden-state cell: inputs a, b; outputs NOx (column `nox_column`), soot; chi_egr the hidden state;

@@ -86,8 +86,17 @@ StaticFloor static_floor(const StaticFloorData& d, const StaticFloorNeighbours& 
   const Eigen::Index no = d.ts_target.rows();
   const std::size_t n_out = static_cast<std::size_t>(no);
   if (estimators.empty()) throw std::invalid_argument("static_floor: no estimator given");
-  for (const StaticEstimator& e : estimators)
+  const Eigen::Index dim = nb.ref.rows();
+  for (const StaticEstimator& e : estimators) {
     if (e.k == 0 || e.k > nb.ts.k) throw std::invalid_argument("static_floor: k must be in 1.." + std::to_string(nb.ts.k));
+    // A local fit needs more neighbours than parameters; refused rather than quietly replaced by the mean.
+    if (e.local_linear && static_cast<Eigen::Index>(e.k) <= dim + 1)
+      throw std::invalid_argument("static_floor: " + e.name() + ": a local linear fit in " + std::to_string(dim) +
+                                  " inputs needs more than " + std::to_string(dim + 1) + " neighbours");
+  }
+  if (!nb.ts_rows.empty() && nb.ts_rows.back() >= static_cast<std::size_t>(d.ts_target.cols()))
+    throw std::invalid_argument("static_floor: the neighbours' transient row " + std::to_string(nb.ts_rows.back()) +
+                                " is beyond the target's " + std::to_string(d.ts_target.cols()) + " rows");
   if (d.ss_target.rows() != no || d.ts_reading.rows() != no || d.ss_reading.rows() != no || d.noise.size() != n_out ||
       (!d.filters.empty() && d.filters.size() != n_out) || d.ts_reading.cols() != d.ts_target.cols() ||
       d.ss_reading.cols() != d.ss_target.cols())
@@ -97,7 +106,6 @@ StaticFloor static_floor(const StaticFloorData& d, const StaticFloorNeighbours& 
   for (std::size_t c = 0; c < d.ts_train.size(); ++c) t_ref.col(static_cast<Eigen::Index>(c)) = d.ts_target.col(static_cast<Eigen::Index>(d.ts_train[c]));
   for (std::size_t c = 0; c < d.ss_train.size(); ++c)
     t_ref.col(static_cast<Eigen::Index>(d.ts_train.size() + c)) = d.ss_target.col(static_cast<Eigen::Index>(d.ss_train[c]));
-  const Eigen::Index dim = nb.ref.rows();
   // The estimate at query j (inputs x) from its first k neighbours.
   auto estimate = [&](const Neighbours& n, std::size_t j, const Eigen::VectorXd& x, const StaticEstimator& e) {
     std::vector<Eigen::Index> cols;
@@ -111,6 +119,7 @@ StaticFloor static_floor(const StaticFloorData& d, const StaticFloorNeighbours& 
       hi = hi.cwiseMax(t_ref.col(c));
     }
     mean /= static_cast<double>(cols.size());
+    // The local fit with fewer than k neighbours found (a reference of at most dim + 1 columns): the mean.
     if (!e.local_linear || static_cast<Eigen::Index>(cols.size()) <= dim + 1) return mean;
     // Least squares of [1, r - x] beta = t over the neighbours; the value at x is beta_0.
     const Eigen::Index kk = static_cast<Eigen::Index>(cols.size());
@@ -357,7 +366,8 @@ std::string static_floor_section(const TrainConfig& cfg, const PreparedData& p, 
   };
   row("the network (these weights, its test-split cells)", "-", net);
   for (std::size_t i = 0; i < sets.size(); ++i) row("static map of the " + sets[i].label, ks[floors[i].best].name(), floors[i].by_k[floors[i].best]);
-  row("estimator check: its own error on the network's output as the target (measured inputs, noise-free readings)",
+  row("estimator check: its own error on the network's output as the target (measured inputs, noise-free readings; "
+      "its \"against the truth\" cells: against that output)",
       ks[floors[0].best].name(), bias_floor.by_k[floors[0].best]);
   md << '\n';
   if (!skipped.empty()) {
@@ -385,7 +395,7 @@ std::string static_floor_section(const TrainConfig& cfg, const PreparedData& p, 
     }
   };
   for (std::size_t i = 0; i < sets.size(); ++i) k_rows(sets[i].label, floors[i]);
-  k_rows("estimator check (the network's output as the target)", bias_floor);
+  k_rows("estimator check (the network's output as the target, also in \"against the truth\")", bias_floor);
   md << "\n### Against the distance to the nearest training row\n\nThe static map of the " << sets[0].label << " ("
      << ks[floors[0].best].name() << ")"
      << ", the test rows binned by their distance to the nearest training row (the same bins as \"Test error by distance "
