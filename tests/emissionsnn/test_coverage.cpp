@@ -8,6 +8,7 @@
 #include <limits>
 #include <unistd.h>
 
+#include "dieselmpc/test_support/scratch.hpp"
 #include "dieselmpc/train/coverage.hpp"
 
 namespace tr = dieselmpc::train;
@@ -27,6 +28,18 @@ TEST(Coverage, NearestNeighbourDistancesEqualABruteForceLoop) {
     for (Eigen::Index i = 0; i < R.cols(); ++i)
       if (i != j) best = std::min(best, (R.col(i) - R.col(j)).norm());
     EXPECT_NEAR(own[static_cast<std::size_t>(j)], best, 1e-7) << j;
+  }
+}
+
+TEST(Coverage, ALargeReferenceIsSearchedInSmallerBlocksWithTheSameResult) {
+  // 40000 reference columns: 2^23 / 40000 = 209 queries per block, so 600 queries span three blocks, the last partial.
+  const Eigen::MatrixXd R = Eigen::MatrixXd::Random(2, 40000), Q = Eigen::MatrixXd::Random(2, 600);
+  const tr::Neighbours nb = tr::nearest_neighbours(R, Q, 1);
+  for (Eigen::Index j = 0; j < Q.cols(); ++j) {
+    Eigen::Index at = 0;
+    const double best = (R.colwise() - Q.col(j)).colwise().norm().minCoeff(&at);
+    EXPECT_EQ(nb.index[static_cast<std::size_t>(j)], at) << j;
+    EXPECT_NEAR(nb.distance[static_cast<std::size_t>(j)], best, 1e-7) << j;
   }
 }
 
@@ -65,4 +78,17 @@ TEST(Coverage, CountsSamplesWithinAFixedRadiusOfATrainingRow) {
     EXPECT_NE(std::string(e.what()).find("run_b.csv: no column 'nn.x'"), std::string::npos) << e.what();
   }
   fs::remove_all(dir);
+}
+
+TEST(Coverage, ANonFiniteRunValueIsAnErrorNamingFileColumnAndRow) {
+  Eigen::MatrixXd R(1, 11);
+  for (int i = 0; i <= 10; ++i) R(0, i) = i;
+  const dieselmpc::test_support::Scratch dir("coverage");
+  std::ofstream(dir / "run_a.csv") << "time,nn.x\ns,kPa\n0,1\n0.1,2\n0.2,nan\n0.3,4\n";
+  try {
+    tr::closed_loop_coverage({"x"}, R, {0.0}, {1.0}, dir.path(), {"nn.x"}, 0.6);
+    FAIL() << "a NaN sample counted";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("run_a.csv: column 'nn.x', data row 3: value is NaN"), std::string::npos) << e.what();
+  }
 }

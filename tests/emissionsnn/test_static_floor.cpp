@@ -8,13 +8,14 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <numbers>
 #include <numeric>
+#include <sstream>
 #include <string>
-#include <unistd.h>
 #include <vector>
 
-#include "dieselmpc/cli/cli.hpp"
+#include "dieselmpc/test_support/command.hpp"
 #include "dieselmpc/test_support/scratch.hpp"
 #include "dieselmpc/train/rng.hpp"
 #include "dieselmpc/train/static_floor.hpp"
@@ -49,6 +50,25 @@ TEST(StaticFloor, KNearestNeighboursEqualABruteForceSortAndSkipTheirOwnRow) {
   EXPECT_TRUE(std::isinf(few.distance[2]));
   EXPECT_THROW(tr::nearest_neighbours(R, Q, 0), std::invalid_argument);
   EXPECT_THROW(tr::nearest_neighbours(R, Q.topRows(3), 1), std::invalid_argument);
+}
+
+TEST(StaticFloor, ANonFiniteValueIsNeverANeighbour) {
+  Eigen::MatrixXd R = Eigen::MatrixXd::Random(3, 50), Q = Eigen::MatrixXd::Random(3, 20);
+  R(1, 5) = std::numeric_limits<double>::quiet_NaN();  // a reference column with a NaN: nobody's neighbour
+  Q(2, 4) = std::numeric_limits<double>::quiet_NaN();  // a query with a NaN: no neighbour at all
+  const std::size_t k = 3;
+  const tr::Neighbours nb = tr::nearest_neighbours(R, Q, k);
+  for (std::size_t j = 0; j < 20; ++j)
+    for (std::size_t m = 0; m < k; ++m) {
+      EXPECT_NE(nb.index[j * k + m], 5) << "query " << j;
+      if (j == 4) {
+        EXPECT_EQ(nb.index[j * k + m], -1);
+        EXPECT_TRUE(std::isinf(nb.distance[j * k + m]));
+      } else {
+        EXPECT_GE(nb.index[j * k + m], 0) << "query " << j;
+        EXPECT_TRUE(std::isfinite(nb.distance[j * k + m])) << "query " << j;
+      }
+    }
 }
 
 // A synthetic test cell at 10 Hz: x1 held at a random level for 0.5-3 s, then stepped; x2 drifting slowly; a state s
@@ -144,8 +164,10 @@ TEST(StaticFloor, AHiddenLaggedStateKeepsTheFloorWellAboveTheNoiseUntilItIsAnInp
 }
 
 TEST(StaticFloor, TheLagWindowUsesTheEstimatesNotTheTruthOfNeighbouringTrainingRows) {
-  // With the random rows of a static truth as the split, every test row's lag window is mostly training rows; each
-  // leaves itself out, so k = 1 is its nearest OTHER row, never its own truth: the figure is not zero error.
+  // With random rows as the split, every test row's lag window is mostly training rows; each leaves itself out, so
+  // k = 1 is its nearest OTHER row, never its own truth. Were a window row's own truth its estimate, the readings
+  // would be matched by the truth through the lag (the hidden state included) and score near the noise floor
+  // (measured 1.19x without the skip, 3.35x with it).
   Cell cell = make_cell(1.0);
   tr::StaticFloorData& d = cell.d;
   d.ts_train.clear();
@@ -153,28 +175,38 @@ TEST(StaticFloor, TheLagWindowUsesTheEstimatesNotTheTruthOfNeighbouringTrainingR
   for (std::size_t i = 0; i < static_cast<std::size_t>(d.ts_target.cols()); ++i) (i % 7 == 3 ? d.ts_test : d.ts_train).push_back(i);
   const tr::StaticFloorNeighbours nb = tr::static_floor_neighbours(d, cell.ts_x, cell.ss_x, 4);
   EXPECT_EQ(nb.ts_rows.size(), static_cast<std::size_t>(d.ts_target.cols())) << "the windows cover every row";
-  for (std::size_t j = 0; j < nb.ts_rows.size(); j += 101) EXPECT_NE(nb.ts.index[j * nb.ts.k], -1);
+  std::vector<Eigen::Index> ref_of_row(static_cast<std::size_t>(d.ts_target.cols()), -1);  // reference columns: ts_train first
+  for (std::size_t c = 0; c < d.ts_train.size(); ++c) ref_of_row[d.ts_train[c]] = static_cast<Eigen::Index>(c);
+  std::size_t own = 0, training_rows = 0;
+  for (std::size_t j = 0; j < nb.ts_rows.size(); ++j) {
+    EXPECT_NE(nb.ts.index[j * nb.ts.k], -1);
+    if (const Eigen::Index c = ref_of_row[nb.ts_rows[j]]; c >= 0) {
+      ++training_rows;
+      for (std::size_t m = 0; m < nb.ts.k; ++m) own += nb.ts.index[j * nb.ts.k + m] == c ? 1 : 0;
+    }
+  }
+  EXPECT_GT(training_rows, nb.ts_rows.size() / 2);
+  EXPECT_EQ(own, 0u) << "training rows of the windows with their own reference column among their neighbours";
   const tr::StaticFloor f = tr::static_floor(d, nb, {{1, false}});
+  EXPECT_GT(f.by_k[0].ratio(0, 0), 2.0) << "the hidden state is not read back from the window rows' own truth";
   EXPECT_GT(f.by_k[0].mae_truth[0][0], 1e-3);
   EXPECT_THROW(tr::static_floor(d, nb, {{8, false}}), std::invalid_argument) << "k beyond the neighbours searched";
+  EXPECT_THROW(tr::static_floor(d, nb, {{3, true}}), std::invalid_argument) << "a local fit of 3 parameters over 3";
+  tr::StaticFloorData shorter = d;
+  shorter.ts_target = d.ts_target.leftCols(100);  // readings alike, so only the neighbours' rows are beyond
+  shorter.ts_reading = d.ts_reading.leftCols(100);
+  EXPECT_THROW(tr::static_floor(shorter, nb, {{1, false}}), std::invalid_argument) << "rows beyond the target";
 }
 
-// `dieselmpc train ...` as the command line runs it.
-int train_cli(std::vector<std::string> args) {
-  args.insert(args.begin(), "dieselmpc");
-  std::vector<char*> argv;
-  for (auto& a : args) argv.push_back(a.data());
-  return dieselmpc::cli::run(static_cast<int>(argv.size()), argv.data());
-}
-
-// Files of the hidden-state cell: inputs a, b; outputs NOx, soot; chi_egr the hidden state; `<name>_truth.csv` beside.
-void write_cell(const fs::path& dir) {
+// Files of the hidden-state cell: inputs a, b; outputs NOx (column `nox_column`), soot; chi_egr the hidden state;
+// `<name>_truth.csv` beside.
+void write_cell(const fs::path& dir, const std::string& nox_column = "NOx") {
   const Cell cell = make_cell(1.0);
   auto write = [&](const fs::path& file, bool steady, bool truth) {
     std::ofstream f(file);
     f << "# sensor NOx [ppm]: test analyser; delay 0 s, lag 0 s, noise sd 0.05 ppm + 0 % of reading\n"
       << "# sensor soot [%]: test analyser; delay 0 s, lag 0 s, noise sd 0.05 % + 0 % of reading\n"
-      << "time,a,b,NOx,soot,chi_egr\ns,1,1,ppm,%,%\n";
+      << "time,a,b," << nox_column << ",soot,chi_egr\ns,1,1,ppm,%,%\n";
     const tr::StaticFloorData& d = cell.d;
     const Eigen::MatrixXd& x = steady ? cell.ss_xs : cell.ts_xs;
     const Eigen::MatrixXd& y = truth ? (steady ? d.ss_target : d.ts_target) : (steady ? d.ss_reading : d.ts_reading);
@@ -189,8 +221,8 @@ void write_cell(const fs::path& dir) {
 }
 
 TEST(StaticFloor, EvaluateWritesTheSectionOrSaysWhichTruthFileIsMissing) {
-  const fs::path dir = fs::temp_directory_path() / ("static_floor_" + std::to_string(::getpid()));
-  fs::create_directories(dir);
+  const dieselmpc::test_support::Scratch scratch("static_floor");
+  const fs::path& dir = scratch.path();
   write_cell(dir);
   const std::vector<std::string> common = {"train", "--steady-state", (dir / "steady.csv").string(), "--transient",
                                            (dir / "transient.csv").string(), "--out", (dir / "out").string(),
@@ -201,10 +233,14 @@ TEST(StaticFloor, EvaluateWritesTheSectionOrSaysWhichTruthFileIsMissing) {
     a.insert(a.end(), extra.begin(), extra.end());
     testing::internal::CaptureStdout();
     testing::internal::CaptureStderr();
-    const int rc = train_cli(a);
+    const int rc = dieselmpc::test_support::run_dieselmpc(a);
     (void)testing::internal::GetCapturedStdout();
     return std::make_pair(rc, testing::internal::GetCapturedStderr());
   };
+  const auto [rc_alone, err_alone] = with({"--static-floor"});
+  EXPECT_EQ(rc_alone, 2) << "a usage error, not a training run";
+  EXPECT_NE(err_alone.find("--static-floor needs --evaluate"), std::string::npos) << err_alone;
+  EXPECT_FALSE(fs::exists(dir / "out" / "emissions_nn.weights")) << "nothing trained";
   ASSERT_EQ(with({}).first, 0);
   ASSERT_EQ(with({"--evaluate"}).first, 0);
   EXPECT_EQ(read_text(dir / "out" / "report.md").find("## Static-map floor"), std::string::npos) << "only on request";
@@ -231,7 +267,49 @@ TEST(StaticFloor, EvaluateWritesTheSectionOrSaysWhichTruthFileIsMissing) {
   const auto [rc, err] = with({"--evaluate", "--static-floor"});
   EXPECT_EQ(rc, 1);
   EXPECT_NE(err.find((dir / "transient_truth.csv").string()), std::string::npos) << err;
-  fs::remove_all(dir);
+  // A NaN in a truth file is an error naming the file, the column and the data row.
+  {
+    std::istringstream in(read_text(dir / "elsewhere.csv"));
+    std::ostringstream out;
+    std::string line;
+    for (int i = 0; std::getline(in, line); ++i) {
+      if (i == 3 + 10) {  // two comment lines, names, units, then data row 10: its NOx (the fourth field) NaN
+        std::size_t at = 0;
+        for (int field = 0; field < 3; ++field) at = line.find(',', at) + 1;
+        line = line.substr(0, at) + "nan" + line.substr(line.find(',', at));
+      }
+      out << line << '\n';
+    }
+    std::ofstream(dir / "transient_truth.csv") << out.str();
+  }
+  const auto [rc_nan, err_nan] = with({"--evaluate", "--static-floor"});
+  EXPECT_EQ(rc_nan, 1);
+  EXPECT_NE(err_nan.find((dir / "transient_truth.csv").string() + ": column 'NOx', data row 10: value is NaN"), std::string::npos)
+      << err_nan;
+}
+
+TEST(StaticFloor, TheTruthFilesAreReadThroughTheDatasetsColumnMap) {
+  // `dyno --truth` writes the truth with the dataset's own column names: a mapped dataset's truth is mapped alike, in
+  // the error against the truth and in the floor (the truth section looked the model name up).
+  const dieselmpc::test_support::Scratch dir("static_floor_map");
+  write_cell(dir.path(), "nox_ppm");
+  const std::vector<std::string> args = {"train", "--steady-state", (dir / "steady.csv").string(), "--transient",
+                                         (dir / "transient.csv").string(), "--out", (dir / "out").string(),
+                                         "--candidates", "a,b", "--inputs", "a,b", "--map", "NOx=nox_ppm", "--epsilon", "0",
+                                         "--hidden=8", "--epochs", "1", "--quiet", "--transient-split", "blocks"};
+  testing::internal::CaptureStdout();
+  testing::internal::CaptureStderr();
+  const int trained = dieselmpc::test_support::run_dieselmpc(args);
+  std::vector<std::string> evaluate = args;
+  evaluate.insert(evaluate.end(), {"--evaluate", "--static-floor"});
+  const int evaluated = dieselmpc::test_support::run_dieselmpc(evaluate);
+  (void)testing::internal::GetCapturedStdout();
+  const std::string err = testing::internal::GetCapturedStderr();
+  ASSERT_EQ(trained, 0) << err;
+  ASSERT_EQ(evaluated, 0) << err;
+  const std::string report = read_text(dir / "out" / "report.md");
+  EXPECT_NE(report.find("## Test error against the noise-free truth"), std::string::npos) << report;
+  EXPECT_NE(report.find("static map of the measured 2 inputs"), std::string::npos) << report;
 }
 
 }  // namespace

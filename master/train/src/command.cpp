@@ -107,16 +107,16 @@ std::string truth_section(const TrainConfig& cfg, const PreparedData& d, nn::Mlp
     const Eigen::Index col0 = sub == 0 ? 0 : static_cast<Eigen::Index>(d.n_test_transient);
     for (std::size_t o = 0; o < cfg.outputs.size(); ++o) {
       const std::string& name = cfg.outputs[o];
-      if (!truth.find(name)) throw std::runtime_error(truth.source + ": no column '" + name + "'");
+      const std::vector<double>& truth_col = dataset_column(truth, name, cfg);  // the dataset's --map holds for its truth
       std::vector<double> meas, pred;
       for (std::size_t k = 0; k < file_rows.size(); ++k) {
         if (file_rows[k] >= truth.rows())
           throw std::runtime_error(truth.source + ": fewer rows than the dataset (row " + std::to_string(file_rows[k]) + ")");
         const Eigen::Index c = col0 + static_cast<Eigen::Index>(k);
-        meas.push_back(truth.column(name)[file_rows[k]]);
+        meas.push_back(truth_col[file_rows[k]]);
         pred.push_back(engine(static_cast<Eigen::Index>(o), c));
       }
-      rows.push_back({sub == 0 ? "transient" : "steady state", name, truth.unit(name), error_metrics(meas, pred)});
+      rows.push_back({sub == 0 ? "transient" : "steady state", name, truth.unit(column_name(cfg, name)), error_metrics(meas, pred)});
     }
   }
   return "## Test error against the noise-free truth\n\nThe same test rows: the network's output from their measured inputs "
@@ -180,13 +180,7 @@ void run_evaluation(const TrainCommandOptions& o, std::ostream& log) {
   } else {
     log << "train: no truth datasets (" << ts_truth.string() << ", " << ss_truth.string() << "): no error against the truth\n";
   }
-  std::vector<std::string> names;
-  std::vector<double> mean, sd;
-  for (const auto& s : w.inputs) {
-    names.push_back(s.name);
-    mean.push_back(s.mean);
-    sd.push_back(s.std);
-  }
+  const auto [names, mean, sd] = input_normalisation(w);
   if (names != res.inputs)
     throw std::runtime_error(weights.string() + ": its inputs are not those the data options select (train it with "
                              "the same options, or pass the same --inputs)");
@@ -249,7 +243,8 @@ void run_evaluation(const TrainCommandOptions& o, std::ostream& log) {
         for (std::size_t k = 0; k < cfg.outputs.size(); ++k) {
           double sum_abs = 0, sum_sd = 0, sum_truth = 0;
           std::size_t count = 0;
-          const std::vector<double>* truth_col = truth && truth->find(cfg.outputs[k]) ? &truth->column(cfg.outputs[k]) : nullptr;
+          const std::vector<double>* truth_col =
+              truth && truth->find(column_name(cfg, cfg.outputs[k])) ? &dataset_column(*truth, cfg.outputs[k], cfg) : nullptr;
           for (std::size_t j = 0; j < prepared.n_test_transient; ++j) {
             if ((prepared.test_rows_transient[j] >= first_segment) != (part == 1)) continue;
             const double m = prepared.Yte(static_cast<Eigen::Index>(k), static_cast<Eigen::Index>(j));
@@ -273,9 +268,9 @@ void run_evaluation(const TrainCommandOptions& o, std::ostream& log) {
     // What any static map of the inputs could score on the same rows (issue 12 item 3). On request: it costs 10-60 s,
     // several times the rest of the evaluation, and a coverage screen does not need it.
     if (o.static_floor) {
-    const std::string floor_md = static_floor_section(cfg, prepared, w, inf, pred, ts_truth, ss_truth, log);
-    put_report_section(report, "## Static-map floor", floor_md + "\n(`" + cfg.command_line + "`)\n");
-    log << floor_md << '\n';
+      const std::string floor_md = static_floor_section(cfg, prepared, w, inf, pred, ts_truth, ss_truth, log);
+      put_report_section(report, "## Static-map floor", floor_md + "\n(`" + cfg.command_line + "`)\n");
+      log << floor_md << '\n';
     }
   }
   if (coverage_of.empty()) return;
@@ -325,6 +320,8 @@ void paper_optimizer(TrainOptions& o) {
 int run(const TrainCommandOptions& o) {
   const TrainConfig& cfg = o.config;
   if (cfg.steady_csv.empty() || cfg.transient_csv.empty()) throw UsageError("--steady-state and --transient are required");
+  // Without an evaluation it would be silently ignored and a whole training run instead.
+  if (o.static_floor && !o.evaluate && o.coverage_of.empty()) throw UsageError("--static-floor needs --evaluate (or --coverage-of)");
   try {
     if (o.evaluate || !o.coverage_of.empty())
       run_evaluation(o, std::cout);

@@ -11,6 +11,7 @@
 
 #include "dieselmpc/csv/csv_table.hpp"
 #include "dieselmpc/text/number.hpp"
+#include "dieselmpc/train/train_pipeline.hpp"
 
 namespace dieselmpc::train {
 namespace {
@@ -39,7 +40,8 @@ Neighbours nearest_neighbours(const Eigen::MatrixXd& R, const Eigen::MatrixXd& Q
   out.k = k;
   out.index.assign(m * k, -1);
   out.distance.assign(m * k, std::numeric_limits<double>::infinity());
-  constexpr Eigen::Index kBlock = 256;
+  // Queries per block: at most 256, and a distance block D (reference x block) of at most 2^23 doubles (64 MB).
+  const Eigen::Index kBlock = std::clamp<Eigen::Index>((Eigen::Index{1} << 23) / R.cols(), 1, 256);
   Eigen::MatrixXd D;
   for (Eigen::Index b0 = 0; b0 < Q.cols(); b0 += kBlock) {
     const Eigen::Index nb = std::min(kBlock, Q.cols() - b0);
@@ -53,8 +55,10 @@ Neighbours nearest_neighbours(const Eigen::MatrixXd& R, const Eigen::MatrixXd& Q
       Eigen::Index* idx = &out.index[j * k];
       double* dist = &out.distance[j * k];  // squared until the end, kept sorted (insertion: k is small)
       for (Eigen::Index r = 0; r < R.cols(); ++r) {
+        // Compared before clamping: a NaN (a NaN in the query or in this reference column) never qualifies, where
+        // max(0, NaN) = 0 would make it the nearest; the clamp only removes the expansion's rounding below 0.
+        if (!(D(r, i) < dist[k - 1]) || r == own) continue;
         const double v = std::max(0.0, D(r, i));
-        if (!(v < dist[k - 1]) || r == own) continue;
         std::size_t at = k - 1;
         for (; at > 0 && dist[at - 1] > v; --at) {
           dist[at] = dist[at - 1];
@@ -134,6 +138,7 @@ CoverageReport closed_loop_coverage(const std::vector<std::string>& inputs, cons
       const std::string& c = columns[k];
       if (!t.find(c))
         throw std::runtime_error(file.string() + ": no column '" + c + "' (the network input " + inputs[k] + ")");
+      require_finite(t, c);
       cols.push_back(&t.column(c));
     }
     const Eigen::Index n = static_cast<Eigen::Index>(t.rows());
@@ -262,6 +267,13 @@ std::string error_by_distance_markdown(const std::vector<DistanceBin>& bins, con
   return o.str();
 }
 
+std::string mae_cell(double mae, double floor) {
+  if (!std::isfinite(mae)) return "-";
+  std::string c = text::general(mae, 3);
+  if (std::isfinite(floor) && floor > 0) c += " (" + text::fixed(mae / floor, 2) + "x)";
+  return c;
+}
+
 std::string distance_bins_table(const std::vector<DistanceBin>& bins, const std::vector<std::string>& outputs,
                                 const std::vector<std::string>& units) {
   std::ostringstream o;
@@ -271,17 +283,11 @@ std::string distance_bins_table(const std::vector<DistanceBin>& bins, const std:
   o << "\n|---|---:|---:|";
   for (std::size_t k = 0; k < outputs.size(); ++k) o << "---:|---:|";
   o << '\n';
-  auto cell = [&](double mae, double floor) {
-    if (std::isnan(mae)) return std::string("-");
-    std::string c = text::general(mae, 3);
-    if (!std::isnan(floor) && floor > 0) c += " (" + text::fixed(mae / floor, 2) + "x)";
-    return c;
-  };
   for (const DistanceBin& b : bins) {
     o << "| " << text::general(b.lo) << "-" << (std::isinf(b.hi) ? std::string("inf") : text::general(b.hi)) << " | " << b.n[0]
       << " | " << b.n[1] << " |";
     for (std::size_t k = 0; k < outputs.size(); ++k)
-      o << " " << cell(b.mae[0][k], b.floor[0][k]) << " | " << cell(b.mae[1][k], b.floor[1][k]) << " |";
+      o << " " << mae_cell(b.mae[0][k], b.floor[0][k]) << " | " << mae_cell(b.mae[1][k], b.floor[1][k]) << " |";
     o << '\n';
   }
   return o.str();

@@ -86,8 +86,17 @@ StaticFloor static_floor(const StaticFloorData& d, const StaticFloorNeighbours& 
   const Eigen::Index no = d.ts_target.rows();
   const std::size_t n_out = static_cast<std::size_t>(no);
   if (estimators.empty()) throw std::invalid_argument("static_floor: no estimator given");
-  for (const StaticEstimator& e : estimators)
+  const Eigen::Index dim = nb.ref.rows();
+  for (const StaticEstimator& e : estimators) {
     if (e.k == 0 || e.k > nb.ts.k) throw std::invalid_argument("static_floor: k must be in 1.." + std::to_string(nb.ts.k));
+    // A local fit needs more neighbours than parameters; refused rather than quietly replaced by the mean.
+    if (e.local_linear && static_cast<Eigen::Index>(e.k) <= dim + 1)
+      throw std::invalid_argument("static_floor: " + e.name() + ": a local linear fit in " + std::to_string(dim) +
+                                  " inputs needs more than " + std::to_string(dim + 1) + " neighbours");
+  }
+  if (!nb.ts_rows.empty() && nb.ts_rows.back() >= static_cast<std::size_t>(d.ts_target.cols()))
+    throw std::invalid_argument("static_floor: the neighbours' transient row " + std::to_string(nb.ts_rows.back()) +
+                                " is beyond the target's " + std::to_string(d.ts_target.cols()) + " rows");
   if (d.ss_target.rows() != no || d.ts_reading.rows() != no || d.ss_reading.rows() != no || d.noise.size() != n_out ||
       (!d.filters.empty() && d.filters.size() != n_out) || d.ts_reading.cols() != d.ts_target.cols() ||
       d.ss_reading.cols() != d.ss_target.cols())
@@ -97,7 +106,6 @@ StaticFloor static_floor(const StaticFloorData& d, const StaticFloorNeighbours& 
   for (std::size_t c = 0; c < d.ts_train.size(); ++c) t_ref.col(static_cast<Eigen::Index>(c)) = d.ts_target.col(static_cast<Eigen::Index>(d.ts_train[c]));
   for (std::size_t c = 0; c < d.ss_train.size(); ++c)
     t_ref.col(static_cast<Eigen::Index>(d.ts_train.size() + c)) = d.ss_target.col(static_cast<Eigen::Index>(d.ss_train[c]));
-  const Eigen::Index dim = nb.ref.rows();
   // The estimate at query j (inputs x) from its first k neighbours.
   auto estimate = [&](const Neighbours& n, std::size_t j, const Eigen::VectorXd& x, const StaticEstimator& e) {
     std::vector<Eigen::Index> cols;
@@ -111,6 +119,7 @@ StaticFloor static_floor(const StaticFloorData& d, const StaticFloorNeighbours& 
       hi = hi.cwiseMax(t_ref.col(c));
     }
     mean /= static_cast<double>(cols.size());
+    // The local fit with fewer than k neighbours found (a reference of at most dim + 1 columns): the mean.
     if (!e.local_linear || static_cast<Eigen::Index>(cols.size()) <= dim + 1) return mean;
     // Least squares of [1, r - x] beta = t over the neighbours; the value at x is beta_0.
     const Eigen::Index kk = static_cast<Eigen::Index>(cols.size());
@@ -176,21 +185,12 @@ StaticFloor static_floor(const StaticFloorData& d, const StaticFloorNeighbours& 
 
 namespace {
 
-// The CSV column of a model name (the training's --map).
-std::string column_of(const TrainConfig& cfg, const std::string& name) {
-  for (const auto& [model, column] : cfg.column_map)
-    if (model == name) return column;
-  return name;
-}
-
 // names x rows of a table, each row z-scored by (mean, sd).
 Eigen::MatrixXd zscored(const TrainConfig& cfg, const csv::Table& t, const std::vector<std::string>& names,
                         const std::vector<double>& mean, const std::vector<double>& sd) {
   Eigen::MatrixXd m(static_cast<Eigen::Index>(names.size()), static_cast<Eigen::Index>(t.rows()));
   for (std::size_t k = 0; k < names.size(); ++k) {
-    const std::string c = column_of(cfg, names[k]);
-    if (!t.find(c)) throw std::runtime_error(t.source + ": no column '" + c + "' (the static-map floor's input " + names[k] + ")");
-    const std::vector<double>& v = t.column(c);
+    const std::vector<double>& v = dataset_column(t, names[k], cfg);
     for (std::size_t r = 0; r < v.size(); ++r) m(static_cast<Eigen::Index>(k), static_cast<Eigen::Index>(r)) = (v[r] - mean[k]) / sd[k];
   }
   return m;
@@ -199,9 +199,7 @@ Eigen::MatrixXd zscored(const TrainConfig& cfg, const csv::Table& t, const std::
 Eigen::MatrixXd outputs_of(const TrainConfig& cfg, const csv::Table& t) {
   Eigen::MatrixXd m(static_cast<Eigen::Index>(cfg.outputs.size()), static_cast<Eigen::Index>(t.rows()));
   for (std::size_t o = 0; o < cfg.outputs.size(); ++o) {
-    const std::string c = column_of(cfg, cfg.outputs[o]);
-    if (!t.find(c)) throw std::runtime_error(t.source + ": no column '" + c + "' (the output " + cfg.outputs[o] + ")");
-    const std::vector<double>& v = t.column(c);
+    const std::vector<double>& v = dataset_column(t, cfg.outputs[o], cfg);
     for (std::size_t r = 0; r < v.size(); ++r) m(static_cast<Eigen::Index>(o), static_cast<Eigen::Index>(r)) = v[r];
   }
   return m;
@@ -216,20 +214,13 @@ struct InputSet {
 // The z-score of an added input from the training rows of both files.
 std::pair<double, double> training_stats(const TrainConfig& cfg, const csv::Table& ts, const csv::Table& ss, const std::string& name,
                                          const StaticFloorData& d) {
-  const std::vector<double>&a = ts.column(column_of(cfg, name)), &b = ss.column(column_of(cfg, name));
+  const std::vector<double>&a = dataset_column(ts, name, cfg), &b = dataset_column(ss, name, cfg);
   double s = 0, s2 = 0;
   std::size_t n = 0;
   for (std::size_t r : d.ts_train) s += a[r], s2 += a[r] * a[r], ++n;
   for (std::size_t r : d.ss_train) s += b[r], s2 += b[r] * b[r], ++n;
   const double m = s / static_cast<double>(n), var = std::max(0.0, s2 / static_cast<double>(n) - m * m);
   return {m, var > 0 ? std::sqrt(var) : 1.0};
-}
-
-std::string cell(double mae, double floor) {
-  if (!std::isfinite(mae)) return "-";
-  std::string c = text::general(mae, 3);
-  if (std::isfinite(floor) && floor > 0) c += " (" + text::fixed(mae / floor, 2) + "x)";
-  return c;
 }
 
 }  // namespace
@@ -255,11 +246,8 @@ std::string static_floor_section(const TrainConfig& cfg, const PreparedData& p, 
                              std::to_string(tt.rows() != ts.rows() ? ts.rows() : ss.rows()) +
                              ": the truth must be of the same run (`dieselmpc dyno --truth`)");
   const std::vector<std::string>& inputs = p.res.inputs;
-  std::vector<double> mean, sd;
-  for (const auto& s : w.inputs) {
-    mean.push_back(s.mean);
-    sd.push_back(s.std);
-  }
+  const auto [weight_inputs, mean, sd] = input_normalisation(w);
+  if (weight_inputs != inputs) throw std::invalid_argument("static_floor_section: the weights' inputs are not the split's");
   StaticFloorData d;
   d.ts_target = outputs_of(cfg, tt);
   d.ss_target = outputs_of(cfg, st);
@@ -283,8 +271,9 @@ std::string static_floor_section(const TrainConfig& cfg, const PreparedData& p, 
   for (int measured = 0; measured < 2; ++measured) {
     const csv::Table &a = measured ? ts : tt, &b = measured ? ss : st;
     const std::string label = measured ? "measured inputs + measured " + extra : "noise-free inputs + the truth's " + extra;
-    if (!a.find(column_of(cfg, extra)) || !b.find(column_of(cfg, extra))) {
-      skipped.push_back(label + " (no column '" + column_of(cfg, extra) + "' in " + (a.find(column_of(cfg, extra)) ? b.source : a.source) + ")");
+    const std::string extra_column = column_name(cfg, extra);
+    if (!a.find(extra_column) || !b.find(extra_column)) {
+      skipped.push_back(label + " (no column '" + extra_column + "' in " + (a.find(extra_column) ? b.source : a.source) + ")");
       continue;
     }
     std::vector<std::string> names = inputs;
@@ -315,7 +304,7 @@ std::string static_floor_section(const TrainConfig& cfg, const PreparedData& p, 
   {
     Eigen::MatrixXd ss_x(static_cast<Eigen::Index>(inputs.size()), static_cast<Eigen::Index>(ss.rows()));
     for (std::size_t k = 0; k < inputs.size(); ++k) {
-      const std::vector<double>& v = ss.column(column_of(cfg, inputs[k]));
+      const std::vector<double>& v = dataset_column(ss, inputs[k], cfg);
       for (std::size_t r = 0; r < v.size(); ++r) ss_x(static_cast<Eigen::Index>(k), static_cast<Eigen::Index>(r)) = v[r];
     }
     bias.ss_target = predict_columns(ss_x, inf);
@@ -370,14 +359,15 @@ std::string static_floor_section(const TrainConfig& cfg, const PreparedData& p, 
   auto row = [&](const std::string& label, const std::string& k, const StaticFloorFigures& f) {
     md << "| " << label << " | " << k << " |";
     for (int sub = 0; sub < 2; ++sub)
-      for (std::size_t o = 0; o < no; ++o) md << ' ' << cell(f.reading.mae[sub][o], f.reading.floor[sub][o]) << " |";
+      for (std::size_t o = 0; o < no; ++o) md << ' ' << mae_cell(f.reading.mae[sub][o], f.reading.floor[sub][o]) << " |";
     for (int sub = 0; sub < 2; ++sub)
       for (std::size_t o = 0; o < no; ++o) md << ' ' << (std::isfinite(f.mae_truth[sub][o]) ? text::general(f.mae_truth[sub][o], 3) : "-") << " |";
     md << '\n';
   };
   row("the network (these weights, its test-split cells)", "-", net);
   for (std::size_t i = 0; i < sets.size(); ++i) row("static map of the " + sets[i].label, ks[floors[i].best].name(), floors[i].by_k[floors[i].best]);
-  row("estimator check: its own error on the network's output as the target (measured inputs, noise-free readings)",
+  row("estimator check: its own error on the network's output as the target (measured inputs, noise-free readings; "
+      "its \"against the truth\" cells: against that output)",
       ks[floors[0].best].name(), bias_floor.by_k[floors[0].best]);
   md << '\n';
   if (!skipped.empty()) {
@@ -405,7 +395,7 @@ std::string static_floor_section(const TrainConfig& cfg, const PreparedData& p, 
     }
   };
   for (std::size_t i = 0; i < sets.size(); ++i) k_rows(sets[i].label, floors[i]);
-  k_rows("estimator check (the network's output as the target)", bias_floor);
+  k_rows("estimator check (the network's output as the target, also in \"against the truth\")", bias_floor);
   md << "\n### Against the distance to the nearest training row\n\nThe static map of the " << sets[0].label << " ("
      << ks[floors[0].best].name() << ")"
      << ", the test rows binned by their distance to the nearest training row (the same bins as \"Test error by distance "

@@ -27,9 +27,10 @@
 namespace dieselmpc::train {
 
 // The k nearest columns of `reference` (d x n) to every column of `queries` (d x m), nearest first: one GEMM per
-// block of 256 queries (|q - r|^2 = |q|^2 + |r|^2 - 2 q.r). `skip[j]` (when given, one per query; -1 = none) is a
+// block of queries (256, fewer for a large reference: the block's distances stay within 64 MB) (|q - r|^2 = |q|^2 + |r|^2 - 2 q.r). `skip[j]` (when given, one per query; -1 = none) is a
 // reference column query j must not count as its neighbour (itself, for a leave-one-out estimate). A query with
-// fewer than k candidates gets index -1 and distance +inf in the missing places.
+// fewer than k candidates gets index -1 and distance +inf in the missing places; a non-finite value is never a
+// candidate (a query with one has none; a reference column with one is nobody's neighbour).
 struct Neighbours {
   std::size_t k = 0;
   std::vector<Eigen::Index> index;  // index[j * k + m]: the m-th nearest reference column of query j
@@ -100,6 +101,8 @@ std::vector<DistanceBin> error_by_distance(const std::vector<double>& distance, 
                                            const std::vector<double>& edges);
 std::string error_by_distance_markdown(const std::vector<DistanceBin>& bins, const std::vector<std::string>& outputs,
                                        const std::vector<std::string>& units, double radius_z);
+// One cell of those tables: the MAE (3 digits) and, with a floor, " (1.23x)"; "-" without a finite MAE.
+std::string mae_cell(double mae, double floor);
 // The table of that section alone (rows per bin; MAE and, in brackets, its multiple of the floor).
 std::string distance_bins_table(const std::vector<DistanceBin>& bins, const std::vector<std::string>& outputs,
                                 const std::vector<std::string>& units);
