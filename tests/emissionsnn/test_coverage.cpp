@@ -6,7 +6,6 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
-#include <unistd.h>
 
 #include "dieselmpc/test_support/scratch.hpp"
 #include "dieselmpc/train/coverage.hpp"
@@ -48,8 +47,8 @@ TEST(Coverage, ALargeReferenceIsSearchedInSmallerBlocksWithTheSameResult) {
 TEST(Coverage, CountsSamplesWithinAFixedRadiusOfATrainingRow) {
   Eigen::MatrixXd R(1, 101);
   for (int i = 0; i <= 100; ++i) R(0, i) = i;
-  const fs::path dir = fs::temp_directory_path() / ("coverage_" + std::to_string(::getpid()));
-  fs::create_directories(dir);
+  const dieselmpc::test_support::Scratch scratch("coverage");  // removed also when an ASSERT ends the test
+  const fs::path& dir = scratch.path();
   std::ofstream(dir / "run_a.csv") << "time,nn.x\ns,kPa\n0,50.5\n0.1,100.5\n0.2,103\n0.3,-0.7\n";
   const tr::CoverageReport r = tr::closed_loop_coverage({"x"}, R, {0.0}, {1.0}, dir, {"nn.x"}, 0.6);
   EXPECT_DOUBLE_EQ(r.radius, 0.6);
@@ -77,7 +76,6 @@ TEST(Coverage, CountsSamplesWithinAFixedRadiusOfATrainingRow) {
   } catch (const std::runtime_error& e) {
     EXPECT_NE(std::string(e.what()).find("run_b.csv: no column 'nn.x'"), std::string::npos) << e.what();
   }
-  fs::remove_all(dir);
 }
 
 TEST(Coverage, ANonFiniteRunValueIsAnErrorNamingFileColumnAndRow) {
