@@ -46,8 +46,8 @@ target_link_libraries(vendor_plant_tests PRIVATE dmpc_master GTest::gtest_main d
 add_dependencies(vendor_plant_tests dmpc_vendor_engine_fmu DieselAirpath_fmu)
 gtest_discover_tests(vendor_plant_tests TEST_PREFIX "vendor_plant." DISCOVERY_TIMEOUT 60 PROPERTIES LABELS vendor_plant)
 
-# End to end (issue 14 item 5): `dieselmpc retarget --keep-nn` on this plant and a shortened study, checked for
-# tracking, no idle limit cycle and EMPC-B's NOx.
+# End to end (issue 14 item 5): `dieselmpc retarget --coarse` (its own dyno and network) on this plant and a
+# shortened study, checked for tracking, no idle limit cycle and EMPC-B's NOx.
 # One ctest with its own label: `ctest -L vendor_plant_e2e` (≈ 2 min on the loaded 2-core machine).
 add_executable(vendor_plant_e2e_tests test_retarget_e2e.cpp)
 target_link_libraries(vendor_plant_e2e_tests PRIVATE dieselmpc::csv dieselmpc::kpi dieselmpc::test_paths dieselmpc::test_support GTest::gtest_main)

@@ -1,6 +1,8 @@
-// End to end on the second plant (issue 14 item 5), as a user runs it: `dieselmpc retarget --keep-nn` on
-// VendorEngine.fmu, then the shortened study with the command retarget prints (docs/retarget.md), and the
-// closed loop's behaviour checked from the study's time series:
+// End to end on the second plant (issue 14 item 5), as a user runs it: `dieselmpc retarget --coarse` on
+// VendorEngine.fmu (its own test cell and a network trained on it: with --keep-nn our network would read a loop it
+// covers at 0.4-0.7 %, so the NOx cases would judge its extrapolation, docs/vendor_plant.md "Session 12"), then the
+// shortened study with the command retarget prints (docs/retarget.md), and the closed loop's behaviour checked from
+// the study's time series:
 //   - the airpath MPC tracks: on the step/ramp plateaus, p_im and chi_egr settle on the controller's targets
 //     (p_im_adj, chi_egr_adj) within kPlateauPimTol_kPa / kPlateauChiTol_pct;
 //   - no actuator limit cycle at idle: over the cycle's idle phases, the EGR and VGT commands spend less than
@@ -126,15 +128,17 @@ class VendorPlantEndToEnd : public ::testing::Test {
     fs::create_directories(work);
     const std::string cli = DMPC_TEST_CLI;
     std::string out;
-    // 1. retarget: calibrate through FMI, identify, tunings, the ready system (coarse grid: a test's time budget)
+    // 1. retarget: calibrate through FMI, the test cell and a network trained on it, identify, tunings, the ready
+    //    system (coarse grid, 60-point dyno, 300 s transient: a test's time budget)
     if (run_shell(cli + " retarget --plant " + std::string(DMPC_TEST_VENDOR_FMU) + " --out " + dir.string() +
-                " --keep-nn --coarse --threads 2 --quiet --fmu-dir " + std::string(DMPC_TEST_FMU_DIR),
+                " --coarse --threads 2 --quiet --fmu-dir " + std::string(DMPC_TEST_FMU_DIR),
             out) != 0) {
       r.failure = "retarget failed:\n" + tail(out);
       return r;
     }
-    for (const char* f : {"closed_loop.ssd", "tunings/baseline.ssv", "tunings/empc_b.ssv", "lpv/lpv_tables.txt",
-                          "calibration/baseline_calibration.csv", "cycles/step_ramp.csv", "retarget.md"})
+    for (const char* f : {"closed_loop.ssd", "nn/emissions_nn.weights", "tunings/baseline.ssv", "tunings/empc_b.ssv",
+                          "lpv/lpv_tables.txt", "calibration/baseline_calibration.csv", "cycles/step_ramp.csv",
+                          "retarget.md"})
       if (!fs::exists(dir / f)) {
         r.failure = std::string(f) + " missing; retarget said:\n" + tail(out);
         return r;
