@@ -168,9 +168,9 @@ std::string coverage_markdown(const CoverageReport& r, const std::string& runs_l
     << " network inputs lie inside the training data: a sample is covered when its nearest-neighbour distance to the "
     << r.reference_rows << " unique training rows, in the network's z-scored input space, is at most "
     << text::general(r.radius)
-    << ", a fixed radius: the distance up to which the network's held-out test rows stay within 2x the raw-sample "
-       "noise floor (\"Test error by distance to the training data\"), so denser data can only cover more. "
-       "Target >= 99 %.\n\n"
+    << ", a fixed radius (chosen in session 6, where the steady-state test rows within it stayed within 2x the "
+       "raw-sample noise floor; this network's own figures by distance: \"Test error by distance to the training "
+       "data\"), so denser data can only cover more. Target >= 99 %.\n\n"
     << "**Covered: " << r.covered() << " of " << r.samples() << " samples, " << text::fixed(100.0 * r.share(), 2)
     << " %.** The closed-loop samples' distance to the nearest training row: median " << text::general(r.sample_distance_quantiles[0], 3)
     << ", 90th percentile " << text::general(r.sample_distance_quantiles[1], 3) << ", 99th percentile "
