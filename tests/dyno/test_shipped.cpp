@@ -32,9 +32,9 @@ void expect_same(double file, double now, const std::string& what, double rel_to
 // on the plant with the exact actuator solution, so the 1e-4 allowance for the older plant is gone).
 constexpr double kTransientRelTol = 2e-7;
 
-// --duration 1500 --closed-loop 300 (session 9): the open-loop program's 15001 rows, then five closed-loop
-// segments of 3001 rows, one per tuning (docs/dyno.md, "Measured").
-constexpr std::size_t kTransientRows = 15001 + 5 * 3001;
+// --duration 600 --closed-loop 900 (session 12): the open-loop program's 6001 rows, then five closed-loop
+// segments of 9001 rows, one per tuning (docs/dyno.md, "Measured").
+constexpr std::size_t kTransientRows = 6001 + 5 * 9001;
 
 Envelope shipped_envelope() {
   return std::filesystem::exists(std::filesystem::path(DMPC_TEST_RESOURCES_DIR "/calibration") / "baseline_calibration.csv")
