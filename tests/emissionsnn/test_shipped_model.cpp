@@ -93,13 +93,8 @@ tr::PreparedData prepare(const nn::NetworkWeights& w) {
   cfg.opts.seed = std::stoull(w.provenance_value("seed"));
   cfg.analyser_lag = tr::trained_with_analyser_lag(w);  // then the readings are predicted through the lag
   tr::use_recorded_split(w, cfg);                       // blocks or random rows, as trained
-  {
-    // The outlier removal's epsilon as the file records it ("mahalanobis epsilon 0 removed 0": off).
-    const std::string outliers = w.provenance_value("outliers");
-    const std::string key = "mahalanobis epsilon ";
-    EXPECT_EQ(outliers.rfind(key, 0), 0u) << outliers;
-    cfg.epsilon = std::stod(outliers.substr(key.size()));
-  }
+  tr::use_recorded_outlier_removal(w, cfg);            // the training rows it was trained on
+  EXPECT_TRUE(cfg.epsilon.has_value()) << "the shipped weights record their outlier removal";
   cfg.verbose = false;
   std::ostringstream log;
   return tr::prepare_data(cfg, log);

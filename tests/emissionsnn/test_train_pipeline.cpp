@@ -255,6 +255,43 @@ TEST(TrainPipeline, EpsilonZeroKeepsEveryTransientRowAndALargerEpsilonRemovesNoM
   EXPECT_EQ(removed(std::nullopt), 1u) << "the default sqrt(chi2_3^-1(0.999)) = 4.03";
 }
 
+// The evaluation re-derives the training rows with the weights' own outlier removal (`train --evaluate` without
+// --epsilon): the planted point removed in training is removed again, whatever the evaluating config's epsilon.
+TEST(TrainPipeline, RecordedOutlierRemovalIsTheTrainingsOwn) {
+  TempDir d;
+  write_dataset(d.path / "steady.csv", 40, true, 1, false);
+  write_dataset(d.path / "transient.csv", 201, false, 2, true);
+  tr::TrainConfig cfg = small_config(d);
+  cfg.epsilon = 30.0;
+  cfg.opts.epochs = 1;
+  std::ostringstream log;
+  const nn::NetworkWeights w = nn::read_weights(tr::run_training(cfg, log).weights);
+  EXPECT_EQ(w.provenance_value("outliers"), "mahalanobis epsilon 30 removed 1");
+  tr::TrainConfig again = small_config(d);
+  again.epsilon = 0.0;  // would keep the planted point
+  tr::use_recorded_outlier_removal(w, again);
+  ASSERT_TRUE(again.epsilon.has_value());
+  EXPECT_EQ(*again.epsilon, 30.0);
+  EXPECT_EQ(tr::prepare_data(again, log).res.ts_removed, 1u);
+
+  nn::NetworkWeights old = w;  // a file without the line: the config's own stays
+  std::erase_if(old.provenance, [](const auto& kv) { return kv.first == "outliers"; });
+  again.epsilon = 0.0;
+  tr::use_recorded_outlier_removal(old, again);
+  EXPECT_EQ(*again.epsilon, 0.0);
+  for (const char* bad : {"mahalanobis epsilon -1 removed 0", "mahalanobis epsilon nan removed 0", "epsilon 3"}) {
+    nn::NetworkWeights b = w;
+    for (auto& [key, value] : b.provenance)
+      if (key == "outliers") value = bad;
+    try {
+      tr::use_recorded_outlier_removal(b, again);
+      ADD_FAILURE() << "accepted the outliers line '" << bad << "'";
+    } catch (const std::runtime_error& e) {
+      EXPECT_NE(std::string(e.what()).find(bad), std::string::npos) << e.what();
+    }
+  }
+}
+
 TEST(TrainPipeline, DataErrorsNameFileColumnAndRow) {
   TempDir d;
   write_dataset(d.path / "steady.csv", 40, true, 1, false);
@@ -436,4 +473,34 @@ TEST(TrainMain, EvaluateTakesTheTransientSplitFromTheCommandLineWhenGiven) {
   EXPECT_NE(asked.second.find("train: split transient (blocks of 1 s (10 rows"), std::string::npos) << asked.second;
   EXPECT_NE(asked.second.find("command line's (--transient-split)"), std::string::npos) << asked.second;
   EXPECT_NE(asked.second.find("is not the one"), std::string::npos) << "the split differs from the recorded one: warned";
+}
+
+TEST(TrainMain, EvaluateTakesTheOutlierRemovalFromTheWeightsUnlessTheCommandLineGivesOne) {
+  // Trained with the removal off (--epsilon 0, as the shipped network): the evaluation's training rows keep the planted
+  // point without being told, where the default epsilon (4.03 here) would remove it and re-derive another split.
+  TempDir d;
+  write_dataset(d.path / "steady.csv", 40, true, 1, false);
+  write_dataset(d.path / "transient.csv", 201, false, 2, true);
+  const std::string s = (d.path / "steady.csv").string(), t = (d.path / "transient.csv").string(),
+                    o = (d.path / "out").string();
+  auto run = [&](std::vector<std::string> extra) {
+    std::vector<std::string> args = {"train", "--steady-state", s, "--transient", t, "--out", o,
+                                     "--candidates", "p_rail,soi_main,q_pilot,N_e", "--map", "p_rail=Rail_MPa,NOx=NOx_ppm",
+                                     "--input-set", "selection", "--hidden=8", "--epochs", "1"};
+    args.insert(args.end(), extra.begin(), extra.end());
+    std::vector<char*> argv;
+    for (auto& a : args) argv.push_back(a.data());
+    testing::internal::CaptureStdout();
+    const int rc = train_main(static_cast<int>(argv.size()), argv.data());
+    return std::make_pair(rc, testing::internal::GetCapturedStdout());
+  };
+  ASSERT_EQ(run({"--epsilon", "0"}).first, 0);
+  const auto recorded = run({"--evaluate"});
+  ASSERT_EQ(recorded.first, 0);
+  EXPECT_NE(recorded.second.find("Mahalanobis epsilon 0 removed 0 of 201"), std::string::npos) << recorded.second;
+  EXPECT_EQ(recorded.second.find("is not the one"), std::string::npos) << recorded.second;
+  const auto asked = run({"--evaluate", "--epsilon", "30"});
+  ASSERT_EQ(asked.first, 0);
+  EXPECT_NE(asked.second.find("Mahalanobis epsilon 30 removed 1 of 201"), std::string::npos) << asked.second;
+  EXPECT_NE(asked.second.find("is not the one"), std::string::npos) << "other training rows than the weights': warned";
 }

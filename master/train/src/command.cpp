@@ -136,6 +136,7 @@ void run_evaluation(const TrainCommandOptions& o, std::ostream& log) {
   const std::filesystem::path weights = cfg.weights.empty() ? cfg.out_dir / "emissions_nn.weights" : cfg.weights;
   const nn::NetworkWeights w = nn::read_weights(weights);
   if (trained_with_analyser_lag(w)) cfg.analyser_lag = true;
+  if (!o.config.epsilon) use_recorded_outlier_removal(w, cfg);  // the training rows are the weights' own too
   use_recorded_split(w, cfg);  // the test split is the weights' own (its seed too) ...
   if (o.transient_split_from_command_line) {  // ... unless the command line names one
     cfg.transient_split = o.config.transient_split;
@@ -147,8 +148,8 @@ void run_evaluation(const TrainCommandOptions& o, std::ostream& log) {
   PreparedData prepared = prepare_data(cfg, log);
   const TrainResult& res = prepared.res;
   {
-    // The data options (e.g. --epsilon) come from the command line, so a screen can re-derive other training rows
-    // with a network's normalisation; say so when the split is not the one the weights were trained on.
+    // A command line's data options (e.g. --epsilon) override the weights' records, so a screen can re-derive other
+    // training rows with a network's normalisation; say so when the split is not the one the weights were trained on.
     const std::string recorded = w.provenance_value("split"), derived =
         "train/val/test transient " + std::to_string(res.ts_split.train) + "/" + std::to_string(res.ts_split.val) + "/" +
         std::to_string(res.ts_split.test) + " steady " + std::to_string(res.ss_split.train) + "/" + std::to_string(res.ss_split.val) +

@@ -382,6 +382,17 @@ void use_recorded_split(const nn::NetworkWeights& w, TrainConfig& cfg) {
   cfg.split_guard_s = number_after("training rows within ");
 }
 
+void use_recorded_outlier_removal(const nn::NetworkWeights& w, TrainConfig& cfg) {
+  const std::string outliers = w.provenance_value("outliers");
+  if (outliers.empty()) return;
+  const std::string key = "mahalanobis epsilon ";
+  double epsilon = -1;
+  if (outliers.rfind(key, 0) != 0 || !(std::istringstream(outliers.substr(key.size())) >> epsilon) ||
+      !std::isfinite(epsilon) || epsilon < 0)
+    throw std::runtime_error("weights file: cannot read the outlier removal's epsilon from its outliers line: " + outliers);
+  cfg.epsilon = epsilon;
+}
+
 TrainResult run_training(const TrainConfig& cfg, std::ostream& log) {
   PreparedData prepared = prepare_data(cfg, log);
   TrainResult res = std::move(prepared.res);

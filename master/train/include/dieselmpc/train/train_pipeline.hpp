@@ -131,6 +131,10 @@ bool trained_with_analyser_lag(const nn::NetworkWeights& w);
 // Sets cfg's transient split to the one a weights file records (its `split` provenance line: blocks with their
 // length and guard; files that name none were split at random rows), so its test split can be re-derived.
 void use_recorded_split(const nn::NetworkWeights& w, TrainConfig& cfg);
+// Sets cfg.epsilon to the outlier removal's threshold a weights file records (its `outliers` provenance line,
+// "mahalanobis epsilon 0 removed 0": off), so the evaluation re-derives the training rows it was trained on; a file
+// without the line leaves cfg unchanged. The value is recorded to 6 digits, which the split check then confirms.
+void use_recorded_outlier_removal(const nn::NetworkWeights& w, TrainConfig& cfg);
 
 // The CSV column of a model name: its --map column (cfg.column_map), or the name itself. One rule for the datasets
 // and for their truth files (`dyno --truth` writes those with the dataset's own column names).
