@@ -68,7 +68,7 @@ constexpr double kSteadyAveraged = 300.0;
 // metrics); transient NOx 1.95x, soot 1.42x, steady state 1.82x / 1.01x, all within the 2x target.
 // Session 12 (600 s + 5 x 900 s of closed loop, outlier removal off, the transient rows split by 20 s blocks, so the
 // transient test rows are held out, no longer an interpolation between fitted neighbours): transient NOx 6.21x,
-// soot 3.26x, steady state 1.62x / 0.89x. The transient bounds, per output, are about 5-7 % above those figures,
+// soot 3.26x, steady state 1.62x / 0.89x. The transient bounds, per output, are about 6-7 % above those figures,
 // a stated shortfall against the 2x target (docs/emissionsnn.md, "The shipped model"); the steady state keeps 2x.
 constexpr double kTransientMaxFactor[2] = {6.6, 3.5};  // NOx, soot
 constexpr double kSteadyMaxFactorOfRawNoise = 2.0;

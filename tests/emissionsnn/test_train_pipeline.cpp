@@ -279,7 +279,8 @@ TEST(TrainPipeline, RecordedOutlierRemovalIsTheTrainingsOwn) {
   again.epsilon = 0.0;
   tr::use_recorded_outlier_removal(old, again);
   EXPECT_EQ(*again.epsilon, 0.0);
-  for (const char* bad : {"mahalanobis epsilon -1 removed 0", "mahalanobis epsilon nan removed 0", "epsilon 3"}) {
+  for (const char* bad : {"mahalanobis epsilon -1 removed 0", "mahalanobis epsilon nan removed 0", "epsilon 3",
+                          "mahalanobis epsilon 3x removed 0", "mahalanobis epsilon 3 removed 0 more"}) {
     nn::NetworkWeights b = w;
     for (auto& [key, value] : b.provenance)
       if (key == "outliers") value = bad;
@@ -498,9 +499,16 @@ TEST(TrainMain, EvaluateTakesTheOutlierRemovalFromTheWeightsUnlessTheCommandLine
   const auto recorded = run({"--evaluate"});
   ASSERT_EQ(recorded.first, 0);
   EXPECT_NE(recorded.second.find("Mahalanobis epsilon 0 removed 0 of 201"), std::string::npos) << recorded.second;
+  EXPECT_NE(recorded.second.find("outlier removal as"), std::string::npos) << "the log says where epsilon came from";
   EXPECT_EQ(recorded.second.find("is not the one"), std::string::npos) << recorded.second;
   const auto asked = run({"--evaluate", "--epsilon", "30"});
   ASSERT_EQ(asked.first, 0);
   EXPECT_NE(asked.second.find("Mahalanobis epsilon 30 removed 1 of 201"), std::string::npos) << asked.second;
+  EXPECT_EQ(asked.second.find("outlier removal as"), std::string::npos) << asked.second;
   EXPECT_NE(asked.second.find("is not the one"), std::string::npos) << "other training rows than the weights': warned";
+  // --outlier-quantile asks for the default epsilon of another quantile: the command line's removal too.
+  const auto quantile = run({"--evaluate", "--outlier-quantile", "0.999"});
+  ASSERT_EQ(quantile.first, 0);
+  EXPECT_NE(quantile.second.find("removed 1 of 201"), std::string::npos) << quantile.second;
+  EXPECT_EQ(quantile.second.find("outlier removal as"), std::string::npos) << quantile.second;
 }

@@ -32,8 +32,9 @@ data:
   --ss-repeat K           steady-state training points repeated K times [7]
   --split TRAIN,VAL       fractions of unique points (test = rest) [0.70,0.15]
   --transient-split blocks|random  how the transient rows are split: contiguous blocks inside each segment
-                          (a held-out test figure) or random rows (the shipped network's: a test row's
-                          neighbours are fitted, an interpolation test); steady-state points: at random [random]
+                          (a held-out test figure; the shipped network's) or random rows (session 9's: a test
+                          row's neighbours are fitted, an interpolation test); steady-state points: at random
+                          [random]
   --split-block S         with blocks: block length in seconds [20]
   --split-guard S         with blocks: training rows closer than S seconds to a validation or test row are
                           left out, a row S seconds away is kept (2.5 s: the CLD filter's 25 taps at 10 Hz) [2.5]
@@ -57,11 +58,12 @@ network and optimiser:
 output:
   --out DIR               report folder [train-out]
   --weights FILE          weights file [DIR/emissions_nn.weights]
-evaluation of a trained model (no training; the same data options as its training, docs/emissionsnn.md):
-  --evaluate              re-derive the test split of the weights file (its transient split mode and analyser
-                          lag from its header, the split mode from --transient-split if given: a screen of
-                          other data for a retrain; the other data options from the command line, warned
-                          when the split then differs) and write into --out's report.md the test error against the
+evaluation of a trained model (no training; the data options of its training, docs/emissionsnn.md):
+  --evaluate              re-derive the test split of the weights file (its transient split mode, analyser lag
+                          and outlier removal's epsilon from its header; --transient-split, --epsilon or
+                          --outlier-quantile if given instead: a screen of other data for a retrain; the other
+                          data options from the command line, warned when the split then differs) and write
+                          into --out's report.md the test error against the
                           noise-free truth (the datasets' *_truth.csv of `dieselmpc dyno --truth`, when
                           present) and, with --coverage-of, the coverage
   --static-floor          with --evaluate: also the static-map floor (what any static map of the inputs could
@@ -110,11 +112,13 @@ Command train_command(CLI::App& root) {
       for (auto& p : train::parse_pairs("--map", m, "NAME=COLUMN")) cfg.column_map.push_back(std::move(p));
   });
   value(*app, "--xcov-threshold", [&cfg](const std::string& s) { cfg.xcov_threshold = parse_number<double>("--xcov-threshold", s); });
-  value(*app, "--epsilon", [&cfg](const std::string& s) {
+  value(*app, "--epsilon", [&cfg, o](const std::string& s) {
+    o->outlier_removal_from_command_line = true;
     cfg.epsilon = parse_number<double>("--epsilon", s);
     if (*cfg.epsilon < 0) throw UsageError("--epsilon must be >= 0");
   });
-  value(*app, "--outlier-quantile", [&cfg](const std::string& s) {
+  value(*app, "--outlier-quantile", [&cfg, o](const std::string& s) {
+    o->outlier_removal_from_command_line = true;
     cfg.outlier_quantile = parse_number<double>("--outlier-quantile", s);
     if (!(cfg.outlier_quantile > 0 && cfg.outlier_quantile < 1)) throw UsageError("--outlier-quantile must be in (0, 1)");
   });

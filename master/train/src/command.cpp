@@ -136,7 +136,12 @@ void run_evaluation(const TrainCommandOptions& o, std::ostream& log) {
   const std::filesystem::path weights = cfg.weights.empty() ? cfg.out_dir / "emissions_nn.weights" : cfg.weights;
   const nn::NetworkWeights w = nn::read_weights(weights);
   if (trained_with_analyser_lag(w)) cfg.analyser_lag = true;
-  if (!o.config.epsilon) use_recorded_outlier_removal(w, cfg);  // the training rows are the weights' own too
+  if (!o.outlier_removal_from_command_line) {  // the training rows are the weights' own too ...
+    use_recorded_outlier_removal(w, cfg);
+    if (cfg.epsilon)
+      log << "train: outlier removal as " << weights.string() << " records it (Mahalanobis epsilon "
+          << text::general(*cfg.epsilon, 6) << "; --epsilon to re-derive others)\n";
+  }  // ... unless the command line asks for another removal
   use_recorded_split(w, cfg);  // the test split is the weights' own (its seed too) ...
   if (o.transient_split_from_command_line) {  // ... unless the command line names one
     cfg.transient_split = o.config.transient_split;

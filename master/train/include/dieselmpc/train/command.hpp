@@ -21,6 +21,9 @@ struct TrainCommandOptions {
   // --split-block, --split-guard) instead of the weights' recorded one, e.g. to screen a candidate data set for the
   // retrain it is meant for with an existing network's normalisation.
   bool transient_split_from_command_line = false;
+  // --epsilon or --outlier-quantile given: an evaluation removes outliers as the command line asks instead of by
+  // the epsilon the weights record (the same screen use).
+  bool outlier_removal_from_command_line = false;
   std::filesystem::path truth_steady, truth_transient;  // empty: <dataset>_truth.csv
   std::filesystem::path coverage_of;                    // run files' folder (implies evaluate)
   bool static_floor = false;  // the evaluation also writes the static-map floor (static_floor.hpp; 10-60 s more)
