@@ -5,14 +5,13 @@
 #include <cmath>
 #include <fstream>
 #include <iomanip>
-#include <iterator>
 #include <ostream>
 #include <set>
 #include <sstream>
 #include <stdexcept>
 
+#include "dieselmpc/common/file_crc32.hpp"
 #include "dieselmpc/csv/csv_table.hpp"
-#include "dieselmpc/nnweights/crc32.hpp"
 #include "dieselmpc/emissionsnn/mlp_inference.hpp"
 #include "dieselmpc/plot/figure.hpp"
 #include "dieselmpc/text/number.hpp"
@@ -24,14 +23,6 @@ std::string join(const std::vector<std::string>& v, const char* sep = ",") {
   std::string s;
   for (const auto& x : v) s += (s.empty() ? "" : sep) + x;
   return s;
-}
-
-std::string file_crc(const std::filesystem::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  char b[16];
-  std::snprintf(b, sizeof b, "%08x", nn::crc32(bytes));
-  return b;
 }
 
 // "SGD lr 0.0001 momentum 0.9", "Adam lr 0.001 betas 0.9,0.999 eps 1e-08"
@@ -460,8 +451,8 @@ TrainResult run_training(const TrainConfig& cfg, std::ostream& log) {
   prov("tool", "dieselmpc train (format " + std::to_string(nn::kWeightsFormatVersion) + ")");
   if (!cfg.command_line.empty()) prov("command", cfg.command_line);
   prov("seed", std::to_string(cfg.opts.seed));
-  prov("dataset_steady_state", cfg.steady_csv.filename().string() + " rows " + std::to_string(res.ss_rows) + " crc32 " + file_crc(cfg.steady_csv));
-  prov("dataset_transient", cfg.transient_csv.filename().string() + " rows " + std::to_string(res.ts_rows) + " crc32 " + file_crc(cfg.transient_csv));
+  prov("dataset_steady_state", cfg.steady_csv.filename().string() + " rows " + std::to_string(res.ss_rows) + " crc32 " + crc32_hex(file_crc32(cfg.steady_csv)));
+  prov("dataset_transient", cfg.transient_csv.filename().string() + " rows " + std::to_string(res.ts_rows) + " crc32 " + crc32_hex(file_crc32(cfg.transient_csv)));
   prov("selection", "min over datasets of max |xcov| >= " + text::general(cfg.xcov_threshold) + "; inputs " + res.inputs_basis +
                         "; dropped " + (res.selection.dropped.empty() ? "none" : join(res.selection.dropped)));
   prov("outliers", "mahalanobis epsilon " + text::general(res.epsilon, 6) + " removed " + std::to_string(res.ts_removed));
