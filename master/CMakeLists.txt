@@ -1,7 +1,7 @@
 # The master, in dependency order: the core (import/, system/, algorithm/, observers/, common/), the
 # pipeline steps as libraries, each exporting a run function with typed options (calibrate/, cycles/, ...),
 # and on top cli/, the `dieselmpc` command table (the only folder naming every step).
-add_subdirectory(common)     # UsageError, CPU time
+add_subdirectory(common)     # UsageError, CPU time, file CRC-32
 add_subdirectory(import)     # FMU import
 add_subdirectory(system)     # SSP system, --fmu-dir resolution, the SSP archive
 add_subdirectory(algorithm)  # stepping, exogenous inputs

@@ -10,6 +10,8 @@ add_dependencies(dmpc_master_testkit dmpc_fixture_fmus)
 add_executable(test_master test_import.cpp test_system.cpp test_execution.cpp test_series_recorder.cpp test_isolation.cpp
   test_hostile_inputs.cpp)
 target_link_libraries(test_master PRIVATE dmpc_master dmpc_cli dieselmpc::check dmpc_master_testkit GTest::gtest_main)
+# test_import lists the resources of the build's HierarchicalMPC.fmu.
+add_dependencies(test_master HierarchicalMPC_fmu)
 gtest_discover_tests(test_master TEST_PREFIX "master.")
 
 add_executable(test_master_cli test_cli.cpp)

@@ -6,7 +6,10 @@
 #include <functional>
 
 #include "fmu_builder.hpp"
+#include "dieselmpc/common/file_crc32.hpp"
 #include "dieselmpc/import/archive.hpp"
+#include "dieselmpc/nnweights/crc32.hpp"
+#include "dieselmpc/test_paths.hpp"
 #include "dieselmpc/import/fmu.hpp"
 #include "dieselmpc/import/model_description.hpp"
 
@@ -115,6 +118,63 @@ TEST(MasterArchive, RejectsNonZip) {
   write_file(s / "x.fmu", "this is not a zip file");
   auto msg = error_of([&] { extract_archive(s / "x.fmu", s.path()); });
   EXPECT_NE(msg.find("x.fmu"), std::string::npos) << msg;
+}
+
+// The resources/ entries from the zip's directory: checked against the bytes the entries inflate to (extracted by
+// extract_archive, CRC'd on disk) on the build's HierarchicalMPC.fmu, which carries the LPV table.
+TEST(MasterArchive, ListsTheResourcesOfABuiltFmu) {
+  const fs::path fmu = fs::path(DMPC_TEST_FMU_DIR) / "HierarchicalMPC.fmu";
+  const auto entries = list_resource_entries(fmu);
+  Scratch s;
+  extract_archive(fmu, s.path());
+  std::vector<std::string> names;
+  for (const auto& e : entries) {
+    SCOPED_TRACE(e.name);
+    names.push_back(e.name);
+    ASSERT_TRUE(fs::is_regular_file(s / e.name));
+    EXPECT_EQ(e.crc32, dieselmpc::file_crc32(s / e.name));
+    EXPECT_EQ(e.size_bytes, fs::file_size(s / e.name));
+  }
+  EXPECT_NE(std::find(names.begin(), names.end(), "resources/lpv_tables.txt"), names.end());
+  EXPECT_NE(std::find(names.begin(), names.end(), "resources/baseline_calibration.csv"), names.end());
+  // Every file the extraction put under resources/ is listed, and nothing else.
+  std::size_t on_disk = 0;
+  for (const auto& f : fs::recursive_directory_iterator(s / "resources")) on_disk += f.is_regular_file() ? 1 : 0;
+  EXPECT_EQ(on_disk, entries.size());
+}
+
+TEST(MasterArchive, ListsOnlyResourceFilesWithTheirRecordedCrc) {
+  Scratch s;
+  write_zip(s / "r.fmu", {{"modelDescription.xml", "<x/>"},
+                          {"resources/", ""},
+                          {"resources/a.txt", "123456789"},
+                          {"resources/sub/b.csv", "b"},
+                          {"resourcesX/c.txt", "c"},
+                          {"binaries/resources/d.txt", "d"}});
+  const auto entries = list_resource_entries(s / "r.fmu");
+  ASSERT_EQ(entries.size(), 2u);
+  EXPECT_EQ(entries[0].name, "resources/a.txt");
+  EXPECT_EQ(entries[0].crc32, 0xCBF43926u);  // the standard check value of CRC-32 over "123456789"
+  EXPECT_EQ(entries[0].size_bytes, 9u);
+  EXPECT_EQ(entries[1].name, "resources/sub/b.csv");
+  EXPECT_EQ(entries[1].crc32, dieselmpc::nn::crc32("b"));
+  // An archive without resources/ is no error: it carries none.
+  EXPECT_TRUE(list_resource_entries(fixture("Gain.fmu")).empty());
+}
+
+TEST(MasterArchive, ListingAMissingOrCorruptArchiveNamesIt) {
+  Scratch s;
+  std::string msg = error_of([&] { (void)list_resource_entries(s / "absent.fmu"); });
+  EXPECT_NE(msg.find("absent.fmu"), std::string::npos) << msg;
+  // The build's FMU cut in half: its central directory (at the end) is gone.
+  const std::string bytes = read_file(fs::path(DMPC_TEST_FMU_DIR) / "HierarchicalMPC.fmu");
+  write_file(s / "cut.fmu", bytes.substr(0, bytes.size() / 2));
+  msg = error_of([&] { (void)list_resource_entries(s / "cut.fmu"); });
+  EXPECT_NE(msg.find("cut.fmu"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("not a readable FMU archive"), std::string::npos) << msg;
+  write_file(s / "text.fmu", "this is not a zip file");
+  msg = error_of([&] { (void)list_resource_entries(s / "text.fmu"); });
+  EXPECT_NE(msg.find("text.fmu"), std::string::npos) << msg;
 }
 
 // The model description's parser, FMI rules and schema validation are modelDescription/'s and are

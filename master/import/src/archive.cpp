@@ -122,19 +122,46 @@ struct ZipFileCloser {
   void operator()(zip_file_t* f) const { zip_fclose(f); }
 };
 
-}  // namespace
+using Zip = std::unique_ptr<zip_t, ZipCloser>;
 
-void extract_archive(const fs::path& archive, const fs::path& destination, const ExtractLimits& limits) {
-  const std::string where = archive.string();
+// The one way an archive is opened (read-only): ImportError naming it when it is not a readable zip.
+Zip open_archive(const fs::path& archive) {
   int err = 0;
-  std::unique_ptr<zip_t, ZipCloser> za(zip_open(archive.c_str(), ZIP_RDONLY, &err));
+  Zip za(zip_open(archive.c_str(), ZIP_RDONLY, &err));
   if (!za) {
     zip_error_t ze;
     zip_error_init_with_code(&ze, err);
     std::string msg = zip_error_strerror(&ze);
     zip_error_fini(&ze);
-    throw ImportError(where + ": not a readable FMU archive (zip): " + msg);
+    throw ImportError(archive.string() + ": not a readable FMU archive (zip): " + msg);
   }
+  return za;
+}
+
+}  // namespace
+
+std::vector<ArchiveEntry> list_resource_entries(const fs::path& archive) {
+  const Zip za = open_archive(archive);
+  const zip_int64_t n = zip_get_num_entries(za.get(), 0);
+  if (n < 0) throw ImportError(archive.string() + ": cannot list the archive entries");
+  std::vector<ArchiveEntry> out;
+  for (zip_int64_t i = 0; i < n; ++i) {
+    zip_stat_t st;
+    zip_stat_init(&st);
+    if (zip_stat_index(za.get(), static_cast<zip_uint64_t>(i), 0, &st) != 0 || !(st.valid & ZIP_STAT_NAME))
+      throw ImportError(archive.string() + ": cannot read entry #" + std::to_string(i));
+    const std::string name = st.name;
+    if (name.rfind("resources/", 0) != 0 || name.back() == '/') continue;
+    if (!(st.valid & ZIP_STAT_CRC) || !(st.valid & ZIP_STAT_SIZE))
+      throw ImportError(archive.string() + ": entry '" + printable(name) + "': no CRC-32 or size recorded");
+    out.push_back({printable(name), st.crc, st.size});
+  }
+  return out;
+}
+
+void extract_archive(const fs::path& archive, const fs::path& destination, const ExtractLimits& limits) {
+  const std::string where = archive.string();
+  const Zip za = open_archive(archive);
   zip_int64_t n = zip_get_num_entries(za.get(), 0);
   if (n < 0) throw ImportError(where + ": cannot list the archive entries");
   if (static_cast<std::uint64_t>(n) > limits.max_entries)

@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 namespace dieselmpc::master {
 
@@ -51,5 +52,17 @@ std::string unsafe_entry_reason(const std::string& name);
 // to remove with it.
 void extract_archive(const std::filesystem::path& archive, const std::filesystem::path& destination,
                      const ExtractLimits& limits = {});
+
+// One file entry of an archive as its central directory records it.
+struct ArchiveEntry {
+  std::string name;              // as in the archive, control bytes shown as \xHH: "resources/lpv_tables.txt"
+  std::uint32_t crc32 = 0;       // the recorded CRC-32 of the uncompressed bytes (zlib's algorithm)
+  std::uint64_t size_bytes = 0;  // the recorded uncompressed size
+};
+
+// The file entries under resources/ (folders left out), in archive order, read from the zip's directory
+// only: nothing is inflated, so a look at what an FMU carries costs a few reads, not an extraction. Throws
+// ImportError naming the archive when it cannot be opened as a zip or an entry's record cannot be read.
+std::vector<ArchiveEntry> list_resource_entries(const std::filesystem::path& archive);
 
 }  // namespace dieselmpc::master
