@@ -22,11 +22,17 @@ dieselmpc::paper::StudyOptions shipped_options(const fs::path& out) {
   o.fmu_dir = fs::path(DMPC_TEST_FMU_DIR);
   o.tuning_dir = src / "resources/hierarchicalmpc";
   o.calibration_dir = src / "resources/calibration";
+  o.resources_dir = src / "resources";
   return o;
 }
 
 int run_cli(const std::string& args, std::string& output) {
   return dieselmpc::test_support::run_shell(std::string(DMPC_TEST_CLI) + " " + args, output);
+}
+
+int run_cli_in(const fs::path& data_dir, const std::string& args, std::string& output) {
+  return dieselmpc::test_support::run_shell("DIESELMPC_DATA_DIR='" + data_dir.string() + "' " + DMPC_TEST_CLI + " " + args,
+                                            output);
 }
 
 std::vector<MdTable> markdown_tables(const std::string& text) {

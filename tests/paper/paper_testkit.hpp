@@ -23,6 +23,8 @@ dieselmpc::paper::StudyOptions shipped_options(const fs::path& out);
 
 // Runs `dieselmpc ARGS` with stderr merged into `output`; returns the exit status.
 int run_cli(const std::string& args, std::string& output);
+// The same with $DIESELMPC_DATA_DIR set to `data_dir` (the command's resources/, cycles/ and fmus/).
+int run_cli_in(const fs::path& data_dir, const std::string& args, std::string& output);
 
 // Every Markdown table in `text`: rows of cells (header first; the --- separator row dropped).
 using MdTable = std::vector<std::vector<std::string>>;

@@ -232,6 +232,17 @@ TEST(PaperStudy, ShortenedStudyEndToEnd) {
     EXPECT_NE(report.find(fs::relative(f, d).string()), std::string::npos) << f;
   }
   EXPECT_NE(report.find("## Tables"), std::string::npos);
+  // The resources the four FMUs carry, before the runs (shipped_options compares with the checkout's resources/; whether
+  // they are the same depends on the build being fresh, so only the rows are checked here: test_fmu_resources.cpp).
+  const auto resources_at = report.find("## FMU resources");
+  ASSERT_NE(resources_at, std::string::npos);
+  EXPECT_LT(resources_at, report.find("## Runs"));
+  ASSERT_EQ(plan.fmu_resources.fmus.size(), 4u);
+  for (const auto& f : plan.fmu_resources.fmus) {
+    EXPECT_TRUE(f.error.empty()) << f.error;
+    for (const auto& e : f.entries)
+      EXPECT_NE(report.find("| `" + f.fmu.string() + "` | `" + e.entry + "` |", resources_at), std::string::npos) << e.entry;
+  }
 
   // Issue 12 item 5's targets, judged on the same KPIs: EMPC-B's NOx cut on each cycle is runs.csv's change; the
   // checks that need C or D are not judged (no run), and the report carries the section.

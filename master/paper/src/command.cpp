@@ -18,6 +18,7 @@ StudyOptions default_study_options() {
   o.system_file = (datadir::resources_dir() / "systems/closed_loop.ssd").string();
   o.tuning_dir = (datadir::resources_dir() / "hierarchicalmpc").string();
   o.calibration_dir = (datadir::resources_dir() / "calibration").string();
+  o.resources_dir = datadir::resources_dir();
   return o;
 }
 
@@ -33,6 +34,8 @@ int run(const PaperOptions& options) {
 
   const StudyPlan plan = make_plan(o);
   for (const auto& w : plan.system->warnings()) std::fprintf(stderr, "warning: %s\n", w.c_str());
+  // Before the runs, so that a study on a stale FMU can be stopped (also in report.md, "FMU resources").
+  for (const auto& n : stale_resource_notes(plan.fmu_resources)) std::fprintf(stderr, "dieselmpc paper: note: %s\n", n.c_str());
   write_inputs(plan);
   if (!quiet)
     std::fprintf(stderr, "dieselmpc paper: %zu scenarios x %zu tunings on %s into %s\n", plan.scenarios.size(),

@@ -223,6 +223,7 @@ Outputs write_outputs(const StudyPlan& plan, const StudyRun& st) {
       << (o.duration_s ? "; shortened study: " + fmt("%g", *o.duration_s) + " s after each warm-up" : "") << "\n"
       << "- tracking error: actual - EMPC-adjusted target; steady state = target within " << o.steady_band_p_im_kPa
       << " kPa (p_im) / " << o.steady_band_chi_egr_pct << " % (chi_egr) for " << o.steady_min_s << " s\n\n"
+      << "## FMU resources\n\n" << fmu_resources_markdown(plan.fmu_resources) << "\n"
       << "## Runs\n\n" << out.summary_markdown << "\n";
   if (!out.tables_markdown.empty()) rep << "## Tables\n\n" << out.tables_markdown << "\n";
   if (!figures.empty()) {

@@ -131,6 +131,11 @@ StudyPlan make_plan(StudyOptions o) {
   for (const char* port : {signals::N_e, signals::w_inj_trg})
     if (std::none_of(sys.inputs().begin(), sys.inputs().end(), [&](const master::SystemPort& p) { return p.name == port; }))
       throw PaperError(o.system_file.string() + ": no system input connector '" + port + "' (the scenarios drive N_e and w_inj_trg)");
+  // The FMU files as loaded (several components may share one), each listed once.
+  std::vector<fs::path> fmu_files;
+  for (const auto& c : sys.spec().components)
+    if (std::find(fmu_files.begin(), fmu_files.end(), c.source) == fmu_files.end()) fmu_files.push_back(c.source);
+  plan.fmu_resources = fmu_resource_provenance(fmu_files, o.resources_dir);
   plan.has_physics = has_output(sys, n.physics, signals::NOx) && has_output(sys, n.physics, signals::soot);
   plan.step_s = sys.spec().step_size.value_or(cycles::kDefaultStep);
 

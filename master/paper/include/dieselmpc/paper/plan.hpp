@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "dieselmpc/cycles/scenario.hpp"
+#include "dieselmpc/paper/fmu_resources.hpp"
 #include "dieselmpc/paper/paper_results.hpp"
 #include "dieselmpc/system/system.hpp"
 
@@ -42,6 +43,9 @@ struct StudyOptions {
   std::optional<std::filesystem::path> fmu_dir;  // FMU sources looked up here first
   std::filesystem::path tuning_dir;        // <tuning>.ssv: baseline.ssv, empc_a.ssv, ...
   std::filesystem::path calibration_dir;   // full-load curve and torque<->fuel map (denormalization)
+  // The source tree's resources folder the FMUs' packed resources are compared with (report.md "FMU resources");
+  // empty: listed, not compared.
+  std::filesystem::path resources_dir;
   std::filesystem::path step_ramp_file;    // the step/ramp case; empty: the shipped cycles/step_ramp.csv
   LoopNames names;
   // "component.variable=value" (paper --param): a start value or parameter of any component, set after the
@@ -85,6 +89,7 @@ struct StudyPlan {
   std::vector<std::pair<std::string, std::string>> param_overrides;
   std::vector<ScenarioInputs> scenarios;
   std::vector<std::string> recorded;  // the time-series CSV's columns (after time)
+  ResourceProvenance fmu_resources;   // what the loaded FMU files carry in resources/, against options.resources_dir
   const TuningFile& tuning(study::Tuning t) const;
   const ScenarioInputs& scenario(study::Scenario s) const;
 };
