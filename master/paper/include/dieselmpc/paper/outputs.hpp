@@ -8,7 +8,8 @@
 //   figures/*.png                    like the paper's Figs: NOx and soot baseline vs EMPC (NN, and the
 //                                    physics model's second opinion), airpath per run
 //   summary.md, summary.csv          per run: status, wall time, real-time factor, doStep time per component
-//   report.md                        all of it in one page, with the figure index
+//   report.md                        all of it in one page, with the figure index and the resources the FMUs
+//                                    carry against the source tree's (fmu_resources.hpp)
 #pragma once
 
 #include <filesystem>
