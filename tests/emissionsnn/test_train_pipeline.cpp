@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <optional>
@@ -12,6 +13,7 @@
 #include <vector>
 
 #include "dieselmpc/emissionsnn/mlp_inference.hpp"
+#include "dieselmpc/nnweights/crc32.hpp"
 #include "dieselmpc/cli/cli.hpp"
 #include "dieselmpc/train/train_pipeline.hpp"
 #include "dieselmpc/test_support/scratch.hpp"
@@ -127,6 +129,12 @@ TEST(TrainPipeline, HandMadeDatasetsEndToEnd) {
   EXPECT_NEAR(w.inputs[2].std, 500 / std::sqrt(3.0), 60);
   EXPECT_EQ(w.provenance_value("seed"), "1");
   EXPECT_NE(w.provenance_value("dataset_transient").find("transient.csv rows 201"), std::string::npos);
+  // Each dataset's zlib CRC-32 (the file's bytes whole, as Python's zlib.crc32 of it would give), in unzip -v's form.
+  for (const auto& [key, file] : {std::pair{"dataset_steady_state", "steady.csv"}, std::pair{"dataset_transient", "transient.csv"}}) {
+    char hex[9];
+    std::snprintf(hex, sizeof hex, "%08x", nn::crc32(read_text(d.path / file)));
+    EXPECT_NE(w.provenance_value(key).find(std::string(" crc32 ") + hex), std::string::npos) << w.provenance_value(key);
+  }
 
   // Test-split metrics from the written file: 3 subsets x 2 outputs, counts, and a useful fit.
   ASSERT_EQ(r.metrics.size(), 6u);
