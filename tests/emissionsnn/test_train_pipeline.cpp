@@ -452,6 +452,23 @@ TEST(TrainMain, EvaluateRefusesDataWhoseAnalyserLagIsNotTheWeights) {
   EXPECT_NE(err.find("NOx delay 0.2 s lag 0.8 s"), std::string::npos) << err;
 }
 
+// `train` on the small three-input cell of `dir` (steady.csv, transient.csv; 8 hidden units, 1 epoch) into dir/out_name,
+// with `extra` options: the exit status and what it printed on stdout.
+namespace {
+std::pair<int, std::string> small_train_cli(const fs::path& dir, const std::string& out_name, std::vector<std::string> extra) {
+  std::vector<std::string> args = {"train", "--steady-state", (dir / "steady.csv").string(), "--transient",
+                                   (dir / "transient.csv").string(), "--out", (dir / out_name).string(),
+                                   "--candidates", "p_rail,soi_main,q_pilot,N_e", "--map", "p_rail=Rail_MPa,NOx=NOx_ppm",
+                                   "--input-set", "selection", "--hidden=8", "--epochs", "1"};
+  args.insert(args.end(), extra.begin(), extra.end());
+  std::vector<char*> argv;
+  for (auto& a : args) argv.push_back(a.data());
+  testing::internal::CaptureStdout();
+  const int rc = train_main(static_cast<int>(argv.size()), argv.data());
+  return {rc, testing::internal::GetCapturedStdout()};
+}
+}  // namespace
+
 TEST(TrainMain, EvaluateTakesTheTransientSplitFromTheCommandLineWhenGiven) {
   // A screen of candidate data for a block-split retrain, with an existing (random-split) network's normalisation:
   // without --transient-split the evaluation re-derives the weights' recorded random split; with it, the blocks asked
@@ -459,19 +476,7 @@ TEST(TrainMain, EvaluateTakesTheTransientSplitFromTheCommandLineWhenGiven) {
   TempDir d;
   write_dataset(d.path / "steady.csv", 40, true, 1, false);
   write_dataset(d.path / "transient.csv", 201, false, 2, false);
-  const std::string s = (d.path / "steady.csv").string(), t = (d.path / "transient.csv").string(),
-                    o = (d.path / "screen").string();
-  auto run = [&](std::vector<std::string> extra) {
-    std::vector<std::string> args = {"train", "--steady-state", s, "--transient", t, "--out", o,
-                                     "--candidates", "p_rail,soi_main,q_pilot,N_e", "--map", "p_rail=Rail_MPa,NOx=NOx_ppm",
-                                     "--input-set", "selection", "--hidden=8", "--epochs", "1"};
-    args.insert(args.end(), extra.begin(), extra.end());
-    std::vector<char*> argv;
-    for (auto& a : args) argv.push_back(a.data());
-    testing::internal::CaptureStdout();
-    const int rc = train_main(static_cast<int>(argv.size()), argv.data());
-    return std::make_pair(rc, testing::internal::GetCapturedStdout());
-  };
+  auto run = [&](std::vector<std::string> extra) { return small_train_cli(d.path, "screen", std::move(extra)); };
   ASSERT_EQ(run({}).first, 0);  // trained with the default random split
   const auto recorded = run({"--evaluate"});
   ASSERT_EQ(recorded.first, 0);
@@ -490,19 +495,7 @@ TEST(TrainMain, EvaluateTakesTheOutlierRemovalFromTheWeightsUnlessTheCommandLine
   TempDir d;
   write_dataset(d.path / "steady.csv", 40, true, 1, false);
   write_dataset(d.path / "transient.csv", 201, false, 2, true);
-  const std::string s = (d.path / "steady.csv").string(), t = (d.path / "transient.csv").string(),
-                    o = (d.path / "out").string();
-  auto run = [&](std::vector<std::string> extra) {
-    std::vector<std::string> args = {"train", "--steady-state", s, "--transient", t, "--out", o,
-                                     "--candidates", "p_rail,soi_main,q_pilot,N_e", "--map", "p_rail=Rail_MPa,NOx=NOx_ppm",
-                                     "--input-set", "selection", "--hidden=8", "--epochs", "1"};
-    args.insert(args.end(), extra.begin(), extra.end());
-    std::vector<char*> argv;
-    for (auto& a : args) argv.push_back(a.data());
-    testing::internal::CaptureStdout();
-    const int rc = train_main(static_cast<int>(argv.size()), argv.data());
-    return std::make_pair(rc, testing::internal::GetCapturedStdout());
-  };
+  auto run = [&](std::vector<std::string> extra) { return small_train_cli(d.path, "out", std::move(extra)); };
   ASSERT_EQ(run({"--epsilon", "0"}).first, 0);
   const auto recorded = run({"--evaluate"});
   ASSERT_EQ(recorded.first, 0);
