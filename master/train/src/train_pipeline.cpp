@@ -376,14 +376,13 @@ void use_recorded_split(const nn::NetworkWeights& w, TrainConfig& cfg) {
 void use_recorded_outlier_removal(const nn::NetworkWeights& w, TrainConfig& cfg) {
   const std::string outliers = w.provenance_value("outliers");
   if (outliers.empty()) return;
-  const std::string key = "mahalanobis epsilon ";
-  // "<epsilon> removed <count>", as run_training writes it; anything else is not this tool's line.
-  std::istringstream in(outliers.substr(outliers.rfind(key, 0) == 0 ? key.size() : outliers.size()));
+  // "mahalanobis epsilon <epsilon> removed <count>", as run_training writes it; anything else is not this tool's line.
+  std::istringstream in(outliers);
+  std::string mahalanobis, epsilon_word, removed;
   double epsilon = -1;
-  std::string removed;
   std::size_t count = 0;
-  if (outliers.rfind(key, 0) != 0 || !(in >> epsilon) || !std::isfinite(epsilon) || epsilon < 0 || !(in >> removed) ||
-      removed != "removed" || !(in >> count) || !(in >> std::ws).eof())
+  if (!(in >> mahalanobis >> epsilon_word >> epsilon >> removed >> count) || mahalanobis != "mahalanobis" ||
+      epsilon_word != "epsilon" || removed != "removed" || !std::isfinite(epsilon) || epsilon < 0 || !(in >> std::ws).eof())
     throw std::runtime_error("weights file: cannot read the outlier removal's epsilon from its outliers line '" + outliers +
                              "' (give --epsilon E to evaluate with another removal)");
   cfg.epsilon = epsilon;
