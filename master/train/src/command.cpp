@@ -239,34 +239,59 @@ void run_evaluation(const TrainCommandOptions& o, std::ostream& log) {
       std::string t = "## Transient test error: open-loop program and closed-loop segments\n\n"
                       "The transient test rows of the open-loop program (rows before " + std::to_string(first_segment) +
                       ") and of the `--closed-loop` segments, each against its reading (as above), with the raw-sample floor, and the "
-                      "network's own output against the noise-free truth (as in that section; when the truth file is there).\n\n"
-                      "| rows | n | output | MAE | floor | MAE / floor | MAE against the truth |\n|---|---:|---|---:|---:|---:|---:|\n";
+                      "network's own output against the noise-free truth (as in that section; when the truth file is there). The "
+                      "last column is what an exact engine-out model would score: the truth itself" +
+                      std::string(prepared.filters.empty() ? "" : " through the same analysers' lag") +
+                      " against the same readings, as a multiple of the floor; it is 1 only if the cell's readings are the "
+                      "truth through that comparison plus the injected noise, and the network cannot score below it.\n\n"
+                      "| rows | n | output | MAE | floor | MAE / floor | MAE against the truth | exact model / floor |\n"
+                      "|---|---:|---|---:|---:|---:|---:|---:|\n";
       std::optional<csv::Table> truth;
       if (const auto tp = truth_transient.empty() ? truth_beside(cfg.transient_csv) : truth_transient; std::filesystem::exists(tp))
         truth = csv::read_csv(tp);
       const Eigen::MatrixXd engine = engine_predictions(prepared, inf);
-      for (int part = 0; part < 2; ++part)
+      // The truth of every file row as the readings' comparison sees it (through the analysers' lag when trained so).
+      std::vector<const std::vector<double>*> truth_cols(cfg.outputs.size(), nullptr);
+      Eigen::MatrixXd truth_read;
+      if (truth) {
+        truth_read.setZero(static_cast<Eigen::Index>(cfg.outputs.size()), prepared.Xts_all.cols());
         for (std::size_t k = 0; k < cfg.outputs.size(); ++k) {
-          double sum_abs = 0, sum_sd = 0, sum_truth = 0;
+          if (!truth->find(column_name(cfg, cfg.outputs[k]))) continue;
+          truth_cols[k] = &dataset_column(*truth, cfg.outputs[k], cfg);
+          if (truth_cols[k]->size() != static_cast<std::size_t>(prepared.Xts_all.cols()))
+            throw std::runtime_error(truth->source + ": " + std::to_string(truth_cols[k]->size()) + " rows, but " +
+                                     cfg.transient_csv.string() + " has " + std::to_string(prepared.Xts_all.cols()));
+          for (Eigen::Index r = 0; r < truth_read.cols(); ++r)
+            truth_read(static_cast<Eigen::Index>(k), r) = (*truth_cols[k])[static_cast<std::size_t>(r)];
+        }
+        if (!prepared.filters.empty()) truth_read = apply_lag(truth_read, prepared.filters, prepared.ts_segments);
+      }
+      for (int part = 0; part < 3; ++part)  // open loop, closed loop, all
+        for (std::size_t k = 0; k < cfg.outputs.size(); ++k) {
+          double sum_abs = 0, sum_sd = 0, sum_truth = 0, sum_exact = 0;
           std::size_t count = 0;
-          const std::vector<double>* truth_col =
-              truth && truth->find(column_name(cfg, cfg.outputs[k])) ? &dataset_column(*truth, cfg.outputs[k], cfg) : nullptr;
+          const std::vector<double>* truth_col = truth_cols[k];
           for (std::size_t j = 0; j < prepared.n_test_transient; ++j) {
-            if ((prepared.test_rows_transient[j] >= first_segment) != (part == 1)) continue;
+            const std::size_t row = prepared.test_rows_transient[j];
+            if (part < 2 && (row >= first_segment) != (part == 1)) continue;
             const double m = prepared.Yte(static_cast<Eigen::Index>(k), static_cast<Eigen::Index>(j));
             sum_abs += std::abs(pred(static_cast<Eigen::Index>(k), static_cast<Eigen::Index>(j)) - m);
             if (noise[k]) sum_sd += noise[k]->abs + noise[k]->rel * std::abs(m);
-            if (truth_col && prepared.test_rows_transient[j] < truth_col->size())
-              sum_truth += std::abs(engine(static_cast<Eigen::Index>(k), static_cast<Eigen::Index>(j)) -
-                                    (*truth_col)[prepared.test_rows_transient[j]]);
+            if (truth_col) {
+              sum_truth += std::abs(engine(static_cast<Eigen::Index>(k), static_cast<Eigen::Index>(j)) - (*truth_col)[row]);
+              sum_exact += std::abs(truth_read(static_cast<Eigen::Index>(k), static_cast<Eigen::Index>(row)) - m);
+            }
             ++count;
           }
           if (count == 0) continue;
-          const double mae = sum_abs / static_cast<double>(count), floor = std::sqrt(2.0 / std::numbers::pi) * sum_sd / static_cast<double>(count);
-          t += std::string("| ") + (part == 0 ? "open-loop program" : "closed-loop segments") + " | " + std::to_string(count) + " | " +
-               cfg.outputs[k] + " [" + units[k] + "] | " + text::general(mae, 4) + " | " + text::general(floor, 4) + " | " +
+          const double n = static_cast<double>(count);
+          const double mae = sum_abs / n, floor = std::sqrt(2.0 / std::numbers::pi) * sum_sd / n;
+          static constexpr const char* part_name[] = {"open-loop program", "closed-loop segments", "all transient test rows"};
+          t += std::string("| ") + part_name[part] + " | " + std::to_string(count) + " | " + cfg.outputs[k] + " [" + units[k] +
+               "] | " + text::general(mae, 4) + " | " + text::general(floor, 4) + " | " +
                (floor > 0 ? text::fixed(mae / floor, 2) : std::string("-")) + " | " +
-               (truth_col ? text::general(sum_truth / static_cast<double>(count), 4) : std::string("-")) + " |\n";
+               (truth_col ? text::general(sum_truth / n, 4) : std::string("-")) + " | " +
+               (truth_col && floor > 0 ? text::fixed(sum_exact / n / floor, 2) : std::string("-")) + " |\n";
         }
       put_report_section(report, "## Transient test error: open-loop program and closed-loop segments", t + "\n(`" + cfg.command_line + "`)\n");
       log << t << '\n';
