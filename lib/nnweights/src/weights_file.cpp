@@ -177,8 +177,20 @@ void NetworkWeights::validate(const std::string& where) const {
   if (ranged != 0 && ranged != inputs.size())
     fail("input_range is given for " + std::to_string(ranged) + " of the " + std::to_string(inputs.size()) +
          " inputs (all or none)");
-  for (const auto& sig : outputs)
+  for (const auto& sig : outputs) {
     if (sig.has_range) fail("output '" + sig.name + "' has a range (ranges are stored for inputs only)");
+    if (sig.is_lag()) fail("output '" + sig.name + "' has an input_lag (lags are of inputs only)");
+  }
+  for (const auto& sig : inputs) {
+    if (!sig.is_lag()) continue;
+    const auto src = std::find_if(inputs.begin(), inputs.end(), [&](const Signal& s) { return s.name == sig.lag_source; });
+    if (src == inputs.end()) fail("input_lag '" + sig.name + "': its source '" + sig.lag_source + "' is not an input");
+    if (src->is_lag()) fail("input_lag '" + sig.name + "': its source '" + sig.lag_source + "' is itself a lag");
+    if (src->unit != sig.unit)
+      fail("input_lag '" + sig.name + "' is in " + sig.unit + " but its source '" + src->name + "' in " + src->unit);
+    if (!std::isfinite(sig.lag_tau_s) || !(sig.lag_tau_s > 0.0))
+      fail("input_lag '" + sig.name + "': the time constant must be finite and > 0 s");
+  }
   for (const auto& [k, v] : provenance) {
     if (!is_token(k)) fail("provenance key '" + k + "' is empty or has blanks");
     if (v.find_first_of("\r\n") != std::string::npos) fail("provenance '" + k + "' has a line break");
@@ -224,6 +236,8 @@ std::string serialize_weights(const NetworkWeights& w) {
     h << "output " << s.name << ' ' << s.unit << ' ' << fmt("%.17g", s.mean) << ' ' << fmt("%.17g", s.std) << '\n';
   for (const auto& s : w.inputs)
     if (s.has_range) h << "input_range " << s.name << ' ' << fmt("%.17g", s.range_min) << ' ' << fmt("%.17g", s.range_max) << '\n';
+  for (const auto& s : w.inputs)
+    if (s.is_lag()) h << "input_lag " << s.name << ' ' << s.lag_source << ' ' << fmt("%.17g", s.lag_tau_s) << '\n';
   for (const auto& [k, v] : w.provenance) h << "provenance " << k << (v.empty() ? "" : " ") << v << '\n';
   h << "payload float32le " << payload.size() << " crc32 " << hex32(crc32(payload)) << '\n';
   h << "end_header\n";
@@ -330,6 +344,16 @@ NetworkWeights parse_weights(std::string_view bytes, const std::string& source) 
       it->range_min = parse_real(t[2], fail, "input_range '" + name + "' min");
       it->range_max = parse_real(t[3], fail, "input_range '" + name + "' max");
       if (!(it->range_min <= it->range_max)) fail("input_range '" + name + "': min above max");
+    } else if (key == "input_lag") {
+      if (t.size() != 4) fail("'input_lag' needs: name source time_constant_s");
+      const std::string name(t[1]);
+      auto it = std::find_if(w.inputs.begin(), w.inputs.end(), [&](const Signal& s) { return s.name == name; });
+      if (it == w.inputs.end()) fail("input_lag for '" + name + "', which is not an input given above");
+      if (it->is_lag()) fail("input_lag for '" + name + "' given twice");
+      it->lag_source = std::string(t[2]);
+      if (it->lag_source == name) fail("input_lag '" + name + "' names itself as its source");
+      it->lag_tau_s = parse_real(t[3], fail, "input_lag '" + name + "' time constant");
+      if (!(it->lag_tau_s > 0.0)) fail("input_lag '" + name + "': the time constant must be > 0 s");
     } else if (key == "provenance") {
       if (t.size() < 2) fail("'provenance' needs a key");
       const std::size_t at = t[1].data() + t[1].size() - line.data();

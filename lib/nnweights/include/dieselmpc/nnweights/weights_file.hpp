@@ -11,6 +11,8 @@
 //   output NOx ppm 612.5 240.1
 //   input_range p_rail 60.0 250.0          <- optional (written by `train` since issue 12): the training
 //                                              data's min and max per input, physical units; all or none
+//   input_lag u_egr_lag0.3s u_egr 0.3      <- optional (`train --input-lags`, issue 12): this input is another
+//                                              input through a first-order lag of 0.3 s (the network's memory)
 //   provenance seed 1                      <- key, then free text to the end of the line
 //   payload float32le 2213384 crc32 0x1c291ca3
 //   end_header
@@ -55,6 +57,12 @@ struct Signal {
   // The training data's range (inputs only; absent in files written before the range was stored).
   bool has_range = false;
   double range_min = 0.0, range_max = 0.0;
+  // Inputs only, optional (`input_lag` lines): this input is not measured but is the input `lag_source`
+  // through a first-order lag tau y' = x - y of time constant lag_tau_s, started at steady state (y = x).
+  // The network then has memory: whoever evaluates it keeps the lag (emissionsnn/first_order_lag.hpp).
+  std::string lag_source = {};
+  double lag_tau_s = 0.0;
+  bool is_lag() const { return !lag_source.empty(); }
 };
 
 struct DenseLayer {
