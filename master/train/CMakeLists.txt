@@ -13,6 +13,7 @@ add_library(dmpc_train STATIC
   src/train_report.cpp
   src/coverage.cpp
   src/analyser_lag.cpp
+  src/input_memory.cpp
   src/static_floor.cpp
   src/train_pipeline.cpp
   src/command.cpp)

@@ -45,6 +45,9 @@ data:
   --lag-block N           with --analyser-lag: consecutive transient rows per minibatch [64]
   --lag-static-weight W   with --analyser-lag: add W x (prediction - reading)^2 of each transient training row,
                           which damps the engine-out estimate's fast errors that the lag hides [0]
+  --input-lags T1,T2,...  the network's memory: it also takes each input through a first-order lag of each
+                          time constant T [s] (input_lag lines of the weights file; the EmissionsNN FMU keeps the
+                          lags of its inputs). Without it the paper's static network of the inputs
 network and optimiser:
   --hidden A,B,...        hidden layer sizes [1024,512,32]
   --output-activation X   linear | relu (the output layer; see docs/emissionsnn.md) [linear]
@@ -130,6 +133,14 @@ Command train_command(CLI::App& root) {
   value(*app, "--lag-block", [&cfg](const std::string& s) {
     cfg.lag_block_rows = parse_number<std::size_t>("--lag-block", s);
     if (cfg.lag_block_rows == 0) throw UsageError("--lag-block must be >= 1");
+  });
+  value(*app, "--input-lags", [&cfg](const std::string& s) {
+    cfg.input_lags_s.clear();
+    for (const auto& item : parse_list(s)) {
+      const double tau = parse_number<double>("--input-lags", item);
+      if (!(tau > 0)) throw UsageError("--input-lags: time constants must be > 0 s");
+      cfg.input_lags_s.push_back(tau);
+    }
   });
   value(*app, "--lag-static-weight", [&cfg](const std::string& s) {
     cfg.lag_static_weight = parse_number<double>("--lag-static-weight", s);

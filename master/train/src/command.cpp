@@ -22,6 +22,7 @@
 #include "dieselmpc/common/usage_error.hpp"
 #include "dieselmpc/emissionsnn/mlp_inference.hpp"
 #include "dieselmpc/train/coverage.hpp"
+#include "dieselmpc/train/input_memory.hpp"
 #include "dieselmpc/train/static_floor.hpp"
 #include "dieselmpc/train/train_pipeline.hpp"
 
@@ -142,6 +143,8 @@ void run_evaluation(const TrainCommandOptions& o, std::ostream& log) {
       log << "train: outlier removal as " << weights.string() << " records it (Mahalanobis epsilon "
           << text::general(*cfg.epsilon, 6) << "; --epsilon to re-derive others)\n";
   }  // ... unless the command line asks for another removal
+  // A network with memory takes the lags it was trained with (its input_lag lines), re-derived from the datasets.
+  cfg.input_lags_s = recorded_input_lags(w, weights.string());
   use_recorded_split(w, cfg);  // the test split is the weights' own (its seed too) ...
   if (o.transient_split_from_command_line) {  // ... unless the command line names one
     cfg.transient_split = o.config.transient_split;
@@ -186,13 +189,20 @@ void run_evaluation(const TrainCommandOptions& o, std::ostream& log) {
   } else {
     log << "train: no truth datasets (" << ts_truth.string() << ", " << ss_truth.string() << "): no error against the truth\n";
   }
-  const auto [names, mean, sd] = input_normalisation(w);
+  auto [names, mean, sd] = input_normalisation(w);
   if (names != res.inputs)
     throw std::runtime_error(weights.string() + ": its inputs are not those the data options select (train it with "
                              "the same options, or pass the same --inputs)");
+  // The distances and the coverage are in the measured inputs' space (issue 12 item 2: "the ten NN inputs"), also for
+  // a network with memory, whose lagged inputs are the last ones.
+  const std::size_t n_measured = names.size() - prepared.memory.size();
+  names.resize(n_measured);
+  mean.resize(n_measured);
+  sd.resize(n_measured);
   const Eigen::Index n_ts = static_cast<Eigen::Index>(res.ts_split.train), n_ss = static_cast<Eigen::Index>(res.ss_split.train);
-  Eigen::MatrixXd ref(prepared.Xtr.rows(), n_ts + n_ss);
-  ref << prepared.Xtr.leftCols(n_ts), prepared.Xtr.middleCols(n_ts, n_ss);  // the steady-state repeats once
+  const Eigen::Index n_in = static_cast<Eigen::Index>(n_measured);
+  Eigen::MatrixXd ref(n_in, n_ts + n_ss);
+  ref << prepared.Xtr.topLeftCorner(n_in, n_ts), prepared.Xtr.middleCols(n_ts, n_ss).topRows(n_in);  // the steady-state repeats once
   {
     // The test rows' error against their distance to the training rows: what the coverage radius rests on.
     Eigen::VectorXd m(static_cast<Eigen::Index>(names.size())), s(m.size());
@@ -201,7 +211,7 @@ void run_evaluation(const TrainCommandOptions& o, std::ostream& log) {
       s[static_cast<Eigen::Index>(k)] = sd[k];
     }
     const Eigen::MatrixXd Rz = (ref.colwise() - m).array().colwise() / s.array();
-    const Eigen::MatrixXd Qz = (prepared.Xte.colwise() - m).array().colwise() / s.array();
+    const Eigen::MatrixXd Qz = (prepared.Xte.topRows(n_in).colwise() - m).array().colwise() / s.array();
     const std::vector<double> dist = nearest_neighbour_distances(Rz, Qz, false);
     nn::MlpInference inf = nn::MlpInference::from_file(weights);
     // Against the readings: with the analyser lag, the transient rows' lagged predictions.
@@ -210,7 +220,7 @@ void run_evaluation(const TrainCommandOptions& o, std::ostream& log) {
     std::vector<std::string> units;
     for (std::size_t k = 0; k < cfg.outputs.size(); ++k) {
       noise.push_back(injected_noise(cfg.transient_csv, cfg.outputs[k]));
-      units.push_back(prepared.unit[prepared.unit.size() - cfg.outputs.size() + k]);
+      units.push_back(prepared.unit[cfg.candidates.size() + k]);
     }
     const std::vector<double> edges{0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.8, 1.0, std::numeric_limits<double>::infinity()};
     std::string md = error_by_distance_markdown(

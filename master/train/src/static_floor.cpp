@@ -331,7 +331,7 @@ std::string static_floor_section(const TrainConfig& cfg, const PreparedData& p, 
   }
 
   std::vector<std::string> units;
-  for (std::size_t o = 0; o < no; ++o) units.push_back(p.unit[p.unit.size() - no + o]);
+  for (std::size_t o = 0; o < no; ++o) units.push_back(p.unit[cfg.candidates.size() + o]);
   std::ostringstream md;
   md << title
      << "What the best static map of a set of inputs could score on this split, estimated without a network "

@@ -15,6 +15,7 @@
 #include "dieselmpc/emissionsnn/mlp_inference.hpp"
 #include "dieselmpc/plot/figure.hpp"
 #include "dieselmpc/text/number.hpp"
+#include "dieselmpc/train/input_memory.hpp"
 
 namespace dieselmpc::train {
 namespace {
@@ -135,11 +136,11 @@ PreparedData prepare_data(const TrainConfig& cfg, std::ostream& log) {
   }
   PreparedData prepared;
   TrainResult& res = prepared.res;
-  const csv::Table ss = csv::read_csv(cfg.steady_csv);
-  const csv::Table ts = csv::read_csv(cfg.transient_csv);
-  std::vector<std::string> all = cfg.candidates;
+  csv::Table ss = csv::read_csv(cfg.steady_csv);
+  csv::Table ts = csv::read_csv(cfg.transient_csv);
+  std::vector<std::string> all = cfg.candidates;  // then the outputs, then the memory inputs (--input-lags)
   all.insert(all.end(), cfg.outputs.begin(), cfg.outputs.end());
-  const Columns css = resolve(ss, all, cfg), cts = resolve(ts, all, cfg);
+  Columns css = resolve(ss, all, cfg), cts = resolve(ts, all, cfg);
   for (std::size_t k = 0; k < all.size(); ++k) {
     if (!css.unit[k].empty() && !cts.unit[k].empty() && css.unit[k] != cts.unit[k])
       throw std::runtime_error("train: '" + all[k] + "' is in [" + css.unit[k] + "] in " + ss.source + " but in [" +
@@ -202,6 +203,33 @@ PreparedData prepare_data(const TrainConfig& cfg, std::ostream& log) {
     }
   }
   if (res.inputs.empty()) throw std::runtime_error("train: no input passes the selection rule (lower --xcov-threshold)");
+  // The network's memory (--input-lags): each measured input through first-order lags, as derived columns of both
+  // files (a steady-state point is settled: its lag is the value itself). After Table 1 and the selection, which are
+  // the paper's, of the measured candidates.
+  const std::size_t n_measured = res.inputs.size();
+  const std::vector<LaggedInput> memory = lagged_inputs(res.inputs, cfg.input_lags_s);
+  if (!memory.empty()) {
+    const auto time_idx = ts.find("time");
+    if (!time_idx || ts.rows() < 2 || !(ts.data[*time_idx][1] > ts.data[*time_idx][0]))
+      throw std::runtime_error(ts.source + ": --input-lags needs the transient file's increasing 'time' column");
+    const std::vector<double> time = ts.data[*time_idx];
+    const Segments seg = transient_segments(cfg.transient_csv, time);
+    for (const auto& m : memory) {
+      for (const csv::Table* t : {&ts, &ss})
+        if (t->find(m.name))
+          throw std::runtime_error(t->source + ": has a column '" + m.name + "', the name of a --input-lags input (rename it)");
+      const std::vector<double> x_ts = dataset_column(ts, m.source, cfg), x_ss = dataset_column(ss, m.source, cfg);
+      const std::size_t k = static_cast<std::size_t>(std::find(all.begin(), all.end(), m.source) - all.begin());
+      ts.add_column(m.name, cts.unit[k], lag_column(x_ts, time, seg, m.tau_s));
+      ss.add_column(m.name, css.unit[k], x_ss);
+      all.push_back(m.name);
+      res.inputs.push_back(m.name);
+    }
+    css = resolve(ss, all, cfg);  // add_column may have moved the columns the pointers point to
+    cts = resolve(ts, all, cfg);
+    prepared.memory = memory;
+    log << "train: input memory: " << memory.size() << " lagged inputs (--input-lags), e.g. " << memory.front().name << '\n';
+  }
   log << "train: inputs (" << res.inputs.size() << "): " << join(res.inputs, ", ");
   if (cfg.forced_inputs.empty())
     log << "; dropped by |r| < " << cfg.xcov_threshold << ": " << (res.selection.dropped.empty() ? "none" : join(res.selection.dropped, ", "));
@@ -210,15 +238,16 @@ PreparedData prepare_data(const TrainConfig& cfg, std::ostream& log) {
   for (const auto& n : res.inputs)
     in_idx.push_back(static_cast<std::size_t>(std::find(all.begin(), all.end(), n) - all.begin()));
   for (std::size_t o = 0; o < no; ++o) out_idx.push_back(nc + o);
-  const std::size_t d = in_idx.size();
-
-  // Mahalanobis outlier removal of transient points against the steady-state inputs.
-  const Eigen::MatrixXd ss_in = gather(css, in_idx, iota(res.ss_rows));
-  res.epsilon = cfg.epsilon ? *cfg.epsilon : std::sqrt(chi_square_quantile(cfg.outlier_quantile, d));
+  // Mahalanobis outlier removal of transient points against the steady-state inputs: the measured ones (a
+  // steady-state point's lag equals its input, so with the memory the steady-state covariance would be singular).
+  const std::vector<std::size_t> measured_idx(in_idx.begin(), in_idx.begin() + static_cast<std::ptrdiff_t>(n_measured));
+  const std::vector<std::string> measured_names(res.inputs.begin(), res.inputs.begin() + static_cast<std::ptrdiff_t>(n_measured));
+  const Eigen::MatrixXd ss_in = gather(css, measured_idx, iota(res.ss_rows));
+  res.epsilon = cfg.epsilon ? *cfg.epsilon : std::sqrt(chi_square_quantile(cfg.outlier_quantile, n_measured));
   std::vector<std::size_t> ts_keep;
   if (res.epsilon > 0.0) {
     const Gaussian gss = fit_gaussian(ss_in);
-    const std::vector<double> r = mahalanobis(gather(cts, in_idx, iota(res.ts_rows)), gss, res.inputs);
+    const std::vector<double> r = mahalanobis(gather(cts, measured_idx, iota(res.ts_rows)), gss, measured_names);
     for (std::size_t i = 0; i < r.size(); ++i)
       if (!(r[i] > res.epsilon)) ts_keep.push_back(i);
   } else {
@@ -449,6 +478,11 @@ TrainResult run_training(const TrainConfig& cfg, std::ostream& log) {
     // The training rows' range per input: EmissionsNN warns when a closed loop leaves it (extrapolation).
     const auto row = Xtr.row(static_cast<Eigen::Index>(k));
     w.inputs.push_back({res.inputs[k], unit_of(in_idx[k]), zin.mean[k], zin.std[k], true, row.minCoeff(), row.maxCoeff()});
+  }
+  for (const auto& m : prepared.memory) {  // the memory inputs: which input, through which lag
+    auto it = std::find_if(w.inputs.begin(), w.inputs.end(), [&](const nn::Signal& s) { return s.name == m.name; });
+    it->lag_source = m.source;
+    it->lag_tau_s = m.tau_s;
   }
   for (std::size_t o = 0; o < no; ++o) w.outputs.push_back({cfg.outputs[o], unit_of(nc + o), zout.mean[o], zout.std[o]});
   auto prov = [&](const std::string& k, const std::string& v) { w.provenance.emplace_back(k, v); };

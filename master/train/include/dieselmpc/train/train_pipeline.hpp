@@ -16,6 +16,7 @@
 #include "dieselmpc/emissionsnn/mlp_inference.hpp"
 #include "dieselmpc/train/analyser_lag.hpp"
 #include "dieselmpc/train/data_prep.hpp"
+#include "dieselmpc/train/input_memory.hpp"
 #include "dieselmpc/train/mlp_trainer.hpp"
 #include "dieselmpc/train/train_report.hpp"
 #include "dieselmpc/signals/signals.hpp"
@@ -73,6 +74,9 @@ struct TrainConfig {
   bool analyser_lag = false;
   std::size_t lag_block_rows = 64;
   double lag_static_weight = 0.0;  // `--lag-static-weight`: LaggedTransient::static_weight
+  // `--input-lags` (input_memory.hpp): the network also takes each input through a first-order lag of each of these
+  // time constants [s]; empty: the paper's static network of the inputs.
+  std::vector<double> input_lags_s;
   std::string command_line;                // recorded as provenance
   bool verbose = true;                     // per-epoch progress on the log stream
 };
@@ -96,7 +100,7 @@ struct TrainResult {
 // training: what a check of a shipped weights file needs to evaluate it on the same test split.
 struct PreparedData {
   TrainResult res;                     // filled up to train_rows (no history, no metrics, no files)
-  std::vector<std::string> unit;       // unit of each candidate, then each output
+  std::vector<std::string> unit;       // unit of each candidate, then each output, then each memory input
   std::vector<std::size_t> in_idx;     // selected inputs as indices into the candidates
   Eigen::MatrixXd Xtr, Ytr, Xva, Yva, Xte, Yte;  // dims x samples, physical units; test: transient first
   std::size_t n_test_transient = 0;    // the first n_test_transient test columns are transient
@@ -108,6 +112,8 @@ struct PreparedData {
   // With cfg.analyser_lag: per output, the analyser and its filter (empty otherwise).
   std::vector<AnalyserLag> lags;
   std::vector<LagFilter> filters;
+  // With cfg.input_lags_s: the memory inputs, the last of res.inputs (their columns follow the outputs in `unit`).
+  std::vector<LaggedInput> memory;
 };
 PreparedData prepare_data(const TrainConfig& cfg, std::ostream& log);
 
