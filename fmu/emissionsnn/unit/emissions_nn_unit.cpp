@@ -6,6 +6,7 @@
 #include <string>
 
 #include "dieselmpc/emissionsnn/contract.hpp"
+#include "dieselmpc/emissionsnn/first_order_lag.hpp"
 #include "dieselmpc/fmu/export_unit.hpp"
 #include "dieselmpc/signals/signals.hpp"
 
@@ -41,14 +42,15 @@ fmu::ModelInfo EmissionsNnUnit::model_info() const {
   m.model_name = kUnitName;
   m.model_identifier = kUnitName;
   m.description =
-      "Engine-out NOx and soot from a multi-layer perceptron (10-1024-512-32-2, ReLU, float32) trained with the "
-      "paper's procedure (dieselmpc train); stateless, direct feedthrough";
+      "Engine-out NOx and soot from a multi-layer perceptron (the paper's 10-1024-512-32-2, ReLU, float32) trained "
+      "with the paper's procedure (dieselmpc train); direct feedthrough; stateless, or with memory when the weights "
+      "file declares input lags (input_lag lines: inputs through first-order lags kept by the unit)";
   m.author = "dieselmpc";
   m.version = "1.0";
   m.default_experiment.start_time_s = 0.0;
   m.default_experiment.stop_time_s = 10.0;  // a static map: any interval; 1000 steps at its inputs
   m.default_experiment.step_size_s = 0.01;
-  // Stateless network: the declared variables (inputs, outputs, parameters) are the whole state.
+  // The declared variables plus the input lags of a network with memory (save_state) are the whole state.
   m.can_get_and_set_fmu_state = true;
   m.can_handle_variable_communication_step_size = true;
   return m;
@@ -105,8 +107,21 @@ void EmissionsNnUnit::load_weights() {
 
   const auto& in = input_ports();
   const auto& out = output_ports();
-  if (net.input_count() != in.size() || net.output_count() != out.size())
-    throw WeightsError(what + "the network has " + std::to_string(net.input_count()) + " inputs and " +
+  // The network's memory: lagged inputs of the declared ones (the file's validation checked each lag's source
+  // is one of its measured inputs); what is left must be the declared inputs.
+  std::vector<Lag> lags;
+  for (std::size_t i = 0; i < net.inputs().size(); ++i) {
+    const Signal& s = net.inputs()[i];
+    if (!s.is_lag()) continue;
+    const auto src = std::find_if(in.begin(), in.end(), [&](const Port& p) { return s.lag_source == p.name; });
+    if (src == in.end())
+      throw WeightsError(what + "input '" + s.name + "' lags '" + s.lag_source + "', which this FMU does not declare");
+    lags.push_back({i, static_cast<std::size_t>(src - in.begin()), s.lag_tau_s, 0.0});
+  }
+  const std::size_t measured = net.input_count() - lags.size();
+  if (measured != in.size() || net.output_count() != out.size())
+    throw WeightsError(what + "the network has " + std::to_string(measured) + " inputs" +
+                       (lags.empty() ? std::string() : " (and " + std::to_string(lags.size()) + " lags of them)") + " and " +
                        std::to_string(net.output_count()) + " outputs; this FMU declares " +
                        std::to_string(in.size()) + " inputs and " + std::to_string(out.size()) + " outputs");
   auto check = [&](const Port& port, std::optional<std::size_t> idx, const std::vector<Signal>& sig,
@@ -124,14 +139,17 @@ void EmissionsNnUnit::load_weights() {
   for (std::size_t k = 0; k < in.size(); ++k) in_map_[k] = check(in[k], net.input_index(in[k].name), net.inputs(), "input");
   for (std::size_t k = 0; k < out.size(); ++k)
     out_map_[k] = check(out[k], net.output_index(out[k].name), net.outputs(), "output");
-  x_.assign(in.size(), 0.0);
+  x_.assign(net.input_count(), 0.0);
   y_.assign(out.size(), 0.0);
+  lags_ = std::move(lags);
+  settle_memory();
   net_.emplace(std::move(net));
   loaded_weights_ = weights_;
   std::fill(std::begin(outside_), std::end(outside_), false);
   if (ctx_.logger) {
     ctx_.logger->event("loaded " + weights_path_ + " (" + std::to_string(net_->weights().parameter_count()) +
-                       " parameters, kernel " + std::string(to_string(net_->isa())) + ")");
+                       " parameters, kernel " + std::string(to_string(net_->isa())) + ", " +
+                       (lags_.empty() ? std::string("static") : "memory of " + std::to_string(lags_.size()) + " input lags") + ")");
     if (!net_->weights().has_input_ranges())
       ctx_.logger->warning("EmissionsNN: weights file " + weights_path_ +
                            " stores no training input range (input_range lines; files written by `dieselmpc train` "
@@ -159,8 +177,15 @@ void EmissionsNnUnit::check_training_range() {
   }
 }
 
+void EmissionsNnUnit::settle_memory() {
+  for (Lag& l : lags_) l.value = in_[l.source];
+}
+
 void EmissionsNnUnit::save_state(fmu::StateWriter& w) const {
   for (bool b : outside_) w.write_bool(b);
+  std::vector<double> memory;
+  for (const Lag& l : lags_) memory.push_back(l.value);
+  w.write_f64_array(memory);
 }
 
 void EmissionsNnUnit::enter_initialization_mode(const fmu::Experiment& exp) {
@@ -172,11 +197,17 @@ void EmissionsNnUnit::load_state(fmu::StateReader& r) {
   // The restored `weights` may name another file than the one this instance loaded (or none yet).
   if (!net_ || loaded_weights_ != weights_) load_weights();
   for (bool& b : outside_) b = r.read_bool();
+  const std::vector<double> memory = r.read_f64_array();
+  if (memory.size() != lags_.size())
+    throw WeightsError("EmissionsNN: the restored state holds " + std::to_string(memory.size()) + " input lags, the network of " +
+                       weights_path_ + " has " + std::to_string(lags_.size()));
+  for (std::size_t j = 0; j < lags_.size(); ++j) lags_[j].value = memory[j];
 }
 
 void EmissionsNnUnit::evaluate(const char* where) {
   if (!net_) throw InferenceError("EmissionsNN: no weights loaded (" + std::string(where) + ")");
   for (std::size_t k = 0; k < 10; ++k) x_[in_map_[k]] = in_[k];
+  for (const Lag& l : lags_) x_[l.net_index] = l.value;
   check_training_range();
   try {
     net_->predict(x_, y_);
@@ -193,13 +224,18 @@ void EmissionsNnUnit::evaluate(const char* where) {
   out_[1] = std::clamp(net_out_[1], 0.0, 100.0);
 }
 
-void EmissionsNnUnit::compute_initial_outputs() { evaluate("initialization"); }
+void EmissionsNnUnit::compute_initial_outputs() {
+  settle_memory();  // the run starts in steady state at the initial inputs
+  evaluate("initialization");
+}
 
 void EmissionsNnUnit::update_feedthrough_outputs() { evaluate("inputs set between steps"); }
 
 fmu::StepResult EmissionsNnUnit::do_step(double t_s, double h_s) {
-  // Quasi-static: the outputs at t + h are the network at the inputs held over the step.
+  // Quasi-static: the outputs at t + h are the network at the inputs held over the step (and, with memory, at
+  // the lags of those held inputs at t + h).
   time_s_ = t_s + h_s;
+  for (Lag& l : lags_) l.value = first_order_lag_step(l.value, in_[l.source], in_[l.source], h_s, l.tau_s);
   try {
     evaluate("end of doStep");
   } catch (const InferenceError& e) {

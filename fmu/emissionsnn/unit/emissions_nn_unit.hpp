@@ -1,8 +1,10 @@
 #pragma once
 // The EmissionsNN FMU: the paper's NOx/soot network (Sec. 2.1) as a quasi-static Co-Simulation unit.
 // Inputs carry the DieselAirpath unit's names and interface units, so a system connects them by name.
-// The network is stateless: the outputs are a function of the current inputs only. The weights file
-// (parameter `weights`) is loaded in fmi2EnterInitializationMode and checked against the declaration.
+// The paper's network is stateless: the outputs are a function of the current inputs only. A network with
+// memory (weights `input_lag` lines, `train --input-lags`) also takes declared inputs through first-order lags,
+// which the unit integrates over each step with the inputs held, started settled at initialization. The
+// weights file (parameter `weights`) is loaded in fmi2EnterInitializationMode and checked against the declaration.
 #include <memory>
 #include <optional>
 #include <string>
@@ -23,9 +25,9 @@ class EmissionsNnUnit final : public fmu::Unit {
   void compute_initial_outputs() override;
   void update_feedthrough_outputs() override;
   fmu::StepResult do_step(double t_s, double h_s) override;
-  // The state beyond the declared variables is which inputs are outside the training range (for the
-  // once-per-excursion warning). A fresh instance restored from a state loads the weights named by the
-  // restored `weights` parameter.
+  // The state beyond the declared variables: the input lags' values (a network with memory) and which inputs
+  // are outside the training range (for the once-per-excursion warning). A fresh instance restored from a
+  // state loads the weights named by the restored `weights` parameter.
   void save_state(fmu::StateWriter& w) const override;
   void load_state(fmu::StateReader&) override;
 
@@ -41,6 +43,7 @@ class EmissionsNnUnit final : public fmu::Unit {
   void load_weights();
   void evaluate(const char* where);
   void check_training_range();
+  void settle_memory();  // every lag at its source input's value (a steady start)
 
   fmu::UnitContext ctx_;
   std::string weights_ = "emissions_nn.weights";
@@ -58,6 +61,13 @@ class EmissionsNnUnit final : public fmu::Unit {
   std::size_t in_map_[10] = {};   // declared input k -> network input in_map_[k]
   std::size_t out_map_[2] = {};   // declared output k -> network output out_map_[k]
   std::vector<double> x_, y_;     // network order, sized at load (predict allocates nothing)
+  // The network's memory, one entry per lagged network input: its network index, the declared input it lags,
+  // its time constant [s] and its value (empty for the paper's static network).
+  struct Lag {
+    std::size_t net_index = 0, source = 0;
+    double tau_s = 0.0, value = 0.0;
+  };
+  std::vector<Lag> lags_;
   bool outside_[10] = {};         // declared input k is outside the training range (warned once per excursion)
 };
 
