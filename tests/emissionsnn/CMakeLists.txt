@@ -15,6 +15,7 @@ add_executable(test_emissionsnn_train
   test_coverage.cpp
   test_analyser_lag.cpp
   test_static_floor.cpp
+  test_input_memory.cpp
   test_shipped_model.cpp)
 target_link_libraries(test_emissionsnn_train PRIVATE dmpc_train dmpc_cli dmpc_dyno dieselmpc::test_support GTest::gtest_main)
 target_link_libraries(test_emissionsnn_train PRIVATE dieselmpc::test_paths)

@@ -534,6 +534,105 @@ TEST(EmissionsNnFmu, FmuStateRestoresInputsAndOutputsAlsoInAFreshInstance) {
   EXPECT_EQ(g.outputs(), library_predict(b, pts[1]));
 }
 
+namespace {
+// A network with memory that shows it: NOx = the EGR valve through a lag of 0.5 s, soot = the EGR valve itself
+// (one linear layer on inputs z-scored with mean 0, std 1).
+fs::path memory_weights() {
+  nn::NetworkWeights w = nn::make_network({11, 2}, nn::Activation::Relu, nn::Activation::Linear);
+  for (const auto& [n, u] : kInputs) w.inputs.push_back({n, u, 0, 1});
+  w.inputs.push_back({"u_egr_lag0.5s", "%", 0, 1});
+  w.inputs.back().lag_source = "u_egr";
+  w.inputs.back().lag_tau_s = 0.5;
+  w.layers[0].weight[0 * 11 + 10] = 1.0f;  // NOx <- the lag
+  w.layers[0].weight[1 * 11 + 8] = 1.0f;   // soot <- u_egr
+  w.outputs = {{"NOx", "ppm", 0, 1}, {"soot", "%", 0, 1}};
+  return write_test_weights("memory.weights", w);
+}
+}  // namespace
+
+TEST(EmissionsNnFmu, ANetworkWithMemoryKeepsTheLagOfItsInputsAcrossStepsAndStates) {
+  const std::array<double, 10> at10 = {150, 5, 110, 900, 1500, 170, 200, 250, 10, 60};
+  std::array<double, 10> at50 = at10;
+  at50[8] = 50;
+  Instance f;
+  ASSERT_EQ(f.set_weights(memory_weights().string()), fmi2OK);
+  ASSERT_EQ(f.enter(), fmi2OK) << f.log.all();
+  ASSERT_EQ(f.set_inputs(at10), fmi2OK);
+  ASSERT_EQ(fmu().lib.fmi2ExitInitializationMode(f.c()), fmi2OK) << f.log.all();
+  EXPECT_TRUE(f.log.contains("memory of 1 input lags")) << f.log.all();
+  EXPECT_NEAR(f.outputs()[0], 10.0, 1e-5) << "settled at the initial input";
+  ASSERT_EQ(f.set_inputs(at50), fmi2OK);
+  EXPECT_NEAR(f.outputs()[1], 50.0, 1e-5) << "the valve itself: direct feedthrough";
+  EXPECT_NEAR(f.outputs()[0], 10.0, 1e-5) << "setting an input does not advance the lag";
+  // The lag of the input held over each step: 50 - 40 exp(-t / 0.5), whatever the step sizes.
+  double t = 0;
+  for (double h : {0.01, 0.01, 0.08, 0.1, 0.3}) {
+    ASSERT_EQ(f.step(t, h), fmi2OK) << f.log.all();
+    t += h;
+    EXPECT_NEAR(f.outputs()[0], 50.0 - 40.0 * std::exp(-t / 0.5), 1e-4) << "t = " << t;
+  }
+  // The state holds the lag: restored, the same steps give the same outputs, also in a fresh instance.
+  fmi2FMUstate s = nullptr;
+  ASSERT_EQ(fmu().lib.fmi2GetFMUstate(f.c(), &s), fmi2OK) << f.log.all();
+  ASSERT_EQ(f.set_inputs(at10), fmi2OK);
+  ASSERT_EQ(f.step(t, 0.2), fmi2OK);
+  const auto after = f.outputs();
+  ASSERT_EQ(fmu().lib.fmi2SetFMUstate(f.c(), s), fmi2OK) << f.log.all();
+  EXPECT_NEAR(f.outputs()[0], 50.0 - 40.0 * std::exp(-t / 0.5), 1e-4);
+  ASSERT_EQ(f.set_inputs(at10), fmi2OK);
+  ASSERT_EQ(f.step(t, 0.2), fmi2OK);
+  EXPECT_EQ(f.outputs(), after);
+  size_t n = 0;
+  ASSERT_EQ(fmu().lib.fmi2SerializedFMUstateSize(f.c(), s, &n), fmi2OK);
+  std::vector<char> bytes(n);
+  ASSERT_EQ(fmu().lib.fmi2SerializeFMUstate(f.c(), s, bytes.data(), n), fmi2OK);
+  fmu().lib.fmi2FreeFMUstate(f.c(), &s);
+  Instance g;
+  fmi2FMUstate gs = nullptr;
+  ASSERT_EQ(fmu().lib.fmi2DeSerializeFMUstate(g.c(), bytes.data(), n, &gs), fmi2OK) << g.log.all();
+  ASSERT_EQ(fmu().lib.fmi2SetFMUstate(g.c(), gs), fmi2OK) << g.log.all();
+  fmu().lib.fmi2FreeFMUstate(g.c(), &gs);
+  ASSERT_EQ(g.set_inputs(at10), fmi2OK);
+  ASSERT_EQ(g.step(t, 0.2), fmi2OK) << g.log.all();
+  EXPECT_EQ(g.outputs(), after);
+  // A state restored in a fresh instance after its weights file was replaced by one without the memory: an error
+  // naming the file, not a network fed a lag it does not have.
+  {
+    const fs::path file = temp_dir() / "memory_then_static.weights";
+    fs::copy_file(memory_weights(), file, fs::copy_options::overwrite_existing);
+    Instance m;
+    ASSERT_EQ(m.set_weights(file.string()), fmi2OK);
+    ASSERT_EQ(m.initialize(), fmi2OK) << m.log.all();
+    fmi2FMUstate ms = nullptr;
+    ASSERT_EQ(fmu().lib.fmi2GetFMUstate(m.c(), &ms), fmi2OK);
+    size_t mn = 0;
+    ASSERT_EQ(fmu().lib.fmi2SerializedFMUstateSize(m.c(), ms, &mn), fmi2OK);
+    std::vector<char> mb(mn);
+    ASSERT_EQ(fmu().lib.fmi2SerializeFMUstate(m.c(), ms, mb.data(), mn), fmi2OK);
+    fmu().lib.fmi2FreeFMUstate(m.c(), &ms);
+    fs::copy_file(weights_a(), file, fs::copy_options::overwrite_existing);
+    Instance h;
+    fmi2FMUstate hs = nullptr;
+    ASSERT_EQ(fmu().lib.fmi2DeSerializeFMUstate(h.c(), mb.data(), mn, &hs), fmi2OK) << h.log.all();
+    EXPECT_EQ(fmu().lib.fmi2SetFMUstate(h.c(), hs), fmi2Error);
+    fmu().lib.fmi2FreeFMUstate(h.c(), &hs);
+    EXPECT_TRUE(h.log.contains("the restored state holds 1 input lags")) << h.log.all();
+    EXPECT_TRUE(h.log.contains(file.string())) << h.log.all();
+  }
+}
+
+TEST(EmissionsNnFmu, ALagOfAnInputTheFmuDoesNotDeclareIsAnErrorNamingIt) {
+  nn::NetworkWeights w = nn::make_network({12, 2}, nn::Activation::Relu, nn::Activation::Linear);
+  for (const auto& [n, u] : kInputs) w.inputs.push_back({n, u, 0, 1});
+  w.inputs.push_back({"q_pilot", "mm3/stroke", 0, 1});
+  w.inputs.push_back({"q_pilot_lag0.3s", "mm3/stroke", 0, 1});
+  w.inputs.back().lag_source = "q_pilot";
+  w.inputs.back().lag_tau_s = 0.3;
+  w.outputs = {{"NOx", "ppm", 0, 1}, {"soot", "%", 0, 1}};
+  const fs::path p = write_test_weights("q_pilot_lag.weights", w);
+  expect_init_error(p, {p.string(), "'q_pilot_lag0.3s' lags 'q_pilot', which this FMU does not declare"});
+}
+
 TEST(EmissionsNnFmu, InstancesInParallelThreadsDoNotInteract) {
   constexpr std::size_t kThreads = 4, kSteps = 150;
   std::vector<std::vector<std::array<double, 10>>> inputs;

@@ -257,3 +257,48 @@ TEST(WeightsFile, InputRangesRoundTripAndAreOptional) {
   w.inputs[1].has_range = false;
   EXPECT_THROW(nn::serialize_weights(w), nn::WeightsError);  // all or none
 }
+
+TEST(WeightsFile, InputLagsRoundTripAndAreChecked) {
+  // A network with memory: its third input is the first through a 0.3 s lag (train --input-lags).
+  nn::NetworkWeights w = small_net();
+  w.inputs[2] = {"p_im_lag0.3s", "kPa", 150.0, 29.0};
+  w.inputs[2].lag_source = "p_im";
+  w.inputs[2].lag_tau_s = 0.3;
+  const std::string bytes = nn::serialize_weights(w);
+  EXPECT_NE(bytes.find("input_lag p_im_lag0.3s p_im 0.29999999999999999\n"), std::string::npos);
+  const nn::NetworkWeights r = nn::parse_weights(bytes, "memory.weights");
+  EXPECT_FALSE(r.inputs[0].is_lag());
+  ASSERT_TRUE(r.inputs[2].is_lag());
+  EXPECT_EQ(r.inputs[2].lag_source, "p_im");
+  EXPECT_EQ(r.inputs[2].lag_tau_s, 0.3);
+  EXPECT_EQ(nn::serialize_weights(r), bytes);
+  EXPECT_EQ(nn::serialize_weights(small_net()).find("input_lag"), std::string::npos);  // the static network: none
+
+  auto with = [&](const std::string& from, const std::string& to) {
+    std::string b = bytes;
+    b.replace(b.find(from), from.size(), to);
+    return expect_error(b);
+  };
+  EXPECT_NE(with("input_lag p_im_lag0.3s p_im 0.29999999999999999", "input_lag MAP p_im 0.3").find("'MAP', which is not an input"),
+            std::string::npos);
+  EXPECT_NE(with("input_lag p_im_lag0.3s p_im 0.29999999999999999", "input_lag p_im_lag0.3s p_im 0").find("must be > 0 s"),
+            std::string::npos);
+  EXPECT_NE(with("input_lag p_im_lag0.3s p_im 0.29999999999999999", "input_lag p_im_lag0.3s p_im").find("needs: name source"),
+            std::string::npos);
+  EXPECT_NE(with("input_lag p_im_lag0.3s p_im", "input_lag p_im_lag0.3s p_im_lag0.3s").find("names itself"), std::string::npos);
+  EXPECT_NE(with("input_lag p_im_lag0.3s p_im", "input_lag p_im_lag0.3s boost").find("its source 'boost' is not an input"),
+            std::string::npos);
+  EXPECT_NE(with("input_lag p_im_lag0.3s p_im", "input_lag p_im_lag0.3s N_e").find("is in kPa but its source 'N_e' in rpm"),
+            std::string::npos);
+  {
+    std::string b = bytes;
+    const std::string line = "input_lag p_im_lag0.3s p_im 0.29999999999999999\n";
+    b.insert(b.find(line), line);
+    EXPECT_NE(expect_error(b).find("given twice"), std::string::npos);
+  }
+  nn::NetworkWeights chained = w;  // a lag of a lag
+  chained.inputs[1] = {"p_im_lag1s", "kPa", 150.0, 29.0};
+  chained.inputs[1].lag_source = "p_im_lag0.3s";
+  chained.inputs[1].lag_tau_s = 1.0;
+  EXPECT_THROW(nn::serialize_weights(chained), nn::WeightsError);
+}
