@@ -79,9 +79,11 @@ struct Split {
   std::size_t n_ts = 0;
 };
 
+// The measured inputs (a network with memory also has their lags, which prepare_data derives).
 std::vector<std::string> input_names(const nn::NetworkWeights& w) {
   std::vector<std::string> v;
-  for (const auto& s : w.inputs) v.push_back(s.name);
+  for (const auto& s : w.inputs)
+    if (!s.is_lag()) v.push_back(s.name);
   return v;
 }
 
@@ -90,6 +92,7 @@ tr::PreparedData prepare(const nn::NetworkWeights& w) {
   cfg.steady_csv = kSteady;
   cfg.transient_csv = kTransient;
   cfg.forced_inputs = input_names(w);
+  cfg.input_lags_s = tr::recorded_input_lags(w, kWeights.string());  // and the lags it was trained with
   cfg.opts.seed = std::stoull(w.provenance_value("seed"));
   cfg.analyser_lag = tr::trained_with_analyser_lag(w);  // then the readings are predicted through the lag
   tr::use_recorded_split(w, cfg);                       // blocks or random rows, as trained

@@ -166,7 +166,7 @@ std::string coverage_markdown(const CoverageReport& r, const std::string& runs_l
   o << "## Closed-loop coverage\n\n"
     << "Share of the closed-loop samples of " << runs_label << " whose " << r.inputs.size()
     << " network inputs lie inside the training data: a sample is covered when its nearest-neighbour distance to the "
-    << r.reference_rows << " unique training rows, in the network's z-scored input space, is at most "
+    << r.reference_rows << " unique training rows, in the network's z-scored space of its measured inputs, is at most "
     << text::general(r.radius)
     << ", a fixed radius (chosen in session 6, where the steady-state test rows within it stayed within 2x the "
        "raw-sample noise floor; this network's own figures by distance: \"Test error by distance to the training "
@@ -259,7 +259,7 @@ std::string error_by_distance_markdown(const std::vector<DistanceBin>& bins, con
   std::ostringstream o;
   o << "## Test error by distance to the training data\n\n"
     << "The test rows (held out of training) binned by their nearest-neighbour distance to the unique training rows "
-       "in the network's z-scored input space: mean absolute error and, in brackets, its multiple of the raw-sample "
+       "in the network's z-scored space of its measured inputs (its lagged inputs, if any, left out): mean absolute error and, in brackets, its multiple of the raw-sample "
        "noise floor sqrt(2/pi) * mean(sd) of the same rows (sd = the noise the cell injected, from the dataset "
        "headers). The coverage radius (" << text::general(radius_z) << ") is meant to be the distance up to which these "
        "stay within issue 12's 2x; the criterion itself does not depend on how dense the data are.\n\n"
