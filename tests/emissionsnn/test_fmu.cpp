@@ -497,6 +497,26 @@ TEST(EmissionsNnFmu, NonFiniteInputIsRefused) {
   EXPECT_TRUE(f.log.contains("p_im")) << f.log.all();
 }
 
+namespace {
+// A saved state as bytes (fmi2SerializeFMUstate), the state freed.
+std::vector<char> serialize_and_free(Instance& f, fmi2FMUstate& s) {
+  size_t n = 0;
+  EXPECT_EQ(fmu().lib.fmi2SerializedFMUstateSize(f.c(), s, &n), fmi2OK) << f.log.all();
+  std::vector<char> bytes(n);
+  EXPECT_EQ(fmu().lib.fmi2SerializeFMUstate(f.c(), s, bytes.data(), n), fmi2OK) << f.log.all();
+  fmu().lib.fmi2FreeFMUstate(f.c(), &s);
+  return bytes;
+}
+// Those bytes restored into g (deserialized, set, freed): what fmi2SetFMUstate answers.
+fmi2Status restore(Instance& g, const std::vector<char>& bytes) {
+  fmi2FMUstate gs = nullptr;
+  EXPECT_EQ(fmu().lib.fmi2DeSerializeFMUstate(g.c(), bytes.data(), bytes.size(), &gs), fmi2OK) << g.log.all();
+  const fmi2Status st = fmu().lib.fmi2SetFMUstate(g.c(), gs);
+  fmu().lib.fmi2FreeFMUstate(g.c(), &gs);
+  return st;
+}
+}  // namespace
+
 TEST(EmissionsNnFmu, FmuStateRestoresInputsAndOutputsAlsoInAFreshInstance) {
   const auto pts = operating_points(2, 17);
   Instance f;
@@ -517,16 +537,9 @@ TEST(EmissionsNnFmu, FmuStateRestoresInputsAndOutputsAlsoInAFreshInstance) {
 
   // Serialized, into a never-initialised instance whose resources hold other weights: the restored
   // `weights` parameter (file B) is loaded.
-  size_t n = 0;
-  ASSERT_EQ(fmu().lib.fmi2SerializedFMUstateSize(f.c(), s, &n), fmi2OK);
-  std::vector<char> bytes(n);
-  ASSERT_EQ(fmu().lib.fmi2SerializeFMUstate(f.c(), s, bytes.data(), n), fmi2OK);
-  fmu().lib.fmi2FreeFMUstate(f.c(), &s);
+  const std::vector<char> bytes = serialize_and_free(f, s);
   Instance g;
-  fmi2FMUstate gs = nullptr;
-  ASSERT_EQ(fmu().lib.fmi2DeSerializeFMUstate(g.c(), bytes.data(), n, &gs), fmi2OK) << g.log.all();
-  ASSERT_EQ(fmu().lib.fmi2SetFMUstate(g.c(), gs), fmi2OK) << g.log.all();
-  fmu().lib.fmi2FreeFMUstate(g.c(), &gs);
+  ASSERT_EQ(restore(g, bytes), fmi2OK) << g.log.all();
   EXPECT_EQ(g.outputs(), y0);
   ASSERT_EQ(g.set_inputs(pts[1]), fmi2OK);
   ASSERT_EQ(g.step(0.1, 0.1), fmi2OK) << g.log.all();
@@ -582,16 +595,9 @@ TEST(EmissionsNnFmu, ANetworkWithMemoryKeepsTheLagOfItsInputsAcrossStepsAndState
   ASSERT_EQ(f.set_inputs(at10), fmi2OK);
   ASSERT_EQ(f.step(t, 0.2), fmi2OK);
   EXPECT_EQ(f.outputs(), after);
-  size_t n = 0;
-  ASSERT_EQ(fmu().lib.fmi2SerializedFMUstateSize(f.c(), s, &n), fmi2OK);
-  std::vector<char> bytes(n);
-  ASSERT_EQ(fmu().lib.fmi2SerializeFMUstate(f.c(), s, bytes.data(), n), fmi2OK);
-  fmu().lib.fmi2FreeFMUstate(f.c(), &s);
+  const std::vector<char> bytes = serialize_and_free(f, s);
   Instance g;
-  fmi2FMUstate gs = nullptr;
-  ASSERT_EQ(fmu().lib.fmi2DeSerializeFMUstate(g.c(), bytes.data(), n, &gs), fmi2OK) << g.log.all();
-  ASSERT_EQ(fmu().lib.fmi2SetFMUstate(g.c(), gs), fmi2OK) << g.log.all();
-  fmu().lib.fmi2FreeFMUstate(g.c(), &gs);
+  ASSERT_EQ(restore(g, bytes), fmi2OK) << g.log.all();
   ASSERT_EQ(g.set_inputs(at10), fmi2OK);
   ASSERT_EQ(g.step(t, 0.2), fmi2OK) << g.log.all();
   EXPECT_EQ(g.outputs(), after);
@@ -605,17 +611,10 @@ TEST(EmissionsNnFmu, ANetworkWithMemoryKeepsTheLagOfItsInputsAcrossStepsAndState
     ASSERT_EQ(m.initialize(), fmi2OK) << m.log.all();
     fmi2FMUstate ms = nullptr;
     ASSERT_EQ(fmu().lib.fmi2GetFMUstate(m.c(), &ms), fmi2OK);
-    size_t mn = 0;
-    ASSERT_EQ(fmu().lib.fmi2SerializedFMUstateSize(m.c(), ms, &mn), fmi2OK);
-    std::vector<char> mb(mn);
-    ASSERT_EQ(fmu().lib.fmi2SerializeFMUstate(m.c(), ms, mb.data(), mn), fmi2OK);
-    fmu().lib.fmi2FreeFMUstate(m.c(), &ms);
+    const std::vector<char> mb = serialize_and_free(m, ms);
     fs::copy_file(weights_a(), file, fs::copy_options::overwrite_existing);
     Instance h;
-    fmi2FMUstate hs = nullptr;
-    ASSERT_EQ(fmu().lib.fmi2DeSerializeFMUstate(h.c(), mb.data(), mn, &hs), fmi2OK) << h.log.all();
-    EXPECT_EQ(fmu().lib.fmi2SetFMUstate(h.c(), hs), fmi2Error);
-    fmu().lib.fmi2FreeFMUstate(h.c(), &hs);
+    EXPECT_EQ(restore(h, mb), fmi2Error);
     EXPECT_TRUE(h.log.contains("the restored state holds 1 input lags")) << h.log.all();
     EXPECT_TRUE(h.log.contains(file.string())) << h.log.all();
   }
