@@ -12,6 +12,7 @@
 #include <cmath>
 #include <filesystem>
 #include <memory>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -34,14 +35,25 @@ void operating_point(double t, std::array<double, 10>& x) {
 
 // The input of every layer of `m` and its output at operating point p (inputs z-scored as the FMU scores them,
 // the layers through the portable float32 kernel): element l is layer l's input, the last one the network's output.
+// For each network input, the operating point's entry it takes: a measured input its own, a network with memory's
+// lag its source's (settled there; the same arithmetic per evaluation as any other value).
+std::vector<std::size_t> point_index(const nn::MlpInference& m) {
+  std::vector<std::size_t> k(m.input_count());
+  for (std::size_t j = 0; j < k.size(); ++j) {
+    const nn::Signal& s = m.inputs()[j];
+    const std::string& name = s.is_lag() ? s.lag_source : s.name;
+    k[j] = static_cast<std::size_t>(std::find(std::begin(kInputs), std::end(kInputs), name) - std::begin(kInputs));
+    if (k[j] == 10) throw std::runtime_error("the network's input '" + s.name + "' is none of the FMU's ten");
+  }
+  return k;
+}
+
 std::vector<std::vector<float>> layer_inputs(const nn::MlpInference& m, const std::array<double, 10>& p) {
   const auto& layers = m.weights().layers;
   std::vector<std::vector<float>> a(layers.size() + 1);
+  const std::vector<std::size_t> k = point_index(m);
   a[0].assign(layers[0].in, 0.0f);
-  for (int i = 0; i < 10; ++i) {
-    const std::size_t j = *m.input_index(kInputs[i]);
-    a[0][j] = static_cast<float>((p[i] - m.inputs()[j].mean) / m.inputs()[j].std);
-  }
+  for (std::size_t j = 0; j < k.size(); ++j) a[0][j] = static_cast<float>((p[k[j]] - m.inputs()[j].mean) / m.inputs()[j].std);
   for (std::size_t l = 0; l < layers.size(); ++l) {
     a[l + 1].assign(layers[l].out, 0.0f);
     nn::dense_generic(layers[l].weight.data(), layers[l].bias.data(), a[l].data(), a[l + 1].data(), layers[l].out,
@@ -56,15 +68,14 @@ void BM_Library(benchmark::State& state, nn::KernelIsa isa) {
     return;
   }
   nn::MlpInference m = nn::MlpInference::from_file(g_weights, isa);
-  std::array<std::size_t, 10> idx;
-  for (int i = 0; i < 10; ++i) idx[i] = *m.input_index(kInputs[i]);
+  const std::vector<std::size_t> k = point_index(m);
   std::array<double, 10> p;
-  std::vector<double> x(10), y(2);
+  std::vector<double> x(k.size()), y(2);
   double t = 0;
   for (auto _ : state) {
     operating_point(t, p);
     t += 0.01;
-    for (int i = 0; i < 10; ++i) x[idx[i]] = p[i];
+    for (std::size_t j = 0; j < k.size(); ++j) x[j] = p[k[j]];
     m.predict(x, y);
     benchmark::DoNotOptimize(y.data());
   }

@@ -68,7 +68,9 @@ int main(int argc, char** argv) {
     for (int a = 2; a < argc; ++a) {
       const dieselmpc::csv::Table t = dieselmpc::csv::read_csv(argv[a]);
       std::vector<const std::vector<double>*> cols;
-      for (const auto& in : f32.inputs()) cols.push_back(&t.column(in.name));
+      // A network with memory's lagged input takes its source's value (each row as a settled point): the comparison
+      // is of the storage formats on the same points, not of the network's dynamics.
+      for (const auto& in : f32.inputs()) cols.push_back(&t.column(in.is_lag() ? in.lag_source : in.name));
       std::vector<double> x(ni), y32(no), yr(no), lo(no, 1e300), hi(no, -1e300);
       std::vector<std::vector<double>> max_abs(reduced.size(), std::vector<double>(no, 0.0)),
           sum_sq(reduced.size(), std::vector<double>(no, 0.0));

@@ -550,16 +550,16 @@ TEST(EmissionsNnFmu, FmuStateRestoresInputsAndOutputsAlsoInAFreshInstance) {
 namespace {
 // A network with memory that shows it: NOx = the EGR valve through a lag of 0.5 s, soot = the EGR valve itself
 // (one linear layer on inputs z-scored with mean 0, std 1).
-fs::path memory_weights() {
+fs::path memory_weights(double tau_s = 0.5) {
   nn::NetworkWeights w = nn::make_network({11, 2}, nn::Activation::Relu, nn::Activation::Linear);
   for (const auto& [n, u] : kInputs) w.inputs.push_back({n, u, 0, 1});
-  w.inputs.push_back({"u_egr_lag0.5s", "%", 0, 1});
+  w.inputs.push_back({"u_egr_lag", "%", 0, 1});
   w.inputs.back().lag_source = "u_egr";
-  w.inputs.back().lag_tau_s = 0.5;
+  w.inputs.back().lag_tau_s = tau_s;
   w.layers[0].weight[0 * 11 + 10] = 1.0f;  // NOx <- the lag
   w.layers[0].weight[1 * 11 + 8] = 1.0f;   // soot <- u_egr
   w.outputs = {{"NOx", "ppm", 0, 1}, {"soot", "%", 0, 1}};
-  return write_test_weights("memory.weights", w);
+  return write_test_weights("memory" + std::to_string(tau_s) + ".weights", w);
 }
 }  // namespace
 
@@ -617,6 +617,10 @@ TEST(EmissionsNnFmu, ANetworkWithMemoryKeepsTheLagOfItsInputsAcrossStepsAndState
     EXPECT_EQ(restore(h, mb), fmi2Error);
     EXPECT_TRUE(h.log.contains("the restored state holds 1 input lags")) << h.log.all();
     EXPECT_TRUE(h.log.contains(file.string())) << h.log.all();
+    fs::copy_file(memory_weights(0.7), file, fs::copy_options::overwrite_existing);  // one lag again, of 0.7 s
+    Instance k;
+    EXPECT_EQ(restore(k, mb), fmi2Error);
+    EXPECT_TRUE(k.log.contains("the restored state's input lags are not those of the network of " + file.string())) << k.log.all();
   }
 }
 
@@ -630,6 +634,16 @@ TEST(EmissionsNnFmu, ALagOfAnInputTheFmuDoesNotDeclareIsAnErrorNamingIt) {
   w.outputs = {{"NOx", "ppm", 0, 1}, {"soot", "%", 0, 1}};
   const fs::path p = write_test_weights("q_pilot_lag.weights", w);
   expect_init_error(p, {p.string(), "'q_pilot_lag0.3s' lags 'q_pilot', which this FMU does not declare"});
+  // A declared input's name on a lag in the file (p_em as p_im lagged), the count made up by another input: refused,
+  // not fed the declared p_em.
+  nn::NetworkWeights v = nn::make_network({11, 2}, nn::Activation::Relu, nn::Activation::Linear);
+  for (const auto& [n, u] : kInputs) v.inputs.push_back({n, u, 0, 1});
+  v.inputs[6].lag_source = "p_im";
+  v.inputs[6].lag_tau_s = 0.3;
+  v.inputs.push_back({"q_pilot", "mm3/stroke", 0, 1});
+  v.outputs = {{"NOx", "ppm", 0, 1}, {"soot", "%", 0, 1}};
+  const fs::path q = write_test_weights("p_em_is_a_lag.weights", v);
+  expect_init_error(q, {q.string(), "input 'p_em' is a lag of 'p_im' in the file"});
 }
 
 TEST(EmissionsNnFmu, InstancesInParallelThreadsDoNotInteract) {

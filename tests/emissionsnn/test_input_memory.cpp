@@ -10,6 +10,7 @@
 #include <fstream>
 #include <random>
 #include <sstream>
+#include <tuple>
 #include <string>
 #include <vector>
 
@@ -95,16 +96,20 @@ TEST(InputMemory, NamesAndTheRecordedPattern) {
 // The synthetic cell (10 Hz): a held 0.5-3 s then stepped (and ramped within a sample), b drifting; a hidden state s
 // that follows a through a first-order lag of 1 s (integrated by RK4, not by the code under test). Truth NOx =
 // 3 b + 4 (s - a), soot = 1 + 0.5 NOx; readings = truth + noise sd 0.05, no analyser lag. Steady-state points: s = a.
+// Two runs, as the dyno's open-loop program and one closed-loop segment (each started settled, `# closed loop:`), and
+// `<name>_truth.csv` beside each file (the noise-free outputs), so an evaluation has every section.
 void write_cell(const fs::path& dir) {
   std::mt19937 rng(7);
   std::uniform_real_distribution<double> u(0.0, 1.0);
   std::normal_distribution<double> noise(0.0, 0.05);
-  const char* header = "# sensor NOx [ppm]: test analyser; delay 0 s, lag 0 s, noise sd 0.05 ppm + 0 % of reading\n"
-                       "# sensor soot [%]: test analyser; delay 0 s, lag 0 s, noise sd 0.05 % + 0 % of reading\n"
-                       "time,a,b,NOx,soot\ns,1,1,ppm,%\n";
-  std::ofstream ts(dir / "transient.csv"), ss(dir / "steady.csv");
-  ts << header;
-  ss << header;
+  const std::string columns = "time,a,b,NOx,soot\ns,1,1,ppm,%\n";
+  const std::string sensors = "# sensor NOx [ppm]: test analyser; delay 0 s, lag 0 s, noise sd 0.05 ppm + 0 % of reading\n"
+                              "# sensor soot [%]: test analyser; delay 0 s, lag 0 s, noise sd 0.05 % + 0 % of reading\n";
+  std::ofstream ts(dir / "transient.csv"), tt(dir / "transient_truth.csv"), ss(dir / "steady.csv"), st(dir / "steady_truth.csv");
+  ts << sensors << "# closed loop: from t = 300 s, 1 segments of 299.9 s\n" << columns;
+  tt << columns;
+  ss << sensors << columns;
+  st << columns;
   double a = 0.5, s = 0.5, hold = 0;
   for (int i = 0; i < 6000; ++i) {
     const double b = std::sin(0.0013 * i) + 0.3 * std::sin(0.011 * i);
@@ -113,15 +118,28 @@ void write_cell(const fs::path& dir) {
       a_next = u(rng);
       hold = 0.5 + 2.5 * u(rng);
     }
-    if (i > 0) s = rk4_lag(s, a, a_next, 0.1, 1.0);
+    s = i == 3000 ? a_next : (i > 0 ? rk4_lag(s, a, a_next, 0.1, 1.0) : s);  // the second run starts settled
     a = a_next;
     const double nox = 3 * b + 4 * (s - a);
     ts << 0.1 * i << ',' << a << ',' << b << ',' << nox + noise(rng) << ',' << 1 + 0.5 * nox + noise(rng) << '\n';
+    tt << 0.1 * i << ',' << a << ',' << b << ',' << nox << ',' << 1 + 0.5 * nox << '\n';
   }
   for (int p = 0; p < 400; ++p) {
     const double pa = u(rng), pb = 2.6 * u(rng) - 1.3;
     ss << p << ',' << pa << ',' << pb << ',' << 3 * pb + noise(rng) / 17 << ',' << 1 + 1.5 * pb + noise(rng) / 17 << '\n';
+    st << p << ',' << pa << ',' << pb << ',' << 3 * pb << ',' << 1 + 1.5 * pb << '\n';
   }
+}
+
+// The report's row of `part` ("all transient test rows") for NOx: its last cell, the exact model's multiple of the floor.
+double exact_model_nox(const std::string& report, const std::string& part) {
+  const std::size_t at = report.find("| " + part + " | ");
+  if (at == std::string::npos) return -1;
+  const std::size_t end = report.find('\n', at);
+  const std::string line = report.substr(at, end - at);
+  if (line.find("NOx") == std::string::npos) return -1;
+  const std::size_t last = line.rfind(" | ", line.size() - 3);
+  return std::stod(line.substr(last + 3));
 }
 
 double transient_nox_mae(const fs::path& metrics_csv) {
@@ -165,15 +183,51 @@ TEST(InputMemory, ANetworkWithMemoryLearnsALaggedStateThatAStaticOneCannot) {
   EXPECT_EQ(w.inputs[2].name, "a_lag1s");
   EXPECT_EQ(w.inputs[2].lag_source, "a");
   EXPECT_EQ(w.inputs[3].lag_tau_s, 1.0);
-  // --evaluate re-derives the lagged inputs from the weights (no --input-lags on its command line).
-  testing::internal::CaptureStdout();
-  const int rc = dieselmpc::test_support::run_dieselmpc(
-      {"train", "--steady-state", (dir / "steady.csv").string(), "--transient", (dir / "transient.csv").string(), "--out",
-       (dir / "eval").string(), "--weights", (dir / "memory" / "emissions_nn.weights").string(), "--candidates", "a,b",
-       "--inputs", "a,b", "--epsilon", "0", "--evaluate"});
-  const std::string log = testing::internal::GetCapturedStdout();
-  EXPECT_EQ(rc, 0) << log;
+  // --evaluate re-derives the lagged inputs from the weights (no --input-lags on its command line), with every
+  // section: the truth, the exact model's column (readings = truth + noise here: about 1x), the static-map floor of
+  // the measured inputs (no estimator check: the network is not a static map).
+  auto evaluate = [&](std::vector<std::string> extra) {
+    std::vector<std::string> a = {"train", "--steady-state", (dir / "steady.csv").string(), "--transient",
+                                  (dir / "transient.csv").string(), "--out", (dir / "eval").string(), "--weights",
+                                  (dir / "memory" / "emissions_nn.weights").string(), "--candidates", "a,b", "--inputs", "a,b",
+                                  "--epsilon", "0", "--evaluate", "--static-floor"};
+    a.insert(a.end(), extra.begin(), extra.end());
+    testing::internal::CaptureStdout();
+    testing::internal::CaptureStderr();
+    const int rc = dieselmpc::test_support::run_dieselmpc(a);
+    return std::make_tuple(rc, testing::internal::GetCapturedStdout(), testing::internal::GetCapturedStderr());
+  };
+  const auto [rc, log, err] = evaluate({});
+  ASSERT_EQ(rc, 0) << log << err;
   EXPECT_NE(log.find("input memory: 2 lagged inputs"), std::string::npos) << log;
+  const std::string report = dieselmpc::test_support::read_text(dir / "eval" / "report.md");
+  const double exact = exact_model_nox(report, "all transient test rows");
+  EXPECT_GT(exact, 0.85) << report;
+  EXPECT_LT(exact, 1.15) << report;
+  EXPECT_NE(report.find("static map of the measured 2 inputs (what the network sees, besides their lags)"), std::string::npos)
+      << report;
+  EXPECT_NE(report.find("the estimator check (the network has memory"), std::string::npos) << report;
+  // Other lags on the command line than the weights': refused, naming the file.
+  const auto [rc_other, log_other, err_other] = evaluate({"--input-lags", "0.5"});
+  EXPECT_EQ(rc_other, 1);
+  EXPECT_NE(err_other.find("--input-lags: " + (dir / "memory" / "emissions_nn.weights").string()), std::string::npos) << err_other;
+}
+
+TEST(InputMemory, ATimeThatDoesNotIncreaseOrALagAmongTheMeasuredInputsIsNamed) {
+  tr::Segments seg;
+  seg.first = {0, 0, 0};
+  seg.last = {2, 2, 2};
+  try {
+    tr::lag_column({1, 2, 3}, {0, 0.1, 0.1}, seg, 0.3);
+    ADD_FAILURE() << "no error";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("data row 3"), std::string::npos) << e.what();
+  }
+  nn::NetworkWeights w = nn::make_network({3, 2, 1}, nn::Activation::Relu, nn::Activation::Linear);
+  w.inputs = {{"p_im", "kPa", 0, 1}, {"p_im_lag0.3s", "kPa", 0, 1}, {"u_egr", "%", 0, 1}};  // a lag between measured ones
+  w.inputs[1].lag_source = "p_im";
+  w.inputs[1].lag_tau_s = 0.3;
+  EXPECT_THROW(tr::recorded_input_lags(w, "w"), std::runtime_error);
 }
 
 }  // namespace

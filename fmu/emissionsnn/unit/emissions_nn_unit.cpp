@@ -1,6 +1,7 @@
 #include "emissions_nn_unit.hpp"
 
 #include <algorithm>
+#include <cstdint>
 #include <cstdio>
 #include <filesystem>
 #include <string>
@@ -48,7 +49,7 @@ fmu::ModelInfo EmissionsNnUnit::model_info() const {
   m.author = "dieselmpc";
   m.version = "1.0";
   m.default_experiment.start_time_s = 0.0;
-  m.default_experiment.stop_time_s = 10.0;  // a static map: any interval; 1000 steps at its inputs
+  m.default_experiment.stop_time_s = 10.0;  // any interval (a static map, or lags settled in seconds); 1000 steps
   m.default_experiment.step_size_s = 0.01;
   // The declared variables plus the input lags of a network with memory (save_state) are the whole state.
   m.can_get_and_set_fmu_state = true;
@@ -131,6 +132,9 @@ void EmissionsNnUnit::load_weights() {
       for (const auto& s : sig) names += (names.empty() ? "" : ", ") + s.name;
       throw WeightsError(what + "no " + kind + " named '" + port.name + "' (the file's " + kind + "s: " + names + ")");
     }
+    if (sig[*idx].is_lag())
+      throw WeightsError(what + kind + " '" + port.name + "' is a lag of '" + sig[*idx].lag_source +
+                         "' in the file, not the measured input this FMU declares");
     if (sig[*idx].unit != port.unit)
       throw WeightsError(what + kind + " '" + port.name + "' is in " + sig[*idx].unit + ", the FMU's variable in " +
                          port.unit);
@@ -183,9 +187,13 @@ void EmissionsNnUnit::settle_memory() {
 
 void EmissionsNnUnit::save_state(fmu::StateWriter& w) const {
   for (bool b : outside_) w.write_bool(b);
-  std::vector<double> memory;
-  for (const Lag& l : lags_) memory.push_back(l.value);
-  w.write_f64_array(memory);
+  // Each lag with what it is (source, time constant), so a state is never restored into another network's memory.
+  w.write_u64(lags_.size());
+  for (const Lag& l : lags_) {
+    w.write_u64(l.source);
+    w.write_f64(l.tau_s);
+    w.write_f64(l.value);
+  }
 }
 
 void EmissionsNnUnit::enter_initialization_mode(const fmu::Experiment& exp) {
@@ -197,11 +205,18 @@ void EmissionsNnUnit::load_state(fmu::StateReader& r) {
   // The restored `weights` may name another file than the one this instance loaded (or none yet).
   if (!net_ || loaded_weights_ != weights_) load_weights();
   for (bool& b : outside_) b = r.read_bool();
-  const std::vector<double> memory = r.read_f64_array();
-  if (memory.size() != lags_.size())
-    throw WeightsError("EmissionsNN: the restored state holds " + std::to_string(memory.size()) + " input lags, the network of " +
+  const std::uint64_t n = r.read_u64();
+  if (n != lags_.size())
+    throw WeightsError("EmissionsNN: the restored state holds " + std::to_string(n) + " input lags, the network of " +
                        weights_path_ + " has " + std::to_string(lags_.size()));
-  for (std::size_t j = 0; j < lags_.size(); ++j) lags_[j].value = memory[j];
+  for (Lag& l : lags_) {
+    const std::uint64_t source = r.read_u64();
+    const double tau_s = r.read_f64();
+    if (source != l.source || tau_s != l.tau_s)
+      throw WeightsError("EmissionsNN: the restored state's input lags are not those of the network of " + weights_path_ +
+                         " (another input or time constant)");
+    l.value = r.read_f64();
+  }
 }
 
 void EmissionsNnUnit::evaluate(const char* where) {

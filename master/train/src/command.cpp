@@ -145,6 +145,10 @@ void run_evaluation(const TrainCommandOptions& o, std::ostream& log) {
   }  // ... unless the command line asks for another removal
   // A network with memory takes the lags it was trained with (its input_lag lines), re-derived from the datasets.
   cfg.input_lags_s = recorded_input_lags(w, weights.string());
+  if (!o.config.input_lags_s.empty() && o.config.input_lags_s != cfg.input_lags_s)
+    throw std::runtime_error("--input-lags: " + weights.string() + " was trained with " +
+                     (cfg.input_lags_s.empty() ? std::string("no input lags") : "other input lags (its input_lag lines)") +
+                     "; an evaluation takes the weights' own (leave --input-lags out)");
   use_recorded_split(w, cfg);  // the test split is the weights' own (its seed too) ...
   if (o.transient_split_from_command_line) {  // ... unless the command line names one
     cfg.transient_split = o.config.transient_split;
@@ -252,8 +256,9 @@ void run_evaluation(const TrainCommandOptions& o, std::ostream& log) {
                       "network's own output against the noise-free truth (as in that section; when the truth file is there). The "
                       "last column is what an exact engine-out model would score: the truth itself" +
                       std::string(prepared.filters.empty() ? "" : " through the same analysers' lag") +
-                      " against the same readings, as a multiple of the floor; it is 1 only if the cell's readings are the "
-                      "truth through that comparison plus the injected noise, and the network cannot score below it.\n\n"
+                      " against the same readings, as a multiple of the floor: about 1 when the comparison is right (the 10 Hz lag "
+                      "filter is exact for inputs linear between samples; the cell integrates at 100 Hz), and about what a network "
+                      "with the engine's whole information could score.\n\n"
                       "| rows | n | output | MAE | floor | MAE / floor | MAE against the truth | exact model / floor |\n"
                       "|---|---:|---|---:|---:|---:|---:|---:|\n";
       std::optional<csv::Table> truth;

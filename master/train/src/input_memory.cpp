@@ -5,6 +5,7 @@
 #include <stdexcept>
 
 #include "dieselmpc/emissionsnn/first_order_lag.hpp"
+#include "dieselmpc/csv/csv_table.hpp"
 #include "dieselmpc/text/number.hpp"
 
 namespace dieselmpc::train {
@@ -17,7 +18,7 @@ std::vector<LaggedInput> lagged_inputs(const std::vector<std::string>& inputs, c
       throw std::runtime_error("train: --input-lags: the time constant " + text::general(tau) + " s is not finite and > 0");
     if (std::find(taus_s.begin(), taus_s.begin() + static_cast<std::ptrdiff_t>(j), tau) != taus_s.begin() + static_cast<std::ptrdiff_t>(j))
       throw std::runtime_error("train: --input-lags: the time constant " + text::general(tau) + " s is given twice");
-    for (const auto& in : inputs) out.push_back({in + "_lag" + text::general(tau) + "s", in, tau});
+    for (const auto& in : inputs) out.push_back({in + "_lag" + csv::format_number(tau) + "s", in, tau});
   }
   return out;
 }
@@ -27,8 +28,16 @@ std::vector<double> lag_column(const std::vector<double>& x, const std::vector<d
   if (x.size() != time_s.size() || segments.first.size() != x.size())
     throw std::runtime_error("lag_column: the column, the time and the segments differ in length");
   std::vector<double> y(x.size());
-  for (std::size_t r = 0; r < x.size(); ++r)
-    y[r] = segments.first[r] == r ? x[r] : nn::first_order_lag_step(y[r - 1], x[r - 1], x[r], time_s[r] - time_s[r - 1], tau_s);
+  for (std::size_t r = 0; r < x.size(); ++r) {
+    if (segments.first[r] == r) {
+      y[r] = x[r];
+      continue;
+    }
+    if (!(time_s[r] > time_s[r - 1]))
+      throw std::runtime_error("lag_column: time does not increase at data row " + std::to_string(r + 1) + " (" +
+                               text::general(time_s[r - 1]) + " s, then " + text::general(time_s[r]) + " s)");
+    y[r] = nn::first_order_lag_step(y[r - 1], x[r - 1], x[r], time_s[r] - time_s[r - 1], tau_s);
+  }
   return y;
 }
 

@@ -245,9 +245,14 @@ std::string static_floor_section(const TrainConfig& cfg, const PreparedData& p, 
                              (tt.rows() != ts.rows() ? ts.source : ss.source) + " has " +
                              std::to_string(tt.rows() != ts.rows() ? ts.rows() : ss.rows()) +
                              ": the truth must be of the same run (`dieselmpc dyno --truth`)");
-  const std::vector<std::string>& inputs = p.res.inputs;
-  const auto [weight_inputs, mean, sd] = input_normalisation(w);
-  if (weight_inputs != inputs) throw std::invalid_argument("static_floor_section: the weights' inputs are not the split's");
+  auto [weight_inputs, mean, sd] = input_normalisation(w);
+  if (weight_inputs != p.res.inputs) throw std::invalid_argument("static_floor_section: the weights' inputs are not the split's");
+  // The static maps are of the measured inputs; a network with memory also sees their lags (the last inputs), which
+  // no static map has.
+  const bool memory = !p.memory.empty();
+  const std::vector<std::string> inputs(p.res.inputs.begin(), p.res.inputs.end() - static_cast<std::ptrdiff_t>(p.memory.size()));
+  mean.resize(inputs.size());
+  sd.resize(inputs.size());
   StaticFloorData d;
   d.ts_target = outputs_of(cfg, tt);
   d.ss_target = outputs_of(cfg, st);
@@ -263,7 +268,9 @@ std::string static_floor_section(const TrainConfig& cfg, const PreparedData& p, 
 
   std::vector<InputSet> sets;
   std::vector<std::string> skipped;
-  sets.push_back({"measured " + std::to_string(inputs.size()) + " inputs (what the network sees)", zscored(cfg, ts, inputs, mean, sd),
+  sets.push_back({"measured " + std::to_string(inputs.size()) + " inputs (what the network sees" +
+                      (memory ? ", besides their lags)" : ")"),
+                  zscored(cfg, ts, inputs, mean, sd),
                   zscored(cfg, ss, inputs, mean, sd)});
   sets.push_back({"noise-free " + std::to_string(inputs.size()) + " inputs (truth files)", zscored(cfg, tt, inputs, mean, sd),
                   zscored(cfg, st, inputs, mean, sd)});
@@ -298,20 +305,25 @@ std::string static_floor_section(const TrainConfig& cfg, const PreparedData& p, 
   }
   const double knn_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   // The estimator's own error on a target that IS a static function of the measured inputs, on the same rows and
-  // neighbours: the network's output (its readings noise-free, through the same lag).
-  StaticFloorData bias = d;
-  bias.ts_target = predict_columns(p.Xts_all, inf);
-  {
+  // neighbours: the network's output (its readings noise-free, through the same lag). A network with memory is not
+  // such a function, so then there is no check.
+  std::optional<StaticFloor> bias_floor;
+  if (!memory) {
+    StaticFloorData bias = d;
+    bias.ts_target = predict_columns(p.Xts_all, inf);
     Eigen::MatrixXd ss_x(static_cast<Eigen::Index>(inputs.size()), static_cast<Eigen::Index>(ss.rows()));
     for (std::size_t k = 0; k < inputs.size(); ++k) {
       const std::vector<double>& v = dataset_column(ss, inputs[k], cfg);
       for (std::size_t r = 0; r < v.size(); ++r) ss_x(static_cast<Eigen::Index>(k), static_cast<Eigen::Index>(r)) = v[r];
     }
     bias.ss_target = predict_columns(ss_x, inf);
+    bias.ts_reading = d.filters.empty() ? bias.ts_target : apply_lag(bias.ts_target, d.filters, d.segments);
+    bias.ss_reading = bias.ss_target;
+    bias_floor = static_floor(bias, measured_nb, ks);
+  } else {
+    skipped.push_back("the estimator check (the network has memory: its output is not a static function of the measured "
+                      "inputs, so it is no target whose static floor is known to be 0)");
   }
-  bias.ts_reading = d.filters.empty() ? bias.ts_target : apply_lag(bias.ts_target, d.filters, d.segments);
-  bias.ss_reading = bias.ss_target;
-  const StaticFloor bias_floor = static_floor(bias, measured_nb, ks);
   const double total_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 
   // The network's own cells on the same test columns.
@@ -366,9 +378,10 @@ std::string static_floor_section(const TrainConfig& cfg, const PreparedData& p, 
   };
   row("the network (these weights, its test-split cells)", "-", net);
   for (std::size_t i = 0; i < sets.size(); ++i) row("static map of the " + sets[i].label, ks[floors[i].best].name(), floors[i].by_k[floors[i].best]);
-  row("estimator check: its own error on the network's output as the target (measured inputs, noise-free readings; "
-      "its \"against the truth\" cells: against that output)",
-      ks[floors[0].best].name(), bias_floor.by_k[floors[0].best]);
+  if (bias_floor)
+    row("estimator check: its own error on the network's output as the target (measured inputs, noise-free readings; "
+        "its \"against the truth\" cells: against that output)",
+        ks[floors[0].best].name(), bias_floor->by_k[floors[0].best]);
   md << '\n';
   if (!skipped.empty()) {
     md << "Not measured:";
@@ -395,7 +408,7 @@ std::string static_floor_section(const TrainConfig& cfg, const PreparedData& p, 
     }
   };
   for (std::size_t i = 0; i < sets.size(); ++i) k_rows(sets[i].label, floors[i]);
-  k_rows("estimator check (the network's output as the target, also in \"against the truth\")", bias_floor);
+  if (bias_floor) k_rows("estimator check (the network's output as the target, also in \"against the truth\")", *bias_floor);
   md << "\n### Against the distance to the nearest training row\n\nThe static map of the " << sets[0].label << " ("
      << ks[floors[0].best].name() << ")"
      << ", the test rows binned by their distance to the nearest training row (the same bins as \"Test error by distance "

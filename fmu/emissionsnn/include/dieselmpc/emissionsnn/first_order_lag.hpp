@@ -1,7 +1,9 @@
 // The network's memory (weights file `input_lag` lines, docs/emissionsnn.md): an input through a first-order lag
 // tau y' = x - y. One update, exact for an x that goes linearly from x0 to x1 over the interval h (x0 == x1: x held,
 // as an FMU's input is over a Co-Simulation step). The training computes the lag of its 10 Hz samples with the
-// same function, so the feature the network was fitted to and the one the FMU feeds it are the same filter.
+// same function, joining them linearly; the FMU holds its input over each step, which lags that by half a step
+// (5 ms at the study's 10 ms). The ramp branch loses a few digits to cancellation when h << tau (2 at h = tau / 100),
+// far below the data's noise.
 #pragma once
 
 #include <cmath>

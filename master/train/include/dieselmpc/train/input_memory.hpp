@@ -14,7 +14,7 @@
 namespace dieselmpc::train {
 
 struct LaggedInput {
-  std::string name;    // "<source>_lag<tau>s", e.g. u_egr_lag0.3s
+  std::string name;    // "<source>_lag<tau>s", tau as its shortest exact text, e.g. u_egr_lag0.3s
   std::string source;  // a measured input
   double tau_s = 0.0;
 };
@@ -24,7 +24,8 @@ struct LaggedInput {
 std::vector<LaggedInput> lagged_inputs(const std::vector<std::string>& inputs, const std::vector<double>& taus_s);
 
 // The lag of one transient column, row by row, exact for the input linear between rows (nn::first_order_lag_step);
-// each segment (the open-loop program, each closed-loop segment) starts settled: y = x at its first row.
+// each segment (the open-loop program, each closed-loop segment) starts settled: y = x at its first row. Throws
+// naming the data row where the time does not increase inside a segment.
 std::vector<double> lag_column(const std::vector<double>& x, const std::vector<double>& time_s, const Segments& segments,
                                double tau_s);
 

@@ -101,7 +101,7 @@ struct TrainResult {
 struct PreparedData {
   TrainResult res;                     // filled up to train_rows (no history, no metrics, no files)
   std::vector<std::string> unit;       // unit of each candidate, then each output, then each memory input
-  std::vector<std::size_t> in_idx;     // selected inputs as indices into the candidates
+  std::vector<std::size_t> in_idx;     // selected inputs as indices into the candidates, outputs, memory inputs
   Eigen::MatrixXd Xtr, Ytr, Xva, Yva, Xte, Yte;  // dims x samples, physical units; test: transient first
   std::size_t n_test_transient = 0;    // the first n_test_transient test columns are transient
   std::vector<std::size_t> test_rows_transient, test_rows_steady;  // the test columns' rows in the files
