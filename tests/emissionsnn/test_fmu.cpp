@@ -200,9 +200,12 @@ std::array<double, 2> trainer_forward(const nn::NetworkWeights& w, const std::ar
 }
 
 // The inference library (the FMU's own code path) on the same file, inputs in the file's order.
+// The library's outputs at operating point x; a network with memory's lags settled there (each at its source).
 std::array<double, 2> library_predict(nn::MlpInference& inf, const std::array<double, 10>& x) {
-  std::vector<double> xi(10), y(2);
+  std::vector<double> xi(inf.input_count()), y(2);
   for (std::size_t k = 0; k < 10; ++k) xi[*inf.input_index(kInputs[k].first)] = x[k];
+  for (std::size_t j = 0; j < xi.size(); ++j)
+    if (inf.inputs()[j].is_lag()) xi[j] = xi[*inf.input_index(inf.inputs()[j].lag_source)];
   inf.predict(xi, y);
   return {y[*inf.output_index("NOx")], y[*inf.output_index("soot")]};
 }
@@ -688,12 +691,13 @@ TEST(EmissionsNnFmu, PackedShippedWeightsLoadFromTheFmusOwnResources) {
   nn::MlpInference inf = nn::MlpInference::from_file(res / "emissions_nn.weights");
   Instance f(res);
   ASSERT_EQ(f.initialize(), fmi2OK) << f.log.all();
+  // Each point held for 20 s (a network with memory's lags settle there: the shipped 0.3 s to e^-67 of the step).
   double t = 0;
   for (const auto& p : operating_points(5, 23)) {
     ASSERT_EQ(f.set_inputs(p), fmi2OK);
-    ASSERT_EQ(f.step(t, 0.1), fmi2OK) << f.log.all();
-    t += 0.1;
-    EXPECT_EQ(f.outputs(), library_predict(inf, p));
+    for (int k = 0; k < 200; ++k, t += 0.1) ASSERT_EQ(f.step(t, 0.1), fmi2OK) << f.log.all();
+    const auto y = f.outputs(), expected = library_predict(inf, p);
+    for (std::size_t o = 0; o < 2; ++o) EXPECT_NEAR(y[o], expected[o], 1e-9 * (1 + std::abs(expected[o]))) << o;
   }
 }
 

@@ -70,7 +70,10 @@ constexpr double kSteadyAveraged = 300.0;
 // transient test rows are held out, no longer an interpolation between fitted neighbours): transient NOx 6.21x,
 // soot 3.26x, steady state 1.62x / 0.89x. The transient bounds, per output, are about 6-7 % above those figures,
 // a stated shortfall against the 2x target (docs/emissionsnn.md, "The shipped model"); the steady state keeps 2x.
-constexpr double kTransientMaxFactor[2] = {6.6, 3.5};  // NOx, soot
+// Session 14 (the network with memory, `--input-lags 0.3`: each input also through a 0.3 s lag; same data and split):
+// transient NOx 3.06x, soot 2.08x, steady state 1.01x / 0.63x. The transient bounds are again about 7 % above, a
+// stated shortfall against 2x (soot by 4 %).
+constexpr double kTransientMaxFactor[2] = {3.3, 2.25};  // NOx, soot
 constexpr double kSteadyMaxFactorOfRawNoise = 2.0;
 constexpr double kMinR2 = 0.9;
 
