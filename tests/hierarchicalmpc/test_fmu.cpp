@@ -158,14 +158,16 @@ TEST(HierarchicalMpcFmu, TuningFilesValidateAgainstTheSspSchemaAndSetTheirValues
     const auto errors = dieselmpc::md::validate_against_schema(kTunings / f, xsd);
     EXPECT_TRUE(errors.empty()) << f << ": " << ::testing::PrintToString(errors);
   }
-  // Read back through the master's .ssv reader: A/B differ in eta only, C/D add the soot limit.
+  // Read back through the master's .ssv reader: A/B differ in eta only, C/D add the soot limit. The one rule's scale,
+  // eta_low = 1.77e-3 (session 14 on the network with memory and its table; docs/hierarchicalmpc.md 9.14), eta_high
+  // = 10 eta_low.
   struct Expect {
     const char* file;
     std::string enabled, eta, soot_limit;
   };
-  for (const Expect& e : {Expect{"baseline.ssv", "false", "0.001", "false"}, {"empc_a.ssv", "true", "0.0025", "false"},
-                          {"empc_b.ssv", "true", "0.025", "false"}, {"empc_c.ssv", "true", "0.0025", "true"},
-                          {"empc_d.ssv", "true", "0.025", "true"}}) {
+  for (const Expect& e : {Expect{"baseline.ssv", "false", "0.001", "false"}, {"empc_a.ssv", "true", "0.00177", "false"},
+                          {"empc_b.ssv", "true", "0.0177", "false"}, {"empc_c.ssv", "true", "0.00177", "true"},
+                          {"empc_d.ssv", "true", "0.0177", "true"}}) {
     const auto values = ms::parse_ssv(kTunings / e.file);
     auto get = [&](const std::string& n) {
       for (const auto& v : values)
