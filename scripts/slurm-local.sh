@@ -54,6 +54,16 @@ show_log() {  # file
   return 0
 }
 
+# The daemons fork before they write their pid files: wait for the file (a live pid), so that a stop from here on
+# finds the daemon (a stop that ran before the file appeared left it running, under load) and the checks below that
+# read it do not take "not yet written" for "exited".
+await_pid() {  # pidfile name log
+  for _ in $(seq 1 100); do pid_alive "$1" && return 0; sleep 0.1; done
+  show_log "$3"
+  bash "${BASH_SOURCE[0]}" stop "$dir"
+  die "$2 did not write a live pid to $1 within 10 s"
+}
+
 case "$cmd" in
   start)
     cpus="${3:-$(nproc)}"
@@ -79,6 +89,7 @@ case "$cmd" in
       --pid-file="$dir/munge/munged.pid" --log-file="$dir/log/munged.log" --seed-file="$dir/munge/munged.seed" \
       --force ||
       { show_log "$dir/log/munged.log"; die "munged did not start"; }
+    await_pid "$dir/munge/munged.pid" munged "$dir/log/munged.log"
 
     ctld_port="$(free_port)"
     slurmd_port="$(free_port)"
@@ -128,8 +139,10 @@ EOF
     export SLURM_CONF="$dir/slurm.conf"
     slurmctld -f "$SLURM_CONF" -i ||
       { show_log "$dir/log/slurmctld.log"; bash "${BASH_SOURCE[0]}" stop "$dir"; die "slurmctld did not start"; }
+    await_pid "$dir/slurmctld.pid" slurmctld "$dir/log/slurmctld.log"
     slurmd -f "$SLURM_CONF" -N "$host" ||
       { show_log "$dir/log/slurmd.log"; bash "${BASH_SOURCE[0]}" stop "$dir"; die "slurmd did not start"; }
+    await_pid "$dir/slurmd.pid" slurmd "$dir/log/slurmd.log"
 
     # Up when the node reports idle (slurmd registered with slurmctld).
     state=""

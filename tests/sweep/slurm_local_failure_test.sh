@@ -28,3 +28,27 @@ for pf in slurmctld.pid slurmd.pid munge/munged.pid; do
   [ ! -f "$work/cluster/$pf" ] || fail "$pf left behind: a daemon may still run"
 done
 echo "ok: start failed, named slurmd, stopped what it had started"
+
+# The same with a slurmctld that writes its pid file only a second after it forked (as a loaded machine's does):
+# the stop after slurmd's failure must still find and stop it.
+cat > "$work/bin/slurmctld" <<'STUB'
+#!/bin/sh
+pf="$(sed -n 's/^SlurmctldPidFile=//p' "$2")"
+sh -c 'sleep 1; echo $$ > "$1"; exec sleep 120' stand-in "$pf" > /dev/null 2>&1 &
+exit 0
+STUB
+chmod +x "$work/bin/slurmctld"
+bash "$src/scripts/slurm-local.sh" stop "$work/cluster" > /dev/null 2>&1 || true
+rm -rf "$work/cluster"
+set +e
+PATH="$work/bin:$PATH:/usr/sbin" bash "$src/scripts/slurm-local.sh" start "$work/cluster" 2 > "$work/out2.txt" 2>&1
+status=$?
+set -e
+cat "$work/out2.txt"
+[ "$status" -ne 0 ] || fail "start succeeded with a slurmd that cannot run (slow slurmctld)"
+sleep 1.5  # past the stand-in's pid write, had it been left running
+for pf in slurmctld.pid slurmd.pid munge/munged.pid; do
+  [ ! -f "$work/cluster/$pf" ] || fail "$pf left behind with a slurmctld slow to write its pid file"
+done
+pgrep -f 'stand-in .*slurmctld.pid' > /dev/null && fail "the slow slurmctld stand-in is still running"
+echo "ok: a slurmctld slow to write its pid file is stopped too"
