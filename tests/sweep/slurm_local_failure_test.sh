@@ -16,17 +16,23 @@ echo "slurmd: fatal: stand-in slurmd of the test: cannot run here" >&2
 exit 1
 STUB
 chmod +x "$work/bin/slurmd"
-set +e
-PATH="$work/bin:$PATH:/usr/sbin" bash "$src/scripts/slurm-local.sh" start "$work/cluster" 2 > "$work/out.txt" 2>&1
-status=$?
-set -e
-cat "$work/out.txt"
-[ "$status" -ne 0 ] || fail "start succeeded with a slurmd that cannot run"
-grep -q "slurmd did not start" "$work/out.txt" || fail "start did not name slurmd"
-grep -q "stand-in slurmd of the test" "$work/out.txt" || fail "start did not show the daemon's own message"
-for pf in slurmctld.pid slurmd.pid munge/munged.pid; do
-  [ ! -f "$work/cluster/$pf" ] || fail "$pf left behind: a daemon may still run"
-done
+# `start` with the stand-ins first on PATH: must fail, name slurmd, show its message and leave no pid file behind.
+start_must_fail_cleanly() {  # what (for the messages)
+  local status
+  set +e
+  PATH="$work/bin:$PATH:/usr/sbin" bash "$src/scripts/slurm-local.sh" start "$work/cluster" 2 > "$work/out.txt" 2>&1
+  status=$?
+  set -e
+  cat "$work/out.txt"
+  [ "$status" -ne 0 ] || fail "start succeeded with a slurmd that cannot run ($1)"
+  grep -q "slurmd did not start" "$work/out.txt" || fail "start did not name slurmd ($1)"
+  grep -q "stand-in slurmd of the test" "$work/out.txt" || fail "start did not show the daemon's own message ($1)"
+  sleep 1.5  # past a slow stand-in's pid write, had it been left running
+  for pf in slurmctld.pid slurmd.pid munge/munged.pid; do
+    [ ! -f "$work/cluster/$pf" ] || fail "$pf left behind: a daemon may still run ($1)"
+  done
+}
+start_must_fail_cleanly "the real slurmctld"
 echo "ok: start failed, named slurmd, stopped what it had started"
 
 # The same with a slurmctld that writes its pid file only a second after it forked (as a loaded machine's does):
@@ -40,15 +46,6 @@ STUB
 chmod +x "$work/bin/slurmctld"
 bash "$src/scripts/slurm-local.sh" stop "$work/cluster" > /dev/null 2>&1 || true
 rm -rf "$work/cluster"
-set +e
-PATH="$work/bin:$PATH:/usr/sbin" bash "$src/scripts/slurm-local.sh" start "$work/cluster" 2 > "$work/out2.txt" 2>&1
-status=$?
-set -e
-cat "$work/out2.txt"
-[ "$status" -ne 0 ] || fail "start succeeded with a slurmd that cannot run (slow slurmctld)"
-sleep 1.5  # past the stand-in's pid write, had it been left running
-for pf in slurmctld.pid slurmd.pid munge/munged.pid; do
-  [ ! -f "$work/cluster/$pf" ] || fail "$pf left behind with a slurmctld slow to write its pid file"
-done
+start_must_fail_cleanly "a slurmctld slow to write its pid file"
 pgrep -f 'stand-in .*slurmctld.pid' > /dev/null && fail "the slow slurmctld stand-in is still running"
 echo "ok: a slurmctld slow to write its pid file is stopped too"
