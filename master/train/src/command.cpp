@@ -199,7 +199,7 @@ void run_evaluation(const TrainCommandOptions& o, std::ostream& log) {
                              "the same options, or pass the same --inputs)");
   // The distances and the coverage are in the measured inputs' space (issue 12 item 2: "the ten NN inputs"), also for
   // a network with memory, whose lagged inputs are the last ones.
-  const std::size_t n_measured = names.size() - prepared.memory.size();
+  const std::size_t n_measured = prepared.n_measured_inputs();
   names.resize(n_measured);
   mean.resize(n_measured);
   sd.resize(n_measured);

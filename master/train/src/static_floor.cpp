@@ -250,7 +250,7 @@ std::string static_floor_section(const TrainConfig& cfg, const PreparedData& p, 
   // The static maps are of the measured inputs; a network with memory also sees their lags (the last inputs), which
   // no static map has.
   const bool memory = !p.memory.empty();
-  const std::vector<std::string> inputs(p.res.inputs.begin(), p.res.inputs.end() - static_cast<std::ptrdiff_t>(p.memory.size()));
+  const std::vector<std::string> inputs(p.res.inputs.begin(), p.res.inputs.begin() + static_cast<std::ptrdiff_t>(p.n_measured_inputs()));
   mean.resize(inputs.size());
   sd.resize(inputs.size());
   StaticFloorData d;

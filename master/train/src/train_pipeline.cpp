@@ -203,24 +203,30 @@ PreparedData prepare_data(const TrainConfig& cfg, std::ostream& log) {
     }
   }
   if (res.inputs.empty()) throw std::runtime_error("train: no input passes the selection rule (lower --xcov-threshold)");
+  // The transient file's time column and its runs (each started in steady state; read from its header once, when a
+  // feature below needs them: the memory, the block-wise split, the analysers' lag).
+  std::optional<std::vector<double>> ts_time;
+  if (const auto time_idx = ts.find("time")) ts_time = ts.data[*time_idx];
+  std::optional<Segments> ts_runs;
+  auto runs = [&]() -> const Segments& {
+    if (!ts_runs) ts_runs = transient_segments(cfg.transient_csv, *ts_time);
+    return *ts_runs;
+  };
   // The network's memory (--input-lags): each measured input through first-order lags, as derived columns of both
   // files (a steady-state point is settled: its lag is the value itself). After Table 1 and the selection, which are
   // the paper's, of the measured candidates.
   const std::size_t n_measured = res.inputs.size();
   const std::vector<LaggedInput> memory = lagged_inputs(res.inputs, cfg.input_lags_s);
   if (!memory.empty()) {
-    const auto time_idx = ts.find("time");
-    if (!time_idx || ts.rows() < 2 || !(ts.data[*time_idx][1] > ts.data[*time_idx][0]))
+    if (!ts_time || ts_time->size() < 2 || !((*ts_time)[1] > (*ts_time)[0]))
       throw std::runtime_error(ts.source + ": --input-lags needs the transient file's increasing 'time' column");
-    const std::vector<double> time = ts.data[*time_idx];
-    const Segments seg = transient_segments(cfg.transient_csv, time);
     for (const auto& m : memory) {
       for (const csv::Table* t : {&ts, &ss})
         if (t->find(m.name))
           throw std::runtime_error(t->source + ": has a column '" + m.name + "', the name of a --input-lags input (rename it)");
       const std::vector<double> x_ts = dataset_column(ts, m.source, cfg), x_ss = dataset_column(ss, m.source, cfg);
       const std::size_t k = static_cast<std::size_t>(std::find(all.begin(), all.end(), m.source) - all.begin());
-      ts.add_column(m.name, cts.unit[k], lag_column(x_ts, time, seg, m.tau_s));
+      ts.add_column(m.name, cts.unit[k], lag_column(x_ts, *ts_time, runs(), m.tau_s));
       ss.add_column(m.name, css.unit[k], x_ss);
       all.push_back(m.name);
       res.inputs.push_back(m.name);
@@ -268,8 +274,6 @@ PreparedData prepare_data(const TrainConfig& cfg, std::ostream& log) {
   for (auto* v : {&tsi.train, &tsi.val, &tsi.test})
     for (auto& i : *v) i = ts_keep[i];
   const SplitIndices ssi = split_indices(res.ss_rows, cfg.f_train, cfg.f_val, split_rng);
-  std::optional<std::vector<double>> ts_time;
-  if (const auto time_idx = ts.find("time")) ts_time = ts.data[*time_idx];
   if (cfg.transient_split == TrainConfig::TransientSplit::Blocks) {
     if (!ts_time || ts_time->size() < 2 || !((*ts_time)[1] > (*ts_time)[0]))
       throw std::runtime_error(ts.source + ": the block-wise transient split needs an increasing 'time' column "
@@ -279,7 +283,7 @@ PreparedData prepare_data(const TrainConfig& cfg, std::ostream& log) {
     const auto block_rows = static_cast<std::size_t>(std::llround(cfg.split_block_s / h));
     const auto guard_rows = static_cast<std::size_t>(std::llround(std::max(0.0, cfg.split_guard_s) / h));
     Rng block_rng(cfg.opts.seed, RngStream::BlockSplit);
-    const BlockSplit bs = split_blocks(ts_keep, transient_segments(cfg.transient_csv, *ts_time).first, block_rows, guard_rows,
+    const BlockSplit bs = split_blocks(ts_keep, runs().first, block_rows, guard_rows,
                                        cfg.f_train, cfg.f_val, block_rng);
     tsi = bs.split;
     if (tsi.train.empty() || (cfg.f_val > 0 && tsi.val.empty()) || tsi.test.empty())
@@ -327,7 +331,7 @@ PreparedData prepare_data(const TrainConfig& cfg, std::ostream& log) {
     if (time.size() < 2 || !(time[1] > time[0]))
       throw std::runtime_error(ts.source + ": --analyser-lag needs an increasing 'time' column");
     const double h = time[1] - time[0];
-    prepared.ts_segments = transient_segments(cfg.transient_csv, time);
+    prepared.ts_segments = runs();
     for (const auto& o : cfg.outputs) {
       const auto lag = analyser_lag(cfg.transient_csv, o);
       if (!lag)

@@ -114,6 +114,8 @@ struct PreparedData {
   std::vector<LagFilter> filters;
   // With cfg.input_lags_s: the memory inputs, the last of res.inputs (their columns follow the outputs in `unit`).
   std::vector<LaggedInput> memory;
+  // How many of res.inputs are measured (the first ones; the memory inputs follow them).
+  std::size_t n_measured_inputs() const { return res.inputs.size() - memory.size(); }
 };
 PreparedData prepare_data(const TrainConfig& cfg, std::ostream& log);
 
